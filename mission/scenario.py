@@ -1,0 +1,454 @@
+"""The scenario file (``missions/*.json``): parsing, validation and the frozen ``Scenario`` model.
+
+The format is a contract (see README "Scenario format" and ``mission/scenario.schema.json``).
+Every error names the file, the field path and the value: ``substation.json: pois[3].radius_m = -2:
+must be > 0``. Checks that need the occupancy grid (a POI that cannot be reached) live in
+``worldmap``; everything else is checked here.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mission.errors import ScenarioError
+from mission.geodesy import GeoOrigin
+from mission.geometry import Circle, Obstacle, Polygon, clearance
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The site rectangle in local ENU metres."""
+
+    x_min_m: float
+    x_max_m: float
+    y_min_m: float
+    y_max_m: float
+
+    def contains(self, pts_m: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
+        """Boolean (N,) for points (N, 2) at least ``margin_m`` inside the rectangle."""
+        p = np.atleast_2d(pts_m)
+        return ((p[:, 0] >= self.x_min_m + margin_m) & (p[:, 0] <= self.x_max_m - margin_m)
+                & (p[:, 1] >= self.y_min_m + margin_m) & (p[:, 1] <= self.y_max_m - margin_m))
+
+    @property
+    def width_m(self) -> float:
+        return self.x_max_m - self.x_min_m
+
+    @property
+    def height_m(self) -> float:
+        return self.y_max_m - self.y_min_m
+
+
+@dataclass(frozen=True)
+class Poi:
+    """A point of interest: ``xy_m`` ENU, covered when the path passes within ``radius_m``."""
+
+    id: str
+    xy_m: tuple[float, float]
+    radius_m: float
+
+
+@dataclass(frozen=True)
+class VehicleLimits:
+    """The vehicle's limits (SI units; yaw rate in rad/s inside, ``_deg_s`` in the file)."""
+
+    max_speed_m_s: float = 5.0
+    max_accel_m_s2: float = 3.0
+    max_jerk_m_s3: float = 10.0
+    max_yaw_rate_rad_s: float = math.radians(90.0)
+    safety_distance_m: float = 1.0
+    max_climb_rate_m_s: float = 2.0
+    max_descent_rate_m_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Planner knobs with their documented defaults (README "planner")."""
+
+    grid_step_m: float = 0.25
+    max_grid_cells: int = 16_000_000
+    energy_factor: float = 1.0
+    time_factor: float = 1.0
+    seed: int = 0
+    solver: str = "memetic"
+    metric: str = "auto"
+    ga_population: int = 100
+    ga_generations: int = 500
+    ga_selection: str = "truncation"
+    ga_mutation_rate: float = 0.0
+    # B-spline optimisation (issue 3): weights of the paper's eps_total terms and the knobs.
+    spline_degree: int = 5
+    control_spacing_m: float = 2.0
+    w_velocity: float = 1.0
+    w_acceleration: float = 1.0
+    w_jerk: float = 1.0
+    w_obstacle: float = 100.0
+    w_boundary: float = 100.0
+    w_poi: float = 100.0
+    w_time: float = 1.0
+    repair_tries: int = 4
+
+
+_SOLVERS = ("memetic", "paper-ga")
+_METRICS = ("auto", "euclidean", "geodesic")
+_SELECTIONS = ("truncation", "roulette")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. All coordinates local ENU metres about ``origin``."""
+
+    name: str
+    origin: GeoOrigin
+    bounds: Bounds
+    altitude_m: float
+    start_m: tuple[float, float]
+    end_m: tuple[float, float]
+    closed: bool
+    coverage_radius_m: float
+    pois: tuple[Poi, ...]
+    obstacles: tuple[Obstacle, ...]
+    vehicle: VehicleLimits = field(default_factory=VehicleLimits)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    source: str = ""
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> Scenario:
+        """Read and validate a scenario JSON file."""
+        p = Path(path)
+        src = p.name
+        try:
+            text = p.read_text(encoding="utf-8")
+        except FileNotFoundError as e:
+            raise ScenarioError.at(src, "", None, f"no such file: {p}") from e
+        except (OSError, UnicodeDecodeError) as e:
+            raise ScenarioError.at(src, "", None, f"cannot read {p}: {e}") from e
+        try:
+            data = json.loads(text, parse_constant=_reject_constant)
+        except json.JSONDecodeError as e:
+            raise ScenarioError.at(src, "", None,
+                                   f"malformed JSON at line {e.lineno} column {e.colno}: {e.msg}"
+                                   ) from e
+        except _NonFinite as e:
+            raise ScenarioError.at(src, "", None, f"{e.args[0]} is not a number JSON allows "
+                                                  "(NaN/Infinity)") from e
+        return cls.from_dict(data, source=src)
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "") -> Scenario:
+        """Validate a parsed scenario object."""
+        return _Parser(source).scenario(data)
+
+    # --- convenience views -------------------------------------------------------------------
+    @property
+    def poi_xy_m(self) -> np.ndarray:
+        """POI positions (N, 2) ENU."""
+        return np.array([p.xy_m for p in self.pois], dtype=float).reshape(-1, 2)
+
+    @property
+    def poi_ids(self) -> tuple[str, ...]:
+        return tuple(p.id for p in self.pois)
+
+    @property
+    def poi_radii_m(self) -> np.ndarray:
+        return np.array([p.radius_m for p in self.pois], dtype=float)
+
+
+class _NonFinite(Exception):
+    pass
+
+
+def _reject_constant(name: str) -> Any:
+    raise _NonFinite(name)
+
+
+class _Parser:
+    """Walks the JSON object, recording the field path for messages."""
+
+    def __init__(self, source: str):
+        self.src = source
+
+    def fail(self, path: str, value: Any, problem: str) -> ScenarioError:
+        return ScenarioError.at(self.src, path, value, problem)
+
+    # --- primitive checks --------------------------------------------------------------------
+    def obj(self, value: Any, path: str, required: tuple[str, ...], optional: tuple[str, ...]
+            ) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise self.fail(path or "(top level)", value, "must be an object")
+        for key in value:
+            if key not in required and key not in optional:
+                allowed = ", ".join(required + optional)
+                raise self.fail(_join(path, key), value[key], f"unknown field (allowed: {allowed})")
+        for key in required:
+            if key not in value:
+                raise ScenarioError.at(self.src, "", None,
+                                       f"{_join(path, key)}: missing required field")
+        return value
+
+    def number(self, value: Any, path: str, *, gt: float | None = None, ge: float | None = None,
+               le: float | None = None) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(path, value, "must be a number")
+        x = float(value)
+        if not math.isfinite(x):
+            raise self.fail(path, value, "must be finite")
+        if gt is not None and not x > gt:
+            raise self.fail(path, value, f"must be > {_num(gt)}")
+        if ge is not None and not x >= ge:
+            raise self.fail(path, value, f"must be >= {_num(ge)}")
+        if le is not None and not x <= le:
+            raise self.fail(path, value, f"must be <= {_num(le)}")
+        return x
+
+    def integer(self, value: Any, path: str, *, ge: int | None = None) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(path, value, "must be an integer")
+        if ge is not None and value < ge:
+            raise self.fail(path, value, f"must be >= {ge}")
+        return int(value)
+
+    def string(self, value: Any, path: str, choices: tuple[str, ...] | None = None) -> str:
+        if not isinstance(value, str) or not value:
+            raise self.fail(path, value, "must be a non-empty string")
+        if choices is not None and value not in choices:
+            raise self.fail(path, value, f"must be one of {', '.join(choices)}")
+        return value
+
+    # --- structure ---------------------------------------------------------------------------
+    def scenario(self, data: Any) -> Scenario:
+        d = self.obj(data, "", ("name", "origin", "bounds", "altitude_m", "start", "pois"),
+                     ("description", "end", "coverage_radius_m", "obstacles", "vehicle", "planner"))
+        name = self.string(d["name"], "name")
+        if "description" in d and not isinstance(d["description"], str):
+            raise self.fail("description", d["description"], "must be a string")
+        origin = self.origin(d["origin"])
+        bounds = self.bounds(d["bounds"])
+        altitude = self.number(d["altitude_m"], "altitude_m", gt=0.0)
+        coverage = self.number(d.get("coverage_radius_m", 3.0), "coverage_radius_m", gt=0.0)
+        vehicle = self.vehicle(d.get("vehicle", {}))
+        planner = self.planner(d.get("planner", {}))
+        start = self.point(d["start"], "start", origin)
+        closed = "end" not in d
+        end = start if closed else self.point(d["end"], "end", origin)
+        pois = self.pois(d["pois"], origin, coverage)
+        obstacles = self.obstacles(d.get("obstacles", []), origin)
+        sc = Scenario(name=name, origin=origin, bounds=bounds, altitude_m=altitude, start_m=start,
+                      end_m=end, closed=closed, coverage_radius_m=coverage, pois=pois,
+                      obstacles=obstacles, vehicle=vehicle, planner=planner, source=self.src)
+        self.placement(sc)
+        return sc
+
+    def origin(self, value: Any) -> GeoOrigin:
+        d = self.obj(value, "origin", ("lat_deg", "lon_deg"), ("alt_amsl_m",))
+        return GeoOrigin(self.number(d["lat_deg"], "origin.lat_deg", ge=-90.0, le=90.0),
+                         self.number(d["lon_deg"], "origin.lon_deg", ge=-180.0, le=180.0),
+                         self.number(d.get("alt_amsl_m", 0.0), "origin.alt_amsl_m"))
+
+    def bounds(self, value: Any) -> Bounds:
+        keys = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
+        d = self.obj(value, "bounds", keys, ())
+        b = Bounds(*(self.number(d[k], f"bounds.{k}") for k in keys))
+        if b.x_max_m <= b.x_min_m:
+            raise self.fail("bounds.x_max_m", d["x_max_m"], f"must be > bounds.x_min_m ({_num(b.x_min_m)})")
+        if b.y_max_m <= b.y_min_m:
+            raise self.fail("bounds.y_max_m", d["y_max_m"], f"must be > bounds.y_min_m ({_num(b.y_min_m)})")
+        return b
+
+    def point(self, value: Any, path: str, origin: GeoOrigin, extra: tuple[str, ...] = ()
+              ) -> tuple[float, float]:
+        if not isinstance(value, dict):
+            raise self.fail(path, value, "must be an object")
+        local = "x_m" in value or "y_m" in value
+        geo = "lat_deg" in value or "lon_deg" in value
+        if local and geo:
+            raise self.fail(path, value, "give either x_m/y_m or lat_deg/lon_deg, not both")
+        if geo:
+            d = self.obj(value, path, ("lat_deg", "lon_deg"), extra)
+            lat = self.number(d["lat_deg"], f"{path}.lat_deg", ge=-90.0, le=90.0)
+            lon = self.number(d["lon_deg"], f"{path}.lon_deg", ge=-180.0, le=180.0)
+            enu = origin.to_enu(lat, lon)
+            return (float(enu[0]), float(enu[1]))
+        d = self.obj(value, path, ("x_m", "y_m"), extra)
+        return (self.number(d["x_m"], f"{path}.x_m"), self.number(d["y_m"], f"{path}.y_m"))
+
+    def pois(self, value: Any, origin: GeoOrigin, coverage: float) -> tuple[Poi, ...]:
+        if not isinstance(value, list):
+            raise self.fail("pois", value, "must be a list")
+        if not value:
+            raise self.fail("pois", value, "must list at least one POI")
+        out = []
+        seen: dict[str, str] = {}
+        for i, item in enumerate(value):
+            path = f"pois[{i}]"
+            if not isinstance(item, dict):
+                raise self.fail(path, item, "must be an object")
+            if "id" not in item:
+                raise ScenarioError.at(self.src, "", None, f"{path}.id: missing required field")
+            pid = self.string(item["id"], f"{path}.id")
+            if pid in seen:
+                raise self.fail(f"{path}.id", pid, f"duplicate id (also {seen[pid]})")
+            seen[pid] = path
+            rest = {k: v for k, v in item.items() if k not in ("id", "radius_m")}
+            xy = self.point(rest, path, origin)
+            radius = self.number(item.get("radius_m", coverage), f"{path}.radius_m", gt=0.0)
+            out.append(Poi(pid, xy, radius))
+        return tuple(out)
+
+    def obstacles(self, value: Any, origin: GeoOrigin) -> tuple[Obstacle, ...]:
+        if not isinstance(value, list):
+            raise self.fail("obstacles", value, "must be a list")
+        out: list[Obstacle] = []
+        seen: dict[str, str] = {}
+        for i, item in enumerate(value):
+            path = f"obstacles[{i}]"
+            if not isinstance(item, dict):
+                raise self.fail(path, item, "must be an object")
+            for key in ("id", "type"):
+                if key not in item:
+                    raise ScenarioError.at(self.src, "", None, f"{path}.{key}: missing required field")
+            oid = self.string(item["id"], f"{path}.id")
+            if oid in seen:
+                raise self.fail(f"{path}.id", oid, f"duplicate id (also {seen[oid]})")
+            seen[oid] = path
+            kind = self.string(item["type"], f"{path}.type", ("circle", "polygon"))
+            if kind == "circle":
+                rest = {k: v for k, v in item.items() if k not in ("id", "type", "radius_m")}
+                if "radius_m" not in item:
+                    raise ScenarioError.at(self.src, "", None,
+                                           f"{path}.radius_m: missing required field")
+                center = self.point(rest, path, origin)
+                r = self.number(item["radius_m"], f"{path}.radius_m", gt=0.0)
+                out.append(Circle(oid, center, r))
+            else:
+                d = self.obj(item, path, ("id", "type", "vertices_m"), ())
+                out.append(Polygon(oid, self.vertices(d["vertices_m"], f"{path}.vertices_m")))
+        return tuple(out)
+
+    def vertices(self, value: Any, path: str) -> tuple[tuple[float, float], ...]:
+        if not isinstance(value, list) or len(value) < 3:
+            raise self.fail(path, value, "must be a list of at least 3 [x, y] pairs")
+        verts = []
+        for j, v in enumerate(value):
+            if not isinstance(v, list) or len(v) != 2:
+                raise self.fail(f"{path}[{j}]", v, "must be an [x, y] pair")
+            verts.append((self.number(v[0], f"{path}[{j}][0]"), self.number(v[1], f"{path}[{j}][1]")))
+        poly = Polygon("", tuple(verts))
+        if poly.area_m2() <= 1e-9:
+            raise self.fail(path, value, "polygon has zero area")
+        if _self_intersects(np.asarray(verts)):
+            raise self.fail(path, value, "polygon edges cross each other (must be a simple polygon)")
+        return tuple(verts)
+
+    def vehicle(self, value: Any) -> VehicleLimits:
+        names = ("max_speed_m_s", "max_accel_m_s2", "max_jerk_m_s3", "max_yaw_rate_deg_s",
+                 "safety_distance_m", "max_climb_rate_m_s", "max_descent_rate_m_s")
+        d = self.obj(value, "vehicle", (), names)
+        defaults = VehicleLimits()
+        kw: dict[str, float] = {}
+        for k in names:
+            if k == "max_yaw_rate_deg_s":
+                deg = self.number(d.get(k, math.degrees(defaults.max_yaw_rate_rad_s)),
+                                  f"vehicle.{k}", gt=0.0)
+                kw["max_yaw_rate_rad_s"] = math.radians(deg)
+            elif k == "safety_distance_m":
+                kw[k] = self.number(d.get(k, defaults.safety_distance_m), f"vehicle.{k}", ge=0.0)
+            else:
+                kw[k] = self.number(d.get(k, getattr(defaults, k)), f"vehicle.{k}", gt=0.0)
+        return VehicleLimits(**kw)
+
+    def planner(self, value: Any) -> PlannerConfig:
+        names = tuple(f.name for f in fields(PlannerConfig))
+        d = self.obj(value, "planner", (), names)
+        defaults = PlannerConfig()
+        kw: dict[str, Any] = {}
+        for k in names:
+            default = getattr(defaults, k)
+            v = d.get(k, default)
+            path = f"planner.{k}"
+            if k == "solver":
+                kw[k] = self.string(v, path, _SOLVERS)
+            elif k == "metric":
+                kw[k] = self.string(v, path, _METRICS)
+            elif k == "ga_selection":
+                kw[k] = self.string(v, path, _SELECTIONS)
+            elif k == "seed":
+                kw[k] = self.integer(v, path, ge=0)
+            elif isinstance(default, int):
+                kw[k] = self.integer(v, path, ge=1)
+            elif k in ("ga_mutation_rate",):
+                kw[k] = self.number(v, path, ge=0.0, le=1.0)
+            elif k.startswith("w_") or k in ("energy_factor", "time_factor"):
+                kw[k] = self.number(v, path, ge=0.0)
+            else:
+                kw[k] = self.number(v, path, gt=0.0)
+        if kw["energy_factor"] + kw["time_factor"] <= 0:
+            raise self.fail("planner.time_factor", kw["time_factor"],
+                            "energy_factor + time_factor must be > 0")
+        if kw["spline_degree"] < 3:
+            raise self.fail("planner.spline_degree", kw["spline_degree"], "must be >= 3")
+        return PlannerConfig(**kw)
+
+    # --- geometry checks ---------------------------------------------------------------------
+    def placement(self, sc: Scenario) -> None:
+        named: list[tuple[str, tuple[float, float]]] = [("start", sc.start_m)]
+        if not sc.closed:
+            named.append(("end", sc.end_m))
+        named += [(f"pois[{i}] ({p.id})", p.xy_m) for i, p in enumerate(sc.pois)]
+        pts = np.array([xy for _, xy in named], dtype=float)
+        inside = sc.bounds.contains(pts)
+        for (label, xy), ok in zip(named, inside, strict=True):
+            if not ok:
+                b = sc.bounds
+                raise self.fail(label, _xy(xy),
+                                f"outside bounds x {_num(b.x_min_m)}..{_num(b.x_max_m)}, "
+                                f"y {_num(b.y_min_m)}..{_num(b.y_max_m)}")
+        if not sc.obstacles:
+            return
+        clear = clearance(sc.obstacles, pts)
+        safety = sc.vehicle.safety_distance_m
+        for (label, xy), dist, k in zip(named, clear.distance_m, clear.obstacle_index, strict=True):
+            if dist < safety:
+                oid = sc.obstacles[int(k)].id
+                where = "inside" if dist < 0 else f"{dist:.2f} m from"
+                raise self.fail(label, _xy(xy),
+                                f"{where} obstacle {oid!r}; needs >= {_num(safety)} m "
+                                f"(vehicle.safety_distance_m)")
+
+
+def _self_intersects(v: np.ndarray) -> bool:
+    n = len(v)
+    segs = [(v[i], v[(i + 1) % n]) for i in range(n)]
+    for i in range(n):
+        for j in range(i + 1, n):
+            if j == i + 1 or (i == 0 and j == n - 1):
+                continue
+            if _segments_cross(*segs[i], *segs[j]):
+                return True
+    return False
+
+
+def _segments_cross(p1, p2, p3, p4) -> bool:
+    def orient(a, b, c):
+        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+    d1, d2 = orient(p3, p4, p1), orient(p3, p4, p2)
+    d3, d4 = orient(p1, p2, p3), orient(p1, p2, p4)
+    return (d1 * d2 < 0) and (d3 * d4 < 0)
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _num(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() else f"{x:g}"
+
+
+def _xy(xy: tuple[float, float]) -> tuple[float, float]:
+    return (round(xy[0], 2), round(xy[1], 2))
