@@ -339,11 +339,10 @@ class _Parser:
             if not isinstance(v, list) or len(v) != 2:
                 raise self.fail(f"{path}[{j}]", v, "must be an [x, y] pair")
             verts.append((self.number(v[0], f"{path}[{j}][0]"), self.number(v[1], f"{path}[{j}][1]")))
-        poly = Polygon("", tuple(verts))
-        if poly.area_m2() <= 1e-9:
-            raise self.fail(path, value, "polygon has zero area")
         if _self_intersects(np.asarray(verts)):
             raise self.fail(path, value, "polygon edges cross each other (must be a simple polygon)")
+        if Polygon("", tuple(verts)).area_m2() <= 1e-9:
+            raise self.fail(path, value, "polygon has zero area")
         return tuple(verts)
 
     def vehicle(self, value: Any) -> VehicleLimits:
