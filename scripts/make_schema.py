@@ -1,0 +1,106 @@
+"""Regenerate mission/scenario.schema.json from the parser's dataclasses (run after changing fields).
+
+    .venv/bin/python scripts/make_schema.py
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from dataclasses import fields
+from pathlib import Path
+
+from mission.scenario import PlannerConfig, VehicleLimits
+
+NUM = {"type": "number"}
+
+
+def n(desc: str, **kw) -> dict:
+    return {"type": "number", "description": desc, **kw}
+
+
+POINT_LOCAL = {"type": "object", "required": ["x_m", "y_m"], "additionalProperties": False,
+               "properties": {"x_m": n("east of origin, m"), "y_m": n("north of origin, m")}}
+POINT_GEO = {"type": "object", "required": ["lat_deg", "lon_deg"], "additionalProperties": False,
+             "properties": {"lat_deg": n("WGS84 latitude, degrees", minimum=-90, maximum=90),
+                            "lon_deg": n("WGS84 longitude, degrees", minimum=-180, maximum=180)}}
+
+
+def located(extra: dict, required: list[str]) -> dict:
+    out = []
+    for p in (POINT_LOCAL, POINT_GEO):
+        q = copy.deepcopy(p)
+        q["properties"].update(extra)
+        q["required"] = q["required"] + required
+        out.append(q)
+    return {"oneOf": out}
+
+
+def schema() -> dict:
+    poi = located({"id": {"type": "string", "minLength": 1, "description": "unique POI id"},
+                   "radius_m": n("coverage radius of this POI (overrides coverage_radius_m)",
+                                 exclusiveMinimum=0)}, ["id"])
+    circle = located({"id": {"type": "string", "minLength": 1}, "type": {"const": "circle"},
+                      "radius_m": n("radius, m", exclusiveMinimum=0)}, ["id", "type", "radius_m"])
+    polygon = {"type": "object", "required": ["id", "type", "vertices_m"],
+               "additionalProperties": False, "properties": {
+                   "id": {"type": "string", "minLength": 1}, "type": {"const": "polygon"},
+                   "vertices_m": {"type": "array", "minItems": 3,
+                                  "items": {"type": "array", "minItems": 2, "maxItems": 2,
+                                            "items": NUM},
+                                  "description": "simple polygon, [x_m, y_m] ENU vertices, "
+                                                 "either winding, not closed"}}}
+    vd = VehicleLimits()
+    vehicle = {
+        "max_speed_m_s": n("speed norm limit", default=vd.max_speed_m_s, exclusiveMinimum=0),
+        "max_accel_m_s2": n("acceleration norm limit", default=vd.max_accel_m_s2,
+                            exclusiveMinimum=0),
+        "max_jerk_m_s3": n("jerk norm limit", default=vd.max_jerk_m_s3, exclusiveMinimum=0),
+        "max_yaw_rate_deg_s": n("yaw rate limit, degrees/s",
+                                default=round(math.degrees(vd.max_yaw_rate_rad_s), 9),
+                                exclusiveMinimum=0),
+        "safety_distance_m": n("least clearance from every obstacle",
+                               default=vd.safety_distance_m, minimum=0),
+        "max_climb_rate_m_s": n("takeoff climb rate limit", default=vd.max_climb_rate_m_s,
+                                exclusiveMinimum=0),
+        "max_descent_rate_m_s": n("landing descent rate limit", default=vd.max_descent_rate_m_s,
+                                  exclusiveMinimum=0)}
+    planner = {}
+    for f in fields(PlannerConfig):
+        d = getattr(PlannerConfig(), f.name)
+        t = "integer" if isinstance(d, int) else ("string" if isinstance(d, str) else "number")
+        planner[f.name] = {"type": t, "default": d}
+    planner["solver"]["enum"] = ["memetic", "paper-ga"]
+    planner["metric"]["enum"] = ["auto", "euclidean", "geodesic"]
+    planner["ga_selection"]["enum"] = ["truncation", "roulette"]
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "smoothcover scenario", "type": "object",
+        "required": ["name", "origin", "bounds", "altitude_m", "start", "pois"],
+        "additionalProperties": False,
+        "properties": {
+            "name": {"type": "string", "minLength": 1}, "description": {"type": "string"},
+            "origin": {"type": "object", "required": ["lat_deg", "lon_deg"],
+                       "additionalProperties": False, "properties": {
+                           "lat_deg": n("origin latitude", minimum=-90, maximum=90),
+                           "lon_deg": n("origin longitude", minimum=-180, maximum=180),
+                           "alt_amsl_m": n("origin altitude AMSL, m", default=0.0)}},
+            "bounds": {"type": "object", "required": ["x_min_m", "x_max_m", "y_min_m", "y_max_m"],
+                       "additionalProperties": False,
+                       "properties": {k: NUM for k in ("x_min_m", "x_max_m", "y_min_m", "y_max_m")}},
+            "altitude_m": n("flight altitude above the ground, m", exclusiveMinimum=0),
+            "start": {"oneOf": [POINT_LOCAL, POINT_GEO]},
+            "end": {"oneOf": [POINT_LOCAL, POINT_GEO],
+                    "description": "omitted: the route returns to start (closed tour)"},
+            "coverage_radius_m": n("default POI coverage radius", default=3.0, exclusiveMinimum=0),
+            "pois": {"type": "array", "minItems": 1, "items": poi},
+            "obstacles": {"type": "array", "items": {"oneOf": [circle, polygon]}, "default": []},
+            "vehicle": {"type": "object", "additionalProperties": False, "properties": vehicle},
+            "planner": {"type": "object", "additionalProperties": False, "properties": planner}}}
+
+
+if __name__ == "__main__":
+    out = Path(__file__).resolve().parent.parent / "mission" / "scenario.schema.json"
+    out.write_text(json.dumps(schema(), indent=1) + "\n")
+    print(f"wrote {out}")
