@@ -1,0 +1,305 @@
+"""The planning pipeline: scenario -> reachability -> world map -> ordering -> smooth path ->
+verification -> timing -> .plan, and the atomic output stage.
+
+``plan`` runs the stages in order, times each one and reports progress through an optional
+callback; every stage's result is kept in the frozen ``PlanResult``. A stage that fails raises
+(``ScenarioError`` for an impossible scenario, ``PlanningError`` when no verified path was
+found) and nothing is written. ``write_outputs`` renders the result into a directory through
+``mission.atomic.staged_dir``: either every file appears, or none does.
+
+The judge of a plan is the exact geometry (``mission.verify``, built on ``mission.geometry``),
+run on the same dense samples (``PATH_SPACING_M``) that are written to ``path.csv``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from mission.atomic import staged_dir
+from mission.errors import PlanningError, ScenarioError
+from mission.scenario import Scenario
+
+if TYPE_CHECKING:
+    from mission.optimize import SmoothPath
+    from mission.ordering import OrderResult
+    from mission.trajectory import Trajectory
+    from mission.verify import Verification
+    from mission.worldmap import WorldMap
+
+log = logging.getLogger(__name__)
+
+PATH_SPACING_M = 0.05
+"""Spacing of the verified samples of the smooth path (and of ``path.csv``) [m]."""
+
+DEFAULT_RATE_HZ = 50.0
+"""Default sample rate of ``trajectory.csv`` [Hz]."""
+
+YAW_MODES = ("travel", "poi")
+
+STAGES = ("reachability", "world_map", "ordering", "smooth_path", "verification", "timing",
+          "plan_export")
+"""The planning stages, in order (keys of ``PlanResult.stage_times_s``)."""
+
+OUTPUT_FILES = ("report.json", "path.csv", "trajectory.csv", "mission.plan", "map.png",
+                "costmap.png", "order.png", "path.png", "path_speed.png", "profile.png")
+"""Every file ``write_outputs`` writes (those of missing optional stages are skipped)."""
+
+
+@dataclass(frozen=True)
+class StageEvent:
+    """Progress of one stage: sent when it starts (``elapsed_s`` None), optionally during it
+    (``fraction`` in [0, 1]) and when it ends (``done``, ``elapsed_s`` its duration)."""
+
+    stage: str
+    index: int  # 1-based position in the run
+    total: int
+    done: bool = False
+    elapsed_s: float | None = None
+    fraction: float | None = None
+
+
+ProgressFn = Callable[[StageEvent], None]
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Everything a plan produced. ``trajectory`` and ``qgc_plan`` are None only when that
+    optional stage is not available in this build (never as a silent stand-in)."""
+
+    scenario: Scenario
+    world: WorldMap
+    order: OrderResult
+    smooth: SmoothPath
+    path_s_m: np.ndarray  # (N,) arc length of the verified samples [m]
+    path_xy_m: np.ndarray  # (N, 2) verified samples of the smooth path, ENU [m]
+    verification: Verification
+    trajectory: Trajectory | None
+    qgc_plan: Any | None
+    yaw: str
+    stage_times_s: Mapping[str, float]
+    skipped: tuple[str, ...] = ()  # optional stages not available, with the reason
+
+    @property
+    def path_enu_m(self) -> np.ndarray:
+        """The verified samples in 3-D (N, 3) ENU [m]: z is the scenario's ``altitude_m``."""
+        z = np.full((len(self.path_xy_m), 1), self.scenario.altitude_m)
+        return np.hstack([self.path_xy_m, z])
+
+    @property
+    def total_time_s(self) -> float:
+        return float(sum(self.stage_times_s.values()))
+
+
+class _Runner:
+    """Times stages and forwards progress events."""
+
+    def __init__(self, names: tuple[str, ...], progress: ProgressFn | None):
+        self.names = names
+        self.progress = progress
+        self.times: dict[str, float] = {}
+        self._current = ""
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        index = self.names.index(name) + 1
+        self._current = name
+        self._emit(StageEvent(name, index, len(self.names)))
+        t0 = time.perf_counter()
+        yield
+        dt = time.perf_counter() - t0
+        self.times[name] = dt
+        log.debug("stage %s: %.3f s", name, dt)
+        self._emit(StageEvent(name, index, len(self.names), done=True, elapsed_s=dt))
+
+    def fraction(self, *args: Any, **_: Any) -> None:
+        """Adapter for a stage's own progress callback: ``(fraction)`` or ``(done, total)``."""
+        frac: float | None = None
+        if len(args) >= 2 and isinstance(args[0], int | float) and isinstance(args[1], int | float):
+            frac = float(args[0]) / float(args[1]) if args[1] else None
+        elif args and isinstance(args[0], int | float):
+            frac = float(args[0])
+        if frac is None or self.progress is None:
+            return
+        index = self.names.index(self._current) + 1
+        self._emit(StageEvent(self._current, index, len(self.names),
+                              fraction=min(max(frac, 0.0), 1.0)))
+
+    def _emit(self, ev: StageEvent) -> None:
+        if self.progress is not None:
+            self.progress(ev)
+
+
+def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None = None
+         ) -> PlanResult:
+    """Plan ``scenario`` end to end.
+
+    Parameters
+    ----------
+    scenario : the validated scenario.
+    yaw : "travel" (nose along the direction of travel) or "poi" (face each POI in range).
+    progress : called with a ``StageEvent`` when each stage starts and ends (and during long
+        stages); for terminals. Library code never prints.
+
+    Returns
+    -------
+    PlanResult with every stage's result and ``stage_times_s``.
+
+    Raises
+    ------
+    ScenarioError : a POI or the end cannot be reached, or an argument is wrong.
+    PlanningError : no path passing verification was found.
+    """
+    if yaw not in YAW_MODES:
+        raise ScenarioError.at("", "yaw", yaw, f"must be one of {', '.join(YAW_MODES)}")
+    from mission.optimize import optimize_path
+    from mission.ordering import order_pois
+    from mission.verify import verify_path
+    from mission.worldmap import WorldMap, check_reachable
+
+    timing_mod, timing_why = _optional("mission.timing")
+    path_mod, _ = _optional("mission.path")
+    qgc_mod, qgc_why = _optional("mission.qgcplan")
+    names = tuple(n for n in STAGES
+                  if not (n == "timing" and timing_mod is None)
+                  and not (n == "plan_export" and qgc_mod is None))
+    skipped = tuple(f"{stage}: {why}" for stage, why in
+                    (("timing", timing_why), ("plan_export", qgc_why)) if why)
+    for note in skipped:
+        log.warning("stage %s skipped", note)
+    run = _Runner(names, progress)
+    log.info("planning %s: %d POIs, %d obstacles", scenario.name, len(scenario.pois),
+             len(scenario.obstacles))
+
+    with run.stage("reachability"):
+        check_reachable(scenario)
+    with run.stage("world_map"):
+        world = WorldMap.build(scenario)
+    with run.stage("ordering"):
+        order = order_pois(scenario, progress=run.fraction)
+    with run.stage("smooth_path"):
+        smooth = optimize_path(scenario, world, order)
+        s_m, xy_m = smooth.sample(PATH_SPACING_M)
+        s_m = np.asarray(s_m, dtype=float)
+        xy_m = np.asarray(xy_m, dtype=float)
+    with run.stage("verification"):
+        ver = verify_path(scenario, xy_m)
+    if not ver.ok:
+        raise PlanningError(f"{scenario.source or scenario.name}: the smooth path failed "
+                            "verification: " + "; ".join(ver.failures))
+
+    trajectory = None
+    if timing_mod is not None and path_mod is not None:
+        with run.stage("timing"):
+            z = np.full((len(xy_m), 1), scenario.altitude_m)
+            arc = path_mod.ArcLengthPath.from_polyline(np.hstack([xy_m, z]))
+            trajectory = timing_mod.time_path(scenario, arc, yaw=yaw)
+    qgc_plan = None
+    if qgc_mod is not None:
+        with run.stage("plan_export"):
+            qgc_plan = _build_qgc_plan(qgc_mod, scenario, xy_m, trajectory)
+
+    return PlanResult(scenario=scenario, world=world, order=order, smooth=smooth, path_s_m=s_m,
+                      path_xy_m=xy_m, verification=ver, trajectory=trajectory,
+                      qgc_plan=qgc_plan, yaw=yaw, stage_times_s=MappingProxyType(dict(run.times)),
+                      skipped=skipped)
+
+
+def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = DEFAULT_RATE_HZ,
+                  figures: bool = True) -> dict[str, Any]:
+    """Write the plan into ``out_dir`` atomically and return the report that was written.
+
+    Files: ``report.json``, ``path.csv`` (``s_m,x_m,y_m,z_m``, ENU, z = altitude), and when the
+    stages exist ``trajectory.csv``, ``mission.plan``; with ``figures`` the PNGs. On any error
+    nothing appears in ``out_dir``.
+    """
+    if not (rate_hz > 0 and np.isfinite(rate_hz)):
+        raise ScenarioError.at("", "rate_hz", rate_hz, "must be a finite number > 0")
+    from mission.report import build_report, report_json
+
+    t0 = time.perf_counter()
+    written: list[str] = []
+    with staged_dir(out_dir) as stage:
+        (stage / "path.csv").write_text(path_csv(result), encoding="utf-8")
+        written.append("path.csv")
+        if result.trajectory is not None:
+            result.trajectory.to_csv(stage / "trajectory.csv", rate_hz)
+            written.append("trajectory.csv")
+        if result.qgc_plan is not None:
+            _write_qgc_plan(result.qgc_plan, stage / "mission.plan")
+            written.append("mission.plan")
+        if figures:
+            written += _write_figures(result, stage, rate_hz)
+        output_s = time.perf_counter() - t0
+        report = build_report(result, rate_hz=rate_hz, files=["report.json", *written],
+                              output_time_s=output_s)
+        (stage / "report.json").write_text(report_json(report), encoding="utf-8")
+    log.info("wrote %d files to %s", len(written) + 1, out_dir)
+    return report
+
+
+def path_csv(result: PlanResult) -> str:
+    """The verified samples as CSV text: ``s_m,x_m,y_m,z_m`` (ENU, z = altitude_m), 0.1 mm."""
+    data = np.column_stack([result.path_s_m, result.path_enu_m])
+    lines = ["s_m,x_m,y_m,z_m"]
+    lines += [f"{s:.4f},{x:.4f},{y:.4f},{z:.4f}" for s, x, y, z in data]
+    return "\n".join(lines) + "\n"
+
+
+def _write_figures(result: PlanResult, stage: Path, rate_hz: float) -> list[str]:
+    from mission import figures
+
+    sc = result.scenario
+    ver = result.verification
+    figures.plot_map(sc, stage / "map.png")
+    figures.plot_costmap(sc, result.world, stage / "costmap.png")
+    figures.plot_order(sc, result.order.poi_index_order, stage / "order.png",
+                       tour_length_m=float(result.order.tour_length_m))
+    at = ver.min_clearance_at_m if np.isfinite(ver.min_clearance_m) else None
+    figures.plot_path(sc, result.path_xy_m, stage / "path.png",
+                      path_length_m=float(ver.path_length_m), min_clearance_at_m=at)
+    names = ["map.png", "costmap.png", "order.png", "path.png"]
+    traj = result.trajectory
+    if traj is not None:
+        t_s = np.arange(0.0, float(traj.duration_s), 1.0 / rate_hz)
+        samples = traj.sample_many(t_s)
+        speed = np.linalg.norm(np.asarray(samples.vel_enu_m_s), axis=1)
+        figures.plot_path_speed(sc, np.asarray(samples.pos_enu_m), speed,
+                                stage / "path_speed.png")
+        names.append("path_speed.png")
+        from mission import trajectory as trajectory_mod
+
+        plot_profile = getattr(trajectory_mod, "plot_profile", None)
+        if plot_profile is not None:
+            plot_profile(traj, sc, stage / "profile.png")
+            names.append("profile.png")
+    return names
+
+
+def _build_qgc_plan(qgc_mod: Any, scenario: Scenario, xy_m: np.ndarray,
+                    trajectory: Any) -> Any:
+    raise PlanningError("mission.qgcplan is present but the pipeline does not know its API yet")
+
+
+def _write_qgc_plan(doc: Any, path: Path) -> None:
+    raise PlanningError("mission.qgcplan is present but the pipeline does not know its API yet")
+
+
+def _optional(module: str) -> tuple[Any | None, str]:
+    """Import an optional stage's module: (module, "") or (None, why it is missing)."""
+    import importlib
+
+    try:
+        return importlib.import_module(module), ""
+    except ModuleNotFoundError as e:
+        if e.name != module:
+            raise
+        return None, f"{module} is not in this build"
