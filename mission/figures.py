@@ -203,7 +203,8 @@ def _colorbar_ticks(vmin: float, vmax: float) -> np.ndarray:
     """Round ticks strictly inside [vmin, vmax] on both sides of zero (a tick outside the
     range of a two-slope norm breaks matplotlib's colorbar scale)."""
     neg = np.trunc(np.linspace(vmin, 0.0, 3) * 10.0) / 10.0
-    step = next(s for s in (1.0, 2.0, 2.5, 5.0, 10.0) if vmax / s <= 5.0)
+    decade = 10.0 ** np.floor(np.log10(vmax / 5.0))
+    step = decade * next(m for m in (1.0, 2.0, 2.5, 5.0, 10.0) if vmax / (decade * m) <= 5.0)
     pos = np.arange(0.0, vmax + 1e-9, step)
     ticks = np.unique(np.r_[neg, pos])
     return ticks[(ticks >= vmin) & (ticks <= vmax)]
