@@ -199,8 +199,8 @@ def main(argv: list[str] | None = None) -> int:
         if extra[0] == "--one":
             row.setdefault("n_pois", int(extra[1]))
         rows.append(row)
-        sys.stderr.write(f"{row['label']}: "
-                         f"{row.get('error') or '%.2f s' % row['total_s']}\n")
+        status = row["error"] if "error" in row else f"{row['total_s']:.2f} s"
+        sys.stderr.write(f"{row['label']}: {status}\n")
     print(table(rows))
     print()
     print(growth(rows))
