@@ -199,8 +199,8 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     trajectory = None
     if timing_mod is not None and path_mod is not None:
         with run.stage("timing"):
-            z = np.full((len(xy_m), 1), scenario.altitude_m)
-            arc = path_mod.ArcLengthPath.from_polyline(np.hstack([xy_m, z]))
+            arc = path_mod.ArcLengthPath.from_curve(smooth.spline, 0.0, 1.0,
+                                                    z_m=scenario.altitude_m)
             trajectory = timing_mod.time_path(scenario, arc, yaw=yaw)
     qgc_plan = None
     if qgc_mod is not None:

@@ -1,0 +1,179 @@
+"""``mission plan``: every bundled scenario end to end through the CLI, outputs re-checked
+against the exact geometry; user errors exit 2 with one clear line and no files."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mission.cli import main
+from mission.geometry import clearance
+from mission.scenario import Scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+MISSION_FILES = sorted((ROOT / "missions").glob("*.json"))
+TRAJ_COLUMNS = ["t_s", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "ax_m_s2", "ay_m_s2",
+                "az_m_s2", "yaw_rad", "yaw_rate_rad_s"]
+
+
+def _walled_in_site() -> dict:
+    """POI "W1" inside a closed box of four 1 m walls (4 m clear inside); P1, P2 outside."""
+    walls = [[[14, 9], [26, 9], [26, 10], [14, 10]], [[14, 20], [26, 20], [26, 21], [14, 21]],
+             [[14, 9], [15, 9], [15, 21], [14, 21]], [[25, 9], [26, 9], [26, 21], [25, 21]]]
+    return {"name": "walled-in", "origin": {"lat_deg": 22.5431, "lon_deg": 114.0579},
+            "bounds": {"x_min_m": 0, "x_max_m": 40, "y_min_m": 0, "y_max_m": 30},
+            "altitude_m": 5.0, "start": {"x_m": 3.0, "y_m": 3.0}, "end": {"x_m": 37.0, "y_m": 27.0},
+            "pois": [{"id": "P1", "x_m": 8.0, "y_m": 25.0}, {"id": "W1", "x_m": 20.0, "y_m": 15.0},
+                     {"id": "P2", "x_m": 33.0, "y_m": 5.0}],
+            "obstacles": [{"id": f"wall{i + 1}", "type": "polygon", "vertices_m": v}
+                          for i, v in enumerate(walls)]}
+
+
+@pytest.fixture(scope="module", params=MISSION_FILES, ids=lambda p: p.stem)
+def planned(request, tmp_path_factory) -> tuple[Path, Path, str]:
+    """Plan one bundled scenario through the CLI (once per module)."""
+    out = tmp_path_factory.mktemp(request.param.stem) / "out"
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(["plan", str(request.param), "--out", str(out)])
+    assert code == 0
+    return request.param, out, buf.getvalue()
+
+
+def test_bundled_scenarios_exist() -> None:
+    assert {p.name for p in MISSION_FILES} >= {"small.json", "substation.json", "large.json"}
+
+
+def test_plan_writes_every_output(planned) -> None:
+    _, out, stdout = planned
+    report = json.loads((out / "report.json").read_text())
+    names = {p.name for p in out.iterdir()}
+    assert names == set(report["files"])
+    for must in ("report.json", "path.csv", "map.png", "costmap.png", "order.png", "path.png"):
+        assert must in names
+    for png in (n for n in names if n.endswith(".png")):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "verified plan" in stdout and str(out) in stdout
+
+
+def test_report_agrees_with_path_csv_and_the_exact_geometry(planned) -> None:
+    src, out, _ = planned
+    sc = Scenario.from_file(src)
+    report = json.loads((out / "report.json").read_text())
+    with (out / "path.csv").open() as f:
+        header = next(csv.reader(f))
+    assert header == ["s_m", "x_m", "y_m", "z_m"]
+    data = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)
+    s, xy, z = data[:, 0], data[:, 1:3], data[:, 3]
+    assert np.allclose(z, sc.altitude_m)
+    assert s[0] == 0.0 and np.all(np.diff(s) > 0)
+    step = np.hypot(*np.diff(xy, axis=0).T)
+    assert step.max() <= 0.05 + 1e-3
+    assert np.allclose(np.cumsum(step), s[1:], atol=1e-3 + 1e-6 * s[-1])
+    assert report["path_length_m"] == pytest.approx(s[-1], abs=1e-3)
+    assert np.allclose(xy[0], sc.start_m, atol=0.01) and np.allclose(xy[-1], sc.end_m, atol=0.01)
+    assert np.all(sc.bounds.contains(xy))
+
+    # clearance: the report's minimum is the geometry's minimum over the written samples
+    c = clearance(sc.obstacles, xy)
+    k = int(np.argmin(c.distance_m))
+    assert c.distance_m[k] >= sc.vehicle.safety_distance_m - 1e-4
+    assert report["min_clearance_m"] == pytest.approx(c.distance_m[k], abs=2e-3)
+    assert report["min_clearance_obstacle"] == sc.obstacles[int(c.obstacle_index[k])].id
+    assert np.allclose(report["min_clearance_at_m"], xy[k], atol=0.06)
+
+    # coverage: every POI within its radius, at the reported distance and arc length
+    assert set(report["coverage"]) == set(sc.poi_ids)
+    for poi in sc.pois:
+        d = np.hypot(*(xy - np.asarray(poi.xy_m)).T)
+        j = int(np.argmin(d))
+        assert d[j] <= poi.radius_m + 1e-4, poi.id
+        assert report["coverage"][poi.id] == pytest.approx(d[j], abs=0.03)
+        assert d[np.searchsorted(s, report["coverage_s_m"][poi.id]).clip(0, len(s) - 1)] \
+            == pytest.approx(d[j], abs=0.06)
+    assert sorted(report["order"]) == sorted(sc.poi_ids)
+    assert sorted(report["order_flown"]) == sorted(sc.poi_ids)
+    assert report["scenario"]["name"] == sc.name
+    assert report["software"]["version"]
+    assert report["verified"] is True
+    assert report["tour_length_m"] > 0
+    assert set(report["stage_times_s"]) >= {"reachability", "world_map", "ordering",
+                                            "smooth_path", "verification", "outputs"}
+
+
+def test_trajectory_csv_when_timing_exists(planned) -> None:
+    src, out, _ = planned
+    report = json.loads((out / "report.json").read_text())
+    if "trajectory.csv" not in report["files"]:
+        pytest.skip("timing stage not in this build yet")
+    sc = Scenario.from_file(src)
+    with (out / "trajectory.csv").open() as f:
+        assert next(csv.reader(f)) == TRAJ_COLUMNS
+    data = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    t = data[:, 0]
+    assert np.allclose(np.diff(t), 1.0 / 50.0, atol=1e-6) or len(t) < 3
+    assert report["duration_s"] == pytest.approx(t[-1], abs=0.021)
+    speed = np.linalg.norm(data[:, 4:7], axis=1)
+    assert speed.max() <= sc.vehicle.max_speed_m_s * 1.01
+    assert report["achieved"]["max_speed_m_s"] == pytest.approx(speed.max(), rel=0.02)
+
+
+def test_json_output_parses(tmp_path, capsys) -> None:
+    out = tmp_path / "o"
+    assert main(["plan", str(ROOT / "missions" / "small.json"), "--out", str(out), "--json",
+                 "--no-figures"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report == json.loads((out / "report.json").read_text())
+    assert not (out / "map.png").exists()
+
+
+def test_quiet_prints_nothing(tmp_path, capsys) -> None:
+    out = tmp_path / "o"
+    assert main(["plan", str(ROOT / "missions" / "small.json"), "--out", str(out), "--quiet",
+                 "--no-figures", "--yaw", "poi", "--rate-hz", "20"]) == 0
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    report = json.loads((out / "report.json").read_text())
+    if "rate_hz" in report:
+        assert report["rate_hz"] == 20.0 and report["yaw"] == "poi"
+
+
+def test_walled_in_poi_exits_2_naming_it_and_writes_nothing(tmp_path, capsys,
+                                                            write_scenario) -> None:
+    src = write_scenario(_walled_in_site(), "walled.json")
+    out = tmp_path / "out"
+    assert main(["plan", str(src), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "W1" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["walled.json"]
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["missing.json"], "no such file"),
+    (["{bad}"], "malformed JSON"),
+])
+def test_bad_scenario_files_exit_2(tmp_path, capsys, write_scenario, args, needle) -> None:
+    src = str(tmp_path / args[0]) if args[0].endswith(".json") else \
+        str(write_scenario(args[0], "bad.json"))
+    out = tmp_path / "out"
+    assert main(["plan", src, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("argv", [["--rate-hz", "0"], ["--rate-hz", "nan"], ["--yaw", "up"]])
+def test_bad_options_exit_2(tmp_path, capsys, argv) -> None:
+    out = tmp_path / "out"
+    assert main(["plan", str(ROOT / "missions" / "small.json"), "--out", str(out), *argv]) == 2
+    assert "Traceback" not in capsys.readouterr().err
+    assert not out.exists()
