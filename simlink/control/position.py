@@ -1,0 +1,168 @@
+"""Position and velocity control: position P -> velocity PID -> acceleration -> thrust vector.
+
+Follows PX4's ``PositionControl`` (src/modules/mc_pos_control): the position error times a gain
+plus the velocity feed-forward gives the velocity setpoint (limited), a PID on the velocity error
+plus the acceleration feed-forward gives the acceleration setpoint, and the thrust vector that
+produces it is limited with vertical priority (thrust magnitude, then tilt). The velocity
+integrators use PX4's anti-reset-windup: the integrated error is corrected by what the limits
+cut off, so saturation does not wind them up. All vectors NED, plain floats for speed.
+"""
+
+from __future__ import annotations
+
+import math
+
+from simlink.control.gains import Gains
+from simlink.control.setpoint import Setpoint
+from simlink.params import VehicleParams
+
+_NAN = float("nan")
+
+
+class PositionControl:
+    """Stateful position/velocity loop; :meth:`update` returns the specific thrust vector.
+
+    Parameters
+    ----------
+    params : the airframe (mass, gravity and thrust range set the limits).
+    gains : the cascade gains.
+    """
+
+    def __init__(self, params: VehicleParams, gains: Gains):
+        g = gains
+        self._kp = (g.pos_p_xy_1_s, g.pos_p_xy_1_s, g.pos_p_z_1_s)
+        self._kv = (g.vel_p_xy_1_s, g.vel_p_xy_1_s, g.vel_p_z_1_s)
+        self._ki = (g.vel_i_xy_1_s2, g.vel_i_xy_1_s2, g.vel_i_z_1_s2)
+        self._kd = (g.vel_d_xy, g.vel_d_xy, g.vel_d_z)
+        self._drag = (g.drag_ff_xy_1_s, g.drag_ff_xy_1_s, g.drag_ff_z_1_s)
+        self._int_lim = g.vel_int_lim_m_s2
+        self._vmax_xy = g.vel_max_xy_m_s
+        self._vmax_up = g.vel_max_up_m_s
+        self._vmax_dn = g.vel_max_down_m_s
+        self._tan_tilt = math.tan(g.tilt_max_rad)
+        self._g = params.gravity_m_s2
+        self._t_max = g.thrust_max_frac * params.max_thrust_n / params.mass_kg
+        self._t_min = g.thrust_min_frac * params.max_thrust_n / params.mass_kg
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the integrators (on the ground, at arming)."""
+        self.integral = [0.0, 0.0, 0.0]
+        self._v_prev: tuple[float, float, float] | None = None
+
+    def update(self, pos: tuple[float, ...], vel: tuple[float, ...], sp: Setpoint,
+               dt_s: float) -> tuple[float, float, float]:
+        """One control step.
+
+        Parameters
+        ----------
+        pos, vel : (3,) NED position (m) and velocity (m/s) of the vehicle.
+        sp : the setpoint.
+        dt_s : time since the last step.
+
+        Returns
+        -------
+        (3,) limited specific thrust vector, NED, m/s^2 (hover: (0, 0, -g)).
+        """
+        psp = sp.pos_ned_m or (_NAN, _NAN, _NAN)
+        vff = sp.vel_ned_m_s or (_NAN, _NAN, _NAN)
+        aff = sp.acc_ned_m_s2 or (_NAN, _NAN, _NAN)
+        vsp = [_NAN, _NAN, _NAN]
+        for i in range(3):
+            v = vff[i]
+            if psp[i] == psp[i]:
+                vsp[i] = self._kp[i] * (psp[i] - pos[i]) + (v if v == v else 0.0)
+            elif v == v:
+                vsp[i] = v
+        # velocity limits (horizontal magnitude, vertical up/down)
+        if vsp[0] == vsp[0] and vsp[1] == vsp[1]:
+            h = math.hypot(vsp[0], vsp[1])
+            if h > self._vmax_xy:
+                k = self._vmax_xy / h
+                vsp[0] *= k
+                vsp[1] *= k
+        if vsp[2] == vsp[2]:
+            vsp[2] = min(max(vsp[2], -self._vmax_up), self._vmax_dn)
+        if self._v_prev is None or dt_s <= 0:
+            dv = (0.0, 0.0, 0.0)
+        else:
+            vp = self._v_prev
+            dv = ((vel[0] - vp[0]) / dt_s, (vel[1] - vp[1]) / dt_s, (vel[2] - vp[2]) / dt_s)
+        self._v_prev = (vel[0], vel[1], vel[2])
+        acc = [0.0, 0.0, 0.0]
+        err = [0.0, 0.0, 0.0]
+        controlled = [False, False, False]
+        for i in range(3):
+            a = aff[i]
+            if vsp[i] == vsp[i]:
+                e = vsp[i] - vel[i]
+                err[i] = e
+                controlled[i] = True
+                acc[i] = (self._kv[i] * e + self.integral[i] - self._kd[i] * dv[i]
+                          + (a if a == a else 0.0) + self._drag[i] * vsp[i])
+            elif a == a:
+                acc[i] = a
+            else:
+                acc[i] = -self._kv[i] * vel[i]
+        # thrust vector with vertical priority
+        tn, te, td = acc[0], acc[1], acc[2] - self._g
+        td = min(max(td, -self._t_max), -self._t_min)
+        h = math.hypot(tn, te)
+        h_max = min(-td * self._tan_tilt, math.sqrt(max(self._t_max ** 2 - td * td, 0.0)))
+        if h > h_max:
+            k = h_max / h
+            tn *= k
+            te *= k
+        produced = (tn, te, td + self._g)
+        for i in range(3):
+            if controlled[i]:
+                # PX4 ARW: integrate the error corrected by what the limits removed
+                e = err[i] + (produced[i] - acc[i]) / self._kv[i]
+                x = self.integral[i] + self._ki[i] * e * dt_s
+                self.integral[i] = min(max(x, -self._int_lim), self._int_lim)
+        return tn, te, td
+
+
+def thrust_to_attitude(tn: float, te: float, td: float, yaw_ned_rad: float
+                       ) -> tuple[float, float, float, float]:
+    """The attitude quaternion (w, x, y, z), body FRD -> NED, whose -z axis points along the
+    specific thrust vector (tn, te, td) with heading ``yaw_ned_rad`` (PX4 ``bodyzToAttitude``)."""
+    n = math.sqrt(tn * tn + te * te + td * td)
+    if n < 1e-9:
+        zx, zy, zz = 0.0, 0.0, 1.0
+    else:
+        zx, zy, zz = -tn / n, -te / n, -td / n
+    yx, yy = -math.sin(yaw_ned_rad), math.cos(yaw_ned_rad)
+    # body_x = y_c x body_z
+    xx, xy, xz = yy * zz, -yx * zz, yx * zy - yy * zx
+    if zz < 0:
+        xx, xy, xz = -xx, -xy, -xz
+    xn = math.sqrt(xx * xx + xy * xy + xz * xz)
+    if xn < 1e-9:
+        xx, xy, xz = 0.0, 0.0, 1.0  # thrust horizontal: any x will do
+        xn = 1.0
+    xx, xy, xz = xx / xn, xy / xn, xz / xn
+    # body_y = body_z x body_x
+    bx, by, bz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
+    return dcm_to_quat(xx, bx, zx, xy, by, zy, xz, bz, zz)
+
+
+def dcm_to_quat(r00: float, r01: float, r02: float, r10: float, r11: float, r12: float,
+                r20: float, r21: float, r22: float) -> tuple[float, float, float, float]:
+    """Unit quaternion (w, x, y, z) of a rotation matrix given row by row (Shepperd's method)."""
+    tr = r00 + r11 + r22
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = (0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s)
+    elif r00 > r11 and r00 > r22:
+        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
+        q = ((r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s)
+    elif r11 > r22:
+        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
+        q = ((r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s)
+    else:
+        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
+        q = ((r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s)
+    if q[0] < 0:
+        q = (-q[0], -q[1], -q[2], -q[3])
+    return q
