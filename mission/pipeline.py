@@ -31,6 +31,7 @@ from mission.scenario import Scenario
 if TYPE_CHECKING:
     from mission.optimize import SmoothPath
     from mission.ordering import OrderResult
+    from mission.timing import TimingSummary
     from mission.trajectory import Trajectory
     from mission.verify import Verification
     from mission.worldmap import WorldMap
@@ -83,6 +84,7 @@ class PlanResult:
     path_xy_m: np.ndarray  # (N, 2) verified samples of the smooth path, ENU [m]
     verification: Verification
     trajectory: Trajectory | None
+    timing_summary: TimingSummary | None
     qgc_plan: Any | None
     yaw: str
     stage_times_s: Mapping[str, float]
@@ -160,13 +162,13 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     """
     if yaw not in YAW_MODES:
         raise ScenarioError.at("", "yaw", yaw, f"must be one of {', '.join(YAW_MODES)}")
+    from mission.geodesic import check_reachable
     from mission.optimize import optimize_path
     from mission.ordering import order_pois
     from mission.verify import verify_path
-    from mission.worldmap import WorldMap, check_reachable
+    from mission.worldmap import WorldMap
 
     timing_mod, timing_why = _optional("mission.timing")
-    path_mod, _ = _optional("mission.path")
     qgc_mod, qgc_why = _optional("mission.qgcplan")
     names = tuple(n for n in STAGES
                   if not (n == "timing" and timing_mod is None)
@@ -196,12 +198,13 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
         raise PlanningError(f"{scenario.source or scenario.name}: the smooth path failed "
                             "verification: " + "; ".join(ver.failures))
 
-    trajectory = None
-    if timing_mod is not None and path_mod is not None:
+    trajectory = timing_summary = None
+    if timing_mod is not None:
         with run.stage("timing"):
-            arc = path_mod.ArcLengthPath.from_curve(smooth.spline, 0.0, 1.0,
-                                                    z_m=scenario.altitude_m)
-            trajectory = timing_mod.time_path(scenario, arc, yaw=yaw)
+            # the spline itself (not the samples) is timed: its arc length is the same
+            # verified curve, with continuous derivatives for the jerk-limited profile
+            flight = timing_mod.time_flight(scenario, smooth, yaw=yaw)
+            trajectory, timing_summary = flight.trajectory, flight.summary
     qgc_plan = None
     if qgc_mod is not None:
         with run.stage("plan_export"):
@@ -209,6 +212,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
 
     return PlanResult(scenario=scenario, world=world, order=order, smooth=smooth, path_s_m=s_m,
                       path_xy_m=xy_m, verification=ver, trajectory=trajectory,
+                      timing_summary=timing_summary,
                       qgc_plan=qgc_plan, yaw=yaw, stage_times_s=MappingProxyType(dict(run.times)),
                       skipped=skipped)
 

@@ -21,7 +21,9 @@ Fields (units in the names, positions local ENU metres):
 - ``stage_times_s`` {stage: s} (plus ``outputs``), ``total_time_s``
 - with timing: ``duration_s``, ``yaw``, ``rate_hz``, ``limits`` and ``achieved`` (norm maxima
   measured on the samples at ``rate_hz`` by finite differences of the sampled acceleration for
-  jerk), ``duration_lower_bound_s`` / ``duration_ratio`` when the timing stage provides them
+  jerk), ``duration_lower_bound_s`` / ``duration_ratio`` (to the time-optimal traversal with
+  jerk ignored), ``max_deviation_m`` from the path, and ``timing``: the timing stage's own
+  summary (per-leg ratios, its maxima, compute time)
 """
 
 from __future__ import annotations
@@ -127,10 +129,12 @@ def timing_fields(result: PlanResult, rate_hz: float) -> dict[str, Any]:
                      "max_descent_rate_m_s": float(max(0.0, -np.min(vel[:, 2]))) if len(vel)
                      else 0.0},
     }
-    bound = getattr(traj, "duration_lower_bound_s", None)
-    if bound is not None and float(bound) > 0:
-        out["duration_lower_bound_s"] = float(bound)
-        out["duration_ratio"] = duration / float(bound)
+    summary = getattr(result, "timing_summary", None)
+    if summary is not None:
+        out["duration_lower_bound_s"] = float(summary.lower_bound_s)
+        out["duration_ratio"] = float(summary.ratio)
+        out["max_deviation_m"] = float(summary.max_deviation_m)
+        out["timing"] = summary.to_dict(lim)
     return out
 
 
