@@ -1,0 +1,438 @@
+"""Obstacle-aware shortest paths between mission points (the geodesic metric) and reachability.
+
+Method (chosen for speed; see ``docs/worldmap.md``):
+
+1. A conservative world map (``WorldMap.build(cover=True)``: every cell an obstacle touches is
+   occupied, so its signed distance never reads much more than the truth).
+2. A coarse lattice over ``scenario.bounds`` (about ``_TARGET_NODES`` nodes, never finer than the
+   map) keeps the nodes whose clearance is at least ``safety + margin`` plus the grid's error
+   allowance; 16-connected edges (the 8 king moves and the 8 knight moves) are kept when samples
+   along them stay that clear.
+3. Each mission point is joined to the free nodes around it by segments that clear the *exact*
+   geometry by the safety distance (points may sit closer to obstacles than the margin).
+4. One ``scipy.sparse.csgraph.dijkstra`` run with ``indices=`` the mission points gives the
+   full distance matrix; pairs in plain line of sight get their straight-line length instead.
+5. ``PathSet.path(i, j)`` (lazy) walks the predecessor tree and pulls the string: it shortcuts the
+   lattice polyline wherever the shortcut keeps ``safety + margin`` from the exact geometry (or as
+   much as the end points themselves have), then verifies the result exactly every 5 cm.
+
+The lattice metric overestimates a straight run by at most 2.7 % (16-connected); string pulling
+removes most of that, so ``dist_m`` is an upper estimate of ``length_m``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+from scipy.ndimage import label
+from scipy.sparse.csgraph import dijkstra
+
+from mission.errors import PlanningError, ScenarioError
+from mission.geometry import Obstacle, clearance, segment_samples
+from mission.scenario import Scenario
+from mission.worldmap import WorldMap
+
+log = logging.getLogger(__name__)
+
+MARGIN_M = 0.25  # clearance kept beyond vehicle.safety_distance_m, room for the smooth curve
+CHECK_SPACING_M = 0.05  # exact-geometry sample spacing for path checks
+_TARGET_NODES = 45_000
+_OFFSETS = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2))  # (dx, dy)
+_CHUNK_SOURCES = 32
+
+
+@dataclass(frozen=True, eq=False)
+class PathSet:
+    """Shortest collision-free paths between every pair of ``points_m``.
+
+    Attributes
+    ----------
+    points_m : (n, 2) the mission points, ENU m.
+    dist_m : (n, n) obstacle-aware path lengths, m (symmetric, zero diagonal; an upper estimate
+        of ``length_m(i, j)``; straight-line length for pairs in line of sight).
+    safety_m : the clearance every path keeps from the exact geometry, m
+        (``vehicle.safety_distance_m``).
+    clearance_m : the clearance paths keep away from their end points, m (safety + margin).
+    lattice_step_m : the search lattice's step, m (0 when there are no obstacles).
+    """
+
+    points_m: NDArray[np.float64]
+    dist_m: NDArray[np.float64]
+    safety_m: float
+    clearance_m: float
+    lattice_step_m: float
+    _search: _Search | None = field(default=None, repr=False)
+    _cache: dict[tuple[int, int], NDArray[np.float64]] = field(default_factory=dict, repr=False)
+
+    def path(self, i: int, j: int) -> NDArray[np.float64]:
+        """The polyline (K, 2) ENU m from point ``i`` to point ``j`` (both included)."""
+        n = len(self.points_m)
+        for name, k in (("i", i), ("j", j)):
+            if not 0 <= k < n:
+                raise IndexError(f"PathSet.path: {name} = {k}: must be in 0..{n - 1}")
+        if i == j:
+            return self.points_m[[i]].copy()
+        key = (min(i, j), max(i, j))
+        if key not in self._cache:
+            if self._search is None:
+                poly = self.points_m[list(key)].copy()
+            else:
+                poly = self._search.path(*key)
+            poly.setflags(write=False)
+            self._cache[key] = poly
+        poly = self._cache[key]
+        return poly.copy() if i < j else poly[::-1].copy()
+
+    def length_m(self, i: int, j: int) -> float:
+        """Length of ``path(i, j)``, m."""
+        p = self.path(i, j)
+        return float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+
+
+def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float = MARGIN_M
+                   ) -> PathSet:
+    """Obstacle-aware shortest paths between every pair of ``points_m``.
+
+    Parameters
+    ----------
+    scenario : the validated scenario (obstacles, bounds, ``vehicle.safety_distance_m``).
+    points_m : (n, 2) ENU m, e.g. start, the POIs, end.
+    margin_m : clearance kept beyond the safety distance away from the end points, m.
+
+    Returns
+    -------
+    PathSet with the full ``dist_m`` matrix; paths are built on demand.
+
+    Raises
+    ------
+    ScenarioError if a scenario point is walled in (see ``check_reachable``); PlanningError if
+    two points cannot be joined for another reason (a passage too narrow for the lattice).
+    """
+    pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    safety = scenario.vehicle.safety_distance_m
+    if not scenario.obstacles:
+        diff = pts[:, None, :] - pts[None, :, :]
+        return PathSet(pts, np.hypot(diff[..., 0], diff[..., 1]), safety, safety + margin_m, 0.0)
+    world = _conservative_map(scenario)
+    b = scenario.bounds
+    step = max(world.step_m, math.sqrt(b.width_m * b.height_m / _TARGET_NODES))
+    search = _Search(scenario, world, pts, step, margin_m)
+    if np.isinf(search.dist_m).any():
+        log.info("geodesic: some points are not joined on the %.2f m lattice; retrying at %.2f m "
+                 "without margin", step, world.step_m)
+        check_reachable(scenario)
+        search = _Search(scenario, world, pts, world.step_m, 0.0)
+        if np.isinf(search.dist_m).any():
+            i, j = np.argwhere(np.isinf(search.dist_m))[0]
+            raise PlanningError(f"no collision-free path from point {i} {_xy(pts[i])} to point "
+                                f"{j} {_xy(pts[j])} on a {world.step_m:.2f} m lattice keeping "
+                                f"{safety:g} m (vehicle.safety_distance_m) from obstacles")
+    return PathSet(pts, search.dist_m, safety, safety + search.margin_m, search.step_m, search)
+
+
+def check_reachable(scenario: Scenario) -> None:
+    """Raise ``ScenarioError`` naming the first POI (or the end) that start cannot reach at all.
+
+    Free space is where the conservative map's clearance is at least the safety distance (less
+    half a cell, the map's bias); a point belongs to the free components within two cells of it.
+    """
+    if not scenario.obstacles:
+        return
+    world = _conservative_map(scenario)
+    safety = scenario.vehicle.safety_distance_m
+    free = world.sdf_m >= safety - 0.5 * world.step_m
+    labels, _ = label(free, structure=np.ones((3, 3), dtype=bool))
+    start = _labels_near(world, labels, scenario.start_m)
+    named = [(f"pois[{k}] ({p.id})", p.xy_m) for k, p in enumerate(scenario.pois)]
+    if not scenario.closed:
+        named.append(("end", scenario.end_m))
+    for name, xy in named:
+        if not start & _labels_near(world, labels, xy):
+            raise ScenarioError.at(
+                scenario.source, name, _xy(xy),
+                f"cannot be reached from start (enclosed by obstacles inflated by "
+                f"vehicle.safety_distance_m = {safety:g})")
+
+
+# --- internals -------------------------------------------------------------------------------
+@lru_cache(maxsize=2)
+def _conservative_map(scenario: Scenario) -> WorldMap:
+    return WorldMap.build(scenario, cover=True)
+
+
+def _labels_near(world: WorldMap, labels: NDArray[np.int32], xy: tuple[float, float]
+                 ) -> set[int]:
+    ny, nx = labels.shape
+    u = (xy[0] - world.x0_m) / world.step_m
+    v = (xy[1] - world.y0_m) / world.step_m
+    i0, i1 = max(0, int(u) - 2), min(nx, int(u) + 4)
+    j0, j1 = max(0, int(v) - 2), min(ny, int(v) + 4)
+    ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1))
+    near = np.hypot(ii - u, jj - v) <= 2.0
+    found = labels[jj[near], ii[near]]
+    return set(int(k) for k in found[found > 0])
+
+
+def _xy(p: ArrayLike) -> tuple[float, float]:
+    q = np.asarray(p, dtype=float)
+    return (round(float(q[0]), 2), round(float(q[1]), 2))
+
+
+class _Exact:
+    """Exact clearance checks of segments against the obstacles near them."""
+
+    def __init__(self, obstacles: tuple[Obstacle, ...]):
+        self.obstacles = obstacles
+        box = np.array([o.bbox_m() for o in obstacles], dtype=float).reshape(-1, 4)
+        self.centre = (box[:, :2] + box[:, 2:]) / 2
+        self.half_diag = np.hypot(box[:, 2] - box[:, 0], box[:, 3] - box[:, 1]) / 2
+
+    def near(self, a: NDArray[np.float64], b: NDArray[np.float64], reach_m: float
+             ) -> list[Obstacle]:
+        """Obstacles that may come within ``reach_m`` of segment a-b."""
+        ab = b - a
+        t = np.clip((self.centre - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+        d = np.hypot(*(self.centre - (a + t[:, None] * ab)).T) - self.half_diag
+        return [self.obstacles[k] for k in np.flatnonzero(d <= reach_m)]
+
+    def clear(self, a: NDArray[np.float64], b: NDArray[np.float64], req_m: float) -> bool:
+        """True if samples every 5 cm along a-b keep at least ``req_m`` from every obstacle."""
+        obs = self.near(a, b, req_m + CHECK_SPACING_M)
+        if not obs:
+            return True
+        pts = segment_samples(a, b, CHECK_SPACING_M)
+        return bool(clearance(obs, pts).distance_m.min() >= req_m)
+
+
+class _Search:
+    """The lattice graph, one multi-source Dijkstra, and string pulling for single paths."""
+
+    def __init__(self, scenario: Scenario, world: WorldMap, pts: NDArray[np.float64],
+                 step_m: float, margin_m: float):
+        self.pts = pts
+        self.step_m = step_m
+        self.margin_m = margin_m
+        self.safety = scenario.vehicle.safety_distance_m
+        self.target = self.safety + margin_m
+        self.exact = _Exact(scenario.obstacles)
+        self.world = world
+        sample = 0.5 * world.step_m
+        # the map reads at most ~0.21 cells above the truth; samples miss at most half a spacing
+        self.thr = self.target + 0.25 * world.step_m + 0.5 * sample
+        self._lattice(scenario, sample)
+        self.pt_clear = clearance(scenario.obstacles, pts).distance_m
+        rows, cols, w = self._edges(sample)
+        prow, pcol, pw = self._join_points()
+        n_nodes = len(self.node_xy) + len(pts)
+        graph = sp.coo_matrix((np.concatenate([w, pw]),
+                               (np.concatenate([rows, prow]), np.concatenate([cols, pcol]))),
+                              shape=(n_nodes, n_nodes)).tocsr()
+        self.node_xy = np.vstack([self.node_xy, pts])
+        src = len(self.node_xy) - len(pts) + np.arange(len(pts))
+        n = len(pts)
+        dist = np.empty((n, n))
+        pred = np.empty((n, n_nodes), dtype=np.int32)
+        for k in range(0, n, _CHUNK_SOURCES):
+            d, p = dijkstra(graph, directed=False, indices=src[k:k + _CHUNK_SOURCES],
+                            return_predecessors=True)
+            dist[k:k + _CHUNK_SOURCES] = d[:, src]
+            pred[k:k + _CHUNK_SOURCES] = p
+        self.pred = pred
+        self.src = src
+        dist = np.minimum(dist, dist.T)
+        self.los = self._line_of_sight(dist)
+        diff = pts[:, None, :] - pts[None, :, :]
+        euclid = np.hypot(diff[..., 0], diff[..., 1])
+        self.dist_m = np.where(self.los, euclid, dist)
+        np.fill_diagonal(self.dist_m, 0.0)
+        log.debug("geodesic: %d lattice nodes at %.2f m, %d edges, %d points",
+                  len(self.node_xy) - n, step_m, len(w), n)
+
+    # --- graph -------------------------------------------------------------------------------
+    def _lattice(self, scenario: Scenario, sample: float) -> None:
+        b = scenario.bounds
+        h = self.step_m
+        nx = int(math.floor(b.width_m / h)) + 1
+        ny = int(math.floor(b.height_m / h)) + 1
+        xs = b.x_min_m + (b.width_m - h * (nx - 1)) / 2 + h * np.arange(nx)
+        ys = b.y_min_m + (b.height_m - h * (ny - 1)) / 2 + h * np.arange(ny)
+        gx, gy = np.meshgrid(xs, ys)
+        g = self.world.distance_m(np.column_stack([gx.ravel(), gy.ravel()])).reshape(ny, nx)
+        free = g >= self.thr
+        self.lat_shape = (ny, nx)
+        self.lat_origin = (float(xs[0]), float(ys[0]))
+        self.lat_g = g
+        self.lat_free = free
+        self.node_id = np.full((ny, nx), -1, dtype=np.int64)
+        self.node_id[free] = np.arange(int(free.sum()))
+        self.node_xy = np.column_stack([gx[free], gy[free]])
+
+    def _edges(self, sample: float) -> tuple[NDArray[np.int64], NDArray[np.int64],
+                                             NDArray[np.float64]]:
+        ny, nx = self.lat_shape
+        jj, ii = np.nonzero(self.lat_free)
+        rows, cols, ws = [], [], []
+        for dx, dy in _OFFSETS:
+            j2, i2 = jj + dy, ii + dx
+            ok = (j2 >= 0) & (j2 < ny) & (i2 >= 0) & (i2 < nx)
+            ja, ia, jb, ib = jj[ok], ii[ok], j2[ok], i2[ok]
+            both = self.lat_free[jb, ib]
+            ja, ia, jb, ib = ja[both], ia[both], jb[both], ib[both]
+            length = self.step_m * math.hypot(dx, dy)
+            low = np.minimum(self.lat_g[ja, ia], self.lat_g[jb, ib]) < self.thr + length / 2
+            if low.any():
+                m = max(2, int(math.ceil(length / sample)))
+                t = np.arange(1, m) / m
+                a = self._lat_xy(ja[low], ia[low])
+                bxy = self._lat_xy(jb[low], ib[low])
+                s = a[:, None, :] + t[None, :, None] * (bxy - a)[:, None, :]
+                d = self.world.distance_m(s.reshape(-1, 2)).reshape(len(a), -1)
+                keep = np.ones(len(ja), dtype=bool)
+                keep[np.flatnonzero(low)] = d.min(axis=1) >= self.thr
+                ja, ia, jb, ib = ja[keep], ia[keep], jb[keep], ib[keep]
+            rows.append(self.node_id[ja, ia])
+            cols.append(self.node_id[jb, ib])
+            ws.append(np.full(len(ja), length))
+        return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
+
+    def _lat_xy(self, j: NDArray[np.int64], i: NDArray[np.int64]) -> NDArray[np.float64]:
+        return np.column_stack([self.lat_origin[0] + self.step_m * i,
+                                self.lat_origin[1] + self.step_m * j])
+
+    def _join_points(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+        """Edges from each point to the free lattice nodes it sees (exact check, safety)."""
+        ny, nx = self.lat_shape
+        h = self.step_m
+        base = len(self.node_xy)
+        rows, cols, ws = [], [], []
+        for k, p in enumerate(self.pts):
+            reach = max(0.0, self.thr - self.pt_clear[k]) + 2.5 * h
+            for _ in range(4):
+                u = (p[0] - self.lat_origin[0]) / h
+                v = (p[1] - self.lat_origin[1]) / h
+                r = reach / h
+                i0, i1 = max(0, int(u - r)), min(nx - 1, int(u + r) + 1)
+                j0, j1 = max(0, int(v - r)), min(ny - 1, int(v + r) + 1)
+                ids = self.node_id[j0:j1 + 1, i0:i1 + 1].ravel()
+                ids = ids[ids >= 0]
+                q = self.node_xy[ids]
+                dd = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
+                ids, q, dd = ids[dd <= reach], q[dd <= reach], dd[dd <= reach]
+                if len(ids):
+                    ok = self._segments_clear(p, q, self.safety)
+                    if ok.any():
+                        rows.append(np.full(int(ok.sum()), base + k))
+                        cols.append(ids[ok])
+                        ws.append(dd[ok])
+                        break
+                reach *= 2
+        if not rows:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty, np.zeros(0)
+        return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
+
+    def _segments_clear(self, p: NDArray[np.float64], q: NDArray[np.float64], req_m: float
+                        ) -> NDArray[np.bool_]:
+        """For segments p -> q[k] (all short), whether each keeps ``req_m`` (exact, 5 cm)."""
+        far = float(np.max(np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])))
+        obs = self.exact.near(p, p, far + req_m + CHECK_SPACING_M)
+        if not obs:
+            return np.ones(len(q), dtype=bool)
+        m = max(2, int(math.ceil(far / CHECK_SPACING_M)) + 1)
+        t = np.linspace(0.0, 1.0, m)
+        s = p[None, None, :] + t[None, :, None] * (q - p)[:, None, :]
+        d = clearance(obs, s.reshape(-1, 2)).distance_m.reshape(len(q), m)
+        return d.min(axis=1) >= req_m
+
+    def _line_of_sight(self, lattice_m: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(n, n) True where the straight segment stays as clear as its ends or the target.
+
+        Judged on the map (an estimate; ``path`` checks exactly). Only pairs whose lattice
+        distance is within the lattice's error of the straight line can be in line of sight.
+        """
+        n = len(self.pts)
+        g_pts = self.world.distance_m(self.pts)
+        los = np.eye(n, dtype=bool)
+        spacing = self.world.step_m
+        ii, jj = np.triu_indices(n, 1)
+        length = np.hypot(*(self.pts[jj] - self.pts[ii]).T)
+        cand = lattice_m[ii, jj] <= 1.03 * length + 4.0 * self.step_m
+        ii, jj, length = ii[cand], jj[cand], length[cand]
+        order = np.argsort(length)
+        ii, jj, length = ii[order], jj[order], length[order]
+        for c in range(0, len(ii), 256):
+            a, b = ii[c:c + 256], jj[c:c + 256]
+            pa, pb = self.pts[a], self.pts[b]
+            m = max(2, int(math.ceil(length[c:c + 256].max() / spacing)) + 1)
+            t = np.linspace(0.0, 1.0, m)
+            s = pa[:, None, :] + t[None, :, None] * (pb - pa)[:, None, :]
+            d = self.world.distance_m(s.reshape(-1, 2)).reshape(len(a), m)
+            req = np.minimum(self.thr, np.minimum(g_pts[a], g_pts[b]))
+            ok = d.min(axis=1) >= req - 1e-9
+            los[a, b] = ok
+            los[b, a] = ok
+        return los
+
+    # --- single paths ------------------------------------------------------------------------
+    def path(self, i: int, j: int) -> NDArray[np.float64]:
+        pi, pj = self.pts[i], self.pts[j]
+        if self.los[i, j] and self.exact.clear(pi, pj, self.safety):
+            return np.array([pi, pj])
+        nodes = [int(self.src[j])]
+        pred = self.pred[i]
+        while nodes[-1] != self.src[i]:
+            nxt = int(pred[nodes[-1]])
+            if nxt < 0:
+                raise PlanningError(f"no path from point {i} {_xy(pi)} to point {j} {_xy(pj)}")
+            nodes.append(nxt)
+        nodes.reverse()
+        poly = self.node_xy[nodes]
+        is_pt = np.asarray(nodes) >= len(self.node_xy) - len(self.pts)
+        clr = np.full(len(nodes), self.target)
+        clr[is_pt] = np.minimum(self.target,
+                                self.pt_clear[np.asarray(nodes)[is_pt] - self.src[0]])
+        keep = self._pull(poly, clr)
+        out = poly[keep]
+        for a, b in zip(out[:-1], out[1:], strict=True):
+            if not self.exact.clear(a, b, self.safety - 1e-9):
+                raise PlanningError(f"path from point {i} {_xy(pi)} to point {j} {_xy(pj)} "
+                                    f"comes closer than {self.safety:g} m to an obstacle "
+                                    f"near {_xy((a + b) / 2)}")
+        return out
+
+    def _pull(self, poly: NDArray[np.float64], clr: NDArray[np.float64]) -> list[int]:
+        """Indices of the vertices kept by greedy string pulling (galloping + bisection)."""
+        k_last = len(poly) - 1
+        keep = [0]
+        a = 0
+
+        def sees(k: int) -> bool:
+            req = min(clr[a], clr[k]) - 1e-9
+            return self.exact.clear(poly[a], poly[k], req)
+
+        while a < k_last:
+            good, bad, probe = a + 1, -1, 2
+            while good < k_last:
+                k = min(a + probe, k_last)
+                if sees(k):
+                    good = k
+                    probe *= 2
+                else:
+                    bad = k
+                    break
+            if bad > 0:
+                while bad - good > 1:
+                    mid = (good + bad) // 2
+                    if sees(mid):
+                        good = mid
+                    else:
+                        bad = mid
+            keep.append(good)
+            a = good
+        return keep
