@@ -93,6 +93,8 @@ class PlannerConfig:
     w_poi: float = 100.0
     w_time: float = 1.0
     repair_tries: int = 4
+    clearance_margin_m: float = 0.3  # optimiser aims for safety_distance_m + this (grid error)
+    coverage_margin: float = 0.2  # optimiser aims within radius_m * (1 - this) of each POI
 
 
 _SOLVERS = ("memetic", "paper-ga")
