@@ -115,7 +115,12 @@ def summary(report: dict, out_dir: str, wall_s: float) -> str:
     if "duration_s" in report:
         ach = report["achieved"]
         lines.append(f"  flight {report['duration_s']:.1f} s, max |v| "
-                     f"{ach['max_speed_m_s']:.2f} m/s, |a| {ach['max_accel_m_s2']:.2f} m/s^2")
+                     f"{ach['max_speed_m_s']:.2f} m/s, |a| {ach['max_accel_m_s2']:.2f} m/s^2"
+                     + (f", {report['duration_ratio']:.3f} x lower bound"
+                        if report.get("duration_ratio") else ""))
+        if not report.get("limits_ok", True):
+            lines.append("  WARNING: vehicle limits exceeded: "
+                         + "; ".join(report["limit_violations"]))
     times = report["stage_times_s"]
     slow = max(times, key=times.get) if times else None
     if slow is not None:

@@ -21,8 +21,9 @@ Fields (units in the names, positions local ENU metres):
 - ``stage_times_s`` {stage: s} (plus ``outputs``), ``total_time_s``
 - with timing: ``duration_s``, ``yaw``, ``rate_hz``, ``limits`` and ``achieved`` (norm maxima
   measured on the samples at ``rate_hz`` by finite differences of the sampled acceleration for
-  jerk), ``duration_lower_bound_s`` / ``duration_ratio`` (to the time-optimal traversal with
-  jerk ignored), ``max_deviation_m`` from the path, and ``timing``: the timing stage's own
+  jerk), ``limits_ok`` / ``limit_violations`` (achieved > limit + 1 %),
+  ``duration_lower_bound_s`` / ``duration_ratio`` (to the time-optimal traversal with jerk
+  ignored), ``max_deviation_m`` from the path, and ``timing``: the timing stage's own
   summary (per-leg ratios, its maxima, compute time)
 """
 
@@ -36,6 +37,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mission import __version__
+
+LIMIT_TOLERANCE = 0.01
+"""An achieved maximum may exceed its limit by this fraction (finite differences at rate_hz)."""
 
 if TYPE_CHECKING:
     from mission.pipeline import PlanResult
@@ -129,6 +133,10 @@ def timing_fields(result: PlanResult, rate_hz: float) -> dict[str, Any]:
                      "max_descent_rate_m_s": float(max(0.0, -np.min(vel[:, 2]))) if len(vel)
                      else 0.0},
     }
+    over = [f"{k} {out['achieved'][k]:.3g} > {v:g}" for k, v in out["limits"].items()
+            if out["achieved"][k] > v * (1.0 + LIMIT_TOLERANCE)]
+    out["limits_ok"] = not over
+    out["limit_violations"] = over
     summary = getattr(result, "timing_summary", None)
     if summary is not None:
         out["duration_lower_bound_s"] = float(summary.lower_bound_s)
