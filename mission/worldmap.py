@@ -14,9 +14,11 @@ transform therefore reads about half a cell too far outside (and too deep inside
 (edt_occupied - 1/2)`` in occupied ones, so the zero level runs halfway between occupied and free
 centres and the field changes by one step per cell across an edge (gradient magnitude ~1).
 
-``cover=True`` rasterises conservatively instead: a cell is occupied when its square *touches*
-the obstacle (centre inside, or within half a cell of the outline in the max-norm), so obstacles
-thinner than a cell cannot slip between centres. The geodesic stage uses that form.
+``cover=True`` rasterises conservatively instead: a cell is occupied when its square touches the
+obstacle (circles: exactly, in the max-norm; polygons: centre within ``step * sqrt(2) / 2`` of
+the polygon, slightly generous at the cell's corners), so obstacles thinner than a cell cannot
+slip between centres and the field never reads more than ~0.21 cells above the true distance.
+The geodesic stage uses that form.
 
 Memory bound: a grid larger than ``planner.max_grid_cells`` is coarsened (a warning names the new
 step); with no obstacles the map is a small constant field and costs nothing.
@@ -32,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import distance_transform_edt
 
+from mission.errors import ScenarioError
 from mission.geometry import Circle, Obstacle
 from mission.scenario import Scenario
 
@@ -79,28 +82,8 @@ class WorldMap:
         cover : mark every cell the obstacle touches (conservative) instead of only cells whose
             centre is inside (the paper's rule).
         """
-        b = scenario.bounds
-        pad = (2.0 + scenario.vehicle.safety_distance_m) if pad_m is None else float(pad_m)
-        step = float(scenario.planner.grid_step_m if step_m is None else step_m)
-        width = b.width_m + 2 * pad
-        height = b.height_m + 2 * pad
-        far = math.hypot(width, height)
-        if not scenario.obstacles:
-            step = max(step, max(width, height) / _NO_OBSTACLE_CELLS)
-        max_cells = scenario.planner.max_grid_cells
-        nx, ny = _shape(width, height, step)
-        if nx * ny > max_cells:
-            asked = step
-            while nx * ny > max_cells:
-                step *= math.sqrt(nx * ny / max_cells) * 1.001
-                nx, ny = _shape(width, height, step)
-            log.warning("world map: %.0f x %.0f m at %.3g m would need %s cells "
-                        "(planner.max_grid_cells = %d); coarsened the grid step to %.3g m "
-                        "(%d x %d cells)", width, height, asked,
-                        f"{_shape(width, height, asked)[0] * _shape(width, height, asked)[1]:,}",
-                        max_cells, step, nx, ny)
-        x0 = b.x_min_m - pad
-        y0 = b.y_min_m - pad
+        spec = grid_spec(scenario, step_m=step_m, pad_m=pad_m)
+        step, nx, ny, x0, y0, far = spec.step_m, spec.nx, spec.ny, spec.x0_m, spec.y0_m, spec.far_m
         if not scenario.obstacles:
             occ = np.zeros((ny, nx), dtype=bool)
             sdf = np.full((ny, nx), far)
@@ -190,6 +173,61 @@ class WorldMap:
         return d, np.column_stack([gx, gy])
 
 
+@dataclass(frozen=True)
+class GridSpec:
+    """The grid ``WorldMap.build`` would allocate (computed without allocating it).
+
+    ``step_m`` cell size (after any coarsening), ``nx, ny`` cell counts, ``x0_m, y0_m`` ENU centre
+    of cell [0, 0], ``far_m`` the constant distance used when there are no obstacles,
+    ``coarsened`` True if the step had to grow to respect ``planner.max_grid_cells``.
+    """
+
+    step_m: float
+    nx: int
+    ny: int
+    x0_m: float
+    y0_m: float
+    far_m: float
+    coarsened: bool
+
+    @property
+    def cells(self) -> int:
+        return self.nx * self.ny
+
+
+def grid_spec(scenario: Scenario, *, step_m: float | None = None, pad_m: float | None = None
+              ) -> GridSpec:
+    """The grid for ``scenario``: bounds plus ``pad_m`` at ``step_m``, coarsened to fit memory.
+
+    With no obstacles the step grows so the longer side has ``_NO_OBSTACLE_CELLS`` cells. When
+    ``nx * ny`` would exceed ``scenario.planner.max_grid_cells`` the step grows until it fits and a
+    warning names the new step.
+    """
+    b = scenario.bounds
+    pad = (2.0 + scenario.vehicle.safety_distance_m) if pad_m is None else float(pad_m)
+    step = float(scenario.planner.grid_step_m if step_m is None else step_m)
+    if not (math.isfinite(step) and step > 0):
+        raise ScenarioError.at(scenario.source, "planner.grid_step_m", step, "must be > 0")
+    width = b.width_m + 2 * pad
+    height = b.height_m + 2 * pad
+    far = math.hypot(width, height)
+    if not scenario.obstacles:
+        step = max(step, max(width, height) / _NO_OBSTACLE_CELLS)
+    max_cells = scenario.planner.max_grid_cells
+    nx, ny = _shape(width, height, step)
+    coarsened = nx * ny > max_cells
+    if coarsened:
+        asked, asked_cells = step, nx * ny
+        while nx * ny > max_cells:
+            step *= math.sqrt(nx * ny / max_cells) * 1.001
+            nx, ny = _shape(width, height, step)
+        log.warning("world map: %.0f x %.0f m at %.3g m would need %s cells "
+                    "(planner.max_grid_cells = %s); coarsened the grid step to %.3g m "
+                    "(%d x %d cells)", width, height, asked, f"{asked_cells:,}",
+                    f"{max_cells:,}", step, nx, ny)
+    return GridSpec(step, nx, ny, b.x_min_m - pad, b.y_min_m - pad, far, coarsened)
+
+
 def _shape(width_m: float, height_m: float, step_m: float) -> tuple[int, int]:
     """(nx, ny) cell counts covering width x height with centres on both edges (>= 2 each)."""
     return (max(2, int(math.ceil(width_m / step_m - 1e-9)) + 1),
@@ -237,6 +275,16 @@ def _signed_edt(occ: NDArray[np.bool_], step: float, far: float) -> NDArray[np.f
         return np.full(occ.shape, far)
     if occ.all():
         return np.full(occ.shape, -far)
-    outside = distance_transform_edt(~occ)  # free cell -> nearest occupied centre, cells
-    inside = distance_transform_edt(occ)  # occupied cell -> nearest free centre, cells
-    return np.where(occ, -(inside - 0.5), outside - 0.5) * step
+    sdf = distance_transform_edt(~occ)  # free cell -> nearest occupied centre, cells
+    sdf -= 0.5
+    # occupied cell -> nearest free centre: only the occupied cells' box (plus a free ring)
+    rows = np.flatnonzero(occ.any(axis=1))
+    cols = np.flatnonzero(occ.any(axis=0))
+    j0, j1 = max(0, rows[0] - 1), min(occ.shape[0], rows[-1] + 2)
+    i0, i1 = max(0, cols[0] - 1), min(occ.shape[1], cols[-1] + 2)
+    box = occ[j0:j1, i0:i1]
+    inside = distance_transform_edt(box)
+    view = sdf[j0:j1, i0:i1]
+    view[box] = 0.5 - inside[box]
+    sdf *= step
+    return sdf
