@@ -169,26 +169,85 @@ def flat_derivative(s: FlatState, cmd: tuple[float, float, float, float],
             (cmd[2] - w3) * tau_inv, (cmd[3] - w4) * tau_inv]
 
 
+def _wrench(w1: float, w2: float, w3: float, w4: float, kf: float, ak: float, km: float
+            ) -> tuple[float, float, float, float]:
+    """Collective thrust (N) and rotor torques (N m, FRD) at rotor speeds w1..w4 (rpm)."""
+    s1, s2, s3, s4 = w1 * w1, w2 * w2, w3 * w3, w4 * w4
+    return (kf * (s1 + s2 + s3 + s4), ak * (-s1 + s2 + s3 - s4), ak * (s1 - s2 + s3 - s4),
+            km * (s1 + s2 - s3 - s4))
+
+
+def _rigid(vn: float, ve: float, vd: float, qw: float, qx: float, qy: float, qz: float,
+           p: float, q: float, r: float, wr: tuple[float, float, float, float],
+           c: tuple[float, ...], d: tuple[float, ...]) -> tuple[float, ...]:
+    """Derivatives of velocity, quaternion and body rates (10) under wrench ``wr``."""
+    m_inv, jx, jy, jz, _kf, _km, _a, _ti, cxy, cz, cang, g = c
+    thrust, tx, ty, tz = wr
+    bzn = 2.0 * (qx * qz + qw * qy)
+    bze = 2.0 * (qy * qz - qw * qx)
+    bzd = 1.0 - 2.0 * (qx * qx + qy * qy)
+    return ((-thrust * bzn - cxy * (vn - d[0]) + d[3]) * m_inv,
+            (-thrust * bze - cxy * (ve - d[1]) + d[4]) * m_inv,
+            (-thrust * bzd - cz * (vd - d[2]) + d[5]) * m_inv + g,
+            0.5 * (-qx * p - qy * q - qz * r),
+            0.5 * (qw * p + qy * r - qz * q),
+            0.5 * (qw * q - qx * r + qz * p),
+            0.5 * (qw * r + qx * q - qy * p),
+            (tx + d[6] - cang * p - (jz - jy) * q * r) / jx,
+            (ty + d[7] - cang * q - (jx - jz) * r * p) / jy,
+            (tz + d[8] - cang * r - (jy - jx) * p * q) / jz)
+
+
 def rk4_flat(s: FlatState, cmd: tuple[float, float, float, float], c: tuple[float, ...],
              d: tuple[float, ...], dt_s: float) -> list[float]:
     """One classical RK4 step of ``dt_s`` with the command and disturbance held; the quaternion
-    is renormalised afterwards. Ground contact is not applied here."""
-    f = flat_derivative
-    h2 = 0.5 * dt_s
-    k1 = f(s, cmd, c, d)
-    k2 = f([x + h2 * k for x, k in zip(s, k1, strict=True)], cmd, c, d)
-    k3 = f([x + h2 * k for x, k in zip(s, k2, strict=True)], cmd, c, d)
-    k4 = f([x + dt_s * k for x, k in zip(s, k3, strict=True)], cmd, c, d)
+    is renormalised afterwards. Ground contact is not applied here.
+
+    The motor lag is linear with the command held, so the rotor speeds at the RK4 stage times
+    are taken from its exact solution; the rigid body is integrated by RK4 under the
+    corresponding wrenches. This equals RK4 on :func:`flat_derivative` up to the integration
+    error and costs a third less.
+    """
+    pn, pe, pd, vn, ve, vd, qw, qx, qy, qz, p, q, r, w1, w2, w3, w4 = s
+    kf, km, ak, tau_inv = c[4], c[5], c[6] * c[4], c[7]
+    c1, c2, c3, c4 = cmd
+    eh = math.exp(-0.5 * dt_s * tau_inv)
+    ef = eh * eh
+    wr0 = _wrench(w1, w2, w3, w4, kf, ak, km)
+    wrh = _wrench(c1 + (w1 - c1) * eh, c2 + (w2 - c2) * eh, c3 + (w3 - c3) * eh,
+                  c4 + (w4 - c4) * eh, kf, ak, km)
+    e1, e2, e3, e4 = c1 + (w1 - c1) * ef, c2 + (w2 - c2) * ef, c3 + (w3 - c3) * ef, \
+        c4 + (w4 - c4) * ef
+    wrf = _wrench(e1, e2, e3, e4, kf, ak, km)
+    h = 0.5 * dt_s
+    k1 = _rigid(vn, ve, vd, qw, qx, qy, qz, p, q, r, wr0, c, d)
+    v2n, v2e, v2d = vn + h * k1[0], ve + h * k1[1], vd + h * k1[2]
+    k2 = _rigid(v2n, v2e, v2d, qw + h * k1[3], qx + h * k1[4], qy + h * k1[5], qz + h * k1[6],
+                p + h * k1[7], q + h * k1[8], r + h * k1[9], wrh, c, d)
+    v3n, v3e, v3d = vn + h * k2[0], ve + h * k2[1], vd + h * k2[2]
+    k3 = _rigid(v3n, v3e, v3d, qw + h * k2[3], qx + h * k2[4], qy + h * k2[5], qz + h * k2[6],
+                p + h * k2[7], q + h * k2[8], r + h * k2[9], wrh, c, d)
+    v4n, v4e, v4d = vn + dt_s * k3[0], ve + dt_s * k3[1], vd + dt_s * k3[2]
+    k4 = _rigid(v4n, v4e, v4d, qw + dt_s * k3[3], qx + dt_s * k3[4], qy + dt_s * k3[5],
+                qz + dt_s * k3[6], p + dt_s * k3[7], q + dt_s * k3[8], r + dt_s * k3[9],
+                wrf, c, d)
     h6 = dt_s / 6.0
-    out = [x + h6 * (a + 2.0 * (b + e) + g)
-           for x, a, b, e, g in zip(s, k1, k2, k3, k4, strict=True)]
-    qw, qx, qy, qz = out[6], out[7], out[8], out[9]
-    n = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    out[6] = qw * n
-    out[7] = qx * n
-    out[8] = qy * n
-    out[9] = qz * n
-    return out
+    nqw = qw + h6 * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
+    nqx = qx + h6 * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
+    nqy = qy + h6 * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5])
+    nqz = qz + h6 * (k1[6] + 2.0 * (k2[6] + k3[6]) + k4[6])
+    n = 1.0 / math.sqrt(nqw * nqw + nqx * nqx + nqy * nqy + nqz * nqz)
+    return [pn + h6 * (vn + 2.0 * (v2n + v3n) + v4n),
+            pe + h6 * (ve + 2.0 * (v2e + v3e) + v4e),
+            pd + h6 * (vd + 2.0 * (v2d + v3d) + v4d),
+            vn + h6 * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),
+            ve + h6 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1]),
+            vd + h6 * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2]),
+            nqw * n, nqx * n, nqy * n, nqz * n,
+            p + h6 * (k1[7] + 2.0 * (k2[7] + k3[7]) + k4[7]),
+            q + h6 * (k1[8] + 2.0 * (k2[8] + k3[8]) + k4[8]),
+            r + h6 * (k1[9] + 2.0 * (k2[9] + k3[9]) + k4[9]),
+            e1, e2, e3, e4]
 
 
 def ground_contact(s: list[float]) -> bool:

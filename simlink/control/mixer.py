@@ -45,22 +45,30 @@ class Mixer:
         # roll/pitch contributions of each motor
         rp = (-rx + ry, rx - ry, rx + ry, -rx - ry)
         s_rp = _scale(base, rp, f_min, f_max)
-        f_rp = tuple(base + s_rp * c for c in rp)
-        yaw = (rz, rz, -rz, -rz)
+        f1, f2, f3, f4 = (base + s_rp * rp[0], base + s_rp * rp[1], base + s_rp * rp[2],
+                          base + s_rp * rp[3])
+        # yaw: +rz on motors 1, 2 and -rz on 3, 4, scaled into the room left
         s_y = 1.0
-        for f, c in zip(f_rp, yaw, strict=True):
-            if c > 0 and f + c > f_max:
-                s_y = min(s_y, max(f_max - f, 0.0) / c)
-            elif c < 0 and f + c < f_min:
-                s_y = min(s_y, max(f - f_min, 0.0) / -c)
+        if rz > 0:
+            room = min(f_max - max(f1, f2), min(f3, f4) - f_min)
+            if rz > room:
+                s_y = max(room, 0.0) / rz
+        elif rz < 0:
+            room = min(min(f1, f2) - f_min, f_max - max(f3, f4))
+            if -rz > room:
+                s_y = max(room, 0.0) / -rz
         self.saturated = (s_rp < 1.0, s_rp < 1.0, s_y < 1.0)
-        kf = self._kf
+        y = s_y * rz
+        inv_kf = 1.0 / self._kf
         lo, hi = self._rpm_min, self._rpm_max
-        out = []
-        for f, c in zip(f_rp, yaw, strict=True):
-            rpm = math.sqrt(max(f + s_y * c, 0.0) / kf)
-            out.append(min(max(rpm, lo), hi))
-        return out[0], out[1], out[2], out[3]
+        o1 = math.sqrt(max(f1 + y, 0.0) * inv_kf)
+        o2 = math.sqrt(max(f2 + y, 0.0) * inv_kf)
+        o3 = math.sqrt(max(f3 - y, 0.0) * inv_kf)
+        o4 = math.sqrt(max(f4 - y, 0.0) * inv_kf)
+        return (lo if o1 < lo else (hi if o1 > hi else o1),
+                lo if o2 < lo else (hi if o2 > hi else o2),
+                lo if o3 < lo else (hi if o3 > hi else o3),
+                lo if o4 < lo else (hi if o4 > hi else o4))
 
 
 def _scale(base: float, parts: tuple[float, ...], lo: float, hi: float) -> float:
