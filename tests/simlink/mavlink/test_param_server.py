@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import struct
 
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as m2
 
@@ -85,4 +85,9 @@ def test_out_of_range_nan_and_wrong_target_leave_store_alone():
 
 @given(st.integers(-2**31, 2**31 - 1))
 def test_int32_bytewise_round_trip(v):
+    """Every int32 survives, except the bit patterns of signalling NaNs, which the CPU quiets
+    when a Python float (a double) carries them (pymavlink packs doubles too)."""
+    bits = v & 0xFFFFFFFF
+    signalling_nan = (bits & 0x7F800000) == 0x7F800000 and bits & 0x7FFFFF and not bits & 0x400000
+    assume(not signalling_nan)
     assert decode_value(encode_value(v, 6), 6) == v

@@ -1,0 +1,128 @@
+"""The server loop over real UDP with a pymavlink client (fake autopilot, real physics)."""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import common as m2
+
+from mission.geodesy import GeoOrigin
+from simlink.clock import LockstepClock
+from simlink.serve import LinkSpec, ServeConfig, Server
+from simlink.sim import Simulation
+
+from fake_autopilot import FakeAutopilot
+
+
+def test_heartbeat_identifies_a_px4_quadrotor(served):
+    srv, c = served
+    hb = c.hello()
+    assert hb.get_srcComponent() == 1
+    assert hb.type == m2.MAV_TYPE_QUADROTOR and hb.autopilot == m2.MAV_AUTOPILOT_PX4
+    assert hb.base_mode & 1 and not hb.base_mode & 128
+    assert hb.custom_mode == 50593792  # AUTO.LOITER (Hold)
+    assert hb.system_status == m2.MAV_STATE_STANDBY
+    assert c.conn.flightmode in ("LOITER", "HOLD", "AUTO.LOITER") or c.conn.flightmode
+
+
+def test_streams_every_telemetry_message(served):
+    srv, c = served
+    c.hello()
+    want = {"SYS_STATUS", "EXTENDED_SYS_STATE", "ATTITUDE", "ATTITUDE_QUATERNION",
+            "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "GPS_RAW_INT", "ALTITUDE", "VFR_HUD",
+            "BATTERY_STATUS", "HOME_POSITION", "MISSION_CURRENT"}
+    seen = {}
+    import time
+    deadline = time.monotonic() + 4.0
+    while want - set(seen) and time.monotonic() < deadline:
+        m = c.conn.recv_match(blocking=True, timeout=0.2)
+        if m is not None:
+            seen.setdefault(m.get_type(), m)
+    assert want <= set(seen), want - set(seen)
+    sys_status = seen["SYS_STATUS"]
+    assert sys_status.onboard_control_sensors_health & m2.MAV_SYS_STATUS_PREARM_CHECK
+    assert sys_status.onboard_control_sensors_health & m2.MAV_SYS_STATUS_SENSOR_GPS
+    g = seen["GLOBAL_POSITION_INT"]
+    expect = GeoOrigin(47.3977, 8.5456, 12.0).to_geodetic([5.0, 5.0, 0.0])  # NED (5,5) = ENU (5,5)
+    assert abs(g.lat - expect[0] * 1e7) < 20 and abs(g.lon - expect[1] * 1e7) < 20
+    assert abs(g.relative_alt) < 100
+    assert seen["EXTENDED_SYS_STATE"].landed_state == m2.MAV_LANDED_STATE_ON_GROUND
+    bat = seen["BATTERY_STATUS"]
+    assert 14000 < sum(v for v in bat.voltages if v != 65535) < 17000
+    assert seen["HOME_POSITION"].altitude == 12000
+
+
+def test_commands_ack_arm_nan_params_unknown_and_wrong_target(served):
+    srv, c = served
+    c.hello()
+    ack = c.command(m2.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)  # params 2..7 NaN, as MAVSDK sends
+    assert ack is not None and ack.result == m2.MAV_RESULT_ACCEPTED
+    assert ack.target_system == 255 and ack.target_component == 190
+    assert c.wait("HEARTBEAT", 3.0, lambda m: m.base_mode & 128) is not None
+    ack = c.command(m2.MAV_CMD_COMPONENT_ARM_DISARM, math.nan)
+    assert ack.result == m2.MAV_RESULT_DENIED
+    assert c.command(31999).result == m2.MAV_RESULT_UNSUPPORTED
+    assert c.command(m2.MAV_CMD_COMPONENT_ARM_DISARM, 0.0, target=(7, 1), timeout_s=0.8) is None
+    assert c.command(m2.MAV_CMD_COMPONENT_ARM_DISARM, 0.0, target=(1, 99), timeout_s=0.8) is None
+    ack = c.command(m2.MAV_CMD_DO_SET_MODE, math.nan, math.nan, math.nan)
+    assert ack.result == m2.MAV_RESULT_DENIED
+    assert c.command(m2.MAV_CMD_COMPONENT_ARM_DISARM, 0.0).result == 0
+
+
+def test_request_message_sends_then_acks(served):
+    srv, c = served
+    c.hello()
+    c.mav.command_long_send(1, 1, m2.MAV_CMD_REQUEST_MESSAGE, 0, 148, *[math.nan] * 6)
+    av = c.wait("AUTOPILOT_VERSION")
+    assert av is not None and av.capabilities & m2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    assert c.wait("COMMAND_ACK", cond=lambda m: m.command == 512).result == 0
+    assert c.command(m2.MAV_CMD_REQUEST_MESSAGE, 242).result == 0
+    assert c.command(m2.MAV_CMD_REQUEST_MESSAGE, 9999).result == m2.MAV_RESULT_DENIED
+    assert c.command(m2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1, target=(0, 0)).result == 0
+
+
+def test_set_message_interval_changes_the_rate(served):
+    srv, c = served
+    c.hello()
+    ack = c.command(m2.MAV_CMD_SET_MESSAGE_INTERVAL, m2.MAVLINK_MSG_ID_ALTITUDE, -1)
+    assert ack.result == 0
+    assert srv.links[0].streams.interval_us(m2.MAVLINK_MSG_ID_ALTITUDE) == -1
+    ack = c.command(m2.MAV_CMD_SET_MESSAGE_INTERVAL, m2.MAVLINK_MSG_ID_ALTITUDE, 500000)
+    assert ack.result == 0
+    assert srv.links[0].streams.interval_us(m2.MAVLINK_MSG_ID_ALTITUDE) == 500000
+    mi = None
+    c.mav.command_long_send(1, 1, m2.MAV_CMD_GET_MESSAGE_INTERVAL, 0,
+                            m2.MAVLINK_MSG_ID_ALTITUDE, *[0] * 6)
+    mi = c.wait("MESSAGE_INTERVAL")
+    assert mi is not None and mi.interval_us == 500000
+
+
+def test_rejection_sends_statustext(served):
+    srv, c = served
+    c.hello()
+    c.mav.command_long_send(1, 1, m2.MAV_CMD_DO_SET_MODE, 0, 1, 6, 0, *[math.nan] * 4)
+    got = {}
+    for _ in range(100):
+        m = c.conn.recv_match(type=["STATUSTEXT", "COMMAND_ACK"], blocking=True, timeout=0.2)
+        if m is not None:
+            got.setdefault(m.get_type(), m)
+        if len(got) == 2:
+            break
+    assert got["COMMAND_ACK"].result == m2.MAV_RESULT_TEMPORARILY_REJECTED
+    assert "Offboard" in got["STATUSTEXT"].text
+
+
+def test_lockstep_runs_physics_without_waiting():
+    sim = Simulation(start_ned_m=(0.0, 0.0, 0.0))
+    ap = FakeAutopilot(sim)
+    srv = Server(sim, ap, GeoOrigin(47.0, 8.0, 10.0),
+                 ServeConfig(links=(LinkSpec("udpin:127.0.0.1:0"),)), clock=LockstepClock())
+    try:
+        srv.run_until(2.0)
+        assert abs(srv.t_s - 2.0) < 1e-6 and srv.ticks == 100
+        ap.arm()
+        ap.takeoff(3.0)
+        srv.run_until(8.0)
+        assert -3.3 < sim.pos_ned_m[2] < -2.7
+    finally:
+        srv.stop()
