@@ -8,7 +8,7 @@ logic. Flights are tested against the real autopilot in tests/integration.
 
 from __future__ import annotations
 
-from simlink.autopilot.events import CommandOutcome, MavResult, StatusText, Severity
+from simlink.autopilot.events import CommandOutcome, MavResult, Severity, StatusText
 from simlink.autopilot.mission_store import MissionStore
 from simlink.control import Setpoint
 from simlink.params_px4 import ParamStore

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import math
 
+from fake_autopilot import FakeAutopilot
 from pymavlink.dialects.v20 import common as m2
 
 from mission.geodesy import GeoOrigin
 from simlink.clock import LockstepClock
 from simlink.serve import LinkSpec, ServeConfig, Server
 from simlink.sim import Simulation
-
-from fake_autopilot import FakeAutopilot
 
 
 def test_heartbeat_identifies_a_px4_quadrotor(served):
