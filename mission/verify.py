@@ -181,8 +181,9 @@ def _check_bounds(sc: Scenario, pts: NDArray, s_m: NDArray) -> list[Issue]:
 def _clearance(sc: Scenario, pts: NDArray) -> tuple[NDArray, NDArray]:
     """Exact signed clearance (N,) and obstacle index (N,); +inf / -1 beyond a search radius.
 
-    Only points within ``reach`` of an obstacle's bounding box are measured against it; if no
-    point is that close to anything, every point is measured so the minimum is still exact.
+    Only points within ``reach`` of an obstacle's bounding box are measured against it (every
+    point closer than ``reach`` to an obstacle is); if no point is within ``reach`` of anything,
+    every point is measured against every obstacle, so the minimum is always exact.
     """
     n = len(pts)
     dist = np.full(n, np.inf)
@@ -206,7 +207,7 @@ def _clearance(sc: Scenario, pts: NDArray) -> tuple[NDArray, NDArray]:
         better = d < dist[cand]
         dist[cand[better]] = d[better]
         which[cand[better]] = k
-    if np.all(which < 0):
+    if not np.min(dist) <= reach:  # nothing within reach: the true minimum may be elsewhere
         full = clearance(sc.obstacles, pts)
         return full.distance_m, full.obstacle_index
     return dist, which
