@@ -42,6 +42,8 @@ _ORDER_COLOR = "#d62728"
 _PATH_COLOR = "#2ca02c"
 _LABEL_MAX_POIS = 40  # label POI ids only when they stay readable
 _DPI = 110
+_MAX_AXES_H_IN = 7.5
+_MIN_AXES_H_IN = 2.5
 
 
 class GridMap(Protocol):
@@ -54,14 +56,25 @@ class GridMap(Protocol):
 
 
 def _new_axes(scenario: Scenario, title: str) -> tuple[Figure, object]:
-    """A figure sized to the site's aspect, with axes in metres and equal aspect."""
+    """A figure sized to the site's aspect, with axes in metres and equal aspect.
+
+    The layout is fixed in inches (no ``tight_layout`` / ``bbox_inches="tight"``, which cost a
+    second full draw): the plot area keeps the site's aspect, with room on the right for a
+    legend or a colour bar.
+    """
     b = scenario.bounds
     aspect = b.height_m / b.width_m
-    width_in = 9.0
-    height_in = float(np.clip(width_in * aspect, 3.0, 12.0))
-    fig = Figure(figsize=(width_in, height_in), dpi=_DPI)
+    ax_w = 6.6
+    ax_h = ax_w * aspect
+    if ax_h > _MAX_AXES_H_IN:
+        ax_h, ax_w = _MAX_AXES_H_IN, _MAX_AXES_H_IN / aspect
+    elif ax_h < _MIN_AXES_H_IN:
+        ax_h, ax_w = _MIN_AXES_H_IN, min(_MIN_AXES_H_IN / aspect, 10.0)
+    left, right, bottom, top = 0.75, 1.95, 0.55, 0.4
+    fig_w, fig_h = left + ax_w + right, bottom + ax_h + top
+    fig = Figure(figsize=(fig_w, fig_h), dpi=_DPI)
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
+    ax = fig.add_axes((left / fig_w, bottom / fig_h, ax_w / fig_w, ax_h / fig_h))
     ax.set_xlim(b.x_min_m, b.x_max_m)
     ax.set_ylim(b.y_min_m, b.y_max_m)
     ax.set_aspect("equal")
@@ -71,6 +84,12 @@ def _new_axes(scenario: Scenario, title: str) -> tuple[Figure, object]:
     ax.grid(True, color="0.85", linewidth=0.5)
     ax.set_axisbelow(True)
     return fig, ax
+
+
+def _colorbar_axes(fig: Figure, ax) -> object:
+    """A slim colour-bar axes right of ``ax``, as tall as it."""
+    pos = ax.get_position()
+    return fig.add_axes((pos.x1 + 0.02, pos.y0, 0.025, pos.height))
 
 
 def _draw_obstacles(ax, scenario: Scenario, *, alpha: float = 0.85) -> None:
@@ -137,7 +156,7 @@ def _finish(fig: Figure, ax, handles: list[object], path: Path) -> None:
 
 
 def _save(fig: Figure, path: str | Path) -> None:
-    fig.savefig(Path(path), dpi=_DPI, bbox_inches="tight", pad_inches=0.1)
+    fig.savefig(Path(path), dpi=_DPI, pil_kwargs={"compress_level": 3})
     log.debug("wrote %s", path)
 
 
@@ -174,7 +193,7 @@ def plot_costmap(scenario: Scenario, world: GridMap, path: str | Path) -> None:
     img = ax.imshow(shown, origin="lower", extent=extent, cmap="RdYlBu",
                     norm=TwoSlopeNorm(vmin=vmin, vcenter=0.0, vmax=vmax), interpolation="nearest",
                     zorder=1)
-    cbar = fig.colorbar(img, ax=ax, fraction=0.04, pad=0.02)
+    cbar = fig.colorbar(img, cax=_colorbar_axes(fig, ax))
     cbar.set_ticks(_colorbar_ticks(vmin, vmax))
     cbar.ax.yaxis.set_major_formatter("{x:g}")
     cbar.set_label("signed distance [m] (clipped, < 0 inside)")
@@ -262,7 +281,7 @@ def plot_path_speed(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.nda
     lc.set_array(0.5 * (v[:-1] + v[1:]))
     lc.set_clim(0.0, vmax)
     ax.add_collection(lc)
-    cbar = fig.colorbar(lc, ax=ax, fraction=0.04, pad=0.02)
+    cbar = fig.colorbar(lc, cax=_colorbar_axes(fig, ax))
     cbar.set_label("speed [m/s]")
     ax.legend(handles=_legend_handles(scenario), loc="upper left", fontsize=8, framealpha=0.9)
     _save(fig, path)
