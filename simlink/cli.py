@@ -15,7 +15,7 @@ from mission.errors import MissionError
 from simlink import __version__
 from simlink.errors import SimlinkError
 
-_COMMANDS: tuple[str, ...] = ()
+_COMMANDS: tuple[str, ...] = ("cmd_fly_trajectory", "cmd_serve")
 
 
 def build_parser() -> argparse.ArgumentParser:
