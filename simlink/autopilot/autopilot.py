@@ -1,0 +1,507 @@
+"""The autopilot state machine: PX4's arming rules, flight modes, offboard and failsafes.
+
+Pure logic over a :class:`~simlink.sim.Simulation`: no sockets, no MAVLink encoding, no clock.
+The MAVLink face calls the command methods (each returns a
+:class:`~simlink.autopilot.events.CommandOutcome` with a MAV_RESULT), feeds offboard setpoints,
+calls :meth:`Autopilot.update` once per control tick with the simulation time, and drains the
+events. Behaviour follows PX4's commander and navigator (see ``docs/simlink-autopilot.md``):
+
+- arm: only landed (unless forced with 21196), not crashed, in an armable mode (MISSION needs a
+  mission, OFFBOARD a live setpoint stream); arming sets home. Disarm: only landed unless forced.
+  Auto-disarm COM_DISARM_LAND s after landing, COM_DISARM_PRFLT s after arming without takeoff.
+- modes: MANUAL / ALTCTL / POSCTL / STABILIZED / ACRO need stick input, which simlink has not:
+  rejected. OFFBOARD only while setpoints arrive at > 2 Hz. LAND is always allowed.
+- offboard loss: no setpoint for COM_OF_LOSS_T → leave OFFBOARD for COM_OBL_RC_ACT (Position /
+  Altitude / Manual / Hold → Hold, 3 Return, 4 Land, 6 Terminate and 7 Disarm → motors off). If
+  the stream is still absent COM_FAIL_ACT_T s after a Hold fallback, the failsafe escalates to
+  Land. Crash → disarm, MAV_STATE EMERGENCY.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from mission.geodesy import GeoOrigin
+from simlink.autopilot.events import (
+    ArmedChanged,
+    CommandOutcome,
+    Event,
+    Failsafe,
+    LandedState,
+    MavResult,
+    MavState,
+    MissionState,
+    ModeChanged,
+    Severity,
+    StatusText,
+)
+from simlink.autopilot.executor import MissionExecutor
+from simlink.autopilot.mission_store import MissionStore, MissionStoreError
+from simlink.autopilot.modes import (
+    PHASE_AIR,
+    PHASE_GROUND,
+    PHASE_LANDING,
+    PHASE_TAKEOFF,
+    Behaviour,
+    Guidance,
+    Hold,
+    Land,
+    NavContext,
+    Rtl,
+    Takeoff,
+    VehicleView,
+)
+from simlink.autopilot.motion import YawSlew
+from simlink.autopilot.offboard import OffboardSetpoint, ProofOfLife
+from simlink.control import Setpoint
+from simlink.params_px4 import ParamStore
+from simlink.px4_modes import FlightMode, ModeError, decode_do_set_mode
+
+log = logging.getLogger(__name__)
+
+ARM_FORCE_MAGIC = 21196
+#: the simulator's "landed" must hold this long before the autopilot calls it a landing
+LAND_DETECT_S = 0.3
+_OBL_HOLD = {0: "Position", 1: "Altitude", 2: "Manual", 5: "Hold"}
+
+
+def takeoff_height_from_param7(param7: float, home_alt_amsl_m: float) -> float | None:
+    """Height above home for NAV_TAKEOFF's param7.
+
+    PX4 reads param7 as AMSL; many pymavlink scripts put a height above home there instead.
+    NaN → None (use MIS_TAKEOFF_ALT); a value at or above the home altitude is AMSL; a positive
+    value below it would be underground as AMSL, so it is taken as a height above home.
+    """
+    if param7 is None or not math.isfinite(param7):
+        return None
+    if param7 >= home_alt_amsl_m:
+        return param7 - home_alt_amsl_m
+    return param7
+
+
+class Autopilot:
+    """A PX4-like autopilot flying one :class:`~simlink.sim.Simulation`.
+
+    Parameters
+    ----------
+    sim : Simulation
+        The vehicle (the caller steps it; the autopilot only arms, disarms and sets setpoints).
+    home : GeoOrigin
+        Geodetic origin of the local NED frame (the scenario origin; ground at its altitude).
+    params : ParamStore, optional
+        PX4 parameters (read live: a PARAM_SET takes effect at the next tick).
+    missions : MissionStore, optional
+
+    Attributes
+    ----------
+    mode : FlightMode
+        Starts in HOLD (landed: idle).
+    home_ned_m : ndarray (3,)
+        Home position, local NED (the start position; reset at each arming on the ground).
+    position_target : Setpoint | None
+        The setpoint given to the controller at the last tick (for POSITION_TARGET_LOCAL_NED).
+    """
+
+    def __init__(self, sim, home: GeoOrigin, params: ParamStore | None = None,  # noqa: ANN001
+                 missions: MissionStore | None = None):
+        self.sim = sim
+        self.origin = home
+        self.params = params if params is not None else ParamStore()
+        self.missions = missions if missions is not None else MissionStore()
+        self._events: list[Event] = []
+        self._t_s = float(sim.t_s)
+        self.ctx = NavContext(self.params, home, np.array(sim.pos_ned_m, dtype=float),
+                              self.missions, self._events.append)
+        self.ctx.reported_current = (self.missions.current_seq, self.missions.mission_id)
+        self.offboard = ProofOfLife()
+        self.mode = FlightMode.HOLD
+        self.position_target: Setpoint | None = None
+        self._landed = bool(sim.landed)
+        self._landed_since: float | None = self._t_s if sim.landed else None
+        self._took_off = False
+        self._armed_t_s: float | None = None
+        self._phase = PHASE_GROUND
+        self._failsafe: str | None = None
+        self._escalate_at_s: float | None = None
+        self._crash_handled = False
+        self._yaw = YawSlew(sim.euler_rad[2], self._t_s, self.ctx.limits.yaw_rate_rad_s)
+        self._behaviour: Behaviour = Hold(self.ctx, self._view())
+
+    # -- views --------------------------------------------------------------------------------
+    @property
+    def home(self) -> GeoOrigin:
+        return self.origin
+
+    @property
+    def home_ned_m(self) -> np.ndarray:
+        return self.ctx.home_ned_m
+
+    def home_geodetic(self) -> tuple[float, float, float]:
+        """Home as (lat_deg, lon_deg, alt_amsl_m), for HOME_POSITION."""
+        return self.ctx.geodetic(self.ctx.home_ned_m)
+
+    @property
+    def armed(self) -> bool:
+        return bool(self.sim.armed)
+
+    @property
+    def landed(self) -> bool:
+        """The autopilot's land detector (the simulator's ground contact, debounced)."""
+        return self._landed
+
+    @property
+    def landed_state(self) -> LandedState:
+        if self._phase == PHASE_TAKEOFF and self.armed:
+            return LandedState.TAKEOFF
+        if self._phase == PHASE_LANDING and not self._landed:
+            return LandedState.LANDING
+        return LandedState.ON_GROUND if self._landed else LandedState.IN_AIR
+
+    @property
+    def system_status(self) -> MavState:
+        if self.sim.crashed is not None:
+            return MavState.EMERGENCY
+        if not self.armed:
+            return MavState.STANDBY
+        return MavState.CRITICAL if self._failsafe else MavState.ACTIVE
+
+    @property
+    def failsafe(self) -> str | None:
+        """The active failsafe's reason, or None."""
+        return self._failsafe
+
+    @property
+    def prearm_ok(self) -> bool:
+        return self.sim.crashed is None
+
+    @property
+    def mission_state(self) -> MissionState:
+        if not self.missions.count():
+            return MissionState.NO_MISSION
+        return self.ctx.mission_state
+
+    @property
+    def mission_finished(self) -> bool:
+        return self.mission_state == MissionState.COMPLETE
+
+    def drain_events(self) -> list[Event]:
+        """Events since the last call, oldest first."""
+        out = list(self._events)
+        self._events.clear()
+        return out
+
+    def _view(self) -> VehicleView:
+        sim = self.sim
+        return VehicleView(self._t_s, np.array(sim.pos_ned_m, dtype=float),
+                           np.array(sim.vel_ned_m_s, dtype=float), float(sim.euler_rad[2]),
+                           self._landed, bool(sim.armed))
+
+    def _say(self, severity: Severity, text: str) -> None:
+        self._events.append(StatusText(severity, text[:50]))
+
+    def _reject(self, text: str, result: MavResult = MavResult.TEMPORARILY_REJECTED
+                ) -> CommandOutcome:
+        log.info("rejected: %s", text)
+        self._say(Severity.CRITICAL, text)
+        return CommandOutcome(result, text)
+
+    # -- mode switching -----------------------------------------------------------------------
+    def _enter(self, mode: FlightMode, reason: str, *, takeoff_m: float | None = None,
+               restart: bool = False) -> None:
+        if reason == "command":
+            self._failsafe = None
+            self._escalate_at_s = None
+        if mode == self.mode and not restart and takeoff_m is None:
+            return
+        view = self._view()
+        if mode is FlightMode.TAKEOFF:
+            height = self.params.get("MIS_TAKEOFF_ALT") if takeoff_m is None else takeoff_m
+            self._behaviour = Takeoff(self.ctx, view, height)
+        elif mode is FlightMode.LAND:
+            self._behaviour = Land(self.ctx, view)
+        elif mode is FlightMode.RTL:
+            self._behaviour = Rtl(self.ctx, view)
+        elif mode is FlightMode.MISSION:
+            self._behaviour = MissionExecutor(self.ctx, view)
+        elif mode is FlightMode.OFFBOARD:
+            self._behaviour = Hold(self.ctx, view)   # stand-by if the stream stops this tick
+        else:
+            self._behaviour = Hold(self.ctx, view)
+        self._yaw = YawSlew(view.yaw_ned_rad, self._t_s, self.ctx.limits.yaw_rate_rad_s)
+        if mode != self.mode:
+            log.info("mode %s -> %s (%s)", self.mode.name, mode.name, reason)
+            self._events.append(ModeChanged(self.mode, mode, reason))
+            self.mode = mode
+
+    def set_mode(self, mode: FlightMode) -> CommandOutcome:
+        """DO_SET_MODE semantics: ACCEPTED, or TEMPORARILY_REJECTED with the reason."""
+        if mode.needs_manual_control:
+            return self._reject(f"{mode.label} mode not possible: no manual control")
+        if mode is FlightMode.READY:
+            return self._reject("Ready is not a selectable mode")
+        if mode is FlightMode.OFFBOARD and not self.offboard.alive(self._t_s):
+            return self._reject("Offboard not possible: no setpoint stream")
+        if mode is FlightMode.MISSION and not self.missions.count():
+            return self._reject("Mission mode not possible: no mission")
+        self._enter(mode, "command")
+        return CommandOutcome.ok()
+
+    def do_set_mode(self, param1: float, param2: float = math.nan, param3: float = math.nan
+                    ) -> CommandOutcome:
+        """DO_SET_MODE (176) from its raw float params (NaN-safe)."""
+        try:
+            mode = decode_do_set_mode(param1, param2, param3)
+        except ModeError as e:
+            return self._reject(f"Unsupported mode: {e}")
+        return self.set_mode(mode)
+
+    # -- arming -------------------------------------------------------------------------------
+    def arm(self, force: bool = False) -> CommandOutcome:
+        """Arm (COMPONENT_ARM_DISARM param1 = 1; ``force`` = param2 21196 skips the checks)."""
+        if self.armed:
+            return CommandOutcome.ok("already armed")
+        if self.sim.crashed is not None:
+            return self._reject("Arming denied: vehicle crashed")
+        if not force:
+            if not self._landed:
+                return self._reject("Arming denied: not landed")
+            if self.mode is FlightMode.MISSION and not self.missions.count():
+                return self._reject("Arming denied: no valid mission")
+            if self.mode is FlightMode.OFFBOARD and not self.offboard.alive(self._t_s):
+                return self._reject("Arming denied: no offboard signal")
+        if not self.sim.arm():
+            return self._reject("Arming denied: vehicle refuses", MavResult.FAILED)
+        if self._landed:
+            self.ctx.home_ned_m = np.array(self.sim.pos_ned_m, dtype=float)
+        self._armed_t_s = self._t_s
+        self._took_off = not self._landed
+        self._events.append(ArmedChanged(True, "forced" if force else "command"))
+        self._say(Severity.INFO, "Armed by external command")
+        return CommandOutcome.ok()
+
+    def disarm(self, force: bool = False) -> CommandOutcome:
+        """Disarm; refused in the air unless forced (the vehicle then falls)."""
+        if not self.armed:
+            return CommandOutcome.ok("already disarmed")
+        if not force and not self._landed:
+            return self._reject("Disarming denied: not landed")
+        self._do_disarm("forced" if force else "command")
+        return CommandOutcome.ok()
+
+    def arm_disarm(self, param1: float, param2: float = math.nan) -> CommandOutcome:
+        """COMPONENT_ARM_DISARM (400) from its raw float params (NaN-safe)."""
+        force = math.isfinite(param2) and round(param2) == ARM_FORCE_MAGIC
+        if param1 == 1.0:
+            return self.arm(force)
+        if param1 == 0.0:
+            return self.disarm(force)
+        return self._reject(f"Arm/disarm param1 = {param1}: must be 0 or 1", MavResult.DENIED)
+
+    def _do_disarm(self, reason: str) -> None:
+        self.sim.disarm()
+        self.sim.set_setpoint(None)
+        self.position_target = None
+        self._armed_t_s = None
+        self._events.append(ArmedChanged(False, reason))
+        self._say(Severity.INFO, f"Disarmed ({reason})")
+        log.info("disarmed: %s", reason)
+
+    # -- navigation commands ------------------------------------------------------------------
+    def takeoff(self, alt_m: float | None = None) -> CommandOutcome:
+        """NAV_TAKEOFF: climb to ``alt_m`` above home (None: MIS_TAKEOFF_ALT), then Hold.
+
+        Accepted while disarmed too: the climb starts once armed (see
+        :func:`takeoff_height_from_param7` for the MAVLink param7).
+        """
+        if alt_m is not None and not (math.isfinite(alt_m) and 0 < alt_m <= 1000):
+            return self._reject(f"Takeoff denied: altitude {alt_m} m invalid", MavResult.DENIED)
+        if self.sim.crashed is not None:
+            return self._reject("Takeoff denied: vehicle crashed")
+        height = self.params.get("MIS_TAKEOFF_ALT") if alt_m is None else float(alt_m)
+        self._enter(FlightMode.TAKEOFF, "command", takeoff_m=height)
+        return CommandOutcome.ok()
+
+    def land(self) -> CommandOutcome:
+        """NAV_LAND: AUTO.LAND, always allowed."""
+        self._enter(FlightMode.LAND, "command")
+        return CommandOutcome.ok()
+
+    def rtl(self) -> CommandOutcome:
+        """NAV_RETURN_TO_LAUNCH: AUTO.RTL."""
+        self._enter(FlightMode.RTL, "command")
+        return CommandOutcome.ok()
+
+    def hold(self) -> CommandOutcome:
+        return self.set_mode(FlightMode.HOLD)
+
+    def start_mission(self, seq: int | None = None) -> CommandOutcome:
+        """MISSION_START (300): from item ``seq`` (None: current), switch to MISSION and arm."""
+        n = self.missions.count()
+        if not n:
+            return self._reject("Mission start denied: no mission", MavResult.DENIED)
+        if seq is not None:
+            if not 0 <= seq < n:
+                return self._reject(f"Mission start denied: item {seq} of {n}", MavResult.DENIED)
+            self.missions.set_current(seq)
+            if self.ctx.mission_state == MissionState.COMPLETE:
+                self.ctx.mission_state = MissionState.NOT_STARTED
+            self.ctx.note_current()
+        self._enter(FlightMode.MISSION, "command", restart=True)
+        if not self.armed:
+            outcome = self.arm()
+            if not outcome.accepted:
+                return outcome
+        return CommandOutcome.ok()
+
+    def set_mission_current(self, seq: int) -> CommandOutcome:
+        """MISSION_SET_CURRENT / DO_SET_MISSION_CURRENT (224)."""
+        try:
+            self.missions.set_current(int(seq))
+        except (MissionStoreError, ValueError, OverflowError) as e:
+            return self._reject(f"Set current denied: {e}", MavResult.DENIED)
+        if self.ctx.mission_state == MissionState.COMPLETE:
+            self.ctx.mission_state = MissionState.NOT_STARTED
+        self.ctx.note_current()
+        return CommandOutcome.ok()
+
+    def offboard_setpoint(self, sp: OffboardSetpoint, t_s: float) -> None:
+        """A valid decoded SET_POSITION_TARGET_LOCAL_NED arrived at ``t_s`` (proof of life)."""
+        self._t_s = max(self._t_s, float(t_s))
+        self.offboard.feed(sp, float(t_s))
+
+    # -- the tick -----------------------------------------------------------------------------
+    def update(self, t_s: float) -> None:
+        """One control tick at simulation time ``t_s``: failsafes, guidance, setpoint."""
+        self._t_s = max(self._t_s, float(t_s))
+        t = self._t_s
+        self._detect_land(t)
+        if self.sim.crashed is not None:
+            self._on_crash()
+            return
+        self._check_offboard(t)
+        view = self._view()
+        if self.mode is FlightMode.OFFBOARD and self.offboard.last is not None:
+            self._fly_offboard(self.offboard.last, view)
+        else:
+            guidance = self._behaviour.update(view)
+            self._phase = guidance.phase
+            self._fly(guidance, view)
+            if guidance.next_mode is not None and guidance.next_mode != self.mode:
+                self._enter(guidance.next_mode, guidance.reason or "behaviour")
+        self._auto_disarm(t)
+        self.ctx.note_current()
+
+    def _detect_land(self, t: float) -> None:
+        if self.sim.landed:
+            if self._landed_since is None:
+                self._landed_since = t
+            if not self._landed and t - self._landed_since >= LAND_DETECT_S:
+                self._landed = True
+                log.info("landed at t = %.2f s", t)
+        else:
+            self._landed_since = None
+            if self._landed:
+                log.info("in air at t = %.2f s", t)
+            self._landed = False
+            if self.armed:
+                self._took_off = True
+
+    def _on_crash(self) -> None:
+        if self._crash_handled:
+            return
+        self._crash_handled = True
+        crash = self.sim.crashed
+        what = getattr(crash, "what", "crash")
+        self._failsafe = f"crash: {what}"
+        self._events.append(Failsafe(f"crash: {what}", "motors off", self._t_s))
+        self._say(Severity.EMERGENCY, f"Crash detected: {what}")
+        if self.sim.armed:
+            self._do_disarm("crash")
+        else:
+            self._events.append(ArmedChanged(False, "crash"))
+        self.position_target = None
+
+    def _check_offboard(self, t: float) -> None:
+        if self.mode is FlightMode.OFFBOARD:
+            if self.offboard.age_s(t) > self.params.get("COM_OF_LOSS_T"):
+                self._offboard_lost(t)
+        elif self._escalate_at_s is not None:
+            if self.offboard.alive(t):
+                self._escalate_at_s = None      # the link is back: stay in the fallback mode
+            elif t >= self._escalate_at_s and self.mode is FlightMode.HOLD:
+                self._escalate_at_s = None
+                self._events.append(Failsafe("offboard signal lost", "Land", t))
+                self._say(Severity.CRITICAL, "Failsafe: offboard still lost, landing")
+                self._enter(FlightMode.LAND, "failsafe")
+
+    def _offboard_lost(self, t: float) -> None:
+        action = int(self.params.get("COM_OBL_RC_ACT"))
+        reason = "offboard signal lost"
+        self._failsafe = reason
+        if action == 3:
+            name, mode = "Return", FlightMode.RTL
+        elif action == 4:
+            name, mode = "Land", FlightMode.LAND
+        elif action in (6, 7):
+            name, mode = ("Terminate" if action == 6 else "Disarm"), None
+        else:
+            name, mode = f"Hold (for {_OBL_HOLD.get(action, 'Hold')})", FlightMode.HOLD
+            self._escalate_at_s = t + self.params.get("COM_FAIL_ACT_T")
+        log.warning("offboard lost at t = %.2f s: %s", t, name)
+        self._events.append(Failsafe(reason, name, t))
+        self._say(Severity.CRITICAL, f"Failsafe: offboard lost, {name.split(' ')[0]}")
+        if mode is None:
+            self._enter(FlightMode.HOLD, "failsafe")
+            if self.armed:
+                self._do_disarm("failsafe " + name.lower())
+        else:
+            self._enter(mode, "failsafe")
+
+    def _auto_disarm(self, t: float) -> None:
+        if not self.armed or not self._landed or self._landed_since is None:
+            return
+        if self._took_off:
+            delay = self.params.get("COM_DISARM_LAND")
+            since = max(self._landed_since + LAND_DETECT_S, self._armed_t_s or 0.0)
+            if delay > 0 and t - since >= delay:
+                self._took_off = False
+                self._do_disarm("auto-disarm after landing")
+        else:
+            delay = self.params.get("COM_DISARM_PRFLT")
+            busy = self._phase == PHASE_TAKEOFF
+            if delay > 0 and self._armed_t_s is not None and not busy \
+                    and t - self._armed_t_s >= delay:
+                self._do_disarm("auto-disarm: no takeoff")
+
+    # -- setpoints ----------------------------------------------------------------------------
+    def _send(self, sp: Setpoint | None) -> None:
+        self.position_target = sp
+        if self.armed:
+            self.sim.set_setpoint(sp)
+
+    def _fly(self, g: Guidance, view: VehicleView) -> None:
+        if g.motion is None or not view.armed:
+            self._yaw = YawSlew(view.yaw_ned_rad, view.t_s, self.ctx.limits.yaw_rate_rad_s)
+            self._send(None)
+            return
+        self._yaw.rate_rad_s = self.ctx.limits.yaw_rate_rad_s
+        yaw, yaw_rate = self._yaw.update(view.t_s, g.heading_ned_rad)
+        m = g.motion
+        self._send(Setpoint(pos_ned_m=tuple(m.pos_ned_m), vel_ned_m_s=tuple(m.vel_ned_m_s),
+                            acc_ned_m_s2=tuple(m.acc_ned_m_s2), yaw_ned_rad=yaw,
+                            yaw_rate_ned_rad_s=yaw_rate))
+
+    def _fly_offboard(self, sp: OffboardSetpoint, view: VehicleView) -> None:
+        self._phase = PHASE_GROUND if view.landed else PHASE_AIR
+
+        def vec(v: np.ndarray | None) -> tuple[float, float, float] | None:
+            return None if v is None else (float(v[0]), float(v[1]), float(v[2]))
+
+        self._yaw = YawSlew(sp.yaw_ned_rad if sp.yaw_ned_rad is not None else view.yaw_ned_rad,
+                            view.t_s, self.ctx.limits.yaw_rate_rad_s)
+        self._send(Setpoint(pos_ned_m=vec(sp.pos_ned_m), vel_ned_m_s=vec(sp.vel_ned_m_s),
+                            acc_ned_m_s2=vec(sp.acc_ned_m_s2), yaw_ned_rad=sp.yaw_ned_rad,
+                            yaw_rate_ned_rad_s=sp.yaw_rate_ned_rad_s))

@@ -1,0 +1,348 @@
+"""AUTO.MISSION: fly the stored mission item by item, as PX4's navigator does for a multicopter.
+
+Supported items (what smoothcover's ``.plan`` export writes): NAV_TAKEOFF 22, NAV_WAYPOINT 16
+(param1 hold s, param2 acceptance radius m, 0 → NAV_ACC_RAD; param4 yaw deg, NaN = free),
+DO_SET_ROI_LOCATION 195 / DO_SET_ROI_NONE 197 (yaw towards the ROI), IMAGE_START_CAPTURE 2000 (a
+:class:`~simlink.autopilot.events.Photo`), IMAGE_STOP_CAPTURE 2001 (no-op), DO_CHANGE_SPEED 178,
+NAV_LAND 21 and NAV_RETURN_TO_LAUNCH 20 (switches to RTL). Positions in the global frames
+0/3/5/6/10/11 (terrain frames as relative: the ground is flat). Anything else stops the mission
+with a STATUSTEXT and switches to Hold.
+
+Motion: legs between waypoints with velocity feed-forward at the mission speed
+(:mod:`simlink.autopilot.motion`), carrying a corner speed through a waypoint when the next item
+is another waypoint. A waypoint counts as reached when its leg's setpoint has arrived and the
+vehicle is within the acceptance radius horizontally and NAV_MC_ALT_RAD vertically (until then
+the setpoint waits at the waypoint). Every item, DO items included, gets a MISSION_ITEM_REACHED,
+so MAVSDK's progress reaches n/n. On the ground, a mission without a first takeoff item climbs
+vertically to max(first item height, MIS_TAKEOFF_ALT) first.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mission.frames import enu_to_ned
+from mission.missionitem import MissionItem
+from simlink.autopilot.events import ItemReached, MissionState, Severity, StatusText
+from simlink.autopilot.modes import (
+    PHASE_AIR,
+    PHASE_GROUND,
+    PHASE_LANDING,
+    PHASE_TAKEOFF,
+    Behaviour,
+    Guidance,
+    Land,
+    NavContext,
+    VehicleView,
+    travel_heading,
+)
+from simlink.autopilot.motion import Leg, MotionSample, corner_speed_m_s, leg_between
+from simlink.px4_modes import FlightMode
+
+log = logging.getLogger(__name__)
+
+MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
+MAV_CMD_NAV_LAND = 21
+MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_DO_CHANGE_SPEED = 178
+MAV_CMD_DO_SET_ROI_LOCATION = 195
+MAV_CMD_DO_SET_ROI_NONE = 197
+MAV_CMD_IMAGE_START_CAPTURE = 2000
+MAV_CMD_IMAGE_STOP_CAPTURE = 2001
+
+NAV_COMMANDS = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_CMD_NAV_LAND,
+                          MAV_CMD_NAV_TAKEOFF})
+DO_COMMANDS = frozenset({MAV_CMD_DO_CHANGE_SPEED, MAV_CMD_DO_SET_ROI_LOCATION,
+                         MAV_CMD_DO_SET_ROI_NONE, MAV_CMD_IMAGE_START_CAPTURE,
+                         MAV_CMD_IMAGE_STOP_CAPTURE})
+SUPPORTED_COMMANDS = NAV_COMMANDS | DO_COMMANDS
+
+FRAMES_AMSL = frozenset({0, 5})            # GLOBAL, GLOBAL_INT
+FRAMES_RELATIVE = frozenset({3, 6, 10, 11})  # GLOBAL_RELATIVE_ALT(_INT), GLOBAL_TERRAIN_ALT(_INT)
+
+#: The largest instant change of the setpoint velocity accepted at a waypoint corner.
+CORNER_DV_M_S = 0.5
+
+
+class UnsupportedItemError(Exception):
+    """Internal: the current item cannot be flown (the message becomes the STATUSTEXT)."""
+
+
+def item_position_ned(ctx: NavContext, item: MissionItem, view: VehicleView
+                      ) -> NDArray[np.float64]:
+    """Local NED position (3,) of a positional mission item.
+
+    lat = lon = 0 means "here" (the vehicle's north/east); a NaN altitude keeps the current one.
+
+    Raises
+    ------
+    UnsupportedItemError
+        If the item's frame is not a global frame.
+    """
+    if item.frame in FRAMES_AMSL:
+        z = ctx.origin.alt_amsl_m - item.z
+    elif item.frame in FRAMES_RELATIVE:
+        z = ctx.ground_z_ned_m - item.z
+    else:
+        raise UnsupportedItemError(f"item {item.seq}: frame {item.frame} unsupported")
+    if not math.isfinite(z):
+        z = float(view.pos_ned_m[2])
+    if item.x == 0 and item.y == 0:
+        north, east = float(view.pos_ned_m[0]), float(view.pos_ned_m[1])
+    else:
+        ned = enu_to_ned(ctx.origin.to_enu(item.x * 1e-7, item.y * 1e-7))
+        north, east = float(ned[0]), float(ned[1])
+    return np.array([north, east, z])
+
+
+class MissionExecutor(Behaviour):
+    """Flies ``ctx.missions`` from its current item; one instance per entry into MISSION mode."""
+
+    mode = FlightMode.MISSION
+
+    def __init__(self, ctx: NavContext, view: VehicleView):
+        self.ctx = ctx
+        store = ctx.missions
+        if ctx.mission_state == MissionState.COMPLETE and store.count():
+            store.set_current(0)
+            ctx.note_current()
+        self.cruise_xy_m_s: float | None = None
+        self.roi_ned_m: NDArray[np.float64] | None = None
+        self._last = MotionSample.still(view.pos_ned_m)
+        self._load(view)
+
+    # -- state --------------------------------------------------------------------------------
+    def _load(self, view: VehicleView) -> None:
+        store = self.ctx.missions
+        self.items = store.items()
+        self.mission_id = store.mission_id
+        self.seq = store.current_seq
+        self._reset_item(view, carry=False)
+
+    def _reset_item(self, view: VehicleView, carry: bool) -> None:
+        self._legs: list[Callable[[NDArray[np.float64], float, float], Leg]] = []
+        self._leg: Leg | None = None
+        self._item_started = False
+        self._waiting = False
+        self._hold_until: float | None = None
+        self._land: Land | None = None
+        self._climb_legs = 0
+        if not carry:
+            self._carry_t_s = view.t_s
+            self._carry_v_m_s = 0.0
+            if not view.landed:
+                self._last = MotionSample(self._last.pos_ned_m, np.zeros(3), np.zeros(3))
+
+    @property
+    def finished(self) -> bool:
+        return self.ctx.mission_state == MissionState.COMPLETE
+
+    # -- the tick -----------------------------------------------------------------------------
+    def update(self, view: VehicleView) -> Guidance:
+        store = self.ctx.missions
+        if store.mission_id != self.mission_id:
+            log.info("mission changed in flight: restarting at item %d", store.current_seq)
+            self._last = MotionSample.still(view.pos_ned_m)
+            self._load(view)
+        elif store.current_seq != self.seq and not self.finished:
+            log.info("current item set to %d", store.current_seq)
+            self.seq = store.current_seq
+            self._last = MotionSample.still(self._last.pos_ned_m)
+            self._reset_item(view, carry=False)
+        if not self.items:
+            self.ctx.mission_state = MissionState.NO_MISSION
+            return self._idle(view, FlightMode.HOLD, "no mission")
+        if self.finished:
+            return self._idle(view)
+        if not view.armed:
+            return Guidance(None, PHASE_GROUND)
+        self.ctx.mission_state = MissionState.ACTIVE
+        for _ in range(len(self.items) + 1):
+            item = self.items[self.seq]
+            try:
+                if item.command in DO_COMMANDS:
+                    self._do_item(item, view)
+                    guidance = None
+                elif item.command in NAV_COMMANDS:
+                    guidance = self._nav_item(item, view)
+                else:
+                    raise UnsupportedItemError(
+                        f"item {item.seq}: command {item.command} unsupported")
+            except UnsupportedItemError as e:
+                return self._stop(view, str(e))
+            if guidance is not None:
+                self._last = guidance.motion if guidance.motion is not None else self._last
+                return guidance
+            self.ctx.emit(ItemReached(self.seq))
+            if item.command == MAV_CMD_NAV_RETURN_TO_LAUNCH:
+                self._complete()
+                return Guidance(self._last, PHASE_AIR, next_mode=FlightMode.RTL,
+                                reason="mission RTL item")
+            if self.seq + 1 >= len(self.items):
+                self._complete()
+                return self._idle(view)
+            carry = self._carry_v_m_s > 0
+            self.seq += 1
+            store.set_current(self.seq)
+            self.ctx.note_current()
+            self._reset_item(view, carry=carry)
+        return self._idle(view)
+
+    def _complete(self) -> None:
+        self.ctx.mission_state = MissionState.COMPLETE
+        self.ctx.emit(StatusText(Severity.INFO, "Mission finished"))
+        log.info("mission complete")
+
+    def _idle(self, view: VehicleView, next_mode: FlightMode | None = None, reason: str = ""
+              ) -> Guidance:
+        if view.landed or not view.armed or self._land is not None:
+            return Guidance(None, PHASE_GROUND, next_mode=next_mode, reason=reason)
+        self._last = MotionSample.still(self._last.pos_ned_m)
+        return Guidance(self._last, PHASE_AIR, next_mode=next_mode, reason=reason)
+
+    def _stop(self, view: VehicleView, why: str) -> Guidance:
+        log.warning("mission stopped: %s", why)
+        self.ctx.mission_state = MissionState.PAUSED
+        self.ctx.emit(StatusText(Severity.ERROR, f"Mission stopped: {why}"[:50]))
+        return self._idle(view, FlightMode.HOLD, f"mission stopped: {why}")
+
+    # -- items --------------------------------------------------------------------------------
+    def _do_item(self, item: MissionItem, view: VehicleView) -> None:
+        cmd = item.command
+        if cmd == MAV_CMD_DO_CHANGE_SPEED:
+            speed, kind = item.param2, item.param1
+            if math.isfinite(speed) and speed > 0 and (math.isnan(kind) or kind in (0, 1)):
+                self.cruise_xy_m_s = min(speed, self.ctx.limits.xy_max_m_s)
+                log.info("mission speed %.2f m/s", self.cruise_xy_m_s)
+        elif cmd == MAV_CMD_DO_SET_ROI_LOCATION:
+            self.roi_ned_m = item_position_ned(self.ctx, item, view)
+        elif cmd == MAV_CMD_DO_SET_ROI_NONE:
+            self.roi_ned_m = None
+        elif cmd == MAV_CMD_IMAGE_START_CAPTURE:
+            photo = self.ctx.take_photo(view, item.seq)
+            log.info("photo %d at item %d", photo.index, item.seq)
+
+    def _heading(self, item: MissionItem, view: VehicleView, leg: Leg | None) -> float | None:
+        if item.command == MAV_CMD_NAV_WAYPOINT and math.isfinite(item.param4):
+            return math.radians(item.param4)
+        if self.roi_ned_m is not None:
+            d = self.roi_ned_m[:2] - view.pos_ned_m[:2]
+            if math.hypot(d[0], d[1]) > 0.5:
+                return math.atan2(d[1], d[0])
+            return None
+        return travel_heading(leg) if leg is not None else None
+
+    def _next_waypoint(self, view: VehicleView) -> NDArray[np.float64] | None:
+        """Position of the next waypoint if it follows this one with only DO items between."""
+        for item in self.items[self.seq + 1:]:
+            if item.command in DO_COMMANDS:
+                if item.command == MAV_CMD_DO_CHANGE_SPEED:
+                    return None
+                continue
+            if item.command == MAV_CMD_NAV_WAYPOINT and not item.param1 > 0:
+                try:
+                    return item_position_ned(self.ctx, item, view)
+                except UnsupportedItemError:
+                    return None
+            return None
+        return None
+
+    def _start_nav(self, item: MissionItem, view: VehicleView) -> None:
+        ctx = self.ctx
+        limits = ctx.limits
+        start = self._last.pos_ned_m.copy() if not view.landed else view.pos_ned_m.copy()
+        t0, v0 = (self._carry_t_s, self._carry_v_m_s) if self._carry_v_m_s > 0 else (
+            view.t_s, 0.0)
+        cmd = item.command
+        target = item_position_ned(ctx, item, view)
+        if cmd == MAV_CMD_NAV_TAKEOFF:
+            target[:2] = start[:2]
+            self._leg = leg_between(start, target, t0, limits, speed_m_s=limits.takeoff_m_s)
+            self._climb_legs = 1
+        elif cmd == MAV_CMD_NAV_LAND:
+            target[2] = start[2]
+            if math.hypot(*(target[:2] - start[:2])) > 0.5:
+                self._leg = leg_between(start, target, t0, limits,
+                                        speed_xy_m_s=self.cruise_xy_m_s, v_start_m_s=v0)
+        elif cmd == MAV_CMD_NAV_WAYPOINT:
+            v_end = 0.0
+            after = self._next_waypoint(view) if not item.param1 > 0 else None
+            if view.landed:
+                height = max(ctx.height_m(target), ctx.params.get("MIS_TAKEOFF_ALT"))
+                climb_to = np.array([start[0], start[1], ctx.ground_z_ned_m - height])
+                self._leg = leg_between(start, climb_to, t0, limits,
+                                        speed_m_s=limits.takeoff_m_s)
+                self._climb_legs = 1
+                start, v0 = climb_to, 0.0
+            if after is not None:
+                d_in, d_out = target - start, after - target
+                n_in, n_out = np.linalg.norm(d_in), np.linalg.norm(d_out)
+                if n_in > 1e-6 and n_out > 1e-6:
+                    cruise, _ = limits.along(d_in / n_in, self.cruise_xy_m_s)
+                    v_end = corner_speed_m_s(d_in / n_in, d_out / n_out, cruise, CORNER_DV_M_S)
+
+            def to_target(s: NDArray[np.float64], t: float, v: float) -> Leg:
+                return leg_between(s, target, t, limits, speed_xy_m_s=self.cruise_xy_m_s,
+                                   v_start_m_s=v, v_end_m_s=v_end)
+
+            if self._leg is None:
+                self._leg = to_target(start, t0, v0)
+            else:
+                self._legs.append(to_target)
+        self.target_ned_m = target
+        self._item_started = True
+
+    def _nav_item(self, item: MissionItem, view: VehicleView) -> Guidance | None:
+        """Guidance while the item is being flown; None once it is reached."""
+        if item.command == MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            return None
+        if not self._item_started:
+            self._start_nav(item, view)
+        if self._land is not None:
+            g = self._land.update(view)
+            if self._land.touched_down:
+                return None
+            return Guidance(g.motion, PHASE_LANDING)
+        leg = self._leg
+        while leg is not None and leg.done(view.t_s) and self._legs:
+            self._climb_legs = max(self._climb_legs - 1, 0)
+            leg = self._leg = self._legs.pop(0)(leg.end.copy(), leg.t_end_s, leg.v_end_m_s)
+        sample = leg.sample(view.t_s) if leg is not None else MotionSample.still(
+            self.target_ned_m)
+        phase = PHASE_TAKEOFF if self._climb_legs else PHASE_AIR
+        heading = self._heading(item, view, leg if not self._climb_legs else None)
+        arrived = leg is None or leg.done(view.t_s)
+        if not arrived:
+            return Guidance(sample, phase, heading)
+        if item.command == MAV_CMD_NAV_LAND:
+            self._land = Land(self.ctx, view)
+            return Guidance(sample, PHASE_LANDING)
+        if not self._within(item, view):
+            self._waiting = True
+            return Guidance(MotionSample.still(self.target_ned_m), phase, heading)
+        if item.command == MAV_CMD_NAV_WAYPOINT and item.param1 > 0:
+            if self._hold_until is None:
+                self._hold_until = view.t_s + item.param1
+            if view.t_s < self._hold_until:
+                return Guidance(MotionSample.still(self.target_ned_m), PHASE_AIR, heading)
+        if self._waiting or leg is None or item.param1 > 0:
+            self._carry_t_s, self._carry_v_m_s = view.t_s, 0.0
+        else:
+            self._carry_t_s, self._carry_v_m_s = leg.t_end_s, leg.v_end_m_s
+        self._last = MotionSample.still(self.target_ned_m)
+        return None
+
+    def _within(self, item: MissionItem, view: VehicleView) -> bool:
+        p = self.ctx.params
+        d = view.pos_ned_m - self.target_ned_m
+        if item.command == MAV_CMD_NAV_TAKEOFF:
+            return abs(d[2]) <= p.get("NAV_MC_ALT_RAD")
+        radius = item.param2 if math.isfinite(item.param2) and item.param2 > 0 else p.get(
+            "NAV_ACC_RAD")
+        return math.hypot(d[0], d[1]) <= radius and abs(d[2]) <= p.get("NAV_MC_ALT_RAD")
