@@ -188,7 +188,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     with run.stage("ordering"):
         order = order_pois(scenario, progress=run.fraction)
     with run.stage("smooth_path"):
-        smooth = optimize_path(scenario, world, order)
+        smooth = optimize_path(scenario, world, order, progress=run.fraction)
         s_m, xy_m = smooth.sample(PATH_SPACING_M)
         s_m = np.asarray(s_m, dtype=float)
         xy_m = np.asarray(xy_m, dtype=float)
