@@ -177,3 +177,26 @@ def test_bad_options_exit_2(tmp_path, capsys, argv) -> None:
     assert main(["plan", str(ROOT / "missions" / "small.json"), "--out", str(out), *argv]) == 2
     assert "Traceback" not in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_live_progress_line_only_on_a_terminal() -> None:
+    import io
+
+    from mission.cmd_plan import _LiveLine
+    from mission.pipeline import StageEvent
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    tty, pipe = Tty(), io.StringIO()
+    for stream in (tty, pipe):
+        live = _LiveLine(stream)
+        live(StageEvent("ordering", 3, 7))
+        live(StageEvent("ordering", 3, 7, fraction=0.42))
+        live(StageEvent("ordering", 3, 7, done=True, elapsed_s=1.25))
+        live.clear()
+    text = tty.getvalue()
+    assert "[3/7] ordering ..." in text and "42 %" in text and "1.25 s" in text
+    assert text.endswith("\r") and "\n" not in text
+    assert pipe.getvalue() == ""
