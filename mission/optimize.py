@@ -42,6 +42,7 @@ VERIFY_SPACING_M = 0.05
 _BOOST = 4.0
 _MAX_NFEV = 60
 _FTOL = 1e-4
+_MAX_SHOWN = 6
 
 
 @dataclass(frozen=True)
@@ -198,8 +199,11 @@ def optimize_path(scenario: Scenario, world: DistanceField, order_result: object
         repairs += [f"try {attempt + 1}: {msg}" for msg in ver.failures]
         spline = state.repair(spline, ver.issues, u, ver)
     assert ver is not None
+    shown = list(ver.failures[:_MAX_SHOWN])
+    if len(ver.failures) > _MAX_SHOWN:
+        shown.append(f"and {len(ver.failures) - _MAX_SHOWN} more")
     raise PlanningError(f"{scenario.source or scenario.name}: no smooth path passed verification "
-                        f"after {cfg.repair_tries} repair tries: " + "; ".join(ver.failures))
+                        f"after {cfg.repair_tries} repair tries: " + "; ".join(shown))
 
 
 @dataclass
