@@ -74,6 +74,7 @@ PX4_PARAMS: tuple[ParamSpec, ...] = (
     _f("MPC_ACC_DOWN_MAX", 3.0, 2, 15, "m/s^2", "max downward acceleration in auto modes"),
     _f("MPC_ACC_HOR", 3.0, 2, 15, "m/s^2", "horizontal acceleration in auto modes"),
     _f("MPC_ACC_UP_MAX", 4.0, 2, 15, "m/s^2", "max upward acceleration in auto modes"),
+    _f("MPC_JERK_AUTO", 4.0, 1.0, 80.0, "m/s^3", "jerk limit of the auto modes' trajectories"),
     _f("MPC_LAND_ALT1", 10.0, 0, 122, "m", "below this height, slow the descent"),
     _f("MPC_LAND_ALT2", 5.0, 0, 122, "m", "below this height, descend at MPC_LAND_SPEED"),
     _f("MPC_LAND_SPEED", 0.7, 0.6, 4.0, "m/s", "final landing descent speed"),

@@ -116,6 +116,7 @@ class Autopilot:
         self.ctx = NavContext(self.params, home, np.array(sim.pos_ned_m, dtype=float),
                               self.missions, self._events.append)
         self.ctx.reported_current = (self.missions.current_seq, self.missions.mission_id)
+        self._seen_mission_id = self.missions.mission_id
         self.offboard = ProofOfLife()
         self.mode = FlightMode.HOLD
         self.position_target: Setpoint | None = None
@@ -377,6 +378,10 @@ class Autopilot:
         """One control tick at simulation time ``t_s``: failsafes, guidance, setpoint."""
         self._t_s = max(self._t_s, float(t_s))
         t = self._t_s
+        if self.missions.mission_id != self._seen_mission_id:
+            self._seen_mission_id = self.missions.mission_id
+            self.ctx.mission_state = MissionState.NOT_STARTED
+            self.ctx.completed_at = None
         self._detect_land(t)
         if self.sim.crashed is not None:
             self._on_crash()

@@ -41,7 +41,13 @@ from simlink.autopilot.modes import (
     VehicleView,
     travel_heading,
 )
-from simlink.autopilot.motion import Leg, MotionSample, corner_speed_m_s, leg_between
+from simlink.autopilot.motion import (
+    Leg,
+    MotionSample,
+    corner_speed_m_s,
+    leg_between,
+    max_speed_to_stop_m_s,
+)
 from simlink.px4_modes import FlightMode
 
 log = logging.getLogger(__name__)
@@ -67,7 +73,9 @@ FRAMES_AMSL = frozenset({0, 5})            # GLOBAL, GLOBAL_INT
 FRAMES_RELATIVE = frozenset({3, 6, 10, 11})  # GLOBAL_RELATIVE_ALT(_INT), GLOBAL_TERRAIN_ALT(_INT)
 
 #: The largest instant change of the setpoint velocity accepted at a waypoint corner.
-CORNER_DV_M_S = 0.5
+CORNER_DV_M_S = 0.3
+#: How many waypoints ahead the pass-through speed looks (it must be able to stop at the last).
+LOOKAHEAD = 8
 
 
 class UnsupportedItemError(Exception):
@@ -110,8 +118,10 @@ class MissionExecutor(Behaviour):
         self.ctx = ctx
         store = ctx.missions
         if ctx.mission_state == MissionState.COMPLETE and store.count():
-            store.set_current(0)
-            ctx.note_current()
+            if ctx.completed_at == (store.mission_id, store.current_seq):
+                store.set_current(0)
+                ctx.note_current()
+            ctx.mission_state = MissionState.NOT_STARTED
         self.cruise_xy_m_s: float | None = None
         self.roi_ned_m: NDArray[np.float64] | None = None
         self._last = MotionSample.still(view.pos_ned_m)
@@ -196,6 +206,7 @@ class MissionExecutor(Behaviour):
 
     def _complete(self) -> None:
         self.ctx.mission_state = MissionState.COMPLETE
+        self.ctx.completed_at = (self.ctx.missions.mission_id, self.ctx.missions.current_seq)
         self.ctx.emit(StatusText(Severity.INFO, "Mission finished"))
         log.info("mission complete")
 
@@ -238,20 +249,54 @@ class MissionExecutor(Behaviour):
             return None
         return travel_heading(leg) if leg is not None else None
 
-    def _next_waypoint(self, view: VehicleView) -> NDArray[np.float64] | None:
-        """Position of the next waypoint if it follows this one with only DO items between."""
+    def _waypoints_ahead(self, view: VehicleView) -> list[NDArray[np.float64]]:
+        """Positions of the waypoints flown through after this one (up to LOOKAHEAD).
+
+        The chain stops at a hold time, a speed change or any other navigation item; the
+        vehicle must be able to stop at its last point.
+        """
+        out: list[NDArray[np.float64]] = []
         for item in self.items[self.seq + 1:]:
+            if len(out) >= LOOKAHEAD:
+                break
             if item.command in DO_COMMANDS:
                 if item.command == MAV_CMD_DO_CHANGE_SPEED:
-                    return None
+                    break
                 continue
-            if item.command == MAV_CMD_NAV_WAYPOINT and not item.param1 > 0:
-                try:
-                    return item_position_ned(self.ctx, item, view)
-                except UnsupportedItemError:
-                    return None
-            return None
-        return None
+            if item.command != MAV_CMD_NAV_WAYPOINT:
+                break
+            try:
+                out.append(item_position_ned(self.ctx, item, view))
+            except UnsupportedItemError:
+                break
+            if item.param1 > 0 or math.isfinite(item.param4):
+                break
+        return out
+
+    def _pass_speed(self, start: NDArray[np.float64], target: NDArray[np.float64],
+                    ahead: list[NDArray[np.float64]]) -> float:
+        """Speed to carry through ``target``: corner limits, and able to stop down the chain."""
+        limits = self.ctx.limits
+        points = [start, target, *ahead]
+        n = len(points)
+        if n < 3:
+            return 0.0
+        dirs, lengths, cruise = [], [], []
+        for a, b in zip(points[:-1], points[1:], strict=True):
+            d = b - a
+            length = float(np.linalg.norm(d))
+            unit = d / length if length > 1e-6 else np.zeros(3)
+            dirs.append(unit)
+            lengths.append(length)
+            cruise.append(limits.along(unit, self.cruise_xy_m_s)[0] if length > 1e-6 else 0.0)
+        v_next = 0.0                       # stop at the end of the chain
+        for i in range(n - 2, 0, -1):      # backwards over the inner points
+            corner = corner_speed_m_s(dirs[i - 1], dirs[i], min(cruise[i - 1], cruise[i]),
+                                      CORNER_DV_M_S)
+            _, acc = limits.along(dirs[i], self.cruise_xy_m_s)
+            reach = max_speed_to_stop_m_s(lengths[i], acc, limits.jerk_m_s3, v_next)
+            v_next = min(corner, reach)
+        return v_next
 
     def _start_nav(self, item: MissionItem, view: VehicleView) -> None:
         ctx = self.ctx
@@ -271,8 +316,8 @@ class MissionExecutor(Behaviour):
                 self._leg = leg_between(start, target, t0, limits,
                                         speed_xy_m_s=self.cruise_xy_m_s, v_start_m_s=v0)
         elif cmd == MAV_CMD_NAV_WAYPOINT:
-            v_end = 0.0
-            after = self._next_waypoint(view) if not item.param1 > 0 else None
+            ahead = self._waypoints_ahead(view) if not (
+                item.param1 > 0 or math.isfinite(item.param4)) else []
             if view.landed:
                 height = max(ctx.height_m(target), ctx.params.get("MIS_TAKEOFF_ALT"))
                 climb_to = np.array([start[0], start[1], ctx.ground_z_ned_m - height])
@@ -280,12 +325,7 @@ class MissionExecutor(Behaviour):
                                         speed_m_s=limits.takeoff_m_s)
                 self._climb_legs = 1
                 start, v0 = climb_to, 0.0
-            if after is not None:
-                d_in, d_out = target - start, after - target
-                n_in, n_out = np.linalg.norm(d_in), np.linalg.norm(d_out)
-                if n_in > 1e-6 and n_out > 1e-6:
-                    cruise, _ = limits.along(d_in / n_in, self.cruise_xy_m_s)
-                    v_end = corner_speed_m_s(d_in / n_in, d_out / n_out, cruise, CORNER_DV_M_S)
+            v_end = self._pass_speed(start, target, ahead)
 
             def to_target(s: NDArray[np.float64], t: float, v: float) -> Leg:
                 return leg_between(s, target, t, limits, speed_xy_m_s=self.cruise_xy_m_s,

@@ -68,6 +68,8 @@ class NavContext:
     emit: Callable[[Event], None]
     photo_count: int = 0
     mission_state: MissionState = MissionState.NOT_STARTED
+    #: (mission_id, current_seq) when the mission completed: re-entering MISSION restarts it
+    completed_at: tuple[int, int] | None = None
     reported_current: tuple[int, int] = (-1, -1)
     _limits: Limits | None = field(default=None, repr=False)
     _limits_version: int = field(default=-1, repr=False)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from ruckig import InputParameter, Result, Ruckig, RuckigError, Trajectory
 
 from mission.frames import wrap_pi
 from simlink.params_px4 import ParamStore
@@ -51,6 +52,7 @@ class Limits:
     land_alt1_m: float
     land_alt2_m: float
     yaw_rate_rad_s: float
+    jerk_m_s3: float = 4.0
 
     @classmethod
     def from_params(cls, p: ParamStore) -> Limits:
@@ -62,7 +64,8 @@ class Limits:
             takeoff_m_s=min(p.get("MPC_TKO_SPEED"), p.get("MPC_Z_VEL_MAX_UP")),
             land_m_s=min(p.get("MPC_LAND_SPEED"), p.get("MPC_Z_VEL_MAX_DN")),
             land_alt1_m=p.get("MPC_LAND_ALT1"), land_alt2_m=p.get("MPC_LAND_ALT2"),
-            yaw_rate_rad_s=math.radians(p.get("MPC_YAWRAUTO_MAX")))
+            yaw_rate_rad_s=math.radians(p.get("MPC_YAWRAUTO_MAX")),
+            jerk_m_s3=p.get("MPC_JERK_AUTO"))
 
     def along(self, direction: NDArray[np.float64], speed_xy_m_s: float | None = None
               ) -> tuple[float, float]:
@@ -85,7 +88,7 @@ class Limits:
 
 
 class Leg:
-    """A straight segment flown with a trapezoidal speed profile.
+    """A straight segment flown with a jerk-limited speed profile (ruckig, 1 DoF along the leg).
 
     Parameters
     ----------
@@ -93,16 +96,16 @@ class Leg:
         Local NED endpoints.
     t0_s : float
         Time at which the leg starts.
-    speed_m_s, accel_m_s2 : float
-        Cruise speed and acceleration along the leg (> 0).
+    speed_m_s, accel_m_s2, jerk_m_s3 : float
+        Limits along the leg (> 0). ``jerk_m_s3 = inf`` gives a trapezoidal profile.
     v_start_m_s, v_end_m_s : float
-        Speed along the leg at its start and end (clamped to what the length allows; the
-        achieved end speed is :attr:`v_end_m_s`).
+        Speed along the leg at its start and end (the end speed is lowered to what the length
+        allows; the achieved one is :attr:`v_end_m_s`). Acceleration is 0 at both ends.
     """
 
     def __init__(self, start_ned_m: ArrayLike, end_ned_m: ArrayLike, t0_s: float,
                  speed_m_s: float, accel_m_s2: float, v_start_m_s: float = 0.0,
-                 v_end_m_s: float = 0.0):
+                 v_end_m_s: float = 0.0, jerk_m_s3: float = math.inf):
         self.start = np.array(start_ned_m, dtype=float)
         self.end = np.array(end_ned_m, dtype=float)
         self.t0_s = float(t0_s)
@@ -114,18 +117,27 @@ class Leg:
         v0 = min(max(v_start_m_s, 0.0), vmax)
         v1 = min(max(v_end_m_s, 0.0), vmax)
         length = self.length_m
-        v1 = min(v1, math.sqrt(v0 * v0 + 2 * a * length))            # cannot speed up more
-        v1 = max(v1, math.sqrt(max(v0 * v0 - 2 * a * length, 0.0)))  # cannot brake harder
-        vp = min(vmax, math.sqrt((2 * a * length + v0 * v0 + v1 * v1) / 2))
-        vp = max(vp, v0, v1)
-        self._a, self._v0, self._vp, self.v_end_m_s = a, v0, vp, v1
+        j = float(jerk_m_s3) if math.isfinite(jerk_m_s3) and jerk_m_s3 > 0 else math.inf
+        v1 = reachable_speed_m_s(length, v0, v1, a, j)   # cannot speed up / brake harder
+        self.v_end_m_s = v1
+        self._traj: Trajectory | None = None
+        if length <= _EPS_M:
+            self.duration_s = 0.0
+            return
+        if math.isfinite(jerk_m_s3) and jerk_m_s3 > 0:
+            self._traj = _ruckig_profile(length, v0, v1, vmax, a, float(jerk_m_s3))
+        if self._traj is not None:
+            self.duration_s = float(self._traj.duration)
+            return
+        vp = max(min(vmax, math.sqrt((2 * a * length + v0 * v0 + v1 * v1) / 2)), v0, v1)
+        self._a, self._v0, self._vp = a, v0, vp
         self._s1 = (vp * vp - v0 * v0) / (2 * a)
         self._s3 = (vp * vp - v1 * v1) / (2 * a)
         self._s2 = max(length - self._s1 - self._s3, 0.0)
         self._t1 = (vp - v0) / a
         self._t2 = self._s2 / vp if vp > 0 else 0.0
         self._t3 = (vp - v1) / a
-        self.duration_s = self._t1 + self._t2 + self._t3 if length > _EPS_M else 0.0
+        self.duration_s = self._t1 + self._t2 + self._t3
 
     @property
     def t_end_s(self) -> float:
@@ -135,6 +147,10 @@ class Leg:
         return t_s >= self.t_end_s
 
     def _profile(self, tau: float) -> tuple[float, float, float]:
+        if self._traj is not None:
+            tau = min(max(tau, 0.0), self.duration_s)
+            p, v, acc = self._traj.at_time(tau)
+            return float(p[0]), float(v[0]), float(acc[0])
         a, v0, vp = self._a, self._v0, self._vp
         if tau <= 0:
             return 0.0, v0, 0.0
@@ -150,18 +166,91 @@ class Leg:
 
     def sample(self, t_s: float) -> MotionSample:
         """The setpoint at ``t_s`` (the end point, moving at the end speed, once done)."""
-        if self.duration_s <= 0:
+        if self.duration_s <= 0 or t_s >= self.t_end_s:
             return MotionSample(self.end.copy(), self.direction * self.v_end_m_s, np.zeros(3))
         s, v, acc = self._profile(t_s - self.t0_s)
-        s = min(s, self.length_m)
+        s = min(max(s, 0.0), self.length_m)
+        v = max(v, 0.0)
         return MotionSample(self.start + self.direction * s, self.direction * v,
                             self.direction * acc)
+
+
+def _ruckig_profile(length_m: float, v0: float, v1: float, vmax: float, amax: float,
+                    jmax: float) -> Trajectory | None:
+    """Time-optimal jerk-limited 1-DoF profile from (0, v0, 0) to (length, v1, 0); None on error."""
+    inp = InputParameter(1)
+    inp.current_position = [0.0]
+    inp.current_velocity = [v0]
+    inp.current_acceleration = [0.0]
+    inp.target_position = [length_m]
+    inp.target_velocity = [v1]
+    inp.target_acceleration = [0.0]
+    inp.max_velocity = [max(vmax, v0, v1) * (1 + 1e-6) + 1e-9]
+    inp.max_acceleration = [amax]
+    inp.max_jerk = [jmax]
+    traj = Trajectory(1)
+    try:
+        result = Ruckig(1).calculate(inp, traj)
+    except RuckigError:  # degenerate input (sub-millimetre legs): use the trapezoid
+        return None
+    if result not in (Result.Working, Result.Finished):
+        return None
+    return traj
+
+
+def speed_change_distance_m(v0_m_s: float, v1_m_s: float, accel_m_s2: float,
+                            jerk_m_s3: float) -> float:
+    """Distance a jerk-limited change of speed from v0 to v1 (zero acceleration at both ends)
+    covers: the profile is symmetric, so it is the mean speed times the duration."""
+    dv = abs(v1_m_s - v0_m_s)
+    a, j = accel_m_s2, jerk_m_s3
+    if not math.isfinite(j):
+        duration = dv / a
+    elif dv >= a * a / j:
+        duration = dv / a + a / j
+    else:
+        duration = 2.0 * math.sqrt(dv / j)
+    return 0.5 * (max(v0_m_s, 0.0) + max(v1_m_s, 0.0)) * duration
+
+
+def stop_distance_m(speed_m_s: float, accel_m_s2: float, jerk_m_s3: float) -> float:
+    """Distance a jerk-limited stop from ``speed_m_s`` (zero acceleration at start) takes."""
+    return speed_change_distance_m(speed_m_s, 0.0, accel_m_s2, jerk_m_s3)
+
+
+def reachable_speed_m_s(distance_m: float, v0_m_s: float, v_wanted_m_s: float,
+                        accel_m_s2: float, jerk_m_s3: float) -> float:
+    """The speed closest to ``v_wanted_m_s`` that a change from ``v0_m_s`` reaches within
+    ``distance_m`` (bisection on :func:`speed_change_distance_m`)."""
+    if speed_change_distance_m(v0_m_s, v_wanted_m_s, accel_m_s2, jerk_m_s3) <= distance_m:
+        return v_wanted_m_s
+    lo, hi = v0_m_s, v_wanted_m_s     # lo feasible (no change), hi not
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if speed_change_distance_m(v0_m_s, mid, accel_m_s2, jerk_m_s3) <= distance_m:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def max_speed_to_stop_m_s(distance_m: float, accel_m_s2: float, jerk_m_s3: float,
+                          v_next_m_s: float = 0.0) -> float:
+    """Largest speed from which the speed can drop to ``v_next_m_s`` within ``distance_m``."""
+    lo, hi = v_next_m_s, v_next_m_s + 100.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if speed_change_distance_m(mid, v_next_m_s, accel_m_s2, jerk_m_s3) <= distance_m:
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def leg_between(start_ned_m: ArrayLike, end_ned_m: ArrayLike, t0_s: float, limits: Limits, *,
                 speed_xy_m_s: float | None = None, speed_m_s: float | None = None,
                 v_start_m_s: float = 0.0, v_end_m_s: float = 0.0) -> Leg:
-    """A :class:`Leg` whose speed and acceleration respect ``limits`` along its direction.
+    """A :class:`Leg` whose speed, acceleration and jerk respect ``limits`` along its direction.
 
     ``speed_m_s`` caps the speed along the leg further (takeoff climb speed, for example).
     """
@@ -173,7 +262,7 @@ def leg_between(start_ned_m: ArrayLike, end_ned_m: ArrayLike, t0_s: float, limit
     speed, acc = limits.along(direction, speed_xy_m_s)
     if speed_m_s is not None:
         speed = min(speed, speed_m_s)
-    return Leg(start, end, t0_s, speed, acc, v_start_m_s, v_end_m_s)
+    return Leg(start, end, t0_s, speed, acc, v_start_m_s, v_end_m_s, limits.jerk_m_s3)
 
 
 class Brake:
@@ -197,8 +286,9 @@ class Brake:
         else:
             direction = v / speed
             _, acc = limits.along(direction)
-            stop = p + direction * speed * speed / (2 * acc)
-            self._leg = Leg(p, stop, t0_s, speed, acc, v_start_m_s=speed)
+            stop = p + direction * stop_distance_m(speed, acc, limits.jerk_m_s3)
+            self._leg = Leg(p, stop, t0_s, speed, acc, v_start_m_s=speed,
+                            jerk_m_s3=limits.jerk_m_s3)
         self.stop_ned_m = self._leg.end
 
     def sample(self, t_s: float) -> MotionSample:
