@@ -225,6 +225,9 @@ class Simulation:
                         self._wreck(new, why)
                         s = self._s
                         continue
+                else:
+                    new[0] = s[0]  # static friction: a vehicle resting on the ground stays put
+                    new[1] = s[1]
                 ground_contact(new)
                 self._on_ground = True
                 self._last_contact_s = self._steps * dt

@@ -1,0 +1,64 @@
+"""Collision: the vehicle sphere against ENU obstacles (converted to NED) and the ground."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mission.geometry import Circle, Polygon
+from simlink.collision import CollisionChecker, Crash
+from simlink.dynamics import VehicleState
+from simlink.errors import ParameterError
+from simlink.sim import Simulation
+
+# ENU: a pole at x = 10 east, y = 0; a wall east of x = 20, spanning y in [-5, 5]
+POLE = Circle("pole", (10.0, 0.0), 1.0)
+WALL = Polygon("wall", ((20.0, -5.0), (22.0, -5.0), (22.0, 5.0), (20.0, 5.0)))
+
+
+def test_obstacles_are_converted_to_ned():
+    cc = CollisionChecker((POLE, WALL), 0.25)
+    # NED (north, east): the pole is 10 m east = (0, 10)
+    assert cc.obstacle_hit(0.0, 10.0).id == "pole"
+    assert cc.obstacle_hit(0.0, 8.8).id == "pole"  # 1.2 m from centre < 1 + 0.25
+    assert cc.obstacle_hit(0.0, 8.7) is None
+    assert cc.obstacle_hit(10.0, 0.0) is None  # 10 m north: nothing there
+    assert cc.obstacle_hit(3.0, 19.8).id == "wall"
+    assert cc.obstacle_hit(3.0, 19.7) is None
+    assert cc.obstacle_hit(6.0, 21.0) is None  # north of the wall's end... 6 > 5 + 0.25
+
+
+def test_touchdown_judgement():
+    cc = CollisionChecker((), 0.25)
+    assert cc.touchdown_problem((0, 0, 0.5), 0.05) is None
+    assert "descending" in cc.touchdown_problem((0, 0, 3.0), 0.0)
+    assert "sliding" in cc.touchdown_problem((3.0, 0, 0.5), 0.0)
+    assert "tilted" in cc.touchdown_problem((0, 0, 0.5), math.radians(50))
+
+
+def test_hard_fall_is_a_ground_crash_and_freezes():
+    sim = Simulation(initial_state=VehicleState((0, 0, -10)))
+    sim.step(1500)
+    crash = sim.crashed
+    assert isinstance(crash, Crash)
+    assert "ground" in crash.what and "descending" in crash.what
+    assert crash.t_s == pytest.approx(math.sqrt(2 * 10 / 9.81), abs=0.1)
+    assert crash.pos_ned_m[2] == 0.0
+    assert not sim.armed and not sim.arm()
+    p = sim.pos_ned_m.copy()
+    sim.step(100)
+    assert np.array_equal(sim.pos_ned_m, p)
+    assert "crashed into the ground" in str(crash)
+
+
+def test_gentle_drop_is_a_landing():
+    sim = Simulation(initial_state=VehicleState((0, 0, -0.1)))
+    sim.step(500)
+    assert sim.crashed is None and sim.landed
+
+
+def test_start_inside_an_obstacle_is_refused():
+    with pytest.raises(ParameterError, match="pole"):
+        Simulation(start_ned_m=(0.0, 10.0, 0.0), obstacles=(POLE,))
