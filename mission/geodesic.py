@@ -42,7 +42,9 @@ log = logging.getLogger(__name__)
 
 MARGIN_M = 0.25  # clearance kept beyond vehicle.safety_distance_m, room for the smooth curve
 CHECK_SPACING_M = 0.05  # exact-geometry sample spacing for path checks
-_TARGET_NODES = 45_000
+_TARGET_NODES = 45_000  # first lattice: fast (one Dijkstra ~5-10 ms)
+_MAX_NODES = 400_000  # fallback lattice for narrow passages
+_MAX_REACH_CELLS = 2_000_000  # reachability map
 _OFFSETS = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2))  # (dx, dy)
 _CHUNK_SOURCES = 32
 
@@ -119,19 +121,21 @@ def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float =
     if not scenario.obstacles:
         diff = pts[:, None, :] - pts[None, :, :]
         return PathSet(pts, np.hypot(diff[..., 0], diff[..., 1]), safety, safety + margin_m, 0.0)
-    world = _conservative_map(scenario)
-    b = scenario.bounds
-    step = max(world.step_m, math.sqrt(b.width_m * b.height_m / _TARGET_NODES))
-    search = _Search(scenario, world, pts, step, margin_m)
+    step = _lattice_step(scenario, _TARGET_NODES)
+    search = _Search(scenario, _conservative_map(scenario, _map_step(scenario, step / 4)), pts,
+                     step, margin_m)
     if np.isinf(search.dist_m).any():
+        fine = _lattice_step(scenario, _MAX_NODES)
+        world = _conservative_map(scenario, _map_step(scenario, fine / 2))
+        fine = max(fine, world.step_m)
         log.info("geodesic: some points are not joined on the %.2f m lattice; retrying at %.2f m "
-                 "without margin", step, world.step_m)
+                 "without margin", step, fine)
         check_reachable(scenario)
-        search = _Search(scenario, world, pts, world.step_m, 0.0)
+        search = _Search(scenario, world, pts, fine, 0.0)
         if np.isinf(search.dist_m).any():
             i, j = np.argwhere(np.isinf(search.dist_m))[0]
             raise PlanningError(f"no collision-free path from point {i} {_xy(pts[i])} to point "
-                                f"{j} {_xy(pts[j])} on a {world.step_m:.2f} m lattice keeping "
+                                f"{j} {_xy(pts[j])} on a {fine:.2f} m lattice keeping "
                                 f"{safety:g} m (vehicle.safety_distance_m) from obstacles")
     return PathSet(pts, search.dist_m, safety, safety + search.margin_m, search.step_m, search)
 
@@ -144,7 +148,7 @@ def check_reachable(scenario: Scenario) -> None:
     """
     if not scenario.obstacles:
         return
-    world = _conservative_map(scenario)
+    world = _conservative_map(scenario, _map_step(scenario, 0.0, _MAX_REACH_CELLS))
     safety = scenario.vehicle.safety_distance_m
     free = world.sdf_m >= safety - 0.5 * world.step_m
     labels, _ = label(free, structure=np.ones((3, 3), dtype=bool))
@@ -161,9 +165,24 @@ def check_reachable(scenario: Scenario) -> None:
 
 
 # --- internals -------------------------------------------------------------------------------
-@lru_cache(maxsize=2)
-def _conservative_map(scenario: Scenario) -> WorldMap:
-    return WorldMap.build(scenario, cover=True)
+@lru_cache(maxsize=3)
+def _conservative_map(scenario: Scenario, step_m: float) -> WorldMap:
+    return WorldMap.build(scenario, step_m=step_m, cover=True)
+
+
+def _lattice_step(scenario: Scenario, nodes: int) -> float:
+    """The lattice step giving about ``nodes`` nodes over the bounds, never below the map step."""
+    b = scenario.bounds
+    return max(scenario.planner.grid_step_m, math.sqrt(b.width_m * b.height_m / nodes))
+
+
+def _map_step(scenario: Scenario, wanted_m: float, max_cells: int | None = None) -> float:
+    """``planner.grid_step_m``, or ``wanted_m`` if coarser, or coarser still to fit max_cells."""
+    b = scenario.bounds
+    step = max(scenario.planner.grid_step_m, wanted_m)
+    if max_cells is not None:
+        step = max(step, math.sqrt(b.width_m * b.height_m / max_cells))
+    return step
 
 
 def _labels_near(world: WorldMap, labels: NDArray[np.int32], xy: tuple[float, float]

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.ndimage import distance_transform_edt
+from scipy.ndimage import distance_transform_edt, find_objects, label
 
 from mission.errors import ScenarioError
 from mission.geometry import Circle, Obstacle
@@ -41,6 +41,9 @@ from mission.scenario import Scenario
 log = logging.getLogger(__name__)
 
 _NO_OBSTACLE_CELLS = 32  # cells along the longer side of the map when there is nothing to map
+_TILE = 1536  # grids above TILE**2 cells get their distance transform tile by tile
+_EIGHT = np.ones((3, 3), dtype=bool)
+_HALO = 192  # cells of context around each tile: exact up to this distance, clamped beyond
 
 
 @dataclass(frozen=True, eq=False)
@@ -265,26 +268,59 @@ def _rasterise(occ: NDArray[np.bool_], obs: Obstacle, x0: float, y0: float, step
     occ[j0:j1 + 1, i0:i1 + 1] |= inside.reshape(gy.shape)
 
 
-def _signed_edt(occ: NDArray[np.bool_], step: float, far: float) -> NDArray[np.float64]:
+def _signed_edt(occ: NDArray[np.bool_], step: float, far: float, *, tile: int | None = None,
+                halo: int | None = None) -> NDArray[np.float64]:
     """Signed distance (ny, nx) m: positive in free cells, negative in occupied ones.
 
     Both sides are measured centre to centre by ``distance_transform_edt`` and moved half a cell
-    toward the edge (see the module docstring).
+    toward the edge (see the module docstring). Grids larger than ``tile**2`` cells are done tile
+    by tile, each with a ``halo`` of cells around it, to bound the transform's scratch memory
+    (~30 bytes a cell); the result is then exact up to ``halo`` cells from an edge and clamped
+    to +-(``halo`` - 1/2) cells beyond.
     """
+    tile = _TILE if tile is None else tile
+    halo = _HALO if halo is None else halo
     if not occ.any():
         return np.full(occ.shape, far)
     if occ.all():
         return np.full(occ.shape, -far)
+    ny, nx = occ.shape
+    if ny * nx <= tile * tile:
+        sdf = _signed_edt_cells(occ)
+    else:
+        cap = halo - 0.5
+        sdf = np.empty(occ.shape)
+        for j0 in range(0, ny, tile):
+            for i0 in range(0, nx, tile):
+                j1, i1 = min(ny, j0 + tile), min(nx, i0 + tile)
+                wj0, wi0 = max(0, j0 - halo), max(0, i0 - halo)
+                win = occ[wj0:min(ny, j1 + halo), wi0:min(nx, i1 + halo)]
+                if not win.any():
+                    sdf[j0:j1, i0:i1] = cap
+                elif win.all():
+                    sdf[j0:j1, i0:i1] = -cap
+                else:
+                    part = _signed_edt_cells(win)[j0 - wj0:j1 - wj0, i0 - wi0:i1 - wi0]
+                    sdf[j0:j1, i0:i1] = np.clip(part, -cap, cap)
+    sdf *= step
+    return sdf
+
+
+def _signed_edt_cells(occ: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """Signed, half-cell-corrected distance in cells; ``occ`` has both occupied and free cells."""
     sdf = distance_transform_edt(~occ)  # free cell -> nearest occupied centre, cells
     sdf -= 0.5
-    # occupied cell -> nearest free centre: only the occupied cells' box (plus a free ring)
-    rows = np.flatnonzero(occ.any(axis=1))
-    cols = np.flatnonzero(occ.any(axis=0))
-    j0, j1 = max(0, rows[0] - 1), min(occ.shape[0], rows[-1] + 2)
-    i0, i1 = max(0, cols[0] - 1), min(occ.shape[1], cols[-1] + 2)
-    box = occ[j0:j1, i0:i1]
-    inside = distance_transform_edt(box)
-    view = sdf[j0:j1, i0:i1]
-    view[box] = 0.5 - inside[box]
-    sdf *= step
+    # occupied cell -> nearest free centre, one connected obstacle at a time on its box plus a
+    # ring of free cells. Exact: a free cell outside the box is never nearer than its clamp onto
+    # the ring, and the first cell off an obstacle on the way to another one is free.
+    labels, _ = label(occ, structure=_EIGHT)
+    for k, sl in enumerate(find_objects(labels), start=1):
+        j0, j1 = max(0, sl[0].start - 1), min(occ.shape[0], sl[0].stop + 1)
+        i0, i1 = max(0, sl[1].start - 1), min(occ.shape[1], sl[1].stop + 1)
+        mine = labels[j0:j1, i0:i1] == k
+        if mine.all():  # fills the grid to its edges: no ring, measure on the whole grid
+            j0, j1, i0, i1, mine = 0, occ.shape[0], 0, occ.shape[1], labels == k
+        inside = distance_transform_edt(mine)
+        view = sdf[j0:j1, i0:i1]
+        view[mine] = 0.5 - inside[mine]
     return sdf

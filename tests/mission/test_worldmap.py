@@ -71,6 +71,18 @@ def test_signed_edt_equals_brute_force(occ: np.ndarray, step: float) -> None:
         np.testing.assert_allclose(sdf, _brute_sdf(occ, step), atol=1e-9)
 
 
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.0, 0.2))
+def test_tiled_edt_is_exact_within_the_halo(seed: int, density: float) -> None:
+    rng = np.random.default_rng(seed)
+    occ = rng.random((37, 29)) < density
+    occ[rng.integers(0, 37), rng.integers(0, 29)] = True
+    whole = _signed_edt(occ.copy(), 0.5, far=1e3, tile=1000, halo=1000)
+    tiled = _signed_edt(occ.copy(), 0.5, far=1e3, tile=8, halo=5)
+    cap = (5 - 0.5) * 0.5
+    np.testing.assert_allclose(tiled, np.clip(whole, -cap, cap), atol=1e-9)
+
+
 def test_sign_inside_and_outside(world: WorldMap) -> None:
     inside = np.array([[12.0, 14.0], [10.0, 12.5], [27.0, 13.0], [25.0, 16.0]])
     outside = np.array([[3.0, 3.0], [20.0, 25.0], [36.0, 5.0], [12.0, 22.0]])
