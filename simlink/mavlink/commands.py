@@ -42,6 +42,11 @@ CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | M.MAV_PROTOCOL_CAPABIL
                 | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
 #: Reported as PX4 v1.15.0 release (major << 24 | minor << 16 | patch << 8 | 255).
 FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255
+MAX_TAKEOFF_HEIGHT_M = 1000.0
+
+
+class _Denied(Exception):
+    """A command parameter out of range (internal: becomes MAV_RESULT_DENIED)."""
 
 
 @dataclass(frozen=True)
@@ -151,7 +156,11 @@ class CommandHandler:
                 return self.ap.disarm(force=force)
             return CommandOutcome(MavResult.DENIED, f"arm/disarm param1 = {arm}: must be 0 or 1")
         if cmd == M.MAV_CMD_NAV_TAKEOFF:
-            return self.ap.takeoff(self._takeoff_height_m(p[6]))
+            try:
+                height = self._takeoff_height_m(p[6])
+            except _Denied as e:
+                return CommandOutcome(MavResult.DENIED, str(e))
+            return self.ap.takeoff(height)
         if cmd == M.MAV_CMD_NAV_LAND:
             return self.ap.land()
         if cmd == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
@@ -170,20 +179,19 @@ class CommandHandler:
             return CommandOutcome.ok()
         if cmd == M.MAV_CMD_GET_HOME_POSITION:
             return self._send_requested(M.MAVLINK_MSG_ID_HOME_POSITION, out)
-        if cmd == M.MAV_CMD_REQUEST_PROTOCOL_VERSION:
-            out.reply(M.MAVLink_protocol_version_message(200, 100, 200, [0] * 8, [0] * 8))
-            return CommandOutcome.ok()
         if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
             msg_id = int_or(p[0], -1)
-            if msg_id < 0 or not self.set_interval(msg_id, finite_or(p[1], math.nan)):
+            if not 0 <= msg_id <= 0xFFFFFF or not self.set_interval(
+                    msg_id, finite_or(p[1], math.nan)):
                 return CommandOutcome(MavResult.FAILED, "")
             return CommandOutcome.ok()
         if cmd == M.MAV_CMD_GET_MESSAGE_INTERVAL:
             msg_id = int_or(p[0], -1)
-            if msg_id < 0:
+            if not 0 <= msg_id <= 0xFFFF:
                 return CommandOutcome(MavResult.DENIED, "")
             out.reply(M.MAVLink_message_interval_message(msg_id, self.get_interval(msg_id)))
             return CommandOutcome.ok()
+        # REQUEST_PROTOCOL_VERSION (519) too: pymavlink's common dialect has no PROTOCOL_VERSION.
         log.debug("command %d unsupported", cmd)
         return CommandOutcome(MavResult.UNSUPPORTED, "")
 
@@ -192,9 +200,11 @@ class CommandHandler:
         if math.isnan(alt):
             return None  # MIS_TAKEOFF_ALT
         home = self.home_alt_amsl_m()
-        if alt < home + 0.5:
-            return alt  # a height above home, as many scripts send it
-        return alt - home
+        height = alt if alt < home + 0.5 else alt - home  # below home: a height, as scripts send
+        if not 0.0 < height <= MAX_TAKEOFF_HEIGHT_M:
+            raise _Denied(f"Takeoff denied: height {height:.1f} m not in (0, "
+                          f"{MAX_TAKEOFF_HEIGHT_M:g}] m")
+        return height
 
     def _set_mode(self, base: float, main: float, sub: float) -> CommandOutcome:
         try:

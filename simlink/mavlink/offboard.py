@@ -42,6 +42,7 @@ class OffboardInput:
         self.rejected = 0
         self.echo: mavlink2.MAVLink_message | None = None
         self._last_reason = ""
+        self._last_warn_s = -1e9
 
     def handle(self, msg: mavlink2.MAVLink_message, t_s: float) -> bool:
         """Handle ``msg`` if it is SET_POSITION_TARGET_LOCAL_NED; True if it was."""
@@ -58,9 +59,13 @@ class OffboardInput:
         except ValueError as e:
             self.rejected += 1
             reason = str(e)
-            if reason != self._last_reason:  # a bad stream at 50 Hz would flood the log
+            # a bad stream at 50 Hz would flood the log: one warning per second at most
+            if reason != self._last_reason and t_s - self._last_warn_s >= 1.0:
                 log.warning("offboard setpoint dropped: %s", reason)
-                self._last_reason = reason
+                self._last_warn_s = t_s
+            else:
+                log.debug("offboard setpoint dropped: %s", reason)
+            self._last_reason = reason
             return True
         self.accepted += 1
         self._last_reason = ""

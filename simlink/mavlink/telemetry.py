@@ -106,9 +106,17 @@ class StreamScheduler:
         self._next_s: dict[int, float] = {}
 
     def set_interval(self, msg_id: int, interval_us: float) -> bool:
-        """SET_MESSAGE_INTERVAL semantics: -1 stop, 0 default, > 0 interval. False if invalid."""
+        """SET_MESSAGE_INTERVAL semantics: -1 stop, 0 default, > 0 interval.
+
+        False for a NaN / negative interval or a message this link cannot stream.
+        """
         if not isinstance(interval_us, int | float) or math.isnan(interval_us):
             return False
+        if msg_id != HEARTBEAT and msg_id not in _BUILDERS:
+            return False
+        if interval_us > 2**31 - 1:
+            return False
+        self._next_s.pop(msg_id, None)
         if interval_us == -1:
             self._interval_s.pop(msg_id, None)
             return True
@@ -122,7 +130,6 @@ class StreamScheduler:
         if interval_us < 0 or not math.isfinite(interval_us):
             return False
         self._interval_s[msg_id] = max(1e6 / _MAX_RATE_HZ, float(interval_us)) * 1e-6
-        self._next_s.pop(msg_id, None)
         return True
 
     def interval_us(self, msg_id: int) -> int:

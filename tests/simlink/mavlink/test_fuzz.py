@@ -1,0 +1,56 @@
+"""Robustness: >= 100,000 random and mutated packets, then the vehicle still answers and flies."""
+
+from __future__ import annotations
+
+import socket
+import time
+
+from conftest import Client, make_server
+from fuzzing import Fuzzer
+from pymavlink.dialects.v20 import common as m2
+
+N_PACKETS = 100_000
+
+
+def test_fuzz_flood_then_heartbeat_and_flight():
+    srv = make_server(speed=1.0).start()
+    client = Client(srv.ports[0])
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        client.hello()
+        fz = Fuzzer(seed=7)
+        t_wall0, t_sim0 = time.monotonic(), srv.t_s
+        for i in range(N_PACKETS):
+            sock.sendto(fz.datagram(), ("127.0.0.1", srv.ports[0]))
+            if i % 200 == 199:
+                time.sleep(0.002)  # let the kernel buffer drain; the loop reads in bursts
+        wall = time.monotonic() - t_wall0
+        time.sleep(0.3)
+        assert srv._thread.is_alive()
+        seen = srv.messages_in + sum(link.codec.bad_packets for link in srv.links)
+        assert seen > N_PACKETS * 0.5, seen
+        # physics kept running during the flood (at least a third of real time on a busy CPU)
+        assert srv.t_s - t_sim0 > wall / 3, (srv.t_s - t_sim0, wall)
+        # undo what random commands may legitimately have done, as a GCS would
+        for msg_id in (0, 32, 245):
+            client.command(m2.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 0)
+        client.command(m2.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196)
+        hb = client.wait("HEARTBEAT", 3.0, lambda m: m.get_srcSystem() == 1)
+        assert hb is not None and hb.autopilot == m2.MAV_AUTOPILOT_PX4
+        for _ in range(3):  # a fuzzed SET_MODE may have left any mode: land must still work
+            if srv.sim.landed:
+                break
+            time.sleep(1.0)
+        ack = client.command(m2.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196)
+        assert ack is not None and ack.result == 0
+        z0 = srv.sim.pos_ned_m[2]
+        ack = client.command(m2.MAV_CMD_NAV_TAKEOFF, *[float("nan")] * 6, 3.0)
+        assert ack is not None and ack.result == 0
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and srv.sim.pos_ned_m[2] > z0 - 2.0:
+            time.sleep(0.1)
+        assert srv.sim.pos_ned_m[2] < z0 - 2.0, (srv.sim.pos_ned_m, srv.sim.crashed, srv.ap.calls[-5:], srv.sim.armed)
+    finally:
+        sock.close()
+        client.close()
+        srv.stop()
