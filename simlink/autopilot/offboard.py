@@ -136,6 +136,9 @@ def setpoint_from_type_mask(type_mask: int, coordinate_frame: int,
     if acc is not None and mask & FORCE_SET:
         raise OffboardSetpointError(f"SET_POSITION_TARGET_LOCAL_NED type_mask = {mask}: "
                                     "force setpoints (FORCE_SET 512) not supported")
+    _check("position", pos, MAX_ABS_POS_M)
+    _check("velocity", vel, MAX_ABS_VEL_M_S)
+    _check("acceleration", acc, MAX_ABS_ACC_M_S2)
     if frame == MAV_FRAME_BODY_NED:
         pos = None
         if vel is not None:
@@ -149,9 +152,6 @@ def setpoint_from_type_mask(type_mask: int, coordinate_frame: int,
     if pos is None and vel is None and acc is None:
         raise OffboardSetpointError(f"SET_POSITION_TARGET_LOCAL_NED type_mask = {mask}, "
                                     f"frame {frame}: no position, velocity or acceleration")
-    _check("position", pos, MAX_ABS_POS_M)
-    _check("velocity", vel, MAX_ABS_VEL_M_S)
-    _check("acceleration", acc, MAX_ABS_ACC_M_S2)
     yaw = None if mask & IGNORE_YAW else float(yaw_rad)
     yaw_rate = None if mask & IGNORE_YAW_RATE else float(yaw_rate_rad_s)
     if yaw is not None:
