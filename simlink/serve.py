@@ -144,7 +144,8 @@ class Server:
         self.battery = Battery()
         self.telemetry = Telemetry(origin, self.battery)
         c = self.config
-        self.mission_server = MissionServer(autopilot.missions, c.sysid, c.compid)
+        self.mission_server = MissionServer(autopilot.missions, c.sysid, c.compid,
+                                            set_current=autopilot.set_mission_current)
         self.param_server = ParamServer(autopilot.params, c.sysid, c.compid)
         self.offboard = OffboardInput(autopilot.offboard_setpoint, self._attitude,
                                       c.sysid, c.compid)

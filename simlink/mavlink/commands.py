@@ -10,7 +10,8 @@ Messages a command asks for (REQUEST_MESSAGE 512, 520, GET_HOME_POSITION 410, ..
 first, then the ACK, as PX4 does. Unknown commands → MAV_RESULT_UNSUPPORTED.
 
 NAV_TAKEOFF param7 is an AMSL altitude in PX4. Many pymavlink scripts put a height above home
-there instead; simlink takes a param7 below home's AMSL altitude + 0.5 m as such a height.
+there instead; simlink takes a param7 below home's AMSL altitude as such a height
+(:func:`simlink.autopilot.takeoff_height_from_param7`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from simlink.autopilot import takeoff_height_from_param7
 from simlink.autopilot.events import CommandOutcome, MavResult
 from simlink.mavlink.heartbeat import statustext
 from simlink.mavlink.routing import Outbox, finite_or, int_or
@@ -42,11 +44,6 @@ CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | M.MAV_PROTOCOL_CAPABIL
                 | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
 #: Reported as PX4 v1.15.0 release (major << 24 | minor << 16 | patch << 8 | 255).
 FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255
-MAX_TAKEOFF_HEIGHT_M = 1000.0
-
-
-class _Denied(Exception):
-    """A command parameter out of range (internal: becomes MAV_RESULT_DENIED)."""
 
 
 @dataclass(frozen=True)
@@ -156,11 +153,7 @@ class CommandHandler:
                 return self.ap.disarm(force=force)
             return CommandOutcome(MavResult.DENIED, f"arm/disarm param1 = {arm}: must be 0 or 1")
         if cmd == M.MAV_CMD_NAV_TAKEOFF:
-            try:
-                height = self._takeoff_height_m(p[6])
-            except _Denied as e:
-                return CommandOutcome(MavResult.DENIED, str(e))
-            return self.ap.takeoff(height)
+            return self.ap.takeoff(takeoff_height_from_param7(p[6], self.home_alt_amsl_m()))
         if cmd == M.MAV_CMD_NAV_LAND:
             return self.ap.land()
         if cmd == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
@@ -195,17 +188,6 @@ class CommandHandler:
         log.debug("command %d unsupported", cmd)
         return CommandOutcome(MavResult.UNSUPPORTED, "")
 
-    def _takeoff_height_m(self, param7: float) -> float | None:
-        alt = finite_or(param7, math.nan)
-        if math.isnan(alt):
-            return None  # MIS_TAKEOFF_ALT
-        home = self.home_alt_amsl_m()
-        height = alt if alt < home + 0.5 else alt - home  # below home: a height, as scripts send
-        if not 0.0 < height <= MAX_TAKEOFF_HEIGHT_M:
-            raise _Denied(f"Takeoff denied: height {height:.1f} m not in (0, "
-                          f"{MAX_TAKEOFF_HEIGHT_M:g}] m")
-        return height
-
     def _set_mode(self, base: float, main: float, sub: float) -> CommandOutcome:
         try:
             mode = decode_do_set_mode(base, main, sub)
@@ -214,11 +196,9 @@ class CommandHandler:
         return self.ap.set_mode(mode)
 
     def _set_current(self, seq: float, out: Outbox) -> CommandOutcome:
-        s = int_or(seq, -1)
-        try:
-            self.ap.missions.set_current(s)
-        except ValueError as e:
-            return CommandOutcome(MavResult.DENIED, str(e))
+        outcome = self.ap.set_mission_current(int_or(seq, -1))
+        if not outcome.accepted:
+            return outcome
         msg = self.build_message(M.MAVLINK_MSG_ID_MISSION_CURRENT)
         if msg is not None:
             out.broadcast(msg)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Protocol
 
@@ -120,8 +121,13 @@ class MissionServer:
     """The vehicle side of the mission protocol over a :class:`MissionPlans` store."""
 
     def __init__(self, plans: MissionPlans, sysid: int = 1, compid: int = 1, *,
-                 retry_s: float = RETRY_S, timeout_s: float = TIMEOUT_S):
+                 retry_s: float = RETRY_S, timeout_s: float = TIMEOUT_S,
+                 set_current: Callable[[int], object] | None = None):
+        """``set_current(seq)``: the autopilot's own setter (it also resets the mission
+        state); it returns an outcome with ``accepted`` or raises ValueError. Default: the
+        store's."""
         self.plans = plans
+        self._set_current = set_current
         self.sysid = sysid
         self.compid = compid
         self.retry_s = retry_s
@@ -314,7 +320,12 @@ class MissionServer:
             log.info("MISSION_SET_CURRENT ignored: transfer in progress")
             return
         try:
-            self.plans.set_current(int(msg.seq))
+            if self._set_current is not None:
+                outcome = self._set_current(int(msg.seq))
+                if not getattr(outcome, "accepted", True):
+                    raise ValueError(getattr(outcome, "text", "rejected"))
+            else:
+                self.plans.set_current(int(msg.seq))
         except ValueError as e:
             log.info("MISSION_SET_CURRENT: %s", e)
             out.reply(self._ack(msg, ERROR, MISSION_TYPE_MISSION))

@@ -75,6 +75,13 @@ class FakeAutopilot:
         self.mode = FlightMode.MISSION
         return self._ok("start_mission", seq)
 
+    def set_mission_current(self, seq):
+        try:
+            self.missions.set_current(seq)
+        except ValueError as e:
+            return CommandOutcome(MavResult.DENIED, str(e))
+        return CommandOutcome.ok()
+
     def offboard_setpoint(self, sp, t_s):
         self.setpoints.append((t_s, sp))
         if self.mode is FlightMode.OFFBOARD and sp.pos_ned_m is not None:

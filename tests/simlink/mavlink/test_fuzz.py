@@ -49,7 +49,7 @@ def test_fuzz_flood_then_heartbeat_and_flight():
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline and srv.sim.pos_ned_m[2] > z0 - 2.0:
             time.sleep(0.1)
-        assert srv.sim.pos_ned_m[2] < z0 - 2.0, (srv.sim.pos_ned_m, srv.sim.crashed, srv.ap.calls[-5:], srv.sim.armed)
+        assert srv.sim.pos_ned_m[2] < z0 - 2.0, (srv.sim.pos_ned_m, srv.sim.crashed)
     finally:
         sock.close()
         client.close()

@@ -1,0 +1,42 @@
+"""Helpers for loopback flights: a served simlink vehicle on an ephemeral 127.0.0.1 port."""
+
+from __future__ import annotations
+
+import socket
+import time
+from pathlib import Path
+
+from mission.scenario import Scenario
+from simlink.cmd_serve import build_server
+from simlink.serve import LinkSpec, ServeConfig
+
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+
+
+def free_udp_port() -> int:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def serve(scenario: str = "small.json", *, url: str | None = None, speed: float = 4.0, **cfg):
+    """A started :class:`simlink.serve.Server` for ``missions/<scenario>``.
+
+    ``url``: the vehicle's link (default: listen on an ephemeral port, ``udpin:127.0.0.1:0``).
+    """
+    sc = Scenario.from_file(MISSIONS / scenario)
+    config = ServeConfig(links=(LinkSpec(url or "udpin:127.0.0.1:0"),), speed=speed, **cfg)
+    return build_server(sc, config).start(), sc
+
+
+def wait_for(pred, timeout_s: float, step_s: float = 0.05, what: str = "condition"):
+    """Poll ``pred()`` until truthy or ``timeout_s`` wall seconds; return its value or raise."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        v = pred()
+        if v:
+            return v
+        time.sleep(step_s)
+    raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
