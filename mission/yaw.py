@@ -1,0 +1,103 @@
+"""Yaw along the trajectory: the nose follows the direction of travel, or faces the POIs.
+
+``travel_yaw``: the heading of the path tangent, ``yaw = atan2(t_y, t_x)`` (ENU, 0 = east, CCW),
+its rate ``d(heading)/ds * ds/dt`` (the timing stage caps the speed so that it stays within the
+yaw-rate limit). Where the tangent is vertical (takeoff, landing) the heading of the nearest
+horizontal motion is held.
+
+``poi_yaw``: while the vehicle is within a POI's radius (horizontal distance) the nose turns to
+face that POI (the nearest one if several), otherwise it follows ``base_yaw``. The target is
+rate limited forwards and backwards in time and the two are averaged (lag and lead cancel), then
+smoothed by a moving average; both steps keep the rate within the limit.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from numpy.typing import NDArray
+
+log = logging.getLogger(__name__)
+
+
+def travel_yaw(tangent_enu: NDArray[np.float64], dtangent_ds: NDArray[np.float64],
+               speed_m_s: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Heading of travel (N,) rad, unwrapped, and yaw rate (N,) rad/s.
+
+    Parameters
+    ----------
+    tangent_enu : unit path tangent ``q'(s)`` (N, 3) ENU.
+    dtangent_ds : ``q''(s)`` (N, 3) ENU, 1/m.
+    speed_m_s : ``ds/dt`` (N,) m/s.
+    """
+    tx, ty = tangent_enu[:, 0], tangent_enu[:, 1]
+    h2 = tx**2 + ty**2
+    horizontal = h2 > 1e-8
+    if not np.any(horizontal):
+        return np.zeros(len(tx)), np.zeros(len(tx))
+    yaw = np.full(len(tx), np.nan)
+    yaw[horizontal] = np.arctan2(ty[horizontal], tx[horizontal])
+    idx = np.arange(len(tx))
+    valid = np.flatnonzero(horizontal)
+    # hold the nearest valid heading (previous one, or the first one before any)
+    prev = np.maximum.accumulate(np.where(horizontal, idx, -1))
+    fill = np.where(prev >= 0, prev, valid[0])
+    yaw = np.unwrap(yaw[fill])
+    dk = (tx * dtangent_ds[:, 1] - ty * dtangent_ds[:, 0]) / np.maximum(h2, 1e-8)
+    rate = np.where(horizontal, dk * speed_m_s, 0.0)
+    return yaw, rate
+
+
+def poi_yaw(t_s: NDArray[np.float64], pos_enu_m: NDArray[np.float64],
+            base_yaw_rad: NDArray[np.float64], poi_xy_m: NDArray[np.float64],
+            poi_radius_m: NDArray[np.float64], max_yaw_rate_rad_s: float, *,
+            smooth_s: float = 0.5) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Yaw (N,) rad unwrapped and yaw rate (N,) rad/s facing POIs inside their radius.
+
+    Parameters
+    ----------
+    t_s : sample times (N,) s, uniformly spaced.
+    pos_enu_m : positions (N, 3) ENU m.
+    base_yaw_rad : yaw (N,) rad outside every POI radius (the travel heading), unwrapped.
+    poi_xy_m, poi_radius_m : POIs (M, 2) ENU m and their radii (M,) m.
+    max_yaw_rate_rad_s : the limit on ``|yaw rate|``.
+    smooth_s : moving-average window (s).
+    """
+    n = len(t_s)
+    if n < 2:
+        return base_yaw_rad.copy(), np.zeros(n)
+    target = base_yaw_rad.copy()
+    if len(poi_xy_m):
+        d = pos_enu_m[:, None, :2] - poi_xy_m[None, :, :]
+        dist = np.linalg.norm(d, axis=2)
+        inside = dist <= poi_radius_m[None, :]
+        near = np.argmin(np.where(inside, dist, np.inf), axis=1)
+        face = inside.any(axis=1) & (dist[np.arange(n), near] > 1e-3)
+        vec = -d[np.arange(n), near]
+        bearing = np.arctan2(vec[:, 1], vec[:, 0])
+        target = np.where(face, bearing, base_yaw_rad)
+    target = np.unwrap(target)
+    dt = float(t_s[1] - t_s[0])
+    step = max_yaw_rate_rad_s * dt
+    fwd = _rate_limit(target, step)
+    bwd = _rate_limit(target[::-1], step)[::-1]
+    yaw = 0.5 * (fwd + bwd)
+    w = max(1, int(round(smooth_s / dt)))
+    if w > 1 and n > w:
+        pad = np.concatenate([np.full(w, yaw[0]), yaw, np.full(w, yaw[-1])])
+        kernel = np.ones(w) / w
+        yaw = np.convolve(pad, kernel, mode="same")[w:-w]
+    rate = np.gradient(yaw, t_s)
+    log.debug("poi yaw: max rate %.3f rad/s (limit %.3f)", np.max(np.abs(rate)),
+              max_yaw_rate_rad_s)
+    return yaw, rate
+
+
+def _rate_limit(x: NDArray[np.float64], step: float) -> NDArray[np.float64]:
+    """Follow ``x`` changing by at most ``step`` per sample (forward in index)."""
+    out = np.empty_like(x)
+    out[0] = x[0]
+    for i in range(1, len(x)):
+        out[i] = out[i - 1] + min(max(x[i] - out[i - 1], -step), step)
+    return out
