@@ -3,6 +3,7 @@ upload / download / start / progress, RTL, land, disarm (the whole scenario at 4
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 
@@ -11,7 +12,7 @@ import pytest
 
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: E402
-from mavsdk.plugins.action import Action  # noqa: E402
+from mavsdk.plugins.action import Action, ActionError  # noqa: E402
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw  # noqa: E402
 from mavsdk.plugins.offboard import Offboard, PositionNedYaw  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode, LandedState, Telemetry  # noqa: E402
@@ -124,11 +125,11 @@ def test_mavsdk_flies_the_whole_scenario(mavsdk_vehicle):
     act.arm()
     act.takeoff()
     wait_for(lambda: tel.position().relative_altitude_m > 3.0, 15.0, what="second takeoff")
+    with pytest.raises(ActionError):  # PX4: "Disarming denied: not landed"
+        act.disarm()
     act.land()
     wait_for(lambda: tel.landed_state() == LandedState.ON_GROUND, 30.0, what="landed")
     if tel.armed():
-        try:
+        with contextlib.suppress(ActionError):  # auto-disarm may beat us to it
             act.disarm()
-        except Exception:  # noqa: BLE001 - auto-disarm may have beaten us to it
-            pass
     wait_for(lambda: not tel.armed(), 5.0, what="disarmed")
