@@ -1,0 +1,322 @@
+"""The autopilot state machine on the real Simulation: arming, modes, takeoff/land/RTL,
+offboard proof of life and loss failsafes, auto-disarm, crash."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from autopilot_harness import Flight
+
+from simlink.autopilot import (
+    ArmedChanged,
+    Failsafe,
+    FlightMode,
+    LandedState,
+    MavResult,
+    MavState,
+    ModeChanged,
+    Severity,
+    StatusText,
+    setpoint_from_type_mask,
+    takeoff_height_from_param7,
+)
+
+
+def airborne(height_m: float = 5.0, params: dict | None = None) -> Flight:
+    f = Flight(params)
+    assert f.ap.arm().accepted
+    assert f.ap.takeoff(height_m).accepted
+    f.run_until(lambda: f.ap.mode is FlightMode.HOLD, 30)
+    f.run(1.0)
+    return f
+
+
+def test_boots_landed_disarmed_in_hold(flight: Flight) -> None:
+    flight.run(0.5)
+    ap = flight.ap
+    assert ap.mode is FlightMode.HOLD
+    assert ap.landed_state == LandedState.ON_GROUND
+    assert ap.system_status == MavState.STANDBY
+    assert not ap.armed and ap.prearm_ok
+    assert ap.position_target is None
+
+
+def test_arm_and_disarm_on_the_ground(flight: Flight) -> None:
+    out = flight.ap.arm()
+    assert out.result == MavResult.ACCEPTED
+    assert flight.ap.system_status == MavState.ACTIVE
+    assert flight.ap.arm().accepted                         # redundant arm is fine
+    flight.run(0.5)
+    assert flight.ap.disarm().accepted and not flight.sim.armed
+    assert [e.armed for e in flight.of(ArmedChanged)] == [True, False]
+
+
+def test_arm_disarm_raw_params_are_nan_safe(flight: Flight) -> None:
+    assert flight.ap.arm_disarm(math.nan, math.nan).result == MavResult.DENIED
+    assert flight.ap.arm_disarm(1.0, math.nan).accepted
+    assert flight.ap.arm_disarm(0.0, 21196.0).accepted
+
+
+def test_in_air_disarm_and_arm_need_force() -> None:
+    f = airborne(5.0)
+    out = f.ap.disarm()
+    assert out.result == MavResult.TEMPORARILY_REJECTED and "not landed" in out.text
+    assert f.ap.armed
+    assert any("Disarming denied" in e.text for e in f.of(StatusText))
+    assert f.ap.disarm(force=True).accepted                 # 21196: motors off in the air
+    assert not f.sim.armed
+    out = f.ap.arm()
+    assert out.result == MavResult.TEMPORARILY_REJECTED and "not landed" in out.text
+    f.run_until(lambda: f.sim.crashed is not None or f.ap.landed, 10)
+
+
+def test_forced_disarm_in_the_air_ends_in_a_crash_report() -> None:
+    f = airborne(8.0)
+    f.ap.disarm(force=True)
+    f.run_until(lambda: f.sim.crashed is not None, 10)
+    f.run(0.2)
+    assert f.ap.system_status == MavState.EMERGENCY
+    assert any(isinstance(e, Failsafe) and "crash" in e.reason for e in f.events)
+    assert not f.ap.arm().accepted
+
+
+@pytest.mark.parametrize("mode", [FlightMode.MANUAL, FlightMode.POSCTL, FlightMode.ALTCTL,
+                                  FlightMode.STABILIZED, FlightMode.ACRO, FlightMode.READY])
+def test_stick_modes_rejected_without_manual_control(flight: Flight, mode: FlightMode) -> None:
+    out = flight.ap.set_mode(mode)
+    assert out.result == MavResult.TEMPORARILY_REJECTED
+    assert flight.ap.mode is FlightMode.HOLD
+
+
+def test_mode_preconditions(flight: Flight) -> None:
+    ap = flight.ap
+    assert "no mission" in ap.set_mode(FlightMode.MISSION).text
+    assert "setpoint" in ap.set_mode(FlightMode.OFFBOARD).text
+    assert ap.do_set_mode(math.nan, math.nan, math.nan).result == MavResult.TEMPORARILY_REJECTED
+    assert ap.do_set_mode(1, 4, 6).accepted and ap.mode is FlightMode.LAND   # always allowed
+    assert ap.do_set_mode(1, 4, 3).accepted and ap.mode is FlightMode.HOLD
+    modes = [(e.old, e.new) for e in ap.drain_events() if isinstance(e, ModeChanged)]
+    assert modes == [(FlightMode.HOLD, FlightMode.LAND), (FlightMode.LAND, FlightMode.HOLD)]
+
+
+def test_takeoff_to_mis_takeoff_alt_then_hold(flight: Flight) -> None:
+    flight.ap.params.set("MIS_TAKEOFF_ALT", 4.0)
+    flight.ap.arm()
+    assert flight.ap.takeoff().accepted
+    flight.run(1.0)
+    assert flight.ap.landed_state == LandedState.TAKEOFF
+    assert flight.ap.mode is FlightMode.TAKEOFF
+    flight.run_until(lambda: flight.ap.mode is FlightMode.HOLD, 20)
+    flight.run(2.0)
+    assert -flight.sim.pos_ned_m[2] == pytest.approx(4.0, abs=0.1)
+    assert flight.ap.landed_state == LandedState.IN_AIR
+    assert np.linalg.norm(flight.sim.vel_ned_m_s) < 0.05
+    # the climb never exceeded MPC_TKO_SPEED by much and did not overshoot
+    assert flight.max_speed_m_s < 1.5 * 1.15
+    reasons = [e.reason for e in flight.of(ModeChanged)]
+    assert reasons == ["command", "takeoff done"]
+
+
+def test_takeoff_while_disarmed_waits_for_arming(flight: Flight) -> None:
+    assert flight.ap.takeoff(3.0).accepted
+    flight.run(2.0)
+    assert flight.ap.landed and flight.sim.pos_ned_m[2] == 0.0
+    flight.ap.arm()
+    flight.run_until(lambda: flight.ap.mode is FlightMode.HOLD, 20)
+    assert -flight.sim.pos_ned_m[2] == pytest.approx(3.0, abs=0.5)
+
+
+def test_takeoff_altitude_validation_and_param7() -> None:
+    f = Flight()
+    assert f.ap.takeoff(-3.0).result == MavResult.DENIED
+    assert f.ap.takeoff(math.nan).result == MavResult.DENIED
+    assert takeoff_height_from_param7(math.nan, 488.0) is None
+    assert takeoff_height_from_param7(498.0, 488.0) == pytest.approx(10.0)   # AMSL
+    assert takeoff_height_from_param7(10.0, 488.0) == pytest.approx(10.0)    # relative
+
+
+def test_land_then_auto_disarm_after_com_disarm_land() -> None:
+    f = airborne(5.0)
+    assert f.ap.land().accepted
+    f.run(1.0)
+    assert f.ap.landed_state == LandedState.LANDING
+    t_touch = f.run_until(lambda: f.sim.landed, 30)
+    t_disarm = f.run_until(lambda: not f.ap.armed, 10)
+    assert t_disarm - t_touch == pytest.approx(2.0 + 0.3, abs=0.1)   # COM_DISARM_LAND + detector
+    assert f.ap.landed_state == LandedState.ON_GROUND
+    assert f.ap.mode is FlightMode.LAND
+    assert any(isinstance(e, ArmedChanged) and "after landing" in e.reason for e in f.events)
+    # touchdown was gentle: the final descent at MPC_LAND_SPEED
+    assert f.sim.crashed is None
+
+
+def test_preflight_auto_disarm_when_no_takeoff(flight: Flight) -> None:
+    flight.ap.params.set("COM_DISARM_PRFLT", 3.0)
+    flight.ap.arm()
+    t = flight.run_until(lambda: not flight.ap.armed, 10)
+    assert t == pytest.approx(3.0, abs=0.05)
+    assert "no takeoff" in flight.of(ArmedChanged)[-1].reason
+
+
+def test_hold_brakes_and_stays() -> None:
+    f = airborne(5.0)
+    f.ap.offboard_setpoint(setpoint_from_type_mask(2503, 1, vel_m_s=(3.0, 0.0, 0.0)), f.t_s)
+    f.run(0.05)
+
+    def feed(t: float) -> None:
+        f.ap.offboard_setpoint(setpoint_from_type_mask(2503, 1, vel_m_s=(3.0, 0.0, 0.0)), t)
+
+    assert f.ap.set_mode(FlightMode.OFFBOARD).accepted
+    f.run(3.0, feed)
+    assert f.sim.vel_ned_m_s[0] == pytest.approx(3.0, abs=0.2)
+    assert f.ap.set_mode(FlightMode.HOLD).accepted
+    f.run(4.0, feed)                                     # still streaming: Hold wins
+    x = f.sim.pos_ned_m.copy()
+    f.run(2.0, feed)
+    assert np.linalg.norm(f.sim.pos_ned_m - x) < 0.05
+    assert np.linalg.norm(f.sim.vel_ned_m_s) < 0.05
+
+
+def test_rtl_climbs_returns_and_lands() -> None:
+    f = airborne(5.0, {"RTL_RETURN_ALT": 12.0, "RTL_DESCEND_ALT": 6.0})
+    far = (25.0, -10.0)
+
+    def feed(t: float) -> None:
+        f.ap.offboard_setpoint(setpoint_from_type_mask(2552, 1, pos_m=(*far, -5.0)), t)
+
+    feed(f.t_s)
+    f.ap.set_mode(FlightMode.OFFBOARD)
+    f.run_until(lambda: np.linalg.norm(f.sim.pos_ned_m[:2] - far) < 0.2, 30, feed)
+    assert f.ap.rtl().accepted
+    top = 0.0
+    while f.ap.armed:
+        f.tick()
+        top = max(top, -f.sim.pos_ned_m[2])
+        assert f.t_s < 120
+    assert top == pytest.approx(12.0, abs=0.3)
+    assert np.linalg.norm(f.sim.pos_ned_m[:2]) < 0.3        # home
+    assert f.ap.mode is FlightMode.RTL and f.sim.crashed is None
+
+
+def test_rtl_near_home_does_not_climb() -> None:
+    f = airborne(4.0, {"RTL_RETURN_ALT": 30.0})
+    f.ap.rtl()
+    top = 0.0
+    while f.ap.armed:
+        f.tick()
+        top = max(top, -f.sim.pos_ned_m[2])
+        assert f.t_s < 60
+    assert top < 4.3
+
+
+# --- offboard ---------------------------------------------------------------------------------
+class Streamer:
+    """Feeds position setpoints at ``rate_hz`` until ``stop_at_s``."""
+
+    def __init__(self, f: Flight, pos=(0.0, 0.0, -3.0), rate_hz: float = 20.0):
+        self.f, self.pos, self.period = f, pos, 1.0 / rate_hz
+        self.next_t = 0.0
+        self.stop_at_s = math.inf
+        self.last_sent = -math.inf
+
+    def __call__(self, t: float) -> None:
+        if t >= self.next_t and t < self.stop_at_s:
+            sp = setpoint_from_type_mask(2552, 1, pos_m=self.pos, yaw_rad=0.5)
+            self.f.ap.offboard_setpoint(sp, t)
+            self.last_sent = t
+            self.next_t = t + self.period - 1e-9
+
+
+def offboard_flight(params: dict | None = None) -> tuple[Flight, Streamer]:
+    f = Flight(params)
+    s = Streamer(f)
+    f.run(1.1, s)                                           # stream first, as PX4 asks
+    assert f.ap.set_mode(FlightMode.OFFBOARD).accepted
+    assert f.ap.arm().accepted
+    f.run_until(lambda: abs(f.sim.pos_ned_m[2] + 3.0) < 0.05, 15, s)
+    f.run(2.0, s)
+    return f, s
+
+
+def test_offboard_flies_the_setpoint_and_echoes_it() -> None:
+    f, s = offboard_flight()
+    np.testing.assert_allclose(f.sim.pos_ned_m, (0.0, 0.0, -3.0), atol=0.05)
+    assert f.sim.euler_rad[2] == pytest.approx(0.5, abs=0.02)
+    assert f.ap.position_target.pos_ned_m == pytest.approx((0.0, 0.0, -3.0))
+    assert f.ap.landed_state == LandedState.IN_AIR
+
+
+def test_offboard_rejected_when_stream_too_slow(flight: Flight) -> None:
+    s = Streamer(flight, rate_hz=1.5)
+    flight.run(3.0, s)
+    flight.run(0.55)
+    assert flight.ap.set_mode(FlightMode.OFFBOARD).result == MavResult.TEMPORARILY_REJECTED
+    flight.ap.offboard_setpoint(setpoint_from_type_mask(2552, 1, pos_m=(0, 0, -2)), flight.t_s)
+    assert flight.ap.set_mode(FlightMode.OFFBOARD).accepted
+    flight.ap.set_mode(FlightMode.HOLD)
+    flight.run(0.6)
+    assert flight.ap.arm().accepted                          # Hold: no stream needed
+    flight.ap.disarm()
+    flight.ap.offboard_setpoint(setpoint_from_type_mask(2552, 1, pos_m=(0, 0, -2)), flight.t_s)
+    flight.ap.set_mode(FlightMode.OFFBOARD)
+    flight.run(0.6)
+    assert "offboard" in flight.ap.arm().text.lower()        # arming in OFFBOARD needs a stream
+
+
+def test_offboard_loss_holds_after_com_of_loss_t_then_lands() -> None:
+    f, s = offboard_flight()
+    s.stop_at_s = f.t_s
+    t_fail = f.run_until(lambda: f.ap.mode is not FlightMode.OFFBOARD, 5)
+    assert t_fail - s.last_sent == pytest.approx(1.0, abs=0.05)     # COM_OF_LOSS_T
+    assert f.ap.mode is FlightMode.HOLD
+    assert f.ap.system_status == MavState.CRITICAL
+    fs = f.of(Failsafe)
+    assert fs and fs[0].reason == "offboard signal lost" and fs[0].action.startswith("Hold")
+    assert any(isinstance(e, StatusText) and e.severity <= Severity.CRITICAL
+               and "offboard" in e.text.lower() for e in f.events)
+    t_land = f.run_until(lambda: f.ap.mode is FlightMode.LAND, 10)
+    assert t_land - t_fail == pytest.approx(5.0, abs=0.05)          # COM_FAIL_ACT_T
+    f.run_until(lambda: not f.ap.armed, 30)
+    assert f.sim.crashed is None and f.ap.landed
+
+
+def test_offboard_stream_back_in_hold_cancels_the_landing() -> None:
+    f, s = offboard_flight()
+    s.stop_at_s = f.t_s
+    f.run_until(lambda: f.ap.mode is FlightMode.HOLD, 5)
+    s.stop_at_s = math.inf                                   # the link comes back
+    f.run(8.0, s)
+    assert f.ap.mode is FlightMode.HOLD                      # no automatic re-entry, no Land
+    assert f.ap.set_mode(FlightMode.OFFBOARD).accepted
+    f.run(0.5, s)
+    assert f.ap.failsafe is None and f.ap.system_status == MavState.ACTIVE
+
+
+@pytest.mark.parametrize("action,mode", [(3, FlightMode.RTL), (4, FlightMode.LAND),
+                                         (5, FlightMode.HOLD)])
+def test_offboard_loss_action_follows_com_obl_rc_act(action: int, mode: FlightMode) -> None:
+    f, s = offboard_flight({"COM_OBL_RC_ACT": action, "COM_OF_LOSS_T": 0.5,
+                            "RTL_RETURN_ALT": 5.0})
+    s.stop_at_s = f.t_s
+    t = f.run_until(lambda: f.ap.mode is not FlightMode.OFFBOARD, 5)
+    assert t - s.last_sent == pytest.approx(0.5, abs=0.05)
+    assert f.ap.mode is mode
+
+
+def test_offboard_velocity_in_body_frame_moves_along_heading() -> None:
+    f = airborne(4.0)
+    heading = f.sim.euler_rad[2]
+
+    def feed(t: float) -> None:
+        sp = setpoint_from_type_mask(1479, 8, vel_m_s=(2.0, 0.0, 0.0), yaw_rate_rad_s=0.0,
+                                     vehicle_yaw_ned_rad=f.sim.euler_rad[2])
+        f.ap.offboard_setpoint(sp, t)
+
+    feed(f.t_s)
+    f.ap.set_mode(FlightMode.OFFBOARD)
+    f.run(4.0, feed)
+    v = f.sim.vel_ned_m_s
+    assert math.atan2(v[1], v[0]) == pytest.approx(heading, abs=0.05)
+    assert math.hypot(v[0], v[1]) == pytest.approx(2.0, abs=0.15)
