@@ -64,63 +64,74 @@ class PositionControl:
         -------
         (3,) limited specific thrust vector, NED, m/s^2 (hover: (0, 0, -g)).
         """
-        psp = sp.pos_ned_m or (_NAN, _NAN, _NAN)
-        vff = sp.vel_ned_m_s or (_NAN, _NAN, _NAN)
-        aff = sp.acc_ned_m_s2 or (_NAN, _NAN, _NAN)
-        vsp = [_NAN, _NAN, _NAN]
-        for i in range(3):
-            v = vff[i]
-            if psp[i] == psp[i]:
-                vsp[i] = self._kp[i] * (psp[i] - pos[i]) + (v if v == v else 0.0)
-            elif v == v:
-                vsp[i] = v
-        # velocity limits (horizontal magnitude, vertical up/down)
-        if vsp[0] == vsp[0] and vsp[1] == vsp[1]:
-            h = math.hypot(vsp[0], vsp[1])
+        psp = sp.pos_ned_m or _UNSET
+        vff = sp.vel_ned_m_s or _UNSET
+        aff = sp.acc_ned_m_s2 or _UNSET
+        kp, kv, ki = self._kp, self._kv, self._ki
+        # velocity setpoint per axis (NaN: not velocity-controlled)
+        v0 = _vsp(psp[0], vff[0], pos[0], kp[0])
+        v1 = _vsp(psp[1], vff[1], pos[1], kp[1])
+        v2 = _vsp(psp[2], vff[2], pos[2], kp[2])
+        if v0 == v0 and v1 == v1:
+            h = math.hypot(v0, v1)
             if h > self._vmax_xy:
                 k = self._vmax_xy / h
-                vsp[0] *= k
-                vsp[1] *= k
-        if vsp[2] == vsp[2]:
-            vsp[2] = min(max(vsp[2], -self._vmax_up), self._vmax_dn)
-        if self._v_prev is None or dt_s <= 0:
+                v0 *= k
+                v1 *= k
+        if v2 == v2:
+            v2 = -self._vmax_up if v2 < -self._vmax_up else (
+                self._vmax_dn if v2 > self._vmax_dn else v2)
+        vp = self._v_prev
+        if vp is None or dt_s <= 0:
             dv = (0.0, 0.0, 0.0)
         else:
-            vp = self._v_prev
             dv = ((vel[0] - vp[0]) / dt_s, (vel[1] - vp[1]) / dt_s, (vel[2] - vp[2]) / dt_s)
         self._v_prev = (vel[0], vel[1], vel[2])
+        integ = self.integral
+        vsp = (v0, v1, v2)
         acc = [0.0, 0.0, 0.0]
-        err = [0.0, 0.0, 0.0]
-        controlled = [False, False, False]
         for i in range(3):
+            v = vsp[i]
             a = aff[i]
-            if vsp[i] == vsp[i]:
-                e = vsp[i] - vel[i]
-                err[i] = e
-                controlled[i] = True
-                acc[i] = (self._kv[i] * e + self.integral[i] - self._kd[i] * dv[i]
-                          + (a if a == a else 0.0) + self._drag[i] * vsp[i])
+            if v == v:
+                acc[i] = (kv[i] * (v - vel[i]) + integ[i] - self._kd[i] * dv[i]
+                          + (a if a == a else 0.0) + self._drag[i] * v)
             elif a == a:
                 acc[i] = a
             else:
-                acc[i] = -self._kv[i] * vel[i]
+                acc[i] = -kv[i] * vel[i]
         # thrust vector with vertical priority
         tn, te, td = acc[0], acc[1], acc[2] - self._g
-        td = min(max(td, -self._t_max), -self._t_min)
+        td = -self._t_max if td < -self._t_max else (-self._t_min if td > -self._t_min else td)
         h = math.hypot(tn, te)
-        h_max = min(-td * self._tan_tilt, math.sqrt(max(self._t_max ** 2 - td * td, 0.0)))
+        h_max = -td * self._tan_tilt
+        room = self._t_max * self._t_max - td * td
+        if h_max * h_max > room:
+            h_max = math.sqrt(room) if room > 0 else 0.0
         if h > h_max:
             k = h_max / h
             tn *= k
             te *= k
         produced = (tn, te, td + self._g)
+        lim = self._int_lim
         for i in range(3):
-            if controlled[i]:
+            v = vsp[i]
+            if v == v:
                 # PX4 ARW: integrate the error corrected by what the limits removed
-                e = err[i] + (produced[i] - acc[i]) / self._kv[i]
-                x = self.integral[i] + self._ki[i] * e * dt_s
-                self.integral[i] = min(max(x, -self._int_lim), self._int_lim)
+                e = v - vel[i] + (produced[i] - acc[i]) / kv[i]
+                x = integ[i] + ki[i] * e * dt_s
+                integ[i] = -lim if x < -lim else (lim if x > lim else x)
         return tn, te, td
+
+
+_UNSET = (_NAN, _NAN, _NAN)
+
+
+def _vsp(p_sp: float, v_ff: float, p: float, kp: float) -> float:
+    """Velocity setpoint of one axis: position P plus feed-forward, or the velocity, or NaN."""
+    if p_sp == p_sp:
+        return kp * (p_sp - p) + (v_ff if v_ff == v_ff else 0.0)
+    return v_ff
 
 
 def thrust_to_attitude(tn: float, te: float, td: float, yaw_ned_rad: float
