@@ -2,7 +2,8 @@
 
 1. Speed: physics steps per second against the physics step rate (250 / 500 / 1000 / 2000 Hz),
    with the controller at 250 Hz (the whole vehicle, as ``fly_trajectory`` runs it) and the
-   physics alone (disarmed free flight), and the resulting multiple of real time.
+   physics alone (disarmed free flight), and the resulting multiple of real time, by wall clock
+   and by the process's CPU time (what an idle machine would give when others load this one).
 2. Tracking: ``fly_trajectory`` on a trajectory (default: the substation scenario's, planned with
    ``mission.pipeline`` or read from ``--trajectory``) in still air and in a 3 m/s wind with
    gusts (several seeds): outcome, position RMSE / max error, max tilt, landing error, speed.
@@ -53,14 +54,16 @@ def speed(physics_hz: float, controlled: bool) -> dict[str, float]:
     if controlled:
         sim.arm()
     t0 = time.perf_counter()
+    c0 = time.process_time()
     for k in range(0, n, chunk):
         if controlled and k % (chunk * 250) == 0:
             t = k / physics_hz
             sim.set_setpoint(Setpoint.position(3 * math.sin(t), 3 * math.cos(t), -500.0, t))
         sim.step(chunk)
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     return {"physics_hz": physics_hz, "controlled": controlled, "steps_per_s": n / wall,
-            "x_real_time": SIM_S / wall}
+            "x_real_time": SIM_S / wall, "x_real_time_cpu": SIM_S / cpu}
 
 
 def substation_trajectory(path: str | None) -> tuple[Any, str, Scenario | None]:
@@ -97,13 +100,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", help="also write the rows as JSON")
     args = ap.parse_args(argv)
     rows: dict[str, Any] = {"speed": [], "tracking": []}
-    print("physics_hz  controlled  steps/s   x real time")
+    print("physics_hz  controlled  steps/s   x real time  (by CPU time)")
     for hz in RATES_HZ:
         for controlled in (True, False):
             s = speed(hz, controlled)
             rows["speed"].append(s)
             print(f"{hz:10d}  {str(controlled):10s}  {s['steps_per_s']:8.0f}  "
-                  f"{s['x_real_time']:8.1f}")
+                  f"{s['x_real_time']:8.1f}     {s['x_real_time_cpu']:8.1f}")
     traj, name, sc = substation_trajectory(args.trajectory)
     print(f"\ntracking {name} ({traj.duration_s:.1f} s), physics 500 Hz, control 250 Hz")
     print("wind                     outcome    rmse_m  max_m  tilt_deg  land_m  x_rt")
