@@ -60,6 +60,10 @@ class CollisionChecker:
         self.touchdown_max_xy_m_s = touchdown_max_xy_m_s
         self.touchdown_max_tilt_rad = touchdown_max_tilt_rad
 
+    @property
+    def has_obstacles(self) -> bool:
+        return bool(self._boxes)
+
     def obstacle_hit(self, north_m: float, east_m: float) -> Obstacle | None:
         """The obstacle (NED-plane copy) the sphere centred at (north, east) touches, if any."""
         r = self.radius_m

@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -35,6 +36,9 @@ from simlink.dynamics import (
 from simlink.errors import ParameterError
 from simlink.params import PAPER_QUAD, VehicleParams
 from simlink.wind import WindConfig, WindModel
+
+if TYPE_CHECKING:
+    from mission.scenario import Scenario
 
 __all__ = ["Crash", "Setpoint", "Simulation", "VehicleState"]
 
@@ -106,7 +110,7 @@ class Simulation:
                                  f"inside obstacle {hit.id!r}")
 
     @classmethod
-    def from_scenario(cls, scenario, **kw) -> Simulation:  # noqa: ANN001 (mission.Scenario)
+    def from_scenario(cls, scenario: Scenario, **kw: Any) -> Simulation:
         """Landed at the scenario's start, with its obstacles; ``kw`` as the constructor's."""
         x, y = scenario.start_m
         kw.setdefault("start_ned_m", tuple(float(v) for v in enu_to_ned([x, y, 0.0])))
@@ -235,7 +239,7 @@ class Simulation:
                 self._on_ground = False
             self._acc = ((new[3] - s[3]) / dt, (new[4] - s[4]) / dt, (new[5] - s[5]) / dt)
             s[:] = new
-            if self.collision._boxes:
+            if self.collision.has_obstacles:
                 hit = self.collision.obstacle_hit(s[0], s[1])
                 if hit is not None:
                     self._wreck(s, f"obstacle {hit.id}")
