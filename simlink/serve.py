@@ -130,13 +130,17 @@ class Server:
         self.clock = clock or RealTimeClock(self.config.speed)
         self._t0_sim_s = float(sim.t_s)
         self._boot_ned_m = np.array(sim.pos_ned_m, dtype=float)
-        self.flight_log = FlightLog(self.config.log_dir) if self.config.log_dir else None
         self.links: list[Link] = []
+        self.flight_log: FlightLog | None = None
         try:
             for i, spec in enumerate(self.config.links):
-                link = Link(spec, i, self.config, self.flight_log)
+                link = Link(spec, i, self.config, None)
                 link.broadcast_sink = self._broadcast
                 self.links.append(link)
+            if self.config.log_dir:  # only once every link is open: no stray log on error
+                self.flight_log = FlightLog(self.config.log_dir)
+                for link in self.links:
+                    link._log = self.flight_log
         except BaseException:
             for link in self.links:
                 link.transport.close()

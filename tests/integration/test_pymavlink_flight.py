@@ -12,7 +12,6 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as m2  # noqa: E402
-
 from simlink_fixtures import serve, wait_for  # noqa: E402
 
 KEY = bytes(range(32))

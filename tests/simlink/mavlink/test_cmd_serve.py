@@ -1,0 +1,66 @@
+"""``simlink serve`` from the command line: a bounded run with a flight log; bad input → exit 2."""
+
+from __future__ import annotations
+
+import csv
+import json
+import socket
+from pathlib import Path
+
+import pytest
+from pymavlink import mavutil
+
+from simlink.cli import main
+
+SMALL = str(Path(__file__).resolve().parents[3] / "missions" / "small.json")
+
+
+def _free_port():
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def test_serve_runs_for_duration_and_writes_a_replayable_log(tmp_path):
+    out = tmp_path / "log"
+    rc = main(["serve", "--scenario", SMALL, "--connect", f"udpout:127.0.0.1:{_free_port()}",
+               "--listen", "udpin:127.0.0.1:0", "--speed", "20", "--duration", "3",
+               "--log", str(out)])
+    assert rc == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["events.json", "outcome.json", "session.tlog", "states.csv"]
+    tlog = mavutil.mavlink_connection(str(out / "session.tlog"), dialect="common")
+    kinds = set()
+    n = 0
+    while (m := tlog.recv_match()) is not None:
+        kinds.add(m.get_type())
+        n += 1
+        assert 1.6e9 < m._timestamp < 4e9  # 8-byte big-endian unix µs stamp
+    assert {"HEARTBEAT", "SYS_STATUS", "ATTITUDE", "GLOBAL_POSITION_INT"} <= kinds
+    with open(out / "states.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert 140 <= len(rows) <= 152  # 3 s at the 50 Hz control rate
+    assert rows[0]["mode"] == "HOLD" and rows[-1]["armed"] == "0"
+    outcome = json.loads((out / "outcome.json").read_text())
+    assert outcome["outcome"] == "stopped" and abs(outcome["sim_time_s"] - 3.0) < 0.05
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--speed", "-1"], "--speed"),
+    (["--connect", "tcp:127.0.0.1:5760"], "tcp:127.0.0.1:5760"),
+    (["--listen", "udpin:127.0.0.1:99999"], "99999"),
+    (["--drop", "1.5"], "drop"),
+    (["--signing-key", "/nonexistent/key"], "/nonexistent/key"),
+    (["--scenario", "/nonexistent.json"], "nonexistent.json"),
+])
+def test_bad_input_exit_2_one_line_no_output(tmp_path, capsys, argv, needle):
+    out = tmp_path / "log"
+    base = ["serve", "--scenario", SMALL, "--duration", "1", "--log", str(out),
+            "--connect", f"udpout:127.0.0.1:{_free_port()}"]
+    rc = main(base + argv)
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert needle in err and "Traceback" not in err
+    assert not out.exists()
