@@ -212,6 +212,7 @@ class Simulation:
         div = self._ctrl_div
         wind = self.wind
         zero = self._zero_dist
+        check = self.collision.has_obstacles
         for _ in range(n):
             if self._crash is not None:
                 self._steps += 1
@@ -239,7 +240,7 @@ class Simulation:
                 self._on_ground = False
             self._acc = ((new[3] - s[3]) / dt, (new[4] - s[4]) / dt, (new[5] - s[5]) / dt)
             s[:] = new
-            if self.collision.has_obstacles:
+            if check:
                 hit = self.collision.obstacle_hit(s[0], s[1])
                 if hit is not None:
                     self._wreck(s, f"obstacle {hit.id}")
