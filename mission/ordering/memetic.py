@@ -1,0 +1,140 @@
+"""The default ordering solver: a memetic algorithm (a GA whose every child gets local search).
+
+Population of ``population`` locally optimal tours: each starts as a nearest-neighbour tour from
+a random node and is improved by 2-opt + Or-opt and an iterated local search (ILS, double-bridge
+kicks; ``local_search``). Each generation recombines two random parents with the
+distance-preserving crossover (``crossover.dpx``), improves the child the same way, and lets it
+replace the worst member when it is shorter and not a copy of a member's length. The best tour
+so far is also refined by ILS in between, so the search never stalls on a converged population.
+
+The work is a fixed number of kicks per node (``MemeticConfig``), not a time budget, so the
+result is a pure function of the distances and the seed. ``time_limit_s`` is a safety stop
+(when it triggers, the result still is a valid tour but depends on the machine's speed).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from mission.ordering._jit import rand_below, rng_state, warn_if_slow
+from mission.ordering.crossover import dpx, nearest_neighbour_tour
+from mission.ordering.local_search import iterated_local_search, neighbour_lists, optimise
+
+log = logging.getLogger(__name__)
+
+Progress = Callable[[float, float], None]
+"""``progress(fraction_done, best_length)``, called between generations."""
+
+
+@dataclass(frozen=True)
+class MemeticConfig:
+    """Knobs of the memetic solver (defaults are the measured ones of docs/ordering.md)."""
+
+    population: int = 6
+    generations: int = 12
+    init_kicks_per_node: float = 8.0
+    child_kicks_per_node: float = 8.0
+    best_kicks_per_node: float = 8.0
+    neighbours: int = 10
+    kick_segment_max: int = 30
+    time_limit_s: float | None = None
+
+
+def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int = -1,
+                 config: MemeticConfig | None = None,
+                 progress: Progress | None = None) -> np.ndarray:
+    """A short closed tour over all nodes of ``dist``.
+
+    Parameters
+    ----------
+    dist : (n, n) float64 symmetric non-negative distances (any unit; metres in a scenario).
+    seed : random seed; the tour is a pure function of ``dist``, ``seed`` and ``config``
+        (unless ``config.time_limit_s`` cuts the run short).
+    fix_a, fix_b : an edge every returned tour contains (the open path's end -> start), or -1.
+    config : the budget; ``MemeticConfig()`` by default.
+    progress : optional callback ``(fraction_done, best_length)``.
+
+    Returns
+    -------
+    (n,) int64 node indices, a permutation; with a fixed edge it starts at ``fix_b`` and ends at
+    ``fix_a``, else it starts at node 0.
+    """
+    cfg = config or MemeticConfig()
+    n = int(dist.shape[0])
+    if n <= 3:
+        tour = np.arange(n, dtype=np.int64)
+        return _normalise(tour, fix_a, fix_b)
+    warn_if_slow()
+    t0 = time.perf_counter()
+    dist = np.ascontiguousarray(dist, dtype=np.float64)
+    nbr = neighbour_lists(dist, cfg.neighbours)
+    rng = rng_state(seed)
+    seg = int(cfg.kick_segment_max)
+    k_init = max(1, int(cfg.init_kicks_per_node * n))
+    k_child = max(1, int(cfg.child_kicks_per_node * n))
+    k_best = max(1, int(cfg.best_kicks_per_node * n))
+    pop_size = max(1, int(cfg.population))
+    total = pop_size + 2 * int(cfg.generations)
+    done = 0
+
+    def out_of_time() -> bool:
+        return cfg.time_limit_s is not None and time.perf_counter() - t0 > cfg.time_limit_s
+
+    pop: list[np.ndarray] = []
+    lengths: list[float] = []
+    for _ in range(pop_size):
+        tour = nearest_neighbour_tour(dist, rand_below(rng, n), fix_a, fix_b)
+        optimise(dist, nbr, tour, fix_a, fix_b)
+        length = iterated_local_search(dist, nbr, tour, fix_a, fix_b, k_init, seg, rng)
+        pop.append(tour)
+        lengths.append(length)
+        done += 1
+        _report(progress, done / total, min(lengths))
+        if out_of_time():
+            break
+    for gen in range(int(cfg.generations)):
+        if out_of_time() or len(pop) < 2:
+            break
+        i = rand_below(rng, len(pop))
+        j = rand_below(rng, len(pop) - 1)
+        j = j + 1 if j >= i else j
+        child = dpx(dist, nbr, pop[i], pop[j], rand_below(rng, n))
+        optimise(dist, nbr, child, fix_a, fix_b)
+        c_len = iterated_local_search(dist, nbr, child, fix_a, fix_b, k_child, seg, rng)
+        worst = int(np.argmax(lengths))
+        if c_len < lengths[worst] and all(abs(c_len - x) > 1e-9 for x in lengths):
+            pop[worst], lengths[worst] = child, c_len
+        b = int(np.argmin(lengths))
+        lengths[b] = iterated_local_search(dist, nbr, pop[b], fix_a, fix_b, k_best, seg, rng)
+        done += 2
+        _report(progress, done / total, min(lengths))
+        log.debug("memetic gen %d: best %.6g worst %.6g", gen, min(lengths), max(lengths))
+    best = pop[int(np.argmin(lengths))]
+    log.debug("memetic: n=%d best %.6g in %.3f s", n, min(lengths), time.perf_counter() - t0)
+    return _normalise(best, fix_a, fix_b)
+
+
+def _report(progress: Progress | None, frac: float, best: float) -> None:
+    if progress is not None:
+        progress(min(1.0, frac), float(best))
+
+
+def _normalise(tour: np.ndarray, fix_a: int, fix_b: int) -> np.ndarray:
+    """Rotate (and mirror) so that the tour starts at fix_b and ends at fix_a, or starts at 0."""
+    tour = np.asarray(tour, dtype=np.int64)
+    n = len(tour)
+    if n == 0:
+        return tour
+    if fix_a < 0:
+        k = int(np.flatnonzero(tour == 0)[0])
+        return np.roll(tour, -k)
+    k = int(np.flatnonzero(tour == fix_b)[0])
+    t = np.roll(tour, -k)
+    if n > 1 and t[-1] != fix_a:
+        t = np.concatenate([t[:1], t[1:][::-1]])
+    return t
