@@ -79,14 +79,13 @@ class Fuzzer:
 
     def random_bytes(self) -> bytes:
         r = self.rng
-        n = r.randrange(1, 300)
-        data = bytearray(r.randrange(256) for _ in range(n))
+        data = bytearray(r.randbytes(r.randrange(1, 300)))
         if r.random() < 0.5:
             data[0] = 0xFD  # looks like MAVLink 2
         return bytes(data)
 
-    def mutated(self) -> bytes:
-        data = bytearray(self.valid())
+    def mutated(self, base: bytes | None = None) -> bytes:
+        data = bytearray(self.valid() if base is None else base)
         r = self.rng
         for _ in range(r.randrange(1, 4)):
             op = r.random()
@@ -96,8 +95,24 @@ class Fuzzer:
             elif op < 0.75:
                 data = data[:r.randrange(len(data) + 1)]
             else:
-                data += bytes(r.randrange(256) for _ in range(r.randrange(1, 20)))
+                data += r.randbytes(r.randrange(1, 20))
         return bytes(data)
+
+    def stream(self, n: int, pool_size: int = 12_000):
+        """``n`` datagrams: a pool of valid random-field packets sent as they are (20 %),
+        mutated (50 %), random bytes (20 %) and several packets per datagram (10 %)."""
+        r = self.rng
+        pool = [self.valid() for _ in range(pool_size)]
+        for i in range(n):
+            p = r.random()
+            if p < 0.2:
+                yield pool[i % pool_size]
+            elif p < 0.7:
+                yield self.mutated(r.choice(pool))
+            elif p < 0.9:
+                yield self.random_bytes()
+            else:
+                yield b"".join(r.choice(pool) for _ in range(r.randrange(2, 5)))
 
     def datagram(self) -> bytes:
         p = self.rng.random()

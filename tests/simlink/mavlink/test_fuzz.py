@@ -4,24 +4,32 @@ from __future__ import annotations
 
 import socket
 import time
+from pathlib import Path
 
-from conftest import Client, make_server
+from conftest import Client
 from fuzzing import Fuzzer
 from pymavlink.dialects.v20 import common as m2
+
+from mission.scenario import Scenario
+from simlink.cmd_serve import build_server
+from simlink.serve import LinkSpec, ServeConfig
+
+SMALL = Path(__file__).resolve().parents[3] / "missions" / "small.json"
 
 N_PACKETS = 100_000
 
 
 def test_fuzz_flood_then_heartbeat_and_flight():
-    srv = make_server(speed=1.0).start()
+    cfg = ServeConfig(links=(LinkSpec("udpin:127.0.0.1:0"),), speed=1.0)
+    srv = build_server(Scenario.from_file(SMALL), cfg).start()  # the real autopilot
     client = Client(srv.ports[0])
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         client.hello()
         fz = Fuzzer(seed=7)
         t_wall0, t_sim0 = time.monotonic(), srv.t_s
-        for i in range(N_PACKETS):
-            sock.sendto(fz.datagram(), ("127.0.0.1", srv.ports[0]))
+        for i, datagram in enumerate(fz.stream(N_PACKETS)):
+            sock.sendto(datagram, ("127.0.0.1", srv.ports[0]))
             if i % 200 == 199:
                 time.sleep(0.002)  # let the kernel buffer drain; the loop reads in bursts
         wall = time.monotonic() - t_wall0
@@ -34,6 +42,8 @@ def test_fuzz_flood_then_heartbeat_and_flight():
         # undo what random commands may legitimately have done, as a GCS would
         for msg_id in (0, 32, 245):
             client.command(m2.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 0)
+        for name in srv.ap.params.names():  # (a GCS would PARAM_SET them back)
+            srv.ap.params.reset(name)
         client.command(m2.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196)
         hb = client.wait("HEARTBEAT", 3.0, lambda m: m.get_srcSystem() == 1)
         assert hb is not None and hb.autopilot == m2.MAV_AUTOPILOT_PX4
@@ -44,8 +54,9 @@ def test_fuzz_flood_then_heartbeat_and_flight():
         ack = client.command(m2.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196)
         assert ack is not None and ack.result == 0
         z0 = srv.sim.pos_ned_m[2]
+        client.command(m2.MAV_CMD_DO_SET_MODE, 1, 4, 3)  # Hold
         ack = client.command(m2.MAV_CMD_NAV_TAKEOFF, *[float("nan")] * 6, 3.0)
-        assert ack is not None and ack.result == 0
+        assert ack is not None and ack.result == 0, ack
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline and srv.sim.pos_ned_m[2] > z0 - 2.0:
             time.sleep(0.1)
