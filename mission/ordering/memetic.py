@@ -27,8 +27,8 @@ from mission.ordering.local_search import iterated_local_search, neighbour_lists
 
 log = logging.getLogger(__name__)
 
-Progress = Callable[[float, float], None]
-"""``progress(fraction_done, best_length)``, called between generations."""
+Progress = Callable[..., None]
+"""Called as ``progress(fraction_done, best_length_m=...)`` between generations."""
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,7 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
         (unless ``config.time_limit_s`` cuts the run short).
     fix_a, fix_b : an edge every returned tour contains (the open path's end -> start), or -1.
     config : the budget; ``MemeticConfig()`` by default.
-    progress : optional callback ``(fraction_done, best_length)``.
+    progress : optional callback, called as ``progress(fraction_done, best_length_m=...)``.
 
     Returns
     -------
@@ -121,7 +121,7 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
 
 def _report(progress: Progress | None, frac: float, best: float) -> None:
     if progress is not None:
-        progress(min(1.0, frac), float(best))
+        progress(min(1.0, frac), best_length_m=float(best))
 
 
 def _normalise(tour: np.ndarray, fix_a: int, fix_b: int) -> np.ndarray:
