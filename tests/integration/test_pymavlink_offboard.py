@@ -1,0 +1,75 @@
+"""Offboard over pymavlink: stream SET_POSITION_TARGET_LOCAL_NED, switch to OFFBOARD, arm, fly
+there; stop streaming → after COM_OF_LOSS_T the vehicle leaves OFFBOARD for Hold with a
+STATUSTEXT, then lands after COM_FAIL_ACT_T; the flight log records the failsafe."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+from pymavlink.dialects.v20 import common as m2
+from simlink_fixtures import serve, wait_for
+from test_pymavlink_flight import _ack, _connect
+
+POS_YAW = 2552  # position + yaw (MAVSDK's set_position_ned mask)
+
+
+def _stream(conn, ned, duration_s, rate_hz=20.0, yaw=0.0):
+    end = time.monotonic() + duration_s
+    nxt = time.monotonic()
+    while time.monotonic() < end:
+        conn.mav.set_position_target_local_ned_send(0, 1, 1, m2.MAV_FRAME_LOCAL_NED, POS_YAW,
+                                                    *ned, 0, 0, 0, 0, 0, 0, yaw, 0)
+        nxt += 1.0 / rate_hz
+        time.sleep(max(0.0, nxt - time.monotonic()))
+        conn.recv_match(blocking=False)  # keep the client's state current
+
+
+def test_offboard_flight_and_setpoint_loss_failsafe(tmp_path):
+    srv, sc = serve("small.json", speed=2.0, log_dir=tmp_path / "log")
+    conn = _connect(srv.ports[0])
+    try:
+        start = srv.sim.pos_ned_m.copy()
+        target = (start[0] + 4.0, start[1] - 2.0, -3.0)
+        _stream(conn, target, 0.6)  # >= 1 s of simulated proof of life at 2x
+        conn.mav.command_long_send(1, 1, 176, 0, 1, 6, 0, *[math.nan] * 4)
+        assert _ack(conn, 176).result == 0
+        conn.mav.command_long_send(1, 1, 400, 0, 1, *[math.nan] * 6)
+        assert _ack(conn, 400).result == 0
+        _stream(conn, target, 5.0)
+        err = [abs(a - b) for a, b in zip(srv.sim.pos_ned_m, target, strict=True)]
+        assert max(err) < 0.3, (srv.sim.pos_ned_m, target)
+        assert srv.ap.mode.name == "OFFBOARD"
+        echo = conn.recv_match(type="POSITION_TARGET_LOCAL_NED", blocking=True, timeout=1.0)
+        assert echo is not None and echo.type_mask == POS_YAW and abs(echo.x - target[0]) < 1e-4
+
+        # stop streaming: COM_OF_LOSS_T (1 s) later → Hold, then land after COM_FAIL_ACT_T
+        t_stop = srv.t_s
+        texts = []
+
+        def hold_seen():
+            m = conn.recv_match(type=["STATUSTEXT", "HEARTBEAT"], blocking=True, timeout=0.2)
+            if m is not None and m.get_type() == "STATUSTEXT":
+                texts.append(m.text)
+            return srv.ap.mode.name == "HOLD"
+
+        wait_for(hold_seen, 3.0, step_s=0.0, what="Hold after setpoint loss")
+        assert 0.9 <= srv.t_s - t_stop <= 1.6
+
+        def failsafe_text():
+            hold_seen()
+            return any("offboard" in t.lower() for t in texts)
+
+        wait_for(failsafe_text, 2.0, step_s=0.0, what=f"failsafe STATUSTEXT (got {texts})")
+        wait_for(lambda: srv.ap.mode.name == "LAND", 10.0, what="Land on a longer loss")
+        wait_for(lambda: not srv.sim.armed, 30.0, what="landed and disarmed")
+        assert srv.sim.crashed is None
+    finally:
+        conn.close()
+        srv.stop()
+    events = json.loads((tmp_path / "log" / "events.json").read_text())["events"]
+    fs = [e for e in events if e["kind"] == "failsafe"]
+    assert fs and fs[0]["reason"] == "offboard signal lost"
+    outcome = json.loads((tmp_path / "log" / "outcome.json").read_text())
+    assert outcome["failsafes"] and outcome["outcome"] == "stopped"
