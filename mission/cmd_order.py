@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         out = {"scenario": scenario.name, "n_pois": len(scenario.pois),
                "closed": scenario.closed, "order": list(result.order_ids),
-               "tour_length_m": round(result.tour_length_m, 3), "cost": round(result.cost, 3),
+               "tour_length_m": result.tour_length_m, "cost": result.cost,
                "time_s": round(result.time_s, 4), "solver": result.solver,
                "metric": result.metric, "seed": pc.seed,
                "energy_factor": pc.energy_factor, "time_factor": pc.time_factor}

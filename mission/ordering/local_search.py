@@ -101,10 +101,7 @@ def _try_2opt(dist: np.ndarray, nbr: np.ndarray, tour: np.ndarray, pos: np.ndarr
     n = tour.shape[0]
     pa = pos[a]
     for direction in range(2):
-        if direction == 0:
-            b = tour[(pa + 1) % n]
-        else:
-            b = tour[(pa - 1) % n]
+        b = tour[(pa + 1) % n] if direction == 0 else tour[(pa - 1) % n]
         if _fixed(a, b, fa, fb):
             continue
         dab = dist[a, b]
@@ -113,10 +110,7 @@ def _try_2opt(dist: np.ndarray, nbr: np.ndarray, tour: np.ndarray, pos: np.ndarr
             dac = dist[a, c]
             if dac >= dab - _EPS:
                 break
-            if direction == 0:
-                d = tour[(pos[c] + 1) % n]
-            else:
-                d = tour[(pos[c] - 1) % n]
+            d = tour[(pos[c] + 1) % n] if direction == 0 else tour[(pos[c] - 1) % n]
             if c == b or d == a or _fixed(c, d, fa, fb):
                 continue
             delta = dac + dist[b, d] - dab - dist[c, d]

@@ -134,10 +134,11 @@ def order_pois(scenario: Scenario, *, solver: str | None = None, metric: str | N
         node_path = solve_paper_ga(dist, 0, end, seed=pc.seed, config=cfg, progress=progress)
     node_path = np.asarray(node_path, dtype=np.int64)
     length = path_length(dist, node_path)
+    pairs = [(int(a), int(b)) for a, b in zip(node_path[:-1], node_path[1:], strict=True)]
     if paths is not None:
-        legs = tuple(paths.path(int(a), int(b)) for a, b in zip(node_path[:-1], node_path[1:]))
+        legs = tuple(paths.path(a, b) for a, b in pairs)
     else:
-        legs = tuple(pts[[int(a), int(b)]].copy() for a, b in zip(node_path[:-1], node_path[1:]))
+        legs = tuple(pts[[a, b]].copy() for a, b in pairs)
     idx = node_path[1:-1] - 1
     ids = scenario.poi_ids
     dt = time.perf_counter() - t0
