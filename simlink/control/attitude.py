@@ -66,29 +66,39 @@ class AttitudeControl:
     def update(self, q: Quat, qd: Quat, yaw_rate_ned_rad_s: float = 0.0
                ) -> tuple[float, float, float]:
         """Body-rate setpoint steering attitude ``q`` to ``qd`` (both body -> NED)."""
-        ez = quat_dcm_z(q)
-        ezd = quat_dcm_z(qd)
-        red = quat_between(ez, ezd)
+        w, x, y, z = q
+        dw, dx, dy, dz = qd
+        # current and desired thrust axes (third columns of the rotation matrices)
+        ex, ey, ez = 2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)
+        fx, fy, fz = (2.0 * (dx * dz + dw * dy), 2.0 * (dy * dz - dw * dx),
+                      1.0 - 2.0 * (dx * dx + dy * dy))
+        red = quat_between((ex, ey, ez), (fx, fy, fz))
         red = qd if abs(red[1]) > 1 - 1e-5 or abs(red[2]) > 1 - 1e-5 else quat_mul(red, q)
         mix = quat_mul(quat_conj(red), qd)
         if mix[0] < 0:
             mix = (-mix[0], -mix[1], -mix[2], -mix[3])
-        mw = min(max(mix[0], -1.0), 1.0)
-        mz = min(max(mix[3], -1.0), 1.0)
-        qd2 = quat_mul(red, (math.cos(self._yaw_w * math.acos(mw)), 0.0, 0.0,
-                             math.sin(self._yaw_w * math.asin(mz))))
-        qe = quat_mul(quat_conj(q), qd2)
-        sgn = 2.0 if qe[0] >= 0 else -2.0
+        mw = mix[0] if mix[0] < 1.0 else 1.0
+        mz = -1.0 if mix[3] < -1.0 else (1.0 if mix[3] > 1.0 else mix[3])
+        yw = self._yaw_w
+        qd2 = quat_mul(red, (math.cos(yw * math.acos(mw)), 0.0, 0.0, math.sin(yw * math.asin(mz))))
+        # qe = q^-1 * qd2, vector part only
+        aw, ax, ay, az = qd2
+        qw_e = w * aw + x * ax + y * ay + z * az
+        qx_e = w * ax - x * aw - y * az + z * ay
+        qy_e = w * ay + x * az - y * aw - z * ax
+        qz_e = w * az - x * ay + y * ax - z * aw
+        sgn = 2.0 if qw_e >= 0 else -2.0
         k = self._k
-        w, x, y, z = q
         # yaw-rate feed-forward: the world z axis seen in the body frame (third row of R)
-        fx, fy, fz = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+        gx, gy, gz = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
         r = yaw_rate_ned_rad_s
-        out = (sgn * qe[1] * k[0] + fx * r, sgn * qe[2] * k[1] + fy * r,
-               sgn * qe[3] * k[2] + fz * r)
-        m = self._rmax
-        return (min(max(out[0], -m[0]), m[0]), min(max(out[1], -m[1]), m[1]),
-                min(max(out[2], -m[2]), m[2]))
+        o0 = sgn * qx_e * k[0] + gx * r
+        o1 = sgn * qy_e * k[1] + gy * r
+        o2 = sgn * qz_e * k[2] + gz * r
+        m0, m1, m2 = self._rmax
+        return (-m0 if o0 < -m0 else (m0 if o0 > m0 else o0),
+                -m1 if o1 < -m1 else (m1 if o1 > m1 else o1),
+                -m2 if o2 < -m2 else (m2 if o2 > m2 else o2))
 
 
 class RateControl:
