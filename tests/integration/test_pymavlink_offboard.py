@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 
 from pymavlink.dialects.v20 import common as m2
@@ -15,15 +16,25 @@ from test_pymavlink_flight import _ack, _connect
 POS_YAW = 2552  # position + yaw (MAVSDK's set_position_ned mask)
 
 
-def _stream(conn, ned, duration_s, rate_hz=20.0, yaw=0.0):
-    end = time.monotonic() + duration_s
-    nxt = time.monotonic()
-    while time.monotonic() < end:
-        conn.mav.set_position_target_local_ned_send(0, 1, 1, m2.MAV_FRAME_LOCAL_NED, POS_YAW,
-                                                    *ned, 0, 0, 0, 0, 0, 0, yaw, 0)
-        nxt += 1.0 / rate_hz
-        time.sleep(max(0.0, nxt - time.monotonic()))
-        conn.recv_match(blocking=False)  # keep the client's state current
+class _Streamer(threading.Thread):
+    """Streams one setpoint at 20 Hz wall (as MAVSDK does) until stopped."""
+
+    def __init__(self, conn, ned, rate_hz=20.0):
+        super().__init__(daemon=True)
+        self.conn, self.ned, self.period = conn, ned, 1.0 / rate_hz
+        self.halt = threading.Event()
+
+    def run(self):
+        nxt = time.monotonic()
+        while not self.halt.is_set():
+            self.conn.mav.set_position_target_local_ned_send(
+                0, 1, 1, m2.MAV_FRAME_LOCAL_NED, POS_YAW, *self.ned, 0, 0, 0, 0, 0, 0, 0, 0)
+            nxt += self.period
+            self.halt.wait(max(0.0, nxt - time.monotonic()))
+
+    def stop(self):
+        self.halt.set()
+        self.join(2.0)
 
 
 def test_offboard_flight_and_setpoint_loss_failsafe(tmp_path):
@@ -32,12 +43,17 @@ def test_offboard_flight_and_setpoint_loss_failsafe(tmp_path):
     try:
         start = srv.sim.pos_ned_m.copy()
         target = (start[0] + 4.0, start[1] - 2.0, -3.0)
-        _stream(conn, target, 0.6)  # >= 1 s of simulated proof of life at 2x
+        streamer = _Streamer(conn, target)
+        streamer.start()
+        time.sleep(0.6)  # >= 1 s of simulated proof of life at 2x
         conn.mav.command_long_send(1, 1, 176, 0, 1, 6, 0, *[math.nan] * 4)
         assert _ack(conn, 176).result == 0
         conn.mav.command_long_send(1, 1, 400, 0, 1, *[math.nan] * 6)
         assert _ack(conn, 400).result == 0
-        _stream(conn, target, 5.0)
+        wait_for(lambda: max(abs(a - b) for a, b in zip(srv.sim.pos_ned_m, target,
+                                                        strict=True)) < 0.2, 15.0,
+                 what=f"offboard position {target}")
+        time.sleep(0.5)
         err = [abs(a - b) for a, b in zip(srv.sim.pos_ned_m, target, strict=True)]
         assert max(err) < 0.3, (srv.sim.pos_ned_m, target)
         assert srv.ap.mode.name == "OFFBOARD"
@@ -45,7 +61,7 @@ def test_offboard_flight_and_setpoint_loss_failsafe(tmp_path):
         assert echo is not None and echo.type_mask == POS_YAW and abs(echo.x - target[0]) < 1e-4
 
         # stop streaming: COM_OF_LOSS_T (1 s) later → Hold, then land after COM_FAIL_ACT_T
-        t_stop = srv.t_s
+        streamer.stop()
         texts = []
 
         def hold_seen():
@@ -55,7 +71,7 @@ def test_offboard_flight_and_setpoint_loss_failsafe(tmp_path):
             return srv.ap.mode.name == "HOLD"
 
         wait_for(hold_seen, 3.0, step_s=0.0, what="Hold after setpoint loss")
-        assert 0.9 <= srv.t_s - t_stop <= 1.6
+        t_last_setpoint_s = srv.ap.offboard.last_t_s  # when the last setpoint arrived
 
         def failsafe_text():
             hold_seen()
@@ -71,5 +87,6 @@ def test_offboard_flight_and_setpoint_loss_failsafe(tmp_path):
     events = json.loads((tmp_path / "log" / "events.json").read_text())["events"]
     fs = [e for e in events if e["kind"] == "failsafe"]
     assert fs and fs[0]["reason"] == "offboard signal lost"
+    assert 0.95 <= fs[0]["t_s"] - t_last_setpoint_s <= 1.2  # COM_OF_LOSS_T = 1 s
     outcome = json.loads((tmp_path / "log" / "outcome.json").read_text())
     assert outcome["failsafes"] and outcome["outcome"] == "stopped"
