@@ -24,6 +24,7 @@ import numpy as np
 from mission.ordering._jit import rand_below, rng_state, warn_if_slow
 from mission.ordering.crossover import dpx, nearest_neighbour_tour
 from mission.ordering.local_search import iterated_local_search, neighbour_lists, optimise
+from mission.ordering.tour import ProgressLog, check_matrix
 
 log = logging.getLogger(__name__)
 
@@ -71,7 +72,7 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
         return _normalise(tour, fix_a, fix_b)
     warn_if_slow()
     t0 = time.perf_counter()
-    dist = np.ascontiguousarray(dist, dtype=np.float64)
+    dist = check_matrix(dist)
     nbr = neighbour_lists(dist, cfg.neighbours)
     rng = rng_state(seed)
     seg = int(cfg.kick_segment_max)
@@ -81,6 +82,7 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
     pop_size = max(1, int(cfg.population))
     total = pop_size + 2 * int(cfg.generations)
     done = 0
+    ticker = ProgressLog(log, f"memetic ({n} nodes)", progress)
 
     def out_of_time() -> bool:
         return cfg.time_limit_s is not None and time.perf_counter() - t0 > cfg.time_limit_s
@@ -94,7 +96,7 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
         pop.append(tour)
         lengths.append(length)
         done += 1
-        _report(progress, done / total, min(lengths))
+        ticker(done / total, min(lengths))
         if out_of_time():
             break
     for gen in range(int(cfg.generations)):
@@ -112,16 +114,11 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
         b = int(np.argmin(lengths))
         lengths[b] = iterated_local_search(dist, nbr, pop[b], fix_a, fix_b, k_best, seg, rng)
         done += 2
-        _report(progress, done / total, min(lengths))
+        ticker(done / total, min(lengths))
         log.debug("memetic gen %d: best %.6g worst %.6g", gen, min(lengths), max(lengths))
     best = pop[int(np.argmin(lengths))]
     log.debug("memetic: n=%d best %.6g in %.3f s", n, min(lengths), time.perf_counter() - t0)
     return _normalise(best, fix_a, fix_b)
-
-
-def _report(progress: Progress | None, frac: float, best: float) -> None:
-    if progress is not None:
-        progress(min(1.0, frac), best_length_m=float(best))
 
 
 def _normalise(tour: np.ndarray, fix_a: int, fix_b: int) -> np.ndarray:

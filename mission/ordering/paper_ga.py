@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mission.ordering._jit import jit
-from mission.ordering.tour import OrderingError
+from mission.ordering.tour import OrderingError, ProgressLog, check_matrix
 
 log = logging.getLogger(__name__)
 
@@ -110,6 +110,7 @@ def solve_paper_ga(dist: np.ndarray, start: int, end: int, *, seed: int = 0,
     for a closed tour, whose last entry repeats ``start``).
     """
     cfg = config or PaperGaConfig()
+    dist = check_matrix(dist)
     n = dist.shape[0]
     inner = np.array([v for v in range(n) if v != start and v != end], dtype=np.int64)
     m = len(inner)
@@ -127,6 +128,7 @@ def solve_paper_ga(dist: np.ndarray, start: int, end: int, *, seed: int = 0,
     best = pop[0].copy()
     best_cost = float(costs(pop[:1])[0])
     step = max(1, cfg.generations // 100)
+    ticker = ProgressLog(log, f"paper-ga ({m} genes)", progress)
     for gen in range(cfg.generations):
         c = costs(pop)
         idx = int(np.argmin(c))
@@ -134,8 +136,8 @@ def solve_paper_ga(dist: np.ndarray, start: int, end: int, *, seed: int = 0,
             best_cost = float(c[idx])
             best = pop[idx].copy()
         pop = _evolve(pop, c, m, rng, cfg)
-        if progress is not None and (gen % step == 0 or gen == cfg.generations - 1):
-            progress((gen + 1) / cfg.generations, best_length_m=best_cost)
+        if gen % step == 0 or gen == cfg.generations - 1:
+            ticker((gen + 1) / cfg.generations, best_cost)
     log.debug("paper-ga: %d genes, %d x %d, best %.6g in %.3f s", m, cfg.population,
               cfg.generations, best_cost, time.perf_counter() - t0)
     return np.concatenate([[start], inner[best], [end]]).astype(np.int64)

@@ -8,6 +8,10 @@ length times (E_f + T_f): the energy and time factors weight every metre alike.
 
 from __future__ import annotations
 
+import logging
+import time
+from collections.abc import Callable
+
 import numpy as np
 
 from mission.errors import MissionError
@@ -63,3 +67,31 @@ def check_matrix(dist: np.ndarray, what: str = "distance matrix") -> np.ndarray:
     if not np.array_equal(d, d.T):
         d = 0.5 * (d + d.T)
     return np.ascontiguousarray(d)
+
+
+class ProgressLog:
+    """Progress of a long solver run: the caller's callback every time, an INFO log line at
+    most every ``every_s`` seconds (so short runs stay quiet and long ones show they live).
+
+    Called as ``ticker(fraction_done, best_length)``; the callback receives
+    ``progress(fraction_done, best_length_m=best_length)``.
+    """
+
+    def __init__(self, logger: logging.Logger, what: str,
+                 progress: Callable[..., None] | None = None, every_s: float = 2.0):
+        self.logger = logger
+        self.what = what
+        self.progress = progress
+        self.every_s = every_s
+        self.t0 = time.perf_counter()
+        self.last = self.t0
+
+    def __call__(self, fraction: float, best_length: float) -> None:
+        frac = min(1.0, max(0.0, float(fraction)))
+        if self.progress is not None:
+            self.progress(frac, best_length_m=float(best_length))
+        now = time.perf_counter()
+        if now - self.last >= self.every_s:
+            self.last = now
+            self.logger.info("%s: %3.0f %% after %.1f s, best %.6g", self.what, 100 * frac,
+                             now - self.t0, best_length)
