@@ -80,9 +80,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=1, help="seeds per solver (default 1)")
     ap.add_argument("--ga-population", type=int, default=100)
     ap.add_argument("--ga-generations", type=int, default=500)
+    ap.add_argument("--ga-selection", choices=("truncation", "roulette"), default="truncation")
+    ap.add_argument("--ga-mutation-rate", type=float, default=0.0)
     ap.add_argument("--json", action="store_true", help="print the rows as JSON")
     args = ap.parse_args(argv)
-    ga = PaperGaConfig(population=args.ga_population, generations=args.ga_generations)
+    ga = PaperGaConfig(population=args.ga_population, generations=args.ga_generations,
+                       selection=args.ga_selection, mutation_rate=args.ga_mutation_rate)
     warm = euc2d_matrix(np.random.default_rng(0).uniform(0, 100, (30, 2)))
     _run(warm, "memetic", 0, ga)  # compile (or load) the numba kernels outside the timing
 
@@ -118,7 +121,8 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print("* random instance: the reference is the best tour of both solvers over all seeds")
         print(f"gap and time: mean over {args.seeds} seed(s); paper-ga: population "
-              f"{ga.population}, G_max {ga.generations}, truncation selection, no mutation")
+              f"{ga.population}, G_max {ga.generations}, {ga.selection} selection, mutation "
+              f"rate {ga.mutation_rate:g}")
     return 0
 
 
