@@ -201,8 +201,10 @@ def fly_trajectory(sim: Simulation, trajectory: Any, *, settle_timeout_s: float 
     yaw_ned = np.atleast_1d(yaw_enu_to_ned(plan.yaw_enu_rad))
     rate_ned = np.atleast_1d(yaw_rate_enu_to_ned(plan.yaw_rate_enu_rad_s))
     n = len(plan.t_s)
+    jerk_ned = (np.gradient(acc_ned, plan.t_s, axis=0) if n > 1 else np.zeros_like(acc_ned))
     setpoints = [Setpoint(tuple(pos_ned[k]), tuple(vel_ned[k]), tuple(acc_ned[k]),
-                          float(yaw_ned[k]), float(rate_ned[k])) for k in range(n)]
+                          float(yaw_ned[k]), float(rate_ned[k]), tuple(jerk_ned[k]))
+                 for k in range(n)]
     div = round(sim.control_dt_s / sim.dt_s)
     wall0 = time.perf_counter()
     t0 = sim.t_s

@@ -64,7 +64,45 @@ class Controller:
         self.att_sp_wxyz = qd
         q = (s[6], s[7], s[8], s[9])
         rate_sp = self.attitude.update(q, qd, yaw_rate_ff)
+        jerk = sp.jerk_ned_m_s3
+        if jerk is not None and self.gains.jerk_ff > 0:
+            rate_sp = self._add_jerk_ff(q, (tn, te, td), jerk, yaw_rate_ff, rate_sp)
         self.rate_sp_rad_s = rate_sp
         tx, ty, tz = self.rate.update((s[10], s[11], s[12]), rate_sp, dt_s, self.mixer.saturated)
         thrust_n = self._mass * math.sqrt(tn * tn + te * te + td * td)
         return self.mixer.mix(thrust_n, tx, ty, tz)
+
+    def _add_jerk_ff(self, q: tuple[float, float, float, float], t: tuple[float, float, float],
+                     jerk: tuple[float, float, float], yaw_rate: float,
+                     rate_sp: tuple[float, float, float]) -> tuple[float, float, float]:
+        """Body-rate feed-forward turning the thrust axis as the setpoint jerk turns it.
+
+        The desired body z is ``b = -t / |t|`` (t the specific thrust vector), so
+        ``db/dt = -(j - t_hat (t_hat . j)) / |t|`` for the jerk j; the body rates that turn the
+        current body z that way are ``(p, q) = (-v_y, v_x)`` with ``v = R^T db/dt``.
+        """
+        tn, te, td = t
+        n = math.sqrt(tn * tn + te * te + td * td)
+        if n < 1e-6:
+            return rate_sp
+        jn, je, jd = (0.0 if x != x else x for x in jerk)
+        jm = math.sqrt(jn * jn + je * je + jd * jd)
+        if jm > self.gains.jerk_ff_max_m_s3:
+            c = self.gains.jerk_ff_max_m_s3 / jm
+            jn, je, jd = jn * c, je * c, jd * c
+        ux, uy, uz = tn / n, te / n, td / n
+        along = ux * jn + uy * je + uz * jd
+        k = -self.gains.jerk_ff / n
+        bx, by, bz = k * (jn - ux * along), k * (je - uy * along), k * (jd - uz * along)
+        # the yaw-rate feed-forward already swings a tilted thrust axis about the vertical:
+        # r e_z x b with b = -t_hat; feed forward only the rest
+        bx -= yaw_rate * uy
+        by += yaw_rate * ux
+        w, x, y, z = q
+        # v = R^T b_dot: rows of R^T are the columns of R
+        vx = (1 - 2 * (y * y + z * z)) * bx + 2 * (x * y + w * z) * by + 2 * (x * z - w * y) * bz
+        vy = 2 * (x * y - w * z) * bx + (1 - 2 * (x * x + z * z)) * by + 2 * (y * z + w * x) * bz
+        m = self.gains.rate_max_rp_rad_s
+        p, q_ = rate_sp[0] - vy, rate_sp[1] + vx
+        return (-m if p < -m else (m if p > m else p), -m if q_ < -m else (m if q_ > m else q_),
+                rate_sp[2])

@@ -39,6 +39,12 @@ class Gains:
     #: (the airframe's drag / mass; 0 disables it).
     drag_ff_xy_1_s: float = 0.16
     drag_ff_z_1_s: float = 0.20
+    #: weight of the body-rate feed-forward from the setpoint's jerk (``Setpoint.jerk_ned_m_s3``,
+    #: given by in-process trajectory flights only; 0 disables it)
+    jerk_ff: float = 1.0
+    #: the jerk fed forward is clipped to this magnitude (a trajectory glitch must not whip
+    #: the attitude around)
+    jerk_ff_max_m_s3: float = 20.0
     att_p_roll_1_s: float = 8.0  # MC_ROLL_P
     att_p_pitch_1_s: float = 8.0  # MC_PITCH_P
     att_p_yaw_1_s: float = 3.0  # MC_YAW_P (its ratio to roll/pitch is PX4's yaw weight)

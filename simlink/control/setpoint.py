@@ -11,6 +11,10 @@ leaves that axis to the next field down, exactly like an ignored field of the MA
 
 Heading: ``yaw_ned_rad`` (0 = north, clockwise) and/or ``yaw_rate_ned_rad_s``; with only a rate the
 heading setpoint is integrated from it; with neither the heading is held.
+
+``jerk_ned_m_s3`` is not in MAVLink: a timed trajectory flown in-process (``simlink.flight``) may
+give it, and the controller then feeds the thrust direction's rate of turn forward to the body
+rates (differential flatness), which removes most of the attitude loop's lag.
 """
 
 from __future__ import annotations
@@ -58,11 +62,13 @@ class Setpoint:
     acc_ned_m_s2: Vec3 | None = None
     yaw_ned_rad: float | None = None
     yaw_rate_ned_rad_s: float | None = None
+    jerk_ned_m_s3: Vec3 | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_ned_m", _vec3(self.pos_ned_m, "pos_ned_m"))
         object.__setattr__(self, "vel_ned_m_s", _vec3(self.vel_ned_m_s, "vel_ned_m_s"))
         object.__setattr__(self, "acc_ned_m_s2", _vec3(self.acc_ned_m_s2, "acc_ned_m_s2"))
+        object.__setattr__(self, "jerk_ned_m_s3", _vec3(self.jerk_ned_m_s3, "jerk_ned_m_s3"))
         object.__setattr__(self, "yaw_ned_rad", _scalar(self.yaw_ned_rad, "yaw_ned_rad"))
         object.__setattr__(self, "yaw_rate_ned_rad_s",
                            _scalar(self.yaw_rate_ned_rad_s, "yaw_rate_ned_rad_s"))

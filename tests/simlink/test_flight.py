@@ -91,3 +91,12 @@ def test_refuses_a_far_away_start_and_bad_options():
         fly_trajectory(Simulation(), tr)
     with pytest.raises(ParameterError, match="land_speed_m_s"):
         fly_trajectory(Simulation(), CIRCLE, land_speed_m_s=0)
+
+
+def test_jerk_feed_forward_removes_most_of_the_lag():
+    from simlink.control import Gains
+
+    without = fly_trajectory(Simulation(gains=Gains(jerk_ff=0.0)), CIRCLE)
+    with_ff = fly_trajectory(Simulation(), CIRCLE)
+    assert with_ff.pos_rmse_m < 0.5 * without.pos_rmse_m
+    assert with_ff.pos_max_err_m < 0.5 * without.pos_max_err_m
