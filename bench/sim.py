@@ -6,7 +6,8 @@
    and by the process's CPU time (what an idle machine would give when others load this one).
 2. Tracking: ``fly_trajectory`` on a trajectory (default: the substation scenario's, planned with
    ``mission.pipeline`` or read from ``--trajectory``) in still air and in a 3 m/s wind with
-   gusts (several seeds): outcome, position RMSE / max error, max tilt, landing error, speed.
+   gusts (several seeds), and in still air with the paper's drag-free model: outcome, position
+   RMSE / max error, max tilt, landing error, speed.
 
 Usage::
 
@@ -24,15 +25,18 @@ import json
 import math
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from mission.scenario import Scenario  # noqa: E402
 from mission.trajectory import Trajectory  # noqa: E402
-from simlink.control import Setpoint  # noqa: E402
+from simlink.control import DEFAULT_GAINS, Setpoint  # noqa: E402
 from simlink.dynamics import VehicleState  # noqa: E402
 from simlink.flight import fly_trajectory  # noqa: E402
 from simlink.params import PAPER_QUAD  # noqa: E402
@@ -83,13 +87,37 @@ def substation_trajectory(path: str | None) -> tuple[Any, str, Scenario | None]:
             "synthetic circle", sc
 
 
-def tracking(traj: Any, sc: Scenario | None, wind: WindConfig | None, seed: int
-             ) -> dict[str, Any]:
-    kw = {"wind": wind, "seed": seed}
+def planned_demand(traj: Any) -> dict[str, float]:
+    """The acceleration and tilt the trajectory itself asks for (flatness; drag-free and with
+    the airframe's drag), sampled at 500 Hz."""
+    t = np.arange(0.0, traj.duration_s, 0.002)
+    smp = traj.sample_many(t)
+    acc = np.asarray(smp.acc_enu_m_s2)
+    vel = np.asarray(smp.vel_enu_m_s)
+    g = PAPER_QUAD.gravity_m_s2
+    axy = np.hypot(acc[:, 0], acc[:, 1])
+    tilt = np.degrees(np.arctan2(axy, g + acc[:, 2]))
+    k = PAPER_QUAD.drag_xy_n_s_m / PAPER_QUAD.mass_kg
+    dxy = np.hypot(acc[:, 0] + k * vel[:, 0], acc[:, 1] + k * vel[:, 1])
+    tilt_d = np.degrees(np.arctan2(dxy, g + acc[:, 2]))
+    i, j = int(np.argmax(axy)), int(np.argmax(tilt_d))
+    return {"max_acc_xy_m_s2": float(axy[i]), "max_acc_at_s": float(t[i]),
+            "max_tilt_deg": float(tilt.max()), "max_tilt_drag_deg": float(tilt_d[j]),
+            "max_tilt_at_s": float(t[j])}
+
+
+def tracking(traj: Any, sc: Scenario | None, wind: WindConfig | None, seed: int,
+             drag: bool = True) -> dict[str, Any]:
+    kw: dict[str, Any] = {"wind": wind, "seed": seed}
+    if not drag:  # the paper's model: no drag (and so no drag feed-forward)
+        kw["params"] = replace(PAPER_QUAD, drag_xy_n_s_m=0.0, drag_z_n_s_m=0.0)
+        kw["gains"] = replace(DEFAULT_GAINS, drag_ff_xy_1_s=0.0, drag_ff_z_1_s=0.0)
     sim = Simulation.from_scenario(sc, **kw) if sc is not None else Simulation(**kw)
     r = fly_trajectory(sim, traj)
     d = r.to_dict()
     d["wind"] = "calm" if wind is None else f"3 m/s + gusts, seed {seed}"
+    if not drag:
+        d["wind"] += ", no drag"
     return d
 
 
@@ -109,11 +137,16 @@ def main(argv: list[str] | None = None) -> int:
                   f"{s['x_real_time']:8.1f}     {s['x_real_time_cpu']:8.1f}")
     traj, name, sc = substation_trajectory(args.trajectory)
     print(f"\ntracking {name} ({traj.duration_s:.1f} s), physics 500 Hz, control 250 Hz")
+    need = planned_demand(traj)
+    rows["planned"] = need
+    print(f"the plan itself: max |a_xy| {need['max_acc_xy_m_s2']:.2f} m/s^2 at t = "
+          f"{need['max_acc_at_s']:.2f} s; tilt it needs {need['max_tilt_deg']:.1f} deg "
+          f"({need['max_tilt_drag_deg']:.1f} deg with drag) at t = {need['max_tilt_at_s']:.2f} s")
     print("wind                     outcome    rmse_m  max_m  tilt_deg  land_m  x_rt")
-    cases = [(None, 0)] + [(WindConfig.from_speed(3.0, 270.0, gusts=True), s)
-                           for s in range(args.seeds)]
-    for wind, seed in cases:
-        d = tracking(traj, sc, wind, seed)
+    cases = [(None, 0, True), (None, 0, False)] + [
+        (WindConfig.from_speed(3.0, 270.0, gusts=True), s, True) for s in range(args.seeds)]
+    for wind, seed, drag in cases:
+        d = tracking(traj, sc, wind, seed, drag)
         rows["tracking"].append(d)
         print(f"{d['wind']:24s} {d['outcome']:9s} {d['pos_rmse_m']:7.3f} {d['pos_max_err_m']:6.3f}"
               f" {d['max_tilt_deg']:8.1f} {d['landing_error_m']:7.3f} {d['realtime_factor']:5.0f}")
