@@ -118,8 +118,10 @@ def test_trajectory_csv_when_timing_exists(planned) -> None:
         assert next(csv.reader(f)) == TRAJ_COLUMNS
     data = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
     t = data[:, 0]
-    assert np.allclose(np.diff(t), 1.0 / 50.0, atol=1e-6) or len(t) < 3
-    assert report["duration_s"] == pytest.approx(t[-1], abs=0.021)
+    dt = np.diff(t)
+    assert t[0] == 0.0
+    assert np.allclose(dt[:-1], 1.0 / 50.0, atol=1e-6) and 0.0 < dt[-1] <= 1.0 / 50.0 + 1e-6
+    assert report["duration_s"] == pytest.approx(t[-1], abs=1e-3)
     speed = np.linalg.norm(data[:, 4:7], axis=1)
     assert speed.max() <= sc.vehicle.max_speed_m_s * 1.01
     assert report["achieved"]["max_speed_m_s"] == pytest.approx(speed.max(), rel=0.02)
