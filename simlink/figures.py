@@ -2,7 +2,8 @@
 
 Three rows: roll / pitch / yaw, velocities (x, y, z) and positions (x, y, z) against time, ENU.
 The planned roll and pitch come from the planned acceleration and heading by differential
-flatness (the attitude whose thrust produces that acceleration, as the controller computes it).
+flatness (the attitude whose thrust produces that acceleration against the airframe's drag in
+still air, as the controller computes it).
 matplotlib (Agg, object API) is imported here only, never by the simulator.
 """
 
@@ -16,14 +17,20 @@ from numpy.typing import NDArray
 from mission.frames import enu_to_ned, yaw_enu_to_ned
 from simlink.control.position import thrust_to_attitude
 from simlink.flight import FlightLog, Planned
+from simlink.params import PAPER_QUAD, VehicleParams
 
 _BLUE = "#1f5fbf"
 _RED = "#d62728"
 
 
-def planned_roll_pitch(planned: Planned, gravity_m_s2: float = 9.81) -> NDArray[np.float64]:
-    """Roll and pitch (N, 2), radians, that realise the planned accelerations (flatness)."""
-    acc = enu_to_ned(planned.acc_enu_m_s2)
+def planned_roll_pitch(planned: Planned, params: VehicleParams = PAPER_QUAD
+                       ) -> NDArray[np.float64]:
+    """Roll and pitch (N, 2), radians, that realise the planned accelerations on ``params``
+    (flatness, with the airframe's linear drag in still air; drag 0 gives the paper's model)."""
+    gravity_m_s2 = params.gravity_m_s2
+    kxy = params.drag_xy_n_s_m / params.mass_kg
+    kz = params.drag_z_n_s_m / params.mass_kg
+    acc = enu_to_ned(planned.acc_enu_m_s2 + planned.vel_enu_m_s * np.array([kxy, kxy, kz]))
     yaw = np.atleast_1d(yaw_enu_to_ned(planned.yaw_enu_rad))
     out = np.empty((len(acc), 2))
     for k, (a, y) in enumerate(zip(acc, yaw, strict=True)):
@@ -34,7 +41,7 @@ def planned_roll_pitch(planned: Planned, gravity_m_s2: float = 9.81) -> NDArray[
 
 
 def plot_states(flown: FlightLog, planned: Planned | None, path: str | Path,
-                title: str = "") -> Path:
+                title: str = "", params: VehicleParams = PAPER_QUAD) -> Path:
     """Write the 3 x 3 states figure to ``path`` (PNG) and return it."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -49,7 +56,7 @@ def plot_states(flown: FlightLog, planned: Planned | None, path: str | Path,
                   flown.pos_enu_m)
     planned_rows = None
     if planned is not None:
-        rp = np.degrees(planned_roll_pitch(planned))
+        rp = np.degrees(planned_roll_pitch(planned, params))
         yaw = np.degrees(np.unwrap(planned.yaw_enu_rad))
         planned_rows = (np.column_stack([rp, yaw]), planned.vel_enu_m_s, planned.pos_enu_m)
     for i in range(3):
