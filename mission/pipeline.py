@@ -87,7 +87,8 @@ class PlanResult:
     timing_summary: TimingSummary | None
     qgc_plan: Any | None
     yaw: str
-    stage_times_s: Mapping[str, float]
+    stage_times_s: Mapping[str, float]  # wall-clock seconds per stage
+    stage_cpu_s: Mapping[str, float] = MappingProxyType({})  # CPU seconds of this process
     skipped: tuple[str, ...] = ()  # optional stages not available, with the reason
 
     @property
@@ -108,6 +109,7 @@ class _Runner:
         self.names = names
         self.progress = progress
         self.times: dict[str, float] = {}
+        self.cpu: dict[str, float] = {}
         self._current = ""
 
     @contextmanager
@@ -115,11 +117,12 @@ class _Runner:
         index = self.names.index(name) + 1
         self._current = name
         self._emit(StageEvent(name, index, len(self.names)))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         yield
         dt = time.perf_counter() - t0
         self.times[name] = dt
-        log.debug("stage %s: %.3f s", name, dt)
+        self.cpu[name] = time.process_time() - c0
+        log.debug("stage %s: %.3f s (cpu %.3f s)", name, dt, self.cpu[name])
         self._emit(StageEvent(name, index, len(self.names), done=True, elapsed_s=dt))
 
     def fraction(self, *args: Any, **_: Any) -> None:
@@ -214,7 +217,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
                       path_xy_m=xy_m, verification=ver, trajectory=trajectory,
                       timing_summary=timing_summary,
                       qgc_plan=qgc_plan, yaw=yaw, stage_times_s=MappingProxyType(dict(run.times)),
-                      skipped=skipped)
+                      stage_cpu_s=MappingProxyType(dict(run.cpu)), skipped=skipped)
 
 
 def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = DEFAULT_RATE_HZ,
@@ -229,7 +232,7 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
         raise ScenarioError.at("", "rate_hz", rate_hz, "must be a finite number > 0")
     from mission.report import build_report, report_json
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     written: list[str] = []
     with staged_dir(out_dir) as stage:
         (stage / "path.csv").write_text(path_csv(result), encoding="utf-8")
@@ -242,9 +245,9 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
             written.append("mission.plan")
         if figures:
             written += _write_figures(result, stage, rate_hz)
-        output_s = time.perf_counter() - t0
         report = build_report(result, rate_hz=rate_hz, files=["report.json", *written],
-                              output_time_s=output_s)
+                              output_time_s=time.perf_counter() - t0,
+                              output_cpu_s=time.process_time() - c0)
         (stage / "report.json").write_text(report_json(report), encoding="utf-8")
     log.info("wrote %d files to %s", len(written) + 1, out_dir)
     return report

@@ -18,7 +18,8 @@ Fields (units in the names, positions local ENU metres):
 - ``coverage`` {id: closest distance m}, ``coverage_s_m`` {id: arc length of the closest point},
   ``coverage_margin_m`` (least radius - distance over all POIs)
 - ``ordering`` {solver, metric, cost, time_s}, ``spline`` {degree, n_control_points, time_scale_s}
-- ``stage_times_s`` {stage: s} (plus ``outputs``), ``total_time_s``
+- ``stage_times_s`` {stage: s} wall clock (plus ``outputs``), ``total_time_s``, and
+  ``stage_cpu_s`` the CPU time of the same stages (the fairer number on a shared machine)
 - with timing: ``duration_s``, ``yaw``, ``rate_hz``, ``limits`` and ``achieved`` (norm maxima
   measured on the samples at ``rate_hz`` by finite differences of the sampled acceleration for
   jerk), ``limits_ok`` / ``limit_violations`` (achieved > limit + 1 %),
@@ -46,7 +47,8 @@ if TYPE_CHECKING:
 
 
 def build_report(result: PlanResult, *, rate_hz: float, files: Sequence[str] = (),
-                 output_time_s: float | None = None) -> dict[str, Any]:
+                 output_time_s: float | None = None, output_cpu_s: float | None = None
+                 ) -> dict[str, Any]:
     """The report of ``result`` as a JSON-ready dict (no NaN or infinity anywhere)."""
     sc = result.scenario
     ver = result.verification
@@ -67,8 +69,11 @@ def build_report(result: PlanResult, *, rate_hz: float, files: Sequence[str] = (
     spline = getattr(result.smooth, "spline", None)
     control = getattr(spline, "control_points", None)
     times = {k: float(v) for k, v in result.stage_times_s.items()}
+    cpu = {k: float(v) for k, v in result.stage_cpu_s.items()}
     if output_time_s is not None:
         times["outputs"] = float(output_time_s)
+    if output_cpu_s is not None:
+        cpu["outputs"] = float(output_cpu_s)
     rep: dict[str, Any] = {
         "scenario": {"name": sc.name, "source": sc.source, "n_pois": len(sc.pois),
                      "n_obstacles": len(sc.obstacles), "closed": sc.closed},
@@ -94,6 +99,7 @@ def build_report(result: PlanResult, *, rate_hz: float, files: Sequence[str] = (
                    "time_scale_s": float(result.smooth.time_scale_s)},
         "stage_times_s": times,
         "total_time_s": float(sum(times.values())),
+        "stage_cpu_s": cpu,
         "files": list(files),
     }
     if result.trajectory is not None:
