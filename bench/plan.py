@@ -4,7 +4,8 @@ For 10, 30, 100, 300 and 1000 POIs (fixed seeds; the site's area and obstacle co
 the number of POIs) it runs ``mission.pipeline.plan`` once per size, each in a fresh Python
 process so that the peak memory (``ru_maxrss``) belongs to that size alone, and prints:
 
-- the time of every stage [s] and the total,
+- the wall time of every stage [s], the total, and the total CPU time of the stages (the fairer
+  number when the machine is shared),
 - the peak resident memory [MiB],
 - path length / tour length (the ordering's tour on the geodesic or euclidean metric, a lower
   bound of the smooth path when geodesic), the minimum clearance [m] against the safety distance,
@@ -55,7 +56,9 @@ def measure(scenario: Any, label: str) -> dict[str, Any]:
         "n_obstacles": len(scenario.obstacles),
         "site_m": [round(scenario.bounds.width_m, 1), round(scenario.bounds.height_m, 1)],
         "stage_times_s": dict(result.stage_times_s),
+        "stage_cpu_s": dict(result.stage_cpu_s),
         "total_s": wall,
+        "total_cpu_s": float(sum(result.stage_cpu_s.values())),
         "metric": str(result.order.metric),
         "tour_length_m": float(result.order.tour_length_m),
         "path_length_m": float(ver.path_length_m),
@@ -130,7 +133,7 @@ def table(rows: list[dict[str, Any]]) -> str:
             if k not in stages:
                 stages.append(k)
     head = ["case", "POIs", "obst"] + [_short(s) for s in stages] + [
-        "total s", "MiB", "path/tour", "clear m", "T/T_lb", "dev cm", "|v|", "|a|", "|j|"]
+        "total s", "cpu s", "MiB", "path/tour", "clear m", "T/T_lb", "dev cm", "|v|", "|a|", "|j|"]
     lines = [" | ".join(head), " | ".join("---" for _ in head)]
     for r in rows:
         if "error" in r:
@@ -139,7 +142,8 @@ def table(rows: list[dict[str, Any]]) -> str:
             continue
         cells = [r["label"], str(r["n_pois"]), str(r["n_obstacles"])]
         cells += [_f(r["stage_times_s"].get(s), 2) for s in stages]
-        cells += [_f(r["total_s"], 2), _f(r["peak_rss_mib"], 0), _f(r["path_over_tour"], 3),
+        cells += [_f(r["total_s"], 2), _f(r.get("total_cpu_s"), 2), _f(r["peak_rss_mib"], 0),
+                  _f(r["path_over_tour"], 3),
                   _f(r["min_clearance_m"], 3), _f(r.get("duration_ratio"), 3),
                   _f(100 * r["max_deviation_m"], 2) if "max_deviation_m" in r else "-"]
         ach, lim = r.get("achieved"), r.get("limits")
