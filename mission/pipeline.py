@@ -88,7 +88,7 @@ class PlanResult:
     qgc_plan: Any | None
     yaw: str
     stage_times_s: Mapping[str, float]  # wall-clock seconds per stage
-    stage_cpu_s: Mapping[str, float] = MappingProxyType({})  # CPU seconds of this process
+    stage_cpu_s: Mapping[str, float]  # CPU seconds of this process per stage
     skipped: tuple[str, ...] = ()  # optional stages not available, with the reason
 
     @property
