@@ -28,15 +28,20 @@ def test_fuzz_flood_then_heartbeat_and_flight():
         client.hello()
         fz = Fuzzer(seed=7)
         t_wall0, t_sim0 = time.monotonic(), srv.t_s
+        def seen():
+            link = srv.links[0]
+            return link.transport.packets_in
+
         for i, datagram in enumerate(fz.stream(N_PACKETS)):
             sock.sendto(datagram, ("127.0.0.1", srv.ports[0]))
-            if i % 200 == 199:
-                time.sleep(0.002)  # let the kernel buffer drain; the loop reads in bursts
+            if i % 100 == 99:  # keep ~100 in flight: the kernel buffer would drop the rest
+                deadline = time.monotonic() + 0.5
+                while seen() < i - 100 and time.monotonic() < deadline:
+                    time.sleep(0.0005)
         wall = time.monotonic() - t_wall0
         time.sleep(0.3)
         assert srv._thread.is_alive()
-        seen = srv.messages_in + sum(link.codec.bad_packets for link in srv.links)
-        assert seen > N_PACKETS * 0.5, seen
+        assert seen() > N_PACKETS * 0.95, seen()  # the server really read them
         # physics kept running during the flood (at least a third of real time on a busy CPU)
         assert srv.t_s - t_sim0 > wall / 3, (srv.t_s - t_sim0, wall)
         # undo what random commands may legitimately have done, as a GCS would
