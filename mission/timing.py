@@ -58,11 +58,14 @@ class TimingConfig:
     tangential_jerk_share: float = 0.6   # ruckig's jerk limit along the path
     repair_factor: float = 0.95     # a repaired cap is this fraction of the speed flown there
     repair_window_m: float = 0.05   # half-width of a repair
-    stop_speed_m_s: float = 0.05    # a cap below this becomes a stop (cusp-like hairpins)
+    stop_speed_m_s: float = 0.05    # a cap minimum below this becomes a stop (hairpins)
+    creep_m_s: float = 1e-3         # speed always allowed next to a stop
+    travel_yaw_exact: bool = False  # True: yaw = path heading exactly (caps the speed in turns);
+    #                                 False: the heading is followed within the yaw-rate limit
     max_repairs: int = 25
     grid_m: float = 0.05            # arc-length grid of the speed cap
     table_rate_hz: float = 100.0    # rate of the trajectory's interpolation table
-    max_refinements: int = 400      # knot insertions before the conservative fallback
+    max_refinements: int = 200      # rounds of knot insertion
 
 
 @dataclass(frozen=True)
@@ -162,7 +165,7 @@ def time_flight(scenario: Scenario, path: Any, *, yaw: str = "travel",
     if p0[2] > 1e-6:
         up = ArcLengthPath.from_polyline(np.array([[p0[0], p0[1], 0.0], p0]))
         legs.append(_time_line("takeoff", up, lim.max_climb_rate_m_s, lim, cfg))
-    legs.append(_time_curve("path", main, lim, cfg, yaw_capped=(yaw == "travel")))
+    legs.append(_time_curve("path", main, lim, cfg, yaw_capped=cfg.travel_yaw_exact))
     if p1[2] > 1e-6:
         down = ArcLengthPath.from_polyline(np.array([p1, [p1[0], p1[1], 0.0]]))
         legs.append(_time_line("landing", down, lim.max_descent_rate_m_s, lim, cfg))
@@ -259,12 +262,11 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
     n = max(3, int(np.ceil(path.length_m / cfg.grid_m)) + 1)
     s = np.linspace(0.0, path.length_m, n)
     v_max = cfg.margin * lim.max_speed_m_s
-    cap = speed_cap(path, s, v_max, lim, cfg, yaw_capped=yaw_capped)
-    cap[cap < cfg.stop_speed_m_s] = 0.0
+    cap = _stops(speed_cap(path, s, v_max, lim, cfg, yaw_capped=yaw_capped), cfg.stop_speed_m_s)
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
     a_t, j_t = cfg.tangential_accel_share * a_max, cfg.tangential_jerk_share * j_max
     for round_ in range(cfg.max_repairs + 1):
-        chain = _KnotChain(s, cap, a_t, j_t, v_max, 0.5 * cfg.stop_speed_m_s)
+        chain = _KnotChain(s, cap, a_t, j_t, v_max, cfg.creep_m_s)
         prof, n_seg = chain.solve(_initial_knots(s, cap, path.corner_s_m), cfg.max_refinements)
         yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
         bad_s, bad_v = _norm_violations(path, prof, a_max, j_max, yaw_max)
@@ -275,10 +277,12 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
         if round_ == cfg.max_repairs:
             raise PlanningError(f"timing: acceleration/jerk norms still over the limits after "
                                 f"{cfg.max_repairs} repairs (worst near s = {bad_s[0]:.2f} m)")
+        # Lower the cap below the speed flown, over a window that widens while a violation
+        # persists (a wider slow stretch also removes the dv/dt coupling term of the jerk).
+        half = cfg.repair_window_m * (1 + round_)
         for sb, vb in zip(bad_s, bad_v, strict=True):
-            lo, hi = np.searchsorted(s, [sb - cfg.repair_window_m, sb + cfg.repair_window_m])
-            cap[lo:hi] = np.minimum(cap[lo:hi], cfg.repair_factor * vb)
-        cap[cap < cfg.stop_speed_m_s] = 0.0
+            lo, hi = np.searchsorted(s, [sb - half, sb + half])
+            cap[lo:hi] = np.minimum(cap[lo:hi], max(cfg.repair_factor * vb, 2 * cfg.creep_m_s))
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m)
     return LegTiming(name, path, prof, lb, n_seg)
 
@@ -301,6 +305,20 @@ def _norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: 
     fix = np.minimum.reduce([np.ones(len(sv)), 1.0 / np.sqrt(np.maximum(r_a, 1e-12)),
                              1.0 / np.cbrt(np.maximum(r_j, 1e-12)), 1.0 / np.maximum(r_y, 1e-12)])
     return sv[bad], sd[bad] * fix[bad]
+
+
+def _stops(cap: NDArray[np.float64], stop_m_s: float) -> NDArray[np.float64]:
+    """Where the cap dips below ``stop_m_s``: a stop (0) at the lowest point of each dip and
+    ``stop_m_s`` around it (the norm repair lowers that further where needed)."""
+    low = cap < stop_m_s
+    if not np.any(low):
+        return cap
+    out = cap.copy()
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], low.astype(np.int8), [0]])))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        out[a:b] = stop_m_s
+        out[a + int(np.argmin(cap[a:b]))] = 0.0
+    return out
 
 
 def _initial_knots(s: NDArray[np.float64], cap: NDArray[np.float64],
@@ -327,30 +345,30 @@ class _KnotChain:
                           tuple[Profile1D, tuple[int, float] | None]] = {}
 
     def solve(self, knots: dict[int, float], max_refinements: int) -> tuple[Profile1D, int]:
+        """Solve, splitting every segment that rises above the cap, until none does."""
         seg_vmax: dict[int, float] = {}
         for _ in range(max_refinements + 1):
             idx, speeds = self._speeds(knots, seg_vmax)
-            parts, worst = [], None
+            parts, bad_segments = [], []
             for k in range(len(idx) - 1):
                 i0, i1 = idx[k], idx[k + 1]
                 vm = seg_vmax.get(i0, self.v_max)
                 prof, bad = self._segment(i0, i1, speeds[k], speeds[k + 1], vm)
                 parts.append(prof)
-                if bad is not None and (worst is None or bad[1] > worst[1]):
-                    worst = (bad[0], bad[1], i0)
-            if worst is None:
+                if bad is not None:
+                    bad_segments.append((bad[0], i0, i1))
+            if not bad_segments:
                 return Profile1D.concatenate(parts), len(parts)
-            i_bad, _, i0 = worst
-            i1 = idx[idx.index(i0) + 1]
-            if i_bad in knots:  # split next to the knot instead
-                i_bad = i0 + 1 if i_bad == i0 else i1 - 1
-            if i0 < i_bad < i1 and i_bad not in knots:
-                knots[i_bad] = float(self.cap[i_bad])
-            else:
-                # One grid step: cap the segment's speed at the larger end cap.
-                seg_vmax[i0] = max(float(self.cap[[i0, i1]].max()), self.creep_m_s)
+            for i_bad, i0, i1 in bad_segments:
+                if i_bad in knots:  # split next to the knot instead
+                    i_bad = i0 + 1 if i_bad == i0 else i1 - 1
+                if i0 < i_bad < i1 and i_bad not in knots:
+                    knots[i_bad] = float(self.cap[i_bad])
+                else:
+                    # One grid step: cap the segment's speed at the larger end cap.
+                    seg_vmax[i0] = max(float(self.cap[[i0, i1]].max()), self.creep_m_s)
         raise PlanningError(f"timing: speed profile still above the curvature cap after "
-                            f"{max_refinements} refinements")
+                            f"{max_refinements} refinement rounds")
 
     def _speeds(self, knots: dict[int, float], seg_vmax: dict[int, float]
                 ) -> tuple[list[int], list[float]]:
@@ -414,14 +432,18 @@ def _heading_curvature(d1: NDArray[np.float64], d2: NDArray[np.float64]) -> NDAr
 def _assemble(scenario: Scenario, legs: list[LegTiming], yaw: str, cfg: TimingConfig
               ) -> Trajectory:
     """Sample the legs on the table grid: positions, velocities, accelerations and yaw."""
-    dt = 1.0 / cfg.table_rate_hz
+    rate = cfg.table_rate_hz
     pos, vel, acc, tan, dtan, speed, times = [], [], [], [], [], [], []
     offset = 0.0
     for k, leg in enumerate(legs):
-        n = max(2, int(np.ceil(leg.profile.duration_s / dt)) + 1)
-        t = np.linspace(0.0, leg.profile.duration_s, n)
+        # nodes on the global grid k / rate (so CSV rows at rate / n fall on nodes) plus the
+        # leg's end points
+        end = offset + leg.profile.duration_s
+        grid = np.arange(np.floor(offset * rate) + 1, np.ceil(end * rate)) / rate
+        t = np.concatenate([[offset], grid[(grid > offset + 1e-9) & (grid < end - 1e-9)], [end]])
         if k > 0:
             t = t[1:]
+        t = t - offset
         s, sd, sdd, _ = leg.profile.evaluate(t)
         q, q1, q2 = leg.path.derivatives(s, 2)
         pos.append(q)
@@ -436,9 +458,9 @@ def _assemble(scenario: Scenario, legs: list[LegTiming], yaw: str, cfg: TimingCo
     p_all = np.concatenate(pos)
     yaw_rad, yaw_rate = travel_yaw(np.concatenate(tan), np.concatenate(dtan),
                                    np.concatenate(speed))
-    if yaw == "poi":
-        yaw_rad, yaw_rate = poi_yaw(t_all, p_all, yaw_rad, scenario.poi_xy_m,
-                                    scenario.poi_radii_m,
+    if yaw == "poi" or not cfg.travel_yaw_exact:
+        pois = scenario.poi_xy_m if yaw == "poi" else np.zeros((0, 2))
+        yaw_rad, yaw_rate = poi_yaw(t_all, p_all, yaw_rad, pois, scenario.poi_radii_m,
                                     cfg.margin * scenario.vehicle.max_yaw_rate_rad_s)
     bounds = []
     off = 0.0

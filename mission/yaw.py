@@ -57,7 +57,8 @@ def poi_yaw(t_s: NDArray[np.float64], pos_enu_m: NDArray[np.float64],
 
     Parameters
     ----------
-    t_s : sample times (N,) s, uniformly spaced.
+    t_s : sample times (N,) s, increasing (the filter runs on a uniform grid of about the
+        median spacing and is interpolated back).
     pos_enu_m : positions (N, 3) ENU m.
     base_yaw_rad : yaw (N,) rad outside every POI radius (the travel heading), unwrapped.
     poi_xy_m, poi_radius_m : POIs (M, 2) ENU m and their radii (M,) m.
@@ -78,17 +79,21 @@ def poi_yaw(t_s: NDArray[np.float64], pos_enu_m: NDArray[np.float64],
         bearing = np.arctan2(vec[:, 1], vec[:, 0])
         target = np.where(face, bearing, base_yaw_rad)
     target = np.unwrap(target)
-    dt = float(t_s[1] - t_s[0])
+    dt = max(float(np.median(np.diff(t_s))), 1e-4)
+    tu = np.linspace(t_s[0], t_s[-1], max(2, int(np.ceil((t_s[-1] - t_s[0]) / dt)) + 1))
+    dt = float(tu[1] - tu[0])
+    tgt = np.interp(tu, t_s, target)
     step = max_yaw_rate_rad_s * dt
-    fwd = _rate_limit(target, step)
-    bwd = _rate_limit(target[::-1], step)[::-1]
-    yaw = 0.5 * (fwd + bwd)
+    fwd = _rate_limit(tgt, step)
+    bwd = _rate_limit(tgt[::-1], step)[::-1]
+    yu = 0.5 * (fwd + bwd)
     w = max(1, int(round(smooth_s / dt)))
-    if w > 1 and n > w:
-        pad = np.concatenate([np.full(w, yaw[0]), yaw, np.full(w, yaw[-1])])
-        kernel = np.ones(w) / w
-        yaw = np.convolve(pad, kernel, mode="same")[w:-w]
-    rate = np.gradient(yaw, t_s)
+    if w > 1 and len(yu) > w:
+        pad = np.concatenate([np.full(w, yu[0]), yu, np.full(w, yu[-1])])
+        yu = np.convolve(pad, np.ones(w) / w, mode="same")[w:-w]
+    ru = np.gradient(yu, tu)
+    yaw = np.interp(t_s, tu, yu)
+    rate = np.interp(t_s, tu, ru)
     log.debug("poi yaw: max rate %.3f rad/s (limit %.3f)", np.max(np.abs(rate)),
               max_yaw_rate_rad_s)
     return yaw, rate
