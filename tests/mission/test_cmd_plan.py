@@ -108,11 +108,12 @@ def test_report_agrees_with_path_csv_and_the_exact_geometry(planned) -> None:
                                             "smooth_path", "verification", "outputs"}
 
 
-def test_trajectory_csv_when_timing_exists(planned) -> None:
+def test_trajectory_csv_respects_limits_and_stays_on_the_path(planned) -> None:
+    from mission.timecheck import check_trajectory_csv
+
     src, out, _ = planned
     report = json.loads((out / "report.json").read_text())
-    if "trajectory.csv" not in report["files"]:
-        pytest.skip("timing stage not in this build yet")
+    assert "trajectory.csv" in report["files"]
     sc = Scenario.from_file(src)
     with (out / "trajectory.csv").open() as f:
         assert next(csv.reader(f)) == TRAJ_COLUMNS
@@ -122,9 +123,36 @@ def test_trajectory_csv_when_timing_exists(planned) -> None:
     assert t[0] == 0.0
     assert np.allclose(dt[:-1], 1.0 / 50.0, atol=1e-6) and 0.0 < dt[-1] <= 1.0 / 50.0 + 1e-6
     assert report["duration_s"] == pytest.approx(t[-1], abs=1e-3)
-    speed = np.linalg.norm(data[:, 4:7], axis=1)
-    assert speed.max() <= sc.vehicle.max_speed_m_s * 1.01
-    assert report["achieved"]["max_speed_m_s"] == pytest.approx(speed.max(), rel=0.02)
+    # the whole flight: vertical takeoff at start, the verified path, vertical landing at end
+    path = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)[:, 1:4]
+    up = np.array([[*sc.start_m, 0.0], [*sc.start_m, sc.altitude_m]])
+    down = np.array([[*sc.end_m, sc.altitude_m], [*sc.end_m, 0.0]])
+    reference = np.vstack([up, path, down])
+    check = check_trajectory_csv(out / "trajectory.csv", sc, reference, max_deviation_m=1.0)
+    assert check.ok, check.failures
+    # deviation measured here: a closed route passes its start twice, so look at the segments
+    # around the 4 nearest reference points, not only the nearest one
+    assert _max_deviation_m(data[:, 1:4], reference) <= 0.01
+    assert np.allclose(data[0, 1:4], up[0], atol=1e-3) and np.allclose(data[-1, 1:4], down[-1],
+                                                                       atol=1e-3)
+    assert report["limits_ok"] is True and report["limit_violations"] == []
+    assert report["achieved"]["max_speed_m_s"] == pytest.approx(check.max_speed_m_s, rel=0.02)
+    # the lower bound (jerk ignored) is a bound; the 1.10 target is the timing stage's to test
+    assert report["duration_ratio"] >= 1.0 - 1e-9
+
+
+def _max_deviation_m(pts: np.ndarray, ref: np.ndarray) -> float:
+    from scipy.spatial import cKDTree
+
+    _, idx = cKDTree(ref).query(pts, k=4)
+    best = np.full(len(pts), np.inf)
+    for j in np.hstack([idx - 1, idx]).T:
+        j = np.clip(j, 0, len(ref) - 2)
+        a, ab = ref[j], ref[j + 1] - ref[j]
+        t = np.clip(np.einsum("ij,ij->i", pts - a, ab)
+                    / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(pts - a - t[:, None] * ab, axis=1))
+    return float(best.max())
 
 
 def test_json_output_parses(tmp_path, capsys) -> None:
