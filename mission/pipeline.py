@@ -282,12 +282,10 @@ def _write_figures(result: PlanResult, stage: Path, rate_hz: float) -> list[str]
         figures.plot_path_speed(sc, np.asarray(samples.pos_enu_m), speed,
                                 stage / "path_speed.png")
         names.append("path_speed.png")
-        from mission import trajectory as trajectory_mod
+        from mission.figures_timing import plot_profile
 
-        plot_profile = getattr(trajectory_mod, "plot_profile", None)
-        if plot_profile is not None:
-            plot_profile(traj, sc, stage / "profile.png")
-            names.append("profile.png")
+        plot_profile(traj, sc, stage / "profile.png")
+        names.append("profile.png")
     return names
 
 
