@@ -43,7 +43,8 @@ log = logging.getLogger(__name__)
 MARGIN_M = 0.25  # clearance kept beyond vehicle.safety_distance_m, room for the smooth curve
 CHECK_SPACING_M = 0.05  # exact-geometry sample spacing for path checks
 _TARGET_NODES = 45_000  # first lattice: fast (one Dijkstra ~5-10 ms)
-_MAX_NODES = 400_000  # fallback lattice for narrow passages
+_MAX_NODES = 400_000  # fallback lattice for narrow passages ...
+_WORK_BUDGET = 12_000_000  # ... and at most this many (points x nodes)
 _MAX_REACH_CELLS = 2_000_000  # reachability map
 _OFFSETS = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2))  # (dx, dy)
 _CHUNK_SOURCES = 32
@@ -122,21 +123,30 @@ def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float =
         diff = pts[:, None, :] - pts[None, :, :]
         return PathSet(pts, np.hypot(diff[..., 0], diff[..., 1]), safety, safety + margin_m, 0.0)
     step = _lattice_step(scenario, _TARGET_NODES)
-    search = _Search(scenario, _conservative_map(scenario, _map_step(scenario, step / 4)), pts,
-                     step, margin_m)
+    world = _conservative_map(scenario, _map_step(scenario, step / 4))
+    search = _Search(scenario, world, pts, step, margin_m)
+    if np.isinf(search.dist_m).any() and margin_m > 0:
+        log.info("geodesic: some points are not joined on the %.2f m lattice with a %.2f m margin;"
+                 " retrying without margin", step, margin_m)
+        check_reachable(scenario)
+        search = _Search(scenario, world, pts, step, 0.0)
     if np.isinf(search.dist_m).any():
-        fine = _lattice_step(scenario, _MAX_NODES)
+        # finer, within a work budget: n Dijkstra runs over the lattice
+        nodes = int(min(_MAX_NODES, max(_TARGET_NODES, _WORK_BUDGET / max(1, len(pts)))))
+        fine = _lattice_step(scenario, nodes)
         world = _conservative_map(scenario, _map_step(scenario, fine / 2))
         fine = max(fine, world.step_m)
-        log.info("geodesic: some points are not joined on the %.2f m lattice; retrying at %.2f m "
-                 "without margin", step, fine)
-        check_reachable(scenario)
-        search = _Search(scenario, world, pts, fine, 0.0)
+        if fine < step:
+            log.info("geodesic: some points are still not joined; retrying on a %.2f m lattice",
+                     fine)
+            check_reachable(scenario)
+            search = _Search(scenario, world, pts, fine, 0.0)
         if np.isinf(search.dist_m).any():
             i, j = np.argwhere(np.isinf(search.dist_m))[0]
             raise PlanningError(f"no collision-free path from point {i} {_xy(pts[i])} to point "
-                                f"{j} {_xy(pts[j])} on a {fine:.2f} m lattice keeping "
-                                f"{safety:g} m (vehicle.safety_distance_m) from obstacles")
+                                f"{j} {_xy(pts[j])} on a {search.step_m:.2f} m lattice keeping "
+                                f"{safety:g} m (vehicle.safety_distance_m) from obstacles (a "
+                                f"passage too narrow for the lattice?)")
     return PathSet(pts, search.dist_m, safety, safety + search.margin_m, search.step_m, search)
 
 
