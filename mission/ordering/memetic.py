@@ -43,6 +43,7 @@ class MemeticConfig:
     best_kicks_per_node: float = 8.0
     neighbours: int = 10
     kick_segment_max: int = 30
+    max_total_kicks: int = 150_000
     time_limit_s: float | None = None
 
 
@@ -76,10 +77,13 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
     nbr = neighbour_lists(dist, cfg.neighbours)
     rng = rng_state(seed)
     seg = int(cfg.kick_segment_max)
-    k_init = max(1, int(cfg.init_kicks_per_node * n))
-    k_child = max(1, int(cfg.child_kicks_per_node * n))
-    k_best = max(1, int(cfg.best_kicks_per_node * n))
     pop_size = max(1, int(cfg.population))
+    planned = n * (pop_size * cfg.init_kicks_per_node
+                   + cfg.generations * (cfg.child_kicks_per_node + cfg.best_kicks_per_node))
+    scale = min(1.0, cfg.max_total_kicks / planned) if planned > 0 else 1.0
+    k_init = max(1, int(cfg.init_kicks_per_node * n * scale))
+    k_child = max(1, int(cfg.child_kicks_per_node * n * scale))
+    k_best = max(1, int(cfg.best_kicks_per_node * n * scale))
     total = pop_size + 2 * int(cfg.generations)
     done = 0
     ticker = ProgressLog(log, f"memetic ({n} nodes)", progress)
