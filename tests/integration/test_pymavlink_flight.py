@@ -115,7 +115,9 @@ def test_pymavlink_mission_start_flies_uploaded_mission():
                  m2.MAVLink_mission_item_int_message(1, 1, 1, 6, 16, 0, 1, 0, 1.0, 0, math.nan,
                                                      int((lat + 6e-5) * 1e7), int(lon * 1e7),
                                                      4.0, 0),
-                 m2.MAVLink_mission_item_int_message(1, 1, 2, 6, 21, 0, 1, 0, 0, 0, math.nan,
+                 m2.MAVLink_mission_item_int_message(1, 1, 2, 2, 2000, 0, 1, 0, 0, 1, 0, 0, 0,
+                                                     0.0, 0),  # IMAGE_START_CAPTURE: 1 photo
+                 m2.MAVLink_mission_item_int_message(1, 1, 3, 6, 21, 0, 1, 0, 0, 0, math.nan,
                                                      int((lat + 6e-5) * 1e7), int(lon * 1e7),
                                                      0.0, 0)]
         assert _upload(conn, items) == m2.MAV_MISSION_ACCEPTED
@@ -123,11 +125,13 @@ def test_pymavlink_mission_start_flies_uploaded_mission():
         assert _ack(conn, 300).result == 0
         reached = set()
         deadline = time.monotonic() + 40
-        while time.monotonic() < deadline and 2 not in reached:
+        while time.monotonic() < deadline and 3 not in reached:
             m = conn.recv_match(type="MISSION_ITEM_REACHED", blocking=True, timeout=0.5)
             if m is not None:
                 reached.add(m.seq)
-        assert {0, 1, 2} <= reached
+        assert {0, 1, 2, 3} <= reached
+        (photo,) = srv.photos
+        assert photo.seq == 2 and 3.0 < photo.rel_alt_m < 5.0
         wait_for(lambda: conn.wait_heartbeat(timeout=0.5) and not conn.motors_armed(), 20.0,
                  what="disarmed after the mission's landing")
         north = srv.sim.pos_ned_m[0] - sc.start_m[1]

@@ -80,6 +80,21 @@ def test_request_message_sends_then_acks(served):
     assert c.command(m2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1, target=(0, 0)).result == 0
 
 
+def test_command_int_is_handled_like_command_long(served):
+    srv, c = served
+    c.hello()
+    c.mav.command_int_send(1, 1, m2.MAV_FRAME_GLOBAL_INT, m2.MAV_CMD_REQUEST_MESSAGE, 0, 0,
+                           242, math.nan, math.nan, math.nan, 0, 0, math.nan)
+    assert c.wait("HOME_POSITION") is not None
+    ack = c.wait("COMMAND_ACK", cond=lambda m: m.command == m2.MAV_CMD_REQUEST_MESSAGE)
+    assert ack is not None and ack.result == 0
+    c.mav.command_int_send(1, 0, 0, m2.MAV_CMD_DO_SET_MODE, 0, 0, 1, 4, 6, math.nan,
+                           0x7FF80000, 0x7FF80000, math.nan)  # Land; x/y "NaN" patterns
+    ack = c.wait("COMMAND_ACK", cond=lambda m: m.command == m2.MAV_CMD_DO_SET_MODE)
+    assert ack is not None and ack.result == 0
+    assert srv.ap.mode.name == "LAND"
+
+
 def test_set_message_interval_changes_the_rate(served):
     srv, c = served
     c.hello()
