@@ -166,6 +166,7 @@ class Server:
         self.failsafes: list[Failsafe] = []
         self._last_mission_current: tuple[int, int] | None = None
         self._crash_reported = False
+        self._last_update_error = ""
         self._wall_start_s = time.monotonic()
 
     # ------------------------------------------------------------------ lifecycle
@@ -303,7 +304,13 @@ class Server:
     # ------------------------------------------------------------------ physics tick
     def _tick(self) -> None:
         t = self.t_s
-        self.ap.update(t)
+        try:
+            self.ap.update(t)
+        except Exception as e:  # noqa: BLE001 - physics goes on; the log says what broke
+            key = f"{type(e).__name__}: {e}"
+            if key != self._last_update_error:
+                log.exception("autopilot update failed at t=%.2f s", t)
+                self._last_update_error = key
         self.sim.step(self.steps_per_tick)
         self.battery.step(float(self.sim.motor_power_w), self.ctrl_dt_s)
         self.ticks += 1
@@ -371,10 +378,13 @@ class Server:
             if not link.transport.has_peer:
                 continue
             for msg_id in link.streams.due(self.t_s):
-                msg = (heartbeat(s.mode, s.armed, s.system_status) if msg_id == tm.HEARTBEAT
-                       else self.telemetry.build(msg_id, s))
-                if msg is not None:
-                    link.reply(msg)
+                try:
+                    msg = (heartbeat(s.mode, s.armed, s.system_status) if msg_id == tm.HEARTBEAT
+                           else self.telemetry.build(msg_id, s))
+                    if msg is not None:
+                        link.reply(msg)
+                except Exception:  # noqa: BLE001 - one bad field must not stop the others
+                    log.exception("telemetry message %d failed", msg_id)
         cur = (s.mission_seq, s.mission_total)
         if self._last_mission_current is not None and cur != self._last_mission_current:
             self._broadcast(self.telemetry.build(tm.MISSION_CURRENT, s))

@@ -64,3 +64,31 @@ def test_bad_input_exit_2_one_line_no_output(tmp_path, capsys, argv, needle):
     assert rc == 2
     assert needle in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_ctrl_c_stops_cleanly_and_finishes_the_log(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "log"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "simlink.cli", "serve", "--scenario", SMALL, "--connect",
+         f"udpout:127.0.0.1:{_free_port()}", "--log", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 20
+        while not (out / ".session.tlog.part").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err and "stopped after" in err
+    assert (out / "session.tlog").stat().st_size > 0 and (out / "outcome.json").exists()
+    assert not list(out.glob(".*.part"))
