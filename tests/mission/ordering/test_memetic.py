@@ -75,3 +75,25 @@ def test_dpx_child_keeps_the_common_edges_and_is_a_permutation() -> None:
         return {frozenset((int(t[i]), int(t[(i + 1) % len(t)]))) for i in range(len(t))}
 
     assert edges(a) & edges(b) <= edges(child)
+
+
+def test_pure_python_fallback_gives_the_same_tour() -> None:
+    """Without numba (NUMBA_DISABLE_JIT=1 runs the kernels as Python) a seed gives the same tour."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import numpy as np\n"
+            "from mission.ordering import solve_closed, MemeticConfig\n"
+            "from mission.ordering.tour import euclidean_matrix\n"
+            "d = euclidean_matrix(np.random.default_rng(0).uniform(0, 100, (25, 2)))\n"
+            "c = MemeticConfig(population=2, generations=1, init_kicks_per_node=1,\n"
+            "                  child_kicks_per_node=1, best_kicks_per_node=1)\n"
+            "print(solve_closed(d, seed=1, fix_a=24, fix_b=0, config=c).tolist())\n")
+    outs = []
+    for disable in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
+        res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, timeout=120, check=True)
+        outs.append(res.stdout.strip())
+    assert outs[0] == outs[1] and outs[0].startswith("[0, ")
