@@ -42,6 +42,7 @@ log = logging.getLogger(__name__)
 
 _NO_OBSTACLE_CELLS = 32  # cells along the longer side of the map when there is nothing to map
 _TILE = 1536  # grids above TILE**2 cells get their distance transform tile by tile
+_SCRATCH_VALUES = 4_000_000  # temporaries per chunk of the polygon test (~32 MB)
 _EIGHT = np.ones((3, 3), dtype=bool)
 _HALO = 192  # cells of context around each tile: exact up to this distance, clamped beyond
 
@@ -261,11 +262,19 @@ def _rasterise(occ: NDArray[np.bool_], obs: Obstacle, x0: float, y0: float, step
             dy = np.maximum(np.abs(pts[:, 1] - cy) - reach, 0.0)
             inside = np.hypot(dx, dy) <= obs.radius_m
         else:
-            inside = obs.signed_distance(pts) <= 0.0
+            inside = _chunked_distance(obs, pts) <= 0.0
     else:
         # Euclidean reach sqrt(2)/2 covers the cell square (slightly generous at its corners)
-        inside = obs.signed_distance(pts) <= reach * math.sqrt(2.0)
+        inside = _chunked_distance(obs, pts) <= reach * math.sqrt(2.0)
     occ[j0:j1 + 1, i0:i1 + 1] |= inside.reshape(gy.shape)
+
+
+def _chunked_distance(obs: Obstacle, pts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``obs.signed_distance`` in chunks: a polygon's test holds (N, vertices, 2) temporaries."""
+    per = max(1024, _SCRATCH_VALUES // max(1, len(getattr(obs, "vertices_m", ())) * 8))
+    if len(pts) <= per:
+        return obs.signed_distance(pts)
+    return np.concatenate([obs.signed_distance(pts[k:k + per]) for k in range(0, len(pts), per)])
 
 
 def _signed_edt(occ: NDArray[np.bool_], step: float, far: float, *, tile: int | None = None,

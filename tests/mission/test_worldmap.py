@@ -217,3 +217,16 @@ def test_bundled_missions_build(name: str) -> None:
     d = w.distance_m(sc.poi_xy_m)
     assert np.all(d > sc.vehicle.safety_distance_m - w.step_m)
     assert math.isfinite(float(w.sdf_m.min()))
+
+
+def test_big_many_sided_polygon_is_rasterised_in_chunks() -> None:
+    ang = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
+    verts = [[40 + 30 * math.cos(a), 40 + 30 * math.sin(a)] for a in ang]
+    sc = _scenario([{"id": "G", "type": "polygon", "vertices_m": verts}], width=80.0,
+                   height=80.0)
+    w = WorldMap.build(sc)
+    xs, ys = w.cell_centres_m()
+    gx, gy = np.meshgrid(xs, ys)
+    centres = np.column_stack([gx.ravel(), gy.ravel()])
+    exact_inside = signed_distance(sc.obstacles, centres) <= 0.0
+    np.testing.assert_array_equal(w.occupied.ravel(), exact_inside)
