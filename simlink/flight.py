@@ -16,6 +16,7 @@ import enum
 import logging
 import math
 import time
+from array import array
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,6 +32,7 @@ from mission.frames import (
 )
 from simlink.collision import Crash
 from simlink.control import Setpoint
+from simlink.dynamics import STATE_SIZE
 from simlink.errors import ParameterError
 from simlink.sim import Simulation
 
@@ -202,20 +204,24 @@ def fly_trajectory(sim: Simulation, trajectory: Any, *, settle_timeout_s: float 
     rate_ned = np.atleast_1d(yaw_rate_enu_to_ned(plan.yaw_rate_enu_rad_s))
     n = len(plan.t_s)
     jerk_ned = (np.gradient(acc_ned, plan.t_s, axis=0) if n > 1 else np.zeros_like(acc_ned))
-    setpoints = [Setpoint(tuple(pos_ned[k]), tuple(vel_ned[k]), tuple(acc_ned[k]),
-                          float(yaw_ned[k]), float(rate_ned[k]), tuple(jerk_ned[k]))
-                 for k in range(n)]
+    # rows as plain lists; each tick's Setpoint is built when it is flown (no N objects kept)
+    cols = [a.tolist() for a in (pos_ned, vel_ned, acc_ned, jerk_ned)]
+    yaws, rates = yaw_ned.tolist(), rate_ned.tolist()
+
+    def setpoint(k: int) -> Setpoint:
+        return Setpoint(cols[0][k], cols[1][k], cols[2][k], yaws[k], rates[k], cols[3][k])
+
     div = round(sim.control_dt_s / sim.dt_s)
     wall0 = time.perf_counter()
     t0 = sim.t_s
-    rows: list[tuple[float, ...]] = []
-    sp_rows: list[int] = []
+    rows = array("d")  # the flat states, 17 per tick (8 bytes a value)
+    sp_rows = array("l")
     sim.arm()
     outcome = None
     for k in range(n):
-        rows.append(sim.flat_state)
+        rows.extend(sim.flat_state)
         sp_rows.append(k)
-        sim.set_setpoint(setpoints[k])
+        sim.set_setpoint(setpoint(k))
         sim.step(div)
         if sim.crashed is not None:
             outcome = Outcome.CRASHED
@@ -223,7 +229,7 @@ def fly_trajectory(sim: Simulation, trajectory: Any, *, settle_timeout_s: float 
     if outcome is None:
         end_ned = pos_ned[-1]
         landing = plan.pos_enu_m[-1][2] <= GROUND_END_M
-        final = setpoints[-1]
+        final = setpoint(n - 1)
         if landing:
             final = Setpoint((end_ned[0], end_ned[1], math.nan),
                              (math.nan, math.nan, land_speed_m_s), None, float(yaw_ned[-1]), None)
@@ -231,7 +237,7 @@ def fly_trajectory(sim: Simulation, trajectory: Any, *, settle_timeout_s: float 
         deadline = sim.t_s + settle_timeout_s
         outcome = Outcome.TIMEOUT
         while sim.t_s < deadline - 1e-9:
-            rows.append(sim.flat_state)
+            rows.extend(sim.flat_state)
             sp_rows.append(-1)
             sim.step(div)
             if sim.crashed is not None:
@@ -248,16 +254,16 @@ def fly_trajectory(sim: Simulation, trajectory: Any, *, settle_timeout_s: float 
                 if err < SETTLE_POS_M and math.hypot(*s[3:6]) < SETTLE_SPEED_M_S:
                     outcome = Outcome.COMPLETED
                     break
-        rows.append(sim.flat_state)
+        rows.extend(sim.flat_state)
         sp_rows.append(-1)
     wall = time.perf_counter() - wall0
     flight_log = _build_log(rows, sp_rows, t0, sim.control_dt_s, plan)
     return _result(outcome, sim, plan, flight_log, sim.t_s - t0, wall)
 
 
-def _build_log(rows: list[tuple[float, ...]], sp_rows: list[int], t0: float, dt: float,
+def _build_log(rows: array, sp_rows: array, t0: float, dt: float,
                plan: Planned) -> FlightLog:
-    a = np.array(rows)
+    a = np.frombuffer(rows, dtype=np.float64).reshape(-1, STATE_SIZE)
     t = np.arange(len(a)) * dt
     pos = ned_to_enu(a[:, 0:3])
     vel = ned_to_enu(a[:, 3:6])
@@ -266,7 +272,7 @@ def _build_log(rows: list[tuple[float, ...]], sp_rows: list[int], t0: float, dt:
     pitch = np.arcsin(np.clip(2 * (qw * qy - qz * qx), -1, 1))
     yaw_ned = np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
     euler = np.column_stack([roll, pitch, np.atleast_1d(yaw_ned_to_enu(yaw_ned))])
-    idx = np.array(sp_rows)
+    idx = np.array(sp_rows, dtype=np.int64)
     valid = idx >= 0
     sp = np.where(valid[:, None], plan.pos_enu_m[np.clip(idx, 0, None)], plan.pos_enu_m[-1])
     return FlightLog(t, pos, vel, euler, a[:, 10:13].copy(), a[:, 13:17].copy(), sp, valid)
