@@ -18,10 +18,14 @@ on the analytic sparse Jacobian, ``x_scale="jac"``).
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import glob
 import logging
 import math
+import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -161,6 +165,15 @@ def optimize_path(scenario: Scenario, world: DistanceField, order_result: object
     state = _RepairState.fresh(scenario, spline)
     length0 = max(spline.length_m(), 1e-3)
     t_s = length0 / scenario.vehicle.max_speed_m_s
+    with single_threaded_blas():
+        return _solve_and_repair(scenario, world, spline, state, weights, length0, t_s, t0,
+                                 progress)
+
+
+def _solve_and_repair(scenario: Scenario, world: DistanceField, spline: BSpline,
+                      state: _RepairState, weights: Weights, length0: float, t_s: float,
+                      t0: float, progress: Callable[[float], None] | None = None) -> SmoothPath:
+    cfg = scenario.planner
     n_solves = n_eval = 0
     cost = 0.0
     repairs: list[str] = []
@@ -204,6 +217,54 @@ def optimize_path(scenario: Scenario, world: DistanceField, order_result: object
         shown.append(f"and {len(ver.failures) - _MAX_SHOWN} more")
     raise PlanningError(f"{scenario.source or scenario.name}: no smooth path passed verification "
                         f"after {cfg.repair_tries} repair tries: " + "; ".join(shown))
+
+
+@contextlib.contextmanager
+def single_threaded_blas() -> Iterator[None]:
+    """Run the block with numpy's and scipy's bundled OpenBLAS on one thread (no-op elsewhere).
+
+    LSMR and the trust-region steps do level-1 BLAS (``dot``, ``norm``) on residual-length
+    vectors. OpenBLAS threads those above 10,000 elements, which on a busy 2-core machine costs
+    milliseconds per call instead of microseconds (measured: 4.4 ms vs 12 us for a norm of 11,000
+    elements; the large scenario's solve 85 s vs 4 s). The previous thread count is restored.
+    """
+    libs = _openblas_thread_controls()
+    old = [get() for get, _ in libs]
+    for _, set_threads in libs:
+        set_threads(1)
+    try:
+        yield
+    finally:
+        for (_, set_threads), n in zip(libs, old, strict=True):
+            set_threads(max(1, n))
+
+
+_BLAS_CONTROLS: list[tuple[Callable[[], int], Callable[[int], None]]] | None = None
+
+
+def _openblas_thread_controls() -> list[tuple[Callable[[], int], Callable[[int], None]]]:
+    global _BLAS_CONTROLS
+    if _BLAS_CONTROLS is not None:
+        return _BLAS_CONTROLS
+    controls = []
+    site = os.path.dirname(os.path.dirname(np.__file__))
+    for path in sorted(glob.glob(os.path.join(site, "numpy.libs", "libscipy_openblas*.so*"))
+                       + glob.glob(os.path.join(site, "scipy.libs", "libscipy_openblas*.so*"))):
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for suffix in ("64_", ""):
+            get = getattr(lib, f"scipy_openblas_get_num_threads{suffix}", None)
+            put = getattr(lib, f"scipy_openblas_set_num_threads{suffix}", None)
+            if get is not None and put is not None:
+                get.restype = ctypes.c_int
+                put.argtypes = [ctypes.c_int]
+                controls.append((get, put))
+                break
+    _BLAS_CONTROLS = controls
+    log.debug("OpenBLAS thread controls found: %d", len(controls))
+    return controls
 
 
 @dataclass
