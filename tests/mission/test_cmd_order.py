@@ -76,3 +76,23 @@ def test_bad_option_values_exit_2(write_scenario, capsys) -> None:
     assert main(["order", str(path), "--seed", "-3"]) == 2
     assert main(["order", str(path), "--solver", "tabu"]) == 2
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_live_line_only_on_a_terminal() -> None:
+    import io
+
+    from mission.cmd_order import _LiveLine
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    tty, pipe = Tty(), io.StringIO()
+    for stream in (tty, pipe):
+        line = _LiveLine(stream)
+        line(0.5, best_length_m=123.45)
+        line(1.0, best_length_m=120.0)
+        line.clear()
+    assert pipe.getvalue() == ""
+    assert "\rordering  50 %  best 123.5 m" in tty.getvalue()
+    assert tty.getvalue().endswith("\r")
