@@ -173,6 +173,8 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
 
     timing_mod, timing_why = _optional("mission.timing")
     qgc_mod, qgc_why = _optional("mission.qgcplan")
+    if qgc_mod is not None and (timing_mod is None or not hasattr(qgc_mod, "build_plan")):
+        qgc_mod, qgc_why = None, "needs the timing stage and mission.qgcplan.build_plan"
     names = tuple(n for n in STAGES
                   if not (n == "timing" and timing_mod is None)
                   and not (n == "plan_export" and qgc_mod is None))
@@ -211,7 +213,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     qgc_plan = None
     if qgc_mod is not None:
         with run.stage("plan_export"):
-            qgc_plan = _build_qgc_plan(qgc_mod, scenario, xy_m, trajectory)
+            qgc_plan = _build_qgc_plan(qgc_mod, scenario, trajectory)
 
     return PlanResult(scenario=scenario, world=world, order=order, smooth=smooth, path_s_m=s_m,
                       path_xy_m=xy_m, verification=ver, trajectory=trajectory,
@@ -289,13 +291,18 @@ def _write_figures(result: PlanResult, stage: Path, rate_hz: float) -> list[str]
     return names
 
 
-def _build_qgc_plan(qgc_mod: Any, scenario: Scenario, xy_m: np.ndarray,
-                    trajectory: Any) -> Any:
-    raise PlanningError("mission.qgcplan is present but the pipeline does not know its API yet")
+def _build_qgc_plan(qgc_mod: Any, scenario: Scenario, trajectory: Any) -> Any:
+    """The ``.plan`` document from ``mission.qgcplan.build_plan(scenario, trajectory)``."""
+    return qgc_mod.build_plan(scenario, trajectory)
 
 
 def _write_qgc_plan(doc: Any, path: Path) -> None:
-    raise PlanningError("mission.qgcplan is present but the pipeline does not know its API yet")
+    """Write a ``.plan`` document: an object with ``to_json()`` or a JSON-ready dict."""
+    import json
+
+    text = doc.to_json() if hasattr(doc, "to_json") else json.dumps(doc, indent=2,
+                                                                    allow_nan=False)
+    path.write_text(text, encoding="utf-8")
 
 
 def _optional(module: str) -> tuple[Any | None, str]:
