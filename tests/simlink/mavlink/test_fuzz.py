@@ -6,8 +6,8 @@ import socket
 import time
 from pathlib import Path
 
-from conftest import Client
 from fuzzing import Fuzzer
+from mavlink_client import Client
 from pymavlink.dialects.v20 import common as m2
 
 from mission.scenario import Scenario
