@@ -16,6 +16,7 @@ from mission.errors import MissionError, PlanningError
 from mission.geodesic import shortest_paths
 from mission.geometry import clearance
 from mission.optimize import _RepairState, initial_spline, optimize_path, sample_curve
+from mission.ordering import order_pois
 from mission.residuals import PathProblem, Weights, _smoothness_operator
 from mission.scenario import Scenario
 from mission.sitegen import random_site
@@ -26,7 +27,7 @@ MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
 
 def nearest_neighbour_order(sc: Scenario) -> SimpleNamespace:
-    """A stand-in for the ordering stage: greedy order, geodesic legs start -> POIs -> end."""
+    """A simple ordering: greedy order, geodesic legs start -> POIs -> end (fast, deterministic)."""
     pts = np.vstack([sc.start_m, sc.poi_xy_m, sc.end_m])
     paths = shortest_paths(sc, pts)
     n = len(sc.pois)
@@ -188,7 +189,7 @@ def test_walled_in_poi_raises_planning_error_naming_it():
 @pytest.mark.parametrize("name", ["small.json", "substation.json"])
 def test_bundled_scenarios_are_covered_with_clearance(name):
     sc = Scenario.from_file(MISSIONS / name)
-    order = nearest_neighbour_order(sc)
+    order = order_pois(sc)
     result = optimize_path(sc, WorldMap.build(sc), order)
     _assert_really_good(sc, result)
     ver = result.verification
@@ -202,7 +203,7 @@ def test_bundled_scenarios_are_covered_with_clearance(name):
 @given(st.integers(min_value=3, max_value=6), st.integers(min_value=0, max_value=10_000))
 def test_every_path_reported_good_really_is(n_pois, seed):
     sc = Scenario.from_dict(random_site(n_pois, seed=seed), source=f"random-{seed}")
-    order = nearest_neighbour_order(sc)
+    order = order_pois(sc) if seed % 2 else nearest_neighbour_order(sc)
     try:
         result = optimize_path(sc, WorldMap.build(sc), order)
     except PlanningError as e:  # allowed, but it must say why
