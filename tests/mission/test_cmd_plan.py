@@ -56,7 +56,8 @@ def test_plan_writes_every_output(planned) -> None:
     report = json.loads((out / "report.json").read_text())
     names = {p.name for p in out.iterdir()}
     assert names == set(report["files"])
-    for must in ("report.json", "path.csv", "map.png", "costmap.png", "order.png", "path.png"):
+    for must in ("report.json", "path.csv", "trajectory.csv", "map.png", "costmap.png",
+                 "order.png", "path.png", "path_speed.png", "profile.png"):
         assert must in names
     for png in (n for n in names if n.endswith(".png")):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -76,7 +76,8 @@ def test_plan_runs_every_stage_and_is_verified(small, small_plan) -> None:
     result, _ = small_plan
     assert result.verification.ok
     assert set(result.stage_times_s) >= {"reachability", "world_map", "ordering", "smooth_path",
-                                         "verification"}
+                                         "verification", "timing"}
+    assert set(result.stage_cpu_s) == set(result.stage_times_s)
     assert all(t >= 0 for t in result.stage_times_s.values())
     assert list(result.stage_times_s) == [s for s in pipeline.STAGES if s in result.stage_times_s]
     assert sorted(result.order.order_ids) == sorted(small.poi_ids)
@@ -115,8 +116,9 @@ def test_outputs_are_written_and_match_the_result(tmp_path, small, small_plan) -
     assert report["path_length_m"] == pytest.approx(data[-1, 0], abs=1e-3)
     assert report["verified"] is True
     assert "outputs" in report["stage_times_s"]
-    if result.trajectory is None:
-        assert "duration_s" not in report and report["notes"]
+    assert result.trajectory is not None and "trajectory.csv" in names
+    assert report["duration_s"] == pytest.approx(result.trajectory.duration_s)
+    assert "timing" in report["stage_times_s"]
 
 
 def test_a_failing_output_stage_leaves_no_files(tmp_path, small_plan, monkeypatch) -> None:
