@@ -27,6 +27,7 @@ import os
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -138,7 +139,13 @@ def initial_spline(scenario: Scenario, legs: Sequence[NDArray[np.float64]]) -> B
     return BSpline(ctrl, p)
 
 
-def optimize_path(scenario: Scenario, world: DistanceField, order_result: object, *,
+class HasLegs(Protocol):
+    """What the optimiser needs of ``OrderResult``: the legs start -> POIs -> end."""
+
+    legs: Sequence[NDArray[np.float64]]
+
+
+def optimize_path(scenario: Scenario, world: DistanceField, order_result: HasLegs | None, *,
                   initial: BSpline | None = None,
                   progress: Callable[[float], None] | None = None) -> SmoothPath:
     """Optimise, verify and (if needed) repair the smooth coverage path.
@@ -148,7 +155,8 @@ def optimize_path(scenario: Scenario, world: DistanceField, order_result: object
     scenario : the scenario (its ``planner`` section has the weights and knobs).
     world : the signed distance map (``mission.worldmap.WorldMap``).
     order_result : the ordering (``OrderResult``); its ``legs`` seed the control points.
-    initial : optional starting spline instead of the one built from the legs.
+    initial : optional starting spline instead of the one built from the legs (then
+        ``order_result`` may be None); its end control points are moved onto start and end.
     progress : optional callback with the fraction of repair tries used.
 
     Raises
@@ -158,9 +166,12 @@ def optimize_path(scenario: Scenario, world: DistanceField, order_result: object
     t0 = time.perf_counter()
     cfg = scenario.planner
     _check_config(scenario)
-    spline = initial if initial is not None else initial_spline(scenario, order_result.legs)
     if initial is not None:
-        spline = spline.with_control_points(_pin_ends(scenario, spline.control_points))
+        spline = initial.with_control_points(_pin_ends(scenario, initial.control_points))
+    elif order_result is None:
+        raise PlanningError("optimize_path needs the ordering's legs or an initial spline")
+    else:
+        spline = initial_spline(scenario, order_result.legs)
     weights = Weights.from_config(cfg)
     state = _RepairState.fresh(scenario, spline)
     length0 = max(spline.length_m(), 1e-3)
@@ -177,7 +188,6 @@ def _solve_and_repair(scenario: Scenario, world: DistanceField, spline: BSpline,
     n_solves = n_eval = 0
     cost = 0.0
     repairs: list[str] = []
-    ver: Verification | None = None
     for attempt in range(cfg.repair_tries + 1):
         for _ in range(3):
             problem = PathProblem(scenario, world, spline, state.targets(spline), weights, length0)
@@ -210,8 +220,7 @@ def _solve_and_repair(scenario: Scenario, world: DistanceField, spline: BSpline,
         if attempt == cfg.repair_tries:
             break
         repairs += [f"try {attempt + 1}: {msg}" for msg in ver.failures]
-        spline = state.repair(spline, ver.issues, u, ver)
-    assert ver is not None
+        spline = state.repair(spline, ver.issues, u)
     shown = list(ver.failures[:_MAX_SHOWN])
     if len(ver.failures) > _MAX_SHOWN:
         shown.append(f"and {len(ver.failures) - _MAX_SHOWN} more")
@@ -311,8 +320,8 @@ class _RepairState:
         self.poi_u = np.where(better, new_u, self.poi_u)
         return bool(np.any(better))
 
-    def repair(self, spline: BSpline, issues: Sequence[Issue], u_samples: NDArray[np.float64],
-               ver: Verification) -> BSpline:
+    def repair(self, spline: BSpline, issues: Sequence[Issue], u_samples: NDArray[np.float64]
+               ) -> BSpline:
         """Refine the knots and raise weights and margins where ``issues`` are; new spline."""
         s_samples = np.concatenate([[0.0], np.cumsum(
             np.hypot(*np.diff(spline(u_samples), axis=0).T))])
