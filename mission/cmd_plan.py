@@ -10,8 +10,10 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 from typing import TextIO
 
+from mission.errors import MissionError
 from mission.pipeline import DEFAULT_RATE_HZ, YAW_MODES, StageEvent, plan, write_outputs
 from mission.report import report_json
 from mission.scenario import Scenario
@@ -76,12 +78,18 @@ class _LiveLine:
 
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise MissionError(f"--out {str(out)!r}: exists and is not a directory")
     scenario = Scenario.from_file(args.scenario)
     live = _LiveLine(sys.stderr) if not (args.quiet or args.json) else _LiveLine(_NoTty())
     try:
         result = plan(scenario, yaw=args.yaw, progress=live)
-        report = write_outputs(result, args.out, rate_hz=args.rate_hz,
-                               figures=not args.no_figures)
+        try:
+            report = write_outputs(result, out, rate_hz=args.rate_hz,
+                                   figures=not args.no_figures)
+        except OSError as e:
+            raise MissionError(f"--out {str(out)!r}: cannot write the outputs: {e}") from e
     finally:
         live.clear()
     wall_s = time.perf_counter() - t0

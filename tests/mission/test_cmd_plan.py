@@ -231,3 +231,12 @@ def test_live_progress_line_only_on_a_terminal() -> None:
     assert "[3/7] ordering ..." in text and "42 %" in text and "1.25 s" in text
     assert text.endswith("\r") and "\n" not in text
     assert pipe.getvalue() == ""
+
+
+def test_out_that_is_a_file_exits_2(tmp_path, capsys) -> None:
+    out = tmp_path / "taken"
+    out.write_text("not a directory")
+    assert main(["plan", str(ROOT / "missions" / "small.json"), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "not a directory" in err and "Traceback" not in err
+    assert out.read_text() == "not a directory"
