@@ -6,6 +6,7 @@ kicks; ``local_search``). Each generation recombines two random parents with the
 distance-preserving crossover (``crossover.dpx``), improves the child the same way, and lets it
 replace the worst member when it is shorter and not a copy of a member's length. The best tour
 so far is also refined by ILS in between, so the search never stalls on a converged population.
+Up to ``EXACT_MAX_NODES`` nodes the optimum is found by enumeration instead.
 
 The work is a fixed number of kicks per node (``MemeticConfig``), not a time budget, so the
 result is a pure function of the distances and the seed. ``time_limit_s`` is a safety stop
@@ -14,6 +15,7 @@ result is a pure function of the distances and the seed. ``time_limit_s`` is a s
 
 from __future__ import annotations
 
+import itertools
 import logging
 import time
 from collections.abc import Callable
@@ -27,6 +29,9 @@ from mission.ordering.local_search import iterated_local_search, neighbour_lists
 from mission.ordering.tour import ProgressLog, check_matrix
 
 log = logging.getLogger(__name__)
+
+EXACT_MAX_NODES = 8
+"""Up to this many nodes the optimal tour is found by enumeration ((n - 1)! <= 5040 tours)."""
 
 Progress = Callable[..., None]
 """Called as ``progress(fraction_done, best_length_m=...)`` between generations."""
@@ -71,9 +76,11 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
     if n <= 3:
         tour = np.arange(n, dtype=np.int64)
         return _normalise(tour, fix_a, fix_b)
+    dist = check_matrix(dist)
+    if n <= EXACT_MAX_NODES:
+        return _exact(dist, fix_a, fix_b)
     warn_if_slow()
     t0 = time.perf_counter()
-    dist = check_matrix(dist)
     nbr = neighbour_lists(dist, cfg.neighbours)
     rng = rng_state(seed)
     seg = int(cfg.kick_segment_max)
@@ -123,6 +130,22 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
     best = pop[int(np.argmin(lengths))]
     log.debug("memetic: n=%d best %.6g in %.3f s", n, min(lengths), time.perf_counter() - t0)
     return _normalise(best, fix_a, fix_b)
+
+
+def _exact(dist: np.ndarray, fix_a: int, fix_b: int) -> np.ndarray:
+    """The optimal tour by enumeration (n <= EXACT_MAX_NODES; first minimum in lexicographic
+    order, so deterministic)."""
+    n = dist.shape[0]
+    if fix_a >= 0:
+        rest = [v for v in range(n) if v not in (fix_a, fix_b)]
+        perms = np.array(list(itertools.permutations(rest)), dtype=np.int64).reshape(-1, n - 2)
+        col = np.ones((len(perms), 1), dtype=np.int64)
+        routes = np.hstack([col * fix_b, perms, col * fix_a])
+    else:
+        perms = np.array(list(itertools.permutations(range(1, n))), dtype=np.int64)
+        routes = np.hstack([np.zeros((len(perms), 1), dtype=np.int64), perms])
+    lengths = dist[routes, np.roll(routes, -1, axis=1)].sum(axis=1)
+    return _normalise(routes[int(np.argmin(lengths))], fix_a, fix_b)
 
 
 def _normalise(tour: np.ndarray, fix_a: int, fix_b: int) -> np.ndarray:

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -97,3 +98,19 @@ def test_pure_python_fallback_gives_the_same_tour() -> None:
                              text=True, timeout=120, check=True)
         outs.append(res.stdout.strip())
     assert outs[0] == outs[1] and outs[0].startswith("[0, ")
+
+
+@given(n=st.integers(4, 8), seed=st.integers(0, 1000), fixed=st.booleans())
+def test_tiny_instances_are_solved_exactly(n: int, seed: int, fixed: bool) -> None:
+    import itertools
+
+    dist = euclidean_matrix(np.random.default_rng(seed).uniform(0, 100, (n, 2)))
+    if fixed:
+        tour = solve_closed(dist, fix_a=n - 1, fix_b=0)
+        best = min(tour_length(dist, np.array([0, *p, n - 1]))
+                   for p in itertools.permutations(range(1, n - 1)))
+    else:
+        tour = solve_closed(dist)
+        best = min(tour_length(dist, np.array([0, *p]))
+                   for p in itertools.permutations(range(1, n)))
+    assert tour_length(dist, tour) == pytest.approx(best)
