@@ -8,6 +8,7 @@ stderr; a short summary goes to stdout (``--quiet``: nothing; ``--json``: the re
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import time
 from pathlib import Path
@@ -81,6 +82,10 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise MissionError(f"--out {str(out)!r}: exists and is not a directory")
+    if not getattr(args, "verbose", False):
+        # the summary (or the JSON) says what the stages' INFO lines would; keep stderr for
+        # the live progress line, warnings and errors
+        logging.getLogger().setLevel(logging.WARNING)
     scenario = Scenario.from_file(args.scenario)
     live = _LiveLine(sys.stderr) if not (args.quiet or args.json) else _LiveLine(_NoTty())
     try:

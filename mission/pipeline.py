@@ -181,7 +181,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     skipped = tuple(f"{stage}: {why}" for stage, why in
                     (("timing", timing_why), ("plan_export", qgc_why)) if why)
     for note in skipped:
-        log.warning("stage %s skipped", note)
+        log.info("stage %s skipped", note)
     run = _Runner(names, progress)
     log.info("planning %s: %d POIs, %d obstacles", scenario.name, len(scenario.pois),
              len(scenario.obstacles))
