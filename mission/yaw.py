@@ -5,10 +5,13 @@ its rate ``d(heading)/ds * ds/dt`` (the timing stage caps the speed so that it s
 yaw-rate limit). Where the tangent is vertical (takeoff, landing) the heading of the nearest
 horizontal motion is held.
 
-``poi_yaw``: while the vehicle is within a POI's radius (horizontal distance) the nose turns to
-face that POI (the nearest one if several), otherwise it follows ``base_yaw``. The target is
-rate limited forwards and backwards in time and the two are averaged (lag and lead cancel), then
-smoothed by a moving average; both steps keep the rate within the limit.
+``poi_yaw``: while the vehicle is within a POI's radius (horizontal distance) the nose faces
+that POI (the nearest one if several), otherwise it follows ``base_yaw`` (the travel heading).
+Each pass through a radius is widened in time by half the turn into and out of it, so the turns
+happen outside the radius. The target is rate limited forwards and backwards in time and the
+two are averaged (lag and lead cancel), then smoothed by a moving average; both steps keep the
+rate within the limit. With no POIs this is the travel yaw followed within the yaw-rate limit
+(the default ``travel`` mode, which therefore never slows the vehicle down).
 """
 
 from __future__ import annotations
@@ -73,11 +76,28 @@ def poi_yaw(t_s: NDArray[np.float64], pos_enu_m: NDArray[np.float64],
         d = pos_enu_m[:, None, :2] - poi_xy_m[None, :, :]
         dist = np.linalg.norm(d, axis=2)
         inside = dist <= poi_radius_m[None, :]
-        near = np.argmin(np.where(inside, dist, np.inf), axis=1)
-        face = inside.any(axis=1) & (dist[np.arange(n), near] > 1e-3)
-        vec = -d[np.arange(n), near]
-        bearing = np.arctan2(vec[:, 1], vec[:, 0])
-        target = np.where(face, bearing, base_yaw_rad)
+        near = np.where(inside.any(axis=1), np.argmin(np.where(inside, dist, np.inf), axis=1),
+                        -1)
+        bearing = np.arctan2(-d[:, :, 1], -d[:, :, 0])  # (N, M) from the vehicle to each POI
+        dt = max(float(np.median(np.diff(t_s))), 1e-4)
+        face = np.full(n, -1)
+        # Each pass inside a radius, widened in time by half the turn in and out plus the
+        # smoothing window, so the turns happen outside and the nose faces the POI inside.
+        runs = np.flatnonzero(np.diff(np.concatenate([[-1], near, [-1]])))
+        for a, b in zip(runs[:-1], runs[1:], strict=True):
+            k = int(near[a])
+            if k < 0:
+                continue
+            turn_in = abs(_wrap(bearing[a, k] - base_yaw_rad[a]))
+            turn_out = abs(_wrap(bearing[b - 1, k] - base_yaw_rad[b - 1]))
+            pad_in = int(np.ceil((turn_in / max_yaw_rate_rad_s + smooth_s) / (2 * dt)))
+            pad_out = int(np.ceil((turn_out / max_yaw_rate_rad_s + smooth_s) / (2 * dt)))
+            lo, hi = max(0, a - pad_in), min(n, b + pad_out)
+            free = face[lo:hi] < 0
+            face[lo:hi][free] = k
+            face[a:b] = k
+        mask = (face >= 0) & (dist[np.arange(n), np.maximum(face, 0)] > 1e-3)
+        target = np.where(mask, bearing[np.arange(n), np.maximum(face, 0)], base_yaw_rad)
     target = np.unwrap(target)
     dt = max(float(np.median(np.diff(t_s))), 1e-4)
     tu = np.linspace(t_s[0], t_s[-1], max(2, int(np.ceil((t_s[-1] - t_s[0]) / dt)) + 1))
@@ -97,6 +117,10 @@ def poi_yaw(t_s: NDArray[np.float64], pos_enu_m: NDArray[np.float64],
     log.debug("poi yaw: max rate %.3f rad/s (limit %.3f)", np.max(np.abs(rate)),
               max_yaw_rate_rad_s)
     return yaw, rate
+
+
+def _wrap(x: float) -> float:
+    return float((x + np.pi) % (2 * np.pi) - np.pi)
 
 
 def _rate_limit(x: NDArray[np.float64], step: float) -> NDArray[np.float64]:
