@@ -265,13 +265,18 @@ class _Search:
         self.node_xy = np.vstack([self.node_xy, pts])
         src = len(self.node_xy) - len(pts) + np.arange(len(pts))
         n = len(pts)
-        dist = np.empty((n, n))
-        pred = np.empty((n, n_nodes), dtype=np.int32)
-        for k in range(0, n, _CHUNK_SOURCES):
-            d, p = dijkstra(graph, directed=False, indices=src[k:k + _CHUNK_SOURCES],
-                            return_predecessors=True)
-            dist[k:k + _CHUNK_SOURCES] = d[:, src]
-            pred[k:k + _CHUNK_SOURCES] = p
+        # the last point needs no run of its own: its row is the others' column, and path(i, j)
+        # walks the tree of min(i, j)
+        runs = max(1, n - 1)
+        dist = np.full((n, n), np.inf)
+        pred = np.empty((runs, n_nodes), dtype=np.int32)
+        for k in range(0, runs, _CHUNK_SOURCES):
+            stop = min(runs, k + _CHUNK_SOURCES)
+            d, p = dijkstra(graph, directed=False, indices=src[k:stop], return_predecessors=True)
+            dist[k:stop] = d[:, src]
+            pred[k:stop] = p
+        if n == 1:
+            dist[0, 0] = 0.0
         self.pred = pred
         self.src = src
         dist = np.minimum(dist, dist.T)
@@ -388,7 +393,7 @@ class _Search:
         n = len(self.pts)
         g_pts = self.world.distance_m(self.pts)
         los = np.eye(n, dtype=bool)
-        spacing = self.world.step_m
+        spacing = max(self.world.step_m, 0.5 * self.step_m)  # an estimate: path() checks exactly
         ii, jj = np.triu_indices(n, 1)
         length = np.hypot(*(self.pts[jj] - self.pts[ii]).T)
         cand = lattice_m[ii, jj] <= 1.03 * length + 4.0 * self.step_m

@@ -201,3 +201,14 @@ def test_narrow_passage_falls_back_to_a_finer_lattice(caplog: pytest.LogCaptureF
     p = ps.path(0, 1)
     assert _min_clearance(sc, p) >= sc.vehicle.safety_distance_m
     assert ps.dist_m[0, 1] == pytest.approx(30.0, rel=0.05)
+
+
+def test_closed_tour_duplicate_points_and_a_single_point() -> None:
+    sc = Scenario.from_file(MISSIONS / "substation.json")
+    ps = shortest_paths(sc, [sc.start_m, sc.poi_xy_m[0], sc.start_m])
+    assert ps.dist_m[0, 2] == 0.0
+    assert ps.dist_m[0, 1] == pytest.approx(ps.dist_m[2, 1])
+    np.testing.assert_allclose(ps.path(2, 1), ps.path(0, 1))
+    one = shortest_paths(sc, [sc.start_m])
+    np.testing.assert_array_equal(one.dist_m, [[0.0]])
+    np.testing.assert_allclose(one.path(0, 0), [sc.start_m])
