@@ -212,3 +212,44 @@ def test_closed_tour_duplicate_points_and_a_single_point() -> None:
     one = shortest_paths(sc, [sc.start_m])
     np.testing.assert_array_equal(one.dist_m, [[0.0]])
     np.testing.assert_allclose(one.path(0, 0), [sc.start_m])
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.floats(0.6, 4.0), st.floats(0.3, 1.5))
+def test_door_opens_exactly_when_wider_than_twice_the_safety(door: float, safety: float) -> None:
+    need = 2 * safety
+    if abs(door - need) < 0.6:  # within the grid's resolution either answer is fine
+        return
+    walls = _box(20.0, 20.0, 4.0, 1.0, "W")
+    lo, hi = 20.0 - door / 2, 20.0 + door / 2
+    walls[3] = {"id": "Wa", "type": "polygon", "vertices_m": [[24, 16], [25, 16], [25, lo],
+                                                             [24, lo]]}
+    walls.append({"id": "Wb", "type": "polygon",
+                  "vertices_m": [[24, hi], [25, hi], [25, 24], [24, 24]]})
+    sc = _scenario(walls, [{"id": "T1", "x_m": 20, "y_m": 20}], start=(40.0, 20.0),
+                   safety=safety)
+    if door > need:
+        check_reachable(sc)
+    else:
+        with pytest.raises(ScenarioError, match=r"pois\[0\] \(T1\)"):
+            check_reachable(sc)
+
+
+def test_cli_order_reports_a_walled_in_poi(tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from mission.cli import main
+    site = {
+        "name": "walled", "origin": {"lat_deg": 22.5, "lon_deg": 114.0},
+        "bounds": {"x_min_m": 0, "x_max_m": 60, "y_min_m": 0, "y_max_m": 40},
+        "altitude_m": 5.0, "start": {"x_m": 2, "y_m": 20},
+        "pois": [{"id": "A", "x_m": 50, "y_m": 30}, {"id": "T4", "x_m": 20, "y_m": 30}],
+        "obstacles": _box(20.0, 30.0, 3.0, 1.0, "W"),
+    }
+    path = tmp_path / "walled.json"
+    path.write_text(json.dumps(site))
+    assert main(["order", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "walled.json: pois[1] (T4) = (20.0, 30.0): cannot be reached from start" in err
+    assert "Traceback" not in err
