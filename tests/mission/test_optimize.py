@@ -219,3 +219,13 @@ def test_sample_is_on_the_curve_with_bounded_spacing():
     assert np.allclose(xy, spline(u))
     assert np.all(np.diff(s_m) <= 0.2 + 1e-9) and np.all(np.diff(s_m) > 0.15)
     assert s_m[-1] == pytest.approx(spline.length_m(200_000), rel=1e-3)  # chords vs arc
+
+
+def test_single_threaded_blas_restores_the_thread_count():
+    from mission.optimize import _openblas_thread_controls, single_threaded_blas
+
+    controls = _openblas_thread_controls()
+    before = [get() for get, _ in controls]
+    with single_threaded_blas():
+        assert all(get() == 1 for get, _ in controls)
+    assert [get() for get, _ in controls] == before
