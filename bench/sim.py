@@ -7,7 +7,8 @@
 2. Tracking: ``fly_trajectory`` on a trajectory (default: the substation scenario's, planned with
    ``mission.pipeline`` or read from ``--trajectory``) in still air and in a 3 m/s wind with
    gusts (several seeds), and in still air with the paper's drag-free model: outcome, position
-   RMSE / max error, max tilt, landing error, speed.
+   RMSE / max error, max tilt, how much more it tilted than the plan asked for nearby, landing
+   error, speed.
 
 Usage::
 
@@ -106,6 +107,26 @@ def planned_demand(traj: Any) -> dict[str, float]:
             "max_tilt_at_s": float(t[j])}
 
 
+def tilt_over_plan_deg(r: Any, params: Any, window_s: float = 1.0) -> float:
+    """How much more the vehicle tilted than the plan asked for nearby: the largest difference
+    between the flown tilt and the planned tilt (flatness, with the airframe's drag) maximised
+    over +-``window_s``. Independent of what the plan demands, so glitches in the plan do not
+    hide what the controller adds."""
+    from scipy.ndimage import maximum_filter1d
+
+    fl, pl = r.log, r.planned
+    n = min(len(pl.t_s), int(np.count_nonzero(fl.sp_valid)))
+    k = np.array([params.drag_xy_n_s_m, params.drag_xy_n_s_m, params.drag_z_n_s_m]) \
+        / params.mass_kg
+    a = pl.acc_enu_m_s2[:n] + k * pl.vel_enu_m_s[:n]
+    plan = np.degrees(np.arctan2(np.hypot(a[:, 0], a[:, 1]), params.gravity_m_s2 + a[:, 2]))
+    w = max(1, round(2 * window_s / (pl.t_s[1] - pl.t_s[0])))
+    plan_max = maximum_filter1d(plan, size=w)
+    e = fl.euler_rad[:n]
+    flown = np.degrees(np.arccos(np.clip(np.cos(e[:, 0]) * np.cos(e[:, 1]), -1, 1)))
+    return float(np.max(flown - plan_max))
+
+
 def tracking(traj: Any, sc: Scenario | None, wind: WindConfig | None, seed: int,
              drag: bool = True) -> dict[str, Any]:
     kw: dict[str, Any] = {"wind": wind, "seed": seed}
@@ -115,6 +136,7 @@ def tracking(traj: Any, sc: Scenario | None, wind: WindConfig | None, seed: int,
     sim = Simulation.from_scenario(sc, **kw) if sc is not None else Simulation(**kw)
     r = fly_trajectory(sim, traj)
     d = r.to_dict()
+    d["tilt_over_plan_deg"] = tilt_over_plan_deg(r, sim.params)
     d["wind"] = "calm" if wind is None else f"3 m/s + gusts, seed {seed}"
     if not drag:
         d["wind"] += ", no drag"
@@ -142,14 +164,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"the plan itself: max |a_xy| {need['max_acc_xy_m_s2']:.2f} m/s^2 at t = "
           f"{need['max_acc_at_s']:.2f} s; tilt it needs {need['max_tilt_deg']:.1f} deg "
           f"({need['max_tilt_drag_deg']:.1f} deg with drag) at t = {need['max_tilt_at_s']:.2f} s")
-    print("wind                     outcome    rmse_m  max_m  tilt_deg  land_m  x_rt")
+    print("wind                      outcome    rmse_m  max_m  tilt_deg  over_plan  land_m  x_rt")
     cases = [(None, 0, True), (None, 0, False)] + [
         (WindConfig.from_speed(3.0, 270.0, gusts=True), s, True) for s in range(args.seeds)]
     for wind, seed, drag in cases:
         d = tracking(traj, sc, wind, seed, drag)
         rows["tracking"].append(d)
-        print(f"{d['wind']:24s} {d['outcome']:9s} {d['pos_rmse_m']:7.3f} {d['pos_max_err_m']:6.3f}"
-              f" {d['max_tilt_deg']:8.1f} {d['landing_error_m']:7.3f} {d['realtime_factor']:5.0f}")
+        print(f"{d['wind']:25s} {d['outcome']:9s} {d['pos_rmse_m']:7.3f} {d['pos_max_err_m']:6.3f}"
+              f" {d['max_tilt_deg']:8.1f} {d['tilt_over_plan_deg']:9.1f}"
+              f" {d['landing_error_m']:7.3f} {d['realtime_factor']:5.0f}")
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1) + "\n")
     return 0
