@@ -194,8 +194,8 @@ class Server:
     def run(self, duration_s: float | None = None) -> None:
         """Serve in the foreground until :meth:`stop` (or ``duration_s`` of simulation time)."""
         end = None if duration_s is None else self.t_s + duration_s
-        while not self._stop.is_set() and (end is None or self.t_s < end):
-            self.iterate()
+        while not self._stop.is_set() and (end is None or self.t_s + 1e-9 < end):
+            self.iterate(until_t_s=end)
 
     def run_until(self, t_s: float) -> None:
         """Lockstep: advance the clock (if it can be set) and iterate until ``t_s``."""
@@ -231,17 +231,20 @@ class Server:
         return [link.local_port for link in self.links]
 
     # ------------------------------------------------------------------ one iteration
-    def iterate(self, wait: bool = True) -> None:
-        """Receive, dispatch, tick physics up to the clock, send telemetry; then wait."""
+    def iterate(self, wait: bool = True, until_t_s: float | None = None) -> None:
+        """Receive, dispatch, tick physics up to the clock (never past ``until_t_s``), send
+        telemetry; then wait."""
         self._receive()
         target = self.clock.now_s() + self._t0_sim_s
+        if until_t_s is not None:
+            target = min(target, until_t_s)
         ticks = 0
         while self.t_s + self.ctrl_dt_s <= target + 1e-9 and ticks < _MAX_TICKS_PER_ITERATION:
             self._tick()
             ticks += 1
             if ticks % 5 == 0:
                 self._receive()
-        behind = target - self.t_s
+        behind = self.clock.now_s() + self._t0_sim_s - self.t_s
         if ticks == _MAX_TICKS_PER_ITERATION and behind > 10 * self.ctrl_dt_s:
             self.clock.slip(behind - self.ctrl_dt_s)
         self._send_telemetry()

@@ -41,10 +41,10 @@ def test_serve_runs_for_duration_and_writes_a_replayable_log(tmp_path):
     assert {"HEARTBEAT", "SYS_STATUS", "ATTITUDE", "GLOBAL_POSITION_INT"} <= kinds
     with open(out / "states.csv") as f:
         rows = list(csv.DictReader(f))
-    assert 140 <= len(rows) <= 152  # 3 s at the 50 Hz control rate
+    assert len(rows) == 150  # 3 s at the 50 Hz control rate
     assert rows[0]["mode"] == "HOLD" and rows[-1]["armed"] == "0"
     outcome = json.loads((out / "outcome.json").read_text())
-    assert outcome["outcome"] == "stopped" and abs(outcome["sim_time_s"] - 3.0) < 0.05
+    assert outcome["outcome"] == "stopped" and abs(outcome["sim_time_s"] - 3.0) < 1e-6
 
 
 @pytest.mark.parametrize("argv, needle", [
