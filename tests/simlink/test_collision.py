@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from mission.geometry import Circle, Polygon
 from simlink.collision import CollisionChecker, Crash
@@ -62,3 +64,15 @@ def test_gentle_drop_is_a_landing():
 def test_start_inside_an_obstacle_is_refused():
     with pytest.raises(ParameterError, match="pole"):
         Simulation(start_ned_m=(0.0, 10.0, 0.0), obstacles=(POLE,))
+
+
+@given(st.floats(-30, 30), st.floats(-30, 30))
+def test_ned_plane_obstacles_keep_the_signed_distance(x_m, y_m):
+    cc = CollisionChecker((POLE, WALL), 0.25)
+    for enu, ned in zip((POLE, WALL), cc.obstacles_ned, strict=True):
+        d_enu = enu.signed_distance(np.array([[x_m, y_m]]))[0]
+        d_ned = ned.signed_distance(np.array([[y_m, x_m]]))[0]  # (north, east) = (y, x)
+        assert d_ned == pytest.approx(d_enu, abs=1e-9)
+        hit = cc.obstacle_hit(y_m, x_m)
+        if d_enu < 0.25 - 1e-9:
+            assert hit is not None

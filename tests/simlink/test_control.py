@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from simlink.control import DEFAULT_GAINS, Gains, Setpoint
 from simlink.control.attitude import AttitudeControl, quat_mul
@@ -161,3 +163,37 @@ def test_attitude_control_rates_point_at_error():
 def test_bad_gains_name_the_field(field, value):
     with pytest.raises(ParameterError, match=f"Gains.{field}"):
         Gains(**{field: value})
+
+
+_KF = PAPER_QUAD.thrust_coeff_n_rpm2
+_A = PAPER_QUAD.arm_xy_m
+_K = PAPER_QUAD.moment_coeff_n_m_rpm2 / _KF
+
+
+def _wrench(rpm):
+    f = _KF * np.array(rpm) ** 2
+    return (f.sum(), _A * (-f[0] + f[1] + f[2] - f[3]), _A * (f[0] - f[1] + f[2] - f[3]),
+            _K * (f[0] + f[1] - f[2] - f[3]))
+
+
+@given(st.floats(0.3, 1.7), st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1))
+def test_mixer_property_exact_when_feasible_else_thrust_kept_yaw_first(tw, rx, ry, rz):
+    m = Mixer(PAPER_QUAD)
+    thrust = tw * PAPER_QUAD.weight_n
+    tx, ty, tz = 0.3 * rx, 0.3 * ry, 0.05 * rz  # up to well beyond authority
+    rpm = m.mix(thrust, tx, ty, tz)
+    assert all(PAPER_QUAD.rpm_min - 1e-9 <= w <= PAPER_QUAD.rpm_max + 1e-9 for w in rpm)
+    got = _wrench(rpm)
+    assert got[0] == pytest.approx(thrust, rel=1e-6)  # thrust is always kept
+    if not any(m.saturated):
+        assert got[1:] == pytest.approx((tx, ty, tz), abs=1e-9)
+    elif not m.saturated[0]:
+        # only yaw given up: roll and pitch exact, yaw reduced in the same direction
+        assert got[1:3] == pytest.approx((tx, ty), abs=1e-9)
+        assert 0 <= got[3] * np.sign(tz) <= abs(tz) + 1e-12
+    else:
+        # roll/pitch scaled together: same direction, smaller; yaw got at most what was left
+        s = got[1] / tx if abs(tx) > 1e-9 else got[2] / ty
+        assert 0 <= s < 1 + 1e-9
+        assert got[1] == pytest.approx(s * tx, abs=1e-9)
+        assert got[2] == pytest.approx(s * ty, abs=1e-9)
