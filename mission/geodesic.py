@@ -14,7 +14,8 @@ Method (chosen for speed; see ``docs/worldmap.md``):
    full distance matrix; pairs in plain line of sight get their straight-line length instead.
 5. ``PathSet.path(i, j)`` (lazy) walks the predecessor tree and pulls the string: it shortcuts the
    lattice polyline wherever the shortcut keeps ``safety + margin`` from the exact geometry (or as
-   much as the end points themselves have), then verifies the result exactly every 5 cm.
+   much as the end points themselves have), then verifies the result. Every check is a
+   closed-form segment-to-obstacle distance (``_Exact``), not a sampling.
 
 The lattice metric overestimates a straight run by at most 2.7 % (16-connected); string pulling
 removes most of that, so ``dist_m`` is an upper estimate of ``length_m``.
@@ -34,20 +35,20 @@ from scipy.ndimage import label
 from scipy.sparse.csgraph import dijkstra
 
 from mission.errors import PlanningError, ScenarioError
-from mission.geometry import Obstacle, clearance, segment_samples
+from mission.geometry import Circle, Obstacle, Polygon, clearance
 from mission.scenario import Scenario
 from mission.worldmap import WorldMap
 
 log = logging.getLogger(__name__)
 
 MARGIN_M = 0.25  # clearance kept beyond vehicle.safety_distance_m, room for the smooth curve
-CHECK_SPACING_M = 0.05  # exact-geometry sample spacing for path checks
 _TARGET_NODES = 45_000  # first lattice: fast (one Dijkstra ~5-10 ms)
 _MAX_NODES = 400_000  # fallback lattice for narrow passages ...
 _WORK_BUDGET = 12_000_000  # ... and at most this many (points x nodes)
 _MAX_REACH_CELLS = 2_000_000  # reachability map
 _OFFSETS = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2))  # (dx, dy)
 _CHUNK_SOURCES = 32
+_PAIR_CHUNK = 250_000  # segment x edge pairs per vectorised exact check
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,29 +215,107 @@ def _xy(p: ArrayLike) -> tuple[float, float]:
 
 
 class _Exact:
-    """Exact clearance checks of segments against the obstacles near them."""
+    """Exact distance from segments to the obstacles, in closed form (no sampling).
+
+    Circles: centre-to-segment distance minus the radius. Polygons: the least segment-to-edge
+    distance (0 where they cross), and 0 for a segment that starts inside (even-odd test). Only
+    obstacles whose bounding box comes within ``reach_m`` of the segments are looked at.
+    """
 
     def __init__(self, obstacles: tuple[Obstacle, ...]):
-        self.obstacles = obstacles
-        box = np.array([o.bbox_m() for o in obstacles], dtype=float).reshape(-1, 4)
-        self.centre = (box[:, :2] + box[:, 2:]) / 2
-        self.half_diag = np.hypot(box[:, 2] - box[:, 0], box[:, 3] - box[:, 1]) / 2
+        circles = [o for o in obstacles if isinstance(o, Circle)]
+        polys = [o for o in obstacles if isinstance(o, Polygon)]
+        self.cc = np.array([c.center_m for c in circles], dtype=float).reshape(-1, 2)
+        self.cr = np.array([c.radius_m for c in circles], dtype=float)
+        verts = [np.asarray(p.vertices_m, dtype=float) for p in polys]
+        self.ea = np.vstack(verts) if verts else np.zeros((0, 2))
+        self.eb = np.vstack([np.roll(v, -1, axis=0) for v in verts]) if verts else np.zeros((0, 2))
+        self.owner = np.repeat(np.arange(len(verts)), [len(v) for v in verts]).astype(np.int64)
+        box = np.array([p.bbox_m() for p in polys], dtype=float).reshape(-1, 4)
+        self.pc = (box[:, :2] + box[:, 2:]) / 2
+        self.ph = np.hypot(box[:, 2] - box[:, 0], box[:, 3] - box[:, 1]) / 2
 
-    def near(self, a: NDArray[np.float64], b: NDArray[np.float64], reach_m: float
-             ) -> list[Obstacle]:
-        """Obstacles that may come within ``reach_m`` of segment a-b."""
-        ab = b - a
-        t = np.clip((self.centre - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0)
-        d = np.hypot(*(self.centre - (a + t[:, None] * ab)).T) - self.half_diag
-        return [self.obstacles[k] for k in np.flatnonzero(d <= reach_m)]
+    def distance_m(self, a: NDArray[np.float64], b: NDArray[np.float64], reach_m: float
+                   ) -> NDArray[np.float64]:
+        """Least distance (S,) from each segment a[s]-b[s] (S, 2) to the obstacles, 0 if it
+        touches or enters one; obstacles farther than ``reach_m`` from all segments are skipped
+        (+inf if none is near)."""
+        out = np.full(len(a), np.inf)
+        lo = np.minimum(a.min(axis=0), b.min(axis=0))
+        hi = np.maximum(a.max(axis=0), b.max(axis=0))
+        if len(self.cr):
+            if len(a) == 1:
+                near = _point_segment(self.cc, a[0], b[0]) - self.cr <= reach_m
+            else:
+                near = _box_gap(self.cc, lo, hi) - self.cr <= reach_m
+            if near.any():
+                cc, cr = self.cc[near], self.cr[near]
+                d = _point_segment(cc[None], a[:, None], b[:, None]) - cr[None]
+                out = np.minimum(out, np.maximum(d.min(axis=1), 0.0))
+        if len(self.pc):
+            if len(a) == 1:
+                near = _point_segment(self.pc, a[0], b[0]) - self.ph <= reach_m
+            else:
+                near = _box_gap(self.pc, lo, hi) - self.ph <= reach_m
+            if near.any():
+                mask = near[self.owner]
+                ea, eb, own = self.ea[mask], self.eb[mask], self.owner[mask]
+                starts = np.flatnonzero(np.r_[True, own[1:] != own[:-1]])
+                per = max(1, _PAIR_CHUNK // len(ea))
+                for k in range(0, len(a), per):
+                    out[k:k + per] = np.minimum(
+                        out[k:k + per], _polygons(a[k:k + per], b[k:k + per], ea, eb, starts))
+        return out
 
     def clear(self, a: NDArray[np.float64], b: NDArray[np.float64], req_m: float) -> bool:
-        """True if samples every 5 cm along a-b keep at least ``req_m`` from every obstacle."""
-        obs = self.near(a, b, req_m + CHECK_SPACING_M)
-        if not obs:
-            return True
-        pts = segment_samples(a, b, CHECK_SPACING_M)
-        return bool(clearance(obs, pts).distance_m.min() >= req_m)
+        """True if the whole segment a-b keeps at least ``req_m`` from every obstacle."""
+        return bool(self.distance_m(a[None], b[None], req_m + 1e-6)[0] >= req_m)
+
+
+def _polygons(a: NDArray[np.float64], b: NDArray[np.float64], ea: NDArray[np.float64],
+              eb: NDArray[np.float64], starts: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Least distance (S,) from segments a-b to polygon edges ea-eb (M, 2), grouped at starts."""
+    ea, eb = ea[None], eb[None]  # (1, M, 2)
+    pa, pb = a[:, None], b[:, None]  # (S, 1, 2)
+    d = np.minimum(np.minimum(_point_segment(pa, ea, eb), _point_segment(pb, ea, eb)),
+                   np.minimum(_point_segment(ea, pa, pb), _point_segment(eb, pa, pb)))
+    o1, o2 = _orient(pa, pb, ea), _orient(pa, pb, eb)
+    o3, o4 = _orient(ea, eb, pa), _orient(ea, eb, pb)
+    d[(o1 * o2 < 0) & (o3 * o4 < 0)] = 0.0
+    # even-odd: does the segment start inside a polygon?
+    py, px = pa[..., 1], pa[..., 0]
+    ya, yb = ea[..., 1], eb[..., 1]
+    spans = (ya > py) != (yb > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = ea[..., 0] + (py - ya) * (eb[..., 0] - ea[..., 0]) / (yb - ya)
+    crossings = np.add.reduceat((spans & (px < x_cross)).astype(np.int32), starts, axis=1)
+    dist = d.min(axis=1)
+    dist[(crossings % 2 == 1).any(axis=1)] = 0.0
+    return dist
+
+
+def _point_segment(p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
+                   ) -> NDArray[np.float64]:
+    """Distance from points p to segments a-b (broadcast over leading axes; last axis = 2)."""
+    abx, aby = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]
+    apx, apy = p[..., 0] - a[..., 0], p[..., 1] - a[..., 1]
+    den = np.maximum(abx * abx + aby * aby, 1e-300)
+    t = np.clip((apx * abx + apy * aby) / den, 0.0, 1.0)
+    return np.hypot(apx - t * abx, apy - t * aby)
+
+
+def _box_gap(p: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
+             ) -> NDArray[np.float64]:
+    """Distance (K,) from points p (K, 2) to the box lo..hi (0 inside)."""
+    gx = np.maximum(np.maximum(lo[0] - p[:, 0], p[:, 0] - hi[0]), 0.0)
+    gy = np.maximum(np.maximum(lo[1] - p[:, 1], p[:, 1] - hi[1]), 0.0)
+    return np.hypot(gx, gy)
+
+
+def _orient(a: NDArray[np.float64], b: NDArray[np.float64], c: NDArray[np.float64]
+            ) -> NDArray[np.float64]:
+    return ((b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1])
+            - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0]))
 
 
 class _Search:
@@ -373,16 +452,9 @@ class _Search:
 
     def _segments_clear(self, p: NDArray[np.float64], q: NDArray[np.float64], req_m: float
                         ) -> NDArray[np.bool_]:
-        """For segments p -> q[k] (all short), whether each keeps ``req_m`` (exact, 5 cm)."""
-        far = float(np.max(np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])))
-        obs = self.exact.near(p, p, far + req_m + CHECK_SPACING_M)
-        if not obs:
-            return np.ones(len(q), dtype=bool)
-        m = max(2, int(math.ceil(far / CHECK_SPACING_M)) + 1)
-        t = np.linspace(0.0, 1.0, m)
-        s = p[None, None, :] + t[None, :, None] * (q - p)[:, None, :]
-        d = clearance(obs, s.reshape(-1, 2)).distance_m.reshape(len(q), m)
-        return d.min(axis=1) >= req_m
+        """For segments p -> q[k], whether each keeps ``req_m`` from the exact geometry."""
+        a = np.broadcast_to(p, q.shape)
+        return self.exact.distance_m(a, q, req_m + 1e-6) >= req_m
 
     def _line_of_sight(self, lattice_m: NDArray[np.float64]) -> NDArray[np.bool_]:
         """(n, n) True where the straight segment stays as clear as its ends or the target.

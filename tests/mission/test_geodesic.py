@@ -253,3 +253,23 @@ def test_cli_order_reports_a_walled_in_poi(tmp_path: Path,
     err = capsys.readouterr().err
     assert "walled.json: pois[1] (T4) = (20.0, 30.0): cannot be reached from start" in err
     assert "Traceback" not in err
+
+
+_SUB = Scenario.from_file(MISSIONS / "substation.json")
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.tuples(st.floats(0, 120), st.floats(0, 90)), st.floats(0.0, 2 * math.pi),
+       st.floats(0.0, 30.0))
+def test_closed_form_segment_distance_matches_dense_sampling(a: tuple[float, float],
+                                                             ang: float, length: float) -> None:
+    from mission.geodesic import _Exact
+    pa = np.array(a)
+    pb = pa + length * np.array([math.cos(ang), math.sin(ang)])
+    exact = _Exact(_SUB.obstacles)
+    d = exact.distance_m(pa[None], pb[None], reach_m=1e9)[0]
+    sampled = clearance(_SUB.obstacles, segment_samples(pa, pb, 0.01)).distance_m
+    want = max(0.0, float(sampled.min()))
+    assert d <= want + 1e-9
+    assert d >= want - 0.005 - 1e-9  # samples 1 cm apart miss at most half of that
+    assert exact.clear(pa, pb, d - 1e-6) and not exact.clear(pa, pb, d + 1e-3)
