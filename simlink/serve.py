@@ -23,25 +23,18 @@ from pathlib import Path
 import numpy as np
 
 from mission.geodesy import GeoOrigin
-from simlink.autopilot.events import (
-    ArmedChanged,
-    CurrentChanged,
-    Failsafe,
-    ItemReached,
-    ModeChanged,
-    Photo,
-    StatusText,
-)
+from simlink.autopilot.events import CurrentChanged, Failsafe, Photo
 from simlink.clock import Clock, RealTimeClock
 from simlink.mavlink import telemetry as tm
 from simlink.mavlink.battery import Battery
 from simlink.mavlink.codec import Codec
 from simlink.mavlink.commands import CommandHandler
+from simlink.mavlink.events import event_messages, event_record
 from simlink.mavlink.heartbeat import heartbeat, statustext
 from simlink.mavlink.mission_server import MissionServer
 from simlink.mavlink.offboard import OffboardInput
 from simlink.mavlink.param_server import ParamServer
-from simlink.mavlink.telemetry import Snapshot, StreamScheduler, Telemetry
+from simlink.mavlink.telemetry import Snapshot, StreamScheduler, Telemetry, vehicle_snapshot
 from simlink.tlog import FlightLog
 from simlink.transport import Faults, UdpLink
 
@@ -338,30 +331,17 @@ class Server:
 
     def _drain_events(self) -> None:
         for ev in self.ap.drain_events():
-            t = self.t_s
-            if isinstance(ev, StatusText):
-                for m in statustext(ev.text, int(ev.severity)):
-                    self._broadcast(m)
-                self._log_event("statustext", t, severity=int(ev.severity), text=ev.text)
-            elif isinstance(ev, ItemReached):
-                self._broadcast(tm.M.MAVLink_mission_item_reached_message(int(ev.seq)))
-                self._log_event("item_reached", t, seq=int(ev.seq))
-            elif isinstance(ev, CurrentChanged):
-                self._broadcast(tm.M.MAVLink_mission_current_message(int(ev.seq),
-                                                                      int(ev.total), 0, 0))
+            for msg in event_messages(ev):
+                self._broadcast(msg)
+            if isinstance(ev, CurrentChanged):
                 self._last_mission_current = (int(ev.seq), int(ev.total))
             elif isinstance(ev, Photo):
                 self.photos.append(ev)
-                self._log_event("photo", ev.t_s, index=ev.index, lat_deg=ev.lat_deg,
-                                lon_deg=ev.lon_deg, alt_amsl_m=ev.alt_amsl_m,
-                                rel_alt_m=ev.rel_alt_m, seq=ev.seq)
             elif isinstance(ev, Failsafe):
                 self.failsafes.append(ev)
-                self._log_event("failsafe", t, reason=ev.reason, action=ev.action)
-            elif isinstance(ev, ModeChanged):
-                self._log_event("mode", t, old=ev.old.name, new=ev.new.name, reason=ev.reason)
-            elif isinstance(ev, ArmedChanged):
-                self._log_event("armed" if ev.armed else "disarmed", t, reason=ev.reason)
+            record = event_record(ev, self.t_s)
+            if record is not None:
+                self._log_event(record[0], record[1], **record[2])
 
     def _log_event(self, kind: str, t_s: float, **fields) -> None:
         if self.flight_log is not None:
@@ -433,43 +413,3 @@ class Server:
             "energy_used_j": round(self.battery.energy_j, 1),
             "battery_remaining": round(self.battery.remaining, 4),
         }
-
-
-def vehicle_snapshot(sim, ap, boot_ned_m: np.ndarray) -> Snapshot:
-    """Build a telemetry :class:`Snapshot` from the simulation and its autopilot.
-
-    Home is the autopilot's ``home_ned_m`` if it keeps one (PX4 resets home on arming), else
-    ``boot_ned_m``, where the vehicle was when the server started.
-    """
-    st = sim.state
-    missions = ap.missions
-    home = getattr(ap, "home_ned_m", None)
-    if home is None:
-        home = boot_ned_m
-    return Snapshot(
-        t_s=float(sim.t_s),
-        pos_ned_m=np.asarray(sim.pos_ned_m, dtype=float),
-        vel_ned_m_s=np.asarray(sim.vel_ned_m_s, dtype=float),
-        acc_ned_m_s2=np.asarray(sim.acc_ned_m_s2, dtype=float),
-        quat_wxyz=np.asarray(st.quat_wxyz, dtype=float),
-        omega_body_rad_s=np.asarray(st.omega_body_rad_s, dtype=float),
-        euler_rad=tuple(float(a) for a in sim.euler_rad),
-        armed=bool(sim.armed),
-        mode=ap.mode,
-        landed_state=int(ap.landed_state),
-        system_status=int(ap.system_status),
-        prearm_ok=bool(getattr(ap, "prearm_ok", True)),
-        home_ned_m=np.asarray(home, dtype=float),
-        mission_seq=int(missions.current_seq),
-        mission_total=len(missions.items(0)),
-        throttle=_throttle(sim),
-    )
-
-
-def _throttle(sim) -> float:
-    try:
-        rpm = np.asarray(sim.motor_cmd_rpm, dtype=float)
-        p = sim.params
-        return float(np.clip((rpm.mean() - p.rpm_min) / (p.rpm_max - p.rpm_min), 0.0, 1.0))
-    except (AttributeError, TypeError, ValueError):
-        return 0.0

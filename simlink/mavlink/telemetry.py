@@ -306,3 +306,43 @@ _BUILDERS = {
     MISSION_CURRENT: Telemetry._mission_current,
     POSITION_TARGET_LOCAL_NED: Telemetry._position_target,
 }
+
+
+def vehicle_snapshot(sim, ap, boot_ned_m: NDArray[np.float64]) -> Snapshot:  # noqa: ANN001
+    """Build a telemetry :class:`Snapshot` from the simulation and its autopilot.
+
+    Home is the autopilot's ``home_ned_m`` if it keeps one (PX4 resets home on arming), else
+    ``boot_ned_m``, where the vehicle was when the server started.
+    """
+    st = sim.state
+    missions = ap.missions
+    home = getattr(ap, "home_ned_m", None)
+    if home is None:
+        home = boot_ned_m
+    return Snapshot(
+        t_s=float(sim.t_s),
+        pos_ned_m=np.asarray(sim.pos_ned_m, dtype=float),
+        vel_ned_m_s=np.asarray(sim.vel_ned_m_s, dtype=float),
+        acc_ned_m_s2=np.asarray(sim.acc_ned_m_s2, dtype=float),
+        quat_wxyz=np.asarray(st.quat_wxyz, dtype=float),
+        omega_body_rad_s=np.asarray(st.omega_body_rad_s, dtype=float),
+        euler_rad=tuple(float(a) for a in sim.euler_rad),
+        armed=bool(sim.armed),
+        mode=ap.mode,
+        landed_state=int(ap.landed_state),
+        system_status=int(ap.system_status),
+        prearm_ok=bool(getattr(ap, "prearm_ok", True)),
+        home_ned_m=np.asarray(home, dtype=float),
+        mission_seq=int(missions.current_seq),
+        mission_total=len(missions.items(0)),
+        throttle=_throttle(sim),
+    )
+
+
+def _throttle(sim) -> float:
+    try:
+        rpm = np.asarray(sim.motor_cmd_rpm, dtype=float)
+        p = sim.params
+        return float(np.clip((rpm.mean() - p.rpm_min) / (p.rpm_max - p.rpm_min), 0.0, 1.0))
+    except (AttributeError, TypeError, ValueError):
+        return 0.0
