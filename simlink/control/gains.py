@@ -45,12 +45,12 @@ class Gains:
     #: the jerk fed forward is clipped to this magnitude (a trajectory glitch must not whip
     #: the attitude around)
     jerk_ff_max_m_s3: float = 20.0
-    att_p_roll_1_s: float = 8.0  # MC_ROLL_P
-    att_p_pitch_1_s: float = 8.0  # MC_PITCH_P
+    att_p_roll_1_s: float = 10.0  # MC_ROLL_P
+    att_p_pitch_1_s: float = 10.0  # MC_PITCH_P
     att_p_yaw_1_s: float = 3.0  # MC_YAW_P (its ratio to roll/pitch is PX4's yaw weight)
     rate_max_rp_rad_s: float = math.radians(220.0)  # MC_ROLLRATE_MAX, MC_PITCHRATE_MAX
     rate_max_yaw_rad_s: float = math.radians(200.0)  # MC_YAWRATE_MAX
-    rate_p_rp_1_s: float = 22.0  # MC_ROLLRATE_P (as angular acceleration per rad/s)
+    rate_p_rp_1_s: float = 35.0  # MC_ROLLRATE_P (as angular acceleration per rad/s)
     rate_i_rp_1_s2: float = 30.0  # MC_ROLLRATE_I
     rate_d_rp: float = 0.0  # MC_ROLLRATE_D
     rate_p_yaw_1_s: float = 10.0  # MC_YAWRATE_P
