@@ -273,3 +273,19 @@ def test_closed_form_segment_distance_matches_dense_sampling(a: tuple[float, flo
     assert d <= want + 1e-9
     assert d >= want - 0.005 - 1e-9  # samples 1 cm apart miss at most half of that
     assert exact.clear(pa, pb, d - 1e-6) and not exact.clear(pa, pb, d + 1e-3)
+
+
+def test_thin_wall_is_walked_around_not_through() -> None:
+    wall = [{"id": "W", "type": "polygon",
+             "vertices_m": [[29.975, 2.0], [30.025, 2.0], [30.025, 35.0], [29.975, 35.0]]}]
+    sc = _scenario(wall, [{"id": "B", "x_m": 50, "y_m": 20}], start=(10.0, 20.0))
+    ps = shortest_paths(sc, _points(sc))
+    p = ps.path(0, 1)
+    assert _min_clearance(sc, p) >= sc.vehicle.safety_distance_m
+    assert p[:, 1].max() > 35.0  # over the top end (the bottom end is 2 m from the edge)
+    # tangent-arc-tangent around the wall's top end inflated by safety + margin
+    big = sc.vehicle.safety_distance_m + MARGIN_M
+    d = math.hypot(20.0, 15.0)
+    arc = 2 * math.pi - 2 * math.atan2(20.0, 15.0) - 2 * math.acos(big / d)
+    geodesic = 2 * math.sqrt(d * d - big * big) + big * arc
+    assert geodesic - 0.1 <= ps.length_m(0, 1) <= 1.025 * geodesic
