@@ -18,6 +18,15 @@ from simlink.errors import SimlinkError
 
 log = logging.getLogger(__name__)
 
+_DESCRIPTION = """\
+A simulated PX4 quadrotor on MAVLink 2 / UDP, until Ctrl-C. It starts landed and disarmed at
+the scenario's start point; latitude/longitude come from the scenario origin.
+
+  MAVSDK / mission fly:  simlink serve --scenario missions/small.json          (sends to :14540)
+  QGroundControl:        simlink serve --scenario S --connect udpout:127.0.0.1:14550
+  pymavlink:             simlink serve --scenario S --listen udpin:127.0.0.1:14550
+"""
+
 
 class ServeArgumentError(SimlinkError, ValueError):
     """A ``simlink serve`` option is out of range (names the option and the value)."""
@@ -25,7 +34,8 @@ class ServeArgumentError(SimlinkError, ValueError):
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("serve", help="serve a simulated PX4 vehicle over MAVLink/UDP",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=_DESCRIPTION,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", required=True, type=Path, help="scenario JSON (missions/*.json)")
     p.add_argument("--connect", action="append", default=[], metavar="URL",
                    help="send to a client, e.g. udpout:127.0.0.1:14540 (API link, ONBOARD "
