@@ -118,7 +118,11 @@ def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float =
     ScenarioError if a scenario point is walled in (see ``check_reachable``); PlanningError if
     two points cannot be joined for another reason (a passage too narrow for the lattice).
     """
-    pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    pts = np.array(points_m, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) == 0:
+        raise ScenarioError.at(scenario.source, "points_m", pts.shape, "must have shape (n, 2)")
+    if not np.isfinite(pts).all():
+        raise ScenarioError.at(scenario.source, "points_m", pts.tolist(), "must be finite")
     safety = scenario.vehicle.safety_distance_m
     if not scenario.obstacles:
         diff = pts[:, None, :] - pts[None, :, :]

@@ -289,3 +289,10 @@ def test_thin_wall_is_walked_around_not_through() -> None:
     arc = 2 * math.pi - 2 * math.atan2(20.0, 15.0) - 2 * math.acos(big / d)
     geodesic = 2 * math.sqrt(d * d - big * big) + big * arc
     assert geodesic - 0.1 <= ps.length_m(0, 1) <= 1.025 * geodesic
+
+
+def test_bad_points_are_rejected() -> None:
+    with pytest.raises(ScenarioError, match=r"points_m = \(3,\): must have shape \(n, 2\)"):
+        shortest_paths(_SUB, [1.0, 2.0, 3.0])
+    with pytest.raises(ScenarioError, match="must be finite"):
+        shortest_paths(_SUB, [[1.0, 2.0], [math.nan, 3.0]])
