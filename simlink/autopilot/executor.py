@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,15 +38,8 @@ from simlink.autopilot.modes import (
     Land,
     NavContext,
     VehicleView,
-    travel_heading,
 )
-from simlink.autopilot.motion import (
-    Leg,
-    MotionSample,
-    corner_speed_m_s,
-    leg_between,
-    max_speed_to_stop_m_s,
-)
+from simlink.autopilot.motion import Leg, MotionSample, PathFollower, leg_between
 from simlink.px4_modes import FlightMode
 
 log = logging.getLogger(__name__)
@@ -73,9 +65,10 @@ FRAMES_AMSL = frozenset({0, 5})            # GLOBAL, GLOBAL_INT
 FRAMES_RELATIVE = frozenset({3, 6, 10, 11})  # GLOBAL_RELATIVE_ALT(_INT), GLOBAL_TERRAIN_ALT(_INT)
 
 #: The largest instant change of the setpoint velocity accepted at a waypoint corner.
-CORNER_DV_M_S = 0.3
-#: How many waypoints ahead the pass-through speed looks (it must be able to stop at the last).
-LOOKAHEAD = 8
+CORNER_DV_M_S = 0.5
+#: How far (waypoints, metres) the pass-through speed looks ahead; it can stop at the last one.
+LOOKAHEAD = 64
+LOOKAHEAD_M = 40.0
 
 
 class UnsupportedItemError(Exception):
@@ -136,16 +129,15 @@ class MissionExecutor(Behaviour):
         self._reset_item(view, carry=False)
 
     def _reset_item(self, view: VehicleView, carry: bool) -> None:
-        self._legs: list[Callable[[NDArray[np.float64], float, float], Leg]] = []
-        self._leg: Leg | None = None
+        """Forget the item being flown; ``carry`` keeps the path follower running through."""
+        self._leg: Leg | None = None          # takeoff climb / land approach
         self._item_started = False
-        self._waiting = False
         self._hold_until: float | None = None
         self._land: Land | None = None
-        self._climb_legs = 0
+        self._climbing = False
+        self._provisional = False
         if not carry:
-            self._carry_t_s = view.t_s
-            self._carry_v_m_s = 0.0
+            self._follower: PathFollower | None = None
             if not view.landed:
                 self._last = MotionSample(self._last.pos_ned_m, np.zeros(3), np.zeros(3))
 
@@ -197,7 +189,7 @@ class MissionExecutor(Behaviour):
             if self.seq + 1 >= len(self.items):
                 self._complete()
                 return self._idle(view)
-            carry = self._carry_v_m_s > 0
+            carry = self._follower is not None
             self.seq += 1
             store.set_current(self.seq)
             self.ctx.note_current()
@@ -239,7 +231,9 @@ class MissionExecutor(Behaviour):
             photo = self.ctx.take_photo(view, item.seq)
             log.info("photo %d at item %d", photo.index, item.seq)
 
-    def _heading(self, item: MissionItem, view: VehicleView, leg: Leg | None) -> float | None:
+    def _heading(self, item: MissionItem, view: VehicleView, seg_from: NDArray[np.float64],
+                 seg_to: NDArray[np.float64]) -> float | None:
+        """Waypoint yaw (param4) if given, else towards the ROI, else along the segment."""
         if item.command == MAV_CMD_NAV_WAYPOINT and math.isfinite(item.param4):
             return math.radians(item.param4)
         if self.roi_ned_m is not None:
@@ -247,7 +241,11 @@ class MissionExecutor(Behaviour):
             if math.hypot(d[0], d[1]) > 0.5:
                 return math.atan2(d[1], d[0])
             return None
-        return travel_heading(leg) if leg is not None else None
+        d = seg_to - seg_from
+        horizontal = math.hypot(d[0], d[1])
+        if horizontal < 0.1 or horizontal < 0.3 * abs(d[2]):
+            return None
+        return math.atan2(d[1], d[0])
 
     def _waypoints_ahead(self, view: VehicleView) -> list[NDArray[np.float64]]:
         """Positions of the waypoints flown through after this one (up to LOOKAHEAD).
@@ -256,8 +254,10 @@ class MissionExecutor(Behaviour):
         vehicle must be able to stop at its last point.
         """
         out: list[NDArray[np.float64]] = []
+        prev = self.target_ned_m
+        dist = 0.0
         for item in self.items[self.seq + 1:]:
-            if len(out) >= LOOKAHEAD:
+            if len(out) >= LOOKAHEAD or dist >= LOOKAHEAD_M:
                 break
             if item.command in DO_COMMANDS:
                 if item.command == MAV_CMD_DO_CHANGE_SPEED:
@@ -266,77 +266,52 @@ class MissionExecutor(Behaviour):
             if item.command != MAV_CMD_NAV_WAYPOINT:
                 break
             try:
-                out.append(item_position_ned(self.ctx, item, view))
+                point = item_position_ned(self.ctx, item, view)
             except UnsupportedItemError:
                 break
+            out.append(point)
+            dist += float(np.linalg.norm(point - prev))
+            prev = point
             if item.param1 > 0 or math.isfinite(item.param4):
                 break
         return out
-
-    def _pass_speed(self, start: NDArray[np.float64], target: NDArray[np.float64],
-                    ahead: list[NDArray[np.float64]]) -> float:
-        """Speed to carry through ``target``: corner limits, and able to stop down the chain."""
-        limits = self.ctx.limits
-        points = [start, target, *ahead]
-        n = len(points)
-        if n < 3:
-            return 0.0
-        dirs, lengths, cruise = [], [], []
-        for a, b in zip(points[:-1], points[1:], strict=True):
-            d = b - a
-            length = float(np.linalg.norm(d))
-            unit = d / length if length > 1e-6 else np.zeros(3)
-            dirs.append(unit)
-            lengths.append(length)
-            cruise.append(limits.along(unit, self.cruise_xy_m_s)[0] if length > 1e-6 else 0.0)
-        v_next = 0.0                       # stop at the end of the chain
-        for i in range(n - 2, 0, -1):      # backwards over the inner points
-            corner = corner_speed_m_s(dirs[i - 1], dirs[i], min(cruise[i - 1], cruise[i]),
-                                      CORNER_DV_M_S)
-            _, acc = limits.along(dirs[i], self.cruise_xy_m_s)
-            reach = max_speed_to_stop_m_s(lengths[i], acc, limits.jerk_m_s3, v_next)
-            v_next = min(corner, reach)
-        return v_next
 
     def _start_nav(self, item: MissionItem, view: VehicleView) -> None:
         ctx = self.ctx
         limits = ctx.limits
         start = self._last.pos_ned_m.copy() if not view.landed else view.pos_ned_m.copy()
-        t0, v0 = (self._carry_t_s, self._carry_v_m_s) if self._carry_v_m_s > 0 else (
-            view.t_s, 0.0)
         cmd = item.command
         target = item_position_ned(ctx, item, view)
         if cmd == MAV_CMD_NAV_TAKEOFF:
             target[:2] = start[:2]
-            self._leg = leg_between(start, target, t0, limits, speed_m_s=limits.takeoff_m_s)
-            self._climb_legs = 1
+            self._leg = leg_between(start, target, view.t_s, limits,
+                                    speed_m_s=limits.takeoff_m_s)
+            self._climbing = True
         elif cmd == MAV_CMD_NAV_LAND:
             target[2] = start[2]
             if math.hypot(*(target[:2] - start[:2])) > 0.5:
-                self._leg = leg_between(start, target, t0, limits,
-                                        speed_xy_m_s=self.cruise_xy_m_s, v_start_m_s=v0)
+                self._follower = PathFollower(start, view.t_s, limits, CORNER_DV_M_S)
+                self._follower.set_chain([target], self.cruise_xy_m_s)
+            else:
+                self._follower = None
         elif cmd == MAV_CMD_NAV_WAYPOINT:
-            ahead = self._waypoints_ahead(view) if not (
-                item.param1 > 0 or math.isfinite(item.param4)) else []
             if view.landed:
                 height = max(ctx.height_m(target), ctx.params.get("MIS_TAKEOFF_ALT"))
                 climb_to = np.array([start[0], start[1], ctx.ground_z_ned_m - height])
-                self._leg = leg_between(start, climb_to, t0, limits,
+                self._leg = leg_between(start, climb_to, view.t_s, limits,
                                         speed_m_s=limits.takeoff_m_s)
-                self._climb_legs = 1
-                start, v0 = climb_to, 0.0
-            v_end = self._pass_speed(start, target, ahead)
-
-            def to_target(s: NDArray[np.float64], t: float, v: float) -> Leg:
-                return leg_between(s, target, t, limits, speed_xy_m_s=self.cruise_xy_m_s,
-                                   v_start_m_s=v, v_end_m_s=v_end)
-
-            if self._leg is None:
-                self._leg = to_target(start, t0, v0)
-            else:
-                self._legs.append(to_target)
+                self._climbing = True
+                self._follower = None
+            elif self._follower is None or not np.allclose(self._follower.target_ned_m,
+                                                           target, atol=1e-6):
+                self._follower = PathFollower(start, view.t_s, limits, CORNER_DV_M_S)
         self.target_ned_m = target
         self._item_started = True
+
+    def _chain(self, item: MissionItem, view: VehicleView) -> list[NDArray[np.float64]]:
+        if item.param1 > 0 or math.isfinite(item.param4):
+            return [self.target_ned_m]
+        return [self.target_ned_m, *self._waypoints_ahead(view)]
 
     def _nav_item(self, item: MissionItem, view: VehicleView) -> Guidance | None:
         """Guidance while the item is being flown; None once it is reached."""
@@ -349,40 +324,81 @@ class MissionExecutor(Behaviour):
             if self._land.touched_down:
                 return None
             return Guidance(g.motion, PHASE_LANDING)
-        leg = self._leg
-        while leg is not None and leg.done(view.t_s) and self._legs:
-            self._climb_legs = max(self._climb_legs - 1, 0)
-            leg = self._leg = self._legs.pop(0)(leg.end.copy(), leg.t_end_s, leg.v_end_m_s)
-        sample = leg.sample(view.t_s) if leg is not None else MotionSample.still(
-            self.target_ned_m)
-        phase = PHASE_TAKEOFF if self._climb_legs else PHASE_AIR
-        heading = self._heading(item, view, leg if not self._climb_legs else None)
-        arrived = leg is None or leg.done(view.t_s)
+        if self._leg is not None:                            # vertical climb first
+            sample = self._leg.sample(view.t_s)
+            if not self._leg.done(view.t_s):
+                return Guidance(sample, PHASE_TAKEOFF)
+            if item.command == MAV_CMD_NAV_TAKEOFF:
+                if not self._within(item, view):
+                    return Guidance(sample, PHASE_TAKEOFF)
+                self._last = MotionSample.still(self.target_ned_m)
+                return None
+            self._leg = None
+            self._climbing = False
+            self._last = MotionSample.still(sample.pos_ned_m)
+            self._follower = PathFollower(sample.pos_ned_m, view.t_s, self.ctx.limits,
+                                          CORNER_DV_M_S)
+        follower = self._follower
+        if follower is None:                                 # land right here
+            return self._begin_land(view)
+        chain = self._chain(item, view) if item.command == MAV_CMD_NAV_WAYPOINT else [
+            self.target_ned_m]
+        within = self._within(item, view)
+        if self._provisional:
+            # the setpoint already ran on past this waypoint; it counts once the lagging
+            # vehicle is within the acceptance radius (or clearly past it: no dead end)
+            follower.set_chain(chain[1:], self.cruise_xy_m_s)
+            sample, _, _ = follower.update(view.t_s, False)
+            self._last = sample
+            heading = self._heading(item, view, follower.a_pt, follower.target_ned_m)
+            gone = float(np.linalg.norm(view.pos_ned_m - self.target_ned_m)) > (
+                3.0 * self._radius(item) + 1.0)
+            if within or gone:
+                if gone:
+                    log.info("item %d: passed outside the acceptance radius", item.seq)
+                return None
+            return Guidance(sample, PHASE_AIR, heading)
+        follower.set_chain(chain, self.cruise_xy_m_s)
+        sample, passed, arrived = follower.update(view.t_s, len(chain) >= 2)
+        self._last = sample
+        seg_from, seg_to = follower.a_pt, follower.target_ned_m
+        heading = self._heading(item, view, seg_from, seg_to)
+        if passed:
+            if within:
+                return None                                  # reached in passing
+            self._provisional = True
+            return Guidance(sample, PHASE_AIR, heading)
         if not arrived:
-            return Guidance(sample, phase, heading)
+            return Guidance(sample, PHASE_AIR, heading)
         if item.command == MAV_CMD_NAV_LAND:
-            self._land = Land(self.ctx, view)
-            return Guidance(sample, PHASE_LANDING)
-        if not self._within(item, view):
-            self._waiting = True
-            return Guidance(MotionSample.still(self.target_ned_m), phase, heading)
-        if item.command == MAV_CMD_NAV_WAYPOINT and item.param1 > 0:
+            return self._begin_land(view, self.target_ned_m)
+        if not within:
+            return Guidance(sample, PHASE_AIR, heading)      # wait at the waypoint
+        if item.param1 > 0:
             if self._hold_until is None:
                 self._hold_until = view.t_s + item.param1
             if view.t_s < self._hold_until:
-                return Guidance(MotionSample.still(self.target_ned_m), PHASE_AIR, heading)
-        if self._waiting or leg is None or item.param1 > 0:
-            self._carry_t_s, self._carry_v_m_s = view.t_s, 0.0
-        else:
-            self._carry_t_s, self._carry_v_m_s = leg.t_end_s, leg.v_end_m_s
-        self._last = MotionSample.still(self.target_ned_m)
+                return Guidance(sample, PHASE_AIR, heading)
+        self._follower = PathFollower(self.target_ned_m, view.t_s, self.ctx.limits,
+                                      CORNER_DV_M_S)
         return None
+
+    def _begin_land(self, view: VehicleView, at_ned_m: NDArray[np.float64] | None = None
+                    ) -> Guidance:
+        self._land = Land(self.ctx, view, at_ned_m)
+        g = self._land.update(view)
+        return Guidance(g.motion, PHASE_LANDING)
 
     def _within(self, item: MissionItem, view: VehicleView) -> bool:
         p = self.ctx.params
         d = view.pos_ned_m - self.target_ned_m
         if item.command == MAV_CMD_NAV_TAKEOFF:
             return abs(d[2]) <= p.get("NAV_MC_ALT_RAD")
-        radius = item.param2 if math.isfinite(item.param2) and item.param2 > 0 else p.get(
-            "NAV_ACC_RAD")
-        return math.hypot(d[0], d[1]) <= radius and abs(d[2]) <= p.get("NAV_MC_ALT_RAD")
+        return math.hypot(d[0], d[1]) <= self._radius(item) and abs(d[2]) <= p.get(
+            "NAV_MC_ALT_RAD")
+
+    def _radius(self, item: MissionItem) -> float:
+        """Acceptance radius: param2, or NAV_ACC_RAD when it is 0 / NaN."""
+        if math.isfinite(item.param2) and item.param2 > 0:
+            return float(item.param2)
+        return float(self.ctx.params.get("NAV_ACC_RAD"))

@@ -183,11 +183,18 @@ class Land(Behaviour):
 
     mode = FlightMode.LAND
 
-    def __init__(self, ctx: NavContext, view: VehicleView):
+    def __init__(self, ctx: NavContext, view: VehicleView,
+                 at_ned_m: NDArray[np.float64] | None = None):
+        """``at_ned_m``: land on this point (its north/east) instead of braking from the motion."""
         self.ctx = ctx
-        self._brake = Brake(view.pos_ned_m, view.vel_ned_m_s * np.array([1.0, 1.0, 0.0]),
-                            view.t_s, ctx.limits)
-        self._descent = Descent(view.pos_ned_m, view.t_s, ctx.ground_z_ned_m, ctx.limits,
+        if at_ned_m is None:
+            self._brake = Brake(view.pos_ned_m, view.vel_ned_m_s * np.array([1.0, 1.0, 0.0]),
+                                view.t_s, ctx.limits)
+            start = view.pos_ned_m
+        else:
+            start = np.array([at_ned_m[0], at_ned_m[1], view.pos_ned_m[2]])
+            self._brake = Brake(start, np.zeros(3), view.t_s, ctx.limits)
+        self._descent = Descent(start, view.t_s, ctx.ground_z_ned_m, ctx.limits,
                                 v_start_m_s=max(float(view.vel_ned_m_s[2]), 0.0))
         self.touched_down = view.landed
 

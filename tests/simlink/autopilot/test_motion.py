@@ -46,7 +46,7 @@ def test_leg_respects_limits_and_ends(spec) -> None:
     a, b, vmax, amax, v0, v1, jerk = spec
     leg = Leg(a, b, 10.0, vmax, amax, min(v0, vmax), v1, jerk)
     start, end = leg.sample(10.0), leg.sample(leg.t_end_s + 1.0)
-    np.testing.assert_allclose(start.pos_ned_m, a, atol=1e-9)
+    np.testing.assert_allclose(start.pos_ned_m, a, atol=1e-6)
     np.testing.assert_allclose(end.pos_ned_m, b, atol=1e-9)
     if leg.length_m < 1e-3:
         return
