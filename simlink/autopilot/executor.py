@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from mission.frames import enu_to_ned
 from mission.missionitem import MissionItem
 from simlink.autopilot.events import ItemReached, MissionState, Severity, StatusText
+from simlink.autopilot.follower import PathFollower
 from simlink.autopilot.modes import (
     PHASE_AIR,
     PHASE_GROUND,
@@ -39,7 +40,7 @@ from simlink.autopilot.modes import (
     NavContext,
     VehicleView,
 )
-from simlink.autopilot.motion import Leg, MotionSample, PathFollower, leg_between
+from simlink.autopilot.motion import Leg, MotionSample, leg_between
 from simlink.px4_modes import FlightMode
 
 log = logging.getLogger(__name__)
