@@ -22,6 +22,10 @@ class Gains:
 
     pos_p_xy_1_s: float = 1.8  # MPC_XY_P
     pos_p_z_1_s: float = 1.8  # MPC_Z_P
+    #: deceleration the position loop plans for far from its setpoint (square-root law beyond
+    #: brake / P^2 = 1.2 m horizontally, 0.6 m vertically)
+    pos_brake_xy_m_s2: float = 4.0
+    pos_brake_z_m_s2: float = 2.0
     vel_p_xy_1_s: float = 5.0  # MPC_XY_VEL_P_ACC
     vel_i_xy_1_s2: float = 2.0  # MPC_XY_VEL_I_ACC
     vel_d_xy: float = 0.0  # MPC_XY_VEL_D_ACC (on the measured acceleration)
@@ -74,7 +78,8 @@ class Gains:
         if not self.thrust_min_frac < self.thrust_max_frac:
             raise ParameterError(f"Gains.thrust_min_frac = {self.thrust_min_frac!r}: must be "
                                  "below thrust_max_frac")
-        for name in ("pos_p_xy_1_s", "pos_p_z_1_s", "vel_p_xy_1_s", "vel_p_z_1_s",
+        for name in ("pos_p_xy_1_s", "pos_p_z_1_s", "pos_brake_xy_m_s2", "pos_brake_z_m_s2",
+                     "vel_p_xy_1_s", "vel_p_z_1_s",
                      "att_p_roll_1_s", "att_p_pitch_1_s", "rate_p_rp_1_s", "rate_p_yaw_1_s"):
             if getattr(self, name) <= 0:
                 raise ParameterError(f"Gains.{name} = {getattr(self, name)!r}: must be > 0")

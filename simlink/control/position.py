@@ -1,7 +1,9 @@
 """Position and velocity control: position P -> velocity PID -> acceleration -> thrust vector.
 
 Follows PX4's ``PositionControl`` (src/modules/mc_pos_control): the position error times a gain
-plus the velocity feed-forward gives the velocity setpoint (limited), a PID on the velocity error
+plus the velocity feed-forward gives the velocity setpoint (limited; far from the setpoint the
+gain gives way to a square-root law ``v = sqrt(2 a_brake (d - d_lin / 2))``, ArduPilot's
+``sqrt_controller``, so a large position step does not overshoot), a PID on the velocity error
 plus the acceleration feed-forward gives the acceleration setpoint, and the thrust vector that
 produces it is limited with vertical priority (thrust magnitude, then tilt). The velocity
 integrators use PX4's anti-reset-windup: the integrated error is corrected by what the limits
@@ -40,6 +42,11 @@ class PositionControl:
         self._vmax_up = g.vel_max_up_m_s
         self._vmax_dn = g.vel_max_down_m_s
         self._tan_tilt = math.tan(g.tilt_max_rad)
+        self._brake_xy = g.pos_brake_xy_m_s2
+        self._brake_z = g.pos_brake_z_m_s2
+        # where the square-root law takes over from the linear P (same speed and slope there)
+        self._lin_xy = g.pos_brake_xy_m_s2 / g.pos_p_xy_1_s ** 2
+        self._lin_z = g.pos_brake_z_m_s2 / g.pos_p_z_1_s ** 2
         self._g = params.gravity_m_s2
         self._t_max = g.thrust_max_frac * params.max_thrust_n / params.mass_kg
         self._t_min = g.thrust_min_frac * params.max_thrust_n / params.mass_kg
@@ -72,6 +79,19 @@ class PositionControl:
         v0 = _vsp(psp[0], vff[0], pos[0], kp[0])
         v1 = _vsp(psp[1], vff[1], pos[1], kp[1])
         v2 = _vsp(psp[2], vff[2], pos[2], kp[2])
+        if psp[0] == psp[0] and psp[1] == psp[1]:
+            # far from the setpoint: a square-root law, so the vehicle can still brake in time
+            en, ee = psp[0] - pos[0], psp[1] - pos[1]
+            dist = math.hypot(en, ee)
+            if dist > self._lin_xy:
+                k = math.sqrt(2.0 * self._brake_xy * (dist - 0.5 * self._lin_xy)) / dist
+                v0 += (k - kp[0]) * en
+                v1 += (k - kp[1]) * ee
+        if psp[2] == psp[2]:
+            ed = psp[2] - pos[2]
+            if abs(ed) > self._lin_z:
+                k = math.sqrt(2.0 * self._brake_z * (abs(ed) - 0.5 * self._lin_z)) / abs(ed)
+                v2 += (k - kp[2]) * ed
         if v0 == v0 and v1 == v1:
             h = math.hypot(v0, v1)
             if h > self._vmax_xy:

@@ -197,3 +197,20 @@ def test_mixer_property_exact_when_feasible_else_thrust_kept_yaw_first(tw, rx, r
         assert 0 <= s < 1 + 1e-9
         assert got[1] == pytest.approx(s * tx, abs=1e-9)
         assert got[2] == pytest.approx(s * ty, abs=1e-9)
+
+
+def test_large_step_saturates_without_windup_or_overshoot(make_hovering):
+    # 40 m away: velocity and tilt limits saturate for seconds; the square-root law brakes in
+    # time and the anti-windup keeps the integrators within their bound
+    sim = make_hovering()
+    sim.set_setpoint(Setpoint.position(40.0, 0.0, -5.0, 0.0))
+    xs, ints, tilts = [], [], []
+    for _ in range(3000):  # 12 s
+        sim.step(2)
+        xs.append(sim.pos_ned_m[0])
+        ints.append(max(abs(x) for x in sim.controller.position.integral))
+        tilts.append(sim.tilt_rad)
+    assert max(xs) <= 40.0 * 1.02
+    assert abs(xs[-1] - 40.0) < 0.1
+    assert max(ints) <= DEFAULT_GAINS.vel_int_lim_m_s2 + 1e-9
+    assert max(tilts) <= DEFAULT_GAINS.tilt_max_rad + math.radians(3)
