@@ -152,12 +152,12 @@ def test_signing_required(client_key):
         conn.setup_signing(client_key, sign_outgoing=True)
     try:
         heard = None
-        deadline = time.monotonic() + 3.0
+        deadline = time.monotonic() + 2.0
         while heard is None and time.monotonic() < deadline:
             conn.mav.heartbeat_send(6, 8, 0, 0, 0)
             heard = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.3)
         conn.mav.command_long_send(1, 1, 400, 0, 1, *[0] * 6)
-        ack = _ack(conn, 400, 1.5)
+        ack = _ack(conn, 400, 1.0)
         link = srv.links[0]
         if client_key == KEY:
             assert heard is not None and conn.mav.signing.goodsig_count > 0
