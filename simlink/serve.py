@@ -25,6 +25,7 @@ import numpy as np
 from mission.geodesy import GeoOrigin
 from simlink.autopilot.events import CurrentChanged, Failsafe, Photo
 from simlink.clock import Clock, RealTimeClock
+from simlink.errors import ParameterError
 from simlink.mavlink import telemetry as tm
 from simlink.mavlink.battery import Battery
 from simlink.mavlink.codec import Codec
@@ -68,6 +69,23 @@ class ServeConfig:
     sysid: int = 1
     compid: int = 1
 
+    def __post_init__(self) -> None:
+        if not self.links:
+            raise ParameterError("ServeConfig.links = (): give at least one link URL")
+        for spec in self.links:
+            if spec.profile not in (ONBOARD, NORMAL):
+                raise ParameterError(f"LinkSpec.profile = {spec.profile!r}: must be "
+                                     f"{ONBOARD!r} or {NORMAL!r}")
+        if not (isinstance(self.speed, int | float) and 0 < self.speed <= 1000):
+            raise ParameterError(f"ServeConfig.speed = {self.speed!r}: must be in (0, 1000]")
+        if not (isinstance(self.control_hz, int | float) and 1 <= self.control_hz <= 500):
+            raise ParameterError(f"ServeConfig.control_hz = {self.control_hz!r}: must be in "
+                                 "[1, 500]")
+        for name in ("sysid", "compid"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and 1 <= v <= 255):
+                raise ParameterError(f"ServeConfig.{name} = {v!r}: must be 1..255")
+
 
 class Link:
     """A transport with its codec, stream schedule and outbox (replies go here)."""
@@ -83,6 +101,7 @@ class Link:
         self.streams = StreamScheduler(rates)
         self._log = flight_log
         self.broadcast_sink = None  # set by the server
+        self.commands: CommandHandler | None = None  # per link: it owns this link's rates
 
     def reply(self, msg) -> None:
         raw = self.codec.encode(msg)
@@ -288,14 +307,12 @@ class Server:
             log.exception("handling %s failed", msg.get_type())
 
     def _commands(self, link: Link) -> CommandHandler:
-        handler = getattr(link, "_commands", None)
-        if handler is None:
-            handler = CommandHandler(
+        if link.commands is None:
+            link.commands = CommandHandler(
                 self.ap, self._build_message, link.streams.set_interval,
                 link.streams.interval_us, self._home_alt_amsl_m, self.config.sysid,
                 self.config.compid)
-            link._commands = handler
-        return handler
+        return link.commands
 
     # ------------------------------------------------------------------ physics tick
     def _tick(self) -> None:
