@@ -21,7 +21,7 @@ def test_heartbeat_identifies_a_px4_quadrotor(served):
     assert hb.base_mode & 1 and not hb.base_mode & 128
     assert hb.custom_mode == 50593792  # AUTO.LOITER (Hold)
     assert hb.system_status == m2.MAV_STATE_STANDBY
-    assert c.conn.flightmode in ("LOITER", "HOLD", "AUTO.LOITER") or c.conn.flightmode
+    assert c.conn.flightmode == "LOITER"  # pymavlink's name for AUTO.LOITER (Hold)
 
 
 def test_streams_every_telemetry_message(served):
