@@ -140,3 +140,44 @@ def test_lockstep_runs_physics_without_waiting():
         assert -3.3 < sim.pos_ned_m[2] < -2.7
     finally:
         srv.stop()
+
+
+def test_lockstep_with_a_real_client_is_deterministic():
+    """A client and the server in one thread, no wall clock: send, then run_until (loopback UDP
+    delivers at once). The way ``mission fly --sim`` can stream in simulated time."""
+    import os
+    from pathlib import Path
+
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil
+
+    from mission.scenario import Scenario
+    from simlink.cmd_serve import build_server
+
+    sc = Scenario.from_file(Path(__file__).resolve().parents[3] / "missions" / "small.json")
+    finals = []
+    for _ in range(2):
+        srv = build_server(sc, ServeConfig(links=(LinkSpec("udpin:127.0.0.1:0"),)),
+                           clock=LockstepClock())
+        conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{srv.ports[0]}",
+                                          source_system=255, source_component=190)
+        try:
+            start = srv.sim.pos_ned_m.copy()
+            target = (start[0] + 3.0, start[1], -2.0)
+            t = 0.0
+            for k in range(400):  # 8 s of 50 Hz setpoints
+                conn.mav.set_position_target_local_ned_send(
+                    int(t * 1000), 1, 1, 1, 2552, *target, 0, 0, 0, 0, 0, 0, 0, 0)
+                if k == 60:
+                    conn.mav.command_long_send(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0)
+                if k == 62:
+                    conn.mav.command_long_send(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+                t += 0.02
+                srv.run_until(t)
+            assert srv.ap.mode.name == "OFFBOARD"
+            assert max(abs(a - b) for a, b in zip(srv.sim.pos_ned_m, target, strict=True)) < 0.2
+            finals.append(tuple(srv.sim.pos_ned_m))
+        finally:
+            conn.close()
+            srv.stop()
+    assert finals[0] == finals[1]  # same inputs, same flight, bit for bit
