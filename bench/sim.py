@@ -39,7 +39,7 @@ from mission.scenario import Scenario  # noqa: E402
 from mission.trajectory import Trajectory  # noqa: E402
 from simlink.control import DEFAULT_GAINS, Setpoint  # noqa: E402
 from simlink.dynamics import VehicleState  # noqa: E402
-from simlink.flight import fly_trajectory  # noqa: E402
+from simlink.flight import fly_trajectory, tilt_over_plan_deg  # noqa: E402
 from simlink.params import PAPER_QUAD  # noqa: E402
 from simlink.sim import Simulation  # noqa: E402
 from simlink.trajectories import takeoff_circle_land  # noqa: E402
@@ -105,26 +105,6 @@ def planned_demand(traj: Any) -> dict[str, float]:
     return {"max_acc_xy_m_s2": float(axy[i]), "max_acc_at_s": float(t[i]),
             "max_tilt_deg": float(tilt.max()), "max_tilt_drag_deg": float(tilt_d[j]),
             "max_tilt_at_s": float(t[j])}
-
-
-def tilt_over_plan_deg(r: Any, params: Any, window_s: float = 1.0) -> float:
-    """How much more the vehicle tilted than the plan asked for nearby: the largest difference
-    between the flown tilt and the planned tilt (flatness, with the airframe's drag) maximised
-    over +-``window_s``. Independent of what the plan demands, so glitches in the plan do not
-    hide what the controller adds."""
-    from scipy.ndimage import maximum_filter1d
-
-    fl, pl = r.log, r.planned
-    n = min(len(pl.t_s), int(np.count_nonzero(fl.sp_valid)))
-    k = np.array([params.drag_xy_n_s_m, params.drag_xy_n_s_m, params.drag_z_n_s_m]) \
-        / params.mass_kg
-    a = pl.acc_enu_m_s2[:n] + k * pl.vel_enu_m_s[:n]
-    plan = np.degrees(np.arctan2(np.hypot(a[:, 0], a[:, 1]), params.gravity_m_s2 + a[:, 2]))
-    w = max(1, round(2 * window_s / (pl.t_s[1] - pl.t_s[0])))
-    plan_max = maximum_filter1d(plan, size=w)
-    e = fl.euler_rad[:n]
-    flown = np.degrees(np.arccos(np.clip(np.cos(e[:, 0]) * np.cos(e[:, 1]), -1, 1)))
-    return float(np.max(flown - plan_max))
 
 
 def tracking(traj: Any, sc: Scenario | None, wind: WindConfig | None, seed: int,

@@ -34,6 +34,7 @@ from simlink.collision import Crash
 from simlink.control import Setpoint
 from simlink.dynamics import STATE_SIZE
 from simlink.errors import ParameterError
+from simlink.params import VehicleParams
 from simlink.sim import Simulation
 
 log = logging.getLogger(__name__)
@@ -259,6 +260,31 @@ def fly_trajectory(sim: Simulation, trajectory: Any, *, settle_timeout_s: float 
     wall = time.perf_counter() - wall0
     flight_log = _build_log(rows, sp_rows, t0, sim.control_dt_s, plan)
     return _result(outcome, sim, plan, flight_log, sim.t_s - t0, wall)
+
+
+def tilt_over_plan_deg(r: FlightResult, params: VehicleParams, window_s: float = 1.0) -> float:
+    """How much more the vehicle tilted than the plan asked for nearby, in degrees.
+
+    The largest difference, over the trajectory's duration, between the flown tilt and the
+    planned tilt (differential flatness with ``params``' drag in still air) maximised over
+    +-``window_s``. Unlike ``max_tilt_deg`` it does not depend on what the plan demands, so a
+    glitch in the plan does not hide (or get blamed on) what the controller adds.
+    """
+    from scipy.ndimage import maximum_filter1d
+
+    fl, pl = r.log, r.planned
+    n = min(len(pl.t_s), int(np.count_nonzero(fl.sp_valid)))
+    if n < 2:
+        return math.nan
+    k = np.array([params.drag_xy_n_s_m, params.drag_xy_n_s_m, params.drag_z_n_s_m]) \
+        / params.mass_kg
+    a = pl.acc_enu_m_s2[:n] + k * pl.vel_enu_m_s[:n]
+    plan = np.degrees(np.arctan2(np.hypot(a[:, 0], a[:, 1]), params.gravity_m_s2 + a[:, 2]))
+    w = max(1, round(2 * window_s / (pl.t_s[1] - pl.t_s[0])))
+    plan_max = maximum_filter1d(plan, size=w)
+    e = fl.euler_rad[:n]
+    flown = np.degrees(np.arccos(np.clip(np.cos(e[:, 0]) * np.cos(e[:, 1]), -1, 1)))
+    return float(np.max(flown - plan_max))
 
 
 def _build_log(rows: array, sp_rows: array, t0: float, dt: float,

@@ -3,7 +3,7 @@
 The issue's tracking targets: position RMSE <= 0.10 m, max error <= 0.3 m, no collision, lands
 within 0.2 m; and in a 3 m/s wind with gusts still no collision. Max tilt: the paper's 20 deg,
 or what the plan itself demands plus 3 deg where the plan asks for more (its acceleration at leg
-junctions): the controller must not add more than that.
+junctions); and nowhere more than 3 deg (calm) over what the plan asks for within 1 s.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import pytest
 
 from mission.pipeline import plan
 from mission.scenario import Scenario
-from simlink.flight import Outcome, fly_trajectory
+from simlink.flight import Outcome, fly_trajectory, tilt_over_plan_deg
 from simlink.params import PAPER_QUAD
 from simlink.sim import Simulation
 from simlink.wind import WindConfig
@@ -49,6 +49,7 @@ def test_substation_tracked_to_the_targets(planned):
     assert r.pos_max_err_m <= 0.30
     assert r.landing_error_m <= 0.20
     assert r.max_tilt_deg <= max(20.0, _plan_tilt_deg(traj) + 3.0)
+    assert tilt_over_plan_deg(r, PAPER_QUAD) <= 3.0
     assert math.isclose(r.trajectory_duration_s, traj.duration_s, abs_tol=0.01)
 
 
@@ -59,3 +60,4 @@ def test_substation_in_wind_and_gusts_no_collision(planned):
     assert r.outcome is Outcome.COMPLETED, r.message
     assert r.crash is None
     assert r.pos_rmse_m <= 0.15 and r.pos_max_err_m <= 0.4
+    assert tilt_over_plan_deg(r, PAPER_QUAD) <= 6.0  # gusts need tilt the plan cannot know

@@ -100,3 +100,12 @@ def test_jerk_feed_forward_removes_most_of_the_lag():
     with_ff = fly_trajectory(Simulation(), CIRCLE)
     assert with_ff.pos_rmse_m < 0.5 * without.pos_rmse_m
     assert with_ff.pos_max_err_m < 0.5 * without.pos_max_err_m
+
+
+def test_tilt_over_plan_is_small_on_a_clean_trajectory():
+    from simlink.flight import tilt_over_plan_deg
+    from simlink.params import PAPER_QUAD
+
+    r = fly_trajectory(Simulation(), CIRCLE)
+    over = tilt_over_plan_deg(r, PAPER_QUAD)
+    assert -1.0 < over <= 1.5
