@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mission.errors import PlanningError
 from mission.ordering._jit import rand_below, rng_state, warn_if_slow
 from mission.ordering.crossover import dpx, nearest_neighbour_tour
 from mission.ordering.local_search import iterated_local_search, neighbour_lists, optimise
@@ -161,4 +162,6 @@ def _normalise(tour: np.ndarray, fix_a: int, fix_b: int) -> np.ndarray:
     t = np.roll(tour, -k)
     if n > 1 and t[-1] != fix_a:
         t = np.concatenate([t[:1], t[1:][::-1]])
+    if n > 1 and t[-1] != fix_a:
+        raise PlanningError(f"memetic: the fixed edge ({fix_a}, {fix_b}) was lost (a bug)")
     return t
