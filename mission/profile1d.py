@@ -12,6 +12,7 @@ community build of ruckig they are computed by a remote cloud service.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,20 +111,41 @@ def min_distance_m(v0: float, v1: float, a_max: float, j_max: float) -> float:
     dv = abs(v1 - v0)
     if dv <= 0.0:
         return 0.0
-    t = dv / a_max + a_max / j_max if dv >= a_max**2 / j_max else 2.0 * np.sqrt(dv / j_max)
+    t = dv / a_max + a_max / j_max if dv >= a_max**2 / j_max else 2.0 * math.sqrt(dv / j_max)
     return 0.5 * (v0 + v1) * t
 
 
 def max_reachable_m_s(v0: float, dist_m: float, a_max: float, j_max: float,
                       v_cap: float) -> float:
-    """The highest speed (<= ``v_cap``) reachable from ``v0`` within ``dist_m`` (a = 0 at ends)."""
-    if min_distance_m(v0, v_cap, a_max, j_max) <= dist_m:
+    """The highest speed (<= ``v_cap``) reachable from ``v0`` within ``dist_m`` (a = 0 at ends).
+
+    Closed form, the inverse of ``min_distance_m``: with ``dv = v1 - v0``, a profile that reaches
+    ``a_max`` covers ``(2 v0 + dv) / 2 (dv / a + a / j)`` (a quadratic in ``dv``); one that does
+    not covers ``(2 v0 + dv) sqrt(dv / j)``, a cubic in ``x = sqrt(dv)`` solved by Cardano.
+    """
+    if dist_m <= 0.0 or v_cap <= v0:
+        return min(v0, v_cap)
+    a, j = a_max, j_max
+    if min_distance_m(v0, v_cap, a, j) <= dist_m:
         return v_cap
-    lo, hi = v0, v_cap
+    dv_knee = a * a / j
+    if min_distance_m(v0, v0 + dv_knee, a, j) <= dist_m:
+        # dv^2 / a + dv (a / j + 2 v0 / a) + 2 v0 a / j - 2 L = 0
+        qa, qb, qc = 1.0 / a, a / j + 2.0 * v0 / a, 2.0 * v0 * a / j - 2.0 * dist_m
+        dv = (-qb + math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
+    else:
+        # x^3 + 2 v0 x - L sqrt(j) = 0, one real root (p > 0)
+        p, q = 2.0 * v0, dist_m * math.sqrt(j)
+        r = math.sqrt(q * q / 4.0 + p**3 / 27.0)
+        x = math.cbrt(q / 2.0 + r) + math.cbrt(q / 2.0 - r)
+        for _ in range(2):  # Newton polish (Cardano cancels for tiny roots)
+            x = max(x - (x**3 + p * x - q) / (3.0 * x * x + p), 0.0)
+        dv = x * x
+    v1 = min(v_cap, v0 + max(dv, 0.0))
+    if min_distance_m(v0, v1, a, j) <= dist_m:
+        return v1
+    lo, hi = v0, v1  # rounding: bisect the last bit
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        if min_distance_m(v0, mid, a_max, j_max) <= dist_m:
-            lo = mid
-        else:
-            hi = mid
+        lo, hi = (mid, hi) if min_distance_m(v0, mid, a, j) <= dist_m else (lo, mid)
     return lo
