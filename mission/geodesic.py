@@ -6,7 +6,7 @@ Method (chosen for speed; see ``docs/worldmap.md``):
    occupied, so its signed distance never reads much more than the truth).
 2. A coarse lattice over ``scenario.bounds`` (about ``_TARGET_NODES`` nodes, never finer than the
    map) keeps the nodes whose clearance is at least ``safety + margin`` plus the grid's error
-   allowance; 16-connected edges (the 8 king moves and the 8 knight moves) are kept when samples
+   allowance; 32-connected edges (king, knight and (3, 1) / (3, 2) moves) are kept when samples
    along them stay that clear.
 3. Each mission point is joined to the free nodes around it by segments that clear the *exact*
    geometry by the safety distance (points may sit closer to obstacles than the margin).
@@ -17,7 +17,7 @@ Method (chosen for speed; see ``docs/worldmap.md``):
    much as the end points themselves have), then verifies the result. Every check is a
    closed-form segment-to-obstacle distance (``_Exact``), not a sampling.
 
-The lattice metric overestimates a straight run by at most 2.7 % (16-connected); string pulling
+The lattice metric overestimates a straight run by at most 1.3 % (32-connected); string pulling
 removes most of that, so ``dist_m`` is an upper estimate of ``length_m``.
 """
 
@@ -42,11 +42,14 @@ from mission.worldmap import WorldMap
 log = logging.getLogger(__name__)
 
 MARGIN_M = 0.25  # clearance kept beyond vehicle.safety_distance_m, room for the smooth curve
-_TARGET_NODES = 45_000  # first lattice: fast (one Dijkstra ~5-10 ms)
+_TARGET_NODES = 25_000  # first lattice: fast (one Dijkstra ~5-10 ms)
 _MAX_NODES = 400_000  # fallback lattice for narrow passages ...
 _WORK_BUDGET = 12_000_000  # ... and at most this many (points x nodes)
 _MAX_REACH_CELLS = 2_000_000  # reachability map
-_OFFSETS = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2))  # (dx, dy)
+# (dx, dy) of the undirected edges: 32-connected (king, knight and (3, 1), (3, 2) moves); reads a
+# straight run at most 1/cos(18.4 deg / 2) - 1 = 1.3 % long (16-connected: 2.7 %, 8-: 8.2 %)
+_OFFSETS = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2),
+            (3, 1), (3, 2), (1, 3), (2, 3), (3, -1), (3, -2), (1, -3), (2, -3))
 _CHUNK_SOURCES = 32
 _PAIR_CHUNK = 250_000  # segment x edge pairs per vectorised exact check
 
