@@ -1,0 +1,139 @@
+"""Benchmark of the timing stage (``mission.timing.time_flight``) alone.
+
+For the bundled scenarios and random sites (``mission.sitegen.random_site``, fixed seeds) it
+builds the smooth path (a greedy nearest-neighbour order on geodesic legs, then
+``mission.optimize.optimize_path``; not timed), then times the flight and judges the written
+``trajectory.csv`` with ``mission.timecheck``. Per scenario and yaw mode it prints:
+
+- flight duration, its lower bound (time-optimal under |v| and |a| only, jerk ignored) and the
+  ratio, also for the coverage path alone (no takeoff/landing);
+- achieved |v|, |a|, |j|, |yaw rate| from the CSV by finite differences, against the limits;
+- the largest deviation of the CSV rows from the geometric path and the least clearance;
+- the timing stage's compute time and its number of ruckig segments.
+
+Usage::
+
+    .venv/bin/python bench/timing.py                       # bundled + random 10/20/40
+    .venv/bin/python bench/timing.py --random 10 30 --no-bundled --yaw travel
+    .venv/bin/python bench/timing.py --json out.json
+
+Run on an idle machine: compute times are wall-clock.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SEED = 2026
+
+
+def nearest_neighbour_legs(sc: Any) -> SimpleNamespace:
+    """A quick stand-in for the ordering stage: greedy order, geodesic legs."""
+    from mission.geodesic import shortest_paths
+
+    pts = np.vstack([sc.start_m, sc.poi_xy_m, sc.end_m])
+    ps = shortest_paths(sc, pts)
+    order, left = [0], set(range(1, len(pts) - 1))
+    while left:
+        nxt = min(left, key=lambda k: ps.dist_m[order[-1], k])
+        order.append(nxt)
+        left.remove(nxt)
+    order.append(len(pts) - 1)
+    return SimpleNamespace(legs=[ps.path(a, b) for a, b in zip(order[:-1], order[1:],
+                                                                strict=True)])
+
+
+def measure(sc: Any, label: str, yaw_modes: list[str]) -> list[dict[str, Any]]:
+    from mission.optimize import optimize_path
+    from mission.timecheck import check_trajectory_csv
+    from mission.timing import time_flight
+    from mission.worldmap import WorldMap
+
+    smooth = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_legs(sc))
+    rows = []
+    lim = sc.vehicle
+    for yaw in yaw_modes:
+        t0 = time.perf_counter()
+        flight = time_flight(sc, smooth, yaw=yaw)
+        compute = time.perf_counter() - t0
+        with tempfile.TemporaryDirectory() as d:
+            csv = Path(d) / "trajectory.csv"
+            flight.trajectory.to_csv(csv, 50.0)
+            ref = np.vstack([leg.path.sample(0.005)[1] for leg in flight.legs])
+            chk = check_trajectory_csv(csv, sc, ref)
+        s = flight.summary
+        rows.append({
+            "label": label, "yaw": yaw, "n_pois": len(sc.pois),
+            "path_length_m": round(flight.legs[1].path.length_m if len(flight.legs) > 1
+                                   else flight.legs[0].path.length_m, 1),
+            "duration_s": round(s.duration_s, 2), "lower_bound_s": round(s.lower_bound_s, 2),
+            "ratio": round(s.ratio, 4), "path_ratio": round(s.path_ratio, 4),
+            "max_speed_m_s": round(chk.max_speed_m_s, 3), "limit_speed_m_s": lim.max_speed_m_s,
+            "max_accel_m_s2": round(chk.max_accel_m_s2, 3), "limit_accel_m_s2": lim.max_accel_m_s2,
+            "max_jerk_m_s3": round(chk.max_jerk_m_s3, 3), "limit_jerk_m_s3": lim.max_jerk_m_s3,
+            "max_yaw_rate_deg_s": round(float(np.degrees(chk.max_yaw_rate_rad_s)), 2),
+            "limit_yaw_rate_deg_s": round(float(np.degrees(lim.max_yaw_rate_rad_s)), 2),
+            "max_deviation_mm": round(1000 * chk.max_deviation_m, 3),
+            "min_clearance_m": round(chk.min_clearance_m, 3),
+            "checks_ok": chk.ok, "failures": list(chk.failures),
+            "compute_s": round(compute, 3), "n_segments": s.n_segments,
+        })
+        print(_line(rows[-1]), flush=True)
+    return rows
+
+
+def _line(r: dict[str, Any]) -> str:
+    return (f"{r['label']:<12} {r['yaw']:<6} L={r['path_length_m']:>7.1f} m  "
+            f"T={r['duration_s']:>7.1f} s  LB={r['lower_bound_s']:>7.1f} s  "
+            f"ratio={r['ratio']:.3f} (path {r['path_ratio']:.3f})  "
+            f"|v|={r['max_speed_m_s']:.2f}/{r['limit_speed_m_s']:g} "
+            f"|a|={r['max_accel_m_s2']:.2f}/{r['limit_accel_m_s2']:g} "
+            f"|j|={r['max_jerk_m_s3']:.2f}/{r['limit_jerk_m_s3']:g} "
+            f"yaw={r['max_yaw_rate_deg_s']:.1f}/{r['limit_yaw_rate_deg_s']:g} deg/s  "
+            f"dev={r['max_deviation_mm']:.2f} mm  clr={r['min_clearance_m']:.2f} m  "
+            f"ok={r['checks_ok']}  {r['compute_s']:.2f} s  {r['n_segments']} seg")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--random", type=int, nargs="*", default=[10, 20, 40],
+                    help="POI counts of the random sites (seed 2026 + index)")
+    ap.add_argument("--no-bundled", action="store_true", help="skip missions/*.json")
+    ap.add_argument("--yaw", choices=("travel", "poi", "both"), default="both")
+    ap.add_argument("--json", type=Path, help="also write the rows as JSON")
+    args = ap.parse_args(argv)
+    sys.path.insert(0, str(ROOT))
+    from mission.scenario import Scenario
+    from mission.sitegen import random_site
+
+    yaw_modes = ["travel", "poi"] if args.yaw == "both" else [args.yaw]
+    cases: list[tuple[str, Any]] = []
+    if not args.no_bundled:
+        for f in sorted((ROOT / "missions").glob("*.json")):
+            cases.append((f.stem, Scenario.from_file(f)))
+    for i, n in enumerate(args.random):
+        name = f"random{n}"
+        cases.append((name, Scenario.from_dict(random_site(n, seed=SEED + i), source=name)))
+    rows: list[dict[str, Any]] = []
+    for label, sc in cases:
+        rows += measure(sc, label, yaw_modes)
+    ratios = [r["ratio"] for r in rows]
+    print(f"ratio to the lower bound: min {min(ratios):.3f}, median {np.median(ratios):.3f}, "
+          f"max {max(ratios):.3f}; all checks ok: {all(r['checks_ok'] for r in rows)}")
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
