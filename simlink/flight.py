@@ -255,8 +255,8 @@ def fly_trajectory(sim: Simulation, trajectory: Any, *, settle_timeout_s: float 
                 if err < SETTLE_POS_M and math.hypot(*s[3:6]) < SETTLE_SPEED_M_S:
                     outcome = Outcome.COMPLETED
                     break
-        rows.extend(sim.flat_state)
-        sp_rows.append(-1)
+    rows.extend(sim.flat_state)  # the final state (where it landed, settled or crashed)
+    sp_rows.append(-1)
     wall = time.perf_counter() - wall0
     flight_log = _build_log(rows, sp_rows, t0, sim.control_dt_s, plan)
     return _result(outcome, sim, plan, flight_log, sim.t_s - t0, wall)

@@ -109,3 +109,12 @@ def test_tilt_over_plan_is_small_on_a_clean_trajectory():
     r = fly_trajectory(Simulation(), CIRCLE)
     over = tilt_over_plan_deg(r, PAPER_QUAD)
     assert -1.0 < over <= 1.5
+
+
+def test_crash_log_ends_where_it_crashed():
+    pole = Circle("pole", (10.0, 0.0), 1.0)
+    tr = hops([(0, 0, 0), (0, 0, 3), (20, 0, 3)], [3.0, 8.0])
+    r = fly_trajectory(Simulation(obstacles=(pole,)), tr)
+    assert r.outcome is Outcome.CRASHED
+    last = r.log.pos_enu_m[-1]
+    assert last[0] == pytest.approx(r.crash.pos_ned_m[1]) and last[1] == pytest.approx(0, abs=0.1)
