@@ -119,15 +119,18 @@ def _draw_pois(ax, scenario: Scenario, *, circles: bool = True) -> None:
 
 
 def _draw_start_end(ax, scenario: Scenario) -> None:
-    sx, sy = scenario.start_m
-    ex, ey = scenario.end_m
-    ax.scatter([sx], [sy], marker="^", s=110, color="black", edgecolor="white", zorder=7)
-    ax.annotate("start", (sx, sy), textcoords="offset points", xytext=(6, -12), fontsize=8,
-                fontweight="bold", zorder=7)
+    points = [("start = end" if scenario.closed else "start", scenario.start_m, "^", 110)]
     if not scenario.closed:
-        ax.scatter([ex], [ey], marker="s", s=90, color="black", edgecolor="white", zorder=7)
-        ax.annotate("end", (ex, ey), textcoords="offset points", xytext=(6, -12), fontsize=8,
-                    fontweight="bold", zorder=7)
+        points.append(("end", scenario.end_m, "s", 90))
+    b = scenario.bounds
+    for label, (x, y), marker, size in points:
+        ax.scatter([x], [y], marker=marker, s=size, color="black", edgecolor="white", zorder=7)
+        # keep the label inside the axes: put it on the side facing the site's centre
+        right = x > b.x_min_m + 0.85 * b.width_m
+        low = y < b.y_min_m + 0.08 * b.height_m
+        ax.annotate(label, (x, y), textcoords="offset points",
+                    xytext=(-7 if right else 7, 5 if low else -12),
+                    ha="right" if right else "left", fontsize=8, fontweight="bold", zorder=7)
 
 
 def _legend_handles(scenario: Scenario, extra: Sequence[object] = (), *, circles: bool = True
