@@ -95,6 +95,18 @@ def test_command_int_is_handled_like_command_long(served):
     assert srv.ap.mode.name == "LAND"
 
 
+def test_timesync_and_ping_answered(served):
+    srv, c = served
+    c.hello()
+    c.mav.timesync_send(0, 123456789)
+    ts = c.wait("TIMESYNC", cond=lambda m: m.ts1 == 123456789)
+    assert ts is not None and ts.tc1 > 0
+    c.mav.ping_send(42, 7, 1, 1)
+    p = c.wait("PING", cond=lambda m: m.seq == 7)
+    assert p is not None and p.time_usec == 42 and (p.target_system, p.target_component) == (
+        255, 190)
+
+
 def test_set_message_interval_changes_the_rate(served):
     srv, c = served
     c.hello()
