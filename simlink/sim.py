@@ -213,10 +213,10 @@ class Simulation:
         wind = self.wind
         zero = self._zero_dist
         check = self.collision.has_obstacles
-        for _ in range(n):
-            if self._crash is not None:
-                self._steps += 1
-                continue
+        for i in range(n):
+            if self._crash is not None:  # a wreck: time passes, nothing moves
+                self._steps += n - i
+                break
             if self._steps % div == 0:
                 self._cmd = self._control()
             d = wind.step() if wind is not None else zero
