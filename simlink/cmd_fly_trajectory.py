@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import sys
 from pathlib import Path
 
 from mission.frames import enu_to_ned, yaw_enu_to_ned
@@ -82,12 +83,18 @@ def run(args: argparse.Namespace) -> int:
         start = enu_to_ned([p[0], p[1], min(p[2], 0.0)])
         sim = Simulation(start_ned_m=tuple(float(v) for v in start), yaw_ned_rad=yaw0, **kw)
     result = fly_trajectory(sim, traj, settle_timeout_s=args.settle_timeout_s)
-    if args.log:
-        write_flight_log(args.log, result)
-    if args.figure:
-        from simlink.figures import plot_states
+    try:
+        if args.log:
+            write_flight_log(args.log, result)
+        if args.figure:
+            from simlink.figures import plot_states
 
-        plot_states(result.log, result.planned, args.figure, title=Path(args.trajectory).name)
+            plot_states(result.log, result.planned, args.figure,
+                        title=Path(args.trajectory).name)
+    except OSError as e:
+        print(f"simlink: error: cannot write {e.filename or 'output'}: {e.strerror or e}",
+              file=sys.stderr)
+        return 2
     d = result.to_dict()
     print(f"{result.outcome.name}: {result.message}")
     print(f"  flight {d['flight_time_s']:.1f} s, position error rmse {d['pos_rmse_m']:.3f} m, "

@@ -50,3 +50,14 @@ def test_user_errors_exit_2_without_output(tmp_path, capsys):
     assert main(["fly-trajectory", str(good), "--wind-m-s", "-3"]) == 2
     assert main(["fly-trajectory", str(good), "--physics-hz", "100"]) == 2
     assert not log.exists() and not (tmp_path / "flight.json").exists()
+
+
+def test_unwritable_log_exits_2(tmp_path, capsys):
+    good = tmp_path / "good.csv"
+    hops([(0, 0, 0), (0, 0, 2)], [2.0]).to_csv(good, 50)
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    rc = main(["fly-trajectory", str(good), "--log", str(blocker / "flight.csv")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "cannot write" in err and "Traceback" not in err
