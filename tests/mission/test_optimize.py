@@ -229,3 +229,25 @@ def test_single_threaded_blas_restores_the_thread_count():
     with single_threaded_blas():
         assert all(get() == 1 for get, _ in controls)
     assert [get() for get, _ in controls] == before
+
+
+@pytest.mark.parametrize("degree", [3, 4, 7])
+def test_other_degrees_plan_too(degree):
+    raw = {**_raw(MISSIONS / "small.json"), "planner": {"spline_degree": degree}}
+    sc = Scenario.from_dict(raw, source="small.json")
+    result = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_order(sc))
+    assert result.spline.degree == degree
+    _assert_really_good(sc, result)
+
+
+def test_coverage_margin_out_of_range_is_a_scenario_error():
+    raw = {**_raw(MISSIONS / "small.json"), "planner": {"coverage_margin": 1.5}}
+    sc = Scenario.from_dict(raw, source="small.json")
+    with pytest.raises(ValueError, match=r"small.json: planner.coverage_margin = 1.5"):
+        optimize_path(sc, WorldMap.build(sc), nearest_neighbour_order(sc))
+
+
+def _raw(path: Path) -> dict:
+    import json
+
+    return json.loads(path.read_text())
