@@ -4,8 +4,9 @@ Implements the paper's cost (section "Optimized B-Spline"), minimised as ``0.5 |
 with ``eps_total = w_s eps_s + w_b eps_b + w_e eps_e + w_t eps_t + w_p eps_p`` stacked as blocks:
 
 - ``eps_s`` smoothness: velocity ``q'/T``, acceleration ``q''/T^2`` and jerk ``q'''/T^3`` of the
-  curve ``q(u)``, ``t = T u``, each normalised by the vehicle limit and integrated over ``u`` with
-  5-point Gauss-Legendre quadrature per knot interval (exact for degree <= 5 polynomials);
+  curve ``q(u)``, ``t = T u``, each normalised by the vehicle limit and integrated exactly over
+  ``u``: ``int |q^(r)|^2 du = ||U_r D_r P||^2`` with ``U_r`` the banded Cholesky factor of the
+  degree ``p - r`` basis' Gram matrix (one residual per derivative control point, not per sample);
 - ``eps_e`` obstacles: ``max(0, d_safe + margin - sdf(q(u_k)))`` at dense samples *along the
   curve*, plus a hinge keeping the samples inside the site bounds (the paper's ``g(x) <= 0``);
 - ``eps_b`` boundary: zero velocity at both ends (the end positions are hard equality
