@@ -133,10 +133,11 @@ def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float =
     step = _lattice_step(scenario, _TARGET_NODES)
     world = _conservative_map(scenario, _map_step(scenario, step / 4))
     search = _Search(scenario, world, pts, step, margin_m)
+    if np.isinf(search.dist_m).any():
+        check_reachable(scenario)  # a walled-in POI is the user's error: say which
     if np.isinf(search.dist_m).any() and margin_m > 0:
         log.info("geodesic: some points are not joined on the %.2f m lattice with a %.2f m margin;"
                  " retrying without margin", step, margin_m)
-        check_reachable(scenario)
         search = _Search(scenario, world, pts, step, 0.0)
     if np.isinf(search.dist_m).any():
         # finer, within a work budget: n Dijkstra runs over the lattice
@@ -147,7 +148,6 @@ def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float =
         if fine < step:
             log.info("geodesic: some points are still not joined; retrying on a %.2f m lattice",
                      fine)
-            check_reachable(scenario)
             search = _Search(scenario, world, pts, fine, 0.0)
         if np.isinf(search.dist_m).any():
             i, j = np.argwhere(np.isinf(search.dist_m))[0]

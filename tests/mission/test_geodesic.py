@@ -296,3 +296,18 @@ def test_bad_points_are_rejected() -> None:
         shortest_paths(_SUB, [1.0, 2.0, 3.0])
     with pytest.raises(ScenarioError, match="must be finite"):
         shortest_paths(_SUB, [[1.0, 2.0], [math.nan, 3.0]])
+
+
+def test_walled_in_poi_is_a_scenario_error_even_without_margin() -> None:
+    pois = [{"id": "A", "x_m": 50, "y_m": 30}, {"id": "T4", "x_m": 20, "y_m": 30}]
+    sc = _scenario(_box(20.0, 30.0, 3.0, 1.0, "W"), pois)
+    with pytest.raises(ScenarioError, match=r"pois\[1\] \(T4\)"):
+        shortest_paths(sc, _points(sc), margin_m=0.0)
+
+
+def test_a_point_inside_an_obstacle_is_a_planning_error() -> None:
+    from mission.errors import PlanningError
+    sc = _scenario([{"id": "C", "type": "circle", "x_m": 30, "y_m": 20, "radius_m": 3}],
+                   [{"id": "A", "x_m": 50, "y_m": 30}])
+    with pytest.raises(PlanningError, match=r"point 1 \(30\.0, 20\.0\)"):
+        shortest_paths(sc, [[5.0, 5.0], [30.0, 20.0]])
