@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 from autopilot_harness import ORIGIN, Flight, enu, item_at
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mission.frames import enu_to_ned
 from simlink.autopilot import (
@@ -203,3 +205,31 @@ def test_dense_waypoints_are_flown_through_without_stopping() -> None:
     assert slow == 0                                           # no stop-and-go on the circle
     assert circle_s < 2 * math.pi * 8.0 / 3.0 * 1.3            # near the 3 m/s mission speed
     assert f.max_tilt_rad < math.radians(25)
+
+
+@settings(max_examples=5, deadline=None)
+@given(st.lists(st.tuples(st.floats(-25, 25), st.floats(-25, 25), st.floats(2.0, 8.0)),
+                min_size=1, max_size=6),
+       st.floats(1.0, 6.0), st.sampled_from([0.0, 0.5, 2.0]))
+def test_random_missions_complete_in_order(waypoints, speed, radius) -> None:
+    items = [item_at(0, 22, (0.0, 0.0, 3.0)), item_at(1, 178, param1=1.0, param2=speed)]
+    items += [item_at(i + 2, 16, w, param2=radius) for i, w in enumerate(waypoints)]
+    items.append(item_at(len(items), 21, (*waypoints[-1][:2], 0.0)))
+    f = fly(items, params={"NAV_ACC_RAD": 2.0}, timeout_s=400)
+    assert [e.seq for e in f.of(ItemReached)] == list(range(len(items)))
+    assert f.sim.crashed is None and f.ap.landed
+    assert f.track_err_m < 0.6
+    np.testing.assert_allclose(enu(f.sim.pos_ned_m)[:2], waypoints[-1][:2], atol=0.3)
+
+
+def test_home_is_where_the_vehicle_armed() -> None:
+    f = Flight(params={"RTL_RETURN_ALT": 5.0}, start_ned_m=(6.0, -4.0, 0.0))
+    f.ap.missions.set_items(0, [item_at(0, 22, (0, 0, 3.0)),
+                                item_at(1, 16, (10.0, 10.0, 3.0), param2=0.5),
+                                item_at(2, 20)])
+    f.ap.start_mission()
+    np.testing.assert_allclose(f.ap.home_ned_m, (6.0, -4.0, 0.0))
+    lat, lon, alt = f.ap.home_geodetic()
+    np.testing.assert_allclose(ORIGIN.to_enu(lat, lon, alt), (-4.0, 6.0, 0.0), atol=1e-6)
+    f.run_until(lambda: not f.ap.armed, 90)
+    np.testing.assert_allclose(f.sim.pos_ned_m[:2], (6.0, -4.0), atol=0.3)   # RTL to home
