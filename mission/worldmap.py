@@ -21,7 +21,10 @@ slip between centres and the field never reads more than ~0.21 cells above the t
 The geodesic stage uses that form.
 
 Memory bound: a grid larger than ``planner.max_grid_cells`` is coarsened (a warning names the new
-step); with no obstacles the map is a small constant field and costs nothing.
+step; ``grid_spec`` tells the size without allocating). Grids above ``_TILE**2`` cells get their
+transform tile by tile with a ``_HALO`` of context, bounding the scratch memory; the field is then
+exact up to the halo's distance from an edge and clamped beyond. With no obstacles the map is a
+small constant field and costs nothing.
 """
 
 from __future__ import annotations
@@ -142,8 +145,7 @@ class WorldMap:
         the grid the clamped axes get the unit vector pointing back onto the grid.
         """
         d, g = self._lookup(pts_m, gradient=True)
-        assert g is not None
-        return d, g
+        return d, (g if g is not None else np.zeros((len(d), 2)))
 
     def _lookup(self, pts_m: ArrayLike, *, gradient: bool
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
