@@ -176,6 +176,7 @@ def optimize_path(scenario: Scenario, world: DistanceField, order_result: HasLeg
     state = _RepairState.fresh(scenario, spline)
     length0 = max(spline.length_m(), 1e-3)
     t_s = length0 / scenario.vehicle.max_speed_m_s
+    log.info("smooth path: optimising %d control points along %.0f m", spline.n_control, length0)
     with single_threaded_blas():
         return _solve_and_repair(scenario, world, spline, state, weights, length0, t_s, t0,
                                  progress)
