@@ -154,6 +154,9 @@ class WorldMap:
         ny, nx = self.shape
         u = (p[:, 0] - self.x0_m) / h
         v = (p[:, 1] - self.y0_m) / h
+        bad = ~(np.isfinite(u) & np.isfinite(v))  # NaN/inf in, NaN out (never a wild index)
+        if bad.any():
+            u, v = np.where(bad, 0.0, u), np.where(bad, 0.0, v)
         uc = np.clip(u, 0.0, nx - 1.0)
         vc = np.clip(v, 0.0, ny - 1.0)
         i = np.minimum(uc.astype(np.int64), nx - 2)
@@ -168,6 +171,8 @@ class WorldMap:
         oy = (v - vc) * h
         off = np.hypot(ox, oy)
         d = d - off
+        if bad.any():
+            d[bad] = np.nan
         if not gradient:
             return d, None
         gx = ((b - a) * (1 - fy) + (e - c) * fy) / h
@@ -176,7 +181,10 @@ class WorldMap:
         safe = np.where(outside, off, 1.0)
         gx = np.where(ox != 0, -ox / safe, gx)
         gy = np.where(oy != 0, -oy / safe, gy)
-        return d, np.column_stack([gx, gy])
+        grad = np.column_stack([gx, gy])
+        if bad.any():
+            grad[bad] = np.nan
+        return d, grad
 
 
 @dataclass(frozen=True)

@@ -230,3 +230,10 @@ def test_big_many_sided_polygon_is_rasterised_in_chunks() -> None:
     centres = np.column_stack([gx.ravel(), gy.ravel()])
     exact_inside = signed_distance(sc.obstacles, centres) <= 0.0
     np.testing.assert_array_equal(w.occupied.ravel(), exact_inside)
+
+
+def test_non_finite_points_give_nan_not_a_wild_index(world: WorldMap) -> None:
+    pts = np.array([[np.nan, 3.0], [5.0, np.inf], [5.0, 5.0]])
+    d, g = world.distance_and_gradient(pts)
+    assert np.isnan(d[:2]).all() and np.isnan(g[:2]).all()
+    assert np.isfinite(d[2]) and np.isfinite(g[2]).all()
