@@ -370,8 +370,11 @@ class Autopilot:
 
     def offboard_setpoint(self, sp: OffboardSetpoint, t_s: float) -> None:
         """A valid decoded SET_POSITION_TARGET_LOCAL_NED arrived at ``t_s`` (proof of life)."""
-        self._t_s = max(self._t_s, float(t_s))
-        self.offboard.feed(sp, float(t_s))
+        t = float(t_s)
+        if not math.isfinite(t):
+            t = self._t_s
+        self._t_s = max(self._t_s, t)
+        self.offboard.feed(sp, t)
 
     # -- the tick -----------------------------------------------------------------------------
     def update(self, t_s: float) -> None:

@@ -41,6 +41,7 @@ from simlink.autopilot.modes import (
     VehicleView,
 )
 from simlink.autopilot.motion import Leg, MotionSample, leg_between
+from simlink.errors import SimlinkError
 from simlink.px4_modes import FlightMode
 
 log = logging.getLogger(__name__)
@@ -72,8 +73,8 @@ LOOKAHEAD = 64
 LOOKAHEAD_M = 40.0
 
 
-class UnsupportedItemError(Exception):
-    """Internal: the current item cannot be flown (the message becomes the STATUSTEXT)."""
+class UnsupportedItemError(SimlinkError, ValueError):
+    """The current mission item cannot be flown (the message becomes the STATUSTEXT)."""
 
 
 def item_position_ned(ctx: NavContext, item: MissionItem, view: VehicleView
