@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import BSpline as ScipyBSpline
 
@@ -36,12 +36,13 @@ def test_partition_of_unity(spline, us):
 @given(splines(), st.floats(0.02, 0.98), st.integers(min_value=1, max_value=3))
 def test_derivative_matches_finite_difference(spline, u, order):
     h = 1e-5
+    if order >= spline.degree:  # the degree-th derivative is piecewise constant: jumps at knots
+        assume(np.min(np.abs(spline.knots - u)) > 10 * h)
     lo = spline(np.array([u - h]), order - 1)
     hi = spline(np.array([u + h]), order - 1)
     fd = (hi - lo) / (2 * h)
     exact = spline(np.array([u]), order)
     scale = max(1.0, float(np.abs(exact).max()))
-    # finite differences are inaccurate across a knot where the next derivative jumps
     assert np.allclose(fd, exact, atol=1e-3 * scale, rtol=1e-3)
 
 
