@@ -486,9 +486,11 @@ class Autopilot:
 
     # -- setpoints ----------------------------------------------------------------------------
     def _send(self, sp: Setpoint | None) -> None:
+        if not self.armed:
+            self.position_target = None
+            return
         self.position_target = sp
-        if self.armed:
-            self.sim.set_setpoint(sp)
+        self.sim.set_setpoint(sp)
 
     def _fly(self, g: Guidance, view: VehicleView) -> None:
         if g.motion is None or not view.armed:
