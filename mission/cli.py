@@ -14,7 +14,7 @@ import sys
 from mission import __version__
 from mission.errors import MissionError
 
-_COMMANDS = ("cmd_order", "cmd_plan")
+_COMMANDS = ("cmd_order", "cmd_plan", "cmd_fly")
 
 log = logging.getLogger(__name__)
 

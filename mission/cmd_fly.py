@@ -1,0 +1,302 @@
+"""``mission fly SCENARIO --sim --out DIR``: plan, fly over MAVLink, report what happened.
+
+Plans the scenario (``mission.pipeline``), writes the plan's outputs into DIR, connects to a
+vehicle (``--connect URL``, default ``udpin:127.0.0.1:14540``, PX4 SITL's API link; or ``--sim``:
+the built-in simlink vehicle on a free loopback port), flies the trajectory in OFFBOARD
+(:mod:`mission.offboard`) or the uploaded ``.plan`` in Mission mode (:mod:`mission.missionfly`),
+and writes ``DIR/flight/`` (:mod:`mission.flyreport`).
+
+``--sim`` runs simlink in this process: by default in lockstep with the setpoint stream (each
+setpoint is sent, then the simulator advances exactly to the next deadline: as fast as the CPU
+allows, deterministic, and the stream stays in simulation time); ``--speed N`` instead runs it
+in a thread on a real-time clock N times faster than the wall clock.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from mission.errors import MissionError, ScenarioError
+from mission.frames import ned_to_enu
+from mission.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, WallClock
+from mission.scenario import Scenario
+from mission.vehicle import TlogWriter, VehicleLink, open_connection
+
+log = logging.getLogger(__name__)
+DEFAULT_URL = "udpin:127.0.0.1:14540"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "fly", help="plan and fly a mission over MAVLink (--sim: on the built-in simulator)",
+        description="Plan SCENARIO, fly it on a PX4 vehicle over MAVLink and write the flight "
+                    "report into DIR/flight (flight.json, trajectory.png, states.png, "
+                    "session.tlog). --sim flies the built-in simlink vehicle.")
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario JSON file")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--sim", action="store_true",
+                       help="fly the built-in simulator (simlink) on a free loopback port")
+    where.add_argument("--connect", metavar="URL", default=None,
+                       help=f"pymavlink URL of the vehicle (default {DEFAULT_URL})")
+    p.add_argument("--speed", type=float, default=None, metavar="N",
+                   help="--sim only: simulation speed x real time (default: lockstep, as fast "
+                        "as possible)")
+    p.add_argument("--rate-hz", type=float, default=50.0, metavar="HZ",
+                   help="offboard setpoint rate (default 50, >= 20)")
+    p.add_argument("--mode", choices=("offboard", "mission"), default="offboard",
+                   help="stream OFFBOARD setpoints (default) or fly the uploaded .plan in "
+                        "Mission mode")
+    p.add_argument("--yaw", choices=("travel", "poi"), default="travel",
+                   help="heading of the plan (default travel)")
+    p.add_argument("--home-tolerance-m", type=float, default=3.0, metavar="M",
+                   help="refuse to arm if home is farther than this from the scenario start "
+                        "(default 3)")
+    p.add_argument("--tracking-limit-m", type=float, default=2.0, metavar="M",
+                   help="switch to Hold when the vehicle is this far off the plan (default 2)")
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=run)
+
+
+# ---------------------------------------------------------------------- simulator harness
+class LockstepSimClock:
+    """A flight clock that *is* the simulator: sleeping advances simlink to the deadline."""
+
+    def __init__(self, server: Any):
+        self.server = server
+        self._dt = float(server.ctrl_dt_s)
+        self._t0 = float(server.t_s)
+
+    def now_s(self) -> float:
+        return float(self.server.t_s)
+
+    def sleep_until(self, t_s: float) -> None:
+        k = math.ceil((t_s - self._t0) / self._dt - 1e-6)
+        target = self._t0 + k * self._dt
+        if target > self.server.t_s + 1e-9:
+            self.server.run_until(target)
+
+
+class SimVehicle:
+    """simlink in this process, serving one loopback link (udpin on a free port)."""
+
+    def __init__(self, scenario: Scenario, speed: float | None):
+        from simlink.clock import LockstepClock
+        from simlink.cmd_serve import build_server
+        from simlink.serve import LinkSpec, ServeConfig
+
+        self.lockstep = speed is None
+        config = ServeConfig(links=(LinkSpec("udpin:127.0.0.1:0"),),
+                             speed=1.0 if speed is None else float(speed))
+        self.server = build_server(scenario, config,
+                                   clock=LockstepClock() if self.lockstep else None)
+        self.url = f"udpout:127.0.0.1:{self.server.ports[0]}"
+        self.clock = LockstepSimClock(self.server) if self.lockstep else WallClock(speed or 1.0)
+        if not self.lockstep:
+            self.server.start()
+
+    def cut_link(self) -> None:
+        """Fault injection: from now on every packet is lost in both directions."""
+        from simlink.transport import Faults
+
+        for link in self.server.links:
+            link.transport._in.faults = Faults(drop=1.0)
+            link.transport._out.faults = Faults(drop=1.0)
+
+    def settle(self, max_s: float = 60.0) -> None:
+        """Let the vehicle finish what it does alone (failsafe, landing) for up to ``max_s``."""
+        end = self.clock.now_s() + max_s
+        while self.clock.now_s() < end and (self.server.sim.armed or not self.server.ap.landed):
+            if self.server.sim.crashed is not None:
+                break
+            self.clock.sleep_until(self.clock.now_s() + 0.5)
+
+    def facts(self) -> dict[str, Any]:
+        """What the simulator knows and the link may not have told (failsafes, crash, photos)."""
+        s = self.server
+        crash = s.sim.crashed
+        return {"final_mode": s.ap.mode.name, "armed": bool(s.sim.armed),
+                "landed": bool(s.ap.landed),
+                "failsafes": [{"reason": f.reason, "action": f.action, "t_s": round(f.t_s, 2)}
+                              for f in s.failsafes],
+                "crash": None if crash is None else {"what": crash.what,
+                                                     "t_s": round(float(crash.t_s), 2)},
+                "photos": len(s.photos), "energy_used_j": round(float(s.battery.energy_j), 1),
+                "sim_time_s": round(float(s.t_s), 2)}
+
+    def close(self) -> None:
+        self.server.stop()
+
+
+# ---------------------------------------------------------------------- terminal output
+class _Progress:
+    """One live line on a terminal: phase, time flown / planned, POIs covered, off-path."""
+
+    def __init__(self, scenario: Scenario, trajectory: Any, stream: TextIO,
+                 inject: Any = None):
+        self.stream, self.inject = stream, inject
+        self.enabled = bool(getattr(stream, "isatty", lambda: False)())
+        self.poi_xy = np.asarray(scenario.poi_xy_m, dtype=float).reshape(-1, 2)
+        self.radii = np.asarray(scenario.poi_radii_m, dtype=float)
+        self.covered = np.zeros(len(self.poi_xy), dtype=bool)
+        t = np.arange(0.0, trajectory.duration_s, 0.1)
+        self.path_enu = np.asarray(trajectory.sample_many(t).pos_enu_m, dtype=float)
+        self._width = 0
+
+    def __call__(self, info: dict[str, Any]) -> None:
+        if self.inject is not None:
+            self.inject(info)
+        pos = info.get("pos_ned_m")
+        off_path = math.nan
+        if pos is not None:
+            enu = ned_to_enu(np.asarray(pos) - info["offset_ned_m"])
+            if info["phase"] in ("fly", "mission"):
+                d = np.hypot(*(self.poi_xy - enu[:2]).T)
+                self.covered |= d <= self.radii
+            off_path = float(np.min(np.linalg.norm(self.path_enu - enu, axis=1)))
+        if not self.enabled:
+            return
+        line = (f"[{info['phase']:>9}] {info['t_s']:6.1f}/{info['duration_s']:.1f} s  "
+                f"POIs {int(self.covered.sum())}/{len(self.covered)}  "
+                f"off path {off_path:5.2f} m  {info['mode']}{' armed' if info['armed'] else ''}")
+        self.stream.write("\r" + line.ljust(self._width))
+        self._width = len(line)
+        self.stream.flush()
+
+    def done(self) -> None:
+        if self.enabled and self._width:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+# ---------------------------------------------------------------------- the command
+def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | None = None
+        ) -> int:
+    """The command. ``inject(info)`` (tests) is called with every progress update and may
+    raise KeyboardInterrupt; ``cut_link_at_s`` (tests, ``--sim``) cuts the link mid-flight."""
+    from mission.flyreport import write_flight
+    from mission.pipeline import plan, write_outputs
+
+    if args.speed is not None and not (args.speed > 0 and args.speed <= 1000):
+        raise ScenarioError.at("", "--speed", args.speed, "must be in (0, 1000]")
+    if args.speed is not None and not args.sim:
+        raise ScenarioError.at("", "--speed", args.speed, "only with --sim")
+    config = FlyConfig(rate_hz=args.rate_hz, home_tolerance_m=args.home_tolerance_m,
+                       tracking_limit_m=args.tracking_limit_m)
+    scenario = Scenario.from_file(args.scenario)
+    out = Path(args.out)
+    t_plan = time.perf_counter()
+    result = plan(scenario, yaw=args.yaw)
+    if result.trajectory is None:
+        raise MissionError("this build has no timing stage: nothing to fly")
+    write_outputs(result, out, figures=True)
+    plan_s = time.perf_counter() - t_plan
+    traj = result.trajectory
+    log.info("planned %s in %.1f s: %.1f s of flight", scenario.name, plan_s, traj.duration_s)
+
+    sim = SimVehicle(scenario, args.speed) if args.sim else None
+    url = sim.url if sim else (args.connect or DEFAULT_URL)
+    clock = sim.clock if sim else WallClock()
+    progress = _Progress(scenario, traj, sys.stderr, _with_cut(inject, sim, cut_link_at_s))
+    staging = out / "flight"
+    staging.mkdir(parents=True, exist_ok=True)
+    tlog = TlogWriter(staging / "session.tlog")
+    conn = None
+    t_wall = time.perf_counter()
+    try:
+        conn = open_connection(url)
+        link = VehicleLink(conn, tlog=tlog)
+        if args.mode == "mission":
+            from mission.missionfly import MissionFlight
+
+            record = MissionFlight(link, scenario, traj, result, clock, config,
+                                   progress).run()
+        else:
+            record = OffboardFlight(link, scenario, traj, clock, config, progress).run()
+        progress.done()
+        facts = None
+        if sim is not None:
+            if record.outcome is not Outcome.COMPLETED:
+                sim.settle()
+            facts = sim.facts()
+            if facts["crash"] is not None and record.outcome is not Outcome.CRASHED:
+                record = replace(record, outcome=Outcome.CRASHED,
+                                 reason=f"crash: {facts['crash']['what']}")
+    except BaseException:
+        progress.done()
+        tlog.close(keep=False)
+        raise
+    finally:
+        if conn is not None:
+            conn.close()
+        if sim is not None:
+            sim.close()
+    tlog.close()
+    report = write_flight(out / "flight", record, scenario, traj, sim_facts=facts,
+                          wall_time_s=time.perf_counter() - t_wall, mode=args.mode)
+    if not args.quiet:
+        print(summary(report, out / "flight"))
+    return 0 if record.outcome is Outcome.COMPLETED else 1
+
+
+def _with_cut(inject: Any, sim: SimVehicle | None, cut_at_s: float | None) -> Any:
+    if cut_at_s is None or sim is None:
+        return inject
+    state = {"cut": False}
+
+    def hook(info: dict[str, Any]) -> None:
+        if not state["cut"] and info["phase"] == "fly" and info["t_s"] >= cut_at_s:
+            state["cut"] = True
+            log.warning("test: cutting the link at t = %.1f s", info["t_s"])
+            sim.cut_link()
+        if inject is not None:
+            inject(info)
+    return hook
+
+
+def summary(rep: dict[str, Any], flight_dir: Path) -> str:
+    """The terminal summary of a flight report."""
+    cov = rep.get("coverage", {})
+    lines = [f"mission fly: {rep['scenario']} - {rep['outcome'].upper()}: {rep['reason']}",
+             f"  flown {rep['flown_duration_s']:.1f} s of {rep['planned_duration_s']:.1f} s "
+             f"planned; POIs covered {cov.get('covered', 0)}/{cov.get('total', 0)} as flown"]
+    tr = rep.get("tracking") or {}
+    if tr.get("rmse_m") is not None:
+        lines.append(f"  tracking RMSE {tr['rmse_m']:.3f} m, max {tr['max_m']:.3f} m at "
+                     f"t = {tr['max_at_t_s']:.1f} s; max tilt {rep['max_tilt_deg']:.1f} deg, "
+                     f"max speed {rep['max_speed_m_s']:.2f} m/s")
+    cl = rep.get("min_clearance") or {}
+    if cl.get("distance_m") is not None:
+        lines.append(f"  min clearance as flown {cl['distance_m']:.2f} m (obstacle "
+                     f"{cl['obstacle']}); collision: {'YES' if cl['collision'] else 'no'}")
+    sp = rep.get("setpoints") or {}
+    if sp.get("achieved_rate_hz"):
+        lines.append(f"  setpoints {sp['achieved_rate_hz']:.1f} Hz, jitter "
+                     f"{sp['jitter_std_s'] * 1e3:.2f} ms, skipped {sp['skipped']}")
+    if rep.get("vehicle_after"):
+        va = rep["vehicle_after"]
+        fs = "; ".join(f"{f['reason']} -> {f['action']}" for f in va.get("failsafes", []))
+        lines.append(f"  vehicle afterwards: {va['final_mode']}, "
+                     f"{'armed' if va['armed'] else 'disarmed'}"
+                     + (f"; failsafe: {fs}" if fs else ""))
+    lines.append(f"  report {flight_dir / 'flight.json'} (+ trajectory.png, states.png, "
+                 "session.tlog)")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:  # pragma: no cover - convenience
+    from mission.cli import main as cli_main
+
+    return cli_main(["fly", *(argv or [])])
+
+
+_ = FlightRecord  # re-exported for type hints in tests

@@ -1,0 +1,434 @@
+"""The offboard streamer: fly a timed trajectory on a PX4 vehicle over MAVLink (pymavlink).
+
+PX4's offboard procedure (docs.px4.io "Offboard Mode"; MAVLink SET_POSITION_TARGET_LOCAL_NED):
+wait for the autopilot's heartbeat and a position estimate, check the vehicle (multicopter, PX4,
+landed, home near the scenario start, battery), stream the first setpoint at >= 20 Hz for more
+than 1 s, switch to OFFBOARD (DO_SET_MODE 1/6/0), arm, stream the trajectory (position + velocity
++ acceleration + yaw, frame LOCAL_NED) at ``rate_hz`` on monotonic deadlines, then land (NAV_LAND)
+and wait for the disarm. While flying it watches the heartbeat (link loss: stop, the vehicle's
+offboard-loss failsafe takes over), the mode (the pilot or a failsafe left OFFBOARD: stop, never
+fight it), the tracking error (beyond ``tracking_limit_m``: Hold) and Ctrl-C (Hold, then return).
+
+Time comes from an injected :class:`FlightClock`: the wall clock (a real vehicle, or a simulator
+running at ``speed``) or a lockstep simulator that advances exactly to each deadline.
+ENU -> NED only through :mod:`mission.frames`.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from mission.errors import MissionError
+from mission.frames import enu_to_ned, yaw_enu_to_ned, yaw_rate_enu_to_ned
+from mission.scenario import Scenario
+from mission.vehicle import (
+    MODE_HOLD,
+    MODE_LAND,
+    MODE_OFFBOARD,
+    VehicleLink,
+    px4_mode_name,
+)
+
+log = logging.getLogger(__name__)
+
+# type_mask: position + velocity + acceleration + yaw (ignore only yaw_rate, bit 2048)
+TYPE_MASK_PVA_YAW = 2048
+MAV_FRAME_LOCAL_NED = 1
+CMD_DO_SET_MODE, CMD_NAV_LAND, CMD_ARM_DISARM = 176, 21, 400
+MULTICOPTER_TYPES = {2: "quadrotor", 3: "coaxial", 13: "hexarotor", 14: "octorotor",
+                     15: "tricopter", 29: "dodecarotor"}
+MAV_AUTOPILOT_PX4 = 12
+
+
+class FlightAborted(MissionError, RuntimeError):
+    """The vehicle refused or the flight could not start (names the check and the value)."""
+
+
+class PreflightError(FlightAborted):
+    """A pre-flight check failed; nothing was armed or moved."""
+
+
+class Outcome(enum.Enum):
+    """How a flight ended; the value reads as the report's ``outcome``."""
+
+    COMPLETED = "completed"
+    ABORTED = "aborted"
+    CRASHED = "crashed"
+    REFUSED = "refused"
+
+
+class FlightClock(Protocol):
+    """Time for the streamer: ``now_s`` (seconds, monotonic) and ``sleep_until`` a deadline."""
+
+    def now_s(self) -> float: ...
+
+    def sleep_until(self, t_s: float) -> None: ...
+
+
+class WallClock:
+    """Monotonic wall time scaled by ``speed`` (a simulator running ``speed`` times real time)."""
+
+    def __init__(self, speed: float = 1.0):
+        self.speed = float(speed)
+        self._t0 = time.monotonic()
+
+    def now_s(self) -> float:
+        return (time.monotonic() - self._t0) * self.speed
+
+    def sleep_until(self, t_s: float) -> None:
+        dt = (t_s - self.now_s()) / self.speed
+        if dt > 0:
+            time.sleep(dt)
+
+
+@dataclass(frozen=True)
+class FlyConfig:
+    """Streamer settings (seconds are flight-clock seconds)."""
+
+    rate_hz: float = 50.0
+    prestream_s: float = 1.2
+    home_tolerance_m: float = 3.0
+    battery_margin: float = 0.5  # the battery must last the plan x (1 + margin)
+    battery_reserve_pct: float = 20.0
+    full_battery_endurance_s: float = 1200.0  # used only if no time_remaining is reported
+    tracking_limit_m: float = 2.0
+    link_timeout_s: float = 3.0
+    connect_timeout_s: float = 15.0
+    command_timeout_s: float = 3.0
+    land_timeout_s: float = 60.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.rate_hz, int | float) and 20.0 <= self.rate_hz <= 250.0):
+            raise FlightAborted(f"rate_hz = {self.rate_hz!r}: must be in [20, 250] "
+                                "(PX4 needs offboard setpoints at >= 20 Hz here)")
+        for name in ("home_tolerance_m", "tracking_limit_m", "link_timeout_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
+                raise FlightAborted(f"{name} = {v!r}: must be a finite number > 0")
+
+
+@dataclass
+class SetpointTiming:
+    """Send times of the trajectory setpoints (flight clock, s) against their deadlines."""
+
+    sent_t_s: list[float] = field(default_factory=list)
+    deadline_t_s: list[float] = field(default_factory=list)
+    skipped: int = 0
+
+    def summary(self) -> dict[str, float | int]:
+        n = len(self.sent_t_s)
+        if n < 2:
+            return {"count": n, "skipped": self.skipped}
+        sent = np.asarray(self.sent_t_s)
+        lag = sent - np.asarray(self.deadline_t_s)
+        dt = np.diff(sent)
+        return {"count": n, "skipped": self.skipped,
+                "achieved_rate_hz": round(float((n - 1) / (sent[-1] - sent[0])), 3),
+                "interval_mean_s": round(float(dt.mean()), 6),
+                "jitter_std_s": round(float(dt.std()), 6),
+                "lag_max_s": round(float(lag.max()), 6)}
+
+
+@dataclass
+class FlightRecord:
+    """What a flight produced: outcome, reason, timing, and the link's recorded telemetry."""
+
+    outcome: Outcome
+    reason: str
+    planned_duration_s: float
+    t_stream_start_s: float | None  # flight-clock time of trajectory setpoint 0
+    t_stream_end_s: float | None
+    timing: SetpointTiming
+    link: VehicleLink
+    offset_ned_m: np.ndarray  # vehicle local NED = enu_to_ned(plan ENU) + offset
+    phases: list[tuple[float, str]]
+    final_mode: str = ""
+
+
+Progress = Callable[[dict[str, Any]], None]
+
+
+class OffboardFlight:
+    """Fly ``trajectory`` (ENU about the scenario origin) on the vehicle behind ``link``.
+
+    Parameters
+    ----------
+    link : VehicleLink
+        The connection (pymavlink underneath), its recorded telemetry and tlog.
+    scenario : Scenario
+        For the home check (its start point and geodetic origin).
+    trajectory : mission.trajectory.Trajectory
+    clock : FlightClock
+    config : FlyConfig
+    progress : callable, optional
+        Called about 4 times a second with ``{"phase", "t_s", "duration_s", ...}``; may raise
+        KeyboardInterrupt (tests inject Ctrl-C this way).
+    """
+
+    def __init__(self, link: VehicleLink, scenario: Scenario, trajectory: Any,
+                 clock: FlightClock, config: FlyConfig | None = None,
+                 progress: Progress | None = None):
+        self.link, self.scenario, self.traj = link, scenario, trajectory
+        self.clock, self.cfg = clock, config or FlyConfig()
+        self.progress = progress
+        self.timing = SetpointTiming()
+        self.phases: list[tuple[float, str]] = []
+        self.offset_ned_m = np.zeros(3)
+        self._t0: float | None = None
+        self._t_end: float | None = None
+        self._last_progress_s = -1e9
+        self._phase = "connect"
+
+    # ------------------------------------------------------------------ public
+    def run(self) -> FlightRecord:
+        """Fly; never raises for a flight that went wrong (the record says why), only for a
+        refused pre-flight check (:class:`PreflightError`) or a dead link before arming."""
+        self._set_phase("connect")
+        self.link.wait_ready(self.clock, self.cfg.connect_timeout_s)
+        self._preflight()
+        try:
+            outcome, reason = self._fly()
+        except KeyboardInterrupt:
+            outcome, reason = self._on_interrupt()
+        return FlightRecord(outcome, reason, float(self.traj.duration_s), self._t0, self._t_end,
+                            self.timing, self.link, self.offset_ned_m, self.phases,
+                            self.link.state.mode)
+
+    # ------------------------------------------------------------------ checks
+    def _preflight(self) -> None:
+        st = self.link.state
+        self._set_phase("preflight")
+        if st.autopilot != MAV_AUTOPILOT_PX4:
+            raise PreflightError(f"autopilot = {st.autopilot}: expected PX4 (MAV_AUTOPILOT 12)")
+        if st.vehicle_type not in MULTICOPTER_TYPES:
+            raise PreflightError(f"vehicle type = {st.vehicle_type}: expected a multicopter "
+                                 f"(MAV_TYPE {sorted(MULTICOPTER_TYPES)})")
+        if st.armed:
+            raise PreflightError("vehicle is already armed: land and disarm it first")
+        if st.landed_state not in (None, 1):
+            raise PreflightError(f"landed_state = {st.landed_state}: the vehicle must be on "
+                                 "the ground (ON_GROUND = 1)")
+        home = self.link.wait_home(self.clock, self.cfg.command_timeout_s * 2)
+        home_enu = self.scenario.origin.to_enu(home.lat_deg, home.lon_deg, home.alt_amsl_m)
+        start = np.asarray(self.scenario.start_m, dtype=float)
+        dist = float(np.hypot(*(np.asarray(home_enu[:2]) - start)))
+        if dist > self.cfg.home_tolerance_m:
+            raise PreflightError(
+                f"home position is {dist:.1f} m from the scenario start {tuple(start)} "
+                f"(tolerance {self.cfg.home_tolerance_m:g} m): this plan is for another site; "
+                "refusing to arm")
+        # scenario ENU -> vehicle local NED: horizontal by geodesy, vertical anchored at home
+        p0 = np.asarray(self.traj.sample(0.0).pos_enu_m, dtype=float)
+        off = np.asarray(home.local_ned_m, dtype=float) - enu_to_ned(
+            np.array([home_enu[0], home_enu[1], p0[2]]))
+        self.offset_ned_m = off
+        need_s = float(self.traj.duration_s) * (1.0 + self.cfg.battery_margin)
+        if st.battery_time_remaining_s:
+            if st.battery_time_remaining_s < need_s:
+                raise PreflightError(
+                    f"battery time remaining = {st.battery_time_remaining_s:.0f} s: the plan "
+                    f"needs {need_s:.0f} s with margin")
+        elif st.battery_remaining_pct is not None:
+            need_pct = self.cfg.battery_reserve_pct + 100.0 * need_s / \
+                self.cfg.full_battery_endurance_s
+            if st.battery_remaining_pct < need_pct:
+                raise PreflightError(f"battery remaining = {st.battery_remaining_pct:.0f} %: "
+                                     f"the plan needs {need_pct:.0f} % with margin and reserve")
+        log.info("pre-flight ok: PX4 %s, landed, home %.2f m from start, battery %s",
+                 MULTICOPTER_TYPES[st.vehicle_type], dist,
+                 "n/a" if st.battery_remaining_pct is None else f"{st.battery_remaining_pct}%")
+
+    # ------------------------------------------------------------------ flight
+    def _fly(self) -> tuple[Outcome, str]:
+        dt = 1.0 / self.cfg.rate_hz
+        first = self.traj.sample(0.0)
+        self._set_phase("prestream")
+        t = self.clock.now_s()
+        end = t + self.cfg.prestream_s
+        while t < end:  # PX4: the stream must exist before OFFBOARD is accepted
+            self._send(first)
+            t = self._tick(t + dt)
+        self._set_phase("offboard")
+        if not self._command_streaming(CMD_DO_SET_MODE, (1, 6, 0), first, dt):
+            return Outcome.ABORTED, "OFFBOARD refused by the vehicle (DO_SET_MODE not accepted)"
+        self._set_phase("arm")
+        if not self._command_streaming(CMD_ARM_DISARM, (1,), first, dt):
+            return Outcome.ABORTED, "arming refused by the vehicle (ARM_DISARM not accepted)"
+        if not self._until(lambda: self.link.state.armed
+                           and self.link.state.mode == MODE_OFFBOARD, first, dt, 3.0):
+            return Outcome.ABORTED, (f"vehicle did not report armed in OFFBOARD (mode "
+                                     f"{self.link.state.mode}, armed {self.link.state.armed})")
+        self._set_phase("fly")
+        why = self._stream_trajectory(dt)
+        if why is not None:
+            return why
+        self._set_phase("land")
+        self.link.command(CMD_NAV_LAND, ())
+        if not self._wait(lambda: not self.link.state.armed, self.cfg.land_timeout_s):
+            if not self.link.alive(self.clock.now_s(), self.cfg.link_timeout_s):
+                return Outcome.ABORTED, "link lost while landing"
+            return Outcome.ABORTED, f"not disarmed {self.cfg.land_timeout_s:g} s after NAV_LAND"
+        self._set_phase("done")
+        if self.link.state.crash_text:
+            return Outcome.CRASHED, self.link.state.crash_text
+        return Outcome.COMPLETED, "flown, landed and disarmed"
+
+    def _stream_trajectory(self, dt: float) -> tuple[Outcome, str] | None:
+        duration = float(self.traj.duration_s)
+        n = int(math.floor(duration / dt + 1e-9)) + 1
+        t0 = self.clock.now_s()
+        self._t0 = t0
+        self.link.t_stream_start_s = t0
+        k = 0
+        while k < n:
+            deadline = t0 + k * dt
+            now = self.clock.now_s()
+            if now > deadline + dt:  # overran: skip to the current slot (no burst)
+                k_now = min(n - 1, int((now - t0) / dt))
+                self.timing.skipped += k_now - k
+                k, deadline = k_now, t0 + k_now * dt
+            tau = min(k * dt, duration)
+            self._send(self.traj.sample(tau))
+            self.timing.sent_t_s.append(self.clock.now_s())
+            self.timing.deadline_t_s.append(deadline)
+            why = self._watch(now, tau)
+            if why is not None:
+                self._t_end = self.clock.now_s()
+                return why
+            k += 1
+            self.clock.sleep_until(t0 + k * dt)
+            self.link.pump(self.clock.now_s())
+        self._t_end = self.clock.now_s()
+        return None
+
+    def _watch(self, now: float, tau: float) -> tuple[Outcome, str] | None:
+        st = self.link.state
+        self._report(now, tau)
+        if not self.link.alive(now, self.cfg.link_timeout_s):
+            return Outcome.ABORTED, (
+                f"link lost: no heartbeat for {now - st.last_heartbeat_s:.1f} s at "
+                f"t = {tau:.1f} s of {self.traj.duration_s:.1f} s; setpoints stopped, the "
+                "vehicle's offboard-loss failsafe takes over")
+        if st.crash_text:
+            return Outcome.CRASHED, st.crash_text
+        if st.mode != MODE_OFFBOARD:
+            return Outcome.ABORTED, (
+                f"vehicle left OFFBOARD for {st.mode} at t = {tau:.1f} s (pilot or failsafe); "
+                "streaming stopped, not fighting it")
+        err = self.tracking_error_m(tau)
+        if err is not None and err > self.cfg.tracking_limit_m:
+            self.link.command(CMD_DO_SET_MODE, (1, 4, 3))
+            self._wait(lambda: self.link.state.mode == MODE_HOLD, self.cfg.command_timeout_s)
+            return Outcome.ABORTED, (f"tracking error {err:.2f} m > limit "
+                                     f"{self.cfg.tracking_limit_m:g} m at t = {tau:.1f} s: "
+                                     f"switched to Hold (mode now {self.link.state.mode})")
+        return None
+
+    def tracking_error_m(self, tau: float) -> float | None:
+        """Distance between the latest position estimate and the plan at its own time."""
+        st = self.link.state
+        if st.pos_ned_m is None or self._t0 is None or st.pos_t_s is None:
+            return None
+        t_plan = min(max(st.pos_t_s - self._t0, 0.0), float(self.traj.duration_s))
+        planned = enu_to_ned(self.traj.sample(t_plan).pos_enu_m) + self.offset_ned_m
+        return float(np.linalg.norm(np.asarray(st.pos_ned_m) - planned))
+
+    def _on_interrupt(self) -> tuple[Outcome, str]:
+        log.warning("interrupted: switching the vehicle to Hold")
+        self._set_phase("hold")
+        try:
+            self.link.command(CMD_DO_SET_MODE, (1, 4, 3))
+            ok = self._wait(lambda: self.link.state.mode == MODE_HOLD,
+                            self.cfg.command_timeout_s)
+        except KeyboardInterrupt:
+            ok = False
+        if self._t_end is None and self._t0 is not None:
+            self._t_end = self.clock.now_s()
+        return Outcome.ABORTED, ("interrupted (Ctrl-C): vehicle " +
+                                 ("in Hold" if ok else f"mode {self.link.state.mode}, Hold not "
+                                  "confirmed"))
+
+    # ------------------------------------------------------------------ helpers
+    def _send(self, smp: Any) -> None:
+        pos = enu_to_ned(smp.pos_enu_m) + self.offset_ned_m
+        vel = enu_to_ned(smp.vel_enu_m_s)
+        acc = enu_to_ned(smp.acc_enu_m_s2)
+        yaw = float(yaw_enu_to_ned(smp.yaw_enu_rad))
+        yaw_rate = float(yaw_rate_enu_to_ned(smp.yaw_rate_enu_rad_s))
+        self.link.send_setpoint(self.clock.now_s(), MAV_FRAME_LOCAL_NED, TYPE_MASK_PVA_YAW,
+                                pos, vel, acc, yaw, yaw_rate)
+
+    def _tick(self, deadline: float) -> float:
+        self.clock.sleep_until(deadline)
+        now = self.clock.now_s()
+        self.link.pump(now)
+        self._report(now, 0.0)
+        return now
+
+    def _until(self, pred: Callable[[], bool], smp: Any, dt: float, timeout_s: float) -> bool:
+        """Keep streaming ``smp`` until ``pred()`` or ``timeout_s``."""
+        t = self.clock.now_s()
+        end = t + timeout_s
+        while t < end:
+            if pred():
+                return True
+            if not self.link.alive(t, self.cfg.link_timeout_s):
+                return False
+            self._send(smp)
+            t = self._tick(t + dt)
+        return bool(pred())
+
+    def _command_streaming(self, cmd: int, params: tuple, smp: Any, dt: float) -> bool:
+        for _attempt in range(3):
+            self.link.command(cmd, params)
+            if self._until(lambda: self.link.ack(cmd) is not None, smp, dt,
+                           self.cfg.command_timeout_s / 3):
+                result = self.link.ack(cmd)
+                if result == 0:
+                    return True
+                log.warning("command %d refused: MAV_RESULT %s (%s)", cmd, result,
+                            self.link.state.last_text)
+                return False
+        return False
+
+    def _wait(self, pred: Callable[[], bool], timeout_s: float) -> bool:
+        """Wait (not streaming) until ``pred()``, the timeout, or link loss."""
+        t = self.clock.now_s()
+        end = t + timeout_s
+        while t < end:
+            if pred():
+                return True
+            if not self.link.alive(t, self.cfg.link_timeout_s):
+                return False
+            t = self._tick(t + 0.05)
+        return bool(pred())
+
+    def _set_phase(self, phase: str) -> None:
+        self._phase = phase
+        self.phases.append((self.clock.now_s(), phase))
+        log.debug("phase %s", phase)
+        self._report(self.clock.now_s(), 0.0, force=True)
+
+    def _report(self, now: float, tau: float, force: bool = False) -> None:
+        if self.progress is None or (not force and now - self._last_progress_s < 0.25):
+            return
+        self._last_progress_s = now
+        st = self.link.state
+        self.progress({"phase": self._phase, "t_s": tau if self._t0 is not None else 0.0,
+                       "duration_s": float(self.traj.duration_s),
+                       "mode": st.mode, "armed": st.armed,
+                       "pos_ned_m": st.pos_ned_m, "offset_ned_m": self.offset_ned_m,
+                       "tracking_error_m": self.tracking_error_m(tau)})
+
+
+__all__ = ["FlightAborted", "FlightClock", "FlightRecord", "FlyConfig", "OffboardFlight",
+           "Outcome", "PreflightError", "SetpointTiming", "WallClock", "px4_mode_name",
+           "MODE_LAND"]
