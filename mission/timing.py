@@ -7,19 +7,22 @@ vehicle never leaves the geometric path. With ``v = ds/dt``, the vector limits (
 - acceleration ``|q'' v^2 + q' dv/dt|^2 = (kappa v^2)^2 + (dv/dt)^2``;
 - jerk ``|q''' v^3 + 3 q'' v dv/dt + q' d2v/dt2| <= |q'''| v^3 + 3 kappa v |dv/dt| + |d2v/dt2|``.
 
-The budget: a share ``lateral_share`` of the acceleration limit is reserved for ``kappa v^2``
-(the curvature speed cap ``v <= sqrt(a_lat / kappa)``), the rest for the tangential
-acceleration ``a_t = sqrt(1 - lateral_share^2) a_max``; shares of the jerk limit go to the two
-curvature terms (each becomes a speed cap), the rest to the tangential jerk. Under the caps, any
-1-DoF profile within (``v_cap(s)``, ``a_t``, ``j_t``) respects the norm limits.
+The speed cap ``v_cap(s)``: the speed limit, the lateral acceleration (``kappa v^2 <=
+lateral_share a_max``) and the pure-curvature jerk term (``|q'''| v^3 <= jerk_share_curvature
+j_max``). Ruckig plans along ``s`` with ``tangential_accel_share a_max`` and
+``tangential_jerk_share j_max``. These shares do not guarantee the norms by themselves (the
+coupling term ``3 kappa v dv/dt`` and the sum are not budgeted), so the exact norms are then
+evaluated along the profile and, wherever one exceeds its limit, the cap is lowered below the
+speed flown there and the profile is planned again ("norm repair"): the result is checked, not
+assumed.
 
-The 1-DoF profile is a chain of ruckig time-optimal segments between knots at rest or at the
-local minima of the cap (zero acceleration there), with knot speeds from a forward-backward
-look-ahead pass (the jerk-limited braking distance). A segment whose speed rises above the cap is
-split at its worst point and the chain recomputed. The lower bound is the forward-backward
-time-optimal traversal under the speed and acceleration limits alone (jerk ignored, the
-acceleration limit applied separately to the tangential and lateral parts, a relaxation, so the
-bound is valid).
+The 1-DoF profile is a chain of ruckig time-optimal segments between knots at rest (ends,
+corners, hairpins whose cap is below ``stop_speed_m_s``) or at the local minima of the cap (zero
+acceleration there), with knot speeds from a forward-backward look-ahead pass (the closed-form
+jerk-limited distance to change speed). Every segment whose speed rises above the cap is split at
+its worst point and the chain recomputed. The lower bound is the forward-backward time-optimal
+traversal under the speed and acceleration limits alone (jerk ignored, the acceleration limit
+applied separately to the tangential and lateral parts, a relaxation, so the bound is valid).
 
 A flight is three legs, each from rest to rest: the vertical takeoff at the path start from the
 ground (z = 0) to the path height, the path, and the vertical descent at the path end.
