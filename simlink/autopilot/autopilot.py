@@ -205,8 +205,9 @@ class Autopilot:
 
     def _reject(self, text: str, result: MavResult = MavResult.TEMPORARILY_REJECTED
                 ) -> CommandOutcome:
+        """A refused command: the reason travels in the outcome (the MAVLink face turns it into the
+        STATUSTEXT next to the COMMAND_ACK, so it is not queued here as well)."""
         log.info("rejected: %s", text)
-        self._say(Severity.CRITICAL, text)
         return CommandOutcome(result, text)
 
     # -- mode switching -----------------------------------------------------------------------

@@ -64,7 +64,7 @@ def test_in_air_disarm_and_arm_need_force() -> None:
     out = f.ap.disarm()
     assert out.result == MavResult.TEMPORARILY_REJECTED and "not landed" in out.text
     assert f.ap.armed
-    assert any("Disarming denied" in e.text for e in f.of(StatusText))
+    assert out.text.startswith("Disarming denied")
     assert f.ap.disarm(force=True).accepted                 # 21196: motors off in the air
     assert not f.sim.armed
     out = f.ap.arm()
