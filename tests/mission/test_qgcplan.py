@@ -1,0 +1,213 @@
+"""The .plan export: QGC's fields, frames and altitude trio, WGS84 round trip, read/write round
+trip, item conversion, and MAVSDK's importer accepting every bundled scenario's plan."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from qgc_paths import bundled
+
+from mission.errors import ScenarioError
+from mission.qgcplan import (
+    DO_CHANGE_SPEED,
+    DO_SET_ROI_LOCATION,
+    DO_SET_ROI_NONE,
+    IMAGE_START_CAPTURE,
+    NAV_LAND,
+    NAV_RETURN_TO_LAUNCH,
+    NAV_TAKEOFF,
+    NAV_WAYPOINT,
+    PlanOptions,
+    QgcPlan,
+    export_plan,
+)
+
+BUNDLED = ["small.json", "substation.json", "large.json"]
+
+
+@pytest.fixture(scope="module")
+def exports():
+    out = {}
+    for name in BUNDLED:
+        sc, xy = bundled(name)
+        out[name] = (sc, export_plan(sc, xy, options=PlanOptions(rally_xy_m=(sc.start_m,))))
+    return out
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_plan_structure(exports, name):
+    sc, ex = exports[name]
+    d = json.loads(ex.plan.to_json())
+    assert d["fileType"] == "Plan" and d["version"] == 1
+    m = d["mission"]
+    assert (m["version"], m["firmwareType"], m["vehicleType"]) == (2, 12, 2)
+    assert m["cruiseSpeed"] > 0 and m["hoverSpeed"] > 0
+    home = sc.origin.to_enu(*m["plannedHomePosition"])
+    assert np.allclose(home[:2], sc.start_m, atol=0.01)
+    assert m["plannedHomePosition"][2] == pytest.approx(sc.origin.alt_amsl_m, abs=0.01)
+    items = m["items"]
+    cmds = [it["command"] for it in items]
+    assert cmds[0] == NAV_TAKEOFF and items[0]["params"][6] == sc.altitude_m
+    assert cmds[1] == DO_CHANGE_SPEED
+    assert cmds[-1] == (NAV_RETURN_TO_LAUNCH if sc.closed else NAV_LAND)
+    assert 115 not in cmds  # no CONDITION_YAW
+    for n, it in enumerate(items, start=1):
+        assert it["type"] == "SimpleItem" and it["doJumpId"] == n
+        assert len(it["params"]) == 7 and isinstance(it["autoContinue"], bool)
+        if it["frame"] == 3:
+            assert it["AltitudeMode"] == 1 and it["Altitude"] == it["params"][6]
+            assert it["AMSLAltAboveTerrain"] is None
+        else:
+            assert it["frame"] == 2 and "Altitude" not in it
+    # one ROI before and one photo after each POI's waypoint; ROI_NONE after the last photo
+    assert cmds.count(DO_SET_ROI_LOCATION) == len(sc.pois)
+    assert cmds.count(IMAGE_START_CAPTURE) == len(sc.pois)
+    assert cmds.count(DO_SET_ROI_NONE) == 1
+    last_photo = max(k for k, c in enumerate(cmds) if c == IMAGE_START_CAPTURE)
+    assert cmds.index(DO_SET_ROI_NONE) > last_photo
+    for k, c in enumerate(cmds):
+        if c == IMAGE_START_CAPTURE:
+            assert NAV_WAYPOINT in cmds[k - 2:k] or IMAGE_START_CAPTURE in cmds[k - 2:k]
+    # photos are taken inside the POI's coverage disc (waypoint + acceptance radius)
+    roi_poi = None
+    for k, it in enumerate(items):
+        if it["command"] == DO_SET_ROI_LOCATION:
+            roi_poi = sc.origin.to_enu(it["params"][4], it["params"][5])[:2]
+        if it["command"] == IMAGE_START_CAPTURE:
+            wp = next(items[j] for j in range(k, 0, -1) if items[j]["command"] == NAV_WAYPOINT)
+            xy = sc.origin.to_enu(wp["params"][4], wp["params"][5])[:2]
+            poi = min(sc.pois, key=lambda p: np.hypot(*(np.asarray(p.xy_m) - roi_poi)))
+            assert np.hypot(*(xy - poi.xy_m)) <= poi.radius_m
+    # geofence: bounds inclusion polygon, one exclusion shape per obstacle
+    f = d["geoFence"]
+    assert f["version"] == 2
+    assert [p["inclusion"] for p in f["polygons"]][:1] == [True]
+    assert len(f["polygons"]) - 1 + len(f["circles"]) == len(sc.obstacles)
+    assert not any(c["inclusion"] for c in f["circles"])
+    assert d["rallyPoints"]["version"] == 2 and len(d["rallyPoints"]["points"]) == 1
+
+
+def test_waypoints_wgs84_round_trip_under_1cm(exports):
+    sc, ex = exports["substation.json"]
+    route = ex.route.xy_m
+    wps = [it for it in ex.plan.items if it.command == NAV_WAYPOINT]
+    enu = np.array([sc.origin.to_enu(it.params[4], it.params[5])[:2] for it in wps])
+    assert np.abs(enu - route[1:]).max() < 0.01
+    # the int-e7 MAVLink items too (e7 quantisation ~1.1 cm per unit, rounded)
+    mi = [it for it in ex.plan.mission_items() if it.command == NAV_WAYPOINT]
+    enu7 = np.array([sc.origin.to_enu(it.x * 1e-7, it.y * 1e-7)[:2] for it in mi])
+    assert np.hypot(*(enu7 - route[1:]).T).max() < 0.01
+
+
+@given(x=st.floats(-2000, 2000), y=st.floats(-2000, 2000))
+def test_geodesy_round_trip_property(x, y):
+    sc, _ = bundled("small.json")
+    lat, lon, alt = sc.origin.to_geodetic(np.array([x, y, 0.0]))
+    back = sc.origin.to_enu(lat, lon, alt)
+    assert np.hypot(back[0] - x, back[1] - y) < 0.01
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_write_read_round_trip(exports, tmp_path, name):
+    _, ex = exports[name]
+    path = tmp_path / "mission.plan"
+    ex.plan.write(path)
+    text = path.read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    back = QgcPlan.read(path)
+    assert back == ex.plan
+    again = QgcPlan.from_items(back.home_deg, back.mission_items(), back.fence_items(),
+                               back.rally_items(), cruise_speed_m_s=back.cruise_speed_m_s,
+                               hover_speed_m_s=back.hover_speed_m_s)
+    for a, b in zip(again.mission_items(), back.mission_items(), strict=True):
+        assert a.same_as(b)
+    for t in (1, 2):
+        assert all(a.same_as(b) for a, b in zip(again.items_by_type()[t],
+                                                back.items_by_type()[t], strict=True))
+
+
+def test_flags_turn_actions_off():
+    sc, xy = bundled("small.json")
+    ex = export_plan(sc, xy, options=PlanOptions(roi=False, photos=False, change_speed=False,
+                                                 fence=False))
+    cmds = {it.command for it in ex.plan.items}
+    assert cmds <= {NAV_TAKEOFF, NAV_WAYPOINT, NAV_LAND, NAV_RETURN_TO_LAUNCH}
+    assert not ex.plan.polygons and not ex.plan.circles
+    assert "geoFence" in ex.plan.to_dict()
+
+
+@pytest.mark.parametrize("mutate, field", [
+    (lambda d: d.pop("geoFence"), "geoFence"),
+    (lambda d: d.__setitem__("version", 1.5), "version"),
+    (lambda d: d["mission"].__setitem__("version", 1), "mission.version"),
+    (lambda d: d["mission"]["items"][0].__setitem__("params", [0] * 6), "items[0].params"),
+    (lambda d: d["mission"]["items"][1].__setitem__("autoContinue", 1), "autoContinue"),
+    (lambda d: d["mission"]["items"][0].__setitem__("type", "ComplexItem"), "items[0].type"),
+    (lambda d: d["mission"]["items"][0].pop("Altitude"), "items[0]"),
+    (lambda d: d["geoFence"]["circles"].append({"circle": {"center": [1, 2], "radius": 3}}),
+     "inclusion"),
+])
+def test_reader_names_the_bad_field(exports, mutate, field):
+    _, ex = exports["small.json"]
+    d = ex.plan.to_dict()
+    mutate(d)
+    with pytest.raises(ScenarioError, match=field.replace("[", r"\[").replace("]", r"\]")):
+        QgcPlan.from_dict(d, source="x.plan")
+    with pytest.raises(ScenarioError, match="NaN"):
+        QgcPlan.from_json('{"version": NaN}', source="x.plan")
+
+
+# ------------------------------------------------------------------------- MAVSDK importer
+@pytest.fixture(scope="module")
+def mission_raw():
+    os.environ.setdefault("MAVLINK20", "1")
+    from mavsdk import ComponentType, Configuration, Mavsdk
+    from mavsdk.plugins.mission_raw.mission_raw import MissionRaw
+    from pymavlink.dialects.v20 import common as m2
+
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    sdk.add_any_connection("raw://")
+    mav = m2.MAVLink(None, srcSystem=1, srcComponent=1)
+    hb = mav.heartbeat_encode(m2.MAV_TYPE_QUADROTOR, m2.MAV_AUTOPILOT_PX4, 0, 0,
+                              m2.MAV_STATE_STANDBY).pack(mav)
+    deadline = time.monotonic() + 10.0
+    while sdk.system_count() == 0 and time.monotonic() < deadline:
+        sdk.pass_received_raw_bytes(hb)
+        time.sleep(0.1)
+    system = sdk.first_autopilot(2.0)
+    assert system is not None, "MAVSDK did not see the fed heartbeat"
+    yield MissionRaw(system)
+    sdk.destroy()
+
+
+def _same(theirs, ours) -> None:
+    assert len(theirs) == len(ours)
+    for a, b in zip(theirs, ours, strict=True):
+        assert (a.seq, a.frame, a.command, a.current, a.autocontinue, a.x, a.y,
+                a.mission_type) == (b.seq, b.frame, b.command, b.current, b.autocontinue,
+                                    b.x, b.y, b.mission_type)
+        for pa, pb in ((a.param1, b.param1), (a.param2, b.param2), (a.param3, b.param3),
+                       (a.param4, b.param4), (a.z, b.z)):
+            assert (math.isnan(pa) and math.isnan(pb)) or pa == pytest.approx(pb, abs=1e-4)
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_mavsdk_imports_every_bundled_plan(exports, mission_raw, name):
+    sc, ex = exports[name]
+    data = mission_raw.import_qgroundcontrol_mission_from_string(ex.plan.to_json())
+    ours = ex.plan.items_by_type()
+    _same(data.mission_items, ours[0])
+    _same(data.geofence_items, ours[1])
+    _same(data.rally_items, ours[2])
+    n_wp = len(ex.route.waypoints) - 1 + bool(ex.route.waypoints[0].poi_ids)
+    assert len(data.mission_items) == 2 + n_wp + 2 * len(sc.pois) + 1 + 1
+    wps = [it for it in data.mission_items if it.command == NAV_WAYPOINT]
+    enu = np.array([sc.origin.to_enu(it.x * 1e-7, it.y * 1e-7)[:2] for it in wps])
+    assert np.hypot(*(enu - ex.route.xy_m[-len(wps):]).T).max() < 0.01
