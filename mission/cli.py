@@ -9,7 +9,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import sys
+
+# Before numpy loads: BLAS threads only contend on a small machine (the planner's vectors are
+# mid-sized; a threaded norm measured 4.4 ms against 12 us single-threaded under load).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from mission import __version__
 from mission.errors import MissionError

@@ -72,7 +72,7 @@ class PlannerConfig:
     """Planner knobs with their documented defaults (README "planner")."""
 
     grid_step_m: float = 0.25
-    max_grid_cells: int = 16_000_000
+    max_grid_cells: int = 4_000_000
     energy_factor: float = 1.0
     time_factor: float = 1.0
     seed: int = 0

@@ -43,6 +43,9 @@ def random_site(n_pois: int, *, seed: int = 0, width_m: float | None = None,
     keep_free = [start, end]
     obstacles: list[Circle | Polygon] = []
     raw: list[dict[str, Any]] = []
+    centres = np.empty((0, 2))
+    reaches = np.empty(0)
+    free = np.array(keep_free)
     tries = 0
     while len(obstacles) < n_obstacles and tries < 50 * n_obstacles:
         tries += 1
@@ -64,16 +67,15 @@ def random_site(n_pois: int, *, seed: int = 0, width_m: float | None = None,
             obs = Polygon(f"B{len(obstacles) + 1}", verts)
             rec = {"id": obs.id, "type": "polygon", "vertices_m": [list(v) for v in verts]}
             reach = math.hypot(w, h) / 2
-        if obstacles:
-            probe = _ring(obs, reach, gap_m)
-            if np.min(signed_distance(obstacles, probe)) < gap_m * 0.5:
-                continue
-            if np.min(signed_distance([obs], np.array(keep_free))) < 6.0:
-                continue
-        elif np.min(signed_distance([obs], np.array(keep_free))) < 6.0:
+        # bounding circles keep the gap: cheap, vectorised, and conservative
+        if len(reaches) and np.min(np.hypot(*(centres - (cx, cy)).T) - reaches) < reach + gap_m:
+            continue
+        if np.min(np.hypot(*(free - (cx, cy)).T)) < reach + 6.0:
             continue
         obstacles.append(obs)
         raw.append(rec)
+        centres = np.vstack([centres, [cx, cy]])
+        reaches = np.append(reaches, reach)
     pois: list[dict[str, Any]] = []
     pts: list[tuple[float, float]] = []
     tries = 0
@@ -81,8 +83,11 @@ def random_site(n_pois: int, *, seed: int = 0, width_m: float | None = None,
         tries += 1
         x = rng.uniform(3.0, width_m - 3.0)
         y = rng.uniform(3.0, height_m - 3.0)
-        if obstacles and signed_distance(obstacles, np.array([[x, y]]))[0] < safety_distance_m + 1.5:
-            continue
+        if len(reaches):
+            near = np.hypot(*(centres - (x, y)).T) - reaches < safety_distance_m + 1.5
+            if np.any(near) and signed_distance([obstacles[k] for k in np.flatnonzero(near)],
+                                                np.array([[x, y]]))[0] < safety_distance_m + 1.5:
+                continue
         if pts and np.min(np.hypot(*(np.array(pts) - (x, y)).T)) < 2.0:
             continue
         pts.append((x, y))
@@ -103,12 +108,3 @@ def random_site(n_pois: int, *, seed: int = 0, width_m: float | None = None,
     if not closed:
         site["end"] = {"x_m": round(end[0], 2), "y_m": round(end[1], 2)}
     return site
-
-
-def _ring(obs: Circle | Polygon, reach: float, gap_m: float) -> np.ndarray:
-    """Points around an obstacle, ``gap_m`` outside its bounding circle's edge, plus its centre."""
-    x0, y0, x1, y1 = obs.bbox_m()
-    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    ang = np.linspace(0, 2 * np.pi, 24, endpoint=False)
-    ring = np.c_[cx + (reach + gap_m * 0.5) * np.cos(ang), cy + (reach + gap_m * 0.5) * np.sin(ang)]
-    return np.vstack([ring, [[cx, cy]]])
