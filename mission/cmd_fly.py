@@ -214,7 +214,7 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     t_wall = time.perf_counter()
     try:
         conn = open_connection(url)
-        link = VehicleLink(conn, tlog=tlog)
+        link = VehicleLink(conn, tlog=tlog, clock=clock)
         if args.mode == "mission":
             from mission.missionfly import MissionFlight
 

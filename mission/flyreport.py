@@ -135,7 +135,7 @@ def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
     tr = flown_track(record)
     t = np.arange(0.0, trajectory.duration_s, 0.05)
     planned = np.asarray(trajectory.sample_many(t).pos_enu_m)
-    fig, ax = _base(scenario, f"{scenario.name}: planned vs flown ({record.outcome.value})")
+    fig, ax = _base(scenario, f"planned vs flown ({record.outcome.value})")
     ax.plot(planned[:, 0], planned[:, 1], color=_PLANNED_COLOR, lw=2.2, zorder=4)
     fl = tr["pos_enu_m"][tr["t_s"] >= 0.0] if record.t_stream_start_s is not None else \
         tr["pos_enu_m"]

@@ -52,6 +52,10 @@ class FlightAborted(MissionError, RuntimeError):
     """The vehicle refused or the flight could not start (names the check and the value)."""
 
 
+class FlyConfigError(MissionError, ValueError):
+    """A flight setting is out of range (names the field and value)."""
+
+
 class PreflightError(FlightAborted):
     """A pre-flight check failed; nothing was armed or moved."""
 
@@ -107,12 +111,12 @@ class FlyConfig:
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate_hz, int | float) and 20.0 <= self.rate_hz <= 250.0):
-            raise FlightAborted(f"rate_hz = {self.rate_hz!r}: must be in [20, 250] "
+            raise FlyConfigError(f"rate_hz = {self.rate_hz!r}: must be in [20, 250] "
                                 "(PX4 needs offboard setpoints at >= 20 Hz here)")
         for name in ("home_tolerance_m", "tracking_limit_m", "link_timeout_s"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
-                raise FlightAborted(f"{name} = {v!r}: must be a finite number > 0")
+                raise FlyConfigError(f"{name} = {v!r}: must be a finite number > 0")
 
 
 @dataclass
@@ -343,6 +347,8 @@ class OffboardFlight:
 
     def _on_interrupt(self) -> tuple[Outcome, str]:
         log.warning("interrupted: switching the vehicle to Hold")
+        if self._t_end is None and self._t0 is not None:
+            self._t_end = self.clock.now_s()
         self._set_phase("hold")
         try:
             self.link.command(CMD_DO_SET_MODE, (1, 4, 3))
@@ -350,8 +356,6 @@ class OffboardFlight:
                             self.cfg.command_timeout_s)
         except KeyboardInterrupt:
             ok = False
-        if self._t_end is None and self._t0 is not None:
-            self._t_end = self.clock.now_s()
         return Outcome.ABORTED, ("interrupted (Ctrl-C): vehicle " +
                                  ("in Hold" if ok else f"mode {self.link.state.mode}, Hold not "
                                   "confirmed"))
@@ -429,6 +433,6 @@ class OffboardFlight:
                        "tracking_error_m": self.tracking_error_m(tau)})
 
 
-__all__ = ["FlightAborted", "FlightClock", "FlightRecord", "FlyConfig", "OffboardFlight",
+__all__ = ["FlightAborted", "FlyConfigError", "FlightClock", "FlightRecord", "FlyConfig", "OffboardFlight",
            "Outcome", "PreflightError", "SetpointTiming", "WallClock", "px4_mode_name",
            "MODE_LAND"]

@@ -119,31 +119,26 @@ class TlogWriter:
 
 
 def open_connection(url: str, source_system: int = 255, source_component: int = 190) -> Any:
-    """A pymavlink connection to ``url`` (MAVLink 2, common dialect), or :class:`LinkError`."""
-    try:
-        from mission import link as _link  # the project's one place that opens pymavlink URLs
-        opener = getattr(_link, "open_link", None) or getattr(_link, "connect", None)
-    except ImportError:
-        opener = None
-    if opener is not None:
-        return opener(url, source_system=source_system, source_component=source_component)
-    os.environ.setdefault("MAVLINK20", "1")
-    from pymavlink import mavutil
+    """A pymavlink connection to ``url`` (MAVLink 2, common dialect) via :mod:`mission.link`,
+    without waiting: :meth:`VehicleLink.wait_ready` waits on the flight clock instead."""
+    from mission.link import open_link
 
-    try:
-        return mavutil.mavlink_connection(url, source_system=source_system,
-                                          source_component=source_component, dialect="common",
-                                          autoreconnect=False)
-    except (OSError, ValueError) as e:
-        raise LinkError(f"connect URL = {url!r}: cannot open: {e}") from e
+    return open_link(url, source_system=source_system, source_component=source_component,
+                     heartbeat_timeout_s=None)
 
 
 class VehicleLink:
     """One vehicle (sysid ``target_system``, component 1) behind a pymavlink connection."""
 
     def __init__(self, conn: Any, *, target_system: int = 1, target_component: int = 1,
-                 tlog: TlogWriter | None = None, unix_at_zero_s: float | None = None):
+                 tlog: TlogWriter | None = None, unix_at_zero_s: float | None = None,
+                 clock: Any = None):
         self.conn = conn
+        self.clock = clock  # flight clock for messages read by others (mission uploads)
+        hooks = getattr(conn, "message_hooks", None)
+        self._hooked = hooks is not None
+        if hooks is not None:  # every message pymavlink parses, whoever reads it
+            hooks.append(lambda _conn, msg: self._handle(msg, self._hook_now()))
         self.target_system, self.target_component = target_system, target_component
         self.tlog = tlog
         self.state = VehicleState()
@@ -213,7 +208,8 @@ class VehicleLink:
             if msg is None:
                 break
             n += 1
-            self._handle(msg, now_s)
+            if not self._hooked:
+                self._handle(msg, now_s)
         self.messages_in += n
         return n
 
@@ -273,6 +269,9 @@ class VehicleLink:
             st.mission_reached.append(int(msg.seq))
         elif mtype == "MISSION_CURRENT":
             st.mission_current = int(msg.seq)
+
+    def _hook_now(self) -> float:
+        return float(self.clock.now_s()) if self.clock is not None else self._now_s
 
     def _vehicle_time(self, boot_s: float, now_s: float) -> float:
         """Map the vehicle's boot time to the flight clock (least observed latency)."""
