@@ -19,7 +19,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from mission import __version__
 from mission.errors import MissionError
 
-_COMMANDS = ("cmd_order", "cmd_plan", "cmd_fly")
+_COMMANDS = ("cmd_order", "cmd_plan", "cmd_fly", "cmd_export_plan", "cmd_upload")
 
 log = logging.getLogger(__name__)
 
