@@ -213,7 +213,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     qgc_plan = None
     if qgc_mod is not None:
         with run.stage("plan_export"):
-            qgc_plan = _build_qgc_plan(qgc_mod, scenario, trajectory)
+            qgc_plan = _build_qgc_plan(qgc_mod, scenario, xy_m, trajectory)
 
     return PlanResult(scenario=scenario, world=world, order=order, smooth=smooth, path_s_m=s_m,
                       path_xy_m=xy_m, verification=ver, trajectory=trajectory,
@@ -291,9 +291,11 @@ def _write_figures(result: PlanResult, stage: Path, rate_hz: float) -> list[str]
     return names
 
 
-def _build_qgc_plan(qgc_mod: Any, scenario: Scenario, trajectory: Any) -> Any:
-    """The ``.plan`` document from ``mission.qgcplan.build_plan(scenario, trajectory)``."""
-    return qgc_mod.build_plan(scenario, trajectory)
+def _build_qgc_plan(qgc_mod: Any, scenario: Scenario, xy_m: np.ndarray, trajectory: Any
+                    ) -> Any:
+    """The ``.plan`` document: ``mission.qgcplan.build_plan(scenario, path_xy_m, trajectory)``
+    thins the verified dense path into straight-leg waypoints."""
+    return qgc_mod.build_plan(scenario, xy_m, trajectory)
 
 
 def _write_qgc_plan(doc: Any, path: Path) -> None:
