@@ -40,7 +40,7 @@ from simlink.autopilot.modes import (
     NavContext,
     VehicleView,
 )
-from simlink.autopilot.motion import Leg, MotionSample, leg_between
+from simlink.autopilot.motion import Brake, Leg, MotionSample, leg_between
 from simlink.errors import SimlinkError
 from simlink.px4_modes import FlightMode
 
@@ -66,6 +66,8 @@ SUPPORTED_COMMANDS = NAV_COMMANDS | DO_COMMANDS
 FRAMES_AMSL = frozenset({0, 5})            # GLOBAL, GLOBAL_INT
 FRAMES_RELATIVE = frozenset({3, 6, 10, 11})  # GLOBAL_RELATIVE_ALT(_INT), GLOBAL_TERRAIN_ALT(_INT)
 
+#: Entering MISSION faster than this (m/s), the vehicle brakes to a stop before the first item.
+BRAKE_FIRST_M_S = 0.5
 #: The largest instant change of the setpoint velocity accepted at a waypoint corner.
 CORNER_DV_M_S = 0.5
 #: How far (waypoints, metres) the pass-through speed looks ahead; it can stop at the last one.
@@ -120,6 +122,10 @@ class MissionExecutor(Behaviour):
         self.cruise_xy_m_s: float | None = None
         self.roi_ned_m: NDArray[np.float64] | None = None
         self._last = MotionSample.still(view.pos_ned_m)
+        # entered while moving (from Offboard, say): brake first, as Hold does
+        self._brake: Brake | None = None
+        if not view.landed and float(np.linalg.norm(view.vel_ned_m_s)) > BRAKE_FIRST_M_S:
+            self._brake = Brake(view.pos_ned_m, view.vel_ned_m_s, view.t_s, ctx.limits)
         self._load(view)
 
     # -- state --------------------------------------------------------------------------------
@@ -167,6 +173,13 @@ class MissionExecutor(Behaviour):
         if not view.armed:
             return Guidance(None, PHASE_GROUND)
         self.ctx.mission_state = MissionState.ACTIVE
+        if self._brake is not None:
+            sample = self._brake.sample(view.t_s)
+            if view.t_s < self._brake.t_end_s:
+                self._last = sample
+                return Guidance(sample, PHASE_AIR)
+            self._brake = None
+            self._last = MotionSample.still(sample.pos_ned_m)
         for _ in range(len(self.items) + 1):
             item = self.items[self.seq]
             try:

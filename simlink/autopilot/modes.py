@@ -162,12 +162,19 @@ class Takeoff(Behaviour):
         self.ctx = ctx
         self.height_m = height_m
         self._leg: Leg | None = None
+        self._brake: Brake | None = None
 
     def update(self, view: VehicleView) -> Guidance:
         if self._leg is None:
             if not view.armed:
                 return _ground(view)
-            start = view.pos_ned_m.copy()
+            moving = not view.landed and float(np.linalg.norm(view.vel_ned_m_s)) > 0.5
+            if moving and self._brake is None:     # in the air: stop first, as Hold does
+                self._brake = Brake(view.pos_ned_m, view.vel_ned_m_s, view.t_s, self.ctx.limits)
+            if self._brake is not None and view.t_s < self._brake.t_end_s:
+                return Guidance(self._brake.sample(view.t_s), PHASE_AIR)
+            start = (self._brake.stop_ned_m if self._brake is not None
+                     else view.pos_ned_m).copy()
             target = np.array([start[0], start[1], self.ctx.ground_z_ned_m - self.height_m])
             self._leg = leg_between(start, target, view.t_s, self.ctx.limits,
                                     speed_m_s=self.ctx.limits.takeoff_m_s)

@@ -291,6 +291,11 @@ class Brake:
                             jerk_m_s3=limits.jerk_m_s3)
         self.stop_ned_m = self._leg.end
 
+    @property
+    def t_end_s(self) -> float:
+        """When the vehicle is stopped."""
+        return self._leg.t_end_s
+
     def sample(self, t_s: float) -> MotionSample:
         return self._leg.sample(t_s)
 
