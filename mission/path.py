@@ -35,6 +35,9 @@ CurveFn = Callable[[NDArray[np.float64], int], NDArray[np.float64]]
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
 _GL_X = 0.5 * (_GL_X + 1.0)
 _GL_W = 0.5 * _GL_W
+# u(s) inversion: arc-length tolerance and iteration cap (Newton converges in 2-3 steps).
+_S_TOL_M = 1e-9
+_NEWTON_MAX_ITER = 30
 
 
 class PathError(MissionError, ValueError):
@@ -179,15 +182,32 @@ class ArcLengthPath:
         h11 = x**3 - x**2
         u = h00 * ut[k] + h10 * h * mt[k] + h01 * ut[k + 1] + h11 * h * mt[k + 1]
         u = np.clip(u, ut[k], ut[k + 1])
-        # One Newton step on s(u) - s = 0, s(u) by Gauss-Legendre from the interval start.
+        # Safeguarded Newton on s(u) - s = 0 inside the table interval (bisection when a step
+        # leaves the bracket). The Hermite guess alone is poor where |f'| is small (the ends of a
+        # spline with zero end velocity): one Newton step there left u off by millimetres.
         f = self._curve
         assert f is not None
-        span = u - ut[k]
-        nodes = ut[k][:, None] + span[:, None] * _GL_X[None, :]
-        sp = _norm(_pad3(f(nodes.ravel(), 1), 0.0)).reshape(nodes.shape)
-        s_u = st[k] + span * (sp @ _GL_W)
-        speed = _norm(_pad3(f(u, 1), 0.0))
-        u = u - (s_u - s) / speed
+        lo, hi = ut[k].copy(), ut[k + 1].copy()
+        todo = np.arange(len(s))
+        for _ in range(_NEWTON_MAX_ITER):
+            kk, uu = k[todo], u[todo]
+            span = uu - ut[kk]
+            nodes = ut[kk][:, None] + span[:, None] * _GL_X[None, :]
+            sp = _norm(_pad3(f(nodes.ravel(), 1), 0.0)).reshape(nodes.shape)
+            err = st[kk] + span * (sp @ _GL_W) - s[todo]
+            done = np.abs(err) <= _S_TOL_M
+            high = err > 0
+            hi[todo] = np.where(high, uu, hi[todo])
+            lo[todo] = np.where(high, lo[todo], uu)
+            speed = _norm(_pad3(f(uu, 1), 0.0))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = uu - err / speed
+            inside = np.isfinite(step) & (step > lo[todo]) & (step < hi[todo])
+            nxt = np.where(inside, step, 0.5 * (lo[todo] + hi[todo]))
+            u[todo] = np.where(done, uu, nxt)
+            todo = todo[~done]
+            if len(todo) == 0:
+                break
         return np.clip(u, ut[k], ut[k + 1])
 
     def curvature(self, s_m: ArrayLike) -> NDArray[np.float64]:

@@ -56,7 +56,12 @@ def check_trajectory_csv(csv_path: str | Path, scenario: Scenario,
     t, p, v, a = traj.t_s, traj.pos_enu_m, traj.vel_enu_m_s, traj.acc_enu_m_s2
     dt = np.diff(t)[:, None]
     speed = max(_max_norm(v), _max_norm(np.diff(p, axis=0) / dt))
-    accel = max(_max_norm(a), _max_norm(np.diff(v, axis=0) / dt))
+    # positions alone must also agree: a jump in position that the velocity column does not
+    # show (an arc-length inversion error) appears here as an acceleration spike
+    v_mid = np.diff(p, axis=0) / dt
+    t_mid = 0.5 * (t[1:] + t[:-1])
+    a_pos = np.diff(v_mid, axis=0) / np.diff(t_mid)[:, None] if len(t) > 2 else np.zeros((0, 3))
+    accel = max(_max_norm(a), _max_norm(np.diff(v, axis=0) / dt), _max_norm(a_pos))
     jerk = _max_norm(np.diff(a, axis=0) / dt)
     yaw_rate = max(float(np.max(np.abs(traj.yaw_rate_rad_s))),
                    float(np.max(np.abs(np.diff(traj.yaw_unwrapped_rad) / dt[:, 0]))))

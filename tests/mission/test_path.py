@@ -112,3 +112,23 @@ def test_curve_errors():
     with pytest.raises(PathError, match="cusp"):
         ArcLengthPath.from_curve(lambda u, k: np.column_stack([u**2, u**2]) if k == 0 else
                                  np.column_stack([2 * u, 2 * u]) * (1 if k == 1 else 0), 0, 1)
+
+
+def test_arc_length_is_exact_near_a_slow_start():
+    """A curve whose parameter speed nearly vanishes at u = 0 (a spline with ~zero end
+    velocity): u(s) must still be exact there, or positions jump along the timed path."""
+    def f(u, order):
+        u = np.asarray(u, dtype=float)
+        # x = 1e-3 u + u^3, y = 0: speed 1e-3 at u = 0
+        if order == 0:
+            return np.column_stack([1e-3 * u + u**3, np.zeros_like(u)])
+        if order == 1:
+            return np.column_stack([1e-3 + 3 * u**2, np.zeros_like(u)])
+        if order == 2:
+            return np.column_stack([6 * u, np.zeros_like(u)])
+        return np.column_stack([np.full_like(u, 6.0), np.zeros_like(u)])
+
+    path = ArcLengthPath.from_curve(f, 0.0, 1.0)
+    s = np.array([1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 0.1, 0.5])
+    np.testing.assert_allclose(path(s)[:, 0] - path(np.array([0.0]))[0, 0], s, rtol=1e-5,
+                               atol=2e-9)

@@ -73,3 +73,18 @@ def test_obstacle_clearance_is_checked(written):
     chk = check_trajectory_csv(out, sc, ref)
     assert any("clearance" in f for f in chk.failures)
     assert chk.min_clearance_m == pytest.approx(0.5, abs=1e-3)
+
+
+def test_position_jump_the_velocity_column_hides_is_caught(written):
+    """A few millimetres of position jump along the path (an arc-length inversion error) with
+    consistent-looking v and a columns must show as an acceleration spike."""
+    sc, out, ref = written
+
+    def jump(r):
+        moving = np.flatnonzero(np.abs(r[:, 4]) > 1.0)
+        k = int(moving[len(moving) // 2])
+        r[k:, 1] += 0.006  # later rows 6 mm further along x (the path is along x there)
+        return r
+    rewrite(out, jump)
+    chk = check_trajectory_csv(out, sc, ref, max_deviation_m=1.0)
+    assert any(f.startswith("|a|") for f in chk.failures), chk.failures
