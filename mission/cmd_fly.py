@@ -225,8 +225,8 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
         progress.done()
         facts = None
         if sim is not None:
-            if record.outcome is not Outcome.COMPLETED:
-                sim.settle()
+            if record.outcome is Outcome.ABORTED and record.reason.startswith("link lost"):
+                sim.settle()  # watch the vehicle's own failsafe play out
             facts = sim.facts()
             if facts["crash"] is not None and record.outcome is not Outcome.CRASHED:
                 record = replace(record, outcome=Outcome.CRASHED,
