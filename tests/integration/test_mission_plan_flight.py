@@ -1,0 +1,65 @@
+"""A planned mission.plan uploaded with `mission upload`'s client and FLOWN on simlink in Mission
+mode: MISSION_START after arming, every waypoint reached, one photo per POI, landed, disarmed."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("MAVLINK20", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission"))
+from qgc_paths import bundled  # noqa: E402
+from simlink_fixtures import serve  # noqa: E402
+
+from mission.link import open_link, send_heartbeat  # noqa: E402
+from mission.mission_client import MissionClient  # noqa: E402
+from mission.qgcplan import NAV_WAYPOINT, export_plan  # noqa: E402
+
+
+def test_planned_mission_flies_on_simlink():
+    sc, xy = bundled("small.json")
+    plan = export_plan(sc, xy).plan
+    items = plan.mission_items()
+    last_wp = max(i.seq for i in items if i.command == NAV_WAYPOINT)
+    srv, _ = serve("small.json", speed=8.0)
+    try:
+        conn = open_link(f"udpout:127.0.0.1:{srv.ports[0]}", heartbeat_timeout_s=10.0)
+        client = MissionClient(conn)
+        client.upload_and_verify(plan.items_by_type())
+        client.start_mission()
+        reached: set[int] = set()
+        armed_seen = False
+        deadline = time.monotonic() + 90.0
+        last_hb = 0.0
+        while time.monotonic() < deadline:
+            if time.monotonic() - last_hb > 0.5:
+                send_heartbeat(conn)
+                last_hb = time.monotonic()
+            msg = conn.recv_match(type=["MISSION_ITEM_REACHED", "HEARTBEAT"], blocking=True,
+                                  timeout=0.2)
+            if msg is None or msg.get_srcSystem() != 1:
+                continue
+            if msg.get_type() == "MISSION_ITEM_REACHED":
+                reached.add(int(msg.seq))
+            elif msg.type != 6:
+                armed = bool(msg.base_mode & 128)
+                armed_seen |= armed
+                if armed_seen and not armed and last_wp in reached:
+                    break
+        else:
+            raise AssertionError(f"mission did not finish: reached {sorted(reached)}, "
+                                 f"last waypoint seq {last_wp}")
+        wp_seqs = {i.seq for i in items if i.command == NAV_WAYPOINT}
+        assert wp_seqs <= reached
+        assert len(srv.photos) == len(sc.pois)
+        for ph in srv.photos:  # each photo inside some POI's coverage disc
+            e, n, _ = sc.origin.to_enu(ph.lat_deg, ph.lon_deg)
+            assert min(((e - p.xy_m[0]) ** 2 + (n - p.xy_m[1]) ** 2) ** 0.5 - p.radius_m
+                       for p in sc.pois) <= 0.0
+        assert srv.sim.crashed is None
+        assert srv.ap.landed
+        conn.close()
+    finally:
+        srv.stop()
