@@ -211,3 +211,40 @@ def test_mavsdk_imports_every_bundled_plan(exports, mission_raw, name):
     wps = [it for it in data.mission_items if it.command == NAV_WAYPOINT]
     enu = np.array([sc.origin.to_enu(it.x * 1e-7, it.y * 1e-7)[:2] for it in wps])
     assert np.hypot(*(enu - ex.route.xy_m[-len(wps):]).T).max() < 0.01
+
+
+# ------------------------------------------------------------------------- export-plan CLI
+def _plan_dir(tmp_path, name="small.json"):
+    sc, xy = bundled(name)
+    d = tmp_path / "plan"
+    d.mkdir()
+    rows = ["s_m,x_m,y_m,z_m"] + [f"0,{x:.4f},{y:.4f},{sc.altitude_m}" for x, y in xy]
+    (d / "path.csv").write_text("\n".join(rows) + "\n")
+    return sc, d
+
+
+def test_cli_export_plan(tmp_path, capsys, missions_dir):
+    from mission import cli
+
+    sc, d = _plan_dir(tmp_path)
+    rc = cli.main(["export-plan", str(d), "--scenario", str(missions_dir / "small.json"),
+                   "--no-photos"])
+    assert rc == 0
+    plan = QgcPlan.read(d / "mission.plan")
+    cmds = [it.command for it in plan.items]
+    assert IMAGE_START_CAPTURE not in cmds and DO_SET_ROI_LOCATION in cmds
+    assert "mission items" in capsys.readouterr().out
+
+
+def test_cli_export_plan_bad_input_exit_2_no_file(tmp_path, capsys, missions_dir):
+    from mission import cli
+
+    sc, d = _plan_dir(tmp_path)
+    (d / "path.csv").write_text("s_m,x_m,y_m,z_m\n0,1,2,3\n")
+    rc = cli.main(["export-plan", str(d), "--scenario", str(missions_dir / "small.json")])
+    assert rc == 2
+    assert "path.csv" in capsys.readouterr().err
+    assert not (d / "mission.plan").exists()
+    rc = cli.main(["export-plan", str(tmp_path / "nope"), "--scenario",
+                   str(missions_dir / "small.json")])
+    assert rc == 2
