@@ -15,10 +15,13 @@ in a thread on a real-time clock N times faster than the wall clock.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import math
 import sys
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, TextIO
@@ -78,6 +81,25 @@ class LockstepSimClock:
 
     def now_s(self) -> float:
         return float(self.server.t_s)
+
+    @contextlib.contextmanager
+    def running(self) -> Iterator[None]:
+        """Let the simulator run on its own (as fast as it goes) while the caller blocks on
+        the wall clock (the mission uploader's timeouts)."""
+        stop = threading.Event()
+
+        def pace() -> None:
+            while not stop.is_set():
+                self.server.run_until(self.server.t_s + self._dt)
+                time.sleep(0.0005)
+
+        th = threading.Thread(target=pace, name="lockstep-pacer", daemon=True)
+        th.start()
+        try:
+            yield
+        finally:
+            stop.set()
+            th.join(5.0)
 
     def sleep_until(self, t_s: float) -> None:
         k = math.ceil((t_s - self._t0) / self._dt - 1e-6)
@@ -270,14 +292,18 @@ def summary(rep: dict[str, Any], flight_dir: Path) -> str:
              f"  flown {rep['flown_duration_s']:.1f} s of {rep['planned_duration_s']:.1f} s "
              f"planned; POIs covered {cov.get('covered', 0)}/{cov.get('total', 0)} as flown"]
     tr = rep.get("tracking") or {}
+    what = "distance to the planned path" if rep.get("mode") == "mission" else "tracking"
     if tr.get("rmse_m") is not None:
-        lines.append(f"  tracking RMSE {tr['rmse_m']:.3f} m, max {tr['max_m']:.3f} m at "
+        lines.append(f"  {what}: RMSE {tr['rmse_m']:.3f} m, max {tr['max_m']:.3f} m at "
                      f"t = {tr['max_at_t_s']:.1f} s; max tilt {rep['max_tilt_deg']:.1f} deg, "
                      f"max speed {rep['max_speed_m_s']:.2f} m/s")
     cl = rep.get("min_clearance") or {}
     if cl.get("distance_m") is not None:
         lines.append(f"  min clearance as flown {cl['distance_m']:.2f} m (obstacle "
                      f"{cl['obstacle']}); collision: {'YES' if cl['collision'] else 'no'}")
+    if rep.get("mode") == "mission":
+        lines.append(f"  mission items reached {len(rep.get('mission_items_reached', []))}, "
+                     f"photos {rep.get('photos')}")
     sp = rep.get("setpoints") or {}
     if sp.get("achieved_rate_hz"):
         lines.append(f"  setpoints {sp['achieved_rate_hz']:.1f} Hz, jitter "

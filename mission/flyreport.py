@@ -58,7 +58,8 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
     t0, t1 = record.t_stream_start_s, record.t_stream_end_s
     flown_s = (t1 - t0) if (t0 is not None and t1 is not None) else 0.0
     t, pos = tr["t_s"], tr["pos_enu_m"]
-    during = (t >= 0.0) & (t <= min(dur, flown_s + 1e-6)) if t0 is not None else t < -1e9
+    horizon = flown_s if mode == "mission" else min(dur, flown_s)
+    during = (t >= 0.0) & (t <= horizon + 1e-6) if t0 is not None else t < -1e9
     rep: dict[str, Any] = {
         "scenario": scenario.name, "mode": mode, "outcome": record.outcome.value,
         "reason": record.reason, "planned_duration_s": round(dur, 3),
@@ -67,7 +68,16 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
         "telemetry_samples": int(len(t)),
     }
     tracking: dict[str, Any] = {"rmse_m": None, "max_m": None}
-    if during.any():
+    if mode == "mission" and during.any():  # PX4 times the path itself: distance to it
+        ref = np.asarray(trajectory.sample_many(np.arange(0.0, dur, 0.02)).pos_enu_m)
+        err = np.array([np.min(np.linalg.norm(ref - p, axis=1)) for p in pos[during]])
+        k = int(np.argmax(err))
+        tracking = {"measure": "distance to the planned path (not time-synchronised)",
+                    "rmse_m": _r(np.sqrt(np.mean(err ** 2)), 4), "max_m": _r(err[k], 4),
+                    "max_at_t_s": _r(t[during][k], 2),
+                    "max_at_m": [_r(x, 2) for x in pos[during][k]],
+                    "samples": int(during.sum())}
+    elif during.any():
         planned = np.asarray(trajectory.sample_many(t[during]).pos_enu_m, dtype=float)
         err = np.linalg.norm(pos[during] - planned, axis=1)
         k = int(np.argmax(err))

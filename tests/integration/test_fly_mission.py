@@ -1,0 +1,30 @@
+"""``mission fly --sim --mode mission``: the .plan goes up with the project's uploader and the
+substation is flown in PX4 Mission mode, watched through MISSION_ITEM_REACHED, to the landing."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from mission.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_substation_in_mission_mode(tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["fly", str(ROOT / "missions" / "substation.json"), "--sim", "--mode", "mission",
+               "--out", str(out)])
+    text = capsys.readouterr().out
+    rep = json.loads((out / "flight" / "flight.json").read_text())
+    assert rc == 0, rep["reason"]
+    assert rep["outcome"] == "completed" and rep["mode"] == "mission"
+    n_items = len(json.loads((out / "mission.plan").read_text())["mission"]["items"])
+    assert sorted(set(rep["mission_items_reached"])) == list(range(n_items))
+    assert rep["coverage"]["all_covered"], rep["coverage"]
+    assert not rep["min_clearance"]["collision"] and rep["min_clearance"]["distance_m"] > 0.5
+    assert rep["photos"] >= 1
+    assert rep["tracking"]["measure"].startswith("distance to the planned path")
+    assert rep["tracking"]["max_m"] < 3.0
+    assert rep["vehicle_after"]["armed"] is False and rep["vehicle_after"]["crash"] is None
+    assert "mission items reached" in text
