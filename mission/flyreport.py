@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 from pathlib import Path
 from typing import Any
 
@@ -124,6 +125,7 @@ def write_flight(flight_dir: str | Path, record: FlightRecord, scenario: Scenari
                  trajectory: Any, *, figures: bool = True, **kw: Any) -> dict[str, Any]:
     """Write ``flight.json`` and the figures into ``flight_dir``; return the report."""
     d = Path(flight_dir)
+    d.mkdir(parents=True, exist_ok=True)
     rep = build_report(record, scenario, trajectory, **kw)
     if figures:
         try:
@@ -153,7 +155,9 @@ def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
         ax.plot(fl[:, 0], fl[:, 1], color=_FLOWN_COLOR, lw=1.0, zorder=5)
     extra = [Line2D([], [], color=_PLANNED_COLOR, lw=2.2, label="planned"),
              Line2D([], [], color=_FLOWN_COLOR, lw=1.0, label="flown")]
-    _finish(fig, ax, _legend_handles(scenario, extra), Path(path))
+    tmp = Path(path).with_name(f".tmp-{Path(path).name}")  # same suffix: matplotlib's format
+    _finish(fig, ax, _legend_handles(scenario, extra), tmp)
+    os.replace(tmp, path)
 
 
 def plot_flight_states(trajectory: Any, record: FlightRecord, path: Path, title: str) -> None:

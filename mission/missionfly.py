@@ -19,7 +19,7 @@ from mission.errors import LinkError
 from mission.offboard import (
     CMD_ARM_DISARM,
     CMD_NAV_LAND,
-    FlightAborted,
+    FlightError,
     FlyConfig,
     OffboardFlight,
     Outcome,
@@ -43,7 +43,7 @@ class MissionFlight(OffboardFlight):
                  clock: Any, config: FlyConfig | None = None, progress: Progress | None = None):
         super().__init__(link, scenario, trajectory, clock, config, progress)
         if plan_result is None or getattr(plan_result, "qgc_plan", None) is None:
-            raise FlightAborted("--mode mission needs the .plan export (mission.qgcplan), "
+            raise FlightError("--mode mission needs the .plan export (mission.qgcplan), "
                                 "which this build does not have")
         self.plan_doc = plan_result.qgc_plan
 

@@ -31,10 +31,8 @@ from mission.frames import enu_to_ned, yaw_enu_to_ned, yaw_rate_enu_to_ned
 from mission.scenario import Scenario
 from mission.vehicle import (
     MODE_HOLD,
-    MODE_LAND,
     MODE_OFFBOARD,
     VehicleLink,
-    px4_mode_name,
 )
 
 log = logging.getLogger(__name__)
@@ -48,7 +46,7 @@ MULTICOPTER_TYPES = {2: "quadrotor", 3: "coaxial", 13: "hexarotor", 14: "octorot
 MAV_AUTOPILOT_PX4 = 12
 
 
-class FlightAborted(MissionError, RuntimeError):
+class FlightError(MissionError, RuntimeError):
     """The vehicle refused or the flight could not start (names the check and the value)."""
 
 
@@ -56,7 +54,7 @@ class FlyConfigError(MissionError, ValueError):
     """A flight setting is out of range (names the field and value)."""
 
 
-class PreflightError(FlightAborted):
+class PreflightError(FlightError):
     """A pre-flight check failed; nothing was armed or moved."""
 
 
@@ -433,6 +431,5 @@ class OffboardFlight:
                        "tracking_error_m": self.tracking_error_m(tau)})
 
 
-__all__ = ["FlightAborted", "FlyConfigError", "FlightClock", "FlightRecord", "FlyConfig", "OffboardFlight",
-           "Outcome", "PreflightError", "SetpointTiming", "WallClock", "px4_mode_name",
-           "MODE_LAND"]
+__all__ = ["FlightClock", "FlightError", "FlightRecord", "FlyConfig", "FlyConfigError",
+           "OffboardFlight", "Outcome", "PreflightError", "SetpointTiming", "WallClock"]
