@@ -9,7 +9,8 @@ and writes ``DIR/flight/`` (:mod:`mission.flyreport`).
 ``--sim`` runs simlink in this process: by default in lockstep with the setpoint stream (each
 setpoint is sent, then the simulator advances exactly to the next deadline: as fast as the CPU
 allows, deterministic, and the stream stays in simulation time); ``--speed N`` instead runs it
-in a thread on a real-time clock N times faster than the wall clock.
+in a thread on a real-time clock N times faster than the wall clock, and the streamer follows the
+simulator's own time (so the stream stays in simulation time when the CPU cannot keep up).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from mission.cmd_plan import _LiveLine, _NoTty
 from mission.errors import MissionError, ScenarioError
 from mission.frames import ned_to_enu
 from mission.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, WallClock
@@ -108,6 +110,27 @@ class LockstepSimClock:
             self.server.run_until(target)
 
 
+class FollowSimClock:
+    """A flight clock reading a threaded simulator's own time (it runs at ``--speed`` and may
+    slip behind when the CPU is short): deadlines stay in simulation time either way."""
+
+    def __init__(self, server: Any, stall_s: float = 5.0):
+        self.server = server
+        self.stall_s = stall_s
+
+    def now_s(self) -> float:
+        return float(self.server.t_s)
+
+    def sleep_until(self, t_s: float) -> None:
+        last, since = self.server.t_s, time.monotonic()
+        while self.server.t_s < t_s - 1e-9:
+            time.sleep(0.0005)
+            if self.server.t_s != last:
+                last, since = self.server.t_s, time.monotonic()
+            elif time.monotonic() - since > self.stall_s:
+                raise MissionError(f"the simulator stopped at t = {last:.2f} s")
+
+
 class SimVehicle:
     """simlink in this process, serving one loopback link (udpin on a free port)."""
 
@@ -122,7 +145,8 @@ class SimVehicle:
         self.server = build_server(scenario, config,
                                    clock=LockstepClock() if self.lockstep else None)
         self.url = f"udpout:127.0.0.1:{self.server.ports[0]}"
-        self.clock = LockstepSimClock(self.server) if self.lockstep else WallClock(speed or 1.0)
+        self.clock = (LockstepSimClock(self.server) if self.lockstep
+                      else FollowSimClock(self.server))
         if not self.lockstep:
             self.server.start()
 
@@ -214,24 +238,41 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
         raise ScenarioError.at("", "--speed", args.speed, "only with --sim")
     config = FlyConfig(rate_hz=args.rate_hz, home_tolerance_m=args.home_tolerance_m,
                        tracking_limit_m=args.tracking_limit_m)
+    if not getattr(args, "verbose", False):  # the live line and the summary say it instead
+        logging.getLogger().setLevel(logging.WARNING)
+    say = _say(args.quiet)
     scenario = Scenario.from_file(args.scenario)
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise MissionError(f"--out {str(out)!r}: exists and is not a directory")
     t_plan = time.perf_counter()
-    result = plan(scenario, yaw=args.yaw)
-    if result.trajectory is None:
-        raise MissionError("this build has no timing stage: nothing to fly")
-    write_outputs(result, out, figures=True)
-    plan_s = time.perf_counter() - t_plan
+    live = _LiveLine(sys.stderr if not args.quiet else _NoTty())
+    try:
+        result = plan(scenario, yaw=args.yaw, progress=live)
+        if result.trajectory is None:
+            raise MissionError("this build has no timing stage: nothing to fly")
+        try:
+            write_outputs(result, out, figures=True)
+        except OSError as e:
+            raise MissionError(f"--out {str(out)!r}: cannot write the outputs: {e}") from e
+    finally:
+        live.clear()
     traj = result.trajectory
-    log.info("planned %s in %.1f s: %.1f s of flight", scenario.name, plan_s, traj.duration_s)
+    say(f"{scenario.name}: {len(scenario.pois)} POIs, {len(scenario.obstacles)} obstacles -> "
+        f"verified plan of {traj.duration_s:.1f} s in {time.perf_counter() - t_plan:.1f} s "
+        f"(files in {out})")
 
     sim = SimVehicle(scenario, args.speed) if args.sim else None
     url = sim.url if sim else (args.connect or DEFAULT_URL)
+    where = ("built-in simulator, " + ("lockstep" if args.speed is None else
+                                       f"x{args.speed:g} real time")) if sim else url
+    say(f"flying {args.mode} on {where}" + (" (Ctrl-C: Hold)" if not sim else ""))
     clock = sim.clock if sim else WallClock()
     progress = _Progress(scenario, traj, sys.stderr, _with_cut(inject, sim, cut_link_at_s))
-    staging = out / "flight"
-    staging.mkdir(parents=True, exist_ok=True)
-    tlog = TlogWriter(staging / "session.tlog")
+    flight_dir = out / "flight"
+    fresh_dir = not flight_dir.exists()
+    flight_dir.mkdir(parents=True, exist_ok=True)
+    tlog = TlogWriter(flight_dir / "session.tlog")
     conn = None
     t_wall = time.perf_counter()
     try:
@@ -256,6 +297,9 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     except BaseException:
         progress.done()
         tlog.close(keep=False)
+        if fresh_dir:
+            with contextlib.suppress(OSError):
+                flight_dir.rmdir()  # nothing half-written stays behind
         raise
     finally:
         if conn is not None:
@@ -265,9 +309,15 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     tlog.close()
     report = write_flight(out / "flight", record, scenario, traj, sim_facts=facts,
                           wall_time_s=time.perf_counter() - t_wall, mode=args.mode)
-    if not args.quiet:
-        print(summary(report, out / "flight"))
+    say(summary(report, flight_dir))
     return 0 if record.outcome is Outcome.COMPLETED else 1
+
+
+def _say(quiet: bool) -> Any:
+    def say(text: str) -> None:
+        if not quiet:
+            print(text, flush=True)
+    return say
 
 
 def _with_cut(inject: Any, sim: SimVehicle | None, cut_at_s: float | None) -> Any:
