@@ -54,8 +54,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     where.add_argument("--connect", metavar="URL", default=None,
                        help=f"pymavlink URL of the vehicle (default {DEFAULT_URL})")
     p.add_argument("--speed", type=float, default=None, metavar="N",
-                   help="--sim only: simulation speed x real time (default: lockstep, as fast "
-                        "as possible)")
+                   help="simulation speed x real time: --sim default lockstep (as fast as "
+                        "possible); with --connect, a SITL vehicle's speed factor (default 1)")
     p.add_argument("--rate-hz", type=float, default=50.0, metavar="HZ",
                    help="offboard setpoint rate (default 50, >= 20)")
     p.add_argument("--mode", choices=("offboard", "mission"), default="offboard",
@@ -234,10 +234,12 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
 
     if args.speed is not None and not (args.speed > 0 and args.speed <= 1000):
         raise ScenarioError.at("", "--speed", args.speed, "must be in (0, 1000]")
-    if args.speed is not None and not args.sim:
-        raise ScenarioError.at("", "--speed", args.speed, "only with --sim")
     config = FlyConfig(rate_hz=args.rate_hz, home_tolerance_m=args.home_tolerance_m,
                        tracking_limit_m=args.tracking_limit_m)
+    if not args.sim:
+        from mission.link import parse_url
+
+        parse_url(args.connect or DEFAULT_URL)  # a bad URL fails before anything is planned
     if not getattr(args, "verbose", False):  # the live line and the summary say it instead
         logging.getLogger().setLevel(logging.WARNING)
     say = _say(args.quiet)
@@ -266,8 +268,8 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     url = sim.url if sim else (args.connect or DEFAULT_URL)
     where = ("built-in simulator, " + ("lockstep" if args.speed is None else
                                        f"x{args.speed:g} real time")) if sim else url
-    say(f"flying {args.mode} on {where}" + (" (Ctrl-C: Hold)" if not sim else ""))
-    clock = sim.clock if sim else WallClock()
+    say(f"flying {args.mode} on {where}" + ("" if sim else " (Ctrl-C: Hold)"))
+    clock = sim.clock if sim else WallClock(args.speed or 1.0)
     progress = _Progress(scenario, traj, sys.stderr, _with_cut(inject, sim, cut_link_at_s))
     flight_dir = out / "flight"
     fresh_dir = not flight_dir.exists()

@@ -233,17 +233,19 @@ class OffboardFlight:
             np.array([home_enu[0], home_enu[1], p0[2]]))
         self.offset_ned_m = off
         need_s = float(self.traj.duration_s) * (1.0 + self.cfg.battery_margin)
-        if st.battery_time_remaining_s:
-            if st.battery_time_remaining_s < need_s:
-                raise PreflightError(
-                    f"battery time remaining = {st.battery_time_remaining_s:.0f} s: the plan "
-                    f"needs {need_s:.0f} s with margin")
-        elif st.battery_remaining_pct is not None:
+        if st.battery_time_remaining_s and st.battery_time_remaining_s < need_s:
+            raise PreflightError(
+                f"battery time remaining = {st.battery_time_remaining_s:.0f} s: the plan "
+                f"needs {need_s:.0f} s with margin")
+        if st.battery_remaining_pct is not None:  # a ground estimate of time is optimistic
             need_pct = self.cfg.battery_reserve_pct + 100.0 * need_s / \
                 self.cfg.full_battery_endurance_s
             if st.battery_remaining_pct < need_pct:
                 raise PreflightError(f"battery remaining = {st.battery_remaining_pct:.0f} %: "
-                                     f"the plan needs {need_pct:.0f} % with margin and reserve")
+                                     f"the plan needs {need_pct:.0f} % (flight x "
+                                     f"{1 + self.cfg.battery_margin:g} on a "
+                                     f"{self.cfg.full_battery_endurance_s:.0f} s pack + "
+                                     f"{self.cfg.battery_reserve_pct:.0f} % reserve)")
         log.info("pre-flight ok: PX4 %s, landed, home %.2f m from start, battery %s",
                  MULTICOPTER_TYPES[st.vehicle_type], dist,
                  "n/a" if st.battery_remaining_pct is None else f"{st.battery_remaining_pct}%")

@@ -134,7 +134,7 @@ def test_threaded_simulator_at_speed(tmp_path):
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["--speed", "4"], "--speed = 4: only with --sim"),
+    (["--connect", "serial:/dev/null"], "serial:/dev/null"),
     (["--sim", "--rate-hz", "10"], "rate_hz = 10"),
     (["--sim", "--speed", "0"], "--speed = 0"),
 ])
@@ -144,6 +144,27 @@ def test_bad_options_are_one_line_and_exit_2(argv, needle, tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2 and needle in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_connect_to_a_served_vehicle_on_the_wall_clock(tmp_path):
+    """The path a real PX4 takes: ``--connect udpin:...`` on the wall clock (the vehicle's
+    simulator runs at 4x, given as --speed), the vehicle sending to us like PX4's API link."""
+    from simlink_fixtures import free_udp_port, serve
+
+    port = free_udp_port()
+    srv, _ = serve("small.json", url=f"udpout:127.0.0.1:{port}", speed=4.0)
+    out = tmp_path / "out"
+    try:
+        rc = main(["fly", str(ROOT / "missions" / "small.json"), "--connect",
+                   f"udpin:127.0.0.1:{port}", "--speed", "4", "--out", str(out), "--quiet"])
+    finally:
+        srv.stop()
+    rep = json.loads((out / "flight" / "flight.json").read_text())
+    assert rc == 0, rep["reason"]
+    assert rep["coverage"]["all_covered"] and not rep["min_clearance"]["collision"]
+    assert rep["tracking"]["rmse_m"] <= 0.3  # wall-clock pacing on a shared CPU
+    assert "vehicle_after" not in rep  # a real vehicle: only what the link said
+    assert not srv.sim.armed and srv.sim.crashed is None
 
 
 def test_scenario_loads():  # the helper scenario is the bundled one

@@ -81,6 +81,16 @@ def test_within_tolerance_passes_preflight_but_an_armed_vehicle_is_refused(rig, 
         rig.fly(_moved(sc, 1.0), traj)
 
 
+def test_a_low_battery_is_refused_before_arming(rig, small):
+    sc, traj = small
+    bat = rig.sim.server.battery
+    bat.consumed_mah = 0.8 * bat.params.capacity_mah  # 20 % left; the plan needs 23 %
+    rig.sim.clock.sleep_until(rig.sim.clock.now_s() + 2.5)  # a BATTERY_STATUS goes out
+    with pytest.raises(PreflightError, match=r"battery remaining = 20 %: the plan needs 23 %"):
+        rig.fly(sc, traj)
+    assert not rig.sim.server.sim.armed
+
+
 def test_ctrl_c_mid_flight_leaves_the_vehicle_in_hold(rig, small):
     sc, traj = small
 
