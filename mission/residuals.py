@@ -9,6 +9,9 @@ with ``eps_total = w_s eps_s + w_b eps_b + w_e eps_e + w_t eps_t + w_p eps_p`` s
   degree ``p - r`` basis' Gram matrix (one residual per derivative control point, not per sample);
 - ``eps_e`` obstacles: ``max(0, d_safe + margin - sdf(q(u_k)))`` at dense samples *along the
   curve*, plus a hinge keeping the samples inside the site bounds (the paper's ``g(x) <= 0``);
+- ``eps_v`` parameter speed: ``max(0, c L ramp(u) - |q'(u_k)|) / L`` at the same samples, which
+  keeps the control points from bunching up (``|q'|`` near zero is a near-cusp: a kink a few mm
+  wide with a curvature of 1e2-1e4 1/m that the timing stage must crawl through);
 - ``eps_b`` boundary: zero velocity at both ends (the end positions are hard equality
   constraints, the paper's ``h(x) = 0``: the first and last control points are fixed);
 - ``eps_p`` POI coverage: ``max(0, |q(u_i) - c_i| - rho_i)`` at the curve point assigned to POI i;
@@ -38,6 +41,7 @@ from mission.scenario import PlannerConfig, Scenario
 log = logging.getLogger(__name__)
 
 BOUNDS_MARGIN_M = 0.2
+MIN_PARAM_SPEED = 0.25  # |q'(u)| >= this * L (L = reference length; uniform spacing gives ~1)
 
 
 class DistanceField(Protocol):
@@ -59,6 +63,7 @@ class Weights:
     boundary: float = 100.0
     poi: float = 100.0
     time: float = 1.0
+    param_speed: float = 100.0  # weight of the parameter-speed hinge (not a scenario field)
 
     @classmethod
     def from_config(cls, cfg: PlannerConfig) -> Weights:
@@ -128,6 +133,9 @@ class PathProblem:
         self._b_obs = template.basis_matrix(targets.obstacle_u, 0)
         self._b_poi = template.basis_matrix(targets.poi_u, 0)
         self._b_end = template.basis_matrix(np.array([0.0, 1.0]), 1)
+        self._b_vel = template.basis_matrix(targets.obstacle_u, 1)
+        self.length_ref_m = max(length_ref_m, 1e-3)
+        self._speed_target = speed_target(template, targets.obstacle_u)
         b = scenario.bounds
         mb = BOUNDS_MARGIN_M
         self._lo = np.array([b.x_min_m + mb, b.y_min_m + mb])
@@ -135,7 +143,7 @@ class PathProblem:
         self._poi_xy = scenario.poi_xy_m
         # sparsity structure of the Jacobian, as COO triplets over the free unknowns
         self._coo = {name: _free_coo(mat) for name, mat in (
-            ("obs", self._b_obs), ("poi", self._b_poi), ("end", self._b_end))}
+            ("obs", self._b_obs), ("poi", self._b_poi), ("end", self._b_end), ("vel", self._b_vel))}
         self._smooth_coo = [_free_coo(op) for _, op in self._smooth]
         self._cache_x: NDArray | None = None
         self._cache: dict[str, NDArray] = {}
@@ -166,6 +174,7 @@ class PathProblem:
         d, grad = self.world.distance_and_gradient(q)
         self._cache = {"ctrl": ctrl, "t": np.array(t_s), "q": q, "d": d, "grad": grad,
                        "smooth": [op @ ctrl for _, op in self._smooth],
+                       "vel": self._b_vel @ ctrl / self.length_ref_m,
                        "v_end": self._b_end @ ctrl, "dq": self._b_poi @ ctrl - self._poi_xy}
         self._cache_x = np.array(x, copy=True)
         return self._cache
@@ -185,6 +194,9 @@ class PathProblem:
         w_b = self.weights.obstacle * tg.bounds_weight
         out["bounds"] = (w_b * (np.maximum(0.0, self._lo - q) + np.maximum(0.0, q - self._hi))
                          ).ravel(order="F")
+        speed = np.hypot(e["vel"][:, 0], e["vel"][:, 1])
+        out["param_speed"] = self.weights.param_speed * np.maximum(0.0,
+                                                                   self._speed_target - speed)
         out["boundary"] = self.weights.boundary * e["v_end"].ravel(order="F") / (t_s * self.v_max)
         dq = e["dq"]
         dist = np.hypot(dq[:, 0], dq[:, 1])
@@ -238,6 +250,12 @@ class PathProblem:
         w_b = self.weights.obstacle * tg.bounds_weight
         sign = (-(q < self._lo).astype(float) + (q > self._hi).astype(float)) * w_b
         offset += pair(self._coo["obs"], sign[:, 0], sign[:, 1], True)
+        # parameter speed: d/dP of -|B1 P| / L = -(v / |v|) . B1 / L where active
+        vel = e["vel"]
+        speed = np.maximum(np.hypot(vel[:, 0], vel[:, 1]), 1e-12)
+        w_v = (-self.weights.param_speed * ((self._speed_target - speed) > 0)
+               / (speed * self.length_ref_m))
+        offset += pair(self._coo["vel"], w_v * vel[:, 0], w_v * vel[:, 1], False)
         # zero end velocities
         c_b = self.weights.boundary / (t_s * self.v_max)
         ones = np.full(2, c_b)
@@ -255,6 +273,19 @@ class PathProblem:
         offset += 1
         return sp.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                             shape=(offset, 2 * n + 1))
+
+
+def speed_target(spline: BSpline, u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Lower bound (K,) on ``|q'(u)| / L``: ``MIN_PARAM_SPEED``, ramped to 0 at both ends.
+
+    The ends are at rest (``q'(0) = q'(1) = 0``: the second and second-last control points sit on
+    start and end), so the bound rises linearly over ``degree`` knot intervals from each end.
+    """
+    n_int = max(1, spline.n_control - spline.degree)
+    ramp_u = spline.degree / n_int
+    u = np.asarray(u, dtype=float)
+    ramp = np.clip(np.minimum(u, 1.0 - u) / ramp_u, 0.0, 1.0)
+    return MIN_PARAM_SPEED * ramp
 
 
 def _free_coo(mat: sp.csr_array) -> tuple[NDArray, NDArray, NDArray, int]:

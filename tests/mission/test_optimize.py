@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -17,7 +18,13 @@ from mission.geodesic import shortest_paths
 from mission.geometry import clearance
 from mission.optimize import _RepairState, initial_spline, optimize_path, sample_curve
 from mission.ordering import order_pois
-from mission.residuals import PathProblem, Weights, _smoothness_operator
+from mission.residuals import (
+    MIN_PARAM_SPEED,
+    PathProblem,
+    Weights,
+    _smoothness_operator,
+    speed_target,
+)
 from mission.scenario import Scenario
 from mission.sitegen import random_site
 from mission.verify import densify, verify_path
@@ -73,12 +80,13 @@ def test_jacobian_matches_finite_differences_with_every_block_active():
     rng = np.random.default_rng(3)
     ctrl = np.column_stack([np.linspace(2, 38, 14), 10 + rng.normal(0, 3, 14)])
     ctrl[3:6, 1] = 28.0  # beyond the top bound: bounds hinge active
+    ctrl[8:12] = ctrl[8]  # bunched control points: parameter-speed hinge active
     spline = BSpline(ctrl, 5).with_control_points(ctrl)
     state = _RepairState.fresh(sc, spline)
     problem = PathProblem(sc, world, spline, state.targets(spline), Weights(), 40.0)
     x = problem.pack(ctrl, 11.0)
     blocks = problem.blocks(x)
-    for name in ("obstacle", "poi", "bounds", "smooth_j", "boundary"):
+    for name in ("obstacle", "poi", "bounds", "smooth_j", "boundary", "param_speed"):
         assert np.any(blocks[name] != 0), name
     jac = problem.jacobian(x).toarray()
     num = approx_derivative(problem.residuals, x, method="3-point")
@@ -87,6 +95,39 @@ def test_jacobian_matches_finite_differences_with_every_block_active():
     close = np.isclose(jac, num, atol=1e-5 * scale, rtol=1e-4)
     assert close.mean() > 0.999
     assert np.allclose(jac[:, -1], num[:, -1], atol=1e-5 * scale)
+
+
+def _max_curvature_and_min_speed(spline: BSpline) -> tuple[float, float]:
+    """Max curvature (1/m) and min |q'(u)| / length away from the ends (0.5 m at rest)."""
+    u = np.linspace(0, 1, 200_001)
+    d1, d2, xy = spline(u, 1), spline(u, 2), spline(u)
+    speed = np.hypot(*d1.T)
+    kappa = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.maximum(speed, 1e-12) ** 3
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    mid = (s > 0.5) & (s < s[-1] - 0.5)
+    return float(kappa[mid].max()), float(speed[mid].min() / s[-1])
+
+
+def test_out_and_back_leg_has_no_near_cusp():
+    # a POI at the end of a dead end: the legs go out and come back the same way. Without the
+    # parameter-speed hinge the smoothness terms bunch the control points at the tip (the curve
+    # stops and reverses: |q'| -> 0.4 % of L, a kink of curvature 1.6e4 1/m); with it the curve
+    # turns round on a radius the timing stage can fly.
+    sc = _scenario([], [{"id": "far", "x_m": 30, "y_m": 12, "radius_m": 0.5}])
+    sc = dataclasses.replace(sc, end_m=(4.0, 10.0))
+    result = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_order(sc))
+    _assert_really_good(sc, result)
+    kappa_max, speed_min = _max_curvature_and_min_speed(result.spline)
+    assert kappa_max < 10.0
+    assert speed_min > 0.2
+
+
+def test_parameter_speed_target_ramps_to_zero_at_the_rest_ends():
+    spline = BSpline(np.column_stack([np.linspace(0, 30, 20), np.zeros(20)]), 5)
+    tgt = speed_target(spline, np.array([0.0, 0.01, 0.5, 0.99, 1.0]))
+    assert tgt[0] == 0.0 and tgt[-1] == 0.0
+    assert 0.0 < tgt[1] < MIN_PARAM_SPEED and 0.0 < tgt[3] < MIN_PARAM_SPEED
+    assert tgt[2] == MIN_PARAM_SPEED
 
 
 def test_smoothness_operator_is_the_exact_integral():
