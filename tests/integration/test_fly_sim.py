@@ -169,3 +169,69 @@ def test_connect_to_a_served_vehicle_on_the_wall_clock(tmp_path):
 
 def test_scenario_loads():  # the helper scenario is the bundled one
     assert Scenario.from_file(ROOT / "missions" / "small.json").pois
+
+
+def test_a_real_sigint_mid_flight_leaves_hold(tmp_path):
+    """SIGINT to the ``mission fly`` process (real time, --speed 1): Hold, report, exit 1."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mission.cli", "fly", str(ROOT / "missions" / "small.json"),
+         "--sim", "--speed", "1", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        deadline = time.monotonic() + 90.0
+        line = ""
+        while "flying offboard" not in line and time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            if not line and proc.poll() is not None:
+                break
+        assert "flying offboard" in line, proc.stderr.read()
+        time.sleep(6.0)  # pre-stream 1.2 s, arm, then a few seconds of the 24 s trajectory
+        proc.send_signal(signal.SIGINT)
+        rest, err = proc.communicate(timeout=60.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, err
+    rep = json.loads((out / "flight" / "flight.json").read_text())
+    assert rep["outcome"] == "aborted" and "Ctrl-C" in rep["reason"] and "in Hold" in rep["reason"]
+    assert rep["vehicle_after"]["final_mode"] == "HOLD" and rep["vehicle_after"]["armed"]
+    assert 2.0 < rep["flown_duration_s"] < 20.0
+    assert "Traceback" not in err and "ABORTED" in rest
+
+
+def test_progress_line_on_a_terminal_shows_phase_time_pois_and_off_path():
+    import io
+
+    from mission.pipeline import plan
+
+    sc = Scenario.from_file(ROOT / "missions" / "small.json")
+    traj = plan(sc).trajectory
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty = Tty()
+    prog = cmd_fly._Progress(sc, traj, tty)
+    smp = traj.sample(10.0)
+    from mission.frames import enu_to_ned
+
+    prog({"phase": "fly", "t_s": 10.0, "duration_s": traj.duration_s, "mode": "OFFBOARD",
+          "armed": True, "pos_ned_m": enu_to_ned(smp.pos_enu_m), "offset_ned_m": np.zeros(3)})
+    prog.done()
+    text = tty.getvalue()
+    assert text.startswith(f"\r[      fly]   10.0/{traj.duration_s:.1f} s  POIs ")
+    assert "off path  0.00 m  OFFBOARD armed" in text and text.endswith("\n")
+    quiet = io.StringIO()
+    cmd_fly._Progress(sc, traj, quiet)({"phase": "fly", "t_s": 1.0, "duration_s": 2.0,
+                                        "mode": "X", "armed": False, "pos_ned_m": None,
+                                        "offset_ned_m": np.zeros(3)})
+    assert quiet.getvalue() == ""  # silent in pipes
