@@ -8,6 +8,7 @@ URLs (pymavlink's convention): ``udpin:HOST:PORT`` (listen; the vehicle sends to
 
 from __future__ import annotations
 
+import contextlib
 import ipaddress
 import logging
 import os
@@ -132,10 +133,8 @@ def wait_heartbeat(conn: Any, timeout_s: float, *, url: str = "") -> Any:
             raise LinkError(f"no heartbeat from a vehicle on {url or 'the link'} within "
                             f"{timeout_s:g} s")
         if now >= next_hb:
-            try:
+            with contextlib.suppress(OSError):  # udpin before any peer: nowhere to send yet
                 send_heartbeat(conn)
-            except OSError:  # udpin before any peer: nothing to send to yet
-                pass
             next_hb = now + 0.5
         msg = conn.recv_match(type="HEARTBEAT", blocking=True,
                               timeout=min(0.25, max(0.01, deadline - now)))

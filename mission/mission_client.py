@@ -4,8 +4,11 @@ Follows the MAVLink devguide ``services/mission.md``: upload MISSION_COUNT -> th
 MISSION_REQUEST_INT (or legacy MISSION_REQUEST) per item -> MISSION_ITEM_INT -> MISSION_ACK;
 download MISSION_REQUEST_LIST -> MISSION_COUNT -> MISSION_REQUEST_INT per item -> MISSION_ITEM_INT
 -> our MISSION_ACK; clear MISSION_CLEAR_ALL -> MISSION_ACK; for ``mission_type`` 0 (mission),
-1 (fence) and 2 (rally). Timeouts and retries as the spec recommends: 1.5 s for the transaction
-steps, 0.25 s per item on download, at most 5 retries of the same message, counted per step.
+1 (fence) and 2 (rally). Timeouts and retries from the spec's numbers (1.5 s per step, 5
+retries, 250 ms for items): a step without progress fails after ``(retries + 1) * timeout_s``
+(9 s), and within it the pending message (MISSION_COUNT, the last uploaded item, MISSION_REQUEST_
+LIST, an item request, MISSION_CLEAR_ALL) is re-sent every ``item_timeout_s`` (0.25 s), so heavy
+packet loss slows a transfer instead of failing it.
 Errors are :class:`~mission.errors.LinkError` naming the step or item and the
 MAV_MISSION_RESULT. The connection is any ``mavutil`` connection (``mission.link.open_link``), so
 the same client talks to PX4, to simlink or to a test responder.
@@ -136,21 +139,22 @@ class MissionClient:
         items = [replace(it, seq=k, mission_type=mission_type) for k, it in enumerate(items)]
         n = len(items)
         ts, tc = self.target_system, self.target_component
-        tries = 0
         requested: int | None = None
+        budget_s = (self.retries + 1) * self.timeout_s
+        progress_t = time.monotonic()
         log.info("uploading %d %s items", n, TYPE_NAMES.get(mission_type, mission_type))
         self._mav.mission_count_send(ts, tc, n, mission_type)
         while True:
             msg = self._recv(("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"),
-                             self.timeout_s, mission_type)
+                             self.item_timeout_s, mission_type)
             if msg is None:
-                tries += 1
-                if tries > self.retries:
+                if time.monotonic() - progress_t >= budget_s:
                     step = (f"MISSION_REQUEST for item 0 after MISSION_COUNT ({n})"
                             if requested is None else
                             f"the next request or MISSION_ACK after item {requested}")
                     raise LinkError(f"{what} upload: timeout: no answer waiting for {step} "
-                                    f"({self.retries} retries of {self.timeout_s:g} s)")
+                                    f"within {budget_s:g} s ({self.retries} retries of "
+                                    f"{self.timeout_s:g} s)")
                 if requested is None:
                     self._mav.mission_count_send(ts, tc, n, mission_type)
                 else:
@@ -159,11 +163,7 @@ class MissionClient:
             if msg.get_type() == "MISSION_ACK":
                 if msg.type == 0:
                     if n and requested != n - 1:
-                        tries += 1  # an ACK of an older transfer: keep waiting
-                        if tries > self.retries:
-                            raise LinkError(f"{what} upload: ACCEPTED before item {n - 1} "
-                                            "was requested")
-                        continue
+                        continue  # an ACK of an older transfer: keep waiting
                     log.info("%s upload accepted (%d items)", what, n)
                     return
                 where = ("MISSION_COUNT" if requested is None else
@@ -174,8 +174,8 @@ class MissionClient:
             if not 0 <= seq < n:
                 raise LinkError(f"{what} upload: the vehicle requested item {seq}, "
                                 f"but there are only {n}")
-            if requested is None or seq >= requested:
-                tries = 0
+            if requested is None or seq > requested:
+                progress_t = time.monotonic()
             requested = seq
             self._send_item(items[seq], msg_int=msg.get_type() == "MISSION_REQUEST_INT")
 
@@ -198,17 +198,17 @@ class MissionClient:
         """Download the plan of ``mission_type``; LinkError on a timeout or a NACK."""
         what = self._what(mission_type)
         ts, tc = self.target_system, self.target_component
+        budget_s = (self.retries + 1) * self.timeout_s
+        t0 = time.monotonic()
         count_msg = None
-        for _ in range(self.retries + 1):
+        while count_msg is None and time.monotonic() - t0 < budget_s:
             self._mav.mission_request_list_send(ts, tc, mission_type)
-            count_msg = self._recv(("MISSION_COUNT", "MISSION_ACK"), self.timeout_s,
+            count_msg = self._recv(("MISSION_COUNT", "MISSION_ACK"), self.item_timeout_s,
                                    mission_type)
-            if count_msg is not None:
-                break
         if count_msg is None:
             raise LinkError(f"{what} download: timeout: no MISSION_COUNT after "
-                            f"MISSION_REQUEST_LIST ({self.retries} retries of "
-                            f"{self.timeout_s:g} s)")
+                            f"MISSION_REQUEST_LIST within {budget_s:g} s ({self.retries} "
+                            f"retries of {self.timeout_s:g} s)")
         if count_msg.get_type() == "MISSION_ACK":
             raise LinkError(f"{what} download rejected at MISSION_REQUEST_LIST: "
                             f"{result_name(count_msg.type)} ({count_msg.type})")
@@ -216,7 +216,8 @@ class MissionClient:
         out: list[MissionItem] = []
         for seq in range(n):
             got = None
-            for _ in range(self.retries + 1):
+            t0 = time.monotonic()
+            while got is None and time.monotonic() - t0 < budget_s:
                 self._mav.mission_request_int_send(ts, tc, seq, mission_type)
                 deadline = time.monotonic() + self.item_timeout_s
                 while got is None and time.monotonic() < deadline:
@@ -229,11 +230,10 @@ class MissionClient:
                                         f"{result_name(msg.type)} ({msg.type})")
                     if int(msg.seq) == seq:
                         got = msg
-                if got is not None:
-                    break
             if got is None:
                 raise LinkError(f"{what} download: timeout: no MISSION_ITEM_INT for item {seq} "
-                                f"of {n} ({self.retries} retries of {self.item_timeout_s:g} s)")
+                                f"of {n} within {budget_s:g} s (re-requested every "
+                                f"{self.item_timeout_s:g} s)")
             out.append(_item_from_int(got, mission_type))
         self._mav.mission_ack_send(ts, tc, 0, mission_type)
         log.info("%s download: %d items", what, n)
@@ -244,16 +244,18 @@ class MissionClient:
         """MISSION_CLEAR_ALL for ``mission_type`` (255: all); LinkError on NACK or timeout."""
         what = self._what(mission_type)
         ts, tc = self.target_system, self.target_component
-        for _ in range(self.retries + 1):
+        budget_s = (self.retries + 1) * self.timeout_s
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < budget_s:
             self._mav.mission_clear_all_send(ts, tc, mission_type)
-            msg = self._recv(("MISSION_ACK",), self.timeout_s, mission_type)
+            msg = self._recv(("MISSION_ACK",), self.item_timeout_s, mission_type)
             if msg is None:
                 continue
             if msg.type != 0:
                 raise LinkError(f"{what} clear rejected: {result_name(msg.type)} ({msg.type})")
             return
         raise LinkError(f"{what} clear: timeout: no MISSION_ACK after MISSION_CLEAR_ALL "
-                        f"({self.retries} retries of {self.timeout_s:g} s)")
+                        f"within {budget_s:g} s")
 
     def upload_and_verify(self, plans: dict[int, Sequence[MissionItem]]) -> None:
         """Upload each mission_type's items, download them back, compare item by item.

@@ -20,7 +20,9 @@ Acceptance radius (NAV_WAYPOINT param2) per waypoint: PX4 switches to the next l
 cutting the corner by at most that radius, so
 ``r = min(sdf(wp), clearance of the legs in and out) - safety - margin``, and at a POI waypoint
 also ``r <= poi.radius - closest distance`` (the photo is taken inside the coverage disc),
-clamped to ``[MIN_ACCEPTANCE_M, MAX_ACCEPTANCE_M]`` (0 would mean PX4's NAV_ACC_RAD, 10 m).
+clamped to ``[MIN_ACCEPTANCE_M, MAX_ACCEPTANCE_M]`` (0 would mean PX4's NAV_ACC_RAD, 10 m);
+then halved while the corner cut (the straight line from one radius before the waypoint to the
+next waypoint) would come closer than the safety distance, down to the minimum.
 """
 
 from __future__ import annotations
@@ -78,8 +80,9 @@ class WaypointRoute:
     waypoints : start, ..., end (the end equals the start on a closed route).
     leg_clearance_m : (len(waypoints) - 1,) least sampled clearance of each straight leg [m].
     min_leg_clearance_m : the least of them (+inf without obstacles) [m].
-    corner_clearance_m : least ``leg clearance - acceptance radius`` over the corners, a bound
-        on the clearance of PX4's corner cut [m].
+    corner_clearance_m : least sampled clearance of the corner cuts [m]: at each interior
+        waypoint, the straight line from the point one acceptance radius before it on the
+        incoming leg to the next waypoint (what PX4 flies after switching legs early).
     n_dense : number of dense samples the route was thinned from.
     """
 
@@ -202,7 +205,8 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
             r = min(r, radius[pid] - d - ACCEPTANCE_MARGIN_M)
         r = float(np.clip(r, MIN_ACCEPTANCE_M, MAX_ACCEPTANCE_M))
         if 0 < n < len(idx) - 1:
-            corner = min(corner, c - r)
+            r, cut = _corner_cut(pts[idx[n - 1]], pts[k], pts[idx[n + 1]], r, legs, hard)
+            corner = min(corner, cut)
         waypoints.append(Waypoint((float(pts[k, 0]), float(pts[k, 1])), int(k), round(r, 2),
                                   ids, float(wp_c[n])))
     route = WaypointRoute(tuple(waypoints), leg_c, float(leg_c.min()) if len(leg_c) else np.inf,
@@ -213,6 +217,21 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
     log.info("thinned %d path samples into %d waypoints (least leg clearance %.2f m, corner "
              "cut %.2f m)", len(pts), len(waypoints), route.min_leg_clearance_m, corner)
     return route
+
+
+def _corner_cut(prev: NDArray, wp: NDArray, nxt: NDArray, r: float, legs: _Legs, need: float
+                ) -> tuple[float, float]:
+    """Shrink the acceptance radius ``r`` (halving, down to MIN_ACCEPTANCE_M) until the corner
+    cut - the straight line from the point ``r`` before ``wp`` on the incoming leg to ``nxt`` -
+    is clear by ``need``; return (r, the cut's sampled clearance)."""
+    leg = wp - prev
+    length = float(np.hypot(*leg))
+    while True:
+        q = wp - leg / length * min(r, length) if length > 0 else wp
+        cut = legs.clearance(q, nxt)
+        if cut >= need or r <= MIN_ACCEPTANCE_M:
+            return r, cut
+        r = max(MIN_ACCEPTANCE_M, r / 2)
 
 
 def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, soft: float, hard: float) -> int:

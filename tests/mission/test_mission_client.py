@@ -54,8 +54,8 @@ def test_upload_with_30_percent_drop_each_way_completes_and_verifies(plan):
     srv, _ = serve("small.json", speed=4.0, faults=Faults(drop=0.3, seed=5))
     try:
         conn = open_link(f"udpout:127.0.0.1:{srv.ports[0]}", heartbeat_timeout_s=20.0)
-        # MAVSDK's 0.5 s step timeout keeps the test short; retries as the spec (5)
-        client = MissionClient(conn, timeout_s=0.5)
+        # shorter timers keep the test short (spec defaults take ~11 s here); 5 retries
+        client = MissionClient(conn, timeout_s=0.5, item_timeout_s=0.1)
         client.upload_and_verify(plan.items_by_type())
         assert len(srv.ap.missions.items(0)) == len(plan.items)
         conn.close()
@@ -145,12 +145,12 @@ def test_silent_vehicle_times_out_with_retries(plan):
     r = _Responder("silent")
     try:
         conn = open_link(f"udpout:127.0.0.1:{r.port}", heartbeat_timeout_s=5.0)
-        client = MissionClient(conn, timeout_s=0.2, retries=3)
+        client = MissionClient(conn, timeout_s=0.2, item_timeout_s=0.1, retries=3)
         t0 = time.monotonic()
         with pytest.raises(LinkError, match="timeout.*MISSION_COUNT"):
             client.upload(plan.mission_items(), 0)
-        assert 0.7 < time.monotonic() - t0 < 5.0
-        assert r.seen.count("MISSION_COUNT") == 4  # first try + 3 retries
+        assert 0.75 < time.monotonic() - t0 < 5.0  # (3 retries + 1) x 0.2 s
+        assert r.seen.count("MISSION_COUNT") >= 3  # re-sent every item_timeout_s
         with pytest.raises(LinkError, match="download: timeout: no MISSION_COUNT"):
             client.download(1)
         conn.close()

@@ -17,14 +17,34 @@ from mission.verify import verify_path
 from mission.waypoints import MAX_ACCEPTANCE_M, MIN_ACCEPTANCE_M, thin_path
 
 
+def _exact_min_m(sc: Scenario, a, b, spacing_m: float = 0.01) -> float:
+    """Least clearance of segment a-b on 1 cm samples (obstacles more than 5 m from the
+    segment's box skipped: they cannot be the nearest within the safety distance)."""
+    lo, hi = np.minimum(a, b) - 5.0, np.maximum(a, b) + 5.0
+    near = [o for o in sc.obstacles
+            if (bb := o.bbox_m())[0] <= hi[0] and bb[2] >= lo[0] and bb[1] <= hi[1]
+            and bb[3] >= lo[1]]
+    if not near:
+        return np.inf
+    return float(signed_distance(near, segment_samples(a, b, spacing_m)).min())
+
+
 def _check_route(sc: Scenario, xy: np.ndarray) -> None:
     route = thin_path(sc, xy)
     wps = route.xy_m
     safety = sc.vehicle.safety_distance_m
     # every straight leg, on 1 cm samples of the exact geometry
     for a, b in zip(wps[:-1], wps[1:], strict=True):
-        if sc.obstacles:
-            assert signed_distance(sc.obstacles, segment_samples(a, b, 0.01)).min() >= safety
+        assert _exact_min_m(sc, a, b) >= safety
+    # corner cuts: safe wherever the radius was not already at its minimum
+    for k in range(1, len(wps) - 1):
+        r = route.waypoints[k].acceptance_radius_m
+        u = wps[k] - wps[k - 1]
+        q = wps[k] - u / np.hypot(*u) * min(r, np.hypot(*u))
+        cut = _exact_min_m(sc, q, wps[k + 1], 0.05)
+        assert cut >= route.corner_clearance_m - 0.03
+        if r > MIN_ACCEPTANCE_M:
+            assert cut >= safety
     # the straight-leg route as a whole passes the pipeline's own verification
     ver = verify_path(sc, wps)
     assert ver.ok, ver.failures
