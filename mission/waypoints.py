@@ -50,6 +50,9 @@ ACCEPTANCE_MARGIN_M = 0.1
 CORNER_MARGIN_M = MIN_ACCEPTANCE_M + ACCEPTANCE_MARGIN_M
 """Extra clearance legs are first searched with, so the least acceptance radius is safe [m]."""
 
+MAX_REFINE_PASSES = 8
+"""Passes that add waypoints where a corner cut is unsafe even at the least radius."""
+
 
 @dataclass(frozen=True)
 class Waypoint:
@@ -174,41 +177,16 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
     legs = _Legs(scenario.obstacles, soft + MAX_ACCEPTANCE_M + ACCEPTANCE_MARGIN_M, spacing_m)
 
     poi_at = _poi_closest(scenario, pts)
-    forced = sorted({0, len(pts) - 1, *poi_at.values()})
-    chosen = [0]
-    for target in forced[1:]:
-        i = chosen[-1]
-        while i < target:
-            i = _farthest(pts, i, target, legs, soft, hard)
-            chosen.append(i)
-    idx = np.array(chosen)
-    leg_c = np.array([legs.clearance(pts[a], pts[b]) for a, b in zip(idx[:-1], idx[1:],
-                                                                      strict=True)])
-    wp_c = (signed_distance(scenario.obstacles, pts[idx]) if scenario.obstacles
-            else np.full(len(idx), np.inf))
-    by_index: dict[int, list[str]] = {}
-    for pid, k in poi_at.items():
-        by_index.setdefault(k, []).append(pid)
-    radius = {p.id: p.radius_m for p in scenario.pois}
-    order_s = {pid: k for pid, k in poi_at.items()}
-    waypoints = []
-    corner = np.inf
-    for n, k in enumerate(idx):
-        near = [leg_c[n - 1]] if n > 0 else []
-        if n < len(leg_c):
-            near.append(leg_c[n])
-        c = min([float(wp_c[n]), *near])
-        r = c - safety - ACCEPTANCE_MARGIN_M
-        ids = tuple(sorted(by_index.get(int(k), []), key=lambda p: (order_s[p], p)))
-        for pid in ids:
-            d = float(np.hypot(*(pts[k] - _poi_xy(scenario, pid))))
-            r = min(r, radius[pid] - d - ACCEPTANCE_MARGIN_M)
-        r = float(np.clip(r, MIN_ACCEPTANCE_M, MAX_ACCEPTANCE_M))
-        if 0 < n < len(idx) - 1:
-            r, cut = _corner_cut(pts[idx[n - 1]], pts[k], pts[idx[n + 1]], r, legs, hard)
-            corner = min(corner, cut)
-        waypoints.append(Waypoint((float(pts[k, 0]), float(pts[k, 1])), int(k), round(r, 2),
-                                  ids, float(wp_c[n])))
+    forced = {0, len(pts) - 1, *poi_at.values()}
+    for _ in range(MAX_REFINE_PASSES):
+        idx = _greedy(pts, sorted(forced), legs, soft, hard)
+        waypoints, leg_c, corner, unsafe = _assign(scenario, pts, idx, poi_at, legs, hard)
+        # a corner whose cut is unsafe even at the least radius: force the dense sample halfway
+        # along its outgoing leg, so the polyline follows the curve more closely there
+        extra = {(idx[n] + idx[n + 1]) // 2 for n in unsafe if idx[n + 1] - idx[n] > 1}
+        if not extra - forced:
+            break
+        forced |= extra
     route = WaypointRoute(tuple(waypoints), leg_c, float(leg_c.min()) if len(leg_c) else np.inf,
                           float(corner), len(pts))
     if route.min_leg_clearance_m < safety:
@@ -217,6 +195,56 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
     log.info("thinned %d path samples into %d waypoints (least leg clearance %.2f m, corner "
              "cut %.2f m)", len(pts), len(waypoints), route.min_leg_clearance_m, corner)
     return route
+
+
+def _greedy(pts: NDArray, forced: list[int], legs: _Legs, soft: float, hard: float
+            ) -> NDArray[np.int64]:
+    """Indices of the chosen samples: greedy farthest-visible between the forced ones."""
+    chosen = [forced[0]]
+    for target in forced[1:]:
+        i = chosen[-1]
+        while i < target:
+            i = _farthest(pts, i, target, legs, soft, hard)
+            chosen.append(i)
+    return np.array(chosen)
+
+
+def _assign(scenario: Scenario, pts: NDArray, idx: NDArray, poi_at: dict[str, int],
+            legs: _Legs, hard: float
+            ) -> tuple[list[Waypoint], NDArray[np.float64], float, list[int]]:
+    """Waypoints with acceptance radii, leg clearances, the least corner-cut clearance and the
+    positions (into ``idx``) of corners whose cut is unsafe even at the least radius."""
+    safety = scenario.vehicle.safety_distance_m
+    leg_c = np.array([legs.clearance(pts[a], pts[b]) for a, b in zip(idx[:-1], idx[1:],
+                                                                      strict=True)])
+    wp_c = (signed_distance(scenario.obstacles, pts[idx]) if scenario.obstacles
+            else np.full(len(idx), np.inf))
+    by_index: dict[int, list[str]] = {}
+    for pid, k in poi_at.items():
+        by_index.setdefault(k, []).append(pid)
+    radius = {p.id: p.radius_m for p in scenario.pois}
+    waypoints = []
+    corner = np.inf
+    unsafe = []
+    for n, k in enumerate(idx):
+        near = [leg_c[n - 1]] if n > 0 else []
+        if n < len(leg_c):
+            near.append(leg_c[n])
+        c = min([float(wp_c[n]), *near])
+        r = c - safety - ACCEPTANCE_MARGIN_M
+        ids = tuple(sorted(by_index.get(int(k), [])))
+        for pid in ids:
+            d = float(np.hypot(*(pts[k] - _poi_xy(scenario, pid))))
+            r = min(r, radius[pid] - d - ACCEPTANCE_MARGIN_M)
+        r = float(np.clip(r, MIN_ACCEPTANCE_M, MAX_ACCEPTANCE_M))
+        if 0 < n < len(idx) - 1:
+            r, cut = _corner_cut(pts[idx[n - 1]], pts[k], pts[idx[n + 1]], r, legs, hard)
+            corner = min(corner, cut)
+            if cut < hard:
+                unsafe.append(n)
+        waypoints.append(Waypoint((float(pts[k, 0]), float(pts[k, 1])), int(k), round(r, 2),
+                                  ids, float(wp_c[n])))
+    return waypoints, leg_c, float(corner), unsafe
 
 
 def _corner_cut(prev: NDArray, wp: NDArray, nxt: NDArray, r: float, legs: _Legs, need: float

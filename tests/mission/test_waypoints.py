@@ -36,15 +36,15 @@ def _check_route(sc: Scenario, xy: np.ndarray) -> None:
     # every straight leg, on 1 cm samples of the exact geometry
     for a, b in zip(wps[:-1], wps[1:], strict=True):
         assert _exact_min_m(sc, a, b) >= safety
-    # corner cuts: safe wherever the radius was not already at its minimum
+    # corner cuts (from one acceptance radius before a waypoint to the next): safe too
     for k in range(1, len(wps) - 1):
         r = route.waypoints[k].acceptance_radius_m
         u = wps[k] - wps[k - 1]
         q = wps[k] - u / np.hypot(*u) * min(r, np.hypot(*u))
         cut = _exact_min_m(sc, q, wps[k + 1], 0.05)
         assert cut >= route.corner_clearance_m - 0.03
-        if r > MIN_ACCEPTANCE_M:
-            assert cut >= safety
+        assert cut >= safety
+    assert route.corner_clearance_m >= safety
     # the straight-leg route as a whole passes the pipeline's own verification
     ver = verify_path(sc, wps)
     assert ver.ok, ver.failures
