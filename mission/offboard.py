@@ -262,10 +262,10 @@ class OffboardFlight:
             t = self._tick(t + dt)
         self._set_phase("offboard")
         if not self._command_streaming(CMD_DO_SET_MODE, (1, 6, 0), first, dt):
-            return Outcome.ABORTED, "OFFBOARD refused by the vehicle (DO_SET_MODE not accepted)"
+            return Outcome.ABORTED, self._refused("OFFBOARD (DO_SET_MODE 1/6/0)")
         self._set_phase("arm")
         if not self._command_streaming(CMD_ARM_DISARM, (1,), first, dt):
-            return Outcome.ABORTED, "arming refused by the vehicle (ARM_DISARM not accepted)"
+            return Outcome.ABORTED, self._refused("arming (COMPONENT_ARM_DISARM 1)")
         if not self._until(lambda: self.link.state.armed
                            and self.link.state.mode == MODE_OFFBOARD, first, dt, 3.0):
             return Outcome.ABORTED, (f"vehicle did not report armed in OFFBOARD (mode "
@@ -284,6 +284,12 @@ class OffboardFlight:
         if self.link.state.crash_text:
             return Outcome.CRASHED, self.link.state.crash_text
         return Outcome.COMPLETED, "flown, landed and disarmed"
+
+    def _refused(self, what: str) -> str:
+        if not self.link.alive(self.clock.now_s(), self.cfg.link_timeout_s):
+            return f"link lost before takeoff, while asking for {what}"
+        text = self.link.state.last_text
+        return f"{what} refused by the vehicle" + (f": {text!r}" if text else "")
 
     def _stream_trajectory(self, dt: float) -> tuple[Outcome, str] | None:
         duration = float(self.traj.duration_s)

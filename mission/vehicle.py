@@ -128,11 +128,12 @@ def open_connection(url: str, source_system: int = 255, source_component: int = 
 
 
 class VehicleLink:
-    """One vehicle (sysid ``target_system``, component 1) behind a pymavlink connection."""
+    """One vehicle behind a pymavlink connection: system ``target_system`` (None: the first
+    autopilot that sends a heartbeat), component ``target_component``."""
 
-    def __init__(self, conn: Any, *, target_system: int = 1, target_component: int = 1,
-                 tlog: TlogWriter | None = None, unix_at_zero_s: float | None = None,
-                 clock: Any = None):
+    def __init__(self, conn: Any, *, target_system: int | None = None,
+                 target_component: int = 1, tlog: TlogWriter | None = None,
+                 unix_at_zero_s: float | None = None, clock: Any = None):
         self.conn = conn
         self.clock = clock  # flight clock for messages read by others (mission uploads)
         hooks = getattr(conn, "message_hooks", None)
@@ -219,6 +220,11 @@ class VehicleLink:
             return
         if self.tlog is not None:
             self.tlog.write(msg.get_msgbuf(), self._unix0 + now_s)
+        if self.target_system is None and mtype == "HEARTBEAT" and \
+                msg.autopilot != _AUTOPILOT_INVALID and msg.type != _GCS_TYPE and \
+                msg.get_srcComponent() == self.target_component:
+            self.target_system = msg.get_srcSystem()
+            log.info("vehicle: system %d", self.target_system)
         if msg.get_srcSystem() != self.target_system:
             return
         st = self.state
