@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -247,8 +248,8 @@ class QgcPlan:
                 MISSION_TYPE_RALLY: self.rally_items()}
 
     @classmethod
-    def from_items(cls, home_deg: tuple[float, float, float], mission: list[MissionItem],
-                   fence: list[MissionItem] = (), rally: list[MissionItem] = (),  # type: ignore[assignment]
+    def from_items(cls, home_deg: tuple[float, float, float], mission: Sequence[MissionItem],
+                   fence: Sequence[MissionItem] = (), rally: Sequence[MissionItem] = (),
                    **kw: Any) -> QgcPlan:
         """A plan from MAVLink items (e.g. downloaded from a vehicle); inverse of the above."""
         items = []

@@ -111,6 +111,8 @@ class _Responder:
             for msg in msgs:
                 kind = msg.get_type()
                 self.seen.append(kind)
+                if self.mode == "float":
+                    self._float(msg, peer)
                 if self.mode != "nack":
                     continue
                 if kind == "MISSION_COUNT":
@@ -123,6 +125,20 @@ class _Responder:
                     else:
                         self._send(m2.MAVLink_mission_request_int_message(
                             255, 190, msg.seq + 1, msg.mission_type), peer)
+
+    def _float(self, msg, peer):
+        """A legacy vehicle: float MISSION_REQUEST, expects MISSION_ITEM in degrees."""
+        kind = msg.get_type()
+        if kind == "MISSION_COUNT":
+            self.count, self.items = msg.count, []
+            self._send(m2.MAVLink_mission_request_message(255, 190, 0, msg.mission_type), peer)
+        elif kind == "MISSION_ITEM" and msg.seq == len(self.items):
+            self.items.append(msg)
+            if len(self.items) < self.count:
+                self._send(m2.MAVLink_mission_request_message(255, 190, msg.seq + 1,
+                                                              msg.mission_type), peer)
+            else:
+                self._send(m2.MAVLink_mission_ack_message(255, 190, 0, msg.mission_type), peer)
 
     def close(self):
         self.stop.set()
@@ -169,3 +185,20 @@ def test_cli_upload_no_vehicle_exit_2(plan, tmp_path, capsys):
                    "--timeout-s", "0.5"])
     assert rc == 2
     assert "no heartbeat" in capsys.readouterr().err
+
+
+def test_legacy_float_requests_get_float_items_in_degrees(plan):
+    r = _Responder("float")
+    try:
+        conn = open_link(f"udpout:127.0.0.1:{r.port}", heartbeat_timeout_s=5.0)
+        items = plan.mission_items()
+        MissionClient(conn).upload(items, 0)
+        assert len(r.items) == len(items) and "MISSION_ITEM_INT" not in r.seen
+        for got, want in zip(r.items, items, strict=True):
+            assert got.command == want.command and got.frame == want.frame
+            if want.frame == 3:
+                # float32 degrees: half an ulp at 114 deg is 3.8e-6 deg (why MISSION_ITEM_INT exists)
+                assert abs(got.x - want.x * 1e-7) < 1e-5 and abs(got.y - want.y * 1e-7) < 1e-5
+        conn.close()
+    finally:
+        r.close()

@@ -248,3 +248,54 @@ def test_cli_export_plan_bad_input_exit_2_no_file(tmp_path, capsys, missions_dir
     rc = cli.main(["export-plan", str(tmp_path / "nope"), "--scenario",
                    str(missions_dir / "small.json")])
     assert rc == 2
+
+
+_deg = st.floats(-89.0, 89.0, allow_nan=False)
+_num = st.floats(-1e6, 1e6, allow_nan=False, width=32)
+
+
+@st.composite
+def _plans(draw):
+    from mission.qgcplan import FenceCircle, FencePolygon, PlanItem
+
+    items = []
+    for _ in range(draw(st.integers(0, 6))):
+        positional = draw(st.booleans())
+        p = [draw(_num | st.just(math.nan)) for _ in range(4)]
+        if positional:
+            p += [draw(_deg), draw(_deg), draw(_num)]
+            items.append(PlanItem(draw(st.sampled_from([16, 21, 22, 195])), 3, tuple(p)))
+        else:
+            p += [0.0, 0.0, 0.0]
+            items.append(PlanItem(draw(st.sampled_from([20, 178, 197, 2000])), 2, tuple(p),
+                                  draw(st.booleans())))
+    polys = [FencePolygon(tuple((draw(_deg), draw(_deg)) for _ in range(draw(st.integers(3, 5)))),
+                          draw(st.booleans())) for _ in range(draw(st.integers(0, 2)))]
+    circles = [FenceCircle((draw(_deg), draw(_deg)), draw(st.floats(0.1, 1e4)),
+                           draw(st.booleans())) for _ in range(draw(st.integers(0, 2)))]
+    rally = [(draw(_deg), draw(_deg), draw(_num)) for _ in range(draw(st.integers(0, 2)))]
+    return QgcPlan(home_deg=(draw(_deg), draw(_deg), draw(_num)), items=tuple(items),
+                   polygons=tuple(polys), circles=tuple(circles), rally_deg=tuple(rally))
+
+
+def _eq_nan(a, b):
+    return all((math.isnan(x) and math.isnan(y)) or x == y for x, y in zip(a, b, strict=True))
+
+
+@given(plan=_plans())
+def test_plan_json_round_trip_property(plan):
+    back = QgcPlan.from_json(plan.to_json())
+    assert back.home_deg == plan.home_deg
+    assert (back.polygons, back.circles, back.rally_deg) == (plan.polygons, plan.circles,
+                                                              plan.rally_deg)
+    assert len(back.items) == len(plan.items)
+    for a, b in zip(back.items, plan.items, strict=True):
+        assert (a.command, a.frame, a.autocontinue) == (b.command, b.frame, b.autocontinue)
+        assert _eq_nan(a.params, b.params)
+    # and through MAVLink items: fence and rally groups are rebuilt exactly (to e7)
+    again = QgcPlan.from_items(back.home_deg, back.mission_items(), back.fence_items(),
+                               back.rally_items())
+    for t in (0, 1, 2):
+        ours, theirs = again.items_by_type()[t], back.items_by_type()[t]
+        assert all(a.same_as(b) for a, b in zip(ours, theirs, strict=True))
+        assert len(ours) == len(theirs)
