@@ -197,7 +197,7 @@ def test_legacy_float_requests_get_float_items_in_degrees(plan):
         for got, want in zip(r.items, items, strict=True):
             assert got.command == want.command and got.frame == want.frame
             if want.frame == 3:
-                # float32 degrees: half an ulp at 114 deg is 3.8e-6 deg (why MISSION_ITEM_INT exists)
+                # float32 degrees: half an ulp at 114 deg is 3.8e-6 deg (hence MISSION_ITEM_INT)
                 assert abs(got.x - want.x * 1e-7) < 1e-5 and abs(got.y - want.y * 1e-7) < 1e-5
         conn.close()
     finally:
