@@ -28,3 +28,22 @@ def test_substation_in_mission_mode(tmp_path, capsys):
     assert rep["tracking"]["max_m"] < 3.0
     assert rep["vehicle_after"]["armed"] is False and rep["vehicle_after"]["crash"] is None
     assert "mission items reached" in text
+
+
+def test_ctrl_c_in_mission_mode_leaves_hold(tmp_path):
+    from mission import cmd_fly
+    from mission.cli import build_parser
+
+    out = tmp_path / "out"
+    args = build_parser().parse_args(["fly", str(ROOT / "missions" / "small.json"), "--sim",
+                                      "--mode", "mission", "--out", str(out), "--quiet"])
+
+    def ctrl_c(info):
+        if info["phase"] == "mission" and info["t_s"] >= 8.0:
+            raise KeyboardInterrupt
+
+    assert cmd_fly.run(args, inject=ctrl_c) == 1
+    rep = json.loads((out / "flight" / "flight.json").read_text())
+    assert rep["outcome"] == "aborted" and "Ctrl-C" in rep["reason"]
+    assert rep["vehicle_after"]["final_mode"] == "HOLD" and rep["vehicle_after"]["armed"]
+    assert rep["mission_items_reached"]  # it was under way
