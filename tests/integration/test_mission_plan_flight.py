@@ -13,6 +13,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission"))
 from qgc_paths import bundled  # noqa: E402
 from simlink_fixtures import serve  # noqa: E402
 
+from mission.frames import ned_to_enu  # noqa: E402
 from mission.link import open_link, send_heartbeat  # noqa: E402
 from mission.mission_client import MissionClient  # noqa: E402
 from mission.qgcplan import NAV_WAYPOINT, export_plan  # noqa: E402
@@ -61,5 +62,32 @@ def test_planned_mission_flies_on_simlink():
         assert srv.sim.crashed is None
         assert srv.ap.landed
         conn.close()
+    finally:
+        srv.stop()
+
+
+def test_cli_upload_start_flies_substation(tmp_path, capsys):
+    """`mission upload PLAN --connect URL --start` on the bigger bundled site: the vehicle
+    arms, flies the plan in Mission mode, photographs every POI and lands (open route)."""
+    from simlink_fixtures import wait_for
+
+    from mission import cli
+
+    sc, xy = bundled("substation.json")
+    path = tmp_path / "mission.plan"
+    export_plan(sc, xy).plan.write(path)
+    srv, _ = serve("substation.json", speed=20.0)
+    try:
+        rc = cli.main(["upload", str(path), "--connect", f"udpout:127.0.0.1:{srv.ports[0]}",
+                       "--start"])
+        assert rc == 0, capsys.readouterr().err
+        assert "started" in capsys.readouterr().out
+        wait_for(lambda: srv.ap.armed, 10.0, what="armed")
+        wait_for(lambda: not srv.ap.armed and srv.ap.landed, 120.0,
+                 what="landed and disarmed at the end")
+        assert len(srv.photos) == len(sc.pois)
+        assert srv.sim.crashed is None
+        end_enu_m = ned_to_enu(srv.sim.pos_ned_m)
+        assert abs(end_enu_m[0] - sc.end_m[0]) < 1.0 and abs(end_enu_m[1] - sc.end_m[1]) < 1.0
     finally:
         srv.stop()
