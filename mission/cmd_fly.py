@@ -134,14 +134,16 @@ class FollowSimClock:
 class SimVehicle:
     """simlink in this process, serving one loopback link (udpin on a free port)."""
 
-    def __init__(self, scenario: Scenario, speed: float | None):
+    def __init__(self, scenario: Scenario, speed: float | None, faults: Any = None):
         from simlink.clock import LockstepClock
         from simlink.cmd_serve import build_server
         from simlink.serve import LinkSpec, ServeConfig
+        from simlink.transport import Faults
 
         self.lockstep = speed is None
         config = ServeConfig(links=(LinkSpec("udpin:127.0.0.1:0"),),
-                             speed=1.0 if speed is None else float(speed))
+                             speed=1.0 if speed is None else float(speed),
+                             faults=faults or Faults())
         self.server = build_server(scenario, config,
                                    clock=LockstepClock() if self.lockstep else None)
         self.url = f"udpout:127.0.0.1:{self.server.ports[0]}"

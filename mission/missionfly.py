@@ -100,7 +100,7 @@ class MissionFlight(OffboardFlight):
             if st.armed and st.mode not in _OK_WHILE_FLYING and not landing_sent:
                 done = bool(st.mission_reached) and max(st.mission_reached) >= n_items - 1
                 if done and st.mode == MODE_HOLD:  # the mission ended hovering: land it
-                    self.link.command(CMD_NAV_LAND, ())
+                    self._command_wait(CMD_NAV_LAND, ())
                     landing_sent = True
                 else:
                     self._t_end = t
@@ -113,14 +113,6 @@ class MissionFlight(OffboardFlight):
             self.clock.sleep_until(t + 0.05)
             t = self.clock.now_s()
             self.link.pump(t)
-
-    def _command_wait(self, cmd: int, params: tuple) -> bool:
-        for _attempt in range(3):
-            self.link.command(cmd, params)
-            if self._wait(lambda: self.link.ack(cmd) is not None,
-                          self.cfg.command_timeout_s / 3):
-                return self.link.ack(cmd) == 0
-        return False
 
     def tracking_error_m(self, tau: float) -> float | None:
         """Not time-synchronised in Mission mode (PX4 times the path): no tracking abort."""

@@ -275,7 +275,7 @@ class OffboardFlight:
         if why is not None:
             return why
         self._set_phase("land")
-        self.link.command(CMD_NAV_LAND, ())
+        self._command_wait(CMD_NAV_LAND, ())
         if not self._wait(lambda: not self.link.state.armed, self.cfg.land_timeout_s):
             if not self.link.alive(self.clock.now_s(), self.cfg.link_timeout_s):
                 return Outcome.ABORTED, "link lost while landing"
@@ -335,7 +335,7 @@ class OffboardFlight:
                 "streaming stopped, not fighting it")
         err = self.tracking_error_m(tau)
         if err is not None and err > self.cfg.tracking_limit_m:
-            self.link.command(CMD_DO_SET_MODE, (1, 4, 3))
+            self._command_wait(CMD_DO_SET_MODE, (1, 4, 3))
             self._wait(lambda: self.link.state.mode == MODE_HOLD, self.cfg.command_timeout_s)
             return Outcome.ABORTED, (f"tracking error {err:.2f} m > limit "
                                      f"{self.cfg.tracking_limit_m:g} m at t = {tau:.1f} s: "
@@ -357,7 +357,7 @@ class OffboardFlight:
             self._t_end = self.clock.now_s()
         self._set_phase("hold")
         try:
-            self.link.command(CMD_DO_SET_MODE, (1, 4, 3))
+            self._command_wait(CMD_DO_SET_MODE, (1, 4, 3))
             ok = self._wait(lambda: self.link.state.mode == MODE_HOLD,
                             self.cfg.command_timeout_s)
         except KeyboardInterrupt:
@@ -407,6 +407,15 @@ class OffboardFlight:
                 log.warning("command %d refused: MAV_RESULT %s (%s)", cmd, result,
                             self.link.state.last_text)
                 return False
+        return False
+
+    def _command_wait(self, cmd: int, params: tuple) -> bool:
+        """Send ``cmd`` (not streaming) until acknowledged, 3 tries; True if ACCEPTED."""
+        for _attempt in range(3):
+            self.link.command(cmd, params)
+            if self._wait(lambda: self.link.ack(cmd) is not None,
+                          self.cfg.command_timeout_s / 3):
+                return self.link.ack(cmd) == 0
         return False
 
     def _wait(self, pred: Callable[[], bool], timeout_s: float) -> bool:

@@ -235,3 +235,20 @@ def test_progress_line_on_a_terminal_shows_phase_time_pois_and_off_path():
                                         "mode": "X", "armed": False, "pos_ned_m": None,
                                         "offset_ned_m": np.zeros(3)})
     assert quiet.getvalue() == ""  # silent in pipes
+
+
+def test_ten_percent_packet_loss_both_ways_still_completes(tmp_path, monkeypatch):
+    """simlink's seeded fault injection drops 10 % of the packets in each direction: commands
+    are retried until acknowledged, the stream and the watchdogs ride it out."""
+    from simlink.transport import Faults
+
+    real = cmd_fly.SimVehicle
+    monkeypatch.setattr(cmd_fly, "SimVehicle",
+                        lambda sc, speed: real(sc, speed, Faults(drop=0.1, seed=3)))
+    out = tmp_path / "out"
+    rc = main(["fly", str(ROOT / "missions" / "small.json"), "--sim", "--out", str(out),
+               "--quiet"])
+    rep = json.loads((out / "flight" / "flight.json").read_text())
+    assert rc == 0, rep["reason"]
+    assert rep["coverage"]["all_covered"] and rep["tracking"]["rmse_m"] <= 0.10
+    assert rep["vehicle_after"]["armed"] is False
