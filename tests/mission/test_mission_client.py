@@ -202,3 +202,22 @@ def test_legacy_float_requests_get_float_items_in_degrees(plan):
         conn.close()
     finally:
         r.close()
+
+
+def test_udpin_link_vehicle_sends_first(plan):
+    """We listen (udpin, as for PX4 SITL's 14550); the vehicle sends to us (udpout)."""
+    from simlink_fixtures import free_udp_port
+
+    port = free_udp_port()
+    conn = open_link(f"udpin:127.0.0.1:{port}", heartbeat_timeout_s=None)
+    srv, _ = serve("small.json", url=f"udpout:127.0.0.1:{port}", speed=4.0)
+    try:
+        from mission.link import wait_heartbeat
+
+        wait_heartbeat(conn, 10.0)
+        client = MissionClient(conn)
+        client.upload_and_verify({0: plan.mission_items()})
+        assert len(srv.ap.missions.items(0)) == len(plan.items)
+    finally:
+        conn.close()
+        srv.stop()
