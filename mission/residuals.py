@@ -58,7 +58,7 @@ class Weights:
 
     velocity: float = 1.0
     acceleration: float = 1.0
-    jerk: float = 1.0
+    jerk: float = 10.0
     obstacle: float = 100.0
     boundary: float = 100.0
     poi: float = 100.0

@@ -87,7 +87,7 @@ class PlannerConfig:
     control_spacing_m: float = 2.0
     w_velocity: float = 1.0
     w_acceleration: float = 1.0
-    w_jerk: float = 1.0
+    w_jerk: float = 10.0  # smoother curvature: fewer slow-downs in the timing stage
     w_obstacle: float = 100.0
     w_boundary: float = 100.0
     w_poi: float = 100.0

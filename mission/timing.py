@@ -31,6 +31,7 @@ ground (z = 0) to the path height, the path, and the vertical descent at the pat
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -55,11 +56,11 @@ class TimingConfig:
     """Knobs of the time parameterisation (fractions of the vehicle limits)."""
 
     margin: float = 0.99            # every limit is planned at this fraction of itself
-    lateral_share: float = 0.9      # share of max accel for kappa v^2 (the curvature cap)
-    jerk_share_curvature: float = 0.5   # share of max jerk for |q'''| v^3 (a speed cap)
+    lateral_share: float = 0.97     # share of max accel for kappa v^2 (the curvature cap)
+    jerk_share_curvature: float = 0.9   # share of max jerk for |q'''| v^3 (a speed cap)
     tangential_accel_share: float = 0.9  # ruckig's acceleration limit along the path
     tangential_jerk_share: float = 0.6   # ruckig's jerk limit along the path
-    repair_factor: float = 0.95     # a repaired cap is this fraction of the speed flown there
+    repair_factor: float = 0.98     # a repaired cap is this fraction of the speed flown there
     repair_window_m: float = 0.05   # half-width of a repair
     stop_speed_m_s: float = 0.05    # a cap minimum below this becomes a stop (hairpins)
     creep_m_s: float = 1e-3         # speed always allowed next to a stop
@@ -216,10 +217,18 @@ def speed_cap(path: ArcLengthPath, s_m: NDArray[np.float64], v_max: float,
     return np.min(caps, axis=0)
 
 
-def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: float = 0.05
-                  ) -> float:
-    """Time-optimal traversal (s) from rest to rest with ``|v| <= v_max``, tangential and lateral
-    acceleration each <= ``a_max`` (jerk ignored), stopping at corners."""
+def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: float = 0.05,
+                  norm: bool = True) -> float:
+    """Time-optimal traversal (s) from rest to rest with ``|v| <= v_max`` and ``|a| <= a_max``
+    (jerk ignored), stopping at corners: a forward-backward pass over ``b = v^2``.
+
+    ``norm=True`` (default): the acceleration *norm* is limited, ``(kappa v^2)^2 + (dv/dt)^2 <=
+    a_max^2`` (the friction circle: in a curve less is left for speeding up or braking).
+    ``norm=False``: the tangential and the lateral part each ``<= a_max`` (a relaxation, up to
+    ``sqrt(2) a_max``; the bound before 2026-12). Every step is taken optimistically (the
+    smaller curvature of its two grid points, the tangential acceleration available at the
+    step's lower speed, the cap at the grid points only), so the result stays a lower bound.
+    """
     n = max(3, int(np.ceil(path.length_m / grid_m)) + 1)
     s = np.linspace(0.0, path.length_m, n)
     kappa = path.curvature(s)
@@ -229,18 +238,25 @@ def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: fl
     for c in path.corner_s_m:
         cap2[int(np.argmin(np.abs(s - c)))] = 0.0
     ds = np.diff(s)
-    v2 = _forward_backward(cap2, ds, a_max)
+    k_step = np.minimum(kappa[:-1], kappa[1:]) if norm else np.zeros(len(ds))
+    v2 = _forward_backward(cap2, ds, a_max, k_step)
     v = np.sqrt(v2)
     return float(np.sum(2.0 * ds / np.maximum(v[:-1] + v[1:], 1e-12)))
 
 
-def _forward_backward(cap2: NDArray[np.float64], ds: NDArray[np.float64], a: float
-                      ) -> NDArray[np.float64]:
+def _forward_backward(cap2: NDArray[np.float64], ds: NDArray[np.float64], a: float,
+                      kappa_step: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """Greatest ``v^2`` (N,) under ``cap2`` (N,) with the tangential acceleration
+    ``sqrt(a^2 - (kappa v^2)^2)`` per step (``kappa_step`` (N - 1,) 1/m; None: ``a``)."""
     v2 = cap2.copy()
+    k = np.zeros(len(ds)) if kappa_step is None else kappa_step
+    a2 = a * a
     for i in range(len(ds)):
-        v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * a * ds[i])
+        lat = k[i] * v2[i]
+        v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * ds[i] * math.sqrt(max(a2 - lat * lat, 0.0)))
     for i in range(len(ds) - 1, -1, -1):
-        v2[i] = min(v2[i], v2[i + 1] + 2.0 * a * ds[i])
+        lat = k[i] * v2[i + 1]
+        v2[i] = min(v2[i], v2[i + 1] + 2.0 * ds[i] * math.sqrt(max(a2 - lat * lat, 0.0)))
     return v2
 
 
