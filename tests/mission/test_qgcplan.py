@@ -299,3 +299,25 @@ def test_plan_json_round_trip_property(plan):
         ours, theirs = again.items_by_type()[t], back.items_by_type()[t]
         assert all(a.same_as(b) for a, b in zip(ours, theirs, strict=True))
         assert len(ours) == len(theirs)
+
+
+def test_pipeline_writes_a_mavsdk_importable_plan(tmp_path, mission_raw, missions_dir):
+    """End to end: `plan` + `write_outputs` on the real optimiser's path -> mission.plan."""
+    from mission.pipeline import plan, write_outputs
+    from mission.scenario import Scenario
+    from mission.verify import verify_path
+
+    sc = Scenario.from_file(missions_dir / "small.json")
+    result = plan(sc)
+    write_outputs(result, tmp_path, figures=False)
+    doc = QgcPlan.read(tmp_path / "mission.plan")
+    data = mission_raw.import_qgroundcontrol_mission_from_string(
+        (tmp_path / "mission.plan").read_text())
+    _same(data.mission_items, doc.mission_items())
+    _same(data.geofence_items, doc.fence_items())
+    wps = [it for it in doc.items if it.command in (NAV_TAKEOFF, NAV_WAYPOINT)]
+    route = np.array([sc.origin.to_enu(it.params[4], it.params[5])[:2] for it in wps])
+    if sc.closed:
+        route = np.vstack([route, sc.start_m])
+    ver = verify_path(sc, route)  # the straight-leg route itself: clear, covering, in bounds
+    assert ver.ok, ver.failures
