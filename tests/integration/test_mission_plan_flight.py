@@ -91,3 +91,39 @@ def test_cli_upload_start_flies_substation(tmp_path, capsys):
         assert abs(end_enu_m[0] - sc.end_m[0]) < 1.0 and abs(end_enu_m[1] - sc.end_m[1]) < 1.0
     finally:
         srv.stop()
+
+
+def test_mavsdk_imports_and_uploads_our_plan(tmp_path):
+    """Interop: MAVSDK imports our mission.plan and uploads it to simlink (mission + fence);
+    the vehicle stores exactly the items of our own .plan -> items conversion, and MAVSDK
+    downloads them back."""
+    import pytest
+
+    pytest.importorskip("mavsdk")
+    from mavsdk import ComponentType, Configuration, Mavsdk
+    from mavsdk.plugins.mission_raw import MissionRaw
+    from simlink_fixtures import free_udp_port
+
+    from mission.mission_client import compare
+
+    sc, xy = bundled("small.json")
+    plan = export_plan(sc, xy).plan
+    port = free_udp_port()
+    srv, _ = serve("small.json", url=f"udpout:127.0.0.1:{port}", speed=4.0)
+    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    try:
+        assert int(m.add_any_connection(f"udpin://127.0.0.1:{port}")) == 0
+        system = m.first_autopilot(10.0)
+        assert system is not None
+        mr = MissionRaw(system)
+        data = mr.import_qgroundcontrol_mission_from_string(plan.to_json())
+        mr.upload_mission(data.mission_items)
+        mr.upload_geofence(data.geofence_items)
+        assert compare(plan.mission_items(), list(srv.ap.missions.items(0)), 0) == []
+        assert compare(plan.fence_items(), list(srv.ap.missions.items(1)), 1) == []
+        downloaded = mr.download_mission()
+        assert [(i.command, i.x, i.y) for i in downloaded] == [
+            (i.command, i.x, i.y) for i in plan.mission_items()]
+    finally:
+        m.destroy()
+        srv.stop()
