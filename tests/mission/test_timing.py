@@ -139,6 +139,29 @@ def test_lower_bound_trapezoid_and_triangle():
     assert lower_bound_s(path, 5.0, 2.0) == pytest.approx(2 * np.sqrt(2 * 1 / 2), rel=1e-3)
 
 
+def test_lower_bound_limits_the_acceleration_norm_on_curves():
+    """On a circle the friction-circle bound lies between the per-component relaxation and a
+    feasible profile (tangential a/sqrt(2) up to lateral a/sqrt(2), cruise, brake)."""
+    r, a = 2.0, 2.0
+    circle = ArcLengthPath.from_curve(
+        lambda u, k: r * np.column_stack([
+            (2 * np.pi) ** k * [np.cos, lambda x: -np.sin(x), lambda x: -np.cos(x),
+                                np.sin][k](2 * np.pi * np.asarray(u)),
+            (2 * np.pi) ** k * [np.sin, np.cos, lambda x: -np.sin(x),
+                                lambda x: -np.cos(x)][k](2 * np.pi * np.asarray(u))]),
+        0.0, 1.0, z_m=5.0)
+    relaxed = lower_bound_s(circle, 10.0, a, norm=False)
+    bound = lower_bound_s(circle, 10.0, a)
+    assert relaxed == pytest.approx(2 * np.pi * r / np.sqrt(a * r) + np.sqrt(a * r) / a,
+                                    rel=2e-3)
+    v1 = np.sqrt(a * r / np.sqrt(2))
+    feasible = 2 * np.pi * r / v1 + v1 / (a / np.sqrt(2))
+    assert relaxed * 1.002 < bound < feasible
+    line = ArcLengthPath.from_polyline([[0, 0, 0], [50, 0, 0]])
+    assert lower_bound_s(line, 5.0, 2.0) == pytest.approx(lower_bound_s(line, 5.0, 2.0,
+                                                                         norm=False))
+
+
 def test_never_sets_intermediate_positions(monkeypatch):
     """The community ruckig computes intermediate waypoints on a remote server: never use them."""
     real = ruckig.InputParameter
