@@ -30,7 +30,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from mission.cmd_plan import _LiveLine, _NoTty
-from mission.errors import MissionError, ScenarioError
+from mission.errors import LinkError, MissionError, ScenarioError
 from mission.frames import ned_to_enu
 from mission.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, WallClock
 from mission.scenario import Scenario
@@ -298,12 +298,15 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
             if facts["crash"] is not None and record.outcome is not Outcome.CRASHED:
                 record = replace(record, outcome=Outcome.CRASHED,
                                  reason=f"crash: {facts['crash']['what']}")
-    except BaseException:
+    except BaseException as e:
         progress.done()
         tlog.close(keep=False)
         if fresh_dir:
             with contextlib.suppress(OSError):
                 flight_dir.rmdir()  # nothing half-written stays behind
+        if isinstance(e, LinkError) and sim is None:
+            raise LinkError(f"{e} ({url}; no vehicle? --sim flies the built-in simulator)"
+                            ) from e
         raise
     finally:
         if conn is not None:
