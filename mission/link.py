@@ -103,7 +103,8 @@ def open_link(url: str, source_system: int = 255, source_component: int = 190, *
     try:
         conn = mavutil.mavlink_connection(str(parsed), source_system=source_system,
                                           source_component=source_component,
-                                          dialect="common", autoreconnect=False)
+                                          dialect="common", autoreconnect=False,
+                                          retries=0)  # tcp: one connect attempt, no prints
     except OSError as e:
         raise LinkError(f"cannot open {url}: {e}") from e
     if heartbeat_timeout_s is not None:

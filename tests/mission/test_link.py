@@ -83,3 +83,47 @@ def test_heartbeat_sets_target_and_mavlink2():
         stop.set()
         th.join(2.0)
         sock.close()
+
+
+def test_tcp_refused_is_a_link_error(capsys):
+    s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()  # nothing listens there now
+    with pytest.raises(LinkError, match=f"cannot open tcp:127.0.0.1:{port}"):
+        open_link(f"tcp:127.0.0.1:{port}", heartbeat_timeout_s=0.5)
+    assert capsys.readouterr().out == ""  # pymavlink's retry prints are off
+
+
+def test_tcp_heartbeat():
+    from pymavlink.dialects.v20 import common as m2
+
+    srv = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+    srv.settimeout(5.0)
+    port = srv.getsockname()[1]
+    mav = m2.MAVLink(None, srcSystem=3, srcComponent=1)
+
+    def vehicle():
+        try:
+            c, _ = srv.accept()
+        except TimeoutError:
+            return
+        with c:
+            for _ in range(30):
+                try:
+                    c.sendall(mav.heartbeat_encode(2, 12, 0, 0, 4).pack(mav))
+                except OSError:  # the client closed after its heartbeat
+                    return
+                time.sleep(0.05)
+
+    th = threading.Thread(target=vehicle, daemon=True)
+    th.start()
+    try:
+        conn = open_link(f"tcp:127.0.0.1:{port}", heartbeat_timeout_s=5.0)
+        assert conn.target_system == 3
+        conn.close()
+    finally:
+        th.join(3.0)
+        srv.close()
