@@ -43,6 +43,12 @@ RATE_HZ = 50.0
 
 def measure(scenario: Any, label: str) -> dict[str, Any]:
     """Plan one scenario in this process and return its row."""
+    import mission.geodesic
+    import mission.optimize
+    import mission.ordering
+    import mission.timing
+    import mission.verify
+    import mission.worldmap  # noqa: F401  (imported before the clock starts: plan time only)
     from mission.pipeline import plan
     from mission.report import timing_fields
 
@@ -78,16 +84,19 @@ def measure(scenario: Any, label: str) -> dict[str, Any]:
 
 
 def max_deviation_m(result: Any) -> float:
-    """Largest horizontal distance [m] from a timed sample to the verified path polyline."""
+    """Largest horizontal distance [m] from a timed sample to the verified path polyline.
+
+    The segments around the 8 nearest path samples are tried: a route that crosses or touches
+    itself (or a closed one, at its start) has near samples on more than one branch."""
     from scipy.spatial import cKDTree
 
     traj = result.trajectory
     t_s = np.arange(0.0, float(traj.duration_s), 1.0 / RATE_HZ)
     pos = np.asarray(traj.sample_many(t_s).pos_enu_m, dtype=float)[:, :2]
     path = result.path_xy_m
-    _, k = cKDTree(path).query(pos)
+    _, k = cKDTree(path).query(pos, k=8)
     best = np.full(len(pos), np.inf)
-    for j in (k - 1, k):  # the two segments around the nearest vertex
+    for j in np.hstack([k - 1, k]).T:
         j = np.clip(j, 0, len(path) - 2)
         a, b = path[j], path[j + 1]
         ab = b - a

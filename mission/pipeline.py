@@ -31,6 +31,7 @@ from mission.scenario import Scenario
 if TYPE_CHECKING:
     from mission.optimize import SmoothPath
     from mission.ordering import OrderResult
+    from mission.qgcplan import QgcPlan
     from mission.timing import TimingSummary
     from mission.trajectory import Trajectory
     from mission.verify import Verification
@@ -52,7 +53,7 @@ STAGES = ("reachability", "world_map", "ordering", "smooth_path", "verification"
 
 OUTPUT_FILES = ("report.json", "path.csv", "trajectory.csv", "mission.plan", "map.png",
                 "costmap.png", "order.png", "path.png", "path_speed.png", "profile.png")
-"""Every file ``write_outputs`` writes (those of missing optional stages are skipped)."""
+"""Every file ``write_outputs`` writes (the PNGs only with ``figures=True``)."""
 
 
 @dataclass(frozen=True)
@@ -73,8 +74,7 @@ ProgressFn = Callable[[StageEvent], None]
 
 @dataclass(frozen=True)
 class PlanResult:
-    """Everything a plan produced. ``trajectory`` and ``qgc_plan`` are None only when that
-    optional stage is not available in this build (never as a silent stand-in)."""
+    """Everything a plan produced, stage by stage."""
 
     scenario: Scenario
     world: WorldMap
@@ -83,13 +83,12 @@ class PlanResult:
     path_s_m: np.ndarray  # (N,) arc length of the verified samples [m]
     path_xy_m: np.ndarray  # (N, 2) verified samples of the smooth path, ENU [m]
     verification: Verification
-    trajectory: Trajectory | None
-    timing_summary: TimingSummary | None
-    qgc_plan: Any | None
+    trajectory: Trajectory
+    timing_summary: TimingSummary
+    qgc_plan: QgcPlan
     yaw: str
     stage_times_s: Mapping[str, float]  # wall-clock seconds per stage
     stage_cpu_s: Mapping[str, float]  # CPU seconds of this process per stage
-    skipped: tuple[str, ...] = ()  # optional stages not available, with the reason
 
     @property
     def path_enu_m(self) -> np.ndarray:
@@ -168,21 +167,12 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     from mission.geodesic import check_reachable
     from mission.optimize import optimize_path
     from mission.ordering import order_pois
+    from mission.qgcplan import build_plan
+    from mission.timing import time_flight
     from mission.verify import verify_path
     from mission.worldmap import WorldMap
 
-    timing_mod, timing_why = _optional("mission.timing")
-    qgc_mod, qgc_why = _optional("mission.qgcplan")
-    if qgc_mod is not None and (timing_mod is None or not hasattr(qgc_mod, "build_plan")):
-        qgc_mod, qgc_why = None, "needs the timing stage and mission.qgcplan.build_plan"
-    names = tuple(n for n in STAGES
-                  if not (n == "timing" and timing_mod is None)
-                  and not (n == "plan_export" and qgc_mod is None))
-    skipped = tuple(f"{stage}: {why}" for stage, why in
-                    (("timing", timing_why), ("plan_export", qgc_why)) if why)
-    for note in skipped:
-        log.info("stage %s skipped", note)
-    run = _Runner(names, progress)
+    run = _Runner(STAGES, progress)
     log.info("planning %s: %d POIs, %d obstacles", scenario.name, len(scenario.pois),
              len(scenario.obstacles))
 
@@ -203,32 +193,28 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
         raise PlanningError(f"{scenario.source or scenario.name}: the smooth path failed "
                             "verification: " + "; ".join(ver.failures))
 
-    trajectory = timing_summary = None
-    if timing_mod is not None:
-        with run.stage("timing"):
-            # the spline itself (not the samples) is timed: its arc length is the same
-            # verified curve, with continuous derivatives for the jerk-limited profile
-            flight = timing_mod.time_flight(scenario, smooth, yaw=yaw)
-            trajectory, timing_summary = flight.trajectory, flight.summary
-    qgc_plan = None
-    if qgc_mod is not None:
-        with run.stage("plan_export"):
-            qgc_plan = _build_qgc_plan(qgc_mod, scenario, xy_m, trajectory)
+    with run.stage("timing"):
+        # the spline itself (not the samples) is timed: its arc length is the same verified
+        # curve, with continuous derivatives for the jerk-limited profile
+        flight = time_flight(scenario, smooth, yaw=yaw)
+    with run.stage("plan_export"):
+        # the verified dense path, thinned into straight-leg waypoints by mission.qgcplan
+        qgc_plan = build_plan(scenario, xy_m, flight.trajectory)
 
     return PlanResult(scenario=scenario, world=world, order=order, smooth=smooth, path_s_m=s_m,
-                      path_xy_m=xy_m, verification=ver, trajectory=trajectory,
-                      timing_summary=timing_summary,
-                      qgc_plan=qgc_plan, yaw=yaw, stage_times_s=MappingProxyType(dict(run.times)),
-                      stage_cpu_s=MappingProxyType(dict(run.cpu)), skipped=skipped)
+                      path_xy_m=xy_m, verification=ver, trajectory=flight.trajectory,
+                      timing_summary=flight.summary, qgc_plan=qgc_plan, yaw=yaw,
+                      stage_times_s=MappingProxyType(dict(run.times)),
+                      stage_cpu_s=MappingProxyType(dict(run.cpu)))
 
 
 def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = DEFAULT_RATE_HZ,
                   figures: bool = True) -> dict[str, Any]:
     """Write the plan into ``out_dir`` atomically and return the report that was written.
 
-    Files: ``report.json``, ``path.csv`` (``s_m,x_m,y_m,z_m``, ENU, z = altitude), and when the
-    stages exist ``trajectory.csv``, ``mission.plan``; with ``figures`` the PNGs. On any error
-    nothing appears in ``out_dir``.
+    Files: ``report.json``, ``path.csv`` (``s_m,x_m,y_m,z_m``, ENU, z = altitude),
+    ``trajectory.csv``, ``mission.plan``, and with ``figures`` the PNGs. On any error nothing
+    appears in ``out_dir``.
     """
     if not (rate_hz > 0 and np.isfinite(rate_hz)):
         raise ScenarioError.at("", "rate_hz", rate_hz, "must be a finite number > 0")
@@ -239,12 +225,9 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
     with staged_dir(out_dir) as stage:
         (stage / "path.csv").write_text(path_csv(result), encoding="utf-8")
         written.append("path.csv")
-        if result.trajectory is not None:
-            result.trajectory.to_csv(stage / "trajectory.csv", rate_hz)
-            written.append("trajectory.csv")
-        if result.qgc_plan is not None:
-            _write_qgc_plan(result.qgc_plan, stage / "mission.plan")
-            written.append("mission.plan")
+        result.trajectory.to_csv(stage / "trajectory.csv", rate_hz)
+        (stage / "mission.plan").write_text(result.qgc_plan.to_json(), encoding="utf-8")
+        written += ["trajectory.csv", "mission.plan"]
         if figures:
             written += _write_figures(result, stage, rate_hz)
         report = build_report(result, rate_hz=rate_hz, files=["report.json", *written],
@@ -275,45 +258,11 @@ def _write_figures(result: PlanResult, stage: Path, rate_hz: float) -> list[str]
     at = ver.min_clearance_at_m if np.isfinite(ver.min_clearance_m) else None
     figures.plot_path(sc, result.path_xy_m, stage / "path.png",
                       path_length_m=float(ver.path_length_m), min_clearance_at_m=at)
-    names = ["map.png", "costmap.png", "order.png", "path.png"]
     traj = result.trajectory
-    if traj is not None:
-        t_s = np.arange(0.0, float(traj.duration_s), 1.0 / rate_hz)
-        samples = traj.sample_many(t_s)
-        speed = np.linalg.norm(np.asarray(samples.vel_enu_m_s), axis=1)
-        figures.plot_path_speed(sc, np.asarray(samples.pos_enu_m), speed,
-                                stage / "path_speed.png")
-        names.append("path_speed.png")
-        from mission.figures_timing import plot_profile
+    samples = traj.sample_many(np.arange(0.0, float(traj.duration_s), 1.0 / rate_hz))
+    speed = np.linalg.norm(np.asarray(samples.vel_enu_m_s), axis=1)
+    figures.plot_path_speed(sc, np.asarray(samples.pos_enu_m), speed, stage / "path_speed.png")
+    from mission.figures_timing import plot_profile
 
-        plot_profile(traj, sc, stage / "profile.png")
-        names.append("profile.png")
-    return names
-
-
-def _build_qgc_plan(qgc_mod: Any, scenario: Scenario, xy_m: np.ndarray, trajectory: Any
-                    ) -> Any:
-    """The ``.plan`` document: ``mission.qgcplan.build_plan(scenario, path_xy_m, trajectory)``
-    thins the verified dense path into straight-leg waypoints."""
-    return qgc_mod.build_plan(scenario, xy_m, trajectory)
-
-
-def _write_qgc_plan(doc: Any, path: Path) -> None:
-    """Write a ``.plan`` document: an object with ``to_json()`` or a JSON-ready dict."""
-    import json
-
-    text = doc.to_json() if hasattr(doc, "to_json") else json.dumps(doc, indent=2,
-                                                                    allow_nan=False)
-    path.write_text(text, encoding="utf-8")
-
-
-def _optional(module: str) -> tuple[Any | None, str]:
-    """Import an optional stage's module: (module, "") or (None, why it is missing)."""
-    import importlib
-
-    try:
-        return importlib.import_module(module), ""
-    except ModuleNotFoundError as e:
-        if e.name != module:
-            raise
-        return None, f"{module} is not in this build"
+    plot_profile(traj, sc, stage / "profile.png")
+    return ["map.png", "costmap.png", "order.png", "path.png", "path_speed.png", "profile.png"]

@@ -20,7 +20,7 @@ Fields (units in the names, positions local ENU metres):
 - ``ordering`` {solver, metric, cost, time_s}, ``spline`` {degree, n_control_points, time_scale_s}
 - ``stage_times_s`` {stage: s} wall clock (plus ``outputs``), ``total_time_s``, and
   ``stage_cpu_s`` the CPU time of the same stages (the fairer number on a shared machine)
-- with timing: ``duration_s``, ``yaw``, ``rate_hz``, ``limits`` and ``achieved`` (norm maxima
+- timing: ``duration_s``, ``yaw``, ``rate_hz``, ``limits`` and ``achieved`` (norm maxima
   measured on the samples at ``rate_hz`` by finite differences of the sampled acceleration for
   jerk), ``limits_ok`` / ``limit_violations`` (achieved > limit + 1 %),
   ``duration_lower_bound_s`` / ``duration_ratio`` (to the time-optimal traversal with jerk
@@ -53,7 +53,7 @@ def build_report(result: PlanResult, *, rate_hz: float, files: Sequence[str] = (
     sc = result.scenario
     ver = result.verification
     order = result.order
-    notes: list[str] = list(result.skipped)
+    notes: list[str] = []
     ids = [str(i) for i in order.order_ids]
     flown = [str(i) for i in ver.order_flown]
     coverage = {str(pid): float(v[0]) for pid, v in ver.coverage.items()}
@@ -102,8 +102,7 @@ def build_report(result: PlanResult, *, rate_hz: float, files: Sequence[str] = (
         "stage_cpu_s": cpu,
         "files": list(files),
     }
-    if result.trajectory is not None:
-        rep.update(timing_fields(result, rate_hz))
+    rep.update(timing_fields(result, rate_hz))
     rep["notes"] = notes
     return _finite(rep)
 
@@ -143,12 +142,11 @@ def timing_fields(result: PlanResult, rate_hz: float) -> dict[str, Any]:
             if out["achieved"][k] > v * (1.0 + LIMIT_TOLERANCE)]
     out["limits_ok"] = not over
     out["limit_violations"] = over
-    summary = getattr(result, "timing_summary", None)
-    if summary is not None:
-        out["duration_lower_bound_s"] = float(summary.lower_bound_s)
-        out["duration_ratio"] = float(summary.ratio)
-        out["max_deviation_m"] = float(summary.max_deviation_m)
-        out["timing"] = summary.to_dict(lim)
+    summary = result.timing_summary
+    out["duration_lower_bound_s"] = float(summary.lower_bound_s)
+    out["duration_ratio"] = float(summary.ratio)
+    out["max_deviation_m"] = float(summary.max_deviation_m)
+    out["timing"] = summary.to_dict(lim)
     return out
 
 

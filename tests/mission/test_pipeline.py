@@ -75,8 +75,7 @@ def small_plan(small: Scenario) -> tuple[PlanResult, list[StageEvent]]:
 def test_plan_runs_every_stage_and_is_verified(small, small_plan) -> None:
     result, _ = small_plan
     assert result.verification.ok
-    assert set(result.stage_times_s) >= {"reachability", "world_map", "ordering", "smooth_path",
-                                         "verification", "timing"}
+    assert tuple(result.stage_times_s) == pipeline.STAGES
     assert set(result.stage_cpu_s) == set(result.stage_times_s)
     assert all(t >= 0 for t in result.stage_times_s.values())
     assert list(result.stage_times_s) == [s for s in pipeline.STAGES if s in result.stage_times_s]
@@ -105,8 +104,7 @@ def test_outputs_are_written_and_match_the_result(tmp_path, small, small_plan) -
     report = write_outputs(result, out)
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted(report["files"])
-    for must in ("report.json", "path.csv", "map.png", "costmap.png", "order.png", "path.png"):
-        assert must in names
+    assert names == sorted(pipeline.OUTPUT_FILES)
     on_disk = json.loads((out / "report.json").read_text())
     assert on_disk == report
     data = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)
