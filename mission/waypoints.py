@@ -5,9 +5,9 @@ picks waypoints among the dense samples of the verified path so that every strai
 safety distance from every obstacle on the exact geometry (``mission.geometry``, legs sampled
 every 5 cm), with as few waypoints as a greedy search finds:
 
-- from the current waypoint, gallop forward (1, 2, 4, ... samples) while the straight leg stays
-  clear, then bisect between the last clear and the first blocked sample (the "farthest visible"
-  sample up to a bisection's resolution);
+- from the current waypoint, take the next forced point if it is in sight, else gallop forward
+  (1, 2, 4, ... samples) while the straight leg stays clear, then bisect between the last clear
+  and the first blocked sample (the "farthest visible" sample up to a bisection's resolution);
 - a leg is clear when its sampled clearance is at least ``safety + spacing / 2`` (clearance is
   1-Lipschitz along the leg, so the continuous leg then keeps ``safety``); legs are first tried
   with the extra ``corner_margin_m`` so PX4's corner cut inside the acceptance radius stays safe,
@@ -267,6 +267,8 @@ def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, soft: float, hard:
     for need in (soft, hard):
         if legs.clearance(pts[i], pts[i + 1]) < need:
             continue
+        if target > i + 1 and legs.clearance(pts[i], pts[target]) >= need:
+            return target  # the next forced point is in sight
         good, step = i + 1, 1
         bad = None
         while good < target:
