@@ -139,7 +139,7 @@ class SetpointTiming:
                 "lag_max_s": round(float(lag.max()), 6)}
 
 
-@dataclass
+@dataclass(frozen=True)
 class FlightRecord:
     """What a flight produced: outcome, reason, timing, and the link's recorded telemetry."""
 

@@ -193,7 +193,7 @@ def test_a_real_sigint_mid_flight_leaves_hold(tmp_path):
             if not line and proc.poll() is not None:
                 break
         assert "flying offboard" in line, proc.stderr.read()
-        time.sleep(6.0)  # pre-stream 1.2 s, arm, then a few seconds of the 24 s trajectory
+        time.sleep(9.0)  # connect ~2 s, pre-stream 1.2 s, arm, then seconds of the 24 s plan
         proc.send_signal(signal.SIGINT)
         rest, err = proc.communicate(timeout=60.0)
     finally:
