@@ -9,6 +9,7 @@ builds the smooth path (a greedy nearest-neighbour order on geodesic legs, then
   ratio, also for the coverage path alone (no takeoff/landing);
 - achieved |v|, |a|, |j|, |yaw rate| from the CSV by finite differences, against the limits;
 - the largest deviation of the CSV rows from the geometric path and the least clearance;
+- the largest curvature of the coverage path (1/m; a near-cusp shows as 1e2-1e4);
 - the timing stage's compute time and its number of ruckig segments.
 
 Usage::
@@ -72,6 +73,7 @@ def measure(sc: Any, label: str, yaw_modes: list[str]) -> list[dict[str, Any]]:
             ref = np.vstack([leg.path.sample(0.005)[1] for leg in flight.legs])
             chk = check_trajectory_csv(csv, sc, ref)
         s = flight.summary
+        kappa_max, kappa_at = max_curvature(flight)
         rows.append({
             "label": label, "yaw": yaw, "n_pois": len(sc.pois),
             "path_length_m": round(flight.legs[1].path.length_m if len(flight.legs) > 1
@@ -87,9 +89,26 @@ def measure(sc: Any, label: str, yaw_modes: list[str]) -> list[dict[str, Any]]:
             "min_clearance_m": round(chk.min_clearance_m, 3),
             "checks_ok": chk.ok, "failures": list(chk.failures),
             "compute_s": round(compute, 3), "n_segments": s.n_segments,
+            "max_curvature_1_m": round(kappa_max, 2), "max_curvature_s_m": round(kappa_at, 1),
         })
         print(_line(rows[-1]), flush=True)
     return rows
+
+
+def max_curvature(flight: Any, spacing_m: float = 0.01, end_m: float = 0.5
+                  ) -> tuple[float, float]:
+    """Largest curvature (1/m) of the coverage path on a ``spacing_m`` grid, and where (s, m);
+    the first and last ``end_m`` are left out (the spline starts and ends at rest, where the
+    arc-length derivatives are ill-conditioned)."""
+    leg = next(leg for leg in flight.legs if leg.name == "path")
+    path = leg.path
+    s = np.arange(min(end_m, path.length_m / 2), max(path.length_m - end_m, path.length_m / 2),
+                  spacing_m)
+    if len(s) == 0:
+        return 0.0, 0.0
+    kappa = path.curvature(s)
+    k = int(np.argmax(kappa))
+    return float(kappa[k]), float(s[k])
 
 
 def _line(r: dict[str, Any]) -> str:
@@ -101,6 +120,7 @@ def _line(r: dict[str, Any]) -> str:
             f"|j|={r['max_jerk_m_s3']:.2f}/{r['limit_jerk_m_s3']:g} "
             f"yaw={r['max_yaw_rate_deg_s']:.1f}/{r['limit_yaw_rate_deg_s']:g} deg/s  "
             f"dev={r['max_deviation_mm']:.2f} mm  clr={r['min_clearance_m']:.2f} m  "
+            f"kappa<={r['max_curvature_1_m']:.1f}/m  "
             f"ok={r['checks_ok']}  {r['compute_s']:.2f} s  {r['n_segments']} seg")
 
 
