@@ -68,6 +68,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "(default 3)")
     p.add_argument("--tracking-limit-m", type=float, default=2.0, metavar="M",
                    help="switch to Hold when the vehicle is this far off the plan (default 2)")
+    p.add_argument("--battery-endurance-s", type=float, default=1200.0, metavar="S",
+                   help="flight time of a full pack, for the pre-flight battery check against "
+                        "the reported charge (default 1200)")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=run)
 
@@ -237,7 +240,8 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     if args.speed is not None and not (args.speed > 0 and args.speed <= 1000):
         raise ScenarioError.at("", "--speed", args.speed, "must be in (0, 1000]")
     config = FlyConfig(rate_hz=args.rate_hz, home_tolerance_m=args.home_tolerance_m,
-                       tracking_limit_m=args.tracking_limit_m)
+                       tracking_limit_m=args.tracking_limit_m,
+                       full_battery_endurance_s=args.battery_endurance_s)
     if not args.sim:
         from mission.link import parse_url
 

@@ -111,7 +111,8 @@ class FlyConfig:
         if not (isinstance(self.rate_hz, int | float) and 20.0 <= self.rate_hz <= 250.0):
             raise FlyConfigError(f"rate_hz = {self.rate_hz!r}: must be in [20, 250] "
                                 "(PX4 needs offboard setpoints at >= 20 Hz here)")
-        for name in ("home_tolerance_m", "tracking_limit_m", "link_timeout_s"):
+        for name in ("home_tolerance_m", "tracking_limit_m", "link_timeout_s",
+                     "full_battery_endurance_s"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
                 raise FlyConfigError(f"{name} = {v!r}: must be a finite number > 0")

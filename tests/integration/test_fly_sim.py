@@ -137,6 +137,7 @@ def test_threaded_simulator_at_speed(tmp_path):
     (["--connect", "serial:/dev/null"], "serial:/dev/null"),
     (["--sim", "--rate-hz", "10"], "rate_hz = 10"),
     (["--sim", "--speed", "0"], "--speed = 0"),
+    (["--sim", "--battery-endurance-s", "-5"], "full_battery_endurance_s = -5"),
 ])
 def test_bad_options_are_one_line_and_exit_2(argv, needle, tmp_path, capsys):
     out = tmp_path / "out"
