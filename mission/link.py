@@ -22,7 +22,7 @@ from mission.errors import LinkError
 log = logging.getLogger(__name__)
 
 KINDS = ("udpin", "udpout", "tcp", "tcpin")
-_URL_RE = re.compile(r"^(?P<kind>[a-z]+):(?://)?(?P<host>[^:/\s]*):(?P<port>\d{1,5})$")
+_URL_RE = re.compile(r"^(?P<kind>[a-z]+):(?://)?(?:(?P<host>[^:/\s]*):)?(?P<port>\d{1,5})$")
 
 MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
@@ -40,20 +40,26 @@ class LinkUrl:
         return f"{self.kind}:{self.host}:{self.port}"
 
 
-def parse_url(url: str) -> LinkUrl:
-    """Parse a pymavlink-style URL; LinkError naming the URL and the problem."""
+def parse_url(url: str, *, kinds: tuple[str, ...] = KINDS, default_host: str | None = None
+              ) -> LinkUrl:
+    """Parse a pymavlink-style URL; LinkError naming the URL and the problem.
+
+    ``KIND:HOST:PORT``, also ``KIND://HOST:PORT`` and ``KIND:PORT``. ``kinds`` limits the kinds
+    accepted (simlink serves UDP only). A missing HOST is ``default_host``, or by pymavlink's rule
+    0.0.0.0 for listening kinds and 127.0.0.1 for the others.
+    """
     if not isinstance(url, str):
         raise LinkError(f"connection URL = {url!r}: must be a string like udpin:127.0.0.1:14550")
     m = _URL_RE.match(url.strip())
     if not m:
         raise LinkError(f"connection URL = {url!r}: expected KIND:HOST:PORT with KIND one of "
-                        f"{', '.join(KINDS)} (e.g. udpin:127.0.0.1:14550)")
-    kind, host, port = m.group("kind"), m.group("host"), int(m.group("port"))
-    if kind not in KINDS:
+                        f"{', '.join(kinds)} (e.g. udpin:127.0.0.1:14550)")
+    kind, host, port = m.group("kind"), m.group("host") or "", int(m.group("port"))
+    if kind not in kinds:
         raise LinkError(f"connection URL = {url!r}: unknown kind {kind!r} (use "
-                        f"{', '.join(KINDS)})")
+                        f"{', '.join(kinds)})")
     if not host:
-        host = "0.0.0.0" if kind in ("udpin", "tcpin") else "127.0.0.1"
+        host = default_host or ("0.0.0.0" if kind in ("udpin", "tcpin") else "127.0.0.1")
     elif host != "localhost":
         try:
             ipaddress.ip_address(host)

@@ -16,12 +16,14 @@ import errno
 import heapq
 import logging
 import random
-import re
 import socket
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from mission.errors import LinkError
+from mission.link import LinkUrl
+from mission.link import parse_url as _parse_link_url
 from simlink.errors import SimlinkError
 
 log = logging.getLogger(__name__)
@@ -34,43 +36,24 @@ class TransportError(SimlinkError, ValueError):
     """A bad endpoint URL or an endpoint that cannot be opened (names the URL)."""
 
 
-@dataclass(frozen=True)
-class EndpointUrl:
-    """A parsed endpoint: ``kind`` is ``"udpin"`` or ``"udpout"``."""
-
-    kind: str
-    host: str
-    port: int
-
-    def __str__(self) -> str:
-        return f"{self.kind}:{self.host}:{self.port}"
-
-
-_URL_RE = re.compile(r"^(udpin|udpout)(?::(?://)?)(?:(?P<host>[^:/\s]*):)?(?P<port>\d+)$")
+EndpointUrl = LinkUrl
+"""A parsed endpoint (``kind`` "udpin" or "udpout", ``host``, ``port``): mission.link's type."""
 
 
 def parse_url(url: str, *, default_host: str = "127.0.0.1") -> EndpointUrl:
-    """Parse ``udpin:HOST:PORT`` / ``udpout:HOST:PORT`` (also ``udpin://HOST:PORT``).
+    """Parse ``udpin:HOST:PORT`` / ``udpout:HOST:PORT`` (also ``udpin://HOST:PORT``, ``udpin:PORT``)
+    with :func:`mission.link.parse_url`, the project's one URL parser; a missing HOST is
+    ``default_host`` (loopback: the vehicle is never exposed unless asked).
 
     Raises
     ------
     TransportError
         Naming the URL and what is wrong with it.
     """
-    if not isinstance(url, str):
-        raise TransportError(f"endpoint URL = {url!r}: must be a string like udpin:127.0.0.1:14550")
-    m = _URL_RE.match(url.strip())
-    if not m:
-        raise TransportError(
-            f"endpoint URL = {url!r}: expected udpin:HOST:PORT or udpout:HOST:PORT "
-            "(e.g. udpout:127.0.0.1:14540)")
-    kind = m.group(1)
-    host = m.group("host") or default_host
-    port = int(m.group("port"))
-    if not 0 <= port <= 65535 or (kind == "udpout" and port == 0):
-        raise TransportError(f"endpoint URL = {url!r}: port {port} out of range "
-                             f"({'1' if kind == 'udpout' else '0'}..65535)")
-    return EndpointUrl(kind, host, port)
+    try:
+        return _parse_link_url(url, kinds=("udpin", "udpout"), default_host=default_host)
+    except LinkError as e:
+        raise TransportError(str(e).replace("connection URL", "endpoint URL")) from None
 
 
 @dataclass(frozen=True)
