@@ -21,8 +21,9 @@ corners, hairpins whose cap is below ``stop_speed_m_s``) or at the local minima 
 acceleration there), with knot speeds from a forward-backward look-ahead pass (the closed-form
 jerk-limited distance to change speed). Every segment whose speed rises above the cap is split at
 its worst point and the chain recomputed. The lower bound is the forward-backward time-optimal
-traversal under the speed and acceleration limits alone (jerk ignored, the acceleration limit
-applied separately to the tangential and lateral parts, a relaxation, so the bound is valid).
+traversal under the speed and acceleration-norm limits alone (jerk ignored; the friction circle
+``(kappa v^2)^2 + (dv/dt)^2 <= a_max^2``, each grid step taken optimistically so the bound is
+valid).
 
 A flight is three legs, each from rest to rest: the vertical takeoff at the path start from the
 ground (z = 0) to the path height, the path, and the vertical descent at the path end.
