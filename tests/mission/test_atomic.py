@@ -31,3 +31,14 @@ def test_write_text_atomic_replaces(tmp_path):
     write_text_atomic(p, "1")
     write_text_atomic(p, "2")
     assert p.read_text() == "2" and len(list(tmp_path.iterdir())) == 1
+
+
+def test_files_get_ordinary_permissions(tmp_path):
+    import os
+    import stat
+
+    p = tmp_path / "r.json"
+    write_text_atomic(p, "{}")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE(p.stat().st_mode) == 0o666 & ~mask
