@@ -79,6 +79,7 @@ def measure(scenario: Any, label: str) -> dict[str, Any]:
         row["achieved"] = tf["achieved"]
         row["limits"] = tf["limits"]
         row["max_deviation_m"] = max_deviation_m(result)
+        row["timing_max_deviation_m"] = float(result.timing_summary.max_deviation_m)
     row["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return row
 
@@ -163,19 +164,20 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 
 def growth(rows: list[dict[str, Any]]) -> str:
-    """Fitted exponent p of time ~ n^p per stage, from the random series (least squares in log)."""
+    """Fitted exponent p of CPU time ~ n^p per stage, from the random series (least squares in
+    log; CPU rather than wall time, which a shared machine makes noisy)."""
     ok = [r for r in rows if "error" not in r and r["label"].startswith("random-")]
     if len(ok) < 3:
         return "growth: need >= 3 random sizes"
     n = np.log([r["n_pois"] for r in ok])
     parts = []
-    for stage in list(ok[0]["stage_times_s"]) + ["total"]:
-        t = [r["total_s"] if stage == "total" else r["stage_times_s"].get(stage) for r in ok]
+    for stage in list(ok[0]["stage_cpu_s"]) + ["total"]:
+        t = [r["total_cpu_s"] if stage == "total" else r["stage_cpu_s"].get(stage) for r in ok]
         if any(v is None or v <= 0 for v in t):
             continue
         p = np.polyfit(n, np.log(t), 1)[0]
         parts.append(f"{stage} n^{p:.2f}")
-    return "time ~ " + ", ".join(parts)
+    return "cpu time ~ " + ", ".join(parts)
 
 
 def _short(stage: str) -> str:
