@@ -29,11 +29,12 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from mission.cmd_plan import _LiveLine, _NoTty
+from mission.cmd_plan import StageLine
 from mission.errors import LinkError, MissionError, ScenarioError
 from mission.frames import ned_to_enu
 from mission.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, WallClock
 from mission.scenario import Scenario
+from mission.terminal import LiveLine
 from mission.vehicle import TlogWriter, VehicleLink, open_connection
 
 log = logging.getLogger(__name__)
@@ -194,14 +195,12 @@ class _Progress:
 
     def __init__(self, scenario: Scenario, trajectory: Any, stream: TextIO,
                  inject: Any = None):
-        self.stream, self.inject = stream, inject
-        self.enabled = bool(getattr(stream, "isatty", lambda: False)())
+        self.line, self.inject = LiveLine(stream), inject
         self.poi_xy = np.asarray(scenario.poi_xy_m, dtype=float).reshape(-1, 2)
         self.radii = np.asarray(scenario.poi_radii_m, dtype=float)
         self.covered = np.zeros(len(self.poi_xy), dtype=bool)
         t = np.arange(0.0, trajectory.duration_s, 0.1)
         self.path_enu = np.asarray(trajectory.sample_many(t).pos_enu_m, dtype=float)
-        self._width = 0
 
     def __call__(self, info: dict[str, Any]) -> None:
         if self.inject is not None:
@@ -214,19 +213,15 @@ class _Progress:
                 d = np.hypot(*(self.poi_xy - enu[:2]).T)
                 self.covered |= d <= self.radii
             off_path = float(np.min(np.linalg.norm(self.path_enu - enu, axis=1)))
-        if not self.enabled:
+        if not self.line.enabled:
             return
-        line = (f"[{info['phase']:>9}] {info['t_s']:6.1f}/{info['duration_s']:.1f} s  "
-                f"POIs {int(self.covered.sum())}/{len(self.covered)}  "
-                f"off path {off_path:5.2f} m  {info['mode']}{' armed' if info['armed'] else ''}")
-        self.stream.write("\r" + line.ljust(self._width))
-        self._width = len(line)
-        self.stream.flush()
+        self.line.show(
+            f"[{info['phase']:>9}] {info['t_s']:6.1f}/{info['duration_s']:.1f} s  "
+            f"POIs {int(self.covered.sum())}/{len(self.covered)}  "
+            f"off path {off_path:5.2f} m  {info['mode']}{' armed' if info['armed'] else ''}")
 
     def done(self) -> None:
-        if self.enabled and self._width:
-            self.stream.write("\n")
-            self.stream.flush()
+        self.line.finish()
 
 
 # ---------------------------------------------------------------------- the command
@@ -254,7 +249,7 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     if out.exists() and not out.is_dir():
         raise MissionError(f"--out {str(out)!r}: exists and is not a directory")
     t_plan = time.perf_counter()
-    live = _LiveLine(sys.stderr if not args.quiet else _NoTty())
+    live = StageLine(sys.stderr, enabled=not args.quiet)
     try:
         result = plan(scenario, yaw=args.yaw, progress=live)
         if result.trajectory is None:

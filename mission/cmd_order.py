@@ -11,10 +11,11 @@ import argparse
 import dataclasses
 import json
 import sys
-from typing import Any, TextIO
+from typing import Any
 
 from mission.ordering import METRICS, SOLVERS, order_pois
 from mission.scenario import Scenario
+from mission.terminal import LiveLine
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -46,28 +47,17 @@ def _seed(text: str) -> int:
     return v
 
 
-class _LiveLine:
-    """``ordering 42 %  best 392.9 m`` rewritten in place on a terminal; silent elsewhere."""
+class _OrderProgress:
+    """``ordering 42 %  best 392.9 m`` on the live line."""
 
-    def __init__(self, stream: TextIO):
-        self.stream = stream
-        self.enabled = bool(getattr(stream, "isatty", lambda: False)())
-        self._width = 0
+    def __init__(self, line: LiveLine):
+        self.line = line
 
     def __call__(self, fraction: float, best_length_m: float | None = None, **_: Any) -> None:
-        if not self.enabled:
-            return
         text = f"ordering {100 * fraction:3.0f} %"
         if best_length_m is not None:
             text += f"  best {best_length_m:.1f} m"
-        self.stream.write("\r" + text.ljust(self._width))
-        self._width = max(self._width, len(text))
-        self.stream.flush()
-
-    def clear(self) -> None:
-        if self.enabled and self._width:
-            self.stream.write("\r" + " " * self._width + "\r")
-            self.stream.flush()
+        self.line.show(text)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -75,9 +65,10 @@ def run(args: argparse.Namespace) -> int:
     if args.seed is not None:
         scenario = dataclasses.replace(
             scenario, planner=dataclasses.replace(scenario.planner, seed=args.seed))
-    live = _LiveLine(sys.stderr)
+    live = LiveLine(sys.stderr)
     try:
-        result = order_pois(scenario, solver=args.solver, metric=args.metric, progress=live)
+        result = order_pois(scenario, solver=args.solver, metric=args.metric,
+                            progress=_OrderProgress(live))
     finally:
         live.clear()
     pc = scenario.planner

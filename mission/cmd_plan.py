@@ -18,6 +18,7 @@ from mission.errors import MissionError
 from mission.pipeline import DEFAULT_RATE_HZ, YAW_MODES, StageEvent, plan, write_outputs
 from mission.report import report_json
 from mission.scenario import Scenario
+from mission.terminal import LiveLine
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -50,31 +51,23 @@ def _positive_float(text: str) -> float:
     return x
 
 
-class _LiveLine:
-    """Stage progress as one rewritten line on a terminal; silent elsewhere."""
+class StageLine:
+    """Stage progress (``[3/7] ordering 42 %``) on a live line; ``enabled`` False silences it."""
 
-    def __init__(self, stream: TextIO):
-        self.stream = stream
-        self.enabled = bool(getattr(stream, "isatty", lambda: False)())
-        self._width = 0
+    def __init__(self, stream: TextIO, *, enabled: bool = True):
+        self.line = LiveLine(stream, enabled=enabled)
 
     def __call__(self, ev: StageEvent) -> None:
-        if not self.enabled:
-            return
         if ev.done:
             text = f"[{ev.index}/{ev.total}] {ev.stage} {ev.elapsed_s:.2f} s"
         elif ev.fraction is not None:
             text = f"[{ev.index}/{ev.total}] {ev.stage} {100 * ev.fraction:3.0f} %"
         else:
             text = f"[{ev.index}/{ev.total}] {ev.stage} ..."
-        self.stream.write("\r" + text.ljust(self._width))
-        self._width = max(self._width, len(text))
-        self.stream.flush()
+        self.line.show(text)
 
     def clear(self) -> None:
-        if self.enabled and self._width:
-            self.stream.write("\r" + " " * self._width + "\r")
-            self.stream.flush()
+        self.line.clear()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -87,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         # the live progress line, warnings and errors
         logging.getLogger().setLevel(logging.WARNING)
     scenario = Scenario.from_file(args.scenario)
-    live = _LiveLine(sys.stderr) if not (args.quiet or args.json) else _LiveLine(_NoTty())
+    live = StageLine(sys.stderr, enabled=not (args.quiet or args.json))
     try:
         result = plan(scenario, yaw=args.yaw, progress=live)
         try:
@@ -144,13 +137,4 @@ def summary(report: dict, out_dir: str, wall_s: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-class _NoTty:
-    def isatty(self) -> bool:
-        return False
-
-    def write(self, _: str) -> int:
-        return 0
-
-    def flush(self) -> None:
-        pass
 

@@ -81,7 +81,8 @@ def test_bad_option_values_exit_2(write_scenario, capsys) -> None:
 def test_live_line_only_on_a_terminal() -> None:
     import io
 
-    from mission.cmd_order import _LiveLine
+    from mission.cmd_order import _OrderProgress
+    from mission.terminal import LiveLine
 
     class Tty(io.StringIO):
         def isatty(self) -> bool:
@@ -89,9 +90,10 @@ def test_live_line_only_on_a_terminal() -> None:
 
     tty, pipe = Tty(), io.StringIO()
     for stream in (tty, pipe):
-        line = _LiveLine(stream)
-        line(0.5, best_length_m=123.45)
-        line(1.0, best_length_m=120.0)
+        line = LiveLine(stream)
+        progress = _OrderProgress(line)
+        progress(0.5, best_length_m=123.45)
+        progress(1.0, best_length_m=120.0)
         line.clear()
     assert pipe.getvalue() == ""
     assert "\rordering  50 %  best 123.5 m" in tty.getvalue()

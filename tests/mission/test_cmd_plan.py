@@ -213,16 +213,16 @@ def test_bad_options_exit_2(tmp_path, capsys, argv) -> None:
 def test_live_progress_line_only_on_a_terminal() -> None:
     import io
 
-    from mission.cmd_plan import _LiveLine
+    from mission.cmd_plan import StageLine
     from mission.pipeline import StageEvent
 
     class Tty(io.StringIO):
         def isatty(self) -> bool:
             return True
 
-    tty, pipe = Tty(), io.StringIO()
-    for stream in (tty, pipe):
-        live = _LiveLine(stream)
+    tty, pipe, quiet = Tty(), io.StringIO(), Tty()
+    for stream, enabled in ((tty, True), (pipe, True), (quiet, False)):
+        live = StageLine(stream, enabled=enabled)
         live(StageEvent("ordering", 3, 7))
         live(StageEvent("ordering", 3, 7, fraction=0.42))
         live(StageEvent("ordering", 3, 7, done=True, elapsed_s=1.25))
@@ -230,7 +230,7 @@ def test_live_progress_line_only_on_a_terminal() -> None:
     text = tty.getvalue()
     assert "[3/7] ordering ..." in text and "42 %" in text and "1.25 s" in text
     assert text.endswith("\r") and "\n" not in text
-    assert pipe.getvalue() == ""
+    assert pipe.getvalue() == "" and quiet.getvalue() == ""
 
 
 def test_out_that_is_a_file_exits_2(tmp_path, capsys) -> None:
