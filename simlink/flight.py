@@ -30,6 +30,7 @@ from mission.frames import (
     yaw_ned_to_enu,
     yaw_rate_enu_to_ned,
 )
+from mission.trajectory import TrajectorySamples
 from simlink.collision import Crash
 from simlink.control import Setpoint
 from simlink.dynamics import STATE_SIZE
@@ -55,16 +56,10 @@ class Outcome(enum.Enum):
 
 
 @dataclass(frozen=True)
-class Planned:
-    """Setpoints at the control ticks, ENU: ``t_s (N,)``, ``pos_enu_m, vel_enu_m_s,
-    acc_enu_m_s2 (N, 3)``, ``yaw_enu_rad (N,)``, ``yaw_rate_enu_rad_s (N,)``."""
-
-    t_s: NDArray[np.float64]
-    pos_enu_m: NDArray[np.float64]
-    vel_enu_m_s: NDArray[np.float64]
-    acc_enu_m_s2: NDArray[np.float64]
-    yaw_enu_rad: NDArray[np.float64]
-    yaw_rate_enu_rad_s: NDArray[np.float64]
+class Planned(TrajectorySamples):
+    """Setpoints at the control ticks, ENU: the fields of ``mission.trajectory.TrajectorySamples``
+    (``t_s (N,)``, ``pos_enu_m, vel_enu_m_s, acc_enu_m_s2 (N, 3)``, ``yaw_enu_rad (N,)``,
+    ``yaw_rate_enu_rad_s (N,)``) on a uniform grid at the control rate."""
 
     @classmethod
     def from_trajectory(cls, trajectory: Any, rate_hz: float) -> Planned:
