@@ -9,6 +9,7 @@ Behaviours read the vehicle through a :class:`VehicleView` snapshot and the shar
 
 from __future__ import annotations
 
+import abc
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -109,13 +110,14 @@ class NavContext:
             self.emit(CurrentChanged(self.missions.current_seq, self.missions.count()))
 
 
-class Behaviour:
+class Behaviour(abc.ABC):
     """Base class: ``update(view) -> Guidance``."""
 
     mode: FlightMode
 
-    def update(self, view: VehicleView) -> Guidance:  # pragma: no cover - interface
-        raise NotImplementedError
+    @abc.abstractmethod
+    def update(self, view: VehicleView) -> Guidance:
+        """The guidance for this control tick."""
 
 
 def travel_heading(leg: Leg, min_length_m: float = 1.0) -> float | None:
