@@ -1,4 +1,7 @@
-"""smoothcover's planning library: scenario -> world map -> ordering -> spline -> timing -> outputs."""
+"""smoothcover's planning library.
+
+scenario -> world map -> ordering -> spline -> timing -> outputs.
+"""
 
 import logging
 

@@ -24,10 +24,7 @@ class ScenarioError(MissionError, ValueError):
     def at(cls, source: str, field: str, value: object, problem: str) -> ScenarioError:
         """Build the standard ``file: field = value: problem`` message."""
         prefix = f"{source}: " if source else ""
-        if field:
-            text = f"{prefix}{field} = {_show(value)}: {problem}"
-        else:
-            text = f"{prefix}{problem}"
+        text = f"{prefix}{field} = {_show(value)}: {problem}" if field else f"{prefix}{problem}"
         return cls(text, source=source, field=field, value=value)
 
 

@@ -1,6 +1,7 @@
 """WGS84 <-> local ENU about a scenario origin, via pymap3d (no hand-written geodesy).
 
-Altitudes: ``alt_amsl_m`` is the origin's altitude (treated as the ellipsoidal height pymap3d expects;
+Altitudes: ``alt_amsl_m`` is the origin's altitude (treated as the ellipsoidal height pymap3d
+expects;
 smoothcover uses the same convention both ways, so round trips are exact to numerical precision).
 """
 
@@ -23,7 +24,10 @@ class GeoOrigin:
 
     def to_enu(self, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_amsl_m: ArrayLike | None = None
                ) -> NDArray[np.float64]:
-        """WGS84 points to local ENU metres, shape (..., 3). ``alt_amsl_m`` defaults to the origin's."""
+        """WGS84 points to local ENU metres, shape (..., 3).
+
+        ``alt_amsl_m`` defaults to the origin's.
+        """
         lat = np.asarray(lat_deg, dtype=float)
         lon = np.asarray(lon_deg, dtype=float)
         alt = np.full_like(lat, self.alt_amsl_m) if alt_amsl_m is None else np.asarray(

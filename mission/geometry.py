@@ -112,7 +112,8 @@ def signed_distance(obstacles: tuple[Obstacle, ...] | list[Obstacle], pts_m: Arr
 
 
 def segment_samples(a_m: ArrayLike, b_m: ArrayLike, spacing_m: float = 0.05) -> NDArray[np.float64]:
-    """Points (M, 2) along the straight segment a->b, both ends included, at most ``spacing_m`` apart."""
+    """Points (M, 2) along the straight segment a->b, both ends included, at most ``spacing_m``
+    apart."""
     a = np.asarray(a_m, dtype=float)[:2]
     b = np.asarray(b_m, dtype=float)[:2]
     n = max(2, int(np.ceil(np.linalg.norm(b - a) / spacing_m)) + 1)

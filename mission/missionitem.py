@@ -1,6 +1,7 @@
 """One MAVLink mission item, as MISSION_ITEM_INT carries it (shared by `.plan`, uploader, simlink).
 
-Positional items carry ``x = lat_e7``, ``y = lon_e7`` (int degrees * 1e7) and ``z`` metres in ``frame``;
+Positional items carry ``x = lat_e7``, ``y = lon_e7`` (int degrees * 1e7) and ``z`` metres in
+``frame``;
 ``mission_type`` 0 = mission, 1 = fence, 2 = rally (MAV_MISSION_TYPE).
 """
 
@@ -27,7 +28,7 @@ class MissionItem:
     mission_type: int = 0
 
     def same_as(self, other: MissionItem, tol: float = 1e-4) -> bool:
-        """Item-by-item comparison after a round trip (floats as float32 on the wire; NaN == NaN)."""
+        """Item-by-item comparison after a round trip (float32 on the wire; NaN == NaN)."""
         ints = ("seq", "frame", "command", "x", "y", "autocontinue", "mission_type")
         if any(getattr(self, k) != getattr(other, k) for k in ints):
             return False

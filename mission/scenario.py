@@ -137,7 +137,7 @@ class Scenario:
             raise ScenarioError.at(src, "", None,
                                    f"malformed JSON at line {e.lineno} column {e.colno}: {e.msg}"
                                    ) from e
-        except _NonFinite as e:
+        except _NonFiniteError as e:
             raise ScenarioError.at(src, "", None, f"{e.args[0]} is not a number JSON allows "
                                                   "(NaN/Infinity)") from e
         return cls.from_dict(data, source=src)
@@ -162,12 +162,12 @@ class Scenario:
         return np.array([p.radius_m for p in self.pois], dtype=float)
 
 
-class _NonFinite(Exception):
+class _NonFiniteError(Exception):
     pass
 
 
 def _reject_constant(name: str) -> Any:
-    raise _NonFinite(name)
+    raise _NonFiniteError(name)
 
 
 class _Parser:
@@ -258,9 +258,11 @@ class _Parser:
         d = self.obj(value, "bounds", keys, ())
         b = Bounds(*(self.number(d[k], f"bounds.{k}") for k in keys))
         if b.x_max_m <= b.x_min_m:
-            raise self.fail("bounds.x_max_m", d["x_max_m"], f"must be > bounds.x_min_m ({_num(b.x_min_m)})")
+            raise self.fail("bounds.x_max_m", d["x_max_m"],
+                            f"must be > bounds.x_min_m ({_num(b.x_min_m)})")
         if b.y_max_m <= b.y_min_m:
-            raise self.fail("bounds.y_max_m", d["y_max_m"], f"must be > bounds.y_min_m ({_num(b.y_min_m)})")
+            raise self.fail("bounds.y_max_m", d["y_max_m"],
+                            f"must be > bounds.y_min_m ({_num(b.y_min_m)})")
         return b
 
     def point(self, value: Any, path: str, origin: GeoOrigin, extra: tuple[str, ...] = ()
@@ -314,7 +316,8 @@ class _Parser:
                 raise self.fail(path, item, "must be an object")
             for key in ("id", "type"):
                 if key not in item:
-                    raise ScenarioError.at(self.src, "", None, f"{path}.{key}: missing required field")
+                    raise ScenarioError.at(self.src, "", None,
+                                           f"{path}.{key}: missing required field")
             oid = self.string(item["id"], f"{path}.id")
             if oid in seen:
                 raise self.fail(f"{path}.id", oid, f"duplicate id (also {seen[oid]})")
@@ -340,9 +343,11 @@ class _Parser:
         for j, v in enumerate(value):
             if not isinstance(v, list) or len(v) != 2:
                 raise self.fail(f"{path}[{j}]", v, "must be an [x, y] pair")
-            verts.append((self.number(v[0], f"{path}[{j}][0]"), self.number(v[1], f"{path}[{j}][1]")))
+            verts.append((self.number(v[0], f"{path}[{j}][0]"),
+                          self.number(v[1], f"{path}[{j}][1]")))
         if _self_intersects(np.asarray(verts)):
-            raise self.fail(path, value, "polygon edges cross each other (must be a simple polygon)")
+            raise self.fail(path, value,
+                            "polygon edges cross each other (must be a simple polygon)")
         if Polygon("", tuple(verts)).area_m2() <= 1e-9:
             raise self.fail(path, value, "polygon has zero area")
         return tuple(verts)

@@ -1,4 +1,6 @@
-"""Regenerate mission/scenario.schema.json from the parser's dataclasses (run after changing fields).
+"""Regenerate mission/scenario.schema.json from the parser's dataclasses.
+
+Run after changing scenario fields:
 
     .venv/bin/python scripts/make_schema.py
 """
@@ -88,7 +90,8 @@ def schema() -> dict:
                            "alt_amsl_m": n("origin altitude AMSL, m", default=0.0)}},
             "bounds": {"type": "object", "required": ["x_min_m", "x_max_m", "y_min_m", "y_max_m"],
                        "additionalProperties": False,
-                       "properties": {k: NUM for k in ("x_min_m", "x_max_m", "y_min_m", "y_max_m")}},
+                       "properties": {k: NUM for k in
+                                      ("x_min_m", "x_max_m", "y_min_m", "y_max_m")}},
             "altitude_m": n("flight altitude above the ground, m", exclusiveMinimum=0),
             "start": {"oneOf": [POINT_LOCAL, POINT_GEO]},
             "end": {"oneOf": [POINT_LOCAL, POINT_GEO],

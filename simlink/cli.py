@@ -26,7 +26,8 @@ _COMMANDS: tuple[str, ...] = ("cmd_fly_trajectory", "cmd_serve")
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="simlink",
-        description="A simulated PX4 quadrotor: fly trajectories, or serve MAVLink to real clients.")
+        description="A simulated PX4 quadrotor: fly trajectories, or serve MAVLink to real "
+                    "clients.")
     parser.add_argument("--version", action="version", version=f"simlink {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
