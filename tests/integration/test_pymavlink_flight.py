@@ -39,6 +39,17 @@ def _ack(conn, cmd, timeout_s=2.0):
     return None
 
 
+def _command(conn, cmd, *params, tries=3, timeout_s=1.0):
+    """COMMAND_LONG as the MAVLink command protocol does it: resend (confirmation + 1) until a
+    COMMAND_ACK for ``cmd`` arrives; the ACK or None. ``params`` are param1..param7."""
+    for confirmation in range(tries):
+        conn.mav.command_long_send(1, 1, cmd, confirmation, *params)
+        ack = _ack(conn, cmd, timeout_s)
+        if ack is not None:
+            return ack
+    return None
+
+
 def _mode(conn, timeout_s=3.0):
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:

@@ -11,7 +11,7 @@ import time
 
 from pymavlink.dialects.v20 import common as m2
 from simlink_fixtures import serve, wait_for
-from test_pymavlink_flight import _ack, _connect
+from test_pymavlink_flight import _command, _connect
 
 POS_YAW = 2552  # position + yaw (MAVSDK's set_position_ned mask)
 
@@ -46,10 +46,9 @@ def test_offboard_flight_and_setpoint_loss_failsafe(tmp_path):
         streamer = _Streamer(conn, target)
         streamer.start()
         time.sleep(0.6)  # >= 1 s of simulated proof of life at 2x
-        conn.mav.command_long_send(1, 1, 176, 0, 1, 6, 0, *[math.nan] * 4)
-        assert _ack(conn, 176).result == 0
-        conn.mav.command_long_send(1, 1, 400, 0, 1, *[math.nan] * 6)
-        assert _ack(conn, 400).result == 0
+        # the command protocol retries on a lost ACK (the stream shares the link)
+        assert _command(conn, 176, 1, 6, 0, *[math.nan] * 4).result == 0
+        assert _command(conn, 400, 1, *[math.nan] * 6).result == 0
         wait_for(lambda: max(abs(a - b) for a, b in zip(srv.sim.pos_ned_m, target,
                                                         strict=True)) < 0.2, 15.0,
                  what=f"offboard position {target}")
