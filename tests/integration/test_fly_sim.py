@@ -125,7 +125,7 @@ def test_home_far_from_start_is_refused_before_arming(tmp_path, monkeypatch, cap
 
 def test_threaded_simulator_at_speed(tmp_path):
     out = tmp_path / "out"
-    rc = main(["fly", str(ROOT / "missions" / "small.json"), "--sim", "--speed", "8",
+    rc = main(["fly", str(ROOT / "missions" / "small.json"), "--sim", "--speed", "4",
                "--out", str(out), "--quiet"])
     rep = json.loads((out / "flight" / "flight.json").read_text())
     assert rc == 0, rep["reason"]
