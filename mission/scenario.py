@@ -65,6 +65,16 @@ class VehicleLimits:
     safety_distance_m: float = 1.0
     max_climb_rate_m_s: float = 2.0
     max_descent_rate_m_s: float = 1.0
+    #: tilt budget of the planned thrust direction (PX4's MPC_TILTMAX_AIR analogue, whose default
+    #: is 45 deg); the timing stage keeps |a_h + drag_per_mass v_h| <= g tan(max_tilt).
+    max_tilt_deg: float = 45.0
+    #: horizontal linear drag over mass (1/s) the tilt budget allows for: simlink's airframe,
+    #: 0.08 N s/m on 0.5 kg (``simlink/params.py``); 0 for the paper's drag-free model.
+    drag_per_mass_1_s: float = 0.16
+
+    def tilt_accel_m_s2(self, gravity_m_s2: float = 9.80665) -> float:
+        """The horizontal specific force (m/s^2) the tilt budget allows: ``g tan(max_tilt)``."""
+        return gravity_m_s2 * math.tan(math.radians(self.max_tilt_deg))
 
 
 @dataclass(frozen=True)
@@ -354,7 +364,8 @@ class _Parser:
 
     def vehicle(self, value: Any) -> VehicleLimits:
         names = ("max_speed_m_s", "max_accel_m_s2", "max_jerk_m_s3", "max_yaw_rate_deg_s",
-                 "safety_distance_m", "max_climb_rate_m_s", "max_descent_rate_m_s")
+                 "safety_distance_m", "max_climb_rate_m_s", "max_descent_rate_m_s",
+                 "max_tilt_deg", "drag_per_mass_1_s")
         d = self.obj(value, "vehicle", (), names)
         defaults = VehicleLimits()
         kw: dict[str, float] = {}
@@ -363,8 +374,12 @@ class _Parser:
                 deg = self.number(d.get(k, math.degrees(defaults.max_yaw_rate_rad_s)),
                                   f"vehicle.{k}", gt=0.0)
                 kw["max_yaw_rate_rad_s"] = math.radians(deg)
-            elif k == "safety_distance_m":
-                kw[k] = self.number(d.get(k, defaults.safety_distance_m), f"vehicle.{k}", ge=0.0)
+            elif k in ("safety_distance_m", "drag_per_mass_1_s"):
+                kw[k] = self.number(d.get(k, getattr(defaults, k)), f"vehicle.{k}", ge=0.0)
+            elif k == "max_tilt_deg":
+                kw[k] = self.number(d.get(k, defaults.max_tilt_deg), f"vehicle.{k}", gt=0.0)
+                if not kw[k] < 90.0:
+                    raise self.fail(f"vehicle.{k}", d.get(k), "must be < 90")
             else:
                 kw[k] = self.number(d.get(k, getattr(defaults, k)), f"vehicle.{k}", gt=0.0)
         return VehicleLimits(**kw)

@@ -25,6 +25,14 @@ traversal under the speed and acceleration-norm limits alone (jerk ignored; the 
 ``(kappa v^2)^2 + (dv/dt)^2 <= a_max^2``, each grid step taken optimistically so the bound is
 valid).
 
+The tilt budget (``VehicleLimits.max_tilt_deg``, with the drag allowance ``drag_per_mass_1_s =
+k``): a multicopter tilts its thrust along the specific force ``a - g + k v``, so on the level
+path the tilt is ``atan(|a_h + k v_h| / g)`` and the budget is ``|a_h + k v_h| <= A = g
+tan(max_tilt)``. Along the path ``|a + k v|^2 = (kappa v^2)^2 + (dv/dt + k v)^2``; it is enforced
+where the acceleration norm is: the curvature cap (``kappa v^2 <= lateral_share sqrt(A^2 -
+(k v_max)^2)``), ruckig's tangential limit (``<= tangential_accel_share (A - k v_max)``) and the
+norm repair (the exact ``|a_h + k v_h|`` along the profile).
+
 A flight is three legs, each from rest to rest: the vertical takeoff at the path start from the
 ground (z = 0) to the path height, the path, and the vertical descent at the path end.
 """
@@ -208,14 +216,22 @@ def speed_cap(path: ArcLengthPath, s_m: NDArray[np.float64], v_max: float,
     kappa = np.linalg.norm(d2, axis=1)
     c3 = np.linalg.norm(d3, axis=1)
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
+    tilt_a, drag = tilt_budget(lim, cfg)
+    a_lat = min(a_max, math.sqrt(max(tilt_a**2 - (drag * v_max) ** 2, 0.0)))
     with np.errstate(divide="ignore"):
         caps = [np.full(len(s_m), v_max),
-                np.sqrt(cfg.lateral_share * a_max / kappa),
+                np.sqrt(cfg.lateral_share * a_lat / kappa),
                 np.cbrt(cfg.jerk_share_curvature * j_max / c3)]
         if yaw_capped:
             kxy = np.abs(_heading_curvature(d1, d2))
             caps.append(cfg.margin * lim.max_yaw_rate_rad_s / kxy)
     return np.min(caps, axis=0)
+
+
+def tilt_budget(lim: VehicleLimits, cfg: TimingConfig) -> tuple[float, float]:
+    """The planned tilt budget: the horizontal specific force ``A = margin g tan(max_tilt)``
+    (m/s^2) and the drag allowance ``k`` (1/s); the path keeps ``|a_h + k v_h| <= A``."""
+    return cfg.margin * lim.tilt_accel_m_s2(), lim.drag_per_mass_1_s
 
 
 def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: float = 0.05,
@@ -284,12 +300,18 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
     v_max = cfg.margin * lim.max_speed_m_s
     cap = _stops(speed_cap(path, s, v_max, lim, cfg, yaw_capped=yaw_capped), cfg.stop_speed_m_s)
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
-    a_t, j_t = cfg.tangential_accel_share * a_max, cfg.tangential_jerk_share * j_max
+    tilt_a, drag = tilt_budget(lim, cfg)
+    a_t = cfg.tangential_accel_share * min(a_max, tilt_a - drag * v_max)
+    if a_t <= 0.0:
+        raise PlanningError(f"timing: vehicle.max_tilt_deg = {lim.max_tilt_deg:g} leaves no "
+                            f"acceleration at max_speed_m_s = {lim.max_speed_m_s:g} with "
+                            f"drag_per_mass_1_s = {drag:g} (raise the tilt or lower the speed)")
+    j_t = cfg.tangential_jerk_share * j_max
     for round_ in range(cfg.max_repairs + 1):
         chain = _KnotChain(s, cap, a_t, j_t, v_max, cfg.creep_m_s)
         prof, n_seg = chain.solve(_initial_knots(s, cap, path.corner_s_m), cfg.max_refinements)
         yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
-        bad_s, bad_v = _norm_violations(path, prof, a_max, j_max, yaw_max)
+        bad_s, bad_v = _norm_violations(path, prof, a_max, j_max, yaw_max, (tilt_a, drag))
         if len(bad_s) == 0:
             break
         log.debug("timing: repair round %d: %d samples over the a/j limits near s = %s", round_,
@@ -308,10 +330,12 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
 
 
 def _norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: float,
-                     yaw_rate_max: float, *, dt_s: float = 0.005
+                     yaw_rate_max: float, tilt: tuple[float, float] = (np.inf, 0.0), *,
+                     dt_s: float = 0.005
                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Arc lengths (K,) m where |a|, |j| or the travel yaw rate exceeds its limit, and speeds
-    (K,) m/s that would bring each back within it (the speed flown there, scaled down)."""
+    """Arc lengths (K,) m where |a|, |j|, the travel yaw rate or the horizontal specific force
+    ``|a_h + k v_h|`` (``tilt = (A m/s^2, k 1/s)``) exceeds its limit, and speeds (K,) m/s that
+    would bring each back within it (the speed flown there, scaled down)."""
     t = np.linspace(0.0, prof.duration_s, max(3, int(np.ceil(prof.duration_s / dt_s)) + 1))
     sv, sd, sdd, sddd = prof.evaluate(t)
     _, q1, q2, q3 = path.derivatives(sv, 3)
@@ -320,10 +344,13 @@ def _norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: 
     r_a = np.linalg.norm(acc, axis=1) / a_max
     r_j = np.linalg.norm(jerk, axis=1) / j_max
     r_y = np.abs(_heading_curvature(q1, q2) * sd) / yaw_rate_max
-    bad = (r_a > 1 + 1e-6) | (r_j > 1 + 1e-6) | (r_y > 1 + 1e-6)
+    force_h = acc[:, :2] + tilt[1] * q1[:, :2] * sd[:, None]
+    r_t = np.linalg.norm(force_h, axis=1) / tilt[0]
+    bad = (r_a > 1 + 1e-6) | (r_j > 1 + 1e-6) | (r_y > 1 + 1e-6) | (r_t > 1 + 1e-6)
     # Speed factor that would fix each: a ~ v^2, j ~ v^3, yaw rate ~ v (at fixed dv/dt).
     fix = np.minimum.reduce([np.ones(len(sv)), 1.0 / np.sqrt(np.maximum(r_a, 1e-12)),
-                             1.0 / np.cbrt(np.maximum(r_j, 1e-12)), 1.0 / np.maximum(r_y, 1e-12)])
+                             1.0 / np.cbrt(np.maximum(r_j, 1e-12)), 1.0 / np.maximum(r_y, 1e-12),
+                             1.0 / np.sqrt(np.maximum(r_t, 1e-12))])
     return sv[bad], sd[bad] * fix[bad]
 
 

@@ -67,7 +67,12 @@ def schema() -> dict:
         "max_climb_rate_m_s": n("takeoff climb rate limit", default=vd.max_climb_rate_m_s,
                                 exclusiveMinimum=0),
         "max_descent_rate_m_s": n("landing descent rate limit", default=vd.max_descent_rate_m_s,
-                                  exclusiveMinimum=0)}
+                                  exclusiveMinimum=0),
+        "max_tilt_deg": n("tilt budget of the planned thrust direction, degrees: "
+                          "|a_h + drag_per_mass_1_s v_h| <= g tan(max_tilt_deg)",
+                          default=vd.max_tilt_deg, exclusiveMinimum=0, exclusiveMaximum=90),
+        "drag_per_mass_1_s": n("horizontal linear drag / mass the tilt budget allows for, 1/s",
+                               default=vd.drag_per_mass_1_s, minimum=0)}
     planner = {}
     for f in fields(PlannerConfig):
         d = getattr(PlannerConfig(), f.name)
