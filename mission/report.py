@@ -128,7 +128,8 @@ def timing_fields(result: PlanResult, rate_hz: float) -> dict[str, Any]:
                    "max_jerk_m_s3": lim.max_jerk_m_s3,
                    "max_yaw_rate_rad_s": lim.max_yaw_rate_rad_s,
                    "max_climb_rate_m_s": lim.max_climb_rate_m_s,
-                   "max_descent_rate_m_s": lim.max_descent_rate_m_s},
+                   "max_descent_rate_m_s": lim.max_descent_rate_m_s,
+                   "max_tilt_deg": lim.max_tilt_deg},
         "achieved": {"max_speed_m_s": _max_norm(vel), "max_accel_m_s2": _max_norm(acc),
                      "max_jerk_m_s3": _max_norm(jerk),
                      "max_yaw_rate_rad_s": float(np.max(np.abs(yaw_rate))) if yaw_rate.size
@@ -136,7 +137,8 @@ def timing_fields(result: PlanResult, rate_hz: float) -> dict[str, Any]:
                      "max_climb_rate_m_s": float(max(0.0, np.max(vel[:, 2]))) if len(vel)
                      else 0.0,
                      "max_descent_rate_m_s": float(max(0.0, -np.min(vel[:, 2]))) if len(vel)
-                     else 0.0},
+                     else 0.0,
+                     "max_tilt_deg": _max_tilt_deg(acc, vel, lim.drag_per_mass_1_s)},
     }
     over = [f"{k} {out['achieved'][k]:.3g} > {v:g}" for k, v in out["limits"].items()
             if out["achieved"][k] > v * (1.0 + LIMIT_TOLERANCE)]
@@ -153,6 +155,15 @@ def timing_fields(result: PlanResult, rate_hz: float) -> dict[str, Any]:
 def report_json(report: dict[str, Any]) -> str:
     """Serialise a report: 2-space indent, keys in insertion order, ``allow_nan=False``."""
     return json.dumps(report, indent=2, allow_nan=False) + "\n"
+
+
+def _max_tilt_deg(acc: np.ndarray, vel: np.ndarray, drag_per_mass_1_s: float) -> float:
+    """Largest tilt (deg) of the thrust the plan needs: the specific force ``a - g + k v`` (ENU,
+    ``k`` the vehicle's drag allowance), as the timing stage's tilt budget counts it."""
+    if not len(acc):
+        return 0.0
+    f_h = np.linalg.norm(acc[:, :2] + drag_per_mass_1_s * vel[:, :2], axis=1)
+    return float(np.degrees(np.max(np.arctan2(f_h, 9.80665 + acc[:, 2]))))
 
 
 def _max_norm(v: np.ndarray) -> float:

@@ -217,7 +217,7 @@ def speed_cap(path: ArcLengthPath, s_m: NDArray[np.float64], v_max: float,
     c3 = np.linalg.norm(d3, axis=1)
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
     tilt_a, drag = tilt_budget(lim, cfg)
-    a_lat = min(a_max, math.sqrt(max(tilt_a**2 - (drag * v_max) ** 2, 0.0)))
+    a_lat = min(a_max, math.sqrt(max(tilt_a**2 - (drag * v_max) ** 2, 1e-12)))
     with np.errstate(divide="ignore"):
         caps = [np.full(len(s_m), v_max),
                 np.sqrt(cfg.lateral_share * a_lat / kappa),
