@@ -89,10 +89,10 @@ def test_bad_tilt_fields_name_field_and_value(field, value, msg):
         scenario(**{field: value})
 
 
-def test_bundled_substation_plan_within_20_deg():
+def test_bundled_substation_plan_within_its_tilt_budget():
     from mission.pipeline import plan
     sc = Scenario.from_file(MISSIONS / "substation.json")
-    assert sc.vehicle.max_tilt_deg == 20.0
+    assert sc.vehicle.max_tilt_deg == 17.0  # 20 deg flown, less the tracking allowance
     traj = plan(sc).trajectory
-    assert planned_tilt_deg(traj, sc.vehicle.drag_per_mass_1_s).max() <= 20.0
+    assert planned_tilt_deg(traj, sc.vehicle.drag_per_mass_1_s).max() <= 17.0 + 1e-3
     assert math.isclose(sc.vehicle.drag_per_mass_1_s, 0.08 / 0.5)
