@@ -57,7 +57,7 @@ def test_tilt_budget_binds_and_is_held_with_drag():
 
 
 @settings(max_examples=6, deadline=None)
-@given(tilt=st.floats(10.0, 25.0), drag=st.floats(0.0, 0.4))
+@given(tilt=st.floats(12.0, 25.0), drag=st.floats(0.0, 0.3))  # feasible: k v_max < A
 def test_tilt_budget_invariant(tilt, drag):
     path = ArcLengthPath.from_curve(figure_eight(18.0), 0.0, 1.0, z_m=8.0)
     traj = time_flight(scenario(max_tilt_deg=tilt, drag_per_mass_1_s=drag), path).trajectory
