@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from timing_cases import figure_eight, scenario
 
 from mission.errors import PlanningError, ScenarioError
 from mission.path import ArcLengthPath
@@ -17,23 +18,6 @@ from mission.timing import time_flight
 
 G = 9.80665
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
-
-
-def scenario(**vehicle) -> Scenario:
-    d = {"name": "t", "origin": {"lat_deg": 47.0, "lon_deg": 8.0},
-         "bounds": {"x_min_m": -100, "x_max_m": 100, "y_min_m": -100, "y_max_m": 100},
-         "altitude_m": 8.0, "start": {"x_m": 0, "y_m": 0},
-         "pois": [{"id": "A", "x_m": 20, "y_m": 5, "radius_m": 6}], "vehicle": vehicle}
-    return Scenario.from_dict(d, "t.json")
-
-
-def figure_eight(size_m: float):
-    def f(u, k):
-        u = np.asarray(u, dtype=float)
-        w1, w2 = 2 * np.pi, 4 * np.pi
-        d = [np.sin, np.cos, lambda x: -np.sin(x), lambda x: -np.cos(x)][k]
-        return size_m * np.column_stack([w1**k * d(w1 * u), 0.5 * w2**k * d(w2 * u)])
-    return f
 
 
 def planned_tilt_deg(traj, drag_per_mass_1_s: float) -> np.ndarray:
