@@ -1,0 +1,50 @@
+"""The PX4 tier: tests against the real PX4 flight stack (SITL with SIH physics).
+
+They need ``PX4_SITL_DIR`` pointing at a PX4 SITL folder with a ``run-sih`` launcher (CI:
+``../shared/px4-sitl``; a user: their own ``make px4_sitl`` build wrapped the same way). Without it
+every test here skips with one line saying so. Each test gets its own PX4 (fresh work directory,
+a free instance), stopped afterwards; run them one at a time (PX4's ports are fixed per instance).
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from mission.px4_sitl import ENV_DIR, PAPER_QUAD_PARAMS, Px4Sitl
+
+SKIP_HINT = (f"PX4 tier: set {ENV_DIR} to a PX4 SITL folder with run-sih "
+             "(e.g. PX4_SITL_DIR=../shared/px4-sitl) to run it")
+
+# Faster than real time in tests; PX4 scales its own link-loss timeouts by the same factor.
+SPEED_FACTOR = float(os.environ.get("PX4_SIM_SPEED_FACTOR", "5"))
+
+
+def pytest_collection_modifyitems(config, items):
+    here = os.path.dirname(__file__)
+    for item in items:
+        if str(item.fspath).startswith(here):
+            item.add_marker(pytest.mark.px4)
+            if not os.environ.get(ENV_DIR):
+                item.add_marker(pytest.mark.skip(reason=SKIP_HINT))
+
+
+@pytest.fixture
+def px4_factory():
+    """``start(lat, lon, alt, **kw) -> Px4Sitl`` (started); every one is stopped at teardown."""
+    started: list[Px4Sitl] = []
+
+    def start(home_lat_deg: float, home_lon_deg: float, home_alt_m: float, *,
+              params: dict | None = None, speed_factor: float | None = SPEED_FACTOR,
+              paper_airframe: bool = True) -> Px4Sitl:
+        p = dict(PAPER_QUAD_PARAMS) if paper_airframe else {}
+        p.update(params or {})
+        sitl = Px4Sitl.from_env(home_lat_deg=home_lat_deg, home_lon_deg=home_lon_deg,
+                                home_alt_m=home_alt_m, params=p, speed_factor=speed_factor)
+        started.append(sitl)
+        return sitl.start()
+
+    yield start
+    for s in started:
+        s.stop()

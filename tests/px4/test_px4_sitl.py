@@ -1,0 +1,32 @@
+"""The launcher itself: PX4 starts, speaks MAVLink on its API link, stops and cleans up."""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+from mission.link import open_link, wait_heartbeat
+
+
+def test_px4_starts_heartbeats_and_cleans_up(px4_factory):
+    sitl = px4_factory(22.543145152, 114.057948608, 12.0)
+    conn = open_link(sitl.api_url)
+    try:
+        hb = wait_heartbeat(conn, timeout_s=20.0, url=sitl.api_url)
+        assert hb.autopilot == 12  # MAV_AUTOPILOT_PX4
+        deadline = time.monotonic() + 20.0
+        home = None
+        while time.monotonic() < deadline and home is None:
+            m = conn.recv_match(type="GPS_RAW_INT", blocking=True, timeout=1.0)
+            if m is not None and m.fix_type >= 3:
+                home = m
+        assert home is not None
+        assert abs(home.lat / 1e7 - 22.543145152) < 1e-4
+    finally:
+        conn.close()
+    sitl.stop()
+    assert sitl.proc.poll() is not None
+    tmp = Path(tempfile.gettempdir())
+    assert not (tmp / f"px4_lock-{sitl.instance}").exists()
+    assert not (tmp / f"px4-sock-{sitl.instance}").exists()
