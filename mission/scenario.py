@@ -19,6 +19,7 @@ import numpy as np
 from mission.errors import ScenarioError
 from mission.geodesy import GeoOrigin
 from mission.geometry import Circle, Obstacle, Polygon, clearance
+from mission.polygon_check import polygon_problem
 
 
 @dataclass(frozen=True)
@@ -355,11 +356,11 @@ class _Parser:
                 raise self.fail(f"{path}[{j}]", v, "must be an [x, y] pair")
             verts.append((self.number(v[0], f"{path}[{j}][0]"),
                           self.number(v[1], f"{path}[{j}][1]")))
-        if _self_intersects(np.asarray(verts)):
-            raise self.fail(path, value,
-                            "polygon edges cross each other (must be a simple polygon)")
-        if Polygon("", tuple(verts)).area_m2() <= 1e-9:
-            raise self.fail(path, value, "polygon has zero area")
+        bad = polygon_problem(verts)
+        if bad is not None:
+            if bad.vertex is None:
+                raise self.fail(path, value, bad.message)
+            raise self.fail(f"{path}[{bad.vertex}]", value[bad.vertex], bad.message)
         return tuple(verts)
 
     def vehicle(self, value: Any) -> VehicleLimits:
@@ -441,26 +442,6 @@ class _Parser:
                 raise self.fail(label, _xy(xy),
                                 f"{where} obstacle {oid!r}; needs >= {_num(safety)} m "
                                 f"(vehicle.safety_distance_m)")
-
-
-def _self_intersects(v: np.ndarray) -> bool:
-    n = len(v)
-    segs = [(v[i], v[(i + 1) % n]) for i in range(n)]
-    for i in range(n):
-        for j in range(i + 1, n):
-            if j == i + 1 or (i == 0 and j == n - 1):
-                continue
-            if _segments_cross(*segs[i], *segs[j]):
-                return True
-    return False
-
-
-def _segments_cross(p1, p2, p3, p4) -> bool:
-    def orient(a, b, c):
-        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
-    d1, d2 = orient(p3, p4, p1), orient(p3, p4, p2)
-    d3, d4 = orient(p1, p2, p3), orient(p1, p2, p4)
-    return (d1 * d2 < 0) and (d3 * d4 < 0)
 
 
 def _join(path: str, key: str) -> str:

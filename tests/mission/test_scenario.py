@@ -94,7 +94,7 @@ def _err(mutate, source="site.json") -> str:
     (lambda d: d["start"].update(x_m=65, y_m=15), "start = (65.0, 15.0): inside obstacle 'B1'"),
     (lambda d: d["obstacles"][1].update(vertices_m=[[0, 0], [1, 1], [2, 2]]), "zero area"),
     (lambda d: d["obstacles"][1].update(vertices_m=[[60, 10], [70, 25], [70, 10], [60, 25]]),
-     "edges cross"),
+     "touches or crosses edge"),
     (lambda d: d["obstacles"][0].update(type="blob"), "obstacles[0].type = 'blob': must be one of"),
     (lambda d: d["planner"].update(solver="magic"), "planner.solver = 'magic': must be one of"),
     (lambda d: d["bounds"].update(x_max_m=-5), "bounds.x_max_m = -5: must be > bounds.x_min_m"),
