@@ -25,7 +25,7 @@ from mission.atomic import write_text_atomic
 from mission.frames import ned_to_enu, yaw_ned_to_enu
 from mission.geometry import clearance
 from mission.offboard import FlightRecord, Outcome
-from mission.scenario import Scenario
+from mission.scenario import AIRFRAME_RADIUS_M, Scenario
 from mission.verify import densify
 
 log = logging.getLogger(__name__)
@@ -97,7 +97,7 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
     tilt = np.degrees(np.arccos(np.clip(np.cos(eul[:, 0]) * np.cos(eul[:, 1]), -1, 1))) \
         if len(eul) else np.zeros(0)
     rep["max_tilt_deg"] = _r(tilt.max(), 2) if len(tilt) else 0.0
-    rep["min_clearance"] = _clearance(scenario, pos[fl])
+    rep["min_clearance"] = flown_clearance(scenario, pos[fl])
     rep["coverage"] = _coverage(scenario, pos[during] if during.any() else pos[fl])
     facts = sim_facts or {}
     energy = record.link.telemetry.arrays()["energy"]
@@ -177,15 +177,24 @@ def plot_flight_states(trajectory: Any, record: FlightRecord, path: Path, title:
     plot_states(flown, Planned.from_trajectory(trajectory, 20.0), path, title=title)
 
 
-def _clearance(scenario: Scenario, pos_enu_m: np.ndarray) -> dict[str, Any]:
+def flown_clearance(scenario: Scenario, pos_enu_m: np.ndarray) -> dict[str, Any]:
+    """``min_clearance`` of ``flight.json``: the least distance of the flown centre track (N, 2+)
+    ENU to the exact obstacles (densified to 5 cm), which obstacle and where; ``collision`` where
+    it is below the airframe's radius (simlink's rule) or undefined (NaN: never "far away")."""
+    radius = AIRFRAME_RADIUS_M
     if len(pos_enu_m) == 0 or not scenario.obstacles:
-        return {"distance_m": None, "obstacle": None, "collision": False}
+        return {"distance_m": None, "obstacle": None, "collision": False,
+                "airframe_radius_m": radius}
     xy = densify(pos_enu_m[:, :2], 0.05) if len(pos_enu_m) > 1 else pos_enu_m[:, :2]
     c = clearance(scenario.obstacles, xy)
-    k = int(np.argmin(c.distance_m))
-    return {"distance_m": _r(c.distance_m[k], 3),
-            "obstacle": scenario.obstacles[int(c.obstacle_index[k])].id,
-            "at_m": [_r(x, 2) for x in xy[k]], "collision": bool(c.distance_m[k] <= 0.0)}
+    k = int(np.argmin(c.distance_m))  # the first NaN if there is one
+    d = float(c.distance_m[k])
+    out = {"distance_m": _r(d, 3), "obstacle": scenario.obstacles[int(c.obstacle_index[k])].id,
+           "at_m": [_r(x, 2) for x in xy[k]], "collision": not d >= radius,
+           "airframe_radius_m": radius}
+    if np.isnan(d):
+        out["undefined"] = "distance is NaN (a degenerate obstacle): counted as a collision"
+    return out
 
 
 def _coverage(scenario: Scenario, pos_enu_m: np.ndarray) -> dict[str, Any]:

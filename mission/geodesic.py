@@ -252,18 +252,18 @@ class _Exact:
         hi = np.maximum(a.max(axis=0), b.max(axis=0))
         if len(self.cr):
             if len(a) == 1:
-                near = _point_segment(self.cc, a[0], b[0]) - self.cr <= reach_m
+                near = ~(_point_segment(self.cc, a[0], b[0]) - self.cr > reach_m)  # NaN: near
             else:
-                near = _box_gap(self.cc, lo, hi) - self.cr <= reach_m
+                near = ~(_box_gap(self.cc, lo, hi) - self.cr > reach_m)
             if near.any():
                 cc, cr = self.cc[near], self.cr[near]
                 d = _point_segment(cc[None], a[:, None], b[:, None]) - cr[None]
                 out = np.minimum(out, np.maximum(d.min(axis=1), 0.0))
         if len(self.pc):
             if len(a) == 1:
-                near = _point_segment(self.pc, a[0], b[0]) - self.ph <= reach_m
+                near = ~(_point_segment(self.pc, a[0], b[0]) - self.ph > reach_m)
             else:
-                near = _box_gap(self.pc, lo, hi) - self.ph <= reach_m
+                near = ~(_box_gap(self.pc, lo, hi) - self.ph > reach_m)
             if near.any():
                 mask = near[self.owner]
                 ea, eb, own = self.ea[mask], self.eb[mask], self.owner[mask]

@@ -2,6 +2,14 @@
 
 Signed distance: positive outside an obstacle, negative inside, in metres. The occupancy grid and
 its distance transform (``worldmap``) are for optimisation; this module is for verification.
+
+NaN means "unknown", never "far away". A shape with a non-finite coordinate has a NaN distance;
+``clearance`` keeps a NaN from any obstacle (``np.minimum``'s rule, not ``<``'s, which would let
+the obstacle drop out), and every judge built on it (scenario placement, the world map,
+``mission.verify``, the flight report, simlink's collision check) treats NaN as a failure: write
+``not d >= limit``, never ``d < limit``. Scenario validation (``mission.polygon_check``) keeps
+degenerate polygons out in the first place; a zero-length edge, which once made a polygon's
+distance NaN everywhere, is measured as the point it is.
 """
 
 from __future__ import annotations
@@ -48,6 +56,7 @@ class Polygon:
         b = np.roll(v, -1, axis=0)
         ab = b - a  # (K, 2)
         ab2 = np.einsum("ij,ij->i", ab, ab)
+        ab2 = np.where(ab2 > 0.0, ab2, np.inf)  # a zero-length edge is its point (t = 0)
         p = pts_m[:, None, :]  # (N, 1, 2)
         ap = p - a[None]  # (N, K, 2)
         t = np.clip(np.einsum("nki,ki->nk", ap, ab) / ab2, 0.0, 1.0)
@@ -64,8 +73,8 @@ class Polygon:
         return np.where(inside, -dist, dist)
 
     def bbox_m(self) -> tuple[float, float, float, float]:
-        """(x_min, y_min, x_max, y_max)."""
-        v = np.asarray(self.vertices_m)
+        """(x_min, y_min, x_max, y_max); NaN if a vertex is."""
+        v = np.asarray(self.vertices_m, dtype=float)
         return (float(v[:, 0].min()), float(v[:, 1].min()),
                 float(v[:, 0].max()), float(v[:, 1].max()))
 
@@ -83,12 +92,18 @@ Obstacle = Circle | Polygon
 class Clearance:
     """Per-point clearance to the nearest obstacle."""
 
-    distance_m: NDArray[np.float64]  # (N,) signed; +inf where there are no obstacles
-    obstacle_index: NDArray[np.int64]  # (N,) index into the obstacle tuple; -1 where none
+    distance_m: NDArray[np.float64]  # (N,) signed; +inf where there are no obstacles; NaN where
+    #: an obstacle's distance is undefined (a failure for every judge)
+    obstacle_index: NDArray[np.int64]  # (N,) index into the obstacle tuple (of the first NaN
+    #: one where the distance is NaN); -1 where none
 
 
 def clearance(obstacles: tuple[Obstacle, ...] | list[Obstacle], pts_m: ArrayLike) -> Clearance:
-    """Signed distance of points (N, 2) to the nearest of ``obstacles`` and which one it is."""
+    """Signed distance of points (N, 2) to the nearest of ``obstacles`` and which one it is.
+
+    A NaN from any obstacle wins (NaN means unknown: a judge must fail it, see the module
+    docstring), and ``obstacle_index`` then names the first obstacle that gave it.
+    """
     pts = np.atleast_2d(np.asarray(pts_m, dtype=float))[:, :2]
     n = len(pts)
     best = np.full(n, np.inf)
@@ -99,7 +114,7 @@ def clearance(obstacles: tuple[Obstacle, ...] | list[Obstacle], pts_m: ArrayLike
         w = which[start:start + _CHUNK]
         for k, obs in enumerate(obstacles):
             d = obs.signed_distance(chunk)
-            better = d < b
+            better = (d < b) | (np.isnan(d) & ~np.isnan(b))
             b[better] = d[better]
             w[better] = k
     return Clearance(best, which)
@@ -107,8 +122,15 @@ def clearance(obstacles: tuple[Obstacle, ...] | list[Obstacle], pts_m: ArrayLike
 
 def signed_distance(obstacles: tuple[Obstacle, ...] | list[Obstacle], pts_m: ArrayLike
                     ) -> NDArray[np.float64]:
-    """Signed distance (N,) of points (N, 2) to the nearest obstacle (+inf with none)."""
+    """Signed distance (N,) of points (N, 2) to the nearest obstacle (+inf with none, NaN where
+    one is undefined)."""
     return clearance(obstacles, pts_m).distance_m
+
+
+def box_is_finite(box: tuple[float, float, float, float]) -> bool:
+    """True if a bounding box (``bbox_m()``) is finite: a judge that prunes by box must look at an
+    obstacle with a non-finite box everywhere (its distance is NaN: a failure), never skip it."""
+    return all(np.isfinite(box))
 
 
 def segment_samples(a_m: ArrayLike, b_m: ArrayLike, spacing_m: float = 0.05) -> NDArray[np.float64]:

@@ -55,6 +55,13 @@ class Poi:
     radius_m: float
 
 
+#: The airframe's radius about its centre, m: simlink's collision sphere (``simlink.params``:
+#: arm 0.15 m + a 0.1 m propeller). Clearances are measured from the vehicle's *centre*, so
+#: ``vehicle.safety_distance_m`` must be at least this: a plan that keeps its verified clearance
+#: keeps the airframe off every obstacle (docs/plan.md "What the clearance guarantees").
+AIRFRAME_RADIUS_M = 0.25
+
+
 @dataclass(frozen=True)
 class VehicleLimits:
     """The vehicle's limits (SI units; yaw rate in rad/s inside, ``_deg_s`` in the file)."""
@@ -173,6 +180,13 @@ class Scenario:
         return np.array([p.radius_m for p in self.pois], dtype=float)
 
 
+def check_placement(scenario: Scenario) -> None:
+    """Raise ``ScenarioError`` if start, end or a POI is outside the bounds or closer than
+    ``vehicle.safety_distance_m`` to an obstacle (or at an undefined, NaN, distance from one).
+    ``from_dict`` runs it; it is public for scenarios built in code."""
+    _Parser(scenario.source).placement(scenario)
+
+
 class _NonFiniteError(Exception):
     pass
 
@@ -255,7 +269,7 @@ class _Parser:
         sc = Scenario(name=name, origin=origin, bounds=bounds, altitude_m=altitude, start_m=start,
                       end_m=end, closed=closed, coverage_radius_m=coverage, pois=pois,
                       obstacles=obstacles, vehicle=vehicle, planner=planner, source=self.src)
-        self.placement(sc)
+        check_placement(sc)
         return sc
 
     def origin(self, value: Any) -> GeoOrigin:
@@ -375,7 +389,13 @@ class _Parser:
                 deg = self.number(d.get(k, math.degrees(defaults.max_yaw_rate_rad_s)),
                                   f"vehicle.{k}", gt=0.0)
                 kw["max_yaw_rate_rad_s"] = math.radians(deg)
-            elif k in ("safety_distance_m", "drag_per_mass_1_s"):
+            elif k == "safety_distance_m":
+                kw[k] = self.number(d.get(k, defaults.safety_distance_m), f"vehicle.{k}", ge=0.0)
+                if not kw[k] >= AIRFRAME_RADIUS_M:
+                    raise self.fail(f"vehicle.{k}", d.get(k),
+                                    f"must be >= {_num(AIRFRAME_RADIUS_M)}, the airframe's radius "
+                                    "(clearance is measured from the vehicle's centre)")
+            elif k == "drag_per_mass_1_s":
                 kw[k] = self.number(d.get(k, getattr(defaults, k)), f"vehicle.{k}", ge=0.0)
             elif k == "max_tilt_deg":
                 kw[k] = self.number(d.get(k, defaults.max_tilt_deg), f"vehicle.{k}", gt=0.0)
@@ -436,8 +456,11 @@ class _Parser:
         clear = clearance(sc.obstacles, pts)
         safety = sc.vehicle.safety_distance_m
         for (label, xy), dist, k in zip(named, clear.distance_m, clear.obstacle_index, strict=True):
-            if dist < safety:
+            if not dist >= safety:  # NaN (an undefined distance) fails too
                 oid = sc.obstacles[int(k)].id
+                if math.isnan(dist):
+                    raise self.fail(label, _xy(xy), f"its distance to obstacle {oid!r} is "
+                                                    "undefined (NaN: a degenerate obstacle)")
                 where = "inside" if dist < 0 else f"{dist:.2f} m from"
                 raise self.fail(label, _xy(xy),
                                 f"{where} obstacle {oid!r}; needs >= {_num(safety)} m "

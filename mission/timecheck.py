@@ -83,7 +83,7 @@ def check_trajectory_csv(csv_path: str | Path, scenario: Scenario,
                          f"by more than {100 * tolerance:g} %")
     if dev > max_deviation_m:
         fails.append(f"deviation from the path = {dev:.4f} m > {max_deviation_m:g} m")
-    if clear < lim.safety_distance_m:
+    if not clear >= lim.safety_distance_m:  # NaN (an undefined distance) fails
         fails.append(f"clearance = {clear:.3f} m < safety distance {lim.safety_distance_m:g} m")
     return TimingCheck(speed, accel, jerk, yaw_rate, float(np.max(vz)), float(-np.min(vz)), dev,
                        clear, traj.duration_s, tuple(fails))

@@ -5,7 +5,8 @@ obstacle shapes (``mission.geometry``), the site bounds and the POI discs. The p
 at most 5 cm between samples (linear interpolation between the given points, so a polyline is
 verified exactly and a densely sampled curve to within its chord error) and checked for:
 
-- clearance: every sample at least ``vehicle.safety_distance_m`` from every obstacle;
+- clearance: every sample at least ``vehicle.safety_distance_m`` from every obstacle (a NaN
+  distance, from an obstacle that validation would have refused, fails: it is never "far");
 - bounds: every sample inside ``bounds``;
 - coverage: every POI within its ``radius_m`` of the path;
 - endpoints: the path starts at ``start`` and ends at ``end``.
@@ -25,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from mission.errors import PlanningError
-from mission.geometry import clearance
+from mission.geometry import box_is_finite, clearance
 from mission.scenario import Scenario
 
 log = logging.getLogger(__name__)
@@ -194,19 +195,25 @@ def _clearance(sc: Scenario, pts: NDArray) -> tuple[NDArray, NDArray]:
     order = np.argsort(pts[:, 0], kind="stable")
     xs = pts[order, 0]
     for k, obs in enumerate(sc.obstacles):
-        x0, y0, x1, y1 = obs.bbox_m()
-        lo, hi = np.searchsorted(xs, [x0 - reach, x1 + reach])
-        if hi <= lo:
-            continue
-        cand = order[lo:hi]
-        y = pts[cand, 1]
-        cand = cand[(y >= y0 - reach) & (y <= y1 + reach)]
-        if not len(cand):
-            continue
+        box = obs.bbox_m()
+        if box_is_finite(box):  # else: measure every point (NaN: a failure, never skipped)
+            x0, y0, x1, y1 = box
+            lo, hi = np.searchsorted(xs, [x0 - reach, x1 + reach])
+            if hi <= lo:
+                continue
+            cand = order[lo:hi]
+            y = pts[cand, 1]
+            cand = cand[(y >= y0 - reach) & (y <= y1 + reach)]
+            if not len(cand):
+                continue
+        else:
+            cand = np.arange(n)
         d = obs.signed_distance(pts[cand])
-        better = d < dist[cand]
+        better = (d < dist[cand]) | (np.isnan(d) & ~np.isnan(dist[cand]))
         dist[cand[better]] = d[better]
         which[cand[better]] = k
+    if np.isnan(dist).any():
+        return dist, which
     if not np.min(dist) <= reach:  # nothing within reach: the true minimum may be elsewhere
         full = clearance(sc.obstacles, pts)
         return full.distance_m, full.obstacle_index
@@ -217,9 +224,9 @@ def _check_clearance(sc: Scenario, pts: NDArray, s_m: NDArray, dist: NDArray, wh
                      ) -> tuple[list[Issue], int | None]:
     if not sc.obstacles:
         return [], None
-    best = int(np.argmin(dist))
+    best = int(np.argmin(dist))  # the first NaN if there is one
     safety = sc.vehicle.safety_distance_m
-    bad = dist < safety
+    bad = ~(dist >= safety)  # NaN (an undefined distance) fails
     out = []
     for lo, hi in _runs(bad):
         # one issue per obstacle touched in this run
@@ -229,6 +236,12 @@ def _check_clearance(sc: Scenario, pts: NDArray, s_m: NDArray, dist: NDArray, wh
             oid = sc.obstacles[int(k_obs)].id
             d = float(dist[k])
             xy = _xy(pts[k])
+            if np.isnan(d):
+                out.append(Issue("clearance", oid, xy, float(s_m[k]), float("inf"),
+                                 f"obstacle {oid!r}: the path's distance to it is undefined "
+                                 f"(NaN: a degenerate obstacle) at {_fmt(xy)} "
+                                 f"(s = {s_m[k]:.1f} m)"))
+                continue
             where = f"{-d:.2f} m inside it" if d < 0 else f"{d:.2f} m from it"
             out.append(Issue("clearance", oid, xy, float(s_m[k]), safety - d,
                              f"obstacle {oid!r}: path passes {where} at {_fmt(xy)} "

@@ -28,6 +28,7 @@ next waypoint) would come closer than the safety distance, down to the minimum.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,7 +114,8 @@ def leg_clearance_m(obstacles: tuple[Obstacle, ...], a_m: ArrayLike, b_m: ArrayL
     if not obstacles:
         return float("inf")
     pts = segment_samples(a_m, b_m, spacing_m)
-    return float(np.min(signed_distance(obstacles, pts)))
+    c = float(np.min(signed_distance(obstacles, pts)))
+    return -math.inf if math.isnan(c) else c  # an undefined distance is never "clear"
 
 
 class _Legs:
@@ -131,8 +133,9 @@ class _Legs:
         lo = np.minimum(a, b) - self.reach_m
         hi = np.maximum(a, b) + self.reach_m
         bx = self.boxes
-        near = ((bx[:, 0] <= hi[0]) & (bx[:, 2] >= lo[0])
-                & (bx[:, 1] <= hi[1]) & (bx[:, 3] >= lo[1]))
+        near = (((bx[:, 0] <= hi[0]) & (bx[:, 2] >= lo[0])
+                 & (bx[:, 1] <= hi[1]) & (bx[:, 3] >= lo[1]))
+                | ~np.isfinite(bx).all(axis=1))  # a non-finite box is near everything
         if not near.any():
             return self.reach_m  # nothing within reach: at least that clear
         obs = tuple(o for o, k in zip(self.obstacles, near, strict=True) if k)

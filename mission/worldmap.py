@@ -20,6 +20,10 @@ the polygon, slightly generous at the cell's corners), so obstacles thinner than
 slip between centres and the field never reads more than ~0.21 cells above the true distance.
 The geodesic stage uses that form.
 
+A NaN distance is occupied, never free: a cell whose centre's distance to an obstacle is NaN is
+marked, and an obstacle with a non-finite bounding box marks the whole grid (with a warning).
+Validation keeps such shapes out of scenarios; this is the map's own guard.
+
 Memory bound: a grid larger than ``planner.max_grid_cells`` is coarsened (a warning names the new
 step; ``grid_spec`` tells the size without allocating). Grids above ``_TILE**2`` cells get their
 transform tile by tile with a ``_HALO`` of context, bounding the scratch memory; the field is then
@@ -38,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import distance_transform_edt, find_objects, label
 
 from mission.errors import ScenarioError
-from mission.geometry import Circle, Obstacle
+from mission.geometry import Circle, Obstacle, box_is_finite
 from mission.scenario import Scenario
 
 log = logging.getLogger(__name__)
@@ -253,6 +257,12 @@ def _rasterise(occ: NDArray[np.bool_], obs: Obstacle, x0: float, y0: float, step
     """Mark the cells of ``obs`` in ``occ`` (in place), testing only the obstacle's bounding box."""
     ny, nx = occ.shape
     reach = step * 0.5 if cover else 0.0
+    if not box_is_finite(obs.bbox_m()):
+        # an obstacle that cannot be located is everywhere (its distance is NaN: a failure)
+        log.warning("world map: obstacle %r has a non-finite bounding box; every cell is "
+                    "marked occupied", obs.id)
+        occ[:] = True
+        return
     bx0, by0, bx1, by1 = obs.bbox_m()
     i0 = max(0, int(math.floor((bx0 - reach - x0) / step)))
     i1 = min(nx - 1, int(math.ceil((bx1 + reach - x0) / step)))
@@ -270,12 +280,12 @@ def _rasterise(occ: NDArray[np.bool_], obs: Obstacle, x0: float, y0: float, step
             cx, cy = obs.center_m
             dx = np.maximum(np.abs(pts[:, 0] - cx) - reach, 0.0)
             dy = np.maximum(np.abs(pts[:, 1] - cy) - reach, 0.0)
-            inside = np.hypot(dx, dy) <= obs.radius_m
+            inside = ~(np.hypot(dx, dy) > obs.radius_m)  # NaN: occupied
         else:
-            inside = _chunked_distance(obs, pts) <= 0.0
+            inside = ~(_chunked_distance(obs, pts) > 0.0)
     else:
         # Euclidean reach sqrt(2)/2 covers the cell square (slightly generous at its corners)
-        inside = _chunked_distance(obs, pts) <= reach * math.sqrt(2.0)
+        inside = ~(_chunked_distance(obs, pts) > reach * math.sqrt(2.0))
     occ[j0:j1 + 1, i0:i1 + 1] |= inside.reshape(gy.shape)
 
 

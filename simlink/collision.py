@@ -4,7 +4,10 @@ Obstacles are the scenario's footprints (``mission.geometry`` circles and polygo
 standing from the ground up with no top: the sphere hits one when its centre comes within the
 sphere radius of the footprint horizontally, at any height. They are converted once to the NED
 plane with ``mission.frames`` (a mirror of the plane, which keeps signed distances), then checked
-cheaply: a bounding-box test in floats, the exact signed distance only near an obstacle.
+cheaply: a bounding-box test in floats, the exact signed distance only near an obstacle. A NaN
+distance is a hit (an obstacle with a non-finite box is checked everywhere): never "far away".
+The sphere's radius is ``VehicleParams.collision_radius_m``, the planner's airframe radius
+(``mission.scenario.AIRFRAME_RADIUS_M``).
 
 The ground (NED z = 0) is a crash when touched too hard: downward speed above
 ``touchdown_max_down_m_s``, horizontal speed above ``touchdown_max_xy_m_s`` or a tilt above
@@ -19,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mission.frames import enu_to_ned
-from mission.geometry import Circle, Obstacle, Polygon
+from mission.geometry import Circle, Obstacle, Polygon, box_is_finite
 
 
 @dataclass(frozen=True)
@@ -55,6 +58,9 @@ class CollisionChecker:
         self._boxes = []
         for o in self.obstacles_ned:
             x0, y0, x1, y1 = o.bbox_m()
+            if not box_is_finite((x0, y0, x1, y1)):  # cannot be located: check it everywhere
+                x0 = y0 = -math.inf
+                x1 = y1 = math.inf
             self._boxes.append((x0 - radius_m, y0 - radius_m, x1 + radius_m, y1 + radius_m, o))
         self.touchdown_max_down_m_s = touchdown_max_down_m_s
         self.touchdown_max_xy_m_s = touchdown_max_xy_m_s
@@ -73,7 +79,7 @@ class CollisionChecker:
                     d = math.hypot(north_m - o.center_m[0], east_m - o.center_m[1]) - o.radius_m
                 else:
                     d = float(o.signed_distance(np.array([[north_m, east_m]]))[0])
-                if d < r:
+                if not d >= r:  # NaN (an undefined distance) is a hit, never "far away"
                     return o
         return None
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from mission.scenario import AIRFRAME_RADIUS_M
 from simlink.errors import ParameterError
 
 
@@ -48,8 +49,9 @@ class VehicleParams:
     drag_z_n_s_m: float = 0.10
     #: angular damping torque per body rate.
     drag_angular_n_m_s_rad: float = 2.0e-4
-    #: the collision sphere around the centre of mass: arm 0.15 m + a 0.1 m propeller radius.
-    collision_radius_m: float = 0.25
+    #: the collision sphere around the centre of mass: arm 0.15 m + a 0.1 m propeller radius;
+    #: the planner's ``mission.scenario.AIRFRAME_RADIUS_M`` (safety_distance_m >= it).
+    collision_radius_m: float = AIRFRAME_RADIUS_M
     gravity_m_s2: float = 9.81
 
     def __post_init__(self) -> None:

@@ -56,3 +56,24 @@ def test_segment_samples_spacing():
     s = segment_samples((0, 0), (1, 0), 0.05)
     assert s[0].tolist() == [0, 0] and s[-1].tolist() == [1, 0]
     assert np.max(np.diff(s[:, 0])) <= 0.05 + 1e-12
+
+
+@given(coords, coords)
+def test_a_repeated_vertex_is_measured_as_the_ring_it_repeats(x, y):
+    """A closed ring or a zero-length edge used to make the distance NaN everywhere (issue 12);
+    validation refuses both, and the distance itself stays that of the ring listed once."""
+    v = SQUARE.vertices_m
+    closed = Polygon("c", v + (v[0],))
+    doubled = Polygon("d", v[:2] + (v[1],) + v[2:])
+    p = np.array([[x, y]])
+    want = SQUARE.signed_distance(p)
+    np.testing.assert_allclose(closed.signed_distance(p), want, atol=1e-12)
+    np.testing.assert_allclose(doubled.signed_distance(p), want, atol=1e-12)
+
+
+def test_a_non_finite_vertex_gives_nan_and_clearance_keeps_it():
+    bad = Polygon("n", ((0.0, 0.0), (4.0, 0.0), (np.nan, 2.0)))
+    pts = np.array([[100.0, 100.0], [2.0, 1.0]])
+    assert np.isnan(bad.signed_distance(pts)).all()
+    c = clearance((SQUARE, bad), pts)
+    assert np.isnan(c.distance_m).all() and (c.obstacle_index == 1).all()

@@ -136,11 +136,11 @@ def test_min_clearance_equals_brute_force(seed):
         "bounds": {"x_min_m": -10, "x_max_m": 50, "y_min_m": -10, "y_max_m": 40},
         "altitude_m": 5, "start": {"x_m": -9, "y_m": -9}, "end": {"x_m": 49, "y_m": 39},
         "pois": [{"id": "P", "x_m": -9, "y_m": 39}], "obstacles": obstacles,
-        "vehicle": {"safety_distance_m": 0.0}})
+        "vehicle": {"safety_distance_m": 0.25}})
     path = np.vstack([sc.start_m, rng.uniform([-9, -9], [49, 39], size=(4, 2)), sc.end_m])
     v = verify_path(sc, path)
     brute = clearance(sc.obstacles, densify(path))
     k = int(np.argmin(brute.distance_m))
     assert v.min_clearance_m == pytest.approx(float(brute.distance_m[k]), abs=1e-9)
     assert v.min_clearance_obstacle == sc.obstacles[int(brute.obstacle_index[k])].id
-    assert (v.min_clearance_m < 0) == any(i.kind == "clearance" for i in v.issues)
+    assert (v.min_clearance_m < 0.25) == any(i.kind == "clearance" for i in v.issues)

@@ -76,3 +76,32 @@ def test_ned_plane_obstacles_keep_the_signed_distance(x_m, y_m):
         hit = cc.obstacle_hit(y_m, x_m)
         if d_enu < 0.25 - 1e-9:
             assert hit is not None
+
+
+class _NanPolygon(Polygon):
+    """A polygon whose distance is NaN everywhere (as a repeated vertex used to make it)."""
+
+    def signed_distance(self, pts_m):
+        return np.full(len(pts_m), np.nan)
+
+
+@pytest.mark.parametrize("obstacle", [
+    _NanPolygon("nan", ((20.0, -5.0), (22.0, -5.0), (22.0, 5.0), (20.0, 5.0))),
+    Polygon("nan-vertex", ((20.0, -5.0), (22.0, -5.0), (math.nan, 5.0), (20.0, 5.0))),
+    Circle("nan-centre", (math.nan, 0.0), 1.0),
+], ids=["nan-distance", "nan-vertex", "nan-centre"])
+def test_a_nan_distance_is_a_hit_never_far_away(obstacle):
+    cc = CollisionChecker((obstacle,), 0.25)
+    # inside its box (north 0, east 21) and, for a non-finite box, anywhere
+    assert cc.obstacle_hit(0.0, 21.0).id == obstacle.id
+    if not np.isfinite(obstacle.bbox_m()).all():
+        assert cc.obstacle_hit(-50.0, -50.0).id == obstacle.id
+    with pytest.raises(ParameterError, match="starts inside obstacle"):
+        Simulation(start_ned_m=(0.0, 21.0, 0.0), obstacles=(obstacle,))
+
+
+def test_collision_sphere_is_the_planners_airframe_radius():
+    from mission.scenario import AIRFRAME_RADIUS_M
+    from simlink.params import VehicleParams
+
+    assert VehicleParams().collision_radius_m == AIRFRAME_RADIUS_M
