@@ -162,13 +162,19 @@ def check_reachable(scenario: Scenario) -> None:
     """Raise ``ScenarioError`` naming the first POI (or the end) that start cannot reach at all.
 
     Free space is where the conservative map's clearance is at least the safety distance (less
-    half a cell, the map's bias); a point belongs to the free components within two cells of it.
+    half a cell, the map's bias), inside the bounds (the map's padding around them is no way
+    round a wall that meets them); a point belongs to the free components within two cells of it.
     """
     if not scenario.obstacles:
         return
     world = _conservative_map(scenario, _map_step(scenario, 0.0, _MAX_REACH_CELLS))
     safety = scenario.vehicle.safety_distance_m
     free = world.sdf_m >= safety - 0.5 * world.step_m
+    # the path must stay inside the bounds: the map's padding is no way round a wall
+    b = scenario.bounds
+    xs, ys = world.cell_centres_m()
+    free &= (((ys >= b.y_min_m - 1e-9) & (ys <= b.y_max_m + 1e-9))[:, None]
+             & ((xs >= b.x_min_m - 1e-9) & (xs <= b.x_max_m + 1e-9))[None, :])
     labels, _ = label(free, structure=np.ones((3, 3), dtype=bool))
     start = _labels_near(world, labels, scenario.start_m)
     named = [(f"pois[{k}] ({p.id})", p.xy_m) for k, p in enumerate(scenario.pois)]
@@ -179,7 +185,7 @@ def check_reachable(scenario: Scenario) -> None:
             raise ScenarioError.at(
                 scenario.source, name, _xy(xy),
                 f"cannot be reached from start (enclosed by obstacles inflated by "
-                f"vehicle.safety_distance_m = {safety:g})")
+                f"vehicle.safety_distance_m = {safety:g} and the site bounds)")
 
 
 # --- internals -------------------------------------------------------------------------------

@@ -157,7 +157,8 @@ def test_walled_in_poi_is_named() -> None:
     with pytest.raises(ScenarioError) as e:
         check_reachable(sc)
     assert str(e.value) == ("t.json: pois[3] (T4) = (20.0, 30.0): cannot be reached from start "
-                            "(enclosed by obstacles inflated by vehicle.safety_distance_m = 1)")
+                            "(enclosed by obstacles inflated by vehicle.safety_distance_m = 1 and "
+                            "the site bounds)")
     assert e.value.field == "pois[3] (T4)"
     with pytest.raises(ScenarioError, match=r"pois\[3\] \(T4\)"):
         shortest_paths(sc, _points(sc))
@@ -181,6 +182,32 @@ def test_gap_narrower_than_the_inflation_encloses() -> None:
     with pytest.raises(ScenarioError, match="cannot be reached"):
         check_reachable(_scenario(walls, poi))
     check_reachable(_scenario(walls, poi, safety=0.5))  # 1.5 m > 2 x 0.5 m: reachable
+
+
+def _wall_across(gap: float) -> list[dict]:
+    """A 2 m wall from the bottom bound to the top one (y 0..40) at x 29..31, with a door."""
+    lo, hi = 20.0 - gap / 2, 20.0 + gap / 2
+    return [{"id": "S", "type": "polygon", "vertices_m": [[29, 0], [31, 0], [31, lo], [29, lo]]},
+            {"id": "N", "type": "polygon", "vertices_m": [[29, hi], [31, hi], [31, 40], [29, 40]]}]
+
+
+def test_a_door_in_a_wall_that_meets_the_bounds_names_the_poi() -> None:
+    """A 3 m door at safety 2 m (needs 4 m): the map's padding outside the bounds used to count as
+    a way round, so the error blamed the lattice instead of naming the POI (issue 12)."""
+    pois = [{"id": "A", "x_m": 10, "y_m": 10}, {"id": "B", "x_m": 50, "y_m": 30}]
+    sc = _scenario(_wall_across(3.0), pois, safety=2.0, end=(55.0, 20.0))
+    want = (r"^t\.json: pois\[1\] \(B\) = \(50\.0, 30\.0\): cannot be reached from start "
+            r"\(enclosed by obstacles inflated by vehicle\.safety_distance_m = 2 and the site "
+            r"bounds\)$")
+    with pytest.raises(ScenarioError, match=want):
+        check_reachable(sc)
+    with pytest.raises(ScenarioError, match=want):
+        shortest_paths(sc, _points(sc))
+    # a 5 m door is open at 2 m (5 > 4): reachable, and the path keeps the safety distance
+    wide = _scenario(_wall_across(5.0), pois, safety=2.0, end=(55.0, 20.0))
+    check_reachable(wide)
+    ps = shortest_paths(wide, _points(wide))
+    assert _min_clearance(wide, ps.path(0, 2)) >= 2.0
 
 
 def test_narrow_passage_falls_back_to_a_finer_lattice(caplog: pytest.LogCaptureFixture) -> None:
