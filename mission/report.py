@@ -14,7 +14,8 @@ Fields (units in the names, positions local ENU metres):
 - ``tour_length_m`` (ordering; ``ordering.metric`` says geodesic or euclidean),
   ``path_length_m``, ``path_over_tour``
 - ``min_clearance_m``, ``min_clearance_at_m`` [x, y], ``min_clearance_obstacle`` (id),
-  ``safety_distance_m``
+  ``safety_distance_m``, ``airframe_radius_m`` (clearances are from the vehicle's centre; the
+  airframe keeps ``min_clearance_m - airframe_radius_m`` from every obstacle)
 - ``coverage`` {id: closest distance m}, ``coverage_s_m`` {id: arc length of the closest point},
   ``coverage_margin_m`` (least radius - distance over all POIs)
 - ``ordering`` {solver, metric, cost, time_s}, ``spline`` {degree, n_control_points, time_scale_s}
@@ -38,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mission import __version__
+from mission.scenario import AIRFRAME_RADIUS_M
 
 LIMIT_TOLERANCE = 0.01
 """An achieved maximum may exceed its limit by this fraction (finite differences at rate_hz)."""
@@ -89,6 +91,7 @@ def build_report(result: PlanResult, *, rate_hz: float, files: Sequence[str] = (
         "min_clearance_at_m": _xy(ver.min_clearance_at_m) if math.isfinite(clearance) else None,
         "min_clearance_obstacle": None if obstacle is None else str(obstacle),
         "safety_distance_m": float(sc.vehicle.safety_distance_m),
+        "airframe_radius_m": AIRFRAME_RADIUS_M,
         "coverage": coverage,
         "coverage_s_m": coverage_s,
         "coverage_margin_m": margin,
