@@ -100,19 +100,36 @@ def test_big_ring_is_simple_and_a_crossing_in_it_is_found() -> None:
     assert bad is not None and "touches or crosses" in bad.message
 
 
-def test_closed_ring_through_the_cli_exits_2_naming_the_vertex(tmp_path, capsys,
-                                                               write_scenario) -> None:
-    """The issue's wall: last vertex = first used to vanish and plan straight through it."""
-    site = {"name": "wall", "origin": {"lat_deg": 22.5, "lon_deg": 114.0},
-            "bounds": {"x_min_m": 0, "x_max_m": 40, "y_min_m": 0, "y_max_m": 30},
-            "altitude_m": 5, "start": {"x_m": 5, "y_m": 15}, "end": {"x_m": 35, "y_m": 15},
-            "pois": [{"id": "P1", "x_m": 30, "y_m": 15}], "planner": {"metric": "euclidean"},
-            "obstacles": [{"id": "W", "type": "polygon",
-                           "vertices_m": [[18, 5], [22, 5], [22, 25], [18, 25], [18, 5]]}]}
-    src = write_scenario(site, "site.json")
+WALL_SITE = {"name": "wall", "origin": {"lat_deg": 22.5, "lon_deg": 114.0},
+             "bounds": {"x_min_m": 0, "x_max_m": 40, "y_min_m": 0, "y_max_m": 30},
+             "altitude_m": 5, "start": {"x_m": 5, "y_m": 15}, "end": {"x_m": 35, "y_m": 15},
+             "pois": [{"id": "P1", "x_m": 30, "y_m": 15}], "planner": {"metric": "euclidean"},
+             "obstacles": [{"id": "W", "type": "polygon",
+                            "vertices_m": [[18, 5], [22, 5], [22, 25], [18, 25], [18, 5]]}]}
+
+
+@pytest.mark.parametrize("command", ["plan", "fly", "fly-trajectory"])
+def test_closed_ring_through_the_clis_exits_2_naming_the_vertex(tmp_path, capsys,
+                                                                write_scenario, command) -> None:
+    """The issue's wall: last vertex = first used to vanish, so `mission plan` exited 0 through
+    it and `mission fly --sim` reported COMPLETED, collision False."""
+    from simlink.cli import main as simlink_main
+    from simlink.trajectories import hops
+
+    src = write_scenario(WALL_SITE, "site.json")
     out = tmp_path / "out"
-    assert main(["plan", str(src), "--out", str(out)]) == 2
+    if command == "plan":
+        rc = main(["plan", str(src), "--out", str(out)])
+    elif command == "fly":
+        rc = main(["fly", str(src), "--sim", "--out", str(out)])
+    else:
+        traj = tmp_path / "trajectory.csv"
+        hops([(5, 15, 0), (5, 15, 5), (35, 15, 5)], [3.0, 5.0]).to_csv(traj, 50)
+        rc = simlink_main(["fly-trajectory", str(traj), "--scenario", str(src),
+                           "--log", str(out / "flight.csv")])
+    assert rc == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1, err
     assert "site.json: obstacles[0].vertices_m[4] = [18, 5]: repeats vertex 0" in err
+    assert "Traceback" not in err
     assert not out.exists()
