@@ -1,6 +1,7 @@
 """Benchmark of polygon validation (``mission.polygon_check.polygon_problem``).
 
-For star-shaped rings of growing size (simple, so every edge pair has to be cleared) it times the
+For star-shaped rings of growing size and "suns" of long thin rays (the sweep's bad case: the
+edges' boxes overlap along both axes), all simple so every edge pair has to be cleared, it times the
 vectorised check against the pairwise pure-Python self-intersection test it replaced (the
 reference, kept below and measured in the same run; skipped above ``--ref-max`` vertices, where
 it takes minutes), and prints a table with the ratio. It also times
@@ -25,6 +26,15 @@ def ring(n: int) -> np.ndarray:
     """A simple star-shaped ring of ``n`` vertices about (50, 50), radius 8..12 m."""
     a = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
     r = 10.0 + 2.0 * np.sin(7.0 * a)
+    return np.column_stack([50.0 + r * np.cos(a), 50.0 + r * np.sin(a)])
+
+
+def sun(n: int) -> np.ndarray:
+    """A simple star of ``n / 2`` long thin rays (inner radius 1 m, outer 50 m): the edges' boxes
+    overlap along both axes, the bad case for the sweep (about n^2 / 4 candidate pairs)."""
+    k = max(3, n // 2)
+    a = np.linspace(0.0, 2.0 * math.pi, 2 * k, endpoint=False)
+    r = np.where(np.arange(2 * k) % 2 == 0, 50.0, 1.0)
     return np.column_stack([50.0 + r * np.cos(a), 50.0 + r * np.sin(a)])
 
 
@@ -73,17 +83,20 @@ def main() -> None:
     ap.add_argument("--ref-max", type=int, default=2000,
                     help="largest ring the pure-Python reference is run on")
     args = ap.parse_args()
-    print(f"{'vertices':>9} {'reference s':>12} {'vectorised s':>13} {'ratio':>8} "
+    print(f"{'ring':>17} {'reference s':>12} {'vectorised s':>13} {'ratio':>8} "
           f"{'from_dict s':>12}")
-    for n in args.sizes:
-        v = ring(n)
-        assert polygon_problem(v) is None
+    rows = [(f"ring {n}", ring(n)) for n in args.sizes]
+    rows += [(f"sun {n}", sun(n)) for n in args.sizes if n <= 10_000]
+    for label, v in rows:
+        n = len(v)
+        bad = polygon_problem(v)
+        assert bad is None, (label, bad)
         new = min(_time(polygon_problem, v) for _ in range(3))
         ref = _time(reference_self_intersects, v) if n <= args.ref_max else float("nan")
         whole = _time(Scenario.from_dict, site(v), "bench.json")
         ratio = f"{ref / new:8.0f}" if math.isfinite(ref) else f"{'-':>8}"
         refs = f"{ref:12.3f}" if math.isfinite(ref) else f"{'(skipped)':>12}"
-        print(f"{n:9d} {refs} {new:13.4f} {ratio} {whole:12.3f}")
+        print(f"{label:>17} {refs} {new:13.4f} {ratio} {whole:12.3f}")
 
 
 if __name__ == "__main__":

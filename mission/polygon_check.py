@@ -7,9 +7,10 @@ doubling back on the one before it (a zero-width spike), and no two edges touchi
 except neighbours at their shared vertex. A zero-length edge once made the polygon's signed
 distance NaN everywhere, so the obstacle vanished from every check (issue 12).
 
-The edge test is vectorised: edges are sorted by their lowest x, each edge is paired only with the
-edges whose x-range starts within its own (``numpy.searchsorted``), the pairs are filtered by
-their y-ranges and then tested exactly with orientation signs (touching counts). A 10,000-vertex
+The edge test is vectorised: edges are sorted by their lowest x (or y, whichever gives fewer
+pairs), each edge is paired only with the edges whose range on that axis starts within its own
+(``numpy.searchsorted``), the pairs are filtered by their boxes and then tested exactly with
+orientation signs (touching counts). A 10,000-vertex
 ring takes tens of milliseconds; the candidate pairs are generated in chunks, so memory stays
 bounded even for rings whose edges all overlap in x.
 """
@@ -147,12 +148,17 @@ def _crossing(v: NDArray[np.float64]) -> tuple[int, int] | None:
     b = np.roll(v, -1, axis=0)
     lo = np.minimum(a, b)
     hi = np.maximum(a, b)
-    order = np.argsort(lo[:, 0], kind="stable")
-    xs = lo[order, 0]
-    # for the edge at sorted position p, candidates are sorted positions p+1 .. end[p]-1 (their
-    # x-range starts before this one's ends); each unordered pair is generated once
-    end = np.searchsorted(xs, hi[order, 0], side="right")
-    count = np.maximum(end - np.arange(n) - 1, 0)
+    best = None
+    for axis in (0, 1):  # sweep along the axis that gives fewer candidate pairs
+        order = np.argsort(lo[:, axis], kind="stable")
+        xs = lo[order, axis]
+        # for the edge at sorted position p, candidates are sorted positions p+1 .. end[p]-1
+        # (their range starts before this one's ends); each unordered pair is generated once
+        end = np.searchsorted(xs, hi[order, axis], side="right")
+        count = np.maximum(end - np.arange(n) - 1, 0)
+        if best is None or count.sum() < best[1].sum():
+            best = (order, count)
+    order, count = best
     found: list[tuple[int, int]] = []
     p = 0
     while p < n:
