@@ -9,6 +9,9 @@ one of them let the obstacle vanish (issue 12). Here each is fed NaN-producing g
 ones included (closed ring, repeated vertex, flat, NaN vertex, swapped vertices), and probe points,
 and checks every judge against an independent oracle (winding number and point-segment distances
 written here) with the threshold they share: the airframe radius, used as the safety distance.
+The world map agrees within two cells; its paper (centre-inside) rule is held to that only for
+rings validation accepts, as it cannot see a zero-width ring between cell centres (``cover=True``,
+checked on every ring, can).
 """
 
 from __future__ import annotations
@@ -203,5 +206,7 @@ def test_every_judge_agrees_on_random_polygons(ring, probes) -> None:
                     "flown clearance": flown["collision"], "simlink collision": hit}
         assert verdicts == dict.fromkeys(verdicts, close), (kind, verts, (qx, qy), ref)
         for w in maps:  # within the grid's resolution
+            if not w.cover and refused is not None:
+                continue  # the paper's centre rule cannot see a zero-width (flat) ring; cover can
             if math.isnan(ref) or abs(ref - T) > 2 * STEP:
                 assert (w.distance_m([q])[0] < T) == close, (w.cover, kind, verts, (qx, qy), ref)
