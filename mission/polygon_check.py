@@ -30,6 +30,9 @@ _FLAT = 1e-12
 _FLAT_ABS_M = 1e-9
 #: a simple ring with less area than this (m^2) is degenerate too
 _MIN_AREA_M2 = 1e-9
+#: vertices farther than this from the origin (m, per axis) are refused: 10,000 km, beyond any
+#: local ENU site, and far below where the orientation products overflow
+MAX_COORD_M = 1e7
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,17 @@ def polygon_problem(vertices_m: ArrayLike) -> PolygonProblem | None:
     bad = np.flatnonzero(~np.isfinite(v).all(axis=1))
     if len(bad):
         return PolygonProblem(int(bad[0]), "must be finite")
+    far = np.flatnonzero((np.abs(v) > MAX_COORD_M).any(axis=1))
+    if len(far):
+        return PolygonProblem(int(far[0]), f"must be within {MAX_COORD_M:.0e} m of the origin "
+                                           "(a local ENU frame; farther cannot be measured)")
+    with np.errstate(all="ignore"):
+        return _shape_problem(v)
+
+
+def _shape_problem(v: NDArray[np.float64]) -> PolygonProblem | None:
+    """The shape checks on finite, bounded vertices (K >= 3, 2), in the order a user fixes them."""
+    n = len(v)
     rep = _repeated(v)
     if rep is not None:
         j, i = rep

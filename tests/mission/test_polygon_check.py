@@ -29,6 +29,7 @@ SQUARE = [[0, 0], [10, 0], [10, 10], [0, 10]]
     ([[0, 0], [10, 0], [10, 10], [5, 0.0], [0, 10]], 0, "touches or crosses edge 2 -> 3"),
     ([[0, 0], [10, 0], [float("nan"), 10], [0, 10]], 2, "must be finite"),
     ([[0, 0], [10, 0]], None, "at least 3 vertices"),
+    ([[0, 0], [1e300, 0], [0, 1e300]], 1, "must be within 1e+07 m of the origin"),
 ])
 def test_degenerate_rings_are_named(verts, vertex, needle) -> None:
     bad = polygon_problem(verts)
