@@ -90,6 +90,18 @@ def test_vectorised_check_agrees_with_brute_force(pts) -> None:
         assert _brute_crossing(v)
 
 
+def test_sun_of_thin_rays_is_simple_and_a_crossing_in_it_is_found() -> None:
+    """n / 2 long thin rays: every edge's box overlaps the others' along both axes."""
+    n = 1000
+    a = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    r = np.where(np.arange(n) % 2 == 0, 50.0, 1.0)
+    v = np.column_stack([r * np.cos(a), r * np.sin(a)])
+    assert polygon_problem(v) is None
+    v[250] = -v[250]  # one ray tip flipped across the centre: crosses many rays
+    bad = polygon_problem(v)
+    assert bad is not None and "touches or crosses" in bad.message
+
+
 def test_big_ring_is_simple_and_a_crossing_in_it_is_found() -> None:
     n = 10_000
     a = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
