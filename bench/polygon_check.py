@@ -5,7 +5,8 @@ edges' boxes overlap along both axes), all simple so every edge pair has to be c
 vectorised check against the pairwise pure-Python self-intersection test it replaced (the
 reference, kept below and measured in the same run; skipped above ``--ref-max`` vertices, where
 it takes minutes), and prints a table with the ratio. It also times
-``Scenario.from_dict`` on a site holding the ring (all validation).
+``Scenario.from_dict`` on a site holding the ring (all validation), and for the suns the numpy
+pair test against the numba-compiled one (``auto`` picks the compiled one above 10 M pairs).
 
 Usage::
 
@@ -83,8 +84,12 @@ def main() -> None:
     ap.add_argument("--ref-max", type=int, default=2000,
                     help="largest ring the pure-Python reference is run on")
     args = ap.parse_args()
+    from mission.polygon_check import _compiled, _crossing
+
+    _compiled()  # import numba and load the compiled loop before timing it
+    _crossing(sun(8), "jit")
     print(f"{'ring':>17} {'reference s':>12} {'vectorised s':>13} {'ratio':>8} "
-          f"{'from_dict s':>12}")
+          f"{'from_dict s':>12} {'numpy s':>8} {'jit s':>7}")
     rows = [(f"ring {n}", ring(n)) for n in args.sizes]
     rows += [(f"sun {n}", sun(n)) for n in args.sizes if n <= 10_000]
     for label, v in rows:
@@ -96,7 +101,12 @@ def main() -> None:
         whole = _time(Scenario.from_dict, site(v), "bench.json")
         ratio = f"{ref / new:8.0f}" if math.isfinite(ref) else f"{'-':>8}"
         refs = f"{ref:12.3f}" if math.isfinite(ref) else f"{'(skipped)':>12}"
-        print(f"{label:>17} {refs} {new:13.4f} {ratio} {whole:12.3f}")
+        extra = ""
+        if label.startswith("sun"):
+            num = _time(_crossing, v, "numpy") if n <= 4000 else float("nan")
+            jit = _time(_crossing, v, "jit")
+            extra = f" {num:8.3f} {jit:7.3f}"
+        print(f"{label:>17} {refs} {new:13.4f} {ratio} {whole:12.3f}{extra}")
 
 
 if __name__ == "__main__":

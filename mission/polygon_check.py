@@ -10,9 +10,11 @@ distance NaN everywhere, so the obstacle vanished from every check (issue 12).
 The edge test is vectorised: edges are sorted by their lowest x (or y, whichever gives fewer
 pairs), each edge is paired only with the edges whose range on that axis starts within its own
 (``numpy.searchsorted``), the pairs are filtered by their boxes and then tested exactly with
-orientation signs (touching counts). A 10,000-vertex
-ring takes tens of milliseconds; the candidate pairs are generated in chunks, so memory stays
-bounded even for rings whose edges all overlap in x.
+orientation signs (touching counts). A 10,000-vertex ring takes tens of milliseconds; the
+candidate pairs are generated in chunks, so memory stays bounded. Where long edges overlap along
+both axes (a "sun" of thin rays: ~n^2/4 candidate pairs) a numba-compiled loop runs the same
+tests without temporaries (numba, already a dependency for the ordering kernels, is imported
+only then).
 """
 
 from __future__ import annotations
@@ -24,6 +26,9 @@ from numpy.typing import ArrayLike, NDArray
 
 #: candidate edge pairs tested at once (bounds the temporaries to a few tens of MB)
 _PAIR_CHUNK = 1_000_000
+#: above this many candidate pairs (numpy: seconds) the compiled loop tests them, which costs
+#: about a second to import numba and load the cached machine code, then ~10 ns a pair
+_JIT_PAIRS = 10_000_000
 #: a ring whose vertices all lie within this fraction of its size (or ``_FLAT_ABS_M``) of one
 #: line is flat
 _FLAT = 1e-12
@@ -151,11 +156,14 @@ def _spike(v: NDArray[np.float64]) -> int | None:
     return int(hit[0]) if len(hit) else None
 
 
-def _crossing(v: NDArray[np.float64]) -> tuple[int, int] | None:
+def _crossing(v: NDArray[np.float64], method: str = "auto") -> tuple[int, int] | None:
     """(i, j), i < j, of two non-neighbouring edges that touch or cross; None if there are none.
 
     Edge k runs from v[k] to v[(k + 1) % n]. Neighbours share a vertex and meet only there (a
-    spike, where they overlap, is found by ``_spike``).
+    spike, where they overlap, is found by ``_spike``). The candidate pairs are tested with
+    numpy in chunks (``method="numpy"``) or, above ``_JIT_PAIRS`` of them, by a numba-compiled
+    loop (``"jit"``: the same tests, no temporaries); ``"auto"`` chooses. Both give the least
+    (i, j).
     """
     n = len(v)
     a = v
@@ -173,6 +181,14 @@ def _crossing(v: NDArray[np.float64]) -> tuple[int, int] | None:
         if best is None or count.sum() < best[1].sum():
             best = (order, count)
     order, count = best
+    kernel = _compiled() if method == "jit" or (
+        method == "auto" and count.sum() > _JIT_PAIRS) else None
+    if kernel is not None:
+        end = (np.arange(n) + 1 + count).astype(np.int64)
+        i, j = kernel(np.ascontiguousarray(a[:, 0]), np.ascontiguousarray(a[:, 1]),
+                      np.ascontiguousarray(b[:, 0]), np.ascontiguousarray(b[:, 1]),
+                      order.astype(np.int64), end)
+        return None if i < 0 else (int(i), int(j))
     found: list[tuple[int, int]] = []
     p = 0
     while p < n:
@@ -193,6 +209,47 @@ def _crossing(v: NDArray[np.float64]) -> tuple[int, int] | None:
                 found.append((int(min(ii[k], jj[k])), int(max(ii[k], jj[k]))))
         p = q
     return min(found) if found else None
+
+
+_KERNEL: list = []  # the compiled _scan_loop, once numba has been imported (or None)
+
+
+def _compiled():
+    """``_scan_loop`` compiled with numba (imported only now: it costs ~0.5 s), or None."""
+    if not _KERNEL:
+        try:
+            import numba
+        except ImportError:  # pragma: no cover - numba is a dependency
+            _KERNEL.append(None)
+        else:
+            _KERNEL.append(numba.njit(cache=True)(_scan_loop))
+    return _KERNEL[0]
+
+
+def _scan_loop(ax, ay, bx, by, order, end):  # pragma: no cover - compiled
+    """The sweep's pair tests as one loop (for numba): the least touching (i, j), or (-1, -1)."""
+    n = len(ax)
+    best_i, best_j = -1, -1
+    for p in range(n):
+        i = order[p]
+        for q in range(p + 1, end[p]):
+            j = order[q]
+            if (i + 1) % n == j or (j + 1) % n == i:
+                continue
+            if (max(min(ax[i], bx[i]), min(ax[j], bx[j])) > min(max(ax[i], bx[i]),
+                                                                max(ax[j], bx[j]))
+                    or max(min(ay[i], by[i]), min(ay[j], by[j])) > min(max(ay[i], by[i]),
+                                                                       max(ay[j], by[j]))):
+                continue
+            d1 = (bx[j] - ax[j]) * (ay[i] - ay[j]) - (by[j] - ay[j]) * (ax[i] - ax[j])
+            d2 = (bx[j] - ax[j]) * (by[i] - ay[j]) - (by[j] - ay[j]) * (bx[i] - ax[j])
+            d3 = (bx[i] - ax[i]) * (ay[j] - ay[i]) - (by[i] - ay[i]) * (ax[j] - ax[i])
+            d4 = (bx[i] - ax[i]) * (by[j] - ay[i]) - (by[i] - ay[i]) * (bx[j] - ax[i])
+            if np.sign(d1) * np.sign(d2) <= 0 and np.sign(d3) * np.sign(d4) <= 0:
+                lo_k, hi_k = min(i, j), max(i, j)
+                if best_i < 0 or lo_k < best_i or (lo_k == best_i and hi_k < best_j):
+                    best_i, best_j = lo_k, hi_k
+    return best_i, best_j
 
 
 def _touch(a: NDArray[np.float64], b: NDArray[np.float64], lo: NDArray[np.float64],

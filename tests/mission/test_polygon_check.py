@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mission.cli import main
-from mission.polygon_check import polygon_problem
+from mission.polygon_check import _crossing, polygon_problem
 
 SQUARE = [[0, 0], [10, 0], [10, 10], [0, 10]]
 
@@ -88,6 +88,11 @@ def test_vectorised_check_agrees_with_brute_force(pts) -> None:
         assert not _brute_crossing(v)
     elif "touches or crosses" in bad.message:
         assert _brute_crossing(v)
+    # the numpy and the compiled pair tests find the same least pair, exactly when brute force
+    # finds one
+    found = _crossing(v, "numpy")
+    assert _crossing(v, "jit") == found
+    assert (found is not None) == _brute_crossing(v)
 
 
 def test_sun_of_thin_rays_is_simple_and_a_crossing_in_it_is_found() -> None:
@@ -97,9 +102,11 @@ def test_sun_of_thin_rays_is_simple_and_a_crossing_in_it_is_found() -> None:
     r = np.where(np.arange(n) % 2 == 0, 50.0, 1.0)
     v = np.column_stack([r * np.cos(a), r * np.sin(a)])
     assert polygon_problem(v) is None
+    assert _crossing(v, "jit") is None
     v[250] = -v[250]  # one ray tip flipped across the centre: crosses many rays
     bad = polygon_problem(v)
     assert bad is not None and "touches or crosses" in bad.message
+    assert _crossing(v, "jit") == _crossing(v, "numpy")
 
 
 def test_big_ring_is_simple_and_a_crossing_in_it_is_found() -> None:
