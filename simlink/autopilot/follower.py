@@ -199,7 +199,10 @@ class PathFollower:
         inp.target_velocity = [v_target]
         inp.target_acceleration = [0.0]
         inp.max_velocity = [max(cruise_m_s, self.v_m_s, v_target) + 1e-6]
-        inp.max_acceleration = [max(acc_max * m, abs(self.a_m_s2)) + 1e-6]
+        # the braking limit stays fixed: widening it to a (positive) current acceleration
+        # plans a stop the next tick cannot follow, and the setpoint reaches the corner fast
+        inp.max_acceleration = [max(acc_max * m, self.a_m_s2) + 1e-6]
+        inp.min_acceleration = [min(-acc_max * m, self.a_m_s2) - 1e-6]
         inp.max_jerk = [self.limits.jerk_m_s3]
         traj = Trajectory(1)
         try:

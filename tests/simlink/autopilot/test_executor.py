@@ -207,11 +207,9 @@ def test_dense_waypoints_are_flown_through_without_stopping() -> None:
     assert f.max_tilt_rad < math.radians(25)
 
 
-@settings(max_examples=5, deadline=None)
-@given(st.lists(st.tuples(st.floats(-25, 25), st.floats(-25, 25), st.floats(2.0, 8.0)),
-                min_size=1, max_size=6),
-       st.floats(1.0, 6.0), st.sampled_from([0.0, 0.5, 2.0]))
-def test_random_missions_complete_in_order(waypoints, speed, radius) -> None:
+def check_random_mission(waypoints, speed: float, radius: float) -> None:
+    """takeoff → speed → waypoints (acceptance ``radius``, 0 → NAV_ACC_RAD 2 m) → land at the last:
+    every item reached in order, no crash, the setpoint never far ahead, landed on the point."""
     items = [item_at(0, 22, (0.0, 0.0, 3.0)), item_at(1, 178, param1=1.0, param2=speed)]
     items += [item_at(i + 2, 16, w, param2=radius) for i, w in enumerate(waypoints)]
     items.append(item_at(len(items), 21, (*waypoints[-1][:2], 0.0)))
@@ -220,6 +218,33 @@ def test_random_missions_complete_in_order(waypoints, speed, radius) -> None:
     assert f.sim.crashed is None and f.ap.landed
     assert f.track_err_m < 0.6
     np.testing.assert_allclose(enu(f.sim.pos_ned_m)[:2], waypoints[-1][:2], atol=0.3)
+
+
+@settings(max_examples=5, deadline=None)
+@given(st.lists(st.tuples(st.floats(-25, 25), st.floats(-25, 25), st.floats(2.0, 8.0)),
+                min_size=1, max_size=6),
+       st.floats(1.0, 6.0), st.sampled_from([0.0, 0.5, 2.0]))
+def test_random_missions_complete_in_order(waypoints, speed, radius) -> None:
+    check_random_mission(waypoints, speed, radius)
+
+
+# Found by randomised runs of the property above (issue 12). Before the fix: (a) the vehicle,
+# still overshooting the last waypoint when it entered the 2 m acceptance radius, landed where
+# it was, 1.70 m from the LAND item (the setpoint jumped back to the vehicle, 0.62 m error);
+# (b) braking for a sharp corner was planned with the acceleration limit widened to the current
+# (positive) acceleration, so the next tick could not follow it and the setpoint ran into the
+# corner at 1.7 m/s instead of 0.27 (0.76 m tracking error).
+@pytest.mark.parametrize("waypoints, speed, radius", [
+    pytest.param([(-8.804390224792304, 8.471760311056627, 5.690049921434338)],
+                 5.6788661873493185, 0.0, id="lands-on-the-last-waypoint"),
+    pytest.param([(4.777688823744903, 11.633952881516791, 5.7694523485239175),
+                  (12.140947560025623, -10.290186184122046, 4.226761853207019),
+                  (-11.73301125563121, -6.370150326638068, 3.599773010944075),
+                  (16.70691614501267, -17.608603611152063, 3.2473398787506143)],
+                 5.571112944887038, 0.0, id="brakes-for-a-sharp-corner-in-time"),
+])
+def test_fast_missions_found_by_exploration(waypoints, speed, radius) -> None:
+    check_random_mission(waypoints, speed, radius)
 
 
 def test_home_is_where_the_vehicle_armed() -> None:
