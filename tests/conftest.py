@@ -12,9 +12,42 @@ from hypothesis import settings
 ROOT = Path(__file__).resolve().parent.parent
 MISSIONS = ROOT / "missions"
 
-settings.register_profile("ci", deadline=None, max_examples=40, derandomize=True)
-settings.register_profile("dev", deadline=None, max_examples=40)
-settings.load_profile("ci" if os.environ.get("CI") else "dev")
+# Hypothesis, deterministic by default: the README's `pytest -q` must pass every time on every
+# machine, so every run draws the same examples (``derandomize``, no example database) -- in CI
+# and out of it. Bounded: ``max_examples`` per test, the first bug reported only, and shrinking
+# capped at SHRINK_S wall seconds (hypothesis's own cap is 5 minutes). No ``deadline``: it is a
+# timing assertion, and this suite runs on shared 2-core machines.
+# Random exploration is opt-in: HYPOTHESIS_PROFILE=explore draws new random examples on every
+# run, EXPLORE_FACTOR times as many per test, and keeps failures in .hypothesis/ to replay them.
+PROFILE_ENV = "HYPOTHESIS_PROFILE"
+EXPLORE_FACTOR = 5
+SHRINK_S = 60
+settings.register_profile("ci", deadline=None, max_examples=40, derandomize=True, database=None,
+                          report_multiple_bugs=False, print_blob=True)
+settings.register_profile("explore", deadline=None, max_examples=40 * EXPLORE_FACTOR,
+                          derandomize=False, report_multiple_bugs=False, print_blob=True)
+PROFILE = os.environ.get(PROFILE_ENV, "ci")
+settings.load_profile(PROFILE)
+
+try:  # an internal of hypothesis, read when shrinking starts; absent in some versions
+    from hypothesis.internal.conjecture import engine as _engine
+    if hasattr(_engine, "MAX_SHRINKING_SECONDS"):
+        _engine.MAX_SHRINKING_SECONDS = min(_engine.MAX_SHRINKING_SECONDS, SHRINK_S)
+except ImportError:  # pragma: no cover
+    pass
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under the explore profile, give every property test EXPLORE_FACTOR times the examples
+    its own ``@settings(max_examples=...)`` asks for (that decorator overrides a profile)."""
+    if PROFILE != "explore":
+        return
+    for item in items:
+        fn = getattr(item, "obj", None)
+        own = getattr(fn, "_hypothesis_internal_use_settings", None)
+        if own is not None and getattr(fn, "is_hypothesis_test", False):
+            fn._hypothesis_internal_use_settings = settings(
+                own, max_examples=own.max_examples * EXPLORE_FACTOR, derandomize=False)
 
 
 @pytest.fixture

@@ -6,14 +6,11 @@ from __future__ import annotations
 
 import math
 
-import pytest
+from simlink_fixtures import serve, wait_for
 
-mission_client = pytest.importorskip("mission.mission_client")
-link = pytest.importorskip("mission.link")
-from simlink_fixtures import serve, wait_for  # noqa: E402
-
-from mission.missionitem import MissionItem  # noqa: E402
-from mission.qgcplan import QgcPlan  # noqa: E402
+from mission import link, mission_client
+from mission.missionitem import MissionItem
+from mission.qgcplan import QgcPlan
 
 KEY = bytes(range(100, 132))
 

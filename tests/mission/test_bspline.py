@@ -74,8 +74,7 @@ def test_matches_scipy_reference(spline, order):
 @settings(max_examples=30, deadline=None)
 @given(splines(), st.floats(0.01, 0.99))
 def test_knot_insertion_keeps_the_curve(spline, u_new):
-    if np.any(np.abs(spline.knots - u_new) < 1e-9):
-        return
+    assume(not np.any(np.abs(spline.knots - u_new) < 1e-9))
     finer = spline.insert_knot(u_new)
     u = np.linspace(0.0, 1.0, 101)
     assert finer.n_control == spline.n_control + 1

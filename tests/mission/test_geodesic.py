@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from mission.errors import ScenarioError
@@ -218,8 +218,7 @@ def test_closed_tour_duplicate_points_and_a_single_point() -> None:
 @given(st.floats(0.6, 4.0), st.floats(0.3, 1.5))
 def test_door_opens_exactly_when_wider_than_twice_the_safety(door: float, safety: float) -> None:
     need = 2 * safety
-    if abs(door - need) < 0.6:  # within the grid's resolution either answer is fine
-        return
+    assume(abs(door - need) >= 0.6)  # within the grid's resolution either answer is fine
     walls = _box(20.0, 20.0, 4.0, 1.0, "W")
     lo, hi = 20.0 - door / 2, 20.0 + door / 2
     walls[3] = {"id": "Wa", "type": "polygon", "vertices_m": [[24, 16], [25, 16], [25, lo],

@@ -168,6 +168,7 @@ def test_reader_names_the_bad_field(exports, mutate, field):
 @pytest.fixture(scope="module")
 def mission_raw():
     os.environ.setdefault("MAVLINK20", "1")
+    pytest.importorskip("mavsdk", reason="MAVSDK interop tests need mavsdk (pip install '.[test]')")
     from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.mission_raw.mission_raw import MissionRaw
     from pymavlink.dialects.v20 import common as m2

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from simlink.autopilot.follower import PathFollower
@@ -66,8 +66,7 @@ def test_slows_for_a_sharp_corner() -> None:
 def test_limits_and_no_overshoot(points, speed) -> None:
     pts = [p for i, p in enumerate(points) if i == 0 or np.linalg.norm(
         np.subtract(p, points[i - 1])) > 0.05]
-    if len(pts) < 2:
-        return
+    assume(len(pts) >= 2)
     out, _, t = run(pts, speed)
     points = pts
     pos = np.array([s.pos_ned_m for s in out])

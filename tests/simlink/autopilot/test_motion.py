@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from simlink.autopilot.motion import (
@@ -48,8 +48,7 @@ def test_leg_respects_limits_and_ends(spec) -> None:
     start, end = leg.sample(10.0), leg.sample(leg.t_end_s + 1.0)
     np.testing.assert_allclose(start.pos_ned_m, a, atol=1e-6)
     np.testing.assert_allclose(end.pos_ned_m, b, atol=1e-9)
-    if leg.length_m < 1e-3:
-        return
+    assume(leg.length_m >= 1e-3)
     t, pos, vel, acc = _samples(leg)
     speed = np.linalg.norm(vel, axis=1)
     assert speed.max() <= max(vmax, v0) * (1 + 1e-5) + 1e-6
@@ -66,8 +65,7 @@ def test_leg_respects_limits_and_ends(spec) -> None:
 def test_leg_velocity_is_the_derivative_of_position(spec) -> None:
     a, b, vmax, amax, v0, v1, jerk = spec
     leg = Leg(a, b, 0.0, vmax, amax, min(v0, vmax), v1, jerk)
-    if leg.length_m < 0.5 or leg.duration_s < 0.1:
-        return
+    assume(leg.length_m >= 0.5 and leg.duration_s >= 0.1)
     t, pos, vel, _ = _samples(leg, 2000)
     fd = np.diff(pos, axis=0) / np.diff(t)[:, None]
     mid = 0.5 * (vel[1:] + vel[:-1])
