@@ -39,6 +39,7 @@ from simlink.autopilot.events import (
     StatusText,
 )
 from simlink.autopilot.executor import MissionExecutor
+from simlink.autopilot.feasibility import MODE_NOT_AVAILABLE, START_DENIED, mission_problem
 from simlink.autopilot.mission_store import MissionStore, MissionStoreError
 from simlink.autopilot.modes import (
     PHASE_AIR,
@@ -117,6 +118,7 @@ class Autopilot:
                               self.missions, self._events.append)
         self.ctx.reported_current = (self.missions.current_seq, self.missions.mission_id)
         self._seen_mission_id = self.missions.mission_id
+        self._problem: tuple[int, str | None] = (-1, None)
         self.offboard = ProofOfLife()
         self.mode = FlightMode.HOLD
         self.position_target: Setpoint | None = None
@@ -185,6 +187,20 @@ class Autopilot:
         return self.ctx.mission_state
 
     @property
+    def mission_problem(self) -> str | None:
+        """Why the stored mission cannot be flown (:mod:`~simlink.autopilot.feasibility`), or
+        None; an empty mission is "no mission" (``mission_state``), not a problem."""
+        mid = self.missions.mission_id
+        if self._problem[0] != mid:
+            self._problem = (mid, mission_problem(self.missions.items()))
+        return self._problem[1]
+
+    @property
+    def mission_valid(self) -> bool:
+        """A mission is stored and can be flown (PX4: "valid mission")."""
+        return self.missions.count() > 0 and self.mission_problem is None
+
+    @property
     def mission_finished(self) -> bool:
         return self.mission_state == MissionState.COMPLETE
 
@@ -246,8 +262,11 @@ class Autopilot:
             return self._reject("Ready is not a selectable mode")
         if mode is FlightMode.OFFBOARD and not self.offboard.alive(self._t_s):
             return self._reject("Offboard not possible: no setpoint stream")
-        if mode is FlightMode.MISSION and not self.missions.count():
-            return self._reject("Mission mode not possible: no mission")
+        if mode is FlightMode.MISSION and not self.mission_valid:
+            # PX4 (measured): the command is ACKed, the mode stays, a STATUSTEXT says why
+            log.info("Mission mode refused: %s", self.mission_problem or "no mission")
+            self._events.append(StatusText(Severity.CRITICAL, MODE_NOT_AVAILABLE))
+            return CommandOutcome.ok(MODE_NOT_AVAILABLE)
         self._enter(mode, "command")
         return CommandOutcome.ok()
 
@@ -270,7 +289,7 @@ class Autopilot:
         if not force:
             if not self._landed:
                 return self._reject("Arming denied: not landed")
-            if self.mode is FlightMode.MISSION and not self.missions.count():
+            if self.mode is FlightMode.MISSION and not self.mission_valid:
                 return self._reject("Arming denied: no valid mission")
             if self.mode is FlightMode.OFFBOARD and not self.offboard.alive(self._t_s):
                 return self._reject("Arming denied: no offboard signal")
@@ -342,8 +361,9 @@ class Autopilot:
     def start_mission(self, seq: int | None = None) -> CommandOutcome:
         """MISSION_START (300): from item ``seq`` (None: current), switch to MISSION and arm."""
         n = self.missions.count()
-        if not n:
-            return self._reject("Mission start denied: no mission", MavResult.DENIED)
+        if not self.mission_valid:
+            log.info("mission start refused: %s", self.mission_problem or "no mission")
+            return self._reject(START_DENIED, MavResult.DENIED)
         if seq is not None:
             if not 0 <= seq < n:
                 return self._reject(f"Mission start denied: item {seq} of {n}", MavResult.DENIED)
@@ -386,6 +406,10 @@ class Autopilot:
             self._seen_mission_id = self.missions.mission_id
             self.ctx.mission_state = MissionState.NOT_STARTED
             self.ctx.completed_at = None
+            if self.mission_problem is not None:   # said once, when the new mission arrives
+                log.warning("mission rejected: %s", self.mission_problem)
+                self._events.append(StatusText(Severity.CRITICAL,
+                                               f"Mission rejected: {self.mission_problem}"))
         self._detect_land(t)
         if self.sim.crashed is not None:
             self._on_crash()

@@ -6,7 +6,9 @@ DO_SET_ROI_LOCATION 195 / DO_SET_ROI_NONE 197 (yaw towards the ROI), IMAGE_START
 :class:`~simlink.autopilot.events.Photo`), IMAGE_STOP_CAPTURE 2001 (no-op), DO_CHANGE_SPEED 178,
 NAV_LAND 21 and NAV_RETURN_TO_LAUNCH 20 (switches to RTL). Positions in the global frames
 0/3/5/6/10/11 (terrain frames as relative: the ground is flat). Anything else stops the mission
-with a STATUSTEXT and switches to Hold.
+with a STATUSTEXT and switches to Hold; so does a mission that cannot be flown at all
+(:mod:`simlink.autopilot.feasibility`: the autopilot refuses to start one, this catches one
+uploaded in flight).
 
 Motion: legs between waypoints with velocity feed-forward at the mission speed
 (:mod:`simlink.autopilot.motion`), carrying a corner speed through a waypoint when the next item
@@ -28,6 +30,7 @@ from numpy.typing import NDArray
 from mission.frames import enu_to_ned
 from mission.missionitem import MissionItem
 from simlink.autopilot.events import ItemReached, MissionState, Severity, StatusText
+from simlink.autopilot.feasibility import mission_problem
 from simlink.autopilot.follower import PathFollower
 from simlink.autopilot.modes import (
     PHASE_AIR,
@@ -133,6 +136,7 @@ class MissionExecutor(Behaviour):
         store = self.ctx.missions
         self.items = store.items()
         self.mission_id = store.mission_id
+        self._problem = mission_problem(self.items)
         self.seq = store.current_seq
         self._reset_item(view, carry=False)
 
@@ -172,6 +176,8 @@ class MissionExecutor(Behaviour):
             return self._idle(view)
         if not view.armed:
             return Guidance(None, PHASE_GROUND)
+        if self._problem is not None:     # e.g. a new, infeasible mission uploaded in flight
+            return self._stop(view, self._problem)
         self.ctx.mission_state = MissionState.ACTIVE
         if self._brake is not None:
             sample = self._brake.sample(view.t_s)
@@ -354,8 +360,8 @@ class MissionExecutor(Behaviour):
             self._follower = PathFollower(sample.pos_ned_m, view.t_s, self.ctx.limits,
                                           CORNER_DV_M_S)
         follower = self._follower
-        if follower is None:                                 # land right here
-            return self._begin_land(view)
+        if follower is None:          # the land point is where the setpoint is: descend onto it
+            return self._begin_land(view, self.target_ned_m)
         chain = self._chain(item, view) if item.command == MAV_CMD_NAV_WAYPOINT else [
             self.target_ned_m]
         within = self._within(item, view)

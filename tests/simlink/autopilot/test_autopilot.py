@@ -92,7 +92,11 @@ def test_stick_modes_rejected_without_manual_control(flight: Flight, mode: Fligh
 
 def test_mode_preconditions(flight: Flight) -> None:
     ap = flight.ap
-    assert "no mission" in ap.set_mode(FlightMode.MISSION).text
+    # PX4 (measured): ACKed, but the mode stays and a STATUSTEXT says it is not available
+    out = ap.set_mode(FlightMode.MISSION)
+    assert out.accepted and out.text == "Switching to Mission is currently not available"
+    assert ap.mode is FlightMode.HOLD
+    assert ap.start_mission().result == MavResult.DENIED
     assert "setpoint" in ap.set_mode(FlightMode.OFFBOARD).text
     assert ap.do_set_mode(math.nan, math.nan, math.nan).result == MavResult.TEMPORARILY_REJECTED
     assert ap.do_set_mode(1, 4, 6).accepted and ap.mode is FlightMode.LAND   # always allowed

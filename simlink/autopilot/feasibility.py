@@ -1,0 +1,66 @@
+"""Mission feasibility: can the stored mission be flown at all? (checked before it is flown)
+
+PX4's navigator runs its mission feasibility checks on every new mission and refuses to start an
+infeasible one: MISSION_START is denied ("Mission start denied! No valid mission") and a switch
+to Mission mode is not made ("Switching to Mission is currently not available"). Those are the
+answers simlink gives too (measured on PX4 SITL v1.18-dev, ``tests/px4/test_px4_mission_safety.py``).
+
+What is checked here is what simlink could otherwise only fly into the ground or off the map:
+a positional item (waypoint, takeoff, land, ROI) in a global frame with a latitude outside
+±90° or a longitude outside ±180°, and a waypoint or takeoff with a non-finite altitude.
+PX4 itself does not check these (measured: it ACKs a waypoint at latitude 214° and, started,
+flies north without end; a waypoint with a NaN altitude and it hovers after takeoff, forever):
+simlink refuses them in PX4's form rather than copy a flight that helps no one. Items simlink
+does not support at all (commands, frames) still stop the mission when they are reached
+(:mod:`simlink.autopilot.executor`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+from mission.missionitem import MissionItem
+
+MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_LAND = 21
+MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_DO_SET_ROI_LOCATION = 195
+#: items whose x / y are a latitude / longitude (MISSION_ITEM_INT, degE7)
+POSITIONAL = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF,
+                        MAV_CMD_DO_SET_ROI_LOCATION})
+#: items flown to their altitude (land descends to the ground; an ROI's NaN altitude = ground)
+NEEDS_ALTITUDE = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_TAKEOFF})
+GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
+LAT_MAX_E7 = 900_000_000
+LON_MAX_E7 = 1_800_000_000
+
+#: PX4's answers to a mission it will not fly (measured), reused verbatim
+START_DENIED = "Mission start denied! No valid mission"
+MODE_NOT_AVAILABLE = "Switching to Mission is currently not available"
+
+
+def item_problem(item: MissionItem) -> str | None:
+    """Why ``item`` cannot be flown (``"item 1: latitude 214.0000000 deg out of range"``), or None.
+
+    The item number is the seq, as MAVLink counts.
+    """
+    if item.command not in POSITIONAL or item.frame not in GLOBAL_FRAMES:
+        return None
+    if not item.x == item.y == 0:        # lat = lon = 0 means "here"
+        if not -LAT_MAX_E7 <= item.x <= LAT_MAX_E7:
+            return f"item {item.seq}: latitude {item.x * 1e-7:.7f} deg out of range"
+        if not -LON_MAX_E7 <= item.y <= LON_MAX_E7:
+            return f"item {item.seq}: longitude {item.y * 1e-7:.7f} deg out of range"
+    if item.command in NEEDS_ALTITUDE and not math.isfinite(item.z):
+        return f"item {item.seq}: altitude {item.z} m not finite"
+    return None
+
+
+def mission_problem(items: Iterable[MissionItem]) -> str | None:
+    """The first reason the mission cannot be flown, or None when it can be started."""
+    for item in items:
+        problem = item_problem(item)
+        if problem is not None:
+            return problem
+    return None
