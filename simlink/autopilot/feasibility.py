@@ -3,7 +3,8 @@
 PX4's navigator runs its mission feasibility checks on every new mission and refuses to start an
 infeasible one: MISSION_START is denied ("Mission start denied! No valid mission") and a switch
 to Mission mode is not made ("Switching to Mission is currently not available"). Those are the
-answers simlink gives too (measured on PX4 SITL v1.18-dev, ``tests/px4/test_px4_mission_safety.py``).
+answers simlink gives too (measured on PX4 SITL v1.18-dev:
+``tests/px4/test_px4_mission_safety.py``).
 
 What is checked here is what simlink could otherwise only fly into the ground or off the map:
 a positional item (waypoint, takeoff, land, ROI) in a global frame with a latitude outside

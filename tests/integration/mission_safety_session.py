@@ -1,0 +1,316 @@
+"""A scripted MAVLink session that asks a vehicle to fly missions it cannot fly.
+
+The same script runs against simlink (``tests/integration/test_mission_safety.py``) and against
+PX4 SITL (``tests/px4/test_px4_mission_safety.py``), so what simlink answers is compared with
+what PX4 answers, measured, not assumed. Plain pymavlink, bounded in time everywhere.
+
+Each step records the vehicle's observable answer: the MISSION_ACK of an upload, the
+COMMAND_ACK of ARM / DO_SET_MODE / MISSION_START, the STATUSTEXTs that arrive meanwhile, and the
+armed flag and PX4 mode of the heartbeat afterwards.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import socket
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mav
+
+MAV_FRAME_GLOBAL_RELATIVE_ALT_INT = 6
+MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_LAND = 21
+MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_DO_SET_MODE = 176
+MAV_CMD_MISSION_START = 300
+MAV_CMD_COMPONENT_ARM_DISARM = 400
+PREARM_BIT = mav.MAV_SYS_STATUS_PREARM_CHECK
+#: PX4 custom_mode of AUTO.MISSION (main mode 4 AUTO, sub mode 4 MISSION)
+PX4_AUTO_MISSION = (4 << 16) | (4 << 24)
+#: latitude 214 deg: fits MISSION_ITEM_INT's int32 and PX4's protocol ACKs it (measured)
+BAD_LAT_E7 = 2_140_000_000
+
+
+@dataclass(frozen=True)
+class Answer:
+    """What the vehicle answered to one command: COMMAND_ACK result (None: no ACK) and texts."""
+
+    result: int | None
+    texts: tuple[str, ...] = ()
+
+
+@dataclass
+class Outcome:
+    """The observable answers of one scripted attempt to fly a mission."""
+
+    upload: int | None = None
+    upload_texts: tuple[str, ...] = ()
+    arm: Answer | None = None
+    set_mode: Answer | None = None
+    start: Answer | None = None
+    armed_after: bool | None = None
+    custom_mode_after: int | None = None
+    prearm_ok_after: bool | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def in_mission_mode(self) -> bool:
+        return self.custom_mode_after == PX4_AUTO_MISSION
+
+
+def mission_items(lat_deg: float, lon_deg: float, *, bad: str | None = None,
+                  north_m: float = 10.0) -> list[Any]:
+    """takeoff 5 m → waypoint ``north_m`` north at 5 m → land there, as MISSION_ITEM_INT.
+
+    ``bad``: ``"lat"`` puts the waypoint at latitude 214 deg, ``"alt"`` gives it a NaN altitude.
+    """
+    lat_e7, lon_e7 = int(round(lat_deg * 1e7)), int(round(lon_deg * 1e7))
+    wp_lat = lat_e7 + int(round(north_m / 111_320.0 * 1e7))
+    wp_alt = 5.0
+    if bad == "lat":
+        wp_lat = BAD_LAT_E7
+    elif bad == "alt":
+        wp_alt = math.nan
+    elif bad is not None:
+        raise ValueError(f"bad = {bad!r}: must be None, 'lat' or 'alt'")
+    rows = [(MAV_CMD_NAV_TAKEOFF, lat_e7, lon_e7, 5.0, (0.0, 0.0, 0.0, math.nan)),
+            (MAV_CMD_NAV_WAYPOINT, wp_lat, lon_e7, wp_alt, (0.0, 1.0, 0.0, math.nan)),
+            (MAV_CMD_NAV_LAND, wp_lat, lon_e7, 0.0, (0.0, 0.0, 0.0, math.nan))]
+    return [(seq, *row) for seq, row in enumerate(rows)]
+
+
+class Session:
+    """A GCS on ``conn`` (a pymavlink connection whose target is set by its heartbeat)."""
+
+    def __init__(self, conn: Any, *, time_scale: float = 1.0):
+        """``time_scale``: the vehicle's simulation speed (PX4_SIM_SPEED_FACTOR, simlink
+        --speed); waits for the vehicle's behaviour are given in its seconds."""
+        self.conn = conn
+        sock = getattr(getattr(conn, "port", None), "setsockopt", None)
+        if sock is not None:   # PX4 at 5x real time floods the link: do not drop the ACKs
+            with contextlib.suppress(OSError):
+                sock(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+        self.scale = max(float(time_scale), 1e-3)
+        self.texts: list[str] = []
+        self.last_hb: Any = None
+        self.last_sys_status: Any = None
+        self._next_hb = 0.0
+        self._chunks: dict[int, str] = {}
+
+    # -- plumbing -----------------------------------------------------------------------------
+    def _recv(self, timeout_s: float) -> Any:
+        now = time.monotonic()
+        if now >= self._next_hb:
+            self.conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+            self._next_hb = now + 0.5
+        m = self.conn.recv_match(blocking=True, timeout=max(timeout_s, 0.01))
+        if m is None:
+            return None
+        kind = m.get_type()
+        if kind == "STATUSTEXT":
+            self._statustext(m)
+        elif kind == "HEARTBEAT" and m.type != mav.MAV_TYPE_GCS:
+            self.last_hb = m
+        elif kind == "SYS_STATUS":
+            self.last_sys_status = m
+        return m
+
+    def _statustext(self, m: Any) -> None:
+        """Collect a STATUSTEXT; chunks of a long one (same ``id``) are joined first."""
+        ident = getattr(m, "id", 0)
+        if not ident:
+            self.texts.append(m.text)
+            return
+        self._chunks[ident] = self._chunks.get(ident, "") + m.text
+        if len(m.text) < 50:
+            self.texts.append(self._chunks.pop(ident))
+
+    def wait(self, pred, timeout_s: float) -> Any:
+        """Receive until ``pred(msg)`` is truthy (returns msg) or ``timeout_s`` wall seconds."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            m = self._recv(min(left, 0.2))
+            if m is not None and pred(m):
+                return m
+
+    def drain(self, vehicle_s: float) -> None:
+        """Keep receiving for ``vehicle_s`` seconds of the vehicle's time."""
+        self.wait(lambda m: False, vehicle_s / self.scale)
+
+    def observe(self, vehicle_s: float) -> dict[str, Any]:
+        """Watch LOCAL_POSITION_NED for ``vehicle_s``: the farthest horizontal distance from
+        where it started, the highest point, the last position and the texts meanwhile."""
+        n = len(self.texts)
+        first = None
+        far = high = 0.0
+        last = None
+        deadline = time.monotonic() + vehicle_s / self.scale
+        while time.monotonic() < deadline:
+            m = self._recv(0.1)
+            if m is None or m.get_type() != "LOCAL_POSITION_NED":
+                continue
+            if first is None:
+                first = (m.x, m.y, m.z)
+            far = max(far, math.hypot(m.x - first[0], m.y - first[1]))
+            high = max(high, first[2] - m.z)
+            last = (m.x, m.y, m.z)
+        return {"far_m": far, "climb_m": high, "last_ned_m": last,
+                "texts": self._texts_since(n), "armed": self.armed,
+                "custom_mode": None if self.last_hb is None else int(self.last_hb.custom_mode)}
+
+    def _texts_since(self, n: int) -> tuple[str, ...]:
+        return tuple(self.texts[n:])
+
+    @property
+    def prearm_ok(self) -> bool | None:
+        s = self.last_sys_status
+        if s is None:
+            return None
+        # PX4 sets the bit in ``health`` only, not in ``present``
+        return bool(s.onboard_control_sensors_health & PREARM_BIT)
+
+    @property
+    def armed(self) -> bool | None:
+        hb = self.last_hb
+        return None if hb is None else bool(hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    # -- steps --------------------------------------------------------------------------------
+    def wait_ready(self, timeout_s: float = 60.0) -> bool:
+        """Wait for the vehicle's pre-arm checks to pass (SYS_STATUS PREARM_CHECK healthy)."""
+        return self.wait(lambda m: m.get_type() == "SYS_STATUS" and self.prearm_ok,
+                         timeout_s) is not None
+
+    def command(self, cmd: int, *params: float, vehicle_s: float = 1.0) -> Answer:
+        """COMMAND_LONG; the COMMAND_ACK's result and the STATUSTEXTs until ``vehicle_s`` after."""
+        p = [*params, *[0.0] * (7 - len(params))]
+        n = len(self.texts)
+        ack = None
+        for confirmation in range(3):     # retransmitted as MAVSDK does, 1 s apart
+            self.conn.mav.command_long_send(self.conn.target_system,
+                                            self.conn.target_component, cmd, confirmation, *p)
+            ack = self.wait(lambda m: m.get_type() == "COMMAND_ACK" and m.command == cmd, 1.0)
+            if ack is not None:
+                break
+        self.drain(vehicle_s)
+        return Answer(None if ack is None else int(ack.result), self._texts_since(n))
+
+    def arm(self) -> Answer:
+        return self.command(MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+
+    def disarm(self, force: bool = True) -> Answer:
+        return self.command(MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 21196.0 if force else 0.0)
+
+    def set_mode_mission(self) -> Answer:
+        return self.command(MAV_CMD_DO_SET_MODE, float(mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
+                            4.0, 4.0)
+
+    def start_mission(self) -> Answer:
+        return self.command(MAV_CMD_MISSION_START, 0.0, 0.0)
+
+    def _send_item(self, row: tuple) -> None:
+        seq, cmd, lat_e7, lon_e7, alt, p = row
+        self.conn.mav.mission_item_int_send(
+            self.conn.target_system, self.conn.target_component, seq,
+            MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1, *p, lat_e7, lon_e7, alt, 0)
+
+    def _is_request(self, m: Any) -> bool:
+        return m.get_type() in ("MISSION_REQUEST_INT", "MISSION_REQUEST")
+
+    def upload(self, rows: list[tuple], timeout_s: float = 10.0) -> int | None:
+        """A whole mission upload; the vehicle's MISSION_ACK type (None: none in time)."""
+        c = self.conn
+        c.mav.mission_count_send(c.target_system, c.target_component, len(rows), 0)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            m = self.wait(lambda m: self._is_request(m) or m.get_type() == "MISSION_ACK",
+                          deadline - time.monotonic())
+            if m is None:
+                return None
+            if m.get_type() == "MISSION_ACK":
+                return int(m.type)
+            if 0 <= m.seq < len(rows):
+                self._send_item(rows[m.seq])
+        return None
+
+    def begin_upload(self, rows: list[tuple], answered: int = 1) -> int:
+        """Start an upload and answer only the first ``answered`` requests: the transfer stays
+        open. Returns the seq of the request left unanswered (-1: none came)."""
+        c = self.conn
+        c.mav.mission_count_send(c.target_system, c.target_component, len(rows), 0)
+        for _ in range(answered + 1):
+            m = self.wait(self._is_request, 3.0)
+            if m is None:
+                return -1
+            if m.seq >= answered:
+                return int(m.seq)
+            self._send_item(rows[m.seq])
+        return -1
+
+    def cancel_upload(self) -> None:
+        c = self.conn
+        c.mav.mission_ack_send(c.target_system, c.target_component,
+                               mav.MAV_MISSION_OPERATION_CANCELLED, 0)
+
+    def snapshot(self, out: Outcome, vehicle_s: float = 2.0) -> Outcome:
+        """Record armed flag, mode and pre-arm state after ``vehicle_s`` of the vehicle's time."""
+        self.drain(vehicle_s)
+        out.armed_after = self.armed
+        out.custom_mode_after = None if self.last_hb is None else int(self.last_hb.custom_mode)
+        out.prearm_ok_after = self.prearm_ok
+        return out
+
+    # -- whole attempts -----------------------------------------------------------------------
+    def try_without_mission(self) -> Outcome:
+        """DO_SET_MODE AUTO.MISSION and MISSION_START with no mission stored (no arming)."""
+        out = Outcome()
+        out.set_mode = self.set_mode_mission()
+        out.start = self.start_mission()
+        return self.snapshot(out, 1.0)
+
+    def try_bad_mission(self, rows: list[tuple]) -> Outcome:
+        """Upload ``rows``, then arm, DO_SET_MODE AUTO.MISSION and MISSION_START."""
+        out = Outcome()
+        n = len(self.texts)
+        out.upload = self.upload(rows)
+        self.drain(1.0)
+        out.upload_texts = self._texts_since(n)
+        out.arm = self.arm()
+        out.set_mode = self.set_mode_mission()
+        out.start = self.start_mission()
+        return self.snapshot(out)
+
+    def finish_upload(self, rows: list[tuple], timeout_s: float = 10.0) -> int | None:
+        """Answer the open transfer's requests to the end; the MISSION_ACK type (None: none)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            m = self.wait(lambda m: self._is_request(m) or m.get_type() == "MISSION_ACK",
+                          deadline - time.monotonic())
+            if m is None:
+                return None
+            if m.get_type() == "MISSION_ACK":
+                return int(m.type)
+            if 0 <= m.seq < len(rows):
+                self._send_item(rows[m.seq])
+        return None
+
+    def try_during_upload(self, rows: list[tuple]) -> Outcome:
+        """With a transfer left open: arm, DO_SET_MODE AUTO.MISSION, MISSION_START (answers
+        taken quickly, so the vehicle's transfer timeout has not struck), then finish the
+        upload (``extra["upload_after"]``: its MISSION_ACK)."""
+        out = Outcome()
+        out.extra["unanswered_seq"] = self.begin_upload(rows)
+        out.arm = self.command(MAV_CMD_COMPONENT_ARM_DISARM, 1.0, vehicle_s=0.1)
+        out.set_mode = self.command(MAV_CMD_DO_SET_MODE,
+                                    float(mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), 4.0, 4.0,
+                                    vehicle_s=0.1)
+        out.start = self.command(MAV_CMD_MISSION_START, 0.0, 0.0, vehicle_s=0.1)
+        out.armed_after = self.armed
+        out.custom_mode_after = None if self.last_hb is None else int(self.last_hb.custom_mode)
+        out.extra["upload_after"] = self.finish_upload(rows)
+        return out
