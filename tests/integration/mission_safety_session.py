@@ -32,6 +32,10 @@ PREARM_BIT = mav.MAV_SYS_STATUS_PREARM_CHECK
 PX4_AUTO_MISSION = (4 << 16) | (4 << 24)
 #: latitude 214 deg: fits MISSION_ITEM_INT's int32 and PX4's protocol ACKs it (measured)
 BAD_LAT_E7 = 2_140_000_000
+ACCEPTED, DENIED = 0, 2
+#: PX4's words for a vehicle without a valid mission (measured on PX4 SITL v1.18-dev)
+PX4_MODE_NOT_AVAILABLE = "Switching to Mission is currently not available"
+PX4_START_DENIED = "Mission start denied! No valid mission"
 
 
 @dataclass(frozen=True)
@@ -59,6 +63,37 @@ class Outcome:
     @property
     def in_mission_mode(self) -> bool:
         return self.custom_mode_after == PX4_AUTO_MISSION
+
+
+def no_valid_mission_mismatches(out: Outcome) -> list[str]:
+    """How ``out`` differs from PX4's answers to Mission mode / MISSION_START without a valid
+    mission: DO_SET_MODE ACKed (0) with the "not available" STATUSTEXT and no mode change,
+    MISSION_START DENIED (2) with "Mission start denied! No valid mission". Empty: the same."""
+    bad = []
+    if out.set_mode is None or out.set_mode.result != ACCEPTED or not any(
+            PX4_MODE_NOT_AVAILABLE in t for t in out.set_mode.texts):
+        bad.append(f"DO_SET_MODE answered {out.set_mode}")
+    if out.start is None or out.start.result != DENIED or not any(
+            PX4_START_DENIED in t for t in out.start.texts):
+        bad.append(f"MISSION_START answered {out.start}")
+    if out.in_mission_mode:
+        bad.append("the vehicle is in AUTO.MISSION")
+    return bad
+
+
+def during_upload_mismatches(out: Outcome) -> list[str]:
+    """How ``out`` (:meth:`Session.try_during_upload`) differs from PX4's answers: ARM,
+    DO_SET_MODE and MISSION_START accepted while the transfer is open, the upload then ACKed."""
+    bad = []
+    if out.extra.get("unanswered_seq") != 1:
+        bad.append(f"the transfer did not stay open at item 1: {out.extra}")
+    for name in ("arm", "set_mode", "start"):
+        answer = getattr(out, name)
+        if answer is None or answer.result != ACCEPTED:
+            bad.append(f"{name} answered {answer}")
+    if out.extra.get("upload_after") != ACCEPTED:
+        bad.append(f"the upload ended with {out.extra.get('upload_after')}")
+    return bad
 
 
 def mission_items(lat_deg: float, lon_deg: float, *, bad: str | None = None,
@@ -150,11 +185,18 @@ class Session:
         first = None
         far = high = 0.0
         last = None
-        deadline = time.monotonic() + vehicle_s / self.scale
+        t0_ms = None
+        # bounded by the vehicle's clock (time_boot_ms): a CPU-starved simulation runs slower
+        # than its nominal speed; the wall bound is only a guard
+        deadline = time.monotonic() + 5.0 + 10.0 * vehicle_s / self.scale
         while time.monotonic() < deadline:
             m = self._recv(0.1)
             if m is None or m.get_type() != "LOCAL_POSITION_NED":
                 continue
+            if t0_ms is None:
+                t0_ms = m.time_boot_ms
+            elif m.time_boot_ms - t0_ms >= vehicle_s * 1000.0:
+                break
             if first is None:
                 first = (m.x, m.y, m.z)
             far = max(far, math.hypot(m.x - first[0], m.y - first[1]))

@@ -18,15 +18,20 @@ started, flies north without end / hovers forever. simlink instead treats such a
 from __future__ import annotations
 
 import pytest
-from mission_safety_session import PX4_AUTO_MISSION, Session, mission_items
+from mission_safety_session import (
+    ACCEPTED,
+    PX4_AUTO_MISSION,
+    Session,
+    during_upload_mismatches,
+    mission_items,
+    no_valid_mission_mismatches,
+)
 from simlink_fixtures import serve
 
 from mission.link import open_link
-from simlink.autopilot.feasibility import MODE_NOT_AVAILABLE, START_DENIED
 from simlink.px4_modes import FlightMode
 
 SPEED = 5.0
-ACCEPTED, DENIED = 0, 2
 
 
 @pytest.fixture
@@ -41,13 +46,6 @@ def vehicle():
         srv.stop()
 
 
-def assert_refused_as_px4(out) -> None:
-    """PX4's answers to a vehicle without a valid mission (measured)."""
-    assert out.set_mode.result == ACCEPTED and MODE_NOT_AVAILABLE in out.set_mode.texts
-    assert out.start.result == DENIED and any(START_DENIED in t for t in out.start.texts)
-    assert not out.in_mission_mode
-
-
 @pytest.mark.parametrize("bad, why", [("lat", "latitude 214.0000000 deg out of range"),
                                       ("alt", "altitude nan m not finite")])
 def test_an_unflyable_mission_is_stored_but_never_started(vehicle, bad, why):
@@ -57,7 +55,7 @@ def test_an_unflyable_mission_is_stored_but_never_started(vehicle, bad, why):
     assert out.upload == ACCEPTED                      # the protocol ACKs it, as PX4 does
     assert any(t.startswith("Mission rejected: item 1: ") and why in t for t in s.texts), s.texts
     assert out.arm.result == ACCEPTED                  # arming in Hold, as PX4
-    assert_refused_as_px4(out)
+    assert no_valid_mission_mismatches(out) == []
     seen = s.observe(4.0)
     assert seen["far_m"] < 0.5 and seen["climb_m"] < 0.5   # it never left the ground
     assert srv.ap.mode is FlightMode.HOLD and srv.sim.crashed is None
@@ -66,7 +64,7 @@ def test_an_unflyable_mission_is_stored_but_never_started(vehicle, bad, why):
 def test_no_mission_is_refused_in_px4s_words(vehicle):
     _, s, _ = vehicle
     assert s.wait_ready(10.0)
-    assert_refused_as_px4(s.try_without_mission())
+    assert no_valid_mission_mismatches(s.try_without_mission()) == []
 
 
 def test_a_bad_mission_uploaded_in_flight_stops_the_mission(vehicle):
@@ -74,7 +72,8 @@ def test_a_bad_mission_uploaded_in_flight_stops_the_mission(vehicle):
     assert s.wait_ready(10.0)
     assert s.upload(mission_items(lat, lon, north_m=30.0)) == ACCEPTED
     assert s.start_mission().result == ACCEPTED
-    s.wait(lambda m: srv.ap.missions.current_seq >= 1 and srv.sim.pos_ned_m[2] < -4.0, 20.0)
+    assert s.wait(lambda m: srv.ap.missions.current_seq >= 1 and srv.sim.pos_ned_m[2] < -4.0,
+                  20.0) is not None
     assert s.upload(mission_items(lat, lon, bad="lat")) == ACCEPTED
     s.drain(3.0)
     assert srv.ap.mode is FlightMode.HOLD
@@ -89,9 +88,7 @@ def test_commands_during_an_upload_are_answered_as_px4(vehicle):
     assert s.wait_ready(10.0)
     assert s.upload(mission_items(lat, lon, north_m=10.0)) == ACCEPTED
     out = s.try_during_upload(mission_items(lat, lon, north_m=20.0))
-    assert out.extra["unanswered_seq"] == 1
-    assert (out.arm.result, out.set_mode.result, out.start.result) == (ACCEPTED,) * 3
-    assert out.extra["upload_after"] == ACCEPTED
+    assert during_upload_mismatches(out) == []
     seen = s.observe(12.0)
     assert seen["armed"] and seen["custom_mode"] == PX4_AUTO_MISSION
-    assert seen["far_m"] > 12.0                 # on to the new mission's waypoint, 20 m north
+    assert seen["far_m"] > 12.0, (seen, srv.sim.pos_ned_m)  # to the new waypoint, 20 m north
