@@ -262,8 +262,9 @@ class Autopilot:
             return self._reject("Ready is not a selectable mode")
         if mode is FlightMode.OFFBOARD and not self.offboard.alive(self._t_s):
             return self._reject("Offboard not possible: no setpoint stream")
-        if mode is FlightMode.MISSION and not self.mission_valid:
-            # PX4 (measured): the command is ACKed, the mode stays, a STATUSTEXT says why
+        if mode is FlightMode.MISSION and not self.mission_valid and self.armed:
+            # PX4 (measured): armed, the command is ACKed, the mode stays, a STATUSTEXT says
+            # why; disarmed, the mode is entered and arming is refused
             log.info("Mission mode refused: %s", self.mission_problem or "no mission")
             self._events.append(StatusText(Severity.CRITICAL, MODE_NOT_AVAILABLE))
             return CommandOutcome.ok(MODE_NOT_AVAILABLE)

@@ -171,6 +171,8 @@ class MissionExecutor(Behaviour):
             self._reset_item(view, carry=False)
         if not self.items:
             self.ctx.mission_state = MissionState.NO_MISSION
+            if not view.armed:        # PX4 (measured): disarmed, the mode stays
+                return Guidance(None, PHASE_GROUND)
             return self._idle(view, FlightMode.HOLD, "no mission")
         if self.finished:
             return self._idle(view)

@@ -32,7 +32,7 @@ PREARM_BIT = mav.MAV_SYS_STATUS_PREARM_CHECK
 PX4_AUTO_MISSION = (4 << 16) | (4 << 24)
 #: latitude 214 deg: fits MISSION_ITEM_INT's int32 and PX4's protocol ACKs it (measured)
 BAD_LAT_E7 = 2_140_000_000
-ACCEPTED, DENIED = 0, 2
+ACCEPTED, TEMPORARILY_REJECTED, DENIED = 0, 1, 2
 #: PX4's words for a vehicle without a valid mission (measured on PX4 SITL v1.18-dev)
 PX4_MODE_NOT_AVAILABLE = "Switching to Mission is currently not available"
 PX4_START_DENIED = "Mission start denied! No valid mission"
@@ -65,19 +65,34 @@ class Outcome:
         return self.custom_mode_after == PX4_AUTO_MISSION
 
 
-def no_valid_mission_mismatches(out: Outcome) -> list[str]:
-    """How ``out`` differs from PX4's answers to Mission mode / MISSION_START without a valid
-    mission: DO_SET_MODE ACKed (0) with the "not available" STATUSTEXT and no mode change,
-    MISSION_START DENIED (2) with "Mission start denied! No valid mission". Empty: the same."""
+def no_valid_mission_mismatches(out: Outcome, *, armed: bool) -> list[str]:
+    """How ``out`` differs from PX4's answers without a valid mission (empty: the same).
+
+    Disarmed (:meth:`Session.try_without_mission`): DO_SET_MODE AUTO.MISSION accepted and the
+    mode entered, ARM then TEMPORARILY_REJECTED (1). Armed in Hold (``try_bad_mission`` and
+    :meth:`Session.try_armed_without_mission`): DO_SET_MODE ACKed (0) but the mode not entered,
+    the STATUSTEXT "Switching to Mission is currently not available". Both: MISSION_START
+    DENIED (2) with "Mission start denied! No valid mission".
+    """
     bad = []
-    if out.set_mode is None or out.set_mode.result != ACCEPTED or not any(
-            PX4_MODE_NOT_AVAILABLE in t for t in out.set_mode.texts):
+    if out.set_mode is None or out.set_mode.result != ACCEPTED:
         bad.append(f"DO_SET_MODE answered {out.set_mode}")
+    if armed:
+        if out.arm is None or out.arm.result != ACCEPTED:
+            bad.append(f"ARM in Hold answered {out.arm}")
+        if out.set_mode is not None and not any(PX4_MODE_NOT_AVAILABLE in t
+                                                for t in out.set_mode.texts):
+            bad.append(f"DO_SET_MODE said {out.set_mode.texts}, not {PX4_MODE_NOT_AVAILABLE!r}")
+        if out.in_mission_mode:
+            bad.append("the vehicle is in AUTO.MISSION")
+    else:
+        if out.arm is None or out.arm.result != TEMPORARILY_REJECTED:
+            bad.append(f"ARM in AUTO.MISSION answered {out.arm}")
+        if out.armed_after:
+            bad.append("the vehicle armed")
     if out.start is None or out.start.result != DENIED or not any(
             PX4_START_DENIED in t for t in out.start.texts):
         bad.append(f"MISSION_START answered {out.start}")
-    if out.in_mission_mode:
-        bad.append("the vehicle is in AUTO.MISSION")
     return bad
 
 
@@ -309,11 +324,22 @@ class Session:
 
     # -- whole attempts -----------------------------------------------------------------------
     def try_without_mission(self) -> Outcome:
-        """DO_SET_MODE AUTO.MISSION and MISSION_START with no mission stored (no arming)."""
+        """Disarmed: DO_SET_MODE AUTO.MISSION, ARM, MISSION_START."""
         out = Outcome()
         out.set_mode = self.set_mode_mission()
+        out.arm = self.arm()
         out.start = self.start_mission()
         return self.snapshot(out, 1.0)
+
+    def try_armed_without_mission(self) -> Outcome:
+        """Armed in Hold on the ground: DO_SET_MODE AUTO.MISSION, MISSION_START; disarmed after."""
+        out = Outcome()
+        out.arm = self.arm()
+        out.set_mode = self.set_mode_mission()
+        out.start = self.start_mission()
+        self.snapshot(out, 0.5)
+        self.disarm()
+        return out
 
     def try_bad_mission(self, rows: list[tuple]) -> Outcome:
         """Upload ``rows``, then arm, DO_SET_MODE AUTO.MISSION and MISSION_START."""

@@ -4,9 +4,10 @@ The scripted session (``mission_safety_session``) is the one
 ``tests/px4/test_px4_mission_safety.py`` runs against PX4 SITL; the expected answers below are
 PX4's, measured there:
 
-- no valid mission: DO_SET_MODE AUTO.MISSION is ACKed (0) but the mode stays, with the STATUSTEXT
-  "Switching to Mission is currently not available"; MISSION_START is DENIED (2) with
-  "Mission start denied! No valid mission"; arming in Hold is allowed.
+- no valid mission: armed in Hold, DO_SET_MODE AUTO.MISSION is ACKed (0) but the mode stays,
+  with the STATUSTEXT "Switching to Mission is currently not available"; disarmed, the mode is
+  entered and ARM is refused (1); MISSION_START is DENIED (2) with "Mission start denied! No
+  valid mission".
 - a transfer in progress: ARM, DO_SET_MODE and MISSION_START are all accepted; the vehicle flies
   the stored mission, and the new one once the upload completes.
 
@@ -55,16 +56,19 @@ def test_an_unflyable_mission_is_stored_but_never_started(vehicle, bad, why):
     assert out.upload == ACCEPTED                      # the protocol ACKs it, as PX4 does
     assert any(t.startswith("Mission rejected: item 1: ") and why in t for t in s.texts), s.texts
     assert out.arm.result == ACCEPTED                  # arming in Hold, as PX4
-    assert no_valid_mission_mismatches(out) == []
+    assert no_valid_mission_mismatches(out, armed=True) == []
     seen = s.observe(4.0)
     assert seen["far_m"] < 0.5 and seen["climb_m"] < 0.5   # it never left the ground
     assert srv.ap.mode is FlightMode.HOLD and srv.sim.crashed is None
 
 
 def test_no_mission_is_refused_in_px4s_words(vehicle):
-    _, s, _ = vehicle
+    srv, s, _ = vehicle
     assert s.wait_ready(10.0)
-    assert no_valid_mission_mismatches(s.try_without_mission()) == []
+    assert no_valid_mission_mismatches(s.try_armed_without_mission(), armed=True) == []
+    s.wait(lambda m: not srv.sim.armed, 5.0)
+    s.command(176, 1.0, 4.0, 3.0)                          # back to Hold
+    assert no_valid_mission_mismatches(s.try_without_mission(), armed=False) == []
 
 
 def test_a_bad_mission_uploaded_in_flight_stops_the_mission(vehicle):

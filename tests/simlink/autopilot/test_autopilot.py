@@ -92,11 +92,17 @@ def test_stick_modes_rejected_without_manual_control(flight: Flight, mode: Fligh
 
 def test_mode_preconditions(flight: Flight) -> None:
     ap = flight.ap
-    # PX4 (measured): ACKed, but the mode stays and a STATUSTEXT says it is not available
+    # PX4 (measured) without a mission: disarmed, Mission mode is entered but arming refused;
+    # armed, the mode is ACKed but not entered, a STATUSTEXT saying it is not available
+    assert ap.set_mode(FlightMode.MISSION).accepted and ap.mode is FlightMode.MISSION
+    assert ap.arm().result == MavResult.TEMPORARILY_REJECTED
+    assert ap.start_mission().result == MavResult.DENIED
+    assert ap.set_mode(FlightMode.HOLD).accepted and ap.arm().accepted
     out = ap.set_mode(FlightMode.MISSION)
     assert out.accepted and out.text == "Switching to Mission is currently not available"
     assert ap.mode is FlightMode.HOLD
-    assert ap.start_mission().result == MavResult.DENIED
+    assert ap.disarm().accepted
+    ap.drain_events()
     assert "setpoint" in ap.set_mode(FlightMode.OFFBOARD).text
     assert ap.do_set_mode(math.nan, math.nan, math.nan).result == MavResult.TEMPORARILY_REJECTED
     assert ap.do_set_mode(1, 4, 6).accepted and ap.mode is FlightMode.LAND   # always allowed
