@@ -238,6 +238,25 @@ class Session:
         return None if hb is None else bool(hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
 
     # -- steps --------------------------------------------------------------------------------
+    #: streams PX4's onboard link sends at high rates that this session never reads
+    NOISY_STREAMS = (mav.MAVLINK_MSG_ID_HIGHRES_IMU, mav.MAVLINK_MSG_ID_ATTITUDE,
+                     mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, mav.MAVLINK_MSG_ID_ODOMETRY,
+                     mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, mav.MAVLINK_MSG_ID_ALTITUDE,
+                     mav.MAVLINK_MSG_ID_DISTANCE_SENSOR, mav.MAVLINK_MSG_ID_ATTITUDE_TARGET,
+                     mav.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED,
+                     mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, mav.MAVLINK_MSG_ID_VFR_HUD,
+                     mav.MAVLINK_MSG_ID_GPS_RAW_INT, mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE)
+
+    def quiet_streams(self) -> None:
+        """Switch off the streams this session does not read (SET_MESSAGE_INTERVAL -1): PX4 at
+        5x real time sends ~2,000 messages/s on its onboard link, and a client parsing them all
+        on a busy machine answers mission requests too late for PX4's transfer timeout."""
+        for msg_id in self.NOISY_STREAMS:
+            self.conn.mav.command_long_send(self.conn.target_system, self.conn.target_component,
+                                            mav.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, -1,
+                                            0, 0, 0, 0, 0)
+        self.drain(0.5)
+
     def wait_ready(self, timeout_s: float = 60.0) -> bool:
         """Wait for the vehicle's pre-arm checks to pass (SYS_STATUS PREARM_CHECK healthy)."""
         return self.wait(lambda m: m.get_type() == "SYS_STATUS" and self.prearm_ok,

@@ -44,6 +44,7 @@ def px4_session(px4_factory):
     try:
         wait_heartbeat(conn, 20.0, url=sitl.api_url)
         s = Session(conn, time_scale=SPEED)
+        s.quiet_streams()
         assert s.wait_ready(30.0), "PX4's pre-arm checks did not pass"
         yield s
     finally:
