@@ -12,6 +12,8 @@ import pytest
 pytest.importorskip("mavsdk")
 from simlink_fixtures import free_udp_port, serve  # noqa: E402
 
+pytestmark = pytest.mark.slow  # a loopback flight: 18 s
+
 DOC = Path(__file__).resolve().parents[2] / "docs" / "simlink-mavlink.md"
 
 

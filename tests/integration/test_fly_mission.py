@@ -6,7 +6,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from mission.cli import main
+
+pytestmark = pytest.mark.slow  # loopback flights: 48 s and 27 s
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -21,6 +21,8 @@ from simlink.params import PAPER_QUAD
 from simlink.sim import Simulation
 from simlink.wind import WindConfig
 
+pytestmark = pytest.mark.slow  # loopback flights: 6 s each + 6 s setup
+
 ROOT = Path(__file__).resolve().parents[2]
 
 

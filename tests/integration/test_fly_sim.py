@@ -56,6 +56,7 @@ def _check_completed(rep: dict, out: Path) -> None:
     assert kinds["HEARTBEAT"] > 10 and kinds["LOCAL_POSITION_NED"] > 100
 
 
+@pytest.mark.slow  # 17 s small, 49 s substation (loaded machine)
 @pytest.mark.parametrize("name", ["small", "substation"])
 def test_fly_sim_completes_as_flown(name, tmp_path, capsys):
     out = tmp_path / "out"
@@ -78,6 +79,7 @@ def test_fly_sim_completes_as_flown(name, tmp_path, capsys):
     assert (out / "report.json").exists()  # the plan's outputs sit beside the flight
 
 
+@pytest.mark.slow  # 11 s
 def test_link_cut_mid_flight_is_a_clear_aborted_report(tmp_path):
     out = tmp_path / "out"
     args = _args(str(ROOT / "missions" / "small.json"), "--sim", "--out", str(out), "--quiet")
@@ -91,6 +93,7 @@ def test_link_cut_mid_flight_is_a_clear_aborted_report(tmp_path):
     assert 8.0 < rep["flown_duration_s"] < 8.0 + 5.0
 
 
+@pytest.mark.slow  # 10 s
 def test_ctrl_c_mid_flight_leaves_hold_and_a_report(tmp_path):
     out = tmp_path / "out"
     args = _args(str(ROOT / "missions" / "small.json"), "--sim", "--out", str(out), "--quiet")
@@ -105,6 +108,7 @@ def test_ctrl_c_mid_flight_leaves_hold_and_a_report(tmp_path):
     assert rep["vehicle_after"]["final_mode"] == "HOLD" and rep["vehicle_after"]["armed"]
 
 
+@pytest.mark.slow  # 7 s
 def test_home_far_from_start_is_refused_before_arming(tmp_path, monkeypatch, capsys):
     real = cmd_fly.SimVehicle
 
@@ -125,6 +129,7 @@ def test_home_far_from_start_is_refused_before_arming(tmp_path, monkeypatch, cap
     assert not elsewhere.sim.server.sim.armed
 
 
+@pytest.mark.slow  # 22 s
 def test_threaded_simulator_at_speed(tmp_path):
     out = tmp_path / "out"
     rc = main(["fly", str(ROOT / "missions" / "small.json"), "--sim", "--speed", "4",
@@ -149,6 +154,7 @@ def test_bad_options_are_one_line_and_exit_2(argv, needle, tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.slow  # 19 s
 def test_connect_to_a_served_vehicle_on_the_wall_clock(tmp_path):
     """The path a real PX4 takes: ``--connect udpin:...`` on the wall clock (the vehicle's
     simulator runs at 4x, given as --speed), the vehicle sending to us like PX4's API link."""
@@ -174,6 +180,7 @@ def test_scenario_loads():  # the helper scenario is the bundled one
     assert Scenario.from_file(ROOT / "missions" / "small.json").pois
 
 
+@pytest.mark.slow  # 16 s
 def test_a_real_sigint_mid_flight_leaves_hold(tmp_path):
     """SIGINT to the ``mission fly`` process (real time, --speed 1): Hold, report, exit 1."""
     import os
@@ -240,6 +247,7 @@ def test_progress_line_on_a_terminal_shows_phase_time_pois_and_off_path():
     assert quiet.getvalue() == ""  # silent in pipes
 
 
+@pytest.mark.slow  # 34 s
 def test_ten_percent_packet_loss_both_ways_still_completes(tmp_path, monkeypatch):
     """simlink's seeded fault injection drops 10 % of the packets in each direction: commands
     are retried until acknowledged, the stream and the watchdogs ride it out."""

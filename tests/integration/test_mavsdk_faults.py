@@ -17,6 +17,7 @@ from simlink_fixtures import free_udp_port, serve, wait_for  # noqa: E402
 
 from simlink.transport import Faults  # noqa: E402
 
+pytestmark = pytest.mark.slow  # a loopback flight: 8 s
 
 def test_mission_round_trip_and_commands_under_loss_and_delay():
     port = free_udp_port()

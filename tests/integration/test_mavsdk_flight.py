@@ -18,6 +18,8 @@ from mavsdk.plugins.offboard import Offboard, PositionNedYaw  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode, LandedState, Telemetry  # noqa: E402
 from simlink_fixtures import free_udp_port, serve, wait_for  # noqa: E402
 
+pytestmark = pytest.mark.slow  # a loopback flight: 12 s
+
 SPEED = 4.0
 
 

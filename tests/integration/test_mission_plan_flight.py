@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 os.environ.setdefault("MAVLINK20", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission"))
 from qgc_paths import bundled  # noqa: E402
@@ -19,6 +21,7 @@ from mission.mission_client import MissionClient  # noqa: E402
 from mission.qgcplan import NAV_WAYPOINT, export_plan  # noqa: E402
 
 
+@pytest.mark.slow  # 8 s
 def test_planned_mission_flies_on_simlink():
     sc, xy = bundled("small.json")
     plan = export_plan(sc, xy).plan
@@ -66,6 +69,7 @@ def test_planned_mission_flies_on_simlink():
         srv.stop()
 
 
+@pytest.mark.slow  # 45 s
 def test_cli_upload_start_flies_substation(tmp_path, capsys):
     """`mission upload PLAN --connect URL --start` on the bigger bundled site: the vehicle
     arms, flies the plan in Mission mode, photographs every POI and lands (open route)."""

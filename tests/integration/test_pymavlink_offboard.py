@@ -9,9 +9,12 @@ import math
 import threading
 import time
 
+import pytest
 from pymavlink.dialects.v20 import common as m2
 from simlink_fixtures import serve, wait_for
 from test_pymavlink_flight import _command, _connect
+
+pytestmark = pytest.mark.slow  # a loopback flight: 9 s
 
 POS_YAW = 2552  # position + yaw (MAVSDK's set_position_ned mask)
 

@@ -6,6 +6,7 @@ import socket
 import time
 from pathlib import Path
 
+import pytest
 from fuzzing import Fuzzer
 from mavlink_client import Client
 from pymavlink.dialects.v20 import common as m2
@@ -19,6 +20,7 @@ SMALL = Path(__file__).resolve().parents[3] / "missions" / "small.json"
 N_PACKETS = 100_000
 
 
+@pytest.mark.slow  # 27 s
 def test_fuzz_flood_then_heartbeat_and_flight():
     cfg = ServeConfig(links=(LinkSpec("udpin:127.0.0.1:0"),), speed=1.0)
     srv = build_server(Scenario.from_file(SMALL), cfg).start()  # the real autopilot
