@@ -11,9 +11,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow  # a pytest subprocess planning the bundled plans first: 10 s, 50 s loaded
 def test_mavsdk_tests_skip_when_mavsdk_is_absent(tmp_path):
     fake = tmp_path / "mavsdk"
     fake.mkdir()
