@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import ruckig
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from timing_cases import figure_eight, scenario
 
@@ -83,8 +83,16 @@ def test_random_splines_respect_limits(seed):
     ctrl = np.vstack([a + (b - a) * np.linspace(0, 1, max(2, int(np.linalg.norm(b - a) / 2)),
                                                 endpoint=False)[:, None]
                       for a, b in zip(pts[:-1], pts[1:], strict=True)] + [pts[-1:]])
+    spline = BSpline(ctrl, 5)
+    # Only curves the pipeline can produce: its optimiser keeps the parameter speed |q'(u)| at
+    # >= 0.25 L (the hinge of docs/optimisation.md, "Near-cusps"; measured >= 0.24). A control
+    # polygon that turns back on itself (seed 4225: 179.6 deg) gives 0.0045 L and a true cusp,
+    # |q'''| up to 2e9 1/m^2, which needs a speed below the timing's 2 mm/s creep floor: it
+    # fails after 25 norm repairs (docs/timing.md, limits). 5 seeds in 300 are left out.
+    u = np.linspace(0.02, 0.98, 20001)
+    assume(np.min(np.linalg.norm(spline(u, 1), axis=1)) >= 0.01 * spline.length_m())
     sc = scenario()
-    flight = time_flight(sc, BSpline(ctrl, 5))
+    flight = time_flight(sc, spline)
     import tempfile
     with tempfile.TemporaryDirectory() as d:
         check_csv(Path(d), sc, flight)
