@@ -7,10 +7,12 @@ calls :meth:`Autopilot.update` once per control tick with the simulation time, a
 events. Behaviour follows PX4's commander and navigator (see ``docs/simlink-autopilot.md``):
 
 - arm: only landed (unless forced with 21196), not crashed, in an armable mode (MISSION needs a
-  mission, OFFBOARD a live setpoint stream); arming sets home. Disarm: only landed unless forced.
+  valid mission, :mod:`~simlink.autopilot.feasibility`; OFFBOARD a live setpoint stream); arming
+  sets home. Disarm: only landed unless forced.
   Auto-disarm COM_DISARM_LAND s after landing, COM_DISARM_PRFLT s after arming without takeoff.
 - modes: MANUAL / ALTCTL / POSCTL / STABILIZED / ACRO need stick input, which simlink has not:
-  rejected. OFFBOARD only while setpoints arrive at > 2 Hz. LAND is always allowed.
+  rejected. OFFBOARD only while setpoints arrive at > 2 Hz. LAND is always allowed. MISSION
+  without a valid mission: entered while disarmed, ACKed but not entered while armed (as PX4).
 - offboard loss: no setpoint for COM_OF_LOSS_T → leave OFFBOARD for COM_OBL_RC_ACT (Position /
   Altitude / Manual / Hold → Hold, 3 Return, 4 Land, 6 Terminate and 7 Disarm → motors off). If
   the stream is still absent COM_FAIL_ACT_T s after a Hold fallback, the failsafe escalates to
