@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 from hypothesis import settings
+from slow_tests import SLOW_TESTS
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSIONS = ROOT / "missions"
@@ -37,9 +38,22 @@ except ImportError:  # pragma: no cover
     pass
 
 
+def _is_listed_slow(item) -> bool:
+    path = item.nodeid.split("::", 1)[0]
+    name = getattr(item, "originalname", item.name)
+    callspec = getattr(item, "callspec", None)
+    ids = set(callspec.id.split("-")) if callspec is not None else set()
+    return any(path == f and (t is None or t == name) and (p is None or p in ids)
+               for f, t, p, _ in SLOW_TESTS)
+
+
 def pytest_collection_modifyitems(config, items):
-    """Under the explore profile, give every property test EXPLORE_FACTOR times the examples
-    its own ``@settings(max_examples=...)`` asks for (that decorator overrides a profile)."""
+    """Mark SLOW_TESTS ``slow``; under the explore profile, give every property test
+    EXPLORE_FACTOR times the examples its own ``@settings(max_examples=...)`` asks for (that
+    decorator overrides a profile)."""
+    for item in items:
+        if _is_listed_slow(item):
+            item.add_marker(pytest.mark.slow)
     if PROFILE != "explore":
         return
     for item in items:
