@@ -31,6 +31,10 @@ SLOW_TESTS: tuple[tuple[str, str | None, str | None, float], ...] = (
      None, 4.7),
     ("tests/mission/ordering/test_memetic.py", "test_pure_python_fallback_gives_the_same_tour",
      None, 4.7),
+    ("tests/mission/test_path.py", "test_bspline_derivatives_match_finite_differences", None, 4.8),
+    # five random missions flown on the real Simulation; its two regressions stay fast
+    ("tests/simlink/autopilot/test_executor.py", "test_random_missions_complete_in_order", None,
+     7.5),
     ("tests/integration/test_pymavlink_flight.py", "test_pymavlink_modes_arming_takeoff_rtl", None,
      5.3),
 )
