@@ -2,7 +2,10 @@
 
 Mission, fence and rally items (mission_type 0/1/2) are uploaded with the MAVLink mission
 protocol, downloaded back and compared item by item; ``--start`` then arms the vehicle and sends
-MAV_CMD_MISSION_START. The URL is pymavlink's (``udpin:127.0.0.1:14550``, ``udpout:...``,
+MAV_CMD_MISSION_START. Every item is checked before anything is sent
+(:mod:`mission.missioncheck`: a bad item is one error line naming the ``.plan`` field, exit 2);
+what comes back is compared allowing PX4's own normalisations (:mod:`mission.missioncompare`).
+The URL is pymavlink's (``udpin:127.0.0.1:14550``, ``udpout:...``,
 ``tcp:...``).
 """
 
@@ -13,6 +16,7 @@ import logging
 
 from mission.link import open_link
 from mission.mission_client import ITEM_TIMEOUT_S, RETRIES, TIMEOUT_S, MissionClient
+from mission.missioncheck import MissionItemError, check_plan
 from mission.qgcplan import QgcPlan
 
 log = logging.getLogger(__name__)
@@ -53,6 +57,10 @@ def run(args: argparse.Namespace) -> int:
     plans = plan.items_by_type()
     if args.no_fence:
         plans = {0: plans[0]}
+    try:  # every item, before the link is even opened
+        check_plan(plans, where=plan.field_path)
+    except MissionItemError as e:
+        raise MissionItemError(f"{plan.source or args.plan}: {e}") from None
     conn = open_link(args.connect, heartbeat_timeout_s=args.timeout_s)
     try:
         client = MissionClient(conn, timeout_s=args.retry_timeout_s,

@@ -19,11 +19,13 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
 from mission.errors import LinkError
 from mission.link import send_heartbeat
+from mission.missioncheck import check_items, check_plan
+from mission.missioncompare import Mismatch, compare
 from mission.missionitem import MissionItem
 
 log = logging.getLogger(__name__)
@@ -32,6 +34,7 @@ TIMEOUT_S = 1.5
 ITEM_TIMEOUT_S = 0.25
 RETRIES = 5
 TYPE_NAMES = {0: "mission", 1: "fence", 2: "rally"}
+MAV_MISSION_OPERATION_CANCELLED = 15
 
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 MAV_CMD_MISSION_START = 300
@@ -54,20 +57,6 @@ _CMD_RESULT_NAMES = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "
 def result_name(code: int) -> str:
     """MAV_MISSION_RESULT name for ``code``."""
     return _RESULT_NAMES.get(int(code), f"MAV_MISSION_RESULT {code}")
-
-
-@dataclass(frozen=True)
-class Mismatch:
-    """One difference between uploaded and downloaded items."""
-
-    mission_type: int
-    seq: int
-    uploaded: MissionItem | None
-    downloaded: MissionItem | None
-
-    def __str__(self) -> str:
-        return (f"{TYPE_NAMES.get(self.mission_type, self.mission_type)} item {self.seq}: "
-                f"uploaded {self.uploaded}, downloaded {self.downloaded}")
 
 
 class MissionClient:
@@ -127,16 +116,34 @@ class MissionClient:
         return f"{TYPE_NAMES.get(mission_type, mission_type)} (mission_type {mission_type})"
 
     # ------------------------------------------------------------------ upload
-    def upload(self, items: Sequence[MissionItem], mission_type: int = 0) -> None:
+    def upload(self, items: Sequence[MissionItem], mission_type: int = 0, *,
+               check: bool = True) -> None:
         """Upload ``items`` (seq 0..n-1) as the plan of ``mission_type``.
+
+        Every item is checked first (:func:`mission.missioncheck.check_items`; ``check=False``
+        skips that, for tests of the cancel path). Once MISSION_COUNT is out, any failure of
+        ours (a timeout, an item that cannot be packed, Ctrl-C) cancels the vehicle's transfer
+        with MISSION_ACK(MAV_MISSION_OPERATION_CANCELLED) before the error propagates.
 
         Raises
         ------
+        MissionItemError : an item that must not be sent (nothing was sent).
         LinkError : the vehicle rejected the plan (names the item last requested and the
             MAV_MISSION_RESULT), or stopped answering (names what we were waiting for).
         """
-        what = self._what(mission_type)
         items = [replace(it, seq=k, mission_type=mission_type) for k, it in enumerate(items)]
+        if check:
+            check_items(items, mission_type)
+        try:
+            self._upload(items, mission_type)
+        except _VehicleAnswered:
+            raise
+        except BaseException:
+            self.cancel(mission_type)
+            raise
+
+    def _upload(self, items: list[MissionItem], mission_type: int) -> None:
+        what = self._what(mission_type)
         n = len(items)
         ts, tc = self.target_system, self.target_component
         requested: int | None = None
@@ -168,8 +175,8 @@ class MissionClient:
                     return
                 where = ("MISSION_COUNT" if requested is None else
                          f"item {requested} ({_describe(items[requested])})")
-                raise LinkError(f"{what} upload rejected at {where}: {result_name(msg.type)} "
-                                f"({msg.type})")
+                raise _VehicleAnswered(f"{what} upload rejected at {where}: "
+                                       f"{result_name(msg.type)} ({msg.type})")
             seq = int(msg.seq)
             if not 0 <= seq < n:
                 raise LinkError(f"{what} upload: the vehicle requested item {seq}, "
@@ -178,6 +185,17 @@ class MissionClient:
                 progress_t = time.monotonic()
             requested = seq
             self._send_item(items[seq], msg_int=msg.get_type() == "MISSION_REQUEST_INT")
+
+    def cancel(self, mission_type: int = 0) -> None:
+        """MISSION_ACK(MAV_MISSION_OPERATION_CANCELLED): end the vehicle's transfer of
+        ``mission_type`` (an upload or a download in progress); best effort, never raises."""
+        try:
+            self._mav.mission_ack_send(self.target_system, self.target_component,
+                                       MAV_MISSION_OPERATION_CANCELLED, mission_type)
+            log.info("%s transfer cancelled (MISSION_ACK OPERATION_CANCELLED)",
+                     self._what(mission_type))
+        except Exception as e:  # noqa: BLE001 - the original error matters more
+            log.warning("could not cancel the %s transfer: %s", self._what(mission_type), e)
 
     def _send_item(self, it: MissionItem, *, msg_int: bool) -> None:
         ts, tc = self.target_system, self.target_component
@@ -195,7 +213,18 @@ class MissionClient:
 
     # ------------------------------------------------------------------ download
     def download(self, mission_type: int = 0) -> list[MissionItem]:
-        """Download the plan of ``mission_type``; LinkError on a timeout or a NACK."""
+        """Download the plan of ``mission_type``; LinkError on a timeout or a NACK.
+
+        A failure of ours half-way (timeout, Ctrl-C) cancels the vehicle's transfer."""
+        try:
+            return self._download(mission_type)
+        except _VehicleAnswered:
+            raise
+        except BaseException:
+            self.cancel(mission_type)
+            raise
+
+    def _download(self, mission_type: int) -> list[MissionItem]:
         what = self._what(mission_type)
         ts, tc = self.target_system, self.target_component
         budget_s = (self.retries + 1) * self.timeout_s
@@ -210,7 +239,7 @@ class MissionClient:
                             f"MISSION_REQUEST_LIST within {budget_s:g} s ({self.retries} "
                             f"retries of {self.timeout_s:g} s)")
         if count_msg.get_type() == "MISSION_ACK":
-            raise LinkError(f"{what} download rejected at MISSION_REQUEST_LIST: "
+            raise _VehicleAnswered(f"{what} download rejected at MISSION_REQUEST_LIST: "
                             f"{result_name(count_msg.type)} ({count_msg.type})")
         n = int(count_msg.count)
         out: list[MissionItem] = []
@@ -226,7 +255,7 @@ class MissionClient:
                     if msg is None:
                         break
                     if msg.get_type() == "MISSION_ACK":
-                        raise LinkError(f"{what} download rejected at item {seq}: "
+                        raise _VehicleAnswered(f"{what} download rejected at item {seq}: "
                                         f"{result_name(msg.type)} ({msg.type})")
                     if int(msg.seq) == seq:
                         got = msg
@@ -264,8 +293,9 @@ class MissionClient:
         ------
         LinkError : on a protocol failure, or naming the first items that differ.
         """
+        check_plan(plans)  # every type before anything is sent
         for mtype in sorted(plans):
-            self.upload(plans[mtype], mtype)
+            self.upload(plans[mtype], mtype, check=False)
         for mtype in sorted(plans):
             bad = compare(plans[mtype], self.download(mtype), mtype)
             if bad:
@@ -304,18 +334,8 @@ class MissionClient:
         log.info("mission started")
 
 
-def compare(uploaded: Sequence[MissionItem], downloaded: Sequence[MissionItem],
-            mission_type: int = 0) -> list[Mismatch]:
-    """Item-by-item differences (``MissionItem.same_as``; ``current`` is not compared, a
-    vehicle reports its own current item)."""
-    out = []
-    for k in range(max(len(uploaded), len(downloaded))):
-        a = uploaded[k] if k < len(uploaded) else None
-        b = downloaded[k] if k < len(downloaded) else None
-        if a is None or b is None or not replace(a, seq=k, mission_type=mission_type).same_as(
-                replace(b, mission_type=mission_type)):
-            out.append(Mismatch(mission_type, k, a, b))
-    return out
+class _VehicleAnswered(LinkError):
+    """The vehicle ended the transfer itself (a NACK): nothing of ours to cancel."""
 
 
 def _item_from_int(msg: Any, mission_type: int) -> MissionItem:

@@ -241,6 +241,20 @@ class QgcPlan:
                             autocontinue=0, mission_type=MISSION_TYPE_RALLY)
                 for k, (lat, lon, alt) in enumerate(self.rally_deg)]
 
+    def field_path(self, mission_type: int, seq: int) -> str:
+        """The ``.plan`` field an item of :meth:`items_by_type` comes from, e.g.
+        ``mission.items[3]``, ``geoFence.polygons[1].polygon[2]``, ``rallyPoints.points[0]``."""
+        if mission_type == MISSION_TYPE_MISSION:
+            return f"mission.items[{seq}]"
+        if mission_type == MISSION_TYPE_RALLY:
+            return f"rallyPoints.points[{seq}]"
+        k = seq
+        for n, poly in enumerate(self.polygons):
+            if k < len(poly.vertices_deg):
+                return f"geoFence.polygons[{n}].polygon[{k}]"
+            k -= len(poly.vertices_deg)
+        return f"geoFence.circles[{k}]"
+
     def items_by_type(self) -> dict[int, list[MissionItem]]:
         """{0: mission, 1: fence, 2: rally} items."""
         return {MISSION_TYPE_MISSION: self.mission_items(),
