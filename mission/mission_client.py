@@ -25,7 +25,7 @@ from typing import Any
 from mission.errors import LinkError
 from mission.link import send_heartbeat
 from mission.missioncheck import check_items, check_plan
-from mission.missioncompare import Mismatch, compare
+from mission.missioncompare import Mismatch, compare  # noqa: F401 - re-exported
 from mission.missionitem import MissionItem
 
 log = logging.getLogger(__name__)
@@ -136,7 +136,7 @@ class MissionClient:
             check_items(items, mission_type)
         try:
             self._upload(items, mission_type)
-        except _VehicleAnswered:
+        except _VehicleNackError:
             raise
         except BaseException:
             self.cancel(mission_type)
@@ -175,7 +175,7 @@ class MissionClient:
                     return
                 where = ("MISSION_COUNT" if requested is None else
                          f"item {requested} ({_describe(items[requested])})")
-                raise _VehicleAnswered(f"{what} upload rejected at {where}: "
+                raise _VehicleNackError(f"{what} upload rejected at {where}: "
                                        f"{result_name(msg.type)} ({msg.type})")
             seq = int(msg.seq)
             if not 0 <= seq < n:
@@ -218,7 +218,7 @@ class MissionClient:
         A failure of ours half-way (timeout, Ctrl-C) cancels the vehicle's transfer."""
         try:
             return self._download(mission_type)
-        except _VehicleAnswered:
+        except _VehicleNackError:
             raise
         except BaseException:
             self.cancel(mission_type)
@@ -239,7 +239,7 @@ class MissionClient:
                             f"MISSION_REQUEST_LIST within {budget_s:g} s ({self.retries} "
                             f"retries of {self.timeout_s:g} s)")
         if count_msg.get_type() == "MISSION_ACK":
-            raise _VehicleAnswered(f"{what} download rejected at MISSION_REQUEST_LIST: "
+            raise _VehicleNackError(f"{what} download rejected at MISSION_REQUEST_LIST: "
                             f"{result_name(count_msg.type)} ({count_msg.type})")
         n = int(count_msg.count)
         out: list[MissionItem] = []
@@ -255,7 +255,7 @@ class MissionClient:
                     if msg is None:
                         break
                     if msg.get_type() == "MISSION_ACK":
-                        raise _VehicleAnswered(f"{what} download rejected at item {seq}: "
+                        raise _VehicleNackError(f"{what} download rejected at item {seq}: "
                                         f"{result_name(msg.type)} ({msg.type})")
                     if int(msg.seq) == seq:
                         got = msg
@@ -334,7 +334,7 @@ class MissionClient:
         log.info("mission started")
 
 
-class _VehicleAnswered(LinkError):
+class _VehicleNackError(LinkError):
     """The vehicle ended the transfer itself (a NACK): nothing of ours to cancel."""
 
 
