@@ -358,8 +358,11 @@ def summary(rep: dict[str, Any], flight_dir: Path) -> str:
         lines.append(f"  min clearance as flown {cl['distance_m']:.2f} m (obstacle "
                      f"{cl['obstacle']}); collision: {'YES' if cl['collision'] else 'no'}")
     if rep.get("mode") == "mission":
-        lines.append(f"  mission items reached {len(rep.get('mission_items_reached', []))}, "
-                     f"photos {rep.get('photos')}")
+        m = rep.get("mission") or {}
+        done = (f"{m['items_done']} of {m['items']}" if m else
+                str(len(rep.get("mission_items_reached", []))))
+        lines.append(f"  mission items reached {done}, photos {rep.get('photos')}"
+                     + (f" ({m['photos']['source']})" if m else ""))
     sp = rep.get("setpoints") or {}
     if sp.get("achieved_rate_hz"):
         lines.append(f"  setpoints {sp['achieved_rate_hz']:.1f} Hz, jitter "

@@ -105,6 +105,10 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
                                      _r(energy[-1, 1] - energy[0, 1], 1) if len(energy) > 1
                                      else None)
     rep["photos"] = facts.get("photos") if mode == "mission" else 0
+    mission_facts = getattr(record, "mission", None)  # missionfly.MissionRecord
+    if mode == "mission" and mission_facts:  # photos as the vehicle reported them
+        rep["photos"] = mission_facts["photos"]["count"]
+        rep["mission"] = mission_facts
     rep["setpoints"] = record.timing.summary()
     st = record.link.state
     rep["mission_items_reached"] = list(st.mission_reached)

@@ -1,25 +1,36 @@
-"""Fly the plan in PX4 Mission mode: upload the ``.plan`` mission, arm, MISSION_START, watch.
+"""Fly the plan in PX4 Mission mode: upload the ``.plan``, arm, MISSION_START, watch.
 
 The same pre-flight checks as the offboard streamer (:class:`mission.offboard.OffboardFlight`),
-then the mission items of the plan's ``.plan`` (:mod:`mission.qgcplan`) go up with the project's
-uploader (:class:`mission.mission_client.MissionClient`, upload + download + compare), the
-vehicle is armed and started (MAV_CMD_MISSION_START), and the flight is watched: heartbeat (link
-loss), mode (leaving Mission mode while airborne = the pilot or a failsafe: stop, report),
-MISSION_ITEM_REACHED progress, until the vehicle has landed and disarmed. A mission that ends
-hovering is landed with NAV_LAND. Ctrl-C switches to Hold, as in offboard.
+then the mission, geofence and rally items of the plan's ``.plan`` (:mod:`mission.qgcplan`) go
+up with the project's uploader (:class:`mission.mission_client.MissionClient`: checked, uploaded,
+downloaded and compared), the vehicle is armed (retried while PX4 refuses, e.g. "heading
+estimate not stable" for about 15 s after boot, up to :data:`ARM_WINDOW_S`) and started
+(MAV_CMD_MISSION_START), and the flight is watched: heartbeat (link loss), mode (leaving Mission
+mode while airborne = the pilot or a failsafe: stop, report; RTL after the mission's own final
+RETURN_TO_LAUNCH is the plan), MISSION_ITEM_REACHED progress, until the vehicle has landed and
+disarmed. A mission that ends hovering is landed with NAV_LAND. Ctrl-C switches to Hold.
+
+Progress: PX4 runs an item's DO commands in the same step as the waypoint before them and
+reports only the latest reached seq per update (small.json: 9 distinct MISSION_ITEM_REACHED
+seqs for 22 items), so "items done" is the highest reached seq + 1 (items run in order; our
+plans have no DO_JUMP). Photos are what the vehicle reports (:mod:`mission.camerafeed`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import logging
+import socket
+from dataclasses import dataclass, field, fields
 from typing import Any
 
+from mission.camerafeed import PhotoLog
 from mission.errors import LinkError
 from mission.offboard import (
     CMD_ARM_DISARM,
     CMD_NAV_LAND,
     FlightError,
+    FlightRecord,
     FlyConfig,
     OffboardFlight,
     Outcome,
@@ -30,7 +41,18 @@ from mission.vehicle import MODE_HOLD, MODE_LAND, MODE_MISSION, VehicleLink
 
 log = logging.getLogger(__name__)
 CMD_MISSION_START = 300
+NAV_WAYPOINT, NAV_RETURN_TO_LAUNCH, IMAGE_START_CAPTURE = 16, 20, 2000
+RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
+ARM_WINDOW_S = 40.0
+"""How long (flight clock) arming is retried while the vehicle refuses it."""
 _OK_WHILE_FLYING = (MODE_MISSION, MODE_LAND, "TAKEOFF")
+
+
+@dataclass(frozen=True)
+class MissionRecord(FlightRecord):
+    """A :class:`FlightRecord` plus ``mission``: items done, waypoints, photos reported."""
+
+    mission: dict[str, Any] = field(default_factory=dict)
 
 
 class MissionFlight(OffboardFlight):
@@ -46,30 +68,75 @@ class MissionFlight(OffboardFlight):
             raise FlightError("--mode mission needs the .plan export (mission.qgcplan), "
                                 "which this build does not have")
         self.plan_doc = plan_result.qgc_plan
+        self.items = self.plan_doc.mission_items()
+        self.photos = PhotoLog()
+
+    def run(self) -> MissionRecord:
+        """Fly (see :meth:`OffboardFlight.run`); the record adds the mission's progress."""
+        if getattr(self.link.conn, "message_hooks", None) is not None:
+            self.photos.attach(self.link.conn)
+        enlarge_receive_buffer(self.link.conn)
+        rec = super().run()
+        return MissionRecord(**{f.name: getattr(rec, f.name) for f in fields(FlightRecord)},
+                             mission=self.mission_summary())
+
+    def mission_summary(self) -> dict[str, Any]:
+        """Items and waypoints done, distinct reached seqs, photos (count, source, per POI)."""
+        reached = sorted(set(self.link.state.mission_reached))
+        done = reached[-1] + 1 if reached else 0
+        wps = [k for k, it in enumerate(self.items) if it.command == NAV_WAYPOINT]
+        return {"items": len(self.items), "items_done": done,
+                "reached_seqs": reached,
+                "waypoints": len(wps), "waypoints_done": sum(k < done for k in wps),
+                "photo_items": sum(it.command == IMAGE_START_CAPTURE for it in self.items),
+                "photos": self.photos.summary(self.scenario)}
 
     def _fly(self) -> tuple[Outcome, str]:
         from mission.mission_client import MissionClient
+        from mission.missioncheck import MissionItemError
 
-        items = self.plan_doc.mission_items()
+        items = self.items
+        plans = self.plan_doc.items_by_type()
+        self.photos.target_system = self.link.target_system
         self._set_phase("upload")
         background = getattr(self.clock, "running", None) or contextlib.nullcontext
         try:
             with background():  # a lockstep simulator runs on its own while the uploader waits
                 MissionClient(self.link.conn, target_system=self.link.target_system
-                              ).upload_and_verify({0: items})
-        except LinkError as e:
+                              ).upload_and_verify(plans)
+        except (LinkError, MissionItemError) as e:
             return Outcome.ABORTED, f"mission upload failed: {e}"
-        log.info("uploaded %d mission items (verified by download)", len(items))
+        log.info("uploaded %d mission, %d fence, %d rally items (verified by download)",
+                 len(items), len(plans[1]), len(plans[2]))
         self.link.pump(self.clock.now_s())
         self._set_phase("arm")
-        if not self._command_wait(CMD_ARM_DISARM, (1,)):
-            return Outcome.ABORTED, f"arming refused ({self.link.state.last_text})"
+        refusal = self._arm()
+        if refusal:
+            return Outcome.ABORTED, refusal
         if not self._command_wait(CMD_MISSION_START, (0, 0)):
             return Outcome.ABORTED, f"MISSION_START refused ({self.link.state.last_text})"
         if not self._wait(lambda: self.link.state.mode == MODE_MISSION, 3.0):
             return Outcome.ABORTED, f"vehicle not in Mission mode (mode {self.link.state.mode})"
         self._set_phase("mission")
         return self._watch_mission(len(items))
+
+    def _arm(self) -> str:
+        """Arm, retried every second while refused, for :data:`ARM_WINDOW_S`; "" when armed,
+        else the reason (PX4's last STATUSTEXT)."""
+        end = self.clock.now_s() + ARM_WINDOW_S
+        tries = 0
+        while True:
+            tries += 1
+            if self._command_wait(CMD_ARM_DISARM, (1,)):
+                if tries > 1:
+                    log.info("armed after %d attempts", tries)
+                return ""
+            t = self.clock.now_s()
+            if t >= end or not self.link.alive(t, self.cfg.link_timeout_s):
+                return (f"arming refused ({tries} attempts over {ARM_WINDOW_S:g} s): "
+                        f"{self.link.state.last_text or 'no reason given'}")
+            log.info("arming refused (%s); retrying", self.link.state.last_text)
+            self._wait(lambda: False, 1.0)
 
     def _watch_mission(self, n_items: int) -> tuple[Outcome, str]:
         st = self.link.state
@@ -89,16 +156,18 @@ class MissionFlight(OffboardFlight):
             if st.crash_text:
                 self._t_end = t
                 return Outcome.CRASHED, st.crash_text
+            done = bool(st.mission_reached) and max(st.mission_reached) >= n_items - 1
             if not st.armed and (st.landed_state in (None, 1)):
                 self._t_end = t
-                reached = sorted(set(st.mission_reached))
-                if reached and reached[-1] >= n_items - 1:
-                    return Outcome.COMPLETED, (f"mission flown: {len(reached)} of {n_items} "
-                                               "items reached; landed and disarmed")
-                return Outcome.ABORTED, (f"disarmed after {len(reached)} of {n_items} "
+                n_done = max(st.mission_reached) + 1 if st.mission_reached else 0
+                if done:
+                    return Outcome.COMPLETED, (f"mission flown: {n_items} of {n_items} "
+                                               "mission items reached; landed and disarmed")
+                return Outcome.ABORTED, (f"disarmed after {n_done} of {n_items} "
                                          "mission items")
-            if st.armed and st.mode not in _OK_WHILE_FLYING and not landing_sent:
-                done = bool(st.mission_reached) and max(st.mission_reached) >= n_items - 1
+            final_rtl = done and self.items[-1].command == NAV_RETURN_TO_LAUNCH
+            if st.armed and st.mode not in _OK_WHILE_FLYING and not landing_sent and not (
+                    final_rtl and st.mode == "RTL"):
                 if done and st.mode == MODE_HOLD:  # the mission ended hovering: land it
                     self._command_wait(CMD_NAV_LAND, ())
                     landing_sent = True
@@ -119,4 +188,20 @@ class MissionFlight(OffboardFlight):
         return None
 
 
-__all__ = ["MissionFlight"]
+def enlarge_receive_buffer(conn: Any, size: int = RECEIVE_BUFFER_BYTES) -> int:
+    """Ask for a ``size``-byte UDP receive buffer on ``conn``'s socket; returns what the
+    kernel granted (0 without a socket). PX4 SITL at speed factor 5 sends ~2,500 messages/s on
+    its API link; the default buffer (212 kB, ~250 small datagrams) overflowed whenever this
+    process was starved for ~0.1 s on a busy machine: 4.6 % of PX4's packets lost in one
+    small.json flight, among them a CAMERA_TRIGGER / CAMERA_IMAGE_CAPTURED pair."""
+    sock = getattr(conn, "port", None)
+    if not isinstance(sock, socket.socket) or sock.type != socket.SOCK_DGRAM:
+        return 0
+    with contextlib.suppress(OSError):
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, int(size))
+    granted = sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
+    log.debug("UDP receive buffer %d bytes", granted)
+    return int(granted)
+
+
+__all__ = ["ARM_WINDOW_S", "MissionFlight", "MissionRecord"]
