@@ -234,6 +234,9 @@ class MissionClient:
             self._mav.mission_request_list_send(ts, tc, mission_type)
             count_msg = self._recv(("MISSION_COUNT", "MISSION_ACK"), self.item_timeout_s,
                                    mission_type)
+            if count_msg is not None and count_msg.get_type() == "MISSION_ACK" and \
+                    count_msg.type == 0:
+                count_msg = None  # a late ACK of our upload (PX4 re-acks a repeated item)
         if count_msg is None:
             raise LinkError(f"{what} download: timeout: no MISSION_COUNT after "
                             f"MISSION_REQUEST_LIST within {budget_s:g} s ({self.retries} "
@@ -255,6 +258,8 @@ class MissionClient:
                     if msg is None:
                         break
                     if msg.get_type() == "MISSION_ACK":
+                        if msg.type == 0:
+                            continue  # a late ACK of an upload, not an answer to this
                         raise _VehicleNackError(f"{what} download rejected at item {seq}: "
                                         f"{result_name(msg.type)} ({msg.type})")
                     if int(msg.seq) == seq:

@@ -15,9 +15,8 @@ nothing more, so a corrupted or different plan still fails:
 - **fence items**: always frame 5 (whatever global frame went up) and ``autocontinue`` 0;
   polygon vertices keep param1 = the vertex count rounded to an integer, circles param1 =
   the radius; params 2-4 = 0.
-- **frame 2 (MAV_FRAME_MISSION) items**: unchanged, except DO_DIGICAM_CONTROL with param5
-  (shoot) = 1, which PX4 stores as IMAGE_START_CAPTURE (param3 = 1 image, param4 and param7
-  NaN).
+- **frame 2 (MAV_FRAME_MISSION) items**: unchanged (DO_CHANGE_SPEED, IMAGE_START_CAPTURE,
+  DO_DIGICAM_CONTROL, DO_SET_ROI_NONE, NAV_RETURN_TO_LAUNCH, x/y/z included).
 - ``autocontinue`` is one bit on PX4 (2 -> 0); ``current`` is the vehicle's own and never
   compared.
 
@@ -40,7 +39,6 @@ CANONICAL_FRAME = {5: 0, 6: 3, 11: 10}
 TYPE_NAMES = {0: "mission", 1: "fence", 2: "rally"}
 
 NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF = 16, 21, 22
-DO_DIGICAM_CONTROL, IMAGE_START_CAPTURE = 203, 2000
 FENCE_POLYGON_COMMANDS = frozenset({5001, 5002})
 FENCE_CIRCLE_COMMANDS = frozenset({5003, 5004})
 FRAME_MISSION = 2
@@ -92,9 +90,6 @@ def px4_stored(item: MissionItem) -> MissionItem:
         vals = {k: (getattr(it, f"param{k}") if k in kept else 0.0) for k in (1, 2, 3)}
         return replace(it, param1=vals[1], param2=vals[2], param3=vals[3],
                        param4=_wrap_deg(it.param4))
-    if it.frame == FRAME_MISSION and it.command == DO_DIGICAM_CONTROL and it.x == 1:
-        return replace(it, command=IMAGE_START_CAPTURE, param1=0.0, param2=0.0, param3=1.0,
-                       param4=math.nan, x=0, y=0, z=math.nan)
     return it
 
 
