@@ -1,0 +1,48 @@
+"""``mission fly small.json --mode mission`` on real PX4 SITL: the plan goes up (mission, fence,
+rally; verified by download), PX4 flies it in Mission mode to the end (every item, one photo per
+POI as PX4's camera feedback reports it), returns, lands and disarms."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from conftest import SPEED_FACTOR
+
+from mission.cli import main
+from mission.scenario import Scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+SMALL = ROOT / "missions" / "small.json"
+
+
+def test_small_flown_in_mission_mode_to_the_end(px4_factory, tmp_path, capsys):
+    sc = Scenario.from_file(SMALL)
+    lat, lon, alt = (float(v) for v in sc.origin.to_geodetic([*sc.start_m, 0.0]))
+    # TRIG_MODE 1: PX4's camera trigger on (SITL's TRIG_INTERFACE 3 = MAVLink), so PX4 reports
+    # each photo with CAMERA_TRIGGER + CAMERA_IMAGE_CAPTURED
+    sitl = px4_factory(lat, lon, alt, params={"TRIG_MODE": 1})
+    out = tmp_path / "out"
+    rc = main(["fly", str(SMALL), "--mode", "mission", "--connect", sitl.api_url,
+               "--speed", str(SPEED_FACTOR), "--out", str(out)])
+    text = capsys.readouterr().out
+    rep = json.loads((out / "flight" / "flight.json").read_text())
+    assert rc == 0, rep["reason"]
+    assert rep["outcome"] == "completed" and rep["mode"] == "mission", rep["reason"]
+    m = rep["mission"]
+    plan = json.loads((out / "mission.plan").read_text())
+    assert m["items"] == len(plan["mission"]["items"]) == m["items_done"]
+    assert m["waypoints"] == m["waypoints_done"] > 0
+    assert max(rep["mission_items_reached"]) == m["items"] - 1
+    photos = m["photos"]
+    assert photos["source"] == "CAMERA_IMAGE_CAPTURED"
+    assert rep["photos"] == photos["count"] == m["photo_items"] == len(sc.pois)
+    assert photos["pois_photographed"] == len(sc.pois)  # one photo inside each POI's disc
+    assert all(p["inside"] for p in photos["photos"])
+    texts = [t["text"] for t in rep["status_texts"]]
+    assert any("Landing detected" in t for t in texts)
+    assert any("Disarmed" in t for t in texts)
+    assert rep["final_mode"] != "UNKNOWN"
+    assert rep["coverage"]["all_covered"], rep["coverage"]
+    assert not rep["min_clearance"]["collision"]
+    assert f"mission items reached {m['items']} of {m['items']}" in text
