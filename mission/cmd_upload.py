@@ -14,8 +14,16 @@ from __future__ import annotations
 import argparse
 import logging
 
+from mission.errors import LinkError
 from mission.link import open_link
-from mission.mission_client import ITEM_TIMEOUT_S, RETRIES, TIMEOUT_S, MissionClient
+from mission.mission_client import (
+    ITEM_TIMEOUT_S,
+    MAV_MISSION_NO_SPACE,
+    RETRIES,
+    TIMEOUT_S,
+    MissionClient,
+    MissionNackError,
+)
 from mission.missioncheck import MissionItemError, check_plan
 from mission.qgcplan import QgcPlan
 
@@ -66,7 +74,14 @@ def run(args: argparse.Namespace) -> int:
         client = MissionClient(conn, timeout_s=args.retry_timeout_s,
                                item_timeout_s=min(ITEM_TIMEOUT_S, args.retry_timeout_s),
                                retries=max(0, args.retries))
-        client.upload_and_verify(plans)
+        try:
+            client.upload_and_verify(plans)
+        except MissionNackError as e:
+            if (e.mission_type, e.result) == (1, MAV_MISSION_NO_SPACE):
+                raise LinkError(f"{e}: the vehicle has no room for {len(plans[1])} fence items "
+                                "(PX4 SITL holds 64); --no-fence uploads the mission only "
+                                "(the mission items went up already)") from None
+            raise
         counts = ", ".join(f"{len(v)} {n}" for n, v in zip(("mission", "fence", "rally"),
                                                            plans.values(), strict=False))
         print(f"uploaded and verified {counts} items to system {client.target_system}")

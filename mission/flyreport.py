@@ -106,8 +106,10 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
                                      else None)
     rep["photos"] = facts.get("photos") if mode == "mission" else 0
     mission_facts = getattr(record, "mission", None)  # missionfly.MissionRecord
-    if mode == "mission" and mission_facts:  # photos as the vehicle reported them
+    if mode == "mission" and mission_facts and mission_facts["photos"]["source"] != "none":
+        # photos as the vehicle reported them
         rep["photos"] = mission_facts["photos"]["count"]
+    if mode == "mission" and mission_facts:
         rep["mission"] = mission_facts
     rep["setpoints"] = record.timing.summary()
     st = record.link.state

@@ -34,6 +34,7 @@ TIMEOUT_S = 1.5
 ITEM_TIMEOUT_S = 0.25
 RETRIES = 5
 TYPE_NAMES = {0: "mission", 1: "fence", 2: "rally"}
+MAV_MISSION_NO_SPACE = 4
 MAV_MISSION_OPERATION_CANCELLED = 15
 
 MAV_CMD_COMPONENT_ARM_DISARM = 400
@@ -136,7 +137,7 @@ class MissionClient:
             check_items(items, mission_type)
         try:
             self._upload(items, mission_type)
-        except _VehicleNackError:
+        except MissionNackError:
             raise
         except BaseException:
             self.cancel(mission_type)
@@ -175,8 +176,9 @@ class MissionClient:
                     return
                 where = ("MISSION_COUNT" if requested is None else
                          f"item {requested} ({_describe(items[requested])})")
-                raise _VehicleNackError(f"{what} upload rejected at {where}: "
-                                       f"{result_name(msg.type)} ({msg.type})")
+                raise MissionNackError(f"{what} upload rejected at {where}: "
+                                       f"{result_name(msg.type)} ({msg.type})", mission_type,
+                                       int(msg.type))
             seq = int(msg.seq)
             if not 0 <= seq < n:
                 raise LinkError(f"{what} upload: the vehicle requested item {seq}, "
@@ -218,7 +220,7 @@ class MissionClient:
         A failure of ours half-way (timeout, Ctrl-C) cancels the vehicle's transfer."""
         try:
             return self._download(mission_type)
-        except _VehicleNackError:
+        except MissionNackError:
             raise
         except BaseException:
             self.cancel(mission_type)
@@ -242,8 +244,9 @@ class MissionClient:
                             f"MISSION_REQUEST_LIST within {budget_s:g} s ({self.retries} "
                             f"retries of {self.timeout_s:g} s)")
         if count_msg.get_type() == "MISSION_ACK":
-            raise _VehicleNackError(f"{what} download rejected at MISSION_REQUEST_LIST: "
-                            f"{result_name(count_msg.type)} ({count_msg.type})")
+            raise MissionNackError(f"{what} download rejected at MISSION_REQUEST_LIST: "
+                                   f"{result_name(count_msg.type)} ({count_msg.type})",
+                                   mission_type, int(count_msg.type))
         n = int(count_msg.count)
         out: list[MissionItem] = []
         for seq in range(n):
@@ -260,8 +263,9 @@ class MissionClient:
                     if msg.get_type() == "MISSION_ACK":
                         if msg.type == 0:
                             continue  # a late ACK of an upload, not an answer to this
-                        raise _VehicleNackError(f"{what} download rejected at item {seq}: "
-                                        f"{result_name(msg.type)} ({msg.type})")
+                        raise MissionNackError(f"{what} download rejected at item {seq}: "
+                                               f"{result_name(msg.type)} ({msg.type})",
+                                               mission_type, int(msg.type))
                     if int(msg.seq) == seq:
                         got = msg
             if got is None:
@@ -339,8 +343,14 @@ class MissionClient:
         log.info("mission started")
 
 
-class _VehicleNackError(LinkError):
-    """The vehicle ended the transfer itself (a NACK): nothing of ours to cancel."""
+class MissionNackError(LinkError):
+    """The vehicle refused (a MISSION_ACK with an error): it closed the transfer itself, so
+    there is nothing of ours to cancel. ``mission_type`` and ``result`` (MAV_MISSION_RESULT)."""
+
+    def __init__(self, message: str, mission_type: int = 0, result: int = 1):
+        super().__init__(message)
+        self.mission_type = int(mission_type)
+        self.result = int(result)
 
 
 def _item_from_int(msg: Any, mission_type: int) -> MissionItem:

@@ -21,7 +21,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import socket
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from mission.camerafeed import PhotoLog
@@ -70,6 +70,7 @@ class MissionFlight(OffboardFlight):
         self.plan_doc = plan_result.qgc_plan
         self.items = self.plan_doc.mission_items()
         self.photos = PhotoLog()
+        self.fence_note = ""
 
     def run(self) -> MissionRecord:
         """Fly (see :meth:`OffboardFlight.run`); the record adds the mission's progress."""
@@ -89,10 +90,11 @@ class MissionFlight(OffboardFlight):
                 "reached_seqs": reached,
                 "waypoints": len(wps), "waypoints_done": sum(k < done for k in wps),
                 "photo_items": sum(it.command == IMAGE_START_CAPTURE for it in self.items),
+                "fence": self.fence_note,
                 "photos": self.photos.summary(self.scenario)}
 
     def _fly(self) -> tuple[Outcome, str]:
-        from mission.mission_client import MissionClient
+        from mission.mission_client import MAV_MISSION_NO_SPACE, MissionClient, MissionNackError
         from mission.missioncheck import MissionItemError
 
         items = self.items
@@ -100,12 +102,19 @@ class MissionFlight(OffboardFlight):
         self.photos.target_system = self.link.target_system
         self._set_phase("upload")
         background = getattr(self.clock, "running", None) or contextlib.nullcontext
+        client = MissionClient(self.link.conn, target_system=self.link.target_system)
         try:
             with background():  # a lockstep simulator runs on its own while the uploader waits
-                MissionClient(self.link.conn, target_system=self.link.target_system
-                              ).upload_and_verify(plans)
+                try:
+                    client.upload_and_verify(plans)
+                except MissionNackError as e:
+                    if (e.mission_type, e.result) != (1, MAV_MISSION_NO_SPACE):
+                        raise
+                    plans[1] = self._small_fence(len(plans[1]))
+                    client.upload_and_verify(plans)
         except (LinkError, MissionItemError) as e:
             return Outcome.ABORTED, f"mission upload failed: {e}"
+        self.fence_note = self.fence_note or f"{len(plans[1])} fence items (the plan's fence)"
         log.info("uploaded %d mission, %d fence, %d rally items (verified by download)",
                  len(items), len(plans[1]), len(plans[2]))
         self.link.pump(self.clock.now_s())
@@ -119,6 +128,17 @@ class MissionFlight(OffboardFlight):
             return Outcome.ABORTED, f"vehicle not in Mission mode (mode {self.link.state.mode})"
         self._set_phase("mission")
         return self._watch_mission(len(items))
+
+    def _small_fence(self, n_plan: int) -> list[Any]:
+        """The plan's inclusion shapes only (the bounds), for a vehicle without room for the
+        obstacles' exclusion shapes (PX4 SITL holds 64 fence items; the substation has 85)."""
+        doc = self.plan_doc
+        small = replace(doc, polygons=tuple(p for p in doc.polygons if p.inclusion),
+                        circles=tuple(c for c in doc.circles if c.inclusion)).fence_items()
+        self.fence_note = (f"{len(small)} fence items: the inclusion fence only; the vehicle "
+                           f"had no space (MAV_MISSION_NO_SPACE) for the plan's {n_plan}")
+        log.warning("fence: %s", self.fence_note)
+        return small
 
     def _arm(self) -> str:
         """Arm, retried every second while refused, for :data:`ARM_WINDOW_S`; "" when armed,

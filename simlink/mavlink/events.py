@@ -1,10 +1,12 @@
 """Autopilot events → the MAVLink messages that announce them, and flight-log records.
 
 The autopilot queues :mod:`simlink.autopilot.events`; once per tick the server drains them and
-broadcasts what this module makes of each (STATUSTEXT, MISSION_ITEM_REACHED, MISSION_CURRENT),
-and writes :func:`event_record` into ``events.json``. Photos, failsafes, mode and arming changes
-have no message of their own here (PX4 announces them with STATUSTEXT, which the autopilot queues
-separately).
+broadcasts what this module makes of each (STATUSTEXT, MISSION_ITEM_REACHED, MISSION_CURRENT,
+and per photo CAMERA_TRIGGER + CAMERA_IMAGE_CAPTURED as PX4 SITL sends them with its camera
+trigger on, ``TRIG_MODE`` 1: trigger ``seq`` and ``image_index`` from 0, capture_result 1, where
+it was taken), and writes :func:`event_record` into ``events.json``. Failsafes, mode and arming
+changes have no message of their own here (PX4 announces them with STATUSTEXT, which the
+autopilot queues separately).
 """
 
 from __future__ import annotations
@@ -32,6 +34,14 @@ def event_messages(ev: Event) -> list[mavlink2.MAVLink_message]:
         return [mavlink2.MAVLink_mission_item_reached_message(int(ev.seq))]
     if isinstance(ev, CurrentChanged):
         return [mavlink2.MAVLink_mission_current_message(int(ev.seq), int(ev.total), 0, 0)]
+    if isinstance(ev, Photo):
+        usec = int(round(ev.t_s * 1e6))
+        return [mavlink2.MAVLink_camera_trigger_message(usec, int(ev.index)),
+                mavlink2.MAVLink_camera_image_captured_message(
+                    usec // 1000, 0, 1, int(round(ev.lat_deg * 1e7)),
+                    int(round(ev.lon_deg * 1e7)), int(round(ev.alt_amsl_m * 1000)),
+                    int(round(ev.rel_alt_m * 1000)), [1.0, 0.0, 0.0, 0.0], int(ev.index), 1,
+                    b"")]
     return []
 
 

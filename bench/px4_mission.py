@@ -1,0 +1,103 @@
+"""Benchmark: the bundled scenarios flown in PX4 Mission mode on PX4 SITL (SIH, paper airframe).
+
+For each scenario a fresh PX4 (``$PX4_SITL_DIR``, instance ``$PX4_SITL_INSTANCE`` or the first
+free one) boots at the scenario's start with its camera trigger on (``TRIG_MODE`` 1), and
+``mission fly SCENARIO --mode mission --connect ...`` plans, uploads (mission, fence, rally;
+verified by download), arms, starts and watches the flight to the landing. Optionally the same
+on simlink (``--simlink``) for a side-by-side table. Prints one row per flight: outcome, items
+done, waypoints done, photos (and who reported them), POIs with a photo inside their disc,
+flown time, distance to the planned path, tilt, clearance, wall time.
+
+Usage::
+
+    PX4_SITL_DIR=../shared/px4-sitl .venv/bin/python bench/px4_mission.py
+    PX4_SITL_DIR=../shared/px4-sitl .venv/bin/python bench/px4_mission.py substation.json \\
+        --speed 5 --simlink --json px4-mission.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from mission.cli import main as mission_main  # noqa: E402
+from mission.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl  # noqa: E402
+from mission.scenario import Scenario  # noqa: E402
+
+
+def fly(scenario: Path, out: Path, *, px4: bool, speed: float) -> dict[str, Any]:
+    """One Mission-mode flight; the flight report plus wall time."""
+    args = ["fly", str(scenario), "--mode", "mission", "--out", str(out), "--quiet"]
+    t0 = time.perf_counter()
+    if px4:
+        sc = Scenario.from_file(scenario)
+        lat, lon, alt = (float(v) for v in sc.origin.to_geodetic([*sc.start_m, 0.0]))
+        sitl = Px4Sitl.from_env(home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+                                params={**PAPER_QUAD_PARAMS, "TRIG_MODE": 1},
+                                speed_factor=speed)
+        with sitl:
+            rc = mission_main([*args, "--connect", sitl.api_url, "--speed", f"{speed:g}"])
+    else:
+        rc = mission_main([*args, "--sim", "--speed", f"{speed:g}"])
+    wall = time.perf_counter() - t0
+    path = out / "flight" / "flight.json"
+    rep = json.loads(path.read_text()) if path.exists() else {"outcome": f"exit {rc}"}
+    rep["bench_wall_s"] = round(wall, 1)
+    return rep
+
+
+def row(name: str, vehicle: str, rep: dict[str, Any]) -> str:
+    m = rep.get("mission") or {}
+    ph = m.get("photos") or {}
+    tr = rep.get("tracking") or {}
+    cl = rep.get("min_clearance") or {}
+
+    def f(v: Any, fmt: str) -> str:
+        return "-" if v is None else format(v, fmt)
+
+    return (f"| {name} | {vehicle} | {rep.get('outcome')} | {m.get('items_done', '-')}/"
+            f"{m.get('items', '-')} | {m.get('waypoints_done', '-')}/{m.get('waypoints', '-')} | "
+            f"{ph.get('count', rep.get('photos', '-'))} ({ph.get('source', '-')}) | "
+            f"{ph.get('pois_photographed', '-')}/{ph.get('pois', '-')} | "
+            f"{f(rep.get('flown_duration_s'), '.1f')} | {f(tr.get('rmse_m'), '.2f')} / "
+            f"{f(tr.get('max_m'), '.2f')} | {f(rep.get('max_tilt_deg'), '.1f')} | "
+            f"{f(cl.get('distance_m'), '.2f')} | {rep.get('bench_wall_s')} |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("scenarios", nargs="*", default=["small.json", "substation.json"])
+    ap.add_argument("--speed", type=float, default=5.0, help="PX4_SIM_SPEED_FACTOR (default 5)")
+    ap.add_argument("--simlink", action="store_true", help="also fly each on simlink")
+    ap.add_argument("--json", metavar="FILE", help="write every flight report here")
+    args = ap.parse_args(argv)
+    print("| scenario | vehicle | outcome | items done | waypoints | photos (reported by) | "
+          "POIs photographed | flown s | path distance RMSE / max m | max tilt deg | "
+          "min clearance m | wall s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    reports = {}
+    for name in args.scenarios:
+        path = Path(name) if Path(name).exists() else ROOT / "missions" / name
+        for vehicle in (("px4", "simlink") if args.simlink else ("px4",)):
+            with tempfile.TemporaryDirectory() as d, contextlib.redirect_stderr(io.StringIO()):
+                rep = fly(path, Path(d) / "out", px4=vehicle == "px4", speed=args.speed)
+            reports[f"{path.stem}/{vehicle}"] = rep
+            print(row(path.stem, "PX4 SITL (SIH)" if vehicle == "px4" else "simlink", rep),
+                  flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps(reports, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
