@@ -80,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--speed", type=float, default=5.0, help="PX4_SIM_SPEED_FACTOR (default 5)")
     ap.add_argument("--simlink", action="store_true", help="also fly each on simlink")
     ap.add_argument("--json", metavar="FILE", help="write every flight report here")
+    ap.add_argument("--keep", metavar="DIR", help="keep each flight's output in DIR/NAME-VEHICLE")
     args = ap.parse_args(argv)
     print("| scenario | vehicle | outcome | items done | waypoints | photos (reported by) | "
           "POIs photographed | flown s | path distance RMSE / max m | max tilt deg | "
@@ -90,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
         path = Path(name) if Path(name).exists() else ROOT / "missions" / name
         for vehicle in (("px4", "simlink") if args.simlink else ("px4",)):
             with tempfile.TemporaryDirectory() as d, contextlib.redirect_stderr(io.StringIO()):
-                rep = fly(path, Path(d) / "out", px4=vehicle == "px4", speed=args.speed)
+                out = Path(args.keep) / f"{path.stem}-{vehicle}" if args.keep else Path(d) / "o"
+                rep = fly(path, out, px4=vehicle == "px4", speed=args.speed)
             reports[f"{path.stem}/{vehicle}"] = rep
             print(row(path.stem, "PX4 SITL (SIH)" if vehicle == "px4" else "simlink", rep),
                   flush=True)
