@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission"))
@@ -70,6 +71,14 @@ def test_plan_mission_fence_rally_round_trip_on_px4(px4_factory, tmp_path, capsy
             assert [(it.x, it.y) for it in got] == [(it.x, it.y) for it in items]
     finally:
         conn.close()
+    # a fence beyond PX4's capacity (64 items in SITL): one line, exit 2, the way out named
+    big = replace(plan, circles=plan.circles * 35)
+    assert len(big.fence_items()) > 64
+    big.write(path)
+    rc = cli.main(["upload", str(path), "--connect", sitl.api_url, "--timeout-s", "20"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1
+    assert "MAV_MISSION_NO_SPACE" in err[0] and "--no-fence" in err[0]
 
 
 def test_px4_still_normalises_as_measured(px4_factory):
