@@ -26,8 +26,10 @@ from typing import Any
 
 from mission.camerafeed import PhotoLog
 from mission.errors import LinkError
+from mission.missioncheck import command_name
 from mission.offboard import (
     CMD_ARM_DISARM,
+    CMD_DO_SET_MODE,
     CMD_NAV_LAND,
     FlightError,
     FlightRecord,
@@ -44,6 +46,9 @@ CMD_MISSION_START = 300
 NAV_WAYPOINT, NAV_RETURN_TO_LAUNCH, IMAGE_START_CAPTURE = 16, 20, 2000
 RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
 ARM_WINDOW_S = 40.0
+STALL_MIN_S = 60.0
+"""A mission whose current item does not change for max(this, half the planned flight time)
+(flight clock) has stalled: Hold and report it."""
 """How long (flight clock) arming is retried while the vehicle refuses it."""
 _OK_WHILE_FLYING = (MODE_MISSION, MODE_LAND, "TAKEOFF")
 
@@ -165,6 +170,8 @@ class MissionFlight(OffboardFlight):
         self.link.t_stream_start_s = t0
         budget_s = 3.0 * float(self.traj.duration_s) + 60.0
         landing_sent = False
+        stall_s = max(STALL_MIN_S, 0.5 * float(self.traj.duration_s))
+        cur_seq, cur_since = st.mission_current, t0
         t = t0
         while True:
             self._report(t, t - t0)
@@ -196,12 +203,29 @@ class MissionFlight(OffboardFlight):
                     return Outcome.ABORTED, (f"vehicle left Mission mode for {st.mode} at "
                                              f"t = {t - t0:.1f} s (pilot or failsafe); not "
                                              "fighting it")
+            if st.mission_current != cur_seq:
+                cur_seq, cur_since = st.mission_current, t
+            elif st.armed and not done and cur_seq is not None and t - cur_since > stall_s:
+                self._t_end = t
+                return Outcome.ABORTED, self._stalled(cur_seq, t - cur_since)
             if t - t0 > budget_s:
                 self._t_end = t
                 return Outcome.ABORTED, f"mission not finished after {budget_s:.0f} s"
             self.clock.sleep_until(t + 0.05)
             t = self.clock.now_s()
             self.link.pump(t)
+
+    def _stalled(self, seq: int, for_s: float) -> str:
+        """Hold the vehicle that stopped advancing; the reason names the item."""
+        it = self.items[seq] if 0 <= seq < len(self.items) else None
+        what = (f"item {seq} ({command_name(it.command)}"
+                + (f", acceptance radius {it.param2:g} m" if it.command == NAV_WAYPOINT else "")
+                + ")") if it is not None else f"item {seq}"
+        self._set_phase("hold")
+        self._command_wait(CMD_DO_SET_MODE, (1, 4, 3))
+        return (f"mission stalled: the vehicle has not advanced past {what} for {for_s:.0f} s "
+                f"(switched to Hold); PX4 counts a waypoint reached only within its acceptance "
+                "radius")
 
     def tracking_error_m(self, tau: float) -> float | None:
         """Not time-synchronised in Mission mode (PX4 times the path): no tracking abort."""
