@@ -20,12 +20,16 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import socket
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
+import numpy as np
+
 from mission.camerafeed import PhotoLog
 from mission.errors import LinkError
+from mission.frames import ned_to_enu
 from mission.missioncheck import command_name
 from mission.offboard import (
     CMD_ARM_DISARM,
@@ -46,6 +50,10 @@ CMD_MISSION_START = 300
 NAV_WAYPOINT, NAV_RETURN_TO_LAUNCH, IMAGE_START_CAPTURE = 16, 20, 2000
 RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
 ARM_WINDOW_S = 40.0
+MISSED_NEAR_M, MISSED_AWAY_M = 3.0, 3.0
+"""A waypoint is missed when the vehicle came within MISSED_NEAR_M of it, then got
+MISSED_AWAY_M farther away while it is still the current item (PX4 flies on, the mission
+does not advance: measured on the substation, through an obstacle)."""
 STALL_MIN_S = 60.0
 """A mission whose current item does not change for max(this, half the planned flight time)
 (flight clock) has stalled: Hold and report it."""
@@ -76,6 +84,7 @@ class MissionFlight(OffboardFlight):
         self.items = self.plan_doc.mission_items()
         self.photos = PhotoLog()
         self.fence_note = ""
+        self._wp_enu: dict[int, np.ndarray] = {}
 
     def run(self) -> MissionRecord:
         """Fly (see :meth:`OffboardFlight.run`); the record adds the mission's progress."""
@@ -171,7 +180,7 @@ class MissionFlight(OffboardFlight):
         budget_s = 3.0 * float(self.traj.duration_s) + 60.0
         landing_sent = False
         stall_s = max(STALL_MIN_S, 0.5 * float(self.traj.duration_s))
-        cur_seq, cur_since = st.mission_current, t0
+        cur_seq, cur_since, closest = st.mission_current, t0, math.inf
         t = t0
         while True:
             self._report(t, t - t0)
@@ -204,10 +213,18 @@ class MissionFlight(OffboardFlight):
                                              f"t = {t - t0:.1f} s (pilot or failsafe); not "
                                              "fighting it")
             if st.mission_current != cur_seq:
-                cur_seq, cur_since = st.mission_current, t
+                cur_seq, cur_since, closest = st.mission_current, t, math.inf
             elif st.armed and not done and cur_seq is not None and t - cur_since > stall_s:
                 self._t_end = t
                 return Outcome.ABORTED, self._stalled(cur_seq, t - cur_since)
+            d = self._distance_to_waypoint(cur_seq)
+            if d is not None and st.armed and not done:
+                closest = min(closest, d)
+                if closest < MISSED_NEAR_M and d > closest + MISSED_AWAY_M:
+                    self._t_end = t
+                    return Outcome.ABORTED, self._stalled(
+                        cur_seq, t - cur_since, f"came within {closest:.2f} m, now {d:.2f} m "
+                        "away and still its current item")
             if t - t0 > budget_s:
                 self._t_end = t
                 return Outcome.ABORTED, f"mission not finished after {budget_s:.0f} s"
@@ -215,7 +232,21 @@ class MissionFlight(OffboardFlight):
             t = self.clock.now_s()
             self.link.pump(t)
 
-    def _stalled(self, seq: int, for_s: float) -> str:
+    def _distance_to_waypoint(self, seq: int | None) -> float | None:
+        """Horizontal distance [m] from the vehicle to mission item ``seq`` if it is a
+        NAV_WAYPOINT and a position is known, else None."""
+        pos = self.link.state.pos_ned_m
+        if seq is None or pos is None or not 0 <= seq < len(self.items) \
+                or self.items[seq].command != NAV_WAYPOINT:
+            return None
+        if seq not in self._wp_enu:
+            it = self.items[seq]
+            self._wp_enu[seq] = np.asarray(self.scenario.origin.to_enu(it.x * 1e-7, it.y * 1e-7),
+                                           dtype=float)[:2]
+        here = ned_to_enu(np.asarray(pos, dtype=float) - self.offset_ned_m)[:2]
+        return float(np.hypot(*(here - self._wp_enu[seq])))
+
+    def _stalled(self, seq: int, for_s: float, how: str = "") -> str:
         """Hold the vehicle that stopped advancing; the reason names the item."""
         it = self.items[seq] if 0 <= seq < len(self.items) else None
         what = (f"item {seq} ({command_name(it.command)}"
@@ -223,9 +254,9 @@ class MissionFlight(OffboardFlight):
                 + ")") if it is not None else f"item {seq}"
         self._set_phase("hold")
         self._command_wait(CMD_DO_SET_MODE, (1, 4, 3))
-        return (f"mission stalled: the vehicle has not advanced past {what} for {for_s:.0f} s "
-                f"(switched to Hold); PX4 counts a waypoint reached only within its acceptance "
-                "radius")
+        why = how or f"no progress for {for_s:.0f} s"
+        return (f"mission stalled at {what}: {why} (switched to Hold); PX4 counts a waypoint "
+                "reached only within its acceptance radius")
 
     def tracking_error_m(self, tau: float) -> float | None:
         """Not time-synchronised in Mission mode (PX4 times the path): no tracking abort."""
