@@ -95,7 +95,8 @@ class PhotoLog:
         return self.camera_commands
 
     def summary(self, scenario: Any = None) -> dict[str, Any]:
-        """Count, source and (with ``scenario``) which POIs have a photo inside their disc."""
+        """Count, source and (with ``scenario``) how many POIs have a photo inside their disc;
+        per photo its nearest POI and whether it lies inside that one's disc."""
         out: dict[str, Any] = {"count": self.count, "source": self.source,
                                "failed_captures": self.failed_captures}
         if scenario is None or not self.captured:
@@ -107,10 +108,10 @@ class PhotoLog:
             best, best_d, inside = None, math.inf, False
             for poi in scenario.pois:
                 d = math.hypot(e - poi.xy_m[0], n - poi.xy_m[1])
+                if d <= poi.radius_m:
+                    covered.add(poi.id)  # a photo covers every disc it lies in
                 if d < best_d:
                     best, best_d, inside = poi.id, d, d <= poi.radius_m
-            if inside:
-                covered.add(best)
             per_photo.append({"index": ph.index, "x_m": round(float(e), 2),
                               "y_m": round(float(n), 2), "nearest_poi": best,
                               "distance_m": round(best_d, 3), "inside": inside})

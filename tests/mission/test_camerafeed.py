@@ -85,3 +85,13 @@ def test_triggers_without_feedback():
         log.on_message(_Src(m2.MAVLink_camera_trigger_message(k, k)))
     assert (log.count, log.source) == (3, "CAMERA_TRIGGER")
     assert PhotoLog().source == "none"
+
+
+def test_one_photo_covers_every_disc_it_lies_in():
+    sc = Scenario.from_file(MISSIONS / "small.json")
+    p1, p3 = (next(p for p in sc.pois if p.id == k) for k in ("P1", "P3"))
+    mid = [(p1.xy_m[0] + p3.xy_m[0]) / 2, (p1.xy_m[1] + p3.xy_m[1]) / 2, 0.0]
+    lat, lon, _ = sc.origin.to_geodetic(mid)
+    log = PhotoLog()
+    log.on_message(captured(0, float(lat), float(lon)))
+    assert log.summary(sc)["pois_photographed"] == 2
