@@ -254,9 +254,11 @@ class MissionFlight(OffboardFlight):
                 + ")") if it is not None else f"item {seq}"
         self._set_phase("hold")
         self._command_wait(CMD_DO_SET_MODE, (1, 4, 3))
+        held = self._wait(lambda: self.link.state.mode == MODE_HOLD, self.cfg.command_timeout_s)
         why = how or f"no progress for {for_s:.0f} s"
-        return (f"mission stalled at {what}: {why} (switched to Hold); PX4 counts a waypoint "
-                "reached only within its acceptance radius")
+        mode = "vehicle in Hold" if held else f"Hold not confirmed, mode {self.link.state.mode}"
+        return (f"mission stalled at {what}: {why} ({mode}); PX4 counts a waypoint reached "
+                "only within its acceptance radius")
 
     def tracking_error_m(self, tau: float) -> float | None:
         """Not time-synchronised in Mission mode (PX4 times the path): no tracking abort."""
