@@ -29,6 +29,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from mission.atomic import check_replaceable
 from mission.cmd_plan import StageLine
 from mission.errors import LinkError, MissionError, ScenarioError
 from mission.frames import ned_to_enu
@@ -246,8 +247,7 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     say = _say(args.quiet)
     scenario = Scenario.from_file(args.scenario)
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise MissionError(f"--out {str(out)!r}: exists and is not a directory")
+    check_replaceable(out, "report.json")  # before planning, not after
     t_plan = time.perf_counter()
     live = StageLine(sys.stderr, enabled=not args.quiet)
     try:

@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 from typing import TextIO
 
+from mission.atomic import check_replaceable
 from mission.errors import MissionError
 from mission.pipeline import DEFAULT_RATE_HZ, YAW_MODES, StageEvent, plan, write_outputs
 from mission.report import report_json
@@ -73,8 +74,7 @@ class StageLine:
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise MissionError(f"--out {str(out)!r}: exists and is not a directory")
+    check_replaceable(out, "report.json")  # before minutes of planning, not after
     if not getattr(args, "verbose", False):
         # the summary (or the JSON) says what the stages' INFO lines would; keep stderr for
         # the live progress line, warnings and errors

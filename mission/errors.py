@@ -32,6 +32,10 @@ class PlanningError(MissionError, RuntimeError):
     """Planning could not produce a plan that passes verification."""
 
 
+class OutputError(MissionError):
+    """An output directory cannot be (or must not be) replaced."""
+
+
 class LinkError(MissionError, ConnectionError):
     """A MAVLink link failed: no answer, a timeout, a rejection."""
 

@@ -213,8 +213,10 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
     """Write the plan into ``out_dir`` atomically and return the report that was written.
 
     Files: ``report.json``, ``path.csv`` (``s_m,x_m,y_m,z_m``, ENU, z = altitude),
-    ``trajectory.csv``, ``mission.plan``, and with ``figures`` the PNGs. On any error nothing
-    appears in ``out_dir``.
+    ``trajectory.csv``, ``mission.plan``, and with ``figures`` the PNGs. ``out_dir`` is replaced
+    as a whole (``mission.atomic.staged_dir``): on any error it keeps what it held before (an
+    earlier plan, or nothing); on success it holds exactly these files, none of an earlier plan.
+    An existing non-empty ``out_dir`` without ``report.json`` is refused (OutputError).
     """
     if not (rate_hz > 0 and np.isfinite(rate_hz)):
         raise ScenarioError.at("", "rate_hz", rate_hz, "must be a finite number > 0")
@@ -222,7 +224,7 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
 
     t0, c0 = time.perf_counter(), time.process_time()
     written: list[str] = []
-    with staged_dir(out_dir) as stage:
+    with staged_dir(out_dir, marker="report.json") as stage:
         (stage / "path.csv").write_text(path_csv(result), encoding="utf-8")
         written.append("path.csv")
         result.trajectory.to_csv(stage / "trajectory.csv", rate_hz)

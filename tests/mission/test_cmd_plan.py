@@ -240,3 +240,85 @@ def test_out_that_is_a_file_exits_2(tmp_path, capsys) -> None:
     err = capsys.readouterr().err
     assert "--out" in err and "not a directory" in err and "Traceback" not in err
     assert out.read_text() == "not a directory"
+
+
+# ----------------------------------------------------- --out is replaced as a whole (issue 12)
+TINY = {"name": "tiny", "origin": {"lat_deg": 22.5, "lon_deg": 114.0},
+        "bounds": {"x_min_m": 0, "x_max_m": 20, "y_min_m": 0, "y_max_m": 20},
+        "altitude_m": 5, "start": {"x_m": 2, "y_m": 2}, "pois": [{"id": "A", "x_m": 15, "y_m": 15}],
+        "obstacles": [{"id": "C", "type": "circle", "x_m": 8, "y_m": 12, "radius_m": 1.5}]}
+
+
+def _snapshot(d: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(d.iterdir())}
+
+
+def test_failure_half_way_leaves_the_previous_plan_whole(tmp_path, capsys, write_scenario,
+                                                        monkeypatch) -> None:
+    src = write_scenario(TINY, "tiny.json")
+    out = tmp_path / "out"
+    assert main(["plan", str(src), "--out", str(out), "--quiet", "--no-figures"]) == 0
+    before = _snapshot(out)
+
+    from mission import pipeline
+
+    def broken(*a, **kw):  # the disk fills after path.csv and trajectory.csv were written
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(pipeline, "_write_figures", broken)
+    assert main(["plan", str(src), "--out", str(out), "--quiet", "--rate-hz", "20"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "No space left" in err and "--out" in err
+    assert _snapshot(out) == before  # not a mix of the new plan and the old one
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "tiny.json"]
+
+
+def test_no_figures_into_an_old_plan_leaves_no_old_figures(tmp_path, write_scenario) -> None:
+    src = write_scenario(TINY, "tiny.json")
+    out = tmp_path / "out"
+    assert main(["plan", str(src), "--out", str(out), "--quiet"]) == 0
+    assert (out / "map.png").exists()
+    assert main(["plan", str(src), "--out", str(out), "--quiet", "--no-figures"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert {p.name for p in out.iterdir()} == set(report["files"])
+    assert not any(p.suffix == ".png" for p in out.iterdir())
+
+
+def test_out_of_unrelated_files_is_refused_before_planning(tmp_path, capsys,
+                                                           write_scenario) -> None:
+    src = write_scenario(TINY, "tiny.json")
+    out = tmp_path / "work"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert main(["plan", str(src), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "report.json" in err
+    assert _snapshot(out) == {"notes.txt": b"mine"}
+
+
+def test_out_at_a_mount_point_is_staged_inside(tmp_path, write_scenario, monkeypatch) -> None:
+    import errno
+    import os
+
+    import mission.atomic as atomic
+
+    src = write_scenario(TINY, "tiny.json")
+    out = tmp_path / "mnt"
+    out.mkdir()  # an empty volume mounted by the container runtime
+    root = str(out)
+    real = os.rename
+
+    def rename(a, b, *args, **kw):
+        if str(a) == root:
+            raise OSError(errno.EBUSY, "Device or resource busy")
+        if str(a).startswith(root + os.sep) != str(b).startswith(root + os.sep):
+            raise OSError(errno.EXDEV, "Invalid cross-device link")
+        return real(a, b, *args, **kw)
+
+    monkeypatch.setattr(os, "rename", rename)
+    monkeypatch.setattr(os, "replace", rename)
+    monkeypatch.setattr(atomic, "_renamable", lambda p: False)
+    assert main(["plan", str(src), "--out", str(out), "--quiet", "--no-figures"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert {p.name for p in out.iterdir()} == set(report["files"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mnt", "tiny.json"]
