@@ -43,7 +43,7 @@ class LinkError(MissionError, ConnectionError):
 def _show(value: object) -> str:
     if isinstance(value, str):
         return repr(value)
-    if isinstance(value, float) and value.is_integer():
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
         return str(int(value))
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."

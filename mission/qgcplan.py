@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike
 from mission.atomic import write_text_atomic
 from mission.errors import ScenarioError
 from mission.geometry import Circle
+from mission.jsonfile import load_file, load_text
 from mission.missionitem import MissionItem
 from mission.scenario import Scenario
 from mission.waypoints import WaypointRoute, thin_path
@@ -177,23 +178,13 @@ class QgcPlan:
     @classmethod
     def read(cls, path: str | Path) -> QgcPlan:
         """Read and validate a ``.plan`` file (ScenarioError naming the file and field)."""
-        p = Path(path)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as e:
-            raise ScenarioError.at(p.name, "", None, f"cannot read {p}: {e}") from e
-        return cls.from_json(text, source=p.name)
+        data, src = load_file(path)
+        return cls.from_dict(data, source=src)
 
     @classmethod
     def from_json(cls, text: str, source: str = "") -> QgcPlan:
-        try:
-            data = json.loads(text, parse_constant=_reject_constant)
-        except json.JSONDecodeError as e:
-            raise ScenarioError.at(source, "", None, f"malformed JSON at line {e.lineno} "
-                                                     f"column {e.colno}: {e.msg}") from e
-        except ValueError as e:
-            raise ScenarioError.at(source, "", None, str(e)) from e
-        return cls.from_dict(data, source=source)
+        """Parse and validate ``.plan`` text (strict JSON: ``mission.jsonfile``)."""
+        return cls.from_dict(load_text(text, source), source=source)
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "") -> QgcPlan:
@@ -552,10 +543,6 @@ def _array(r: _Reader, v: Any, path: str) -> list[Any]:
 
 def _join(path: str, key: str) -> str:
     return f"{path}.{key}" if path else key
-
-
-def _reject_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not a number JSON allows (NaN/Infinity)")
 
 
 def _json_num(v: float) -> float | int | None:

@@ -8,7 +8,6 @@ must be > 0``. Checks that need the occupancy grid (a POI that cannot be reached
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -19,6 +18,7 @@ import numpy as np
 from mission.errors import ScenarioError
 from mission.geodesy import GeoOrigin
 from mission.geometry import Circle, Obstacle, Polygon, clearance
+from mission.jsonfile import load_file
 
 
 @dataclass(frozen=True)
@@ -111,6 +111,50 @@ _SOLVERS = ("memetic", "paper-ga")
 _METRICS = ("auto", "euclidean", "geodesic")
 _SELECTIONS = ("truncation", "roulette")
 
+#: Accepted ranges of the numeric fields (README "Scenario format"): (low, high, low included).
+#: Outside them the planner would run for hours, allocate gigabytes or write a plan that breaks
+#: its own limits; the parser refuses with the field, the value and the range.
+RANGES: dict[str, tuple[float, float, bool]] = {
+    "altitude_m": (0.0, 1000.0, False),
+    "origin.alt_amsl_m": (-500.0, 9000.0, True),
+    "coverage_radius_m": (0.0, 1000.0, False),
+    "pois[].radius_m": (0.0, 1000.0, False),
+    "obstacles[].radius_m": (0.0, 20_000.0, False),
+    "vehicle.max_speed_m_s": (0.5, 30.0, True),
+    "vehicle.max_accel_m_s2": (0.1, 30.0, True),
+    "vehicle.max_jerk_m_s3": (0.1, 500.0, True),
+    "vehicle.max_yaw_rate_deg_s": (1.0, 1000.0, True),
+    "vehicle.safety_distance_m": (0.0, 100.0, True),
+    "vehicle.max_climb_rate_m_s": (0.1, 20.0, True),
+    "vehicle.max_descent_rate_m_s": (0.1, 20.0, True),
+    "vehicle.max_tilt_deg": (1.0, 89.0, True),
+    "vehicle.drag_per_mass_1_s": (0.0, 10.0, True),
+    "planner.grid_step_m": (0.01, 10.0, True),
+    "planner.max_grid_cells": (10_000, 50_000_000, True),
+    "planner.energy_factor": (0.0, 1e6, True),
+    "planner.time_factor": (0.0, 1e6, True),
+    "planner.seed": (0, 2**32 - 1, True),
+    "planner.ga_population": (2, 10_000, True),
+    "planner.ga_generations": (1, 100_000, True),
+    "planner.ga_mutation_rate": (0.0, 1.0, True),
+    "planner.spline_degree": (3, 9, True),
+    "planner.control_spacing_m": (0.05, 100.0, True),
+    "planner.repair_tries": (1, 50, True),
+    "planner.clearance_margin_m": (0.0, 10.0, False),
+    "planner.coverage_margin": (0.0, 0.9, False),
+    **{f"planner.w_{k}": (0.0, 1e6, True)
+       for k in ("velocity", "acceleration", "jerk", "obstacle", "boundary", "poi", "time")},
+}
+
+MAX_COORD_M = 100_000.0
+"""Largest |coordinate| of ``bounds`` (100 km from the origin)."""
+
+MAX_SITE_M = 20_000.0
+"""Largest width or height of ``bounds`` (a quadrotor battery flies about 6 km)."""
+
+MAX_POIS = 10_000
+"""Most POIs: the ordering holds n x n distance matrices (10,000 POIs: 0.8 GB each)."""
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -133,23 +177,7 @@ class Scenario:
     @classmethod
     def from_file(cls, path: str | Path) -> Scenario:
         """Read and validate a scenario JSON file."""
-        p = Path(path)
-        src = p.name
-        try:
-            text = p.read_text(encoding="utf-8")
-        except FileNotFoundError as e:
-            raise ScenarioError.at(src, "", None, f"no such file: {p}") from e
-        except (OSError, UnicodeDecodeError) as e:
-            raise ScenarioError.at(src, "", None, f"cannot read {p}: {e}") from e
-        try:
-            data = json.loads(text, parse_constant=_reject_constant)
-        except json.JSONDecodeError as e:
-            raise ScenarioError.at(src, "", None,
-                                   f"malformed JSON at line {e.lineno} column {e.colno}: {e.msg}"
-                                   ) from e
-        except _NonFiniteError as e:
-            raise ScenarioError.at(src, "", None, f"{e.args[0]} is not a number JSON allows "
-                                                  "(NaN/Infinity)") from e
+        data, src = load_file(path)
         return cls.from_dict(data, source=src)
 
     @classmethod
@@ -170,14 +198,6 @@ class Scenario:
     @property
     def poi_radii_m(self) -> np.ndarray:
         return np.array([p.radius_m for p in self.pois], dtype=float)
-
-
-class _NonFiniteError(Exception):
-    pass
-
-
-def _reject_constant(name: str) -> Any:
-    raise _NonFiniteError(name)
 
 
 class _Parser:
@@ -208,7 +228,10 @@ class _Parser:
                le: float | None = None) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.fail(path, value, "must be a number")
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:
+            x = math.inf
         if not math.isfinite(x):
             raise self.fail(path, value, "must be finite")
         if gt is not None and not x > gt:
@@ -226,6 +249,19 @@ class _Parser:
             raise self.fail(path, value, f"must be >= {ge}")
         return int(value)
 
+    def ranged(self, value: Any, path: str, key: str | None = None, *,
+               integer: bool = False) -> float:
+        """A number (or integer) inside ``RANGES[key or path]``."""
+        lo, hi, lo_in = RANGES[key or path]
+        x: float = self.integer(value, path) if integer else self.number(value, path)
+        span = f"{'[' if lo_in else '('}{_num(lo)}, {_num(hi)}]"
+        if not (x >= lo if lo_in else x > lo):
+            raise self.fail(path, value, f"must be {'>=' if lo_in else '>'} {_num(lo)} "
+                                         f"(range {span})")
+        if not x <= hi:
+            raise self.fail(path, value, f"must be <= {_num(hi)} (range {span})")
+        return x
+
     def string(self, value: Any, path: str, choices: tuple[str, ...] | None = None) -> str:
         if not isinstance(value, str) or not value:
             raise self.fail(path, value, "must be a non-empty string")
@@ -242,8 +278,8 @@ class _Parser:
             raise self.fail("description", d["description"], "must be a string")
         origin = self.origin(d["origin"])
         bounds = self.bounds(d["bounds"])
-        altitude = self.number(d["altitude_m"], "altitude_m", gt=0.0)
-        coverage = self.number(d.get("coverage_radius_m", 3.0), "coverage_radius_m", gt=0.0)
+        altitude = self.ranged(d["altitude_m"], "altitude_m")
+        coverage = self.ranged(d.get("coverage_radius_m", 3.0), "coverage_radius_m")
         vehicle = self.vehicle(d.get("vehicle", {}))
         planner = self.planner(d.get("planner", {}))
         start = self.point(d["start"], "start", origin)
@@ -261,18 +297,26 @@ class _Parser:
         d = self.obj(value, "origin", ("lat_deg", "lon_deg"), ("alt_amsl_m",))
         return GeoOrigin(self.number(d["lat_deg"], "origin.lat_deg", ge=-90.0, le=90.0),
                          self.number(d["lon_deg"], "origin.lon_deg", ge=-180.0, le=180.0),
-                         self.number(d.get("alt_amsl_m", 0.0), "origin.alt_amsl_m"))
+                         self.ranged(d.get("alt_amsl_m", 0.0), "origin.alt_amsl_m"))
 
     def bounds(self, value: Any) -> Bounds:
         keys = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
         d = self.obj(value, "bounds", keys, ())
         b = Bounds(*(self.number(d[k], f"bounds.{k}") for k in keys))
+        for k, v in zip(keys, (b.x_min_m, b.x_max_m, b.y_min_m, b.y_max_m), strict=True):
+            if abs(v) > MAX_COORD_M:
+                raise self.fail(f"bounds.{k}", d[k], f"must be within +-{_num(MAX_COORD_M)} m "
+                                                     "of the origin")
         if b.x_max_m <= b.x_min_m:
             raise self.fail("bounds.x_max_m", d["x_max_m"],
                             f"must be > bounds.x_min_m ({_num(b.x_min_m)})")
         if b.y_max_m <= b.y_min_m:
             raise self.fail("bounds.y_max_m", d["y_max_m"],
                             f"must be > bounds.y_min_m ({_num(b.y_min_m)})")
+        for k, size, what in (("x_max_m", b.width_m, "wide"), ("y_max_m", b.height_m, "high")):
+            if size > MAX_SITE_M:
+                raise self.fail(f"bounds.{k}", d[k], f"the site is {size:.0f} m {what} (limit "
+                                                     f"{_num(MAX_SITE_M)} m)")
         return b
 
     def point(self, value: Any, path: str, origin: GeoOrigin, extra: tuple[str, ...] = ()
@@ -297,6 +341,11 @@ class _Parser:
             raise self.fail("pois", value, "must be a list")
         if not value:
             raise self.fail("pois", value, "must list at least one POI")
+        if len(value) > MAX_POIS:
+            n = len(value)
+            raise ScenarioError.at(self.src, "", None, f"pois: {n:,} POIs: the ordering would "
+                                   f"need {_bytes(8 * n * n)} per distance matrix (limit "
+                                   f"{MAX_POIS:,} POIs)")
         out = []
         seen: dict[str, str] = {}
         for i, item in enumerate(value):
@@ -311,7 +360,8 @@ class _Parser:
             seen[pid] = path
             rest = {k: v for k, v in item.items() if k not in ("id", "radius_m")}
             xy = self.point(rest, path, origin)
-            radius = self.number(item.get("radius_m", coverage), f"{path}.radius_m", gt=0.0)
+            radius = self.ranged(item.get("radius_m", coverage), f"{path}.radius_m",
+                                 "pois[].radius_m")
             out.append(Poi(pid, xy, radius))
         return tuple(out)
 
@@ -339,7 +389,7 @@ class _Parser:
                     raise ScenarioError.at(self.src, "", None,
                                            f"{path}.radius_m: missing required field")
                 center = self.point(rest, path, origin)
-                r = self.number(item["radius_m"], f"{path}.radius_m", gt=0.0)
+                r = self.ranged(item["radius_m"], f"{path}.radius_m", "obstacles[].radius_m")
                 out.append(Circle(oid, center, r))
             else:
                 d = self.obj(item, path, ("id", "type", "vertices_m"), ())
@@ -370,18 +420,12 @@ class _Parser:
         defaults = VehicleLimits()
         kw: dict[str, float] = {}
         for k in names:
+            path = f"vehicle.{k}"
             if k == "max_yaw_rate_deg_s":
-                deg = self.number(d.get(k, math.degrees(defaults.max_yaw_rate_rad_s)),
-                                  f"vehicle.{k}", gt=0.0)
+                deg = self.ranged(d.get(k, math.degrees(defaults.max_yaw_rate_rad_s)), path)
                 kw["max_yaw_rate_rad_s"] = math.radians(deg)
-            elif k in ("safety_distance_m", "drag_per_mass_1_s"):
-                kw[k] = self.number(d.get(k, getattr(defaults, k)), f"vehicle.{k}", ge=0.0)
-            elif k == "max_tilt_deg":
-                kw[k] = self.number(d.get(k, defaults.max_tilt_deg), f"vehicle.{k}", gt=0.0)
-                if not kw[k] < 90.0:
-                    raise self.fail(f"vehicle.{k}", d.get(k), "must be < 90")
             else:
-                kw[k] = self.number(d.get(k, getattr(defaults, k)), f"vehicle.{k}", gt=0.0)
+                kw[k] = self.ranged(d.get(k, getattr(defaults, k)), path)
         return VehicleLimits(**kw)
 
     def planner(self, value: Any) -> PlannerConfig:
@@ -399,21 +443,13 @@ class _Parser:
                 kw[k] = self.string(v, path, _METRICS)
             elif k == "ga_selection":
                 kw[k] = self.string(v, path, _SELECTIONS)
-            elif k == "seed":
-                kw[k] = self.integer(v, path, ge=0)
             elif isinstance(default, int):
-                kw[k] = self.integer(v, path, ge=1)
-            elif k in ("ga_mutation_rate",):
-                kw[k] = self.number(v, path, ge=0.0, le=1.0)
-            elif k.startswith("w_") or k in ("energy_factor", "time_factor"):
-                kw[k] = self.number(v, path, ge=0.0)
+                kw[k] = int(self.ranged(v, path, integer=True))
             else:
-                kw[k] = self.number(v, path, gt=0.0)
+                kw[k] = self.ranged(v, path)
         if kw["energy_factor"] + kw["time_factor"] <= 0:
             raise self.fail("planner.time_factor", kw["time_factor"],
                             "energy_factor + time_factor must be > 0")
-        if kw["spline_degree"] < 3:
-            raise self.fail("planner.spline_degree", kw["spline_degree"], "must be >= 3")
         return PlannerConfig(**kw)
 
     # --- geometry checks ---------------------------------------------------------------------
@@ -468,7 +504,15 @@ def _join(path: str, key: str) -> str:
 
 
 def _num(x: float) -> str:
-    return str(int(x)) if float(x).is_integer() else f"{x:g}"
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e15 else f"{x:g}"
+
+
+def _bytes(n: float) -> str:
+    """``26.3 GiB``: a size for a message."""
+    for unit, size in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20)):
+        if n >= size:
+            return f"{n / size:.1f} {unit}"
+    return f"{n / 2**10:.1f} KiB"
 
 
 def _xy(xy: tuple[float, float]) -> tuple[float, float]:

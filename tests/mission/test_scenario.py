@@ -127,3 +127,88 @@ def test_missing_file():
 def test_scenario_error_is_a_value_error():
     with pytest.raises(ValueError):
         Scenario.from_dict({"name": 3})
+
+
+# ------------------------------------------------- hostile inputs (issue 12): ranges, strict JSON
+def _file_err(tmp_path, text: str) -> str:
+    p = tmp_path / "site.json"
+    p.write_text(text, encoding="utf-8")
+    with pytest.raises(ScenarioError) as e:
+        Scenario.from_file(p)
+    msg = str(e.value)
+    assert msg.startswith("site.json: ") and "\n" not in msg
+    return msg
+
+
+@pytest.mark.parametrize(("section", "key", "value", "expected"), [
+    ("vehicle", "max_speed_m_s", 0.01, "vehicle.max_speed_m_s = 0.01: must be >= 0.5"),
+    ("vehicle", "max_speed_m_s", 1e6, "vehicle.max_speed_m_s = 1000000: must be <= 30"),
+    ("vehicle", "max_accel_m_s2", 1e-9, "vehicle.max_accel_m_s2 = 1e-09: must be >= 0.1"),
+    ("vehicle", "max_yaw_rate_deg_s", 1e5, "must be <= 1000"),
+    ("vehicle", "max_tilt_deg", 90, "vehicle.max_tilt_deg = 90: must be <= 89"),
+    ("vehicle", "safety_distance_m", 1e9, "vehicle.safety_distance_m = 1000000000: must be <="),
+    ("planner", "spline_degree", 50, "planner.spline_degree = 50: must be <= 9"),
+    ("planner", "control_spacing_m", 1e-3, "planner.control_spacing_m = 0.001: must be >= 0.05"),
+    ("planner", "max_grid_cells", 2, "planner.max_grid_cells = 2: must be >= 10000"),
+    ("planner", "ga_generations", 10**9, "planner.ga_generations = 1000000000: must be <= 100000"),
+    ("planner", "ga_population", 1, "planner.ga_population = 1: must be >= 2"),
+    ("planner", "grid_step_m", 1e-6, "planner.grid_step_m = 1e-06: must be >= 0.01"),
+    ("planner", "seed", 2**40, "planner.seed = 1099511627776: must be <="),
+    ("planner", "w_jerk", 1e300, "planner.w_jerk = 1e+300: must be <="),
+    ("planner", "coverage_margin", 1.0, "planner.coverage_margin = 1: must be <= 0.9"),
+    ("", "altitude_m", 1e308, "altitude_m = 1e+308: must be <= 1000"),
+    ("", "coverage_radius_m", 1e9, "coverage_radius_m = 1000000000: must be <= 1000"),
+])
+def test_out_of_range_limits_name_field_value_and_range(section, key, value, expected):
+    d = example()
+    (d.setdefault(section, {}) if section else d)[key] = value
+    with pytest.raises(ScenarioError) as e:
+        Scenario.from_dict(d, source="site.json")
+    assert expected in str(e.value) and "range" in str(e.value)
+
+
+def test_huge_bounds_blame_the_bounds_not_the_grid_step():
+    d = example()
+    d["bounds"] = {"x_min_m": -1e300, "x_max_m": 1e300, "y_min_m": 0, "y_max_m": 90}
+    with pytest.raises(ScenarioError, match=r"bounds.x_min_m = -1e\+300: must be within"):
+        Scenario.from_dict(d, source="site.json")
+    d["bounds"] = {"x_min_m": -50_000, "x_max_m": 50_000, "y_min_m": 0, "y_max_m": 90}
+    with pytest.raises(ScenarioError, match=r"bounds.x_max_m = 50000: the site is 100000 m wide"):
+        Scenario.from_dict(d, source="site.json")
+
+
+def test_700k_pois_are_refused_with_the_estimate_before_parsing_them():
+    d = example()
+    d["pois"] = [{"id": f"P{i}", "x_m": 20, "y_m": 30} for i in range(700_000)]
+    with pytest.raises(ScenarioError, match=r"pois: 700,000 POIs: the ordering would need "
+                                            r"3\.6 TiB per distance matrix"):
+        Scenario.from_dict(d, source="site.json")
+
+
+def test_duplicate_keys_are_refused_naming_key_and_path(tmp_path):
+    text = json.dumps(example()).replace('"max_speed_m_s": 5.0',
+                                         '"max_speed_m_s": 5.0, "max_speed_m_s": 50.0')
+    assert _file_err(tmp_path, text) == ("site.json: vehicle.max_speed_m_s: duplicate key (the "
+                                         "object lists it more than once)")
+    text = json.dumps(example()).replace('"id": "X1"', '"id": "X1", "id": "X9"')
+    assert "obstacles[0].id: duplicate key" in _file_err(tmp_path, text)
+    assert "name: duplicate key" in _file_err(tmp_path, '{"name": "a", "name": "b"}')
+
+
+@pytest.mark.parametrize("depth", [100, 5000, 200_000])
+def test_deeply_nested_json_is_one_clear_error(tmp_path, depth):
+    d = json.dumps(example())
+    text = d[:-1] + ', "description": ' + "[" * depth + "]" * depth + "}"
+    msg = _file_err(tmp_path, text)
+    assert "nested" in msg
+
+
+def test_400_digit_integer_is_a_field_error_not_an_overflow(tmp_path):
+    text = json.dumps(example()).replace('"altitude_m": 5.0', '"altitude_m": ' + "9" * 400)
+    assert "altitude_m = inf: must be finite" in _file_err(tmp_path, text)
+    text = json.dumps(example()).replace('"seed": 0', '"seed": ' + "9" * 5000)
+    assert "planner.seed = inf: must be an integer" in _file_err(tmp_path, text)
+    with pytest.raises(ScenarioError, match="altitude_m = .*must be finite"):
+        d = example()
+        d["altitude_m"] = 10**400
+        Scenario.from_dict(d, source="site.json")

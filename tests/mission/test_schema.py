@@ -30,3 +30,19 @@ def test_vehicle_fields_and_defaults_match():
         else:
             assert spec["default"] == getattr(d, name), name
     assert len(props) == len(fields(VehicleLimits))
+
+
+def test_schema_ranges_match_the_parser():
+    from mission.scenario import RANGES
+
+    props = _schema()["properties"]
+    for key, (lo, hi, lo_in) in RANGES.items():
+        if "[]" in key:
+            continue
+        node = props
+        parts = key.split(".")
+        spec = node[parts[0]]
+        for q in parts[1:]:
+            spec = spec["properties"][q]
+        assert spec["maximum"] == hi, key
+        assert spec["minimum" if lo_in else "exclusiveMinimum"] == lo, key
