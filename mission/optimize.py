@@ -118,6 +118,11 @@ def sample_curve(spline: BSpline, spacing_m: float
     return s, xy, u
 
 
+MAX_CONTROL_POINTS = 20_000
+"""Most control points of the smooth path (each solve is O(n); 20,000 is a 40 km route at the
+default 2 m spacing)."""
+
+
 def initial_spline(scenario: Scenario, legs: Sequence[NDArray[np.float64]]) -> BSpline:
     """The B-spline whose control points are the legs resampled every ``control_spacing_m``.
 
@@ -132,6 +137,12 @@ def initial_spline(scenario: Scenario, legs: Sequence[NDArray[np.float64]]) -> B
     length = float(s[-1])
     p = cfg.spline_degree
     m = max(p + 3, math.ceil(length / cfg.control_spacing_m) + 1)
+    if m > MAX_CONTROL_POINTS:
+        raise ScenarioError.at(scenario.source, "planner.control_spacing_m",
+                               cfg.control_spacing_m,
+                               f"the {length / 1000:.3g} km route would need {m:,} control "
+                               f"points (limit {MAX_CONTROL_POINTS:,}): use a larger spacing "
+                               "or a smaller site")
     s_ctrl = np.linspace(0.0, length, m)
     ctrl = np.column_stack([np.interp(s_ctrl, s, pts[:, 0]), np.interp(s_ctrl, s, pts[:, 1])])
     ctrl[:2] = scenario.start_m  # at rest at both ends: zero end velocity (eps_b = 0)
@@ -177,9 +188,15 @@ def optimize_path(scenario: Scenario, world: DistanceField, order_result: HasLeg
     length0 = max(spline.length_m(), 1e-3)
     t_s = length0 / scenario.vehicle.max_speed_m_s
     log.info("smooth path: optimising %d control points along %.0f m", spline.n_control, length0)
-    with single_threaded_blas():
-        return _solve_and_repair(scenario, world, spline, state, weights, length0, t_s, t0,
-                                 progress)
+    try:
+        with single_threaded_blas():
+            return _solve_and_repair(scenario, world, spline, state, weights, length0, t_s, t0,
+                                     progress)
+    except np.linalg.LinAlgError as e:
+        raise PlanningError(f"{scenario.source or scenario.name}: the smooth-path solve failed "
+                            f"numerically ({e}) with planner.spline_degree = "
+                            f"{cfg.spline_degree}, planner.control_spacing_m = "
+                            f"{cfg.control_spacing_m:g}") from e
 
 
 def _solve_and_repair(scenario: Scenario, world: DistanceField, spline: BSpline,

@@ -316,11 +316,11 @@ def _smoothness_operator(spline: BSpline, order: int) -> sp.csr_array:
     t_r = spline.knots[order:len(spline.knots) - order]
     u, w = _gauss_samples(spline.breakpoints, max(1, k + 1))
     basis = sp.csr_array(_ScipyBSpline.design_matrix(u, t_r, k))
-    gram = (basis.T @ _scale_rows(basis, w)).toarray()
+    gram = sp.csr_array(basis.T @ _scale_rows(basis, w))  # banded: never densified (n^2)
     n = gram.shape[0]
     band = np.zeros((k + 1, n))
     for j in range(k + 1):  # upper banded storage for cholesky_banded
-        band[k - j, j:] = np.diagonal(gram, j)
+        band[k - j, j:] = gram.diagonal(j)
     upper = cholesky_banded(band, lower=False)
     rows = []
     cols = []

@@ -283,9 +283,28 @@ def test_other_degrees_plan_too(degree):
 
 def test_coverage_margin_out_of_range_is_a_scenario_error():
     raw = {**_raw(MISSIONS / "small.json"), "planner": {"coverage_margin": 1.5}}
-    sc = Scenario.from_dict(raw, source="small.json")
+    with pytest.raises(ValueError, match=r"small.json: planner.coverage_margin = 1.5: must be <="):
+        Scenario.from_dict(raw, source="small.json")  # the parser refuses it (range (0, 0.9])
+    from dataclasses import replace
+
+    sc = Scenario.from_dict(_raw(MISSIONS / "small.json"), source="small.json")
+    sc = replace(sc, planner=replace(sc.planner, coverage_margin=1.5))  # built in code
     with pytest.raises(ValueError, match=r"small.json: planner.coverage_margin = 1.5"):
         optimize_path(sc, WorldMap.build(sc), nearest_neighbour_order(sc))
+
+
+def test_a_route_too_long_for_the_control_spacing_is_refused_with_the_estimate():
+    from dataclasses import replace
+
+    from mission.errors import ScenarioError
+
+    sc = Scenario.from_dict(_raw(MISSIONS / "small.json"), source="small.json")
+    sc = replace(sc, planner=replace(sc.planner, control_spacing_m=1e-3))  # below the range
+    legs = nearest_neighbour_order(sc).legs
+    with pytest.raises(ScenarioError, match=r"small.json: planner.control_spacing_m = 0.001: "
+                                            r"the 0.0\d+ km route would need [\d,]+ control "
+                                            r"points \(limit 20,000\)"):
+        optimize_path(sc, WorldMap.build(sc), type("O", (), {"legs": legs})())
 
 
 def _raw(path: Path) -> dict:
