@@ -1,30 +1,26 @@
 """The ``mission`` command: argparse subcommands, our errors -> one line and exit code 2.
 
 Each subcommand lives in its own ``mission/cmd_<name>.py`` with ``register(subparsers)``, which
-adds its parser and sets ``func`` (``func(args) -> int``). Add new ones to ``_COMMANDS``.
+adds its parser and sets ``func`` (``func(args) -> int``). Add new ones to ``_COMMANDS``. How a
+command ends (one line on error, exit codes, logging) is ``mission.clirun``; everything but
+``sys`` is imported inside ``main``'s ``try`` so Ctrl-C while importing is a clean exit 130 too.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import logging
-import os
 import sys
 
-# Before numpy loads: BLAS threads only contend on a small machine (the planner's vectors are
-# mid-sized; a threaded norm measured 4.4 ms against 12 us single-threaded under load).
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-from mission import __version__
-from mission.errors import MissionError
-
 _COMMANDS = ("cmd_order", "cmd_plan", "cmd_fly", "cmd_export_plan", "cmd_upload")
+_LIVE = ("fly", "upload")
+"""Commands that drive a vehicle: their warnings are printed as they happen."""
 
-log = logging.getLogger(__name__)
 
+def build_parser():  # -> argparse.ArgumentParser (imported lazily)
+    import argparse
+    import importlib
 
-def build_parser() -> argparse.ArgumentParser:
+    from mission import __version__
+
     parser = argparse.ArgumentParser(
         prog="mission",
         description="Plan, export and fly smooth coverage missions for PX4 quadrotors.")
@@ -37,27 +33,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as e:  # argparse: usage errors exit 2 already, --help exits 0
-        return int(e.code or 0)
-    configure_logging(args.verbose)
-    try:
-        return int(args.func(args))
-    except MissionError as e:
-        print(f"mission: error: {e}", file=sys.stderr)
-        return 2
+        import os
+
+        # Before numpy loads: BLAS threads only contend on a small machine (the planner's
+        # vectors are mid-sized; a threaded norm measured 4.4 ms against 12 us single-threaded).
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        from mission.clirun import run
+        from mission.errors import MissionError
+
+        return run("mission", build_parser, argv, (MissionError,), live=_LIVE)
     except KeyboardInterrupt:
         print("mission: interrupted", file=sys.stderr)
         return 130
-
-
-def configure_logging(verbose: bool) -> None:
-    """Only the CLI configures handlers; library code just logs."""
-    logging.basicConfig(level=logging.DEBUG if verbose else logging.INFO,
-                        format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
-    logging.getLogger("matplotlib").setLevel(logging.WARNING)
 
 
 if __name__ == "__main__":

@@ -1,29 +1,26 @@
 """The ``simlink`` command: argparse subcommands, our errors -> one line and exit code 2.
 
 Each subcommand lives in its own ``simlink/cmd_<name>.py`` with ``register(subparsers)``, which
-adds its parser and sets ``func`` (``func(args) -> int``). Add new ones to ``_COMMANDS``.
+adds its parser and sets ``func`` (``func(args) -> int``). Add new ones to ``_COMMANDS``. How a
+command ends (one line on error, exit codes, logging) is ``mission.clirun``; everything but
+``sys`` is imported inside ``main``'s ``try`` so Ctrl-C while importing is a clean exit 130 too.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import logging
-import os
 import sys
 
-# Before numpy loads: BLAS threads only contend on a small machine (the planner's vectors are
-# mid-sized; a threaded norm measured 4.4 ms against 12 us single-threaded under load).
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-from mission.errors import MissionError
-from simlink import __version__
-from simlink.errors import SimlinkError
-
 _COMMANDS: tuple[str, ...] = ("cmd_fly_trajectory", "cmd_serve")
+_LIVE = ("serve",)
+"""Commands that serve a link: their INFO and warning lines are printed as they happen."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser():  # -> argparse.ArgumentParser (imported lazily)
+    import argparse
+    import importlib
+
+    from simlink import __version__
+
     parser = argparse.ArgumentParser(
         prog="simlink",
         description="A simulated PX4 quadrotor: fly trajectories, or serve MAVLink to real "
@@ -37,18 +34,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as e:
-        return int(e.code or 0)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
-    try:
-        return int(args.func(args))
-    except (SimlinkError, MissionError) as e:
-        print(f"simlink: error: {e}", file=sys.stderr)
-        return 2
+        import os
+
+        # Before numpy loads: BLAS threads only contend on a small machine.
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        from mission.clirun import run
+        from mission.errors import MissionError
+        from simlink.errors import SimlinkError
+
+        return run("simlink", build_parser, argv, (SimlinkError, MissionError), live=_LIVE)
     except KeyboardInterrupt:
         print("simlink: interrupted", file=sys.stderr)
         return 130
