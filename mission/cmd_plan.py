@@ -16,7 +16,14 @@ from typing import TextIO
 
 from mission.atomic import check_replaceable
 from mission.errors import MissionError
-from mission.pipeline import DEFAULT_RATE_HZ, YAW_MODES, StageEvent, plan, write_outputs
+from mission.pipeline import (
+    DEFAULT_RATE_HZ,
+    RATE_HZ_RANGE,
+    YAW_MODES,
+    StageEvent,
+    plan,
+    write_outputs,
+)
 from mission.report import report_json
 from mission.scenario import Scenario
 from mission.terminal import LiveLine
@@ -36,19 +43,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--yaw", choices=YAW_MODES, default="travel",
                    help="heading: along the direction of travel, or facing each POI in range "
                         "(default travel)")
-    p.add_argument("--rate-hz", type=_positive_float, default=DEFAULT_RATE_HZ, metavar="HZ",
-                   help=f"trajectory.csv sample rate (default {DEFAULT_RATE_HZ:g})")
+    p.add_argument("--rate-hz", type=_rate_hz, default=DEFAULT_RATE_HZ, metavar="HZ",
+                   help=f"trajectory.csv sample rate, {RATE_HZ_RANGE[0]:g} to "
+                        f"{RATE_HZ_RANGE[1]:g} (default {DEFAULT_RATE_HZ:g})")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=run)
 
 
-def _positive_float(text: str) -> float:
+def _rate_hz(text: str) -> float:
     try:
         x = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (x > 0 and x < float("inf")):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number > 0")
+    lo, hi = RATE_HZ_RANGE
+    if not lo <= x <= hi:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be in [{lo:g}, {hi:g}] Hz")
     return x
 
 

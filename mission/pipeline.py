@@ -45,6 +45,15 @@ PATH_SPACING_M = 0.05
 DEFAULT_RATE_HZ = 50.0
 """Default sample rate of ``trajectory.csv`` [Hz]."""
 
+RATE_HZ_RANGE = (1.0, 1000.0)
+"""Accepted ``trajectory.csv`` sample rates [Hz] (``--rate-hz``)."""
+
+MAX_FLIGHT_S = 4 * 3600.0
+"""Longest flight planned [s] (the timing table holds 100 rows a second: 1.4 M rows)."""
+
+MAX_CSV_ROWS = 2_000_000
+"""Most rows of ``trajectory.csv`` (about 250 MB)."""
+
 YAW_MODES = ("travel", "poi")
 
 STAGES = ("reachability", "world_map", "ordering", "smooth_path", "verification", "timing",
@@ -193,6 +202,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
         raise PlanningError(f"{scenario.source or scenario.name}: the smooth path failed "
                             "verification: " + "; ".join(ver.failures))
 
+    _check_flight_length(scenario, float(ver.path_length_m))
     with run.stage("timing"):
         # the spline itself (not the samples) is timed: its arc length is the same verified
         # curve, with continuous derivatives for the jerk-limited profile
@@ -218,8 +228,12 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
     earlier plan, or nothing); on success it holds exactly these files, none of an earlier plan.
     An existing non-empty ``out_dir`` without ``report.json`` is refused (OutputError).
     """
-    if not (rate_hz > 0 and np.isfinite(rate_hz)):
-        raise ScenarioError.at("", "rate_hz", rate_hz, "must be a finite number > 0")
+    check_rate_hz(rate_hz)
+    rows = float(result.trajectory.duration_s) * rate_hz + 2
+    if rows > MAX_CSV_ROWS:
+        raise ScenarioError.at("", "--rate-hz", rate_hz,
+                               f"the {result.trajectory.duration_s:.0f} s flight would need "
+                               f"{rows:,.0f} rows in trajectory.csv (limit {MAX_CSV_ROWS:,})")
     from mission.report import build_report, report_json
 
     t0, c0 = time.perf_counter(), time.process_time()
@@ -238,6 +252,25 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
         (stage / "report.json").write_text(report_json(report), encoding="utf-8")
     log.info("wrote %d files to %s", len(written) + 1, out_dir)
     return report
+
+
+def check_rate_hz(rate_hz: float) -> float:
+    """``rate_hz`` if it is inside ``RATE_HZ_RANGE``, else ScenarioError naming ``--rate-hz``."""
+    lo, hi = RATE_HZ_RANGE
+    if not (isinstance(rate_hz, int | float) and lo <= rate_hz <= hi):
+        raise ScenarioError.at("", "--rate-hz", rate_hz, f"must be in [{lo:g}, {hi:g}] Hz")
+    return float(rate_hz)
+
+
+def _check_flight_length(scenario: Scenario, path_length_m: float) -> None:
+    """Refuse a flight too long to time, before the timing stage allocates its table."""
+    v = scenario.vehicle
+    est_s = (path_length_m / v.max_speed_m_s + scenario.altitude_m / v.max_climb_rate_m_s
+             + scenario.altitude_m / v.max_descent_rate_m_s)
+    if est_s > MAX_FLIGHT_S:
+        raise ScenarioError.at(scenario.source, "vehicle.max_speed_m_s", v.max_speed_m_s,
+                               f"the {path_length_m / 1000:.3g} km path takes at least "
+                               f"{est_s / 3600:.1f} h to fly (limit {MAX_FLIGHT_S / 3600:g} h)")
 
 
 def path_csv(result: PlanResult) -> str:

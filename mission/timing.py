@@ -177,11 +177,14 @@ def time_flight(scenario: Scenario, path: Any, *, yaw: str = "travel",
     legs: list[LegTiming] = []
     if p0[2] > 1e-6:
         up = ArcLengthPath.from_polyline(np.array([[p0[0], p0[1], 0.0], p0]))
-        legs.append(_time_line("takeoff", up, lim.max_climb_rate_m_s, lim, cfg))
+        # limits are norms: a climb faster than max_speed_m_s would break the speed limit
+        legs.append(_time_line("takeoff", up, min(lim.max_climb_rate_m_s, lim.max_speed_m_s),
+                               lim, cfg))
     legs.append(_time_curve("path", main, lim, cfg, yaw_capped=cfg.travel_yaw_exact))
     if p1[2] > 1e-6:
         down = ArcLengthPath.from_polyline(np.array([p1, [p1[0], p1[1], 0.0]]))
-        legs.append(_time_line("landing", down, lim.max_descent_rate_m_s, lim, cfg))
+        legs.append(_time_line("landing", down,
+                               min(lim.max_descent_rate_m_s, lim.max_speed_m_s), lim, cfg))
     traj = _assemble(scenario, legs, yaw, cfg)
     elapsed = time.perf_counter() - t_start
     summary = _summarise(traj, legs, elapsed)

@@ -322,3 +322,49 @@ def test_out_at_a_mount_point_is_staged_inside(tmp_path, write_scenario, monkeyp
     report = json.loads((out / "report.json").read_text())
     assert {p.name for p in out.iterdir()} == set(report["files"])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mnt", "tiny.json"]
+
+
+# ---------------------------------------------------- out-of-range rates and limits (issue 12)
+@pytest.mark.parametrize("rate", ["1e-6", "1e308", "0.5", "1001", "inf", "-50"])
+def test_out_of_range_rate_is_one_line_exit_2(tmp_path, capsys, write_scenario, rate) -> None:
+    out = tmp_path / "out"
+    assert main(["plan", str(write_scenario(TINY, "tiny.json")), "--out", str(out),
+                 "--rate-hz", rate]) == 2
+    err = capsys.readouterr().err
+    assert "--rate-hz" in err and "must be in [1, 1000] Hz" in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_slowest_vehicle_plan_respects_its_own_limits(tmp_path, capsys, write_scenario) -> None:
+    site = {**TINY, "vehicle": {"max_speed_m_s": 0.5}}  # the slowest accepted: climbs at 0.5 too
+    out = tmp_path / "out"
+    assert main(["plan", str(write_scenario(site, "slow.json")), "--out", str(out), "--json",
+                 "--no-figures"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["limits_ok"], report["limit_violations"]
+    assert report["achieved"]["max_speed_m_s"] <= 0.5 * 1.01
+
+
+def test_a_flight_too_long_to_time_is_refused_before_timing() -> None:
+    from mission.errors import ScenarioError
+    from mission.pipeline import _check_flight_length
+
+    sc = Scenario.from_dict({**TINY, "vehicle": {"max_speed_m_s": 0.5}}, source="tiny.json")
+    _check_flight_length(sc, 7000.0)  # 3.9 h: accepted
+    with pytest.raises(ScenarioError, match=r"tiny.json: vehicle.max_speed_m_s = 0.5: the 7.5 "
+                                            r"km path takes at least 4.2 h to fly \(limit 4 h\)"):
+        _check_flight_length(sc, 7500.0)
+
+
+def test_a_trajectory_csv_too_big_is_refused_naming_rate_hz(tmp_path, capsys, write_scenario,
+                                                            monkeypatch) -> None:
+    from mission import pipeline
+
+    monkeypatch.setattr(pipeline, "MAX_CSV_ROWS", 5000)
+    out = tmp_path / "out"
+    assert main(["plan", str(write_scenario(TINY, "tiny.json")), "--out", str(out),
+                 "--rate-hz", "1000"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "--rate-hz = 1000: the 21 s flight would need" in err and "limit 5,000" in err
+    assert not out.exists()
