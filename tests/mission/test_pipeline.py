@@ -140,10 +140,12 @@ def test_outputs_replace_files_of_an_earlier_plan(tmp_path, small_plan) -> None:
     out.mkdir()
     (out / "report.json").write_text("stale")
     (out / "notes.txt").write_text("mine")
-    write_outputs(result, out, figures=False)
+    (out / "map.png").write_text("an old figure")
+    report = write_outputs(result, out, figures=False)
     assert json.loads((out / "report.json").read_text())["verified"] is True
-    assert (out / "notes.txt").read_text() == "mine"
-    assert not (out / "map.png").exists()
+    # the directory is replaced as a whole (issue 12): nothing of the earlier output survives
+    assert {p.name for p in out.iterdir()} == set(report["files"])
+    assert not (out / "map.png").exists() and not (out / "notes.txt").exists()
 
 
 def test_a_walled_in_poi_is_refused_naming_it() -> None:
@@ -155,7 +157,7 @@ def test_a_walled_in_poi_is_refused_naming_it() -> None:
 def test_bad_arguments_are_refused(small, small_plan, tmp_path) -> None:
     with pytest.raises(ScenarioError, match="yaw"):
         plan(small, yaw="sideways")
-    with pytest.raises(ScenarioError, match="rate_hz"):
+    with pytest.raises(ScenarioError, match="rate-hz"):
         write_outputs(small_plan[0], tmp_path / "x", rate_hz=0.0)
     assert not (tmp_path / "x").exists()
 

@@ -65,7 +65,7 @@ def test_budget_leaving_no_acceleration_is_a_planning_error():
 
 
 @pytest.mark.parametrize(("field", "value", "msg"), [
-    ("max_tilt_deg", 90, "must be < 90"), ("max_tilt_deg", 0, "must be > 0"),
+    ("max_tilt_deg", 90, "must be <= 89"), ("max_tilt_deg", 0, "must be >= 1"),
     ("max_tilt_deg", "x", "must be a number"), ("drag_per_mass_1_s", -0.1, "must be >= 0"),
 ])
 def test_bad_tilt_fields_name_field_and_value(field, value, msg):
