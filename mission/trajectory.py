@@ -33,6 +33,21 @@ CSV_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "ax_m_s
                "az_m_s2", "yaw_rad", "yaw_rate_rad_s")
 
 
+CSV_LIMITS: dict[str, float] = {
+    "x_m": 100_000.0, "y_m": 100_000.0, "z_m": 10_000.0,
+    "vx_m_s": 100.0, "vy_m_s": 100.0, "vz_m_s": 100.0,
+    "ax_m_s2": 1000.0, "ay_m_s2": 1000.0, "az_m_s2": 1000.0,
+    "yaw_rad": 10.0, "yaw_rate_rad_s": 100.0,
+}
+"""Largest |value| accepted per column of a ``trajectory.csv`` (a quadrotor's envelope, far)."""
+
+MAX_DURATION_S = 4 * 3600.0
+"""Longest trajectory read [s] (``mission plan`` plans at most 4 h)."""
+
+MAX_CSV_BYTES = 1024 * 1024 * 1024
+"""Largest ``trajectory.csv`` read (4 h at 50 Hz is about 90 MB)."""
+
+
 class TrajectoryError(MissionError, ValueError):
     """A trajectory table or file is malformed."""
 
@@ -167,6 +182,10 @@ class Trajectory:
         """Read a ``trajectory.csv``; errors name the file, line and column."""
         p = Path(path)
         try:
+            size = p.stat().st_size
+            if size > MAX_CSV_BYTES:
+                raise TrajectoryError(f"{p.name}: {size / 2**20:.0f} MiB (limit "
+                                      f"{MAX_CSV_BYTES / 2**20:.0f} MiB)")
             text = p.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as e:
             raise TrajectoryError(f"{p.name}: cannot read: {e}") from e
@@ -195,10 +214,18 @@ class Trajectory:
                 if not math.isfinite(x):
                     raise TrajectoryError(f"{p.name}: line {ln}: column {col} = {cell.strip()!r}:"
                                           " must be a finite number")
+                lim = CSV_LIMITS.get(col)
+                if lim is not None and abs(x) > lim:
+                    raise TrajectoryError(f"{p.name}: line {ln}: column {col} = {cell.strip()}: "
+                                          f"must be within +-{lim:g}")
                 row.append(x)
             if rows and not row[0] > rows[-1][0]:
                 raise TrajectoryError(f"{p.name}: line {ln}: column t_s = {row[0]:g}: must be "
                                       f"greater than the previous row's {rows[-1][0]:g}")
+            if rows and row[0] - rows[0][0] > MAX_DURATION_S:
+                raise TrajectoryError(f"{p.name}: line {ln}: column t_s = {row[0]:g}: the "
+                                      f"trajectory would last {row[0] - rows[0][0]:g} s (limit "
+                                      f"{MAX_DURATION_S:g} s)")
             rows.append(row)
         if len(rows) < 2:
             raise TrajectoryError(f"{p.name}: needs at least 2 data rows, found {len(rows)}")

@@ -53,6 +53,7 @@ class Outcome(enum.Enum):
     COMPLETED = "completed: flew the whole trajectory and landed or settled at its end"
     CRASHED = "crashed: the vehicle touched an obstacle or hit the ground"
     TIMEOUT = "timeout: the vehicle did not land or settle at the end in time"
+    INVALID = "invalid: a flight metric is not a finite number (the state diverged)"
 
 
 @dataclass(frozen=True)
@@ -307,6 +308,9 @@ def _result(outcome: Outcome, sim: Simulation, plan: Planned, fl: FlightLog, fli
     tilt = np.degrees(np.arccos(np.clip(np.cos(fl.euler_rad[:, 0]) * np.cos(fl.euler_rad[:, 1]),
                                         -1, 1)))
     land = float(np.hypot(*(fl.pos_enu_m[-1, :2] - plan.pos_enu_m[-1, :2])))
+    metrics = (rmse, emax, float(np.max(tilt)), land)
+    if outcome is Outcome.COMPLETED and not all(math.isfinite(m) for m in metrics):
+        outcome = Outcome.INVALID  # never a success with a NaN metric
     res = FlightResult(outcome, sim.crashed, flight_s, plan.duration_s, rmse, emax,
                        float(np.max(tilt)), land, wall_s, fl, plan)
     log.info("%s; rmse %.3f m, max %.3f m, tilt %.1f deg, end %.2f m, %.0fx real time",

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from simlink.cli import main
 from simlink.trajectories import hops, takeoff_circle_land
 
@@ -61,3 +63,57 @@ def test_unwritable_log_exits_2(tmp_path, capsys):
     assert rc == 2
     err = capsys.readouterr().err
     assert "cannot write" in err and "Traceback" not in err
+
+
+# --------------------------------------------------------------- hostile trajectories (issue 12)
+def _csv_with(tmp_path, row: int, col: str, value: str) -> str:
+    good = tmp_path / "good.csv"
+    hops([(0, 0, 0), (0, 0, 2)], [2.0]).to_csv(good, 50)
+    lines = good.read_text().splitlines()
+    header = lines[0].split(",")
+    cells = lines[row].split(",")
+    cells[header.index(col)] = value
+    lines[row] = ",".join(cells)
+    bad = tmp_path / "trajectory.csv"
+    bad.write_text("\n".join(lines) + "\n")
+    return str(bad)
+
+
+@pytest.mark.parametrize(("col", "value", "needle"), [
+    ("x_m", "1e308", "line 11: column x_m = 1e308: must be within +-100000"),
+    ("vz_m_s", "-5e3", "column vz_m_s = -5e3: must be within +-100"),
+    ("yaw_rad", "1e20", "column yaw_rad = 1e20: must be within +-10"),
+    ("t_s", "1e9", "column t_s = 1e+09: the trajectory would last 1e+09 s (limit 14400 s)"),
+    ("x_m", "nan", "column x_m = 'nan': must be a finite number"),
+])
+def test_out_of_range_setpoints_are_one_line_exit_2(tmp_path, capsys, col, value, needle):
+    bad = _csv_with(tmp_path, 10, col, value)
+    if col == "t_s":  # the rows after it must still increase: keep only up to it
+        text = (tmp_path / "trajectory.csv").read_text().splitlines()[:11]
+        (tmp_path / "trajectory.csv").write_text("\n".join(text) + "\n")
+    log = tmp_path / "flight.csv"
+    assert main(["fly-trajectory", bad, "--log", str(log)]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    err = cap.err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("simlink: error: trajectory.csv: ")
+    assert needle in err
+    assert not log.exists() and not (tmp_path / "flight.json").exists()
+
+
+def test_a_nan_metric_is_never_completed():
+    import dataclasses
+
+    import numpy as np
+
+    from simlink.flight import Outcome, _result, fly_trajectory
+    from simlink.sim import Simulation
+
+    sim = Simulation(start_ned_m=(0.0, 0.0, 0.0))
+    r = fly_trajectory(sim, hops([(0, 0, 0), (0, 0, 2)], [2.0]))
+    assert r.outcome is Outcome.COMPLETED
+    pos = r.log.pos_enu_m.copy()
+    pos[3, 0] = np.nan
+    bad = _result(Outcome.COMPLETED, sim, r.planned, dataclasses.replace(r.log, pos_enu_m=pos),
+                  r.flight_time_s, r.wall_time_s)
+    assert bad.outcome is Outcome.INVALID and not bad.ok
