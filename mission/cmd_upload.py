@@ -3,16 +3,20 @@
 Mission, fence and rally items (mission_type 0/1/2) are uploaded with the MAVLink mission
 protocol, downloaded back and compared item by item; ``--start`` then arms the vehicle and sends
 MAV_CMD_MISSION_START. The URL is pymavlink's (``udpin:127.0.0.1:14550``, ``udpout:...``,
-``tcp:...``).
+``tcp:...``). ``--check`` reads and validates PLAN and prints the items that would be uploaded,
+without a link (exit 0, or 2 with the file and field of the first problem).
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import sys
+from pathlib import Path
 
-from mission.link import open_link
-from mission.mission_client import ITEM_TIMEOUT_S, RETRIES, TIMEOUT_S, MissionClient
+from mission.errors import MissionError
+from mission.mission_client import ITEM_TIMEOUT_S, RETRIES, TIMEOUT_S
+from mission.missionitem import MissionItem
 from mission.qgcplan import QgcPlan
 
 log = logging.getLogger(__name__)
@@ -24,8 +28,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Upload PLAN's mission, fence and rally items with the MAVLink mission "
                     "protocol, download them back and compare; optionally arm and start.")
     p.add_argument("plan", metavar="PLAN", help="a QGroundControl .plan file")
-    p.add_argument("--connect", required=True, metavar="URL",
-                   help="pymavlink URL, e.g. udpin:127.0.0.1:14550 or udpout:127.0.0.1:14540")
+    p.add_argument("--connect", metavar="URL",
+                   help="pymavlink URL, e.g. udpin:127.0.0.1:14550 or udpout:127.0.0.1:14540 "
+                        "(required unless --check)")
+    p.add_argument("--check", action="store_true",
+                   help="validate PLAN and print what would be uploaded; no link")
     p.add_argument("--start", action="store_true",
                    help="arm and start the mission (MAV_CMD_MISSION_START) after the upload")
     p.add_argument("--timeout-s", type=_positive, default=10.0, metavar="S",
@@ -49,10 +56,20 @@ def _positive(text: str) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
+    if not args.check and not args.connect:
+        raise MissionError("upload: --connect URL is required (or --check to validate only)")
+    if args.check and args.start:
+        raise MissionError("upload: --start needs a link (not with --check)")
     plan = QgcPlan.read(args.plan)
     plans = plan.items_by_type()
     if args.no_fence:
         plans = {0: plans[0]}
+    if args.check:
+        sys.stdout.write(check_report(Path(args.plan).name, plan, plans))
+        return 0
+    from mission.link import open_link
+    from mission.mission_client import MissionClient
+
     conn = open_link(args.connect, heartbeat_timeout_s=args.timeout_s)
     try:
         client = MissionClient(conn, timeout_s=args.retry_timeout_s,
@@ -68,3 +85,23 @@ def run(args: argparse.Namespace) -> int:
     finally:
         conn.close()
     return 0
+
+
+_TYPES = ("mission", "fence", "rally")
+
+
+def check_report(name: str, plan: QgcPlan, plans: dict[int, list[MissionItem]]) -> str:
+    """What ``--check`` prints: counts, the home, then one line per item as it would be sent
+    (MISSION_ITEM_INT: lat/lon as degrees * 1e7 shown in degrees, z in its frame)."""
+    counts = ", ".join(f"{len(plans.get(t, []))} {n}" for t, n in enumerate(_TYPES))
+    lat, lon, alt = plan.home_deg
+    lines = [f"{name}: valid; would upload {counts} items (no link: --check)",
+             f"  home {lat:.7f}, {lon:.7f}, {alt:.1f} m AMSL"]
+    for t, items in plans.items():
+        for it in items:
+            pos = (f"lat {it.x * 1e-7:.7f} lon {it.y * 1e-7:.7f}" if it.frame != 2
+                   else f"x {it.x} y {it.y}")
+            lines.append(f"  {_TYPES[t]}[{it.seq}] cmd {it.command} frame {it.frame} "
+                         f"p1..4 {it.param1:g} {it.param2:g} {it.param3:g} {it.param4:g} "
+                         f"{pos} z {it.z:g}")
+    return "\n".join(lines) + "\n"

@@ -421,6 +421,22 @@ def _cruise_speed(scenario: Scenario, trajectory: Any, opts: PlanOptions) -> flo
 
 
 # ---------------------------------------------------------------------------- reading
+MAX_PLAN_ITEMS = 65_535
+"""Most mission (and fence, rally) items: MISSION_COUNT carries a uint16."""
+
+MAX_FRAME = 21
+"""Largest MAV_FRAME value (MAV_FRAME_LOCAL_FLU)."""
+
+MAX_ALT_M = 10_000.0
+"""Largest |altitude| of a positional item, the home and rally points [m]."""
+
+MAX_SPEED_M_S = 100.0
+"""Largest cruiseSpeed / hoverSpeed [m/s]."""
+
+_FLOAT32_MAX = 3.4028234663852886e38
+_INT32_MAX = 2**31 - 1
+
+
 class _Reader:
     def __init__(self, source: str):
         self.src = source
@@ -445,16 +461,33 @@ class _Reader:
     def num(self, v: Any, path: str, *, null_ok: bool = False) -> float:
         if v is None and null_ok:
             return math.nan
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        if isinstance(v, bool) or not isinstance(v, int | float):
             raise self.fail(path, v, "must be a number" + (" or null" if null_ok else ""))
-        return float(v)
+        try:
+            x = float(v)
+        except OverflowError:
+            x = math.inf
+        if not math.isfinite(x):
+            raise self.fail(path, v, "must be a finite number" + (" or null" if null_ok else ""))
+        if abs(x) > _FLOAT32_MAX:
+            raise self.fail(path, v, "does not fit a MAVLink float (|value| <= 3.4e38)")
+        return x
+
+    def alt(self, v: float, path: str) -> float:
+        if abs(v) > MAX_ALT_M:
+            raise self.fail(path, v, f"altitude must be within +-{MAX_ALT_M:g} m")
+        return v
 
     def latlon(self, v: Any, path: str, n: int) -> tuple[float, ...]:
         if not isinstance(v, list) or len(v) != n:
             raise self.fail(path, v, f"must be an array of {n} numbers")
         out = tuple(self.num(x, f"{path}[{k}]") for k, x in enumerate(v))
-        if not -90 <= out[0] <= 90 or not -180 <= out[1] <= 180:
-            raise self.fail(path, v, "latitude must be in [-90, 90], longitude in [-180, 180]")
+        if not -90 <= out[0] <= 90:
+            raise self.fail(f"{path}[0]", v[0], "latitude must be in [-90, 90]")
+        if not -180 <= out[1] <= 180:
+            raise self.fail(f"{path}[1]", v[1], "longitude must be in [-180, 180]")
+        if n == 3:
+            self.alt(out[2], f"{path}[2]")
         return out
 
     def plan(self, data: Any) -> QgcPlan:
@@ -468,6 +501,9 @@ class _Reader:
         home = self.latlon(m["plannedHomePosition"], "mission.plannedHomePosition", 3)
         if not isinstance(m["items"], list):
             raise self.fail("mission.items", m["items"], "must be an array")
+        if len(m["items"]) > MAX_PLAN_ITEMS:
+            raise ScenarioError.at(self.src, "", None, f"mission.items: {len(m['items']):,} "
+                                   f"items (MAVLink carries at most {MAX_PLAN_ITEMS:,})")
         items = tuple(self.item(it, f"mission.items[{k}]") for k, it in enumerate(m["items"]))
         fence = self.obj(top["geoFence"], "geoFence", ("version", "polygons", "circles"))
         self.int_eq(fence, "version", "geoFence", 2)
@@ -487,8 +523,8 @@ class _Reader:
             c = self.obj(c, path, ("inclusion", "circle"))
             circ = self.obj(c["circle"], f"{path}.circle", ("center", "radius"))
             r = self.num(circ["radius"], f"{path}.circle.radius")
-            if r <= 0:
-                raise self.fail(f"{path}.circle.radius", r, "must be > 0")
+            if not 0 < r <= 1e6:
+                raise self.fail(f"{path}.circle.radius", r, "must be > 0 and <= 1000000 m")
             circles.append(FenceCircle(self.latlon(circ["center"], f"{path}.circle.center", 2),
                                        r, self.bool(c["inclusion"], f"{path}.inclusion")))
         rally = self.obj(top["rallyPoints"], "rallyPoints", ("version", "points"))
@@ -497,13 +533,24 @@ class _Reader:
                        for k, p in enumerate(_array(self, rally["points"], "rallyPoints.points")))
         speeds = {k: self.num(m[k], f"mission.{k}") for k in ("cruiseSpeed", "hoverSpeed")
                   if k in m}
+        for k, v in speeds.items():
+            if not 0 < v <= MAX_SPEED_M_S:
+                raise self.fail(f"mission.{k}", m[k], f"must be > 0 and <= {MAX_SPEED_M_S:g} m/s")
+        n_fence = sum(len(p.vertices_deg) for p in polygons) + len(circles)
+        for what, n in (("geoFence", n_fence), ("rallyPoints.points", len(points))):
+            if n > MAX_PLAN_ITEMS:
+                raise ScenarioError.at(self.src, "", None, f"{what}: {n:,} items (MAVLink "
+                                       f"carries at most {MAX_PLAN_ITEMS:,})")
+        for k in ("firmwareType", "vehicleType"):
+            v = m.get(k, VEHICLE_QUADROTOR)
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 255:
+                raise self.fail(f"mission.{k}", v, "must be an integer in [0, 255]")
         return QgcPlan(home_deg=home, items=items, polygons=tuple(polygons),
                        circles=tuple(circles), rally_deg=points,
                        cruise_speed_m_s=speeds.get("cruiseSpeed", 5.0),
                        hover_speed_m_s=speeds.get("hoverSpeed", 5.0),
-                       firmware_type=int(self.num(m["firmwareType"], "mission.firmwareType")),
-                       vehicle_type=int(self.num(m.get("vehicleType", VEHICLE_QUADROTOR),
-                                                 "mission.vehicleType")),
+                       firmware_type=int(m["firmwareType"]),
+                       vehicle_type=int(m.get("vehicleType", VEHICLE_QUADROTOR)),
                        source=self.src)
 
     def bool(self, v: Any, path: str) -> bool:
@@ -517,9 +564,9 @@ class _Reader:
             raise self.fail(f"{path}.type", d["type"], 'must be "SimpleItem" (complex items '
                                                        "are not supported)")
         cmd, frame = d["command"], d["frame"]
-        for key, v in (("command", cmd), ("frame", frame)):
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise self.fail(f"{path}.{key}", v, "must be an integer >= 0")
+        for key, v, hi in (("command", cmd, 65_535), ("frame", frame, MAX_FRAME)):
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= hi:
+                raise self.fail(f"{path}.{key}", v, f"must be an integer in [0, {hi}]")
         params = d["params"]
         if not isinstance(params, list) or len(params) != 7:
             raise self.fail(f"{path}.params", params, "must be an array of exactly 7 values")
@@ -532,6 +579,19 @@ class _Reader:
         if frame != FRAME_MISSION and (math.isnan(vals[4]) or math.isnan(vals[5])):
             raise self.fail(f"{path}.params", params, f"frame {frame} needs lat/lon in "
                                                       "params[4], params[5]")
+        if frame != FRAME_MISSION:
+            if not -90 <= vals[4] <= 90:
+                raise self.fail(f"{path}.params[4]", params[4], "latitude must be in [-90, 90]")
+            if not -180 <= vals[5] <= 180:
+                raise self.fail(f"{path}.params[5]", params[5],
+                                "longitude must be in [-180, 180]")
+            if not math.isnan(vals[6]):
+                self.alt(vals[6], f"{path}.params[6]")
+        else:
+            for k in (4, 5):  # sent as int32 x, y
+                if not math.isnan(vals[k]) and abs(vals[k]) > _INT32_MAX:
+                    raise self.fail(f"{path}.params[{k}]", params[k],
+                                    "does not fit MAVLink's int32 x/y")
         return PlanItem(cmd, frame, vals, self.bool(d["autoContinue"], f"{path}.autoContinue"))
 
 

@@ -252,6 +252,7 @@ def test_cli_export_plan_bad_input_exit_2_no_file(tmp_path, capsys, missions_dir
 
 _deg = st.floats(-89.0, 89.0, allow_nan=False)
 _num = st.floats(-1e6, 1e6, allow_nan=False, width=32)
+_alt = st.floats(-1e4, 1e4, allow_nan=False, width=32)  # the reader's altitude range
 
 
 @st.composite
@@ -263,7 +264,7 @@ def _plans(draw):
         positional = draw(st.booleans())
         p = [draw(_num | st.just(math.nan)) for _ in range(4)]
         if positional:
-            p += [draw(_deg), draw(_deg), draw(_num)]
+            p += [draw(_deg), draw(_deg), draw(_alt)]
             items.append(PlanItem(draw(st.sampled_from([16, 21, 22, 195])), 3, tuple(p)))
         else:
             p += [0.0, 0.0, 0.0]
@@ -273,8 +274,8 @@ def _plans(draw):
                           draw(st.booleans())) for _ in range(draw(st.integers(0, 2)))]
     circles = [FenceCircle((draw(_deg), draw(_deg)), draw(st.floats(0.1, 1e4)),
                            draw(st.booleans())) for _ in range(draw(st.integers(0, 2)))]
-    rally = [(draw(_deg), draw(_deg), draw(_num)) for _ in range(draw(st.integers(0, 2)))]
-    return QgcPlan(home_deg=(draw(_deg), draw(_deg), draw(_num)), items=tuple(items),
+    rally = [(draw(_deg), draw(_deg), draw(_alt)) for _ in range(draw(st.integers(0, 2)))]
+    return QgcPlan(home_deg=(draw(_deg), draw(_deg), draw(_alt)), items=tuple(items),
                    polygons=tuple(polys), circles=tuple(circles), rally_deg=tuple(rally))
 
 
@@ -321,3 +322,98 @@ def test_pipeline_writes_a_mavsdk_importable_plan(tmp_path, mission_raw, mission
         route = np.vstack([route, sc.start_m])
     ver = verify_path(sc, route)  # the straight-leg route itself: clear, covering, in bounds
     assert ver.ok, ver.failures
+
+
+# ------------------------------------------------- hostile .plan files (issue 12): upload --check
+def _check(tmp_path, capsys, text: str) -> tuple[int, str, str]:
+    from mission.cli import main
+
+    p = tmp_path / "bad.plan"
+    p.write_text(text, encoding="utf-8")
+    rc = main(["upload", str(p), "--check"])
+    cap = capsys.readouterr()
+    return rc, cap.out, cap.err.strip()
+
+
+def test_upload_check_prints_what_would_be_uploaded_without_a_link(exports, tmp_path, capsys):
+    _, ex = exports["small.json"]
+    rc, out, err = _check(tmp_path, capsys, ex.plan.to_json())
+    assert rc == 0 and err == ""
+    n_fence = sum(len(p.vertices_deg) for p in ex.plan.polygons) + len(ex.plan.circles)
+    assert out.splitlines()[0] == (f"bad.plan: valid; would upload {len(ex.plan.items)} mission, "
+                                   f"{n_fence} fence, {len(ex.plan.rally_deg)} rally items "
+                                   "(no link: --check)")
+    assert len(out.splitlines()) == 2 + len(ex.plan.items) + n_fence + len(ex.plan.rally_deg)
+
+
+def _item_field(k: int, key: str, value):
+    return lambda d: d["mission"]["items"][k].__setitem__(key, value)
+
+
+def _param(k: int, j: int, value):
+    return lambda d: d["mission"]["items"][k]["params"].__setitem__(j, value)
+
+
+@pytest.mark.parametrize(("mutate", "needle"), [
+    (_param(2, 4, 95.0), "mission.items[2].params[4] = 95: latitude must be in [-90, 90]"),
+    (_param(2, 5, 214.0), "mission.items[2].params[5] = 214: longitude must be in [-180, 180]"),
+    (_param(2, 6, 1e40), "mission.items[2].params[6] = 1e+40: does not fit a MAVLink float"),
+    (_param(2, 6, 5e4), "mission.items[2].params[6] = 50000: altitude must be within +-10000"),
+    (_param(1, 4, 1e10), "mission.items[1].params[4] = 10000000000: does not fit MAVLink's int32"),
+    (_param(0, 0, "x"), "mission.items[0].params[0] = 'x': must be a number or null"),
+    (_item_field(0, "frame", 1000), "mission.items[0].frame = 1000: must be an integer in [0, 21]"),
+    (_item_field(0, "command", 70000), "mission.items[0].command = 70000: must be an integer in"),
+    (_item_field(0, "command", "16"), "mission.items[0].command = '16': must be an integer"),
+    (lambda d: d["mission"]["plannedHomePosition"].__setitem__(0, -91),
+     "mission.plannedHomePosition[0] = -91: latitude"),
+    (lambda d: d["mission"].__setitem__("cruiseSpeed", 1e9), "mission.cruiseSpeed = 1000000000"),
+    (lambda d: d["mission"].__setitem__("items", [d["mission"]["items"][1]] * 66_000),
+     "mission.items: 66,000 items (MAVLink carries at most 65,535)"),
+    (lambda d: d.__setitem__("mission", []), "mission = []: must be an object"),
+    (lambda d: d.__setitem__("geoFence", {"version": 2, "polygons": 5, "circles": []}),
+     "geoFence.polygons = 5: must be an array"),
+])
+def test_hostile_plan_fields_are_one_line_exit_2(exports, tmp_path, capsys, mutate, needle):
+    _, ex = exports["small.json"]
+    d = ex.plan.to_dict()
+    mutate(d)
+    rc, out, err = _check(tmp_path, capsys, json.dumps(d))
+    assert rc == 2 and out == ""
+    assert len(err.splitlines()) == 1 and err.startswith("mission: error: bad.plan: ")
+    assert needle in err
+
+
+@pytest.mark.parametrize(("text", "needle"), [
+    ("[" * 20_000 + "]" * 20_000, "nested too deeply"),
+    ('{"a": ' * 70 + "1" + "}" * 70, "nested more than 64 levels deep"),
+    ('{"fileType": "Plan", "fileType": "Plan"}', "fileType: duplicate key"),
+    ("{", "malformed JSON at line 1"),
+    ('{"version": NaN}', "NaN is not a number JSON allows"),
+    ("\udcff", "cannot read"),
+    ("", "malformed JSON"),
+])
+def test_malformed_plan_json_is_one_line_exit_2(tmp_path, capsys, text, needle):
+    from mission.cli import main
+
+    p = tmp_path / "bad.plan"
+    p.write_bytes(text.encode("utf-8", "surrogateescape"))
+    rc = main(["upload", str(p), "--check"])
+    cap = capsys.readouterr()
+    err = cap.err.strip()
+    assert rc == 2 and cap.out == ""
+    assert len(err.splitlines()) == 1 and err.startswith("mission: error: bad.plan: "), err
+    assert needle in err
+
+
+@pytest.mark.parametrize(("literal", "needle"), [
+    ("7" * 400, "mission.items[2].params[6] = inf: must be a finite number or null"),
+    ("1e999", "mission.items[2].params[6] = inf: must be a finite number or null"),
+    ("-" + "9" * 5000, "mission.items[2].params[6] = -inf: must be a finite number"),
+])
+def test_overlong_number_literals_name_the_field(exports, tmp_path, capsys, literal, needle):
+    _, ex = exports["small.json"]
+    d = ex.plan.to_dict()
+    d["mission"]["items"][2]["params"][6] = 123456.75  # a marker replaced by the literal
+    rc, out, err = _check(tmp_path, capsys, json.dumps(d).replace("123456.75", literal))
+    assert rc == 2 and out == "" and len(err.splitlines()) == 1
+    assert needle in err
