@@ -82,9 +82,11 @@ def ruckig_segment(p0: float, v0: float, p1: float, v1: float, *, max_velocity: 
     traj = ruckig.Trajectory(1)
     try:
         result = otg.calculate(inp, traj)
-    except Exception as e:  # ruckig.RuckigError on invalid input
-        raise PlanningError(f"ruckig rejected segment s {p0:.3f} -> {p1:.3f} m "
-                            f"(v {v0:.3f} -> {v1:.3f} m/s): {e}") from e
+    except Exception as e:  # ruckig.RuckigError on invalid input: a dump of every input
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0].rstrip(" :'")
+        raise PlanningError(f"ruckig rejected segment s {p0:.6g} -> {p1:.6g} m "
+                            f"(v {v0:.4g} -> {v1:.4g} m/s, limits v {max_velocity:.4g}, "
+                            f"a {max_acceleration:.4g}, j {max_jerk:.4g}): {first}") from e
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise PlanningError(f"ruckig found no profile for s {p0:.3f} -> {p1:.3f} m "
                             f"(v {v0:.3f} -> {v1:.3f} m/s, limits v {max_velocity:.3f}, "

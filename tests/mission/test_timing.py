@@ -245,3 +245,15 @@ def test_errors_are_mission_errors():
     assert issubclass(PlanningError, MissionError)
     with pytest.raises(MissionError):
         time_flight(scenario(), np.zeros((3, 2)))
+
+
+def test_ruckig_rejection_is_one_short_line_not_its_input_dump():
+    """altitude_m = 1e308 once printed ruckig's 14-line dump of its inputs (issue 12)."""
+    from mission.errors import PlanningError
+    from mission.profile1d import ruckig_segment
+
+    with pytest.raises(PlanningError) as e:
+        ruckig_segment(0.0, 0.0, 1e308, 0.0, max_velocity=5.0, max_acceleration=3.0,
+                       max_jerk=10.0)
+    msg = str(e.value)
+    assert "\n" not in msg and len(msg) < 200 and "1e+308" in msg
