@@ -20,8 +20,8 @@ import json
 import os
 import random
 import re
-import signal
 import shutil
+import signal
 from pathlib import Path
 from typing import Any
 
@@ -123,14 +123,14 @@ def _case_text(rng: random.Random, base: Any) -> str:
     return text
 
 
-class _Hang(Exception):
+class _HangError(Exception):
     pass
 
 
 @contextlib.contextmanager
 def _bounded(seconds: int):
     def on_alarm(*_):
-        raise _Hang
+        raise _HangError
     old = signal.signal(signal.SIGALRM, on_alarm)
     signal.alarm(seconds)
     try:
@@ -180,7 +180,7 @@ def test_fuzz_scenarios_through_mission_plan(tmp_path) -> None:
             with _bounded(CASE_BOUND_S):
                 rc, out, err = _run(["plan", str(case), "--out", str(out_dir), "--quiet",
                                      "--no-figures"])
-        except _Hang:
+        except _HangError:
             pytest.fail(f"{what}: still running after {CASE_BOUND_S} s")
         if rc == 0:
             assert err == "" or "Traceback" not in err, what
