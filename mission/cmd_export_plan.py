@@ -9,13 +9,17 @@ from __future__ import annotations
 
 import argparse
 import logging
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from mission.errors import ScenarioError
 from mission.qgcplan import NAV_WAYPOINT, PlanOptions, export_plan
-from mission.scenario import Scenario
+from mission.scenario import MAX_COORD_M, Scenario
+
+MAX_PATH_CSV_BYTES = 512 * 1024 * 1024
+"""Largest ``path.csv`` read (a 40 km path at 5 cm is about 25 MB)."""
 
 log = logging.getLogger(__name__)
 
@@ -41,18 +45,29 @@ def read_path_csv(path: Path) -> np.ndarray:
     """(N, 2) ENU m from ``path.csv``; ScenarioError naming the file on a bad one."""
     if not path.is_file():
         raise ScenarioError.at(path.name, "", None, f"no such file: {path}")
+    size = path.stat().st_size
+    if size > MAX_PATH_CSV_BYTES:
+        raise ScenarioError.at(path.name, "", None, f"{size / 2**20:.0f} MiB (limit "
+                               f"{MAX_PATH_CSV_BYTES / 2**20:.0f} MiB)")
     try:
-        with path.open(encoding="utf-8") as f:
-            header = f.readline().strip().split(",")
+        with path.open(encoding="utf-8") as f, warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "input contained no data": checked below
+            header = [h.strip() for h in f.readline().strip().split(",")]
             data = np.loadtxt(f, delimiter=",", ndmin=2)
-    except (OSError, ValueError) as e:
-        raise ScenarioError.at(path.name, "", None, f"cannot read {path}: {e}") from e
+    except (OSError, ValueError, UnicodeDecodeError) as e:
+        raise ScenarioError.at(path.name, "", None,
+                               f"cannot read {path}: {' '.join(str(e).split())}") from e
     if "x_m" not in header or "y_m" not in header:
         raise ScenarioError.at(path.name, "header", ",".join(header), "needs columns x_m, y_m")
     if data.shape[0] < 2 or data.shape[1] != len(header) or not np.isfinite(data).all():
         raise ScenarioError.at(path.name, "rows", data.shape, "need >= 2 finite rows, "
                                f"{len(header)} columns")
-    return data[:, [header.index("x_m"), header.index("y_m")]]
+    xy = data[:, [header.index("x_m"), header.index("y_m")]]
+    if np.abs(xy).max() > MAX_COORD_M:
+        row = int(np.argmax(np.abs(xy).max(axis=1)))
+        raise ScenarioError.at(path.name, f"line {row + 2}", tuple(xy[row]),
+                               f"x_m, y_m must be within +-{MAX_COORD_M:g} m")
+    return xy
 
 
 def run(args: argparse.Namespace) -> int:

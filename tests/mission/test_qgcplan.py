@@ -248,6 +248,15 @@ def test_cli_export_plan_bad_input_exit_2_no_file(tmp_path, capsys, missions_dir
     rc = cli.main(["export-plan", str(tmp_path / "nope"), "--scenario",
                    str(missions_dir / "small.json")])
     assert rc == 2
+    capsys.readouterr()
+    for text, needle in (("s_m,x_m,y_m,z_m\n", "need >= 2 finite rows"),  # loadtxt warned
+                         ("s_m,x_m,y_m,z_m\n0,1e308,2,3\n1,1,2,3\n", "within +-100000 m"),
+                         ("s_m,x_m,y_m,z_m\n0,1,2,3\n1,x,2,3\n", "cannot read")):
+        (d / "path.csv").write_text(text)
+        rc = cli.main(["export-plan", str(d), "--scenario", str(missions_dir / "small.json")])
+        err = capsys.readouterr().err
+        assert rc == 2 and len(err.splitlines()) == 1 and "path.csv" in err and needle in err
+        assert not (d / "mission.plan").exists()
 
 
 _deg = st.floats(-89.0, 89.0, allow_nan=False)
