@@ -152,6 +152,10 @@ MAX_COORD_M = 100_000.0
 MAX_SITE_M = 20_000.0
 """Largest width or height of ``bounds`` (a quadrotor battery flies about 6 km)."""
 
+MAX_GA_WORK = 10_000_000
+"""Most ``ga_population * ga_generations`` (the GA's work; 1.4 ms a generation of 100 measured
+on the small site: 10 M is about 140 s)."""
+
 MAX_POIS = 10_000
 """Most POIs: the ordering holds n x n distance matrices (10,000 POIs: 0.8 GB each)."""
 
@@ -447,6 +451,11 @@ class _Parser:
                 kw[k] = int(self.ranged(v, path, integer=True))
             else:
                 kw[k] = self.ranged(v, path)
+        work = kw["ga_population"] * kw["ga_generations"]
+        if work > MAX_GA_WORK:
+            raise self.fail("planner.ga_generations", kw["ga_generations"],
+                            f"ga_population x ga_generations = {work:,} (limit {MAX_GA_WORK:,}: "
+                            "about 2 minutes of the GA on a small site)")
         if kw["energy_factor"] + kw["time_factor"] <= 0:
             raise self.fail("planner.time_factor", kw["time_factor"],
                             "energy_factor + time_factor must be > 0")

@@ -212,3 +212,11 @@ def test_400_digit_integer_is_a_field_error_not_an_overflow(tmp_path):
         d = example()
         d["altitude_m"] = 10**400
         Scenario.from_dict(d, source="site.json")
+
+
+def test_the_ga_work_is_bounded_as_a_product():
+    d = example()
+    d["planner"].update(ga_population=10_000, ga_generations=100_000)  # each in range
+    with pytest.raises(ScenarioError, match=r"planner.ga_generations = 100000: ga_population x "
+                                            r"ga_generations = 1,000,000,000 \(limit 10,000,000"):
+        Scenario.from_dict(d, source="site.json")
