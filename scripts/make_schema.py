@@ -13,7 +13,7 @@ import math
 from dataclasses import fields
 from pathlib import Path
 
-from mission.scenario import PlannerConfig, VehicleLimits
+from mission.scenario import MAX_COORD_M, MAX_POIS, RANGES, PlannerConfig, VehicleLimits
 
 NUM = {"type": "number"}
 
@@ -108,7 +108,37 @@ def schema() -> dict:
             "planner": {"type": "object", "additionalProperties": False, "properties": planner}}}
 
 
+def with_ranges(s: dict) -> dict:
+    """The parser's accepted ranges (``mission.scenario.RANGES``) as minimum/maximum."""
+    s = copy.deepcopy(s)
+    props = s["properties"]
+
+    def specs(key: str) -> list[dict]:
+        if key == "pois[].radius_m":
+            return [o["properties"]["radius_m"] for o in props["pois"]["items"]["oneOf"]]
+        if key == "obstacles[].radius_m":
+            return [o["properties"]["radius_m"]
+                    for o in props["obstacles"]["items"]["oneOf"][0]["oneOf"]]
+        parts = key.split(".")
+        node = props[parts[0]]
+        for q in parts[1:]:
+            node = node["properties"][q]
+        return [node]
+
+    for key, (lo, hi, lo_in) in RANGES.items():
+        for spec in specs(key):
+            for k in ("minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"):
+                spec.pop(k, None)
+            spec["minimum" if lo_in else "exclusiveMinimum"] = lo
+            spec["maximum"] = hi
+    props["pois"]["maxItems"] = MAX_POIS
+    props["bounds"]["properties"] = {
+        k: {"type": "number", "minimum": -MAX_COORD_M, "maximum": MAX_COORD_M}
+        for k in ("x_min_m", "x_max_m", "y_min_m", "y_max_m")}
+    return s
+
+
 if __name__ == "__main__":
     out = Path(__file__).resolve().parent.parent / "mission" / "scenario.schema.json"
-    out.write_text(json.dumps(schema(), indent=1) + "\n")
+    out.write_text(json.dumps(with_ranges(schema()), indent=1) + "\n")
     print(f"wrote {out}")
