@@ -45,5 +45,8 @@ def _show(value: object) -> str:
         return repr(value)
     if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
         return str(int(value))
-    text = repr(value)
+    try:
+        text = repr(value)
+    except RecursionError:  # a value nested deeper than repr goes
+        text = f"<a deeply nested {type(value).__name__}>"
     return text if len(text) <= 60 else text[:57] + "..."

@@ -2,20 +2,20 @@
 
 ``json.loads`` accepts what a careful reader should not: NaN/Infinity literals, an object that
 lists the same key twice (the last silently wins), nesting deep enough to raise RecursionError,
-integer literals too long to convert to a float. ``load_text`` / ``load_file`` refuse each with a
-``ScenarioError`` that names the file and, where there is one, the field path.
+integer literals too long to convert to a float. ``load_text`` / ``load_file`` refuse each with
+a ``ScenarioError`` that names the file and, where there is one, the field path. (Nesting the
+reader survives is harmless: the parsers only descend into the fields they know, and a message
+shows a value's repr safely.)
 """
 
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
 from mission.errors import ScenarioError
-
-MAX_DEPTH = 64
-"""Deepest nesting of arrays/objects accepted (our formats need 5)."""
 
 MAX_FILE_BYTES = 200 * 1024 * 1024
 """Largest file read (a scenario with 10,000 POIs is about 1 MB)."""
@@ -52,9 +52,10 @@ def load_file(path: str | Path) -> tuple[Any, str]:
 
 def load_text(text: str, source: str = "") -> Any:
     """Parse JSON text strictly (see the module docstring)."""
+    dups: list[bool] = []
     try:
         data = json.loads(text, parse_constant=_reject_constant, parse_int=_parse_int,
-                          object_pairs_hook=_pairs)
+                          object_pairs_hook=lambda pairs: _pairs(pairs, dups))
     except json.JSONDecodeError as e:
         raise ScenarioError.at(source, "", None, f"malformed JSON at line {e.lineno} column "
                                                  f"{e.colno}: {e.msg}") from e
@@ -62,11 +63,15 @@ def load_text(text: str, source: str = "") -> Any:
         raise ScenarioError.at(source, "", None, f"{e.args[0]} is not a number JSON allows "
                                                  "(NaN/Infinity)") from e
     except RecursionError as e:
-        raise ScenarioError.at(source, "", None, f"nested too deeply (limit {MAX_DEPTH} "
-                                                 "levels)") from e
+        raise ScenarioError.at(source, "", None, "nested too deeply (arrays/objects about "
+                                                 f"{sys.getrecursionlimit()} levels deep)") from e
     except (ValueError, OverflowError) as e:  # e.g. CPython's int digit limit
         raise ScenarioError.at(source, "", None, f"malformed JSON: {e}") from e
-    _check_tree(data, source)
+    if dups:
+        path, key = _first_duplicate(data)
+        where = f"{path}.{key}" if path else key
+        raise ScenarioError.at(source, "", None, f"{where}: duplicate key (the object lists "
+                                                 "it more than once)")
     return data
 
 
@@ -79,41 +84,34 @@ def _parse_int(text: str) -> int | float:
     return int(text) if len(text) <= _MAX_INT_DIGITS else float(text)
 
 
-def _pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    d: dict[str, Any] = {}
-    dups: list[str] = []
-    for k, v in pairs:
-        if k in d and k not in dups:
-            dups.append(k)
-        d[k] = v
-    if not dups:
+def _pairs(pairs: list[tuple[str, Any]], seen_dups: list[bool]) -> dict[str, Any]:
+    d: dict[str, Any] = dict(pairs)
+    if len(d) == len(pairs):
         return d
+    keys: set[str] = set()
+    dup = next(k for k, _ in pairs if k in keys or keys.add(k))
     out = _DupDict(d)
-    out.dups = dups
+    out.dups = [dup]
+    seen_dups.append(True)
     return out
 
 
-def _check_tree(data: Any, source: str) -> None:
-    """Duplicate keys and depth, in document order, without recursion."""
-    stack: list[tuple[Any, str, int]] = [(data, "", 1)]
+def _first_duplicate(data: Any) -> tuple[str, str]:
+    """(path, key) of the first object, in document order, that listed a key twice."""
+    stack: list[tuple[Any, tuple | None]] = [(data, None)]  # node, (parent trail, key)
     while stack:
-        node, path, depth = stack.pop()
-        if not isinstance(node, dict | list):
-            continue
-        if depth > MAX_DEPTH:
-            raise ScenarioError.at(source, path or "(top level)", None,
-                                   f"nested more than {MAX_DEPTH} levels deep")
+        node, trail = stack.pop()
         if isinstance(node, _DupDict):
-            key = node.dups[0]
-            where = f"{path}.{key}" if path else key
-            raise ScenarioError.at(source, "", None, f"{where}: duplicate key (the object "
-                                                     "lists it more than once)")
-        items = (node.items() if isinstance(node, dict)
-                 else ((f"[{i}]", v) for i, v in enumerate(node)))
-        children = []
-        for k, v in items:
-            if isinstance(v, dict | list):
-                sub = (f"{path}{k}" if k.startswith("[") and isinstance(node, list)
-                       else (f"{path}.{k}" if path else k))
-                children.append((v, sub, depth + 1))
-        stack.extend(reversed(children))
+            return _path(trail), node.dups[0]
+        children = node.items() if isinstance(node, dict) else enumerate(node)
+        stack.extend((v, (trail, k)) for k, v in reversed(list(children))
+                     if isinstance(v, dict | list))
+    return "", ""
+
+
+def _path(trail: tuple | None) -> str:
+    parts: list[str] = []
+    while trail is not None:
+        trail, key = trail
+        parts.append(f"[{key}]" if isinstance(key, int) else f".{key}")
+    return "".join(reversed(parts)).lstrip(".")

@@ -394,7 +394,7 @@ def test_hostile_plan_fields_are_one_line_exit_2(exports, tmp_path, capsys, muta
 
 @pytest.mark.parametrize(("text", "needle"), [
     ("[" * 20_000 + "]" * 20_000, "nested too deeply"),
-    ('{"a": ' * 70 + "1" + "}" * 70, "nested more than 64 levels deep"),
+    ('{"a": ' * 900 + "1" + "}" * 900, "fileType: missing required field"),
     ('{"fileType": "Plan", "fileType": "Plan"}', "fileType: duplicate key"),
     ("{", "malformed JSON at line 1"),
     ('{"version": NaN}', "NaN is not a number JSON allows"),

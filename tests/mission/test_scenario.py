@@ -195,12 +195,22 @@ def test_duplicate_keys_are_refused_naming_key_and_path(tmp_path):
     assert "name: duplicate key" in _file_err(tmp_path, '{"name": "a", "name": "b"}')
 
 
-@pytest.mark.parametrize("depth", [100, 5000, 200_000])
-def test_deeply_nested_json_is_one_clear_error(tmp_path, depth):
+@pytest.mark.parametrize(("depth", "needle"), [
+    (100, "description = [[[[[[[["), (600, "description = [[[[[[[["),
+    (5000, "nested too deeply"), (200_000, "nested too deeply")])
+def test_deeply_nested_json_is_one_clear_error(tmp_path, depth, needle):
     d = json.dumps(example())
     text = d[:-1] + ', "description": ' + "[" * depth + "]" * depth + "}"
-    msg = _file_err(tmp_path, text)
-    assert "nested" in msg
+    assert needle in _file_err(tmp_path, text)
+
+
+def test_a_value_too_deep_for_repr_is_still_one_line():
+    from mission.errors import ScenarioError as E
+
+    deep: list = []
+    for _ in range(100_000):
+        deep = [deep]
+    assert "<a deeply nested list>: bad" in str(E.at("x.json", "f", deep, "bad"))
 
 
 def test_400_digit_integer_is_a_field_error_not_an_overflow(tmp_path):
