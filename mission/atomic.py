@@ -100,7 +100,9 @@ def staged_dir(out_dir: str | Path, *, marker: str | None = None) -> Iterator[Pa
     out = check_replaceable(out_dir, marker)
     out.parent.mkdir(parents=True, exist_ok=True)
     clean_stale(out)
-    inside = out.is_dir() and not _renamable(out)
+    cwd = Path(os.path.realpath(os.getcwd()))
+    # out cannot be swapped when it is a mount point, or holds this process's working directory
+    inside = out.is_dir() and (not _renamable(out) or cwd == out or out in cwd.parents)
     stage = _make_stage(out if inside else out.parent, _INNER if inside else f".{out.name}")
     try:
         yield stage

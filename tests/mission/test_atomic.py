@@ -203,3 +203,16 @@ def test_a_live_writers_stage_is_kept_and_a_killed_swap_is_undone(tmp_path):
     (aside / "report.json").write_text("previous")
     assert clean_stale(out) == []
     assert mine.is_dir() and (out / "report.json").read_text() == "previous"
+
+
+def test_out_that_holds_the_working_directory_is_replaced_in_place(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "report.json").write_text("old")
+    (out / "old.png").write_text("x")
+    monkeypatch.chdir(out)
+    with staged_dir(".", marker="report.json") as stage:
+        (stage / "report.json").write_text("new")
+    assert _tree(out) == {"report.json": "new"}
+    assert (tmp_path / "out").samefile(".")  # the working directory still exists
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]

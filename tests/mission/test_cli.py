@@ -41,7 +41,10 @@ class _InterruptOn(importlib.abc.MetaPathFinder):
 ])
 def test_ctrl_c_while_importing_is_one_line_exit_130(monkeypatch, capsys, cli, module):
     main = importlib.import_module(cli).main
-    for name in [m for m in sys.modules if m == module or m.startswith(module + ".")]:
+    # forget the module and the commands that import it, so main() imports them again
+    # (monkeypatch puts the originals back afterwards)
+    for name in [m for m in sys.modules if m == module or m.startswith(module + ".")
+                 or m.startswith(("mission.cmd_", "simlink.cmd_"))]:
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setattr(sys, "meta_path", [_InterruptOn(module), *sys.meta_path])
     prog = cli.split(".")[0]
