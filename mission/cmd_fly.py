@@ -233,8 +233,9 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     from mission.flyreport import write_flight
     from mission.pipeline import plan, write_outputs
 
-    if args.speed is not None and not (args.speed > 0 and args.speed <= 1000):
-        raise ScenarioError.at("", "--speed", args.speed, "must be in (0, 1000]")
+    if args.speed is not None and not (0.05 <= args.speed <= 1000):
+        # slower than 1/20 real time looks like a stalled simulator (no step within 5 s)
+        raise ScenarioError.at("", "--speed", args.speed, "must be in [0.05, 1000]")
     config = FlyConfig(rate_hz=args.rate_hz, home_tolerance_m=args.home_tolerance_m,
                        tracking_limit_m=args.tracking_limit_m,
                        full_battery_endurance_s=args.battery_endurance_s)

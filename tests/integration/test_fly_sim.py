@@ -139,6 +139,8 @@ def test_threaded_simulator_at_speed(tmp_path):
     (["--connect", "serial:/dev/null"], "serial:/dev/null"),
     (["--sim", "--rate-hz", "10"], "rate_hz = 10"),
     (["--sim", "--speed", "0"], "--speed = 0"),
+    (["--sim", "--speed", "1e-300"], "--speed = 1e-300: must be in [0.05, 1000]"),
+    (["--sim", "--tracking-limit-m", "nan"], "tracking_limit_m = nan"),
     (["--sim", "--battery-endurance-s", "-5"], "full_battery_endurance_s = -5"),
 ])
 def test_bad_options_are_one_line_and_exit_2(argv, needle, tmp_path, capsys):
@@ -146,6 +148,7 @@ def test_bad_options_are_one_line_and_exit_2(argv, needle, tmp_path, capsys):
     rc = main(["fly", str(ROOT / "missions" / "small.json"), "--out", str(out), *argv])
     err = capsys.readouterr().err
     assert rc == 2 and needle in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
     assert not out.exists()
 
 
