@@ -426,3 +426,16 @@ def test_overlong_number_literals_name_the_field(exports, tmp_path, capsys, lite
     rc, out, err = _check(tmp_path, capsys, json.dumps(d).replace("123456.75", literal))
     assert rc == 2 and out == "" and len(err.splitlines()) == 1
     assert needle in err
+
+
+def test_upload_needs_a_link_or_check(exports, tmp_path, capsys):
+    from mission.cli import main
+
+    _, ex = exports["small.json"]
+    p = tmp_path / "m.plan"
+    ex.plan.write(p)
+    for argv, needle in ((["upload", str(p)], "--connect URL is required (or --check"),
+                         (["upload", str(p), "--check", "--start"], "--start needs a link")):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and needle in err
