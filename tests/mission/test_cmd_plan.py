@@ -368,3 +368,36 @@ def test_a_trajectory_csv_too_big_is_refused_naming_rate_hz(tmp_path, capsys, wr
     assert len(err.splitlines()) == 1
     assert "--rate-hz = 1000: the 21 s flight would need" in err and "limit 5,000" in err
     assert not out.exists()
+
+
+def test_a_plan_killed_while_writing_leaves_a_stage_the_next_plan_removes(
+        tmp_path, write_scenario) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    src = write_scenario(TINY, "tiny.json")
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "mission.cli", "plan", str(src), "--out",
+                             str(out), "--quiet"], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if any(p.name.endswith(".staging") for p in tmp_path.iterdir()):
+                break  # writing the outputs (the figures take a while)
+            time.sleep(0.01)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    if proc.returncode != -signal.SIGKILL:
+        pytest.skip("the plan finished before it could be killed")
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert not out.exists() and any(n.endswith(".staging") for n in left), left
+    assert main(["plan", str(src), "--out", str(out), "--quiet", "--no-figures"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "tiny.json"]
