@@ -29,6 +29,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from mission.atomic import check_replaceable
 from mission.cmd_plan import StageLine
 from mission.errors import LinkError, MissionError, ScenarioError
 from mission.frames import ned_to_enu
@@ -232,8 +233,9 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     from mission.flyreport import write_flight
     from mission.pipeline import plan, write_outputs
 
-    if args.speed is not None and not (args.speed > 0 and args.speed <= 1000):
-        raise ScenarioError.at("", "--speed", args.speed, "must be in (0, 1000]")
+    if args.speed is not None and not (0.05 <= args.speed <= 1000):
+        # slower than 1/20 real time looks like a stalled simulator (no step within 5 s)
+        raise ScenarioError.at("", "--speed", args.speed, "must be in [0.05, 1000]")
     config = FlyConfig(rate_hz=args.rate_hz, home_tolerance_m=args.home_tolerance_m,
                        tracking_limit_m=args.tracking_limit_m,
                        full_battery_endurance_s=args.battery_endurance_s)
@@ -246,8 +248,7 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     say = _say(args.quiet)
     scenario = Scenario.from_file(args.scenario)
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise MissionError(f"--out {str(out)!r}: exists and is not a directory")
+    check_replaceable(out, "report.json")  # before planning, not after
     t_plan = time.perf_counter()
     live = StageLine(sys.stderr, enabled=not args.quiet)
     try:

@@ -6,15 +6,18 @@ MAV_CMD_MISSION_START. Every item is checked before anything is sent
 (:mod:`mission.missioncheck`: a bad item is one error line naming the ``.plan`` field, exit 2);
 what comes back is compared allowing PX4's own normalisations (:mod:`mission.missioncompare`).
 The URL is pymavlink's (``udpin:127.0.0.1:14550``, ``udpout:...``,
-``tcp:...``).
+``tcp:...``). ``--check`` reads and validates PLAN (the same item checks) and prints the items that
+would be uploaded, without a link (exit 0, or 2 with the file and field of the first problem).
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import sys
+from pathlib import Path
 
-from mission.errors import LinkError
+from mission.errors import LinkError, MissionError
 from mission.link import open_link
 from mission.mission_client import (
     ITEM_TIMEOUT_S,
@@ -25,6 +28,7 @@ from mission.mission_client import (
     MissionNackError,
 )
 from mission.missioncheck import MissionItemError, check_plan
+from mission.missionitem import MissionItem
 from mission.qgcplan import QgcPlan
 
 log = logging.getLogger(__name__)
@@ -36,8 +40,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Upload PLAN's mission, fence and rally items with the MAVLink mission "
                     "protocol, download them back and compare; optionally arm and start.")
     p.add_argument("plan", metavar="PLAN", help="a QGroundControl .plan file")
-    p.add_argument("--connect", required=True, metavar="URL",
-                   help="pymavlink URL, e.g. udpin:127.0.0.1:14550 or udpout:127.0.0.1:14540")
+    p.add_argument("--connect", metavar="URL",
+                   help="pymavlink URL, e.g. udpin:127.0.0.1:14550 or udpout:127.0.0.1:14540 "
+                        "(required unless --check)")
+    p.add_argument("--check", action="store_true",
+                   help="validate PLAN and print what would be uploaded; no link")
     p.add_argument("--start", action="store_true",
                    help="arm and start the mission (MAV_CMD_MISSION_START) after the upload")
     p.add_argument("--timeout-s", type=_positive, default=10.0, metavar="S",
@@ -61,6 +68,10 @@ def _positive(text: str) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
+    if not args.check and not args.connect:
+        raise MissionError("upload: --connect URL is required (or --check to validate only)")
+    if args.check and args.start:
+        raise MissionError("upload: --start needs a link (not with --check)")
     plan = QgcPlan.read(args.plan)
     plans = plan.items_by_type()
     if args.no_fence:
@@ -69,6 +80,9 @@ def run(args: argparse.Namespace) -> int:
         check_plan(plans, where=plan.field_path)
     except MissionItemError as e:
         raise MissionItemError(f"{plan.source or args.plan}: {e}") from None
+    if args.check:
+        sys.stdout.write(check_report(Path(args.plan).name, plan, plans))
+        return 0
     conn = open_link(args.connect, heartbeat_timeout_s=args.timeout_s)
     try:
         client = MissionClient(conn, timeout_s=args.retry_timeout_s,
@@ -91,3 +105,23 @@ def run(args: argparse.Namespace) -> int:
     finally:
         conn.close()
     return 0
+
+
+_TYPES = ("mission", "fence", "rally")
+
+
+def check_report(name: str, plan: QgcPlan, plans: dict[int, list[MissionItem]]) -> str:
+    """What ``--check`` prints: counts, the home, then one line per item as it would be sent
+    (MISSION_ITEM_INT: lat/lon as degrees * 1e7 shown in degrees, z in its frame)."""
+    counts = ", ".join(f"{len(plans.get(t, []))} {n}" for t, n in enumerate(_TYPES))
+    lat, lon, alt = plan.home_deg
+    lines = [f"{name}: valid; would upload {counts} items (no link: --check)",
+             f"  home {lat:.7f}, {lon:.7f}, {alt:.1f} m AMSL"]
+    for t, items in plans.items():
+        for it in items:
+            pos = (f"lat {it.x * 1e-7:.7f} lon {it.y * 1e-7:.7f}" if it.frame != 2
+                   else f"x {it.x} y {it.y}")
+            lines.append(f"  {_TYPES[t]}[{it.seq}] cmd {it.command} frame {it.frame} "
+                         f"p1..4 {it.param1:g} {it.param2:g} {it.param3:g} {it.param4:g} "
+                         f"{pos} z {it.z:g}")
+    return "\n".join(lines) + "\n"

@@ -32,6 +32,10 @@ class PlanningError(MissionError, RuntimeError):
     """Planning could not produce a plan that passes verification."""
 
 
+class OutputError(MissionError):
+    """An output directory cannot be (or must not be) replaced."""
+
+
 class LinkError(MissionError, ConnectionError):
     """A MAVLink link failed: no answer, a timeout, a rejection."""
 
@@ -39,7 +43,10 @@ class LinkError(MissionError, ConnectionError):
 def _show(value: object) -> str:
     if isinstance(value, str):
         return repr(value)
-    if isinstance(value, float) and value.is_integer():
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
         return str(int(value))
-    text = repr(value)
+    try:
+        text = repr(value)
+    except RecursionError:  # a value nested deeper than repr goes
+        text = f"<a deeply nested {type(value).__name__}>"
     return text if len(text) <= 60 else text[:57] + "..."

@@ -102,13 +102,13 @@ def _wp_index(d) -> int:
 
 @pytest.mark.parametrize("name, edit, words", [
     ("lat 95", lambda d: d["mission"]["items"][_wp_index(d)]["params"].__setitem__(4, 95.0),
-     "latitude 95 deg"),
+     ("latitude 95 deg", "= 95: latitude")),
     ("lat 1e10", lambda d: d["mission"]["items"][_wp_index(d)]["params"].__setitem__(4, 1e10),
-     "latitude 1e+10 deg"),
+     ("latitude 1e+10 deg", "= 10000000000: latitude")),
     ("alt 1e40", lambda d: d["mission"]["items"][_wp_index(d)]["params"].__setitem__(6, 1e40),
-     "z = 1e+40"),
+     ("z = 1e+40", "= 1e+40")),
     ("frame 1000", lambda d: d["mission"]["items"][_wp_index(d)].__setitem__("frame", 1000),
-     "frame = 1000"),
+     ("frame = 1000",)),
 ])
 def test_cli_refuses_before_sending_anything(plan, tmp_path, capsys, name, edit, words):
     path = _plan_file(plan, tmp_path, edit)
@@ -120,7 +120,9 @@ def test_cli_refuses_before_sending_anything(plan, tmp_path, capsys, name, edit,
                        "--timeout-s", "1"])
         err = capsys.readouterr().err.strip().splitlines()
         assert rc == 2
-        assert len(err) == 1 and "hostile.plan: mission.items[" in err[0] and words in err[0]
+        # the .plan reader or the item guard, whichever sees it first: one line naming the item
+        assert len(err) == 1 and "hostile.plan: mission.items[" in err[0]
+        assert any(w in err[0] for w in words), err[0]
         with pytest.raises(TimeoutError):
             sock.recvfrom(4096)  # not one packet: not even a heartbeat
     finally:
@@ -133,4 +135,5 @@ def test_cli_names_the_fence_field(plan, tmp_path, capsys):
     rc = cli.main(["upload", _plan_file(plan, tmp_path, edit), "--connect",
                    "udpout:127.0.0.1:9", "--timeout-s", "0.2"])
     err = capsys.readouterr().err
-    assert rc == 2 and "geoFence.circles[0] (NAV_FENCE_CIRCLE_EXCLUSION): param1" in err
+    assert rc == 2 and "hostile.plan: geoFence.circles[0]" in err and "1e+39" in err
+    assert len(err.strip().splitlines()) == 1
