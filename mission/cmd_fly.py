@@ -32,7 +32,7 @@ import numpy as np
 from mission.cmd_plan import StageLine
 from mission.errors import LinkError, MissionError, ScenarioError
 from mission.frames import ned_to_enu
-from mission.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, WallClock
+from mission.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, VehicleClock
 from mission.scenario import Scenario
 from mission.terminal import LiveLine
 from mission.vehicle import TlogWriter, VehicleLink, open_connection
@@ -72,6 +72,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--battery-endurance-s", type=float, default=1200.0, metavar="S",
                    help="flight time of a full pack, for the pre-flight battery check against "
                         "the reported charge (default 1200)")
+    p.add_argument("--lead-s", type=float, default=0.0, metavar="S",
+                   help="send each setpoint this far ahead of the vehicle's time, for the "
+                        "position loop's lag (default 0; docs/px4.md has PX4's measured value)")
+    p.add_argument("--drag-ff", choices=("auto", "on", "off"), default="auto",
+                   help="add the scenario's drag allowance (vehicle.drag_per_mass_1_s x velocity)"
+                        " to the acceleration feed-forward; auto: on with --connect (PX4 does not "
+                        "model drag), off with --sim (simlink's controller does)")
+    p.add_argument("--vehicle-params", metavar="FILE", default=None,
+                   help="upload these autopilot parameters (QGroundControl .params file, e.g. "
+                        "vehicles/px4-sih-paper-quad.params) before arming")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=run)
 
@@ -234,17 +244,25 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
 
     if args.speed is not None and not (args.speed > 0 and args.speed <= 1000):
         raise ScenarioError.at("", "--speed", args.speed, "must be in (0, 1000]")
-    config = FlyConfig(rate_hz=args.rate_hz, home_tolerance_m=args.home_tolerance_m,
-                       tracking_limit_m=args.tracking_limit_m,
-                       full_battery_endurance_s=args.battery_endurance_s)
     if not args.sim:
         from mission.link import parse_url
 
         parse_url(args.connect or DEFAULT_URL)  # a bad URL fails before anything is planned
+    vehicle_params = []
+    if getattr(args, "vehicle_params", None):
+        from mission.vehicleparams import read_params
+
+        vehicle_params = read_params(args.vehicle_params)  # a bad file fails before planning
     if not getattr(args, "verbose", False):  # the live line and the summary say it instead
         logging.getLogger().setLevel(logging.WARNING)
     say = _say(args.quiet)
     scenario = Scenario.from_file(args.scenario)
+    config = FlyConfig(rate_hz=args.rate_hz, home_tolerance_m=args.home_tolerance_m,
+                       tracking_limit_m=args.tracking_limit_m,
+                       full_battery_endurance_s=args.battery_endurance_s,
+                       lead_s=getattr(args, "lead_s", 0.0),
+                       drag_ff_1_s=_drag_ff(args, scenario),
+                       trim_streams=not args.sim and (args.speed or 1.0) > 1.0)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise MissionError(f"--out {str(out)!r}: exists and is not a directory")
@@ -270,7 +288,7 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     where = ("built-in simulator, " + ("lockstep" if args.speed is None else
                                        f"x{args.speed:g} real time")) if sim else url
     say(f"flying {args.mode} on {where}" + ("" if sim else " (Ctrl-C: Hold)"))
-    clock = sim.clock if sim else WallClock(args.speed or 1.0)
+    clock = sim.clock if sim else VehicleClock(args.speed or 1.0)
     progress = _Progress(scenario, traj, sys.stderr, _with_cut(inject, sim, cut_link_at_s))
     flight_dir = out / "flight"
     fresh_dir = not flight_dir.exists()
@@ -287,10 +305,14 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
             record = MissionFlight(link, scenario, traj, result, clock, config,
                                    progress).run()
         else:
-            record = OffboardFlight(link, scenario, traj, clock, config, progress).run()
+            flight = OffboardFlight(link, scenario, traj, clock, config, progress)
+            flight.vehicle_params = vehicle_params
+            record = flight.run()
         progress.done()
         facts = None
-        if sim is not None:
+        if sim is None:
+            facts = observe_vehicle(link, clock, record, config)
+        else:
             if record.outcome is Outcome.ABORTED and record.reason.startswith("link lost"):
                 sim.settle()  # watch the vehicle's own failsafe play out
             facts = sim.facts()
@@ -317,6 +339,42 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
                           wall_time_s=time.perf_counter() - t_wall, mode=args.mode)
     say(summary(report, flight_dir))
     return 0 if record.outcome is Outcome.COMPLETED else 1
+
+
+def observe_vehicle(link: VehicleLink, clock: Any, record: FlightRecord, config: FlyConfig
+                    ) -> dict[str, Any]:
+    """What the vehicle did afterwards, from its own messages. After an abort that handed the
+    vehicle to its failsafe (it left OFFBOARD, or the stream stopped) watch it, bounded, until
+    it reports itself landed and disarmed; never after Ctrl-C (Hold waits for the pilot)."""
+    st = link.state
+    failsafe = record.outcome is Outcome.ABORTED and "left OFFBOARD" in record.reason
+    t = clock.now_s()
+    end = t + config.land_timeout_s + 30.0
+    while failsafe and t < end and (st.armed or st.landed_state not in (0, None, 1)):
+        if not link.alive(t, config.link_timeout_s):
+            break
+        clock.sleep_until(t + 0.2)
+        t = clock.now_s()
+        link.pump(t)
+    modes = list(st.mode_changes)
+    fs = []
+    for tt, _sev, text in st.texts:
+        if "failsafe" in text.lower() or "signal lost" in text.lower():
+            after = next((m for tm, m in modes if tm >= tt - 0.5), st.mode)
+            fs.append({"reason": text.strip(), "action": after, "t_s": round(tt, 2)})
+    return {"final_mode": st.mode, "armed": bool(st.armed),
+            "landed": st.landed_state == 1, "landed_state": st.landed_state,
+            "failsafes": fs, "crash": st.crash_text or None,
+            "source": "the vehicle's own messages (HEARTBEAT, EXTENDED_SYS_STATE, STATUSTEXT)"}
+
+
+def _drag_ff(args: argparse.Namespace, scenario: Scenario) -> float:
+    """The drag feed-forward (1/s): the scenario's ``vehicle.drag_per_mass_1_s`` when on.
+    ``auto``: on for a real autopilot (PX4's position controller has no drag model), off for
+    ``--sim`` (simlink's controller adds its own, ``simlink/control/gains.py``)."""
+    mode = getattr(args, "drag_ff", "auto")
+    on = mode == "on" or (mode == "auto" and not args.sim)
+    return float(scenario.vehicle.drag_per_mass_1_s) if on else 0.0
 
 
 def _say(quiet: bool) -> Any:

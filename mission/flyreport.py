@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -60,14 +61,23 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
     flown_s = (t1 - t0) if (t0 is not None and t1 is not None) else 0.0
     t, pos = tr["t_s"], tr["pos_enu_m"]
     horizon = flown_s if mode == "mission" else min(dur, flown_s)
-    during = (t >= 0.0) & (t <= horizon + 1e-6) if t0 is not None else t < -1e9
+    # tracking: the part streamed on the vehicle's time (after the takeoff wait)
+    t_from = float(getattr(record, "t_path_plan_s", 0.0) or 0.0) if mode != "mission" else 0.0
+    during = (t >= t_from) & (t <= horizon + 1e-6) if t0 is not None else t < -1e9
+    t_takeoff = getattr(record, "t_takeoff_s", None)
+    t_first = (t_takeoff - t0) if (t_takeoff is not None and t0 is not None) else 0.0
     rep: dict[str, Any] = {
         "scenario": scenario.name, "mode": mode, "outcome": record.outcome.value,
         "reason": record.reason, "planned_duration_s": round(dur, 3),
         "flown_duration_s": round(float(flown_s), 3), "final_mode": record.final_mode,
         "phases": [{"t_s": round(tp, 3), "phase": p} for tp, p in record.phases],
         "telemetry_samples": int(len(t)),
+        "takeoff_wait_s": _r(getattr(record, "takeoff_wait_s", 0.0), 3),
+        "tracked_from_t_s": _r(t_from, 3),
     }
+    if getattr(record, "arm_attempts", None):
+        rep["arm_attempts"] = [{"t_s": _r(ta, 2), "result": res, "text": txt}
+                               for ta, res, txt in record.arm_attempts]
     tracking: dict[str, Any] = {"rmse_m": None, "max_m": None}
     if mode == "mission" and during.any():  # PX4 times the path itself: distance to it
         ref = np.asarray(trajectory.sample_many(np.arange(0.0, dur, 0.02)).pos_enu_m)
@@ -86,19 +96,21 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
                     "max_at_t_s": _r(t[during][k], 2),
                     "max_at_m": [_r(x, 2) for x in pos[during][k]],
                     "samples": int(during.sum())}
+        tracking.update(_lag(trajectory, t[during], pos[during]))
     rep["tracking"] = tracking
     # flown extremes while airborne on the plan (from the first setpoint on)
-    fl = t >= 0.0 if t0 is not None else np.zeros(len(t), bool)
+    fl = t >= t_first - 1e-6 if t0 is not None else np.zeros(len(t), bool)
     vel = tr["vel_enu_m_s"][fl]
     rep["max_speed_m_s"] = _r(np.max(np.linalg.norm(vel, axis=1)), 3) if len(vel) else 0.0
     rep["max_accel_m_s2"] = _max_accel(t[fl], vel)
-    at = tr["att_t_s"] >= 0.0 if t0 is not None else np.zeros(len(tr["att_t_s"]), bool)
+    at = tr["att_t_s"] >= t_first - 1e-6 if t0 is not None else np.zeros(len(tr["att_t_s"]), bool)
     eul = tr["euler_rad"][at]
     tilt = np.degrees(np.arccos(np.clip(np.cos(eul[:, 0]) * np.cos(eul[:, 1]), -1, 1))) \
         if len(eul) else np.zeros(0)
     rep["max_tilt_deg"] = _r(tilt.max(), 2) if len(tilt) else 0.0
     rep["min_clearance"] = _clearance(scenario, pos[fl])
-    rep["coverage"] = _coverage(scenario, pos[during] if during.any() else pos[fl])
+    rep["coverage"] = _coverage(scenario, pos[fl & (t <= horizon + 1e-6)])
+    rep["landing"] = _landing(scenario, record, pos)
     facts = sim_facts or {}
     energy = record.link.telemetry.arrays()["energy"]
     rep["energy_used_j"] = facts.get("energy_used_j",
@@ -186,6 +198,30 @@ def _clearance(scenario: Scenario, pos_enu_m: np.ndarray) -> dict[str, Any]:
     return {"distance_m": _r(c.distance_m[k], 3),
             "obstacle": scenario.obstacles[int(c.obstacle_index[k])].id,
             "at_m": [_r(x, 2) for x in xy[k]], "collision": bool(c.distance_m[k] <= 0.0)}
+
+
+def _lag(trajectory: Any, t: np.ndarray, pos: np.ndarray) -> dict[str, Any]:
+    """How far the flown track lags the plan: the shift (0 to 0.6 s) that minimises the RMSE
+    of ``pos(t)`` against ``plan(t - lag)``, and that RMSE: what ``--lead-s`` would buy."""
+    best = (math.inf, 0.0)
+    for lag in np.arange(0.0, 0.61, 0.02):
+        ref = np.asarray(trajectory.sample_many(np.clip(t - lag, 0.0, None)).pos_enu_m)
+        best = min(best, (float(np.sqrt(np.mean(np.sum((pos - ref) ** 2, axis=1)))), lag))
+    return {"lag_s": _r(best[1], 2), "rmse_at_lag_m": _r(best[0], 4)}
+
+
+def _landing(scenario: Scenario, record: FlightRecord, pos_enu_m: np.ndarray
+             ) -> dict[str, Any]:
+    """Where the vehicle came to rest: its last position estimate against the scenario end,
+    and whether it reported itself landed (MAV_LANDED_STATE ON_GROUND) and disarmed."""
+    st = record.link.state
+    out: dict[str, Any] = {"landed_state": st.landed_state, "armed": bool(st.armed)}
+    if len(pos_enu_m):
+        last = pos_enu_m[-1]
+        end = np.asarray(scenario.end_m, dtype=float)
+        out.update({"at_m": [_r(x, 2) for x in last],
+                    "distance_to_end_m": _r(np.hypot(*(last[:2] - end)), 3)})
+    return out
 
 
 def _coverage(scenario: Scenario, pos_enu_m: np.ndarray) -> dict[str, Any]:

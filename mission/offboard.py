@@ -19,14 +19,14 @@ from __future__ import annotations
 import enum
 import logging
 import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
 from mission.errors import MissionError
+from mission.flightclock import FlightClock, VehicleClock, WallClock
 from mission.frames import enu_to_ned, yaw_enu_to_ned, yaw_rate_enu_to_ned
 from mission.scenario import Scenario
 from mission.vehicle import (
@@ -67,30 +67,6 @@ class Outcome(enum.Enum):
     REFUSED = "refused"
 
 
-class FlightClock(Protocol):
-    """Time for the streamer: ``now_s`` (seconds, monotonic) and ``sleep_until`` a deadline."""
-
-    def now_s(self) -> float: ...
-
-    def sleep_until(self, t_s: float) -> None: ...
-
-
-class WallClock:
-    """Monotonic wall time scaled by ``speed`` (a simulator running ``speed`` times real time)."""
-
-    def __init__(self, speed: float = 1.0):
-        self.speed = float(speed)
-        self._t0 = time.monotonic()
-
-    def now_s(self) -> float:
-        return (time.monotonic() - self._t0) * self.speed
-
-    def sleep_until(self, t_s: float) -> None:
-        dt = (t_s - self.now_s()) / self.speed
-        if dt > 0:
-            time.sleep(dt)
-
-
 @dataclass(frozen=True)
 class FlyConfig:
     """Streamer settings (seconds are flight-clock seconds)."""
@@ -103,19 +79,31 @@ class FlyConfig:
     full_battery_endurance_s: float = 1200.0  # used only if no time_remaining is reported
     tracking_limit_m: float = 2.0
     link_timeout_s: float = 3.0
-    connect_timeout_s: float = 15.0
+    connect_timeout_s: float = 30.0
     command_timeout_s: float = 3.0
     land_timeout_s: float = 60.0
+    arm_timeout_s: float = 30.0  # retry a refused OFFBOARD switch / arming this long
+    arm_retry_s: float = 1.0
+    takeoff_timeout_s: float = 30.0  # airborne and at the takeoff point within this
+    takeoff_tolerance_m: float = 0.3  # "at the takeoff point": position error and speed (m/s)
+    lead_s: float = 0.0  # send the plan this far ahead of the vehicle's time
+    drag_ff_1_s: float = 0.0  # add k v_h to the acceleration feed-forward (PX4: no drag model)
+    trim_streams: bool = False  # stop the vehicle's unread streams (SITL faster than real time)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate_hz, int | float) and 20.0 <= self.rate_hz <= 250.0):
             raise FlyConfigError(f"rate_hz = {self.rate_hz!r}: must be in [20, 250] "
                                 "(PX4 needs offboard setpoints at >= 20 Hz here)")
         for name in ("home_tolerance_m", "tracking_limit_m", "link_timeout_s",
-                     "full_battery_endurance_s"):
+                     "full_battery_endurance_s", "arm_timeout_s", "takeoff_timeout_s",
+                     "takeoff_tolerance_m"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
                 raise FlyConfigError(f"{name} = {v!r}: must be a finite number > 0")
+        if not (isinstance(self.drag_ff_1_s, int | float) and 0.0 <= self.drag_ff_1_s <= 2.0):
+            raise FlyConfigError(f"drag_ff_1_s = {self.drag_ff_1_s!r}: must be in [0, 2] 1/s")
+        if not (isinstance(self.lead_s, int | float) and 0.0 <= self.lead_s <= 1.0):
+            raise FlyConfigError(f"lead_s = {self.lead_s!r}: must be in [0, 1] s")
 
 
 @dataclass
@@ -125,6 +113,7 @@ class SetpointTiming:
     sent_t_s: list[float] = field(default_factory=list)
     deadline_t_s: list[float] = field(default_factory=list)
     skipped: int = 0
+    breaks: list[int] = field(default_factory=list)  # index after a pause (takeoff wait)
 
     def summary(self) -> dict[str, float | int]:
         n = len(self.sent_t_s)
@@ -133,8 +122,11 @@ class SetpointTiming:
         sent = np.asarray(self.sent_t_s)
         lag = sent - np.asarray(self.deadline_t_s)
         dt = np.diff(sent)
+        keep = np.ones(len(dt), bool)
+        keep[[k - 1 for k in self.breaks if 0 < k < n]] = False
+        dt = dt[keep] if keep.any() else dt
         return {"count": n, "skipped": self.skipped,
-                "achieved_rate_hz": round(float((n - 1) / (sent[-1] - sent[0])), 3),
+                "achieved_rate_hz": round(float(len(dt) / dt.sum()), 3),
                 "interval_mean_s": round(float(dt.mean()), 6),
                 "jitter_std_s": round(float(dt.std()), 6),
                 "lag_max_s": round(float(lag.max()), 6)}
@@ -154,6 +146,10 @@ class FlightRecord:
     offset_ned_m: np.ndarray  # vehicle local NED = enu_to_ned(plan ENU) + offset
     phases: list[tuple[float, str]]
     final_mode: str = ""
+    t_path_plan_s: float = 0.0  # plan time from which the stream ran on the vehicle's time
+    t_takeoff_s: float | None = None  # flight-clock time of the first takeoff setpoint
+    takeoff_wait_s: float = 0.0  # held at the takeoff point until airborne (not in the plan)
+    arm_attempts: list[tuple[float, int | None, str]] = field(default_factory=list)
 
 
 Progress = Callable[[dict[str, Any]], None]
@@ -187,6 +183,12 @@ class OffboardFlight:
         self.offset_ned_m = np.zeros(3)
         self._t0: float | None = None
         self._t_end: float | None = None
+        self._t_takeoff: float | None = None
+        self._t_path_plan = 0.0
+        self._takeoff_wait = 0.0
+        self.arm_attempts: list[tuple[float, int | None, str]] = []
+        self.stream_cut_at_s: float | None = None  # tests: stop streaming at this plan time
+        self.vehicle_params: list[Any] = []  # mission.vehicleparams.Param, set before arming
         self._last_progress_s = -1e9
         self._phase = "connect"
 
@@ -196,14 +198,22 @@ class OffboardFlight:
         refused pre-flight check (:class:`PreflightError`) or a dead link before arming."""
         self._set_phase("connect")
         self.link.wait_ready(self.clock, self.cfg.connect_timeout_s)
+        if self.cfg.trim_streams:
+            self.link.trim_streams(self.clock.now_s())
         self._preflight()
+        if self.vehicle_params:
+            from mission.vehicleparams import upload_params
+
+            self._set_phase("params")
+            upload_params(self.link, self.clock, self.vehicle_params, self.cfg.command_timeout_s)
         try:
             outcome, reason = self._fly()
         except KeyboardInterrupt:
             outcome, reason = self._on_interrupt()
         return FlightRecord(outcome, reason, float(self.traj.duration_s), self._t0, self._t_end,
                             self.timing, self.link, self.offset_ned_m, self.phases,
-                            self.link.state.mode)
+                            self.link.state.mode, self._t_path_plan, self._t_takeoff,
+                            self._takeoff_wait, list(self.arm_attempts))
 
     # ------------------------------------------------------------------ checks
     def _preflight(self) -> None:
@@ -262,43 +272,140 @@ class OffboardFlight:
             self._send(first)
             t = self._tick(t + dt)
         self._set_phase("offboard")
-        if not self._command_streaming(CMD_DO_SET_MODE, (1, 6, 0), first, dt):
-            return Outcome.ABORTED, self._refused("OFFBOARD (DO_SET_MODE 1/6/0)")
+        why = self._retry_command(CMD_DO_SET_MODE, (1, 6, 0), "OFFBOARD (DO_SET_MODE 1/6/0)",
+                                  lambda: self.link.state.mode == MODE_OFFBOARD, first, dt)
+        if why is not None:
+            return why
         self._set_phase("arm")
-        if not self._command_streaming(CMD_ARM_DISARM, (1,), first, dt):
-            return Outcome.ABORTED, self._refused("arming (COMPONENT_ARM_DISARM 1)")
+        why = self._retry_command(CMD_ARM_DISARM, (1,), "arming (COMPONENT_ARM_DISARM 1)",
+                                  lambda: self.link.state.armed, first, dt, record=True)
+        if why is not None:
+            return why
         if not self._until(lambda: self.link.state.armed
                            and self.link.state.mode == MODE_OFFBOARD, first, dt, 3.0):
             return Outcome.ABORTED, (f"vehicle did not report armed in OFFBOARD (mode "
                                      f"{self.link.state.mode}, armed {self.link.state.armed})")
-        self._set_phase("fly")
-        why = self._stream_trajectory(dt)
+        why = self._takeoff(dt)
         if why is not None:
             return why
-        self._set_phase("land")
-        self._command_wait(CMD_NAV_LAND, ())
-        if not self._wait(lambda: not self.link.state.armed, self.cfg.land_timeout_s):
-            if not self.link.alive(self.clock.now_s(), self.cfg.link_timeout_s):
-                return Outcome.ABORTED, "link lost while landing"
-            return Outcome.ABORTED, f"not disarmed {self.cfg.land_timeout_s:g} s after NAV_LAND"
-        self._set_phase("done")
-        if self.link.state.crash_text:
-            return Outcome.CRASHED, self.link.state.crash_text
-        return Outcome.COMPLETED, "flown, landed and disarmed"
-
-    def _refused(self, what: str) -> str:
-        if not self.link.alive(self.clock.now_s(), self.cfg.link_timeout_s):
-            return f"link lost before takeoff, while asking for {what}"
-        text = self.link.state.last_text
-        return f"{what} refused by the vehicle" + (f": {text!r}" if text else "")
-
-    def _stream_trajectory(self, dt: float) -> tuple[Outcome, str] | None:
+        self._set_phase("fly")
         duration = float(self.traj.duration_s)
         n = int(math.floor(duration / dt + 1e-9)) + 1
-        t0 = self.clock.now_s()
+        k_to = min(n - 1, int(round(self._t_path_plan / dt)))
+        t0 = self.clock.now_s() - k_to * dt
         self._t0 = t0
         self.link.t_stream_start_s = t0
-        k = 0
+        self.timing.breaks.append(len(self.timing.sent_t_s))
+        why = self._stream(dt, t0, k_to, n, track=True)
+        self._t_end = self.clock.now_s()
+        if why is not None:
+            return why
+        return self._land()
+
+    def _takeoff(self, dt: float) -> tuple[Outcome, str] | None:
+        """Stream the plan's takeoff leg, then hold its last point until the vehicle reports
+        itself airborne there (EXTENDED_SYS_STATE IN_AIR when it sends one, position within
+        ``takeoff_tolerance_m`` and speed below it): PX4 spools up and its land detector
+        releases the vehicle only ~2 s after arming, so the timed path starts from there."""
+        self._set_phase("takeoff")
+        t_to = takeoff_end_s(self.traj)
+        k_to = int(round(t_to / dt))
+        self._t_path_plan = k_to * dt
+        t_start = self.clock.now_s()
+        self._t_takeoff = t_start
+        why = self._stream(dt, t_start, 0, k_to, track=False)
+        if why is not None:
+            return why
+        top = self.traj.sample(self._t_path_plan)
+        target = enu_to_ned(top.pos_enu_m) + self.offset_ned_m
+        tol = self.cfg.takeoff_tolerance_m
+        st = self.link.state
+
+        def settled() -> bool:
+            if st.landed_state not in (0, None, 2) or st.pos_ned_m is None:
+                return False  # 0: the vehicle does not say (then position alone decides)
+            err = float(np.linalg.norm(np.asarray(st.pos_ned_m) - target))
+            return err <= tol and st.speed_m_s is not None and st.speed_m_s <= tol
+
+        t_hold = self.clock.now_s()
+        if not self._until(settled, top, dt, self.cfg.takeoff_timeout_s, watch=True):
+            self._t_end = self.clock.now_s()
+            if not self.link.alive(self._t_end, self.cfg.link_timeout_s):
+                return Outcome.ABORTED, "link lost during the takeoff"
+            if self.link.state.mode != MODE_OFFBOARD:
+                return self._left_offboard(self._t_path_plan)
+            alt = -(st.pos_ned_m[2] - self.offset_ned_m[2]) if st.pos_ned_m else math.nan
+            return Outcome.ABORTED, (
+                f"takeoff not completed in {self.cfg.takeoff_timeout_s:g} s: landed_state "
+                f"{st.landed_state}, altitude {alt:.2f} m (plan {top.pos_enu_m[2]:.2f} m)")
+        self._takeoff_wait = self.clock.now_s() - t_hold
+        log.info("airborne at the takeoff point after %.2f s of waiting", self._takeoff_wait)
+        return None
+
+    def _land(self) -> tuple[Outcome, str]:
+        """NAV_LAND, then wait for PX4 to report ON_GROUND (when it reports a landed state)
+        and disarmed."""
+        self._set_phase("land")
+        self._command_wait(CMD_NAV_LAND, ())
+        st = self.link.state
+        if not self._wait(lambda: not st.armed and st.landed_state in (0, None, 1),
+                          self.cfg.land_timeout_s):
+            if not self.link.alive(self.clock.now_s(), self.cfg.link_timeout_s):
+                return Outcome.ABORTED, "link lost while landing"
+            return Outcome.ABORTED, (f"not landed and disarmed {self.cfg.land_timeout_s:g} s "
+                                     f"after NAV_LAND (landed_state {st.landed_state}, "
+                                     f"armed {st.armed})")
+        self._set_phase("done")
+        if st.crash_text:
+            return Outcome.CRASHED, st.crash_text
+        return Outcome.COMPLETED, "flown, landed and disarmed"
+
+    def _retry_command(self, cmd: int, params: tuple, what: str, done: Callable[[], bool],
+                       smp: Any, dt: float, record: bool = False
+                       ) -> tuple[Outcome, str] | None:
+        """Send ``cmd`` (streaming ``smp``) until ``done()``; a refusal (PX4: estimator not
+        ready yet) is retried every ``arm_retry_s`` for ``arm_timeout_s``, then REFUSED naming
+        the vehicle's STATUSTEXT. None when done."""
+        st = self.link.state
+        t = self.clock.now_s()
+        end = t + self.cfg.arm_timeout_s
+        first_text = len(st.texts)
+        attempts = 0
+        while True:
+            attempts += 1
+            n_text = len(st.texts)
+            result = None
+            for _try in range(3):  # a lost command or ACK is resent (MAVLink command protocol)
+                self.link.command(cmd, params)
+                if self._until(lambda: self.link.ack(cmd) is not None, smp, dt,
+                               self.cfg.command_timeout_s / 3):
+                    result = self.link.ack(cmd)
+                    break
+            if result == 0 and self._until(done, smp, dt, self.cfg.command_timeout_s):
+                if record:
+                    self.arm_attempts.append((self.clock.now_s(), 0, ""))
+                return None
+            now = self.clock.now_s()
+            if not self.link.alive(now, self.cfg.link_timeout_s):
+                return Outcome.ABORTED, f"link lost before takeoff, while asking for {what}"
+            self._until(lambda: False, smp, dt, min(0.3, self.cfg.arm_retry_s))
+            said = _texts(st.texts[n_text:])
+            if record:
+                self.arm_attempts.append((now, result, said))
+            log.warning("%s: MAV_RESULT %s (%s); retrying", what, result, said or "no text")
+            if self.clock.now_s() >= end:
+                said = _texts(st.texts[first_text:], last=2) or st.last_text
+                return Outcome.REFUSED, (
+                    f"{what} refused by the vehicle {attempts} times in "
+                    f"{self.cfg.arm_timeout_s:g} s (MAV_RESULT {result})"
+                    + (f": the vehicle says {said!r}" if said else ""))
+            self._until(lambda: False, smp, dt, max(0.0, self.cfg.arm_retry_s - 0.3))
+
+    def _stream(self, dt: float, t0: float, k: int, n: int, track: bool
+                ) -> tuple[Outcome, str] | None:
+        """Setpoints k .. n-1 of the plan at ``t0 + k dt`` on the flight clock (plan time
+        ``k dt`` + ``lead_s``), watching the vehicle after each."""
+        duration = float(self.traj.duration_s)
         while k < n:
             deadline = t0 + k * dt
             now = self.clock.now_s()
@@ -307,20 +414,34 @@ class OffboardFlight:
                 self.timing.skipped += k_now - k
                 k, deadline = k_now, t0 + k_now * dt
             tau = min(k * dt, duration)
-            self._send(self.traj.sample(tau))
+            if track and self.stream_cut_at_s is not None and tau >= self.stream_cut_at_s:
+                return self._stream_cut(tau, dt)
+            self._send(self.traj.sample(min(tau + self.cfg.lead_s, duration)))
             self.timing.sent_t_s.append(self.clock.now_s())
             self.timing.deadline_t_s.append(deadline)
-            why = self._watch(now, tau)
+            why = self._watch(now, tau, track)
             if why is not None:
-                self._t_end = self.clock.now_s()
                 return why
             k += 1
             self.clock.sleep_until(t0 + k * dt)
             self.link.pump(self.clock.now_s())
-        self._t_end = self.clock.now_s()
         return None
 
-    def _watch(self, now: float, tau: float) -> tuple[Outcome, str] | None:
+    def _stream_cut(self, tau: float, dt: float) -> tuple[Outcome, str]:
+        """Tests: the setpoint stream stops at plan time ``tau``; watch what the vehicle does
+        (PX4: COM_OF_LOSS_T later its offboard-loss failsafe) for up to 30 s."""
+        log.warning("test: setpoint stream stopped at t = %.1f s", tau)
+        t = self.clock.now_s()
+        end = t + 30.0
+        while t < end:
+            why = self._watch(t, tau, track=False)
+            if why is not None:
+                return why[0], f"setpoint stream stopped at t = {tau:.1f} s (test): {why[1]}"
+            t = self._tick(t + dt)
+        return Outcome.ABORTED, (f"setpoint stream stopped at t = {tau:.1f} s (test) and the "
+                                 "vehicle stayed in OFFBOARD for 30 s")
+
+    def _watch(self, now: float, tau: float, track: bool = True) -> tuple[Outcome, str] | None:
         st = self.link.state
         self._report(now, tau)
         if not self.link.alive(now, self.cfg.link_timeout_s):
@@ -331,10 +452,8 @@ class OffboardFlight:
         if st.crash_text:
             return Outcome.CRASHED, st.crash_text
         if st.mode != MODE_OFFBOARD:
-            return Outcome.ABORTED, (
-                f"vehicle left OFFBOARD for {st.mode} at t = {tau:.1f} s (pilot or failsafe); "
-                "streaming stopped, not fighting it")
-        err = self.tracking_error_m(tau)
+            return self._left_offboard(tau)
+        err = self.tracking_error_m(tau) if track else None
         if err is not None and err > self.cfg.tracking_limit_m:
             self._command_wait(CMD_DO_SET_MODE, (1, 4, 3))
             self._wait(lambda: self.link.state.mode == MODE_HOLD, self.cfg.command_timeout_s)
@@ -342,6 +461,16 @@ class OffboardFlight:
                                      f"{self.cfg.tracking_limit_m:g} m at t = {tau:.1f} s: "
                                      f"switched to Hold (mode now {self.link.state.mode})")
         return None
+
+    def _left_offboard(self, tau: float) -> tuple[Outcome, str]:
+        """The vehicle left OFFBOARD by itself: name the mode and what it said about it."""
+        st = self.link.state
+        t_change = st.mode_changes[-1][0] if st.mode_changes else self.clock.now_s()
+        said = _texts([x for x in st.texts if x[0] >= t_change - 2.0], last=3)
+        return Outcome.ABORTED, (
+            f"vehicle left OFFBOARD for {st.mode} at t = {tau:.1f} s (pilot or failsafe)"
+            + (f"; the vehicle says {said!r}" if said else "")
+            + "; streaming stopped, not fighting it")
 
     def tracking_error_m(self, tau: float) -> float | None:
         """Distance between the latest position estimate and the plan at its own time."""
@@ -371,7 +500,11 @@ class OffboardFlight:
     def _send(self, smp: Any) -> None:
         pos = enu_to_ned(smp.pos_enu_m) + self.offset_ned_m
         vel = enu_to_ned(smp.vel_enu_m_s)
-        acc = enu_to_ned(smp.acc_enu_m_s2)
+        a = np.asarray(smp.acc_enu_m_s2, dtype=float)
+        if self.cfg.drag_ff_1_s:  # the thrust that gives the plan's acceleration against drag
+            v = np.asarray(smp.vel_enu_m_s, dtype=float)
+            a = a + self.cfg.drag_ff_1_s * np.array([v[0], v[1], 0.0])
+        acc = enu_to_ned(a)
         yaw = float(yaw_enu_to_ned(smp.yaw_enu_rad))
         yaw_rate = float(yaw_rate_enu_to_ned(smp.yaw_rate_enu_rad_s))
         self.link.send_setpoint(self.clock.now_s(), MAV_FRAME_LOCAL_NED, TYPE_MASK_PVA_YAW,
@@ -384,8 +517,10 @@ class OffboardFlight:
         self._report(now, 0.0)
         return now
 
-    def _until(self, pred: Callable[[], bool], smp: Any, dt: float, timeout_s: float) -> bool:
-        """Keep streaming ``smp`` until ``pred()`` or ``timeout_s``."""
+    def _until(self, pred: Callable[[], bool], smp: Any, dt: float, timeout_s: float,
+               watch: bool = False) -> bool:
+        """Keep streaming ``smp`` until ``pred()`` or ``timeout_s`` (``watch``: or the vehicle
+        leaves OFFBOARD)."""
         t = self.clock.now_s()
         end = t + timeout_s
         while t < end:
@@ -393,22 +528,11 @@ class OffboardFlight:
                 return True
             if not self.link.alive(t, self.cfg.link_timeout_s):
                 return False
+            if watch and self.link.state.mode != MODE_OFFBOARD:
+                return False
             self._send(smp)
             t = self._tick(t + dt)
         return bool(pred())
-
-    def _command_streaming(self, cmd: int, params: tuple, smp: Any, dt: float) -> bool:
-        for _attempt in range(3):
-            self.link.command(cmd, params)
-            if self._until(lambda: self.link.ack(cmd) is not None, smp, dt,
-                           self.cfg.command_timeout_s / 3):
-                result = self.link.ack(cmd)
-                if result == 0:
-                    return True
-                log.warning("command %d refused: MAV_RESULT %s (%s)", cmd, result,
-                            self.link.state.last_text)
-                return False
-        return False
 
     def _command_wait(self, cmd: int, params: tuple) -> bool:
         """Send ``cmd`` (not streaming) until acknowledged, 3 tries; True if ACCEPTED."""
@@ -449,5 +573,28 @@ class OffboardFlight:
                        "tracking_error_m": self.tracking_error_m(tau)})
 
 
+def takeoff_end_s(traj: Any) -> float:
+    """Plan time at which the takeoff leg ends: the timing stage's first phase boundary when it
+    names a takeoff, else the first time the plan moves horizontally (a trajectory.csv)."""
+    names, ends = tuple(getattr(traj, "phase_names", ())), tuple(getattr(traj, "phase_end_s", ()))
+    if names and ends and names[0] == "takeoff":
+        return float(ends[0])
+    t = np.arange(0.0, float(traj.duration_s), 0.02)
+    v = np.asarray(traj.sample_many(t).vel_enu_m_s)
+    moving = np.flatnonzero(np.hypot(v[:, 0], v[:, 1]) > 0.05)
+    return float(t[moving[0]]) if len(moving) else 0.0
+
+
+def _texts(texts: list[tuple[float, int, str]], last: int = 3) -> str:
+    """The vehicle's status texts joined (the last ``last``), tabs and blanks stripped."""
+    out: list[str] = []
+    for _t, _sev, x in texts:
+        x = x.strip()
+        if x and x not in out:
+            out.append(x)
+    return "; ".join(out[-last:])
+
+
 __all__ = ["FlightClock", "FlightError", "FlightRecord", "FlyConfig", "FlyConfigError",
-           "OffboardFlight", "Outcome", "PreflightError", "SetpointTiming", "WallClock"]
+           "OffboardFlight", "Outcome", "PreflightError", "SetpointTiming", "VehicleClock",
+           "WallClock", "takeoff_end_s"]

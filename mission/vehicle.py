@@ -35,6 +35,9 @@ _PX4_MODES = {(1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (4, 1): "REA
               (4, 6): MODE_LAND, (4, 8): "FOLLOW", (4, 9): "PRECLAND", (5, 0): "ACRO",
               (6, 0): MODE_OFFBOARD, (7, 0): "STABILIZED", (3, 1): "ORBIT"}
 _GCS_TYPE, _AUTOPILOT_INVALID = 6, 8
+# HIGHRES_IMU, ATTITUDE_QUATERNION, ODOMETRY, GLOBAL_POSITION_INT, DISTANCE_SENSOR,
+# SERVO_OUTPUT_RAW, ALTITUDE, VFR_HUD, ATTITUDE_TARGET, POSITION_TARGET_GLOBAL_INT
+_UNREAD_STREAMS = (105, 31, 331, 33, 132, 36, 141, 74, 83, 87)
 
 
 def px4_mode_name(custom_mode: int) -> str:
@@ -65,6 +68,7 @@ class VehicleState:
     landed_state: int | None = None
     pos_ned_m: tuple[float, float, float] | None = None
     pos_t_s: float | None = None  # flight-clock time of that estimate (vehicle time mapped)
+    speed_m_s: float | None = None  # |velocity| of that estimate
     home: Home | None = None
     battery_remaining_pct: float | None = None
     battery_time_remaining_s: float | None = None
@@ -75,6 +79,7 @@ class VehicleState:
     mission_current: int | None = None
     texts: list[tuple[float, int, str]] = field(default_factory=list)
     mode_changes: list[tuple[float, str]] = field(default_factory=list)
+    landed_changes: list[tuple[float, int]] = field(default_factory=list)  # MAV_LANDED_STATE
 
 
 @dataclass
@@ -136,6 +141,7 @@ class VehicleLink:
                  unix_at_zero_s: float | None = None, clock: Any = None):
         self.conn = conn
         self.clock = clock  # flight clock for messages read by others (mission uploads)
+        self._observe = getattr(clock, "observe", None)  # a clock following the vehicle
         hooks = getattr(conn, "message_hooks", None)
         self._hooked = hooks is not None
         if hooks is not None:  # every message pymavlink parses, whoever reads it
@@ -148,6 +154,7 @@ class VehicleLink:
         self._unix0 = time.time() if unix_at_zero_s is None else unix_at_zero_s
         self._clock_offset_s: float | None = None  # flight clock - vehicle boot clock
         self._acks: dict[int, int] = {}
+        self.param_values: dict[str, float] = {}  # PARAM_VALUE echoes (wire float)
         self._last_gcs_hb_s = -math.inf
         self.messages_in = 0
         self.messages_out = 0
@@ -187,6 +194,14 @@ class VehicleLink:
     def ack(self, cmd: int) -> int | None:
         """MAV_RESULT of the last COMMAND_ACK for ``cmd`` since it was sent, or None."""
         return self._acks.get(cmd)
+
+    def trim_streams(self, now_s: float) -> None:
+        """Ask the vehicle to stop streaming, on this link, what the flight client does not
+        read (MAV_CMD_SET_MESSAGE_INTERVAL, interval -1). PX4's onboard link sends ~480
+        messages per vehicle second; at 5 x real time parsing them all starves the setpoint
+        loop. Lasts until the vehicle reboots; only that link is affected."""
+        for msg_id in _UNREAD_STREAMS:
+            self.command(511, (msg_id, -1), now_s)
 
     def request_message(self, msg_id: int, now_s: float) -> None:
         self.command(512, (msg_id,), now_s)
@@ -228,6 +243,10 @@ class VehicleLink:
         if msg.get_srcSystem() != self.target_system:
             return
         st = self.state
+        if self._observe is not None and msg.get_srcComponent() == self.target_component:
+            boot_ms = getattr(msg, "time_boot_ms", None)
+            if boot_ms:  # the vehicle's own clock (mission.flightclock.VehicleClock)
+                self._observe(boot_ms / 1000.0)
         if mtype == "HEARTBEAT":
             if msg.get_srcComponent() != self.target_component or \
                     msg.autopilot == _AUTOPILOT_INVALID:
@@ -242,11 +261,14 @@ class VehicleLink:
         elif mtype == "LOCAL_POSITION_NED":
             t = self._vehicle_time(msg.time_boot_ms / 1000.0, now_s)
             st.pos_ned_m, st.pos_t_s = (msg.x, msg.y, msg.z), t
+            st.speed_m_s = math.sqrt(msg.vx ** 2 + msg.vy ** 2 + msg.vz ** 2)
             self.telemetry.pos.append((t, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz))
         elif mtype == "ATTITUDE":
             t = self._vehicle_time(msg.time_boot_ms / 1000.0, now_s)
             self.telemetry.att.append((t, msg.roll, msg.pitch, msg.yaw))
         elif mtype == "EXTENDED_SYS_STATE":
+            if st.landed_state != int(msg.landed_state):
+                st.landed_changes.append((now_s, int(msg.landed_state)))
             st.landed_state = int(msg.landed_state)
         elif mtype == "HOME_POSITION":
             st.home = Home(msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0,
@@ -271,6 +293,9 @@ class VehicleLink:
             log.info("vehicle: %s", text)
             if text.lower().startswith("crash"):
                 st.crash_text = text
+        elif mtype == "PARAM_VALUE":
+            pid = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
+            self.param_values[pid.rstrip("\x00")] = float(msg.param_value)
         elif mtype == "MISSION_ITEM_REACHED":
             st.mission_reached.append(int(msg.seq))
         elif mtype == "MISSION_CURRENT":

@@ -166,7 +166,9 @@ def test_connect_to_a_served_vehicle_on_the_wall_clock(tmp_path):
     assert rc == 0, rep["reason"]
     assert rep["coverage"]["all_covered"] and not rep["min_clearance"]["collision"]
     assert rep["tracking"]["rmse_m"] <= 0.3  # wall-clock pacing on a shared CPU
-    assert "vehicle_after" not in rep  # a real vehicle: only what the link said
+    after = rep["vehicle_after"]  # a real vehicle: only what its own messages said
+    assert after["source"].startswith("the vehicle's own messages")
+    assert after["armed"] is False and after["landed"] and after["failsafes"] == []
     assert not srv.sim.armed and srv.sim.crashed is None
 
 
