@@ -74,6 +74,9 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
         "telemetry_samples": int(len(t)),
         "takeoff_wait_s": _r(getattr(record, "takeoff_wait_s", 0.0), 3),
         "tracked_from_t_s": _r(t_from, 3),
+        "touchdown_from_t_s": (_r(record.touchdown_from_t_s, 3)
+                               if getattr(record, "touchdown_from_t_s", None) is not None
+                               else None),
     }
     if getattr(record, "arm_attempts", None):
         rep["arm_attempts"] = [{"t_s": _r(ta, 2), "result": res, "text": txt}
@@ -218,6 +221,12 @@ def _landing(scenario: Scenario, record: FlightRecord, pos_enu_m: np.ndarray
     out: dict[str, Any] = {"landed_state": st.landed_state, "armed": bool(st.armed)}
     if len(pos_enu_m):
         last = pos_enu_m[-1]
+        t_tel = record.link.telemetry.arrays()["pos"][:, 0]
+        landed = [tl for tl, ls in st.landed_changes if ls == 1]
+        t_on = landed[-1] if landed and (record.t_stream_start_s or 0.0) < landed[-1] else None
+        if t_on is not None and len(t_tel) == len(pos_enu_m):  # where PX4 said: landed
+            last = pos_enu_m[int(np.argmin(np.abs(t_tel - t_on)))]
+            out["landed_at_t_s"] = _r(t_on - (record.t_stream_start_s or 0.0), 2)
         end = np.asarray(scenario.end_m, dtype=float)
         out.update({"at_m": [_r(x, 2) for x in last],
                     "distance_to_end_m": _r(np.hypot(*(last[:2] - end)), 3)})

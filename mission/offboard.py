@@ -88,6 +88,9 @@ class FlyConfig:
     takeoff_tolerance_m: float = 0.3  # "at the takeoff point": position error and speed (m/s)
     lead_s: float = 0.0  # send the plan this far ahead of the vehicle's time
     drag_ff_1_s: float = 0.0  # add k v_h to the acceleration feed-forward (PX4: no drag model)
+    touchdown_speed_m_s: float = 0.3  # final descent onto the end point
+    touchdown_height_m: float = 0.5  # from this height above the end on
+    touchdown_timeout_s: float = 15.0
     trim_streams: bool = False  # stop the vehicle's unread streams (SITL faster than real time)
 
     def __post_init__(self) -> None:
@@ -150,6 +153,7 @@ class FlightRecord:
     t_takeoff_s: float | None = None  # flight-clock time of the first takeoff setpoint
     takeoff_wait_s: float = 0.0  # held at the takeoff point until airborne (not in the plan)
     arm_attempts: list[tuple[float, int | None, str]] = field(default_factory=list)
+    touchdown_from_t_s: float | None = None  # plan time from which it touched down slowly
 
 
 Progress = Callable[[dict[str, Any]], None]
@@ -186,6 +190,7 @@ class OffboardFlight:
         self._t_takeoff: float | None = None
         self._t_path_plan = 0.0
         self._takeoff_wait = 0.0
+        self._touchdown_plan: float | None = None
         self.arm_attempts: list[tuple[float, int | None, str]] = []
         self.stream_cut_at_s: float | None = None  # tests: stop streaming at this plan time
         self.vehicle_params: list[Any] = []  # mission.vehicleparams.Param, set before arming
@@ -213,7 +218,7 @@ class OffboardFlight:
         return FlightRecord(outcome, reason, float(self.traj.duration_s), self._t0, self._t_end,
                             self.timing, self.link, self.offset_ned_m, self.phases,
                             self.link.state.mode, self._t_path_plan, self._t_takeoff,
-                            self._takeoff_wait, list(self.arm_attempts))
+                            self._takeoff_wait, list(self.arm_attempts), self._touchdown_plan)
 
     # ------------------------------------------------------------------ checks
     def _preflight(self) -> None:
@@ -296,6 +301,10 @@ class OffboardFlight:
         self._t0 = t0
         self.link.t_stream_start_s = t0
         self.timing.breaks.append(len(self.timing.sent_t_s))
+        st = self.link.state
+        if st.landed_state not in (0, None):  # it reports landing: touch down on our own
+            self._touchdown_plan = touchdown_start_s(self.traj, self.cfg.touchdown_height_m)
+            n = min(n, int(math.floor(self._touchdown_plan / dt + 1e-9)) + 1)
         why = self._stream(dt, t0, k_to, n, track=True)
         self._t_end = self.clock.now_s()
         if why is not None:
@@ -345,9 +354,14 @@ class OffboardFlight:
     def _land(self) -> tuple[Outcome, str]:
         """NAV_LAND, then wait for PX4 to report ON_GROUND (when it reports a landed state)
         and disarmed."""
-        self._set_phase("land")
-        self._command_wait(CMD_NAV_LAND, ())
         st = self.link.state
+        if self._touchdown(1.0 / self.cfg.rate_hz):
+            self._set_phase("land")
+            if st.armed:  # PX4 disarms by itself after landing (COM_DISARM_LAND); else ask
+                self._command_wait(CMD_ARM_DISARM, (0,))
+        else:
+            self._set_phase("land")
+            self._command_wait(CMD_NAV_LAND, ())
         if not self._wait(lambda: not st.armed and st.landed_state in (0, None, 1),
                           self.cfg.land_timeout_s):
             if not self.link.alive(self.clock.now_s(), self.cfg.link_timeout_s):
@@ -359,6 +373,37 @@ class OffboardFlight:
         if st.crash_text:
             return Outcome.CRASHED, st.crash_text
         return Outcome.COMPLETED, "flown, landed and disarmed"
+
+    def _touchdown(self, dt: float) -> bool:
+        """The last ``touchdown_height_m`` of the plan's landing leg, flown slowly: hold the
+        end point horizontally and descend at ``touchdown_speed_m_s`` until the vehicle reports
+        ON_GROUND or disarms (bounded by ``touchdown_timeout_s``). The plan reaches the ground
+        at speed and a GPS/baro estimate's ground is a few decimetres off, so the vehicle would
+        hit early and skid; PX4's own NAV_LAND would land wherever the vehicle happens to be.
+        True when landed; False hands over to NAV_LAND."""
+        st = self.link.state
+        if self._touchdown_plan is None:
+            return False
+        self._set_phase("touchdown")
+        end = self.traj.sample(float(self.traj.duration_s))
+        ground = enu_to_ned(end.pos_enu_m) + self.offset_ned_m
+        z = float(enu_to_ned(self.traj.sample(self._touchdown_plan).pos_enu_m)[2]
+                  + self.offset_ned_m[2])
+        v = self.cfg.touchdown_speed_m_s
+        yaw = float(yaw_enu_to_ned(end.yaw_enu_rad))
+        t = self.clock.now_s()
+        t_end = t + self.cfg.touchdown_timeout_s
+        while t < t_end:
+            if st.landed_state == 1 or not st.armed:
+                return True
+            if not self.link.alive(t, self.cfg.link_timeout_s) or st.mode != MODE_OFFBOARD:
+                return False
+            z = min(z + v * dt, ground[2] + 0.5)  # on down to half a metre below the plan
+            self.link.send_setpoint(t, MAV_FRAME_LOCAL_NED, TYPE_MASK_PVA_YAW,
+                                    (ground[0], ground[1], z), (0.0, 0.0, v), (0.0, 0.0, 0.0),
+                                    yaw, 0.0)
+            t = self._tick(t + dt)
+        return st.landed_state == 1
 
     def _retry_command(self, cmd: int, params: tuple, what: str, done: Callable[[], bool],
                        smp: Any, dt: float, record: bool = False
@@ -583,6 +628,15 @@ def takeoff_end_s(traj: Any) -> float:
     v = np.asarray(traj.sample_many(t).vel_enu_m_s)
     moving = np.flatnonzero(np.hypot(v[:, 0], v[:, 1]) > 0.05)
     return float(t[moving[0]]) if len(moving) else 0.0
+
+
+def touchdown_start_s(traj: Any, height_m: float) -> float:
+    """Plan time from which the landing leg is within ``height_m`` above the end point."""
+    t = np.arange(0.0, float(traj.duration_s), 0.02)
+    z = np.asarray(traj.sample_many(t).pos_enu_m)[:, 2]
+    z_end = float(np.asarray(traj.sample(float(traj.duration_s)).pos_enu_m)[2])
+    above = np.flatnonzero(z > z_end + height_m)
+    return float(t[above[-1]]) if len(above) else float(traj.duration_s)
 
 
 def _texts(texts: list[tuple[float, int, str]], last: int = 3) -> str:

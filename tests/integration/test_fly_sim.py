@@ -40,7 +40,10 @@ def _check_completed(rep: dict, out: Path) -> None:
     assert rep["min_clearance"]["distance_m"] > 0.5
     assert rep["tracking"]["rmse_m"] <= 0.10
     assert rep["tracking"]["max_m"] <= 0.30
-    assert rep["flown_duration_s"] == pytest.approx(rep["planned_duration_s"], abs=0.05)
+    # on the plan's own time to its end, less the last half metre of descent flown slowly
+    assert rep["flown_duration_s"] == pytest.approx(
+        rep["touchdown_from_t_s"] or rep["planned_duration_s"], abs=0.05)
+    assert rep["landing"]["distance_to_end_m"] <= 0.3 and rep["landing"]["landed_state"] == 1
     sp = rep["setpoints"]
     assert sp["achieved_rate_hz"] == pytest.approx(50.0, rel=1e-3) and sp["skipped"] == 0
     assert rep["vehicle_after"]["armed"] is False and rep["vehicle_after"]["crash"] is None
