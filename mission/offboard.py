@@ -240,7 +240,8 @@ class OffboardFlight:
         dist = float(np.hypot(*(np.asarray(home_enu[:2]) - start)))
         if dist > self.cfg.home_tolerance_m:
             raise PreflightError(
-                f"home position is {dist:.1f} m from the scenario start {tuple(start)} "
+                f"home position is {dist:.1f} m from the scenario start "
+                f"({start[0]:g}, {start[1]:g}) "
                 f"(tolerance {self.cfg.home_tolerance_m:g} m): this plan is for another site; "
                 "refusing to arm")
         # scenario ENU -> vehicle local NED: horizontal by geodesy, vertical anchored at home
@@ -333,7 +334,10 @@ class OffboardFlight:
         def settled() -> bool:
             if st.landed_state not in (0, None, 2) or st.pos_ned_m is None:
                 return False  # 0: the vehicle does not say (then position alone decides)
-            err = float(np.linalg.norm(np.asarray(st.pos_ned_m) - target))
+            d = np.asarray(st.pos_ned_m) - target
+            err = float(np.linalg.norm(d))
+            log.debug("takeoff: landed_state %s, off %s m, speed %s", st.landed_state,
+                      np.round(d, 2), st.speed_m_s)
             return err <= tol and st.speed_m_s is not None and st.speed_m_s <= tol
 
         t_hold = self.clock.now_s()

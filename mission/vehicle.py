@@ -154,7 +154,8 @@ class VehicleLink:
         self._unix0 = time.time() if unix_at_zero_s is None else unix_at_zero_s
         self._clock_offset_s: float | None = None  # flight clock - vehicle boot clock
         self._acks: dict[int, int] = {}
-        self.param_values: dict[str, float] = {}  # PARAM_VALUE echoes (wire float)
+        self.param_values: dict[str, float] = {}
+        self._text_chunks: dict[int, str] = {}  # PARAM_VALUE echoes (wire float)
         self._last_gcs_hb_s = -math.inf
         self.messages_in = 0
         self.messages_out = 0
@@ -288,6 +289,9 @@ class VehicleLink:
             self._acks[int(msg.command)] = int(msg.result)
         elif mtype == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
+            text = self._chunked_text(msg, text)
+            if text is None:
+                return
             st.texts.append((now_s, int(msg.severity), text))
             st.last_text = text
             log.info("vehicle: %s", text)
@@ -300,6 +304,19 @@ class VehicleLink:
             st.mission_reached.append(int(msg.seq))
         elif mtype == "MISSION_CURRENT":
             st.mission_current = int(msg.seq)
+
+    def _chunked_text(self, msg: Any, text: str) -> str | None:
+        """STATUSTEXT longer than 50 characters comes in chunks sharing a nonzero ``id``
+        (MAVLink 2; PX4 splits its long arming messages): None until the last chunk (shorter
+        than 50), then the whole text."""
+        sid = int(getattr(msg, "id", 0) or 0)
+        if not sid:
+            return text
+        whole = self._text_chunks.pop(sid, "") + text.rstrip("\x00")
+        if len(text.rstrip("\x00")) >= 50 and len(whole) < 50 * 8:
+            self._text_chunks[sid] = whole
+            return None
+        return whole
 
     def _hook_now(self) -> float:
         return float(self.clock.now_s()) if self.clock is not None else self._now_s

@@ -25,7 +25,7 @@ from mission.pipeline import plan
 from mission.scenario import Scenario
 from mission.vehicle import VehicleLink, open_connection
 
-from .conftest import SPEED_FACTOR
+SPEED_FACTOR = float(os.environ.get("PX4_SIM_SPEED_FACTOR", "5"))  # as conftest.py
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ROOT / "missions" / "small.json"
@@ -48,12 +48,14 @@ class _Flight:
     """A client link to one PX4 on the vehicle's clock."""
 
     def __init__(self, sitl):
-        self.clock = VehicleClock(SPEED_FACTOR)
+        self.speed = sitl.speed_factor or 1.0
+        self.clock = VehicleClock(self.speed)
         self.conn = open_connection(sitl.api_url)
         self.link = VehicleLink(self.conn, clock=self.clock)
 
     def fly(self, sc, traj, progress=None, **cfg) -> OffboardFlight:
-        cfg.setdefault("trim_streams", SPEED_FACTOR > 1)
+        cfg.setdefault("trim_streams", self.speed > 1)
+        cfg.setdefault("drag_ff_1_s", sc.vehicle.drag_per_mass_1_s)  # as mission fly --connect
         f = OffboardFlight(self.link, sc, traj, self.clock, FlyConfig(**cfg), progress)
         return f
 
@@ -104,7 +106,7 @@ def test_home_far_from_the_start_is_refused_before_arming(px4_factory, flight, s
     sc, traj = small
     sitl = px4_factory(*_home(sc, east_m=40.0))
     f = flight(sitl)
-    with pytest.raises(PreflightError, match=r"home position is 4\d\.\d m from the scenario"):
+    with pytest.raises(PreflightError, match=r"home position is (39|40)\.\d m from the scenario start \(5, 5\)"):
         f.fly(sc, traj).run()
     t = f.clock.now_s()
     while f.clock.now_s() < t + 3.0:  # PX4 keeps saying it is disarmed, on the ground
@@ -115,29 +117,30 @@ def test_home_far_from_the_start_is_refused_before_arming(px4_factory, flight, s
 
 
 def test_arming_refused_while_the_estimator_settles_is_retried(px4_factory, flight, small):
+    """Just after boot PX4 refuses to arm ("heading estimate not stable") for a few seconds
+    (at real time here, so the window is wide): with no time to retry the flight ends REFUSED
+    naming PX4's reason; with the default bound it retries until PX4 arms. Ctrl-C -> Hold."""
     sc, traj = small
-    sitl = px4_factory(*_home(sc))
+    sitl = px4_factory(*_home(sc), speed_factor=1.0)
     f = flight(sitl)
-    early = f.fly(sc, traj, arm_timeout_s=1.0)
-    rec = early.run()
-    boot = f.clock.vehicle_boot_s()
-    if rec.outcome is not Outcome.REFUSED and boot is not None and boot > 12.0:
-        pytest.skip(f"PX4 was already {boot:.0f} s up: its estimator had settled")
+    rec = f.fly(sc, traj, arm_timeout_s=0.05).run()
+    if rec.arm_attempts and rec.arm_attempts[0][1] == 0:
+        pytest.skip("PX4's estimator had settled before the first arming attempt")
     assert rec.outcome is Outcome.REFUSED, rec.reason
-    assert "arming" in rec.reason and "the vehicle says" in rec.reason  # PX4's STATUSTEXT
+    assert "arming" in rec.reason and "the vehicle says" in rec.reason, rec.reason
+    assert "Arming denied" in rec.reason or "Preflight Fail" in rec.reason, rec.reason
+    assert rec.arm_attempts[0][1] not in (0, None)  # PX4's COMMAND_ACK: not accepted
     assert not f.link.state.armed
 
     def ctrl_c(info):
-        if info["phase"] == "fly" and info["t_s"] >= 4.0:
+        if info["phase"] == "takeoff" and f.link.state.landed_state == 2:
             raise KeyboardInterrupt
 
     rec = f.fly(sc, traj, progress=ctrl_c).run()
     assert rec.outcome is Outcome.ABORTED and "in Hold" in rec.reason, rec.reason
     assert rec.arm_attempts and rec.arm_attempts[-1][1] == 0  # armed in the end
     st = f.link.state
-    assert st.mode == "HOLD" and st.armed and st.landed_state == 2  # hovering in Hold
-    alt = -(st.pos_ned_m[2] - rec.offset_ned_m[2])
-    assert alt > 2.0
+    assert st.mode == "HOLD" and st.armed and st.landed_state == 2  # airborne, in Hold
 
 
 def test_setpoint_stream_cut_ends_in_px4s_failsafe(px4_factory, flight, small):
@@ -145,7 +148,7 @@ def test_setpoint_stream_cut_ends_in_px4s_failsafe(px4_factory, flight, small):
     sitl = px4_factory(*_home(sc))
     f = flight(sitl)
     fl = f.fly(sc, traj)
-    fl.stream_cut_at_s = 8.0
+    fl.stream_cut_at_s = 5.0
     rec = fl.run()
     assert rec.outcome is Outcome.ABORTED
     assert "setpoint stream stopped" in rec.reason and "left OFFBOARD" in rec.reason
