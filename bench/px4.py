@@ -162,6 +162,8 @@ def main(argv: list[str] | None = None) -> int:
         for vehicle, rep in runs:
             lines.append(row(name, vehicle, rep, safety))
             print(lines[-1], flush=True)
+            if rep["outcome"] != "completed":
+                print(f"    {rep['outcome']}: {rep['reason']}", file=sys.stderr, flush=True)
             results.append({"scenario": name, "vehicle": vehicle, "report": rep})
     table = "\n".join(lines)
     print("\n" + table)

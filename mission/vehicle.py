@@ -37,7 +37,8 @@ _PX4_MODES = {(1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (4, 1): "REA
 _GCS_TYPE, _AUTOPILOT_INVALID = 6, 8
 # HIGHRES_IMU, ATTITUDE_QUATERNION, ODOMETRY, GLOBAL_POSITION_INT, DISTANCE_SENSOR,
 # SERVO_OUTPUT_RAW, ALTITUDE, VFR_HUD, ATTITUDE_TARGET, POSITION_TARGET_GLOBAL_INT
-_UNREAD_STREAMS = (105, 31, 331, 33, 132, 36, 141, 74, 83, 87)
+# GPS_RAW_INT, POSITION_TARGET_LOCAL_NED, TIMESYNC
+_UNREAD_STREAMS = (105, 31, 331, 33, 132, 36, 141, 74, 83, 87, 24, 85, 111)
 
 
 def px4_mode_name(custom_mode: int) -> str:
@@ -200,9 +201,11 @@ class VehicleLink:
         """Ask the vehicle to stop streaming, on this link, what the flight client does not
         read (MAV_CMD_SET_MESSAGE_INTERVAL, interval -1). PX4's onboard link sends ~480
         messages per vehicle second; at 5 x real time parsing them all starves the setpoint
-        loop. Lasts until the vehicle reboots; only that link is affected."""
+        loop. ATTITUDE drops from 100 to 50 Hz. Lasts until the vehicle reboots; only that
+        link is affected."""
         for msg_id in _UNREAD_STREAMS:
             self.command(511, (msg_id, -1), now_s)
+        self.command(511, (30, 20000), now_s)  # ATTITUDE (tilt in the report) at 50 Hz
 
     def request_message(self, msg_id: int, now_s: float) -> None:
         self.command(512, (msg_id,), now_s)
