@@ -70,7 +70,8 @@ def fly_sim(sc: Scenario, traj: Any) -> dict[str, Any]:
 
 
 def fly_px4(sc: Scenario, traj: Any, *, speed: float, drag_ff: bool, params_file: Path | None,
-            boot_params: dict[str, float], lead_s: float) -> dict[str, Any]:
+            boot_params: dict[str, float], lead_s: float, acc_lead_s: float = 0.0
+            ) -> dict[str, Any]:
     """A fresh PX4 SITL at the start; fly as ``mission fly --connect`` does."""
     params = dict(PAPER_QUAD_PARAMS)
     params.update(boot_params)
@@ -81,7 +82,7 @@ def fly_px4(sc: Scenario, traj: Any, *, speed: float, drag_ff: bool, params_file
         try:
             link = VehicleLink(conn, clock=clock)
             cfg = FlyConfig(drag_ff_1_s=sc.vehicle.drag_per_mass_1_s if drag_ff else 0.0,
-                            trim_streams=speed > 1.0, lead_s=lead_s)
+                            trim_streams=speed > 1.0, lead_s=lead_s, acc_lead_s=acc_lead_s)
             fl = OffboardFlight(link, sc, traj, clock, cfg)
             if params_file is not None:
                 fl.vehicle_params = read_params(params_file)
@@ -126,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="an extra PX4 parameter at boot (a variant of its own: 'set')")
     ap.add_argument("--lead-s", type=float, default=0.0)
+    ap.add_argument("--acc-lead-s", type=float, default=0.0)
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--no-sim", action="store_true", help="skip the simlink rows")
     ap.add_argument("--json", metavar="FILE")
@@ -154,7 +156,8 @@ def main(argv: list[str] | None = None) -> int:
             for _ in range(args.repeat):
                 rep = fly_px4(sc, traj, speed=args.speed, drag_ff=var != "stock",
                               params_file=PROFILE if var == "profile" else None,
-                              boot_params=boot if var == "set" else {}, lead_s=args.lead_s)
+                              boot_params=boot if var == "set" else {}, lead_s=args.lead_s,
+                              acc_lead_s=args.acc_lead_s)
                 label = {"stock": "PX4 stock gains", "drag": "PX4 + drag ff",
                          "profile": "PX4 + drag ff + profile",
                          "set": "PX4 + drag ff + " + " ".join(args.set)}[var]

@@ -215,21 +215,37 @@ def _lag(trajectory: Any, t: np.ndarray, pos: np.ndarray) -> dict[str, Any]:
 
 def _landing(scenario: Scenario, record: FlightRecord, pos_enu_m: np.ndarray
              ) -> dict[str, Any]:
-    """Where the vehicle came to rest: its last position estimate against the scenario end,
-    and whether it reported itself landed (MAV_LANDED_STATE ON_GROUND) and disarmed."""
+    """Where the vehicle touched down against the scenario end, and whether it reported itself
+    landed (MAV_LANDED_STATE ON_GROUND) and disarmed. Touch-down: the first estimate after the
+    final descent began (phase ``touchdown``, else the end of the stream) whose descent stopped
+    (< 0.1 m/s down); PX4 says ON_GROUND 1-2 s later, and in between its estimate of a vehicle
+    standing on the ground drifts by decimetres (GPS): that later point is reported too."""
     st = record.link.state
     out: dict[str, Any] = {"landed_state": st.landed_state, "armed": bool(st.armed)}
-    if len(pos_enu_m):
-        last = pos_enu_m[-1]
-        t_tel = record.link.telemetry.arrays()["pos"][:, 0]
-        landed = [tl for tl, ls in st.landed_changes if ls == 1]
-        t_on = landed[-1] if landed and (record.t_stream_start_s or 0.0) < landed[-1] else None
-        if t_on is not None and len(t_tel) == len(pos_enu_m):  # where PX4 said: landed
-            last = pos_enu_m[int(np.argmin(np.abs(t_tel - t_on)))]
-            out["landed_at_t_s"] = _r(t_on - (record.t_stream_start_s or 0.0), 2)
-        end = np.asarray(scenario.end_m, dtype=float)
-        out.update({"at_m": [_r(x, 2) for x in last],
-                    "distance_to_end_m": _r(np.hypot(*(last[:2] - end)), 3)})
+    if not len(pos_enu_m):
+        return out
+    end = np.asarray(scenario.end_m, dtype=float)
+    tel = record.link.telemetry.arrays()["pos"]
+    t0 = record.t_stream_start_s or 0.0
+    last = pos_enu_m[-1]
+    landed = [tl for tl, ls in st.landed_changes if ls == 1]
+    t_on = landed[-1] if landed and t0 < landed[-1] else None
+    if t_on is not None and len(tel) == len(pos_enu_m):
+        on = pos_enu_m[int(np.argmin(np.abs(tel[:, 0] - t_on)))]
+        out["landed_at_t_s"] = _r(t_on - t0, 2)
+        out["on_ground_at_m"] = [_r(x, 2) for x in on]
+        out["on_ground_distance_to_end_m"] = _r(np.hypot(*(on[:2] - end)), 3)
+        last = on
+        t_desc = next((tp for tp, ph in record.phases if ph == "touchdown"),
+                      record.t_stream_end_s)
+        if t_desc is not None:
+            k = np.flatnonzero((tel[:, 0] > t_desc + 0.5) & (tel[:, 0] <= t_on)
+                               & (tel[:, 6] < 0.1))  # NED vd: no longer descending
+            if len(k):
+                last = pos_enu_m[k[0]]
+                out["touchdown_at_t_s"] = _r(tel[k[0], 0] - t0, 2)
+    out.update({"at_m": [_r(x, 2) for x in last],
+                "distance_to_end_m": _r(np.hypot(*(last[:2] - end)), 3)})
     return out
 
 

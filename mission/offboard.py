@@ -87,6 +87,7 @@ class FlyConfig:
     takeoff_timeout_s: float = 30.0  # airborne and at the takeoff point within this
     takeoff_tolerance_m: float = 0.3  # "at the takeoff point": position error and speed (m/s)
     lead_s: float = 0.0  # send the plan this far ahead of the vehicle's time
+    acc_lead_s: float = 0.0  # the acceleration feed-forward this much further ahead
     drag_ff_1_s: float = 0.0  # add k v_h to the acceleration feed-forward (PX4: no drag model)
     touchdown_speed_m_s: float = 0.3  # final descent onto the end point
     touchdown_height_m: float = 0.5  # from this height above the end on
@@ -105,8 +106,10 @@ class FlyConfig:
                 raise FlyConfigError(f"{name} = {v!r}: must be a finite number > 0")
         if not (isinstance(self.drag_ff_1_s, int | float) and 0.0 <= self.drag_ff_1_s <= 2.0):
             raise FlyConfigError(f"drag_ff_1_s = {self.drag_ff_1_s!r}: must be in [0, 2] 1/s")
-        if not (isinstance(self.lead_s, int | float) and 0.0 <= self.lead_s <= 1.0):
-            raise FlyConfigError(f"lead_s = {self.lead_s!r}: must be in [0, 1] s")
+        for name in ("lead_s", "acc_lead_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and 0.0 <= v <= 1.0):
+                raise FlyConfigError(f"{name} = {v!r}: must be in [0, 1] s")
 
 
 @dataclass
@@ -549,9 +552,14 @@ class OffboardFlight:
     def _send(self, smp: Any) -> None:
         pos = enu_to_ned(smp.pos_enu_m) + self.offset_ned_m
         vel = enu_to_ned(smp.vel_enu_m_s)
-        a = np.asarray(smp.acc_enu_m_s2, dtype=float)
+        ahead = smp
+        if self.cfg.acc_lead_s and smp.t_s < float(self.traj.duration_s):
+            # the thrust vector takes the attitude loop's time to turn: ask for it earlier
+            ahead = self.traj.sample(min(smp.t_s + self.cfg.acc_lead_s,
+                                         float(self.traj.duration_s)))
+        a = np.asarray(ahead.acc_enu_m_s2, dtype=float)
         if self.cfg.drag_ff_1_s:  # the thrust that gives the plan's acceleration against drag
-            v = np.asarray(smp.vel_enu_m_s, dtype=float)
+            v = np.asarray(ahead.vel_enu_m_s, dtype=float)
             a = a + self.cfg.drag_ff_1_s * np.array([v[0], v[1], 0.0])
         acc = enu_to_ned(a)
         yaw = float(yaw_enu_to_ned(smp.yaw_enu_rad))
