@@ -137,7 +137,8 @@ class Px4Sitl:
             order = [int(pref)] if pref else list(INSTANCES)
             free = [n for n in order if instance_free(n)]
             if not free:
-                raise Px4SitlError(f"no free PX4 SITL instance among {order}: ports or locks in use")
+                raise Px4SitlError(f"no free PX4 SITL instance among {order}: ports or locks "
+                                   "in use")
             self.instance = free[0]
         elif not instance_free(self.instance):
             raise Px4SitlError(f"PX4 SITL instance {self.instance}: ports or lock in use")
@@ -146,7 +147,8 @@ class Px4Sitl:
             self.workdir = Path(tempfile.mkdtemp(prefix=f"px4sitl{self.instance}-"))
             self._own_workdir = True
         env = dict(os.environ)
-        env.update({"PX4_HOME_LAT": repr(self.home_lat_deg), "PX4_HOME_LON": repr(self.home_lon_deg),
+        env.update({"PX4_HOME_LAT": repr(self.home_lat_deg),
+                    "PX4_HOME_LON": repr(self.home_lon_deg),
                     "PX4_HOME_ALT": repr(self.home_alt_m)})
         if self.speed_factor:
             env["PX4_SIM_SPEED_FACTOR"] = repr(float(self.speed_factor)).rstrip("0").rstrip(".")

@@ -106,7 +106,8 @@ def test_home_far_from_the_start_is_refused_before_arming(px4_factory, flight, s
     sc, traj = small
     sitl = px4_factory(*_home(sc, east_m=40.0))
     f = flight(sitl)
-    with pytest.raises(PreflightError, match=r"home position is (39|40)\.\d m from the scenario start \(5, 5\)"):
+    far = r"home position is (39|40)\.\d m from the scenario start \(5, 5\)"
+    with pytest.raises(PreflightError, match=far):
         f.fly(sc, traj).run()
     t = f.clock.now_s()
     while f.clock.now_s() < t + 3.0:  # PX4 keeps saying it is disarmed, on the ground
