@@ -61,7 +61,8 @@ class VehicleClock:
     ----------
     speed : float
         The nominal rate (vehicle seconds per wall second) until enough observations arrived;
-        the fit is clamped to [speed / 4, speed x 4] against a bad first second.
+        the fit is clamped to [speed / 50, speed x 50] (a real vehicle is 1 x whatever
+        ``--speed`` said).
     fit_window_s : float
         Wall seconds of observations the rate is fitted over.
     """
@@ -113,7 +114,7 @@ class VehicleClock:
         if span < 0.5:
             return
         slope = float(np.polyfit(a[:, 0] - a[0, 0], a[:, 1], 1)[0])
-        self.rate = min(max(slope, self.nominal / 4.0), self.nominal * 4.0)
+        self.rate = min(max(slope, self.nominal / 50.0), self.nominal * 50.0)
 
     # ------------------------------------------------------------------ reading
     def _now_at(self, m: float) -> float:

@@ -1,6 +1,7 @@
 """OFFBOARD flights on the real PX4 (SITL, SIH physics, the paper airframe), each on its own PX4.
 
-End to end: ``mission fly small.json --connect`` completes, covers every POI as flown, keeps the
+End to end: ``mission fly small.json --connect --vehicle-params`` (the shipped PX4 profile,
+uploaded and echoed back by PX4) completes, covers every POI as flown, keeps the
 clearance, lands at the end and PX4 reports itself landed and disarmed. Failure paths against PX4
 itself: home far from the start (refused, never armed), arming refused while PX4's estimator
 settles (retried, then the error names PX4's STATUSTEXT), Ctrl-C (Hold), the setpoint stream
@@ -82,7 +83,8 @@ def test_offboard_flight_of_small_completes_as_flown(px4_factory, tmp_path):
     sitl = px4_factory(*_home(sc))
     out = tmp_path / "out"
     rc = main(["fly", str(SMALL), "--connect", sitl.api_url, "--speed", f"{SPEED_FACTOR:g}",
-               "--out", str(out), "--quiet"])
+               "--out", str(out), "--quiet",
+               "--vehicle-params", str(ROOT / "vehicles" / "px4-sih-paper-quad.params")])
     rep = json.loads((out / "flight" / "flight.json").read_text())
     assert rc == 0, (rep["reason"], rep["status_texts"])
     assert rep["outcome"] == "completed"
@@ -96,6 +98,7 @@ def test_offboard_flight_of_small_completes_as_flown(px4_factory, tmp_path):
     texts = " ".join(x["text"] for x in rep["status_texts"])
     assert "Takeoff detected" in texts and "Landing detected" in texts
     phases = [p["phase"] for p in rep["phases"]]
+    assert phases.index("params") < phases.index("arm")  # the profile, confirmed by PX4
     assert phases.index("takeoff") < phases.index("fly") < phases.index("land")
     assert rep["tracking"]["rmse_m"] is not None and rep["max_tilt_deg"] > 1.0
     for name in ("trajectory.png", "states.png", "session.tlog"):
