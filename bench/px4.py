@@ -30,13 +30,14 @@ import os
 import re
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mission.cmd_fly import SimVehicle, observe_vehicle  # noqa: E402
+from mission.cmd_fly import SimVehicle, observe_vehicle, with_allowance  # noqa: E402
 from mission.flightclock import VehicleClock  # noqa: E402
 from mission.flyreport import build_report  # noqa: E402
 from mission.offboard import FlyConfig, OffboardFlight  # noqa: E402
@@ -127,6 +128,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="an extra PX4 parameter at boot (a variant of its own: 'set')")
     ap.add_argument("--lead-s", type=float, default=0.0)
+    ap.add_argument("--allowance", type=float, default=0.0, metavar="M",
+                    help="plan with safety distance + M (mission fly --tracking-allowance-m)")
+    ap.add_argument("--max-tilt-deg", type=float, default=None,
+                    help="plan with this vehicle.max_tilt_deg instead of the scenario's")
     ap.add_argument("--acc-lead-s", type=float, default=0.0)
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--no-sim", action="store_true", help="skip the simlink rows")
@@ -147,7 +152,11 @@ def main(argv: list[str] | None = None) -> int:
     lines, results = [HEADER], []
     for name in args.scenarios.split(","):
         sc = Scenario.from_file(ROOT / "missions" / f"{name}.json")
-        traj = plan(sc).trajectory
+        planned = with_allowance(sc, args.allowance)
+        if args.max_tilt_deg:
+            planned = replace(planned, vehicle=replace(planned.vehicle,
+                                                       max_tilt_deg=args.max_tilt_deg))
+        traj = plan(planned).trajectory
         safety = sc.vehicle.safety_distance_m
         runs: list[tuple[str, dict[str, Any]]] = []
         if not args.no_sim:

@@ -79,6 +79,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="add the scenario's drag allowance (vehicle.drag_per_mass_1_s x velocity)"
                         " to the acceleration feed-forward; auto: on with --connect (PX4 does not "
                         "model drag), off with --sim (simlink's controller does)")
+    p.add_argument("--tracking-allowance-m", type=float, default=0.0, metavar="M",
+                   help="plan with vehicle.safety_distance_m + M: the vehicle's measured "
+                        "tracking error, so the clearance as flown keeps the safety distance "
+                        "(default 0; PX4 SIH: docs/px4.md)")
     p.add_argument("--vehicle-params", metavar="FILE", default=None,
                    help="upload these autopilot parameters (QGroundControl .params file, e.g. "
                         "vehicles/px4-sih-paper-quad.params) before arming")
@@ -269,7 +273,8 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     t_plan = time.perf_counter()
     live = StageLine(sys.stderr, enabled=not args.quiet)
     try:
-        result = plan(scenario, yaw=args.yaw, progress=live)
+        result = plan(with_allowance(scenario, getattr(args, "tracking_allowance_m", 0.0)),
+                      yaw=args.yaw, progress=live)
         if result.trajectory is None:
             raise MissionError("this build has no timing stage: nothing to fly")
         try:
@@ -366,6 +371,20 @@ def observe_vehicle(link: VehicleLink, clock: Any, record: FlightRecord, config:
             "landed": st.landed_state == 1, "landed_state": st.landed_state,
             "failsafes": fs, "crash": st.crash_text or None,
             "source": "the vehicle's own messages (HEARTBEAT, EXTENDED_SYS_STATE, STATUSTEXT)"}
+
+
+def with_allowance(scenario: Scenario, allowance_m: float) -> Scenario:
+    """The scenario to plan: ``vehicle.safety_distance_m`` + ``allowance_m``, the tracking
+    error measured for the vehicle (docs/px4.md), so that the clearance *as flown* keeps the
+    scenario's own safety distance. The flight is reported against the scenario as given."""
+    if not (isinstance(allowance_m, int | float) and 0.0 <= allowance_m <= 5.0
+            and math.isfinite(allowance_m)):
+        raise ScenarioError.at("", "--tracking-allowance-m", allowance_m, "must be in [0, 5]")
+    if allowance_m == 0.0:
+        return scenario
+    v = scenario.vehicle
+    return replace(scenario, vehicle=replace(v, safety_distance_m=v.safety_distance_m
+                                             + float(allowance_m)))
 
 
 def _drag_ff(args: argparse.Namespace, scenario: Scenario) -> float:
