@@ -276,8 +276,10 @@ class OffboardFlight:
         return Outcome.COMPLETED, "flown, landed and disarmed"
 
     def _touchdown(self, dt: float) -> bool:
-        """The last ``touchdown_height_m`` of the plan's landing leg, flown slowly: hold the
-        end point horizontally and descend at ``touchdown_speed_m_s`` until the vehicle reports
+        """The last ``touchdown_height_m`` of the plan's landing leg, flown slowly: hover until
+        within ``takeoff_tolerance_m / 2`` of the end point horizontally (at most a third of
+        ``touchdown_timeout_s``), then hold it and descend at ``touchdown_speed_m_s`` until the
+        vehicle reports
         ON_GROUND or disarms (bounded by ``touchdown_timeout_s``). The plan reaches the ground
         at speed and a GPS/baro estimate's ground is a few decimetres off, so the vehicle would
         hit early and skid; PX4's own NAV_LAND would land wherever the vehicle happens to be.
@@ -294,11 +296,21 @@ class OffboardFlight:
         yaw = float(yaw_enu_to_ned(end.yaw_enu_rad))
         t = self.clock.now_s()
         t_end = t + self.cfg.touchdown_timeout_s
+        t_settle = t + self.cfg.touchdown_timeout_s / 3  # first over the end point, bounded
+        tol = self.cfg.takeoff_tolerance_m / 2
         while t < t_end:
             if st.landed_state == 1 or not st.armed:
                 return True
             if not self.link.alive(t, self.cfg.link_timeout_s) or st.mode != MODE_OFFBOARD:
                 return False
+            if t < t_settle and st.pos_ned_m is not None and float(np.hypot(
+                    st.pos_ned_m[0] - ground[0], st.pos_ned_m[1] - ground[1])) > tol:
+                self.link.send_setpoint(t, MAV_FRAME_LOCAL_NED, TYPE_MASK_PVA_YAW,
+                                        (ground[0], ground[1], z), (0.0, 0.0, 0.0),
+                                        (0.0, 0.0, 0.0), yaw, 0.0)
+                t = self._tick(t + dt)
+                continue
+            t_settle = t  # settled once: keep descending
             z = min(z + v * dt, ground[2] + 0.5)  # on down to half a metre below the plan
             self.link.send_setpoint(t, MAV_FRAME_LOCAL_NED, TYPE_MASK_PVA_YAW,
                                     (ground[0], ground[1], z), (0.0, 0.0, v), (0.0, 0.0, 0.0),
