@@ -217,9 +217,10 @@ def _landing(scenario: Scenario, record: FlightRecord, pos_enu_m: np.ndarray
              ) -> dict[str, Any]:
     """Where the vehicle touched down against the scenario end, and whether it reported itself
     landed (MAV_LANDED_STATE ON_GROUND) and disarmed. Touch-down: the first estimate after the
-    final descent began (phase ``touchdown``, else the end of the stream) whose descent stopped
-    (< 0.1 m/s down); PX4 says ON_GROUND 1-2 s later, and in between its estimate of a vehicle
-    standing on the ground drifts by decimetres (GPS): that later point is reported too."""
+    final descent began (phase ``touchdown``, else the end of the stream) within 0.15 m of the
+    lowest point and no longer descending (< 0.1 m/s); PX4 says ON_GROUND 1-2 s later, and in
+    between its estimate of a vehicle standing on the ground drifts by decimetres (GPS): that
+    later point is reported too."""
     st = record.link.state
     out: dict[str, Any] = {"landed_state": st.landed_state, "armed": bool(st.armed)}
     if not len(pos_enu_m):
@@ -238,9 +239,11 @@ def _landing(scenario: Scenario, record: FlightRecord, pos_enu_m: np.ndarray
         last = on
         t_desc = next((tp for tp, ph in record.phases if ph == "touchdown"),
                       record.t_stream_end_s)
-        if t_desc is not None:
-            k = np.flatnonzero((tel[:, 0] > t_desc + 0.5) & (tel[:, 0] <= t_on)
-                               & (tel[:, 6] < 0.1))  # NED vd: no longer descending
+        win = (tel[:, 0] > t_desc) & (tel[:, 0] <= t_on) if t_desc is not None else None
+        if win is not None and win.any():
+            low = float(tel[win, 3].max())  # NED z: the lowest point before ON_GROUND
+            k = np.flatnonzero(win & (tel[:, 3] >= low - 0.15)
+                               & (tel[:, 6] < 0.1))  # near the ground, no longer descending
             if len(k):
                 last = pos_enu_m[k[0]]
                 out["touchdown_at_t_s"] = _r(tel[k[0], 0] - t0, 2)
