@@ -16,17 +16,27 @@ ENU -> NED only through :mod:`mission.frames`.
 
 from __future__ import annotations
 
-import enum
 import logging
 import math
-import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
-from mission.errors import MissionError
+from mission.flightclock import FlightClock, VehicleClock, WallClock
+from mission.flighttypes import (
+    FlightError,
+    FlightRecord,
+    FlyConfig,
+    FlyConfigError,
+    Outcome,
+    PreflightError,
+    Progress,
+    SetpointTiming,
+    takeoff_end_s,
+    texts_joined,
+    touchdown_start_s,
+)
 from mission.frames import enu_to_ned, yaw_enu_to_ned, yaw_rate_enu_to_ned
 from mission.scenario import Scenario
 from mission.vehicle import (
@@ -44,119 +54,6 @@ CMD_DO_SET_MODE, CMD_NAV_LAND, CMD_ARM_DISARM = 176, 21, 400
 MULTICOPTER_TYPES = {2: "quadrotor", 3: "coaxial", 13: "hexarotor", 14: "octorotor",
                      15: "tricopter", 29: "dodecarotor"}
 MAV_AUTOPILOT_PX4 = 12
-
-
-class FlightError(MissionError, RuntimeError):
-    """The vehicle refused or the flight could not start (names the check and the value)."""
-
-
-class FlyConfigError(MissionError, ValueError):
-    """A flight setting is out of range (names the field and value)."""
-
-
-class PreflightError(FlightError):
-    """A pre-flight check failed; nothing was armed or moved."""
-
-
-class Outcome(enum.Enum):
-    """How a flight ended; the value reads as the report's ``outcome``."""
-
-    COMPLETED = "completed"
-    ABORTED = "aborted"
-    CRASHED = "crashed"
-    REFUSED = "refused"
-
-
-class FlightClock(Protocol):
-    """Time for the streamer: ``now_s`` (seconds, monotonic) and ``sleep_until`` a deadline."""
-
-    def now_s(self) -> float: ...
-
-    def sleep_until(self, t_s: float) -> None: ...
-
-
-class WallClock:
-    """Monotonic wall time scaled by ``speed`` (a simulator running ``speed`` times real time)."""
-
-    def __init__(self, speed: float = 1.0):
-        self.speed = float(speed)
-        self._t0 = time.monotonic()
-
-    def now_s(self) -> float:
-        return (time.monotonic() - self._t0) * self.speed
-
-    def sleep_until(self, t_s: float) -> None:
-        dt = (t_s - self.now_s()) / self.speed
-        if dt > 0:
-            time.sleep(dt)
-
-
-@dataclass(frozen=True)
-class FlyConfig:
-    """Streamer settings (seconds are flight-clock seconds)."""
-
-    rate_hz: float = 50.0
-    prestream_s: float = 1.2
-    home_tolerance_m: float = 3.0
-    battery_margin: float = 0.5  # the battery must last the plan x (1 + margin)
-    battery_reserve_pct: float = 20.0
-    full_battery_endurance_s: float = 1200.0  # used only if no time_remaining is reported
-    tracking_limit_m: float = 2.0
-    link_timeout_s: float = 3.0
-    connect_timeout_s: float = 15.0
-    command_timeout_s: float = 3.0
-    land_timeout_s: float = 60.0
-
-    def __post_init__(self) -> None:
-        if not (isinstance(self.rate_hz, int | float) and 20.0 <= self.rate_hz <= 250.0):
-            raise FlyConfigError(f"rate_hz = {self.rate_hz!r}: must be in [20, 250] "
-                                "(PX4 needs offboard setpoints at >= 20 Hz here)")
-        for name in ("home_tolerance_m", "tracking_limit_m", "link_timeout_s",
-                     "full_battery_endurance_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
-                raise FlyConfigError(f"{name} = {v!r}: must be a finite number > 0")
-
-
-@dataclass
-class SetpointTiming:
-    """Send times of the trajectory setpoints (flight clock, s) against their deadlines."""
-
-    sent_t_s: list[float] = field(default_factory=list)
-    deadline_t_s: list[float] = field(default_factory=list)
-    skipped: int = 0
-
-    def summary(self) -> dict[str, float | int]:
-        n = len(self.sent_t_s)
-        if n < 2:
-            return {"count": n, "skipped": self.skipped}
-        sent = np.asarray(self.sent_t_s)
-        lag = sent - np.asarray(self.deadline_t_s)
-        dt = np.diff(sent)
-        return {"count": n, "skipped": self.skipped,
-                "achieved_rate_hz": round(float((n - 1) / (sent[-1] - sent[0])), 3),
-                "interval_mean_s": round(float(dt.mean()), 6),
-                "jitter_std_s": round(float(dt.std()), 6),
-                "lag_max_s": round(float(lag.max()), 6)}
-
-
-@dataclass(frozen=True)
-class FlightRecord:
-    """What a flight produced: outcome, reason, timing, and the link's recorded telemetry."""
-
-    outcome: Outcome
-    reason: str
-    planned_duration_s: float
-    t_stream_start_s: float | None  # flight-clock time of trajectory setpoint 0
-    t_stream_end_s: float | None
-    timing: SetpointTiming
-    link: VehicleLink
-    offset_ned_m: np.ndarray  # vehicle local NED = enu_to_ned(plan ENU) + offset
-    phases: list[tuple[float, str]]
-    final_mode: str = ""
-
-
-Progress = Callable[[dict[str, Any]], None]
 
 
 class OffboardFlight:
@@ -187,6 +84,13 @@ class OffboardFlight:
         self.offset_ned_m = np.zeros(3)
         self._t0: float | None = None
         self._t_end: float | None = None
+        self._t_takeoff: float | None = None
+        self._t_path_plan = 0.0
+        self._takeoff_wait = 0.0
+        self._touchdown_plan: float | None = None
+        self.arm_attempts: list[tuple[float, int | None, str]] = []
+        self.stream_cut_at_s: float | None = None  # tests: stop streaming at this plan time
+        self.vehicle_params: list[Any] = []  # mission.vehicleparams.Param, set before arming
         self._last_progress_s = -1e9
         self._phase = "connect"
 
@@ -196,14 +100,22 @@ class OffboardFlight:
         refused pre-flight check (:class:`PreflightError`) or a dead link before arming."""
         self._set_phase("connect")
         self.link.wait_ready(self.clock, self.cfg.connect_timeout_s)
+        if self.cfg.trim_streams:
+            self.link.trim_streams(self.clock.now_s())
         self._preflight()
+        if self.vehicle_params:
+            from mission.vehicleparams import upload_params
+
+            self._set_phase("params")
+            upload_params(self.link, self.clock, self.vehicle_params, self.cfg.command_timeout_s)
         try:
             outcome, reason = self._fly()
         except KeyboardInterrupt:
             outcome, reason = self._on_interrupt()
         return FlightRecord(outcome, reason, float(self.traj.duration_s), self._t0, self._t_end,
                             self.timing, self.link, self.offset_ned_m, self.phases,
-                            self.link.state.mode)
+                            self.link.state.mode, self._t_path_plan, self._t_takeoff,
+                            self._takeoff_wait, list(self.arm_attempts), self._touchdown_plan)
 
     # ------------------------------------------------------------------ checks
     def _preflight(self) -> None:
@@ -225,7 +137,8 @@ class OffboardFlight:
         dist = float(np.hypot(*(np.asarray(home_enu[:2]) - start)))
         if dist > self.cfg.home_tolerance_m:
             raise PreflightError(
-                f"home position is {dist:.1f} m from the scenario start {tuple(start)} "
+                f"home position is {dist:.1f} m from the scenario start "
+                f"({start[0]:g}, {start[1]:g}) "
                 f"(tolerance {self.cfg.home_tolerance_m:g} m): this plan is for another site; "
                 "refusing to arm")
         # scenario ENU -> vehicle local NED: horizontal by geodesy, vertical anchored at home
@@ -262,43 +175,195 @@ class OffboardFlight:
             self._send(first)
             t = self._tick(t + dt)
         self._set_phase("offboard")
-        if not self._command_streaming(CMD_DO_SET_MODE, (1, 6, 0), first, dt):
-            return Outcome.ABORTED, self._refused("OFFBOARD (DO_SET_MODE 1/6/0)")
+        why = self._retry_command(CMD_DO_SET_MODE, (1, 6, 0), "OFFBOARD (DO_SET_MODE 1/6/0)",
+                                  lambda: self.link.state.mode == MODE_OFFBOARD, first, dt)
+        if why is not None:
+            return why
         self._set_phase("arm")
-        if not self._command_streaming(CMD_ARM_DISARM, (1,), first, dt):
-            return Outcome.ABORTED, self._refused("arming (COMPONENT_ARM_DISARM 1)")
+        why = self._retry_command(CMD_ARM_DISARM, (1,), "arming (COMPONENT_ARM_DISARM 1)",
+                                  lambda: self.link.state.armed, first, dt, record=True)
+        if why is not None:
+            return why
         if not self._until(lambda: self.link.state.armed
                            and self.link.state.mode == MODE_OFFBOARD, first, dt, 3.0):
             return Outcome.ABORTED, (f"vehicle did not report armed in OFFBOARD (mode "
                                      f"{self.link.state.mode}, armed {self.link.state.armed})")
-        self._set_phase("fly")
-        why = self._stream_trajectory(dt)
+        why = self._takeoff(dt)
         if why is not None:
             return why
-        self._set_phase("land")
-        self._command_wait(CMD_NAV_LAND, ())
-        if not self._wait(lambda: not self.link.state.armed, self.cfg.land_timeout_s):
-            if not self.link.alive(self.clock.now_s(), self.cfg.link_timeout_s):
-                return Outcome.ABORTED, "link lost while landing"
-            return Outcome.ABORTED, f"not disarmed {self.cfg.land_timeout_s:g} s after NAV_LAND"
-        self._set_phase("done")
-        if self.link.state.crash_text:
-            return Outcome.CRASHED, self.link.state.crash_text
-        return Outcome.COMPLETED, "flown, landed and disarmed"
-
-    def _refused(self, what: str) -> str:
-        if not self.link.alive(self.clock.now_s(), self.cfg.link_timeout_s):
-            return f"link lost before takeoff, while asking for {what}"
-        text = self.link.state.last_text
-        return f"{what} refused by the vehicle" + (f": {text!r}" if text else "")
-
-    def _stream_trajectory(self, dt: float) -> tuple[Outcome, str] | None:
+        self._set_phase("fly")
         duration = float(self.traj.duration_s)
         n = int(math.floor(duration / dt + 1e-9)) + 1
-        t0 = self.clock.now_s()
+        k_to = min(n - 1, int(round(self._t_path_plan / dt)))
+        t0 = self.clock.now_s() - k_to * dt
         self._t0 = t0
         self.link.t_stream_start_s = t0
-        k = 0
+        self.timing.breaks.append(len(self.timing.sent_t_s))
+        st = self.link.state
+        if st.landed_state not in (0, None):  # it reports landing: touch down on our own
+            self._touchdown_plan = touchdown_start_s(self.traj, self.cfg.touchdown_height_m)
+            n = min(n, int(math.floor(self._touchdown_plan / dt + 1e-9)) + 1)
+        why = self._stream(dt, t0, k_to, n, track=True)
+        self._t_end = self.clock.now_s()
+        if why is not None:
+            return why
+        return self._land()
+
+    def _takeoff(self, dt: float) -> tuple[Outcome, str] | None:
+        """Stream the plan's takeoff leg, then hold its last point until the vehicle reports
+        itself airborne there (EXTENDED_SYS_STATE IN_AIR when it sends one, position within
+        ``takeoff_tolerance_m`` and speed below it): PX4 spools up and its land detector
+        releases the vehicle only ~2 s after arming, so the timed path starts from there."""
+        self._set_phase("takeoff")
+        t_to = takeoff_end_s(self.traj)
+        k_to = int(round(t_to / dt))
+        self._t_path_plan = k_to * dt
+        t_start = self.clock.now_s()
+        self._t_takeoff = t_start
+        why = self._stream(dt, t_start, 0, k_to, track=False)
+        if why is not None:
+            return why
+        top = self.traj.sample(self._t_path_plan)
+        target = enu_to_ned(top.pos_enu_m) + self.offset_ned_m
+        tol = self.cfg.takeoff_tolerance_m
+        st = self.link.state
+
+        def settled() -> bool:
+            if st.landed_state not in (0, None, 2) or st.pos_ned_m is None:
+                return False  # 0: the vehicle does not say (then position alone decides)
+            d = np.asarray(st.pos_ned_m) - target
+            err = float(np.linalg.norm(d))
+            log.debug("takeoff: landed_state %s, off %s m, speed %s", st.landed_state,
+                      np.round(d, 2), st.speed_m_s)
+            return err <= tol and st.speed_m_s is not None and st.speed_m_s <= tol
+
+        t_hold = self.clock.now_s()
+        if not self._until(settled, top, dt, self.cfg.takeoff_timeout_s, watch=True):
+            self._t_end = self.clock.now_s()
+            if not self.link.alive(self._t_end, self.cfg.link_timeout_s):
+                return Outcome.ABORTED, "link lost during the takeoff"
+            if self.link.state.mode != MODE_OFFBOARD:
+                return self._left_offboard(self._t_path_plan)
+            alt = -(st.pos_ned_m[2] - self.offset_ned_m[2]) if st.pos_ned_m else math.nan
+            return Outcome.ABORTED, (
+                f"takeoff not completed in {self.cfg.takeoff_timeout_s:g} s: landed_state "
+                f"{st.landed_state}, altitude {alt:.2f} m (plan {top.pos_enu_m[2]:.2f} m)")
+        self._takeoff_wait = self.clock.now_s() - t_hold
+        log.info("airborne at the takeoff point after %.2f s of waiting", self._takeoff_wait)
+        return None
+
+    def _land(self) -> tuple[Outcome, str]:
+        """NAV_LAND, then wait for PX4 to report ON_GROUND (when it reports a landed state)
+        and disarmed."""
+        st = self.link.state
+        if self._touchdown(1.0 / self.cfg.rate_hz):
+            self._set_phase("land")
+            if st.armed:  # PX4 disarms by itself after landing (COM_DISARM_LAND); else ask
+                self._command_wait(CMD_ARM_DISARM, (0,))
+        else:
+            self._set_phase("land")
+            self._command_wait(CMD_NAV_LAND, ())
+        if not self._wait(lambda: not st.armed and st.landed_state in (0, None, 1),
+                          self.cfg.land_timeout_s):
+            if not self.link.alive(self.clock.now_s(), self.cfg.link_timeout_s):
+                return Outcome.ABORTED, "link lost while landing"
+            return Outcome.ABORTED, (f"not landed and disarmed {self.cfg.land_timeout_s:g} s "
+                                     f"after NAV_LAND (landed_state {st.landed_state}, "
+                                     f"armed {st.armed})")
+        self._set_phase("done")
+        if st.crash_text:
+            return Outcome.CRASHED, st.crash_text
+        return Outcome.COMPLETED, "flown, landed and disarmed"
+
+    def _touchdown(self, dt: float) -> bool:
+        """The last ``touchdown_height_m`` of the plan's landing leg, flown slowly: hover until
+        within ``takeoff_tolerance_m / 2`` of the end point horizontally (at most a third of
+        ``touchdown_timeout_s``), then hold it and descend at ``touchdown_speed_m_s`` until the
+        vehicle reports
+        ON_GROUND or disarms (bounded by ``touchdown_timeout_s``). The plan reaches the ground
+        at speed and a GPS/baro estimate's ground is a few decimetres off, so the vehicle would
+        hit early and skid; PX4's own NAV_LAND would land wherever the vehicle happens to be.
+        True when landed; False hands over to NAV_LAND."""
+        st = self.link.state
+        if self._touchdown_plan is None:
+            return False
+        self._set_phase("touchdown")
+        end = self.traj.sample(float(self.traj.duration_s))
+        ground = enu_to_ned(end.pos_enu_m) + self.offset_ned_m
+        z = float(enu_to_ned(self.traj.sample(self._touchdown_plan).pos_enu_m)[2]
+                  + self.offset_ned_m[2])
+        v = self.cfg.touchdown_speed_m_s
+        yaw = float(yaw_enu_to_ned(end.yaw_enu_rad))
+        t = self.clock.now_s()
+        t_end = t + self.cfg.touchdown_timeout_s
+        t_settle = t + self.cfg.touchdown_timeout_s / 3  # first over the end point, bounded
+        tol = self.cfg.takeoff_tolerance_m / 2
+        while t < t_end:
+            if st.landed_state == 1 or not st.armed:
+                return True
+            if not self.link.alive(t, self.cfg.link_timeout_s) or st.mode != MODE_OFFBOARD:
+                return False
+            if t < t_settle and st.pos_ned_m is not None and float(np.hypot(
+                    st.pos_ned_m[0] - ground[0], st.pos_ned_m[1] - ground[1])) > tol:
+                self.link.send_setpoint(t, MAV_FRAME_LOCAL_NED, TYPE_MASK_PVA_YAW,
+                                        (ground[0], ground[1], z), (0.0, 0.0, 0.0),
+                                        (0.0, 0.0, 0.0), yaw, 0.0)
+                t = self._tick(t + dt)
+                continue
+            t_settle = t  # settled once: keep descending
+            z = min(z + v * dt, ground[2] + 0.5)  # on down to half a metre below the plan
+            self.link.send_setpoint(t, MAV_FRAME_LOCAL_NED, TYPE_MASK_PVA_YAW,
+                                    (ground[0], ground[1], z), (0.0, 0.0, v), (0.0, 0.0, 0.0),
+                                    yaw, 0.0)
+            t = self._tick(t + dt)
+        return st.landed_state == 1
+
+    def _retry_command(self, cmd: int, params: tuple, what: str, done: Callable[[], bool],
+                       smp: Any, dt: float, record: bool = False
+                       ) -> tuple[Outcome, str] | None:
+        """Send ``cmd`` (streaming ``smp``) until ``done()``; a refusal (PX4: estimator not
+        ready yet) is retried every ``arm_retry_s`` for ``arm_timeout_s``, then REFUSED naming
+        the vehicle's STATUSTEXT. None when done."""
+        st = self.link.state
+        t = self.clock.now_s()
+        end = t + self.cfg.arm_timeout_s
+        first_text = len(st.texts)
+        attempts = 0
+        while True:
+            attempts += 1
+            n_text = len(st.texts)
+            result = None
+            for _try in range(3):  # a lost command or ACK is resent (MAVLink command protocol)
+                self.link.command(cmd, params)
+                if self._until(lambda: self.link.ack(cmd) is not None, smp, dt,
+                               self.cfg.command_timeout_s / 3):
+                    result = self.link.ack(cmd)
+                    break
+            if result == 0 and self._until(done, smp, dt, self.cfg.command_timeout_s):
+                if record:
+                    self.arm_attempts.append((self.clock.now_s(), 0, ""))
+                return None
+            now = self.clock.now_s()
+            if not self.link.alive(now, self.cfg.link_timeout_s):
+                return Outcome.ABORTED, f"link lost before takeoff, while asking for {what}"
+            self._until(lambda: False, smp, dt, min(0.3, self.cfg.arm_retry_s))
+            said = texts_joined(st.texts[n_text:])
+            if record:
+                self.arm_attempts.append((now, result, said))
+            log.warning("%s: MAV_RESULT %s (%s); retrying", what, result, said or "no text")
+            if self.clock.now_s() >= end:
+                said = texts_joined(st.texts[first_text:], last=2) or st.last_text
+                return Outcome.REFUSED, (
+                    f"{what} refused by the vehicle {attempts} times in "
+                    f"{self.cfg.arm_timeout_s:g} s (MAV_RESULT {result})"
+                    + (f": the vehicle says {said!r}" if said else ""))
+            self._until(lambda: False, smp, dt, max(0.0, self.cfg.arm_retry_s - 0.3))
+
+    def _stream(self, dt: float, t0: float, k: int, n: int, track: bool
+                ) -> tuple[Outcome, str] | None:
+        """Setpoints k .. n-1 of the plan at ``t0 + k dt`` on the flight clock (plan time
+        ``k dt`` + ``lead_s``), watching the vehicle after each."""
+        duration = float(self.traj.duration_s)
         while k < n:
             deadline = t0 + k * dt
             now = self.clock.now_s()
@@ -307,20 +372,34 @@ class OffboardFlight:
                 self.timing.skipped += k_now - k
                 k, deadline = k_now, t0 + k_now * dt
             tau = min(k * dt, duration)
-            self._send(self.traj.sample(tau))
+            if track and self.stream_cut_at_s is not None and tau >= self.stream_cut_at_s:
+                return self._stream_cut(tau, dt)
+            self._send(self.traj.sample(min(tau + self.cfg.lead_s, duration)))
             self.timing.sent_t_s.append(self.clock.now_s())
             self.timing.deadline_t_s.append(deadline)
-            why = self._watch(now, tau)
+            why = self._watch(now, tau, track)
             if why is not None:
-                self._t_end = self.clock.now_s()
                 return why
             k += 1
             self.clock.sleep_until(t0 + k * dt)
             self.link.pump(self.clock.now_s())
-        self._t_end = self.clock.now_s()
         return None
 
-    def _watch(self, now: float, tau: float) -> tuple[Outcome, str] | None:
+    def _stream_cut(self, tau: float, dt: float) -> tuple[Outcome, str]:
+        """Tests: the setpoint stream stops at plan time ``tau``; watch what the vehicle does
+        (PX4: COM_OF_LOSS_T later its offboard-loss failsafe) for up to 30 s."""
+        log.warning("test: setpoint stream stopped at t = %.1f s", tau)
+        t = self.clock.now_s()
+        end = t + 30.0
+        while t < end:
+            why = self._watch(t, tau, track=False)
+            if why is not None:
+                return why[0], f"setpoint stream stopped at t = {tau:.1f} s (test): {why[1]}"
+            t = self._tick(t + dt)
+        return Outcome.ABORTED, (f"setpoint stream stopped at t = {tau:.1f} s (test) and the "
+                                 "vehicle stayed in OFFBOARD for 30 s")
+
+    def _watch(self, now: float, tau: float, track: bool = True) -> tuple[Outcome, str] | None:
         st = self.link.state
         self._report(now, tau)
         if not self.link.alive(now, self.cfg.link_timeout_s):
@@ -331,10 +410,8 @@ class OffboardFlight:
         if st.crash_text:
             return Outcome.CRASHED, st.crash_text
         if st.mode != MODE_OFFBOARD:
-            return Outcome.ABORTED, (
-                f"vehicle left OFFBOARD for {st.mode} at t = {tau:.1f} s (pilot or failsafe); "
-                "streaming stopped, not fighting it")
-        err = self.tracking_error_m(tau)
+            return self._left_offboard(tau)
+        err = self.tracking_error_m(tau) if track else None
         if err is not None and err > self.cfg.tracking_limit_m:
             self._command_wait(CMD_DO_SET_MODE, (1, 4, 3))
             self._wait(lambda: self.link.state.mode == MODE_HOLD, self.cfg.command_timeout_s)
@@ -342,6 +419,16 @@ class OffboardFlight:
                                      f"{self.cfg.tracking_limit_m:g} m at t = {tau:.1f} s: "
                                      f"switched to Hold (mode now {self.link.state.mode})")
         return None
+
+    def _left_offboard(self, tau: float) -> tuple[Outcome, str]:
+        """The vehicle left OFFBOARD by itself: name the mode and what it said about it."""
+        st = self.link.state
+        t_change = st.mode_changes[-1][0] if st.mode_changes else self.clock.now_s()
+        said = texts_joined([x for x in st.texts if x[0] >= t_change - 2.0], last=3)
+        return Outcome.ABORTED, (
+            f"vehicle left OFFBOARD for {st.mode} at t = {tau:.1f} s (pilot or failsafe)"
+            + (f"; the vehicle says {said!r}" if said else "")
+            + "; streaming stopped, not fighting it")
 
     def tracking_error_m(self, tau: float) -> float | None:
         """Distance between the latest position estimate and the plan at its own time."""
@@ -371,7 +458,16 @@ class OffboardFlight:
     def _send(self, smp: Any) -> None:
         pos = enu_to_ned(smp.pos_enu_m) + self.offset_ned_m
         vel = enu_to_ned(smp.vel_enu_m_s)
-        acc = enu_to_ned(smp.acc_enu_m_s2)
+        ahead = smp
+        if self.cfg.acc_lead_s and smp.t_s < float(self.traj.duration_s):
+            # the thrust vector takes the attitude loop's time to turn: ask for it earlier
+            ahead = self.traj.sample(min(smp.t_s + self.cfg.acc_lead_s,
+                                         float(self.traj.duration_s)))
+        a = np.asarray(ahead.acc_enu_m_s2, dtype=float)
+        if self.cfg.drag_ff_1_s:  # the thrust that gives the plan's acceleration against drag
+            v = np.asarray(ahead.vel_enu_m_s, dtype=float)
+            a = a + self.cfg.drag_ff_1_s * np.array([v[0], v[1], 0.0])
+        acc = enu_to_ned(a)
         yaw = float(yaw_enu_to_ned(smp.yaw_enu_rad))
         yaw_rate = float(yaw_rate_enu_to_ned(smp.yaw_rate_enu_rad_s))
         self.link.send_setpoint(self.clock.now_s(), MAV_FRAME_LOCAL_NED, TYPE_MASK_PVA_YAW,
@@ -384,8 +480,10 @@ class OffboardFlight:
         self._report(now, 0.0)
         return now
 
-    def _until(self, pred: Callable[[], bool], smp: Any, dt: float, timeout_s: float) -> bool:
-        """Keep streaming ``smp`` until ``pred()`` or ``timeout_s``."""
+    def _until(self, pred: Callable[[], bool], smp: Any, dt: float, timeout_s: float,
+               watch: bool = False) -> bool:
+        """Keep streaming ``smp`` until ``pred()`` or ``timeout_s`` (``watch``: or the vehicle
+        leaves OFFBOARD)."""
         t = self.clock.now_s()
         end = t + timeout_s
         while t < end:
@@ -393,22 +491,11 @@ class OffboardFlight:
                 return True
             if not self.link.alive(t, self.cfg.link_timeout_s):
                 return False
+            if watch and self.link.state.mode != MODE_OFFBOARD:
+                return False
             self._send(smp)
             t = self._tick(t + dt)
         return bool(pred())
-
-    def _command_streaming(self, cmd: int, params: tuple, smp: Any, dt: float) -> bool:
-        for _attempt in range(3):
-            self.link.command(cmd, params)
-            if self._until(lambda: self.link.ack(cmd) is not None, smp, dt,
-                           self.cfg.command_timeout_s / 3):
-                result = self.link.ack(cmd)
-                if result == 0:
-                    return True
-                log.warning("command %d refused: MAV_RESULT %s (%s)", cmd, result,
-                            self.link.state.last_text)
-                return False
-        return False
 
     def _command_wait(self, cmd: int, params: tuple) -> bool:
         """Send ``cmd`` (not streaming) until acknowledged, 3 tries; True if ACCEPTED."""
@@ -450,4 +537,5 @@ class OffboardFlight:
 
 
 __all__ = ["FlightClock", "FlightError", "FlightRecord", "FlyConfig", "FlyConfigError",
-           "OffboardFlight", "Outcome", "PreflightError", "SetpointTiming", "WallClock"]
+           "OffboardFlight", "Outcome", "PreflightError", "SetpointTiming", "VehicleClock",
+           "WallClock", "takeoff_end_s"]

@@ -40,7 +40,10 @@ def _check_completed(rep: dict, out: Path) -> None:
     assert rep["min_clearance"]["distance_m"] > 0.5
     assert rep["tracking"]["rmse_m"] <= 0.10
     assert rep["tracking"]["max_m"] <= 0.30
-    assert rep["flown_duration_s"] == pytest.approx(rep["planned_duration_s"], abs=0.05)
+    # on the plan's own time to its end, less the last half metre of descent flown slowly
+    assert rep["flown_duration_s"] == pytest.approx(
+        rep["touchdown_from_t_s"] or rep["planned_duration_s"], abs=0.05)
+    assert rep["landing"]["distance_to_end_m"] <= 0.3 and rep["landing"]["landed_state"] == 1
     sp = rep["setpoints"]
     assert sp["achieved_rate_hz"] == pytest.approx(50.0, rel=1e-3) and sp["skipped"] == 0
     assert rep["vehicle_after"]["armed"] is False and rep["vehicle_after"]["crash"] is None
@@ -175,7 +178,9 @@ def test_connect_to_a_served_vehicle_on_the_wall_clock(tmp_path):
     assert rc == 0, rep["reason"]
     assert rep["coverage"]["all_covered"] and not rep["min_clearance"]["collision"]
     assert rep["tracking"]["rmse_m"] <= 0.3  # wall-clock pacing on a shared CPU
-    assert "vehicle_after" not in rep  # a real vehicle: only what the link said
+    after = rep["vehicle_after"]  # a real vehicle: only what its own messages said
+    assert after["source"].startswith("the vehicle's own messages")
+    assert after["armed"] is False and after["landed"] and after["failsafes"] == []
     assert not srv.sim.armed and srv.sim.crashed is None
 
 
