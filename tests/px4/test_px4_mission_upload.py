@@ -76,7 +76,8 @@ def test_plan_mission_fence_rally_round_trip_on_px4(px4_factory, tmp_path, capsy
     assert len(big.fence_items()) > 64
     big.write(path)
     rc = cli.main(["upload", str(path), "--connect", sitl.api_url, "--timeout-s", "20"])
-    err = capsys.readouterr().err.strip().splitlines()
+    # upload is a live command: its INFO progress lines print as they happen; the error is one line
+    err = [ln for ln in capsys.readouterr().err.strip().splitlines() if not ln.startswith("INFO ")]
     assert rc == 2 and len(err) == 1
     assert "MAV_MISSION_NO_SPACE" in err[0] and "--no-fence" in err[0]
 
