@@ -302,17 +302,7 @@ class Session:
         """A whole mission upload; the vehicle's MISSION_ACK type (None: none in time)."""
         c = self.conn
         c.mav.mission_count_send(c.target_system, c.target_component, len(rows), 0)
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            m = self.wait(lambda m: self._is_request(m) or m.get_type() == "MISSION_ACK",
-                          deadline - time.monotonic())
-            if m is None:
-                return None
-            if m.get_type() == "MISSION_ACK":
-                return int(m.type)
-            if 0 <= m.seq < len(rows):
-                self._send_item(rows[m.seq])
-        return None
+        return self.finish_upload(rows, timeout_s)
 
     def begin_upload(self, rows: list[tuple], answered: int = 1) -> int:
         """Start an upload and answer only the first ``answered`` requests: the transfer stays
