@@ -301,15 +301,26 @@ class QgcPlan:
 
 
 # ---------------------------------------------------------------------------- building
+POI_YAW_RATE_RAD_S = 0.5 * math.radians(45.0)
+"""Bearing rate to the POI the leg into its waypoint is flown at: half PX4's MPC_YAWRAUTO_MAX."""
+MIN_POI_SPEED_M_S = 0.5
+"""Least speed of a leg into a POI's waypoint [m/s]."""
+
 @dataclass(frozen=True)
 class PlanOptions:
     """What :func:`build_plan` emits besides takeoff, waypoints and the end.
 
     Attributes
     ----------
-    roi : DO_SET_ROI_LOCATION before each POI's waypoint, DO_SET_ROI_NONE after the last.
+    roi : DO_SET_ROI_LOCATION before each POI's waypoint, DO_SET_ROI_NONE after its photos.
     photos : IMAGE_START_CAPTURE (one photo) after each POI's waypoint.
-    change_speed : DO_CHANGE_SPEED to the cruise speed after takeoff.
+    change_speed : DO_CHANGE_SPEED to the cruise speed after takeoff; with ``roi`` also a slower
+        speed on each leg into a POI's waypoint (see ``poi_yaw_rate_rad_s``) and back to cruise
+        after it.
+    poi_yaw_rate_rad_s : the bearing rate to the POI [rad/s] the leg into a POI's waypoint is
+        flown at: speed = rate x the waypoint's distance to the POI (PX4 counts a waypoint
+        reached only once the heading is within MIS_YAW_ERR of the ROI; its yaw rate is at
+        most MPC_YAWRAUTO_MAX, 45 deg/s by default; the default is half of that).
     fence : the geofence (inclusion polygon = bounds, an exclusion shape per obstacle).
     cruise_speed_m_s : override the cruise speed (default: the timed trajectory's top
         horizontal speed, else ``vehicle.max_speed_m_s``).
@@ -321,6 +332,7 @@ class PlanOptions:
     change_speed: bool = True
     fence: bool = True
     cruise_speed_m_s: float | None = None
+    poi_yaw_rate_rad_s: float = POI_YAW_RATE_RAD_S
     rally_xy_m: tuple[tuple[float, float], ...] = ()
 
 
@@ -352,8 +364,13 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
     options : :class:`PlanOptions`.
 
     Items: NAV_TAKEOFF (frame 3, ``altitude_m``), DO_CHANGE_SPEED, then per waypoint
-    [DO_SET_ROI_LOCATION] NAV_WAYPOINT [IMAGE_START_CAPTURE], DO_SET_ROI_NONE after the last
-    POI, and NAV_LAND at the end (NAV_RETURN_TO_LAUNCH, frame 2, on a closed route).
+    [DO_CHANGE_SPEED (POI speed), DO_SET_ROI_LOCATION] NAV_WAYPOINT [IMAGE_START_CAPTURE,
+    DO_SET_ROI_NONE, DO_CHANGE_SPEED (cruise)], and NAV_LAND at the end (NAV_RETURN_TO_LAUNCH,
+    frame 2, on a closed route). The ROI is active only on the leg into its POI's waypoint:
+    while a ROI is active PX4 accepts a waypoint only with the heading within MIS_YAW_ERR
+    (12 deg) of the bearing to the ROI (measured: with the ROI kept on, the substation's
+    waypoints were passed within 0.05 m and not accepted), so the leg is flown slowly enough for
+    PX4's yaw rate limit to follow the bearing.
     """
     opts = options or PlanOptions()
     src = scenario.source or scenario.name
@@ -378,14 +395,18 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
 
     poi_xy = {p.id: p.xy_m for p in scenario.pois}
     wps = route.waypoints
-    last_poi_wp = max((k for k, w in enumerate(wps) if w.poi_ids), default=-1)
     items = [positional(NAV_TAKEOFF, wps[0].xy_m, alt)]
     if opts.change_speed:
         items.append(plain(DO_CHANGE_SPEED, 1.0, round(cruise, 2), -1.0))
+    slow = opts.change_speed and opts.roi
     photo = 0
     for k, w in enumerate(wps):
         if k == 0 and not w.poi_ids:
             continue  # the takeoff point itself
+        if slow and w.poi_ids and k > 0:
+            d = min(float(np.hypot(*(np.asarray(w.xy_m) - poi_xy[p]))) for p in w.poi_ids)
+            v = min(cruise, max(MIN_POI_SPEED_M_S, opts.poi_yaw_rate_rad_s * d))
+            items.append(plain(DO_CHANGE_SPEED, 1.0, round(v, 2), -1.0))
         if opts.roi and w.poi_ids:
             items.append(positional(DO_SET_ROI_LOCATION, poi_xy[w.poi_ids[0]], 0.0, p4=0.0))
         items.append(positional(NAV_WAYPOINT, w.xy_m, alt, p2=w.acceptance_radius_m))
@@ -396,8 +417,10 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
                 photo += 1
                 items.append(PlanItem(IMAGE_START_CAPTURE, FRAME_MISSION,
                                       (0.0, 0.0, 1.0, float(photo), 0.0, 0.0, 0.0)))
-        if opts.roi and k == last_poi_wp:
+        if opts.roi and w.poi_ids:
             items.append(plain(DO_SET_ROI_NONE))
+            if slow and k > 0:
+                items.append(plain(DO_CHANGE_SPEED, 1.0, round(cruise, 2), -1.0))
     if scenario.closed:
         items.append(plain(NAV_RETURN_TO_LAUNCH))
     else:

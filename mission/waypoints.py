@@ -43,7 +43,7 @@ log = logging.getLogger(__name__)
 LEG_SPACING_M = 0.05
 """Sample spacing of the straight-leg clearance check [m]."""
 
-MIN_ACCEPTANCE_M = 0.3
+MIN_ACCEPTANCE_M = 1.0
 MAX_ACCEPTANCE_M = 3.0
 ACCEPTANCE_MARGIN_M = 0.1
 """Acceptance radius clamp and the margin kept beyond the safety distance [m]."""
