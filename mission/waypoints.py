@@ -51,6 +51,11 @@ ACCEPTANCE_MARGIN_M = 0.1
 CORNER_MARGIN_M = MIN_ACCEPTANCE_M + ACCEPTANCE_MARGIN_M
 """Extra clearance legs are first searched with, so the least acceptance radius is safe [m]."""
 
+APPROACH_M = 3.0
+"""A waypoint is forced this far [m] (along the dense path) before each POI's closest approach:
+the .plan flies the leg from it into the POI's waypoint slowly with the ROI on (PX4 accepts the
+POI's waypoint only once its heading points at the ROI), so the slow part stays short."""
+
 MAX_REFINE_PASSES = 8
 """Passes that add waypoints where a corner cut is unsafe even at the least radius."""
 
@@ -144,7 +149,8 @@ class _Legs:
 
 def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
               corner_margin_m: float = CORNER_MARGIN_M,
-              spacing_m: float = LEG_SPACING_M) -> WaypointRoute:
+              spacing_m: float = LEG_SPACING_M,
+              approach_m: float = APPROACH_M) -> WaypointRoute:
     """Waypoints whose straight legs keep the safety distance; one at each POI's closest approach.
 
     Parameters
@@ -153,6 +159,8 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
     path_xy_m : (N, 2) ENU [m], the verified dense path (e.g. 5 cm samples), start to end.
     corner_margin_m : extra leg clearance tried first, for PX4's corner cut [m].
     spacing_m : leg sample spacing of the clearance check [m].
+    approach_m : a waypoint is forced this far along the path before each POI's closest
+        approach (0: none) [m].
 
     Returns
     -------
@@ -174,6 +182,8 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
         raise ScenarioError.at(src, "spacing_m", spacing_m, "must be in (0, 0.5] m")
     if not (corner_margin_m >= 0):
         raise ScenarioError.at(src, "corner_margin_m", corner_margin_m, "must be >= 0")
+    if not (approach_m >= 0):
+        raise ScenarioError.at(src, "approach_m", approach_m, "must be >= 0")
     safety = scenario.vehicle.safety_distance_m
     hard = safety + spacing_m / 2
     soft = hard + corner_margin_m
@@ -181,6 +191,7 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
 
     poi_at = _poi_closest(scenario, pts)
     forced = {0, len(pts) - 1, *poi_at.values()}
+    forced |= _approach_points(pts, sorted(forced), set(poi_at.values()), approach_m)
     for _ in range(MAX_REFINE_PASSES):
         idx = _greedy(pts, sorted(forced), legs, soft, hard)
         waypoints, leg_c, corner, unsafe = _assign(scenario, pts, idx, poi_at, legs, hard)
@@ -198,6 +209,23 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
     log.info("thinned %d path samples into %d waypoints (least leg clearance %.2f m, corner "
              "cut %.2f m)", len(pts), len(waypoints), route.min_leg_clearance_m, corner)
     return route
+
+
+def _approach_points(pts: NDArray, forced: list[int], poi_idx: set[int], approach_m: float
+                     ) -> set[int]:
+    """Dense-sample indices ``approach_m`` of arc length before each POI's closest approach,
+    kept only when at least ``approach_m / 2`` after the forced point before it."""
+    if approach_m <= 0:
+        return set()
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    out = set()
+    for prev, k in zip(forced[:-1], forced[1:], strict=True):
+        if k not in poi_idx:
+            continue
+        j = int(np.searchsorted(s, s[k] - approach_m, side="right")) - 1
+        if j > prev and s[j] - s[prev] >= approach_m / 2:
+            out.add(j)
+    return out
 
 
 def _greedy(pts: NDArray, forced: list[int], legs: _Legs, soft: float, hard: float

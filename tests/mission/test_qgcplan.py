@@ -24,6 +24,7 @@ from mission.qgcplan import (
     NAV_RETURN_TO_LAUNCH,
     NAV_TAKEOFF,
     NAV_WAYPOINT,
+    POI_YAW_RATE_RAD_S,
     PlanOptions,
     QgcPlan,
     export_plan,
@@ -66,12 +67,35 @@ def test_plan_structure(exports, name):
             assert it["AMSLAltAboveTerrain"] is None
         else:
             assert it["frame"] == 2 and "Altitude" not in it
-    # one ROI before and one photo after each POI's waypoint; ROI_NONE after the last photo
+    # one ROI before and one photo after each POI's waypoint; ROI_NONE after each POI
+    # waypoint's photos: the ROI is active only on the leg into its waypoint
+    n_poi_wp = sum(bool(w.poi_ids) for w in ex.route.waypoints)
     assert cmds.count(DO_SET_ROI_LOCATION) == len(sc.pois)
     assert cmds.count(IMAGE_START_CAPTURE) == len(sc.pois)
-    assert cmds.count(DO_SET_ROI_NONE) == 1
-    last_photo = max(k for k, c in enumerate(cmds) if c == IMAGE_START_CAPTURE)
-    assert cmds.index(DO_SET_ROI_NONE) > last_photo
+    assert cmds.count(DO_SET_ROI_NONE) == n_poi_wp
+    active = False
+    for k, c in enumerate(cmds):
+        if c == DO_SET_ROI_LOCATION:
+            active = True
+        elif c == DO_SET_ROI_NONE:
+            assert active and cmds[k - 1] == IMAGE_START_CAPTURE
+            active = False
+        elif c == NAV_WAYPOINT and active:
+            assert IMAGE_START_CAPTURE in cmds[k + 1:k + 2]  # only a POI waypoint under a ROI
+    assert not active
+    # the leg into a POI's waypoint is flown slower (bearing rate <= half PX4's yaw rate), then
+    # back to cruise
+    cruise = items[1]["params"][1]
+    for k, c in enumerate(cmds):
+        if c == DO_SET_ROI_LOCATION and cmds[k + 1] == NAV_WAYPOINT and k > 2:
+            assert cmds[k - 1] == DO_CHANGE_SPEED
+            v = items[k - 1]["params"][1]
+            wp = sc.origin.to_enu(items[k + 1]["params"][4], items[k + 1]["params"][5])[:2]
+            poi = sc.origin.to_enu(items[k]["params"][4], items[k]["params"][5])[:2]
+            assert 0.5 <= v <= cruise
+            assert v <= max(0.5, POI_YAW_RATE_RAD_S * np.hypot(*(wp - poi)) + 0.01)
+            j = cmds.index(DO_SET_ROI_NONE, k)
+            assert cmds[j + 1] == DO_CHANGE_SPEED and items[j + 1]["params"][1] == cruise
     for k, c in enumerate(cmds):
         if c == IMAGE_START_CAPTURE:
             assert NAV_WAYPOINT in cmds[k - 2:k] or IMAGE_START_CAPTURE in cmds[k - 2:k]
@@ -208,7 +232,10 @@ def test_mavsdk_imports_every_bundled_plan(exports, mission_raw, name):
     _same(data.geofence_items, ours[1])
     _same(data.rally_items, ours[2])
     n_wp = len(ex.route.waypoints) - 1 + bool(ex.route.waypoints[0].poi_ids)
-    assert len(data.mission_items) == 2 + n_wp + 2 * len(sc.pois) + 1 + 1
+    n_poi_wp = sum(bool(w.poi_ids) for w in ex.route.waypoints)
+    slowed = n_poi_wp - bool(ex.route.waypoints[0].poi_ids)
+    assert len(data.mission_items) == (2 + n_wp + 2 * len(sc.pois) + n_poi_wp + 2 * slowed
+                                       + 1)
     wps = [it for it in data.mission_items if it.command == NAV_WAYPOINT]
     enu = np.array([sc.origin.to_enu(it.x * 1e-7, it.y * 1e-7)[:2] for it in wps])
     assert np.hypot(*(enu - ex.route.xy_m[-len(wps):]).T).max() < 0.01
