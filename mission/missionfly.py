@@ -55,6 +55,7 @@ MISSED_NEAR_M, MISSED_AWAY_M = 3.0, 3.0
 MISSED_AWAY_M farther away while it is still the current item (PX4 flies on, the mission
 does not advance: measured on the substation, through an obstacle)."""
 STALL_MIN_S = 60.0
+DO_CHANGE_SPEED = 178
 """A mission whose current item does not change for max(this, half the planned flight time)
 (flight clock) has stalled: Hold and report it."""
 """How long (flight clock) arming is retried while the vehicle refuses it."""
@@ -177,7 +178,9 @@ class MissionFlight(OffboardFlight):
         t0 = self.clock.now_s()
         self._t0 = t0
         self.link.t_stream_start_s = t0
-        budget_s = 3.0 * float(self.traj.duration_s) + 60.0
+        # the smooth trajectory's time, or the plan's straight legs at its own speeds (slow legs
+        # into POI waypoints), whichever is longer
+        budget_s = 3.0 * max(float(self.traj.duration_s), plan_flight_time_s(self.items)) + 60.0
         landing_sent = False
         stall_s = max(STALL_MIN_S, 0.5 * float(self.traj.duration_s))
         cur_seq, cur_since, closest = st.mission_current, t0, math.inf
@@ -282,3 +285,20 @@ def enlarge_receive_buffer(conn: Any, size: int = RECEIVE_BUFFER_BYTES) -> int:
 
 
 __all__ = ["ARM_WINDOW_S", "MissionFlight", "MissionRecord"]
+
+
+def plan_flight_time_s(items: list[Any]) -> float:
+    """Straight-leg flight time [s] of a mission's NAV_WAYPOINTs at its DO_CHANGE_SPEED ground
+    speeds (from its first waypoint on; flat-earth distances, fine for a site's extent)."""
+    speed, t, prev = math.inf, 0.0, None
+    for it in items:
+        if it.command == DO_CHANGE_SPEED and it.param2 > 0:
+            speed = float(it.param2)
+        elif it.command == NAV_WAYPOINT:
+            lat, lon = it.x * 1e-7, it.y * 1e-7
+            if prev is not None and math.isfinite(speed):
+                dn = math.radians(lat - prev[0]) * 6_371_000.0
+                de = math.radians(lon - prev[1]) * 6_371_000.0 * math.cos(math.radians(lat))
+                t += math.hypot(dn, de) / speed
+            prev = (lat, lon)
+    return t
