@@ -44,6 +44,7 @@ LEG_SPACING_M = 0.05
 """Sample spacing of the straight-leg clearance check [m]."""
 
 MIN_ACCEPTANCE_M = 1.0
+POI_MIN_ACCEPTANCE_M = 0.5
 MAX_ACCEPTANCE_M = 3.0
 ACCEPTANCE_MARGIN_M = 0.1
 """Acceptance radius clamp and the margin kept beyond the safety distance [m]."""
@@ -267,9 +268,13 @@ def _assign(scenario: Scenario, pts: NDArray, idx: NDArray, poi_at: dict[str, in
         for pid in ids:
             d = float(np.hypot(*(pts[k] - _poi_xy(scenario, pid))))
             r = min(r, radius[pid] - d - ACCEPTANCE_MARGIN_M)
-        r = float(np.clip(r, MIN_ACCEPTANCE_M, MAX_ACCEPTANCE_M))
+        # PX4 takes the photo where it accepts the waypoint: at a POI's waypoint (flown slowly,
+        # see mission.qgcplan) the radius may go below MIN_ACCEPTANCE_M to keep it in the disc
+        r = float(np.clip(r, POI_MIN_ACCEPTANCE_M if ids else MIN_ACCEPTANCE_M,
+                          MAX_ACCEPTANCE_M))
         if 0 < n < len(idx) - 1:
-            r, cut = _corner_cut(pts[idx[n - 1]], pts[k], pts[idx[n + 1]], r, legs, hard)
+            r, cut = _corner_cut(pts[idx[n - 1]], pts[k], pts[idx[n + 1]], r, legs, hard,
+                                 min(r, MIN_ACCEPTANCE_M))
             corner = min(corner, cut)
             if cut < hard:
                 unsafe.append(n)
@@ -278,9 +283,9 @@ def _assign(scenario: Scenario, pts: NDArray, idx: NDArray, poi_at: dict[str, in
     return waypoints, leg_c, float(corner), unsafe
 
 
-def _corner_cut(prev: NDArray, wp: NDArray, nxt: NDArray, r: float, legs: _Legs, need: float
-                ) -> tuple[float, float]:
-    """Shrink the acceptance radius ``r`` (halving, down to MIN_ACCEPTANCE_M) until the corner
+def _corner_cut(prev: NDArray, wp: NDArray, nxt: NDArray, r: float, legs: _Legs, need: float,
+                r_min: float = MIN_ACCEPTANCE_M) -> tuple[float, float]:
+    """Shrink the acceptance radius ``r`` (halving, down to ``r_min``) until the corner
     cut - the straight line from the point ``r`` before ``wp`` on the incoming leg to ``nxt`` -
     is clear by ``need``; return (r, the cut's sampled clearance)."""
     leg = wp - prev
@@ -288,9 +293,9 @@ def _corner_cut(prev: NDArray, wp: NDArray, nxt: NDArray, r: float, legs: _Legs,
     while True:
         q = wp - leg / length * min(r, length) if length > 0 else wp
         cut = legs.clearance(q, nxt)
-        if cut >= need or r <= MIN_ACCEPTANCE_M:
+        if cut >= need or r <= r_min:
             return r, cut
-        r = max(MIN_ACCEPTANCE_M, r / 2)
+        r = max(r_min, r / 2)
 
 
 def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, soft: float, hard: float) -> int:

@@ -14,7 +14,12 @@ from mission.geometry import segment_samples, signed_distance
 from mission.scenario import Scenario
 from mission.sitegen import random_site
 from mission.verify import verify_path
-from mission.waypoints import MAX_ACCEPTANCE_M, MIN_ACCEPTANCE_M, thin_path
+from mission.waypoints import (
+    MAX_ACCEPTANCE_M,
+    MIN_ACCEPTANCE_M,
+    POI_MIN_ACCEPTANCE_M,
+    thin_path,
+)
 
 
 def _exact_min_m(sc: Scenario, a, b, spacing_m: float = 0.01) -> float:
@@ -53,12 +58,13 @@ def _check_route(sc: Scenario, xy: np.ndarray) -> None:
     seen = [pid for w in route.waypoints for pid in w.poi_ids]
     assert sorted(seen) == sorted(sc.poi_ids)
     for w in route.waypoints:
-        assert MIN_ACCEPTANCE_M <= w.acceptance_radius_m <= MAX_ACCEPTANCE_M
+        least = POI_MIN_ACCEPTANCE_M if w.poi_ids else MIN_ACCEPTANCE_M
+        assert least <= w.acceptance_radius_m <= MAX_ACCEPTANCE_M
         for pid in w.poi_ids:
             poi = next(p for p in sc.pois if p.id == pid)
             d = float(np.hypot(*(np.asarray(w.xy_m) - poi.xy_m)))
             assert d <= poi.radius_m
-            if poi.radius_m - d > MIN_ACCEPTANCE_M + 0.1:
+            if poi.radius_m - d > POI_MIN_ACCEPTANCE_M + 0.1:
                 assert d + w.acceptance_radius_m <= poi.radius_m
     # thinning really thins
     assert len(route.waypoints) < len(xy) / 20
@@ -75,9 +81,11 @@ def test_no_obstacles_is_start_pois_end():
     d = random_site(4, seed=3, n_obstacles=0)
     sc = Scenario.from_dict(d)
     route = thin_path(sc, dense_path(sc))
-    # with nothing in the way only the forced points remain (start, one per POI, end)
-    assert len(route.waypoints) <= len(sc.pois) + 2
-    assert all(w.acceptance_radius_m >= MIN_ACCEPTANCE_M for w in route.waypoints)
+    # with nothing in the way only the forced points remain (start, one per POI and one
+    # approach point before it, end)
+    assert len(route.waypoints) <= 2 * len(sc.pois) + 2
+    assert all(w.acceptance_radius_m >= MIN_ACCEPTANCE_M for w in route.waypoints
+               if not w.poi_ids)
 
 
 @given(seed=st.integers(0, 10_000), n=st.integers(2, 6))
@@ -91,7 +99,9 @@ def test_acceptance_radius_is_tight_near_obstacles():
     route = thin_path(sc, xy)
     for w in route.waypoints:
         room = w.clearance_m - sc.vehicle.safety_distance_m
-        if room < MIN_ACCEPTANCE_M:
+        if w.poi_ids:
+            assert w.acceptance_radius_m <= max(room, POI_MIN_ACCEPTANCE_M)
+        elif room < MIN_ACCEPTANCE_M:
             assert w.acceptance_radius_m == MIN_ACCEPTANCE_M
         else:
             assert w.acceptance_radius_m <= room
