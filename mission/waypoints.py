@@ -52,10 +52,19 @@ ACCEPTANCE_MARGIN_M = 0.1
 CORNER_MARGIN_M = MIN_ACCEPTANCE_M + ACCEPTANCE_MARGIN_M
 """Extra clearance legs are first searched with, so the least acceptance radius is safe [m]."""
 
+TRACK_MARGIN_M = 0.3
+"""Extra clearance legs are searched with next, before the plain safety distance [m]: PX4's
+turn onto a leg overshoots it (measured on PX4 SITL, paper airframe: up to 0.6 m off the
+polyline just after a corner), so a leg that can keep this much more does."""
+
 APPROACH_M = 3.0
 """A waypoint is forced this far [m] (along the dense path) before each POI's closest approach:
 the .plan flies the leg from it into the POI's waypoint slowly with the ROI on (PX4 accepts the
 POI's waypoint only once its heading points at the ROI), so the slow part stays short."""
+
+MIN_LEG_M = 1.6
+"""A leg shorter than this is taken only when no clearance tier gives a longer one [m] (more
+than the acceptance radius; 1.6 m keeps the substation's tighter legs, 2 m loses them)."""
 
 MAX_REFINE_PASSES = 8
 """Passes that add waypoints where a corner cut is unsafe even at the least radius."""
@@ -188,13 +197,14 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
     safety = scenario.vehicle.safety_distance_m
     hard = safety + spacing_m / 2
     soft = hard + corner_margin_m
+    mid = hard + min(TRACK_MARGIN_M, corner_margin_m)
     legs = _Legs(scenario.obstacles, soft + MAX_ACCEPTANCE_M + ACCEPTANCE_MARGIN_M, spacing_m)
 
     poi_at = _poi_closest(scenario, pts)
     forced = {0, len(pts) - 1, *poi_at.values()}
     forced |= _approach_points(pts, sorted(forced), set(poi_at.values()), approach_m)
     for _ in range(MAX_REFINE_PASSES):
-        idx = _greedy(pts, sorted(forced), legs, soft, hard)
+        idx = _greedy(pts, sorted(forced), legs, (soft, mid, hard))
         waypoints, leg_c, corner, unsafe = _assign(scenario, pts, idx, poi_at, legs, hard)
         # a corner whose cut is unsafe even at the least radius: force the dense sample halfway
         # along its outgoing leg, so the polyline follows the curve more closely there
@@ -229,14 +239,14 @@ def _approach_points(pts: NDArray, forced: list[int], poi_idx: set[int], approac
     return out
 
 
-def _greedy(pts: NDArray, forced: list[int], legs: _Legs, soft: float, hard: float
+def _greedy(pts: NDArray, forced: list[int], legs: _Legs, needs: tuple[float, ...]
             ) -> NDArray[np.int64]:
     """Indices of the chosen samples: greedy farthest-visible between the forced ones."""
     chosen = [forced[0]]
     for target in forced[1:]:
         i = chosen[-1]
         while i < target:
-            i = _farthest(pts, i, target, legs, soft, hard)
+            i = _farthest(pts, i, target, legs, needs)
             chosen.append(i)
     return np.array(chosen)
 
@@ -298,9 +308,14 @@ def _corner_cut(prev: NDArray, wp: NDArray, nxt: NDArray, r: float, legs: _Legs,
         r = max(r_min, r / 2)
 
 
-def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, soft: float, hard: float) -> int:
-    """The farthest sample j in (i, target] the search finds with a clear leg i -> j."""
-    for need in (soft, hard):
+def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, needs: tuple[float, ...]) -> int:
+    """The farthest sample j in (i, target] the search finds with a leg i -> j clear by the
+    first of ``needs`` (decreasing clearances; the last is the hard one) that gives a leg of at
+    least ``MIN_LEG_M`` (else the farthest any gives): a leg shorter than the acceptance radius
+    would make PX4 accept its end at once and fly an unchecked chord."""
+    hard = needs[-1]
+    best = None
+    for need in needs:
         if legs.clearance(pts[i], pts[i + 1]) < need:
             continue
         if target > i + 1 and legs.clearance(pts[i], pts[target]) >= need:
@@ -322,7 +337,11 @@ def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, soft: float, hard:
                     good = mid
                 else:
                     bad = mid
-        return good
+        if good == target or float(np.hypot(*(pts[good] - pts[i]))) >= MIN_LEG_M:
+            return good
+        best = good if best is None else max(best, good)
+    if best is not None:
+        return best
     c = legs.clearance(pts[i], pts[i + 1])
     if c < hard - legs.spacing_m / 2:
         raise PlanningError(f"the dense path step {i} -> {i + 1} at {_fmt(pts[i])} keeps only "
