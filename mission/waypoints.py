@@ -11,16 +11,21 @@ every 5 cm), with as few waypoints as a greedy search finds:
 - a leg is clear when its sampled clearance is at least ``safety + spacing / 2`` (clearance is
   1-Lipschitz along the leg, so the continuous leg then keeps ``safety``); legs are first tried
   with the extra ``corner_margin_m`` so PX4's corner cut inside the acceptance radius stays safe,
-  and the dense path's own samples are the fallback when even the next sample fails that;
+  then with ``TRACK_MARGIN_M`` (PX4 overshoots a leg after a turn), then plain; a tier counts
+  only if its leg is at least ``MIN_LEG_M`` long; the dense path's own samples are the fallback
+  when even the next sample fails;
 - a waypoint is forced at each POI's closest approach on the dense path (the photo is taken
-  there), at the start and at the end; the straight legs pass through those points, so the
-  coverage of every POI holds for the straight-leg route too.
+  there), ``approach_m`` before it along the path (the slow ROI leg of the .plan starts there),
+  at the start and at the end; the straight legs pass through those points, so the coverage of
+  every POI holds for the straight-leg route too.
 
 Acceptance radius (NAV_WAYPOINT param2) per waypoint: PX4 switches to the next leg within it,
 cutting the corner by at most that radius, so
 ``r = min(sdf(wp), clearance of the legs in and out) - safety - margin``, and at a POI waypoint
 also ``r <= poi.radius - closest distance`` (the photo is taken inside the coverage disc),
-clamped to ``[MIN_ACCEPTANCE_M, MAX_ACCEPTANCE_M]`` (0 would mean PX4's NAV_ACC_RAD, 10 m);
+clamped to ``[MIN_ACCEPTANCE_M, MAX_ACCEPTANCE_M]`` = [1, 3] m (0 would mean PX4's NAV_ACC_RAD;
+PX4 SITL missed 0.3 m radii, reached 1 m ones), at a POI's waypoint down to
+``POI_MIN_ACCEPTANCE_M`` (the photo is taken where PX4 accepts the waypoint);
 then halved while the corner cut (the straight line from one radius before the waypoint to the
 next waypoint) would come closer than the safety distance, down to the minimum.
 """

@@ -45,4 +45,6 @@ def test_small_flown_in_mission_mode_to_the_end(px4_factory, tmp_path, capsys):
     assert rep["final_mode"] != "UNKNOWN"
     assert rep["coverage"]["all_covered"], rep["coverage"]
     assert not rep["min_clearance"]["collision"]
+    # issue 11's target for Mission mode: flown clearance >= safety distance - 0.3 m
+    assert rep["min_clearance"]["distance_m"] >= sc.vehicle.safety_distance_m - 0.3
     assert f"mission items reached {m['items']} of {m['items']}" in text
