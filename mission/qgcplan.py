@@ -39,7 +39,7 @@ from mission.errors import ScenarioError
 from mission.geometry import Circle
 from mission.missionitem import MissionItem
 from mission.scenario import Scenario
-from mission.waypoints import WaypointRoute, thin_path
+from mission.waypoints import TRACK_MARGIN_M, WaypointRoute, thin_path
 
 log = logging.getLogger(__name__)
 
@@ -305,6 +305,9 @@ POI_YAW_RATE_RAD_S = 0.5 * math.radians(45.0)
 """Bearing rate to the POI the leg into its waypoint is flown at: half PX4's MPC_YAWRAUTO_MAX."""
 MIN_POI_SPEED_M_S = 0.5
 """Least speed of a leg into a POI's waypoint [m/s]."""
+TIGHT_SPEED_M_S = 2.5
+"""Speed of a leg that keeps less than safety + ``waypoints.TRACK_MARGIN_M`` [m/s]: PX4's
+tracking error grows with speed (measured: 0.5 m off such a leg at cruise, 4.95 m/s)."""
 
 @dataclass(frozen=True)
 class PlanOptions:
@@ -316,7 +319,8 @@ class PlanOptions:
     photos : IMAGE_START_CAPTURE (one photo) after each POI's waypoint.
     change_speed : DO_CHANGE_SPEED to the cruise speed after takeoff; with ``roi`` also a slower
         speed on each leg into a POI's waypoint (see ``poi_yaw_rate_rad_s``) and back to cruise
-        after it.
+        after it, and ``tight_speed_m_s`` on legs that keep less than safety +
+        ``waypoints.TRACK_MARGIN_M``; a DO_CHANGE_SPEED only where the speed changes.
     poi_yaw_rate_rad_s : the bearing rate to the POI [rad/s] the leg into a POI's waypoint is
         flown at: speed = rate x the waypoint's distance to the POI (PX4 counts a waypoint
         reached only once the heading is within MIS_YAW_ERR of the ROI; its yaw rate is at
@@ -333,6 +337,7 @@ class PlanOptions:
     fence: bool = True
     cruise_speed_m_s: float | None = None
     poi_yaw_rate_rad_s: float = POI_YAW_RATE_RAD_S
+    tight_speed_m_s: float = TIGHT_SPEED_M_S
     rally_xy_m: tuple[tuple[float, float], ...] = ()
 
 
@@ -364,9 +369,10 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
     options : :class:`PlanOptions`.
 
     Items: NAV_TAKEOFF (frame 3, ``altitude_m``), DO_CHANGE_SPEED, then per waypoint
-    [DO_CHANGE_SPEED (POI speed), DO_SET_ROI_LOCATION] NAV_WAYPOINT [IMAGE_START_CAPTURE,
-    DO_SET_ROI_NONE, DO_CHANGE_SPEED (cruise)], and NAV_LAND at the end (NAV_RETURN_TO_LAUNCH,
-    frame 2, on a closed route). The ROI is active only on the leg into its POI's waypoint:
+    [DO_CHANGE_SPEED (the speed of the leg into it, where it changes: POI, tight or cruise),
+    DO_SET_ROI_LOCATION] NAV_WAYPOINT [IMAGE_START_CAPTURE, DO_SET_ROI_NONE], and NAV_LAND at
+    the end (NAV_RETURN_TO_LAUNCH, frame 2, on a closed route). The ROI is active only on
+    the leg into its POI's waypoint:
     while a ROI is active PX4 accepts a waypoint only with the heading within MIS_YAW_ERR
     (12 deg) of the bearing to the ROI (measured: with the ROI kept on, the substation's
     waypoints were passed within 0.05 m and not accepted), so the leg is flown slowly enough for
@@ -399,14 +405,24 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
     if opts.change_speed:
         items.append(plain(DO_CHANGE_SPEED, 1.0, round(cruise, 2), -1.0))
     slow = opts.change_speed and opts.roi
+    tight = scenario.vehicle.safety_distance_m + TRACK_MARGIN_M
+    speed_now = cruise
     photo = 0
     for k, w in enumerate(wps):
         if k == 0 and not w.poi_ids:
             continue  # the takeoff point itself
-        if slow and w.poi_ids and k > 0:
-            d = min(float(np.hypot(*(np.asarray(w.xy_m) - poi_xy[p]))) for p in w.poi_ids)
-            v = min(cruise, max(MIN_POI_SPEED_M_S, opts.poi_yaw_rate_rad_s * d))
-            items.append(plain(DO_CHANGE_SPEED, 1.0, round(v, 2), -1.0))
+        if opts.change_speed and k > 0:
+            # the speed of the leg into this waypoint, set when the one before is reached
+            if slow and w.poi_ids:
+                d = min(float(np.hypot(*(np.asarray(w.xy_m) - poi_xy[p]))) for p in w.poi_ids)
+                v = min(cruise, max(MIN_POI_SPEED_M_S, opts.poi_yaw_rate_rad_s * d))
+            elif route.leg_clearance_m[k - 1] < tight:
+                v = min(cruise, opts.tight_speed_m_s)
+            else:
+                v = cruise
+            if round(v, 2) != round(speed_now, 2):
+                items.append(plain(DO_CHANGE_SPEED, 1.0, round(v, 2), -1.0))
+                speed_now = v
         if opts.roi and w.poi_ids:
             items.append(positional(DO_SET_ROI_LOCATION, poi_xy[w.poi_ids[0]], 0.0, p4=0.0))
         items.append(positional(NAV_WAYPOINT, w.xy_m, alt, p2=w.acceptance_radius_m))
@@ -419,8 +435,6 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
                                       (0.0, 0.0, 1.0, float(photo), 0.0, 0.0, 0.0)))
         if opts.roi and w.poi_ids:
             items.append(plain(DO_SET_ROI_NONE))
-            if slow and k > 0:
-                items.append(plain(DO_CHANGE_SPEED, 1.0, round(cruise, 2), -1.0))
     if scenario.closed:
         items.append(plain(NAV_RETURN_TO_LAUNCH))
     else:
