@@ -25,10 +25,12 @@ from mission.qgcplan import (
     NAV_TAKEOFF,
     NAV_WAYPOINT,
     POI_YAW_RATE_RAD_S,
+    TIGHT_SPEED_M_S,
     PlanOptions,
     QgcPlan,
     export_plan,
 )
+from mission.waypoints import TRACK_MARGIN_M
 
 BUNDLED = ["small.json", "substation.json", "large.json"]
 
@@ -83,22 +85,32 @@ def test_plan_structure(exports, name):
         elif c == NAV_WAYPOINT and active:
             assert IMAGE_START_CAPTURE in cmds[k + 1:k + 2]  # only a POI waypoint under a ROI
     assert not active
-    # the leg into a POI's waypoint is flown slower (bearing rate <= half PX4's yaw rate), then
-    # back to cruise
+    # the speed in force on each leg: slower into a POI's waypoint (bearing rate <= half PX4's
+    # yaw rate), TIGHT_SPEED_M_S on a leg keeping less than safety + TRACK_MARGIN_M, else cruise
     cruise = items[1]["params"][1]
-    for k, c in enumerate(cmds):
-        if c == DO_SET_ROI_LOCATION and cmds[k + 1] == NAV_WAYPOINT and k > 2:
-            assert cmds[k - 1] == DO_CHANGE_SPEED
-            v = items[k - 1]["params"][1]
-            wp = sc.origin.to_enu(items[k + 1]["params"][4], items[k + 1]["params"][5])[:2]
-            poi = sc.origin.to_enu(items[k]["params"][4], items[k]["params"][5])[:2]
-            assert 0.5 <= v <= cruise
-            assert v <= max(0.5, POI_YAW_RATE_RAD_S * np.hypot(*(wp - poi)) + 0.01)
-            j = cmds.index(DO_SET_ROI_NONE, k)
-            assert cmds[j + 1] == DO_CHANGE_SPEED and items[j + 1]["params"][1] == cruise
-    for k, c in enumerate(cmds):
-        if c == IMAGE_START_CAPTURE:
-            assert NAV_WAYPOINT in cmds[k - 2:k] or IMAGE_START_CAPTURE in cmds[k - 2:k]
+    safety = sc.vehicle.safety_distance_m
+    speed, n_wp, roi_xy = cruise, 0, None
+    wps = ex.route.waypoints
+    first = 0 if wps[0].poi_ids else 1
+    for it in items[2:]:
+        if it["command"] == DO_CHANGE_SPEED:
+            assert it["params"][1] != speed  # only where the speed changes
+            speed = it["params"][1]
+        elif it["command"] == DO_SET_ROI_LOCATION:
+            roi_xy = sc.origin.to_enu(it["params"][4], it["params"][5])[:2]
+        elif it["command"] == NAV_WAYPOINT:
+            w = first + n_wp
+            n_wp += 1
+            if w == 0:
+                continue
+            if wps[w].poi_ids:
+                d = np.hypot(*(np.asarray(wps[w].xy_m) - roi_xy))
+                assert 0.5 <= speed <= max(0.5, POI_YAW_RATE_RAD_S * d + 0.01)
+            elif ex.route.leg_clearance_m[w - 1] < safety + TRACK_MARGIN_M:
+                assert speed == min(cruise, TIGHT_SPEED_M_S)
+            else:
+                assert speed == cruise
+    assert n_wp == len(wps) - first
     # photos are taken inside the POI's coverage disc (waypoint + acceptance radius)
     roi_poi = None
     for k, it in enumerate(items):
@@ -233,9 +245,8 @@ def test_mavsdk_imports_every_bundled_plan(exports, mission_raw, name):
     _same(data.rally_items, ours[2])
     n_wp = len(ex.route.waypoints) - 1 + bool(ex.route.waypoints[0].poi_ids)
     n_poi_wp = sum(bool(w.poi_ids) for w in ex.route.waypoints)
-    slowed = n_poi_wp - bool(ex.route.waypoints[0].poi_ids)
-    assert len(data.mission_items) == (2 + n_wp + 2 * len(sc.pois) + n_poi_wp + 2 * slowed
-                                       + 1)
+    n_speed = sum(it.command == DO_CHANGE_SPEED for it in ex.plan.items)
+    assert len(data.mission_items) == 1 + n_wp + 2 * len(sc.pois) + n_poi_wp + n_speed + 1
     wps = [it for it in data.mission_items if it.command == NAV_WAYPOINT]
     enu = np.array([sc.origin.to_enu(it.x * 1e-7, it.y * 1e-7)[:2] for it in wps])
     assert np.hypot(*(enu - ex.route.xy_m[-len(wps):]).T).max() < 0.01
