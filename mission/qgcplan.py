@@ -39,7 +39,7 @@ from mission.errors import ScenarioError
 from mission.geometry import Circle
 from mission.missionitem import MissionItem
 from mission.scenario import Scenario
-from mission.waypoints import TRACK_MARGIN_M, WaypointRoute, thin_path
+from mission.waypoints import WaypointRoute, thin_path
 
 log = logging.getLogger(__name__)
 
@@ -306,8 +306,12 @@ POI_YAW_RATE_RAD_S = 0.5 * math.radians(45.0)
 MIN_POI_SPEED_M_S = 0.5
 """Least speed of a leg into a POI's waypoint [m/s]."""
 TIGHT_SPEED_M_S = 2.5
-"""Speed of a leg that keeps less than safety + ``waypoints.TRACK_MARGIN_M`` [m/s]: PX4's
-tracking error grows with speed (measured: 0.5 m off such a leg at cruise, 4.95 m/s)."""
+"""Speed of a leg that keeps less than safety + ``TIGHT_MARGIN_M`` [m/s]: PX4's tracking error
+grows with speed (measured on PX4 SITL, substation: up to 1.0 m off the polyline at cruise,
+4.95 m/s, after a slow POI leg; 0.44 m at 2.5 m/s)."""
+TIGHT_MARGIN_M = 0.7
+"""Legs keeping less than safety + this [m] are flown at ``TIGHT_SPEED_M_S`` (1.0 m measured
+deviation at cruise - the 0.3 m issue 11 allows)."""
 
 @dataclass(frozen=True)
 class PlanOptions:
@@ -320,7 +324,7 @@ class PlanOptions:
     change_speed : DO_CHANGE_SPEED to the cruise speed after takeoff; with ``roi`` also a slower
         speed on each leg into a POI's waypoint (see ``poi_yaw_rate_rad_s``) and back to cruise
         after it, and ``tight_speed_m_s`` on legs that keep less than safety +
-        ``waypoints.TRACK_MARGIN_M``; a DO_CHANGE_SPEED only where the speed changes.
+        ``TIGHT_MARGIN_M``; a DO_CHANGE_SPEED only where the speed changes.
     poi_yaw_rate_rad_s : the bearing rate to the POI [rad/s] the leg into a POI's waypoint is
         flown at: speed = rate x the waypoint's distance to the POI (PX4 counts a waypoint
         reached only once the heading is within MIS_YAW_ERR of the ROI; its yaw rate is at
@@ -405,7 +409,7 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
     if opts.change_speed:
         items.append(plain(DO_CHANGE_SPEED, 1.0, round(cruise, 2), -1.0))
     slow = opts.change_speed and opts.roi
-    tight = scenario.vehicle.safety_distance_m + TRACK_MARGIN_M
+    tight = scenario.vehicle.safety_distance_m + TIGHT_MARGIN_M
     speed_now = cruise
     photo = 0
     for k, w in enumerate(wps):

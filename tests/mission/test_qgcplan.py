@@ -25,12 +25,12 @@ from mission.qgcplan import (
     NAV_TAKEOFF,
     NAV_WAYPOINT,
     POI_YAW_RATE_RAD_S,
+    TIGHT_MARGIN_M,
     TIGHT_SPEED_M_S,
     PlanOptions,
     QgcPlan,
     export_plan,
 )
-from mission.waypoints import TRACK_MARGIN_M
 
 BUNDLED = ["small.json", "substation.json", "large.json"]
 
@@ -86,7 +86,7 @@ def test_plan_structure(exports, name):
             assert IMAGE_START_CAPTURE in cmds[k + 1:k + 2]  # only a POI waypoint under a ROI
     assert not active
     # the speed in force on each leg: slower into a POI's waypoint (bearing rate <= half PX4's
-    # yaw rate), TIGHT_SPEED_M_S on a leg keeping less than safety + TRACK_MARGIN_M, else cruise
+    # yaw rate), TIGHT_SPEED_M_S on a leg keeping less than safety + TIGHT_MARGIN_M, else cruise
     cruise = items[1]["params"][1]
     safety = sc.vehicle.safety_distance_m
     speed, n_wp, roi_xy = cruise, 0, None
@@ -106,7 +106,7 @@ def test_plan_structure(exports, name):
             if wps[w].poi_ids:
                 d = np.hypot(*(np.asarray(wps[w].xy_m) - roi_xy))
                 assert 0.5 <= speed <= max(0.5, POI_YAW_RATE_RAD_S * d + 0.01)
-            elif ex.route.leg_clearance_m[w - 1] < safety + TRACK_MARGIN_M:
+            elif ex.route.leg_clearance_m[w - 1] < safety + TIGHT_MARGIN_M:
                 assert speed == min(cruise, TIGHT_SPEED_M_S)
             else:
                 assert speed == cruise
