@@ -104,8 +104,8 @@ def test_plan_structure(exports, name):
             if w == 0:
                 continue
             if wps[w].poi_ids:
-                d = np.hypot(*(np.asarray(wps[w].xy_m) - roi_xy))
-                assert 0.5 <= speed <= max(0.5, POI_YAW_RATE_RAD_S * d + 0.01)
+                dist = np.hypot(*(np.asarray(wps[w].xy_m) - roi_xy))
+                assert 0.5 <= speed <= max(0.5, POI_YAW_RATE_RAD_S * dist + 0.01)
             elif ex.route.leg_clearance_m[w - 1] < safety + TIGHT_MARGIN_M:
                 assert speed == min(cruise, TIGHT_SPEED_M_S)
             else:
