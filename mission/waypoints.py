@@ -11,16 +11,21 @@ every 5 cm), with as few waypoints as a greedy search finds:
 - a leg is clear when its sampled clearance is at least ``safety + spacing / 2`` (clearance is
   1-Lipschitz along the leg, so the continuous leg then keeps ``safety``); legs are first tried
   with the extra ``corner_margin_m`` so PX4's corner cut inside the acceptance radius stays safe,
-  and the dense path's own samples are the fallback when even the next sample fails that;
+  then with ``TRACK_MARGIN_M`` (PX4 overshoots a leg after a turn), then plain; a tier counts
+  only if its leg is at least ``MIN_LEG_M`` long; the dense path's own samples are the fallback
+  when even the next sample fails;
 - a waypoint is forced at each POI's closest approach on the dense path (the photo is taken
-  there), at the start and at the end; the straight legs pass through those points, so the
-  coverage of every POI holds for the straight-leg route too.
+  there), ``approach_m`` before it along the path (the slow ROI leg of the .plan starts there),
+  at the start and at the end; the straight legs pass through those points, so the coverage of
+  every POI holds for the straight-leg route too.
 
 Acceptance radius (NAV_WAYPOINT param2) per waypoint: PX4 switches to the next leg within it,
 cutting the corner by at most that radius, so
 ``r = min(sdf(wp), clearance of the legs in and out) - safety - margin``, and at a POI waypoint
 also ``r <= poi.radius - closest distance`` (the photo is taken inside the coverage disc),
-clamped to ``[MIN_ACCEPTANCE_M, MAX_ACCEPTANCE_M]`` (0 would mean PX4's NAV_ACC_RAD, 10 m);
+clamped to ``[MIN_ACCEPTANCE_M, MAX_ACCEPTANCE_M]`` = [1, 3] m (0 would mean PX4's NAV_ACC_RAD;
+PX4 SITL missed 0.3 m radii, reached 1 m ones), at a POI's waypoint down to
+``POI_MIN_ACCEPTANCE_M`` (the photo is taken where PX4 accepts the waypoint);
 then halved while the corner cut (the straight line from one radius before the waypoint to the
 next waypoint) would come closer than the safety distance, down to the minimum.
 """
@@ -43,13 +48,28 @@ log = logging.getLogger(__name__)
 LEG_SPACING_M = 0.05
 """Sample spacing of the straight-leg clearance check [m]."""
 
-MIN_ACCEPTANCE_M = 0.3
+MIN_ACCEPTANCE_M = 1.0
+POI_MIN_ACCEPTANCE_M = 0.5
 MAX_ACCEPTANCE_M = 3.0
 ACCEPTANCE_MARGIN_M = 0.1
 """Acceptance radius clamp and the margin kept beyond the safety distance [m]."""
 
 CORNER_MARGIN_M = MIN_ACCEPTANCE_M + ACCEPTANCE_MARGIN_M
 """Extra clearance legs are first searched with, so the least acceptance radius is safe [m]."""
+
+TRACK_MARGIN_M = 0.3
+"""Extra clearance legs are searched with next, before the plain safety distance [m]: PX4's
+turn onto a leg overshoots it (measured on PX4 SITL, paper airframe: up to 0.6 m off the
+polyline just after a corner), so a leg that can keep this much more does."""
+
+APPROACH_M = 3.0
+"""A waypoint is forced this far [m] (along the dense path) before each POI's closest approach:
+the .plan flies the leg from it into the POI's waypoint slowly with the ROI on (PX4 accepts the
+POI's waypoint only once its heading points at the ROI), so the slow part stays short."""
+
+MIN_LEG_M = 1.6
+"""A leg shorter than this is taken only when no clearance tier gives a longer one [m] (more
+than the acceptance radius; 1.6 m keeps the substation's tighter legs, 2 m loses them)."""
 
 MAX_REFINE_PASSES = 8
 """Passes that add waypoints where a corner cut is unsafe even at the least radius."""
@@ -144,7 +164,8 @@ class _Legs:
 
 def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
               corner_margin_m: float = CORNER_MARGIN_M,
-              spacing_m: float = LEG_SPACING_M) -> WaypointRoute:
+              spacing_m: float = LEG_SPACING_M,
+              approach_m: float = APPROACH_M) -> WaypointRoute:
     """Waypoints whose straight legs keep the safety distance; one at each POI's closest approach.
 
     Parameters
@@ -153,6 +174,8 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
     path_xy_m : (N, 2) ENU [m], the verified dense path (e.g. 5 cm samples), start to end.
     corner_margin_m : extra leg clearance tried first, for PX4's corner cut [m].
     spacing_m : leg sample spacing of the clearance check [m].
+    approach_m : a waypoint is forced this far along the path before each POI's closest
+        approach (0: none) [m].
 
     Returns
     -------
@@ -174,15 +197,19 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
         raise ScenarioError.at(src, "spacing_m", spacing_m, "must be in (0, 0.5] m")
     if not (corner_margin_m >= 0):
         raise ScenarioError.at(src, "corner_margin_m", corner_margin_m, "must be >= 0")
+    if not (approach_m >= 0):
+        raise ScenarioError.at(src, "approach_m", approach_m, "must be >= 0")
     safety = scenario.vehicle.safety_distance_m
     hard = safety + spacing_m / 2
     soft = hard + corner_margin_m
+    mid = hard + min(TRACK_MARGIN_M, corner_margin_m)
     legs = _Legs(scenario.obstacles, soft + MAX_ACCEPTANCE_M + ACCEPTANCE_MARGIN_M, spacing_m)
 
     poi_at = _poi_closest(scenario, pts)
     forced = {0, len(pts) - 1, *poi_at.values()}
+    forced |= _approach_points(pts, sorted(forced), set(poi_at.values()), approach_m)
     for _ in range(MAX_REFINE_PASSES):
-        idx = _greedy(pts, sorted(forced), legs, soft, hard)
+        idx = _greedy(pts, sorted(forced), legs, (soft, mid, hard))
         waypoints, leg_c, corner, unsafe = _assign(scenario, pts, idx, poi_at, legs, hard)
         # a corner whose cut is unsafe even at the least radius: force the dense sample halfway
         # along its outgoing leg, so the polyline follows the curve more closely there
@@ -200,14 +227,31 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
     return route
 
 
-def _greedy(pts: NDArray, forced: list[int], legs: _Legs, soft: float, hard: float
+def _approach_points(pts: NDArray, forced: list[int], poi_idx: set[int], approach_m: float
+                     ) -> set[int]:
+    """Dense-sample indices ``approach_m`` of arc length before each POI's closest approach,
+    kept only when at least ``approach_m / 2`` after the forced point before it."""
+    if approach_m <= 0:
+        return set()
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    out = set()
+    for prev, k in zip(forced[:-1], forced[1:], strict=True):
+        if k not in poi_idx:
+            continue
+        j = int(np.searchsorted(s, s[k] - approach_m, side="right")) - 1
+        if j > prev and s[j] - s[prev] >= approach_m / 2:
+            out.add(j)
+    return out
+
+
+def _greedy(pts: NDArray, forced: list[int], legs: _Legs, needs: tuple[float, ...]
             ) -> NDArray[np.int64]:
     """Indices of the chosen samples: greedy farthest-visible between the forced ones."""
     chosen = [forced[0]]
     for target in forced[1:]:
         i = chosen[-1]
         while i < target:
-            i = _farthest(pts, i, target, legs, soft, hard)
+            i = _farthest(pts, i, target, legs, needs)
             chosen.append(i)
     return np.array(chosen)
 
@@ -239,9 +283,13 @@ def _assign(scenario: Scenario, pts: NDArray, idx: NDArray, poi_at: dict[str, in
         for pid in ids:
             d = float(np.hypot(*(pts[k] - _poi_xy(scenario, pid))))
             r = min(r, radius[pid] - d - ACCEPTANCE_MARGIN_M)
-        r = float(np.clip(r, MIN_ACCEPTANCE_M, MAX_ACCEPTANCE_M))
+        # PX4 takes the photo where it accepts the waypoint: at a POI's waypoint (flown slowly,
+        # see mission.qgcplan) the radius may go below MIN_ACCEPTANCE_M to keep it in the disc
+        r = float(np.clip(r, POI_MIN_ACCEPTANCE_M if ids else MIN_ACCEPTANCE_M,
+                          MAX_ACCEPTANCE_M))
         if 0 < n < len(idx) - 1:
-            r, cut = _corner_cut(pts[idx[n - 1]], pts[k], pts[idx[n + 1]], r, legs, hard)
+            r, cut = _corner_cut(pts[idx[n - 1]], pts[k], pts[idx[n + 1]], r, legs, hard,
+                                 min(r, MIN_ACCEPTANCE_M))
             corner = min(corner, cut)
             if cut < hard:
                 unsafe.append(n)
@@ -250,9 +298,9 @@ def _assign(scenario: Scenario, pts: NDArray, idx: NDArray, poi_at: dict[str, in
     return waypoints, leg_c, float(corner), unsafe
 
 
-def _corner_cut(prev: NDArray, wp: NDArray, nxt: NDArray, r: float, legs: _Legs, need: float
-                ) -> tuple[float, float]:
-    """Shrink the acceptance radius ``r`` (halving, down to MIN_ACCEPTANCE_M) until the corner
+def _corner_cut(prev: NDArray, wp: NDArray, nxt: NDArray, r: float, legs: _Legs, need: float,
+                r_min: float = MIN_ACCEPTANCE_M) -> tuple[float, float]:
+    """Shrink the acceptance radius ``r`` (halving, down to ``r_min``) until the corner
     cut - the straight line from the point ``r`` before ``wp`` on the incoming leg to ``nxt`` -
     is clear by ``need``; return (r, the cut's sampled clearance)."""
     leg = wp - prev
@@ -260,14 +308,19 @@ def _corner_cut(prev: NDArray, wp: NDArray, nxt: NDArray, r: float, legs: _Legs,
     while True:
         q = wp - leg / length * min(r, length) if length > 0 else wp
         cut = legs.clearance(q, nxt)
-        if cut >= need or r <= MIN_ACCEPTANCE_M:
+        if cut >= need or r <= r_min:
             return r, cut
-        r = max(MIN_ACCEPTANCE_M, r / 2)
+        r = max(r_min, r / 2)
 
 
-def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, soft: float, hard: float) -> int:
-    """The farthest sample j in (i, target] the search finds with a clear leg i -> j."""
-    for need in (soft, hard):
+def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, needs: tuple[float, ...]) -> int:
+    """The farthest sample j in (i, target] the search finds with a leg i -> j clear by the
+    first of ``needs`` (decreasing clearances; the last is the hard one) that gives a leg of at
+    least ``MIN_LEG_M`` (else the farthest any gives): a leg shorter than the acceptance radius
+    would make PX4 accept its end at once and fly an unchecked chord."""
+    hard = needs[-1]
+    best = None
+    for need in needs:
         if legs.clearance(pts[i], pts[i + 1]) < need:
             continue
         if target > i + 1 and legs.clearance(pts[i], pts[target]) >= need:
@@ -289,7 +342,11 @@ def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, soft: float, hard:
                     good = mid
                 else:
                     bad = mid
-        return good
+        if good == target or float(np.hypot(*(pts[good] - pts[i]))) >= MIN_LEG_M:
+            return good
+        best = good if best is None else max(best, good)
+    if best is not None:
+        return best
     c = legs.clearance(pts[i], pts[i + 1])
     if c < hard - legs.spacing_m / 2:
         raise PlanningError(f"the dense path step {i} -> {i + 1} at {_fmt(pts[i])} keeps only "
