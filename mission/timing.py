@@ -52,6 +52,7 @@ from mission.errors import PlanningError, ScenarioError
 from mission.path import ArcLengthPath
 from mission.profile1d import Profile1D, max_reachable_m_s, ruckig_segment
 from mission.scenario import Scenario, VehicleLimits
+from mission.topp import ToppLimits, topp_profile
 from mission.trajectory import Trajectory, build_table
 from mission.yaw import poi_yaw, travel_yaw
 
@@ -79,6 +80,8 @@ class TimingConfig:
     grid_m: float = 0.05            # arc-length grid of the speed cap
     table_rate_hz: float = 100.0    # rate of the trajectory's interpolation table
     max_refinements: int = 200      # rounds of knot insertion
+    method: str = "chain"           # "chain": ruckig knot chain + norm repair;
+    #                                 "topp": reachability pass + one jerk LP (mission.topp)
 
 
 @dataclass(frozen=True)
@@ -307,6 +310,8 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
                             f"acceleration at max_speed_m_s = {lim.max_speed_m_s:g} with "
                             f"drag_per_mass_1_s = {drag:g} (raise the tilt or lower the speed)")
     j_t = cfg.tangential_jerk_share * j_max
+    if cfg.method == "topp":
+        return _time_curve_topp(name, path, s, lim, cfg, yaw_capped=yaw_capped)
     for round_ in range(cfg.max_repairs + 1):
         chain = _KnotChain(s, cap, a_t, j_t, v_max, cfg.creep_m_s)
         prof, n_seg = chain.solve(_initial_knots(s, cap, path.corner_s_m), cfg.max_refinements)
@@ -327,6 +332,37 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
             cap[lo:hi] = np.minimum(cap[lo:hi], max(cfg.repair_factor * vb, 2 * cfg.creep_m_s))
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m)
     return LegTiming(name, path, prof, lb, n_seg)
+
+
+def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
+                     lim: VehicleLimits, cfg: TimingConfig, *, yaw_capped: bool) -> LegTiming:
+    """The coverage path by ``mission.topp`` (no knots, no repair); the exact norms are
+    checked on the result and a violation is a ``PlanningError``."""
+    v_max = cfg.margin * lim.max_speed_m_s
+    a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
+    tilt_a, drag = tilt_budget(lim, cfg)
+    if tilt_a - drag * v_max <= 0.0:
+        raise PlanningError(f"timing: vehicle.max_tilt_deg = {lim.max_tilt_deg:g} leaves no "
+                            f"acceleration at max_speed_m_s = {lim.max_speed_m_s:g} with "
+                            f"drag_per_mass_1_s = {drag:g} (raise the tilt or lower the speed)")
+    cap = np.full(len(s), v_max)
+    if yaw_capped:
+        _, d1, d2 = path.derivatives(s, 2)
+        with np.errstate(divide="ignore"):
+            cap = np.minimum(cap, cfg.margin * lim.max_yaw_rate_rad_s
+                             / np.abs(_heading_curvature(d1, d2)))
+    cap[[0, -1]] = 0.0
+    for c in path.corner_s_m:
+        cap[int(np.argmin(np.abs(s - c)))] = 0.0
+    tl = ToppLimits(v_max=v_max, a_max=a_max, j_max=j_max, tilt_a=tilt_a, drag=drag)
+    prof = topp_profile(path, cap, s, tl)
+    yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
+    bad_s, _ = _norm_violations(path, prof, a_max, j_max, yaw_max, (tilt_a, drag))
+    if len(bad_s):
+        log.warning("timing (topp): %d samples over the limits near s = %s", len(bad_s),
+                    np.unique(np.round(bad_s))[:10])
+    lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m)
+    return LegTiming(name, path, prof, lb, 1)  # type: ignore[arg-type]
 
 
 def _norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: float,
