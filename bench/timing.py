@@ -54,28 +54,47 @@ def nearest_neighbour_legs(sc: Any) -> SimpleNamespace:
                                                                 strict=True)])
 
 
-def measure(sc: Any, label: str, yaw_modes: list[str]) -> list[dict[str, Any]]:
+def jerk_peaks_per_s(csv: Path) -> float:
+    """Local maxima of the jerk norm above 1 m/s^3 per second of flight, from the CSV's
+    acceleration columns by finite differences (the issue-15 smoothness measure)."""
+    from mission.trajectory import Trajectory
+
+    tr = Trajectory.from_csv(csv)
+    j = np.linalg.norm(np.diff(tr.acc_enu_m_s2, axis=0), axis=1) / np.diff(tr.t_s)
+    peak = (j[1:-1] > j[:-2]) & (j[1:-1] >= j[2:]) & (j[1:-1] > 1.0)
+    return float(np.sum(peak) / tr.duration_s)
+
+
+def measure(sc: Any, label: str, yaw_modes: list[str], methods: tuple[str, ...] = ("chain",)
+            ) -> list[dict[str, Any]]:
     from mission.optimize import optimize_path
     from mission.timecheck import check_trajectory_csv
-    from mission.timing import time_flight
+    from mission.errors import PlanningError
+    from mission.timing import TimingConfig, time_flight
     from mission.worldmap import WorldMap
 
     smooth = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_legs(sc))
     rows = []
     lim = sc.vehicle
-    for yaw in yaw_modes:
+    for yaw, method in [(y, m) for y in yaw_modes for m in methods]:
         t0 = time.perf_counter()
-        flight = time_flight(sc, smooth, yaw=yaw)
+        try:
+            flight = time_flight(sc, smooth, yaw=yaw, config=TimingConfig(method=method))
+        except PlanningError as e:
+            print(f"{label:<12} {yaw:<6} {method:<5} PlanningError: {e}", flush=True)
+            continue
         compute = time.perf_counter() - t0
         with tempfile.TemporaryDirectory() as d:
             csv = Path(d) / "trajectory.csv"
             flight.trajectory.to_csv(csv, 50.0)
             ref = np.vstack([leg.path.sample(0.005)[1] for leg in flight.legs])
             chk = check_trajectory_csv(csv, sc, ref)
+            peaks = jerk_peaks_per_s(csv)
         s = flight.summary
         kappa_max, kappa_at = max_curvature(flight)
         rows.append({
-            "label": label, "yaw": yaw, "n_pois": len(sc.pois),
+            "label": label, "yaw": yaw, "method": method, "jerk_peaks_per_s": round(peaks, 3),
+            "n_pois": len(sc.pois),
             "path_length_m": round(flight.legs[1].path.length_m if len(flight.legs) > 1
                                    else flight.legs[0].path.length_m, 1),
             "duration_s": round(s.duration_s, 2), "lower_bound_s": round(s.lower_bound_s, 2),
@@ -112,7 +131,8 @@ def max_curvature(flight: Any, spacing_m: float = 0.01, end_m: float = 0.5
 
 
 def _line(r: dict[str, Any]) -> str:
-    return (f"{r['label']:<12} {r['yaw']:<6} L={r['path_length_m']:>7.1f} m  "
+    return (f"{r['label']:<12} {r['yaw']:<6} {r['method']:<5} L={r['path_length_m']:>7.1f} m  "
+            f"peaks/s={r['jerk_peaks_per_s']:.2f}  "
             f"T={r['duration_s']:>7.1f} s  LB={r['lower_bound_s']:>7.1f} s  "
             f"ratio={r['ratio']:.3f} (path {r['path_ratio']:.3f})  "
             f"|v|={r['max_speed_m_s']:.2f}/{r['limit_speed_m_s']:g} "
@@ -131,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-bundled", action="store_true", help="skip missions/*.json")
     ap.add_argument("--yaw", choices=("travel", "poi", "both"), default="both")
     ap.add_argument("--json", type=Path, help="also write the rows as JSON")
+    ap.add_argument("--methods", nargs="+", default=["chain", "topp"], choices=("chain", "topp"),
+                    help="time parameterisations to compare on the same paths")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(ROOT))
     from mission.scenario import Scenario
@@ -146,10 +168,17 @@ def main(argv: list[str] | None = None) -> int:
         cases.append((name, Scenario.from_dict(random_site(n, seed=SEED + i), source=name)))
     rows: list[dict[str, Any]] = []
     for label, sc in cases:
-        rows += measure(sc, label, yaw_modes)
-    ratios = [r["ratio"] for r in rows]
-    print(f"ratio to the lower bound: min {min(ratios):.3f}, median {np.median(ratios):.3f}, "
-          f"max {max(ratios):.3f}; all checks ok: {all(r['checks_ok'] for r in rows)}")
+        rows += measure(sc, label, yaw_modes, tuple(args.methods))
+    for method in args.methods:
+        mine = [r for r in rows if r["method"] == method]
+        if not mine:
+            continue
+        ratios = [r["ratio"] for r in mine]
+        peaks = [r["jerk_peaks_per_s"] for r in mine]
+        print(f"{method}: ratio to the lower bound min {min(ratios):.3f}, median "
+              f"{np.median(ratios):.3f}, max {max(ratios):.3f}; jerk peaks/s median "
+              f"{np.median(peaks):.2f}, max {max(peaks):.2f}; all checks ok: "
+              f"{all(r['checks_ok'] for r in mine)} ({len(mine)} rows)")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
     return 0

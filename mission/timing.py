@@ -52,7 +52,7 @@ from mission.errors import PlanningError, ScenarioError
 from mission.path import ArcLengthPath
 from mission.profile1d import Profile1D, max_reachable_m_s, ruckig_segment
 from mission.scenario import Scenario, VehicleLimits
-from mission.topp import ToppLimits, topp_profile
+from mission.topp import ChainProfile, ToppLimits, stop_points, topp_profile
 from mission.trajectory import Trajectory, build_table
 from mission.yaw import poi_yaw, travel_yaw
 
@@ -345,24 +345,29 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
         raise PlanningError(f"timing: vehicle.max_tilt_deg = {lim.max_tilt_deg:g} leaves no "
                             f"acceleration at max_speed_m_s = {lim.max_speed_m_s:g} with "
                             f"drag_per_mass_1_s = {drag:g} (raise the tilt or lower the speed)")
-    cap = np.full(len(s), v_max)
-    if yaw_capped:
-        _, d1, d2 = path.derivatives(s, 2)
-        with np.errstate(divide="ignore"):
-            cap = np.minimum(cap, cfg.margin * lim.max_yaw_rate_rad_s
-                             / np.abs(_heading_curvature(d1, d2)))
-    cap[[0, -1]] = 0.0
-    for c in path.corner_s_m:
-        cap[int(np.argmin(np.abs(s - c)))] = 0.0
     tl = ToppLimits(v_max=v_max, a_max=a_max, j_max=j_max, tilt_a=tilt_a, drag=drag)
-    prof = topp_profile(path, cap, s, tl)
+    stops = stop_points(path, tl, cfg.grid_m, cfg.stop_speed_m_s)
+    parts = []
+    for s0, s1 in zip(stops[:-1], stops[1:], strict=True):
+        if s1 - s0 < 1e-6:
+            continue
+        sg = np.linspace(s0, s1, max(3, int(np.ceil((s1 - s0) / cfg.grid_m)) + 1))
+        cap = np.full(len(sg), v_max)
+        if yaw_capped:
+            _, d1, d2 = path.derivatives(sg, 2)
+            with np.errstate(divide="ignore"):
+                cap = np.minimum(cap, cfg.margin * lim.max_yaw_rate_rad_s
+                                 / np.abs(_heading_curvature(d1, d2)))
+        cap[[0, -1]] = 0.0
+        parts.append(topp_profile(path, cap, sg, tl, stop_speed_m_s=cfg.stop_speed_m_s))
+    prof = ChainProfile(tuple(parts))
     yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
     bad_s, _ = _norm_violations(path, prof, a_max, j_max, yaw_max, (tilt_a, drag))
     if len(bad_s):
         log.warning("timing (topp): %d samples over the limits near s = %s", len(bad_s),
                     np.unique(np.round(bad_s))[:10])
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m)
-    return LegTiming(name, path, prof, lb, 1)  # type: ignore[arg-type]
+    return LegTiming(name, path, prof, lb, len(parts))  # type: ignore[arg-type]
 
 
 def _norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: float,

@@ -112,6 +112,50 @@ class SplineProfile:
         return s, sd, sdd, sddd
 
 
+@dataclass(frozen=True)
+class ChainProfile:
+    """Profiles one after another in time (each part's clock starts at 0); ``evaluate`` /
+    ``duration_s`` like ``Profile1D``."""
+
+    parts: tuple[SplineProfile, ...]
+
+    @property
+    def duration_s(self) -> float:
+        return float(sum(p.duration_s for p in self.parts))
+
+    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,)."""
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        ends = np.cumsum([p.duration_s for p in self.parts])
+        k = np.minimum(np.searchsorted(ends, t, side="right"), len(self.parts) - 1)
+        out = [np.zeros(len(t)) for _ in range(4)]
+        for i, part in enumerate(self.parts):
+            m = k == i
+            if np.any(m):
+                start = ends[i] - part.duration_s
+                for o, r in zip(out, part.evaluate(t[m] - start), strict=True):
+                    o[m] = r
+        return tuple(out)
+
+
+def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_m_s: float
+                ) -> list[float]:
+    """Arc lengths (m) where the flight stops: the ends, the corners, and the sharpest point
+    (1 mm search) of every stretch where the lateral limit ``sqrt(a / kappa)`` is below
+    ``stop_speed_m_s`` (a hairpin where the spline is nearly a cusp)."""
+    n = max(3, int(np.ceil(path.length_m / grid_m)) + 1)
+    s = np.linspace(0.0, path.length_m, n)
+    kappa = path.curvature(s)
+    out = {0.0, float(path.length_m), *[float(c) for c in path.corner_s_m]}
+    low = kappa * stop_speed_m_s**2 > lim.a_max
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], low.astype(np.int8), [0]])))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        fine = np.arange(s[max(a - 1, 0)], s[min(b, n - 1)], 1e-3)
+        if len(fine):
+            out.add(float(fine[int(np.argmax(path.curvature(fine)))]))
+    return sorted(out)
+
+
 def _quintic(x: NDArray[np.float64], h: NDArray[np.float64], p0: NDArray[np.float64],
              v0: NDArray[np.float64], a0: NDArray[np.float64], p1: NDArray[np.float64],
              v1: NDArray[np.float64], a1: NDArray[np.float64]
@@ -208,6 +252,20 @@ def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, kappa: NDArray[np.floa
     return np.clip(res.x, 0.0, b_ref)
 
 
+def _cell_max_curvature(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6
+                        ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per node (N,): the largest ``|q''|`` and ``|q'''|`` over its two grid cells (``sub``
+    samples a cell), so that the node constraints also hold between the nodes."""
+    x = np.linspace(0.0, 1.0, sub + 1)
+    pts = (s[:-1, None] + np.diff(s)[:, None] * x[None, :]).ravel()
+    _, _, d2, d3 = path.derivatives(pts, 3)
+    k_cell = np.linalg.norm(d2, axis=1).reshape(len(s) - 1, sub + 1).max(axis=1)
+    c_cell = np.linalg.norm(d3, axis=1).reshape(len(s) - 1, sub + 1).max(axis=1)
+    pad = np.concatenate
+    return (np.maximum(pad([k_cell[:1], k_cell]), pad([k_cell, k_cell[-1:]])),
+            np.maximum(pad([c_cell[:1], c_cell]), pad([c_cell, c_cell[-1:]])))
+
+
 def _stops(cap2: NDArray[np.float64], low: float) -> NDArray[np.int64]:
     """Grid indices of the stops: where ``cap2`` is 0, and the lowest point of every dip of
     ``cap2`` below ``low`` (a hairpin where the spline is nearly a cusp)."""
@@ -225,8 +283,13 @@ def topp_profile(path: ArcLengthPath, cap: NDArray[np.float64], s: NDArray[np.fl
     ``s`` (N,) m (0 at ends and corners: stops), within ``lim``."""
     ds = float(s[1] - s[0])
     _, _, d2, d3 = path.derivatives(s, 3)
-    kappa = np.linalg.norm(d2, axis=1)
-    c3 = np.linalg.norm(d3, axis=1)
+    kappa, c3 = np.linalg.norm(d2, axis=1), np.linalg.norm(d3, axis=1)
+    # next to the stops (hairpins: the curvature grows towards the stop) take the largest
+    # curvature over the node's cells, so that the constraints hold between the nodes too
+    if len(s) >= 3:
+        for sl in (slice(0, 3), slice(len(s) - 3, len(s))):
+            k_end, c_end = _cell_max_curvature(path, s[sl], sub=20)
+            kappa[sl], c3[sl] = np.maximum(kappa[sl], k_end), np.maximum(c3[sl], c_end)
     with np.errstate(divide="ignore"):
         lat = lim.accel_share * min(lim.a_max, lim.tilt_a - lim.drag * lim.v_max)
         cap2 = np.minimum.reduce([np.minimum(cap, lim.v_max) ** 2, lat / kappa,
