@@ -67,9 +67,9 @@ def jerk_peaks_per_s(csv: Path) -> float:
 
 def measure(sc: Any, label: str, yaw_modes: list[str], methods: tuple[str, ...] = ("chain",)
             ) -> list[dict[str, Any]]:
+    from mission.errors import PlanningError
     from mission.optimize import optimize_path
     from mission.timecheck import check_trajectory_csv
-    from mission.errors import PlanningError
     from mission.timing import TimingConfig, time_flight
     from mission.worldmap import WorldMap
 

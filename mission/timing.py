@@ -349,7 +349,7 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
     stops = stop_points(path, tl, cfg.grid_m, cfg.stop_speed_m_s)
     parts = []
     for s0, s1 in zip(stops[:-1], stops[1:], strict=True):
-        if s1 - s0 < 1e-6:
+        if s1 - s0 < 1e-3:   # stops closer than 1 mm are one stop
             continue
         sg = np.linspace(s0, s1, max(3, int(np.ceil((s1 - s0) / cfg.grid_m)) + 1))
         cap = np.full(len(sg), v_max)

@@ -7,7 +7,8 @@ arc-length path ``q(s)`` (``|q'| = 1``, ``q' . q'' = 0``, ``|q''| = kappa``)
 - ``a = q'' b + q' b'/2``, so ``|a|^2 = (kappa b)^2 + (b'/2)^2`` (the friction circle);
 - ``j = q''' b^1.5 + 3 q'' sqrt(b) b'/2 + q' sqrt(b) b''/2``, so
   ``|j| <= sqrt(b) (|q'''| b + 3 kappa |b'|/2 + |b''|/2)``;
-- the tilt budget (level path, drag ``k``): ``|a_h + k v_h|^2 = (kappa b)^2 + (b'/2 + k sqrt(b))^2``.
+- the tilt budget (level path, drag ``k``):
+  ``|a_h + k v_h|^2 = (kappa b)^2 + (b'/2 + k sqrt(b))^2``.
 
 Two passes:
 
@@ -90,7 +91,6 @@ class SplineProfile:
         t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
         k = np.clip(np.searchsorted(self.t_s, t, side="right") - 1, 0, len(self.t_s) - 2)
         h = self.t_s[k + 1] - self.t_s[k]
-        ds = self.s[k + 1] - self.s[k]
         x = (t - self.t_s[k]) / h
         v0, v1 = self.v[k] * h, self.v[k + 1] * h
         h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
@@ -252,20 +252,6 @@ def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, kappa: NDArray[np.floa
     return np.clip(res.x, 0.0, b_ref)
 
 
-def _cell_max_curvature(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6
-                        ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Per node (N,): the largest ``|q''|`` and ``|q'''|`` over its two grid cells (``sub``
-    samples a cell), so that the node constraints also hold between the nodes."""
-    x = np.linspace(0.0, 1.0, sub + 1)
-    pts = (s[:-1, None] + np.diff(s)[:, None] * x[None, :]).ravel()
-    _, _, d2, d3 = path.derivatives(pts, 3)
-    k_cell = np.linalg.norm(d2, axis=1).reshape(len(s) - 1, sub + 1).max(axis=1)
-    c_cell = np.linalg.norm(d3, axis=1).reshape(len(s) - 1, sub + 1).max(axis=1)
-    pad = np.concatenate
-    return (np.maximum(pad([k_cell[:1], k_cell]), pad([k_cell, k_cell[-1:]])),
-            np.maximum(pad([c_cell[:1], c_cell]), pad([c_cell, c_cell[-1:]])))
-
-
 def _stops(cap2: NDArray[np.float64], low: float) -> NDArray[np.int64]:
     """Grid indices of the stops: where ``cap2`` is 0, and the lowest point of every dip of
     ``cap2`` below ``low`` (a hairpin where the spline is nearly a cusp)."""
@@ -284,12 +270,6 @@ def topp_profile(path: ArcLengthPath, cap: NDArray[np.float64], s: NDArray[np.fl
     ds = float(s[1] - s[0])
     _, _, d2, d3 = path.derivatives(s, 3)
     kappa, c3 = np.linalg.norm(d2, axis=1), np.linalg.norm(d3, axis=1)
-    # next to the stops (hairpins: the curvature grows towards the stop) take the largest
-    # curvature over the node's cells, so that the constraints hold between the nodes too
-    if len(s) >= 3:
-        for sl in (slice(0, 3), slice(len(s) - 3, len(s))):
-            k_end, c_end = _cell_max_curvature(path, s[sl], sub=20)
-            kappa[sl], c3[sl] = np.maximum(kappa[sl], k_end), np.maximum(c3[sl], c_end)
     with np.errstate(divide="ignore"):
         lat = lim.accel_share * min(lim.a_max, lim.tilt_a - lim.drag * lim.v_max)
         cap2 = np.minimum.reduce([np.minimum(cap, lim.v_max) ** 2, lat / kappa,
@@ -317,9 +297,9 @@ def make_uniform_spline(s0: float, ds: float, coef: NDArray[np.float64]) -> BSpl
 def time_law(s: NDArray[np.float64], b: NDArray[np.float64], stops: NDArray[np.int64],
              j_lim: float) -> SplineProfile:
     """The time law of ``b(s)`` (N,) on the uniform grid ``s``: a C2 cubic spline of ``b``
-    (``make_uniform_spline``) gives the node accelerations ``b'/2``; the node times are ``int ds / sqrt(b)`` (3-point
-    Gauss-Legendre per cell; a cell next to a stop, where ``b ~ s^(4/3)`` from rest at full
-    jerk, takes ``3 ds / v``)."""
+    (``make_uniform_spline``) gives the node accelerations ``b'/2``; the node times are
+    ``int ds / sqrt(b)`` (4-point Gauss-Legendre per cell; a cell next to a stop, where
+    ``b ~ s^(4/3)`` from rest at full jerk, takes ``3 ds / v``). ``j_lim`` is unused."""
     ds = float(s[1] - s[0])
     # the uniform cubic B-spline with the LP values as coefficients: its b' and b'' at the
     # nodes are exactly the LP's central and second differences (an interpolating spline
