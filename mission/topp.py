@@ -252,6 +252,26 @@ def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, kappa: NDArray[np.floa
     return np.clip(res.x, 0.0, b_ref)
 
 
+def _cell_max_curvature(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
+                        end_m: float = 0.5) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per node (N,): the largest ``|q''|`` and ``|q'''|`` over the node and its two grid
+    cells (``sub`` samples a cell), so that a curvature spike between two nodes is seen.
+    Samples within ``end_m`` of the path's ends are left out (the spline starts and ends at
+    rest, where the arc-length derivatives are ill-conditioned)."""
+    _, _, d2, d3 = path.derivatives(s, 3)
+    kappa, c3 = np.linalg.norm(d2, axis=1), np.linalg.norm(d3, axis=1)
+    x = np.linspace(0.0, 1.0, sub + 1)[1:-1]
+    pts = s[:-1, None] + np.diff(s)[:, None] * x[None, :]
+    _, _, e2, e3 = path.derivatives(pts.ravel(), 3)
+    inside = ((pts > end_m) & (pts < path.length_m - end_m)).ravel()
+    k_c = np.where(inside, np.linalg.norm(e2, axis=1), 0.0).reshape(pts.shape).max(axis=1)
+    c_c = np.where(inside, np.linalg.norm(e3, axis=1), 0.0).reshape(pts.shape).max(axis=1)
+    for arr, cell in ((kappa, k_c), (c3, c_c)):
+        arr[:-1] = np.maximum(arr[:-1], cell)
+        arr[1:] = np.maximum(arr[1:], cell)
+    return kappa, c3
+
+
 def _stops(cap2: NDArray[np.float64], low: float) -> NDArray[np.int64]:
     """Grid indices of the stops: where ``cap2`` is 0, and the lowest point of every dip of
     ``cap2`` below ``low`` (a hairpin where the spline is nearly a cusp)."""
@@ -268,8 +288,7 @@ def topp_profile(path: ArcLengthPath, cap: NDArray[np.float64], s: NDArray[np.fl
     """The time law along ``path`` under the speed cap ``cap`` (N,) m/s on the uniform grid
     ``s`` (N,) m (0 at ends and corners: stops), within ``lim``."""
     ds = float(s[1] - s[0])
-    _, _, d2, d3 = path.derivatives(s, 3)
-    kappa, c3 = np.linalg.norm(d2, axis=1), np.linalg.norm(d3, axis=1)
+    kappa, c3 = _cell_max_curvature(path, s)
     with np.errstate(divide="ignore"):
         lat = lim.accel_share * min(lim.a_max, lim.tilt_a - lim.drag * lim.v_max)
         cap2 = np.minimum.reduce([np.minimum(cap, lim.v_max) ** 2, lat / kappa,
