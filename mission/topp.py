@@ -146,14 +146,18 @@ def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_
     n = max(3, int(np.ceil(path.length_m / grid_m)) + 1)
     s = np.linspace(0.0, path.length_m, n)
     kappa = path.curvature(s)
-    out = {0.0, float(path.length_m), *[float(c) for c in path.corner_s_m]}
+    out = sorted({0.0, float(path.length_m), *[float(c) for c in path.corner_s_m]})
     low = kappa * stop_speed_m_s**2 > lim.a_max
     edges = np.flatnonzero(np.diff(np.concatenate([[0], low.astype(np.int8), [0]])))
     for a, b in zip(edges[::2], edges[1::2], strict=True):
         fine = np.arange(s[max(a - 1, 0)], s[min(b, n - 1)], 1e-3)
         if len(fine):
-            out.add(float(fine[int(np.argmax(path.curvature(fine)))]))
-    return sorted(out)
+            c = float(fine[int(np.argmax(path.curvature(fine)))])
+            # a hairpin within a grid step of another stop is that stop (the spline's ends
+            # are at rest, where the arc-length curvature is ill-conditioned)
+            if min(abs(c - o) for o in out) >= grid_m:
+                out = sorted([*out, c])
+    return out
 
 
 def _quintic(x: NDArray[np.float64], h: NDArray[np.float64], p0: NDArray[np.float64],
