@@ -147,16 +147,23 @@ def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_
     s = np.linspace(0.0, path.length_m, n)
     kappa = path.curvature(s)
     out = sorted({0.0, float(path.length_m), *[float(c) for c in path.corner_s_m]})
-    low = kappa * stop_speed_m_s**2 > lim.a_max
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], low.astype(np.int8), [0]])))
-    for a, b in zip(edges[::2], edges[1::2], strict=True):
-        fine = np.arange(s[max(a - 1, 0)], s[min(b, n - 1)], 1e-3)
-        if len(fine):
-            c = float(fine[int(np.argmax(path.curvature(fine)))])
+    # candidates: cells that look tight on the grid; each is scanned at 1 mm, then 0.01 mm
+    # around its sharpest point (a near-cusp of the spline is a spike far narrower than a cell)
+    tight = np.flatnonzero(np.maximum(kappa[:-1], kappa[1:]) > 2.0)
+    if len(tight):
+        x = np.linspace(0.0, 1.0, max(2, int(np.ceil(grid_m / 1e-3))) + 1)
+        fine = s[tight, None] + (s[tight + 1] - s[tight])[:, None] * x[None, :]
+        kf = path.curvature(fine.ravel()).reshape(fine.shape)
+        peak = fine[np.arange(len(tight)), np.argmax(kf, axis=1)]
+        y = np.linspace(-1e-3, 1e-3, 201)
+        finer = np.clip(peak[:, None] + y[None, :], 0.0, path.length_m)
+        kk = path.curvature(finer.ravel()).reshape(finer.shape)
+        sharp = kk.max(axis=1) * stop_speed_m_s**2 > lim.a_max
+        for c in finer[np.arange(len(tight)), np.argmax(kk, axis=1)][sharp]:
             # a hairpin within a grid step of another stop is that stop (the spline's ends
             # are at rest, where the arc-length curvature is ill-conditioned)
-            if min(abs(c - o) for o in out) >= grid_m:
-                out = sorted([*out, c])
+            if min(abs(float(c) - o) for o in out) >= grid_m:
+                out = sorted([*out, float(c)])
     return out
 
 
@@ -257,7 +264,8 @@ def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, kappa: NDArray[np.floa
 
 
 def _cell_max_curvature(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
-                        end_m: float = 0.5) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+                        end_m: float = 0.5, sharp_1_m: float = 2.0
+                        ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Per node (N,): the largest ``|q''|`` and ``|q'''|`` over the node and its two grid
     cells (``sub`` samples a cell), so that a curvature spike between two nodes is seen.
     Samples within ``end_m`` of the path's ends are left out (the spline starts and ends at
@@ -270,6 +278,15 @@ def _cell_max_curvature(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 
     inside = ((pts > end_m) & (pts < path.length_m - end_m)).ravel()
     k_c = np.where(inside, np.linalg.norm(e2, axis=1), 0.0).reshape(pts.shape).max(axis=1)
     c_c = np.where(inside, np.linalg.norm(e3, axis=1), 0.0).reshape(pts.shape).max(axis=1)
+    # tight cells (kappa > sharp_1_m anywhere seen): 1 mm samples, spikes are that narrow
+    tight = np.flatnonzero(np.maximum(np.maximum(kappa[:-1], kappa[1:]), k_c) > sharp_1_m)
+    if len(tight):
+        xf = np.linspace(0.0, 1.0, max(2, int(np.ceil((s[1] - s[0]) / 1e-3))) + 1)
+        pf = s[tight, None] + (s[tight + 1] - s[tight])[:, None] * xf[None, :]
+        _, _, f2, f3 = path.derivatives(pf.ravel(), 3)
+        ok = ((pf > end_m) & (pf < path.length_m - end_m)).ravel()
+        k_c[tight] = np.where(ok, np.linalg.norm(f2, axis=1), 0.0).reshape(pf.shape).max(axis=1)
+        c_c[tight] = np.where(ok, np.linalg.norm(f3, axis=1), 0.0).reshape(pf.shape).max(axis=1)
     for arr, cell in ((kappa, k_c), (c3, c_c)):
         arr[:-1] = np.maximum(arr[:-1], cell)
         arr[1:] = np.maximum(arr[1:], cell)

@@ -80,3 +80,12 @@ def test_figure_eight_keeps_the_tilt_budget():
     assert tilt.max() <= 14.0 + 1e-3
     free = time_flight(scenario(), path, config=TOPP)
     assert flight.trajectory.duration_s > free.trajectory.duration_s
+
+
+def test_near_cusp_spline_that_broke_the_repair_loop_plans():
+    # seed 4225: the chain's norm repair gave up after 25 rounds (curvature 4e4 1/m over
+    # 0.1 mm at s = 67.04 m); timing v2 finds the spike, stops there, and holds every limit
+    sc = scenario()
+    flight = time_flight(sc, random_spline(4225), config=TOPP)
+    checked(sc, flight)
+    assert len(flight.legs[1].profile.parts) >= 2   # the hairpin is a stop
