@@ -82,6 +82,8 @@ class TimingConfig:
     max_refinements: int = 200      # rounds of knot insertion
     method: str = "chain"           # "chain": ruckig knot chain + norm repair;
     #                                 "topp": reachability pass + one jerk LP (mission.topp)
+    topp_smooth: float = 0.0        # "topp": LP penalty on the jerk's change (1e-4: fewer jerk
+    #                                 peaks, ~3x the LP time; see docs/timing.md)
 
 
 @dataclass(frozen=True)
@@ -345,7 +347,8 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
         raise PlanningError(f"timing: vehicle.max_tilt_deg = {lim.max_tilt_deg:g} leaves no "
                             f"acceleration at max_speed_m_s = {lim.max_speed_m_s:g} with "
                             f"drag_per_mass_1_s = {drag:g} (raise the tilt or lower the speed)")
-    tl = ToppLimits(v_max=v_max, a_max=a_max, j_max=j_max, tilt_a=tilt_a, drag=drag)
+    tl = ToppLimits(v_max=v_max, a_max=a_max, j_max=j_max, tilt_a=tilt_a, drag=drag,
+                    smooth=cfg.topp_smooth)
     stops = stop_points(path, tl, cfg.grid_m, cfg.stop_speed_m_s)
     parts = []
     for s0, s1 in zip(stops[:-1], stops[1:], strict=True):

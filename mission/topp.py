@@ -66,6 +66,7 @@ class ToppLimits:
     accel_share: float = 0.98   # the LP keeps the acceleration norm below this share
     jerk_share: float = 0.95    # and the jerk norm below this share (discretisation room)
     yaw_rate_max: float = math.inf   # travel-exact yaw: kappa_xy v <= this
+    smooth: float = 0.0         # LP penalty on the jerk's change per cell (0: none)
 
 
 @dataclass(frozen=True)
@@ -255,12 +256,30 @@ def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, kappa: NDArray[np.floa
                  (i, r[i] * (c3[i] - 2.0 * s2 * cs))], np.full(len(i), j_lim))
     a_ub = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                          shape=(nrow, n))
+    b_ub = np.concatenate(rhs)
     w = ds / np.maximum(b_ref, 1e-2) ** 1.5
-    res = linprog(-w / w.max(), A_ub=a_ub, b_ub=np.concatenate(rhs),
-                  bounds=np.column_stack([np.zeros(n), b_ref]), method="highs")
+    cost = -w / w.max()
+    bounds = np.column_stack([np.zeros(n), b_ref])
+    if lim.smooth > 0.0 and n >= 5:
+        # u_m >= |change of the jerk term r b''/2 over a cell| (m/s^3), penalised: an LP
+        # vertex otherwise lets the jerk chatter between its bounds at the grid scale
+        m = np.arange(n - 3)
+        rm = np.maximum(r[m + 1], r[m + 2])
+        c = rm / (2.0 * ds * ds)
+        d3 = sp.csr_matrix((np.concatenate([-c, 3 * c, -3 * c, c]),
+                            (np.tile(m, 4), np.concatenate([m, m + 1, m + 2, m + 3]))),
+                           shape=(len(m), n))
+        eye = sp.identity(len(m), format="csr")
+        a_ub = sp.vstack([sp.hstack([a_ub, sp.csr_matrix((nrow, len(m)))]),
+                          sp.hstack([d3, -eye]), sp.hstack([-d3, -eye])], format="csr")
+        b_ub = np.concatenate([b_ub, np.zeros(2 * len(m))])
+        cost = np.concatenate([cost, np.full(len(m), lim.smooth)])
+        bounds = np.vstack([bounds, np.column_stack([np.zeros(len(m)),
+                                                     np.full(len(m), np.inf)])])
+    res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
     if res.status != 0:
         raise PlanningError(f"timing: the speed-profile LP failed ({res.message})")
-    return np.clip(res.x, 0.0, b_ref)
+    return np.clip(res.x[:n], 0.0, b_ref)
 
 
 def _cell_max_curvature(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
