@@ -84,6 +84,7 @@ class TimingConfig:
     #                                 "topp": reachability pass + one jerk LP (mission.topp)
     topp_smooth: float = 0.0        # "topp": LP penalty on the jerk's change (1e-4: fewer jerk
     #                                 peaks, ~3x the LP time; see docs/timing.md)
+    topp_trust_rounds: int = 0      # "topp": sequential-LP re-solves (b <= 1.21 b_prev)
 
 
 @dataclass(frozen=True)
@@ -348,7 +349,7 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                             f"acceleration at max_speed_m_s = {lim.max_speed_m_s:g} with "
                             f"drag_per_mass_1_s = {drag:g} (raise the tilt or lower the speed)")
     tl = ToppLimits(v_max=v_max, a_max=a_max, j_max=j_max, tilt_a=tilt_a, drag=drag,
-                    smooth=cfg.topp_smooth)
+                    smooth=cfg.topp_smooth, trust_rounds=cfg.topp_trust_rounds)
     stops = stop_points(path, tl, cfg.grid_m, cfg.stop_speed_m_s)
     parts = []
     for s0, s1 in zip(stops[:-1], stops[1:], strict=True):

@@ -67,6 +67,8 @@ class ToppLimits:
     jerk_share: float = 0.95    # and the jerk norm below this share (discretisation room)
     yaw_rate_max: float = math.inf   # travel-exact yaw: kappa_xy v <= this
     smooth: float = 0.0         # LP penalty on the jerk's change per cell (0: none)
+    trust_rounds: int = 0       # re-solves with b <= (1 + trust)^2 b_prev (sequential LP)
+    trust: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -343,6 +345,11 @@ def topp_profile(path: ArcLengthPath, cap: NDArray[np.float64], s: NDArray[np.fl
         cap2[lo:hi] = np.minimum(cap2[lo:hi], c_env * np.abs(s[lo:hi] - s[k]) ** (4.0 / 3.0))
     b_ref = reachable_b(cap2, ds, kappa, lim)
     b = jerk_limited_b(b_ref, ds, kappa, c3, lim)
+    for _ in range(lim.trust_rounds):
+        # trust region: with b <= (1 + trust)^2 b_prev the bound sqrt(b) <= sqrt(b_ref) is
+        # tighter where the jerk kept b below b_ref, so the next LP may go faster there
+        b = jerk_limited_b(np.minimum(b_ref, (1.0 + lim.trust) ** 2 * np.maximum(b, 1e-6)),
+                           ds, kappa, c3, lim)
     b[stops] = 0.0
     return time_law(s, b, stops, lim.jerk_share * lim.j_max)
 
