@@ -1,0 +1,529 @@
+"""Scripted MAVLink sessions that run unchanged against simlink and against PX4 SITL.
+
+Every session is a plain pymavlink ground station on a connection the client binds
+(``udpin:127.0.0.1:PORT``): PX4's API link sends to 127.0.0.1:14540+N, its GCS link to
+127.0.0.1:14550; simlink is served with ``udpout`` links to the same kind of ports
+(:func:`conformance_targets.simlink_target`). Each session records what a client can observe
+into a flat ``dict`` of JSON-able values, keyed by row name (``docs/conformance.md`` lists the
+rows, :mod:`conformance_rows` how two values are compared).
+
+All durations are in the *vehicle's* time: the ``time_boot_ms`` of the messages it sends, so a
+vehicle running at 5x real time, or slowed by a busy CPU, measures the same. Every wait is
+bounded in wall time as well.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mav
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "integration"))
+from mission_safety_session import Session  # noqa: E402
+
+from simlink.px4_modes import FlightMode  # noqa: E402
+
+#: the messages whose rates the report compares (per link)
+RATE_MESSAGES = ("HEARTBEAT", "SYS_STATUS", "EXTENDED_SYS_STATE", "ATTITUDE",
+                 "ATTITUDE_QUATERNION", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "ALTITUDE",
+                 "VFR_HUD", "GPS_RAW_INT", "BATTERY_STATUS", "HOME_POSITION", "ESTIMATOR_STATUS",
+                 "HIGHRES_IMU", "ODOMETRY", "SYSTEM_TIME", "MISSION_CURRENT", "TIMESYNC")
+
+#: parameters MAVSDK, QGroundControl and ``mission fly`` read (name → compared by type + value)
+CLIENT_PARAMS = (
+    "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_COMP_ID", "MAV_TYPE",
+    "MPC_XY_CRUISE", "MPC_XY_VEL_MAX", "MPC_Z_VEL_MAX_UP", "MPC_Z_VEL_MAX_DN", "MPC_TKO_SPEED",
+    "MPC_LAND_SPEED", "MPC_ACC_HOR", "MPC_ACC_UP_MAX", "MPC_ACC_DOWN_MAX", "MPC_JERK_AUTO",
+    "MPC_TILTMAX_AIR", "MPC_YAWRAUTO_MAX", "MPC_LAND_ALT1", "MPC_LAND_ALT2", "MPC_TKO_RAMP_T",
+    "COM_OF_LOSS_T", "COM_OBL_RC_ACT", "COM_DISARM_LAND", "COM_DISARM_PRFLT", "COM_RC_IN_MODE",
+    "COM_FAIL_ACT_T", "COM_SPOOLUP_TIME", "COM_ARM_WO_GPS", "COM_LOW_BAT_ACT",
+    "NAV_ACC_RAD", "NAV_DLL_ACT", "NAV_RCL_ACT", "NAV_MC_ALT_RAD",
+    "RTL_RETURN_ALT", "RTL_DESCEND_ALT", "RTL_LAND_DELAY", "RTL_MIN_DIST",
+    "MIS_TAKEOFF_ALT", "MIS_YAW_ERR", "MIS_DIST_1WP",
+    "GF_ACTION", "GF_MAX_HOR_DIST", "GF_MAX_VER_DIST",
+    "BAT1_N_CELLS", "BAT_LOW_THR", "BAT_CRIT_THR", "BAT_EMERGEN_THR",
+    "MAV_SIGN_CFG", "SDLOG_MODE",
+)
+
+MAV_CMD_DO_REPOSITION = 192
+MAV_CMD_DO_CHANGE_SPEED = 178
+MAV_CMD_REQUEST_MESSAGE = 512
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+FRAME_GLOBAL = 0
+FRAME_GLOBAL_INT = 5
+FRAME_GLOBAL_RELATIVE_ALT = 3
+FRAME_GLOBAL_RELATIVE_ALT_INT = 6
+_PARAM_TYPES = {1: "UINT8", 2: "INT8", 3: "UINT16", 4: "INT16", 5: "UINT32", 6: "INT32",
+                9: "REAL32", 10: "REAL64"}
+
+
+def mode_label(custom_mode: int) -> str:
+    """QGroundControl's name for a PX4 ``custom_mode`` (hex when unknown)."""
+    try:
+        return FlightMode.from_custom_mode(int(custom_mode)).label
+    except (ValueError, KeyError):
+        return f"0x{int(custom_mode):08x}"
+
+
+class Recorder(Session):
+    """A :class:`Session` that also keeps the vehicle clock, a mode/landed-state log, the
+    local position, mission progress and per-type message counts."""
+
+    #: like :class:`Session`'s, but EXTENDED_SYS_STATE (the landed state) stays on
+    NOISY_STREAMS = tuple(i for i in Session.NOISY_STREAMS
+                          if i != mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE)
+
+    def __init__(self, conn: Any, *, time_scale: float = 1.0):
+        super().__init__(conn, time_scale=time_scale)
+        self.vt_ms = 0.0
+        self.counts: dict[str, int] = {}
+        self.modes: list[tuple[float, str, bool]] = []
+        self.landed: list[tuple[float, int]] = []
+        self.pos: tuple[float, float, float, float] | None = None   # vt_s, x, y, z (NED)
+        self.trace: list[tuple[float, float, float, float]] = []
+        self.current: list[tuple[float, int, int | None]] = []
+        self.reached: list[tuple[float, int]] = []
+        self.home_amsl_m: float | None = None
+        self.global_pos: Any = None
+        self.last: dict[str, Any] = {}
+
+    @property
+    def vt_s(self) -> float:
+        return self.vt_ms / 1000.0
+
+    def _recv(self, timeout_s: float) -> Any:
+        m = super()._recv(timeout_s)
+        if m is None:
+            return None
+        kind = m.get_type()
+        if kind == "BAD_DATA":
+            return m
+        if m.get_srcSystem() == 255 or m.get_srcComponent() != 1:
+            return m   # ours, or another component (camera, gimbal): not the autopilot's
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+        self.last[kind] = m
+        tb = getattr(m, "time_boot_ms", None)
+        if isinstance(tb, int) and tb > self.vt_ms:
+            self.vt_ms = float(tb)
+        if kind == "HEARTBEAT" and m.type != mav.MAV_TYPE_GCS:
+            entry = (mode_label(m.custom_mode), bool(m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED))
+            if not self.modes or self.modes[-1][1:] != entry:
+                self.modes.append((self.vt_s, *entry))
+        elif kind == "EXTENDED_SYS_STATE":
+            if not self.landed or self.landed[-1][1] != m.landed_state:
+                self.landed.append((self.vt_s, int(m.landed_state)))
+        elif kind == "LOCAL_POSITION_NED":
+            self.pos = (m.time_boot_ms / 1000.0, m.x, m.y, m.z)
+            self.trace.append(self.pos)
+        elif kind == "MISSION_CURRENT":
+            state = getattr(m, "mission_state", None)
+            if not self.current or self.current[-1][1:] != (m.seq, state):
+                self.current.append((self.vt_s, int(m.seq), state))
+        elif kind == "MISSION_ITEM_REACHED":
+            self.reached.append((self.vt_s, int(m.seq)))
+        elif kind == "HOME_POSITION":
+            self.home_amsl_m = m.altitude / 1000.0
+        elif kind == "GLOBAL_POSITION_INT":
+            self.global_pos = m
+        return m
+
+    # -- waits in vehicle time ------------------------------------------------------------------
+    def until(self, pred, vehicle_s: float) -> bool:
+        """Receive until ``pred()`` (no argument) is true or ``vehicle_s`` of vehicle time
+        passed (wall guard: 5 s + 10x the nominal); whether ``pred`` became true."""
+        t0 = self.vt_s
+        deadline = time.monotonic() + 5.0 + 10.0 * vehicle_s / self.scale
+        while time.monotonic() < deadline:
+            if pred():
+                return True
+            self._recv(0.05)
+            if self.vt_s - t0 >= vehicle_s and self.vt_ms > 0:
+                return bool(pred())
+        return bool(pred())
+
+    def hold(self, vehicle_s: float) -> None:
+        self.until(lambda: False, vehicle_s)
+
+    @property
+    def alt_m(self) -> float:
+        return -self.pos[3] if self.pos else math.nan
+
+    @property
+    def mode(self) -> str | None:
+        return self.modes[-1][1] if self.modes else None
+
+    def modes_since(self, t_s: float) -> list[str]:
+        out: list[str] = []
+        for t, label, armed in self.modes:
+            if t >= t_s:
+                tag = f"{label}{'' if armed else ' (disarmed)'}"
+                if not out or out[-1] != tag:
+                    out.append(tag)
+        return out
+
+    # -- telemetry ------------------------------------------------------------------------------
+    def rates(self, vehicle_s: float) -> dict[str, float]:
+        """Messages per vehicle second of each type over ``vehicle_s``."""
+        self.hold(0.2)
+        c0, t0 = dict(self.counts), self.vt_s
+        self.hold(vehicle_s)
+        dt = max(self.vt_s - t0, 1e-3)
+        return {k: round((n - c0.get(k, 0)) / dt, 2) for k, n in sorted(self.counts.items())
+                if n - c0.get(k, 0) > 0}
+
+    # -- parameters -----------------------------------------------------------------------------
+    def read_param(self, name: str, timeout_s: float = 0.6) -> Any:
+        c = self.conn
+        for _ in range(2):
+            c.mav.param_request_read_send(c.target_system, c.target_component,
+                                          name.encode(), -1)
+            m = self.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name,
+                          timeout_s)
+            if m is not None:
+                return m
+        return None
+
+    def set_param(self, name: str, value: float, ptype: int) -> Any:
+        c = self.conn
+        c.mav.param_set_send(c.target_system, c.target_component, name.encode(), value, ptype)
+        return self.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name, 2.0)
+
+    def command_int(self, cmd: int, *p: float, frame: int = FRAME_GLOBAL,
+                    x: int = 0, y: int = 0, z: float = 0.0) -> int | None:
+        """COMMAND_INT (how MAVSDK sends DO_REPOSITION); the ACK result or None."""
+        c = self.conn
+        q = [*p, *[0.0] * (4 - len(p))]
+        for _ in range(3):
+            c.mav.command_int_send(c.target_system, c.target_component, frame, cmd, 0, 0,
+                                   *q, x, y, z)
+            ack = self.wait(lambda m: m.get_type() == "COMMAND_ACK" and m.command == cmd, 1.0)
+            if ack is not None:
+                return int(ack.result)
+        return None
+
+    # -- mission --------------------------------------------------------------------------------
+    def upload_items(self, items: list[tuple]) -> int | None:
+        """Upload ``(frame, cmd, p1..p4, lat_e7, lon_e7, alt)`` rows; MISSION_ACK type."""
+        c = self.conn
+        c.mav.mission_count_send(c.target_system, c.target_component, len(items), 0)
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            m = self.wait(lambda m: self._is_request(m) or m.get_type() == "MISSION_ACK",
+                          deadline - time.monotonic())
+            if m is None:
+                return None
+            if m.get_type() == "MISSION_ACK":
+                return int(m.type)
+            if 0 <= m.seq < len(items):
+                frame, cmd, p1, p2, p3, p4, lat, lon, alt = items[m.seq]
+                c.mav.mission_item_int_send(c.target_system, c.target_component, m.seq, frame,
+                                            cmd, 1 if m.seq == 0 else 0, 1, p1, p2, p3, p4,
+                                            lat, lon, alt, 0)
+        return None
+
+    def download_items(self) -> list[tuple[int, int]] | None:
+        """Download the mission: ``(frame, command)`` per item, None when it does not answer."""
+        c = self.conn
+        c.mav.mission_request_list_send(c.target_system, c.target_component, 0)
+        cnt = self.wait(lambda m: m.get_type() == "MISSION_COUNT", 3.0)
+        if cnt is None:
+            return None
+        out = []
+        for seq in range(cnt.count):
+            item = None
+            for _ in range(3):
+                c.mav.mission_request_int_send(c.target_system, c.target_component, seq, 0)
+                item = self.wait(lambda m, s=seq: m.get_type() == "MISSION_ITEM_INT"
+                                 and m.seq == s, 1.0)
+                if item is not None:
+                    break
+            if item is None:
+                return None
+            out.append((int(item.frame), int(item.command)))
+        c.mav.mission_ack_send(c.target_system, c.target_component, 0, 0)
+        return out
+
+
+def param_value(m: Any) -> float | int:
+    """A PARAM_VALUE's value: integer types are sent bytewise in the float (PX4's
+    MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE), reals rounded to 4 decimals."""
+    if m.param_type in (5, 6):
+        fmt = "<I" if m.param_type == 5 else "<i"
+        return struct.unpack(fmt, struct.pack("<f", m.param_value))[0]
+    return round(float(m.param_value), 4)
+
+
+def ftp(r: Recorder, opcode: int, path: bytes = b"", timeout_s: float = 1.0) -> list | None:
+    """One MAVLink FTP request; ``[opcode, req_opcode, nak error or None]`` of the answer
+    (128 ACK, 129 NAK) or None when none comes in ``timeout_s`` wall seconds."""
+    c = r.conn
+    r.ftp_seq = getattr(r, "ftp_seq", 0) + 10
+    payload = bytearray(251)
+    payload[0:2] = r.ftp_seq.to_bytes(2, "little")
+    payload[3] = opcode
+    payload[4] = len(path)
+    payload[12:12 + len(path)] = path
+    for _ in range(2):
+        c.mav.file_transfer_protocol_send(0, c.target_system, c.target_component,
+                                          list(payload))
+        m = r.wait(lambda m: m.get_type() == "FILE_TRANSFER_PROTOCOL"
+                   and bytes(m.payload)[5] == opcode, timeout_s)
+        if m is not None:
+            p = bytes(m.payload)
+            return [p[3], p[5], p[12] if p[3] == 129 else None]
+    return None
+
+
+def _e7(deg: float) -> int:
+    return int(round(deg * 1e7))
+
+
+def _offset(lat_deg: float, lon_deg: float, north_m: float, east_m: float) -> tuple[int, int]:
+    return (_e7(lat_deg + north_m / 111_320.0),
+            _e7(lon_deg + east_m / (111_320.0 * math.cos(math.radians(lat_deg)))))
+
+
+def link_session(r: Recorder, vehicle_s: float = 4.0) -> dict[str, Any]:
+    """Heartbeat identity and the stream rates a client sees on this link (no requests)."""
+    hb = r.wait(lambda m: m.get_type() == "HEARTBEAT" and m.type != mav.MAV_TYPE_GCS, 5.0)
+    rates = r.rates(vehicle_s)
+    out: dict[str, Any] = {"heartbeat": None if hb is None else
+                           {"type": hb.type, "autopilot": hb.autopilot,
+                            "mavlink_version": hb.mavlink_version}}
+    out["rates_hz"] = {k: rates.get(k, 0.0) for k in RATE_MESSAGES}
+    out["messages"] = sorted(rates)
+    out["total_hz"] = round(sum(rates.values()), 1)
+    return out
+
+
+def ground_session(r: Recorder) -> dict[str, Any]:
+    """On the ground, before arming: time to armable, an early ARM, commands, parameters."""
+    out: dict[str, Any] = {}
+    early = r.arm() if not r.prearm_ok else None
+    out["arm_before_ready"] = None if early is None else early.result
+    if early is not None and early.result == 0:
+        r.disarm()
+    ok = r.until(lambda: bool(r.prearm_ok), 60.0)
+    out["time_to_armable_s"] = round(r.vt_s, 1) if ok else None
+    # REQUEST_MESSAGE AUTOPILOT_VERSION (148) and an unknown id
+    a = r.command(MAV_CMD_REQUEST_MESSAGE, 148.0, vehicle_s=0.5)
+    out["request_message_ack"] = a.result
+    out["autopilot_version_sent"] = "AUTOPILOT_VERSION" in r.last
+    ver = r.last.get("AUTOPILOT_VERSION")
+    out["autopilot_capabilities"] = None if ver is None else int(ver.capabilities)
+    out["request_message_unknown_ack"] = r.command(MAV_CMD_REQUEST_MESSAGE, 60000.0,
+                                                   vehicle_s=0.2).result
+    # SET_MESSAGE_INTERVAL: ALTITUDE (141) at 4 Hz, then measured
+    out["set_message_interval_ack"] = r.command(MAV_CMD_SET_MESSAGE_INTERVAL, 141.0, 250000.0,
+                                                vehicle_s=0.3).result
+    out["set_message_interval_rate_hz"] = r.rates(3.0).get("ALTITUDE", 0.0)
+    # parameters: name → (type, value) or None when the vehicle does not have it
+    params: dict[str, Any] = {}
+    count = None
+    for name in CLIENT_PARAMS:
+        m = r.read_param(name)
+        if m is None:
+            params[name] = None
+            continue
+        count = int(m.param_count)
+        params[name] = [_PARAM_TYPES.get(m.param_type, str(m.param_type)),
+                        param_value(m)]
+    out["params"] = params
+    out["param_count"] = count
+    # MAVLink FTP: list "/" (3), reset sessions (2), an unknown opcode (0x55)
+    out["ftp_list_dir"] = ftp(r, 3, b"/")
+    out["ftp_reset_sessions"] = ftp(r, 2)
+    out["ftp_unknown_opcode"] = ftp(r, 0x55)
+    # battery on the ground
+    ss = r.last_sys_status
+    bs = r.last.get("BATTERY_STATUS")
+    out["battery"] = {
+        "sys_status_remaining_pct": None if ss is None else int(ss.battery_remaining),
+        "sys_status_voltage_valid": None if ss is None else ss.voltage_battery not in (0, 65535),
+        "battery_status_sent": bs is not None,
+        "battery_status_remaining_pct": None if bs is None else int(bs.battery_remaining),
+    }
+    return out
+
+
+def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any]:
+    """Arm, take off to 5 m, offboard loss, DO_CHANGE_SPEED, DO_REPOSITION, a mission, RTL."""
+    out: dict[str, Any] = {}
+    r.quiet_streams()
+    if r.home_amsl_m is None:
+        r.until(lambda: r.home_amsl_m is not None, 3.0)
+    g = r.global_pos
+    home_amsl = (r.home_amsl_m if r.home_amsl_m is not None
+                 else (g.alt - g.relative_alt) / 1000.0 if g is not None else 0.0)
+    # -- RTL_RETURN_ALT 12 m (PARAM_SET echo)
+    echo = r.set_param("RTL_RETURN_ALT", 12.0, mav.MAV_PARAM_TYPE_REAL32)
+    out["param_set_echo"] = None if echo is None else round(float(echo.param_value), 3)
+    # -- mission upload in frame 3 (GLOBAL_RELATIVE_ALT), download: frames back
+    lat1, lon1 = _offset(lat_deg, lon_deg, 15.0, 0.0)
+    lat2, lon2 = _offset(lat_deg, lon_deg, 15.0, 10.0)
+    f3 = FRAME_GLOBAL_RELATIVE_ALT
+    items = [(f3, 16, 0, 0.5, 0, math.nan, lat1, lon1, 5.0),
+             (f3, 16, 0, 0.5, 0, math.nan, lat2, lon2, 5.0)]
+    out["mission_upload_ack"] = r.upload_items(items)
+    dl = r.download_items()
+    out["mission_download_frames"] = None if dl is None else [f for f, _ in dl]
+    # -- arm + takeoff to 5 m; heights from where it stood at arm (PX4's local z drifts a
+    # few decimetres on the ground), distances from there too
+    t_arm = r.vt_s
+    z0 = r.alt_m
+    home_xy = (r.pos[1], r.pos[2])
+
+    def height() -> float:
+        return r.alt_m - z0
+    out["arm_ack"] = r.arm().result
+    out["takeoff_ack"] = r.command(22, 0, 0, 0, math.nan, math.nan, math.nan, home_amsl + 5.0,
+                                   vehicle_s=0.0).result
+    t_to = r.vt_s
+    lifted = r.until(lambda: height() > 0.3, 10.0)
+    out["liftoff_after_takeoff_s"] = round(r.vt_s - t_to, 2) if lifted else None
+    t_lift = r.vt_s
+    up = r.until(lambda: height() > 4.5, 20.0)
+    out["climb_0p3_to_4p5_s"] = round(r.vt_s - t_lift, 2) if up else None
+    r.hold(4.0)
+    out["takeoff_height_m"] = round(height(), 2)
+    out["modes_takeoff"] = r.modes_since(t_arm)
+    out["landed_states_takeoff"] = [s for t, s in r.landed if t >= t_arm]
+    # -- offboard: stream a setpoint here, switch, then stop streaming
+    x0, y0 = r.pos[1], r.pos[2]
+    mask = 0b0000_1111_1111_1000   # position only
+
+    def stream(n_s: float) -> None:
+        end = r.vt_s + n_s
+        while r.vt_s < end:
+            r.conn.mav.set_position_target_local_ned_send(
+                int(r.vt_ms), r.conn.target_system, r.conn.target_component, 1, mask,
+                x0, y0, -(z0 + 5.0), 0, 0, 0, 0, 0, 0, 0, 0)
+            r.until(lambda: False, 0.1)
+    stream(1.0)
+    out["offboard_mode_ack"] = r.command(176, 1.0, 6.0, 0.0, vehicle_s=0.0).result
+    stream(2.0)
+    out["offboard_entered"] = r.mode == "Offboard"
+    t_stop = r.vt_s
+    left = r.until(lambda: r.mode != "Offboard", 10.0)
+    out["offboard_loss_failsafe_s"] = round(r.vt_s - t_stop, 2) if left else None
+    out["offboard_loss_mode"] = r.mode
+    out["hold_mode_ack"] = r.command(176, 1.0, 4.0, 3.0, vehicle_s=2.0).result
+    # -- DO_CHANGE_SPEED, DO_REPOSITION 20 m east (COMMAND_INT as MAVSDK sends it)
+    out["change_speed_ack"] = r.command(MAV_CMD_DO_CHANGE_SPEED, 1.0, 3.0, -1.0,
+                                        vehicle_s=0.0).result
+    lat_r, lon_r = _offset(lat_deg, lon_deg, 0.0, 20.0)
+    t_rep = r.vt_s
+    e0 = r.pos[2]
+    out["reposition_ack"] = r.command_int(MAV_CMD_DO_REPOSITION, -1.0, 1.0, 0.0, math.nan,
+                                          frame=FRAME_GLOBAL_INT, x=lat_r, y=lon_r, z=home_amsl + 5.0)
+    moved = r.until(lambda: abs(r.pos[2] - 20.0) < 1.0, 25.0)
+    out["reposition_reached"] = moved
+    out["reposition_moved_east_m"] = round(r.pos[2] - e0, 1)
+    out["modes_reposition"] = r.modes_since(t_rep)
+    # -- the mission: Mission mode, progress, what happens at the last item
+    t_mis = r.vt_s
+    out["mission_mode_ack"] = r.command(176, 1.0, 4.0, 4.0, vehicle_s=0.0).result
+    n_reached = len(r.reached)
+    done = r.until(lambda: any(s == 1 for _, s in r.reached[n_reached:]), 40.0)
+    r.hold(3.0)
+    out["mission_finished"] = done
+    out["mission_reached_seqs"] = sorted({s for _, s in r.reached[n_reached:]})
+    out["mission_current_seq_state"] = [[s, st] for t, s, st in r.current if t >= t_mis]
+    out["modes_mission"] = r.modes_since(t_mis)
+    out["after_last_item_mode"] = r.mode
+    # -- RTL: climb to RTL_RETURN_ALT, return, descend, land, disarm
+    t_rtl = r.vt_s
+    n_trace = len(r.trace)
+    out["rtl_ack"] = r.command(20, vehicle_s=0.0).result
+    disarmed = r.until(lambda: r.armed is False, 90.0)
+    tr = r.trace[n_trace:]
+    out["rtl_disarmed"] = disarmed
+    out["rtl_max_height_m"] = round(max(-z - z0 for _, _, _, z in tr), 1) if tr else None
+    out["rtl_final_dist_m"] = round(math.hypot(r.pos[1] - home_xy[0], r.pos[2] - home_xy[1]), 1)
+    out["modes_rtl"] = r.modes_since(t_rtl)
+    landed = [(t, s) for t, s in r.landed if t >= t_rtl]
+    out["landed_states_rtl"] = [s for _, s in landed]
+    t_ground = next((t for t, s in landed if s == mav.MAV_LANDED_STATE_ON_GROUND), None)
+    t_disarm = next((t for t, _, armed in r.modes if t >= t_rtl and not armed), None)
+    t_touch = next((t for t, _, _, z in tr if -z - z0 < 0.3 and t > t_rtl + 1.0), None)
+    out["land_detect_s"] = (None if t_ground is None or t_touch is None
+                            else round(t_ground - t_touch, 2))
+    out["auto_disarm_after_landed_s"] = (None if t_ground is None or t_disarm is None
+                                         else round(t_disarm - t_ground, 2))
+    out["flight_texts"] = list(dict.fromkeys(r.texts))[-25:]
+    return out
+
+
+#: the mission commands QGroundControl's survey and camera sections and MAVSDK's mission
+#: plugin write (seq: what it is), flown from the ground: takeoff, speed, waypoint, yaw, delay,
+#: loiter time, camera and gimbal, a DO_JUMP back once, land
+QGC_MISSION = (
+    (22, "NAV_TAKEOFF 5 m"), (178, "DO_CHANGE_SPEED 3 m/s"), (16, "NAV_WAYPOINT 10 m N"),
+    (93, "NAV_DELAY 2 s"), (19, "NAV_LOITER_TIME 2 s"),
+    (206, "DO_SET_CAM_TRIGG_DIST 5 m"), (530, "SET_CAMERA_MODE"),
+    (1000, "DO_GIMBAL_MANAGER_PITCHYAW -45 deg"), (205, "DO_MOUNT_CONTROL"),
+    (16, "NAV_WAYPOINT 10 m N 10 m E"), (177, "DO_JUMP to 2, once"), (21, "NAV_LAND"),
+)
+
+
+def qgc_mission_items(lat_deg: float, lon_deg: float) -> list[tuple]:
+    """:data:`QGC_MISSION` as upload rows (frame, cmd, p1..p4, lat_e7, lon_e7, alt)."""
+    f3, f2 = FRAME_GLOBAL_RELATIVE_ALT, 2   # 2: MAV_FRAME_MISSION (commands without position)
+    la, lo = _offset(lat_deg, lon_deg, 0.0, 0.0)
+    la1, lo1 = _offset(lat_deg, lon_deg, 10.0, 0.0)
+    la2, lo2 = _offset(lat_deg, lon_deg, 10.0, 10.0)
+    nan = math.nan
+    return [
+        (f3, 22, 0, 0, 0, nan, la, lo, 5.0),
+        (f2, 178, 1, 3.0, -1, 0, 0, 0, 0.0),
+        (f3, 16, 0, 0.5, 0, nan, la1, lo1, 5.0),
+        (f2, 93, 2.0, -1, -1, -1, 0, 0, 0.0),
+        (f3, 19, 2.0, 0, 0, nan, la1, lo1, 5.0),
+        (f2, 206, 5.0, 0, 1, 0, 0, 0, 0.0),
+        (f2, 530, 0, 0, nan, nan, 0, 0, 0.0),
+        (f2, 1000, -45.0, 0, nan, nan, 0, 0, 0.0),
+        (f2, 205, -45.0, 0, 0, 0, 0, 0, 2.0),
+        (f3, 16, 0, 0.5, 0, nan, la2, lo2, 5.0),
+        (f2, 177, 2, 1, 0, 0, 0, 0, 0.0),
+        (f3, 21, 0, 0, 0, nan, la2, lo2, 0.0),
+    ]
+
+
+def qgc_mission_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any]:
+    """Upload :data:`QGC_MISSION`, Mission mode, arm: what is reached, in which order, whether
+    it lands and disarms at the end (run on the ground, disarmed, after the flight)."""
+    out: dict[str, Any] = {}
+    r.until(lambda: bool(r.prearm_ok), 15.0)
+    la, lo = _offset(lat_deg, lon_deg, 0.0, 0.0)
+    out["condition_yaw_upload_ack"] = r.upload_items(
+        [(FRAME_GLOBAL_RELATIVE_ALT, 22, 0, 0, 0, math.nan, la, lo, 5.0),
+         (2, 115, 90.0, 30.0, 1, 0, 0, 0, 0.0),
+         (FRAME_GLOBAL_RELATIVE_ALT, 21, 0, 0, 0, math.nan, la, lo, 0.0)])
+    out["upload_ack"] = r.upload_items(qgc_mission_items(lat_deg, lon_deg))
+    dl = r.download_items()
+    out["download_frames"] = None if dl is None else [f for f, _ in dl]
+    t0 = r.vt_s
+    n_reached, n_texts = len(r.reached), len(r.texts)
+    out["mission_mode_ack"] = r.command(176, 1.0, 4.0, 4.0, vehicle_s=0.5).result
+    out["arm_ack"] = r.arm().result
+    disarmed = r.until(lambda: r.armed is False and r.vt_s - t0 > 5.0, 100.0)
+    out["landed_and_disarmed"] = disarmed
+    out["duration_s"] = round(r.vt_s - t0, 1)
+    reached: list[int] = []
+    for _, s in r.reached[n_reached:]:
+        if not reached or reached[-1] != s:
+            reached.append(s)
+    out["reached_seqs"] = reached
+    seqs: list[int] = []
+    for t, s, _ in r.current:
+        if t >= t0 and (not seqs or seqs[-1] != s):
+            seqs.append(s)
+    out["current_seqs"] = seqs
+    out["modes"] = r.modes_since(t0)
+    out["texts"] = list(dict.fromkeys(r.texts[n_texts:]))[-15:]
+    return out
