@@ -7,7 +7,8 @@ the row's stated tolerance; :func:`rows` pairs a simlink and a PX4 observation.
 
 Tolerances (stated in ``docs/conformance.md`` too):
 
-- durations (``*_s``): ``max(0.5 s, 20 %)`` of PX4's value, in the vehicle's time;
+- durations (``*_s``): ``max(0.5 s, 20 %)`` of PX4's value, in the vehicle's time; those
+  that vary from run to run on PX4 itself (:data:`PX4_RANGES`): inside PX4's measured range;
 - altitudes and distances (``*_m``): 1.0 m;
 - stream rates (``*.rate_hz.*``): ``max(0.2 Hz, 15 %)``; a stream is either sent or not;
 - parameters: the same type, and the value within 1e-4 (relative);
@@ -23,10 +24,22 @@ from typing import Any
 #: rows that are observations only, listed but not compared (they cannot be "the same")
 INFO_ONLY = ("ground.param_count", "ground.params.MAV_SYS_ID", "api.total_hz", "gcs.total_hz",
              "api.messages", "gcs.messages", "flight.flight_texts", "qgc_mission.texts",
-             "ground.autopilot_capabilities", "api.extra_messages", "gcs.extra_messages")
+             "ground.autopilot_capabilities", "api.extra_messages", "gcs.extra_messages",
+             "at_speed.attitude_hz", "arming.first_refusal_texts",
+             "geofence.breach_texts",
+             "geofence.stopped_dist_from_home_m")
 
-#: durations with a wider tolerance (s): PX4's estimator settles in 12-16 s (measured, two runs)
-WIDE_S = {"ground.time_to_armable_s": 5.0}
+#: durations that vary from run to run on PX4 itself: "the same" means inside PX4's range,
+#: measured over four runs on 2026-12-17 (speed factor 5, min-max widened by ~10-20 %)
+PX4_RANGES: dict[str, tuple[float, float]] = {
+    "arming.time_to_armable_s": (3.5, 6.5),           # measured 4.5-5.1 s
+    "flight.liftoff_after_takeoff_s": (2.0, 4.5),     # 2.23-3.86 s
+    "flight.climb_0p3_to_4p5_s": (3.0, 6.5),          # 3.38-5.9 s
+    "flight.land_detect_s": (1.5, 8.0),               # 2.2-7.1 s
+    "flight.auto_disarm_after_landed_s": (1.5, 3.0),  # 1.9-2.57 s (COM_DISARM_LAND 2 s)
+    "flight.offboard_loss_failsafe_s": (4.5, 6.5),    # 5.1-5.82 s (COM_OF_LOSS_T 5 s)
+    "qgc_mission.duration_s": (50.0, 80.0),           # 54.9-73.8 s
+}
 
 #: why a row differs, for the rows where simlink is known to differ (prefix match)
 KNOWN_DIFFERENCES: dict[str, str] = {
@@ -43,24 +56,58 @@ KNOWN_DIFFERENCES: dict[str, str] = {
     "api.rates_hz.ODOMETRY": "simlink does not stream ODOMETRY",
     "api.rates_hz.SYSTEM_TIME": "simlink does not stream SYSTEM_TIME",
     "api.rates_hz.TIMESYNC": "PX4 starts TIMESYNC itself; simlink only answers it",
+    "at_speed.attitude_hz": "simlink's 50 Hz streams fall short when it runs faster than real "
+                            "time on a busy CPU (its rates rows are measured at speed 1)",
+    "api.rates_hz.LOCAL_POSITION_NED": "simlink's 30/50 Hz streams fall short of nominal on a "
+                                       "busy CPU even at speed 1 (measured 23-30 Hz)",
+    "api.rates_hz.GLOBAL_POSITION_INT": "PX4 50 Hz; simlink's 50 Hz stream falls short on a "
+                                        "busy CPU (measured 25-47.5 Hz)",
+    "api.rates_hz.ATTITUDE_QUATERNION": "PX4 50 Hz; simlink's 50 Hz stream falls short on a "
+                                        "busy CPU (measured 25-47.5 Hz)",
     "api.rates_hz.ATTITUDE": "PX4 SITL's onboard link sends ATTITUDE at 100 Hz",
-    "gcs.rates_hz.": "PX4 SITL's rc.mavlink raises some GCS-link streams above the NORMAL "
-                    "profile (ATTITUDE, positions at 50 Hz); simlink uses the NORMAL profile",
+    "gcs.rates_hz.": "PX4 SITL's GCS link streams well above the NORMAL profile (ATTITUDE, "
+                     "LOCAL_POSITION_NED, GLOBAL_POSITION_INT at 50 Hz, measured); simlink uses "
+                     "the NORMAL profile (issue 13, in progress: stream rates per link)",
     "flight.liftoff_after_takeoff_s": "PX4 spools up (COM_SPOOLUP_TIME) and ramps the takeoff "
-                                      "(MPC_TKO_RAMP_T); simlink lifts off at once (issue 13: "
-                                      "spool-up / land detector)",
+                                      "(MPC_TKO_RAMP_T); simlink lifts off at once (issue 13, "
+                                      "in progress: spool-up / land detector)",
     "flight.climb_0p3_to_4p5_s": "PX4's takeoff ramp (MPC_TKO_RAMP_T 3 s) makes the first "
                                  "metres slower",
     "flight.mission_download_frames": "PX4 returns items in the _INT frames (3 → 6); "
-                                      "simlink returns what it was given (issue 13)",
-    "flight.reposition": "DO_REPOSITION unsupported in simlink (issue 13)",
-    "flight.modes_reposition": "DO_REPOSITION unsupported in simlink (issue 13)",
-    "flight.change_speed_ack": "DO_CHANGE_SPEED unsupported in simlink (issue 13)",
+                                      "simlink returns what it was given (issue 13, in "
+                                      "progress)",
+    "flight.reposition": "DO_REPOSITION unsupported in simlink (issue 13, in progress)",
+    "flight.modes_reposition": "DO_REPOSITION unsupported in simlink (issue 13, in progress)",
+    "flight.change_speed_ack": "DO_CHANGE_SPEED unsupported in simlink (issue 13, in progress)",
     "flight.offboard_loss": "PX4 SITL's COM_OF_LOSS_T default is 5 s (simlink: 1 s) and "
                             "without RC PX4 returns (RTL); simlink holds",
-    "flight.land_detect_s": "PX4's land detector needs ~several seconds of no motion "
-                            "(issue 13: land detector timing)",
+    "flight.land_detect_s": "PX4's land detector confirms the landing ~3 s after touchdown, "
+                            "simlink's in under 1 s (issue 13, in progress: land detector)",
     "flight.landed_states_rtl": "simlink does not report MAV_LANDED_STATE_LANDING",
+    "arming.": "PX4 refuses to arm until its estimator settles (\"heading estimate not "
+               "stable\", ~15 s after boot); simlink has no estimator and arms at once "
+               "(deliberate: tests and benchmarks start flying immediately)",
+    "geofence.": "simlink has no geofence (no GF_* parameters): it flies through the fence; "
+                 "PX4 holds at the breach (GF_ACTION 2)",
+    "api.rates_hz.GPS_RAW_INT": "PX4 sends GPS_RAW_INT per new fix of SIH's simulated GPS "
+                                "(measured ~8 Hz); simlink at the 10 Hz stream rate",
+    "ground.ftp_": "simlink does not answer MAVLink FTP at all (issue 13, in progress: FTP or a "
+                   "clean NAK); PX4 ACKs ListDirectory / ResetSessions and NAKs an unknown "
+                   "opcode with UnknownCommand (7)",
+    "flight.mission_current_seq_state": "simlink's MISSION_CURRENT has no mission_state (0, "
+                                        "unknown) and skips seq 0 here; PX4 reports 3 (active) "
+                                        "then 5 (complete)",
+    "flight.modes_mission": "after the last waypoint PX4 switches to Hold (\"Mission finished, "
+                            "loitering\"); simlink stays in Mission mode, holding there",
+    "flight.after_last_item_mode": "after the last waypoint PX4 switches to Hold; simlink "
+                                   "stays in Mission mode, holding there",
+    "flight.modes_rtl": "landed and disarmed, PX4 reports Hold; simlink stays in Return",
+    "qgc_mission.condition_yaw_upload_ack": "PX4 v1.18 refuses CONDITION_YAW in a mission "
+                                            "(MAV_MISSION_UNSUPPORTED, 3); simlink accepts it",
+    "qgc_mission.download_frames": "PX4 returns positional items in the _INT frames (3 → 6); "
+                                   "simlink returns what it was given (issue 13, in progress)",
+    "qgc_mission.": "simlink stops the mission at NAV_DELAY (93) and holds (issue 13, in "
+                    "progress: NAV_DELAY, LOITER_TIME, DO_JUMP, camera and gimbal items)",
 }
 
 
@@ -92,8 +139,9 @@ def tolerance(name: str) -> str:
     leaf = name.rsplit(".", 1)[-1]
     if ".rates_hz." in name or leaf.endswith("_hz"):
         return "max(0.2 Hz, 15 %)"
-    if name in WIDE_S:
-        return f"{WIDE_S[name]:g} s"
+    if name in PX4_RANGES:
+        lo, hi = PX4_RANGES[name]
+        return f"in PX4's range {lo:g}-{hi:g} s"
     if ".params." in name:
         return "type equal, value 1e-4 rel"
     if leaf.endswith("_s"):
@@ -120,8 +168,9 @@ def compare(name: str, sim: Any, px4: Any) -> bool:
         return sim[0] == px4[0] and math.isclose(float(sim[1]), float(px4[1]), rel_tol=1e-4,
                                                  abs_tol=1e-6)
     if _num(sim) and _num(px4):
-        if name in WIDE_S:
-            return abs(sim - px4) <= WIDE_S[name]
+        if name in PX4_RANGES:
+            lo, hi = PX4_RANGES[name]
+            return lo <= sim <= hi
         if leaf.endswith("_s"):
             return abs(sim - px4) <= max(0.5, 0.2 * abs(px4))
         if leaf.endswith("_m"):

@@ -91,6 +91,12 @@ class Recorder(Session):
         self.home_amsl_m: float | None = None
         self.global_pos: Any = None
         self.last: dict[str, Any] = {}
+        self.timed_texts: list[tuple[float, str]] = []
+
+    def _statustext(self, m: Any) -> None:
+        n = len(self.texts)
+        super()._statustext(m)
+        self.timed_texts.extend((self.vt_s, t) for t in self.texts[n:])
 
     @property
     def vt_s(self) -> float:
@@ -103,8 +109,8 @@ class Recorder(Session):
         kind = m.get_type()
         if kind == "BAD_DATA":
             return m
-        if m.get_srcSystem() == 255 or m.get_srcComponent() != 1:
-            return m   # ours, or another component (camera, gimbal): not the autopilot's
+        if (m.get_srcSystem() != self.conn.target_system or m.get_srcComponent() != 1):
+            return m   # ours, another vehicle's (PX4s share 14550) or another component's
         self.counts[kind] = self.counts.get(kind, 0) + 1
         self.last[kind] = m
         tb = getattr(m, "time_boot_ms", None)
@@ -301,15 +307,35 @@ def link_session(r: Recorder, vehicle_s: float = 4.0) -> dict[str, Any]:
     return out
 
 
+def armable_session(r: Recorder, vehicle_s: float = 40.0) -> dict[str, Any]:
+    """From connect (right after boot): ARM once per vehicle second until accepted (then
+    disarm): the first refusal, the vehicle time of the accepted one, the pre-arm bit meanwhile."""
+    out: dict[str, Any] = {"first_arm_refusal": None, "first_refusal_texts": [],
+                           "prearm_bit_while_refused": None}
+    r.until(lambda: r.last_sys_status is not None, 5.0)
+    t_end = r.vt_s + vehicle_s
+    accepted = None
+    while r.vt_s < t_end:
+        a = r.command(400, 1.0, vehicle_s=0.0)
+        if a.result == 0:
+            accepted = r.vt_s
+            r.disarm()
+            break
+        if out["first_arm_refusal"] is None:
+            out["first_arm_refusal"] = a.result
+            out["prearm_bit_while_refused"] = r.prearm_ok
+        r.hold(1.0)
+        out["first_refusal_texts"] = out["first_refusal_texts"] or [
+            t.strip() for t in a.texts + tuple(r.texts[-3:]) if "arm" in t.lower()
+            or "fail" in t.lower()][:2]
+    out["time_to_armable_s"] = None if accepted is None else round(accepted, 1)
+    r.hold(1.0)
+    return out
+
+
 def ground_session(r: Recorder) -> dict[str, Any]:
     """On the ground, before arming: time to armable, an early ARM, commands, parameters."""
     out: dict[str, Any] = {}
-    early = r.arm() if not r.prearm_ok else None
-    out["arm_before_ready"] = None if early is None else early.result
-    if early is not None and early.result == 0:
-        r.disarm()
-    ok = r.until(lambda: bool(r.prearm_ok), 60.0)
-    out["time_to_armable_s"] = round(r.vt_s, 1) if ok else None
     # REQUEST_MESSAGE AUTOPILOT_VERSION (148) and an unknown id
     a = r.command(MAV_CMD_REQUEST_MESSAGE, 148.0, vehicle_s=0.5)
     out["request_message_ack"] = a.result
@@ -420,7 +446,8 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
     t_rep = r.vt_s
     e0 = r.pos[2]
     out["reposition_ack"] = r.command_int(MAV_CMD_DO_REPOSITION, -1.0, 1.0, 0.0, math.nan,
-                                          frame=FRAME_GLOBAL_INT, x=lat_r, y=lon_r, z=home_amsl + 5.0)
+                                          frame=FRAME_GLOBAL_INT, x=lat_r, y=lon_r,
+                                          z=home_amsl + 5.0)
     moved = r.until(lambda: abs(r.pos[2] - 20.0) < 1.0, 25.0)
     out["reposition_reached"] = moved
     out["reposition_moved_east_m"] = round(r.pos[2] - e0, 1)
@@ -449,13 +476,20 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
     landed = [(t, s) for t, s in r.landed if t >= t_rtl]
     out["landed_states_rtl"] = [s for _, s in landed]
     t_ground = next((t for t, s in landed if s == mav.MAV_LANDED_STATE_ON_GROUND), None)
-    t_disarm = next((t for t, _, armed in r.modes if t >= t_rtl and not armed), None)
-    t_touch = next((t for t, _, _, z in tr if -z - z0 < 0.3 and t > t_rtl + 1.0), None)
+    # the disarm STATUSTEXT (HEARTBEAT comes at 1 Hz only), else the heartbeat
+    t_disarm = next((t for t, txt in r.timed_texts if t_ground is not None and t >= t_ground
+                     and "disarm" in txt.lower()), None)
+    if t_disarm is None:
+        t_disarm = next((t for t, _, armed in r.modes if t >= t_rtl and not armed), None)
+    # touchdown: first within 0.3 m of where it came to rest (PX4's local z drifts)
+    z_rest = tr[-1][3] if tr else math.nan
+    t_touch = next((t for t, _, _, z in tr if abs(z - z_rest) < 0.3 and t > t_rtl + 1.0), None)
     out["land_detect_s"] = (None if t_ground is None or t_touch is None
                             else round(t_ground - t_touch, 2))
     out["auto_disarm_after_landed_s"] = (None if t_ground is None or t_disarm is None
                                          else round(t_disarm - t_ground, 2))
     out["flight_texts"] = list(dict.fromkeys(r.texts))[-25:]
+    r.home_xy = home_xy
     return out
 
 
@@ -526,4 +560,46 @@ def qgc_mission_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str
     out["current_seqs"] = seqs
     out["modes"] = r.modes_since(t0)
     out["texts"] = list(dict.fromkeys(r.texts[n_texts:]))[-15:]
+    return out
+
+
+def geofence_session(r: Recorder, home_xy: tuple[float, float]) -> dict[str, Any]:
+    """GF_MAX_HOR_DIST 15 m, take off, fly OFFBOARD east at 3 m/s to 30 m from home: the
+    breach action (the mode it leaves Offboard for), where it stops (distance from home
+    ``home_xy``, local NED), the texts; then land (run on the ground, disarmed)."""
+    out: dict[str, Any] = {}
+    echo = r.set_param("GF_MAX_HOR_DIST", 15.0, mav.MAV_PARAM_TYPE_REAL32)
+    out["param_set_echo"] = None if echo is None else round(float(echo.param_value), 3)
+    r.hold(1.0)
+    r.until(lambda: bool(r.prearm_ok), 15.0)
+    z0 = r.pos[3]
+    out["arm_ack"] = r.arm().result
+    r.command(22, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
+    r.until(lambda: z0 - r.pos[3] > 2.0, 20.0)
+    r.hold(2.0)
+
+    def from_home() -> float:
+        return math.hypot(r.pos[1] - home_xy[0], r.pos[2] - home_xy[1])
+    mask = 0b0000_1111_1111_1000
+    t0, n_texts = r.vt_s, len(r.texts)
+    entered = False
+    while r.vt_s - t0 < 30.0:
+        r.conn.mav.set_position_target_local_ned_send(
+            int(r.vt_ms), r.conn.target_system, r.conn.target_component, 1, mask,
+            home_xy[0], home_xy[1] + min(30.0, 3.0 * (r.vt_s - t0)), z0 - 3.0,
+            0, 0, 0, 0, 0, 0, 0, 0)
+        if not entered and r.vt_s - t0 > 1.0:
+            out["offboard_ack"] = r.command(176, 1.0, 6.0, 0.0, vehicle_s=0.0).result
+            entered = True
+        r.until(lambda: False, 0.1)
+        if entered and r.vt_s - t0 > 3.0 and r.mode != "Offboard":
+            break
+    out["breach_mode"] = r.mode
+    r.hold(4.0)
+    d = from_home()
+    out["stopped_dist_from_home_m"] = round(d, 1)
+    out["stopped_short_of_30m"] = d <= 26.0   # PX4: 22-28 m (braking past the 15 m fence)
+    out["breach_texts"] = [t.strip() for t in r.texts[n_texts:]][:4]
+    r.command(21, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
+    out["landed_after"] = r.until(lambda: r.armed is False, 40.0)
     return out
