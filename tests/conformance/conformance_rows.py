@@ -10,7 +10,8 @@ Tolerances (stated in ``docs/conformance.md`` too):
 - durations (``*_s``): ``max(0.5 s, 20 %)`` of PX4's value, in the vehicle's time; those
   that vary from run to run on PX4 itself (:data:`PX4_RANGES`): inside PX4's measured range;
 - altitudes and distances (``*_m``): 1.0 m;
-- stream rates (``*.rate_hz.*``): ``max(0.2 Hz, 15 %)``; a stream is either sent or not;
+- stream rates (``*.rates_hz.*``): ``max(0.3 Hz, 15 %)`` (a 1 Hz stream counted over 4 s
+  reads 0.75-1.25); a stream is sent by both or by neither;
 - parameters: the same type, and the value within 1e-4 (relative);
 - everything else (ACK results, modes, frames, sequences, sets): exactly equal.
 """
@@ -23,7 +24,8 @@ from typing import Any
 
 #: rows that are observations only, listed but not compared (they cannot be "the same")
 INFO_ONLY = ("ground.param_count", "ground.params.MAV_SYS_ID", "api.total_hz", "gcs.total_hz",
-             "api.messages", "gcs.messages", "flight.flight_texts", "qgc_mission.texts",
+             "api.messages", "gcs.messages", "flight.flight_texts", "qgc_mission.texts", "qgc_mission.reached_seqs",
+             "qgc_mission.current_seqs",
              "ground.autopilot_capabilities", "api.extra_messages", "gcs.extra_messages",
              "at_speed.attitude_hz", "arming.first_refusal_texts",
              "geofence.breach_texts",
@@ -39,6 +41,7 @@ PX4_RANGES: dict[str, tuple[float, float]] = {
     "flight.auto_disarm_after_landed_s": (1.5, 3.0),  # 1.9-2.57 s (COM_DISARM_LAND 2 s)
     "flight.offboard_loss_failsafe_s": (4.5, 6.5),    # 5.1-5.82 s (COM_OF_LOSS_T 5 s)
     "qgc_mission.duration_s": (50.0, 80.0),           # 54.9-73.8 s
+    "flight.rtl_max_height_m": (10.5, 13.5),          # 11.1-12.8 m (RTL_RETURN_ALT 12 m)
 }
 
 #: why a row differs, for the rows where simlink is known to differ (prefix match)
@@ -138,10 +141,10 @@ def tolerance(name: str) -> str:
     """The tolerance of row ``name`` in words."""
     leaf = name.rsplit(".", 1)[-1]
     if ".rates_hz." in name or leaf.endswith("_hz"):
-        return "max(0.2 Hz, 15 %)"
+        return "max(0.3 Hz, 15 %)"
     if name in PX4_RANGES:
         lo, hi = PX4_RANGES[name]
-        return f"in PX4's range {lo:g}-{hi:g} s"
+        return f"in PX4's range {lo:g}-{hi:g} {'m' if name.endswith('_m') else 's'}"
     if ".params." in name:
         return "type equal, value 1e-4 rel"
     if leaf.endswith("_s"):
@@ -161,16 +164,16 @@ def compare(name: str, sim: Any, px4: Any) -> bool:
     if (".rates_hz." in name or leaf.endswith("_hz")) and _num(sim) and _num(px4):
         if (sim == 0) != (px4 == 0):
             return False
-        return abs(sim - px4) <= max(0.2, 0.15 * abs(px4))
+        return abs(sim - px4) <= max(0.3, 0.15 * abs(px4))
     if ".params." in name:
         if sim is None or px4 is None:
             return sim is None and px4 is None
         return sim[0] == px4[0] and math.isclose(float(sim[1]), float(px4[1]), rel_tol=1e-4,
                                                  abs_tol=1e-6)
+    if name in PX4_RANGES:
+        lo, hi = PX4_RANGES[name]
+        return _num(sim) and lo <= sim <= hi
     if _num(sim) and _num(px4):
-        if name in PX4_RANGES:
-            lo, hi = PX4_RANGES[name]
-            return lo <= sim <= hi
         if leaf.endswith("_s"):
             return abs(sim - px4) <= max(0.5, 0.2 * abs(px4))
         if leaf.endswith("_m"):

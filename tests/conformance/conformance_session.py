@@ -445,6 +445,10 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
     lat_r, lon_r = _offset(lat_deg, lon_deg, 0.0, 20.0)
     t_rep = r.vt_s
     e0 = r.pos[2]
+    # MAV_FRAME_GLOBAL (0) first: PX4 answers 9 (UNSUPPORTED_MAV_FRAME), frame 5 is accepted
+    out["reposition_frame0_ack"] = r.command_int(MAV_CMD_DO_REPOSITION, -1.0, 1.0, 0.0,
+                                                 math.nan, frame=FRAME_GLOBAL, x=lat_r,
+                                                 y=lon_r, z=home_amsl + 5.0)
     out["reposition_ack"] = r.command_int(MAV_CMD_DO_REPOSITION, -1.0, 1.0, 0.0, math.nan,
                                           frame=FRAME_GLOBAL_INT, x=lat_r, y=lon_r,
                                           z=home_amsl + 5.0)
@@ -558,6 +562,11 @@ def qgc_mission_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str
         if t >= t0 and (not seqs or seqs[-1] != s):
             seqs.append(s)
     out["current_seqs"] = seqs
+    # the positional items (waypoints 2 and 9, land 11): short DO items and the 2 s loiter are
+    # not always seen at MISSION_CURRENT's 1 Hz (measured on PX4), the waypoints always are
+    out["waypoints_reached"] = [s for s in reached if s in (2, 9, 11)]
+    out["waypoints_current"] = [s for i, s in enumerate(seqs) if s in (2, 9, 11)
+                                and (i == 0 or seqs[i - 1] != s)]
     out["modes"] = r.modes_since(t0)
     out["texts"] = list(dict.fromkeys(r.texts[n_texts:]))[-15:]
     return out

@@ -9,9 +9,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import conformance_rows as cr  # noqa: E402
 
 
+def test_noisy_px4_timings_compare_against_px4s_range():
+    lo, hi = cr.PX4_RANGES["flight.land_detect_s"]
+    assert cr.compare("flight.land_detect_s", (lo + hi) / 2, 100.0)
+    assert not cr.compare("flight.land_detect_s", lo - 0.1, lo)
+    assert not cr.compare("flight.land_detect_s", None, lo)
+
+
 def test_durations_within_half_a_second_or_twenty_percent():
-    assert cr.compare("flight.land_detect_s", 2.4, 2.86)
-    assert not cr.compare("flight.land_detect_s", 0.9, 2.86)
     assert cr.compare("flight.qgc_duration_s", 60.0, 70.0)
     assert not cr.compare("flight.qgc_duration_s", 50.0, 70.0)
 
@@ -20,6 +25,7 @@ def test_rates_within_fifteen_percent_and_sent_by_both_or_neither():
     assert cr.compare("api.rates_hz.ATTITUDE", 45.0, 50.0)
     assert not cr.compare("api.rates_hz.ATTITUDE", 25.0, 50.0)
     assert not cr.compare("api.rates_hz.TIMESYNC", 0.0, 0.1)
+    assert cr.compare("gcs.rates_hz.MISSION_CURRENT", 0.75, 1.0)
     assert cr.compare("api.rates_hz.HEARTBEAT", 0.9, 1.0)
 
 
