@@ -50,6 +50,39 @@ def _fmt(v: Any) -> str:
     return str(v).replace("|", "\\|").replace("\t", " ")
 
 
+#: facts the runs showed that are easy to get wrong (each is a row below)
+NOTES = (
+    "- PX4 refuses `CONDITION_YAW` (115) in a mission upload (MISSION_ACK 3, "
+    "MAV_MISSION_UNSUPPORTED); simlink accepts it. NAV_DELAY, LOITER_TIME, DO_JUMP, "
+    "DO_SET_CAM_TRIGG_DIST, SET_CAMERA_MODE (frame 2; frame 0 is refused), "
+    "DO_GIMBAL_MANAGER_PITCHYAW, DO_MOUNT_CONTROL and DO_CHANGE_SPEED are accepted and flown.",
+    "- DO_REPOSITION as COMMAND_INT in MAV_FRAME_GLOBAL (0) → PX4 answers 9 "
+    "(UNSUPPORTED_MAV_FRAME); in MAV_FRAME_GLOBAL_INT (5) it is accepted and flown.",
+    "- PX4 SITL's GCS link (14550) is not at the NORMAL profile: ATTITUDE, ATTITUDE_QUATERNION, "
+    "LOCAL_POSITION_NED and GLOBAL_POSITION_INT at 50 Hz, ~370 messages/s in all; every PX4 "
+    "instance sends there (a client must filter by system id; PX4 SITL's MAV_SYS_ID is 1 + "
+    "instance).",
+    "- PX4 SITL's COM_OF_LOSS_T default is 5 s, and without RC an offboard loss ends in Return; "
+    "simlink's default is 1 s and it holds.",
+    "- After the last mission waypoint PX4 switches to Hold (\"Mission finished, loitering\"); "
+    "MISSION_CURRENT.mission_state goes 3 (active) → 5 (complete). After an RTL landing and "
+    "disarm PX4 reports Hold.",
+    "- MAVLink FTP: PX4 ACKs ListDirectory and ResetSessions and NAKs an unknown opcode with "
+    "error 7 (UnknownCommand) at once.",
+    "- PX4 takes 4–5 s of its time from boot to armable here (first ARM: TEMPORARILY_REJECTED, "
+    "\"heading estimate not stable\"); its land detector confirms a landing 2–7 s after "
+    "touchdown; both vary from run to run, so those rows compare against PX4's measured range.",
+)
+
+
+def _groups(rows: list[cr.Row]) -> dict[str, list[int]]:
+    out: dict[str, list[int]] = {}
+    for r in rows:
+        n = out.setdefault(r.name.split(".", 1)[0], [0, 0, 0])
+        n[2 if r.same is None else 0 if r.same else 1] += 1
+    return out
+
+
 def report(rows: list[cr.Row], meta: dict[str, Any]) -> str:
     """The Markdown report."""
     compared = [r for r in rows if r.same is not None]
@@ -92,14 +125,28 @@ def report(rows: list[cr.Row], meta: dict[str, Any]) -> str:
         "DO_CHANGE_SPEED, waypoints, NAV_DELAY, LOITER_TIME, camera trigger distance, camera "
         "mode, gimbal manager pitch/yaw, DO_MOUNT_CONTROL, DO_JUMP back once, land) flown from "
         "the ground in Mission mode; and a mission with CONDITION_YAW uploaded.",
-        "5. *geofence*: GF_MAX_HOR_DIST 15 m (GF_ACTION default), take off, OFFBOARD setpoint "
-        "30 m east: the mode after the breach, how far it got, then land.",
+        "5. *geofence*: GF_MAX_HOR_DIST 15 m (GF_ACTION default), take off, OFFBOARD setpoints "
+        "moving east at 3 m/s to 30 m: the mode after the breach, where it stopped, then land.",
         "",
         "Times are the vehicle's (`time_boot_ms`), so both run at any speed factor. "
         "Tolerances: durations max(0.5 s, 20 %), altitudes/distances 1.0 m, rates "
-        "max(0.2 Hz, 15 %) (and a stream is sent by both or neither), parameters the same type "
-        "and value; everything else equal. Not measured yet: MAVSDK sessions (the same "
+        "max(0.3 Hz, 15 %) (and a stream is sent by both or neither), parameters the same type "
+        "and value; everything else equal. Durations and heights that vary from run to run on "
+        "PX4 itself (spool-up, climb, land detection, auto-disarm, offboard-loss delay, time to "
+        "armable, RTL height, mission duration) are the same when inside PX4's range measured "
+        "over four runs (`conformance_rows.PX4_RANGES`). "
+        "Not measured yet: MAVSDK sessions (the same "
         "commands are sent as MAVSDK sends them), the GCS-link rows when 14550 is busy.",
+        "",
+        "## By session",
+        "",
+        "| session | same | different | info |",
+        "|---|---|---|---|",
+        *[f"| {g} | {n[0]} | {n[1]} | {n[2]} |" for g, n in _groups(rows).items()],
+        "",
+        "## What the measurements showed (2026-12-17, PX4 v1.18-dev)",
+        "",
+        *NOTES,
         "",
         "## Rows",
         "",

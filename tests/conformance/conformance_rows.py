@@ -23,18 +23,18 @@ from dataclasses import dataclass
 from typing import Any
 
 #: rows that are observations only, listed but not compared (they cannot be "the same")
-INFO_ONLY = ("ground.param_count", "ground.params.MAV_SYS_ID", "api.total_hz", "gcs.total_hz",
-             "api.messages", "gcs.messages", "flight.flight_texts", "qgc_mission.texts", "qgc_mission.reached_seqs",
-             "qgc_mission.current_seqs",
-             "ground.autopilot_capabilities", "api.extra_messages", "gcs.extra_messages",
-             "at_speed.attitude_hz", "arming.first_refusal_texts",
-             "geofence.breach_texts",
-             "geofence.stopped_dist_from_home_m")
+INFO_ONLY = (
+    "ground.param_count", "ground.params.MAV_SYS_ID", "api.total_hz", "gcs.total_hz",
+    "api.messages", "gcs.messages", "flight.flight_texts", "qgc_mission.texts",
+    "qgc_mission.reached_seqs", "qgc_mission.current_seqs", "ground.autopilot_capabilities",
+    "api.extra_messages", "gcs.extra_messages", "at_speed.attitude_hz",
+    "arming.first_refusal_texts", "geofence.breach_texts", "geofence.stopped_dist_from_home_m",
+)
 
 #: durations that vary from run to run on PX4 itself: "the same" means inside PX4's range,
 #: measured over four runs on 2026-12-17 (speed factor 5, min-max widened by ~10-20 %)
 PX4_RANGES: dict[str, tuple[float, float]] = {
-    "arming.time_to_armable_s": (3.5, 6.5),           # measured 4.5-5.1 s
+    "arming.time_to_armable_s": (3.0, 7.0),           # measured 3.8-5.1 s
     "flight.liftoff_after_takeoff_s": (2.0, 4.5),     # 2.23-3.86 s
     "flight.climb_0p3_to_4p5_s": (3.0, 6.5),          # 3.38-5.9 s
     "flight.land_detect_s": (1.5, 8.0),               # 2.2-7.1 s
@@ -88,8 +88,8 @@ KNOWN_DIFFERENCES: dict[str, str] = {
                             "simlink's in under 1 s (issue 13, in progress: land detector)",
     "flight.landed_states_rtl": "simlink does not report MAV_LANDED_STATE_LANDING",
     "arming.": "PX4 refuses to arm until its estimator settles (\"heading estimate not "
-               "stable\", ~15 s after boot); simlink has no estimator and arms at once "
-               "(deliberate: tests and benchmarks start flying immediately)",
+               "stable\", 4-5 s of its time after boot here); simlink has no estimator and "
+               "arms at once (deliberate: tests and benchmarks start flying immediately)",
     "geofence.": "simlink has no geofence (no GF_* parameters): it flies through the fence; "
                  "PX4 holds at the breach (GF_ACTION 2)",
     "api.rates_hz.GPS_RAW_INT": "PX4 sends GPS_RAW_INT per new fix of SIH's simulated GPS "

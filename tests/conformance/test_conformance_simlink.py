@@ -2,10 +2,10 @@
 
 The expected values are PX4's own, measured by ``bench/conformance.py --pin`` and written down in
 ``px4_reference.py`` (its header names the date and the PX4 version). Only the rows where simlink
-was measured the same are pinned here (``SAME_ROWS``); every other row is listed, with its reason,
-in ``docs/conformance.md`` (``conformance_rows.KNOWN_DIFFERENCES``). When simlink closes a gap, rerun
-the bench with ``--pin`` and the row joins ``SAME_ROWS``. The same sessions run against PX4 in
-``tests/px4/test_px4_conformance.py``.
+was measured the same are pinned here (``SAME_ROWS``); every other row is listed, with its
+reason, in ``docs/conformance.md`` (``conformance_rows.KNOWN_DIFFERENCES``). When simlink closes
+a gap, rerun the bench with ``--pin`` and the row joins ``SAME_ROWS``. The same sessions run
+against PX4 in ``tests/px4/test_px4_conformance.py``.
 """
 
 from __future__ import annotations
