@@ -98,8 +98,9 @@ def report(rows: list[cr.Row], meta: dict[str, Any]) -> str:
         "PX4 is the reference: where they differ, PX4 is right.",
         "",
         f"- run: {meta['date']}, speed factor {meta['speed']:g} for both, wall "
-        f"{meta['wall_s']:.0f} s (simlink {meta['wall_simlink_s']:.0f} s, PX4 "
-        f"{meta['wall_px4_s']:.0f} s)",
+        f"{meta['wall_s']:.0f} s" + ("" if meta.get("wall_simlink_s") is None else
+                                      f" (simlink {meta['wall_simlink_s']:.0f} s, PX4 "
+                                      f"{meta['wall_px4_s']:.0f} s)"),
         f"- reference: {PX4_VERSION}, paper airframe (SIH), home {ct.HOME}",
         f"- PX4 GCS link (14550) measured: {'yes' if meta['gcs_measured'] else 'no (port busy)'}",
         f"- **{same} same, {len(diff)} different** of {len(compared)} compared rows "
@@ -183,10 +184,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--speed", type=float, default=5.0)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "conformance.md")
     ap.add_argument("--json", type=Path, default=None, help="also write the raw observations")
+    ap.add_argument("--from-json", type=Path, default=None,
+                    help="rebuild the report (and --pin) from a --json file, no vehicles")
     ap.add_argument("--pin", action="store_true",
                     help="rewrite tests/conformance/px4_reference.py from this run")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if a.from_json is not None:
+        try:
+            saved = json.loads(a.from_json.read_text())
+            sim, px4, meta = saved["simlink"], saved["px4"], saved["meta"]
+        except (OSError, ValueError, KeyError) as e:
+            print(f"bench/conformance.py: --from-json {a.from_json}: {e}", file=sys.stderr)
+            return 2
+        return _write(a, sim, px4, meta)
     if not a.px4_dir:
         print("bench/conformance.py: give --px4-dir or set PX4_SITL_DIR", file=sys.stderr)
         return 2
@@ -208,15 +219,22 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     t2 = time.monotonic()
     date = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    if a.json:
-        a.json.write_text(json.dumps({"simlink": sim, "px4": px4}, indent=1, default=str))
-    rows = cr.rows(sim, px4)
     meta = {"date": date, "speed": a.speed, "wall_s": t2 - t0, "wall_simlink_s": t1 - t0,
             "wall_px4_s": t2 - t1, "gcs_measured": "gcs" in px4}
+    if a.json:
+        a.json.write_text(json.dumps({"simlink": sim, "px4": px4, "meta": meta}, indent=1,
+                                     default=str))
+    return _write(a, sim, px4, meta)
+
+
+def _write(a: argparse.Namespace, sim: dict, px4: dict, meta: dict) -> int:
+    """The report (and with ``--pin`` the reference module) from two observations."""
+    date = meta["date"]
+    rows = cr.rows(sim, px4)
     a.out.write_text(report(rows, meta))
     compared = [r for r in rows if r.same is not None]
     print(f"{sum(r.same for r in compared)} same, {sum(not r.same for r in compared)} different "
-          f"of {len(compared)} rows; wrote {a.out} ({t2 - t0:.0f} s)")
+          f"of {len(compared)} rows; wrote {a.out} ({meta['wall_s']:.0f} s)")
     if a.pin:
         same = [r.name for r in compared if r.same]
         path = ROOT / "tests" / "conformance" / "px4_reference.py"

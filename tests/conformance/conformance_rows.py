@@ -22,13 +22,15 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-#: rows that are observations only, listed but not compared (they cannot be "the same")
+#: rows that are observations only, listed but not compared (they cannot be "the same", or PX4
+#: itself answers differently from run to run: its first ARM after boot is refused or not)
 INFO_ONLY = (
     "ground.param_count", "ground.params.MAV_SYS_ID", "api.total_hz", "gcs.total_hz",
     "api.messages", "gcs.messages", "flight.flight_texts", "qgc_mission.texts",
     "qgc_mission.reached_seqs", "qgc_mission.current_seqs", "ground.autopilot_capabilities",
     "api.extra_messages", "gcs.extra_messages", "at_speed.attitude_hz",
-    "arming.first_refusal_texts", "geofence.breach_texts", "geofence.stopped_dist_from_home_m",
+    "arming.first_refusal_texts", "arming.first_arm_refusal",
+    "arming.prearm_bit_while_refused", "geofence.breach_texts", "geofence.stopped_dist_from_home_m",
 )
 
 #: durations that vary from run to run on PX4 itself: "the same" means inside PX4's range,

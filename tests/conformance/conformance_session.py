@@ -485,9 +485,12 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
                      and "disarm" in txt.lower()), None)
     if t_disarm is None:
         t_disarm = next((t for t, _, armed in r.modes if t >= t_rtl and not armed), None)
-    # touchdown: first within 0.3 m of where it came to rest (PX4's local z drifts)
-    z_rest = tr[-1][3] if tr else math.nan
-    t_touch = next((t for t, _, _, z in tr if abs(z - z_rest) < 0.3 and t > t_rtl + 1.0), None)
+    # touchdown: the end of the descent, the last trace point before ON_GROUND still sinking
+    # faster than 0.2 m/s (independent of the drift of PX4's local z on the ground)
+    t_touch = None
+    for (ta, _, _, za), (tb, _, _, zb) in zip(tr, tr[1:], strict=False):
+        if t_ground is not None and tb <= t_ground and tb > ta and (zb - za) / (tb - ta) > 0.2:
+            t_touch = tb
     out["land_detect_s"] = (None if t_ground is None or t_touch is None
                             else round(t_ground - t_touch, 2))
     out["auto_disarm_after_landed_s"] = (None if t_ground is None or t_disarm is None
