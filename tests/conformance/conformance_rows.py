@@ -86,8 +86,9 @@ KNOWN_DIFFERENCES: dict[str, str] = {
     "flight.change_speed_ack": "DO_CHANGE_SPEED unsupported in simlink (issue 13, in progress)",
     "flight.offboard_loss": "PX4 SITL's COM_OF_LOSS_T default is 5 s (simlink: 1 s) and "
                             "without RC PX4 returns (RTL); simlink holds",
-    "flight.land_detect_s": "PX4's land detector confirms the landing ~3 s after touchdown, "
-                            "simlink's in under 1 s (issue 13, in progress: land detector)",
+    "flight.land_detect_s": "PX4's land detector confirms the landing 2-7 s after the descent "
+                            "ends, simlink's in under 1 s (issue 13, in progress: land "
+                            "detector)",
     "flight.landed_states_rtl": "simlink does not report MAV_LANDED_STATE_LANDING",
     "arming.": "PX4 refuses to arm until its estimator settles (\"heading estimate not "
                "stable\", 4-5 s of its time after boot here); simlink has no estimator and "
