@@ -462,7 +462,9 @@ class Autopilot:
 
     def _check_offboard(self, t: float) -> None:
         if self.mode is FlightMode.OFFBOARD:
-            if self.offboard.age_s(t) > self.params.get("COM_OF_LOSS_T"):
+            # PX4's failsafes act on an armed vehicle only: a client that stops streaming
+            # after the disarm at touchdown triggers nothing
+            if self.armed and self.offboard.age_s(t) > self.params.get("COM_OF_LOSS_T"):
                 self._offboard_lost(t)
         elif self._escalate_at_s is not None:
             if self.offboard.alive(t):

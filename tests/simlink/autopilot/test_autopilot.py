@@ -292,6 +292,20 @@ def test_offboard_loss_holds_after_com_of_loss_t_then_lands() -> None:
     assert f.sim.crashed is None and f.ap.landed
 
 
+def test_offboard_stream_stopped_after_disarm_is_no_failsafe(flight: Flight) -> None:
+    """PX4's failsafes act on an armed vehicle only: a client that stops streaming after the
+    disarm at touchdown leaves the vehicle in OFFBOARD, disarmed, with no failsafe."""
+    s = Streamer(flight, pos=(0.0, 0.0, 0.5), rate_hz=20.0)  # a setpoint below the ground
+    flight.run(1.5, s)
+    assert flight.ap.set_mode(FlightMode.OFFBOARD).accepted
+    assert flight.ap.arm().accepted
+    flight.run(0.3, s)
+    assert flight.ap.disarm().accepted and not flight.ap.armed
+    flight.run(3.0)                                          # no stream for 3 x COM_OF_LOSS_T
+    assert flight.ap.mode is FlightMode.OFFBOARD
+    assert not flight.of(Failsafe) and flight.ap.failsafe is None
+
+
 def test_offboard_stream_back_in_hold_cancels_the_landing() -> None:
     f, s = offboard_flight()
     s.stop_at_s = f.t_s
