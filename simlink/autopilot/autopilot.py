@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from mission.frames import enu_to_ned
 from mission.geodesy import GeoOrigin
 from simlink.autopilot.events import (
     ArmedChanged,
@@ -252,6 +253,7 @@ class Autopilot:
             self._behaviour = Hold(self.ctx, view)
         self._yaw = YawSlew(view.yaw_ned_rad, self._t_s, self.ctx.limits.yaw_rate_rad_s)
         if mode != self.mode:
+            self.ctx.cruise_xy_m_s = None      # the cruising speed is per mode activation
             log.info("mode %s -> %s (%s)", self.mode.name, mode.name, reason)
             self._events.append(ModeChanged(self.mode, mode, reason))
             self.mode = mode
@@ -360,6 +362,62 @@ class Autopilot:
 
     def hold(self) -> CommandOutcome:
         return self.set_mode(FlightMode.HOLD)
+
+    def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, *,
+                   speed_m_s: float = math.nan, yaw_deg: float = math.nan,
+                   change_mode: bool = True) -> CommandOutcome:
+        """DO_REPOSITION (192): hold at a new point, as PX4 (measured on SITL v1.18-dev).
+
+        ``change_mode`` (param2 bit MAV_DO_REPOSITION_FLAGS_CHANGE_MODE) switches to Hold and
+        ACCEPTS; without it PX4 answers UNSUPPORTED, and still moves the hold point when
+        already in Hold. NaN latitude/longitude keep the current north/east, a NaN altitude the
+        current altitude; ``speed_m_s`` > 0 is this leg's horizontal speed (else the cruising
+        speed: DO_CHANGE_SPEED's, or MPC_XY_CRUISE); ``yaw_deg`` NaN: face the direction of
+        travel. On the ground (disarmed or landed) only the mode changes.
+        """
+        for name, v, lim in (("latitude", lat_deg, 90.0), ("longitude", lon_deg, 180.0)):
+            if math.isfinite(v) and abs(v) > lim:
+                return self._reject(f"Reposition denied: {name} {v} deg out of range",
+                                    MavResult.DENIED)
+        if math.isinf(alt_amsl_m):
+            return self._reject(f"Reposition denied: altitude {alt_amsl_m}", MavResult.DENIED)
+        if self.sim.crashed is not None:
+            return self._reject("Reposition denied: vehicle crashed")
+        result = MavResult.ACCEPTED
+        if change_mode:
+            self._enter(FlightMode.HOLD, "command")
+        elif self.mode is not FlightMode.HOLD:
+            return CommandOutcome(MavResult.UNSUPPORTED, "")
+        else:
+            result = MavResult.UNSUPPORTED
+        view = self._view()
+        target = np.array(view.pos_ned_m, dtype=float)
+        if math.isfinite(lat_deg) and math.isfinite(lon_deg):
+            target[:2] = enu_to_ned(self.ctx.origin.to_enu(lat_deg, lon_deg))[:2]
+        if math.isfinite(alt_amsl_m):
+            target[2] = self.ctx.origin.alt_amsl_m - alt_amsl_m
+        speed = min(speed_m_s, self.ctx.limits.xy_max_m_s) if speed_m_s > 0 else (
+            self.ctx.cruise_xy_m_s)
+        heading = math.radians(yaw_deg) if math.isfinite(yaw_deg) else None
+        behaviour = self._behaviour
+        if isinstance(behaviour, Hold) and behaviour.reposition(view, target, speed, heading):
+            log.info("reposition to NED (%.1f, %.1f, %.1f) at %s m/s", *target,
+                     "cruise" if speed is None else f"{speed:.1f}")
+        return CommandOutcome(result, "")
+
+    def change_speed(self, speed_type: float, speed_m_s: float) -> CommandOutcome:
+        """DO_CHANGE_SPEED (178) as a command: the navigator's cruising speed, as PX4.
+
+        PX4 reads only param2 (it does not tell ground from air or climb speed): > 0 sets the
+        cruising speed (capped at MPC_XY_VEL_MAX) used by missions and repositions, anything
+        else restores MPC_XY_CRUISE. Always ACCEPTED (measured). It lasts until the next mode
+        change.
+        """
+        del speed_type  # PX4 ignores it too
+        self.ctx.cruise_xy_m_s = (min(float(speed_m_s), self.ctx.limits.xy_max_m_s)
+                                  if speed_m_s > 0 else None)
+        log.info("cruising speed %s", self.ctx.cruise_xy_m_s or "default")
+        return CommandOutcome.ok()
 
     def start_mission(self, seq: int | None = None) -> CommandOutcome:
         """MISSION_START (300): from item ``seq`` (None: current), switch to MISSION and arm."""

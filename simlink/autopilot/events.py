@@ -24,6 +24,9 @@ class MavResult(enum.IntEnum):
     FAILED = 4
     IN_PROGRESS = 5
     CANCELLED = 6
+    COMMAND_LONG_ONLY = 7
+    COMMAND_INT_ONLY = 8
+    COMMAND_UNSUPPORTED_MAV_FRAME = 9
 
 
 class LandedState(enum.IntEnum):

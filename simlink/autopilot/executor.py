@@ -50,6 +50,9 @@ from simlink.px4_modes import FlightMode
 log = logging.getLogger(__name__)
 
 MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_LOITER_TIME = 19
+MAV_CMD_NAV_DELAY = 93
+MAV_CMD_DO_JUMP = 177
 MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
 MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
@@ -58,13 +61,24 @@ MAV_CMD_DO_SET_ROI_LOCATION = 195
 MAV_CMD_DO_SET_ROI_NONE = 197
 MAV_CMD_IMAGE_START_CAPTURE = 2000
 MAV_CMD_IMAGE_STOP_CAPTURE = 2001
+MAV_CMD_DO_SET_CAM_TRIGG_DIST = 206
+#: passed over at once, as PX4's navigator does (it forwards them to the camera / gimbal, which
+#: simlink does not simulate): DO_MOUNT_CONFIGURE 204, DO_MOUNT_CONTROL 205, DO_DIGICAM_CONTROL
+#: 203, DO_SET_CAM_TRIGG_INTERVAL 214, SET_CAMERA_MODE 530, SET_CAMERA_ZOOM 531, SET_CAMERA_FOCUS
+#: 532, DO_GIMBAL_MANAGER_PITCHYAW 1000, DO_GIMBAL_MANAGER_CONFIGURE 1001, VIDEO_START/STOP
+#: 2500/2501, DO_TRIGGER_CONTROL 2003, DO_LAND_START 189.
+PASS_OVER_COMMANDS = frozenset({189, 203, 204, 205, 214, 530, 531, 532, 1000, 1001, 2003, 2500,
+                                2501})
 
 NAV_COMMANDS = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_CMD_NAV_LAND,
-                          MAV_CMD_NAV_TAKEOFF})
+                          MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_LOITER_TIME, MAV_CMD_NAV_DELAY})
 DO_COMMANDS = frozenset({MAV_CMD_DO_CHANGE_SPEED, MAV_CMD_DO_SET_ROI_LOCATION,
                          MAV_CMD_DO_SET_ROI_NONE, MAV_CMD_IMAGE_START_CAPTURE,
-                         MAV_CMD_IMAGE_STOP_CAPTURE})
+                         MAV_CMD_IMAGE_STOP_CAPTURE, MAV_CMD_DO_SET_CAM_TRIGG_DIST,
+                         MAV_CMD_DO_JUMP}) | PASS_OVER_COMMANDS
 SUPPORTED_COMMANDS = NAV_COMMANDS | DO_COMMANDS
+#: items flown like a waypoint (a position to reach, then a hold time in param1)
+WAYPOINT_LIKE = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LOITER_TIME})
 
 FRAMES_AMSL = frozenset({0, 5})            # GLOBAL, GLOBAL_INT
 FRAMES_RELATIVE = frozenset({3, 6, 10, 11})  # GLOBAL_RELATIVE_ALT(_INT), GLOBAL_TERRAIN_ALT(_INT)
@@ -122,7 +136,6 @@ class MissionExecutor(Behaviour):
                 store.set_current(0)
                 ctx.note_current()
             ctx.mission_state = MissionState.NOT_STARTED
-        self.cruise_xy_m_s: float | None = None
         self.roi_ned_m: NDArray[np.float64] | None = None
         self._last = MotionSample.still(view.pos_ned_m)
         # entered while moving (from Offboard, say): brake first, as Hold does
@@ -132,7 +145,13 @@ class MissionExecutor(Behaviour):
         self._load(view)
 
     # -- state --------------------------------------------------------------------------------
+    @property
+    def cruise_xy_m_s(self) -> float | None:
+        """The navigator's cruising speed (DO_CHANGE_SPEED item or command), None: default."""
+        return self.ctx.cruise_xy_m_s
+
     def _load(self, view: VehicleView) -> None:
+        self._jumps: dict[int, int] = {}      # DO_JUMP seq -> jumps done
         store = self.ctx.missions
         self.items = store.items()
         self.mission_id = store.mission_id
@@ -188,6 +207,9 @@ class MissionExecutor(Behaviour):
                 return Guidance(sample, PHASE_AIR)
             self._brake = None
             self._last = MotionSample.still(sample.pos_ned_m)
+        self._view_for_reset = view
+        if self.ctx.camera.due(view.pos_ned_m):
+            self.ctx.take_photo(view, self.seq)
         for _ in range(len(self.items) + 1):
             item = self.items[self.seq]
             try:
@@ -205,6 +227,8 @@ class MissionExecutor(Behaviour):
                 self._last = guidance.motion if guidance.motion is not None else self._last
                 return guidance
             self.ctx.emit(ItemReached(self.seq))
+            if item.command == MAV_CMD_DO_JUMP and self._jump(item):
+                continue
             if item.command == MAV_CMD_NAV_RETURN_TO_LAUNCH:
                 self._complete()
                 return Guidance(self._last, PHASE_AIR, next_mode=FlightMode.RTL,
@@ -218,6 +242,22 @@ class MissionExecutor(Behaviour):
             self.ctx.note_current()
             self._reset_item(view, carry=carry)
         return self._idle(view)
+
+    def _jump(self, item: MissionItem) -> bool:
+        """DO_JUMP: go to item param1, param2 times in all (PX4); False when the jumps are done."""
+        target, repeat = item.param1, item.param2
+        if not (math.isfinite(target) and 0 <= int(target) < len(self.items)):
+            raise UnsupportedItemError(f"item {item.seq}: DO_JUMP to {target} out of range")
+        done = self._jumps.get(item.seq, 0)
+        if not (math.isfinite(repeat) and done < int(repeat)):
+            return False
+        self._jumps[item.seq] = done + 1
+        log.info("item %d: jump %d/%d to item %d", item.seq, done + 1, int(repeat), int(target))
+        self.seq = int(target)
+        self.ctx.missions.set_current(self.seq)
+        self.ctx.note_current()
+        self._reset_item(self._view_for_reset, carry=False)
+        return True
 
     def _complete(self) -> None:
         self.ctx.mission_state = MissionState.COMPLETE
@@ -242,10 +282,12 @@ class MissionExecutor(Behaviour):
     def _do_item(self, item: MissionItem, view: VehicleView) -> None:
         cmd = item.command
         if cmd == MAV_CMD_DO_CHANGE_SPEED:
-            speed, kind = item.param2, item.param1
-            if math.isfinite(speed) and speed > 0 and (math.isnan(kind) or kind in (0, 1)):
-                self.cruise_xy_m_s = min(speed, self.ctx.limits.xy_max_m_s)
-                log.info("mission speed %.2f m/s", self.cruise_xy_m_s)
+            # PX4's mission_block: param2 > 0 sets the cruising speed, else the default; it
+            # reads no speed type (param1)
+            speed = item.param2
+            self.ctx.cruise_xy_m_s = (min(speed, self.ctx.limits.xy_max_m_s)
+                                      if math.isfinite(speed) and speed > 0 else None)
+            log.info("mission speed %s m/s", self.cruise_xy_m_s or "default")
         elif cmd == MAV_CMD_DO_SET_ROI_LOCATION:
             self.roi_ned_m = item_position_ned(self.ctx, item, view)
         elif cmd == MAV_CMD_DO_SET_ROI_NONE:
@@ -253,6 +295,13 @@ class MissionExecutor(Behaviour):
         elif cmd == MAV_CMD_IMAGE_START_CAPTURE:
             photo = self.ctx.take_photo(view, item.seq)
             log.info("photo %d at item %d", photo.index, item.seq)
+        elif cmd == MAV_CMD_DO_SET_CAM_TRIGG_DIST:
+            self.ctx.camera.configure(item.param1, view.pos_ned_m)
+            if item.param3 == 1:
+                self.ctx.take_photo(view, item.seq)
+        elif cmd in PASS_OVER_COMMANDS:
+            log.info("item %d: command %d passed over (no camera / gimbal simulated)", item.seq,
+                     cmd)
 
     def _heading(self, item: MissionItem, view: VehicleView, seg_from: NDArray[np.float64],
                  seg_to: NDArray[np.float64]) -> float | None:
@@ -317,7 +366,7 @@ class MissionExecutor(Behaviour):
                 self._follower.set_chain([target], self.cruise_xy_m_s)
             else:
                 self._follower = None
-        elif cmd == MAV_CMD_NAV_WAYPOINT:
+        elif cmd in WAYPOINT_LIKE:
             if view.landed:
                 height = max(ctx.height_m(target), ctx.params.get("MIS_TAKEOFF_ALT"))
                 climb_to = np.array([start[0], start[1], ctx.ground_z_ned_m - height])
@@ -340,6 +389,8 @@ class MissionExecutor(Behaviour):
         """Guidance while the item is being flown; None once it is reached."""
         if item.command == MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return None
+        if item.command == MAV_CMD_NAV_DELAY:
+            return self._delay(item, view)
         if not self._item_started:
             self._start_nav(item, view)
         if self._land is not None:
@@ -406,6 +457,19 @@ class MissionExecutor(Behaviour):
                                       CORNER_DV_M_S)
         return None
 
+    def _delay(self, item: MissionItem, view: VehicleView) -> Guidance | None:
+        """NAV_DELAY: wait param1 s where the setpoint is (PX4: -1 = a time of day, here 0)."""
+        if self._hold_until is None:
+            wait = item.param1 if math.isfinite(item.param1) and item.param1 > 0 else 0.0
+            self._hold_until = view.t_s + wait
+            self._last = MotionSample.still(self._last.pos_ned_m)
+            self._follower = None
+        if view.t_s < self._hold_until:
+            if view.landed:
+                return Guidance(None, PHASE_GROUND)
+            return Guidance(self._last, PHASE_AIR)
+        return None
+
     def _begin_land(self, view: VehicleView, at_ned_m: NDArray[np.float64] | None = None
                     ) -> Guidance:
         self._land = Land(self.ctx, view, at_ned_m)
@@ -421,7 +485,7 @@ class MissionExecutor(Behaviour):
             "NAV_MC_ALT_RAD")
 
     def _radius(self, item: MissionItem) -> float:
-        """Acceptance radius: param2, or NAV_ACC_RAD when it is 0 / NaN."""
-        if math.isfinite(item.param2) and item.param2 > 0:
+        """Acceptance radius: param2, or NAV_ACC_RAD when it is 0 / NaN (LOITER_TIME: always)."""
+        if item.command == MAV_CMD_NAV_WAYPOINT and math.isfinite(item.param2) and item.param2 > 0:
             return float(item.param2)
         return float(self.ctx.params.get("NAV_ACC_RAD"))

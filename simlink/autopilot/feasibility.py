@@ -24,14 +24,15 @@ from collections.abc import Iterable
 from mission.missionitem import MissionItem
 
 MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_LOITER_TIME = 19
 MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
 MAV_CMD_DO_SET_ROI_LOCATION = 195
 #: items whose x / y are a latitude / longitude (MISSION_ITEM_INT, degE7)
 POSITIONAL = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF,
-                        MAV_CMD_DO_SET_ROI_LOCATION})
+                        MAV_CMD_DO_SET_ROI_LOCATION, MAV_CMD_NAV_LOITER_TIME})
 #: items flown to their altitude (land descends to the ground; an ROI's NaN altitude = ground)
-NEEDS_ALTITUDE = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_TAKEOFF})
+NEEDS_ALTITUDE = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_LOITER_TIME})
 GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
 LAT_MAX_E7 = 900_000_000
 LON_MAX_E7 = 1_800_000_000

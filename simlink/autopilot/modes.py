@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from mission.frames import ned_to_enu
 from mission.geodesy import GeoOrigin
+from simlink.autopilot.camera import DistanceTrigger
 from simlink.autopilot.events import CurrentChanged, Event, MissionState, Photo
 from simlink.autopilot.mission_store import MissionStore
 from simlink.autopilot.motion import Brake, Descent, Leg, Limits, MotionSample, leg_between
@@ -72,6 +73,9 @@ class NavContext:
     #: (mission_id, current_seq) when the mission completed: re-entering MISSION restarts it
     completed_at: tuple[int, int] | None = None
     reported_current: tuple[int, int] = (-1, -1)
+    #: the navigator's cruising speed (DO_CHANGE_SPEED); None: MPC_XY_CRUISE
+    cruise_xy_m_s: float | None = None
+    camera: DistanceTrigger = field(default_factory=DistanceTrigger)
     _limits: Limits | None = field(default=None, repr=False)
     _limits_version: int = field(default=-1, repr=False)
 
@@ -133,22 +137,61 @@ def _ground(view: VehicleView) -> Guidance:
 
 
 class Hold(Behaviour):
-    """AUTO.LOITER: brake to a stop (MPC_ACC_HOR) and hold that point; idle if landed."""
+    """AUTO.LOITER: brake to a stop (MPC_ACC_HOR) and hold that point; idle if landed.
+
+    :meth:`reposition` (DO_REPOSITION) flies a straight jerk-limited leg to a new hold point
+    (braking first if the setpoint is moving) and holds there, as PX4's loiter does.
+    """
 
     mode = FlightMode.HOLD
 
     def __init__(self, ctx: NavContext, view: VehicleView):
         self.ctx = ctx
         self._brake: Brake | None = None
+        self._leg: Leg | None = None
+        self._pending: tuple[NDArray[np.float64], float | None] | None = None
+        self._heading: float | None = None
+        self._last: MotionSample | None = None
         if not view.landed:
             self._brake = Brake(view.pos_ned_m, view.vel_ned_m_s, view.t_s, ctx.limits)
 
+    def reposition(self, view: VehicleView, target_ned_m: NDArray[np.float64],
+                   speed_xy_m_s: float | None, heading_ned_rad: float | None) -> bool:
+        """Fly to ``target_ned_m`` and hold there; False (nothing done) if on the ground."""
+        if view.landed or not view.armed:
+            return False
+        last = self._last or MotionSample.still(view.pos_ned_m)
+        target = np.asarray(target_ned_m, dtype=float).copy()
+        self._heading = heading_ned_rad
+        if float(np.linalg.norm(last.vel_ned_m_s)) > 0.05:
+            self._brake = Brake(last.pos_ned_m, last.vel_ned_m_s, view.t_s, self.ctx.limits)
+            self._pending = (target, speed_xy_m_s)
+            self._leg = None
+        else:
+            self._start_leg(last.pos_ned_m, target, speed_xy_m_s, view.t_s)
+        return True
+
+    def _start_leg(self, start: NDArray[np.float64], target: NDArray[np.float64],
+                   speed_xy_m_s: float | None, t_s: float) -> None:
+        self._pending = None
+        self._brake = None
+        self._leg = leg_between(start, target, t_s, self.ctx.limits, speed_xy_m_s=speed_xy_m_s)
+        if self._heading is None:
+            self._heading = travel_heading(self._leg)
+
     def update(self, view: VehicleView) -> Guidance:
+        if self._pending is not None and self._brake is not None and (
+                view.t_s >= self._brake.t_end_s):
+            self._start_leg(self._brake.stop_ned_m, *self._pending, view.t_s)
+        if self._leg is not None:
+            self._last = self._leg.sample(view.t_s)
+            return Guidance(self._last, PHASE_AIR, self._heading)
         if self._brake is None:
             if view.landed or not view.armed:
                 return _ground(view)
             self._brake = Brake(view.pos_ned_m, np.zeros(3), view.t_s, self.ctx.limits)
-        return Guidance(self._brake.sample(view.t_s), PHASE_AIR)
+        self._last = self._brake.sample(view.t_s)
+        return Guidance(self._last, PHASE_AIR, self._heading)
 
 
 class Takeoff(Behaviour):

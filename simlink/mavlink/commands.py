@@ -160,6 +160,12 @@ class CommandHandler:
             return self.ap.rtl()
         if cmd == M.MAV_CMD_DO_SET_MODE:
             return self._set_mode(p[0], p[1], p[2])
+        if cmd == M.MAV_CMD_DO_REPOSITION:
+            return self._reposition(c)
+        if cmd == M.MAV_CMD_DO_CHANGE_SPEED:
+            if c.is_int:       # PX4 (measured): COMMAND_INT DO_CHANGE_SPEED, frame 2 → 9
+                return CommandOutcome(MavResult.COMMAND_UNSUPPORTED_MAV_FRAME, "")
+            return self.ap.change_speed(p[0], finite_or(p[1], -1.0))
         if cmd == M.MAV_CMD_MISSION_START:
             first = finite_or(p[0], -1.0)
             return self.ap.start_mission(int(first) if first >= 0 else None)
@@ -187,6 +193,23 @@ class CommandHandler:
         # REQUEST_PROTOCOL_VERSION (519) too: pymavlink's common dialect has no PROTOCOL_VERSION.
         log.debug("command %d unsupported", cmd)
         return CommandOutcome(MavResult.UNSUPPORTED, "")
+
+    def _reposition(self, c: Command) -> CommandOutcome:
+        """DO_REPOSITION: COMMAND_LONG lat/lon in degrees; COMMAND_INT only in GLOBAL_INT (5),
+        other frames COMMAND_UNSUPPORTED_MAV_FRAME (PX4, measured); x = y = 0 or INT32_MAX there
+        means "keep the current position"."""
+        p = c.params
+        lat, lon = p[4], p[5]
+        if c.is_int:
+            if c.frame != M.MAV_FRAME_GLOBAL_INT:
+                return CommandOutcome(MavResult.COMMAND_UNSUPPORTED_MAV_FRAME, "")
+            if (lat == 0 and lon == 0) or 2**31 - 1 in (lat, lon):
+                lat = lon = math.nan
+            else:
+                lat, lon = lat * 1e-7, lon * 1e-7
+        flags = int_or(p[1], 0)
+        return self.ap.reposition(lat, lon, p[6], speed_m_s=finite_or(p[0], -1.0),
+                                  yaw_deg=p[3], change_mode=bool(flags & 1))
 
     def _set_mode(self, base: float, main: float, sub: float) -> CommandOutcome:
         try:

@@ -29,6 +29,7 @@ from typing import Protocol
 from pymavlink.dialects.v20 import common as mavlink2
 
 from mission.missionitem import MissionItem
+from simlink.mavlink.mission_rules import stored_item, upload_result
 from simlink.mavlink.routing import MAV_COMP_ID_MISSIONPLANNER, Outbox, addressed_to
 
 log = logging.getLogger(__name__)
@@ -224,7 +225,14 @@ class MissionServer:
         except (ValueError, OverflowError):
             self._finish_upload(tr, mavlink2.MAV_MISSION_INVALID)
             return
-        tr.received.append(replace(item, mission_type=tr.mission_type))
+        refused = upload_result(item, tr.mission_type)
+        if refused is not None:
+            log.info("mission item %d (command %d, frame %d) refused: result %d", seq,
+                     item.command, item.frame, refused)
+            self._finish_upload(tr, refused)
+            return
+        tr.received.append(replace(stored_item(item, tr.mission_type),
+                                   mission_type=tr.mission_type))
         tr.expected += 1
         tr.last_input_s = t_s
         if tr.expected < tr.count:

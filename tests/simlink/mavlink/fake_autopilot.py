@@ -69,6 +69,14 @@ class FakeAutopilot:
         self.mode = FlightMode.RTL
         return self._ok("rtl")
 
+    def reposition(self, lat_deg, lon_deg, alt_amsl_m, *, speed_m_s, yaw_deg, change_mode):
+        self.calls.append(("reposition", lat_deg, lon_deg, alt_amsl_m, speed_m_s, yaw_deg,
+                           change_mode))
+        return CommandOutcome(MavResult.ACCEPTED if change_mode else MavResult.UNSUPPORTED, "")
+
+    def change_speed(self, speed_type, speed_m_s):
+        return self._ok("change_speed", speed_type, speed_m_s)
+
     def start_mission(self, seq=None):
         if not self.missions.items(0):
             return CommandOutcome(MavResult.DENIED, "Mission rejected: no mission")

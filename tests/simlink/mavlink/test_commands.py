@@ -48,7 +48,7 @@ def test_one_ack_per_command_never_raises(cmd, params, as_int):
     acks = out.of_type("COMMAND_ACK")
     assert len(acks) == 1 and acks[0].command == cmd
     assert (acks[0].target_system, acks[0].target_component) == (255, 190)
-    assert acks[0].result in (0, 1, 2, 3, 4)
+    assert acks[0].result in (0, 1, 2, 3, 4, 9)    # 9: COMMAND_UNSUPPORTED_MAV_FRAME (PX4)
 
 
 def test_targets_as_px4():
