@@ -39,7 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scenario", required=True, type=Path, help="scenario JSON (missions/*.json)")
     p.add_argument("--connect", action="append", default=[], metavar="URL",
                    help="send to a client, e.g. udpout:127.0.0.1:14540 (API link, ONBOARD "
-                        "rates; repeatable)")
+                        "rates; to port 14550 or 18570: GCS link, NORMAL rates, as PX4; "
+                        "repeatable)")
     p.add_argument("--listen", action="append", default=[], metavar="URL",
                    help="wait for clients, e.g. udpin:127.0.0.1:14550 (GCS link, NORMAL rates; "
                         "repeatable)")
@@ -72,10 +73,10 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0:
         raise ServeArgumentError(f"--duration = {args.duration:g}: must be > 0")
     connect = args.connect or ([] if args.listen else ["udpout:127.0.0.1:14540"])
-    links = tuple([LinkSpec(u, ONBOARD) for u in connect] + [LinkSpec(u, NORMAL)
-                                                             for u in args.listen])
-    for spec in links:
-        parse_url(spec.url)
+    for url in (*connect, *args.listen):
+        parse_url(url)
+    links = tuple([LinkSpec(u, gcs_profile(u, ONBOARD, NORMAL)) for u in connect]
+                  + [LinkSpec(u, NORMAL) for u in args.listen])
     faults = Faults(drop=args.drop, delay_s=args.delay_ms / 1000.0, seed=args.seed)
     key = load_signing_key(args.signing_key) if args.signing_key else None
     scenario = Scenario.from_file(args.scenario)
@@ -101,6 +102,18 @@ def run(args: argparse.Namespace) -> int:
              out["outcome"], out["sim_time_s"], out["wall_time_s"], out["messages_in"],
              f", log in {args.log}" if args.log else "")
     return 0
+
+
+#: PX4 SITL's GCS link talks to 14550 and listens on 18570: a link on one of these ports is a
+#: ground-station link (NORMAL rates), as PX4 configures it; any other ``--connect`` is ONBOARD.
+GCS_PORTS = frozenset({14550, 18570})
+
+
+def gcs_profile(url: str, onboard: str, normal: str) -> str:
+    """``normal`` for a ``--connect`` URL on a PX4 GCS port (14550, 18570), else ``onboard``."""
+    from simlink.transport import parse_url
+
+    return normal if parse_url(url).port in GCS_PORTS else onboard
 
 
 def build_server(scenario, config, clock=None):  # noqa: ANN001, ANN201

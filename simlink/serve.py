@@ -27,7 +27,7 @@ from simlink.autopilot.events import CurrentChanged, Failsafe, Photo
 from simlink.clock import Clock, RealTimeClock
 from simlink.errors import ParameterError
 from simlink.mavlink import telemetry as tm
-from simlink.mavlink import timesync
+from simlink.mavlink import ftp, timesync
 from simlink.mavlink.battery import Battery
 from simlink.mavlink.codec import Codec
 from simlink.mavlink.commands import CommandHandler
@@ -304,6 +304,8 @@ class Server:
             if self.mission_server.handle(msg, link, t):
                 return
             if self.param_server.handle(msg, link):
+                return
+            if ftp.handle(msg, link, self.config.sysid, self.config.compid):
                 return
             timesync.handle(msg, link, t, self.config.sysid, self.config.compid)
         except Exception:  # noqa: BLE001 - no message may take the vehicle down

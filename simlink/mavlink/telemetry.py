@@ -42,20 +42,24 @@ MISSION_CURRENT = M.MAVLINK_MSG_ID_MISSION_CURRENT
 POSITION_TARGET_LOCAL_NED = M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED
 GPS_GLOBAL_ORIGIN = M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN
 AUTOPILOT_VERSION = M.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+ESTIMATOR_STATUS = M.MAVLINK_MSG_ID_ESTIMATOR_STATUS
+#: ESTIMATOR_STATUS.flags PX4 SITL (SIH) reports once settled: bits 0-9 (attitude, velocity,
+#: positions, terrain, constant position off...), measured 1023
+ESTIMATOR_FLAGS_OK = 1023
 
 #: PX4 ONBOARD link (API / offboard, SITL port 14540).
 ONBOARD_RATES_HZ: dict[int, float] = {
     HEARTBEAT: 1.0, SYS_STATUS: 5.0, EXTENDED_SYS_STATE: 5.0, ATTITUDE: 50.0,
     ATTITUDE_QUATERNION: 50.0, LOCAL_POSITION_NED: 30.0, GLOBAL_POSITION_INT: 50.0,
     ALTITUDE: 10.0, VFR_HUD: 10.0, GPS_RAW_INT: 10.0, BATTERY_STATUS: 0.5, HOME_POSITION: 0.5,
-    POSITION_TARGET_LOCAL_NED: 10.0, MISSION_CURRENT: 1.0,
+    POSITION_TARGET_LOCAL_NED: 10.0, MISSION_CURRENT: 1.0, ESTIMATOR_STATUS: 1.0,
 }
 #: PX4 NORMAL link (ground station, QGroundControl 14550).
 NORMAL_RATES_HZ: dict[int, float] = {
     HEARTBEAT: 1.0, SYS_STATUS: 1.0, EXTENDED_SYS_STATE: 1.0, ATTITUDE: 15.0,
     ATTITUDE_QUATERNION: 10.0, LOCAL_POSITION_NED: 1.0, GLOBAL_POSITION_INT: 5.0,
-    ALTITUDE: 1.0, VFR_HUD: 4.0, GPS_RAW_INT: 1.0, BATTERY_STATUS: 0.5, HOME_POSITION: 0.5,
-    POSITION_TARGET_LOCAL_NED: 1.5, MISSION_CURRENT: 1.0,
+    ALTITUDE: 1.0, VFR_HUD: 4.0, GPS_RAW_INT: 5.0, BATTERY_STATUS: 0.5, HOME_POSITION: 0.5,
+    POSITION_TARGET_LOCAL_NED: 1.5, MISSION_CURRENT: 1.0, ESTIMATOR_STATUS: 0.5,
 }
 _MAX_RATE_HZ = 500.0
 
@@ -270,6 +274,12 @@ class Telemetry:
     def _mission_current(self, s: Snapshot) -> mavlink2.MAVLink_message:
         return M.MAVLink_mission_current_message(int(s.mission_seq), int(s.mission_total), 0, 0)
 
+    def _estimator_status(self, s: Snapshot) -> mavlink2.MAVLink_message:
+        # simlink's state is exact: every solution valid, test ratios 0, PX4 SIH's accuracies
+        return M.MAVLink_estimator_status_message(
+            int(s.t_s * 1e6), ESTIMATOR_FLAGS_OK, 0.0, 0.0, 0.0, math.nan, 0.0, math.nan,
+            0.29, 0.03)
+
     def _position_target(self, s: Snapshot) -> mavlink2.MAVLink_message | None:
         pt = self.position_target
         if pt is None or s.mode is not FlightMode.OFFBOARD:
@@ -292,6 +302,7 @@ def _cm(v_m_s: float) -> int:
 
 _BUILDERS = {
     SYS_STATUS: Telemetry._sys_status,
+    ESTIMATOR_STATUS: Telemetry._estimator_status,
     EXTENDED_SYS_STATE: Telemetry._extended_sys_state,
     ATTITUDE: Telemetry._attitude,
     ATTITUDE_QUATERNION: Telemetry._attitude_quaternion,
