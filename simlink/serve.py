@@ -151,7 +151,12 @@ class Server:
                 link.broadcast_sink = self._broadcast
                 self.links.append(link)
             if self.config.log_dir:  # only once every link is open: no stray log on error
-                self.flight_log = FlightLog(self.config.log_dir)
+                # tlog stamps in simulated time from the start's wall clock, as `mission fly
+                # --sim` writes them: a --speed N log replays at the vehicle's own pace
+                unix0 = time.time()
+                self.flight_log = FlightLog(
+                    self.config.log_dir,
+                    unix_time=lambda: unix0 + (self.t_s - self._t0_sim_s))
                 for link in self.links:
                     link._log = self.flight_log
         except BaseException:

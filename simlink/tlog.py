@@ -4,7 +4,9 @@ Files (each written under a temporary name and renamed into place when the run e
 reader never sees a half-written file):
 
 - ``session.tlog``: every MAVLink packet in and out, each as an 8-byte big-endian timestamp
-  (µs since the unix epoch, wall clock) followed by the raw packet — the format QGroundControl,
+  (µs since the unix epoch: the run's start on the wall clock plus the simulated time since, so a
+  ``--speed N`` log replays at the vehicle's pace, as ``mission fly --sim`` writes its log)
+  followed by the raw packet — the format QGroundControl,
   MAVExplorer and pymavlink's ``mavutil.mavlink_connection("x.tlog")`` replay.
 - ``states.csv``: the vehicle at the autopilot's control rate (NED about the scenario origin,
   simulation time): ``t_s,north_m,east_m,down_m,vn_m_s,ve_m_s,vd_m_s,roll_rad,pitch_rad,

@@ -34,10 +34,15 @@ def test_serve_runs_for_duration_and_writes_a_replayable_log(tmp_path):
     tlog = mavutil.mavlink_connection(str(out / "session.tlog"), dialect="common")
     kinds = set()
     n = 0
+    stamps = []
     while (m := tlog.recv_match()) is not None:
         kinds.add(m.get_type())
         n += 1
         assert 1.6e9 < m._timestamp < 4e9  # 8-byte big-endian unix µs stamp
+        stamps.append(m._timestamp)
+    # stamps in simulated time (as mission fly --sim): 3 s of flight span about 3 s of log at
+    # 20x (in wall time they spanned about 0.15 s)
+    assert 2.0 < stamps[-1] - stamps[0] <= 3.05 and stamps == sorted(stamps)
     assert {"HEARTBEAT", "SYS_STATUS", "ATTITUDE", "GLOBAL_POSITION_INT"} <= kinds
     with open(out / "states.csv") as f:
         rows = list(csv.DictReader(f))
