@@ -26,8 +26,8 @@ from mission.geodesy import GeoOrigin
 from simlink.autopilot.events import CurrentChanged, Failsafe, Photo
 from simlink.clock import Clock, RealTimeClock
 from simlink.errors import ParameterError
-from simlink.mavlink import telemetry as tm
 from simlink.mavlink import ftp, timesync
+from simlink.mavlink import telemetry as tm
 from simlink.mavlink.battery import Battery
 from simlink.mavlink.codec import Codec
 from simlink.mavlink.commands import CommandHandler
