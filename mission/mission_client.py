@@ -304,16 +304,27 @@ class MissionClient:
         log.info("mission started")
 
 
+#: PX4 returns items in the ``_INT`` frames (measured on PX4 SITL v1.18-dev: an uploaded frame 3
+#: comes back 6, 0 comes back 5; fence vertices in 0 / 3 / 5 come back 5)
+_INT_FRAME = {0: 5, 3: 6}
+
+
+def _as_px4_stores(it: MissionItem, mission_type: int) -> MissionItem:
+    frame = 5 if mission_type == 1 and it.frame in (0, 3, 5, 6) else _INT_FRAME.get(it.frame,
+                                                                                     it.frame)
+    return replace(it, frame=frame, mission_type=mission_type)
+
+
 def compare(uploaded: Sequence[MissionItem], downloaded: Sequence[MissionItem],
             mission_type: int = 0) -> list[Mismatch]:
     """Item-by-item differences (``MissionItem.same_as``; ``current`` is not compared, a
-    vehicle reports its own current item)."""
+    vehicle reports its own current item; frames compare as PX4 stores them, 3 = 6, 0 = 5)."""
     out = []
     for k in range(max(len(uploaded), len(downloaded))):
         a = uploaded[k] if k < len(uploaded) else None
         b = downloaded[k] if k < len(downloaded) else None
-        if a is None or b is None or not replace(a, seq=k, mission_type=mission_type).same_as(
-                replace(b, mission_type=mission_type)):
+        if a is None or b is None or not replace(_as_px4_stores(a, mission_type), seq=k).same_as(
+                _as_px4_stores(b, mission_type)):
             out.append(Mismatch(mission_type, k, a, b))
     return out
 
