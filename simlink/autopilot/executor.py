@@ -4,7 +4,10 @@ Supported items (what smoothcover's ``.plan`` export writes): NAV_TAKEOFF 22, NA
 (param1 hold s, param2 acceptance radius m, 0 → NAV_ACC_RAD; param4 yaw deg, NaN = free),
 DO_SET_ROI_LOCATION 195 / DO_SET_ROI_NONE 197 (yaw towards the ROI), IMAGE_START_CAPTURE 2000 (a
 :class:`~simlink.autopilot.events.Photo`), IMAGE_STOP_CAPTURE 2001 (no-op), DO_CHANGE_SPEED 178,
-NAV_LAND 21 and NAV_RETURN_TO_LAUNCH 20 (switches to RTL). Positions in the global frames
+NAV_LAND 21 and NAV_RETURN_TO_LAUNCH 20 (switches to RTL), NAV_LOITER_TIME 19 (a waypoint with a
+hold), NAV_DELAY 93, DO_JUMP 177, DO_SET_CAM_TRIGG_DIST 206 (:mod:`simlink.autopilot.camera`),
+and the camera / gimbal / mount items PX4's navigator passes over (``PASS_OVER_COMMANDS``).
+Positions in the global frames
 0/3/5/6/10/11 (terrain frames as relative: the ground is flat). Anything else stops the mission
 with a STATUSTEXT and switches to Hold; so does a mission that cannot be flown at all
 (:mod:`simlink.autopilot.feasibility`: the autopilot refuses to start one, this catches one

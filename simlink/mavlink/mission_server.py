@@ -11,8 +11,11 @@ MAVLink devguide ``services/mission.md`` describes and PX4's ``mavlink_mission.c
   (simulation time: ``--speed`` scales both);
 - an item with an unexpected seq is ignored; a repeated last item is re-acknowledged; requests
   are answered in the variant they arrive in (REQUEST → MISSION_ITEM, REQUEST_INT → ITEM_INT);
-- legacy float MISSION_ITEMs in frames 0 / 3 / 10 are stored as the INT frames 5 / 6 / 11 with
-  lat/lon × 1e7.
+- legacy float MISSION_ITEMs in frames 0 / 3 / 10 are read as the INT frames 5 / 6 / 11 with
+  lat/lon × 1e7;
+- each item passes PX4's upload rules and is stored in PX4's frames
+  (:mod:`simlink.mavlink.mission_rules`: 0 → 5, 3 → 6; terrain frames, DO items outside frame 2
+  and unknown commands refused with PX4's MISSION_ACK result, the stored plan kept).
 
 Items are validated and stored by the autopilot's mission store (``set_items`` raises a
 ValueError for a plan it cannot hold), so this module knows the protocol only.
