@@ -26,8 +26,8 @@ from mission.geodesy import GeoOrigin
 from simlink.autopilot.events import CurrentChanged, Failsafe, Photo
 from simlink.clock import Clock, RealTimeClock
 from simlink.errors import ParameterError
+from simlink.mavlink import ftp, timesync
 from simlink.mavlink import telemetry as tm
-from simlink.mavlink import timesync
 from simlink.mavlink.battery import Battery
 from simlink.mavlink.codec import Codec
 from simlink.mavlink.commands import CommandHandler
@@ -151,7 +151,12 @@ class Server:
                 link.broadcast_sink = self._broadcast
                 self.links.append(link)
             if self.config.log_dir:  # only once every link is open: no stray log on error
-                self.flight_log = FlightLog(self.config.log_dir)
+                # tlog stamps in simulated time from the start's wall clock, as `mission fly
+                # --sim` writes them: a --speed N log replays at the vehicle's own pace
+                unix0 = time.time()
+                self.flight_log = FlightLog(
+                    self.config.log_dir,
+                    unix_time=lambda: unix0 + (self.t_s - self._t0_sim_s))
                 for link in self.links:
                     link._log = self.flight_log
         except BaseException:
@@ -304,6 +309,8 @@ class Server:
             if self.mission_server.handle(msg, link, t):
                 return
             if self.param_server.handle(msg, link):
+                return
+            if ftp.handle(msg, link, self.config.sysid, self.config.compid):
                 return
             timesync.handle(msg, link, t, self.config.sysid, self.config.compid)
         except Exception:  # noqa: BLE001 - no message may take the vehicle down

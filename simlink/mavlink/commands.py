@@ -35,10 +35,11 @@ M = mavlink2
 ARM_FORCE_MAGIC = 21196
 _ANY_TARGET = (M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, M.MAV_CMD_REQUEST_PROTOCOL_VERSION)
 
-# AUTOPILOT_VERSION.capabilities PX4 advertises (MISSION_INT is what MAVSDK requires).
+# AUTOPILOT_VERSION.capabilities PX4 advertises (MISSION_INT is what MAVSDK requires; FTP is
+# answered by simlink.mavlink.ftp; PX4's SET_ATTITUDE_TARGET and FLIGHT_TERMINATION are not).
 CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
                 | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-                | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+                | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE | M.MAV_PROTOCOL_CAPABILITY_FTP
                 | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                 | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
                 | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
@@ -160,6 +161,12 @@ class CommandHandler:
             return self.ap.rtl()
         if cmd == M.MAV_CMD_DO_SET_MODE:
             return self._set_mode(p[0], p[1], p[2])
+        if cmd == M.MAV_CMD_DO_REPOSITION:
+            return self._reposition(c)
+        if cmd == M.MAV_CMD_DO_CHANGE_SPEED:
+            if c.is_int:       # PX4 (measured): COMMAND_INT DO_CHANGE_SPEED, frame 2 → 9
+                return CommandOutcome(MavResult.COMMAND_UNSUPPORTED_MAV_FRAME, "")
+            return self.ap.change_speed(p[0], finite_or(p[1], -1.0))
         if cmd == M.MAV_CMD_MISSION_START:
             first = finite_or(p[0], -1.0)
             return self.ap.start_mission(int(first) if first >= 0 else None)
@@ -187,6 +194,23 @@ class CommandHandler:
         # REQUEST_PROTOCOL_VERSION (519) too: pymavlink's common dialect has no PROTOCOL_VERSION.
         log.debug("command %d unsupported", cmd)
         return CommandOutcome(MavResult.UNSUPPORTED, "")
+
+    def _reposition(self, c: Command) -> CommandOutcome:
+        """DO_REPOSITION: COMMAND_LONG lat/lon in degrees; COMMAND_INT only in GLOBAL_INT (5),
+        other frames COMMAND_UNSUPPORTED_MAV_FRAME (PX4, measured); x = y = 0 or INT32_MAX there
+        means "keep the current position"."""
+        p = c.params
+        lat, lon = p[4], p[5]
+        if c.is_int:
+            if c.frame != M.MAV_FRAME_GLOBAL_INT:
+                return CommandOutcome(MavResult.COMMAND_UNSUPPORTED_MAV_FRAME, "")
+            if (lat == 0 and lon == 0) or 2**31 - 1 in (lat, lon):
+                lat = lon = math.nan
+            else:
+                lat, lon = lat * 1e-7, lon * 1e-7
+        flags = int_or(p[1], 0)
+        return self.ap.reposition(lat, lon, p[6], speed_m_s=finite_or(p[0], -1.0),
+                                  yaw_deg=p[3], change_mode=bool(flags & 1))
 
     def _set_mode(self, base: float, main: float, sub: float) -> CommandOutcome:
         try:

@@ -11,8 +11,11 @@ MAVLink devguide ``services/mission.md`` describes and PX4's ``mavlink_mission.c
   (simulation time: ``--speed`` scales both);
 - an item with an unexpected seq is ignored; a repeated last item is re-acknowledged; requests
   are answered in the variant they arrive in (REQUEST → MISSION_ITEM, REQUEST_INT → ITEM_INT);
-- legacy float MISSION_ITEMs in frames 0 / 3 / 10 are stored as the INT frames 5 / 6 / 11 with
-  lat/lon × 1e7.
+- legacy float MISSION_ITEMs in frames 0 / 3 / 10 are read as the INT frames 5 / 6 / 11 with
+  lat/lon × 1e7;
+- each item passes PX4's upload rules and is stored in PX4's frames
+  (:mod:`simlink.mavlink.mission_rules`: 0 → 5, 3 → 6; terrain frames, DO items outside frame 2
+  and unknown commands refused with PX4's MISSION_ACK result, the stored plan kept).
 
 Items are validated and stored by the autopilot's mission store (``set_items`` raises a
 ValueError for a plan it cannot hold), so this module knows the protocol only.
@@ -29,6 +32,7 @@ from typing import Protocol
 from pymavlink.dialects.v20 import common as mavlink2
 
 from mission.missionitem import MissionItem
+from simlink.mavlink.mission_rules import stored_item, upload_result
 from simlink.mavlink.routing import MAV_COMP_ID_MISSIONPLANNER, Outbox, addressed_to
 
 log = logging.getLogger(__name__)
@@ -224,7 +228,14 @@ class MissionServer:
         except (ValueError, OverflowError):
             self._finish_upload(tr, mavlink2.MAV_MISSION_INVALID)
             return
-        tr.received.append(replace(item, mission_type=tr.mission_type))
+        refused = upload_result(item, tr.mission_type)
+        if refused is not None:
+            log.info("mission item %d (command %d, frame %d) refused: result %d", seq,
+                     item.command, item.frame, refused)
+            self._finish_upload(tr, refused)
+            return
+        tr.received.append(replace(stored_item(item, tr.mission_type),
+                                   mission_type=tr.mission_type))
         tr.expected += 1
         tr.last_input_s = t_s
         if tr.expected < tr.count:
