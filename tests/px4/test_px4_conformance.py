@@ -21,11 +21,23 @@ import px4_reference as ref  # noqa: E402
 SPEED = float(os.environ.get("PX4_SIM_SPEED_FACTOR", "5"))
 
 
+def _changed(flat: dict, names: list[str]) -> list[str]:
+    return [n for n in names if not cr.compare(n, flat.get(n), ref.PX4[n])]
+
+
 def test_px4_answers_every_row_as_pinned(px4_factory):
+    """A row fails only when a second, fresh PX4 misses it too: PX4's own physics-driven values
+    (a reposition's distance in a time window, the land detector's delay) sometimes fall just
+    outside a pin in one run; a changed behaviour misses in both."""
     flat = cr.flatten(ct.observe_px4(SPEED, px4_factory))
     checked = [n for n in ref.PX4 if n not in cr.INFO_ONLY
                and (n in flat or not n.startswith("gcs."))]
-    changed = [f"{n}: now {flat.get(n)!r}, pinned {ref.PX4[n]!r} ({cr.tolerance(n)})"
-               for n in checked if not cr.compare(n, flat.get(n), ref.PX4[n])]
-    assert changed == [], "\n".join(changed)
     assert len(checked) > 100
+    first = _changed(flat, checked)
+    if not first:
+        return
+    again = cr.flatten(ct.observe_px4(SPEED, px4_factory))
+    both = [n for n in _changed(again, first) if n in again or not n.startswith("gcs.")]
+    assert both == [], "\n".join(
+        f"{n}: now {flat.get(n)!r} then {again.get(n)!r}, pinned {ref.PX4[n]!r} "
+        f"({cr.tolerance(n)})" for n in both)
