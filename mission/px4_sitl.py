@@ -51,10 +51,11 @@ class Px4SitlError(MissionError, RuntimeError):
     """PX4 SITL could not be started (missing launcher, no free instance, no startup)."""
 
 
-def _udp_port_free(port: int) -> bool:
+def udp_port_free(port: int, host: str = "0.0.0.0") -> bool:
+    """True when UDP ``port`` can be bound on ``host`` (PX4 binds its ports on every interface)."""
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        s.bind(("0.0.0.0", port))
+        s.bind((host, port))
     except OSError:
         return False
     finally:
@@ -67,7 +68,7 @@ def instance_free(n: int) -> bool:
     tmp = Path(tempfile.gettempdir())
     if (tmp / f"px4_lock-{n}").exists() and not _stale_lock(tmp / f"px4_lock-{n}"):
         return False
-    return all(_udp_port_free(b + n) for b in _PORT_BASES)
+    return all(udp_port_free(b + n) for b in _PORT_BASES)
 
 
 def _stale_lock(path: Path) -> bool:

@@ -29,6 +29,7 @@ from conformance_session import (  # noqa: E402
 )
 
 from mission.link import LinkError, open_link, wait_heartbeat  # noqa: E402
+from mission.px4_sitl import udp_port_free  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -47,14 +48,7 @@ def free_udp_port() -> int:
 
 
 def port_free(port: int) -> bool:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        s.bind(("127.0.0.1", port))
-    except OSError:
-        return False
-    finally:
-        s.close()
-    return True
+    return udp_port_free(port, "127.0.0.1")
 
 
 def _session(url: str, speed: float, sysid: int) -> Recorder:
