@@ -444,7 +444,6 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
                                         vehicle_s=0.0).result
     lat_r, lon_r = _offset(lat_deg, lon_deg, 0.0, 20.0)
     t_rep = r.vt_s
-    e0 = r.pos[2]
     # MAV_FRAME_GLOBAL (0) first: PX4 answers 9 (UNSUPPORTED_MAV_FRAME), frame 5 is accepted
     out["reposition_frame0_ack"] = r.command_int(MAV_CMD_DO_REPOSITION, -1.0, 1.0, 0.0,
                                                  math.nan, frame=FRAME_GLOBAL, x=lat_r,
@@ -454,7 +453,10 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
                                           z=home_amsl + 5.0)
     moved = r.until(lambda: abs(r.pos[2] - 20.0) < 1.0, 25.0)
     out["reposition_reached"] = moved
-    out["reposition_moved_east_m"] = round(r.pos[2] - e0, 1)
+    # where the vehicle settles, not where it was when it first came within 1 m (that moment's
+    # position is a transient: 18.8-20.1 m on PX4 from run to run)
+    r.hold(4.0)
+    out["reposition_settled_east_m"] = round(r.pos[2], 1)
     out["modes_reposition"] = r.modes_since(t_rep)
     # -- the mission: Mission mode, progress, what happens at the last item
     t_mis = r.vt_s

@@ -104,7 +104,7 @@ PX4 = {'api.heartbeat': {'autopilot': 12, 'mavlink_version': 3, 'type': 2},
  'flight.param_set_echo': 12.0,
  'flight.reposition_ack': 0,
  'flight.reposition_frame0_ack': 9,
- 'flight.reposition_moved_east_m': 20.1,
+ 'flight.reposition_settled_east_m': 19.9,  # 19.6-20.1 over 4 runs (2026-12-20)
  'flight.reposition_reached': True,
  'flight.rtl_ack': 0,
  'flight.rtl_disarmed': True,

@@ -160,18 +160,22 @@ def test_bad_options_are_one_line_and_exit_2(argv, needle, tmp_path, capsys):
     assert not out.exists()
 
 
-@pytest.mark.slow  # 19 s
+@pytest.mark.slow  # 30 s
 def test_connect_to_a_served_vehicle_on_the_wall_clock(tmp_path):
     """The path a real PX4 takes: ``--connect udpin:...`` on the wall clock (the vehicle's
-    simulator runs at 4x, given as --speed), the vehicle sending to us like PX4's API link."""
+    simulator runs at 2x, given as --speed), the vehicle sending to us like PX4's API link.
+
+    Speed 2, not more: the served simulator and the streamer share this process's GIL, and at 4x
+    on a loaded 2-core CI machine the vehicle fell behind its own clock (RMSE 0.32 m, once a 2.1 m
+    tracking abort); at 2x it keeps up with a wide margin."""
     from simlink_fixtures import free_udp_port, serve
 
     port = free_udp_port()
-    srv, _ = serve("small.json", url=f"udpout:127.0.0.1:{port}", speed=4.0)
+    srv, _ = serve("small.json", url=f"udpout:127.0.0.1:{port}", speed=2.0)
     out = tmp_path / "out"
     try:
         rc = main(["fly", str(ROOT / "missions" / "small.json"), "--connect",
-                   f"udpin:127.0.0.1:{port}", "--speed", "4", "--out", str(out), "--quiet"])
+                   f"udpin:127.0.0.1:{port}", "--speed", "2", "--out", str(out), "--quiet"])
     finally:
         srv.stop()
     rep = json.loads((out / "flight" / "flight.json").read_text())
