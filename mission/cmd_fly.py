@@ -244,8 +244,9 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
         ) -> int:
     """The command. ``inject(info)`` (tests) is called with every progress update and may
     raise KeyboardInterrupt; ``cut_link_at_s`` (tests, ``--sim``) cuts the link mid-flight."""
+    from mission.figurejobs import FigureWorker
     from mission.flyreport import write_flight
-    from mission.pipeline import plan, write_outputs
+    from mission.pipeline import DEFAULT_RATE_HZ, plan, write_outputs
 
     if args.speed is not None and not (0.05 <= args.speed <= 1000):
         # slower than 1/20 real time looks like a stalled simulator (no step within 5 s)
@@ -274,14 +275,15 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     t_plan = time.perf_counter()
     live = StageLine(sys.stderr, enabled=not args.quiet)
     try:
-        result = plan(with_allowance(scenario, getattr(args, "tracking_allowance_m", 0.0)),
-                      yaw=args.yaw, progress=live)
-        if result.trajectory is None:
-            raise MissionError("this build has no timing stage: nothing to fly")
-        try:
-            write_outputs(result, out, figures=True)
-        except OSError as e:
-            raise MissionError(f"--out {str(out)!r}: cannot write the outputs: {e}") from e
+        with FigureWorker(DEFAULT_RATE_HZ) as figures:  # drawn while the stages run
+            result = plan(with_allowance(scenario, getattr(args, "tracking_allowance_m", 0.0)),
+                          yaw=args.yaw, progress=live, stages=figures)
+            if result.trajectory is None:
+                raise MissionError("this build has no timing stage: nothing to fly")
+            try:
+                write_outputs(result, out, figures=True, figure_worker=figures)
+            except OSError as e:
+                raise MissionError(f"--out {str(out)!r}: cannot write the outputs: {e}") from e
     finally:
         live.clear()
     traj = result.trajectory

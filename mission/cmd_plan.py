@@ -8,6 +8,7 @@ stderr; a short summary goes to stdout (``--quiet``: nothing; ``--json``: the re
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import sys
 import time
@@ -16,6 +17,7 @@ from typing import TextIO
 
 from mission.atomic import check_replaceable
 from mission.errors import MissionError
+from mission.figurejobs import FigureWorker
 from mission.pipeline import (
     DEFAULT_RATE_HZ,
     RATE_HZ_RANGE,
@@ -90,15 +92,18 @@ def run(args: argparse.Namespace) -> int:
         logging.getLogger().setLevel(logging.WARNING)
     scenario = Scenario.from_file(args.scenario)
     live = StageLine(sys.stderr, enabled=not (args.quiet or args.json))
-    try:
-        result = plan(scenario, yaw=args.yaw, progress=live)
+    # the figures are drawn in a second process while the stages run (mission.figurejobs)
+    with contextlib.ExitStack() as stack:
+        worker = None if args.no_figures else stack.enter_context(FigureWorker(args.rate_hz))
         try:
-            report = write_outputs(result, out, rate_hz=args.rate_hz,
-                                   figures=not args.no_figures)
-        except OSError as e:
-            raise MissionError(f"--out {str(out)!r}: cannot write the outputs: {e}") from e
-    finally:
-        live.clear()
+            result = plan(scenario, yaw=args.yaw, progress=live, stages=worker)
+            try:
+                report = write_outputs(result, out, rate_hz=args.rate_hz,
+                                       figures=not args.no_figures, figure_worker=worker)
+            except OSError as e:
+                raise MissionError(f"--out {str(out)!r}: cannot write the outputs: {e}") from e
+        finally:
+            live.clear()
     wall_s = time.perf_counter() - t0
     if args.json:
         sys.stdout.write(report_json(report))

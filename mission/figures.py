@@ -8,14 +8,16 @@ start and end marked, the GA order as red dashed straight legs, the smooth path 
 - ``path.png``     the optimised trajectory over the map
 - ``path_speed.png`` the same path coloured by the timed speed (when timing exists)
 
-Matplotlib is used through its object API with the Agg canvas only: nothing here touches
-pyplot's global state, so figures are safe to draw from tests and worker threads. Only the output
-stage (``mission.pipeline.write_outputs``) imports this module, so planning never pays for it.
+Each ``*_figure`` function returns a matplotlib ``Figure`` (for a notebook, or to save yourself);
+``plot_*`` saves it as a PNG. Matplotlib is used through its object API with the Agg canvas only:
+nothing here touches pyplot's global state, so figures are safe to draw from tests, threads and
+the figure worker process (``mission.figurejobs``). Planning never imports this module.
 All axes are local ENU metres with equal aspect.
 """
 
 from __future__ import annotations
 
+import io
 import logging
 from collections.abc import Sequence
 from pathlib import Path
@@ -152,14 +154,22 @@ def _legend_handles(scenario: Scenario, extra: Sequence[object] = (), *, circles
     return h
 
 
-def _finish(fig: Figure, ax, handles: list[object], path: Path) -> None:
+def _finish(fig: Figure, ax, handles: list[object]) -> Figure:
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
               framealpha=0.9, borderaxespad=0.0)
-    _save(fig, path)
+    return fig
 
 
-def _save(fig: Figure, path: str | Path) -> None:
-    fig.savefig(Path(path), dpi=_DPI, pil_kwargs={"compress_level": 3})
+def png_bytes(fig: Figure) -> bytes:
+    """``fig`` as PNG file contents (the figures' resolution, fast zlib level)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=fig.get_dpi(), pil_kwargs={"compress_level": 3})
+    return buf.getvalue()
+
+
+def save_png(fig: Figure, path: str | Path) -> None:
+    """Write ``fig`` to ``path`` as PNG."""
+    Path(path).write_bytes(png_bytes(fig))
     log.debug("wrote %s", path)
 
 
@@ -171,13 +181,17 @@ def _base(scenario: Scenario, title: str, *, circles: bool = True):
     return fig, ax
 
 
-def plot_map(scenario: Scenario, path: str | Path) -> None:
+def map_figure(scenario: Scenario) -> Figure:
     """``map.png``: obstacles, POIs with their coverage circles, start and end."""
     fig, ax = _base(scenario, "site map")
-    _finish(fig, ax, _legend_handles(scenario), Path(path))
+    return _finish(fig, ax, _legend_handles(scenario))
 
 
-def plot_costmap(scenario: Scenario, world: GridMap, path: str | Path) -> None:
+def plot_map(scenario: Scenario, path: str | Path) -> None:
+    save_png(map_figure(scenario), path)
+
+
+def costmap_figure(scenario: Scenario, world: GridMap) -> Figure:
     """``costmap.png``: the world map's signed distance ``sdf_m (ny, nx)`` [m], negative inside.
 
     The colour scale is clipped to [-5 m, 20 m] so that the band near obstacles, where the
@@ -218,7 +232,11 @@ def plot_costmap(scenario: Scenario, world: GridMap, path: str | Path) -> None:
     ax.scatter(xy[:, 0], xy[:, 1], s=10, color="black", marker="x", linewidths=0.8, zorder=5)
     handles.append(Line2D([], [], marker="x", color="black", linestyle="none", label="POI"))
     ax.legend(handles=handles, loc="upper left", fontsize=8, framealpha=0.9)
-    _save(fig, path)
+    return fig
+
+
+def plot_costmap(scenario: Scenario, world: GridMap, path: str | Path) -> None:
+    save_png(costmap_figure(scenario, world), path)
 
 
 def _colorbar_ticks(vmin: float, vmax: float) -> np.ndarray:
@@ -232,8 +250,8 @@ def _colorbar_ticks(vmin: float, vmax: float) -> np.ndarray:
     return ticks[(ticks >= vmin) & (ticks <= vmax)]
 
 
-def plot_order(scenario: Scenario, poi_index_order: Sequence[int] | np.ndarray, path: str | Path,
-               *, tour_length_m: float | None = None) -> None:
+def order_figure(scenario: Scenario, poi_index_order: Sequence[int] | np.ndarray, *,
+                 tour_length_m: float | None = None) -> Figure:
     """``order.png``: start -> POIs in ``poi_index_order`` (indices into ``scenario.pois``) -> end,
     as dashed straight legs (the front end's order, before obstacles are considered)."""
     title = "visiting order"
@@ -248,12 +266,16 @@ def plot_order(scenario: Scenario, poi_index_order: Sequence[int] | np.ndarray, 
             ax.annotate(str(k), (x, y), textcoords="offset points", xytext=(-4, -11), fontsize=7,
                         color=_ORDER_COLOR, zorder=6)
     leg = Line2D([], [], color=_ORDER_COLOR, linestyle="--", label="order (straight legs)")
-    _finish(fig, ax, _legend_handles(scenario, [leg], circles=False), Path(path))
+    return _finish(fig, ax, _legend_handles(scenario, [leg], circles=False))
 
 
-def plot_path(scenario: Scenario, xy_m: np.ndarray, path: str | Path, *,
-              path_length_m: float | None = None, min_clearance_at_m: Sequence[float] | None = None
-              ) -> None:
+def plot_order(scenario: Scenario, poi_index_order: Sequence[int] | np.ndarray, path: str | Path,
+               *, tour_length_m: float | None = None) -> None:
+    save_png(order_figure(scenario, poi_index_order, tour_length_m=tour_length_m), path)
+
+
+def path_figure(scenario: Scenario, xy_m: np.ndarray, *, path_length_m: float | None = None,
+                min_clearance_at_m: Sequence[float] | None = None) -> Figure:
     """``path.png``: the optimised path ``xy_m (N, 2)`` [m, ENU] over the site map."""
     title = "smooth coverage path"
     if path_length_m is not None:
@@ -268,11 +290,18 @@ def plot_path(scenario: Scenario, xy_m: np.ndarray, path: str | Path, *,
                    facecolor="none", edgecolor="black", linewidths=1.3, zorder=8)
         extra.append(Line2D([], [], marker="o", markerfacecolor="none", color="black",
                             linestyle="none", label="least clearance"))
-    _finish(fig, ax, _legend_handles(scenario, extra), Path(path))
+    return _finish(fig, ax, _legend_handles(scenario, extra))
 
 
-def plot_path_speed(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray,
-                    path: str | Path) -> None:
+def plot_path(scenario: Scenario, xy_m: np.ndarray, path: str | Path, *,
+              path_length_m: float | None = None, min_clearance_at_m: Sequence[float] | None = None
+              ) -> None:
+    save_png(path_figure(scenario, xy_m, path_length_m=path_length_m,
+                         min_clearance_at_m=min_clearance_at_m), path)
+
+
+def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray
+                      ) -> Figure:
     """``path_speed.png``: the timed horizontal track ``pos_enu_m (N, >=2)`` [m] coloured by
     ``speed_m_s (N,)`` (the norm of the timed velocity)."""
     fig, ax = _base(scenario, "path coloured by speed")
@@ -287,4 +316,9 @@ def plot_path_speed(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.nda
     cbar = fig.colorbar(lc, cax=_colorbar_axes(fig, ax))
     cbar.set_label("speed [m/s]")
     ax.legend(handles=_legend_handles(scenario), loc="upper left", fontsize=8, framealpha=0.9)
-    _save(fig, path)
+    return fig
+
+
+def plot_path_speed(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray,
+                    path: str | Path) -> None:
+    save_png(path_speed_figure(scenario, pos_enu_m, speed_m_s), path)

@@ -163,7 +163,7 @@ def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
     """``trajectory.png``: the planned track (green) and the flown one (blue) over the map."""
     from matplotlib.lines import Line2D
 
-    from mission.figures import _base, _finish, _legend_handles
+    from mission.figures import _base, _finish, _legend_handles, png_bytes
 
     tr = flown_track(record)
     t = np.arange(0.0, trajectory.duration_s, 0.05)
@@ -176,8 +176,8 @@ def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
         ax.plot(fl[:, 0], fl[:, 1], color=_FLOWN_COLOR, lw=1.0, zorder=5)
     extra = [Line2D([], [], color=_PLANNED_COLOR, lw=2.2, label="planned"),
              Line2D([], [], color=_FLOWN_COLOR, lw=1.0, label="flown")]
-    tmp = Path(path).with_name(f".tmp-{Path(path).name}")  # same suffix: matplotlib's format
-    _finish(fig, ax, _legend_handles(scenario, extra), tmp)
+    tmp = Path(path).with_name(f".tmp-{Path(path).name}")
+    tmp.write_bytes(png_bytes(_finish(fig, ax, _legend_handles(scenario, extra))))
     os.replace(tmp, path)
 
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from mission.atomic import staged_dir
 from mission.errors import PlanningError, ScenarioError
+from mission.figurejobs import FIGURE_FILES, FigureWorker, draw, result_jobs
 from mission.scenario import Scenario
 
 if TYPE_CHECKING:
@@ -38,6 +39,9 @@ if TYPE_CHECKING:
     from mission.worldmap import WorldMap
 
 log = logging.getLogger(__name__)
+
+StageSink = Callable[[str, Mapping[str, Any]], None]
+"""``sink(stage, parts)``: what a stage produced, as soon as it exists (see ``plan``)."""
 
 PATH_SPACING_M = 0.05
 """Spacing of the verified samples of the smooth path (and of ``path.csv``) [m]."""
@@ -60,8 +64,7 @@ STAGES = ("reachability", "world_map", "ordering", "smooth_path", "verification"
           "plan_export")
 """The planning stages, in order (keys of ``PlanResult.stage_times_s``)."""
 
-OUTPUT_FILES = ("report.json", "path.csv", "trajectory.csv", "mission.plan", "map.png",
-                "costmap.png", "order.png", "path.png", "path_speed.png", "profile.png")
+OUTPUT_FILES = ("report.json", "path.csv", "trajectory.csv", "mission.plan", *FIGURE_FILES)
 """Every file ``write_outputs`` writes (the PNGs only with ``figures=True``)."""
 
 
@@ -151,8 +154,8 @@ class _Runner:
             self.progress(ev)
 
 
-def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None = None
-         ) -> PlanResult:
+def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None = None,
+         stages: StageSink | None = None) -> PlanResult:
     """Plan ``scenario`` end to end.
 
     Parameters
@@ -161,6 +164,11 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     yaw : "travel" (nose along the direction of travel) or "poi" (face each POI in range).
     progress : called with a ``StageEvent`` when each stage starts and ends (and during long
         stages); for terminals. Library code never prints.
+    stages : called as ``stages(name, parts)`` at the start (``"start"``) and after the stages
+        whose results others can use early (``world_map``, ``ordering``, ``verification``,
+        ``timing``), ``parts`` naming what exists so far (``scenario``, ``world``, ``order``,
+        ``xy_m``, ``verification``, ``trajectory``); e.g. a ``mission.figurejobs.FigureWorker``
+        drawing figures while planning goes on.
 
     Returns
     -------
@@ -185,12 +193,19 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     log.info("planning %s: %d POIs, %d obstacles", scenario.name, len(scenario.pois),
              len(scenario.obstacles))
 
+    def done(stage: str, **parts: Any) -> None:
+        if stages is not None:
+            stages(stage, {"scenario": scenario, **parts})
+
+    done("start")
     with run.stage("reachability"):
         check_reachable(scenario)
     with run.stage("world_map"):
         world = WorldMap.build(scenario)
+    done("world_map", world=world)
     with run.stage("ordering"):
         order = order_pois(scenario, progress=run.fraction)
+    done("ordering", order=order)
     with run.stage("smooth_path"):
         smooth = optimize_path(scenario, world, order, progress=run.fraction)
         s_m, xy_m = smooth.sample(PATH_SPACING_M)
@@ -201,12 +216,14 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     if not ver.ok:
         raise PlanningError(f"{scenario.source or scenario.name}: the smooth path failed "
                             "verification: " + "; ".join(ver.failures))
+    done("verification", xy_m=xy_m, verification=ver)
 
     _check_flight_length(scenario, float(ver.path_length_m))
     with run.stage("timing"):
         # the spline itself (not the samples) is timed: its arc length is the same verified
         # curve, with continuous derivatives for the jerk-limited profile
         flight = time_flight(scenario, smooth, yaw=yaw)
+    done("timing", trajectory=flight.trajectory)
     with run.stage("plan_export"):
         # the verified dense path, thinned into straight-leg waypoints by mission.qgcplan
         qgc_plan = build_plan(scenario, xy_m, flight.trajectory)
@@ -219,7 +236,8 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
 
 
 def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = DEFAULT_RATE_HZ,
-                  figures: bool = True) -> dict[str, Any]:
+                  figures: bool = True, figure_worker: FigureWorker | None = None
+                  ) -> dict[str, Any]:
     """Write the plan into ``out_dir`` atomically and return the report that was written.
 
     Files: ``report.json``, ``path.csv`` (``s_m,x_m,y_m,z_m``, ENU, z = altitude),
@@ -227,6 +245,8 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
     as a whole (``mission.atomic.staged_dir``): on any error it keeps what it held before (an
     earlier plan, or nothing); on success it holds exactly these files, none of an earlier plan.
     An existing non-empty ``out_dir`` without ``report.json`` is refused (OutputError).
+    ``figure_worker``: the worker that was drawing the figures during ``plan`` (its PNGs are
+    used; any it did not return are drawn here).
     """
     check_rate_hz(rate_hz)
     rows = float(result.trajectory.duration_s) * rate_hz + 2
@@ -245,7 +265,11 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
         (stage / "mission.plan").write_text(result.qgc_plan.to_json(), encoding="utf-8")
         written += ["trajectory.csv", "mission.plan"]
         if figures:
-            written += _write_figures(result, stage, rate_hz)
+            pngs = (figure_worker.collect(result) if figure_worker is not None else
+                    {j.file: draw(j) for j in result_jobs(result, rate_hz)})
+            for name, data in pngs.items():
+                (stage / name).write_bytes(data)
+            written += list(pngs)
         report = build_report(result, rate_hz=rate_hz, files=["report.json", *written],
                               output_time_s=time.perf_counter() - t0,
                               output_cpu_s=time.process_time() - c0)
@@ -279,25 +303,3 @@ def path_csv(result: PlanResult) -> str:
     lines = ["s_m,x_m,y_m,z_m"]
     lines += [f"{s:.4f},{x:.4f},{y:.4f},{z:.4f}" for s, x, y, z in data]
     return "\n".join(lines) + "\n"
-
-
-def _write_figures(result: PlanResult, stage: Path, rate_hz: float) -> list[str]:
-    from mission import figures
-
-    sc = result.scenario
-    ver = result.verification
-    figures.plot_map(sc, stage / "map.png")
-    figures.plot_costmap(sc, result.world, stage / "costmap.png")
-    figures.plot_order(sc, result.order.poi_index_order, stage / "order.png",
-                       tour_length_m=float(result.order.tour_length_m))
-    at = ver.min_clearance_at_m if np.isfinite(ver.min_clearance_m) else None
-    figures.plot_path(sc, result.path_xy_m, stage / "path.png",
-                      path_length_m=float(ver.path_length_m), min_clearance_at_m=at)
-    traj = result.trajectory
-    samples = traj.sample_many(np.arange(0.0, float(traj.duration_s), 1.0 / rate_hz))
-    speed = np.linalg.norm(np.asarray(samples.vel_enu_m_s), axis=1)
-    figures.plot_path_speed(sc, np.asarray(samples.pos_enu_m), speed, stage / "path_speed.png")
-    from mission.figures_timing import plot_profile
-
-    plot_profile(traj, sc, stage / "profile.png")
-    return ["map.png", "costmap.png", "order.png", "path.png", "path_speed.png", "profile.png"]

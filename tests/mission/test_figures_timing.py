@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mission.figures_timing import plot_profile, plot_trajectory_speed, profile_series
+from mission.figures_timing import plot_profile, plot_trajectory_speed
+from mission.profiledata import profile_series
 from mission.scenario import Scenario
 from mission.timing import time_flight
 

@@ -126,7 +126,7 @@ def test_a_failing_output_stage_leaves_no_files(tmp_path, small_plan, monkeypatc
     def boom(*_a, **_k):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(figures, "plot_path", boom)
+    monkeypatch.setattr(figures, "path_figure", boom)
     out = tmp_path / "out"
     with pytest.raises(RuntimeError, match="disk full"):
         write_outputs(result, out)

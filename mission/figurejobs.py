@@ -1,0 +1,237 @@
+"""The plan's figures as jobs, drawn in a second process while the planning stages run.
+
+Drawing the six PNGs costs about as much as planning (matplotlib's import and Agg rendering:
+~1.1 s of one core for the substation); drawn after planning they sat on the command's critical
+path. :class:`FigureWorker` starts a second process at once (it imports matplotlib while the
+first stages run), is handed each figure's data as soon as the stage the figure shows has
+finished (the site map at the start, the cost map after ``world_map``, the order after
+``ordering``, the path after ``verification``, speed and profile after ``timing``) and sends
+back PNG bytes. The output stage writes those bytes into its staging directory, so the worker
+never touches the output and the directory swap stays atomic.
+
+Without a worker (library use, ``figures=True`` alone), or for any figure a worker did not
+return (it failed to start, died, or raised), the same job is drawn inline from the
+:class:`~mission.pipeline.PlanResult`: the figures are the same either way, and a figure that
+cannot be drawn raises in the calling process as before.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import multiprocessing
+import os
+import queue
+import signal
+import time
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from mission.profiledata import ProfileData
+
+log = logging.getLogger(__name__)
+
+#: every PNG of a plan, in the order they are drawn
+FIGURE_FILES = ("map.png", "costmap.png", "order.png", "path.png", "path_speed.png",
+                "profile.png")
+
+_MODULES = ("mission.figures", "mission.figures_timing")
+_PARENT_POLL_S = 1.0       # the worker exits when its parent is gone (no orphan)
+_COLLECT_TIMEOUT_S = 120.0
+
+
+@dataclass(frozen=True)
+class FigureJob:
+    """One PNG: ``func`` (a ``*_figure`` function of :data:`_MODULES` that returns a Figure)
+    applied to ``args`` / ``kwargs`` (plain data: it pickles)."""
+
+    file: str
+    func: str
+    args: tuple[Any, ...]
+    kwargs: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """The part of the world map the cost-map figure reads (the map itself need not pickle)."""
+
+    step_m: float
+    x0_m: float
+    y0_m: float
+    sdf_m: np.ndarray
+
+
+def stage_jobs(stage: str, parts: Mapping[str, Any], rate_hz: float) -> list[FigureJob]:
+    """The figures that can be drawn once ``stage`` has produced ``parts`` (the names the
+    pipeline passes: ``scenario`` always; ``world``, ``order``, ``xy_m`` + ``verification``,
+    ``trajectory`` after their stages)."""
+    sc = parts["scenario"]
+    if stage == "start":
+        return [FigureJob("map.png", "map_figure", (sc,), {})]
+    if stage == "world_map":
+        w = parts["world"]
+        grid = _Grid(float(w.step_m), float(w.x0_m), float(w.y0_m), np.asarray(w.sdf_m))
+        return [FigureJob("costmap.png", "costmap_figure", (sc, grid), {})]
+    if stage == "ordering":
+        o = parts["order"]
+        return [FigureJob("order.png", "order_figure", (sc, np.asarray(o.poi_index_order)),
+                          {"tour_length_m": float(o.tour_length_m)})]
+    if stage == "verification":
+        ver = parts["verification"]
+        at = ver.min_clearance_at_m if np.isfinite(ver.min_clearance_m) else None
+        return [FigureJob("path.png", "path_figure", (sc, np.asarray(parts["xy_m"])),
+                          {"path_length_m": float(ver.path_length_m),
+                           "min_clearance_at_m": at})]
+    if stage == "timing":
+        traj = parts["trajectory"]
+        smp = traj.sample_many(np.arange(0.0, float(traj.duration_s), 1.0 / rate_hz))
+        speed = np.linalg.norm(np.asarray(smp.vel_enu_m_s), axis=1)
+        return [FigureJob("path_speed.png", "path_speed_figure",
+                          (sc, np.asarray(smp.pos_enu_m), speed), {}),
+                FigureJob("profile.png", "profile_data_figure",
+                          (ProfileData.of(traj), sc), {})]
+    return []
+
+
+#: the stage after which each figure can be drawn
+_STAGE_OF = {"map.png": "start", "costmap.png": "world_map", "order.png": "ordering",
+             "path.png": "verification", "path_speed.png": "timing", "profile.png": "timing"}
+
+
+def result_jobs(result: Any, rate_hz: float,
+                files: tuple[str, ...] = FIGURE_FILES) -> list[FigureJob]:
+    """The jobs for ``files`` of a finished plan (a ``PlanResult``), in :data:`FIGURE_FILES`
+    order."""
+    parts = {"scenario": result.scenario, "world": result.world, "order": result.order,
+             "xy_m": result.path_xy_m, "verification": result.verification,
+             "trajectory": result.trajectory}
+    stages = dict.fromkeys(_STAGE_OF[f] for f in FIGURE_FILES if f in files)
+    return [j for st in stages for j in stage_jobs(st, parts, rate_hz) if j.file in files]
+
+
+def draw(job: FigureJob) -> bytes:
+    """Draw ``job`` here and return the PNG bytes."""
+    import importlib
+
+    from mission.figures import png_bytes
+
+    for name in _MODULES:
+        fn = getattr(importlib.import_module(name), job.func, None)
+        if fn is not None:
+            return png_bytes(fn(*job.args, **job.kwargs))
+    raise LookupError(f"no figure function {job.func!r} in {', '.join(_MODULES)}")
+
+
+def _serve(jobs: Any, done: Any, parent_pid: int) -> None:
+    """The worker process: draw jobs until the ``None`` sentinel or the parent is gone."""
+    import mission.figures  # noqa: F401  (matplotlib's import, while the first stages run)
+    import mission.figures_timing  # noqa: F401
+
+    while True:
+        try:
+            job = jobs.get(timeout=_PARENT_POLL_S)
+        except queue.Empty:
+            if os.getppid() != parent_pid:
+                return
+            continue
+        if job is None:
+            return
+        try:
+            done.put((job.file, draw(job), None))
+        except Exception as e:  # noqa: BLE001 - reported; the parent redraws inline and raises
+            done.put((job.file, None, f"{type(e).__name__}: {e}"))
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """The child inherits SIG_IGN across exec: Ctrl-C reaches the command (exit 130, one line),
+    never the worker (which would print its own traceback)."""
+    try:
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:   # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+class FigureWorker:
+    """Draws a plan's figures in a second process as the pipeline's stages finish.
+
+    Pass it as ``plan(..., stages=worker)`` and to ``write_outputs(..., figure_worker=worker)``;
+    use it as a context manager so the process always ends. ``rate_hz``: the sample rate of
+    the speed-coloured path (``trajectory.csv``'s).
+    """
+
+    def __init__(self, rate_hz: float) -> None:
+        self.rate_hz = float(rate_hz)
+        self._sent: list[str] = []
+        self._proc: Any = None
+        ctx = multiprocessing.get_context("spawn")
+        try:
+            self._jobs = ctx.Queue()
+            self._done = ctx.Queue()
+            proc = ctx.Process(target=_serve, args=(self._jobs, self._done, os.getpid()),
+                               name="figure-worker", daemon=True)
+            with _sigint_ignored():
+                proc.start()
+            self._proc = proc
+        except OSError as e:   # no processes here: the figures are drawn inline
+            log.info("figure worker not started (%s): drawing inline", e)
+
+    def __call__(self, stage: str, parts: Mapping[str, Any]) -> None:
+        """The pipeline's stage sink: hand the worker what ``stage`` made drawable."""
+        if self._proc is None:
+            return
+        for job in stage_jobs(stage, parts, self.rate_hz):
+            self._jobs.put(job)
+            self._sent.append(job.file)
+
+    def collect(self, result: Any, timeout_s: float = _COLLECT_TIMEOUT_S) -> dict[str, bytes]:
+        """PNG bytes of every figure of ``result``: the worker's, the rest drawn inline."""
+        got: dict[str, bytes] = {}
+        pending = set(self._sent)
+        deadline = time.monotonic() + timeout_s
+        while pending and time.monotonic() < deadline:
+            try:
+                file, data, err = self._done.get(timeout=0.2)
+            except queue.Empty:
+                if self._proc is None or not self._proc.is_alive():
+                    break
+                continue
+            pending.discard(file)
+            if err is None:
+                got[file] = data
+            else:
+                log.debug("figure worker: %s failed (%s); drawing it here", file, err)
+        if pending:
+            log.info("figure worker returned %d of %d figures; drawing the rest here",
+                     len(self._sent) - len(pending), len(self._sent))
+        missing = tuple(f for f in FIGURE_FILES if f not in got)
+        got.update((j.file, draw(j)) for j in result_jobs(result, self.rate_hz, missing))
+        return {f: got[f] for f in FIGURE_FILES}
+
+    def close(self) -> None:
+        if self._proc is None:
+            return
+        with contextlib.suppress(OSError, ValueError):
+            self._jobs.put(None)
+        self._proc.join(2.0)
+        if self._proc.is_alive():
+            self._proc.terminate()
+            self._proc.join(2.0)
+        for q in (self._jobs, self._done):
+            q.close()
+            q.cancel_join_thread()
+        self._proc = None
+
+    def __enter__(self) -> FigureWorker:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,88 @@
+"""The figure worker: the plan's PNGs drawn in a second process while planning goes on, the same
+figures as drawn inline, and never a lost figure, an orphan process or a second traceback."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mission.figurejobs import FIGURE_FILES, FigureWorker, draw, result_jobs
+from mission.pipeline import plan
+from mission.scenario import Scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def small() -> Scenario:
+    return Scenario.from_file(ROOT / "missions" / "small.json")
+
+
+def _pixels(png: bytes) -> np.ndarray:
+    import io
+
+    from matplotlib.image import imread
+
+    return imread(io.BytesIO(png), format="png")
+
+
+def test_the_worker_draws_every_figure_as_inline_drawing_does(small) -> None:
+    with FigureWorker(50.0) as worker:
+        result = plan(small, stages=worker)
+        got = worker.collect(result)
+        assert worker._sent == list(FIGURE_FILES)  # every figure went to the worker
+    assert list(got) == list(FIGURE_FILES)
+    inline = {j.file: draw(j) for j in result_jobs(result, 50.0)}
+    for name in FIGURE_FILES:
+        a, b = _pixels(got[name]), _pixels(inline[name])
+        assert a.shape == b.shape and a.shape[0] > 200, name
+        assert np.array_equal(a, b), name
+
+
+def test_a_dead_worker_costs_no_figure(small) -> None:
+    with FigureWorker(50.0) as worker:
+        worker._proc.kill()
+        worker._proc.join(5.0)
+        result = plan(small, stages=worker)
+        got = worker.collect(result, timeout_s=10.0)
+    assert list(got) == list(FIGURE_FILES)
+    assert all(png.startswith(b"\x89PNG") for png in got.values())
+
+
+def test_mission_plan_never_imports_matplotlib_in_the_planning_process(tmp_path) -> None:
+    out = tmp_path / "o"
+    code = ("import sys; from mission.cli import main; "
+            f"rc = main(['plan', {str(ROOT / 'missions' / 'small.json')!r}, '--out', "
+            f"{str(out)!r}, '--quiet']); "
+            "print(rc, sorted(m for m in sys.modules if m.split('.')[0] == 'matplotlib')[:3])")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=180, cwd=ROOT)
+    assert res.stdout.strip() == "0 []", res.stdout + res.stderr
+    assert res.stderr == ""
+    for name in FIGURE_FILES:
+        assert (out / name).read_bytes().startswith(b"\x89PNG"), name
+
+
+def test_the_worker_ends_when_its_parent_is_killed(tmp_path) -> None:
+    code = ("import os, sys; from mission.figurejobs import FigureWorker; "
+            "w = FigureWorker(50.0); print(w._proc.pid, flush=True); os._exit(0)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, cwd=ROOT)
+    pid = int(res.stdout.split()[0])
+    deadline = time.monotonic() + 20.0
+    while _alive(pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _alive(pid), f"figure worker {pid} outlived its parent"
+
+
+def _alive(pid: int) -> bool:
+    """Running (not gone, not a zombie waiting to be reaped)."""
+    try:
+        return ") Z " not in Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
