@@ -260,12 +260,12 @@ def test_failure_half_way_leaves_the_previous_plan_whole(tmp_path, capsys, write
     assert main(["plan", str(src), "--out", str(out), "--quiet", "--no-figures"]) == 0
     before = _snapshot(out)
 
-    from mission import pipeline
+    from mission.figurejobs import FigureWorker
 
     def broken(*a, **kw):  # the disk fills after path.csv and trajectory.csv were written
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(pipeline, "_write_figures", broken)
+    monkeypatch.setattr(FigureWorker, "collect", broken)
     assert main(["plan", str(src), "--out", str(out), "--quiet", "--rate-hz", "20"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "No space left" in err and "--out" in err
