@@ -55,8 +55,9 @@ class FigureJob:
 
 
 @dataclass(frozen=True)
-class _Grid:
-    """The part of the world map the cost-map figure reads (the map itself need not pickle)."""
+class SdfGrid:
+    """The part of a world map the cost-map figure reads (``mission.figures.GridMap``): plain
+    data, so it pickles (the world map itself need not)."""
 
     step_m: float
     x0_m: float
@@ -73,7 +74,7 @@ def stage_jobs(stage: str, parts: Mapping[str, Any], rate_hz: float) -> list[Fig
         return [FigureJob("map.png", "map_figure", (sc,), {})]
     if stage == "world_map":
         w = parts["world"]
-        grid = _Grid(float(w.step_m), float(w.x0_m), float(w.y0_m), np.asarray(w.sdf_m))
+        grid = SdfGrid(float(w.step_m), float(w.x0_m), float(w.y0_m), np.asarray(w.sdf_m))
         return [FigureJob("costmap.png", "costmap_figure", (sc, grid), {})]
     if stage == "ordering":
         o = parts["order"]

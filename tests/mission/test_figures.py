@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +14,7 @@ from hypothesis import strategies as st
 from matplotlib.image import imread
 
 from mission import figures
+from mission.figurejobs import SdfGrid
 from mission.geometry import signed_distance
 from mission.scenario import Scenario
 from mission.sitegen import random_site
@@ -22,23 +22,14 @@ from mission.sitegen import random_site
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@dataclass(frozen=True)
-class _Grid:
+def _grid(sc: Scenario, step_m: float = 0.5) -> SdfGrid:
     """The cost-map figure's view of a world map, computed exactly from the geometry."""
-
-    step_m: float
-    x0_m: float
-    y0_m: float
-    sdf_m: np.ndarray
-
-
-def _grid(sc: Scenario, step_m: float = 0.5) -> _Grid:
     b = sc.bounds
     xs = np.arange(b.x_min_m, b.x_max_m + 1e-9, step_m)
     ys = np.arange(b.y_min_m, b.y_max_m + 1e-9, step_m)
     gx, gy = np.meshgrid(xs, ys)
     sdf = signed_distance(sc.obstacles, np.c_[gx.ravel(), gy.ravel()]).reshape(gx.shape)
-    return _Grid(step_m, float(xs[0]), float(ys[0]), sdf)
+    return SdfGrid(step_m, float(xs[0]), float(ys[0]), sdf)
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +85,7 @@ def test_path_figure_shows_the_path_where_it_is(tmp_path: Path, small: Scenario)
 def test_costmap_without_obstacles(tmp_path: Path) -> None:
     site = random_site(5, seed=3, n_obstacles=0)
     sc = Scenario.from_dict(site, "empty.json")
-    grid = _Grid(1.0, 0.0, 0.0, np.full((10, 12), np.inf))
+    grid = SdfGrid(1.0, 0.0, 0.0, np.full((10, 12), np.inf))
     figures.plot_costmap(sc, grid, tmp_path / "costmap.png")
     figures.plot_map(sc, tmp_path / "map.png")
     assert imread(tmp_path / "costmap.png").shape[0] > 100
