@@ -7,6 +7,7 @@ from __future__ import annotations
 #: or None for every case). Loopback flights and fuzzing carry ``@pytest.mark.slow`` themselves.
 SLOW_TESTS: tuple[tuple[str, str | None, str | None, float], ...] = (
     ("tests/mission/test_cmd_plan.py", None, "large", 62.0),
+    ("tests/mission/test_plan_pins.py", None, "large", 35.0),
     ("tests/mission/test_cmd_plan.py", None, "substation", 12.0),
     ("tests/mission/test_waypoints.py", "test_bundled_scenarios_straight_legs_clear_and_cover",
      "large.json", 19.4),
