@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT / "tests" / "conformance"))
 import conformance_rows as cr  # noqa: E402
 import conformance_targets as ct  # noqa: E402
 
-from mission.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl, Px4SitlError  # noqa: E402
+from mission.fly.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl, Px4SitlError  # noqa: E402
 
 log = logging.getLogger("bench.conformance")
 PX4_VERSION = "PX4 SITL (SIH) v1.18-dev, upstream 02e73e3b6f48 (2026-03-02)"

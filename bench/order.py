@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from mission.ordering import MemeticConfig, PaperGaConfig, solve_closed, solve_paper_ga
-from mission.tsplib import TsplibInstance, euc2d_matrix
+from mission.ordering.tsplib import TsplibInstance, euc2d_matrix
 
 DATA = Path(__file__).resolve().parent / "data"
 TSPLIB = ("eil51", "berlin52", "st70", "eil76", "pr76", "kroa100", "ch130", "ch150", "tsp225",

@@ -1,7 +1,7 @@
-"""Benchmark of the planning pipeline on random sites (``mission.sitegen.random_site``).
+"""Benchmark of the planning pipeline on random sites (``mission.scenario.sitegen.random_site``).
 
 For 10, 30, 100, 300 and 1000 POIs (fixed seeds; the site's area and obstacle count grow with
-the number of POIs) it runs ``mission.pipeline.plan`` once per size, each in a fresh Python
+the number of POIs) it runs ``mission.pipeline.run.plan`` once per size, each in a fresh Python
 process so that the peak memory (``ru_maxrss``) belongs to that size alone, and prints:
 
 - the wall time of every stage [s], the total, and the total CPU time of the stages (the fairer
@@ -43,14 +43,14 @@ RATE_HZ = 50.0
 
 def measure(scenario: Any, label: str) -> dict[str, Any]:
     """Plan one scenario in this process and return its row."""
-    import mission.geodesic
-    import mission.optimize
+    import mission.world.geodesic
+    import mission.smooth.optimize
     import mission.ordering
-    import mission.timing
-    import mission.verify
-    import mission.worldmap  # noqa: F401  (imported before the clock starts: plan time only)
-    from mission.pipeline import plan
-    from mission.report import timing_fields
+    import mission.timing.jerk_limited
+    import mission.smooth.verify
+    import mission.world.worldmap  # noqa: F401  (imported before the clock starts: plan time only)
+    from mission.pipeline.run import plan
+    from mission.pipeline.report import timing_fields
 
     t0 = time.perf_counter()
     result = plan(scenario)
@@ -109,8 +109,8 @@ def max_deviation_m(result: Any) -> float:
 
 
 def _child(args: argparse.Namespace) -> int:
-    from mission.scenario import Scenario
-    from mission.sitegen import random_site
+    from mission.scenario.model import Scenario
+    from mission.scenario.sitegen import random_site
 
     if args.file:
         sc = Scenario.from_file(args.file)

@@ -1,4 +1,4 @@
-"""Benchmark of polygon validation (``mission.polygon_check.polygon_problem``).
+"""Benchmark of polygon validation (``mission.scenario.polygon_check.polygon_problem``).
 
 For star-shaped rings of growing size and "suns" of long thin rays (the sweep's bad case: the
 edges' boxes overlap along both axes), all simple so every edge pair has to be cleared, it times the
@@ -40,7 +40,7 @@ def sun(n: int) -> np.ndarray:
 
 
 def reference_self_intersects(v: np.ndarray) -> bool:
-    """The check ``mission.scenario`` used before issue 12: every edge pair, in Python."""
+    """The check ``mission.scenario.model`` used before issue 12: every edge pair, in Python."""
     n = len(v)
     segs = [(v[i], v[(i + 1) % n]) for i in range(n)]
 
@@ -75,8 +75,8 @@ def _time(fn, *args) -> float:
 
 
 def main() -> None:
-    from mission.polygon_check import polygon_problem
-    from mission.scenario import Scenario
+    from mission.scenario.polygon_check import polygon_problem
+    from mission.scenario.model import Scenario
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 500, 1000, 2000, 10_000,
@@ -84,7 +84,7 @@ def main() -> None:
     ap.add_argument("--ref-max", type=int, default=2000,
                     help="largest ring the pure-Python reference is run on")
     args = ap.parse_args()
-    from mission.polygon_check import _compiled, _crossing
+    from mission.scenario.polygon_check import _compiled, _crossing
 
     _compiled()  # import numba and load the compiled loop before timing it
     _crossing(sun(8), "jit")

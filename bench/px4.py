@@ -4,7 +4,7 @@ For each scenario (default: small and substation) the plan is made once, then fl
 (1) on simlink in lockstep (``mission fly --sim``'s path) and (2) on a fresh PX4 SITL started at
 the scenario's start with the paper airframe (``PAPER_QUAD_PARAMS``) at ``--speed`` x real time,
 through the path ``mission fly --connect`` takes (the vehicle's clock, drag feed-forward, the
-vehicle profile ``--vehicle-params``). Each flight's report (mission.flyreport) gives: outcome,
+vehicle profile ``--vehicle-params``). Each flight's report (mission.fly.flyreport) gives: outcome,
 tracking RMSE / max against the plan at the same vehicle time, the lag that would minimise the
 RMSE, max tilt, flown duration, min clearance as flown, POIs covered, landing distance to the end.
 ``--write-docs`` puts the table into docs/px4.md between its ``bench:px4`` markers.
@@ -37,15 +37,15 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mission.cmd_fly import SimVehicle, observe_vehicle, with_allowance  # noqa: E402
-from mission.flightclock import VehicleClock  # noqa: E402
-from mission.flyreport import build_report  # noqa: E402
-from mission.offboard import FlyConfig, OffboardFlight  # noqa: E402
-from mission.pipeline import plan  # noqa: E402
-from mission.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl  # noqa: E402
-from mission.scenario import Scenario  # noqa: E402
-from mission.vehicle import VehicleLink, open_connection  # noqa: E402
-from mission.vehicleparams import read_params  # noqa: E402
+from mission.cli.cmd_fly import SimVehicle, observe_vehicle, with_allowance  # noqa: E402
+from mission.mavlink.flightclock import VehicleClock  # noqa: E402
+from mission.fly.flyreport import build_report  # noqa: E402
+from mission.fly.offboard import FlyConfig, OffboardFlight  # noqa: E402
+from mission.pipeline.run import plan  # noqa: E402
+from mission.fly.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl  # noqa: E402
+from mission.scenario.model import Scenario  # noqa: E402
+from mission.fly.vehicle import VehicleLink, open_connection  # noqa: E402
+from mission.fly.vehicleparams import read_params  # noqa: E402
 
 log = logging.getLogger("bench.px4")
 PROFILE = ROOT / "vehicles" / "px4-sih-paper-quad.params"

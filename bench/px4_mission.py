@@ -30,9 +30,9 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mission.cli import main as mission_main  # noqa: E402
-from mission.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl  # noqa: E402
-from mission.scenario import Scenario  # noqa: E402
+from mission.cli.main import main as mission_main  # noqa: E402
+from mission.fly.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl  # noqa: E402
+from mission.scenario.model import Scenario  # noqa: E402
 
 
 def fly(scenario: Path, out: Path, *, px4: bool, speed: float) -> dict[str, Any]:

@@ -5,7 +5,7 @@
    physics alone (disarmed free flight), and the resulting multiple of real time, by wall clock
    and by the process's CPU time (what an idle machine would give when others load this one).
 2. Tracking: ``fly_trajectory`` on a trajectory (default: the substation scenario's, planned with
-   ``mission.pipeline`` or read from ``--trajectory``) in still air and in a 3 m/s wind with
+   ``mission.pipeline.run`` or read from ``--trajectory``) in still air and in a 3 m/s wind with
    gusts (several seeds), and in still air with the paper's drag-free model: outcome, position
    RMSE / max error, max tilt, how much more it tilted than the plan asked for nearby, landing
    error, speed.
@@ -35,15 +35,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mission.scenario import Scenario  # noqa: E402
-from mission.trajectory import Trajectory  # noqa: E402
+from mission.scenario.model import Scenario  # noqa: E402
+from mission.timing.trajectory import Trajectory  # noqa: E402
 from simlink.control import DEFAULT_GAINS, Setpoint  # noqa: E402
-from simlink.dynamics import VehicleState  # noqa: E402
-from simlink.flight import fly_trajectory, tilt_over_plan_deg  # noqa: E402
-from simlink.params import PAPER_QUAD  # noqa: E402
-from simlink.sim import Simulation  # noqa: E402
-from simlink.trajectories import takeoff_circle_land  # noqa: E402
-from simlink.wind import WindConfig  # noqa: E402
+from simlink.vehicle.dynamics import VehicleState  # noqa: E402
+from simlink.vehicle.flight import fly_trajectory, tilt_over_plan_deg  # noqa: E402
+from simlink.vehicle.params import PAPER_QUAD  # noqa: E402
+from simlink.vehicle.sim import Simulation  # noqa: E402
+from simlink.vehicle.trajectories import takeoff_circle_land  # noqa: E402
+from simlink.vehicle.wind import WindConfig  # noqa: E402
 
 RATES_HZ = (250, 500, 1000, 2000)
 SIM_S = 20.0
@@ -76,7 +76,7 @@ def substation_trajectory(path: str | None) -> tuple[Any, str, Scenario | None]:
     if path:
         return Trajectory.from_csv(path), Path(path).name, sc
     try:
-        from mission.pipeline import plan
+        from mission.pipeline.run import plan
 
         result = plan(sc)
         return result.trajectory, "substation (planned now)", sc

@@ -1,9 +1,9 @@
-"""Benchmark of the timing stage (``mission.timing.time_flight``) alone.
+"""Benchmark of the timing stage (``mission.timing.jerk_limited.time_flight``) alone.
 
-For the bundled scenarios and random sites (``mission.sitegen.random_site``, fixed seeds) it
+For the bundled scenarios and random sites (``mission.scenario.sitegen.random_site``, fixed seeds) it
 builds the smooth path (a greedy nearest-neighbour order on geodesic legs, then
-``mission.optimize.optimize_path``; not timed), then times the flight and judges the written
-``trajectory.csv`` with ``mission.timecheck``. Per scenario and yaw mode it prints:
+``mission.smooth.optimize.optimize_path``; not timed), then times the flight and judges the written
+``trajectory.csv`` with ``mission.timing.timecheck``. Per scenario and yaw mode it prints:
 
 - flight duration, its lower bound (time-optimal under |v| and |a| only, jerk ignored) and the
   ratio, also for the coverage path alone (no takeoff/landing);
@@ -40,7 +40,7 @@ SEED = 2026
 
 def nearest_neighbour_legs(sc: Any) -> SimpleNamespace:
     """A quick stand-in for the ordering stage: greedy order, geodesic legs."""
-    from mission.geodesic import shortest_paths
+    from mission.world.geodesic import shortest_paths
 
     pts = np.vstack([sc.start_m, sc.poi_xy_m, sc.end_m])
     ps = shortest_paths(sc, pts)
@@ -57,7 +57,7 @@ def nearest_neighbour_legs(sc: Any) -> SimpleNamespace:
 def jerk_peaks_per_s(csv: Path) -> float:
     """Local maxima of the jerk norm above 1 m/s^3 per second of flight, from the CSV's
     acceleration columns by finite differences (the issue-15 smoothness measure)."""
-    from mission.trajectory import Trajectory
+    from mission.timing.trajectory import Trajectory
 
     tr = Trajectory.from_csv(csv)
     j = np.linalg.norm(np.diff(tr.acc_enu_m_s2, axis=0), axis=1) / np.diff(tr.t_s)
@@ -67,11 +67,11 @@ def jerk_peaks_per_s(csv: Path) -> float:
 
 def measure(sc: Any, label: str, yaw_modes: list[str], methods: tuple[str, ...] = ("chain",)
             ) -> list[dict[str, Any]]:
-    from mission.errors import PlanningError
-    from mission.optimize import optimize_path
-    from mission.timecheck import check_trajectory_csv
-    from mission.timing import TimingConfig, time_flight
-    from mission.worldmap import WorldMap
+    from mission.core.errors import PlanningError
+    from mission.smooth.optimize import optimize_path
+    from mission.timing.timecheck import check_trajectory_csv
+    from mission.timing.jerk_limited import TimingConfig, time_flight
+    from mission.world.worldmap import WorldMap
 
     smooth = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_legs(sc))
     rows = []
@@ -155,8 +155,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="time parameterisations to compare on the same paths")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(ROOT))
-    from mission.scenario import Scenario
-    from mission.sitegen import random_site
+    from mission.scenario.model import Scenario
+    from mission.scenario.sitegen import random_site
 
     yaw_modes = ["travel", "poi"] if args.yaw == "both" else [args.yaw]
     cases: list[tuple[str, Any]] = []

@@ -13,7 +13,7 @@ import math
 from dataclasses import fields
 from pathlib import Path
 
-from mission.scenario import MAX_COORD_M, MAX_POIS, RANGES, PlannerConfig, VehicleLimits
+from mission.scenario.model import MAX_COORD_M, MAX_POIS, RANGES, PlannerConfig, VehicleLimits
 
 NUM = {"type": "number"}
 
@@ -111,7 +111,7 @@ def schema() -> dict:
 
 
 def with_ranges(s: dict) -> dict:
-    """The parser's accepted ranges (``mission.scenario.RANGES``) as minimum/maximum."""
+    """The parser's accepted ranges (``mission.scenario.model.RANGES``) as minimum/maximum."""
     s = copy.deepcopy(s)
     props = s["properties"]
 

@@ -25,7 +25,7 @@ def test_mavsdk_tests_skip_when_mavsdk_is_absent(tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), str(ROOT)]))
     run = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rs",
-         "tests/mission/test_qgcplan.py", "-k", "mavsdk",
+         "tests/mission/export/test_qgcplan.py", "-k", "mavsdk",
          "tests/integration/test_docs_example.py", "tests/integration/test_mavsdk_faults.py"],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     out = run.stdout + run.stderr

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mission.errors import PlanningError
+from mission.core.errors import PlanningError
 from mission.ordering._jit import rand_below, rng_state, warn_if_slow
 from mission.ordering.crossover import dpx, nearest_neighbour_tour
 from mission.ordering.local_search import iterated_local_search, neighbour_lists, optimise

@@ -6,7 +6,7 @@ path with fixed ends, solved as the closed tour whose edge end -> start is fixed
 
 Distances are straight lines (``metric = "euclidean"``, the paper's choice; no grid is built) or
 obstacle-aware shortest paths around the obstacles inflated by the safety distance
-(``"geodesic"``, ``mission.geodesic.shortest_paths``). ``"auto"`` is geodesic exactly when the
+(``"geodesic"``, ``mission.world.geodesic.shortest_paths``). ``"auto"`` is geodesic exactly when the
 scenario has obstacles.
 """
 
@@ -19,11 +19,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mission.errors import ScenarioError
+from mission.core.errors import ScenarioError
 from mission.ordering.memetic import MemeticConfig, solve_closed
 from mission.ordering.paper_ga import PaperGaConfig, solve_paper_ga
 from mission.ordering.tour import check_matrix, euclidean_matrix, path_length, route_cost
-from mission.scenario import Scenario
+from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
 
@@ -112,7 +112,7 @@ def order_pois(scenario: Scenario, *, solver: str | None = None, metric: str | N
     end = 0 if scenario.closed else n + 1
     paths = None
     if how == "geodesic":
-        from mission.geodesic import shortest_paths  # builds a grid: only when asked for
+        from mission.world.geodesic import shortest_paths  # builds a grid: only when asked for
 
         paths = shortest_paths(scenario, pts)
         raw = np.asarray(paths.dist_m, dtype=float)

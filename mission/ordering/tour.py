@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mission.errors import MissionError
+from mission.core.errors import MissionError
 
 
 class OrderingError(MissionError, ValueError):

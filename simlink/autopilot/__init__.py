@@ -1,6 +1,6 @@
 """simlink's autopilot: PX4 flight modes, arming, offboard, mission executor, failsafes.
 
-A pure state machine over a :class:`~simlink.sim.Simulation` (no sockets, no clock); the MAVLink
+A pure state machine over a :class:`~simlink.vehicle.sim.Simulation` (no sockets, no clock); the MAVLink
 face in :mod:`simlink.mavlink` drives it. See ``docs/simlink-autopilot.md``.
 """
 
@@ -28,7 +28,7 @@ from simlink.autopilot.offboard import (
     ProofOfLife,
     setpoint_from_type_mask,
 )
-from simlink.px4_modes import FlightMode
+from simlink.mavlink.px4_modes import FlightMode
 
 __all__ = [
     "ARM_FORCE_MAGIC", "ArmedChanged", "Autopilot", "CommandOutcome", "CurrentChanged", "Event",

@@ -1,6 +1,6 @@
 """The autopilot state machine: PX4's arming rules, flight modes, offboard and failsafes.
 
-Pure logic over a :class:`~simlink.sim.Simulation`: no sockets, no MAVLink encoding, no clock.
+Pure logic over a :class:`~simlink.vehicle.sim.Simulation`: no sockets, no MAVLink encoding, no clock.
 The MAVLink face calls the command methods (each returns a
 :class:`~simlink.autopilot.events.CommandOutcome` with a MAV_RESULT), feeds offboard setpoints,
 calls :meth:`Autopilot.update` once per control tick with the simulation time, and drains the
@@ -26,8 +26,8 @@ import math
 
 import numpy as np
 
-from mission.frames import enu_to_ned
-from mission.geodesy import GeoOrigin
+from mission.core.frames import enu_to_ned
+from mission.core.geodesy import GeoOrigin
 from simlink.autopilot.events import (
     ArmedChanged,
     CommandOutcome,
@@ -61,8 +61,8 @@ from simlink.autopilot.modes import (
 from simlink.autopilot.motion import YawSlew
 from simlink.autopilot.offboard import OffboardSetpoint, ProofOfLife
 from simlink.control import Setpoint
-from simlink.params_px4 import ParamStore
-from simlink.px4_modes import FlightMode, ModeError, decode_do_set_mode
+from simlink.autopilot.params_px4 import ParamStore
+from simlink.mavlink.px4_modes import FlightMode, ModeError, decode_do_set_mode
 
 log = logging.getLogger(__name__)
 
@@ -87,7 +87,7 @@ def takeoff_height_from_param7(param7: float, home_alt_amsl_m: float) -> float |
 
 
 class Autopilot:
-    """A PX4-like autopilot flying one :class:`~simlink.sim.Simulation`.
+    """A PX4-like autopilot flying one :class:`~simlink.vehicle.sim.Simulation`.
 
     Parameters
     ----------

@@ -30,8 +30,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from mission.frames import enu_to_ned
-from mission.missionitem import MissionItem
+from mission.core.frames import enu_to_ned
+from mission.mavlink.missionitem import MissionItem
 from simlink.autopilot.events import ItemReached, MissionState, Severity, StatusText
 from simlink.autopilot.feasibility import mission_problem
 from simlink.autopilot.follower import PathFollower
@@ -48,7 +48,7 @@ from simlink.autopilot.modes import (
 )
 from simlink.autopilot.motion import Brake, Leg, MotionSample, leg_between
 from simlink.errors import SimlinkError
-from simlink.px4_modes import FlightMode
+from simlink.mavlink.px4_modes import FlightMode
 
 log = logging.getLogger(__name__)
 

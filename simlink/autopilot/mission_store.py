@@ -1,7 +1,7 @@
 """The vehicle's stored plans: mission, geofence and rally items per MAV_MISSION_TYPE.
 
 Pure data with validation, shared by the MAVLink mission server (which fills and reads it) and
-the mission executor (which flies ``MISSION``). Items are :class:`mission.missionitem.MissionItem`.
+the mission executor (which flies ``MISSION``). Items are :class:`mission.mavlink.missionitem.MissionItem`.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import dataclasses
 import logging
 from collections.abc import Iterable
 
-from mission.missionitem import MissionItem
+from mission.mavlink.missionitem import MissionItem
 from simlink.errors import SimlinkError
 
 log = logging.getLogger(__name__)

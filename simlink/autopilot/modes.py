@@ -17,14 +17,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from mission.frames import ned_to_enu
-from mission.geodesy import GeoOrigin
+from mission.core.frames import ned_to_enu
+from mission.core.geodesy import GeoOrigin
 from simlink.autopilot.camera import DistanceTrigger
 from simlink.autopilot.events import CurrentChanged, Event, MissionState, Photo
 from simlink.autopilot.mission_store import MissionStore
 from simlink.autopilot.motion import Brake, Descent, Leg, Limits, MotionSample, leg_between
-from simlink.params_px4 import ParamStore
-from simlink.px4_modes import FlightMode
+from simlink.autopilot.params_px4 import ParamStore
+from simlink.mavlink.px4_modes import FlightMode
 
 PHASE_GROUND = "ground"
 PHASE_TAKEOFF = "takeoff"

@@ -17,8 +17,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from ruckig import InputParameter, Result, Ruckig, RuckigError, Trajectory
 
-from mission.frames import wrap_pi
-from simlink.params_px4 import ParamStore
+from mission.core.frames import wrap_pi
+from simlink.autopilot.params_px4 import ParamStore
 
 _EPS_M = 1e-6
 

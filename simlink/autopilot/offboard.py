@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mission.frames import wrap_pi
+from mission.core.frames import wrap_pi
 from simlink.errors import SimlinkError
 
 MAV_FRAME_LOCAL_NED = 1

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 from simlink.control.gains import Gains
-from simlink.params import VehicleParams
+from simlink.vehicle.params import VehicleParams
 
 Quat = tuple[float, float, float, float]
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from simlink.params import VehicleParams
+from simlink.vehicle.params import VehicleParams
 
 
 class Mixer:

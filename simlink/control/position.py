@@ -16,7 +16,7 @@ import math
 
 from simlink.control.gains import Gains
 from simlink.control.setpoint import Setpoint
-from simlink.params import VehicleParams
+from simlink.vehicle.params import VehicleParams
 
 _NAN = float("nan")
 

@@ -22,7 +22,7 @@ from dataclasses import replace
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from mission.missionitem import MissionItem
+from mission.mavlink.missionitem import MissionItem
 
 M = mavlink2
 #: commands PX4 accepts with a position (global frames 0 / 3 / 5 / 6)

@@ -31,7 +31,7 @@ from typing import Protocol
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from mission.missionitem import MissionItem
+from mission.mavlink.missionitem import MissionItem
 from simlink.mavlink.mission_rules import stored_item, upload_result
 from simlink.mavlink.routing import MAV_COMP_ID_MISSIONPLANNER, Outbox, addressed_to
 

@@ -7,8 +7,8 @@ control rate). SET_MESSAGE_INTERVAL changes a link's rate for one message (-1 st
 restores the default). All rates are in simulation time, so ``--speed`` scales them.
 
 Frames: positions and velocities arrive NED (``pos_ned_m``, about the scenario origin); latitude,
-longitude and altitude are derived through the scenario's :class:`~mission.geodesy.GeoOrigin` and
-``mission.frames`` (the only ENU↔NED conversion).
+longitude and altitude are derived through the scenario's :class:`~mission.core.geodesy.GeoOrigin` and
+``mission.core.frames`` (the only ENU↔NED conversion).
 """
 
 from __future__ import annotations
@@ -20,10 +20,10 @@ import numpy as np
 from numpy.typing import NDArray
 from pymavlink.dialects.v20 import common as mavlink2
 
-from mission.frames import ned_to_enu
-from mission.geodesy import GeoOrigin
+from mission.core.frames import ned_to_enu
+from mission.core.geodesy import GeoOrigin
 from simlink.mavlink.battery import Battery
-from simlink.px4_modes import FlightMode
+from simlink.mavlink.px4_modes import FlightMode
 
 M = mavlink2
 HEARTBEAT = M.MAVLINK_MSG_ID_HEARTBEAT

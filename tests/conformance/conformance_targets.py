@@ -1,7 +1,7 @@
 """The two vehicles the conformance sessions run against, behind one interface.
 
 :func:`run_all` starts the vehicle (a served simlink, or PX4 SITL through
-:class:`mission.px4_sitl.Px4Sitl`), binds the client ports the vehicle sends to, runs every
+:class:`mission.fly.px4_sitl.Px4Sitl`), binds the client ports the vehicle sends to, runs every
 session of :mod:`conformance_session` and returns one flat ``dict`` of observed values.
 """
 
@@ -28,8 +28,8 @@ from conformance_session import (  # noqa: E402
     qgc_mission_session,
 )
 
-from mission.link import LinkError, open_link, wait_heartbeat  # noqa: E402
-from mission.px4_sitl import udp_port_free  # noqa: E402
+from mission.mavlink.link import LinkError, open_link, wait_heartbeat  # noqa: E402
+from mission.fly.px4_sitl import udp_port_free  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -111,9 +111,9 @@ def observe(api_url: str, gcs_url: str | None, speed: float, *,
 @contextlib.contextmanager
 def simlink_vehicle(speed: float) -> Iterator[tuple[str, str]]:
     """A served simlink sending its API (onboard) and GCS (normal) links to two free ports."""
-    from mission.scenario import Scenario
-    from simlink.cmd_serve import build_server
-    from simlink.serve import LinkSpec, ServeConfig
+    from mission.scenario.model import Scenario
+    from simlink.cli.cmd_serve import build_server
+    from simlink.harness.serve import LinkSpec, ServeConfig
 
     missions = Path(__file__).resolve().parents[2] / "missions"
     sc = Scenario.from_file(missions / "small.json")
@@ -131,7 +131,7 @@ def simlink_vehicle(speed: float) -> Iterator[tuple[str, str]]:
 def px4_vehicle(speed: float,
                 start: Callable[..., Any]) -> Iterator[tuple[str, str | None, int]]:
     """A PX4 SITL from ``start(lat, lon, alt, speed_factor=...)`` (the px4_factory fixture,
-    or :class:`~mission.px4_sitl.Px4Sitl`); the GCS link only when 14550 is free."""
+    or :class:`~mission.fly.px4_sitl.Px4Sitl`); the GCS link only when 14550 is free."""
     sitl = start(*HOME, speed_factor=speed)
     try:
         gcs = f"udpin:127.0.0.1:{GCS_PORT}" if port_free(GCS_PORT) else None

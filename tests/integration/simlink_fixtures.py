@@ -6,9 +6,9 @@ import socket
 import time
 from pathlib import Path
 
-from mission.scenario import Scenario
-from simlink.cmd_serve import build_server
-from simlink.serve import LinkSpec, ServeConfig
+from mission.scenario.model import Scenario
+from simlink.cli.cmd_serve import build_server
+from simlink.harness.serve import LinkSpec, ServeConfig
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
@@ -22,7 +22,7 @@ def free_udp_port() -> int:
 
 
 def serve(scenario: str = "small.json", *, url: str | None = None, speed: float = 4.0, **cfg):
-    """A started :class:`simlink.serve.Server` for ``missions/<scenario>``.
+    """A started :class:`simlink.harness.serve.Server` for ``missions/<scenario>``.
 
     ``url``: the vehicle's link (default: listen on an ephemeral port, ``udpin:127.0.0.1:0``).
     """

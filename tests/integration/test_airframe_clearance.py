@@ -14,13 +14,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mission.cli import main
-from mission.flyreport import flown_clearance
-from mission.pipeline import plan
-from mission.scenario import AIRFRAME_RADIUS_M, Scenario
-from simlink.flight import Outcome, fly_trajectory
-from simlink.params import PAPER_QUAD
-from simlink.sim import Simulation
+from mission.cli.main import main
+from mission.fly.flyreport import flown_clearance
+from mission.pipeline.run import plan
+from mission.scenario.model import AIRFRAME_RADIUS_M, Scenario
+from simlink.vehicle.flight import Outcome, fly_trajectory
+from simlink.vehicle.params import PAPER_QUAD
+from simlink.vehicle.sim import Simulation
 
 
 def _slalom(safety: float) -> dict:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from mission.cli import main
+from mission.cli.main import main
 
 pytestmark = pytest.mark.slow  # loopback flights: 48 s and 27 s
 
@@ -35,8 +35,8 @@ def test_substation_in_mission_mode(tmp_path, capsys):
 
 
 def test_ctrl_c_in_mission_mode_leaves_hold(tmp_path):
-    from mission import cmd_fly
-    from mission.cli import build_parser
+    import mission.cli.cmd_fly as cmd_fly
+    from mission.cli.main import build_parser
 
     out = tmp_path / "out"
     args = build_parser().parse_args(["fly", str(ROOT / "missions" / "small.json"), "--sim",

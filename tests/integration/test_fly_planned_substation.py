@@ -14,12 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mission.pipeline import plan
-from mission.scenario import Scenario
-from simlink.flight import Outcome, fly_trajectory, tilt_over_plan_deg
-from simlink.params import PAPER_QUAD
-from simlink.sim import Simulation
-from simlink.wind import WindConfig
+from mission.pipeline.run import plan
+from mission.scenario.model import Scenario
+from simlink.vehicle.flight import Outcome, fly_trajectory, tilt_over_plan_deg
+from simlink.vehicle.params import PAPER_QUAD
+from simlink.vehicle.sim import Simulation
+from simlink.vehicle.wind import WindConfig
 
 pytestmark = pytest.mark.slow  # loopback flights: 6 s each + 6 s setup
 

@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mission import cmd_fly
-from mission.cli import build_parser, main
-from mission.scenario import Scenario
-from simlink.params import PAPER_QUAD
+import mission.cli.cmd_fly as cmd_fly
+from mission.cli.main import build_parser, main
+from mission.scenario.model import Scenario
+from simlink.vehicle.params import PAPER_QUAD
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -68,7 +68,7 @@ def test_fly_sim_completes_as_flown(name, tmp_path, capsys):
     rep = json.loads((out / "flight" / "flight.json").read_text())
     assert rc == 0, rep["reason"]
     _check_completed(rep, out)
-    from mission.trajectory import Trajectory
+    from mission.timing.trajectory import Trajectory
 
     traj = Trajectory.from_csv(out / "trajectory.csv")
     # The paper's 20 deg is not met as flown: the timing stage's plan itself asks for 19.7 deg
@@ -199,7 +199,7 @@ def test_a_real_sigint_mid_flight_leaves_hold(tmp_path):
 
     out = tmp_path / "out"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "mission.cli", "fly", str(ROOT / "missions" / "small.json"),
+        [sys.executable, "-m", "mission.cli.main", "fly", str(ROOT / "missions" / "small.json"),
          "--sim", "--speed", "1", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
         env={**os.environ, "PYTHONUNBUFFERED": "1"})
@@ -228,7 +228,7 @@ def test_a_real_sigint_mid_flight_leaves_hold(tmp_path):
 def test_progress_line_on_a_terminal_shows_phase_time_pois_and_off_path():
     import io
 
-    from mission.pipeline import plan
+    from mission.pipeline.run import plan
 
     sc = Scenario.from_file(ROOT / "missions" / "small.json")
     traj = plan(sc).trajectory
@@ -240,7 +240,7 @@ def test_progress_line_on_a_terminal_shows_phase_time_pois_and_off_path():
     tty = Tty()
     prog = cmd_fly._Progress(sc, traj, tty)
     smp = traj.sample(10.0)
-    from mission.frames import enu_to_ned
+    from mission.core.frames import enu_to_ned
 
     prog({"phase": "fly", "t_s": 10.0, "duration_s": traj.duration_s, "mode": "OFFBOARD",
           "armed": True, "pos_ned_m": enu_to_ned(smp.pos_enu_m), "offset_ned_m": np.zeros(3)})
@@ -259,7 +259,7 @@ def test_progress_line_on_a_terminal_shows_phase_time_pois_and_off_path():
 def test_ten_percent_packet_loss_both_ways_still_completes(tmp_path, monkeypatch):
     """simlink's seeded fault injection drops 10 % of the packets in each direction: commands
     are retried until acknowledged, the stream and the watchdogs ride it out."""
-    from simlink.transport import Faults
+    from simlink.mavlink.transport import Faults
 
     real = cmd_fly.SimVehicle
     monkeypatch.setattr(cmd_fly, "SimVehicle",

@@ -15,7 +15,7 @@ from mavsdk.plugins.mission_raw import MissionItem, MissionRaw  # noqa: E402
 from mavsdk.plugins.telemetry import Telemetry  # noqa: E402
 from simlink_fixtures import free_udp_port, serve, wait_for  # noqa: E402
 
-from simlink.transport import Faults  # noqa: E402
+from simlink.mavlink.transport import Faults  # noqa: E402
 
 pytestmark = pytest.mark.slow  # a loopback flight: 8 s
 

@@ -15,10 +15,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission"))
 from qgc_paths import bundled  # noqa: E402
 from simlink_fixtures import serve  # noqa: E402
 
-from mission.frames import ned_to_enu  # noqa: E402
-from mission.link import open_link, send_heartbeat  # noqa: E402
-from mission.mission_client import MissionClient  # noqa: E402
-from mission.qgcplan import NAV_WAYPOINT, export_plan  # noqa: E402
+from mission.core.frames import ned_to_enu  # noqa: E402
+from mission.mavlink.link import open_link, send_heartbeat  # noqa: E402
+from mission.fly.mission_client import MissionClient  # noqa: E402
+from mission.export.qgcplan import NAV_WAYPOINT, export_plan  # noqa: E402
 
 
 @pytest.mark.slow  # 8 s
@@ -75,7 +75,7 @@ def test_cli_upload_start_flies_substation(tmp_path, capsys):
     arms, flies the plan in Mission mode, photographs every POI and lands (open route)."""
     from simlink_fixtures import wait_for
 
-    from mission import cli
+    import mission.cli.main as cli
 
     sc, xy = bundled("substation.json")
     path = tmp_path / "mission.plan"
@@ -108,7 +108,7 @@ def test_mavsdk_imports_and_uploads_our_plan(tmp_path):
     from mavsdk.plugins.mission_raw import MissionRaw
     from simlink_fixtures import free_udp_port
 
-    from mission.mission_client import compare
+    from mission.fly.mission_client import compare
 
     sc, xy = bundled("small.json")
     plan = export_plan(sc, xy).plan

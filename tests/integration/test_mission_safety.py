@@ -29,8 +29,8 @@ from mission_safety_session import (
 )
 from simlink_fixtures import serve
 
-from mission.link import open_link
-from simlink.px4_modes import FlightMode
+from mission.mavlink.link import open_link
+from simlink.mavlink.px4_modes import FlightMode
 
 SPEED = 5.0
 

@@ -13,9 +13,9 @@ from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as m2  # noqa: E402
 from simlink_fixtures import MISSIONS, free_udp_port  # noqa: E402
 
-from mission.scenario import Scenario  # noqa: E402
-from simlink.cmd_serve import build_server  # noqa: E402
-from simlink.serve import NORMAL, ONBOARD, LinkSpec, ServeConfig  # noqa: E402
+from mission.scenario.model import Scenario  # noqa: E402
+from simlink.cli.cmd_serve import build_server  # noqa: E402
+from simlink.harness.serve import NORMAL, ONBOARD, LinkSpec, ServeConfig  # noqa: E402
 
 
 def _recv(conn, kind, timeout_s=2.0, cond=None):

@@ -1,4 +1,4 @@
-"""The project's own uploader (``mission.mission_client``) puts a ``.plan`` mission on a signing
+"""The project's own uploader (``mission.fly.mission_client``) puts a ``.plan`` mission on a signing
 simlink, with signing on both sides, verifies it by download, starts it, and it flies to the end
 (photo logged, landed, disarmed)."""
 
@@ -8,9 +8,10 @@ import math
 
 from simlink_fixtures import serve, wait_for
 
-from mission import link, mission_client
-from mission.missionitem import MissionItem
-from mission.qgcplan import QgcPlan
+from mission.mavlink import link
+from mission.fly import mission_client
+from mission.mavlink.missionitem import MissionItem
+from mission.export.qgcplan import QgcPlan
 
 KEY = bytes(range(100, 132))
 

@@ -1,6 +1,6 @@
 """Test helper: a covering, collision-free dense path for a scenario without the optimiser.
 
-Nearest-neighbour POI order from the start, geodesic legs (``mission.geodesic``, which keep the
+Nearest-neighbour POI order from the start, geodesic legs (``mission.world.geodesic``, which keep the
 safety distance), densified to 5 cm. Cached per scenario file: several test modules share it.
 """
 
@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mission.geodesic import shortest_paths
-from mission.scenario import Scenario
-from mission.verify import densify
+from mission.world.geodesic import shortest_paths
+from mission.scenario.model import Scenario
+from mission.smooth.verify import densify
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 

@@ -12,7 +12,7 @@ import os
 
 import pytest
 
-from mission.px4_sitl import ENV_DIR, PAPER_QUAD_PARAMS, Px4Sitl
+from mission.fly.px4_sitl import ENV_DIR, PAPER_QUAD_PARAMS, Px4Sitl
 
 SKIP_HINT = (f"PX4 tier: set {ENV_DIR} to a PX4 SITL folder with run-sih "
              "(e.g. PX4_SITL_DIR=../shared/px4-sitl) to run it")

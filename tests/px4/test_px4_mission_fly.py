@@ -9,8 +9,8 @@ from pathlib import Path
 
 from conftest import SPEED_FACTOR
 
-from mission.cli import main
-from mission.scenario import Scenario
+from mission.cli.main import main
+from mission.scenario.model import Scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ROOT / "missions" / "small.json"

@@ -31,7 +31,7 @@ from mission_safety_session import (  # noqa: E402
     no_valid_mission_mismatches,
 )
 
-from mission.link import open_link, wait_heartbeat  # noqa: E402
+from mission.mavlink.link import open_link, wait_heartbeat  # noqa: E402
 
 HOME = (47.397742, 8.545594, 488.0)
 SPEED = float(os.environ.get("PX4_SIM_SPEED_FACTOR", "5"))

@@ -14,11 +14,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission"))
 from qgc_paths import bundled  # noqa: E402
 from test_missioncompare import MEASURED  # noqa: E402
 
-from mission import cli  # noqa: E402
-from mission.link import open_link, wait_heartbeat  # noqa: E402
-from mission.mission_client import MissionClient, compare  # noqa: E402
-from mission.missionitem import MissionItem  # noqa: E402
-from mission.qgcplan import PlanOptions, export_plan  # noqa: E402
+import mission.cli.main as cli  # noqa: E402
+from mission.mavlink.link import open_link, wait_heartbeat  # noqa: E402
+from mission.fly.mission_client import MissionClient, compare  # noqa: E402
+from mission.mavlink.missionitem import MissionItem  # noqa: E402
+from mission.export.qgcplan import PlanOptions, export_plan  # noqa: E402
 
 
 def _small_plan():

@@ -19,12 +19,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mission.cli import main
-from mission.flightclock import VehicleClock
-from mission.offboard import FlyConfig, OffboardFlight, Outcome, PreflightError
-from mission.pipeline import plan
-from mission.scenario import Scenario
-from mission.vehicle import VehicleLink, open_connection
+from mission.cli.main import main
+from mission.mavlink.flightclock import VehicleClock
+from mission.fly.offboard import FlyConfig, OffboardFlight, Outcome, PreflightError
+from mission.pipeline.run import plan
+from mission.scenario.model import Scenario
+from mission.fly.vehicle import VehicleLink, open_connection
 
 SPEED_FACTOR = float(os.environ.get("PX4_SIM_SPEED_FACTOR", "5"))  # as conftest.py
 

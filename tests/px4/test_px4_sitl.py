@@ -6,7 +6,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from mission.link import open_link, wait_heartbeat
+from mission.mavlink.link import open_link, wait_heartbeat
 
 
 def test_px4_starts_heartbeats_and_cleans_up(px4_factory):

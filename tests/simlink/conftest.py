@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from simlink.control import Setpoint
-from simlink.dynamics import VehicleState
-from simlink.params import PAPER_QUAD
-from simlink.sim import Simulation
+from simlink.vehicle.dynamics import VehicleState
+from simlink.vehicle.params import PAPER_QUAD
+from simlink.vehicle.sim import Simulation
 
 
 def hovering(alt_m: float = 5.0, settle_steps: int = 500, **kw) -> Simulation:

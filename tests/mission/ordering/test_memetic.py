@@ -14,7 +14,7 @@ from mission.ordering import MemeticConfig, solve_closed
 from mission.ordering.crossover import dpx, nearest_neighbour_tour
 from mission.ordering.local_search import neighbour_lists, optimise
 from mission.ordering.tour import euclidean_matrix, tour_length
-from mission.tsplib import TsplibInstance, tour_length_rounded
+from mission.ordering.tsplib import TsplibInstance, tour_length_rounded
 
 DATA = Path(__file__).resolve().parents[3] / "bench" / "data"
 SMALL = MemeticConfig(population=3, generations=3, init_kicks_per_node=2,

@@ -9,9 +9,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mission.errors import ScenarioError
+from mission.core.errors import ScenarioError
 from mission.ordering import MemeticConfig, order_pois, resolve_metric
-from mission.scenario import Scenario
+from mission.scenario.model import Scenario
 
 FAST = MemeticConfig(population=2, generations=1, init_kicks_per_node=1,
                      child_kicks_per_node=1, best_kicks_per_node=1)
@@ -76,7 +76,7 @@ def test_auto_metric_is_geodesic_only_with_obstacles(missions_dir) -> None:
 
 
 def test_geodesic_legs_avoid_the_obstacles(missions_dir) -> None:
-    from mission.geometry import signed_distance
+    from mission.core.geometry import signed_distance
 
     sc = Scenario.from_file(missions_dir / "substation.json")
     r = order_pois(sc, metric="geodesic", memetic=FAST)
@@ -98,7 +98,7 @@ def test_bad_solver_and_metric_name_the_field() -> None:
 
 def test_large_obstacle_free_site_orders_without_a_grid(monkeypatch) -> None:
     """A 3000 m site with TSPLIB-like spacing and no obstacles never builds a world map."""
-    import mission.worldmap as wm
+    import mission.world.worldmap as wm
 
     def boom(*_a, **_k):
         raise AssertionError("a grid was built")

@@ -8,12 +8,12 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from mission.frames import ned_to_enu
-from mission.geodesy import GeoOrigin
-from mission.missionitem import MissionItem
+from mission.core.frames import ned_to_enu
+from mission.core.geodesy import GeoOrigin
+from mission.mavlink.missionitem import MissionItem
 from simlink.autopilot import Autopilot
-from simlink.params_px4 import ParamStore
-from simlink.sim import Simulation
+from simlink.autopilot.params_px4 import ParamStore
+from simlink.vehicle.sim import Simulation
 
 ORIGIN = GeoOrigin(47.397742, 8.545594, 488.0)
 TICK_HZ = 50.0

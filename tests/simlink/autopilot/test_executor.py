@@ -10,7 +10,7 @@ from autopilot_harness import ORIGIN, Flight, enu, item_at
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mission.frames import enu_to_ned
+from mission.core.frames import enu_to_ned
 from simlink.autopilot import (
     CurrentChanged,
     FlightMode,

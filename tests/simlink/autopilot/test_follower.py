@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from simlink.autopilot.follower import PathFollower
 from simlink.autopilot.motion import Limits
-from simlink.params_px4 import ParamStore
+from simlink.autopilot.params_px4 import ParamStore
 
 LIMITS = Limits.from_params(ParamStore())
 DT = 0.02

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from mission.missionitem import MissionItem
+from mission.mavlink.missionitem import MissionItem
 from simlink.autopilot.mission_store import MissionStore, MissionStoreError
 
 

@@ -20,7 +20,7 @@ from simlink.autopilot.motion import (
     max_speed_to_stop_m_s,
     speed_change_distance_m,
 )
-from simlink.params_px4 import ParamStore
+from simlink.autopilot.params_px4 import ParamStore
 
 LIMITS = Limits.from_params(ParamStore())
 

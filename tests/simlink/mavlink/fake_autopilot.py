@@ -11,8 +11,8 @@ from __future__ import annotations
 from simlink.autopilot.events import CommandOutcome, MavResult, Severity, StatusText
 from simlink.autopilot.mission_store import MissionStore
 from simlink.control import Setpoint
-from simlink.params_px4 import ParamStore
-from simlink.px4_modes import FlightMode
+from simlink.autopilot.params_px4 import ParamStore
+from simlink.mavlink.px4_modes import FlightMode
 
 
 class FakeAutopilot:

@@ -10,9 +10,9 @@ import time
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
-from mission.geodesy import GeoOrigin  # noqa: E402
-from simlink.serve import LinkSpec, ServeConfig, Server  # noqa: E402
-from simlink.sim import Simulation  # noqa: E402
+from mission.core.geodesy import GeoOrigin  # noqa: E402
+from simlink.harness.serve import LinkSpec, ServeConfig, Server  # noqa: E402
+from simlink.vehicle.sim import Simulation  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(__file__))
 from fake_autopilot import FakeAutopilot  # noqa: E402

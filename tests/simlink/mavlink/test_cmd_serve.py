@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from simlink.cli import main
+from simlink.cli.main import main
 
 SMALL = str(Path(__file__).resolve().parents[3] / "missions" / "small.json")
 
@@ -80,7 +80,7 @@ def test_ctrl_c_stops_cleanly_and_finishes_the_log(tmp_path):
 
     out = tmp_path / "log"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "simlink.cli", "serve", "--scenario", SMALL, "--connect",
+        [sys.executable, "-m", "simlink.cli.main", "serve", "--scenario", SMALL, "--connect",
          f"udpout:127.0.0.1:{_free_port()}", "--log", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

@@ -13,7 +13,7 @@ from simlink.mavlink.codec import Codec
 from simlink.mavlink.commands import CommandHandler, autopilot_version
 from simlink.mavlink.routing import ListOutbox
 from simlink.mavlink.telemetry import StreamScheduler
-from simlink.sim import Simulation
+from simlink.vehicle.sim import Simulation
 
 ANY_FLOAT = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=32),
                       st.sampled_from([0.0, 1.0, 21196.0, 2**31 - 1.0, -1.0]))

@@ -8,7 +8,7 @@ import struct
 
 import pytest
 
-from mission.missionitem import MissionItem
+from mission.mavlink.missionitem import MissionItem
 from simlink.mavlink import ftp
 from simlink.mavlink.mission_rules import stored_item, upload_result
 

@@ -7,10 +7,10 @@ import math
 from fake_autopilot import FakeAutopilot
 from pymavlink.dialects.v20 import common as m2
 
-from mission.geodesy import GeoOrigin
-from simlink.clock import LockstepClock
-from simlink.serve import LinkSpec, ServeConfig, Server
-from simlink.sim import Simulation
+from mission.core.geodesy import GeoOrigin
+from simlink.harness.clock import LockstepClock
+from simlink.harness.serve import LinkSpec, ServeConfig, Server
+from simlink.vehicle.sim import Simulation
 
 
 def test_heartbeat_identifies_a_px4_quadrotor(served):
@@ -163,8 +163,8 @@ def test_lockstep_with_a_real_client_is_deterministic():
     os.environ.setdefault("MAVLINK20", "1")
     from pymavlink import mavutil
 
-    from mission.scenario import Scenario
-    from simlink.cmd_serve import build_server
+    from mission.scenario.model import Scenario
+    from simlink.cli.cmd_serve import build_server
 
     sc = Scenario.from_file(Path(__file__).resolve().parents[3] / "missions" / "small.json")
     finals = []

@@ -9,14 +9,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as m2
 
-from mission.frames import ned_to_enu
-from mission.geodesy import GeoOrigin
+from mission.core.frames import ned_to_enu
+from mission.core.geodesy import GeoOrigin
 from simlink.mavlink import telemetry as tm
 from simlink.mavlink.battery import Battery
 from simlink.mavlink.codec import Codec
 from simlink.mavlink.heartbeat import heartbeat, statustext
 from simlink.mavlink.telemetry import Snapshot, StreamScheduler, Telemetry
-from simlink.px4_modes import FlightMode
+from simlink.mavlink.px4_modes import FlightMode
 
 ORIGIN = GeoOrigin(47.3977, 8.5456, 12.0)
 

@@ -1,0 +1,1 @@
+"""The ``mission`` command and its subcommands."""

@@ -1,0 +1,5 @@
+"""The ``mission`` command, run as ``python -m`` on this package."""
+
+from mission.cli.main import main
+
+raise SystemExit(main())

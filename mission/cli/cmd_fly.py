@@ -1,0 +1,465 @@
+"""``mission fly SCENARIO --sim --out DIR``: plan, fly over MAVLink, report what happened.
+
+Plans the scenario (``mission.pipeline.run``), writes the plan's outputs into DIR, connects to a
+vehicle (``--connect URL``, default ``udpin:127.0.0.1:14540``, PX4 SITL's API link; or ``--sim``:
+the built-in simlink vehicle on a free loopback port), flies the trajectory in OFFBOARD
+(:mod:`mission.fly.offboard`) or the uploaded ``.plan`` in Mission mode (:mod:`mission.fly.missionfly`),
+and writes ``DIR/flight/`` (:mod:`mission.fly.flyreport`).
+
+``--sim`` runs simlink in this process: by default in lockstep with the setpoint stream (each
+setpoint is sent, then the simulator advances exactly to the next deadline: as fast as the CPU
+allows, deterministic, and the stream stays in simulation time); ``--speed N`` instead runs it
+in a thread on a real-time clock N times faster than the wall clock, and the streamer follows the
+simulator's own time (so the stream stays in simulation time when the CPU cannot keep up).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import logging
+import math
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from mission.core.atomic import check_replaceable
+from mission.cli.cmd_plan import StageLine
+from mission.core.errors import LinkError, MissionError, ScenarioError
+from mission.core.frames import ned_to_enu
+from mission.fly.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, VehicleClock
+from mission.scenario.model import Scenario
+from mission.cli.terminal import LiveLine
+from mission.fly.vehicle import TlogWriter, VehicleLink, open_connection
+
+log = logging.getLogger(__name__)
+DEFAULT_URL = "udpin:127.0.0.1:14540"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "fly", help="plan and fly a mission over MAVLink (--sim: on the built-in simulator)",
+        description="Plan SCENARIO, fly it on a PX4 vehicle over MAVLink and write the flight "
+                    "report into DIR/flight (flight.json, trajectory.png, states.png, "
+                    "session.tlog). --sim flies the built-in simlink vehicle.")
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario JSON file")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--sim", action="store_true",
+                       help="fly the built-in simulator (simlink) on a free loopback port")
+    where.add_argument("--connect", metavar="URL", default=None,
+                       help=f"pymavlink URL of the vehicle (default {DEFAULT_URL})")
+    p.add_argument("--speed", type=float, default=None, metavar="N",
+                   help="simulation speed x real time: --sim default lockstep (as fast as "
+                        "possible); with --connect, a SITL vehicle's speed factor (default 1)")
+    p.add_argument("--rate-hz", type=float, default=50.0, metavar="HZ",
+                   help="offboard setpoint rate (default 50, >= 20)")
+    p.add_argument("--mode", choices=("offboard", "mission"), default="offboard",
+                   help="stream OFFBOARD setpoints (default) or fly the uploaded .plan in "
+                        "Mission mode")
+    p.add_argument("--yaw", choices=("travel", "poi"), default="travel",
+                   help="heading of the plan (default travel)")
+    p.add_argument("--home-tolerance-m", type=float, default=3.0, metavar="M",
+                   help="refuse to arm if home is farther than this from the scenario start "
+                        "(default 3)")
+    p.add_argument("--tracking-limit-m", type=float, default=2.0, metavar="M",
+                   help="switch to Hold when the vehicle is this far off the plan (default 2)")
+    p.add_argument("--battery-endurance-s", type=float, default=1200.0, metavar="S",
+                   help="flight time of a full pack, for the pre-flight battery check against "
+                        "the reported charge (default 1200)")
+    p.add_argument("--lead-s", type=float, default=0.0, metavar="S",
+                   help="send each setpoint this far ahead of the vehicle's time, for the "
+                        "position loop's lag (default 0; docs/px4.md has PX4's measured value)")
+    p.add_argument("--drag-ff", choices=("auto", "on", "off"), default="auto",
+                   help="add the scenario's drag allowance (vehicle.drag_per_mass_1_s x velocity)"
+                        " to the acceleration feed-forward; auto: on with --connect (PX4 does not "
+                        "model drag), off with --sim (simlink's controller does)")
+    p.add_argument("--tracking-allowance-m", type=float, default=0.0, metavar="M",
+                   help="plan with vehicle.safety_distance_m + M: the vehicle's measured "
+                        "tracking error, so the clearance as flown keeps the safety distance "
+                        "(default 0; PX4 SIH: docs/px4.md)")
+    p.add_argument("--vehicle-params", metavar="FILE", default=None,
+                   help="upload these autopilot parameters (QGroundControl .params file, e.g. "
+                        "vehicles/px4-sih-paper-quad.params) before arming")
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=run)
+
+
+# ---------------------------------------------------------------------- simulator harness
+class LockstepSimClock:
+    """A flight clock that *is* the simulator: sleeping advances simlink to the deadline."""
+
+    def __init__(self, server: Any):
+        self.server = server
+        self._dt = float(server.ctrl_dt_s)
+        self._t0 = float(server.t_s)
+
+    def now_s(self) -> float:
+        return float(self.server.t_s)
+
+    @contextlib.contextmanager
+    def running(self) -> Iterator[None]:
+        """Let the simulator run on its own (as fast as it goes) while the caller blocks on
+        the wall clock (the mission uploader's timeouts)."""
+        stop = threading.Event()
+
+        def pace() -> None:
+            while not stop.is_set():
+                self.server.run_until(self.server.t_s + self._dt)
+                time.sleep(0.0005)
+
+        th = threading.Thread(target=pace, name="lockstep-pacer", daemon=True)
+        th.start()
+        try:
+            yield
+        finally:
+            stop.set()
+            th.join(5.0)
+
+    def sleep_until(self, t_s: float) -> None:
+        k = math.ceil((t_s - self._t0) / self._dt - 1e-6)
+        target = self._t0 + k * self._dt
+        if target > self.server.t_s + 1e-9:
+            self.server.run_until(target)
+
+
+class FollowSimClock:
+    """A flight clock reading a threaded simulator's own time (it runs at ``--speed`` and may
+    slip behind when the CPU is short): deadlines stay in simulation time either way."""
+
+    def __init__(self, server: Any, stall_s: float = 5.0):
+        self.server = server
+        self.stall_s = stall_s
+
+    def now_s(self) -> float:
+        return float(self.server.t_s)
+
+    def sleep_until(self, t_s: float) -> None:
+        last, since = self.server.t_s, time.monotonic()
+        while self.server.t_s < t_s - 1e-9:
+            time.sleep(0.0005)
+            if self.server.t_s != last:
+                last, since = self.server.t_s, time.monotonic()
+            elif time.monotonic() - since > self.stall_s:
+                raise MissionError(f"the simulator stopped at t = {last:.2f} s")
+
+
+class SimVehicle:
+    """simlink in this process, serving one loopback link (udpin on a free port)."""
+
+    def __init__(self, scenario: Scenario, speed: float | None, faults: Any = None):
+        from simlink.harness.clock import LockstepClock
+        from simlink.cli.cmd_serve import build_server
+        from simlink.harness.serve import LinkSpec, ServeConfig
+        from simlink.mavlink.transport import Faults
+
+        self.lockstep = speed is None
+        config = ServeConfig(links=(LinkSpec("udpin:127.0.0.1:0"),),
+                             speed=1.0 if speed is None else float(speed),
+                             faults=faults or Faults())
+        self.server = build_server(scenario, config,
+                                   clock=LockstepClock() if self.lockstep else None)
+        self.url = f"udpout:127.0.0.1:{self.server.ports[0]}"
+        self.clock = (LockstepSimClock(self.server) if self.lockstep
+                      else FollowSimClock(self.server))
+        if not self.lockstep:
+            self.server.start()
+
+    def cut_link(self) -> None:
+        """Fault injection: from now on every packet is lost in both directions."""
+        from simlink.mavlink.transport import Faults
+
+        for link in self.server.links:
+            link.transport._in.faults = Faults(drop=1.0)
+            link.transport._out.faults = Faults(drop=1.0)
+
+    def settle(self, max_s: float = 60.0) -> None:
+        """Let the vehicle finish what it does alone (failsafe, landing) for up to ``max_s``."""
+        end = self.clock.now_s() + max_s
+        while self.clock.now_s() < end and (self.server.sim.armed or not self.server.ap.landed):
+            if self.server.sim.crashed is not None:
+                break
+            self.clock.sleep_until(self.clock.now_s() + 0.5)
+
+    def facts(self) -> dict[str, Any]:
+        """What the simulator knows and the link may not have told (failsafes, crash, photos)."""
+        s = self.server
+        crash = s.sim.crashed
+        return {"final_mode": s.ap.mode.name, "armed": bool(s.sim.armed),
+                "landed": bool(s.ap.landed),
+                "failsafes": [{"reason": f.reason, "action": f.action, "t_s": round(f.t_s, 2)}
+                              for f in s.failsafes],
+                "crash": None if crash is None else {"what": crash.what,
+                                                     "t_s": round(float(crash.t_s), 2)},
+                "photos": len(s.photos), "energy_used_j": round(float(s.battery.energy_j), 1),
+                "sim_time_s": round(float(s.t_s), 2)}
+
+    def close(self) -> None:
+        self.server.stop()
+
+
+# ---------------------------------------------------------------------- terminal output
+class _Progress:
+    """One live line on a terminal: phase, time flown / planned, POIs covered, off-path."""
+
+    def __init__(self, scenario: Scenario, trajectory: Any, stream: TextIO,
+                 inject: Any = None):
+        self.line, self.inject = LiveLine(stream), inject
+        self.poi_xy = np.asarray(scenario.poi_xy_m, dtype=float).reshape(-1, 2)
+        self.radii = np.asarray(scenario.poi_radii_m, dtype=float)
+        self.covered = np.zeros(len(self.poi_xy), dtype=bool)
+        t = np.arange(0.0, trajectory.duration_s, 0.1)
+        self.path_enu = np.asarray(trajectory.sample_many(t).pos_enu_m, dtype=float)
+
+    def __call__(self, info: dict[str, Any]) -> None:
+        if self.inject is not None:
+            self.inject(info)
+        pos = info.get("pos_ned_m")
+        off_path = math.nan
+        if pos is not None:
+            enu = ned_to_enu(np.asarray(pos) - info["offset_ned_m"])
+            if info["phase"] in ("fly", "mission"):
+                d = np.hypot(*(self.poi_xy - enu[:2]).T)
+                self.covered |= d <= self.radii
+            off_path = float(np.min(np.linalg.norm(self.path_enu - enu, axis=1)))
+        if not self.line.enabled:
+            return
+        self.line.show(
+            f"[{info['phase']:>9}] {info['t_s']:6.1f}/{info['duration_s']:.1f} s  "
+            f"POIs {int(self.covered.sum())}/{len(self.covered)}  "
+            f"off path {off_path:5.2f} m  {info['mode']}{' armed' if info['armed'] else ''}")
+
+    def done(self) -> None:
+        self.line.finish()
+
+
+# ---------------------------------------------------------------------- the command
+def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | None = None
+        ) -> int:
+    """The command. ``inject(info)`` (tests) is called with every progress update and may
+    raise KeyboardInterrupt; ``cut_link_at_s`` (tests, ``--sim``) cuts the link mid-flight."""
+    from mission.fly.flyreport import write_flight
+    from mission.pipeline.run import plan, write_outputs
+
+    if args.speed is not None and not (0.05 <= args.speed <= 1000):
+        # slower than 1/20 real time looks like a stalled simulator (no step within 5 s)
+        raise ScenarioError.at("", "--speed", args.speed, "must be in [0.05, 1000]")
+    if not args.sim:
+        from mission.mavlink.link import parse_url
+
+        parse_url(args.connect or DEFAULT_URL)  # a bad URL fails before anything is planned
+    vehicle_params = []
+    if getattr(args, "vehicle_params", None):
+        from mission.fly.vehicleparams import read_params
+
+        vehicle_params = read_params(args.vehicle_params)  # a bad file fails before planning
+    if not getattr(args, "verbose", False):  # the live line and the summary say it instead
+        logging.getLogger().setLevel(logging.WARNING)
+    say = _say(args.quiet)
+    scenario = Scenario.from_file(args.scenario)
+    config = FlyConfig(rate_hz=args.rate_hz, home_tolerance_m=args.home_tolerance_m,
+                       tracking_limit_m=args.tracking_limit_m,
+                       full_battery_endurance_s=args.battery_endurance_s,
+                       lead_s=getattr(args, "lead_s", 0.0),
+                       drag_ff_1_s=_drag_ff(args, scenario),
+                       trim_streams=not args.sim and (args.speed or 1.0) > 1.0)
+    out = Path(args.out)
+    check_replaceable(out, "report.json")  # before planning, not after
+    t_plan = time.perf_counter()
+    live = StageLine(sys.stderr, enabled=not args.quiet)
+    try:
+        result = plan(with_allowance(scenario, getattr(args, "tracking_allowance_m", 0.0)),
+                      yaw=args.yaw, progress=live)
+        if result.trajectory is None:
+            raise MissionError("this build has no timing stage: nothing to fly")
+        try:
+            write_outputs(result, out, figures=True)
+        except OSError as e:
+            raise MissionError(f"--out {str(out)!r}: cannot write the outputs: {e}") from e
+    finally:
+        live.clear()
+    traj = result.trajectory
+    say(f"{scenario.name}: {len(scenario.pois)} POIs, {len(scenario.obstacles)} obstacles -> "
+        f"verified plan of {traj.duration_s:.1f} s in {time.perf_counter() - t_plan:.1f} s "
+        f"(files in {out})")
+
+    sim = SimVehicle(scenario, args.speed) if args.sim else None
+    url = sim.url if sim else (args.connect or DEFAULT_URL)
+    where = ("built-in simulator, " + ("lockstep" if args.speed is None else
+                                       f"x{args.speed:g} real time")) if sim else url
+    say(f"flying {args.mode} on {where}" + ("" if sim else " (Ctrl-C: Hold)"))
+    clock = sim.clock if sim else VehicleClock(args.speed or 1.0)
+    progress = _Progress(scenario, traj, sys.stderr, _with_cut(inject, sim, cut_link_at_s))
+    flight_dir = out / "flight"
+    fresh_dir = not flight_dir.exists()
+    flight_dir.mkdir(parents=True, exist_ok=True)
+    tlog = TlogWriter(flight_dir / "session.tlog")
+    conn = None
+    t_wall = time.perf_counter()
+    try:
+        conn = open_connection(url)
+        link = VehicleLink(conn, tlog=tlog, clock=clock)
+        if args.mode == "mission":
+            from mission.fly.missionfly import MissionFlight
+
+            record = MissionFlight(link, scenario, traj, result, clock, config,
+                                   progress).run()
+        else:
+            flight = OffboardFlight(link, scenario, traj, clock, config, progress)
+            flight.vehicle_params = vehicle_params
+            record = flight.run()
+        progress.done()
+        facts = None
+        if sim is None:
+            facts = observe_vehicle(link, clock, record, config)
+        else:
+            if record.outcome is Outcome.ABORTED and record.reason.startswith("link lost"):
+                sim.settle()  # watch the vehicle's own failsafe play out
+            facts = sim.facts()
+            if facts["crash"] is not None and record.outcome is not Outcome.CRASHED:
+                record = replace(record, outcome=Outcome.CRASHED,
+                                 reason=f"crash: {facts['crash']['what']}")
+    except BaseException as e:
+        progress.done()
+        tlog.close(keep=False)
+        if fresh_dir:
+            with contextlib.suppress(OSError):
+                flight_dir.rmdir()  # nothing half-written stays behind
+        if isinstance(e, LinkError) and sim is None:
+            raise LinkError(f"{e} ({url}; no vehicle? --sim flies the built-in simulator)"
+                            ) from e
+        raise
+    finally:
+        if conn is not None:
+            conn.close()
+        if sim is not None:
+            sim.close()
+    tlog.close()
+    report = write_flight(out / "flight", record, scenario, traj, sim_facts=facts,
+                          wall_time_s=time.perf_counter() - t_wall, mode=args.mode)
+    say(summary(report, flight_dir))
+    return 0 if record.outcome is Outcome.COMPLETED else 1
+
+
+def observe_vehicle(link: VehicleLink, clock: Any, record: FlightRecord, config: FlyConfig
+                    ) -> dict[str, Any]:
+    """What the vehicle did afterwards, from its own messages. After an abort that handed the
+    vehicle to its failsafe (it left OFFBOARD, or the stream stopped) watch it, bounded, until
+    it reports itself landed and disarmed; never after Ctrl-C (Hold waits for the pilot)."""
+    st = link.state
+    failsafe = record.outcome is Outcome.ABORTED and "left OFFBOARD" in record.reason
+    t = clock.now_s()
+    end = t + config.land_timeout_s + 30.0
+    while failsafe and t < end and (st.armed or st.landed_state not in (0, None, 1)):
+        if not link.alive(t, config.link_timeout_s):
+            break
+        clock.sleep_until(t + 0.2)
+        t = clock.now_s()
+        link.pump(t)
+    modes = list(st.mode_changes)
+    fs = []
+    for tt, _sev, text in st.texts:
+        if "failsafe" in text.lower() or "signal lost" in text.lower():
+            after = next((m for tm, m in modes if tm >= tt - 0.5), st.mode)
+            fs.append({"reason": text.strip(), "action": after, "t_s": round(tt, 2)})
+    return {"final_mode": st.mode, "armed": bool(st.armed),
+            "landed": st.landed_state == 1, "landed_state": st.landed_state,
+            "failsafes": fs, "crash": st.crash_text or None,
+            "source": "the vehicle's own messages (HEARTBEAT, EXTENDED_SYS_STATE, STATUSTEXT)"}
+
+
+def with_allowance(scenario: Scenario, allowance_m: float) -> Scenario:
+    """The scenario to plan: ``vehicle.safety_distance_m`` + ``allowance_m``, the tracking
+    error measured for the vehicle (docs/px4.md), so that the clearance *as flown* keeps the
+    scenario's own safety distance. The flight is reported against the scenario as given."""
+    if not (isinstance(allowance_m, int | float) and 0.0 <= allowance_m <= 5.0
+            and math.isfinite(allowance_m)):
+        raise ScenarioError.at("", "--tracking-allowance-m", allowance_m, "must be in [0, 5]")
+    if allowance_m == 0.0:
+        return scenario
+    v = scenario.vehicle
+    return replace(scenario, vehicle=replace(v, safety_distance_m=v.safety_distance_m
+                                             + float(allowance_m)))
+
+
+def _drag_ff(args: argparse.Namespace, scenario: Scenario) -> float:
+    """The drag feed-forward (1/s): the scenario's ``vehicle.drag_per_mass_1_s`` when on.
+    ``auto``: on for a real autopilot (PX4's position controller has no drag model), off for
+    ``--sim`` (simlink's controller adds its own, ``simlink/control/gains.py``)."""
+    mode = getattr(args, "drag_ff", "auto")
+    on = mode == "on" or (mode == "auto" and not args.sim)
+    return float(scenario.vehicle.drag_per_mass_1_s) if on else 0.0
+
+
+def _say(quiet: bool) -> Any:
+    def say(text: str) -> None:
+        if not quiet:
+            print(text, flush=True)
+    return say
+
+
+def _with_cut(inject: Any, sim: SimVehicle | None, cut_at_s: float | None) -> Any:
+    if cut_at_s is None or sim is None:
+        return inject
+    state = {"cut": False}
+
+    def hook(info: dict[str, Any]) -> None:
+        if not state["cut"] and info["phase"] == "fly" and info["t_s"] >= cut_at_s:
+            state["cut"] = True
+            log.warning("test: cutting the link at t = %.1f s", info["t_s"])
+            sim.cut_link()
+        if inject is not None:
+            inject(info)
+    return hook
+
+
+def summary(rep: dict[str, Any], flight_dir: Path) -> str:
+    """The terminal summary of a flight report."""
+    cov = rep.get("coverage", {})
+    lines = [f"mission fly: {rep['scenario']} - {rep['outcome'].upper()}: {rep['reason']}",
+             f"  flown {rep['flown_duration_s']:.1f} s of {rep['planned_duration_s']:.1f} s "
+             f"planned; POIs covered {cov.get('covered', 0)}/{cov.get('total', 0)} as flown"]
+    tr = rep.get("tracking") or {}
+    what = "distance to the planned path" if rep.get("mode") == "mission" else "tracking"
+    if tr.get("rmse_m") is not None:
+        lines.append(f"  {what}: RMSE {tr['rmse_m']:.3f} m, max {tr['max_m']:.3f} m at "
+                     f"t = {tr['max_at_t_s']:.1f} s; max tilt {rep['max_tilt_deg']:.1f} deg, "
+                     f"max speed {rep['max_speed_m_s']:.2f} m/s")
+    cl = rep.get("min_clearance") or {}
+    if cl.get("distance_m") is not None:
+        lines.append(f"  min clearance as flown {cl['distance_m']:.2f} m (obstacle "
+                     f"{cl['obstacle']}); collision: {'YES' if cl['collision'] else 'no'}")
+    if rep.get("mode") == "mission":
+        m = rep.get("mission") or {}
+        done = (f"{m['items_done']} of {m['items']}" if m else
+                str(len(rep.get("mission_items_reached", []))))
+        lines.append(f"  mission items reached {done}, photos {rep.get('photos')}"
+                     + (f" ({m['photos']['source']})" if m else ""))
+    sp = rep.get("setpoints") or {}
+    if sp.get("achieved_rate_hz"):
+        lines.append(f"  setpoints {sp['achieved_rate_hz']:.1f} Hz, jitter "
+                     f"{sp['jitter_std_s'] * 1e3:.2f} ms, skipped {sp['skipped']}")
+    if rep.get("vehicle_after"):
+        va = rep["vehicle_after"]
+        fs = "; ".join(f"{f['reason']} -> {f['action']}" for f in va.get("failsafes", []))
+        lines.append(f"  vehicle afterwards: {va['final_mode']}, "
+                     f"{'armed' if va['armed'] else 'disarmed'}"
+                     + (f"; failsafe: {fs}" if fs else ""))
+    lines.append(f"  report {flight_dir / 'flight.json'} (+ trajectory.png, states.png, "
+                 "session.tlog)")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:  # pragma: no cover - convenience
+    from mission.cli.main import main as cli_main
+
+    return cli_main(["fly", *(argv or [])])
+
+
+_ = FlightRecord  # re-exported for type hints in tests

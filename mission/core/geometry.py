@@ -1,0 +1,143 @@
+"""Exact obstacle geometry (circles and polygons in the ENU plane): the judge of every plan.
+
+Signed distance: positive outside an obstacle, negative inside, in metres. The occupancy grid and
+its distance transform (``worldmap``) are for optimisation; this module is for verification.
+
+NaN means "unknown", never "far away". A shape with a non-finite coordinate has a NaN distance;
+``clearance`` keeps a NaN from any obstacle (``np.minimum``'s rule, not ``<``'s, which would let
+the obstacle drop out), and every judge built on it (scenario placement, the world map,
+``mission.smooth.verify``, the flight report, simlink's collision check) treats NaN as a failure: write
+``not d >= limit``, never ``d < limit``. Scenario validation (``mission.scenario.polygon_check``) keeps
+degenerate polygons out in the first place; a zero-length edge, which once made a polygon's
+distance NaN everywhere, is measured as the point it is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+_CHUNK = 65536
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A circular obstacle: ``center_m`` (x, y) ENU, ``radius_m`` > 0."""
+
+    id: str
+    center_m: tuple[float, float]
+    radius_m: float
+
+    def signed_distance(self, pts_m: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Signed distance (N,) from points (N, 2)."""
+        d = pts_m - np.asarray(self.center_m)
+        return np.hypot(d[:, 0], d[:, 1]) - self.radius_m
+
+    def bbox_m(self) -> tuple[float, float, float, float]:
+        """(x_min, y_min, x_max, y_max)."""
+        cx, cy = self.center_m
+        r = self.radius_m
+        return (cx - r, cy - r, cx + r, cy + r)
+
+
+@dataclass(frozen=True)
+class Polygon:
+    """A simple polygon obstacle: ``vertices_m`` ((x, y), ...) ENU, either winding, not closed."""
+
+    id: str
+    vertices_m: tuple[tuple[float, float], ...]
+
+    def signed_distance(self, pts_m: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Signed distance (N,) from points (N, 2): distance to the boundary, negative inside."""
+        v = np.asarray(self.vertices_m, dtype=float)
+        a = v
+        b = np.roll(v, -1, axis=0)
+        ab = b - a  # (K, 2)
+        ab2 = np.einsum("ij,ij->i", ab, ab)
+        ab2 = np.where(ab2 > 0.0, ab2, np.inf)  # a zero-length edge is its point (t = 0)
+        p = pts_m[:, None, :]  # (N, 1, 2)
+        ap = p - a[None]  # (N, K, 2)
+        t = np.clip(np.einsum("nki,ki->nk", ap, ab) / ab2, 0.0, 1.0)
+        closest = a[None] + t[..., None] * ab[None]
+        dist = np.min(np.linalg.norm(p - closest, axis=2), axis=1)
+        # even-odd crossing test
+        ya, yb = a[:, 1][None], b[:, 1][None]
+        py = pts_m[:, 1:2]
+        px = pts_m[:, 0:1]
+        crosses = (ya > py) != (yb > py)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_int = a[:, 0][None] + (py - ya) * (b[:, 0] - a[:, 0])[None] / (yb - ya)
+        inside = np.sum(crosses & (px < x_int), axis=1) % 2 == 1
+        return np.where(inside, -dist, dist)
+
+    def bbox_m(self) -> tuple[float, float, float, float]:
+        """(x_min, y_min, x_max, y_max); NaN if a vertex is."""
+        v = np.asarray(self.vertices_m, dtype=float)
+        return (float(v[:, 0].min()), float(v[:, 1].min()),
+                float(v[:, 0].max()), float(v[:, 1].max()))
+
+    def area_m2(self) -> float:
+        """Unsigned area (shoelace)."""
+        v = np.asarray(self.vertices_m)
+        x, y = v[:, 0], v[:, 1]
+        return float(abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) / 2)
+
+
+Obstacle = Circle | Polygon
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """Per-point clearance to the nearest obstacle."""
+
+    distance_m: NDArray[np.float64]  # (N,) signed; +inf where there are no obstacles; NaN where
+    #: an obstacle's distance is undefined (a failure for every judge)
+    obstacle_index: NDArray[np.int64]  # (N,) index into the obstacle tuple (of the first NaN
+    #: one where the distance is NaN); -1 where none
+
+
+def clearance(obstacles: tuple[Obstacle, ...] | list[Obstacle], pts_m: ArrayLike) -> Clearance:
+    """Signed distance of points (N, 2) to the nearest of ``obstacles`` and which one it is.
+
+    A NaN from any obstacle wins (NaN means unknown: a judge must fail it, see the module
+    docstring), and ``obstacle_index`` then names the first obstacle that gave it.
+    """
+    pts = np.atleast_2d(np.asarray(pts_m, dtype=float))[:, :2]
+    n = len(pts)
+    best = np.full(n, np.inf)
+    which = np.full(n, -1, dtype=np.int64)
+    for start in range(0, n, _CHUNK):
+        chunk = pts[start:start + _CHUNK]
+        b = best[start:start + _CHUNK]
+        w = which[start:start + _CHUNK]
+        for k, obs in enumerate(obstacles):
+            d = obs.signed_distance(chunk)
+            better = (d < b) | (np.isnan(d) & ~np.isnan(b))
+            b[better] = d[better]
+            w[better] = k
+    return Clearance(best, which)
+
+
+def signed_distance(obstacles: tuple[Obstacle, ...] | list[Obstacle], pts_m: ArrayLike
+                    ) -> NDArray[np.float64]:
+    """Signed distance (N,) of points (N, 2) to the nearest obstacle (+inf with none, NaN where
+    one is undefined)."""
+    return clearance(obstacles, pts_m).distance_m
+
+
+def box_is_finite(box: tuple[float, float, float, float]) -> bool:
+    """True if a bounding box (``bbox_m()``) is finite: a judge that prunes by box must look at an
+    obstacle with a non-finite box everywhere (its distance is NaN: a failure), never skip it."""
+    return all(np.isfinite(box))
+
+
+def segment_samples(a_m: ArrayLike, b_m: ArrayLike, spacing_m: float = 0.05) -> NDArray[np.float64]:
+    """Points (M, 2) along the straight segment a->b, both ends included, at most ``spacing_m``
+    apart."""
+    a = np.asarray(a_m, dtype=float)[:2]
+    b = np.asarray(b_m, dtype=float)[:2]
+    n = max(2, int(np.ceil(np.linalg.norm(b - a) / spacing_m)) + 1)
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    return a + t * (b - a)

@@ -1,0 +1,1 @@
+"""Talking to a vehicle: link state, mission protocol, offboard, Mission mode, the flight report."""

@@ -1,0 +1,304 @@
+"""Fly the plan in PX4 Mission mode: upload the ``.plan``, arm, MISSION_START, watch.
+
+The same pre-flight checks as the offboard streamer (:class:`mission.fly.offboard.OffboardFlight`),
+then the mission, geofence and rally items of the plan's ``.plan`` (:mod:`mission.export.qgcplan`) go
+up with the project's uploader (:class:`mission.fly.mission_client.MissionClient`: checked, uploaded,
+downloaded and compared), the vehicle is armed (retried while PX4 refuses, e.g. "heading
+estimate not stable" for about 15 s after boot, up to :data:`ARM_WINDOW_S`) and started
+(MAV_CMD_MISSION_START), and the flight is watched: heartbeat (link loss), mode (leaving Mission
+mode while airborne = the pilot or a failsafe: stop, report; RTL after the mission's own final
+RETURN_TO_LAUNCH is the plan), MISSION_ITEM_REACHED progress, until the vehicle has landed and
+disarmed. A mission that ends hovering is landed with NAV_LAND. Ctrl-C switches to Hold.
+
+Progress: PX4 runs an item's DO commands in the same step as the waypoint before them and
+reports only the latest reached seq per update (small.json: 9 distinct MISSION_ITEM_REACHED
+seqs for 22 items), so "items done" is the highest reached seq + 1 (items run in order; our
+plans have no DO_JUMP). Photos are what the vehicle reports (:mod:`mission.fly.camerafeed`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import socket
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+
+from mission.fly.camerafeed import PhotoLog
+from mission.core.errors import LinkError
+from mission.core.frames import ned_to_enu
+from mission.fly.missioncheck import command_name
+from mission.fly.offboard import (
+    CMD_ARM_DISARM,
+    CMD_DO_SET_MODE,
+    CMD_NAV_LAND,
+    FlightError,
+    FlightRecord,
+    FlyConfig,
+    OffboardFlight,
+    Outcome,
+    Progress,
+)
+from mission.scenario.model import Scenario
+from mission.fly.vehicle import MODE_HOLD, MODE_LAND, MODE_MISSION, VehicleLink
+
+log = logging.getLogger(__name__)
+CMD_MISSION_START = 300
+NAV_WAYPOINT, NAV_RETURN_TO_LAUNCH, IMAGE_START_CAPTURE = 16, 20, 2000
+RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
+ARM_WINDOW_S = 40.0
+MISSED_NEAR_M, MISSED_AWAY_M = 3.0, 3.0
+"""A waypoint is missed when the vehicle came within MISSED_NEAR_M of it, then got
+MISSED_AWAY_M farther away while it is still the current item (PX4 flies on, the mission
+does not advance: measured on the substation, through an obstacle)."""
+STALL_MIN_S = 60.0
+DO_CHANGE_SPEED = 178
+"""A mission whose current item does not change for max(this, half the planned flight time)
+(flight clock) has stalled: Hold and report it."""
+"""How long (flight clock) arming is retried while the vehicle refuses it."""
+_OK_WHILE_FLYING = (MODE_MISSION, MODE_LAND, "TAKEOFF")
+
+
+@dataclass(frozen=True)
+class MissionRecord(FlightRecord):
+    """A :class:`FlightRecord` plus ``mission``: items done, waypoints, photos reported."""
+
+    mission: dict[str, Any] = field(default_factory=dict)
+
+
+class MissionFlight(OffboardFlight):
+    """Fly ``plan_result.qgc_plan`` in Mission mode (see the module docstring).
+
+    ``trajectory`` is only the reference the report compares against (and the time budget).
+    """
+
+    def __init__(self, link: VehicleLink, scenario: Scenario, trajectory: Any, plan_result: Any,
+                 clock: Any, config: FlyConfig | None = None, progress: Progress | None = None):
+        super().__init__(link, scenario, trajectory, clock, config, progress)
+        if plan_result is None or getattr(plan_result, "qgc_plan", None) is None:
+            raise FlightError("--mode mission needs the .plan export (mission.export.qgcplan), "
+                                "which this build does not have")
+        self.plan_doc = plan_result.qgc_plan
+        self.items = self.plan_doc.mission_items()
+        self.photos = PhotoLog()
+        self.fence_note = ""
+        self._wp_enu: dict[int, np.ndarray] = {}
+
+    def run(self) -> MissionRecord:
+        """Fly (see :meth:`OffboardFlight.run`); the record adds the mission's progress."""
+        if getattr(self.link.conn, "message_hooks", None) is not None:
+            self.photos.attach(self.link.conn)
+        enlarge_receive_buffer(self.link.conn)
+        rec = super().run()
+        return MissionRecord(**{f.name: getattr(rec, f.name) for f in fields(FlightRecord)},
+                             mission=self.mission_summary())
+
+    def mission_summary(self) -> dict[str, Any]:
+        """Items and waypoints done, distinct reached seqs, photos (count, source, per POI)."""
+        reached = sorted(set(self.link.state.mission_reached))
+        done = reached[-1] + 1 if reached else 0
+        wps = [k for k, it in enumerate(self.items) if it.command == NAV_WAYPOINT]
+        return {"items": len(self.items), "items_done": done,
+                "reached_seqs": reached,
+                "waypoints": len(wps), "waypoints_done": sum(k < done for k in wps),
+                "photo_items": sum(it.command == IMAGE_START_CAPTURE for it in self.items),
+                "fence": self.fence_note,
+                "photos": self.photos.summary(self.scenario)}
+
+    def _fly(self) -> tuple[Outcome, str]:
+        from mission.fly.mission_client import MAV_MISSION_NO_SPACE, MissionClient, MissionNackError
+        from mission.fly.missioncheck import MissionItemError
+
+        items = self.items
+        plans = self.plan_doc.items_by_type()
+        self.photos.target_system = self.link.target_system
+        self._set_phase("upload")
+        background = getattr(self.clock, "running", None) or contextlib.nullcontext
+        client = MissionClient(self.link.conn, target_system=self.link.target_system)
+        try:
+            with background():  # a lockstep simulator runs on its own while the uploader waits
+                try:
+                    client.upload_and_verify(plans)
+                except MissionNackError as e:
+                    if (e.mission_type, e.result) != (1, MAV_MISSION_NO_SPACE):
+                        raise
+                    plans[1] = self._small_fence(len(plans[1]))
+                    client.upload_and_verify(plans)
+        except (LinkError, MissionItemError) as e:
+            return Outcome.ABORTED, f"mission upload failed: {e}"
+        self.fence_note = self.fence_note or f"{len(plans[1])} fence items (the plan's fence)"
+        log.info("uploaded %d mission, %d fence, %d rally items (verified by download)",
+                 len(items), len(plans[1]), len(plans[2]))
+        self.link.pump(self.clock.now_s())
+        self._set_phase("arm")
+        refusal = self._arm()
+        if refusal:
+            return Outcome.ABORTED, refusal
+        if not self._command_wait(CMD_MISSION_START, (0, 0)):
+            return Outcome.ABORTED, f"MISSION_START refused ({self.link.state.last_text})"
+        if not self._wait(lambda: self.link.state.mode == MODE_MISSION, 3.0):
+            return Outcome.ABORTED, f"vehicle not in Mission mode (mode {self.link.state.mode})"
+        self._set_phase("mission")
+        return self._watch_mission(len(items))
+
+    def _small_fence(self, n_plan: int) -> list[Any]:
+        """The plan's inclusion shapes only (the bounds), for a vehicle without room for the
+        obstacles' exclusion shapes (PX4 SITL holds 64 fence items; the substation has 85)."""
+        doc = self.plan_doc
+        small = replace(doc, polygons=tuple(p for p in doc.polygons if p.inclusion),
+                        circles=tuple(c for c in doc.circles if c.inclusion)).fence_items()
+        self.fence_note = (f"{len(small)} fence items: the inclusion fence only; the vehicle "
+                           f"had no space (MAV_MISSION_NO_SPACE) for the plan's {n_plan}")
+        log.warning("fence: %s", self.fence_note)
+        return small
+
+    def _arm(self) -> str:
+        """Arm, retried every second while refused, for :data:`ARM_WINDOW_S`; "" when armed,
+        else the reason (PX4's last STATUSTEXT)."""
+        end = self.clock.now_s() + ARM_WINDOW_S
+        tries = 0
+        while True:
+            tries += 1
+            if self._command_wait(CMD_ARM_DISARM, (1,)):
+                if tries > 1:
+                    log.info("armed after %d attempts", tries)
+                return ""
+            t = self.clock.now_s()
+            if t >= end or not self.link.alive(t, self.cfg.link_timeout_s):
+                return (f"arming refused ({tries} attempts over {ARM_WINDOW_S:g} s): "
+                        f"{self.link.state.last_text or 'no reason given'}")
+            log.info("arming refused (%s); retrying", self.link.state.last_text)
+            self._wait(lambda: False, 1.0)
+
+    def _watch_mission(self, n_items: int) -> tuple[Outcome, str]:
+        st = self.link.state
+        t0 = self.clock.now_s()
+        self._t0 = t0
+        self.link.t_stream_start_s = t0
+        # the smooth trajectory's time, or the plan's straight legs at its own speeds (slow legs
+        # into POI waypoints), whichever is longer
+        budget_s = 3.0 * max(float(self.traj.duration_s), plan_flight_time_s(self.items)) + 60.0
+        landing_sent = False
+        stall_s = max(STALL_MIN_S, 0.5 * float(self.traj.duration_s))
+        cur_seq, cur_since, closest = st.mission_current, t0, math.inf
+        t = t0
+        while True:
+            self._report(t, t - t0)
+            if not self.link.alive(t, self.cfg.link_timeout_s):
+                self._t_end = t
+                return Outcome.ABORTED, (
+                    f"link lost: no heartbeat for {t - st.last_heartbeat_s:.1f} s at "
+                    f"t = {t - t0:.1f} s in Mission mode; the vehicle's failsafe takes over")
+            if st.crash_text:
+                self._t_end = t
+                return Outcome.CRASHED, st.crash_text
+            done = bool(st.mission_reached) and max(st.mission_reached) >= n_items - 1
+            if not st.armed and (st.landed_state in (None, 1)):
+                self._t_end = t
+                n_done = max(st.mission_reached) + 1 if st.mission_reached else 0
+                if done:
+                    return Outcome.COMPLETED, (f"mission flown: {n_items} of {n_items} "
+                                               "mission items reached; landed and disarmed")
+                return Outcome.ABORTED, (f"disarmed after {n_done} of {n_items} "
+                                         "mission items")
+            final_rtl = done and self.items[-1].command == NAV_RETURN_TO_LAUNCH
+            if st.armed and st.mode not in _OK_WHILE_FLYING and not landing_sent and not (
+                    final_rtl and st.mode == "RTL"):
+                if done and st.mode == MODE_HOLD:  # the mission ended hovering: land it
+                    self._command_wait(CMD_NAV_LAND, ())
+                    landing_sent = True
+                else:
+                    self._t_end = t
+                    return Outcome.ABORTED, (f"vehicle left Mission mode for {st.mode} at "
+                                             f"t = {t - t0:.1f} s (pilot or failsafe); not "
+                                             "fighting it")
+            if st.mission_current != cur_seq:
+                cur_seq, cur_since, closest = st.mission_current, t, math.inf
+            elif st.armed and not done and cur_seq is not None and t - cur_since > stall_s:
+                self._t_end = t
+                return Outcome.ABORTED, self._stalled(cur_seq, t - cur_since)
+            d = self._distance_to_waypoint(cur_seq)
+            if d is not None and st.armed and not done:
+                closest = min(closest, d)
+                if closest < MISSED_NEAR_M and d > closest + MISSED_AWAY_M:
+                    self._t_end = t
+                    return Outcome.ABORTED, self._stalled(
+                        cur_seq, t - cur_since, f"came within {closest:.2f} m, now {d:.2f} m "
+                        "away and still its current item")
+            if t - t0 > budget_s:
+                self._t_end = t
+                return Outcome.ABORTED, f"mission not finished after {budget_s:.0f} s"
+            self.clock.sleep_until(t + 0.05)
+            t = self.clock.now_s()
+            self.link.pump(t)
+
+    def _distance_to_waypoint(self, seq: int | None) -> float | None:
+        """Horizontal distance [m] from the vehicle to mission item ``seq`` if it is a
+        NAV_WAYPOINT and a position is known, else None."""
+        pos = self.link.state.pos_ned_m
+        if seq is None or pos is None or not 0 <= seq < len(self.items) \
+                or self.items[seq].command != NAV_WAYPOINT:
+            return None
+        if seq not in self._wp_enu:
+            it = self.items[seq]
+            self._wp_enu[seq] = np.asarray(self.scenario.origin.to_enu(it.x * 1e-7, it.y * 1e-7),
+                                           dtype=float)[:2]
+        here = ned_to_enu(np.asarray(pos, dtype=float) - self.offset_ned_m)[:2]
+        return float(np.hypot(*(here - self._wp_enu[seq])))
+
+    def _stalled(self, seq: int, for_s: float, how: str = "") -> str:
+        """Hold the vehicle that stopped advancing; the reason names the item."""
+        it = self.items[seq] if 0 <= seq < len(self.items) else None
+        what = (f"item {seq} ({command_name(it.command)}"
+                + (f", acceptance radius {it.param2:g} m" if it.command == NAV_WAYPOINT else "")
+                + ")") if it is not None else f"item {seq}"
+        self._set_phase("hold")
+        self._command_wait(CMD_DO_SET_MODE, (1, 4, 3))
+        held = self._wait(lambda: self.link.state.mode == MODE_HOLD, self.cfg.command_timeout_s)
+        why = how or f"no progress for {for_s:.0f} s"
+        mode = "vehicle in Hold" if held else f"Hold not confirmed, mode {self.link.state.mode}"
+        return (f"mission stalled at {what}: {why} ({mode}); PX4 counts a waypoint reached "
+                "only within its acceptance radius")
+
+    def tracking_error_m(self, tau: float) -> float | None:
+        """Not time-synchronised in Mission mode (PX4 times the path): no tracking abort."""
+        return None
+
+
+def enlarge_receive_buffer(conn: Any, size: int = RECEIVE_BUFFER_BYTES) -> int:
+    """Ask for a ``size``-byte UDP receive buffer on ``conn``'s socket; returns what the
+    kernel granted (0 without a socket). PX4 SITL at speed factor 5 sends ~2,500 messages/s on
+    its API link; the default buffer (212 kB, ~250 small datagrams) overflowed whenever this
+    process was starved for ~0.1 s on a busy machine: 4.6 % of PX4's packets lost in one
+    small.json flight, among them a CAMERA_TRIGGER / CAMERA_IMAGE_CAPTURED pair."""
+    sock = getattr(conn, "port", None)
+    if not isinstance(sock, socket.socket) or sock.type != socket.SOCK_DGRAM:
+        return 0
+    with contextlib.suppress(OSError):
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, int(size))
+    granted = sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
+    log.debug("UDP receive buffer %d bytes", granted)
+    return int(granted)
+
+
+__all__ = ["ARM_WINDOW_S", "MissionFlight", "MissionRecord"]
+
+
+def plan_flight_time_s(items: list[Any]) -> float:
+    """Straight-leg flight time [s] of a mission's NAV_WAYPOINTs at its DO_CHANGE_SPEED ground
+    speeds (from its first waypoint on; flat-earth distances, fine for a site's extent)."""
+    speed, t, prev = math.inf, 0.0, None
+    for it in items:
+        if it.command == DO_CHANGE_SPEED and it.param2 > 0:
+            speed = float(it.param2)
+        elif it.command == NAV_WAYPOINT:
+            lat, lon = it.x * 1e-7, it.y * 1e-7
+            if prev is not None and math.isfinite(speed):
+                dn = math.radians(lat - prev[0]) * 6_371_000.0
+                de = math.radians(lon - prev[1]) * 6_371_000.0 * math.cos(math.radians(lat))
+                t += math.hypot(dn, de) / speed
+            prev = (lat, lon)
+    return t

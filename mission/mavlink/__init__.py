@@ -1,0 +1,1 @@
+"""MAVLink without a vehicle: connection URLs, mission items, flight clocks."""

@@ -1,0 +1,1 @@
+"""Run the planning stages in order; ``report.json`` and the outputs."""

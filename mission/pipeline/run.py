@@ -1,0 +1,303 @@
+"""The planning pipeline: scenario -> reachability -> world map -> ordering -> smooth path ->
+verification -> timing -> .plan, and the atomic output stage.
+
+``plan`` runs the stages in order, times each one and reports progress through an optional
+callback; every stage's result is kept in the frozen ``PlanResult``. A stage that fails raises
+(``ScenarioError`` for an impossible scenario, ``PlanningError`` when no verified path was
+found) and nothing is written. ``write_outputs`` renders the result into a directory through
+``mission.core.atomic.staged_dir``: either every file appears, or none does.
+
+The judge of a plan is the exact geometry (``mission.smooth.verify``, built on ``mission.core.geometry``),
+run on the same dense samples (``PATH_SPACING_M``) that are written to ``path.csv``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from mission.core.atomic import staged_dir
+from mission.core.errors import PlanningError, ScenarioError
+from mission.scenario.model import Scenario
+
+if TYPE_CHECKING:
+    from mission.smooth.optimize import SmoothPath
+    from mission.ordering import OrderResult
+    from mission.export.qgcplan import QgcPlan
+    from mission.timing.jerk_limited import TimingSummary
+    from mission.timing.trajectory import Trajectory
+    from mission.smooth.verify import Verification
+    from mission.world.worldmap import WorldMap
+
+log = logging.getLogger(__name__)
+
+PATH_SPACING_M = 0.05
+"""Spacing of the verified samples of the smooth path (and of ``path.csv``) [m]."""
+
+DEFAULT_RATE_HZ = 50.0
+"""Default sample rate of ``trajectory.csv`` [Hz]."""
+
+RATE_HZ_RANGE = (1.0, 1000.0)
+"""Accepted ``trajectory.csv`` sample rates [Hz] (``--rate-hz``)."""
+
+MAX_FLIGHT_S = 4 * 3600.0
+"""Longest flight planned [s] (the timing table holds 100 rows a second: 1.4 M rows)."""
+
+MAX_CSV_ROWS = 2_000_000
+"""Most rows of ``trajectory.csv`` (about 250 MB)."""
+
+YAW_MODES = ("travel", "poi")
+
+STAGES = ("reachability", "world_map", "ordering", "smooth_path", "verification", "timing",
+          "plan_export")
+"""The planning stages, in order (keys of ``PlanResult.stage_times_s``)."""
+
+OUTPUT_FILES = ("report.json", "path.csv", "trajectory.csv", "mission.plan", "map.png",
+                "costmap.png", "order.png", "path.png", "path_speed.png", "profile.png")
+"""Every file ``write_outputs`` writes (the PNGs only with ``figures=True``)."""
+
+
+@dataclass(frozen=True)
+class StageEvent:
+    """Progress of one stage: sent when it starts (``elapsed_s`` None), optionally during it
+    (``fraction`` in [0, 1]) and when it ends (``done``, ``elapsed_s`` its duration)."""
+
+    stage: str
+    index: int  # 1-based position in the run
+    total: int
+    done: bool = False
+    elapsed_s: float | None = None
+    fraction: float | None = None
+
+
+ProgressFn = Callable[[StageEvent], None]
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Everything a plan produced, stage by stage."""
+
+    scenario: Scenario
+    world: WorldMap
+    order: OrderResult
+    smooth: SmoothPath
+    path_s_m: np.ndarray  # (N,) arc length of the verified samples [m]
+    path_xy_m: np.ndarray  # (N, 2) verified samples of the smooth path, ENU [m]
+    verification: Verification
+    trajectory: Trajectory
+    timing_summary: TimingSummary
+    qgc_plan: QgcPlan
+    yaw: str
+    stage_times_s: Mapping[str, float]  # wall-clock seconds per stage
+    stage_cpu_s: Mapping[str, float]  # CPU seconds of this process per stage
+
+    @property
+    def path_enu_m(self) -> np.ndarray:
+        """The verified samples in 3-D (N, 3) ENU [m]: z is the scenario's ``altitude_m``."""
+        z = np.full((len(self.path_xy_m), 1), self.scenario.altitude_m)
+        return np.hstack([self.path_xy_m, z])
+
+    @property
+    def total_time_s(self) -> float:
+        return float(sum(self.stage_times_s.values()))
+
+
+class _Runner:
+    """Times stages and forwards progress events."""
+
+    def __init__(self, names: tuple[str, ...], progress: ProgressFn | None):
+        self.names = names
+        self.progress = progress
+        self.times: dict[str, float] = {}
+        self.cpu: dict[str, float] = {}
+        self._current = ""
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        index = self.names.index(name) + 1
+        self._current = name
+        self._emit(StageEvent(name, index, len(self.names)))
+        t0, c0 = time.perf_counter(), time.process_time()
+        yield
+        dt = time.perf_counter() - t0
+        self.times[name] = dt
+        self.cpu[name] = time.process_time() - c0
+        log.debug("stage %s: %.3f s (cpu %.3f s)", name, dt, self.cpu[name])
+        self._emit(StageEvent(name, index, len(self.names), done=True, elapsed_s=dt))
+
+    def fraction(self, *args: Any, **_: Any) -> None:
+        """Adapter for a stage's own progress callback: ``(fraction)`` or ``(done, total)``."""
+        frac: float | None = None
+        if len(args) >= 2 and isinstance(args[0], int | float) and isinstance(args[1], int | float):
+            frac = float(args[0]) / float(args[1]) if args[1] else None
+        elif args and isinstance(args[0], int | float):
+            frac = float(args[0])
+        if frac is None or self.progress is None:
+            return
+        index = self.names.index(self._current) + 1
+        self._emit(StageEvent(self._current, index, len(self.names),
+                              fraction=min(max(frac, 0.0), 1.0)))
+
+    def _emit(self, ev: StageEvent) -> None:
+        if self.progress is not None:
+            self.progress(ev)
+
+
+def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None = None
+         ) -> PlanResult:
+    """Plan ``scenario`` end to end.
+
+    Parameters
+    ----------
+    scenario : the validated scenario.
+    yaw : "travel" (nose along the direction of travel) or "poi" (face each POI in range).
+    progress : called with a ``StageEvent`` when each stage starts and ends (and during long
+        stages); for terminals. Library code never prints.
+
+    Returns
+    -------
+    PlanResult with every stage's result and ``stage_times_s``.
+
+    Raises
+    ------
+    ScenarioError : a POI or the end cannot be reached, or an argument is wrong.
+    PlanningError : no path passing verification was found.
+    """
+    if yaw not in YAW_MODES:
+        raise ScenarioError.at("", "yaw", yaw, f"must be one of {', '.join(YAW_MODES)}")
+    from mission.world.geodesic import check_reachable
+    from mission.smooth.optimize import optimize_path
+    from mission.ordering import order_pois
+    from mission.export.qgcplan import build_plan
+    from mission.timing.jerk_limited import time_flight
+    from mission.smooth.verify import verify_path
+    from mission.world.worldmap import WorldMap
+
+    run = _Runner(STAGES, progress)
+    log.info("planning %s: %d POIs, %d obstacles", scenario.name, len(scenario.pois),
+             len(scenario.obstacles))
+
+    with run.stage("reachability"):
+        check_reachable(scenario)
+    with run.stage("world_map"):
+        world = WorldMap.build(scenario)
+    with run.stage("ordering"):
+        order = order_pois(scenario, progress=run.fraction)
+    with run.stage("smooth_path"):
+        smooth = optimize_path(scenario, world, order, progress=run.fraction)
+        s_m, xy_m = smooth.sample(PATH_SPACING_M)
+        s_m = np.asarray(s_m, dtype=float)
+        xy_m = np.asarray(xy_m, dtype=float)
+    with run.stage("verification"):
+        ver = verify_path(scenario, xy_m)
+    if not ver.ok:
+        raise PlanningError(f"{scenario.source or scenario.name}: the smooth path failed "
+                            "verification: " + "; ".join(ver.failures))
+
+    _check_flight_length(scenario, float(ver.path_length_m))
+    with run.stage("timing"):
+        # the spline itself (not the samples) is timed: its arc length is the same verified
+        # curve, with continuous derivatives for the jerk-limited profile
+        flight = time_flight(scenario, smooth, yaw=yaw)
+    with run.stage("plan_export"):
+        # the verified dense path, thinned into straight-leg waypoints by mission.export.qgcplan
+        qgc_plan = build_plan(scenario, xy_m, flight.trajectory)
+
+    return PlanResult(scenario=scenario, world=world, order=order, smooth=smooth, path_s_m=s_m,
+                      path_xy_m=xy_m, verification=ver, trajectory=flight.trajectory,
+                      timing_summary=flight.summary, qgc_plan=qgc_plan, yaw=yaw,
+                      stage_times_s=MappingProxyType(dict(run.times)),
+                      stage_cpu_s=MappingProxyType(dict(run.cpu)))
+
+
+def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = DEFAULT_RATE_HZ,
+                  figures: bool = True) -> dict[str, Any]:
+    """Write the plan into ``out_dir`` atomically and return the report that was written.
+
+    Files: ``report.json``, ``path.csv`` (``s_m,x_m,y_m,z_m``, ENU, z = altitude),
+    ``trajectory.csv``, ``mission.plan``, and with ``figures`` the PNGs. ``out_dir`` is replaced
+    as a whole (``mission.core.atomic.staged_dir``): on any error it keeps what it held before (an
+    earlier plan, or nothing); on success it holds exactly these files, none of an earlier plan.
+    An existing non-empty ``out_dir`` without ``report.json`` is refused (OutputError).
+    """
+    check_rate_hz(rate_hz)
+    rows = float(result.trajectory.duration_s) * rate_hz + 2
+    if rows > MAX_CSV_ROWS:
+        raise ScenarioError.at("", "--rate-hz", rate_hz,
+                               f"the {result.trajectory.duration_s:.0f} s flight would need "
+                               f"{rows:,.0f} rows in trajectory.csv (limit {MAX_CSV_ROWS:,})")
+    from mission.pipeline.report import build_report, report_json
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    written: list[str] = []
+    with staged_dir(out_dir, marker="report.json") as stage:
+        (stage / "path.csv").write_text(path_csv(result), encoding="utf-8")
+        written.append("path.csv")
+        result.trajectory.to_csv(stage / "trajectory.csv", rate_hz)
+        (stage / "mission.plan").write_text(result.qgc_plan.to_json(), encoding="utf-8")
+        written += ["trajectory.csv", "mission.plan"]
+        if figures:
+            written += _write_figures(result, stage, rate_hz)
+        report = build_report(result, rate_hz=rate_hz, files=["report.json", *written],
+                              output_time_s=time.perf_counter() - t0,
+                              output_cpu_s=time.process_time() - c0)
+        (stage / "report.json").write_text(report_json(report), encoding="utf-8")
+    log.info("wrote %d files to %s", len(written) + 1, out_dir)
+    return report
+
+
+def check_rate_hz(rate_hz: float) -> float:
+    """``rate_hz`` if it is inside ``RATE_HZ_RANGE``, else ScenarioError naming ``--rate-hz``."""
+    lo, hi = RATE_HZ_RANGE
+    if not (isinstance(rate_hz, int | float) and lo <= rate_hz <= hi):
+        raise ScenarioError.at("", "--rate-hz", rate_hz, f"must be in [{lo:g}, {hi:g}] Hz")
+    return float(rate_hz)
+
+
+def _check_flight_length(scenario: Scenario, path_length_m: float) -> None:
+    """Refuse a flight too long to time, before the timing stage allocates its table."""
+    v = scenario.vehicle
+    est_s = (path_length_m / v.max_speed_m_s + scenario.altitude_m / v.max_climb_rate_m_s
+             + scenario.altitude_m / v.max_descent_rate_m_s)
+    if est_s > MAX_FLIGHT_S:
+        raise ScenarioError.at(scenario.source, "vehicle.max_speed_m_s", v.max_speed_m_s,
+                               f"the {path_length_m / 1000:.3g} km path takes at least "
+                               f"{est_s / 3600:.1f} h to fly (limit {MAX_FLIGHT_S / 3600:g} h)")
+
+
+def path_csv(result: PlanResult) -> str:
+    """The verified samples as CSV text: ``s_m,x_m,y_m,z_m`` (ENU, z = altitude_m), 0.1 mm."""
+    data = np.column_stack([result.path_s_m, result.path_enu_m])
+    lines = ["s_m,x_m,y_m,z_m"]
+    lines += [f"{s:.4f},{x:.4f},{y:.4f},{z:.4f}" for s, x, y, z in data]
+    return "\n".join(lines) + "\n"
+
+
+def _write_figures(result: PlanResult, stage: Path, rate_hz: float) -> list[str]:
+    from mission.plots import figures
+
+    sc = result.scenario
+    ver = result.verification
+    figures.plot_map(sc, stage / "map.png")
+    figures.plot_costmap(sc, result.world, stage / "costmap.png")
+    figures.plot_order(sc, result.order.poi_index_order, stage / "order.png",
+                       tour_length_m=float(result.order.tour_length_m))
+    at = ver.min_clearance_at_m if np.isfinite(ver.min_clearance_m) else None
+    figures.plot_path(sc, result.path_xy_m, stage / "path.png",
+                      path_length_m=float(ver.path_length_m), min_clearance_at_m=at)
+    traj = result.trajectory
+    samples = traj.sample_many(np.arange(0.0, float(traj.duration_s), 1.0 / rate_hz))
+    speed = np.linalg.norm(np.asarray(samples.vel_enu_m_s), axis=1)
+    figures.plot_path_speed(sc, np.asarray(samples.pos_enu_m), speed, stage / "path_speed.png")
+    from mission.plots.figures_timing import plot_profile
+
+    plot_profile(traj, sc, stage / "profile.png")
+    return ["map.png", "costmap.png", "order.png", "path.png", "path_speed.png", "profile.png"]

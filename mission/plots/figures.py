@@ -1,0 +1,290 @@
+"""The plan's figures (PNG), drawn like the paper's (section IV, Figs. "Maps for operating" and
+"Results of the simulations"): red obstacles, blue POIs inside dashed coverage circles, the
+start and end marked, the GA order as red dashed straight legs, the smooth path as a green line.
+
+- ``map.png``      obstacles, POIs with coverage circles, start, end
+- ``costmap.png``  the world map's signed distance field (negative inside obstacles)
+- ``order.png``    the visiting order as dashed straight legs
+- ``path.png``     the optimised trajectory over the map
+- ``path_speed.png`` the same path coloured by the timed speed (when timing exists)
+
+Matplotlib is used through its object API with the Agg canvas only: nothing here touches
+pyplot's global state, so figures are safe to draw from tests and worker threads. Only the output
+stage (``mission.pipeline.run.write_outputs``) imports this module, so planning never pays for it.
+All axes are local ENU metres with equal aspect.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.colors import TwoSlopeNorm
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle as CirclePatch
+from matplotlib.patches import Patch
+from matplotlib.patches import Polygon as PolygonPatch
+
+from mission.core.geometry import Circle
+from mission.scenario.model import Scenario
+
+log = logging.getLogger(__name__)
+
+_OBSTACLE_COLOR = "#d62728"
+_POI_COLOR = "#1f5fbf"
+_ORDER_COLOR = "#d62728"
+_PATH_COLOR = "#2ca02c"
+_LABEL_MAX_POIS = 40  # label POI ids only when they stay readable
+_DPI = 110
+_MAX_AXES_H_IN = 7.5
+_MIN_AXES_H_IN = 2.5
+
+
+class GridMap(Protocol):
+    """What the cost-map figure needs from ``mission.world.worldmap.WorldMap``."""
+
+    step_m: float
+    x0_m: float
+    y0_m: float
+    sdf_m: np.ndarray
+
+
+def _new_axes(scenario: Scenario, title: str) -> tuple[Figure, object]:
+    """A figure sized to the site's aspect, with axes in metres and equal aspect.
+
+    The layout is fixed in inches (no ``tight_layout`` / ``bbox_inches="tight"``, which cost a
+    second full draw): the plot area keeps the site's aspect, with room on the right for a
+    legend or a colour bar.
+    """
+    b = scenario.bounds
+    aspect = b.height_m / b.width_m
+    ax_w = 6.6
+    ax_h = ax_w * aspect
+    if ax_h > _MAX_AXES_H_IN:
+        ax_h, ax_w = _MAX_AXES_H_IN, _MAX_AXES_H_IN / aspect
+    elif ax_h < _MIN_AXES_H_IN:
+        ax_h, ax_w = _MIN_AXES_H_IN, min(_MIN_AXES_H_IN / aspect, 10.0)
+    left, right, bottom, top = 0.75, 1.95, 0.55, 0.4
+    fig_w, fig_h = left + ax_w + right, bottom + ax_h + top
+    fig = Figure(figsize=(fig_w, fig_h), dpi=_DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.add_axes((left / fig_w, bottom / fig_h, ax_w / fig_w, ax_h / fig_h))
+    ax.set_xlim(b.x_min_m, b.x_max_m)
+    ax.set_ylim(b.y_min_m, b.y_max_m)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x east [m]")
+    ax.set_ylabel("y north [m]")
+    ax.set_title(f"{scenario.name}: {title}")
+    ax.grid(True, color="0.85", linewidth=0.5)
+    ax.set_axisbelow(True)
+    return fig, ax
+
+
+def _colorbar_axes(fig: Figure, ax) -> object:
+    """A slim colour-bar axes right of ``ax``, as tall as it."""
+    pos = ax.get_position()
+    return fig.add_axes((pos.x1 + 0.02, pos.y0, 0.025, pos.height))
+
+
+def _draw_obstacles(ax, scenario: Scenario, *, alpha: float = 0.85) -> None:
+    patches = []
+    for obs in scenario.obstacles:
+        if isinstance(obs, Circle):
+            patches.append(CirclePatch(obs.center_m, obs.radius_m))
+        else:
+            patches.append(PolygonPatch(np.asarray(obs.vertices_m), closed=True))
+    if patches:
+        ax.add_collection(PatchCollection(patches, facecolor=_OBSTACLE_COLOR, edgecolor="#7f0000",
+                                          linewidth=0.5, alpha=alpha, zorder=2))
+
+
+def _draw_pois(ax, scenario: Scenario, *, circles: bool = True) -> None:
+    xy = scenario.poi_xy_m
+    if circles:
+        rings = [CirclePatch(tuple(p), r) for p, r in zip(xy, scenario.poi_radii_m, strict=True)]
+        ax.add_collection(PatchCollection(rings, facecolor="none", edgecolor=_POI_COLOR,
+                                          linestyle="--", linewidth=0.7, alpha=0.8, zorder=3))
+    size = 18 if len(xy) <= 100 else 8
+    ax.scatter(xy[:, 0], xy[:, 1], s=size, color=_POI_COLOR, zorder=5)
+    if len(xy) <= _LABEL_MAX_POIS:
+        for pid, (x, y) in zip(scenario.poi_ids, xy, strict=True):
+            ax.annotate(pid, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7,
+                        color="#0b2f66", zorder=6)
+
+
+def _draw_start_end(ax, scenario: Scenario) -> None:
+    points = [("start = end" if scenario.closed else "start", scenario.start_m, "^", 110)]
+    if not scenario.closed:
+        points.append(("end", scenario.end_m, "s", 90))
+    b = scenario.bounds
+    for label, (x, y), marker, size in points:
+        ax.scatter([x], [y], marker=marker, s=size, color="black", edgecolor="white", zorder=7)
+        # keep the label inside the axes: put it on the side facing the site's centre
+        right = x > b.x_min_m + 0.85 * b.width_m
+        low = y < b.y_min_m + 0.08 * b.height_m
+        ax.annotate(label, (x, y), textcoords="offset points",
+                    xytext=(-7 if right else 7, 5 if low else -12),
+                    ha="right" if right else "left", fontsize=8, fontweight="bold", zorder=7)
+
+
+def _legend_handles(scenario: Scenario, extra: Sequence[object] = (), *, circles: bool = True
+                    ) -> list[object]:
+    h: list[object] = []
+    if scenario.obstacles:
+        h.append(Patch(facecolor=_OBSTACLE_COLOR, edgecolor="#7f0000", alpha=0.85,
+                       label="obstacle"))
+    h.append(Line2D([], [], marker="o", color=_POI_COLOR, linestyle="none", label="POI"))
+    if circles:
+        h.append(Line2D([], [], color=_POI_COLOR, linestyle="--", linewidth=0.9,
+                        label="coverage radius"))
+    h.append(Line2D([], [], marker="^", color="black", linestyle="none", markersize=9,
+                    label="start" if not scenario.closed else "start = end"))
+    if not scenario.closed:
+        h.append(Line2D([], [], marker="s", color="black", linestyle="none", markersize=8,
+                        label="end"))
+    h.extend(extra)
+    return h
+
+
+def _finish(fig: Figure, ax, handles: list[object], path: Path) -> None:
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+              framealpha=0.9, borderaxespad=0.0)
+    _save(fig, path)
+
+
+def _save(fig: Figure, path: str | Path) -> None:
+    fig.savefig(Path(path), dpi=_DPI, pil_kwargs={"compress_level": 3})
+    log.debug("wrote %s", path)
+
+
+def _base(scenario: Scenario, title: str, *, circles: bool = True):
+    fig, ax = _new_axes(scenario, title)
+    _draw_obstacles(ax, scenario)
+    _draw_pois(ax, scenario, circles=circles)
+    _draw_start_end(ax, scenario)
+    return fig, ax
+
+
+def plot_map(scenario: Scenario, path: str | Path) -> None:
+    """``map.png``: obstacles, POIs with their coverage circles, start and end."""
+    fig, ax = _base(scenario, "site map")
+    _finish(fig, ax, _legend_handles(scenario), Path(path))
+
+
+def plot_costmap(scenario: Scenario, world: GridMap, path: str | Path) -> None:
+    """``costmap.png``: the world map's signed distance ``sdf_m (ny, nx)`` [m], negative inside.
+
+    The colour scale is clipped to [-5 m, 20 m] so that the band near obstacles, where the
+    optimiser works, stays readable; the zero level and the safety distance are contoured.
+    """
+    fig, ax = _new_axes(scenario, "cost map (signed distance to obstacles)")
+    sdf = np.asarray(world.sdf_m, dtype=float)
+    ny, nx = sdf.shape
+    step = float(world.step_m)
+    extent = (world.x0_m - step / 2, world.x0_m + (nx - 0.5) * step,
+              world.y0_m - step / 2, world.y0_m + (ny - 0.5) * step)
+    finite = sdf[np.isfinite(sdf)]
+    vmax = float(np.clip(finite.max() if finite.size else 20.0, 1.0, 20.0))
+    vmin = float(np.clip(finite.min() if finite.size else -1.0, -5.0, -0.5))
+    shown = np.clip(np.where(np.isfinite(sdf), sdf, vmax), vmin, vmax)
+    img = ax.imshow(shown, origin="lower", extent=extent, cmap="RdYlBu",
+                    norm=TwoSlopeNorm(vmin=vmin, vcenter=0.0, vmax=vmax), interpolation="nearest",
+                    zorder=1)
+    cbar = fig.colorbar(img, cax=_colorbar_axes(fig, ax))
+    cbar.set_ticks(_colorbar_ticks(vmin, vmax))
+    cbar.ax.yaxis.set_major_formatter("{x:g}")
+    cbar.set_label("signed distance [m] (clipped, < 0 inside)")
+    xs = world.x0_m + step * np.arange(nx)
+    ys = world.y0_m + step * np.arange(ny)
+    safety = scenario.vehicle.safety_distance_m
+    handles: list[object] = [Line2D([], [], color="black", linewidth=1.0, label="obstacle edge")]
+    levels = [0.0]
+    if safety > 0:
+        levels.append(safety)
+        handles.append(Line2D([], [], color="black", linewidth=0.8, linestyle=":",
+                              label=f"safety distance {safety:g} m"))
+    if finite.size and finite.min() < max(levels) < finite.max():
+        ax.contour(xs, ys, sdf, levels=levels, colors="black",
+                   linewidths=[1.0, 0.8][:len(levels)], linestyles=["-", ":"][:len(levels)],
+                   zorder=3)
+    _draw_start_end(ax, scenario)
+    xy = scenario.poi_xy_m
+    ax.scatter(xy[:, 0], xy[:, 1], s=10, color="black", marker="x", linewidths=0.8, zorder=5)
+    handles.append(Line2D([], [], marker="x", color="black", linestyle="none", label="POI"))
+    ax.legend(handles=handles, loc="upper left", fontsize=8, framealpha=0.9)
+    _save(fig, path)
+
+
+def _colorbar_ticks(vmin: float, vmax: float) -> np.ndarray:
+    """Round ticks strictly inside [vmin, vmax] on both sides of zero (a tick outside the
+    range of a two-slope norm breaks matplotlib's colorbar scale)."""
+    neg = np.trunc(np.linspace(vmin, 0.0, 3) * 10.0) / 10.0
+    decade = 10.0 ** np.floor(np.log10(vmax / 5.0))
+    step = decade * next(m for m in (1.0, 2.0, 2.5, 5.0, 10.0) if vmax / (decade * m) <= 5.0)
+    pos = np.arange(0.0, vmax + 1e-9, step)
+    ticks = np.unique(np.r_[neg, pos])
+    return ticks[(ticks >= vmin) & (ticks <= vmax)]
+
+
+def plot_order(scenario: Scenario, poi_index_order: Sequence[int] | np.ndarray, path: str | Path,
+               *, tour_length_m: float | None = None) -> None:
+    """``order.png``: start -> POIs in ``poi_index_order`` (indices into ``scenario.pois``) -> end,
+    as dashed straight legs (the front end's order, before obstacles are considered)."""
+    title = "visiting order"
+    if tour_length_m is not None and np.isfinite(tour_length_m):
+        title += f" (tour {tour_length_m:.1f} m)"
+    fig, ax = _base(scenario, title, circles=False)
+    idx = np.asarray(poi_index_order, dtype=int)
+    pts = np.vstack([scenario.start_m, scenario.poi_xy_m[idx], scenario.end_m])
+    ax.plot(pts[:, 0], pts[:, 1], linestyle="--", color=_ORDER_COLOR, linewidth=1.1, zorder=4)
+    if len(idx) <= _LABEL_MAX_POIS:
+        for k, (x, y) in enumerate(scenario.poi_xy_m[idx], start=1):
+            ax.annotate(str(k), (x, y), textcoords="offset points", xytext=(-4, -11), fontsize=7,
+                        color=_ORDER_COLOR, zorder=6)
+    leg = Line2D([], [], color=_ORDER_COLOR, linestyle="--", label="order (straight legs)")
+    _finish(fig, ax, _legend_handles(scenario, [leg], circles=False), Path(path))
+
+
+def plot_path(scenario: Scenario, xy_m: np.ndarray, path: str | Path, *,
+              path_length_m: float | None = None, min_clearance_at_m: Sequence[float] | None = None
+              ) -> None:
+    """``path.png``: the optimised path ``xy_m (N, 2)`` [m, ENU] over the site map."""
+    title = "smooth coverage path"
+    if path_length_m is not None:
+        title += f" ({path_length_m:.1f} m)"
+    fig, ax = _base(scenario, title)
+    xy = np.asarray(xy_m, dtype=float)
+    ax.plot(xy[:, 0], xy[:, 1], color=_PATH_COLOR, linewidth=1.6, zorder=4)
+    extra: list[object] = [Line2D([], [], color=_PATH_COLOR, linewidth=1.6,
+                                  label="optimised path")]
+    if min_clearance_at_m is not None:
+        ax.scatter([min_clearance_at_m[0]], [min_clearance_at_m[1]], marker="o", s=70,
+                   facecolor="none", edgecolor="black", linewidths=1.3, zorder=8)
+        extra.append(Line2D([], [], marker="o", markerfacecolor="none", color="black",
+                            linestyle="none", label="least clearance"))
+    _finish(fig, ax, _legend_handles(scenario, extra), Path(path))
+
+
+def plot_path_speed(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray,
+                    path: str | Path) -> None:
+    """``path_speed.png``: the timed horizontal track ``pos_enu_m (N, >=2)`` [m] coloured by
+    ``speed_m_s (N,)`` (the norm of the timed velocity)."""
+    fig, ax = _base(scenario, "path coloured by speed")
+    p = np.asarray(pos_enu_m, dtype=float)[:, :2]
+    v = np.asarray(speed_m_s, dtype=float)
+    seg = np.stack([p[:-1], p[1:]], axis=1)
+    vmax = max(float(scenario.vehicle.max_speed_m_s), float(np.max(v)) if v.size else 0.0)
+    lc = LineCollection(seg, cmap="viridis", linewidths=2.0, zorder=4)
+    lc.set_array(0.5 * (v[:-1] + v[1:]))
+    lc.set_clim(0.0, vmax)
+    ax.add_collection(lc)
+    cbar = fig.colorbar(lc, cax=_colorbar_axes(fig, ax))
+    cbar.set_label("speed [m/s]")
+    ax.legend(handles=_legend_handles(scenario), loc="upper left", fontsize=8, framealpha=0.9)
+    _save(fig, path)

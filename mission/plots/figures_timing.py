@@ -1,0 +1,90 @@
+"""Figures of the timed trajectory: ``profile.png`` (speed, acceleration and jerk norms against
+their limits over time) and ``path_speed.png`` (the track coloured by speed).
+
+Matplotlib's object API with the Agg canvas (no pyplot state), imported only here.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from mission.scenario.model import Scenario
+from mission.timing.trajectory import Trajectory
+
+log = logging.getLogger(__name__)
+
+
+def profile_series(traj: Trajectory, rate_hz: float = 100.0
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(t_s, |v| m/s, |a| m/s^2, |j| m/s^3, |yaw rate| rad/s)`` each (N,), jerk by finite
+    differences of the acceleration (at interval midpoints, interpolated back)."""
+    t = np.arange(0.0, traj.duration_s, 1.0 / rate_hz)
+    t = np.append(t, traj.duration_s) if traj.duration_s - t[-1] > 1e-9 else t
+    smp = traj.sample_many(t)
+    speed = np.linalg.norm(smp.vel_enu_m_s, axis=1)
+    acc = np.linalg.norm(smp.acc_enu_m_s2, axis=1)
+    jm = np.linalg.norm(np.diff(smp.acc_enu_m_s2, axis=0), axis=1) / np.diff(t)
+    jerk = np.interp(t, 0.5 * (t[:-1] + t[1:]), jm) if len(jm) else np.zeros_like(t)
+    return t, speed, acc, jerk, np.abs(smp.yaw_rate_enu_rad_s)
+
+
+def plot_profile(traj: Trajectory, scenario: Scenario, path: str | Path) -> None:
+    """``profile.png``: |v|, |a|, |j| and |yaw rate| over time, each with its limit."""
+    lim = scenario.vehicle
+    t, v, a, j, yr = profile_series(traj)
+    fig = Figure(figsize=(10, 8.5), dpi=100)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(4, 1, sharex=True)
+    rows = ((v, lim.max_speed_m_s, "|v| [m/s]", "tab:blue"),
+            (a, lim.max_accel_m_s2, "|a| [m/s²]", "tab:orange"),
+            (j, lim.max_jerk_m_s3, "|j| [m/s³]", "tab:green"),
+            (np.degrees(yr), np.degrees(lim.max_yaw_rate_rad_s), "|yaw rate| [°/s]",
+             "tab:purple"))
+    for ax, (y, limit, label, color) in zip(axes, rows, strict=True):
+        ax.plot(t, y, color=color, linewidth=1.0)
+        ax.axhline(limit, color="red", linestyle="--", linewidth=1.0, label=f"limit {limit:g}")
+        ax.set_ylabel(label)
+        ax.set_ylim(0.0, 1.15 * max(limit, float(np.max(y)) if len(y) else 0.0))
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    for ax in axes:
+        for end in traj.phase_end_s[:-1]:
+            ax.axvline(end, color="gray", linewidth=0.8, alpha=0.6)
+    axes[-1].set_xlabel("time [s]")
+    names = " | ".join(traj.phase_names) if traj.phase_names else ""
+    fig.suptitle(f"{scenario.name}: {traj.duration_s:.1f} s ({names})", fontsize=11)
+    fig.tight_layout()
+    _save_atomic(fig, Path(path))
+
+
+def _save_atomic(fig: Figure, path: Path) -> None:
+    """PNG via a temporary sibling file and a rename (no partial file on failure)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format="png", pil_kwargs={"compress_level": 3})
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    log.debug("wrote %s", path)
+
+
+def plot_trajectory_speed(traj: Trajectory, scenario: Scenario, path: str | Path,
+                          rate_hz: float = 20.0) -> None:
+    """``path_speed.png``: the timed track coloured by |v| (``mission.plots.figures``' style)."""
+    from mission.plots.figures import plot_path_speed
+
+    t = np.arange(0.0, traj.duration_s, 1.0 / rate_hz)
+    smp = traj.sample_many(t)
+    plot_path_speed(scenario, smp.pos_enu_m, np.linalg.norm(smp.vel_enu_m_s, axis=1), path)

@@ -1,0 +1,1 @@
+"""The input: the scenario file, its validation, random sites."""

@@ -1,0 +1,110 @@
+"""Random inspection sites for benchmarks, tests and the bundled examples.
+
+``random_site`` returns a scenario *dict* (the file format), so whatever it makes goes through
+the same validation as a user's file. Obstacles keep a free gap between each other so that every
+POI stays reachable; POIs keep clear of obstacles by the safety distance plus a margin.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from mission.core.geometry import Circle, Polygon, signed_distance
+
+
+def random_site(n_pois: int, *, seed: int = 0, width_m: float | None = None,
+                height_m: float | None = None, n_obstacles: int | None = None,
+                closed: bool = False, name: str | None = None, gap_m: float = 4.0,
+                safety_distance_m: float = 1.0, coverage_radius_m: float = 3.0
+                ) -> dict[str, Any]:
+    """A random site with ``n_pois`` POIs; area and obstacle count grow with ``n_pois`` by default.
+
+    Parameters
+    ----------
+    n_pois : number of POIs.
+    seed : random seed (the result is a pure function of the arguments).
+    width_m, height_m : site size; default about 150 m^2 per POI, at least 60 x 45 m.
+    n_obstacles : default 1.5 per POI.
+    closed : omit ``end`` (the route returns to ``start``).
+    gap_m : the least free gap between two obstacles.
+    """
+    rng = np.random.default_rng(seed)
+    if width_m is None or height_m is None:
+        area = max(60.0 * 45.0, 150.0 * n_pois)
+        width_m = math.sqrt(area * 4 / 3)
+        height_m = area / width_m
+    if n_obstacles is None:
+        n_obstacles = int(round(1.5 * n_pois))
+    start = (5.0, 5.0)
+    end = (width_m - 5.0, height_m - 5.0)
+    keep_free = [start, end]
+    obstacles: list[Circle | Polygon] = []
+    raw: list[dict[str, Any]] = []
+    centres = np.empty((0, 2))
+    reaches = np.empty(0)
+    free = np.array(keep_free)
+    tries = 0
+    while len(obstacles) < n_obstacles and tries < 50 * n_obstacles:
+        tries += 1
+        cx = rng.uniform(8.0, width_m - 8.0)
+        cy = rng.uniform(8.0, height_m - 8.0)
+        if rng.random() < 0.5:
+            r = rng.uniform(0.8, 3.0)
+            obs: Circle | Polygon = Circle(f"C{len(obstacles) + 1}", (cx, cy), r)
+            rec = {"id": obs.id, "type": "circle", "x_m": round(cx, 2), "y_m": round(cy, 2),
+                   "radius_m": round(r, 2)}
+            reach = r
+        else:
+            w, h = rng.uniform(2.0, 8.0), rng.uniform(2.0, 6.0)
+            ang = rng.uniform(0, math.pi)
+            c, s = math.cos(ang), math.sin(ang)
+            corners = [(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)]
+            verts = tuple((round(cx + c * x - s * y, 2), round(cy + s * x + c * y, 2))
+                          for x, y in corners)
+            obs = Polygon(f"B{len(obstacles) + 1}", verts)
+            rec = {"id": obs.id, "type": "polygon", "vertices_m": [list(v) for v in verts]}
+            reach = math.hypot(w, h) / 2
+        # bounding circles keep the gap: cheap, vectorised, and conservative
+        if len(reaches) and np.min(np.hypot(*(centres - (cx, cy)).T) - reaches) < reach + gap_m:
+            continue
+        if np.min(np.hypot(*(free - (cx, cy)).T)) < reach + 6.0:
+            continue
+        obstacles.append(obs)
+        raw.append(rec)
+        centres = np.vstack([centres, [cx, cy]])
+        reaches = np.append(reaches, reach)
+    pois: list[dict[str, Any]] = []
+    pts: list[tuple[float, float]] = []
+    tries = 0
+    while len(pois) < n_pois and tries < 200 * n_pois:
+        tries += 1
+        x = rng.uniform(3.0, width_m - 3.0)
+        y = rng.uniform(3.0, height_m - 3.0)
+        if len(reaches):
+            near = np.hypot(*(centres - (x, y)).T) - reaches < safety_distance_m + 1.5
+            if np.any(near) and signed_distance([obstacles[k] for k in np.flatnonzero(near)],
+                                                np.array([[x, y]]))[0] < safety_distance_m + 1.5:
+                continue
+        if pts and np.min(np.hypot(*(np.array(pts) - (x, y)).T)) < 2.0:
+            continue
+        pts.append((x, y))
+        pois.append({"id": f"P{len(pois) + 1}", "x_m": round(x, 2), "y_m": round(y, 2)})
+    site: dict[str, Any] = {
+        "name": name or f"random-{n_pois}-seed{seed}",
+        "origin": {"lat_deg": 22.5431, "lon_deg": 114.0579, "alt_amsl_m": 12.0},
+        "bounds": {"x_min_m": 0, "x_max_m": round(width_m, 2), "y_min_m": 0,
+                   "y_max_m": round(height_m, 2)},
+        "altitude_m": 5.0,
+        "start": {"x_m": start[0], "y_m": start[1]},
+        "coverage_radius_m": coverage_radius_m,
+        "pois": pois,
+        "obstacles": raw,
+        "vehicle": {"safety_distance_m": safety_distance_m},
+        "planner": {"seed": seed},
+    }
+    if not closed:
+        site["end"] = {"x_m": round(end[0], 2), "y_m": round(end[1], 2)}
+    return site

@@ -1,0 +1,3 @@
+"""The smooth coverage path: B-splines, the least-squares optimisation and its independent
+verification.
+"""

@@ -1,0 +1,183 @@
+"""Clamped B-spline curves in the ENU plane: evaluation of any derivative and sparse basis matrices.
+
+The coverage path is ``q(u) = sum_i N_i,p(u) P_i`` for ``u`` in [0, 1] (paper, section "Optimized
+B-Spline"). The knot vector is clamped (``p + 1`` repeated knots at each end, so the curve starts at
+the first control point and ends at the last) and uniform inside. Non-uniform interior knots exist
+only after :meth:`BSpline.insert_knot`, which the repair loop uses to add control points locally
+without changing the curve.
+
+Derivatives use the standard identity: the derivative of a degree-``p`` B-spline is a degree-``p-1``
+B-spline on the knots ``t[1:-1]`` whose control points are ``p (P[i+1] - P[i]) / (t[i+p+1] -
+t[i+1])``. The basis matrix of order ``r`` is therefore the degree ``p-r`` design matrix times a
+chain of sparse difference matrices — exact, sparse and banded.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import BSpline as _ScipyBSpline
+
+from mission.core.errors import MissionError
+
+log = logging.getLogger(__name__)
+
+_U_TOL = 1e-9
+
+
+class SplineError(MissionError, ValueError):
+    """A B-spline was built or evaluated with invalid arguments."""
+
+
+def clamped_uniform_knots(n_control: int, degree: int) -> NDArray[np.float64]:
+    """The clamped uniform knot vector on [0, 1] for ``n_control`` control points.
+
+    Returns
+    -------
+    knots : (n_control + degree + 1,) non-decreasing; ``degree + 1`` zeros, ``degree + 1`` ones.
+    """
+    if degree < 1:
+        raise SplineError(f"degree = {degree}: must be >= 1")
+    if n_control < degree + 1:
+        raise SplineError(f"{n_control} control points: degree {degree} needs >= {degree + 1}")
+    interior = np.linspace(0.0, 1.0, n_control - degree + 1)[1:-1]
+    return np.concatenate([np.zeros(degree + 1), interior, np.ones(degree + 1)])
+
+
+@dataclass(frozen=True, eq=False)
+class BSpline:
+    """A clamped B-spline curve ``q(u)``, ``u`` in [0, 1].
+
+    Parameters
+    ----------
+    control_points : (M, D) control points (metres, ENU; D = 2 for the coverage path).
+    degree : polynomial degree p >= 1 (the planner uses p >= 3; p = 5 has continuous snap).
+    knots : optional (M + p + 1,) clamped knot vector on [0, 1]; default uniform.
+    """
+
+    control_points: NDArray[np.float64]
+    degree: int
+    knots: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        ctrl = np.array(self.control_points, dtype=float)
+        if ctrl.ndim == 1:
+            ctrl = ctrl[:, None]
+        if ctrl.ndim != 2 or not np.all(np.isfinite(ctrl)):
+            raise SplineError(f"control_points shape {ctrl.shape}: must be finite (M, D)")
+        p = int(self.degree)
+        if self.knots is None:
+            t = clamped_uniform_knots(len(ctrl), p)
+        else:
+            t = np.array(self.knots, dtype=float)
+            if t.shape != (len(ctrl) + p + 1,):
+                raise SplineError(f"knots length {t.size}: must be M + p + 1 = {len(ctrl) + p + 1}")
+            if np.any(np.diff(t) < 0) or np.any(t[:p + 1] != 0.0) or np.any(t[-p - 1:] != 1.0):
+                raise SplineError("knots must be non-decreasing, clamped at 0 and 1")
+            if len(ctrl) < p + 1:
+                raise SplineError(f"{len(ctrl)} control points: degree {p} needs >= {p + 1}")
+        ctrl.setflags(write=False)
+        t.setflags(write=False)
+        object.__setattr__(self, "control_points", ctrl)
+        object.__setattr__(self, "degree", p)
+        object.__setattr__(self, "knots", t)
+
+    # --- basic views -------------------------------------------------------------------------
+    @property
+    def n_control(self) -> int:
+        """Number of control points M."""
+        return int(self.control_points.shape[0])
+
+    @property
+    def breakpoints(self) -> NDArray[np.float64]:
+        """The distinct knot values (K,) in [0, 1], both ends included."""
+        return np.unique(self.knots)
+
+    def __call__(self, u: ArrayLike, order: int = 0) -> NDArray[np.float64]:
+        """The ``order``-th derivative with respect to ``u`` at parameters ``u`` (N,).
+
+        Returns
+        -------
+        (N, D) values: metres for order 0, metres per unit ``u`` ** order otherwise.
+        """
+        return np.asarray(self.basis_matrix(u, order) @ self.control_points)
+
+    def basis_matrix(self, u: ArrayLike, order: int = 0) -> sp.csr_array:
+        """Sparse (N, M) matrix ``B`` with ``q^(order)(u) = B @ control_points``.
+
+        Each row has at most ``degree + 1`` non-zeros; rows of neighbouring ``u`` overlap (banded).
+        """
+        uu = _check_u(u)
+        p = self.degree
+        m = self.n_control
+        if not isinstance(order, int | np.integer) or order < 0:
+            raise SplineError(f"order = {order!r}: must be an integer >= 0")
+        if order > p:
+            return sp.csr_array((len(uu), m))
+        t_r = self.knots[order:len(self.knots) - order] if order else self.knots
+        basis = _ScipyBSpline.design_matrix(uu, t_r, p - order)
+        return sp.csr_array(basis @ self.difference_matrix(order))
+
+    def difference_matrix(self, order: int) -> sp.csr_array:
+        """Sparse (M - order, M) map from control points to the ``order``-th derivative's ones."""
+        p = self.degree
+        t = self.knots
+        m = self.n_control
+        d = sp.identity(m, format="csr")
+        for r in range(order):
+            k = p - r  # degree of the curve being differentiated
+            n = m - r  # its control point count
+            tk = t[r:len(t) - r]
+            span = tk[k + 1:k + n] - tk[1:n]  # (n - 1,)
+            if np.any(span <= 0):
+                raise SplineError("knot multiplicity too high to differentiate")
+            scale = k / span
+            step = sp.diags([-scale, scale], [0, 1], shape=(n - 1, n), format="csr")
+            d = step @ d
+        return sp.csr_array(d)
+
+    # --- derived curves ----------------------------------------------------------------------
+    def with_control_points(self, control_points: ArrayLike) -> BSpline:
+        """The same knots and degree with new control points (M, D)."""
+        return BSpline(np.asarray(control_points, dtype=float), self.degree, self.knots)
+
+    def insert_knot(self, u_new: float) -> BSpline:
+        """The same curve with one more knot at ``u_new`` (Boehm's algorithm): M + 1 points.
+
+        Raises ``SplineError`` if ``u_new`` is outside (0, 1) or already a knot.
+        """
+        u0 = float(u_new)
+        t = self.knots
+        p = self.degree
+        if not 0.0 < u0 < 1.0:
+            raise SplineError(f"u_new = {u0}: must be inside (0, 1)")
+        if np.any(np.abs(t - u0) < 1e-12):
+            raise SplineError(f"u_new = {u0}: already a knot")
+        k = int(np.searchsorted(t, u0, side="right") - 1)  # t[k] <= u0 < t[k + 1]
+        ctrl = self.control_points
+        new = np.empty((len(ctrl) + 1, ctrl.shape[1]))
+        new[:k - p + 1] = ctrl[:k - p + 1]
+        new[k + 1:] = ctrl[k:]
+        for i in range(k - p + 1, k + 1):
+            a = (u0 - t[i]) / (t[i + p] - t[i])
+            new[i] = (1.0 - a) * ctrl[i - 1] + a * ctrl[i]
+        knots = np.insert(t, k + 1, u0)
+        return BSpline(new, p, knots)
+
+    def length_m(self, n_samples: int = 2000) -> float:
+        """Arc length (metres) by the polyline through ``n_samples`` points."""
+        xy = self(np.linspace(0.0, 1.0, max(2, n_samples)))
+        return float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
+
+
+def _check_u(u: ArrayLike) -> NDArray[np.float64]:
+    uu = np.atleast_1d(np.asarray(u, dtype=float)).ravel()
+    if not np.all(np.isfinite(uu)):
+        raise SplineError("u must be finite")
+    if uu.size and (uu.min() < -_U_TOL or uu.max() > 1.0 + _U_TOL):
+        raise SplineError(f"u in [{uu.min():g}, {uu.max():g}]: must lie in [0, 1]")
+    return np.clip(uu, 0.0, 1.0)

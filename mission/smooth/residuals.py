@@ -1,0 +1,346 @@
+"""Residual blocks and their analytic sparse Jacobian for the B-spline path optimisation.
+
+Implements the paper's cost (section "Optimized B-Spline"), minimised as ``0.5 ||eps_total||^2``
+with ``eps_total = w_s eps_s + w_b eps_b + w_e eps_e + w_t eps_t + w_p eps_p`` stacked as blocks:
+
+- ``eps_s`` smoothness: velocity ``q'/T``, acceleration ``q''/T^2`` and jerk ``q'''/T^3`` of the
+  curve ``q(u)``, ``t = T u``, each normalised by the vehicle limit and integrated exactly over
+  ``u``: ``int |q^(r)|^2 du = ||U_r D_r P||^2`` with ``U_r`` the banded Cholesky factor of the
+  degree ``p - r`` basis' Gram matrix (one residual per derivative control point, not per sample);
+- ``eps_e`` obstacles: ``max(0, d_safe + margin - sdf(q(u_k)))`` at dense samples *along the
+  curve*, plus a hinge keeping the samples inside the site bounds (the paper's ``g(x) <= 0``);
+- ``eps_v`` parameter speed: ``max(0, c L ramp(u) - |q'(u_k)|) / L`` at the same samples, which
+  keeps the control points from bunching up (``|q'|`` near zero is a near-cusp: a kink a few mm
+  wide with a curvature of 1e2-1e4 1/m that the timing stage must crawl through);
+- ``eps_b`` boundary: zero velocity at both ends (the end positions are hard equality
+  constraints, the paper's ``h(x) = 0``: the first and last control points are fixed);
+- ``eps_p`` POI coverage: ``max(0, |q(u_i) - c_i| - rho_i)`` at the curve point assigned to POI i;
+- ``eps_t`` time: ``T / T_ref`` with ``T_ref = length / max_speed``.
+
+Unknowns ``x = [P_x (free), P_y (free), tau]`` with ``T = T_ref exp(tau)`` (so ``T > 0``). The
+Jacobian is banded: a curve sample depends on ``degree + 1`` neighbouring control points, plus
+the dense ``tau`` column.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+from scipy.interpolate import BSpline as _ScipyBSpline
+from scipy.linalg import cholesky_banded
+
+from mission.smooth.bspline import BSpline
+from mission.scenario.model import PlannerConfig, Scenario
+
+log = logging.getLogger(__name__)
+
+BOUNDS_MARGIN_M = 0.2
+MIN_PARAM_SPEED = 0.25  # |q'(u)| >= this * L (L = reference length; uniform spacing gives ~1)
+
+
+class DistanceField(Protocol):
+    """What the optimiser needs of the world map (``mission.world.worldmap.WorldMap``)."""
+
+    def distance_and_gradient(self, pts: NDArray[np.float64]
+                              ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+
+
+@dataclass(frozen=True)
+class Weights:
+    """The paper's weights (dimensionless): smoothness per derivative, boundary, obstacle, POI,
+    time."""
+
+    velocity: float = 1.0
+    acceleration: float = 1.0
+    jerk: float = 10.0
+    obstacle: float = 100.0
+    boundary: float = 100.0
+    poi: float = 100.0
+    time: float = 1.0
+    param_speed: float = 100.0  # weight of the parameter-speed hinge (not a scenario field)
+
+    @classmethod
+    def from_config(cls, cfg: PlannerConfig) -> Weights:
+        return cls(cfg.w_velocity, cfg.w_acceleration, cfg.w_jerk, cfg.w_obstacle,
+                   cfg.w_boundary, cfg.w_poi, cfg.w_time)
+
+
+@dataclass(frozen=True, eq=False)
+class Targets:
+    """Per-sample and per-POI targets the repair loop adjusts.
+
+    obstacle_u : (K,) curve parameters of the obstacle samples.
+    obstacle_weight : (K,) multiplier of ``Weights.obstacle`` per sample.
+    obstacle_target_m : (K,) wanted signed distance per sample (safety + margin).
+    poi_u : (n,) assigned curve parameter per POI (scenario order).
+    poi_weight : (n,) multiplier of ``Weights.poi`` per POI.
+    poi_target_m : (n,) wanted distance bound per POI (radius * (1 - margin)).
+    """
+
+    obstacle_u: NDArray[np.float64]
+    obstacle_weight: NDArray[np.float64]
+    obstacle_target_m: NDArray[np.float64]
+    poi_u: NDArray[np.float64]
+    poi_weight: NDArray[np.float64]
+    poi_target_m: NDArray[np.float64]
+    bounds_weight: float = 1.0
+
+
+class PathProblem:
+    """The least-squares problem for one knot vector: ``residuals(x)`` and ``jacobian(x)``.
+
+    Parameters
+    ----------
+    scenario : supplies start/end, POIs, bounds and vehicle limits.
+    world : a signed distance field with ``distance_and_gradient(pts (N, 2))``.
+    template : a BSpline whose degree and knots define the unknowns (its points are ignored).
+    targets : sample positions, weights and wanted distances.
+    weights : the paper's weights.
+    length_ref_m : reference path length for ``T_ref = length_ref_m / max_speed``.
+    """
+
+    def __init__(self, scenario: Scenario, world: DistanceField, template: BSpline,
+                 targets: Targets, weights: Weights, length_ref_m: float):
+        self.scenario = scenario
+        self.world = world
+        self.template = template
+        self.targets = targets
+        self.weights = weights
+        veh = scenario.vehicle
+        self.v_max = veh.max_speed_m_s
+        self.a_max = veh.max_accel_m_s2
+        self.j_max = veh.max_jerk_m_s3
+        self.t_ref_s = max(length_ref_m, 1e-3) / self.v_max
+        m = template.n_control
+        self.m = m
+        self.n_free = m - 2
+        self.p_first = np.asarray(scenario.start_m, dtype=float)
+        self.p_last = np.asarray(scenario.end_m, dtype=float)
+        # smoothness: exact integrals of |q^(r)|^2 du as ||U_r D_r P||^2 (banded Cholesky)
+        limits = (self.v_max, self.a_max, self.j_max)
+        wts = (weights.velocity, weights.acceleration, weights.jerk)
+        self._smooth: list[tuple[int, sp.csr_array]] = []
+        for r in (1, 2, 3):
+            if r <= template.degree:
+                op = _smoothness_operator(template, r) * (wts[r - 1] / limits[r - 1])
+                self._smooth.append((r, sp.csr_array(op)))
+        self._b_obs = template.basis_matrix(targets.obstacle_u, 0)
+        self._b_poi = template.basis_matrix(targets.poi_u, 0)
+        self._b_end = template.basis_matrix(np.array([0.0, 1.0]), 1)
+        self._b_vel = template.basis_matrix(targets.obstacle_u, 1)
+        self.length_ref_m = max(length_ref_m, 1e-3)
+        self._speed_target = speed_target(template, targets.obstacle_u)
+        b = scenario.bounds
+        mb = BOUNDS_MARGIN_M
+        self._lo = np.array([b.x_min_m + mb, b.y_min_m + mb])
+        self._hi = np.array([b.x_max_m - mb, b.y_max_m - mb])
+        self._poi_xy = scenario.poi_xy_m
+        # sparsity structure of the Jacobian, as COO triplets over the free unknowns
+        self._coo = {name: _free_coo(mat) for name, mat in (
+            ("obs", self._b_obs), ("poi", self._b_poi), ("end", self._b_end), ("vel", self._b_vel))}
+        self._smooth_coo = [_free_coo(op) for _, op in self._smooth]
+        self._cache_x: NDArray | None = None
+        self._cache: dict[str, NDArray] = {}
+
+    # --- packing ---------------------------------------------------------------------------
+    def pack(self, control_points: NDArray[np.float64], time_scale_s: float) -> NDArray:
+        """x (2 (M - 2) + 1,) from control points (M, 2) and T (s)."""
+        free = control_points[1:-1]
+        tau = math.log(max(time_scale_s, 1e-9) / self.t_ref_s)
+        return np.concatenate([free[:, 0], free[:, 1], [tau]])
+
+    def unpack(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
+        """Control points (M, 2) with the fixed ends, and T (s)."""
+        n = self.n_free
+        ctrl = np.empty((self.m, 2))
+        ctrl[0] = self.p_first
+        ctrl[-1] = self.p_last
+        ctrl[1:-1, 0] = x[:n]
+        ctrl[1:-1, 1] = x[n:2 * n]
+        return ctrl, self.t_ref_s * math.exp(float(np.clip(x[-1], -30.0, 30.0)))
+
+    def _eval(self, x: NDArray[np.float64]) -> dict[str, NDArray]:
+        """Curve quantities at x, cached (least_squares asks for f and J at the same x)."""
+        if self._cache_x is not None and np.array_equal(x, self._cache_x):
+            return self._cache
+        ctrl, t_s = self.unpack(x)
+        q = self._b_obs @ ctrl
+        d, grad = self.world.distance_and_gradient(q)
+        self._cache = {"ctrl": ctrl, "t": np.array(t_s), "q": q, "d": d, "grad": grad,
+                       "smooth": [op @ ctrl for _, op in self._smooth],
+                       "vel": self._b_vel @ ctrl / self.length_ref_m,
+                       "v_end": self._b_end @ ctrl, "dq": self._b_poi @ ctrl - self._poi_xy}
+        self._cache_x = np.array(x, copy=True)
+        return self._cache
+
+    # --- residuals ---------------------------------------------------------------------------
+    def blocks(self, x: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+        """Each residual block by name: smooth_v/a/j, obstacle, bounds, boundary, poi, time."""
+        e = self._eval(x)
+        t_s = float(e["t"])
+        out: dict[str, NDArray] = {}
+        for (r, _), val in zip(self._smooth, e["smooth"], strict=True):
+            out[f"smooth_{'vaj'[r - 1]}"] = val.ravel(order="F") / t_s ** r
+        tg = self.targets
+        q = e["q"]
+        out["obstacle"] = self.weights.obstacle * tg.obstacle_weight * np.maximum(
+            0.0, tg.obstacle_target_m - e["d"])
+        w_b = self.weights.obstacle * tg.bounds_weight
+        out["bounds"] = (w_b * (np.maximum(0.0, self._lo - q) + np.maximum(0.0, q - self._hi))
+                         ).ravel(order="F")
+        speed = np.hypot(e["vel"][:, 0], e["vel"][:, 1])
+        out["param_speed"] = self.weights.param_speed * np.maximum(0.0,
+                                                                   self._speed_target - speed)
+        out["boundary"] = self.weights.boundary * e["v_end"].ravel(order="F") / (t_s * self.v_max)
+        dq = e["dq"]
+        dist = np.hypot(dq[:, 0], dq[:, 1])
+        out["poi"] = self.weights.poi * tg.poi_weight * np.maximum(0.0, dist - tg.poi_target_m)
+        out["time"] = np.array([self.weights.time * t_s / self.t_ref_s])
+        return out
+
+    def residuals(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The stacked residual vector (R,)."""
+        return np.concatenate(list(self.blocks(x).values()))
+
+    def jacobian(self, x: NDArray[np.float64]) -> sp.csr_array:
+        """The analytic sparse Jacobian (R, 2 (M - 2) + 1) of :meth:`residuals`."""
+        e = self._eval(x)
+        t_s = float(e["t"])
+        n = self.n_free
+        tau = 2 * n
+        tg = self.targets
+        rows: list[NDArray] = []
+        cols: list[NDArray] = []
+        vals: list[NDArray] = []
+        offset = 0
+
+        def put(r_idx: NDArray, c_idx: NDArray, v: NDArray) -> None:
+            keep = v != 0.0
+            rows.append(r_idx[keep] + offset)
+            cols.append(c_idx[keep])
+            vals.append(v[keep])
+
+        def pair(coo: tuple[NDArray, NDArray, NDArray, int], sx: NDArray, sy: NDArray,
+                 stacked: bool) -> int:
+            """x- and y-derivatives of one block; ``stacked``: x rows then y rows (2 K rows)."""
+            r_i, c_i, b_v, k = coo
+            put(r_i, c_i, b_v * sx[r_i])
+            put(r_i + (k if stacked else 0), c_i + n, b_v * sy[r_i])
+            return 2 * k if stacked else k
+
+        # smoothness: (U D_r P) / T^r, d/dtau = -r * residual
+        for (r, _), coo, val in zip(self._smooth, self._smooth_coo, e["smooth"], strict=True):
+            k = coo[3]
+            scale = np.full(k, t_s ** -r)
+            pair(coo, scale, scale, True)
+            put(np.arange(2 * k), np.full(2 * k, tau), -r * val.ravel(order="F") / t_s ** r)
+            offset += 2 * k
+        # obstacles: d/dP of max(0, target - d(q)) = -grad d . B where active
+        active = (tg.obstacle_target_m - e["d"]) > 0
+        w_o = self.weights.obstacle * tg.obstacle_weight * active
+        offset += pair(self._coo["obs"], -w_o * e["grad"][:, 0], -w_o * e["grad"][:, 1], False)
+        # bounds hinge, x rows then y rows
+        q = e["q"]
+        w_b = self.weights.obstacle * tg.bounds_weight
+        sign = (-(q < self._lo).astype(float) + (q > self._hi).astype(float)) * w_b
+        offset += pair(self._coo["obs"], sign[:, 0], sign[:, 1], True)
+        # parameter speed: d/dP of -|B1 P| / L = -(v / |v|) . B1 / L where active
+        vel = e["vel"]
+        speed = np.maximum(np.hypot(vel[:, 0], vel[:, 1]), 1e-12)
+        w_v = (-self.weights.param_speed * ((self._speed_target - speed) > 0)
+               / (speed * self.length_ref_m))
+        offset += pair(self._coo["vel"], w_v * vel[:, 0], w_v * vel[:, 1], False)
+        # zero end velocities
+        c_b = self.weights.boundary / (t_s * self.v_max)
+        ones = np.full(2, c_b)
+        pair(self._coo["end"], ones, ones, True)
+        put(np.arange(4), np.full(4, tau), -c_b * e["v_end"].ravel(order="F"))
+        offset += 4
+        # POIs: d/dP of |q - c| = (q - c) / |q - c| . B where active
+        dq = e["dq"]
+        dist = np.maximum(np.hypot(dq[:, 0], dq[:, 1]), 1e-9)
+        w_p = self.weights.poi * tg.poi_weight * ((dist - tg.poi_target_m) > 0) / dist
+        offset += pair(self._coo["poi"], w_p * dq[:, 0], w_p * dq[:, 1], False)
+        # time: w_t exp(tau)
+        put(np.zeros(1, dtype=np.int64), np.full(1, tau),
+            np.array([self.weights.time * t_s / self.t_ref_s]))
+        offset += 1
+        return sp.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                            shape=(offset, 2 * n + 1))
+
+
+def speed_target(spline: BSpline, u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Lower bound (K,) on ``|q'(u)| / L``: ``MIN_PARAM_SPEED``, ramped to 0 at both ends.
+
+    The ends are at rest (``q'(0) = q'(1) = 0``: the second and second-last control points sit on
+    start and end), so the bound rises linearly over ``degree`` knot intervals from each end.
+    """
+    n_int = max(1, spline.n_control - spline.degree)
+    ramp_u = spline.degree / n_int
+    u = np.asarray(u, dtype=float)
+    ramp = np.clip(np.minimum(u, 1.0 - u) / ramp_u, 0.0, 1.0)
+    return MIN_PARAM_SPEED * ramp
+
+
+def _free_coo(mat: sp.csr_array) -> tuple[NDArray, NDArray, NDArray, int]:
+    """(rows, cols - 1, values, n_rows) of ``mat`` restricted to the free columns 1..M-2."""
+    coo = sp.coo_array(mat)
+    m = mat.shape[1]
+    keep = (coo.col > 0) & (coo.col < m - 1)
+    return (coo.row[keep].astype(np.int64), coo.col[keep].astype(np.int64) - 1,
+            coo.data[keep].astype(float), int(mat.shape[0]))
+
+
+def _scale_rows(mat: sp.csr_array, scale: NDArray[np.float64]) -> sp.csr_array:
+    """``diag(scale) @ mat`` for a CSR matrix, without building the diagonal."""
+    m = sp.csr_array(mat, copy=True)
+    counts = np.diff(m.indptr)
+    m.data = m.data * np.repeat(np.asarray(scale, dtype=float), counts)
+    return m
+
+
+def _smoothness_operator(spline: BSpline, order: int) -> sp.csr_array:
+    """Sparse (M - order, M) ``A`` with ``||A P||^2 = integral_0^1 |q^(order)(u)|^2 du``.
+
+    ``q^(r) = N_{p-r}(u)^T D_r P``; the mass matrix ``G = integral N N^T du`` of the degree
+    ``p - r`` basis is banded SPD, so ``G = U^T U`` (banded Cholesky) and ``A = U D_r``.
+    """
+    p = spline.degree
+    k = p - order
+    t_r = spline.knots[order:len(spline.knots) - order]
+    u, w = _gauss_samples(spline.breakpoints, max(1, k + 1))
+    basis = sp.csr_array(_ScipyBSpline.design_matrix(u, t_r, k))
+    gram = sp.csr_array(basis.T @ _scale_rows(basis, w))  # banded: never densified (n^2)
+    n = gram.shape[0]
+    band = np.zeros((k + 1, n))
+    for j in range(k + 1):  # upper banded storage for cholesky_banded
+        band[k - j, j:] = gram.diagonal(j)
+    upper = cholesky_banded(band, lower=False)
+    rows = []
+    cols = []
+    vals = []
+    for j in range(k + 1):
+        idx = np.arange(n - j)
+        rows.append(idx)
+        cols.append(idx + j)
+        vals.append(upper[k - j, j:])
+    u_mat = sp.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(n, n))
+    return sp.csr_array(u_mat @ spline.difference_matrix(order))
+
+
+def _gauss_samples(breaks: NDArray[np.float64], n: int
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Gauss-Legendre nodes (K n,) and weights on every interval between ``breaks``."""
+    xg, wg = np.polynomial.legendre.leggauss(n)
+    a, b = breaks[:-1], breaks[1:]
+    half = (b - a) / 2
+    u = ((a + b) / 2)[:, None] + half[:, None] * xg[None, :]
+    w = half[:, None] * wg[None, :]
+    return np.clip(u.ravel(), 0.0, 1.0), w.ravel()

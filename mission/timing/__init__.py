@@ -1,0 +1,1 @@
+"""The timed trajectory: jerk-limited and TOPP-style profiles, yaw, checks."""

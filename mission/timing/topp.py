@@ -1,0 +1,384 @@
+"""Timing v2: a TOPP-style speed profile with the acceleration norm as a path constraint.
+
+The motion along the arc length ``s`` is described by ``b(s) = v^2`` (TOPP's ``x``). With the
+arc-length path ``q(s)`` (``|q'| = 1``, ``q' . q'' = 0``, ``|q''| = kappa``)
+
+- ``|v| = sqrt(b)``;
+- ``a = q'' b + q' b'/2``, so ``|a|^2 = (kappa b)^2 + (b'/2)^2`` (the friction circle);
+- ``j = q''' b^1.5 + 3 q'' sqrt(b) b'/2 + q' sqrt(b) b''/2``, so
+  ``|j| <= sqrt(b) (|q'''| b + 3 kappa |b'|/2 + |b''|/2)``;
+- the tilt budget (level path, drag ``k``):
+  ``|a_h + k v_h|^2 = (kappa b)^2 + (b'/2 + k sqrt(b))^2``.
+
+Two passes:
+
+1. **Reachability (jerk ignored).** A forward-backward pass over the grid with the tangential
+   limit that the friction circle (and the tilt circle) leaves at every grid point,
+   ``sqrt(a^2 - (kappa b)^2)``: the greatest feasible ``b_ref(s)`` (the TOPP-RA result for
+   these constraints). Near every stop it is also capped by the jerk-limited envelope from rest,
+   ``b <= (j/2)^2 (6 s / j)^(4/3)``.
+2. **Jerk (one linear programme).** With ``b <= b_ref`` every constraint above becomes linear in
+   ``b`` when ``sqrt(b)`` is bounded by ``r = sqrt(b_ref)`` and the concave circle boundary
+   ``sqrt(a^2 - x^2)`` by its chord on ``[0, kappa b_ref]`` (both conservative). Maximising
+   ``sum w_i b_i`` with ``w_i = ds / b_ref^1.5`` (the gradient of the traversal time
+   ``sum ds / sqrt(b)``) under them is one sparse LP (HiGHS via ``scipy.optimize.linprog``);
+   there is no repair loop.
+
+The time law follows from ``b`` (constant acceleration per cell for the node times, central
+differences for the node accelerations) as a quintic Hermite interpolant in time of
+``(s, v, a)`` per grid cell (``SplineProfile``). The caller checks the exact norms on the
+result.
+
+toppra (PyPI) frames step 1 the same way (constraints linear in ``(u = s'', x = s'^2)`` per
+grid point, reachable sets by small LPs) but has no jerk constraints; for the two scalar
+circle constraints here the forward-backward pass is the same result in closed form per step,
+so it is written out (no extra dependency). ruckig plans jerk-limited motions between states
+under constant limits only, so it keeps the straight legs (takeoff, landing).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import BSpline
+from scipy.optimize import linprog
+
+from mission.core.errors import PlanningError
+from mission.smooth.path import ArcLengthPath
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ToppLimits:
+    """Limits the profile is planned to (already margined): m/s, m/s^2, m/s^3, 1/s."""
+
+    v_max: float
+    a_max: float
+    j_max: float
+    tilt_a: float          # horizontal specific-force budget A = g tan(max_tilt)
+    drag: float            # k, 1/s
+    accel_share: float = 0.98   # the LP keeps the acceleration norm below this share
+    jerk_share: float = 0.95    # and the jerk norm below this share (discretisation room)
+    yaw_rate_max: float = math.inf   # travel-exact yaw: kappa_xy v <= this
+    smooth: float = 0.0         # LP penalty on the jerk's change per cell (0: none)
+    trust_rounds: int = 0       # re-solves with b <= (1 + trust)^2 b_prev (sequential LP)
+    trust: float = 0.1
+
+
+@dataclass(frozen=True)
+class SplineProfile:
+    """``s(t)`` from ``b(s) = v^2``: node times ``t_s`` (N,) on the uniform arc-length grid
+    ``s`` (N,), ``spline`` a C2 cubic spline of ``b(s)``; the same ``evaluate`` / ``duration_s``
+    interface as ``Profile1D``. Inside a cell ``s(t)`` is the cubic Hermite of the node
+    positions and speeds, and the speed, acceleration and jerk are those of ``b`` there:
+    ``sqrt(b)``, ``b'/2``, ``sqrt(b) b''/2``. A cell next to a stop is the full-jerk start
+    from rest, ``s = ds tau^3``."""
+
+    t_s: NDArray[np.float64]
+    s: NDArray[np.float64]
+    v: NDArray[np.float64]
+    spline: BSpline
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t_s[-1] - self.t_s[0])
+
+    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration."""
+        t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
+        k = np.clip(np.searchsorted(self.t_s, t, side="right") - 1, 0, len(self.t_s) - 2)
+        h = self.t_s[k + 1] - self.t_s[k]
+        x = (t - self.t_s[k]) / h
+        v0, v1 = self.v[k] * h, self.v[k + 1] * h
+        h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
+        h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
+        s = self.s[k] * h00 + v0 * h10 + self.s[k + 1] * h01 + v1 * h11
+        s = np.clip(s, self.s[k], self.s[k + 1])
+        b = np.maximum(self.spline(s), 0.0)
+        sd = np.sqrt(b)
+        sdd = 0.5 * self.spline(s, 1)
+        sddd = 0.5 * sd * self.spline(s, 2)
+        stop = (self.v[k] <= 0.0) | (self.v[k + 1] <= 0.0)
+        if np.any(stop):   # from / to rest: the quintic of the end states (a = 0 at rest)
+            m, km, xm, hm = stop, k[stop], x[stop], h[stop]
+            a_node = 0.5 * self.spline(self.s, 1)
+            a_node[self.v <= 0.0] = 0.0
+            q = _quintic(xm, hm, self.s[km], self.v[km], a_node[km], self.s[km + 1],
+                         self.v[km + 1], a_node[km + 1])
+            s[m], sd[m], sdd[m], sddd[m] = q
+        return s, sd, sdd, sddd
+
+
+@dataclass(frozen=True)
+class ChainProfile:
+    """Profiles one after another in time (each part's clock starts at 0); ``evaluate`` /
+    ``duration_s`` like ``Profile1D``."""
+
+    parts: tuple[SplineProfile, ...]
+
+    @property
+    def duration_s(self) -> float:
+        return float(sum(p.duration_s for p in self.parts))
+
+    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,)."""
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        ends = np.cumsum([p.duration_s for p in self.parts])
+        k = np.minimum(np.searchsorted(ends, t, side="right"), len(self.parts) - 1)
+        out = [np.zeros(len(t)) for _ in range(4)]
+        for i, part in enumerate(self.parts):
+            m = k == i
+            if np.any(m):
+                start = ends[i] - part.duration_s
+                for o, r in zip(out, part.evaluate(t[m] - start), strict=True):
+                    o[m] = r
+        return tuple(out)
+
+
+def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_m_s: float
+                ) -> list[float]:
+    """Arc lengths (m) where the flight stops: the ends, the corners, and the sharpest point
+    (1 mm search) of every stretch where the lateral limit ``sqrt(a / kappa)`` is below
+    ``stop_speed_m_s`` (a hairpin where the spline is nearly a cusp)."""
+    n = max(3, int(np.ceil(path.length_m / grid_m)) + 1)
+    s = np.linspace(0.0, path.length_m, n)
+    kappa = path.curvature(s)
+    out = sorted({0.0, float(path.length_m), *[float(c) for c in path.corner_s_m]})
+    # candidates: cells that look tight on the grid; each is scanned at 1 mm, then 0.01 mm
+    # around its sharpest point (a near-cusp of the spline is a spike far narrower than a cell)
+    tight = np.flatnonzero(np.maximum(kappa[:-1], kappa[1:]) > 2.0)
+    if len(tight):
+        x = np.linspace(0.0, 1.0, max(2, int(np.ceil(grid_m / 1e-3))) + 1)
+        fine = s[tight, None] + (s[tight + 1] - s[tight])[:, None] * x[None, :]
+        kf = path.curvature(fine.ravel()).reshape(fine.shape)
+        peak = fine[np.arange(len(tight)), np.argmax(kf, axis=1)]
+        y = np.linspace(-1e-3, 1e-3, 201)
+        finer = np.clip(peak[:, None] + y[None, :], 0.0, path.length_m)
+        kk = path.curvature(finer.ravel()).reshape(finer.shape)
+        sharp = kk.max(axis=1) * stop_speed_m_s**2 > lim.a_max
+        for c in finer[np.arange(len(tight)), np.argmax(kk, axis=1)][sharp]:
+            # a hairpin within a grid step of another stop is that stop (the spline's ends
+            # are at rest, where the arc-length curvature is ill-conditioned)
+            if min(abs(float(c) - o) for o in out) >= grid_m:
+                out = sorted([*out, float(c)])
+    return out
+
+
+def _quintic(x: NDArray[np.float64], h: NDArray[np.float64], p0: NDArray[np.float64],
+             v0: NDArray[np.float64], a0: NDArray[np.float64], p1: NDArray[np.float64],
+             v1: NDArray[np.float64], a1: NDArray[np.float64]
+             ) -> tuple[NDArray[np.float64], ...]:
+    """The quintic Hermite matching (p, v, a) at both ends of a cell of length ``h`` s, at the
+    fractions ``x``: ``(s, sd, sdd, sddd)``."""
+    v0, a0, v1, a1 = v0 * h, a0 * h * h, v1 * h, a1 * h * h
+    d, e, f = p1 - p0 - v0 - a0 / 2, v1 - v0 - a0, a1 - a0
+    c3, c4, c5 = 10 * d - 4 * e + f / 2, -15 * d + 7 * e - f, 6 * d - 3 * e + f / 2
+    s = p0 + x * (v0 + x * (a0 / 2 + x * (c3 + x * (c4 + x * c5))))
+    sd = (v0 + x * (a0 + x * (3 * c3 + x * (4 * c4 + x * 5 * c5)))) / h
+    sdd = (a0 + x * (6 * c3 + x * (12 * c4 + x * 20 * c5))) / h**2
+    sddd = (6 * c3 + x * (24 * c4 + x * 60 * c5)) / h**3
+    return s, sd, sdd, sddd
+
+
+def reachable_b(cap2: NDArray[np.float64], ds: float, kappa: NDArray[np.float64],
+                lim: ToppLimits) -> NDArray[np.float64]:
+    """Greatest ``b = v^2`` (N,) under ``cap2`` (N,) with the tangential acceleration the
+    friction circle and the tilt circle leave at each grid point (forward-backward pass)."""
+    b = cap2.copy()
+    a2, t2, k = (lim.accel_share * lim.a_max) ** 2, (lim.accel_share * lim.tilt_a) ** 2, lim.drag
+    n = len(b)
+    for i in range(n - 1):   # speeding up: the drag adds to the tilt
+        lat = kappa[i] * b[i]
+        room = min(math.sqrt(max(a2 - lat * lat, 0.0)),
+                   math.sqrt(max(t2 - lat * lat, 0.0)) - k * math.sqrt(b[i]))
+        b[i + 1] = min(b[i + 1], b[i] + 2.0 * ds * max(room, 0.0))
+    for i in range(n - 1, 0, -1):   # braking: the drag helps (taken as zero help)
+        lat = kappa[i] * b[i]
+        room = min(math.sqrt(max(a2 - lat * lat, 0.0)), math.sqrt(max(t2 - lat * lat, 0.0)))
+        b[i - 1] = min(b[i - 1], b[i] + 2.0 * ds * room)
+    return b
+
+
+def _chord(limit: float, x_ref: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """The chord of ``sqrt(limit^2 - x^2)`` on ``[0, x_ref]``: ``limit - slope x`` (below the
+    circle there, so conservative); returns ``(limit, slope)`` per node."""
+    x_ref = np.minimum(x_ref, limit)
+    end = np.sqrt(np.maximum(limit**2 - x_ref**2, 0.0))
+    slope = np.where(x_ref > 1e-12, (limit - end) / np.maximum(x_ref, 1e-12), 0.0)
+    return np.full(len(x_ref), limit), slope
+
+
+def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, kappa: NDArray[np.float64],
+                   c3: NDArray[np.float64], lim: ToppLimits) -> NDArray[np.float64]:
+    """The LP of step 2: ``b`` (N,) below ``b_ref`` within the linearised acceleration, tilt
+    and jerk norms at every interior node, maximising the time-weighted sum of ``b``."""
+    n = len(b_ref)
+    r = np.sqrt(b_ref)
+    i = np.arange(1, n - 1)
+    a_lim, a_slope = _chord(lim.accel_share * lim.a_max, kappa * b_ref)
+    t_lim, t_slope = _chord(lim.accel_share * lim.tilt_a, kappa * b_ref)
+    j_lim = lim.jerk_share * lim.j_max
+    rows, cols, vals, rhs = [], [], [], []
+    nrow = 0
+
+    def add(coef: list[tuple[NDArray[np.int64], NDArray[np.float64]]],
+            bound: NDArray[np.float64]) -> None:
+        nonlocal nrow
+        ridx = nrow + np.arange(len(i))
+        for c, v in coef:
+            rows.append(ridx)
+            cols.append(c)
+            vals.append(v)
+        rhs.append(bound)
+        nrow += len(i)
+
+    # y = b'/2 = (b[i+1] - b[i-1]) / (4 ds); x = kappa b[i]
+    cy = 1.0 / (4.0 * ds)
+    for sign in (1.0, -1.0):
+        # |y| <= a_lim - a_slope kappa b  ->  sign*y + a_slope kappa b <= a_lim
+        add([(i + 1, np.full(len(i), sign * cy)), (i - 1, np.full(len(i), -sign * cy)),
+             (i, a_slope[i] * kappa[i])], a_lim[i])
+    # tilt: y + k r <= t_lim - t_slope x ; -y <= t_lim - t_slope x
+    add([(i + 1, np.full(len(i), cy)), (i - 1, np.full(len(i), -cy)),
+         (i, t_slope[i] * kappa[i])], t_lim[i] - lim.drag * r[i])
+    add([(i + 1, np.full(len(i), -cy)), (i - 1, np.full(len(i), cy)),
+         (i, t_slope[i] * kappa[i])], t_lim[i])
+    # jerk: r (c3 b + 3 kappa |b'|/2 + |b''|/2) <= j_lim, b' central, b'' second difference
+    cp = 3.0 * kappa[i] / (4.0 * ds)
+    cs = 1.0 / (2.0 * ds * ds)
+    for s1 in (1.0, -1.0):
+        for s2 in (1.0, -1.0):
+            add([(i + 1, r[i] * (s1 * cp + s2 * cs)), (i - 1, r[i] * (-s1 * cp + s2 * cs)),
+                 (i, r[i] * (c3[i] - 2.0 * s2 * cs))], np.full(len(i), j_lim))
+    a_ub = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(nrow, n))
+    b_ub = np.concatenate(rhs)
+    w = ds / np.maximum(b_ref, 1e-2) ** 1.5
+    cost = -w / w.max()
+    bounds = np.column_stack([np.zeros(n), b_ref])
+    if lim.smooth > 0.0 and n >= 5:
+        # u_m >= |change of the jerk term r b''/2 over a cell| (m/s^3), penalised: an LP
+        # vertex otherwise lets the jerk chatter between its bounds at the grid scale
+        m = np.arange(n - 3)
+        rm = np.maximum(r[m + 1], r[m + 2])
+        c = rm / (2.0 * ds * ds)
+        d3 = sp.csr_matrix((np.concatenate([-c, 3 * c, -3 * c, c]),
+                            (np.tile(m, 4), np.concatenate([m, m + 1, m + 2, m + 3]))),
+                           shape=(len(m), n))
+        eye = sp.identity(len(m), format="csr")
+        a_ub = sp.vstack([sp.hstack([a_ub, sp.csr_matrix((nrow, len(m)))]),
+                          sp.hstack([d3, -eye]), sp.hstack([-d3, -eye])], format="csr")
+        b_ub = np.concatenate([b_ub, np.zeros(2 * len(m))])
+        cost = np.concatenate([cost, np.full(len(m), lim.smooth)])
+        bounds = np.vstack([bounds, np.column_stack([np.zeros(len(m)),
+                                                     np.full(len(m), np.inf)])])
+    res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
+    if res.status != 0:
+        raise PlanningError(f"timing: the speed-profile LP failed ({res.message})")
+    return np.clip(res.x[:n], 0.0, b_ref)
+
+
+def _cell_max_curvature(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
+                        end_m: float = 0.5, sharp_1_m: float = 2.0
+                        ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per node (N,): the largest ``|q''|`` and ``|q'''|`` over the node and its two grid
+    cells (``sub`` samples a cell), so that a curvature spike between two nodes is seen.
+    Samples within ``end_m`` of the path's ends are left out (the spline starts and ends at
+    rest, where the arc-length derivatives are ill-conditioned)."""
+    _, _, d2, d3 = path.derivatives(s, 3)
+    kappa, c3 = np.linalg.norm(d2, axis=1), np.linalg.norm(d3, axis=1)
+    x = np.linspace(0.0, 1.0, sub + 1)[1:-1]
+    pts = s[:-1, None] + np.diff(s)[:, None] * x[None, :]
+    _, _, e2, e3 = path.derivatives(pts.ravel(), 3)
+    inside = ((pts > end_m) & (pts < path.length_m - end_m)).ravel()
+    k_c = np.where(inside, np.linalg.norm(e2, axis=1), 0.0).reshape(pts.shape).max(axis=1)
+    c_c = np.where(inside, np.linalg.norm(e3, axis=1), 0.0).reshape(pts.shape).max(axis=1)
+    # tight cells (kappa > sharp_1_m anywhere seen): 1 mm samples, spikes are that narrow
+    tight = np.flatnonzero(np.maximum(np.maximum(kappa[:-1], kappa[1:]), k_c) > sharp_1_m)
+    if len(tight):
+        xf = np.linspace(0.0, 1.0, max(2, int(np.ceil((s[1] - s[0]) / 1e-3))) + 1)
+        pf = s[tight, None] + (s[tight + 1] - s[tight])[:, None] * xf[None, :]
+        _, _, f2, f3 = path.derivatives(pf.ravel(), 3)
+        ok = ((pf > end_m) & (pf < path.length_m - end_m)).ravel()
+        k_c[tight] = np.where(ok, np.linalg.norm(f2, axis=1), 0.0).reshape(pf.shape).max(axis=1)
+        c_c[tight] = np.where(ok, np.linalg.norm(f3, axis=1), 0.0).reshape(pf.shape).max(axis=1)
+    for arr, cell in ((kappa, k_c), (c3, c_c)):
+        arr[:-1] = np.maximum(arr[:-1], cell)
+        arr[1:] = np.maximum(arr[1:], cell)
+    return kappa, c3
+
+
+def _stops(cap2: NDArray[np.float64], low: float) -> NDArray[np.int64]:
+    """Grid indices of the stops: where ``cap2`` is 0, and the lowest point of every dip of
+    ``cap2`` below ``low`` (a hairpin where the spline is nearly a cusp)."""
+    out = set(np.flatnonzero(cap2 <= 0.0).tolist())
+    is_low = cap2 < low
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], is_low.astype(np.int8), [0]])))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        out.add(a + int(np.argmin(cap2[a:b])))
+    return np.array(sorted(out), dtype=np.int64)
+
+
+def topp_profile(path: ArcLengthPath, cap: NDArray[np.float64], s: NDArray[np.float64],
+                 lim: ToppLimits, *, stop_speed_m_s: float = 0.05) -> SplineProfile:
+    """The time law along ``path`` under the speed cap ``cap`` (N,) m/s on the uniform grid
+    ``s`` (N,) m (0 at ends and corners: stops), within ``lim``."""
+    ds = float(s[1] - s[0])
+    kappa, c3 = _cell_max_curvature(path, s)
+    with np.errstate(divide="ignore"):
+        lat = lim.accel_share * min(lim.a_max, lim.tilt_a - lim.drag * lim.v_max)
+        cap2 = np.minimum.reduce([np.minimum(cap, lim.v_max) ** 2, lat / kappa,
+                                  (lim.jerk_share * lim.j_max / c3) ** (2.0 / 3.0)])
+    stops = _stops(cap2, stop_speed_m_s ** 2)
+    cap2[stops] = 0.0
+    # jerk-limited envelope from rest (a = 0 at the stop): b <= C |s - s_stop|^(4/3)
+    jt = lim.jerk_share * lim.j_max
+    c_env = 0.8 * (jt / 2.0) ** 2 * (6.0 / jt) ** (4.0 / 3.0)
+    for k in stops:
+        lo, hi = max(0, k - 400), min(len(s), k + 401)
+        cap2[lo:hi] = np.minimum(cap2[lo:hi], c_env * np.abs(s[lo:hi] - s[k]) ** (4.0 / 3.0))
+    b_ref = reachable_b(cap2, ds, kappa, lim)
+    b = jerk_limited_b(b_ref, ds, kappa, c3, lim)
+    for _ in range(lim.trust_rounds):
+        # trust region: with b <= (1 + trust)^2 b_prev the bound sqrt(b) <= sqrt(b_ref) is
+        # tighter where the jerk kept b below b_ref, so the next LP may go faster there
+        b = jerk_limited_b(np.minimum(b_ref, (1.0 + lim.trust) ** 2 * np.maximum(b, 1e-6)),
+                           ds, kappa, c3, lim)
+    b[stops] = 0.0
+    return time_law(s, b, stops, lim.jerk_share * lim.j_max)
+
+
+def make_uniform_spline(s0: float, ds: float, coef: NDArray[np.float64]) -> BSpline:
+    """Cubic B-spline with coefficient ``coef[m]`` centred at ``s0 + (m - 1) ds``."""
+    knots = s0 + ds * (np.arange(len(coef) + 4) - 3.0)
+    return BSpline(knots, coef, 3, extrapolate=True)
+
+
+def time_law(s: NDArray[np.float64], b: NDArray[np.float64], stops: NDArray[np.int64],
+             j_lim: float) -> SplineProfile:
+    """The time law of ``b(s)`` (N,) on the uniform grid ``s``: a C2 cubic spline of ``b``
+    (``make_uniform_spline``) gives the node accelerations ``b'/2``; the node times are
+    ``int ds / sqrt(b)`` (4-point Gauss-Legendre per cell; a cell next to a stop, where
+    ``b ~ s^(4/3)`` from rest at full jerk, takes ``3 ds / v``). ``j_lim`` is unused."""
+    ds = float(s[1] - s[0])
+    # the uniform cubic B-spline with the LP values as coefficients: its b' and b'' at the
+    # nodes are exactly the LP's central and second differences (an interpolating spline
+    # would amplify a grid-scale zigzag of b'' threefold)
+    coef = np.concatenate([[b[0]], b, [b[-1]]])
+    spline = make_uniform_spline(float(s[0]), ds, coef)
+    v = np.sqrt(np.maximum(spline(s), 0.0))
+    v[stops] = 0.0
+    gx, gw = np.polynomial.legendre.leggauss(4)
+    mid = 0.5 * (s[:-1] + s[1:])
+    bq = np.maximum(spline(mid[:, None] + 0.5 * ds * gx[None, :]), 1e-8)
+    dt = 0.5 * ds * np.sum(gw[None, :] / np.sqrt(bq), axis=1)
+    at_stop = (b[:-1] <= 0.0) | (b[1:] <= 0.0)
+    dt[at_stop] = 3.0 * ds / np.maximum(v[:-1] + v[1:], 1e-3)[at_stop]
+    t = np.concatenate([[0.0], np.cumsum(dt)])
+    return SplineProfile(t, s.astype(float), v, spline)

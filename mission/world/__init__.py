@@ -1,0 +1,1 @@
+"""The world map (occupancy grid, distance transform) and shortest paths in it."""

@@ -1,0 +1,1 @@
+"""The ``simlink`` command and its subcommands."""

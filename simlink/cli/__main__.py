@@ -1,0 +1,5 @@
+"""The ``simlink`` command, run as ``python -m`` on this package."""
+
+from simlink.cli.main import main
+
+raise SystemExit(main())

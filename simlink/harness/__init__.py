@@ -1,0 +1,1 @@
+"""Running the simulator: clocks, the UDP server loop, in-process use."""

@@ -1,0 +1,79 @@
+"""Exact geometry: signed distances of circles and polygons against brute force."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from mission.core.geometry import Circle, Polygon, clearance, segment_samples, signed_distance
+
+SQUARE = Polygon("B", ((0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (0.0, 2.0)))
+coords = st.floats(-10, 10, allow_nan=False)
+
+
+def test_square_inside_outside_and_edges():
+    pts = np.array([[2.0, 1.0], [5.0, 1.0], [2.0, -3.0], [6.0, 5.0], [0.5, 1.0]])
+    d = SQUARE.signed_distance(pts)
+    np.testing.assert_allclose(d, [-1.0, 1.0, 3.0, np.hypot(2, 3), -0.5])
+
+
+def test_concave_polygon_notch_is_outside():
+    # a U shape: the notch between the arms is free space
+    u = Polygon("U", ((0, 0), (6, 0), (6, 4), (4, 4), (4, 1), (2, 1), (2, 4), (0, 4)))
+    assert u.signed_distance(np.array([[3.0, 3.0]]))[0] == np.float64(1.0)
+    assert u.signed_distance(np.array([[1.0, 3.0]]))[0] < 0
+
+
+@given(coords, coords)
+def test_polygon_distance_matches_dense_boundary_sampling(x, y):
+    boundary = np.vstack([segment_samples(a, b, 0.001) for a, b in
+                          zip(SQUARE.vertices_m, SQUARE.vertices_m[1:] + SQUARE.vertices_m[:1],
+                              strict=True)])
+    brute = np.min(np.hypot(*(boundary - (x, y)).T))
+    inside = 0 < x < 4 and 0 < y < 2
+    d = SQUARE.signed_distance(np.array([[x, y]]))[0]
+    assert abs(abs(d) - brute) < 2e-3
+    if abs(d) > 1e-6:
+        assert (d < 0) == inside
+
+
+@given(coords, coords)
+def test_circle_distance(x, y):
+    c = Circle("C", (1.0, -2.0), 1.5)
+    assert c.signed_distance(np.array([[x, y]]))[0] == np.hypot(x - 1, y + 2) - 1.5
+
+
+def test_clearance_picks_nearest_obstacle_and_handles_none():
+    obs = (Circle("C", (10.0, 0.0), 1.0), SQUARE)
+    cl = clearance(obs, [[9.0, 3.0], [2.0, 3.0]])
+    assert list(cl.obstacle_index) == [0, 1]
+    np.testing.assert_allclose(cl.distance_m, [np.hypot(1, 3) - 1, 1.0])
+    assert np.isinf(signed_distance((), [[0.0, 0.0]])[0])
+
+
+def test_segment_samples_spacing():
+    s = segment_samples((0, 0), (1, 0), 0.05)
+    assert s[0].tolist() == [0, 0] and s[-1].tolist() == [1, 0]
+    assert np.max(np.diff(s[:, 0])) <= 0.05 + 1e-12
+
+
+@given(coords, coords)
+def test_a_repeated_vertex_is_measured_as_the_ring_it_repeats(x, y):
+    """A closed ring or a zero-length edge used to make the distance NaN everywhere (issue 12);
+    validation refuses both, and the distance itself stays that of the ring listed once."""
+    v = SQUARE.vertices_m
+    closed = Polygon("c", v + (v[0],))
+    doubled = Polygon("d", v[:2] + (v[1],) + v[2:])
+    p = np.array([[x, y]])
+    want = SQUARE.signed_distance(p)
+    np.testing.assert_allclose(closed.signed_distance(p), want, atol=1e-12)
+    np.testing.assert_allclose(doubled.signed_distance(p), want, atol=1e-12)
+
+
+def test_a_non_finite_vertex_gives_nan_and_clearance_keeps_it():
+    bad = Polygon("n", ((0.0, 0.0), (4.0, 0.0), (np.nan, 2.0)))
+    pts = np.array([[100.0, 100.0], [2.0, 1.0]])
+    assert np.isnan(bad.signed_distance(pts)).all()
+    c = clearance((SQUARE, bad), pts)
+    assert np.isnan(c.distance_m).all() and (c.obstacle_index == 1).all()

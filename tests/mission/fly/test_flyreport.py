@@ -1,0 +1,111 @@
+"""The flight report from recorded telemetry: tracking error against the plan at the same
+time, coverage and clearance as flown against the exact geometry, tilt, speeds, JSON safety,
+figures; on synthetic telemetry (no simulator), so every number has a known answer."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mission.fly.flyreport import build_report, write_flight
+from mission.core.frames import enu_to_ned
+from mission.fly.offboard import FlightRecord, Outcome, SetpointTiming
+from mission.scenario.model import Scenario
+from mission.timing.trajectory import build_table
+from mission.fly.vehicle import VehicleLink
+
+MISSIONS = Path(__file__).resolve().parents[3] / "missions"
+SMALL = Scenario.from_file(MISSIONS / "small.json")
+
+
+def _line(p0, p1, duration_s=10.0, n=201):
+    """A constant-velocity trajectory from p0 to p1 (ENU, m)."""
+    t = np.linspace(0.0, duration_s, n)
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    pos = p0 + (p1 - p0) * (t / duration_s)[:, None]
+    vel = np.tile((p1 - p0) / duration_s, (n, 1))
+    return build_table(t, pos, vel, np.zeros((n, 3)), np.zeros(n), np.zeros(n))
+
+
+class _Conn:  # no message_hooks: VehicleLink only needs the attribute to be absent
+    pass
+
+
+def _record(traj, offset_enu_m=(0.0, 0.0, 0.0), t0=5.0, rate_hz=30.0, tilt_rad=0.0,
+            outcome=Outcome.COMPLETED):
+    """A record whose telemetry is the plan shifted by ``offset_enu_m`` (vehicle NED)."""
+    link = VehicleLink(_Conn())
+    t = np.arange(0.0, traj.duration_s, 1.0 / rate_hz)
+    smp = traj.sample_many(t)
+    pos = np.asarray(smp.pos_enu_m) + np.asarray(offset_enu_m)
+    for ti, p, v in zip(t, pos, np.asarray(smp.vel_enu_m_s), strict=True):
+        n = enu_to_ned(p)
+        vn = enu_to_ned(v)
+        link.telemetry.pos.append((t0 + ti, *n, *vn))
+        link.telemetry.att.append((t0 + ti, tilt_rad, 0.0, 0.0))
+    timing = SetpointTiming([t0 + k * 0.02 for k in range(11)],
+                            [t0 + k * 0.02 for k in range(11)])
+    return FlightRecord(outcome, "test", traj.duration_s, t0, t0 + traj.duration_s, timing,
+                        link, np.zeros(3), [(0.0, "fly")], "LAND")
+
+
+@settings(max_examples=15)
+@given(dx=st.floats(-0.5, 0.5), dy=st.floats(-0.5, 0.5), dz=st.floats(-0.3, 0.3))
+def test_tracking_error_of_a_constant_offset_is_that_offset(dx, dy, dz):
+    traj = _line((2.0, 2.0, 5.0), (2.0, 12.0, 5.0))
+    rep = build_report(_record(traj, (dx, dy, dz)), SMALL, traj)
+    d = float(np.linalg.norm([dx, dy, dz]))
+    assert rep["tracking"]["rmse_m"] == pytest.approx(d, abs=2e-4)
+    assert rep["tracking"]["max_m"] == pytest.approx(d, abs=2e-4)
+    assert rep["max_speed_m_s"] == pytest.approx(1.0, abs=1e-3)
+    assert rep["max_accel_m_s2"] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_coverage_and_clearance_as_flown_match_brute_force():
+    sc = SMALL
+    c = next(o for o in sc.obstacles if hasattr(o, "center_m"))
+    cx, cy = c.center_m
+    # fly straight through the middle of a circular obstacle: a collision
+    traj = _line((cx - 10.0, cy, 5.0), (cx + 10.0, cy, 5.0))
+    rep = build_report(_record(traj), sc, traj)
+    assert rep["min_clearance"]["collision"] is True
+    assert rep["min_clearance"]["obstacle"] == c.id
+    assert rep["min_clearance"]["distance_m"] == pytest.approx(-c.radius_m, abs=0.06)
+    assert rep["outcome"] == "crashed"  # a completed flight through an obstacle is not one
+    for pid, p, r in zip(sc.poi_ids, sc.poi_xy_m, sc.poi_radii_m, strict=True):
+        # distance from the POI to the segment y = cy, x in [cx - 10, cx + 10]
+        x = np.clip(p[0], cx - 10.0, cx + 10.0)
+        d = float(np.hypot(p[0] - x, p[1] - cy))
+        got = rep["coverage"]["pois"][pid]
+        assert got["closest_m"] == pytest.approx(d, abs=0.03)
+        assert got["covered"] == (got["closest_m"] <= r)
+
+
+def test_tilt_and_setpoint_numbers():
+    traj = _line((2.0, 2.0, 5.0), (2.0, 12.0, 5.0))
+    rep = build_report(_record(traj, tilt_rad=np.radians(12.0)), SMALL, traj)
+    assert rep["max_tilt_deg"] == pytest.approx(12.0, abs=1e-6)
+    assert rep["setpoints"]["achieved_rate_hz"] == pytest.approx(50.0)
+    assert rep["flown_duration_s"] == pytest.approx(10.0)
+
+
+def test_an_empty_record_is_json_safe(tmp_path):
+    traj = _line((2.0, 2.0, 5.0), (2.0, 12.0, 5.0))
+    rec = FlightRecord(Outcome.ABORTED, "link lost", traj.duration_s, None, None,
+                       SetpointTiming(), VehicleLink(_Conn()), np.zeros(3), [], "HOLD")
+    rep = write_flight(tmp_path / "flight", rec, SMALL, traj)
+    back = json.loads((tmp_path / "flight" / "flight.json").read_text())
+    assert back["outcome"] == "aborted" and back["tracking"]["rmse_m"] is None
+    assert back["coverage"]["covered"] == 0 and rep == back
+
+
+def test_figures_are_written(tmp_path):
+    traj = _line((2.0, 2.0, 5.0), (2.0, 12.0, 5.0))
+    write_flight(tmp_path / "f", _record(traj, (0.2, 0.0, 0.0)), SMALL, traj)
+    for name in ("flight.json", "trajectory.png", "states.png"):
+        assert (tmp_path / "f" / name).stat().st_size > 1000

@@ -1,0 +1,124 @@
+"""Figures: every PNG renders, has the site's aspect, shows what it should, and matplotlib stays
+out of planning (only the output stage imports it)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from matplotlib.image import imread
+
+from mission.plots import figures
+from mission.core.geometry import signed_distance
+from mission.scenario.model import Scenario
+from mission.scenario.sitegen import random_site
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """The cost-map figure's view of a world map, computed exactly from the geometry."""
+
+    step_m: float
+    x0_m: float
+    y0_m: float
+    sdf_m: np.ndarray
+
+
+def _grid(sc: Scenario, step_m: float = 0.5) -> _Grid:
+    b = sc.bounds
+    xs = np.arange(b.x_min_m, b.x_max_m + 1e-9, step_m)
+    ys = np.arange(b.y_min_m, b.y_max_m + 1e-9, step_m)
+    gx, gy = np.meshgrid(xs, ys)
+    sdf = signed_distance(sc.obstacles, np.c_[gx.ravel(), gy.ravel()]).reshape(gx.shape)
+    return _Grid(step_m, float(xs[0]), float(ys[0]), sdf)
+
+
+@pytest.fixture(scope="module")
+def small() -> Scenario:
+    return Scenario.from_file(ROOT / "missions" / "small.json")
+
+
+def _red_fraction(img: np.ndarray) -> float:
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return float(np.mean((r > 0.7) & (g < 0.35) & (b < 0.35)))
+
+
+def _green_fraction(img: np.ndarray) -> float:
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return float(np.mean((g > 0.5) & (r < 0.35) & (b < 0.35)))
+
+
+def test_every_figure_renders(tmp_path: Path, small: Scenario) -> None:
+    n = len(small.pois)
+    route = np.vstack([small.start_m, small.poi_xy_m, small.end_m])
+    figures.plot_map(small, tmp_path / "map.png")
+    figures.plot_costmap(small, _grid(small), tmp_path / "costmap.png")
+    figures.plot_order(small, np.arange(n)[::-1], tmp_path / "order.png", tour_length_m=80.0)
+    figures.plot_path(small, route, tmp_path / "path.png", path_length_m=90.0,
+                      min_clearance_at_m=(1.0, 2.0))
+    figures.plot_path_speed(small, route, np.linspace(0.0, 4.0, len(route)),
+                            tmp_path / "path_speed.png")
+    for name in ("map", "costmap", "order", "path", "path_speed"):
+        img = imread(tmp_path / f"{name}.png")
+        h, w = img.shape[:2]
+        assert 500 <= w <= 1400, (name, w)
+        assert 250 <= h <= 1400, (name, h)
+    # obstacles are drawn red on the maps; the smooth path is green
+    assert _red_fraction(imread(tmp_path / "map.png")) > 0.002
+    assert _green_fraction(imread(tmp_path / "path.png")) > 0.001
+    assert _green_fraction(imread(tmp_path / "map.png")) < 1e-4
+
+
+def test_path_figure_shows_the_path_where_it_is(tmp_path: Path, small: Scenario) -> None:
+    """A path along the bottom edge makes green pixels low in the image, not high."""
+    b = small.bounds
+    y = b.y_min_m + 0.1 * b.height_m
+    xy = np.c_[np.linspace(b.x_min_m + 2, b.x_max_m - 2, 50), np.full(50, y)]
+    figures.plot_path(small, xy, tmp_path / "low.png")
+    img = imread(tmp_path / "low.png")
+    img = img[:, : int(0.7 * img.shape[1])]  # the axes, not the legend beside them
+    rows = np.nonzero(np.any((img[..., 1] > 0.5) & (img[..., 0] < 0.35) & (img[..., 2] < 0.35),
+                             axis=1))[0]
+    assert rows.size > 0
+    assert rows.mean() > 0.6 * img.shape[0]
+
+
+def test_costmap_without_obstacles(tmp_path: Path) -> None:
+    site = random_site(5, seed=3, n_obstacles=0)
+    sc = Scenario.from_dict(site, "empty.json")
+    grid = _Grid(1.0, 0.0, 0.0, np.full((10, 12), np.inf))
+    figures.plot_costmap(sc, grid, tmp_path / "costmap.png")
+    figures.plot_map(sc, tmp_path / "map.png")
+    assert imread(tmp_path / "costmap.png").shape[0] > 100
+
+
+def test_large_site_renders(tmp_path: Path) -> None:
+    sc = Scenario.from_file(ROOT / "missions" / "large.json")
+    figures.plot_map(sc, tmp_path / "map.png")
+    figures.plot_order(sc, np.arange(len(sc.pois)), tmp_path / "order.png")
+    assert _red_fraction(imread(tmp_path / "map.png")) > 0.01
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-50.0, -0.01), st.floats(0.5, 500.0))
+def test_colorbar_ticks_stay_inside_the_range(vmin: float, vmax: float) -> None:
+    ticks = figures._colorbar_ticks(vmin, vmax)
+    assert np.all(ticks >= vmin) and np.all(ticks <= vmax)
+    assert 0.0 in ticks
+    assert 2 <= len(ticks) <= 9
+
+
+def test_planning_does_not_import_matplotlib() -> None:
+    code = ("import sys, mission.pipeline.run, mission.pipeline.report, mission.cli.cmd_plan; "
+            "print('matplotlib' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=ROOT)
+    assert out.stdout.strip() == "False"
