@@ -37,7 +37,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mission.cli.cmd_fly import SimVehicle, observe_vehicle, with_allowance  # noqa: E402
+from mission.cli.cmd_fly import observe_vehicle, with_allowance  # noqa: E402
+from simlink.harness.inprocess import SimVehicle  # noqa: E402
 from mission.mavlink.flightclock import VehicleClock  # noqa: E402
 from mission.fly.flyreport import build_report  # noqa: E402
 from mission.fly.offboard import FlyConfig, OffboardFlight  # noqa: E402

@@ -20,23 +20,27 @@ import contextlib
 import logging
 import math
 import sys
-import threading
 import time
-from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
 
-from mission.core.atomic import check_replaceable
 from mission.cli.cmd_plan import StageLine
+from mission.cli.main import main as cli_main
+from mission.cli.terminal import LiveLine
+from mission.core.atomic import check_replaceable
 from mission.core.errors import LinkError, MissionError, ScenarioError
 from mission.core.frames import ned_to_enu
+from mission.fly.flyreport import write_flight
+from mission.fly.missionfly import MissionFlight
 from mission.fly.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, VehicleClock
-from mission.scenario.model import Scenario
-from mission.cli.terminal import LiveLine
 from mission.fly.vehicle import TlogWriter, VehicleLink, open_connection
+from mission.fly.vehicleparams import read_params
+from mission.mavlink.link import parse_url
+from mission.pipeline.run import plan, write_outputs
+from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
 DEFAULT_URL = "udpin:127.0.0.1:14540"
@@ -91,126 +95,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-# ---------------------------------------------------------------------- simulator harness
-class LockstepSimClock:
-    """A flight clock that *is* the simulator: sleeping advances simlink to the deadline."""
-
-    def __init__(self, server: Any):
-        self.server = server
-        self._dt = float(server.ctrl_dt_s)
-        self._t0 = float(server.t_s)
-
-    def now_s(self) -> float:
-        return float(self.server.t_s)
-
-    @contextlib.contextmanager
-    def running(self) -> Iterator[None]:
-        """Let the simulator run on its own (as fast as it goes) while the caller blocks on
-        the wall clock (the mission uploader's timeouts)."""
-        stop = threading.Event()
-
-        def pace() -> None:
-            while not stop.is_set():
-                self.server.run_until(self.server.t_s + self._dt)
-                time.sleep(0.0005)
-
-        th = threading.Thread(target=pace, name="lockstep-pacer", daemon=True)
-        th.start()
-        try:
-            yield
-        finally:
-            stop.set()
-            th.join(5.0)
-
-    def sleep_until(self, t_s: float) -> None:
-        k = math.ceil((t_s - self._t0) / self._dt - 1e-6)
-        target = self._t0 + k * self._dt
-        if target > self.server.t_s + 1e-9:
-            self.server.run_until(target)
-
-
-class FollowSimClock:
-    """A flight clock reading a threaded simulator's own time (it runs at ``--speed`` and may
-    slip behind when the CPU is short): deadlines stay in simulation time either way."""
-
-    def __init__(self, server: Any, stall_s: float = 5.0):
-        self.server = server
-        self.stall_s = stall_s
-
-    def now_s(self) -> float:
-        return float(self.server.t_s)
-
-    def sleep_until(self, t_s: float) -> None:
-        last, since = self.server.t_s, time.monotonic()
-        while self.server.t_s < t_s - 1e-9:
-            time.sleep(0.0005)
-            if self.server.t_s != last:
-                last, since = self.server.t_s, time.monotonic()
-            elif time.monotonic() - since > self.stall_s:
-                raise MissionError(f"the simulator stopped at t = {last:.2f} s")
-
-
-class SimVehicle:
-    """simlink in this process, serving one loopback link (udpin on a free port)."""
-
-    def __init__(self, scenario: Scenario, speed: float | None, faults: Any = None):
-        from simlink.harness.clock import LockstepClock
-        from simlink.cli.cmd_serve import build_server
-        from simlink.harness.serve import LinkSpec, ServeConfig
-        from simlink.mavlink.transport import Faults
-
-        self.lockstep = speed is None
-        config = ServeConfig(links=(LinkSpec("udpin:127.0.0.1:0"),),
-                             speed=1.0 if speed is None else float(speed),
-                             faults=faults or Faults())
-        self.server = build_server(scenario, config,
-                                   clock=LockstepClock() if self.lockstep else None)
-        self.url = f"udpout:127.0.0.1:{self.server.ports[0]}"
-        self.clock = (LockstepSimClock(self.server) if self.lockstep
-                      else FollowSimClock(self.server))
-        if not self.lockstep:
-            self.server.start()
-
-    def cut_link(self) -> None:
-        """Fault injection: from now on every packet is lost in both directions."""
-        from simlink.mavlink.transport import Faults
-
-        for link in self.server.links:
-            link.transport._in.faults = Faults(drop=1.0)
-            link.transport._out.faults = Faults(drop=1.0)
-
-    def settle(self, max_s: float = 60.0) -> None:
-        """Let the vehicle finish what it does alone (failsafe, landing) for up to ``max_s``."""
-        end = self.clock.now_s() + max_s
-        while self.clock.now_s() < end and (self.server.sim.armed or not self.server.ap.landed):
-            if self.server.sim.crashed is not None:
-                break
-            self.clock.sleep_until(self.clock.now_s() + 0.5)
-
-    def facts(self) -> dict[str, Any]:
-        """What the simulator knows and the link may not have told (failsafes, crash, photos)."""
-        s = self.server
-        crash = s.sim.crashed
-        return {"final_mode": s.ap.mode.name, "armed": bool(s.sim.armed),
-                "landed": bool(s.ap.landed),
-                "failsafes": [{"reason": f.reason, "action": f.action, "t_s": round(f.t_s, 2)}
-                              for f in s.failsafes],
-                "crash": None if crash is None else {"what": crash.what,
-                                                     "t_s": round(float(crash.t_s), 2)},
-                "photos": len(s.photos), "energy_used_j": round(float(s.battery.energy_j), 1),
-                "sim_time_s": round(float(s.t_s), 2)}
-
-    def close(self) -> None:
-        self.server.stop()
-
-
 # ---------------------------------------------------------------------- terminal output
 class _Progress:
     """One live line on a terminal: phase, time flown / planned, POIs covered, off-path."""
 
     def __init__(self, scenario: Scenario, trajectory: Any, stream: TextIO,
-                 inject: Any = None):
-        self.line, self.inject = LiveLine(stream), inject
+                 observer: Any = None):
+        self.line, self.observer = LiveLine(stream), observer
         self.poi_xy = np.asarray(scenario.poi_xy_m, dtype=float).reshape(-1, 2)
         self.radii = np.asarray(scenario.poi_radii_m, dtype=float)
         self.covered = np.zeros(len(self.poi_xy), dtype=bool)
@@ -218,8 +109,8 @@ class _Progress:
         self.path_enu = np.asarray(trajectory.sample_many(t).pos_enu_m, dtype=float)
 
     def __call__(self, info: dict[str, Any]) -> None:
-        if self.inject is not None:
-            self.inject(info)
+        if self.observer is not None:
+            self.observer(info)
         pos = info.get("pos_ned_m")
         off_path = math.nan
         if pos is not None:
@@ -240,24 +131,18 @@ class _Progress:
 
 
 # ---------------------------------------------------------------------- the command
-def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | None = None
-        ) -> int:
-    """The command. ``inject(info)`` (tests) is called with every progress update and may
-    raise KeyboardInterrupt; ``cut_link_at_s`` (tests, ``--sim``) cuts the link mid-flight."""
-    from mission.fly.flyreport import write_flight
-    from mission.pipeline.run import plan, write_outputs
+def run(args: argparse.Namespace) -> int:
+    """The command: plan, fly, report. With ``--sim`` the vehicle is
+    ``simlink.harness.inprocess.SimVehicle`` (whose ``during_flight`` sees every progress
+    update)."""
 
     if args.speed is not None and not (0.05 <= args.speed <= 1000):
         # slower than 1/20 real time looks like a stalled simulator (no step within 5 s)
         raise ScenarioError.at("", "--speed", args.speed, "must be in [0.05, 1000]")
     if not args.sim:
-        from mission.mavlink.link import parse_url
-
         parse_url(args.connect or DEFAULT_URL)  # a bad URL fails before anything is planned
     vehicle_params = []
     if getattr(args, "vehicle_params", None):
-        from mission.fly.vehicleparams import read_params
-
         vehicle_params = read_params(args.vehicle_params)  # a bad file fails before planning
     if not getattr(args, "verbose", False):  # the live line and the summary say it instead
         logging.getLogger().setLevel(logging.WARNING)
@@ -289,13 +174,13 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
         f"verified plan of {traj.duration_s:.1f} s in {time.perf_counter() - t_plan:.1f} s "
         f"(files in {out})")
 
-    sim = SimVehicle(scenario, args.speed) if args.sim else None
+    sim = _sim_vehicle(scenario, args.speed) if args.sim else None
     url = sim.url if sim else (args.connect or DEFAULT_URL)
     where = ("built-in simulator, " + ("lockstep" if args.speed is None else
                                        f"x{args.speed:g} real time")) if sim else url
     say(f"flying {args.mode} on {where}" + ("" if sim else " (Ctrl-C: Hold)"))
     clock = sim.clock if sim else VehicleClock(args.speed or 1.0)
-    progress = _Progress(scenario, traj, sys.stderr, _with_cut(inject, sim, cut_link_at_s))
+    progress = _Progress(scenario, traj, sys.stderr, sim.observe if sim else None)
     flight_dir = out / "flight"
     fresh_dir = not flight_dir.exists()
     flight_dir.mkdir(parents=True, exist_ok=True)
@@ -306,8 +191,6 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
         conn = open_connection(url)
         link = VehicleLink(conn, tlog=tlog, clock=clock)
         if args.mode == "mission":
-            from mission.fly.missionfly import MissionFlight
-
             record = MissionFlight(link, scenario, traj, result, clock, config,
                                    progress).run()
         else:
@@ -404,19 +287,12 @@ def _say(quiet: bool) -> Any:
     return say
 
 
-def _with_cut(inject: Any, sim: SimVehicle | None, cut_at_s: float | None) -> Any:
-    if cut_at_s is None or sim is None:
-        return inject
-    state = {"cut": False}
+def _sim_vehicle(scenario: Scenario, speed: float | None) -> Any:
+    """``--sim``: simlink in this process (mission's one use of simlink, imported only here so
+    that flying a real vehicle never loads the simulator)."""
+    from simlink.harness import inprocess
 
-    def hook(info: dict[str, Any]) -> None:
-        if not state["cut"] and info["phase"] == "fly" and info["t_s"] >= cut_at_s:
-            state["cut"] = True
-            log.warning("test: cutting the link at t = %.1f s", info["t_s"])
-            sim.cut_link()
-        if inject is not None:
-            inject(info)
-    return hook
+    return inprocess.SimVehicle(scenario, speed)
 
 
 def summary(rep: dict[str, Any], flight_dir: Path) -> str:
@@ -457,8 +333,6 @@ def summary(rep: dict[str, Any], flight_dir: Path) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:  # pragma: no cover - convenience
-    from mission.cli.main import main as cli_main
-
     return cli_main(["fly", *(argv or [])])
 
 

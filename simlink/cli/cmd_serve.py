@@ -63,9 +63,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # lazy, as in every command: the parser builds without the simulator (startup, and Ctrl-C
+    # while importing is a clean exit 130: simlink.cli.main)
     from mission.scenario.model import Scenario
     from simlink.mavlink.codec import load_signing_key
-    from simlink.harness.serve import NORMAL, ONBOARD, LinkSpec, ServeConfig
+    from simlink.harness.serve import NORMAL, ONBOARD, LinkSpec, ServeConfig, build_server
     from simlink.mavlink.transport import Faults, parse_url
 
     if not (args.speed > 0 and args.speed <= 1000):
@@ -111,18 +113,6 @@ GCS_PORTS = frozenset({14550, 18570})
 
 def gcs_profile(url: str, onboard: str, normal: str) -> str:
     """``normal`` for a ``--connect`` URL on a PX4 GCS port (14550, 18570), else ``onboard``."""
-    from simlink.mavlink.transport import parse_url
+    from simlink.mavlink.transport import parse_url  # lazy: see run
 
     return normal if parse_url(url).port in GCS_PORTS else onboard
-
-
-def build_server(scenario, config, clock=None):  # noqa: ANN001, ANN201
-    """The vehicle of ``scenario`` (landed at its start) with its autopilot, served."""
-    from simlink.autopilot import Autopilot
-    from simlink.autopilot.params_px4 import ParamStore
-    from simlink.harness.serve import Server
-    from simlink.vehicle.sim import Simulation
-
-    sim = Simulation.from_scenario(scenario)
-    autopilot = Autopilot(sim, scenario.origin, ParamStore())
-    return Server(sim, autopilot, scenario.origin, config, clock=clock)

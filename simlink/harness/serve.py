@@ -23,7 +23,10 @@ from pathlib import Path
 import numpy as np
 
 from mission.core.geodesy import GeoOrigin
+from mission.scenario.model import Scenario
+from simlink.autopilot import Autopilot
 from simlink.autopilot.events import CurrentChanged, Failsafe, Photo
+from simlink.autopilot.params_px4 import ParamStore
 from simlink.harness.clock import Clock, RealTimeClock
 from simlink.errors import ParameterError
 from simlink.mavlink import ftp, timesync
@@ -39,6 +42,7 @@ from simlink.mavlink.param_server import ParamServer
 from simlink.mavlink.telemetry import Snapshot, StreamScheduler, Telemetry, vehicle_snapshot
 from simlink.mavlink.tlog import FlightLog
 from simlink.mavlink.transport import Faults, UdpLink
+from simlink.vehicle.sim import Simulation
 
 log = logging.getLogger(__name__)
 
@@ -440,3 +444,10 @@ class Server:
             "energy_used_j": round(self.battery.energy_j, 1),
             "battery_remaining": round(self.battery.remaining, 4),
         }
+
+
+def build_server(scenario: Scenario, config: ServeConfig, clock: Clock | None = None) -> Server:
+    """The vehicle of ``scenario`` (landed at its start) with its autopilot, served."""
+    sim = Simulation.from_scenario(scenario)
+    autopilot = Autopilot(sim, scenario.origin, ParamStore())
+    return Server(sim, autopilot, scenario.origin, config, clock=clock)

@@ -149,6 +149,12 @@ class UdpLink:
         self._sock = sock
         log.info("link %s open (local %s:%d)", self.url, *self.local_address)
 
+    def set_faults(self, faults: Faults) -> None:
+        """Inject ``faults`` from now on, in both directions (each keeps its seeded stream)."""
+        self.faults = faults
+        self._in.faults = faults
+        self._out.faults = faults
+
     @property
     def local_address(self) -> tuple[str, int]:
         """(host, port) the socket is bound to (the ephemeral port for udpin:...:0)."""

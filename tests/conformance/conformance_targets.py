@@ -112,7 +112,7 @@ def observe(api_url: str, gcs_url: str | None, speed: float, *,
 def simlink_vehicle(speed: float) -> Iterator[tuple[str, str]]:
     """A served simlink sending its API (onboard) and GCS (normal) links to two free ports."""
     from mission.scenario.model import Scenario
-    from simlink.cli.cmd_serve import build_server
+    from simlink.harness.serve import build_server
     from simlink.harness.serve import LinkSpec, ServeConfig
 
     missions = Path(__file__).resolve().parents[2] / "missions"

@@ -34,19 +34,23 @@ def test_substation_in_mission_mode(tmp_path, capsys):
     assert "mission items reached" in text
 
 
-def test_ctrl_c_in_mission_mode_leaves_hold(tmp_path):
+def test_ctrl_c_in_mission_mode_leaves_hold(tmp_path, monkeypatch):
     import mission.cli.cmd_fly as cmd_fly
     from mission.cli.main import build_parser
+    from simlink.harness import inprocess
 
     out = tmp_path / "out"
     args = build_parser().parse_args(["fly", str(ROOT / "missions" / "small.json"), "--sim",
                                       "--mode", "mission", "--out", str(out), "--quiet"])
 
-    def ctrl_c(info):
+    def ctrl_c(_vehicle, info):
         if info["phase"] == "mission" and info["t_s"] >= 8.0:
             raise KeyboardInterrupt
 
-    assert cmd_fly.run(args, inject=ctrl_c) == 1
+    real = inprocess.SimVehicle
+    monkeypatch.setattr(inprocess, "SimVehicle",
+                        lambda sc, speed: real(sc, speed, during_flight=ctrl_c))
+    assert cmd_fly.run(args) == 1
     rep = json.loads((out / "flight" / "flight.json").read_text())
     assert rep["outcome"] == "aborted" and "Ctrl-C" in rep["reason"]
     assert rep["vehicle_after"]["final_mode"] == "HOLD" and rep["vehicle_after"]["armed"]

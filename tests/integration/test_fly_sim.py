@@ -14,6 +14,7 @@ import pytest
 import mission.cli.cmd_fly as cmd_fly
 from mission.cli.main import build_parser, main
 from mission.scenario.model import Scenario
+from simlink.harness import inprocess
 from simlink.vehicle.params import PAPER_QUAD
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -83,10 +84,13 @@ def test_fly_sim_completes_as_flown(name, tmp_path, capsys):
 
 
 @pytest.mark.slow  # 11 s
-def test_link_cut_mid_flight_is_a_clear_aborted_report(tmp_path):
+def test_link_cut_mid_flight_is_a_clear_aborted_report(tmp_path, monkeypatch):
+    real = inprocess.SimVehicle
+    monkeypatch.setattr(inprocess, "SimVehicle", lambda sc, speed: real(
+        sc, speed, during_flight=inprocess.cut_link_at(8.0)))
     out = tmp_path / "out"
     args = _args(str(ROOT / "missions" / "small.json"), "--sim", "--out", str(out), "--quiet")
-    rc = cmd_fly.run(args, cut_link_at_s=8.0)
+    rc = cmd_fly.run(args)
     assert rc == 1
     rep = json.loads((out / "flight" / "flight.json").read_text())
     assert rep["outcome"] == "aborted" and rep["reason"].startswith("link lost")
@@ -97,15 +101,18 @@ def test_link_cut_mid_flight_is_a_clear_aborted_report(tmp_path):
 
 
 @pytest.mark.slow  # 10 s
-def test_ctrl_c_mid_flight_leaves_hold_and_a_report(tmp_path):
+def test_ctrl_c_mid_flight_leaves_hold_and_a_report(tmp_path, monkeypatch):
     out = tmp_path / "out"
     args = _args(str(ROOT / "missions" / "small.json"), "--sim", "--out", str(out), "--quiet")
 
-    def ctrl_c(info):
+    def ctrl_c(_vehicle, info):
         if info["phase"] == "fly" and info["t_s"] >= 5.0:
             raise KeyboardInterrupt
 
-    assert cmd_fly.run(args, inject=ctrl_c) == 1
+    real = inprocess.SimVehicle
+    monkeypatch.setattr(inprocess, "SimVehicle",
+                        lambda sc, speed: real(sc, speed, during_flight=ctrl_c))
+    assert cmd_fly.run(args) == 1
     rep = json.loads((out / "flight" / "flight.json").read_text())
     assert rep["outcome"] == "aborted" and "Ctrl-C" in rep["reason"]
     assert rep["vehicle_after"]["final_mode"] == "HOLD" and rep["vehicle_after"]["armed"]
@@ -113,7 +120,7 @@ def test_ctrl_c_mid_flight_leaves_hold_and_a_report(tmp_path):
 
 @pytest.mark.slow  # 7 s
 def test_home_far_from_start_is_refused_before_arming(tmp_path, monkeypatch, capsys):
-    real = cmd_fly.SimVehicle
+    real = inprocess.SimVehicle
 
     def elsewhere(scenario, speed):  # the vehicle stands 25 m east of the plan's start
         moved = dataclasses.replace(scenario, start_m=(scenario.start_m[0] + 25.0,
@@ -122,7 +129,7 @@ def test_home_far_from_start_is_refused_before_arming(tmp_path, monkeypatch, cap
         elsewhere.sim = sim
         return sim
 
-    monkeypatch.setattr(cmd_fly, "SimVehicle", elsewhere)
+    monkeypatch.setattr(inprocess, "SimVehicle", elsewhere)
     out = tmp_path / "out"
     rc = main(["fly", str(ROOT / "missions" / "small.json"), "--sim", "--out", str(out)])
     err = capsys.readouterr().err
@@ -261,8 +268,8 @@ def test_ten_percent_packet_loss_both_ways_still_completes(tmp_path, monkeypatch
     are retried until acknowledged, the stream and the watchdogs ride it out."""
     from simlink.mavlink.transport import Faults
 
-    real = cmd_fly.SimVehicle
-    monkeypatch.setattr(cmd_fly, "SimVehicle",
+    real = inprocess.SimVehicle
+    monkeypatch.setattr(inprocess, "SimVehicle",
                         lambda sc, speed: real(sc, speed, Faults(drop=0.1, seed=3)))
     out = tmp_path / "out"
     rc = main(["fly", str(ROOT / "missions" / "small.json"), "--sim", "--out", str(out),

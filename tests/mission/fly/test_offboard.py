@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mission.cli.cmd_fly import SimVehicle
+from simlink.harness.inprocess import SimVehicle
 from mission.core.frames import enu_to_ned, yaw_enu_to_ned
 from mission.fly.offboard import (
     FlyConfig,

@@ -164,7 +164,7 @@ def test_lockstep_with_a_real_client_is_deterministic():
     from pymavlink import mavutil
 
     from mission.scenario.model import Scenario
-    from simlink.cli.cmd_serve import build_server
+    from simlink.harness.serve import build_server
 
     sc = Scenario.from_file(Path(__file__).resolve().parents[3] / "missions" / "small.json")
     finals = []
