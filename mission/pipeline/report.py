@@ -34,18 +34,17 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from mission import __version__
+from mission.pipeline.result import PlanResult
 from mission.scenario.model import AIRFRAME_RADIUS_M
 
 LIMIT_TOLERANCE = 0.01
 """An achieved maximum may exceed its limit by this fraction (finite differences at rate_hz)."""
 
-if TYPE_CHECKING:
-    from mission.pipeline.run import PlanResult
 
 
 def build_report(result: PlanResult, *, rate_hz: float, files: Sequence[str] = (),

@@ -15,27 +15,19 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from mission.core.atomic import staged_dir
 from mission.core.errors import PlanningError, ScenarioError
+from mission.pipeline.report import build_report, report_json
+from mission.pipeline.result import PlanResult, ProgressFn, StageEvent
 from mission.scenario.model import Scenario
-
-if TYPE_CHECKING:
-    from mission.smooth.optimize import SmoothPath
-    from mission.ordering import OrderResult
-    from mission.export.qgcplan import QgcPlan
-    from mission.timing.jerk_limited import TimingSummary
-    from mission.timing.trajectory import Trajectory
-    from mission.smooth.verify import Verification
-    from mission.world.worldmap import WorldMap
 
 log = logging.getLogger(__name__)
 
@@ -63,51 +55,6 @@ STAGES = ("reachability", "world_map", "ordering", "smooth_path", "verification"
 OUTPUT_FILES = ("report.json", "path.csv", "trajectory.csv", "mission.plan", "map.png",
                 "costmap.png", "order.png", "path.png", "path_speed.png", "profile.png")
 """Every file ``write_outputs`` writes (the PNGs only with ``figures=True``)."""
-
-
-@dataclass(frozen=True)
-class StageEvent:
-    """Progress of one stage: sent when it starts (``elapsed_s`` None), optionally during it
-    (``fraction`` in [0, 1]) and when it ends (``done``, ``elapsed_s`` its duration)."""
-
-    stage: str
-    index: int  # 1-based position in the run
-    total: int
-    done: bool = False
-    elapsed_s: float | None = None
-    fraction: float | None = None
-
-
-ProgressFn = Callable[[StageEvent], None]
-
-
-@dataclass(frozen=True)
-class PlanResult:
-    """Everything a plan produced, stage by stage."""
-
-    scenario: Scenario
-    world: WorldMap
-    order: OrderResult
-    smooth: SmoothPath
-    path_s_m: np.ndarray  # (N,) arc length of the verified samples [m]
-    path_xy_m: np.ndarray  # (N, 2) verified samples of the smooth path, ENU [m]
-    verification: Verification
-    trajectory: Trajectory
-    timing_summary: TimingSummary
-    qgc_plan: QgcPlan
-    yaw: str
-    stage_times_s: Mapping[str, float]  # wall-clock seconds per stage
-    stage_cpu_s: Mapping[str, float]  # CPU seconds of this process per stage
-
-    @property
-    def path_enu_m(self) -> np.ndarray:
-        """The verified samples in 3-D (N, 3) ENU [m]: z is the scenario's ``altitude_m``."""
-        z = np.full((len(self.path_xy_m), 1), self.scenario.altitude_m)
-        return np.hstack([self.path_xy_m, z])
-
-    @property
-    def total_time_s(self) -> float:
-        return float(sum(self.stage_times_s.values()))
 
 
 class _Runner:
@@ -173,6 +120,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     """
     if yaw not in YAW_MODES:
         raise ScenarioError.at("", "yaw", yaw, f"must be one of {', '.join(YAW_MODES)}")
+    # the stages load numba, scipy and ruckig (seconds): when a plan runs, not with the CLI
     from mission.world.geodesic import check_reachable
     from mission.smooth.optimize import optimize_path
     from mission.ordering import order_pois
@@ -234,8 +182,6 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
         raise ScenarioError.at("", "--rate-hz", rate_hz,
                                f"the {result.trajectory.duration_s:.0f} s flight would need "
                                f"{rows:,.0f} rows in trajectory.csv (limit {MAX_CSV_ROWS:,})")
-    from mission.pipeline.report import build_report, report_json
-
     t0, c0 = time.perf_counter(), time.process_time()
     written: list[str] = []
     with staged_dir(out_dir, marker="report.json") as stage:
@@ -282,7 +228,9 @@ def path_csv(result: PlanResult) -> str:
 
 
 def _write_figures(result: PlanResult, stage: Path, rate_hz: float) -> list[str]:
+    # matplotlib (about a second) only when figures are drawn
     from mission.plots import figures
+    from mission.plots.figures_timing import plot_profile
 
     sc = result.scenario
     ver = result.verification
@@ -297,7 +245,5 @@ def _write_figures(result: PlanResult, stage: Path, rate_hz: float) -> list[str]
     samples = traj.sample_many(np.arange(0.0, float(traj.duration_s), 1.0 / rate_hz))
     speed = np.linalg.norm(np.asarray(samples.vel_enu_m_s), axis=1)
     figures.plot_path_speed(sc, np.asarray(samples.pos_enu_m), speed, stage / "path_speed.png")
-    from mission.plots.figures_timing import plot_profile
-
     plot_profile(traj, sc, stage / "profile.png")
     return ["map.png", "costmap.png", "order.png", "path.png", "path_speed.png", "profile.png"]
