@@ -17,6 +17,7 @@ import numpy as np
 from mission.core.errors import ScenarioError
 from mission.export.qgcplan import NAV_WAYPOINT, PlanOptions, export_plan
 from mission.scenario.model import MAX_COORD_M, Scenario
+from mission.timing.trajectory import Trajectory
 
 MAX_PATH_CSV_BYTES = 512 * 1024 * 1024
 """Largest ``path.csv`` read (a 40 km path at 5 cm is about 25 MB)."""
@@ -78,8 +79,6 @@ def run(args: argparse.Namespace) -> int:
     xy = read_path_csv(d / "path.csv")
     traj = None
     if (d / "trajectory.csv").is_file() and args.cruise_speed_m_s is None:
-        from mission.timing.trajectory import Trajectory
-
         traj = Trajectory.from_csv(d / "trajectory.csv")
     opts = PlanOptions(roi=not args.no_roi, photos=not args.no_photos,
                        change_speed=not args.no_speed, fence=not args.no_fence,

@@ -27,7 +27,7 @@ import json
 import logging
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -677,6 +677,4 @@ def _trunc(v: float) -> int:
 
 
 def _replace_current(it: MissionItem, current: bool) -> MissionItem:
-    from dataclasses import replace
-
     return replace(it, current=int(current))

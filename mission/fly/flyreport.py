@@ -161,6 +161,7 @@ def write_flight(flight_dir: str | Path, record: FlightRecord, scenario: Scenari
 def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
                     path: Path) -> None:
     """``trajectory.png``: the planned track (green) and the flown one (blue) over the map."""
+    # lazy: matplotlib (about a second) only when a report is drawn, not with the CLI
     from matplotlib.lines import Line2D
 
     from mission.plots.figures import _base, _finish, _legend_handles

@@ -47,6 +47,7 @@ class MissionItemError(MissionError, ValueError):
 @cache
 def _enums() -> tuple[dict[int, str], dict[int, str]]:
     os.environ.setdefault("MAVLINK20", "1")
+    # lazy: the generated dialect takes ~0.3 s to import, and MAVLINK20 must be set first
     from pymavlink.dialects.v20 import common
 
     def names(enum: str) -> dict[int, str]:

@@ -30,7 +30,8 @@ import numpy as np
 from mission.fly.camerafeed import PhotoLog
 from mission.core.errors import LinkError
 from mission.core.frames import ned_to_enu
-from mission.fly.missioncheck import command_name
+from mission.fly.mission_client import MAV_MISSION_NO_SPACE, MissionClient, MissionNackError
+from mission.fly.missioncheck import MissionItemError, command_name
 from mission.fly.offboard import (
     CMD_ARM_DISARM,
     CMD_DO_SET_MODE,
@@ -109,8 +110,6 @@ class MissionFlight(OffboardFlight):
                 "photos": self.photos.summary(self.scenario)}
 
     def _fly(self) -> tuple[Outcome, str]:
-        from mission.fly.mission_client import MAV_MISSION_NO_SPACE, MissionClient, MissionNackError
-        from mission.fly.missioncheck import MissionItemError
 
         items = self.items
         plans = self.plan_doc.items_by_type()

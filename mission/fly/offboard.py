@@ -38,6 +38,7 @@ from mission.fly.flighttypes import (
     touchdown_start_s,
 )
 from mission.core.frames import enu_to_ned, yaw_enu_to_ned, yaw_rate_enu_to_ned
+from mission.fly.vehicleparams import upload_params
 from mission.scenario.model import Scenario
 from mission.fly.vehicle import (
     MODE_HOLD,
@@ -104,8 +105,6 @@ class OffboardFlight:
             self.link.trim_streams(self.clock.now_s())
         self._preflight()
         if self.vehicle_params:
-            from mission.fly.vehicleparams import upload_params
-
             self._set_phase("params")
             upload_params(self.link, self.clock, self.vehicle_params, self.cfg.command_timeout_s)
         try:

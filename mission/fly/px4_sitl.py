@@ -74,7 +74,7 @@ def instance_free(n: int) -> bool:
 def _stale_lock(path: Path) -> bool:
     """A lock file whose PX4 is gone (killed with SIGKILL) can be removed."""
     try:
-        import fcntl
+        import fcntl  # lazy: POSIX only
         with open(path, "a") as f:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
             fcntl.flock(f, fcntl.LOCK_UN)

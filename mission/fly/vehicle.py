@@ -26,6 +26,7 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from mission.core.errors import LinkError
+from mission.mavlink.link import open_link
 
 log = logging.getLogger(__name__)
 
@@ -127,8 +128,6 @@ class TlogWriter:
 def open_connection(url: str, source_system: int = 255, source_component: int = 190) -> Any:
     """A pymavlink connection to ``url`` (MAVLink 2, common dialect) via :mod:`mission.mavlink.link`,
     without waiting: :meth:`VehicleLink.wait_ready` waits on the flight clock instead."""
-    from mission.mavlink.link import open_link
-
     return open_link(url, source_system=source_system, source_component=source_component,
                      heartbeat_timeout_s=None)
 

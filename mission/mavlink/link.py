@@ -75,7 +75,7 @@ def parse_url(url: str, *, kinds: tuple[str, ...] = KINDS, default_host: str | N
 
 def _mavutil() -> Any:
     os.environ["MAVLINK20"] = "1"
-    from pymavlink import mavutil
+    from pymavlink import mavutil  # lazy: MAVLINK20 must be set before mavutil loads a dialect
 
     mavutil.set_dialect("common")
     return mavutil

@@ -24,6 +24,7 @@ from mission.ordering.memetic import MemeticConfig, solve_closed
 from mission.ordering.paper_ga import PaperGaConfig, solve_paper_ga
 from mission.ordering.tour import check_matrix, euclidean_matrix, path_length, route_cost
 from mission.scenario.model import Scenario
+from mission.world.geodesic import shortest_paths
 
 log = logging.getLogger(__name__)
 
@@ -112,8 +113,6 @@ def order_pois(scenario: Scenario, *, solver: str | None = None, metric: str | N
     end = 0 if scenario.closed else n + 1
     paths = None
     if how == "geodesic":
-        from mission.world.geodesic import shortest_paths  # builds a grid: only when asked for
-
         paths = shortest_paths(scenario, pts)
         raw = np.asarray(paths.dist_m, dtype=float)
         _check_reached(scenario, raw)

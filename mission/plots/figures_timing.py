@@ -16,6 +16,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from mission.plots.figures import plot_path_speed
 from mission.scenario.model import Scenario
 from mission.timing.trajectory import Trajectory
 
@@ -83,8 +84,6 @@ def _save_atomic(fig: Figure, path: Path) -> None:
 def plot_trajectory_speed(traj: Trajectory, scenario: Scenario, path: str | Path,
                           rate_hz: float = 20.0) -> None:
     """``path_speed.png``: the timed track coloured by |v| (``mission.plots.figures``' style)."""
-    from mission.plots.figures import plot_path_speed
-
     t = np.arange(0.0, traj.duration_s, 1.0 / rate_hz)
     smp = traj.sample_many(t)
     plot_path_speed(scenario, smp.pos_enu_m, np.linalg.norm(smp.vel_enu_m_s, axis=1), path)

@@ -32,6 +32,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
+from scipy.spatial import cKDTree
 
 from mission.smooth.bspline import BSpline
 from mission.core.errors import PlanningError, ScenarioError
@@ -391,8 +392,6 @@ def _span_at(spline: BSpline, u_at: float) -> float:
 def _nearest_u(spline: BSpline, pts_m: NDArray[np.float64], n: int | None = None
                ) -> NDArray[np.float64]:
     """Curve parameter (P,) of the dense sample nearest to each point (P, 2)."""
-    from scipy.spatial import cKDTree
-
     n = n or int(min(400_000, max(500, 20 * spline.n_control)))
     u = np.linspace(0.0, 1.0, n)
     _, idx = cKDTree(spline(u)).query(pts_m)

@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         if args.log:
             write_flight_log(args.log, result)
         if args.figure:
-            from simlink.plots.figures import plot_states
+            from simlink.plots.figures import plot_states  # lazy: matplotlib only if asked
 
             plot_states(result.log, result.planned, args.figure,
                         title=Path(args.trajectory).name)

@@ -43,6 +43,7 @@ def planned_roll_pitch(planned: Planned, params: VehicleParams = PAPER_QUAD
 def plot_states(flown: FlightLog, planned: Planned | None, path: str | Path,
                 title: str = "", params: VehicleParams = PAPER_QUAD) -> Path:
     """Write the 3 x 3 states figure to ``path`` (PNG) and return it."""
+    # lazy: matplotlib (about a second) only when drawing, never with the simulator
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

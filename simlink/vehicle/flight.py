@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.ndimage import maximum_filter1d
 
 from mission.core.frames import (
     enu_to_ned,
@@ -266,8 +267,6 @@ def tilt_over_plan_deg(r: FlightResult, params: VehicleParams, window_s: float =
     +-``window_s``. Unlike ``max_tilt_deg`` it does not depend on what the plan demands, so a
     glitch in the plan does not hide (or get blamed on) what the controller adds.
     """
-    from scipy.ndimage import maximum_filter1d
-
     fl, pl = r.log, r.planned
     n = min(len(pl.t_s), int(np.count_nonzero(fl.sp_valid)))
     if n < 2:
