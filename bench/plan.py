@@ -43,14 +43,14 @@ RATE_HZ = 50.0
 
 def measure(scenario: Any, label: str) -> dict[str, Any]:
     """Plan one scenario in this process and return its row."""
-    import mission.world.geodesic
-    import mission.smooth.optimize
     import mission.ordering
-    import mission.timing.jerk_limited
+    import mission.smooth.optimize
     import mission.smooth.verify
+    import mission.timing.jerk_limited
+    import mission.world.geodesic
     import mission.world.worldmap  # noqa: F401  (imported before the clock starts: plan time only)
-    from mission.pipeline.run import plan
     from mission.pipeline.report import timing_fields
+    from mission.pipeline.run import plan
 
     t0 = time.perf_counter()
     result = plan(scenario)

@@ -75,8 +75,8 @@ def _time(fn, *args) -> float:
 
 
 def main() -> None:
-    from mission.scenario.polygon_check import polygon_problem
     from mission.scenario.model import Scenario
+    from mission.scenario.polygon_check import polygon_problem
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 500, 1000, 2000, 10_000,

@@ -1,7 +1,7 @@
 """Benchmark of the timing stage (``mission.timing.jerk_limited.time_flight``) alone.
 
-For the bundled scenarios and random sites (``mission.scenario.sitegen.random_site``, fixed seeds) it
-builds the smooth path (a greedy nearest-neighbour order on geodesic legs, then
+For the bundled scenarios and random sites (``mission.scenario.sitegen.random_site``, fixed seeds)
+it builds the smooth path (a greedy nearest-neighbour order on geodesic legs, then
 ``mission.smooth.optimize.optimize_path``; not timed), then times the flight and judges the written
 ``trajectory.csv`` with ``mission.timing.timecheck``. Per scenario and yaw mode it prints:
 
@@ -69,8 +69,8 @@ def measure(sc: Any, label: str, yaw_modes: list[str], methods: tuple[str, ...] 
             ) -> list[dict[str, Any]]:
     from mission.core.errors import PlanningError
     from mission.smooth.optimize import optimize_path
-    from mission.timing.timecheck import check_trajectory_csv
     from mission.timing.jerk_limited import TimingConfig, time_flight
+    from mission.timing.timecheck import check_trajectory_csv
     from mission.world.worldmap import WorldMap
 
     smooth = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_legs(sc))

@@ -77,11 +77,12 @@ def wrong_way(found: list[Import]) -> list[Import]:
     bad = []
     for imp in found:
         src, dst = imp.importer.split(".")[0], imp.imported.split(".")[0]
-        if src == "simlink" and dst == "mission" and not _within(imp.imported, SIMLINK_MAY_USE):
-            bad.append(imp)
-        elif (src == "mission" and dst == "simlink"
-              and not _within(imp.importer, MISSION_SIM_PATH)
-              and (imp.importer, imp.imported) not in KNOWN_EXCEPTIONS):
+        simlink_to_mission = (src == "simlink" and dst == "mission"
+                              and not _within(imp.imported, SIMLINK_MAY_USE))
+        mission_to_simlink = (src == "mission" and dst == "simlink"
+                              and not _within(imp.importer, MISSION_SIM_PATH)
+                              and (imp.importer, imp.imported) not in KNOWN_EXCEPTIONS)
+        if simlink_to_mission or mission_to_simlink:
             bad.append(imp)
     return bad
 
@@ -181,7 +182,8 @@ def test_mission_folders_depend_one_way():
 
 
 @pytest.mark.parametrize(("module", "line", "offender"), [
-    ("simlink/vehicle/bad.py", "from mission.fly.vehicle import VehicleLink", "mission.fly.vehicle"),
+    ("simlink/vehicle/bad.py", "from mission.fly.vehicle import VehicleLink",
+     "mission.fly.vehicle"),
     ("mission/fly/bad.py", "import simlink.harness.serve", "simlink.harness.serve"),
     ("mission/fly/bad.py", "def f():\n    from simlink.vehicle import sim", "simlink.vehicle.sim"),
 ])

@@ -3,8 +3,8 @@
 Plans the scenario (``mission.pipeline.run``), writes the plan's outputs into DIR, connects to a
 vehicle (``--connect URL``, default ``udpin:127.0.0.1:14540``, PX4 SITL's API link; or ``--sim``:
 the built-in simlink vehicle on a free loopback port), flies the trajectory in OFFBOARD
-(:mod:`mission.fly.offboard`) or the uploaded ``.plan`` in Mission mode (:mod:`mission.fly.missionfly`),
-and writes ``DIR/flight/`` (:mod:`mission.fly.flyreport`).
+(:mod:`mission.fly.offboard`) or the uploaded ``.plan`` in Mission mode
+(:mod:`mission.fly.missionfly`), and writes ``DIR/flight/`` (:mod:`mission.fly.flyreport`).
 
 ``--sim`` runs simlink in this process: by default in lockstep with the setpoint stream (each
 setpoint is sent, then the simulator advances exactly to the next deadline: as fast as the CPU

@@ -13,9 +13,9 @@ import json
 import sys
 from typing import Any
 
+from mission.cli.terminal import LiveLine
 from mission.ordering import METRICS, SOLVERS, order_pois
 from mission.scenario.model import Scenario
-from mission.cli.terminal import LiveLine
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

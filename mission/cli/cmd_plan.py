@@ -14,8 +14,10 @@ import time
 from pathlib import Path
 from typing import TextIO
 
+from mission.cli.terminal import LiveLine
 from mission.core.atomic import check_replaceable
 from mission.core.errors import MissionError
+from mission.pipeline.report import report_json
 from mission.pipeline.run import (
     DEFAULT_RATE_HZ,
     RATE_HZ_RANGE,
@@ -24,9 +26,7 @@ from mission.pipeline.run import (
     plan,
     write_outputs,
 )
-from mission.pipeline.report import report_json
 from mission.scenario.model import Scenario
-from mission.cli.terminal import LiveLine
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from mission.core.errors import LinkError, MissionError
-from mission.mavlink.link import open_link
+from mission.export.qgcplan import QgcPlan
 from mission.fly.mission_client import (
     ITEM_TIMEOUT_S,
     MAV_MISSION_NO_SPACE,
@@ -28,8 +28,8 @@ from mission.fly.mission_client import (
     MissionNackError,
 )
 from mission.fly.missioncheck import MissionItemError, check_plan
+from mission.mavlink.link import open_link
 from mission.mavlink.missionitem import MissionItem
-from mission.export.qgcplan import QgcPlan
 
 log = logging.getLogger(__name__)
 

@@ -6,10 +6,10 @@ its distance transform (``worldmap``) are for optimisation; this module is for v
 NaN means "unknown", never "far away". A shape with a non-finite coordinate has a NaN distance;
 ``clearance`` keeps a NaN from any obstacle (``np.minimum``'s rule, not ``<``'s, which would let
 the obstacle drop out), and every judge built on it (scenario placement, the world map,
-``mission.smooth.verify``, the flight report, simlink's collision check) treats NaN as a failure: write
-``not d >= limit``, never ``d < limit``. Scenario validation (``mission.scenario.polygon_check``) keeps
-degenerate polygons out in the first place; a zero-length edge, which once made a polygon's
-distance NaN everywhere, is measured as the point it is.
+``mission.smooth.verify``, the flight report, simlink's collision check) treats NaN as a failure:
+write ``not d >= limit``, never ``d < limit``. Scenario validation
+(``mission.scenario.polygon_check``) keeps degenerate polygons out in the first place; a zero-length
+edge, which once made a polygon's distance NaN everywhere, is measured as the point it is.
 """
 
 from __future__ import annotations

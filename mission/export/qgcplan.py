@@ -38,9 +38,9 @@ from mission.core.atomic import write_text_atomic
 from mission.core.errors import ScenarioError
 from mission.core.geometry import Circle
 from mission.core.jsonfile import load_file, load_text
+from mission.export.waypoints import WaypointRoute, thin_path
 from mission.mavlink.missionitem import MissionItem
 from mission.scenario.model import Scenario
-from mission.export.waypoints import WaypointRoute, thin_path
 
 log = logging.getLogger(__name__)
 

@@ -10,8 +10,9 @@ retries, 250 ms for items): a step without progress fails after ``(retries + 1) 
 LIST, an item request, MISSION_CLEAR_ALL) is re-sent every ``item_timeout_s`` (0.25 s), so heavy
 packet loss slows a transfer instead of failing it.
 Errors are :class:`~mission.core.errors.LinkError` naming the step or item and the
-MAV_MISSION_RESULT. The connection is any ``mavutil`` connection (``mission.mavlink.link.open_link``), so
-the same client talks to PX4, to simlink or to a test responder.
+MAV_MISSION_RESULT. The connection is any ``mavutil`` connection
+(``mission.mavlink.link.open_link``), so the same client talks to PX4, to simlink or to a test
+responder.
 """
 
 from __future__ import annotations
@@ -23,9 +24,9 @@ from dataclasses import replace
 from typing import Any
 
 from mission.core.errors import LinkError
-from mission.mavlink.link import send_heartbeat
 from mission.fly.missioncheck import check_items, check_plan
 from mission.fly.missioncompare import Mismatch, compare  # noqa: F401 - re-exported
+from mission.mavlink.link import send_heartbeat
 from mission.mavlink.missionitem import MissionItem
 
 log = logging.getLogger(__name__)

@@ -126,7 +126,8 @@ class TlogWriter:
 
 
 def open_connection(url: str, source_system: int = 255, source_component: int = 190) -> Any:
-    """A pymavlink connection to ``url`` (MAVLink 2, common dialect) via :mod:`mission.mavlink.link`,
+    """A pymavlink connection to ``url`` (MAVLink 2, common dialect) via
+    :mod:`mission.mavlink.link`,
     without waiting: :meth:`VehicleLink.wait_ready` waits on the flight clock instead."""
     return open_link(url, source_system=source_system, source_component=source_component,
                      heartbeat_timeout_s=None)

@@ -7,8 +7,9 @@ callback; every stage's result is kept in the frozen ``PlanResult``. A stage tha
 found) and nothing is written. ``write_outputs`` renders the result into a directory through
 ``mission.core.atomic.staged_dir``: either every file appears, or none does.
 
-The judge of a plan is the exact geometry (``mission.smooth.verify``, built on ``mission.core.geometry``),
-run on the same dense samples (``PATH_SPACING_M``) that are written to ``path.csv``.
+The judge of a plan is the exact geometry (``mission.smooth.verify``, built on
+``mission.core.geometry``), run on the same dense samples (``PATH_SPACING_M``) that are written to
+``path.csv``.
 """
 
 from __future__ import annotations
@@ -121,12 +122,12 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     if yaw not in YAW_MODES:
         raise ScenarioError.at("", "yaw", yaw, f"must be one of {', '.join(YAW_MODES)}")
     # the stages load numba, scipy and ruckig (seconds): when a plan runs, not with the CLI
-    from mission.world.geodesic import check_reachable
-    from mission.smooth.optimize import optimize_path
-    from mission.ordering import order_pois
     from mission.export.qgcplan import build_plan
-    from mission.timing.jerk_limited import time_flight
+    from mission.ordering import order_pois
+    from mission.smooth.optimize import optimize_path
     from mission.smooth.verify import verify_path
+    from mission.timing.jerk_limited import time_flight
+    from mission.world.geodesic import check_reachable
     from mission.world.worldmap import WorldMap
 
     run = _Runner(STAGES, progress)

@@ -55,10 +55,11 @@ class Poi:
     radius_m: float
 
 
-#: The airframe's radius about its centre, m: simlink's collision sphere (``simlink.vehicle.params``:
-#: arm 0.15 m + a 0.1 m propeller). Clearances are measured from the vehicle's *centre*, so
-#: ``vehicle.safety_distance_m`` must be at least this: a plan that keeps its verified clearance
-#: keeps the airframe off every obstacle (docs/plan.md "What the clearance guarantees").
+#: The airframe's radius about its centre, m: simlink's collision sphere
+#: (``simlink.vehicle.params``: arm 0.15 m + a 0.1 m propeller). Clearances are measured from the
+#: vehicle's *centre*, so ``vehicle.safety_distance_m`` must be at least this: a plan that keeps its
+#: verified clearance keeps the airframe off every obstacle (docs/plan.md "What the clearance
+#: guarantees").
 AIRFRAME_RADIUS_M = 0.25
 
 

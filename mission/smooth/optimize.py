@@ -2,8 +2,8 @@
 
 The paper's back end (section "Optimized B-Spline"): the control points of a clamped B-spline in
 the horizontal plane are the unknowns of ``min 0.5 ||eps_total||^2`` (residual blocks in
-``mission.smooth.residuals``), solved by ``scipy.optimize.least_squares`` (trust-region reflective, LSMR
-on the analytic sparse Jacobian, ``x_scale="jac"``).
+``mission.smooth.residuals``), solved by ``scipy.optimize.least_squares`` (trust-region reflective,
+LSMR on the analytic sparse Jacobian, ``x_scale="jac"``).
 
 1. Initial guess: the ordering stage's obstacle-aware legs start -> POIs -> end, concatenated and
    resampled by arc length every ``planner.control_spacing_m`` (never straight lines through
@@ -34,10 +34,10 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 from scipy.spatial import cKDTree
 
-from mission.smooth.bspline import BSpline
 from mission.core.errors import PlanningError, ScenarioError
-from mission.smooth.residuals import DistanceField, PathProblem, Targets, Weights
 from mission.scenario.model import Scenario
+from mission.smooth.bspline import BSpline
+from mission.smooth.residuals import DistanceField, PathProblem, Targets, Weights
 from mission.smooth.verify import Issue, Verification, verify_path
 
 log = logging.getLogger(__name__)

@@ -35,8 +35,8 @@ from numpy.typing import NDArray
 from scipy.interpolate import BSpline as _ScipyBSpline
 from scipy.linalg import cholesky_banded
 
-from mission.smooth.bspline import BSpline
 from mission.scenario.model import PlannerConfig, Scenario
+from mission.smooth.bspline import BSpline
 
 log = logging.getLogger(__name__)
 

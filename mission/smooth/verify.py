@@ -1,9 +1,9 @@
 """Independent verification of a planned path against the exact scenario geometry.
 
 The optimiser works on a gridded distance map; this module is the judge and uses only the true
-obstacle shapes (``mission.core.geometry``), the site bounds and the POI discs. The path is densified to
-at most 5 cm between samples (linear interpolation between the given points, so a polyline is
-verified exactly and a densely sampled curve to within its chord error) and checked for:
+obstacle shapes (``mission.core.geometry``), the site bounds and the POI discs. The path is
+densified to at most 5 cm between samples (linear interpolation between the given points, so a
+polyline is verified exactly and a densely sampled curve to within its chord error) and checked for:
 
 - clearance: every sample at least ``vehicle.safety_distance_m`` from every obstacle (a NaN
   distance, from an obstacle that validation would have refused, fails: it is never "far");

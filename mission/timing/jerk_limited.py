@@ -49,9 +49,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mission.core.errors import PlanningError, ScenarioError
+from mission.scenario.model import Scenario, VehicleLimits
 from mission.smooth.path import ArcLengthPath
 from mission.timing.profile1d import Profile1D, max_reachable_m_s, ruckig_segment
-from mission.scenario.model import Scenario, VehicleLimits
 from mission.timing.topp import ChainProfile, ToppLimits, stop_points, topp_profile
 from mission.timing.trajectory import Trajectory, build_table
 from mission.timing.yaw import poi_yaw, travel_yaw

@@ -66,8 +66,8 @@ def run(args: argparse.Namespace) -> int:
     # lazy, as in every command: the parser builds without the simulator (startup, and Ctrl-C
     # while importing is a clean exit 130: simlink.cli.main)
     from mission.scenario.model import Scenario
-    from simlink.mavlink.codec import load_signing_key
     from simlink.harness.serve import NORMAL, ONBOARD, LinkSpec, ServeConfig, build_server
+    from simlink.mavlink.codec import load_signing_key
     from simlink.mavlink.transport import Faults, parse_url
 
     if not (args.speed > 0 and args.speed <= 1000):

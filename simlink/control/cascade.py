@@ -3,7 +3,8 @@
 position P -> velocity PID -> acceleration (+ feed-forward) -> thrust vector and attitude (tilt
 limit) -> quaternion attitude P -> body-rate PID -> mixer -> rotor speeds. Every stage runs at the
 control rate (default 250 Hz, PX4's attitude rate). State (integrators, heading setpoint) lives
-here; the vehicle state comes in as the dynamics' flat tuple (NED, see ``simlink.vehicle.dynamics``).
+here; the vehicle state comes in as the dynamics' flat tuple (NED, see
+``simlink.vehicle.dynamics``).
 """
 
 from __future__ import annotations

@@ -12,9 +12,10 @@ leaves that axis to the next field down, exactly like an ignored field of the MA
 Heading: ``yaw_ned_rad`` (0 = north, clockwise) and/or ``yaw_rate_ned_rad_s``; with only a rate the
 heading setpoint is integrated from it; with neither the heading is held.
 
-``jerk_ned_m_s3`` is not in MAVLink: a timed trajectory flown in-process (``simlink.vehicle.flight``) may
-give it, and the controller then feeds the thrust direction's rate of turn forward to the body
-rates (differential flatness), which removes most of the attitude loop's lag.
+``jerk_ned_m_s3`` is not in MAVLink: a timed trajectory flown in-process
+(``simlink.vehicle.flight``) may give it, and the controller then feeds the thrust direction's rate
+of turn forward to the body rates (differential flatness), which removes most of the attitude loop's
+lag.
 """
 
 from __future__ import annotations

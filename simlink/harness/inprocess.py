@@ -23,7 +23,7 @@ from typing import Any
 from mission.core.errors import MissionError
 from mission.scenario.model import Scenario
 from simlink.harness.clock import LockstepClock
-from simlink.harness.serve import LinkSpec, Server, ServeConfig, build_server
+from simlink.harness.serve import LinkSpec, ServeConfig, Server, build_server
 from simlink.mavlink.transport import Faults
 
 log = logging.getLogger(__name__)

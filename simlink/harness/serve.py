@@ -1,7 +1,7 @@
 """The server loop: receive → dispatch → autopilot.update → sim.step → telemetry, on UDP links.
 
-One :class:`Server` owns the vehicle (:class:`~simlink.vehicle.sim.Simulation`), its autopilot and the
-MAVLink links. Each loop iteration drains every socket, hands each message to the protocol
+One :class:`Server` owns the vehicle (:class:`~simlink.vehicle.sim.Simulation`), its autopilot and
+the MAVLink links. Each loop iteration drains every socket, hands each message to the protocol
 servers, advances the autopilot and the physics to the clock's time in control ticks (bounded per
 iteration, so a flood of packets or a slow CPU slows simulated time instead of stalling the
 network), sends the telemetry that is due, and waits in ``select`` until the next tick or packet.
@@ -27,8 +27,8 @@ from mission.scenario.model import Scenario
 from simlink.autopilot import Autopilot
 from simlink.autopilot.events import CurrentChanged, Failsafe, Photo
 from simlink.autopilot.params_px4 import ParamStore
-from simlink.harness.clock import Clock, RealTimeClock
 from simlink.errors import ParameterError
+from simlink.harness.clock import Clock, RealTimeClock
 from simlink.mavlink import ftp, timesync
 from simlink.mavlink import telemetry as tm
 from simlink.mavlink.battery import Battery

@@ -3,9 +3,9 @@
 Obstacles are the scenario's footprints (``mission.core.geometry`` circles and polygons, ENU plane),
 standing from the ground up with no top: the sphere hits one when its centre comes within the
 sphere radius of the footprint horizontally, at any height. They are converted once to the NED
-plane with ``mission.core.frames`` (a mirror of the plane, which keeps signed distances), then checked
-cheaply: a bounding-box test in floats, the exact signed distance only near an obstacle. A NaN
-distance is a hit (an obstacle with a non-finite box is checked everywhere): never "far away".
+plane with ``mission.core.frames`` (a mirror of the plane, which keeps signed distances), then
+checked cheaply: a bounding-box test in floats, the exact signed distance only near an obstacle. A
+NaN distance is a hit (an obstacle with a non-finite box is checked everywhere): never "far away".
 The sphere's radius is ``VehicleParams.collision_radius_m``, the planner's airframe radius
 (``mission.scenario.model.AIRFRAME_RADIUS_M``).
 

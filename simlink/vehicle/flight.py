@@ -2,8 +2,8 @@
 
 ``fly_trajectory(sim, trajectory)`` arms the vehicle, feeds the trajectory's position, velocity,
 acceleration and yaw to the controller at the control rate (the way an offboard client streams
-SET_POSITION_TARGET_LOCAL_NED: converted from ENU to NED once, with ``mission.core.frames``), then at
-the end lands (a trajectory that ends on the ground: descend at ``land_speed_m_s`` until the
+SET_POSITION_TARGET_LOCAL_NED: converted from ENU to NED once, with ``mission.core.frames``), then
+at the end lands (a trajectory that ends on the ground: descend at ``land_speed_m_s`` until the
 vehicle is landed, then disarm) or holds the last point until settled. The result says how it went
 (:class:`Outcome`), how well it tracked, and carries the whole log at the control rate.
 
@@ -32,10 +32,10 @@ from mission.core.frames import (
     yaw_rate_enu_to_ned,
 )
 from mission.timing.trajectory import TrajectorySamples
-from simlink.vehicle.collision import Crash
 from simlink.control import Setpoint
-from simlink.vehicle.dynamics import STATE_SIZE
 from simlink.errors import ParameterError
+from simlink.vehicle.collision import Crash
+from simlink.vehicle.dynamics import STATE_SIZE
 from simlink.vehicle.params import VehicleParams
 from simlink.vehicle.sim import Simulation
 
@@ -59,8 +59,9 @@ class Outcome(enum.Enum):
 
 @dataclass(frozen=True)
 class Planned(TrajectorySamples):
-    """Setpoints at the control ticks, ENU: the fields of ``mission.timing.trajectory.TrajectorySamples``
-    (``t_s (N,)``, ``pos_enu_m, vel_enu_m_s, acc_enu_m_s2 (N, 3)``, ``yaw_enu_rad (N,)``,
+    """Setpoints at the control ticks, ENU: the fields of
+    ``mission.timing.trajectory.TrajectorySamples`` (``t_s (N,)``, ``pos_enu_m, vel_enu_m_s,
+    acc_enu_m_s2 (N, 3)``, ``yaw_enu_rad (N,)``,
     ``yaw_rate_enu_rad_s (N,)``) on a uniform grid at the control rate."""
 
     @classmethod

@@ -23,8 +23,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from mission.core.frames import enu_to_ned
 from mission.core.geometry import Obstacle
-from simlink.vehicle.collision import CollisionChecker, Crash
 from simlink.control import DEFAULT_GAINS, Controller, Gains, Setpoint
+from simlink.errors import ParameterError
+from simlink.vehicle.collision import CollisionChecker, Crash
 from simlink.vehicle.dynamics import (
     VehicleState,
     constants,
@@ -33,7 +34,6 @@ from simlink.vehicle.dynamics import (
     rk4_flat,
     tilt_flat,
 )
-from simlink.errors import ParameterError
 from simlink.vehicle.params import PAPER_QUAD, VehicleParams
 from simlink.vehicle.wind import WindConfig, WindModel
 

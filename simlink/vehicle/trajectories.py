@@ -1,7 +1,7 @@
 """Synthetic timed trajectories (ENU) for tests, benchmarks and demos of the flight stack.
 
-Built as ``mission.timing.trajectory.Trajectory`` tables (``build_table``) from closed-form curves, so
-position, velocity and acceleration are exact:
+Built as ``mission.timing.trajectory.Trajectory`` tables (``build_table``) from closed-form curves,
+so position, velocity and acceleration are exact:
 
 - :func:`hops`: rest-to-rest minimum-jerk segments through waypoints
   (``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5``);

@@ -7,8 +7,7 @@ import time
 from pathlib import Path
 
 from mission.scenario.model import Scenario
-from simlink.harness.serve import build_server
-from simlink.harness.serve import LinkSpec, ServeConfig
+from simlink.harness.serve import LinkSpec, ServeConfig, build_server
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 

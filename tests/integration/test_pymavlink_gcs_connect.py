@@ -14,8 +14,13 @@ from pymavlink.dialects.v20 import common as m2  # noqa: E402
 from simlink_fixtures import MISSIONS, free_udp_port  # noqa: E402
 
 from mission.scenario.model import Scenario  # noqa: E402
-from simlink.harness.serve import build_server  # noqa: E402
-from simlink.harness.serve import NORMAL, ONBOARD, LinkSpec, ServeConfig  # noqa: E402
+from simlink.harness.serve import (  # noqa: E402
+    NORMAL,
+    ONBOARD,
+    LinkSpec,
+    ServeConfig,
+    build_server,  # noqa: E402
+)
 
 
 def _recv(conn, kind, timeout_s=2.0, cond=None):

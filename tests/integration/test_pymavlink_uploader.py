@@ -8,10 +8,10 @@ import math
 
 from simlink_fixtures import serve, wait_for
 
-from mission.mavlink import link
-from mission.fly import mission_client
-from mission.mavlink.missionitem import MissionItem
 from mission.export.qgcplan import QgcPlan
+from mission.fly import mission_client
+from mission.mavlink import link
+from mission.mavlink.missionitem import MissionItem
 
 KEY = bytes(range(100, 132))
 

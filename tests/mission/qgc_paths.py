@@ -1,7 +1,7 @@
 """Test helper: a covering, collision-free dense path for a scenario without the optimiser.
 
-Nearest-neighbour POI order from the start, geodesic legs (``mission.world.geodesic``, which keep the
-safety distance), densified to 5 cm. Cached per scenario file: several test modules share it.
+Nearest-neighbour POI order from the start, geodesic legs (``mission.world.geodesic``, which keep
+the safety distance), densified to 5 cm. Cached per scenario file: several test modules share it.
 """
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mission.world.geodesic import shortest_paths
 from mission.scenario.model import Scenario
 from mission.smooth.verify import densify
+from mission.world.geodesic import shortest_paths
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 

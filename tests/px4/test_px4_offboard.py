@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 
 from mission.cli.main import main
-from mission.mavlink.flightclock import VehicleClock
 from mission.fly.offboard import FlyConfig, OffboardFlight, Outcome, PreflightError
+from mission.fly.vehicle import VehicleLink, open_connection
+from mission.mavlink.flightclock import VehicleClock
 from mission.pipeline.run import plan
 from mission.scenario.model import Scenario
-from mission.fly.vehicle import VehicleLink, open_connection
 
 SPEED_FACTOR = float(os.environ.get("PX4_SIM_SPEED_FACTOR", "5"))  # as conftest.py
 

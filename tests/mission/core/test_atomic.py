@@ -174,7 +174,8 @@ def test_a_killed_writer_leaves_a_stage_the_next_run_removes(tmp_path):
     import sys
 
     out = tmp_path / "out"
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(
+        os.path.abspath(__file__)))))
     env = dict(os.environ, PYTHONPATH=root)
     r = subprocess.run([sys.executable, "-c", _KILLED_WRITER, str(out)], env=env, timeout=60)
     assert r.returncode == -9

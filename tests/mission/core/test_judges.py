@@ -1,17 +1,17 @@
 """Every geometric judge fails a NaN distance, and all of them agree on random polygons.
 
 The judges: scenario validation and placement (``mission.scenario.model``), the world map
-(``mission.world.worldmap``), verification (``mission.smooth.verify``), the flown clearance of the flight
-report (``mission.fly.flyreport.flown_clearance``) and simlink's collision check
-(``simlink.vehicle.collision``). A repeated vertex once made a polygon's distance NaN everywhere and every
-one of them let the obstacle vanish (issue 12). Here each is fed NaN-producing geometry directly
-(validation would refuse it first), then the property test draws star-shaped polygons, degenerate
-ones included (closed ring, repeated vertex, flat, NaN vertex, swapped vertices), and probe points,
-and checks every judge against an independent oracle (winding number and point-segment distances
-written here) with the threshold they share: the airframe radius, used as the safety distance.
-The world map agrees within two cells; its paper (centre-inside) rule is held to that only for
-rings validation accepts, as it cannot see a zero-width ring between cell centres (``cover=True``,
-checked on every ring, can).
+(``mission.world.worldmap``), verification (``mission.smooth.verify``), the flown clearance of the
+flight report (``mission.fly.flyreport.flown_clearance``) and simlink's collision check
+(``simlink.vehicle.collision``). A repeated vertex once made a polygon's distance NaN everywhere and
+every one of them let the obstacle vanish (issue 12). Here each is fed NaN-producing geometry
+directly (validation would refuse it first), then the property test draws star-shaped polygons,
+degenerate ones included (closed ring, repeated vertex, flat, NaN vertex, swapped vertices), and
+probe points, and checks every judge against an independent oracle (winding number and point-segment
+distances written here) with the threshold they share: the airframe radius, used as the safety
+distance. The world map agrees within two cells; its paper (centre-inside) rule is held to that only
+for rings validation accepts, as it cannot see a zero-width ring between cell centres
+(``cover=True``, checked on every ring, can).
 """
 
 from __future__ import annotations
@@ -25,9 +25,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mission.core.errors import ScenarioError
-from mission.fly.flyreport import flown_clearance
 from mission.core.frames import enu_to_ned
 from mission.core.geometry import Polygon, clearance
+from mission.fly.flyreport import flown_clearance
 from mission.scenario.model import AIRFRAME_RADIUS_M, Poi, Scenario, check_placement
 from mission.smooth.verify import verify_path
 from mission.world.worldmap import WorldMap

@@ -11,15 +11,15 @@ from qgc_paths import bundled, dense_path
 
 from mission.core.errors import PlanningError, ScenarioError
 from mission.core.geometry import segment_samples, signed_distance
-from mission.scenario.model import Scenario
-from mission.scenario.sitegen import random_site
-from mission.smooth.verify import verify_path
 from mission.export.waypoints import (
     MAX_ACCEPTANCE_M,
     MIN_ACCEPTANCE_M,
     POI_MIN_ACCEPTANCE_M,
     thin_path,
 )
+from mission.scenario.model import Scenario
+from mission.scenario.sitegen import random_site
+from mission.smooth.verify import verify_path
 
 
 def _exact_min_m(sc: Scenario, a, b, spacing_m: float = 0.01) -> float:

@@ -1,5 +1,6 @@
-"""Photo counting from the vehicle's messages (``mission.fly.camerafeed``), with the message sequences
-PX4 SITL sends (measured): stock (forwarded DO_DIGICAM_CONTROL, re-sent with confirmation 1..3)
+"""Photo counting from the vehicle's messages (``mission.fly.camerafeed``), with the message
+sequences PX4 SITL sends (measured): stock (forwarded DO_DIGICAM_CONTROL, re-sent with confirmation
+1..3)
 and with its camera trigger on (CAMERA_TRIGGER + CAMERA_IMAGE_CAPTURED)."""
 
 from __future__ import annotations

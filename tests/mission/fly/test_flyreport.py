@@ -12,12 +12,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mission.fly.flyreport import build_report, write_flight
 from mission.core.frames import enu_to_ned
+from mission.fly.flyreport import build_report, write_flight
 from mission.fly.offboard import FlightRecord, Outcome, SetpointTiming
+from mission.fly.vehicle import VehicleLink
 from mission.scenario.model import Scenario
 from mission.timing.trajectory import build_table
-from mission.fly.vehicle import VehicleLink
 
 MISSIONS = Path(__file__).resolve().parents[3] / "missions"
 SMALL = Scenario.from_file(MISSIONS / "small.json")

@@ -14,9 +14,9 @@ import pytest
 from qgc_paths import bundled
 
 import mission.cli.main as cli
+from mission.export.qgcplan import PlanOptions, QgcPlan, export_plan
 from mission.fly.missioncheck import MissionItemError, check_items, check_plan
 from mission.mavlink.missionitem import MissionItem
-from mission.export.qgcplan import PlanOptions, QgcPlan, export_plan
 
 LAT, LON = 225431452, 1140579486
 

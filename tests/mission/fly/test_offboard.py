@@ -13,7 +13,6 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from simlink.harness.inprocess import SimVehicle
 from mission.core.frames import enu_to_ned, yaw_enu_to_ned
 from mission.fly.offboard import (
     FlyConfig,
@@ -23,9 +22,10 @@ from mission.fly.offboard import (
     PreflightError,
     SetpointTiming,
 )
+from mission.fly.vehicle import TlogWriter, VehicleLink, open_connection, px4_mode_name
 from mission.pipeline.run import plan
 from mission.scenario.model import Scenario
-from mission.fly.vehicle import TlogWriter, VehicleLink, open_connection, px4_mode_name
+from simlink.harness.inprocess import SimVehicle
 
 MISSIONS = Path(__file__).resolve().parents[3] / "missions"
 

@@ -1,4 +1,5 @@
-"""mission.mavlink.link: URL parsing (the one place), MAVLink 2 selection, heartbeat wait and timeout."""
+"""mission.mavlink.link: URL parsing (the one place), MAVLink 2 selection, heartbeat wait and
+timeout."""
 
 from __future__ import annotations
 

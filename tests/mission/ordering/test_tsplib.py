@@ -8,7 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mission.ordering.tsplib import TsplibError, TsplibInstance, euc2d_matrix, read_tour, tour_length_rounded
+from mission.ordering.tsplib import (
+    TsplibError,
+    TsplibInstance,
+    euc2d_matrix,
+    read_tour,
+    tour_length_rounded,
+)
 
 DATA = Path(__file__).resolve().parents[3] / "bench" / "data"
 OPTIMA = {k: v for k, v in json.loads((DATA / "optima.json").read_text()).items()

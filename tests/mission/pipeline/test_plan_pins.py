@@ -69,8 +69,8 @@ def test_bundled_scenario_plans_as_pinned(name: str) -> None:
 
 def _write() -> None:
     data = {
-        "note": "Written by tests/mission/pipeline/test_plan_pins.py --write from the planner at the time; "
-                "regenerate only when a plan is meant to change.",
+        "note": "Written by tests/mission/pipeline/test_plan_pins.py --write from the planner "
+                "at the time; regenerate only when a plan is meant to change.",
         "scenarios": {name: _plan_values(name) for name in SCENARIOS},
     }
     text = json.dumps(data, indent=1)

@@ -14,8 +14,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from matplotlib.image import imread
 
-from mission.plots import figures
 from mission.core.geometry import signed_distance
+from mission.plots import figures
 from mission.scenario.model import Scenario
 from mission.scenario.sitegen import random_site
 

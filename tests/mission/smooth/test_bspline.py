@@ -8,8 +8,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import BSpline as ScipyBSpline
 
-from mission.smooth.bspline import BSpline, SplineError, clamped_uniform_knots
 from mission.core.errors import MissionError
+from mission.smooth.bspline import BSpline, SplineError, clamped_uniform_knots
 
 degrees = st.integers(min_value=3, max_value=6)
 

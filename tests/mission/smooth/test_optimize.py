@@ -12,12 +12,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.optimize._numdiff import approx_derivative
 
-from mission.smooth.bspline import BSpline
 from mission.core.errors import MissionError, PlanningError
-from mission.world.geodesic import shortest_paths
 from mission.core.geometry import clearance
-from mission.smooth.optimize import _RepairState, initial_spline, optimize_path, sample_curve
 from mission.ordering import order_pois
+from mission.scenario.model import Scenario
+from mission.scenario.sitegen import random_site
+from mission.smooth.bspline import BSpline
+from mission.smooth.optimize import _RepairState, initial_spline, optimize_path, sample_curve
 from mission.smooth.residuals import (
     MIN_PARAM_SPEED,
     PathProblem,
@@ -25,9 +26,8 @@ from mission.smooth.residuals import (
     _smoothness_operator,
     speed_target,
 )
-from mission.scenario.model import Scenario
-from mission.scenario.sitegen import random_site
 from mission.smooth.verify import densify, verify_path
+from mission.world.geodesic import shortest_paths
 from mission.world.worldmap import WorldMap
 
 MISSIONS = Path(__file__).resolve().parents[3] / "missions"

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mission.smooth.bspline import BSpline
 from mission.core.errors import MissionError
+from mission.smooth.bspline import BSpline
 from mission.smooth.path import ArcLengthPath, PathError
 
 

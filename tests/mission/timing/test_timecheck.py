@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from mission.scenario.model import Scenario
-from mission.timing.timecheck import check_trajectory_csv
 from mission.timing.jerk_limited import time_flight
+from mission.timing.timecheck import check_trajectory_csv
 from mission.timing.trajectory import CSV_COLUMNS
 
 

@@ -13,13 +13,13 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from timing_cases import figure_eight, scenario
 
-from mission.smooth.bspline import BSpline
 from mission.core.errors import MissionError, PlanningError, ScenarioError
-from mission.smooth.path import ArcLengthPath
-from mission.timing.profile1d import max_reachable_m_s, min_distance_m, ruckig_segment
 from mission.scenario.model import Scenario
-from mission.timing.timecheck import check_trajectory_csv
+from mission.smooth.bspline import BSpline
+from mission.smooth.path import ArcLengthPath
 from mission.timing.jerk_limited import TimingConfig, lower_bound_s, time_flight, time_path
+from mission.timing.profile1d import max_reachable_m_s, min_distance_m, ruckig_segment
+from mission.timing.timecheck import check_trajectory_csv
 from mission.timing.trajectory import Trajectory
 
 MISSIONS = Path(__file__).resolve().parents[3] / "missions"

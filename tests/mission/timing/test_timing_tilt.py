@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 from timing_cases import figure_eight, scenario
 
 from mission.core.errors import PlanningError, ScenarioError
-from mission.smooth.path import ArcLengthPath
 from mission.scenario.model import Scenario, VehicleLimits
+from mission.smooth.path import ArcLengthPath
 from mission.timing.jerk_limited import time_flight
 
 G = 9.80665

@@ -11,8 +11,8 @@ from timing_cases import figure_eight, scenario
 
 from mission.smooth.bspline import BSpline
 from mission.smooth.path import ArcLengthPath
-from mission.timing.timecheck import check_trajectory_csv
 from mission.timing.jerk_limited import TimingConfig, time_flight
+from mission.timing.timecheck import check_trajectory_csv
 from mission.timing.trajectory import Trajectory
 
 TOPP = TimingConfig(method="topp")

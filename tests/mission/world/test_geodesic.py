@@ -12,10 +12,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from mission.core.errors import ScenarioError
-from mission.world.geodesic import MARGIN_M, check_reachable, shortest_paths
 from mission.core.geometry import clearance, segment_samples
 from mission.scenario.model import Scenario
 from mission.scenario.sitegen import random_site
+from mission.world.geodesic import MARGIN_M, check_reachable, shortest_paths
 
 MISSIONS = Path(__file__).parents[3] / "missions"
 

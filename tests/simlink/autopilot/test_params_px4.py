@@ -8,7 +8,6 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from simlink.errors import ParameterError
 from simlink.autopilot.params_px4 import (
     MAV_PARAM_TYPE_INT32,
     MAV_PARAM_TYPE_REAL32,
@@ -18,6 +17,7 @@ from simlink.autopilot.params_px4 import (
     decode_bytewise,
     encode_bytewise,
 )
+from simlink.errors import ParameterError
 
 
 def test_px4_defaults_and_types() -> None:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from simlink.harness.clock import LockstepClock, RealTimeClock
 from simlink.errors import ParameterError
+from simlink.harness.clock import LockstepClock, RealTimeClock
 
 
 class _Wall:

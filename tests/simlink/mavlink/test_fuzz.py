@@ -12,8 +12,7 @@ from mavlink_client import Client
 from pymavlink.dialects.v20 import common as m2
 
 from mission.scenario.model import Scenario
-from simlink.harness.serve import build_server
-from simlink.harness.serve import LinkSpec, ServeConfig
+from simlink.harness.serve import LinkSpec, ServeConfig, build_server
 
 SMALL = Path(__file__).resolve().parents[3] / "missions" / "small.json"
 

@@ -9,10 +9,10 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as m2
 
+from simlink.autopilot.params_px4 import ParamStore
 from simlink.mavlink.codec import Codec
 from simlink.mavlink.param_server import ParamServer, decode_value, encode_value
 from simlink.mavlink.routing import ListOutbox
-from simlink.autopilot.params_px4 import ParamStore
 
 GCS = Codec(255, 190)
 

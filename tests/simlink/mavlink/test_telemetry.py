@@ -15,8 +15,8 @@ from simlink.mavlink import telemetry as tm
 from simlink.mavlink.battery import Battery
 from simlink.mavlink.codec import Codec
 from simlink.mavlink.heartbeat import heartbeat, statustext
-from simlink.mavlink.telemetry import Snapshot, StreamScheduler, Telemetry
 from simlink.mavlink.px4_modes import FlightMode
+from simlink.mavlink.telemetry import Snapshot, StreamScheduler, Telemetry
 
 ORIGIN = GeoOrigin(47.3977, 8.5456, 12.0)
 

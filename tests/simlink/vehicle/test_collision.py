@@ -10,9 +10,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mission.core.geometry import Circle, Polygon
+from simlink.errors import ParameterError
 from simlink.vehicle.collision import CollisionChecker, Crash
 from simlink.vehicle.dynamics import VehicleState
-from simlink.errors import ParameterError
 from simlink.vehicle.sim import Simulation
 
 # ENU: a pole at x = 10 east, y = 0; a wall east of x = 20, spanning y in [-5, 5]

@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from simlink.errors import ParameterError
 from simlink.vehicle.dynamics import (
     Disturbance,
     VehicleState,
@@ -20,7 +21,6 @@ from simlink.vehicle.dynamics import (
     rk4_flat,
     rk4_step,
 )
-from simlink.errors import ParameterError
 from simlink.vehicle.params import PAPER_QUAD, VehicleParams
 from simlink.vehicle.sim import Simulation
 
