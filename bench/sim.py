@@ -37,13 +37,13 @@ sys.path.insert(0, str(ROOT))
 
 from mission.scenario.model import Scenario  # noqa: E402
 from mission.timing.trajectory import Trajectory  # noqa: E402
+from simlink.airframe.dynamics import VehicleState  # noqa: E402
+from simlink.airframe.params import PAPER_QUAD  # noqa: E402
+from simlink.airframe.wind import WindConfig  # noqa: E402
 from simlink.control import DEFAULT_GAINS, Setpoint  # noqa: E402
-from simlink.vehicle.dynamics import VehicleState  # noqa: E402
 from simlink.vehicle.flight import fly_trajectory, tilt_over_plan_deg  # noqa: E402
-from simlink.vehicle.params import PAPER_QUAD  # noqa: E402
 from simlink.vehicle.sim import Simulation  # noqa: E402
 from simlink.vehicle.trajectories import takeoff_circle_land  # noqa: E402
-from simlink.vehicle.wind import WindConfig  # noqa: E402
 
 RATES_HZ = (250, 500, 1000, 2000)
 SIM_S = 20.0

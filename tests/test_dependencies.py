@@ -5,7 +5,9 @@
   exceptions below, which may only shrink;
 - no two modules import each other, directly or round a longer loop (every import counts:
   module level, inside functions and under ``TYPE_CHECKING``);
-- mission's folders form no loop either (``core`` <- ``scenario`` <- ... <- ``cli``).
+- the folders form no loop either: mission's ``core`` <- ``scenario`` <- ... <- ``cli``,
+  simlink's ``airframe`` <- ``control`` <- ``vehicle`` <- ``autopilot`` <- ``mavlink`` <-
+  ``harness`` <- ``cli``.
 
 A failure names the importing module, the module it imports and the line.
 """
@@ -173,11 +175,12 @@ def test_no_module_imports_itself_round_a_loop():
     assert not loops, "import cycles:\n" + "\n".join(_explain(c, FOUND) for c in loops)
 
 
-def test_mission_folders_depend_one_way():
-    mission = [i for i in FOUND
-               if i.importer.startswith("mission.") and i.imported.startswith("mission.")]
-    loops = cycles(_graph(mission, _folder))
-    assert not loops, "folder cycles:\n" + "\n".join(_explain(c, mission, _folder)
+@pytest.mark.parametrize("package", PACKAGES)
+def test_folders_depend_one_way(package):
+    inside = [i for i in FOUND if i.importer.startswith(package + ".")
+              and i.imported.startswith(package + ".")]
+    loops = cycles(_graph(inside, _folder))
+    assert not loops, "folder cycles:\n" + "\n".join(_explain(c, inside, _folder)
                                                      for c in loops)
 
 

@@ -56,7 +56,7 @@ class Poi:
 
 
 #: The airframe's radius about its centre, m: simlink's collision sphere
-#: (``simlink.vehicle.params``: arm 0.15 m + a 0.1 m propeller). Clearances are measured from the
+#: (``simlink.airframe.params``: arm 0.15 m + a 0.1 m propeller). Clearances are measured from the
 #: vehicle's *centre*, so ``vehicle.safety_distance_m`` must be at least this: a plan that keeps its
 #: verified clearance keeps the airframe off every obstacle (docs/plan.md "What the clearance
 #: guarantees").
@@ -78,7 +78,7 @@ class VehicleLimits:
     #: is 45 deg); the timing stage keeps |a_h + drag_per_mass v_h| <= g tan(max_tilt).
     max_tilt_deg: float = 45.0
     #: horizontal linear drag over mass (1/s) the tilt budget allows for: simlink's airframe,
-    #: 0.08 N s/m on 0.5 kg (``simlink/vehicle/params.py``); 0 for the paper's drag-free model.
+    #: 0.08 N s/m on 0.5 kg (``simlink/airframe/params.py``); 0 for the paper's drag-free model.
     drag_per_mass_1_s: float = 0.16
 
     def tilt_accel_m_s2(self, gravity_m_s2: float = 9.80665) -> float:

@@ -28,7 +28,7 @@ from simlink.autopilot.offboard import (
     ProofOfLife,
     setpoint_from_type_mask,
 )
-from simlink.mavlink.px4_modes import FlightMode
+from simlink.autopilot.px4_modes import FlightMode
 
 __all__ = [
     "ARM_FORCE_MAGIC", "ArmedChanged", "Autopilot", "CommandOutcome", "CurrentChanged", "Event",

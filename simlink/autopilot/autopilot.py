@@ -62,7 +62,7 @@ from simlink.autopilot.motion import YawSlew
 from simlink.autopilot.offboard import OffboardSetpoint, ProofOfLife
 from simlink.control import Setpoint
 from simlink.autopilot.params_px4 import ParamStore
-from simlink.mavlink.px4_modes import FlightMode, ModeError, decode_do_set_mode
+from simlink.autopilot.px4_modes import FlightMode, ModeError, decode_do_set_mode
 
 log = logging.getLogger(__name__)
 

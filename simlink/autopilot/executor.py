@@ -48,7 +48,7 @@ from simlink.autopilot.modes import (
 )
 from simlink.autopilot.motion import Brake, Leg, MotionSample, leg_between
 from simlink.errors import SimlinkError
-from simlink.mavlink.px4_modes import FlightMode
+from simlink.autopilot.px4_modes import FlightMode
 
 log = logging.getLogger(__name__)
 

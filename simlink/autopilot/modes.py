@@ -24,7 +24,7 @@ from simlink.autopilot.events import CurrentChanged, Event, MissionState, Photo
 from simlink.autopilot.mission_store import MissionStore
 from simlink.autopilot.motion import Brake, Descent, Leg, Limits, MotionSample, leg_between
 from simlink.autopilot.params_px4 import ParamStore
-from simlink.mavlink.px4_modes import FlightMode
+from simlink.autopilot.px4_modes import FlightMode
 
 PHASE_GROUND = "ground"
 PHASE_TAKEOFF = "takeoff"

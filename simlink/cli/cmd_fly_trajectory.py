@@ -17,10 +17,10 @@ from pathlib import Path
 from mission.core.frames import enu_to_ned, yaw_enu_to_ned
 from mission.scenario.model import Scenario
 from mission.timing.trajectory import Trajectory
+from simlink.airframe.wind import WindConfig
 from simlink.vehicle.flight import Outcome, fly_trajectory
 from simlink.vehicle.flightlog import write_flight_log
 from simlink.vehicle.sim import Simulation
-from simlink.vehicle.wind import WindConfig
 
 log = logging.getLogger(__name__)
 

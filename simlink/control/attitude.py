@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import math
 
+from simlink.airframe.params import VehicleParams
 from simlink.control.gains import Gains
-from simlink.vehicle.params import VehicleParams
 
 Quat = tuple[float, float, float, float]
 

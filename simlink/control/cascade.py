@@ -4,19 +4,19 @@ position P -> velocity PID -> acceleration (+ feed-forward) -> thrust vector and
 limit) -> quaternion attitude P -> body-rate PID -> mixer -> rotor speeds. Every stage runs at the
 control rate (default 250 Hz, PX4's attitude rate). State (integrators, heading setpoint) lives
 here; the vehicle state comes in as the dynamics' flat tuple (NED, see
-``simlink.vehicle.dynamics``).
+``simlink.airframe.dynamics``).
 """
 
 from __future__ import annotations
 
 import math
 
+from simlink.airframe.params import PAPER_QUAD, VehicleParams
 from simlink.control.attitude import AttitudeControl, RateControl
 from simlink.control.gains import DEFAULT_GAINS, Gains
 from simlink.control.mixer import Mixer
 from simlink.control.position import PositionControl, thrust_to_attitude
 from simlink.control.setpoint import Setpoint
-from simlink.vehicle.params import PAPER_QUAD, VehicleParams
 
 
 def _wrap(a: float) -> float:

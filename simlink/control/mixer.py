@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from simlink.vehicle.params import VehicleParams
+from simlink.airframe.params import VehicleParams
 
 
 class Mixer:

@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import math
 
+from simlink.airframe.params import VehicleParams
 from simlink.control.gains import Gains
 from simlink.control.setpoint import Setpoint
-from simlink.vehicle.params import VehicleParams
 
 _NAN = float("nan")
 

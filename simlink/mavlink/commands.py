@@ -27,7 +27,7 @@ from simlink.autopilot import takeoff_height_from_param7
 from simlink.autopilot.events import CommandOutcome, MavResult
 from simlink.mavlink.heartbeat import statustext
 from simlink.mavlink.routing import Outbox, finite_or, int_or
-from simlink.mavlink.px4_modes import ModeError, decode_do_set_mode
+from simlink.autopilot.px4_modes import ModeError, decode_do_set_mode
 
 log = logging.getLogger(__name__)
 

@@ -23,7 +23,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from mission.core.frames import ned_to_enu
 from mission.core.geodesy import GeoOrigin
 from simlink.mavlink.battery import Battery
-from simlink.mavlink.px4_modes import FlightMode
+from simlink.autopilot.px4_modes import FlightMode
 
 M = mavlink2
 HEARTBEAT = M.MAVLINK_MSG_ID_HEARTBEAT

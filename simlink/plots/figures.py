@@ -15,9 +15,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mission.core.frames import enu_to_ned, yaw_enu_to_ned
+from simlink.airframe.params import PAPER_QUAD, VehicleParams
 from simlink.control.position import thrust_to_attitude
 from simlink.vehicle.flight import FlightLog, Planned
-from simlink.vehicle.params import PAPER_QUAD, VehicleParams
 
 _BLUE = "#1f5fbf"
 _RED = "#d62728"

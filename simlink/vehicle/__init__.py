@@ -1,3 +1,3 @@
-"""The simulated airframe: dynamics, parameters, wind, collision, the stepped vehicle and closed-
-loop flight without MAVLink.
+"""The simulated vehicle: the airframe with its flight controller, stepped at a fixed rate;
+closed-loop flight without MAVLink.
 """

@@ -32,11 +32,11 @@ from mission.core.frames import (
     yaw_rate_enu_to_ned,
 )
 from mission.timing.trajectory import TrajectorySamples
+from simlink.airframe.collision import Crash
+from simlink.airframe.dynamics import STATE_SIZE
+from simlink.airframe.params import VehicleParams
 from simlink.control import Setpoint
 from simlink.errors import ParameterError
-from simlink.vehicle.collision import Crash
-from simlink.vehicle.dynamics import STATE_SIZE
-from simlink.vehicle.params import VehicleParams
 from simlink.vehicle.sim import Simulation
 
 log = logging.getLogger(__name__)

@@ -23,10 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from mission.core.frames import enu_to_ned
 from mission.core.geometry import Obstacle
-from simlink.control import DEFAULT_GAINS, Controller, Gains, Setpoint
-from simlink.errors import ParameterError
-from simlink.vehicle.collision import CollisionChecker, Crash
-from simlink.vehicle.dynamics import (
+from simlink.airframe.collision import CollisionChecker, Crash
+from simlink.airframe.dynamics import (
     VehicleState,
     constants,
     euler_flat,
@@ -34,8 +32,10 @@ from simlink.vehicle.dynamics import (
     rk4_flat,
     tilt_flat,
 )
-from simlink.vehicle.params import PAPER_QUAD, VehicleParams
-from simlink.vehicle.wind import WindConfig, WindModel
+from simlink.airframe.params import PAPER_QUAD, VehicleParams
+from simlink.airframe.wind import WindConfig, WindModel
+from simlink.control import DEFAULT_GAINS, Controller, Gains, Setpoint
+from simlink.errors import ParameterError
 
 if TYPE_CHECKING:
     from mission.scenario.model import Scenario
@@ -128,7 +128,7 @@ class Simulation:
 
     @property
     def flat_state(self) -> tuple[float, ...]:
-        """The 17-float state (``simlink.vehicle.dynamics`` layout), cheaper than :attr:`state`."""
+        """The 17-float state (``simlink.airframe.dynamics`` layout), cheaper than :attr:`state`."""
         return tuple(self._s)
 
     @property

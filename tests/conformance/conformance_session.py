@@ -26,7 +26,7 @@ from pymavlink.dialects.v20 import common as mav
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "integration"))
 from mission_safety_session import Session  # noqa: E402
 
-from simlink.mavlink.px4_modes import FlightMode  # noqa: E402
+from simlink.autopilot.px4_modes import FlightMode  # noqa: E402
 
 #: the messages whose rates the report compares (per link)
 RATE_MESSAGES = ("HEARTBEAT", "SYS_STATUS", "EXTENDED_SYS_STATE", "ATTITUDE",

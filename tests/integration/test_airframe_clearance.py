@@ -18,8 +18,8 @@ from mission.cli.main import main
 from mission.fly.flyreport import flown_clearance
 from mission.pipeline.run import plan
 from mission.scenario.model import AIRFRAME_RADIUS_M, Scenario
+from simlink.airframe.params import PAPER_QUAD
 from simlink.vehicle.flight import Outcome, fly_trajectory
-from simlink.vehicle.params import PAPER_QUAD
 from simlink.vehicle.sim import Simulation
 
 

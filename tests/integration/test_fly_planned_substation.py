@@ -16,10 +16,10 @@ import pytest
 
 from mission.pipeline.run import plan
 from mission.scenario.model import Scenario
+from simlink.airframe.params import PAPER_QUAD
+from simlink.airframe.wind import WindConfig
 from simlink.vehicle.flight import Outcome, fly_trajectory, tilt_over_plan_deg
-from simlink.vehicle.params import PAPER_QUAD
 from simlink.vehicle.sim import Simulation
-from simlink.vehicle.wind import WindConfig
 
 pytestmark = pytest.mark.slow  # loopback flights: 6 s each + 6 s setup
 

@@ -14,8 +14,8 @@ import pytest
 import mission.cli.cmd_fly as cmd_fly
 from mission.cli.main import build_parser, main
 from mission.scenario.model import Scenario
+from simlink.airframe.params import PAPER_QUAD
 from simlink.harness import inprocess
-from simlink.vehicle.params import PAPER_QUAD
 
 ROOT = Path(__file__).resolve().parents[2]
 

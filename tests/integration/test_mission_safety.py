@@ -30,7 +30,7 @@ from mission_safety_session import (
 from simlink_fixtures import serve
 
 from mission.mavlink.link import open_link
-from simlink.mavlink.px4_modes import FlightMode
+from simlink.autopilot.px4_modes import FlightMode
 
 SPEED = 5.0
 

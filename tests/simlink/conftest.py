@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from simlink.airframe.dynamics import VehicleState
+from simlink.airframe.params import PAPER_QUAD
 from simlink.control import Setpoint
-from simlink.vehicle.dynamics import VehicleState
-from simlink.vehicle.params import PAPER_QUAD
 from simlink.vehicle.sim import Simulation
 
 

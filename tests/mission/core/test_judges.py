@@ -3,7 +3,7 @@
 The judges: scenario validation and placement (``mission.scenario.model``), the world map
 (``mission.world.worldmap``), verification (``mission.smooth.verify``), the flown clearance of the
 flight report (``mission.fly.flyreport.flown_clearance``) and simlink's collision check
-(``simlink.vehicle.collision``). A repeated vertex once made a polygon's distance NaN everywhere and
+(``simlink.airframe.collision``). A repeated vertex once made a polygon's distance NaN everywhere and
 every one of them let the obstacle vanish (issue 12). Here each is fed NaN-producing geometry
 directly (validation would refuse it first), then the property test draws star-shaped polygons,
 degenerate ones included (closed ring, repeated vertex, flat, NaN vertex, swapped vertices), and
@@ -31,7 +31,7 @@ from mission.fly.flyreport import flown_clearance
 from mission.scenario.model import AIRFRAME_RADIUS_M, Poi, Scenario, check_placement
 from mission.smooth.verify import verify_path
 from mission.world.worldmap import WorldMap
-from simlink.vehicle.collision import CollisionChecker
+from simlink.airframe.collision import CollisionChecker
 
 T = AIRFRAME_RADIUS_M  # the shared threshold: safety distance = airframe radius
 STEP = 0.1  # world map grid step in the property test

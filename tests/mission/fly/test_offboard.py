@@ -130,7 +130,7 @@ def test_link_cut_ends_in_the_vehicle_failsafe_without_hanging(rig, small):
 def test_pilot_leaving_offboard_stops_the_stream(rig, small):
     sc, traj = small
     srv = rig.sim.server
-    from simlink.mavlink.px4_modes import FlightMode
+    from simlink.autopilot.px4_modes import FlightMode
 
     def pilot(info):
         if info["phase"] == "fly" and info["t_s"] >= 5.0 and srv.ap.mode.name == "OFFBOARD":

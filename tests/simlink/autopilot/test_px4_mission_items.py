@@ -7,7 +7,7 @@ import numpy as np
 from autopilot_harness import ORIGIN, Flight, item_at
 
 from simlink.autopilot.events import ItemReached, Photo
-from simlink.mavlink.px4_modes import FlightMode
+from simlink.autopilot.px4_modes import FlightMode
 
 
 def _fly(items, params=None, timeout_s=120.0) -> Flight:

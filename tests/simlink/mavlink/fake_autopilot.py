@@ -11,8 +11,8 @@ from __future__ import annotations
 from simlink.autopilot.events import CommandOutcome, MavResult, Severity, StatusText
 from simlink.autopilot.mission_store import MissionStore
 from simlink.autopilot.params_px4 import ParamStore
+from simlink.autopilot.px4_modes import FlightMode
 from simlink.control import Setpoint
-from simlink.mavlink.px4_modes import FlightMode
 
 
 class FakeAutopilot:

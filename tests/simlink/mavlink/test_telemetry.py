@@ -11,11 +11,11 @@ from pymavlink.dialects.v20 import common as m2
 
 from mission.core.frames import ned_to_enu
 from mission.core.geodesy import GeoOrigin
+from simlink.autopilot.px4_modes import FlightMode
 from simlink.mavlink import telemetry as tm
 from simlink.mavlink.battery import Battery
 from simlink.mavlink.codec import Codec
 from simlink.mavlink.heartbeat import heartbeat, statustext
-from simlink.mavlink.px4_modes import FlightMode
 from simlink.mavlink.telemetry import Snapshot, StreamScheduler, Telemetry
 
 ORIGIN = GeoOrigin(47.3977, 8.5456, 12.0)

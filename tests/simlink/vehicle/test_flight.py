@@ -7,11 +7,11 @@ import pytest
 
 from mission.core.geometry import Circle
 from mission.scenario.model import Scenario
+from simlink.airframe.wind import WindConfig
 from simlink.errors import ParameterError
 from simlink.vehicle.flight import Outcome, fly_trajectory
 from simlink.vehicle.sim import Simulation
 from simlink.vehicle.trajectories import hops, takeoff_circle_land
-from simlink.vehicle.wind import WindConfig
 
 # 4 m/s on a 6 m circle: 2.7 m/s^2 centripetal, like the planner's 3 m/s^2 limit
 CIRCLE = takeoff_circle_land(speed_m_s=4.0, radius_m=6.0, yaw="travel")
@@ -103,8 +103,8 @@ def test_jerk_feed_forward_removes_most_of_the_lag():
 
 
 def test_tilt_over_plan_is_small_on_a_clean_trajectory():
+    from simlink.airframe.params import PAPER_QUAD
     from simlink.vehicle.flight import tilt_over_plan_deg
-    from simlink.vehicle.params import PAPER_QUAD
 
     r = fly_trajectory(Simulation(), CIRCLE)
     over = tilt_over_plan_deg(r, PAPER_QUAD)

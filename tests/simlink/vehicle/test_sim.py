@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from mission.scenario.model import Scenario
+from simlink.airframe.params import PAPER_QUAD
+from simlink.airframe.wind import WindConfig
 from simlink.control import Setpoint
 from simlink.errors import ParameterError
-from simlink.vehicle.params import PAPER_QUAD
 from simlink.vehicle.sim import Simulation, VehicleState
-from simlink.vehicle.wind import WindConfig
 
 
 def test_interface_attributes():

@@ -10,8 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from simlink.errors import ParameterError
-from simlink.vehicle.dynamics import (
+from simlink.airframe.dynamics import (
     Disturbance,
     VehicleState,
     constants,
@@ -21,7 +20,8 @@ from simlink.vehicle.dynamics import (
     rk4_flat,
     rk4_step,
 )
-from simlink.vehicle.params import PAPER_QUAD, VehicleParams
+from simlink.airframe.params import PAPER_QUAD, VehicleParams
+from simlink.errors import ParameterError
 from simlink.vehicle.sim import Simulation
 
 

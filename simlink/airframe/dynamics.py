@@ -29,8 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from simlink.airframe.params import VehicleParams
 from simlink.errors import ParameterError
-from simlink.vehicle.params import VehicleParams
 
 STATE_SIZE = 17
 

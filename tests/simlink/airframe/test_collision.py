@@ -10,9 +10,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mission.core.geometry import Circle, Polygon
+from simlink.airframe.collision import CollisionChecker, Crash
+from simlink.airframe.dynamics import VehicleState
 from simlink.errors import ParameterError
-from simlink.vehicle.collision import CollisionChecker, Crash
-from simlink.vehicle.dynamics import VehicleState
 from simlink.vehicle.sim import Simulation
 
 # ENU: a pole at x = 10 east, y = 0; a wall east of x = 20, spanning y in [-5, 5]
@@ -102,6 +102,6 @@ def test_a_nan_distance_is_a_hit_never_far_away(obstacle):
 
 def test_collision_sphere_is_the_planners_airframe_radius():
     from mission.scenario.model import AIRFRAME_RADIUS_M
-    from simlink.vehicle.params import VehicleParams
+    from simlink.airframe.params import VehicleParams
 
     assert VehicleParams().collision_radius_m == AIRFRAME_RADIUS_M

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from simlink.airframe.wind import WindConfig, WindModel
 from simlink.errors import ParameterError
-from simlink.vehicle.wind import WindConfig, WindModel
 
 
 def test_from_speed_direction_is_where_it_blows_from():

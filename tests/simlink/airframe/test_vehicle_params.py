@@ -6,8 +6,8 @@ import math
 
 import pytest
 
+from simlink.airframe.params import PAPER_QUAD, VehicleParams
 from simlink.errors import ParameterError, SimlinkError
-from simlink.vehicle.params import PAPER_QUAD, VehicleParams
 
 
 def test_paper_values_and_derived():

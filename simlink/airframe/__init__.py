@@ -1,0 +1,1 @@
+"""The simulated airframe's physics: rigid-body dynamics, parameters, wind, collision."""
