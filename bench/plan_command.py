@@ -3,7 +3,7 @@
 For each bundled scenario it runs, alternating, ``--repeat`` times each in a fresh process:
 
 - ``mission plan SCENARIO --out DIR --quiet`` (figures drawn by the figure worker while the
-  stages run, ``mission.figurejobs``), and
+  stages run, ``mission.plots.figurejobs``), and
 - the reference measured in the same run: the same plan with the figures drawn inline after
   planning (``plan()`` then ``write_outputs(figures=True)``, what the command did before),
 - ``--no-figures`` (the floor: planning and the data files alone),

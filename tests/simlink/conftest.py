@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
+from simlink.airframe.dynamics import VehicleState
+from simlink.airframe.params import PAPER_QUAD
 from simlink.control import Setpoint
-from simlink.dynamics import VehicleState
-from simlink.params import PAPER_QUAD
-from simlink.sim import Simulation
+from simlink.vehicle.sim import Simulation
 
 
 def hovering(alt_m: float = 5.0, settle_steps: int = 500, **kw) -> Simulation:
