@@ -80,10 +80,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="add the scenario's drag allowance (vehicle.drag_per_mass_1_s x velocity)"
                         " to the acceleration feed-forward; auto: on with --connect (PX4 does not "
                         "model drag), off with --sim (simlink's controller does)")
-    p.add_argument("--tracking-allowance-m", type=float, default=0.0, metavar="M",
+    p.add_argument("--tracking-allowance-m", default="auto", metavar="M",
                    help="plan with vehicle.safety_distance_m + M: the vehicle's measured "
                         "tracking error, so the clearance as flown keeps the safety distance "
-                        "(default 0; PX4 SIH: docs/px4.md)")
+                        f"(auto: {PX4_TRACKING_ALLOWANCE_M:g} with --connect, measured on PX4 "
+                        "SIH, docs/px4.md; 0 with --sim)")
     p.add_argument("--vehicle-params", metavar="FILE", default=None,
                    help="upload these autopilot parameters (QGroundControl .params file, e.g. "
                         "vehicles/px4-sih-paper-quad.params) before arming")
@@ -264,6 +265,7 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
         logging.getLogger().setLevel(logging.WARNING)
     say = _say(args.quiet)
     scenario = Scenario.from_file(args.scenario)
+    planned = with_allowance(scenario, _allowance(args))  # a bad allowance fails before planning
     config = FlyConfig(rate_hz=args.rate_hz, home_tolerance_m=args.home_tolerance_m,
                        tracking_limit_m=args.tracking_limit_m,
                        full_battery_endurance_s=args.battery_endurance_s,
@@ -276,8 +278,7 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     live = StageLine(sys.stderr, enabled=not args.quiet)
     try:
         with FigureWorker(DEFAULT_RATE_HZ) as figures:  # drawn while the stages run
-            result = plan(with_allowance(scenario, getattr(args, "tracking_allowance_m", 0.0)),
-                          yaw=args.yaw, progress=live, stages=figures)
+            result = plan(planned, yaw=args.yaw, progress=live, stages=figures)
             if result.trajectory is None:
                 raise MissionError("this build has no timing stage: nothing to fly")
             try:
@@ -310,12 +311,11 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
         if args.mode == "mission":
             from mission.missionfly import MissionFlight
 
-            record = MissionFlight(link, scenario, traj, result, clock, config,
-                                   progress).run()
+            flight = MissionFlight(link, scenario, traj, result, clock, config, progress)
         else:
             flight = OffboardFlight(link, scenario, traj, clock, config, progress)
-            flight.vehicle_params = vehicle_params
-            record = flight.run()
+        flight.vehicle_params = vehicle_params  # uploaded before arming, in either mode
+        record = flight.run()
         progress.done()
         facts = None
         if sim is None:
@@ -376,18 +376,50 @@ def observe_vehicle(link: VehicleLink, clock: Any, record: FlightRecord, config:
             "source": "the vehicle's own messages (HEARTBEAT, EXTENDED_SYS_STATE, STATUSTEXT)"}
 
 
+PX4_TRACKING_ALLOWANCE_M = 0.5
+"""``--tracking-allowance-m auto`` on a real autopilot [m]: PX4 SITL (SIH, paper airframe) flew
+up to 0.65 m off the straight legs in Mission mode and 1.0-1.6 m max off the timed trajectory in
+OFFBOARD where the plan kept 1.07-1.2 m; planned 0.5 m wider, the substation's flown clearance
+was >= 1.2 m in Mission mode (target: safety 1 m - 0.3 m), docs/px4.md."""
+
+COVERAGE_MARGIN_MAX = 0.6
+"""Most ``planner.coverage_margin`` an allowance raises it to (aim within 40 % of a radius)."""
+
+
 def with_allowance(scenario: Scenario, allowance_m: float) -> Scenario:
     """The scenario to plan: ``vehicle.safety_distance_m`` + ``allowance_m``, the tracking
     error measured for the vehicle (docs/px4.md), so that the clearance *as flown* keeps the
-    scenario's own safety distance. The flight is reported against the scenario as given."""
+    scenario's own safety distance; and each POI aimed at ``allowance_m`` deeper inside its disc
+    (``planner.coverage_margin`` + allowance / the smallest ``radius_m``, at most
+    ``COVERAGE_MARGIN_MAX``), so a track off by the allowance still passes - and a Mission-mode
+    photo is still taken - inside it (PX4 SITL, substation, allowance 0.5 m without this: one
+    photo 3.06 m from a 3 m POI planned at 2.4 m). The flight is reported against the scenario
+    as given."""
     if not (isinstance(allowance_m, int | float) and 0.0 <= allowance_m <= 5.0
             and math.isfinite(allowance_m)):
         raise ScenarioError.at("", "--tracking-allowance-m", allowance_m, "must be in [0, 5]")
     if allowance_m == 0.0:
         return scenario
-    v = scenario.vehicle
-    return replace(scenario, vehicle=replace(v, safety_distance_m=v.safety_distance_m
-                                             + float(allowance_m)))
+    v, pl = scenario.vehicle, scenario.planner
+    r_min = min((p.radius_m for p in scenario.pois), default=math.inf)
+    margin = min(COVERAGE_MARGIN_MAX, max(pl.coverage_margin,
+                                          pl.coverage_margin + float(allowance_m) / r_min))
+    return replace(scenario,
+                   vehicle=replace(v, safety_distance_m=v.safety_distance_m + float(allowance_m)),
+                   planner=replace(pl, coverage_margin=margin))
+
+
+def _allowance(args: argparse.Namespace) -> float:
+    """``--tracking-allowance-m`` [m]: a number, or ``auto`` = :data:`PX4_TRACKING_ALLOWANCE_M`
+    for a real autopilot (``--connect``), 0 for ``--sim`` (simlink tracks within 0.07 m)."""
+    value = getattr(args, "tracking_allowance_m", 0.0)
+    if value == "auto":
+        return 0.0 if args.sim else PX4_TRACKING_ALLOWANCE_M
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ScenarioError.at("", "--tracking-allowance-m", value,
+                               "must be a number in [0, 5] or 'auto'") from None
 
 
 def _drag_ff(args: argparse.Namespace, scenario: Scenario) -> float:
