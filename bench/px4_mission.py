@@ -35,15 +35,19 @@ from mission.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl  # noqa: E402
 from mission.scenario import Scenario  # noqa: E402
 
 
-def fly(scenario: Path, out: Path, *, px4: bool, speed: float) -> dict[str, Any]:
+def fly(scenario: Path, out: Path, *, px4: bool, speed: float, params: str | None = None,
+        boot: dict[str, float] | None = None, allowance: str = "auto") -> dict[str, Any]:
     """One Mission-mode flight; the flight report plus wall time."""
-    args = ["fly", str(scenario), "--mode", "mission", "--out", str(out), "--quiet"]
+    args = ["fly", str(scenario), "--mode", "mission", "--out", str(out), "--quiet",
+            "--tracking-allowance-m", allowance]
+    if params and px4:
+        args += ["--vehicle-params", params]
     t0 = time.perf_counter()
     if px4:
         sc = Scenario.from_file(scenario)
         lat, lon, alt = (float(v) for v in sc.origin.to_geodetic([*sc.start_m, 0.0]))
         sitl = Px4Sitl.from_env(home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
-                                params={**PAPER_QUAD_PARAMS, "TRIG_MODE": 1},
+                                params={**PAPER_QUAD_PARAMS, "TRIG_MODE": 1, **(boot or {})},
                                 speed_factor=speed)
         with sitl:
             rc = mission_main([*args, "--connect", sitl.api_url, "--speed", f"{speed:g}"])
@@ -81,19 +85,32 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--simlink", action="store_true", help="also fly each on simlink")
     ap.add_argument("--json", metavar="FILE", help="write every flight report here")
     ap.add_argument("--keep", metavar="DIR", help="keep each flight's output in DIR/NAME-VEHICLE")
+    ap.add_argument("--allowance", default="auto", metavar="M",
+                    help="mission fly --tracking-allowance-m (default auto: PX4's measured one "
+                         "on PX4, 0 on simlink)")
+    ap.add_argument("--repeat", type=int, default=1, help="fly each scenario this many times")
+    ap.add_argument("--vehicle-params", metavar="FILE",
+                    help="upload this PX4 profile before arming (mission fly --vehicle-params)")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="an extra PX4 parameter at boot")
     args = ap.parse_args(argv)
     print("| scenario | vehicle | outcome | items done | waypoints | photos (reported by) | "
           "POIs photographed | flown s | path distance RMSE / max m | max tilt deg | "
           "min clearance m | wall s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     reports = {}
+    boot = {k.strip(): float(v) for k, v in (kv.split("=", 1) for kv in args.set)}
     for name in args.scenarios:
         path = Path(name) if Path(name).exists() else ROOT / "missions" / name
-        for vehicle in (("px4", "simlink") if args.simlink else ("px4",)):
+        runs = [("px4", n) for n in range(args.repeat)] + ([("simlink", 0)] if args.simlink
+                                                           else [])
+        for vehicle, n in runs:
+            tag = f"{path.stem}-{vehicle}" + (f"-{n + 1}" if args.repeat > 1 else "")
             with tempfile.TemporaryDirectory() as d, contextlib.redirect_stderr(io.StringIO()):
-                out = Path(args.keep) / f"{path.stem}-{vehicle}" if args.keep else Path(d) / "o"
-                rep = fly(path, out, px4=vehicle == "px4", speed=args.speed)
-            reports[f"{path.stem}/{vehicle}"] = rep
+                out = Path(args.keep) / tag if args.keep else Path(d) / "o"
+                rep = fly(path, out, px4=vehicle == "px4", speed=args.speed,
+                          params=args.vehicle_params, boot=boot, allowance=args.allowance)
+            reports[tag] = rep
             print(row(path.stem, "PX4 SITL (SIH)" if vehicle == "px4" else "simlink", rep),
                   flush=True)
     if args.json:

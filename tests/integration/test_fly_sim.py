@@ -150,6 +150,8 @@ def test_threaded_simulator_at_speed(tmp_path):
     (["--sim", "--speed", "1e-300"], "--speed = 1e-300: must be in [0.05, 1000]"),
     (["--sim", "--tracking-limit-m", "nan"], "tracking_limit_m = nan"),
     (["--sim", "--battery-endurance-s", "-5"], "full_battery_endurance_s = -5"),
+    (["--sim", "--tracking-allowance-m", "wide"], "--tracking-allowance-m = 'wide'"),
+    (["--sim", "--tracking-allowance-m", "-1"], "--tracking-allowance-m = -1: must be in [0, 5]"),
 ])
 def test_bad_options_are_one_line_and_exit_2(argv, needle, tmp_path, capsys):
     out = tmp_path / "out"

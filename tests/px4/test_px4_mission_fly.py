@@ -1,6 +1,8 @@
-"""``mission fly small.json --mode mission`` on real PX4 SITL: the plan goes up (mission, fence,
+"""``mission fly SCENARIO --mode mission`` on real PX4 SITL: the plan goes up (mission, fence,
 rally; verified by download), PX4 flies it in Mission mode to the end (every item, one photo per
-POI as PX4's camera feedback reports it), returns, lands and disarms."""
+POI as PX4's camera feedback reports it), returns, lands and disarms - and the flown track keeps
+the safety distance - 0.3 m (issue 11) on the small site and on the substation's tight passages
+(planned with ``--tracking-allowance-m auto``, PX4's measured allowance)."""
 
 from __future__ import annotations
 
@@ -14,16 +16,27 @@ from mission.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ROOT / "missions" / "small.json"
+SUBSTATION = ROOT / "missions" / "substation.json"
 
 
 def test_small_flown_in_mission_mode_to_the_end(px4_factory, tmp_path, capsys):
-    sc = Scenario.from_file(SMALL)
+    _fly_to_the_end(SMALL, px4_factory, tmp_path, capsys)
+
+
+def test_substation_flown_in_mission_mode_keeps_its_clearance(px4_factory, tmp_path, capsys):
+    # 20 POIs, legs between buildings with 1.07-1.2 m to spare as planned without the
+    # allowance: PX4 flew 0.51-0.94 m from them then (docs/px4.md)
+    _fly_to_the_end(SUBSTATION, px4_factory, tmp_path, capsys)
+
+
+def _fly_to_the_end(path, px4_factory, tmp_path, capsys):
+    sc = Scenario.from_file(path)
     lat, lon, alt = (float(v) for v in sc.origin.to_geodetic([*sc.start_m, 0.0]))
     # TRIG_MODE 1: PX4's camera trigger on (SITL's TRIG_INTERFACE 3 = MAVLink), so PX4 reports
     # each photo with CAMERA_TRIGGER + CAMERA_IMAGE_CAPTURED
     sitl = px4_factory(lat, lon, alt, params={"TRIG_MODE": 1})
     out = tmp_path / "out"
-    rc = main(["fly", str(SMALL), "--mode", "mission", "--connect", sitl.api_url,
+    rc = main(["fly", str(path), "--mode", "mission", "--connect", sitl.api_url,
                "--speed", str(SPEED_FACTOR), "--out", str(out)])
     text = capsys.readouterr().out
     rep = json.loads((out / "flight" / "flight.json").read_text())
