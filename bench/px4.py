@@ -37,7 +37,12 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mission.cmd_fly import SimVehicle, observe_vehicle, with_allowance  # noqa: E402
+from mission.cmd_fly import (  # noqa: E402
+    PX4_TRACKING_ALLOWANCE_M,
+    SimVehicle,
+    observe_vehicle,
+    with_allowance,
+)
 from mission.flightclock import VehicleClock  # noqa: E402
 from mission.flyreport import build_report  # noqa: E402
 from mission.offboard import FlyConfig, OffboardFlight  # noqa: E402
@@ -71,8 +76,8 @@ def fly_sim(sc: Scenario, traj: Any) -> dict[str, Any]:
 
 
 def fly_px4(sc: Scenario, traj: Any, *, speed: float, drag_ff: bool, params_file: Path | None,
-            boot_params: dict[str, float], lead_s: float, acc_lead_s: float = 0.0
-            ) -> dict[str, Any]:
+            boot_params: dict[str, float], lead_s: float, acc_lead_s: float = 0.0,
+            swing_s2: tuple[float, float] = (0.0, 0.0)) -> dict[str, Any]:
     """A fresh PX4 SITL at the start; fly as ``mission fly --connect`` does."""
     params = dict(PAPER_QUAD_PARAMS)
     params.update(boot_params)
@@ -83,7 +88,8 @@ def fly_px4(sc: Scenario, traj: Any, *, speed: float, drag_ff: bool, params_file
         try:
             link = VehicleLink(conn, clock=clock)
             cfg = FlyConfig(drag_ff_1_s=sc.vehicle.drag_per_mass_1_s if drag_ff else 0.0,
-                            trim_streams=speed > 1.0, lead_s=lead_s, acc_lead_s=acc_lead_s)
+                            trim_streams=speed > 1.0, lead_s=lead_s, acc_lead_s=acc_lead_s,
+                            swing_comp_s2=swing_s2)
             fl = OffboardFlight(link, sc, traj, clock, cfg)
             if params_file is not None:
                 fl.vehicle_params = read_params(params_file)
@@ -128,11 +134,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="an extra PX4 parameter at boot (a variant of its own: 'set')")
     ap.add_argument("--lead-s", type=float, default=0.0)
-    ap.add_argument("--allowance", type=float, default=0.0, metavar="M",
-                    help="plan with safety distance + M (mission fly --tracking-allowance-m)")
+    ap.add_argument("--allowance", type=float, default=PX4_TRACKING_ALLOWANCE_M, metavar="M",
+                    help="plan with safety distance + M, both vehicles (default: what "
+                         "mission fly --connect plans with, --tracking-allowance-m auto)")
     ap.add_argument("--max-tilt-deg", type=float, default=None,
                     help="plan with this vehicle.max_tilt_deg instead of the scenario's")
     ap.add_argument("--acc-lead-s", type=float, default=0.0)
+    ap.add_argument("--swing", default="0,0", metavar="K_LAT,K_ALONG",
+                    help="swing pre-compensation gains [s^2] (mission.swingcomp)")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--no-sim", action="store_true", help="skip the simlink rows")
     ap.add_argument("--json", metavar="FILE")
@@ -146,6 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     for kv in args.set:
         k, v = kv.split("=", 1)
         boot[k.strip()] = float(v)
+    swing = tuple(float(k) for k in args.swing.split(","))
     variants = [v for v in args.variants.split(",") if v]
     if boot:
         variants.append("set")
@@ -166,10 +176,12 @@ def main(argv: list[str] | None = None) -> int:
                 rep = fly_px4(sc, traj, speed=args.speed, drag_ff=var != "stock",
                               params_file=PROFILE if var == "profile" else None,
                               boot_params=boot if var == "set" else {}, lead_s=args.lead_s,
-                              acc_lead_s=args.acc_lead_s)
+                              acc_lead_s=args.acc_lead_s, swing_s2=swing)
                 label = {"stock": "PX4 stock gains", "drag": "PX4 + drag ff",
                          "profile": "PX4 + drag ff + profile",
                          "set": "PX4 + drag ff + " + " ".join(args.set)}[var]
+                if any(swing):
+                    label += f" + swing {args.swing}"
                 runs.append((f"{label} (x{rep['vehicle_speed_x']:g})", rep))
         for vehicle, rep in runs:
             lines.append(row(name, vehicle, rep, safety))

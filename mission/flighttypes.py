@@ -63,6 +63,7 @@ class FlyConfig:
     lead_s: float = 0.0  # send the plan this far ahead of the vehicle's time
     acc_lead_s: float = 0.0  # the acceleration feed-forward this much further ahead
     drag_ff_1_s: float = 0.0  # add k v_h to the acceleration feed-forward (PX4: no drag model)
+    swing_comp_s2: tuple[float, float] = (0.0, 0.0)  # (lateral, along) position shift k x a
     touchdown_speed_m_s: float = 0.3  # final descent onto the end point
     touchdown_height_m: float = 0.5  # from this height above the end on
     touchdown_timeout_s: float = 15.0
@@ -80,6 +81,11 @@ class FlyConfig:
                 raise FlyConfigError(f"{name} = {v!r}: must be a finite number > 0")
         if not (isinstance(self.drag_ff_1_s, int | float) and 0.0 <= self.drag_ff_1_s <= 2.0):
             raise FlyConfigError(f"drag_ff_1_s = {self.drag_ff_1_s!r}: must be in [0, 2] 1/s")
+        sc = self.swing_comp_s2
+        if not (isinstance(sc, tuple) and len(sc) == 2
+                and all(isinstance(k, int | float) and 0.0 <= k <= 1.0 for k in sc)):
+            raise FlyConfigError(f"swing_comp_s2 = {sc!r}: must be (lateral, along), each in "
+                                 "[0, 1] s^2")
         for name in ("lead_s", "acc_lead_s"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and 0.0 <= v <= 1.0):

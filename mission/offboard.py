@@ -39,6 +39,7 @@ from mission.flighttypes import (
 )
 from mission.frames import enu_to_ned, yaw_enu_to_ned, yaw_rate_enu_to_ned
 from mission.scenario import Scenario
+from mission.swingcomp import swing_offset_enu_m
 from mission.vehicle import (
     MODE_HOLD,
     MODE_OFFBOARD,
@@ -456,7 +457,11 @@ class OffboardFlight:
 
     # ------------------------------------------------------------------ helpers
     def _send(self, smp: Any) -> None:
-        pos = enu_to_ned(smp.pos_enu_m) + self.offset_ned_m
+        pos_enu = np.asarray(smp.pos_enu_m, dtype=float)
+        if any(self.cfg.swing_comp_s2):  # pull the setpoint into the turn (mission.swingcomp)
+            pos_enu = pos_enu + swing_offset_enu_m(smp.vel_enu_m_s, smp.acc_enu_m_s2,
+                                                   *self.cfg.swing_comp_s2)
+        pos = enu_to_ned(pos_enu) + self.offset_ned_m
         vel = enu_to_ned(smp.vel_enu_m_s)
         ahead = smp
         if self.cfg.acc_lead_s and smp.t_s < float(self.traj.duration_s):
