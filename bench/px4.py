@@ -77,7 +77,8 @@ def fly_sim(sc: Scenario, traj: Any) -> dict[str, Any]:
 
 def fly_px4(sc: Scenario, traj: Any, *, speed: float, drag_ff: bool, params_file: Path | None,
             boot_params: dict[str, float], lead_s: float, acc_lead_s: float = 0.0,
-            swing_s2: tuple[float, float] = (0.0, 0.0)) -> dict[str, Any]:
+            swing_s2: tuple[float, float] = (0.0, 0.0), fixed_yaw: bool = False
+            ) -> dict[str, Any]:
     """A fresh PX4 SITL at the start; fly as ``mission fly --connect`` does."""
     params = dict(PAPER_QUAD_PARAMS)
     params.update(boot_params)
@@ -90,7 +91,7 @@ def fly_px4(sc: Scenario, traj: Any, *, speed: float, drag_ff: bool, params_file
             cfg = FlyConfig(drag_ff_1_s=sc.vehicle.drag_per_mass_1_s if drag_ff else 0.0,
                             trim_streams=speed > 1.0, lead_s=lead_s, acc_lead_s=acc_lead_s,
                             swing_comp_s2=swing_s2)
-            fl = OffboardFlight(link, sc, traj, clock, cfg)
+            fl = OffboardFlight(link, sc, _FixedYaw(traj) if fixed_yaw else traj, clock, cfg)
             if params_file is not None:
                 fl.vehicle_params = read_params(params_file)
             t = time.perf_counter()
@@ -101,6 +102,21 @@ def fly_px4(sc: Scenario, traj: Any, *, speed: float, drag_ff: bool, params_file
             return rep
         finally:
             conn.close()
+
+
+class _FixedYaw:
+    """The plan with its heading held at the start's (experiment: how much of the tracking
+    error do the plan's yaw turns cost on PX4?). Everything else is the plan's."""
+
+    def __init__(self, traj: Any):
+        self._traj = traj
+        self._yaw = float(traj.sample(0.0).yaw_enu_rad)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._traj, name)
+
+    def sample(self, t_s: float) -> Any:
+        return replace(self._traj.sample(t_s), yaw_enu_rad=self._yaw, yaw_rate_enu_rad_s=0.0)
 
 
 def row(name: str, vehicle: str, rep: dict[str, Any], safety_m: float) -> str:
@@ -143,6 +159,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--swing", default="0,0", metavar="K_LAT,K_ALONG",
                     help="swing pre-compensation gains [s^2] (mission.swingcomp)")
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--fixed-yaw", action="store_true",
+                    help="experiment: stream the start's heading throughout (the plan's yaw "
+                         "turns left out)")
     ap.add_argument("--no-sim", action="store_true", help="skip the simlink rows")
     ap.add_argument("--json", metavar="FILE")
     ap.add_argument("--write-docs", action="store_true", help=f"write the table into {DOC}")
@@ -176,12 +195,15 @@ def main(argv: list[str] | None = None) -> int:
                 rep = fly_px4(sc, traj, speed=args.speed, drag_ff=var != "stock",
                               params_file=PROFILE if var == "profile" else None,
                               boot_params=boot if var == "set" else {}, lead_s=args.lead_s,
-                              acc_lead_s=args.acc_lead_s, swing_s2=swing)
+                              acc_lead_s=args.acc_lead_s, swing_s2=swing,
+                              fixed_yaw=args.fixed_yaw)
                 label = {"stock": "PX4 stock gains", "drag": "PX4 + drag ff",
                          "profile": "PX4 + drag ff + profile",
                          "set": "PX4 + drag ff + " + " ".join(args.set)}[var]
                 if any(swing):
                     label += f" + swing {args.swing}"
+                if args.fixed_yaw:
+                    label += " + fixed yaw"
                 runs.append((f"{label} (x{rep['vehicle_speed_x']:g})", rep))
         for vehicle, rep in runs:
             lines.append(row(name, vehicle, rep, safety))

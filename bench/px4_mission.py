@@ -21,9 +21,11 @@ import argparse
 import contextlib
 import io
 import json
+import math
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +80,25 @@ def row(name: str, vehicle: str, rep: dict[str, Any]) -> str:
             f"{f(cl.get('distance_m'), '.2f')} | {rep.get('bench_wall_s')} |")
 
 
+def _plan_poi_legs_for(rate_deg_s: float | None, approach_m: float | None) -> None:
+    """Make the pipeline's .plan export use this POI bearing rate and slow-leg length (the
+    experiment knobs; None keeps the default)."""
+    from mission import qgcplan
+
+    build = qgcplan.build_plan
+
+    def patched(scenario: Any, path_xy_m: Any, trajectory: Any = None, *,
+                options: Any = None) -> Any:
+        opts = options or qgcplan.PlanOptions()
+        if rate_deg_s:
+            opts = replace(opts, poi_yaw_rate_rad_s=math.radians(rate_deg_s))
+        if approach_m is not None:
+            opts = replace(opts, approach_m=approach_m)
+        return build(scenario, path_xy_m, trajectory, options=opts)
+
+    qgcplan.build_plan = patched
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenarios", nargs="*", default=["small.json", "substation.json"])
@@ -88,6 +109,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--allowance", default="auto", metavar="M",
                     help="mission fly --tracking-allowance-m (default auto: PX4's measured one "
                          "on PX4, 0 on simlink)")
+    ap.add_argument("--poi-yaw-rate-deg", type=float, default=None,
+                    help="experiment: plan the legs into POI waypoints for this bearing rate "
+                         "(mission.qgcplan PlanOptions.poi_yaw_rate_rad_s; default 22.5 deg/s)")
+    ap.add_argument("--approach-m", type=float, default=None,
+                    help="experiment: length of the slow leg into a POI's waypoint "
+                         "(PlanOptions.approach_m; default mission.waypoints.APPROACH_M = 3)")
     ap.add_argument("--repeat", type=int, default=1, help="fly each scenario this many times")
     ap.add_argument("--vehicle-params", metavar="FILE",
                     help="upload this PX4 profile before arming (mission fly --vehicle-params)")
@@ -98,6 +125,8 @@ def main(argv: list[str] | None = None) -> int:
           "POIs photographed | flown s | path distance RMSE / max m | max tilt deg | "
           "min clearance m | wall s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    if args.poi_yaw_rate_deg or args.approach_m is not None:
+        _plan_poi_legs_for(args.poi_yaw_rate_deg, args.approach_m)
     reports = {}
     boot = {k.strip(): float(v) for k, v in (kv.split("=", 1) for kv in args.set)}
     for name in args.scenarios:

@@ -39,7 +39,7 @@ from mission.flighttypes import (
 )
 from mission.frames import enu_to_ned, yaw_enu_to_ned, yaw_rate_enu_to_ned
 from mission.scenario import Scenario
-from mission.swingcomp import swing_offset_enu_m
+from mission.swingcomp import swing_shift
 from mission.vehicle import (
     MODE_HOLD,
     MODE_OFFBOARD,
@@ -458,11 +458,13 @@ class OffboardFlight:
     # ------------------------------------------------------------------ helpers
     def _send(self, smp: Any) -> None:
         pos_enu = np.asarray(smp.pos_enu_m, dtype=float)
+        vel_enu = np.asarray(smp.vel_enu_m_s, dtype=float)
         if any(self.cfg.swing_comp_s2):  # pull the setpoint into the turn (mission.swingcomp)
-            pos_enu = pos_enu + swing_offset_enu_m(smp.vel_enu_m_s, smp.acc_enu_m_s2,
-                                                   *self.cfg.swing_comp_s2)
+            d_pos, d_vel = swing_shift(self.traj.sample, float(smp.t_s),
+                                       float(self.traj.duration_s), *self.cfg.swing_comp_s2)
+            pos_enu, vel_enu = pos_enu + d_pos, vel_enu + d_vel
         pos = enu_to_ned(pos_enu) + self.offset_ned_m
-        vel = enu_to_ned(smp.vel_enu_m_s)
+        vel = enu_to_ned(vel_enu)
         ahead = smp
         if self.cfg.acc_lead_s and smp.t_s < float(self.traj.duration_s):
             # the thrust vector takes the attitude loop's time to turn: ask for it earlier

@@ -40,7 +40,7 @@ from mission.geometry import Circle
 from mission.jsonfile import load_file, load_text
 from mission.missionitem import MissionItem
 from mission.scenario import Scenario
-from mission.waypoints import WaypointRoute, thin_path
+from mission.waypoints import APPROACH_M, WaypointRoute, thin_path
 
 log = logging.getLogger(__name__)
 
@@ -292,8 +292,11 @@ class QgcPlan:
 
 
 # ---------------------------------------------------------------------------- building
-POI_YAW_RATE_RAD_S = 0.5 * math.radians(45.0)
-"""Bearing rate to the POI the leg into its waypoint is flown at: half PX4's MPC_YAWRAUTO_MAX."""
+POI_YAW_RATE_RAD_S = 0.8 * math.radians(45.0)
+"""Bearing rate to the POI the leg into its waypoint is flown at: 0.8 x PX4's MPC_YAWRAUTO_MAX
+(45 deg/s). Measured on PX4 SITL, substation: half of it flew 248-259 s, 0.8 x 234-237 s, every
+photo in its disc either way; slow legs of 2 m instead of 3 m at 0.8 x: 226 s once, 302 s once
+(PX4 passed a POI's waypoint before its heading was on the ROI and came back)."""
 MIN_POI_SPEED_M_S = 0.5
 """Least speed of a leg into a POI's waypoint [m/s]."""
 TIGHT_SPEED_M_S = 2.5
@@ -319,11 +322,12 @@ class PlanOptions:
     poi_yaw_rate_rad_s : the bearing rate to the POI [rad/s] the leg into a POI's waypoint is
         flown at: speed = rate x the waypoint's distance to the POI (PX4 counts a waypoint
         reached only once the heading is within MIS_YAW_ERR of the ROI; its yaw rate is at
-        most MPC_YAWRAUTO_MAX, 45 deg/s by default; the default is half of that).
+        most MPC_YAWRAUTO_MAX, 45 deg/s by default; the default is 0.8 of that).
     fence : the geofence (inclusion polygon = bounds, an exclusion shape per obstacle).
     cruise_speed_m_s : override the cruise speed (default: the timed trajectory's top
         horizontal speed, else ``vehicle.max_speed_m_s``).
     rally_xy_m : rally points ((x, y), ...) ENU [m], flown at ``altitude_m``.
+    approach_m : length [m] of the slow leg into a POI's waypoint (``mission.waypoints``).
     """
 
     roi: bool = True
@@ -334,6 +338,7 @@ class PlanOptions:
     poi_yaw_rate_rad_s: float = POI_YAW_RATE_RAD_S
     tight_speed_m_s: float = TIGHT_SPEED_M_S
     rally_xy_m: tuple[tuple[float, float], ...] = ()
+    approach_m: float = APPROACH_M
 
 
 @dataclass(frozen=True)
@@ -377,7 +382,7 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
     src = scenario.source or scenario.name
     if path_xy_m is None:
         raise ScenarioError.at(src, "path_xy_m", None, "the verified dense path is required")
-    route = thin_path(scenario, path_xy_m)
+    route = thin_path(scenario, path_xy_m, approach_m=opts.approach_m)
     cruise = _cruise_speed(scenario, trajectory, opts)
     alt = float(scenario.altitude_m)
     origin = scenario.origin

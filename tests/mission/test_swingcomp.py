@@ -6,7 +6,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mission.flighttypes import FlyConfig, FlyConfigError
-from mission.swingcomp import MIN_SPEED_M_S, swing_offset_enu_m
+from mission.swingcomp import MIN_SPEED_M_S, swing_offset_enu_m, swing_shift
 
 finite = st.floats(-20, 20, allow_nan=False)
 
@@ -37,3 +37,18 @@ def test_equal_gains_shift_by_k_times_the_horizontal_acceleration(vx, vy, vz, ax
 def test_fly_config_refuses_bad_swing_gains(bad):
     with pytest.raises(FlyConfigError, match="swing_comp_s2"):
         FlyConfig(swing_comp_s2=bad)
+
+
+def test_the_velocity_gets_the_rate_of_the_shift():
+    # a plan whose lateral acceleration ramps up at 2 m/s^3 while flying east at 5 m/s
+    from types import SimpleNamespace
+
+    def sample(t):
+        return SimpleNamespace(vel_enu_m_s=np.array([5.0, 0.0, 0.0]),
+                               acc_enu_m_s2=np.array([0.0, 2.0 * t, 0.0]))
+
+    d_pos, d_vel = swing_shift(sample, 1.0, 10.0, 0.24, 0.11)
+    np.testing.assert_allclose(d_pos, [0.0, 0.48, 0.0], atol=1e-12)
+    np.testing.assert_allclose(d_vel, [0.0, 0.48, 0.0], atol=1e-9)
+    _, at_end = swing_shift(sample, 10.0, 10.0, 0.24, 0.11)  # one-sided at the end
+    np.testing.assert_allclose(at_end, [0.0, 0.48, 0.0], atol=1e-9)
