@@ -50,6 +50,10 @@ CMD_MISSION_START = 300
 NAV_WAYPOINT, NAV_RETURN_TO_LAUNCH, IMAGE_START_CAPTURE = 16, 20, 2000
 RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
 ARM_WINDOW_S = 40.0
+MISSION_START_WINDOW_S = 5.0
+"""PX4's navigator checks an uploaded mission on its own schedule and its commander refuses
+MISSION_START until then ("Mission start denied! No valid mission": small.json on PX4 SITL x5,
+armed 1.6 s after connecting, once in 9 flights): retried this long (flight clock)."""
 MISSED_NEAR_M, MISSED_AWAY_M = 3.0, 3.0
 """A waypoint is missed when the vehicle came within MISSED_NEAR_M of it, then got
 MISSED_AWAY_M farther away while it is still the current item (PX4 flies on, the mission
@@ -137,12 +141,24 @@ class MissionFlight(OffboardFlight):
         refusal = self._arm()
         if refusal:
             return Outcome.ABORTED, refusal
-        if not self._command_wait(CMD_MISSION_START, (0, 0)):
+        if not self._start_mission():
             return Outcome.ABORTED, f"MISSION_START refused ({self.link.state.last_text})"
         if not self._wait(lambda: self.link.state.mode == MODE_MISSION, 3.0):
             return Outcome.ABORTED, f"vehicle not in Mission mode (mode {self.link.state.mode})"
         self._set_phase("mission")
         return self._watch_mission(len(items))
+
+    def _start_mission(self) -> bool:
+        """MISSION_START, retried every 0.5 s for :data:`MISSION_START_WINDOW_S` while PX4
+        refuses it and the vehicle stays armed; True once accepted."""
+        end = self.clock.now_s() + MISSION_START_WINDOW_S
+        while True:
+            if self._command_wait(CMD_MISSION_START, (0, 0)):
+                return True
+            if self.clock.now_s() >= end or not self.link.state.armed:
+                return False
+            log.info("MISSION_START refused (%s); retrying", self.link.state.last_text)
+            self._wait(lambda: False, 0.5)
 
     def _small_fence(self, n_plan: int) -> list[Any]:
         """The plan's inclusion shapes only (the bounds), for a vehicle without room for the

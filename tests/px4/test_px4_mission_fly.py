@@ -54,7 +54,13 @@ def _fly_to_the_end(path, px4_factory, tmp_path, capsys):
     assert all(p["inside"] for p in photos["photos"])
     texts = [t["text"] for t in rep["status_texts"]]
     assert any("Landing detected" in t for t in texts)
-    assert any("Disarmed" in t for t in texts)
+    # disarmed as PX4's HEARTBEAT says (its "Disarmed by landing" text can come after the
+    # client has seen the disarm and stopped listening)
+    after = rep["vehicle_after"]
+    assert after["armed"] is False and after["landed"], after
+    # PX4 lands by itself here (NAV_LAND, or RTL on a closed tour): at the end, with PX4's own
+    # precision (measured 0.20 m on the substation, 0.88 m after small's RTL), not our 0.5 m
+    assert rep["landing"]["distance_to_end_m"] <= 2.0, rep["landing"]
     assert rep["final_mode"] != "UNKNOWN"
     assert rep["coverage"]["all_covered"], rep["coverage"]
     assert not rep["min_clearance"]["collision"]
