@@ -38,10 +38,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from mission.cmd_fly import (  # noqa: E402
+    PX4_TILT_ALLOWANCE_DEG,
     PX4_TRACKING_ALLOWANCE_M,
     SimVehicle,
     observe_vehicle,
     with_allowance,
+    with_tilt_allowance,
 )
 from mission.flightclock import VehicleClock  # noqa: E402
 from mission.flyreport import build_report  # noqa: E402
@@ -154,7 +156,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="plan with safety distance + M, both vehicles (default: what "
                          "mission fly --connect plans with, --tracking-allowance-m auto)")
     ap.add_argument("--max-tilt-deg", type=float, default=None,
-                    help="plan with this vehicle.max_tilt_deg instead of the scenario's")
+                    help="plan with this vehicle.max_tilt_deg instead of the scenario's "
+                         "(replaces --tilt-allowance)")
+    ap.add_argument("--tilt-allowance", type=float, default=PX4_TILT_ALLOWANCE_DEG,
+                    metavar="DEG", help="plan with vehicle.max_tilt_deg - DEG, both vehicles "
+                    "(default: what mission fly --connect plans with, --tilt-allowance-deg auto)")
     ap.add_argument("--acc-lead-s", type=float, default=0.0)
     ap.add_argument("--swing", default="0,0", metavar="K_LAT,K_ALONG",
                     help="swing pre-compensation gains [s^2] (mission.swingcomp)")
@@ -182,7 +188,9 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.scenarios.split(","):
         sc = Scenario.from_file(ROOT / "missions" / f"{name}.json")
         planned = with_allowance(sc, args.allowance)
-        if args.max_tilt_deg:
+        if not args.max_tilt_deg:
+            planned = with_tilt_allowance(planned, args.tilt_allowance)
+        else:
             planned = replace(planned, vehicle=replace(planned.vehicle,
                                                        max_tilt_deg=args.max_tilt_deg))
         traj = plan(planned).trajectory

@@ -85,6 +85,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "tracking error, so the clearance as flown keeps the safety distance "
                         f"(auto: {PX4_TRACKING_ALLOWANCE_M:g} with --connect, measured on PX4 "
                         "SIH, docs/px4.md; 0 with --sim)")
+    p.add_argument("--tilt-allowance-deg", default="auto", metavar="DEG",
+                   help="plan with vehicle.max_tilt_deg - DEG: the tilt the vehicle's own "
+                        "feedback adds to the plan's (auto: "
+                        f"{PX4_TILT_ALLOWANCE_DEG:g} with --connect, measured on PX4 SIH, "
+                        "docs/px4.md; 0 with --sim)")
     p.add_argument("--vehicle-params", metavar="FILE", default=None,
                    help="upload these autopilot parameters (QGroundControl .params file, e.g. "
                         "vehicles/px4-sih-paper-quad.params) before arming")
@@ -265,7 +270,9 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
         logging.getLogger().setLevel(logging.WARNING)
     say = _say(args.quiet)
     scenario = Scenario.from_file(args.scenario)
-    planned = with_allowance(scenario, _allowance(args))  # a bad allowance fails before planning
+    # bad allowances fail before planning
+    planned = with_tilt_allowance(with_allowance(scenario, _allowance(args)),
+                                  _tilt_allowance(args))
     config = FlyConfig(rate_hz=args.rate_hz, home_tolerance_m=args.home_tolerance_m,
                        tracking_limit_m=args.tracking_limit_m,
                        full_battery_endurance_s=args.battery_endurance_s,
@@ -291,6 +298,11 @@ def run(args: argparse.Namespace, *, inject: Any = None, cut_link_at_s: float | 
     say(f"{scenario.name}: {len(scenario.pois)} POIs, {len(scenario.obstacles)} obstacles -> "
         f"verified plan of {traj.duration_s:.1f} s in {time.perf_counter() - t_plan:.1f} s "
         f"(files in {out})")
+    if planned is not scenario:  # the allowances for the vehicle
+        say(f"  planned for safety distance {planned.vehicle.safety_distance_m:g} m and tilt "
+            f"{planned.vehicle.max_tilt_deg:g} deg (scenario: "
+            f"{scenario.vehicle.safety_distance_m:g} m, {scenario.vehicle.max_tilt_deg:g} deg; "
+            "--tracking-allowance-m, --tilt-allowance-deg)")
 
     sim = SimVehicle(scenario, args.speed) if args.sim else None
     url = sim.url if sim else (args.connect or DEFAULT_URL)
@@ -382,6 +394,16 @@ up to 0.65 m off the straight legs in Mission mode and 1.0-1.6 m max off the tim
 OFFBOARD where the plan kept 1.07-1.2 m; planned 0.5 m wider, the substation's flown clearance
 was >= 1.2 m in Mission mode (target: safety 1 m - 0.3 m), docs/px4.md."""
 
+PX4_TILT_ALLOWANCE_DEG = 3.0
+"""``--tilt-allowance-deg auto`` on a real autopilot [deg]: PX4 SITL (SIH, paper airframe, 2
+flights each) flew the substation planned for 17 deg at 19.7-21.3 deg, for 15 at 20.0-20.1, for
+14 at 18.2-18.7, for 12 at 14.8-15.0 (small: 18.3-21.6 at 17, 17.7-18.8 at 14): its feedback on
+0.4-0.5 m of tracking error adds 3-5 deg to what the plan asks; 14 deg costs +5-6 % flight
+time (docs/px4.md)."""
+
+MIN_PLANNED_TILT_DEG = 5.0
+"""Least tilt budget a tilt allowance may leave [deg]."""
+
 COVERAGE_MARGIN_MAX = 0.6
 """Most ``planner.coverage_margin`` an allowance raises it to (aim within 40 % of a radius)."""
 
@@ -407,6 +429,37 @@ def with_allowance(scenario: Scenario, allowance_m: float) -> Scenario:
     return replace(scenario,
                    vehicle=replace(v, safety_distance_m=v.safety_distance_m + float(allowance_m)),
                    planner=replace(pl, coverage_margin=margin))
+
+
+def with_tilt_allowance(scenario: Scenario, allowance_deg: float) -> Scenario:
+    """The scenario to plan: ``vehicle.max_tilt_deg`` - ``allowance_deg``, the tilt the
+    vehicle's own feedback adds to the plan's (docs/px4.md), so that the tilt *as flown* stays
+    within the scenario's. ScenarioError if that leaves less than ``MIN_PLANNED_TILT_DEG``."""
+    if not (isinstance(allowance_deg, int | float) and math.isfinite(allowance_deg)
+            and allowance_deg >= 0.0):
+        raise ScenarioError.at("", "--tilt-allowance-deg", allowance_deg, "must be >= 0")
+    if allowance_deg == 0.0:
+        return scenario
+    v = scenario.vehicle
+    planned = v.max_tilt_deg - float(allowance_deg)
+    if planned < MIN_PLANNED_TILT_DEG:
+        raise ScenarioError.at("", "--tilt-allowance-deg", allowance_deg,
+                               f"leaves {planned:g} deg of vehicle.max_tilt_deg = "
+                               f"{v.max_tilt_deg:g}; at least {MIN_PLANNED_TILT_DEG:g} needed")
+    return replace(scenario, vehicle=replace(v, max_tilt_deg=planned))
+
+
+def _tilt_allowance(args: argparse.Namespace) -> float:
+    """``--tilt-allowance-deg`` [deg]: a number, or ``auto`` = :data:`PX4_TILT_ALLOWANCE_DEG`
+    with ``--connect``, 0 with ``--sim``."""
+    value = getattr(args, "tilt_allowance_deg", 0.0)
+    if value == "auto":
+        return 0.0 if args.sim else PX4_TILT_ALLOWANCE_DEG
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ScenarioError.at("", "--tilt-allowance-deg", value,
+                               "must be a number >= 0 or 'auto'") from None
 
 
 def _allowance(args: argparse.Namespace) -> float:
