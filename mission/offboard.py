@@ -55,6 +55,11 @@ CMD_DO_SET_MODE, CMD_NAV_LAND, CMD_ARM_DISARM = 176, 21, 400
 MULTICOPTER_TYPES = {2: "quadrotor", 3: "coaxial", 13: "hexarotor", 14: "octorotor",
                      15: "tricopter", 29: "dodecarotor"}
 MAV_AUTOPILOT_PX4 = 12
+TOUCHDOWN_BELOW_M = 2.0
+"""How far below the plan's ground [m] the touchdown setpoint may go: the vehicle stops on the
+real ground; the estimate's ground can be far off after a long flight (PX4 SITL, substation:
+ON_GROUND at 0.82 m below the plan's; with 0.5 m here the vehicle hovered until the touchdown's
+timeout and NAV_LAND set it down 1.14 m from the end)."""
 
 
 class OffboardFlight:
@@ -312,7 +317,7 @@ class OffboardFlight:
                 t = self._tick(t + dt)
                 continue
             t_settle = t  # settled once: keep descending
-            z = min(z + v * dt, ground[2] + 0.5)  # on down to half a metre below the plan
+            z = min(z + v * dt, ground[2] + TOUCHDOWN_BELOW_M)  # on below the plan's ground
             self.link.send_setpoint(t, MAV_FRAME_LOCAL_NED, TYPE_MASK_PVA_YAW,
                                     (ground[0], ground[1], z), (0.0, 0.0, v), (0.0, 0.0, 0.0),
                                     yaw, 0.0)
