@@ -17,6 +17,10 @@ Usage (PX4_SITL_DIR points at a PX4 SITL folder with run-sih)::
 
 Variants: ``stock`` (PX4's default gains, no drag feed-forward), ``drag`` (+ drag feed-forward),
 ``profile`` (+ the shipped profile vehicles/px4-sih-paper-quad.params), and any ``--set``.
+Both vehicles fly one plan, made as ``mission fly --connect`` makes it (``--allowance`` 0.5 m,
+``--tilt-allowance`` 3 deg; ``--max-tilt-deg`` replaces the latter). Experiments (docs/px4.md,
+none helped): ``--swing K_LAT,K_ALONG`` (mission.swingcomp), ``--fixed-yaw``, ``--lead-s``,
+``--acc-lead-s``.
 Numbers depend on the machine's load (PX4 runs faster than real time; a starved client streams
 late): the table prints the achieved setpoint rate with each row.
 """
