@@ -17,6 +17,10 @@ Usage (PX4_SITL_DIR points at a PX4 SITL folder with run-sih)::
 
 Variants: ``stock`` (PX4's default gains, no drag feed-forward), ``drag`` (+ drag feed-forward),
 ``profile`` (+ the shipped profile vehicles/px4-sih-paper-quad.params), and any ``--set``.
+Both vehicles fly one plan, made as ``mission fly --connect`` makes it (``--allowance`` 0.5 m,
+``--tilt-allowance`` 3 deg; ``--max-tilt-deg`` replaces the latter). Experiments (docs/px4.md,
+none helped): ``--swing K_LAT,K_ALONG`` (mission.fly.swingcomp), ``--fixed-yaw``, ``--lead-s``,
+``--acc-lead-s``.
 Numbers depend on the machine's load (PX4 runs faster than real time; a starved client streams
 late): the table prints the achieved setpoint rate with each row.
 """
@@ -37,16 +41,16 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mission.cli.cmd_fly import observe_vehicle, with_allowance  # noqa: E402
+from mission.cli.cmd_fly import # noqa: E402     PX4_TILT_ALLOWANCE_DEG, PX4_TRACKING_ALLOWANCE_M, observe_vehicle, with_allowance, with_tilt_allowance
+from simlink.harness.inprocess import SimVehicle
+from mission.mavlink.flightclock import VehicleClock  # noqa: E402
 from mission.fly.flyreport import build_report  # noqa: E402
 from mission.fly.offboard import FlyConfig, OffboardFlight  # noqa: E402
+from mission.pipeline.run import plan  # noqa: E402
 from mission.fly.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl  # noqa: E402
+from mission.scenario.model import Scenario  # noqa: E402
 from mission.fly.vehicle import VehicleLink, open_connection  # noqa: E402
 from mission.fly.vehicleparams import read_params  # noqa: E402
-from mission.mavlink.flightclock import VehicleClock  # noqa: E402
-from mission.pipeline.run import plan  # noqa: E402
-from mission.scenario.model import Scenario  # noqa: E402
-from simlink.harness.inprocess import SimVehicle  # noqa: E402
 
 log = logging.getLogger("bench.px4")
 PROFILE = ROOT / "vehicles" / "px4-sih-paper-quad.params"
@@ -72,7 +76,8 @@ def fly_sim(sc: Scenario, traj: Any) -> dict[str, Any]:
 
 
 def fly_px4(sc: Scenario, traj: Any, *, speed: float, drag_ff: bool, params_file: Path | None,
-            boot_params: dict[str, float], lead_s: float, acc_lead_s: float = 0.0
+            boot_params: dict[str, float], lead_s: float, acc_lead_s: float = 0.0,
+            swing_s2: tuple[float, float] = (0.0, 0.0), fixed_yaw: bool = False
             ) -> dict[str, Any]:
     """A fresh PX4 SITL at the start; fly as ``mission fly --connect`` does."""
     params = dict(PAPER_QUAD_PARAMS)
@@ -84,8 +89,9 @@ def fly_px4(sc: Scenario, traj: Any, *, speed: float, drag_ff: bool, params_file
         try:
             link = VehicleLink(conn, clock=clock)
             cfg = FlyConfig(drag_ff_1_s=sc.vehicle.drag_per_mass_1_s if drag_ff else 0.0,
-                            trim_streams=speed > 1.0, lead_s=lead_s, acc_lead_s=acc_lead_s)
-            fl = OffboardFlight(link, sc, traj, clock, cfg)
+                            trim_streams=speed > 1.0, lead_s=lead_s, acc_lead_s=acc_lead_s,
+                            swing_comp_s2=swing_s2)
+            fl = OffboardFlight(link, sc, _FixedYaw(traj) if fixed_yaw else traj, clock, cfg)
             if params_file is not None:
                 fl.vehicle_params = read_params(params_file)
             t = time.perf_counter()
@@ -96,6 +102,21 @@ def fly_px4(sc: Scenario, traj: Any, *, speed: float, drag_ff: bool, params_file
             return rep
         finally:
             conn.close()
+
+
+class _FixedYaw:
+    """The plan with its heading held at the start's (experiment: how much of the tracking
+    error do the plan's yaw turns cost on PX4?). Everything else is the plan's."""
+
+    def __init__(self, traj: Any):
+        self._traj = traj
+        self._yaw = float(traj.sample(0.0).yaw_enu_rad)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._traj, name)
+
+    def sample(self, t_s: float) -> Any:
+        return replace(self._traj.sample(t_s), yaw_enu_rad=self._yaw, yaw_rate_enu_rad_s=0.0)
 
 
 def row(name: str, vehicle: str, rep: dict[str, Any], safety_m: float) -> str:
@@ -129,12 +150,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="an extra PX4 parameter at boot (a variant of its own: 'set')")
     ap.add_argument("--lead-s", type=float, default=0.0)
-    ap.add_argument("--allowance", type=float, default=0.0, metavar="M",
-                    help="plan with safety distance + M (mission fly --tracking-allowance-m)")
+    ap.add_argument("--allowance", type=float, default=PX4_TRACKING_ALLOWANCE_M, metavar="M",
+                    help="plan with safety distance + M, both vehicles (default: what "
+                         "mission fly --connect plans with, --tracking-allowance-m auto)")
     ap.add_argument("--max-tilt-deg", type=float, default=None,
-                    help="plan with this vehicle.max_tilt_deg instead of the scenario's")
+                    help="plan with this vehicle.max_tilt_deg instead of the scenario's "
+                         "(replaces --tilt-allowance)")
+    ap.add_argument("--tilt-allowance", type=float, default=PX4_TILT_ALLOWANCE_DEG,
+                    metavar="DEG", help="plan with vehicle.max_tilt_deg - DEG, both vehicles "
+                    "(default: what mission fly --connect plans with, --tilt-allowance-deg auto)")
     ap.add_argument("--acc-lead-s", type=float, default=0.0)
+    ap.add_argument("--swing", default="0,0", metavar="K_LAT,K_ALONG",
+                    help="swing pre-compensation gains [s^2] (mission.fly.swingcomp)")
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--fixed-yaw", action="store_true",
+                    help="experiment: stream the start's heading throughout (the plan's yaw "
+                         "turns left out)")
     ap.add_argument("--no-sim", action="store_true", help="skip the simlink rows")
     ap.add_argument("--json", metavar="FILE")
     ap.add_argument("--write-docs", action="store_true", help=f"write the table into {DOC}")
@@ -147,6 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     for kv in args.set:
         k, v = kv.split("=", 1)
         boot[k.strip()] = float(v)
+    swing = tuple(float(k) for k in args.swing.split(","))
     variants = [v for v in args.variants.split(",") if v]
     if boot:
         variants.append("set")
@@ -154,7 +186,9 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.scenarios.split(","):
         sc = Scenario.from_file(ROOT / "missions" / f"{name}.json")
         planned = with_allowance(sc, args.allowance)
-        if args.max_tilt_deg:
+        if not args.max_tilt_deg:
+            planned = with_tilt_allowance(planned, args.tilt_allowance)
+        else:
             planned = replace(planned, vehicle=replace(planned.vehicle,
                                                        max_tilt_deg=args.max_tilt_deg))
         traj = plan(planned).trajectory
@@ -167,10 +201,15 @@ def main(argv: list[str] | None = None) -> int:
                 rep = fly_px4(sc, traj, speed=args.speed, drag_ff=var != "stock",
                               params_file=PROFILE if var == "profile" else None,
                               boot_params=boot if var == "set" else {}, lead_s=args.lead_s,
-                              acc_lead_s=args.acc_lead_s)
+                              acc_lead_s=args.acc_lead_s, swing_s2=swing,
+                              fixed_yaw=args.fixed_yaw)
                 label = {"stock": "PX4 stock gains", "drag": "PX4 + drag ff",
                          "profile": "PX4 + drag ff + profile",
                          "set": "PX4 + drag ff + " + " ".join(args.set)}[var]
+                if any(swing):
+                    label += f" + swing {args.swing}"
+                if args.fixed_yaw:
+                    label += " + fixed yaw"
                 runs.append((f"{label} (x{rep['vehicle_speed_x']:g})", rep))
         for vehicle, rep in runs:
             lines.append(row(name, vehicle, rep, safety))
