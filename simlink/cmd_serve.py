@@ -117,12 +117,18 @@ def gcs_profile(url: str, onboard: str, normal: str) -> str:
 
 
 def build_server(scenario, config, clock=None):  # noqa: ANN001, ANN201
-    """The vehicle of ``scenario`` (landed at its start) with its autopilot, served."""
+    """The vehicle of ``scenario`` (landed at its start) with its autopilot, served.
+
+    Served on the wall clock (no ``clock``) at ``config.speed`` N, it starts with what PX4
+    SITL's startup script sets at ``PX4_SIM_SPEED_FACTOR`` N (COM_OF_LOSS_T = N x 1 s: a client
+    pacing its setpoints on the wall clock keeps PX4's 1 s of wall time); in lockstep, PX4's
+    defaults."""
     from simlink.autopilot import Autopilot
-    from simlink.params_px4 import ParamStore
+    from simlink.params_px4 import ParamStore, sitl_overrides
     from simlink.serve import Server
     from simlink.sim import Simulation
 
     sim = Simulation.from_scenario(scenario)
-    autopilot = Autopilot(sim, scenario.origin, ParamStore())
+    params = ParamStore(sitl_overrides(config.speed) if clock is None else None)
+    autopilot = Autopilot(sim, scenario.origin, params)
     return Server(sim, autopilot, scenario.origin, config, clock=clock)

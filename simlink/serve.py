@@ -182,7 +182,7 @@ class Server:
         self.messages_in = 0
         self.photos: list[Photo] = []
         self.failsafes: list[Failsafe] = []
-        self._last_mission_current: tuple[int, int] | None = None
+        self._last_mission_current: tuple[int, int, int] | None = None
         self._crash_reported = False
         self._last_update_error = ""
         self._wall_start_s = time.monotonic()
@@ -361,7 +361,7 @@ class Server:
             for msg in event_messages(ev):
                 self._broadcast(msg)
             if isinstance(ev, CurrentChanged):
-                self._last_mission_current = (int(ev.seq), int(ev.total))
+                self._last_mission_current = (int(ev.seq), int(ev.total), int(ev.state))
             elif isinstance(ev, Photo):
                 self.photos.append(ev)
             elif isinstance(ev, Failsafe):
@@ -395,7 +395,7 @@ class Server:
                         link.reply(msg)
                 except Exception:  # noqa: BLE001 - one bad field must not stop the others
                     log.exception("telemetry message %d failed", msg_id)
-        cur = (s.mission_seq, s.mission_total)
+        cur = (s.mission_seq, s.mission_total, s.mission_state)
         if self._last_mission_current is not None and cur != self._last_mission_current:
             self._broadcast(self.telemetry.build(tm.MISSION_CURRENT, s))
         self._last_mission_current = cur

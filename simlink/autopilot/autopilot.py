@@ -10,13 +10,22 @@ events. Behaviour follows PX4's commander and navigator (see ``docs/simlink-auto
   valid mission, :mod:`~simlink.autopilot.feasibility`; OFFBOARD a live setpoint stream); arming
   sets home. Disarm: only landed unless forced.
   Auto-disarm COM_DISARM_LAND s after landing, COM_DISARM_PRFLT s after arming without takeoff.
+- spool-up and land detector: for COM_SPOOLUP_TIME s after arming the motors idle whatever the
+  mode asks (PX4 spools the motors up before any takeoff); the land detector calls a landing
+  :data:`LAND_DETECT_S` after ground contact (PX4 SITL measured 1.4-7.1 s). Landed and
+  disarmed in RTL, the mode becomes Hold (as PX4 reports it).
 - modes: MANUAL / ALTCTL / POSCTL / STABILIZED / ACRO need stick input, which simlink has not:
   rejected. OFFBOARD only while setpoints arrive at > 2 Hz. LAND is always allowed. MISSION
   without a valid mission: entered while disarmed, ACKed but not entered while armed (as PX4).
-- offboard loss: no setpoint for COM_OF_LOSS_T → leave OFFBOARD for COM_OBL_RC_ACT (Position /
-  Altitude / Manual / Hold → Hold, 3 Return, 4 Land, 6 Terminate and 7 Disarm → motors off). If
-  the stream is still absent COM_FAIL_ACT_T s after a Hold fallback, the failsafe escalates to
-  Land. Crash → disarm, MAV_STATE EMERGENCY.
+- offboard loss: no setpoint for COM_OF_LOSS_T → leave OFFBOARD for COM_OBL_RC_ACT: 3 Return,
+  4 Land, 5 Hold, 6 Terminate and 7 Disarm (motors off); 0 Position, 1 Altitude and
+  2 Stabilized need manual control, which simlink (like PX4 SITL without a joystick) has not,
+  so PX4's failsafe falls back to NAV_RCL_ACT (1 Hold, 2 Return, 3 Land, 5 Terminate,
+  6 Disarm; 0 and 7 → Return): by default Return, at once (COM_FAIL_ACT_T's delay is for a
+  pilot who could take over). Measured on PX4 SITL v1.18-dev.
+- geofence: armed and in the air, farther than GF_MAX_HOR_DIST from home or higher than
+  GF_MAX_VER_DIST above it (0: no limit) → GF_ACTION (1 warning, 2 Hold, 3 Return,
+  4 Terminate, 5 Land), once per breach. Crash → disarm, MAV_STATE EMERGENCY.
 """
 
 from __future__ import annotations
@@ -67,9 +76,17 @@ from simlink.px4_modes import FlightMode, ModeError, decode_do_set_mode
 log = logging.getLogger(__name__)
 
 ARM_FORCE_MAGIC = 21196
-#: the simulator's "landed" must hold this long before the autopilot calls it a landing
-LAND_DETECT_S = 0.3
-_OBL_HOLD = {0: "Position", 1: "Altitude", 2: "Manual", 5: "Hold"}
+#: the simulator's "landed" must hold this long before the autopilot calls it a landing: PX4's
+#: land detector (ground contact, maybe landed, landed, each with its hysteresis, while the
+#: thrust winds down) took 1.4-7.1 s after the end of the descent on PX4 SITL (5 runs)
+LAND_DETECT_S = 2.0
+#: NAV_RCL_ACT → what an offboard loss without manual control ends in (PX4's failsafe)
+_RCL_ACTION = {1: "Hold", 2: "Return", 3: "Land", 5: "Terminate", 6: "Disarm"}
+#: COM_OBL_RC_ACT that do not need manual control
+_OBL_ACTION = {3: "Return", 4: "Land", 5: "Hold", 6: "Terminate", 7: "Disarm"}
+_ACTION_MODE = {"Hold": FlightMode.HOLD, "Return": FlightMode.RTL, "Land": FlightMode.LAND}
+#: GF_ACTION → action (0 none, 1 warning only)
+_GF_ACTION = {2: "Hold", 3: "Return", 4: "Terminate", 5: "Land"}
 
 
 def takeoff_height_from_param7(param7: float, home_alt_amsl_m: float) -> float | None:
@@ -131,7 +148,7 @@ class Autopilot:
         self._armed_t_s: float | None = None
         self._phase = PHASE_GROUND
         self._failsafe: str | None = None
-        self._escalate_at_s: float | None = None
+        self._fence_breached = False
         self._crash_handled = False
         self._yaw = YawSlew(sim.euler_rad[2], self._t_s, self.ctx.limits.yaw_rate_rad_s)
         self._behaviour: Behaviour = Hold(self.ctx, self._view())
@@ -213,11 +230,19 @@ class Autopilot:
         self._events.clear()
         return out
 
+    @property
+    def spooling_up(self) -> bool:
+        """Armed on the ground less than COM_SPOOLUP_TIME ago: the motors spin up, no takeoff."""
+        return (self.armed and self._landed and self._armed_t_s is not None
+                and self._t_s - self._armed_t_s < self.params.get("COM_SPOOLUP_TIME"))
+
     def _view(self) -> VehicleView:
+        """The vehicle for the behaviours; while spooling up it counts as not armed yet (the
+        behaviours wait on the ground, as PX4's takeoff waits for the spool-up)."""
         sim = self.sim
         return VehicleView(self._t_s, np.array(sim.pos_ned_m, dtype=float),
                            np.array(sim.vel_ned_m_s, dtype=float), float(sim.euler_rad[2]),
-                           self._landed, bool(sim.armed))
+                           self._landed, bool(sim.armed) and not self.spooling_up)
 
     def _say(self, severity: Severity, text: str) -> None:
         self._events.append(StatusText(severity, text[:50]))
@@ -234,7 +259,6 @@ class Autopilot:
                restart: bool = False) -> None:
         if reason == "command":
             self._failsafe = None
-            self._escalate_at_s = None
         if mode == self.mode and not restart and takeoff_m is None:
             return
         view = self._view()
@@ -476,8 +500,12 @@ class Autopilot:
             self._on_crash()
             return
         self._check_offboard(t)
+        self._check_geofence(t)
         view = self._view()
-        if self.mode is FlightMode.OFFBOARD and self.offboard.last is not None:
+        if self.spooling_up:
+            self._phase = PHASE_GROUND
+            self._send(None)
+        elif self.mode is FlightMode.OFFBOARD and self.offboard.last is not None:
             self._fly_offboard(self.offboard.last, view)
         else:
             guidance = self._behaviour.update(view)
@@ -519,42 +547,58 @@ class Autopilot:
         self.position_target = None
 
     def _check_offboard(self, t: float) -> None:
-        if self.mode is FlightMode.OFFBOARD:
-            # PX4's failsafes act on an armed vehicle only: a client that stops streaming
-            # after the disarm at touchdown triggers nothing
-            if self.armed and self.offboard.age_s(t) > self.params.get("COM_OF_LOSS_T"):
-                self._offboard_lost(t)
-        elif self._escalate_at_s is not None:
-            if self.offboard.alive(t):
-                self._escalate_at_s = None      # the link is back: stay in the fallback mode
-            elif t >= self._escalate_at_s and self.mode is FlightMode.HOLD:
-                self._escalate_at_s = None
-                self._events.append(Failsafe("offboard signal lost", "Land", t))
-                self._say(Severity.CRITICAL, "Failsafe: offboard still lost, landing")
-                self._enter(FlightMode.LAND, "failsafe")
+        # PX4's failsafes act on an armed vehicle only: a client that stops streaming after the
+        # disarm at touchdown triggers nothing
+        if (self.mode is FlightMode.OFFBOARD and self.armed
+                and self.offboard.age_s(t) > self.params.get("COM_OF_LOSS_T")):
+            self._offboard_lost(t)
 
     def _offboard_lost(self, t: float) -> None:
-        action = int(self.params.get("COM_OBL_RC_ACT"))
-        reason = "offboard signal lost"
-        self._failsafe = reason
-        if action == 3:
-            name, mode = "Return", FlightMode.RTL
-        elif action == 4:
-            name, mode = "Land", FlightMode.LAND
-        elif action in (6, 7):
-            name, mode = ("Terminate" if action == 6 else "Disarm"), None
-        else:
-            name, mode = f"Hold (for {_OBL_HOLD.get(action, 'Hold')})", FlightMode.HOLD
-            self._escalate_at_s = t + self.params.get("COM_FAIL_ACT_T")
+        obl = int(self.params.get("COM_OBL_RC_ACT"))
+        # 0-2 (Position, Altitude, Stabilized) need manual control: NAV_RCL_ACT, else Return
+        name = _OBL_ACTION.get(obl) or _RCL_ACTION.get(int(self.params.get("NAV_RCL_ACT")),
+                                                       "Return")
         log.warning("offboard lost at t = %.2f s: %s", t, name)
+        self._failsafe_action("offboard signal lost", name, t,
+                              f"Failsafe: offboard lost, {name}")
+
+    def _failsafe_action(self, reason: str, name: str, t: float, text: str) -> None:
+        """Act on a failsafe: Hold / Return / Land, or motors off (Terminate, Disarm)."""
+        self._failsafe = reason
         self._events.append(Failsafe(reason, name, t))
-        self._say(Severity.CRITICAL, f"Failsafe: offboard lost, {name.split(' ')[0]}")
+        self._say(Severity.CRITICAL, text)
+        mode = _ACTION_MODE.get(name)
         if mode is None:
             self._enter(FlightMode.HOLD, "failsafe")
             if self.armed:
                 self._do_disarm("failsafe " + name.lower())
         else:
             self._enter(mode, "failsafe")
+
+    def _check_geofence(self, t: float) -> None:
+        """GF_MAX_HOR_DIST / GF_MAX_VER_DIST about home, armed and in the air: GF_ACTION once
+        per breach (back inside, or disarmed, re-arms it)."""
+        p = self.params
+        max_hor, max_ver = p.get("GF_MAX_HOR_DIST"), p.get("GF_MAX_VER_DIST")
+        if not self.armed or self._landed or (max_hor <= 0 and max_ver <= 0):
+            self._fence_breached = False
+            return
+        pos, home = self.sim.pos_ned_m, self.ctx.home_ned_m
+        far = max_hor > 0 and math.hypot(pos[0] - home[0], pos[1] - home[1]) > max_hor
+        high = max_ver > 0 and float(home[2] - pos[2]) > max_ver
+        if not (far or high):
+            self._fence_breached = False
+            return
+        if self._fence_breached:
+            return
+        self._fence_breached = True
+        what = "maximum distance to Home" if far else "maximum altitude"
+        action = int(p.get("GF_ACTION"))
+        log.warning("geofence breached at t = %.2f s: %s (GF_ACTION %d)", t, what, action)
+        self._say(Severity.CRITICAL, f"Geofence: exceeding {what}")
+        name = _GF_ACTION.get(action)
+        if name is not None:
+            self._failsafe_action(f"geofence: {what}", name, t, "Failsafe activated")
 
     def _auto_disarm(self, t: float) -> None:
         if not self.armed or not self._landed or self._landed_since is None:
@@ -565,6 +609,8 @@ class Autopilot:
             if delay > 0 and t - since >= delay:
                 self._took_off = False
                 self._do_disarm("auto-disarm after landing")
+                if self.mode is FlightMode.RTL:   # PX4 reports Hold once RTL has landed
+                    self._enter(FlightMode.HOLD, "landed")
         else:
             delay = self.params.get("COM_DISARM_PRFLT")
             busy = self._phase == PHASE_TAKEOFF

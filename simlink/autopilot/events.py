@@ -110,10 +110,11 @@ class ItemReached:
 
 @dataclass(frozen=True)
 class CurrentChanged:
-    """The current mission item changed: send MISSION_CURRENT(seq, total)."""
+    """The current mission item changed: send MISSION_CURRENT(seq, total, mission_state)."""
 
     seq: int
     total: int
+    state: int = 0    # MISSION_STATE (0: unknown)
 
 
 @dataclass(frozen=True)

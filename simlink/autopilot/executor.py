@@ -233,12 +233,11 @@ class MissionExecutor(Behaviour):
             if item.command == MAV_CMD_DO_JUMP and self._jump(item):
                 continue
             if item.command == MAV_CMD_NAV_RETURN_TO_LAUNCH:
-                self._complete()
+                self._complete(view, "Mission finished, returning")
                 return Guidance(self._last, PHASE_AIR, next_mode=FlightMode.RTL,
                                 reason="mission RTL item")
             if self.seq + 1 >= len(self.items):
-                self._complete()
-                return self._idle(view)
+                return self._complete(view)
             carry = self._follower is not None
             self.seq += 1
             store.set_current(self.seq)
@@ -262,11 +261,19 @@ class MissionExecutor(Behaviour):
         self._reset_item(self._view_for_reset, carry=False)
         return True
 
-    def _complete(self) -> None:
+    def _complete(self, view: VehicleView, text: str | None = None) -> Guidance:
+        """The last item is done: MISSION_STATE complete; in the air PX4 switches to Hold
+        ("Mission finished, loitering"), landed it stays in Mission ("..., landed")."""
         self.ctx.mission_state = MissionState.COMPLETE
         self.ctx.completed_at = (self.ctx.missions.mission_id, self.ctx.missions.current_seq)
-        self.ctx.emit(StatusText(Severity.INFO, "Mission finished"))
+        airborne = view.armed and not view.landed and self._land is None
+        if text is None:
+            text = "Mission finished, loitering" if airborne else "Mission finished, landed"
+        self.ctx.emit(StatusText(Severity.INFO, text))
         log.info("mission complete")
+        if airborne and text.endswith("loitering"):
+            return self._idle(view, FlightMode.HOLD, "mission finished")
+        return self._idle(view)
 
     def _idle(self, view: VehicleView, next_mode: FlightMode | None = None, reason: str = ""
               ) -> Guidance:
@@ -357,10 +364,11 @@ class MissionExecutor(Behaviour):
         start = self._last.pos_ned_m.copy() if not view.landed else view.pos_ned_m.copy()
         cmd = item.command
         target = item_position_ned(ctx, item, view)
+        ramp = limits.takeoff_acc_m_s2 if view.landed else None   # PX4's takeoff ramp
         if cmd == MAV_CMD_NAV_TAKEOFF:
             target[:2] = start[:2]
             self._leg = leg_between(start, target, view.t_s, limits,
-                                    speed_m_s=limits.takeoff_m_s)
+                                    speed_m_s=limits.takeoff_m_s, accel_m_s2=ramp)
             self._climbing = True
         elif cmd == MAV_CMD_NAV_LAND:
             target[2] = start[2]
@@ -374,7 +382,7 @@ class MissionExecutor(Behaviour):
                 height = max(ctx.height_m(target), ctx.params.get("MIS_TAKEOFF_ALT"))
                 climb_to = np.array([start[0], start[1], ctx.ground_z_ned_m - height])
                 self._leg = leg_between(start, climb_to, view.t_s, limits,
-                                        speed_m_s=limits.takeoff_m_s)
+                                        speed_m_s=limits.takeoff_m_s, accel_m_s2=ramp)
                 self._climbing = True
                 self._follower = None
             elif self._follower is None or not np.allclose(self._follower.target_ned_m,

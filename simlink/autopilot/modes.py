@@ -111,7 +111,9 @@ class NavContext:
         now = (self.missions.current_seq, self.missions.mission_id)
         if now != self.reported_current:
             self.reported_current = now
-            self.emit(CurrentChanged(self.missions.current_seq, self.missions.count()))
+            n = self.missions.count()
+            state = self.mission_state if n else MissionState.NO_MISSION
+            self.emit(CurrentChanged(self.missions.current_seq, n, int(state)))
 
 
 class Behaviour(abc.ABC):
@@ -197,7 +199,8 @@ class Hold(Behaviour):
 class Takeoff(Behaviour):
     """AUTO.TAKEOFF: climb vertically to ``height_m`` above home at MPC_TKO_SPEED, then Hold.
 
-    Waits on the ground while disarmed. Done when the climb setpoint has arrived and the vehicle
+    Waits on the ground while disarmed (and while the motors spool up). From the ground the
+    climb speed ramps up over MPC_TKO_RAMP_T (:attr:`Limits.takeoff_acc_m_s2`), as PX4's. Done when the climb setpoint has arrived and the vehicle
     is within NAV_MC_ALT_RAD of the target height.
     """
 
@@ -221,8 +224,9 @@ class Takeoff(Behaviour):
             start = (self._brake.stop_ned_m if self._brake is not None
                      else view.pos_ned_m).copy()
             target = np.array([start[0], start[1], self.ctx.ground_z_ned_m - self.height_m])
-            self._leg = leg_between(start, target, view.t_s, self.ctx.limits,
-                                    speed_m_s=self.ctx.limits.takeoff_m_s)
+            limits = self.ctx.limits
+            self._leg = leg_between(start, target, view.t_s, limits, speed_m_s=limits.takeoff_m_s,
+                                    accel_m_s2=limits.takeoff_acc_m_s2 if view.landed else None)
         sample = self._leg.sample(view.t_s)
         alt_err = abs(view.pos_ned_m[2] - self._leg.end[2])
         if self._leg.done(view.t_s) and alt_err <= self.ctx.params.get("NAV_MC_ALT_RAD"):

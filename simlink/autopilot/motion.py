@@ -53,6 +53,8 @@ class Limits:
     land_alt2_m: float
     yaw_rate_rad_s: float
     jerk_m_s3: float = 4.0
+    #: MPC_TKO_RAMP_T: a takeoff from the ground reaches the climb speed over this time
+    takeoff_ramp_s: float = 0.0
 
     @classmethod
     def from_params(cls, p: ParamStore) -> Limits:
@@ -65,7 +67,15 @@ class Limits:
             land_m_s=min(p.get("MPC_LAND_SPEED"), p.get("MPC_Z_VEL_MAX_DN")),
             land_alt1_m=p.get("MPC_LAND_ALT1"), land_alt2_m=p.get("MPC_LAND_ALT2"),
             yaw_rate_rad_s=math.radians(p.get("MPC_YAWRAUTO_MAX")),
-            jerk_m_s3=p.get("MPC_JERK_AUTO"))
+            jerk_m_s3=p.get("MPC_JERK_AUTO"), takeoff_ramp_s=p.get("MPC_TKO_RAMP_T"))
+
+    @property
+    def takeoff_acc_m_s2(self) -> float | None:
+        """The climb acceleration of a takeoff from the ground: the climb speed reached over
+        MPC_TKO_RAMP_T (PX4's takeoff ramp), None when the ramp is off."""
+        if self.takeoff_ramp_s <= 0:
+            return None
+        return min(self.acc_up_m_s2, self.takeoff_m_s / self.takeoff_ramp_s)
 
     def along(self, direction: NDArray[np.float64], speed_xy_m_s: float | None = None
               ) -> tuple[float, float]:
@@ -249,10 +259,12 @@ def max_speed_to_stop_m_s(distance_m: float, accel_m_s2: float, jerk_m_s3: float
 
 def leg_between(start_ned_m: ArrayLike, end_ned_m: ArrayLike, t0_s: float, limits: Limits, *,
                 speed_xy_m_s: float | None = None, speed_m_s: float | None = None,
-                v_start_m_s: float = 0.0, v_end_m_s: float = 0.0) -> Leg:
+                v_start_m_s: float = 0.0, v_end_m_s: float = 0.0,
+                accel_m_s2: float | None = None) -> Leg:
     """A :class:`Leg` whose speed, acceleration and jerk respect ``limits`` along its direction.
 
-    ``speed_m_s`` caps the speed along the leg further (takeoff climb speed, for example).
+    ``speed_m_s`` caps the speed along the leg further (takeoff climb speed, for example),
+    ``accel_m_s2`` its acceleration (the takeoff ramp).
     """
     start = np.asarray(start_ned_m, dtype=float)
     end = np.asarray(end_ned_m, dtype=float)
@@ -262,6 +274,8 @@ def leg_between(start_ned_m: ArrayLike, end_ned_m: ArrayLike, t0_s: float, limit
     speed, acc = limits.along(direction, speed_xy_m_s)
     if speed_m_s is not None:
         speed = min(speed, speed_m_s)
+    if accel_m_s2 is not None:
+        acc = min(acc, accel_m_s2)
     return Leg(start, end, t0_s, speed, acc, v_start_m_s, v_end_m_s, limits.jerk_m_s3)
 
 
@@ -300,13 +314,18 @@ class Brake:
         return self._leg.sample(t_s)
 
 
+#: how far below the ground the landing descent's position setpoint may go
+BELOW_GROUND_M = 0.3
+
+
 class Descent:
     """Vertical landing descent above a fixed horizontal point, PX4 style.
 
     Above ``MPC_LAND_ALT1`` the setpoint descends at the max descent speed, below
     ``MPC_LAND_ALT2`` at ``MPC_LAND_SPEED``, linearly in between; speed changes are limited by
-    ``MPC_ACC_DOWN_MAX``. The setpoint keeps descending (through the ground if need be) until the
-    autopilot detects the touchdown.
+    ``MPC_ACC_DOWN_MAX``. The setpoint keeps descending until the autopilot detects the
+    touchdown, at most :data:`BELOW_GROUND_M` below the ground (the land detector takes seconds:
+    the velocity feed-forward keeps pressing down, the position stays near the ground).
 
     Parameters
     ----------
@@ -342,7 +361,8 @@ class Descent:
             target = self.target_speed_m_s(height)
             dv = float(np.clip(target - self._v, -self._limits.acc_down_m_s2 * dt,
                                self._limits.acc_down_m_s2 * dt))
-            self._pos[2] += (self._v + 0.5 * dv) * dt
+            self._pos[2] = min(self._pos[2] + (self._v + 0.5 * dv) * dt,
+                               self._ground + BELOW_GROUND_M)
             self._v += dv
             self._acc = dv / dt
             self._t = t_s

@@ -33,7 +33,8 @@ def event_messages(ev: Event) -> list[mavlink2.MAVLink_message]:
     if isinstance(ev, ItemReached):
         return [mavlink2.MAVLink_mission_item_reached_message(int(ev.seq))]
     if isinstance(ev, CurrentChanged):
-        return [mavlink2.MAVLink_mission_current_message(int(ev.seq), int(ev.total), 0, 0)]
+        return [mavlink2.MAVLink_mission_current_message(int(ev.seq), int(ev.total),
+                                                         int(ev.state), 0)]
     if isinstance(ev, Photo):
         usec = int(round(ev.t_s * 1e6))
         return [mavlink2.MAVLink_camera_trigger_message(usec, int(ev.index)),

@@ -102,6 +102,8 @@ class Snapshot:
     home_ned_m: NDArray[np.float64]
     mission_seq: int = 0
     mission_total: int = 0
+    #: MISSION_STATE (MISSION_CURRENT.mission_state: 1 none, 2 not started, 3 active, 5 done)
+    mission_state: int = 0
     throttle: float = 0.0
 
 
@@ -276,7 +278,8 @@ class Telemetry:
                                                    int(s.t_s * 1e6))
 
     def _mission_current(self, s: Snapshot) -> mavlink2.MAVLink_message:
-        return M.MAVLink_mission_current_message(int(s.mission_seq), int(s.mission_total), 0, 0)
+        return M.MAVLink_mission_current_message(int(s.mission_seq), int(s.mission_total),
+                                                 int(s.mission_state), 0)
 
     def _estimator_status(self, s: Snapshot) -> mavlink2.MAVLink_message:
         # simlink's state is exact: every solution valid, test ratios 0, PX4 SIH's accuracies
@@ -350,6 +353,7 @@ def vehicle_snapshot(sim, ap, boot_ned_m: NDArray[np.float64]) -> Snapshot:  # n
         home_ned_m=np.asarray(home, dtype=float),
         mission_seq=int(missions.current_seq),
         mission_total=len(missions.items(0)),
+        mission_state=int(getattr(ap, "mission_state", 0)),
         throttle=_throttle(sim),
     )
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import socket
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -28,6 +27,8 @@ from conformance_session import (  # noqa: E402
     qgc_mission_session,
 )
 
+from simlink_fixtures import free_udp_port  # noqa: E402
+
 from mission.link import LinkError, open_link, wait_heartbeat  # noqa: E402
 from mission.px4_sitl import udp_port_free  # noqa: E402
 
@@ -37,14 +38,6 @@ log = logging.getLogger(__name__)
 HOME = (22.5431, 114.0579, 12.0)
 #: the PX4 GCS link always sends here (one PX4 at a time may use it)
 GCS_PORT = 14550
-
-
-def free_udp_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def port_free(port: int) -> bool:

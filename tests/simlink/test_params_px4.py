@@ -17,21 +17,33 @@ from simlink.params_px4 import (
     UnknownParameterError,
     decode_bytewise,
     encode_bytewise,
+    sitl_overrides,
 )
 
 
 def test_px4_defaults_and_types() -> None:
     p = ParamStore()
-    expected = {"MIS_TAKEOFF_ALT": 2.5, "RTL_RETURN_ALT": 60.0, "RTL_DESCEND_ALT": 30.0,
-                "NAV_ACC_RAD": 10.0, "NAV_MC_ALT_RAD": 0.8, "COM_OF_LOSS_T": 1.0,
+    # PX4 SITL's (v1.18-dev, SIH quadrotor X), as docs/conformance.md measures them
+    expected = {"MIS_TAKEOFF_ALT": 2.5, "RTL_RETURN_ALT": 30.0, "RTL_DESCEND_ALT": 10.0,
+                "NAV_ACC_RAD": 2.0, "NAV_MC_ALT_RAD": 0.8, "COM_OF_LOSS_T": 1.0,
+                "MPC_YAWRAUTO_MAX": 60.0, "COM_SPOOLUP_TIME": 1.0, "MPC_TKO_RAMP_T": 3.0,
+                "GF_ACTION": 2, "GF_MAX_HOR_DIST": 0.0, "COM_RC_IN_MODE": 1,
+                "SYS_AUTOSTART": 10040,
                 "COM_OBL_RC_ACT": 0, "COM_DISARM_LAND": 2.0, "COM_DISARM_PRFLT": 10.0,
                 "MPC_XY_VEL_MAX": 12.0, "MPC_Z_VEL_MAX_UP": 3.0, "MPC_Z_VEL_MAX_DN": 1.5,
                 "MPC_TKO_SPEED": 1.5, "MPC_LAND_SPEED": 0.7, "MAV_SYS_ID": 1, "MAV_COMP_ID": 1}
     for name, value in expected.items():
         assert p.get(name) == value, name
+    assert "MAV_SIGN_CFG" not in p                  # PX4 SITL has no signing parameter
     assert p.param_type("MIS_TAKEOFF_ALT") == MAV_PARAM_TYPE_REAL32   # MAVSDK insists
     assert p.param_type("COM_OBL_RC_ACT") == MAV_PARAM_TYPE_INT32
     assert isinstance(p.get("MAV_SYS_ID"), int)
+
+
+def test_sitl_speed_factor_scales_the_offboard_loss_timeout() -> None:
+    """PX4 SITL's rcS: COM_OF_LOSS_T = PX4_SIM_SPEED_FACTOR x 1 s."""
+    assert sitl_overrides(1.0) == {}
+    assert ParamStore(sitl_overrides(5.0)).get("COM_OF_LOSS_T") == 5.0
 
 
 def test_names_sorted_unique_and_indexed() -> None:

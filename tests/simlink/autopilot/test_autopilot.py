@@ -22,6 +22,7 @@ from simlink.autopilot import (
     setpoint_from_type_mask,
     takeoff_height_from_param7,
 )
+from simlink.autopilot.autopilot import LAND_DETECT_S
 
 
 def airborne(height_m: float = 5.0, params: dict | None = None) -> Flight:
@@ -115,7 +116,10 @@ def test_takeoff_to_mis_takeoff_alt_then_hold(flight: Flight) -> None:
     flight.ap.params.set("MIS_TAKEOFF_ALT", 4.0)
     flight.ap.arm()
     assert flight.ap.takeoff().accepted
-    flight.run(1.0)
+    flight.run(0.9)                   # COM_SPOOLUP_TIME 1 s: the motors spin up, no climb
+    assert flight.ap.spooling_up and flight.ap.landed_state == LandedState.ON_GROUND
+    assert flight.sim.pos_ned_m[2] == 0.0
+    flight.run(1.1)
     assert flight.ap.landed_state == LandedState.TAKEOFF
     assert flight.ap.mode is FlightMode.TAKEOFF
     flight.run_until(lambda: flight.ap.mode is FlightMode.HOLD, 20)
@@ -153,8 +157,11 @@ def test_land_then_auto_disarm_after_com_disarm_land() -> None:
     f.run(1.0)
     assert f.ap.landed_state == LandedState.LANDING
     t_touch = f.run_until(lambda: f.sim.landed, 30)
+    t_landed = f.run_until(lambda: f.ap.landed, 10)
+    assert t_landed - t_touch == pytest.approx(LAND_DETECT_S, abs=0.1)   # the land detector
+    assert f.ap.landed_state == LandedState.ON_GROUND
     t_disarm = f.run_until(lambda: not f.ap.armed, 10)
-    assert t_disarm - t_touch == pytest.approx(2.0 + 0.3, abs=0.1)   # COM_DISARM_LAND + detector
+    assert t_disarm - t_landed == pytest.approx(2.0, abs=0.1)            # COM_DISARM_LAND
     assert f.ap.landed_state == LandedState.ON_GROUND
     assert f.ap.mode is FlightMode.LAND
     assert any(isinstance(e, ArmedChanged) and "after landing" in e.reason for e in f.events)
@@ -207,7 +214,11 @@ def test_rtl_climbs_returns_and_lands() -> None:
         assert f.t_s < 120
     assert top == pytest.approx(12.0, abs=0.3)
     assert np.linalg.norm(f.sim.pos_ned_m[:2]) < 0.3        # home
-    assert f.ap.mode is FlightMode.RTL and f.sim.crashed is None
+    assert f.sim.crashed is None
+    # RTL until the auto-disarm, then Hold (PX4 reports Hold once RTL has landed)
+    assert f.ap.mode is FlightMode.HOLD
+    assert [(e.old, e.new, e.reason) for e in f.of(ModeChanged)][-1] == (
+        FlightMode.RTL, FlightMode.HOLD, "landed")
 
 
 def test_rtl_near_home_does_not_climb() -> None:
@@ -275,21 +286,32 @@ def test_offboard_rejected_when_stream_too_slow(flight: Flight) -> None:
     assert "offboard" in flight.ap.arm().text.lower()        # arming in OFFBOARD needs a stream
 
 
-def test_offboard_loss_holds_after_com_of_loss_t_then_lands() -> None:
-    f, s = offboard_flight()
+def test_offboard_loss_returns_after_com_of_loss_t() -> None:
+    """PX4 without manual control: COM_OBL_RC_ACT 0 (Position) cannot run, the failsafe falls
+    back to NAV_RCL_ACT (2, Return) at once; RTL lands and disarms."""
+    f, s = offboard_flight({"RTL_RETURN_ALT": 8.0})
     s.stop_at_s = f.t_s
     t_fail = f.run_until(lambda: f.ap.mode is not FlightMode.OFFBOARD, 5)
     assert t_fail - s.last_sent == pytest.approx(1.0, abs=0.05)     # COM_OF_LOSS_T
-    assert f.ap.mode is FlightMode.HOLD
+    assert f.ap.mode is FlightMode.RTL
     assert f.ap.system_status == MavState.CRITICAL
     fs = f.of(Failsafe)
-    assert fs and fs[0].reason == "offboard signal lost" and fs[0].action.startswith("Hold")
+    assert fs and fs[0].reason == "offboard signal lost" and fs[0].action == "Return"
     assert any(isinstance(e, StatusText) and e.severity <= Severity.CRITICAL
                and "offboard" in e.text.lower() for e in f.events)
-    t_land = f.run_until(lambda: f.ap.mode is FlightMode.LAND, 10)
-    assert t_land - t_fail == pytest.approx(5.0, abs=0.05)          # COM_FAIL_ACT_T
-    f.run_until(lambda: not f.ap.armed, 30)
+    f.run_until(lambda: not f.ap.armed, 60)
     assert f.sim.crashed is None and f.ap.landed
+    assert np.linalg.norm(f.sim.pos_ned_m[:2]) < 0.5          # back home
+
+
+@pytest.mark.parametrize("rcl,mode", [(1, FlightMode.HOLD), (3, FlightMode.LAND),
+                                      (0, FlightMode.RTL)])
+def test_offboard_loss_without_manual_control_follows_nav_rcl_act(rcl: int,
+                                                                  mode: FlightMode) -> None:
+    f, s = offboard_flight({"NAV_RCL_ACT": rcl, "COM_OF_LOSS_T": 0.5})
+    s.stop_at_s = f.t_s
+    f.run_until(lambda: f.ap.mode is not FlightMode.OFFBOARD, 5)
+    assert f.ap.mode is mode
 
 
 def test_offboard_stream_stopped_after_disarm_is_no_failsafe(flight: Flight) -> None:
@@ -306,14 +328,14 @@ def test_offboard_stream_stopped_after_disarm_is_no_failsafe(flight: Flight) -> 
     assert not flight.of(Failsafe) and flight.ap.failsafe is None
 
 
-def test_offboard_stream_back_in_hold_cancels_the_landing() -> None:
+def test_offboard_stream_back_during_the_failsafe_does_not_reenter_offboard() -> None:
     f, s = offboard_flight()
     s.stop_at_s = f.t_s
-    f.run_until(lambda: f.ap.mode is FlightMode.HOLD, 5)
+    f.run_until(lambda: f.ap.mode is FlightMode.RTL, 5)
     s.stop_at_s = math.inf                                   # the link comes back
-    f.run(8.0, s)
-    assert f.ap.mode is FlightMode.HOLD                      # no automatic re-entry, no Land
-    assert f.ap.set_mode(FlightMode.OFFBOARD).accepted
+    f.run(3.0, s)
+    assert f.ap.mode is FlightMode.RTL                       # no automatic re-entry
+    assert f.ap.set_mode(FlightMode.OFFBOARD).accepted       # the client takes over again
     f.run(0.5, s)
     assert f.ap.failsafe is None and f.ap.system_status == MavState.ACTIVE
 

@@ -73,8 +73,13 @@ def test_mission_flies_to_the_end_and_disarms(inspection: Flight) -> None:
     assert f.ap.mission_state == MissionState.COMPLETE and f.ap.mission_finished
     assert not f.ap.armed and f.ap.landed and f.sim.crashed is None
     np.testing.assert_allclose(enu(f.sim.pos_ned_m)[:2], (24.0, 24.0), atol=0.3)
-    assert any(isinstance(e, StatusText) and e.text == "Mission finished" for e in f.events)
+    # it ended landed on its NAV_LAND: PX4 says so and stays in Mission mode
+    assert any(isinstance(e, StatusText) and e.text == "Mission finished, landed"
+               for e in f.events)
     assert f.ap.mode is FlightMode.MISSION
+    # MISSION_CURRENT's mission_state: active while flying, complete at the end
+    states = [e.state for e in f.of(CurrentChanged)]
+    assert MissionState.ACTIVE in states
 
 
 def test_mission_is_smooth_not_a_position_step(inspection: Flight) -> None:
@@ -119,7 +124,11 @@ def test_hold_time_at_a_waypoint() -> None:
     assert t_next - t_arrive >= 3.0
     f.run_until(lambda: f.ap.mission_finished, 30)
     f.run(3.0)
-    assert f.ap.mode is FlightMode.MISSION and f.ap.armed    # ends on a waypoint: hover there
+    # ends on a waypoint: PX4 switches to Hold there ("Mission finished, loitering")
+    assert f.ap.mode is FlightMode.HOLD and f.ap.armed
+    assert f.ap.mission_state == MissionState.COMPLETE
+    assert any(isinstance(e, StatusText) and e.text == "Mission finished, loitering"
+               for e in f.events)
     np.testing.assert_allclose(enu(f.sim.pos_ned_m), (6.0, 6.0, 4.0), atol=0.15)
 
 
@@ -134,9 +143,9 @@ def test_mission_without_takeoff_item_climbs_first() -> None:
 def test_rtl_item_returns_home() -> None:
     f = fly([item_at(0, 22, (0, 0, 4.0)), item_at(1, 16, (10.0, 5.0, 4.0), param2=0.5),
              item_at(2, 20)], params={"RTL_RETURN_ALT": 6.0}, timeout_s=90)
-    assert f.ap.mode is FlightMode.RTL
-    assert [(e.new, e.reason) for e in f.of(ModeChanged)][-1] == (FlightMode.RTL,
-                                                                   "mission RTL item")
+    assert f.ap.mode is FlightMode.HOLD            # RTL, landed and disarmed: Hold (PX4)
+    assert [(e.new, e.reason) for e in f.of(ModeChanged)][-2:] == [
+        (FlightMode.RTL, "mission RTL item"), (FlightMode.HOLD, "landed")]
     np.testing.assert_allclose(f.sim.pos_ned_m[:2], (0.0, 0.0), atol=0.3)
 
 

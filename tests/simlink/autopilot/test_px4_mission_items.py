@@ -44,7 +44,7 @@ def test_nav_delay_waits_in_place_then_goes_on():
     f.run_until(lambda: f.ap.mission_finished, 90.0)
     (t1,), (t2,) = _reached_at(f, 1), _reached_at(f, 2)
     assert 3.9 <= t2 - t1 <= 4.3                        # the delay, at the waypoint
-    assert f.ap.mode is FlightMode.MISSION
+    assert f.ap.mode is FlightMode.HOLD                 # finished in the air: Hold, as PX4
     assert np.linalg.norm(f.sim.pos_ned_m[:2] - [10.0, 10.0]) < 1.0
 
 
@@ -93,4 +93,4 @@ def test_camera_and_gimbal_items_are_passed_over_as_px4():
              item_at(4, 214, param1=2000.0), item_at(5, 16, (5, 0, 4))]
     f = _fly(items)
     assert [e.seq for e in f.of(ItemReached)] == [0, 1, 2, 3, 4, 5]
-    assert f.ap.mode is FlightMode.MISSION and not f.of(Photo)
+    assert f.ap.mode is FlightMode.HOLD and not f.of(Photo)     # finished hovering: Hold
