@@ -53,25 +53,28 @@ def _fmt(v: Any) -> str:
 #: facts the runs showed that are easy to get wrong (each is a row below)
 NOTES = (
     "- PX4 refuses `CONDITION_YAW` (115) in a mission upload (MISSION_ACK 3, "
-    "MAV_MISSION_UNSUPPORTED); simlink accepts it. NAV_DELAY, LOITER_TIME, DO_JUMP, "
+    "MAV_MISSION_UNSUPPORTED); so does simlink. NAV_DELAY, LOITER_TIME, DO_JUMP, "
     "DO_SET_CAM_TRIGG_DIST, SET_CAMERA_MODE (frame 2; frame 0 is refused), "
     "DO_GIMBAL_MANAGER_PITCHYAW, DO_MOUNT_CONTROL and DO_CHANGE_SPEED are accepted and flown.",
     "- DO_REPOSITION as COMMAND_INT in MAV_FRAME_GLOBAL (0) → PX4 answers 9 "
     "(UNSUPPORTED_MAV_FRAME); in MAV_FRAME_GLOBAL_INT (5) it is accepted and flown.",
-    "- PX4 SITL's GCS link (14550) is not at the NORMAL profile: ATTITUDE, ATTITUDE_QUATERNION, "
-    "LOCAL_POSITION_NED and GLOBAL_POSITION_INT at 50 Hz, ~370 messages/s in all; every PX4 "
-    "instance sends there (a client must filter by system id; PX4 SITL's MAV_SYS_ID is 1 + "
-    "instance).",
-    "- PX4 SITL's COM_OF_LOSS_T default is 5 s, and without RC an offboard loss ends in Return; "
-    "simlink's default is 1 s and it holds.",
+    "- PX4 SITL's GCS link (14550) is not at the NORMAL profile: its startup script adds "
+    "ATTITUDE, ATTITUDE_QUATERNION, LOCAL_POSITION_NED and GLOBAL_POSITION_INT at 50 Hz, ~370 "
+    "messages/s in all; every PX4 instance sends there (a client must filter by system id; "
+    "PX4 SITL's MAV_SYS_ID is 1 + instance).",
+    "- COM_OF_LOSS_T: PX4's default is 1 s, PX4 SITL's startup sets it to the speed factor x 1 s "
+    "(5 s here; `simlink serve --speed N` does the same). Without manual control an offboard "
+    "loss ends in Return at once (COM_OBL_RC_ACT 0 → NAV_RCL_ACT 2).",
     "- After the last mission waypoint PX4 switches to Hold (\"Mission finished, loitering\"); "
     "MISSION_CURRENT.mission_state goes 3 (active) → 5 (complete). After an RTL landing and "
-    "disarm PX4 reports Hold.",
+    "disarm PX4 reports Hold. A geofence breach (GF_MAX_HOR_DIST, GF_ACTION 2) holds.",
     "- MAVLink FTP: PX4 ACKs ListDirectory and ResetSessions and NAKs an unknown opcode with "
     "error 7 (UnknownCommand) at once.",
     "- PX4 takes 4–5 s of its time from boot to armable here (first ARM: TEMPORARILY_REJECTED, "
-    "\"heading estimate not stable\"); its land detector confirms a landing 2–7 s after "
-    "touchdown; both vary from run to run, so those rows compare against PX4's measured range.",
+    "\"heading estimate not stable\"); it spools up 1 s (COM_SPOOLUP_TIME) and ramps the "
+    "takeoff (MPC_TKO_RAMP_T 3 s) before lifting off 2–4 s after the takeoff command; its land "
+    "detector confirms a landing 1.4–7 s after touchdown; these vary from run to run, so those "
+    "rows compare against PX4's measured range.",
 )
 
 
@@ -145,7 +148,7 @@ def report(rows: list[cr.Row], meta: dict[str, Any]) -> str:
         "|---|---|---|---|",
         *[f"| {g} | {n[0]} | {n[1]} | {n[2]} |" for g, n in _groups(rows).items()],
         "",
-        "## What the measurements showed (2026-12-17, PX4 v1.18-dev)",
+        "## What the measurements showed (2026-12-17 and 2026-12-20, PX4 v1.18-dev)",
         "",
         *NOTES,
         "",

@@ -13,7 +13,8 @@ events. Behaviour follows PX4's commander and navigator (see ``docs/simlink-auto
 - spool-up and land detector: for COM_SPOOLUP_TIME s after arming the motors idle whatever the
   mode asks (PX4 spools the motors up before any takeoff); the land detector calls a landing
   :data:`LAND_DETECT_S` after ground contact (PX4 SITL measured 1.4-7.1 s). Landed and
-  disarmed in RTL, the mode becomes Hold (as PX4 reports it).
+  disarmed after a commanded Land or RTL, the mode goes back to the one chosen before it (PX4's
+  user intention: not a failsafe's mode), as PX4 reports it.
 - modes: MANUAL / ALTCTL / POSCTL / STABILIZED / ACRO need stick input, which simlink has not:
   rejected. OFFBOARD only while setpoints arrive at > 2 Hz. LAND is always allowed. MISSION
   without a valid mission: entered while disarmed, ACKed but not entered while armed (as PX4).
@@ -149,6 +150,9 @@ class Autopilot:
         self._phase = PHASE_GROUND
         self._failsafe: str | None = None
         self._fence_breached = False
+        self._user_mode = FlightMode.HOLD
+        #: the mode a commanded Land / RTL returns to once landed and disarmed (PX4, measured)
+        self._after_landing: FlightMode | None = None
         self._crash_handled = False
         self._yaw = YawSlew(sim.euler_rad[2], self._t_s, self.ctx.limits.yaw_rate_rad_s)
         self._behaviour: Behaviour = Hold(self.ctx, self._view())
@@ -259,6 +263,11 @@ class Autopilot:
                restart: bool = False) -> None:
         if reason == "command":
             self._failsafe = None
+            if mode in (FlightMode.LAND, FlightMode.RTL):
+                self._after_landing = (self._user_mode if self._user_mode not in (
+                    FlightMode.LAND, FlightMode.RTL) else None)
+        if reason != "failsafe":      # PX4's user intention: every mode but a failsafe's
+            self._user_mode = mode
         if mode == self.mode and not restart and takeoff_m is None:
             return
         view = self._view()
@@ -609,8 +618,13 @@ class Autopilot:
             if delay > 0 and t - since >= delay:
                 self._took_off = False
                 self._do_disarm("auto-disarm after landing")
-                if self.mode is FlightMode.RTL:   # PX4 reports Hold once RTL has landed
-                    self._enter(FlightMode.HOLD, "landed")
+                # landed and disarmed after a commanded Land / RTL, PX4 reports the mode the user
+                # had chosen before it (measured: Hold after an RTL from Hold, Offboard after a
+                # Land from a geofence Hold entered in Offboard)
+                back = self._after_landing
+                if self.mode in (FlightMode.LAND, FlightMode.RTL) and back is not None:
+                    self._after_landing = None
+                    self._enter(back, "landed")
         else:
             delay = self.params.get("COM_DISARM_PRFLT")
             busy = self._phase == PHASE_TAKEOFF

@@ -365,9 +365,10 @@ class MissionExecutor(Behaviour):
         cmd = item.command
         target = item_position_ned(ctx, item, view)
         ramp = limits.takeoff_acc_m_s2 if view.landed else None   # PX4's takeoff ramp
+        t_climb = view.t_s + (limits.takeoff_delay_s if view.landed else 0.0)
         if cmd == MAV_CMD_NAV_TAKEOFF:
             target[:2] = start[:2]
-            self._leg = leg_between(start, target, view.t_s, limits,
+            self._leg = leg_between(start, target, t_climb, limits,
                                     speed_m_s=limits.takeoff_m_s, accel_m_s2=ramp)
             self._climbing = True
         elif cmd == MAV_CMD_NAV_LAND:
@@ -381,7 +382,7 @@ class MissionExecutor(Behaviour):
             if view.landed:
                 height = max(ctx.height_m(target), ctx.params.get("MIS_TAKEOFF_ALT"))
                 climb_to = np.array([start[0], start[1], ctx.ground_z_ned_m - height])
-                self._leg = leg_between(start, climb_to, view.t_s, limits,
+                self._leg = leg_between(start, climb_to, t_climb, limits,
                                         speed_m_s=limits.takeoff_m_s, accel_m_s2=ramp)
                 self._climbing = True
                 self._follower = None

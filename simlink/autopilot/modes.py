@@ -200,7 +200,8 @@ class Takeoff(Behaviour):
     """AUTO.TAKEOFF: climb vertically to ``height_m`` above home at MPC_TKO_SPEED, then Hold.
 
     Waits on the ground while disarmed (and while the motors spool up). From the ground the
-    climb speed ramps up over MPC_TKO_RAMP_T (:attr:`Limits.takeoff_acc_m_s2`), as PX4's. Done when the climb setpoint has arrived and the vehicle
+    climb follows PX4's takeoff ramp over MPC_TKO_RAMP_T (:attr:`Limits.takeoff_delay_s` on
+    the ground, then :attr:`Limits.takeoff_acc_m_s2`). Done when the climb setpoint has arrived and the vehicle
     is within NAV_MC_ALT_RAD of the target height.
     """
 
@@ -225,8 +226,10 @@ class Takeoff(Behaviour):
                      else view.pos_ned_m).copy()
             target = np.array([start[0], start[1], self.ctx.ground_z_ned_m - self.height_m])
             limits = self.ctx.limits
-            self._leg = leg_between(start, target, view.t_s, limits, speed_m_s=limits.takeoff_m_s,
-                                    accel_m_s2=limits.takeoff_acc_m_s2 if view.landed else None)
+            ramp = view.landed       # PX4's takeoff ramp: from the ground only
+            t0 = view.t_s + (limits.takeoff_delay_s if ramp else 0.0)
+            self._leg = leg_between(start, target, t0, limits, speed_m_s=limits.takeoff_m_s,
+                                    accel_m_s2=limits.takeoff_acc_m_s2 if ramp else None)
         sample = self._leg.sample(view.t_s)
         alt_err = abs(view.pos_ned_m[2] - self._leg.end[2])
         if self._leg.done(view.t_s) and alt_err <= self.ctx.params.get("NAV_MC_ALT_RAD"):

@@ -21,6 +21,10 @@ from mission.frames import wrap_pi
 from simlink.params_px4 import ParamStore
 
 _EPS_M = 1e-6
+#: PX4's MPC_Z_VEL_P_ACC default (m/s² per m/s): its takeoff ramp starts from the upward speed
+#: limit -g / MPC_Z_VEL_P_ACC, the one that asks for zero thrust
+PX4_Z_VEL_P_ACC = 4.0
+GRAVITY_M_S2 = 9.81
 
 
 @dataclass(frozen=True)
@@ -71,11 +75,23 @@ class Limits:
 
     @property
     def takeoff_acc_m_s2(self) -> float | None:
-        """The climb acceleration of a takeoff from the ground: the climb speed reached over
-        MPC_TKO_RAMP_T (PX4's takeoff ramp), None when the ramp is off."""
+        """The climb acceleration of a takeoff from the ground (PX4's takeoff ramp: the upward
+        speed limit grows linearly from -g / MPC_Z_VEL_P_ACC to MPC_TKO_SPEED over
+        MPC_TKO_RAMP_T), None when the ramp is off."""
         if self.takeoff_ramp_s <= 0:
             return None
-        return min(self.acc_up_m_s2, self.takeoff_m_s / self.takeoff_ramp_s)
+        v_init = GRAVITY_M_S2 / PX4_Z_VEL_P_ACC
+        return min(self.acc_up_m_s2, (self.takeoff_m_s + v_init) / self.takeoff_ramp_s)
+
+    @property
+    def takeoff_delay_s(self) -> float:
+        """How long PX4's takeoff ramp keeps the upward speed limit below zero (the vehicle
+        stays on the ground): MPC_TKO_RAMP_T x (g / MPC_Z_VEL_P_ACC) / (that + MPC_TKO_SPEED),
+        1.86 s with PX4's defaults."""
+        if self.takeoff_ramp_s <= 0:
+            return 0.0
+        v_init = GRAVITY_M_S2 / PX4_Z_VEL_P_ACC
+        return self.takeoff_ramp_s * v_init / (v_init + self.takeoff_m_s)
 
     def along(self, direction: NDArray[np.float64], speed_xy_m_s: float | None = None
               ) -> tuple[float, float]:

@@ -102,9 +102,9 @@ class Snapshot:
     home_ned_m: NDArray[np.float64]
     mission_seq: int = 0
     mission_total: int = 0
+    throttle: float = 0.0
     #: MISSION_STATE (MISSION_CURRENT.mission_state: 1 none, 2 not started, 3 active, 5 done)
     mission_state: int = 0
-    throttle: float = 0.0
 
 
 class StreamScheduler:

@@ -44,24 +44,29 @@ PX4_RANGES: dict[str, tuple[float, float]] = {
     "flight.climb_0p3_to_4p5_s": (2.5, 7.5),          # 3.38-5.9 s
     "flight.land_detect_s": (1.0, 9.0),               # 1.4-7.1 s (1.4 in a CI rehearsal)
     "flight.auto_disarm_after_landed_s": (1.2, 3.5),  # 1.9-2.57 s (COM_DISARM_LAND 2 s)
-    "flight.offboard_loss_failsafe_s": (4.5, 6.5),    # 5.1-5.82 s (COM_OF_LOSS_T 5 s)
+    "flight.offboard_loss_failsafe_s": (4.5, 6.5),    # 5.04-5.82 s (COM_OF_LOSS_T 5 s at x5)
     "qgc_mission.duration_s": (45.0, 90.0),           # 54.9-73.8 s
     "flight.rtl_max_height_m": (10.5, 13.5),          # 11.1-12.8 m (RTL_RETURN_ALT 12 m)
+    "flight.rtl_final_dist_m": (0.0, 2.0),            # 0.3-1.2 m from where it armed
 }
+
+_NO_FILES = ("simlink has no file system: ListDirectory answers EOF (an empty directory) where "
+             "PX4 lists its own files; every client falls back to the parameter and mission "
+             "protocols at once (PX4 too answers FileNotFound for @PARAM/param.pck)")
 
 #: why a row differs, for the rows where simlink is known to differ (prefix match)
 KNOWN_DIFFERENCES: dict[str, str] = {
-    "ground.param_count": "simlink serves the ~35 parameters its own autopilot uses; PX4 has "
-                          "hundreds (most configure hardware, estimators and drivers simlink "
-                          "does not have)",
-    "ground.params.": "parameter not served by simlink, or a different default (simlink "
-                      "keeps the parameters its autopilot reads; the defaults are being "
-                      "aligned with PX4's in issue 13)",
+    "ground.param_count": "simlink serves the ~50 parameters its autopilot uses or clients "
+                          "read; PX4 has hundreds (most configure hardware, estimators and "
+                          "drivers simlink does not have)",
+    "ground.params.": "parameter not served by simlink, or a different default",
     "ground.params.MAV_SYS_ID": "PX4 SITL sets MAV_SYS_ID = 1 + instance; simlink 1 "
                                 "(ServeConfig.sysid)",
-    "api.rates_hz.ESTIMATOR_STATUS": "simlink has no estimator (it reports the true state)",
+    "api.rates_hz.ESTIMATOR_STATUS": "simlink has no estimator (it reports the true state); "
+                                     "SET_MESSAGE_INTERVAL 230 turns ESTIMATOR_STATUS on",
     "api.rates_hz.HIGHRES_IMU": "simlink has no IMU model",
-    "api.rates_hz.ODOMETRY": "simlink does not stream ODOMETRY",
+    "api.rates_hz.ODOMETRY": "simlink does not stream ODOMETRY (MAVSDK's odometry(); its "
+                             "position_velocity_ned() uses LOCAL_POSITION_NED, which both send)",
     "api.rates_hz.SYSTEM_TIME": "simlink does not stream SYSTEM_TIME",
     "api.rates_hz.TIMESYNC": "PX4 starts TIMESYNC itself; simlink only answers it",
     "at_speed.attitude_hz": "simlink's 50 Hz streams fall short when it runs faster than real "
@@ -72,51 +77,31 @@ KNOWN_DIFFERENCES: dict[str, str] = {
                                         "busy CPU (measured 25-47.5 Hz)",
     "api.rates_hz.ATTITUDE_QUATERNION": "PX4 50 Hz; simlink's 50 Hz stream falls short on a "
                                         "busy CPU (measured 25-47.5 Hz)",
-    "api.rates_hz.ATTITUDE": "PX4 SITL's onboard link sends ATTITUDE at 100 Hz",
-    "gcs.rates_hz.": "PX4 SITL's GCS link streams well above the NORMAL profile (ATTITUDE, "
-                     "LOCAL_POSITION_NED, GLOBAL_POSITION_INT at 50 Hz, measured); simlink uses "
-                     "the NORMAL profile (issue 13, in progress: stream rates per link)",
-    "flight.liftoff_after_takeoff_s": "PX4 spools up (COM_SPOOLUP_TIME) and ramps the takeoff "
-                                      "(MPC_TKO_RAMP_T); simlink lifts off at once (issue 13, "
-                                      "in progress: spool-up / land detector)",
+    "api.rates_hz.ATTITUDE": "PX4 SITL's onboard link sends ATTITUDE at 100 Hz; simlink at its "
+                             "50 Hz control rate",
+    "api.rates_hz.GPS_RAW_INT": "PX4 sends GPS_RAW_INT per new fix of SIH's simulated GPS "
+                                "(measured ~8 Hz); simlink at the 10 Hz stream rate",
+    "gcs.rates_hz.": "PX4 SITL's startup adds 50 Hz streams to its GCS link (ATTITUDE, "
+                     "ATTITUDE_QUATERNION, LOCAL_POSITION_NED, GLOBAL_POSITION_INT: "
+                     "px4-rc.mavlink, for simulator displays); a vehicle's GCS link runs PX4's "
+                     "NORMAL profile, which simlink keeps (and spares the CPU)",
+    "flight.liftoff_after_takeoff_s": "PX4 spools up (COM_SPOOLUP_TIME 1 s) and ramps the climb "
+                                      "(MPC_TKO_RAMP_T 3 s); simlink does both, the row is "
+                                      "outside PX4's run-to-run range",
     "flight.climb_0p3_to_4p5_s": "PX4's takeoff ramp (MPC_TKO_RAMP_T 3 s) makes the first "
-                                 "metres slower",
-    "flight.mission_download_frames": "PX4 returns items in the _INT frames (3 → 6); "
-                                      "simlink returns what it was given (issue 13, in "
-                                      "progress)",
-    "flight.reposition": "DO_REPOSITION unsupported in simlink (issue 13, in progress)",
-    "flight.modes_reposition": "DO_REPOSITION unsupported in simlink (issue 13, in progress)",
-    "flight.change_speed_ack": "DO_CHANGE_SPEED unsupported in simlink (issue 13, in progress)",
-    "flight.offboard_loss": "PX4 SITL's COM_OF_LOSS_T default is 5 s (simlink: 1 s) and "
-                            "without RC PX4 returns (RTL); simlink holds",
-    "flight.land_detect_s": "PX4's land detector confirms the landing 2-7 s after the descent "
-                            "ends, simlink's in under 1 s (issue 13, in progress: land "
-                            "detector)",
+                                 "metres slower; simlink ramps the same way",
+    "flight.offboard_loss": "PX4 SITL: COM_OF_LOSS_T = speed factor x 1 s (its rcS), then "
+                            "without manual control NAV_RCL_ACT (Return); simlink serve does "
+                            "both",
+    "flight.land_detect_s": "PX4's land detector confirms the landing 1.4-7.1 s after the "
+                            "descent ends; simlink's after 2 s of ground contact",
     "flight.landed_states_rtl": "simlink does not report MAV_LANDED_STATE_LANDING",
     "arming.": "PX4 refuses to arm until its estimator settles (\"heading estimate not "
                "stable\", 4-5 s of its time after boot here); simlink has no estimator and "
                "arms at once (deliberate: tests and benchmarks start flying immediately)",
-    "geofence.": "simlink has no geofence (no GF_* parameters): it flies through the fence; "
-                 "PX4 holds at the breach (GF_ACTION 2)",
-    "api.rates_hz.GPS_RAW_INT": "PX4 sends GPS_RAW_INT per new fix of SIH's simulated GPS "
-                                "(measured ~8 Hz); simlink at the 10 Hz stream rate",
-    "ground.ftp_": "simlink does not answer MAVLink FTP at all (issue 13, in progress: FTP or a "
-                   "clean NAK); PX4 ACKs ListDirectory / ResetSessions and NAKs an unknown "
-                   "opcode with UnknownCommand (7)",
-    "flight.mission_current_seq_state": "simlink's MISSION_CURRENT has no mission_state (0, "
-                                        "unknown) and skips seq 0 here; PX4 reports 3 (active) "
-                                        "then 5 (complete)",
-    "flight.modes_mission": "after the last waypoint PX4 switches to Hold (\"Mission finished, "
-                            "loitering\"); simlink stays in Mission mode, holding there",
-    "flight.after_last_item_mode": "after the last waypoint PX4 switches to Hold; simlink "
-                                   "stays in Mission mode, holding there",
-    "flight.modes_rtl": "landed and disarmed, PX4 reports Hold; simlink stays in Return",
-    "qgc_mission.condition_yaw_upload_ack": "PX4 v1.18 refuses CONDITION_YAW in a mission "
-                                            "(MAV_MISSION_UNSUPPORTED, 3); simlink accepts it",
-    "qgc_mission.download_frames": "PX4 returns positional items in the _INT frames (3 → 6); "
-                                   "simlink returns what it was given (issue 13, in progress)",
-    "qgc_mission.": "simlink stops the mission at NAV_DELAY (93) and holds (issue 13, in "
-                    "progress: NAV_DELAY, LOITER_TIME, DO_JUMP, camera and gimbal items)",
+    "geofence.stopped_dist_from_home_m": "where the vehicle stops after the breach: PX4 "
+                                         "22-28 m, simlink's Hold brakes from the fence",
+    "ground.ftp_list_dir": _NO_FILES,
 }
 
 

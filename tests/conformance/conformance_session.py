@@ -183,9 +183,11 @@ class Recorder(Session):
                 if n - c0.get(k, 0) > 0}
 
     # -- parameters -----------------------------------------------------------------------------
-    def read_param(self, name: str, timeout_s: float = 0.6) -> Any:
+    def read_param(self, name: str, timeout_s: float = 1.0) -> Any:
+        """PARAM_REQUEST_READ, retried as QGroundControl does (3 tries: a busy machine slows a
+        PX4 running at 5x real time)."""
         c = self.conn
-        for _ in range(2):
+        for _ in range(3):
             c.mav.param_request_read_send(c.target_system, c.target_component,
                                           name.encode(), -1)
             m = self.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name,
@@ -214,7 +216,16 @@ class Recorder(Session):
 
     # -- mission --------------------------------------------------------------------------------
     def upload_items(self, items: list[tuple]) -> int | None:
-        """Upload ``(frame, cmd, p1..p4, lat_e7, lon_e7, alt)`` rows; MISSION_ACK type."""
+        """Upload ``(frame, cmd, p1..p4, lat_e7, lon_e7, alt)`` rows; MISSION_ACK type. A
+        transfer that times out or ends in MAV_MISSION_ERROR (1: the vehicle's own transfer
+        timeout, seen on PX4 at 5x real time on a busy machine) is tried once more, as a
+        ground station would."""
+        result = self._upload_once(items)
+        if result in (None, 1):
+            result = self._upload_once(items)
+        return result
+
+    def _upload_once(self, items: list[tuple]) -> int | None:
         c = self.conn
         c.mav.mission_count_send(c.target_system, c.target_component, len(items), 0)
         deadline = time.monotonic() + 10.0
@@ -553,6 +564,7 @@ def qgc_mission_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str
     t0 = r.vt_s
     n_reached, n_texts = len(r.reached), len(r.texts)
     out["mission_mode_ack"] = r.command(176, 1.0, 4.0, 4.0, vehicle_s=0.5).result
+    t_arm = r.vt_s   # modes from here: the disarmed Mission before it is seen or not (1 Hz)
     out["arm_ack"] = r.arm().result
     disarmed = r.until(lambda: r.armed is False and r.vt_s - t0 > 5.0, 100.0)
     out["landed_and_disarmed"] = disarmed
@@ -572,7 +584,7 @@ def qgc_mission_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str
     out["waypoints_reached"] = [s for s in reached if s in (2, 9, 11)]
     out["waypoints_current"] = [s for i, s in enumerate(seqs) if s in (2, 9, 11)
                                 and (i == 0 or seqs[i - 1] != s)]
-    out["modes"] = r.modes_since(t0)
+    out["modes"] = r.modes_since(t_arm)
     out["texts"] = list(dict.fromkeys(r.texts[n_texts:]))[-15:]
     return out
 
@@ -614,6 +626,9 @@ def geofence_session(r: Recorder, home_xy: tuple[float, float]) -> dict[str, Any
     out["stopped_dist_from_home_m"] = round(d, 1)
     out["stopped_short_of_30m"] = d <= 26.0   # PX4: 22-28 m (braking past the 15 m fence)
     out["breach_texts"] = [t.strip() for t in r.texts[n_texts:]][:4]
+    t_land = r.vt_s
     r.command(21, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
     out["landed_after"] = r.until(lambda: r.armed is False, 40.0)
+    r.hold(1.5)   # the mode once landed and disarmed (HEARTBEAT at 1 Hz)
+    out["modes_land"] = r.modes_since(t_land)
     return out

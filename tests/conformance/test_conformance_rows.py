@@ -42,8 +42,10 @@ def test_other_values_exactly_and_lists_like_tuples():
 
 
 def test_rows_pair_values_and_give_reasons_for_known_differences():
-    rows = {r.name: r for r in cr.rows({"flight": {"reposition_ack": 3, "arm_ack": 0}},
-                                       {"flight": {"reposition_ack": 0, "arm_ack": 0}})}
+    rows = {r.name: r for r in cr.rows({"ground": {"ftp_list_dir": [129, 3, 6]},
+                                        "flight": {"arm_ack": 0}},
+                                       {"ground": {"ftp_list_dir": [128, 3, None]},
+                                        "flight": {"arm_ack": 0}})}
     assert rows["flight.arm_ack"].same and rows["flight.arm_ack"].reason == ""
-    assert not rows["flight.reposition_ack"].same
-    assert "DO_REPOSITION" in rows["flight.reposition_ack"].reason
+    assert not rows["ground.ftp_list_dir"].same
+    assert "file system" in rows["ground.ftp_list_dir"].reason

@@ -1,6 +1,7 @@
 """Offboard over pymavlink: stream SET_POSITION_TARGET_LOCAL_NED, switch to OFFBOARD, arm, fly
-there; stop streaming → after COM_OF_LOSS_T the vehicle leaves OFFBOARD for Hold with a
-STATUSTEXT, then lands after COM_FAIL_ACT_T; the flight log records the failsafe."""
+there; stop streaming → after COM_OF_LOSS_T (1 s × the speed factor, as PX4 SITL sets it) the
+vehicle leaves OFFBOARD for Return with a STATUSTEXT (PX4 without manual control: NAV_RCL_ACT),
+lands at home and disarms; the flight log records the failsafe."""
 
 from __future__ import annotations
 
@@ -62,7 +63,8 @@ def test_offboard_flight_and_setpoint_loss_failsafe(tmp_path):
         echo = conn.recv_match(type="POSITION_TARGET_LOCAL_NED", blocking=True, timeout=1.0)
         assert echo is not None and echo.type_mask == POS_YAW and abs(echo.x - target[0]) < 1e-4
 
-        # stop streaming: COM_OF_LOSS_T (1 s) later → Hold, then land after COM_FAIL_ACT_T
+        # stop streaming: COM_OF_LOSS_T (2 s simulated at speed 2) later → Return
+        assert srv.ap.params.get("COM_OF_LOSS_T") == 2.0
         streamer.stop()
         texts = []
 
@@ -70,9 +72,9 @@ def test_offboard_flight_and_setpoint_loss_failsafe(tmp_path):
             m = conn.recv_match(type=["STATUSTEXT", "HEARTBEAT"], blocking=True, timeout=0.2)
             if m is not None and m.get_type() == "STATUSTEXT":
                 texts.append(m.text)
-            return srv.ap.mode.name == "HOLD"
+            return srv.ap.mode.name == "RTL"
 
-        wait_for(hold_seen, 3.0, step_s=0.0, what="Hold after setpoint loss")
+        wait_for(hold_seen, 3.0, step_s=0.0, what="Return after setpoint loss")
         t_last_setpoint_s = srv.ap.offboard.last_t_s  # when the last setpoint arrived
 
         def failsafe_text():
@@ -80,8 +82,9 @@ def test_offboard_flight_and_setpoint_loss_failsafe(tmp_path):
             return any("offboard" in t.lower() for t in texts)
 
         wait_for(failsafe_text, 2.0, step_s=0.0, what=f"failsafe STATUSTEXT (got {texts})")
-        wait_for(lambda: srv.ap.mode.name == "LAND", 10.0, what="Land on a longer loss")
-        wait_for(lambda: not srv.sim.armed, 30.0, what="landed and disarmed")
+        wait_for(lambda: not srv.sim.armed, 30.0, what="returned, landed and disarmed")
+        assert max(abs(a - b) for a, b in zip(srv.sim.pos_ned_m[:2], start[:2],
+                                              strict=True)) < 0.5      # at home
         assert srv.sim.crashed is None
     finally:
         conn.close()
@@ -89,6 +92,7 @@ def test_offboard_flight_and_setpoint_loss_failsafe(tmp_path):
     events = json.loads((tmp_path / "log" / "events.json").read_text())["events"]
     fs = [e for e in events if e["kind"] == "failsafe"]
     assert fs and fs[0]["reason"] == "offboard signal lost"
-    assert 0.95 <= fs[0]["t_s"] - t_last_setpoint_s <= 1.2  # COM_OF_LOSS_T = 1 s
+    assert fs[0]["action"] == "Return"
+    assert 1.95 <= fs[0]["t_s"] - t_last_setpoint_s <= 2.2  # COM_OF_LOSS_T = 2 s at speed 2
     outcome = json.loads((tmp_path / "log" / "outcome.json").read_text())
     assert outcome["failsafes"] and outcome["outcome"] == "stopped"

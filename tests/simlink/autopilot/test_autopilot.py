@@ -163,7 +163,7 @@ def test_land_then_auto_disarm_after_com_disarm_land() -> None:
     t_disarm = f.run_until(lambda: not f.ap.armed, 10)
     assert t_disarm - t_landed == pytest.approx(2.0, abs=0.1)            # COM_DISARM_LAND
     assert f.ap.landed_state == LandedState.ON_GROUND
-    assert f.ap.mode is FlightMode.LAND
+    assert f.ap.mode is FlightMode.HOLD            # Land from Hold: back to Hold, as PX4 reports
     assert any(isinstance(e, ArmedChanged) and "after landing" in e.reason for e in f.events)
     # touchdown was gentle: the final descent at MPC_LAND_SPEED
     assert f.sim.crashed is None
@@ -215,10 +215,11 @@ def test_rtl_climbs_returns_and_lands() -> None:
     assert top == pytest.approx(12.0, abs=0.3)
     assert np.linalg.norm(f.sim.pos_ned_m[:2]) < 0.3        # home
     assert f.sim.crashed is None
-    # RTL until the auto-disarm, then Hold (PX4 reports Hold once RTL has landed)
-    assert f.ap.mode is FlightMode.HOLD
+    # RTL until the auto-disarm, then back to the mode chosen before it (PX4, measured: Offboard
+    # after a Land commanded from Offboard)
+    assert f.ap.mode is FlightMode.OFFBOARD
     assert [(e.old, e.new, e.reason) for e in f.of(ModeChanged)][-1] == (
-        FlightMode.RTL, FlightMode.HOLD, "landed")
+        FlightMode.RTL, FlightMode.OFFBOARD, "landed")
 
 
 def test_rtl_near_home_does_not_climb() -> None:
@@ -230,6 +231,7 @@ def test_rtl_near_home_does_not_climb() -> None:
         top = max(top, -f.sim.pos_ned_m[2])
         assert f.t_s < 60
     assert top < 4.3
+    assert f.ap.mode is FlightMode.HOLD      # RTL from Hold, landed and disarmed: Hold (PX4)
 
 
 # --- offboard ---------------------------------------------------------------------------------
@@ -366,3 +368,84 @@ def test_offboard_velocity_in_body_frame_moves_along_heading() -> None:
     v = f.sim.vel_ned_m_s
     assert math.atan2(v[1], v[0]) == pytest.approx(heading, abs=0.05)
     assert math.hypot(v[0], v[1]) == pytest.approx(2.0, abs=0.15)
+
+
+# --- spool-up, takeoff ramp, geofence (PX4 SITL v1.18-dev, docs/conformance.md) --------------
+def test_takeoff_waits_for_the_spool_up_then_ramps_the_climb(flight: Flight) -> None:
+    limits = flight.ap.ctx.limits
+    # PX4's ramp: the upward speed limit grows from -g / 4 to MPC_TKO_SPEED over MPC_TKO_RAMP_T
+    assert limits.takeoff_delay_s == pytest.approx(3.0 * 2.4525 / (2.4525 + 1.5), rel=1e-3)
+    assert limits.takeoff_acc_m_s2 == pytest.approx((2.4525 + 1.5) / 3.0, rel=1e-3)
+    flight.ap.arm()
+    flight.ap.takeoff(5.0)
+    flight.run(1.0 + limits.takeoff_delay_s - 0.1)     # spool-up + the ramp below zero
+    assert -flight.sim.pos_ned_m[2] < 0.02
+    t_lift = flight.run_until(lambda: -flight.sim.pos_ned_m[2] > 0.3, 5)
+    assert 1.0 + limits.takeoff_delay_s < t_lift < 1.0 + 3.0
+    flight.run_until(lambda: flight.ap.mode is FlightMode.HOLD, 15)
+    assert flight.max_speed_m_s < 1.5 * 1.15
+
+
+def test_offboard_waits_for_the_spool_up(flight: Flight) -> None:
+    s = Streamer(flight)
+    flight.run(1.1, s)
+    assert flight.ap.set_mode(FlightMode.OFFBOARD).accepted and flight.ap.arm().accepted
+    flight.run(0.9, s)
+    assert flight.ap.spooling_up and flight.sim.pos_ned_m[2] == 0.0
+    flight.run_until(lambda: -flight.sim.pos_ned_m[2] > 1.0, 5, s)
+
+
+def _fly_east(f: Flight, to_m: float, s_max: float = 30.0) -> None:
+    """OFFBOARD at 3 m high, the setpoint moving east at 3 m/s up to ``to_m`` (the geofence
+    session of docs/conformance.md)."""
+    t0 = f.t_s
+
+    def feed(t: float) -> None:
+        east = min(to_m, 3.0 * (t - t0))
+        f.ap.offboard_setpoint(setpoint_from_type_mask(2552, 1, pos_m=(0.0, east, -3.0)), t)
+
+    feed(f.t_s)
+    assert f.ap.set_mode(FlightMode.OFFBOARD).accepted
+    f.run_until(lambda: f.ap.mode is not FlightMode.OFFBOARD, s_max, feed)
+    f.run(4.0, feed)                                     # still streaming: the failsafe wins
+
+
+def test_geofence_breach_holds_short_of_the_target() -> None:
+    f = airborne(3.0, {"GF_MAX_HOR_DIST": 10.0})
+    _fly_east(f, 25.0)
+    assert f.ap.mode is FlightMode.HOLD                  # GF_ACTION 2 (PX4's default)
+    east = float(f.sim.pos_ned_m[1])
+    assert 10.0 < east < 14.0                            # braked from the fence
+    fs = f.of(Failsafe)
+    assert fs[-1].action == "Hold" and fs[-1].reason.startswith("geofence")
+    assert any(isinstance(e, StatusText) and "Geofence" in e.text for e in f.events)
+    assert f.ap.land().accepted                          # the client may land out there
+    f.run_until(lambda: not f.ap.armed, 40)
+    assert len(f.of(Failsafe)) == 1
+    # landed and disarmed: back to Offboard, the mode chosen before (the Hold was a failsafe's),
+    # as PX4 reports it
+    assert f.ap.mode is FlightMode.OFFBOARD
+
+
+@pytest.mark.parametrize("action,mode", [(3, FlightMode.RTL), (5, FlightMode.LAND)])
+def test_geofence_action_follows_gf_action(action: int, mode: FlightMode) -> None:
+    f = airborne(3.0, {"GF_MAX_HOR_DIST": 8.0, "GF_ACTION": action})
+    _fly_east(f, 25.0)
+    assert f.ap.mode is mode
+
+
+def test_geofence_height_and_warning_only() -> None:
+    f = airborne(3.0, {"GF_MAX_VER_DIST": 6.0, "GF_ACTION": 1})
+    t0 = f.t_s
+
+    def feed(t: float) -> None:
+        up = min(9.0, 3.0 + 1.0 * (t - t0))
+        f.ap.offboard_setpoint(setpoint_from_type_mask(2552, 1, pos_m=(0.0, 0.0, -up)), t)
+
+    feed(f.t_s)
+    assert f.ap.set_mode(FlightMode.OFFBOARD).accepted
+    f.run(12.0, feed)
+    assert f.ap.mode is FlightMode.OFFBOARD              # 1: a warning only
+    assert -f.sim.pos_ned_m[2] == pytest.approx(9.0, abs=0.2)
+    assert any(isinstance(e, StatusText) and "maximum altitude" in e.text for e in f.events)
+    assert not f.of(Failsafe)

@@ -143,9 +143,9 @@ def test_mission_without_takeoff_item_climbs_first() -> None:
 def test_rtl_item_returns_home() -> None:
     f = fly([item_at(0, 22, (0, 0, 4.0)), item_at(1, 16, (10.0, 5.0, 4.0), param2=0.5),
              item_at(2, 20)], params={"RTL_RETURN_ALT": 6.0}, timeout_s=90)
-    assert f.ap.mode is FlightMode.HOLD            # RTL, landed and disarmed: Hold (PX4)
-    assert [(e.new, e.reason) for e in f.of(ModeChanged)][-2:] == [
-        (FlightMode.RTL, "mission RTL item"), (FlightMode.HOLD, "landed")]
+    assert f.ap.mode is FlightMode.RTL
+    assert [(e.new, e.reason) for e in f.of(ModeChanged)][-1] == (FlightMode.RTL,
+                                                                   "mission RTL item")
     np.testing.assert_allclose(f.sim.pos_ned_m[:2], (0.0, 0.0), atol=0.3)
 
 

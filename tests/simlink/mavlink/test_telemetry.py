@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from hypothesis import given, settings
@@ -64,7 +65,9 @@ def test_each_builder_packs_and_carries_the_state():
     h = _wire(t.build(tm.HOME_POSITION, s))
     assert (h.x, h.y, h.z) == (5.0, 5.0, 0.0) and h.altitude == 12000
     mc = _wire(t.build(tm.MISSION_CURRENT, s))
-    assert (mc.seq, mc.total) == (1, 4)
+    assert (mc.seq, mc.total, mc.mission_state) == (1, 4, 0)
+    mc = _wire(t.build(tm.MISSION_CURRENT, replace(s, mission_state=3)))   # 3 active (PX4)
+    assert (mc.seq, mc.total, mc.mission_state) == (1, 4, 3)
     assert t.build(tm.POSITION_TARGET_LOCAL_NED, s) is None  # not in OFFBOARD
     assert t.build(9999, s) is None
 
