@@ -62,8 +62,11 @@ KNOWN_DIFFERENCES: dict[str, str] = {
     "ground.params.": "parameter not served by simlink, or a different default",
     "ground.params.MAV_SYS_ID": "PX4 SITL sets MAV_SYS_ID = 1 + instance; simlink 1 "
                                 "(ServeConfig.sysid)",
-    "api.rates_hz.ESTIMATOR_STATUS": "simlink has no estimator (it reports the true state); "
-                                     "SET_MESSAGE_INTERVAL 230 turns ESTIMATOR_STATUS on",
+    "api.rates_hz.ESTIMATOR_STATUS": "simlink has no estimator (it reports the true state) and "
+                                     "sends ESTIMATOR_STATUS on request only (SET_MESSAGE_"
+                                     "INTERVAL 230): on by default at 1 Hz it made the seeded "
+                                     "10 % loss MAVSDK upload of tests/integration/"
+                                     "test_mavsdk_faults.py time out in 2 of 4 runs",
     "api.rates_hz.HIGHRES_IMU": "simlink has no IMU model",
     "api.rates_hz.ODOMETRY": "simlink does not stream ODOMETRY (MAVSDK's odometry(); its "
                              "position_velocity_ned() uses LOCAL_POSITION_NED, which both send)",

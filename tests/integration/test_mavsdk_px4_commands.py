@@ -100,4 +100,5 @@ def test_mavsdk_mission_plugin_with_camera_gimbal_and_loiter_flies_to_the_end(ve
     want = srv.origin.to_enu(*_offset(home.latitude_deg, home.longitude_deg, 8.0, 0.0))
     assert math.hypot(end[0] - want[1], end[1] - want[0]) < 1.5   # at the last waypoint
     assert len(srv.photos) == 1 and isinstance(srv.photos[0], Photo)
-    assert srv.ap.mode.name == "MISSION"                 # PX4: hovers at the last item
+    # PX4 (measured, docs/conformance.md): "Mission finished, loitering", Hold at the last item
+    assert srv.ap.mode.name == "HOLD" and srv.sim.armed
