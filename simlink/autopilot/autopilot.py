@@ -18,15 +18,12 @@ events. Behaviour follows PX4's commander and navigator (see ``docs/simlink-auto
 - modes: MANUAL / ALTCTL / POSCTL / STABILIZED / ACRO need stick input, which simlink has not:
   rejected. OFFBOARD only while setpoints arrive at > 2 Hz. LAND is always allowed. MISSION
   without a valid mission: entered while disarmed, ACKed but not entered while armed (as PX4).
-- offboard loss: no setpoint for COM_OF_LOSS_T → leave OFFBOARD for COM_OBL_RC_ACT: 3 Return,
-  4 Land, 5 Hold, 6 Terminate and 7 Disarm (motors off); 0 Position, 1 Altitude and
-  2 Stabilized need manual control, which simlink (like PX4 SITL without a joystick) has not,
-  so PX4's failsafe falls back to NAV_RCL_ACT (1 Hold, 2 Return, 3 Land, 5 Terminate,
-  6 Disarm; 0 and 7 → Return): by default Return, at once (COM_FAIL_ACT_T's delay is for a
-  pilot who could take over). Measured on PX4 SITL v1.18-dev.
-- geofence: armed and in the air, farther than GF_MAX_HOR_DIST from home or higher than
-  GF_MAX_VER_DIST above it (0: no limit) → GF_ACTION (1 warning, 2 Hold, 3 Return,
-  4 Terminate, 5 Land), once per breach. Crash → disarm, MAV_STATE EMERGENCY.
+- offboard loss: no setpoint for COM_OF_LOSS_T (armed) → the action of
+  :func:`~simlink.autopilot.failsafe.offboard_loss_action` (by default Return), at once
+  (COM_FAIL_ACT_T's delay is for a pilot who could take over). Measured on PX4 SITL v1.18-dev.
+- geofence: armed and in the air, outside GF_MAX_HOR_DIST / GF_MAX_VER_DIST →
+  GF_ACTION (:mod:`~simlink.autopilot.failsafe`), once per breach. Crash → disarm, MAV_STATE
+  EMERGENCY.
 """
 
 from __future__ import annotations
@@ -52,6 +49,12 @@ from simlink.autopilot.events import (
     StatusText,
 )
 from simlink.autopilot.executor import MissionExecutor
+from simlink.autopilot.failsafe import (
+    ACTION_MODE,
+    geofence_action,
+    geofence_breach,
+    offboard_loss_action,
+)
 from simlink.autopilot.feasibility import MODE_NOT_AVAILABLE, START_DENIED, mission_problem
 from simlink.autopilot.mission_store import MissionStore, MissionStoreError
 from simlink.autopilot.modes import (
@@ -81,13 +84,6 @@ ARM_FORCE_MAGIC = 21196
 #: land detector (ground contact, maybe landed, landed, each with its hysteresis, while the
 #: thrust winds down) took 1.4-7.1 s after the end of the descent on PX4 SITL (5 runs)
 LAND_DETECT_S = 2.0
-#: NAV_RCL_ACT → what an offboard loss without manual control ends in (PX4's failsafe)
-_RCL_ACTION = {1: "Hold", 2: "Return", 3: "Land", 5: "Terminate", 6: "Disarm"}
-#: COM_OBL_RC_ACT that do not need manual control
-_OBL_ACTION = {3: "Return", 4: "Land", 5: "Hold", 6: "Terminate", 7: "Disarm"}
-_ACTION_MODE = {"Hold": FlightMode.HOLD, "Return": FlightMode.RTL, "Land": FlightMode.LAND}
-#: GF_ACTION → action (0 none, 1 warning only)
-_GF_ACTION = {2: "Hold", 3: "Return", 4: "Terminate", 5: "Land"}
 
 
 def takeoff_height_from_param7(param7: float, home_alt_amsl_m: float) -> float | None:
@@ -563,10 +559,7 @@ class Autopilot:
             self._offboard_lost(t)
 
     def _offboard_lost(self, t: float) -> None:
-        obl = int(self.params.get("COM_OBL_RC_ACT"))
-        # 0-2 (Position, Altitude, Stabilized) need manual control: NAV_RCL_ACT, else Return
-        name = _OBL_ACTION.get(obl) or _RCL_ACTION.get(int(self.params.get("NAV_RCL_ACT")),
-                                                       "Return")
+        name = offboard_loss_action(self.params)
         log.warning("offboard lost at t = %.2f s: %s", t, name)
         self._failsafe_action("offboard signal lost", name, t,
                               f"Failsafe: offboard lost, {name}")
@@ -576,7 +569,7 @@ class Autopilot:
         self._failsafe = reason
         self._events.append(Failsafe(reason, name, t))
         self._say(Severity.CRITICAL, text)
-        mode = _ACTION_MODE.get(name)
+        mode = ACTION_MODE.get(name)
         if mode is None:
             self._enter(FlightMode.HOLD, "failsafe")
             if self.armed:
@@ -587,25 +580,15 @@ class Autopilot:
     def _check_geofence(self, t: float) -> None:
         """GF_MAX_HOR_DIST / GF_MAX_VER_DIST about home, armed and in the air: GF_ACTION once
         per breach (back inside, or disarmed, re-arms it)."""
-        p = self.params
-        max_hor, max_ver = p.get("GF_MAX_HOR_DIST"), p.get("GF_MAX_VER_DIST")
-        if not self.armed or self._landed or (max_hor <= 0 and max_ver <= 0):
-            self._fence_breached = False
-            return
-        pos, home = self.sim.pos_ned_m, self.ctx.home_ned_m
-        far = max_hor > 0 and math.hypot(pos[0] - home[0], pos[1] - home[1]) > max_hor
-        high = max_ver > 0 and float(home[2] - pos[2]) > max_ver
-        if not (far or high):
-            self._fence_breached = False
-            return
-        if self._fence_breached:
+        what = (geofence_breach(self.params, self.sim.pos_ned_m, self.ctx.home_ned_m)
+                if self.armed and not self._landed else None)
+        if what is None or self._fence_breached:
+            self._fence_breached = what is not None
             return
         self._fence_breached = True
-        what = "maximum distance to Home" if far else "maximum altitude"
-        action = int(p.get("GF_ACTION"))
-        log.warning("geofence breached at t = %.2f s: %s (GF_ACTION %d)", t, what, action)
+        name = geofence_action(self.params)
+        log.warning("geofence breached at t = %.2f s: %s (%s)", t, what, name or "warning")
         self._say(Severity.CRITICAL, f"Geofence: exceeding {what}")
-        name = _GF_ACTION.get(action)
         if name is not None:
             self._failsafe_action(f"geofence: {what}", name, t, "Failsafe activated")
 
