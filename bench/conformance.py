@@ -130,15 +130,16 @@ def report(rows: list[cr.Row], meta: dict[str, Any]) -> str:
         "mode, gimbal manager pitch/yaw, DO_MOUNT_CONTROL, DO_JUMP back once, land) flown from "
         "the ground in Mission mode; and a mission with CONDITION_YAW uploaded.",
         "5. *geofence*: GF_MAX_HOR_DIST 15 m (GF_ACTION default), take off, OFFBOARD setpoints "
-        "moving east at 3 m/s to 30 m: the mode after the breach, where it stopped, then land.",
+        "moving east at 3 m/s to 30 m: the mode after the breach, where it stopped, then land "
+        "(the modes until landed and disarmed).",
         "",
         "Times are the vehicle's (`time_boot_ms`), so both run at any speed factor. "
         "Tolerances: durations max(0.5 s, 20 %), altitudes/distances 1.0 m, rates "
         "max(0.3 Hz, 15 %) (and a stream is sent by both or neither), parameters the same type "
         "and value; everything else equal. Durations and heights that vary from run to run on "
         "PX4 itself (spool-up, climb, land detection, auto-disarm, offboard-loss delay, time to "
-        "armable, RTL height, mission duration) are the same when inside PX4's range measured "
-        "over four runs (`conformance_rows.PX4_RANGES`). "
+        "armable, RTL height and landing spot, mission duration) are the same when inside "
+        "PX4's range measured over several runs (`conformance_rows.PX4_RANGES`). "
         "Not measured yet: MAVSDK sessions (the same "
         "commands are sent as MAVSDK sends them), the GCS-link rows when 14550 is busy.",
         "",
