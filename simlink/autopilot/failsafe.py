@@ -22,8 +22,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from simlink.params_px4 import ParamStore
-from simlink.px4_modes import FlightMode
+from simlink.autopilot.params_px4 import ParamStore
+from simlink.autopilot.px4_modes import FlightMode
 
 #: NAV_RCL_ACT → the action of a failsafe that needed manual control
 RCL_ACTION = {1: "Hold", 2: "Return", 3: "Land", 5: "Terminate", 6: "Disarm"}

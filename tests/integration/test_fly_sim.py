@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mission import cmd_fly
-from mission.cli import build_parser, main
-from mission.scenario import Scenario
-from simlink.params import PAPER_QUAD
+import mission.cli.cmd_fly as cmd_fly
+from mission.cli.main import build_parser, main
+from mission.scenario.model import Scenario
+from simlink.airframe.params import PAPER_QUAD
+from simlink.harness import inprocess
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -68,7 +69,7 @@ def test_fly_sim_completes_as_flown(name, tmp_path, capsys):
     rep = json.loads((out / "flight" / "flight.json").read_text())
     assert rc == 0, rep["reason"]
     _check_completed(rep, out)
-    from mission.trajectory import Trajectory
+    from mission.timing.trajectory import Trajectory
 
     traj = Trajectory.from_csv(out / "trajectory.csv")
     # The paper's 20 deg is not met as flown: the timing stage's plan itself asks for 19.7 deg
@@ -83,10 +84,13 @@ def test_fly_sim_completes_as_flown(name, tmp_path, capsys):
 
 
 @pytest.mark.slow  # 11 s
-def test_link_cut_mid_flight_is_a_clear_aborted_report(tmp_path):
+def test_link_cut_mid_flight_is_a_clear_aborted_report(tmp_path, monkeypatch):
+    real = inprocess.SimVehicle
+    monkeypatch.setattr(inprocess, "SimVehicle", lambda sc, speed: real(
+        sc, speed, during_flight=inprocess.cut_link_at(8.0)))
     out = tmp_path / "out"
     args = _args(str(ROOT / "missions" / "small.json"), "--sim", "--out", str(out), "--quiet")
-    rc = cmd_fly.run(args, cut_link_at_s=8.0)
+    rc = cmd_fly.run(args)
     assert rc == 1
     rep = json.loads((out / "flight" / "flight.json").read_text())
     assert rep["outcome"] == "aborted" and rep["reason"].startswith("link lost")
@@ -97,15 +101,18 @@ def test_link_cut_mid_flight_is_a_clear_aborted_report(tmp_path):
 
 
 @pytest.mark.slow  # 10 s
-def test_ctrl_c_mid_flight_leaves_hold_and_a_report(tmp_path):
+def test_ctrl_c_mid_flight_leaves_hold_and_a_report(tmp_path, monkeypatch):
     out = tmp_path / "out"
     args = _args(str(ROOT / "missions" / "small.json"), "--sim", "--out", str(out), "--quiet")
 
-    def ctrl_c(info):
+    def ctrl_c(_vehicle, info):
         if info["phase"] == "fly" and info["t_s"] >= 5.0:
             raise KeyboardInterrupt
 
-    assert cmd_fly.run(args, inject=ctrl_c) == 1
+    real = inprocess.SimVehicle
+    monkeypatch.setattr(inprocess, "SimVehicle",
+                        lambda sc, speed: real(sc, speed, during_flight=ctrl_c))
+    assert cmd_fly.run(args) == 1
     rep = json.loads((out / "flight" / "flight.json").read_text())
     assert rep["outcome"] == "aborted" and "Ctrl-C" in rep["reason"]
     assert rep["vehicle_after"]["final_mode"] == "HOLD" and rep["vehicle_after"]["armed"]
@@ -113,7 +120,7 @@ def test_ctrl_c_mid_flight_leaves_hold_and_a_report(tmp_path):
 
 @pytest.mark.slow  # 7 s
 def test_home_far_from_start_is_refused_before_arming(tmp_path, monkeypatch, capsys):
-    real = cmd_fly.SimVehicle
+    real = inprocess.SimVehicle
 
     def elsewhere(scenario, speed):  # the vehicle stands 25 m east of the plan's start
         moved = dataclasses.replace(scenario, start_m=(scenario.start_m[0] + 25.0,
@@ -122,7 +129,7 @@ def test_home_far_from_start_is_refused_before_arming(tmp_path, monkeypatch, cap
         elsewhere.sim = sim
         return sim
 
-    monkeypatch.setattr(cmd_fly, "SimVehicle", elsewhere)
+    monkeypatch.setattr(inprocess, "SimVehicle", elsewhere)
     out = tmp_path / "out"
     rc = main(["fly", str(ROOT / "missions" / "small.json"), "--sim", "--out", str(out)])
     err = capsys.readouterr().err
@@ -203,7 +210,7 @@ def test_a_real_sigint_mid_flight_leaves_hold(tmp_path):
 
     out = tmp_path / "out"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "mission.cli", "fly", str(ROOT / "missions" / "small.json"),
+        [sys.executable, "-m", "mission.cli.main", "fly", str(ROOT / "missions" / "small.json"),
          "--sim", "--speed", "1", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
         env={**os.environ, "PYTHONUNBUFFERED": "1"})
@@ -232,7 +239,7 @@ def test_a_real_sigint_mid_flight_leaves_hold(tmp_path):
 def test_progress_line_on_a_terminal_shows_phase_time_pois_and_off_path():
     import io
 
-    from mission.pipeline import plan
+    from mission.pipeline.run import plan
 
     sc = Scenario.from_file(ROOT / "missions" / "small.json")
     traj = plan(sc).trajectory
@@ -244,7 +251,7 @@ def test_progress_line_on_a_terminal_shows_phase_time_pois_and_off_path():
     tty = Tty()
     prog = cmd_fly._Progress(sc, traj, tty)
     smp = traj.sample(10.0)
-    from mission.frames import enu_to_ned
+    from mission.core.frames import enu_to_ned
 
     prog({"phase": "fly", "t_s": 10.0, "duration_s": traj.duration_s, "mode": "OFFBOARD",
           "armed": True, "pos_ned_m": enu_to_ned(smp.pos_enu_m), "offset_ned_m": np.zeros(3)})
@@ -263,10 +270,10 @@ def test_progress_line_on_a_terminal_shows_phase_time_pois_and_off_path():
 def test_ten_percent_packet_loss_both_ways_still_completes(tmp_path, monkeypatch):
     """simlink's seeded fault injection drops 10 % of the packets in each direction: commands
     are retried until acknowledged, the stream and the watchdogs ride it out."""
-    from simlink.transport import Faults
+    from simlink.mavlink.transport import Faults
 
-    real = cmd_fly.SimVehicle
-    monkeypatch.setattr(cmd_fly, "SimVehicle",
+    real = inprocess.SimVehicle
+    monkeypatch.setattr(inprocess, "SimVehicle",
                         lambda sc, speed: real(sc, speed, Faults(drop=0.1, seed=3)))
     out = tmp_path / "out"
     rc = main(["fly", str(ROOT / "missions" / "small.json"), "--sim", "--out", str(out),

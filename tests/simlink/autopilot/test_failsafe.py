@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from simlink.autopilot.failsafe import geofence_action, geofence_breach, offboard_loss_action
-from simlink.params_px4 import ParamStore
+from simlink.autopilot.params_px4 import ParamStore
 
 
 @pytest.mark.parametrize("obl,rcl,action", [

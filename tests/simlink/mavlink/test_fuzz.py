@@ -11,9 +11,8 @@ from fuzzing import Fuzzer
 from mavlink_client import Client
 from pymavlink.dialects.v20 import common as m2
 
-from mission.scenario import Scenario
-from simlink.cmd_serve import build_server
-from simlink.serve import LinkSpec, ServeConfig
+from mission.scenario.model import Scenario
+from simlink.harness.serve import LinkSpec, ServeConfig, build_server
 
 SMALL = Path(__file__).resolve().parents[3] / "missions" / "small.json"
 
