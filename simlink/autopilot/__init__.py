@@ -1,7 +1,7 @@
 """simlink's autopilot: PX4 flight modes, arming, offboard, mission executor, failsafes.
 
-A pure state machine over a :class:`~simlink.vehicle.sim.Simulation` (no sockets, no clock); the MAVLink
-face in :mod:`simlink.mavlink` drives it. See ``docs/simlink-autopilot.md``.
+A pure state machine over a :class:`~simlink.vehicle.sim.Simulation` (no sockets, no clock);
+the MAVLink face in :mod:`simlink.mavlink` drives it. See ``docs/simlink-autopilot.md``.
 """
 
 from simlink.autopilot.autopilot import ARM_FORCE_MAGIC, Autopilot, takeoff_height_from_param7

@@ -1,7 +1,7 @@
 """The autopilot state machine: PX4's arming rules, flight modes, offboard and failsafes.
 
-Pure logic over a :class:`~simlink.vehicle.sim.Simulation`: no sockets, no MAVLink encoding, no clock.
-The MAVLink face calls the command methods (each returns a
+Pure logic over a :class:`~simlink.vehicle.sim.Simulation`: no sockets, no MAVLink encoding, no
+clock. The MAVLink face calls the command methods (each returns a
 :class:`~simlink.autopilot.events.CommandOutcome` with a MAV_RESULT), feeds offboard setpoints,
 calls :meth:`Autopilot.update` once per control tick with the simulation time, and drains the
 events. Behaviour follows PX4's commander and navigator (see ``docs/simlink-autopilot.md``):

@@ -1,7 +1,8 @@
 """The vehicle's stored plans: mission, geofence and rally items per MAV_MISSION_TYPE.
 
 Pure data with validation, shared by the MAVLink mission server (which fills and reads it) and
-the mission executor (which flies ``MISSION``). Items are :class:`mission.mavlink.missionitem.MissionItem`.
+the mission executor (which flies ``MISSION``). Items are
+:class:`mission.mavlink.missionitem.MissionItem`.
 """
 
 from __future__ import annotations

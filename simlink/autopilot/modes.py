@@ -201,8 +201,8 @@ class Takeoff(Behaviour):
 
     Waits on the ground while disarmed (and while the motors spool up). From the ground the
     climb follows PX4's takeoff ramp over MPC_TKO_RAMP_T (:attr:`Limits.takeoff_delay_s` on
-    the ground, then :attr:`Limits.takeoff_acc_m_s2`). Done when the climb setpoint has arrived and the vehicle
-    is within NAV_MC_ALT_RAD of the target height.
+    the ground, then :attr:`Limits.takeoff_acc_m_s2`). Done when the climb setpoint has arrived
+    and the vehicle is within NAV_MC_ALT_RAD of the target height.
     """
 
     mode = FlightMode.TAKEOFF

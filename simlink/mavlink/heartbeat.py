@@ -1,8 +1,9 @@
 """HEARTBEAT and STATUSTEXT as PX4 sends them.
 
 HEARTBEAT (MAVLink common #0, 1 Hz from sysid 1 / compid 1): type QUADROTOR (2), autopilot PX4
-(12), ``base_mode`` and ``custom_mode`` from :mod:`simlink.autopilot.px4_modes`, ``system_status`` from the
-autopilot (STANDBY disarmed, ACTIVE armed, CRITICAL in a failsafe, ...), mavlink_version 3.
+(12), ``base_mode`` and ``custom_mode`` from :mod:`simlink.autopilot.px4_modes`,
+``system_status`` from the autopilot (STANDBY disarmed, ACTIVE armed, CRITICAL in a failsafe,
+...), mavlink_version 3.
 STATUSTEXT: 50 characters per message; longer texts are split in chunks sharing an ``id`` as the
 MAVLink spec allows.
 """

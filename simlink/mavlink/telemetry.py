@@ -7,8 +7,9 @@ control rate). SET_MESSAGE_INTERVAL changes a link's rate for one message (-1 st
 restores the default). All rates are in simulation time, so ``--speed`` scales them.
 
 Frames: positions and velocities arrive NED (``pos_ned_m``, about the scenario origin); latitude,
-longitude and altitude are derived through the scenario's :class:`~mission.core.geodesy.GeoOrigin` and
-``mission.core.frames`` (the only ENU↔NED conversion).
+longitude and altitude are derived through the scenario's
+:class:`~mission.core.geodesy.GeoOrigin` and ``mission.core.frames`` (the only ENU↔NED
+conversion).
 """
 
 from __future__ import annotations

@@ -37,7 +37,8 @@ class TransportError(SimlinkError, ValueError):
 
 
 EndpointUrl = LinkUrl
-"""A parsed endpoint (``kind`` "udpin" or "udpout", ``host``, ``port``): mission.mavlink.link's type."""
+"""A parsed endpoint (``kind`` "udpin" or "udpout", ``host``, ``port``): mission.mavlink.link's
+type."""
 
 
 def parse_url(url: str, *, default_host: str = "127.0.0.1") -> EndpointUrl:

@@ -26,7 +26,6 @@ from conformance_session import (  # noqa: E402
     link_session,
     qgc_mission_session,
 )
-
 from simlink_fixtures import free_udp_port  # noqa: E402
 
 from mission.fly.px4_sitl import udp_port_free  # noqa: E402
