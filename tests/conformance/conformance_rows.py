@@ -31,8 +31,10 @@ INFO_ONLY = (
     "api.extra_messages", "gcs.extra_messages", "at_speed.attitude_hz",
     "arming.first_refusal_texts", "arming.first_arm_refusal",
     "arming.prearm_bit_while_refused", "geofence.breach_texts", "geofence.stopped_dist_from_home_m",
-    # PX4 landed within the session's bound in some runs and not in others (2026-12-18)
-    "geofence.landed_after",
+    # PX4 landed within the session's bound in some runs and not in others (2026-12-18): after
+    # the Land command it re-applies the geofence Hold in some runs (still outside the fence;
+    # modes [Land, Hold], measured 2026-12-20), in others it lands ([Land, Offboard (disarmed)])
+    "geofence.landed_after", "geofence.modes_land",
 )
 
 #: durations that vary from run to run on PX4 itself: "the same" means inside PX4's range
