@@ -1,7 +1,7 @@
 """The autopilot state machine: PX4's arming rules, flight modes, offboard and failsafes.
 
-Pure logic over a :class:`~simlink.vehicle.sim.Simulation`: no sockets, no MAVLink encoding, no clock.
-The MAVLink face calls the command methods (each returns a
+Pure logic over a :class:`~simlink.vehicle.sim.Simulation`: no sockets, no MAVLink encoding, no
+clock. The MAVLink face calls the command methods (each returns a
 :class:`~simlink.autopilot.events.CommandOutcome` with a MAV_RESULT), feeds offboard setpoints,
 calls :meth:`Autopilot.update` once per control tick with the simulation time, and drains the
 events. Behaviour follows PX4's commander and navigator (see ``docs/simlink-autopilot.md``):
@@ -10,13 +10,20 @@ events. Behaviour follows PX4's commander and navigator (see ``docs/simlink-auto
   valid mission, :mod:`~simlink.autopilot.feasibility`; OFFBOARD a live setpoint stream); arming
   sets home. Disarm: only landed unless forced.
   Auto-disarm COM_DISARM_LAND s after landing, COM_DISARM_PRFLT s after arming without takeoff.
+- spool-up and land detector: for COM_SPOOLUP_TIME s after arming the motors idle whatever the
+  mode asks (PX4 spools the motors up before any takeoff); the land detector calls a landing
+  :data:`LAND_DETECT_S` after ground contact (PX4 SITL measured 1.4-7.1 s). Landed and
+  disarmed after a commanded Land or RTL, the mode goes back to the one chosen before it (PX4's
+  user intention: not a failsafe's mode), as PX4 reports it.
 - modes: MANUAL / ALTCTL / POSCTL / STABILIZED / ACRO need stick input, which simlink has not:
   rejected. OFFBOARD only while setpoints arrive at > 2 Hz. LAND is always allowed. MISSION
   without a valid mission: entered while disarmed, ACKed but not entered while armed (as PX4).
-- offboard loss: no setpoint for COM_OF_LOSS_T → leave OFFBOARD for COM_OBL_RC_ACT (Position /
-  Altitude / Manual / Hold → Hold, 3 Return, 4 Land, 6 Terminate and 7 Disarm → motors off). If
-  the stream is still absent COM_FAIL_ACT_T s after a Hold fallback, the failsafe escalates to
-  Land. Crash → disarm, MAV_STATE EMERGENCY.
+- offboard loss: no setpoint for COM_OF_LOSS_T (armed) → the action of
+  :func:`~simlink.autopilot.failsafe.offboard_loss_action` (by default Return), at once
+  (COM_FAIL_ACT_T's delay is for a pilot who could take over). Measured on PX4 SITL v1.18-dev.
+- geofence: armed and in the air, outside GF_MAX_HOR_DIST / GF_MAX_VER_DIST →
+  GF_ACTION (:mod:`~simlink.autopilot.failsafe`), once per breach. Crash → disarm, MAV_STATE
+  EMERGENCY.
 """
 
 from __future__ import annotations
@@ -42,6 +49,12 @@ from simlink.autopilot.events import (
     StatusText,
 )
 from simlink.autopilot.executor import MissionExecutor
+from simlink.autopilot.failsafe import (
+    ACTION_MODE,
+    geofence_action,
+    geofence_breach,
+    offboard_loss_action,
+)
 from simlink.autopilot.feasibility import MODE_NOT_AVAILABLE, START_DENIED, mission_problem
 from simlink.autopilot.mission_store import MissionStore, MissionStoreError
 from simlink.autopilot.modes import (
@@ -67,9 +80,10 @@ from simlink.control import Setpoint
 log = logging.getLogger(__name__)
 
 ARM_FORCE_MAGIC = 21196
-#: the simulator's "landed" must hold this long before the autopilot calls it a landing
-LAND_DETECT_S = 0.3
-_OBL_HOLD = {0: "Position", 1: "Altitude", 2: "Manual", 5: "Hold"}
+#: the simulator's "landed" must hold this long before the autopilot calls it a landing: PX4's
+#: land detector (ground contact, maybe landed, landed, each with its hysteresis, while the
+#: thrust winds down) took 1.4-7.1 s after the end of the descent on PX4 SITL (5 runs)
+LAND_DETECT_S = 2.0
 
 
 def takeoff_height_from_param7(param7: float, home_alt_amsl_m: float) -> float | None:
@@ -131,7 +145,10 @@ class Autopilot:
         self._armed_t_s: float | None = None
         self._phase = PHASE_GROUND
         self._failsafe: str | None = None
-        self._escalate_at_s: float | None = None
+        self._fence_breached = False
+        self._user_mode = FlightMode.HOLD
+        #: the mode a commanded Land / RTL returns to once landed and disarmed (PX4, measured)
+        self._after_landing: FlightMode | None = None
         self._crash_handled = False
         self._yaw = YawSlew(sim.euler_rad[2], self._t_s, self.ctx.limits.yaw_rate_rad_s)
         self._behaviour: Behaviour = Hold(self.ctx, self._view())
@@ -213,11 +230,19 @@ class Autopilot:
         self._events.clear()
         return out
 
+    @property
+    def spooling_up(self) -> bool:
+        """Armed on the ground less than COM_SPOOLUP_TIME ago: the motors spin up, no takeoff."""
+        return (self.armed and self._landed and self._armed_t_s is not None
+                and self._t_s - self._armed_t_s < self.params.get("COM_SPOOLUP_TIME"))
+
     def _view(self) -> VehicleView:
+        """The vehicle for the behaviours; while spooling up it counts as not armed yet (the
+        behaviours wait on the ground, as PX4's takeoff waits for the spool-up)."""
         sim = self.sim
         return VehicleView(self._t_s, np.array(sim.pos_ned_m, dtype=float),
                            np.array(sim.vel_ned_m_s, dtype=float), float(sim.euler_rad[2]),
-                           self._landed, bool(sim.armed))
+                           self._landed, bool(sim.armed) and not self.spooling_up)
 
     def _say(self, severity: Severity, text: str) -> None:
         self._events.append(StatusText(severity, text[:50]))
@@ -234,7 +259,11 @@ class Autopilot:
                restart: bool = False) -> None:
         if reason == "command":
             self._failsafe = None
-            self._escalate_at_s = None
+            if mode in (FlightMode.LAND, FlightMode.RTL):
+                self._after_landing = (self._user_mode if self._user_mode not in (
+                    FlightMode.LAND, FlightMode.RTL) else None)
+        if reason != "failsafe":      # PX4's user intention: every mode but a failsafe's
+            self._user_mode = mode
         if mode == self.mode and not restart and takeoff_m is None:
             return
         view = self._view()
@@ -476,8 +505,12 @@ class Autopilot:
             self._on_crash()
             return
         self._check_offboard(t)
+        self._check_geofence(t)
         view = self._view()
-        if self.mode is FlightMode.OFFBOARD and self.offboard.last is not None:
+        if self.spooling_up:
+            self._phase = PHASE_GROUND
+            self._send(None)
+        elif self.mode is FlightMode.OFFBOARD and self.offboard.last is not None:
             self._fly_offboard(self.offboard.last, view)
         else:
             guidance = self._behaviour.update(view)
@@ -519,42 +552,45 @@ class Autopilot:
         self.position_target = None
 
     def _check_offboard(self, t: float) -> None:
-        if self.mode is FlightMode.OFFBOARD:
-            # PX4's failsafes act on an armed vehicle only: a client that stops streaming
-            # after the disarm at touchdown triggers nothing
-            if self.armed and self.offboard.age_s(t) > self.params.get("COM_OF_LOSS_T"):
-                self._offboard_lost(t)
-        elif self._escalate_at_s is not None:
-            if self.offboard.alive(t):
-                self._escalate_at_s = None      # the link is back: stay in the fallback mode
-            elif t >= self._escalate_at_s and self.mode is FlightMode.HOLD:
-                self._escalate_at_s = None
-                self._events.append(Failsafe("offboard signal lost", "Land", t))
-                self._say(Severity.CRITICAL, "Failsafe: offboard still lost, landing")
-                self._enter(FlightMode.LAND, "failsafe")
+        # PX4's failsafes act on an armed vehicle only: a client that stops streaming after the
+        # disarm at touchdown triggers nothing
+        if (self.mode is FlightMode.OFFBOARD and self.armed
+                and self.offboard.age_s(t) > self.params.get("COM_OF_LOSS_T")):
+            self._offboard_lost(t)
 
     def _offboard_lost(self, t: float) -> None:
-        action = int(self.params.get("COM_OBL_RC_ACT"))
-        reason = "offboard signal lost"
-        self._failsafe = reason
-        if action == 3:
-            name, mode = "Return", FlightMode.RTL
-        elif action == 4:
-            name, mode = "Land", FlightMode.LAND
-        elif action in (6, 7):
-            name, mode = ("Terminate" if action == 6 else "Disarm"), None
-        else:
-            name, mode = f"Hold (for {_OBL_HOLD.get(action, 'Hold')})", FlightMode.HOLD
-            self._escalate_at_s = t + self.params.get("COM_FAIL_ACT_T")
+        name = offboard_loss_action(self.params)
         log.warning("offboard lost at t = %.2f s: %s", t, name)
+        self._failsafe_action("offboard signal lost", name, t,
+                              f"Failsafe: offboard lost, {name}")
+
+    def _failsafe_action(self, reason: str, name: str, t: float, text: str) -> None:
+        """Act on a failsafe: Hold / Return / Land, or motors off (Terminate, Disarm)."""
+        self._failsafe = reason
         self._events.append(Failsafe(reason, name, t))
-        self._say(Severity.CRITICAL, f"Failsafe: offboard lost, {name.split(' ')[0]}")
+        self._say(Severity.CRITICAL, text)
+        mode = ACTION_MODE.get(name)
         if mode is None:
             self._enter(FlightMode.HOLD, "failsafe")
             if self.armed:
                 self._do_disarm("failsafe " + name.lower())
         else:
             self._enter(mode, "failsafe")
+
+    def _check_geofence(self, t: float) -> None:
+        """GF_MAX_HOR_DIST / GF_MAX_VER_DIST about home, armed and in the air: GF_ACTION once
+        per breach (back inside, or disarmed, re-arms it)."""
+        what = (geofence_breach(self.params, self.sim.pos_ned_m, self.ctx.home_ned_m)
+                if self.armed and not self._landed else None)
+        if what is None or self._fence_breached:
+            self._fence_breached = what is not None
+            return
+        self._fence_breached = True
+        name = geofence_action(self.params)
+        log.warning("geofence breached at t = %.2f s: %s (%s)", t, what, name or "warning")
+        self._say(Severity.CRITICAL, f"Geofence: exceeding {what}")
+        if name is not None:
+            self._failsafe_action(f"geofence: {what}", name, t, "Failsafe activated")
 
     def _auto_disarm(self, t: float) -> None:
         if not self.armed or not self._landed or self._landed_since is None:
@@ -565,6 +601,13 @@ class Autopilot:
             if delay > 0 and t - since >= delay:
                 self._took_off = False
                 self._do_disarm("auto-disarm after landing")
+                # landed and disarmed after a commanded Land / RTL, PX4 reports the mode the user
+                # had chosen before it (measured: Hold after an RTL from Hold, Offboard after a
+                # Land from a geofence Hold entered in Offboard)
+                back = self._after_landing
+                if self.mode in (FlightMode.LAND, FlightMode.RTL) and back is not None:
+                    self._after_landing = None
+                    self._enter(back, "landed")
         else:
             delay = self.params.get("COM_DISARM_PRFLT")
             busy = self._phase == PHASE_TAKEOFF

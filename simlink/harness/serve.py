@@ -26,7 +26,7 @@ from mission.core.geodesy import GeoOrigin
 from mission.scenario.model import Scenario
 from simlink.autopilot import Autopilot
 from simlink.autopilot.events import CurrentChanged, Failsafe, Photo
-from simlink.autopilot.params_px4 import ParamStore
+from simlink.autopilot.params_px4 import ParamStore, sitl_overrides
 from simlink.errors import ParameterError
 from simlink.harness.clock import Clock, RealTimeClock
 from simlink.mavlink import ftp, timesync
@@ -186,7 +186,7 @@ class Server:
         self.messages_in = 0
         self.photos: list[Photo] = []
         self.failsafes: list[Failsafe] = []
-        self._last_mission_current: tuple[int, int] | None = None
+        self._last_mission_current: tuple[int, int, int] | None = None
         self._crash_reported = False
         self._last_update_error = ""
         self._wall_start_s = time.monotonic()
@@ -365,7 +365,7 @@ class Server:
             for msg in event_messages(ev):
                 self._broadcast(msg)
             if isinstance(ev, CurrentChanged):
-                self._last_mission_current = (int(ev.seq), int(ev.total))
+                self._last_mission_current = (int(ev.seq), int(ev.total), int(ev.state))
             elif isinstance(ev, Photo):
                 self.photos.append(ev)
             elif isinstance(ev, Failsafe):
@@ -399,7 +399,7 @@ class Server:
                         link.reply(msg)
                 except Exception:  # noqa: BLE001 - one bad field must not stop the others
                     log.exception("telemetry message %d failed", msg_id)
-        cur = (s.mission_seq, s.mission_total)
+        cur = (s.mission_seq, s.mission_total, s.mission_state)
         if self._last_mission_current is not None and cur != self._last_mission_current:
             self._broadcast(self.telemetry.build(tm.MISSION_CURRENT, s))
         self._last_mission_current = cur
@@ -447,7 +447,13 @@ class Server:
 
 
 def build_server(scenario: Scenario, config: ServeConfig, clock: Clock | None = None) -> Server:
-    """The vehicle of ``scenario`` (landed at its start) with its autopilot, served."""
+    """The vehicle of ``scenario`` (landed at its start) with its autopilot, served.
+
+    Served on the wall clock (no ``clock``) at ``config.speed`` N, it starts with what PX4
+    SITL's startup script sets at ``PX4_SIM_SPEED_FACTOR`` N (COM_OF_LOSS_T = N x 1 s: a client
+    pacing its setpoints on the wall clock keeps PX4's 1 s of wall time); in lockstep, PX4's
+    defaults."""
     sim = Simulation.from_scenario(scenario)
-    autopilot = Autopilot(sim, scenario.origin, ParamStore())
+    params = ParamStore(sitl_overrides(config.speed) if clock is None else None)
+    autopilot = Autopilot(sim, scenario.origin, params)
     return Server(sim, autopilot, scenario.origin, config, clock=clock)

@@ -73,8 +73,13 @@ def test_mission_flies_to_the_end_and_disarms(inspection: Flight) -> None:
     assert f.ap.mission_state == MissionState.COMPLETE and f.ap.mission_finished
     assert not f.ap.armed and f.ap.landed and f.sim.crashed is None
     np.testing.assert_allclose(enu(f.sim.pos_ned_m)[:2], (24.0, 24.0), atol=0.3)
-    assert any(isinstance(e, StatusText) and e.text == "Mission finished" for e in f.events)
+    # it ended landed on its NAV_LAND: PX4 says so and stays in Mission mode
+    assert any(isinstance(e, StatusText) and e.text == "Mission finished, landed"
+               for e in f.events)
     assert f.ap.mode is FlightMode.MISSION
+    # MISSION_CURRENT's mission_state: active while flying, complete at the end
+    states = [e.state for e in f.of(CurrentChanged)]
+    assert MissionState.ACTIVE in states
 
 
 def test_mission_is_smooth_not_a_position_step(inspection: Flight) -> None:
@@ -119,7 +124,11 @@ def test_hold_time_at_a_waypoint() -> None:
     assert t_next - t_arrive >= 3.0
     f.run_until(lambda: f.ap.mission_finished, 30)
     f.run(3.0)
-    assert f.ap.mode is FlightMode.MISSION and f.ap.armed    # ends on a waypoint: hover there
+    # ends on a waypoint: PX4 switches to Hold there ("Mission finished, loitering")
+    assert f.ap.mode is FlightMode.HOLD and f.ap.armed
+    assert f.ap.mission_state == MissionState.COMPLETE
+    assert any(isinstance(e, StatusText) and e.text == "Mission finished, loitering"
+               for e in f.events)
     np.testing.assert_allclose(enu(f.sim.pos_ned_m), (6.0, 6.0, 4.0), atol=0.15)
 
 
