@@ -73,9 +73,9 @@ class VehicleLimits:
     safety_distance_m: float = 1.0
     max_climb_rate_m_s: float = 2.0
     max_descent_rate_m_s: float = 1.0
-    #: tilt budget of the planned thrust direction (PX4's MPC_TILTMAX_AIR analogue, whose default
-    #: is 45 deg); the timing stage keeps |a_h + drag_per_mass v_h| <= g tan(max_tilt).
-    max_tilt_deg: float = 45.0
+    #: tilt budget of the flown thrust direction (the paper's 20 deg); the timing stage keeps
+    #: |a_h + drag_per_mass v_h| <= g tan(max_tilt) less the tracking allowance (docs/tilt.md).
+    max_tilt_deg: float = 20.0
     #: horizontal linear drag over mass (1/s) the tilt budget allows for: simlink's airframe,
     #: 0.08 N s/m on 0.5 kg (``simlink/params.py``); 0 for the paper's drag-free model.
     drag_per_mass_1_s: float = 0.16

@@ -52,6 +52,7 @@ from mission.errors import PlanningError, ScenarioError
 from mission.path import ArcLengthPath
 from mission.profile1d import Profile1D, max_reachable_m_s, ruckig_segment
 from mission.scenario import Scenario, VehicleLimits
+from mission.tilt_allowance import TrackingModel, tilt_overshoot_m_s2
 from mission.topp import ChainProfile, ToppLimits, stop_points, topp_profile
 from mission.trajectory import Trajectory, build_table
 from mission.yaw import poi_yaw, travel_yaw
@@ -59,6 +60,7 @@ from mission.yaw import poi_yaw, travel_yaw
 log = logging.getLogger(__name__)
 
 YAW_MODES = ("travel", "poi")
+METHODS = ("topp", "chain")   # the time parameterisations (TimingConfig.method)
 
 
 @dataclass(frozen=True)
@@ -80,11 +82,14 @@ class TimingConfig:
     grid_m: float = 0.05            # arc-length grid of the speed cap
     table_rate_hz: float = 100.0    # rate of the trajectory's interpolation table
     max_refinements: int = 200      # rounds of knot insertion
-    method: str = "chain"           # "chain": ruckig knot chain + norm repair;
-    #                                 "topp": reachability pass + one jerk LP (mission.topp)
+    method: str = "topp"            # "topp": reachability pass + one jerk LP (mission.topp);
+    #                                 "chain": ruckig knot chain + norm repair (before 2026-12-20)
     topp_smooth: float = 0.0        # "topp": LP penalty on the jerk's change (1e-4: fewer jerk
     #                                 peaks, ~3x the LP time; see docs/timing.md)
     topp_trust_rounds: int = 0      # "topp": sequential-LP re-solves (b <= 1.21 b_prev)
+    #: the cascade the plan is flown through: its tilt overshoot at the jerk limit is taken
+    #: off the tilt budget (mission.tilt_allowance, docs/tilt.md); None: no allowance
+    tracking: TrackingModel | None = TrackingModel()
 
 
 @dataclass(frozen=True)
@@ -176,6 +181,9 @@ def time_flight(scenario: Scenario, path: Any, *, yaw: str = "travel",
     if yaw not in YAW_MODES:
         raise ScenarioError.at(scenario.source, "yaw", yaw,
                                f"must be one of {', '.join(YAW_MODES)}")
+    if cfg.method not in METHODS:
+        raise ValueError(f"TimingConfig.method = {cfg.method!r}: must be one of "
+                         f"{', '.join(METHODS)}")
     t_start = time.perf_counter()
     main = as_arc_length_path(path, scenario.altitude_m)
     lim = scenario.vehicle
@@ -237,14 +245,27 @@ def speed_cap(path: ArcLengthPath, s_m: NDArray[np.float64], v_max: float,
     return np.min(caps, axis=0)
 
 
-def tilt_budget(lim: VehicleLimits, cfg: TimingConfig) -> tuple[float, float]:
-    """The planned tilt budget: the horizontal specific force ``A = margin g tan(max_tilt)``
-    (m/s^2) and the drag allowance ``k`` (1/s); the path keeps ``|a_h + k v_h| <= A``."""
-    return cfg.margin * lim.tilt_accel_m_s2(), lim.drag_per_mass_1_s
+def tilt_budget(lim: VehicleLimits, cfg: TimingConfig, *, margined: bool = True
+                ) -> tuple[float, float]:
+    """The planned tilt budget: the horizontal specific force ``A = margin g tan(max_tilt) - D``
+    (m/s^2), ``D`` the tracking allowance (``mission.tilt_allowance``: the flown overshoot at
+    the jerk limit), and the drag allowance ``k`` (1/s); the path keeps ``|a_h + k v_h| <= A``.
+    ``margined=False``: without ``cfg.margin`` (the lower bound's limit)."""
+    f = cfg.margin if margined else 1.0
+    return f * lim.tilt_accel_m_s2() - tracking_allowance_m_s2(lim, cfg), lim.drag_per_mass_1_s
+
+
+def tracking_allowance_m_s2(lim: VehicleLimits, cfg: TimingConfig) -> float:
+    """``D`` (m/s^2): the flown tilt's overshoot of the plan at the vehicle's jerk limit, for
+    an acceleration ramp to ``min(a_max, g tan(max_tilt))`` (0 without ``cfg.tracking``)."""
+    if cfg.tracking is None:
+        return 0.0
+    return tilt_overshoot_m_s2(cfg.tracking, cfg.margin * lim.max_jerk_m_s3,
+                               min(lim.max_accel_m_s2, lim.tilt_accel_m_s2()))
 
 
 def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: float = 0.05,
-                  norm: bool = True) -> float:
+                  norm: bool = True, tilt: tuple[float, float] = (math.inf, 0.0)) -> float:
     """Time-optimal traversal (s) from rest to rest with ``|v| <= v_max`` and ``|a| <= a_max``
     (jerk ignored), stopping at corners: a forward-backward pass over ``b = v^2``.
 
@@ -254,35 +275,49 @@ def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: fl
     ``sqrt(2) a_max``; the bound before 2026-12). Every step is taken optimistically (the
     smaller curvature of its two grid points, the tangential acceleration available at the
     step's lower speed, the cap at the grid points only), so the result stays a lower bound.
+    ``tilt = (A m/s^2, k 1/s)``: also the tilt circle of a level path, ``(kappa v^2)^2 + (dv/dt
+    + k v)^2 <= A^2`` (speeding up at the step's lower speed; braking with the drag's help at
+    ``v_max``, both optimistic).
     """
     n = max(3, int(np.ceil(path.length_m / grid_m)) + 1)
     s = np.linspace(0.0, path.length_m, n)
     kappa = path.curvature(s)
     with np.errstate(divide="ignore"):
-        cap2 = np.minimum(v_max**2, a_max / kappa)
+        cap2 = np.minimum(v_max**2, min(a_max, tilt[0]) / kappa)
     cap2[[0, -1]] = 0.0
     for c in path.corner_s_m:
         cap2[int(np.argmin(np.abs(s - c)))] = 0.0
     ds = np.diff(s)
     k_step = np.minimum(kappa[:-1], kappa[1:]) if norm else np.zeros(len(ds))
-    v2 = _forward_backward(cap2, ds, a_max, k_step)
+    v2 = _forward_backward(cap2, ds, a_max, k_step, tilt, v_max)
     v = np.sqrt(v2)
     return float(np.sum(2.0 * ds / np.maximum(v[:-1] + v[1:], 1e-12)))
 
 
 def _forward_backward(cap2: NDArray[np.float64], ds: NDArray[np.float64], a: float,
-                      kappa_step: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+                      kappa_step: NDArray[np.float64] | None = None,
+                      tilt: tuple[float, float] = (math.inf, 0.0), v_max: float = 0.0
+                      ) -> NDArray[np.float64]:
     """Greatest ``v^2`` (N,) under ``cap2`` (N,) with the tangential acceleration
-    ``sqrt(a^2 - (kappa v^2)^2)`` per step (``kappa_step`` (N - 1,) 1/m; None: ``a``)."""
+    ``sqrt(a^2 - (kappa v^2)^2)`` per step (``kappa_step`` (N - 1,) 1/m; None: ``a``), and
+    within the tilt circle ``tilt`` (see ``lower_bound_s``)."""
     v2 = cap2.copy()
     k = np.zeros(len(ds)) if kappa_step is None else kappa_step
     a2 = a * a
+    t_a, drag = tilt
+    t2 = t_a * t_a if math.isfinite(t_a) else math.inf
     for i in range(len(ds)):
         lat = k[i] * v2[i]
-        v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * ds[i] * math.sqrt(max(a2 - lat * lat, 0.0)))
+        room = math.sqrt(max(a2 - lat * lat, 0.0))
+        if t2 < math.inf:
+            room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) - drag * math.sqrt(v2[i]))
+        v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * ds[i] * max(room, 0.0))
     for i in range(len(ds) - 1, -1, -1):
         lat = k[i] * v2[i + 1]
-        v2[i] = min(v2[i], v2[i + 1] + 2.0 * ds[i] * math.sqrt(max(a2 - lat * lat, 0.0)))
+        room = math.sqrt(max(a2 - lat * lat, 0.0))
+        if t2 < math.inf:
+            room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) + drag * v_max)
+        v2[i] = min(v2[i], v2[i + 1] + 2.0 * ds[i] * room)
     return v2
 
 
@@ -336,7 +371,8 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
         for sb, vb in zip(bad_s, bad_v, strict=True):
             lo, hi = np.searchsorted(s, [sb - half, sb + half])
             cap[lo:hi] = np.minimum(cap[lo:hi], max(cfg.repair_factor * vb, 2 * cfg.creep_m_s))
-    lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m)
+    lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
+                       tilt=_level_tilt(path, lim, cfg))
     return LegTiming(name, path, prof, lb, n_seg)
 
 
@@ -373,8 +409,19 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
     if len(bad_s):
         log.warning("timing (topp): %d samples over the limits near s = %s", len(bad_s),
                     np.unique(np.round(bad_s))[:10])
-    lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m)
+    lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
+                       tilt=_level_tilt(path, lim, cfg))
     return LegTiming(name, path, prof, lb, len(parts))  # type: ignore[arg-type]
+
+
+def _level_tilt(path: ArcLengthPath, lim: VehicleLimits, cfg: TimingConfig
+                ) -> tuple[float, float]:
+    """The lower bound's tilt circle (unmargined budget less the tracking allowance) for a
+    level path; a path that climbs gets none (the circle there is not the level one)."""
+    z = path(np.linspace(0.0, path.length_m, 16))[:, 2]
+    if float(np.ptp(z)) > 1e-6:
+        return math.inf, 0.0
+    return tilt_budget(lim, cfg, margined=False)
 
 
 def _norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: float,

@@ -244,9 +244,11 @@ def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, kappa: NDArray[np.floa
         # |y| <= a_lim - a_slope kappa b  ->  sign*y + a_slope kappa b <= a_lim
         add([(i + 1, np.full(len(i), sign * cy)), (i - 1, np.full(len(i), -sign * cy)),
              (i, a_slope[i] * kappa[i])], a_lim[i])
-    # tilt: y + k r <= t_lim - t_slope x ; -y <= t_lim - t_slope x
+    # tilt: y + k sqrt(b) <= t_lim - t_slope x ; -y <= t_lim - t_slope x, with sqrt(b) below
+    # its tangent at b_ref, r/2 + b/(2r) (concave: exact at b_ref, tighter than r below it)
+    rs = np.maximum(r[i], 1e-6)
     add([(i + 1, np.full(len(i), cy)), (i - 1, np.full(len(i), -cy)),
-         (i, t_slope[i] * kappa[i])], t_lim[i] - lim.drag * r[i])
+         (i, t_slope[i] * kappa[i] + lim.drag / (2.0 * rs))], t_lim[i] - lim.drag * rs / 2.0)
     add([(i + 1, np.full(len(i), -cy)), (i - 1, np.full(len(i), cy)),
          (i, t_slope[i] * kappa[i])], t_lim[i])
     # jerk: r (c3 b + 3 kappa |b'|/2 + |b''|/2) <= j_lim, b' central, b'' second difference
@@ -314,6 +316,19 @@ def _cell_max_curvature(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 
     return kappa, c3
 
 
+def _tilt_lateral_b(kappa: NDArray[np.float64], lim: ToppLimits) -> NDArray[np.float64]:
+    """Greatest ``b`` (N,) at zero tangential acceleration within the tilt circle: the lateral
+    ``kappa b`` and the drag ``k sqrt(b)`` are orthogonal, ``(kappa b)^2 + k^2 b <= A^2``."""
+    a2 = (lim.accel_share * lim.tilt_a) ** 2
+    k2 = lim.drag**2
+    k4 = k2 * k2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = (np.sqrt(k4 + 4.0 * kappa**2 * a2) - k2) / (2.0 * kappa**2)
+        # rationalised (no cancellation at small kappa): 2 A^2 / (k^2 + sqrt(k^4 + 4 kappa^2 A^2))
+        stable = 2.0 * a2 / (k2 + np.sqrt(k4 + 4.0 * kappa**2 * a2))
+    return np.where(np.isfinite(stable), stable, root)
+
+
 def _stops(cap2: NDArray[np.float64], low: float) -> NDArray[np.int64]:
     """Grid indices of the stops: where ``cap2`` is 0, and the lowest point of every dip of
     ``cap2`` below ``low`` (a hairpin where the spline is nearly a cusp)."""
@@ -331,9 +346,10 @@ def topp_profile(path: ArcLengthPath, cap: NDArray[np.float64], s: NDArray[np.fl
     ``s`` (N,) m (0 at ends and corners: stops), within ``lim``."""
     ds = float(s[1] - s[0])
     kappa, c3 = _cell_max_curvature(path, s)
-    with np.errstate(divide="ignore"):
-        lat = lim.accel_share * min(lim.a_max, lim.tilt_a - lim.drag * lim.v_max)
-        cap2 = np.minimum.reduce([np.minimum(cap, lim.v_max) ** 2, lat / kappa,
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cap2 = np.minimum.reduce([np.minimum(cap, lim.v_max) ** 2,
+                                  lim.accel_share * lim.a_max / kappa,
+                                  _tilt_lateral_b(kappa, lim),
                                   (lim.jerk_share * lim.j_max / c3) ** (2.0 / 3.0)])
     stops = _stops(cap2, stop_speed_m_s ** 2)
     cap2[stops] = 0.0
