@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 
 @dataclass(frozen=True)
@@ -76,12 +77,22 @@ def _response_peak(model: TrackingModel, pieces: tuple[tuple[float, float, float
                    plateau: float, dt_s: float = 5e-4, settle_s: float = 2.5) -> float:
     """Peak of the flown acceleration above ``plateau`` for the reference whose jerk is
     ``j`` on each ``(t0, t1, j)`` of ``pieces`` (0 elsewhere), from rest."""
-    m = model
     end = pieces[-1][1] + settle_s
     t = np.arange(int(np.ceil(end / dt_s))) * dt_s
     jr = np.zeros(len(t))
     for t0, t1, j in pieces:
         jr[(t >= t0) & (t < t1)] = j
+    acc, _ = flown_acceleration(model, jr, dt_s)
+    return max(float(np.max(acc)) - plateau, 0.0)
+
+
+def flown_acceleration(model: TrackingModel, jerk_m_s3: NDArray[np.float64], dt_s: float
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The flown horizontal acceleration and velocity (each (N,), m/s^2 and m/s) of one axis
+    for the reference jerk ``jerk_m_s3`` (N,) sampled every ``dt_s`` from rest (its
+    acceleration, velocity and position by integration), through ``model``."""
+    m = model
+    jr = np.asarray(jerk_m_s3, dtype=float)
     ar = np.cumsum(jr) * dt_s
     vr = np.cumsum(ar) * dt_s
     pr = np.cumsum(vr) * dt_s
@@ -91,8 +102,8 @@ def _response_peak(model: TrackingModel, pieces: tuple[tuple[float, float, float
     dt_c = k_c * dt_s
     p = v = tilt = rate = ang_acc = integ = torque_cmd = 0.0
     hold = (0.0, 0.0, 0.0, 0.0)
-    peak = -math.inf
-    for k in range(len(t)):
+    acc_out, vel_out = np.zeros(len(jr)), np.zeros(len(jr))
+    for k in range(len(jr)):
         if k % k_sp == 0:
             hold = (pr[k], vr[k], ar[k], jr[k])
         if k % k_c == 0:
@@ -109,5 +120,5 @@ def _response_peak(model: TrackingModel, pieces: tuple[tuple[float, float, float
         acc = g * math.tan(tilt)
         v += dt_s * acc
         p += dt_s * v
-        peak = max(peak, acc)
-    return max(peak - plateau, 0.0)
+        acc_out[k], vel_out[k] = acc, v
+    return acc_out, vel_out

@@ -53,7 +53,8 @@ from mission.path import ArcLengthPath
 from mission.profile1d import Profile1D, max_reachable_m_s, ruckig_segment
 from mission.scenario import Scenario, VehicleLimits
 from mission.tilt_allowance import TrackingModel, tilt_overshoot_m_s2
-from mission.topp import ChainProfile, ToppLimits, stop_points, topp_profile
+from mission.topp import (ChainProfile, SmoothedProfile, ToppLimits, stop_points,
+                          topp_profile)
 from mission.trajectory import Trajectory, build_table
 from mission.yaw import poi_yaw, travel_yaw
 
@@ -87,6 +88,8 @@ class TimingConfig:
     topp_smooth: float = 0.0        # "topp": LP penalty on the jerk's change (1e-4: fewer jerk
     #                                 peaks, ~3x the LP time; see docs/timing.md)
     topp_trust_rounds: int = 0      # "topp": sequential-LP re-solves (b <= 1.21 b_prev)
+    topp_jerk_smoothing_s: float = 0.03  # "topp": sigma of the Gaussian the time law is
+    #                                 convolved with (rounds the jerk pulses; 0: off)
     #: the cascade the plan is flown through: its tilt overshoot at the jerk limit is taken
     #: off the tilt budget (mission.tilt_allowance, docs/tilt.md); None: no allowance
     tracking: TrackingModel | None = TrackingModel()
@@ -402,7 +405,9 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                 cap = np.minimum(cap, cfg.margin * lim.max_yaw_rate_rad_s
                                  / np.abs(_heading_curvature(d1, d2)))
         cap[[0, -1]] = 0.0
-        parts.append(topp_profile(path, cap, sg, tl, stop_speed_m_s=cfg.stop_speed_m_s))
+        part = topp_profile(path, cap, sg, tl, stop_speed_m_s=cfg.stop_speed_m_s)
+        parts.append(SmoothedProfile(part, cfg.topp_jerk_smoothing_s)
+                     if cfg.topp_jerk_smoothing_s > 0.0 else part)
     prof = ChainProfile(tuple(parts))
     yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
     bad_s, _ = _norm_violations(path, prof, a_max, j_max, yaw_max, (tilt_a, drag))

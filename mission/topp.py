@@ -116,11 +116,45 @@ class SplineProfile:
 
 
 @dataclass(frozen=True)
+class SmoothedProfile:
+    """``part``'s time law convolved with a Gaussian of ``sigma_s`` (truncated at 3 sigma,
+    ``n_taps`` weights): ``s``, ``sd``, ``sdd``, ``sddd`` are the same weighted averages of the
+    part's (the derivatives of a convolution are the convolutions of the derivatives), so
+    ``s(t)`` stays on the path, still starts and ends at rest, and the speed, the tangential
+    acceleration and jerk never exceed the part's maxima; the duration grows by 6 sigma. It
+    rounds each jerk pulse (a bang-bang jerk has one flat top per speed change, and the
+    grid-scale ripple on it made several local maxima of |j| out of one pulse)."""
+
+    part: SplineProfile
+    sigma_s: float
+    n_taps: int = 9
+
+    @property
+    def duration_s(self) -> float:
+        return self.part.duration_s + 6.0 * self.sigma_s
+
+    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration."""
+        t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
+        x = np.linspace(-3.0, 3.0, self.n_taps)
+        w = np.exp(-0.5 * x * x)
+        w /= w.sum()
+        out = [np.zeros(len(t)) for _ in range(4)]
+        for xk, wk in zip(x, w, strict=True):
+            tk = t - 3.0 * self.sigma_s + xk * self.sigma_s
+            inside = (tk > 0.0) & (tk < self.part.duration_s)
+            vals = self.part.evaluate(tk)
+            for i, (o, v) in enumerate(zip(out, vals, strict=True)):
+                o += wk * (v if i == 0 else np.where(inside, v, 0.0))
+        return tuple(out)
+
+
+@dataclass(frozen=True)
 class ChainProfile:
     """Profiles one after another in time (each part's clock starts at 0); ``evaluate`` /
     ``duration_s`` like ``Profile1D``."""
 
-    parts: tuple[SplineProfile, ...]
+    parts: tuple[SplineProfile | SmoothedProfile, ...]
 
     @property
     def duration_s(self) -> float:
@@ -322,11 +356,11 @@ def _tilt_lateral_b(kappa: NDArray[np.float64], lim: ToppLimits) -> NDArray[np.f
     a2 = (lim.accel_share * lim.tilt_a) ** 2
     k2 = lim.drag**2
     k4 = k2 * k2
+    # the root (sqrt(k^4 + 4 kappa^2 A^2) - k^2) / (2 kappa^2), rationalised (no cancellation
+    # at small kappa); a straight path with no drag has no such cap
     with np.errstate(divide="ignore", invalid="ignore"):
-        root = (np.sqrt(k4 + 4.0 * kappa**2 * a2) - k2) / (2.0 * kappa**2)
-        # rationalised (no cancellation at small kappa): 2 A^2 / (k^2 + sqrt(k^4 + 4 kappa^2 A^2))
-        stable = 2.0 * a2 / (k2 + np.sqrt(k4 + 4.0 * kappa**2 * a2))
-    return np.where(np.isfinite(stable), stable, root)
+        b = 2.0 * a2 / (k2 + np.sqrt(k4 + 4.0 * kappa**2 * a2))
+    return np.where(np.isfinite(b), b, np.inf)
 
 
 def _stops(cap2: NDArray[np.float64], low: float) -> NDArray[np.int64]:

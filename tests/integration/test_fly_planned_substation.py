@@ -51,7 +51,7 @@ def test_substation_tracked_to_the_targets(planned):
     assert r.pos_max_err_m <= 0.30
     assert r.landing_error_m <= 0.20
     assert r.max_tilt_deg <= max(20.0, _plan_tilt_deg(traj) + 3.0)
-    assert r.max_tilt_deg <= 20.0  # the paper's claim: vehicle.max_tilt_deg holds the plan to 17
+    assert r.max_tilt_deg <= 20.0  # the paper's claim: the default budget less the allowance
     assert tilt_over_plan_deg(r, PAPER_QUAD) <= 3.0
     assert math.isclose(r.trajectory_duration_s, traj.duration_s, abs_tol=0.01)
 

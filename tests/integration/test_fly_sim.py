@@ -76,7 +76,7 @@ def test_fly_sim_completes_as_flown(name, tmp_path, capsys):
     # flown; the in-process fly_trajectory flies 25.3 deg on the same plan). Bound what the
     # streamer is responsible for: no more than the plan's demand + 4 deg.
     assert rep["max_tilt_deg"] <= max(20.0, _plan_tilt_deg(traj) + 4.0)
-    # both scenarios plan with vehicle.max_tilt_deg 17, which leaves 3 deg for tracking
+    # the default 20 deg budget less the tracking allowance (mission.tilt_allowance)
     assert rep["max_tilt_deg"] <= 20.0
     assert "COMPLETED" in text and "POIs covered" in text and "tracking: RMSE" in text
     assert (out / "report.json").exists()  # the plan's outputs sit beside the flight

@@ -38,9 +38,10 @@ def check_csv(tmp_path: Path, sc: Scenario, flight, rate_hz: float = 50.0):
 
 
 def test_straight_line_matches_the_analytic_profile(tmp_path):
-    sc = scenario()
+    # the chain (TimingConfig(method="chain")): one ruckig segment, a budget that does not bind
+    sc = scenario(max_tilt_deg=45.0)
     path = ArcLengthPath.from_polyline([[0, 0, 8], [100, 0, 8]])
-    flight = time_flight(sc, path)
+    flight = time_flight(sc, path, config=TimingConfig(method="chain"))
     chk, back = check_csv(tmp_path, sc, flight)
     leg = flight.legs[1]
     # rest to rest, 100 m at 4.95 m/s, a 2.97 * 0.9, j 9.9 * 0.6 (cruise reached)

@@ -14,9 +14,10 @@ from timing_cases import figure_eight, scenario
 from mission.errors import PlanningError, ScenarioError
 from mission.path import ArcLengthPath
 from mission.scenario import Scenario, VehicleLimits
-from mission.timing import time_flight
+from mission.timing import TimingConfig, time_flight, tracking_allowance_m_s2
 
 G = 9.80665
+NO_ALLOWANCE = TimingConfig(tracking=None)   # the budget's mechanics alone
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
 
@@ -28,10 +29,10 @@ def planned_tilt_deg(traj, drag_per_mass_1_s: float) -> np.ndarray:
 
 def test_tilt_budget_binds_and_is_held_with_drag():
     path = ArcLengthPath.from_curve(figure_eight(25.0), 0.0, 1.0, z_m=8.0)
-    free = time_flight(scenario(), path).trajectory
+    free = time_flight(scenario(max_tilt_deg=45.0), path).trajectory
     assert planned_tilt_deg(free, 0.3).max() > 16.0   # the budget below does bind
     sc = scenario(max_tilt_deg=14.0, drag_per_mass_1_s=0.3)
-    flight = time_flight(sc, path)
+    flight = time_flight(sc, path, config=NO_ALLOWANCE)
     tilt = planned_tilt_deg(flight.trajectory, 0.3)
     assert tilt.max() <= 14.0 + 1e-3
     assert flight.trajectory.duration_s > free.duration_s
@@ -44,24 +45,33 @@ def test_tilt_budget_binds_and_is_held_with_drag():
 @given(tilt=st.floats(12.0, 25.0), drag=st.floats(0.0, 0.3))  # feasible: k v_max < A
 def test_tilt_budget_invariant(tilt, drag):
     path = ArcLengthPath.from_curve(figure_eight(18.0), 0.0, 1.0, z_m=8.0)
-    traj = time_flight(scenario(max_tilt_deg=tilt, drag_per_mass_1_s=drag), path).trajectory
+    traj = time_flight(scenario(max_tilt_deg=tilt, drag_per_mass_1_s=drag), path,
+                       config=NO_ALLOWANCE).trajectory
     assert planned_tilt_deg(traj, drag).max() <= tilt + 1e-3
 
 
-def test_default_budget_does_not_change_plans():
-    # PX4's MPC_TILTMAX_AIR default (45 deg) does not bind a 3 m/s^2 vehicle: same plan as none
-    assert VehicleLimits().max_tilt_deg == 45.0
+def test_default_budget_is_20_deg_less_the_tracking_allowance():
+    # the paper's 20 deg flown: the plan keeps g tan(20 deg) less the cascade's overshoot
+    assert VehicleLimits().max_tilt_deg == 20.0
     path = ArcLengthPath.from_curve(figure_eight(20.0), 0.0, 1.0, z_m=8.0)
-    a = time_flight(scenario(), path).trajectory
-    b = time_flight(scenario(max_tilt_deg=89.0, drag_per_mass_1_s=0.0), path).trajectory
-    assert a.duration_s == pytest.approx(b.duration_s, abs=1e-9)
-    np.testing.assert_allclose(a.pos_enu_m, b.pos_enu_m, atol=1e-9)
+    sc = scenario()
+    d = tracking_allowance_m_s2(sc.vehicle, TimingConfig())
+    planned = time_flight(sc, path).trajectory
+    limit = math.degrees(math.atan((G * math.tan(math.radians(20.0)) - d) / G))
+    assert planned_tilt_deg(planned, sc.vehicle.drag_per_mass_1_s).max() <= limit + 1e-3
+    # and it binds: without the allowance the same path is flown faster and tilts more
+    free = time_flight(sc, path, config=NO_ALLOWANCE).trajectory
+    assert free.duration_s < planned.duration_s
+    assert planned_tilt_deg(free, sc.vehicle.drag_per_mass_1_s).max() > limit + 0.5
 
 
 def test_budget_leaving_no_acceleration_is_a_planning_error():
     path = ArcLengthPath.from_polyline([[0, 0, 8], [50, 0, 8]])
     with pytest.raises(PlanningError, match="max_tilt_deg"):
         time_flight(scenario(max_tilt_deg=1.0, drag_per_mass_1_s=0.5), path)
+    # the allowance alone can leave none: 8 deg is 1.38 m/s^2, about the allowance at 10 m/s^3
+    with pytest.raises(PlanningError, match="max_tilt_deg"):
+        time_flight(scenario(max_tilt_deg=8.0), path)
 
 
 @pytest.mark.parametrize(("field", "value", "msg"), [
@@ -76,7 +86,9 @@ def test_bad_tilt_fields_name_field_and_value(field, value, msg):
 def test_bundled_substation_plan_within_its_tilt_budget():
     from mission.pipeline import plan
     sc = Scenario.from_file(MISSIONS / "substation.json")
-    assert sc.vehicle.max_tilt_deg == 17.0  # 20 deg flown, less the tracking allowance
+    assert sc.vehicle.max_tilt_deg == 20.0  # the default: no hand-set budget any more
     traj = plan(sc).trajectory
-    assert planned_tilt_deg(traj, sc.vehicle.drag_per_mass_1_s).max() <= 17.0 + 1e-3
+    d = tracking_allowance_m_s2(sc.vehicle, TimingConfig())
+    limit = math.degrees(math.atan((G * math.tan(math.radians(20.0)) - d) / G))
+    assert planned_tilt_deg(traj, sc.vehicle.drag_per_mass_1_s).max() <= limit + 1e-3
     assert math.isclose(sc.vehicle.drag_per_mass_1_s, 0.08 / 0.5)

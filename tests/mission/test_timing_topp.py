@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,11 +12,14 @@ from timing_cases import figure_eight, scenario
 
 from mission.bspline import BSpline
 from mission.path import ArcLengthPath
+from mission.profile1d import Profile1D
 from mission.timecheck import check_trajectory_csv
 from mission.timing import TimingConfig, time_flight
+from mission.topp import ChainProfile
 from mission.trajectory import Trajectory
 
 TOPP = TimingConfig(method="topp")
+CHAIN = TimingConfig(method="chain")
 G = 9.80665
 
 
@@ -45,14 +49,25 @@ def jerk_peaks_per_s(traj: Trajectory) -> float:
     return float(np.sum(peak) / traj.duration_s)
 
 
-def test_straight_line_is_near_the_jerk_limited_optimum():
+def test_topp_is_the_default_and_the_chain_selectable():
+    assert TimingConfig().method == "topp"
     sc = scenario()
+    path = ArcLengthPath.from_polyline([[0, 0, 8], [30, 0, 8]])
+    assert isinstance(time_flight(sc, path, config=CHAIN).legs[1].profile, Profile1D)
+    assert isinstance(time_flight(sc, path).legs[1].profile, ChainProfile)
+    with pytest.raises(ValueError, match="method = 'fast'"):
+        time_flight(sc, path, config=TimingConfig(method="fast"))
+
+
+def test_straight_line_is_near_the_jerk_limited_optimum():
+    sc = scenario(max_tilt_deg=45.0)   # a budget that does not bind: the a/j limits alone
     path = ArcLengthPath.from_polyline([[0, 0, 8], [100, 0, 8]])
     flight = time_flight(sc, path, config=TOPP)
     checked(sc, flight)
-    # the exact rest-to-rest optimum at the LP's own shares (0.98 a, 0.95 j of the margined)
+    # the exact rest-to-rest optimum at the LP's own shares (0.98 a, 0.95 j of the margined),
+    # plus the 6 sigma the jerk smoothing adds to a rest-to-rest piece
     v, a, j = 4.95, 0.98 * 2.97, 0.95 * 9.9
-    optimum = 100 / v + v / a + a / j
+    optimum = 100 / v + v / a + a / j + 6 * TOPP.topp_jerk_smoothing_s
     got = flight.legs[1].profile.duration_s
     assert optimum <= got <= 1.01 * optimum
 
@@ -62,7 +77,7 @@ def test_random_splines_within_limits_and_smoother_than_the_chain(seed):
     sc = scenario()
     spline = random_spline(seed)
     new = time_flight(sc, spline, config=TOPP)
-    old = time_flight(sc, spline)
+    old = time_flight(sc, spline, config=CHAIN)
     _, back_new = checked(sc, new)
     _, back_old = checked(sc, old)
     assert new.summary.ratio <= 1.07
@@ -72,13 +87,13 @@ def test_random_splines_within_limits_and_smoother_than_the_chain(seed):
 def test_figure_eight_keeps_the_tilt_budget():
     path = ArcLengthPath.from_curve(figure_eight(25.0), 0.0, 1.0, z_m=8.0)
     sc = scenario(max_tilt_deg=14.0, drag_per_mass_1_s=0.3)
-    flight = time_flight(sc, path, config=TOPP)
+    flight = time_flight(sc, path, config=replace(TOPP, tracking=None))
     checked(sc, flight)
     tr = flight.trajectory
     f_h = tr.acc_enu_m_s2[:, :2] + 0.3 * tr.vel_enu_m_s[:, :2]
     tilt = np.degrees(np.arctan2(np.linalg.norm(f_h, axis=1), G + tr.acc_enu_m_s2[:, 2]))
     assert tilt.max() <= 14.0 + 1e-3
-    free = time_flight(scenario(), path, config=TOPP)
+    free = time_flight(scenario(max_tilt_deg=45.0), path, config=TOPP)
     assert flight.trajectory.duration_s > free.trajectory.duration_s
 
 
