@@ -232,9 +232,10 @@ def reachable_b(cap2: NDArray[np.float64], ds: float, kappa: NDArray[np.float64]
         room = min(math.sqrt(max(a2 - lat * lat, 0.0)),
                    math.sqrt(max(t2 - lat * lat, 0.0)) - k * math.sqrt(b[i]))
         b[i + 1] = min(b[i + 1], b[i] + 2.0 * ds * max(room, 0.0))
-    for i in range(n - 1, 0, -1):   # braking: the drag helps (taken as zero help)
+    for i in range(n - 1, 0, -1):   # braking: the drag helps (at the step's lower speed)
         lat = kappa[i] * b[i]
-        room = min(math.sqrt(max(a2 - lat * lat, 0.0)), math.sqrt(max(t2 - lat * lat, 0.0)))
+        room = min(math.sqrt(max(a2 - lat * lat, 0.0)),
+                   math.sqrt(max(t2 - lat * lat, 0.0)) + k * math.sqrt(b[i]))
         b[i - 1] = min(b[i - 1], b[i] + 2.0 * ds * room)
     return b
 
@@ -278,13 +279,15 @@ def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, kappa: NDArray[np.floa
         # |y| <= a_lim - a_slope kappa b  ->  sign*y + a_slope kappa b <= a_lim
         add([(i + 1, np.full(len(i), sign * cy)), (i - 1, np.full(len(i), -sign * cy)),
              (i, a_slope[i] * kappa[i])], a_lim[i])
-    # tilt: y + k sqrt(b) <= t_lim - t_slope x ; -y <= t_lim - t_slope x, with sqrt(b) below
+    # tilt, speeding up: y + k sqrt(b) <= t_lim - t_slope x, with sqrt(b) below
     # its tangent at b_ref, r/2 + b/(2r) (concave: exact at b_ref, tighter than r below it)
     rs = np.maximum(r[i], 1e-6)
     add([(i + 1, np.full(len(i), cy)), (i - 1, np.full(len(i), -cy)),
          (i, t_slope[i] * kappa[i] + lim.drag / (2.0 * rs))], t_lim[i] - lim.drag * rs / 2.0)
+    # braking: -y - k sqrt(b) <= t_lim - t_slope x, the drag's help counted with sqrt(b) >=
+    # b / r (b <= b_ref = r^2)
     add([(i + 1, np.full(len(i), -cy)), (i - 1, np.full(len(i), cy)),
-         (i, t_slope[i] * kappa[i])], t_lim[i])
+         (i, t_slope[i] * kappa[i] - lim.drag / rs)], t_lim[i])
     # jerk: r (c3 b + 3 kappa |b'|/2 + |b''|/2) <= j_lim, b' central, b'' second difference
     cp = 3.0 * kappa[i] / (4.0 * ds)
     cs = 1.0 / (2.0 * ds * ds)
