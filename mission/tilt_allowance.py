@@ -63,14 +63,21 @@ def tilt_overshoot_m_s2(model: TrackingModel, jerk_m_s3: float, accel_m_s2: floa
     return _overshoot(model, round(float(jerk_m_s3), 9), round(float(accel_m_s2), 9))
 
 
+#: a ramp longer than this is simulated for this long: the loops have settled to the ramp's
+#: steady lag by then (position-loop time constant 1 / 1.8 s), so the overshoot at its end is
+#: the same, and a slow vehicle (0.1 m/s^3) does not cost minutes of simulation
+MAX_RAMP_S = 2.0
+
+
 @functools.lru_cache(maxsize=64)
 def _overshoot(model: TrackingModel, jerk: float, accel: float) -> float:
-    ramp = accel / jerk
+    ramp = min(accel / jerk, MAX_RAMP_S)
+    plateau = jerk * ramp
     cases = (
         ((0.0, ramp, jerk),),                                        # step 0 -> accel
-        ((0.0, ramp, -jerk), (1.5, 1.5 + 2.0 * ramp, jerk)),         # -accel -> +accel
+        ((0.0, ramp, -jerk), (ramp + 1.5, 3.0 * ramp + 1.5, jerk)),  # -accel -> +accel
     )
-    return max(_response_peak(model, pieces, accel) for pieces in cases)
+    return max(_response_peak(model, pieces, plateau) for pieces in cases)
 
 
 def _response_peak(model: TrackingModel, pieces: tuple[tuple[float, float, float], ...],

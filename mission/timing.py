@@ -344,6 +344,8 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
     """
     n = max(3, int(np.ceil(path.length_m / cfg.grid_m)) + 1)
     s = np.linspace(0.0, path.length_m, n)
+    if cfg.method == "topp":
+        return _time_curve_topp(name, path, s, lim, cfg, yaw_capped=yaw_capped)
     v_max = cfg.margin * lim.max_speed_m_s
     cap = _stops(speed_cap(path, s, v_max, lim, cfg, yaw_capped=yaw_capped), cfg.stop_speed_m_s)
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
@@ -354,8 +356,6 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
                             f"acceleration at max_speed_m_s = {lim.max_speed_m_s:g} with "
                             f"drag_per_mass_1_s = {drag:g} (raise the tilt or lower the speed)")
     j_t = cfg.tangential_jerk_share * j_max
-    if cfg.method == "topp":
-        return _time_curve_topp(name, path, s, lim, cfg, yaw_capped=yaw_capped)
     for round_ in range(cfg.max_repairs + 1):
         chain = _KnotChain(s, cap, a_t, j_t, v_max, cfg.creep_m_s)
         prof, n_seg = chain.solve(_initial_knots(s, cap, path.corner_s_m), cfg.max_refinements)
@@ -382,14 +382,16 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
 def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                      lim: VehicleLimits, cfg: TimingConfig, *, yaw_capped: bool) -> LegTiming:
     """The coverage path by ``mission.topp`` (no knots, no repair); the exact norms are
-    checked on the result and a violation is a ``PlanningError``."""
+    checked on the result (a violation is logged). A budget below the drag at top speed is
+    not an error here: the tilt circle caps the speed below ``A / k``."""
     v_max = cfg.margin * lim.max_speed_m_s
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
     tilt_a, drag = tilt_budget(lim, cfg)
-    if tilt_a - drag * v_max <= 0.0:
+    if tilt_a <= 0.05 * cfg.margin * lim.tilt_accel_m_s2():
         raise PlanningError(f"timing: vehicle.max_tilt_deg = {lim.max_tilt_deg:g} leaves no "
-                            f"acceleration at max_speed_m_s = {lim.max_speed_m_s:g} with "
-                            f"drag_per_mass_1_s = {drag:g} (raise the tilt or lower the speed)")
+                            f"tilt to plan with after the tracking allowance of "
+                            f"{tracking_allowance_m_s2(lim, cfg):.2f} m/s^2 at max_jerk_m_s3 = "
+                            f"{lim.max_jerk_m_s3:g} (raise the tilt or lower the jerk)")
     tl = ToppLimits(v_max=v_max, a_max=a_max, j_max=j_max, tilt_a=tilt_a, drag=drag,
                     smooth=cfg.topp_smooth, trust_rounds=cfg.topp_trust_rounds)
     stops = stop_points(path, tl, cfg.grid_m, cfg.stop_speed_m_s)

@@ -14,7 +14,7 @@ from timing_cases import figure_eight, scenario
 from mission.errors import PlanningError, ScenarioError
 from mission.path import ArcLengthPath
 from mission.scenario import Scenario, VehicleLimits
-from mission.timing import TimingConfig, time_flight, tracking_allowance_m_s2
+from mission.timing import TimingConfig, tilt_budget, time_flight, tracking_allowance_m_s2
 
 G = 9.80665
 NO_ALLOWANCE = TimingConfig(tracking=None)   # the budget's mechanics alone
@@ -65,13 +65,19 @@ def test_default_budget_is_20_deg_less_the_tracking_allowance():
     assert planned_tilt_deg(free, sc.vehicle.drag_per_mass_1_s).max() > limit + 0.5
 
 
-def test_budget_leaving_no_acceleration_is_a_planning_error():
+def test_budget_below_the_drag_at_top_speed_caps_topp_and_stops_the_chain():
     path = ArcLengthPath.from_polyline([[0, 0, 8], [50, 0, 8]])
+    chain = TimingConfig(method="chain")
     with pytest.raises(PlanningError, match="max_tilt_deg"):
-        time_flight(scenario(max_tilt_deg=1.0, drag_per_mass_1_s=0.5), path)
-    # the allowance alone can leave none: 8 deg is 1.38 m/s^2, about the allowance at 10 m/s^3
+        time_flight(scenario(max_tilt_deg=1.0, drag_per_mass_1_s=0.5), path, config=chain)
+    # the chain needs acceleration left at top speed; TOPP caps the speed below A / k instead
     with pytest.raises(PlanningError, match="max_tilt_deg"):
-        time_flight(scenario(max_tilt_deg=8.0), path)
+        time_flight(scenario(max_tilt_deg=8.0), path, config=chain)
+    traj = time_flight(scenario(max_tilt_deg=8.0), path).trajectory
+    top = float(np.max(np.linalg.norm(traj.vel_enu_m_s, axis=1)))
+    sc8 = scenario(max_tilt_deg=8.0).vehicle
+    a8, k8 = tilt_budget(sc8, TimingConfig())
+    assert 0.5 < top <= a8 / k8 < 4.95
 
 
 @pytest.mark.parametrize(("field", "value", "msg"), [
