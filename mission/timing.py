@@ -53,8 +53,7 @@ from mission.path import ArcLengthPath
 from mission.profile1d import Profile1D, max_reachable_m_s, ruckig_segment
 from mission.scenario import Scenario, VehicleLimits
 from mission.tilt_allowance import TrackingModel, tilt_overshoot_m_s2
-from mission.topp import (ChainProfile, SmoothedProfile, ToppLimits, stop_points,
-                          topp_profile)
+from mission.topp import ChainProfile, SmoothedProfile, ToppLimits, stop_points, topp_profile
 from mission.trajectory import Trajectory, build_table
 from mission.yaw import poi_yaw, travel_yaw
 
