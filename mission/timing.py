@@ -394,11 +394,12 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
     tl = ToppLimits(v_max=v_max, a_max=a_max, j_max=j_max, tilt_a=tilt_a, drag=drag,
                     smooth=cfg.topp_smooth, trust_rounds=cfg.topp_trust_rounds)
     stops = stop_points(path, tl, cfg.grid_m, cfg.stop_speed_m_s)
+    grid_m = topp_grid_m(path.length_m, v_max, j_max, cfg.grid_m)
     parts = []
     for s0, s1 in zip(stops[:-1], stops[1:], strict=True):
         if s1 - s0 < 1e-3:   # stops closer than 1 mm are one stop
             continue
-        sg = np.linspace(s0, s1, max(3, int(np.ceil((s1 - s0) / cfg.grid_m)) + 1))
+        sg = np.linspace(s0, s1, max(3, int(np.ceil((s1 - s0) / grid_m)) + 1))
         cap = np.full(len(sg), v_max)
         if yaw_capped:
             _, d1, d2 = path.derivatives(sg, 2)
@@ -418,6 +419,16 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
                        tilt=_level_tilt(path, lim, cfg))
     return LegTiming(name, path, prof, lb, len(parts))  # type: ignore[arg-type]
+
+
+def topp_grid_m(length_m: float, v_max: float, j_max: float, grid_m: float,
+                max_nodes: int = 200_000) -> float:
+    """TOPP's arc-length step (m): ``grid_m``, finer for a slow vehicle, whose start from rest
+    at full jerk to ``v_max`` covers only ``(2 v_max)^1.5 / (6 sqrt(j_max))`` (5.4 cm at
+    0.5 m/s and 10 m/s^3): at least 8 steps there (coarser, the LP's differences cannot
+    follow it and the stop cells broke |j| fivefold), and at most ``max_nodes`` steps."""
+    start_m = (2.0 * v_max) ** 1.5 / (6.0 * math.sqrt(j_max))
+    return max(min(grid_m, start_m / 8.0), length_m / max_nodes)
 
 
 def _level_tilt(path: ArcLengthPath, lim: VehicleLimits, cfg: TimingConfig

@@ -366,7 +366,7 @@ def test_a_trajectory_csv_too_big_is_refused_naming_rate_hz(tmp_path, capsys, wr
                  "--rate-hz", "1000"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
-    assert "--rate-hz = 1000: the 21 s flight would need" in err and "limit 5,000" in err
+    assert "--rate-hz = 1000: the 22 s flight would need" in err and "limit 5,000" in err
     assert not out.exists()
 
 
