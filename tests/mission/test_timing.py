@@ -88,8 +88,9 @@ def test_random_splines_respect_limits(seed):
     # Only curves the pipeline can produce: its optimiser keeps the parameter speed |q'(u)| at
     # >= 0.25 L (the hinge of docs/optimisation.md, "Near-cusps"; measured >= 0.24). A control
     # polygon that turns back on itself (seed 4225: 179.6 deg) gives 0.0045 L and a true cusp,
-    # |q'''| up to 2e9 1/m^2, which needs a speed below the timing's 2 mm/s creep floor: it
-    # fails after 25 norm repairs (docs/timing.md, limits). 5 seeds in 300 are left out.
+    # |q'''| up to 2e9 1/m^2, which the chain cannot time (it fails after 25 norm repairs,
+    # docs/timing.md, limits); TOPP, the default, stops there
+    # (test_timing_topp.py::test_near_cusp_spline_that_broke_the_repair_loop_plans).
     u = np.linspace(0.02, 0.98, 20001)
     assume(np.min(np.linalg.norm(spline(u, 1), axis=1)) >= 0.01 * spline.length_m())
     sc = scenario()
