@@ -20,6 +20,9 @@ SLOW_TESTS: tuple[tuple[str, str | None, str | None, float], ...] = (
     ("tests/mission/test_timing_tilt.py", "test_bundled_substation_plan_within_its_tilt_budget",
      None, 7.9),
     ("tests/mission/test_timing_tilt.py", "test_tilt_budget_invariant", None, 6.4),
+    # both methods on a random spline (load ~5)
+    ("tests/mission/test_timing_topp.py",
+     "test_random_splines_within_limits_and_smoother_than_the_chain", None, 12.8),
     ("tests/mission/test_mission_client.py",
      "test_upload_with_30_percent_drop_each_way_completes_and_verifies", None, 7.2),
     ("tests/mission/test_pipeline.py", "test_every_plan_reported_good_clears_and_covers", None,
