@@ -52,13 +52,15 @@ from mission.core.errors import PlanningError, ScenarioError
 from mission.scenario.model import Scenario, VehicleLimits
 from mission.smooth.path import ArcLengthPath
 from mission.timing.profile1d import Profile1D, max_reachable_m_s, ruckig_segment
-from mission.timing.topp import ChainProfile, ToppLimits, stop_points, topp_profile
+from mission.timing.tilt_allowance import TrackingModel, tilt_overshoot_m_s2
+from mission.timing.topp import ChainProfile, SmoothedProfile, ToppLimits, stop_points, topp_profile
 from mission.timing.trajectory import Trajectory, build_table
 from mission.timing.yaw import poi_yaw, travel_yaw
 
 log = logging.getLogger(__name__)
 
 YAW_MODES = ("travel", "poi")
+METHODS = ("topp", "chain")   # the time parameterisations (TimingConfig.method)
 
 
 @dataclass(frozen=True)
@@ -80,11 +82,16 @@ class TimingConfig:
     grid_m: float = 0.05            # arc-length grid of the speed cap
     table_rate_hz: float = 100.0    # rate of the trajectory's interpolation table
     max_refinements: int = 200      # rounds of knot insertion
-    method: str = "chain"           # "chain": ruckig knot chain + norm repair;
-    #                                 "topp": reachability pass + one jerk LP (mission.timing.topp)
+    method: str = "topp"            # "topp": reachability pass + one jerk LP (mission.timing.topp);
+    #                                 "chain": ruckig knot chain + norm repair (before 2026-12-20)
     topp_smooth: float = 0.0        # "topp": LP penalty on the jerk's change (1e-4: fewer jerk
     #                                 peaks, ~3x the LP time; see docs/timing.md)
     topp_trust_rounds: int = 0      # "topp": sequential-LP re-solves (b <= 1.21 b_prev)
+    topp_jerk_smoothing_s: float = 0.03  # "topp": sigma of the Gaussian the time law is
+    #                                 convolved with (rounds the jerk pulses; 0: off)
+    #: the cascade the plan is flown through: its tilt overshoot at the jerk limit is taken
+    #: off the tilt budget (mission.timing.tilt_allowance, docs/tilt.md); None: no allowance
+    tracking: TrackingModel | None = TrackingModel()
 
 
 @dataclass(frozen=True)
@@ -176,6 +183,9 @@ def time_flight(scenario: Scenario, path: Any, *, yaw: str = "travel",
     if yaw not in YAW_MODES:
         raise ScenarioError.at(scenario.source, "yaw", yaw,
                                f"must be one of {', '.join(YAW_MODES)}")
+    if cfg.method not in METHODS:
+        raise ValueError(f"TimingConfig.method = {cfg.method!r}: must be one of "
+                         f"{', '.join(METHODS)}")
     t_start = time.perf_counter()
     main = as_arc_length_path(path, scenario.altitude_m)
     lim = scenario.vehicle
@@ -237,14 +247,27 @@ def speed_cap(path: ArcLengthPath, s_m: NDArray[np.float64], v_max: float,
     return np.min(caps, axis=0)
 
 
-def tilt_budget(lim: VehicleLimits, cfg: TimingConfig) -> tuple[float, float]:
-    """The planned tilt budget: the horizontal specific force ``A = margin g tan(max_tilt)``
-    (m/s^2) and the drag allowance ``k`` (1/s); the path keeps ``|a_h + k v_h| <= A``."""
-    return cfg.margin * lim.tilt_accel_m_s2(), lim.drag_per_mass_1_s
+def tilt_budget(lim: VehicleLimits, cfg: TimingConfig, *, margined: bool = True
+                ) -> tuple[float, float]:
+    """The planned tilt budget: the horizontal specific force ``A = margin g tan(max_tilt) - D``
+    (m/s^2), ``D`` the tracking allowance (``mission.timing.tilt_allowance``: the flown overshoot at
+    the jerk limit), and the drag allowance ``k`` (1/s); the path keeps ``|a_h + k v_h| <= A``.
+    ``margined=False``: without ``cfg.margin`` (the lower bound's limit)."""
+    f = cfg.margin if margined else 1.0
+    return f * lim.tilt_accel_m_s2() - tracking_allowance_m_s2(lim, cfg), lim.drag_per_mass_1_s
+
+
+def tracking_allowance_m_s2(lim: VehicleLimits, cfg: TimingConfig) -> float:
+    """``D`` (m/s^2): the flown tilt's overshoot of the plan at the vehicle's jerk limit, for
+    an acceleration ramp to ``min(a_max, g tan(max_tilt))`` (0 without ``cfg.tracking``)."""
+    if cfg.tracking is None:
+        return 0.0
+    return tilt_overshoot_m_s2(cfg.tracking, cfg.margin * lim.max_jerk_m_s3,
+                               min(lim.max_accel_m_s2, lim.tilt_accel_m_s2()))
 
 
 def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: float = 0.05,
-                  norm: bool = True) -> float:
+                  norm: bool = True, tilt: tuple[float, float] = (math.inf, 0.0)) -> float:
     """Time-optimal traversal (s) from rest to rest with ``|v| <= v_max`` and ``|a| <= a_max``
     (jerk ignored), stopping at corners: a forward-backward pass over ``b = v^2``.
 
@@ -254,35 +277,49 @@ def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: fl
     ``sqrt(2) a_max``; the bound before 2026-12). Every step is taken optimistically (the
     smaller curvature of its two grid points, the tangential acceleration available at the
     step's lower speed, the cap at the grid points only), so the result stays a lower bound.
+    ``tilt = (A m/s^2, k 1/s)``: also the tilt circle of a level path, ``(kappa v^2)^2 + (dv/dt
+    + k v)^2 <= A^2`` (speeding up at the step's lower speed; braking with the drag's help at
+    ``v_max``, both optimistic).
     """
     n = max(3, int(np.ceil(path.length_m / grid_m)) + 1)
     s = np.linspace(0.0, path.length_m, n)
     kappa = path.curvature(s)
     with np.errstate(divide="ignore"):
-        cap2 = np.minimum(v_max**2, a_max / kappa)
+        cap2 = np.minimum(v_max**2, min(a_max, tilt[0]) / kappa)
     cap2[[0, -1]] = 0.0
     for c in path.corner_s_m:
         cap2[int(np.argmin(np.abs(s - c)))] = 0.0
     ds = np.diff(s)
     k_step = np.minimum(kappa[:-1], kappa[1:]) if norm else np.zeros(len(ds))
-    v2 = _forward_backward(cap2, ds, a_max, k_step)
+    v2 = _forward_backward(cap2, ds, a_max, k_step, tilt, v_max)
     v = np.sqrt(v2)
     return float(np.sum(2.0 * ds / np.maximum(v[:-1] + v[1:], 1e-12)))
 
 
 def _forward_backward(cap2: NDArray[np.float64], ds: NDArray[np.float64], a: float,
-                      kappa_step: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+                      kappa_step: NDArray[np.float64] | None = None,
+                      tilt: tuple[float, float] = (math.inf, 0.0), v_max: float = 0.0
+                      ) -> NDArray[np.float64]:
     """Greatest ``v^2`` (N,) under ``cap2`` (N,) with the tangential acceleration
-    ``sqrt(a^2 - (kappa v^2)^2)`` per step (``kappa_step`` (N - 1,) 1/m; None: ``a``)."""
+    ``sqrt(a^2 - (kappa v^2)^2)`` per step (``kappa_step`` (N - 1,) 1/m; None: ``a``), and
+    within the tilt circle ``tilt`` (see ``lower_bound_s``)."""
     v2 = cap2.copy()
     k = np.zeros(len(ds)) if kappa_step is None else kappa_step
     a2 = a * a
+    t_a, drag = tilt
+    t2 = t_a * t_a if math.isfinite(t_a) else math.inf
     for i in range(len(ds)):
         lat = k[i] * v2[i]
-        v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * ds[i] * math.sqrt(max(a2 - lat * lat, 0.0)))
+        room = math.sqrt(max(a2 - lat * lat, 0.0))
+        if t2 < math.inf:
+            room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) - drag * math.sqrt(v2[i]))
+        v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * ds[i] * max(room, 0.0))
     for i in range(len(ds) - 1, -1, -1):
         lat = k[i] * v2[i + 1]
-        v2[i] = min(v2[i], v2[i + 1] + 2.0 * ds[i] * math.sqrt(max(a2 - lat * lat, 0.0)))
+        room = math.sqrt(max(a2 - lat * lat, 0.0))
+        if t2 < math.inf:
+            room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) + drag * v_max)
+        v2[i] = min(v2[i], v2[i + 1] + 2.0 * ds[i] * room)
     return v2
 
 
@@ -306,6 +343,8 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
     """
     n = max(3, int(np.ceil(path.length_m / cfg.grid_m)) + 1)
     s = np.linspace(0.0, path.length_m, n)
+    if cfg.method == "topp":
+        return _time_curve_topp(name, path, s, lim, cfg, yaw_capped=yaw_capped)
     v_max = cfg.margin * lim.max_speed_m_s
     cap = _stops(speed_cap(path, s, v_max, lim, cfg, yaw_capped=yaw_capped), cfg.stop_speed_m_s)
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
@@ -316,8 +355,6 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
                             f"acceleration at max_speed_m_s = {lim.max_speed_m_s:g} with "
                             f"drag_per_mass_1_s = {drag:g} (raise the tilt or lower the speed)")
     j_t = cfg.tangential_jerk_share * j_max
-    if cfg.method == "topp":
-        return _time_curve_topp(name, path, s, lim, cfg, yaw_capped=yaw_capped)
     for round_ in range(cfg.max_repairs + 1):
         chain = _KnotChain(s, cap, a_t, j_t, v_max, cfg.creep_m_s)
         prof, n_seg = chain.solve(_initial_knots(s, cap, path.corner_s_m), cfg.max_refinements)
@@ -336,29 +373,33 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
         for sb, vb in zip(bad_s, bad_v, strict=True):
             lo, hi = np.searchsorted(s, [sb - half, sb + half])
             cap[lo:hi] = np.minimum(cap[lo:hi], max(cfg.repair_factor * vb, 2 * cfg.creep_m_s))
-    lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m)
+    lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
+                       tilt=_level_tilt(path, lim, cfg))
     return LegTiming(name, path, prof, lb, n_seg)
 
 
 def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                      lim: VehicleLimits, cfg: TimingConfig, *, yaw_capped: bool) -> LegTiming:
     """The coverage path by ``mission.timing.topp`` (no knots, no repair); the exact norms are
-    checked on the result and a violation is a ``PlanningError``."""
+    checked on the result (a violation is logged). A budget below the drag at top speed is
+    not an error here: the tilt circle caps the speed below ``A / k``."""
     v_max = cfg.margin * lim.max_speed_m_s
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
     tilt_a, drag = tilt_budget(lim, cfg)
-    if tilt_a - drag * v_max <= 0.0:
+    if tilt_a <= 0.05 * cfg.margin * lim.tilt_accel_m_s2():
         raise PlanningError(f"timing: vehicle.max_tilt_deg = {lim.max_tilt_deg:g} leaves no "
-                            f"acceleration at max_speed_m_s = {lim.max_speed_m_s:g} with "
-                            f"drag_per_mass_1_s = {drag:g} (raise the tilt or lower the speed)")
+                            f"tilt to plan with after the tracking allowance of "
+                            f"{tracking_allowance_m_s2(lim, cfg):.2f} m/s^2 at max_jerk_m_s3 = "
+                            f"{lim.max_jerk_m_s3:g} (raise the tilt or lower the jerk)")
     tl = ToppLimits(v_max=v_max, a_max=a_max, j_max=j_max, tilt_a=tilt_a, drag=drag,
                     smooth=cfg.topp_smooth, trust_rounds=cfg.topp_trust_rounds)
     stops = stop_points(path, tl, cfg.grid_m, cfg.stop_speed_m_s)
+    grid_m = topp_grid_m(path.length_m, v_max, j_max, cfg.grid_m)
     parts = []
     for s0, s1 in zip(stops[:-1], stops[1:], strict=True):
         if s1 - s0 < 1e-3:   # stops closer than 1 mm are one stop
             continue
-        sg = np.linspace(s0, s1, max(3, int(np.ceil((s1 - s0) / cfg.grid_m)) + 1))
+        sg = np.linspace(s0, s1, max(3, int(np.ceil((s1 - s0) / grid_m)) + 1))
         cap = np.full(len(sg), v_max)
         if yaw_capped:
             _, d1, d2 = path.derivatives(sg, 2)
@@ -366,15 +407,38 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                 cap = np.minimum(cap, cfg.margin * lim.max_yaw_rate_rad_s
                                  / np.abs(_heading_curvature(d1, d2)))
         cap[[0, -1]] = 0.0
-        parts.append(topp_profile(path, cap, sg, tl, stop_speed_m_s=cfg.stop_speed_m_s))
+        part = topp_profile(path, cap, sg, tl, stop_speed_m_s=cfg.stop_speed_m_s)
+        parts.append(SmoothedProfile(part, cfg.topp_jerk_smoothing_s)
+                     if cfg.topp_jerk_smoothing_s > 0.0 else part)
     prof = ChainProfile(tuple(parts))
     yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
     bad_s, _ = _norm_violations(path, prof, a_max, j_max, yaw_max, (tilt_a, drag))
     if len(bad_s):
         log.warning("timing (topp): %d samples over the limits near s = %s", len(bad_s),
                     np.unique(np.round(bad_s))[:10])
-    lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m)
+    lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
+                       tilt=_level_tilt(path, lim, cfg))
     return LegTiming(name, path, prof, lb, len(parts))  # type: ignore[arg-type]
+
+
+def topp_grid_m(length_m: float, v_max: float, j_max: float, grid_m: float,
+                max_nodes: int = 200_000) -> float:
+    """TOPP's arc-length step (m): ``grid_m``, finer for a slow vehicle, whose start from rest
+    at full jerk to ``v_max`` covers only ``(2 v_max)^1.5 / (6 sqrt(j_max))`` (5.4 cm at
+    0.5 m/s and 10 m/s^3): at least 8 steps there (coarser, the LP's differences cannot
+    follow it and the stop cells broke |j| fivefold), and at most ``max_nodes`` steps."""
+    start_m = (2.0 * v_max) ** 1.5 / (6.0 * math.sqrt(j_max))
+    return max(min(grid_m, start_m / 8.0), length_m / max_nodes)
+
+
+def _level_tilt(path: ArcLengthPath, lim: VehicleLimits, cfg: TimingConfig
+                ) -> tuple[float, float]:
+    """The lower bound's tilt circle (unmargined budget less the tracking allowance) for a
+    level path; a path that climbs gets none (the circle there is not the level one)."""
+    z = path(np.linspace(0.0, path.length_m, 16))[:, 2]
+    if float(np.ptp(z)) > 1e-6:
+        return math.inf, 0.0
+    return tilt_budget(lim, cfg, margined=False)
 
 
 def _norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: float,

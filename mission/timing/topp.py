@@ -116,11 +116,45 @@ class SplineProfile:
 
 
 @dataclass(frozen=True)
+class SmoothedProfile:
+    """``part``'s time law convolved with a Gaussian of ``sigma_s`` (truncated at 3 sigma,
+    ``n_taps`` weights): ``s``, ``sd``, ``sdd``, ``sddd`` are the same weighted averages of the
+    part's (the derivatives of a convolution are the convolutions of the derivatives), so
+    ``s(t)`` stays on the path, still starts and ends at rest, and the speed, the tangential
+    acceleration and jerk never exceed the part's maxima; the duration grows by 6 sigma. It
+    rounds each jerk pulse (a bang-bang jerk has one flat top per speed change, and the
+    grid-scale ripple on it made several local maxima of |j| out of one pulse)."""
+
+    part: SplineProfile
+    sigma_s: float
+    n_taps: int = 9
+
+    @property
+    def duration_s(self) -> float:
+        return self.part.duration_s + 6.0 * self.sigma_s
+
+    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration."""
+        t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
+        x = np.linspace(-3.0, 3.0, self.n_taps)
+        w = np.exp(-0.5 * x * x)
+        w /= w.sum()
+        out = [np.zeros(len(t)) for _ in range(4)]
+        for xk, wk in zip(x, w, strict=True):
+            tk = t - 3.0 * self.sigma_s + xk * self.sigma_s
+            inside = (tk > 0.0) & (tk < self.part.duration_s)
+            vals = self.part.evaluate(tk)
+            for i, (o, v) in enumerate(zip(out, vals, strict=True)):
+                o += wk * (v if i == 0 else np.where(inside, v, 0.0))
+        return tuple(out)
+
+
+@dataclass(frozen=True)
 class ChainProfile:
     """Profiles one after another in time (each part's clock starts at 0); ``evaluate`` /
     ``duration_s`` like ``Profile1D``."""
 
-    parts: tuple[SplineProfile, ...]
+    parts: tuple[SplineProfile | SmoothedProfile, ...]
 
     @property
     def duration_s(self) -> float:
@@ -198,9 +232,10 @@ def reachable_b(cap2: NDArray[np.float64], ds: float, kappa: NDArray[np.float64]
         room = min(math.sqrt(max(a2 - lat * lat, 0.0)),
                    math.sqrt(max(t2 - lat * lat, 0.0)) - k * math.sqrt(b[i]))
         b[i + 1] = min(b[i + 1], b[i] + 2.0 * ds * max(room, 0.0))
-    for i in range(n - 1, 0, -1):   # braking: the drag helps (taken as zero help)
+    for i in range(n - 1, 0, -1):   # braking: the drag helps (at the step's lower speed)
         lat = kappa[i] * b[i]
-        room = min(math.sqrt(max(a2 - lat * lat, 0.0)), math.sqrt(max(t2 - lat * lat, 0.0)))
+        room = min(math.sqrt(max(a2 - lat * lat, 0.0)),
+                   math.sqrt(max(t2 - lat * lat, 0.0)) + k * math.sqrt(b[i]))
         b[i - 1] = min(b[i - 1], b[i] + 2.0 * ds * room)
     return b
 
@@ -244,11 +279,15 @@ def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, kappa: NDArray[np.floa
         # |y| <= a_lim - a_slope kappa b  ->  sign*y + a_slope kappa b <= a_lim
         add([(i + 1, np.full(len(i), sign * cy)), (i - 1, np.full(len(i), -sign * cy)),
              (i, a_slope[i] * kappa[i])], a_lim[i])
-    # tilt: y + k r <= t_lim - t_slope x ; -y <= t_lim - t_slope x
+    # tilt, speeding up: y + k sqrt(b) <= t_lim - t_slope x, with sqrt(b) below
+    # its tangent at b_ref, r/2 + b/(2r) (concave: exact at b_ref, tighter than r below it)
+    rs = np.maximum(r[i], 1e-6)
     add([(i + 1, np.full(len(i), cy)), (i - 1, np.full(len(i), -cy)),
-         (i, t_slope[i] * kappa[i])], t_lim[i] - lim.drag * r[i])
+         (i, t_slope[i] * kappa[i] + lim.drag / (2.0 * rs))], t_lim[i] - lim.drag * rs / 2.0)
+    # braking: -y - k sqrt(b) <= t_lim - t_slope x, the drag's help counted with sqrt(b) >=
+    # b / r (b <= b_ref = r^2)
     add([(i + 1, np.full(len(i), -cy)), (i - 1, np.full(len(i), cy)),
-         (i, t_slope[i] * kappa[i])], t_lim[i])
+         (i, t_slope[i] * kappa[i] - lim.drag / rs)], t_lim[i])
     # jerk: r (c3 b + 3 kappa |b'|/2 + |b''|/2) <= j_lim, b' central, b'' second difference
     cp = 3.0 * kappa[i] / (4.0 * ds)
     cs = 1.0 / (2.0 * ds * ds)
@@ -314,6 +353,19 @@ def _cell_max_curvature(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 
     return kappa, c3
 
 
+def _tilt_lateral_b(kappa: NDArray[np.float64], lim: ToppLimits) -> NDArray[np.float64]:
+    """Greatest ``b`` (N,) at zero tangential acceleration within the tilt circle: the lateral
+    ``kappa b`` and the drag ``k sqrt(b)`` are orthogonal, ``(kappa b)^2 + k^2 b <= A^2``."""
+    a2 = (lim.accel_share * lim.tilt_a) ** 2
+    k2 = lim.drag**2
+    k4 = k2 * k2
+    # the root (sqrt(k^4 + 4 kappa^2 A^2) - k^2) / (2 kappa^2), rationalised (no cancellation
+    # at small kappa); a straight path with no drag has no such cap
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b = 2.0 * a2 / (k2 + np.sqrt(k4 + 4.0 * kappa**2 * a2))
+    return np.where(np.isfinite(b), b, np.inf)
+
+
 def _stops(cap2: NDArray[np.float64], low: float) -> NDArray[np.int64]:
     """Grid indices of the stops: where ``cap2`` is 0, and the lowest point of every dip of
     ``cap2`` below ``low`` (a hairpin where the spline is nearly a cusp)."""
@@ -331,9 +383,10 @@ def topp_profile(path: ArcLengthPath, cap: NDArray[np.float64], s: NDArray[np.fl
     ``s`` (N,) m (0 at ends and corners: stops), within ``lim``."""
     ds = float(s[1] - s[0])
     kappa, c3 = _cell_max_curvature(path, s)
-    with np.errstate(divide="ignore"):
-        lat = lim.accel_share * min(lim.a_max, lim.tilt_a - lim.drag * lim.v_max)
-        cap2 = np.minimum.reduce([np.minimum(cap, lim.v_max) ** 2, lat / kappa,
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cap2 = np.minimum.reduce([np.minimum(cap, lim.v_max) ** 2,
+                                  lim.accel_share * lim.a_max / kappa,
+                                  _tilt_lateral_b(kappa, lim),
                                   (lim.jerk_share * lim.j_max / c3) ** (2.0 / 3.0)])
     stops = _stops(cap2, stop_speed_m_s ** 2)
     cap2[stops] = 0.0

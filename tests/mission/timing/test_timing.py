@@ -38,9 +38,10 @@ def check_csv(tmp_path: Path, sc: Scenario, flight, rate_hz: float = 50.0):
 
 
 def test_straight_line_matches_the_analytic_profile(tmp_path):
-    sc = scenario()
+    # the chain (TimingConfig(method="chain")): one ruckig segment, a budget that does not bind
+    sc = scenario(max_tilt_deg=45.0)
     path = ArcLengthPath.from_polyline([[0, 0, 8], [100, 0, 8]])
-    flight = time_flight(sc, path)
+    flight = time_flight(sc, path, config=TimingConfig(method="chain"))
     chk, back = check_csv(tmp_path, sc, flight)
     leg = flight.legs[1]
     # rest to rest, 100 m at 4.95 m/s, a 2.97 * 0.9, j 9.9 * 0.6 (cruise reached)
@@ -87,8 +88,9 @@ def test_random_splines_respect_limits(seed):
     # Only curves the pipeline can produce: its optimiser keeps the parameter speed |q'(u)| at
     # >= 0.25 L (the hinge of docs/optimisation.md, "Near-cusps"; measured >= 0.24). A control
     # polygon that turns back on itself (seed 4225: 179.6 deg) gives 0.0045 L and a true cusp,
-    # |q'''| up to 2e9 1/m^2, which needs a speed below the timing's 2 mm/s creep floor: it
-    # fails after 25 norm repairs (docs/timing.md, limits). 5 seeds in 300 are left out.
+    # |q'''| up to 2e9 1/m^2, which the chain cannot time (it fails after 25 norm repairs,
+    # docs/timing.md, limits); TOPP, the default, stops there
+    # (test_timing_topp.py::test_near_cusp_spline_that_broke_the_repair_loop_plans).
     u = np.linspace(0.02, 0.98, 20001)
     assume(np.min(np.linalg.norm(spline(u, 1), axis=1)) >= 0.01 * spline.length_m())
     sc = scenario()
