@@ -36,9 +36,10 @@ from mission.core.frames import ned_to_enu
 from mission.fly.flyreport import write_flight
 from mission.fly.missionfly import MissionFlight
 from mission.fly.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, VehicleClock
-from mission.fly.vehicle import TlogWriter, VehicleLink, open_connection
+from mission.fly.vehicle import VehicleLink, open_connection
 from mission.fly.vehicleparams import read_params
 from mission.mavlink.link import parse_url
+from mission.mavlink.tlog import TlogWriter
 from mission.pipeline.run import DEFAULT_RATE_HZ, plan, write_outputs
 from mission.plots.figurejobs import FigureWorker
 from mission.scenario.model import Scenario

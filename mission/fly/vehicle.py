@@ -1,51 +1,50 @@
 """The client's view of one PX4 vehicle over MAVLink: its state, recorded telemetry and tlog.
 
 :class:`VehicleLink` wraps a pymavlink connection. ``pump(now_s)`` drains every message waiting
-(never blocks), updates :class:`VehicleState` (heartbeat, mode, armed, landed state, position
+(never blocks), updates :class:`ReportedState` (heartbeat, mode, armed, landed state, position
 estimate, attitude, home, battery, acks, status texts, mission progress), records the telemetry
 the flight report needs, writes every message seen into a tlog (pymavlink's format: 8-byte
 big-endian microseconds since the Unix epoch + the raw packet) and sends our own GCS heartbeat
 at 1 Hz. Waiting is done with the caller's flight clock, so the same code runs against a real
 vehicle (wall clock) and a lockstep simulator.
 
-Message fields follow the MAVLink common set (mavlink.io/en/messages/common.html); PX4 mode
-numbers are ``custom_mode = main << 16 | sub << 24``.
+Message fields follow the MAVLink common set (mavlink.io/en/messages/common.html); every id,
+command and PX4 mode comes from :mod:`mission.mavlink.vocabulary`.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import os
-import struct
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any
 
 import numpy as np
 
 from mission.core.errors import LinkError
 from mission.mavlink.link import open_link
+from mission.mavlink.tlog import TlogWriter
+from mission.mavlink.vocabulary import (
+    MAVLINK_MSG_ID,
+    FlightMode,
+    MavAutopilot,
+    MavCmd,
+    MavComponent,
+    MavModeFlag,
+    MavType,
+    px4_mode_name,
+)
 
 log = logging.getLogger(__name__)
 
-MODE_OFFBOARD, MODE_HOLD, MODE_LAND, MODE_MISSION = "OFFBOARD", "HOLD", "LAND", "MISSION"
-_PX4_MODES = {(1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (4, 1): "READY",
-              (4, 2): "TAKEOFF", (4, 3): MODE_HOLD, (4, 4): MODE_MISSION, (4, 5): "RTL",
-              (4, 6): MODE_LAND, (4, 8): "FOLLOW", (4, 9): "PRECLAND", (5, 0): "ACRO",
-              (6, 0): MODE_OFFBOARD, (7, 0): "STABILIZED", (3, 1): "ORBIT"}
-_GCS_TYPE, _AUTOPILOT_INVALID = 6, 8
-# HIGHRES_IMU, ATTITUDE_QUATERNION, ODOMETRY, GLOBAL_POSITION_INT, DISTANCE_SENSOR,
-# SERVO_OUTPUT_RAW, ALTITUDE, VFR_HUD, ATTITUDE_TARGET, POSITION_TARGET_GLOBAL_INT
-# GPS_RAW_INT, POSITION_TARGET_LOCAL_NED, TIMESYNC
-_UNREAD_STREAMS = (105, 31, 331, 33, 132, 36, 141, 74, 83, 87, 24, 85, 111)
-
-
-def px4_mode_name(custom_mode: int) -> str:
-    """PX4's mode name for a heartbeat ``custom_mode`` (``"MODE(main,sub)"`` if unknown)."""
-    main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
-    return _PX4_MODES.get((main, sub), _PX4_MODES.get((main, 0), f"MODE({main},{sub})"))
+MODE_OFFBOARD, MODE_HOLD, MODE_LAND, MODE_MISSION = (
+    FlightMode.OFFBOARD.name, FlightMode.HOLD.name, FlightMode.LAND.name, FlightMode.MISSION.name)
+# What the flight client does not read, so asks the vehicle not to stream on its link.
+_UNREAD_STREAMS = tuple(MAVLINK_MSG_ID[name] for name in (
+    "HIGHRES_IMU", "ATTITUDE_QUATERNION", "ODOMETRY", "GLOBAL_POSITION_INT", "DISTANCE_SENSOR",
+    "SERVO_OUTPUT_RAW", "ALTITUDE", "VFR_HUD", "ATTITUDE_TARGET", "POSITION_TARGET_GLOBAL_INT",
+    "GPS_RAW_INT", "POSITION_TARGET_LOCAL_NED", "TIMESYNC"))
 
 
 @dataclass(frozen=True)
@@ -59,7 +58,7 @@ class Home:
 
 
 @dataclass
-class VehicleState:
+class ReportedState:
     """The latest known state (None = not reported yet); times are flight-clock seconds."""
 
     last_heartbeat_s: float = -math.inf
@@ -85,7 +84,7 @@ class VehicleState:
 
 
 @dataclass
-class Telemetry:
+class RecordedTelemetry:
     """Recorded telemetry rows (flight-clock seconds, vehicle NED)."""
 
     pos: list[tuple[float, ...]] = field(default_factory=list)  # t, n, e, d, vn, ve, vd
@@ -99,33 +98,8 @@ class Telemetry:
                 "energy": np.asarray(self.energy, dtype=float).reshape(-1, 2)}
 
 
-class TlogWriter:
-    """pymavlink tlog: ``>Q`` microseconds since the Unix epoch, then the raw MAVLink packet."""
-
-    def __init__(self, path: Path):
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._tmp = self.path.with_name(f".{self.path.name}.tmp")
-        self._f: BinaryIO | None = open(self._tmp, "wb")  # noqa: SIM115 - closed in close()
-        self.count = 0
-
-    def write(self, raw: bytes, unix_s: float) -> None:
-        if self._f is not None:
-            self._f.write(struct.pack(">Q", int(unix_s * 1e6)) + bytes(raw))
-            self.count += 1
-
-    def close(self, keep: bool = True) -> None:
-        if self._f is None:
-            return
-        self._f.close()
-        self._f = None
-        if keep:
-            os.replace(self._tmp, self.path)
-        else:
-            self._tmp.unlink(missing_ok=True)
-
-
-def open_connection(url: str, source_system: int = 255, source_component: int = 190) -> Any:
+def open_connection(url: str, source_system: int = 255,
+                    source_component: int = MavComponent.MISSIONPLANNER) -> Any:
     """A pymavlink connection to ``url`` (MAVLink 2, common dialect) via
     :mod:`mission.mavlink.link`,
     without waiting: :meth:`VehicleLink.wait_ready` waits on the flight clock instead."""
@@ -138,7 +112,7 @@ class VehicleLink:
     autopilot that sends a heartbeat), component ``target_component``."""
 
     def __init__(self, conn: Any, *, target_system: int | None = None,
-                 target_component: int = 1, tlog: TlogWriter | None = None,
+                 target_component: int = MavComponent.AUTOPILOT1, tlog: TlogWriter | None = None,
                  unix_at_zero_s: float | None = None, clock: Any = None):
         self.conn = conn
         self.clock = clock  # flight clock for messages read by others (mission uploads)
@@ -149,8 +123,8 @@ class VehicleLink:
             hooks.append(lambda _conn, msg: self._handle(msg, self._hook_now()))
         self.target_system, self.target_component = target_system, target_component
         self.tlog = tlog
-        self.state = VehicleState()
-        self.telemetry = Telemetry()
+        self.state = ReportedState()
+        self.telemetry = RecordedTelemetry()
         self.t_stream_start_s: float | None = None
         self._unix0 = time.time() if unix_at_zero_s is None else unix_at_zero_s
         self._clock_offset_s: float | None = None  # flight clock - vehicle boot clock
@@ -204,11 +178,12 @@ class VehicleLink:
         loop. ATTITUDE drops from 100 to 50 Hz. Lasts until the vehicle reboots; only that
         link is affected."""
         for msg_id in _UNREAD_STREAMS:
-            self.command(511, (msg_id, -1), now_s)
-        self.command(511, (30, 20000), now_s)  # ATTITUDE (tilt in the report) at 50 Hz
+            self.command(MavCmd.SET_MESSAGE_INTERVAL, (msg_id, -1), now_s)
+        # ATTITUDE (tilt in the report) at 50 Hz
+        self.command(MavCmd.SET_MESSAGE_INTERVAL, (MAVLINK_MSG_ID["ATTITUDE"], 20000), now_s)
 
     def request_message(self, msg_id: int, now_s: float) -> None:
-        self.command(512, (msg_id,), now_s)
+        self.command(MavCmd.REQUEST_MESSAGE, (msg_id,), now_s)
 
     # ------------------------------------------------------------------ receiving
     def pump(self, now_s: float) -> int:
@@ -216,7 +191,7 @@ class VehicleLink:
         self._now_s = now_s
         if now_s - self._last_gcs_hb_s >= 1.0:
             self._last_gcs_hb_s = now_s
-            self._send(self.conn.mav.heartbeat_encode(_GCS_TYPE, _AUTOPILOT_INVALID, 0, 0, 0),
+            self._send(self.conn.mav.heartbeat_encode(MavType.GCS, MavAutopilot.INVALID, 0, 0, 0),
                        now_s)
         n = 0
         while n < 10000:
@@ -240,7 +215,7 @@ class VehicleLink:
         if self.tlog is not None:
             self.tlog.write(msg.get_msgbuf(), self._unix0 + now_s)
         if self.target_system is None and mtype == "HEARTBEAT" and \
-                msg.autopilot != _AUTOPILOT_INVALID and msg.type != _GCS_TYPE and \
+                msg.autopilot != MavAutopilot.INVALID and msg.type != MavType.GCS and \
                 msg.get_srcComponent() == self.target_component:
             self.target_system = msg.get_srcSystem()
             log.info("vehicle: system %d", self.target_system)
@@ -253,15 +228,16 @@ class VehicleLink:
                 self._observe(boot_ms / 1000.0)
         if mtype == "HEARTBEAT":
             if msg.get_srcComponent() != self.target_component or \
-                    msg.autopilot == _AUTOPILOT_INVALID:
+                    msg.autopilot == MavAutopilot.INVALID:
                 return
             st.last_heartbeat_s = now_s
             st.vehicle_type, st.autopilot = int(msg.type), int(msg.autopilot)
-            mode = px4_mode_name(int(msg.custom_mode)) if msg.base_mode & 1 else "UNKNOWN"
+            custom = bool(msg.base_mode & MavModeFlag.CUSTOM_MODE_ENABLED)
+            mode = px4_mode_name(int(msg.custom_mode)) if custom else "UNKNOWN"
             if mode != st.mode:
                 st.mode_changes.append((now_s, mode))
                 log.info("vehicle mode %s -> %s", st.mode, mode)
-            st.mode, st.armed = mode, bool(msg.base_mode & 128)
+            st.mode, st.armed = mode, bool(msg.base_mode & MavModeFlag.SAFETY_ARMED)
         elif mtype == "LOCAL_POSITION_NED":
             t = self._vehicle_time(msg.time_boot_ms / 1000.0, now_s)
             st.pos_ned_m, st.pos_t_s = (msg.x, msg.y, msg.z), t
@@ -355,12 +331,12 @@ class VehicleLink:
         st.landed_state = st.landed_state if st.landed_state is not None else 0
 
     def wait_home(self, clock: Any, timeout_s: float) -> Home:
-        """HOME_POSITION (requested with REQUEST_MESSAGE 242 every second until it arrives)."""
+        """HOME_POSITION (requested with REQUEST_MESSAGE every second until it arrives)."""
         t = clock.now_s()
         end, last_req = t + timeout_s, -math.inf
         while self.state.home is None and t < end:
             if t - last_req >= 1.0:
-                self.request_message(242, t)
+                self.request_message(MAVLINK_MSG_ID["HOME_POSITION"], t)
                 last_req = t
             clock.sleep_until(t + 0.05)
             t = clock.now_s()

@@ -3,11 +3,10 @@
 Files (each written under a temporary name and renamed into place when the run ends, so a
 reader never sees a half-written file):
 
-- ``session.tlog``: every MAVLink packet in and out, each as an 8-byte big-endian timestamp
-  (µs since the unix epoch: the run's start on the wall clock plus the simulated time since, so a
-  ``--speed N`` log replays at the vehicle's pace, as ``mission fly --sim`` writes its log)
-  followed by the raw packet — the format QGroundControl,
-  MAVExplorer and pymavlink's ``mavutil.mavlink_connection("x.tlog")`` replay.
+- ``session.tlog``: every MAVLink packet in and out, written by
+  :class:`mission.mavlink.tlog.TlogWriter` (the client's writer too), stamped with the run's
+  start on the wall clock plus the simulated time since, so a ``--speed N`` log replays at the
+  vehicle's pace, as ``mission fly --sim`` writes its log.
 - ``states.csv``: the vehicle at the autopilot's control rate (NED about the scenario origin,
   simulation time): ``t_s,north_m,east_m,down_m,vn_m_s,ve_m_s,vd_m_s,roll_rad,pitch_rad,
   yaw_ned_rad,armed,mode,landed_state,battery_remaining``.
@@ -21,13 +20,13 @@ import contextlib
 import json
 import logging
 import os
-import struct
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO
 
 from mission.core.atomic import write_text_atomic
+from mission.mavlink.tlog import TlogWriter
 from simlink.errors import SimlinkError
 
 log = logging.getLogger(__name__)
@@ -51,10 +50,10 @@ class FlightLog:
         except OSError as e:
             raise FlightLogError(f"--log = {str(self.dir)!r}: cannot create: {e.strerror}") from e
         self._unix_time = unix_time
-        self._tlog_tmp = self.dir / ".session.tlog.part"
         self._states_tmp = self.dir / ".states.csv.part"
         try:
-            self._tlog: IO[bytes] | None = open(self._tlog_tmp, "wb")  # noqa: SIM115
+            self._tlog: TlogWriter | None = TlogWriter(self.dir / "session.tlog",
+                                                       tmp_name=".session.tlog.part")
             self._states: IO[str] | None = open(self._states_tmp, "w", encoding="utf-8")  # noqa: SIM115
         except OSError as e:
             raise FlightLogError(f"--log = {str(self.dir)!r}: cannot write: {e.strerror}") from e
@@ -67,8 +66,7 @@ class FlightLog:
         """Record one raw MAVLink packet (either direction) with the wall-clock time."""
         if self._tlog is None:
             return
-        usec = int(self._unix_time() * 1e6)
-        self._tlog.write(struct.pack(">Q", usec) + bytes(raw))
+        self._tlog.write(raw, self._unix_time())
 
     def state(self, row: tuple) -> None:
         """One ``states.csv`` row, values in :data:`STATE_COLUMNS` order."""
@@ -82,13 +80,13 @@ class FlightLog:
 
     def close(self, outcome: dict) -> None:
         """Finish the files: rename the streams into place, write events and outcome."""
-        for f, tmp, name in ((self._tlog, self._tlog_tmp, "session.tlog"),
-                             (self._states, self._states_tmp, "states.csv")):
-            if f is None:
-                continue
-            f.close()
+        if self._tlog is not None:
             with contextlib.suppress(OSError):
-                os.replace(tmp, self.dir / name)
+                self._tlog.close()
+        if self._states is not None:
+            self._states.close()
+            with contextlib.suppress(OSError):
+                os.replace(self._states_tmp, self.dir / "states.csv")
         self._tlog = None
         self._states = None
         photos = [e for e in self.events if e["kind"] == "photo"]

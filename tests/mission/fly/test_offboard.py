@@ -22,7 +22,9 @@ from mission.fly.offboard import (
     PreflightError,
     SetpointTiming,
 )
-from mission.fly.vehicle import TlogWriter, VehicleLink, open_connection, px4_mode_name
+from mission.fly.vehicle import VehicleLink, open_connection
+from mission.mavlink.tlog import TlogWriter
+from mission.mavlink.vocabulary import px4_mode_name
 from mission.pipeline.run import plan
 from mission.scenario.model import Scenario
 from simlink.harness.inprocess import SimVehicle
