@@ -12,13 +12,15 @@ packet loss slows a transfer instead of failing it.
 Errors are :class:`~mission.core.errors.LinkError` naming the step or item and the
 MAV_MISSION_RESULT. The connection is any ``mavutil`` connection
 (``mission.mavlink.link.open_link``), so the same client talks to PX4, to simlink or to a test
-responder.
+responder. Every timeout runs on the injected :class:`~mission.mavlink.flightclock.Clock`
+(default the wall clock); command, frame and result numbers come from
+:mod:`mission.mavlink.vocabulary`.
 """
 
 from __future__ import annotations
 
 import logging
-import time
+import math
 from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
@@ -26,39 +28,41 @@ from typing import Any
 from mission.core.errors import LinkError
 from mission.fly.missioncheck import check_items, check_plan
 from mission.fly.missioncompare import Mismatch, compare  # noqa: F401 - re-exported
+from mission.mavlink.flightclock import Clock, WallClock
 from mission.mavlink.link import send_heartbeat
 from mission.mavlink.missionitem import MissionItem
+from mission.mavlink.vocabulary import (
+    MavCmd,
+    MavComponent,
+    MavFrame,
+    MavMissionResult,
+    MavMissionType,
+    MavResult,
+    mav_mission_result_name,
+    mav_result_name,
+)
 
 log = logging.getLogger(__name__)
 
 TIMEOUT_S = 1.5
 ITEM_TIMEOUT_S = 0.25
 RETRIES = 5
-TYPE_NAMES = {0: "mission", 1: "fence", 2: "rally"}
-MAV_MISSION_NO_SPACE = 4
-MAV_MISSION_OPERATION_CANCELLED = 15
+TYPE_NAMES = {int(t): t.name.lower() for t in MavMissionType if t != MavMissionType.ALL}
+MAV_MISSION_NO_SPACE = MavMissionResult.NO_SPACE
+MAV_MISSION_OPERATION_CANCELLED = MavMissionResult.OPERATION_CANCELLED
 
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_CMD_MISSION_START = 300
-MAV_RESULT_ACCEPTED = 0
-MAV_RESULT_IN_PROGRESS = 5
-
-_RESULT_NAMES = {
-    0: "MAV_MISSION_ACCEPTED", 1: "MAV_MISSION_ERROR", 2: "MAV_MISSION_UNSUPPORTED_FRAME",
-    3: "MAV_MISSION_UNSUPPORTED", 4: "MAV_MISSION_NO_SPACE", 5: "MAV_MISSION_INVALID",
-    6: "MAV_MISSION_INVALID_PARAM1", 7: "MAV_MISSION_INVALID_PARAM2",
-    8: "MAV_MISSION_INVALID_PARAM3", 9: "MAV_MISSION_INVALID_PARAM4",
-    10: "MAV_MISSION_INVALID_PARAM5_X", 11: "MAV_MISSION_INVALID_PARAM6_Y",
-    12: "MAV_MISSION_INVALID_PARAM7", 13: "MAV_MISSION_INVALID_SEQUENCE",
-    14: "MAV_MISSION_DENIED", 15: "MAV_MISSION_OPERATION_CANCELLED",
-}
-_CMD_RESULT_NAMES = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED",
-                     4: "FAILED", 5: "IN_PROGRESS", 6: "CANCELLED"}
+# Global frames of MISSION_ITEM(_INT); the legacy float item has no *_INT frame.
+_GLOBAL_FRAMES = frozenset((MavFrame.GLOBAL, MavFrame.GLOBAL_RELATIVE_ALT, MavFrame.GLOBAL_INT,
+                            MavFrame.GLOBAL_RELATIVE_ALT_INT, MavFrame.GLOBAL_TERRAIN_ALT,
+                            MavFrame.GLOBAL_TERRAIN_ALT_INT))
+_LEGACY_FRAME = {MavFrame.GLOBAL_INT: MavFrame.GLOBAL,
+                 MavFrame.GLOBAL_RELATIVE_ALT_INT: MavFrame.GLOBAL_RELATIVE_ALT,
+                 MavFrame.GLOBAL_TERRAIN_ALT_INT: MavFrame.GLOBAL_TERRAIN_ALT}
 
 
 def result_name(code: int) -> str:
     """MAV_MISSION_RESULT name for ``code``."""
-    return _RESULT_NAMES.get(int(code), f"MAV_MISSION_RESULT {code}")
+    return mav_mission_result_name(code)
 
 
 class MissionClient:
@@ -68,12 +72,15 @@ class MissionClient:
     ----------
     conn : a connection with ``target_system`` set (``open_link`` waits for the heartbeat).
     target_system, target_component : the vehicle (default: from ``conn``; component 1).
-    timeout_s, item_timeout_s, retries : the protocol timers (spec defaults).
+    timeout_s, item_timeout_s, retries : the protocol timers (spec defaults), in ``clock``
+        seconds.
+    clock : every timeout and the 1 Hz GCS heartbeat run on it (default the wall clock).
     """
 
-    def __init__(self, conn: Any, target_system: int | None = None, target_component: int = 1,
+    def __init__(self, conn: Any, target_system: int | None = None,
+                 target_component: int = MavComponent.AUTOPILOT1,
                  *, timeout_s: float = TIMEOUT_S, item_timeout_s: float = ITEM_TIMEOUT_S,
-                 retries: int = RETRIES):
+                 retries: int = RETRIES, clock: Clock | None = None):
         self.conn = conn
         self.target_system = int(target_system if target_system is not None
                                  else getattr(conn, "target_system", 1) or 1)
@@ -84,7 +91,8 @@ class MissionClient:
         self.timeout_s = float(timeout_s)
         self.item_timeout_s = float(item_timeout_s)
         self.retries = int(retries)
-        self._last_hb = 0.0
+        self.clock: Clock = clock if clock is not None else WallClock()
+        self._last_hb = -math.inf
 
     # ------------------------------------------------------------------ plumbing
     @property
@@ -94,9 +102,9 @@ class MissionClient:
     def _recv(self, types: Sequence[str], timeout_s: float, mission_type: int | None = None
               ) -> Any:
         """The next message of ``types`` from the vehicle (and of ``mission_type``), or None."""
-        deadline = time.monotonic() + timeout_s
+        deadline = self.clock.now_s() + timeout_s
         while True:
-            now = time.monotonic()
+            now = self.clock.now_s()
             if now - self._last_hb >= 1.0:
                 send_heartbeat(self.conn)
                 self._last_hb = now
@@ -150,14 +158,14 @@ class MissionClient:
         ts, tc = self.target_system, self.target_component
         requested: int | None = None
         budget_s = (self.retries + 1) * self.timeout_s
-        progress_t = time.monotonic()
+        progress_t = self.clock.now_s()
         log.info("uploading %d %s items", n, TYPE_NAMES.get(mission_type, mission_type))
         self._mav.mission_count_send(ts, tc, n, mission_type)
         while True:
             msg = self._recv(("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"),
                              self.item_timeout_s, mission_type)
             if msg is None:
-                if time.monotonic() - progress_t >= budget_s:
+                if self.clock.now_s() - progress_t >= budget_s:
                     step = (f"MISSION_REQUEST for item 0 after MISSION_COUNT ({n})"
                             if requested is None else
                             f"the next request or MISSION_ACK after item {requested}")
@@ -185,7 +193,7 @@ class MissionClient:
                 raise LinkError(f"{what} upload: the vehicle requested item {seq}, "
                                 f"but there are only {n}")
             if requested is None or seq > requested:
-                progress_t = time.monotonic()
+                progress_t = self.clock.now_s()
             requested = seq
             self._send_item(items[seq], msg_int=msg.get_type() == "MISSION_REQUEST_INT")
 
@@ -207,9 +215,9 @@ class MissionClient:
                                             it.autocontinue, it.param1, it.param2, it.param3,
                                             it.param4, it.x, it.y, it.z, it.mission_type)
         else:  # legacy float item: degrees for the global frames
-            glob = it.frame in (0, 3, 5, 6, 10, 11)
+            glob = it.frame in _GLOBAL_FRAMES
             sc = 1e-7 if glob else 1e-4
-            frame = {5: 0, 6: 3, 11: 10}.get(it.frame, it.frame)
+            frame = int(_LEGACY_FRAME.get(it.frame, it.frame))
             self._mav.mission_item_send(ts, tc, it.seq, frame, it.command, it.current,
                                         it.autocontinue, it.param1, it.param2, it.param3,
                                         it.param4, it.x * sc, it.y * sc, it.z, it.mission_type)
@@ -231,9 +239,9 @@ class MissionClient:
         what = self._what(mission_type)
         ts, tc = self.target_system, self.target_component
         budget_s = (self.retries + 1) * self.timeout_s
-        t0 = time.monotonic()
+        t0 = self.clock.now_s()
         count_msg = None
-        while count_msg is None and time.monotonic() - t0 < budget_s:
+        while count_msg is None and self.clock.now_s() - t0 < budget_s:
             self._mav.mission_request_list_send(ts, tc, mission_type)
             count_msg = self._recv(("MISSION_COUNT", "MISSION_ACK"), self.item_timeout_s,
                                    mission_type)
@@ -252,13 +260,13 @@ class MissionClient:
         out: list[MissionItem] = []
         for seq in range(n):
             got = None
-            t0 = time.monotonic()
-            while got is None and time.monotonic() - t0 < budget_s:
+            t0 = self.clock.now_s()
+            while got is None and self.clock.now_s() - t0 < budget_s:
                 self._mav.mission_request_int_send(ts, tc, seq, mission_type)
-                deadline = time.monotonic() + self.item_timeout_s
-                while got is None and time.monotonic() < deadline:
+                deadline = self.clock.now_s() + self.item_timeout_s
+                while got is None and self.clock.now_s() < deadline:
                     msg = self._recv(("MISSION_ITEM_INT", "MISSION_ACK"),
-                                     deadline - time.monotonic(), mission_type)
+                                     deadline - self.clock.now_s(), mission_type)
                     if msg is None:
                         break
                     if msg.get_type() == "MISSION_ACK":
@@ -284,8 +292,8 @@ class MissionClient:
         what = self._what(mission_type)
         ts, tc = self.target_system, self.target_component
         budget_s = (self.retries + 1) * self.timeout_s
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < budget_s:
+        t0 = self.clock.now_s()
+        while self.clock.now_s() - t0 < budget_s:
             self._mav.mission_clear_all_send(ts, tc, mission_type)
             msg = self._recv(("MISSION_ACK",), self.item_timeout_s, mission_type)
             if msg is None:
@@ -320,17 +328,17 @@ class MissionClient:
         for confirmation in range(self.retries + 1):
             self._mav.command_long_send(self.target_system, self.target_component, command,
                                         confirmation, *p)
-            deadline = time.monotonic() + self.timeout_s
-            while time.monotonic() < deadline:
-                ack = self._recv(("COMMAND_ACK",), deadline - time.monotonic())
+            deadline = self.clock.now_s() + self.timeout_s
+            while self.clock.now_s() < deadline:
+                ack = self._recv(("COMMAND_ACK",), deadline - self.clock.now_s())
                 if ack is None or ack.command != command:
                     continue
-                if ack.result == MAV_RESULT_IN_PROGRESS:
-                    deadline = time.monotonic() + self.timeout_s
+                if ack.result == MavResult.IN_PROGRESS:
+                    deadline = self.clock.now_s() + self.timeout_s
                     continue
-                if ack.result != MAV_RESULT_ACCEPTED:
+                if ack.result != MavResult.ACCEPTED:
                     raise LinkError(f"{name} rejected: MAV_RESULT_"
-                                    f"{_CMD_RESULT_NAMES.get(ack.result, ack.result)}")
+                                    f"{mav_result_name(ack.result)}")
                 return int(ack.result)
         raise LinkError(f"{name}: timeout: no COMMAND_ACK ({self.retries} retries of "
                         f"{self.timeout_s:g} s)")
@@ -338,9 +346,10 @@ class MissionClient:
     def start_mission(self, *, arm: bool = True, first: int = 0, last: int = 0) -> None:
         """Arm (unless ``arm`` is False) and send MAV_CMD_MISSION_START(first, last)."""
         if arm:
-            self.command(MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), what="arm (MAV_CMD 400)")
-        self.command(MAV_CMD_MISSION_START, (float(first), float(last)),
-                     what="MAV_CMD_MISSION_START (300)")
+            self.command(MavCmd.COMPONENT_ARM_DISARM, (1.0,),
+                         what=f"arm (MAV_CMD {int(MavCmd.COMPONENT_ARM_DISARM)})")
+        self.command(MavCmd.MISSION_START, (float(first), float(last)),
+                     what=f"MAV_CMD_MISSION_START ({int(MavCmd.MISSION_START)})")
         log.info("mission started")
 
 

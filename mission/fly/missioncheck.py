@@ -23,19 +23,26 @@ uses the ``.plan`` field path, e.g. ``mission.items[3]``).
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable, Mapping, Sequence
-from functools import cache
 
 from mission.core.errors import MissionError
-from mission.fly.missioncompare import GLOBAL_FRAMES, TYPE_NAMES
+from mission.fly.missioncompare import (
+    FENCE_CIRCLE_COMMANDS,
+    FENCE_POLYGON_COMMANDS,
+    GLOBAL_FRAMES,
+    TYPE_NAMES,
+)
 from mission.mavlink.missionitem import MissionItem
+from mission.mavlink.vocabulary import MavCmd, MavFrame
 
 MAX_ITEMS = 65535  # MISSION_COUNT.count is a uint16
 FLOAT32_MAX = 3.4028234663852886e38
 INT32 = (-(2 ** 31), 2 ** 31 - 1)
-FENCE_COMMANDS = frozenset({5000, 5001, 5002, 5003, 5004})
+FENCE_COMMANDS = frozenset({MavCmd.NAV_FENCE_RETURN_POINT, *FENCE_POLYGON_COMMANDS,
+                            *FENCE_CIRCLE_COMMANDS})
 LAT_E7, LON_E7 = 900_000_000, 1_800_000_000
+_FRAMES = frozenset(int(f) for f in MavFrame)
+_COMMANDS = frozenset(int(c) for c in MavCmd)
 
 Where = Callable[[int, int], str]
 
@@ -44,23 +51,11 @@ class MissionItemError(MissionError, ValueError):
     """A mission item cannot or must not be uploaded; the message names the item and field."""
 
 
-@cache
-def _enums() -> tuple[dict[int, str], dict[int, str]]:
-    os.environ.setdefault("MAVLINK20", "1")
-    # lazy: the generated dialect takes ~0.3 s to import, and MAVLINK20 must be set first
-    from pymavlink.dialects.v20 import common
-
-    def names(enum: str) -> dict[int, str]:
-        return {int(k): v.name for k, v in common.enums[enum].items()
-                if not v.name.endswith("_ENUM_END")}
-
-    return names("MAV_FRAME"), names("MAV_CMD")
-
-
 def command_name(command: int) -> str:
     """``NAV_WAYPOINT`` for 16 (MAV_CMD name without its prefix), else ``command N``."""
-    name = _enums()[1].get(int(command)) if isinstance(command, int) else None
-    return name.removeprefix("MAV_CMD_") if name else f"command {command}"
+    if isinstance(command, int) and int(command) in _COMMANDS:
+        return MavCmd(int(command)).name
+    return f"command {command}"
 
 
 def _default_where(mission_type: int, seq: int) -> str:
@@ -95,8 +90,7 @@ def check_items(items: Sequence[MissionItem], mission_type: int = 0,
 
 
 def _item_problem(it: MissionItem, mission_type: int) -> tuple[str, object, str] | None:
-    frames, commands = _enums()
-    for key, table, kind in (("frame", frames, "MAV_FRAME"), ("command", commands, "MAV_CMD")):
+    for key, table, kind in (("frame", _FRAMES, "MAV_FRAME"), ("command", _COMMANDS, "MAV_CMD")):
         v = getattr(it, key)
         if isinstance(v, bool) or not isinstance(v, int):
             return key, v, "must be an integer"

@@ -31,18 +31,25 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 from mission.mavlink.missionitem import MissionItem
+from mission.mavlink.vocabulary import MavCmd, MavFrame, MavMissionType
 
-GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
+GLOBAL_FRAMES = frozenset({MavFrame.GLOBAL, MavFrame.GLOBAL_RELATIVE_ALT, MavFrame.GLOBAL_INT,
+                           MavFrame.GLOBAL_RELATIVE_ALT_INT, MavFrame.GLOBAL_TERRAIN_ALT,
+                           MavFrame.GLOBAL_TERRAIN_ALT_INT})
 """MAV_FRAME values whose x/y are latitude/longitude (degrees * 1e7 in MISSION_ITEM_INT)."""
-CANONICAL_FRAME = {5: 0, 6: 3, 11: 10}
+CANONICAL_FRAME = {MavFrame.GLOBAL_INT: MavFrame.GLOBAL,
+                   MavFrame.GLOBAL_RELATIVE_ALT_INT: MavFrame.GLOBAL_RELATIVE_ALT,
+                   MavFrame.GLOBAL_TERRAIN_ALT_INT: MavFrame.GLOBAL_TERRAIN_ALT}
 """``_INT`` frame -> its float twin (the same frame for a download-and-compare)."""
-TYPE_NAMES = {0: "mission", 1: "fence", 2: "rally"}
+TYPE_NAMES = {int(t): t.name.lower() for t in MavMissionType if t != MavMissionType.ALL}
 
-NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF = 16, 21, 22
-FENCE_POLYGON_COMMANDS = frozenset({5001, 5002})
-FENCE_CIRCLE_COMMANDS = frozenset({5003, 5004})
-FRAME_MISSION = 2
-FRAME_GLOBAL_INT = 5
+NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF = MavCmd.NAV_WAYPOINT, MavCmd.NAV_LAND, MavCmd.NAV_TAKEOFF
+FENCE_POLYGON_COMMANDS = frozenset({MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+                                    MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION})
+FENCE_CIRCLE_COMMANDS = frozenset({MavCmd.NAV_FENCE_CIRCLE_INCLUSION,
+                                   MavCmd.NAV_FENCE_CIRCLE_EXCLUSION})
+FRAME_MISSION = MavFrame.MISSION
+FRAME_GLOBAL_INT = MavFrame.GLOBAL_INT
 
 _KEPT_PARAMS = {NAV_WAYPOINT: (1, 2), NAV_LAND: (2,), NAV_TAKEOFF: ()}
 """Positional commands whose params PX4 keeps (besides the yaw param4)."""

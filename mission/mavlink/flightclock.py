@@ -1,8 +1,13 @@
-"""Flight clocks for the streamer: the wall clock, and the vehicle's own clock.
+"""The one clock protocol, and the client's clocks: the wall clock and the vehicle's own clock.
 
-A flight clock has ``now_s()`` (seconds, monotonic, continuous) and ``sleep_until(t_s)``. The
-streamer schedules every setpoint on it and the link maps every telemetry timestamp onto it, so
-the tracking error in the report compares position and plan at the same *vehicle* time.
+A :class:`Clock` has ``now_s()`` (seconds, monotonic, continuous) and ``sleep_until(t_s)``. Every
+client component takes one: the streamer schedules every setpoint on it, the link maps every
+telemetry timestamp onto it (so the tracking error in the report compares position and plan at
+the same *vehicle* time) and the mission protocol client times its retries on it. The
+implementations: :class:`WallClock` and :class:`VehicleClock` here; simlink's in-process
+simulator clocks (``simlink.harness.inprocess.LockstepSimClock`` / ``FollowSimClock``, the
+simulator's own time) and its server clocks (``simlink.harness.clock``, which add what the
+server loop needs).
 
 :class:`WallClock` is monotonic wall time x ``speed``: right for a real vehicle (``speed`` 1).
 A SITL vehicle running faster than real time (PX4's ``PX4_SIM_SPEED_FACTOR``) does not run at
@@ -30,12 +35,17 @@ import numpy as np
 log = logging.getLogger(__name__)
 
 
-class FlightClock(Protocol):
-    """Time for the streamer: ``now_s`` (seconds, monotonic) and ``sleep_until`` a deadline."""
+class Clock(Protocol):
+    """Time for every client component: ``now_s`` (seconds, monotonic) and ``sleep_until`` a
+    deadline in the same seconds."""
 
     def now_s(self) -> float: ...
 
     def sleep_until(self, t_s: float) -> None: ...
+
+
+FlightClock = Clock
+"""The name :mod:`mission.fly.offboard` still imports; the same protocol."""
 
 
 class WallClock:
@@ -55,7 +65,7 @@ class WallClock:
 
 
 class VehicleClock:
-    """A flight clock following the vehicle's boot time (see the module docstring).
+    """A :class:`Clock` following the vehicle's boot time (see the module docstring).
 
     Parameters
     ----------
@@ -143,4 +153,4 @@ class VehicleClock:
             time.sleep(min(dt, 0.05))
 
 
-__all__ = ["FlightClock", "VehicleClock", "WallClock"]
+__all__ = ["Clock", "FlightClock", "VehicleClock", "WallClock"]

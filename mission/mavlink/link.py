@@ -18,14 +18,15 @@ from dataclasses import dataclass
 from typing import Any
 
 from mission.core.errors import LinkError
+from mission.mavlink.vocabulary import MavAutopilot, MavType
 
 log = logging.getLogger(__name__)
 
 KINDS = ("udpin", "udpout", "tcp", "tcpin")
 _URL_RE = re.compile(r"^(?P<kind>[a-z]+):(?://)?(?:(?P<host>[^:/\s]*):)?(?P<port>\d{1,5})$")
 
-MAV_TYPE_GCS = 6
-MAV_AUTOPILOT_INVALID = 8
+MAV_TYPE_GCS = MavType.GCS
+MAV_AUTOPILOT_INVALID = MavAutopilot.INVALID
 
 
 @dataclass(frozen=True)

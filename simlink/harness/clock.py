@@ -1,10 +1,11 @@
-"""Injected simulation clocks: real time scaled by a speed factor, or lockstep for tests.
+"""The server's injected simulation clocks: real time scaled by a speed factor, or lockstep.
 
-The server loop asks a clock two questions: what simulation time it is now (``now_s``) and how
-many wall seconds remain until a given simulation time (``wall_s_until``), which it uses as a
-``select`` timeout. Nothing in the simulation logic sleeps; with :class:`LockstepClock` the caller
-advances time explicitly and every wait is zero, so tests run as fast as the CPU allows and are
-deterministic.
+Both are :class:`mission.mavlink.flightclock.Clock` s (``now_s``, ``sleep_until``). The server
+loop asks two more questions (:class:`ServerClock`): how many wall seconds remain until a given
+simulation time (``wall_s_until``), which it uses as a ``select`` timeout, and to fall back when
+physics cannot keep up (``slip``). Nothing in the simulation logic sleeps; with
+:class:`LockstepClock` the caller advances time explicitly and every wait is zero, so tests run
+as fast as the CPU allows and are deterministic.
 """
 
 from __future__ import annotations
@@ -14,15 +15,14 @@ import time
 from collections.abc import Callable
 from typing import Protocol
 
+from mission.mavlink.flightclock import Clock
 from simlink.errors import ParameterError
 
 log = logging.getLogger(__name__)
 
 
-class Clock(Protocol):
+class ServerClock(Clock, Protocol):
     """What the server loop needs from a clock (simulation seconds since start)."""
-
-    def now_s(self) -> float: ...
 
     def wall_s_until(self, t_s: float) -> float: ...
 
@@ -56,6 +56,12 @@ class RealTimeClock:
     def wall_s_until(self, t_s: float) -> float:
         """Wall seconds until simulation time ``t_s`` (0 if already past)."""
         return max(0.0, (t_s - self.now_s()) / self.speed)
+
+    def sleep_until(self, t_s: float) -> None:
+        """Sleep on the wall clock until simulation time ``t_s``."""
+        dt = self.wall_s_until(t_s)
+        if dt > 0:
+            time.sleep(dt)
 
     def slip(self, behind_s: float) -> None:
         """Let the clock fall back by ``behind_s`` simulation seconds.
@@ -93,6 +99,10 @@ class LockstepClock:
     def set(self, t_s: float) -> None:
         """Jump to simulation time ``t_s`` (never backwards)."""
         self._t_s = max(self._t_s, float(t_s))
+
+    def sleep_until(self, t_s: float) -> None:
+        """Nothing waits in lockstep: time jumps to ``t_s`` (as :meth:`set`)."""
+        self.set(t_s)
 
     def slip(self, behind_s: float) -> None:
         """Lockstep never slips: the caller decides how far time goes."""

@@ -2,12 +2,13 @@
 the tests fly against.
 
 :class:`SimVehicle` serves one loopback link (``udpin`` on a free port) from a simlink server in
-this process. Its clock is the simulator itself: :class:`LockstepSimClock` (default) advances
-simlink to each deadline the streamer sleeps to, so a flight runs as fast as the CPU allows and
-stays deterministic; :class:`FollowSimClock` reads the time of a simulator running in its own
-thread at ``speed`` times real time. ``during_flight(vehicle, info)`` is called with every
-progress update of the flight (``info`` as ``mission.fly.offboard`` reports it): scripted
-events such as :func:`cut_link_at` happen to the vehicle there.
+this process. Its clock (a :class:`mission.mavlink.flightclock.Clock`) is the simulator itself:
+:class:`LockstepSimClock` (default) advances simlink to each deadline the streamer sleeps to, so
+a flight runs as fast as the CPU allows and stays deterministic; :class:`FollowSimClock` reads
+the time of a simulator running in its own thread at ``speed`` times real time.
+``during_flight(vehicle, info)`` is called with every progress update of the flight (``info`` as
+``mission.fly.offboard`` reports it): scripted events such as :func:`cut_link_at` happen to the
+vehicle there.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from mission.core.errors import MissionError
+from mission.mavlink.flightclock import Clock
 from mission.scenario.model import Scenario
 from simlink.harness.clock import LockstepClock
 from simlink.harness.serve import LinkSpec, ServeConfig, Server, build_server
@@ -33,7 +35,7 @@ DuringFlight = Callable[["SimVehicle", dict[str, Any]], None]
 
 
 class LockstepSimClock:
-    """A flight clock that *is* the simulator: sleeping advances simlink to the deadline."""
+    """A :class:`Clock` that *is* the simulator: sleeping advances simlink to the deadline."""
 
     def __init__(self, server: Server):
         self.server = server
@@ -70,7 +72,7 @@ class LockstepSimClock:
 
 
 class FollowSimClock:
-    """A flight clock reading a threaded simulator's own time (it runs at ``--speed`` and may
+    """A :class:`Clock` reading a threaded simulator's own time (it runs at ``--speed`` and may
     slip behind when the CPU is short): deadlines stay in simulation time either way."""
 
     def __init__(self, server: Server, stall_s: float = 5.0):
@@ -112,8 +114,8 @@ class SimVehicle:
         self.server = build_server(scenario, config,
                                    clock=LockstepClock() if self.lockstep else None)
         self.url = f"udpout:127.0.0.1:{self.server.ports[0]}"
-        self.clock = (LockstepSimClock(self.server) if self.lockstep
-                      else FollowSimClock(self.server))
+        self.clock: Clock = (LockstepSimClock(self.server) if self.lockstep
+                             else FollowSimClock(self.server))
         if not self.lockstep:
             self.server.start()
 

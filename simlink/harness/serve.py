@@ -28,7 +28,7 @@ from simlink.autopilot import Autopilot
 from simlink.autopilot.events import CurrentChanged, Failsafe, Photo
 from simlink.autopilot.params_px4 import ParamStore
 from simlink.errors import ParameterError
-from simlink.harness.clock import Clock, RealTimeClock
+from simlink.harness.clock import RealTimeClock, ServerClock
 from simlink.mavlink import ftp, timesync
 from simlink.mavlink import telemetry as tm
 from simlink.mavlink.battery import Battery
@@ -134,12 +134,12 @@ class Server:
     origin : GeoOrigin
         Geodetic origin of the NED frame (the scenario origin).
     config : ServeConfig
-    clock : Clock, optional
+    clock : ServerClock, optional
         Default: :class:`RealTimeClock` at ``config.speed``.
     """
 
     def __init__(self, sim, autopilot, origin: GeoOrigin, config: ServeConfig | None = None,
-                 clock: Clock | None = None):
+                 clock: ServerClock | None = None):
         self.sim = sim
         self.ap = autopilot
         self.origin = origin
@@ -446,7 +446,8 @@ class Server:
         }
 
 
-def build_server(scenario: Scenario, config: ServeConfig, clock: Clock | None = None) -> Server:
+def build_server(scenario: Scenario, config: ServeConfig,
+                 clock: ServerClock | None = None) -> Server:
     """The vehicle of ``scenario`` (landed at its start) with its autopilot, served."""
     sim = Simulation.from_scenario(scenario)
     autopilot = Autopilot(sim, scenario.origin, ParamStore())

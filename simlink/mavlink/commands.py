@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from mission.mavlink.vocabulary import decode_custom_mode
 from simlink.autopilot import takeoff_height_from_param7
 from simlink.autopilot.events import CommandOutcome, MavResult
 from simlink.autopilot.px4_modes import ModeError, decode_do_set_mode
@@ -108,8 +109,8 @@ class CommandHandler:
         kind = msg.get_type()
         if kind == "SET_MODE":
             if msg.target_system == self.sysid:
-                outcome = self._set_mode(float(msg.base_mode), float(msg.custom_mode >> 16 & 0xFF),
-                                         float(msg.custom_mode >> 24 & 0xFF))
+                main, sub = decode_custom_mode(msg.custom_mode)
+                outcome = self._set_mode(float(msg.base_mode), float(main), float(sub))
                 self._report_rejection(M.MAV_CMD_DO_SET_MODE, outcome, out)
             return True
         if kind not in ("COMMAND_LONG", "COMMAND_INT"):

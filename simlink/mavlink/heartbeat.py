@@ -1,7 +1,7 @@
 """HEARTBEAT and STATUSTEXT as PX4 sends them.
 
 HEARTBEAT (MAVLink common #0, 1 Hz from sysid 1 / compid 1): type QUADROTOR (2), autopilot PX4
-(12), ``base_mode`` and ``custom_mode`` from :mod:`simlink.autopilot.px4_modes`, ``system_status`` from the
+(12), ``base_mode`` and ``custom_mode`` from :mod:`mission.mavlink.vocabulary`, ``system_status`` from the
 autopilot (STANDBY disarmed, ACTIVE armed, CRITICAL in a failsafe, ...), mavlink_version 3.
 STATUSTEXT: 50 characters per message; longer texts are split in chunks sharing an ``id`` as the
 MAVLink spec allows.
@@ -13,7 +13,7 @@ import itertools
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from simlink.autopilot.px4_modes import FlightMode, base_mode
+from mission.mavlink.vocabulary import FlightMode, base_mode
 
 MAV_TYPE_QUADROTOR = mavlink2.MAV_TYPE_QUADROTOR
 MAV_AUTOPILOT_PX4 = mavlink2.MAV_AUTOPILOT_PX4

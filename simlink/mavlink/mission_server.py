@@ -32,6 +32,7 @@ from typing import Protocol
 from pymavlink.dialects.v20 import common as mavlink2
 
 from mission.mavlink.missionitem import MissionItem
+from mission.mavlink.vocabulary import MavFrame, MavMissionType
 from simlink.mavlink.mission_rules import stored_item, upload_result
 from simlink.mavlink.routing import MAV_COMP_ID_MISSIONPLANNER, Outbox, addressed_to
 
@@ -40,11 +41,14 @@ log = logging.getLogger(__name__)
 RETRY_S = 0.25
 TIMEOUT_S = 5.0
 MAX_ITEMS = 2000
-MISSION_TYPE_MISSION = 0
-MISSION_TYPE_ALL = 255
+MISSION_TYPE_MISSION = MavMissionType.MISSION
+MISSION_TYPE_ALL = MavMissionType.ALL
 _TYPES = (0, 1, 2)
-_FLOAT_TO_INT_FRAME = {0: 5, 3: 6, 10: 11}
-_GLOBAL_FRAMES = (0, 3, 10)
+_FLOAT_TO_INT_FRAME = {int(a): int(b) for a, b in (
+    (MavFrame.GLOBAL, MavFrame.GLOBAL_INT),
+    (MavFrame.GLOBAL_RELATIVE_ALT, MavFrame.GLOBAL_RELATIVE_ALT_INT),
+    (MavFrame.GLOBAL_TERRAIN_ALT, MavFrame.GLOBAL_TERRAIN_ALT_INT))}
+_GLOBAL_FRAMES = tuple(_FLOAT_TO_INT_FRAME)
 
 ACCEPTED = mavlink2.MAV_MISSION_ACCEPTED
 ERROR = mavlink2.MAV_MISSION_ERROR

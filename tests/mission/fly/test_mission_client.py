@@ -221,3 +221,48 @@ def test_udpin_link_vehicle_sends_first(plan):
     finally:
         conn.close()
         srv.stop()
+
+
+class _SteppingClock:
+    """A clock that moves 7 s every time it is read (a vehicle that never answers)."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def now_s(self) -> float:
+        self.t += 7.0
+        return self.t
+
+    def sleep_until(self, t_s: float) -> None:
+        self.t = max(self.t, t_s)
+
+
+class _SilentConn:
+    """A connection whose vehicle never answers; records what the client sends."""
+
+    target_system = 1
+
+    def __init__(self):
+        self.commands: list[int] = []
+        self.heartbeats = 0
+        self.mav = self
+        self.srcSystem = 255
+
+    def command_long_send(self, _ts, _tc, command, _confirmation, *_params) -> None:
+        self.commands.append(int(command))
+
+    def heartbeat_send(self, *_args) -> None:
+        self.heartbeats += 1
+
+    def recv_match(self, **_kw):
+        return None
+
+
+def test_timeouts_run_on_the_injected_clock():
+    conn, clock = _SilentConn(), _SteppingClock()
+    client = MissionClient(conn, timeout_s=30.0, retries=2, clock=clock)
+    with pytest.raises(LinkError, match="MAV_CMD_MISSION_START .*timeout"):
+        client.start_mission(arm=False)
+    assert conn.commands == [300, 300, 300]  # one send per retry, each after a clock timeout
+    assert clock.t >= 3 * 30.0
+    assert conn.heartbeats >= 3  # the 1 Hz GCS heartbeat runs on clock time too

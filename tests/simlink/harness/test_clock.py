@@ -44,3 +44,16 @@ def test_lockstep_moves_only_when_told():
     assert c.now_s() == 2.0
     with pytest.raises(ParameterError):
         c.advance(-1)
+
+
+def test_server_clocks_are_client_clocks():
+    c = LockstepClock()
+    c.sleep_until(1.5)  # lockstep: sleeping is jumping
+    assert c.now_s() == 1.5
+    c.sleep_until(1.0)  # never backwards
+    assert c.now_s() == 1.5
+    w = _Wall()
+    r = RealTimeClock(2.0, monotonic=w)
+    w.t += 1.0
+    r.sleep_until(1.0)  # already past: returns at once
+    assert r.now_s() == pytest.approx(2.0)

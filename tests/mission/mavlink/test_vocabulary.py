@@ -1,0 +1,64 @@
+"""The shared MAVLink/PX4 vocabulary: pymavlink's numbers under our names, PX4 mode encoding."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from pymavlink.dialects.v20 import common as m2
+
+from mission.mavlink.vocabulary import (
+    MAVLINK_MSG_ID,
+    FlightMode,
+    MavCmd,
+    MavComponent,
+    MavFrame,
+    MavMissionResult,
+    MavResult,
+    ModeError,
+    decode_custom_mode,
+    encode_custom_mode,
+    mav_mission_result_name,
+    mav_result_name,
+    px4_mode_name,
+)
+
+
+@pytest.mark.parametrize("enum_cls,prefix", [
+    (MavCmd, "MAV_CMD_"), (MavFrame, "MAV_FRAME_"), (MavResult, "MAV_RESULT_"),
+    (MavMissionResult, "MAV_MISSION_"), (MavComponent, "MAV_COMP_ID_")])
+def test_every_member_is_pymavlinks_number(enum_cls, prefix) -> None:
+    assert len(enum_cls) > 3
+    for member in enum_cls:
+        assert int(member) == getattr(m2, prefix + member.name)
+
+
+def test_numbers_the_client_and_simlink_use() -> None:
+    assert (MavCmd.DO_SET_MODE, MavCmd.NAV_LAND, MavCmd.COMPONENT_ARM_DISARM) == (176, 21, 400)
+    assert (MavCmd.MISSION_START, MavCmd.SET_MESSAGE_INTERVAL) == (300, 511)
+    assert MavFrame.LOCAL_NED == 1 and MavComponent.AUTOPILOT1 == 1
+    assert MAVLINK_MSG_ID["HOME_POSITION"] == 242 and MAVLINK_MSG_ID["ATTITUDE"] == 30
+    assert mav_result_name(2) == "DENIED" and mav_result_name(99) == "MAV_RESULT 99"
+    assert mav_mission_result_name(4) == "MAV_MISSION_NO_SPACE"
+    assert mav_mission_result_name(99) == "MAV_MISSION_RESULT 99"
+
+
+def test_do_set_mode_params_as_mavsdk_sends_them() -> None:
+    assert FlightMode.OFFBOARD.do_set_mode_params() == (1, 6, 0)
+    assert FlightMode.HOLD.do_set_mode_params() == (1, 4, 3)
+    assert FlightMode.MISSION.do_set_mode_params(armed=True) == (129, 4, 4)
+
+
+@given(st.integers(0, 255), st.integers(0, 255))
+def test_custom_mode_encoding_round_trip(main: int, sub: int) -> None:
+    assert decode_custom_mode(encode_custom_mode(main, sub)) == (main, sub)
+
+
+def test_mode_names_cover_modes_simlink_does_not_fly() -> None:
+    assert px4_mode_name(FlightMode.HOLD.custom_mode) == "HOLD"
+    assert px4_mode_name(encode_custom_mode(4, 8)) == "FOLLOW"
+    assert px4_mode_name(encode_custom_mode(3, 1)) == "ORBIT"
+    assert px4_mode_name(encode_custom_mode(1, 5)) == "MANUAL"  # sub falls back to main
+    assert px4_mode_name(encode_custom_mode(4, 7)) == "MODE(4,7)"
+    with pytest.raises(ModeError, match="main=4 sub=8"):
+        FlightMode.from_main_sub(4, 8)  # named, but not a mode simlink implements
