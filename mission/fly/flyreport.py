@@ -185,7 +185,7 @@ def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
 def plot_flight_states(trajectory: Any, record: FlightRecord, path: Path, title: str) -> None:
     """``states.png``: roll/pitch/yaw, velocities and positions, planned vs flown (Fig. 7)."""
     from simlink.plots.figures import plot_states
-    from simlink.vehicle.flight import FlightLog, Planned
+    from simlink.vehicle.flight import Planned, TrajectoryLog
 
     tr = flown_track(record)
     t = tr["t_s"]
@@ -194,7 +194,7 @@ def plot_flight_states(trajectory: Any, record: FlightRecord, path: Path, title:
     eul = np.column_stack([np.interp(t, tr["att_t_s"], np.unwrap(tr["euler_rad"][:, i]))
                            for i in range(3)])
     n = len(t)
-    flown = FlightLog(t, tr["pos_enu_m"], tr["vel_enu_m_s"], eul, np.zeros((n, 3)),
+    flown = TrajectoryLog(t, tr["pos_enu_m"], tr["vel_enu_m_s"], eul, np.zeros((n, 3)),
                       np.zeros((n, 4)), tr["pos_enu_m"], np.ones(n, bool))
     plot_states(flown, Planned.from_trajectory(trajectory, 20.0), path, title=title)
 

@@ -18,7 +18,7 @@ from mission.core.frames import enu_to_ned, yaw_enu_to_ned
 from mission.scenario.model import Scenario
 from mission.timing.trajectory import Trajectory
 from simlink.airframe.wind import WindConfig
-from simlink.vehicle.flight import Outcome, fly_trajectory
+from simlink.vehicle.flight import TrajectoryOutcome, fly_trajectory
 from simlink.vehicle.flightlog import write_flight_log
 from simlink.vehicle.sim import Simulation
 
@@ -100,4 +100,4 @@ def run(args: argparse.Namespace) -> int:
     print(f"  flight {d['flight_time_s']:.1f} s, position error rmse {d['pos_rmse_m']:.3f} m, "
           f"max {d['pos_max_err_m']:.3f} m, max tilt {d['max_tilt_deg']:.1f} deg, "
           f"end {d['landing_error_m']:.2f} m from target, {d['realtime_factor']:.0f}x real time")
-    return 0 if result.outcome is Outcome.COMPLETED else 1
+    return 0 if result.outcome is TrajectoryOutcome.COMPLETED else 1

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from mission.core.frames import enu_to_ned, yaw_enu_to_ned
 from simlink.airframe.params import PAPER_QUAD, VehicleParams
 from simlink.control.position import thrust_to_attitude
-from simlink.vehicle.flight import FlightLog, Planned
+from simlink.vehicle.flight import Planned, TrajectoryLog
 
 _BLUE = "#1f5fbf"
 _RED = "#d62728"
@@ -40,7 +40,7 @@ def planned_roll_pitch(planned: Planned, params: VehicleParams = PAPER_QUAD
     return out
 
 
-def plot_states(flown: FlightLog, planned: Planned | None, path: str | Path,
+def plot_states(flown: TrajectoryLog, planned: Planned | None, path: str | Path,
                 title: str = "", params: VehicleParams = PAPER_QUAD) -> Path:
     """Write the 3 x 3 states figure to ``path`` (PNG) and return it."""
     # lazy: matplotlib (about a second) only when drawing, never with the simulator

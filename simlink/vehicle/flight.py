@@ -5,7 +5,7 @@ acceleration and yaw to the controller at the control rate (the way an offboard 
 SET_POSITION_TARGET_LOCAL_NED: converted from ENU to NED once, with ``mission.core.frames``), then
 at the end lands (a trajectory that ends on the ground: descend at ``land_speed_m_s`` until the
 vehicle is landed, then disarm) or holds the last point until settled. The result says how it went
-(:class:`Outcome`), how well it tracked, and carries the whole log at the control rate.
+(:class:`TrajectoryOutcome`), how well it tracked, and carries the whole log at the control rate.
 
 A flight that touches an obstacle or hits the ground hard is CRASHED, never COMPLETED.
 """
@@ -48,7 +48,7 @@ SETTLE_POS_M = 0.2
 SETTLE_SPEED_M_S = 0.2
 
 
-class Outcome(enum.Enum):
+class TrajectoryOutcome(enum.Enum):
     """How a flight ended; the values read as reasons."""
 
     COMPLETED = "completed: flew the whole trajectory and landed or settled at its end"
@@ -98,7 +98,7 @@ class Planned(TrajectorySamples):
 
 
 @dataclass(frozen=True)
-class FlightLog:
+class TrajectoryLog:
     """The flight at the control rate, ENU (roll and pitch aerospace: right wing down and nose
     up positive; yaw ENU, 0 = east, CCW; body rates FRD).
 
@@ -126,7 +126,7 @@ class FlightResult:
     where the vehicle ended and the trajectory's last point.
     """
 
-    outcome: Outcome
+    outcome: TrajectoryOutcome
     crash: Crash | None
     flight_time_s: float
     trajectory_duration_s: float
@@ -135,12 +135,12 @@ class FlightResult:
     max_tilt_deg: float
     landing_error_m: float
     wall_time_s: float
-    log: FlightLog
+    log: TrajectoryLog
     planned: Planned
 
     @property
     def ok(self) -> bool:
-        return self.outcome is Outcome.COMPLETED
+        return self.outcome is TrajectoryOutcome.COMPLETED
 
     @property
     def realtime_factor(self) -> float:
@@ -223,7 +223,7 @@ def fly_trajectory(sim: Simulation, trajectory: Any, *, settle_timeout_s: float 
         sim.set_setpoint(setpoint(k))
         sim.step(div)
         if sim.crashed is not None:
-            outcome = Outcome.CRASHED
+            outcome = TrajectoryOutcome.CRASHED
             break
     if outcome is None:
         end_ned = pos_ned[-1]
@@ -234,24 +234,24 @@ def fly_trajectory(sim: Simulation, trajectory: Any, *, settle_timeout_s: float 
                              (math.nan, math.nan, land_speed_m_s), None, float(yaw_ned[-1]), None)
         sim.set_setpoint(final)
         deadline = sim.t_s + settle_timeout_s
-        outcome = Outcome.TIMEOUT
+        outcome = TrajectoryOutcome.TIMEOUT
         while sim.t_s < deadline - 1e-9:
             rows.extend(sim.flat_state)
             sp_rows.append(-1)
             sim.step(div)
             if sim.crashed is not None:
-                outcome = Outcome.CRASHED
+                outcome = TrajectoryOutcome.CRASHED
                 break
             s = sim.flat_state
             if landing:
                 if sim.landed:
                     sim.disarm()
-                    outcome = Outcome.COMPLETED
+                    outcome = TrajectoryOutcome.COMPLETED
                     break
             else:
                 err = math.dist(s[0:3], end_ned)
                 if err < SETTLE_POS_M and math.hypot(*s[3:6]) < SETTLE_SPEED_M_S:
-                    outcome = Outcome.COMPLETED
+                    outcome = TrajectoryOutcome.COMPLETED
                     break
     rows.extend(sim.flat_state)  # the final state (where it landed, settled or crashed)
     sp_rows.append(-1)
@@ -284,7 +284,7 @@ def tilt_over_plan_deg(r: FlightResult, params: VehicleParams, window_s: float =
 
 
 def _build_log(rows: array, sp_rows: array, t0: float, dt: float,
-               plan: Planned) -> FlightLog:
+               plan: Planned) -> TrajectoryLog:
     a = np.frombuffer(rows, dtype=np.float64).reshape(-1, STATE_SIZE)
     t = np.arange(len(a)) * dt
     pos = ned_to_enu(a[:, 0:3])
@@ -297,11 +297,11 @@ def _build_log(rows: array, sp_rows: array, t0: float, dt: float,
     idx = np.array(sp_rows, dtype=np.int64)
     valid = idx >= 0
     sp = np.where(valid[:, None], plan.pos_enu_m[np.clip(idx, 0, None)], plan.pos_enu_m[-1])
-    return FlightLog(t, pos, vel, euler, a[:, 10:13].copy(), a[:, 13:17].copy(), sp, valid)
+    return TrajectoryLog(t, pos, vel, euler, a[:, 10:13].copy(), a[:, 13:17].copy(), sp, valid)
 
 
-def _result(outcome: Outcome, sim: Simulation, plan: Planned, fl: FlightLog, flight_s: float,
-            wall_s: float) -> FlightResult:
+def _result(outcome: TrajectoryOutcome, sim: Simulation, plan: Planned, fl: TrajectoryLog,
+            flight_s: float, wall_s: float) -> FlightResult:
     err = np.linalg.norm(fl.pos_enu_m - fl.sp_pos_enu_m, axis=1)[fl.sp_valid]
     rmse = float(np.sqrt(np.mean(err ** 2))) if len(err) else math.nan
     emax = float(np.max(err)) if len(err) else math.nan
@@ -309,8 +309,8 @@ def _result(outcome: Outcome, sim: Simulation, plan: Planned, fl: FlightLog, fli
                                         -1, 1)))
     land = float(np.hypot(*(fl.pos_enu_m[-1, :2] - plan.pos_enu_m[-1, :2])))
     metrics = (rmse, emax, float(np.max(tilt)), land)
-    if outcome is Outcome.COMPLETED and not all(math.isfinite(m) for m in metrics):
-        outcome = Outcome.INVALID  # never a success with a NaN metric
+    if outcome is TrajectoryOutcome.COMPLETED and not all(math.isfinite(m) for m in metrics):
+        outcome = TrajectoryOutcome.INVALID  # never a success with a NaN metric
     res = FlightResult(outcome, sim.crashed, flight_s, plan.duration_s, rmse, emax,
                        float(np.max(tilt)), land, wall_s, fl, plan)
     log.info("%s; rmse %.3f m, max %.3f m, tilt %.1f deg, end %.2f m, %.0fx real time",

@@ -22,7 +22,7 @@ import numpy as np
 
 from mission.core.atomic import write_text_atomic
 from simlink.errors import TrajectoryFileError
-from simlink.vehicle.flight import FlightLog, FlightResult
+from simlink.vehicle.flight import FlightResult, TrajectoryLog
 
 COLUMNS = ("t_s", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "roll_rad", "pitch_rad",
            "yaw_rad", "p_rad_s", "q_rad_s", "r_rad_s", "rpm_1", "rpm_2", "rpm_3", "rpm_4",
@@ -48,7 +48,7 @@ def write_flight_log(csv_path: str | Path, result: FlightResult) -> Path:
     return jpath
 
 
-def read_flight_log(csv_path: str | Path) -> FlightLog:
+def read_flight_log(csv_path: str | Path) -> TrajectoryLog:
     """Read a log written by :func:`write_flight_log` (``sp_valid`` is all True)."""
     p = Path(csv_path)
     try:
@@ -64,5 +64,5 @@ def read_flight_log(csv_path: str | Path) -> FlightLog:
         raise TrajectoryFileError(f"{p.name}: malformed row: {e}") from e
     if a.shape[1] != len(COLUMNS):
         raise TrajectoryFileError(f"{p.name}: {a.shape[1]} columns, expected {len(COLUMNS)}")
-    return FlightLog(a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7:10], a[:, 10:13], a[:, 13:17],
+    return TrajectoryLog(a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7:10], a[:, 10:13], a[:, 13:17],
                      a[:, 17:20], np.ones(len(a), dtype=bool))

@@ -19,7 +19,7 @@ from mission.fly.flyreport import flown_clearance
 from mission.pipeline.run import plan
 from mission.scenario.model import AIRFRAME_RADIUS_M, Scenario
 from simlink.airframe.params import PAPER_QUAD
-from simlink.vehicle.flight import Outcome, fly_trajectory
+from simlink.vehicle.flight import TrajectoryOutcome, fly_trajectory
 from simlink.vehicle.sim import Simulation
 
 
@@ -66,7 +66,7 @@ def test_least_safety_plan_flies_on_simlink_without_collision(slalom_at_least_sa
     v = res.verification
     assert v.ok and v.min_clearance_m >= AIRFRAME_RADIUS_M
     r = fly_trajectory(Simulation.from_scenario(sc), res.trajectory)
-    assert r.outcome is Outcome.COMPLETED, r.message
+    assert r.outcome is TrajectoryOutcome.COMPLETED, r.message
     assert r.crash is None
     flown = flown_clearance(sc, r.log.pos_enu_m)
     assert flown["collision"] is False
@@ -74,5 +74,5 @@ def test_least_safety_plan_flies_on_simlink_without_collision(slalom_at_least_sa
     # the check is live: a vehicle wider than the flown clearance crashes on the same flight
     wide = dataclasses.replace(PAPER_QUAD, collision_radius_m=float(flown["distance_m"]) + 0.05)
     r2 = fly_trajectory(Simulation.from_scenario(sc, params=wide), res.trajectory)
-    assert r2.outcome is Outcome.CRASHED and r2.crash is not None
+    assert r2.outcome is TrajectoryOutcome.CRASHED and r2.crash is not None
     assert np.isfinite(r2.crash.t_s)

@@ -18,7 +18,7 @@ from mission.pipeline.run import plan
 from mission.scenario.model import Scenario
 from simlink.airframe.params import PAPER_QUAD
 from simlink.airframe.wind import WindConfig
-from simlink.vehicle.flight import Outcome, fly_trajectory, tilt_over_plan_deg
+from simlink.vehicle.flight import TrajectoryOutcome, fly_trajectory, tilt_over_plan_deg
 from simlink.vehicle.sim import Simulation
 
 pytestmark = pytest.mark.slow  # loopback flights: 6 s each + 6 s setup
@@ -45,7 +45,7 @@ def _plan_tilt_deg(traj) -> float:
 def test_substation_tracked_to_the_targets(planned):
     sc, traj = planned
     r = fly_trajectory(Simulation.from_scenario(sc), traj)
-    assert r.outcome is Outcome.COMPLETED, r.message
+    assert r.outcome is TrajectoryOutcome.COMPLETED, r.message
     assert r.crash is None
     assert r.pos_rmse_m <= 0.10
     assert r.pos_max_err_m <= 0.30
@@ -60,7 +60,7 @@ def test_substation_in_wind_and_gusts_no_collision(planned):
     sc, traj = planned
     wind = WindConfig.from_speed(3.0, 270.0, gusts=True)
     r = fly_trajectory(Simulation.from_scenario(sc, wind=wind, seed=1), traj)
-    assert r.outcome is Outcome.COMPLETED, r.message
+    assert r.outcome is TrajectoryOutcome.COMPLETED, r.message
     assert r.crash is None
     assert r.pos_rmse_m <= 0.15 and r.pos_max_err_m <= 0.4
     assert tilt_over_plan_deg(r, PAPER_QUAD) <= 6.0  # gusts need tilt the plan cannot know

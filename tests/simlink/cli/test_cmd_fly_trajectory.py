@@ -106,14 +106,14 @@ def test_a_nan_metric_is_never_completed():
 
     import numpy as np
 
-    from simlink.vehicle.flight import Outcome, _result, fly_trajectory
+    from simlink.vehicle.flight import TrajectoryOutcome, _result, fly_trajectory
     from simlink.vehicle.sim import Simulation
 
     sim = Simulation(start_ned_m=(0.0, 0.0, 0.0))
     r = fly_trajectory(sim, hops([(0, 0, 0), (0, 0, 2)], [2.0]))
-    assert r.outcome is Outcome.COMPLETED
+    assert r.outcome is TrajectoryOutcome.COMPLETED
     pos = r.log.pos_enu_m.copy()
     pos[3, 0] = np.nan
-    bad = _result(Outcome.COMPLETED, sim, r.planned, dataclasses.replace(r.log, pos_enu_m=pos),
-                  r.flight_time_s, r.wall_time_s)
-    assert bad.outcome is Outcome.INVALID and not bad.ok
+    bad = _result(TrajectoryOutcome.COMPLETED, sim, r.planned,
+                  dataclasses.replace(r.log, pos_enu_m=pos), r.flight_time_s, r.wall_time_s)
+    assert bad.outcome is TrajectoryOutcome.INVALID and not bad.ok

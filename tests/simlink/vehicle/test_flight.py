@@ -9,7 +9,7 @@ from mission.core.geometry import Circle
 from mission.scenario.model import Scenario
 from simlink.airframe.wind import WindConfig
 from simlink.errors import ParameterError
-from simlink.vehicle.flight import Outcome, fly_trajectory
+from simlink.vehicle.flight import TrajectoryOutcome, fly_trajectory
 from simlink.vehicle.sim import Simulation
 from simlink.vehicle.trajectories import hops, takeoff_circle_land
 
@@ -19,7 +19,7 @@ CIRCLE = takeoff_circle_land(speed_m_s=4.0, radius_m=6.0, yaw="travel")
 
 def test_tracks_to_the_targets():
     r = fly_trajectory(Simulation(), CIRCLE)
-    assert r.outcome is Outcome.COMPLETED and r.ok and r.crash is None
+    assert r.outcome is TrajectoryOutcome.COMPLETED and r.ok and r.crash is None
     assert r.pos_rmse_m <= 0.10
     assert r.pos_max_err_m <= 0.30
     assert r.max_tilt_deg <= 20.0
@@ -35,7 +35,7 @@ def test_tracks_to_the_targets():
 def test_wind_and_gusts_still_completes():
     wind = WindConfig.from_speed(3.0, 200.0, gusts=True)
     r = fly_trajectory(Simulation(wind=wind, seed=3), CIRCLE)
-    assert r.outcome is Outcome.COMPLETED
+    assert r.outcome is TrajectoryOutcome.COMPLETED
     assert r.pos_rmse_m <= 0.15 and r.pos_max_err_m <= 0.4
     d = r.to_dict()
     assert d["outcome"] == "COMPLETED" and d["crash"] is None
@@ -45,7 +45,7 @@ def test_through_an_obstacle_is_crashed_never_success():
     pole = Circle("pole", (10.0, 0.0), 1.0)  # ENU, on the straight line east
     tr = hops([(0, 0, 0), (0, 0, 3), (20, 0, 3), (20, 0, 0)], [3.0, 8.0, 3.0])
     r = fly_trajectory(Simulation(obstacles=(pole,)), tr)
-    assert r.outcome is Outcome.CRASHED and not r.ok
+    assert r.outcome is TrajectoryOutcome.CRASHED and not r.ok
     assert "obstacle pole" in r.crash.what
     # it hit the pole's west side: ~ x = 10 - 1 - 0.25 east, y = 0
     assert r.crash.pos_ned_m[1] == pytest.approx(8.75, abs=0.1)
@@ -61,19 +61,19 @@ def test_through_a_substation_building_is_crashed():
     far = np.array([110.0, 60.0, 5.0])
     tr = hops([start, start + [0, 0, 5], far], [3.0, 25.0])
     r = fly_trajectory(sim, tr)
-    assert r.outcome is Outcome.CRASHED
+    assert r.outcome is TrajectoryOutcome.CRASHED
     assert r.crash.what.startswith("obstacle ")
 
 
 def test_hover_end_settles_and_samples_input():
     tr = hops([(0, 0, 0), (0, 0, 4), (3, 2, 4)], [3.0, 4.0])
     r = fly_trajectory(Simulation(), tr)
-    assert r.outcome is Outcome.COMPLETED
+    assert r.outcome is TrajectoryOutcome.COMPLETED
     assert r.log.pos_enu_m[-1] == pytest.approx([3, 2, 4], abs=0.2)
     # the same as a plain table of samples (TrajectorySamples-like)
     smp = tr.sample_many(np.linspace(0, tr.duration_s, 351))
     r2 = fly_trajectory(Simulation(), smp)
-    assert r2.outcome is Outcome.COMPLETED
+    assert r2.outcome is TrajectoryOutcome.COMPLETED
     assert r2.pos_rmse_m == pytest.approx(r.pos_rmse_m, abs=0.02)
 
 
@@ -81,7 +81,7 @@ def test_timeout_when_it_cannot_settle():
     # no time allowed to settle at a hover end: the vehicle is still moving when time is up
     tr = hops([(0, 0, 0), (0, 0, 4), (3, 0, 4)], [2.0, 1.0])
     r = fly_trajectory(Simulation(), tr, settle_timeout_s=0.0)
-    assert r.outcome is Outcome.TIMEOUT
+    assert r.outcome is TrajectoryOutcome.TIMEOUT
     assert r.outcome.value.startswith("timeout")
 
 
@@ -115,6 +115,6 @@ def test_crash_log_ends_where_it_crashed():
     pole = Circle("pole", (10.0, 0.0), 1.0)
     tr = hops([(0, 0, 0), (0, 0, 3), (20, 0, 3)], [3.0, 8.0])
     r = fly_trajectory(Simulation(obstacles=(pole,)), tr)
-    assert r.outcome is Outcome.CRASHED
+    assert r.outcome is TrajectoryOutcome.CRASHED
     last = r.log.pos_enu_m[-1]
     assert last[0] == pytest.approx(r.crash.pos_ned_m[1]) and last[1] == pytest.approx(0, abs=0.1)
