@@ -22,18 +22,21 @@ import math
 from collections.abc import Iterable
 
 from mission.mavlink.missionitem import MissionItem
+from mission.mavlink.vocabulary import MavCmd, MavFrame
 
-MAV_CMD_NAV_WAYPOINT = 16
-MAV_CMD_NAV_LOITER_TIME = 19
-MAV_CMD_NAV_LAND = 21
-MAV_CMD_NAV_TAKEOFF = 22
-MAV_CMD_DO_SET_ROI_LOCATION = 195
+MAV_CMD_NAV_WAYPOINT = int(MavCmd.NAV_WAYPOINT)
+MAV_CMD_NAV_LOITER_TIME = int(MavCmd.NAV_LOITER_TIME)
+MAV_CMD_NAV_LAND = int(MavCmd.NAV_LAND)
+MAV_CMD_NAV_TAKEOFF = int(MavCmd.NAV_TAKEOFF)
+MAV_CMD_DO_SET_ROI_LOCATION = int(MavCmd.DO_SET_ROI_LOCATION)
 #: items whose x / y are a latitude / longitude (MISSION_ITEM_INT, degE7)
 POSITIONAL = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF,
                         MAV_CMD_DO_SET_ROI_LOCATION, MAV_CMD_NAV_LOITER_TIME})
 #: items flown to their altitude (land descends to the ground; an ROI's NaN altitude = ground)
 NEEDS_ALTITUDE = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_LOITER_TIME})
-GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
+GLOBAL_FRAMES = frozenset(int(f) for f in (
+    MavFrame.GLOBAL, MavFrame.GLOBAL_RELATIVE_ALT, MavFrame.GLOBAL_INT,
+    MavFrame.GLOBAL_RELATIVE_ALT_INT, MavFrame.GLOBAL_TERRAIN_ALT, MavFrame.GLOBAL_TERRAIN_ALT_INT))
 LAT_MAX_E7 = 900_000_000
 LON_MAX_E7 = 1_800_000_000
 

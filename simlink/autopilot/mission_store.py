@@ -11,14 +11,15 @@ import logging
 from collections.abc import Iterable
 
 from mission.mavlink.missionitem import MissionItem
+from mission.mavlink.vocabulary import MavMissionType
 from simlink.errors import SimlinkError
 
 log = logging.getLogger(__name__)
 
-MAV_MISSION_TYPE_MISSION = 0
-MAV_MISSION_TYPE_FENCE = 1
-MAV_MISSION_TYPE_RALLY = 2
-MAV_MISSION_TYPE_ALL = 255
+MAV_MISSION_TYPE_MISSION = int(MavMissionType.MISSION)
+MAV_MISSION_TYPE_FENCE = int(MavMissionType.FENCE)
+MAV_MISSION_TYPE_RALLY = int(MavMissionType.RALLY)
+MAV_MISSION_TYPE_ALL = int(MavMissionType.ALL)
 MISSION_TYPES = (MAV_MISSION_TYPE_MISSION, MAV_MISSION_TYPE_FENCE, MAV_MISSION_TYPE_RALLY)
 
 
