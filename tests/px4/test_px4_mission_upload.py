@@ -11,6 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission" / "fly"))
 from qgc_paths import bundled  # noqa: E402
 from test_missioncompare import MEASURED  # noqa: E402
 
