@@ -41,16 +41,22 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mission.cli.cmd_fly import # noqa: E402     PX4_TILT_ALLOWANCE_DEG, PX4_TRACKING_ALLOWANCE_M, observe_vehicle, with_allowance, with_tilt_allowance
-from simlink.harness.inprocess import SimVehicle
-from mission.mavlink.flightclock import VehicleClock  # noqa: E402
+from mission.cli.cmd_fly import (  # noqa: E402
+    PX4_TILT_ALLOWANCE_DEG,
+    PX4_TRACKING_ALLOWANCE_M,
+    observe_vehicle,
+    with_allowance,
+    with_tilt_allowance,
+)
 from mission.fly.flyreport import build_report  # noqa: E402
 from mission.fly.offboard import FlyConfig, OffboardFlight  # noqa: E402
-from mission.pipeline.run import plan  # noqa: E402
 from mission.fly.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl  # noqa: E402
-from mission.scenario.model import Scenario  # noqa: E402
 from mission.fly.vehicle import VehicleLink, open_connection  # noqa: E402
 from mission.fly.vehicleparams import read_params  # noqa: E402
+from mission.mavlink.flightclock import VehicleClock  # noqa: E402
+from mission.pipeline.run import plan  # noqa: E402
+from mission.scenario.model import Scenario  # noqa: E402
+from simlink.harness.inprocess import SimVehicle  # noqa: E402
 
 log = logging.getLogger("bench.px4")
 PROFILE = ROOT / "vehicles" / "px4-sih-paper-quad.params"

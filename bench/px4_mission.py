@@ -111,10 +111,12 @@ def main(argv: list[str] | None = None) -> int:
                          "on PX4, 0 on simlink)")
     ap.add_argument("--poi-yaw-rate-deg", type=float, default=None,
                     help="experiment: plan the legs into POI waypoints for this bearing rate "
-                         "(mission.export.qgcplan PlanOptions.poi_yaw_rate_rad_s; default 22.5 deg/s)")
+                         "(mission.export.qgcplan PlanOptions.poi_yaw_rate_rad_s; "
+                         "default 22.5 deg/s)")
     ap.add_argument("--approach-m", type=float, default=None,
                     help="experiment: length of the slow leg into a POI's waypoint "
-                         "(PlanOptions.approach_m; default mission.export.waypoints.APPROACH_M = 3)")
+                         "(PlanOptions.approach_m; default "
+                         "mission.export.waypoints.APPROACH_M = 3)")
     ap.add_argument("--repeat", type=int, default=1, help="fly each scenario this many times")
     ap.add_argument("--vehicle-params", metavar="FILE",
                     help="upload this PX4 profile before arming (mission fly --vehicle-params)")

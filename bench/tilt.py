@@ -1,7 +1,7 @@
 """Benchmark of the tilt budget by default: the flown tilt on random sites, default settings.
 
-For random sites (``mission.scenario.sitegen.random_site``, seeds 0..N-1, default vehicle settings: no
-``max_tilt_deg`` set, so the default 20 deg) it runs ``mission fly SITE --sim`` (plan, then
+For random sites (``mission.scenario.sitegen.random_site``, seeds 0..N-1, default vehicle
+settings: no ``max_tilt_deg`` set, so the default 20 deg) it runs ``mission fly SITE --sim`` (plan, then
 the 50 Hz offboard stream over MAVLink to simlink, lockstep) and flies the same
 ``trajectory.csv`` in process (``simlink fly-trajectory``'s path: ``simlink.vehicle.flight.
 fly_trajectory``, which also feeds the plan's jerk forward). Per site it prints the plan's

@@ -284,7 +284,8 @@ def _assign(scenario: Scenario, pts: NDArray, idx: NDArray, poi_at: dict[str, in
             d = float(np.hypot(*(pts[k] - _poi_xy(scenario, pid))))
             r = min(r, radius[pid] - d - ACCEPTANCE_MARGIN_M)
         # PX4 takes the photo where it accepts the waypoint: at a POI's waypoint (flown slowly,
-        # see mission.export.qgcplan) the radius may go below MIN_ACCEPTANCE_M to keep it in the disc
+        # see mission.export.qgcplan) the radius may go below MIN_ACCEPTANCE_M to keep it in the
+        # disc
         r = float(np.clip(r, POI_MIN_ACCEPTANCE_M if ids else MIN_ACCEPTANCE_M,
                           MAX_ACCEPTANCE_M))
         if 0 < n < len(idx) - 1:

@@ -4,8 +4,8 @@ Each gust component is a first-order Gauss-Markov process (filtered white noise,
 approximation of the Dryden spectrum): ``u[k+1] = a u[k] + sigma sqrt(1 - a^2) n[k]``,
 ``a = exp(-dt / T)``, with ``T = L / V`` the correlation time. The vertical component has half the
 horizontal intensity. The wind acts through drag on the air-relative velocity
-(``simlink.airframe.dynamics``); a small filtered-noise torque tau_d stands for the uneven load gusts
-put on the rotors. Same seed, same gusts.
+(``simlink.airframe.dynamics``); a small filtered-noise torque tau_d stands for the uneven load
+gusts put on the rotors. Same seed, same gusts.
 """
 
 from __future__ import annotations

@@ -4,8 +4,8 @@ Like PX4's multicopter parameters (``MPC_*``, ``MC_*``), but in physical units: 
 turns metres of error into m/s, the velocity PID turns m/s into m/s^2, the attitude gain turns
 radians into rad/s, and the rate PID turns rad/s into rad/s^2 (multiplied by the inertia in the
 controller, so the gains do not depend on the airframe's size). Tuned for the paper's quadrotor
-(``simlink.airframe.params.PAPER_QUAD``, motor lag 0.02 s, control at 250 Hz); the step-response test
-in ``tests/simlink/control/test_control.py`` documents what they give.
+(``simlink.airframe.params.PAPER_QUAD``, motor lag 0.02 s, control at 250 Hz); the step-response
+test in ``tests/simlink/control/test_control.py`` documents what they give.
 """
 
 from __future__ import annotations

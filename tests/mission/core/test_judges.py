@@ -3,8 +3,8 @@
 The judges: scenario validation and placement (``mission.scenario.model``), the world map
 (``mission.world.worldmap``), verification (``mission.smooth.verify``), the flown clearance of the
 flight report (``mission.fly.flyreport.flown_clearance``) and simlink's collision check
-(``simlink.airframe.collision``). A repeated vertex once made a polygon's distance NaN everywhere and
-every one of them let the obstacle vanish (issue 12). Here each is fed NaN-producing geometry
+(``simlink.airframe.collision``). A repeated vertex once made a polygon's distance NaN everywhere
+and every one of them let the obstacle vanish (issue 12). Here each is fed NaN-producing geometry
 directly (validation would refuse it first), then the property test draws star-shaped polygons,
 degenerate ones included (closed ring, repeated vertex, flat, NaN vertex, swapped vertices), and
 probe points, and checks every judge against an independent oracle (winding number and point-segment

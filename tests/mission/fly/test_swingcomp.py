@@ -1,4 +1,5 @@
-"""mission.fly.swingcomp: the setpoint shift splits the plan's acceleration across / along travel."""
+"""mission.fly.swingcomp: the setpoint shift splits the plan's acceleration across / along
+travel."""
 
 import numpy as np
 import pytest
