@@ -1,13 +1,13 @@
 """Benchmark of the tilt budget by default: the flown tilt on random sites, default settings.
 
-For random sites (``mission.scenario.sitegen.random_site``, seeds 0..N-1, default vehicle
-settings: no ``max_tilt_deg`` set, so the default 20 deg) it runs ``mission fly SITE --sim`` (plan, then
-the 50 Hz offboard stream over MAVLink to simlink, lockstep) and flies the same
-``trajectory.csv`` in process (``simlink fly-trajectory``'s path: ``simlink.vehicle.flight.
-fly_trajectory``, which also feeds the plan's jerk forward). Per site it prints the plan's
-duration and its own tilt, the max tilt flown both ways, and the flight-time cost of the
-tracking allowance: the same smooth path timed (1) as planned, (2) with the 20 deg budget but
-no allowance (``TimingConfig(tracking=None)``) and (3) with the old default budget of 45 deg.
+For random sites (``mission.scenario.sitegen.random_site``, seeds 0..N-1, default vehicle settings:
+no ``max_tilt_deg`` set, so the default 20 deg) it runs ``mission fly SITE --sim`` (plan, then the
+50 Hz offboard stream over MAVLink to simlink, lockstep) and flies the same ``trajectory.csv`` in
+process (``simlink fly-trajectory``'s path: ``simlink.vehicle.flight. fly_trajectory``, which also
+feeds the plan's jerk forward). Per site it prints the plan's duration and its own tilt, the max
+tilt flown both ways, and the flight-time cost of the tracking allowance: the same smooth path timed
+(1) as planned, (2) with the 20 deg budget but no allowance (``TimingConfig(tracking=None)``) and
+(3) with the old default budget of 45 deg.
 
 Usage::
 
