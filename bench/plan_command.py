@@ -32,8 +32,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-INLINE = ("import sys; from mission.scenario import Scenario; "
-          "from mission.pipeline import plan, write_outputs; "
+INLINE = ("import sys; from mission.scenario.model import Scenario; "
+          "from mission.pipeline.run import plan, write_outputs; "
           "write_outputs(plan(Scenario.from_file(sys.argv[1])), sys.argv[2], figures=True)")
 
 
