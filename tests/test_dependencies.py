@@ -1,7 +1,8 @@
 """The packages' dependencies run one way, read from the import statements themselves (ast).
 
 - simlink uses only mission's ``core``, ``mavlink``, ``scenario`` and ``timing``;
-- mission uses simlink only from ``mission.cli.cmd_fly`` (the ``--sim`` path), and the known
+- mission uses simlink only from ``mission.fly.session`` (the in-process simulator of ``fly()``
+  and ``mission fly --sim``), and the known
   exceptions below, which may only shrink;
 - no two modules import each other, directly or round a longer loop (every import counts:
   module level, inside functions and under ``TYPE_CHECKING``);
@@ -24,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("mission", "simlink")
 
 SIMLINK_MAY_USE = ("mission.core", "mission.mavlink", "mission.scenario", "mission.timing")
-MISSION_SIM_PATH = ("mission.cli.cmd_fly",)
+MISSION_SIM_PATH = ("mission.fly.session",)
 #: mission -> simlink imports outside the --sim path still to remove (issue 14 phase 2: the
 #: flight report's states figure is simlink's, drawn for every flight).
 KNOWN_EXCEPTIONS = {("mission.fly.flyreport", "simlink.plots.figures"),
@@ -196,7 +197,7 @@ def test_a_wrong_way_import_is_caught_and_named(tmp_path, module, line, offender
         (tmp_path / pkg / "__init__.py").write_text("")
     for mod in ("mission/fly/vehicle.py", "simlink/harness/serve.py", "simlink/vehicle/sim.py"):
         (tmp_path / mod).write_text("")
-    (tmp_path / "mission/cli/cmd_fly.py").write_text("import simlink.harness.serve\n")
+    (tmp_path / "mission/fly/session.py").write_text("import simlink.harness.serve\n")
     (tmp_path / module).write_text(line + "\n")
     bad = wrong_way(imports(tmp_path))
     assert [(b.importer, b.imported) for b in bad] == [

@@ -16,12 +16,10 @@ simulator's own time (so the stream stays in simulation time when the CPU cannot
 from __future__ import annotations
 
 import argparse
-import contextlib
 import logging
 import math
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -30,21 +28,14 @@ import numpy as np
 from mission.cli.cmd_plan import StageLine
 from mission.cli.main import main as cli_main
 from mission.cli.terminal import LiveLine
-from mission.core.atomic import check_replaceable
-from mission.core.errors import LinkError, MissionError, ScenarioError
 from mission.core.frames import ned_to_enu
-from mission.fly.flyreport import write_flight
-from mission.fly.missionfly import MissionFlight
-from mission.fly.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, VehicleClock
-from mission.fly.vehicle import TlogWriter, VehicleLink, open_connection
-from mission.fly.vehicleparams import read_params
-from mission.mavlink.link import parse_url
-from mission.pipeline.run import DEFAULT_RATE_HZ, plan, write_outputs
-from mission.plots.figurejobs import FigureWorker
+from mission.fly import session
+from mission.fly.offboard import FlightRecord, Outcome
+from mission.fly.session import observe_vehicle, with_allowance
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
-DEFAULT_URL = "udpin:127.0.0.1:14540"
+DEFAULT_URL = session.DEFAULT_URL
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -133,42 +124,28 @@ class _Progress:
 
 # ---------------------------------------------------------------------- the command
 def run(args: argparse.Namespace) -> int:
-    """The command: plan, fly, report. With ``--sim`` the vehicle is
-    ``simlink.harness.inprocess.SimVehicle`` (whose ``during_flight`` sees every progress
-    update)."""
-
-    if args.speed is not None and not (0.05 <= args.speed <= 1000):
-        # slower than 1/20 real time looks like a stalled simulator (no step within 5 s)
-        raise ScenarioError.at("", "--speed", args.speed, "must be in [0.05, 1000]")
-    if not args.sim:
-        parse_url(args.connect or DEFAULT_URL)  # a bad URL fails before anything is planned
-    vehicle_params = []
-    if getattr(args, "vehicle_params", None):
-        vehicle_params = read_params(args.vehicle_params)  # a bad file fails before planning
+    """The command: plan, fly, report (:mod:`mission.fly.session`, whose :func:`fly` is the
+    same in Python). With ``--sim`` the vehicle is ``simlink.harness.inprocess.SimVehicle``
+    (whose ``during_flight`` sees every progress update)."""
+    vehicle_params = session.check_target(
+        connect=args.connect, speed=args.speed, mode=args.mode, sim=args.sim,
+        vehicle_params=getattr(args, "vehicle_params", None))  # before planning
     if not getattr(args, "verbose", False):  # the live line and the summary say it instead
         logging.getLogger().setLevel(logging.WARNING)
     say = _say(args.quiet)
     scenario = Scenario.from_file(args.scenario)
-    config = FlyConfig(rate_hz=args.rate_hz, home_tolerance_m=args.home_tolerance_m,
-                       tracking_limit_m=args.tracking_limit_m,
-                       full_battery_endurance_s=args.battery_endurance_s,
-                       lead_s=getattr(args, "lead_s", 0.0),
-                       drag_ff_1_s=_drag_ff(args, scenario),
-                       trim_streams=not args.sim and (args.speed or 1.0) > 1.0)
+    config = session.fly_config(
+        scenario, sim=args.sim, speed=args.speed, rate_hz=args.rate_hz,
+        home_tolerance_m=args.home_tolerance_m, tracking_limit_m=args.tracking_limit_m,
+        battery_endurance_s=args.battery_endurance_s, lead_s=getattr(args, "lead_s", 0.0),
+        drag_ff=getattr(args, "drag_ff", "auto"))
     out = Path(args.out)
-    check_replaceable(out, "report.json")  # before planning, not after
     t_plan = time.perf_counter()
     live = StageLine(sys.stderr, enabled=not args.quiet)
     try:
-        with FigureWorker(DEFAULT_RATE_HZ) as figures:  # drawn while the stages run
-            result = plan(with_allowance(scenario, getattr(args, "tracking_allowance_m", 0.0)),
-                          yaw=args.yaw, progress=live, stages=figures)
-            if result.trajectory is None:
-                raise MissionError("this build has no timing stage: nothing to fly")
-            try:
-                write_outputs(result, out, figures=True, figure_worker=figures)
-            except OSError as e:
-                raise MissionError(f"--out {str(out)!r}: cannot write the outputs: {e}") from e
+        result = session.plan_for_flight(
+            scenario, out, yaw=args.yaw,
+            tracking_allowance_m=getattr(args, "tracking_allowance_m", 0.0), progress=live)
     finally:
         live.clear()
     traj = result.trajectory
@@ -176,110 +153,19 @@ def run(args: argparse.Namespace) -> int:
         f"verified plan of {traj.duration_s:.1f} s in {time.perf_counter() - t_plan:.1f} s "
         f"(files in {out})")
 
-    sim = _sim_vehicle(scenario, args.speed) if args.sim else None
-    url = sim.url if sim else (args.connect or DEFAULT_URL)
+    connect = None if args.sim else (args.connect or session.DEFAULT_URL)
     where = ("built-in simulator, " + ("lockstep" if args.speed is None else
-                                       f"x{args.speed:g} real time")) if sim else url
-    say(f"flying {args.mode} on {where}" + ("" if sim else " (Ctrl-C: Hold)"))
-    clock = sim.clock if sim else VehicleClock(args.speed or 1.0)
-    progress = _Progress(scenario, traj, sys.stderr, sim.observe if sim else None)
-    flight_dir = out / "flight"
-    fresh_dir = not flight_dir.exists()
-    flight_dir.mkdir(parents=True, exist_ok=True)
-    tlog = TlogWriter(flight_dir / "session.tlog")
-    conn = None
-    t_wall = time.perf_counter()
+                                       f"x{args.speed:g} real time")) if args.sim else connect
+    say(f"flying {args.mode} on {where}" + ("" if args.sim else " (Ctrl-C: Hold)"))
+    progress = _Progress(scenario, traj, sys.stderr)
     try:
-        conn = open_connection(url)
-        link = VehicleLink(conn, tlog=tlog, clock=clock)
-        if args.mode == "mission":
-            record = MissionFlight(link, scenario, traj, result, clock, config,
-                                   progress).run()
-        else:
-            flight = OffboardFlight(link, scenario, traj, clock, config, progress)
-            flight.vehicle_params = vehicle_params
-            record = flight.run()
-        progress.done()
-        facts = None
-        if sim is None:
-            facts = observe_vehicle(link, clock, record, config)
-        else:
-            if record.outcome is Outcome.ABORTED and record.reason.startswith("link lost"):
-                sim.settle()  # watch the vehicle's own failsafe play out
-            facts = sim.facts()
-            if facts["crash"] is not None and record.outcome is not Outcome.CRASHED:
-                record = replace(record, outcome=Outcome.CRASHED,
-                                 reason=f"crash: {facts['crash']['what']}")
-    except BaseException as e:
-        progress.done()
-        tlog.close(keep=False)
-        if fresh_dir:
-            with contextlib.suppress(OSError):
-                flight_dir.rmdir()  # nothing half-written stays behind
-        if isinstance(e, LinkError) and sim is None:
-            raise LinkError(f"{e} ({url}; no vehicle? --sim flies the built-in simulator)"
-                            ) from e
-        raise
+        record, report = session.fly_plan(scenario, result, out, config, connect=connect,
+                                          speed=args.speed, mode=args.mode,
+                                          vehicle_params=vehicle_params, on_flight=progress)
     finally:
-        if conn is not None:
-            conn.close()
-        if sim is not None:
-            sim.close()
-    tlog.close()
-    report = write_flight(out / "flight", record, scenario, traj, sim_facts=facts,
-                          wall_time_s=time.perf_counter() - t_wall, mode=args.mode)
-    say(summary(report, flight_dir))
+        progress.done()
+    say(summary(report.to_dict(), out / "flight"))
     return 0 if record.outcome is Outcome.COMPLETED else 1
-
-
-def observe_vehicle(link: VehicleLink, clock: Any, record: FlightRecord, config: FlyConfig
-                    ) -> dict[str, Any]:
-    """What the vehicle did afterwards, from its own messages. After an abort that handed the
-    vehicle to its failsafe (it left OFFBOARD, or the stream stopped) watch it, bounded, until
-    it reports itself landed and disarmed; never after Ctrl-C (Hold waits for the pilot)."""
-    st = link.state
-    failsafe = record.outcome is Outcome.ABORTED and "left OFFBOARD" in record.reason
-    t = clock.now_s()
-    end = t + config.land_timeout_s + 30.0
-    while failsafe and t < end and (st.armed or st.landed_state not in (0, None, 1)):
-        if not link.alive(t, config.link_timeout_s):
-            break
-        clock.sleep_until(t + 0.2)
-        t = clock.now_s()
-        link.pump(t)
-    modes = list(st.mode_changes)
-    fs = []
-    for tt, _sev, text in st.texts:
-        if "failsafe" in text.lower() or "signal lost" in text.lower():
-            after = next((m for tm, m in modes if tm >= tt - 0.5), st.mode)
-            fs.append({"reason": text.strip(), "action": after, "t_s": round(tt, 2)})
-    return {"final_mode": st.mode, "armed": bool(st.armed),
-            "landed": st.landed_state == 1, "landed_state": st.landed_state,
-            "failsafes": fs, "crash": st.crash_text or None,
-            "source": "the vehicle's own messages (HEARTBEAT, EXTENDED_SYS_STATE, STATUSTEXT)"}
-
-
-def with_allowance(scenario: Scenario, allowance_m: float) -> Scenario:
-    """The scenario to plan: ``vehicle.safety_distance_m`` + ``allowance_m``, the tracking
-    error measured for the vehicle (docs/px4.md), so that the clearance *as flown* keeps the
-    scenario's own safety distance. The flight is reported against the scenario as given."""
-    if not (isinstance(allowance_m, int | float) and 0.0 <= allowance_m <= 5.0
-            and math.isfinite(allowance_m)):
-        raise ScenarioError.at("", "--tracking-allowance-m", allowance_m, "must be in [0, 5]")
-    if allowance_m == 0.0:
-        return scenario
-    v = scenario.vehicle
-    return replace(scenario, vehicle=replace(v, safety_distance_m=v.safety_distance_m
-                                             + float(allowance_m)))
-
-
-def _drag_ff(args: argparse.Namespace, scenario: Scenario) -> float:
-    """The drag feed-forward (1/s): the scenario's ``vehicle.drag_per_mass_1_s`` when on.
-    ``auto``: on for a real autopilot (PX4's position controller has no drag model), off for
-    ``--sim`` (simlink's controller adds its own, ``simlink/control/gains.py``)."""
-    mode = getattr(args, "drag_ff", "auto")
-    on = mode == "on" or (mode == "auto" and not args.sim)
-    return float(scenario.vehicle.drag_per_mass_1_s) if on else 0.0
 
 
 def _say(quiet: bool) -> Any:
@@ -287,14 +173,6 @@ def _say(quiet: bool) -> Any:
         if not quiet:
             print(text, flush=True)
     return say
-
-
-def _sim_vehicle(scenario: Scenario, speed: float | None) -> Any:
-    """``--sim``: simlink in this process (mission's one use of simlink, imported only here so
-    that flying a real vehicle never loads the simulator)."""
-    from simlink.harness import inprocess
-
-    return inprocess.SimVehicle(scenario, speed)
 
 
 def summary(rep: dict[str, Any], flight_dir: Path) -> str:
@@ -339,3 +217,4 @@ def main(argv: list[str] | None = None) -> int:  # pragma: no cover - convenienc
 
 
 _ = FlightRecord  # re-exported for type hints in tests
+__all__ = ["observe_vehicle", "register", "run", "summary", "with_allowance"]

@@ -6,6 +6,8 @@ flown against the exact obstacle geometry, each POI's closest approach as flown,
 setpoint rate), ``trajectory.png`` (planned green, flown blue over the map, as the paper's
 Fig. 5) and ``states.png`` (attitude, velocities, positions, planned vs flown, as its Fig. 7,
 drawn by :func:`simlink.plots.figures.plot_states`). ``session.tlog`` is written by the link itself.
+:func:`write_flight` returns the typed :class:`mission.fly.report.FlightReport`; the figures are
+also returned as matplotlib Figures (:func:`trajectory_figure`, :func:`states_figure`).
 
 Frames: telemetry is the vehicle's local NED; it is mapped back into the scenario's ENU frame
 with the flight's offset (``record.offset_ned_m``) through :mod:`mission.core.frames`.
@@ -13,12 +15,11 @@ with the flight's offset (``record.offset_ned_m``) through :mod:`mission.core.fr
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,8 +27,12 @@ from mission.core.atomic import write_text_atomic
 from mission.core.frames import ned_to_enu, yaw_ned_to_enu
 from mission.core.geometry import clearance
 from mission.fly.offboard import FlightRecord, Outcome
+from mission.fly.report import FlightReport
 from mission.scenario.model import AIRFRAME_RADIUS_M, Scenario
 from mission.smooth.verify import densify
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 log = logging.getLogger(__name__)
 _FLOWN_COLOR = "#1f5fbf"
@@ -143,28 +148,27 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
 
 
 def write_flight(flight_dir: str | Path, record: FlightRecord, scenario: Scenario,
-                 trajectory: Any, *, figures: bool = True, **kw: Any) -> dict[str, Any]:
+                 trajectory: Any, *, figures: bool = True, **kw: Any) -> FlightReport:
     """Write ``flight.json`` and the figures into ``flight_dir``; return the report."""
     d = Path(flight_dir)
     d.mkdir(parents=True, exist_ok=True)
-    rep = build_report(record, scenario, trajectory, **kw)
+    rep = FlightReport.from_dict(build_report(record, scenario, trajectory, **kw))
     if figures:
         try:
             plot_trajectory(scenario, trajectory, record, d / "trajectory.png")
             plot_flight_states(trajectory, record, d / "states.png", scenario.name)
         except (ValueError, RuntimeError, OSError) as e:  # the numbers matter more
             log.warning("flight figures not written: %s", e)
-    write_text_atomic(d / "flight.json", json.dumps(rep, indent=2, allow_nan=False) + "\n")
+    write_text_atomic(d / "flight.json", rep.to_json())
     return rep
 
 
-def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
-                    path: Path) -> None:
-    """``trajectory.png``: the planned track (green) and the flown one (blue) over the map."""
+def trajectory_figure(scenario: Scenario, trajectory: Any, record: FlightRecord) -> Figure:
+    """The planned track (green) and the flown one (blue) over the map (``trajectory.png``)."""
     # lazy: matplotlib (about a second) only when a report is drawn, not with the CLI
     from matplotlib.lines import Line2D
 
-    from mission.plots.figures import _base, _finish, _legend_handles, png_bytes
+    from mission.plots.figures import _base, _finish, _legend_handles
 
     tr = flown_track(record)
     t = np.arange(0.0, trajectory.duration_s, 0.05)
@@ -177,26 +181,44 @@ def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
         ax.plot(fl[:, 0], fl[:, 1], color=_FLOWN_COLOR, lw=1.0, zorder=5)
     extra = [Line2D([], [], color=_PLANNED_COLOR, lw=2.2, label="planned"),
              Line2D([], [], color=_FLOWN_COLOR, lw=1.0, label="flown")]
+    return _finish(fig, ax, _legend_handles(scenario, extra))
+
+
+def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
+                    path: Path) -> None:
+    """Write :func:`trajectory_figure` to ``path`` (``trajectory.png``)."""
+    from mission.plots.figures import png_bytes
+
     tmp = Path(path).with_name(f".tmp-{Path(path).name}")
-    tmp.write_bytes(png_bytes(_finish(fig, ax, _legend_handles(scenario, extra))))
+    tmp.write_bytes(png_bytes(trajectory_figure(scenario, trajectory, record)))
     os.replace(tmp, path)
 
 
-def plot_flight_states(trajectory: Any, record: FlightRecord, path: Path, title: str) -> None:
-    """``states.png``: roll/pitch/yaw, velocities and positions, planned vs flown (Fig. 7)."""
-    from simlink.plots.figures import plot_states
+def states_figure(trajectory: Any, record: FlightRecord, title: str = "") -> Figure | None:
+    """Roll/pitch/yaw, velocities and positions, planned vs flown (the paper's Fig. 7;
+    ``states.png``); None with fewer than two telemetry samples."""
+    from simlink.plots.figures import states_figure as draw
     from simlink.vehicle.flight import FlightLog, Planned
 
     tr = flown_track(record)
     t = tr["t_s"]
     if len(t) < 2 or len(tr["att_t_s"]) < 2:
-        return
+        return None
     eul = np.column_stack([np.interp(t, tr["att_t_s"], np.unwrap(tr["euler_rad"][:, i]))
                            for i in range(3)])
     n = len(t)
     flown = FlightLog(t, tr["pos_enu_m"], tr["vel_enu_m_s"], eul, np.zeros((n, 3)),
                       np.zeros((n, 4)), tr["pos_enu_m"], np.ones(n, bool))
-    plot_states(flown, Planned.from_trajectory(trajectory, 20.0), path, title=title)
+    return draw(flown, Planned.from_trajectory(trajectory, 20.0), title=title)
+
+
+def plot_flight_states(trajectory: Any, record: FlightRecord, path: Path, title: str) -> None:
+    """Write :func:`states_figure` to ``path`` (``states.png``), if there is one."""
+    from simlink.plots.figures import save_states_png
+
+    fig = states_figure(trajectory, record, title)
+    if fig is not None:
+        save_states_png(fig, path)
 
 
 def flown_clearance(scenario: Scenario, pos_enu_m: np.ndarray) -> dict[str, Any]:

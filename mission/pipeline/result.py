@@ -69,3 +69,15 @@ class PlanResult:
     @property
     def total_time_s(self) -> float:
         return float(sum(self.stage_times_s.values()))
+
+    def __repr__(self) -> str:
+        """One line: the scenario, its POIs, path length, duration, clearance, verdict (the
+        stages' arrays are attributes, not part of the repr)."""
+        ver = self.verification
+        duration = (f"{float(self.trajectory.duration_s):.1f} s"
+                    if self.trajectory is not None else "untimed")
+        clearance = (f"{ver.min_clearance_m:.2f} m" if np.isfinite(ver.min_clearance_m)
+                     else "no obstacles")
+        return (f"PlanResult({self.scenario.name!r}, {len(self.scenario.pois)} POIs, "
+                f"path {ver.path_length_m:.1f} m, {duration}, min clearance {clearance}, "
+                f"{'verified' if ver.ok else 'NOT verified'})")

@@ -10,6 +10,7 @@ matplotlib (Agg, object API) is imported here only, never by the simulator.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +19,9 @@ from mission.core.frames import enu_to_ned, yaw_enu_to_ned
 from simlink.airframe.params import PAPER_QUAD, VehicleParams
 from simlink.control.position import thrust_to_attitude
 from simlink.vehicle.flight import FlightLog, Planned
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 _BLUE = "#1f5fbf"
 _RED = "#d62728"
@@ -40,9 +44,9 @@ def planned_roll_pitch(planned: Planned, params: VehicleParams = PAPER_QUAD
     return out
 
 
-def plot_states(flown: FlightLog, planned: Planned | None, path: str | Path,
-                title: str = "", params: VehicleParams = PAPER_QUAD) -> Path:
-    """Write the 3 x 3 states figure to ``path`` (PNG) and return it."""
+def states_figure(flown: FlightLog, planned: Planned | None, title: str = "",
+                  params: VehicleParams = PAPER_QUAD) -> Figure:
+    """The 3 x 3 states figure (a matplotlib Figure on the Agg canvas)."""
     # lazy: matplotlib (about a second) only when drawing, never with the simulator
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -74,9 +78,20 @@ def plot_states(flown: FlightLog, planned: Planned | None, path: str | Path,
     if title:
         fig.suptitle(title)
     fig.tight_layout()
+    return fig
+
+
+def save_states_png(fig: Figure, path: str | Path) -> Path:
+    """Write ``fig`` to ``path`` as PNG via a temporary sibling (no partial file); return it."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     tmp = p.with_name(f".{p.name}.tmp")
     fig.savefig(tmp, format="png")
     tmp.replace(p)
     return p
+
+
+def plot_states(flown: FlightLog, planned: Planned | None, path: str | Path,
+                title: str = "", params: VehicleParams = PAPER_QUAD) -> Path:
+    """Write :func:`states_figure` to ``path`` (PNG) and return it."""
+    return save_states_png(states_figure(flown, planned, title, params), path)

@@ -1,0 +1,254 @@
+"""One flight session: plan a scenario, fly it over MAVLink, write and return its report.
+
+:func:`fly` is the library face of ``mission fly`` (which calls the same functions): it plans
+the scenario (``mission.pipeline.run``), writes the plan's outputs into ``out``, connects to a
+vehicle (``connect=URL``, e.g. ``udpin:127.0.0.1:14540`` for PX4 SITL; by default simlink in
+this process, in lockstep with the setpoint stream), flies the trajectory in OFFBOARD
+(:mod:`mission.fly.offboard`) or the uploaded ``.plan`` in Mission mode
+(:mod:`mission.fly.missionfly`), writes ``out/flight/`` (:mod:`mission.fly.flyreport`) and
+returns the :class:`mission.fly.report.FlightReport`.
+
+Without ``connect`` the vehicle is simlink's in-process harness (``simlink.harness.inprocess``):
+mission's one use of simlink, imported only then, so that flying a real vehicle never loads the
+simulator. ``speed=None`` runs it in lockstep (as fast as the CPU allows, deterministic);
+``speed=N`` in a thread N times faster than real time.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from mission.core.atomic import check_replaceable
+from mission.core.errors import LinkError, MissionError, ScenarioError
+from mission.fly.flyreport import write_flight
+from mission.fly.missionfly import MissionFlight
+from mission.fly.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, VehicleClock
+from mission.fly.report import FlightReport
+from mission.fly.vehicle import TlogWriter, VehicleLink, open_connection
+from mission.fly.vehicleparams import read_params
+from mission.mavlink.link import parse_url
+from mission.pipeline.result import PlanResult, ProgressFn
+from mission.pipeline.run import DEFAULT_RATE_HZ, plan, write_outputs
+from mission.plots.figurejobs import FigureWorker
+from mission.scenario.model import Scenario
+
+log = logging.getLogger(__name__)
+DEFAULT_URL = "udpin:127.0.0.1:14540"
+MODES = ("offboard", "mission")
+
+FlightProgress = Callable[[dict[str, Any]], None]
+"""Called with each progress update of a flight (``info`` as ``mission.fly.offboard`` sends it:
+``phase``, ``t_s``, ``duration_s``, ``mode``, ``armed``, ``pos_ned_m``, ``offset_ned_m``)."""
+
+
+def fly(scenario: Scenario | str | Path, out: str | Path, *, connect: str | None = None,
+        speed: float | None = None, mode: str = "offboard", yaw: str = "travel",
+        rate_hz: float = 50.0, home_tolerance_m: float = 3.0, tracking_limit_m: float = 2.0,
+        battery_endurance_s: float = 1200.0, lead_s: float = 0.0, drag_ff: str = "auto",
+        tracking_allowance_m: float = 0.0, vehicle_params: str | Path | None = None,
+        progress: ProgressFn | None = None, on_flight: FlightProgress | None = None
+        ) -> FlightReport:
+    """Plan ``scenario`` and fly it; return the flight report (also in ``out/flight/``).
+
+    Parameters
+    ----------
+    scenario : a Scenario, or the path of a scenario JSON file.
+    out : the output directory: the plan's files, and ``flight/`` (flight.json,
+        trajectory.png, states.png, session.tlog).
+    connect : pymavlink URL of the vehicle; None flies simlink in this process.
+    speed : simulation speed x real time (simlink: None = lockstep; with ``connect``, a SITL
+        vehicle's speed factor, default 1).
+    mode : "offboard" (stream the trajectory) or "mission" (fly the uploaded .plan).
+    yaw, rate_hz, home_tolerance_m, tracking_limit_m, battery_endurance_s, lead_s, drag_ff,
+    tracking_allowance_m, vehicle_params : as the ``mission fly`` options of the same names.
+    progress : planning progress (``StageEvent``s); on_flight : flight progress updates.
+
+    Raises
+    ------
+    ScenarioError : a bad scenario or argument (before anything is planned or written).
+    PlanningError : no verified plan; LinkError : the vehicle did not answer.
+    """
+    sim = connect is None
+    params = check_target(connect=connect, speed=speed, mode=mode, sim=sim,
+                          vehicle_params=vehicle_params)
+    sc = scenario if isinstance(scenario, Scenario) else Scenario.from_file(scenario)
+    config = fly_config(sc, sim=sim, speed=speed, rate_hz=rate_hz,
+                        home_tolerance_m=home_tolerance_m, tracking_limit_m=tracking_limit_m,
+                        battery_endurance_s=battery_endurance_s, lead_s=lead_s, drag_ff=drag_ff)
+    result = plan_for_flight(sc, out, yaw=yaw, tracking_allowance_m=tracking_allowance_m,
+                             progress=progress)
+    _record, report = fly_plan(sc, result, out, config, connect=connect, speed=speed,
+                               mode=mode, vehicle_params=params, on_flight=on_flight)
+    return report
+
+
+def check_target(*, connect: str | None, speed: float | None, mode: str, sim: bool,
+                 vehicle_params: str | Path | None = None) -> list[Any]:
+    """Check where and how to fly before anything is planned; return the parameters to upload
+    (read from ``vehicle_params``, a QGroundControl .params file)."""
+    if speed is not None and not (0.05 <= speed <= 1000):
+        # slower than 1/20 real time looks like a stalled simulator (no step within 5 s)
+        raise ScenarioError.at("", "--speed", speed, "must be in [0.05, 1000]")
+    if mode not in MODES:
+        raise ScenarioError.at("", "--mode", mode, f"must be one of {', '.join(MODES)}")
+    if not sim:
+        parse_url(connect or DEFAULT_URL)  # a bad URL fails before anything is planned
+    return read_params(vehicle_params) if vehicle_params else []
+
+
+def fly_config(scenario: Scenario, *, sim: bool, speed: float | None, rate_hz: float = 50.0,
+               home_tolerance_m: float = 3.0, tracking_limit_m: float = 2.0,
+               battery_endurance_s: float = 1200.0, lead_s: float = 0.0,
+               drag_ff: str = "auto") -> FlyConfig:
+    """The flight's settings. ``drag_ff``: add the scenario's ``vehicle.drag_per_mass_1_s`` x
+    velocity to the acceleration feed-forward; ``auto`` is on for a real autopilot (PX4's
+    position controller has no drag model), off for simlink (its controller adds its own,
+    ``simlink/control/gains.py``)."""
+    on = drag_ff == "on" or (drag_ff == "auto" and not sim)
+    return FlyConfig(rate_hz=rate_hz, home_tolerance_m=home_tolerance_m,
+                     tracking_limit_m=tracking_limit_m,
+                     full_battery_endurance_s=battery_endurance_s, lead_s=lead_s,
+                     drag_ff_1_s=float(scenario.vehicle.drag_per_mass_1_s) if on else 0.0,
+                     trim_streams=not sim and (speed or 1.0) > 1.0)
+
+
+def plan_for_flight(scenario: Scenario, out: str | Path, *, yaw: str = "travel",
+                    tracking_allowance_m: float = 0.0, progress: ProgressFn | None = None
+                    ) -> PlanResult:
+    """Plan ``scenario`` (with the tracking allowance) and write its outputs into ``out``, the
+    figures drawn in a second process while the stages run."""
+    out = Path(out)
+    check_replaceable(out, "report.json")  # before planning, not after
+    with FigureWorker(DEFAULT_RATE_HZ) as figures:
+        result = plan(with_allowance(scenario, tracking_allowance_m), yaw=yaw,
+                      progress=progress, stages=figures)
+        if result.trajectory is None:
+            raise MissionError("this build has no timing stage: nothing to fly")
+        try:
+            write_outputs(result, out, figures=True, figure_worker=figures)
+        except OSError as e:
+            raise MissionError(f"--out {str(out)!r}: cannot write the outputs: {e}") from e
+    return result
+
+
+def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: FlyConfig, *,
+             connect: str | None = None, speed: float | None = None, mode: str = "offboard",
+             vehicle_params: Sequence[Any] = (), on_flight: FlightProgress | None = None
+             ) -> tuple[FlightRecord, FlightReport]:
+    """Fly the planned ``result`` (of ``scenario``, which the flight is judged against) and
+    write ``out/flight/``; return the client's record and the report. On any error nothing
+    half-written stays in a ``flight/`` this call created."""
+    out = Path(out)
+    traj = result.trajectory
+    sim = _sim_vehicle(scenario, speed) if connect is None else None
+    url = sim.url if sim else connect
+    clock = sim.clock if sim else VehicleClock(speed or 1.0)
+    progress = _chain(sim.observe if sim else None, on_flight)
+    flight_dir = out / "flight"
+    fresh_dir = not flight_dir.exists()
+    flight_dir.mkdir(parents=True, exist_ok=True)
+    tlog = TlogWriter(flight_dir / "session.tlog")
+    conn = None
+    t_wall = time.perf_counter()
+    try:
+        conn = open_connection(url)
+        link = VehicleLink(conn, tlog=tlog, clock=clock)
+        if mode == "mission":
+            record = MissionFlight(link, scenario, traj, result, clock, config, progress).run()
+        else:
+            flight = OffboardFlight(link, scenario, traj, clock, config, progress)
+            flight.vehicle_params = list(vehicle_params)
+            record = flight.run()
+        if sim is None:
+            facts = observe_vehicle(link, clock, record, config)
+        else:
+            if record.outcome is Outcome.ABORTED and record.reason.startswith("link lost"):
+                sim.settle()  # watch the vehicle's own failsafe play out
+            facts = sim.facts()
+            if facts["crash"] is not None and record.outcome is not Outcome.CRASHED:
+                record = replace(record, outcome=Outcome.CRASHED,
+                                 reason=f"crash: {facts['crash']['what']}")
+    except BaseException as e:
+        tlog.close(keep=False)
+        if fresh_dir:
+            with contextlib.suppress(OSError):
+                flight_dir.rmdir()  # nothing half-written stays behind
+        if isinstance(e, LinkError) and sim is None:
+            raise LinkError(f"{e} ({url}; no vehicle? --sim flies the built-in simulator)"
+                            ) from e
+        raise
+    finally:
+        if conn is not None:
+            conn.close()
+        if sim is not None:
+            sim.close()
+    tlog.close()
+    report = write_flight(flight_dir, record, scenario, traj, sim_facts=facts,
+                          wall_time_s=time.perf_counter() - t_wall, mode=mode)
+    return record, report
+
+
+def observe_vehicle(link: VehicleLink, clock: Any, record: FlightRecord, config: FlyConfig
+                    ) -> dict[str, Any]:
+    """What the vehicle did afterwards, from its own messages. After an abort that handed the
+    vehicle to its failsafe (it left OFFBOARD, or the stream stopped) watch it, bounded, until
+    it reports itself landed and disarmed; never after Ctrl-C (Hold waits for the pilot)."""
+    st = link.state
+    failsafe = record.outcome is Outcome.ABORTED and "left OFFBOARD" in record.reason
+    t = clock.now_s()
+    end = t + config.land_timeout_s + 30.0
+    while failsafe and t < end and (st.armed or st.landed_state not in (0, None, 1)):
+        if not link.alive(t, config.link_timeout_s):
+            break
+        clock.sleep_until(t + 0.2)
+        t = clock.now_s()
+        link.pump(t)
+    modes = list(st.mode_changes)
+    fs = []
+    for tt, _sev, text in st.texts:
+        if "failsafe" in text.lower() or "signal lost" in text.lower():
+            after = next((m for tm, m in modes if tm >= tt - 0.5), st.mode)
+            fs.append({"reason": text.strip(), "action": after, "t_s": round(tt, 2)})
+    return {"final_mode": st.mode, "armed": bool(st.armed),
+            "landed": st.landed_state == 1, "landed_state": st.landed_state,
+            "failsafes": fs, "crash": st.crash_text or None,
+            "source": "the vehicle's own messages (HEARTBEAT, EXTENDED_SYS_STATE, STATUSTEXT)"}
+
+
+def with_allowance(scenario: Scenario, allowance_m: float) -> Scenario:
+    """The scenario to plan: ``vehicle.safety_distance_m`` + ``allowance_m``, the tracking
+    error measured for the vehicle (docs/px4.md), so that the clearance *as flown* keeps the
+    scenario's own safety distance. The flight is reported against the scenario as given."""
+    if not (isinstance(allowance_m, int | float) and 0.0 <= allowance_m <= 5.0
+            and math.isfinite(allowance_m)):
+        raise ScenarioError.at("", "--tracking-allowance-m", allowance_m, "must be in [0, 5]")
+    if allowance_m == 0.0:
+        return scenario
+    v = scenario.vehicle
+    return replace(scenario, vehicle=replace(v, safety_distance_m=v.safety_distance_m
+                                             + float(allowance_m)))
+
+
+def _chain(*fns: FlightProgress | None) -> FlightProgress | None:
+    live = [f for f in fns if f is not None]
+    if not live:
+        return None
+
+    def progress(info: dict[str, Any]) -> None:
+        for f in live:
+            f(info)
+    return progress
+
+
+def _sim_vehicle(scenario: Scenario, speed: float | None) -> Any:
+    """simlink in this process (imported only here: a real vehicle never loads simlink)."""
+    from simlink.harness import inprocess
+
+    return inprocess.SimVehicle(scenario, speed)
