@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import importlib
 import logging
-TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing at startup
 
-__version__ = "0.1.0"
+from mission.core.version import __version__
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing at startup
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
@@ -31,7 +32,7 @@ _API = {
     "write_outputs": "mission.pipeline.run",
     "PlanResult": "mission.pipeline.result",
     "StageEvent": "mission.pipeline.result",
-    "fly": "mission.fly.session",
+    "fly": "mission.fly",  # the folder, callable: mission.fly(...) is mission.fly.session.fly
     "FlightReport": "mission.fly.report",
     "MissionError": "mission.core.errors",
     "ScenarioError": "mission.core.errors",
@@ -40,11 +41,18 @@ _API = {
     "LinkError": "mission.core.errors",
 }
 
-__all__ = sorted(_API)
+__all__ = ["FlightReport", "LinkError", "MissionError", "OutputError", "PlanResult",
+           "PlanningError", "Scenario", "ScenarioError", "StageEvent", "__version__", "fly",
+           "plan", "write_outputs"]
 
 if TYPE_CHECKING:
-    from mission.core.errors import (LinkError, MissionError, OutputError, PlanningError,
-                                     ScenarioError)
+    from mission.core.errors import (
+        LinkError,
+        MissionError,
+        OutputError,
+        PlanningError,
+        ScenarioError,
+    )
     from mission.fly.report import FlightReport
     from mission.fly.session import fly
     from mission.pipeline.result import PlanResult, StageEvent
@@ -56,7 +64,8 @@ def __getattr__(name: str) -> object:
     module = _API.get(name)
     if module is None:
         raise AttributeError(f"module 'mission' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
+    value = (importlib.import_module(module) if name == "fly"
+             else getattr(importlib.import_module(module), name))
     globals()[name] = value  # the next access is a plain attribute
     return value
 

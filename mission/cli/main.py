@@ -19,7 +19,7 @@ def build_parser():  # -> argparse.ArgumentParser (imported lazily)
     import argparse
     import importlib
 
-    from mission import __version__
+    from mission.core.version import __version__
 
     parser = argparse.ArgumentParser(
         prog="mission",

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from mission import __version__
+from mission.core.version import __version__
 from mission.pipeline.result import PlanResult
 from mission.scenario.model import AIRFRAME_RADIUS_M
 

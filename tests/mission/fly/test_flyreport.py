@@ -12,9 +12,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mission.core.errors import MissionError
 from mission.core.frames import enu_to_ned
-from mission.fly.flyreport import build_report, write_flight
+from mission.fly.flyreport import build_report, states_figure, trajectory_figure, write_flight
 from mission.fly.offboard import FlightRecord, Outcome, SetpointTiming
+from mission.fly.report import FlightReport
 from mission.fly.vehicle import VehicleLink
 from mission.scenario.model import Scenario
 from mission.timing.trajectory import build_table
@@ -101,7 +103,7 @@ def test_an_empty_record_is_json_safe(tmp_path):
     rep = write_flight(tmp_path / "flight", rec, SMALL, traj)
     back = json.loads((tmp_path / "flight" / "flight.json").read_text())
     assert back["outcome"] == "aborted" and back["tracking"]["rmse_m"] is None
-    assert back["coverage"]["covered"] == 0 and rep == back
+    assert back["coverage"]["covered"] == 0 and rep.to_dict() == back
 
 
 def test_figures_are_written(tmp_path):
@@ -109,3 +111,59 @@ def test_figures_are_written(tmp_path):
     write_flight(tmp_path / "f", _record(traj, (0.2, 0.0, 0.0)), SMALL, traj)
     for name in ("flight.json", "trajectory.png", "states.png"):
         assert (tmp_path / "f" / name).stat().st_size > 1000
+
+
+def test_the_report_is_typed_and_reads_back_as_written(tmp_path):
+    traj = _line((2.0, 2.0, 5.0), (2.0, 12.0, 5.0))
+    rep = write_flight(tmp_path / "f", _record(traj, (0.2, 0.0, 0.0)), SMALL, traj,
+                       figures=False, wall_time_s=1.5)
+    assert isinstance(rep, FlightReport)
+    assert rep.outcome == "completed" and rep.completed and rep.mode == "offboard"
+    assert rep.tracking_rmse_m == pytest.approx(0.2, abs=1e-3)
+    assert rep.wall_time_s == 1.5 and rep.vehicle_after is None
+    text = (tmp_path / "f" / "flight.json").read_text()
+    assert text == rep.to_json()
+    back = FlightReport.read(tmp_path / "f" / "flight.json")
+    assert back == rep and back.to_dict() == json.loads(text)
+    # the optional sections absent from the file stay absent; the required ones are there
+    assert "vehicle_after" not in json.loads(text) and "arm_attempts" not in json.loads(text)
+    assert json.loads(text)["touchdown_from_t_s"] is None
+    # to_dict is a copy: changing it leaves the report alone
+    d = rep.to_dict()
+    d["coverage"]["covered"] = 99
+    assert rep.coverage["covered"] != 99
+    assert "FlightReport('small-yard', offboard, completed" in repr(rep)
+    assert len(repr(rep)) < 250
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    (lambda d: d.pop("coverage"), "missing field 'coverage'"),
+    (lambda d: d.update(coverge={}), "unknown field 'coverge'"),
+])
+def test_a_malformed_report_names_the_field(tmp_path, change, message):
+    traj = _line((2.0, 2.0, 5.0), (2.0, 12.0, 5.0))
+    data = build_report(_record(traj), SMALL, traj)
+    change(data)
+    (tmp_path / "flight.json").write_text(json.dumps(data))
+    with pytest.raises(MissionError, match=message):
+        FlightReport.read(tmp_path / "flight.json")
+    (tmp_path / "bad.json").write_text("[1, 2]")
+    with pytest.raises(MissionError, match="expected a JSON object"):
+        FlightReport.read(tmp_path / "bad.json")
+
+
+def test_the_flight_figures_are_matplotlib_figures():
+    from matplotlib.figure import Figure
+
+    traj = _line((2.0, 2.0, 5.0), (2.0, 12.0, 5.0))
+    rec = _record(traj, (0.2, 0.0, 0.0))
+    fig = trajectory_figure(SMALL, traj, rec)
+    assert isinstance(fig, Figure)
+    flown = [ln for ax in fig.axes for ln in ax.get_lines() if ln.get_color() == "#1f5fbf"]
+    assert len(flown) == 1 and np.allclose(flown[0].get_xdata()[:3], 2.2)
+    states = states_figure(traj, rec, "t")
+    assert isinstance(states, Figure) and len(states.axes) == 9
+    assert states._suptitle.get_text() == "t"
+    empty = FlightRecord(Outcome.ABORTED, "link lost", traj.duration_s, None, None,
+                         SetpointTiming(), VehicleLink(_Conn()), np.zeros(3), [], "HOLD")
+    assert states_figure(traj, empty) is None
