@@ -5,6 +5,8 @@ vehicle (``--connect URL``, default ``udpin:127.0.0.1:14540``, PX4 SITL's API li
 the built-in simlink vehicle on a free loopback port), flies the trajectory in OFFBOARD
 (:mod:`mission.fly.offboard`) or the uploaded ``.plan`` in Mission mode
 (:mod:`mission.fly.missionfly`), and writes ``DIR/flight/`` (:mod:`mission.fly.flyreport`).
+The work is :mod:`mission.fly.session` (``mission.fly()`` in Python); this module adds the
+terminal: the stage line, the live flight line and the summary.
 
 ``--sim`` runs simlink in this process: by default in lockstep with the setpoint stream (each
 setpoint is sent, then the simulator advances exactly to the next deadline: as fast as the CPU
@@ -91,9 +93,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 class _Progress:
     """One live line on a terminal: phase, time flown / planned, POIs covered, off-path."""
 
-    def __init__(self, scenario: Scenario, trajectory: Any, stream: TextIO,
-                 observer: Any = None):
-        self.line, self.observer = LiveLine(stream), observer
+    def __init__(self, scenario: Scenario, trajectory: Any, stream: TextIO):
+        self.line = LiveLine(stream)
         self.poi_xy = np.asarray(scenario.poi_xy_m, dtype=float).reshape(-1, 2)
         self.radii = np.asarray(scenario.poi_radii_m, dtype=float)
         self.covered = np.zeros(len(self.poi_xy), dtype=bool)
@@ -101,8 +102,6 @@ class _Progress:
         self.path_enu = np.asarray(trajectory.sample_many(t).pos_enu_m, dtype=float)
 
     def __call__(self, info: dict[str, Any]) -> None:
-        if self.observer is not None:
-            self.observer(info)
         pos = info.get("pos_ned_m")
         off_path = math.nan
         if pos is not None:

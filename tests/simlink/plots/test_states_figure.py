@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from simlink.plots.figures import planned_roll_pitch, plot_states
+from simlink.plots.figures import planned_roll_pitch, plot_states, states_figure
 from simlink.vehicle.flight import Planned, fly_trajectory
 from simlink.vehicle.sim import Simulation
 from simlink.vehicle.trajectories import hops
@@ -34,3 +34,17 @@ def test_plot_states_writes_a_png(tmp_path):
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20000
     plot_states(r.log, None, tmp_path / "flown_only.png")
     assert (tmp_path / "flown_only.png").exists()
+
+
+def test_states_figure_is_a_figure_of_planned_and_flown():
+    from matplotlib.figure import Figure
+
+    tr = hops([(0, 0, 0), (0, 0, 3), (4, 2, 3), (4, 2, 0)], [2.5, 3.0, 3.0])
+    r = fly_trajectory(Simulation(), tr)
+    fig = states_figure(r.log, r.planned, title="hops")
+    assert isinstance(fig, Figure) and len(fig.axes) == 9
+    z_up = fig.axes[8]  # bottom right: z up against time, planned then flown
+    planned, flown = z_up.get_lines()
+    assert np.allclose(planned.get_ydata(), r.planned.pos_enu_m[:, 2])
+    assert np.allclose(flown.get_ydata(), r.log.pos_enu_m[:, 2])
+    assert len(states_figure(r.log, None).axes[0].get_lines()) == 1  # flown only
