@@ -33,7 +33,13 @@ from mission.cli.terminal import LiveLine
 from mission.core.frames import ned_to_enu
 from mission.fly import session
 from mission.fly.offboard import FlightRecord, Outcome
-from mission.fly.session import observe_vehicle, with_allowance
+from mission.fly.session import (
+    PX4_TILT_ALLOWANCE_DEG,
+    PX4_TRACKING_ALLOWANCE_M,
+    observe_vehicle,
+    with_allowance,
+    with_tilt_allowance,
+)
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
@@ -78,10 +84,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="add the scenario's drag allowance (vehicle.drag_per_mass_1_s x velocity)"
                         " to the acceleration feed-forward; auto: on with --connect (PX4 does not "
                         "model drag), off with --sim (simlink's controller does)")
-    p.add_argument("--tracking-allowance-m", type=float, default=0.0, metavar="M",
+    p.add_argument("--tracking-allowance-m", default="auto", metavar="M",
                    help="plan with vehicle.safety_distance_m + M: the vehicle's measured "
                         "tracking error, so the clearance as flown keeps the safety distance "
-                        "(default 0; PX4 SIH: docs/px4.md)")
+                        f"(auto: {PX4_TRACKING_ALLOWANCE_M:g} with --connect, measured on PX4 "
+                        "SIH, docs/px4.md; 0 with --sim)")
+    p.add_argument("--tilt-allowance-deg", default="auto", metavar="DEG",
+                   help="plan with vehicle.max_tilt_deg - DEG: the tilt the vehicle's own "
+                        "feedback adds to the plan's (auto: "
+                        f"{PX4_TILT_ALLOWANCE_DEG:g} with --connect, measured on PX4 SIH, "
+                        "docs/px4.md; 0 with --sim)")
     p.add_argument("--vehicle-params", metavar="FILE", default=None,
                    help="upload these autopilot parameters (QGroundControl .params file, e.g. "
                         "vehicles/px4-sih-paper-quad.params) before arming")
@@ -138,19 +150,26 @@ def run(args: argparse.Namespace) -> int:
         home_tolerance_m=args.home_tolerance_m, tracking_limit_m=args.tracking_limit_m,
         battery_endurance_s=args.battery_endurance_s, lead_s=getattr(args, "lead_s", 0.0),
         drag_ff=getattr(args, "drag_ff", "auto"))
+    planned = session.planned_scenario(  # bad allowances fail before planning
+        scenario, sim=args.sim,
+        tracking_allowance_m=getattr(args, "tracking_allowance_m", 0.0),
+        tilt_allowance_deg=getattr(args, "tilt_allowance_deg", 0.0))
     out = Path(args.out)
     t_plan = time.perf_counter()
     live = StageLine(sys.stderr, enabled=not args.quiet)
     try:
-        result = session.plan_for_flight(
-            scenario, out, yaw=args.yaw,
-            tracking_allowance_m=getattr(args, "tracking_allowance_m", 0.0), progress=live)
+        result = session.plan_for_flight(planned, out, yaw=args.yaw, progress=live)
     finally:
         live.clear()
     traj = result.trajectory
     say(f"{scenario.name}: {len(scenario.pois)} POIs, {len(scenario.obstacles)} obstacles -> "
         f"verified plan of {traj.duration_s:.1f} s in {time.perf_counter() - t_plan:.1f} s "
         f"(files in {out})")
+    if planned is not scenario:  # the allowances for the vehicle
+        say(f"  planned for safety distance {planned.vehicle.safety_distance_m:g} m and tilt "
+            f"{planned.vehicle.max_tilt_deg:g} deg (scenario: "
+            f"{scenario.vehicle.safety_distance_m:g} m, {scenario.vehicle.max_tilt_deg:g} deg; "
+            "--tracking-allowance-m, --tilt-allowance-deg)")
 
     connect = None if args.sim else (args.connect or session.DEFAULT_URL)
     where = ("built-in simulator, " + ("lockstep" if args.speed is None else
@@ -216,4 +235,5 @@ def main(argv: list[str] | None = None) -> int:  # pragma: no cover - convenienc
 
 
 _ = FlightRecord  # re-exported for type hints in tests
-__all__ = ["observe_vehicle", "register", "run", "summary", "with_allowance"]
+__all__ = ["PX4_TILT_ALLOWANCE_DEG", "PX4_TRACKING_ALLOWANCE_M", "observe_vehicle", "register",
+           "run", "summary", "with_allowance", "with_tilt_allowance"]

@@ -52,7 +52,8 @@ def fly(scenario: Scenario | str | Path, out: str | Path, *, connect: str | None
         speed: float | None = None, mode: str = "offboard", yaw: str = "travel",
         rate_hz: float = 50.0, home_tolerance_m: float = 3.0, tracking_limit_m: float = 2.0,
         battery_endurance_s: float = 1200.0, lead_s: float = 0.0, drag_ff: str = "auto",
-        tracking_allowance_m: float = 0.0, vehicle_params: str | Path | None = None,
+        tracking_allowance_m: float | str = "auto", tilt_allowance_deg: float | str = "auto",
+        vehicle_params: str | Path | None = None,
         progress: ProgressFn | None = None, on_flight: FlightProgress | None = None
         ) -> FlightReport:
     """Plan ``scenario`` and fly it; return the flight report (also in ``out/flight/``).
@@ -67,7 +68,9 @@ def fly(scenario: Scenario | str | Path, out: str | Path, *, connect: str | None
         vehicle's speed factor, default 1).
     mode : "offboard" (stream the trajectory) or "mission" (fly the uploaded .plan).
     yaw, rate_hz, home_tolerance_m, tracking_limit_m, battery_endurance_s, lead_s, drag_ff,
-    tracking_allowance_m, vehicle_params : as the ``mission fly`` options of the same names.
+    tracking_allowance_m, tilt_allowance_deg, vehicle_params : as the ``mission fly`` options of
+        the same names (the allowances: ``"auto"`` plans for PX4 with ``connect``, as given for
+        simlink; :func:`planned_scenario`).
     progress : planning progress (``StageEvent``s); on_flight : flight progress updates.
 
     Raises
@@ -82,8 +85,9 @@ def fly(scenario: Scenario | str | Path, out: str | Path, *, connect: str | None
     config = fly_config(sc, sim=sim, speed=speed, rate_hz=rate_hz,
                         home_tolerance_m=home_tolerance_m, tracking_limit_m=tracking_limit_m,
                         battery_endurance_s=battery_endurance_s, lead_s=lead_s, drag_ff=drag_ff)
-    result = plan_for_flight(sc, out, yaw=yaw, tracking_allowance_m=tracking_allowance_m,
-                             progress=progress)
+    planned = planned_scenario(sc, sim=sim, tracking_allowance_m=tracking_allowance_m,
+                               tilt_allowance_deg=tilt_allowance_deg)
+    result = plan_for_flight(planned, out, yaw=yaw, progress=progress)
     _record, report = fly_plan(sc, result, out, config, connect=connect, speed=speed,
                                mode=mode, vehicle_params=params, on_flight=on_flight)
     return report
@@ -119,16 +123,15 @@ def fly_config(scenario: Scenario, *, sim: bool, speed: float | None, rate_hz: f
                      trim_streams=not sim and (speed or 1.0) > 1.0)
 
 
-def plan_for_flight(scenario: Scenario, out: str | Path, *, yaw: str = "travel",
-                    tracking_allowance_m: float = 0.0, progress: ProgressFn | None = None
-                    ) -> PlanResult:
-    """Plan ``scenario`` (with the tracking allowance) and write its outputs into ``out``, the
-    figures drawn in a second process while the stages run."""
+def plan_for_flight(planned: Scenario, out: str | Path, *, yaw: str = "travel",
+                    progress: ProgressFn | None = None) -> PlanResult:
+    """Plan ``planned`` (the scenario with the vehicle's allowances, :func:`planned_scenario`)
+    and write its outputs into ``out``, the figures drawn in a second process while the stages
+    run."""
     out = Path(out)
     check_replaceable(out, "report.json")  # before planning, not after
     with FigureWorker(DEFAULT_RATE_HZ) as figures:
-        result = plan(with_allowance(scenario, tracking_allowance_m), yaw=yaw,
-                      progress=progress, stages=figures)
+        result = plan(planned, yaw=yaw, progress=progress, stages=figures)
         if result.trajectory is None:
             raise MissionError("this build has no timing stage: nothing to fly")
         try:
@@ -161,11 +164,11 @@ def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: Fl
         conn = open_connection(url)
         link = VehicleLink(conn, tlog=tlog, clock=clock)
         if mode == "mission":
-            record = MissionFlight(link, scenario, traj, result, clock, config, progress).run()
+            flight = MissionFlight(link, scenario, traj, result, clock, config, progress)
         else:
             flight = OffboardFlight(link, scenario, traj, clock, config, progress)
-            flight.vehicle_params = list(vehicle_params)
-            record = flight.run()
+        flight.vehicle_params = list(vehicle_params)  # uploaded before arming, in either mode
+        record = flight.run()
         if sim is None:
             facts = observe_vehicle(link, clock, record, config)
         else:
@@ -222,18 +225,87 @@ def observe_vehicle(link: VehicleLink, clock: Any, record: FlightRecord, config:
             "source": "the vehicle's own messages (HEARTBEAT, EXTENDED_SYS_STATE, STATUSTEXT)"}
 
 
+PX4_TRACKING_ALLOWANCE_M = 0.5
+"""``tracking_allowance_m="auto"`` on a real autopilot [m]: PX4 SITL (SIH, paper airframe) flew
+up to 0.65 m off the straight legs in Mission mode and 1.0-1.6 m max off the timed trajectory in
+OFFBOARD where the plan kept 1.07-1.2 m; planned 0.5 m wider, the substation's flown clearance
+was >= 1.2 m in Mission mode (target: safety 1 m - 0.3 m), docs/px4.md."""
+
+PX4_TILT_ALLOWANCE_DEG = 3.0
+"""``tilt_allowance_deg="auto"`` on a real autopilot [deg]: PX4 SITL (SIH, paper airframe, 2
+flights each) flew the substation planned for 17 deg at 19.7-21.3 deg, for 15 at 20.0-20.1, for
+14 at 18.2-18.7, for 12 at 14.8-15.0 (small: 18.3-21.6 at 17, 17.7-18.8 at 14): its feedback on
+0.4-0.5 m of tracking error adds 3-5 deg to what the plan asks; 14 deg costs +5-6 % flight
+time (docs/px4.md)."""
+
+MIN_PLANNED_TILT_DEG = 5.0
+"""Least tilt budget a tilt allowance may leave [deg]."""
+
+COVERAGE_MARGIN_MAX = 0.6
+"""Most ``planner.coverage_margin`` an allowance raises it to (aim within 40 % of a radius)."""
+
+
+def planned_scenario(scenario: Scenario, *, sim: bool,
+                     tracking_allowance_m: float | str = "auto",
+                     tilt_allowance_deg: float | str = "auto") -> Scenario:
+    """The scenario to plan for this vehicle: ``scenario`` with the tracking and tilt
+    allowances (``"auto"``: PX4's measured values for a real autopilot, 0 for simlink, which
+    tracks within 0.07 m). A bad allowance is a ScenarioError naming the option."""
+    tracking = _allowance_value("--tracking-allowance-m", tracking_allowance_m,
+                                0.0 if sim else PX4_TRACKING_ALLOWANCE_M, "a number in [0, 5]")
+    tilt = _allowance_value("--tilt-allowance-deg", tilt_allowance_deg,
+                            0.0 if sim else PX4_TILT_ALLOWANCE_DEG, "a number >= 0")
+    return with_tilt_allowance(with_allowance(scenario, tracking), tilt)
+
+
+def _allowance_value(option: str, value: float | str, auto: float, expected: str) -> float:
+    if value == "auto":
+        return auto
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ScenarioError.at("", option, value, f"must be {expected} or 'auto'") from None
+
+
 def with_allowance(scenario: Scenario, allowance_m: float) -> Scenario:
     """The scenario to plan: ``vehicle.safety_distance_m`` + ``allowance_m``, the tracking
     error measured for the vehicle (docs/px4.md), so that the clearance *as flown* keeps the
-    scenario's own safety distance. The flight is reported against the scenario as given."""
+    scenario's own safety distance; and each POI aimed at ``allowance_m`` deeper inside its disc
+    (``planner.coverage_margin`` + allowance / the smallest ``radius_m``, at most
+    ``COVERAGE_MARGIN_MAX``), so a track off by the allowance still passes - and a Mission-mode
+    photo is still taken - inside it (PX4 SITL, substation, allowance 0.5 m without this: one
+    photo 3.06 m from a 3 m POI planned at 2.4 m). The flight is reported against the scenario
+    as given."""
     if not (isinstance(allowance_m, int | float) and 0.0 <= allowance_m <= 5.0
             and math.isfinite(allowance_m)):
         raise ScenarioError.at("", "--tracking-allowance-m", allowance_m, "must be in [0, 5]")
     if allowance_m == 0.0:
         return scenario
+    v, pl = scenario.vehicle, scenario.planner
+    r_min = min((p.radius_m for p in scenario.pois), default=math.inf)
+    margin = min(COVERAGE_MARGIN_MAX, max(pl.coverage_margin,
+                                          pl.coverage_margin + float(allowance_m) / r_min))
+    return replace(scenario,
+                   vehicle=replace(v, safety_distance_m=v.safety_distance_m + float(allowance_m)),
+                   planner=replace(pl, coverage_margin=margin))
+
+
+def with_tilt_allowance(scenario: Scenario, allowance_deg: float) -> Scenario:
+    """The scenario to plan: ``vehicle.max_tilt_deg`` - ``allowance_deg``, the tilt the
+    vehicle's own feedback adds to the plan's (docs/px4.md), so that the tilt *as flown* stays
+    within the scenario's. ScenarioError if that leaves less than ``MIN_PLANNED_TILT_DEG``."""
+    if not (isinstance(allowance_deg, int | float) and math.isfinite(allowance_deg)
+            and allowance_deg >= 0.0):
+        raise ScenarioError.at("", "--tilt-allowance-deg", allowance_deg, "must be >= 0")
+    if allowance_deg == 0.0:
+        return scenario
     v = scenario.vehicle
-    return replace(scenario, vehicle=replace(v, safety_distance_m=v.safety_distance_m
-                                             + float(allowance_m)))
+    planned = v.max_tilt_deg - float(allowance_deg)
+    if planned < MIN_PLANNED_TILT_DEG:
+        raise ScenarioError.at("", "--tilt-allowance-deg", allowance_deg,
+                               f"leaves {planned:g} deg of vehicle.max_tilt_deg = "
+                               f"{v.max_tilt_deg:g}; at least {MIN_PLANNED_TILT_DEG:g} needed")
+    return replace(scenario, vehicle=replace(v, max_tilt_deg=planned))
 
 
 def _chain(*fns: FlightProgress | None) -> FlightProgress | None:
