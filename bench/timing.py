@@ -29,29 +29,12 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED = 2026
-
-
-def nearest_neighbour_legs(sc: Any) -> SimpleNamespace:
-    """A quick stand-in for the ordering stage: greedy order, geodesic legs."""
-    from mission.world.geodesic import shortest_paths
-
-    pts = np.vstack([sc.start_m, sc.poi_xy_m, sc.end_m])
-    ps = shortest_paths(sc, pts)
-    order, left = [0], set(range(1, len(pts) - 1))
-    while left:
-        nxt = min(left, key=lambda k: ps.dist_m[order[-1], k])
-        order.append(nxt)
-        left.remove(nxt)
-    order.append(len(pts) - 1)
-    return SimpleNamespace(legs=[ps.path(a, b) for a, b in zip(order[:-1], order[1:],
-                                                                strict=True)])
 
 
 def jerk_peaks_per_s(csv: Path) -> float:
@@ -68,12 +51,13 @@ def jerk_peaks_per_s(csv: Path) -> float:
 def measure(sc: Any, label: str, yaw_modes: list[str], methods: tuple[str, ...] = ("chain",)
             ) -> list[dict[str, Any]]:
     from mission.core.errors import PlanningError
+    from mission.ordering.greedy import nearest_neighbour_route
     from mission.smooth.optimize import optimize_path
     from mission.timing.jerk_limited import TimingConfig, time_flight
     from mission.timing.timecheck import check_trajectory_csv
     from mission.world.worldmap import WorldMap
 
-    smooth = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_legs(sc))
+    smooth = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_route(sc))
     rows = []
     lim = sc.vehicle
     for yaw, method in [(y, m) for y in yaw_modes for m in methods]:

@@ -15,6 +15,7 @@ from scipy.optimize._numdiff import approx_derivative
 from mission.core.errors import MissionError, PlanningError
 from mission.core.geometry import clearance
 from mission.ordering import order_pois
+from mission.ordering.greedy import nearest_neighbour_route
 from mission.scenario.model import Scenario
 from mission.scenario.sitegen import random_site
 from mission.smooth.bspline import BSpline
@@ -27,26 +28,9 @@ from mission.smooth.residuals import (
     speed_target,
 )
 from mission.smooth.verify import densify, verify_path
-from mission.world.geodesic import shortest_paths
 from mission.world.worldmap import WorldMap
 
 MISSIONS = Path(__file__).resolve().parents[3] / "missions"
-
-
-def nearest_neighbour_order(sc: Scenario) -> SimpleNamespace:
-    """A simple ordering: greedy order, geodesic legs start -> POIs -> end (fast, deterministic)."""
-    pts = np.vstack([sc.start_m, sc.poi_xy_m, sc.end_m])
-    paths = shortest_paths(sc, pts)
-    n = len(sc.pois)
-    left, cur, order = list(range(1, n + 1)), 0, []
-    while left:
-        nxt = min(left, key=lambda k: paths.dist_m[cur, k])
-        order.append(nxt)
-        left.remove(nxt)
-        cur = nxt
-    seq = [0, *order, n + 1]
-    legs = [paths.path(a, b) for a, b in zip(seq[:-1], seq[1:], strict=True)]
-    return SimpleNamespace(legs=legs, poi_index_order=np.array(order) - 1)
 
 
 def _scenario(obstacles, pois, planner=None, safety=1.0) -> Scenario:
@@ -115,7 +99,7 @@ def test_out_and_back_leg_has_no_near_cusp():
     # turns round on a radius the timing stage can fly.
     sc = _scenario([], [{"id": "far", "x_m": 30, "y_m": 12, "radius_m": 0.5}])
     sc = dataclasses.replace(sc, end_m=(4.0, 10.0))
-    result = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_order(sc))
+    result = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_route(sc))
     _assert_really_good(sc, result)
     kappa_max, speed_min = _max_curvature_and_min_speed(result.spline)
     assert kappa_max < 10.0
@@ -147,7 +131,7 @@ def test_initial_guess_follows_the_legs_around_obstacles():
     sc = _scenario([{"id": "W", "type": "polygon", "vertices_m": [[18, 2], [22, 2], [22, 18],
                                                                   [18, 18]]}],
                    [{"id": "P1", "x_m": 30, "y_m": 10}])
-    order = nearest_neighbour_order(sc)
+    order = nearest_neighbour_route(sc)
     spline = initial_spline(sc, order.legs)
     legs = np.vstack(order.legs)
     # every control point lies on the obstacle-aware legs (none on the straight line through W)
@@ -244,7 +228,7 @@ def test_bundled_scenarios_are_covered_with_clearance(name):
 @given(st.integers(min_value=3, max_value=6), st.integers(min_value=0, max_value=10_000))
 def test_every_path_reported_good_really_is(n_pois, seed):
     sc = Scenario.from_dict(random_site(n_pois, seed=seed), source=f"random-{seed}")
-    order = order_pois(sc) if seed % 2 else nearest_neighbour_order(sc)
+    order = order_pois(sc) if seed % 2 else nearest_neighbour_route(sc)
     try:
         result = optimize_path(sc, WorldMap.build(sc), order)
     except PlanningError as e:  # allowed, but it must say why
@@ -276,7 +260,7 @@ def test_single_threaded_blas_restores_the_thread_count():
 def test_other_degrees_plan_too(degree):
     raw = {**_raw(MISSIONS / "small.json"), "planner": {"spline_degree": degree}}
     sc = Scenario.from_dict(raw, source="small.json")
-    result = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_order(sc))
+    result = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_route(sc))
     assert result.spline.degree == degree
     _assert_really_good(sc, result)
 
@@ -290,7 +274,7 @@ def test_coverage_margin_out_of_range_is_a_scenario_error():
     sc = Scenario.from_dict(_raw(MISSIONS / "small.json"), source="small.json")
     sc = replace(sc, planner=replace(sc.planner, coverage_margin=1.5))  # built in code
     with pytest.raises(ValueError, match=r"small.json: planner.coverage_margin = 1.5"):
-        optimize_path(sc, WorldMap.build(sc), nearest_neighbour_order(sc))
+        optimize_path(sc, WorldMap.build(sc), nearest_neighbour_route(sc))
 
 
 def test_a_route_too_long_for_the_control_spacing_is_refused_with_the_estimate():
@@ -300,7 +284,7 @@ def test_a_route_too_long_for_the_control_spacing_is_refused_with_the_estimate()
 
     sc = Scenario.from_dict(_raw(MISSIONS / "small.json"), source="small.json")
     sc = replace(sc, planner=replace(sc.planner, control_spacing_m=1e-3))  # below the range
-    legs = nearest_neighbour_order(sc).legs
+    legs = nearest_neighbour_route(sc).legs
     with pytest.raises(ScenarioError, match=r"small.json: planner.control_spacing_m = 0.001: "
                                             r"the 0.0\d+ km route would need [\d,]+ control "
                                             r"points \(limit 20,000\)"):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -14,6 +13,7 @@ from hypothesis import strategies as st
 from timing_cases import figure_eight, scenario
 
 from mission.core.errors import MissionError, PlanningError, ScenarioError
+from mission.ordering.greedy import nearest_neighbour_route
 from mission.scenario.model import Scenario
 from mission.smooth.bspline import BSpline
 from mission.smooth.path import ArcLengthPath
@@ -219,28 +219,13 @@ def test_summary_to_dict_is_json(tmp_path):
     assert d["achieved"]["max_speed_m_s"] <= sc.vehicle.max_speed_m_s
 
 
-def nearest_neighbour_order(sc: Scenario) -> SimpleNamespace:
-    from mission.world.geodesic import shortest_paths
-
-    pts = np.vstack([sc.start_m, sc.poi_xy_m, sc.end_m])
-    ps = shortest_paths(sc, pts)
-    order, left = [0], set(range(1, len(pts) - 1))
-    while left:
-        nxt = min(left, key=lambda k: ps.dist_m[order[-1], k])
-        order.append(nxt)
-        left.remove(nxt)
-    order.append(len(pts) - 1)
-    return SimpleNamespace(legs=[ps.path(a, b) for a, b in zip(order[:-1], order[1:],
-                                                                strict=True)])
-
-
 @pytest.mark.parametrize("name", ["small", "substation"])
 def test_bundled_scenarios_pass_the_csv_checks(tmp_path, name):
     from mission.smooth.optimize import optimize_path
     from mission.world.worldmap import WorldMap
 
     sc = Scenario.from_file(MISSIONS / f"{name}.json")
-    smooth = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_order(sc))
+    smooth = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_route(sc))
     for yaw in ("travel", "poi"):
         flight = time_flight(sc, smooth, yaw=yaw)
         chk, back = check_csv(tmp_path, sc, flight)
