@@ -23,6 +23,7 @@ import multiprocessing
 import os
 import queue
 import signal
+import threading
 import time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
@@ -128,6 +129,8 @@ def draw(job: FigureJob) -> bytes:
 
 def _serve(jobs: Any, done: Any, parent_pid: int) -> None:
     """The worker process: draw jobs until the ``None`` sentinel or the parent is gone."""
+    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
+                     name="parent-watch").start()
     import mission.plots.figures  # noqa: F401  (matplotlib's import, while the first stages run)
     import mission.plots.figures_timing  # noqa: F401
 
@@ -135,15 +138,23 @@ def _serve(jobs: Any, done: Any, parent_pid: int) -> None:
         try:
             job = jobs.get(timeout=_PARENT_POLL_S)
         except queue.Empty:
-            if os.getppid() != parent_pid:
-                return
             continue
         if job is None:
+            done.cancel_join_thread()  # what the parent no longer reads must not hold the exit
             return
         try:
             done.put((job.file, draw(job), None))
         except Exception as e:  # noqa: BLE001 - reported; the parent redraws inline and raises
             done.put((job.file, None, f"{type(e).__name__}: {e}"))
+
+
+def _exit_with_parent(parent_pid: int) -> None:
+    """End the worker at once when its parent is gone, whatever the worker is blocked in (a job
+    the dying parent wrote only half of, or a result nobody will read: the worker holds both
+    ends of its queues, so it would never see an end of file)."""
+    while os.getppid() == parent_pid:
+        time.sleep(_PARENT_POLL_S)
+    os._exit(0)
 
 
 @contextlib.contextmanager

@@ -3,6 +3,8 @@ figures as drawn inline, and never a lost figure, an orphan process or a second 
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -68,16 +70,31 @@ def test_mission_plan_never_imports_matplotlib_in_the_planning_process(tmp_path)
         assert (out / name).read_bytes().startswith(b"\x89PNG"), name
 
 
-def test_the_worker_ends_when_its_parent_is_killed(tmp_path) -> None:
+#: the parent dies idle, or killed half-way through writing a job into the worker's queue (the
+#: header of a 1 MB message and 10 bytes of it: the worker, which holds both ends of its queues,
+#: never sees an end of file and would wait for the rest forever)
+_DYING_PARENTS = {
+    "idle": "",
+    "mid-job": ("import struct, time; os.write(w._jobs._writer.fileno(), "
+                "struct.pack('!i', 1_000_000) + b'x' * 10); time.sleep(0.5); "),
+}
+
+
+@pytest.mark.parametrize("when", list(_DYING_PARENTS))
+def test_the_worker_ends_when_its_parent_is_killed(tmp_path, when) -> None:
     code = ("import os, sys; from mission.plots.figurejobs import FigureWorker; "
-            "w = FigureWorker(50.0); print(w._proc.pid, flush=True); os._exit(0)")
+            "w = FigureWorker(50.0); print(w._proc.pid, flush=True); "
+            + _DYING_PARENTS[when] + "os._exit(0)")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=60, cwd=ROOT)
     pid = int(res.stdout.split()[0])
     deadline = time.monotonic() + 20.0
     while _alive(pid) and time.monotonic() < deadline:
         time.sleep(0.2)
-    assert not _alive(pid), f"figure worker {pid} outlived its parent"
+    alive = _alive(pid)
+    if alive:
+        os.kill(pid, signal.SIGKILL)  # not left behind by a failing run
+    assert not alive, f"figure worker {pid} outlived its parent"
 
 
 def _alive(pid: int) -> bool:
