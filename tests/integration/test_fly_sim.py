@@ -160,7 +160,7 @@ def test_threaded_simulator_at_speed(tmp_path):
     (["--sim", "--tracking-allowance-m", "wide"], "--tracking-allowance-m = 'wide'"),
     (["--sim", "--tracking-allowance-m", "-1"], "--tracking-allowance-m = -1: must be in [0, 5]"),
     (["--sim", "--tilt-allowance-deg", "steep"], "--tilt-allowance-deg = 'steep'"),
-    (["--sim", "--tilt-allowance-deg", "15"], "--tilt-allowance-deg = 15: leaves 2 deg"),
+    (["--sim", "--tilt-allowance-deg", "18"], "--tilt-allowance-deg = 18: leaves 2 deg"),
 ])
 def test_bad_options_are_one_line_and_exit_2(argv, needle, tmp_path, capsys):
     out = tmp_path / "out"
