@@ -495,18 +495,7 @@ class OffboardFlight:
                watch: bool = False) -> bool:
         """Keep streaming ``smp`` until ``pred()`` or ``timeout_s`` (``watch``: or the vehicle
         leaves OFFBOARD)."""
-        t = self.clock.now_s()
-        end = t + timeout_s
-        while t < end:
-            if pred():
-                return True
-            if not self.link.alive(t, self.cfg.link_timeout_s):
-                return False
-            if watch and self.link.state.mode != MODE_OFFBOARD:
-                return False
-            self._send(smp)
-            t = self._tick(t + dt)
-        return bool(pred())
+        return self._poll(pred, timeout_s, dt, lambda: self._send(smp), watch)
 
     def _command_wait(self, cmd: int, params: tuple) -> bool:
         """Send ``cmd`` (not streaming) until acknowledged, 3 tries; True if ACCEPTED."""
@@ -519,6 +508,12 @@ class OffboardFlight:
 
     def _wait(self, pred: Callable[[], bool], timeout_s: float) -> bool:
         """Wait (not streaming) until ``pred()``, the timeout, or link loss."""
+        return self._poll(pred, timeout_s, 0.05)
+
+    def _poll(self, pred: Callable[[], bool], timeout_s: float, dt: float,
+              each_tick: Callable[[], None] | None = None, watch: bool = False) -> bool:
+        """Tick every ``dt`` (running ``each_tick``) until ``pred()``, ``timeout_s``, link
+        loss, or (``watch``) the vehicle leaving OFFBOARD; whether ``pred()`` became true."""
         t = self.clock.now_s()
         end = t + timeout_s
         while t < end:
@@ -526,7 +521,11 @@ class OffboardFlight:
                 return True
             if not self.link.alive(t, self.cfg.link_timeout_s):
                 return False
-            t = self._tick(t + 0.05)
+            if watch and self.link.state.mode != MODE_OFFBOARD:
+                return False
+            if each_tick is not None:
+                each_tick()
+            t = self._tick(t + dt)
         return bool(pred())
 
     def _set_phase(self, phase: str) -> None:
