@@ -40,7 +40,8 @@ def _fly_to_the_end(path, px4_factory, tmp_path, capsys):
                "--speed", str(SPEED_FACTOR), "--out", str(out)])
     text = capsys.readouterr().out
     rep = json.loads((out / "flight" / "flight.json").read_text())
-    assert rc == 0, rep["reason"]
+    texts = [t["text"] for t in rep["status_texts"]]
+    assert rc == 0, (rep["reason"], texts)  # PX4's own words, for a failure seen only in CI
     assert rep["outcome"] == "completed" and rep["mode"] == "mission", rep["reason"]
     m = rep["mission"]
     plan = json.loads((out / "mission.plan").read_text())
@@ -52,7 +53,6 @@ def _fly_to_the_end(path, px4_factory, tmp_path, capsys):
     assert rep["photos"] == photos["count"] == m["photo_items"] == len(sc.pois)
     assert photos["pois_photographed"] == len(sc.pois)  # one photo inside each POI's disc
     assert all(p["inside"] for p in photos["photos"])
-    texts = [t["text"] for t in rep["status_texts"]]
     assert any("Landing detected" in t for t in texts)
     # disarmed as PX4's HEARTBEAT says (its "Disarmed by landing" text can come after the
     # client has seen the disarm and stopped listening)
