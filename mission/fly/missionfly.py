@@ -44,6 +44,7 @@ from mission.fly.offboard import (
     Progress,
 )
 from mission.fly.vehicle import MODE_HOLD, MODE_LAND, MODE_MISSION, VehicleLink
+from mission.mavlink.vocabulary import MissionState
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
@@ -55,6 +56,10 @@ MISSION_START_WINDOW_S = 5.0
 """PX4's navigator checks an uploaded mission on its own schedule and its commander refuses
 MISSION_START until then ("Mission start denied! No valid mission": small.json on PX4 SITL x5,
 armed 1.6 s after connecting, once in 9 flights): retried this long (flight clock)."""
+MISSION_CHECK_WINDOW_S = 5.0
+"""How long (flight clock) to wait for the vehicle to report an uploaded mission ready."""
+ARMED_REPORT_S = 3.0
+"""How long (flight clock) after an accepted arm command the HEARTBEAT may take to say so."""
 MISSED_NEAR_M, MISSED_AWAY_M = 3.0, 3.0
 """A waypoint is missed when the vehicle came within MISSED_NEAR_M of it, then got
 MISSED_AWAY_M farther away while it is still the current item (PX4 flies on, the mission
@@ -136,6 +141,7 @@ class MissionFlight(OffboardFlight):
         log.info("uploaded %d mission, %d fence, %d rally items (verified by download)",
                  len(items), len(plans[1]), len(plans[2]))
         self.link.pump(self.clock.now_s())
+        self._wait_mission_accepted(len(items))
         self._set_phase("arm")
         refusal = self._arm()
         if refusal:
@@ -146,6 +152,24 @@ class MissionFlight(OffboardFlight):
             return Outcome.ABORTED, f"vehicle not in Mission mode (mode {self.link.state.mode})"
         self._set_phase("mission")
         return self._watch_mission(len(items))
+
+    def _wait_mission_accepted(self, n_items: int) -> bool:
+        """Wait up to :data:`MISSION_CHECK_WINDOW_S` (flight clock) until MISSION_CURRENT
+        reports the new mission (its ``total``) as ready to start (MISSION_STATE_NOT_STARTED).
+        PX4's navigator checks an uploaded mission only once the fence it depends on is loaded
+        (0.5 s after the upload on PX4 SITL at 5 x), and its commander refuses MISSION_START
+        until then. A vehicle that does not report ``mission_state`` is not waited for."""
+        st = self.link.state
+
+        def ready() -> bool:
+            return st.mission_total == n_items and st.mission_state == MissionState.NOT_STARTED
+
+        ok = self._wait(lambda: ready() or st.mission_state == 0 and st.mission_total is not None,
+                        MISSION_CHECK_WINDOW_S)
+        if not ready():
+            log.info("mission not reported ready (MISSION_CURRENT total %s, state %s); going on",
+                     st.mission_total, st.mission_state)
+        return ok
 
     def _start_mission(self) -> bool:
         """MISSION_START, retried every 0.5 s for :data:`MISSION_START_WINDOW_S` while PX4
@@ -180,6 +204,9 @@ class MissionFlight(OffboardFlight):
             if self._command_wait(CMD_ARM_DISARM, (1,)):
                 if tries > 1:
                     log.info("armed after %d attempts", tries)
+                # the ACK comes before the HEARTBEAT that says armed; MISSION_START's retries
+                # stop on a disarmed vehicle, so they must not read the stale one
+                self._wait(lambda: self.link.state.armed, ARMED_REPORT_S)
                 return ""
             t = self.clock.now_s()
             if t >= end or not self.link.alive(t, self.cfg.link_timeout_s):

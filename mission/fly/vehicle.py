@@ -78,6 +78,10 @@ class ReportedState:
     crash_text: str = ""
     mission_reached: list[int] = field(default_factory=list)
     mission_current: int | None = None
+    #: MISSION_CURRENT's total and mission_state (MISSION_STATE: 1 no mission, 2 not started,
+    #: 3 active, 4 paused, 5 complete; 0 = the vehicle does not say)
+    mission_total: int | None = None
+    mission_state: int = 0
     texts: list[tuple[float, int, str]] = field(default_factory=list)
     mode_changes: list[tuple[float, str]] = field(default_factory=list)
     landed_changes: list[tuple[float, int]] = field(default_factory=list)  # MAV_LANDED_STATE
@@ -283,6 +287,8 @@ class VehicleLink:
             st.mission_reached.append(int(msg.seq))
         elif mtype == "MISSION_CURRENT":
             st.mission_current = int(msg.seq)
+            st.mission_total = int(msg.total)
+            st.mission_state = int(getattr(msg, "mission_state", 0) or 0)
 
     def _chunked_text(self, msg: Any, text: str) -> str | None:
         """STATUSTEXT longer than 50 characters comes in chunks sharing a nonzero ``id``

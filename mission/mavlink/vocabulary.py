@@ -2,12 +2,12 @@
 
 MAVLink numbers are never typed by hand: :class:`MavCmd`, :class:`MavFrame`, :class:`MavResult`,
 :class:`MavMissionResult`, :class:`MavMissionType`, :class:`MavComponent`, :class:`MavType`,
-:class:`MavAutopilot`, :class:`MavModeFlag`, :class:`MavLandedState` and :class:`MavSeverity` are
-``IntEnum`` s built at import from pymavlink's generated ``common`` dialect (the message
-definitions of mavlink.io/en/messages/common.html), with the enum's prefix dropped from each name
-(``MavCmd.NAV_WAYPOINT`` is ``MAV_CMD_NAV_WAYPOINT`` = 16, ``MavComponent.AUTOPILOT1`` is
-``MAV_COMP_ID_AUTOPILOT1`` = 1). Being ``IntEnum`` s they go on the wire as they are and compare
-equal to the integers pymavlink decodes.
+:class:`MavAutopilot`, :class:`MavModeFlag`, :class:`MavLandedState`, :class:`MavSeverity` and
+:class:`MissionState` are ``IntEnum`` s built at import from pymavlink's generated ``common``
+dialect (the message definitions of mavlink.io/en/messages/common.html), with the enum's prefix
+dropped from each name (``MavCmd.NAV_WAYPOINT`` is ``MAV_CMD_NAV_WAYPOINT`` = 16,
+``MavComponent.AUTOPILOT1`` is ``MAV_COMP_ID_AUTOPILOT1`` = 1). Being ``IntEnum`` s they go on the
+wire as they are and compare equal to the integers pymavlink decodes.
 
 PX4 packs its mode into HEARTBEAT.custom_mode as the union ``{uint16 reserved; uint8 main_mode;
 uint8 sub_mode}``, i.e. ``custom_mode = (main << 16) | (sub << 24)`` (PX4
@@ -52,6 +52,7 @@ MavAutopilot = _from_pymavlink("MAV_AUTOPILOT", "MAV_AUTOPILOT_")
 MavModeFlag = _from_pymavlink("MAV_MODE_FLAG", "MAV_MODE_FLAG_")
 MavLandedState = _from_pymavlink("MAV_LANDED_STATE", "MAV_LANDED_STATE_")
 MavSeverity = _from_pymavlink("MAV_SEVERITY", "MAV_SEVERITY_")
+MissionState = _from_pymavlink("MISSION_STATE", "MISSION_STATE_")
 
 MAVLINK_MSG_ID = {name: msg_id for msg_id, name in
                   ((getattr(_mavlink, n), n[len("MAVLINK_MSG_ID_"):]) for n in dir(_mavlink)

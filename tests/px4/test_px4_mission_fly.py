@@ -41,7 +41,8 @@ def _fly_to_the_end(path, px4_factory, tmp_path, capsys):
     text = capsys.readouterr().out
     rep = json.loads((out / "flight" / "flight.json").read_text())
     texts = [t["text"] for t in rep["status_texts"]]
-    assert rc == 0, (rep["reason"], texts)  # PX4's own words, for a failure seen only in CI
+    # PX4's own words (its status texts and console), for a failure seen only in CI
+    assert rc == 0, (rep["reason"], texts, sitl.console()[-3000:])
     assert rep["outcome"] == "completed" and rep["mode"] == "mission", rep["reason"]
     m = rep["mission"]
     plan = json.loads((out / "mission.plan").read_text())
