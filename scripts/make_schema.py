@@ -13,7 +13,15 @@ import math
 from dataclasses import fields
 from pathlib import Path
 
-from mission.scenario.model import MAX_COORD_M, MAX_POIS, RANGES, PlannerConfig, VehicleLimits
+from mission.scenario.model import (
+    DEFAULT_MAX_ALTITUDE_M,
+    DEFAULT_MIN_ALTITUDE_M,
+    MAX_COORD_M,
+    MAX_POIS,
+    RANGES,
+    PlannerConfig,
+    VehicleLimits,
+)
 
 NUM = {"type": "number"}
 
@@ -42,9 +50,15 @@ def located(extra: dict, required: list[str]) -> dict:
 def schema() -> dict:
     poi = located({"id": {"type": "string", "minLength": 1, "description": "unique POI id"},
                    "radius_m": n("coverage radius of this POI (overrides coverage_radius_m)",
-                                 exclusiveMinimum=0)}, ["id"])
+                                 exclusiveMinimum=0),
+                   "z_m": n("height of the POI above the ground, m, inside [min_altitude_m, "
+                            "max_altitude_m]; omitted: altitude_m", exclusiveMinimum=0)},
+                  ["id"])
+    height = n("the obstacle is the prism from the ground to this height, m; omitted: unbounded "
+               "(never overflown)", exclusiveMinimum=0)
     circle = located({"id": {"type": "string", "minLength": 1}, "type": {"const": "circle"},
-                      "radius_m": n("radius, m", exclusiveMinimum=0)}, ["id", "type", "radius_m"])
+                      "radius_m": n("radius, m", exclusiveMinimum=0), "height_m": height},
+                     ["id", "type", "radius_m"])
     polygon = {"type": "object", "required": ["id", "type", "vertices_m"],
                "additionalProperties": False, "properties": {
                    "id": {"type": "string", "minLength": 1}, "type": {"const": "polygon"},
@@ -52,7 +66,8 @@ def schema() -> dict:
                                   "items": {"type": "array", "minItems": 2, "maxItems": 2,
                                             "items": NUM},
                                   "description": "simple polygon, [x_m, y_m] ENU vertices, "
-                                                 "either winding, not closed"}}}
+                                                 "either winding, not closed"},
+                   "height_m": height}}
     vd = VehicleLimits()
     vehicle = {
         "max_speed_m_s": n("speed norm limit", default=vd.max_speed_m_s, exclusiveMinimum=0),
@@ -70,8 +85,9 @@ def schema() -> dict:
                                 exclusiveMinimum=0),
         "max_descent_rate_m_s": n("landing descent rate limit", default=vd.max_descent_rate_m_s,
                                   exclusiveMinimum=0),
-        "max_tilt_deg": n("tilt budget of the planned thrust direction, degrees: "
-                          "|a_h + drag_per_mass_1_s v_h| <= g tan(max_tilt_deg)",
+        "max_tilt_deg": n("tilt budget of the flown thrust direction, degrees: the plan keeps "
+                          "|a_h + drag_per_mass_1_s v_h| <= g tan(max_tilt_deg) less the "
+                          "tracking allowance (docs/tilt.md)",
                           default=vd.max_tilt_deg, exclusiveMinimum=0, exclusiveMaximum=90),
         "drag_per_mass_1_s": n("horizontal linear drag / mass the tilt budget allows for, 1/s",
                                default=vd.drag_per_mass_1_s, minimum=0)}
@@ -99,7 +115,14 @@ def schema() -> dict:
                        "additionalProperties": False,
                        "properties": {k: NUM for k in
                                       ("x_min_m", "x_max_m", "y_min_m", "y_max_m")}},
-            "altitude_m": n("flight altitude above the ground, m", exclusiveMinimum=0),
+            "altitude_m": n("cruise altitude above the ground, m (where nothing asks for "
+                            "another), inside [min_altitude_m, max_altitude_m]",
+                            exclusiveMinimum=0),
+            "min_altitude_m": n("lowest altitude of the path above the ground, m (takeoff and "
+                                "landing legs aside)", default=DEFAULT_MIN_ALTITUDE_M,
+                                exclusiveMinimum=0),
+            "max_altitude_m": n("highest altitude of the path above the ground, m",
+                                default=DEFAULT_MAX_ALTITUDE_M, exclusiveMinimum=0),
             "start": {"oneOf": [POINT_LOCAL, POINT_GEO]},
             "end": {"oneOf": [POINT_LOCAL, POINT_GEO],
                     "description": "omitted: the route returns to start (closed tour)"},
@@ -116,11 +139,14 @@ def with_ranges(s: dict) -> dict:
     props = s["properties"]
 
     def specs(key: str) -> list[dict]:
-        if key == "pois[].radius_m":
-            return [o["properties"]["radius_m"] for o in props["pois"]["items"]["oneOf"]]
+        if key.startswith("pois[]."):
+            return [o["properties"][key[7:]] for o in props["pois"]["items"]["oneOf"]]
         if key == "obstacles[].radius_m":
             return [o["properties"]["radius_m"]
                     for o in props["obstacles"]["items"]["oneOf"][0]["oneOf"]]
+        if key == "obstacles[].height_m":
+            circle, polygon = props["obstacles"]["items"]["oneOf"]
+            return [o["properties"]["height_m"] for o in circle["oneOf"] + [polygon]]
         parts = key.split(".")
         node = props[parts[0]]
         for q in parts[1:]:

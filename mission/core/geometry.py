@@ -1,5 +1,8 @@
 """Exact obstacle geometry (circles and polygons in the ENU plane): the judge of every plan.
 
+An obstacle is a footprint here; its ``height_m`` makes it a prism (``mission.core.prisms`` measures
+in 3-D). The functions of this module measure footprints only, as if every obstacle were unbounded.
+
 Signed distance: positive outside an obstacle, negative inside, in metres. The occupancy grid and
 its distance transform (``worldmap``) are for optimisation; this module is for verification.
 
@@ -24,11 +27,18 @@ _CHUNK = 65536
 
 @dataclass(frozen=True)
 class Circle:
-    """A circular obstacle: ``center_m`` (x, y) ENU, ``radius_m`` > 0."""
+    """A circular obstacle: ``center_m`` (x, y) ENU, ``radius_m`` > 0; the prism from the ground
+    to ``height_m`` (None: unbounded, never overflown)."""
 
     id: str
     center_m: tuple[float, float]
     radius_m: float
+    height_m: float | None = None
+
+    @property
+    def top_m(self) -> float:
+        """The prism's top above the ground, m (+inf when unbounded)."""
+        return float("inf") if self.height_m is None else float(self.height_m)
 
     def signed_distance(self, pts_m: NDArray[np.float64]) -> NDArray[np.float64]:
         """Signed distance (N,) from points (N, 2)."""
@@ -44,10 +54,17 @@ class Circle:
 
 @dataclass(frozen=True)
 class Polygon:
-    """A simple polygon obstacle: ``vertices_m`` ((x, y), ...) ENU, either winding, not closed."""
+    """A simple polygon obstacle: ``vertices_m`` ((x, y), ...) ENU, either winding, not closed;
+    the prism from the ground to ``height_m`` (None: unbounded, never overflown)."""
 
     id: str
     vertices_m: tuple[tuple[float, float], ...]
+    height_m: float | None = None
+
+    @property
+    def top_m(self) -> float:
+        """The prism's top above the ground, m (+inf when unbounded)."""
+        return float("inf") if self.height_m is None else float(self.height_m)
 
     def signed_distance(self, pts_m: NDArray[np.float64]) -> NDArray[np.float64]:
         """Signed distance (N,) from points (N, 2): distance to the boundary, negative inside."""

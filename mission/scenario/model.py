@@ -19,6 +19,7 @@ from mission.core.errors import ScenarioError
 from mission.core.geodesy import GeoOrigin
 from mission.core.geometry import Circle, Obstacle, Polygon, clearance
 from mission.core.jsonfile import load_file
+from mission.core.prisms import prism_clearance
 from mission.scenario.polygon_check import polygon_problem
 
 
@@ -48,11 +49,14 @@ class Bounds:
 
 @dataclass(frozen=True)
 class Poi:
-    """A point of interest: ``xy_m`` ENU, covered when the path passes within ``radius_m``."""
+    """A point of interest: ``xy_m`` ENU at ``z_m`` above the ground (None: the scenario's
+    ``altitude_m``), covered when the path passes within ``radius_m`` of it (a sphere; a disc in
+    the 2-D case, where the path flies at ``altitude_m``)."""
 
     id: str
     xy_m: tuple[float, float]
     radius_m: float
+    z_m: float | None = None
 
 
 #: The airframe's radius about its centre, m: simlink's collision sphere
@@ -129,6 +133,10 @@ RANGES: dict[str, tuple[float, float, bool]] = {
     "coverage_radius_m": (0.0, 1000.0, False),
     "pois[].radius_m": (0.0, 1000.0, False),
     "obstacles[].radius_m": (0.0, 20_000.0, False),
+    "obstacles[].height_m": (0.0, 10_000.0, False),
+    "pois[].z_m": (0.0, 1000.0, False),
+    "min_altitude_m": (0.0, 1000.0, False),
+    "max_altitude_m": (0.0, 1000.0, False),
     "vehicle.max_speed_m_s": (0.5, 30.0, True),
     "vehicle.max_accel_m_s2": (0.1, 30.0, True),
     "vehicle.max_jerk_m_s3": (0.1, 500.0, True),
@@ -154,6 +162,12 @@ RANGES: dict[str, tuple[float, float, bool]] = {
     **{f"planner.w_{k}": (0.0, 1e6, True)
        for k in ("velocity", "acceleration", "jerk", "obstacle", "boundary", "poi", "time")},
 }
+
+DEFAULT_MIN_ALTITUDE_M = 2.0
+"""``min_altitude_m`` when the file omits it."""
+
+DEFAULT_MAX_ALTITUDE_M = 50.0
+"""``max_altitude_m`` when the file omits it."""
 
 MAX_COORD_M = 100_000.0
 """Largest |coordinate| of ``bounds`` (100 km from the origin)."""
@@ -186,6 +200,9 @@ class Scenario:
     vehicle: VehicleLimits = field(default_factory=VehicleLimits)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     source: str = ""
+    #: the altitude band the path keeps (takeoff and landing legs aside), m above the ground
+    min_altitude_m: float = DEFAULT_MIN_ALTITUDE_M
+    max_altitude_m: float = DEFAULT_MAX_ALTITUDE_M
 
     @classmethod
     def from_file(cls, path: str | Path) -> Scenario:
@@ -203,6 +220,24 @@ class Scenario:
     def poi_xy_m(self) -> np.ndarray:
         """POI positions (N, 2) ENU."""
         return np.array([p.xy_m for p in self.pois], dtype=float).reshape(-1, 2)
+
+    @property
+    def poi_z_m(self) -> np.ndarray:
+        """POI heights (N,) above the ground, m: each ``z_m``, else ``altitude_m``."""
+        return np.array([self.altitude_m if p.z_m is None else p.z_m for p in self.pois],
+                        dtype=float)
+
+    @property
+    def poi_xyz_m(self) -> np.ndarray:
+        """POI positions (N, 3) ENU, z above the ground (``poi_z_m``)."""
+        return np.column_stack([self.poi_xy_m, self.poi_z_m])
+
+    @property
+    def is_3d(self) -> bool:
+        """True if any obstacle has a ``height_m`` or any POI a ``z_m``: the site is 3-D. Else it
+        is the paper's 2-D case (every POI at ``altitude_m``, every obstacle unbounded)."""
+        return (any(o.height_m is not None for o in self.obstacles)
+                or any(p.z_m is not None for p in self.pois))
 
     @property
     def poi_ids(self) -> tuple[str, ...]:
@@ -292,26 +327,48 @@ class _Parser:
     # --- structure ---------------------------------------------------------------------------
     def scenario(self, data: Any) -> Scenario:
         d = self.obj(data, "", ("name", "origin", "bounds", "altitude_m", "start", "pois"),
-                     ("description", "end", "coverage_radius_m", "obstacles", "vehicle", "planner"))
+                     ("description", "end", "coverage_radius_m", "obstacles", "vehicle", "planner",
+                      "min_altitude_m", "max_altitude_m"))
         name = self.string(d["name"], "name")
         if "description" in d and not isinstance(d["description"], str):
             raise self.fail("description", d["description"], "must be a string")
         origin = self.origin(d["origin"])
         bounds = self.bounds(d["bounds"])
         altitude = self.ranged(d["altitude_m"], "altitude_m")
+        band = self.band(d, altitude)
         coverage = self.ranged(d.get("coverage_radius_m", 3.0), "coverage_radius_m")
         vehicle = self.vehicle(d.get("vehicle", {}))
         planner = self.planner(d.get("planner", {}))
         start = self.point(d["start"], "start", origin)
         closed = "end" not in d
         end = start if closed else self.point(d["end"], "end", origin)
-        pois = self.pois(d["pois"], origin, coverage)
+        pois = self.pois(d["pois"], origin, coverage, band)
         obstacles = self.obstacles(d.get("obstacles", []), origin)
         sc = Scenario(name=name, origin=origin, bounds=bounds, altitude_m=altitude, start_m=start,
                       end_m=end, closed=closed, coverage_radius_m=coverage, pois=pois,
-                      obstacles=obstacles, vehicle=vehicle, planner=planner, source=self.src)
+                      obstacles=obstacles, vehicle=vehicle, planner=planner, source=self.src,
+                      min_altitude_m=band[0], max_altitude_m=band[1])
         check_placement(sc)
         return sc
+
+    def band(self, d: dict[str, Any], altitude: float) -> tuple[float, float]:
+        """(min_altitude_m, max_altitude_m), checked 0 < min <= altitude_m <= max. A violation
+        names the field the file gave (``altitude_m`` when the bound is a default)."""
+        lo = self.ranged(d.get("min_altitude_m", DEFAULT_MIN_ALTITUDE_M), "min_altitude_m")
+        hi = self.ranged(d.get("max_altitude_m", DEFAULT_MAX_ALTITUDE_M), "max_altitude_m")
+        if not lo <= altitude:
+            if "min_altitude_m" in d:
+                raise self.fail("min_altitude_m", d["min_altitude_m"],
+                                f"must be <= altitude_m ({_num(altitude)})")
+            raise self.fail("altitude_m", d["altitude_m"],
+                            f"must be >= min_altitude_m ({_num(lo)}, the default)")
+        if not altitude <= hi:
+            if "max_altitude_m" in d:
+                raise self.fail("max_altitude_m", d["max_altitude_m"],
+                                f"must be >= altitude_m ({_num(altitude)})")
+            raise self.fail("altitude_m", d["altitude_m"],
+                            f"must be <= max_altitude_m ({_num(hi)}, the default)")
+        return lo, hi
 
     def origin(self, value: Any) -> GeoOrigin:
         d = self.obj(value, "origin", ("lat_deg", "lon_deg"), ("alt_amsl_m",))
@@ -356,7 +413,8 @@ class _Parser:
         d = self.obj(value, path, ("x_m", "y_m"), extra)
         return (self.number(d["x_m"], f"{path}.x_m"), self.number(d["y_m"], f"{path}.y_m"))
 
-    def pois(self, value: Any, origin: GeoOrigin, coverage: float) -> tuple[Poi, ...]:
+    def pois(self, value: Any, origin: GeoOrigin, coverage: float, band: tuple[float, float]
+             ) -> tuple[Poi, ...]:
         if not isinstance(value, list):
             raise self.fail("pois", value, "must be a list")
         if not value:
@@ -378,11 +436,18 @@ class _Parser:
             if pid in seen:
                 raise self.fail(f"{path}.id", pid, f"duplicate id (also {seen[pid]})")
             seen[pid] = path
-            rest = {k: v for k, v in item.items() if k not in ("id", "radius_m")}
+            rest = {k: v for k, v in item.items() if k not in ("id", "radius_m", "z_m")}
             xy = self.point(rest, path, origin)
             radius = self.ranged(item.get("radius_m", coverage), f"{path}.radius_m",
                                  "pois[].radius_m")
-            out.append(Poi(pid, xy, radius))
+            z = None
+            if "z_m" in item:
+                z = self.ranged(item["z_m"], f"{path}.z_m", "pois[].z_m")
+                if not band[0] <= z <= band[1]:
+                    raise self.fail(f"{path}.z_m", item["z_m"],
+                                    f"outside the altitude band [{_num(band[0])}, "
+                                    f"{_num(band[1])}] m (min_altitude_m, max_altitude_m)")
+            out.append(Poi(pid, xy, radius, z))
         return tuple(out)
 
     def obstacles(self, value: Any, origin: GeoOrigin) -> tuple[Obstacle, ...]:
@@ -404,17 +469,25 @@ class _Parser:
             seen[oid] = path
             kind = self.string(item["type"], f"{path}.type", ("circle", "polygon"))
             if kind == "circle":
-                rest = {k: v for k, v in item.items() if k not in ("id", "type", "radius_m")}
+                rest = {k: v for k, v in item.items()
+                        if k not in ("id", "type", "radius_m", "height_m")}
                 if "radius_m" not in item:
                     raise ScenarioError.at(self.src, "", None,
                                            f"{path}.radius_m: missing required field")
                 center = self.point(rest, path, origin)
                 r = self.ranged(item["radius_m"], f"{path}.radius_m", "obstacles[].radius_m")
-                out.append(Circle(oid, center, r))
+                out.append(Circle(oid, center, r, self.height(item, path)))
             else:
-                d = self.obj(item, path, ("id", "type", "vertices_m"), ())
-                out.append(Polygon(oid, self.vertices(d["vertices_m"], f"{path}.vertices_m")))
+                d = self.obj(item, path, ("id", "type", "vertices_m"), ("height_m",))
+                out.append(Polygon(oid, self.vertices(d["vertices_m"], f"{path}.vertices_m"),
+                                   self.height(item, path)))
         return tuple(out)
+
+    def height(self, item: dict[str, Any], path: str) -> float | None:
+        """An obstacle's ``height_m``; None (unbounded) when omitted."""
+        if "height_m" not in item:
+            return None
+        return self.ranged(item["height_m"], f"{path}.height_m", "obstacles[].height_m")
 
     def vertices(self, value: Any, path: str) -> tuple[tuple[float, float], ...]:
         if not isinstance(value, list) or len(value) < 3:
@@ -498,18 +571,37 @@ class _Parser:
                 raise self.fail(label, _xy(xy),
                                 f"outside bounds x {_num(b.x_min_m)}..{_num(b.x_max_m)}, "
                                 f"y {_num(b.y_min_m)}..{_num(b.y_max_m)}")
+        band = (sc.min_altitude_m, sc.max_altitude_m)
+        if not 0 < band[0] <= sc.altitude_m <= band[1]:
+            raise self.fail("altitude_m", sc.altitude_m, f"must be inside the altitude band "
+                            f"[{_num(band[0])}, {_num(band[1])}] m (min_altitude_m, "
+                            "max_altitude_m), which must be > 0")
+        for i, p in enumerate(sc.pois):
+            if p.z_m is not None and not band[0] <= p.z_m <= band[1]:
+                raise self.fail(f"pois[{i}].z_m", p.z_m, f"outside the altitude band "
+                                f"[{_num(band[0])}, {_num(band[1])}] m (min_altitude_m, "
+                                "max_altitude_m)")
         if not sc.obstacles:
             return
-        clear = clearance(sc.obstacles, pts)
+        # start and end are on the ground, under their takeoff and landing columns: the
+        # footprint distance is the prism distance there. POIs at their own heights (prisms).
+        n_ends = len(named) - len(sc.pois)
+        dist = clearance(sc.obstacles, pts[:n_ends])
+        at_poi = prism_clearance(sc.obstacles, sc.poi_xyz_m)
+        shown: list[tuple[float, ...]] = [_xy(xy) for _, xy in named[:n_ends]]
+        shown += ([_xyz(p) for p in sc.poi_xyz_m] if sc.is_3d
+                  else [_xy(xy) for _, xy in named[n_ends:]])
         safety = sc.vehicle.safety_distance_m
-        for (label, xy), dist, k in zip(named, clear.distance_m, clear.obstacle_index, strict=True):
-            if not dist >= safety:  # NaN (an undefined distance) fails too
+        for (label, _), value, dist_m, k in zip(
+                named, shown, np.concatenate([dist.distance_m, at_poi.distance_m]),
+                np.concatenate([dist.obstacle_index, at_poi.obstacle_index]), strict=True):
+            if not dist_m >= safety:  # NaN (an undefined distance) fails too
                 oid = sc.obstacles[int(k)].id
-                if math.isnan(dist):
-                    raise self.fail(label, _xy(xy), f"its distance to obstacle {oid!r} is "
-                                                    "undefined (NaN: a degenerate obstacle)")
-                where = "inside" if dist < 0 else f"{dist:.2f} m from"
-                raise self.fail(label, _xy(xy),
+                if math.isnan(dist_m):
+                    raise self.fail(label, value, f"its distance to obstacle {oid!r} is "
+                                                  "undefined (NaN: a degenerate obstacle)")
+                where = "inside" if dist_m < 0 else f"{dist_m:.2f} m from"
+                raise self.fail(label, value,
                                 f"{where} obstacle {oid!r}; needs >= {_num(safety)} m "
                                 f"(vehicle.safety_distance_m)")
 
@@ -532,3 +624,7 @@ def _bytes(n: float) -> str:
 
 def _xy(xy: tuple[float, float]) -> tuple[float, float]:
     return (round(xy[0], 2), round(xy[1], 2))
+
+
+def _xyz(p: np.ndarray) -> tuple[float, float, float]:
+    return (round(float(p[0]), 2), round(float(p[1]), 2), round(float(p[2]), 2))

@@ -3,6 +3,10 @@
 ``random_site`` returns a scenario *dict* (the file format), so whatever it makes goes through
 the same validation as a user's file. Obstacles keep a free gap between each other so that every
 POI stays reachable; POIs keep clear of obstacles by the safety distance plus a margin.
+
+``heights=True`` makes the site 3-D without moving anything: the same footprints and POI positions
+as the 2-D site of the same seed (heights come from a second random stream), obstacles given a
+height (low equipment, tall gantries) or left unbounded (walls), POIs at their own heights.
 """
 
 from __future__ import annotations
@@ -18,8 +22,8 @@ from mission.core.geometry import Circle, Polygon, signed_distance
 def random_site(n_pois: int, *, seed: int = 0, width_m: float | None = None,
                 height_m: float | None = None, n_obstacles: int | None = None,
                 closed: bool = False, name: str | None = None, gap_m: float = 4.0,
-                safety_distance_m: float = 1.0, coverage_radius_m: float = 3.0
-                ) -> dict[str, Any]:
+                safety_distance_m: float = 1.0, coverage_radius_m: float = 3.0,
+                heights: bool = False) -> dict[str, Any]:
     """A random site with ``n_pois`` POIs; area and obstacle count grow with ``n_pois`` by default.
 
     Parameters
@@ -30,6 +34,10 @@ def random_site(n_pois: int, *, seed: int = 0, width_m: float | None = None,
     n_obstacles : default 1.5 per POI.
     closed : omit ``end`` (the route returns to ``start``).
     gap_m : the least free gap between two obstacles.
+    heights : a 3-D site (default off: the 2-D site, as before): each obstacle unbounded (a wall,
+        probability ``WALL_FRACTION``), tall (``TALL_M``) or low (``LOW_M``); each POI at ``z_m``
+        in ``POI_Z_M``; the band ``SITE_BAND_M``. Footprints and POI positions are those of the
+        2-D site with the same arguments.
     """
     rng = np.random.default_rng(seed)
     if width_m is None or height_m is None:
@@ -107,4 +115,31 @@ def random_site(n_pois: int, *, seed: int = 0, width_m: float | None = None,
     }
     if not closed:
         site["end"] = {"x_m": round(end[0], 2), "y_m": round(end[1], 2)}
+    if heights:
+        _add_heights(site, seed)
     return site
+
+
+#: ``random_site(heights=True)``: the share of unbounded obstacles (walls never overflown), the
+#: ranges of tall and low obstacle heights (the rest split evenly), of POI heights, and the band.
+WALL_FRACTION = 0.25
+TALL_M = (12.0, 15.0)
+LOW_M = (1.5, 6.0)
+POI_Z_M = (1.0, 15.0)
+SITE_BAND_M = (1.0, 20.0)
+
+
+def _add_heights(site: dict[str, Any], seed: int) -> None:
+    """Heights on ``site``'s obstacles and POIs, from a stream of their own (the 2-D layout of
+    the same seed is untouched). POIs were placed clear of every footprint, so any height is
+    clear of every prism."""
+    rng = np.random.default_rng([seed, 3])
+    for rec in site["obstacles"]:
+        u = rng.random()
+        if u < WALL_FRACTION:
+            continue
+        lo, hi = TALL_M if u < WALL_FRACTION + (1 - WALL_FRACTION) / 2 else LOW_M
+        rec["height_m"] = round(float(rng.uniform(lo, hi)), 2)
+    for rec in site["pois"]:
+        rec["z_m"] = round(float(rng.uniform(*POI_Z_M)), 2)
+    site["min_altitude_m"], site["max_altitude_m"] = SITE_BAND_M
