@@ -1,11 +1,13 @@
 """Collision: the vehicle's sphere against the scenario's obstacles and the ground.
 
-Obstacles are the scenario's footprints (``mission.core.geometry`` circles and polygons, ENU plane),
-standing from the ground up with no top: the sphere hits one when its centre comes within the
-sphere radius of the footprint horizontally, at any height. They are converted once to the NED
-plane with ``mission.core.frames`` (a mirror of the plane, which keeps signed distances), then
-checked cheaply: a bounding-box test in floats, the exact signed distance only near an obstacle. A
-NaN distance is a hit (an obstacle with a non-finite box is checked everywhere): never "far away".
+Obstacles are the scenario's prisms (``mission.core.geometry`` circles and polygons, ENU plane,
+standing from the ground up to their ``height_m``, or with no top when it is None): the sphere hits
+one when its centre comes within the sphere radius of the prism in 3-D (``mission.core.prisms``'
+exact distance); a vehicle above an obstacle's top plus the radius is clear of it. They are
+converted once to the NED plane with ``mission.core.frames`` (a mirror of the plane, which keeps
+signed distances; heights stay heights), then checked cheaply: a bounding-box and top test in
+floats, the exact signed distance only near an obstacle. A NaN distance (or position) is a hit (an
+obstacle with a non-finite box is checked everywhere): never "far away".
 The sphere's radius is ``VehicleParams.collision_radius_m``, the planner's airframe radius
 (``mission.scenario.model.AIRFRAME_RADIUS_M``).
 
@@ -42,9 +44,20 @@ class Crash:
 def _to_ned_plane(obs: Obstacle) -> Obstacle:
     if isinstance(obs, Circle):
         c = enu_to_ned([obs.center_m[0], obs.center_m[1], 0.0])
-        return Circle(obs.id, (float(c[0]), float(c[1])), obs.radius_m)
+        return Circle(obs.id, (float(c[0]), float(c[1])), obs.radius_m, obs.height_m)
     v = enu_to_ned([[x, y, 0.0] for x, y in obs.vertices_m])
-    return Polygon(obs.id, tuple((float(a), float(b)) for a, b in v[:, :2]))
+    return Polygon(obs.id, tuple((float(a), float(b)) for a, b in v[:, :2]), obs.height_m)
+
+
+def _extrude(d_xy_m: float, z_m: float, top_m: float) -> float:
+    """``mission.core.prisms.extrude`` for one point, in floats (this runs every physics step);
+    NaN in, NaN out (Python's ``min``/``max`` would drop a NaN depending on the argument order)."""
+    if top_m == math.inf:
+        return d_xy_m
+    d_z = z_m - top_m
+    if math.isnan(d_xy_m) or math.isnan(d_z):
+        return math.nan
+    return min(max(d_xy_m, d_z), 0.0) + math.hypot(max(d_xy_m, 0.0), max(d_z, 0.0))
 
 
 class CollisionChecker:
@@ -70,15 +83,19 @@ class CollisionChecker:
     def has_obstacles(self) -> bool:
         return bool(self._boxes)
 
-    def obstacle_hit(self, north_m: float, east_m: float) -> Obstacle | None:
-        """The obstacle (NED-plane copy) the sphere centred at (north, east) touches, if any."""
+    def obstacle_hit(self, north_m: float, east_m: float, down_m: float = 0.0
+                     ) -> Obstacle | None:
+        """The obstacle (NED-plane copy) the sphere centred at (north, east, down) NED touches, if
+        any. ``down_m`` defaults to the ground, where a prism is its footprint."""
         r = self.radius_m
+        up_m = -down_m
         for x0, y0, x1, y1, o in self._boxes:
-            if x0 <= north_m <= x1 and y0 <= east_m <= y1:
+            if x0 <= north_m <= x1 and y0 <= east_m <= y1 and not up_m - r >= o.top_m:
                 if isinstance(o, Circle):
                     d = math.hypot(north_m - o.center_m[0], east_m - o.center_m[1]) - o.radius_m
                 else:
                     d = float(o.signed_distance(np.array([[north_m, east_m]]))[0])
+                d = _extrude(d, up_m, o.top_m)
                 if not d >= r:  # NaN (an undefined distance) is a hit, never "far away"
                     return o
         return None

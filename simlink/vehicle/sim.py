@@ -104,7 +104,7 @@ class Simulation:
         on_ground = self._s[2] >= -1e-9
         self._on_ground = on_ground
         self._last_contact_s = 0.0 if on_ground else -math.inf
-        hit = self.collision.obstacle_hit(self._s[0], self._s[1])
+        hit = self.collision.obstacle_hit(self._s[0], self._s[1], self._s[2])
         if hit is not None:
             raise ParameterError(f"start_ned_m = {tuple(state.pos_ned_m)}: the vehicle starts "
                                  f"inside obstacle {hit.id!r}")
@@ -241,7 +241,7 @@ class Simulation:
             self._acc = ((new[3] - s[3]) / dt, (new[4] - s[4]) / dt, (new[5] - s[5]) / dt)
             s[:] = new
             if check:
-                hit = self.collision.obstacle_hit(s[0], s[1])
+                hit = self.collision.obstacle_hit(s[0], s[1], s[2])
                 if hit is not None:
                     self._wreck(s, f"obstacle {hit.id}")
 
