@@ -2,7 +2,8 @@
 
 ``DIR/flight/flight.json`` (outcome and reason, planned vs flown duration, tracking error
 against the plan at the same time, tilt, speed and acceleration flown, minimum clearance as
-flown against the exact obstacle geometry, each POI's closest approach as flown, photos, energy,
+flown against the exact obstacle geometry (prisms in a 3-D scenario), each POI's closest approach
+as flown (in 3-D, to its sphere), photos, energy,
 setpoint rate), ``trajectory.png`` (planned green, flown blue over the map, as the paper's
 Fig. 5) and ``states.png`` (attitude, velocities, positions, planned vs flown, as its Fig. 7,
 drawn by :func:`simlink.plots.figures.plot_states`). ``session.tlog`` is written by the link itself.
@@ -26,6 +27,7 @@ import numpy as np
 from mission.core.atomic import write_text_atomic
 from mission.core.frames import ned_to_enu, yaw_ned_to_enu
 from mission.core.geometry import clearance
+from mission.core.prisms import prism_clearance
 from mission.fly.offboard import FlightRecord, Outcome
 from mission.fly.report import FlightReport
 from mission.scenario.model import AIRFRAME_RADIUS_M, Scenario
@@ -222,15 +224,20 @@ def plot_flight_states(trajectory: Any, record: FlightRecord, path: Path, title:
 
 
 def flown_clearance(scenario: Scenario, pos_enu_m: np.ndarray) -> dict[str, Any]:
-    """``min_clearance`` of ``flight.json``: the least distance of the flown centre track (N, 2+)
+    """``min_clearance`` of ``flight.json``: the least distance of the flown centre track (N, 3)
     ENU to the exact obstacles (densified to 5 cm), which obstacle and where; ``collision`` where
-    it is below the airframe's radius (simlink's rule) or undefined (NaN: never "far away")."""
+    it is below the airframe's radius (simlink's rule) or undefined (NaN: never "far away").
+
+    In a 3-D scenario (``Scenario.is_3d``) the obstacles are prisms and ``at_m`` is [x, y, z];
+    in the 2-D case the footprints, measured in the plane as before (``at_m`` [x, y]): the same
+    distances, since an unbounded prism's distance does not depend on the height."""
     radius = AIRFRAME_RADIUS_M
     if len(pos_enu_m) == 0 or not scenario.obstacles:
         return {"distance_m": None, "obstacle": None, "collision": False,
                 "airframe_radius_m": radius}
-    xy = densify(pos_enu_m[:, :2], 0.05) if len(pos_enu_m) > 1 else pos_enu_m[:, :2]
-    c = clearance(scenario.obstacles, xy)
+    xy = _track(scenario, pos_enu_m)
+    c = (prism_clearance(scenario.obstacles, xy) if scenario.is_3d
+         else clearance(scenario.obstacles, xy))
     k = int(np.argmin(c.distance_m))  # the first NaN if there is one
     d = float(c.distance_m[k])
     out = {"distance_m": _r(d, 3), "obstacle": scenario.obstacles[int(c.obstacle_index[k])].id,
@@ -290,15 +297,26 @@ def _landing(scenario: Scenario, record: FlightRecord, pos_enu_m: np.ndarray
     return out
 
 
+def _track(scenario: Scenario, pos_enu_m: np.ndarray) -> np.ndarray:
+    """The flown track densified to 5 cm: (N', 3) in a 3-D scenario, (N', 2) in the 2-D case."""
+    dims = 3 if scenario.is_3d else 2
+    p = np.asarray(pos_enu_m, dtype=float)[:, :dims]
+    return densify(p, 0.05) if len(p) > 1 else p
+
+
 def _coverage(scenario: Scenario, pos_enu_m: np.ndarray) -> dict[str, Any]:
+    """Each POI's closest approach as flown: within its sphere (``poi_xyz_m``) in a 3-D
+    scenario, its disc in the plane in the 2-D case (as before)."""
     ids, radii = scenario.poi_ids, np.asarray(scenario.poi_radii_m, dtype=float)
-    poi = np.asarray(scenario.poi_xy_m, dtype=float).reshape(-1, 2)
+    poi = scenario.poi_xyz_m if scenario.is_3d else scenario.poi_xy_m
     per: dict[str, Any] = {}
     if len(pos_enu_m) == 0:
         return {"covered": 0, "total": len(ids), "all_covered": False, "pois": per}
-    xy = densify(pos_enu_m[:, :2], 0.05) if len(pos_enu_m) > 1 else pos_enu_m[:, :2]
+    xy = _track(scenario, pos_enu_m)
     for pid, p, r in zip(ids, poi, radii, strict=True):
         d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
+        if len(p) > 2:
+            d = np.hypot(d, xy[:, 2] - p[2])
         k = int(np.argmin(d))
         per[pid] = {"closest_m": _r(d[k], 3), "radius_m": _r(r, 3), "covered": bool(d[k] <= r),
                     "at_m": [_r(x, 2) for x in xy[k]]}
