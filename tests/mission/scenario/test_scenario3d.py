@@ -145,3 +145,15 @@ def test_random_site_heights_keep_the_2d_layout_and_default_off():
     assert np.isinf(tops).any() and (tops < 6.5).any() and (tops >= 12).any()
     assert np.all((sc.poi_z_m >= 1.0) & (sc.poi_z_m <= 15.0))
     assert tall == random_site(20, seed=7, heights=True)
+
+
+def test_the_readme_example_parses_with_its_heights():
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[3] / "README.md").read_text()
+    block = re.search(r"## Scenario format.*?```json\n(.*?)```", readme, flags=re.S)
+    assert block is not None
+    sc = Scenario.from_dict(json.loads(block.group(1)), source="README.md")
+    assert sc.is_3d and sc.pois[0].z_m == 7.5 and sc.obstacles[1].height_m == 6.0
+    assert sc.obstacles[0].height_m is None and (sc.min_altitude_m, sc.max_altitude_m) == (2, 30)
