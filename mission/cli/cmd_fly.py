@@ -107,7 +107,9 @@ class _Progress:
 
     def __init__(self, scenario: Scenario, trajectory: Any, stream: TextIO):
         self.line = LiveLine(stream)
-        self.poi_xy = np.asarray(scenario.poi_xy_m, dtype=float).reshape(-1, 2)
+        # POIs as the flight report counts them: spheres in a 3-D scenario, discs in 2-D
+        self.poi_xy = np.asarray(scenario.poi_xyz_m if scenario.is_3d else scenario.poi_xy_m,
+                                 dtype=float)
         self.radii = np.asarray(scenario.poi_radii_m, dtype=float)
         self.covered = np.zeros(len(self.poi_xy), dtype=bool)
         t = np.arange(0.0, trajectory.duration_s, 0.1)
@@ -119,7 +121,7 @@ class _Progress:
         if pos is not None:
             enu = ned_to_enu(np.asarray(pos) - info["offset_ned_m"])
             if info["phase"] in ("fly", "mission"):
-                d = np.hypot(*(self.poi_xy - enu[:2]).T)
+                d = np.linalg.norm(self.poi_xy - enu[:self.poi_xy.shape[1]], axis=1)
                 self.covered |= d <= self.radii
             off_path = float(np.min(np.linalg.norm(self.path_enu - enu, axis=1)))
         if not self.line.enabled:

@@ -22,3 +22,13 @@ def test_random_sites_validate(n, seed):
 def test_deterministic():
     assert random_site(12, seed=3) == random_site(12, seed=3)
     assert random_site(12, seed=3) != random_site(12, seed=4)
+
+
+@given(st.integers(1, 30), st.integers(0, 10_000))
+def test_random_3d_sites_validate_with_the_2d_layout(n, seed):
+    flat = Scenario.from_dict(random_site(n, seed=seed))
+    sc = Scenario.from_dict(random_site(n, seed=seed, heights=True))
+    assert sc.is_3d and len(sc.pois) == n
+    np.testing.assert_array_equal(sc.poi_xy_m, flat.poi_xy_m)
+    assert [o.id for o in sc.obstacles] == [o.id for o in flat.obstacles]
+    assert np.all((sc.poi_z_m >= sc.min_altitude_m) & (sc.poi_z_m <= sc.max_altitude_m))
