@@ -45,17 +45,28 @@ from mission.fly.vehicle import (
 )
 from mission.fly.vehicleparams import upload_params
 from mission.mavlink.flightclock import FlightClock, VehicleClock, WallClock
+from mission.mavlink.vocabulary import (
+    FlightMode,
+    MavAutopilot,
+    MavCmd,
+    MavFrame,
+    MavLandedState,
+    MavResult,
+    MavType,
+    PositionTargetTypemask,
+)
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
 
-# type_mask: position + velocity + acceleration + yaw (ignore only yaw_rate, bit 2048)
-TYPE_MASK_PVA_YAW = 2048
-MAV_FRAME_LOCAL_NED = 1
-CMD_DO_SET_MODE, CMD_NAV_LAND, CMD_ARM_DISARM = 176, 21, 400
-MULTICOPTER_TYPES = {2: "quadrotor", 3: "coaxial", 13: "hexarotor", 14: "octorotor",
-                     15: "tricopter", 29: "dodecarotor"}
-MAV_AUTOPILOT_PX4 = 12
+# type_mask: position + velocity + acceleration + yaw (ignore only yaw_rate)
+TYPE_MASK_PVA_YAW = int(PositionTargetTypemask.YAW_RATE_IGNORE)
+MULTICOPTER_TYPES = {MavType.QUADROTOR: "quadrotor", MavType.COAXIAL: "coaxial",
+                     MavType.HEXAROTOR: "hexarotor", MavType.OCTOROTOR: "octorotor",
+                     MavType.TRICOPTER: "tricopter", MavType.DODECAROTOR: "dodecarotor"}
+# The commands mission.fly.missionfly still imports from here by their old names.
+CMD_DO_SET_MODE, CMD_NAV_LAND, CMD_ARM_DISARM = (
+    MavCmd.DO_SET_MODE, MavCmd.NAV_LAND, MavCmd.COMPONENT_ARM_DISARM)
 TOUCHDOWN_BELOW_M = 2.0
 """How far below the plan's ground [m] the touchdown setpoint may go: the vehicle stops on the
 real ground; the estimate's ground can be far off after a long flight (PX4 SITL, substation:
@@ -126,14 +137,15 @@ class OffboardFlight:
     def _preflight(self) -> None:
         st = self.link.state
         self._set_phase("preflight")
-        if st.autopilot != MAV_AUTOPILOT_PX4:
-            raise PreflightError(f"autopilot = {st.autopilot}: expected PX4 (MAV_AUTOPILOT 12)")
+        if st.autopilot != MavAutopilot.PX4:
+            raise PreflightError(f"autopilot = {st.autopilot}: expected PX4 "
+                                 f"(MAV_AUTOPILOT {int(MavAutopilot.PX4)})")
         if st.vehicle_type not in MULTICOPTER_TYPES:
             raise PreflightError(f"vehicle type = {st.vehicle_type}: expected a multicopter "
-                                 f"(MAV_TYPE {sorted(MULTICOPTER_TYPES)})")
+                                 f"(MAV_TYPE {sorted(int(t) for t in MULTICOPTER_TYPES)})")
         if st.armed:
             raise PreflightError("vehicle is already armed: land and disarm it first")
-        if st.landed_state not in (None, 1):
+        if st.landed_state not in (None, MavLandedState.ON_GROUND):
             raise PreflightError(f"landed_state = {st.landed_state}: the vehicle must be on "
                                  "the ground (ON_GROUND = 1)")
         home = self.link.wait_home(self.clock, self.cfg.command_timeout_s * 2)
@@ -180,12 +192,14 @@ class OffboardFlight:
             self._send(first)
             t = self._tick(t + dt)
         self._set_phase("offboard")
-        why = self._retry_command(CMD_DO_SET_MODE, (1, 6, 0), "OFFBOARD (DO_SET_MODE 1/6/0)",
+        why = self._retry_command(MavCmd.DO_SET_MODE, FlightMode.OFFBOARD.do_set_mode_params(),
+                                  "OFFBOARD (DO_SET_MODE 1/6/0)",
                                   lambda: self.link.state.mode == MODE_OFFBOARD, first, dt)
         if why is not None:
             return why
         self._set_phase("arm")
-        why = self._retry_command(CMD_ARM_DISARM, (1,), "arming (COMPONENT_ARM_DISARM 1)",
+        why = self._retry_command(MavCmd.COMPONENT_ARM_DISARM, (1,),
+                                  "arming (COMPONENT_ARM_DISARM 1)",
                                   lambda: self.link.state.armed, first, dt, record=True)
         if why is not None:
             return why
@@ -264,10 +278,10 @@ class OffboardFlight:
         if self._touchdown(1.0 / self.cfg.rate_hz):
             self._set_phase("land")
             if st.armed:  # PX4 disarms by itself after landing (COM_DISARM_LAND); else ask
-                self._command_wait(CMD_ARM_DISARM, (0,))
+                self._command_wait(MavCmd.COMPONENT_ARM_DISARM, (0,))
         else:
             self._set_phase("land")
-            self._command_wait(CMD_NAV_LAND, ())
+            self._command_wait(MavCmd.NAV_LAND, ())
         if not self._wait(lambda: not st.armed and st.landed_state in (0, None, 1),
                           self.cfg.land_timeout_s):
             if not self.link.alive(self.clock.now_s(), self.cfg.link_timeout_s):
@@ -304,24 +318,24 @@ class OffboardFlight:
         t_settle = t + self.cfg.touchdown_timeout_s / 3  # first over the end point, bounded
         tol = self.cfg.takeoff_tolerance_m / 2
         while t < t_end:
-            if st.landed_state == 1 or not st.armed:
+            if st.landed_state == MavLandedState.ON_GROUND or not st.armed:
                 return True
             if not self.link.alive(t, self.cfg.link_timeout_s) or st.mode != MODE_OFFBOARD:
                 return False
             if t < t_settle and st.pos_ned_m is not None and float(np.hypot(
                     st.pos_ned_m[0] - ground[0], st.pos_ned_m[1] - ground[1])) > tol:
-                self.link.send_setpoint(t, MAV_FRAME_LOCAL_NED, TYPE_MASK_PVA_YAW,
+                self.link.send_setpoint(t, MavFrame.LOCAL_NED, TYPE_MASK_PVA_YAW,
                                         (ground[0], ground[1], z), (0.0, 0.0, 0.0),
                                         (0.0, 0.0, 0.0), yaw, 0.0)
                 t = self._tick(t + dt)
                 continue
             t_settle = t  # settled once: keep descending
             z = min(z + v * dt, ground[2] + TOUCHDOWN_BELOW_M)  # on below the plan's ground
-            self.link.send_setpoint(t, MAV_FRAME_LOCAL_NED, TYPE_MASK_PVA_YAW,
+            self.link.send_setpoint(t, MavFrame.LOCAL_NED, TYPE_MASK_PVA_YAW,
                                     (ground[0], ground[1], z), (0.0, 0.0, v), (0.0, 0.0, 0.0),
                                     yaw, 0.0)
             t = self._tick(t + dt)
-        return st.landed_state == 1
+        return st.landed_state == MavLandedState.ON_GROUND
 
     def _retry_command(self, cmd: int, params: tuple, what: str, done: Callable[[], bool],
                        smp: Any, dt: float, record: bool = False
@@ -344,9 +358,10 @@ class OffboardFlight:
                                self.cfg.command_timeout_s / 3):
                     result = self.link.ack(cmd)
                     break
-            if result == 0 and self._until(done, smp, dt, self.cfg.command_timeout_s):
+            accepted = result == MavResult.ACCEPTED
+            if accepted and self._until(done, smp, dt, self.cfg.command_timeout_s):
                 if record:
-                    self.arm_attempts.append((self.clock.now_s(), 0, ""))
+                    self.arm_attempts.append((self.clock.now_s(), int(MavResult.ACCEPTED), ""))
                 return None
             now = self.clock.now_s()
             if not self.link.alive(now, self.cfg.link_timeout_s):
@@ -418,7 +433,7 @@ class OffboardFlight:
             return self._left_offboard(tau)
         err = self.tracking_error_m(tau) if track else None
         if err is not None and err > self.cfg.tracking_limit_m:
-            self._command_wait(CMD_DO_SET_MODE, (1, 4, 3))
+            self._command_wait(MavCmd.DO_SET_MODE, FlightMode.HOLD.do_set_mode_params())
             self._wait(lambda: self.link.state.mode == MODE_HOLD, self.cfg.command_timeout_s)
             return Outcome.ABORTED, (f"tracking error {err:.2f} m > limit "
                                      f"{self.cfg.tracking_limit_m:g} m at t = {tau:.1f} s: "
@@ -450,7 +465,7 @@ class OffboardFlight:
             self._t_end = self.clock.now_s()
         self._set_phase("hold")
         try:
-            self._command_wait(CMD_DO_SET_MODE, (1, 4, 3))
+            self._command_wait(MavCmd.DO_SET_MODE, FlightMode.HOLD.do_set_mode_params())
             ok = self._wait(lambda: self.link.state.mode == MODE_HOLD,
                             self.cfg.command_timeout_s)
         except KeyboardInterrupt:
@@ -481,7 +496,7 @@ class OffboardFlight:
         acc = enu_to_ned(a)
         yaw = float(yaw_enu_to_ned(smp.yaw_enu_rad))
         yaw_rate = float(yaw_rate_enu_to_ned(smp.yaw_rate_enu_rad_s))
-        self.link.send_setpoint(self.clock.now_s(), MAV_FRAME_LOCAL_NED, TYPE_MASK_PVA_YAW,
+        self.link.send_setpoint(self.clock.now_s(), MavFrame.LOCAL_NED, TYPE_MASK_PVA_YAW,
                                 pos, vel, acc, yaw, yaw_rate)
 
     def _tick(self, deadline: float) -> float:
@@ -503,7 +518,7 @@ class OffboardFlight:
             self.link.command(cmd, params)
             if self._wait(lambda: self.link.ack(cmd) is not None,
                           self.cfg.command_timeout_s / 3):
-                return self.link.ack(cmd) == 0
+                return self.link.ack(cmd) == MavResult.ACCEPTED
         return False
 
     def _wait(self, pred: Callable[[], bool], timeout_s: float) -> bool:

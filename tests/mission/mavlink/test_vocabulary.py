@@ -13,9 +13,13 @@ from mission.mavlink.vocabulary import (
     MavCmd,
     MavComponent,
     MavFrame,
+    MavLandedState,
     MavMissionResult,
     MavResult,
+    MavState,
+    MissionState,
     ModeError,
+    PositionTargetTypemask,
     decode_custom_mode,
     encode_custom_mode,
     mav_mission_result_name,
@@ -26,7 +30,9 @@ from mission.mavlink.vocabulary import (
 
 @pytest.mark.parametrize("enum_cls,prefix", [
     (MavCmd, "MAV_CMD_"), (MavFrame, "MAV_FRAME_"), (MavResult, "MAV_RESULT_"),
-    (MavMissionResult, "MAV_MISSION_"), (MavComponent, "MAV_COMP_ID_")])
+    (MavMissionResult, "MAV_MISSION_"), (MavComponent, "MAV_COMP_ID_"),
+    (MavLandedState, "MAV_LANDED_STATE_"), (MavState, "MAV_STATE_"),
+    (MissionState, "MISSION_STATE_"), (PositionTargetTypemask, "POSITION_TARGET_TYPEMASK_")])
 def test_every_member_is_pymavlinks_number(enum_cls, prefix) -> None:
     assert len(enum_cls) > 3
     for member in enum_cls:
