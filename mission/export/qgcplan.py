@@ -40,33 +40,37 @@ from mission.core.geometry import Circle
 from mission.core.jsonfile import load_file, load_text
 from mission.export.waypoints import APPROACH_M, WaypointRoute, thin_path
 from mission.mavlink.missionitem import MissionItem
+from mission.mavlink.vocabulary import MavAutopilot, MavCmd, MavFrame, MavMissionType, MavType
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
 
-NAV_WAYPOINT = 16
-NAV_RETURN_TO_LAUNCH = 20
-NAV_LAND = 21
-NAV_TAKEOFF = 22
-DO_CHANGE_SPEED = 178
-DO_SET_ROI_LOCATION = 195
-DO_SET_ROI_NONE = 197
-IMAGE_START_CAPTURE = 2000
-FENCE_POLYGON_INCLUSION = 5001
-FENCE_POLYGON_EXCLUSION = 5002
-FENCE_CIRCLE_INCLUSION = 5003
-FENCE_CIRCLE_EXCLUSION = 5004
-RALLY_POINT = 5100
+NAV_WAYPOINT = int(MavCmd.NAV_WAYPOINT)
+NAV_RETURN_TO_LAUNCH = int(MavCmd.NAV_RETURN_TO_LAUNCH)
+NAV_LAND = int(MavCmd.NAV_LAND)
+NAV_TAKEOFF = int(MavCmd.NAV_TAKEOFF)
+DO_CHANGE_SPEED = int(MavCmd.DO_CHANGE_SPEED)
+DO_SET_ROI_LOCATION = int(MavCmd.DO_SET_ROI_LOCATION)
+DO_SET_ROI_NONE = int(MavCmd.DO_SET_ROI_NONE)
+IMAGE_START_CAPTURE = int(MavCmd.IMAGE_START_CAPTURE)
+FENCE_POLYGON_INCLUSION = int(MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION)
+FENCE_POLYGON_EXCLUSION = int(MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
+FENCE_CIRCLE_INCLUSION = int(MavCmd.NAV_FENCE_CIRCLE_INCLUSION)
+FENCE_CIRCLE_EXCLUSION = int(MavCmd.NAV_FENCE_CIRCLE_EXCLUSION)
+RALLY_POINT = int(MavCmd.NAV_RALLY_POINT)
 
-FRAME_GLOBAL = 0
-FRAME_MISSION = 2
-FRAME_GLOBAL_RELATIVE_ALT = 3
-ALT_MODE_RELATIVE = 1
-FIRMWARE_PX4 = 12
-VEHICLE_QUADROTOR = 2
-MISSION_TYPE_MISSION, MISSION_TYPE_FENCE, MISSION_TYPE_RALLY = 0, 1, 2
+FRAME_GLOBAL = int(MavFrame.GLOBAL)
+FRAME_MISSION = int(MavFrame.MISSION)
+FRAME_GLOBAL_RELATIVE_ALT = int(MavFrame.GLOBAL_RELATIVE_ALT)
+ALT_MODE_RELATIVE = 1  # QGroundControl's AltitudeMode (not MAVLink): 1 = relative to home
+FIRMWARE_PX4 = int(MavAutopilot.PX4)
+VEHICLE_QUADROTOR = int(MavType.QUADROTOR)
+MISSION_TYPE_MISSION, MISSION_TYPE_FENCE, MISSION_TYPE_RALLY = (
+    int(MavMissionType.MISSION), int(MavMissionType.FENCE), int(MavMissionType.RALLY))
 
-POSITIONAL = frozenset({NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF, DO_SET_ROI_LOCATION, 17, 19, 31})
+POSITIONAL = frozenset({NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF, DO_SET_ROI_LOCATION,
+                        int(MavCmd.NAV_LOITER_UNLIM), int(MavCmd.NAV_LOITER_TIME),
+                        int(MavCmd.NAV_LOITER_TO_ALT)})
 """Commands whose params 5-7 are lat/lon/alt (written in frame 3 with the altitude trio)."""
 
 
