@@ -28,14 +28,19 @@ from pymavlink.dialects.v20 import common as _mavlink
 from mission.core.errors import MissionError
 
 
-def _from_pymavlink(enum_name: str, prefix: str) -> type[enum.IntEnum]:
+def _from_pymavlink(enum_name: str, prefix: str,
+                    newer: dict[str, int] | None = None) -> type[enum.IntEnum]:
     """An IntEnum of pymavlink's ``enums[enum_name]`` (``*_ENUM_END`` left out), names without
-    ``prefix``."""
+    ``prefix``; ``newer`` adds the members a later common.xml has and the installed pymavlink
+    lacks (each only if pymavlink has neither its name nor its value)."""
     members = {}
     for value, entry in sorted(_mavlink.enums[enum_name].items()):
         if entry.name.endswith("_ENUM_END") or not entry.name.startswith(prefix):
             continue
         members[entry.name[len(prefix):]] = value
+    for name, value in (newer or {}).items():
+        if name not in members and value not in members.values():
+            members[name] = value
     cls = enum.IntEnum(enum_name.title().replace("_", ""), members)  # type: ignore[misc]
     cls.__module__ = __name__
     cls.__doc__ = f"MAVLink ``{enum_name}`` (pymavlink's generated enum, ``{prefix}`` dropped)."
@@ -44,7 +49,10 @@ def _from_pymavlink(enum_name: str, prefix: str) -> type[enum.IntEnum]:
 
 MavCmd = _from_pymavlink("MAV_CMD", "MAV_CMD_")
 MavFrame = _from_pymavlink("MAV_FRAME", "MAV_FRAME_")
-MavResult = _from_pymavlink("MAV_RESULT", "MAV_RESULT_")
+MavResult = _from_pymavlink("MAV_RESULT", "MAV_RESULT_", newer={
+    # common.xml (mavlink.io MAV_RESULT) has them, pymavlink 2.4.50's generated dialect not yet;
+    # PX4 answers COMMAND_UNSUPPORTED_MAV_FRAME to a COMMAND_INT in a frame it does not take.
+    "CANCELLED": 6, "COMMAND_UNSUPPORTED_MAV_FRAME": 9})
 MavMissionResult = _from_pymavlink("MAV_MISSION_RESULT", "MAV_MISSION_")
 MavMissionType = _from_pymavlink("MAV_MISSION_TYPE", "MAV_MISSION_TYPE_")
 MavComponent = _from_pymavlink("MAV_COMPONENT", "MAV_COMP_ID_")

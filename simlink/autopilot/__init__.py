@@ -1,7 +1,9 @@
 """simlink's autopilot: PX4 flight modes, arming, offboard, mission executor, failsafes.
 
 A pure state machine over a :class:`~simlink.vehicle.sim.Simulation` (no sockets, no clock);
-the MAVLink face in :mod:`simlink.mavlink` drives it. See ``docs/simlink-autopilot.md``.
+the MAVLink face in :mod:`simlink.mavlink` drives it. See ``docs/simlink-autopilot.md``. Its
+MAVLink enums (``MavResult``, ``MavLandedState``, ``MissionState``, ...) are
+:mod:`mission.mavlink.vocabulary`'s.
 """
 
 from simlink.autopilot.autopilot import ARM_FORCE_MAGIC, Autopilot, takeoff_height_from_param7
@@ -12,13 +14,8 @@ from simlink.autopilot.events import (
     Event,
     Failsafe,
     ItemReached,
-    LandedState,
-    MavResult,
-    MavState,
-    MissionState,
     ModeChanged,
     Photo,
-    Severity,
     StatusText,
 )
 from simlink.autopilot.mission_store import MissionStore, MissionStoreError
@@ -32,8 +29,7 @@ from simlink.autopilot.px4_modes import FlightMode
 
 __all__ = [
     "ARM_FORCE_MAGIC", "ArmedChanged", "Autopilot", "CommandOutcome", "CurrentChanged", "Event",
-    "Failsafe", "FlightMode", "ItemReached", "LandedState", "MavResult", "MavState",
-    "MissionState", "MissionStore", "MissionStoreError", "ModeChanged", "OffboardSetpoint",
-    "OffboardSetpointError", "Photo", "ProofOfLife", "Severity", "StatusText",
+    "Failsafe", "FlightMode", "ItemReached", "MissionStore", "MissionStoreError", "ModeChanged",
+    "OffboardSetpoint", "OffboardSetpointError", "Photo", "ProofOfLife", "StatusText",
     "setpoint_from_type_mask", "takeoff_height_from_param7",
 ]

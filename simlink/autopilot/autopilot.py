@@ -35,17 +35,19 @@ import numpy as np
 
 from mission.core.frames import enu_to_ned
 from mission.core.geodesy import GeoOrigin
+from mission.mavlink.vocabulary import (
+    MavLandedState,
+    MavResult,
+    MavSeverity,
+    MavState,
+    MissionState,
+)
 from simlink.autopilot.events import (
     ArmedChanged,
     CommandOutcome,
     Event,
     Failsafe,
-    LandedState,
-    MavResult,
-    MavState,
-    MissionState,
     ModeChanged,
-    Severity,
     StatusText,
 )
 from simlink.autopilot.executor import MissionExecutor
@@ -176,12 +178,12 @@ class Autopilot:
         return self._landed
 
     @property
-    def landed_state(self) -> LandedState:
+    def landed_state(self) -> MavLandedState:
         if self._phase == PHASE_TAKEOFF and self.armed:
-            return LandedState.TAKEOFF
+            return MavLandedState.TAKEOFF
         if self._phase == PHASE_LANDING and not self._landed:
-            return LandedState.LANDING
-        return LandedState.ON_GROUND if self._landed else LandedState.IN_AIR
+            return MavLandedState.LANDING
+        return MavLandedState.ON_GROUND if self._landed else MavLandedState.IN_AIR
 
     @property
     def system_status(self) -> MavState:
@@ -244,7 +246,7 @@ class Autopilot:
                            np.array(sim.vel_ned_m_s, dtype=float), float(sim.euler_rad[2]),
                            self._landed, bool(sim.armed) and not self.spooling_up)
 
-    def _say(self, severity: Severity, text: str) -> None:
+    def _say(self, severity: MavSeverity, text: str) -> None:
         self._events.append(StatusText(severity, text[:50]))
 
     def _reject(self, text: str, result: MavResult = MavResult.TEMPORARILY_REJECTED
@@ -299,7 +301,7 @@ class Autopilot:
             # PX4 (measured): armed, the command is ACKed, the mode stays, a STATUSTEXT says
             # why; disarmed, the mode is entered and arming is refused
             log.info("Mission mode refused: %s", self.mission_problem or "no mission")
-            self._events.append(StatusText(Severity.CRITICAL, MODE_NOT_AVAILABLE))
+            self._events.append(StatusText(MavSeverity.CRITICAL, MODE_NOT_AVAILABLE))
             return CommandOutcome.ok(MODE_NOT_AVAILABLE)
         self._enter(mode, "command")
         return CommandOutcome.ok()
@@ -334,7 +336,7 @@ class Autopilot:
         self._armed_t_s = self._t_s
         self._took_off = not self._landed
         self._events.append(ArmedChanged(True, "forced" if force else "command"))
-        self._say(Severity.INFO, "Armed by external command")
+        self._say(MavSeverity.INFO, "Armed by external command")
         return CommandOutcome.ok()
 
     def disarm(self, force: bool = False) -> CommandOutcome:
@@ -361,7 +363,7 @@ class Autopilot:
         self.position_target = None
         self._armed_t_s = None
         self._events.append(ArmedChanged(False, reason))
-        self._say(Severity.INFO, f"Disarmed ({reason})")
+        self._say(MavSeverity.INFO, f"Disarmed ({reason})")
         log.info("disarmed: %s", reason)
 
     # -- navigation commands ------------------------------------------------------------------
@@ -498,7 +500,7 @@ class Autopilot:
             self.ctx.completed_at = None
             if self.mission_problem is not None:   # said once, when the new mission arrives
                 log.warning("mission rejected: %s", self.mission_problem)
-                self._events.append(StatusText(Severity.CRITICAL,
+                self._events.append(StatusText(MavSeverity.CRITICAL,
                                                f"Mission rejected: {self.mission_problem}"))
         self._detect_land(t)
         if self.sim.crashed is not None:
@@ -544,7 +546,7 @@ class Autopilot:
         what = getattr(crash, "what", "crash")
         self._failsafe = f"crash: {what}"
         self._events.append(Failsafe(f"crash: {what}", "motors off", self._t_s))
-        self._say(Severity.EMERGENCY, f"Crash detected: {what}")
+        self._say(MavSeverity.EMERGENCY, f"Crash detected: {what}")
         if self.sim.armed:
             self._do_disarm("crash")
         else:
@@ -568,7 +570,7 @@ class Autopilot:
         """Act on a failsafe: Hold / Return / Land, or motors off (Terminate, Disarm)."""
         self._failsafe = reason
         self._events.append(Failsafe(reason, name, t))
-        self._say(Severity.CRITICAL, text)
+        self._say(MavSeverity.CRITICAL, text)
         mode = ACTION_MODE.get(name)
         if mode is None:
             self._enter(FlightMode.HOLD, "failsafe")
@@ -588,7 +590,7 @@ class Autopilot:
         self._fence_breached = True
         name = geofence_action(self.params)
         log.warning("geofence breached at t = %.2f s: %s (%s)", t, what, name or "warning")
-        self._say(Severity.CRITICAL, f"Geofence: exceeding {what}")
+        self._say(MavSeverity.CRITICAL, f"Geofence: exceeding {what}")
         if name is not None:
             self._failsafe_action(f"geofence: {what}", name, t, "Failsafe activated")
 

@@ -1,80 +1,16 @@
-"""What the autopilot tells the outside world: MAVLink enum values and the events queue's items.
+"""What the autopilot tells the outside world: the events queue's items, a command's outcome.
 
 The autopilot appends events as things happen; the MAVLink face drains them once per loop and
 turns them into STATUSTEXT, MISSION_ITEM_REACHED, MISSION_CURRENT, CAMERA_IMAGE_CAPTURED and log
-lines. Enum values are MAVLink common's (``MAV_RESULT``, ``MAV_LANDED_STATE``, ``MAV_STATE``,
-``MAV_SEVERITY``, ``MISSION_STATE``), spelled as on the wire.
+lines. Their enums (``MavResult``, ``MavSeverity``, ...) are :mod:`mission.mavlink.vocabulary`'s.
 """
 
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass
 
+from mission.mavlink.vocabulary import MavResult, MavSeverity
 from simlink.autopilot.px4_modes import FlightMode
-
-
-class MavResult(enum.IntEnum):
-    """MAV_RESULT, the COMMAND_ACK result."""
-
-    ACCEPTED = 0
-    TEMPORARILY_REJECTED = 1
-    DENIED = 2
-    UNSUPPORTED = 3
-    FAILED = 4
-    IN_PROGRESS = 5
-    CANCELLED = 6
-    COMMAND_LONG_ONLY = 7
-    COMMAND_INT_ONLY = 8
-    COMMAND_UNSUPPORTED_MAV_FRAME = 9
-
-
-class LandedState(enum.IntEnum):
-    """MAV_LANDED_STATE (EXTENDED_SYS_STATE.landed_state)."""
-
-    UNDEFINED = 0
-    ON_GROUND = 1
-    IN_AIR = 2
-    TAKEOFF = 3
-    LANDING = 4
-
-
-class MavState(enum.IntEnum):
-    """MAV_STATE (HEARTBEAT.system_status)."""
-
-    UNINIT = 0
-    BOOT = 1
-    CALIBRATING = 2
-    STANDBY = 3
-    ACTIVE = 4
-    CRITICAL = 5
-    EMERGENCY = 6
-    POWEROFF = 7
-    FLIGHT_TERMINATION = 8
-
-
-class Severity(enum.IntEnum):
-    """MAV_SEVERITY (STATUSTEXT.severity)."""
-
-    EMERGENCY = 0
-    ALERT = 1
-    CRITICAL = 2
-    ERROR = 3
-    WARNING = 4
-    NOTICE = 5
-    INFO = 6
-    DEBUG = 7
-
-
-class MissionState(enum.IntEnum):
-    """MISSION_STATE (MISSION_CURRENT.mission_state)."""
-
-    UNKNOWN = 0
-    NO_MISSION = 1
-    NOT_STARTED = 2
-    ACTIVE = 3
-    PAUSED = 4
-    COMPLETE = 5
 
 
 @dataclass(frozen=True)
@@ -97,7 +33,7 @@ class CommandOutcome:
 class StatusText:
     """Send a STATUSTEXT (text at most 50 characters fits one message)."""
 
-    severity: Severity
+    severity: MavSeverity
     text: str
 
 

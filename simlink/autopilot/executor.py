@@ -32,7 +32,8 @@ from numpy.typing import NDArray
 
 from mission.core.frames import enu_to_ned
 from mission.mavlink.missionitem import MissionItem
-from simlink.autopilot.events import ItemReached, MissionState, Severity, StatusText
+from mission.mavlink.vocabulary import MavCmd, MavFrame, MavSeverity, MissionState
+from simlink.autopilot.events import ItemReached, StatusText
 from simlink.autopilot.feasibility import mission_problem
 from simlink.autopilot.follower import PathFollower
 from simlink.autopilot.modes import (
@@ -52,26 +53,27 @@ from simlink.errors import SimlinkError
 
 log = logging.getLogger(__name__)
 
-MAV_CMD_NAV_WAYPOINT = 16
-MAV_CMD_NAV_LOITER_TIME = 19
-MAV_CMD_NAV_DELAY = 93
-MAV_CMD_DO_JUMP = 177
-MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
-MAV_CMD_NAV_LAND = 21
-MAV_CMD_NAV_TAKEOFF = 22
-MAV_CMD_DO_CHANGE_SPEED = 178
-MAV_CMD_DO_SET_ROI_LOCATION = 195
-MAV_CMD_DO_SET_ROI_NONE = 197
-MAV_CMD_IMAGE_START_CAPTURE = 2000
-MAV_CMD_IMAGE_STOP_CAPTURE = 2001
-MAV_CMD_DO_SET_CAM_TRIGG_DIST = 206
+MAV_CMD_NAV_WAYPOINT = int(MavCmd.NAV_WAYPOINT)
+MAV_CMD_NAV_LOITER_TIME = int(MavCmd.NAV_LOITER_TIME)
+MAV_CMD_NAV_DELAY = int(MavCmd.NAV_DELAY)
+MAV_CMD_DO_JUMP = int(MavCmd.DO_JUMP)
+MAV_CMD_NAV_RETURN_TO_LAUNCH = int(MavCmd.NAV_RETURN_TO_LAUNCH)
+MAV_CMD_NAV_LAND = int(MavCmd.NAV_LAND)
+MAV_CMD_NAV_TAKEOFF = int(MavCmd.NAV_TAKEOFF)
+MAV_CMD_DO_CHANGE_SPEED = int(MavCmd.DO_CHANGE_SPEED)
+MAV_CMD_DO_SET_ROI_LOCATION = int(MavCmd.DO_SET_ROI_LOCATION)
+MAV_CMD_DO_SET_ROI_NONE = int(MavCmd.DO_SET_ROI_NONE)
+MAV_CMD_IMAGE_START_CAPTURE = int(MavCmd.IMAGE_START_CAPTURE)
+MAV_CMD_IMAGE_STOP_CAPTURE = int(MavCmd.IMAGE_STOP_CAPTURE)
+MAV_CMD_DO_SET_CAM_TRIGG_DIST = int(MavCmd.DO_SET_CAM_TRIGG_DIST)
 #: passed over at once, as PX4's navigator does (it forwards them to the camera / gimbal, which
-#: simlink does not simulate): DO_MOUNT_CONFIGURE 204, DO_MOUNT_CONTROL 205, DO_DIGICAM_CONTROL
-#: 203, DO_SET_CAM_TRIGG_INTERVAL 214, SET_CAMERA_MODE 530, SET_CAMERA_ZOOM 531, SET_CAMERA_FOCUS
-#: 532, DO_GIMBAL_MANAGER_PITCHYAW 1000, DO_GIMBAL_MANAGER_CONFIGURE 1001, VIDEO_START/STOP
-#: 2500/2501, DO_TRIGGER_CONTROL 2003, DO_LAND_START 189.
-PASS_OVER_COMMANDS = frozenset({189, 203, 204, 205, 214, 530, 531, 532, 1000, 1001, 2003, 2500,
-                                2501})
+#: simlink does not simulate).
+PASS_OVER_COMMANDS = frozenset(int(c) for c in (
+    MavCmd.DO_LAND_START, MavCmd.DO_DIGICAM_CONTROL, MavCmd.DO_MOUNT_CONFIGURE,
+    MavCmd.DO_MOUNT_CONTROL, MavCmd.DO_SET_CAM_TRIGG_INTERVAL, MavCmd.SET_CAMERA_MODE,
+    MavCmd.SET_CAMERA_ZOOM, MavCmd.SET_CAMERA_FOCUS, MavCmd.DO_GIMBAL_MANAGER_PITCHYAW,
+    MavCmd.DO_GIMBAL_MANAGER_CONFIGURE, MavCmd.DO_TRIGGER_CONTROL, MavCmd.VIDEO_START_CAPTURE,
+    MavCmd.VIDEO_STOP_CAPTURE))
 
 NAV_COMMANDS = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_CMD_NAV_LAND,
                           MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_LOITER_TIME, MAV_CMD_NAV_DELAY})
@@ -83,8 +85,10 @@ SUPPORTED_COMMANDS = NAV_COMMANDS | DO_COMMANDS
 #: items flown like a waypoint (a position to reach, then a hold time in param1)
 WAYPOINT_LIKE = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LOITER_TIME})
 
-FRAMES_AMSL = frozenset({0, 5})            # GLOBAL, GLOBAL_INT
-FRAMES_RELATIVE = frozenset({3, 6, 10, 11})  # GLOBAL_RELATIVE_ALT(_INT), GLOBAL_TERRAIN_ALT(_INT)
+FRAMES_AMSL = frozenset(int(f) for f in (MavFrame.GLOBAL, MavFrame.GLOBAL_INT))
+FRAMES_RELATIVE = frozenset(int(f) for f in (  # terrain frames as relative: the ground is flat
+    MavFrame.GLOBAL_RELATIVE_ALT, MavFrame.GLOBAL_RELATIVE_ALT_INT, MavFrame.GLOBAL_TERRAIN_ALT,
+    MavFrame.GLOBAL_TERRAIN_ALT_INT))
 
 #: Entering MISSION faster than this (m/s), the vehicle brakes to a stop before the first item.
 BRAKE_FIRST_M_S = 0.5
@@ -269,7 +273,7 @@ class MissionExecutor(Behaviour):
         airborne = view.armed and not view.landed and self._land is None
         if text is None:
             text = "Mission finished, loitering" if airborne else "Mission finished, landed"
-        self.ctx.emit(StatusText(Severity.INFO, text))
+        self.ctx.emit(StatusText(MavSeverity.INFO, text))
         log.info("mission complete")
         if airborne and text.endswith("loitering"):
             return self._idle(view, FlightMode.HOLD, "mission finished")
@@ -285,7 +289,7 @@ class MissionExecutor(Behaviour):
     def _stop(self, view: VehicleView, why: str) -> Guidance:
         log.warning("mission stopped: %s", why)
         self.ctx.mission_state = MissionState.PAUSED
-        self.ctx.emit(StatusText(Severity.ERROR, f"Mission stopped: {why}"[:50]))
+        self.ctx.emit(StatusText(MavSeverity.ERROR, f"Mission stopped: {why}"[:50]))
         return self._idle(view, FlightMode.HOLD, f"mission stopped: {why}")
 
     # -- items --------------------------------------------------------------------------------

@@ -19,8 +19,9 @@ from numpy.typing import NDArray
 
 from mission.core.frames import ned_to_enu
 from mission.core.geodesy import GeoOrigin
+from mission.mavlink.vocabulary import MissionState
 from simlink.autopilot.camera import DistanceTrigger
-from simlink.autopilot.events import CurrentChanged, Event, MissionState, Photo
+from simlink.autopilot.events import CurrentChanged, Event, Photo
 from simlink.autopilot.mission_store import MissionStore
 from simlink.autopilot.motion import Brake, Descent, Leg, Limits, MotionSample, leg_between
 from simlink.autopilot.params_px4 import ParamStore

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from mission.mavlink.vocabulary import decode_custom_mode
+from mission.mavlink.vocabulary import MavResult, decode_custom_mode
 from simlink.autopilot import takeoff_height_from_param7
-from simlink.autopilot.events import CommandOutcome, MavResult
+from simlink.autopilot.events import CommandOutcome
 from simlink.autopilot.px4_modes import ModeError, decode_do_set_mode
 from simlink.mavlink.heartbeat import statustext
 from simlink.mavlink.routing import Outbox, finite_or, int_or

@@ -36,7 +36,20 @@ from mission.mavlink.vocabulary import (
 def test_every_member_is_pymavlinks_number(enum_cls, prefix) -> None:
     assert len(enum_cls) > 3
     for member in enum_cls:
+        if enum_cls is MavResult and member.name in NEWER_THAN_PYMAVLINK:
+            assert not hasattr(m2, prefix + member.name) or \
+                getattr(m2, prefix + member.name) == member
+            continue
         assert int(member) == getattr(m2, prefix + member.name)
+
+
+NEWER_THAN_PYMAVLINK = {"CANCELLED": 6, "COMMAND_UNSUPPORTED_MAV_FRAME": 9}  # mavlink.io MAV_RESULT
+
+
+def test_mav_result_has_what_pymavlink_lacks() -> None:
+    for name, value in NEWER_THAN_PYMAVLINK.items():
+        assert MavResult[name] == value
+    assert mav_result_name(9) == "COMMAND_UNSUPPORTED_MAV_FRAME"
 
 
 def test_numbers_the_client_and_simlink_use() -> None:

@@ -9,15 +9,12 @@ import numpy as np
 import pytest
 from autopilot_harness import Flight
 
+from mission.mavlink.vocabulary import MavLandedState, MavResult, MavSeverity, MavState
 from simlink.autopilot import (
     ArmedChanged,
     Failsafe,
     FlightMode,
-    LandedState,
-    MavResult,
-    MavState,
     ModeChanged,
-    Severity,
     StatusText,
     setpoint_from_type_mask,
     takeoff_height_from_param7,
@@ -38,7 +35,7 @@ def test_boots_landed_disarmed_in_hold(flight: Flight) -> None:
     flight.run(0.5)
     ap = flight.ap
     assert ap.mode is FlightMode.HOLD
-    assert ap.landed_state == LandedState.ON_GROUND
+    assert ap.landed_state == MavLandedState.ON_GROUND
     assert ap.system_status == MavState.STANDBY
     assert not ap.armed and ap.prearm_ok
     assert ap.position_target is None
@@ -117,15 +114,15 @@ def test_takeoff_to_mis_takeoff_alt_then_hold(flight: Flight) -> None:
     flight.ap.arm()
     assert flight.ap.takeoff().accepted
     flight.run(0.9)                   # COM_SPOOLUP_TIME 1 s: the motors spin up, no climb
-    assert flight.ap.spooling_up and flight.ap.landed_state == LandedState.ON_GROUND
+    assert flight.ap.spooling_up and flight.ap.landed_state == MavLandedState.ON_GROUND
     assert flight.sim.pos_ned_m[2] == 0.0
     flight.run(1.1)
-    assert flight.ap.landed_state == LandedState.TAKEOFF
+    assert flight.ap.landed_state == MavLandedState.TAKEOFF
     assert flight.ap.mode is FlightMode.TAKEOFF
     flight.run_until(lambda: flight.ap.mode is FlightMode.HOLD, 20)
     flight.run(2.0)
     assert -flight.sim.pos_ned_m[2] == pytest.approx(4.0, abs=0.1)
-    assert flight.ap.landed_state == LandedState.IN_AIR
+    assert flight.ap.landed_state == MavLandedState.IN_AIR
     assert np.linalg.norm(flight.sim.vel_ned_m_s) < 0.05
     # the climb never exceeded MPC_TKO_SPEED by much and did not overshoot
     assert flight.max_speed_m_s < 1.5 * 1.15
@@ -155,14 +152,14 @@ def test_land_then_auto_disarm_after_com_disarm_land() -> None:
     f = airborne(5.0)
     assert f.ap.land().accepted
     f.run(1.0)
-    assert f.ap.landed_state == LandedState.LANDING
+    assert f.ap.landed_state == MavLandedState.LANDING
     t_touch = f.run_until(lambda: f.sim.landed, 30)
     t_landed = f.run_until(lambda: f.ap.landed, 10)
     assert t_landed - t_touch == pytest.approx(LAND_DETECT_S, abs=0.1)   # the land detector
-    assert f.ap.landed_state == LandedState.ON_GROUND
+    assert f.ap.landed_state == MavLandedState.ON_GROUND
     t_disarm = f.run_until(lambda: not f.ap.armed, 10)
     assert t_disarm - t_landed == pytest.approx(2.0, abs=0.1)            # COM_DISARM_LAND
-    assert f.ap.landed_state == LandedState.ON_GROUND
+    assert f.ap.landed_state == MavLandedState.ON_GROUND
     assert f.ap.mode is FlightMode.HOLD            # Land from Hold: back to Hold, as PX4 reports
     assert any(isinstance(e, ArmedChanged) and "after landing" in e.reason for e in f.events)
     # touchdown was gentle: the final descent at MPC_LAND_SPEED
@@ -268,7 +265,7 @@ def test_offboard_flies_the_setpoint_and_echoes_it() -> None:
     np.testing.assert_allclose(f.sim.pos_ned_m, (0.0, 0.0, -3.0), atol=0.05)
     assert f.sim.euler_rad[2] == pytest.approx(0.5, abs=0.02)
     assert f.ap.position_target.pos_ned_m == pytest.approx((0.0, 0.0, -3.0))
-    assert f.ap.landed_state == LandedState.IN_AIR
+    assert f.ap.landed_state == MavLandedState.IN_AIR
 
 
 def test_offboard_rejected_when_stream_too_slow(flight: Flight) -> None:
@@ -299,7 +296,7 @@ def test_offboard_loss_returns_after_com_of_loss_t() -> None:
     assert f.ap.system_status == MavState.CRITICAL
     fs = f.of(Failsafe)
     assert fs and fs[0].reason == "offboard signal lost" and fs[0].action == "Return"
-    assert any(isinstance(e, StatusText) and e.severity <= Severity.CRITICAL
+    assert any(isinstance(e, StatusText) and e.severity <= MavSeverity.CRITICAL
                and "offboard" in e.text.lower() for e in f.events)
     f.run_until(lambda: not f.ap.armed, 60)
     assert f.sim.crashed is None and f.ap.landed

@@ -11,12 +11,11 @@ from hypothesis import settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 
+from mission.mavlink.vocabulary import MavLandedState, MavState
 from simlink.autopilot import (
     CommandOutcome,
     Event,
     FlightMode,
-    LandedState,
-    MavState,
     OffboardSetpointError,
     setpoint_from_type_mask,
 )
@@ -107,7 +106,7 @@ class AutopilotMachine(RuleBasedStateMachine):
             assert not ap.armed
         if not ap.armed:
             assert ap.system_status in (MavState.STANDBY, MavState.EMERGENCY)
-        assert isinstance(ap.landed_state, LandedState)
+        assert isinstance(ap.landed_state, MavLandedState)
         assert all(isinstance(e, Event.__args__) for e in ap.drain_events())
         assert np.all(np.isfinite(sim.pos_ned_m))
 

@@ -11,15 +11,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mission.core.frames import enu_to_ned
+from mission.mavlink.vocabulary import MavResult, MavSeverity, MissionState
 from simlink.autopilot import (
     CurrentChanged,
     FlightMode,
     ItemReached,
-    MavResult,
-    MissionState,
     ModeChanged,
     Photo,
-    Severity,
     StatusText,
 )
 
@@ -155,7 +153,7 @@ def test_unsupported_item_stops_with_statustext() -> None:
     f.ap.missions.set_items(0, items)
     f.ap.start_mission()
     f.run_until(lambda: f.ap.mode is FlightMode.HOLD, 30)
-    errors = [e for e in f.of(StatusText) if e.severity == Severity.ERROR]
+    errors = [e for e in f.of(StatusText) if e.severity == MavSeverity.ERROR]
     assert errors and "command 31000 unsupported" in errors[0].text
     assert f.ap.mission_state == MissionState.PAUSED
     assert [e.seq for e in f.of(ItemReached)] == [0]

@@ -8,7 +8,8 @@ logic. Flights are tested against the real autopilot in tests/integration.
 
 from __future__ import annotations
 
-from simlink.autopilot.events import CommandOutcome, MavResult, Severity, StatusText
+from mission.mavlink.vocabulary import MavResult, MavSeverity
+from simlink.autopilot.events import CommandOutcome, StatusText
 from simlink.autopilot.mission_store import MissionStore
 from simlink.autopilot.params_px4 import ParamStore
 from simlink.autopilot.px4_modes import FlightMode
@@ -100,7 +101,7 @@ class FakeAutopilot:
         self.system_status = 4 if self.sim.armed else 3
 
     def say(self, text):
-        self.events.append(StatusText(Severity.INFO, text))
+        self.events.append(StatusText(MavSeverity.INFO, text))
 
     def drain_events(self):
         ev, self.events = self.events, []
