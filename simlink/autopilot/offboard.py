@@ -20,18 +20,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mission.core.frames import wrap_pi
+from mission.mavlink.vocabulary import MavFrame, PositionTargetTypemask
 from simlink.errors import SimlinkError
 
-MAV_FRAME_LOCAL_NED = 1
-MAV_FRAME_BODY_NED = 8
-
-# POSITION_TARGET_TYPEMASK bits: set = ignore.
-IGNORE_X, IGNORE_Y, IGNORE_Z = 1, 2, 4
-IGNORE_VX, IGNORE_VY, IGNORE_VZ = 8, 16, 32
-IGNORE_AX, IGNORE_AY, IGNORE_AZ = 64, 128, 256
-FORCE_SET = 512
-IGNORE_YAW = 1024
-IGNORE_YAW_RATE = 2048
+MAV_FRAME_LOCAL_NED = int(MavFrame.LOCAL_NED)
+MAV_FRAME_BODY_NED = int(MavFrame.BODY_NED)
+_MASK = PositionTargetTypemask  # POSITION_TARGET_TYPEMASK bits: set = ignore
 
 #: Sanity bounds: a value beyond these is a corrupt packet, not a setpoint.
 MAX_ABS_POS_M = 1.0e6
@@ -130,10 +124,10 @@ def setpoint_from_type_mask(type_mask: int, coordinate_frame: int,
     if frame not in (MAV_FRAME_LOCAL_NED, MAV_FRAME_BODY_NED):
         raise OffboardSetpointError(f"SET_POSITION_TARGET_LOCAL_NED coordinate_frame = {frame}: "
                                     "unsupported (use 1 LOCAL_NED or 8 BODY_NED)")
-    pos = _vector(pos_m, mask, (IGNORE_X, IGNORE_Y, IGNORE_Z))
-    vel = _vector(vel_m_s, mask, (IGNORE_VX, IGNORE_VY, IGNORE_VZ))
-    acc = _vector(acc_m_s2, mask, (IGNORE_AX, IGNORE_AY, IGNORE_AZ))
-    if acc is not None and mask & FORCE_SET:
+    pos = _vector(pos_m, mask, (_MASK.X_IGNORE, _MASK.Y_IGNORE, _MASK.Z_IGNORE))
+    vel = _vector(vel_m_s, mask, (_MASK.VX_IGNORE, _MASK.VY_IGNORE, _MASK.VZ_IGNORE))
+    acc = _vector(acc_m_s2, mask, (_MASK.AX_IGNORE, _MASK.AY_IGNORE, _MASK.AZ_IGNORE))
+    if acc is not None and mask & _MASK.FORCE_SET:
         raise OffboardSetpointError(f"SET_POSITION_TARGET_LOCAL_NED type_mask = {mask}: "
                                     "force setpoints (FORCE_SET 512) not supported")
     _check("position", pos, MAX_ABS_POS_M)
@@ -152,8 +146,8 @@ def setpoint_from_type_mask(type_mask: int, coordinate_frame: int,
     if pos is None and vel is None and acc is None:
         raise OffboardSetpointError(f"SET_POSITION_TARGET_LOCAL_NED type_mask = {mask}, "
                                     f"frame {frame}: no position, velocity or acceleration")
-    yaw = None if mask & IGNORE_YAW else float(yaw_rad)
-    yaw_rate = None if mask & IGNORE_YAW_RATE else float(yaw_rate_rad_s)
+    yaw = None if mask & _MASK.YAW_IGNORE else float(yaw_rad)
+    yaw_rate = None if mask & _MASK.YAW_RATE_IGNORE else float(yaw_rate_rad_s)
     if yaw is not None:
         yaw = None if math.isnan(yaw) else yaw
         if yaw is not None and math.isinf(yaw):

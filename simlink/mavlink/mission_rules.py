@@ -23,26 +23,35 @@ from dataclasses import replace
 from pymavlink.dialects.v20 import common as mavlink2
 
 from mission.mavlink.missionitem import MissionItem
+from mission.mavlink.vocabulary import MavCmd, MavFrame, MavMissionType
 
 M = mavlink2
+C, F = MavCmd, MavFrame
 #: commands PX4 accepts with a position (global frames 0 / 3 / 5 / 6)
-POSITION_COMMANDS = frozenset({
-    16, 17, 18, 19, 20, 21, 22, 31, 84, 85,      # waypoint, loiters, RTL, land, takeoff, VTOL
-    195, 201, 179,                               # ROI location, DO_SET_ROI, DO_SET_HOME
-    5100,                                        # rally point
-})
+POSITION_COMMANDS = frozenset(int(c) for c in (
+    C.NAV_WAYPOINT, C.NAV_LOITER_UNLIM, C.NAV_LOITER_TURNS, C.NAV_LOITER_TIME,
+    C.NAV_RETURN_TO_LAUNCH, C.NAV_LAND, C.NAV_TAKEOFF, C.NAV_LOITER_TO_ALT, C.NAV_VTOL_TAKEOFF,
+    C.NAV_VTOL_LAND, C.DO_SET_ROI_LOCATION, C.DO_SET_ROI, C.DO_SET_HOME, C.NAV_RALLY_POINT))
 #: commands PX4 accepts in frame 2 (MISSION)
-MISSION_FRAME_COMMANDS = frozenset({
-    20, 93, 177, 178, 183, 189, 197, 203, 204, 205, 206, 214, 530, 531, 532, 1000, 1001,
-    2000, 2001, 2003, 2500, 2501, 3000, 179,
-})
-_POSITION_FRAMES = {0: 5, 3: 6, 5: 5, 6: 6}
-_FENCE_FRAMES = frozenset({0, 3, 5, 6})
+MISSION_FRAME_COMMANDS = frozenset(int(c) for c in (
+    C.NAV_RETURN_TO_LAUNCH, C.NAV_DELAY, C.DO_JUMP, C.DO_CHANGE_SPEED, C.DO_SET_SERVO,
+    C.DO_LAND_START, C.DO_SET_ROI_NONE, C.DO_DIGICAM_CONTROL, C.DO_MOUNT_CONFIGURE,
+    C.DO_MOUNT_CONTROL, C.DO_SET_CAM_TRIGG_DIST, C.DO_SET_CAM_TRIGG_INTERVAL, C.SET_CAMERA_MODE,
+    C.SET_CAMERA_ZOOM, C.SET_CAMERA_FOCUS, C.DO_GIMBAL_MANAGER_PITCHYAW,
+    C.DO_GIMBAL_MANAGER_CONFIGURE, C.IMAGE_START_CAPTURE, C.IMAGE_STOP_CAPTURE,
+    C.DO_TRIGGER_CONTROL, C.VIDEO_START_CAPTURE, C.VIDEO_STOP_CAPTURE, C.DO_VTOL_TRANSITION,
+    C.DO_SET_HOME))
+#: the frame PX4 stores a position item in: the ``_INT`` one
+_POSITION_FRAMES = {int(F.GLOBAL): int(F.GLOBAL_INT), int(F.GLOBAL_RELATIVE_ALT):
+                    int(F.GLOBAL_RELATIVE_ALT_INT), int(F.GLOBAL_INT): int(F.GLOBAL_INT),
+                    int(F.GLOBAL_RELATIVE_ALT_INT): int(F.GLOBAL_RELATIVE_ALT_INT)}
+_FENCE_FRAMES = frozenset(int(f) for f in (F.GLOBAL, F.GLOBAL_RELATIVE_ALT, F.GLOBAL_INT,
+                                           F.GLOBAL_RELATIVE_ALT_INT))
 
 
 def upload_result(item: MissionItem, mission_type: int) -> int | None:
     """PX4's MISSION_ACK result for ``item`` of plan ``mission_type``; None if it is accepted."""
-    if mission_type == 1:        # the fence's commands are not checked here (not measured)
+    if mission_type == MavMissionType.FENCE:  # its commands are not checked here (not measured)
         return None if item.frame in _FENCE_FRAMES else M.MAV_MISSION_UNSUPPORTED_FRAME
     if item.frame == M.MAV_FRAME_MISSION:
         return None if item.command in MISSION_FRAME_COMMANDS else M.MAV_MISSION_UNSUPPORTED
@@ -53,7 +62,7 @@ def upload_result(item: MissionItem, mission_type: int) -> int | None:
 
 def stored_item(item: MissionItem, mission_type: int) -> MissionItem:
     """``item`` in the frame PX4 stores and returns: 0 → 5, 3 → 6; fence vertices → 5."""
-    if mission_type == 1 and item.frame in _FENCE_FRAMES:
+    if mission_type == MavMissionType.FENCE and item.frame in _FENCE_FRAMES:
         return replace(item, frame=M.MAV_FRAME_GLOBAL_INT)
     frame = _POSITION_FRAMES.get(item.frame, item.frame)
     return item if frame == item.frame else replace(item, frame=frame)

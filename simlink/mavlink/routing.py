@@ -12,8 +12,10 @@ from typing import Protocol
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-MAV_COMP_ID_ALL = 0
-MAV_COMP_ID_MISSIONPLANNER = 190
+from mission.mavlink.vocabulary import MavComponent
+
+MAV_COMP_ID_ALL = int(MavComponent.ALL)
+MAV_COMP_ID_MISSIONPLANNER = int(MavComponent.MISSIONPLANNER)
 
 
 class Outbox(Protocol):
