@@ -30,6 +30,7 @@ from mission.fly.mission_client import (
 from mission.fly.missioncheck import MissionItemError, check_plan
 from mission.mavlink.link import open_link
 from mission.mavlink.missionitem import MissionItem
+from mission.mavlink.vocabulary import MavFrame
 
 log = logging.getLogger(__name__)
 
@@ -119,7 +120,7 @@ def check_report(name: str, plan: QgcPlan, plans: dict[int, list[MissionItem]]) 
              f"  home {lat:.7f}, {lon:.7f}, {alt:.1f} m AMSL"]
     for t, items in plans.items():
         for it in items:
-            pos = (f"lat {it.x * 1e-7:.7f} lon {it.y * 1e-7:.7f}" if it.frame != 2
+            pos = (f"lat {it.x * 1e-7:.7f} lon {it.y * 1e-7:.7f}" if it.frame != MavFrame.MISSION
                    else f"x {it.x} y {it.y}")
             lines.append(f"  {_TYPES[t]}[{it.seq}] cmd {it.command} frame {it.frame} "
                          f"p1..4 {it.param1:g} {it.param2:g} {it.param3:g} {it.param4:g} "

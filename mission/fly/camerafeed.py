@@ -22,10 +22,13 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from mission.mavlink.vocabulary import MavCmd, MavComponent
+
 log = logging.getLogger(__name__)
 
-MAV_COMP_ID_CAMERA = 100
-DO_DIGICAM_CONTROL, IMAGE_START_CAPTURE = 203, 2000
+MAV_COMP_ID_CAMERA = int(MavComponent.CAMERA)
+DO_DIGICAM_CONTROL, IMAGE_START_CAPTURE = (int(MavCmd.DO_DIGICAM_CONTROL),
+                                           int(MavCmd.IMAGE_START_CAPTURE))
 
 
 @dataclass(frozen=True)

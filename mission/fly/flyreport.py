@@ -28,6 +28,7 @@ from mission.core.frames import ned_to_enu, yaw_ned_to_enu
 from mission.core.geometry import clearance
 from mission.fly.offboard import FlightRecord, Outcome
 from mission.fly.report import FlightReport
+from mission.mavlink.vocabulary import MavLandedState
 from mission.scenario.model import AIRFRAME_RADIUS_M, Scenario
 from mission.smooth.verify import densify
 
@@ -267,7 +268,7 @@ def _landing(scenario: Scenario, record: FlightRecord, pos_enu_m: np.ndarray
     tel = record.link.telemetry.arrays()["pos"]
     t0 = record.t_stream_start_s or 0.0
     last = pos_enu_m[-1]
-    landed = [tl for tl, ls in st.landed_changes if ls == 1]
+    landed = [tl for tl, ls in st.landed_changes if ls == MavLandedState.ON_GROUND]
     t_on = landed[-1] if landed and t0 < landed[-1] else None
     if t_on is not None and len(tel) == len(pos_enu_m):
         on = pos_enu_m[int(np.argmin(np.abs(tel[:, 0] - t_on)))]

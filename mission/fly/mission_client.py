@@ -126,7 +126,7 @@ class MissionClient:
         return f"{TYPE_NAMES.get(mission_type, mission_type)} (mission_type {mission_type})"
 
     # ------------------------------------------------------------------ upload
-    def upload(self, items: Sequence[MissionItem], mission_type: int = 0, *,
+    def upload(self, items: Sequence[MissionItem], mission_type: int = MavMissionType.MISSION, *,
                check: bool = True) -> None:
         """Upload ``items`` (seq 0..n-1) as the plan of ``mission_type``.
 
@@ -178,7 +178,7 @@ class MissionClient:
                     self._send_item(items[requested], msg_int=True)
                 continue
             if msg.get_type() == "MISSION_ACK":
-                if msg.type == 0:
+                if msg.type == MavMissionResult.ACCEPTED:
                     if n and requested != n - 1:
                         continue  # an ACK of an older transfer: keep waiting
                     log.info("%s upload accepted (%d items)", what, n)
@@ -197,7 +197,7 @@ class MissionClient:
             requested = seq
             self._send_item(items[seq], msg_int=msg.get_type() == "MISSION_REQUEST_INT")
 
-    def cancel(self, mission_type: int = 0) -> None:
+    def cancel(self, mission_type: int = MavMissionType.MISSION) -> None:
         """MISSION_ACK(MAV_MISSION_OPERATION_CANCELLED): end the vehicle's transfer of
         ``mission_type`` (an upload or a download in progress); best effort, never raises."""
         try:
@@ -223,7 +223,7 @@ class MissionClient:
                                         it.param4, it.x * sc, it.y * sc, it.z, it.mission_type)
 
     # ------------------------------------------------------------------ download
-    def download(self, mission_type: int = 0) -> list[MissionItem]:
+    def download(self, mission_type: int = MavMissionType.MISSION) -> list[MissionItem]:
         """Download the plan of ``mission_type``; LinkError on a timeout or a NACK.
 
         A failure of ours half-way (timeout, Ctrl-C) cancels the vehicle's transfer."""
@@ -246,7 +246,7 @@ class MissionClient:
             count_msg = self._recv(("MISSION_COUNT", "MISSION_ACK"), self.item_timeout_s,
                                    mission_type)
             if count_msg is not None and count_msg.get_type() == "MISSION_ACK" and \
-                    count_msg.type == 0:
+                    count_msg.type == MavMissionResult.ACCEPTED:
                 count_msg = None  # a late ACK of our upload (PX4 re-acks a repeated item)
         if count_msg is None:
             raise LinkError(f"{what} download: timeout: no MISSION_COUNT after "
@@ -270,7 +270,7 @@ class MissionClient:
                     if msg is None:
                         break
                     if msg.get_type() == "MISSION_ACK":
-                        if msg.type == 0:
+                        if msg.type == MavMissionResult.ACCEPTED:
                             continue  # a late ACK of an upload, not an answer to this
                         raise MissionNackError(f"{what} download rejected at item {seq}: "
                                                f"{result_name(msg.type)} ({msg.type})",
@@ -282,12 +282,12 @@ class MissionClient:
                                 f"of {n} within {budget_s:g} s (re-requested every "
                                 f"{self.item_timeout_s:g} s)")
             out.append(_item_from_int(got, mission_type))
-        self._mav.mission_ack_send(ts, tc, 0, mission_type)
+        self._mav.mission_ack_send(ts, tc, MavMissionResult.ACCEPTED, mission_type)
         log.info("%s download: %d items", what, n)
         return out
 
     # ------------------------------------------------------------------ clear / compare
-    def clear(self, mission_type: int = 0) -> None:
+    def clear(self, mission_type: int = MavMissionType.MISSION) -> None:
         """MISSION_CLEAR_ALL for ``mission_type`` (255: all); LinkError on NACK or timeout."""
         what = self._what(mission_type)
         ts, tc = self.target_system, self.target_component
@@ -298,7 +298,7 @@ class MissionClient:
             msg = self._recv(("MISSION_ACK",), self.item_timeout_s, mission_type)
             if msg is None:
                 continue
-            if msg.type != 0:
+            if msg.type != MavMissionResult.ACCEPTED:
                 raise LinkError(f"{what} clear rejected: {result_name(msg.type)} ({msg.type})")
             return
         raise LinkError(f"{what} clear: timeout: no MISSION_ACK after MISSION_CLEAR_ALL "
@@ -357,7 +357,8 @@ class MissionNackError(LinkError):
     """The vehicle refused (a MISSION_ACK with an error): it closed the transfer itself, so
     there is nothing of ours to cancel. ``mission_type`` and ``result`` (MAV_MISSION_RESULT)."""
 
-    def __init__(self, message: str, mission_type: int = 0, result: int = 1):
+    def __init__(self, message: str, mission_type: int = MavMissionType.MISSION,
+                 result: int = MavMissionResult.ERROR):
         super().__init__(message)
         self.mission_type = int(mission_type)
         self.result = int(result)
@@ -372,6 +373,6 @@ def _item_from_int(msg: Any, mission_type: int) -> MissionItem:
 
 
 def _describe(it: MissionItem) -> str:
-    pos = "" if it.frame == 2 else (f" at {it.x * 1e-7:.7f}, {it.y * 1e-7:.7f}, "
+    pos = "" if it.frame == MavFrame.MISSION else (f" at {it.x * 1e-7:.7f}, {it.y * 1e-7:.7f}, "
                                      f"{it.z:g} m")
     return f"command {it.command}, frame {it.frame}{pos}"

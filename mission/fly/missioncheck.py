@@ -33,7 +33,7 @@ from mission.fly.missioncompare import (
     TYPE_NAMES,
 )
 from mission.mavlink.missionitem import MissionItem
-from mission.mavlink.vocabulary import MavCmd, MavFrame
+from mission.mavlink.vocabulary import MavCmd, MavFrame, MavMissionType
 
 MAX_ITEMS = 65535  # MISSION_COUNT.count is a uint16
 FLOAT32_MAX = 3.4028234663852886e38
@@ -68,7 +68,7 @@ def check_plan(plans: Mapping[int, Sequence[MissionItem]], where: Where | None =
         check_items(items, mtype, where)
 
 
-def check_items(items: Sequence[MissionItem], mission_type: int = 0,
+def check_items(items: Sequence[MissionItem], mission_type: int = MavMissionType.MISSION,
                 where: Where | None = None) -> None:
     """Check ``items`` of ``mission_type`` (see the module docstring)."""
     name = where or _default_where
@@ -100,7 +100,7 @@ def _item_problem(it: MissionItem, mission_type: int) -> tuple[str, object, str]
         v = getattr(it, key)
         if isinstance(v, bool) or v not in (0, 1):
             return key, v, "must be 0 or 1"
-    if mission_type == 1:
+    if mission_type == MavMissionType.FENCE:
         if it.command not in FENCE_COMMANDS:
             return "command", it.command, "a fence item needs a fence command (5000-5004)"
         if it.frame not in GLOBAL_FRAMES:

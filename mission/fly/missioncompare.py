@@ -84,7 +84,7 @@ def _wrap_deg(v: float) -> float:
 def px4_stored(item: MissionItem) -> MissionItem:
     """``item`` as PX4 hands it back on download (see the module docstring; measured)."""
     it = replace(item, autocontinue=int(item.autocontinue) & 1)
-    if it.mission_type == 1:  # fence: lat/lon/alt, vertex count or radius, frame 5
+    if it.mission_type == MavMissionType.FENCE:  # lat/lon/alt, vertex count or radius, frame 5
         p1 = it.param1
         if it.command in FENCE_POLYGON_COMMANDS and math.isfinite(p1):
             p1 = float(int(p1 + 0.5))
@@ -125,7 +125,7 @@ def same_item(uploaded: MissionItem, downloaded: MissionItem) -> bool:
 
 
 def compare(uploaded: Sequence[MissionItem], downloaded: Sequence[MissionItem],
-            mission_type: int = 0) -> list[Mismatch]:
+            mission_type: int = MavMissionType.MISSION) -> list[Mismatch]:
     """Item-by-item differences that :func:`same_item` does not explain (and missing items)."""
     out = []
     for k in range(max(len(uploaded), len(downloaded))):

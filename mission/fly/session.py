@@ -34,6 +34,7 @@ from mission.fly.report import FlightReport
 from mission.fly.vehicle import TlogWriter, VehicleLink, open_connection
 from mission.fly.vehicleparams import read_params
 from mission.mavlink.link import parse_url
+from mission.mavlink.vocabulary import MavLandedState
 from mission.pipeline.result import PlanResult, ProgressFn
 from mission.pipeline.run import DEFAULT_RATE_HZ, plan, write_outputs
 from mission.plots.figurejobs import FigureWorker
@@ -220,7 +221,7 @@ def observe_vehicle(link: VehicleLink, clock: Any, record: FlightRecord, config:
             after = next((m for tm, m in modes if tm >= tt - 0.5), st.mode)
             fs.append({"reason": text.strip(), "action": after, "t_s": round(tt, 2)})
     return {"final_mode": st.mode, "armed": bool(st.armed),
-            "landed": st.landed_state == 1, "landed_state": st.landed_state,
+            "landed": st.landed_state == MavLandedState.ON_GROUND, "landed_state": st.landed_state,
             "failsafes": fs, "crash": st.crash_text or None,
             "source": "the vehicle's own messages (HEARTBEAT, EXTENDED_SYS_STATE, STATUSTEXT)"}
 
