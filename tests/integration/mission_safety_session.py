@@ -20,19 +20,15 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mav
 
-MAV_FRAME_GLOBAL_RELATIVE_ALT_INT = 6
-MAV_CMD_NAV_WAYPOINT = 16
-MAV_CMD_NAV_LAND = 21
-MAV_CMD_NAV_TAKEOFF = 22
-MAV_CMD_DO_SET_MODE = 176
-MAV_CMD_MISSION_START = 300
-MAV_CMD_COMPONENT_ARM_DISARM = 400
+from mission.mavlink.vocabulary import FlightMode, MavCmd, MavFrame, MavMissionType, MavResult
+
 PREARM_BIT = mav.MAV_SYS_STATUS_PREARM_CHECK
 #: PX4 custom_mode of AUTO.MISSION (main mode 4 AUTO, sub mode 4 MISSION)
-PX4_AUTO_MISSION = (4 << 16) | (4 << 24)
+PX4_AUTO_MISSION = FlightMode.MISSION.custom_mode
 #: latitude 214 deg: fits MISSION_ITEM_INT's int32 and PX4's protocol ACKs it (measured)
 BAD_LAT_E7 = 2_140_000_000
-ACCEPTED, TEMPORARILY_REJECTED, DENIED = 0, 1, 2
+ACCEPTED, TEMPORARILY_REJECTED, DENIED = (
+    MavResult.ACCEPTED, MavResult.TEMPORARILY_REJECTED, MavResult.DENIED)
 #: PX4's words for a vehicle without a valid mission (measured on PX4 SITL v1.18-dev)
 PX4_MODE_NOT_AVAILABLE = "Switching to Mission is currently not available"
 PX4_START_DENIED = "Mission start denied! No valid mission"
@@ -126,9 +122,9 @@ def mission_items(lat_deg: float, lon_deg: float, *, bad: str | None = None,
         wp_alt = math.nan
     elif bad is not None:
         raise ValueError(f"bad = {bad!r}: must be None, 'lat' or 'alt'")
-    rows = [(MAV_CMD_NAV_TAKEOFF, lat_e7, lon_e7, 5.0, (0.0, 0.0, 0.0, math.nan)),
-            (MAV_CMD_NAV_WAYPOINT, wp_lat, lon_e7, wp_alt, (0.0, 1.0, 0.0, math.nan)),
-            (MAV_CMD_NAV_LAND, wp_lat, lon_e7, 0.0, (0.0, 0.0, 0.0, math.nan))]
+    rows = [(MavCmd.NAV_TAKEOFF, lat_e7, lon_e7, 5.0, (0.0, 0.0, 0.0, math.nan)),
+            (MavCmd.NAV_WAYPOINT, wp_lat, lon_e7, wp_alt, (0.0, 1.0, 0.0, math.nan)),
+            (MavCmd.NAV_LAND, wp_lat, lon_e7, 0.0, (0.0, 0.0, 0.0, math.nan))]
     return [(seq, *row) for seq, row in enumerate(rows)]
 
 
@@ -277,23 +273,22 @@ class Session:
         return Answer(None if ack is None else int(ack.result), self._texts_since(n))
 
     def arm(self) -> Answer:
-        return self.command(MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+        return self.command(MavCmd.COMPONENT_ARM_DISARM, 1.0)
 
     def disarm(self, force: bool = True) -> Answer:
-        return self.command(MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 21196.0 if force else 0.0)
+        return self.command(MavCmd.COMPONENT_ARM_DISARM, 0.0, 21196.0 if force else 0.0)
 
     def set_mode_mission(self) -> Answer:
-        return self.command(MAV_CMD_DO_SET_MODE, float(mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
-                            4.0, 4.0)
+        return self.command(MavCmd.DO_SET_MODE, *FlightMode.MISSION.do_set_mode_params())
 
     def start_mission(self) -> Answer:
-        return self.command(MAV_CMD_MISSION_START, 0.0, 0.0)
+        return self.command(MavCmd.MISSION_START, 0.0, 0.0)
 
     def _send_item(self, row: tuple) -> None:
         seq, cmd, lat_e7, lon_e7, alt, p = row
         self.conn.mav.mission_item_int_send(
             self.conn.target_system, self.conn.target_component, seq,
-            MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1, *p, lat_e7, lon_e7, alt, 0)
+            MavFrame.GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1, *p, lat_e7, lon_e7, alt, 0)
 
     def _is_request(self, m: Any) -> bool:
         return m.get_type() in ("MISSION_REQUEST_INT", "MISSION_REQUEST")
@@ -301,14 +296,16 @@ class Session:
     def upload(self, rows: list[tuple], timeout_s: float = 10.0) -> int | None:
         """A whole mission upload; the vehicle's MISSION_ACK type (None: none in time)."""
         c = self.conn
-        c.mav.mission_count_send(c.target_system, c.target_component, len(rows), 0)
+        c.mav.mission_count_send(c.target_system, c.target_component, len(rows),
+                                 MavMissionType.MISSION)
         return self.finish_upload(rows, timeout_s)
 
     def begin_upload(self, rows: list[tuple], answered: int = 1) -> int:
         """Start an upload and answer only the first ``answered`` requests: the transfer stays
         open. Returns the seq of the request left unanswered (-1: none came)."""
         c = self.conn
-        c.mav.mission_count_send(c.target_system, c.target_component, len(rows), 0)
+        c.mav.mission_count_send(c.target_system, c.target_component, len(rows),
+                                 MavMissionType.MISSION)
         for _ in range(answered + 1):
             m = self.wait(self._is_request, 3.0)
             if m is None:
@@ -321,7 +318,7 @@ class Session:
     def cancel_upload(self) -> None:
         c = self.conn
         c.mav.mission_ack_send(c.target_system, c.target_component,
-                               mav.MAV_MISSION_OPERATION_CANCELLED, 0)
+                               mav.MAV_MISSION_OPERATION_CANCELLED, MavMissionType.MISSION)
 
     def snapshot(self, out: Outcome, vehicle_s: float = 2.0) -> Outcome:
         """Record armed flag, mode and pre-arm state after ``vehicle_s`` of the vehicle's time."""
@@ -382,11 +379,10 @@ class Session:
         upload (``extra["upload_after"]``: its MISSION_ACK)."""
         out = Outcome()
         out.extra["unanswered_seq"] = self.begin_upload(rows)
-        out.arm = self.command(MAV_CMD_COMPONENT_ARM_DISARM, 1.0, vehicle_s=0.1)
-        out.set_mode = self.command(MAV_CMD_DO_SET_MODE,
-                                    float(mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), 4.0, 4.0,
+        out.arm = self.command(MavCmd.COMPONENT_ARM_DISARM, 1.0, vehicle_s=0.1)
+        out.set_mode = self.command(MavCmd.DO_SET_MODE, *FlightMode.MISSION.do_set_mode_params(),
                                     vehicle_s=0.1)
-        out.start = self.command(MAV_CMD_MISSION_START, 0.0, 0.0, vehicle_s=0.1)
+        out.start = self.command(MavCmd.MISSION_START, 0.0, 0.0, vehicle_s=0.1)
         out.armed_after = self.armed
         out.custom_mode_after = None if self.last_hb is None else int(self.last_hb.custom_mode)
         out.extra["upload_after"] = self.finish_upload(rows)
