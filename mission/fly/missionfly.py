@@ -33,9 +33,6 @@ from mission.fly.camerafeed import PhotoLog
 from mission.fly.mission_client import MAV_MISSION_NO_SPACE, MissionClient, MissionNackError
 from mission.fly.missioncheck import MissionItemError, command_name
 from mission.fly.offboard import (
-    CMD_ARM_DISARM,
-    CMD_DO_SET_MODE,
-    CMD_NAV_LAND,
     FlightError,
     FlightRecord,
     FlyConfig,
@@ -44,13 +41,13 @@ from mission.fly.offboard import (
     Progress,
 )
 from mission.fly.vehicle import MODE_HOLD, MODE_LAND, MODE_MISSION, VehicleLink
+from mission.mavlink.vocabulary import FlightMode, MavCmd, MavMissionType
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
-CMD_MISSION_START = 300
-NAV_WAYPOINT, NAV_RETURN_TO_LAUNCH, IMAGE_START_CAPTURE = 16, 20, 2000
 RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
 ARM_WINDOW_S = 40.0
+"""How long (flight clock) arming is retried while the vehicle refuses it."""
 MISSION_START_WINDOW_S = 5.0
 """PX4's navigator checks an uploaded mission on its own schedule and its commander refuses
 MISSION_START until then ("Mission start denied! No valid mission": small.json on PX4 SITL x5,
@@ -60,10 +57,8 @@ MISSED_NEAR_M, MISSED_AWAY_M = 3.0, 3.0
 MISSED_AWAY_M farther away while it is still the current item (PX4 flies on, the mission
 does not advance: measured on the substation, through an obstacle)."""
 STALL_MIN_S = 60.0
-DO_CHANGE_SPEED = 178
 """A mission whose current item does not change for max(this, half the planned flight time)
 (flight clock) has stalled: Hold and report it."""
-"""How long (flight clock) arming is retried while the vehicle refuses it."""
 _OK_WHILE_FLYING = (MODE_MISSION, MODE_LAND, "TAKEOFF")
 
 
@@ -105,11 +100,11 @@ class MissionFlight(OffboardFlight):
         """Items and waypoints done, distinct reached seqs, photos (count, source, per POI)."""
         reached = sorted(set(self.link.state.mission_reached))
         done = reached[-1] + 1 if reached else 0
-        wps = [k for k, it in enumerate(self.items) if it.command == NAV_WAYPOINT]
+        wps = [k for k, it in enumerate(self.items) if it.command == MavCmd.NAV_WAYPOINT]
         return {"items": len(self.items), "items_done": done,
                 "reached_seqs": reached,
                 "waypoints": len(wps), "waypoints_done": sum(k < done for k in wps),
-                "photo_items": sum(it.command == IMAGE_START_CAPTURE for it in self.items),
+                "photo_items": sum(it.command == MavCmd.IMAGE_START_CAPTURE for it in self.items),
                 "fence": self.fence_note,
                 "photos": self.photos.summary(self.scenario)}
 
@@ -126,7 +121,7 @@ class MissionFlight(OffboardFlight):
                 try:
                     client.upload_and_verify(plans)
                 except MissionNackError as e:
-                    if (e.mission_type, e.result) != (1, MAV_MISSION_NO_SPACE):
+                    if (e.mission_type, e.result) != (MavMissionType.FENCE, MAV_MISSION_NO_SPACE):
                         raise
                     plans[1] = self._small_fence(len(plans[1]))
                     client.upload_and_verify(plans)
@@ -152,7 +147,7 @@ class MissionFlight(OffboardFlight):
         refuses it and the vehicle stays armed; True once accepted."""
         end = self.clock.now_s() + MISSION_START_WINDOW_S
         while True:
-            if self._command_wait(CMD_MISSION_START, (0, 0)):
+            if self._command_wait(MavCmd.MISSION_START, (0, 0)):
                 return True
             if self.clock.now_s() >= end or not self.link.state.armed:
                 return False
@@ -177,7 +172,7 @@ class MissionFlight(OffboardFlight):
         tries = 0
         while True:
             tries += 1
-            if self._command_wait(CMD_ARM_DISARM, (1,)):
+            if self._command_wait(MavCmd.COMPONENT_ARM_DISARM, (1,)):
                 if tries > 1:
                     log.info("armed after %d attempts", tries)
                 return ""
@@ -219,11 +214,11 @@ class MissionFlight(OffboardFlight):
                                                "mission items reached; landed and disarmed")
                 return Outcome.ABORTED, (f"disarmed after {n_done} of {n_items} "
                                          "mission items")
-            final_rtl = done and self.items[-1].command == NAV_RETURN_TO_LAUNCH
+            final_rtl = done and self.items[-1].command == MavCmd.NAV_RETURN_TO_LAUNCH
             if st.armed and st.mode not in _OK_WHILE_FLYING and not landing_sent and not (
                     final_rtl and st.mode == "RTL"):
                 if done and st.mode == MODE_HOLD:  # the mission ended hovering: land it
-                    self._command_wait(CMD_NAV_LAND, ())
+                    self._command_wait(MavCmd.NAV_LAND, ())
                     landing_sent = True
                 else:
                     self._t_end = t
@@ -256,7 +251,7 @@ class MissionFlight(OffboardFlight):
         NAV_WAYPOINT and a position is known, else None."""
         pos = self.link.state.pos_ned_m
         if seq is None or pos is None or not 0 <= seq < len(self.items) \
-                or self.items[seq].command != NAV_WAYPOINT:
+                or self.items[seq].command != MavCmd.NAV_WAYPOINT:
             return None
         if seq not in self._wp_enu:
             it = self.items[seq]
@@ -268,11 +263,12 @@ class MissionFlight(OffboardFlight):
     def _stalled(self, seq: int, for_s: float, how: str = "") -> str:
         """Hold the vehicle that stopped advancing; the reason names the item."""
         it = self.items[seq] if 0 <= seq < len(self.items) else None
+        radius = it is not None and it.command == MavCmd.NAV_WAYPOINT
         what = (f"item {seq} ({command_name(it.command)}"
-                + (f", acceptance radius {it.param2:g} m" if it.command == NAV_WAYPOINT else "")
+                + (f", acceptance radius {it.param2:g} m" if radius else "")
                 + ")") if it is not None else f"item {seq}"
         self._set_phase("hold")
-        self._command_wait(CMD_DO_SET_MODE, (1, 4, 3))
+        self._command_wait(MavCmd.DO_SET_MODE, FlightMode.HOLD.do_set_mode_params())
         held = self._wait(lambda: self.link.state.mode == MODE_HOLD, self.cfg.command_timeout_s)
         why = how or f"no progress for {for_s:.0f} s"
         mode = "vehicle in Hold" if held else f"Hold not confirmed, mode {self.link.state.mode}"
@@ -318,9 +314,9 @@ def plan_flight_time_s(items: list[Any]) -> float:
     speeds (from its first waypoint on; flat-earth distances, fine for a site's extent)."""
     speed, t, prev = math.inf, 0.0, None
     for it in items:
-        if it.command == DO_CHANGE_SPEED and it.param2 > 0:
+        if it.command == MavCmd.DO_CHANGE_SPEED and it.param2 > 0:
             speed = float(it.param2)
-        elif it.command == NAV_WAYPOINT:
+        elif it.command == MavCmd.NAV_WAYPOINT:
             lat, lon = it.x * 1e-7, it.y * 1e-7
             if prev is not None and math.isfinite(speed):
                 dn = math.radians(lat - prev[0]) * 6_371_000.0

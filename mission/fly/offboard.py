@@ -64,9 +64,6 @@ TYPE_MASK_PVA_YAW = int(PositionTargetTypemask.YAW_RATE_IGNORE)
 MULTICOPTER_TYPES = {MavType.QUADROTOR: "quadrotor", MavType.COAXIAL: "coaxial",
                      MavType.HEXAROTOR: "hexarotor", MavType.OCTOROTOR: "octorotor",
                      MavType.TRICOPTER: "tricopter", MavType.DODECAROTOR: "dodecarotor"}
-# The commands mission.fly.missionfly still imports from here by their old names.
-CMD_DO_SET_MODE, CMD_NAV_LAND, CMD_ARM_DISARM = (
-    MavCmd.DO_SET_MODE, MavCmd.NAV_LAND, MavCmd.COMPONENT_ARM_DISARM)
 TOUCHDOWN_BELOW_M = 2.0
 """How far below the plan's ground [m] the touchdown setpoint may go: the vehicle stops on the
 real ground; the estimate's ground can be far off after a long flight (PX4 SITL, substation:
