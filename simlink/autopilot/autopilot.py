@@ -4,7 +4,9 @@ Pure logic over a :class:`~simlink.vehicle.sim.Simulation`: no sockets, no MAVLi
 clock. The MAVLink face calls the command methods (each returns a
 :class:`~simlink.autopilot.events.CommandOutcome` with a MAV_RESULT), feeds offboard setpoints,
 calls :meth:`Autopilot.update` once per control tick with the simulation time, and drains the
-events. Behaviour follows PX4's commander and navigator (see ``docs/simlink-autopilot.md``):
+events. Behaviour follows PX4's commander and navigator (see ``docs/simlink-autopilot.md``); the
+checks of every tick (land detector, crash, offboard loss, geofence, auto-disarm) are its base
+class :class:`~simlink.autopilot.supervision.Supervision`:
 
 - arm: only landed (unless forced with 21196), not crashed, in an armable mode (MISSION needs a
   valid mission, :mod:`~simlink.autopilot.feasibility`; OFFBOARD a live setpoint stream); arming
@@ -46,17 +48,10 @@ from simlink.autopilot.events import (
     ArmedChanged,
     CommandOutcome,
     Event,
-    Failsafe,
     ModeChanged,
     StatusText,
 )
 from simlink.autopilot.executor import MissionExecutor
-from simlink.autopilot.failsafe import (
-    ACTION_MODE,
-    geofence_action,
-    geofence_breach,
-    offboard_loss_action,
-)
 from simlink.autopilot.feasibility import MODE_NOT_AVAILABLE, START_DENIED, mission_problem
 from simlink.autopilot.mission_store import MissionStore, MissionStoreError
 from simlink.autopilot.modes import (
@@ -77,15 +72,12 @@ from simlink.autopilot.motion import YawSlew
 from simlink.autopilot.offboard import OffboardSetpoint, ProofOfLife
 from simlink.autopilot.params_px4 import ParamStore
 from simlink.autopilot.px4_modes import FlightMode, ModeError, decode_do_set_mode
+from simlink.autopilot.supervision import Supervision
 from simlink.control import Setpoint
 
 log = logging.getLogger(__name__)
 
 ARM_FORCE_MAGIC = 21196
-#: the simulator's "landed" must hold this long before the autopilot calls it a landing: PX4's
-#: land detector (ground contact, maybe landed, landed, each with its hysteresis, while the
-#: thrust winds down) took 1.4-7.1 s after the end of the descent on PX4 SITL (5 runs)
-LAND_DETECT_S = 2.0
 
 
 def takeoff_height_from_param7(param7: float, home_alt_amsl_m: float) -> float | None:
@@ -102,7 +94,7 @@ def takeoff_height_from_param7(param7: float, home_alt_amsl_m: float) -> float |
     return param7
 
 
-class Autopilot:
+class Autopilot(Supervision):
     """A PX4-like autopilot flying one :class:`~simlink.vehicle.sim.Simulation`.
 
     Parameters
@@ -522,100 +514,6 @@ class Autopilot:
                 self._enter(guidance.next_mode, guidance.reason or "behaviour")
         self._auto_disarm(t)
         self.ctx.note_current()
-
-    def _detect_land(self, t: float) -> None:
-        if self.sim.landed:
-            if self._landed_since is None:
-                self._landed_since = t
-            if not self._landed and t - self._landed_since >= LAND_DETECT_S:
-                self._landed = True
-                log.info("landed at t = %.2f s", t)
-        else:
-            self._landed_since = None
-            if self._landed:
-                log.info("in air at t = %.2f s", t)
-            self._landed = False
-            if self.armed:
-                self._took_off = True
-
-    def _on_crash(self) -> None:
-        if self._crash_handled:
-            return
-        self._crash_handled = True
-        crash = self.sim.crashed
-        what = getattr(crash, "what", "crash")
-        self._failsafe = f"crash: {what}"
-        self._events.append(Failsafe(f"crash: {what}", "motors off", self._t_s))
-        self._say(MavSeverity.EMERGENCY, f"Crash detected: {what}")
-        if self.sim.armed:
-            self._do_disarm("crash")
-        else:
-            self._events.append(ArmedChanged(False, "crash"))
-        self.position_target = None
-
-    def _check_offboard(self, t: float) -> None:
-        # PX4's failsafes act on an armed vehicle only: a client that stops streaming after the
-        # disarm at touchdown triggers nothing
-        if (self.mode is FlightMode.OFFBOARD and self.armed
-                and self.offboard.age_s(t) > self.params.get("COM_OF_LOSS_T")):
-            self._offboard_lost(t)
-
-    def _offboard_lost(self, t: float) -> None:
-        name = offboard_loss_action(self.params)
-        log.warning("offboard lost at t = %.2f s: %s", t, name)
-        self._failsafe_action("offboard signal lost", name, t,
-                              f"Failsafe: offboard lost, {name}")
-
-    def _failsafe_action(self, reason: str, name: str, t: float, text: str) -> None:
-        """Act on a failsafe: Hold / Return / Land, or motors off (Terminate, Disarm)."""
-        self._failsafe = reason
-        self._events.append(Failsafe(reason, name, t))
-        self._say(MavSeverity.CRITICAL, text)
-        mode = ACTION_MODE.get(name)
-        if mode is None:
-            self._enter(FlightMode.HOLD, "failsafe")
-            if self.armed:
-                self._do_disarm("failsafe " + name.lower())
-        else:
-            self._enter(mode, "failsafe")
-
-    def _check_geofence(self, t: float) -> None:
-        """GF_MAX_HOR_DIST / GF_MAX_VER_DIST about home, armed and in the air: GF_ACTION once
-        per breach (back inside, or disarmed, re-arms it)."""
-        what = (geofence_breach(self.params, self.sim.pos_ned_m, self.ctx.home_ned_m)
-                if self.armed and not self._landed else None)
-        if what is None or self._fence_breached:
-            self._fence_breached = what is not None
-            return
-        self._fence_breached = True
-        name = geofence_action(self.params)
-        log.warning("geofence breached at t = %.2f s: %s (%s)", t, what, name or "warning")
-        self._say(MavSeverity.CRITICAL, f"Geofence: exceeding {what}")
-        if name is not None:
-            self._failsafe_action(f"geofence: {what}", name, t, "Failsafe activated")
-
-    def _auto_disarm(self, t: float) -> None:
-        if not self.armed or not self._landed or self._landed_since is None:
-            return
-        if self._took_off:
-            delay = self.params.get("COM_DISARM_LAND")
-            since = max(self._landed_since + LAND_DETECT_S, self._armed_t_s or 0.0)
-            if delay > 0 and t - since >= delay:
-                self._took_off = False
-                self._do_disarm("auto-disarm after landing")
-                # landed and disarmed after a commanded Land / RTL, PX4 reports the mode the user
-                # had chosen before it (measured: Hold after an RTL from Hold, Offboard after a
-                # Land from a geofence Hold entered in Offboard)
-                back = self._after_landing
-                if self.mode in (FlightMode.LAND, FlightMode.RTL) and back is not None:
-                    self._after_landing = None
-                    self._enter(back, "landed")
-        else:
-            delay = self.params.get("COM_DISARM_PRFLT")
-            busy = self._phase == PHASE_TAKEOFF
-            if delay > 0 and self._armed_t_s is not None and not busy \
-                    and t - self._armed_t_s >= delay:
-                self._do_disarm("auto-disarm: no takeoff")
 
     # -- setpoints ----------------------------------------------------------------------------
     def _send(self, sp: Setpoint | None) -> None:

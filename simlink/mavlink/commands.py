@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import common as mavlink2
 
 from mission.mavlink.vocabulary import MavResult, decode_custom_mode
-from simlink.autopilot import takeoff_height_from_param7
+from simlink.autopilot import ARM_FORCE_MAGIC, takeoff_height_from_param7
 from simlink.autopilot.events import CommandOutcome
 from simlink.autopilot.px4_modes import ModeError, decode_do_set_mode
 from simlink.mavlink.heartbeat import statustext
@@ -33,7 +33,6 @@ from simlink.mavlink.routing import Outbox, finite_or, int_or
 log = logging.getLogger(__name__)
 
 M = mavlink2
-ARM_FORCE_MAGIC = 21196
 _ANY_TARGET = (M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, M.MAV_CMD_REQUEST_PROTOCOL_VERSION)
 
 # AUTOPILOT_VERSION.capabilities PX4 advertises (MISSION_INT is what MAVSDK requires; FTP is

@@ -19,7 +19,7 @@ from simlink.autopilot import (
     setpoint_from_type_mask,
     takeoff_height_from_param7,
 )
-from simlink.autopilot.autopilot import LAND_DETECT_S
+from simlink.autopilot.supervision import LAND_DETECT_S
 
 
 def airborne(height_m: float = 5.0, params: dict | None = None) -> Flight:
