@@ -17,8 +17,8 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "integration"))
+from conformance_recorder import Recorder  # noqa: E402
 from conformance_session import (  # noqa: E402
-    Recorder,
     armable_session,
     flight_session,
     geofence_session,
