@@ -24,11 +24,14 @@ from pathlib import Path
 from typing import Any
 
 from mission.core.errors import LinkError, MissionError
+from mission.mavlink.vocabulary import MavParamType
 
 log = logging.getLogger(__name__)
 
-REAL32 = 9
-_INT_TYPES = {1, 2, 3, 4, 5, 6, 7, 8}
+REAL32 = int(MavParamType.REAL32)
+_INT_TYPES = {int(t) for t in (MavParamType.UINT8, MavParamType.INT8, MavParamType.UINT16,
+                                MavParamType.INT16, MavParamType.UINT32, MavParamType.INT32,
+                                MavParamType.UINT64, MavParamType.INT64)}
 _NAME_RE = re.compile(r"^[A-Z0-9_]{1,16}$")
 
 

@@ -3,7 +3,8 @@
 MAVLink numbers are never typed by hand: :class:`MavCmd`, :class:`MavFrame`, :class:`MavResult`,
 :class:`MavMissionResult`, :class:`MavMissionType`, :class:`MavComponent`, :class:`MavType`,
 :class:`MavAutopilot`, :class:`MavModeFlag`, :class:`MavLandedState`, :class:`MavSeverity`,
-:class:`MavState`, :class:`MissionState` and :class:`PositionTargetTypemask` are
+:class:`MavState`, :class:`MissionState`, :class:`MavParamType` and
+:class:`PositionTargetTypemask` are
 ``IntEnum`` s built at import from pymavlink's generated ``common`` dialect (the message
 definitions of mavlink.io/en/messages/common.html), with the enum's prefix dropped from each name
 (``MavCmd.NAV_WAYPOINT`` is ``MAV_CMD_NAV_WAYPOINT`` = 16, ``MavComponent.AUTOPILOT1`` is
@@ -61,6 +62,7 @@ MavAutopilot = _from_pymavlink("MAV_AUTOPILOT", "MAV_AUTOPILOT_")
 MavModeFlag = _from_pymavlink("MAV_MODE_FLAG", "MAV_MODE_FLAG_")
 MavLandedState = _from_pymavlink("MAV_LANDED_STATE", "MAV_LANDED_STATE_")
 MavSeverity = _from_pymavlink("MAV_SEVERITY", "MAV_SEVERITY_")
+MavParamType = _from_pymavlink("MAV_PARAM_TYPE", "MAV_PARAM_TYPE_")
 MavState = _from_pymavlink("MAV_STATE", "MAV_STATE_")
 MissionState = _from_pymavlink("MISSION_STATE", "MISSION_STATE_")
 PositionTargetTypemask = _from_pymavlink("POSITION_TARGET_TYPEMASK", "POSITION_TARGET_TYPEMASK_")
@@ -266,8 +268,8 @@ def base_mode(mode: FlightMode, armed: bool) -> int:
 
 __all__ = [
     "MAVLINK_MSG_ID", "FlightMode", "MavAutopilot", "MavCmd", "MavComponent", "MavFrame",
-    "MavLandedState", "MavMissionResult", "MavMissionType", "MavModeFlag", "MavResult",
-    "MavSeverity", "MavState", "MavType", "MissionState", "ModeError", "PositionTargetTypemask",
-    "base_mode", "decode_custom_mode",
-    "encode_custom_mode", "mav_mission_result_name", "mav_result_name", "px4_mode_name",
+    "MavLandedState", "MavMissionResult", "MavMissionType", "MavModeFlag", "MavParamType",
+    "MavResult", "MavSeverity", "MavState", "MavType", "MissionState", "ModeError",
+    "PositionTargetTypemask", "base_mode", "decode_custom_mode", "encode_custom_mode",
+    "mav_mission_result_name", "mav_result_name", "px4_mode_name",
 ]

@@ -16,12 +16,13 @@ import struct
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from mission.mavlink.vocabulary import MavParamType
 from simlink.errors import ParameterError, SimlinkError
 
 log = logging.getLogger(__name__)
 
-MAV_PARAM_TYPE_INT32 = 6
-MAV_PARAM_TYPE_REAL32 = 9
+MAV_PARAM_TYPE_INT32 = int(MavParamType.INT32)
+MAV_PARAM_TYPE_REAL32 = int(MavParamType.REAL32)
 
 
 class UnknownParameterError(SimlinkError, KeyError):

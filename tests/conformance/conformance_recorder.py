@@ -23,18 +23,16 @@ from pymavlink.dialects.v20 import common as mav
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "integration"))
 from mission_safety_session import Session  # noqa: E402
 
+from mission.mavlink.vocabulary import (  # noqa: E402
+    MavFrame,
+    MavMissionResult,
+    MavMissionType,
+    MavParamType,
+)
 from simlink.autopilot.px4_modes import FlightMode  # noqa: E402
 
-MAV_CMD_DO_REPOSITION = 192
-MAV_CMD_DO_CHANGE_SPEED = 178
-MAV_CMD_REQUEST_MESSAGE = 512
-MAV_CMD_SET_MESSAGE_INTERVAL = 511
-FRAME_GLOBAL = 0
-FRAME_GLOBAL_INT = 5
-FRAME_GLOBAL_RELATIVE_ALT = 3
-FRAME_GLOBAL_RELATIVE_ALT_INT = 6
-PARAM_TYPES = {1: "UINT8", 2: "INT8", 3: "UINT16", 4: "INT16", 5: "UINT32", 6: "INT32",
-                9: "REAL32", 10: "REAL64"}
+#: the names the report gives a PARAM_VALUE's type (64-bit integers are not sent by PX4)
+PARAM_TYPES = {int(t): t.name for t in MavParamType if t.name not in ("UINT64", "INT64")}
 
 
 
@@ -177,7 +175,7 @@ class Recorder(Session):
         c.mav.param_set_send(c.target_system, c.target_component, name.encode(), value, ptype)
         return self.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name, 2.0)
 
-    def command_int(self, cmd: int, *p: float, frame: int = FRAME_GLOBAL,
+    def command_int(self, cmd: int, *p: float, frame: int = MavFrame.GLOBAL,
                     x: int = 0, y: int = 0, z: float = 0.0) -> int | None:
         """COMMAND_INT (how MAVSDK sends DO_REPOSITION); the ACK result or None."""
         c = self.conn
@@ -197,13 +195,14 @@ class Recorder(Session):
         timeout, seen on PX4 at 5x real time on a busy machine) is tried once more, as a
         ground station would."""
         result = self._upload_once(items)
-        if result in (None, 1):
+        if result in (None, MavMissionResult.ERROR):
             result = self._upload_once(items)
         return result
 
     def _upload_once(self, items: list[tuple]) -> int | None:
         c = self.conn
-        c.mav.mission_count_send(c.target_system, c.target_component, len(items), 0)
+        c.mav.mission_count_send(c.target_system, c.target_component, len(items),
+                                 MavMissionType.MISSION)
         deadline = time.monotonic() + 10.0
         while time.monotonic() < deadline:
             m = self.wait(lambda m: self._is_request(m) or m.get_type() == "MISSION_ACK",
@@ -222,7 +221,7 @@ class Recorder(Session):
     def download_items(self) -> list[tuple[int, int]] | None:
         """Download the mission: ``(frame, command)`` per item, None when it does not answer."""
         c = self.conn
-        c.mav.mission_request_list_send(c.target_system, c.target_component, 0)
+        c.mav.mission_request_list_send(c.target_system, c.target_component, MavMissionType.MISSION)
         cnt = self.wait(lambda m: m.get_type() == "MISSION_COUNT", 3.0)
         if cnt is None:
             return None
@@ -230,7 +229,8 @@ class Recorder(Session):
         for seq in range(cnt.count):
             item = None
             for _ in range(3):
-                c.mav.mission_request_int_send(c.target_system, c.target_component, seq, 0)
+                c.mav.mission_request_int_send(c.target_system, c.target_component, seq,
+                                               MavMissionType.MISSION)
                 item = self.wait(lambda m, s=seq: m.get_type() == "MISSION_ITEM_INT"
                                  and m.seq == s, 1.0)
                 if item is not None:
@@ -238,15 +238,16 @@ class Recorder(Session):
             if item is None:
                 return None
             out.append((int(item.frame), int(item.command)))
-        c.mav.mission_ack_send(c.target_system, c.target_component, 0, 0)
+        c.mav.mission_ack_send(c.target_system, c.target_component, MavMissionResult.ACCEPTED,
+                               MavMissionType.MISSION)
         return out
 
 
 def param_value(m: Any) -> float | int:
     """A PARAM_VALUE's value: integer types are sent bytewise in the float (PX4's
     MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE), reals rounded to 4 decimals."""
-    if m.param_type in (5, 6):
-        fmt = "<I" if m.param_type == 5 else "<i"
+    if m.param_type in (MavParamType.UINT32, MavParamType.INT32):
+        fmt = "<I" if m.param_type == MavParamType.UINT32 else "<i"
         return struct.unpack(fmt, struct.pack("<f", m.param_value))[0]
     return round(float(m.param_value), 4)
 

@@ -23,20 +23,21 @@ from typing import Any
 from pymavlink.dialects.v20 import common as mav
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from conformance_recorder import (  # noqa: E402
-    FRAME_GLOBAL,
-    FRAME_GLOBAL_INT,
-    FRAME_GLOBAL_RELATIVE_ALT,
-    MAV_CMD_DO_CHANGE_SPEED,
-    MAV_CMD_DO_REPOSITION,
-    MAV_CMD_REQUEST_MESSAGE,
-    MAV_CMD_SET_MESSAGE_INTERVAL,
-    PARAM_TYPES,
-    Recorder,
-    ftp,
-    offset_e7,
-    param_value,
+from conformance_recorder import PARAM_TYPES, Recorder, ftp, offset_e7, param_value  # noqa: E402
+
+from mission.mavlink.vocabulary import (  # noqa: E402
+    MAVLINK_MSG_ID,
+    FlightMode,
+    MavCmd,
+    MavFrame,
+    MavResult,
+    PositionTargetTypemask,
 )
+
+C = MavCmd
+#: SET_POSITION_TARGET_LOCAL_NED type_mask with every bit but the position's set (4088)
+POSITION_ONLY = sum(int(b) for b in PositionTargetTypemask
+                    if b.name not in ("X_IGNORE", "Y_IGNORE", "Z_IGNORE"))
 
 #: the messages whose rates the report compares (per link)
 RATE_MESSAGES = ("HEARTBEAT", "SYS_STATUS", "EXTENDED_SYS_STATE", "ATTITUDE",
@@ -82,8 +83,8 @@ def armable_session(r: Recorder, vehicle_s: float = 40.0) -> dict[str, Any]:
     t_end = r.vt_s + vehicle_s
     accepted = None
     while r.vt_s < t_end:
-        a = r.command(400, 1.0, vehicle_s=0.0)
-        if a.result == 0:
+        a = r.command(C.COMPONENT_ARM_DISARM, 1.0, vehicle_s=0.0)
+        if a.result == MavResult.ACCEPTED:
             accepted = r.vt_s
             r.disarm()
             break
@@ -103,15 +104,16 @@ def ground_session(r: Recorder) -> dict[str, Any]:
     """On the ground, before arming: time to armable, an early ARM, commands, parameters."""
     out: dict[str, Any] = {}
     # REQUEST_MESSAGE AUTOPILOT_VERSION (148) and an unknown id
-    a = r.command(MAV_CMD_REQUEST_MESSAGE, 148.0, vehicle_s=0.5)
+    a = r.command(C.REQUEST_MESSAGE, float(MAVLINK_MSG_ID["AUTOPILOT_VERSION"]), vehicle_s=0.5)
     out["request_message_ack"] = a.result
     out["autopilot_version_sent"] = "AUTOPILOT_VERSION" in r.last
     ver = r.last.get("AUTOPILOT_VERSION")
     out["autopilot_capabilities"] = None if ver is None else int(ver.capabilities)
-    out["request_message_unknown_ack"] = r.command(MAV_CMD_REQUEST_MESSAGE, 60000.0,
+    out["request_message_unknown_ack"] = r.command(C.REQUEST_MESSAGE, 60000.0,
                                                    vehicle_s=0.2).result
     # SET_MESSAGE_INTERVAL: ALTITUDE (141) at 4 Hz, then measured
-    out["set_message_interval_ack"] = r.command(MAV_CMD_SET_MESSAGE_INTERVAL, 141.0, 250000.0,
+    altitude = float(MAVLINK_MSG_ID["ALTITUDE"])
+    out["set_message_interval_ack"] = r.command(C.SET_MESSAGE_INTERVAL, altitude, 250000.0,
                                                 vehicle_s=0.3).result
     out["set_message_interval_rate_hz"] = r.rates(3.0).get("ALTITUDE", 0.0)
     # parameters: name → (type, value) or None when the vehicle does not have it
@@ -158,9 +160,9 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
     # -- mission upload in frame 3 (GLOBAL_RELATIVE_ALT), download: frames back
     lat1, lon1 = offset_e7(lat_deg, lon_deg, 15.0, 0.0)
     lat2, lon2 = offset_e7(lat_deg, lon_deg, 15.0, 10.0)
-    f3 = FRAME_GLOBAL_RELATIVE_ALT
-    items = [(f3, 16, 0, 0.5, 0, math.nan, lat1, lon1, 5.0),
-             (f3, 16, 0, 0.5, 0, math.nan, lat2, lon2, 5.0)]
+    f3 = MavFrame.GLOBAL_RELATIVE_ALT
+    items = [(f3, C.NAV_WAYPOINT, 0, 0.5, 0, math.nan, lat1, lon1, 5.0),
+             (f3, C.NAV_WAYPOINT, 0, 0.5, 0, math.nan, lat2, lon2, 5.0)]
     out["mission_upload_ack"] = r.upload_items(items)
     dl = r.download_items()
     out["mission_download_frames"] = None if dl is None else [f for f, _ in dl]
@@ -173,8 +175,8 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
     def height() -> float:
         return r.alt_m - z0
     out["arm_ack"] = r.arm().result
-    out["takeoff_ack"] = r.command(22, 0, 0, 0, math.nan, math.nan, math.nan, home_amsl + 5.0,
-                                   vehicle_s=0.0).result
+    out["takeoff_ack"] = r.command(C.NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan,
+                                   home_amsl + 5.0, vehicle_s=0.0).result
     t_to = r.vt_s
     lifted = r.until(lambda: height() > 0.3, 10.0)
     out["liftoff_after_takeoff_s"] = round(r.vt_s - t_to, 2) if lifted else None
@@ -187,35 +189,38 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
     out["landed_states_takeoff"] = [s for t, s in r.landed if t >= t_arm]
     # -- offboard: stream a setpoint here, switch, then stop streaming
     x0, y0 = r.pos[1], r.pos[2]
-    mask = 0b0000_1111_1111_1000   # position only
+    mask = POSITION_ONLY
 
     def stream(n_s: float) -> None:
         end = r.vt_s + n_s
         while r.vt_s < end:
             r.conn.mav.set_position_target_local_ned_send(
-                int(r.vt_ms), r.conn.target_system, r.conn.target_component, 1, mask,
+                int(r.vt_ms), r.conn.target_system, r.conn.target_component, MavFrame.LOCAL_NED,
+                mask,
                 x0, y0, -(z0 + 5.0), 0, 0, 0, 0, 0, 0, 0, 0)
             r.until(lambda: False, 0.1)
     stream(1.0)
-    out["offboard_mode_ack"] = r.command(176, 1.0, 6.0, 0.0, vehicle_s=0.0).result
+    out["offboard_mode_ack"] = r.command(C.DO_SET_MODE, *FlightMode.OFFBOARD.do_set_mode_params(),
+                                      vehicle_s=0.0).result
     stream(2.0)
     out["offboard_entered"] = r.mode == "Offboard"
     t_stop = r.vt_s
     left = r.until(lambda: r.mode != "Offboard", 10.0)
     out["offboard_loss_failsafe_s"] = round(r.vt_s - t_stop, 2) if left else None
     out["offboard_loss_mode"] = r.mode
-    out["hold_mode_ack"] = r.command(176, 1.0, 4.0, 3.0, vehicle_s=2.0).result
+    out["hold_mode_ack"] = r.command(C.DO_SET_MODE, *FlightMode.HOLD.do_set_mode_params(),
+                                    vehicle_s=2.0).result
     # -- DO_CHANGE_SPEED, DO_REPOSITION 20 m east (COMMAND_INT as MAVSDK sends it)
-    out["change_speed_ack"] = r.command(MAV_CMD_DO_CHANGE_SPEED, 1.0, 3.0, -1.0,
+    out["change_speed_ack"] = r.command(C.DO_CHANGE_SPEED, 1.0, 3.0, -1.0,
                                         vehicle_s=0.0).result
     lat_r, lon_r = offset_e7(lat_deg, lon_deg, 0.0, 20.0)
     t_rep = r.vt_s
     # MAV_FRAME_GLOBAL (0) first: PX4 answers 9 (UNSUPPORTED_MAV_FRAME), frame 5 is accepted
-    out["reposition_frame0_ack"] = r.command_int(MAV_CMD_DO_REPOSITION, -1.0, 1.0, 0.0,
-                                                 math.nan, frame=FRAME_GLOBAL, x=lat_r,
+    out["reposition_frame0_ack"] = r.command_int(C.DO_REPOSITION, -1.0, 1.0, 0.0,
+                                                 math.nan, frame=MavFrame.GLOBAL, x=lat_r,
                                                  y=lon_r, z=home_amsl + 5.0)
-    out["reposition_ack"] = r.command_int(MAV_CMD_DO_REPOSITION, -1.0, 1.0, 0.0, math.nan,
-                                          frame=FRAME_GLOBAL_INT, x=lat_r, y=lon_r,
+    out["reposition_ack"] = r.command_int(C.DO_REPOSITION, -1.0, 1.0, 0.0, math.nan,
+                                          frame=MavFrame.GLOBAL_INT, x=lat_r, y=lon_r,
                                           z=home_amsl + 5.0)
     moved = r.until(lambda: abs(r.pos[2] - 20.0) < 1.0, 25.0)
     out["reposition_reached"] = moved
@@ -226,7 +231,8 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
     out["modes_reposition"] = r.modes_since(t_rep)
     # -- the mission: Mission mode, progress, what happens at the last item
     t_mis = r.vt_s
-    out["mission_mode_ack"] = r.command(176, 1.0, 4.0, 4.0, vehicle_s=0.0).result
+    out["mission_mode_ack"] = r.command(C.DO_SET_MODE, *FlightMode.MISSION.do_set_mode_params(),
+                                       vehicle_s=0.0).result
     n_reached = len(r.reached)
     done = r.until(lambda: any(s == 1 for _, s in r.reached[n_reached:]), 40.0)
     r.hold(3.0)
@@ -238,7 +244,7 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
     # -- RTL: climb to RTL_RETURN_ALT, return, descend, land, disarm
     t_rtl = r.vt_s
     n_trace = len(r.trace)
-    out["rtl_ack"] = r.command(20, vehicle_s=0.0).result
+    out["rtl_ack"] = r.command(C.NAV_RETURN_TO_LAUNCH, vehicle_s=0.0).result
     disarmed = r.until(lambda: r.armed is False, 90.0)
     tr = r.trace[n_trace:]
     out["rtl_disarmed"] = disarmed
@@ -272,34 +278,36 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
 #: plugin write (seq: what it is), flown from the ground: takeoff, speed, waypoint, yaw, delay,
 #: loiter time, camera and gimbal, a DO_JUMP back once, land
 QGC_MISSION = (
-    (22, "NAV_TAKEOFF 5 m"), (178, "DO_CHANGE_SPEED 3 m/s"), (16, "NAV_WAYPOINT 10 m N"),
-    (93, "NAV_DELAY 2 s"), (19, "NAV_LOITER_TIME 2 s"),
-    (206, "DO_SET_CAM_TRIGG_DIST 5 m"), (530, "SET_CAMERA_MODE"),
-    (1000, "DO_GIMBAL_MANAGER_PITCHYAW -45 deg"), (205, "DO_MOUNT_CONTROL"),
-    (16, "NAV_WAYPOINT 10 m N 10 m E"), (177, "DO_JUMP to 2, once"), (21, "NAV_LAND"),
+    (C.NAV_TAKEOFF, "NAV_TAKEOFF 5 m"), (C.DO_CHANGE_SPEED, "DO_CHANGE_SPEED 3 m/s"),
+    (C.NAV_WAYPOINT, "NAV_WAYPOINT 10 m N"), (C.NAV_DELAY, "NAV_DELAY 2 s"),
+    (C.NAV_LOITER_TIME, "NAV_LOITER_TIME 2 s"),
+    (C.DO_SET_CAM_TRIGG_DIST, "DO_SET_CAM_TRIGG_DIST 5 m"), (C.SET_CAMERA_MODE, "SET_CAMERA_MODE"),
+    (C.DO_GIMBAL_MANAGER_PITCHYAW, "DO_GIMBAL_MANAGER_PITCHYAW -45 deg"),
+    (C.DO_MOUNT_CONTROL, "DO_MOUNT_CONTROL"), (C.NAV_WAYPOINT, "NAV_WAYPOINT 10 m N 10 m E"),
+    (C.DO_JUMP, "DO_JUMP to 2, once"), (C.NAV_LAND, "NAV_LAND"),
 )
 
 
 def qgc_mission_items(lat_deg: float, lon_deg: float) -> list[tuple]:
     """:data:`QGC_MISSION` as upload rows (frame, cmd, p1..p4, lat_e7, lon_e7, alt)."""
-    f3, f2 = FRAME_GLOBAL_RELATIVE_ALT, 2   # 2: MAV_FRAME_MISSION (commands without position)
+    f3, f2 = MavFrame.GLOBAL_RELATIVE_ALT, MavFrame.MISSION   # f2: commands without position
     la, lo = offset_e7(lat_deg, lon_deg, 0.0, 0.0)
     la1, lo1 = offset_e7(lat_deg, lon_deg, 10.0, 0.0)
     la2, lo2 = offset_e7(lat_deg, lon_deg, 10.0, 10.0)
     nan = math.nan
     return [
-        (f3, 22, 0, 0, 0, nan, la, lo, 5.0),
-        (f2, 178, 1, 3.0, -1, 0, 0, 0, 0.0),
-        (f3, 16, 0, 0.5, 0, nan, la1, lo1, 5.0),
-        (f2, 93, 2.0, -1, -1, -1, 0, 0, 0.0),
-        (f3, 19, 2.0, 0, 0, nan, la1, lo1, 5.0),
-        (f2, 206, 5.0, 0, 1, 0, 0, 0, 0.0),
-        (f2, 530, 0, 0, nan, nan, 0, 0, 0.0),
-        (f2, 1000, -45.0, 0, nan, nan, 0, 0, 0.0),
-        (f2, 205, -45.0, 0, 0, 0, 0, 0, 2.0),
-        (f3, 16, 0, 0.5, 0, nan, la2, lo2, 5.0),
-        (f2, 177, 2, 1, 0, 0, 0, 0, 0.0),
-        (f3, 21, 0, 0, 0, nan, la2, lo2, 0.0),
+        (f3, C.NAV_TAKEOFF, 0, 0, 0, nan, la, lo, 5.0),
+        (f2, C.DO_CHANGE_SPEED, 1, 3.0, -1, 0, 0, 0, 0.0),
+        (f3, C.NAV_WAYPOINT, 0, 0.5, 0, nan, la1, lo1, 5.0),
+        (f2, C.NAV_DELAY, 2.0, -1, -1, -1, 0, 0, 0.0),
+        (f3, C.NAV_LOITER_TIME, 2.0, 0, 0, nan, la1, lo1, 5.0),
+        (f2, C.DO_SET_CAM_TRIGG_DIST, 5.0, 0, 1, 0, 0, 0, 0.0),
+        (f2, C.SET_CAMERA_MODE, 0, 0, nan, nan, 0, 0, 0.0),
+        (f2, C.DO_GIMBAL_MANAGER_PITCHYAW, -45.0, 0, nan, nan, 0, 0, 0.0),
+        (f2, C.DO_MOUNT_CONTROL, -45.0, 0, 0, 0, 0, 0, 2.0),
+        (f3, C.NAV_WAYPOINT, 0, 0.5, 0, nan, la2, lo2, 5.0),
+        (f2, C.DO_JUMP, 2, 1, 0, 0, 0, 0, 0.0),
+        (f3, C.NAV_LAND, 0, 0, 0, nan, la2, lo2, 0.0),
     ]
 
 
@@ -310,15 +318,16 @@ def qgc_mission_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str
     r.until(lambda: bool(r.prearm_ok), 15.0)
     la, lo = offset_e7(lat_deg, lon_deg, 0.0, 0.0)
     out["condition_yaw_upload_ack"] = r.upload_items(
-        [(FRAME_GLOBAL_RELATIVE_ALT, 22, 0, 0, 0, math.nan, la, lo, 5.0),
-         (2, 115, 90.0, 30.0, 1, 0, 0, 0, 0.0),
-         (FRAME_GLOBAL_RELATIVE_ALT, 21, 0, 0, 0, math.nan, la, lo, 0.0)])
+        [(MavFrame.GLOBAL_RELATIVE_ALT, C.NAV_TAKEOFF, 0, 0, 0, math.nan, la, lo, 5.0),
+         (MavFrame.MISSION, C.CONDITION_YAW, 90.0, 30.0, 1, 0, 0, 0, 0.0),
+         (MavFrame.GLOBAL_RELATIVE_ALT, C.NAV_LAND, 0, 0, 0, math.nan, la, lo, 0.0)])
     out["upload_ack"] = r.upload_items(qgc_mission_items(lat_deg, lon_deg))
     dl = r.download_items()
     out["download_frames"] = None if dl is None else [f for f, _ in dl]
     t0 = r.vt_s
     n_reached, n_texts = len(r.reached), len(r.texts)
-    out["mission_mode_ack"] = r.command(176, 1.0, 4.0, 4.0, vehicle_s=0.5).result
+    out["mission_mode_ack"] = r.command(C.DO_SET_MODE, *FlightMode.MISSION.do_set_mode_params(),
+                                       vehicle_s=0.5).result
     t_arm = r.vt_s   # modes from here: the disarmed Mission before it is seen or not (1 Hz)
     out["arm_ack"] = r.arm().result
     disarmed = r.until(lambda: r.armed is False and r.vt_s - t0 > 5.0, 100.0)
@@ -355,22 +364,24 @@ def geofence_session(r: Recorder, home_xy: tuple[float, float]) -> dict[str, Any
     r.until(lambda: bool(r.prearm_ok), 15.0)
     z0 = r.pos[3]
     out["arm_ack"] = r.arm().result
-    r.command(22, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
+    r.command(C.NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
     r.until(lambda: z0 - r.pos[3] > 2.0, 20.0)
     r.hold(2.0)
 
     def from_home() -> float:
         return math.hypot(r.pos[1] - home_xy[0], r.pos[2] - home_xy[1])
-    mask = 0b0000_1111_1111_1000
+    mask = POSITION_ONLY
     t0, n_texts = r.vt_s, len(r.texts)
     entered = False
     while r.vt_s - t0 < 30.0:
         r.conn.mav.set_position_target_local_ned_send(
-            int(r.vt_ms), r.conn.target_system, r.conn.target_component, 1, mask,
+            int(r.vt_ms), r.conn.target_system, r.conn.target_component, MavFrame.LOCAL_NED,
+                mask,
             home_xy[0], home_xy[1] + min(30.0, 3.0 * (r.vt_s - t0)), z0 - 3.0,
             0, 0, 0, 0, 0, 0, 0, 0)
         if not entered and r.vt_s - t0 > 1.0:
-            out["offboard_ack"] = r.command(176, 1.0, 6.0, 0.0, vehicle_s=0.0).result
+            out["offboard_ack"] = r.command(
+                C.DO_SET_MODE, *FlightMode.OFFBOARD.do_set_mode_params(), vehicle_s=0.0).result
             entered = True
         r.until(lambda: False, 0.1)
         if entered and r.vt_s - t0 > 3.0 and r.mode != "Offboard":
@@ -382,7 +393,7 @@ def geofence_session(r: Recorder, home_xy: tuple[float, float]) -> dict[str, Any
     out["stopped_short_of_30m"] = d <= 26.0   # PX4: 22-28 m (braking past the 15 m fence)
     out["breach_texts"] = [t.strip() for t in r.texts[n_texts:]][:4]
     t_land = r.vt_s
-    r.command(21, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
+    r.command(C.NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
     out["landed_after"] = r.until(lambda: r.armed is False, 40.0)
     r.hold(1.5)   # the mode once landed and disarmed (HEARTBEAT at 1 Hz)
     out["modes_land"] = r.modes_since(t_land)

@@ -15,6 +15,7 @@ from mission.mavlink.vocabulary import (
     MavFrame,
     MavLandedState,
     MavMissionResult,
+    MavParamType,
     MavResult,
     MavState,
     MissionState,
@@ -32,7 +33,8 @@ from mission.mavlink.vocabulary import (
     (MavCmd, "MAV_CMD_"), (MavFrame, "MAV_FRAME_"), (MavResult, "MAV_RESULT_"),
     (MavMissionResult, "MAV_MISSION_"), (MavComponent, "MAV_COMP_ID_"),
     (MavLandedState, "MAV_LANDED_STATE_"), (MavState, "MAV_STATE_"),
-    (MissionState, "MISSION_STATE_"), (PositionTargetTypemask, "POSITION_TARGET_TYPEMASK_")])
+    (MissionState, "MISSION_STATE_"), (PositionTargetTypemask, "POSITION_TARGET_TYPEMASK_"),
+    (MavParamType, "MAV_PARAM_TYPE_")])
 def test_every_member_is_pymavlinks_number(enum_cls, prefix) -> None:
     assert len(enum_cls) > 3
     for member in enum_cls:
