@@ -22,8 +22,9 @@ import logging
 import math
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
@@ -41,6 +42,9 @@ from mission.fly.session import (
     with_tilt_allowance,
 )
 from mission.scenario.model import Scenario
+
+if TYPE_CHECKING:
+    from mission.timing.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 DEFAULT_URL = session.DEFAULT_URL
@@ -105,7 +109,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 class _Progress:
     """One live line on a terminal: phase, time flown / planned, POIs covered, off-path."""
 
-    def __init__(self, scenario: Scenario, trajectory: Any, stream: TextIO):
+    def __init__(self, scenario: Scenario, trajectory: Trajectory, stream: TextIO):
         self.line = LiveLine(stream)
         self.poi_xy = np.asarray(scenario.poi_xy_m, dtype=float).reshape(-1, 2)
         self.radii = np.asarray(scenario.poi_radii_m, dtype=float)
@@ -186,7 +190,7 @@ def run(args: argparse.Namespace) -> int:
     return 0 if record.outcome is Outcome.COMPLETED else 1
 
 
-def _say(quiet: bool) -> Any:
+def _say(quiet: bool) -> Callable[[str], None]:
     def say(text: str) -> None:
         if not quiet:
             print(text, flush=True)

@@ -12,6 +12,7 @@ What PX4 SITL sends (measured, v1.18-dev with SIH, on the API link):
 
 :class:`PhotoLog` listens to every message pymavlink parses (``conn.message_hooks``) and counts
 from the best source present: distinct captured ``image_index`` (capture_result 1), else
+
 distinct trigger ``seq``, else the camera commands PX4 issued (``confirmation`` 0).
 """
 
@@ -20,9 +21,15 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mission.mavlink.vocabulary import MavCmd, MavComponent
+
+if TYPE_CHECKING:
+    from pymavlink.dialects.v20.common import MAVLink_message
+    from pymavlink.mavutil import mavfile
+
+    from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
 
@@ -51,12 +58,12 @@ class PhotoLog:
     triggers: set[int] = field(default_factory=set)
     camera_commands: int = 0
 
-    def attach(self, conn: Any) -> PhotoLog:
+    def attach(self, conn: mavfile) -> PhotoLog:
         """Listen on ``conn`` (a pymavlink connection) from now on."""
         conn.message_hooks.append(lambda _conn, msg: self.on_message(msg))
         return self
 
-    def on_message(self, msg: Any) -> None:
+    def on_message(self, msg: MAVLink_message) -> None:
         mtype = msg.get_type()
         if mtype not in ("CAMERA_IMAGE_CAPTURED", "CAMERA_TRIGGER", "COMMAND_LONG"):
             return
@@ -97,7 +104,7 @@ class PhotoLog:
             return len(self.triggers)
         return self.camera_commands
 
-    def summary(self, scenario: Any = None) -> dict[str, Any]:
+    def summary(self, scenario: Scenario | None = None) -> dict[str, Any]:
         """Count, source and (with ``scenario``) how many POIs have a photo inside their disc;
         per photo its nearest POI and whether it lies inside that one's disc."""
         out: dict[str, Any] = {"count": self.count, "source": self.source,

@@ -13,11 +13,15 @@ import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mission.core.errors import MissionError
+
+if TYPE_CHECKING:
+    from mission.fly.vehicle import VehicleLink
+    from mission.timing.trajectory import Trajectory
 
 
 class FlightError(MissionError, RuntimeError):
@@ -128,7 +132,7 @@ class FlightRecord:
     t_stream_start_s: float | None  # flight-clock time of trajectory setpoint 0
     t_stream_end_s: float | None
     timing: SetpointTiming
-    link: Any  # mission.fly.vehicle.VehicleLink
+    link: VehicleLink
     offset_ned_m: np.ndarray  # vehicle local NED = enu_to_ned(plan ENU) + offset
     phases: list[tuple[float, str]]
     final_mode: str = ""
@@ -142,7 +146,7 @@ class FlightRecord:
 Progress = Callable[[dict[str, Any]], None]
 
 
-def takeoff_end_s(traj: Any) -> float:
+def takeoff_end_s(traj: Trajectory) -> float:
     """Plan time at which the takeoff leg ends: the timing stage's first phase boundary when it
     names a takeoff, else the first time the plan moves horizontally (a trajectory.csv)."""
     names, ends = tuple(getattr(traj, "phase_names", ())), tuple(getattr(traj, "phase_end_s", ()))
@@ -154,7 +158,7 @@ def takeoff_end_s(traj: Any) -> float:
     return float(t[moving[0]]) if len(moving) else 0.0
 
 
-def touchdown_start_s(traj: Any, height_m: float) -> float:
+def touchdown_start_s(traj: Trajectory, height_m: float) -> float:
     """Plan time from which the landing leg is within ``height_m`` above the end point."""
     t = np.arange(0.0, float(traj.duration_s), 0.02)
     z = np.asarray(traj.sample_many(t).pos_enu_m)[:, 2]

@@ -35,6 +35,8 @@ from mission.smooth.verify import densify
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from mission.timing.trajectory import Trajectory
+
 log = logging.getLogger(__name__)
 _FLOWN_COLOR = "#1f5fbf"
 _PLANNED_COLOR = "#2ca02c"
@@ -57,7 +59,7 @@ def flown_track(record: FlightRecord) -> dict[str, np.ndarray]:
     return out
 
 
-def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
+def build_report(record: FlightRecord, scenario: Scenario, trajectory: Trajectory, *,
                  sim_facts: dict[str, Any] | None = None, wall_time_s: float | None = None,
                  mode: str = "offboard") -> dict[str, Any]:
     """The numbers of ``flight.json`` (JSON-safe: no NaN)."""
@@ -149,7 +151,7 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
 
 
 def write_flight(flight_dir: str | Path, record: FlightRecord, scenario: Scenario,
-                 trajectory: Any, *, figures: bool = True, **kw: Any) -> FlightReport:
+                 trajectory: Trajectory, *, figures: bool = True, **kw: Any) -> FlightReport:
     """Write ``flight.json`` and the figures into ``flight_dir``; return the report."""
     d = Path(flight_dir)
     d.mkdir(parents=True, exist_ok=True)
@@ -164,7 +166,8 @@ def write_flight(flight_dir: str | Path, record: FlightRecord, scenario: Scenari
     return rep
 
 
-def trajectory_figure(scenario: Scenario, trajectory: Any, record: FlightRecord) -> Figure:
+def trajectory_figure(scenario: Scenario, trajectory: Trajectory, record: FlightRecord
+                      ) -> Figure:
     """The planned track (green) and the flown one (blue) over the map (``trajectory.png``)."""
     # lazy: matplotlib (about a second) only when a report is drawn, not with the CLI
     from matplotlib.lines import Line2D
@@ -185,7 +188,7 @@ def trajectory_figure(scenario: Scenario, trajectory: Any, record: FlightRecord)
     return _finish(fig, ax, _legend_handles(scenario, extra))
 
 
-def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
+def plot_trajectory(scenario: Scenario, trajectory: Trajectory, record: FlightRecord,
                     path: Path) -> None:
     """Write :func:`trajectory_figure` to ``path`` (``trajectory.png``)."""
     from mission.plots.figures import png_bytes
@@ -195,7 +198,8 @@ def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
     os.replace(tmp, path)
 
 
-def states_figure(trajectory: Any, record: FlightRecord, title: str = "") -> Figure | None:
+def states_figure(trajectory: Trajectory, record: FlightRecord, title: str = ""
+                  ) -> Figure | None:
     """Roll/pitch/yaw, velocities and positions, planned vs flown (the paper's Fig. 7;
     ``states.png``); None with fewer than two telemetry samples."""
     from simlink.plots.figures import states_figure as draw
@@ -213,7 +217,8 @@ def states_figure(trajectory: Any, record: FlightRecord, title: str = "") -> Fig
     return draw(flown, Planned.from_trajectory(trajectory, 20.0), title=title)
 
 
-def plot_flight_states(trajectory: Any, record: FlightRecord, path: Path, title: str) -> None:
+def plot_flight_states(trajectory: Trajectory, record: FlightRecord, path: Path, title: str
+                       ) -> None:
     """Write :func:`states_figure` to ``path`` (``states.png``), if there is one."""
     from simlink.plots.figures import save_states_png
 
@@ -242,7 +247,7 @@ def flown_clearance(scenario: Scenario, pos_enu_m: np.ndarray) -> dict[str, Any]
     return out
 
 
-def _lag(trajectory: Any, t: np.ndarray, pos: np.ndarray) -> dict[str, Any]:
+def _lag(trajectory: Trajectory, t: np.ndarray, pos: np.ndarray) -> dict[str, Any]:
     """How far the flown track lags the plan: the shift (0 to 0.6 s) that minimises the RMSE
     of ``pos(t)`` against ``plan(t - lag)``, and that RMSE: what ``--lead-s`` would buy."""
     best = (math.inf, 0.0)

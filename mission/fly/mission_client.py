@@ -23,7 +23,7 @@ import logging
 import math
 from collections.abc import Sequence
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING
 
 from mission.core.errors import LinkError
 from mission.fly.missioncheck import check_items, check_plan
@@ -41,6 +41,10 @@ from mission.mavlink.vocabulary import (
     mav_mission_result_name,
     mav_result_name,
 )
+
+if TYPE_CHECKING:
+    from pymavlink.dialects.v20.common import MAVLink, MAVLink_message
+    from pymavlink.mavutil import mavfile
 
 log = logging.getLogger(__name__)
 
@@ -77,7 +81,7 @@ class MissionClient:
     clock : every timeout and the 1 Hz GCS heartbeat run on it (default the wall clock).
     """
 
-    def __init__(self, conn: Any, target_system: int | None = None,
+    def __init__(self, conn: mavfile, target_system: int | None = None,
                  target_component: int = MavComponent.AUTOPILOT1,
                  *, timeout_s: float = TIMEOUT_S, item_timeout_s: float = ITEM_TIMEOUT_S,
                  retries: int = RETRIES, clock: Clock | None = None):
@@ -96,11 +100,11 @@ class MissionClient:
 
     # ------------------------------------------------------------------ plumbing
     @property
-    def _mav(self) -> Any:
+    def _mav(self) -> MAVLink:
         return self.conn.mav
 
     def _recv(self, types: Sequence[str], timeout_s: float, mission_type: int | None = None
-              ) -> Any:
+              ) -> MAVLink_message | None:
         """The next message of ``types`` from the vehicle (and of ``mission_type``), or None."""
         deadline = self.clock.now_s() + timeout_s
         while True:
@@ -364,7 +368,7 @@ class MissionNackError(LinkError):
         self.result = int(result)
 
 
-def _item_from_int(msg: Any, mission_type: int) -> MissionItem:
+def _item_from_int(msg: MAVLink_message, mission_type: int) -> MissionItem:
     return MissionItem(seq=int(msg.seq), frame=int(msg.frame), command=int(msg.command),
                        param1=float(msg.param1), param2=float(msg.param2),
                        param3=float(msg.param3), param4=float(msg.param4), x=int(msg.x),

@@ -22,8 +22,9 @@ import contextlib
 import logging
 import math
 import socket
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -43,6 +44,14 @@ from mission.fly.offboard import (
 from mission.fly.vehicle import MODE_HOLD, MODE_LAND, MODE_MISSION, VehicleLink
 from mission.mavlink.vocabulary import FlightMode, MavCmd, MavMissionType
 from mission.scenario.model import Scenario
+
+if TYPE_CHECKING:
+    from pymavlink.mavutil import mavfile
+
+    from mission.mavlink.flightclock import Clock
+    from mission.mavlink.missionitem import MissionItem
+    from mission.pipeline.result import PlanResult
+    from mission.timing.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
@@ -75,8 +84,9 @@ class MissionFlight(OffboardFlight):
     ``trajectory`` is only the reference the report compares against (and the time budget).
     """
 
-    def __init__(self, link: VehicleLink, scenario: Scenario, trajectory: Any, plan_result: Any,
-                 clock: Any, config: FlyConfig | None = None, progress: Progress | None = None):
+    def __init__(self, link: VehicleLink, scenario: Scenario, trajectory: Trajectory,
+                 plan_result: PlanResult, clock: Clock, config: FlyConfig | None = None,
+                 progress: Progress | None = None):
         super().__init__(link, scenario, trajectory, clock, config, progress)
         if plan_result is None or getattr(plan_result, "qgc_plan", None) is None:
             raise FlightError("--mode mission needs the .plan export (mission.export.qgcplan), "
@@ -154,7 +164,7 @@ class MissionFlight(OffboardFlight):
             log.info("MISSION_START refused (%s); retrying", self.link.state.last_text)
             self._wait(lambda: False, 0.5)
 
-    def _small_fence(self, n_plan: int) -> list[Any]:
+    def _small_fence(self, n_plan: int) -> list[MissionItem]:
         """The plan's inclusion shapes only (the bounds), for a vehicle without room for the
         obstacles' exclusion shapes (PX4 SITL holds 64 fence items; the substation has 85)."""
         doc = self.plan_doc
@@ -290,7 +300,7 @@ def _current_item(current: int | None, reached: list[int]) -> int | None:
     return max(current, max(reached) + 1)
 
 
-def enlarge_receive_buffer(conn: Any, size: int = RECEIVE_BUFFER_BYTES) -> int:
+def enlarge_receive_buffer(conn: mavfile, size: int = RECEIVE_BUFFER_BYTES) -> int:
     """Ask for a ``size``-byte UDP receive buffer on ``conn``'s socket; returns what the
     kernel granted (0 without a socket). PX4 SITL at speed factor 5 sends ~2,500 messages/s on
     its API link; the default buffer (212 kB, ~250 small datagrams) overflowed whenever this
@@ -309,7 +319,7 @@ def enlarge_receive_buffer(conn: Any, size: int = RECEIVE_BUFFER_BYTES) -> int:
 __all__ = ["ARM_WINDOW_S", "MissionFlight", "MissionRecord"]
 
 
-def plan_flight_time_s(items: list[Any]) -> float:
+def plan_flight_time_s(items: Sequence[MissionItem]) -> float:
     """Straight-leg flight time [s] of a mission's NAV_WAYPOINTs at its DO_CHANGE_SPEED ground
     speeds (from its first waypoint on; flat-earth distances, fine for a site's extent)."""
     speed, t, prev = math.inf, 0.0, None

@@ -19,7 +19,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -57,6 +57,10 @@ from mission.mavlink.vocabulary import (
 )
 from mission.scenario.model import Scenario
 
+if TYPE_CHECKING:
+    from mission.fly.vehicleparams import Param
+    from mission.timing.trajectory import Trajectory, TrajectorySample
+
 log = logging.getLogger(__name__)
 
 # type_mask: position + velocity + acceleration + yaw (ignore only yaw_rate)
@@ -88,7 +92,7 @@ class OffboardFlight:
         KeyboardInterrupt (tests inject Ctrl-C this way).
     """
 
-    def __init__(self, link: VehicleLink, scenario: Scenario, trajectory: Any,
+    def __init__(self, link: VehicleLink, scenario: Scenario, trajectory: Trajectory,
                  clock: FlightClock, config: FlyConfig | None = None,
                  progress: Progress | None = None):
         self.link, self.scenario, self.traj = link, scenario, trajectory
@@ -105,7 +109,7 @@ class OffboardFlight:
         self._touchdown_plan: float | None = None
         self.arm_attempts: list[tuple[float, int | None, str]] = []
         self.stream_cut_at_s: float | None = None  # tests: stop streaming at this plan time
-        self.vehicle_params: list[Any] = []  # mission.fly.vehicleparams.Param, set before arming
+        self.vehicle_params: list[Param] = []  # set before arming
         self._last_progress_s = -1e9
         self._phase = "connect"
 
@@ -335,7 +339,7 @@ class OffboardFlight:
         return st.landed_state == MavLandedState.ON_GROUND
 
     def _retry_command(self, cmd: int, params: tuple, what: str, done: Callable[[], bool],
-                       smp: Any, dt: float, record: bool = False
+                       smp: TrajectorySample, dt: float, record: bool = False
                        ) -> tuple[Outcome, str] | None:
         """Send ``cmd`` (streaming ``smp``) until ``done()``; a refusal (PX4: estimator not
         ready yet) is retried every ``arm_retry_s`` for ``arm_timeout_s``, then REFUSED naming
@@ -472,7 +476,7 @@ class OffboardFlight:
                                   "confirmed"))
 
     # ------------------------------------------------------------------ helpers
-    def _send(self, smp: Any) -> None:
+    def _send(self, smp: TrajectorySample) -> None:
         pos_enu = np.asarray(smp.pos_enu_m, dtype=float)
         vel_enu = np.asarray(smp.vel_enu_m_s, dtype=float)
         if any(self.cfg.swing_comp_s2):  # pull the setpoint into the turn (mission.fly.swingcomp)
@@ -503,7 +507,7 @@ class OffboardFlight:
         self._report(now, 0.0)
         return now
 
-    def _until(self, pred: Callable[[], bool], smp: Any, dt: float, timeout_s: float,
+    def _until(self, pred: Callable[[], bool], smp: TrajectorySample, dt: float, timeout_s: float,
                watch: bool = False) -> bool:
         """Keep streaming ``smp`` until ``pred()`` or ``timeout_s`` (``watch``: or the vehicle
         leaves OFFBOARD)."""

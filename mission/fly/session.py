@@ -23,7 +23,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mission.core.atomic import check_replaceable
 from mission.core.errors import LinkError, MissionError, ScenarioError
@@ -39,6 +39,11 @@ from mission.pipeline.result import PlanResult, ProgressFn
 from mission.pipeline.run import DEFAULT_RATE_HZ, plan, write_outputs
 from mission.plots.figurejobs import FigureWorker
 from mission.scenario.model import Scenario
+
+if TYPE_CHECKING:
+    from mission.fly.vehicleparams import Param
+    from mission.mavlink.flightclock import Clock
+    from simlink.harness.inprocess import SimVehicle
 
 log = logging.getLogger(__name__)
 DEFAULT_URL = "udpin:127.0.0.1:14540"
@@ -95,7 +100,7 @@ def fly(scenario: Scenario | str | Path, out: str | Path, *, connect: str | None
 
 
 def check_target(*, connect: str | None, speed: float | None, mode: str, sim: bool,
-                 vehicle_params: str | Path | None = None) -> list[Any]:
+                 vehicle_params: str | Path | None = None) -> list[Param]:
     """Check where and how to fly before anything is planned; return the parameters to upload
     (read from ``vehicle_params``, a QGroundControl .params file)."""
     if speed is not None and not (0.05 <= speed <= 1000):
@@ -144,7 +149,7 @@ def plan_for_flight(planned: Scenario, out: str | Path, *, yaw: str = "travel",
 
 def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: FlyConfig, *,
              connect: str | None = None, speed: float | None = None, mode: str = "offboard",
-             vehicle_params: Sequence[Any] = (), on_flight: FlightProgress | None = None
+             vehicle_params: Sequence[Param] = (), on_flight: FlightProgress | None = None
              ) -> tuple[FlightRecord, FlightReport]:
     """Fly the planned ``result`` (of ``scenario``, which the flight is judged against) and
     write ``out/flight/``; return the client's record and the report. On any error nothing
@@ -199,7 +204,7 @@ def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: Fl
     return record, report
 
 
-def observe_vehicle(link: VehicleLink, clock: Any, record: FlightRecord, config: FlyConfig
+def observe_vehicle(link: VehicleLink, clock: Clock, record: FlightRecord, config: FlyConfig
                     ) -> dict[str, Any]:
     """What the vehicle did afterwards, from its own messages. After an abort that handed the
     vehicle to its failsafe (it left OFFBOARD, or the stream stopped) watch it, bounded, until
@@ -320,7 +325,7 @@ def _chain(*fns: FlightProgress | None) -> FlightProgress | None:
     return progress
 
 
-def _sim_vehicle(scenario: Scenario, speed: float | None) -> Any:
+def _sim_vehicle(scenario: Scenario, speed: float | None) -> SimVehicle:
     """simlink in this process (imported only here: a real vehicle never loads simlink)."""
     from simlink.harness import inprocess
 

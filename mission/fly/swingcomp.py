@@ -16,10 +16,13 @@ plan itself (:mod:`mission.fly.flyreport`).
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from mission.timing.trajectory import TrajectorySample
 
 DIFF_S = 0.02
 """Half-width [s] of the central difference that gives the shift's rate of change."""
@@ -57,7 +60,7 @@ def swing_offset_enu_m(vel_enu_m_s: ArrayLike, acc_enu_m_s2: ArrayLike, k_latera
     return np.array([d[0], d[1], 0.0])
 
 
-def swing_shift(sample: Callable[[float], Any], t_s: float, duration_s: float,
+def swing_shift(sample: Callable[[float], TrajectorySample], t_s: float, duration_s: float,
                 k_lateral_s2: float, k_along_s2: float
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Position shift (3,) ENU [m] and its rate (3,) ENU [m/s] at plan time ``t_s``.

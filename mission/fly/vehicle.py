@@ -18,7 +18,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,6 +35,13 @@ from mission.mavlink.vocabulary import (
     MavType,
     px4_mode_name,
 )
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+    from pymavlink.dialects.v20.common import MAVLink_message
+    from pymavlink.mavutil import mavfile
+
+    from mission.mavlink.flightclock import Clock
 
 log = logging.getLogger(__name__)
 
@@ -99,7 +106,7 @@ class RecordedTelemetry:
 
 
 def open_connection(url: str, source_system: int = 255,
-                    source_component: int = MavComponent.MISSIONPLANNER) -> Any:
+                    source_component: int = MavComponent.MISSIONPLANNER) -> mavfile:
     """A pymavlink connection to ``url`` (MAVLink 2, common dialect) via
     :mod:`mission.mavlink.link`,
     without waiting: :meth:`VehicleLink.wait_ready` waits on the flight clock instead."""
@@ -111,9 +118,9 @@ class VehicleLink:
     """One vehicle behind a pymavlink connection: system ``target_system`` (None: the first
     autopilot that sends a heartbeat), component ``target_component``."""
 
-    def __init__(self, conn: Any, *, target_system: int | None = None,
+    def __init__(self, conn: mavfile, *, target_system: int | None = None,
                  target_component: int = MavComponent.AUTOPILOT1, tlog: TlogWriter | None = None,
-                 unix_at_zero_s: float | None = None, clock: Any = None):
+                 unix_at_zero_s: float | None = None, clock: Clock | None = None):
         self.conn = conn
         self.clock = clock  # flight clock for messages read by others (mission uploads)
         self._observe = getattr(clock, "observe", None)  # a clock following the vehicle
@@ -137,19 +144,19 @@ class VehicleLink:
         self._now_s = 0.0
 
     # ------------------------------------------------------------------ sending
-    def _sent(self, msg: Any, now_s: float) -> None:
+    def _sent(self, msg: MAVLink_message, now_s: float) -> None:
         self.messages_out += 1
         if self.tlog is not None:
             buf = msg.get_msgbuf() if hasattr(msg, "get_msgbuf") else None
             if buf:
                 self.tlog.write(buf, self._unix0 + now_s)
 
-    def _send(self, msg: Any, now_s: float) -> None:
+    def _send(self, msg: MAVLink_message, now_s: float) -> None:
         self.conn.mav.send(msg)
         self._sent(msg, now_s)
 
-    def send_setpoint(self, now_s: float, frame: int, type_mask: int, pos_ned_m: Any,
-                      vel_ned_m_s: Any, acc_ned_m_s2: Any, yaw_ned_rad: float,
+    def send_setpoint(self, now_s: float, frame: int, type_mask: int, pos_ned_m: ArrayLike,
+                      vel_ned_m_s: ArrayLike, acc_ned_m_s2: ArrayLike, yaw_ned_rad: float,
                       yaw_rate_ned_rad_s: float) -> None:
         """SET_POSITION_TARGET_LOCAL_NED to the vehicle (NED metres, m/s, m/s², rad)."""
         p, v, a = (tuple(float(x) for x in vec) for vec in (pos_ned_m, vel_ned_m_s,
@@ -208,7 +215,7 @@ class VehicleLink:
         self.messages_in += n
         return n
 
-    def _handle(self, msg: Any, now_s: float) -> None:
+    def _handle(self, msg: MAVLink_message, now_s: float) -> None:
         mtype = msg.get_type()
         if mtype == "BAD_DATA":
             return
@@ -284,7 +291,7 @@ class VehicleLink:
         elif mtype == "MISSION_CURRENT":
             st.mission_current = int(msg.seq)
 
-    def _chunked_text(self, msg: Any, text: str) -> str | None:
+    def _chunked_text(self, msg: MAVLink_message, text: str) -> str | None:
         """STATUSTEXT longer than 50 characters comes in chunks sharing a nonzero ``id``
         (MAVLink 2; PX4 splits its long arming messages): None until the last chunk (shorter
         than 50), then the whole text."""
@@ -311,7 +318,7 @@ class VehicleLink:
     def alive(self, now_s: float, timeout_s: float) -> bool:
         return now_s - self.state.last_heartbeat_s <= timeout_s
 
-    def wait_ready(self, clock: Any, timeout_s: float) -> None:
+    def wait_ready(self, clock: Clock, timeout_s: float) -> None:
         """Until the autopilot's heartbeat, a position estimate and a landed state arrived."""
         t = clock.now_s()
         end = t + timeout_s
@@ -330,7 +337,7 @@ class VehicleLink:
             raise LinkError(f"no position estimate (LOCAL_POSITION_NED) within {timeout_s:g} s")
         st.landed_state = st.landed_state if st.landed_state is not None else 0
 
-    def wait_home(self, clock: Any, timeout_s: float) -> Home:
+    def wait_home(self, clock: Clock, timeout_s: float) -> Home:
         """HOME_POSITION (requested with REQUEST_MESSAGE every second until it arrives)."""
         t = clock.now_s()
         end, last_req = t + timeout_s, -math.inf

@@ -21,10 +21,14 @@ import re
 import struct
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from mission.core.errors import LinkError, MissionError
 from mission.mavlink.vocabulary import MavParamType
+
+if TYPE_CHECKING:
+    from mission.fly.vehicle import VehicleLink
+    from mission.mavlink.flightclock import Clock
 
 log = logging.getLogger(__name__)
 
@@ -100,7 +104,8 @@ def read_params(path: str | Path) -> list[Param]:
     return out
 
 
-def upload_params(link: Any, clock: Any, params: list[Param], timeout_s: float = 3.0) -> None:
+def upload_params(link: VehicleLink, clock: Clock, params: list[Param], timeout_s: float = 3.0
+                  ) -> None:
     """PARAM_SET every parameter and wait for the vehicle's matching PARAM_VALUE (three tries
     of ``timeout_s / 3`` each); LinkError naming the parameter when the vehicle does not take
     it (unknown name, or out of range and clamped)."""

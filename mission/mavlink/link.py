@@ -15,10 +15,16 @@ import os
 import re
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 from mission.core.errors import LinkError
 from mission.mavlink.vocabulary import MavAutopilot, MavType
+
+if TYPE_CHECKING:
+    from types import ModuleType
+
+    from pymavlink.dialects.v20.common import MAVLink_message
+    from pymavlink.mavutil import mavfile
 
 log = logging.getLogger(__name__)
 
@@ -74,7 +80,7 @@ def parse_url(url: str, *, kinds: tuple[str, ...] = KINDS, default_host: str | N
     return LinkUrl(kind, host, port)
 
 
-def _mavutil() -> Any:
+def _mavutil() -> ModuleType:
     os.environ["MAVLINK20"] = "1"
     from pymavlink import mavutil  # lazy: MAVLINK20 must be set before mavutil loads a dialect
 
@@ -83,7 +89,7 @@ def _mavutil() -> Any:
 
 
 def open_link(url: str, source_system: int = 255, source_component: int = 190, *,
-              heartbeat_timeout_s: float | None = 5.0) -> Any:
+              heartbeat_timeout_s: float | None = 5.0) -> mavfile:
     """Open a pymavlink connection and (by default) wait for the vehicle's heartbeat.
 
     Parameters
@@ -123,12 +129,12 @@ def open_link(url: str, source_system: int = 255, source_component: int = 190, *
     return conn
 
 
-def send_heartbeat(conn: Any) -> None:
+def send_heartbeat(conn: mavfile) -> None:
     """Our GCS heartbeat (MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID)."""
     conn.mav.heartbeat_send(MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, 0)
 
 
-def wait_heartbeat(conn: Any, timeout_s: float, *, url: str = "") -> Any:
+def wait_heartbeat(conn: mavfile, timeout_s: float, *, url: str = "") -> MAVLink_message:
     """Wait for a vehicle HEARTBEAT (not a GCS's), sending ours every 0.5 s.
 
     Sets ``conn.target_system`` / ``target_component``; LinkError after ``timeout_s``.

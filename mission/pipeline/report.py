@@ -67,8 +67,8 @@ def build_report(result: PlanResult, *, rate_hz: float, files: Sequence[str] = (
     if not math.isfinite(clearance):
         notes.append("min_clearance_m is null: the site has no obstacles")
     obstacle = ver.min_clearance_obstacle
-    spline = getattr(result.smooth, "spline", None)
-    control = getattr(spline, "control_points", None)
+    spline = result.smooth.spline
+    control = spline.control_points
     times = {k: float(v) for k, v in result.stage_times_s.items()}
     cpu = {k: float(v) for k, v in result.stage_cpu_s.items()}
     if output_time_s is not None:

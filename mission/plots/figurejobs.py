@@ -27,11 +27,15 @@ import threading
 import time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mission.plots.profiledata import ProfileData
+
+if TYPE_CHECKING:
+    from multiprocessing.process import BaseProcess
+    from multiprocessing.queues import Queue
 
 log = logging.getLogger(__name__)
 
@@ -127,7 +131,8 @@ def draw(job: FigureJob) -> bytes:
     raise LookupError(f"no figure function {job.func!r} in {', '.join(_MODULES)}")
 
 
-def _serve(jobs: Any, done: Any, parent_pid: int) -> None:
+def _serve(jobs: Queue[FigureJob | None], done: Queue[tuple[str, bytes | None, str | None]],
+           parent_pid: int) -> None:
     """The worker process: draw jobs until the ``None`` sentinel or the parent is gone."""
     threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
                      name="parent-watch").start()
@@ -183,7 +188,7 @@ class FigureWorker:
     def __init__(self, rate_hz: float) -> None:
         self.rate_hz = float(rate_hz)
         self._sent: list[str] = []
-        self._proc: Any = None
+        self._proc: BaseProcess | None = None
         ctx = multiprocessing.get_context("spawn")
         try:
             self._jobs = ctx.Queue()

@@ -1,4 +1,11 @@
-"""A geometric path parametrised by arc length: ``q(s)`` in local ENU, ``s`` in metres.
+"""The path: the :class:`Path` protocol, and :class:`ArcLengthPath`, a path parametrised by arc
+length, ``q(s)`` in local ENU, ``s`` in metres.
+
+:class:`Path` is what the stages pass between them: a curve evaluated with its derivatives,
+``path(x, order)``. The optimiser's :class:`~mission.smooth.bspline.BSpline` is one (parameter
+``u`` in [0, 1]), :class:`ArcLengthPath` is one (parameter ``s`` in [0, ``length_m``] metres), and
+a :class:`~mission.smooth.optimize.SmoothPath` holds one (``spline``: :class:`SplineHolder`).
+:data:`PathSource` is everything the timing stage accepts as the coverage path.
 
 The timing stage works on a path whose parameter is its own arc length, so that ``|q'(s)| = 1``
 and the speed along the path is just ``ds/dt``. Two constructors:
@@ -19,8 +26,8 @@ so a trajectory built on it cannot leave the geometric path.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol, TypeAlias, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -29,7 +36,34 @@ from mission.core.errors import MissionError
 
 log = logging.getLogger(__name__)
 
-CurveFn = Callable[[NDArray[np.float64], int], NDArray[np.float64]]
+
+@runtime_checkable
+class Path(Protocol):
+    """A path evaluated with its derivatives: ``path(x (N,), order) -> (N, 2) or (N, 3)`` ENU
+    metres, the ``order``-th derivative (0..3) with respect to the path's own parameter ``x``.
+
+    Implemented by :class:`ArcLengthPath` (``x`` = arc length ``s_m``, metres) and
+    :class:`~mission.smooth.bspline.BSpline` (``x`` = ``u`` in [0, 1]);
+    :meth:`ArcLengthPath.from_curve` turns any Path into one parametrised by arc length.
+    """
+
+    def __call__(self, x: ArrayLike, order: int = 0, /) -> NDArray[np.float64]: ...
+
+
+class SplineHolder(Protocol):
+    """A result that holds its path as ``spline`` (:class:`~mission.smooth.optimize.SmoothPath`)."""
+
+    @property
+    def spline(self) -> Path: ...
+
+
+PathSource: TypeAlias = "ArcLengthPath | SplineHolder | Path | ArrayLike"
+"""What the timing stage takes as the coverage path (``mission.timing.jerk_limited.time_flight``):
+an :class:`ArcLengthPath` (ENU, at altitude), a :class:`SplineHolder` or a planar :class:`Path`
+(lifted to the scenario's altitude), or a polyline array ``(N, 2)`` / ``(N, 3)`` metres."""
+
+CurveFn = Path
+"""The curve :meth:`ArcLengthPath.from_curve` reparametrises (a :class:`Path`; its old name)."""
 
 # 5-point Gauss-Legendre nodes and weights on [0, 1].
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(5)

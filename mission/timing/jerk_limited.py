@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 
 from mission.core.errors import PlanningError, ScenarioError
 from mission.scenario.model import Scenario, VehicleLimits
-from mission.smooth.path import ArcLengthPath
+from mission.smooth.path import ArcLengthPath, PathSource
 from mission.timing.profile1d import Profile1D, max_reachable_m_s, ruckig_segment
 from mission.timing.tilt_allowance import TrackingModel, tilt_overshoot_m_s2
 from mission.timing.topp import ChainProfile, SmoothedProfile, ToppLimits, stop_points, topp_profile
@@ -160,13 +160,13 @@ class TimedFlight:
 
 
 # --- public entry points ---------------------------------------------------------------------
-def time_path(scenario: Scenario, path: Any, *, yaw: str = "travel",
+def time_path(scenario: Scenario, path: PathSource, *, yaw: str = "travel",
               config: TimingConfig | None = None) -> Trajectory:
     """The timed flight (takeoff, ``path``, landing) as a ``Trajectory``; see ``time_flight``."""
     return time_flight(scenario, path, yaw=yaw, config=config).trajectory
 
 
-def time_flight(scenario: Scenario, path: Any, *, yaw: str = "travel",
+def time_flight(scenario: Scenario, path: PathSource, *, yaw: str = "travel",
                 config: TimingConfig | None = None) -> TimedFlight:
     """Time the whole flight within ``scenario.vehicle``'s limits.
 
@@ -210,7 +210,7 @@ def time_flight(scenario: Scenario, path: Any, *, yaw: str = "travel",
     return TimedFlight(traj, tuple(legs), summary)
 
 
-def as_arc_length_path(path: Any, altitude_m: float) -> ArcLengthPath:
+def as_arc_length_path(path: PathSource, altitude_m: float) -> ArcLengthPath:
     """Accept the shapes a caller may have: see ``time_flight``."""
     if isinstance(path, ArcLengthPath):
         return path

@@ -18,10 +18,10 @@ import math
 import time
 from array import array
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import maximum_filter1d
 
 from mission.core.frames import (
@@ -38,6 +38,9 @@ from simlink.airframe.params import VehicleParams
 from simlink.control import Setpoint
 from simlink.errors import ParameterError
 from simlink.vehicle.sim import Simulation
+
+if TYPE_CHECKING:
+    from mission.timing.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 
@@ -65,7 +68,8 @@ class Planned(TrajectorySamples):
     ``yaw_rate_enu_rad_s (N,)``) on a uniform grid at the control rate."""
 
     @classmethod
-    def from_trajectory(cls, trajectory: Any, rate_hz: float) -> Planned:
+    def from_trajectory(cls, trajectory: Trajectory | TrajectorySamples, rate_hz: float
+                        ) -> Planned:
         """Sample a ``mission.timing.trajectory.Trajectory`` (anything with ``duration_s`` and
         ``sample_many``) or interpolate a ``TrajectorySamples``-like table at ``rate_hz``."""
         if hasattr(trajectory, "sample_many"):
@@ -81,7 +85,7 @@ class Planned(TrajectorySamples):
         t = np.arange(0.0, t0[-1] - t0[0] + 1e-9, 1.0 / rate_hz)
         tq = t + t0[0]
 
-        def interp(a: Any) -> NDArray[np.float64]:
+        def interp(a: ArrayLike) -> NDArray[np.float64]:
             a = np.asarray(a, dtype=float)
             if a.ndim == 1:
                 return np.interp(tq, t0, a)
@@ -170,7 +174,8 @@ class FlightResult:
                 "realtime_factor": round(self.realtime_factor, 1)}
 
 
-def fly_trajectory(sim: Simulation, trajectory: Any, *, settle_timeout_s: float = 15.0,
+def fly_trajectory(sim: Simulation, trajectory: Trajectory | TrajectorySamples, *,
+                   settle_timeout_s: float = 15.0,
                    land_speed_m_s: float = 0.5, max_start_offset_m: float = 2.0) -> FlightResult:
     """Fly ``trajectory`` (ENU, t from 0) on ``sim`` in closed loop and report how it went.
 
