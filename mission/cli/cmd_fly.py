@@ -33,6 +33,7 @@ from mission.cli.main import main as cli_main
 from mission.cli.terminal import LiveLine
 from mission.core.frames import ned_to_enu
 from mission.fly import session
+from mission.fly.flighttypes import FlightUpdate
 from mission.fly.offboard import FlightRecord, Outcome
 from mission.fly.session import (
     PX4_TILT_ALLOWANCE_DEG,
@@ -117,21 +118,21 @@ class _Progress:
         t = np.arange(0.0, trajectory.duration_s, 0.1)
         self.path_enu = np.asarray(trajectory.sample_many(t).pos_enu_m, dtype=float)
 
-    def __call__(self, info: dict[str, Any]) -> None:
-        pos = info.get("pos_ned_m")
+    def __call__(self, info: FlightUpdate) -> None:
+        pos = info.pos_ned_m
         off_path = math.nan
         if pos is not None:
-            enu = ned_to_enu(np.asarray(pos) - info["offset_ned_m"])
-            if info["phase"] in ("fly", "mission"):
+            enu = ned_to_enu(np.asarray(pos) - info.offset_ned_m)
+            if info.phase in ("fly", "mission"):
                 d = np.hypot(*(self.poi_xy - enu[:2]).T)
                 self.covered |= d <= self.radii
             off_path = float(np.min(np.linalg.norm(self.path_enu - enu, axis=1)))
         if not self.line.enabled:
             return
         self.line.show(
-            f"[{info['phase']:>9}] {info['t_s']:6.1f}/{info['duration_s']:.1f} s  "
+            f"[{info.phase:>9}] {info.t_s:6.1f}/{info.duration_s:.1f} s  "
             f"POIs {int(self.covered.sum())}/{len(self.covered)}  "
-            f"off path {off_path:5.2f} m  {info['mode']}{' armed' if info['armed'] else ''}")
+            f"off path {off_path:5.2f} m  {info.mode}{' armed' if info.armed else ''}")
 
     def done(self) -> None:
         self.line.finish()

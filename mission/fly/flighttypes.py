@@ -13,7 +13,7 @@ import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -143,7 +143,31 @@ class FlightRecord:
     touchdown_from_t_s: float | None = None  # plan time from which it touched down slowly
 
 
-Progress = Callable[[dict[str, Any]], None]
+@dataclass(frozen=True)
+class FlightUpdate:
+    """One progress update of a flight (about 4 a second, and at each change of phase).
+
+    ``phase`` is the flight's phase ("connect", "preflight", "prestream", "offboard", "arm",
+    "takeoff", "fly", "mission", "touchdown", "hold", ...); ``t_s`` plan time (0 until the
+    stream starts), ``duration_s`` the plan's; ``mode`` the vehicle's flight mode name,
+    ``armed``; ``pos_ned_m`` its latest position estimate (vehicle local NED, None before one
+    arrives), ``offset_ned_m (3,)`` the plan-to-vehicle offset (vehicle NED =
+    ``enu_to_ned(plan ENU) + offset``); ``tracking_error_m`` the distance to the plan at its own
+    time (None without an estimate).
+    """
+
+    phase: str
+    t_s: float
+    duration_s: float
+    mode: str
+    armed: bool
+    pos_ned_m: tuple[float, float, float] | None
+    offset_ned_m: np.ndarray
+    tracking_error_m: float | None
+
+
+Progress = Callable[[FlightUpdate], None]
+"""Called with each :class:`FlightUpdate` of a flight; may raise KeyboardInterrupt (Ctrl-C)."""
 
 
 def takeoff_end_s(traj: Trajectory) -> float:
@@ -177,6 +201,6 @@ def texts_joined(texts: list[tuple[float, int, str]], last: int = 3) -> str:
     return "; ".join(out[-last:])
 
 
-__all__ = ["FlightError", "FlightRecord", "FlyConfig", "FlyConfigError", "Outcome",
-           "PreflightError", "Progress", "SetpointTiming", "takeoff_end_s", "texts_joined",
-           "touchdown_start_s"]
+__all__ = ["FlightError", "FlightRecord", "FlightUpdate", "FlyConfig", "FlyConfigError",
+           "Outcome", "PreflightError", "Progress", "SetpointTiming", "takeoff_end_s",
+           "texts_joined", "touchdown_start_s"]

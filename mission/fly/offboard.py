@@ -27,6 +27,7 @@ from mission.core.frames import enu_to_ned, yaw_enu_to_ned, yaw_rate_enu_to_ned
 from mission.fly.flighttypes import (
     FlightError,
     FlightRecord,
+    FlightUpdate,
     FlyConfig,
     FlyConfigError,
     Outcome,
@@ -88,8 +89,8 @@ class OffboardFlight:
     clock : FlightClock
     config : FlyConfig
     progress : callable, optional
-        Called about 4 times a second with ``{"phase", "t_s", "duration_s", ...}``; may raise
-        KeyboardInterrupt (tests inject Ctrl-C this way).
+        Called about 4 times a second with a :class:`~mission.fly.flighttypes.FlightUpdate`;
+        may raise KeyboardInterrupt (tests inject Ctrl-C this way).
     """
 
     def __init__(self, link: VehicleLink, scenario: Scenario, trajectory: Trajectory,
@@ -555,11 +556,9 @@ class OffboardFlight:
             return
         self._last_progress_s = now
         st = self.link.state
-        self.progress({"phase": self._phase, "t_s": tau if self._t0 is not None else 0.0,
-                       "duration_s": float(self.traj.duration_s),
-                       "mode": st.mode, "armed": st.armed,
-                       "pos_ned_m": st.pos_ned_m, "offset_ned_m": self.offset_ned_m,
-                       "tracking_error_m": self.tracking_error_m(tau)})
+        self.progress(FlightUpdate(
+            self._phase, tau if self._t0 is not None else 0.0, float(self.traj.duration_s),
+            st.mode, st.armed, st.pos_ned_m, self.offset_ned_m, self.tracking_error_m(tau)))
 
 
 __all__ = ["FlightClock", "FlightError", "FlightRecord", "FlyConfig", "FlyConfigError",

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 from mission.core.atomic import check_replaceable
 from mission.core.errors import LinkError, MissionError, ScenarioError
+from mission.fly.flighttypes import FlightUpdate
 from mission.fly.flyreport import write_flight
 from mission.fly.missionfly import MissionFlight
 from mission.fly.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, VehicleClock
@@ -49,9 +50,10 @@ log = logging.getLogger(__name__)
 DEFAULT_URL = "udpin:127.0.0.1:14540"
 MODES = ("offboard", "mission")
 
-FlightProgress = Callable[[dict[str, Any]], None]
-"""Called with each progress update of a flight (``info`` as ``mission.fly.offboard`` sends it:
-``phase``, ``t_s``, ``duration_s``, ``mode``, ``armed``, ``pos_ned_m``, ``offset_ned_m``)."""
+FlightProgress = Callable[[FlightUpdate], None]
+"""Called with each progress update of a flight (:class:`~mission.fly.flighttypes.FlightUpdate`:
+``phase``, ``t_s``, ``duration_s``, ``mode``, ``armed``, ``pos_ned_m``, ``offset_ned_m``,
+``tracking_error_m``)."""
 
 
 def fly(scenario: Scenario | str | Path, out: str | Path, *, connect: str | None = None,
@@ -319,7 +321,7 @@ def _chain(*fns: FlightProgress | None) -> FlightProgress | None:
     if not live:
         return None
 
-    def progress(info: dict[str, Any]) -> None:
+    def progress(info: FlightUpdate) -> None:
         for f in live:
             f(info)
     return progress

@@ -6,9 +6,10 @@ this process. Its clock (a :class:`mission.mavlink.flightclock.Clock`) is the si
 :class:`LockstepSimClock` (default) advances simlink to each deadline the streamer sleeps to, so
 a flight runs as fast as the CPU allows and stays deterministic; :class:`FollowSimClock` reads
 the time of a simulator running in its own thread at ``speed`` times real time.
-``during_flight(vehicle, info)`` is called with every progress update of the flight (``info`` as
-``mission.fly.offboard`` reports it): scripted events such as :func:`cut_link_at` happen to the
-vehicle there.
+``during_flight(vehicle, info)`` is called with every progress update of the flight (``info``
+is the client's ``mission.fly.flighttypes.FlightUpdate``; simlink reads it as a
+:class:`FlightProgressView`): scripted events such as :func:`cut_link_at` happen to the vehicle
+there.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import math
 import threading
 import time
 from collections.abc import Callable, Iterator
-from typing import Any
+from typing import Any, Protocol
 
 from mission.core.errors import MissionError
 from mission.mavlink.flightclock import Clock
@@ -30,7 +31,18 @@ from simlink.mavlink.transport import Faults
 
 log = logging.getLogger(__name__)
 
-DuringFlight = Callable[["SimVehicle", dict[str, Any]], None]
+class FlightProgressView(Protocol):
+    """What simlink reads of the client's progress update (``mission.fly.flighttypes.FlightUpdate``;
+    simlink does not import the client)."""
+
+    @property
+    def phase(self) -> str: ...
+
+    @property
+    def t_s(self) -> float: ...
+
+
+DuringFlight = Callable[["SimVehicle", FlightProgressView], None]
 """Called with the vehicle and each progress update of a flight; may raise KeyboardInterrupt."""
 
 
@@ -119,7 +131,7 @@ class SimVehicle:
         if not self.lockstep:
             self.server.start()
 
-    def observe(self, info: dict[str, Any]) -> None:
+    def observe(self, info: FlightProgressView) -> None:
         """One progress update of the flight: runs ``during_flight``."""
         if self.during_flight is not None:
             self.during_flight(self, info)
@@ -159,10 +171,10 @@ def cut_link_at(t_s: float, then: DuringFlight | None = None) -> DuringFlight:
     (simulation seconds), then run ``then`` (if any) on every update."""
     state = {"cut": False}
 
-    def script(vehicle: SimVehicle, info: dict[str, Any]) -> None:
-        if not state["cut"] and info["phase"] == "fly" and info["t_s"] >= t_s:
+    def script(vehicle: SimVehicle, info: FlightProgressView) -> None:
+        if not state["cut"] and info.phase == "fly" and info.t_s >= t_s:
             state["cut"] = True
-            log.warning("cutting the link at t = %.1f s", info["t_s"])
+            log.warning("cutting the link at t = %.1f s", info.t_s)
             vehicle.cut_link()
         if then is not None:
             then(vehicle, info)

@@ -40,7 +40,7 @@ SECTION_KEYS = {
 def test_fly_returns_the_typed_report_of_flight_json(tmp_path):
     seen = []
     report = mission.fly(ROOT / "missions" / "small.json", tmp_path / "out",
-                         on_flight=lambda info: seen.append(info["phase"]))
+                         on_flight=lambda info: seen.append(info.phase))
     assert isinstance(report, mission.FlightReport)
     assert report.completed and report.all_covered, report.reason
     assert report.min_clearance_m > 0.5 and report.tracking_rmse_m <= 0.10

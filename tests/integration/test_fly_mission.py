@@ -44,7 +44,7 @@ def test_ctrl_c_in_mission_mode_leaves_hold(tmp_path, monkeypatch):
                                       "--mode", "mission", "--out", str(out), "--quiet"])
 
     def ctrl_c(_vehicle, info):
-        if info["phase"] == "mission" and info["t_s"] >= 8.0:
+        if info.phase == "mission" and info.t_s >= 8.0:
             raise KeyboardInterrupt
 
     real = inprocess.SimVehicle

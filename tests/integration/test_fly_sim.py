@@ -13,6 +13,7 @@ import pytest
 
 import mission.cli.cmd_fly as cmd_fly
 from mission.cli.main import build_parser, main
+from mission.fly.flighttypes import FlightUpdate
 from mission.scenario.model import Scenario
 from simlink.airframe.params import PAPER_QUAD
 from simlink.harness import inprocess
@@ -106,7 +107,7 @@ def test_ctrl_c_mid_flight_leaves_hold_and_a_report(tmp_path, monkeypatch):
     args = _args(str(ROOT / "missions" / "small.json"), "--sim", "--out", str(out), "--quiet")
 
     def ctrl_c(_vehicle, info):
-        if info["phase"] == "fly" and info["t_s"] >= 5.0:
+        if info.phase == "fly" and info.t_s >= 5.0:
             raise KeyboardInterrupt
 
     real = inprocess.SimVehicle
@@ -257,16 +258,15 @@ def test_progress_line_on_a_terminal_shows_phase_time_pois_and_off_path():
     smp = traj.sample(10.0)
     from mission.core.frames import enu_to_ned
 
-    prog({"phase": "fly", "t_s": 10.0, "duration_s": traj.duration_s, "mode": "OFFBOARD",
-          "armed": True, "pos_ned_m": enu_to_ned(smp.pos_enu_m), "offset_ned_m": np.zeros(3)})
+    prog(FlightUpdate("fly", 10.0, traj.duration_s, "OFFBOARD", True,
+                      enu_to_ned(smp.pos_enu_m), np.zeros(3), None))
     prog.done()
     text = tty.getvalue()
     assert text.startswith(f"\r[      fly]   10.0/{traj.duration_s:.1f} s  POIs ")
     assert "off path  0.00 m  OFFBOARD armed" in text and text.endswith("\n")
     quiet = io.StringIO()
-    cmd_fly._Progress(sc, traj, quiet)({"phase": "fly", "t_s": 1.0, "duration_s": 2.0,
-                                        "mode": "X", "armed": False, "pos_ned_m": None,
-                                        "offset_ned_m": np.zeros(3)})
+    cmd_fly._Progress(sc, traj, quiet)(FlightUpdate("fly", 1.0, 2.0, "X", False, None,
+                                                    np.zeros(3), None))
     assert quiet.getvalue() == ""  # silent in pipes
 
 

@@ -140,7 +140,7 @@ def test_arming_refused_while_the_estimator_settles_is_retried(px4_factory, flig
     assert not f.link.state.armed
 
     def ctrl_c(info):
-        if info["phase"] == "takeoff" and f.link.state.landed_state == 2:
+        if info.phase == "takeoff" and f.link.state.landed_state == 2:
             raise KeyboardInterrupt
 
     rec = f.fly(sc, traj, progress=ctrl_c).run()
@@ -178,7 +178,7 @@ def test_px4_going_silent_aborts_without_hanging(px4_factory, flight, small):
     frozen = {"done": False}
 
     def freeze(info):
-        if info["phase"] == "fly" and info["t_s"] >= 6.0 and not frozen["done"]:
+        if info.phase == "fly" and info.t_s >= 6.0 and not frozen["done"]:
             frozen["done"] = True
             os.killpg(sitl.proc.pid, signal.SIGSTOP)
 

@@ -97,7 +97,7 @@ def test_ctrl_c_mid_flight_leaves_the_vehicle_in_hold(rig, small):
     sc, traj = small
 
     def interrupt(info):
-        if info["phase"] == "fly" and info["t_s"] >= 6.0:
+        if info.phase == "fly" and info.t_s >= 6.0:
             raise KeyboardInterrupt
 
     rec = rig.fly(sc, traj, progress=interrupt)
@@ -114,7 +114,7 @@ def test_link_cut_ends_in_the_vehicle_failsafe_without_hanging(rig, small):
     cut = {"done": False}
 
     def cutter(info):
-        if info["phase"] == "fly" and info["t_s"] >= 8.0 and not cut["done"]:
+        if info.phase == "fly" and info.t_s >= 8.0 and not cut["done"]:
             cut["done"] = True
             rig.sim.cut_link()
 
@@ -135,7 +135,7 @@ def test_pilot_leaving_offboard_stops_the_stream(rig, small):
     from simlink.autopilot.px4_modes import FlightMode
 
     def pilot(info):
-        if info["phase"] == "fly" and info["t_s"] >= 5.0 and srv.ap.mode.name == "OFFBOARD":
+        if info.phase == "fly" and info.t_s >= 5.0 and srv.ap.mode.name == "OFFBOARD":
             srv.ap.set_mode(FlightMode.RTL)
 
     rec = rig.fly(sc, traj, progress=pilot)
@@ -160,7 +160,7 @@ def test_setpoints_are_the_trajectory_in_ned_at_the_rate(small, tmp_path):
     r = _Rig(sc, tlog)
     try:
         def stop(info):
-            if info["phase"] == "fly" and info["t_s"] >= 4.0:
+            if info.phase == "fly" and info.t_s >= 4.0:
                 raise KeyboardInterrupt
         rec = r.fly(sc, traj, progress=stop)
     finally:
