@@ -1,9 +1,9 @@
 """The packages' dependencies run one way, read from the import statements themselves (ast).
 
-- simlink uses only mission's ``core``, ``mavlink``, ``scenario`` and ``timing``;
+- simlink uses only mission's ``core``, ``mavlink``, ``scenario`` and ``timing``, and
+  ``plots.states`` (the states figure both draw);
 - mission uses simlink only from ``mission.fly.session`` (the in-process simulator of ``fly()``
-  and ``mission fly --sim``), and the known
-  exceptions below, which may only shrink;
+  and ``mission fly --sim``), and the known exceptions below (none left), which may only shrink;
 - no two modules import each other, directly or round a longer loop (every import counts:
   module level, inside functions and under ``TYPE_CHECKING``);
 - the folders form no loop either: mission's ``core`` <- ``scenario`` <- ... <- ``cli``,
@@ -24,12 +24,12 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("mission", "simlink")
 
-SIMLINK_MAY_USE = ("mission.core", "mission.mavlink", "mission.scenario", "mission.timing")
+SIMLINK_MAY_USE = ("mission.core", "mission.mavlink", "mission.scenario", "mission.timing",
+                   "mission.plots.states")
 MISSION_SIM_PATH = ("mission.fly.session",)
-#: mission -> simlink imports outside the --sim path still to remove (issue 14 phase 2: the
-#: flight report's states figure is simlink's, drawn for every flight).
-KNOWN_EXCEPTIONS = {("mission.fly.flyreport", "simlink.plots.figures"),
-                    ("mission.fly.flyreport", "simlink.vehicle.flight")}
+#: mission -> simlink imports outside the --sim path still to remove (the flight report's states
+#: figure was simlink's until it moved to mission.plots.states: none left).
+KNOWN_EXCEPTIONS: frozenset[tuple[str, str]] = frozenset()
 
 
 @dataclass(frozen=True)

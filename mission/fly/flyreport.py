@@ -5,7 +5,7 @@ against the plan at the same time, tilt, speed and acceleration flown, minimum c
 flown against the exact obstacle geometry, each POI's closest approach as flown, photos, energy,
 setpoint rate), ``trajectory.png`` (planned green, flown blue over the map, as the paper's
 Fig. 5) and ``states.png`` (attitude, velocities, positions, planned vs flown, as its Fig. 7,
-drawn by :func:`simlink.plots.figures.plot_states`). ``session.tlog`` is written by the link itself.
+drawn by :mod:`mission.plots.states`). ``session.tlog`` is written by the link itself.
 :func:`write_flight` returns the typed :class:`mission.fly.report.FlightReport`; the figures are
 also returned as matplotlib Figures (:func:`trajectory_figure`, :func:`states_figure`).
 
@@ -29,7 +29,7 @@ from mission.core.geometry import clearance
 from mission.fly.offboard import FlightRecord, Outcome
 from mission.fly.report import FlightReport
 from mission.mavlink.vocabulary import MavLandedState
-from mission.scenario.model import AIRFRAME_RADIUS_M, Scenario
+from mission.scenario.model import AIRFRAME_RADIUS_M, Scenario, VehicleLimits
 from mission.smooth.verify import densify
 
 if TYPE_CHECKING:
@@ -40,6 +40,7 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 _FLOWN_COLOR = "#1f5fbf"
 _PLANNED_COLOR = "#2ca02c"
+STATES_RATE_HZ = 20.0  # the planned curves of states.png are sampled at this rate
 
 
 def flown_track(record: FlightRecord) -> dict[str, np.ndarray]:
@@ -159,7 +160,8 @@ def write_flight(flight_dir: str | Path, record: FlightRecord, scenario: Scenari
     if figures:
         try:
             plot_trajectory(scenario, trajectory, record, d / "trajectory.png")
-            plot_flight_states(trajectory, record, d / "states.png", scenario.name)
+            plot_flight_states(trajectory, record, d / "states.png", scenario.name,
+                               vehicle=scenario.vehicle)
         except (ValueError, RuntimeError, OSError) as e:  # the numbers matter more
             log.warning("flight figures not written: %s", e)
     write_text_atomic(d / "flight.json", rep.to_json())
@@ -198,12 +200,14 @@ def plot_trajectory(scenario: Scenario, trajectory: Trajectory, record: FlightRe
     os.replace(tmp, path)
 
 
-def states_figure(trajectory: Trajectory, record: FlightRecord, title: str = ""
-                  ) -> Figure | None:
+def states_figure(trajectory: Trajectory, record: FlightRecord, title: str = "", *,
+                  vehicle: VehicleLimits | None = None) -> Figure | None:
     """Roll/pitch/yaw, velocities and positions, planned vs flown (the paper's Fig. 7;
-    ``states.png``); None with fewer than two telemetry samples."""
-    from simlink.plots.figures import states_figure as draw
-    from simlink.vehicle.flight import Planned, TrajectoryLog
+    ``states.png``; :mod:`mission.plots.states`); None with fewer than two telemetry samples.
+    The planned roll and pitch are the plan's own: its acceleration against the drag of
+    ``vehicle`` (the scenario's limits; default ``VehicleLimits()``)."""
+    from mission.plots.states import Flown
+    from mission.plots.states import states_figure as draw
 
     tr = flown_track(record)
     t = tr["t_s"]
@@ -211,20 +215,23 @@ def states_figure(trajectory: Trajectory, record: FlightRecord, title: str = ""
         return None
     eul = np.column_stack([np.interp(t, tr["att_t_s"], np.unwrap(tr["euler_rad"][:, i]))
                            for i in range(3)])
-    n = len(t)
-    flown = TrajectoryLog(t, tr["pos_enu_m"], tr["vel_enu_m_s"], eul, np.zeros((n, 3)),
-                      np.zeros((n, 4)), tr["pos_enu_m"], np.ones(n, bool))
-    return draw(flown, Planned.from_trajectory(trajectory, 20.0), title=title)
+    flown = Flown(t, tr["pos_enu_m"], tr["vel_enu_m_s"], eul)
+    planned = trajectory.sample_many(
+        np.arange(0.0, float(trajectory.duration_s) + 1e-9, 1.0 / STATES_RATE_HZ))
+    k = (vehicle or VehicleLimits()).drag_per_mass_1_s  # the planner's drag: horizontal only
+    return draw(flown, planned, title=title, drag_per_mass_1_s=(k, k, 0.0))
 
 
-def plot_flight_states(trajectory: Trajectory, record: FlightRecord, path: Path, title: str
-                       ) -> None:
+def plot_flight_states(trajectory: Trajectory, record: FlightRecord, path: Path, title: str,
+                       *, vehicle: VehicleLimits | None = None) -> None:
     """Write :func:`states_figure` to ``path`` (``states.png``), if there is one."""
-    from simlink.plots.figures import save_states_png
+    from mission.plots.figures import png_bytes
 
-    fig = states_figure(trajectory, record, title)
+    fig = states_figure(trajectory, record, title, vehicle=vehicle)
     if fig is not None:
-        save_states_png(fig, path)
+        tmp = Path(path).with_name(f".tmp-{Path(path).name}")
+        tmp.write_bytes(png_bytes(fig))
+        os.replace(tmp, path)
 
 
 def flown_clearance(scenario: Scenario, pos_enu_m: np.ndarray) -> dict[str, Any]:

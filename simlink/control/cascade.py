@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import math
 
+from mission.core.attitude import thrust_to_attitude
 from simlink.airframe.params import PAPER_QUAD, VehicleParams
 from simlink.control.attitude import AttitudeControl, RateControl
 from simlink.control.gains import DEFAULT_GAINS, Gains
 from simlink.control.mixer import Mixer
-from simlink.control.position import PositionControl, thrust_to_attitude
+from simlink.control.position import PositionControl
 from simlink.control.setpoint import Setpoint
 
 

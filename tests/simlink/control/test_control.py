@@ -10,11 +10,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from mission.core.attitude import thrust_to_attitude
 from simlink.airframe.params import PAPER_QUAD
 from simlink.control import DEFAULT_GAINS, Gains, Setpoint
 from simlink.control.attitude import AttitudeControl, quat_mul
 from simlink.control.mixer import Mixer
-from simlink.control.position import thrust_to_attitude
 from simlink.errors import ParameterError
 
 DT = 0.004  # two physics steps: one control tick
