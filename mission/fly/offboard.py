@@ -221,7 +221,8 @@ class OffboardFlight:
         self.link.t_stream_start_s = t0
         self.timing.breaks.append(len(self.timing.sent_t_s))
         st = self.link.state
-        if st.landed_state not in (0, None):  # it reports landing: touch down on our own
+        # it reports landing: touch down on our own
+        if st.landed_state not in (MavLandedState.UNDEFINED, None):
             self._touchdown_plan = touchdown_start_s(self.traj, self.cfg.touchdown_height_m)
             n = min(n, int(math.floor(self._touchdown_plan / dt + 1e-9)) + 1)
         why = self._stream(dt, t0, k_to, n, track=True)
@@ -250,8 +251,10 @@ class OffboardFlight:
         st = self.link.state
 
         def settled() -> bool:
-            if st.landed_state not in (0, None, 2) or st.pos_ned_m is None:
-                return False  # 0: the vehicle does not say (then position alone decides)
+            # UNDEFINED: the vehicle does not say (then position alone decides)
+            if st.landed_state not in (MavLandedState.UNDEFINED, None, MavLandedState.IN_AIR) \
+                    or st.pos_ned_m is None:
+                return False
             d = np.asarray(st.pos_ned_m) - target
             err = float(np.linalg.norm(d))
             log.debug("takeoff: landed_state %s, off %s m, speed %s", st.landed_state,
@@ -284,7 +287,8 @@ class OffboardFlight:
         else:
             self._set_phase("land")
             self._command_wait(MavCmd.NAV_LAND, ())
-        if not self._wait(lambda: not st.armed and st.landed_state in (0, None, 1),
+        if not self._wait(lambda: not st.armed and st.landed_state in (
+                MavLandedState.UNDEFINED, None, MavLandedState.ON_GROUND),
                           self.cfg.land_timeout_s):
             if not self.link.alive(self.clock.now_s(), self.cfg.link_timeout_s):
                 return Outcome.ABORTED, "link lost while landing"

@@ -215,7 +215,8 @@ def observe_vehicle(link: VehicleLink, clock: Clock, record: FlightRecord, confi
     failsafe = record.outcome is Outcome.ABORTED and "left OFFBOARD" in record.reason
     t = clock.now_s()
     end = t + config.land_timeout_s + 30.0
-    while failsafe and t < end and (st.armed or st.landed_state not in (0, None, 1)):
+    while failsafe and t < end and (st.armed or st.landed_state not in (
+            MavLandedState.UNDEFINED, None, MavLandedState.ON_GROUND)):
         if not link.alive(t, config.link_timeout_s):
             break
         clock.sleep_until(t + 0.2)
