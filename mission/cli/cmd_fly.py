@@ -22,8 +22,9 @@ import logging
 import math
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
@@ -32,6 +33,7 @@ from mission.cli.main import main as cli_main
 from mission.cli.terminal import LiveLine
 from mission.core.frames import ned_to_enu
 from mission.fly import session
+from mission.fly.flighttypes import FlightUpdate
 from mission.fly.offboard import FlightRecord, Outcome
 from mission.fly.session import (
     PX4_TILT_ALLOWANCE_DEG,
@@ -41,6 +43,9 @@ from mission.fly.session import (
     with_tilt_allowance,
 )
 from mission.scenario.model import Scenario
+
+if TYPE_CHECKING:
+    from mission.timing.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 DEFAULT_URL = session.DEFAULT_URL
@@ -105,7 +110,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 class _Progress:
     """One live line on a terminal: phase, time flown / planned, POIs covered, off-path."""
 
-    def __init__(self, scenario: Scenario, trajectory: Any, stream: TextIO):
+    def __init__(self, scenario: Scenario, trajectory: Trajectory, stream: TextIO):
         self.line = LiveLine(stream)
         # POIs as the flight report counts them: spheres in a 3-D scenario, discs in 2-D
         self.poi_xy = np.asarray(scenario.poi_xyz_m if scenario.is_3d else scenario.poi_xy_m,
@@ -115,21 +120,21 @@ class _Progress:
         t = np.arange(0.0, trajectory.duration_s, 0.1)
         self.path_enu = np.asarray(trajectory.sample_many(t).pos_enu_m, dtype=float)
 
-    def __call__(self, info: dict[str, Any]) -> None:
-        pos = info.get("pos_ned_m")
+    def __call__(self, info: FlightUpdate) -> None:
+        pos = info.pos_ned_m
         off_path = math.nan
         if pos is not None:
-            enu = ned_to_enu(np.asarray(pos) - info["offset_ned_m"])
-            if info["phase"] in ("fly", "mission"):
+            enu = ned_to_enu(np.asarray(pos) - info.offset_ned_m)
+            if info.phase in ("fly", "mission"):
                 d = np.linalg.norm(self.poi_xy - enu[:self.poi_xy.shape[1]], axis=1)
                 self.covered |= d <= self.radii
             off_path = float(np.min(np.linalg.norm(self.path_enu - enu, axis=1)))
         if not self.line.enabled:
             return
         self.line.show(
-            f"[{info['phase']:>9}] {info['t_s']:6.1f}/{info['duration_s']:.1f} s  "
+            f"[{info.phase:>9}] {info.t_s:6.1f}/{info.duration_s:.1f} s  "
             f"POIs {int(self.covered.sum())}/{len(self.covered)}  "
-            f"off path {off_path:5.2f} m  {info['mode']}{' armed' if info['armed'] else ''}")
+            f"off path {off_path:5.2f} m  {info.mode}{' armed' if info.armed else ''}")
 
     def done(self) -> None:
         self.line.finish()
@@ -188,7 +193,7 @@ def run(args: argparse.Namespace) -> int:
     return 0 if record.outcome is Outcome.COMPLETED else 1
 
 
-def _say(quiet: bool) -> Any:
+def _say(quiet: bool) -> Callable[[str], None]:
     def say(text: str) -> None:
         if not quiet:
             print(text, flush=True)

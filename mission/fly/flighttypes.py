@@ -13,11 +13,15 @@ import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mission.core.errors import MissionError
+
+if TYPE_CHECKING:
+    from mission.fly.vehicle import VehicleLink
+    from mission.timing.trajectory import Trajectory
 
 
 class FlightError(MissionError, RuntimeError):
@@ -128,7 +132,7 @@ class FlightRecord:
     t_stream_start_s: float | None  # flight-clock time of trajectory setpoint 0
     t_stream_end_s: float | None
     timing: SetpointTiming
-    link: Any  # mission.fly.vehicle.VehicleLink
+    link: VehicleLink
     offset_ned_m: np.ndarray  # vehicle local NED = enu_to_ned(plan ENU) + offset
     phases: list[tuple[float, str]]
     final_mode: str = ""
@@ -139,10 +143,34 @@ class FlightRecord:
     touchdown_from_t_s: float | None = None  # plan time from which it touched down slowly
 
 
-Progress = Callable[[dict[str, Any]], None]
+@dataclass(frozen=True)
+class FlightUpdate:
+    """One progress update of a flight (about 4 a second, and at each change of phase).
+
+    ``phase`` is the flight's phase ("connect", "preflight", "prestream", "offboard", "arm",
+    "takeoff", "fly", "mission", "touchdown", "hold", ...); ``t_s`` plan time (0 until the
+    stream starts), ``duration_s`` the plan's; ``mode`` the vehicle's flight mode name,
+    ``armed``; ``pos_ned_m`` its latest position estimate (vehicle local NED, None before one
+    arrives), ``offset_ned_m (3,)`` the plan-to-vehicle offset (vehicle NED =
+    ``enu_to_ned(plan ENU) + offset``); ``tracking_error_m`` the distance to the plan at its own
+    time (None without an estimate).
+    """
+
+    phase: str
+    t_s: float
+    duration_s: float
+    mode: str
+    armed: bool
+    pos_ned_m: tuple[float, float, float] | None
+    offset_ned_m: np.ndarray
+    tracking_error_m: float | None
 
 
-def takeoff_end_s(traj: Any) -> float:
+Progress = Callable[[FlightUpdate], None]
+"""Called with each :class:`FlightUpdate` of a flight; may raise KeyboardInterrupt (Ctrl-C)."""
+
+
+def takeoff_end_s(traj: Trajectory) -> float:
     """Plan time at which the takeoff leg ends: the timing stage's first phase boundary when it
     names a takeoff, else the first time the plan moves horizontally (a trajectory.csv)."""
     names, ends = tuple(getattr(traj, "phase_names", ())), tuple(getattr(traj, "phase_end_s", ()))
@@ -154,7 +182,7 @@ def takeoff_end_s(traj: Any) -> float:
     return float(t[moving[0]]) if len(moving) else 0.0
 
 
-def touchdown_start_s(traj: Any, height_m: float) -> float:
+def touchdown_start_s(traj: Trajectory, height_m: float) -> float:
     """Plan time from which the landing leg is within ``height_m`` above the end point."""
     t = np.arange(0.0, float(traj.duration_s), 0.02)
     z = np.asarray(traj.sample_many(t).pos_enu_m)[:, 2]
@@ -173,6 +201,6 @@ def texts_joined(texts: list[tuple[float, int, str]], last: int = 3) -> str:
     return "; ".join(out[-last:])
 
 
-__all__ = ["FlightError", "FlightRecord", "FlyConfig", "FlyConfigError", "Outcome",
-           "PreflightError", "Progress", "SetpointTiming", "takeoff_end_s", "texts_joined",
-           "touchdown_start_s"]
+__all__ = ["FlightError", "FlightRecord", "FlightUpdate", "FlyConfig", "FlyConfigError",
+           "Outcome", "PreflightError", "Progress", "SetpointTiming", "takeoff_end_s",
+           "texts_joined", "touchdown_start_s"]

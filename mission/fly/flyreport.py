@@ -6,7 +6,7 @@ flown against the exact obstacle geometry (prisms in a 3-D scenario), each POI's
 as flown (in 3-D, to its sphere), photos, energy,
 setpoint rate), ``trajectory.png`` (planned green, flown blue over the map, as the paper's
 Fig. 5) and ``states.png`` (attitude, velocities, positions, planned vs flown, as its Fig. 7,
-drawn by :func:`simlink.plots.figures.plot_states`). ``session.tlog`` is written by the link itself.
+drawn by :mod:`mission.plots.states`). ``session.tlog`` is written by the link itself.
 :func:`write_flight` returns the typed :class:`mission.fly.report.FlightReport`; the figures are
 also returned as matplotlib Figures (:func:`trajectory_figure`, :func:`states_figure`).
 
@@ -30,15 +30,19 @@ from mission.core.geometry import clearance
 from mission.core.prisms import prism_clearance
 from mission.fly.offboard import FlightRecord, Outcome
 from mission.fly.report import FlightReport
-from mission.scenario.model import AIRFRAME_RADIUS_M, Scenario
+from mission.mavlink.vocabulary import MavLandedState
+from mission.scenario.model import AIRFRAME_RADIUS_M, Scenario, VehicleLimits
 from mission.smooth.verify import densify
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from mission.timing.trajectory import Trajectory
+
 log = logging.getLogger(__name__)
 _FLOWN_COLOR = "#1f5fbf"
 _PLANNED_COLOR = "#2ca02c"
+STATES_RATE_HZ = 20.0  # the planned curves of states.png are sampled at this rate
 
 
 def flown_track(record: FlightRecord) -> dict[str, np.ndarray]:
@@ -58,7 +62,7 @@ def flown_track(record: FlightRecord) -> dict[str, np.ndarray]:
     return out
 
 
-def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
+def build_report(record: FlightRecord, scenario: Scenario, trajectory: Trajectory, *,
                  sim_facts: dict[str, Any] | None = None, wall_time_s: float | None = None,
                  mode: str = "offboard") -> dict[str, Any]:
     """The numbers of ``flight.json`` (JSON-safe: no NaN)."""
@@ -150,7 +154,7 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Any, *,
 
 
 def write_flight(flight_dir: str | Path, record: FlightRecord, scenario: Scenario,
-                 trajectory: Any, *, figures: bool = True, **kw: Any) -> FlightReport:
+                 trajectory: Trajectory, *, figures: bool = True, **kw: Any) -> FlightReport:
     """Write ``flight.json`` and the figures into ``flight_dir``; return the report."""
     d = Path(flight_dir)
     d.mkdir(parents=True, exist_ok=True)
@@ -158,14 +162,16 @@ def write_flight(flight_dir: str | Path, record: FlightRecord, scenario: Scenari
     if figures:
         try:
             plot_trajectory(scenario, trajectory, record, d / "trajectory.png")
-            plot_flight_states(trajectory, record, d / "states.png", scenario.name)
+            plot_flight_states(trajectory, record, d / "states.png", scenario.name,
+                               vehicle=scenario.vehicle)
         except (ValueError, RuntimeError, OSError) as e:  # the numbers matter more
             log.warning("flight figures not written: %s", e)
     write_text_atomic(d / "flight.json", rep.to_json())
     return rep
 
 
-def trajectory_figure(scenario: Scenario, trajectory: Any, record: FlightRecord) -> Figure:
+def trajectory_figure(scenario: Scenario, trajectory: Trajectory, record: FlightRecord
+                      ) -> Figure:
     """The planned track (green) and the flown one (blue) over the map (``trajectory.png``)."""
     # lazy: matplotlib (about a second) only when a report is drawn, not with the CLI
     from matplotlib.lines import Line2D
@@ -186,7 +192,7 @@ def trajectory_figure(scenario: Scenario, trajectory: Any, record: FlightRecord)
     return _finish(fig, ax, _legend_handles(scenario, extra))
 
 
-def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
+def plot_trajectory(scenario: Scenario, trajectory: Trajectory, record: FlightRecord,
                     path: Path) -> None:
     """Write :func:`trajectory_figure` to ``path`` (``trajectory.png``)."""
     from mission.plots.figures import png_bytes
@@ -196,11 +202,14 @@ def plot_trajectory(scenario: Scenario, trajectory: Any, record: FlightRecord,
     os.replace(tmp, path)
 
 
-def states_figure(trajectory: Any, record: FlightRecord, title: str = "") -> Figure | None:
+def states_figure(trajectory: Trajectory, record: FlightRecord, title: str = "", *,
+                  vehicle: VehicleLimits | None = None) -> Figure | None:
     """Roll/pitch/yaw, velocities and positions, planned vs flown (the paper's Fig. 7;
-    ``states.png``); None with fewer than two telemetry samples."""
-    from simlink.plots.figures import states_figure as draw
-    from simlink.vehicle.flight import Planned, TrajectoryLog
+    ``states.png``; :mod:`mission.plots.states`); None with fewer than two telemetry samples.
+    The planned roll and pitch are the plan's own: its acceleration against the drag of
+    ``vehicle`` (the scenario's limits; default ``VehicleLimits()``)."""
+    from mission.plots.states import Flown
+    from mission.plots.states import states_figure as draw
 
     tr = flown_track(record)
     t = tr["t_s"]
@@ -208,19 +217,23 @@ def states_figure(trajectory: Any, record: FlightRecord, title: str = "") -> Fig
         return None
     eul = np.column_stack([np.interp(t, tr["att_t_s"], np.unwrap(tr["euler_rad"][:, i]))
                            for i in range(3)])
-    n = len(t)
-    flown = TrajectoryLog(t, tr["pos_enu_m"], tr["vel_enu_m_s"], eul, np.zeros((n, 3)),
-                      np.zeros((n, 4)), tr["pos_enu_m"], np.ones(n, bool))
-    return draw(flown, Planned.from_trajectory(trajectory, 20.0), title=title)
+    flown = Flown(t, tr["pos_enu_m"], tr["vel_enu_m_s"], eul)
+    planned = trajectory.sample_many(
+        np.arange(0.0, float(trajectory.duration_s) + 1e-9, 1.0 / STATES_RATE_HZ))
+    k = (vehicle or VehicleLimits()).drag_per_mass_1_s  # the planner's drag: horizontal only
+    return draw(flown, planned, title=title, drag_per_mass_1_s=(k, k, 0.0))
 
 
-def plot_flight_states(trajectory: Any, record: FlightRecord, path: Path, title: str) -> None:
+def plot_flight_states(trajectory: Trajectory, record: FlightRecord, path: Path, title: str,
+                       *, vehicle: VehicleLimits | None = None) -> None:
     """Write :func:`states_figure` to ``path`` (``states.png``), if there is one."""
-    from simlink.plots.figures import save_states_png
+    from mission.plots.figures import png_bytes
 
-    fig = states_figure(trajectory, record, title)
+    fig = states_figure(trajectory, record, title, vehicle=vehicle)
     if fig is not None:
-        save_states_png(fig, path)
+        tmp = Path(path).with_name(f".tmp-{Path(path).name}")
+        tmp.write_bytes(png_bytes(fig))
+        os.replace(tmp, path)
 
 
 def flown_clearance(scenario: Scenario, pos_enu_m: np.ndarray) -> dict[str, Any]:
@@ -248,7 +261,7 @@ def flown_clearance(scenario: Scenario, pos_enu_m: np.ndarray) -> dict[str, Any]
     return out
 
 
-def _lag(trajectory: Any, t: np.ndarray, pos: np.ndarray) -> dict[str, Any]:
+def _lag(trajectory: Trajectory, t: np.ndarray, pos: np.ndarray) -> dict[str, Any]:
     """How far the flown track lags the plan: the shift (0 to 0.6 s) that minimises the RMSE
     of ``pos(t)`` against ``plan(t - lag)``, and that RMSE: what ``--lead-s`` would buy."""
     best = (math.inf, 0.0)
@@ -274,7 +287,7 @@ def _landing(scenario: Scenario, record: FlightRecord, pos_enu_m: np.ndarray
     tel = record.link.telemetry.arrays()["pos"]
     t0 = record.t_stream_start_s or 0.0
     last = pos_enu_m[-1]
-    landed = [tl for tl, ls in st.landed_changes if ls == 1]
+    landed = [tl for tl, ls in st.landed_changes if ls == MavLandedState.ON_GROUND]
     t_on = landed[-1] if landed and t0 < landed[-1] else None
     if t_on is not None and len(tel) == len(pos_enu_m):
         on = pos_enu_m[int(np.argmin(np.abs(tel[:, 0] - t_on)))]

@@ -23,7 +23,7 @@ import logging
 import math
 from collections.abc import Sequence
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING
 
 from mission.core.errors import LinkError
 from mission.fly.missioncheck import check_items, check_plan
@@ -41,6 +41,10 @@ from mission.mavlink.vocabulary import (
     mav_mission_result_name,
     mav_result_name,
 )
+
+if TYPE_CHECKING:
+    from pymavlink.dialects.v20.common import MAVLink, MAVLink_message
+    from pymavlink.mavutil import mavfile
 
 log = logging.getLogger(__name__)
 
@@ -77,7 +81,7 @@ class MissionClient:
     clock : every timeout and the 1 Hz GCS heartbeat run on it (default the wall clock).
     """
 
-    def __init__(self, conn: Any, target_system: int | None = None,
+    def __init__(self, conn: mavfile, target_system: int | None = None,
                  target_component: int = MavComponent.AUTOPILOT1,
                  *, timeout_s: float = TIMEOUT_S, item_timeout_s: float = ITEM_TIMEOUT_S,
                  retries: int = RETRIES, clock: Clock | None = None):
@@ -96,11 +100,11 @@ class MissionClient:
 
     # ------------------------------------------------------------------ plumbing
     @property
-    def _mav(self) -> Any:
+    def _mav(self) -> MAVLink:
         return self.conn.mav
 
     def _recv(self, types: Sequence[str], timeout_s: float, mission_type: int | None = None
-              ) -> Any:
+              ) -> MAVLink_message | None:
         """The next message of ``types`` from the vehicle (and of ``mission_type``), or None."""
         deadline = self.clock.now_s() + timeout_s
         while True:
@@ -126,7 +130,7 @@ class MissionClient:
         return f"{TYPE_NAMES.get(mission_type, mission_type)} (mission_type {mission_type})"
 
     # ------------------------------------------------------------------ upload
-    def upload(self, items: Sequence[MissionItem], mission_type: int = 0, *,
+    def upload(self, items: Sequence[MissionItem], mission_type: int = MavMissionType.MISSION, *,
                check: bool = True) -> None:
         """Upload ``items`` (seq 0..n-1) as the plan of ``mission_type``.
 
@@ -178,7 +182,7 @@ class MissionClient:
                     self._send_item(items[requested], msg_int=True)
                 continue
             if msg.get_type() == "MISSION_ACK":
-                if msg.type == 0:
+                if msg.type == MavMissionResult.ACCEPTED:
                     if n and requested != n - 1:
                         continue  # an ACK of an older transfer: keep waiting
                     log.info("%s upload accepted (%d items)", what, n)
@@ -197,7 +201,7 @@ class MissionClient:
             requested = seq
             self._send_item(items[seq], msg_int=msg.get_type() == "MISSION_REQUEST_INT")
 
-    def cancel(self, mission_type: int = 0) -> None:
+    def cancel(self, mission_type: int = MavMissionType.MISSION) -> None:
         """MISSION_ACK(MAV_MISSION_OPERATION_CANCELLED): end the vehicle's transfer of
         ``mission_type`` (an upload or a download in progress); best effort, never raises."""
         try:
@@ -223,7 +227,7 @@ class MissionClient:
                                         it.param4, it.x * sc, it.y * sc, it.z, it.mission_type)
 
     # ------------------------------------------------------------------ download
-    def download(self, mission_type: int = 0) -> list[MissionItem]:
+    def download(self, mission_type: int = MavMissionType.MISSION) -> list[MissionItem]:
         """Download the plan of ``mission_type``; LinkError on a timeout or a NACK.
 
         A failure of ours half-way (timeout, Ctrl-C) cancels the vehicle's transfer."""
@@ -246,7 +250,7 @@ class MissionClient:
             count_msg = self._recv(("MISSION_COUNT", "MISSION_ACK"), self.item_timeout_s,
                                    mission_type)
             if count_msg is not None and count_msg.get_type() == "MISSION_ACK" and \
-                    count_msg.type == 0:
+                    count_msg.type == MavMissionResult.ACCEPTED:
                 count_msg = None  # a late ACK of our upload (PX4 re-acks a repeated item)
         if count_msg is None:
             raise LinkError(f"{what} download: timeout: no MISSION_COUNT after "
@@ -270,7 +274,7 @@ class MissionClient:
                     if msg is None:
                         break
                     if msg.get_type() == "MISSION_ACK":
-                        if msg.type == 0:
+                        if msg.type == MavMissionResult.ACCEPTED:
                             continue  # a late ACK of an upload, not an answer to this
                         raise MissionNackError(f"{what} download rejected at item {seq}: "
                                                f"{result_name(msg.type)} ({msg.type})",
@@ -282,12 +286,12 @@ class MissionClient:
                                 f"of {n} within {budget_s:g} s (re-requested every "
                                 f"{self.item_timeout_s:g} s)")
             out.append(_item_from_int(got, mission_type))
-        self._mav.mission_ack_send(ts, tc, 0, mission_type)
+        self._mav.mission_ack_send(ts, tc, MavMissionResult.ACCEPTED, mission_type)
         log.info("%s download: %d items", what, n)
         return out
 
     # ------------------------------------------------------------------ clear / compare
-    def clear(self, mission_type: int = 0) -> None:
+    def clear(self, mission_type: int = MavMissionType.MISSION) -> None:
         """MISSION_CLEAR_ALL for ``mission_type`` (255: all); LinkError on NACK or timeout."""
         what = self._what(mission_type)
         ts, tc = self.target_system, self.target_component
@@ -298,7 +302,7 @@ class MissionClient:
             msg = self._recv(("MISSION_ACK",), self.item_timeout_s, mission_type)
             if msg is None:
                 continue
-            if msg.type != 0:
+            if msg.type != MavMissionResult.ACCEPTED:
                 raise LinkError(f"{what} clear rejected: {result_name(msg.type)} ({msg.type})")
             return
         raise LinkError(f"{what} clear: timeout: no MISSION_ACK after MISSION_CLEAR_ALL "
@@ -357,13 +361,14 @@ class MissionNackError(LinkError):
     """The vehicle refused (a MISSION_ACK with an error): it closed the transfer itself, so
     there is nothing of ours to cancel. ``mission_type`` and ``result`` (MAV_MISSION_RESULT)."""
 
-    def __init__(self, message: str, mission_type: int = 0, result: int = 1):
+    def __init__(self, message: str, mission_type: int = MavMissionType.MISSION,
+                 result: int = MavMissionResult.ERROR):
         super().__init__(message)
         self.mission_type = int(mission_type)
         self.result = int(result)
 
 
-def _item_from_int(msg: Any, mission_type: int) -> MissionItem:
+def _item_from_int(msg: MAVLink_message, mission_type: int) -> MissionItem:
     return MissionItem(seq=int(msg.seq), frame=int(msg.frame), command=int(msg.command),
                        param1=float(msg.param1), param2=float(msg.param2),
                        param3=float(msg.param3), param4=float(msg.param4), x=int(msg.x),
@@ -372,6 +377,6 @@ def _item_from_int(msg: Any, mission_type: int) -> MissionItem:
 
 
 def _describe(it: MissionItem) -> str:
-    pos = "" if it.frame == 2 else (f" at {it.x * 1e-7:.7f}, {it.y * 1e-7:.7f}, "
+    pos = "" if it.frame == MavFrame.MISSION else (f" at {it.x * 1e-7:.7f}, {it.y * 1e-7:.7f}, "
                                      f"{it.z:g} m")
     return f"command {it.command}, frame {it.frame}{pos}"

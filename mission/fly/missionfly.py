@@ -22,8 +22,9 @@ import contextlib
 import logging
 import math
 import socket
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -33,9 +34,6 @@ from mission.fly.camerafeed import PhotoLog
 from mission.fly.mission_client import MAV_MISSION_NO_SPACE, MissionClient, MissionNackError
 from mission.fly.missioncheck import MissionItemError, command_name
 from mission.fly.offboard import (
-    CMD_ARM_DISARM,
-    CMD_DO_SET_MODE,
-    CMD_NAV_LAND,
     FlightError,
     FlightRecord,
     FlyConfig,
@@ -44,14 +42,21 @@ from mission.fly.offboard import (
     Progress,
 )
 from mission.fly.vehicle import MODE_HOLD, MODE_LAND, MODE_MISSION, VehicleLink
-from mission.mavlink.vocabulary import MissionState
+from mission.mavlink.vocabulary import FlightMode, MavCmd, MavMissionType, MissionState
 from mission.scenario.model import Scenario
 
+if TYPE_CHECKING:
+    from pymavlink.mavutil import mavfile
+
+    from mission.mavlink.flightclock import Clock
+    from mission.mavlink.missionitem import MissionItem
+    from mission.pipeline.result import PlanResult
+    from mission.timing.trajectory import Trajectory
+
 log = logging.getLogger(__name__)
-CMD_MISSION_START = 300
-NAV_WAYPOINT, NAV_RETURN_TO_LAUNCH, IMAGE_START_CAPTURE = 16, 20, 2000
 RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
 ARM_WINDOW_S = 40.0
+"""How long (flight clock) arming is retried while the vehicle refuses it."""
 MISSION_START_WINDOW_S = 5.0
 """PX4's navigator checks an uploaded mission on its own schedule and its commander refuses
 MISSION_START until then ("Mission start denied! No valid mission": small.json on PX4 SITL x5,
@@ -65,10 +70,8 @@ MISSED_NEAR_M, MISSED_AWAY_M = 3.0, 3.0
 MISSED_AWAY_M farther away while it is still the current item (PX4 flies on, the mission
 does not advance: measured on the substation, through an obstacle)."""
 STALL_MIN_S = 60.0
-DO_CHANGE_SPEED = 178
 """A mission whose current item does not change for max(this, half the planned flight time)
 (flight clock) has stalled: Hold and report it."""
-"""How long (flight clock) arming is retried while the vehicle refuses it."""
 _OK_WHILE_FLYING = (MODE_MISSION, MODE_LAND, "TAKEOFF")
 
 
@@ -85,8 +88,9 @@ class MissionFlight(OffboardFlight):
     ``trajectory`` is only the reference the report compares against (and the time budget).
     """
 
-    def __init__(self, link: VehicleLink, scenario: Scenario, trajectory: Any, plan_result: Any,
-                 clock: Any, config: FlyConfig | None = None, progress: Progress | None = None):
+    def __init__(self, link: VehicleLink, scenario: Scenario, trajectory: Trajectory,
+                 plan_result: PlanResult, clock: Clock, config: FlyConfig | None = None,
+                 progress: Progress | None = None):
         super().__init__(link, scenario, trajectory, clock, config, progress)
         if plan_result is None or getattr(plan_result, "qgc_plan", None) is None:
             raise FlightError("--mode mission needs the .plan export (mission.export.qgcplan), "
@@ -110,11 +114,11 @@ class MissionFlight(OffboardFlight):
         """Items and waypoints done, distinct reached seqs, photos (count, source, per POI)."""
         reached = sorted(set(self.link.state.mission_reached))
         done = reached[-1] + 1 if reached else 0
-        wps = [k for k, it in enumerate(self.items) if it.command == NAV_WAYPOINT]
+        wps = [k for k, it in enumerate(self.items) if it.command == MavCmd.NAV_WAYPOINT]
         return {"items": len(self.items), "items_done": done,
                 "reached_seqs": reached,
                 "waypoints": len(wps), "waypoints_done": sum(k < done for k in wps),
-                "photo_items": sum(it.command == IMAGE_START_CAPTURE for it in self.items),
+                "photo_items": sum(it.command == MavCmd.IMAGE_START_CAPTURE for it in self.items),
                 "fence": self.fence_note,
                 "photos": self.photos.summary(self.scenario)}
 
@@ -131,7 +135,7 @@ class MissionFlight(OffboardFlight):
                 try:
                     client.upload_and_verify(plans)
                 except MissionNackError as e:
-                    if (e.mission_type, e.result) != (1, MAV_MISSION_NO_SPACE):
+                    if (e.mission_type, e.result) != (MavMissionType.FENCE, MAV_MISSION_NO_SPACE):
                         raise
                     plans[1] = self._small_fence(len(plans[1]))
                     client.upload_and_verify(plans)
@@ -176,14 +180,14 @@ class MissionFlight(OffboardFlight):
         refuses it and the vehicle stays armed; True once accepted."""
         end = self.clock.now_s() + MISSION_START_WINDOW_S
         while True:
-            if self._command_wait(CMD_MISSION_START, (0, 0)):
+            if self._command_wait(MavCmd.MISSION_START, (0, 0)):
                 return True
             if self.clock.now_s() >= end or not self.link.state.armed:
                 return False
             log.info("MISSION_START refused (%s); retrying", self.link.state.last_text)
             self._wait(lambda: False, 0.5)
 
-    def _small_fence(self, n_plan: int) -> list[Any]:
+    def _small_fence(self, n_plan: int) -> list[MissionItem]:
         """The plan's inclusion shapes only (the bounds), for a vehicle without room for the
         obstacles' exclusion shapes (PX4 SITL holds 64 fence items; the substation has 85)."""
         doc = self.plan_doc
@@ -201,7 +205,7 @@ class MissionFlight(OffboardFlight):
         tries = 0
         while True:
             tries += 1
-            if self._command_wait(CMD_ARM_DISARM, (1,)):
+            if self._command_wait(MavCmd.COMPONENT_ARM_DISARM, (1,)):
                 if tries > 1:
                     log.info("armed after %d attempts", tries)
                 # the ACK comes before the HEARTBEAT that says armed; MISSION_START's retries
@@ -246,11 +250,11 @@ class MissionFlight(OffboardFlight):
                                                "mission items reached; landed and disarmed")
                 return Outcome.ABORTED, (f"disarmed after {n_done} of {n_items} "
                                          "mission items")
-            final_rtl = done and self.items[-1].command == NAV_RETURN_TO_LAUNCH
+            final_rtl = done and self.items[-1].command == MavCmd.NAV_RETURN_TO_LAUNCH
             if st.armed and st.mode not in _OK_WHILE_FLYING and not landing_sent and not (
                     final_rtl and st.mode == "RTL"):
                 if done and st.mode == MODE_HOLD:  # the mission ended hovering: land it
-                    self._command_wait(CMD_NAV_LAND, ())
+                    self._command_wait(MavCmd.NAV_LAND, ())
                     landing_sent = True
                 else:
                     self._t_end = t
@@ -283,7 +287,7 @@ class MissionFlight(OffboardFlight):
         NAV_WAYPOINT and a position is known, else None."""
         pos = self.link.state.pos_ned_m
         if seq is None or pos is None or not 0 <= seq < len(self.items) \
-                or self.items[seq].command != NAV_WAYPOINT:
+                or self.items[seq].command != MavCmd.NAV_WAYPOINT:
             return None
         if seq not in self._wp_enu:
             it = self.items[seq]
@@ -295,11 +299,12 @@ class MissionFlight(OffboardFlight):
     def _stalled(self, seq: int, for_s: float, how: str = "") -> str:
         """Hold the vehicle that stopped advancing; the reason names the item."""
         it = self.items[seq] if 0 <= seq < len(self.items) else None
+        radius = it is not None and it.command == MavCmd.NAV_WAYPOINT
         what = (f"item {seq} ({command_name(it.command)}"
-                + (f", acceptance radius {it.param2:g} m" if it.command == NAV_WAYPOINT else "")
+                + (f", acceptance radius {it.param2:g} m" if radius else "")
                 + ")") if it is not None else f"item {seq}"
         self._set_phase("hold")
-        self._command_wait(CMD_DO_SET_MODE, (1, 4, 3))
+        self._command_wait(MavCmd.DO_SET_MODE, FlightMode.HOLD.do_set_mode_params())
         held = self._wait(lambda: self.link.state.mode == MODE_HOLD, self.cfg.command_timeout_s)
         why = how or f"no progress for {for_s:.0f} s"
         mode = "vehicle in Hold" if held else f"Hold not confirmed, mode {self.link.state.mode}"
@@ -321,7 +326,7 @@ def _current_item(current: int | None, reached: list[int]) -> int | None:
     return max(current, max(reached) + 1)
 
 
-def enlarge_receive_buffer(conn: Any, size: int = RECEIVE_BUFFER_BYTES) -> int:
+def enlarge_receive_buffer(conn: mavfile, size: int = RECEIVE_BUFFER_BYTES) -> int:
     """Ask for a ``size``-byte UDP receive buffer on ``conn``'s socket; returns what the
     kernel granted (0 without a socket). PX4 SITL at speed factor 5 sends ~2,500 messages/s on
     its API link; the default buffer (212 kB, ~250 small datagrams) overflowed whenever this
@@ -340,14 +345,14 @@ def enlarge_receive_buffer(conn: Any, size: int = RECEIVE_BUFFER_BYTES) -> int:
 __all__ = ["ARM_WINDOW_S", "MissionFlight", "MissionRecord"]
 
 
-def plan_flight_time_s(items: list[Any]) -> float:
+def plan_flight_time_s(items: Sequence[MissionItem]) -> float:
     """Straight-leg flight time [s] of a mission's NAV_WAYPOINTs at its DO_CHANGE_SPEED ground
     speeds (from its first waypoint on; flat-earth distances, fine for a site's extent)."""
     speed, t, prev = math.inf, 0.0, None
     for it in items:
-        if it.command == DO_CHANGE_SPEED and it.param2 > 0:
+        if it.command == MavCmd.DO_CHANGE_SPEED and it.param2 > 0:
             speed = float(it.param2)
-        elif it.command == NAV_WAYPOINT:
+        elif it.command == MavCmd.NAV_WAYPOINT:
             lat, lon = it.x * 1e-7, it.y * 1e-7
             if prev is not None and math.isfinite(speed):
                 dn = math.radians(lat - prev[0]) * 6_371_000.0

@@ -23,10 +23,11 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mission.core.atomic import check_replaceable
 from mission.core.errors import LinkError, MissionError, ScenarioError
+from mission.fly.flighttypes import FlightUpdate
 from mission.fly.flyreport import write_flight
 from mission.fly.missionfly import MissionFlight
 from mission.fly.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, VehicleClock
@@ -34,18 +35,25 @@ from mission.fly.report import FlightReport
 from mission.fly.vehicle import TlogWriter, VehicleLink, open_connection
 from mission.fly.vehicleparams import read_params
 from mission.mavlink.link import parse_url
+from mission.mavlink.vocabulary import MavLandedState
 from mission.pipeline.result import PlanResult, ProgressFn
 from mission.pipeline.run import DEFAULT_RATE_HZ, plan, write_outputs
 from mission.plots.figurejobs import FigureWorker
 from mission.scenario.model import Scenario
 
+if TYPE_CHECKING:
+    from mission.fly.vehicleparams import Param
+    from mission.mavlink.flightclock import Clock
+    from simlink.harness.inprocess import SimVehicle
+
 log = logging.getLogger(__name__)
 DEFAULT_URL = "udpin:127.0.0.1:14540"
 MODES = ("offboard", "mission")
 
-FlightProgress = Callable[[dict[str, Any]], None]
-"""Called with each progress update of a flight (``info`` as ``mission.fly.offboard`` sends it:
-``phase``, ``t_s``, ``duration_s``, ``mode``, ``armed``, ``pos_ned_m``, ``offset_ned_m``)."""
+FlightProgress = Callable[[FlightUpdate], None]
+"""Called with each progress update of a flight (:class:`~mission.fly.flighttypes.FlightUpdate`:
+``phase``, ``t_s``, ``duration_s``, ``mode``, ``armed``, ``pos_ned_m``, ``offset_ned_m``,
+``tracking_error_m``)."""
 
 
 def fly(scenario: Scenario | str | Path, out: str | Path, *, connect: str | None = None,
@@ -94,7 +102,7 @@ def fly(scenario: Scenario | str | Path, out: str | Path, *, connect: str | None
 
 
 def check_target(*, connect: str | None, speed: float | None, mode: str, sim: bool,
-                 vehicle_params: str | Path | None = None) -> list[Any]:
+                 vehicle_params: str | Path | None = None) -> list[Param]:
     """Check where and how to fly before anything is planned; return the parameters to upload
     (read from ``vehicle_params``, a QGroundControl .params file)."""
     if speed is not None and not (0.05 <= speed <= 1000):
@@ -143,7 +151,7 @@ def plan_for_flight(planned: Scenario, out: str | Path, *, yaw: str = "travel",
 
 def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: FlyConfig, *,
              connect: str | None = None, speed: float | None = None, mode: str = "offboard",
-             vehicle_params: Sequence[Any] = (), on_flight: FlightProgress | None = None
+             vehicle_params: Sequence[Param] = (), on_flight: FlightProgress | None = None
              ) -> tuple[FlightRecord, FlightReport]:
     """Fly the planned ``result`` (of ``scenario``, which the flight is judged against) and
     write ``out/flight/``; return the client's record and the report. On any error nothing
@@ -198,7 +206,7 @@ def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: Fl
     return record, report
 
 
-def observe_vehicle(link: VehicleLink, clock: Any, record: FlightRecord, config: FlyConfig
+def observe_vehicle(link: VehicleLink, clock: Clock, record: FlightRecord, config: FlyConfig
                     ) -> dict[str, Any]:
     """What the vehicle did afterwards, from its own messages. After an abort that handed the
     vehicle to its failsafe (it left OFFBOARD, or the stream stopped) watch it, bounded, until
@@ -207,7 +215,8 @@ def observe_vehicle(link: VehicleLink, clock: Any, record: FlightRecord, config:
     failsafe = record.outcome is Outcome.ABORTED and "left OFFBOARD" in record.reason
     t = clock.now_s()
     end = t + config.land_timeout_s + 30.0
-    while failsafe and t < end and (st.armed or st.landed_state not in (0, None, 1)):
+    while failsafe and t < end and (st.armed or st.landed_state not in (
+            MavLandedState.UNDEFINED, None, MavLandedState.ON_GROUND)):
         if not link.alive(t, config.link_timeout_s):
             break
         clock.sleep_until(t + 0.2)
@@ -220,7 +229,7 @@ def observe_vehicle(link: VehicleLink, clock: Any, record: FlightRecord, config:
             after = next((m for tm, m in modes if tm >= tt - 0.5), st.mode)
             fs.append({"reason": text.strip(), "action": after, "t_s": round(tt, 2)})
     return {"final_mode": st.mode, "armed": bool(st.armed),
-            "landed": st.landed_state == 1, "landed_state": st.landed_state,
+            "landed": st.landed_state == MavLandedState.ON_GROUND, "landed_state": st.landed_state,
             "failsafes": fs, "crash": st.crash_text or None,
             "source": "the vehicle's own messages (HEARTBEAT, EXTENDED_SYS_STATE, STATUSTEXT)"}
 
@@ -313,13 +322,13 @@ def _chain(*fns: FlightProgress | None) -> FlightProgress | None:
     if not live:
         return None
 
-    def progress(info: dict[str, Any]) -> None:
+    def progress(info: FlightUpdate) -> None:
         for f in live:
             f(info)
     return progress
 
 
-def _sim_vehicle(scenario: Scenario, speed: float | None) -> Any:
+def _sim_vehicle(scenario: Scenario, speed: float | None) -> SimVehicle:
     """simlink in this process (imported only here: a real vehicle never loads simlink)."""
     from simlink.harness import inprocess
 

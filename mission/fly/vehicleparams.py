@@ -21,14 +21,21 @@ import re
 import struct
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from mission.core.errors import LinkError, MissionError
+from mission.mavlink.vocabulary import MavParamType
+
+if TYPE_CHECKING:
+    from mission.fly.vehicle import VehicleLink
+    from mission.mavlink.flightclock import Clock
 
 log = logging.getLogger(__name__)
 
-REAL32 = 9
-_INT_TYPES = {1, 2, 3, 4, 5, 6, 7, 8}
+REAL32 = int(MavParamType.REAL32)
+_INT_TYPES = {int(t) for t in (MavParamType.UINT8, MavParamType.INT8, MavParamType.UINT16,
+                                MavParamType.INT16, MavParamType.UINT32, MavParamType.INT32,
+                                MavParamType.UINT64, MavParamType.INT64)}
 _NAME_RE = re.compile(r"^[A-Z0-9_]{1,16}$")
 
 
@@ -97,7 +104,8 @@ def read_params(path: str | Path) -> list[Param]:
     return out
 
 
-def upload_params(link: Any, clock: Any, params: list[Param], timeout_s: float = 3.0) -> None:
+def upload_params(link: VehicleLink, clock: Clock, params: list[Param], timeout_s: float = 3.0
+                  ) -> None:
     """PARAM_SET every parameter and wait for the vehicle's matching PARAM_VALUE (three tries
     of ``timeout_s / 3`` each); LinkError naming the parameter when the vehicle does not take
     it (unknown name, or out of range and clamped)."""

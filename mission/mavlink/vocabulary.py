@@ -2,12 +2,14 @@
 
 MAVLink numbers are never typed by hand: :class:`MavCmd`, :class:`MavFrame`, :class:`MavResult`,
 :class:`MavMissionResult`, :class:`MavMissionType`, :class:`MavComponent`, :class:`MavType`,
-:class:`MavAutopilot`, :class:`MavModeFlag`, :class:`MavLandedState`, :class:`MavSeverity` and
-:class:`MissionState` are ``IntEnum`` s built at import from pymavlink's generated ``common``
-dialect (the message definitions of mavlink.io/en/messages/common.html), with the enum's prefix
-dropped from each name (``MavCmd.NAV_WAYPOINT`` is ``MAV_CMD_NAV_WAYPOINT`` = 16,
-``MavComponent.AUTOPILOT1`` is ``MAV_COMP_ID_AUTOPILOT1`` = 1). Being ``IntEnum`` s they go on the
-wire as they are and compare equal to the integers pymavlink decodes.
+:class:`MavAutopilot`, :class:`MavModeFlag`, :class:`MavLandedState`, :class:`MavSeverity`,
+:class:`MavState`, :class:`MissionState`, :class:`MavParamType` and
+:class:`PositionTargetTypemask` are
+``IntEnum`` s built at import from pymavlink's generated ``common`` dialect (the message
+definitions of mavlink.io/en/messages/common.html), with the enum's prefix dropped from each name
+(``MavCmd.NAV_WAYPOINT`` is ``MAV_CMD_NAV_WAYPOINT`` = 16, ``MavComponent.AUTOPILOT1`` is
+``MAV_COMP_ID_AUTOPILOT1`` = 1). Being ``IntEnum`` s they go on the wire as they are and compare
+equal to the integers pymavlink decodes.
 
 PX4 packs its mode into HEARTBEAT.custom_mode as the union ``{uint16 reserved; uint8 main_mode;
 uint8 sub_mode}``, i.e. ``custom_mode = (main << 16) | (sub << 24)`` (PX4
@@ -27,14 +29,19 @@ from pymavlink.dialects.v20 import common as _mavlink
 from mission.core.errors import MissionError
 
 
-def _from_pymavlink(enum_name: str, prefix: str) -> type[enum.IntEnum]:
+def _from_pymavlink(enum_name: str, prefix: str,
+                    newer: dict[str, int] | None = None) -> type[enum.IntEnum]:
     """An IntEnum of pymavlink's ``enums[enum_name]`` (``*_ENUM_END`` left out), names without
-    ``prefix``."""
+    ``prefix``; ``newer`` adds the members a later common.xml has and the installed pymavlink
+    lacks (each only if pymavlink has neither its name nor its value)."""
     members = {}
     for value, entry in sorted(_mavlink.enums[enum_name].items()):
         if entry.name.endswith("_ENUM_END") or not entry.name.startswith(prefix):
             continue
         members[entry.name[len(prefix):]] = value
+    for name, value in (newer or {}).items():
+        if name not in members and value not in members.values():
+            members[name] = value
     cls = enum.IntEnum(enum_name.title().replace("_", ""), members)  # type: ignore[misc]
     cls.__module__ = __name__
     cls.__doc__ = f"MAVLink ``{enum_name}`` (pymavlink's generated enum, ``{prefix}`` dropped)."
@@ -43,7 +50,10 @@ def _from_pymavlink(enum_name: str, prefix: str) -> type[enum.IntEnum]:
 
 MavCmd = _from_pymavlink("MAV_CMD", "MAV_CMD_")
 MavFrame = _from_pymavlink("MAV_FRAME", "MAV_FRAME_")
-MavResult = _from_pymavlink("MAV_RESULT", "MAV_RESULT_")
+MavResult = _from_pymavlink("MAV_RESULT", "MAV_RESULT_", newer={
+    # common.xml (mavlink.io MAV_RESULT) has them, pymavlink 2.4.50's generated dialect not yet;
+    # PX4 answers COMMAND_UNSUPPORTED_MAV_FRAME to a COMMAND_INT in a frame it does not take.
+    "CANCELLED": 6, "COMMAND_UNSUPPORTED_MAV_FRAME": 9})
 MavMissionResult = _from_pymavlink("MAV_MISSION_RESULT", "MAV_MISSION_")
 MavMissionType = _from_pymavlink("MAV_MISSION_TYPE", "MAV_MISSION_TYPE_")
 MavComponent = _from_pymavlink("MAV_COMPONENT", "MAV_COMP_ID_")
@@ -52,7 +62,10 @@ MavAutopilot = _from_pymavlink("MAV_AUTOPILOT", "MAV_AUTOPILOT_")
 MavModeFlag = _from_pymavlink("MAV_MODE_FLAG", "MAV_MODE_FLAG_")
 MavLandedState = _from_pymavlink("MAV_LANDED_STATE", "MAV_LANDED_STATE_")
 MavSeverity = _from_pymavlink("MAV_SEVERITY", "MAV_SEVERITY_")
+MavParamType = _from_pymavlink("MAV_PARAM_TYPE", "MAV_PARAM_TYPE_")
+MavState = _from_pymavlink("MAV_STATE", "MAV_STATE_")
 MissionState = _from_pymavlink("MISSION_STATE", "MISSION_STATE_")
+PositionTargetTypemask = _from_pymavlink("POSITION_TARGET_TYPEMASK", "POSITION_TARGET_TYPEMASK_")
 
 MAVLINK_MSG_ID = {name: msg_id for msg_id, name in
                   ((getattr(_mavlink, n), n[len("MAVLINK_MSG_ID_"):]) for n in dir(_mavlink)
@@ -255,7 +268,8 @@ def base_mode(mode: FlightMode, armed: bool) -> int:
 
 __all__ = [
     "MAVLINK_MSG_ID", "FlightMode", "MavAutopilot", "MavCmd", "MavComponent", "MavFrame",
-    "MavLandedState", "MavMissionResult", "MavMissionType", "MavModeFlag", "MavResult",
-    "MavSeverity", "MavType", "ModeError", "base_mode", "decode_custom_mode",
-    "encode_custom_mode", "mav_mission_result_name", "mav_result_name", "px4_mode_name",
+    "MavLandedState", "MavMissionResult", "MavMissionType", "MavModeFlag", "MavParamType",
+    "MavResult", "MavSeverity", "MavState", "MavType", "MissionState", "ModeError",
+    "PositionTargetTypemask", "base_mode", "decode_custom_mode", "encode_custom_mode",
+    "mav_mission_result_name", "mav_result_name", "px4_mode_name",
 ]

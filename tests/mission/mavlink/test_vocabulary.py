@@ -13,9 +13,14 @@ from mission.mavlink.vocabulary import (
     MavCmd,
     MavComponent,
     MavFrame,
+    MavLandedState,
     MavMissionResult,
+    MavParamType,
     MavResult,
+    MavState,
+    MissionState,
     ModeError,
+    PositionTargetTypemask,
     decode_custom_mode,
     encode_custom_mode,
     mav_mission_result_name,
@@ -26,11 +31,27 @@ from mission.mavlink.vocabulary import (
 
 @pytest.mark.parametrize("enum_cls,prefix", [
     (MavCmd, "MAV_CMD_"), (MavFrame, "MAV_FRAME_"), (MavResult, "MAV_RESULT_"),
-    (MavMissionResult, "MAV_MISSION_"), (MavComponent, "MAV_COMP_ID_")])
+    (MavMissionResult, "MAV_MISSION_"), (MavComponent, "MAV_COMP_ID_"),
+    (MavLandedState, "MAV_LANDED_STATE_"), (MavState, "MAV_STATE_"),
+    (MissionState, "MISSION_STATE_"), (PositionTargetTypemask, "POSITION_TARGET_TYPEMASK_"),
+    (MavParamType, "MAV_PARAM_TYPE_")])
 def test_every_member_is_pymavlinks_number(enum_cls, prefix) -> None:
     assert len(enum_cls) > 3
     for member in enum_cls:
+        if enum_cls is MavResult and member.name in NEWER_THAN_PYMAVLINK:
+            assert not hasattr(m2, prefix + member.name) or \
+                getattr(m2, prefix + member.name) == member
+            continue
         assert int(member) == getattr(m2, prefix + member.name)
+
+
+NEWER_THAN_PYMAVLINK = {"CANCELLED": 6, "COMMAND_UNSUPPORTED_MAV_FRAME": 9}  # mavlink.io MAV_RESULT
+
+
+def test_mav_result_has_what_pymavlink_lacks() -> None:
+    for name, value in NEWER_THAN_PYMAVLINK.items():
+        assert MavResult[name] == value
+    assert mav_result_name(9) == "COMMAND_UNSUPPORTED_MAV_FRAME"
 
 
 def test_numbers_the_client_and_simlink_use() -> None:
