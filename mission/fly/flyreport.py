@@ -26,6 +26,7 @@ import numpy as np
 from mission.core.atomic import write_text_atomic
 from mission.core.frames import ned_to_enu, yaw_ned_to_enu
 from mission.core.geometry import clearance
+from mission.fly.missionfly import MissionRecord
 from mission.fly.offboard import FlightRecord, Outcome
 from mission.fly.report import FlightReport
 from mission.mavlink.vocabulary import MavLandedState
@@ -71,9 +72,9 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Trajector
     t, pos = tr["t_s"], tr["pos_enu_m"]
     horizon = flown_s if mode == "mission" else min(dur, flown_s)
     # tracking: the part streamed on the vehicle's time (after the takeoff wait)
-    t_from = float(getattr(record, "t_path_plan_s", 0.0) or 0.0) if mode != "mission" else 0.0
+    t_from = float(record.t_path_plan_s or 0.0) if mode != "mission" else 0.0
     during = (t >= t_from) & (t <= horizon + 1e-6) if t0 is not None else t < -1e9
-    t_takeoff = getattr(record, "t_takeoff_s", None)
+    t_takeoff = record.t_takeoff_s
     t_first = (t_takeoff - t0) if (t_takeoff is not None and t0 is not None) else 0.0
     rep: dict[str, Any] = {
         "scenario": scenario.name, "mode": mode, "outcome": record.outcome.value,
@@ -81,13 +82,12 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Trajector
         "flown_duration_s": round(float(flown_s), 3), "final_mode": record.final_mode,
         "phases": [{"t_s": round(tp, 3), "phase": p} for tp, p in record.phases],
         "telemetry_samples": int(len(t)),
-        "takeoff_wait_s": _r(getattr(record, "takeoff_wait_s", 0.0), 3),
+        "takeoff_wait_s": _r(record.takeoff_wait_s, 3),
         "tracked_from_t_s": _r(t_from, 3),
         "touchdown_from_t_s": (_r(record.touchdown_from_t_s, 3)
-                               if getattr(record, "touchdown_from_t_s", None) is not None
-                               else None),
+                               if record.touchdown_from_t_s is not None else None),
     }
-    if getattr(record, "arm_attempts", None):
+    if record.arm_attempts:
         rep["arm_attempts"] = [{"t_s": _r(ta, 2), "result": res, "text": txt}
                                for ta, res, txt in record.arm_attempts]
     tracking: dict[str, Any] = {"rmse_m": None, "max_m": None}
@@ -129,7 +129,7 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Trajector
                                      _r(energy[-1, 1] - energy[0, 1], 1) if len(energy) > 1
                                      else None)
     rep["photos"] = facts.get("photos") if mode == "mission" else 0
-    mission_facts = getattr(record, "mission", None)  # missionfly.MissionRecord
+    mission_facts = record.mission if isinstance(record, MissionRecord) else None
     if mode == "mission" and mission_facts and mission_facts["photos"]["source"] != "none":
         # photos as the vehicle reported them
         rep["photos"] = mission_facts["photos"]["count"]
