@@ -27,9 +27,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from mission.cli.cmd_plan import StageLine
 from mission.cli.main import main as cli_main
-from mission.cli.terminal import LiveLine
+from mission.cli.terminal import LiveLine, StageLine
 from mission.core.frames import ned_to_enu
 from mission.fly import session
 from mission.fly.offboard import FlightRecord, Outcome

@@ -13,9 +13,8 @@ import logging
 import sys
 import time
 from pathlib import Path
-from typing import TextIO
 
-from mission.cli.terminal import LiveLine
+from mission.cli.terminal import StageLine
 from mission.core.atomic import check_replaceable
 from mission.core.errors import MissionError
 from mission.pipeline.report import report_json
@@ -23,7 +22,6 @@ from mission.pipeline.run import (
     DEFAULT_RATE_HZ,
     RATE_HZ_RANGE,
     YAW_MODES,
-    StageEvent,
     plan,
     write_outputs,
 )
@@ -61,25 +59,6 @@ def _rate_hz(text: str) -> float:
     if not lo <= x <= hi:
         raise argparse.ArgumentTypeError(f"{text!r}: must be in [{lo:g}, {hi:g}] Hz")
     return x
-
-
-class StageLine:
-    """Stage progress (``[3/7] ordering 42 %``) on a live line; ``enabled`` False silences it."""
-
-    def __init__(self, stream: TextIO, *, enabled: bool = True):
-        self.line = LiveLine(stream, enabled=enabled)
-
-    def __call__(self, ev: StageEvent) -> None:
-        if ev.done:
-            text = f"[{ev.index}/{ev.total}] {ev.stage} {ev.elapsed_s:.2f} s"
-        elif ev.fraction is not None:
-            text = f"[{ev.index}/{ev.total}] {ev.stage} {100 * ev.fraction:3.0f} %"
-        else:
-            text = f"[{ev.index}/{ev.total}] {ev.stage} ..."
-        self.line.show(text)
-
-    def clear(self) -> None:
-        self.line.clear()
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,21 +1,44 @@
 """The ``mission`` command: argparse subcommands, our errors -> one line and exit code 2.
 
-Each subcommand lives in its own ``mission/cmd_<name>.py`` with ``register(subparsers)``, which
-adds its parser and sets ``func`` (``func(args) -> int``). Add new ones to ``_COMMANDS``. How a
-command ends (one line on error, exit codes, logging) is ``mission.core.clirun``; everything but
-``sys`` is imported inside ``main``'s ``try`` so Ctrl-C while importing is a clean exit 130 too.
+Each subcommand lives in its own ``mission/cli/cmd_<name>.py`` with ``register(subparsers)``,
+which adds its parser and sets ``func`` (``func(args) -> int``). Add new ones to ``_COMMANDS``.
+How a command ends (one line on error, exit codes, logging) is ``mission.core.clirun``;
+everything but ``sys`` is imported inside ``main``'s ``try`` so Ctrl-C while importing is a
+clean exit 130 too.
+
+Imports are lazy: a command's module imports what the command needs (``plan`` needs numpy,
+scipy and the planner; ``fly`` the MAVLink client), so ``build_parser(argv)`` imports only the
+module of the command named in ``argv``. ``mission --help``, no command or an unknown one
+import every command module, so the help lists them all and argparse's error names the choices.
 """
 
 from __future__ import annotations
 
 import sys
 
-_COMMANDS = ("cmd_order", "cmd_plan", "cmd_fly", "cmd_export_plan", "cmd_upload")
+_COMMANDS = {"order": "cmd_order", "plan": "cmd_plan", "fly": "cmd_fly",
+             "export-plan": "cmd_export_plan", "upload": "cmd_upload"}
+"""Command name -> its module in ``mission.cli`` (in the order ``--help`` lists them)."""
 _LIVE = ("fly", "upload")
 """Commands that drive a vehicle: their warnings are printed as they happen."""
 
 
-def build_parser():  # -> argparse.ArgumentParser (imported lazily)
+def chosen_command(argv: list[str]) -> str | None:
+    """The command ``argv`` names, or None (no command, an unknown one, or ``--help`` before it).
+
+    The top-level options (``-h``, ``--version``, ``-v``) take no value, so the first word
+    that is not an option is the command.
+    """
+    for word in argv:
+        if word in ("-h", "--help"):
+            return None
+        if not word.startswith("-"):
+            return word if word in _COMMANDS else None
+    return None
+
+
+def build_parser(argv: list[str] | None = None):  # -> argparse.ArgumentParser (lazy import)
+    """The ``mission`` parser; with ``argv``, only the command it names is registered."""
     import argparse
     import importlib
 
@@ -27,8 +50,10 @@ def build_parser():  # -> argparse.ArgumentParser (imported lazily)
     parser.add_argument("--version", action="version", version=f"smoothcover {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in _COMMANDS:
-        importlib.import_module(f"mission.cli.{name}").register(sub)
+    chosen = None if argv is None else chosen_command(argv)
+    for name, module in _COMMANDS.items():
+        if chosen is None or name == chosen:
+            importlib.import_module(f"mission.cli.{module}").register(sub)
     return parser
 
 
@@ -42,7 +67,8 @@ def main(argv: list[str] | None = None) -> int:
         from mission.core.clirun import run
         from mission.core.errors import MissionError
 
-        return run("mission", build_parser, argv, (MissionError,), live=_LIVE)
+        words = list(sys.argv[1:] if argv is None else argv)
+        return run("mission", lambda: build_parser(words), argv, (MissionError,), live=_LIVE)
     except KeyboardInterrupt:
         print("mission: interrupted", file=sys.stderr)
         return 130

@@ -5,7 +5,7 @@ Library code reports progress through callbacks; only the CLI turns them into a 
 
 from __future__ import annotations
 
-from typing import TextIO
+from typing import Any, TextIO
 
 
 class LiveLine:
@@ -39,3 +39,23 @@ class LiveLine:
             self.stream.write("\n")
             self.stream.flush()
             self._width = 0
+
+
+class StageLine:
+    """Stage progress (``[3/7] ordering 42 %``) on a live line; ``enabled`` False silences it."""
+
+    def __init__(self, stream: TextIO, *, enabled: bool = True):
+        self.line = LiveLine(stream, enabled=enabled)
+
+    def __call__(self, ev: Any) -> None:
+        """Show ``ev``, a ``mission.pipeline.result.StageEvent``."""
+        if ev.done:
+            text = f"[{ev.index}/{ev.total}] {ev.stage} {ev.elapsed_s:.2f} s"
+        elif ev.fraction is not None:
+            text = f"[{ev.index}/{ev.total}] {ev.stage} {100 * ev.fraction:3.0f} %"
+        else:
+            text = f"[{ev.index}/{ev.total}] {ev.stage} ..."
+        self.line.show(text)
+
+    def clear(self) -> None:
+        self.line.clear()

@@ -213,7 +213,7 @@ def test_bad_options_exit_2(tmp_path, capsys, argv) -> None:
 def test_live_progress_line_only_on_a_terminal() -> None:
     import io
 
-    from mission.cli.cmd_plan import StageLine
+    from mission.cli.terminal import StageLine
     from mission.pipeline.run import StageEvent
 
     class Tty(io.StringIO):

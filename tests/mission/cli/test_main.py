@@ -1,0 +1,66 @@
+"""``mission`` imports only the chosen command's module; ``--help`` still lists every command."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mission.cli.main import _COMMANDS, chosen_command, main
+
+ROOT = Path(__file__).resolve().parents[3]
+
+_PROBE = ("import sys; from mission.cli.main import build_parser; build_parser(sys.argv[1:]); "
+          "print(' '.join(sorted(m for m in sys.modules if m.startswith('mission.'))))")
+
+
+def _modules_after_parser(*argv: str) -> set[str]:
+    out = subprocess.run([sys.executable, "-c", _PROBE, *argv], cwd=ROOT, check=True,
+                         capture_output=True, text=True, timeout=120).stdout
+    return set(out.split())
+
+
+@pytest.mark.parametrize("name", sorted(_COMMANDS))
+def test_a_command_loads_only_its_own_module(name):
+    loaded = _modules_after_parser("-v", name, "x")
+    cmds = {m for m in loaded if m.startswith("mission.cli.cmd_")}
+    assert cmds == {f"mission.cli.{_COMMANDS[name]}"}
+
+
+def test_plan_and_order_load_no_flight_code():
+    for name in ("plan", "order"):
+        loaded = _modules_after_parser(name, "x.json")
+        assert not {m for m in loaded if m.startswith(("mission.fly", "mission.mavlink"))}, name
+
+
+def test_help_without_a_command_loads_and_lists_every_command(capsys):
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    for name in _COMMANDS:
+        assert f"    {name} " in out, name
+    assert {m for m in _modules_after_parser("--help")
+            if m.startswith("mission.cli.cmd_")} == {f"mission.cli.{m}"
+                                                      for m in _COMMANDS.values()}
+
+
+def test_a_command_help_is_complete(capsys):
+    assert main(["-v", "plan", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "--no-figures" in out and "--rate-hz" in out
+
+
+def test_an_unknown_command_names_the_choices(capsys):
+    assert main(["nosuch"]) == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'nosuch'" in err and all(n in err for n in _COMMANDS)
+
+
+@pytest.mark.parametrize(("argv", "want"), [
+    (["plan", "x.json"], "plan"), (["-v", "order", "x"], "order"), (["--version"], None),
+    (["-h", "plan"], None), ([], None), (["nosuch", "plan"], None),
+    (["export-plan", "d"], "export-plan"),
+])
+def test_chosen_command(argv, want):
+    assert chosen_command(argv) == want
