@@ -1,14 +1,29 @@
-"""The one place that decides whether the ordering kernels are compiled with numba.
+"""The one place that decides how the ordering kernels run: numba machine code, or plain Python.
 
-With numba installed the kernels run as ``@njit(cache=True)`` machine code (compiled once, cached
-next to the source). Without it they run as plain Python: identical results, about 100x slower,
-and a warning is logged once. The kernels also carry their own small random generator
-(xorshift64) so that a seed gives the same tour either way.
+A kernel (``@jit``) is written once, in the part of Python that numba compiles and that also runs
+on plain lists: ``dist[a][b]``, ``len(tour)``, buffers from :func:`ints` and :func:`flags`. It can
+run two ways, with identical results (the same float operations in the same order; the random
+generator is our own xorshift64, :func:`rand_below`):
+
+- **compiled**: ``numba.njit(cache=True)``, compiled once and cached (next to the source, or in
+  ``NUMBA_CACHE_DIR``). Once cached, a 22-node memetic solve takes ~0.05 s plus ~0.3 s to load
+  the kernels; but compiling them costs ~7 s of one core, which a fresh install would pay on its
+  first plan (bench/plan_command.py measures it).
+- **Python twins** (:func:`python_twins`): the same code objects run with module globals in which
+  every kernel name is bound to its twin, on lists (``dist.tolist()``): ~1 s for 22 nodes,
+  ~2.5 s for 51, growing linearly with the number of kicks (``bench/order.py``).
+
+:func:`use_compiled` chooses per solve: compiled when the cache holds the kernels, the twins
+while it does not (up to ``PYTHON_MAX_NODES`` nodes; beyond that compiling pays for itself on
+the first run), and then a background process fills the cache for the next run
+(``mission.ordering.warmup``). Without numba (or with ``NUMBA_DISABLE_JIT=1``) the twins always
+run, and a warning is logged once.
 """
 
 from __future__ import annotations
 
 import logging
+import types
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -21,28 +36,114 @@ F = TypeVar("F", bound=Callable[..., Any])
 try:  # pragma: no cover - which branch runs depends on the environment
     import numba as _numba
 
-    HAVE_NUMBA = True
+    HAVE_NUMBA = not _numba.config.DISABLE_JIT
 except ImportError:  # pragma: no cover
     _numba = None
     HAVE_NUMBA = False
 
+PYTHON_MAX_NODES = 120
+"""Largest instance solved by the Python twins while the compiled kernels are not cached: the
+twins' time grows with n (~0.05 s a node for the memetic defaults, measured on this 2-core machine)
+and passes the ~7 s compile near 130 nodes."""
+
 _warned = False
+_KERNELS: dict[str, tuple[Callable[..., Any], Any, Callable[..., Any] | None]] = {}
+"""``module.name`` -> (Python function, what ``@jit`` returned, its Python override or None)."""
 
 
-def jit(fn: F) -> F:
-    """``numba.njit(cache=True)`` when numba is importable, else the function unchanged."""
-    if _numba is None:
-        return fn
-    return _numba.njit(cache=True)(fn)  # type: ignore[no-any-return]
+def jit(fn: F | None = None, *, python: Callable[..., Any] | None = None) -> Any:
+    """``numba.njit(cache=True)`` when numba is importable, else the function unchanged.
+
+    ``@jit(python=f)``: the kernel's Python twin is ``f`` instead of the kernel's own code (for
+    what plain Python spells differently: 64-bit wrapping, list buffers).
+    """
+    def wrap(f: F) -> F:
+        out = f if _numba is None or not HAVE_NUMBA else _numba.njit(cache=True)(f)
+        _KERNELS[f"{f.__module__}.{f.__name__}"] = (f, out, python)
+        return out  # type: ignore[no-any-return]
+
+    return wrap if fn is None else wrap(fn)
 
 
 def warn_if_slow() -> None:
-    """Log once that the pure-Python fallback is in use."""
+    """Log once that the pure-Python kernels are in use."""
     global _warned
     if not HAVE_NUMBA and not _warned:
         _warned = True
         log.warning("numba is not installed: the ordering kernels run as plain Python (slow); "
                     "install numba for the documented speed")
+
+
+def python_twins(*kernels: Any) -> tuple[Callable[..., Any], ...]:
+    """The plain-Python twins of ``kernels`` (what ``@jit`` returned): the same code, run on
+    lists, calling the twins of the kernels they call."""
+    twins: dict[int, Callable[..., Any]] = {}
+    envs: dict[str, dict[str, Any]] = {}
+    for fn, out, override in _KERNELS.values():
+        if override is not None:
+            twins[id(out)] = override
+            continue
+        env = envs.setdefault(fn.__module__, dict(fn.__globals__))
+        twins[id(out)] = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__,
+                                            fn.__closure__)
+    for env in envs.values():
+        for name, value in list(env.items()):
+            if id(value) in twins:
+                env[name] = twins[id(value)]
+    missing = [k for k in kernels if id(k) not in twins]
+    if missing:
+        raise LookupError(f"{missing[0]!r} is not an @jit kernel")
+    return tuple(twins[id(k)] for k in kernels)
+
+
+def load_cached(kernel: Any, *args: Any) -> bool | None:
+    """Load ``kernel``'s machine code for ``args``' types from numba's cache, never compiling.
+
+    True: it is loaded (or was already); False: the cache does not hold it; None: unknown (numba
+    missing, or its internals changed: then a call compiles as numba always does).
+    """
+    if not HAVE_NUMBA or _numba is None or not hasattr(kernel, "overloads"):
+        return None
+    try:
+        from numba.core.compiler_lock import global_compiler_lock
+
+        sig = tuple(_numba.typeof(a) for a in args)
+        if sig in kernel.overloads:
+            return True
+        with global_compiler_lock:
+            cres = kernel._cache.load_overload(sig, kernel.targetctx)
+            if cres is None:
+                return False
+            # what numba's Dispatcher.compile does on a cache hit
+            kernel.targetctx.insert_user_function(cres.entry_point, cres.fndesc, [cres.library])
+            kernel.add_overload(cres)
+        return True
+    except Exception as e:  # noqa: BLE001 - a numba internals change must not break ordering
+        log.debug("numba cache probe failed (%s: %s): compiling as usual", type(e).__name__, e)
+        return None
+
+
+def use_compiled(n_nodes: int, calls: list[tuple[Any, tuple[Any, ...]]]) -> bool:
+    """Whether a solve of ``n_nodes`` nodes runs compiled kernels (else their Python twins).
+
+    ``calls``: each kernel the solve calls from Python with example arguments of the real types.
+    When the cache does not hold them and ``n_nodes <= PYTHON_MAX_NODES``, the twins run and a
+    background process compiles the kernels for the next run.
+    """
+    if not HAVE_NUMBA:
+        return False
+    found = [load_cached(k, *a) for k, a in calls]
+    if all(f is not False for f in found):
+        return True
+    if n_nodes > PYTHON_MAX_NODES:
+        log.info("compiling the ordering kernels (once; cached for the next runs)")
+        return True
+    from mission.ordering.warmup import start_warmup
+
+    start_warmup()
+    log.info("ordering kernels not compiled yet: plain Python this time, compiling in the "
+             "background for the next runs")
+    return False
 
 
 _MASK64 = (1 << 64) - 1
@@ -57,7 +158,17 @@ def rng_state(seed: int) -> np.ndarray:
     return np.array([z or 0x2545F4914F6CDD1D], dtype=np.uint64)
 
 
-@jit
+def _rand_below_py(state: list[int], n: int) -> int:
+    """:func:`rand_below` on a Python state ``[int]`` (64-bit wrapping spelled out)."""
+    x = state[0]
+    x ^= (x << 13) & _MASK64
+    x ^= x >> 7
+    x ^= (x << 17) & _MASK64
+    state[0] = x
+    return (x >> 11) % n
+
+
+@jit(python=_rand_below_py)
 def rand_below(state: np.ndarray, n: int) -> int:
     """A pseudo-random integer in [0, n) from a xorshift64 ``state`` (advanced in place)."""
     x = state[0]
@@ -66,3 +177,23 @@ def rand_below(state: np.ndarray, n: int) -> int:
     x ^= x << np.uint64(17)
     state[0] = x
     return int((x >> np.uint64(11)) % np.uint64(n))
+
+
+def _ints_py(n: int, fill: int) -> list[int]:
+    return [fill] * n
+
+
+@jit(python=_ints_py)
+def ints(n: int, fill: int) -> np.ndarray:
+    """A buffer of ``n`` int64 set to ``fill`` (a list in the Python twins)."""
+    return np.full(n, fill, dtype=np.int64)
+
+
+def _flags_py(n: int) -> list[bool]:
+    return [False] * n
+
+
+@jit(python=_flags_py)
+def flags(n: int) -> np.ndarray:
+    """``n`` booleans, all False (a list in the Python twins)."""
+    return np.zeros(n, dtype=np.bool_)

@@ -11,9 +11,11 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from mission.ordering._jit import jit
+from mission.ordering._jit import flags, ints, jit
 
 
 @jit
@@ -23,9 +25,9 @@ def nearest_neighbour_tour(dist: np.ndarray, first: int, fa: int, fb: int) -> np
     With a fixed edge the tour starts at ``fb`` (``first`` is ignored) and ``fa`` is appended
     last, so the closing edge is (fa, fb).
     """
-    n = dist.shape[0]
-    used = np.zeros(n, dtype=np.bool_)
-    tour = np.empty(n, dtype=np.int64)
+    n = len(dist)
+    used = flags(n)
+    tour = ints(n, 0)
     if fa >= 0:
         first = fb
         used[fa] = True
@@ -35,10 +37,10 @@ def nearest_neighbour_tour(dist: np.ndarray, first: int, fa: int, fb: int) -> np
     m = n - 1 if fa >= 0 else n
     for p in range(1, m):
         best = -1
-        bd = np.inf
+        bd = math.inf
         for v in range(n):
-            if not used[v] and dist[cur, v] < bd:
-                bd = dist[cur, v]
+            if not used[v] and dist[cur][v] < bd:
+                bd = dist[cur][v]
                 best = v
         tour[p] = best
         used[best] = True
@@ -50,9 +52,9 @@ def nearest_neighbour_tour(dist: np.ndarray, first: int, fa: int, fb: int) -> np
 
 @jit
 def _neighbours_of(tour: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    n = tour.shape[0]
-    nxt = np.empty(n, dtype=np.int64)
-    prv = np.empty(n, dtype=np.int64)
+    n = len(tour)
+    nxt = ints(n, 0)
+    prv = ints(n, 0)
     for p in range(n):
         nxt[tour[p]] = tour[(p + 1) % n]
         prv[tour[p]] = tour[(p - 1) % n]
@@ -63,11 +65,11 @@ def _neighbours_of(tour: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def dpx(dist: np.ndarray, nbr: np.ndarray, tour_a: np.ndarray, tour_b: np.ndarray,
         first: int) -> np.ndarray:
     """Distance-preserving crossover of two closed tours (n,) -> child tour (n,) int64."""
-    n = tour_a.shape[0]
+    n = len(tour_a)
     an, ap = _neighbours_of(tour_a)
     bn, bp = _neighbours_of(tour_b)
     # fragments: runs of tour_a whose inner edges are in tour_b too
-    frag_of = np.full(n, -1, dtype=np.int64)
+    frag_of = ints(n, -1)
     start = 0
     for p in range(n):  # begin at a cut so no fragment wraps around position 0
         u = tour_a[p]
@@ -75,9 +77,9 @@ def dpx(dist: np.ndarray, nbr: np.ndarray, tour_a: np.ndarray, tour_b: np.ndarra
         if bn[u] != v and bp[u] != v:
             start = (p + 1) % n
             break
-    heads = np.empty(n, dtype=np.int64)
-    tails = np.empty(n, dtype=np.int64)
-    order = np.empty(n, dtype=np.int64)
+    heads = ints(n, 0)
+    tails = ints(n, 0)
+    order = ints(n, 0)
     nf = 0
     p = 0
     while p < n:
@@ -99,15 +101,15 @@ def dpx(dist: np.ndarray, nbr: np.ndarray, tour_a: np.ndarray, tour_b: np.ndarra
     if nf <= 1:
         return tour_a.copy()
     # positions of each fragment in ``order`` (fragments are contiguous there)
-    fstart = np.empty(nf, dtype=np.int64)
-    flen = np.zeros(nf, dtype=np.int64)
+    fstart = ints(nf, 0)
+    flen = ints(nf, 0)
     for r in range(n):
         f = frag_of[order[r]]
         if flen[f] == 0:
             fstart[f] = r
         flen[f] += 1
-    used = np.zeros(nf, dtype=np.bool_)
-    child = np.empty(n, dtype=np.int64)
+    used = flags(nf)
+    child = ints(n, 0)
     f = frag_of[first]
     fwd = heads[f] == first or tails[f] != first
     m = 0
@@ -126,8 +128,8 @@ def dpx(dist: np.ndarray, nbr: np.ndarray, tour_a: np.ndarray, tour_b: np.ndarra
         e = child[m - 1]
         # nearest free fragment end by a new edge: neighbour list first, then all fragments
         best = -1
-        for t in range(nbr.shape[1]):
-            c = nbr[e, t]
+        for t in range(len(nbr[0])):
+            c = nbr[e][t]
             g = frag_of[c]
             if used[g] or (heads[g] != c and tails[g] != c):
                 continue
@@ -136,7 +138,7 @@ def dpx(dist: np.ndarray, nbr: np.ndarray, tour_a: np.ndarray, tour_b: np.ndarra
             best = c
             break
         if best < 0:
-            bd = np.inf
+            bd = math.inf
             for strict in range(2):
                 for g in range(nf):
                     if used[g]:
@@ -144,8 +146,8 @@ def dpx(dist: np.ndarray, nbr: np.ndarray, tour_a: np.ndarray, tour_b: np.ndarra
                     for c in (heads[g], tails[g]):
                         if strict == 0 and (an[e] == c or ap[e] == c or bn[e] == c or bp[e] == c):
                             continue
-                        if dist[e, c] < bd:
-                            bd = dist[e, c]
+                        if dist[e][c] < bd:
+                            bd = dist[e][c]
                             best = c
                 if best >= 0:
                     break

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mission.ordering._jit import jit, rand_below
+from mission.ordering._jit import flags, ints, jit, rand_below
 
 _EPS = 1e-9
 
@@ -41,7 +41,7 @@ def neighbour_lists(dist: np.ndarray, k: int) -> np.ndarray:
     -------
     (n, k) int64 node indices.
     """
-    n = dist.shape[0]
+    n = len(dist)
     k = max(1, min(k, n - 1))
     d = dist.astype(np.float64, copy=True)
     np.fill_diagonal(d, np.inf)
@@ -54,10 +54,10 @@ def neighbour_lists(dist: np.ndarray, k: int) -> np.ndarray:
 @jit
 def tour_length(dist: np.ndarray, tour: np.ndarray) -> float:
     """Length of the closed tour ``tour (n,)``."""
-    n = tour.shape[0]
+    n = len(tour)
     total = 0.0
     for p in range(n):
-        total += dist[tour[p], tour[(p + 1) % n]]
+        total += dist[tour[p]][tour[(p + 1) % n]]
     return total
 
 
@@ -69,7 +69,7 @@ def _fixed(u: int, v: int, fa: int, fb: int) -> bool:
 @jit
 def _reverse(tour: np.ndarray, pos: np.ndarray, i: int, j: int) -> None:
     """Reverse the cyclic stretch of positions i..j (inclusive), or its shorter complement."""
-    n = tour.shape[0]
+    n = len(tour)
     length = (j - i) % n + 1
     if 2 * length > n:
         i, j = (j + 1) % n, (i - 1) % n
@@ -88,7 +88,7 @@ def _reverse(tour: np.ndarray, pos: np.ndarray, i: int, j: int) -> None:
 @jit
 def _push(queue: np.ndarray, inq: np.ndarray, head_tail: np.ndarray, v: int) -> None:
     if not inq[v]:
-        n = queue.shape[0]
+        n = len(queue)
         queue[head_tail[1] % n] = v
         head_tail[1] += 1
         inq[v] = True
@@ -98,22 +98,22 @@ def _push(queue: np.ndarray, inq: np.ndarray, head_tail: np.ndarray, v: int) -> 
 def _try_2opt(dist: np.ndarray, nbr: np.ndarray, tour: np.ndarray, pos: np.ndarray, a: int,
               fa: int, fb: int, touched: np.ndarray) -> float:
     """Apply the first improving 2-opt move at node ``a``; returns its (negative) delta or 0."""
-    n = tour.shape[0]
+    n = len(tour)
     pa = pos[a]
     for direction in range(2):
         b = tour[(pa + 1) % n] if direction == 0 else tour[(pa - 1) % n]
         if _fixed(a, b, fa, fb):
             continue
-        dab = dist[a, b]
-        for t in range(nbr.shape[1]):
-            c = nbr[a, t]
-            dac = dist[a, c]
+        dab = dist[a][b]
+        for t in range(len(nbr[0])):
+            c = nbr[a][t]
+            dac = dist[a][c]
             if dac >= dab - _EPS:
                 break
             d = tour[(pos[c] + 1) % n] if direction == 0 else tour[(pos[c] - 1) % n]
             if c == b or d == a or _fixed(c, d, fa, fb):
                 continue
-            delta = dac + dist[b, d] - dab - dist[c, d]
+            delta = dac + dist[b][d] - dab - dist[c][d]
             if delta < -_EPS:
                 if direction == 0:
                     _reverse(tour, pos, pos[b], pos[c])
@@ -130,8 +130,8 @@ def _try_2opt(dist: np.ndarray, nbr: np.ndarray, tour: np.ndarray, pos: np.ndarr
 @jit
 def _move_segment(tour: np.ndarray, pos: np.ndarray, i: int, k: int, pu: int, rev: bool) -> None:
     """Move the k nodes at positions i..i+k-1 between positions pu and pu+1 (reversed if rev)."""
-    n = tour.shape[0]
-    seg = np.empty(3, dtype=np.int64)
+    n = len(tour)
+    seg = ints(3, 0)
     for q in range(k):
         seg[q] = tour[(i + q) % n]
     if rev:
@@ -166,7 +166,7 @@ def _move_segment(tour: np.ndarray, pos: np.ndarray, i: int, k: int, pu: int, re
 def _try_oropt(dist: np.ndarray, nbr: np.ndarray, tour: np.ndarray, pos: np.ndarray, a: int,
                fa: int, fb: int, touched: np.ndarray) -> float:
     """Apply the first improving Or-opt move of a segment (1-3 nodes) ending at ``a``."""
-    n = tour.shape[0]
+    n = len(tour)
     pa = pos[a]
     for k in range(1, 4):
         if n < k + 3:
@@ -179,14 +179,14 @@ def _try_oropt(dist: np.ndarray, nbr: np.ndarray, tour: np.ndarray, pos: np.ndar
             nx = tour[(i + k) % n]
             if _fixed(p, s1, fa, fb) or _fixed(s2, nx, fa, fb):
                 continue
-            gain = dist[p, s1] + dist[s2, nx] - dist[p, nx]
+            gain = dist[p][s1] + dist[s2][nx] - dist[p][nx]
             if gain <= _EPS:
                 continue
             for end in range(2):
                 s = s1 if end == 0 else s2
-                for t in range(nbr.shape[1]):
-                    c = nbr[s, t]
-                    if dist[s, c] >= gain - _EPS:
+                for t in range(len(nbr[0])):
+                    c = nbr[s][t]
+                    if dist[s][c] >= gain - _EPS:
                         break
                     if (pos[c] - i) % n < k:
                         continue
@@ -205,9 +205,9 @@ def _try_oropt(dist: np.ndarray, nbr: np.ndarray, tour: np.ndarray, pos: np.ndar
                         # c adjacent to s: s1 next to u (forward) or next to v (reversed), etc.
                         rev = (end == 0) == (where == 1)
                         if rev:
-                            add = dist[u, s2] + dist[s1, v] - dist[u, v]
+                            add = dist[u][s2] + dist[s1][v] - dist[u][v]
                         else:
-                            add = dist[u, s1] + dist[s2, v] - dist[u, v]
+                            add = dist[u][s1] + dist[s2][v] - dist[u][v]
                         delta = add - gain
                         if delta < -_EPS:
                             _move_segment(tour, pos, i, k, pos[u], rev)
@@ -230,8 +230,8 @@ def local_search(dist: np.ndarray, nbr: np.ndarray, tour: np.ndarray, pos: np.nd
     ``queue (n,)``, ``inq (n,) bool`` and ``head_tail (2,)`` are the don't-look-bit queue; the
     caller fills it (``_push``). ``tour``/``pos`` are changed in place.
     """
-    n = tour.shape[0]
-    touched = np.empty(6, dtype=np.int64)
+    n = len(tour)
+    touched = ints(6, 0)
     total = 0.0
     while head_tail[0] < head_tail[1]:
         a = queue[head_tail[0] % n]
@@ -253,13 +253,13 @@ def local_search(dist: np.ndarray, nbr: np.ndarray, tour: np.ndarray, pos: np.nd
 @jit
 def optimise(dist: np.ndarray, nbr: np.ndarray, tour: np.ndarray, fa: int, fb: int) -> float:
     """Local search from every node of ``tour`` (in place); returns the tour length."""
-    n = tour.shape[0]
-    pos = np.empty(n, dtype=np.int64)
+    n = len(tour)
+    pos = ints(n, 0)
     for p in range(n):
         pos[tour[p]] = p
-    queue = np.empty(n, dtype=np.int64)
-    inq = np.zeros(n, dtype=np.bool_)
-    head_tail = np.zeros(2, dtype=np.int64)
+    queue = ints(n, 0)
+    inq = flags(n)
+    head_tail = ints(2, 0)
     for p in range(n):
         _push(queue, inq, head_tail, tour[p])
     if n >= 5:
@@ -271,7 +271,7 @@ def optimise(dist: np.ndarray, nbr: np.ndarray, tour: np.ndarray, fa: int, fb: i
 def _kick(tour: np.ndarray, pos: np.ndarray, dist: np.ndarray, fa: int, fb: int,
           seg_max: int, rng: np.ndarray, touched: np.ndarray) -> float:
     """Local double bridge: x A B y -> x B A y with |A|, |B| <= seg_max; returns the delta."""
-    n = tour.shape[0]
+    n = len(tour)
     lmax = min(seg_max, (n - 2) // 2)
     for _attempt in range(20):
         p0 = rand_below(rng, n)
@@ -285,9 +285,9 @@ def _kick(tour: np.ndarray, pos: np.ndarray, dist: np.ndarray, fa: int, fb: int,
         y = tour[(p0 + l1 + l2 + 1) % n]
         if _fixed(x, a0, fa, fb) or _fixed(a1, b0, fa, fb) or _fixed(b1, y, fa, fb):
             continue
-        delta = (dist[x, b0] + dist[b1, a0] + dist[a1, y]
-                 - dist[x, a0] - dist[a1, b0] - dist[b1, y])
-        buf = np.empty(l1 + l2, dtype=np.int64)
+        delta = (dist[x][b0] + dist[b1][a0] + dist[a1][y]
+                 - dist[x][a0] - dist[a1][b0] - dist[b1][y])
+        buf = ints(l1 + l2, 0)
         for q in range(l2):
             buf[q] = tour[(p0 + l1 + 1 + q) % n]
         for q in range(l1):
@@ -314,18 +314,18 @@ def iterated_local_search(dist: np.ndarray, nbr: np.ndarray, tour: np.ndarray, f
     A round's result is kept when it is not longer than the current tour, else undone. Returns
     the final tour length. Deterministic for a given ``rng`` state (advanced in place).
     """
-    n = tour.shape[0]
+    n = len(tour)
     if n < 8:
         return optimise(dist, nbr, tour, fa, fb)
-    pos = np.empty(n, dtype=np.int64)
+    pos = ints(n, 0)
     for p in range(n):
         pos[tour[p]] = p
     saved_tour = tour.copy()
     saved_pos = pos.copy()
-    queue = np.empty(n, dtype=np.int64)
-    inq = np.zeros(n, dtype=np.bool_)
-    head_tail = np.zeros(2, dtype=np.int64)
-    touched = np.empty(6, dtype=np.int64)
+    queue = ints(n, 0)
+    inq = flags(n)
+    head_tail = ints(2, 0)
+    touched = ints(6, 0)
     cur = tour_length(dist, tour)
     for _it in range(n_kicks):
         delta = _kick(tour, pos, dist, fa, fb, seg_max, rng, touched)

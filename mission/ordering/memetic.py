@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mission.core.errors import PlanningError
-from mission.ordering._jit import rand_below, rng_state, warn_if_slow
+from mission.ordering._jit import python_twins, rand_below, rng_state, use_compiled, warn_if_slow
 from mission.ordering.crossover import dpx, nearest_neighbour_tour
 from mission.ordering.local_search import iterated_local_search, neighbour_lists, optimise
 from mission.ordering.tour import ProgressLog, check_matrix
@@ -84,6 +84,16 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
     t0 = time.perf_counter()
     nbr = neighbour_lists(dist, cfg.neighbours)
     rng = rng_state(seed)
+    kernels = (rand_below, nearest_neighbour_tour, optimise, iterated_local_search, dpx)
+    probe = np.arange(n, dtype=np.int64)
+    if use_compiled(n, [(rand_below, (rng, n)), (nearest_neighbour_tour, (dist, 0, fix_a, fix_b)),
+                        (optimise, (dist, nbr, probe, fix_a, fix_b)),
+                        (iterated_local_search, (dist, nbr, probe, fix_a, fix_b, 1, 1, rng)),
+                        (dpx, (dist, nbr, probe, probe, 0))]):
+        rand, nn_tour, opt, ils, cross = kernels
+    else:  # the same kernels as plain Python, on lists (mission.ordering._jit)
+        rand, nn_tour, opt, ils, cross = python_twins(*kernels)
+        dist, nbr, rng = dist.tolist(), nbr.tolist(), [int(rng[0])]
     seg = int(cfg.kick_segment_max)
     pop_size = max(1, int(cfg.population))
     planned = n * (pop_size * cfg.init_kicks_per_node
@@ -102,9 +112,9 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
     pop: list[np.ndarray] = []
     lengths: list[float] = []
     for _ in range(pop_size):
-        tour = nearest_neighbour_tour(dist, rand_below(rng, n), fix_a, fix_b)
-        optimise(dist, nbr, tour, fix_a, fix_b)
-        length = iterated_local_search(dist, nbr, tour, fix_a, fix_b, k_init, seg, rng)
+        tour = nn_tour(dist, rand(rng, n), fix_a, fix_b)
+        opt(dist, nbr, tour, fix_a, fix_b)
+        length = ils(dist, nbr, tour, fix_a, fix_b, k_init, seg, rng)
         pop.append(tour)
         lengths.append(length)
         done += 1
@@ -114,17 +124,17 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
     for gen in range(int(cfg.generations)):
         if out_of_time() or len(pop) < 2:
             break
-        i = rand_below(rng, len(pop))
-        j = rand_below(rng, len(pop) - 1)
+        i = rand(rng, len(pop))
+        j = rand(rng, len(pop) - 1)
         j = j + 1 if j >= i else j
-        child = dpx(dist, nbr, pop[i], pop[j], rand_below(rng, n))
-        optimise(dist, nbr, child, fix_a, fix_b)
-        c_len = iterated_local_search(dist, nbr, child, fix_a, fix_b, k_child, seg, rng)
+        child = cross(dist, nbr, pop[i], pop[j], rand(rng, n))
+        opt(dist, nbr, child, fix_a, fix_b)
+        c_len = ils(dist, nbr, child, fix_a, fix_b, k_child, seg, rng)
         worst = int(np.argmax(lengths))
         if c_len < lengths[worst] and all(abs(c_len - x) > 1e-9 for x in lengths):
             pop[worst], lengths[worst] = child, c_len
         b = int(np.argmin(lengths))
-        lengths[b] = iterated_local_search(dist, nbr, pop[b], fix_a, fix_b, k_best, seg, rng)
+        lengths[b] = ils(dist, nbr, pop[b], fix_a, fix_b, k_best, seg, rng)
         done += 2
         ticker(done / total, min(lengths))
         log.debug("memetic gen %d: best %.6g worst %.6g", gen, min(lengths), max(lengths))
