@@ -123,7 +123,18 @@ class BSpline:
         return sp.csr_array(basis @ self.difference_matrix(order))
 
     def difference_matrix(self, order: int) -> sp.csr_array:
-        """Sparse (M - order, M) map from control points to the ``order``-th derivative's ones."""
+        """Sparse (M - order, M) map from control points to the ``order``-th derivative's ones.
+
+        Built once per order and kept (the spline is immutable): every evaluation uses it, and
+        building it cost as much as a 100-point evaluation. Do not modify the returned matrix.
+        """
+        cache = self.__dict__.setdefault("_difference_matrices", {})
+        d = cache.get(order)
+        if d is None:
+            d = cache[order] = self._build_difference_matrix(order)
+        return d
+
+    def _build_difference_matrix(self, order: int) -> sp.csr_array:
         p = self.degree
         t = self.knots
         m = self.n_control

@@ -193,13 +193,16 @@ class ArcLengthPath:
             kk, uu = k[todo], u[todo]
             span = uu - ut[kk]
             nodes = ut[kk][:, None] + span[:, None] * _GL_X[None, :]
-            sp = _norm(_pad3(f(nodes.ravel(), 1), 0.0)).reshape(nodes.shape)
+            # one curve evaluation for the quadrature nodes and the Newton points (pointwise,
+            # so the same numbers as two calls)
+            both = _norm(_pad3(f(np.concatenate([nodes.ravel(), uu]), 1), 0.0))
+            sp = both[:nodes.size].reshape(nodes.shape)
+            speed = both[nodes.size:]
             err = st[kk] + span * (sp @ _GL_W) - s[todo]
             done = np.abs(err) <= _S_TOL_M
             high = err > 0
             hi[todo] = np.where(high, uu, hi[todo])
             lo[todo] = np.where(high, lo[todo], uu)
-            speed = _norm(_pad3(f(uu, 1), 0.0))
             with np.errstate(divide="ignore", invalid="ignore"):
                 step = uu - err / speed
             inside = np.isfinite(step) & (step > lo[todo]) & (step < hi[todo])
