@@ -54,7 +54,9 @@ def profile_data_figure(d: ProfileData, scenario: Scenario) -> Figure:
     axes[-1].set_xlabel("time [s]")
     names = " | ".join(d.phase_names)
     fig.suptitle(f"{scenario.name}: {d.duration_s:.1f} s ({names})", fontsize=11)
-    fig.tight_layout()
+    # fixed margins (what tight_layout chose for these labels): tight_layout measured every
+    # tick label first, a third of the figure's drawing time
+    fig.subplots_adjust(left=0.075, right=0.985, bottom=0.06, top=0.95, hspace=0.12)
     return fig
 
 
