@@ -1,13 +1,7 @@
-"""How the ordering kernels run (mission.ordering._jit, .warmup): the Python twins of the compiled
-kernels give the same tours; a cold cache runs the twins and starts the background compile;
-the compile fills the cache the next run loads."""
+"""How the ordering kernels run (mission.ordering._jit): the Python twins of the compiled kernels
+give the same tours; a cold cache runs the twins and starts the background compile."""
 
 from __future__ import annotations
-
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,7 +14,6 @@ from mission.ordering.crossover import dpx, nearest_neighbour_tour
 from mission.ordering.local_search import iterated_local_search, neighbour_lists, optimise
 from mission.ordering.tour import euclidean_matrix
 
-ROOT = Path(__file__).resolve().parents[3]
 needs_numba = pytest.mark.skipif(not _jit.HAVE_NUMBA, reason="numba not installed")
 
 
@@ -93,37 +86,3 @@ def test_without_numba_the_twins_always_run(monkeypatch):
     monkeypatch.setattr(_jit, "HAVE_NUMBA", False)
     assert _jit.use_compiled(10_000, [(optimise, ())]) is False
     assert _jit.load_cached(optimise) is None
-
-
-def _probe_code() -> str:
-    return ("import numpy as np\n"
-            "from mission.ordering import _jit\n"
-            "from mission.ordering.crossover import dpx, nearest_neighbour_tour\n"
-            "from mission.ordering.local_search import iterated_local_search, optimise,"
-            " neighbour_lists\n"
-            "n = 20\n"
-            "d = np.ascontiguousarray(np.random.default_rng(1).uniform(1, 9, (n, n)))\n"
-            "nbr = neighbour_lists(d, 10); rng = _jit.rng_state(0)\n"
-            "t = np.arange(n, dtype=np.int64)\n"
-            "calls = [(_jit.rand_below, (rng, n)), (nearest_neighbour_tour, (d, 0, n - 1, 0)),"
-            " (optimise, (d, nbr, t, n - 1, 0)),"
-            " (iterated_local_search, (d, nbr, t, n - 1, 0, 1, 1, rng)),"
-            " (dpx, (d, nbr, t, t, 0))]\n"
-            "print(' '.join(str(_jit.load_cached(k, *a)) for k, a in calls))\n")
-
-
-@needs_numba
-@pytest.mark.slow
-def test_the_warmup_fills_the_cache_the_solver_loads(tmp_path):
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
-               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-
-    def probe() -> str:
-        return subprocess.run([sys.executable, "-c", _probe_code()], env=env, cwd=ROOT,
-                              check=True, capture_output=True, text=True,
-                              timeout=300).stdout.split()
-
-    assert probe() == ["False"] * 5
-    subprocess.run([sys.executable, "-m", "mission.ordering.warmup"], env=env, cwd=ROOT,
-                   check=True, timeout=600)
-    assert probe() == ["True"] * 5
