@@ -123,12 +123,14 @@ def load_cached(kernel: Any, *args: Any) -> bool | None:
         return None
 
 
-def use_compiled(n_nodes: int, calls: list[tuple[Any, tuple[Any, ...]]]) -> bool:
+def use_compiled(n_nodes: int, calls: list[tuple[Any, tuple[Any, ...]]],
+                 compile_ahead: Callable[[], object] | None = None) -> bool:
     """Whether a solve of ``n_nodes`` nodes runs compiled kernels (else their Python twins).
 
     ``calls``: each kernel the solve calls from Python with example arguments of the real types.
-    When the cache does not hold them and ``n_nodes <= PYTHON_MAX_NODES``, the twins run and a
-    background process compiles the kernels for the next run.
+    When the cache does not hold them and ``n_nodes <= PYTHON_MAX_NODES``, the twins run and
+    ``compile_ahead()`` is called (``mission.ordering.warmup.start_warmup``: a background
+    process compiles the kernels for the next run).
     """
     if not HAVE_NUMBA:
         return False
@@ -138,9 +140,8 @@ def use_compiled(n_nodes: int, calls: list[tuple[Any, tuple[Any, ...]]]) -> bool
     if n_nodes > PYTHON_MAX_NODES:
         log.info("compiling the ordering kernels (once; cached for the next runs)")
         return True
-    from mission.ordering.warmup import start_warmup
-
-    start_warmup()
+    if compile_ahead is not None:
+        compile_ahead()
     log.info("ordering kernels not compiled yet: plain Python this time, compiling in the "
              "background for the next runs")
     return False

@@ -18,7 +18,7 @@ needs_numba = pytest.mark.skipif(not _jit.HAVE_NUMBA, reason="numba not installe
 
 
 def _solve(monkeypatch, compiled: bool, dist: np.ndarray, **kw) -> list[int]:
-    monkeypatch.setattr(memetic, "use_compiled", lambda n, calls: compiled)
+    monkeypatch.setattr(memetic, "use_compiled", lambda n, calls, ahead: compiled)
     return memetic.solve_closed(dist, **kw).tolist()
 
 
@@ -70,16 +70,17 @@ def test_a_cold_cache_runs_the_twins_and_starts_the_compile(monkeypatch):
     monkeypatch.setattr(_jit, "HAVE_NUMBA", True)
     monkeypatch.setattr(_jit, "load_cached", lambda kernel, *args: False)
     started = []
-    import mission.ordering.warmup as warmup
 
-    monkeypatch.setattr(warmup, "start_warmup", lambda: started.append(1) or True)
-    assert _jit.use_compiled(22, [(optimise, ())]) is False and started == [1]
+    def ahead():
+        started.append(1)
+
+    assert _jit.use_compiled(22, [(optimise, ())], ahead) is False and started == [1]
     # past the size where compiling pays for itself on the first run: compile, no warm-up
-    assert _jit.use_compiled(_jit.PYTHON_MAX_NODES + 1, [(optimise, ())]) is True
+    assert _jit.use_compiled(_jit.PYTHON_MAX_NODES + 1, [(optimise, ())], ahead) is True
     assert started == [1]
     # a probe that cannot tell (numba internals changed) leaves it to numba
     monkeypatch.setattr(_jit, "load_cached", lambda kernel, *args: None)
-    assert _jit.use_compiled(22, [(optimise, ())]) is True
+    assert _jit.use_compiled(22, [(optimise, ())], ahead) is True
 
 
 def test_without_numba_the_twins_always_run(monkeypatch):
