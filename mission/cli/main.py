@@ -8,8 +8,9 @@ clean exit 130 too.
 
 Imports are lazy: a command's module imports what the command needs (``plan`` needs numpy,
 scipy and the planner; ``fly`` the MAVLink client), so ``build_parser(argv)`` imports only the
-module of the command named in ``argv``. ``mission --help``, no command or an unknown one
-import every command module, so the help lists them all and argparse's error names the choices.
+module of the command named in ``argv`` (``--version`` alone: none). ``mission --help``, no
+command or an unknown one import every command module, so the help lists them all and
+argparse's error names the choices.
 """
 
 from __future__ import annotations
@@ -37,6 +38,21 @@ def chosen_command(argv: list[str]) -> str | None:
     return None
 
 
+def _to_register(argv: list[str] | None) -> tuple[str, ...]:
+    """The commands whose modules ``build_parser(argv)`` imports."""
+    if argv is None:
+        return tuple(_COMMANDS)
+    chosen = chosen_command(argv)
+    if chosen is not None:
+        return (chosen,)
+    for word in argv:
+        if word in ("-h", "--help") or not word.startswith("-"):
+            break
+        if word == "--version":
+            return ()  # argparse prints the version and exits before it looks for a command
+    return tuple(_COMMANDS)
+
+
 def build_parser(argv: list[str] | None = None):  # -> argparse.ArgumentParser (lazy import)
     """The ``mission`` parser; with ``argv``, only the command it names is registered."""
     import argparse
@@ -50,9 +66,9 @@ def build_parser(argv: list[str] | None = None):  # -> argparse.ArgumentParser (
     parser.add_argument("--version", action="version", version=f"smoothcover {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    chosen = None if argv is None else chosen_command(argv)
+    chosen = _to_register(argv)
     for name, module in _COMMANDS.items():
-        if chosen is None or name == chosen:
+        if name in chosen:
             importlib.import_module(f"mission.cli.{module}").register(sub)
     return parser
 

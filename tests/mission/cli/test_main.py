@@ -45,6 +45,16 @@ def test_help_without_a_command_loads_and_lists_every_command(capsys):
                                                       for m in _COMMANDS.values()}
 
 
+def test_version_loads_no_command_module(capsys):
+    with pytest.raises(SystemExit):
+        from mission.cli.main import build_parser
+
+        build_parser(["--version"]).parse_args(["--version"])
+    assert capsys.readouterr().out.startswith("smoothcover ")
+    assert not {m for m in _modules_after_parser("--version") if m.startswith("mission.cli.cmd_")}
+    assert main(["-v", "--version"]) == 0
+
+
 def test_a_command_help_is_complete(capsys):
     assert main(["-v", "plan", "--help"]) == 0
     out = capsys.readouterr().out
