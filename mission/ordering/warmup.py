@@ -36,10 +36,24 @@ def lock_path() -> Path:
     return Path(tempfile.gettempdir()) / f"smoothcover-numba-warmup-{uid}-{key}.lock"
 
 
+def compiling() -> bool:
+    """Whether a warm-up holds this cache's lock now (then another would only exit at once)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        return False
+    try:
+        with open(lock_path(), "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    return False
+
+
 def start_warmup() -> bool:
     """Start the background compile (once per process); False if it could not be started."""
     global _started
-    if _started:
+    if _started or compiling():
         return False
     _started = True
     try:

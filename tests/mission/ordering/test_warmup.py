@@ -53,8 +53,13 @@ def test_a_second_compiler_of_the_same_cache_exits_at_once(tmp_path):
         fcntl.flock(f, fcntl.LOCK_EX)
         res = subprocess.run([sys.executable, "-m", "mission.ordering.warmup"], env=env,
                              cwd=ROOT, timeout=120)
+        probe = ("from mission.ordering.warmup import compiling, start_warmup; "
+                 "print(compiling(), start_warmup())")
+        out = subprocess.run([sys.executable, "-c", probe], env=env, cwd=ROOT, check=True,
+                             capture_output=True, text=True, timeout=120).stdout.split()
     assert res.returncode == 0
     assert not list(tmp_path.rglob("*.nbi"))  # it compiled nothing
+    assert out == ["True", "False"]  # and no process is started while one compiles
 
 
 def _probe_code() -> str:
