@@ -90,7 +90,10 @@ def measure(scenario: Path, repeat: int) -> Times:
         cmds = {"worker": [py, "-m", "mission.cli", *args],
                 "inline (ref)": [py, "-c", INLINE, str(scenario), out],
                 "no figures": [py, "-m", "mission.cli", *args, "--no-figures"]}
-        _run(cmds["worker"])  # warm the numba cache and the page cache
+        # compile the ordering kernels into the cache (as the background warm-up would) and
+        # warm the page cache
+        subprocess.run([py, "-m", "mission.ordering.warmup"], cwd=ROOT, check=True, timeout=600)
+        _run(cmds["worker"])
         for _ in range(repeat):
             for name, cmd in cmds.items():
                 times[name].append(_run(cmd))
@@ -110,6 +113,7 @@ def measure_order(repeat: int) -> Times:
         path.write_text(json.dumps(sc))
         args = ["order", str(path)]
         cmd = [py, "-m", "mission.cli", *args]
+        subprocess.run([py, "-m", "mission.ordering.warmup"], cwd=ROOT, check=True, timeout=600)
         _run(cmd)
         times: Times = {"warm": [_run(cmd) for _ in range(repeat)]}
         _fresh({"first run (empty numba cache)": cmd,
