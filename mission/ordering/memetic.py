@@ -28,7 +28,6 @@ from mission.ordering._jit import python_twins, rand_below, rng_state, use_compi
 from mission.ordering.crossover import dpx, nearest_neighbour_tour
 from mission.ordering.local_search import iterated_local_search, neighbour_lists, optimise
 from mission.ordering.tour import ProgressLog, check_matrix
-from mission.ordering.warmup import start_warmup
 
 log = logging.getLogger(__name__)
 
@@ -90,7 +89,7 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
     if use_compiled(n, [(rand_below, (rng, n)), (nearest_neighbour_tour, (dist, 0, fix_a, fix_b)),
                         (optimise, (dist, nbr, probe, fix_a, fix_b)),
                         (iterated_local_search, (dist, nbr, probe, fix_a, fix_b, 1, 1, rng)),
-                        (dpx, (dist, nbr, probe, probe, 0))], start_warmup):
+                        (dpx, (dist, nbr, probe, probe, 0))], _compile_ahead):
         rand, nn_tour, opt, ils, cross = kernels
     else:  # the same kernels as plain Python, on lists (mission.ordering._jit)
         rand, nn_tour, opt, ils, cross = python_twins(*kernels)
@@ -142,6 +141,13 @@ def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int
     best = pop[int(np.argmin(lengths))]
     log.debug("memetic: n=%d best %.6g in %.3f s", n, min(lengths), time.perf_counter() - t0)
     return _normalise(best, fix_a, fix_b)
+
+
+def _compile_ahead() -> None:
+    # imported here: ``python -m mission.ordering.warmup`` must not find itself imported already
+    from mission.ordering.warmup import start_warmup
+
+    start_warmup()
 
 
 def _exact(dist: np.ndarray, fix_a: int, fix_b: int) -> np.ndarray:
