@@ -28,9 +28,8 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
-from mission.cli.cmd_plan import StageLine
 from mission.cli.main import main as cli_main
-from mission.cli.terminal import LiveLine
+from mission.cli.terminal import LiveLine, StageLine
 from mission.core.frames import ned_to_enu
 from mission.fly import session
 from mission.fly.flighttypes import FlightUpdate
