@@ -60,6 +60,7 @@ from mission.timing.yaw import poi_yaw, travel_yaw
 log = logging.getLogger(__name__)
 
 YAW_MODES = ("travel", "poi")
+G_M_S2 = 9.80665                # standard gravity (the tilt budget's)
 METHODS = ("topp", "chain")   # the time parameterisations (TimingConfig.method)
 
 
@@ -84,8 +85,6 @@ class TimingConfig:
     max_refinements: int = 200      # rounds of knot insertion
     method: str = "topp"            # "topp": reachability pass + one jerk LP (mission.timing.topp);
     #                                 "chain": ruckig knot chain + norm repair (before 2026-12-20)
-    topp_smooth: float = 0.0        # "topp": LP penalty on the jerk's change (1e-4: fewer jerk
-    #                                 peaks, ~3x the LP time; see docs/timing.md)
     topp_trust_rounds: int = 0      # "topp": sequential-LP re-solves (b <= 1.21 b_prev)
     topp_jerk_smoothing_s: float = 0.03  # "topp": sigma of the Gaussian the time law is
     #                                 convolved with (rounds the jerk pulses; 0: off)
@@ -230,7 +229,8 @@ def speed_cap(path: ArcLengthPath, s_m: NDArray[np.float64], v_max: float,
               lim: VehicleLimits, cfg: TimingConfig, *, yaw_capped: bool
               ) -> NDArray[np.float64]:
     """The speed cap (N,) m/s at arc lengths ``s_m`` (N,): speed limit, lateral acceleration,
-    the curvature jerk terms and (travel yaw) the yaw rate ``kappa_xy v``."""
+    the curvature jerk terms, (travel yaw) the yaw rate ``kappa_xy v`` and the climb and
+    descent rates ``v dz/ds``."""
     _, d1, d2, d3 = path.derivatives(s_m, 3)
     kappa = np.linalg.norm(d2, axis=1)
     c3 = np.linalg.norm(d3, axis=1)
@@ -244,6 +244,8 @@ def speed_cap(path: ArcLengthPath, s_m: NDArray[np.float64], v_max: float,
         if yaw_capped:
             kxy = np.abs(_heading_curvature(d1, d2))
             caps.append(cfg.margin * lim.max_yaw_rate_rad_s / kxy)
+        caps.append(cfg.margin * lim.max_climb_rate_m_s / np.maximum(d1[:, 2], 0.0))
+        caps.append(cfg.margin * lim.max_descent_rate_m_s / np.maximum(-d1[:, 2], 0.0))
     return np.min(caps, axis=0)
 
 
@@ -267,7 +269,8 @@ def tracking_allowance_m_s2(lim: VehicleLimits, cfg: TimingConfig) -> float:
 
 
 def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: float = 0.05,
-                  norm: bool = True, tilt: tuple[float, float] = (math.inf, 0.0)) -> float:
+                  norm: bool = True, tilt: tuple[float, float] = (math.inf, 0.0),
+                  vz: tuple[float, float] = (math.inf, math.inf)) -> float:
     """Time-optimal traversal (s) from rest to rest with ``|v| <= v_max`` and ``|a| <= a_max``
     (jerk ignored), stopping at corners: a forward-backward pass over ``b = v^2``.
 
@@ -279,13 +282,17 @@ def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: fl
     step's lower speed, the cap at the grid points only), so the result stays a lower bound.
     ``tilt = (A m/s^2, k 1/s)``: also the tilt circle of a level path, ``(kappa v^2)^2 + (dv/dt
     + k v)^2 <= A^2`` (speeding up at the step's lower speed; braking with the drag's help at
-    ``v_max``, both optimistic).
+    ``v_max``, both optimistic). ``vz = (climb, descent)`` m/s: the vertical speed of a path
+    whose height changes, ``v dz/ds``, within them (at the grid points).
     """
     n = max(3, int(np.ceil(path.length_m / grid_m)) + 1)
     s = np.linspace(0.0, path.length_m, n)
-    kappa = path.curvature(s)
+    _, d1, d2 = path.derivatives(s, 2)
+    kappa = np.linalg.norm(d2, axis=1)
     with np.errstate(divide="ignore"):
-        cap2 = np.minimum(v_max**2, min(a_max, tilt[0]) / kappa)
+        cap2 = np.minimum.reduce([np.full(n, v_max**2), min(a_max, tilt[0]) / kappa,
+                                  (vz[0] / np.maximum(d1[:, 2], 0.0)) ** 2,
+                                  (vz[1] / np.maximum(-d1[:, 2], 0.0)) ** 2])
     cap2[[0, -1]] = 0.0
     for c in path.corner_s_m:
         cap2[int(np.argmin(np.abs(s - c)))] = 0.0
@@ -359,7 +366,10 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
         chain = _KnotChain(s, cap, a_t, j_t, v_max, cfg.creep_m_s)
         prof, n_seg = chain.solve(_initial_knots(s, cap, path.corner_s_m), cfg.max_refinements)
         yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
-        bad_s, bad_v = _norm_violations(path, prof, a_max, j_max, yaw_max, (tilt_a, drag))
+        bad_s, bad_v, _ = _norm_violations(
+            path, prof, a_max, j_max, yaw_max,
+            (cfg.margin * lim.tilt_accel_m_s2() / G_M_S2, tracking_allowance_m_s2(lim, cfg), drag),
+            (cfg.margin * lim.max_climb_rate_m_s, cfg.margin * lim.max_descent_rate_m_s))
         if len(bad_s) == 0:
             break
         log.debug("timing: repair round %d: %d samples over the a/j limits near s = %s", round_,
@@ -374,7 +384,8 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
             lo, hi = np.searchsorted(s, [sb - half, sb + half])
             cap[lo:hi] = np.minimum(cap[lo:hi], max(cfg.repair_factor * vb, 2 * cfg.creep_m_s))
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
-                       tilt=_level_tilt(path, lim, cfg))
+                       tilt=_level_tilt(path, lim, cfg),
+                       vz=(lim.max_climb_rate_m_s, lim.max_descent_rate_m_s))
     return LegTiming(name, path, prof, lb, n_seg)
 
 
@@ -392,7 +403,10 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                             f"{tracking_allowance_m_s2(lim, cfg):.2f} m/s^2 at max_jerk_m_s3 = "
                             f"{lim.max_jerk_m_s3:g} (raise the tilt or lower the jerk)")
     tl = ToppLimits(v_max=v_max, a_max=a_max, j_max=j_max, tilt_a=tilt_a, drag=drag,
-                    smooth=cfg.topp_smooth, trust_rounds=cfg.topp_trust_rounds)
+                    tilt_tan=cfg.margin * lim.tilt_accel_m_s2() / G_M_S2,
+                    climb_m_s=cfg.margin * lim.max_climb_rate_m_s,
+                    descent_m_s=cfg.margin * lim.max_descent_rate_m_s,
+                    trust_rounds=cfg.topp_trust_rounds)
     stops = stop_points(path, tl, cfg.grid_m, cfg.stop_speed_m_s)
     grid_m = topp_grid_m(path.length_m, v_max, j_max, cfg.grid_m)
     parts = []
@@ -403,8 +417,9 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
         cap = np.full(len(sg), v_max)
         if yaw_capped:
             _, d1, d2 = path.derivatives(sg, 2)
+            # (at the nodes: tl.rate_share of the limit leaves room for the time law between)
             with np.errstate(divide="ignore"):
-                cap = np.minimum(cap, cfg.margin * lim.max_yaw_rate_rad_s
+                cap = np.minimum(cap, tl.rate_share * cfg.margin * lim.max_yaw_rate_rad_s
                                  / np.abs(_heading_curvature(d1, d2)))
         cap[[0, -1]] = 0.0
         part = topp_profile(path, cap, sg, tl, stop_speed_m_s=cfg.stop_speed_m_s)
@@ -412,12 +427,19 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                      if cfg.topp_jerk_smoothing_s > 0.0 else part)
     prof = ChainProfile(tuple(parts))
     yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
-    bad_s, _ = _norm_violations(path, prof, a_max, j_max, yaw_max, (tilt_a, drag))
-    if len(bad_s):
-        log.warning("timing (topp): %d samples over the limits near s = %s", len(bad_s),
-                    np.unique(np.round(bad_s))[:10])
+    over = _norm_violations(path, prof, a_max, j_max, yaw_max,
+                            (tl.tilt_tan, tracking_allowance_m_s2(lim, cfg), drag),
+                            (tl.climb_m_s, tl.descent_m_s))
+    if len(over[0]):
+        # the profile is built to the limits, so this is a defect of the construction, never a
+        # plan to write: refuse, naming what and where
+        raise PlanningError(f"timing: the speed profile exceeds the vehicle limits at "
+                            f"{len(over[0])} samples near s = "
+                            f"{', '.join(f'{x:.2f}' for x in np.unique(np.round(over[0], 2))[:5])}"
+                            f" m of {path.length_m:.1f} m ({over[2]}); not planned")
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
-                       tilt=_level_tilt(path, lim, cfg))
+                       tilt=_level_tilt(path, lim, cfg),
+                       vz=(lim.max_climb_rate_m_s, lim.max_descent_rate_m_s))
     return LegTiming(name, path, prof, lb, len(parts))  # type: ignore[arg-type]
 
 
@@ -442,28 +464,40 @@ def _level_tilt(path: ArcLengthPath, lim: VehicleLimits, cfg: TimingConfig
 
 
 def _norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: float,
-                     yaw_rate_max: float, tilt: tuple[float, float] = (np.inf, 0.0), *,
-                     dt_s: float = 0.005
-                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Arc lengths (K,) m where |a|, |j|, the travel yaw rate or the horizontal specific force
-    ``|a_h + k v_h|`` (``tilt = (A m/s^2, k 1/s)``) exceeds its limit, and speeds (K,) m/s that
-    would bring each back within it (the speed flown there, scaled down)."""
+                     yaw_rate_max: float, tilt: tuple[float, float, float] = (np.inf, 0.0, 0.0),
+                     vz: tuple[float, float] = (np.inf, np.inf), *, dt_s: float = 0.005
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
+    """Arc lengths (K,) m where |a|, |j|, the travel yaw rate, the tilt or the climb / descent
+    rate (``vz`` m/s) exceeds its limit, speeds (K,) m/s that would bring each back within it
+    (the speed flown there, scaled down), and the worst excess in words. The tilt, ``tilt =
+    (tan(max_tilt), D m/s^2, k 1/s)``: the horizontal specific force ``F_h = a_h + k v_h``
+    within ``tan(max_tilt) (g + a_z) - D`` (level: ``|F_h| <= g tan(max_tilt) - D``)."""
     t = np.linspace(0.0, prof.duration_s, max(3, int(np.ceil(prof.duration_s / dt_s)) + 1))
     sv, sd, sdd, sddd = prof.evaluate(t)
     _, q1, q2, q3 = path.derivatives(sv, 3)
     acc = q2 * (sd**2)[:, None] + q1 * sdd[:, None]
     jerk = q3 * (sd**3)[:, None] + q2 * (3 * sd * sdd)[:, None] + q1 * sddd[:, None]
-    r_a = np.linalg.norm(acc, axis=1) / a_max
-    r_j = np.linalg.norm(jerk, axis=1) / j_max
-    r_y = np.abs(_heading_curvature(q1, q2) * sd) / yaw_rate_max
-    force_h = acc[:, :2] + tilt[1] * q1[:, :2] * sd[:, None]
-    r_t = np.linalg.norm(force_h, axis=1) / tilt[0]
-    bad = (r_a > 1 + 1e-6) | (r_j > 1 + 1e-6) | (r_y > 1 + 1e-6) | (r_t > 1 + 1e-6)
+    ratios = {"|a|": np.linalg.norm(acc, axis=1) / a_max,
+              "|j|": np.linalg.norm(jerk, axis=1) / j_max,
+              "yaw rate": np.abs(_heading_curvature(q1, q2) * sd) / yaw_rate_max}
+    tan, allowance, drag = tilt
+    f_h = np.linalg.norm(acc[:, :2] + drag * q1[:, :2] * sd[:, None], axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f_z = np.minimum(acc[:, 2], acc[:, 2] + drag * q1[:, 2] * sd)
+        ratios["tilt"] = np.where(f_h > 0.0, (f_h + allowance) / (tan * (G_M_S2 + f_z)), 0.0)
+        ratios["climb rate"] = q1[:, 2] * sd / vz[0]
+        ratios["descent rate"] = -q1[:, 2] * sd / vz[1]
+    worst = max(ratios, key=lambda k: float(np.max(ratios[k])))
+    bad = np.zeros(len(sv), dtype=bool)
+    for r in ratios.values():
+        bad |= r > 1 + 1e-6
     # Speed factor that would fix each: a ~ v^2, j ~ v^3, yaw rate ~ v (at fixed dv/dt).
-    fix = np.minimum.reduce([np.ones(len(sv)), 1.0 / np.sqrt(np.maximum(r_a, 1e-12)),
-                             1.0 / np.cbrt(np.maximum(r_j, 1e-12)), 1.0 / np.maximum(r_y, 1e-12),
-                             1.0 / np.sqrt(np.maximum(r_t, 1e-12))])
-    return sv[bad], sd[bad] * fix[bad]
+    pw = {"|a|": 0.5, "|j|": 1.0 / 3.0, "yaw rate": 1.0, "tilt": 0.5, "climb rate": 1.0,
+          "descent rate": 1.0}
+    fix = np.minimum.reduce([np.ones(len(sv))] + [np.maximum(r, 1e-12) ** -pw[k]
+                                                  for k, r in ratios.items()])
+    what = f"{worst} {float(np.max(ratios[worst])):.3f} x its limit"
+    return sv[bad], sd[bad] * fix[bad], what
 
 
 def _stops(cap: NDArray[np.float64], stop_m_s: float) -> NDArray[np.float64]:

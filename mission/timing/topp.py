@@ -61,12 +61,16 @@ class ToppLimits:
     v_max: float
     a_max: float
     j_max: float
-    tilt_a: float          # horizontal specific-force budget A = g tan(max_tilt)
+    tilt_a: float          # horizontal specific-force budget A = g tan(max_tilt) - D, level
     drag: float            # k, 1/s
+    tilt_tan: float = 0.0  # tan(max_tilt) (margined): a climbing path's budget is less
+    climb_m_s: float = math.inf     # the climb rate, v dz/ds <= this
+    descent_m_s: float = math.inf   # the descent rate, -v dz/ds <= this
     accel_share: float = 0.98   # the LP keeps the acceleration norm below this share
     jerk_share: float = 0.95    # and the jerk norm below this share (discretisation room)
+    rate_share: float = 0.98    # and the climb and descent rates below this share (the time
+    #                             law's b between nodes mixes its neighbours' caps)
     yaw_rate_max: float = math.inf   # travel-exact yaw: kappa_xy v <= this
-    smooth: float = 0.0         # LP penalty on the jerk's change per cell (0: none)
     trust_rounds: int = 0       # re-solves with b <= (1 + trust)^2 b_prev (sequential LP)
     trust: float = 0.1
 
@@ -221,43 +225,50 @@ def _quintic(x: NDArray[np.float64], h: NDArray[np.float64], p0: NDArray[np.floa
 
 
 def reachable_b(cap2: NDArray[np.float64], ds: float, kappa: NDArray[np.float64],
-                lim: ToppLimits) -> NDArray[np.float64]:
+                tilt_a: NDArray[np.float64], lim: ToppLimits) -> NDArray[np.float64]:
     """Greatest ``b = v^2`` (N,) under ``cap2`` (N,) with the tangential acceleration the
-    friction circle and the tilt circle leave at each grid point (forward-backward pass)."""
+    friction circle and the tilt circle (budget ``tilt_a`` (N,) m/s^2) leave at each grid point
+    (forward-backward pass)."""
     b = cap2.copy()
-    a2, t2, k = (lim.accel_share * lim.a_max) ** 2, (lim.accel_share * lim.tilt_a) ** 2, lim.drag
-    n = len(b)
+    a2, k = (lim.accel_share * lim.a_max) ** 2, lim.drag
+    t2 = ((lim.accel_share * tilt_a) ** 2).tolist()
+    kap = kappa.tolist()
+    bl = b.tolist()
+    n = len(bl)
     for i in range(n - 1):   # speeding up: the drag adds to the tilt
-        lat = kappa[i] * b[i]
+        lat = kap[i] * bl[i]
         room = min(math.sqrt(max(a2 - lat * lat, 0.0)),
-                   math.sqrt(max(t2 - lat * lat, 0.0)) - k * math.sqrt(b[i]))
-        b[i + 1] = min(b[i + 1], b[i] + 2.0 * ds * max(room, 0.0))
+                   math.sqrt(max(t2[i] - lat * lat, 0.0)) - k * math.sqrt(bl[i]))
+        bl[i + 1] = min(bl[i + 1], bl[i] + 2.0 * ds * max(room, 0.0))
     for i in range(n - 1, 0, -1):   # braking: the drag helps (at the step's lower speed)
-        lat = kappa[i] * b[i]
+        lat = kap[i] * bl[i]
         room = min(math.sqrt(max(a2 - lat * lat, 0.0)),
-                   math.sqrt(max(t2 - lat * lat, 0.0)) + k * math.sqrt(b[i]))
-        b[i - 1] = min(b[i - 1], b[i] + 2.0 * ds * room)
-    return b
+                   math.sqrt(max(t2[i] - lat * lat, 0.0)) + k * math.sqrt(bl[i]))
+        bl[i - 1] = min(bl[i - 1], bl[i] + 2.0 * ds * room)
+    return np.array(bl)
 
 
-def _chord(limit: float, x_ref: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
-    """The chord of ``sqrt(limit^2 - x^2)`` on ``[0, x_ref]``: ``limit - slope x`` (below the
-    circle there, so conservative); returns ``(limit, slope)`` per node."""
+def _chord(limit: NDArray[np.float64], x_ref: NDArray[np.float64]
+           ) -> tuple[NDArray[np.float64], ...]:
+    """The chord of ``sqrt(limit^2 - x^2)`` on ``[0, x_ref]`` per node (N,): ``limit - slope x``
+    (below the circle there, so conservative); returns ``(limit, slope)``."""
     x_ref = np.minimum(x_ref, limit)
     end = np.sqrt(np.maximum(limit**2 - x_ref**2, 0.0))
     slope = np.where(x_ref > 1e-12, (limit - end) / np.maximum(x_ref, 1e-12), 0.0)
-    return np.full(len(x_ref), limit), slope
+    return limit, slope
 
 
-def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, kappa: NDArray[np.float64],
-                   c3: NDArray[np.float64], lim: ToppLimits) -> NDArray[np.float64]:
+def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
+                   tilt_a: NDArray[np.float64], lim: ToppLimits) -> NDArray[np.float64]:
     """The LP of step 2: ``b`` (N,) below ``b_ref`` within the linearised acceleration, tilt
-    and jerk norms at every interior node, maximising the time-weighted sum of ``b``."""
+    (``tilt_a`` (N,) m/s^2, the budget at each node) and jerk norms at every interior node,
+    maximising the time-weighted sum of ``b``."""
     n = len(b_ref)
     r = np.sqrt(b_ref)
     i = np.arange(1, n - 1)
-    a_lim, a_slope = _chord(lim.accel_share * lim.a_max, kappa * b_ref)
-    t_lim, t_slope = _chord(lim.accel_share * lim.tilt_a, kappa * b_ref)
+    kappa = geom.kappa_hi
+    a_lim, a_slope = _chord(np.full(n, lim.accel_share * lim.a_max), kappa * b_ref)
+    t_lim, t_slope = _chord(lim.accel_share * tilt_a, kappa * b_ref)
     j_lim = lim.jerk_share * lim.j_max
     rows, cols, vals, rhs = [], [], [], []
     nrow = 0
@@ -265,98 +276,196 @@ def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, kappa: NDArray[np.floa
     def add(coef: list[tuple[NDArray[np.int64], NDArray[np.float64]]],
             bound: NDArray[np.float64]) -> None:
         nonlocal nrow
-        ridx = nrow + np.arange(len(i))
+        m = len(bound)
+        ridx = nrow + np.arange(m)
         for c, v in coef:
             rows.append(ridx)
             cols.append(c)
-            vals.append(v)
+            vals.append(np.broadcast_to(v, (m,)))
         rhs.append(bound)
-        nrow += len(i)
+        nrow += m
 
-    # y = b'/2 = (b[i+1] - b[i-1]) / (4 ds); x = kappa b[i]
-    cy = 1.0 / (4.0 * ds)
-    for sign in (1.0, -1.0):
-        # |y| <= a_lim - a_slope kappa b  ->  sign*y + a_slope kappa b <= a_lim
-        add([(i + 1, np.full(len(i), sign * cy)), (i - 1, np.full(len(i), -sign * cy)),
-             (i, a_slope[i] * kappa[i])], a_lim[i])
-    # tilt, speeding up: y + k sqrt(b) <= t_lim - t_slope x, with sqrt(b) below
-    # its tangent at b_ref, r/2 + b/(2r) (concave: exact at b_ref, tighter than r below it)
-    rs = np.maximum(r[i], 1e-6)
-    add([(i + 1, np.full(len(i), cy)), (i - 1, np.full(len(i), -cy)),
-         (i, t_slope[i] * kappa[i] + lim.drag / (2.0 * rs))], t_lim[i] - lim.drag * rs / 2.0)
-    # braking: -y - k sqrt(b) <= t_lim - t_slope x, the drag's help counted with sqrt(b) >=
-    # b / r (b <= b_ref = r^2)
-    add([(i + 1, np.full(len(i), -cy)), (i - 1, np.full(len(i), cy)),
-         (i, t_slope[i] * kappa[i] - lim.drag / rs)], t_lim[i])
-    # jerk: r (c3 b + 3 kappa |b'|/2 + |b''|/2) <= j_lim, b' central, b'' second difference
-    cp = 3.0 * kappa[i] / (4.0 * ds)
+    # the acceleration and tilt rows per cell c = (m, m + 1), with its forward difference
+    # y = b'/2 = (b[m+1] - b[m]) / (2 ds) and x = kappa b at each end e of the cell: the time
+    # law's b'/2 anywhere is a convex combination of the forward differences of three cells
+    # (central differences at the nodes let the forward ones zigzag from cell to cell: the
+    # spline's acceleration then broke the tilt budget between nodes)
+    m = np.arange(n - 1)
+    cy = 1.0 / (2.0 * ds)
+    rs = np.maximum(r, 1e-6)
+    for e in (m, m + 1):
+        for sign in (1.0, -1.0):
+            # |y| <= a_lim - a_slope kappa b  ->  sign*y + a_slope kappa b <= a_lim
+            add([(m + 1, sign * cy), (m, -sign * cy), (e, a_slope[e] * kappa[e])], a_lim[e])
+        # tilt, speeding up: y + k sqrt(b) <= t_lim - t_slope x, with sqrt(b) below its
+        # tangent at b_ref, r/2 + b/(2r) (concave: exact at b_ref, tighter than r below it)
+        add([(m + 1, cy), (m, -cy), (e, t_slope[e] * kappa[e] + lim.drag / (2.0 * rs[e]))],
+            t_lim[e] - lim.drag * rs[e] / 2.0)
+        # braking: -y - k sqrt(b) <= t_lim - t_slope x, the drag's help counted with
+        # sqrt(b) >= b / r (b <= b_ref = r^2)
+        add([(m + 1, -cy), (m, cy), (e, t_slope[e] * kappa[e] - lim.drag / rs[e])], t_lim[e])
+    # jerk in the Frenet frame (t, n, w) of the path: with q''' = alpha t + beta n + gamma w
+    # (alpha = -kappa^2 on an arc-length path),
+    #   j = sqrt(b) [t (b''/2 + alpha b) + n (beta b + 3 kappa b'/2) + w gamma b]:
+    # the t and n components with their signs (braking into a curve, 3 kappa b'/2 < 0, cancels
+    # the curvature's own beta b > 0), the w component at its largest (gamma b_ref), sqrt(b) by
+    # r, and |(j_t, j_n)| <= sqrt(j^2 - j_w^2) by the inscribed octagon (8 rows, exact on the
+    # axes). Each coefficient is taken at the end of its range over the node's cells that
+    # makes the row tightest (a row is linear in it); b' central, b'' the second difference.
+    j_tn = np.sqrt(np.maximum(j_lim**2 - (geom.gamma_hi[i] * b_ref[i] * r[i]) ** 2, 0.0))
+    rhs_j = j_tn * math.cos(math.pi / 8.0)   # (N - 2,): per interior node i
     cs = 1.0 / (2.0 * ds * ds)
-    for s1 in (1.0, -1.0):
-        for s2 in (1.0, -1.0):
-            add([(i + 1, r[i] * (s1 * cp + s2 * cs)), (i - 1, r[i] * (-s1 * cp + s2 * cs)),
-                 (i, r[i] * (c3[i] - 2.0 * s2 * cs))], np.full(len(i), j_lim))
+    cp = 3.0 / (4.0 * ds)
+    # Where the curvature's range over the cells is narrow, one row at its middle with the
+    # rest, r 3/2 (dkappa/2) |b'| <= r 3/2 dkappa a, taken off the bound (|b'/2| <= a); two
+    # rows (its ends) elsewhere: a third fewer rows at the same guarantee.
+    k_mid = 0.5 * (geom.kappa_lo[i] + geom.kappa_hi[i])
+    k_slack = 1.5 * (geom.kappa_hi[i] - geom.kappa_lo[i]) * lim.a_max * r[i]
+    one = k_slack <= 0.02 * rhs_j
+    ii, jj = i[one], i[~one]
+    variants = [(ii, k_mid[one], k_slack[one]), (jj, geom.kappa_lo[jj], 0.0),
+                (jj, geom.kappa_hi[jj], 0.0)]
+    for phi in (math.pi / 8.0, 3.0 * math.pi / 8.0):
+        ct, cn = math.cos(phi), math.sin(phi)
+        for st in (1.0, -1.0):
+            for sn in (1.0, -1.0):
+                for idx, kap, slack in variants:
+                    if len(idx) == 0:
+                        continue
+                    alpha = geom.alpha_hi[idx] if st > 0 else geom.alpha_lo[idx]
+                    beta = geom.beta_hi[idx] if sn > 0 else geom.beta_lo[idx]
+                    # r [st ct (b''/2 + alpha b) + sn cn (beta b + 3 kappa b'/2)] <= rhs_j
+                    ri = r[idx]
+                    add([(idx + 1, ri * (st * ct * cs + sn * cn * cp * kap)),
+                         (idx - 1, ri * (st * ct * cs - sn * cn * cp * kap)),
+                         (idx, ri * (st * ct * (alpha - 2.0 * cs) + sn * cn * beta))],
+                        rhs_j[idx - 1] - cn * slack)
     a_ub = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                          shape=(nrow, n))
     b_ub = np.concatenate(rhs)
     w = ds / np.maximum(b_ref, 1e-2) ** 1.5
     cost = -w / w.max()
     bounds = np.column_stack([np.zeros(n), b_ref])
-    if lim.smooth > 0.0 and n >= 5:
-        # u_m >= |change of the jerk term r b''/2 over a cell| (m/s^3), penalised: an LP
-        # vertex otherwise lets the jerk chatter between its bounds at the grid scale
-        m = np.arange(n - 3)
-        rm = np.maximum(r[m + 1], r[m + 2])
-        c = rm / (2.0 * ds * ds)
-        d3 = sp.csr_matrix((np.concatenate([-c, 3 * c, -3 * c, c]),
-                            (np.tile(m, 4), np.concatenate([m, m + 1, m + 2, m + 3]))),
-                           shape=(len(m), n))
-        eye = sp.identity(len(m), format="csr")
-        a_ub = sp.vstack([sp.hstack([a_ub, sp.csr_matrix((nrow, len(m)))]),
-                          sp.hstack([d3, -eye]), sp.hstack([-d3, -eye])], format="csr")
-        b_ub = np.concatenate([b_ub, np.zeros(2 * len(m))])
-        cost = np.concatenate([cost, np.full(len(m), lim.smooth)])
-        bounds = np.vstack([bounds, np.column_stack([np.zeros(len(m)),
-                                                     np.full(len(m), np.inf)])])
     res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
     if res.status != 0:
         raise PlanningError(f"timing: the speed-profile LP failed ({res.message})")
     return np.clip(res.x[:n], 0.0, b_ref)
 
 
-def _cell_max_curvature(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
-                        end_m: float = 0.5, sharp_1_m: float = 2.0
-                        ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Per node (N,): the largest ``|q''|`` and ``|q'''|`` over the node and its two grid
-    cells (``sub`` samples a cell), so that a curvature spike between two nodes is seen.
-    Samples within ``end_m`` of the path's ends are left out (the spline starts and ends at
-    rest, where the arc-length derivatives are ill-conditioned)."""
-    _, _, d2, d3 = path.derivatives(s, 3)
-    kappa, c3 = np.linalg.norm(d2, axis=1), np.linalg.norm(d3, axis=1)
+@dataclass(frozen=True)
+class PathGeometry:
+    """What the profile needs of the path at each grid node (N,), each the range over the node
+    and its two grid cells (so that a spike between two nodes is seen): the curvature
+    ``kappa_lo .. kappa_hi`` (1/m), ``|q'''|`` at most ``c3`` (1/m^2) and its components in the
+    Frenet frame (``q''' = alpha t + beta n + gamma w``: ``alpha_lo .. alpha_hi``,
+    ``beta_lo .. beta_hi``, ``|gamma| <= gamma_hi``), the climb slope ``dz/ds`` up to
+    ``slope_up`` and down to ``-slope_down`` (>= 0), and ``|d2z/ds2| <= kz`` (1/m)."""
+
+    kappa_lo: NDArray[np.float64]
+    kappa_hi: NDArray[np.float64]
+    c3: NDArray[np.float64]
+    alpha_lo: NDArray[np.float64]
+    alpha_hi: NDArray[np.float64]
+    beta_lo: NDArray[np.float64]
+    beta_hi: NDArray[np.float64]
+    gamma_hi: NDArray[np.float64]
+    slope_up: NDArray[np.float64]
+    slope_down: NDArray[np.float64]
+    kz: NDArray[np.float64]
+
+    @property
+    def level(self) -> bool:
+        """True if the path keeps its height (to 1e-9 in slope and curvature)."""
+        return bool(np.all(self.slope_up < 1e-9) and np.all(self.slope_down < 1e-9)
+                    and np.all(self.kz < 1e-9))
+
+
+def _frenet_terms(d1: NDArray[np.float64], d2: NDArray[np.float64], d3: NDArray[np.float64]
+                  ) -> tuple[NDArray[np.float64], ...]:
+    """Per sample (M,): kappa, |q'''|, alpha, beta (lo, hi), gamma, dz/ds, |d2z/ds2|."""
+    kappa = np.linalg.norm(d2, axis=1)
+    alpha = np.einsum("ij,ij->i", d3, d1)
+    ok = kappa > 1e-9
+    n = d2 / np.where(ok, kappa, 1.0)[:, None]
+    beta = np.where(ok, np.einsum("ij,ij->i", d3, n), 0.0)
+    perp = d3 - alpha[:, None] * d1 - beta[:, None] * n
+    rest = np.linalg.norm(perp, axis=1)
+    # no normal where the path is straight: the n component is then of either sign
+    beta_lo = np.where(ok, beta, -rest)
+    beta_hi = np.where(ok, beta, rest)
+    gamma = np.where(ok, rest, 0.0)
+    return (kappa, np.linalg.norm(d3, axis=1), alpha, beta_lo, beta_hi, gamma, d1[:, 2],
+            np.abs(d2[:, 2]))
+
+
+def path_geometry(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
+                  end_m: float = 0.5, sharp_1_m: float = 2.0) -> PathGeometry:
+    """``PathGeometry`` at the uniform grid ``s`` (N,) m: each quantity at the nodes and at
+    ``sub`` samples a cell (1 mm in a cell where the curvature exceeds ``sharp_1_m``: a
+    near-cusp of the spline is a spike far narrower than a cell). Cell samples within ``end_m``
+    of the path's ends are left out (the spline starts and ends at rest, where the arc-length
+    derivatives are ill-conditioned)."""
+    _, d1, d2, d3 = path.derivatives(s, 3)
+    node = _frenet_terms(d1, d2, d3)
     x = np.linspace(0.0, 1.0, sub + 1)[1:-1]
     pts = s[:-1, None] + np.diff(s)[:, None] * x[None, :]
-    _, _, e2, e3 = path.derivatives(pts.ravel(), 3)
-    inside = ((pts > end_m) & (pts < path.length_m - end_m)).ravel()
-    k_c = np.where(inside, np.linalg.norm(e2, axis=1), 0.0).reshape(pts.shape).max(axis=1)
-    c_c = np.where(inside, np.linalg.norm(e3, axis=1), 0.0).reshape(pts.shape).max(axis=1)
-    # tight cells (kappa > sharp_1_m anywhere seen): 1 mm samples, spikes are that narrow
-    tight = np.flatnonzero(np.maximum(np.maximum(kappa[:-1], kappa[1:]), k_c) > sharp_1_m)
+    _, e1, e2, e3 = path.derivatives(pts.ravel(), 3)
+    cell = [t.reshape(pts.shape) for t in _frenet_terms(e1, e2, e3)]
+    inside = (pts > end_m) & (pts < path.length_m - end_m)
+    tight = np.flatnonzero(np.maximum(np.maximum(node[0][:-1], node[0][1:]),
+                                      np.where(inside, cell[0], 0.0).max(axis=1)) > sharp_1_m)
+    # (lo, hi) per cell of each quantity over its ends and its inner samples
+    lo_hi = []
+    # a node within end_m of an end keeps its own value but does not pass it on
+    inner = (s > end_m) & (s < path.length_m - end_m)
+    e_in = np.column_stack([inner[:-1], inner[1:]])
+    for k in range(len(node)):
+        ends = np.column_stack([node[k][:-1], node[k][1:]])
+        c = cell[k]
+        lo = np.minimum(np.where(e_in, ends, np.inf).min(axis=1),
+                        np.where(inside, c, np.inf).min(axis=1))
+        hi = np.maximum(np.where(e_in, ends, -np.inf).max(axis=1),
+                        np.where(inside, c, -np.inf).max(axis=1))
+        lo_hi.append([lo, hi])
     if len(tight):
         xf = np.linspace(0.0, 1.0, max(2, int(np.ceil((s[1] - s[0]) / 1e-3))) + 1)
         pf = s[tight, None] + (s[tight + 1] - s[tight])[:, None] * xf[None, :]
-        _, _, f2, f3 = path.derivatives(pf.ravel(), 3)
-        ok = ((pf > end_m) & (pf < path.length_m - end_m)).ravel()
-        k_c[tight] = np.where(ok, np.linalg.norm(f2, axis=1), 0.0).reshape(pf.shape).max(axis=1)
-        c_c[tight] = np.where(ok, np.linalg.norm(f3, axis=1), 0.0).reshape(pf.shape).max(axis=1)
-    for arr, cell in ((kappa, k_c), (c3, c_c)):
-        arr[:-1] = np.maximum(arr[:-1], cell)
-        arr[1:] = np.maximum(arr[1:], cell)
-    return kappa, c3
+        _, f1, f2, f3 = path.derivatives(pf.ravel(), 3)
+        fine = [t.reshape(pf.shape) for t in _frenet_terms(f1, f2, f3)]
+        ok = (pf > end_m) & (pf < path.length_m - end_m)
+        for k in range(len(node)):
+            lo_hi[k][0][tight] = np.minimum(lo_hi[k][0][tight],
+                                            np.where(ok, fine[k], np.inf).min(axis=1))
+            lo_hi[k][1][tight] = np.maximum(lo_hi[k][1][tight],
+                                            np.where(ok, fine[k], -np.inf).max(axis=1))
+
+    def node_range(k: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        lo, hi = node[k].copy(), node[k].copy()
+        lo[:-1] = np.minimum(lo[:-1], lo_hi[k][0])
+        lo[1:] = np.minimum(lo[1:], lo_hi[k][0])
+        hi[:-1] = np.maximum(hi[:-1], lo_hi[k][1])
+        hi[1:] = np.maximum(hi[1:], lo_hi[k][1])
+        return lo, hi
+
+    kappa_lo, kappa_hi = node_range(0)
+    _, c3 = node_range(1)
+    alpha_lo, alpha_hi = node_range(2)
+    beta_lo, _ = node_range(3)
+    _, beta_hi = node_range(4)
+    _, gamma_hi = node_range(5)
+    slope_lo, slope_hi = node_range(6)
+    _, kz = node_range(7)
+    return PathGeometry(kappa_lo=kappa_lo, kappa_hi=kappa_hi, c3=c3, alpha_lo=alpha_lo,
+                        alpha_hi=alpha_hi, beta_lo=beta_lo, beta_hi=beta_hi, gamma_hi=gamma_hi,
+                        slope_up=np.maximum(slope_hi, 0.0), slope_down=np.maximum(-slope_lo, 0.0),
+                        kz=kz)
 
 
-def _tilt_lateral_b(kappa: NDArray[np.float64], lim: ToppLimits) -> NDArray[np.float64]:
+def _tilt_lateral_b(kappa: NDArray[np.float64], tilt_a: NDArray[np.float64],
+                    lim: ToppLimits) -> NDArray[np.float64]:
     """Greatest ``b`` (N,) at zero tangential acceleration within the tilt circle: the lateral
     ``kappa b`` and the drag ``k sqrt(b)`` are orthogonal, ``(kappa b)^2 + k^2 b <= A^2``."""
-    a2 = (lim.accel_share * lim.tilt_a) ** 2
+    a2 = (lim.accel_share * tilt_a) ** 2
     k2 = lim.drag**2
     k4 = k2 * k2
     # the root (sqrt(k^4 + 4 kappa^2 A^2) - k^2) / (2 kappa^2), rationalised (no cancellation
@@ -377,32 +486,70 @@ def _stops(cap2: NDArray[np.float64], low: float) -> NDArray[np.int64]:
     return np.array(sorted(out), dtype=np.int64)
 
 
+def tilt_budget_along(geom: PathGeometry, b_cap: NDArray[np.float64], lim: ToppLimits
+                      ) -> NDArray[np.float64]:
+    """The tilt budget (N,) m/s^2 on the norm ``|a + k v|`` at each node. Level path: ``A``
+    (the horizontal specific force is the whole of it). A path whose height changes: the thrust
+    must also carry ``F_z = a_z + k v_z``, and ``tilt <= max_tilt`` is
+    ``|F_h| <= tan(max_tilt) (g + F_z) - D``; with ``|F_h| <= |F|`` and
+    ``F_z >= -(|z''| b + |z'| (|F| + k v))`` that holds for
+    ``|F| <= (A - tan(max_tilt) (|z''| b_cap + |z'| k v_cap)) / (1 + tan(max_tilt) |z'|)``
+    (``b_cap = v_cap^2`` (N,) the node's speed cap squared)."""
+    slope = np.maximum(geom.slope_up, geom.slope_down)
+    tan = lim.tilt_tan
+    # (the drag's vertical part, k v z', is counted against the budget too: simlink's drag is
+    # horizontal, a vehicle's may not be)
+    v_cap = np.sqrt(np.minimum(b_cap, lim.v_max**2))
+    less = tan * (geom.kz * v_cap**2 + slope * lim.drag * v_cap)
+    return np.maximum(lim.tilt_a - less, 0.0) / (1.0 + tan * slope)
+
+
+def start_envelope_b(d_m: NDArray[np.float64], a_m_s2: float, j_m_s3: float,
+                     near_m: float, share: float = 0.8) -> NDArray[np.float64]:
+    """An upper bound on ``b = v^2`` (N,) at distances ``d_m`` (N,) from a stop: the start from
+    rest with zero acceleration at jerk ``j_m_s3``, ``b = (j/2)^2 (6 d / j)^(4/3)``, while the
+    acceleration builds up to ``a_m_s2`` (to ``d_1 = a^3 / (6 j^2)``), then at most
+    ``a_m_s2``: ``b_1 + 2 a (d - d_1)``; ``share`` of it within ``near_m`` of the stop, where
+    the time law's stop cell has to follow it. (Without the acceleration limit, the
+    reachability pass let the first cell average the full acceleration from ``a = 0``, and the
+    cell broke the tilt budget.)"""
+    d1 = a_m_s2**3 / (6.0 * j_m_s3**2)
+    b1 = (a_m_s2**2 / (2.0 * j_m_s3)) ** 2
+    rise = (j_m_s3 / 2.0) ** 2 * (6.0 * np.minimum(d_m, d1) / j_m_s3) ** (4.0 / 3.0)
+    env = np.where(d_m <= d1, rise, b1 + 2.0 * a_m_s2 * (d_m - d1))
+    return np.where(d_m <= near_m, share * env, env)
+
+
 def topp_profile(path: ArcLengthPath, cap: NDArray[np.float64], s: NDArray[np.float64],
                  lim: ToppLimits, *, stop_speed_m_s: float = 0.05) -> SplineProfile:
     """The time law along ``path`` under the speed cap ``cap`` (N,) m/s on the uniform grid
     ``s`` (N,) m (0 at ends and corners: stops), within ``lim``."""
     ds = float(s[1] - s[0])
-    kappa, c3 = _cell_max_curvature(path, s)
+    geom = path_geometry(path, s)
+    kappa = geom.kappa_hi
     with np.errstate(divide="ignore", invalid="ignore"):
         cap2 = np.minimum.reduce([np.minimum(cap, lim.v_max) ** 2,
                                   lim.accel_share * lim.a_max / kappa,
-                                  _tilt_lateral_b(kappa, lim),
-                                  (lim.jerk_share * lim.j_max / c3) ** (2.0 / 3.0)])
+                                  (lim.jerk_share * lim.j_max / geom.c3) ** (2.0 / 3.0),
+                                  (lim.rate_share * lim.climb_m_s / geom.slope_up) ** 2,
+                                  (lim.rate_share * lim.descent_m_s / geom.slope_down) ** 2])
+    tilt_a = tilt_budget_along(geom, cap2, lim)
+    cap2 = np.minimum(cap2, _tilt_lateral_b(kappa, tilt_a, lim))
     stops = _stops(cap2, stop_speed_m_s ** 2)
     cap2[stops] = 0.0
-    # jerk-limited envelope from rest (a = 0 at the stop): b <= C |s - s_stop|^(4/3)
-    jt = lim.jerk_share * lim.j_max
-    c_env = 0.8 * (jt / 2.0) ** 2 * (6.0 / jt) ** (4.0 / 3.0)
-    for k in stops:
-        lo, hi = max(0, k - 400), min(len(s), k + 401)
-        cap2[lo:hi] = np.minimum(cap2[lo:hi], c_env * np.abs(s[lo:hi] - s[k]) ** (4.0 / 3.0))
-    b_ref = reachable_b(cap2, ds, kappa, lim)
-    b = jerk_limited_b(b_ref, ds, kappa, c3, lim)
+    # the jerk-limited start from rest (a = 0 at the stop) within the acceleration left there
+    a_stop = lim.accel_share * np.minimum(lim.a_max, tilt_a[stops])
+    for k, a_k in zip(stops, a_stop, strict=True):
+        lo, hi = max(0, k - 8), min(len(s), k + 9)
+        cap2[lo:hi] = np.minimum(cap2[lo:hi], start_envelope_b(
+            np.abs(s[lo:hi] - s[k]), a_k, lim.jerk_share * lim.j_max, 4.0 * ds))
+    b_ref = reachable_b(cap2, ds, kappa, tilt_a, lim)
+    b = jerk_limited_b(b_ref, ds, geom, tilt_a, lim)
     for _ in range(lim.trust_rounds):
         # trust region: with b <= (1 + trust)^2 b_prev the bound sqrt(b) <= sqrt(b_ref) is
         # tighter where the jerk kept b below b_ref, so the next LP may go faster there
         b = jerk_limited_b(np.minimum(b_ref, (1.0 + lim.trust) ** 2 * np.maximum(b, 1e-6)),
-                           ds, kappa, c3, lim)
+                           ds, geom, tilt_a, lim)
     b[stops] = 0.0
     return time_law(s, b, stops, lim.jerk_share * lim.j_max)
 

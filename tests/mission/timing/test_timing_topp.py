@@ -104,3 +104,91 @@ def test_near_cusp_spline_that_broke_the_repair_loop_plans():
     flight = time_flight(sc, random_spline(4225), config=TOPP)
     checked(sc, flight)
     assert len(flight.legs[1].profile.parts) >= 2   # the hairpin is a stop
+
+
+def climb_and_dive(length_m: float, rise_m: float):
+    """An S in plan (8 m wide over ``length_m``) whose height, about 12 m, rises by ``rise_m``
+    and falls ``rise_m`` below: ``f(u, order)`` (3 columns) for ``ArcLengthPath.from_curve``."""
+    def f(u, k):
+        u = np.asarray(u, dtype=float)
+        w = 2 * np.pi
+        wave = [np.sin, np.cos, lambda x: -np.sin(x), lambda x: -np.cos(x)][k](w * u) * w**k
+        x = [length_m * u, np.full(len(u), length_m), np.zeros(len(u)), np.zeros(len(u))][k]
+        return np.column_stack([x, 8.0 * wave, (12.0 if k == 0 else 0.0) + rise_m * wave])
+    return f
+
+
+def test_climbing_and_descending_path_keeps_the_vertical_rates_and_the_tilt():
+    # issue 16: the path's height changes; v dz/ds within the climb and descent rates (both
+    # bind: the slope reaches 0.6, at 5 m/s that is 3 m/s), the norms and the tilt as on a level
+    # path (the tilt of the thrust a - g + k v, vertical component included)
+    sc = scenario(max_tilt_deg=20.0)
+    path = ArcLengthPath.from_curve(climb_and_dive(60.0, 6.0), 0.0, 1.0)
+    assert np.ptp(path(np.linspace(0, path.length_m, 50))[:, 2]) > 10.0
+    cfg = replace(TOPP, tracking=None)
+    flight = time_flight(sc, path, config=cfg)
+    chk, _ = checked(sc, flight)   # includes the climb and descent rates on the CSV
+    lim = sc.vehicle
+    assert chk.max_climb_m_s <= lim.max_climb_rate_m_s
+    assert chk.max_descent_m_s <= lim.max_descent_rate_m_s
+    tr = flight.trajectory
+    start, end = flight.trajectory.phase_end_s[0], flight.trajectory.phase_end_s[1]
+    on = (tr.t_s > start) & (tr.t_s < end)
+    vz = tr.vel_enu_m_s[on, 2]
+    assert vz.max() >= 0.9 * lim.max_climb_rate_m_s       # the climb rate binds
+    assert -vz.min() >= 0.9 * lim.max_descent_rate_m_s    # and the descent rate
+    f = tr.acc_enu_m_s2 + lim.drag_per_mass_1_s * np.column_stack(
+        [tr.vel_enu_m_s[:, :2], np.zeros(len(tr.t_s))])
+    tilt = np.degrees(np.arctan2(np.linalg.norm(f[:, :2], axis=1), G + f[:, 2]))
+    assert tilt[on].max() <= 20.0 + 1e-3
+
+
+def test_a_level_path_in_three_columns_times_as_the_planar_one():
+    # a 3-column curve at constant height is the level case: the same profile, to the bit
+    sc = scenario()
+    f2 = figure_eight(25.0)
+
+    def f3(u, k):
+        xy = f2(u, k)
+        return np.column_stack([xy, np.full(len(xy), 8.0 if k == 0 else 0.0)])
+
+    flat = time_flight(sc, ArcLengthPath.from_curve(f2, 0.0, 1.0, z_m=8.0))
+    lifted = time_flight(sc, ArcLengthPath.from_curve(f3, 0.0, 1.0))
+    assert lifted.trajectory.duration_s == flat.trajectory.duration_s
+    assert lifted.summary.lower_bound_s == flat.summary.lower_bound_s
+
+
+def test_small_site_planned_for_px4_stays_within_its_limits():
+    # the PX4 allowances (tilt 20 - 3 deg, safety + 0.5 m) on small.json: the stop cells broke
+    # the tilt budget (the first cell averaged the full acceleration from a = 0, and the LP's
+    # central differences let the acceleration zigzag between nodes); a plan over its limits
+    # is now refused, so planning at all shows the exact norms held every 5 ms
+    from mission.fly.session import planned_scenario
+    from mission.pipeline.run import plan
+    from mission.scenario.model import Scenario
+
+    root = Path(__file__).resolve().parents[3]
+    sc = planned_scenario(Scenario.from_file(root / "missions" / "small.json"), sim=False)
+    assert sc.vehicle.max_tilt_deg == 17.0
+    result = plan(sc)
+    path = ArcLengthPath.from_curve(result.smooth.spline, 0.0, 1.0, z_m=sc.altitude_m)
+    ends = path(np.array([0.0, path.length_m]))
+    ref = np.vstack([ends[:1] * [1, 1, 0], path.sample(0.005)[1], ends[1:] * [1, 1, 0]])
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "trajectory.csv"
+        result.trajectory.to_csv(out, 50.0)
+        chk = check_trajectory_csv(out, sc, ref)
+    assert chk.ok, chk.failures
+
+
+def test_a_profile_over_the_limits_is_refused(monkeypatch):
+    # the jerk LP skipped (its reachability input, which ignores jerk, used as the profile):
+    # the exact norms along the result break |j|, and the timing refuses with a PlanningError
+    # naming the excess instead of writing it
+    import mission.timing.topp as topp
+    from mission.core.errors import PlanningError
+
+    monkeypatch.setattr(topp, "jerk_limited_b", lambda b_ref, *a, **k: b_ref)
+    sc = scenario()
+    with pytest.raises(PlanningError, match=r"exceeds the vehicle limits .*\|j\| .* x its limit"):
+        time_flight(sc, random_spline(1), config=TOPP)
