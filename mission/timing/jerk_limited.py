@@ -391,9 +391,10 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
 
 def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                      lim: VehicleLimits, cfg: TimingConfig, *, yaw_capped: bool) -> LegTiming:
-    """The coverage path by ``mission.timing.topp`` (no knots, no repair); the exact norms are
-    checked on the result (a violation is logged). A budget below the drag at top speed is
-    not an error here: the tilt circle caps the speed below ``A / k``."""
+    """The coverage path by ``mission.timing.topp`` (no knots, no repair); the exact norms, the
+    tilt and the climb and descent rates are checked every 5 ms on the result, and a profile
+    over any of them is a ``PlanningError`` (never a plan). A budget below the drag at top
+    speed is not an error here: the tilt circle caps the speed below ``A / k``."""
     v_max = cfg.margin * lim.max_speed_m_s
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
     tilt_a, drag = tilt_budget(lim, cfg)
@@ -471,7 +472,8 @@ def _norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: 
     rate (``vz`` m/s) exceeds its limit, speeds (K,) m/s that would bring each back within it
     (the speed flown there, scaled down), and the worst excess in words. The tilt, ``tilt =
     (tan(max_tilt), D m/s^2, k 1/s)``: the horizontal specific force ``F_h = a_h + k v_h``
-    within ``tan(max_tilt) (g + a_z) - D`` (level: ``|F_h| <= g tan(max_tilt) - D``)."""
+    within ``tan(max_tilt) (g + a_z) - D`` (level: ``|F_h| <= g tan(max_tilt) - D``; the budget
+    is positive, ``tilt_budget`` refuses one that is not)."""
     t = np.linspace(0.0, prof.duration_s, max(3, int(np.ceil(prof.duration_s / dt_s)) + 1))
     sv, sd, sdd, sddd = prof.evaluate(t)
     _, q1, q2, q3 = path.derivatives(sv, 3)
@@ -484,7 +486,7 @@ def _norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: 
     f_h = np.linalg.norm(acc[:, :2] + drag * q1[:, :2] * sd[:, None], axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         f_z = np.minimum(acc[:, 2], acc[:, 2] + drag * q1[:, 2] * sd)
-        ratios["tilt"] = np.where(f_h > 0.0, (f_h + allowance) / (tan * (G_M_S2 + f_z)), 0.0)
+        ratios["tilt"] = f_h / (tan * (G_M_S2 + f_z) - allowance)
         ratios["climb rate"] = q1[:, 2] * sd / vz[0]
         ratios["descent rate"] = -q1[:, 2] * sd / vz[1]
     worst = max(ratios, key=lambda k: float(np.max(ratios[k])))

@@ -1,33 +1,35 @@
 """Timing v2: a TOPP-style speed profile with the acceleration norm as a path constraint.
 
 The motion along the arc length ``s`` is described by ``b(s) = v^2`` (TOPP's ``x``). With the
-arc-length path ``q(s)`` (``|q'| = 1``, ``q' . q'' = 0``, ``|q''| = kappa``)
+arc-length path ``q(s)`` (``|q'| = 1``, ``q' . q'' = 0``, ``|q''| = kappa``) and its third
+derivative in the Frenet frame, ``q''' = alpha t + beta n + gamma w`` (``alpha = -kappa^2``)
 
-- ``|v| = sqrt(b)``;
+- ``|v| = sqrt(b)``; the vertical speed ``sqrt(b) dz/ds`` (a path whose height changes);
 - ``a = q'' b + q' b'/2``, so ``|a|^2 = (kappa b)^2 + (b'/2)^2`` (the friction circle);
-- ``j = q''' b^1.5 + 3 q'' sqrt(b) b'/2 + q' sqrt(b) b''/2``, so
-  ``|j| <= sqrt(b) (|q'''| b + 3 kappa |b'|/2 + |b''|/2)``;
-- the tilt budget (level path, drag ``k``):
-  ``|a_h + k v_h|^2 = (kappa b)^2 + (b'/2 + k sqrt(b))^2``.
+- ``j = sqrt(b) [t (b''/2 + alpha b) + n (beta b + 3 kappa b'/2) + w gamma b]``;
+- the tilt budget (drag ``k``): ``|a + k v|^2 = (kappa b)^2 + (b'/2 + k sqrt(b))^2`` within
+  ``A`` on a level path, within a smaller budget where the height changes
+  (``tilt_budget_along``).
 
 Two passes:
 
 1. **Reachability (jerk ignored).** A forward-backward pass over the grid with the tangential
    limit that the friction circle (and the tilt circle) leaves at every grid point,
    ``sqrt(a^2 - (kappa b)^2)``: the greatest feasible ``b_ref(s)`` (the TOPP-RA result for
-   these constraints). Near every stop it is also capped by the jerk-limited envelope from rest,
-   ``b <= (j/2)^2 (6 s / j)^(4/3)``.
+   these constraints). Next to every stop it is also capped by the jerk-limited start from rest
+   (``start_envelope_b``).
 2. **Jerk (one linear programme).** With ``b <= b_ref`` every constraint above becomes linear in
-   ``b`` when ``sqrt(b)`` is bounded by ``r = sqrt(b_ref)`` and the concave circle boundary
-   ``sqrt(a^2 - x^2)`` by its chord on ``[0, kappa b_ref]`` (both conservative). Maximising
-   ``sum w_i b_i`` with ``w_i = ds / b_ref^1.5`` (the gradient of the traversal time
+   ``b`` when ``sqrt(b)`` is bounded by ``r = sqrt(b_ref)`` (or its tangent), the concave
+   circle boundary ``sqrt(a^2 - x^2)`` by its chord on ``[0, kappa b_ref]`` and the jerk's
+   ``(t, n)`` circle by its inscribed octagon (all conservative). The acceleration and tilt
+   rows hold per cell on forward differences, the jerk rows per node on central ones.
+   Maximising ``sum w_i b_i`` with ``w_i = ds / b_ref^1.5`` (the gradient of the traversal time
    ``sum ds / sqrt(b)``) under them is one sparse LP (HiGHS via ``scipy.optimize.linprog``);
    there is no repair loop.
 
-The time law follows from ``b`` (constant acceleration per cell for the node times, central
-differences for the node accelerations) as a quintic Hermite interpolant in time of
-``(s, v, a)`` per grid cell (``SplineProfile``). The caller checks the exact norms on the
-result.
+The time law follows from ``b``: a uniform cubic B-spline with the LP values as coefficients
+(``SplineProfile``), optionally convolved in time with a Gaussian (``SmoothedProfile``). The
+caller checks the exact norms on the result and refuses a profile over its limits.
 
 toppra (PyPI) frames step 1 the same way (constraints linear in ``(u = s'', x = s'^2)`` per
 grid point, reachable sets by small LPs) but has no jerk constraints; for the two scalar
@@ -66,8 +68,8 @@ class ToppLimits:
     tilt_tan: float = 0.0  # tan(max_tilt) (margined): a climbing path's budget is less
     climb_m_s: float = math.inf     # the climb rate, v dz/ds <= this
     descent_m_s: float = math.inf   # the descent rate, -v dz/ds <= this
-    accel_share: float = 0.98   # the LP keeps the acceleration norm below this share
-    jerk_share: float = 0.95    # and the jerk norm below this share (discretisation room)
+    accel_share: float = 0.995  # the LP keeps the acceleration norm below this share
+    jerk_share: float = 0.97    # and the jerk norm below this share (discretisation room)
     rate_share: float = 0.98    # and the climb and descent rates below this share (the time
     #                             law's b between nodes mixes its neighbours' caps)
     yaw_rate_max: float = math.inf   # travel-exact yaw: kappa_xy v <= this
@@ -510,9 +512,11 @@ def start_envelope_b(d_m: NDArray[np.float64], a_m_s2: float, j_m_s3: float,
     rest with zero acceleration at jerk ``j_m_s3``, ``b = (j/2)^2 (6 d / j)^(4/3)``, while the
     acceleration builds up to ``a_m_s2`` (to ``d_1 = a^3 / (6 j^2)``), then at most
     ``a_m_s2``: ``b_1 + 2 a (d - d_1)``; ``share`` of it within ``near_m`` of the stop, where
-    the time law's stop cell has to follow it. (Without the acceleration limit, the
-    reachability pass let the first cell average the full acceleration from ``a = 0``, and the
-    cell broke the tilt budget.)"""
+    the time law's stop cell (a quintic in time) has to follow it: at 0.8 its jerk peaks at
+    0.84 of the limit on small.json; 0.85 broke the limit by 2-4 % where the budget leaves
+    ~3 m/s^2 (a 45 deg tilt), and 0.9 everywhere.
+    (Without the acceleration limit, the reachability pass let the first cell average the full
+    acceleration from ``a = 0``, and the cell broke the tilt budget.)"""
     d1 = a_m_s2**3 / (6.0 * j_m_s3**2)
     b1 = (a_m_s2**2 / (2.0 * j_m_s3)) ** 2
     rise = (j_m_s3 / 2.0) ** 2 * (6.0 * np.minimum(d_m, d1) / j_m_s3) ** (4.0 / 3.0)
@@ -542,7 +546,7 @@ def topp_profile(path: ArcLengthPath, cap: NDArray[np.float64], s: NDArray[np.fl
     for k, a_k in zip(stops, a_stop, strict=True):
         lo, hi = max(0, k - 8), min(len(s), k + 9)
         cap2[lo:hi] = np.minimum(cap2[lo:hi], start_envelope_b(
-            np.abs(s[lo:hi] - s[k]), a_k, lim.jerk_share * lim.j_max, 4.0 * ds))
+            np.abs(s[lo:hi] - s[k]), a_k, lim.jerk_share * lim.j_max, 1.5 * ds))
     b_ref = reachable_b(cap2, ds, kappa, tilt_a, lim)
     b = jerk_limited_b(b_ref, ds, geom, tilt_a, lim)
     for _ in range(lim.trust_rounds):

@@ -64,9 +64,9 @@ def test_straight_line_is_near_the_jerk_limited_optimum():
     path = ArcLengthPath.from_polyline([[0, 0, 8], [100, 0, 8]])
     flight = time_flight(sc, path, config=TOPP)
     checked(sc, flight)
-    # the exact rest-to-rest optimum at the LP's own shares (0.98 a, 0.95 j of the margined),
+    # the exact rest-to-rest optimum at the LP's own shares (0.995 a, 0.97 j of the margined),
     # plus the 6 sigma the jerk smoothing adds to a rest-to-rest piece
-    v, a, j = 4.95, 0.98 * 2.97, 0.95 * 9.9
+    v, a, j = 4.95, 0.995 * 2.97, 0.97 * 9.9
     optimum = 100 / v + v / a + a / j + 6 * TOPP.topp_jerk_smoothing_s
     got = flight.legs[1].profile.duration_s
     assert optimum <= got <= 1.01 * optimum
