@@ -184,15 +184,20 @@ class ChainProfile:
 def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_m_s: float
                 ) -> list[float]:
     """Arc lengths (m) where the flight stops: the ends, the corners, and the sharpest point
-    (1 mm search) of every stretch where the lateral limit ``sqrt(a / kappa)`` is below
-    ``stop_speed_m_s`` (a hairpin where the spline is nearly a cusp)."""
+    (1 mm search) of every stretch where the lateral limit ``sqrt(a / kappa)`` or the
+    curvature jerk limit ``cbrt(j / |q'''|)`` is below ``stop_speed_m_s`` (a hairpin where the
+    spline is nearly a cusp)."""
     n = max(3, int(np.ceil(path.length_m / grid_m)) + 1)
     s = np.linspace(0.0, path.length_m, n)
-    kappa = path.curvature(s)
     out = sorted({0.0, float(path.length_m), *[float(c) for c in path.corner_s_m]})
-    # candidates: cells that look tight on the grid; each is scanned at 1 mm, then 0.01 mm
-    # around its sharpest point (a near-cusp of the spline is a spike far narrower than a cell)
-    tight = np.flatnonzero(np.maximum(kappa[:-1], kappa[1:]) > 2.0)
+    # candidates: cells that look tight at 6 samples a cell (as path_geometry sees them; on the
+    # nodes alone, random spline seed 23's spike, kappa 977 1/m at s = 198.86 m, was missed and
+    # flown through at 10 cm/s); each is scanned at 1 mm, then 0.01 mm around its sharpest point
+    # (a near-cusp of the spline is a spike far narrower than a cell)
+    sub = 6
+    kappa = path.curvature(np.linspace(0.0, path.length_m, (n - 1) * sub + 1))
+    tight = np.flatnonzero(np.max(np.column_stack(
+        [kappa[k:len(kappa) - 1:sub] for k in range(sub)] + [kappa[sub::sub]]), axis=1) > 2.0)
     if len(tight):
         x = np.linspace(0.0, 1.0, max(2, int(np.ceil(grid_m / 1e-3))) + 1)
         fine = s[tight, None] + (s[tight + 1] - s[tight])[:, None] * x[None, :]
@@ -200,8 +205,14 @@ def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_
         peak = fine[np.arange(len(tight)), np.argmax(kf, axis=1)]
         y = np.linspace(-1e-3, 1e-3, 201)
         finer = np.clip(peak[:, None] + y[None, :], 0.0, path.length_m)
-        kk = path.curvature(finer.ravel()).reshape(finer.shape)
-        sharp = kk.max(axis=1) * stop_speed_m_s**2 > lim.a_max
+        _, _, f2, f3 = path.derivatives(finer.ravel(), 3)
+        kk = np.linalg.norm(f2, axis=1).reshape(finer.shape)
+        c3 = np.linalg.norm(f3, axis=1).reshape(finer.shape)
+        # too sharp to pass at stop_speed_m_s: the lateral acceleration, or the curvature's own
+        # jerk |q'''| v^3 (random spline seed 200: kappa 558 1/m, |q'''| 4e5 1/m^2 at
+        # s = 93.31 m, passed at 3 cm/s with 1.06 x the jerk limit)
+        sharp = ((kk.max(axis=1) * stop_speed_m_s**2 > lim.a_max)
+                 | (c3.max(axis=1) * stop_speed_m_s**3 > lim.j_max))
         for c in finer[np.arange(len(tight)), np.argmax(kk, axis=1)][sharp]:
             # a hairpin within a grid step of another stop is that stop (the spline's ends
             # are at rest, where the arc-length curvature is ill-conditioned)

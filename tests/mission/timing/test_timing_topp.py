@@ -192,3 +192,19 @@ def test_a_profile_over_the_limits_is_refused(monkeypatch):
     sc = scenario()
     with pytest.raises(PlanningError, match=r"exceeds the vehicle limits .*\|j\| .* x its limit"):
         time_flight(sc, random_spline(1), config=TOPP)
+
+
+@pytest.mark.parametrize(("seed", "spike_s_m"), [(200, 93.31), (23, 198.86)])
+def test_near_cusp_too_sharp_for_its_jerk_is_a_stop(seed, spike_s_m):
+    # seed 200: kappa 558 1/m (not sharp by kappa (5 cm/s)^2 > a) but |q'''| 4e5 1/m^2, 1.8 cm
+    # past the nearest grid node: the profile crept through it at 3 cm/s with 1.06 x the jerk
+    # limit; seed 23: kappa 977 1/m over less than a cell, 0.01 1/m on the nodes either side,
+    # not seen by the stop search at all (flown at 10 cm/s, 150 x the jerk limit). Both were
+    # logged before the refusal and refused after it; now each is a stop (the curvature jerk at
+    # the stop speed; the cells searched at 6 samples), and the plan holds every limit
+    sc = scenario()
+    flight = time_flight(sc, random_spline(seed), config=TOPP)
+    checked(sc, flight)
+    ends = np.cumsum([p.duration_s for p in flight.legs[1].profile.parts])
+    s_end = flight.legs[1].profile.evaluate(ends[:-1] - 1e-9)[0]
+    assert np.any(np.abs(s_end - spike_s_m) < 0.01)   # a piece ends at the spike
