@@ -486,7 +486,8 @@ def _norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: 
     f_h = np.linalg.norm(acc[:, :2] + drag * q1[:, :2] * sd[:, None], axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         f_z = np.minimum(acc[:, 2], acc[:, 2] + drag * q1[:, 2] * sd)
-        ratios["tilt"] = f_h / (tan * (G_M_S2 + f_z) - allowance)
+        room = tan * (G_M_S2 + f_z) - allowance
+        ratios["tilt"] = np.where(room > 0.0, f_h / np.maximum(room, 1e-12), np.inf)
         ratios["climb rate"] = q1[:, 2] * sd / vz[0]
         ratios["descent rate"] = -q1[:, 2] * sd / vz[1]
     worst = max(ratios, key=lambda k: float(np.max(ratios[k])))
