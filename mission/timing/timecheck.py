@@ -4,7 +4,8 @@ Everything is computed from the file's rows, not from the planner's objects: spe
 and jerk norms by finite differences of the position, velocity and acceleration columns (and the
 columns themselves), the yaw rate from the unwrapped yaw column, the deviation of every row from
 the geometric path (the dense reference polyline: takeoff, path, landing), and the clearance of
-every row from the obstacles. Limits hold within ``tolerance`` (1 % by default).
+every row from the obstacles (their prisms in 3-D: a row above a low obstacle's top is clear of
+it). Limits hold within ``tolerance`` (1 % by default).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from mission.core.geometry import clearance
+from mission.core.prisms import prism_clearance
 from mission.scenario.model import Scenario
 from mission.timing.trajectory import Trajectory
 
@@ -67,7 +68,7 @@ def check_trajectory_csv(csv_path: str | Path, scenario: Scenario,
                    float(np.max(np.abs(np.diff(traj.yaw_unwrapped_rad) / dt[:, 0]))))
     vz = np.concatenate([v[:, 2], np.diff(p[:, 2]) / dt[:, 0]])
     dev = _deviation(p, np.asarray(reference_enu_m, dtype=float))
-    clear = (float(np.min(clearance(scenario.obstacles, p[:, :2]).distance_m))
+    clear = (float(np.min(prism_clearance(scenario.obstacles, p).distance_m))
              if scenario.obstacles else float("inf"))
     lim = scenario.vehicle
     k = 1.0 + tolerance
