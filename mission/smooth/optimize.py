@@ -14,6 +14,10 @@ LSMR on the analytic sparse Jacobian, ``x_scale="jac"``).
    and its margin by the shortfall, and re-solve from the current curve; at most
    ``planner.repair_tries`` times. If it still fails, raise ``PlanningError`` with the
    verification's messages (the ids, positions and shortfalls). A path is never returned unverified.
+
+A 3-D scenario (obstacle or POI heights, issue 16) optimises ``z`` as well: the control points
+are (M, 3), the legs (K, 3), the world a ``mission.world.prismfield.PrismField`` and the path
+runs from ``(start, altitude_m)`` to ``(end, altitude_m)`` (``residuals.end_points_m``).
 """
 
 from __future__ import annotations
@@ -37,8 +41,17 @@ from scipy.spatial import cKDTree
 from mission.core.errors import PlanningError, ScenarioError
 from mission.scenario.model import Scenario
 from mission.smooth.bspline import BSpline
-from mission.smooth.residuals import DistanceField, PathProblem, Targets, Weights
+from mission.smooth.residuals import (
+    DistanceField,
+    PathProblem,
+    Targets,
+    Weights,
+    end_points_m,
+    path_dim,
+    row_norm,
+)
 from mission.smooth.verify import Issue, Verification, verify_path
+from mission.world.heights import poi_xyz_m
 
 log = logging.getLogger(__name__)
 
@@ -94,7 +107,8 @@ class SmoothPath:
         Returns
         -------
         s_m : (N,) arc length from the start, m.
-        xy_m : (N, 2) ENU positions, m (exactly on the curve; first = start, last = end).
+        xy_m : (N, 2) ENU positions, m (exactly on the curve; first = start, last = end);
+            (N, 3) for a 3-D path.
         """
         s, xy, _ = sample_curve(self.spline, spacing_m)
         return s, xy
@@ -102,20 +116,21 @@ class SmoothPath:
 
 def sample_curve(spline: BSpline, spacing_m: float
                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """(s_m (N,), xy_m (N, 2), u (N,)) on ``spline``, uniform in arc length, <= spacing_m apart."""
+    """(s_m (N,), xy_m (N, dim), u (N,)) on ``spline``, uniform in arc length, <= spacing_m
+    apart."""
     if not spacing_m > 0:
         raise ScenarioError.at("", "spacing_m", spacing_m, "must be > 0")
     ctrl = spline.control_points
-    poly_len = float(np.sum(np.hypot(*np.diff(ctrl, axis=0).T)))
+    poly_len = float(np.sum(row_norm(np.diff(ctrl, axis=0))))
     n1 = int(min(2_000_000, max(200, math.ceil(2.0 * poly_len / spacing_m) + 1)))
     u1 = np.linspace(0.0, 1.0, n1)
     xy1 = spline(u1)
-    s1 = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy1, axis=0).T))])
+    s1 = np.concatenate([[0.0], np.cumsum(row_norm(np.diff(xy1, axis=0)))])
     length = float(s1[-1])
     n = max(2, math.ceil(length / spacing_m * 1.02) + 1)
     u = np.interp(np.linspace(0.0, length, n), s1, u1)
     xy = spline(u)
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    s = np.concatenate([[0.0], np.cumsum(row_norm(np.diff(xy, axis=0)))])
     return s, xy, u
 
 
@@ -129,11 +144,12 @@ def initial_spline(scenario: Scenario, legs: Sequence[NDArray[np.float64]]) -> B
 
     Parameters
     ----------
-    legs : polylines (K_i, 2) ENU start -> POI -> ... -> end (``OrderResult.legs``).
+    legs : polylines (K_i, 2) ENU start -> POI -> ... -> end (``OrderResult.legs``); (K_i, 3)
+        in 3-D (a 2-column leg is lifted to ``altitude_m``).
     """
     cfg = scenario.planner
     pts = _concatenate(scenario, legs)
-    seg = np.hypot(*np.diff(pts, axis=0).T)
+    seg = row_norm(np.diff(pts, axis=0))
     s = np.concatenate([[0.0], np.cumsum(seg)])
     length = float(s[-1])
     p = cfg.spline_degree
@@ -145,9 +161,10 @@ def initial_spline(scenario: Scenario, legs: Sequence[NDArray[np.float64]]) -> B
                                f"points (limit {MAX_CONTROL_POINTS:,}): use a larger spacing "
                                "or a smaller site")
     s_ctrl = np.linspace(0.0, length, m)
-    ctrl = np.column_stack([np.interp(s_ctrl, s, pts[:, 0]), np.interp(s_ctrl, s, pts[:, 1])])
-    ctrl[:2] = scenario.start_m  # at rest at both ends: zero end velocity (eps_b = 0)
-    ctrl[-2:] = scenario.end_m
+    ctrl = np.column_stack([np.interp(s_ctrl, s, pts[:, k]) for k in range(pts.shape[1])])
+    first, last = end_points_m(scenario)
+    ctrl[:2] = first  # at rest at both ends: zero end velocity (eps_b = 0)
+    ctrl[-2:] = last
     return BSpline(ctrl, p)
 
 
@@ -311,8 +328,15 @@ class _RepairState:
         n = len(scenario.pois)
         target = scenario.poi_radii_m * (1.0 - scenario.planner.coverage_margin)
         state = cls(scenario, np.zeros(n), np.ones(n), target, [])
-        state.poi_u = _nearest_u(spline, scenario.poi_xy_m)
+        state.poi_u = _nearest_u(spline, state.poi_m)
         return state
+
+    @property
+    def poi_m(self) -> NDArray[np.float64]:
+        """The POIs (n, dim) ENU m: (x, y), or (x, y, z) in 3-D."""
+        if path_dim(self.scenario) == 3:
+            return poi_xyz_m(self.scenario)
+        return self.scenario.poi_xy_m
 
     def targets(self, spline: BSpline) -> Targets:
         sc = self.scenario
@@ -330,10 +354,10 @@ class _RepairState:
 
     def reassign_pois(self, spline: BSpline) -> bool:
         """Move each POI's assigned parameter to the curve point nearest it; True if any moved."""
-        new_u = _nearest_u(spline, self.scenario.poi_xy_m)
-        xy = self.scenario.poi_xy_m
-        d_old = np.hypot(*(spline(self.poi_u) - xy).T)
-        d_new = np.hypot(*(spline(new_u) - xy).T)
+        xy = self.poi_m
+        new_u = _nearest_u(spline, xy)
+        d_old = row_norm(spline(self.poi_u) - xy)
+        d_new = row_norm(spline(new_u) - xy)
         # only where the assigned point misses its target and another point is clearly nearer
         better = (d_old > self.poi_target_m) & (d_new < d_old - 0.05 * self.scenario.poi_radii_m)
         self.poi_u = np.where(better, new_u, self.poi_u)
@@ -343,7 +367,7 @@ class _RepairState:
                ) -> BSpline:
         """Refine the knots and raise weights and margins where ``issues`` are; new spline."""
         s_samples = np.concatenate([[0.0], np.cumsum(
-            np.hypot(*np.diff(spline(u_samples), axis=0).T))])
+            row_norm(np.diff(spline(u_samples), axis=0)))])
         ids = self.scenario.poi_ids
         spots: list[float] = []
         for issue in issues:
@@ -355,9 +379,9 @@ class _RepairState:
                                            - 0.05 * self.scenario.pois[i].radius_m)
                 self.poi_u[i] = u_at
                 spots.append(u_at)
-            elif issue.kind in ("clearance", "bounds"):
+            elif issue.kind in ("clearance", "bounds", "band"):
                 half = _span_at(spline, u_at) * (spline.degree + 1) / 2
-                if issue.kind == "bounds":
+                if issue.kind in ("bounds", "band"):
                     self.bounds_weight *= _BOOST
                 self.boosts.append((u_at - half, u_at + half, _BOOST,
                                     issue.shortfall_m + 0.05 if issue.kind == "clearance"
@@ -391,7 +415,7 @@ def _span_at(spline: BSpline, u_at: float) -> float:
 
 def _nearest_u(spline: BSpline, pts_m: NDArray[np.float64], n: int | None = None
                ) -> NDArray[np.float64]:
-    """Curve parameter (P,) of the dense sample nearest to each point (P, 2)."""
+    """Curve parameter (P,) of the dense sample nearest to each point (P, dim)."""
     n = n or int(min(400_000, max(500, 20 * spline.n_control)))
     u = np.linspace(0.0, 1.0, n)
     _, idx = cKDTree(spline(u)).query(pts_m)
@@ -401,20 +425,37 @@ def _nearest_u(spline: BSpline, pts_m: NDArray[np.float64], n: int | None = None
 def _concatenate(scenario: Scenario, legs: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
     if not legs:
         raise PlanningError("the ordering returned no legs")
-    parts = [np.asarray(legs[0], dtype=float).reshape(-1, 2)]
-    parts += [np.asarray(leg, dtype=float).reshape(-1, 2)[1:] for leg in legs[1:]]
+    dim = path_dim(scenario)
+    parts = [_leg(legs[0], dim, scenario.altitude_m)]
+    parts += [_leg(leg, dim, scenario.altitude_m)[1:] for leg in legs[1:]]
     pts = np.vstack(parts)
-    for name, target, k in (("start", scenario.start_m, 0), ("end", scenario.end_m, -1)):
-        if np.hypot(*(pts[k] - np.asarray(target))) > 1e-3:
+    first, last = end_points_m(scenario)
+    for name, target, k in (("start", first, 0), ("end", last, -1)):
+        if float(np.linalg.norm(pts[k] - target)) > 1e-3:
             raise PlanningError(f"the ordering's legs do not {name} at {name} {target}: {pts[k]}")
-    keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 1e-9])
+    keep = np.concatenate([[True], row_norm(np.diff(pts, axis=0)) > 1e-9])
     return pts[keep]
+
+
+def _leg(leg: NDArray[np.float64], dim: int, z_m: float) -> NDArray[np.float64]:
+    """A leg as (K, dim): a 2-D leg lifted to ``z_m`` in 3-D."""
+    a = np.asarray(leg, dtype=float)
+    if dim == 2:
+        return a.reshape(-1, 2)
+    a = a.reshape(len(a), -1)
+    if a.shape[1] == 2:
+        a = np.column_stack([a, np.full(len(a), z_m)])
+    return a
 
 
 def _pin_ends(scenario: Scenario, ctrl: NDArray[np.float64]) -> NDArray[np.float64]:
     out = np.array(ctrl, dtype=float)
-    out[0] = scenario.start_m
-    out[-1] = scenario.end_m
+    first, last = end_points_m(scenario)
+    if out.shape[1] != len(first):
+        raise PlanningError(f"the initial spline has {out.shape[1]} coordinates; the scenario's "
+                            f"path needs {len(first)}")
+    out[0] = first
+    out[-1] = last
     return out
 
 

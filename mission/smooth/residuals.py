@@ -20,6 +20,13 @@ with ``eps_total = w_s eps_s + w_b eps_b + w_e eps_e + w_t eps_t + w_p eps_p`` s
 Unknowns ``x = [P_x (free), P_y (free), tau]`` with ``T = T_ref exp(tau)`` (so ``T > 0``). The
 Jacobian is banded: a curve sample depends on ``degree + 1`` neighbouring control points, plus
 the dense ``tau`` column.
+
+In 3-D (issue 16: a scenario with obstacle or POI heights) ``z`` is a free coordinate too:
+``x = [P_x, P_y, P_z, tau]``, the world is the prism field (``mission.world.prismfield``, distance
+and gradient at ``(x, y, z)``), the POI terms measure 3-D distance (spheres), the smoothness
+terms the 3-D derivatives, and the bounds hinge has a third axis: the altitude band
+``[min_altitude_m, max_altitude_m]`` less ``BOUNDS_MARGIN_M``. With ``dim = 2`` every expression
+is the one of the 2-D case, in the same order (the pinned plans do not move).
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ from scipy.linalg import cholesky_banded
 
 from mission.scenario.model import PlannerConfig, Scenario
 from mission.smooth.bspline import BSpline
+from mission.world.heights import band_m, is_3d, poi_xyz_m
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +57,28 @@ class DistanceField(Protocol):
 
     def distance_and_gradient(self, pts: NDArray[np.float64]
                               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+
+
+def path_dim(scenario: Scenario) -> int:
+    """3 when the scenario is 3-D (z is optimised), else 2 (the paper's planar case)."""
+    return 3 if is_3d(scenario) else 2
+
+
+def end_points_m(scenario: Scenario) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The path's fixed first and last points, (dim,) ENU m (at ``altitude_m`` in 3-D)."""
+    a = np.asarray(scenario.start_m, dtype=float)
+    b = np.asarray(scenario.end_m, dtype=float)
+    if path_dim(scenario) == 3:
+        a = np.append(a, scenario.altitude_m)
+        b = np.append(b, scenario.altitude_m)
+    return a, b
+
+
+def row_norm(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Euclidean norm of each row of (N, 2) or (N, 3); ``np.hypot`` for 2 columns."""
+    if v.shape[1] == 2:
+        return np.hypot(v[:, 0], v[:, 1])
+    return np.sqrt(np.einsum("ij,ij->i", v, v))
 
 
 @dataclass(frozen=True)
@@ -120,8 +150,8 @@ class PathProblem:
         m = template.n_control
         self.m = m
         self.n_free = m - 2
-        self.p_first = np.asarray(scenario.start_m, dtype=float)
-        self.p_last = np.asarray(scenario.end_m, dtype=float)
+        self.dim = path_dim(scenario)
+        self.p_first, self.p_last = end_points_m(scenario)
         # smoothness: exact integrals of |q^(r)|^2 du as ||U_r D_r P||^2 (banded Cholesky)
         limits = (self.v_max, self.a_max, self.j_max)
         wts = (weights.velocity, weights.acceleration, weights.jerk)
@@ -141,6 +171,11 @@ class PathProblem:
         self._lo = np.array([b.x_min_m + mb, b.y_min_m + mb])
         self._hi = np.array([b.x_max_m - mb, b.y_max_m - mb])
         self._poi_xy = scenario.poi_xy_m
+        if self.dim == 3:
+            z_lo, z_hi = band_m(scenario)
+            self._lo = np.append(self._lo, z_lo + mb)
+            self._hi = np.append(self._hi, z_hi - mb)
+            self._poi_xy = poi_xyz_m(scenario)
         # sparsity structure of the Jacobian, as COO triplets over the free unknowns
         self._coo = {name: _free_coo(mat) for name, mat in (
             ("obs", self._b_obs), ("poi", self._b_poi), ("end", self._b_end), ("vel", self._b_vel))}
@@ -150,19 +185,19 @@ class PathProblem:
 
     # --- packing ---------------------------------------------------------------------------
     def pack(self, control_points: NDArray[np.float64], time_scale_s: float) -> NDArray:
-        """x (2 (M - 2) + 1,) from control points (M, 2) and T (s)."""
+        """x (dim (M - 2) + 1,) from control points (M, dim) and T (s)."""
         free = control_points[1:-1]
         tau = math.log(max(time_scale_s, 1e-9) / self.t_ref_s)
-        return np.concatenate([free[:, 0], free[:, 1], [tau]])
+        return np.concatenate([free[:, k] for k in range(self.dim)] + [[tau]])
 
     def unpack(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
-        """Control points (M, 2) with the fixed ends, and T (s)."""
+        """Control points (M, dim) with the fixed ends, and T (s)."""
         n = self.n_free
-        ctrl = np.empty((self.m, 2))
+        ctrl = np.empty((self.m, self.dim))
         ctrl[0] = self.p_first
         ctrl[-1] = self.p_last
-        ctrl[1:-1, 0] = x[:n]
-        ctrl[1:-1, 1] = x[n:2 * n]
+        for k in range(self.dim):
+            ctrl[1:-1, k] = x[k * n:(k + 1) * n]
         return ctrl, self.t_ref_s * math.exp(float(np.clip(x[-1], -30.0, 30.0)))
 
     def _eval(self, x: NDArray[np.float64]) -> dict[str, NDArray]:
@@ -194,12 +229,12 @@ class PathProblem:
         w_b = self.weights.obstacle * tg.bounds_weight
         out["bounds"] = (w_b * (np.maximum(0.0, self._lo - q) + np.maximum(0.0, q - self._hi))
                          ).ravel(order="F")
-        speed = np.hypot(e["vel"][:, 0], e["vel"][:, 1])
+        speed = row_norm(e["vel"])
         out["param_speed"] = self.weights.param_speed * np.maximum(0.0,
                                                                    self._speed_target - speed)
         out["boundary"] = self.weights.boundary * e["v_end"].ravel(order="F") / (t_s * self.v_max)
         dq = e["dq"]
-        dist = np.hypot(dq[:, 0], dq[:, 1])
+        dist = row_norm(dq)
         out["poi"] = self.weights.poi * tg.poi_weight * np.maximum(0.0, dist - tg.poi_target_m)
         out["time"] = np.array([self.weights.time * t_s / self.t_ref_s])
         return out
@@ -209,11 +244,12 @@ class PathProblem:
         return np.concatenate(list(self.blocks(x).values()))
 
     def jacobian(self, x: NDArray[np.float64]) -> sp.csr_array:
-        """The analytic sparse Jacobian (R, 2 (M - 2) + 1) of :meth:`residuals`."""
+        """The analytic sparse Jacobian (R, dim (M - 2) + 1) of :meth:`residuals`."""
         e = self._eval(x)
         t_s = float(e["t"])
         n = self.n_free
-        tau = 2 * n
+        dim = self.dim
+        tau = dim * n
         tg = self.targets
         rows: list[NDArray] = []
         cols: list[NDArray] = []
@@ -226,53 +262,54 @@ class PathProblem:
             cols.append(c_idx[keep])
             vals.append(v[keep])
 
-        def pair(coo: tuple[NDArray, NDArray, NDArray, int], sx: NDArray, sy: NDArray,
+        def pair(coo: tuple[NDArray, NDArray, NDArray, int], s: list[NDArray],
                  stacked: bool) -> int:
-            """x- and y-derivatives of one block; ``stacked``: x rows then y rows (2 K rows)."""
+            """Per-axis derivatives of one block (``s[axis]`` scales the basis rows);
+            ``stacked``: x rows, then y rows (then z rows): dim K rows."""
             r_i, c_i, b_v, k = coo
-            put(r_i, c_i, b_v * sx[r_i])
-            put(r_i + (k if stacked else 0), c_i + n, b_v * sy[r_i])
-            return 2 * k if stacked else k
+            for a in range(dim):
+                put(r_i + (a * k if stacked else 0), c_i + a * n, b_v * s[a][r_i])
+            return dim * k if stacked else k
 
         # smoothness: (U D_r P) / T^r, d/dtau = -r * residual
         for (r, _), coo, val in zip(self._smooth, self._smooth_coo, e["smooth"], strict=True):
             k = coo[3]
             scale = np.full(k, t_s ** -r)
-            pair(coo, scale, scale, True)
-            put(np.arange(2 * k), np.full(2 * k, tau), -r * val.ravel(order="F") / t_s ** r)
-            offset += 2 * k
+            pair(coo, [scale] * dim, True)
+            put(np.arange(dim * k), np.full(dim * k, tau), -r * val.ravel(order="F") / t_s ** r)
+            offset += dim * k
         # obstacles: d/dP of max(0, target - d(q)) = -grad d . B where active
         active = (tg.obstacle_target_m - e["d"]) > 0
         w_o = self.weights.obstacle * tg.obstacle_weight * active
-        offset += pair(self._coo["obs"], -w_o * e["grad"][:, 0], -w_o * e["grad"][:, 1], False)
-        # bounds hinge, x rows then y rows
+        offset += pair(self._coo["obs"], [-w_o * e["grad"][:, a] for a in range(dim)], False)
+        # bounds hinge, x rows then y rows (then z rows: the altitude band)
         q = e["q"]
         w_b = self.weights.obstacle * tg.bounds_weight
         sign = (-(q < self._lo).astype(float) + (q > self._hi).astype(float)) * w_b
-        offset += pair(self._coo["obs"], sign[:, 0], sign[:, 1], True)
+        offset += pair(self._coo["obs"], [sign[:, a] for a in range(dim)], True)
         # parameter speed: d/dP of -|B1 P| / L = -(v / |v|) . B1 / L where active
         vel = e["vel"]
-        speed = np.maximum(np.hypot(vel[:, 0], vel[:, 1]), 1e-12)
+        speed = np.maximum(row_norm(vel), 1e-12)
         w_v = (-self.weights.param_speed * ((self._speed_target - speed) > 0)
                / (speed * self.length_ref_m))
-        offset += pair(self._coo["vel"], w_v * vel[:, 0], w_v * vel[:, 1], False)
+        offset += pair(self._coo["vel"], [w_v * vel[:, a] for a in range(dim)], False)
         # zero end velocities
         c_b = self.weights.boundary / (t_s * self.v_max)
         ones = np.full(2, c_b)
-        pair(self._coo["end"], ones, ones, True)
-        put(np.arange(4), np.full(4, tau), -c_b * e["v_end"].ravel(order="F"))
-        offset += 4
+        pair(self._coo["end"], [ones] * dim, True)
+        put(np.arange(2 * dim), np.full(2 * dim, tau), -c_b * e["v_end"].ravel(order="F"))
+        offset += 2 * dim
         # POIs: d/dP of |q - c| = (q - c) / |q - c| . B where active
         dq = e["dq"]
-        dist = np.maximum(np.hypot(dq[:, 0], dq[:, 1]), 1e-9)
+        dist = np.maximum(row_norm(dq), 1e-9)
         w_p = self.weights.poi * tg.poi_weight * ((dist - tg.poi_target_m) > 0) / dist
-        offset += pair(self._coo["poi"], w_p * dq[:, 0], w_p * dq[:, 1], False)
+        offset += pair(self._coo["poi"], [w_p * dq[:, a] for a in range(dim)], False)
         # time: w_t exp(tau)
         put(np.zeros(1, dtype=np.int64), np.full(1, tau),
             np.array([self.weights.time * t_s / self.t_ref_s]))
         offset += 1
         return sp.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                            shape=(offset, 2 * n + 1))
+                            shape=(offset, dim * n + 1))
 
 
 def speed_target(spline: BSpline, u: NDArray[np.float64]) -> NDArray[np.float64]:

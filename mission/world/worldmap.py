@@ -81,7 +81,7 @@ class WorldMap:
     # --- construction ------------------------------------------------------------------------
     @classmethod
     def build(cls, scenario: Scenario, *, step_m: float | None = None, pad_m: float | None = None,
-              cover: bool = False) -> WorldMap:
+              cover: bool = False, obstacles: tuple[Obstacle, ...] | None = None) -> WorldMap:
         """Rasterise ``scenario.obstacles`` over ``scenario.bounds`` and take the signed EDT.
 
         Parameters
@@ -92,15 +92,18 @@ class WorldMap:
         pad_m : margin added around the bounds, m; default ``2 + vehicle.safety_distance_m``.
         cover : mark every cell the obstacle touches (conservative) instead of only cells whose
             centre is inside (the paper's rule).
+        obstacles : map these instead of ``scenario.obstacles`` (on the same grid, which
+            ``scenario`` decides); the 3-D field maps each height class on its own.
         """
         spec = grid_spec(scenario, step_m=step_m, pad_m=pad_m)
+        mapped = scenario.obstacles if obstacles is None else tuple(obstacles)
         step, nx, ny, x0, y0, far = spec.step_m, spec.nx, spec.ny, spec.x0_m, spec.y0_m, spec.far_m
-        if not scenario.obstacles:
+        if not mapped:
             occ = np.zeros((ny, nx), dtype=bool)
             sdf = np.full((ny, nx), far)
             return cls._frozen(step, x0, y0, occ, sdf, far, cover)
         occ = np.zeros((ny, nx), dtype=bool)
-        for obs in scenario.obstacles:
+        for obs in mapped:
             _rasterise(occ, obs, x0, y0, step, cover)
         sdf = _signed_edt(occ, step, far)
         log.debug("world map: %d x %d cells at %.3g m, %d occupied", nx, ny, step,

@@ -1,0 +1,172 @@
+"""The 3-D world map: signed distance to obstacle prisms, from one 2-D EDT per height class.
+
+An obstacle with a top ``h`` (``obstacles[].height_m``) is the prism ``footprint x [0, h]``; one
+without is unbounded. The distance from ``(x, y, z)`` to one prism follows from the footprint's
+signed 2-D distance ``d2`` (the paper's EDT, ``mission.world.worldmap``) in closed form:
+
+- ``d2 >= 0`` and ``z <= h``: ``d2`` (beside the prism);
+- ``d2 >= 0`` and ``z > h``: ``hypot(d2, z - h)`` (beside and above: the top edge);
+- ``d2 < 0``: ``max(d2, z - h)`` (inside: the nearer face; above the footprint: ``z - h``).
+
+For obstacles that share a top the distance to their union is the same formula on the union's
+2-D field (the formula is increasing in ``d2``), so one 2-D map per distinct top suffices and the
+field is exact in ``z`` (no vertical discretisation at all) and as exact as the 2-D EDT across.
+
+Why not a voxel EDT over the band: at the default 0.25 m step a 100 m x 100 m site and a 2-50 m
+band is 400 x 400 x 192 = 31 M voxels (250 MB of float64, and ``distance_transform_edt`` needs
+several times that in scratch), against ``n_classes x 160,000`` cells here; and a voxel grid reads
+a top to within a voxel, this field exactly. ``bench/plan3d.py`` prints both sizes.
+
+Memory bound: at most ``MAX_CLASSES`` height classes besides the unbounded one; when a site has
+more distinct tops, the closest ones are merged upwards (an obstacle is then mapped as tall as
+the tallest of its class: conservative). Each class map is a ``WorldMap`` on the same grid, so it
+obeys ``planner.max_grid_cells`` as the 2-D map does.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mission.core.geometry import Obstacle
+from mission.scenario.model import Scenario
+from mission.world.heights import obstacle_tops_m
+from mission.world.worldmap import WorldMap
+
+log = logging.getLogger(__name__)
+
+MAX_CLASSES = 8
+"""Most height classes mapped (besides the unbounded obstacles)."""
+
+
+@dataclass(frozen=True, eq=False)
+class PrismField:
+    """Signed 3-D distance (m) to the obstacle prisms of a scenario.
+
+    Attributes
+    ----------
+    maps : one 2-D ``WorldMap`` per height class (all on the same grid).
+    tops_m : (n_classes,) the class tops, m (``inf`` for the unbounded class).
+    members : per class, the indices of its obstacles in ``scenario.obstacles``.
+    """
+
+    maps: tuple[WorldMap, ...]
+    tops_m: tuple[float, ...]
+    members: tuple[tuple[int, ...], ...]
+
+    @classmethod
+    def build(cls, scenario: Scenario, *, step_m: float | None = None, cover: bool = False,
+              max_classes: int = MAX_CLASSES) -> PrismField:
+        """One 2-D map per height class of ``scenario.obstacles`` (see the module docstring)."""
+        classes = height_classes(obstacle_tops_m(scenario), max_classes)
+        if not classes:
+            empty = WorldMap.build(scenario, step_m=step_m, cover=cover)
+            return cls((empty,), (math.inf,), ((),))
+        maps, tops, members = [], [], []
+        for top, idx in classes:
+            obs: tuple[Obstacle, ...] = tuple(scenario.obstacles[k] for k in idx)
+            maps.append(WorldMap.build(scenario, step_m=step_m, cover=cover, obstacles=obs))
+            tops.append(top)
+            members.append(tuple(idx))
+        log.debug("prism field: %d height class(es), tops %s m", len(maps),
+                  ", ".join(f"{t:g}" for t in tops))
+        return cls(tuple(maps), tuple(tops), tuple(members))
+
+    @property
+    def step_m(self) -> float:
+        return self.maps[0].step_m
+
+    @property
+    def cells(self) -> int:
+        """Cells held over all classes (the memory bound: ``cells * 9`` bytes)."""
+        return sum(m.sdf_m.size for m in self.maps)
+
+    def distance_m(self, pts_m: ArrayLike) -> NDArray[np.float64]:
+        """Signed distance (N,) at points (N, 3) ENU, m (z above the ground)."""
+        return self._lookup(pts_m, gradient=False)[0]
+
+    def distance_and_gradient(self, pts_m: ArrayLike
+                              ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Signed distance (N,) and its gradient (N, 3) at points (N, 3) ENU, m.
+
+        The gradient is that of the nearest class's closed form (the 2-D part from the bilinear
+        interpolant of its map).
+        """
+        d, g = self._lookup(pts_m, gradient=True)
+        assert g is not None
+        return d, g
+
+    def _lookup(self, pts_m: ArrayLike, *, gradient: bool
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+        p = np.asarray(pts_m, dtype=float).reshape(-1, 3)
+        best = np.full(len(p), np.inf)
+        grad = np.zeros((len(p), 3)) if gradient else None
+        for world, top in zip(self.maps, self.tops_m, strict=True):
+            d2, g2 = world.distance_and_gradient(p[:, :2])
+            d, g = prism_distance(d2, g2, p[:, 2], top)
+            nearer = d < best
+            best = np.where(nearer, d, best)
+            if grad is not None:
+                grad[nearer] = g[nearer]
+        nan = ~np.isfinite(p).all(axis=1)
+        if nan.any():
+            best[nan] = np.nan
+            if grad is not None:
+                grad[nan] = np.nan
+        return best, grad
+
+
+def prism_distance(d2_m: NDArray[np.float64], grad2: NDArray[np.float64], z_m: NDArray[np.float64],
+                   top_m: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Signed distance (N,) and gradient (N, 3) to a prism of top ``top_m`` from its footprint's
+    signed 2-D distance ``d2_m`` (N,) and gradient ``grad2`` (N, 2) at heights ``z_m`` (N,)."""
+    n = len(d2_m)
+    g = np.zeros((n, 3))
+    g[:, :2] = grad2
+    if not math.isfinite(top_m):
+        return np.asarray(d2_m, dtype=float).copy(), g
+    dz = z_m - top_m
+    d = np.array(d2_m, dtype=float)
+    above = dz > 0
+    corner = above & (d2_m >= 0)
+    r = np.hypot(d2_m[corner], dz[corner])
+    d[corner] = r
+    safe = np.maximum(r, 1e-12)
+    g[corner, :2] = grad2[corner] * (d2_m[corner] / safe)[:, None]
+    g[corner, 2] = dz[corner] / safe
+    inside = d2_m < 0
+    top_face = inside & (dz > d2_m)
+    d[top_face] = dz[top_face]
+    g[top_face] = (0.0, 0.0, 1.0)
+    return d, g
+
+
+def height_classes(tops_m: NDArray[np.float64], max_classes: int = MAX_CLASSES
+                   ) -> list[tuple[float, list[int]]]:
+    """Group obstacle indices by top: ``[(top_m, [indices]), ...]`` (``inf`` = unbounded).
+
+    At most ``max_classes`` finite tops: the two adjacent classes with the smallest gap merge
+    into the higher one until they fit (an obstacle is never mapped lower than it is).
+    """
+    tops = np.asarray(tops_m, dtype=float)
+    if len(tops) == 0:
+        return []
+    finite = sorted(set(float(t) for t in tops if math.isfinite(t)))
+    levels = [[t] for t in finite]
+    while len(levels) > max(1, max_classes):
+        gaps = [levels[k + 1][0] - levels[k][-1] for k in range(len(levels) - 1)]
+        k = int(np.argmin(gaps))
+        levels[k:k + 2] = [levels[k] + levels[k + 1]]
+    out: list[tuple[float, list[int]]] = []
+    for group in levels:
+        top = group[-1]
+        idx = [i for i, t in enumerate(tops) if math.isfinite(t) and group[0] <= t <= top]
+        out.append((top, idx))
+    unbounded = [i for i, t in enumerate(tops) if not math.isfinite(t)]
+    if unbounded:
+        out.append((math.inf, unbounded))
+    return out
