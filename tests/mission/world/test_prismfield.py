@@ -1,0 +1,102 @@
+"""The 3-D world map (PrismField): exact in z, within the 2-D EDT's error across, gradients."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mission.core.prisms import prism_distance
+from mission.scenario.model import Scenario
+from mission.world.prismfield import PrismField, height_classes
+from mission.world.worldmap import WorldMap
+
+
+def _scenario(obstacles: list[dict]) -> Scenario:
+    return Scenario.from_dict({
+        "name": "t", "origin": {"lat_deg": 22.5, "lon_deg": 114.0},
+        "bounds": {"x_min_m": 0, "x_max_m": 40, "y_min_m": 0, "y_max_m": 30},
+        "altitude_m": 5.0, "start": {"x_m": 1.0, "y_m": 1.0},
+        "pois": [{"id": "P1", "x_m": 39.0, "y_m": 29.0, "z_m": 3.0}],
+        "obstacles": obstacles,
+    }, source="t.json")
+
+
+_OBSTACLES = [
+    {"id": "C1", "type": "circle", "x_m": 12.0, "y_m": 14.0, "radius_m": 4.0, "height_m": 4.0},
+    {"id": "C2", "type": "circle", "x_m": 4.0, "y_m": 24.0, "radius_m": 2.0, "height_m": 4.0},
+    {"id": "B1", "type": "polygon", "vertices_m": [[22, 6], [33, 9], [30, 22], [24, 18]],
+     "height_m": 12.5},
+    {"id": "W1", "type": "polygon", "vertices_m": [[35, 2], [36, 2], [36, 20], [35, 20]]},
+]
+
+
+@pytest.fixture(scope="module")
+def site() -> tuple[Scenario, PrismField]:
+    sc = _scenario(_OBSTACLES)
+    return sc, PrismField.build(sc)
+
+
+def test_field_matches_exact_prisms_within_the_grid_error(site):
+    sc, field = site
+    rng = np.random.default_rng(1)
+    pts = np.column_stack([rng.uniform(0, 40, 5000), rng.uniform(0, 30, 5000),
+                           rng.uniform(0, 20, 5000)])
+    exact = prism_distance(sc.obstacles, pts)
+    got = field.distance_m(pts)
+    # the 2-D EDT's error (within a cell, as tests/mission/world/test_worldmap.py bounds it);
+    # the closed form adds none in z
+    err = got - exact
+    assert np.max(np.abs(err)) <= field.step_m
+    # one class per distinct top, the wall unbounded
+    assert field.tops_m == (4.0, 12.5, math.inf)
+
+
+def test_above_a_low_box_reads_the_height_above_its_top(site):
+    _, field = site
+    d = field.distance_m([[12.0, 14.0, 9.0], [12.0, 14.0, 4.5], [36.0 - 0.5, 10.0, 40.0]])
+    assert d[0] == pytest.approx(5.0, abs=1e-9)  # exact in z over the footprint's middle
+    assert d[1] == pytest.approx(0.5, abs=1e-9)
+    assert d[2] < 0  # inside the unbounded wall at any height
+
+
+def test_gradient_is_the_derivative(site):
+    _, field = site
+    rng = np.random.default_rng(2)
+    pts = np.column_stack([rng.uniform(0, 40, 2000), rng.uniform(0, 30, 2000),
+                           rng.uniform(0, 20, 2000)])
+    d, g = field.distance_and_gradient(pts)
+    eps = 1e-6
+    for axis in range(3):
+        q = pts.copy()
+        q[:, axis] += eps
+        fd = (field.distance_m(q) - d) / eps
+        # piecewise smooth: away from the cell edges and kinks the derivative matches
+        assert np.median(np.abs(fd - g[:, axis])) < 1e-5
+
+
+def test_unbounded_field_is_the_2d_map():
+    sc = Scenario.from_dict({
+        "name": "t", "origin": {"lat_deg": 22.5, "lon_deg": 114.0},
+        "bounds": {"x_min_m": 0, "x_max_m": 40, "y_min_m": 0, "y_max_m": 30},
+        "altitude_m": 5.0, "start": {"x_m": 1.0, "y_m": 1.0},
+        "pois": [{"id": "P1", "x_m": 39.0, "y_m": 29.0}],
+        "obstacles": [{k: v for k, v in o.items() if k != "height_m"} for o in _OBSTACLES],
+    })
+    field = PrismField.build(sc)
+    world = WorldMap.build(sc)
+    rng = np.random.default_rng(3)
+    xy = np.column_stack([rng.uniform(0, 40, 500), rng.uniform(0, 30, 500)])
+    pts = np.column_stack([xy, rng.uniform(0, 50, 500)])
+    np.testing.assert_array_equal(field.distance_m(pts), world.distance_m(xy))
+
+
+def test_height_classes_merge_upwards_to_the_cap():
+    tops = np.array([1.0, 1.1, 5.0, 5.2, 9.0, np.inf, 1.0])
+    classes = height_classes(tops, max_classes=3)
+    assert [t for t, _ in classes] == [1.1, 5.2, 9.0, math.inf]
+    assert classes[0][1] == [0, 1, 6]
+    for top, idx in classes:
+        assert all(tops[i] <= top for i in idx)  # never mapped lower than it is
+    assert sorted(i for _, idx in classes for i in idx) == list(range(len(tops)))
