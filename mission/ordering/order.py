@@ -7,7 +7,8 @@ path with fixed ends, solved as the closed tour whose edge end -> start is fixed
 Distances are straight lines (``metric = "euclidean"``, the paper's choice; no grid is built) or
 obstacle-aware shortest paths around the obstacles inflated by the safety distance
 (``"geodesic"``, ``mission.world.geodesic.shortest_paths``). ``"auto"`` is geodesic exactly when the
-scenario has obstacles.
+scenario has obstacles. A 3-D scenario (issue 16) orders over 3-D points with the 2.5-D metric of
+``mission.world.geodesic3d`` (over low obstacles when that is shorter); its legs are (K, 3).
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ from mission.ordering.paper_ga import PaperGaConfig, solve_paper_ga
 from mission.ordering.tour import check_matrix, euclidean_matrix, path_length, route_cost
 from mission.scenario.model import Scenario
 from mission.world.geodesic import shortest_paths
+from mission.world.geodesic3d import shortest_paths_3d
+from mission.world.heights import is_3d, poi_xyz_m
 
 log = logging.getLogger(__name__)
 
@@ -47,8 +50,8 @@ class OrderResult:
     time_s : wall time of the ordering (distances and solver), s.
     solver : "memetic" or "paper-ga".
     metric : "euclidean" or "geodesic" (never "auto").
-    legs : n + 1 polylines (K, 2) ENU m, start -> first POI, ..., last POI -> end (or start):
-        the geodesic paths, or the two end points for straight lines.
+    legs : n + 1 polylines (K, 2) ENU m ((K, 3) in 3-D), start -> first POI, ..., last POI ->
+        end (or start): the geodesic paths, or the two end points for straight lines.
     dist_m : (m, m) the node distance matrix used, m.
     """
 
@@ -76,7 +79,16 @@ def resolve_metric(scenario: Scenario, metric: str | None = None) -> str:
 
 
 def route_points_m(scenario: Scenario) -> np.ndarray:
-    """The node points (m, 2) ENU m: start, the POIs, then end unless the route is closed."""
+    """The node points (m, 2) ENU m: start, the POIs, then end unless the route is closed.
+
+    In a 3-D scenario (m, 3): start and end at ``altitude_m``, each POI at its own height.
+    """
+    if is_3d(scenario):
+        z = scenario.altitude_m
+        pts = [np.array([[*scenario.start_m, z]]), poi_xyz_m(scenario).reshape(-1, 3)]
+        if not scenario.closed:
+            pts.append(np.array([[*scenario.end_m, z]]))
+        return np.vstack(pts)
     pts = [np.asarray(scenario.start_m, dtype=float)[None, :], scenario.poi_xy_m.reshape(-1, 2)]
     if not scenario.closed:
         pts.append(np.asarray(scenario.end_m, dtype=float)[None, :])
@@ -113,7 +125,8 @@ def order_pois(scenario: Scenario, *, solver: str | None = None, metric: str | N
     end = 0 if scenario.closed else n + 1
     paths = None
     if how == "geodesic":
-        paths = shortest_paths(scenario, pts)
+        paths = shortest_paths_3d(scenario, pts) if is_3d(scenario) else shortest_paths(scenario,
+                                                                                        pts)
         raw = np.asarray(paths.dist_m, dtype=float)
         _check_reached(scenario, raw)
     else:

@@ -43,9 +43,12 @@ def route_cost(length_m: float, energy_factor: float, time_factor: float) -> flo
 
 
 def euclidean_matrix(xy_m: np.ndarray) -> np.ndarray:
-    """Straight-line distances (n, n) float64 in metres between points ``xy_m (n, 2)`` ENU."""
+    """Straight-line distances (n, n) float64 in metres between points ``xy_m (n, 2)`` ENU (or
+    (n, 3): 3-D distances)."""
     p = np.asarray(xy_m, dtype=np.float64)
     diff = p[:, None, :] - p[None, :, :]
+    if p.shape[-1] == 3:
+        return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
     return np.hypot(diff[..., 0], diff[..., 1])
 
 

@@ -37,6 +37,7 @@ from scipy.sparse.csgraph import dijkstra
 from mission.core.errors import PlanningError, ScenarioError
 from mission.core.geometry import Circle, Obstacle, Polygon, clearance
 from mission.scenario.model import Scenario
+from mission.world.heights import blocking_obstacles, is_3d
 from mission.world.worldmap import WorldMap
 
 log = logging.getLogger(__name__)
@@ -60,7 +61,8 @@ class PathSet:
 
     Attributes
     ----------
-    points_m : (n, 2) the mission points, ENU m.
+    points_m : (n, 2) the mission points, ENU m ((n, 3) for ``geodesic3d``, whose paths are
+        (K, 3)).
     dist_m : (n, n) obstacle-aware path lengths, m (symmetric, zero diagonal; an upper estimate
         of ``length_m(i, j)``; straight-line length for pairs in line of sight).
     safety_m : the clearance every path keeps from the exact geometry, m
@@ -99,7 +101,12 @@ class PathSet:
     def length_m(self, i: int, j: int) -> float:
         """Length of ``path(i, j)``, m."""
         p = self.path(i, j)
-        return float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+        if len(p) < 2:
+            return 0.0
+        d = np.diff(p, axis=0)
+        if d.shape[1] == 3:  # a 3-D path set (mission.world.geodesic3d)
+            return float(np.sum(np.linalg.norm(d, axis=1)))
+        return float(np.sum(np.hypot(*d.T)))
 
 
 def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float = MARGIN_M
@@ -161,13 +168,23 @@ def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float =
 def check_reachable(scenario: Scenario) -> None:
     """Raise ``ScenarioError`` naming the first POI (or the end) that start cannot reach at all.
 
+    In 3-D only the obstacles that cannot be overflown (``heights.blocking_obstacles``) wall in.
+
     Free space is where the conservative map's clearance is at least the safety distance (less
     half a cell, the map's bias), inside the bounds (the map's padding around them is no way
     round a wall that meets them); a point belongs to the free components within two cells of it.
     """
     if not scenario.obstacles:
         return
-    world = _conservative_map(scenario, _map_step(scenario, 0.0, _MAX_REACH_CELLS))
+    step = _map_step(scenario, 0.0, _MAX_REACH_CELLS)
+    if is_3d(scenario):
+        # low obstacles can be overflown: only the ones reaching above the band wall a POI in
+        walls = blocking_obstacles(scenario, 0.0)
+        if not walls:
+            return
+        world = WorldMap.build(scenario, step_m=step, cover=True, obstacles=walls)
+    else:
+        world = _conservative_map(scenario, step)
     safety = scenario.vehicle.safety_distance_m
     free = world.sdf_m >= safety - 0.5 * world.step_m
     # the path must stay inside the bounds: the map's padding is no way round a wall

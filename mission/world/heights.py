@@ -18,6 +18,8 @@ from mission.scenario.model import Scenario
 
 DEFAULT_MIN_ALTITUDE_M = 2.0
 DEFAULT_MAX_ALTITUDE_M = 50.0
+BAND_MARGIN_M = 0.5
+"""The ordering's paths stay this far inside the altitude band (room for the smooth curve)."""
 
 
 def obstacle_top_m(obstacle: Obstacle) -> float:
@@ -62,3 +64,14 @@ def poi_z_m(scenario: Scenario) -> NDArray[np.float64]:
 def poi_xyz_m(scenario: Scenario) -> NDArray[np.float64]:
     """(n, 3) POI positions ENU, m."""
     return np.column_stack([scenario.poi_xy_m.reshape(-1, 2), poi_z_m(scenario)])
+
+
+def blocking_obstacles(scenario: Scenario, margin_m: float) -> tuple[Obstacle, ...]:
+    """The obstacles no path can overfly: all of them in 2-D; in 3-D the unbounded ones and those
+    whose top plus ``vehicle.safety_distance_m`` and ``margin_m`` reaches above the band's top
+    less ``BAND_MARGIN_M``."""
+    if not is_3d(scenario):
+        return tuple(scenario.obstacles)
+    top = band_m(scenario)[1] - BAND_MARGIN_M
+    need = scenario.vehicle.safety_distance_m + margin_m
+    return tuple(o for o in scenario.obstacles if not obstacle_top_m(o) + need <= top)

@@ -1,0 +1,372 @@
+"""The ordering's geodesic metric over 3-D free space: a 2.5-D lattice over the obstacle prisms.
+
+Model (issue 16). The path flies at the cruise height ``altitude_m`` where nothing asks for
+another. An obstacle whose top plus the clearance (``safety + margin`` plus the grid's allowance,
+``thr``) stays below the band's usable top is *low*: it can be overflown. Every lattice node
+within ``thr + L`` (``L`` the longest lattice edge) of a low obstacle's footprint is raised to that
+obstacle's ``top + thr`` (the highest such), so any edge that reaches within ``thr`` of a low
+obstacle horizontally has both ends at least ``thr`` above its top: lattice edges never need a
+vertical check. Obstacles that reach above the band (and unbounded ones) are walls, handled as in
+2-D (``mission.world.geodesic``). A node raised above the band's top is not free. Edges cost
+their 3-D length ``hypot(horizontal, dz)``, so going over a box costs the climb and the descent
+and is taken when it is shorter than going around.
+
+Mission points sit at their own heights (POIs at ``z_m``; start and end at ``altitude_m``); they
+join the lattice nodes around them by straight 3-D segments that clear the exact prisms by the
+safety distance. Single paths are string-pulled in 3-D against the exact prisms
+(``segment_clear``). What this metric does not see: two POIs both high above the cruise height
+are joined through it (down and up again); the smooth stage then finds the straight run between
+them (its smoothness terms pull the curve taut), so the ordering overestimates such pairs.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+from scipy.sparse.csgraph import dijkstra
+
+from mission.core.errors import PlanningError, ScenarioError
+from mission.core.geometry import Obstacle
+from mission.core.prisms import prism_distance
+from mission.scenario.model import Scenario
+from mission.world.geodesic import (
+    _OFFSETS,
+    _TARGET_NODES,
+    MARGIN_M,
+    PathSet,
+    _Exact,
+    _lattice_step,
+    _map_step,
+)
+from mission.world.heights import BAND_MARGIN_M, band_m
+from mission.world.prismfield import PrismField
+
+log = logging.getLogger(__name__)
+
+_TOL_M = 0.02  # pieces of a segment shorter than this that are not provably clear: not clear
+_MAX_DEPTH = 14
+
+
+def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: float = MARGIN_M
+                      ) -> PathSet:
+    """Obstacle-aware 3-D shortest paths between every pair of ``points_m`` (n, 3) ENU m.
+
+    The returned ``PathSet`` has (n, 3) points and (K, 3) paths. Raises ``PlanningError`` when two
+    points cannot be joined (a POI walled in by tall obstacles is caught before, by
+    ``mission.world.geodesic.check_reachable``).
+    """
+    pts = np.array(points_m, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
+        raise ScenarioError.at(scenario.source, "points_m", pts.shape, "must have shape (n, 3)")
+    if not np.isfinite(pts).all():
+        raise ScenarioError.at(scenario.source, "points_m", pts.tolist(), "must be finite")
+    safety = scenario.vehicle.safety_distance_m
+    if not scenario.obstacles:
+        diff = pts[:, None, :] - pts[None, :, :]
+        return PathSet(pts, np.sqrt((diff ** 2).sum(axis=-1)), safety, safety + margin_m, 0.0)
+    step = _lattice_step(scenario, _TARGET_NODES)
+    search = _Search3d(scenario, pts, step, margin_m)
+    if np.isinf(search.dist_m).any() and margin_m > 0:
+        log.info("geodesic 3-D: some points are not joined with a %.2f m margin; retrying "
+                 "without", margin_m)
+        search = _Search3d(scenario, pts, step, 0.0)
+    if np.isinf(search.dist_m).any():
+        i, j = np.argwhere(np.isinf(search.dist_m))[0]
+        raise PlanningError(f"no collision-free 3-D path from point {i} {_xyz(pts[i])} to point "
+                            f"{j} {_xyz(pts[j])} on a {step:.2f} m lattice keeping {safety:g} m "
+                            "(vehicle.safety_distance_m) from the obstacle prisms")
+    return PathSet(pts, search.dist_m, safety, safety + search.margin_m, step, search)
+
+
+class SegmentJudge:
+    """Exact clearance of 3-D segments from obstacle prisms (``segment_clear``).
+
+    Per height class, the closed-form 2-D segment-to-footprint distance ``d2`` (``_Exact``) gives
+    a lower bound on the 3-D distance of a piece whose lowest point is ``dz`` above the class's
+    top: ``hypot(d2, dz)`` (``d2`` alone when it is not above). Pieces that the bound cannot
+    clear are halved, down to ``_TOL_M``; a piece that short still not cleared fails. So a
+    segment passes only if it clears, and fails only if it comes within ``req + _TOL_M``.
+    """
+
+    def __init__(self, scenario: Scenario):
+        groups: dict[float, list[Obstacle]] = {}
+        for o in scenario.obstacles:
+            groups.setdefault(o.top_m, []).append(o)
+        self.classes = [(top, _Exact(tuple(obs))) for top, obs in groups.items()]
+
+    def clear(self, a: NDArray[np.float64], b: NDArray[np.float64], req_m: float
+              ) -> NDArray[np.bool_]:
+        """(S,) whether each segment a[s]-b[s] (S, 3) keeps ``req_m`` from every prism."""
+        a = np.atleast_2d(np.asarray(a, dtype=float))
+        b = np.atleast_2d(np.asarray(b, dtype=float))
+        ok = np.ones(len(a), dtype=bool)
+        for top, exact in self.classes:
+            ok &= self._clear_class(a, b, req_m, top, exact, ok)
+        return ok
+
+    def _clear_class(self, a: NDArray[np.float64], b: NDArray[np.float64], req: float,
+                     top: float, exact: _Exact, todo: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        ok = np.ones(len(a), dtype=bool)
+        owner = np.flatnonzero(todo)
+        pa, pb = a[owner], b[owner]
+        for _ in range(_MAX_DEPTH + 1):
+            if len(owner) == 0:
+                break
+            d2 = exact.distance_m(pa[:, :2], pb[:, :2], req + 1e-6)
+            dz = np.minimum(pa[:, 2], pb[:, 2]) - top
+            bound = np.where(dz > 0, np.hypot(np.maximum(d2, 0.0), dz), d2)
+            open_ = ~(bound >= req)
+            if not math.isfinite(top):
+                ok[owner[open_]] = False
+                break
+            short = open_ & (np.linalg.norm(pb - pa, axis=1) < _TOL_M)
+            ok[owner[short]] = False
+            split = open_ & ~short & ok[owner]
+            owner, pa, pb = owner[split], pa[split], pb[split]
+            mid = 0.5 * (pa + pb)
+            owner = np.concatenate([owner, owner])
+            pa, pb = np.vstack([pa, mid]), np.vstack([mid, pb])
+        else:
+            ok[owner] = False
+        return ok
+
+
+class _Search3d:
+    """The 2.5-D lattice, one multi-source Dijkstra, and 3-D string pulling."""
+
+    def __init__(self, scenario: Scenario, pts: NDArray[np.float64], step_m: float,
+                 margin_m: float):
+        self.pts = pts
+        self.step_m = step_m
+        self.margin_m = margin_m
+        self.safety = scenario.vehicle.safety_distance_m
+        self.obstacles = scenario.obstacles
+        self.judge = SegmentJudge(scenario)
+        field = PrismField.build(scenario, step_m=_map_step(scenario, step_m / 4), cover=True)
+        self.field = field
+        sample = 0.5 * field.step_m
+        self.target = self.safety + margin_m
+        self.thr = self.target + 0.25 * field.step_m + 0.5 * sample
+        z_top = band_m(scenario)[1] - BAND_MARGIN_M
+        reach = step_m * max(math.hypot(dx, dy) for dx, dy in _OFFSETS)
+        # the lattice over the bounds (as in 2-D), its wall clearance and node heights
+        b = scenario.bounds
+        h = step_m
+        nx = int(math.floor(b.width_m / h)) + 1
+        ny = int(math.floor(b.height_m / h)) + 1
+        xs = b.x_min_m + (b.width_m - h * (nx - 1)) / 2 + h * np.arange(nx)
+        ys = b.y_min_m + (b.height_m - h * (ny - 1)) / 2 + h * np.arange(ny)
+        gx, gy = np.meshgrid(xs, ys)
+        xy = np.column_stack([gx.ravel(), gy.ravel()])
+        self.walls = [(w, top) for w, top in zip(field.maps, field.tops_m, strict=True)
+                      if not top + self.thr <= z_top]
+        g = self._wall_distance(xy)
+        z = np.full(len(xy), scenario.altitude_m)
+        for w, top in zip(field.maps, field.tops_m, strict=True):
+            if top + self.thr <= z_top:
+                near = w.distance_m(xy) < self.thr + reach
+                z[near] = np.maximum(z[near], top + self.thr)
+        free = (g >= self.thr) & (z <= z_top)
+        self.lat_shape = (ny, nx)
+        self.node_id = np.full(ny * nx, -1, dtype=np.int64)
+        self.node_id[free] = np.arange(int(free.sum()))
+        self.node_id = self.node_id.reshape(ny, nx)
+        self.lat_g = g.reshape(ny, nx)
+        self.lat_free = free.reshape(ny, nx)
+        self.lat_origin = (float(xs[0]), float(ys[0]))
+        node_xyz = np.column_stack([xy[free], z[free]])
+        self.lat_z = z.reshape(ny, nx)
+        rows, cols, w8 = self._edges(sample)
+        self.node_xyz = node_xyz
+        prow, pcol, pw = self._join_points()
+        n_nodes = len(node_xyz) + len(pts)
+        graph = sp.coo_matrix((np.concatenate([w8, pw]),
+                               (np.concatenate([rows, prow]), np.concatenate([cols, pcol]))),
+                              shape=(n_nodes, n_nodes)).tocsr()
+        self.node_xyz = np.vstack([node_xyz, pts])
+        self.src = len(node_xyz) + np.arange(len(pts))
+        n = len(pts)
+        runs = max(1, n - 1)
+        dist = np.full((n, n), np.inf)
+        self.pred = np.empty((runs, n_nodes), dtype=np.int32)
+        for k in range(0, runs, 32):
+            stop = min(runs, k + 32)
+            d, p = dijkstra(graph, directed=False, indices=self.src[k:stop],
+                            return_predecessors=True)
+            dist[k:stop] = d[:, self.src]
+            self.pred[k:stop] = p
+        if n == 1:
+            dist[0, 0] = 0.0
+        dist = np.minimum(dist, dist.T)
+        self.los = self._line_of_sight(dist)
+        diff = pts[:, None, :] - pts[None, :, :]
+        euclid = np.sqrt((diff ** 2).sum(axis=-1))
+        self.dist_m = np.where(self.los, euclid, dist)
+        np.fill_diagonal(self.dist_m, 0.0)
+        log.debug("geodesic 3-D: %d nodes at %.2f m, %d edges, %d points, %d wall classes",
+                  len(node_xyz), step_m, len(w8), n, len(self.walls))
+
+    def _wall_distance(self, xy: NDArray[np.float64]) -> NDArray[np.float64]:
+        g = np.full(len(xy), np.inf)
+        for w, _ in self.walls:
+            g = np.minimum(g, w.distance_m(xy))
+        return g
+
+    def _edges(self, sample: float) -> tuple[NDArray[np.int64], NDArray[np.int64],
+                                             NDArray[np.float64]]:
+        ny, nx = self.lat_shape
+        jj, ii = np.nonzero(self.lat_free)
+        rows, cols, ws = [], [], []
+        h = self.step_m
+        for dx, dy in _OFFSETS:
+            j2, i2 = jj + dy, ii + dx
+            ok = (j2 >= 0) & (j2 < ny) & (i2 >= 0) & (i2 < nx)
+            ja, ia, jb, ib = jj[ok], ii[ok], j2[ok], i2[ok]
+            both = self.lat_free[jb, ib]
+            ja, ia, jb, ib = ja[both], ia[both], jb[both], ib[both]
+            length = h * math.hypot(dx, dy)
+            low = np.minimum(self.lat_g[ja, ia], self.lat_g[jb, ib]) < self.thr + length / 2
+            if low.any():
+                m = max(2, int(math.ceil(length / sample)))
+                t = np.arange(1, m) / m
+                a = self._xy(ja[low], ia[low])
+                bxy = self._xy(jb[low], ib[low])
+                s = a[:, None, :] + t[None, :, None] * (bxy - a)[:, None, :]
+                d = self._wall_distance(s.reshape(-1, 2)).reshape(len(a), -1)
+                keep = np.ones(len(ja), dtype=bool)
+                keep[np.flatnonzero(low)] = d.min(axis=1) >= self.thr
+                ja, ia, jb, ib = ja[keep], ia[keep], jb[keep], ib[keep]
+            rows.append(self.node_id[ja, ia])
+            cols.append(self.node_id[jb, ib])
+            ws.append(np.hypot(length, self.lat_z[jb, ib] - self.lat_z[ja, ia]))
+        return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
+
+    def _xy(self, j: NDArray[np.int64], i: NDArray[np.int64]) -> NDArray[np.float64]:
+        return np.column_stack([self.lat_origin[0] + self.step_m * i,
+                                self.lat_origin[1] + self.step_m * j])
+
+    def _join_points(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+        """Edges from each point to the lattice nodes it sees in 3-D (exact, safety)."""
+        ny, nx = self.lat_shape
+        h = self.step_m
+        base = len(self.node_xyz)
+        clear = prism_distance(self.obstacles, self.pts)
+        rows, cols, ws = [], [], []
+        for k, p in enumerate(self.pts):
+            reach = max(0.0, self.thr - clear[k]) + 2.5 * h
+            for _ in range(4):
+                u = (p[0] - self.lat_origin[0]) / h
+                v = (p[1] - self.lat_origin[1]) / h
+                r = reach / h
+                i0, i1 = max(0, int(u - r)), min(nx - 1, int(u + r) + 1)
+                j0, j1 = max(0, int(v - r)), min(ny - 1, int(v + r) + 1)
+                ids = self.node_id[j0:j1 + 1, i0:i1 + 1].ravel()
+                ids = ids[ids >= 0]
+                q = self.node_xyz[ids]
+                dd = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
+                ids, q = ids[dd <= reach], q[dd <= reach]
+                if len(ids):
+                    ok = self.judge.clear(np.broadcast_to(p, q.shape), q, self.safety)
+                    if ok.any():
+                        rows.append(np.full(int(ok.sum()), base + k))
+                        cols.append(ids[ok])
+                        ws.append(np.linalg.norm(q[ok] - p, axis=1))
+                        break
+                reach *= 2
+        if not rows:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty, np.zeros(0)
+        return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
+
+    def _line_of_sight(self, lattice_m: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(n, n) True where the straight 3-D segment clears the prisms on the field (estimate;
+        ``path`` checks exactly) as much as its ends or the target."""
+        n = len(self.pts)
+        g_pts = self.field.distance_m(self.pts)
+        los = np.eye(n, dtype=bool)
+        spacing = max(self.field.step_m, 0.5 * self.step_m)
+        ii, jj = np.triu_indices(n, 1)
+        length = np.linalg.norm(self.pts[jj] - self.pts[ii], axis=1)
+        cand = lattice_m[ii, jj] <= 1.03 * length + 4.0 * self.step_m
+        ii, jj, length = ii[cand], jj[cand], length[cand]
+        for c in range(0, len(ii), 256):
+            a, b = ii[c:c + 256], jj[c:c + 256]
+            pa, pb = self.pts[a], self.pts[b]
+            m = max(2, int(math.ceil(length[c:c + 256].max() / spacing)) + 1)
+            t = np.linspace(0.0, 1.0, m)
+            s = pa[:, None, :] + t[None, :, None] * (pb - pa)[:, None, :]
+            d = self.field.distance_m(s.reshape(-1, 3)).reshape(len(a), m)
+            req = np.minimum(self.thr, np.minimum(g_pts[a], g_pts[b]))
+            ok = d.min(axis=1) >= req - 1e-9
+            los[a, b] = ok
+            los[b, a] = ok
+        return los
+
+    def path(self, i: int, j: int) -> NDArray[np.float64]:
+        pi, pj = self.pts[i], self.pts[j]
+        if self.los[i, j] and self.judge.clear(pi, pj, self.safety)[0]:
+            return np.array([pi, pj])
+        nodes = [int(self.src[j])]
+        pred = self.pred[i]
+        while nodes[-1] != self.src[i]:
+            nxt = int(pred[nodes[-1]])
+            if nxt < 0:
+                raise PlanningError(f"no path from point {i} {_xyz(pi)} to point {j} {_xyz(pj)}")
+            nodes.append(nxt)
+        nodes.reverse()
+        poly = self.node_xyz[nodes]
+        ends = prism_distance(self.obstacles, poly[[0, -1]])
+        keep = self._pull(poly, np.minimum(self.target, ends))
+        out = poly[keep]
+        ok = self.judge.clear(out[:-1], out[1:], self.safety - 1e-9)
+        if not ok.all():
+            k = int(np.flatnonzero(~ok)[0])
+            raise PlanningError(f"3-D path from point {i} {_xyz(pi)} to point {j} {_xyz(pj)} "
+                                f"comes closer than {self.safety:g} m to an obstacle near "
+                                f"{_xyz((out[k] + out[k + 1]) / 2)}")
+        return out
+
+    def _pull(self, poly: NDArray[np.float64], ends_m: NDArray[np.float64]) -> list[int]:
+        """Greedy string pulling (galloping + bisection) against the exact prisms, keeping
+        ``target`` (safety + margin), or as much as the end points ``ends_m`` (2,) have."""
+        k_last = len(poly) - 1
+        keep = [0]
+        a = 0
+
+        def sees(k: int) -> bool:
+            req = self.target
+            if a == 0:
+                req = min(req, float(ends_m[0]))
+            if k == k_last:
+                req = min(req, float(ends_m[1]))
+            return bool(self.judge.clear(poly[a], poly[k], max(self.safety, req - 1e-9))[0])
+
+        while a < k_last:
+            good, bad, probe = a + 1, -1, 2
+            while good < k_last:
+                k = min(a + probe, k_last)
+                if sees(k):
+                    good = k
+                    probe *= 2
+                else:
+                    bad = k
+                    break
+            if bad > 0:
+                while bad - good > 1:
+                    mid = (good + bad) // 2
+                    if sees(mid):
+                        good = mid
+                    else:
+                        bad = mid
+            keep.append(good)
+            a = good
+        return keep
+
+
+def _xyz(p: ArrayLike) -> tuple[float, float, float]:
+    q = np.asarray(p, dtype=float)
+    return (round(float(q[0]), 2), round(float(q[1]), 2), round(float(q[2]), 2))
