@@ -379,9 +379,9 @@ class _RepairState:
                                            - 0.05 * self.scenario.pois[i].radius_m)
                 self.poi_u[i] = u_at
                 spots.append(u_at)
-            elif issue.kind in ("clearance", "bounds", "band"):
+            elif issue.kind in ("clearance", "bounds", "altitude"):
                 half = _span_at(spline, u_at) * (spline.degree + 1) / 2
-                if issue.kind in ("bounds", "band"):
+                if issue.kind in ("bounds", "altitude"):
                     self.bounds_weight *= _BOOST
                 self.boosts.append((u_at - half, u_at + half, _BOOST,
                                     issue.shortfall_m + 0.05 if issue.kind == "clearance"

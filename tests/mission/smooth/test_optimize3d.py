@@ -1,0 +1,56 @@
+"""The B-spline in 3-D: over a low box (shorter than the unbounded site), round a tall wall,
+verified against the exact prisms, POI spheres and the altitude band."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sites3d import low_box
+
+from mission.ordering import order_pois
+from mission.smooth.optimize import optimize_path
+from mission.smooth.verify import verify_path
+from mission.world.prismfield import PrismField
+
+
+def _plan(height_m: float | None):
+    sc = low_box(height_m)
+    path = optimize_path(sc, PrismField.build(sc), order_pois(sc))
+    _, xyz = path.sample(0.05)
+    return sc, path, xyz
+
+
+@pytest.fixture(scope="module")
+def low():
+    return _plan(4.0)
+
+
+def test_3d_plan_goes_over_the_low_box_and_is_shorter(low):
+    sc, path, xyz = low
+    _, wall_path, _ = _plan(None)
+    assert xyz.shape[1] == 3
+    assert path.length_m < 0.8 * wall_path.length_m
+    over = (xyz[:, 0] > 25) & (xyz[:, 0] < 35)
+    assert over.any()
+    assert np.all(np.abs(xyz[over, 1] - 20.0) < 3.0)
+    assert xyz[over, 2].min() >= 4.0 + sc.vehicle.safety_distance_m - 1e-6
+
+
+def test_3d_plan_verifies_exactly(low):
+    sc, path, xyz = low
+    ver = verify_path(sc, xyz)
+    assert ver.ok, ver.failures
+    assert ver.min_clearance_m >= sc.vehicle.safety_distance_m
+    # covered within the POI spheres (A and B at 3 m), ends at the cruise height
+    for p in sc.pois:
+        d = np.linalg.norm(xyz - [*p.xy_m, p.z_m], axis=1).min()
+        assert d <= p.radius_m
+    assert xyz[0, 2] == pytest.approx(sc.altitude_m) and xyz[-1, 2] == pytest.approx(5.0)
+    assert xyz[:, 2].min() >= sc.min_altitude_m and xyz[:, 2].max() <= sc.max_altitude_m
+
+
+def test_tall_wall_is_still_gone_around():
+    sc, path, xyz = _plan(19.0)
+    across = (xyz[:, 0] > 24) & (xyz[:, 0] < 36)
+    assert np.all((xyz[across, 1] > 35) | (xyz[across, 1] < 5))
+    assert verify_path(sc, xyz).ok

@@ -1,0 +1,84 @@
+"""The 3-D geodesic metric: over a low box when shorter, around a tall wall, exact 3-D legs."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from sites3d import LOW_BOX_SITE, low_box
+
+from mission.core.prisms import prism_distance
+from mission.ordering.order import route_points_m
+from mission.scenario.model import Scenario
+from mission.world.geodesic import check_reachable
+from mission.world.geodesic3d import SegmentJudge, shortest_paths_3d
+
+
+def _site(height_m: float | None) -> Scenario:
+    return low_box(height_m)
+
+
+def _leg_clearance(sc: Scenario, leg: np.ndarray) -> float:
+    seg = np.diff(leg, axis=0)
+    n = np.maximum(2, np.ceil(np.linalg.norm(seg, axis=1) / 0.02).astype(int))
+    pts = np.vstack([a + np.linspace(0, 1, k)[:, None] * d
+                     for a, d, k in zip(leg[:-1], seg, n, strict=True)])
+    return float(prism_distance(sc.obstacles, pts).min())
+
+
+def test_low_box_is_overflown_and_shorter_than_the_unbounded_site():
+    low, wall = _site(4.0), _site(None)
+    p_low = shortest_paths_3d(low, route_points_m(low))
+    p_wall = shortest_paths_3d(wall, route_points_m(wall))
+    # A (1) -> B (2): straight over the box (30 m and the climb) vs round its 30 m length
+    assert p_low.dist_m[1, 2] < 0.75 * p_wall.dist_m[1, 2]
+    leg = p_low.path(1, 2)
+    assert leg.shape[1] == 3
+    over = (leg[:, 0] > 25) & (leg[:, 0] < 35)
+    assert np.all(np.abs(leg[:, 1] - 20.0) < 1.0)  # no detour sideways
+    assert leg[:, 2].max() >= 4.0 + low.vehicle.safety_distance_m - 1e-6 or not over.any()
+    assert _leg_clearance(low, leg) >= low.vehicle.safety_distance_m - 1e-6
+    assert p_low.length_m(1, 2) <= p_low.dist_m[1, 2] + 1e-6
+
+
+def test_tall_wall_is_gone_around():
+    tall = _site(19.0)  # 19 m + safety reaches above the 20 m band: a wall
+    paths = shortest_paths_3d(tall, route_points_m(tall))
+    leg = paths.path(1, 2)
+    inside = (leg[:, 0] > 24) & (leg[:, 0] < 36)
+    assert np.all(leg[inside, 1] > 35 + 1.0) or np.all(leg[inside, 1] < 5 - 1.0)
+    assert leg[:, 2].max() <= 20.0
+    assert _leg_clearance(tall, leg) >= tall.vehicle.safety_distance_m - 1e-6
+
+
+def test_a_poi_walled_in_only_by_low_boxes_is_reachable():
+    d = copy.deepcopy(LOW_BOX_SITE)
+    ring = [[[10, 15], [20, 15], [20, 16], [10, 16]], [[10, 24], [20, 24], [20, 25], [10, 25]],
+            [[10, 16], [11, 16], [11, 24], [10, 24]], [[19, 16], [20, 16], [20, 24], [19, 24]]]
+    d["obstacles"] = [{"id": f"r{k}", "type": "polygon", "vertices_m": v, "height_m": 3.0}
+                      for k, v in enumerate(ring)]
+    d["pois"][0]["z_m"] = 6.0
+    sc = Scenario.from_dict(d)
+    check_reachable(sc)  # no error: the ring is overflown
+    paths = shortest_paths_3d(sc, route_points_m(sc))
+    assert np.isfinite(paths.dist_m).all()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_segment_judge_agrees_with_dense_sampling(seed):
+    sc = _site(4.0)
+    judge = SegmentJudge(sc)
+    rng = np.random.default_rng(seed)
+    a = np.column_stack([rng.uniform(0, 60, 300), rng.uniform(0, 40, 300), rng.uniform(0, 10, 300)])
+    b = a + rng.normal(0, 8, (300, 3))
+    b[:, 2] = np.clip(b[:, 2], 0.5, 12)
+    req = 1.0
+    ok = judge.clear(a, b, req)
+    t = np.linspace(0, 1, 2001)
+    for k in range(len(a)):
+        d = prism_distance(sc.obstacles, a[k] + t[:, None] * (b[k] - a[k])).min()
+        if ok[k]:
+            assert d >= req - 1e-9
+        else:
+            assert d < req + 0.03  # fails only within the judge's tolerance of the limit
