@@ -323,7 +323,10 @@ class PlanOptions:
         flown at: speed = rate x the waypoint's distance to the POI (PX4 counts a waypoint
         reached only once the heading is within MIS_YAW_ERR of the ROI; its yaw rate is at
         most MPC_YAWRAUTO_MAX, 45 deg/s by default; the default is 0.8 of that).
-    fence : the geofence (inclusion polygon = bounds, an exclusion shape per obstacle).
+    fence : the geofence (inclusion polygon = bounds, an exclusion shape per obstacle; in 3-D
+        only per obstacle reaching above ``max_altitude_m``: PX4's fence shapes have no top, so
+        a low obstacle's shape would forbid the air above it; the band's top is the fence's
+        ceiling through PX4's GF_MAX_VER_DIST, see docs/px4.md).
     cruise_speed_m_s : override the cruise speed (default: the timed trajectory's top
         horizontal speed, else ``vehicle.max_speed_m_s``).
     rally_xy_m : rally points ((x, y), ...) ENU [m], flown at ``altitude_m``.
@@ -363,7 +366,9 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
     Parameters
     ----------
     scenario : the scenario (origin for WGS84, altitude, POIs, obstacles, bounds, closed).
-    path_xy_m : (N, 2) ENU [m], the verified dense path (``PlanResult.path_xy_m``).
+    path_xy_m : (N, 2) ENU [m], the verified dense path (``PlanResult.path_xy_m``); (N, 3) for a
+        3-D scenario (``PlanResult.path_enu_m``): each waypoint at its own height, each ROI at
+        its POI's ``z_m``, legs checked in 3-D.
     trajectory : the timed ``mission.timing.trajectory.Trajectory`` (its top speed is the cruise
         speed), or None.
     options : :class:`PlanOptions`.
@@ -400,6 +405,9 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
         return PlanItem(cmd, FRAME_MISSION, (p1, p2, p3, 0.0, 0.0, 0.0, 0.0))
 
     poi_xy = {p.id: p.xy_m for p in scenario.pois}
+    # the gimbal aims at a POI's real height in 3-D (the ground, as before, in 2-D)
+    roi_z = {p.id: (float(scenario.altitude_m if p.z_m is None else p.z_m)
+                    if scenario.is_3d else 0.0) for p in scenario.pois}
     wps = route.waypoints
     items = [positional(NAV_TAKEOFF, wps[0].xy_m, alt)]
     if opts.change_speed:
@@ -424,11 +432,13 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
                 items.append(plain(DO_CHANGE_SPEED, 1.0, round(v, 2), -1.0))
                 speed_now = v
         if opts.roi and w.poi_ids:
-            items.append(positional(DO_SET_ROI_LOCATION, poi_xy[w.poi_ids[0]], 0.0, p4=0.0))
-        items.append(positional(NAV_WAYPOINT, w.xy_m, alt, p2=w.acceptance_radius_m))
+            items.append(positional(DO_SET_ROI_LOCATION, poi_xy[w.poi_ids[0]],
+                                    roi_z[w.poi_ids[0]], p4=0.0))
+        wp_alt = alt if w.z_m is None else round(w.z_m, 3)
+        items.append(positional(NAV_WAYPOINT, w.xy_m, wp_alt, p2=w.acceptance_radius_m))
         for n, pid in enumerate(w.poi_ids):
             if opts.roi and n > 0:
-                items.append(positional(DO_SET_ROI_LOCATION, poi_xy[pid], 0.0, p4=0.0))
+                items.append(positional(DO_SET_ROI_LOCATION, poi_xy[pid], roi_z[pid], p4=0.0))
             if opts.photos:
                 photo += 1
                 items.append(PlanItem(IMAGE_START_CAPTURE, FRAME_MISSION,
@@ -448,6 +458,8 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
                    (b.x_min_m, b.y_max_m))
         polygons.append(FencePolygon(tuple(geo(c) for c in corners), True))
         for obs in scenario.obstacles:
+            if scenario.is_3d and obs.top_m < scenario.max_altitude_m:
+                continue  # overflown: the fence (a 2-D shape to PX4) would forbid the space above
             if isinstance(obs, Circle):
                 circles.append(FenceCircle(geo(obs.center_m), float(obs.radius_m), False))
             else:

@@ -41,6 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mission.core.errors import PlanningError, ScenarioError
 from mission.core.geometry import Obstacle, segment_samples, signed_distance
+from mission.core.prisms import prism_distance
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
@@ -93,6 +94,7 @@ class Waypoint:
     acceptance_radius_m: float
     poi_ids: tuple[str, ...] = ()
     clearance_m: float = float("inf")
+    z_m: float | None = None  # height above the ground [m] on a 3-D path; None: altitude_m
 
 
 @dataclass(frozen=True)
@@ -133,8 +135,15 @@ def leg_clearance_m(obstacles: tuple[Obstacle, ...], a_m: ArrayLike, b_m: ArrayL
     sampled at most ``spacing_m`` apart (+inf without obstacles)."""
     if not obstacles:
         return float("inf")
-    pts = segment_samples(a_m, b_m, spacing_m)
-    c = float(np.min(signed_distance(obstacles, pts)))
+    a = np.asarray(a_m, dtype=float)
+    b = np.asarray(b_m, dtype=float)
+    if a.shape[-1] == 3 and b.shape[-1] == 3:  # a 3-D leg: against the prisms
+        n = max(2, int(np.ceil(np.linalg.norm(b - a) / spacing_m)) + 1)
+        pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+        c = float(np.min(prism_distance(obstacles, pts)))
+    else:
+        pts = segment_samples(a_m, b_m, spacing_m)
+        c = float(np.min(signed_distance(obstacles, pts)))
     return -math.inf if math.isnan(c) else c  # an undefined distance is never "clear"
 
 
@@ -171,7 +180,9 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
     Parameters
     ----------
     scenario : the scenario (obstacles, POIs, ``vehicle.safety_distance_m``).
-    path_xy_m : (N, 2) ENU [m], the verified dense path (e.g. 5 cm samples), start to end.
+    path_xy_m : (N, 2) ENU [m], the verified dense path (e.g. 5 cm samples), start to end;
+        (N, 3) for a 3-D scenario's path: legs are then checked against the obstacle prisms in
+        3-D, POIs are judged in their spheres and every waypoint keeps its own height.
     corner_margin_m : extra leg clearance tried first, for PX4's corner cut [m].
     spacing_m : leg sample spacing of the clearance check [m].
     approach_m : a waypoint is forced this far along the path before each POI's closest
@@ -189,8 +200,8 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
     """
     pts = np.asarray(path_xy_m, dtype=float)
     src = scenario.source or scenario.name
-    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
-        raise ScenarioError.at(src, "path_xy_m", pts.shape, "must have shape (N >= 2, 2)")
+    if pts.ndim != 2 or pts.shape[1] not in (2, 3) or len(pts) < 2:
+        raise ScenarioError.at(src, "path_xy_m", pts.shape, "must have shape (N >= 2, 2 or 3)")
     if not np.isfinite(pts).all():
         raise ScenarioError.at(src, "path_xy_m", "non-finite", "must be finite")
     if not (0 < spacing_m <= 0.5):
@@ -233,7 +244,7 @@ def _approach_points(pts: NDArray, forced: list[int], poi_idx: set[int], approac
     kept only when at least ``approach_m / 2`` after the forced point before it."""
     if approach_m <= 0:
         return set()
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    s = np.concatenate([[0.0], np.cumsum(_norms(np.diff(pts, axis=0)))])
     out = set()
     for prev, k in zip(forced[:-1], forced[1:], strict=True):
         if k not in poi_idx:
@@ -264,8 +275,12 @@ def _assign(scenario: Scenario, pts: NDArray, idx: NDArray, poi_at: dict[str, in
     safety = scenario.vehicle.safety_distance_m
     leg_c = np.array([legs.clearance(pts[a], pts[b]) for a, b in zip(idx[:-1], idx[1:],
                                                                       strict=True)])
-    wp_c = (signed_distance(scenario.obstacles, pts[idx]) if scenario.obstacles
-            else np.full(len(idx), np.inf))
+    if not scenario.obstacles:
+        wp_c = np.full(len(idx), np.inf)
+    elif pts.shape[1] == 3:
+        wp_c = prism_distance(scenario.obstacles, pts[idx])
+    else:
+        wp_c = signed_distance(scenario.obstacles, pts[idx])
     by_index: dict[int, list[str]] = {}
     for pid, k in poi_at.items():
         by_index.setdefault(k, []).append(pid)
@@ -281,7 +296,7 @@ def _assign(scenario: Scenario, pts: NDArray, idx: NDArray, poi_at: dict[str, in
         r = c - safety - ACCEPTANCE_MARGIN_M
         ids = tuple(sorted(by_index.get(int(k), [])))
         for pid in ids:
-            d = float(np.hypot(*(pts[k] - _poi_xy(scenario, pid))))
+            d = float(_norms((pts[k] - _poi_at(scenario, pid, pts.shape[1]))[None])[0])
             r = min(r, radius[pid] - d - ACCEPTANCE_MARGIN_M)
         # PX4 takes the photo where it accepts the waypoint: at a POI's waypoint (flown slowly,
         # see mission.export.qgcplan) the radius may go below MIN_ACCEPTANCE_M to keep it in the
@@ -295,7 +310,8 @@ def _assign(scenario: Scenario, pts: NDArray, idx: NDArray, poi_at: dict[str, in
             if cut < hard:
                 unsafe.append(n)
         waypoints.append(Waypoint((float(pts[k, 0]), float(pts[k, 1])), int(k), round(r, 2),
-                                  ids, float(wp_c[n])))
+                                  ids, float(wp_c[n]),
+                                  float(pts[k, 2]) if pts.shape[1] == 3 else None))
     return waypoints, leg_c, float(corner), unsafe
 
 
@@ -305,7 +321,7 @@ def _corner_cut(prev: NDArray, wp: NDArray, nxt: NDArray, r: float, legs: _Legs,
     cut - the straight line from the point ``r`` before ``wp`` on the incoming leg to ``nxt`` -
     is clear by ``need``; return (r, the cut's sampled clearance)."""
     leg = wp - prev
-    length = float(np.hypot(*leg))
+    length = float(_norms(leg[None])[0])
     while True:
         q = wp - leg / length * min(r, length) if length > 0 else wp
         cut = legs.clearance(q, nxt)
@@ -343,7 +359,7 @@ def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, needs: tuple[float
                     good = mid
                 else:
                     bad = mid
-        if good == target or float(np.hypot(*(pts[good] - pts[i]))) >= MIN_LEG_M:
+        if good == target or float(_norms((pts[good] - pts[i])[None])[0]) >= MIN_LEG_M:
             return good
         best = good if best is None else max(best, good)
     if best is not None:
@@ -359,7 +375,10 @@ def _poi_closest(scenario: Scenario, pts: NDArray) -> dict[str, int]:
     """POI id -> index of the dense sample closest to it; PlanningError if outside its disc."""
     out: dict[str, int] = {}
     for p in scenario.pois:
-        d = np.hypot(pts[:, 0] - p.xy_m[0], pts[:, 1] - p.xy_m[1])
+        if pts.shape[1] == 3:
+            d = _norms(pts - _poi_at(scenario, p.id, 3))
+        else:
+            d = np.hypot(pts[:, 0] - p.xy_m[0], pts[:, 1] - p.xy_m[1])
         k = int(np.argmin(d))
         if d[k] > p.radius_m:
             raise PlanningError(f"{scenario.source or scenario.name}: pois[{p.id}] at "
@@ -369,8 +388,20 @@ def _poi_closest(scenario: Scenario, pts: NDArray) -> dict[str, int]:
     return out
 
 
-def _poi_xy(scenario: Scenario, pid: str) -> NDArray:
-    return np.asarray(next(p.xy_m for p in scenario.pois if p.id == pid), dtype=float)
+def _poi_at(scenario: Scenario, pid: str, dim: int) -> NDArray:
+    """The POI's (x, y), or (x, y, z) for ``dim`` 3 (its ``z_m``, else ``altitude_m``)."""
+    p = next(p for p in scenario.pois if p.id == pid)
+    if dim == 3:
+        z = scenario.altitude_m if p.z_m is None else p.z_m
+        return np.array([*p.xy_m, z], dtype=float)
+    return np.asarray(p.xy_m, dtype=float)
+
+
+def _norms(v: NDArray) -> NDArray[np.float64]:
+    """Row norms of (N, 2) (``np.hypot``, as the 2-D code always did) or (N, 3)."""
+    if v.shape[1] == 2:
+        return np.hypot(v[:, 0], v[:, 1])
+    return np.sqrt(np.einsum("ij,ij->i", v, v))
 
 
 def _fmt(xy: ArrayLike) -> str:

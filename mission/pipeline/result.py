@@ -60,9 +60,14 @@ class PlanResult:
     stage_times_s: Mapping[str, float]  # wall-clock seconds per stage
     stage_cpu_s: Mapping[str, float]  # CPU seconds of this process per stage
 
+    path_z_m: np.ndarray | None = None  # (N,) heights of a 3-D path [m]; None: altitude_m
+
     @property
     def path_enu_m(self) -> np.ndarray:
-        """The verified samples in 3-D (N, 3) ENU [m]: z is the scenario's ``altitude_m``."""
+        """The verified samples in 3-D (N, 3) ENU [m]: z is ``path_z_m`` on a 3-D path, else the
+        scenario's ``altitude_m``."""
+        if self.path_z_m is not None:
+            return np.column_stack([self.path_xy_m, self.path_z_m])
         z = np.full((len(self.path_xy_m), 1), self.scenario.altitude_m)
         return np.hstack([self.path_xy_m, z])
 

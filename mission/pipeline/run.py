@@ -133,6 +133,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     from mission.smooth.verify import verify_path
     from mission.timing.jerk_limited import time_flight
     from mission.world.geodesic import check_reachable
+    from mission.world.prismfield import PrismField
     from mission.world.worldmap import WorldMap
 
     run = _Runner(STAGES, progress)
@@ -148,17 +149,22 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
         check_reachable(scenario)
     with run.stage("world_map"):
         world = WorldMap.build(scenario)
+        # a 3-D scenario optimises against the prisms; the 2-D map (every footprint) stays the
+        # figures' cost map
+        field = PrismField.build(scenario) if scenario.is_3d else world
     done("world_map", world=world)
     with run.stage("ordering"):
         order = order_pois(scenario, progress=run.fraction)
     done("ordering", order=order)
     with run.stage("smooth_path"):
-        smooth = optimize_path(scenario, world, order, progress=run.fraction)
-        s_m, xy_m = smooth.sample(PATH_SPACING_M)
+        smooth = optimize_path(scenario, field, order, progress=run.fraction)
+        s_m, pts_m = smooth.sample(PATH_SPACING_M)
         s_m = np.asarray(s_m, dtype=float)
-        xy_m = np.asarray(xy_m, dtype=float)
+        pts_m = np.asarray(pts_m, dtype=float)  # (N, 2), or (N, 3) on a 3-D path
+        xy_m = pts_m if pts_m.shape[1] == 2 else np.ascontiguousarray(pts_m[:, :2])
+        z_m = pts_m[:, 2].copy() if pts_m.shape[1] == 3 else None
     with run.stage("verification"):
-        ver = verify_path(scenario, xy_m)
+        ver = verify_path(scenario, pts_m)
     if not ver.ok:
         raise PlanningError(f"{scenario.source or scenario.name}: the smooth path failed "
                             "verification: " + "; ".join(ver.failures))
@@ -172,10 +178,11 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     done("timing", trajectory=flight.trajectory)
     with run.stage("plan_export"):
         # the verified dense path, thinned into straight-leg waypoints by mission.export.qgcplan
-        qgc_plan = build_plan(scenario, xy_m, flight.trajectory)
+        qgc_plan = build_plan(scenario, pts_m, flight.trajectory)
 
     return PlanResult(scenario=scenario, world=world, order=order, smooth=smooth, path_s_m=s_m,
-                      path_xy_m=xy_m, verification=ver, trajectory=flight.trajectory,
+                      path_xy_m=xy_m, path_z_m=z_m, verification=ver,
+                      trajectory=flight.trajectory,
                       timing_summary=flight.summary, qgc_plan=qgc_plan, yaw=yaw,
                       stage_times_s=MappingProxyType(dict(run.times)),
                       stage_cpu_s=MappingProxyType(dict(run.cpu)))
