@@ -168,7 +168,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     if not ver.ok:
         raise PlanningError(f"{scenario.source or scenario.name}: the smooth path failed "
                             "verification: " + "; ".join(ver.failures))
-    done("verification", xy_m=xy_m, verification=ver)
+    done("verification", xy_m=xy_m, z_m=z_m, verification=ver)
 
     _check_flight_length(scenario, float(ver.path_length_m))
     with run.stage("timing"):

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from mission.plots.elevation import ElevationData
 from mission.plots.profiledata import ProfileData
 
 log = logging.getLogger(__name__)
@@ -38,8 +39,16 @@ log = logging.getLogger(__name__)
 #: every PNG of a plan, in the order they are drawn
 FIGURE_FILES = ("map.png", "costmap.png", "order.png", "path.png", "path_speed.png",
                 "profile.png")
+#: the 3-D plan's extra figure (issue 16): height along the path
+ELEVATION_FILE = "elevation.png"
 
-_MODULES = ("mission.plots.figures", "mission.plots.figures_timing")
+_MODULES = ("mission.plots.figures", "mission.plots.figures_timing", "mission.plots.elevation")
+
+
+def figure_files(scenario: Any) -> tuple[str, ...]:
+    """The PNGs of a plan of ``scenario``: :data:`FIGURE_FILES`, plus the elevation profile for
+    a 3-D scenario."""
+    return (*FIGURE_FILES, ELEVATION_FILE) if scenario.is_3d else FIGURE_FILES
 _PARENT_POLL_S = 1.0       # the worker exits when its parent is gone (no orphan)
 _COLLECT_TIMEOUT_S = 120.0
 
@@ -84,9 +93,14 @@ def stage_jobs(stage: str, parts: Mapping[str, Any], rate_hz: float) -> list[Fig
     if stage == "verification":
         ver = parts["verification"]
         at = ver.min_clearance_at_m if np.isfinite(ver.min_clearance_m) else None
-        return [FigureJob("path.png", "path_figure", (sc, np.asarray(parts["xy_m"])),
+        jobs = [FigureJob("path.png", "path_figure", (sc, np.asarray(parts["xy_m"])),
                           {"path_length_m": float(ver.path_length_m),
                            "min_clearance_at_m": at})]
+        if parts.get("z_m") is not None:
+            enu = np.column_stack([parts["xy_m"], parts["z_m"]])
+            jobs.append(FigureJob(ELEVATION_FILE, "elevation_figure",
+                                  (ElevationData.of(sc, enu), sc), {}))
+        return jobs
     if stage == "timing":
         traj = parts["trajectory"]
         smp = traj.sample_many(np.arange(0.0, float(traj.duration_s), 1.0 / rate_hz))
@@ -100,17 +114,20 @@ def stage_jobs(stage: str, parts: Mapping[str, Any], rate_hz: float) -> list[Fig
 
 #: the stage after which each figure can be drawn
 _STAGE_OF = {"map.png": "start", "costmap.png": "world_map", "order.png": "ordering",
-             "path.png": "verification", "path_speed.png": "timing", "profile.png": "timing"}
+             "path.png": "verification", "path_speed.png": "timing", "profile.png": "timing",
+             ELEVATION_FILE: "verification"}
 
 
 def result_jobs(result: Any, rate_hz: float,
-                files: tuple[str, ...] = FIGURE_FILES) -> list[FigureJob]:
-    """The jobs for ``files`` of a finished plan (a ``PlanResult``), in :data:`FIGURE_FILES`
-    order."""
+                files: tuple[str, ...] | None = None) -> list[FigureJob]:
+    """The jobs for ``files`` (default: ``figure_files``) of a finished plan (a ``PlanResult``),
+    in :data:`FIGURE_FILES` order."""
+    every = figure_files(result.scenario)
+    files = every if files is None else files
     parts = {"scenario": result.scenario, "world": result.world, "order": result.order,
-             "xy_m": result.path_xy_m, "verification": result.verification,
-             "trajectory": result.trajectory}
-    stages = dict.fromkeys(_STAGE_OF[f] for f in FIGURE_FILES if f in files)
+             "xy_m": result.path_xy_m, "z_m": getattr(result, "path_z_m", None),
+             "verification": result.verification, "trajectory": result.trajectory}
+    stages = dict.fromkeys(_STAGE_OF[f] for f in every if f in files)
     return [j for st in stages for j in stage_jobs(st, parts, rate_hz) if j.file in files]
 
 
@@ -224,9 +241,10 @@ class FigureWorker:
         if pending:
             log.info("figure worker returned %d of %d figures; drawing the rest here",
                      len(self._sent) - len(pending), len(self._sent))
-        missing = tuple(f for f in FIGURE_FILES if f not in got)
+        every = figure_files(result.scenario)
+        missing = tuple(f for f in every if f not in got)
         got.update((j.file, draw(j)) for j in result_jobs(result, self.rate_hz, missing))
-        return {f: got[f] for f in FIGURE_FILES}
+        return {f: got[f] for f in every}
 
     def close(self) -> None:
         if self._proc is None:

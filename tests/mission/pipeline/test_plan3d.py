@@ -25,7 +25,8 @@ def test_3d_plan_end_to_end_flies_over_the_low_box(low_plan, tmp_path):
     enu = r.path_enu_m
     assert enu.shape[1] == 3 and np.ptp(enu[:, 2]) > 0.2  # the height varies along the path
     assert float(np.min(prism_distance(sc.obstacles, enu))) >= sc.vehicle.safety_distance_m
-    write_outputs(r, tmp_path / "out", figures=False)
+    write_outputs(r, tmp_path / "out", figures=True)
+    assert (tmp_path / "out" / "elevation.png").stat().st_size > 1000
     doc = json.loads((tmp_path / "out" / "mission.plan").read_text())
     items = doc["mission"]["items"]
     wps = [it["params"] for it in items if it["command"] == NAV_WAYPOINT]
