@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from mission.core.version import __version__
+from mission.export.returnalt import return_altitude
 from mission.pipeline.result import PlanResult
 from mission.scenario.model import AIRFRAME_RADIUS_M
 
@@ -105,6 +106,15 @@ def build_report(result: PlanResult, *, rate_hz: float, files: Sequence[str] = (
         "files": list(files),
     }
     rep.update(timing_fields(result, rate_hz))
+    if sc.is_3d:
+        ret = return_altitude(sc)
+        rep["return"] = ret.to_dict()
+        if ret.walls:
+            notes.append(f"PX4's Return flies straight home at RTL_RETURN_ALT: no height clears "
+                         f"the unbounded obstacle(s) {', '.join(ret.walls[:5])}")
+        elif ret.above_band:
+            notes.append(f"RTL_RETURN_ALT {ret.rtl_return_alt_m:g} m (to clear the tallest "
+                         f"obstacle) is above max_altitude_m = {sc.max_altitude_m:g}")
     rep["notes"] = notes
     return _finite(rep)
 
