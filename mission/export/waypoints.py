@@ -200,8 +200,11 @@ def thin_path(scenario: Scenario, path_xy_m: ArrayLike, *,
     """
     pts = np.asarray(path_xy_m, dtype=float)
     src = scenario.source or scenario.name
-    if pts.ndim != 2 or pts.shape[1] not in (2, 3) or len(pts) < 2:
-        raise ScenarioError.at(src, "path_xy_m", pts.shape, "must have shape (N >= 2, 2 or 3)")
+    dims = (2, 3) if scenario.is_3d else (2,)
+    if pts.ndim != 2 or pts.shape[1] not in dims or len(pts) < 2:
+        raise ScenarioError.at(src, "path_xy_m", pts.shape,
+                               "must have shape (N >= 2, 2)" if len(dims) == 1
+                               else "must have shape (N >= 2, 2 or 3)")
     if not np.isfinite(pts).all():
         raise ScenarioError.at(src, "path_xy_m", "non-finite", "must be finite")
     if not (0 < spacing_m <= 0.5):
