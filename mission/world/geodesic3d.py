@@ -1,22 +1,24 @@
-"""The ordering's geodesic metric over 3-D free space: a 2.5-D lattice over the obstacle prisms.
+"""The ordering's geodesic metric over 3-D free space: a layered lattice over the obstacle prisms.
 
 Model (issue 16). The path flies at the cruise height ``altitude_m`` where nothing asks for
-another. An obstacle whose top plus the clearance (``safety + margin`` plus the grid's allowance,
-``thr``) stays below the band's usable top is *low*: it can be overflown. Every lattice node
-within ``thr + L`` (``L`` the longest lattice edge) of a low obstacle's footprint is raised to that
-obstacle's ``top + thr`` (the highest such), so any edge that reaches within ``thr`` of a low
-obstacle horizontally has both ends at least ``thr`` above its top: lattice edges never need a
-vertical check. Obstacles that reach above the band (and unbounded ones) are walls, handled as in
-2-D (``mission.world.geodesic``). A node raised above the band's top is not free. Edges cost
-their 3-D length ``hypot(horizontal, dz)``, so going over a box costs the climb and the descent
-and is taken when it is shorter than going around.
+another. The lattice (as in 2-D, ``mission.world.geodesic``) has one layer at the cruise height
+and one more per height class that can be overflown: at ``top + thr`` (``thr`` the clearance
+``safety + margin`` plus the grid's allowance) when that is above cruise and below the band's
+usable top; the raised layers exist only over and around low obstacles. A node is free where the
+3-D field (``mission.world.prismfield``, conservative cover) clears ``thr`` at its height; level
+edges are sampled on the field at their height, as in 2-D; vertical edges join the same cell on
+neighbouring levels (clear when both ends are: a prism's distance never falls as z rises). Edges
+cost their length, so the metric is the 2-D one at cruise with the option to climb over a low
+obstacle for the climb and the descent: it is never longer than the same site with every
+obstacle unbounded (that site's lattice is a subgraph of this one). Obstacles that reach above
+the band are walls at every level.
 
 Mission points sit at their own heights (POIs at ``z_m``; start and end at ``altitude_m``); they
-join the lattice nodes around them by straight 3-D segments that clear the exact prisms by the
-safety distance. Single paths are string-pulled in 3-D against the exact prisms
-(``segment_clear``). What this metric does not see: two POIs both high above the cruise height
-are joined through it (down and up again); the smooth stage then finds the straight run between
-them (its smoothness terms pull the curve taut), so the ordering overestimates such pairs.
+join the lattice nodes around them (any level) by straight 3-D segments that clear the exact
+prisms by the safety distance. Single paths are string-pulled in 3-D against the exact prisms
+(``SegmentJudge``), which turns the lattice's staircase climbs into slopes. Not modelled: flying
+between two POIs high above cruise at their height (the ordering joins them through the cruise
+layer and overestimates the pair; the smooth stage's curve pulls taut between them).
 """
 
 from __future__ import annotations
@@ -153,7 +155,7 @@ class _Search3d:
         self.thr = self.target + 0.25 * field.step_m + 0.5 * sample
         z_top = band_m(scenario)[1] - BAND_MARGIN_M
         reach = step_m * max(math.hypot(dx, dy) for dx, dy in _OFFSETS)
-        # the lattice over the bounds (as in 2-D), its wall clearance and node heights
+        # the lattice over the bounds (as in 2-D), one layer per level
         b = scenario.bounds
         h = step_m
         nx = int(math.floor(b.width_m / h)) + 1
@@ -162,26 +164,36 @@ class _Search3d:
         ys = b.y_min_m + (b.height_m - h * (ny - 1)) / 2 + h * np.arange(ny)
         gx, gy = np.meshgrid(xs, ys)
         xy = np.column_stack([gx.ravel(), gy.ravel()])
-        self.walls = [(w, top) for w, top in zip(field.maps, field.tops_m, strict=True)
-                      if not top + self.thr <= z_top]
-        g = self._wall_distance(xy)
-        z = np.full(len(xy), scenario.altitude_m)
-        for w, top in zip(field.maps, field.tops_m, strict=True):
-            if top + self.thr <= z_top:
-                near = w.distance_m(xy) < self.thr + reach
-                z[near] = np.maximum(z[near], top + self.thr)
-        free = (g >= self.thr) & (z <= z_top)
+        self.levels_m = levels_m(scenario.altitude_m, field.tops_m, self.thr, z_top)
+        low = [(w, top) for w, top in zip(field.maps, field.tops_m, strict=True)
+               if top + self.thr <= z_top]
         self.lat_shape = (ny, nx)
-        self.node_id = np.full(ny * nx, -1, dtype=np.int64)
-        self.node_id[free] = np.arange(int(free.sum()))
-        self.node_id = self.node_id.reshape(ny, nx)
-        self.lat_g = g.reshape(ny, nx)
-        self.lat_free = free.reshape(ny, nx)
         self.lat_origin = (float(xs[0]), float(ys[0]))
-        node_xyz = np.column_stack([xy[free], z[free]])
-        self.lat_z = z.reshape(ny, nx)
-        rows, cols, w8 = self._edges(sample)
+        self.lat_g: list[NDArray[np.float64]] = []
+        self.lat_free: list[NDArray[np.bool_]] = []
+        self.node_id: list[NDArray[np.int64]] = []
+        nodes = []
+        count = 0
+        for k, z in enumerate(self.levels_m):
+            g = field.distance_m(np.column_stack([xy, np.full(len(xy), z)]))
+            free = g >= self.thr
+            if k > 0:
+                # a raised layer only where it helps: over and around the low obstacles
+                near = np.zeros(len(xy), dtype=bool)
+                for w, top in low:
+                    if top + self.thr <= z + 1e-9:
+                        near |= w.distance_m(xy) < self.thr + 3.0 * reach
+                free &= near
+            ids = np.full(len(xy), -1, dtype=np.int64)
+            ids[free] = count + np.arange(int(free.sum()))
+            count += int(free.sum())
+            self.lat_g.append(g.reshape(ny, nx))
+            self.lat_free.append(free.reshape(ny, nx))
+            self.node_id.append(ids.reshape(ny, nx))
+            nodes.append(np.column_stack([xy[free], np.full(int(free.sum()), z)]))
+        node_xyz = np.vstack(nodes)
         self.node_xyz = node_xyz
+        rows, cols, w8 = self._edges(sample)
         prow, pcol, pw = self._join_points()
         n_nodes = len(node_xyz) + len(pts)
         graph = sp.coo_matrix((np.concatenate([w8, pw]),
@@ -207,42 +219,47 @@ class _Search3d:
         euclid = np.sqrt((diff ** 2).sum(axis=-1))
         self.dist_m = np.where(self.los, euclid, dist)
         np.fill_diagonal(self.dist_m, 0.0)
-        log.debug("geodesic 3-D: %d nodes at %.2f m, %d edges, %d points, %d wall classes",
-                  len(node_xyz), step_m, len(w8), n, len(self.walls))
-
-    def _wall_distance(self, xy: NDArray[np.float64]) -> NDArray[np.float64]:
-        g = np.full(len(xy), np.inf)
-        for w, _ in self.walls:
-            g = np.minimum(g, w.distance_m(xy))
-        return g
+        log.debug("geodesic 3-D: %d nodes on %d level(s) at %.2f m, %d edges, %d points",
+                  len(node_xyz), len(self.levels_m), step_m, len(w8), n)
 
     def _edges(self, sample: float) -> tuple[NDArray[np.int64], NDArray[np.int64],
                                              NDArray[np.float64]]:
+        """Level edges (32-connected, samples on the 3-D field at the level's height) and
+        vertical edges between neighbouring levels (clear when both ends are: the distance to
+        a prism never falls as z rises)."""
         ny, nx = self.lat_shape
-        jj, ii = np.nonzero(self.lat_free)
         rows, cols, ws = [], [], []
         h = self.step_m
-        for dx, dy in _OFFSETS:
-            j2, i2 = jj + dy, ii + dx
-            ok = (j2 >= 0) & (j2 < ny) & (i2 >= 0) & (i2 < nx)
-            ja, ia, jb, ib = jj[ok], ii[ok], j2[ok], i2[ok]
-            both = self.lat_free[jb, ib]
-            ja, ia, jb, ib = ja[both], ia[both], jb[both], ib[both]
-            length = h * math.hypot(dx, dy)
-            low = np.minimum(self.lat_g[ja, ia], self.lat_g[jb, ib]) < self.thr + length / 2
-            if low.any():
-                m = max(2, int(math.ceil(length / sample)))
-                t = np.arange(1, m) / m
-                a = self._xy(ja[low], ia[low])
-                bxy = self._xy(jb[low], ib[low])
-                s = a[:, None, :] + t[None, :, None] * (bxy - a)[:, None, :]
-                d = self._wall_distance(s.reshape(-1, 2)).reshape(len(a), -1)
-                keep = np.ones(len(ja), dtype=bool)
-                keep[np.flatnonzero(low)] = d.min(axis=1) >= self.thr
-                ja, ia, jb, ib = ja[keep], ia[keep], jb[keep], ib[keep]
-            rows.append(self.node_id[ja, ia])
-            cols.append(self.node_id[jb, ib])
-            ws.append(np.hypot(length, self.lat_z[jb, ib] - self.lat_z[ja, ia]))
+        for k, z in enumerate(self.levels_m):
+            free, g, ids = self.lat_free[k], self.lat_g[k], self.node_id[k]
+            jj, ii = np.nonzero(free)
+            for dx, dy in _OFFSETS:
+                j2, i2 = jj + dy, ii + dx
+                ok = (j2 >= 0) & (j2 < ny) & (i2 >= 0) & (i2 < nx)
+                ja, ia, jb, ib = jj[ok], ii[ok], j2[ok], i2[ok]
+                both = free[jb, ib]
+                ja, ia, jb, ib = ja[both], ia[both], jb[both], ib[both]
+                length = h * math.hypot(dx, dy)
+                low = np.minimum(g[ja, ia], g[jb, ib]) < self.thr + length / 2
+                if low.any():
+                    m = max(2, int(math.ceil(length / sample)))
+                    t = np.arange(1, m) / m
+                    a = self._xy(ja[low], ia[low])
+                    bxy = self._xy(jb[low], ib[low])
+                    s = a[:, None, :] + t[None, :, None] * (bxy - a)[:, None, :]
+                    s3 = np.column_stack([s.reshape(-1, 2), np.full(s.shape[0] * s.shape[1], z)])
+                    d = self.field.distance_m(s3).reshape(len(a), -1)
+                    keep = np.ones(len(ja), dtype=bool)
+                    keep[np.flatnonzero(low)] = d.min(axis=1) >= self.thr
+                    ja, ia, jb, ib = ja[keep], ia[keep], jb[keep], ib[keep]
+                rows.append(ids[ja, ia])
+                cols.append(ids[jb, ib])
+                ws.append(np.full(len(ja), length))
+            if k > 0:
+                both = free & self.lat_free[k - 1]
+                rows.append(ids[both])
+                cols.append(self.node_id[k - 1][both])
+                ws.append(np.full(int(both.sum()), z - self.levels_m[k - 1]))
         return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
 
     def _xy(self, j: NDArray[np.int64], i: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -264,7 +281,7 @@ class _Search3d:
                 r = reach / h
                 i0, i1 = max(0, int(u - r)), min(nx - 1, int(u + r) + 1)
                 j0, j1 = max(0, int(v - r)), min(ny - 1, int(v + r) + 1)
-                ids = self.node_id[j0:j1 + 1, i0:i1 + 1].ravel()
+                ids = np.concatenate([lv[j0:j1 + 1, i0:i1 + 1].ravel() for lv in self.node_id])
                 ids = ids[ids >= 0]
                 q = self.node_xyz[ids]
                 dd = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
@@ -365,6 +382,22 @@ class _Search3d:
             keep.append(good)
             a = good
         return keep
+
+
+def levels_m(cruise_m: float, tops_m: tuple[float, ...], clear_m: float, z_top_m: float,
+             merge_m: float = 0.5) -> tuple[float, ...]:
+    """The lattice's flight levels, m: the cruise height, then ``top + clear_m`` of each height
+    class that is above cruise and can be overflown below ``z_top_m``; levels closer than
+    ``merge_m`` merge into the higher one."""
+    ups = sorted(t + clear_m for t in tops_m
+                 if math.isfinite(t) and cruise_m < t + clear_m <= z_top_m)
+    out = [cruise_m]
+    for z in ups:
+        if z - out[-1] < merge_m and len(out) > 1:
+            out[-1] = z
+        elif z - out[-1] >= merge_m or len(out) == 1:
+            out.append(z)
+    return tuple(out)
 
 
 def _xyz(p: ArrayLike) -> tuple[float, float, float]:
