@@ -174,15 +174,19 @@ class _Search3d:
         self.node_id: list[NDArray[np.int64]] = []
         nodes = []
         count = 0
+        # values far above thr never decide anything: cap them (and skip classes far below)
+        self.level_maps = [field.level_map(z, cap_m=self.thr + 4.0 * reach)
+                           for z in self.levels_m]
         for k, z in enumerate(self.levels_m):
-            g = field.distance_m(np.column_stack([xy, np.full(len(xy), z)]))
+            g = self.level_maps[k].distance_m(xy)
             free = g >= self.thr
             if k > 0:
-                # a raised layer only where it helps: over and around the low obstacles
+                # a raised layer only where it is for: over and around the obstacles it is the
+                # lowest level to clear (the ones below are overflown by the lower layers)
                 near = np.zeros(len(xy), dtype=bool)
                 for w, top in low:
-                    if top + self.thr <= z + 1e-9:
-                        near |= w.distance_m(xy) < self.thr + 3.0 * reach
+                    if self.levels_m[k - 1] + 1e-9 < top + self.thr <= z + 1e-9:
+                        near |= w.distance_m(xy) < self.thr + 2.0 * reach
                 free &= near
             ids = np.full(len(xy), -1, dtype=np.int64)
             ids[free] = count + np.arange(int(free.sum()))
@@ -247,8 +251,7 @@ class _Search3d:
                     a = self._xy(ja[low], ia[low])
                     bxy = self._xy(jb[low], ib[low])
                     s = a[:, None, :] + t[None, :, None] * (bxy - a)[:, None, :]
-                    s3 = np.column_stack([s.reshape(-1, 2), np.full(s.shape[0] * s.shape[1], z)])
-                    d = self.field.distance_m(s3).reshape(len(a), -1)
+                    d = self.level_maps[k].distance_m(s.reshape(-1, 2)).reshape(len(a), -1)
                     keep = np.ones(len(ja), dtype=bool)
                     keep[np.flatnonzero(low)] = d.min(axis=1) >= self.thr
                     ja, ia, jb, ib = ja[keep], ia[keep], jb[keep], ib[keep]
@@ -385,18 +388,20 @@ class _Search3d:
 
 
 def levels_m(cruise_m: float, tops_m: tuple[float, ...], clear_m: float, z_top_m: float,
-             merge_m: float = 0.5) -> tuple[float, ...]:
+             merge_m: float = 1.0) -> tuple[float, ...]:
     """The lattice's flight levels, m: the cruise height, then ``top + clear_m`` of each height
-    class that is above cruise and can be overflown below ``z_top_m``; levels closer than
-    ``merge_m`` merge into the higher one."""
+    class that is above cruise and can be overflown below ``z_top_m``; heights within
+    ``merge_m`` of a level's lowest merge into it (it takes the highest: conservative)."""
     ups = sorted(t + clear_m for t in tops_m
                  if math.isfinite(t) and cruise_m < t + clear_m <= z_top_m)
     out = [cruise_m]
+    start = math.inf  # the lowest height merged into the last level
     for z in ups:
-        if z - out[-1] < merge_m and len(out) > 1:
+        if len(out) > 1 and z - start < merge_m:
             out[-1] = z
-        elif z - out[-1] >= merge_m or len(out) == 1:
+        else:
             out.append(z)
+            start = z
     return tuple(out)
 
 

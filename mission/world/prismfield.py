@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mission.core.geometry import Obstacle
+from mission.core.prisms import extrude
 from mission.scenario.model import Scenario
 from mission.world.heights import obstacle_tops_m
 from mission.world.worldmap import WorldMap
@@ -87,7 +88,35 @@ class PrismField:
 
     def distance_m(self, pts_m: ArrayLike) -> NDArray[np.float64]:
         """Signed distance (N,) at points (N, 3) ENU, m (z above the ground)."""
-        return self._lookup(pts_m, gradient=False)[0]
+        p = np.asarray(pts_m, dtype=float).reshape(-1, 3)
+        best = np.full(len(p), np.inf)
+        for world, top in zip(self.maps, self.tops_m, strict=True):
+            best = np.minimum(best, extrude(world.distance_m(p[:, :2]), p[:, 2], top))
+        best[~np.isfinite(p).all(axis=1)] = np.nan
+        return best
+
+    def level_map(self, z_m: float, *, cap_m: float = math.inf) -> WorldMap:
+        """The field at the height ``z_m`` as one 2-D map (the classes' grids combined cell by
+        cell; its bilinear lookup is within the grid's error of ``distance_m`` at that height).
+
+        ``cap_m``: the map reads ``min(distance, cap_m)``; classes whose top is more than
+        ``cap_m`` below ``z_m`` are skipped (they are at least that far).
+        """
+        z = float(z_m)
+        sdf = np.full(self.maps[0].shape, cap_m)
+        for world, top in zip(self.maps, self.tops_m, strict=True):
+            if z - top >= cap_m:
+                continue
+            if math.isinf(top):
+                sdf = np.minimum(sdf, world.sdf_m)
+            else:
+                sdf = np.minimum(sdf, extrude(world.sdf_m, z, top))
+        if not np.isfinite(sdf).all():
+            sdf = np.where(np.isfinite(sdf), sdf, self.maps[0].far_m)
+        occ = sdf <= 0.0
+        first = self.maps[0]
+        return WorldMap._frozen(first.step_m, first.x0_m, first.y0_m, occ, sdf, first.far_m,
+                                first.cover)
 
     def distance_and_gradient(self, pts_m: ArrayLike
                               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

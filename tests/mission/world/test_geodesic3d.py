@@ -82,3 +82,12 @@ def test_segment_judge_agrees_with_dense_sampling(seed):
             assert d >= req - 1e-9
         else:
             assert d < req + 0.03  # fails only within the judge's tolerance of the limit
+
+
+def test_levels_are_cruise_then_overflight_heights_merged_upwards():
+    from mission.world.geodesic3d import levels_m
+
+    inf = float("inf")
+    levels = levels_m(5.0, (2.0, 4.0, 4.4, 8.0, 18.5, inf), 1.5, 19.5)
+    assert levels == (5.0, 5.9, 9.5)  # 2 + 1.5 is below cruise; 18.5 + 1.5 is above the band
+    assert levels_m(5.0, (inf,), 1.5, 19.5) == (5.0,)

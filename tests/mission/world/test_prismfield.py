@@ -100,3 +100,17 @@ def test_height_classes_merge_upwards_to_the_cap():
     for top, idx in classes:
         assert all(tops[i] <= top for i in idx)  # never mapped lower than it is
     assert sorted(i for _, idx in classes for i in idx) == list(range(len(tops)))
+
+
+def test_level_map_is_the_field_at_that_height(site):
+    _, field = site
+    rng = np.random.default_rng(4)
+    xy = np.column_stack([rng.uniform(0, 40, 3000), rng.uniform(0, 30, 3000)])
+    for z in (2.0, 4.5, 13.0):
+        level = field.level_map(z)
+        exact = field.distance_m(np.column_stack([xy, np.full(len(xy), z)]))
+        assert np.max(np.abs(level.distance_m(xy) - exact)) <= field.step_m
+        capped = field.level_map(z, cap_m=2.0)
+        assert np.all(capped.distance_m(xy) <= 2.0 + 1e-9)
+        near = exact < 1.5
+        np.testing.assert_allclose(capped.distance_m(xy)[near], level.distance_m(xy)[near])
