@@ -32,7 +32,6 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import dijkstra
 
 from mission.core.errors import PlanningError, ScenarioError
-from mission.core.geometry import Obstacle
 from mission.core.prisms import prism_distance
 from mission.scenario.model import Scenario
 from mission.world.geodesic import (
@@ -44,8 +43,8 @@ from mission.world.geodesic import (
     _lattice_step,
     _map_step,
 )
-from mission.world.heights import BAND_MARGIN_M, band_m
-from mission.world.prismfield import PrismField
+from mission.world.heights import BAND_MARGIN_M, band_m, obstacle_tops_m
+from mission.world.prismfield import PrismField, height_classes
 
 log = logging.getLogger(__name__)
 
@@ -85,20 +84,23 @@ def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: floa
 
 
 class SegmentJudge:
-    """Exact clearance of 3-D segments from obstacle prisms (``segment_clear``).
+    """Clearance of 3-D segments from the obstacle prisms, exact up to ``_TOL_M`` (``clear``).
 
-    Per height class, the closed-form 2-D segment-to-footprint distance ``d2`` (``_Exact``) gives
-    a lower bound on the 3-D distance of a piece whose lowest point is ``dz`` above the class's
-    top: ``hypot(d2, dz)`` (``d2`` alone when it is not above). Pieces that the bound cannot
-    clear are halved, down to ``_TOL_M``; a piece that short still not cleared fails. So a
-    segment passes only if it clears, and fails only if it comes within ``req + _TOL_M``.
+    Per height class (``prismfield.height_classes``: at most 8, a class as tall as its
+    tallest, which is conservative), the closed-form 2-D segment-to-footprint distance ``d2``
+    (``_Exact``) gives a lower bound on the 3-D distance of a piece whose lowest point is ``dz``
+    above the class's top: ``hypot(d2, dz)`` (``d2`` alone when it is not above). Pieces the
+    bound cannot clear are halved, down to ``_TOL_M``; a piece that short still not cleared
+    fails. So a segment passes only if it clears, and (with one obstacle height per class) fails
+    only if it comes within ``req + _TOL_M``.
     """
 
     def __init__(self, scenario: Scenario):
-        groups: dict[float, list[Obstacle]] = {}
-        for o in scenario.obstacles:
-            groups.setdefault(o.top_m, []).append(o)
-        self.classes = [(top, _Exact(tuple(obs))) for top, obs in groups.items()]
+        self.classes = []
+        for top, idx in height_classes(obstacle_tops_m(scenario)):
+            obs = tuple(scenario.obstacles[k] for k in idx)
+            box = np.array([o.bbox_m() for o in obs], dtype=float)
+            self.classes.append((top, _Exact(obs), box[:, :2].min(axis=0), box[:, 2:].max(axis=0)))
 
     def clear(self, a: NDArray[np.float64], b: NDArray[np.float64], req_m: float
               ) -> NDArray[np.bool_]:
@@ -106,8 +108,14 @@ class SegmentJudge:
         a = np.atleast_2d(np.asarray(a, dtype=float))
         b = np.atleast_2d(np.asarray(b, dtype=float))
         ok = np.ones(len(a), dtype=bool)
-        for top, exact in self.classes:
-            ok &= self._clear_class(a, b, req_m, top, exact, ok)
+        lo = np.minimum(a, b)
+        hi = np.maximum(a, b)
+        for top, exact, box_lo, box_hi in self.classes:
+            # whole segments above the class's top + req, or beside its bounding box: clear
+            near = ok & (lo[:, 2] - top < req_m)
+            near &= np.all((lo[:, :2] <= box_hi + req_m) & (hi[:, :2] >= box_lo - req_m), axis=1)
+            if near.any():
+                ok &= self._clear_class(a, b, req_m, top, exact, near)
         return ok
 
     def _clear_class(self, a: NDArray[np.float64], b: NDArray[np.float64], req: float,

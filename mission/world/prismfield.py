@@ -42,6 +42,8 @@ log = logging.getLogger(__name__)
 
 MAX_CLASSES = 8
 """Most height classes mapped (besides the unbounded obstacles)."""
+CAP_M = 8.0
+"""Default ``cap_m``: beyond this from every footprint the field reads the footprint distance."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,15 +55,22 @@ class PrismField:
     maps : one 2-D ``WorldMap`` per height class (all on the same grid).
     tops_m : (n_classes,) the class tops, m (``inf`` for the unbounded class).
     members : per class, the indices of its obstacles in ``scenario.obstacles``.
+    footprints : the 2-D map of every footprint (None with a single class): where it reads at
+        least ``cap_m`` the field returns it, a lower bound of the prism distance that is itself
+        at least ``cap_m`` (no obstacle is nearer), and skips the classes. Planning only needs
+        exact values near obstacles; ``cap_m = inf`` is exact everywhere.
+    cap_m : see ``footprints``.
     """
 
     maps: tuple[WorldMap, ...]
     tops_m: tuple[float, ...]
     members: tuple[tuple[int, ...], ...]
+    footprints: WorldMap | None = None
+    cap_m: float = CAP_M
 
     @classmethod
     def build(cls, scenario: Scenario, *, step_m: float | None = None, cover: bool = False,
-              max_classes: int = MAX_CLASSES) -> PrismField:
+              max_classes: int = MAX_CLASSES, cap_m: float = CAP_M) -> PrismField:
         """One 2-D map per height class of ``scenario.obstacles`` (see the module docstring)."""
         classes = height_classes(obstacle_tops_m(scenario), max_classes)
         if not classes:
@@ -75,7 +84,9 @@ class PrismField:
             members.append(tuple(idx))
         log.debug("prism field: %d height class(es), tops %s m", len(maps),
                   ", ".join(f"{t:g}" for t in tops))
-        return cls(tuple(maps), tuple(tops), tuple(members))
+        feet = (WorldMap.build(scenario, step_m=step_m, cover=cover)
+                if len(maps) > 1 and math.isfinite(cap_m) else None)
+        return cls(tuple(maps), tuple(tops), tuple(members), feet, float(cap_m))
 
     @property
     def step_m(self) -> float:
@@ -89,11 +100,21 @@ class PrismField:
     def distance_m(self, pts_m: ArrayLike) -> NDArray[np.float64]:
         """Signed distance (N,) at points (N, 3) ENU, m (z above the ground)."""
         p = np.asarray(pts_m, dtype=float).reshape(-1, 3)
-        best = np.full(len(p), np.inf)
+        near, best = self._far(p)
+        q = p[near]
+        part = np.full(len(q), np.inf)
         for world, top in zip(self.maps, self.tops_m, strict=True):
-            best = np.minimum(best, extrude(world.distance_m(p[:, :2]), p[:, 2], top))
+            part = np.minimum(part, extrude(world.distance_m(q[:, :2]), q[:, 2], top))
+        best[near] = part
         best[~np.isfinite(p).all(axis=1)] = np.nan
         return best
+
+    def _far(self, p: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+        """(which points need the classes (N,), the footprint distance where they do not)."""
+        if self.footprints is None:
+            return np.ones(len(p), dtype=bool), np.full(len(p), np.inf)
+        lb = self.footprints.distance_m(p[:, :2])
+        return ~(lb >= self.cap_m), lb
 
     def level_map(self, z_m: float, *, cap_m: float = math.inf) -> WorldMap:
         """The field at the height ``z_m`` as one 2-D map (the classes' grids combined cell by
@@ -132,6 +153,30 @@ class PrismField:
     def _lookup(self, pts_m: ArrayLike, *, gradient: bool
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
         p = np.asarray(pts_m, dtype=float).reshape(-1, 3)
+        if self.footprints is None:
+            best, grad = self._classes(p, gradient)
+        else:
+            # far from every footprint: the footprint distance (>= cap_m), no class lookups
+            best, g_lb = self.footprints.distance_and_gradient(p[:, :2])
+            grad = np.zeros((len(p), 3)) if gradient else None
+            if grad is not None:
+                grad[:, :2] = g_lb
+            near = np.flatnonzero(~(best >= self.cap_m))
+            if len(near):
+                d, g = self._classes(p[near], gradient)
+                best[near] = d
+                if grad is not None and g is not None:
+                    grad[near] = g
+        nan = ~np.isfinite(p).all(axis=1)
+        if nan.any():
+            best[nan] = np.nan
+            if grad is not None:
+                grad[nan] = np.nan
+        return best, grad
+
+    def _classes(self, p: NDArray[np.float64], gradient: bool
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+        """The nearest class's closed form at points (N, 3): distance (N,), gradient (N, 3)."""
         best = np.full(len(p), np.inf)
         grad = np.zeros((len(p), 3)) if gradient else None
         for world, top in zip(self.maps, self.tops_m, strict=True):
@@ -141,11 +186,6 @@ class PrismField:
             best = np.where(nearer, d, best)
             if grad is not None:
                 grad[nearer] = g[nearer]
-        nan = ~np.isfinite(p).all(axis=1)
-        if nan.any():
-            best[nan] = np.nan
-            if grad is not None:
-                grad[nan] = np.nan
         return best, grad
 
 

@@ -35,7 +35,7 @@ _OBSTACLES = [
 @pytest.fixture(scope="module")
 def site() -> tuple[Scenario, PrismField]:
     sc = _scenario(_OBSTACLES)
-    return sc, PrismField.build(sc)
+    return sc, PrismField.build(sc, cap_m=math.inf)  # exact everywhere
 
 
 def test_field_matches_exact_prisms_within_the_grid_error(site):
@@ -114,3 +114,18 @@ def test_level_map_is_the_field_at_that_height(site):
         assert np.all(capped.distance_m(xy) <= 2.0 + 1e-9)
         near = exact < 1.5
         np.testing.assert_allclose(capped.distance_m(xy)[near], level.distance_m(xy)[near])
+
+
+def test_beyond_the_cap_the_field_reads_the_footprint_distance(site):
+    sc, exact_field = site
+    field = PrismField.build(sc, cap_m=3.0)
+    rng = np.random.default_rng(5)
+    pts = np.column_stack([rng.uniform(0, 40, 4000), rng.uniform(0, 30, 4000),
+                           rng.uniform(0, 20, 4000)])
+    d, g = field.distance_and_gradient(pts)
+    e, ge = exact_field.distance_and_gradient(pts)
+    near = e < 2.5  # where planning looks: the same values and gradients
+    np.testing.assert_allclose(d[near], e[near])
+    np.testing.assert_allclose(g[near], ge[near])
+    assert np.all(d[~near] >= 2.5 - 1e-9) and np.all(d <= e + 1e-9)  # a lower bound, >= cap
+    np.testing.assert_allclose(field.distance_m(pts), d)
