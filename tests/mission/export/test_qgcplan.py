@@ -121,11 +121,13 @@ def test_plan_structure(exports, name):
             xy = sc.origin.to_enu(wp["params"][4], wp["params"][5])[:2]
             poi = min(sc.pois, key=lambda p: np.hypot(*(np.asarray(p.xy_m) - roi_poi)))
             assert np.hypot(*(xy - poi.xy_m)) <= poi.radius_m
-    # geofence: bounds inclusion polygon, one exclusion shape per obstacle
+    # geofence: bounds inclusion polygon, one exclusion shape per obstacle (in 3-D per obstacle
+    # reaching above max_altitude_m: the others are overflown)
     f = d["geoFence"]
     assert f["version"] == 2
     assert [p["inclusion"] for p in f["polygons"]][:1] == [True]
-    assert len(f["polygons"]) - 1 + len(f["circles"]) == len(sc.obstacles)
+    walls = [o for o in sc.obstacles if not sc.is_3d or o.top_m >= sc.max_altitude_m]
+    assert len(f["polygons"]) - 1 + len(f["circles"]) == len(walls)
     assert not any(c["inclusion"] for c in f["circles"])
     assert d["rallyPoints"]["version"] == 2 and len(d["rallyPoints"]["points"]) == 1
 

@@ -11,6 +11,7 @@ from qgc_paths import bundled, dense_path
 
 from mission.core.errors import PlanningError, ScenarioError
 from mission.core.geometry import segment_samples, signed_distance
+from mission.core.prisms import prism_distance
 from mission.export.waypoints import (
     MAX_ACCEPTANCE_M,
     MIN_ACCEPTANCE_M,
@@ -31,12 +32,22 @@ def _exact_min_m(sc: Scenario, a, b, spacing_m: float = 0.01) -> float:
             and bb[3] >= lo[1]]
     if not near:
         return np.inf
+    if len(a) == 3:  # a 3-D leg: against the prisms
+        n = max(2, int(np.ceil(np.linalg.norm(b - a) / spacing_m)) + 1)
+        return float(prism_distance(near, a + np.linspace(0, 1, n)[:, None] * (b - a)).min())
     return float(signed_distance(near, segment_samples(a, b, spacing_m)).min())
+
+
+def _route_points(sc: Scenario, route) -> np.ndarray:
+    """The waypoints (K, 2), or (K, 3) with their heights on a 3-D route."""
+    if sc.is_3d and route.waypoints[0].z_m is not None:
+        return np.array([[*w.xy_m, w.z_m] for w in route.waypoints])
+    return route.xy_m
 
 
 def _check_route(sc: Scenario, xy: np.ndarray) -> None:
     route = thin_path(sc, xy)
-    wps = route.xy_m
+    wps = _route_points(sc, route)
     safety = sc.vehicle.safety_distance_m
     # every straight leg, on 1 cm samples of the exact geometry
     for a, b in zip(wps[:-1], wps[1:], strict=True):
@@ -45,7 +56,7 @@ def _check_route(sc: Scenario, xy: np.ndarray) -> None:
     for k in range(1, len(wps) - 1):
         r = route.waypoints[k].acceptance_radius_m
         u = wps[k] - wps[k - 1]
-        q = wps[k] - u / np.hypot(*u) * min(r, np.hypot(*u))
+        q = wps[k] - u / np.linalg.norm(u) * min(r, np.linalg.norm(u))
         cut = _exact_min_m(sc, q, wps[k + 1], 0.05)
         assert cut >= route.corner_clearance_m - 0.03
         assert cut >= safety
@@ -53,7 +64,7 @@ def _check_route(sc: Scenario, xy: np.ndarray) -> None:
     # the straight-leg route as a whole passes the pipeline's own verification
     ver = verify_path(sc, wps)
     assert ver.ok, ver.failures
-    assert np.allclose(wps[0], sc.start_m) and np.allclose(wps[-1], sc.end_m)
+    assert np.allclose(wps[0, :2], sc.start_m) and np.allclose(wps[-1, :2], sc.end_m)
     # a waypoint at each POI's closest approach, acceptance radius inside the coverage disc
     seen = [pid for w in route.waypoints for pid in w.poi_ids]
     assert sorted(seen) == sorted(sc.poi_ids)
@@ -63,6 +74,8 @@ def _check_route(sc: Scenario, xy: np.ndarray) -> None:
         for pid in w.poi_ids:
             poi = next(p for p in sc.pois if p.id == pid)
             d = float(np.hypot(*(np.asarray(w.xy_m) - poi.xy_m)))
+            if w.z_m is not None:  # the coverage sphere in 3-D
+                d = float(np.hypot(d, w.z_m - sc.poi_z_m[sc.poi_ids.index(pid)]))
             assert d <= poi.radius_m
             if poi.radius_m - d > POI_MIN_ACCEPTANCE_M + 0.1:
                 assert d + w.acceptance_radius_m <= poi.radius_m
