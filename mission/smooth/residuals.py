@@ -4,7 +4,8 @@ Implements the paper's cost (section "Optimized B-Spline"), minimised as ``0.5 |
 with ``eps_total = w_s eps_s + w_b eps_b + w_e eps_e + w_t eps_t + w_p eps_p`` stacked as blocks:
 
 - ``eps_s`` smoothness: velocity ``q'/T``, acceleration ``q''/T^2`` and jerk ``q'''/T^3`` of the
-  curve ``q(u)``, ``t = T u``, each normalised by the vehicle limit and integrated exactly over
+  curve ``q(u)``, ``t = T u``, each normalised by the vehicle limit (in 3-D the vertical
+  velocity by the lower of the climb and descent rates) and integrated exactly over
   ``u``: ``int |q^(r)|^2 du = ||U_r D_r P||^2`` with ``U_r`` the banded Cholesky factor of the
   degree ``p - r`` basis' Gram matrix (one residual per derivative control point, not per sample);
 - ``eps_e`` obstacles: ``max(0, d_safe + margin - sdf(q(u_k)))`` at dense samples *along the
@@ -152,6 +153,10 @@ class PathProblem:
         self.n_free = m - 2
         self.dim = path_dim(scenario)
         self.p_first, self.p_last = end_points_m(scenario)
+        # the vertical speed has its own limits: its smoothness term is normalised by the lower
+        # of the climb and descent rates instead of max_speed_m_s (3-D only)
+        v_z = min(veh.max_climb_rate_m_s, veh.max_descent_rate_m_s)
+        self.vertical_scale = max(1.0, self.v_max / v_z)
         # smoothness: exact integrals of |q^(r)|^2 du as ||U_r D_r P||^2 (banded Cholesky)
         limits = (self.v_max, self.a_max, self.j_max)
         wts = (weights.velocity, weights.acceleration, weights.jerk)
@@ -208,11 +213,19 @@ class PathProblem:
         q = self._b_obs @ ctrl
         d, grad = self.world.distance_and_gradient(q)
         self._cache = {"ctrl": ctrl, "t": np.array(t_s), "q": q, "d": d, "grad": grad,
-                       "smooth": [op @ ctrl for _, op in self._smooth],
+                       "smooth": [self._axis_smooth(op @ ctrl, r) for r, op in self._smooth],
                        "vel": self._b_vel @ ctrl / self.length_ref_m,
                        "v_end": self._b_end @ ctrl, "dq": self._b_poi @ ctrl - self._poi_xy}
         self._cache_x = np.array(x, copy=True)
         return self._cache
+
+    def _axis_smooth(self, val: NDArray[np.float64], r: int) -> NDArray[np.float64]:
+        """Smoothness values (K, dim); in 3-D the vertical velocity is normalised by its own
+        limit (``vertical_scale``)."""
+        if self.dim == 3 and r == 1:
+            val = val.copy()
+            val[:, 2] *= self.vertical_scale
+        return val
 
     # --- residuals ---------------------------------------------------------------------------
     def blocks(self, x: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
@@ -275,7 +288,10 @@ class PathProblem:
         for (r, _), coo, val in zip(self._smooth, self._smooth_coo, e["smooth"], strict=True):
             k = coo[3]
             scale = np.full(k, t_s ** -r)
-            pair(coo, [scale] * dim, True)
+            scales = [scale] * dim
+            if dim == 3 and r == 1:
+                scales = [scale, scale, scale * self.vertical_scale]
+            pair(coo, scales, True)
             put(np.arange(dim * k), np.full(dim * k, tau), -r * val.ravel(order="F") / t_s ** r)
             offset += dim * k
         # obstacles: d/dP of max(0, target - d(q)) = -grad d . B where active

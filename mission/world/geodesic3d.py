@@ -45,6 +45,7 @@ from mission.world.geodesic import (
 )
 from mission.world.heights import BAND_MARGIN_M, band_m, obstacle_tops_m
 from mission.world.prismfield import PrismField, height_classes
+from mission.world.worldmap import WorldMap
 
 log = logging.getLogger(__name__)
 
@@ -69,7 +70,11 @@ def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: floa
     if not scenario.obstacles:
         diff = pts[:, None, :] - pts[None, :, :]
         return PathSet(pts, np.sqrt((diff ** 2).sum(axis=-1)), safety, safety + margin_m, 0.0)
-    step = _lattice_step(scenario, _TARGET_NODES)
+    # the same Dijkstra work as in 2-D: the nodes of all the levels together
+    tops = tuple(top for top, _ in height_classes(obstacle_tops_m(scenario)))
+    n_levels = len(levels_m(scenario.altitude_m, tops, safety + margin_m,
+                            band_m(scenario)[1] - BAND_MARGIN_M))
+    step = _lattice_step(scenario, int(_TARGET_NODES / math.sqrt(n_levels)))
     search = _Search3d(scenario, pts, step, margin_m)
     if np.isinf(search.dist_m).any() and margin_m > 0:
         log.info("geodesic 3-D: some points are not joined with a %.2f m margin; retrying "
@@ -158,6 +163,7 @@ class _Search3d:
         self.judge = SegmentJudge(scenario)
         field = PrismField.build(scenario, step_m=_map_step(scenario, step_m / 4), cover=True)
         self.field = field
+        self.footprints = WorldMap.build(scenario, step_m=field.step_m, cover=True)
         sample = 0.5 * field.step_m
         self.target = self.safety + margin_m
         self.thr = self.target + 0.25 * field.step_m + 0.5 * sample
@@ -311,10 +317,17 @@ class _Search3d:
         return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
 
     def _line_of_sight(self, lattice_m: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """(n, n) True where the straight 3-D segment clears the prisms on the field (estimate;
-        ``path`` checks exactly) as much as its ends or the target."""
+        """(n, n) True where the straight 3-D segment clears the prisms (an estimate; ``path``
+        checks exactly) as much as its ends or the target.
+
+        Each segment is sampled on one 2-D map: the highest level at or below its lowest point
+        (the distance to a prism never falls as z rises, so that map is a lower bound along the
+        whole segment), or every footprint (the 2-D walls) when it dips below the cruise level.
+        """
         n = len(self.pts)
         g_pts = self.field.distance_m(self.pts)
+        maps = [self.footprints, *self.level_maps]
+        levels = np.asarray(self.levels_m)
         los = np.eye(n, dtype=bool)
         spacing = max(self.field.step_m, 0.5 * self.step_m)
         ii, jj = np.triu_indices(n, 1)
@@ -327,7 +340,11 @@ class _Search3d:
             m = max(2, int(math.ceil(length[c:c + 256].max() / spacing)) + 1)
             t = np.linspace(0.0, 1.0, m)
             s = pa[:, None, :] + t[None, :, None] * (pb - pa)[:, None, :]
-            d = self.field.distance_m(s.reshape(-1, 3)).reshape(len(a), m)
+            which = np.searchsorted(levels, np.minimum(pa[:, 2], pb[:, 2]) + 1e-9, side="right")
+            d = np.empty((len(a), m))
+            for k in np.unique(which):
+                rows = which == k
+                d[rows] = maps[k].distance_m(s[rows, :, :2].reshape(-1, 2)).reshape(-1, m)
             req = np.minimum(self.thr, np.minimum(g_pts[a], g_pts[b]))
             ok = d.min(axis=1) >= req - 1e-9
             los[a, b] = ok

@@ -54,3 +54,35 @@ def test_tall_wall_is_still_gone_around():
     across = (xyz[:, 0] > 24) & (xyz[:, 0] < 36)
     assert np.all((xyz[across, 1] > 35) | (xyz[across, 1] < 5))
     assert verify_path(sc, xyz).ok
+
+
+def test_3d_jacobian_matches_finite_differences_with_every_block_active():
+    from scipy.optimize._numdiff import approx_derivative
+
+    from mission.smooth.bspline import BSpline
+    from mission.smooth.optimize import _RepairState
+    from mission.smooth.residuals import PathProblem, Weights
+
+    sc = low_box(4.0)
+    field = PrismField.build(sc)
+    rng = np.random.default_rng(4)
+    ctrl = np.column_stack([np.linspace(5, 55, 16), 20 + rng.normal(0, 3, 16),
+                            5 + rng.normal(0, 1.5, 16)])
+    ctrl[0, 2] = ctrl[-1, 2] = sc.altitude_m
+    ctrl[6:9, 2] = 4.5  # through the box's top: the obstacle term in 3-D
+    ctrl[2:5, 2] = -1.0  # below the band: the altitude hinge
+    ctrl[9:14] = np.linspace(ctrl[9], ctrl[9] + [1.0, 0.3, 0.2], 5)  # bunched: parameter speed
+    spline = BSpline(ctrl, 5)
+    state = _RepairState.fresh(sc, spline)
+    problem = PathProblem(sc, field, spline, state.targets(spline), Weights(), 60.0)
+    assert problem.dim == 3 and problem.vertical_scale == pytest.approx(5.0)
+    x = problem.pack(ctrl, 14.0)
+    blocks = problem.blocks(x)
+    for name in ("obstacle", "poi", "bounds", "smooth_v", "smooth_j", "boundary", "param_speed"):
+        assert np.any(blocks[name] != 0), name
+    jac = problem.jacobian(x).toarray()
+    num = approx_derivative(problem.residuals, x, method="3-point")
+    scale = np.abs(num).max()
+    close = np.isclose(jac, num, atol=1e-5 * scale, rtol=1e-4)
+    assert close.mean() > 0.999
+    assert np.allclose(jac[:, -1], num[:, -1], atol=1e-5 * scale)
