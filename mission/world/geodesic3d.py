@@ -1,0 +1,435 @@
+"""The ordering's geodesic metric over 3-D free space: a layered lattice over the obstacle prisms.
+
+Model (issue 16). The path flies at the cruise height ``altitude_m`` where nothing asks for
+another. The lattice (as in 2-D, ``mission.world.geodesic``) has one layer at the cruise height
+and one more per height class that can be overflown: at ``top + thr`` (``thr`` the clearance
+``safety + margin`` plus the grid's allowance) when that is above cruise and below the band's
+usable top; the raised layers exist only over and around low obstacles. A node is free where the
+3-D field (``mission.world.prismfield``, conservative cover) clears ``thr`` at its height; level
+edges are sampled on the field at their height, as in 2-D; vertical edges join the same cell on
+neighbouring levels (clear when both ends are: a prism's distance never falls as z rises). Edges
+cost their length, so the metric is the 2-D one at cruise with the option to climb over a low
+obstacle for the climb and the descent: it is never longer than the same site with every
+obstacle unbounded (that site's lattice is a subgraph of this one). Obstacles that reach above
+the band are walls at every level.
+
+Mission points sit at their own heights (POIs at ``z_m``; start and end at ``altitude_m``); they
+join the lattice nodes around them (any level) by straight 3-D segments that clear the exact
+prisms by the safety distance. Single paths are string-pulled in 3-D against the exact prisms
+(``SegmentJudge``), which turns the lattice's staircase climbs into slopes. Not modelled: flying
+between two POIs high above cruise at their height (the ordering joins them through the cruise
+layer and overestimates the pair; the smooth stage's curve pulls taut between them).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+from scipy.sparse.csgraph import dijkstra
+
+from mission.core.errors import PlanningError, ScenarioError
+from mission.core.prisms import prism_distance
+from mission.scenario.model import Scenario
+from mission.world.geodesic import (
+    _OFFSETS,
+    _TARGET_NODES,
+    MARGIN_M,
+    PathSet,
+    _Exact,
+    _lattice_step,
+    _map_step,
+)
+from mission.world.heights import BAND_MARGIN_M, band_m, obstacle_tops_m
+from mission.world.prismfield import PrismField, height_classes
+from mission.world.worldmap import WorldMap
+
+log = logging.getLogger(__name__)
+
+_TOL_M = 0.02  # pieces of a segment shorter than this that are not provably clear: not clear
+_MAX_DEPTH = 14
+
+
+def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: float = MARGIN_M
+                      ) -> PathSet:
+    """Obstacle-aware 3-D shortest paths between every pair of ``points_m`` (n, 3) ENU m.
+
+    The returned ``PathSet`` has (n, 3) points and (K, 3) paths. Raises ``PlanningError`` when two
+    points cannot be joined (a POI walled in by tall obstacles is caught before, by
+    ``mission.world.geodesic.check_reachable``).
+    """
+    pts = np.array(points_m, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
+        raise ScenarioError.at(scenario.source, "points_m", pts.shape, "must have shape (n, 3)")
+    if not np.isfinite(pts).all():
+        raise ScenarioError.at(scenario.source, "points_m", pts.tolist(), "must be finite")
+    safety = scenario.vehicle.safety_distance_m
+    if not scenario.obstacles:
+        diff = pts[:, None, :] - pts[None, :, :]
+        return PathSet(pts, np.sqrt((diff ** 2).sum(axis=-1)), safety, safety + margin_m, 0.0)
+    # the same Dijkstra work as in 2-D: the nodes of all the levels together
+    tops = tuple(top for top, _ in height_classes(obstacle_tops_m(scenario)))
+    n_levels = len(levels_m(scenario.altitude_m, tops, safety + margin_m,
+                            band_m(scenario)[1] - BAND_MARGIN_M))
+    step = _lattice_step(scenario, int(_TARGET_NODES / math.sqrt(n_levels)))
+    search = _Search3d(scenario, pts, step, margin_m)
+    if np.isinf(search.dist_m).any() and margin_m > 0:
+        log.info("geodesic 3-D: some points are not joined with a %.2f m margin; retrying "
+                 "without", margin_m)
+        search = _Search3d(scenario, pts, step, 0.0)
+    if np.isinf(search.dist_m).any():
+        i, j = np.argwhere(np.isinf(search.dist_m))[0]
+        raise PlanningError(f"no collision-free 3-D path from point {i} {_xyz(pts[i])} to point "
+                            f"{j} {_xyz(pts[j])} on a {step:.2f} m lattice keeping {safety:g} m "
+                            "(vehicle.safety_distance_m) from the obstacle prisms")
+    return PathSet(pts, search.dist_m, safety, safety + search.margin_m, step, search)
+
+
+class SegmentJudge:
+    """Clearance of 3-D segments from the obstacle prisms, exact up to ``_TOL_M`` (``clear``).
+
+    Per height class (``prismfield.height_classes``: at most 8, a class as tall as its
+    tallest, which is conservative), the closed-form 2-D segment-to-footprint distance ``d2``
+    (``_Exact``) gives a lower bound on the 3-D distance of a piece whose lowest point is ``dz``
+    above the class's top: ``hypot(d2, dz)`` (``d2`` alone when it is not above). Pieces the
+    bound cannot clear are halved, down to ``_TOL_M``; a piece that short still not cleared
+    fails. So a segment passes only if it clears, and (with one obstacle height per class) fails
+    only if it comes within ``req + _TOL_M``.
+    """
+
+    def __init__(self, scenario: Scenario):
+        self.classes = []
+        for top, idx in height_classes(obstacle_tops_m(scenario)):
+            obs = tuple(scenario.obstacles[k] for k in idx)
+            box = np.array([o.bbox_m() for o in obs], dtype=float)
+            self.classes.append((top, _Exact(obs), box[:, :2].min(axis=0), box[:, 2:].max(axis=0)))
+
+    def clear(self, a: NDArray[np.float64], b: NDArray[np.float64], req_m: float
+              ) -> NDArray[np.bool_]:
+        """(S,) whether each segment a[s]-b[s] (S, 3) keeps ``req_m`` from every prism."""
+        a = np.atleast_2d(np.asarray(a, dtype=float))
+        b = np.atleast_2d(np.asarray(b, dtype=float))
+        ok = np.ones(len(a), dtype=bool)
+        lo = np.minimum(a, b)
+        hi = np.maximum(a, b)
+        for top, exact, box_lo, box_hi in self.classes:
+            # whole segments above the class's top + req, or beside its bounding box: clear
+            near = ok & (lo[:, 2] - top < req_m)
+            near &= np.all((lo[:, :2] <= box_hi + req_m) & (hi[:, :2] >= box_lo - req_m), axis=1)
+            if near.any():
+                ok &= self._clear_class(a, b, req_m, top, exact, near)
+        return ok
+
+    def _clear_class(self, a: NDArray[np.float64], b: NDArray[np.float64], req: float,
+                     top: float, exact: _Exact, todo: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        ok = np.ones(len(a), dtype=bool)
+        owner = np.flatnonzero(todo)
+        pa, pb = a[owner], b[owner]
+        for _ in range(_MAX_DEPTH + 1):
+            if len(owner) == 0:
+                break
+            d2 = exact.distance_m(pa[:, :2], pb[:, :2], req + 1e-6)
+            dz = np.minimum(pa[:, 2], pb[:, 2]) - top
+            bound = np.where(dz > 0, np.hypot(np.maximum(d2, 0.0), dz), d2)
+            open_ = ~(bound >= req)
+            if not math.isfinite(top):
+                ok[owner[open_]] = False
+                break
+            short = open_ & (np.linalg.norm(pb - pa, axis=1) < _TOL_M)
+            ok[owner[short]] = False
+            split = open_ & ~short & ok[owner]
+            owner, pa, pb = owner[split], pa[split], pb[split]
+            mid = 0.5 * (pa + pb)
+            owner = np.concatenate([owner, owner])
+            pa, pb = np.vstack([pa, mid]), np.vstack([mid, pb])
+        else:
+            ok[owner] = False
+        return ok
+
+
+class _Search3d:
+    """The 2.5-D lattice, one multi-source Dijkstra, and 3-D string pulling."""
+
+    def __init__(self, scenario: Scenario, pts: NDArray[np.float64], step_m: float,
+                 margin_m: float):
+        self.pts = pts
+        self.step_m = step_m
+        self.margin_m = margin_m
+        self.safety = scenario.vehicle.safety_distance_m
+        self.obstacles = scenario.obstacles
+        self.judge = SegmentJudge(scenario)
+        field = PrismField.build(scenario, step_m=_map_step(scenario, step_m / 4), cover=True)
+        self.field = field
+        self.footprints = WorldMap.build(scenario, step_m=field.step_m, cover=True)
+        sample = 0.5 * field.step_m
+        self.target = self.safety + margin_m
+        self.thr = self.target + 0.25 * field.step_m + 0.5 * sample
+        z_top = band_m(scenario)[1] - BAND_MARGIN_M
+        reach = step_m * max(math.hypot(dx, dy) for dx, dy in _OFFSETS)
+        # the lattice over the bounds (as in 2-D), one layer per level
+        b = scenario.bounds
+        h = step_m
+        nx = int(math.floor(b.width_m / h)) + 1
+        ny = int(math.floor(b.height_m / h)) + 1
+        xs = b.x_min_m + (b.width_m - h * (nx - 1)) / 2 + h * np.arange(nx)
+        ys = b.y_min_m + (b.height_m - h * (ny - 1)) / 2 + h * np.arange(ny)
+        gx, gy = np.meshgrid(xs, ys)
+        xy = np.column_stack([gx.ravel(), gy.ravel()])
+        self.levels_m = levels_m(scenario.altitude_m, field.tops_m, self.thr, z_top)
+        low = [(w, top) for w, top in zip(field.maps, field.tops_m, strict=True)
+               if top + self.thr <= z_top]
+        self.lat_shape = (ny, nx)
+        self.lat_origin = (float(xs[0]), float(ys[0]))
+        self.lat_g: list[NDArray[np.float64]] = []
+        self.lat_free: list[NDArray[np.bool_]] = []
+        self.node_id: list[NDArray[np.int64]] = []
+        nodes = []
+        count = 0
+        # values far above thr never decide anything: cap them (and skip classes far below)
+        self.level_maps = [field.level_map(z, cap_m=self.thr + 4.0 * reach)
+                           for z in self.levels_m]
+        for k, z in enumerate(self.levels_m):
+            g = self.level_maps[k].distance_m(xy)
+            free = g >= self.thr
+            if k > 0:
+                # a raised layer only where it is for: over and around the obstacles it is the
+                # lowest level to clear (the ones below are overflown by the lower layers)
+                near = np.zeros(len(xy), dtype=bool)
+                for w, top in low:
+                    if self.levels_m[k - 1] + 1e-9 < top + self.thr <= z + 1e-9:
+                        near |= w.distance_m(xy) < self.thr + 2.0 * reach
+                free &= near
+            ids = np.full(len(xy), -1, dtype=np.int64)
+            ids[free] = count + np.arange(int(free.sum()))
+            count += int(free.sum())
+            self.lat_g.append(g.reshape(ny, nx))
+            self.lat_free.append(free.reshape(ny, nx))
+            self.node_id.append(ids.reshape(ny, nx))
+            nodes.append(np.column_stack([xy[free], np.full(int(free.sum()), z)]))
+        node_xyz = np.vstack(nodes)
+        self.node_xyz = node_xyz
+        rows, cols, w8 = self._edges(sample)
+        prow, pcol, pw = self._join_points()
+        n_nodes = len(node_xyz) + len(pts)
+        graph = sp.coo_matrix((np.concatenate([w8, pw]),
+                               (np.concatenate([rows, prow]), np.concatenate([cols, pcol]))),
+                              shape=(n_nodes, n_nodes)).tocsr()
+        self.node_xyz = np.vstack([node_xyz, pts])
+        self.src = len(node_xyz) + np.arange(len(pts))
+        n = len(pts)
+        runs = max(1, n - 1)
+        dist = np.full((n, n), np.inf)
+        self.pred = np.empty((runs, n_nodes), dtype=np.int32)
+        for k in range(0, runs, 32):
+            stop = min(runs, k + 32)
+            d, p = dijkstra(graph, directed=False, indices=self.src[k:stop],
+                            return_predecessors=True)
+            dist[k:stop] = d[:, self.src]
+            self.pred[k:stop] = p
+        if n == 1:
+            dist[0, 0] = 0.0
+        dist = np.minimum(dist, dist.T)
+        self.los = self._line_of_sight(dist)
+        diff = pts[:, None, :] - pts[None, :, :]
+        euclid = np.sqrt((diff ** 2).sum(axis=-1))
+        self.dist_m = np.where(self.los, euclid, dist)
+        np.fill_diagonal(self.dist_m, 0.0)
+        log.debug("geodesic 3-D: %d nodes on %d level(s) at %.2f m, %d edges, %d points",
+                  len(node_xyz), len(self.levels_m), step_m, len(w8), n)
+
+    def _edges(self, sample: float) -> tuple[NDArray[np.int64], NDArray[np.int64],
+                                             NDArray[np.float64]]:
+        """Level edges (32-connected, samples on the 3-D field at the level's height) and
+        vertical edges between neighbouring levels (clear when both ends are: the distance to
+        a prism never falls as z rises)."""
+        ny, nx = self.lat_shape
+        rows, cols, ws = [], [], []
+        h = self.step_m
+        for k, z in enumerate(self.levels_m):
+            free, g, ids = self.lat_free[k], self.lat_g[k], self.node_id[k]
+            jj, ii = np.nonzero(free)
+            for dx, dy in _OFFSETS:
+                j2, i2 = jj + dy, ii + dx
+                ok = (j2 >= 0) & (j2 < ny) & (i2 >= 0) & (i2 < nx)
+                ja, ia, jb, ib = jj[ok], ii[ok], j2[ok], i2[ok]
+                both = free[jb, ib]
+                ja, ia, jb, ib = ja[both], ia[both], jb[both], ib[both]
+                length = h * math.hypot(dx, dy)
+                low = np.minimum(g[ja, ia], g[jb, ib]) < self.thr + length / 2
+                if low.any():
+                    m = max(2, int(math.ceil(length / sample)))
+                    t = np.arange(1, m) / m
+                    a = self._xy(ja[low], ia[low])
+                    bxy = self._xy(jb[low], ib[low])
+                    s = a[:, None, :] + t[None, :, None] * (bxy - a)[:, None, :]
+                    d = self.level_maps[k].distance_m(s.reshape(-1, 2)).reshape(len(a), -1)
+                    keep = np.ones(len(ja), dtype=bool)
+                    keep[np.flatnonzero(low)] = d.min(axis=1) >= self.thr
+                    ja, ia, jb, ib = ja[keep], ia[keep], jb[keep], ib[keep]
+                rows.append(ids[ja, ia])
+                cols.append(ids[jb, ib])
+                ws.append(np.full(len(ja), length))
+            if k > 0:
+                both = free & self.lat_free[k - 1]
+                rows.append(ids[both])
+                cols.append(self.node_id[k - 1][both])
+                ws.append(np.full(int(both.sum()), z - self.levels_m[k - 1]))
+        return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
+
+    def _xy(self, j: NDArray[np.int64], i: NDArray[np.int64]) -> NDArray[np.float64]:
+        return np.column_stack([self.lat_origin[0] + self.step_m * i,
+                                self.lat_origin[1] + self.step_m * j])
+
+    def _join_points(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+        """Edges from each point to the lattice nodes it sees in 3-D (exact, safety)."""
+        ny, nx = self.lat_shape
+        h = self.step_m
+        base = len(self.node_xyz)
+        clear = prism_distance(self.obstacles, self.pts)
+        rows, cols, ws = [], [], []
+        for k, p in enumerate(self.pts):
+            reach = max(0.0, self.thr - clear[k]) + 2.5 * h
+            for _ in range(4):
+                u = (p[0] - self.lat_origin[0]) / h
+                v = (p[1] - self.lat_origin[1]) / h
+                r = reach / h
+                i0, i1 = max(0, int(u - r)), min(nx - 1, int(u + r) + 1)
+                j0, j1 = max(0, int(v - r)), min(ny - 1, int(v + r) + 1)
+                ids = np.concatenate([lv[j0:j1 + 1, i0:i1 + 1].ravel() for lv in self.node_id])
+                ids = ids[ids >= 0]
+                q = self.node_xyz[ids]
+                dd = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
+                ids, q = ids[dd <= reach], q[dd <= reach]
+                if len(ids):
+                    ok = self.judge.clear(np.broadcast_to(p, q.shape), q, self.safety)
+                    if ok.any():
+                        rows.append(np.full(int(ok.sum()), base + k))
+                        cols.append(ids[ok])
+                        ws.append(np.linalg.norm(q[ok] - p, axis=1))
+                        break
+                reach *= 2
+        if not rows:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty, np.zeros(0)
+        return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
+
+    def _line_of_sight(self, lattice_m: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(n, n) True where the straight 3-D segment clears the prisms (an estimate; ``path``
+        checks exactly) as much as its ends or the target.
+
+        Each segment is sampled on one 2-D map: the highest level at or below its lowest point
+        (the distance to a prism never falls as z rises, so that map is a lower bound along the
+        whole segment), or every footprint (the 2-D walls) when it dips below the cruise level.
+        """
+        n = len(self.pts)
+        g_pts = self.field.distance_m(self.pts)
+        maps = [self.footprints, *self.level_maps]
+        levels = np.asarray(self.levels_m)
+        los = np.eye(n, dtype=bool)
+        spacing = max(self.field.step_m, 0.5 * self.step_m)
+        ii, jj = np.triu_indices(n, 1)
+        length = np.linalg.norm(self.pts[jj] - self.pts[ii], axis=1)
+        cand = lattice_m[ii, jj] <= 1.03 * length + 4.0 * self.step_m
+        ii, jj, length = ii[cand], jj[cand], length[cand]
+        for c in range(0, len(ii), 256):
+            a, b = ii[c:c + 256], jj[c:c + 256]
+            pa, pb = self.pts[a], self.pts[b]
+            m = max(2, int(math.ceil(length[c:c + 256].max() / spacing)) + 1)
+            t = np.linspace(0.0, 1.0, m)
+            s = pa[:, None, :] + t[None, :, None] * (pb - pa)[:, None, :]
+            which = np.searchsorted(levels, np.minimum(pa[:, 2], pb[:, 2]) + 1e-9, side="right")
+            d = np.empty((len(a), m))
+            for k in np.unique(which):
+                rows = which == k
+                d[rows] = maps[k].distance_m(s[rows, :, :2].reshape(-1, 2)).reshape(-1, m)
+            req = np.minimum(self.thr, np.minimum(g_pts[a], g_pts[b]))
+            ok = d.min(axis=1) >= req - 1e-9
+            los[a, b] = ok
+            los[b, a] = ok
+        return los
+
+    def path(self, i: int, j: int) -> NDArray[np.float64]:
+        pi, pj = self.pts[i], self.pts[j]
+        if self.los[i, j] and self.judge.clear(pi, pj, self.safety)[0]:
+            return np.array([pi, pj])
+        nodes = [int(self.src[j])]
+        pred = self.pred[i]
+        while nodes[-1] != self.src[i]:
+            nxt = int(pred[nodes[-1]])
+            if nxt < 0:
+                raise PlanningError(f"no path from point {i} {_xyz(pi)} to point {j} {_xyz(pj)}")
+            nodes.append(nxt)
+        nodes.reverse()
+        poly = self.node_xyz[nodes]
+        ends = prism_distance(self.obstacles, poly[[0, -1]])
+        keep = self._pull(poly, np.minimum(self.target, ends))
+        out = poly[keep]
+        ok = self.judge.clear(out[:-1], out[1:], self.safety - 1e-9)
+        if not ok.all():
+            k = int(np.flatnonzero(~ok)[0])
+            raise PlanningError(f"3-D path from point {i} {_xyz(pi)} to point {j} {_xyz(pj)} "
+                                f"comes closer than {self.safety:g} m to an obstacle near "
+                                f"{_xyz((out[k] + out[k + 1]) / 2)}")
+        return out
+
+    def _pull(self, poly: NDArray[np.float64], ends_m: NDArray[np.float64]) -> list[int]:
+        """Greedy string pulling (galloping + bisection) against the exact prisms, keeping
+        ``target`` (safety + margin), or as much as the end points ``ends_m`` (2,) have."""
+        k_last = len(poly) - 1
+        keep = [0]
+        a = 0
+
+        def sees(k: int) -> bool:
+            req = self.target
+            if a == 0:
+                req = min(req, float(ends_m[0]))
+            if k == k_last:
+                req = min(req, float(ends_m[1]))
+            return bool(self.judge.clear(poly[a], poly[k], max(self.safety, req - 1e-9))[0])
+
+        while a < k_last:
+            good, bad, probe = a + 1, -1, 2
+            while good < k_last:
+                k = min(a + probe, k_last)
+                if sees(k):
+                    good = k
+                    probe *= 2
+                else:
+                    bad = k
+                    break
+            if bad > 0:
+                while bad - good > 1:
+                    mid = (good + bad) // 2
+                    if sees(mid):
+                        good = mid
+                    else:
+                        bad = mid
+            keep.append(good)
+            a = good
+        return keep
+
+
+def levels_m(cruise_m: float, tops_m: tuple[float, ...], clear_m: float, z_top_m: float,
+             merge_m: float = 1.0) -> tuple[float, ...]:
+    """The lattice's flight levels, m: the cruise height, then ``top + clear_m`` of each height
+    class that is above cruise and can be overflown below ``z_top_m``; heights within
+    ``merge_m`` of a level's lowest merge into it (it takes the highest: conservative)."""
+    ups = sorted(t + clear_m for t in tops_m
+                 if math.isfinite(t) and cruise_m < t + clear_m <= z_top_m)
+    out = [cruise_m]
+    start = math.inf  # the lowest height merged into the last level
+    for z in ups:
+        if len(out) > 1 and z - start < merge_m:
+            out[-1] = z
+        else:
+            out.append(z)
+            start = z
+    return tuple(out)
+
+
+def _xyz(p: ArrayLike) -> tuple[float, float, float]:
+    q = np.asarray(p, dtype=float)
+    return (round(float(q[0]), 2), round(float(q[1]), 2), round(float(q[2]), 2))
