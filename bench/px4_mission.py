@@ -83,20 +83,20 @@ def row(name: str, vehicle: str, rep: dict[str, Any]) -> str:
 def _plan_poi_legs_for(rate_deg_s: float | None, approach_m: float | None) -> None:
     """Make the pipeline's .plan export use this POI bearing rate and slow-leg length (the
     experiment knobs; None keeps the default)."""
-    from mission.export import qgcplan
+    from mission.export import planbuild
 
-    build = qgcplan.build_plan
+    build = planbuild.build_plan
 
     def patched(scenario: Any, path_xy_m: Any, trajectory: Any = None, *,
                 options: Any = None) -> Any:
-        opts = options or qgcplan.PlanOptions()
+        opts = options or planbuild.PlanOptions()
         if rate_deg_s:
             opts = replace(opts, poi_yaw_rate_rad_s=math.radians(rate_deg_s))
         if approach_m is not None:
             opts = replace(opts, approach_m=approach_m)
         return build(scenario, path_xy_m, trajectory, options=opts)
 
-    qgcplan.build_plan = patched
+    planbuild.build_plan = patched
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
                          "on PX4, 0 on simlink)")
     ap.add_argument("--poi-yaw-rate-deg", type=float, default=None,
                     help="experiment: plan the legs into POI waypoints for this bearing rate "
-                         "(mission.export.qgcplan PlanOptions.poi_yaw_rate_rad_s; "
+                         "(mission.export.planbuild PlanOptions.poi_yaw_rate_rad_s; "
                          "default 22.5 deg/s)")
     ap.add_argument("--approach-m", type=float, default=None,
                     help="experiment: length of the slow leg into a POI's waypoint "

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from mission.core.errors import ScenarioError
-from mission.export.qgcplan import NAV_WAYPOINT, PlanOptions, export_plan
+from mission.export.planbuild import PlanOptions, export_plan
+from mission.export.qgcplan import NAV_WAYPOINT
 from mission.scenario.model import MAX_COORD_M, Scenario
 from mission.timing.trajectory import Trajectory
 

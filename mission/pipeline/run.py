@@ -127,7 +127,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     if yaw not in YAW_MODES:
         raise ScenarioError.at("", "yaw", yaw, f"must be one of {', '.join(YAW_MODES)}")
     # the stages load numba, scipy and ruckig (seconds): when a plan runs, not with the CLI
-    from mission.export.qgcplan import build_plan
+    from mission.export.planbuild import build_plan
     from mission.ordering import order_pois
     from mission.smooth.optimize import optimize_path
     from mission.smooth.verify import verify_path

@@ -94,10 +94,27 @@ def _max_norm(x: NDArray[np.float64]) -> float:
     return float(np.max(np.linalg.norm(x, axis=1))) if len(x) else 0.0
 
 
+_REF_STEP_M = 0.05
+"""The reference polyline is subdivided to this spacing before the nearest-vertex search: the
+segment that is nearest a point is then always one next to its nearest vertex (with a sparse
+reference, e.g. the two-point takeoff leg beside a path that climbs, it was not, and a row
+2.5 cm from the path read as 2.49 m off)."""
+
+
+def _densified(ref: NDArray[np.float64], step_m: float) -> NDArray[np.float64]:
+    """``ref`` (M, 3) with every segment longer than ``step_m`` split evenly (same polyline)."""
+    seg = np.linalg.norm(np.diff(ref, axis=0), axis=1)
+    n = np.maximum(1, np.ceil(seg / step_m).astype(int))
+    if np.all(n == 1):
+        return ref
+    parts = [ref[i] + np.outer(np.arange(k) / k, ref[i + 1] - ref[i]) for i, k in enumerate(n)]
+    return np.vstack([*parts, ref[-1:]])
+
+
 def _deviation(p: NDArray[np.float64], ref: NDArray[np.float64]) -> float:
     """Largest distance (m) from points (N, 3) to the polyline ``ref`` (M, 3)."""
     keep = np.concatenate([[True], np.linalg.norm(np.diff(ref, axis=0), axis=1) > 1e-12])
-    ref = ref[keep]
+    ref = _densified(ref[keep], _REF_STEP_M)
     if len(ref) < 2:
         return float(np.max(np.linalg.norm(p - ref[0], axis=1)))
     tree = cKDTree(ref)

@@ -16,7 +16,8 @@ from qgc_paths import bundled  # noqa: E402
 from simlink_fixtures import serve  # noqa: E402
 
 from mission.core.frames import ned_to_enu  # noqa: E402
-from mission.export.qgcplan import NAV_WAYPOINT, export_plan  # noqa: E402
+from mission.export.planbuild import export_plan  # noqa: E402
+from mission.export.qgcplan import NAV_WAYPOINT  # noqa: E402
 from mission.fly.mission_client import MissionClient  # noqa: E402
 from mission.mavlink.link import open_link, send_heartbeat  # noqa: E402
 

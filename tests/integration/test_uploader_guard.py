@@ -17,7 +17,7 @@ from simlink_fixtures import serve, wait_for
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission"))
 from qgc_paths import bundled  # noqa: E402
 
-from mission.export.qgcplan import PlanOptions, export_plan  # noqa: E402
+from mission.export.planbuild import PlanOptions, export_plan  # noqa: E402
 from mission.fly.mission_client import MissionClient, compare  # noqa: E402
 from mission.fly.missioncheck import MissionItemError  # noqa: E402
 from mission.mavlink.link import open_link  # noqa: E402

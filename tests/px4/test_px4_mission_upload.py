@@ -16,7 +16,7 @@ from qgc_paths import bundled  # noqa: E402
 from test_missioncompare import MEASURED  # noqa: E402
 
 import mission.cli.main as cli  # noqa: E402
-from mission.export.qgcplan import PlanOptions, export_plan  # noqa: E402
+from mission.export.planbuild import PlanOptions, export_plan  # noqa: E402
 from mission.fly.mission_client import MissionClient, compare  # noqa: E402
 from mission.mavlink.link import open_link, wait_heartbeat  # noqa: E402
 from mission.mavlink.missionitem import MissionItem  # noqa: E402

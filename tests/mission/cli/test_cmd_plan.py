@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from mission.cli.main import main
-from mission.core.geometry import clearance
+from mission.core.prisms import prism_clearance
 from mission.scenario.model import Scenario
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -72,10 +73,14 @@ def test_report_agrees_with_path_csv_and_the_exact_geometry(planned) -> None:
         header = next(csv.reader(f))
     assert header == ["s_m", "x_m", "y_m", "z_m"]
     data = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)
-    s, xy, z = data[:, 0], data[:, 1:3], data[:, 3]
-    assert np.allclose(z, sc.altitude_m)
+    s, xy, z, xyz = data[:, 0], data[:, 1:3], data[:, 3], data[:, 1:4]
+    if sc.is_3d:   # heights of its own, inside the band; the ends at cruise height
+        assert sc.min_altitude_m - 1e-6 <= z.min() and z.max() <= sc.max_altitude_m + 1e-6
+        assert np.allclose(z[[0, -1]], sc.altitude_m)
+    else:
+        assert np.allclose(z, sc.altitude_m)
     assert s[0] == 0.0 and np.all(np.diff(s) > 0)
-    step = np.hypot(*np.diff(xy, axis=0).T)
+    step = np.linalg.norm(np.diff(xyz, axis=0), axis=1)   # s is the 3-D arc length
     assert step.max() <= 0.05 + 1e-3
     assert np.allclose(np.cumsum(step), s[1:], atol=1e-3 + 1e-6 * s[-1])
     assert report["path_length_m"] == pytest.approx(s[-1], abs=1e-3)
@@ -83,17 +88,21 @@ def test_report_agrees_with_path_csv_and_the_exact_geometry(planned) -> None:
     assert np.all(sc.bounds.contains(xy))
 
     # clearance: the report's minimum is the geometry's minimum over the written samples
-    c = clearance(sc.obstacles, xy)
+    # (against the obstacles' prisms: the plane's clearance in a 2-D scenario)
+    c = prism_clearance(sc.obstacles, xyz)
     k = int(np.argmin(c.distance_m))
     assert c.distance_m[k] >= sc.vehicle.safety_distance_m - 1e-4
     assert report["min_clearance_m"] == pytest.approx(c.distance_m[k], abs=2e-3)
     assert report["min_clearance_obstacle"] == sc.obstacles[int(c.obstacle_index[k])].id
-    assert np.allclose(report["min_clearance_at_m"], xy[k], atol=0.06)
+    at = np.asarray(report["min_clearance_at_m"])
+    assert np.allclose(at, xyz[k, :len(at)], atol=0.06)
 
-    # coverage: every POI within its radius, at the reported distance and arc length
+    # coverage: every POI within its radius (a sphere about its height in 3-D), at the
+    # reported distance and arc length
+    pts, pois = (xyz, sc.poi_xyz_m) if sc.is_3d else (xy, np.asarray(sc.poi_xy_m))
     assert set(report["coverage"]) == set(sc.poi_ids)
-    for poi in sc.pois:
-        d = np.hypot(*(xy - np.asarray(poi.xy_m)).T)
+    for poi, centre in zip(sc.pois, pois, strict=True):
+        d = np.linalg.norm(pts - centre, axis=1)
         j = int(np.argmin(d))
         assert d[j] <= poi.radius_m + 1e-4, poi.id
         assert report["coverage"][poi.id] == pytest.approx(d[j], abs=0.03)
@@ -126,8 +135,9 @@ def test_trajectory_csv_respects_limits_and_stays_on_the_path(planned) -> None:
     assert report["duration_s"] == pytest.approx(t[-1], abs=1e-3)
     # the whole flight: vertical takeoff at start, the verified path, vertical landing at end
     path = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)[:, 1:4]
-    up = np.array([[*sc.start_m, 0.0], [*sc.start_m, sc.altitude_m]])
-    down = np.array([[*sc.end_m, sc.altitude_m], [*sc.end_m, 0.0]])
+    # (the legs densified: a nearest-vertex search needs vertices near every point)
+    up = np.linspace([*sc.start_m, 0.0], [*sc.start_m, sc.altitude_m], 101)
+    down = np.linspace([*sc.end_m, sc.altitude_m], [*sc.end_m, 0.0], 101)
     reference = np.vstack([up, path, down])
     check = check_trajectory_csv(out / "trajectory.csv", sc, reference, max_deviation_m=1.0)
     assert check.ok, check.failures
@@ -366,7 +376,11 @@ def test_a_trajectory_csv_too_big_is_refused_naming_rate_hz(tmp_path, capsys, wr
                  "--rate-hz", "1000"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
-    assert "--rate-hz = 1000: the 22 s flight would need" in err and "limit 5,000" in err
+    m = re.search(r"--rate-hz = 1000: the (\d+) s flight would need ([\d,]+) rows in "
+                  r"trajectory.csv \(limit 5,000\)", err)
+    assert m, err
+    # the rows are the flight's at 1000 Hz (its duration, rounded in the message)
+    assert abs(int(m.group(2).replace(",", "")) / 1000.0 - int(m.group(1))) <= 0.5 + 1e-3
     assert not out.exists()
 
 

@@ -15,6 +15,13 @@ from hypothesis import strategies as st
 from qgc_paths import bundled
 
 from mission.core.errors import ScenarioError
+from mission.export.planbuild import (
+    POI_YAW_RATE_RAD_S,
+    TIGHT_MARGIN_M,
+    TIGHT_SPEED_M_S,
+    PlanOptions,
+    export_plan,
+)
 from mission.export.qgcplan import (
     DO_CHANGE_SPEED,
     DO_SET_ROI_LOCATION,
@@ -24,12 +31,7 @@ from mission.export.qgcplan import (
     NAV_RETURN_TO_LAUNCH,
     NAV_TAKEOFF,
     NAV_WAYPOINT,
-    POI_YAW_RATE_RAD_S,
-    TIGHT_MARGIN_M,
-    TIGHT_SPEED_M_S,
-    PlanOptions,
     QgcPlan,
-    export_plan,
 )
 
 BUNDLED = ["small.json", "substation.json", "large.json"]

@@ -20,7 +20,7 @@ from simlink_fixtures import serve  # noqa: E402
 
 import mission.cli.main as cli  # noqa: E402
 from mission.core.errors import LinkError  # noqa: E402
-from mission.export.qgcplan import PlanOptions, export_plan  # noqa: E402
+from mission.export.planbuild import PlanOptions, export_plan  # noqa: E402
 from mission.fly.mission_client import MissionClient, compare  # noqa: E402
 from mission.mavlink.link import open_link  # noqa: E402
 from simlink.mavlink.transport import Faults  # noqa: E402

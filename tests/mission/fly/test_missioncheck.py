@@ -14,7 +14,8 @@ import pytest
 from qgc_paths import bundled
 
 import mission.cli.main as cli
-from mission.export.qgcplan import PlanOptions, QgcPlan, export_plan
+from mission.export.planbuild import PlanOptions, export_plan
+from mission.export.qgcplan import QgcPlan
 from mission.fly.missioncheck import MissionItemError, check_items, check_plan
 from mission.mavlink.missionitem import MissionItem
 
