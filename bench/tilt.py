@@ -47,7 +47,8 @@ def measure(seed: int, n_pois: int, workdir: Path) -> dict[str, Any]:
     from mission.cli.main import main as mission_main
     from mission.scenario.model import Scenario
     from mission.scenario.sitegen import random_site
-    from mission.timing.jerk_limited import TimingConfig, time_flight
+    from mission.timing.config import TimingConfig
+    from mission.timing.jerk_limited import time_flight
     from mission.timing.trajectory import Trajectory
     from simlink.vehicle.flight import fly_trajectory
     from simlink.vehicle.sim import Simulation

@@ -53,7 +53,8 @@ def measure(sc: Any, label: str, yaw_modes: list[str], methods: tuple[str, ...] 
     from mission.core.errors import PlanningError
     from mission.ordering.greedy import nearest_neighbour_route
     from mission.smooth.optimize import optimize_path
-    from mission.timing.jerk_limited import TimingConfig, time_flight
+    from mission.timing.config import TimingConfig
+    from mission.timing.jerk_limited import time_flight
     from mission.timing.timecheck import check_trajectory_csv
     from mission.world.worldmap import WorldMap
 

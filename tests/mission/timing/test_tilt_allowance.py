@@ -11,7 +11,8 @@ import pytest
 from timing_cases import scenario
 
 from mission.smooth.path import ArcLengthPath
-from mission.timing.jerk_limited import TimingConfig, time_flight
+from mission.timing.config import TimingConfig
+from mission.timing.jerk_limited import time_flight
 from mission.timing.tilt_allowance import TrackingModel, flown_acceleration, tilt_overshoot_m_s2
 from simlink.airframe.params import PAPER_QUAD
 from simlink.control.gains import DEFAULT_GAINS
@@ -59,7 +60,7 @@ def test_model_predicts_simlinks_flown_tilt(jerk_ff):
 
 
 def test_default_plan_leaves_the_allowance_under_20_deg():
-    from mission.timing.jerk_limited import tracking_allowance_m_s2
+    from mission.timing.limits import tracking_allowance_m_s2
     sc = scenario()
     assert sc.vehicle.max_tilt_deg == 20.0
     d = tracking_allowance_m_s2(sc.vehicle, TimingConfig())

@@ -17,7 +17,9 @@ from mission.ordering.greedy import nearest_neighbour_route
 from mission.scenario.model import Scenario
 from mission.smooth.bspline import BSpline
 from mission.smooth.path import ArcLengthPath
-from mission.timing.jerk_limited import TimingConfig, lower_bound_s, time_flight, time_path
+from mission.timing.config import TimingConfig
+from mission.timing.jerk_limited import time_flight, time_path
+from mission.timing.limits import lower_bound_s
 from mission.timing.profile1d import max_reachable_m_s, min_distance_m, ruckig_segment
 from mission.timing.timecheck import check_trajectory_csv
 from mission.timing.trajectory import Trajectory

@@ -14,12 +14,9 @@ from timing_cases import figure_eight, scenario
 from mission.core.errors import PlanningError, ScenarioError
 from mission.scenario.model import Scenario, VehicleLimits
 from mission.smooth.path import ArcLengthPath
-from mission.timing.jerk_limited import (
-    TimingConfig,
-    tilt_budget,
-    time_flight,
-    tracking_allowance_m_s2,
-)
+from mission.timing.config import TimingConfig
+from mission.timing.jerk_limited import time_flight
+from mission.timing.limits import tilt_budget, tracking_allowance_m_s2
 
 G = 9.80665
 NO_ALLOWANCE = TimingConfig(tracking=None)   # the budget's mechanics alone

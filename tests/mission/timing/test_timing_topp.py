@@ -12,7 +12,8 @@ from timing_cases import figure_eight, scenario
 
 from mission.smooth.bspline import BSpline
 from mission.smooth.path import ArcLengthPath
-from mission.timing.jerk_limited import TimingConfig, time_flight
+from mission.timing.config import TimingConfig
+from mission.timing.jerk_limited import time_flight
 from mission.timing.profile1d import Profile1D
 from mission.timing.timecheck import check_trajectory_csv
 from mission.timing.topp import ChainProfile

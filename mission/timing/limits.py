@@ -1,0 +1,207 @@
+"""The limits along a path shared by both time parameterisations: the speed cap, the tilt
+budget, the exact-norm check of a profile and the lower bound.
+
+Along the arc-length path ``q`` (``mission.smooth.path``), with ``v = ds/dt``, the vector limits
+(norms) are
+
+- velocity ``|q' v| = v``;
+- acceleration ``|q'' v^2 + q' dv/dt|^2 = (kappa v^2)^2 + (dv/dt)^2``;
+- jerk ``|q''' v^3 + 3 q'' v dv/dt + q' d2v/dt2| <= |q'''| v^3 + 3 kappa v |dv/dt| + |d2v/dt2|``.
+
+The speed cap ``v_cap(s)``: the speed limit, the lateral acceleration (``kappa v^2 <=
+lateral_share a_max``) and the pure-curvature jerk term (``|q'''| v^3 <= jerk_share_curvature
+j_max``). Ruckig plans along ``s`` with ``tangential_accel_share a_max`` and
+``tangential_jerk_share j_max``. These shares do not guarantee the norms by themselves (the
+coupling term ``3 kappa v dv/dt`` and the sum are not budgeted), so the exact norms are then
+evaluated along the profile and, wherever one exceeds its limit, the cap is lowered below the
+speed flown there and the profile is planned again ("norm repair"): the result is checked, not
+assumed.
+
+The lower bound is the forward-backward time-optimal traversal under the speed and
+acceleration-norm limits alone (jerk ignored; the friction circle ``(kappa v^2)^2 + (dv/dt)^2 <=
+a_max^2``, each grid step taken optimistically so the bound is valid).
+
+The tilt budget (``VehicleLimits.max_tilt_deg``, with the drag allowance ``drag_per_mass_1_s =
+k``): a multicopter tilts its thrust along the specific force ``a - g + k v``, so on the level
+path the tilt is ``atan(|a_h + k v_h| / g)`` and the budget is ``|a_h + k v_h| <= A = g
+tan(max_tilt)``. Along the path ``|a + k v|^2 = (kappa v^2)^2 + (dv/dt + k v)^2``; it is enforced
+where the acceleration norm is: the curvature cap (``kappa v^2 <= lateral_share sqrt(A^2 -
+(k v_max)^2)``), ruckig's tangential limit (``<= tangential_accel_share (A - k v_max)``) and the
+norm repair (the exact ``|a_h + k v_h|`` along the profile).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mission.scenario.model import VehicleLimits
+from mission.smooth.path import ArcLengthPath
+from mission.timing.config import TimingConfig
+from mission.timing.profile1d import Profile1D
+from mission.timing.tilt_allowance import tilt_overshoot_m_s2
+
+G_M_S2 = 9.80665                # standard gravity (the tilt budget's)
+
+
+def speed_cap(path: ArcLengthPath, s_m: NDArray[np.float64], v_max: float,
+              lim: VehicleLimits, cfg: TimingConfig, *, yaw_capped: bool
+              ) -> NDArray[np.float64]:
+    """The speed cap (N,) m/s at arc lengths ``s_m`` (N,): speed limit, lateral acceleration,
+    the curvature jerk terms, (travel yaw) the yaw rate ``kappa_xy v`` and the climb and
+    descent rates ``v dz/ds``."""
+    _, d1, d2, d3 = path.derivatives(s_m, 3)
+    kappa = np.linalg.norm(d2, axis=1)
+    c3 = np.linalg.norm(d3, axis=1)
+    a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
+    tilt_a, drag = tilt_budget(lim, cfg)
+    a_lat = min(a_max, math.sqrt(max(tilt_a**2 - (drag * v_max) ** 2, 1e-12)))
+    with np.errstate(divide="ignore"):
+        caps = [np.full(len(s_m), v_max),
+                np.sqrt(cfg.lateral_share * a_lat / kappa),
+                np.cbrt(cfg.jerk_share_curvature * j_max / c3)]
+        if yaw_capped:
+            kxy = np.abs(heading_curvature(d1, d2))
+            caps.append(cfg.margin * lim.max_yaw_rate_rad_s / kxy)
+        caps.append(cfg.margin * lim.max_climb_rate_m_s / np.maximum(d1[:, 2], 0.0))
+        caps.append(cfg.margin * lim.max_descent_rate_m_s / np.maximum(-d1[:, 2], 0.0))
+    return np.min(caps, axis=0)
+
+
+def tilt_budget(lim: VehicleLimits, cfg: TimingConfig, *, margined: bool = True
+                ) -> tuple[float, float]:
+    """The planned tilt budget: the horizontal specific force ``A = margin g tan(max_tilt) - D``
+    (m/s^2), ``D`` the tracking allowance (``mission.timing.tilt_allowance``: the flown overshoot at
+    the jerk limit), and the drag allowance ``k`` (1/s); the path keeps ``|a_h + k v_h| <= A``.
+    ``margined=False``: without ``cfg.margin`` (the lower bound's limit)."""
+    f = cfg.margin if margined else 1.0
+    return f * lim.tilt_accel_m_s2() - tracking_allowance_m_s2(lim, cfg), lim.drag_per_mass_1_s
+
+
+def tracking_allowance_m_s2(lim: VehicleLimits, cfg: TimingConfig) -> float:
+    """``D`` (m/s^2): the flown tilt's overshoot of the plan at the vehicle's jerk limit, for
+    an acceleration ramp to ``min(a_max, g tan(max_tilt))`` (0 without ``cfg.tracking``)."""
+    if cfg.tracking is None:
+        return 0.0
+    return tilt_overshoot_m_s2(cfg.tracking, cfg.margin * lim.max_jerk_m_s3,
+                               min(lim.max_accel_m_s2, lim.tilt_accel_m_s2()))
+
+
+def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: float = 0.05,
+                  norm: bool = True, tilt: tuple[float, float] = (math.inf, 0.0),
+                  vz: tuple[float, float] = (math.inf, math.inf)) -> float:
+    """Time-optimal traversal (s) from rest to rest with ``|v| <= v_max`` and ``|a| <= a_max``
+    (jerk ignored), stopping at corners: a forward-backward pass over ``b = v^2``.
+
+    ``norm=True`` (default): the acceleration *norm* is limited, ``(kappa v^2)^2 + (dv/dt)^2 <=
+    a_max^2`` (the friction circle: in a curve less is left for speeding up or braking).
+    ``norm=False``: the tangential and the lateral part each ``<= a_max`` (a relaxation, up to
+    ``sqrt(2) a_max``; the bound before 2026-12). Every step is taken optimistically (the
+    smaller curvature of its two grid points, the tangential acceleration available at the
+    step's lower speed, the cap at the grid points only), so the result stays a lower bound.
+    ``tilt = (A m/s^2, k 1/s)``: also the tilt circle of a level path, ``(kappa v^2)^2 + (dv/dt
+    + k v)^2 <= A^2`` (speeding up at the step's lower speed; braking with the drag's help at
+    ``v_max``, both optimistic). ``vz = (climb, descent)`` m/s: the vertical speed of a path
+    whose height changes, ``v dz/ds``, within them (at the grid points).
+    """
+    n = max(3, int(np.ceil(path.length_m / grid_m)) + 1)
+    s = np.linspace(0.0, path.length_m, n)
+    _, d1, d2 = path.derivatives(s, 2)
+    kappa = np.linalg.norm(d2, axis=1)
+    with np.errstate(divide="ignore"):
+        cap2 = np.minimum.reduce([np.full(n, v_max**2), min(a_max, tilt[0]) / kappa,
+                                  (vz[0] / np.maximum(d1[:, 2], 0.0)) ** 2,
+                                  (vz[1] / np.maximum(-d1[:, 2], 0.0)) ** 2])
+    cap2[[0, -1]] = 0.0
+    for c in path.corner_s_m:
+        cap2[int(np.argmin(np.abs(s - c)))] = 0.0
+    ds = np.diff(s)
+    k_step = np.minimum(kappa[:-1], kappa[1:]) if norm else np.zeros(len(ds))
+    v2 = _forward_backward(cap2, ds, a_max, k_step, tilt, v_max)
+    v = np.sqrt(v2)
+    return float(np.sum(2.0 * ds / np.maximum(v[:-1] + v[1:], 1e-12)))
+
+
+def _forward_backward(cap2: NDArray[np.float64], ds: NDArray[np.float64], a: float,
+                      kappa_step: NDArray[np.float64] | None = None,
+                      tilt: tuple[float, float] = (math.inf, 0.0), v_max: float = 0.0
+                      ) -> NDArray[np.float64]:
+    """Greatest ``v^2`` (N,) under ``cap2`` (N,) with the tangential acceleration
+    ``sqrt(a^2 - (kappa v^2)^2)`` per step (``kappa_step`` (N - 1,) 1/m; None: ``a``), and
+    within the tilt circle ``tilt`` (see ``lower_bound_s``)."""
+    v2 = cap2.copy()
+    k = np.zeros(len(ds)) if kappa_step is None else kappa_step
+    a2 = a * a
+    t_a, drag = tilt
+    t2 = t_a * t_a if math.isfinite(t_a) else math.inf
+    for i in range(len(ds)):
+        lat = k[i] * v2[i]
+        room = math.sqrt(max(a2 - lat * lat, 0.0))
+        if t2 < math.inf:
+            room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) - drag * math.sqrt(v2[i]))
+        v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * ds[i] * max(room, 0.0))
+    for i in range(len(ds) - 1, -1, -1):
+        lat = k[i] * v2[i + 1]
+        room = math.sqrt(max(a2 - lat * lat, 0.0))
+        if t2 < math.inf:
+            room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) + drag * v_max)
+        v2[i] = min(v2[i], v2[i + 1] + 2.0 * ds[i] * room)
+    return v2
+
+
+def level_tilt(path: ArcLengthPath, lim: VehicleLimits, cfg: TimingConfig
+                ) -> tuple[float, float]:
+    """The lower bound's tilt circle (unmargined budget less the tracking allowance) for a
+    level path; a path that climbs gets none (the circle there is not the level one)."""
+    z = path(np.linspace(0.0, path.length_m, 16))[:, 2]
+    if float(np.ptp(z)) > 1e-6:
+        return math.inf, 0.0
+    return tilt_budget(lim, cfg, margined=False)
+
+
+def norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: float,
+                     yaw_rate_max: float, tilt: tuple[float, float, float] = (np.inf, 0.0, 0.0),
+                     vz: tuple[float, float] = (np.inf, np.inf), *, dt_s: float = 0.005
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
+    """Arc lengths (K,) m where |a|, |j|, the travel yaw rate, the tilt or the climb / descent
+    rate (``vz`` m/s) exceeds its limit, speeds (K,) m/s that would bring each back within it
+    (the speed flown there, scaled down), and the worst excess in words. The tilt, ``tilt =
+    (tan(max_tilt), D m/s^2, k 1/s)``: the horizontal specific force ``F_h = a_h + k v_h``
+    within ``tan(max_tilt) (g + a_z) - D`` (level: ``|F_h| <= g tan(max_tilt) - D``; the budget
+    is positive, ``tilt_budget`` refuses one that is not)."""
+    t = np.linspace(0.0, prof.duration_s, max(3, int(np.ceil(prof.duration_s / dt_s)) + 1))
+    sv, sd, sdd, sddd = prof.evaluate(t)
+    _, q1, q2, q3 = path.derivatives(sv, 3)
+    acc = q2 * (sd**2)[:, None] + q1 * sdd[:, None]
+    jerk = q3 * (sd**3)[:, None] + q2 * (3 * sd * sdd)[:, None] + q1 * sddd[:, None]
+    ratios = {"|a|": np.linalg.norm(acc, axis=1) / a_max,
+              "|j|": np.linalg.norm(jerk, axis=1) / j_max,
+              "yaw rate": np.abs(heading_curvature(q1, q2) * sd) / yaw_rate_max}
+    tan, allowance, drag = tilt
+    f_h = np.linalg.norm(acc[:, :2] + drag * q1[:, :2] * sd[:, None], axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f_z = np.minimum(acc[:, 2], acc[:, 2] + drag * q1[:, 2] * sd)
+        room = tan * (G_M_S2 + f_z) - allowance
+        ratios["tilt"] = np.where(room > 0.0, f_h / np.maximum(room, 1e-12), np.inf)
+        ratios["climb rate"] = q1[:, 2] * sd / vz[0]
+        ratios["descent rate"] = -q1[:, 2] * sd / vz[1]
+    worst = max(ratios, key=lambda k: float(np.max(ratios[k])))
+    bad = np.zeros(len(sv), dtype=bool)
+    for r in ratios.values():
+        bad |= r > 1 + 1e-6
+    # Speed factor that would fix each: a ~ v^2, j ~ v^3, yaw rate ~ v (at fixed dv/dt).
+    pw = {"|a|": 0.5, "|j|": 1.0 / 3.0, "yaw rate": 1.0, "tilt": 0.5, "climb rate": 1.0,
+          "descent rate": 1.0}
+    fix = np.minimum.reduce([np.ones(len(sv))] + [np.maximum(r, 1e-12) ** -pw[k]
+                                                  for k, r in ratios.items()])
+    what = f"{worst} {float(np.max(ratios[worst])):.3f} x its limit"
+    return sv[bad], sd[bad] * fix[bad], what
+
+
+def heading_curvature(d1: NDArray[np.float64], d2: NDArray[np.float64]) -> NDArray[np.float64]:
+    """d(heading)/ds (N,) rad/m of the horizontal projection (0 where the tangent is vertical)."""
+    h2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
+    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    return np.where(h2 > 1e-12, cross / np.maximum(h2, 1e-12), 0.0)
