@@ -56,9 +56,9 @@ def measure(sc: Any, label: str, yaw_modes: list[str], methods: tuple[str, ...] 
     from mission.timing.config import TimingConfig
     from mission.timing.jerk_limited import time_flight
     from mission.timing.timecheck import check_trajectory_csv
-    from mission.world.worldmap import WorldMap
+    from mission.world.prismfield import distance_field
 
-    smooth = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_route(sc))
+    smooth = optimize_path(sc, distance_field(sc), nearest_neighbour_route(sc))
     rows = []
     lim = sc.vehicle
     for yaw, method in [(y, m) for y in yaw_modes for m in methods]:

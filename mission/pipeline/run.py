@@ -133,7 +133,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     from mission.smooth.verify import verify_path
     from mission.timing.jerk_limited import time_flight
     from mission.world.geodesic import check_reachable
-    from mission.world.prismfield import PrismField
+    from mission.world.prismfield import distance_field
     from mission.world.worldmap import WorldMap
 
     run = _Runner(STAGES, progress)
@@ -151,7 +151,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
         world = WorldMap.build(scenario)
         # a 3-D scenario optimises against the prisms; the 2-D map (every footprint) stays the
         # figures' cost map
-        field = PrismField.build(scenario) if scenario.is_3d else world
+        field = distance_field(scenario, world)
     done("world_map", world=world)
     with run.stage("ordering"):
         order = order_pois(scenario, progress=run.fraction)

@@ -182,7 +182,8 @@ def optimize_path(scenario: Scenario, world: DistanceField, order_result: HasLeg
     Parameters
     ----------
     scenario : the scenario (its ``planner`` section has the weights and knobs).
-    world : the signed distance map (``mission.world.worldmap.WorldMap``).
+    world : the signed distance map: ``mission.world.worldmap.WorldMap`` for a 2-D scenario,
+        ``mission.world.prismfield.PrismField`` for a 3-D one (a mismatch is a ValueError).
     order_result : the ordering (``OrderResult``); its ``legs`` seed the control points.
     initial : optional starting spline instead of the one built from the legs (then
         ``order_result`` may be None); its end control points are moved onto start and end.
@@ -195,6 +196,12 @@ def optimize_path(scenario: Scenario, world: DistanceField, order_result: HasLeg
     t0 = time.perf_counter()
     cfg = scenario.planner
     _check_config(scenario)
+    if world.dim != path_dim(scenario):
+        kind = "3-D (heights or POI z_m)" if path_dim(scenario) == 3 else "2-D"
+        need = ("prismfield.PrismField" if path_dim(scenario) == 3 else "worldmap.WorldMap")
+        raise ValueError(f"optimize_path: {scenario.name} is {kind} but the distance field "
+                         f"measures {world.dim}-D points: pass mission.world.{need}"
+                         f".build(scenario)")
     if initial is not None:
         spline = initial.with_control_points(_pin_ends(scenario, initial.control_points))
     elif order_result is None:

@@ -54,7 +54,11 @@ MIN_PARAM_SPEED = 0.25  # |q'(u)| >= this * L (L = reference length; uniform spa
 
 
 class DistanceField(Protocol):
-    """What the optimiser needs of the world map (``mission.world.worldmap.WorldMap``)."""
+    """What the optimiser needs of the world map (``mission.world.worldmap.WorldMap`` in 2-D,
+    ``mission.world.prismfield.PrismField`` in 3-D): ``dim`` is the points' dimension."""
+
+    @property
+    def dim(self) -> int: ...
 
     def distance_and_gradient(self, pts: NDArray[np.float64]
                               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...

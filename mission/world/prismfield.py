@@ -139,6 +139,11 @@ class PrismField:
         return WorldMap._frozen(first.step_m, first.x0_m, first.y0_m, occ, sdf, first.far_m,
                                 first.cover)
 
+    @property
+    def dim(self) -> int:
+        """3: it measures points (N, 3): the prisms in 3-D."""
+        return 3
+
     def distance_and_gradient(self, pts_m: ArrayLike
                               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Signed distance (N,) and its gradient (N, 3) at points (N, 3) ENU, m.
@@ -239,3 +244,11 @@ def height_classes(tops_m: NDArray[np.float64], max_classes: int = MAX_CLASSES
     if unbounded:
         out.append((math.inf, unbounded))
     return out
+
+
+def distance_field(scenario: Scenario, world: WorldMap | None = None) -> WorldMap | PrismField:
+    """The field the smooth-path optimiser measures clearance in: the prisms for a 3-D scenario,
+    else the 2-D ``world`` map (built if not given)."""
+    if scenario.is_3d:
+        return PrismField.build(scenario)
+    return world if world is not None else WorldMap.build(scenario)

@@ -144,6 +144,11 @@ class WorldMap:
         """
         return self._lookup(pts_m, gradient=False)[0]
 
+    @property
+    def dim(self) -> int:
+        """2: it measures points (N, 2) in the plane."""
+        return 2
+
     def distance_and_gradient(self, pts_m: ArrayLike
                               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Bilinear signed distance (N,) and its analytic gradient (N, 2) at points (N, 2) ENU.

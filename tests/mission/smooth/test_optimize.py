@@ -14,6 +14,7 @@ from scipy.optimize._numdiff import approx_derivative
 
 from mission.core.errors import MissionError, PlanningError
 from mission.core.geometry import clearance
+from mission.core.prisms import prism_clearance
 from mission.ordering import order_pois
 from mission.ordering.greedy import nearest_neighbour_route
 from mission.scenario.model import Scenario
@@ -28,6 +29,7 @@ from mission.smooth.residuals import (
     speed_target,
 )
 from mission.smooth.verify import densify, verify_path
+from mission.world.prismfield import distance_field
 from mission.world.worldmap import WorldMap
 
 MISSIONS = Path(__file__).resolve().parents[3] / "missions"
@@ -43,15 +45,20 @@ def _scenario(obstacles, pois, planner=None, safety=1.0) -> Scenario:
 
 
 def _assert_really_good(sc: Scenario, result) -> None:
-    """Independent of mission.smooth.verify: dense exact clearance, bounds, coverage, endpoints."""
-    s_m, xy = result.sample(0.05)
+    """Independent of mission.smooth.verify: dense exact clearance, bounds, coverage, endpoints
+    (against the prisms and the POIs' spheres when the scenario is 3-D)."""
+    s_m, pts = result.sample(0.05)
     assert np.all(np.diff(s_m) <= 0.05 + 1e-9)
-    dense = densify(xy, 0.05)
+    dense = densify(pts, 0.05)
+    xy = dense[:, :2]
     if sc.obstacles:
-        assert clearance(sc.obstacles, dense).distance_m.min() >= sc.vehicle.safety_distance_m
-    assert np.all(sc.bounds.contains(dense))
-    for poi in sc.pois:
-        assert np.hypot(*(dense - np.asarray(poi.xy_m)).T).min() <= poi.radius_m, poi.id
+        d = (prism_clearance(sc.obstacles, dense) if dense.shape[1] == 3
+             else clearance(sc.obstacles, dense)).distance_m
+        assert d.min() >= sc.vehicle.safety_distance_m
+    assert np.all(sc.bounds.contains(xy))
+    centres = sc.poi_xyz_m if dense.shape[1] == 3 else np.asarray(sc.poi_xy_m)
+    for poi, c in zip(sc.pois, centres, strict=True):
+        assert np.linalg.norm(dense - c, axis=1).min() <= poi.radius_m, poi.id
     assert np.allclose(xy[0], sc.start_m) and np.allclose(xy[-1], sc.end_m)
     assert result.verification.ok
 
@@ -215,11 +222,11 @@ def test_walled_in_poi_raises_planning_error_naming_it():
 def test_bundled_scenarios_are_covered_with_clearance(name):
     sc = Scenario.from_file(MISSIONS / name)
     order = order_pois(sc)
-    result = optimize_path(sc, WorldMap.build(sc), order)
+    result = optimize_path(sc, distance_field(sc), order)   # the substation is 3-D
     _assert_really_good(sc, result)
     ver = result.verification
     assert set(ver.order_flown) == set(sc.poi_ids)
-    tour = sum(float(np.sum(np.hypot(*np.diff(leg, axis=0).T))) for leg in order.legs)
+    tour = sum(float(np.sum(np.linalg.norm(np.diff(leg, axis=0), axis=1))) for leg in order.legs)
     assert ver.path_length_m < 1.05 * tour  # smoothing does not lengthen the geodesic tour
     assert result.time_scale_s > 0
 

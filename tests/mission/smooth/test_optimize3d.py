@@ -86,3 +86,19 @@ def test_3d_jacobian_matches_finite_differences_with_every_block_active():
     close = np.isclose(jac, num, atol=1e-5 * scale, rtol=1e-4)
     assert close.mean() > 0.999
     assert np.allclose(jac[:, -1], num[:, -1], atol=1e-5 * scale)
+
+
+def test_a_3d_scenario_with_the_2d_map_is_a_clear_error():
+    # a library user passing WorldMap for a scenario with heights got a numpy broadcast error
+    import json
+    from pathlib import Path
+
+    from mission.scenario.model import Scenario
+    from mission.world.worldmap import WorldMap
+
+    root = Path(__file__).resolve().parents[3]
+    sc = Scenario.from_dict(json.loads((root / "missions" / "substation.json").read_text()),
+                            source="substation.json")
+    assert sc.is_3d
+    with pytest.raises(ValueError, match=r"is 3-D .* pass mission.world.prismfield.PrismField"):
+        optimize_path(sc, WorldMap.build(sc), None, initial=None)

@@ -224,10 +224,10 @@ def test_summary_to_dict_is_json(tmp_path):
 @pytest.mark.parametrize("name", ["small", "substation"])
 def test_bundled_scenarios_pass_the_csv_checks(tmp_path, name):
     from mission.smooth.optimize import optimize_path
-    from mission.world.worldmap import WorldMap
+    from mission.world.prismfield import distance_field
 
     sc = Scenario.from_file(MISSIONS / f"{name}.json")
-    smooth = optimize_path(sc, WorldMap.build(sc), nearest_neighbour_route(sc))
+    smooth = optimize_path(sc, distance_field(sc), nearest_neighbour_route(sc))
     for yaw in ("travel", "poi"):
         flight = time_flight(sc, smooth, yaw=yaw)
         chk, back = check_csv(tmp_path, sc, flight)
