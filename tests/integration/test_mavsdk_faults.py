@@ -39,10 +39,10 @@ def test_mission_round_trip_and_commands_under_loss_and_delay():
         back = mis.download_mission()
         assert [(b.seq, b.x, b.y, b.z) for b in back] == [(i.seq, i.x, i.y, i.z) for i in items]
         act.set_takeoff_altitude(3.0)
-        act.arm()
-        act.takeoff()
+        _under_loss(act.arm)
+        _under_loss(act.takeoff)
         wait_for(lambda: tel.position().relative_altitude_m > 2.5, 20.0, what="takeoff")
-        act.land()
+        _under_loss(act.land)
         wait_for(lambda: not srv.sim.armed, 40.0, what="landed and disarmed")
         link = srv.links[0].transport
         assert link.dropped_in > 0 and link.dropped_out > 0  # the faults really happened
@@ -50,3 +50,17 @@ def test_mission_round_trip_and_commands_under_loss_and_delay():
     finally:
         m.destroy()
         srv.stop()
+
+
+def _under_loss(command, tries: int = 3):
+    """A MAVSDK action as a pilot gives it over a lossy link: again if MAVSDK timed out (its own
+    retransmissions lost too: at 10 % loss each way that happened once in a loaded full run)."""
+    from mavsdk.plugins.action import ActionError
+
+    for k in range(tries):
+        try:
+            return command()
+        except ActionError as e:
+            if "TIMEOUT" not in str(e) or k == tries - 1:
+                raise
+    return None
