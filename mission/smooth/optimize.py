@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 from scipy.spatial import cKDTree
 
@@ -99,6 +99,11 @@ class SmoothPath:
     @property
     def length_m(self) -> float:
         return self.verification.path_length_m
+
+    def __call__(self, u: ArrayLike, order: int = 0, /) -> NDArray[np.float64]:
+        """The path's ``order``-th derivative at ``u`` in [0, 1] (its spline's): a
+        :class:`~mission.smooth.path.Path`."""
+        return self.spline(u, order)
 
     def sample(self, spacing_m: float = VERIFY_SPACING_M
                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

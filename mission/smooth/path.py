@@ -42,8 +42,9 @@ class Path(Protocol):
     """A path evaluated with its derivatives: ``path(x (N,), order) -> (N, 2) or (N, 3)`` ENU
     metres, the ``order``-th derivative (0..3) with respect to the path's own parameter ``x``.
 
-    Implemented by :class:`ArcLengthPath` (``x`` = arc length ``s_m``, metres) and
-    :class:`~mission.smooth.bspline.BSpline` (``x`` = ``u`` in [0, 1]);
+    Implemented by :class:`ArcLengthPath` (``x`` = arc length ``s_m``, metres),
+    :class:`~mission.smooth.bspline.BSpline` and :class:`~mission.smooth.optimize.SmoothPath`
+    (``x`` = ``u`` in [0, 1]);
     :meth:`ArcLengthPath.from_curve` turns any Path into one parametrised by arc length.
     """
 

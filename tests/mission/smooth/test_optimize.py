@@ -302,3 +302,17 @@ def _raw(path: Path) -> dict:
     import json
 
     return json.loads(path.read_text())
+
+
+def test_the_smooth_path_is_a_path_like_its_spline():
+    # issue 14's Path protocol: BSpline, ArcLengthPath and SmoothPath are evaluated alike
+    from mission.smooth.path import ArcLengthPath
+
+    sc = Scenario.from_file(MISSIONS / "small.json")
+    result = optimize_path(sc, WorldMap.build(sc), order_pois(sc))
+    u = np.linspace(0.0, 1.0, 7)
+    for order in range(4):
+        assert np.array_equal(result(u, order), result.spline(u, order))
+    arc = ArcLengthPath.from_curve(result, 0.0, 1.0)
+    assert arc.length_m == pytest.approx(result.length_m, rel=2e-3)
+    assert np.allclose(arc(np.array([0.0, arc.length_m]))[:, :2], [sc.start_m, sc.end_m])
