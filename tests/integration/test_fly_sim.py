@@ -218,7 +218,7 @@ def test_a_real_sigint_mid_flight_leaves_hold(tmp_path):
         [sys.executable, "-m", "mission.cli.main", "fly", str(ROOT / "missions" / "small.json"),
          "--sim", "--speed", "1", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        env={**os.environ, "PYTHONUNBUFFERED": "1"}, preexec_fn=_as_in_a_terminal)
     try:
         deadline = time.monotonic() + 90.0
         line = ""
@@ -286,3 +286,11 @@ def test_ten_percent_packet_loss_both_ways_still_completes(tmp_path, monkeypatch
     assert rc == 0, rep["reason"]
     assert rep["coverage"]["all_covered"] and rep["tracking"]["rmse_m"] <= 0.10
     assert rep["vehicle_after"]["armed"] is False
+
+
+def _as_in_a_terminal() -> None:
+    """The child's Ctrl-C as in a terminal: a test run started in the background (``cmd &``
+    ignores SIGINT, and the ignore is inherited) must not leave the command deaf to it."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

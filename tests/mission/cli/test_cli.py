@@ -66,7 +66,8 @@ def test_a_real_sigint_at_any_moment_is_never_a_traceback(tmp_path, delay_s):
     delay_s += 1.5 * _boot_s(env)  # a signal during Python's own startup is not ours to catch
     proc = subprocess.Popen([sys.executable, "-m", "mission.cli.main", "plan",
                              str(ROOT / "missions" / "small.json"), "--out", str(tmp_path / "o")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=_as_in_a_terminal)
     try:
         time.sleep(delay_s)
         proc.send_signal(signal.SIGINT)
@@ -142,3 +143,11 @@ def test_a_bug_is_one_line_exit_70_and_v_shows_the_traceback(capsys):
 def test_ctrl_c_inside_a_command_is_exit_130(capsys):
     assert run("t", _parser(_noisy(KeyboardInterrupt())), ["go"], (MissionError,)) == 130
     assert capsys.readouterr().err == "t: interrupted\n"
+
+
+def _as_in_a_terminal() -> None:
+    """The child's Ctrl-C as in a terminal: a test run started in the background (``cmd &``
+    ignores SIGINT, and the ignore is inherited) must not leave the command deaf to it."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

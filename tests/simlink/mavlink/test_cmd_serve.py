@@ -82,7 +82,8 @@ def test_ctrl_c_stops_cleanly_and_finishes_the_log(tmp_path):
     proc = subprocess.Popen(
         [sys.executable, "-m", "simlink.cli.main", "serve", "--scenario", SMALL, "--connect",
          f"udpout:127.0.0.1:{_free_port()}", "--log", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=_as_in_a_terminal)
     try:
         deadline = time.monotonic() + 20
         while not (out / ".session.tlog.part").exists() and time.monotonic() < deadline:
@@ -97,3 +98,11 @@ def test_ctrl_c_stops_cleanly_and_finishes_the_log(tmp_path):
     assert "Traceback" not in err and "stopped after" in err
     assert (out / "session.tlog").stat().st_size > 0 and (out / "outcome.json").exists()
     assert not list(out.glob(".*.part"))
+
+
+def _as_in_a_terminal() -> None:
+    """The child's Ctrl-C as in a terminal: a test run started in the background (``cmd &``
+    ignores SIGINT, and the ignore is inherited) must not leave the command deaf to it."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
