@@ -134,7 +134,7 @@ def schema() -> dict:
 
 
 def with_ranges(s: dict) -> dict:
-    """The parser's accepted ranges (``mission.scenario.model.RANGES``) as minimum/maximum."""
+    """The parser's accepted ranges (``mission.scenario.ranges.RANGES``) as minimum/maximum."""
     s = copy.deepcopy(s)
     props = s["properties"]
 

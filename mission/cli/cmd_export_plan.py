@@ -17,7 +17,8 @@ import numpy as np
 from mission.core.errors import ScenarioError
 from mission.export.planbuild import PlanOptions, export_plan
 from mission.export.qgcplan import NAV_WAYPOINT
-from mission.scenario.model import MAX_COORD_M, Scenario
+from mission.scenario.model import Scenario
+from mission.scenario.ranges import MAX_COORD_M
 from mission.timing.trajectory import Trajectory
 
 MAX_PATH_CSV_BYTES = 512 * 1024 * 1024

@@ -17,6 +17,7 @@ edge, which once made a polygon's distance NaN everywhere, is measured as the po
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,6 +123,15 @@ def clearance(obstacles: tuple[Obstacle, ...] | list[Obstacle], pts_m: ArrayLike
     docstring), and ``obstacle_index`` then names the first obstacle that gave it.
     """
     pts = np.atleast_2d(np.asarray(pts_m, dtype=float))[:, :2]
+    return nearest_obstacle(obstacles, pts, lambda obs, chunk: obs.signed_distance(chunk))
+
+
+def nearest_obstacle(obstacles: Sequence[Obstacle], pts: NDArray[np.float64],
+                     distance: Callable[[Obstacle, NDArray[np.float64]], NDArray[np.float64]]
+                     ) -> Clearance:
+    """The nearest of ``obstacles`` to each row of ``pts`` by ``distance(obstacle, rows)``,
+    in chunks of rows (bounded memory); a NaN wins (unknown is a failure, never far) and
+    ``obstacle_index`` then names the first obstacle that gave it."""
     n = len(pts)
     best = np.full(n, np.inf)
     which = np.full(n, -1, dtype=np.int64)
@@ -130,7 +140,7 @@ def clearance(obstacles: tuple[Obstacle, ...] | list[Obstacle], pts_m: ArrayLike
         b = best[start:start + _CHUNK]
         w = which[start:start + _CHUNK]
         for k, obs in enumerate(obstacles):
-            d = obs.signed_distance(chunk)
+            d = distance(obs, chunk)
             better = (d < b) | (np.isnan(d) & ~np.isnan(b))
             b[better] = d[better]
             w[better] = k

@@ -26,9 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mission.core.geometry import Clearance, Obstacle
-
-_CHUNK = 65536
+from mission.core.geometry import Clearance, Obstacle, nearest_obstacle
 
 
 def extrude(d_xy_m: NDArray[np.float64], z_m: NDArray[np.float64], top_m: float
@@ -57,20 +55,8 @@ def prism_clearance(obstacles: Sequence[Obstacle], pts_enu_m: ArrayLike) -> Clea
     wins and ``obstacle_index`` names the first obstacle that gave it (as
     ``mission.core.geometry.clearance``, which this equals when every obstacle is unbounded).
     """
-    pts = _points(pts_enu_m)
-    n = len(pts)
-    best = np.full(n, np.inf)
-    which = np.full(n, -1, dtype=np.int64)
-    for start in range(0, n, _CHUNK):
-        chunk = pts[start:start + _CHUNK]
-        b = best[start:start + _CHUNK]
-        w = which[start:start + _CHUNK]
-        for k, obs in enumerate(obstacles):
-            d = extrude(obs.signed_distance(chunk[:, :2]), chunk[:, 2], obs.top_m)
-            better = (d < b) | (np.isnan(d) & ~np.isnan(b))
-            b[better] = d[better]
-            w[better] = k
-    return Clearance(best, which)
+    return nearest_obstacle(obstacles, _points(pts_enu_m), lambda obs, chunk: extrude(
+        obs.signed_distance(chunk[:, :2]), chunk[:, 2], obs.top_m))
 
 
 def prism_distance(obstacles: Sequence[Obstacle], pts_enu_m: ArrayLike) -> NDArray[np.float64]:

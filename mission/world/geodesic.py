@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -544,31 +545,36 @@ class _Search:
 
     def _pull(self, poly: NDArray[np.float64], clr: NDArray[np.float64]) -> list[int]:
         """Indices of the vertices kept by greedy string pulling (galloping + bisection)."""
-        k_last = len(poly) - 1
-        keep = [0]
-        a = 0
+        def sees(a: int, k: int) -> bool:
+            return self.exact.clear(poly[a], poly[k], min(clr[a], clr[k]) - 1e-9)
 
-        def sees(k: int) -> bool:
-            req = min(clr[a], clr[k]) - 1e-9
-            return self.exact.clear(poly[a], poly[k], req)
+        return pull_string(len(poly) - 1, sees)
 
-        while a < k_last:
-            good, bad, probe = a + 1, -1, 2
-            while good < k_last:
-                k = min(a + probe, k_last)
-                if sees(k):
-                    good = k
-                    probe *= 2
+
+def pull_string(k_last: int, sees: Callable[[int, int], bool]) -> list[int]:
+    """Greedy string pulling over the vertices 0..``k_last`` of a polyline: from each kept
+    vertex ``a``, the farthest ``k`` with ``sees(a, k)`` (galloping, then bisection; a visible
+    stretch is assumed contiguous) is kept next. Returns the kept indices, 0 and ``k_last``
+    included."""
+    keep = [0]
+    a = 0
+    while a < k_last:
+        good, bad, probe = a + 1, -1, 2
+        while good < k_last:
+            k = min(a + probe, k_last)
+            if sees(a, k):
+                good = k
+                probe *= 2
+            else:
+                bad = k
+                break
+        if bad > 0:
+            while bad - good > 1:
+                mid = (good + bad) // 2
+                if sees(a, mid):
+                    good = mid
                 else:
-                    bad = k
-                    break
-            if bad > 0:
-                while bad - good > 1:
-                    mid = (good + bad) // 2
-                    if sees(mid):
-                        good = mid
-                    else:
-                        bad = mid
-            keep.append(good)
-            a = good
-        return keep
+                    bad = mid
+        keep.append(good)
+        a = good
+    return keep

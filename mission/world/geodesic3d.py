@@ -42,6 +42,7 @@ from mission.world.geodesic import (
     _Exact,
     _lattice_step,
     _map_step,
+    pull_string,
 )
 from mission.world.heights import BAND_MARGIN_M, band_m, obstacle_tops_m
 from mission.world.prismfield import PrismField, height_classes
@@ -379,10 +380,8 @@ class _Search3d:
         """Greedy string pulling (galloping + bisection) against the exact prisms, keeping
         ``target`` (safety + margin), or as much as the end points ``ends_m`` (2,) have."""
         k_last = len(poly) - 1
-        keep = [0]
-        a = 0
 
-        def sees(k: int) -> bool:
+        def sees(a: int, k: int) -> bool:
             req = self.target
             if a == 0:
                 req = min(req, float(ends_m[0]))
@@ -390,26 +389,7 @@ class _Search3d:
                 req = min(req, float(ends_m[1]))
             return bool(self.judge.clear(poly[a], poly[k], max(self.safety, req - 1e-9))[0])
 
-        while a < k_last:
-            good, bad, probe = a + 1, -1, 2
-            while good < k_last:
-                k = min(a + probe, k_last)
-                if sees(k):
-                    good = k
-                    probe *= 2
-                else:
-                    bad = k
-                    break
-            if bad > 0:
-                while bad - good > 1:
-                    mid = (good + bad) // 2
-                    if sees(mid):
-                        good = mid
-                    else:
-                        bad = mid
-            keep.append(good)
-            a = good
-        return keep
+        return pull_string(k_last, sees)
 
 
 def levels_m(cruise_m: float, tops_m: tuple[float, ...], clear_m: float, z_top_m: float,

@@ -11,6 +11,7 @@ tick, before and after guidance. The actions themselves (which mode a failsafe f
 
 from __future__ import annotations
 
+import abc
 import logging
 from typing import TYPE_CHECKING
 
@@ -39,11 +40,11 @@ log = logging.getLogger(__name__)
 LAND_DETECT_S = 2.0
 
 
-class Supervision:
+class Supervision(abc.ABC):
     """The per-tick checks of :class:`~simlink.autopilot.autopilot.Autopilot` (its base class).
 
     They read and set the autopilot's state named below and act through its ``_enter``,
-    ``_do_disarm`` and ``_say``.
+    ``_do_disarm`` and ``_say``, which the autopilot implements (abstract here).
     """
 
     sim: Simulation
@@ -65,17 +66,21 @@ class Supervision:
     _crash_handled: bool
 
     @property
+    @abc.abstractmethod
     def armed(self) -> bool:
-        raise NotImplementedError
+        ...
 
+    @abc.abstractmethod
     def _enter(self, mode: FlightMode, reason: str) -> None:
-        raise NotImplementedError
+        ...
 
+    @abc.abstractmethod
     def _do_disarm(self, reason: str) -> None:
-        raise NotImplementedError
+        ...
 
+    @abc.abstractmethod
     def _say(self, severity: MavSeverity, text: str) -> None:
-        raise NotImplementedError
+        ...
 
     def _detect_land(self, t: float) -> None:
         if self.sim.landed:

@@ -33,7 +33,7 @@ def test_vehicle_fields_and_defaults_match():
 
 
 def test_schema_ranges_match_the_parser():
-    from mission.scenario.model import RANGES
+    from mission.scenario.ranges import RANGES
 
     props = _schema()["properties"]
     for key, (lo, hi, lo_in) in RANGES.items():
