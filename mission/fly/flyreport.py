@@ -32,7 +32,8 @@ from mission.fly.missionfly import MissionRecord
 from mission.fly.offboard import FlightRecord, Outcome
 from mission.fly.report import FlightReport
 from mission.mavlink.vocabulary import MavLandedState
-from mission.scenario.model import AIRFRAME_RADIUS_M, Scenario, VehicleLimits
+from mission.scenario.model import Scenario, VehicleLimits
+from mission.scenario.ranges import AIRFRAME_RADIUS_M
 from mission.smooth.verify import densify
 
 if TYPE_CHECKING:

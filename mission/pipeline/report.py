@@ -41,7 +41,7 @@ import numpy as np
 from mission.core.version import __version__
 from mission.export.returnalt import return_altitude
 from mission.pipeline.result import PlanResult
-from mission.scenario.model import AIRFRAME_RADIUS_M
+from mission.scenario.ranges import AIRFRAME_RADIUS_M
 
 LIMIT_TOLERANCE = 0.01
 """An achieved maximum may exceed its limit by this fraction (finite differences at rate_hz)."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from mission.scenario.model import AIRFRAME_RADIUS_M
+from mission.scenario.ranges import AIRFRAME_RADIUS_M
 from simlink.errors import ParameterError
 
 

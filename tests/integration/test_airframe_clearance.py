@@ -17,7 +17,8 @@ import pytest
 from mission.cli.main import main
 from mission.fly.flyreport import flown_clearance
 from mission.pipeline.run import plan
-from mission.scenario.model import AIRFRAME_RADIUS_M, Scenario
+from mission.scenario.model import Scenario
+from mission.scenario.ranges import AIRFRAME_RADIUS_M
 from simlink.airframe.params import PAPER_QUAD
 from simlink.vehicle.flight import TrajectoryOutcome, fly_trajectory
 from simlink.vehicle.sim import Simulation

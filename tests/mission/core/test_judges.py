@@ -28,7 +28,8 @@ from mission.core.errors import ScenarioError
 from mission.core.frames import enu_to_ned
 from mission.core.geometry import Polygon, clearance
 from mission.fly.flyreport import flown_clearance
-from mission.scenario.model import AIRFRAME_RADIUS_M, Poi, Scenario, check_placement
+from mission.scenario.model import Poi, Scenario, check_placement
+from mission.scenario.ranges import AIRFRAME_RADIUS_M
 from mission.smooth.verify import verify_path
 from mission.world.worldmap import WorldMap
 from simlink.airframe.collision import CollisionChecker

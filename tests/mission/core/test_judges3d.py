@@ -17,7 +17,8 @@ from mission.core.errors import ScenarioError
 from mission.core.frames import enu_to_ned
 from mission.core.geometry import Polygon
 from mission.fly.flyreport import _coverage, flown_clearance
-from mission.scenario.model import AIRFRAME_RADIUS_M, Poi, Scenario, check_placement
+from mission.scenario.model import Poi, Scenario, check_placement
+from mission.scenario.ranges import AIRFRAME_RADIUS_M
 from mission.smooth.verify import verify_path
 from simlink.airframe.collision import CollisionChecker
 

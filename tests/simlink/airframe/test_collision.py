@@ -101,7 +101,7 @@ def test_a_nan_distance_is_a_hit_never_far_away(obstacle):
 
 
 def test_collision_sphere_is_the_planners_airframe_radius():
-    from mission.scenario.model import AIRFRAME_RADIUS_M
+    from mission.scenario.ranges import AIRFRAME_RADIUS_M
     from simlink.airframe.params import VehicleParams
 
     assert VehicleParams().collision_radius_m == AIRFRAME_RADIUS_M
