@@ -28,6 +28,7 @@ from mission.timing.chain import chain_profile
 from mission.timing.config import METHODS, TimingConfig
 from mission.timing.limits import (
     G_M_S2,
+    cone_tilt,
     heading_curvature,
     level_tilt,
     lower_bound_s,
@@ -196,7 +197,7 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
         return _time_curve_topp(name, path, s, lim, cfg, yaw_capped=yaw_capped)
     prof, n_seg = chain_profile(path, s, lim, cfg, yaw_capped=yaw_capped)
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
-                       tilt=level_tilt(path, lim, cfg),
+                       tilt=level_tilt(path, lim, cfg), tilt_3d=cone_tilt(lim, cfg),
                        vz=(lim.max_climb_rate_m_s, lim.max_descent_rate_m_s))
     return LegTiming(name, path, prof, lb, n_seg)
 
@@ -251,7 +252,7 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                             f"{', '.join(f'{x:.2f}' for x in np.unique(np.round(over[0], 2))[:5])}"
                             f" m of {path.length_m:.1f} m ({over[2]}); not planned")
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
-                       tilt=level_tilt(path, lim, cfg),
+                       tilt=level_tilt(path, lim, cfg), tilt_3d=cone_tilt(lim, cfg),
                        vz=(lim.max_climb_rate_m_s, lim.max_descent_rate_m_s))
     return LegTiming(name, path, prof, lb, len(parts))  # type: ignore[arg-type]
 

@@ -33,6 +33,7 @@ norm repair (the exact ``|a_h + k v_h|`` along the profile).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -91,7 +92,8 @@ def tracking_allowance_m_s2(lim: VehicleLimits, cfg: TimingConfig) -> float:
 
 def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: float = 0.05,
                   norm: bool = True, tilt: tuple[float, float] = (math.inf, 0.0),
-                  vz: tuple[float, float] = (math.inf, math.inf)) -> float:
+                  vz: tuple[float, float] = (math.inf, math.inf),
+                  tilt_3d: tuple[float, float, float] | None = None) -> float:
     """Time-optimal traversal (s) from rest to rest with ``|v| <= v_max`` and ``|a| <= a_max``
     (jerk ignored), stopping at corners: a forward-backward pass over ``b = v^2``.
 
@@ -105,11 +107,20 @@ def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: fl
     + k v)^2 <= A^2`` (speeding up at the step's lower speed; braking with the drag's help at
     ``v_max``, both optimistic). ``vz = (climb, descent)`` m/s: the vertical speed of a path
     whose height changes, ``v dz/ds``, within them (at the grid points).
+    ``tilt_3d = (tan(max_tilt), D m/s^2, k 1/s)``: the tilt budget of a path whose height
+    changes (``tilt`` is then not used; a level path keeps the level circle ``tilt``):
+    ``|a_h + k v_h| <= tan(max_tilt) (g + a_z + k max(v_z, 0)) - D`` at every grid point, the
+    thrust tilted from the vertical by at most ``max_tilt`` with the drag's vertical part taken
+    in the thrust's favour (``_tilt_interval``), each step again optimistically (the step's
+    known speed; braking with the drag at ``v_max`` as well).
     """
     n = max(3, int(np.ceil(path.length_m / grid_m)) + 1)
     s = np.linspace(0.0, path.length_m, n)
     _, d1, d2 = path.derivatives(s, 2)
     kappa = np.linalg.norm(d2, axis=1)
+    climbs = tilt_3d is not None and float(np.ptp(path(s[::max(1, len(s) // 64)])[:, 2])) > 1e-6
+    if climbs:
+        tilt = (math.inf, 0.0)
     with np.errstate(divide="ignore"):
         cap2 = np.minimum.reduce([np.full(n, v_max**2), min(a_max, tilt[0]) / kappa,
                                   (vz[0] / np.maximum(d1[:, 2], 0.0)) ** 2,
@@ -119,36 +130,124 @@ def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: fl
         cap2[int(np.argmin(np.abs(s - c)))] = 0.0
     ds = np.diff(s)
     k_step = np.minimum(kappa[:-1], kappa[1:]) if norm else np.zeros(len(ds))
-    v2 = _forward_backward(cap2, ds, a_max, k_step, tilt, v_max)
+    if climbs:
+        assert tilt_3d is not None
+        geo = _TiltGeometry.of(d1, d2, *tilt_3d)
+        cap2 = np.minimum(cap2, geo.lateral_cap_b(cap2))
+        v2 = _forward_backward(cap2, ds, a_max, k_step, tilt, v_max, geo)
+    else:
+        v2 = _forward_backward(cap2, ds, a_max, k_step, tilt, v_max)
     v = np.sqrt(v2)
     return float(np.sum(2.0 * ds / np.maximum(v[:-1] + v[1:], 1e-12)))
 
 
 def _forward_backward(cap2: NDArray[np.float64], ds: NDArray[np.float64], a: float,
                       kappa_step: NDArray[np.float64] | None = None,
-                      tilt: tuple[float, float] = (math.inf, 0.0), v_max: float = 0.0
-                      ) -> NDArray[np.float64]:
+                      tilt: tuple[float, float] = (math.inf, 0.0), v_max: float = 0.0,
+                      geo: _TiltGeometry | None = None) -> NDArray[np.float64]:
     """Greatest ``v^2`` (N,) under ``cap2`` (N,) with the tangential acceleration
     ``sqrt(a^2 - (kappa v^2)^2)`` per step (``kappa_step`` (N - 1,) 1/m; None: ``a``), and
-    within the tilt circle ``tilt`` (see ``lower_bound_s``)."""
-    v2 = cap2.copy()
-    k = np.zeros(len(ds)) if kappa_step is None else kappa_step
+    within the tilt circle ``tilt`` or (a path whose height changes) the tilt cone ``geo``
+    (see ``lower_bound_s``)."""
+    v2 = cap2.tolist()
+    k = (np.zeros(len(ds)) if kappa_step is None else kappa_step).tolist()
+    dsl = ds.tolist()
     a2 = a * a
     t_a, drag = tilt
     t2 = t_a * t_a if math.isfinite(t_a) else math.inf
-    for i in range(len(ds)):
+    for i in range(len(dsl)):
         lat = k[i] * v2[i]
         room = math.sqrt(max(a2 - lat * lat, 0.0))
         if t2 < math.inf:
             room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) - drag * math.sqrt(v2[i]))
-        v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * ds[i] * max(room, 0.0))
-    for i in range(len(ds) - 1, -1, -1):
+        if geo is not None:   # the cone at either end of the step, the more generous
+            v = math.sqrt(v2[i])
+            room = min(room, max(geo.interval(i, v2[i], v)[1],
+                                 geo.interval(i + 1, v2[i], v)[1]))
+        v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * dsl[i] * max(room, 0.0))
+    for i in range(len(dsl) - 1, -1, -1):
         lat = k[i] * v2[i + 1]
         room = math.sqrt(max(a2 - lat * lat, 0.0))
         if t2 < math.inf:
             room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) + drag * v_max)
-        v2[i] = min(v2[i], v2[i + 1] + 2.0 * ds[i] * room)
-    return v2
+        if geo is not None:   # braking: also with the drag at v_max (the higher end unknown)
+            v = math.sqrt(v2[i + 1])
+            room = min(room, -min(geo.interval(i, v2[i + 1], v)[0],
+                                  geo.interval(i + 1, v2[i + 1], v)[0],
+                                  geo.interval(i, v2[i + 1], v_max)[0],
+                                  geo.interval(i + 1, v2[i + 1], v_max)[0]))
+        v2[i] = min(v2[i], v2[i + 1] + 2.0 * dsl[i] * max(room, 0.0))
+    return np.array(v2)
+
+
+@dataclass(frozen=True)
+class _TiltGeometry:
+    """The tilt cone along a path whose height changes, per grid point (lists, for the
+    sequential pass): with ``a = q'' b + q' u`` (``u = dv/dt``) and ``v = q' v``, the tilt
+    ``|F_h| <= tan(theta) (g + F_z) - D``, ``F_h = a_h + k v_h``, ``F_z = a_z + k max(v_z, 0)``
+    (the drag's vertical part only where it helps: a relaxation for the bound), is
+    ``|p + u w| <= c + d u`` with ``p = q''_h b + k v t_h``, ``w = t_h``,
+    ``c = tan (g + z'' b + k max(z', 0) v) - D``, ``d = tan z'``."""
+
+    hh: list[float]     # |q''_h|^2
+    ht: list[float]     # q''_h . t_h
+    tt: list[float]     # |t_h|^2
+    zpp: list[float]    # z''
+    zp: list[float]     # z'
+    tan: float
+    allowance: float
+    drag: float
+
+    @classmethod
+    def of(cls, d1: NDArray[np.float64], d2: NDArray[np.float64], tan: float, allowance: float,
+           drag: float) -> _TiltGeometry:
+        """From the arc-length derivatives ``d1``, ``d2`` (N, 3) at the grid points."""
+        return cls(hh=np.einsum("ij,ij->i", d2[:, :2], d2[:, :2]).tolist(),
+                   ht=np.einsum("ij,ij->i", d2[:, :2], d1[:, :2]).tolist(),
+                   tt=np.einsum("ij,ij->i", d1[:, :2], d1[:, :2]).tolist(),
+                   zpp=d2[:, 2].tolist(), zp=d1[:, 2].tolist(), tan=tan,
+                   allowance=allowance, drag=drag)
+
+    def interval(self, i: int, b: float, v: float) -> tuple[float, float]:
+        """The tangential accelerations ``(u_lo, u_hi)`` m/s^2 within the cone at grid point
+        ``i`` at ``b = v^2`` (lateral) and drag speed ``v``; ``(inf, -inf)`` if none; the
+        whole line where the cone is too steep to bound ``u`` (``|z'| >= cos(theta)``)."""
+        k, tan, zp = self.drag, self.tan, self.zp[i]
+        c = tan * (G_M_S2 + self.zpp[i] * b + k * max(zp, 0.0) * v) - self.allowance
+        d = tan * zp
+        pp = self.hh[i] * b * b + 2.0 * k * v * b * self.ht[i] + k * k * v * v * self.tt[i]
+        pw = self.ht[i] * b + k * v * self.tt[i]
+        qa, qb, qc = self.tt[i] - d * d, pw - c * d, pp - c * c
+        if qa <= 1e-9:
+            return -math.inf, math.inf
+        disc = qb * qb - qa * qc
+        if disc < 0.0:
+            return math.inf, -math.inf
+        r = math.sqrt(disc)
+        lo, hi = (-qb - r) / qa, (-qb + r) / qa
+        if c + d * 0.5 * (lo + hi) < 0.0:   # the mirrored cone (thrust pointing down)
+            return math.inf, -math.inf
+        return lo, hi
+
+    def lateral_cap_b(self, cap2: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Greatest ``b <= cap2`` (N,) at which some ``u`` is within the cone (drag at ``b``'s
+        speed; bisection on ``b``, 40 halvings)."""
+        out = []
+        for i, top in enumerate(cap2.tolist()):
+            if not math.isfinite(top) or top <= 0.0:
+                out.append(max(top, 0.0) if math.isfinite(top) else top)
+                continue
+            lo_u, hi_u = self.interval(i, top, math.sqrt(top))
+            if lo_u <= hi_u:
+                out.append(top)
+                continue
+            lo, hi = 0.0, top
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                u0, u1 = self.interval(i, mid, math.sqrt(mid))
+                lo, hi = (mid, hi) if u0 <= u1 else (lo, mid)
+            out.append(lo)
+        return np.array(out)
 
 
 def level_tilt(path: ArcLengthPath, lim: VehicleLimits, cfg: TimingConfig
@@ -159,6 +258,14 @@ def level_tilt(path: ArcLengthPath, lim: VehicleLimits, cfg: TimingConfig
     if float(np.ptp(z)) > 1e-6:
         return math.inf, 0.0
     return tilt_budget(lim, cfg, margined=False)
+
+
+def cone_tilt(lim: VehicleLimits, cfg: TimingConfig) -> tuple[float, float, float]:
+    """The lower bound's tilt cone for a path whose height changes (``lower_bound_s``'s
+    ``tilt_3d``): ``(tan(max_tilt), D m/s^2, k 1/s)``, unmargined, ``D`` the tracking
+    allowance."""
+    return (lim.tilt_accel_m_s2() / G_M_S2, tracking_allowance_m_s2(lim, cfg),
+            lim.drag_per_mass_1_s)
 
 
 def norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: float,

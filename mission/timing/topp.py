@@ -372,7 +372,8 @@ class PathGeometry:
     ``kappa_lo .. kappa_hi`` (1/m), ``|q'''|`` at most ``c3`` (1/m^2) and its components in the
     Frenet frame (``q''' = alpha t + beta n + gamma w``: ``alpha_lo .. alpha_hi``,
     ``beta_lo .. beta_hi``, ``|gamma| <= gamma_hi``), the climb slope ``dz/ds`` up to
-    ``slope_up`` and down to ``-slope_down`` (>= 0), and ``|d2z/ds2| <= kz`` (1/m)."""
+    ``slope_up`` and down to ``-slope_down`` (>= 0), ``|d2z/ds2| <= kz`` (1/m) and
+    ``d2z/ds2 >= -sag`` (``sag >= 0``: where the path curves downwards)."""
 
     kappa_lo: NDArray[np.float64]
     kappa_hi: NDArray[np.float64]
@@ -385,6 +386,7 @@ class PathGeometry:
     slope_up: NDArray[np.float64]
     slope_down: NDArray[np.float64]
     kz: NDArray[np.float64]
+    sag: NDArray[np.float64]
 
     @property
     def level(self) -> bool:
@@ -395,7 +397,7 @@ class PathGeometry:
 
 def _frenet_terms(d1: NDArray[np.float64], d2: NDArray[np.float64], d3: NDArray[np.float64]
                   ) -> tuple[NDArray[np.float64], ...]:
-    """Per sample (M,): kappa, |q'''|, alpha, beta (lo, hi), gamma, dz/ds, |d2z/ds2|."""
+    """Per sample (M,): kappa, |q'''|, alpha, beta (lo, hi), gamma, dz/ds, d2z/ds2."""
     kappa = np.linalg.norm(d2, axis=1)
     alpha = np.einsum("ij,ij->i", d3, d1)
     ok = kappa > 1e-9
@@ -408,7 +410,7 @@ def _frenet_terms(d1: NDArray[np.float64], d2: NDArray[np.float64], d3: NDArray[
     beta_hi = np.where(ok, beta, rest)
     gamma = np.where(ok, rest, 0.0)
     return (kappa, np.linalg.norm(d3, axis=1), alpha, beta_lo, beta_hi, gamma, d1[:, 2],
-            np.abs(d2[:, 2]))
+            d2[:, 2])
 
 
 def path_geometry(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
@@ -467,11 +469,12 @@ def path_geometry(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
     _, beta_hi = node_range(4)
     _, gamma_hi = node_range(5)
     slope_lo, slope_hi = node_range(6)
-    _, kz = node_range(7)
+    zpp_lo, zpp_hi = node_range(7)
     return PathGeometry(kappa_lo=kappa_lo, kappa_hi=kappa_hi, c3=c3, alpha_lo=alpha_lo,
                         alpha_hi=alpha_hi, beta_lo=beta_lo, beta_hi=beta_hi, gamma_hi=gamma_hi,
                         slope_up=np.maximum(slope_hi, 0.0), slope_down=np.maximum(-slope_lo, 0.0),
-                        kz=kz)
+                        kz=np.maximum(np.abs(zpp_lo), np.abs(zpp_hi)),
+                        sag=np.maximum(-zpp_lo, 0.0))
 
 
 def _tilt_lateral_b(kappa: NDArray[np.float64], tilt_a: NDArray[np.float64],
@@ -505,15 +508,17 @@ def tilt_budget_along(geom: PathGeometry, b_cap: NDArray[np.float64], lim: ToppL
     (the horizontal specific force is the whole of it). A path whose height changes: the thrust
     must also carry ``F_z = a_z + k v_z``, and ``tilt <= max_tilt`` is
     ``|F_h| <= tan(max_tilt) (g + F_z) - D``; with ``|F_h| <= |F|`` and
-    ``F_z >= -(|z''| b + |z'| (|F| + k v))`` that holds for
-    ``|F| <= (A - tan(max_tilt) (|z''| b_cap + |z'| k v_cap)) / (1 + tan(max_tilt) |z'|)``
+    ``F_z = z'' b + z' b'/2 + k v_z >= -(sag b + |z'| (|F| + k v))`` (``sag = max(-z'', 0)``:
+    a path curving upwards adds to the thrust's vertical part, one curving downwards takes
+    from it; until session 5 ``|z''|`` either way) that holds for
+    ``|F| <= (A - tan(max_tilt) (sag b_cap + |z'| k v_cap)) / (1 + tan(max_tilt) |z'|)``
     (``b_cap = v_cap^2`` (N,) the node's speed cap squared)."""
     slope = np.maximum(geom.slope_up, geom.slope_down)
     tan = lim.tilt_tan
     # (the drag's vertical part, k v z', is counted against the budget too: simlink's drag is
     # horizontal, a vehicle's may not be)
     v_cap = np.sqrt(np.minimum(b_cap, lim.v_max**2))
-    less = tan * (geom.kz * v_cap**2 + slope * lim.drag * v_cap)
+    less = tan * (geom.sag * v_cap**2 + slope * lim.drag * v_cap)
     return np.maximum(lim.tilt_a - less, 0.0) / (1.0 + tan * slope)
 
 
