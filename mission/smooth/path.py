@@ -176,9 +176,17 @@ class ArcLengthPath:
         s = np.clip(np.atleast_1d(np.asarray(s_m, dtype=float)), 0.0, self.length_m)
         if self._vertices_m is not None:
             return [self._polyline(s, k) for k in range(max_order + 1)]
-        u = self.u_of_s(s)
+        return self.derivatives_at_u(self.u_of_s(s), max_order)
+
+    def derivatives_at_u(self, u: ArrayLike, max_order: int = 3) -> list[NDArray[np.float64]]:
+        """``[q, q', ..., q^(max_order)]`` (derivatives with respect to arc length) at the curve
+        parameters ``u`` (N,) (``from_curve`` only; ``derivatives(s)`` is this at
+        ``u_of_s(s)``): for samples that need not sit at given arc lengths, without the
+        inversion of ``s(u)``."""
         f = self._curve
-        assert f is not None  # from_curve sets it
+        if f is None:
+            raise PathError("derivatives_at_u: a polyline path has no curve parameter")
+        u = np.atleast_1d(np.asarray(u, dtype=float))
         d = [_pad3(f(u, k), self._z_m if k == 0 else 0.0) for k in range(max(1, max_order) + 1)]
         out = [d[0]]
         if max_order == 0:

@@ -37,7 +37,14 @@ from mission.timing.limits import (
     tracking_allowance_m_s2,
 )
 from mission.timing.profile1d import Profile1D, ruckig_segment
-from mission.timing.topp import ChainProfile, SmoothedProfile, ToppLimits, stop_points, topp_profile
+from mission.timing.topp import (
+    ChainProfile,
+    GridSamples,
+    SmoothedProfile,
+    ToppLimits,
+    stop_points,
+    topp_profile,
+)
 from mission.timing.trajectory import Trajectory, build_table
 from mission.timing.yaw import poi_yaw, travel_yaw
 
@@ -155,7 +162,7 @@ def time_flight(scenario: Scenario, path: PathSource, *, yaw: str = "travel",
                                min(lim.max_descent_rate_m_s, lim.max_speed_m_s), lim, cfg))
     traj = _assemble(scenario, legs, yaw, cfg)
     elapsed = time.perf_counter() - t_start
-    summary = _summarise(traj, legs, elapsed)
+    summary = _summarise(traj, legs, elapsed, cfg.table_rate_hz)
     log.info("timing: %.1f s flight (lower bound %.1f s, ratio %.3f), %d segments, %.2f s",
              summary.duration_s, summary.lower_bound_s, summary.ratio, summary.n_segments,
              elapsed)
@@ -221,7 +228,8 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                     climb_m_s=cfg.margin * lim.max_climb_rate_m_s,
                     descent_m_s=cfg.margin * lim.max_descent_rate_m_s,
                     trust_rounds=cfg.topp_trust_rounds)
-    stops = stop_points(path, tl, cfg.grid_m, cfg.stop_speed_m_s)
+    samples = GridSamples.of(path, s)   # s: the cfg.grid_m grid (stop_points' and the bound's)
+    stops = stop_points(path, tl, cfg.grid_m, cfg.stop_speed_m_s, samples)
     grid_m = topp_grid_m(path.length_m, v_max, j_max, cfg.grid_m)
     parts = []
     for s0, s1 in zip(stops[:-1], stops[1:], strict=True):
@@ -236,7 +244,8 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                 cap = np.minimum(cap, tl.rate_share * cfg.margin * lim.max_yaw_rate_rad_s
                                  / np.abs(heading_curvature(d1, d2)))
         cap[[0, -1]] = 0.0
-        part = topp_profile(path, cap, sg, tl, stop_speed_m_s=cfg.stop_speed_m_s)
+        part = topp_profile(path, cap, sg, tl, stop_speed_m_s=cfg.stop_speed_m_s,
+                            samples=samples)
         parts.append(SmoothedProfile(part, cfg.topp_jerk_smoothing_s)
                      if cfg.topp_jerk_smoothing_s > 0.0 else part)
     prof = ChainProfile(tuple(parts))
@@ -253,7 +262,8 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                             f" m of {path.length_m:.1f} m ({over[2]}); not planned")
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
                        tilt=level_tilt(path, lim, cfg), tilt_3d=cone_tilt(lim, cfg),
-                       vz=(lim.max_climb_rate_m_s, lim.max_descent_rate_m_s))
+                       vz=(lim.max_climb_rate_m_s, lim.max_descent_rate_m_s),
+                       grid_derivatives=(samples.node[1], samples.node[2]))
     return LegTiming(name, path, prof, lb, len(parts))  # type: ignore[arg-type]
 
 
@@ -311,13 +321,19 @@ def _assemble(scenario: Scenario, legs: list[LegTiming], yaw: str, cfg: TimingCo
                        phase_names=tuple(leg.name for leg in legs))
 
 
-def _summarise(traj: Trajectory, legs: list[LegTiming], elapsed_s: float) -> TimingSummary:
+def _summarise(traj: Trajectory, legs: list[LegTiming], elapsed_s: float, rate_hz: float
+               ) -> TimingSummary:
     """Achieved maxima on the table nodes (exact states; jerk by finite differences) and the
     deviation of the interpolated positions from the path between nodes."""
     jerk = np.linalg.norm(np.diff(traj.acc_enu_m_s2, axis=0), axis=1) / np.diff(traj.t_s)
     dev, off = 0.0, 0.0
-    for leg in legs:  # midpoints between nodes: interpolated position vs the path
-        tt = np.arange(off + 0.0025, off + leg.profile.duration_s, 0.005)
+    for leg in legs:
+        # interpolated position vs the path at the midpoints between the table's nodes (the
+        # global 1 / rate_hz grid), where the quintic's error peaks (x^3 (1 - x)^3); at four
+        # points a step until session 5
+        end = off + leg.profile.duration_s
+        tt = (np.arange(np.floor(off * rate_hz), np.ceil(end * rate_hz)) + 0.5) / rate_hz
+        tt = tt[(tt > off) & (tt < end)]
         if len(tt):
             s, _, _, _ = leg.profile.evaluate(tt - off)
             got = traj.sample_many(tt).pos_enu_m

@@ -93,7 +93,9 @@ def tracking_allowance_m_s2(lim: VehicleLimits, cfg: TimingConfig) -> float:
 def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: float = 0.05,
                   norm: bool = True, tilt: tuple[float, float] = (math.inf, 0.0),
                   vz: tuple[float, float] = (math.inf, math.inf),
-                  tilt_3d: tuple[float, float, float] | None = None) -> float:
+                  tilt_3d: tuple[float, float, float] | None = None,
+                  grid_derivatives: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+                  ) -> float:
     """Time-optimal traversal (s) from rest to rest with ``|v| <= v_max`` and ``|a| <= a_max``
     (jerk ignored), stopping at corners: a forward-backward pass over ``b = v^2``.
 
@@ -111,14 +113,21 @@ def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: fl
     changes (``tilt`` is then not used; a level path keeps the level circle ``tilt``):
     ``|a_h + k v_h| <= tan(max_tilt) (g + a_z + k max(v_z, 0)) - D`` at every grid point, the
     thrust tilted from the vertical by at most ``max_tilt`` with the drag's vertical part taken
-    in the thrust's favour (``_tilt_interval``), each step again optimistically (the step's
-    known speed; braking with the drag at ``v_max`` as well).
+    in the thrust's favour (``_TiltGeometry``), each step again optimistically (at its end
+    of known, lower speed; braking with the drag at ``v_max`` as well).
+    ``grid_derivatives``: ``(q', q'')``
+    (each (N, 3)) on the bound's grid, if the caller has them.
     """
     n = max(3, int(np.ceil(path.length_m / grid_m)) + 1)
     s = np.linspace(0.0, path.length_m, n)
-    _, d1, d2 = path.derivatives(s, 2)
+    if grid_derivatives is not None and len(grid_derivatives[0]) == n:
+        d1, d2 = grid_derivatives
+    else:
+        _, d1, d2 = path.derivatives(s, 2)
     kappa = np.linalg.norm(d2, axis=1)
-    climbs = tilt_3d is not None and float(np.ptp(path(s[::max(1, len(s) // 64)])[:, 2])) > 1e-6
+    # (a level path: the slope and the vertical curvature vanish everywhere)
+    climbs = tilt_3d is not None and bool(np.any(np.abs(d1[:, 2]) > 1e-9)
+                                          or np.any(np.abs(d2[:, 2]) > 1e-9))
     if climbs:
         tilt = (math.inf, 0.0)
     with np.errstate(divide="ignore"):
@@ -160,21 +169,17 @@ def _forward_backward(cap2: NDArray[np.float64], ds: NDArray[np.float64], a: flo
         room = math.sqrt(max(a2 - lat * lat, 0.0))
         if t2 < math.inf:
             room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) - drag * math.sqrt(v2[i]))
-        if geo is not None:   # the cone at either end of the step, the more generous
-            v = math.sqrt(v2[i])
-            room = min(room, max(geo.interval(i, v2[i], v)[1],
-                                 geo.interval(i + 1, v2[i], v)[1]))
+        if geo is not None:   # the cone at the step's start (its lower speed)
+            room = min(room, geo.interval(i, v2[i], math.sqrt(v2[i]))[1])
         v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * dsl[i] * max(room, 0.0))
     for i in range(len(dsl) - 1, -1, -1):
         lat = k[i] * v2[i + 1]
         room = math.sqrt(max(a2 - lat * lat, 0.0))
         if t2 < math.inf:
             room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) + drag * v_max)
-        if geo is not None:   # braking: also with the drag at v_max (the higher end unknown)
-            v = math.sqrt(v2[i + 1])
-            room = min(room, -min(geo.interval(i, v2[i + 1], v)[0],
-                                  geo.interval(i + 1, v2[i + 1], v)[0],
-                                  geo.interval(i, v2[i + 1], v_max)[0],
+        if geo is not None:   # braking: at the step's end (its lower speed), the drag also
+            #                   at v_max (the higher speed is not known yet)
+            room = min(room, -min(geo.interval(i + 1, v2[i + 1], math.sqrt(v2[i + 1]))[0],
                                   geo.interval(i + 1, v2[i + 1], v_max)[0]))
         v2[i] = min(v2[i], v2[i + 1] + 2.0 * dsl[i] * max(room, 0.0))
     return np.array(v2)
@@ -229,25 +234,41 @@ class _TiltGeometry:
             return math.inf, -math.inf
         return lo, hi
 
+    def intervals(self, b: NDArray[np.float64], v: NDArray[np.float64]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``interval`` at every grid point at once: ``(u_lo, u_hi)`` (N,) for ``b``, ``v``
+        (N,)."""
+        hh, ht, tt, zpp, zp = (np.asarray(x) for x in (self.hh, self.ht, self.tt, self.zpp,
+                                                       self.zp))
+        k, tan = self.drag, self.tan
+        c = tan * (G_M_S2 + zpp * b + k * np.maximum(zp, 0.0) * v) - self.allowance
+        d = tan * zp
+        qa = tt - d * d
+        qb = ht * b + k * v * tt - c * d
+        qc = hh * b * b + 2.0 * k * v * b * ht + k * k * v * v * tt - c * c
+        disc = qb * qb - qa * qc
+        steep = qa <= 1e-9
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.sqrt(np.maximum(disc, 0.0))
+            lo, hi = (-qb - r) / qa, (-qb + r) / qa
+        none = (disc < 0.0) | (c + d * 0.5 * (lo + hi) < 0.0)
+        lo = np.where(steep, -np.inf, np.where(none, np.inf, lo))
+        hi = np.where(steep, np.inf, np.where(none, -np.inf, hi))
+        return lo, hi
+
     def lateral_cap_b(self, cap2: NDArray[np.float64]) -> NDArray[np.float64]:
         """Greatest ``b <= cap2`` (N,) at which some ``u`` is within the cone (drag at ``b``'s
-        speed; bisection on ``b``, 40 halvings)."""
-        out = []
-        for i, top in enumerate(cap2.tolist()):
-            if not math.isfinite(top) or top <= 0.0:
-                out.append(max(top, 0.0) if math.isfinite(top) else top)
-                continue
-            lo_u, hi_u = self.interval(i, top, math.sqrt(top))
-            if lo_u <= hi_u:
-                out.append(top)
-                continue
-            lo, hi = 0.0, top
-            for _ in range(40):
-                mid = 0.5 * (lo + hi)
-                u0, u1 = self.interval(i, mid, math.sqrt(mid))
-                lo, hi = (mid, hi) if u0 <= u1 else (lo, mid)
-            out.append(lo)
-        return np.array(out)
+        speed; bisection on ``b``, 40 halvings, all points at once)."""
+        top = np.where(np.isfinite(cap2), np.maximum(cap2, 0.0), 1e6)
+        u0, u1 = self.intervals(top, np.sqrt(top))
+        lo, hi = np.zeros(len(top)), top.copy()
+        bad = u0 > u1
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            m0, m1 = self.intervals(mid, np.sqrt(mid))
+            ok = m0 <= m1
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        return np.where(bad, lo, cap2)
 
 
 def level_tilt(path: ArcLengthPath, lim: VehicleLimits, cfg: TimingConfig

@@ -51,7 +51,7 @@ from scipy.interpolate import BSpline
 from scipy.optimize import linprog
 
 from mission.core.errors import PlanningError
-from mission.smooth.path import ArcLengthPath
+from mission.smooth.path import ArcLengthPath, PathError
 
 log = logging.getLogger(__name__)
 
@@ -95,6 +95,24 @@ class SplineProfile:
     def duration_s(self) -> float:
         return float(self.t_s[-1] - self.t_s[0])
 
+    def b_derivatives(self, s_m: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """``(b, b', b'')`` (M,) at ``s_m`` (M,) within the grid: ``spline`` and its first two
+        derivatives, from the four uniform cubic B-spline weights of each point's cell (the
+        same numbers as ``spline(s, nu)``, in one pass)."""
+        ds = float(self.s[1] - self.s[0])
+        c = self.spline.c
+        y = (s_m - self.s[0]) / ds
+        k = np.clip(np.floor(y).astype(np.int64), 0, len(self.s) - 2)
+        x = np.clip(y - k, 0.0, 1.0)
+        x2, x3, w = x * x, x * x * x, 1.0 - x
+        c0, c1, c2, c3 = c[k], c[k + 1], c[k + 2], c[k + 3]
+        b = (c0 * w**3 + c1 * (3 * x3 - 6 * x2 + 4) + c2 * (-3 * x3 + 3 * x2 + 3 * x + 1)
+             + c3 * x3) / 6.0
+        b1 = (-0.5 * c0 * w * w + c1 * (1.5 * x2 - 2 * x) + c2 * (-1.5 * x2 + x + 0.5)
+              + 0.5 * c3 * x2) / ds
+        b2 = (c0 * w + c1 * (3 * x - 2) + c2 * (1 - 3 * x) + c3 * x) / (ds * ds)
+        return b, b1, b2
+
     def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
         """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration."""
         t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
@@ -106,10 +124,10 @@ class SplineProfile:
         h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
         s = self.s[k] * h00 + v0 * h10 + self.s[k + 1] * h01 + v1 * h11
         s = np.clip(s, self.s[k], self.s[k + 1])
-        b = np.maximum(self.spline(s), 0.0)
-        sd = np.sqrt(b)
-        sdd = 0.5 * self.spline(s, 1)
-        sddd = 0.5 * sd * self.spline(s, 2)
+        b0, b1, b2 = self.b_derivatives(s)
+        sd = np.sqrt(np.maximum(b0, 0.0))
+        sdd = 0.5 * b1
+        sddd = 0.5 * sd * b2
         stop = (self.v[k] <= 0.0) | (self.v[k + 1] <= 0.0)
         if np.any(stop):   # from / to rest: the quintic of the end states (a = 0 at rest)
             m, km, xm, hm = stop, k[stop], x[stop], h[stop]
@@ -181,8 +199,45 @@ class ChainProfile:
         return tuple(out)
 
 
-def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_m_s: float
-                ) -> list[float]:
+@dataclass(frozen=True)
+class GridSamples:
+    """The path (q and its first three arc-length derivatives, each (N, 3)) at the nodes of the
+    uniform grid ``s`` (N,) m and (``cell``, each ((N - 1) (sub - 1), 3)) at ``sub - 1`` inner
+    points a cell, ``pts`` ((N - 1, sub - 1) m): evaluated once, read by ``stop_points``,
+    ``path_geometry`` and the lower bound (the path's evaluation was half the timing stage)."""
+
+    s: NDArray[np.float64]
+    sub: int
+    node: list[NDArray[np.float64]]
+    pts: NDArray[np.float64]
+    cell: list[NDArray[np.float64]]
+
+    @classmethod
+    def of(cls, path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6) -> GridSamples:
+        """The samples of ``path`` on ``s``: a curve's inner points at equal steps of its
+        parameter ``u`` within each cell (``pts`` then their arc lengths to first order: they
+        only need to lie in the cell), which spares the inversion of ``s(u)`` for five
+        sixths of them; a polyline's at equal steps of ``s``."""
+        x = np.linspace(0.0, 1.0, sub + 1)[1:-1]
+        pts = s[:-1, None] + np.diff(s)[:, None] * x[None, :]
+        try:
+            u = path.u_of_s(s)
+        except PathError:   # a polyline: no curve parameter
+            both = path.derivatives(np.concatenate([s, pts.ravel()]), 3)
+            return cls(s=s, sub=sub, node=[d[:len(s)] for d in both], pts=pts,
+                       cell=[d[len(s):] for d in both])
+        u_in = u[:-1, None] + np.diff(u)[:, None] * x[None, :]
+        both = path.derivatives_at_u(np.concatenate([u, u_in.ravel()]), 3)
+        return cls(s=s, sub=sub, node=[d[:len(s)] for d in both], pts=pts,
+                   cell=[d[len(s):] for d in both])
+
+    def matches(self, s: NDArray[np.float64], sub: int) -> bool:
+        """True if these are the samples of grid ``s`` (N,) at ``sub``."""
+        return sub == self.sub and len(s) == len(self.s) and bool(np.array_equal(s, self.s))
+
+
+def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_m_s: float,
+                samples: GridSamples | None = None) -> list[float]:
     """Arc lengths (m) where the flight stops: the ends, the corners, and the sharpest point
     (1 mm search) of every stretch where the lateral limit ``sqrt(a / kappa)`` or the
     curvature jerk limit ``cbrt(j / |q'''|)`` is below ``stop_speed_m_s`` (a hairpin where the
@@ -195,9 +250,12 @@ def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_
     # flown through at 10 cm/s); each is scanned at 1 mm, then 0.01 mm around its sharpest point
     # (a near-cusp of the spline is a spike far narrower than a cell)
     sub = 6
-    kappa = path.curvature(np.linspace(0.0, path.length_m, (n - 1) * sub + 1))
-    tight = np.flatnonzero(np.max(np.column_stack(
-        [kappa[k:len(kappa) - 1:sub] for k in range(sub)] + [kappa[sub::sub]]), axis=1) > 2.0)
+    if samples is None or not samples.matches(s, sub):
+        samples = GridSamples.of(path, s, sub)
+    k_node = np.linalg.norm(samples.node[2], axis=1)
+    k_cell = np.linalg.norm(samples.cell[2], axis=1).reshape(samples.pts.shape)
+    tight = np.flatnonzero(np.maximum(np.maximum(k_node[:-1], k_node[1:]),
+                                      k_cell.max(axis=1)) > 2.0)
     if len(tight):
         x = np.linspace(0.0, 1.0, max(2, int(np.ceil(grid_m / 1e-3))) + 1)
         fine = s[tight, None] + (s[tight + 1] - s[tight])[:, None] * x[None, :]
@@ -359,7 +417,13 @@ def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
     w = ds / np.maximum(b_ref, 1e-2) ** 1.5
     cost = -w / w.max()
     bounds = np.column_stack([np.zeros(n), b_ref])
-    res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
+    # HiGHS's dual simplex without its presolve: the presolve found next to nothing to remove
+    # from these banded rows and took 60 % of the time (substation: 0.70 -> 0.28 s CPU, the
+    # same optimum); with it again should the simplex alone not end optimal
+    res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs-ds",
+                  options={"presolve": False})
+    if res.status != 0:
+        res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
     if res.status != 0:
         raise PlanningError(f"timing: the speed-profile LP failed ({res.message})")
     return np.clip(res.x[:n], 0.0, b_ref)
@@ -414,18 +478,18 @@ def _frenet_terms(d1: NDArray[np.float64], d2: NDArray[np.float64], d3: NDArray[
 
 
 def path_geometry(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
-                  end_m: float = 0.5, sharp_1_m: float = 2.0) -> PathGeometry:
+                  end_m: float = 0.5, sharp_1_m: float = 2.0,
+                  samples: GridSamples | None = None) -> PathGeometry:
     """``PathGeometry`` at the uniform grid ``s`` (N,) m: each quantity at the nodes and at
     ``sub`` samples a cell (1 mm in a cell where the curvature exceeds ``sharp_1_m``: a
     near-cusp of the spline is a spike far narrower than a cell). Cell samples within ``end_m``
     of the path's ends are left out (the spline starts and ends at rest, where the arc-length
     derivatives are ill-conditioned)."""
-    _, d1, d2, d3 = path.derivatives(s, 3)
-    node = _frenet_terms(d1, d2, d3)
-    x = np.linspace(0.0, 1.0, sub + 1)[1:-1]
-    pts = s[:-1, None] + np.diff(s)[:, None] * x[None, :]
-    _, e1, e2, e3 = path.derivatives(pts.ravel(), 3)
-    cell = [t.reshape(pts.shape) for t in _frenet_terms(e1, e2, e3)]
+    if samples is None or not samples.matches(s, sub):
+        samples = GridSamples.of(path, s, sub)
+    node = _frenet_terms(*samples.node[1:])
+    pts = samples.pts
+    cell = [t.reshape(pts.shape) for t in _frenet_terms(*samples.cell[1:])]
     inside = (pts > end_m) & (pts < path.length_m - end_m)
     tight = np.flatnonzero(np.maximum(np.maximum(node[0][:-1], node[0][1:]),
                                       np.where(inside, cell[0], 0.0).max(axis=1)) > sharp_1_m)
@@ -541,11 +605,13 @@ def start_envelope_b(d_m: NDArray[np.float64], a_m_s2: float, j_m_s3: float,
 
 
 def topp_profile(path: ArcLengthPath, cap: NDArray[np.float64], s: NDArray[np.float64],
-                 lim: ToppLimits, *, stop_speed_m_s: float = 0.05) -> SplineProfile:
+                 lim: ToppLimits, *, stop_speed_m_s: float = 0.05,
+                 samples: GridSamples | None = None) -> SplineProfile:
     """The time law along ``path`` under the speed cap ``cap`` (N,) m/s on the uniform grid
-    ``s`` (N,) m (0 at ends and corners: stops), within ``lim``."""
+    ``s`` (N,) m (0 at ends and corners: stops), within ``lim`` (``samples``: the path's
+    derivatives there, if already evaluated)."""
     ds = float(s[1] - s[0])
-    geom = path_geometry(path, s)
+    geom = path_geometry(path, s, samples=samples)
     kappa = geom.kappa_hi
     with np.errstate(divide="ignore", invalid="ignore"):
         cap2 = np.minimum.reduce([np.minimum(cap, lim.v_max) ** 2,
