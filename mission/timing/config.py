@@ -32,6 +32,8 @@ class TimingConfig:
     method: str = "topp"            # "topp": reachability pass + one jerk LP (mission.timing.topp);
     #                                 "chain": ruckig knot chain + norm repair (before 2026-12-20)
     topp_trust_rounds: int = 0      # "topp": sequential-LP re-solves (b <= 1.21 b_prev)
+    line_warp: float = 0.005        # takeoff and landing on a clock slowing by this share
+    #                                 (profile1d.WarpedProfile: no flat jerk tops; 0: off)
     topp_jerk_smoothing_s: float = 0.03  # "topp": sigma of the Gaussian the time law is
     #                                 convolved with (rounds the jerk pulses; 0: off)
     #: the cascade the plan is flown through: its tilt overshoot at the jerk limit is taken

@@ -36,7 +36,7 @@ from mission.timing.limits import (
     tilt_budget,
     tracking_allowance_m_s2,
 )
-from mission.timing.profile1d import Profile1D, ruckig_segment
+from mission.timing.profile1d import Profile1D, WarpedProfile, ruckig_segment
 from mission.timing.topp import (
     ChainProfile,
     GridSamples,
@@ -187,10 +187,14 @@ def as_arc_length_path(path: PathSource, altitude_m: float) -> ArcLengthPath:
 # --- legs ------------------------------------------------------------------------------------
 def _time_line(name: str, path: ArcLengthPath, v_max: float, lim: VehicleLimits,
                cfg: TimingConfig) -> LegTiming:
-    """A straight leg from rest to rest (takeoff, landing): one ruckig segment."""
+    """A straight leg from rest to rest (takeoff, landing): one ruckig segment, on the slowing
+    clock of ``cfg.line_warp`` (``profile1d.WarpedProfile``: one local maximum of the jerk a
+    pulse instead of a flat top)."""
     prof = ruckig_segment(0.0, 0.0, path.length_m, 0.0, max_velocity=cfg.margin * v_max,
                           max_acceleration=cfg.margin * lim.max_accel_m_s2,
                           max_jerk=cfg.margin * lim.max_jerk_m_s3)
+    if cfg.line_warp > 0.0:
+        prof = WarpedProfile(prof, cfg.line_warp)   # type: ignore[assignment]
     return LegTiming(name, path, prof, lower_bound_s(path, v_max, lim.max_accel_m_s2))
 
 

@@ -60,6 +60,36 @@ class Profile1D:
                          np.concatenate([p.j for p in parts]), off)
 
 
+@dataclass(frozen=True)
+class WarpedProfile:
+    """``part`` on a slowing clock: ``s(t) = part.s(phi(t))`` with ``phi' = 1 - delta t / T``
+    (``T = part.duration_s / (1 - delta / 2)`` the new duration, ``phi(T)`` the part's end),
+    so it still starts and ends at rest with zero acceleration. Its jerk
+    ``part.j(phi) phi'^3 + 3 part.a(phi) phi' phi''`` (``phi'' = -delta / T``, no third derivative)
+    falls strictly through every constant-jerk phase instead of staying flat: one local maximum
+    of ``|j|`` a pulse, where a flat top sampled with rounding noise had many. It never exceeds
+    the part's jerk (``|a| <= j t`` along a rest-to-rest profile makes the extra term smaller
+    than ``j (1 - phi'^3)``), nor its speed; it costs ``delta / 2`` of the duration."""
+
+    part: Profile1D
+    delta: float
+
+    @property
+    def duration_s(self) -> float:
+        return self.part.duration_s / (1.0 - 0.5 * self.delta)
+
+    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (N,) at times ``t_s`` (N,), clipped to the duration."""
+        big_t = self.duration_s
+        t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, big_t)
+        c = self.delta / big_t
+        phi = t - 0.5 * c * t * t
+        d1, d2 = 1.0 - c * t, -c
+        s, sd, sdd, sddd = self.part.evaluate(phi)
+        return (s, sd * d1, sdd * d1 * d1 + sd * d2,
+                sddd * d1**3 + 3.0 * sdd * d1 * d2)
+
+
 def ruckig_segment(p0: float, v0: float, p1: float, v1: float, *, max_velocity: float,
                    max_acceleration: float, max_jerk: float) -> Profile1D:
     """The time-optimal 1-DoF motion from (``p0``, ``v0``, a = 0) to (``p1``, ``v1``, a = 0).
