@@ -34,8 +34,10 @@ class TimingConfig:
     topp_trust_rounds: int = 0      # "topp": sequential-LP re-solves (b <= 1.21 b_prev)
     line_warp: float = 0.005        # takeoff and landing on a clock slowing by this share
     #                                 (profile1d.WarpedProfile: no flat jerk tops; 0: off)
-    topp_jerk_smoothing_s: float = 0.03  # "topp": sigma of the Gaussian the time law is
-    #                                 convolved with (rounds the jerk pulses; 0: off)
+    topp_jerk_smoothing_s: float = 0.05  # "topp": sigma of the Gaussian the time law is
+    #                                 convolved with (rounds the jerk pulses; 0: off), at most
+    topp_smoothing_share: float = 0.005  # "topp": and at most this share of a piece's time
+    #                                 spent on it (6 sigma): a short piece gets a narrower one
     #: the cascade the plan is flown through: its tilt overshoot at the jerk limit is taken
     #: off the tilt budget (mission.timing.tilt_allowance, docs/tilt.md); None: no allowance
     tracking: TrackingModel | None = TrackingModel()

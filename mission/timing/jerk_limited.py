@@ -41,6 +41,7 @@ from mission.timing.topp import (
     ChainProfile,
     GridSamples,
     SmoothedProfile,
+    SplineProfile,
     ToppLimits,
     stop_points,
     topp_profile,
@@ -250,25 +251,44 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
         cap[[0, -1]] = 0.0
         part = topp_profile(path, cap, sg, tl, stop_speed_m_s=cfg.stop_speed_m_s,
                             samples=samples)
-        parts.append(SmoothedProfile(part, cfg.topp_jerk_smoothing_s)
-                     if cfg.topp_jerk_smoothing_s > 0.0 else part)
+        parts.append(_smoothed_within_limits(path, part, lim, cfg, tl, yaw_capped))
     prof = ChainProfile(tuple(parts))
-    yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
-    over = norm_violations(path, prof, a_max, j_max, yaw_max,
-                            (tl.tilt_tan, tracking_allowance_m_s2(lim, cfg), drag),
-                            (tl.climb_m_s, tl.descent_m_s))
-    if len(over[0]):
-        # the profile is built to the limits, so this is a defect of the construction, never a
-        # plan to write: refuse, naming what and where
-        raise PlanningError(f"timing: the speed profile exceeds the vehicle limits at "
-                            f"{len(over[0])} samples near s = "
-                            f"{', '.join(f'{x:.2f}' for x in np.unique(np.round(over[0], 2))[:5])}"
-                            f" m of {path.length_m:.1f} m ({over[2]}); not planned")
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
                        tilt=level_tilt(path, lim, cfg), tilt_3d=cone_tilt(lim, cfg),
                        vz=(lim.max_climb_rate_m_s, lim.max_descent_rate_m_s),
                        grid_derivatives=(samples.node[1], samples.node[2]))
     return LegTiming(name, path, prof, lb, len(parts))  # type: ignore[arg-type]
+
+
+def _smoothed_within_limits(path: ArcLengthPath, part: SplineProfile, lim: VehicleLimits,
+                            cfg: TimingConfig, tl: ToppLimits, yaw_capped: bool
+                            ) -> SplineProfile | SmoothedProfile:
+    """``part`` convolved with the widest Gaussian that keeps it within the limits: sigma at
+    most ``cfg.topp_jerk_smoothing_s`` and costing (6 sigma) at most ``topp_smoothing_share``
+    of the piece's time, else half of it, else none (the tangential norms of a convolution stay
+    within the part's, but the lateral ones, ``kappa(s) v^2``, mix speeds of neighbouring
+    points: random 40 broke the tilt by 0.7 % at sigma = 80 ms). The exact norms, the tilt and
+    the climb and descent rates are checked every 5 ms; a piece over them even unsmoothed is a
+    ``PlanningError`` (a defect of the construction, never a plan to write). Taps are 10 ms
+    apart at most (9 taps 22.5 ms apart, sampled at 50 Hz, made flat steps of |j|: more local
+    maxima, not fewer)."""
+    a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
+    _, drag = tilt_budget(lim, cfg)
+    yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
+    sigma = min(cfg.topp_jerk_smoothing_s, cfg.topp_smoothing_share * part.duration_s / 6.0)
+    over: tuple[NDArray[np.float64], NDArray[np.float64], str] = (np.zeros(0), np.zeros(0), "")
+    for sig in (sigma, 0.5 * sigma, 0.0) if sigma > 0.0 else (0.0,):
+        prof = (SmoothedProfile(part, sig, max(9, 2 * math.ceil(3.0 * sig / 0.01) + 1))
+                if sig > 0.0 else part)
+        over = norm_violations(path, prof, a_max, j_max, yaw_max,
+                               (tl.tilt_tan, tracking_allowance_m_s2(lim, cfg), drag),
+                               (tl.climb_m_s, tl.descent_m_s))
+        if not len(over[0]):
+            return prof
+    raise PlanningError(f"timing: the speed profile exceeds the vehicle limits at "
+                        f"{len(over[0])} samples near s = "
+                        f"{', '.join(f'{x:.2f}' for x in np.unique(np.round(over[0], 2))[:5])}"
+                        f" m of {path.length_m:.1f} m ({over[2]}); not planned")
 
 
 def topp_grid_m(length_m: float, v_max: float, j_max: float, grid_m: float,
