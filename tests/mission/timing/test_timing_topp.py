@@ -66,11 +66,12 @@ def test_straight_line_is_near_the_jerk_limited_optimum():
     flight = time_flight(sc, path, config=TOPP)
     checked(sc, flight)
     # the exact rest-to-rest optimum at the LP's own shares (0.995 a, 0.97 j of the margined),
-    # plus the 6 sigma the jerk smoothing adds to a rest-to-rest piece
+    # plus the 6 sigma the jerk smoothing adds to a rest-to-rest piece (at most
+    # topp_smoothing_share of it)
     v, a, j = 4.95, 0.995 * 2.97, 0.97 * 9.9
-    optimum = 100 / v + v / a + a / j + 6 * TOPP.topp_jerk_smoothing_s
+    optimum = 100 / v + v / a + a / j
     got = flight.legs[1].profile.duration_s
-    assert optimum <= got <= 1.01 * optimum
+    assert optimum <= got <= 1.01 * optimum * (1 + TOPP.topp_smoothing_share)
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])

@@ -1,0 +1,95 @@
+"""Smoothness of the timed flight: local maxima of the jerk norm (issue 15's measure) and the
+slowing clock of the straight legs (``profile1d.WarpedProfile``)."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from timing_cases import figure_eight, scenario
+
+from mission.smooth.path import ArcLengthPath
+from mission.timing.config import TimingConfig
+from mission.timing.jerk_limited import time_flight
+from mission.timing.profile1d import WarpedProfile, ruckig_segment
+from mission.timing.trajectory import Trajectory
+
+
+def csv_jerk(flight) -> tuple[np.ndarray, np.ndarray]:
+    """``(t_s, |j|)`` by finite differences of the 50 Hz CSV's acceleration columns."""
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "trajectory.csv"
+        flight.trajectory.to_csv(out, 50.0)
+        tr = Trajectory.from_csv(out)
+    j = np.linalg.norm(np.diff(tr.acc_enu_m_s2, axis=0), axis=1) / np.diff(tr.t_s)
+    return tr.t_s[1:], j
+
+
+def peak_times(t, j) -> np.ndarray:
+    """Times of the local maxima of ``j`` above 1 m/s^3 (as bench/timing.py counts them)."""
+    peak = (j[1:-1] > j[:-2]) & (j[1:-1] >= j[2:]) & (j[1:-1] > 1.0)
+    return t[1:-1][peak]
+
+
+def test_warped_profile_starts_and_ends_at_rest_within_the_part():
+    part = ruckig_segment(0.0, 0.0, 8.0, 0.0, max_velocity=2.97, max_acceleration=2.97,
+                          max_jerk=9.9)
+    warped = WarpedProfile(part, 0.005)
+    assert warped.duration_s == pytest.approx(part.duration_s / (1 - 0.0025))
+    t = np.linspace(0.0, warped.duration_s, 20_001)
+    s, v, a, j = warped.evaluate(t)
+    assert (s[0], v[0], a[0]) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+    assert (s[-1], v[-1], a[-1]) == pytest.approx((8.0, 0.0, 0.0), abs=1e-9)
+    assert np.all(np.diff(s) >= -1e-12)
+    _, pv, pa, pj = part.evaluate(np.linspace(0.0, part.duration_s, 20_001))
+    assert v.max() <= pv.max() + 1e-12
+    assert np.abs(a).max() <= np.abs(pa).max() + 1e-9
+    assert np.abs(j).max() <= np.abs(pj).max() + 1e-9
+    # the derivatives are those of s (central differences)
+    h = t[1] - t[0]
+    assert np.allclose(np.gradient(s, h)[1:-1], v[1:-1], atol=1e-6)
+    assert np.allclose(np.gradient(v, h)[1:-1], a[1:-1], atol=2e-3)
+
+
+def test_takeoff_and_landing_have_one_jerk_maximum_a_pulse():
+    # ruckig's rest-to-rest legs have constant-jerk phases; on the slowing clock each pulse has
+    # one local maximum of |j| at 50 Hz (a flat top sampled with the CSV's rounding had 5-15)
+    sc = scenario()
+    flight = time_flight(sc, ArcLengthPath.from_polyline([[0, 0, 8], [30, 0, 8]]))
+    t, j = csv_jerk(flight)
+    peaks = peak_times(t, j)
+    ends = flight.trajectory.phase_end_s
+    for leg, t0 in zip(flight.legs[::2], (0.0, ends[1]), strict=True):
+        warped = leg.profile
+        assert isinstance(warped, WarpedProfile)
+        part = warped.part
+        # each constant-jerk phase of ruckig's profile, on the warped clock: phi(t) = t0_s
+        c = warped.delta / warped.duration_s
+        bounds = np.append(part.t0_s, part.duration_s)
+        start = t0 + (1 - np.sqrt(1 - 2 * c * bounds)) / c
+        for k in np.flatnonzero(np.abs(part.j) > 0.0):
+            inside = peaks[(peaks >= start[k] - 0.021) & (peaks <= start[k + 1] + 0.021)]
+            assert len(inside) <= 1
+    flat = time_flight(sc, ArcLengthPath.from_polyline([[0, 0, 8], [30, 0, 8]]),
+                       config=TimingConfig(line_warp=0.0))
+    t, j = csv_jerk(flat)
+    flat_peaks = peak_times(t, j)
+    # (ruckig's flat tops as they are: many maxima in the takeoff alone)
+    assert (len(flat_peaks[flat_peaks < flat.trajectory.phase_end_s[0]])
+            > 2 * len(peaks[peaks < ends[0]]))
+
+
+def test_curved_path_has_a_fraction_of_the_chains_jerk_peaks():
+    # the figure-eight at 25 m: the same path timed by the ruckig chain (the reference) and by
+    # TOPP; the chain measured 3.5 peaks/s, TOPP 0.6
+    sc = scenario()
+    path = ArcLengthPath.from_curve(figure_eight(25.0), 0.0, 1.0, z_m=8.0)
+    rates = {}
+    for method in ("chain", "topp"):
+        flight = time_flight(sc, path, config=TimingConfig(method=method))
+        t, j = csv_jerk(flight)
+        rates[method] = len(peak_times(t, j)) / flight.trajectory.duration_s
+    assert rates["topp"] <= 0.3 * rates["chain"]
+    assert rates["topp"] <= 1.0
