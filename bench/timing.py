@@ -10,7 +10,8 @@ it builds the smooth path (a greedy nearest-neighbour order on geodesic legs, th
 - achieved |v|, |a|, |j|, |yaw rate| from the CSV by finite differences, against the limits;
 - the largest deviation of the CSV rows from the geometric path and the least clearance;
 - the largest curvature of the coverage path (1/m; a near-cusp shows as 1e2-1e4);
-- the timing stage's compute time and its number of ruckig segments.
+- the timing stage's compute time (wall and CPU: measure on a loaded machine by the CPU) and
+  its number of pieces (ruckig segments for the chain, stop-to-stop pieces for TOPP).
 
 Usage::
 
@@ -18,7 +19,7 @@ Usage::
     .venv/bin/python bench/timing.py --random 10 30 --no-bundled --yaw travel
     .venv/bin/python bench/timing.py --json out.json
 
-Run on an idle machine: compute times are wall-clock.
+Compute times: wall-clock and CPU (``time.process_time``); on a shared machine read the CPU.
 """
 
 from __future__ import annotations
@@ -62,13 +63,13 @@ def measure(sc: Any, label: str, yaw_modes: list[str], methods: tuple[str, ...] 
     rows = []
     lim = sc.vehicle
     for yaw, method in [(y, m) for y in yaw_modes for m in methods]:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             flight = time_flight(sc, smooth, yaw=yaw, config=TimingConfig(method=method))
         except PlanningError as e:
             print(f"{label:<12} {yaw:<6} {method:<5} PlanningError: {e}", flush=True)
             continue
-        compute = time.perf_counter() - t0
+        compute, cpu = time.perf_counter() - t0, time.process_time() - c0
         with tempfile.TemporaryDirectory() as d:
             csv = Path(d) / "trajectory.csv"
             flight.trajectory.to_csv(csv, 50.0)
@@ -92,7 +93,7 @@ def measure(sc: Any, label: str, yaw_modes: list[str], methods: tuple[str, ...] 
             "max_deviation_mm": round(1000 * chk.max_deviation_m, 3),
             "min_clearance_m": round(chk.min_clearance_m, 3),
             "checks_ok": chk.ok, "failures": list(chk.failures),
-            "compute_s": round(compute, 3), "n_segments": s.n_segments,
+            "compute_s": round(compute, 3), "cpu_s": round(cpu, 3), "n_segments": s.n_segments,
             "max_curvature_1_m": round(kappa_max, 2), "max_curvature_s_m": round(kappa_at, 1),
         })
         print(_line(rows[-1]), flush=True)
@@ -126,7 +127,8 @@ def _line(r: dict[str, Any]) -> str:
             f"yaw={r['max_yaw_rate_deg_s']:.1f}/{r['limit_yaw_rate_deg_s']:g} deg/s  "
             f"dev={r['max_deviation_mm']:.2f} mm  clr={r['min_clearance_m']:.2f} m  "
             f"kappa<={r['max_curvature_1_m']:.1f}/m  "
-            f"ok={r['checks_ok']}  {r['compute_s']:.2f} s  {r['n_segments']} seg")
+            f"ok={r['checks_ok']}  {r['compute_s']:.2f} s ({r['cpu_s']:.2f} s CPU)  "
+            f"{r['n_segments']} seg")
 
 
 def main(argv: list[str] | None = None) -> int:

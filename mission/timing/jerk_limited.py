@@ -269,7 +269,7 @@ def _smoothed_within_limits(path: ArcLengthPath, part: SplineProfile, lim: Vehic
     within the part's, but the lateral ones, ``kappa(s) v^2``, mix speeds of neighbouring
     points: random 40 broke the tilt by 0.7 % at sigma = 80 ms). The exact norms, the tilt and
     the climb and descent rates are checked every 5 ms; a piece over them even unsmoothed is a
-    ``PlanningError`` (a defect of the construction, never a plan to write). Taps are 10 ms
+    ``PlanningError`` (a defect of the construction, never a plan to write). Taps are 15 ms
     apart at most (9 taps 22.5 ms apart, sampled at 50 Hz, made flat steps of |j|: more local
     maxima, not fewer)."""
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
@@ -278,7 +278,7 @@ def _smoothed_within_limits(path: ArcLengthPath, part: SplineProfile, lim: Vehic
     sigma = min(cfg.topp_jerk_smoothing_s, cfg.topp_smoothing_share * part.duration_s / 6.0)
     over: tuple[NDArray[np.float64], NDArray[np.float64], str] = (np.zeros(0), np.zeros(0), "")
     for sig in (sigma, 0.5 * sigma, 0.0) if sigma > 0.0 else (0.0,):
-        prof = (SmoothedProfile(part, sig, max(9, 2 * math.ceil(3.0 * sig / 0.01) + 1))
+        prof = (SmoothedProfile(part, sig, max(9, 2 * math.ceil(3.0 * sig / 0.015) + 1))
                 if sig > 0.0 else part)
         over = norm_violations(path, prof, a_max, j_max, yaw_max,
                                (tl.tilt_tan, tracking_allowance_m_s2(lim, cfg), drag),
