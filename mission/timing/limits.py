@@ -17,9 +17,11 @@ evaluated along the profile and, wherever one exceeds its limit, the cap is lowe
 speed flown there and the profile is planned again ("norm repair"): the result is checked, not
 assumed.
 
-The lower bound is the forward-backward time-optimal traversal under the speed and
-acceleration-norm limits alone (jerk ignored; the friction circle ``(kappa v^2)^2 + (dv/dt)^2 <=
-a_max^2``, each grid step taken optimistically so the bound is valid).
+The lower bound is the forward-backward time-optimal traversal under every limit but jerk: the
+speed, the acceleration norm (the friction circle ``(kappa v^2)^2 + (dv/dt)^2 <= a_max^2``), the
+tilt (the level circle below, or on a path whose height changes the cone of
+``_TiltGeometry``) and the climb and descent rates, each grid step taken optimistically so the
+bound is valid.
 
 The tilt budget (``VehicleLimits.max_tilt_deg``, with the drag allowance ``drag_per_mass_1_s =
 k``): a multicopter tilts its thrust along the specific force ``a - g + k v``, so on the level
