@@ -260,6 +260,9 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
     return LegTiming(name, path, prof, lb, len(parts))  # type: ignore[arg-type]
 
 
+TAP_S = 0.01   # the jerk smoothing's tap spacing (s)
+
+
 def _smoothed_within_limits(path: ArcLengthPath, part: SplineProfile, lim: VehicleLimits,
                             cfg: TimingConfig, tl: ToppLimits, yaw_capped: bool
                             ) -> SplineProfile | SmoothedProfile:
@@ -269,17 +272,19 @@ def _smoothed_within_limits(path: ArcLengthPath, part: SplineProfile, lim: Vehic
     within the part's, but the lateral ones, ``kappa(s) v^2``, mix speeds of neighbouring
     points: random 40 broke the tilt by 0.7 % at sigma = 80 ms). The exact norms, the tilt and
     the climb and descent rates are checked every 5 ms; a piece over them even unsmoothed is a
-    ``PlanningError`` (a defect of the construction, never a plan to write). Taps are 15 ms
-    apart at most (9 taps 22.5 ms apart, sampled at 50 Hz, made flat steps of |j|: more local
-    maxima, not fewer)."""
+    ``PlanningError`` (a defect of the construction, never a plan to write). Taps are 10 ms
+    apart (9 taps 22.5 ms apart, sampled at 50 Hz, made flat steps of |j|: more local maxima,
+    not fewer), sigma rounded to a whole number of them over 3 sigma."""
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
     _, drag = tilt_budget(lim, cfg)
     yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
     sigma = min(cfg.topp_jerk_smoothing_s, cfg.topp_smoothing_share * part.duration_s / 6.0)
     over: tuple[NDArray[np.float64], NDArray[np.float64], str] = (np.zeros(0), np.zeros(0), "")
     for sig in (sigma, 0.5 * sigma, 0.0) if sigma > 0.0 else (0.0,):
-        prof = (SmoothedProfile(part, sig, max(9, 2 * math.ceil(3.0 * sig / 0.015) + 1))
-                if sig > 0.0 else part)
+        # whole 10 ms taps over +-3 sigma (sigma rounded to that): the 5 ms check and the
+        # 100 Hz table then fall on the taps' lattice (SmoothedProfile._on_lattice)
+        half = round(3.0 * sig / TAP_S)
+        prof = (SmoothedProfile(part, half * TAP_S / 3.0, 2 * half + 1) if half >= 1 else part)
         over = norm_violations(path, prof, a_max, j_max, yaw_max,
                                (tl.tilt_tan, tracking_allowance_m_s2(lim, cfg), drag),
                                (tl.climb_m_s, tl.descent_m_s))

@@ -301,7 +301,9 @@ def norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: f
     (tan(max_tilt), D m/s^2, k 1/s)``: the horizontal specific force ``F_h = a_h + k v_h``
     within ``tan(max_tilt) (g + a_z) - D`` (level: ``|F_h| <= g tan(max_tilt) - D``; the budget
     is positive, ``tilt_budget`` refuses one that is not)."""
-    t = np.linspace(0.0, prof.duration_s, max(3, int(np.ceil(prof.duration_s / dt_s)) + 1))
+    # every dt_s exactly, and the end (a smoothed profile evaluates a uniform run at one part
+    # evaluation a sample)
+    t = np.append(np.arange(0.0, prof.duration_s, dt_s), prof.duration_s)
     sv, sd, sdd, sddd = prof.evaluate(t)
     _, q1, q2, q3 = path.derivatives(sv, 3)
     acc = q2 * (sd**2)[:, None] + q1 * sdd[:, None]

@@ -157,19 +157,55 @@ class SmoothedProfile:
     def duration_s(self) -> float:
         return self.part.duration_s + 6.0 * self.sigma_s
 
-    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
-        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration."""
-        t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
+    def _weights(self) -> NDArray[np.float64]:
         x = np.linspace(-3.0, 3.0, self.n_taps)
         w = np.exp(-0.5 * x * x)
-        w /= w.sum()
+        return w / w.sum()
+
+    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration.
+        Times whose interior is uniformly spaced at a whole fraction of the tap spacing (the
+        5 ms check, the 100 Hz table) take one evaluation of the part per time instead of one
+        per tap (``_on_lattice``: the taps then fall on the same lattice); the same numbers."""
+        t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
+        if len(t) >= 2 * self.n_taps + 2:
+            inner = t[1:-1]
+            d = np.diff(inner)
+            h = float(d[0])
+            r = 6.0 * self.sigma_s / (self.n_taps - 1) / h if h > 0.0 else 0.0
+            if (round(r) >= 1 and abs(r - round(r)) < 1e-6
+                    and float(np.max(np.abs(d - h))) < 1e-9):
+                mid = self._on_lattice(inner, h, round(r))
+                ends = self._direct(t[[0, -1]])
+                return tuple(np.concatenate([e[:1], m, e[1:]])
+                             for m, e in zip(mid, ends, strict=True))
+        return self._direct(t)
+
+    def _direct(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """The tap sum at times ``t`` (M,): one evaluation of the part per tap."""
+        x = np.linspace(-3.0, 3.0, self.n_taps)
         out = [np.zeros(len(t)) for _ in range(4)]
-        for xk, wk in zip(x, w, strict=True):
+        for xk, wk in zip(x, self._weights(), strict=True):
             tk = t - 3.0 * self.sigma_s + xk * self.sigma_s
             inside = (tk > 0.0) & (tk < self.part.duration_s)
             vals = self.part.evaluate(tk)
             for i, (o, v) in enumerate(zip(out, vals, strict=True)):
                 o += wk * (v if i == 0 else np.where(inside, v, 0.0))
+        return tuple(out)
+
+    def _on_lattice(self, t: NDArray[np.float64], h: float, r: int
+                    ) -> tuple[NDArray[np.float64], ...]:
+        """The tap sum at uniform times ``t`` (M,) ``h`` s apart, the taps ``r h`` apart: tap
+        ``k`` of time ``m`` is the part at lattice point ``m + k r``."""
+        m = len(t)
+        tau = t[0] - 6.0 * self.sigma_s + h * np.arange(m + (self.n_taps - 1) * r)
+        inside = (tau > 0.0) & (tau < self.part.duration_s)
+        vals = self.part.evaluate(tau)
+        vals = (vals[0], *(np.where(inside, v, 0.0) for v in vals[1:]))
+        out = [np.zeros(m) for _ in range(4)]
+        for k, wk in enumerate(self._weights()):
+            for o, v in zip(out, vals, strict=True):
+                o += wk * v[k * r:k * r + m]
         return tuple(out)
 
 
