@@ -28,6 +28,7 @@ from mission.timing.chain import chain_profile
 from mission.timing.config import METHODS, TimingConfig
 from mission.timing.limits import (
     G_M_S2,
+    cone_tilt,
     heading_curvature,
     level_tilt,
     lower_bound_s,
@@ -35,8 +36,16 @@ from mission.timing.limits import (
     tilt_budget,
     tracking_allowance_m_s2,
 )
-from mission.timing.profile1d import Profile1D, ruckig_segment
-from mission.timing.topp import ChainProfile, SmoothedProfile, ToppLimits, stop_points, topp_profile
+from mission.timing.profile1d import Profile1D, WarpedProfile, ruckig_segment
+from mission.timing.topp import (
+    ChainProfile,
+    GridSamples,
+    SmoothedProfile,
+    SplineProfile,
+    ToppLimits,
+    stop_points,
+    topp_profile,
+)
 from mission.timing.trajectory import Trajectory, build_table
 from mission.timing.yaw import poi_yaw, travel_yaw
 
@@ -154,7 +163,7 @@ def time_flight(scenario: Scenario, path: PathSource, *, yaw: str = "travel",
                                min(lim.max_descent_rate_m_s, lim.max_speed_m_s), lim, cfg))
     traj = _assemble(scenario, legs, yaw, cfg)
     elapsed = time.perf_counter() - t_start
-    summary = _summarise(traj, legs, elapsed)
+    summary = _summarise(traj, legs, elapsed, cfg.table_rate_hz)
     log.info("timing: %.1f s flight (lower bound %.1f s, ratio %.3f), %d segments, %.2f s",
              summary.duration_s, summary.lower_bound_s, summary.ratio, summary.n_segments,
              elapsed)
@@ -179,10 +188,14 @@ def as_arc_length_path(path: PathSource, altitude_m: float) -> ArcLengthPath:
 # --- legs ------------------------------------------------------------------------------------
 def _time_line(name: str, path: ArcLengthPath, v_max: float, lim: VehicleLimits,
                cfg: TimingConfig) -> LegTiming:
-    """A straight leg from rest to rest (takeoff, landing): one ruckig segment."""
+    """A straight leg from rest to rest (takeoff, landing): one ruckig segment, on the slowing
+    clock of ``cfg.line_warp`` (``profile1d.WarpedProfile``: one local maximum of the jerk a
+    pulse instead of a flat top)."""
     prof = ruckig_segment(0.0, 0.0, path.length_m, 0.0, max_velocity=cfg.margin * v_max,
                           max_acceleration=cfg.margin * lim.max_accel_m_s2,
                           max_jerk=cfg.margin * lim.max_jerk_m_s3)
+    if cfg.line_warp > 0.0:
+        prof = WarpedProfile(prof, cfg.line_warp)   # type: ignore[assignment]
     return LegTiming(name, path, prof, lower_bound_s(path, v_max, lim.max_accel_m_s2))
 
 
@@ -196,7 +209,7 @@ def _time_curve(name: str, path: ArcLengthPath, lim: VehicleLimits, cfg: TimingC
         return _time_curve_topp(name, path, s, lim, cfg, yaw_capped=yaw_capped)
     prof, n_seg = chain_profile(path, s, lim, cfg, yaw_capped=yaw_capped)
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
-                       tilt=level_tilt(path, lim, cfg),
+                       tilt=level_tilt(path, lim, cfg), tilt_3d=cone_tilt(lim, cfg),
                        vz=(lim.max_climb_rate_m_s, lim.max_descent_rate_m_s))
     return LegTiming(name, path, prof, lb, n_seg)
 
@@ -220,7 +233,8 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                     climb_m_s=cfg.margin * lim.max_climb_rate_m_s,
                     descent_m_s=cfg.margin * lim.max_descent_rate_m_s,
                     trust_rounds=cfg.topp_trust_rounds)
-    stops = stop_points(path, tl, cfg.grid_m, cfg.stop_speed_m_s)
+    samples = GridSamples.of(path, s)   # s: the cfg.grid_m grid (stop_points' and the bound's)
+    stops = stop_points(path, tl, cfg.grid_m, cfg.stop_speed_m_s, samples)
     grid_m = topp_grid_m(path.length_m, v_max, j_max, cfg.grid_m)
     parts = []
     for s0, s1 in zip(stops[:-1], stops[1:], strict=True):
@@ -235,25 +249,51 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
                 cap = np.minimum(cap, tl.rate_share * cfg.margin * lim.max_yaw_rate_rad_s
                                  / np.abs(heading_curvature(d1, d2)))
         cap[[0, -1]] = 0.0
-        part = topp_profile(path, cap, sg, tl, stop_speed_m_s=cfg.stop_speed_m_s)
-        parts.append(SmoothedProfile(part, cfg.topp_jerk_smoothing_s)
-                     if cfg.topp_jerk_smoothing_s > 0.0 else part)
+        part = topp_profile(path, cap, sg, tl, stop_speed_m_s=cfg.stop_speed_m_s,
+                            samples=samples)
+        parts.append(_smoothed_within_limits(path, part, lim, cfg, tl, yaw_capped))
     prof = ChainProfile(tuple(parts))
-    yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
-    over = norm_violations(path, prof, a_max, j_max, yaw_max,
-                            (tl.tilt_tan, tracking_allowance_m_s2(lim, cfg), drag),
-                            (tl.climb_m_s, tl.descent_m_s))
-    if len(over[0]):
-        # the profile is built to the limits, so this is a defect of the construction, never a
-        # plan to write: refuse, naming what and where
-        raise PlanningError(f"timing: the speed profile exceeds the vehicle limits at "
-                            f"{len(over[0])} samples near s = "
-                            f"{', '.join(f'{x:.2f}' for x in np.unique(np.round(over[0], 2))[:5])}"
-                            f" m of {path.length_m:.1f} m ({over[2]}); not planned")
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
-                       tilt=level_tilt(path, lim, cfg),
-                       vz=(lim.max_climb_rate_m_s, lim.max_descent_rate_m_s))
+                       tilt=level_tilt(path, lim, cfg), tilt_3d=cone_tilt(lim, cfg),
+                       vz=(lim.max_climb_rate_m_s, lim.max_descent_rate_m_s),
+                       grid_derivatives=(samples.node[1], samples.node[2]))
     return LegTiming(name, path, prof, lb, len(parts))  # type: ignore[arg-type]
+
+
+TAP_S = 0.01   # the jerk smoothing's tap spacing (s)
+
+
+def _smoothed_within_limits(path: ArcLengthPath, part: SplineProfile, lim: VehicleLimits,
+                            cfg: TimingConfig, tl: ToppLimits, yaw_capped: bool
+                            ) -> SplineProfile | SmoothedProfile:
+    """``part`` convolved with the widest Gaussian that keeps it within the limits: sigma at
+    most ``cfg.topp_jerk_smoothing_s`` and costing (6 sigma) at most ``topp_smoothing_share``
+    of the piece's time, else half of it, else none (the tangential norms of a convolution stay
+    within the part's, but the lateral ones, ``kappa(s) v^2``, mix speeds of neighbouring
+    points: random 40 broke the tilt by 0.7 % at sigma = 80 ms). The exact norms, the tilt and
+    the climb and descent rates are checked every 5 ms; a piece over them even unsmoothed is a
+    ``PlanningError`` (a defect of the construction, never a plan to write). Taps are 10 ms
+    apart (9 taps 22.5 ms apart, sampled at 50 Hz, made flat steps of |j|: more local maxima,
+    not fewer), sigma rounded to a whole number of them over 3 sigma."""
+    a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
+    _, drag = tilt_budget(lim, cfg)
+    yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
+    sigma = min(cfg.topp_jerk_smoothing_s, cfg.topp_smoothing_share * part.duration_s / 6.0)
+    over: tuple[NDArray[np.float64], NDArray[np.float64], str] = (np.zeros(0), np.zeros(0), "")
+    for sig in (sigma, 0.5 * sigma, 0.0) if sigma > 0.0 else (0.0,):
+        # whole 10 ms taps over +-3 sigma (sigma rounded to that): the 5 ms check and the
+        # 100 Hz table then fall on the taps' lattice (SmoothedProfile._on_lattice)
+        half = round(3.0 * sig / TAP_S)
+        prof = (SmoothedProfile(part, half * TAP_S / 3.0, 2 * half + 1) if half >= 1 else part)
+        over = norm_violations(path, prof, a_max, j_max, yaw_max,
+                               (tl.tilt_tan, tracking_allowance_m_s2(lim, cfg), drag),
+                               (tl.climb_m_s, tl.descent_m_s))
+        if not len(over[0]):
+            return prof
+    raise PlanningError(f"timing: the speed profile exceeds the vehicle limits at "
+                        f"{len(over[0])} samples near s = "
+                        f"{', '.join(f'{x:.2f}' for x in np.unique(np.round(over[0], 2))[:5])}"
+                        f" m of {path.length_m:.1f} m ({over[2]}); not planned")
 
 
 def topp_grid_m(length_m: float, v_max: float, j_max: float, grid_m: float,
@@ -310,13 +350,19 @@ def _assemble(scenario: Scenario, legs: list[LegTiming], yaw: str, cfg: TimingCo
                        phase_names=tuple(leg.name for leg in legs))
 
 
-def _summarise(traj: Trajectory, legs: list[LegTiming], elapsed_s: float) -> TimingSummary:
+def _summarise(traj: Trajectory, legs: list[LegTiming], elapsed_s: float, rate_hz: float
+               ) -> TimingSummary:
     """Achieved maxima on the table nodes (exact states; jerk by finite differences) and the
     deviation of the interpolated positions from the path between nodes."""
     jerk = np.linalg.norm(np.diff(traj.acc_enu_m_s2, axis=0), axis=1) / np.diff(traj.t_s)
     dev, off = 0.0, 0.0
-    for leg in legs:  # midpoints between nodes: interpolated position vs the path
-        tt = np.arange(off + 0.0025, off + leg.profile.duration_s, 0.005)
+    for leg in legs:
+        # interpolated position vs the path at the midpoints between the table's nodes (the
+        # global 1 / rate_hz grid), where the quintic's error peaks (x^3 (1 - x)^3); at four
+        # points a step until session 5
+        end = off + leg.profile.duration_s
+        tt = (np.arange(np.floor(off * rate_hz), np.ceil(end * rate_hz)) + 0.5) / rate_hz
+        tt = tt[(tt > off) & (tt < end)]
         if len(tt):
             s, _, _, _ = leg.profile.evaluate(tt - off)
             got = traj.sample_many(tt).pos_enu_m

@@ -17,9 +17,11 @@ evaluated along the profile and, wherever one exceeds its limit, the cap is lowe
 speed flown there and the profile is planned again ("norm repair"): the result is checked, not
 assumed.
 
-The lower bound is the forward-backward time-optimal traversal under the speed and
-acceleration-norm limits alone (jerk ignored; the friction circle ``(kappa v^2)^2 + (dv/dt)^2 <=
-a_max^2``, each grid step taken optimistically so the bound is valid).
+The lower bound is the forward-backward time-optimal traversal under every limit but jerk: the
+speed, the acceleration norm (the friction circle ``(kappa v^2)^2 + (dv/dt)^2 <= a_max^2``), the
+tilt (the level circle below, or on a path whose height changes the cone of
+``_TiltGeometry``) and the climb and descent rates, each grid step taken optimistically so the
+bound is valid.
 
 The tilt budget (``VehicleLimits.max_tilt_deg``, with the drag allowance ``drag_per_mass_1_s =
 k``): a multicopter tilts its thrust along the specific force ``a - g + k v``, so on the level
@@ -33,6 +35,7 @@ norm repair (the exact ``|a_h + k v_h|`` along the profile).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -91,7 +94,10 @@ def tracking_allowance_m_s2(lim: VehicleLimits, cfg: TimingConfig) -> float:
 
 def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: float = 0.05,
                   norm: bool = True, tilt: tuple[float, float] = (math.inf, 0.0),
-                  vz: tuple[float, float] = (math.inf, math.inf)) -> float:
+                  vz: tuple[float, float] = (math.inf, math.inf),
+                  tilt_3d: tuple[float, float, float] | None = None,
+                  grid_derivatives: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+                  ) -> float:
     """Time-optimal traversal (s) from rest to rest with ``|v| <= v_max`` and ``|a| <= a_max``
     (jerk ignored), stopping at corners: a forward-backward pass over ``b = v^2``.
 
@@ -105,11 +111,27 @@ def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: fl
     + k v)^2 <= A^2`` (speeding up at the step's lower speed; braking with the drag's help at
     ``v_max``, both optimistic). ``vz = (climb, descent)`` m/s: the vertical speed of a path
     whose height changes, ``v dz/ds``, within them (at the grid points).
+    ``tilt_3d = (tan(max_tilt), D m/s^2, k 1/s)``: the tilt budget of a path whose height
+    changes (``tilt`` is then not used; a level path keeps the level circle ``tilt``):
+    ``|a_h + k v_h| <= tan(max_tilt) (g + a_z + k max(v_z, 0)) - D`` at every grid point, the
+    thrust tilted from the vertical by at most ``max_tilt`` with the drag's vertical part taken
+    in the thrust's favour (``_TiltGeometry``), each step again optimistically (at its end
+    of known, lower speed; braking with the drag at ``v_max`` as well).
+    ``grid_derivatives``: ``(q', q'')``
+    (each (N, 3)) on the bound's grid, if the caller has them.
     """
     n = max(3, int(np.ceil(path.length_m / grid_m)) + 1)
     s = np.linspace(0.0, path.length_m, n)
-    _, d1, d2 = path.derivatives(s, 2)
+    if grid_derivatives is not None and len(grid_derivatives[0]) == n:
+        d1, d2 = grid_derivatives
+    else:
+        _, d1, d2 = path.derivatives(s, 2)
     kappa = np.linalg.norm(d2, axis=1)
+    # (a level path: the slope and the vertical curvature vanish everywhere)
+    climbs = tilt_3d is not None and bool(np.any(np.abs(d1[:, 2]) > 1e-9)
+                                          or np.any(np.abs(d2[:, 2]) > 1e-9))
+    if climbs:
+        tilt = (math.inf, 0.0)
     with np.errstate(divide="ignore"):
         cap2 = np.minimum.reduce([np.full(n, v_max**2), min(a_max, tilt[0]) / kappa,
                                   (vz[0] / np.maximum(d1[:, 2], 0.0)) ** 2,
@@ -119,36 +141,136 @@ def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: fl
         cap2[int(np.argmin(np.abs(s - c)))] = 0.0
     ds = np.diff(s)
     k_step = np.minimum(kappa[:-1], kappa[1:]) if norm else np.zeros(len(ds))
-    v2 = _forward_backward(cap2, ds, a_max, k_step, tilt, v_max)
+    if climbs:
+        assert tilt_3d is not None
+        geo = _TiltGeometry.of(d1, d2, *tilt_3d)
+        cap2 = np.minimum(cap2, geo.lateral_cap_b(cap2))
+        v2 = _forward_backward(cap2, ds, a_max, k_step, tilt, v_max, geo)
+    else:
+        v2 = _forward_backward(cap2, ds, a_max, k_step, tilt, v_max)
     v = np.sqrt(v2)
     return float(np.sum(2.0 * ds / np.maximum(v[:-1] + v[1:], 1e-12)))
 
 
 def _forward_backward(cap2: NDArray[np.float64], ds: NDArray[np.float64], a: float,
                       kappa_step: NDArray[np.float64] | None = None,
-                      tilt: tuple[float, float] = (math.inf, 0.0), v_max: float = 0.0
-                      ) -> NDArray[np.float64]:
+                      tilt: tuple[float, float] = (math.inf, 0.0), v_max: float = 0.0,
+                      geo: _TiltGeometry | None = None) -> NDArray[np.float64]:
     """Greatest ``v^2`` (N,) under ``cap2`` (N,) with the tangential acceleration
     ``sqrt(a^2 - (kappa v^2)^2)`` per step (``kappa_step`` (N - 1,) 1/m; None: ``a``), and
-    within the tilt circle ``tilt`` (see ``lower_bound_s``)."""
-    v2 = cap2.copy()
-    k = np.zeros(len(ds)) if kappa_step is None else kappa_step
+    within the tilt circle ``tilt`` or (a path whose height changes) the tilt cone ``geo``
+    (see ``lower_bound_s``)."""
+    v2 = cap2.tolist()
+    k = (np.zeros(len(ds)) if kappa_step is None else kappa_step).tolist()
+    dsl = ds.tolist()
     a2 = a * a
     t_a, drag = tilt
     t2 = t_a * t_a if math.isfinite(t_a) else math.inf
-    for i in range(len(ds)):
+    for i in range(len(dsl)):
         lat = k[i] * v2[i]
         room = math.sqrt(max(a2 - lat * lat, 0.0))
         if t2 < math.inf:
             room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) - drag * math.sqrt(v2[i]))
-        v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * ds[i] * max(room, 0.0))
-    for i in range(len(ds) - 1, -1, -1):
+        if geo is not None:   # the cone at the step's start (its lower speed)
+            room = min(room, geo.interval(i, v2[i], math.sqrt(v2[i]))[1])
+        v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * dsl[i] * max(room, 0.0))
+    for i in range(len(dsl) - 1, -1, -1):
         lat = k[i] * v2[i + 1]
         room = math.sqrt(max(a2 - lat * lat, 0.0))
         if t2 < math.inf:
             room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) + drag * v_max)
-        v2[i] = min(v2[i], v2[i + 1] + 2.0 * ds[i] * room)
-    return v2
+        if geo is not None:   # braking: at the step's end (its lower speed), the drag also
+            #                   at v_max (the higher speed is not known yet)
+            room = min(room, -min(geo.interval(i + 1, v2[i + 1], math.sqrt(v2[i + 1]))[0],
+                                  geo.interval(i + 1, v2[i + 1], v_max)[0]))
+        v2[i] = min(v2[i], v2[i + 1] + 2.0 * dsl[i] * max(room, 0.0))
+    return np.array(v2)
+
+
+@dataclass(frozen=True)
+class _TiltGeometry:
+    """The tilt cone along a path whose height changes, per grid point (lists, for the
+    sequential pass): with ``a = q'' b + q' u`` (``u = dv/dt``) and ``v = q' v``, the tilt
+    ``|F_h| <= tan(theta) (g + F_z) - D``, ``F_h = a_h + k v_h``, ``F_z = a_z + k max(v_z, 0)``
+    (the drag's vertical part only where it helps: a relaxation for the bound), is
+    ``|p + u w| <= c + d u`` with ``p = q''_h b + k v t_h``, ``w = t_h``,
+    ``c = tan (g + z'' b + k max(z', 0) v) - D``, ``d = tan z'``."""
+
+    hh: list[float]     # |q''_h|^2
+    ht: list[float]     # q''_h . t_h
+    tt: list[float]     # |t_h|^2
+    zpp: list[float]    # z''
+    zp: list[float]     # z'
+    tan: float
+    allowance: float
+    drag: float
+
+    @classmethod
+    def of(cls, d1: NDArray[np.float64], d2: NDArray[np.float64], tan: float, allowance: float,
+           drag: float) -> _TiltGeometry:
+        """From the arc-length derivatives ``d1``, ``d2`` (N, 3) at the grid points."""
+        return cls(hh=np.einsum("ij,ij->i", d2[:, :2], d2[:, :2]).tolist(),
+                   ht=np.einsum("ij,ij->i", d2[:, :2], d1[:, :2]).tolist(),
+                   tt=np.einsum("ij,ij->i", d1[:, :2], d1[:, :2]).tolist(),
+                   zpp=d2[:, 2].tolist(), zp=d1[:, 2].tolist(), tan=tan,
+                   allowance=allowance, drag=drag)
+
+    def interval(self, i: int, b: float, v: float) -> tuple[float, float]:
+        """The tangential accelerations ``(u_lo, u_hi)`` m/s^2 within the cone at grid point
+        ``i`` at ``b = v^2`` (lateral) and drag speed ``v``; ``(inf, -inf)`` if none; the
+        whole line where the cone is too steep to bound ``u`` (``|z'| >= cos(theta)``)."""
+        k, tan, zp = self.drag, self.tan, self.zp[i]
+        c = tan * (G_M_S2 + self.zpp[i] * b + k * max(zp, 0.0) * v) - self.allowance
+        d = tan * zp
+        pp = self.hh[i] * b * b + 2.0 * k * v * b * self.ht[i] + k * k * v * v * self.tt[i]
+        pw = self.ht[i] * b + k * v * self.tt[i]
+        qa, qb, qc = self.tt[i] - d * d, pw - c * d, pp - c * c
+        if qa <= 1e-9:
+            return -math.inf, math.inf
+        disc = qb * qb - qa * qc
+        if disc < 0.0:
+            return math.inf, -math.inf
+        r = math.sqrt(disc)
+        lo, hi = (-qb - r) / qa, (-qb + r) / qa
+        if c + d * 0.5 * (lo + hi) < 0.0:   # the mirrored cone (thrust pointing down)
+            return math.inf, -math.inf
+        return lo, hi
+
+    def intervals(self, b: NDArray[np.float64], v: NDArray[np.float64]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``interval`` at every grid point at once: ``(u_lo, u_hi)`` (N,) for ``b``, ``v``
+        (N,)."""
+        hh, ht, tt, zpp, zp = (np.asarray(x) for x in (self.hh, self.ht, self.tt, self.zpp,
+                                                       self.zp))
+        k, tan = self.drag, self.tan
+        c = tan * (G_M_S2 + zpp * b + k * np.maximum(zp, 0.0) * v) - self.allowance
+        d = tan * zp
+        qa = tt - d * d
+        qb = ht * b + k * v * tt - c * d
+        qc = hh * b * b + 2.0 * k * v * b * ht + k * k * v * v * tt - c * c
+        disc = qb * qb - qa * qc
+        steep = qa <= 1e-9
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.sqrt(np.maximum(disc, 0.0))
+            lo, hi = (-qb - r) / qa, (-qb + r) / qa
+        none = (disc < 0.0) | (c + d * 0.5 * (lo + hi) < 0.0)
+        lo = np.where(steep, -np.inf, np.where(none, np.inf, lo))
+        hi = np.where(steep, np.inf, np.where(none, -np.inf, hi))
+        return lo, hi
+
+    def lateral_cap_b(self, cap2: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Greatest ``b <= cap2`` (N,) at which some ``u`` is within the cone (drag at ``b``'s
+        speed; bisection on ``b``, 40 halvings, all points at once)."""
+        top = np.where(np.isfinite(cap2), np.maximum(cap2, 0.0), 1e6)
+        u0, u1 = self.intervals(top, np.sqrt(top))
+        lo, hi = np.zeros(len(top)), top.copy()
+        bad = u0 > u1
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            m0, m1 = self.intervals(mid, np.sqrt(mid))
+            ok = m0 <= m1
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        return np.where(bad, lo, cap2)
 
 
 def level_tilt(path: ArcLengthPath, lim: VehicleLimits, cfg: TimingConfig
@@ -161,6 +283,14 @@ def level_tilt(path: ArcLengthPath, lim: VehicleLimits, cfg: TimingConfig
     return tilt_budget(lim, cfg, margined=False)
 
 
+def cone_tilt(lim: VehicleLimits, cfg: TimingConfig) -> tuple[float, float, float]:
+    """The lower bound's tilt cone for a path whose height changes (``lower_bound_s``'s
+    ``tilt_3d``): ``(tan(max_tilt), D m/s^2, k 1/s)``, unmargined, ``D`` the tracking
+    allowance."""
+    return (lim.tilt_accel_m_s2() / G_M_S2, tracking_allowance_m_s2(lim, cfg),
+            lim.drag_per_mass_1_s)
+
+
 def norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: float,
                      yaw_rate_max: float, tilt: tuple[float, float, float] = (np.inf, 0.0, 0.0),
                      vz: tuple[float, float] = (np.inf, np.inf), *, dt_s: float = 0.005
@@ -171,7 +301,9 @@ def norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: f
     (tan(max_tilt), D m/s^2, k 1/s)``: the horizontal specific force ``F_h = a_h + k v_h``
     within ``tan(max_tilt) (g + a_z) - D`` (level: ``|F_h| <= g tan(max_tilt) - D``; the budget
     is positive, ``tilt_budget`` refuses one that is not)."""
-    t = np.linspace(0.0, prof.duration_s, max(3, int(np.ceil(prof.duration_s / dt_s)) + 1))
+    # every dt_s exactly, and the end (a smoothed profile evaluates a uniform run at one part
+    # evaluation a sample)
+    t = np.append(np.arange(0.0, prof.duration_s, dt_s), prof.duration_s)
     sv, sd, sdd, sddd = prof.evaluate(t)
     _, q1, q2, q3 = path.derivatives(sv, 3)
     acc = q2 * (sd**2)[:, None] + q1 * sdd[:, None]

@@ -51,7 +51,7 @@ from scipy.interpolate import BSpline
 from scipy.optimize import linprog
 
 from mission.core.errors import PlanningError
-from mission.smooth.path import ArcLengthPath
+from mission.smooth.path import ArcLengthPath, PathError
 
 log = logging.getLogger(__name__)
 
@@ -95,6 +95,24 @@ class SplineProfile:
     def duration_s(self) -> float:
         return float(self.t_s[-1] - self.t_s[0])
 
+    def b_derivatives(self, s_m: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """``(b, b', b'')`` (M,) at ``s_m`` (M,) within the grid: ``spline`` and its first two
+        derivatives, from the four uniform cubic B-spline weights of each point's cell (the
+        same numbers as ``spline(s, nu)``, in one pass)."""
+        ds = float(self.s[1] - self.s[0])
+        c = self.spline.c
+        y = (s_m - self.s[0]) / ds
+        k = np.clip(np.floor(y).astype(np.int64), 0, len(self.s) - 2)
+        x = np.clip(y - k, 0.0, 1.0)
+        x2, x3, w = x * x, x * x * x, 1.0 - x
+        c0, c1, c2, c3 = c[k], c[k + 1], c[k + 2], c[k + 3]
+        b = (c0 * w**3 + c1 * (3 * x3 - 6 * x2 + 4) + c2 * (-3 * x3 + 3 * x2 + 3 * x + 1)
+             + c3 * x3) / 6.0
+        b1 = (-0.5 * c0 * w * w + c1 * (1.5 * x2 - 2 * x) + c2 * (-1.5 * x2 + x + 0.5)
+              + 0.5 * c3 * x2) / ds
+        b2 = (c0 * w + c1 * (3 * x - 2) + c2 * (1 - 3 * x) + c3 * x) / (ds * ds)
+        return b, b1, b2
+
     def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
         """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration."""
         t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
@@ -106,10 +124,10 @@ class SplineProfile:
         h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
         s = self.s[k] * h00 + v0 * h10 + self.s[k + 1] * h01 + v1 * h11
         s = np.clip(s, self.s[k], self.s[k + 1])
-        b = np.maximum(self.spline(s), 0.0)
-        sd = np.sqrt(b)
-        sdd = 0.5 * self.spline(s, 1)
-        sddd = 0.5 * sd * self.spline(s, 2)
+        b0, b1, b2 = self.b_derivatives(s)
+        sd = np.sqrt(np.maximum(b0, 0.0))
+        sdd = 0.5 * b1
+        sddd = 0.5 * sd * b2
         stop = (self.v[k] <= 0.0) | (self.v[k + 1] <= 0.0)
         if np.any(stop):   # from / to rest: the quintic of the end states (a = 0 at rest)
             m, km, xm, hm = stop, k[stop], x[stop], h[stop]
@@ -139,19 +157,55 @@ class SmoothedProfile:
     def duration_s(self) -> float:
         return self.part.duration_s + 6.0 * self.sigma_s
 
-    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
-        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration."""
-        t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
+    def _weights(self) -> NDArray[np.float64]:
         x = np.linspace(-3.0, 3.0, self.n_taps)
         w = np.exp(-0.5 * x * x)
-        w /= w.sum()
+        return w / w.sum()
+
+    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration.
+        Times whose interior is uniformly spaced at a whole fraction of the tap spacing (the
+        5 ms check, the 100 Hz table) take one evaluation of the part per time instead of one
+        per tap (``_on_lattice``: the taps then fall on the same lattice); the same numbers."""
+        t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
+        if len(t) >= 2 * self.n_taps + 2:
+            inner = t[1:-1]
+            d = np.diff(inner)
+            h = float(d[0])
+            r = 6.0 * self.sigma_s / (self.n_taps - 1) / h if h > 0.0 else 0.0
+            if (round(r) >= 1 and abs(r - round(r)) < 1e-6
+                    and float(np.max(np.abs(d - h))) < 1e-9):
+                mid = self._on_lattice(inner, h, round(r))
+                ends = self._direct(t[[0, -1]])
+                return tuple(np.concatenate([e[:1], m, e[1:]])
+                             for m, e in zip(mid, ends, strict=True))
+        return self._direct(t)
+
+    def _direct(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """The tap sum at times ``t`` (M,): one evaluation of the part per tap."""
+        x = np.linspace(-3.0, 3.0, self.n_taps)
         out = [np.zeros(len(t)) for _ in range(4)]
-        for xk, wk in zip(x, w, strict=True):
+        for xk, wk in zip(x, self._weights(), strict=True):
             tk = t - 3.0 * self.sigma_s + xk * self.sigma_s
             inside = (tk > 0.0) & (tk < self.part.duration_s)
             vals = self.part.evaluate(tk)
             for i, (o, v) in enumerate(zip(out, vals, strict=True)):
                 o += wk * (v if i == 0 else np.where(inside, v, 0.0))
+        return tuple(out)
+
+    def _on_lattice(self, t: NDArray[np.float64], h: float, r: int
+                    ) -> tuple[NDArray[np.float64], ...]:
+        """The tap sum at uniform times ``t`` (M,) ``h`` s apart, the taps ``r h`` apart: tap
+        ``k`` of time ``m`` is the part at lattice point ``m + k r``."""
+        m = len(t)
+        tau = t[0] - 6.0 * self.sigma_s + h * np.arange(m + (self.n_taps - 1) * r)
+        inside = (tau > 0.0) & (tau < self.part.duration_s)
+        vals = self.part.evaluate(tau)
+        vals = (vals[0], *(np.where(inside, v, 0.0) for v in vals[1:]))
+        out = [np.zeros(m) for _ in range(4)]
+        for k, wk in enumerate(self._weights()):
+            for o, v in zip(out, vals, strict=True):
+                o += wk * v[k * r:k * r + m]
         return tuple(out)
 
 
@@ -181,8 +235,45 @@ class ChainProfile:
         return tuple(out)
 
 
-def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_m_s: float
-                ) -> list[float]:
+@dataclass(frozen=True)
+class GridSamples:
+    """The path (q and its first three arc-length derivatives, each (N, 3)) at the nodes of the
+    uniform grid ``s`` (N,) m and (``cell``, each ((N - 1) (sub - 1), 3)) at ``sub - 1`` inner
+    points a cell, ``pts`` ((N - 1, sub - 1) m): evaluated once, read by ``stop_points``,
+    ``path_geometry`` and the lower bound (the path's evaluation was half the timing stage)."""
+
+    s: NDArray[np.float64]
+    sub: int
+    node: list[NDArray[np.float64]]
+    pts: NDArray[np.float64]
+    cell: list[NDArray[np.float64]]
+
+    @classmethod
+    def of(cls, path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6) -> GridSamples:
+        """The samples of ``path`` on ``s``: a curve's inner points at equal steps of its
+        parameter ``u`` within each cell (``pts`` then their arc lengths to first order: they
+        only need to lie in the cell), which spares the inversion of ``s(u)`` for five
+        sixths of them; a polyline's at equal steps of ``s``."""
+        x = np.linspace(0.0, 1.0, sub + 1)[1:-1]
+        pts = s[:-1, None] + np.diff(s)[:, None] * x[None, :]
+        try:
+            u = path.u_of_s(s)
+        except PathError:   # a polyline: no curve parameter
+            both = path.derivatives(np.concatenate([s, pts.ravel()]), 3)
+            return cls(s=s, sub=sub, node=[d[:len(s)] for d in both], pts=pts,
+                       cell=[d[len(s):] for d in both])
+        u_in = u[:-1, None] + np.diff(u)[:, None] * x[None, :]
+        both = path.derivatives_at_u(np.concatenate([u, u_in.ravel()]), 3)
+        return cls(s=s, sub=sub, node=[d[:len(s)] for d in both], pts=pts,
+                   cell=[d[len(s):] for d in both])
+
+    def matches(self, s: NDArray[np.float64], sub: int) -> bool:
+        """True if these are the samples of grid ``s`` (N,) at ``sub``."""
+        return sub == self.sub and len(s) == len(self.s) and bool(np.array_equal(s, self.s))
+
+
+def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_m_s: float,
+                samples: GridSamples | None = None) -> list[float]:
     """Arc lengths (m) where the flight stops: the ends, the corners, and the sharpest point
     (1 mm search) of every stretch where the lateral limit ``sqrt(a / kappa)`` or the
     curvature jerk limit ``cbrt(j / |q'''|)`` is below ``stop_speed_m_s`` (a hairpin where the
@@ -195,9 +286,12 @@ def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_
     # flown through at 10 cm/s); each is scanned at 1 mm, then 0.01 mm around its sharpest point
     # (a near-cusp of the spline is a spike far narrower than a cell)
     sub = 6
-    kappa = path.curvature(np.linspace(0.0, path.length_m, (n - 1) * sub + 1))
-    tight = np.flatnonzero(np.max(np.column_stack(
-        [kappa[k:len(kappa) - 1:sub] for k in range(sub)] + [kappa[sub::sub]]), axis=1) > 2.0)
+    if samples is None or not samples.matches(s, sub):
+        samples = GridSamples.of(path, s, sub)
+    k_node = np.linalg.norm(samples.node[2], axis=1)
+    k_cell = np.linalg.norm(samples.cell[2], axis=1).reshape(samples.pts.shape)
+    tight = np.flatnonzero(np.maximum(np.maximum(k_node[:-1], k_node[1:]),
+                                      k_cell.max(axis=1)) > 2.0)
     if len(tight):
         x = np.linspace(0.0, 1.0, max(2, int(np.ceil(grid_m / 1e-3))) + 1)
         fine = s[tight, None] + (s[tight + 1] - s[tight])[:, None] * x[None, :]
@@ -359,7 +453,13 @@ def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
     w = ds / np.maximum(b_ref, 1e-2) ** 1.5
     cost = -w / w.max()
     bounds = np.column_stack([np.zeros(n), b_ref])
-    res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
+    # HiGHS's dual simplex without its presolve: the presolve found next to nothing to remove
+    # from these banded rows and took 60 % of the time (substation: 0.70 -> 0.28 s CPU, the
+    # same optimum); with it again should the simplex alone not end optimal
+    res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs-ds",
+                  options={"presolve": False})
+    if res.status != 0:
+        res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
     if res.status != 0:
         raise PlanningError(f"timing: the speed-profile LP failed ({res.message})")
     return np.clip(res.x[:n], 0.0, b_ref)
@@ -372,7 +472,8 @@ class PathGeometry:
     ``kappa_lo .. kappa_hi`` (1/m), ``|q'''|`` at most ``c3`` (1/m^2) and its components in the
     Frenet frame (``q''' = alpha t + beta n + gamma w``: ``alpha_lo .. alpha_hi``,
     ``beta_lo .. beta_hi``, ``|gamma| <= gamma_hi``), the climb slope ``dz/ds`` up to
-    ``slope_up`` and down to ``-slope_down`` (>= 0), and ``|d2z/ds2| <= kz`` (1/m)."""
+    ``slope_up`` and down to ``-slope_down`` (>= 0), ``|d2z/ds2| <= kz`` (1/m) and
+    ``d2z/ds2 >= -sag`` (``sag >= 0``: where the path curves downwards)."""
 
     kappa_lo: NDArray[np.float64]
     kappa_hi: NDArray[np.float64]
@@ -385,6 +486,7 @@ class PathGeometry:
     slope_up: NDArray[np.float64]
     slope_down: NDArray[np.float64]
     kz: NDArray[np.float64]
+    sag: NDArray[np.float64]
 
     @property
     def level(self) -> bool:
@@ -395,7 +497,7 @@ class PathGeometry:
 
 def _frenet_terms(d1: NDArray[np.float64], d2: NDArray[np.float64], d3: NDArray[np.float64]
                   ) -> tuple[NDArray[np.float64], ...]:
-    """Per sample (M,): kappa, |q'''|, alpha, beta (lo, hi), gamma, dz/ds, |d2z/ds2|."""
+    """Per sample (M,): kappa, |q'''|, alpha, beta (lo, hi), gamma, dz/ds, d2z/ds2."""
     kappa = np.linalg.norm(d2, axis=1)
     alpha = np.einsum("ij,ij->i", d3, d1)
     ok = kappa > 1e-9
@@ -408,22 +510,22 @@ def _frenet_terms(d1: NDArray[np.float64], d2: NDArray[np.float64], d3: NDArray[
     beta_hi = np.where(ok, beta, rest)
     gamma = np.where(ok, rest, 0.0)
     return (kappa, np.linalg.norm(d3, axis=1), alpha, beta_lo, beta_hi, gamma, d1[:, 2],
-            np.abs(d2[:, 2]))
+            d2[:, 2])
 
 
 def path_geometry(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
-                  end_m: float = 0.5, sharp_1_m: float = 2.0) -> PathGeometry:
+                  end_m: float = 0.5, sharp_1_m: float = 2.0,
+                  samples: GridSamples | None = None) -> PathGeometry:
     """``PathGeometry`` at the uniform grid ``s`` (N,) m: each quantity at the nodes and at
     ``sub`` samples a cell (1 mm in a cell where the curvature exceeds ``sharp_1_m``: a
     near-cusp of the spline is a spike far narrower than a cell). Cell samples within ``end_m``
     of the path's ends are left out (the spline starts and ends at rest, where the arc-length
     derivatives are ill-conditioned)."""
-    _, d1, d2, d3 = path.derivatives(s, 3)
-    node = _frenet_terms(d1, d2, d3)
-    x = np.linspace(0.0, 1.0, sub + 1)[1:-1]
-    pts = s[:-1, None] + np.diff(s)[:, None] * x[None, :]
-    _, e1, e2, e3 = path.derivatives(pts.ravel(), 3)
-    cell = [t.reshape(pts.shape) for t in _frenet_terms(e1, e2, e3)]
+    if samples is None or not samples.matches(s, sub):
+        samples = GridSamples.of(path, s, sub)
+    node = _frenet_terms(*samples.node[1:])
+    pts = samples.pts
+    cell = [t.reshape(pts.shape) for t in _frenet_terms(*samples.cell[1:])]
     inside = (pts > end_m) & (pts < path.length_m - end_m)
     tight = np.flatnonzero(np.maximum(np.maximum(node[0][:-1], node[0][1:]),
                                       np.where(inside, cell[0], 0.0).max(axis=1)) > sharp_1_m)
@@ -467,11 +569,12 @@ def path_geometry(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
     _, beta_hi = node_range(4)
     _, gamma_hi = node_range(5)
     slope_lo, slope_hi = node_range(6)
-    _, kz = node_range(7)
+    zpp_lo, zpp_hi = node_range(7)
     return PathGeometry(kappa_lo=kappa_lo, kappa_hi=kappa_hi, c3=c3, alpha_lo=alpha_lo,
                         alpha_hi=alpha_hi, beta_lo=beta_lo, beta_hi=beta_hi, gamma_hi=gamma_hi,
                         slope_up=np.maximum(slope_hi, 0.0), slope_down=np.maximum(-slope_lo, 0.0),
-                        kz=kz)
+                        kz=np.maximum(np.abs(zpp_lo), np.abs(zpp_hi)),
+                        sag=np.maximum(-zpp_lo, 0.0))
 
 
 def _tilt_lateral_b(kappa: NDArray[np.float64], tilt_a: NDArray[np.float64],
@@ -505,15 +608,17 @@ def tilt_budget_along(geom: PathGeometry, b_cap: NDArray[np.float64], lim: ToppL
     (the horizontal specific force is the whole of it). A path whose height changes: the thrust
     must also carry ``F_z = a_z + k v_z``, and ``tilt <= max_tilt`` is
     ``|F_h| <= tan(max_tilt) (g + F_z) - D``; with ``|F_h| <= |F|`` and
-    ``F_z >= -(|z''| b + |z'| (|F| + k v))`` that holds for
-    ``|F| <= (A - tan(max_tilt) (|z''| b_cap + |z'| k v_cap)) / (1 + tan(max_tilt) |z'|)``
+    ``F_z = z'' b + z' b'/2 + k v_z >= -(sag b + |z'| (|F| + k v))`` (``sag = max(-z'', 0)``:
+    a path curving upwards adds to the thrust's vertical part, one curving downwards takes
+    from it; until session 5 ``|z''|`` either way) that holds for
+    ``|F| <= (A - tan(max_tilt) (sag b_cap + |z'| k v_cap)) / (1 + tan(max_tilt) |z'|)``
     (``b_cap = v_cap^2`` (N,) the node's speed cap squared)."""
     slope = np.maximum(geom.slope_up, geom.slope_down)
     tan = lim.tilt_tan
     # (the drag's vertical part, k v z', is counted against the budget too: simlink's drag is
     # horizontal, a vehicle's may not be)
     v_cap = np.sqrt(np.minimum(b_cap, lim.v_max**2))
-    less = tan * (geom.kz * v_cap**2 + slope * lim.drag * v_cap)
+    less = tan * (geom.sag * v_cap**2 + slope * lim.drag * v_cap)
     return np.maximum(lim.tilt_a - less, 0.0) / (1.0 + tan * slope)
 
 
@@ -536,11 +641,13 @@ def start_envelope_b(d_m: NDArray[np.float64], a_m_s2: float, j_m_s3: float,
 
 
 def topp_profile(path: ArcLengthPath, cap: NDArray[np.float64], s: NDArray[np.float64],
-                 lim: ToppLimits, *, stop_speed_m_s: float = 0.05) -> SplineProfile:
+                 lim: ToppLimits, *, stop_speed_m_s: float = 0.05,
+                 samples: GridSamples | None = None) -> SplineProfile:
     """The time law along ``path`` under the speed cap ``cap`` (N,) m/s on the uniform grid
-    ``s`` (N,) m (0 at ends and corners: stops), within ``lim``."""
+    ``s`` (N,) m (0 at ends and corners: stops), within ``lim`` (``samples``: the path's
+    derivatives there, if already evaluated)."""
     ds = float(s[1] - s[0])
-    geom = path_geometry(path, s)
+    geom = path_geometry(path, s, samples=samples)
     kappa = geom.kappa_hi
     with np.errstate(divide="ignore", invalid="ignore"):
         cap2 = np.minimum.reduce([np.minimum(cap, lim.v_max) ** 2,
