@@ -27,6 +27,12 @@ Fields (units in the names, positions local ENU metres):
   ``duration_lower_bound_s`` / ``duration_ratio`` (to the time-optimal traversal with jerk
   ignored), ``max_deviation_m`` from the path, and ``timing``: the timing stage's own
   summary (per-leg ratios, its maxima, compute time)
+- ``vehicle_params`` {file, GF_MAX_VER_DIST, RTL_RETURN_ALT, path_top_m, ceiling_margin_m}: what
+  ``mission.params`` sets (:mod:`mission.export.siteparams`), and ``return`` {rtl_return_alt_m,
+  ceiling_m, safe, overflown, blocked [{id, top_m, path_fraction, s_m}], walls}: the obstacles
+  under PX4 Return's straight lines home and those no height below the ceiling clears
+  (:mod:`mission.export.returnalt`); an unsafe Return or a path close under the ceiling is also
+  a line in ``notes``
 """
 
 from __future__ import annotations
@@ -39,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from mission.core.version import __version__
-from mission.export.returnalt import return_altitude
+from mission.export.siteparams import site_params
 from mission.pipeline.result import PlanResult
 from mission.scenario.model import AIRFRAME_RADIUS_M
 
@@ -106,15 +112,10 @@ def build_report(result: PlanResult, *, rate_hz: float, files: Sequence[str] = (
         "files": list(files),
     }
     rep.update(timing_fields(result, rate_hz))
-    if sc.is_3d:
-        ret = return_altitude(sc)
-        rep["return"] = ret.to_dict()
-        if ret.walls:
-            notes.append(f"PX4's Return flies straight home at RTL_RETURN_ALT: no height clears "
-                         f"the unbounded obstacle(s) {', '.join(ret.walls[:5])}")
-        elif ret.above_band:
-            notes.append(f"RTL_RETURN_ALT {ret.rtl_return_alt_m:g} m (to clear the tallest "
-                         f"obstacle) is above max_altitude_m = {sc.max_altitude_m:g}")
+    site = site_params(sc, result.path_enu_m)
+    rep["vehicle_params"] = site.to_dict()
+    rep["return"] = site.ret.to_dict()
+    notes += site.notes()
     rep["notes"] = notes
     return _finite(rep)
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from mission.core.atomic import staged_dir
 from mission.core.errors import PlanningError, ScenarioError
+from mission.export.siteparams import PARAMS_FILE, site_params
 from mission.pipeline.report import build_report, report_json
 from mission.pipeline.result import PlanResult, ProgressFn, StageEvent, StageSink
 from mission.plots.figurejobs import FIGURE_FILES, FigureWorker, draw, result_jobs
@@ -54,7 +55,8 @@ STAGES = ("reachability", "world_map", "ordering", "smooth_path", "verification"
           "plan_export")
 """The planning stages, in order (keys of ``PlanResult.stage_times_s``)."""
 
-OUTPUT_FILES = ("report.json", "path.csv", "trajectory.csv", "mission.plan", *FIGURE_FILES)
+OUTPUT_FILES = ("report.json", "path.csv", "trajectory.csv", "mission.plan", PARAMS_FILE,
+                *FIGURE_FILES)
 """Every file ``write_outputs`` writes (the PNGs only with ``figures=True``)."""
 
 
@@ -194,7 +196,9 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
     """Write the plan into ``out_dir`` atomically and return the report that was written.
 
     Files: ``report.json``, ``path.csv`` (``s_m,x_m,y_m,z_m``, ENU, z = altitude),
-    ``trajectory.csv``, ``mission.plan``, and with ``figures`` the PNGs. ``out_dir`` is replaced
+    ``trajectory.csv``, ``mission.plan``, ``mission.params`` (the fence ceiling and return
+    height, QGroundControl's parameter file: :mod:`mission.export.siteparams`), and with
+    ``figures`` the PNGs. ``out_dir`` is replaced
     as a whole (``mission.core.atomic.staged_dir``): on any error it keeps what it held before (an
     earlier plan, or nothing); on success it holds exactly these files, none of an earlier plan.
     An existing non-empty ``out_dir`` without ``report.json`` is refused (OutputError).
@@ -214,7 +218,9 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
         written.append("path.csv")
         result.trajectory.to_csv(stage / "trajectory.csv", rate_hz)
         (stage / "mission.plan").write_text(result.qgc_plan.to_json(), encoding="utf-8")
-        written += ["trajectory.csv", "mission.plan"]
+        site = site_params(result.scenario, result.path_enu_m)
+        (stage / PARAMS_FILE).write_text(site.file_text(result.scenario.name), encoding="utf-8")
+        written += ["trajectory.csv", "mission.plan", PARAMS_FILE]
         if figures:
             pngs = (figure_worker.collect(result) if figure_worker is not None else
                     {j.file: draw(j) for j in result_jobs(result, rate_hz)})
