@@ -6,8 +6,13 @@ MAV_CMD_MISSION_START. Every item is checked before anything is sent
 (:mod:`mission.fly.missioncheck`: a bad item is one error line naming the ``.plan`` field, exit 2);
 what comes back is compared allowing PX4's own normalisations (:mod:`mission.fly.missioncompare`).
 The URL is pymavlink's (``udpin:127.0.0.1:14550``, ``udpout:...``,
-``tcp:...``). ``--check`` reads and validates PLAN (the same item checks) and prints the items that
-would be uploaded, without a link (exit 0, or 2 with the file and field of the first problem).
+``tcp:...``). Before the mission, the vehicle parameters of ``mission.params`` beside PLAN (the
+fence ceiling GF_MAX_VER_DIST and RTL_RETURN_ALT, written by ``mission plan``; ``--params FILE``
+for another file, ``--no-params`` for none) are set by PARAM_SET and verified by PARAM_VALUE
+(:mod:`mission.fly.vehicleparams`): a vehicle that refuses one is an error naming it, and nothing
+of the mission is sent. ``--check`` reads and validates PLAN (the same item checks) and prints
+the items (and parameters) that would be uploaded, without a link (exit 0, or 2 with the file
+and field of the first problem).
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from pathlib import Path
 
 from mission.core.errors import LinkError, MissionError
 from mission.export.qgcplan import QgcPlan
+from mission.export.siteparams import PARAMS_FILE
 from mission.fly.mission_client import (
     ITEM_TIMEOUT_S,
     MAV_MISSION_NO_SPACE,
@@ -28,6 +34,7 @@ from mission.fly.mission_client import (
     MissionNackError,
 )
 from mission.fly.missioncheck import MissionItemError, check_plan
+from mission.fly.vehicleparams import file_warnings, read_params, set_params
 from mission.mavlink.link import open_link
 from mission.mavlink.missionitem import MissionItem
 from mission.mavlink.vocabulary import MavFrame
@@ -55,6 +62,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--retries", type=int, default=RETRIES, metavar="N",
                    help=f"retries per protocol step (default {RETRIES})")
     p.add_argument("--no-fence", action="store_true", help="upload the mission items only")
+    p.add_argument("--params", metavar="FILE",
+                   help="vehicle parameters to set first (QGroundControl .params; default: "
+                        "mission.params beside PLAN, if there)")
+    p.add_argument("--no-params", action="store_true",
+                   help="set no vehicle parameters (not the fence ceiling GF_MAX_VER_DIST nor "
+                        "RTL_RETURN_ALT)")
     p.set_defaults(func=run)
 
 
@@ -81,14 +94,25 @@ def run(args: argparse.Namespace) -> int:
         check_plan(plans, where=plan.field_path)
     except MissionItemError as e:
         raise MissionItemError(f"{plan.source or args.plan}: {e}") from None
+    params_file = _params_file(args)
+    params = read_params(params_file) if params_file is not None else []
     if args.check:
         sys.stdout.write(check_report(Path(args.plan).name, plan, plans))
+        if params:
+            sys.stdout.write(f"  parameters ({params_file}): "
+                             + ", ".join(f"{p.name} {p.value:g}" for p in params) + "\n")
         return 0
     conn = open_link(args.connect, heartbeat_timeout_s=args.timeout_s)
     try:
         client = MissionClient(conn, timeout_s=args.retry_timeout_s,
                                item_timeout_s=min(ITEM_TIMEOUT_S, args.retry_timeout_s),
                                retries=max(0, args.retries))
+        if params:
+            for w in file_warnings(params_file):
+                print(f"{params_file}: {w}", file=sys.stderr)
+            set_params(conn, params, timeout_s=3 * args.retry_timeout_s)
+            print(f"set and verified {', '.join(f'{p.name} = {p.value:g}' for p in params)} "
+                  f"({Path(params_file).name}) on system {client.target_system}")
         try:
             client.upload_and_verify(plans)
         except MissionNackError as e:
@@ -109,6 +133,21 @@ def run(args: argparse.Namespace) -> int:
 
 
 _TYPES = ("mission", "fence", "rally")
+
+
+def _params_file(args: argparse.Namespace) -> Path | None:
+    """The parameter file to set: ``--params``, else ``mission.params`` beside PLAN if there."""
+    if args.no_params:
+        if args.params:
+            raise MissionError("upload: --params and --no-params: choose one")
+        return None
+    if args.params:
+        return Path(args.params)
+    beside = Path(args.plan).with_name(PARAMS_FILE)
+    if beside.is_file():
+        return beside
+    log.info("no %s beside %s: no vehicle parameters set", PARAMS_FILE, args.plan)
+    return None
 
 
 def check_report(name: str, plan: QgcPlan, plans: dict[int, list[MissionItem]]) -> str:

@@ -12,12 +12,15 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mission.core.errors import LinkError
 from mission.export.paramsfile import Param, ParamsFileError, read_params
 
 if TYPE_CHECKING:
+    from pymavlink.mavutil import mavfile
+
     from mission.fly.vehicle import VehicleLink
     from mission.mavlink.flightclock import Clock
 
@@ -55,4 +58,27 @@ def upload_params(link: VehicleLink, clock: Clock, params: Sequence[Param],
         log.info("vehicle parameter %s = %g", prm.name, prm.value)
 
 
-__all__ = ["Param", "ParamsFileError", "read_params", "upload_params"]
+def set_params(conn: mavfile, params: Sequence[Param], *, timeout_s: float = 3.0) -> None:
+    """:func:`upload_params` on a bare connection (``mission upload``): the vehicle is the one
+    ``conn`` heard (``open_link`` waited for its heartbeat), on the wall clock."""
+    from mission.fly.vehicle import VehicleLink
+    from mission.mavlink.flightclock import WallClock
+
+    clock = WallClock()
+    link = VehicleLink(conn, target_system=int(getattr(conn, "target_system", 1) or 1),
+                       clock=clock)
+    upload_params(link, clock, params, timeout_s)
+
+
+def file_warnings(path: str | Path) -> list[str]:
+    """The ``# WARNING:`` comment lines of a parameter file (``mission.params`` says there why
+    PX4's Return is not safe from the whole path)."""
+    try:
+        lines = Path(path).read_text().splitlines()
+    except OSError:
+        return []
+    return [ln[2:].strip() for ln in lines if ln.startswith("# WARNING:")]
+
+
+__all__ = ["Param", "ParamsFileError", "file_warnings", "read_params", "set_params",
+           "upload_params"]

@@ -1,0 +1,69 @@
+"""`mission upload` sets the plan's mission.params (fence ceiling, return height) on simlink by
+PARAM_SET, verified by PARAM_VALUE, before the mission; a refused parameter is one error line and
+no mission goes up; --no-params sets none."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MAVLINK20", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission"))
+from qgc_paths import bundled  # noqa: E402
+from simlink_fixtures import serve  # noqa: E402
+
+import mission.cli.main as cli  # noqa: E402
+from mission.export.planbuild import export_plan  # noqa: E402
+from mission.export.siteparams import PARAMS_FILE, site_params  # noqa: E402
+
+
+def _plan_dir(tmp_path: Path) -> tuple[Path, dict[str, float]]:
+    sc, xy = bundled("small.json")
+    plan = tmp_path / "mission.plan"
+    export_plan(sc, xy).plan.write(plan)
+    site = site_params(sc, xy)
+    (tmp_path / PARAMS_FILE).write_text(site.file_text(sc.name))
+    return plan, {p.name: p.value for p in site.params()}
+
+
+def test_upload_sets_and_verifies_the_plans_parameters_first(tmp_path, capsys):
+    plan, want = _plan_dir(tmp_path)
+    srv, _ = serve("small.json")
+    try:
+        assert srv.ap.params.get("GF_MAX_VER_DIST") == 0.0  # PX4's default: no ceiling
+        url = f"udpout:127.0.0.1:{srv.ports[0]}"
+        rc = cli.main(["upload", str(plan), "--connect", url])
+        out = capsys.readouterr()
+        assert rc == 0, out.err
+        assert "set and verified GF_MAX_VER_DIST = 50, RTL_RETURN_ALT = 5" in out.out
+        assert "Return is not safe" in out.err  # small.json's obstacles have no height
+        for name, value in want.items():
+            assert srv.ap.params.get(name) == value
+        assert srv.ap.missions.count() > 0
+        # a value the vehicle refuses: named, exit 2, the mission on board left as it was
+        srv.ap.missions.clear()
+        bad = tmp_path / "bad.params"
+        bad.write_text("1\t1\tRTL_RETURN_ALT\t500\t9\n")
+        rc = cli.main(["upload", str(plan), "--connect", url, "--params", str(bad)])
+        err = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("INFO")]
+        assert rc == 2 and len(err) == 1, err
+        assert "RTL_RETURN_ALT: set 500, the vehicle keeps 5" in err[0]
+        assert srv.ap.missions.count() == 0
+        # --no-params: the mission only
+        srv.ap.params.set("GF_MAX_VER_DIST", 0.0)
+        rc = cli.main(["upload", str(plan), "--connect", url, "--no-params"])
+        assert rc == 0 and "set and verified" not in capsys.readouterr().out
+        assert srv.ap.params.get("GF_MAX_VER_DIST") == 0.0 and srv.ap.missions.count() > 0
+    finally:
+        srv.stop()
+
+
+def test_check_lists_the_parameters_without_a_link(tmp_path, capsys):
+    plan, want = _plan_dir(tmp_path)
+    assert cli.main(["upload", str(plan), "--check"]) == 0
+    out = capsys.readouterr().out
+    assert f"parameters ({tmp_path / PARAMS_FILE}): GF_MAX_VER_DIST 50, RTL_RETURN_ALT 5" in out
+    (tmp_path / PARAMS_FILE).write_text("1 1 GF_MAX_VER_DIST\n")
+    assert cli.main(["upload", str(plan), "--check"]) == 2
+    assert "expected 5 fields" in capsys.readouterr().err
