@@ -101,6 +101,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--vehicle-params", metavar="FILE", default=None,
                    help="upload these autopilot parameters (QGroundControl .params file, e.g. "
                         "vehicles/px4-sih-paper-quad.params) before arming")
+    p.add_argument("--no-params", action="store_true",
+                   help="--mode mission: do not set the plan's mission.params (the fence "
+                        "ceiling GF_MAX_VER_DIST and RTL_RETURN_ALT) before arming")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=run)
 
@@ -185,7 +188,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         record, report = session.fly_plan(scenario, result, out, config, connect=connect,
                                           speed=args.speed, mode=args.mode,
-                                          vehicle_params=vehicle_params, on_flight=progress)
+                                          vehicle_params=vehicle_params,
+                                          site_params=not getattr(args, "no_params", False),
+                                          on_flight=progress)
     finally:
         progress.done()
     say(summary(report.to_dict(), out / "flight"))

@@ -120,6 +120,7 @@ class MissionFlight(OffboardFlight):
                 "waypoints": len(wps), "waypoints_done": sum(k < done for k in wps),
                 "photo_items": sum(it.command == MavCmd.IMAGE_START_CAPTURE for it in self.items),
                 "fence": self.fence_note,
+                "params": {p.name: p.value for p in self.vehicle_params},
                 "photos": self.photos.summary(self.scenario)}
 
     def _fly(self) -> tuple[Outcome, str]:

@@ -33,7 +33,7 @@ from mission.fly.missionfly import MissionFlight
 from mission.fly.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, VehicleClock
 from mission.fly.report import FlightReport
 from mission.fly.vehicle import TlogWriter, VehicleLink, open_connection
-from mission.fly.vehicleparams import read_params
+from mission.fly.vehicleparams import ParamRefusedError, read_params
 from mission.mavlink.link import parse_url
 from mission.mavlink.vocabulary import MavLandedState
 from mission.pipeline.result import PlanResult, ProgressFn
@@ -61,7 +61,7 @@ def fly(scenario: Scenario | str | Path, out: str | Path, *, connect: str | None
         rate_hz: float = 50.0, home_tolerance_m: float = 3.0, tracking_limit_m: float = 2.0,
         battery_endurance_s: float = 1200.0, lead_s: float = 0.0, drag_ff: str = "auto",
         tracking_allowance_m: float | str = "auto", tilt_allowance_deg: float | str = "auto",
-        vehicle_params: str | Path | None = None,
+        vehicle_params: str | Path | None = None, site_params: bool = True,
         progress: ProgressFn | None = None, on_flight: FlightProgress | None = None
         ) -> FlightReport:
     """Plan ``scenario`` and fly it; return the flight report (also in ``out/flight/``).
@@ -79,6 +79,9 @@ def fly(scenario: Scenario | str | Path, out: str | Path, *, connect: str | None
     tracking_allowance_m, tilt_allowance_deg, vehicle_params : as the ``mission fly`` options of
         the same names (the allowances: ``"auto"`` plans for PX4 with ``connect``, as given for
         simlink; :func:`planned_scenario`).
+    site_params : in Mission mode, set the plan's ``mission.params`` (the fence ceiling
+        GF_MAX_VER_DIST and RTL_RETURN_ALT, :mod:`mission.export.siteparams`) before arming
+        (``mission fly --no-params``: False).
     progress : planning progress (``StageEvent``s); on_flight : flight progress updates.
 
     Raises
@@ -97,7 +100,8 @@ def fly(scenario: Scenario | str | Path, out: str | Path, *, connect: str | None
                                tilt_allowance_deg=tilt_allowance_deg)
     result = plan_for_flight(planned, out, yaw=yaw, progress=progress)
     _record, report = fly_plan(sc, result, out, config, connect=connect, speed=speed,
-                               mode=mode, vehicle_params=params, on_flight=on_flight)
+                               mode=mode, vehicle_params=params, site_params=site_params,
+                               on_flight=on_flight)
     return report
 
 
@@ -151,11 +155,13 @@ def plan_for_flight(planned: Scenario, out: str | Path, *, yaw: str = "travel",
 
 def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: FlyConfig, *,
              connect: str | None = None, speed: float | None = None, mode: str = "offboard",
-             vehicle_params: Sequence[Param] = (), on_flight: FlightProgress | None = None
-             ) -> tuple[FlightRecord, FlightReport]:
+             vehicle_params: Sequence[Param] = (), site_params: bool = True,
+             on_flight: FlightProgress | None = None) -> tuple[FlightRecord, FlightReport]:
     """Fly the planned ``result`` (of ``scenario``, which the flight is judged against) and
     write ``out/flight/``; return the client's record and the report. On any error nothing
-    half-written stays in a ``flight/`` this call created."""
+    half-written stays in a ``flight/`` this call created. In Mission mode the plan's site
+    parameters (``site_params``: the fence ceiling and RTL_RETURN_ALT, as in
+    ``mission.params``) are set before ``vehicle_params`` (which may override them)."""
     out = Path(out)
     traj = result.trajectory
     sim = _sim_vehicle(scenario, speed) if connect is None else None
@@ -175,7 +181,10 @@ def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: Fl
             flight = MissionFlight(link, scenario, traj, result, clock, config, progress)
         else:
             flight = OffboardFlight(link, scenario, traj, clock, config, progress)
-        flight.vehicle_params = list(vehicle_params)  # uploaded before arming, in either mode
+        # uploaded before arming, in either mode; Mission mode first sets the plan's fence
+        # ceiling and return height (mission.params)
+        flight.vehicle_params = (_site_params(result) if mode == "mission" and site_params
+                                 else []) + list(vehicle_params)
         record = flight.run()
         if sim is None:
             facts = observe_vehicle(link, clock, record, config)
@@ -191,7 +200,7 @@ def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: Fl
         if fresh_dir:
             with contextlib.suppress(OSError):
                 flight_dir.rmdir()  # nothing half-written stays behind
-        if isinstance(e, LinkError) and sim is None:
+        if isinstance(e, LinkError) and sim is None and not isinstance(e, ParamRefusedError):
             raise LinkError(f"{e} ({url}; no vehicle? --sim flies the built-in simulator)"
                             ) from e
         raise
@@ -204,6 +213,13 @@ def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: Fl
     report = write_flight(flight_dir, record, scenario, traj, sim_facts=facts,
                           wall_time_s=time.perf_counter() - t_wall, mode=mode)
     return record, report
+
+
+def _site_params(result: PlanResult) -> list[Param]:
+    """GF_MAX_VER_DIST and RTL_RETURN_ALT of the planned result (what ``mission.params`` holds)."""
+    from mission.export.siteparams import site_params
+
+    return site_params(result.scenario, result.path_enu_m).params()
 
 
 def observe_vehicle(link: VehicleLink, clock: Clock, record: FlightRecord, config: FlyConfig

@@ -27,6 +27,11 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 
+class ParamRefusedError(LinkError):
+    """The vehicle answered a PARAM_SET with another value, or not at all (names the
+    parameter): the link works, the vehicle does not take the value."""
+
+
 def upload_params(link: VehicleLink, clock: Clock, params: Sequence[Param],
                   timeout_s: float = 3.0) -> None:
     """PARAM_SET every parameter and wait for the vehicle's matching PARAM_VALUE (three tries
@@ -47,13 +52,13 @@ def upload_params(link: VehicleLink, clock: Clock, params: Sequence[Param],
             got = link.param_values.get(prm.name)
             if got is not None:
                 if not prm.matches(got):
-                    raise LinkError(f"vehicle parameter {prm.name}: set {prm.value:g}, the "
+                    raise ParamRefusedError(f"vehicle parameter {prm.name}: set {prm.value:g}, the "
                                     f"vehicle keeps {prm.decode(got):g} (refused: out of its "
                                     "range?)")
                 ok = True
                 break
         if not ok:
-            raise LinkError(f"vehicle parameter {prm.name}: no PARAM_VALUE answer (unknown "
+            raise ParamRefusedError(f"vehicle parameter {prm.name}: no PARAM_VALUE answer (unknown "
                             "to this vehicle?)")
         log.info("vehicle parameter %s = %g", prm.name, prm.value)
 
@@ -80,5 +85,5 @@ def file_warnings(path: str | Path) -> list[str]:
     return [ln[2:].strip() for ln in lines if ln.startswith("# WARNING:")]
 
 
-__all__ = ["Param", "ParamsFileError", "file_warnings", "read_params", "set_params",
-           "upload_params"]
+__all__ = ["Param", "ParamRefusedError", "ParamsFileError", "file_warnings", "read_params",
+           "set_params", "upload_params"]

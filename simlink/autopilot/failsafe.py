@@ -8,8 +8,9 @@ v1.18-dev and read from PX4's ``commander/failsafe`` (facts only, see ``docs/con
   1 Altitude and 2 Stabilized need manual control, which simlink (like PX4 SITL without a
   joystick) has not, so PX4 takes the manual-control-loss action NAV_RCL_ACT (1 Hold,
   2 Return, 3 Land, 5 Terminate, 6 Disarm; 0 and 7 leave a mode that cannot run: Return);
-- geofence: farther than GF_MAX_HOR_DIST from home or higher than GF_MAX_VER_DIST above it
-  (0: no limit) → GF_ACTION 2 Hold, 3 Return, 4 Terminate, 5 Land (1: a warning only, 0: none).
+- geofence: GF_MAX_HOR_DIST or more from home, or GF_MAX_VER_DIST or more above it (0: no
+  limit; PX4 ``navigator/geofence.cpp``, ``isBelowMaxAltitude``: the height above home's
+  altitude) → GF_ACTION 2 Hold, 3 Return, 4 Terminate, 5 Land (1: a warning only, 0: none).
 
 Actions are named as in :class:`~simlink.autopilot.events.Failsafe` ("Hold", "Return", "Land",
 "Terminate", "Disarm"); :data:`ACTION_MODE` maps the flying ones to their mode.
@@ -46,10 +47,11 @@ def geofence_breach(params: ParamStore, pos_ned_m: NDArray[np.float64],
     """Which limit ``pos_ned_m`` (3,) breaks about ``home_ned_m`` (3,): "maximum distance to
     Home", "maximum altitude", or None (inside, or no limit set)."""
     max_hor, max_ver = params.get("GF_MAX_HOR_DIST"), params.get("GF_MAX_VER_DIST")
+    # PX4 (navigator/geofence.cpp): inside while the distance is < the limit
     if max_hor > 0 and math.hypot(pos_ned_m[0] - home_ned_m[0],
-                                  pos_ned_m[1] - home_ned_m[1]) > max_hor:
+                                  pos_ned_m[1] - home_ned_m[1]) >= max_hor:
         return "maximum distance to Home"
-    if max_ver > 0 and float(home_ned_m[2] - pos_ned_m[2]) > max_ver:
+    if max_ver > 0 and float(home_ned_m[2] - pos_ned_m[2]) >= max_ver:
         return "maximum altitude"
     return None
 

@@ -446,3 +446,22 @@ def test_geofence_height_and_warning_only() -> None:
     assert -f.sim.pos_ned_m[2] == pytest.approx(9.0, abs=0.2)
     assert any(isinstance(e, StatusText) and "maximum altitude" in e.text for e in f.events)
     assert not f.of(Failsafe)
+
+
+def test_climbing_through_the_ceiling_holds_just_above_it() -> None:
+    """GF_MAX_VER_DIST with PX4's default GF_ACTION (2, Hold): commanded to 9 m under a 6 m
+    ceiling, the vehicle is stopped in Hold at the ceiling, not at the setpoint."""
+    f = airborne(3.0, {"GF_MAX_VER_DIST": 6.0})
+    t0 = f.t_s
+
+    def feed(t: float) -> None:
+        up = min(9.0, 3.0 + 1.0 * (t - t0))
+        f.ap.offboard_setpoint(setpoint_from_type_mask(2552, 1, pos_m=(0.0, 0.0, -up)), t)
+
+    feed(f.t_s)
+    assert f.ap.set_mode(FlightMode.OFFBOARD).accepted
+    f.run(12.0, feed)                                    # still streaming: the failsafe wins
+    assert f.ap.mode is FlightMode.HOLD
+    assert 6.0 <= -f.sim.pos_ned_m[2] < 7.0              # braked at the ceiling
+    fs = f.of(Failsafe)
+    assert len(fs) == 1 and fs[0].action == "Hold" and "maximum altitude" in fs[0].reason

@@ -23,9 +23,10 @@ def test_geofence_limits_about_home_and_off_by_default() -> None:
     far_high = home + [30.0, 0.0, -50.0]
     assert geofence_breach(ParamStore(), far_high, home) is None          # 0: no limit
     p = ParamStore({"GF_MAX_HOR_DIST": 15.0, "GF_MAX_VER_DIST": 20.0})
-    assert geofence_breach(p, home + [9.0, 12.0, -19.0], home) is None    # 15 m, 19 m
-    assert geofence_breach(p, home + [9.0, 12.1, -5.0], home) == "maximum distance to Home"
-    assert geofence_breach(p, home + [0.0, 0.0, -20.5], home) == "maximum altitude"
+    assert geofence_breach(p, home + [9.0, 11.99, -19.99], home) is None  # < 15 m, < 20 m
+    # PX4 (geofence.cpp): inside only while strictly below the limit
+    assert geofence_breach(p, home + [9.0, 12.0, -5.0], home) == "maximum distance to Home"
+    assert geofence_breach(p, home + [0.0, 0.0, -20.0], home) == "maximum altitude"
 
 
 @pytest.mark.parametrize("gf,action", [(0, None), (1, None), (2, "Hold"), (3, "Return"),
