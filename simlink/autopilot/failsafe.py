@@ -45,14 +45,14 @@ def offboard_loss_action(params: ParamStore) -> str:
 def geofence_breach(params: ParamStore, pos_ned_m: NDArray[np.float64],
                     home_ned_m: NDArray[np.float64]) -> str | None:
     """Which limit ``pos_ned_m`` (3,) breaks about ``home_ned_m`` (3,): "maximum distance to
-    Home", "maximum altitude", or None (inside, or no limit set)."""
+    Home", "maximum altitude above Home" (PX4's words), or None (inside, or no limit set)."""
     max_hor, max_ver = params.get("GF_MAX_HOR_DIST"), params.get("GF_MAX_VER_DIST")
     # PX4 (navigator/geofence.cpp): inside while the distance is < the limit
     if max_hor > 0 and math.hypot(pos_ned_m[0] - home_ned_m[0],
                                   pos_ned_m[1] - home_ned_m[1]) >= max_hor:
         return "maximum distance to Home"
     if max_ver > 0 and float(home_ned_m[2] - pos_ned_m[2]) >= max_ver:
-        return "maximum altitude"
+        return "maximum altitude above Home"
     return None
 
 

@@ -398,3 +398,50 @@ def geofence_session(r: Recorder, home_xy: tuple[float, float]) -> dict[str, Any
     r.hold(1.5)   # the mode once landed and disarmed (HEARTBEAT at 1 Hz)
     out["modes_land"] = r.modes_since(t_land)
     return out
+
+
+def ceiling_session(r: Recorder, ceiling_m: float = 6.0) -> dict[str, Any]:
+    """GF_MAX_VER_DIST ``ceiling_m`` (GF_ACTION default), take off, climb OFFBOARD at 1 m/s over
+    home (where it stands at the start) towards ``ceiling_m`` + 4 m: the mode it leaves Offboard
+    for, the highest point and where it stops above home, the texts; then land. Not part of
+    :func:`observe` (the reference table): tests/px4/test_px4_site_params.py and
+    tests/integration/test_upload_params.py run it on each vehicle."""
+    out: dict[str, Any] = {}
+    echo = r.set_param("GF_MAX_VER_DIST", ceiling_m, mav.MAV_PARAM_TYPE_REAL32)
+    out["param_set_echo"] = None if echo is None else round(float(echo.param_value), 3)
+    r.hold(1.0)
+    r.until(lambda: bool(r.prearm_ok), 15.0)
+    z0, home_xy = r.pos[3], (r.pos[1], r.pos[2])  # on the ground at home
+    out["arm_ack"] = r.arm().result
+    r.command(C.NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
+    r.until(lambda: z0 - r.pos[3] > 2.0, 20.0)
+    r.hold(2.0)
+    start_m = z0 - r.pos[3]
+    t0, n_texts = r.vt_s, len(r.texts)
+    entered = False
+    top_m = start_m
+    while r.vt_s - t0 < 30.0:
+        up = min(ceiling_m + 4.0, start_m + 1.0 * (r.vt_s - t0))
+        r.conn.mav.set_position_target_local_ned_send(
+            int(r.vt_ms), r.conn.target_system, r.conn.target_component, MavFrame.LOCAL_NED,
+            POSITION_ONLY, home_xy[0], home_xy[1], z0 - up, 0, 0, 0, 0, 0, 0, 0, 0)
+        if not entered and r.vt_s - t0 > 1.0:
+            out["offboard_ack"] = r.command(
+                C.DO_SET_MODE, *FlightMode.OFFBOARD.do_set_mode_params(), vehicle_s=0.0).result
+            entered = True
+        r.until(lambda: False, 0.1)
+        top_m = max(top_m, z0 - r.pos[3])
+        if entered and r.vt_s - t0 > 3.0 and r.mode != "Offboard":
+            break
+    out["breach_mode"] = r.mode
+    out["breach_height_m"] = round(z0 - r.pos[3], 2)
+    t_hold = r.vt_s
+    while r.vt_s - t_hold < 4.0:
+        r.until(lambda: False, 0.1)
+        top_m = max(top_m, z0 - r.pos[3])
+    out["top_m"] = round(top_m, 2)
+    out["stopped_m"] = round(z0 - r.pos[3], 2)
+    out["texts"] = [t.strip() for t in r.texts[n_texts:]][:4]
+    r.command(C.NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
+    out["landed_after"] = r.until(lambda: r.armed is False, 40.0)
+    return out

@@ -8,6 +8,8 @@ import os
 import sys
 from pathlib import Path
 
+import pytest
+
 os.environ.setdefault("MAVLINK20", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission"))
 from qgc_paths import bundled  # noqa: E402
@@ -93,3 +95,26 @@ def test_a_mission_climbing_through_the_uploaded_ceiling_is_held_by_the_fence(tm
         assert srv.ap.armed and srv.sim.crashed is None
     finally:
         srv.stop()
+
+
+@pytest.mark.slow  # one served flight: about 25 s simulated
+def test_simlink_holds_a_climb_through_the_ceiling_as_px4_does():
+    """tests/px4/test_px4_site_params.py's ceiling session on simlink: GF_MAX_VER_DIST 6 m, an
+    OFFBOARD climb to 10 m, Hold at the ceiling with PX4's texts (PX4, measured: Hold at
+    6.0-6.6 m, settled at 5.8 m, "Geofence: exceeding maximum altitude above Home")."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "conformance"))
+    from conformance_session import ceiling_session
+    from conformance_targets import _session, simlink_vehicle
+
+    with simlink_vehicle(4.0) as (api, _gcs):
+        r = _session(api, 4.0, 1)
+        try:
+            got = ceiling_session(r, 6.0)
+        finally:
+            r.conn.close()
+    assert got["param_set_echo"] == 6.0 and got["arm_ack"] == 0 and got["offboard_ack"] == 0
+    assert got["breach_mode"] == "Hold"
+    assert 5.5 <= got["top_m"] < 7.5 and got["stopped_m"] < 7.5, got
+    assert got["texts"][:2] == ["Geofence: exceeding maximum altitude above Home",
+                                "Failsafe activated"]
+    assert got["landed_after"]

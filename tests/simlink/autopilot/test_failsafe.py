@@ -26,7 +26,7 @@ def test_geofence_limits_about_home_and_off_by_default() -> None:
     assert geofence_breach(p, home + [9.0, 11.99, -19.99], home) is None  # < 15 m, < 20 m
     # PX4 (geofence.cpp): inside only while strictly below the limit
     assert geofence_breach(p, home + [9.0, 12.0, -5.0], home) == "maximum distance to Home"
-    assert geofence_breach(p, home + [0.0, 0.0, -20.0], home) == "maximum altitude"
+    assert geofence_breach(p, home + [0.0, 0.0, -20.0], home) == "maximum altitude above Home"
 
 
 @pytest.mark.parametrize("gf,action", [(0, None), (1, None), (2, "Hold"), (3, "Return"),
