@@ -129,7 +129,7 @@ class Autopilot(Supervision):
                               self.missions, self._events.append)
         self.ctx.reported_current = (self.missions.current_seq, self.missions.mission_id)
         self._seen_mission_id = self.missions.mission_id
-        self._problem: tuple[int, str | None] = (-1, None)
+        self._problem: tuple[tuple[int, float], str | None] = ((-1, 0.0), None)
         self.offboard = ProofOfLife()
         self.mode = FlightMode.HOLD
         self.position_target: Setpoint | None = None
@@ -204,9 +204,9 @@ class Autopilot(Supervision):
     def mission_problem(self) -> str | None:
         """Why the stored mission cannot be flown (:mod:`~simlink.autopilot.feasibility`), or
         None; an empty mission is "no mission" (``mission_state``), not a problem."""
-        mid = self.missions.mission_id
-        if self._problem[0] != mid:
-            self._problem = (mid, mission_problem(self.missions.items()))
+        key = (self.missions.mission_id, self.params.get("GF_MAX_VER_DIST"))
+        if self._problem[0] != key:
+            self._problem = (key, mission_problem(self.missions.items(), key[1]))
         return self._problem[1]
 
     @property

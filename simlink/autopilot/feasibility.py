@@ -11,7 +11,12 @@ a positional item (waypoint, takeoff, land, ROI) in a global frame with a latitu
 ±90° or a longitude outside ±180°, and a waypoint or takeoff with a non-finite altitude.
 PX4 itself does not check these (measured: it ACKs a waypoint at latitude 214° and, started,
 flies north without end; a waypoint with a NaN altitude and it hovers after takeoff, forever):
-simlink refuses them in PX4's form rather than copy a flight that helps no one. Items simlink
+simlink refuses them in PX4's form rather than copy a flight that helps no one. PX4 does check the
+geofence: an item whose position is outside it makes the mission infeasible (measured: a takeoff
+at 5 m under GF_MAX_VER_DIST 3.5 m, "Geofence violation for waypoint 1", numbered from 1, and
+the mission never starts); simlink checks that ceiling for the items flown to a height above
+home (relative-altitude frames), not the fence polygons, which it stores but does not enforce
+(docs/simlink-autopilot.md). Items simlink
 does not support at all (commands, frames) still stop the mission when they are reached
 (:mod:`simlink.autopilot.executor`).
 """
@@ -62,10 +67,20 @@ def item_problem(item: MissionItem) -> str | None:
     return None
 
 
-def mission_problem(items: Iterable[MissionItem]) -> str | None:
-    """The first reason the mission cannot be flown, or None when it can be started."""
+RELATIVE_FRAMES = frozenset(int(f) for f in (MavFrame.GLOBAL_RELATIVE_ALT,
+                                              MavFrame.GLOBAL_RELATIVE_ALT_INT))
+
+
+def mission_problem(items: Iterable[MissionItem], ceiling_m: float = 0.0) -> str | None:
+    """The first reason the mission cannot be flown, or None when it can be started.
+
+    ``ceiling_m``: GF_MAX_VER_DIST (0: none); an item flown to a height at or above it is a
+    geofence violation, in PX4's words."""
     for item in items:
         problem = item_problem(item)
         if problem is not None:
             return problem
+        if (ceiling_m > 0 and item.command in NEEDS_ALTITUDE and item.frame in RELATIVE_FRAMES
+                and item.z >= ceiling_m):
+            return f"Geofence violation for waypoint {item.seq + 1}"
     return None

@@ -71,28 +71,24 @@ def test_check_lists_the_parameters_without_a_link(tmp_path, capsys):
     assert "expected 5 fields" in capsys.readouterr().err
 
 
-def test_a_mission_climbing_through_the_uploaded_ceiling_is_held_by_the_fence(tmp_path, capsys):
-    """The ceiling acts: GF_MAX_VER_DIST set by `mission upload` below the plan's 5 m takeoff
-    height; started, the vehicle climbs into it and PX4's default GF_ACTION (Hold) stops it."""
-    from simlink_fixtures import wait_for
-
-    from simlink.autopilot.px4_modes import FlightMode
-
+def test_a_mission_above_the_uploaded_ceiling_is_never_started(tmp_path, capsys):
+    """As PX4 (measured: "Geofence violation for waypoint 1"): GF_MAX_VER_DIST set by `mission
+    upload` below the plan's 5 m takeoff makes the mission infeasible; --start is denied and the
+    vehicle stays on the ground."""
     plan, _ = _plan_dir(tmp_path)
     low = tmp_path / "low.params"
     low.write_text("1\t1\tGF_MAX_VER_DIST\t3.5\t9\n")
     srv, _ = serve("small.json", speed=8.0)
     try:
-        rc = cli.main(["upload", str(plan), "--connect", f"udpout:127.0.0.1:{srv.ports[0]}",
-                       "--params", str(low), "--start"])
-        assert rc == 0, capsys.readouterr().err
-        wait_for(lambda: srv.ap.armed, 10.0, what="armed")
-        wait_for(lambda: srv.ap.mode is FlightMode.HOLD and not srv.ap.landed, 30.0,
-                 what="Hold in the air")
-        wait_for(lambda: abs(srv.sim.vel_ned_m_s[2]) < 0.05, 10.0, what="stopped")
-        height_m = -float(srv.sim.pos_ned_m[2] - srv.ap.ctx.home_ned_m[2])
-        assert 3.5 <= height_m < 4.5  # stopped at the ceiling, short of the 5 m takeoff height
-        assert srv.ap.armed and srv.sim.crashed is None
+        url = f"udpout:127.0.0.1:{srv.ports[0]}"
+        rc = cli.main(["upload", str(plan), "--connect", url, "--params", str(low), "--start"])
+        err = capsys.readouterr().err
+        assert rc == 2 and "MISSION_START" in err and "DENIED" in err, err
+        assert srv.ap.mission_problem == "Geofence violation for waypoint 1"
+        assert srv.ap.landed and srv.sim.crashed is None
+        # the plan's own ceiling (50 m) leaves it feasible
+        assert cli.main(["upload", str(plan), "--connect", url]) == 0
+        assert srv.ap.mission_problem is None
     finally:
         srv.stop()
 
