@@ -1,5 +1,5 @@
-"""Figures of the timed trajectory: ``profile.png`` (speed, acceleration and jerk norms against
-their limits over time) and ``path_speed.png`` (the track coloured by speed).
+"""Figures of the timed trajectory: ``profile.png`` (speed, vertical velocity, acceleration, jerk
+and yaw rate against their limits over time) and ``path_speed.png`` (the track coloured by speed).
 
 Matplotlib's object API with the Agg canvas (no pyplot state), imported only here.
 """
@@ -17,7 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from mission.plots.figures import plot_path_speed
-from mission.plots.profiledata import ProfileData
+from mission.plots.profiledata import ProfileData, profile_panels
 from mission.scenario.model import Scenario
 from mission.timing.trajectory import Trajectory
 
@@ -25,27 +25,32 @@ log = logging.getLogger(__name__)
 
 
 def profile_figure(traj: Trajectory, scenario: Scenario) -> Figure:
-    """``profile.png``: |v|, |a|, |j| and |yaw rate| over time, each with its limit."""
+    """``profile.png``: |v|, v_z, |a|, |j| and |yaw rate| over time, each with its limits
+    (v_z between the descent and climb rates)."""
     return profile_data_figure(ProfileData.of(traj), scenario)
 
 
 def profile_data_figure(d: ProfileData, scenario: Scenario) -> Figure:
-    """:func:`profile_figure` from data already sampled (:meth:`ProfileData.of`)."""
-    lim = scenario.vehicle
+    """:func:`profile_figure` from data already sampled (:meth:`ProfileData.of`), the panels of
+    :func:`~mission.plots.profiledata.profile_panels`."""
     t = d.t_s
-    fig = Figure(figsize=(10, 8.5), dpi=100)
+    panels = profile_panels(d, scenario.vehicle)
+    fig = Figure(figsize=(10, 10), dpi=100)
     FigureCanvasAgg(fig)
-    axes = fig.subplots(4, 1, sharex=True)
-    rows = ((d.speed_m_s, lim.max_speed_m_s, "|v| [m/s]", "tab:blue"),
-            (d.accel_m_s2, lim.max_accel_m_s2, "|a| [m/s²]", "tab:orange"),
-            (d.jerk_m_s3, lim.max_jerk_m_s3, "|j| [m/s³]", "tab:green"),
-            (np.degrees(d.yaw_rate_rad_s), np.degrees(lim.max_yaw_rate_rad_s),
-             "|yaw rate| [°/s]", "tab:purple"))
-    for ax, (y, limit, label, color) in zip(axes, rows, strict=True):
-        ax.plot(t, y, color=color, linewidth=1.0)
-        ax.axhline(limit, color="red", linestyle="--", linewidth=1.0, label=f"limit {limit:g}")
-        ax.set_ylabel(label)
-        ax.set_ylim(0.0, 1.15 * max(limit, float(np.max(y)) if len(y) else 0.0))
+    axes = fig.subplots(len(panels), 1, sharex=True)
+    for ax, p in zip(axes, panels, strict=True):
+        ax.plot(t, p.y, color=p.color, linewidth=1.0)
+        up = "limit" if p.lower is None else "climb limit"
+        ax.axhline(p.upper, color="red", linestyle="--", linewidth=1.0, label=f"{up} {p.upper:g}")
+        top = 1.15 * max(p.upper, float(np.max(p.y)) if len(p.y) else 0.0)
+        if p.lower is None:
+            ax.set_ylim(0.0, top)
+        else:
+            ax.axhline(p.lower, color="red", linestyle="--", linewidth=1.0,
+                       label=f"descent limit {-p.lower:g}")
+            ax.axhline(0.0, color="gray", linewidth=0.6)
+            ax.set_ylim(1.15 * min(p.lower, float(np.min(p.y)) if len(p.y) else 0.0), top)
+        ax.set_ylabel(p.label)
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
     for ax in axes:
@@ -56,7 +61,7 @@ def profile_data_figure(d: ProfileData, scenario: Scenario) -> Figure:
     fig.suptitle(f"{scenario.name}: {d.duration_s:.1f} s ({names})", fontsize=11)
     # fixed margins (what tight_layout chose for these labels): tight_layout measured every
     # tick label first, a third of the figure's drawing time
-    fig.subplots_adjust(left=0.075, right=0.985, bottom=0.06, top=0.95, hspace=0.12)
+    fig.subplots_adjust(left=0.075, right=0.985, bottom=0.05, top=0.955, hspace=0.12)
     return fig
 
 

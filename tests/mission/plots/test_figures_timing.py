@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
-import numpy as np
+from dataclasses import replace
 
-from mission.plots.figures_timing import plot_profile, plot_trajectory_speed
-from mission.plots.profiledata import profile_series
+import numpy as np
+from sites3d import low_box
+
+from mission.pipeline.run import plan
+from mission.plots.figures_timing import plot_profile, plot_trajectory_speed, profile_data_figure
+from mission.plots.profiledata import ProfileData, profile_panels, profile_series
 from mission.scenario.model import Scenario
 from mission.timing.jerk_limited import time_flight
 
@@ -22,6 +26,35 @@ def test_profile_and_speed_figures(tmp_path):
     for name in ("profile.png", "path_speed.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["path_speed.png", "profile.png"]
-    t, v, a, j, yr = profile_series(flight.trajectory)
+    t, v, vz, a, j, yr = profile_series(flight.trajectory)
     assert t[-1] == flight.trajectory.duration_s
     assert v.max() <= 5.0 and a.max() <= 3.0 * 1.01 and j.max() <= 10.0 * 1.01
+    # 2-D: v_z only on the takeoff and landing legs, within the climb and descent rates
+    ends = flight.trajectory.phase_end_s
+    on_path = (t > ends[0] + 0.05) & (t < ends[1] - 0.05)
+    assert np.max(np.abs(vz[on_path])) < 1e-6
+    assert 0 < vz.max() <= sc.vehicle.max_climb_rate_m_s * 1.01
+    assert -sc.vehicle.max_descent_rate_m_s * 1.01 <= vz.min() < 0
+
+
+def test_profile_panels_show_v_z_of_a_3d_path_between_its_limits():
+    sc = low_box(4.0)  # the path climbs over the box and down to the POIs beyond it
+    traj = plan(sc).trajectory
+    d = ProfileData.of(traj)
+    panels = {p.key: p for p in profile_panels(d, sc.vehicle)}
+    assert list(panels) == ["speed", "vz", "accel", "jerk", "yaw_rate"]
+    vz = panels["vz"]
+    assert (vz.upper, vz.lower) == (sc.vehicle.max_climb_rate_m_s,
+                                    -sc.vehicle.max_descent_rate_m_s)
+    np.testing.assert_array_equal(vz.y, traj.sample_many(d.t_s).vel_enu_m_s[:, 2])
+    on_path = (d.t_s > traj.phase_end_s[0]) & (d.t_s < traj.phase_end_s[1])
+    assert vz.y[on_path].max() > 0.3 and vz.y[on_path].min() < -0.3  # over the box and down
+    assert all(p.within() for p in panels.values())
+    # a limit the data breaks is seen by the check the figure's reader relies on
+    tight = replace(sc.vehicle, max_descent_rate_m_s=0.3)
+    assert not {p.key: p for p in profile_panels(d, tight)}["vz"].within()
+    fig = profile_data_figure(d, sc)
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert labels[1] == "v_z [m/s]"
+    limit_lines = sorted(ln.get_ydata()[0] for ln in fig.axes[1].lines[1:3])
+    assert limit_lines == [-sc.vehicle.max_descent_rate_m_s, sc.vehicle.max_climb_rate_m_s]
