@@ -19,6 +19,8 @@ import mission.cli.main as cli  # noqa: E402
 from mission.export.planbuild import export_plan  # noqa: E402
 from mission.export.siteparams import PARAMS_FILE, site_params  # noqa: E402
 
+ROOT = Path(__file__).resolve().parents[2]
+
 
 def _plan_dir(tmp_path: Path) -> tuple[Path, dict[str, float]]:
     sc, xy = bundled("small.json")
@@ -114,3 +116,16 @@ def test_simlink_holds_a_climb_through_the_ceiling_as_px4_does():
     assert got["texts"][:2] == ["Geofence: exceeding maximum altitude above Home",
                                 "Failsafe activated"]
     assert got["landed_after"]
+
+
+@pytest.mark.slow  # one in-process Mission-mode flight of small.json: about 10 s
+def test_fly_mission_no_params_leaves_the_vehicle_parameters_alone(tmp_path):
+    import json
+
+    out = tmp_path / "out"
+    rc = cli.main(["fly", str(ROOT / "missions" / "small.json"), "--sim", "--mode", "mission",
+                   "--out", str(out), "--no-params", "--quiet"])
+    rep = json.loads((out / "flight" / "flight.json").read_text())
+    assert rc == 0 and rep["outcome"] == "completed", rep["reason"]
+    assert rep["mission"]["params"] == {}
+    assert (out / PARAMS_FILE).is_file()  # the plan's file is written all the same

@@ -12,6 +12,7 @@ from pathlib import Path
 from conftest import SPEED_FACTOR
 
 from mission.cli.main import main
+from mission.export.paramsfile import read_params
 from mission.scenario.model import Scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -49,6 +50,10 @@ def _fly_to_the_end(path, px4_factory, tmp_path, capsys):
     assert m["items"] == len(plan["mission"]["items"]) == m["items_done"]
     assert m["waypoints"] == m["waypoints_done"] > 0
     assert max(rep["mission_items_reached"]) == m["items"] - 1
+    # the plan's mission.params went up first (PX4 echoed each value) and did not stop it
+    want = read_params(out / "mission.params")
+    assert m["params"] == {p.name: p.value for p in want}
+    assert m["params"]["GF_MAX_VER_DIST"] == sc.max_altitude_m
     photos = m["photos"]
     assert photos["source"] == "CAMERA_IMAGE_CAPTURED"
     assert rep["photos"] == photos["count"] == m["photo_items"] == len(sc.pois)
