@@ -146,7 +146,8 @@ def _params_file(args: argparse.Namespace) -> Path | None:
     beside = Path(args.plan).with_name(PARAMS_FILE)
     if beside.is_file():
         return beside
-    log.info("no %s beside %s: no vehicle parameters set", PARAMS_FILE, args.plan)
+    if not args.check:
+        log.info("no %s beside %s: no vehicle parameters set", PARAMS_FILE, args.plan)
     return None
 
 

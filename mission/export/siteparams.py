@@ -22,13 +22,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mission.export.paramsfile import REAL32, Param, params_text
 from mission.export.returnalt import ReturnAltitude, return_altitude
 from mission.scenario.model import Scenario
+
+if TYPE_CHECKING:
+    from mission.export.paramsfile import Param
 
 PARAMS_FILE = "mission.params"
 """The file's name in a plan directory."""
@@ -57,6 +60,9 @@ class SiteParams:
 
     def params(self) -> list[Param]:
         """GF_MAX_VER_DIST and RTL_RETURN_ALT (both REAL32 on PX4), in that order."""
+        # MAV_PARAM_TYPE comes with pymavlink: loaded when a file is written, not with the CLI
+        from mission.export.paramsfile import REAL32, Param
+
         return [Param("GF_MAX_VER_DIST", self.ceiling_m, REAL32),
                 Param("RTL_RETURN_ALT", self.ret.rtl_return_alt_m, REAL32)]
 
@@ -88,6 +94,8 @@ class SiteParams:
                  + f" by the safety distance + 1 m, {r.ceiling_m - r.rtl_return_alt_m:g} m "
                  "below the ceiling."]
         lines += [f"WARNING: {n}" for n in self.notes()]
+        from mission.export.paramsfile import params_text
+
         return params_text(self.params(), lines)
 
     def to_dict(self) -> dict[str, object]:

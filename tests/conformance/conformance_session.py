@@ -416,7 +416,13 @@ def ceiling_session(r: Recorder, ceiling_m: float = 6.0) -> dict[str, Any]:
     r.command(C.NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
     r.until(lambda: z0 - r.pos[3] > 2.0, 20.0)
     r.hold(2.0)
-    start_m = z0 - r.pos[3]
+
+    def height() -> float:
+        """Above home as the fence measures it (GLOBAL_POSITION_INT.relative_alt: the
+        altitude less home's; the local estimate's z drifts from it by up to 0.8 m on PX4)."""
+        g = r.global_pos
+        return g.relative_alt / 1000.0 if g is not None else z0 - r.pos[3]
+    start_m = height()
     t0, n_texts = r.vt_s, len(r.texts)
     entered = False
     top_m = start_m
@@ -430,17 +436,17 @@ def ceiling_session(r: Recorder, ceiling_m: float = 6.0) -> dict[str, Any]:
                 C.DO_SET_MODE, *FlightMode.OFFBOARD.do_set_mode_params(), vehicle_s=0.0).result
             entered = True
         r.until(lambda: False, 0.1)
-        top_m = max(top_m, z0 - r.pos[3])
+        top_m = max(top_m, height())
         if entered and r.vt_s - t0 > 3.0 and r.mode != "Offboard":
             break
     out["breach_mode"] = r.mode
-    out["breach_height_m"] = round(z0 - r.pos[3], 2)
+    out["breach_height_m"] = round(height(), 2)
     t_hold = r.vt_s
     while r.vt_s - t_hold < 4.0:
         r.until(lambda: False, 0.1)
-        top_m = max(top_m, z0 - r.pos[3])
+        top_m = max(top_m, height())
     out["top_m"] = round(top_m, 2)
-    out["stopped_m"] = round(z0 - r.pos[3], 2)
+    out["stopped_m"] = round(height(), 2)
     out["texts"] = [t.strip() for t in r.texts[n_texts:]][:4]
     r.command(C.NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
     out["landed_after"] = r.until(lambda: r.armed is False, 40.0)

@@ -98,8 +98,8 @@ def test_a_mission_above_the_uploaded_ceiling_is_never_started(tmp_path, capsys)
 @pytest.mark.slow  # one served flight: about 25 s simulated
 def test_simlink_holds_a_climb_through_the_ceiling_as_px4_does():
     """tests/px4/test_px4_site_params.py's ceiling session on simlink: GF_MAX_VER_DIST 6 m, an
-    OFFBOARD climb to 10 m, Hold at the ceiling with PX4's texts (PX4, measured: Hold at
-    6.0-6.6 m, settled at 5.8 m, "Geofence: exceeding maximum altitude above Home")."""
+    OFFBOARD climb to 10 m, Hold at the ceiling with PX4's texts (PX4 at x5, measured: topped
+    out at 5.3-8.1 m, settled at 4.7-6.7 m, "Geofence: exceeding maximum altitude above Home")."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "conformance"))
     from conformance_session import ceiling_session
     from conformance_targets import _session, simlink_vehicle
