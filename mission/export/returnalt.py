@@ -113,8 +113,12 @@ def return_altitude(scenario: Scenario, path_enu_m: ArrayLike, *, ceiling_m: flo
     need = float(scenario.altitude_m)
     overflown: list[str] = []
     blocked: list[Blocked] = []
-    for obs in scenario.obstacles:
-        hit = fan_distance(obs, pts, home) < reach
+    candidates = _candidates(scenario.obstacles, pts, home, reach)
+    for obs, rows in zip(scenario.obstacles, candidates, strict=True):
+        if not len(rows):
+            continue
+        hit = np.zeros(len(pts), dtype=bool)
+        hit[rows] = fan_distance(obs, pts[rows], home, within_m=reach) < reach
         if not hit.any():
             continue
         overflown.append(obs.id)
@@ -128,21 +132,78 @@ def return_altitude(scenario: Scenario, path_enu_m: ArrayLike, *, ceiling_m: flo
     return ReturnAltitude(max(alt, 0.0), float(ceiling_m), tuple(overflown), tuple(blocked))
 
 
-def fan_distance(obstacle: Obstacle, pts_m: NDArray[np.float64], home_m: NDArray[np.float64]
-                 ) -> NDArray[np.float64]:
+def fan_distance(obstacle: Obstacle, pts_m: NDArray[np.float64], home_m: NDArray[np.float64],
+                 within_m: float = math.inf) -> NDArray[np.float64]:
     """Distance (N,) from each segment ``pts_m[i]`` -> ``home_m`` (2-D, m) to the obstacle's
-    footprint (0 where the segment enters it)."""
+    footprint (0 where the segment enters it); exact below ``within_m``, elsewhere a lower bound
+    >= ``within_m`` (a polygon's segments farther than that from its bounding circle are not
+    looked at closely)."""
     a = np.atleast_2d(pts_m)[:, :2]
     if isinstance(obstacle, Circle):
         c = np.asarray(obstacle.center_m, dtype=float)
         return np.maximum(_point_segment(c[None, :], a, home_m)[:, 0] - obstacle.radius_m, 0.0)
     v = np.asarray(obstacle.vertices_m, dtype=float)
+    centre = v.mean(axis=0)
+    bound = np.maximum(_point_segment(centre[None, :], a, home_m)[:, 0]
+                       - float(np.max(np.linalg.norm(v - centre, axis=1))), 0.0)
+    near = bound < within_m
+    out = bound.copy()
+    if not near.any():
+        return out
+    a = a[near]
     ends = np.minimum(obstacle.signed_distance(a), obstacle.signed_distance(home_m[None, :])[0])
     d = np.minimum(ends, _point_segment(v, a, home_m).min(axis=1))
     crossing = np.zeros(len(a), dtype=bool)
     for p, q in zip(v, np.roll(v, -1, axis=0), strict=True):
         crossing |= _crosses(a, home_m, p, q)
-    return np.where(crossing | (ends <= 0.0), 0.0, np.maximum(d, 0.0))
+    out[near] = np.where(crossing | (ends <= 0.0), 0.0, np.maximum(d, 0.0))
+    return out
+
+
+def _candidates(obstacles: tuple[Obstacle, ...], pts: NDArray[np.float64],
+                home: NDArray[np.float64], reach_m: float) -> list[NDArray[np.int64]]:
+    """For each obstacle, the rows ``i`` whose segment ``pts[i]`` -> ``home`` may pass within
+    ``reach_m`` of it: those pointing from home into the angle its bounding circle (grown by
+    ``reach_m``) subtends and long enough to get there (a necessary condition; the segments
+    sorted by bearing once, each obstacle an interval of them)."""
+    rel = pts - home[None, :]
+    bearing = np.arctan2(rel[:, 1], rel[:, 0])
+    length = np.hypot(rel[:, 0], rel[:, 1])
+    order = np.argsort(bearing, kind="stable")
+    sorted_bearing = bearing[order]
+    everything = np.arange(len(pts))
+    out: list[NDArray[np.int64]] = []
+    for obs in obstacles:
+        if isinstance(obs, Circle):
+            c, r = np.asarray(obs.center_m, dtype=float), float(obs.radius_m)
+        else:
+            v = np.asarray(obs.vertices_m, dtype=float)
+            c = v.mean(axis=0)
+            r = float(np.max(np.linalg.norm(v - c, axis=1)))
+        r += reach_m
+        d = c - home
+        rho = float(np.hypot(d[0], d[1]))
+        if rho <= r:
+            out.append(everything)  # around home: every line home may pass it
+            continue
+        phi, half = math.atan2(d[1], d[0]), math.asin(r / rho)
+        parts = []
+        for lo, hi in _wrapped(phi - half, phi + half):
+            i0 = int(np.searchsorted(sorted_bearing, lo, side="left"))
+            i1 = int(np.searchsorted(sorted_bearing, hi, side="right"))
+            parts.append(order[i0:i1])
+        rows = np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+        out.append(np.sort(rows[length[rows] >= rho - r]))
+    return out
+
+
+def _wrapped(lo: float, hi: float) -> list[tuple[float, float]]:
+    """The bearing interval [lo, hi] (rad, width < pi) as intervals inside [-pi, pi]."""
+    if lo < -math.pi:
+        return [(-math.pi, hi), (lo + 2 * math.pi, math.pi)]
+    if hi > math.pi:
+        return [(lo, math.pi), (-math.pi, hi - 2 * math.pi)]
+    return [(lo, hi)]
 
 
 def _point_segment(pts: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from mission.core.version import __version__
-from mission.export.siteparams import site_params
+from mission.export.siteparams import SiteParams, site_params
 from mission.pipeline.result import PlanResult
 from mission.scenario.model import AIRFRAME_RADIUS_M
 
@@ -55,9 +55,10 @@ LIMIT_TOLERANCE = 0.01
 
 
 def build_report(result: PlanResult, *, rate_hz: float, files: Sequence[str] = (),
-                 output_time_s: float | None = None, output_cpu_s: float | None = None
-                 ) -> dict[str, Any]:
-    """The report of ``result`` as a JSON-ready dict (no NaN or infinity anywhere)."""
+                 output_time_s: float | None = None, output_cpu_s: float | None = None,
+                 site: SiteParams | None = None) -> dict[str, Any]:
+    """The report of ``result`` as a JSON-ready dict (no NaN or infinity anywhere); ``site``:
+    the plan's :class:`~mission.export.siteparams.SiteParams` if already computed."""
     sc = result.scenario
     ver = result.verification
     order = result.order
@@ -112,7 +113,7 @@ def build_report(result: PlanResult, *, rate_hz: float, files: Sequence[str] = (
         "files": list(files),
     }
     rep.update(timing_fields(result, rate_hz))
-    site = site_params(sc, result.path_enu_m)
+    site = site if site is not None else site_params(sc, result.path_enu_m)
     rep["vehicle_params"] = site.to_dict()
     rep["return"] = site.ret.to_dict()
     notes += site.notes()

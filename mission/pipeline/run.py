@@ -229,7 +229,7 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
             written += list(pngs)
         report = build_report(result, rate_hz=rate_hz, files=["report.json", *written],
                               output_time_s=time.perf_counter() - t0,
-                              output_cpu_s=time.process_time() - c0)
+                              output_cpu_s=time.process_time() - c0, site=site)
         (stage / "report.json").write_text(report_json(report), encoding="utf-8")
     log.info("wrote %d files to %s", len(written) + 1, out_dir)
     return report

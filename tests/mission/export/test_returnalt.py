@@ -67,3 +67,23 @@ def test_fan_distance_is_the_brute_force_distance_of_each_segment(obstacle):
         segment_samples(p, home, 0.002)).min())) for p in pts])
     assert np.max(np.abs(got - brute)) < 2e-3  # the brute force's sampling
     assert math.isclose(float(got.min()), 0.0)  # some segments cross it
+
+
+def test_the_bearing_filter_finds_what_checking_every_line_finds():
+    from mission.export.returnalt import FAN_SPACING_M
+    from mission.scenario.model import Scenario
+    from mission.scenario.sitegen import random_site
+
+    sc = Scenario.from_dict(random_site(40, seed=5, heights=True), "r.json")
+    rng = np.random.default_rng(2)
+    b = sc.bounds
+    pts = np.column_stack([rng.uniform(b.x_min_m, b.x_max_m, 300),
+                           rng.uniform(b.y_min_m, b.y_max_m, 300), np.full(300, 5.0)])
+    pts = pts[np.argsort(pts[:, 0])]
+    ret = return_altitude(sc, pts, ceiling_m=sc.max_altitude_m)
+    home = np.asarray(sc.start_m, dtype=float)
+    reach = sc.vehicle.safety_distance_m + 0.5 * FAN_SPACING_M
+    # every sample kept (the points are far more than FAN_SPACING_M apart)
+    brute = tuple(o.id for o in sc.obstacles
+                  if (fan_distance(o, pts[:, :2], home) < reach).any())
+    assert ret.overflown == brute and len(brute) > 5
