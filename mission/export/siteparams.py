@@ -72,7 +72,12 @@ class SiteParams:
         if not self.ret.safe:
             out.append(f"PX4's Return is not safe from everywhere: {self.ret.problem()}; "
                        "fly back with the mission, or give the obstacles heights")
-        if self.ceiling_margin_m < CEILING_NEAR_M:
+        if self.ceiling_margin_m <= 0.0:
+            out.append(f"the path reaches the fence ceiling GF_MAX_VER_DIST = {self.ceiling_m:g} m "
+                       "(max_altitude_m): PX4 counts a height at the ceiling as outside and "
+                       "refuses to start a mission with a waypoint there ('Geofence violation "
+                       "for waypoint N'); raise max_altitude_m above altitude_m")
+        elif self.ceiling_margin_m < CEILING_NEAR_M:
             out.append(f"the path climbs to {self.path_top_m:.2f} m, {self.ceiling_margin_m:.2f} m "
                        f"under the fence ceiling GF_MAX_VER_DIST = {self.ceiling_m:g} m: a "
                        "vertical tracking error there breaches the fence (GF_ACTION)")

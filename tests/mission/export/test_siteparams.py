@@ -45,3 +45,10 @@ def test_the_file_is_tab_separated_and_reads_back(tmp_path):
     f = tmp_path / "x.params"
     f.write_text(text)
     assert read_params(f) == params
+
+
+def test_a_path_at_the_ceiling_is_said_to_be_refused_by_px4():
+    flat = ACROSS.copy()
+    flat[:, 2] = 20.0  # the band's top of the low-box site
+    notes = " ".join(site_params(low_box(4.0), flat).notes())
+    assert "refuses to start a mission" in notes and "max_altitude_m" in notes
