@@ -6,8 +6,9 @@ Three tables, every ratio against a reference measured in the same run:
    overflown when that is shorter) and with every obstacle unbounded (the same footprints as walls,
    POIs at the same heights): path lengths and their ratio (< 1: overflying paid). The sites are
    the low-box site of the tests (a box across the way between two POIs), a row of low boxes
-   between POI pairs, and hidden-style random sites (``random_site(heights=True)``: walls, tall
-   and low obstacles, POIs at 1-15 m).
+   between POI pairs (``mission.scenario.sitegen.low_box_site``, ``box_row_site``), random sites
+   (``random_site(heights=True)``: walls, tall and low obstacles, POIs at 1-15 m) and hidden-style
+   ones (``random_site_3d``: walls and low boxes; bench/sites3d.py flies them).
 2. **Substation 3-D vs 2-D**: ``missions/substation.json`` (equipment heights) against the same
    file without any height, ``z_m`` or band (the paper's 2-D case): plan + outputs wall and CPU
    time, and their ratio (target <= 1.5).
@@ -26,7 +27,6 @@ Each plan runs in a fresh process (peak memory is that plan's). Run on an idle m
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import resource
 import subprocess
@@ -39,49 +39,14 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-LOW_BOX = {
-    "name": "lowbox", "origin": {"lat_deg": 22.5, "lon_deg": 114.0},
-    "bounds": {"x_min_m": 0, "x_max_m": 60, "y_min_m": 0, "y_max_m": 40},
-    "altitude_m": 5.0, "min_altitude_m": 1.0, "max_altitude_m": 20.0,
-    "start": {"x_m": 5.0, "y_m": 20.0}, "end": {"x_m": 55.0, "y_m": 20.0},
-    "coverage_radius_m": 2.0,
-    "pois": [{"id": "A", "x_m": 15.0, "y_m": 20.0, "z_m": 3.0},
-             {"id": "B", "x_m": 45.0, "y_m": 20.0, "z_m": 3.0}],
-    "obstacles": [{"id": "box", "type": "polygon",
-                   "vertices_m": [[25, 5], [35, 5], [35, 35], [25, 35]], "height_m": 4.0}]}
-
-
-def box_row() -> dict[str, Any]:
-    """Four low boxes (3-5 m) across a corridor, POIs between them, a tall wall at one end."""
-    d = copy.deepcopy(LOW_BOX)
-    d["name"] = "box-row"
-    d["bounds"] = {"x_min_m": 0, "x_max_m": 100, "y_min_m": 0, "y_max_m": 50}
-    d["start"], d["end"] = {"x_m": 5.0, "y_m": 25.0}, {"x_m": 95.0, "y_m": 25.0}
-    d["pois"] = [{"id": f"P{k}", "x_m": 12.0 + 20.0 * k, "y_m": 25.0, "z_m": 2.0 + k}
-                 for k in range(5)]
-    d["obstacles"] = [{"id": f"B{k}", "type": "polygon", "height_m": 3.0 + 0.5 * k,
-                       "vertices_m": [[18 + 20 * k, 8], [26 + 20 * k, 8], [26 + 20 * k, 42],
-                                      [18 + 20 * k, 42]]} for k in range(4)]
-    d["obstacles"].append({"id": "W", "type": "polygon",
-                           "vertices_m": [[60, 0], [62, 0], [62, 6], [60, 6]]})
-    return d
-
-
-def unbounded(d: dict[str, Any]) -> dict[str, Any]:
-    u = copy.deepcopy(d)
-    for o in u.get("obstacles", []):
-        o.pop("height_m", None)
-    return u
-
-
-def flat(d: dict[str, Any]) -> dict[str, Any]:
-    """The paper's 2-D case of a 3-D file: no heights, no z_m, no band."""
-    u = unbounded(d)
-    for p in u.get("pois", []):
-        p.pop("z_m", None)
-    u.pop("min_altitude_m", None)
-    u.pop("max_altitude_m", None)
-    return u
+from mission.scenario.sitegen import (  # noqa: E402  (after the path: this checkout's package)
+    box_row_site,
+    flat,
+    low_box_site,
+    random_site,
+    random_site_3d,
+    unbounded,
+)
 
 
 def child(payload: dict[str, Any]) -> dict[str, Any]:
@@ -126,10 +91,9 @@ def run(label: str, scenario: dict[str, Any], **extra: Any) -> dict[str, Any]:
 
 
 def table_overfly() -> None:
-    from mission.scenario.sitegen import random_site
-
-    sites = [("lowbox", LOW_BOX), ("box-row", box_row())]
+    sites = [("lowbox", low_box_site()), ("box-row", box_row_site())]
     sites += [(f"random-20 seed {s}", random_site(20, seed=s, heights=True)) for s in (0, 1, 2)]
+    sites += [(f"site3d-10 seed {s}", random_site_3d(s, 10)) for s in (0, 1, 2)]
     print("\n1. 3-D plan vs the same site with every obstacle unbounded (path length)")
     print(f"{'site':<20} {'3-D m':>9} {'unbounded m':>12} {'ratio':>7} {'verified':>9}")
     for name, d in sites:
@@ -157,8 +121,6 @@ def table_substation() -> None:
 
 
 def table_large() -> None:
-    from mission.scenario.sitegen import random_site
-
     r = run("random-1000 3-D", random_site(1000, seed=0, heights=True), cells=True)
     print("\n3. 1000 POIs, 3-D (target <= 90 s)")
     if "error" in r:

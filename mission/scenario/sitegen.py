@@ -7,10 +7,18 @@ POI stays reachable; POIs keep clear of obstacles by the safety distance plus a 
 ``heights=True`` makes the site 3-D without moving anything: the same footprints and POI positions
 as the 2-D site of the same seed (heights come from a second random stream), obstacles given a
 height (low equipment, tall gantries) or left unbounded (walls), POIs at their own heights.
+
+``random_site_3d`` is the hidden-style 3-D site of issue 16: the same 2-D layout, obstacles either
+walls (unbounded, or taller than ``max_altitude_m``: never overflown) or low boxes (1-6 m, over
+which the path may climb), POIs from 1 to 15 m, some of them on top of a low box (inspection points
+sit on the equipment), the band 1-20 m. The hand-made 3-D sites of the tests and benchmarks sit
+here too: :func:`low_box_site` (one box across the way) and :func:`box_row_site` (a row of them);
+:func:`unbounded` and :func:`flat` turn any 3-D site into its walls-only and 2-D counterparts.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any
 
@@ -143,3 +151,116 @@ def _add_heights(site: dict[str, Any], seed: int) -> None:
     for rec in site["pois"]:
         rec["z_m"] = round(float(rng.uniform(*POI_Z_M)), 2)
     site["min_altitude_m"], site["max_altitude_m"] = SITE_BAND_M
+
+
+#: ``random_site_3d``: the share of walls, half of them unbounded and half given a height in
+#: ``WALL_ABOVE_BAND_M`` (above the band's top: a wall too, and a geofence exclusion); the rest
+#: are low boxes of ``BOX_M``; the share of low boxes with a POI on top (``ON_TOP_CLEAR_M`` above
+#: the top, plus the safety distance); the band ``BAND_3D_M``. POIs elsewhere at ``POI_Z_M``.
+WALL_SHARE_3D = 0.35
+WALL_ABOVE_BAND_M = (22.0, 30.0)
+BOX_M = (1.0, 6.0)
+ON_TOP_SHARE = 0.3
+ON_TOP_CLEAR_M = 1.0
+BAND_3D_M = (1.0, 20.0)
+
+
+def random_site_3d(seed: int, n_pois: int = 10, *, wall_share: float = WALL_SHARE_3D,
+                   on_top_share: float = ON_TOP_SHARE, name: str | None = None,
+                   **layout: Any) -> dict[str, Any]:
+    """A hidden-style 3-D site (issue 16): tall walls, low boxes, POIs from 1 to 15 m.
+
+    Parameters
+    ----------
+    seed : random seed; the result is a pure function of the arguments.
+    n_pois : POIs placed beside the obstacles (the 2-D layout of ``random_site(n_pois,
+        seed=seed, **layout)``), each at ``z_m`` in ``POI_Z_M``; the POIs on top of low boxes come
+        in addition (``P<k>top``).
+    wall_share : the share of obstacles that are walls (never overflown): unbounded or taller
+        than the band; the others are low boxes with ``height_m`` in ``BOX_M``.
+    on_top_share : the share of low boxes (polygons only) with a POI above their centroid, at
+        the box's top + safety distance + ``ON_TOP_CLEAR_M`` (at most 15 m).
+    layout : passed to :func:`random_site` (``width_m``, ``n_obstacles``, ``gap_m``, ...).
+    """
+    site = random_site(n_pois, seed=seed, name=name or f"site3d-{n_pois}-seed{seed}", **layout)
+    rng = np.random.default_rng([seed, 16])
+    safety = float(site["vehicle"]["safety_distance_m"])
+    tops: list[dict[str, Any]] = []
+    for rec in site["obstacles"]:
+        u = rng.random()
+        if u < wall_share / 2:
+            continue  # unbounded
+        if u < wall_share:
+            rec["height_m"] = round(float(rng.uniform(*WALL_ABOVE_BAND_M)), 2)
+            continue
+        rec["height_m"] = round(float(rng.uniform(*BOX_M)), 2)
+        z = rec["height_m"] + safety + ON_TOP_CLEAR_M
+        if rec["type"] == "polygon" and rng.random() < on_top_share and z <= POI_Z_M[1]:
+            cx, cy = np.mean(np.array(rec["vertices_m"], dtype=float), axis=0)
+            tops.append({"id": f"{rec['id']}top", "x_m": round(float(cx), 2),
+                         "y_m": round(float(cy), 2), "z_m": round(z, 2)})
+    for rec in site["pois"]:
+        rec["z_m"] = round(float(rng.uniform(*POI_Z_M)), 2)
+    site["pois"] += tops
+    site["min_altitude_m"], site["max_altitude_m"] = BAND_3D_M
+    return site
+
+
+#: :func:`low_box_site`: two POIs at 3 m either side of a 10 m x 30 m box across the way, band
+#: 1-20 m (the box's top is the argument)
+_LOW_BOX = {
+    "name": "lowbox", "origin": {"lat_deg": 22.5, "lon_deg": 114.0},
+    "bounds": {"x_min_m": 0, "x_max_m": 60, "y_min_m": 0, "y_max_m": 40},
+    "altitude_m": 5.0, "min_altitude_m": 1.0, "max_altitude_m": 20.0,
+    "start": {"x_m": 5.0, "y_m": 20.0}, "end": {"x_m": 55.0, "y_m": 20.0},
+    "coverage_radius_m": 2.0,
+    "pois": [{"id": "A", "x_m": 15.0, "y_m": 20.0, "z_m": 3.0},
+             {"id": "B", "x_m": 45.0, "y_m": 20.0, "z_m": 3.0}],
+    "obstacles": [{"id": "box", "type": "polygon",
+                   "vertices_m": [[25, 5], [35, 5], [35, 35], [25, 35]], "height_m": 4.0}]}
+
+
+def low_box_site(height_m: float | None = 4.0) -> dict[str, Any]:
+    """Two POIs at 3 m either side of a 10 m x 30 m box across the way (band 1-20 m), the box's
+    top at ``height_m`` (None: unbounded, a wall)."""
+    d = copy.deepcopy(_LOW_BOX)
+    if height_m is None:
+        del d["obstacles"][0]["height_m"]
+    else:
+        d["obstacles"][0]["height_m"] = height_m
+    return d
+
+
+def box_row_site() -> dict[str, Any]:
+    """Four low boxes (3-4.5 m) across a 100 m corridor, POIs (2-6 m) between them, a wall at
+    one side."""
+    d = low_box_site()
+    d["name"] = "box-row"
+    d["bounds"] = {"x_min_m": 0, "x_max_m": 100, "y_min_m": 0, "y_max_m": 50}
+    d["start"], d["end"] = {"x_m": 5.0, "y_m": 25.0}, {"x_m": 95.0, "y_m": 25.0}
+    d["pois"] = [{"id": f"P{k}", "x_m": 12.0 + 20.0 * k, "y_m": 25.0, "z_m": 2.0 + k}
+                 for k in range(5)]
+    d["obstacles"] = [{"id": f"B{k}", "type": "polygon", "height_m": 3.0 + 0.5 * k,
+                       "vertices_m": [[18 + 20 * k, 8], [26 + 20 * k, 8], [26 + 20 * k, 42],
+                                      [18 + 20 * k, 42]]} for k in range(4)]
+    d["obstacles"].append({"id": "W", "type": "polygon",
+                           "vertices_m": [[60, 0], [62, 0], [62, 6], [60, 6]]})
+    return d
+
+
+def unbounded(site: dict[str, Any]) -> dict[str, Any]:
+    """``site`` with every obstacle unbounded (a wall): the same footprints, POIs and band."""
+    u = copy.deepcopy(site)
+    for o in u.get("obstacles", []):
+        o.pop("height_m", None)
+    return u
+
+
+def flat(site: dict[str, Any]) -> dict[str, Any]:
+    """The paper's 2-D case of ``site``: no heights, no ``z_m``, no band."""
+    u = unbounded(site)
+    for p in u.get("pois", []):
+        p.pop("z_m", None)
+    u.pop("min_altitude_m", None)
+    u.pop("max_altitude_m", None)
+    return u
