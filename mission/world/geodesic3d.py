@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import dijkstra
 
 from mission.core.errors import PlanningError, ScenarioError
+from mission.core.geometry import Obstacle
 from mission.core.prisms import prism_distance
 from mission.scenario.model import Scenario
 from mission.world.geodesic import (
@@ -97,8 +98,13 @@ class SegmentJudge:
     (``_Exact``) gives a lower bound on the 3-D distance of a piece whose lowest point is ``dz``
     above the class's top: ``hypot(d2, dz)`` (``d2`` alone when it is not above). Pieces the
     bound cannot clear are halved, down to ``_TOL_M``; a piece that short still not cleared
-    fails. So a segment passes only if it clears, and (with one obstacle height per class) fails
-    only if it comes within ``req + _TOL_M``.
+    fails, or with ``exact`` is judged against the class's members at their own tops (the exact
+    prism distance of its midpoint less half its length) and fails if that does not clear it
+    either. So a segment passes only if it clears, and fails only if it comes within ``req +
+    _TOL_M`` of the class's top (with ``exact``: of its own obstacles). The points' joins and the
+    final check of a path are ``exact``: a POI on top of a low box merged into a taller class is
+    joined (it used to be refused by the class's top: no path on a valid site); string pulling
+    keeps the class's top (cheaper, and the plans as before).
     """
 
     def __init__(self, scenario: Scenario):
@@ -106,26 +112,29 @@ class SegmentJudge:
         for top, idx in height_classes(obstacle_tops_m(scenario)):
             obs = tuple(scenario.obstacles[k] for k in idx)
             box = np.array([o.bbox_m() for o in obs], dtype=float)
-            self.classes.append((top, _Exact(obs), box[:, :2].min(axis=0), box[:, 2:].max(axis=0)))
+            self.classes.append((top, _Exact(obs), box[:, :2].min(axis=0), box[:, 2:].max(axis=0),
+                                 obs))
 
-    def clear(self, a: NDArray[np.float64], b: NDArray[np.float64], req_m: float
-              ) -> NDArray[np.bool_]:
+    def clear(self, a: NDArray[np.float64], b: NDArray[np.float64], req_m: float, *,
+              exact: bool = False) -> NDArray[np.bool_]:
         """(S,) whether each segment a[s]-b[s] (S, 3) keeps ``req_m`` from every prism."""
         a = np.atleast_2d(np.asarray(a, dtype=float))
         b = np.atleast_2d(np.asarray(b, dtype=float))
         ok = np.ones(len(a), dtype=bool)
         lo = np.minimum(a, b)
         hi = np.maximum(a, b)
-        for top, exact, box_lo, box_hi in self.classes:
+        for top, judge, box_lo, box_hi, members in self.classes:
             # whole segments above the class's top + req, or beside its bounding box: clear
             near = ok & (lo[:, 2] - top < req_m)
             near &= np.all((lo[:, :2] <= box_hi + req_m) & (hi[:, :2] >= box_lo - req_m), axis=1)
             if near.any():
-                ok &= self._clear_class(a, b, req_m, top, exact, near)
+                ok &= self._clear_class(a, b, req_m, top, judge, near,
+                                        members if exact else ())
         return ok
 
     def _clear_class(self, a: NDArray[np.float64], b: NDArray[np.float64], req: float,
-                     top: float, exact: _Exact, todo: NDArray[np.bool_]) -> NDArray[np.bool_]:
+                     top: float, exact: _Exact, todo: NDArray[np.bool_],
+                     members: tuple[Obstacle, ...]) -> NDArray[np.bool_]:
         ok = np.ones(len(a), dtype=bool)
         owner = np.flatnonzero(todo)
         pa, pb = a[owner], b[owner]
@@ -139,7 +148,14 @@ class SegmentJudge:
             if not math.isfinite(top):
                 ok[owner[open_]] = False
                 break
-            short = open_ & (np.linalg.norm(pb - pa, axis=1) < _TOL_M)
+            length = np.linalg.norm(pb - pa, axis=1)
+            short = open_ & (length < _TOL_M)
+            if short.any() and members:  # the class is as tall as its tallest: the members
+                k = np.flatnonzero(short)
+                d = prism_distance(members, 0.5 * (pa[k] + pb[k])) - 0.5 * length[k]
+                cleared = k[d >= req]
+                short[cleared] = False
+                open_[cleared] = False
             ok[owner[short]] = False
             split = open_ & ~short & ok[owner]
             owner, pa, pb = owner[split], pa[split], pb[split]
@@ -305,7 +321,8 @@ class _Search3d:
                 dd = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
                 ids, q = ids[dd <= reach], q[dd <= reach]
                 if len(ids):
-                    ok = self.judge.clear(np.broadcast_to(p, q.shape), q, self.safety)
+                    ok = self.judge.clear(np.broadcast_to(p, q.shape), q, self.safety,
+                                          exact=True)
                     if ok.any():
                         rows.append(np.full(int(ok.sum()), base + k))
                         cols.append(ids[ok])
@@ -368,7 +385,7 @@ class _Search3d:
         ends = prism_distance(self.obstacles, poly[[0, -1]])
         keep = self._pull(poly, np.minimum(self.target, ends))
         out = poly[keep]
-        ok = self.judge.clear(out[:-1], out[1:], self.safety - 1e-9)
+        ok = self.judge.clear(out[:-1], out[1:], self.safety - 1e-9, exact=True)
         if not ok.all():
             k = int(np.flatnonzero(~ok)[0])
             raise PlanningError(f"3-D path from point {i} {_xyz(pi)} to point {j} {_xyz(pj)} "

@@ -91,3 +91,34 @@ def test_levels_are_cruise_then_overflight_heights_merged_upwards():
     levels = levels_m(5.0, (2.0, 4.0, 4.4, 8.0, 18.5, inf), 1.5, 19.5)
     assert levels == (5.0, 5.9, 9.5)  # 2 + 1.5 is below cruise; 18.5 + 1.5 is above the band
     assert levels_m(5.0, (inf,), 1.5, 19.5) == (5.0,)
+
+
+def test_a_poi_on_top_of_a_box_merged_into_a_taller_height_class_is_joined():
+    """Ten box tops, eight height classes: the 1.0 m box (POI 1.1 m above its top + safety)
+    shares a class with the 1.3 m one, which the POI is nearer than the safety distance. The
+    judge used to refuse every segment from the POI by the class's top: 'no collision-free 3-D
+    path' on a valid site (random_site_3d(5, 25)); now the members' own prisms decide."""
+    d = copy.deepcopy(LOW_BOX_SITE)
+    tops = [1.0, 1.3, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5]
+    d["obstacles"] = [{"id": f"b{k}", "type": "polygon", "height_m": t,
+                       "vertices_m": [[8 + 5 * k, 2], [11 + 5 * k, 2], [11 + 5 * k, 5],
+                                      [8 + 5 * k, 5]]} for k, t in enumerate(tops)]
+    safety = 1.0
+    d["pois"][0].update({"x_m": 9.5, "y_m": 3.5, "z_m": 1.0 + safety + 0.1})  # over b0
+    sc = Scenario.from_dict(d)
+    poi = sc.poi_xyz_m[0]
+    assert prism_distance(sc.obstacles, poi[None])[0] == pytest.approx(1.1)
+    judge = SegmentJudge(sc)
+    up = np.array([poi[0], poi[1], 6.0])
+    # straight up from it: clear by the members' own prisms; the class's top (1.3 m) refuses
+    assert judge.clear(poi, up, safety, exact=True)[0]
+    assert not judge.clear(poi, up, safety)[0]
+    # still refused where the lower member is really too close: down towards b0's top
+    assert not judge.clear(poi, poi - [0.0, 0.0, 0.3], safety, exact=True)[0]
+    # and over b1 (1.3 m) at the POI's height: 0.8 m above b1's top
+    over_b1 = np.array([14.5, 3.5, poi[2]])
+    assert not judge.clear(over_b1 + [0.0, 0.0, 0.01], over_b1, safety, exact=True)[0]
+    paths = shortest_paths_3d(sc, route_points_m(sc))
+    assert np.isfinite(paths.dist_m).all()
+    leg = paths.path(0, 1)
+    assert _leg_clearance(sc, leg) >= safety - 1e-6
