@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from mission.core.errors import ScenarioError
 from mission.core.geometry import signed_distance
 from mission.scenario.model import Scenario
 from mission.scenario.sitegen import (
@@ -84,3 +86,21 @@ def test_unbounded_and_flat_strip_heights_and_leave_the_input_alone():
     assert d == box_row_site()  # copies, not edits
     assert "height_m" not in low_box_site(None)["obstacles"][0]
     assert low_box_site(7.5)["obstacles"][0]["height_m"] == 7.5
+
+
+def test_without_pois_on_top_the_site_is_otherwise_the_same():
+    for seed in range(5):
+        full, beside = random_site_3d(seed, 8), random_site_3d(seed, 8, on_top_share=0.0)
+        assert beside["obstacles"] == full["obstacles"]
+        assert beside["pois"] == full["pois"][:8] and len(beside["pois"]) == 8
+        Scenario.from_dict(unbounded(beside))  # every POI clear of the walls too
+
+
+def test_a_poi_at_1_m_needs_the_band_lowered():
+    d = random_site_3d(0, 4)
+    d["pois"][0]["z_m"] = 1.0
+    Scenario.from_dict(d)
+    del d["min_altitude_m"]
+    with pytest.raises(ScenarioError,
+                       match=r"pois\[0\]\.z_m = 1: outside the altitude band \[2, 20\] m"):
+        Scenario.from_dict(d)
