@@ -136,3 +136,18 @@ def test_mission_fly_sim_reports_the_plans_clearance_and_coverage(flown, tmp_pat
     for p in sc.pois:
         assert cov["pois"][p.id]["closest_m"] == pytest.approx(planned["coverage"][p.id],
                                                                abs=tol)
+
+
+def test_pois_on_boxes_merged_into_taller_height_classes_plan_and_fly():
+    """random_site_3d(5, 25): 24 box heights in 8 height classes, five POIs on top of boxes;
+    one of them is nearer its class's top than the safety distance. It used to end in
+    'no collision-free 3-D path' (mission.world.geodesic3d's joins measured the class's top)."""
+    sc = Scenario.from_dict(random_site_3d(5, 25), source="site3d-5.json")
+    assert sum(p.id.endswith("top") for p in sc.pois) >= 3
+    res = plan(sc)
+    assert res.verification.ok, res.verification.failures
+    r = fly_trajectory(Simulation.from_scenario(sc), res.trajectory)
+    assert r.outcome is TrajectoryOutcome.COMPLETED, r.message
+    tol = tracking_tolerance_m(sc.vehicle)
+    assert flown_clearance(sc, r.log.pos_enu_m)["distance_m"] >= sc.vehicle.safety_distance_m - tol
+    assert _coverage(sc, r.log.pos_enu_m)["all_covered"]
