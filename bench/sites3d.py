@@ -156,6 +156,14 @@ def main(argv: list[str] | None = None) -> int:
               f"{med('flown_max_err_m'):.3f} m (tolerance {rnd[0]['tolerance_m']:.3f}), "
               f"3-D / walls {med('ratio'):.3f} (min {min(r['ratio'] for r in rnd):.3f}, "
               f"max {max(r['ratio'] for r in rnd):.3f})")
+        mv = [r["mavlink"] for r in rnd if "mavlink" in r]
+        if mv:
+            print(f"over MAVLink: {sum(m['rc'] == 0 for m in mv)}/{len(mv)} completed, median "
+                  f"clearance {np.median([m['clearance_m'] for m in mv]):.3f} m, tilt "
+                  f"{np.median([m['tilt_deg'] for m in mv]):.2f} deg (max "
+                  f"{max(m['tilt_deg'] for m in mv):.2f}), max err "
+                  f"{np.median([m['max_err_m'] for m in mv]):.3f} m (max "
+                  f"{max(m['max_err_m'] for m in mv):.3f})")
     fails = [r["site"] for r in rows if not (r["verified"] and r["outcome"] == "COMPLETED"
                                              and r["flown_all_covered"])]
     print(f"{len(rows)} sites, failures: {fails or 'none'}")
