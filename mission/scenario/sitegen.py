@@ -175,7 +175,7 @@ def random_site_3d(seed: int, n_pois: int = 10, *, wall_share: float = WALL_SHAR
     seed : random seed; the result is a pure function of the arguments.
     n_pois : POIs placed beside the obstacles (the 2-D layout of ``random_site(n_pois,
         seed=seed, **layout)``), each at ``z_m`` in ``POI_Z_M``; the POIs on top of low boxes come
-        in addition (``P<k>top``).
+        in addition (id ``<box id>top``, e.g. ``B3top``).
     wall_share : the share of obstacles that are walls (never overflown): unbounded or taller
         than the band; the others are low boxes with ``height_m`` in ``BOX_M``.
     on_top_share : the share of low boxes (polygons only) with a POI above their centroid, at

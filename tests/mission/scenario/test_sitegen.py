@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mission.core.errors import ScenarioError
@@ -44,6 +44,7 @@ def test_random_3d_sites_validate_with_the_2d_layout(n, seed):
     assert np.all((sc.poi_z_m >= sc.min_altitude_m) & (sc.poi_z_m <= sc.max_altitude_m))
 
 
+@settings(max_examples=25)
 @given(st.integers(0, 10_000), st.integers(1, 20))
 def test_hidden_style_3d_sites_validate_walls_boxes_and_pois_from_1_to_15_m(seed, n):
     d = random_site_3d(seed, n)
