@@ -93,7 +93,8 @@ def run(label: str, scenario: dict[str, Any], **extra: Any) -> dict[str, Any]:
 def table_overfly() -> None:
     sites = [("lowbox", low_box_site()), ("box-row", box_row_site())]
     sites += [(f"random-20 seed {s}", random_site(20, seed=s, heights=True)) for s in (0, 1, 2)]
-    sites += [(f"site3d-10 seed {s}", random_site_3d(s, 10)) for s in (0, 1, 2)]
+    # without POIs on top of boxes: they would sit inside their walls in the unbounded site
+    sites += [(f"site3d-10 seed {s}", random_site_3d(s, 10, on_top_share=0.0)) for s in (0, 1, 2)]
     print("\n1. 3-D plan vs the same site with every obstacle unbounded (path length)")
     print(f"{'site':<20} {'3-D m':>9} {'unbounded m':>12} {'ratio':>7} {'verified':>9}")
     for name, d in sites:
