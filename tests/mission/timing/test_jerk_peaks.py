@@ -3,6 +3,7 @@ slowing clock of the straight legs (``profile1d.WarpedProfile``)."""
 
 from __future__ import annotations
 
+import math
 import tempfile
 from pathlib import Path
 
@@ -14,6 +15,7 @@ from mission.smooth.path import ArcLengthPath
 from mission.timing.config import TimingConfig
 from mission.timing.jerk_limited import time_flight
 from mission.timing.profile1d import WarpedProfile, ruckig_segment
+from mission.timing.topp import SmoothedProfile
 from mission.timing.trajectory import Trajectory
 
 
@@ -93,3 +95,58 @@ def test_curved_path_has_a_fraction_of_the_chains_jerk_peaks():
         rates[method] = len(peak_times(t, j)) / flight.trajectory.duration_s
     assert rates["topp"] <= 0.3 * rates["chain"]
     assert rates["topp"] <= 1.0
+
+
+def _csv_and_exact_jerk(flight) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(t_s, |j| from the CSV, |j| from the unrounded samples at the CSV's times)``."""
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "trajectory.csv"
+        flight.trajectory.to_csv(out, 50.0)
+        tr = Trajectory.from_csv(out)
+    exact = flight.trajectory.sample_many(tr.t_s).acc_enu_m_s2
+    dt = np.diff(tr.t_s)
+    return (tr.t_s[1:], np.linalg.norm(np.diff(tr.acc_enu_m_s2, axis=0), axis=1) / dt,
+            np.linalg.norm(np.diff(exact, axis=0), axis=1) / dt)
+
+
+def test_the_csvs_rounding_neither_makes_nor_hides_a_jerk_peak():
+    # the CSV writes 6 decimals: an acceleration component is off by <= 5e-7 m/s^2, so a
+    # 50 Hz difference by <= 5e-5 m/s^3 and the norm by <= sqrt(3) 5e-5. Every counted maximum
+    # rises further than that above the 1 m/s^3 threshold and above its surroundings, and the
+    # count from the unrounded samples at the same times is the same: the measure counts the
+    # profile, not its printout
+    sc = scenario()
+    path = ArcLengthPath.from_curve(figure_eight(25.0), 0.0, 1.0, z_m=8.0)
+    flight = time_flight(sc, path)
+    t, j_csv, j_exact = _csv_and_exact_jerk(flight)
+    resolution = math.sqrt(3.0) * 5e-5
+    assert np.max(np.abs(j_csv - j_exact)) <= resolution * (1 + 1e-6)
+    peaks = np.flatnonzero((j_csv[1:-1] > j_csv[:-2]) & (j_csv[1:-1] >= j_csv[2:])
+                           & (j_csv[1:-1] > 1.0)) + 1
+    assert len(peaks) > 0
+    assert np.array_equal(peak_times(t, j_csv), peak_times(t, j_exact))
+    assert np.min(j_csv[peaks] - 1.0) > 2 * resolution
+    # the rise over the lower of the two neighbours: a maximum that survives a 2-resolution
+    # change of any sample
+    rise = j_csv[peaks] - np.maximum(j_csv[peaks - 1], j_csv[peaks + 1])
+    assert np.all(rise >= 0.0)
+    assert np.all((rise > 2 * resolution) | (j_csv[peaks] == j_csv[peaks + 1]))
+
+
+def test_the_smoothing_rounds_pulses_for_six_sigma_a_piece():
+    # the Gaussian on the time law (topp_jerk_smoothing_s) costs 6 sigma per piece and leaves
+    # fewer maxima of |j| than the LP's time law as it is, on the same path
+    sc = scenario()
+    path = ArcLengthPath.from_curve(figure_eight(25.0), 0.0, 1.0, z_m=8.0)
+    counts, legs = {}, {}
+    for sigma in (0.05, 0.0):
+        flight = time_flight(sc, path, config=TimingConfig(topp_jerk_smoothing_s=sigma))
+        t, j = csv_jerk(flight)
+        counts[sigma] = len(peak_times(t, j))
+        legs[sigma] = next(leg for leg in flight.legs if leg.name == "path")
+    smoothed = legs[0.05].profile.parts
+    assert any(isinstance(p, SmoothedProfile) for p in smoothed)
+    extra = sum(6.0 * p.sigma_s for p in smoothed if isinstance(p, SmoothedProfile))
+    assert legs[0.05].profile.duration_s == pytest.approx(legs[0.0].profile.duration_s + extra,
+                                                          abs=1e-9)
+    assert counts[0.05] < counts[0.0]
