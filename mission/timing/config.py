@@ -38,6 +38,10 @@ class TimingConfig:
     #                                 convolved with (rounds the jerk pulses; 0: off), at most
     topp_smoothing_share: float = 0.005  # "topp": and at most this share of a piece's time
     #                                 spent on it (6 sigma): a short piece gets a narrower one
+    topp_smoothing_ramp_s: float = 1.0  # "topp": > 0: the Gaussian centred and its width
+    #                                 fading to 0 over this much of each end of a piece (no
+    #                                 time spent, sigma <= ramp / 6; the share then unused);
+    #                                 0: the trailing kernel, 6 sigma spent a piece
     #: the cascade the plan is flown through: its tilt overshoot at the jerk limit is taken
     #: off the tilt budget (mission.timing.tilt_allowance, docs/tilt.md); None: no allowance
     tracking: TrackingModel | None = TrackingModel()

@@ -266,9 +266,11 @@ TAP_S = 0.01   # the jerk smoothing's tap spacing (s)
 def _smoothed_within_limits(path: ArcLengthPath, part: SplineProfile, lim: VehicleLimits,
                             cfg: TimingConfig, tl: ToppLimits, yaw_capped: bool
                             ) -> SplineProfile | SmoothedProfile:
-    """``part`` convolved with the widest Gaussian that keeps it within the limits: sigma at
-    most ``cfg.topp_jerk_smoothing_s`` and costing (6 sigma) at most ``topp_smoothing_share``
-    of the piece's time, else half of it, else none (the tangential norms of a convolution stay
+    """``part`` convolved with the widest Gaussian that keeps it within the limits, tried in
+    turn: centred, its width fading to zero over ``topp_smoothing_ramp_s`` at each end (no
+    time spent; sigma at most ``cfg.topp_jerk_smoothing_s`` and a sixth of the ramp), else half
+    of that; else trailing, costing (6 sigma) at most ``topp_smoothing_share`` of the piece's
+    time, else half of it; else none (the tangential norms of a convolution stay
     within the part's, but the lateral ones, ``kappa(s) v^2``, mix speeds of neighbouring
     points: random 40 broke the tilt by 0.7 % at sigma = 80 ms). The exact norms, the tilt and
     the climb and descent rates are checked every 5 ms; a piece over them even unsmoothed is a
@@ -278,13 +280,24 @@ def _smoothed_within_limits(path: ArcLengthPath, part: SplineProfile, lim: Vehic
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
     _, drag = tilt_budget(lim, cfg)
     yaw_max = cfg.margin * lim.max_yaw_rate_rad_s if yaw_capped else np.inf
-    sigma = min(cfg.topp_jerk_smoothing_s, cfg.topp_smoothing_share * part.duration_s / 6.0)
+    ramp = min(cfg.topp_smoothing_ramp_s, part.duration_s / 4.0)
+    trailing = min(cfg.topp_jerk_smoothing_s,
+                   cfg.topp_smoothing_share * part.duration_s / 6.0)
+    tries: list[tuple[float, float]] = []   # (sigma, ramp): ramp 0 the trailing kernel
+    if ramp > 0.0:   # the width fades at the ends: no time spent, sigma a share of the ramp
+        sigma = min(cfg.topp_jerk_smoothing_s, ramp / 6.0)
+        tries += [(sigma, ramp), (0.5 * sigma, ramp)]
+    # the trailing kernel smooths the piece's ends too: where the part's own start from rest
+    # is over a limit (the figure-eight at 2.5 m/s^2 and 6 m/s^3: |j| 1.02 x at s = 0.05 m),
+    # it is what keeps the piece within them, at 6 sigma of time
+    tries += [(trailing, 0.0), (0.5 * trailing, 0.0), (0.0, 0.0)]
     over: tuple[NDArray[np.float64], NDArray[np.float64], str] = (np.zeros(0), np.zeros(0), "")
-    for sig in (sigma, 0.5 * sigma, 0.0) if sigma > 0.0 else (0.0,):
+    for sig, rmp in tries:
         # whole 10 ms taps over +-3 sigma (sigma rounded to that): the 5 ms check and the
         # 100 Hz table then fall on the taps' lattice (SmoothedProfile._on_lattice)
         half = round(3.0 * sig / TAP_S)
-        prof = (SmoothedProfile(part, half * TAP_S / 3.0, 2 * half + 1) if half >= 1 else part)
+        prof = (SmoothedProfile(part, half * TAP_S / 3.0, 2 * half + 1, rmp)
+                if half >= 1 else part)
         over = norm_violations(path, prof, a_max, j_max, yaw_max,
                                (tl.tilt_tan, tracking_allowance_m_s2(lim, cfg), drag),
                                (tl.climb_m_s, tl.descent_m_s))

@@ -145,16 +145,28 @@ class SmoothedProfile:
     ``n_taps`` weights): ``s``, ``sd``, ``sdd``, ``sddd`` are the same weighted averages of the
     part's (the derivatives of a convolution are the convolutions of the derivatives), so
     ``s(t)`` stays on the path, still starts and ends at rest, and the speed, the tangential
-    acceleration and jerk never exceed the part's maxima; the duration grows by 6 sigma. It
-    rounds each jerk pulse (a bang-bang jerk has one flat top per speed change, and the
-    grid-scale ripple on it made several local maxima of |j| out of one pulse)."""
+    acceleration and jerk never exceed the part's maxima. It rounds each jerk pulse (a
+    bang-bang jerk has one flat top per speed change, and the grid-scale ripple on it made
+    several local maxima of |j| out of one pulse).
+
+    ``ramp_s = 0``: the kernel trails the time (taps at ``t - 6 sigma .. t``) and the duration
+    grows by 6 sigma. ``ramp_s > 0``: the kernel is centred and its width fades to zero over
+    the first and last ``ramp_s`` of the part (``sigma(t) = sigma_s S(d / ramp_s)``, ``d``
+    the time to the nearer end, ``S`` the quintic smoothstep), so the part's own rest-to-rest
+    ends are kept and the duration is the part's: ``s(t) = sum_k w_k s_p(t + sigma(t) x_k)``,
+    whose derivatives carry the chain rule's terms in ``sigma'``, ``sigma''`` and ``sigma'''``
+    (small while ``sigma_s`` is a small share of ``ramp_s``; the result is checked like any
+    other)."""
 
     part: SplineProfile
     sigma_s: float
     n_taps: int = 9
+    ramp_s: float = 0.0
 
     @property
     def duration_s(self) -> float:
+        if self.ramp_s > 0.0:
+            return self.part.duration_s
         return self.part.duration_s + 6.0 * self.sigma_s
 
     def _weights(self) -> NDArray[np.float64]:
@@ -162,12 +174,30 @@ class SmoothedProfile:
         w = np.exp(-0.5 * x * x)
         return w / w.sum()
 
+    def _lead_s(self) -> float:
+        """How far the first tap of a time at the full width lies before it (s)."""
+        return 3.0 * self.sigma_s if self.ramp_s > 0.0 else 6.0 * self.sigma_s
+
     def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
         """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration.
         Times whose interior is uniformly spaced at a whole fraction of the tap spacing (the
         5 ms check, the 100 Hz table) take one evaluation of the part per time instead of one
         per tap (``_on_lattice``: the taps then fall on the same lattice); the same numbers."""
         t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
+        if self.ramp_s <= 0.0:
+            return self._uniform(t)
+        inner = (t >= self.ramp_s) & (t <= self.duration_s - self.ramp_s)
+        if np.all(inner):
+            return self._uniform(t)
+        out = tuple(np.zeros(len(t)) for _ in range(4))
+        for m, f in ((inner, self._uniform), (~inner, self._ramped)):
+            if np.any(m):
+                for o, r in zip(out, f(t[m]), strict=True):
+                    o[m] = r
+        return out
+
+    def _uniform(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """The tap sum at the full width, on the lattice where ``t`` allows it."""
         if len(t) >= 2 * self.n_taps + 2:
             inner = t[1:-1]
             d = np.diff(inner)
@@ -185,12 +215,38 @@ class SmoothedProfile:
         """The tap sum at times ``t`` (M,): one evaluation of the part per tap."""
         x = np.linspace(-3.0, 3.0, self.n_taps)
         out = [np.zeros(len(t)) for _ in range(4)]
+        lead = self._lead_s()
         for xk, wk in zip(x, self._weights(), strict=True):
-            tk = t - 3.0 * self.sigma_s + xk * self.sigma_s
+            tk = t - lead + (xk + 3.0) * self.sigma_s
             inside = (tk > 0.0) & (tk < self.part.duration_s)
             vals = self.part.evaluate(tk)
             for i, (o, v) in enumerate(zip(out, vals, strict=True)):
                 o += wk * (v if i == 0 else np.where(inside, v, 0.0))
+        return tuple(out)
+
+    def _ramped(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """The tap sum within ``ramp_s`` of an end, the width ``sigma(t)`` fading there:
+        with ``g1 = 1 + sigma' x``, ``g2 = sigma'' x``, ``g3 = sigma''' x`` at tap ``x``,
+        ``sd = sum w v g1``, ``sdd = sum w (a g1^2 + v g2)``,
+        ``sddd = sum w (j g1^3 + 3 a g1 g2 + v g3)`` (``v, a, j`` the part's at the tap)."""
+        dur, ramp = self.part.duration_s, self.ramp_s
+        first = t < 0.5 * dur
+        u = np.clip(np.where(first, t, dur - t) / ramp, 0.0, 1.0)
+        sign = np.where(first, 1.0, -1.0)
+        sig0 = self.sigma_s * u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+        sig1 = sign * self.sigma_s * 30.0 * u * u * (1.0 - u) ** 2 / ramp
+        sig2 = self.sigma_s * 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / ramp**2
+        sig3 = sign * self.sigma_s * 60.0 * (1.0 - 6.0 * u + 6.0 * u * u) / ramp**3
+        sig3 = np.where(u >= 1.0, 0.0, sig3)
+        x = np.linspace(-3.0, 3.0, self.n_taps)
+        out = [np.zeros(len(t)) for _ in range(4)]
+        for xk, wk in zip(x, self._weights(), strict=True):
+            s, v, a, j = self.part.evaluate(np.clip(t + sig0 * xk, 0.0, dur))
+            g1, g2, g3 = 1.0 + sig1 * xk, sig2 * xk, sig3 * xk
+            out[0] += wk * s
+            out[1] += wk * v * g1
+            out[2] += wk * (a * g1 * g1 + v * g2)
+            out[3] += wk * (j * g1**3 + 3.0 * a * g1 * g2 + v * g3)
         return tuple(out)
 
     def _on_lattice(self, t: NDArray[np.float64], h: float, r: int
@@ -198,7 +254,7 @@ class SmoothedProfile:
         """The tap sum at uniform times ``t`` (M,) ``h`` s apart, the taps ``r h`` apart: tap
         ``k`` of time ``m`` is the part at lattice point ``m + k r``."""
         m = len(t)
-        tau = t[0] - 6.0 * self.sigma_s + h * np.arange(m + (self.n_taps - 1) * r)
+        tau = t[0] - self._lead_s() + h * np.arange(m + (self.n_taps - 1) * r)
         inside = (tau > 0.0) & (tau < self.part.duration_s)
         vals = self.part.evaluate(tau)
         vals = (vals[0], *(np.where(inside, v, 0.0) for v in vals[1:]))

@@ -133,20 +133,55 @@ def test_the_csvs_rounding_neither_makes_nor_hides_a_jerk_peak():
     assert np.all((rise > 2 * resolution) | (j_csv[peaks] == j_csv[peaks + 1]))
 
 
-def test_the_smoothing_rounds_pulses_for_six_sigma_a_piece():
-    # the Gaussian on the time law (topp_jerk_smoothing_s) costs 6 sigma per piece and leaves
-    # fewer maxima of |j| than the LP's time law as it is, on the same path
+def test_the_smoothing_rounds_pulses_and_keeps_the_pieces_time():
+    # the Gaussian on the time law (topp_jerk_smoothing_s), centred and fading to zero width
+    # over the last second of each end of a piece (topp_smoothing_ramp_s): the piece takes
+    # the LP time law's own time, starts and ends at rest where it did, and leaves fewer
+    # maxima of |j| than the time law as it is; the trailing kernel of before (ramp 0) spent
+    # 6 sigma a piece
     sc = scenario()
     path = ArcLengthPath.from_curve(figure_eight(25.0), 0.0, 1.0, z_m=8.0)
     counts, legs = {}, {}
-    for sigma in (0.05, 0.0):
-        flight = time_flight(sc, path, config=TimingConfig(topp_jerk_smoothing_s=sigma))
+    for name, cfg in (("ramped", TimingConfig()),
+                      ("trailing", TimingConfig(topp_smoothing_ramp_s=0.0)),
+                      ("off", TimingConfig(topp_jerk_smoothing_s=0.0))):
+        flight = time_flight(sc, path, config=cfg)
         t, j = csv_jerk(flight)
-        counts[sigma] = len(peak_times(t, j))
-        legs[sigma] = next(leg for leg in flight.legs if leg.name == "path")
-    smoothed = legs[0.05].profile.parts
-    assert any(isinstance(p, SmoothedProfile) for p in smoothed)
-    extra = sum(6.0 * p.sigma_s for p in smoothed if isinstance(p, SmoothedProfile))
-    assert legs[0.05].profile.duration_s == pytest.approx(legs[0.0].profile.duration_s + extra,
-                                                          abs=1e-9)
-    assert counts[0.05] < counts[0.0]
+        counts[name] = len(peak_times(t, j))
+        legs[name] = next(leg for leg in flight.legs if leg.name == "path")
+    for name in ("ramped", "trailing"):
+        assert any(isinstance(p, SmoothedProfile) for p in legs[name].profile.parts)
+    ramped = [p for p in legs["ramped"].profile.parts if isinstance(p, SmoothedProfile)]
+    assert all(p.ramp_s > 0.0 and p.sigma_s > 0.0 for p in ramped)
+    assert legs["ramped"].profile.duration_s == pytest.approx(legs["off"].profile.duration_s,
+                                                              abs=1e-9)
+    extra = sum(6.0 * p.sigma_s for p in legs["trailing"].profile.parts
+                if isinstance(p, SmoothedProfile))
+    assert legs["trailing"].profile.duration_s == pytest.approx(
+        legs["off"].profile.duration_s + extra, abs=1e-9)
+    assert counts["ramped"] < counts["off"]
+    assert counts["trailing"] < counts["off"]
+    for p in ramped:
+        # the ends are the part's own: at rest at 0 and at the part's duration, and the same
+        # states as the unsmoothed part there
+        end = p.duration_s
+        s, v, a, _ = p.evaluate(np.array([0.0, end]))
+        s0, v0, a0, _ = p.part.evaluate(np.array([0.0, end]))
+        assert np.allclose(s, s0, atol=1e-12) and np.allclose(v, v0, atol=1e-12)
+        assert np.allclose(a, a0, atol=1e-9)
+        # the ramp's chain rule: the derivatives are those of s (central differences across
+        # the ramp and into the full width), as closely as the part's own are (its Hermite
+        # cells and the spline of b agree to ~1e-3 only); a term in sigma', sigma'' or
+        # sigma''' left out is off by ~0.04 m/s^2 in the acceleration here
+        h = 1e-4
+        tt = np.linspace(0.05, 2.0 * p.ramp_s, 4001)
+        errs = []
+        for prof in (p.part, p):
+            s, v, a, j = prof.evaluate(tt)
+            sp, vp, ap, _ = prof.evaluate(tt + h)
+            sm, vm, am, _ = prof.evaluate(tt - h)
+            errs.append([np.max(np.abs(d)) for d in ((sp - sm) / (2 * h) - v,
+                                                     (vp - vm) / (2 * h) - a,
+                                                     (ap - am) / (2 * h) - j)])
+        for own, mine, tol in zip(*errs, (1e-5, 1e-4, 2e-2), strict=True):
+            assert mine <= own + tol
