@@ -16,9 +16,18 @@ the band are walls at every level.
 Mission points sit at their own heights (POIs at ``z_m``; start and end at ``altitude_m``); they
 join the lattice nodes around them (any level) by straight 3-D segments that clear the exact
 prisms by the safety distance. Single paths are string-pulled in 3-D against the exact prisms
-(``SegmentJudge``), which turns the lattice's staircase climbs into slopes. Not modelled: flying
-between two POIs high above cruise at their height (the ordering joins them through the cruise
-layer and overestimates the pair; the smooth stage's curve pulls taut between them).
+(``SegmentJudge``), which turns the lattice's staircase climbs into slopes.
+
+The planar route at the points' own heights. Every footprint treated as a wall, the 2-D geodesic
+(``mission.world.geodesic``: the same lattice, line of sight and string pulling as a 2-D
+scenario) between the points' ``(x, y)`` can be flown with the height going linearly from one
+point's ``z`` to the other's: it clears every prism because it clears every footprint, and it
+stays in the band because both ends are. Its length is ``hypot(planar, dz)``. The metric is the
+lesser of that and the layered lattice's, pair by pair, and ``path`` returns the route it took
+(the planar one lifted). So two high POIs out of each other's sight are joined at their height,
+not down to cruise and back; and the metric is never longer than the same site with every
+obstacle unbounded, whose metric is exactly the planar one (``_walls_only``: a site where nothing
+can be overflown runs only the planar search).
 """
 
 from __future__ import annotations
@@ -39,12 +48,15 @@ from mission.world.geodesic import (
     _TARGET_NODES,
     MARGIN_M,
     PathSet,
+    _conservative_map,
     _Exact,
     _lattice_step,
     _map_step,
+    _Search,
     pull_string,
+    shortest_paths,
 )
-from mission.world.heights import BAND_MARGIN_M, band_m, obstacle_tops_m
+from mission.world.heights import BAND_MARGIN_M, band_m, blocking_obstacles, obstacle_tops_m
 from mission.world.prismfield import PrismField, height_classes
 from mission.world.worldmap import WorldMap
 
@@ -71,22 +83,69 @@ def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: floa
     if not scenario.obstacles:
         diff = pts[:, None, :] - pts[None, :, :]
         return PathSet(pts, np.sqrt((diff ** 2).sum(axis=-1)), safety, safety + margin_m, 0.0)
-    # the same Dijkstra work as in 2-D: the nodes of all the levels together
+    dz = pts[:, None, 2] - pts[None, :, 2]
+    if _walls_only(scenario, margin_m):
+        # nothing can be overflown: the planar route at the points' heights is the metric (the
+        # 2-D search, with its retries and errors)
+        flat = shortest_paths(scenario, pts[:, :2], margin_m=margin_m)
+        assert flat._search is not None
+        dist = np.hypot(flat.dist_m, dz)
+        both = _Routes(pts, flat._search, None, np.ones(dist.shape, dtype=bool))
+        return PathSet(pts, dist, safety, flat.clearance_m, flat.lattice_step_m, both)
+    # the planar route: the first search of the 2-D metric (the walls site's, number for number)
+    step2 = _lattice_step(scenario, _TARGET_NODES)
+    planar = _Search(scenario, _conservative_map(scenario, _map_step(scenario, step2 / 4)),
+                     pts[:, :2], step2, margin_m)
+    flat_m = np.hypot(planar.dist_m, dz)
+    # the layered lattice: the same Dijkstra work as in 2-D, over the nodes of all the levels
     tops = tuple(top for top, _ in height_classes(obstacle_tops_m(scenario)))
     n_levels = len(levels_m(scenario.altitude_m, tops, safety + margin_m,
                             band_m(scenario)[1] - BAND_MARGIN_M))
     step = _lattice_step(scenario, int(_TARGET_NODES / math.sqrt(n_levels)))
-    search = _Search3d(scenario, pts, step, margin_m)
-    if np.isinf(search.dist_m).any() and margin_m > 0:
+    search = _Search3d(scenario, pts, step, margin_m, planar.los)
+    if np.isinf(np.minimum(search.dist_m, flat_m)).any() and margin_m > 0:
         log.info("geodesic 3-D: some points are not joined with a %.2f m margin; retrying "
                  "without", margin_m)
-        search = _Search3d(scenario, pts, step, 0.0)
-    if np.isinf(search.dist_m).any():
-        i, j = np.argwhere(np.isinf(search.dist_m))[0]
+        search = _Search3d(scenario, pts, step, 0.0, planar.los)
+    dist = np.minimum(search.dist_m, flat_m)
+    if np.isinf(dist).any():
+        i, j = np.argwhere(np.isinf(dist))[0]
         raise PlanningError(f"no collision-free 3-D path from point {i} {_xyz(pts[i])} to point "
                             f"{j} {_xyz(pts[j])} on a {step:.2f} m lattice keeping {safety:g} m "
                             "(vehicle.safety_distance_m) from the obstacle prisms")
-    return PathSet(pts, search.dist_m, safety, safety + search.margin_m, step, search)
+    both = _Routes(pts, planar, search, flat_m <= search.dist_m)
+    return PathSet(pts, dist, safety, safety + min(search.margin_m, planar.margin_m), step, both)
+
+
+def _walls_only(scenario: Scenario, margin_m: float) -> bool:
+    """True when no obstacle can be overflown: each one reaches above the band's usable top
+    (``heights.blocking_obstacles``) or is unbounded."""
+    return len(blocking_obstacles(scenario, margin_m)) == len(scenario.obstacles)
+
+
+class _Routes:
+    """Per pair, the route the metric took: the planar route lifted to the points' heights
+    (``planar[i, j]``) or the layered lattice's 3-D route."""
+
+    def __init__(self, pts: NDArray[np.float64], flat: _Search, layered: _Search3d | None,
+                 planar: NDArray[np.bool_]):
+        self.pts = pts
+        self.flat = flat
+        self.layered = layered
+        self.planar = planar
+
+    def path(self, i: int, j: int) -> NDArray[np.float64]:
+        if self.planar[i, j] or self.layered is None:
+            return lift(self.flat.path(i, j), float(self.pts[i, 2]), float(self.pts[j, 2]))
+        return self.layered.path(i, j)
+
+
+def lift(poly_m: NDArray[np.float64], z0_m: float, z1_m: float) -> NDArray[np.float64]:
+    """A planar polyline (K, 2) as (K, 3), its height going linearly in planar arc length from
+    ``z0_m`` to ``z1_m``."""
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(poly_m, axis=0).T))])
+    f = s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(s))
+    return np.column_stack([poly_m, z0_m + (z1_m - z0_m) * f])
 
 
 class SegmentJudge:
@@ -155,13 +214,14 @@ class _Search3d:
     """The 2.5-D lattice, one multi-source Dijkstra, and 3-D string pulling."""
 
     def __init__(self, scenario: Scenario, pts: NDArray[np.float64], step_m: float,
-                 margin_m: float):
+                 margin_m: float, skip_los: NDArray[np.bool_] | None = None):
         self.pts = pts
         self.step_m = step_m
         self.margin_m = margin_m
         self.safety = scenario.vehicle.safety_distance_m
         self.obstacles = scenario.obstacles
         self.judge = SegmentJudge(scenario)
+        self.pt_clear = prism_distance(self.obstacles, pts)
         field = PrismField.build(scenario, step_m=_map_step(scenario, step_m / 4), cover=True)
         self.field = field
         self.footprints = WorldMap.build(scenario, step_m=field.step_m, cover=True)
@@ -233,7 +293,7 @@ class _Search3d:
         if n == 1:
             dist[0, 0] = 0.0
         dist = np.minimum(dist, dist.T)
-        self.los = self._line_of_sight(dist)
+        self.los = self._line_of_sight(dist, skip_los)
         diff = pts[:, None, :] - pts[None, :, :]
         euclid = np.sqrt((diff ** 2).sum(axis=-1))
         self.dist_m = np.where(self.los, euclid, dist)
@@ -289,7 +349,7 @@ class _Search3d:
         ny, nx = self.lat_shape
         h = self.step_m
         base = len(self.node_xyz)
-        clear = prism_distance(self.obstacles, self.pts)
+        clear = self.pt_clear
         rows, cols, ws = [], [], []
         for k, p in enumerate(self.pts):
             reach = max(0.0, self.thr - clear[k]) + 2.5 * h
@@ -317,9 +377,11 @@ class _Search3d:
             return empty, empty, np.zeros(0)
         return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
 
-    def _line_of_sight(self, lattice_m: NDArray[np.float64]) -> NDArray[np.bool_]:
+    def _line_of_sight(self, lattice_m: NDArray[np.float64],
+                       skip: NDArray[np.bool_] | None = None) -> NDArray[np.bool_]:
         """(n, n) True where the straight 3-D segment clears the prisms (an estimate; ``path``
-        checks exactly) as much as its ends or the target.
+        checks exactly) as much as its ends or the target. Pairs ``skip`` marks (in planar line
+        of sight: the planar route is that segment already) are not looked at.
 
         Each segment is sampled on one 2-D map: the highest level at or below its lowest point
         (the distance to a prism never falls as z rises, so that map is a lower bound along the
@@ -334,7 +396,11 @@ class _Search3d:
         ii, jj = np.triu_indices(n, 1)
         length = np.linalg.norm(self.pts[jj] - self.pts[ii], axis=1)
         cand = lattice_m[ii, jj] <= 1.03 * length + 4.0 * self.step_m
+        if skip is not None:
+            cand &= ~skip[ii, jj]
         ii, jj, length = ii[cand], jj[cand], length[cand]
+        order = np.argsort(length)  # chunks of like lengths: like sample counts
+        ii, jj, length = ii[order], jj[order], length[order]
         for c in range(0, len(ii), 256):
             a, b = ii[c:c + 256], jj[c:c + 256]
             pa, pb = self.pts[a], self.pts[b]
@@ -365,7 +431,7 @@ class _Search3d:
             nodes.append(nxt)
         nodes.reverse()
         poly = self.node_xyz[nodes]
-        ends = prism_distance(self.obstacles, poly[[0, -1]])
+        ends = self.pt_clear[[i, j]]
         keep = self._pull(poly, np.minimum(self.target, ends))
         out = poly[keep]
         ok = self.judge.clear(out[:-1], out[1:], self.safety - 1e-9)

@@ -91,3 +91,56 @@ def test_levels_are_cruise_then_overflight_heights_merged_upwards():
     levels = levels_m(5.0, (2.0, 4.0, 4.4, 8.0, 18.5, inf), 1.5, 19.5)
     assert levels == (5.0, 5.9, 9.5)  # 2 + 1.5 is below cruise; 18.5 + 1.5 is above the band
     assert levels_m(5.0, (inf,), 1.5, 19.5) == (5.0,)
+
+
+def _walls(d: dict) -> dict:
+    w = copy.deepcopy(d)
+    for o in w["obstacles"]:
+        o.pop("height_m", None)
+    return w
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_metric_is_never_longer_than_the_same_site_with_every_obstacle_unbounded(seed):
+    from mission.scenario.sitegen import random_site
+
+    d = random_site(15, seed=seed, heights=True)
+    s3, sw = Scenario.from_dict(d, "3d.json"), Scenario.from_dict(_walls(d), "walls.json")
+    p3 = shortest_paths_3d(s3, route_points_m(s3))
+    pw = shortest_paths_3d(sw, route_points_m(sw))
+    assert np.all(p3.dist_m <= pw.dist_m + 1e-9)
+    # every leg the metric returns clears the prisms and is as long as its distance says
+    for i, j in [(0, 1), (3, 7), (5, 11), (2, 14)]:
+        leg = p3.path(i, j)
+        assert _leg_clearance(s3, leg) >= s3.vehicle.safety_distance_m - 1e-6
+        assert p3.length_m(i, j) <= p3.dist_m[i, j] + 1e-6
+
+
+def _high_pair(z_a: float, z_b: float) -> Scenario:
+    """A wall across the way (unbounded), a low box in a corner (so something can be
+    overflown), A and B on either side of the wall at z_a and z_b."""
+    d = copy.deepcopy(LOW_BOX_SITE)
+    del d["obstacles"][0]["height_m"]
+    d["obstacles"].append({"id": "low", "type": "polygon", "height_m": 2.0,
+                           "vertices_m": [[48, 2], [58, 2], [58, 8], [48, 8]]})
+    d["pois"][0]["z_m"], d["pois"][1]["z_m"] = z_a, z_b
+    return Scenario.from_dict(d, "pair.json")
+
+
+def test_two_high_pois_out_of_sight_are_joined_at_their_height_not_via_cruise():
+    high, cruise = _high_pair(12.0, 12.0), _high_pair(5.0, 5.0)  # cruise altitude_m = 5
+    p_high = shortest_paths_3d(high, route_points_m(high))
+    p_cruise = shortest_paths_3d(cruise, route_points_m(cruise))
+    # the planar route around the wall at 12 m is as long as at cruise: no 2 x 7 m down and up
+    assert p_high.dist_m[1, 2] == pytest.approx(p_cruise.dist_m[1, 2], abs=1e-6)
+    leg = p_high.path(1, 2)
+    assert np.allclose(leg[:, 2], 12.0)
+    assert np.abs(leg[:, 1] - 20.0).max() > 15.0  # round the wall's end
+    assert _leg_clearance(high, leg) >= high.vehicle.safety_distance_m - 1e-6
+    # different heights: the height changes along the planar route
+    mixed = _high_pair(3.0, 12.0)
+    p_mixed = shortest_paths_3d(mixed, route_points_m(mixed))
+    assert p_mixed.dist_m[1, 2] == pytest.approx(np.hypot(p_cruise.dist_m[1, 2], 9.0), abs=1e-6)
+    leg = p_mixed.path(1, 2)
+    assert leg[0, 2] == pytest.approx(3.0) and leg[-1, 2] == pytest.approx(12.0)
+    assert np.all(np.diff(leg[:, 2]) >= -1e-12)
