@@ -39,6 +39,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
 
 from mission.core.errors import PlanningError, ScenarioError
 from mission.core.prisms import prism_distance
@@ -64,6 +65,8 @@ log = logging.getLogger(__name__)
 
 _TOL_M = 0.02  # pieces of a segment shorter than this that are not provably clear: not clear
 _MAX_DEPTH = 14
+_NEAR_K = 16  # the layered lattice reaches at least each point's 16 nearest neighbours ...
+_NEAR_FACTOR = 3.0  # ... three times over (see search_radius_m)
 
 
 def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: float = MARGIN_M
@@ -97,16 +100,17 @@ def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: floa
     planar = _Search(scenario, _conservative_map(scenario, _map_step(scenario, step2 / 4)),
                      pts[:, :2], step2, margin_m)
     flat_m = np.hypot(planar.dist_m, dz)
-    # the layered lattice: the same Dijkstra work as in 2-D, over the nodes of all the levels
+    # the layered lattice, for the overflights (the planar route has the 2-D lattice's
+    # accuracy): the 2-D lattice's node count over all its levels together
     tops = tuple(top for top, _ in height_classes(obstacle_tops_m(scenario)))
     n_levels = len(levels_m(scenario.altitude_m, tops, safety + margin_m,
                             band_m(scenario)[1] - BAND_MARGIN_M))
-    step = _lattice_step(scenario, int(_TARGET_NODES / math.sqrt(n_levels)))
-    search = _Search3d(scenario, pts, step, margin_m, planar.los)
+    step = _lattice_step(scenario, int(_TARGET_NODES / n_levels))
+    search = _Search3d(scenario, pts, step, margin_m, flat_m, planar.los)
     if np.isinf(np.minimum(search.dist_m, flat_m)).any() and margin_m > 0:
         log.info("geodesic 3-D: some points are not joined with a %.2f m margin; retrying "
                  "without", margin_m)
-        search = _Search3d(scenario, pts, step, 0.0, planar.los)
+        search = _Search3d(scenario, pts, step, 0.0, flat_m, planar.los)
     dist = np.minimum(search.dist_m, flat_m)
     if np.isinf(dist).any():
         i, j = np.argwhere(np.isinf(dist))[0]
@@ -151,7 +155,9 @@ def lift(poly_m: NDArray[np.float64], z0_m: float, z1_m: float) -> NDArray[np.fl
 class SegmentJudge:
     """Clearance of 3-D segments from the obstacle prisms, exact up to ``_TOL_M`` (``clear``).
 
-    Per height class (``prismfield.height_classes``: at most 8, a class as tall as its
+    A segment whose ground track clears every footprint by ``req`` clears every prism (one
+    closed-form 2-D check over all obstacles); the others are judged per height class
+    (``prismfield.height_classes``: at most 8, a class as tall as its
     tallest, which is conservative), the closed-form 2-D segment-to-footprint distance ``d2``
     (``_Exact``) gives a lower bound on the 3-D distance of a piece whose lowest point is ``dz``
     above the class's top: ``hypot(d2, dz)`` (``d2`` alone when it is not above). Pieces the
@@ -161,6 +167,7 @@ class SegmentJudge:
     """
 
     def __init__(self, scenario: Scenario):
+        self.footprints = _Exact(tuple(scenario.obstacles))
         self.classes = []
         for top, idx in height_classes(obstacle_tops_m(scenario)):
             obs = tuple(scenario.obstacles[k] for k in idx)
@@ -173,15 +180,22 @@ class SegmentJudge:
         a = np.atleast_2d(np.asarray(a, dtype=float))
         b = np.atleast_2d(np.asarray(b, dtype=float))
         ok = np.ones(len(a), dtype=bool)
+        if len(a) == 0:
+            return ok
+        # a segment whose ground track clears every footprint clears every prism: one check
+        flat = self.footprints.distance_m(a[:, :2], b[:, :2], req_m + 1e-6) >= req_m
+        if flat.all():
+            return ok
         lo = np.minimum(a, b)
         hi = np.maximum(a, b)
+        ok &= ~flat  # only the others are looked at per class, then cleared again below
         for top, exact, box_lo, box_hi in self.classes:
             # whole segments above the class's top + req, or beside its bounding box: clear
             near = ok & (lo[:, 2] - top < req_m)
             near &= np.all((lo[:, :2] <= box_hi + req_m) & (hi[:, :2] >= box_lo - req_m), axis=1)
             if near.any():
                 ok &= self._clear_class(a, b, req_m, top, exact, near)
-        return ok
+        return ok | flat
 
     def _clear_class(self, a: NDArray[np.float64], b: NDArray[np.float64], req: float,
                      top: float, exact: _Exact, todo: NDArray[np.bool_]) -> NDArray[np.bool_]:
@@ -214,7 +228,8 @@ class _Search3d:
     """The 2.5-D lattice, one multi-source Dijkstra, and 3-D string pulling."""
 
     def __init__(self, scenario: Scenario, pts: NDArray[np.float64], step_m: float,
-                 margin_m: float, skip_los: NDArray[np.bool_] | None = None):
+                 margin_m: float, flat_m: NDArray[np.float64] | None = None,
+                 skip_los: NDArray[np.bool_] | None = None):
         self.pts = pts
         self.step_m = step_m
         self.margin_m = margin_m
@@ -272,6 +287,11 @@ class _Search3d:
             nodes.append(np.column_stack([xy[free], np.full(int(free.sum()), z)]))
         node_xyz = np.vstack(nodes)
         self.node_xyz = node_xyz
+        # a lower bound of each node's exact clearance: its map value less a cell (the cover
+        # map's bias and the bilinear lookup's error of a 1-Lipschitz field are below that)
+        self.node_clear = np.concatenate([g.ravel()[f.ravel()] for g, f in
+                                          zip(self.lat_g, self.lat_free, strict=True)])
+        self.node_clear -= field.step_m
         rows, cols, w8 = self._edges(sample)
         prow, pcol, pw = self._join_points()
         n_nodes = len(node_xyz) + len(pts)
@@ -284,15 +304,27 @@ class _Search3d:
         runs = max(1, n - 1)
         dist = np.full((n, n), np.inf)
         self.pred = np.empty((runs, n_nodes), dtype=np.int32)
-        for k in range(0, runs, 32):
-            stop = min(runs, k + 32)
-            d, p = dijkstra(graph, directed=False, indices=self.src[k:stop],
-                            return_predecessors=True)
-            dist[k:stop] = d[:, self.src]
-            self.pred[k:stop] = p
-        if n == 1:
-            dist[0, 0] = 0.0
-        dist = np.minimum(dist, dist.T)
+        # with a planar route for every pair, the lattice need only reach the near points (a
+        # tour's legs join near points; far pairs keep the planar route)
+        limit = np.inf if flat_m is None else search_radius_m(pts)
+        todo = np.arange(runs)
+        for _ in range(2):
+            for k in range(0, len(todo), 32):
+                rows_k = todo[k:k + 32]
+                d, p = dijkstra(graph, directed=False, indices=self.src[rows_k],
+                                return_predecessors=True, limit=limit)
+                dist[rows_k] = d[:, self.src]
+                self.pred[rows_k] = p
+            if n == 1:
+                dist[0, 0] = 0.0
+            dist = np.minimum(dist, dist.T)
+            if flat_m is None or not math.isfinite(limit):
+                break
+            # a point joined to others by no planar route (ringed by low obstacles): all of it
+            lost = np.isinf(np.minimum(dist, flat_m))[:runs].any(axis=1)
+            if not lost.any():
+                break
+            todo, limit = np.flatnonzero(lost), np.inf
         self.los = self._line_of_sight(dist, skip_los)
         diff = pts[:, None, :] - pts[None, :, :]
         euclid = np.sqrt((diff ** 2).sum(axis=-1))
@@ -365,7 +397,15 @@ class _Search3d:
                 dd = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
                 ids, q = ids[dd <= reach], q[dd <= reach]
                 if len(ids):
-                    ok = self.judge.clear(np.broadcast_to(p, q.shape), q, self.safety)
+                    # the balls around both ends that keep the safety distance cover the
+                    # segment: clear without a look; the others are judged exactly
+                    length = np.linalg.norm(q - p, axis=1)
+                    ok = length <= (max(0.0, clear[k] - self.safety)
+                                    + np.maximum(0.0, self.node_clear[ids] - self.safety))
+                    if not ok.all():
+                        look = np.flatnonzero(~ok)
+                        ok[look] = self.judge.clear(np.broadcast_to(p, (len(look), 3)), q[look],
+                                                    self.safety)
                     if ok.any():
                         rows.append(np.full(int(ok.sum()), base + k))
                         cols.append(ids[ok])
@@ -456,6 +496,15 @@ class _Search3d:
             return bool(self.judge.clear(poly[a], poly[k], max(self.safety, req - 1e-9))[0])
 
         return pull_string(k_last, sees)
+
+
+def search_radius_m(pts_m: NDArray[np.float64]) -> float:
+    """The layered lattice's Dijkstra limit, m: ``_NEAR_FACTOR`` times the 95th percentile of
+    the points' distance to their ``_NEAR_K``-th nearest neighbour (inf for few points)."""
+    if len(pts_m) <= _NEAR_K + 1:
+        return math.inf
+    d, _ = cKDTree(pts_m).query(pts_m, k=_NEAR_K + 1)
+    return _NEAR_FACTOR * float(np.percentile(d[:, -1], 95))
 
 
 def levels_m(cruise_m: float, tops_m: tuple[float, ...], clear_m: float, z_top_m: float,
