@@ -110,8 +110,8 @@ class PathSet:
         return float(np.sum(np.hypot(*d.T)))
 
 
-def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float = MARGIN_M
-                   ) -> PathSet:
+def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float = MARGIN_M,
+                   search_class: type[_Search] | None = None) -> PathSet:
     """Obstacle-aware shortest paths between every pair of ``points_m``.
 
     Parameters
@@ -119,6 +119,7 @@ def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float =
     scenario : the validated scenario (obstacles, bounds, ``vehicle.safety_distance_m``).
     points_m : (n, 2) ENU m, e.g. start, the POIs, end.
     margin_m : clearance kept beyond the safety distance away from the end points, m.
+    search_class : the search (``_Search`` or a subclass: ``geodesic3d``'s planar route).
 
     Returns
     -------
@@ -138,15 +139,16 @@ def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float =
     if not scenario.obstacles:
         diff = pts[:, None, :] - pts[None, :, :]
         return PathSet(pts, np.hypot(diff[..., 0], diff[..., 1]), safety, safety + margin_m, 0.0)
+    make = _Search if search_class is None else search_class
     step = _lattice_step(scenario, _TARGET_NODES)
     world = _conservative_map(scenario, _map_step(scenario, step / 4))
-    search = _Search(scenario, world, pts, step, margin_m)
+    search = make(scenario, world, pts, step, margin_m)
     if np.isinf(search.dist_m).any():
         check_reachable(scenario)  # a walled-in POI is the user's error: say which
     if np.isinf(search.dist_m).any() and margin_m > 0:
         log.info("geodesic: some points are not joined on the %.2f m lattice with a %.2f m margin;"
                  " retrying without margin", step, margin_m)
-        search = _Search(scenario, world, pts, step, 0.0)
+        search = make(scenario, world, pts, step, 0.0)
     if np.isinf(search.dist_m).any():
         # finer, within a work budget: n Dijkstra runs over the lattice
         nodes = int(min(_MAX_NODES, max(_TARGET_NODES, _WORK_BUDGET / max(1, len(pts)))))
@@ -156,7 +158,7 @@ def shortest_paths(scenario: Scenario, points_m: ArrayLike, *, margin_m: float =
         if fine < step:
             log.info("geodesic: some points are still not joined; retrying on a %.2f m lattice",
                      fine)
-            search = _Search(scenario, world, pts, fine, 0.0)
+            search = make(scenario, world, pts, fine, 0.0)
         if np.isinf(search.dist_m).any():
             i, j = np.argwhere(np.isinf(search.dist_m))[0]
             raise PlanningError(f"no collision-free path from point {i} {_xy(pts[i])} to point "

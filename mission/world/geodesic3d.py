@@ -65,6 +65,7 @@ log = logging.getLogger(__name__)
 
 _TOL_M = 0.02  # pieces of a segment shorter than this that are not provably clear: not clear
 _MAX_DEPTH = 14
+_JOIN_TOL_M = 0.5  # the judge's tolerance for joining a point to the lattice (see _join_points)
 _NEAR_K = 16  # the layered lattice reaches at least each point's 16 nearest neighbours ...
 _NEAR_FACTOR = 3.0  # ... three times over (see search_radius_m)
 
@@ -90,14 +91,15 @@ def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: floa
     if _walls_only(scenario, margin_m):
         # nothing can be overflown: the planar route at the points' heights is the metric (the
         # 2-D search, with its retries and errors)
-        flat = shortest_paths(scenario, pts[:, :2], margin_m=margin_m)
+        flat = shortest_paths(scenario, pts[:, :2], margin_m=margin_m,
+                              search_class=_Planar)
         assert flat._search is not None
         dist = np.hypot(flat.dist_m, dz)
         both = _Routes(pts, flat._search, None, np.ones(dist.shape, dtype=bool))
         return PathSet(pts, dist, safety, flat.clearance_m, flat.lattice_step_m, both)
     # the planar route: the first search of the 2-D metric (the walls site's, number for number)
     step2 = _lattice_step(scenario, _TARGET_NODES)
-    planar = _Search(scenario, _conservative_map(scenario, _map_step(scenario, step2 / 4)),
+    planar = _Planar(scenario, _conservative_map(scenario, _map_step(scenario, step2 / 4)),
                      pts[:, :2], step2, margin_m)
     flat_m = np.hypot(planar.dist_m, dz)
     # the layered lattice, for the overflights (the planar route has the 2-D lattice's
@@ -119,6 +121,17 @@ def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: floa
                             "(vehicle.safety_distance_m) from the obstacle prisms")
     both = _Routes(pts, planar, search, flat_m <= search.dist_m)
     return PathSet(pts, dist, safety, safety + min(search.margin_m, planar.margin_m), step, both)
+
+
+class _Planar(_Search):
+    """The 2-D search of the planar route, line of sight looked for between near points only
+    (``search_radius_m``; a far pair keeps its lattice distance, a tour joins near points)."""
+
+    def _line_of_sight(self, lattice_m: NDArray[np.float64]) -> NDArray[np.bool_]:
+        pts = self.pts
+        far = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1)) > \
+            search_radius_m(pts)
+        return super()._line_of_sight(np.where(far, np.inf, lattice_m))
 
 
 def _walls_only(scenario: Scenario, margin_m: float) -> bool:
@@ -174,9 +187,11 @@ class SegmentJudge:
             box = np.array([o.bbox_m() for o in obs], dtype=float)
             self.classes.append((top, _Exact(obs), box[:, :2].min(axis=0), box[:, 2:].max(axis=0)))
 
-    def clear(self, a: NDArray[np.float64], b: NDArray[np.float64], req_m: float
-              ) -> NDArray[np.bool_]:
-        """(S,) whether each segment a[s]-b[s] (S, 3) keeps ``req_m`` from every prism."""
+    def clear(self, a: NDArray[np.float64], b: NDArray[np.float64], req_m: float,
+              tol_m: float = _TOL_M) -> NDArray[np.bool_]:
+        """(S,) whether each segment a[s]-b[s] (S, 3) keeps ``req_m`` from every prism; a
+        piece shorter than ``tol_m`` not proven clear fails the segment (a coarser ``tol_m``:
+        fewer halvings, more segments that graze the limit fail)."""
         a = np.atleast_2d(np.asarray(a, dtype=float))
         b = np.atleast_2d(np.asarray(b, dtype=float))
         ok = np.ones(len(a), dtype=bool)
@@ -194,11 +209,12 @@ class SegmentJudge:
             near = ok & (lo[:, 2] - top < req_m)
             near &= np.all((lo[:, :2] <= box_hi + req_m) & (hi[:, :2] >= box_lo - req_m), axis=1)
             if near.any():
-                ok &= self._clear_class(a, b, req_m, top, exact, near)
+                ok &= self._clear_class(a, b, req_m, top, exact, near, tol_m)
         return ok | flat
 
     def _clear_class(self, a: NDArray[np.float64], b: NDArray[np.float64], req: float,
-                     top: float, exact: _Exact, todo: NDArray[np.bool_]) -> NDArray[np.bool_]:
+                     top: float, exact: _Exact, todo: NDArray[np.bool_], tol_m: float
+                     ) -> NDArray[np.bool_]:
         ok = np.ones(len(a), dtype=bool)
         owner = np.flatnonzero(todo)
         pa, pb = a[owner], b[owner]
@@ -212,7 +228,7 @@ class SegmentJudge:
             if not math.isfinite(top):
                 ok[owner[open_]] = False
                 break
-            short = open_ & (np.linalg.norm(pb - pa, axis=1) < _TOL_M)
+            short = open_ & (np.linalg.norm(pb - pa, axis=1) < tol_m)
             ok[owner[short]] = False
             split = open_ & ~short & ok[owner]
             owner, pa, pb = owner[split], pa[split], pb[split]
@@ -402,10 +418,14 @@ class _Search3d:
                     length = np.linalg.norm(q - p, axis=1)
                     ok = length <= (max(0.0, clear[k] - self.safety)
                                     + np.maximum(0.0, self.node_clear[ids] - self.safety))
-                    if not ok.all():
+                    # a join need not graze the limit: judged to _JOIN_TOL_M first, exactly
+                    # only if that leaves none
+                    for tol in (_JOIN_TOL_M, _TOL_M):
                         look = np.flatnonzero(~ok)
+                        if len(look) == 0 or (ok.any() and tol < _JOIN_TOL_M):
+                            break
                         ok[look] = self.judge.clear(np.broadcast_to(p, (len(look), 3)), q[look],
-                                                    self.safety)
+                                                    self.safety, tol)
                     if ok.any():
                         rows.append(np.full(int(ok.sum()), base + k))
                         cols.append(ids[ok])
