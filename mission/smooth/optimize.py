@@ -62,6 +62,11 @@ _BOOST = 4.0
 _MAX_NFEV = 60
 _FTOL = 1e-4
 _MAX_SHOWN = 6
+LSMR_MAXITER_3D = 40
+"""LSMR iterations per trust-region step of a 3-D solve (scipy's default: up to the unknowns'
+count). An inexact step is cheaper and, measured on the 1000-POI 3-D bench site, reaches a lower
+cost within the evaluation budget (24.7 s -> 11.5 s CPU, cost 4.64 -> 3.94). 2-D solves keep
+scipy's default: their plans are pinned."""
 
 
 @dataclass(frozen=True)
@@ -236,13 +241,14 @@ def _solve_and_repair(scenario: Scenario, world: DistanceField, spline: BSpline,
     n_solves = n_eval = 0
     cost = 0.0
     repairs: list[str] = []
+    tr_options = {"maxiter": LSMR_MAXITER_3D} if path_dim(scenario) == 3 else {}
     for attempt in range(cfg.repair_tries + 1):
         for _ in range(3):
             problem = PathProblem(scenario, world, spline, state.targets(spline), weights, length0)
             res = least_squares(problem.residuals, problem.pack(spline.control_points, t_s),
                                 jac=problem.jacobian, method="trf", x_scale="jac",
                                 tr_solver="lsmr", max_nfev=_MAX_NFEV, ftol=_FTOL, xtol=1e-7,
-                                gtol=1e-6)
+                                gtol=1e-6, tr_options=tr_options)
             n_solves += 1
             log.debug("solve %d: %d evaluations, status %d, cost %.4g", n_solves, res.nfev,
                       res.status, res.cost)
