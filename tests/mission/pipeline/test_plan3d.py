@@ -31,7 +31,10 @@ def test_3d_plan_end_to_end_flies_over_the_low_box(low_plan, tmp_path):
     items = doc["mission"]["items"]
     wps = [it["params"] for it in items if it["command"] == NAV_WAYPOINT]
     assert len({round(p[6], 2) for p in wps}) > 1  # waypoints at their own altitudes
-    over = [p for p in wps if 114.0002 < p[5] < 114.00033]  # above the box (x 25..35 m)
+    # the waypoints above the box's footprint (x 25..35 m, y 5..35 m) clear its 4 m top
+    enu_wp = sc.origin.to_enu([p[4] for p in wps], [p[5] for p in wps])
+    above = (enu_wp[:, 0] > 25) & (enu_wp[:, 0] < 35) & (enu_wp[:, 1] > 5) & (enu_wp[:, 1] < 35)
+    over = [p for p, a in zip(wps, above, strict=True) if a]
     assert over and min(p[6] for p in over) >= 4.0 + sc.vehicle.safety_distance_m
     rois = [it["params"][6] for it in items if it["command"] == DO_SET_ROI_LOCATION]
     assert rois == [3.0, 3.0]  # the gimbal aims at each POI's real height
