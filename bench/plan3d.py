@@ -4,7 +4,8 @@ Three tables, every ratio against a reference measured in the same run:
 
 1. **3-D vs unbounded**: each bench site planned as given (obstacle heights: low boxes are
    overflown when that is shorter) and with every obstacle unbounded (the same footprints as walls,
-   POIs at the same heights): path lengths and their ratio (< 1: overflying paid). The sites are
+   POIs at the same heights): path lengths and their ratio (< 1: overflying paid), and the ratio
+   of the ordering's tours (each on its own metric; the 3-D metric is never longer). The sites are
    the low-box site of the tests (a box across the way between two POIs), a row of low boxes
    between POI pairs, and hidden-style random sites (``random_site(heights=True)``: walls, tall
    and low obstacles, POIs at 1-15 m).
@@ -103,6 +104,8 @@ def child(payload: dict[str, Any]) -> dict[str, Any]:
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     row = {"label": payload["label"], "wall_s": wall, "cpu_s": cpu,
            "length_m": float(result.verification.path_length_m),
+           "tour_m": float(result.order.tour_length_m),
+           "stage_cpu_s": dict(result.stage_cpu_s),
            "verified": bool(result.verification.ok),
            "min_clearance_m": float(result.verification.min_clearance_m),
            "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
@@ -129,16 +132,19 @@ def table_overfly() -> None:
     from mission.scenario.sitegen import random_site
 
     sites = [("lowbox", LOW_BOX), ("box-row", box_row())]
-    sites += [(f"random-20 seed {s}", random_site(20, seed=s, heights=True)) for s in (0, 1, 2)]
-    print("\n1. 3-D plan vs the same site with every obstacle unbounded (path length)")
-    print(f"{'site':<20} {'3-D m':>9} {'unbounded m':>12} {'ratio':>7} {'verified':>9}")
+    sites += [(f"random-20 seed {s}", random_site(20, seed=s, heights=True)) for s in range(6)]
+    print("\n1. 3-D plan vs the same site with every obstacle unbounded (path length; the "
+          "ordering's tour on its metric)")
+    print(f"{'site':<20} {'3-D m':>9} {'unbounded m':>12} {'ratio':>7} {'tour ratio':>11} "
+          f"{'verified':>9}")
     for name, d in sites:
         a, b = run(name, d), run(name + " unbounded", unbounded(d))
         if "error" in a or "error" in b:
             print(f"{name:<20} error: {a.get('error') or b.get('error')}")
             continue
         print(f"{name:<20} {a['length_m']:>9.1f} {b['length_m']:>12.1f} "
-              f"{a['length_m'] / b['length_m']:>7.3f} {str(a['verified'] and b['verified']):>9}")
+              f"{a['length_m'] / b['length_m']:>7.3f} {a['tour_m'] / b['tour_m']:>11.3f} "
+              f"{str(a['verified'] and b['verified']):>9}")
 
 
 def table_substation() -> None:
@@ -166,6 +172,7 @@ def table_large() -> None:
         return
     print(f"wall {r['wall_s']:.1f} s, cpu {r['cpu_s']:.1f} s, peak {r['peak_mib']:.0f} MiB, "
           f"verified {r['verified']}, length {r['length_m']:.0f} m")
+    print("cpu s per stage: " + ", ".join(f"{k} {v:.1f}" for k, v in r["stage_cpu_s"].items()))
     print(f"world map: {r['field_cells']:,} cells in {r['n_classes']} height classes; a voxel "
           f"EDT over the band at the same step: {r['voxel_cells']:,} cells "
           f"({r['voxel_cells'] / r['field_cells']:.0f} x)")
