@@ -16,9 +16,18 @@ the band are walls at every level.
 Mission points sit at their own heights (POIs at ``z_m``; start and end at ``altitude_m``); they
 join the lattice nodes around them (any level) by straight 3-D segments that clear the exact
 prisms by the safety distance. Single paths are string-pulled in 3-D against the exact prisms
-(``SegmentJudge``), which turns the lattice's staircase climbs into slopes. Not modelled: flying
-between two POIs high above cruise at their height (the ordering joins them through the cruise
-layer and overestimates the pair; the smooth stage's curve pulls taut between them).
+(``SegmentJudge``), which turns the lattice's staircase climbs into slopes.
+
+The planar route at the points' own heights. Every footprint treated as a wall, the 2-D geodesic
+(``mission.world.geodesic``: the same lattice, line of sight and string pulling as a 2-D
+scenario) between the points' ``(x, y)`` can be flown with the height going linearly from one
+point's ``z`` to the other's: it clears every prism because it clears every footprint, and it
+stays in the band because both ends are. Its length is ``hypot(planar, dz)``. The metric is the
+lesser of that and the layered lattice's, pair by pair, and ``path`` returns the route it took
+(the planar one lifted). So two high POIs out of each other's sight are joined at their height,
+not down to cruise and back; and the metric is never longer than the same site with every
+obstacle unbounded, whose metric is exactly the planar one (``_walls_only``: a site where nothing
+can be overflown runs only the planar search).
 """
 
 from __future__ import annotations
@@ -30,6 +39,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
 
 from mission.core.errors import PlanningError, ScenarioError
 from mission.core.geometry import Obstacle
@@ -40,12 +50,15 @@ from mission.world.geodesic import (
     _TARGET_NODES,
     MARGIN_M,
     PathSet,
+    _conservative_map,
     _Exact,
     _lattice_step,
     _map_step,
+    _Search,
     pull_string,
+    shortest_paths,
 )
-from mission.world.heights import BAND_MARGIN_M, band_m, obstacle_tops_m
+from mission.world.heights import BAND_MARGIN_M, band_m, blocking_obstacles, obstacle_tops_m
 from mission.world.prismfield import PrismField, height_classes
 from mission.world.worldmap import WorldMap
 
@@ -53,6 +66,9 @@ log = logging.getLogger(__name__)
 
 _TOL_M = 0.02  # pieces of a segment shorter than this that are not provably clear: not clear
 _MAX_DEPTH = 14
+_JOIN_TOL_M = 0.5  # the judge's tolerance for joining a point to the lattice (see _join_points)
+_NEAR_K = 16  # the layered lattice reaches at least each point's 16 nearest neighbours ...
+_NEAR_FACTOR = 3.0  # ... three times over (see search_radius_m)
 
 
 def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: float = MARGIN_M
@@ -72,28 +88,90 @@ def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: floa
     if not scenario.obstacles:
         diff = pts[:, None, :] - pts[None, :, :]
         return PathSet(pts, np.sqrt((diff ** 2).sum(axis=-1)), safety, safety + margin_m, 0.0)
-    # the same Dijkstra work as in 2-D: the nodes of all the levels together
+    dz = pts[:, None, 2] - pts[None, :, 2]
+    if _walls_only(scenario, margin_m):
+        # nothing can be overflown: the planar route at the points' heights is the metric (the
+        # 2-D search, with its retries and errors)
+        flat = shortest_paths(scenario, pts[:, :2], margin_m=margin_m,
+                              search_class=_Planar)
+        assert flat._search is not None
+        dist = np.hypot(flat.dist_m, dz)
+        both = _Routes(pts, flat._search, None, np.ones(dist.shape, dtype=bool))
+        return PathSet(pts, dist, safety, flat.clearance_m, flat.lattice_step_m, both)
+    # the planar route: the first search of the 2-D metric (the walls site's, number for number)
+    step2 = _lattice_step(scenario, _TARGET_NODES)
+    planar = _Planar(scenario, _conservative_map(scenario, _map_step(scenario, step2 / 4)),
+                     pts[:, :2], step2, margin_m)
+    flat_m = np.hypot(planar.dist_m, dz)
+    # the layered lattice, for the overflights (the planar route has the 2-D lattice's
+    # accuracy): the 2-D lattice's node count over all its levels together
     tops = tuple(top for top, _ in height_classes(obstacle_tops_m(scenario)))
     n_levels = len(levels_m(scenario.altitude_m, tops, safety + margin_m,
                             band_m(scenario)[1] - BAND_MARGIN_M))
-    step = _lattice_step(scenario, int(_TARGET_NODES / math.sqrt(n_levels)))
-    search = _Search3d(scenario, pts, step, margin_m)
-    if np.isinf(search.dist_m).any() and margin_m > 0:
+    step = _lattice_step(scenario, int(_TARGET_NODES / n_levels))
+    search = _Search3d(scenario, pts, step, margin_m, flat_m, planar.los)
+    if np.isinf(np.minimum(search.dist_m, flat_m)).any() and margin_m > 0:
         log.info("geodesic 3-D: some points are not joined with a %.2f m margin; retrying "
                  "without", margin_m)
-        search = _Search3d(scenario, pts, step, 0.0)
-    if np.isinf(search.dist_m).any():
-        i, j = np.argwhere(np.isinf(search.dist_m))[0]
+        search = _Search3d(scenario, pts, step, 0.0, flat_m, planar.los)
+    dist = np.minimum(search.dist_m, flat_m)
+    if np.isinf(dist).any():
+        i, j = np.argwhere(np.isinf(dist))[0]
         raise PlanningError(f"no collision-free 3-D path from point {i} {_xyz(pts[i])} to point "
                             f"{j} {_xyz(pts[j])} on a {step:.2f} m lattice keeping {safety:g} m "
                             "(vehicle.safety_distance_m) from the obstacle prisms")
-    return PathSet(pts, search.dist_m, safety, safety + search.margin_m, step, search)
+    both = _Routes(pts, planar, search, flat_m <= search.dist_m)
+    return PathSet(pts, dist, safety, safety + min(search.margin_m, planar.margin_m), step, both)
+
+
+class _Planar(_Search):
+    """The 2-D search of the planar route, line of sight looked for between near points only
+    (``search_radius_m``; a far pair keeps its lattice distance, a tour joins near points)."""
+
+    def _line_of_sight(self, lattice_m: NDArray[np.float64]) -> NDArray[np.bool_]:
+        pts = self.pts
+        far = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1)) > \
+            search_radius_m(pts)
+        return super()._line_of_sight(np.where(far, np.inf, lattice_m))
+
+
+def _walls_only(scenario: Scenario, margin_m: float) -> bool:
+    """True when no obstacle can be overflown: each one reaches above the band's usable top
+    (``heights.blocking_obstacles``) or is unbounded."""
+    return len(blocking_obstacles(scenario, margin_m)) == len(scenario.obstacles)
+
+
+class _Routes:
+    """Per pair, the route the metric took: the planar route lifted to the points' heights
+    (``planar[i, j]``) or the layered lattice's 3-D route."""
+
+    def __init__(self, pts: NDArray[np.float64], flat: _Search, layered: _Search3d | None,
+                 planar: NDArray[np.bool_]):
+        self.pts = pts
+        self.flat = flat
+        self.layered = layered
+        self.planar = planar
+
+    def path(self, i: int, j: int) -> NDArray[np.float64]:
+        if self.planar[i, j] or self.layered is None:
+            return lift(self.flat.path(i, j), float(self.pts[i, 2]), float(self.pts[j, 2]))
+        return self.layered.path(i, j)
+
+
+def lift(poly_m: NDArray[np.float64], z0_m: float, z1_m: float) -> NDArray[np.float64]:
+    """A planar polyline (K, 2) as (K, 3), its height going linearly in planar arc length from
+    ``z0_m`` to ``z1_m``."""
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(poly_m, axis=0).T))])
+    f = s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(s))
+    return np.column_stack([poly_m, z0_m + (z1_m - z0_m) * f])
 
 
 class SegmentJudge:
     """Clearance of 3-D segments from the obstacle prisms, exact up to ``_TOL_M`` (``clear``).
 
-    Per height class (``prismfield.height_classes``: at most 8, a class as tall as its
+    A segment whose ground track clears every footprint by ``req`` clears every prism (one
+    closed-form 2-D check over all obstacles); the others are judged per height class
+    (``prismfield.height_classes``: at most 8, a class as tall as its
     tallest, which is conservative), the closed-form 2-D segment-to-footprint distance ``d2``
     (``_Exact``) gives a lower bound on the 3-D distance of a piece whose lowest point is ``dz``
     above the class's top: ``hypot(d2, dz)`` (``d2`` alone when it is not above). Pieces the
@@ -108,6 +186,7 @@ class SegmentJudge:
     """
 
     def __init__(self, scenario: Scenario):
+        self.footprints = _Exact(tuple(scenario.obstacles))
         self.classes = []
         for top, idx in height_classes(obstacle_tops_m(scenario)):
             obs = tuple(scenario.obstacles[k] for k in idx)
@@ -115,25 +194,35 @@ class SegmentJudge:
             self.classes.append((top, _Exact(obs), box[:, :2].min(axis=0), box[:, 2:].max(axis=0),
                                  obs))
 
-    def clear(self, a: NDArray[np.float64], b: NDArray[np.float64], req_m: float, *,
-              exact: bool = False) -> NDArray[np.bool_]:
-        """(S,) whether each segment a[s]-b[s] (S, 3) keeps ``req_m`` from every prism."""
+    def clear(self, a: NDArray[np.float64], b: NDArray[np.float64], req_m: float,
+              tol_m: float = _TOL_M, *, exact: bool = False) -> NDArray[np.bool_]:
+        """(S,) whether each segment a[s]-b[s] (S, 3) keeps ``req_m`` from every prism; a
+        piece shorter than ``tol_m`` not proven clear fails the segment (a coarser ``tol_m``:
+        fewer halvings, more segments that graze the limit fail); with ``exact`` such a piece is
+        judged against the class's members at their own tops first."""
         a = np.atleast_2d(np.asarray(a, dtype=float))
         b = np.atleast_2d(np.asarray(b, dtype=float))
         ok = np.ones(len(a), dtype=bool)
+        if len(a) == 0:
+            return ok
+        # a segment whose ground track clears every footprint clears every prism: one check
+        flat = self.footprints.distance_m(a[:, :2], b[:, :2], req_m + 1e-6) >= req_m
+        if flat.all():
+            return ok
         lo = np.minimum(a, b)
         hi = np.maximum(a, b)
+        ok &= ~flat  # only the others are looked at per class, then cleared again below
         for top, judge, box_lo, box_hi, members in self.classes:
             # whole segments above the class's top + req, or beside its bounding box: clear
             near = ok & (lo[:, 2] - top < req_m)
             near &= np.all((lo[:, :2] <= box_hi + req_m) & (hi[:, :2] >= box_lo - req_m), axis=1)
             if near.any():
-                ok &= self._clear_class(a, b, req_m, top, judge, near,
+                ok &= self._clear_class(a, b, req_m, top, judge, near, tol_m,
                                         members if exact else ())
-        return ok
+        return ok | flat
 
     def _clear_class(self, a: NDArray[np.float64], b: NDArray[np.float64], req: float,
-                     top: float, exact: _Exact, todo: NDArray[np.bool_],
+                     top: float, exact: _Exact, todo: NDArray[np.bool_], tol_m: float,
                      members: tuple[Obstacle, ...]) -> NDArray[np.bool_]:
         ok = np.ones(len(a), dtype=bool)
         owner = np.flatnonzero(todo)
@@ -149,7 +238,7 @@ class SegmentJudge:
                 ok[owner[open_]] = False
                 break
             length = np.linalg.norm(pb - pa, axis=1)
-            short = open_ & (length < _TOL_M)
+            short = open_ & (length < tol_m)
             if short.any() and members:  # the class is as tall as its tallest: the members
                 k = np.flatnonzero(short)
                 d = prism_distance(members, 0.5 * (pa[k] + pb[k])) - 0.5 * length[k]
@@ -171,13 +260,15 @@ class _Search3d:
     """The 2.5-D lattice, one multi-source Dijkstra, and 3-D string pulling."""
 
     def __init__(self, scenario: Scenario, pts: NDArray[np.float64], step_m: float,
-                 margin_m: float):
+                 margin_m: float, flat_m: NDArray[np.float64] | None = None,
+                 skip_los: NDArray[np.bool_] | None = None):
         self.pts = pts
         self.step_m = step_m
         self.margin_m = margin_m
         self.safety = scenario.vehicle.safety_distance_m
         self.obstacles = scenario.obstacles
         self.judge = SegmentJudge(scenario)
+        self.pt_clear = prism_distance(self.obstacles, pts)
         field = PrismField.build(scenario, step_m=_map_step(scenario, step_m / 4), cover=True)
         self.field = field
         self.footprints = WorldMap.build(scenario, step_m=field.step_m, cover=True)
@@ -228,6 +319,11 @@ class _Search3d:
             nodes.append(np.column_stack([xy[free], np.full(int(free.sum()), z)]))
         node_xyz = np.vstack(nodes)
         self.node_xyz = node_xyz
+        # a lower bound of each node's exact clearance: its map value less a cell (the cover
+        # map's bias and the bilinear lookup's error of a 1-Lipschitz field are below that)
+        self.node_clear = np.concatenate([g.ravel()[f.ravel()] for g, f in
+                                          zip(self.lat_g, self.lat_free, strict=True)])
+        self.node_clear -= field.step_m
         rows, cols, w8 = self._edges(sample)
         prow, pcol, pw = self._join_points()
         n_nodes = len(node_xyz) + len(pts)
@@ -240,16 +336,28 @@ class _Search3d:
         runs = max(1, n - 1)
         dist = np.full((n, n), np.inf)
         self.pred = np.empty((runs, n_nodes), dtype=np.int32)
-        for k in range(0, runs, 32):
-            stop = min(runs, k + 32)
-            d, p = dijkstra(graph, directed=False, indices=self.src[k:stop],
-                            return_predecessors=True)
-            dist[k:stop] = d[:, self.src]
-            self.pred[k:stop] = p
-        if n == 1:
-            dist[0, 0] = 0.0
-        dist = np.minimum(dist, dist.T)
-        self.los = self._line_of_sight(dist)
+        # with a planar route for every pair, the lattice need only reach the near points (a
+        # tour's legs join near points; far pairs keep the planar route)
+        limit = np.inf if flat_m is None else search_radius_m(pts)
+        todo = np.arange(runs)
+        for _ in range(2):
+            for k in range(0, len(todo), 32):
+                rows_k = todo[k:k + 32]
+                d, p = dijkstra(graph, directed=False, indices=self.src[rows_k],
+                                return_predecessors=True, limit=limit)
+                dist[rows_k] = d[:, self.src]
+                self.pred[rows_k] = p
+            if n == 1:
+                dist[0, 0] = 0.0
+            dist = np.minimum(dist, dist.T)
+            if flat_m is None or not math.isfinite(limit):
+                break
+            # a point joined to others by no planar route (ringed by low obstacles): all of it
+            lost = np.isinf(np.minimum(dist, flat_m))[:runs].any(axis=1)
+            if not lost.any():
+                break
+            todo, limit = np.flatnonzero(lost), np.inf
+        self.los = self._line_of_sight(dist, skip_los)
         diff = pts[:, None, :] - pts[None, :, :]
         euclid = np.sqrt((diff ** 2).sum(axis=-1))
         self.dist_m = np.where(self.los, euclid, dist)
@@ -305,7 +413,7 @@ class _Search3d:
         ny, nx = self.lat_shape
         h = self.step_m
         base = len(self.node_xyz)
-        clear = prism_distance(self.obstacles, self.pts)
+        clear = self.pt_clear
         rows, cols, ws = [], [], []
         for k, p in enumerate(self.pts):
             reach = max(0.0, self.thr - clear[k]) + 2.5 * h
@@ -321,8 +429,19 @@ class _Search3d:
                 dd = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
                 ids, q = ids[dd <= reach], q[dd <= reach]
                 if len(ids):
-                    ok = self.judge.clear(np.broadcast_to(p, q.shape), q, self.safety,
-                                          exact=True)
+                    # the balls around both ends that keep the safety distance cover the
+                    # segment: clear without a look; the others are judged exactly
+                    length = np.linalg.norm(q - p, axis=1)
+                    ok = length <= (max(0.0, clear[k] - self.safety)
+                                    + np.maximum(0.0, self.node_clear[ids] - self.safety))
+                    # a join need not graze the limit: judged to _JOIN_TOL_M first, exactly
+                    # only if that leaves none
+                    for tol in (_JOIN_TOL_M, _TOL_M):
+                        look = np.flatnonzero(~ok)
+                        if len(look) == 0 or (ok.any() and tol < _JOIN_TOL_M):
+                            break
+                        ok[look] = self.judge.clear(np.broadcast_to(p, (len(look), 3)), q[look],
+                                                    self.safety, tol, exact=True)
                     if ok.any():
                         rows.append(np.full(int(ok.sum()), base + k))
                         cols.append(ids[ok])
@@ -334,9 +453,11 @@ class _Search3d:
             return empty, empty, np.zeros(0)
         return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
 
-    def _line_of_sight(self, lattice_m: NDArray[np.float64]) -> NDArray[np.bool_]:
+    def _line_of_sight(self, lattice_m: NDArray[np.float64],
+                       skip: NDArray[np.bool_] | None = None) -> NDArray[np.bool_]:
         """(n, n) True where the straight 3-D segment clears the prisms (an estimate; ``path``
-        checks exactly) as much as its ends or the target.
+        checks exactly) as much as its ends or the target. Pairs ``skip`` marks (in planar line
+        of sight: the planar route is that segment already) are not looked at.
 
         Each segment is sampled on one 2-D map: the highest level at or below its lowest point
         (the distance to a prism never falls as z rises, so that map is a lower bound along the
@@ -351,7 +472,11 @@ class _Search3d:
         ii, jj = np.triu_indices(n, 1)
         length = np.linalg.norm(self.pts[jj] - self.pts[ii], axis=1)
         cand = lattice_m[ii, jj] <= 1.03 * length + 4.0 * self.step_m
+        if skip is not None:
+            cand &= ~skip[ii, jj]
         ii, jj, length = ii[cand], jj[cand], length[cand]
+        order = np.argsort(length)  # chunks of like lengths: like sample counts
+        ii, jj, length = ii[order], jj[order], length[order]
         for c in range(0, len(ii), 256):
             a, b = ii[c:c + 256], jj[c:c + 256]
             pa, pb = self.pts[a], self.pts[b]
@@ -382,7 +507,7 @@ class _Search3d:
             nodes.append(nxt)
         nodes.reverse()
         poly = self.node_xyz[nodes]
-        ends = prism_distance(self.obstacles, poly[[0, -1]])
+        ends = self.pt_clear[[i, j]]
         keep = self._pull(poly, np.minimum(self.target, ends))
         out = poly[keep]
         ok = self.judge.clear(out[:-1], out[1:], self.safety - 1e-9, exact=True)
@@ -407,6 +532,15 @@ class _Search3d:
             return bool(self.judge.clear(poly[a], poly[k], max(self.safety, req - 1e-9))[0])
 
         return pull_string(k_last, sees)
+
+
+def search_radius_m(pts_m: NDArray[np.float64]) -> float:
+    """The layered lattice's Dijkstra limit, m: ``_NEAR_FACTOR`` times the 95th percentile of
+    the points' distance to their ``_NEAR_K``-th nearest neighbour (inf for few points)."""
+    if len(pts_m) <= _NEAR_K + 1:
+        return math.inf
+    d, _ = cKDTree(pts_m).query(pts_m, k=_NEAR_K + 1)
+    return _NEAR_FACTOR * float(np.percentile(d[:, -1], 95))
 
 
 def levels_m(cruise_m: float, tops_m: tuple[float, ...], clear_m: float, z_top_m: float,
