@@ -72,6 +72,26 @@ def test_matches_scipy_reference(spline, order):
 
 
 @settings(max_examples=30, deadline=None)
+@given(splines(), st.lists(st.floats(0.01, 0.99), max_size=3), st.integers(0, 7))
+def test_evaluation_equals_the_basis_matrix_product(spline, inserted, order):
+    """``spline(u, order)`` (the kept derivative curve for order >= 1) is the basis matrix times
+    the control points to rounding, on uniform and non-uniform knots, ends included, and stays
+    so when evaluated again (the cache is reused, never stale)."""
+    for u_new in inserted:
+        if not np.any(np.abs(spline.knots - u_new) < 1e-6):
+            spline = spline.insert_knot(u_new)
+    u = np.concatenate([[0.0, 1.0], np.linspace(0.0, 1.0, 57), spline.knots])
+    want = spline.basis_matrix(u, order) @ spline.control_points
+    scale = max(1.0, float(np.abs(want).max()))
+    first = spline(u, order)
+    np.testing.assert_allclose(first, want, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_array_equal(spline(u, order), first)
+    moved = spline.with_control_points(spline.control_points + 1.0)
+    assert np.allclose(moved(u, order) - first, 1.0 if order == 0 else 0.0,
+                       atol=1e-9 * scale)
+
+
+@settings(max_examples=30, deadline=None)
 @given(splines(), st.floats(0.01, 0.99))
 def test_knot_insertion_keeps_the_curve(spline, u_new):
     assume(not np.any(np.abs(spline.knots - u_new) < 1e-9))
