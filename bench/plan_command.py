@@ -19,11 +19,22 @@ then the first run of a fresh install, each with a new empty numba cache (``NUMB
 ``--order`` adds ``mission order`` on a 51-node scenario (49 POIs of ``missions/large.json``),
 warm and on a fresh install, with the same reference.
 
+``--ref REV`` adds the same command of the git revision ``REV`` (``git archive`` into a
+temporary tree, run from there) beside each variant, warm and on an empty numba cache, so a
+change is measured against the code before it in the same run: e.g. ``--ref main``.
+
+Every run gets compiled bytecode as an installed package has it (``PYTHONPYCACHEPREFIX`` in a
+temporary directory, filled by an untimed first run; ``PYTHONDONTWRITEBYTECODE`` is dropped):
+without it every run would compile our modules from source again (~0.2 s).
+
 Prints the median and the minimum wall time [s], the median CPU time of the process and its
-children [s] (a busy machine inflates it less than the wall time), the ratio of the medians to
-the reference, and the load average before and after. Usage::
+children [s] (the figure worker included; a busy machine inflates it less than the wall time),
+the ratio of the medians to the reference, then the median CPU seconds per stage
+(``report.json``'s ``stage_cpu_s``; "rest" = process CPU minus the stages: interpreter start,
+imports, the figure worker), and the load average before and after. Usage::
 
     .venv/bin/python bench/plan_command.py [--repeat 5] [--scenarios substation small] [--order]
+    .venv/bin/python bench/plan_command.py --repeat 3 --scenarios substation --ref main
 
 Run on an idle machine: these are wall-clock times, and the worker needs the second core.
 """
@@ -31,14 +42,17 @@ Run on an idle machine: these are wall-clock times, and the worker needs the sec
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,9 +62,42 @@ INLINE = ("import sys; from mission.scenario.model import Scenario; "
           "write_outputs(plan(Scenario.from_file(sys.argv[1])), sys.argv[2], figures=True)")
 COMPILE_FIRST = ("import sys; import mission.ordering._jit as j; j.PYTHON_MAX_NODES = 0; "
                  "from mission.cli.main import main; sys.exit(main(sys.argv[1:]))")
+FRESH = "first run (empty numba cache)"
+FRESH_REF = "first run, compiling first (before)"
 
-Times = dict[str, list[tuple[float, float]]]
-"""variant -> [(wall s, cpu s), ...]"""
+Run = tuple[float, float, dict[str, float]]
+"""(wall s, cpu s of the process and its children, report.json's stage_cpu_s or {})"""
+Times = dict[str, list[Run]]
+"""variant -> runs"""
+
+
+class Tree:
+    """Where a variant's code comes from: this checkout, or a git revision in a temporary
+    directory; with its own bytecode cache (as an installed package has one)."""
+
+    def __init__(self, root: Path, label: str, pycache: Path):
+        self.root = root
+        self.label = label
+        self.env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        self.env["PYTHONPYCACHEPREFIX"] = str(pycache)
+        self.env["PYTHONPATH"] = str(root)
+
+    def name(self, variant: str) -> str:
+        return variant if self.label == "" else f"{variant} [{self.label}]"
+
+
+@contextlib.contextmanager
+def trees(ref: str | None) -> Iterator[list[Tree]]:
+    with tempfile.TemporaryDirectory() as d:
+        out = [Tree(ROOT, "", Path(d) / "pyc-here")]
+        if ref:
+            src = Path(d) / "ref"
+            src.mkdir()
+            archive = subprocess.run(["git", "archive", ref], cwd=ROOT, check=True,
+                                     capture_output=True).stdout
+            subprocess.run(["tar", "-x", "-C", str(src)], input=archive, check=True)
+            out.append(Tree(src, ref, Path(d) / "pyc-ref"))
+        yield out
 
 
 def _cpu_children_s() -> float:
@@ -58,79 +105,134 @@ def _cpu_children_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _run(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float]:
+def _run(cmd: list[str], tree: Tree, env: dict[str, str] | None = None,
+         out_dir: Path | None = None) -> Run:
+    if out_dir is not None:
+        shutil.rmtree(out_dir, ignore_errors=True)
     c0, t0 = _cpu_children_s(), time.perf_counter()
-    subprocess.run(cmd, check=True, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, timeout=600)
-    return time.perf_counter() - t0, _cpu_children_s() - c0
+    subprocess.run(cmd, check=True, cwd=tree.root, env=env or tree.env,
+                   stdout=subprocess.DEVNULL, timeout=600)
+    wall, cpu = time.perf_counter() - t0, _cpu_children_s() - c0
+    stages: dict[str, float] = {}
+    report = None if out_dir is None else out_dir / "report.json"
+    if report is not None and report.exists():
+        stages = {k: float(v) for k, v in json.loads(report.read_text())["stage_cpu_s"].items()}
+    return wall, cpu, stages
 
 
-def _wait_for_warmup(env: dict[str, str], timeout_s: float = 300.0) -> None:
+def _wait_for_warmup(tree: Tree, env: dict[str, str], timeout_s: float = 300.0) -> None:
     """Wait until the background compile a cold run started has released its lock."""
     code = ("import fcntl, sys; from mission.ordering.warmup import lock_path\n"
             "f = open(lock_path(), 'a'); fcntl.flock(f, fcntl.LOCK_EX)\n")
     time.sleep(0.5)   # let it take the lock
-    subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, check=True,
+    subprocess.run([sys.executable, "-c", code], cwd=tree.root, env=env, check=True,
                    timeout=timeout_s)
 
 
-def _fresh(variants: dict[str, list[str]], times: Times) -> None:
-    for name, cmd in variants.items():
-        with tempfile.TemporaryDirectory() as cache:
-            env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-            times[name] = [_run(cmd, env)]
-            _wait_for_warmup(env)
+def _fresh(tree: Tree, name: str, cmd: list[str], out_dir: Path | None, times: Times) -> None:
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**tree.env, "NUMBA_CACHE_DIR": cache}
+        times[tree.name(name)] = [_run(cmd, tree, env, out_dir)]
+        _wait_for_warmup(tree, env)
 
 
-def measure(scenario: Path, repeat: int) -> Times:
+def _warm_numba(tree: Tree) -> None:
+    """Compile the ordering kernels into the cache (as the background warm-up would)."""
+    subprocess.run([sys.executable, "-m", "mission.ordering.warmup"], cwd=tree.root,
+                   env=tree.env, check=True, timeout=600)
+
+
+def measure(scenario: Path, repeat: int, ref: str | None) -> Times:
     py = sys.executable
-    times: Times = {"worker": [], "inline (ref)": [], "no figures": []}
-    with tempfile.TemporaryDirectory() as d:
-        out = str(Path(d) / "out")
-        args = ["plan", str(scenario), "--out", out, "--quiet"]
+    times: Times = {}
+    with trees(ref) as where, tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "out"
+        args = ["plan", str(scenario.resolve()), "--out", str(out), "--quiet"]
         cmds = {"worker": [py, "-m", "mission.cli", *args],
-                "inline (ref)": [py, "-c", INLINE, str(scenario), out],
+                "inline (ref)": [py, "-c", INLINE, str(scenario.resolve()), str(out)],
                 "no figures": [py, "-m", "mission.cli", *args, "--no-figures"]}
-        # compile the ordering kernels into the cache (as the background warm-up would) and
-        # warm the page cache
-        subprocess.run([py, "-m", "mission.ordering.warmup"], cwd=ROOT, check=True, timeout=600)
-        _run(cmds["worker"])
+        for tree in where:
+            _warm_numba(tree)
+            _run(cmds["worker"], tree, out_dir=out)  # bytecode, page cache
+            for name in cmds:
+                times[tree.name(name)] = []
         for _ in range(repeat):
-            for name, cmd in cmds.items():
-                times[name].append(_run(cmd))
-        _fresh({"first run (empty numba cache)": cmds["worker"],
-                "first run, compiling first (before)": [py, "-c", COMPILE_FIRST, *args]}, times)
+            for tree in where:
+                for name, cmd in cmds.items():
+                    times[tree.name(name)].append(_run(cmd, tree, out_dir=out))
+        for tree in where:
+            _fresh(tree, FRESH, cmds["worker"], out, times)
+            if tree.label == "":
+                _fresh(tree, FRESH_REF, [py, "-c", COMPILE_FIRST, *args], out, times)
     return times
 
 
-def measure_order(repeat: int) -> Times:
+def measure_order(repeat: int, ref: str | None) -> Times:
     """``mission order`` on 51 nodes: start, 49 POIs of large.json, end."""
     py = sys.executable
     sc = json.loads((ROOT / "missions" / "large.json").read_text())
     sc["pois"] = sc["pois"][:49]
     sc["name"] = "large-49"
-    with tempfile.TemporaryDirectory() as d:
+    times: Times = {}
+    with trees(ref) as where, tempfile.TemporaryDirectory() as d:
         path = Path(d) / "large49.json"
         path.write_text(json.dumps(sc))
         args = ["order", str(path)]
         cmd = [py, "-m", "mission.cli", *args]
-        subprocess.run([py, "-m", "mission.ordering.warmup"], cwd=ROOT, check=True, timeout=600)
-        _run(cmd)
-        times: Times = {"warm": [_run(cmd) for _ in range(repeat)]}
-        _fresh({"first run (empty numba cache)": cmd,
-                "first run, compiling first (before)": [py, "-c", COMPILE_FIRST, *args]}, times)
+        for tree in where:
+            _warm_numba(tree)
+            _run(cmd, tree)
+            times[tree.name("warm")] = [_run(cmd, tree) for _ in range(repeat)]
+            _fresh(tree, FRESH, cmd, None, times)
+            if tree.label == "":
+                _fresh(tree, FRESH_REF, [py, "-c", COMPILE_FIRST, *args], None, times)
     return times
 
 
-def table(rows: dict[str, Times], ref_of: dict[str, str]) -> str:
-    lines = ["| case | variant | runs | median s | min s | median cpu s | median / ref |",
-             "|---|---|---|---|---|---|---|"]
+def _ref_of(name: str, ref: str | None) -> str:
+    """The variant a variant is compared with: the same variant of ``--ref`` when given, else
+    the inline figures (warm) or compiling first (fresh)."""
+    base = name.split(" [")[0]
+    if ref:
+        return f"{base} [{ref}]"
+    return {FRESH: FRESH_REF, FRESH_REF: FRESH_REF, "warm": "warm"}.get(base, "inline (ref)")
+
+
+def table(rows: dict[str, Times], ref: str | None) -> str:
+    lines = ["| case | variant | runs | median s | min s | median cpu s | median / ref | "
+             "cpu / ref |", "|---|---|---|---|---|---|---|---|"]
     for case, times in rows.items():
         for name, ts in times.items():
-            ref = statistics.median(w for w, _ in times[ref_of.get(name, "inline (ref)")])
-            med = statistics.median(w for w, _ in ts)
-            cpu = statistics.median(c for _, c in ts)
-            lines.append(f"| {case} | {name} | {len(ts)} | {med:.2f} | {min(w for w, _ in ts):.2f}"
-                         f" | {cpu:.2f} | {med / ref:.3f} |")
+            r = times.get(_ref_of(name, ref), ts)
+            wall = statistics.median(w for w, _, _ in ts)
+            cpu = statistics.median(c for _, c, _ in ts)
+            lines.append(f"| {case} | {name} | {len(ts)} | {wall:.2f} | "
+                         f"{min(w for w, _, _ in ts):.2f} | {cpu:.2f} | "
+                         f"{wall / statistics.median(w for w, _, _ in r):.3f} | "
+                         f"{cpu / statistics.median(c for _, c, _ in r):.3f} |")
+    return "\n".join(lines)
+
+
+def stage_table(rows: dict[str, Times]) -> str:
+    """Median CPU seconds per stage of every variant that wrote a report."""
+    stages: list[str] = []
+    for times in rows.values():
+        for ts in times.values():
+            for _, _, st in ts:
+                stages += [k for k in st if k not in stages]
+    if not stages:
+        return ""
+    head = ["case", "variant", *stages, "rest", "total"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for case, times in rows.items():
+        for name, ts in times.items():
+            if not all(st for _, _, st in ts):
+                continue
+            med = {k: statistics.median(st.get(k, 0.0) for _, _, st in ts) for k in stages}
+            total = statistics.median(c for _, c, _ in ts)
+            rest = statistics.median(c - sum(st.values()) for _, c, st in ts)
+            lines.append(f"| {case} | {name} | " + " | ".join(f"{med[k]:.2f}" for k in stages)
+                         + f" | {rest:.2f} | {total:.2f} |")
     return "\n".join(lines)
 
 
@@ -139,18 +241,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--scenarios", nargs="*", default=["substation", "small"])
     ap.add_argument("--order", action="store_true", help="also `mission order` on 51 nodes")
+    ap.add_argument("--ref", metavar="REV", help="also the git revision REV, as the reference")
     a = ap.parse_args(argv)
     load0 = os.getloadavg()[0]
-    rows = {f"plan {name}": measure(ROOT / "missions" / f"{name}.json", a.repeat)
+    rows = {f"plan {name}": measure(ROOT / "missions" / f"{name}.json", a.repeat, a.ref)
             for name in a.scenarios}
     if a.order:
-        rows["order 51 nodes"] = measure_order(a.repeat)
-    fresh_ref = "first run, compiling first (before)"
-    ref_of = {"first run (empty numba cache)": fresh_ref, fresh_ref: fresh_ref, "warm": "warm"}
-    print(f"`mission` wall time, {os.cpu_count()} cores, load average {load0:.1f} before, "
-          f"{os.getloadavg()[0]:.1f} after")
+        rows["order 51 nodes"] = measure_order(a.repeat, a.ref)
+    print(f"`mission` wall and CPU time, {os.cpu_count()} cores, load average {load0:.1f} "
+          f"before, {os.getloadavg()[0]:.1f} after")
     print()
-    print(table(rows, ref_of))
+    print(table(rows, a.ref))
+    print()
+    print("CPU seconds per stage (medians; rest = process and children minus the stages):")
+    print()
+    print(stage_table(rows))
     return 0
 
 
