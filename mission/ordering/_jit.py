@@ -22,24 +22,24 @@ run, and a warning is logged once.
 
 from __future__ import annotations
 
+import importlib.util
 import logging
+import os
+import sys
 import types
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
 log = logging.getLogger(__name__)
 
-F = TypeVar("F", bound=Callable[..., Any])
-
-try:  # pragma: no cover - which branch runs depends on the environment
-    import numba as _numba
-
-    HAVE_NUMBA = not _numba.config.DISABLE_JIT
-except ImportError:  # pragma: no cover
-    _numba = None
-    HAVE_NUMBA = False
+HAVE_NUMBA = (importlib.util.find_spec("numba") is not None
+              and os.environ.get("NUMBA_DISABLE_JIT", "0").strip() in ("", "0"))
+"""Whether the kernels can be compiled: numba is installed and ``NUMBA_DISABLE_JIT`` is not set.
+Known without importing numba (~0.2 s, plus ~0.25 s to set up its compiler on the first kernel):
+a process that never runs a compiled kernel (the plan of a small site, a solve handed to
+``mission.ordering.kernelhost``) never pays for it."""
 
 PYTHON_MAX_NODES = 120
 """Largest instance solved by the Python twins while the compiled kernels are not cached: the
@@ -47,22 +47,78 @@ twins' time grows with n (~0.05 s a node for the memetic defaults, measured on t
 and passes the ~7 s compile near 130 nodes."""
 
 _warned = False
-_KERNELS: dict[str, tuple[Callable[..., Any], Any, Callable[..., Any] | None]] = {}
-"""``module.name`` -> (Python function, what ``@jit`` returned, its Python override or None)."""
+_KERNELS: dict[str, Kernel] = {}
+"""``module.name`` -> every ``@jit`` kernel."""
 
 
-def jit(fn: F | None = None, *, python: Callable[..., Any] | None = None) -> Any:
-    """``numba.njit(cache=True)`` when numba is importable, else the function unchanged.
+class Kernel:
+    """What ``@jit`` returns: a kernel that compiles when first called from Python.
+
+    ``py_func`` is the function as written, ``python`` its Python override (or None). The first
+    call of any kernel imports numba and makes every kernel a ``numba.njit(cache=True)``
+    dispatcher at once (:func:`compiled`), rebinding the kernels' names in their modules so that
+    a kernel calling another calls the dispatcher; without numba the call runs ``py_func``.
+    """
+
+    def __init__(self, py_func: Callable[..., Any], python: Callable[..., Any] | None):
+        self.py_func = py_func
+        self.python = python
+        self.dispatcher: Any = None
+        self.__name__ = py_func.__name__
+        self.__qualname__ = py_func.__qualname__
+        self.__doc__ = py_func.__doc__
+        self.__module__ = py_func.__module__
+
+    def __call__(self, *args: Any) -> Any:
+        return self.compiled()(*args)
+
+    def compiled(self) -> Any:
+        """The numba dispatcher (``py_func`` itself without numba)."""
+        if not HAVE_NUMBA:
+            return self.py_func
+        if self.dispatcher is None:
+            _compile_all()
+        return self.dispatcher
+
+    def __repr__(self) -> str:
+        return f"<ordering kernel {self.__module__}.{self.__name__}>"
+
+
+def jit(fn: Callable[..., Any] | None = None, *,
+        python: Callable[..., Any] | None = None) -> Any:
+    """A :class:`Kernel`: ``numba.njit(cache=True)`` on first use when numba is importable,
+    else the function itself.
 
     ``@jit(python=f)``: the kernel's Python twin is ``f`` instead of the kernel's own code (for
     what plain Python spells differently: 64-bit wrapping, list buffers).
     """
-    def wrap(f: F) -> F:
-        out = f if _numba is None or not HAVE_NUMBA else _numba.njit(cache=True)(f)
-        _KERNELS[f"{f.__module__}.{f.__name__}"] = (f, out, python)
-        return out  # type: ignore[no-any-return]
+    def wrap(f: Callable[..., Any]) -> Kernel:
+        k = Kernel(f, python)
+        _KERNELS[f"{f.__module__}.{f.__name__}"] = k
+        return k
 
     return wrap if fn is None else wrap(fn)
+
+
+def numba_loaded() -> bool:
+    """Whether this process has imported numba (tests and benches ask)."""
+    return "numba" in sys.modules
+
+
+def _compile_all() -> None:
+    """Import numba, make every kernel's dispatcher, and bind the dispatchers in the modules
+    that define or import kernels (numba resolves a kernel's callees there when it compiles)."""
+    import numba
+
+    for k in _KERNELS.values():
+        if k.dispatcher is None:
+            k.dispatcher = numba.njit(cache=True)(k.py_func)
+    by_id = {id(k): k.dispatcher for k in _KERNELS.values()}
+    for env in {id(k.py_func.__globals__): k.py_func.__globals__
+                for k in _KERNELS.values()}.values():
+        for name, value in list(env.items()):
+            if id(value) in by_id and isinstance(value, Kernel):
+                env[name] = by_id[id(value)]
 
 
 def warn_if_slow() -> None:
@@ -79,13 +135,17 @@ def python_twins(*kernels: Any) -> tuple[Callable[..., Any], ...]:
     lists, calling the twins of the kernels they call."""
     twins: dict[int, Callable[..., Any]] = {}
     envs: dict[str, dict[str, Any]] = {}
-    for fn, out, override in _KERNELS.values():
-        if override is not None:
-            twins[id(out)] = override
-            continue
-        env = envs.setdefault(fn.__module__, dict(fn.__globals__))
-        twins[id(out)] = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__,
-                                            fn.__closure__)
+    for k in _KERNELS.values():
+        fn = k.py_func
+        if k.python is not None:
+            twin = k.python
+        else:
+            env = envs.setdefault(fn.__module__, dict(fn.__globals__))
+            twin = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__,
+                                      fn.__closure__)
+        twins[id(k)] = twin
+        if k.dispatcher is not None:   # a module's name may be bound to the dispatcher now
+            twins[id(k.dispatcher)] = twin
     for env in envs.values():
         for name, value in list(env.items()):
             if id(value) in twins:
@@ -102,12 +162,17 @@ def load_cached(kernel: Any, *args: Any) -> bool | None:
     True: it is loaded (or was already); False: the cache does not hold it; None: unknown (numba
     missing, or its internals changed: then a call compiles as numba always does).
     """
-    if not HAVE_NUMBA or _numba is None or not hasattr(kernel, "overloads"):
+    if not HAVE_NUMBA:
+        return None
+    if isinstance(kernel, Kernel):
+        kernel = kernel.compiled()
+    if not hasattr(kernel, "overloads"):
         return None
     try:
+        import numba
         from numba.core.compiler_lock import global_compiler_lock
 
-        sig = tuple(_numba.typeof(a) for a in args)
+        sig = tuple(numba.typeof(a) for a in args)
         if sig in kernel.overloads:
             return True
         with global_compiler_lock:
