@@ -17,6 +17,7 @@ from pathlib import Path
 from mission.cli.terminal import StageLine
 from mission.core.atomic import check_replaceable
 from mission.core.errors import MissionError
+from mission.ordering.kernelhost import KernelHost, worth_a_host
 from mission.pipeline.report import report_json
 from mission.pipeline.run import (
     DEFAULT_RATE_HZ,
@@ -71,11 +72,15 @@ def run(args: argparse.Namespace) -> int:
         logging.getLogger().setLevel(logging.WARNING)
     scenario = Scenario.from_file(args.scenario)
     live = StageLine(sys.stderr, enabled=not (args.quiet or args.json))
-    # the figures are drawn in a second process while the stages run (mission.plots.figurejobs)
+    # the figures are drawn in a second process while the stages run (mission.plots.figurejobs);
+    # another loads the ordering kernels meanwhile and solves there (mission.ordering.kernelhost)
     with contextlib.ExitStack() as stack:
+        host = (stack.enter_context(KernelHost(solves=1))
+                if worth_a_host(len(scenario.pois) + 2, scenario.planner.solver) else None)
         worker = None if args.no_figures else stack.enter_context(FigureWorker(args.rate_hz))
         try:
-            result = plan(scenario, yaw=args.yaw, progress=live, stages=worker)
+            result = plan(scenario, yaw=args.yaw, progress=live, stages=worker,
+                          ordering_solve=None if host is None else host.solve_closed)
             try:
                 report = write_outputs(result, out, rate_hz=args.rate_hz,
                                        figures=not args.no_figures, figure_worker=worker)

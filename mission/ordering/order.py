@@ -97,7 +97,8 @@ def route_points_m(scenario: Scenario) -> np.ndarray:
 
 def order_pois(scenario: Scenario, *, solver: str | None = None, metric: str | None = None,
                progress: Callable[..., None] | None = None,
-               memetic: MemeticConfig | None = None) -> OrderResult:
+               memetic: MemeticConfig | None = None,
+               solve: Callable[..., np.ndarray] | None = None) -> OrderResult:
     """Order the scenario's POIs: start -> every POI once -> end (or back to start).
 
     Parameters
@@ -108,6 +109,9 @@ def order_pois(scenario: Scenario, *, solver: str | None = None, metric: str | N
     metric : "auto", "euclidean" or "geodesic"; overrides ``planner.metric``.
     progress : optional callback, called as ``progress(fraction_done, best_length_m=...)``.
     memetic : the memetic solver's budget (``MemeticConfig()`` by default).
+    solve : what runs the memetic solve, with ``mission.ordering.memetic.solve_closed``'s
+        arguments and result (the default); e.g. ``mission.ordering.kernelhost.KernelHost``'s,
+        which solves in a process that loaded the compiled kernels meanwhile (the same tour).
 
     Raises
     ------
@@ -134,12 +138,13 @@ def order_pois(scenario: Scenario, *, solver: str | None = None, metric: str | N
     dist = check_matrix(raw, "distance matrix")
     t_dist = time.perf_counter() - t0
     if name == "memetic":
+        memetic_solve = solve or solve_closed
         if scenario.closed:
-            tour = solve_closed(dist, seed=pc.seed, config=memetic, progress=progress)
+            tour = memetic_solve(dist, seed=pc.seed, config=memetic, progress=progress)
             node_path = np.append(tour, 0)
         else:
-            node_path = solve_closed(dist, seed=pc.seed, fix_a=end, fix_b=0, config=memetic,
-                                     progress=progress)
+            node_path = memetic_solve(dist, seed=pc.seed, fix_a=end, fix_b=0, config=memetic,
+                                      progress=progress)
     else:
         cfg = PaperGaConfig(population=pc.ga_population, generations=pc.ga_generations,
                             selection=pc.ga_selection, mutation_rate=pc.ga_mutation_rate)

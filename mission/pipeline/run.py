@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import MappingProxyType
@@ -100,7 +100,8 @@ class _Runner:
 
 
 def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None = None,
-         stages: StageSink | None = None) -> PlanResult:
+         stages: StageSink | None = None,
+         ordering_solve: Callable[..., np.ndarray] | None = None) -> PlanResult:
     """Plan ``scenario`` end to end.
 
     Parameters
@@ -114,6 +115,9 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
         ``timing``), ``parts`` naming what exists so far (``scenario``, ``world``, ``order``,
         ``xy_m``, ``verification``, ``trajectory``); e.g. a
         ``mission.plots.figurejobs.FigureWorker`` drawing figures while planning goes on.
+    ordering_solve : the memetic solve of the ordering stage (``order_pois(solve=...)``), e.g.
+        a ``mission.ordering.kernelhost.KernelHost``'s that loaded the compiled kernels in a
+        second process while the first stages ran; the same tour.
 
     Returns
     -------
@@ -154,7 +158,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
         field = distance_field(scenario, world)
     done("world_map", world=world)
     with run.stage("ordering"):
-        order = order_pois(scenario, progress=run.fraction)
+        order = order_pois(scenario, progress=run.fraction, solve=ordering_solve)
     done("ordering", order=order)
     with run.stage("smooth_path"):
         smooth = optimize_path(scenario, field, order, progress=run.fraction)

@@ -22,15 +22,15 @@ import logging
 import multiprocessing
 import os
 import queue
-import signal
 import threading
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mission.core.childsignals import sigint_ignored
 from mission.plots.elevation import ElevationData
 from mission.plots.profiledata import ProfileData
 
@@ -179,21 +179,6 @@ def _exit_with_parent(parent_pid: int) -> None:
     os._exit(0)
 
 
-@contextlib.contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """The child inherits SIG_IGN across exec: Ctrl-C reaches the command (exit 130, one line),
-    never the worker (which would print its own traceback)."""
-    try:
-        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:   # not the main thread: leave signals alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, old)
-
-
 class FigureWorker:
     """Draws a plan's figures in a second process as the pipeline's stages finish.
 
@@ -212,7 +197,7 @@ class FigureWorker:
             self._done = ctx.Queue()
             proc = ctx.Process(target=_serve, args=(self._jobs, self._done, os.getpid()),
                                name="figure-worker", daemon=True)
-            with _sigint_ignored():
+            with sigint_ignored():
                 proc.start()
             self._proc = proc
         except OSError as e:   # no processes here: the figures are drawn inline

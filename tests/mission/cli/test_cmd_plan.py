@@ -415,3 +415,17 @@ def test_a_plan_killed_while_writing_leaves_a_stage_the_next_plan_removes(
     assert not out.exists() and any(n.endswith(".staging") for n in left), left
     assert main(["plan", str(src), "--out", str(out), "--quiet", "--no-figures"]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "tiny.json"]
+
+
+def test_the_command_plans_as_the_library_pins_it(planned) -> None:
+    """The command (its ordering solved in the kernel host when the kernels are cached, its
+    figures in the worker) plans each bundled scenario exactly as ``plan()`` is pinned."""
+    path, out, _ = planned
+    pins = json.loads((ROOT / "tests" / "data" / "plan_pins.json").read_text())["scenarios"]
+    if path.stem not in pins:
+        pytest.skip(f"{path.name} is not pinned")
+    want = pins[path.stem]
+    report = json.loads((out / "report.json").read_text())
+    assert report["order"] == want["order_ids"]
+    assert report["duration_s"] == pytest.approx(want["duration_s"], rel=1e-9, abs=0.0)
+    assert report["path_length_m"] == pytest.approx(want["path_length_m"], rel=1e-9, abs=0.0)

@@ -1,0 +1,78 @@
+"""The memetic solve in a second process (mission.ordering.kernelhost): the same tour as here,
+whether the host solved it, found no compiled kernels, or died."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mission.ordering import _jit
+from mission.ordering.kernelhost import KernelHost, worth_a_host
+from mission.ordering.memetic import solve_closed
+from mission.ordering.tour import euclidean_matrix
+
+ROOT = Path(__file__).resolve().parents[3]
+needs_numba = pytest.mark.skipif(not _jit.HAVE_NUMBA, reason="numba not installed")
+
+
+def _dist(n: int, seed: int) -> np.ndarray:
+    return euclidean_matrix(np.random.default_rng(seed).uniform(0, 100, (n, 2)))
+
+
+def test_without_compiled_kernels_the_solve_runs_here_with_the_same_tour(monkeypatch, tmp_path):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty"))  # the host's cache: empty
+    monkeypatch.setattr("mission.ordering.memetic.use_compiled", lambda n, calls, ahead: False)
+    dist = _dist(20, 4)
+    seen = []
+    with KernelHost() as host:
+        tour = host.solve_closed(dist, seed=3, fix_a=19, fix_b=0,
+                                 progress=lambda f, **kw: seen.append(f))
+    assert host.solved_in_host == 0
+    assert tour.tolist() == solve_closed(dist, seed=3, fix_a=19, fix_b=0).tolist()
+    assert seen  # the local solve reported its progress
+    assert not list(tmp_path.rglob("*.nbi"))  # the host compiled nothing
+
+
+def test_a_host_that_died_leaves_the_solve_here(monkeypatch):
+    monkeypatch.setattr("mission.ordering.memetic.use_compiled", lambda n, calls, ahead: False)
+    dist = _dist(15, 9)
+    with KernelHost() as host:
+        host._proc.kill()
+        host._proc.join(10)
+        tour = host.solve_closed(dist, seed=1)
+        assert host.solved_in_host == 0
+    assert tour.tolist() == solve_closed(dist, seed=1).tolist()
+
+
+def test_worth_a_host_only_for_compiled_memetic_solves(monkeypatch):
+    assert not worth_a_host(8, "memetic")        # enumerated, no kernel runs
+    assert not worth_a_host(40, "paper-ga")
+    monkeypatch.setattr(_jit, "HAVE_NUMBA", False)
+    assert not worth_a_host(40, "memetic")
+
+
+@needs_numba
+@pytest.mark.slow
+def test_with_the_kernels_cached_the_host_solves_the_same_tour(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    subprocess.run([sys.executable, "-m", "mission.ordering.warmup"], env=env, cwd=ROOT,
+                   check=True, timeout=600)
+    code = ("import sys, numpy as np\n"
+            "from mission.ordering.kernelhost import KernelHost\n"
+            "from mission.ordering.memetic import solve_closed\n"
+            "from mission.ordering.tour import euclidean_matrix\n"
+            "d = euclidean_matrix(np.random.default_rng(5).uniform(0, 100, (31, 2)))\n"
+            "with KernelHost(solves=1) as h:\n"
+            "    a = h.solve_closed(d, seed=2, fix_a=30, fix_b=0).tolist()\n"
+            "print(h.solved_in_host, 'numba' in sys.modules,"
+            " a == solve_closed(d, seed=2, fix_a=30, fix_b=0).tolist())\n")
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, check=True,
+                         capture_output=True, text=True, timeout=600).stdout.split()
+    # solved over there, without numba here until the local reference solve
+    assert out == ["1", "False", "True"]
