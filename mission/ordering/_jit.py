@@ -188,6 +188,18 @@ def load_cached(kernel: Any, *args: Any) -> bool | None:
         return None
 
 
+_known_uncached = False
+
+
+def note_uncached() -> None:
+    """Record that numba's cache does not hold the kernels (the kernel host probed it): the next
+    :func:`use_compiled` decides without probing again, so this process need not import numba
+    to learn what is known (twins and the background compile, or compiling above
+    ``PYTHON_MAX_NODES``)."""
+    global _known_uncached
+    _known_uncached = True
+
+
 def use_compiled(n_nodes: int, calls: list[tuple[Any, tuple[Any, ...]]],
                  compile_ahead: Callable[[], object] | None = None) -> bool:
     """Whether a solve of ``n_nodes`` nodes runs compiled kernels (else their Python twins).
@@ -199,7 +211,7 @@ def use_compiled(n_nodes: int, calls: list[tuple[Any, tuple[Any, ...]]],
     """
     if not HAVE_NUMBA:
         return False
-    found = [load_cached(k, *a) for k, a in calls]
+    found = [False] if _known_uncached else [load_cached(k, *a) for k, a in calls]
     if all(f is not False for f in found):
         return True
     if n_nodes > PYTHON_MAX_NODES:

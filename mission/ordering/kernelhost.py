@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mission.core.childsignals import sigint_ignored
+from mission.ordering._jit import note_uncached
 
 if TYPE_CHECKING:
     from multiprocessing.connection import Connection
@@ -136,11 +137,13 @@ class KernelHost:
             return None
         try:
             if self._ready is None:
-                self._ready = (conn.poll(_READY_TIMEOUT_S)
-                               and conn.recv() == ("ready", True))
-                if not self._ready:
-                    log.info("ordering kernels not in the cache (or the host failed): "
-                             "solving here")
+                said = conn.recv() if conn.poll(_READY_TIMEOUT_S) else None
+                self._ready = said == ("ready", True)
+                if said == ("ready", False):
+                    note_uncached()   # the solve here then runs without probing again
+                    log.info("ordering kernels not in the cache: solving here")
+                elif not self._ready:
+                    log.info("ordering kernel host failed (%s): solving here", said)
             if not self._ready:
                 return None
             conn.send((dist, kwargs))

@@ -87,3 +87,16 @@ def test_without_numba_the_twins_always_run(monkeypatch):
     monkeypatch.setattr(_jit, "HAVE_NUMBA", False)
     assert _jit.use_compiled(10_000, [(optimise, ())]) is False
     assert _jit.load_cached(optimise) is None
+
+
+def test_a_cache_known_to_be_empty_is_not_probed_again(monkeypatch):
+    monkeypatch.setattr(_jit, "HAVE_NUMBA", True)
+    monkeypatch.setattr(_jit, "_known_uncached", False)
+    probed, started = [], []
+    monkeypatch.setattr(_jit, "load_cached", lambda kernel, *args: probed.append(1) or True)
+    assert _jit.use_compiled(22, [(optimise, ())], lambda: started.append(1)) is True
+    assert probed == [1]
+    _jit.note_uncached()
+    assert _jit.use_compiled(22, [(optimise, ())], lambda: started.append(1)) is False
+    assert probed == [1] and started == [1]   # twins and the background compile, no probe
+    assert _jit.use_compiled(_jit.PYTHON_MAX_NODES + 1, [(optimise, ())]) is True

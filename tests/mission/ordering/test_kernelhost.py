@@ -26,6 +26,7 @@ def _dist(n: int, seed: int) -> np.ndarray:
 
 def test_without_compiled_kernels_the_solve_runs_here_with_the_same_tour(monkeypatch, tmp_path):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty"))  # the host's cache: empty
+    monkeypatch.setattr(_jit, "_known_uncached", False)  # restored after the test
     monkeypatch.setattr("mission.ordering.memetic.use_compiled", lambda n, calls, ahead: False)
     dist = _dist(20, 4)
     seen = []
@@ -33,12 +34,14 @@ def test_without_compiled_kernels_the_solve_runs_here_with_the_same_tour(monkeyp
         tour = host.solve_closed(dist, seed=3, fix_a=19, fix_b=0,
                                  progress=lambda f, **kw: seen.append(f))
     assert host.solved_in_host == 0
+    assert _jit._known_uncached  # what the host found is not probed again here
     assert tour.tolist() == solve_closed(dist, seed=3, fix_a=19, fix_b=0).tolist()
     assert seen  # the local solve reported its progress
     assert not list(tmp_path.rglob("*.nbi"))  # the host compiled nothing
 
 
 def test_a_host_that_died_leaves_the_solve_here(monkeypatch):
+    monkeypatch.setattr(_jit, "_known_uncached", False)
     monkeypatch.setattr("mission.ordering.memetic.use_compiled", lambda n, calls, ahead: False)
     dist = _dist(15, 9)
     with KernelHost() as host:
