@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[3]
 needs_numba = pytest.mark.skipif(not _jit.HAVE_NUMBA, reason="numba not installed")
 
 
-def test_a_process_starts_the_compile_at_most_once(monkeypatch):
+def test_a_process_starts_the_compile_at_most_once(monkeypatch, tmp_path):
     started = []
 
     class FakePopen:
@@ -28,6 +28,8 @@ def test_a_process_starts_the_compile_at_most_once(monkeypatch):
 
     monkeypatch.setattr(warmup, "_started", False)
     monkeypatch.setattr(subprocess, "Popen", FakePopen)
+    # a lock of its own: a real warm-up of the shared cache may be running meanwhile
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
     assert warmup.start_warmup() is True
     assert warmup.start_warmup() is False
     assert len(started) == 1
