@@ -28,6 +28,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -99,22 +100,7 @@ class PrismField:
 
     def distance_m(self, pts_m: ArrayLike) -> NDArray[np.float64]:
         """Signed distance (N,) at points (N, 3) ENU, m (z above the ground)."""
-        p = np.asarray(pts_m, dtype=float).reshape(-1, 3)
-        near, best = self._far(p)
-        q = p[near]
-        part = np.full(len(q), np.inf)
-        for world, top in zip(self.maps, self.tops_m, strict=True):
-            part = np.minimum(part, extrude(world.distance_m(q[:, :2]), q[:, 2], top))
-        best[near] = part
-        best[~np.isfinite(p).all(axis=1)] = np.nan
-        return best
-
-    def _far(self, p: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
-        """(which points need the classes (N,), the footprint distance where they do not)."""
-        if self.footprints is None:
-            return np.ones(len(p), dtype=bool), np.full(len(p), np.inf)
-        lb = self.footprints.distance_m(p[:, :2])
-        return ~(lb >= self.cap_m), lb
+        return self._lookup(pts_m, gradient=False)[0]
 
     def level_map(self, z_m: float, *, cap_m: float = math.inf) -> WorldMap:
         """The field at the height ``z_m`` as one 2-D map (the classes' grids combined cell by
@@ -155,20 +141,33 @@ class PrismField:
         assert g is not None
         return d, g
 
+    @cached_property
+    def _stack(self) -> NDArray[np.float64]:
+        """(ny * nx, n_classes) the class maps' cells, flat, a cell's classes side by side (one
+        contiguous gather per corner serves every class)."""
+        return np.ascontiguousarray(np.stack([m.sdf_m.ravel() for m in self.maps], axis=1))
+
+    @cached_property
+    def _tops(self) -> NDArray[np.float64]:
+        """(n_classes,) the class tops, m."""
+        return np.asarray(self.tops_m, dtype=float)
+
     def _lookup(self, pts_m: ArrayLike, *, gradient: bool
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
         p = np.asarray(pts_m, dtype=float).reshape(-1, 3)
+        cells = _Cells(self.maps[0], p[:, :2])
         if self.footprints is None:
-            best, grad = self._classes(p, gradient)
+            best, grad = self._classes(cells, p[:, 2], gradient)
         else:
             # far from every footprint: the footprint distance (>= cap_m), no class lookups
-            best, g_lb = self.footprints.distance_and_gradient(p[:, :2])
+            lb = cells.corners(self.footprints.sdf_m.ravel())
+            best = cells.value(lb)
             grad = np.zeros((len(p), 3)) if gradient else None
             if grad is not None:
-                grad[:, :2] = g_lb
+                grad[:, :2] = cells.gradient(lb)
             near = np.flatnonzero(~(best >= self.cap_m))
             if len(near):
-                d, g = self._classes(p[near], gradient)
+                d, g = self._classes(cells.subset(near), p[near, 2], gradient)
                 best[near] = d
                 if grad is not None and g is not None:
                     grad[near] = g
@@ -179,31 +178,100 @@ class PrismField:
                 grad[nan] = np.nan
         return best, grad
 
-    def _classes(self, p: NDArray[np.float64], gradient: bool
+    def _classes(self, cells: _Cells, z_m: NDArray[np.float64], gradient: bool
                  ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-        """The nearest class's closed form at points (N, 3): distance (N,), gradient (N, 3)."""
-        best = np.full(len(p), np.inf)
-        grad = np.zeros((len(p), 3)) if gradient else None
-        for world, top in zip(self.maps, self.tops_m, strict=True):
-            d2, g2 = world.distance_and_gradient(p[:, :2])
-            d, g = prism_distance(d2, g2, p[:, 2], top)
-            nearer = d < best
-            best = np.where(nearer, d, best)
-            if grad is not None:
-                grad[nearer] = g[nearer]
-        return best, grad
+        """The nearest class's closed form at the points of ``cells`` (heights ``z_m`` (N,)):
+        distance (N,), gradient (N, 3) of the nearest class (the first of equals).
+
+        Every class's 2-D value comes from one gather of the stacked maps at the shared cell
+        indices; the gradient only for the class that wins at each point.
+        """
+        corners = cells.corners(self._stack)
+        d2 = cells.value(corners, columns=True)  # (N, C)
+        dz = z_m[:, None] - self._tops  # -inf for the unbounded class
+        d = np.where((dz > 0) & (d2 >= 0), np.hypot(d2, dz),
+                     np.where((d2 < 0) & (dz > d2), dz, d2))
+        win = np.argmin(d, axis=1)
+        row = np.arange(len(d))
+        best = d[row, win]
+        if not gradient:
+            return best, None
+        mine = tuple(c[row, win] for c in corners)
+        return best, prism_distance(d2[row, win], cells.gradient(mine), z_m, self._tops[win])[1]
+
+
+class _Cells:
+    """Bilinear interpolation at points (N, 2) on the grid of ``world``: the cell indices and
+    weights once, for any map on that grid (``WorldMap._lookup``'s arithmetic, operation for
+    operation, so a value read here equals the map's own lookup bit for bit)."""
+
+    def __init__(self, world: WorldMap, xy_m: NDArray[np.float64]) -> None:
+        self.h = h = world.step_m
+        self.nx = world.shape[1]
+        ny, nx = world.shape
+        u = (xy_m[:, 0] - world.x0_m) / h
+        v = (xy_m[:, 1] - world.y0_m) / h
+        bad = ~(np.isfinite(u) & np.isfinite(v))  # NaN/inf in: cell 0 (the caller NaNs them)
+        if bad.any():
+            u, v = np.where(bad, 0.0, u), np.where(bad, 0.0, v)
+        uc = np.clip(u, 0.0, nx - 1.0)
+        vc = np.clip(v, 0.0, ny - 1.0)
+        i = np.minimum(uc.astype(np.int64), nx - 2)
+        j = np.minimum(vc.astype(np.int64), ny - 2)
+        self.k = j * nx + i
+        self.fx = uc - i
+        self.fy = vc - j
+        self.ox = (u - uc) * h  # offset off the grid, m
+        self.oy = (v - vc) * h
+        self.off = np.hypot(self.ox, self.oy)
+
+    def subset(self, idx: NDArray[np.int64]) -> _Cells:
+        """The same lookups at the points ``idx`` only."""
+        out = object.__new__(_Cells)
+        out.h, out.nx = self.h, self.nx
+        out.k, out.fx, out.fy = self.k[idx], self.fx[idx], self.fy[idx]
+        out.ox, out.oy, out.off = self.ox[idx], self.oy[idx], self.off[idx]
+        return out
+
+    def corners(self, flat: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """The four corner values (a, b, c, e) of each point's cell in the flat map(s)
+        ``flat`` ((ny * nx,) or (ny * nx, C)): each (N,) or (N, C)."""
+        k, nx = self.k, self.nx
+        return flat[k], flat[k + 1], flat[k + nx], flat[k + nx + 1]
+
+    def value(self, corners: tuple[NDArray[np.float64], ...], *, columns: bool = False
+              ) -> NDArray[np.float64]:
+        """The interpolated values (N,), or (N, C) with ``columns`` (corners (N, C))."""
+        a, b, c, e = corners
+        fx, fy, off = self.fx, self.fy, self.off
+        if columns:
+            fx, fy, off = fx[:, None], fy[:, None], off[:, None]
+        d = (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + e * fx) * fy
+        return d - off
+
+    def gradient(self, corners: tuple[NDArray[np.float64], ...]) -> NDArray[np.float64]:
+        """(N, 2) the bilinear interpolant's gradient (off the grid: back onto it)."""
+        a, b, c, e = corners
+        fx, fy, h, ox, oy, off = self.fx, self.fy, self.h, self.ox, self.oy, self.off
+        gx = ((b - a) * (1 - fy) + (e - c) * fy) / h
+        gy = ((c - a) * (1 - fx) + (e - b) * fx) / h
+        outside = off > 0
+        safe = np.where(outside, off, 1.0)
+        gx = np.where(ox != 0, -ox / safe, gx)
+        gy = np.where(oy != 0, -oy / safe, gy)
+        return np.column_stack([gx, gy])
 
 
 def prism_distance(d2_m: NDArray[np.float64], grad2: NDArray[np.float64], z_m: NDArray[np.float64],
-                   top_m: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Signed distance (N,) and gradient (N, 3) to a prism of top ``top_m`` from its footprint's
-    signed 2-D distance ``d2_m`` (N,) and gradient ``grad2`` (N, 2) at heights ``z_m`` (N,)."""
+                   top_m: float | NDArray[np.float64]
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Signed distance (N,) and gradient (N, 3) to a prism of top ``top_m`` (a float, or (N,)
+    one per point; ``inf``: unbounded, the footprint's own) from its footprint's signed 2-D
+    distance ``d2_m`` (N,) and gradient ``grad2`` (N, 2) at heights ``z_m`` (N,)."""
     n = len(d2_m)
     g = np.zeros((n, 3))
     g[:, :2] = grad2
-    if not math.isfinite(top_m):
-        return np.asarray(d2_m, dtype=float).copy(), g
-    dz = z_m - top_m
+    dz = z_m - top_m  # -inf under an unbounded top: neither above nor on the top face
     d = np.array(d2_m, dtype=float)
     above = dz > 0
     corner = above & (d2_m >= 0)
