@@ -192,7 +192,7 @@ class SegmentJudge:
             obs = tuple(scenario.obstacles[k] for k in idx)
             box = np.array([o.bbox_m() for o in obs], dtype=float)
             self.classes.append((top, _Exact(obs), box[:, :2].min(axis=0), box[:, 2:].max(axis=0),
-                                 obs))
+                                 (obs, box)))
 
     def clear(self, a: NDArray[np.float64], b: NDArray[np.float64], req_m: float,
               tol_m: float = _TOL_M, *, exact: bool = False) -> NDArray[np.bool_]:
@@ -223,7 +223,8 @@ class SegmentJudge:
 
     def _clear_class(self, a: NDArray[np.float64], b: NDArray[np.float64], req: float,
                      top: float, exact: _Exact, todo: NDArray[np.bool_], tol_m: float,
-                     members: tuple[Obstacle, ...]) -> NDArray[np.bool_]:
+                     members: tuple[tuple[Obstacle, ...], NDArray[np.float64]] | tuple[()]
+                     ) -> NDArray[np.bool_]:
         ok = np.ones(len(a), dtype=bool)
         owner = np.flatnonzero(todo)
         pa, pb = a[owner], b[owner]
@@ -241,7 +242,8 @@ class SegmentJudge:
             short = open_ & (length < tol_m)
             if short.any() and members:  # the class is as tall as its tallest: the members
                 k = np.flatnonzero(short)
-                d = prism_distance(members, 0.5 * (pa[k] + pb[k])) - 0.5 * length[k]
+                d = _members_distance(members, 0.5 * (pa[k] + pb[k]), req + 0.5 * length[k]
+                                      ) - 0.5 * length[k]
                 cleared = k[d >= req]
                 short[cleared] = False
                 open_[cleared] = False
@@ -254,6 +256,23 @@ class SegmentJudge:
         else:
             ok[owner] = False
         return ok
+
+
+def _members_distance(members: tuple[tuple[Obstacle, ...], NDArray[np.float64]],
+                      pts_m: NDArray[np.float64], reach_m: NDArray[np.float64]
+                      ) -> NDArray[np.float64]:
+    """The prism distance (P,) of points (P, 3) to the nearest of ``members`` (obstacles and
+    their bounding boxes (K, 4)), exact where it is below ``reach_m`` (P,): an obstacle whose box
+    is farther than ``reach_m`` from every point is skipped (its prism is at least as far as its
+    box), one with a non-finite box never is (its NaN is a failure)."""
+    obs, box = members
+    x, y = pts_m[:, 0:1], pts_m[:, 1:2]
+    gap = np.hypot(np.maximum(np.maximum(box[:, 0] - x, x - box[:, 2]), 0.0),
+                   np.maximum(np.maximum(box[:, 1] - y, y - box[:, 3]), 0.0))  # (P, K)
+    keep = np.flatnonzero(np.any(~(gap > reach_m[:, None]), axis=0))
+    if len(keep) == 0:
+        return np.full(len(pts_m), np.inf)
+    return prism_distance([obs[i] for i in keep], pts_m)
 
 
 class _Search3d:
