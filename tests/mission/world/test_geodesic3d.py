@@ -175,3 +175,25 @@ def test_two_high_pois_out_of_sight_are_joined_at_their_height_not_via_cruise():
     leg = p_mixed.path(1, 2)
     assert leg[0, 2] == pytest.approx(3.0) and leg[-1, 2] == pytest.approx(12.0)
     assert np.all(np.diff(leg[:, 2]) >= -1e-12)
+
+
+def test_members_check_skips_only_prisms_beyond_reach():
+    """The exact members check measures only the obstacles whose bounding box is within reach
+    of a point: below the reach the distance is the one to every member, above it both are."""
+    from mission.scenario.sitegen import random_site
+    from mission.world.geodesic3d import _members_distance
+    sc = Scenario.from_dict(random_site(60, seed=3, heights=True), source="t")
+    obs = tuple(sc.obstacles)
+    box = np.array([o.bbox_m() for o in obs], dtype=float)
+    rng = np.random.default_rng(5)
+    b = sc.bounds
+    pts = np.column_stack([rng.uniform(b.x_min_m, b.x_max_m, 300),
+                           rng.uniform(b.y_min_m, b.y_max_m, 300), rng.uniform(0.5, 16.0, 300)])
+    reach = rng.uniform(0.5, 4.0, 300)
+    full = prism_distance(obs, pts)
+    got = _members_distance((obs, box), pts, reach)
+    within = full <= reach
+    assert within.any() and (~within).any()
+    np.testing.assert_array_equal(got[within], full[within])
+    assert np.all(got[~within] > reach[~within])
+    assert np.all(got >= full)

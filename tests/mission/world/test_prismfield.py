@@ -129,3 +129,29 @@ def test_beyond_the_cap_the_field_reads_the_footprint_distance(site):
     np.testing.assert_allclose(g[near], ge[near])
     assert np.all(d[~near] >= 2.5 - 1e-9) and np.all(d <= e + 1e-9)  # a lower bound, >= cap
     np.testing.assert_allclose(field.distance_m(pts), d)
+
+
+def test_one_shared_lookup_equals_each_class_map_read_on_its_own(site):
+    """The field reads every class at once (one cell lookup, stacked maps); it must equal each
+    class's own 2-D map read separately and extruded to its top, the nearest class winning
+    (the first of equals), distance and gradient bit for bit, on and off the grid."""
+    from mission.world.prismfield import prism_distance as class_distance
+    sc, field = site
+    rng = np.random.default_rng(7)
+    pts = np.column_stack([rng.uniform(-6.0, 46.0, 4000), rng.uniform(-6.0, 36.0, 4000),
+                           rng.uniform(-1.0, 20.0, 4000)])
+    pts[0] = np.nan
+    best = np.full(len(pts), np.inf)
+    grad = np.zeros((len(pts), 3))
+    for world, top in zip(field.maps, field.tops_m, strict=True):
+        d2, g2 = world.distance_and_gradient(pts[:, :2])
+        d, g = class_distance(d2, g2, pts[:, 2], top)
+        nearer = d < best
+        best = np.where(nearer, d, best)
+        grad[nearer] = g[nearer]
+    best[0], grad[0] = np.nan, np.nan
+    d, g = field.distance_and_gradient(pts)
+    np.testing.assert_array_equal(d, best)
+    np.testing.assert_array_equal(g, grad)
+    np.testing.assert_array_equal(field.distance_m(pts), best)
+    assert len(field.maps) >= 3  # the site has two finite tops and an unbounded wall
