@@ -237,7 +237,10 @@ class _Cells:
         """The four corner values (a, b, c, e) of each point's cell in the flat map(s)
         ``flat`` ((ny * nx,) or (ny * nx, C)): each (N,) or (N, C)."""
         k, nx = self.k, self.nx
-        return flat[k], flat[k + 1], flat[k + nx], flat[k + nx + 1]
+        # ``take`` along the cells: the same values as ``flat[k]``, several times faster for a
+        # 2-D ``flat`` (a contiguous row copy per point)
+        return (flat.take(k, axis=0), flat.take(k + 1, axis=0), flat.take(k + nx, axis=0),
+                flat.take(k + nx + 1, axis=0))
 
     def value(self, corners: tuple[NDArray[np.float64], ...], *, columns: bool = False
               ) -> NDArray[np.float64]:
