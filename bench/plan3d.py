@@ -15,7 +15,9 @@ Three tables, every ratio against a reference measured in the same run:
    time, and their ratio (target <= 1.5).
 3. **1000 POIs** (``random_site(1000, heights=True)``): plan wall time (target <= 90 s), peak
    memory, the world map's cells (``PrismField``) against a voxel EDT over the band at the same
-   step.
+   step. Measured (docs/worldmap.md, session 5): 123.8 s CPU end to end, of which ordering
+   22.1 s and smooth path 14.6 s (before: 170 s, ~20 s and ~21 s; the ordering alone 42-54 s on
+   main 382bc9d before the members check was pruned).
 
 Usage::
 
@@ -136,6 +138,9 @@ def table_large() -> None:
     print(f"wall {r['wall_s']:.1f} s, cpu {r['cpu_s']:.1f} s, peak {r['peak_mib']:.0f} MiB, "
           f"verified {r['verified']}, length {r['length_m']:.0f} m")
     print("cpu s per stage: " + ", ".join(f"{k} {v:.1f}" for k, v in r["stage_cpu_s"].items()))
+    st = r["stage_cpu_s"]
+    planning = st.get("ordering", 0.0) + st.get("smooth_path", 0.0)
+    print(f"ordering + smooth path: {planning:.1f} s cpu ({planning / r['cpu_s']:.0%} of the plan)")
     print(f"world map: {r['field_cells']:,} cells in {r['n_classes']} height classes; a voxel "
           f"EDT over the band at the same step: {r['voxel_cells']:,} cells "
           f"({r['voxel_cells'] / r['field_cells']:.0f} x)")
