@@ -36,6 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from mission.core.geometry import Obstacle
 from mission.core.prisms import extrude
 from mission.scenario.model import Scenario
+from mission.world.gridcells import GridCells
 from mission.world.heights import obstacle_tops_m
 from mission.world.worldmap import WorldMap
 
@@ -155,7 +156,7 @@ class PrismField:
     def _lookup(self, pts_m: ArrayLike, *, gradient: bool
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
         p = np.asarray(pts_m, dtype=float).reshape(-1, 3)
-        cells = _Cells(self.maps[0], p[:, :2])
+        cells = GridCells(self.maps[0], p[:, :2])
         if self.footprints is None:
             best, grad = self._classes(cells, p[:, 2], gradient)
         else:
@@ -178,7 +179,7 @@ class PrismField:
                 grad[nan] = np.nan
         return best, grad
 
-    def _classes(self, cells: _Cells, z_m: NDArray[np.float64], gradient: bool
+    def _classes(self, cells: GridCells, z_m: NDArray[np.float64], gradient: bool
                  ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
         """The nearest class's closed form at the points of ``cells`` (heights ``z_m`` (N,)):
         distance (N,), gradient (N, 3) of the nearest class (the first of equals).
@@ -198,71 +199,6 @@ class PrismField:
             return best, None
         mine = tuple(c[row, win] for c in corners)
         return best, prism_distance(d2[row, win], cells.gradient(mine), z_m, self._tops[win])[1]
-
-
-class _Cells:
-    """Bilinear interpolation at points (N, 2) on the grid of ``world``: the cell indices and
-    weights once, for any map on that grid (``WorldMap._lookup``'s arithmetic, operation for
-    operation, so a value read here equals the map's own lookup bit for bit)."""
-
-    def __init__(self, world: WorldMap, xy_m: NDArray[np.float64]) -> None:
-        self.h = h = world.step_m
-        self.nx = world.shape[1]
-        ny, nx = world.shape
-        u = (xy_m[:, 0] - world.x0_m) / h
-        v = (xy_m[:, 1] - world.y0_m) / h
-        bad = ~(np.isfinite(u) & np.isfinite(v))  # NaN/inf in: cell 0 (the caller NaNs them)
-        if bad.any():
-            u, v = np.where(bad, 0.0, u), np.where(bad, 0.0, v)
-        uc = np.clip(u, 0.0, nx - 1.0)
-        vc = np.clip(v, 0.0, ny - 1.0)
-        i = np.minimum(uc.astype(np.int64), nx - 2)
-        j = np.minimum(vc.astype(np.int64), ny - 2)
-        self.k = j * nx + i
-        self.fx = uc - i
-        self.fy = vc - j
-        self.ox = (u - uc) * h  # offset off the grid, m
-        self.oy = (v - vc) * h
-        self.off = np.hypot(self.ox, self.oy)
-
-    def subset(self, idx: NDArray[np.int64]) -> _Cells:
-        """The same lookups at the points ``idx`` only."""
-        out = object.__new__(_Cells)
-        out.h, out.nx = self.h, self.nx
-        out.k, out.fx, out.fy = self.k[idx], self.fx[idx], self.fy[idx]
-        out.ox, out.oy, out.off = self.ox[idx], self.oy[idx], self.off[idx]
-        return out
-
-    def corners(self, flat: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
-        """The four corner values (a, b, c, e) of each point's cell in the flat map(s)
-        ``flat`` ((ny * nx,) or (ny * nx, C)): each (N,) or (N, C)."""
-        k, nx = self.k, self.nx
-        # ``take`` along the cells: the same values as ``flat[k]``, several times faster for a
-        # 2-D ``flat`` (a contiguous row copy per point)
-        return (flat.take(k, axis=0), flat.take(k + 1, axis=0), flat.take(k + nx, axis=0),
-                flat.take(k + nx + 1, axis=0))
-
-    def value(self, corners: tuple[NDArray[np.float64], ...], *, columns: bool = False
-              ) -> NDArray[np.float64]:
-        """The interpolated values (N,), or (N, C) with ``columns`` (corners (N, C))."""
-        a, b, c, e = corners
-        fx, fy, off = self.fx, self.fy, self.off
-        if columns:
-            fx, fy, off = fx[:, None], fy[:, None], off[:, None]
-        d = (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + e * fx) * fy
-        return d - off
-
-    def gradient(self, corners: tuple[NDArray[np.float64], ...]) -> NDArray[np.float64]:
-        """(N, 2) the bilinear interpolant's gradient (off the grid: back onto it)."""
-        a, b, c, e = corners
-        fx, fy, h, ox, oy, off = self.fx, self.fy, self.h, self.ox, self.oy, self.off
-        gx = ((b - a) * (1 - fy) + (e - c) * fy) / h
-        gy = ((c - a) * (1 - fx) + (e - b) * fx) / h
-        outside = off > 0
-        safe = np.where(outside, off, 1.0)
-        gx = np.where(ox != 0, -ox / safe, gx)
-        gy = np.where(oy != 0, -oy / safe, gy)
-        return np.column_stack([gx, gy])
 
 
 def prism_distance(d2_m: NDArray[np.float64], grad2: NDArray[np.float64], z_m: NDArray[np.float64],

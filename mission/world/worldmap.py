@@ -44,6 +44,7 @@ from scipy.ndimage import distance_transform_edt, find_objects, label
 from mission.core.errors import ScenarioError
 from mission.core.geometry import Circle, Obstacle, box_is_finite
 from mission.scenario.model import Scenario
+from mission.world.gridcells import GridCells
 
 log = logging.getLogger(__name__)
 
@@ -161,41 +162,16 @@ class WorldMap:
 
     def _lookup(self, pts_m: ArrayLike, *, gradient: bool
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-        p = np.asarray(pts_m, dtype=float).reshape(-1, 2)
-        h = self.step_m
-        ny, nx = self.shape
-        u = (p[:, 0] - self.x0_m) / h
-        v = (p[:, 1] - self.y0_m) / h
-        bad = ~(np.isfinite(u) & np.isfinite(v))  # NaN/inf in, NaN out (never a wild index)
-        if bad.any():
-            u, v = np.where(bad, 0.0, u), np.where(bad, 0.0, v)
-        uc = np.clip(u, 0.0, nx - 1.0)
-        vc = np.clip(v, 0.0, ny - 1.0)
-        i = np.minimum(uc.astype(np.int64), nx - 2)
-        j = np.minimum(vc.astype(np.int64), ny - 2)
-        fx = uc - i
-        fy = vc - j
-        s = self.sdf_m
-        a, b = s[j, i], s[j, i + 1]
-        c, e = s[j + 1, i], s[j + 1, i + 1]
-        d = (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + e * fx) * fy
-        ox = (u - uc) * h  # offset off the grid, m
-        oy = (v - vc) * h
-        off = np.hypot(ox, oy)
-        d = d - off
-        if bad.any():
-            d[bad] = np.nan
+        cells = GridCells(self, np.asarray(pts_m, dtype=float).reshape(-1, 2))
+        corners = cells.corners(self.sdf_m.reshape(-1))
+        d = cells.value(corners)  # NaN/inf in, NaN out (never a wild index)
+        if cells.bad.any():
+            d[cells.bad] = np.nan
         if not gradient:
             return d, None
-        gx = ((b - a) * (1 - fy) + (e - c) * fy) / h
-        gy = ((c - a) * (1 - fx) + (e - b) * fx) / h
-        outside = off > 0
-        safe = np.where(outside, off, 1.0)
-        gx = np.where(ox != 0, -ox / safe, gx)
-        gy = np.where(oy != 0, -oy / safe, gy)
-        grad = np.column_stack([gx, gy])
-        if bad.any():
-            grad[bad] = np.nan
+        grad = cells.gradient(corners)
+        if cells.bad.any():
+            grad[cells.bad] = np.nan
         return d, grad
 
 

@@ -1,0 +1,89 @@
+"""Bilinear cells of a world map's grid: where points fall and with what weights, once for any
+number of maps on that grid (the 2-D map's distance, a prism field's height classes)."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+class Grid(Protocol):
+    """What a grid is here (``mission.world.worldmap.WorldMap`` is one): the cell size, the
+    (ny, nx) shape and the ENU centre of cell [0, 0], m."""
+
+    @property
+    def step_m(self) -> float: ...
+    @property
+    def shape(self) -> tuple[int, int]: ...
+    @property
+    def x0_m(self) -> float: ...
+    @property
+    def y0_m(self) -> float: ...
+
+
+class GridCells:
+    """Bilinear interpolation at points (N, 2) on the grid of ``world``: the cell indices and
+    weights once, for any map on that grid (``WorldMap``'s own lookup and every height class of a
+    ``PrismField``). ``bad``: the points with a NaN/inf coordinate (read at cell 0; the caller
+    NaNs them)."""
+
+    def __init__(self, world: Grid, xy_m: NDArray[np.float64]) -> None:
+        self.h = h = world.step_m
+        self.nx = world.shape[1]
+        ny, nx = world.shape
+        u = (xy_m[:, 0] - world.x0_m) / h
+        v = (xy_m[:, 1] - world.y0_m) / h
+        self.bad = bad = ~(np.isfinite(u) & np.isfinite(v))
+        if bad.any():
+            u, v = np.where(bad, 0.0, u), np.where(bad, 0.0, v)
+        uc = np.clip(u, 0.0, nx - 1.0)
+        vc = np.clip(v, 0.0, ny - 1.0)
+        i = np.minimum(uc.astype(np.int64), nx - 2)
+        j = np.minimum(vc.astype(np.int64), ny - 2)
+        self.k = j * nx + i
+        self.fx = uc - i
+        self.fy = vc - j
+        self.ox = (u - uc) * h  # offset off the grid, m
+        self.oy = (v - vc) * h
+        self.off = np.hypot(self.ox, self.oy)
+
+    def subset(self, idx: NDArray[np.int64]) -> GridCells:
+        """The same lookups at the points ``idx`` only."""
+        out = object.__new__(GridCells)
+        out.h, out.nx, out.bad = self.h, self.nx, self.bad[idx]
+        out.k, out.fx, out.fy = self.k[idx], self.fx[idx], self.fy[idx]
+        out.ox, out.oy, out.off = self.ox[idx], self.oy[idx], self.off[idx]
+        return out
+
+    def corners(self, flat: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """The four corner values (a, b, c, e) of each point's cell in the flat map(s)
+        ``flat`` ((ny * nx,) or (ny * nx, C)): each (N,) or (N, C)."""
+        k, nx = self.k, self.nx
+        # ``take`` along the cells: the same values as ``flat[k]``, several times faster for a
+        # 2-D ``flat`` (a contiguous row copy per point)
+        return (flat.take(k, axis=0), flat.take(k + 1, axis=0), flat.take(k + nx, axis=0),
+                flat.take(k + nx + 1, axis=0))
+
+    def value(self, corners: tuple[NDArray[np.float64], ...], *, columns: bool = False
+              ) -> NDArray[np.float64]:
+        """The interpolated values (N,), or (N, C) with ``columns`` (corners (N, C))."""
+        a, b, c, e = corners
+        fx, fy, off = self.fx, self.fy, self.off
+        if columns:
+            fx, fy, off = fx[:, None], fy[:, None], off[:, None]
+        d = (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + e * fx) * fy
+        return d - off
+
+    def gradient(self, corners: tuple[NDArray[np.float64], ...]) -> NDArray[np.float64]:
+        """(N, 2) the bilinear interpolant's gradient (off the grid: back onto it)."""
+        a, b, c, e = corners
+        fx, fy, h, ox, oy, off = self.fx, self.fy, self.h, self.ox, self.oy, self.off
+        gx = ((b - a) * (1 - fy) + (e - c) * fy) / h
+        gy = ((c - a) * (1 - fx) + (e - b) * fx) / h
+        outside = off > 0
+        safe = np.where(outside, off, 1.0)
+        gx = np.where(ox != 0, -ox / safe, gx)
+        gy = np.where(oy != 0, -oy / safe, gy)
+        return np.column_stack([gx, gy])
