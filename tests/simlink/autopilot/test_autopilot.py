@@ -431,16 +431,23 @@ def test_geofence_action_follows_gf_action(action: int, mode: FlightMode) -> Non
     assert f.ap.mode is mode
 
 
-def test_geofence_height_and_warning_only() -> None:
-    f = airborne(3.0, {"GF_MAX_VER_DIST": 6.0, "GF_ACTION": 1})
-    t0 = f.t_s
+def _climb_in_offboard(f, to_m: float):
+    """Switch the airborne ``f`` to OFFBOARD with a setpoint climbing at 1 m/s from its height to
+    ``to_m``; returns the feed that keeps streaming it."""
+    t0, z0 = f.t_s, -float(f.sim.pos_ned_m[2])
 
     def feed(t: float) -> None:
-        up = min(9.0, 3.0 + 1.0 * (t - t0))
+        up = min(to_m, z0 + 1.0 * (t - t0))
         f.ap.offboard_setpoint(setpoint_from_type_mask(2552, 1, pos_m=(0.0, 0.0, -up)), t)
 
     feed(f.t_s)
     assert f.ap.set_mode(FlightMode.OFFBOARD).accepted
+    return feed
+
+
+def test_geofence_height_and_warning_only() -> None:
+    f = airborne(3.0, {"GF_MAX_VER_DIST": 6.0, "GF_ACTION": 1})
+    feed = _climb_in_offboard(f, to_m=9.0)
     f.run(12.0, feed)
     assert f.ap.mode is FlightMode.OFFBOARD              # 1: a warning only
     assert -f.sim.pos_ned_m[2] == pytest.approx(9.0, abs=0.2)
@@ -452,14 +459,7 @@ def test_climbing_through_the_ceiling_holds_just_above_it() -> None:
     """GF_MAX_VER_DIST with PX4's default GF_ACTION (2, Hold): commanded to 9 m under a 6 m
     ceiling, the vehicle is stopped in Hold at the ceiling, not at the setpoint."""
     f = airborne(3.0, {"GF_MAX_VER_DIST": 6.0})
-    t0 = f.t_s
-
-    def feed(t: float) -> None:
-        up = min(9.0, 3.0 + 1.0 * (t - t0))
-        f.ap.offboard_setpoint(setpoint_from_type_mask(2552, 1, pos_m=(0.0, 0.0, -up)), t)
-
-    feed(f.t_s)
-    assert f.ap.set_mode(FlightMode.OFFBOARD).accepted
+    feed = _climb_in_offboard(f, to_m=9.0)
     f.run(12.0, feed)                                    # still streaming: the failsafe wins
     assert f.ap.mode is FlightMode.HOLD
     assert 6.0 <= -f.sim.pos_ned_m[2] < 7.0              # braked at the ceiling
