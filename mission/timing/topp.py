@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 import scipy.sparse as sp
@@ -52,6 +52,7 @@ from scipy.optimize import linprog
 
 from mission.core.errors import PlanningError
 from mission.smooth.path import ArcLengthPath, PathError
+from mission.timing.lpwindows import solve_windowed
 
 log = logging.getLogger(__name__)
 
@@ -421,11 +422,58 @@ def _chord(limit: NDArray[np.float64], x_ref: NDArray[np.float64]
     return limit, slope
 
 
+LP_WHOLE_NODES = 50_000
+"""Largest grid whose jerk LP is solved in one piece (2.5 km at 5 cm; every bundled scenario's
+pieces are shorter); a longer one is solved in windows (``mission.timing.lpwindows``)."""
+LP_WINDOW_NODES = 4_000
+"""Nodes a window keeps (200 m at 5 cm). 1000 POIs (193 299 nodes), CPU and peak memory of the
+LP: in one piece 32.7 s, 5.0 GB; windows of 20 000 + 4 000 19.6 s, 719 MiB; 8 000 + 2 000
+15.7 s, 360 MiB; 4 000 + 1 000 13.9 s, 224 MiB (objective within 4e-8 of the one piece's,
+speeds within 7 mm/s)."""
+LP_OVERLAP_NODES = 1_000
+"""Nodes a window solves past those it keeps (50 m at 5 cm: several braking distances)."""
+
+
 def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
-                   tilt_a: NDArray[np.float64], lim: ToppLimits) -> NDArray[np.float64]:
+                   tilt_a: NDArray[np.float64], lim: ToppLimits, *,
+                   whole_nodes: int | None = None, window_nodes: int | None = None,
+                   overlap_nodes: int | None = None) -> NDArray[np.float64]:
     """The LP of step 2: ``b`` (N,) below ``b_ref`` within the linearised acceleration, tilt
     (``tilt_a`` (N,) m/s^2, the budget at each node) and jerk norms at every interior node,
-    maximising the time-weighted sum of ``b``."""
+    maximising the time-weighted sum of ``b``. Over more than ``whole_nodes`` nodes it is solved
+    in windows of ``window_nodes`` + ``overlap_nodes`` (``mission.timing.lpwindows``: the memory
+    of one window, a feasible point of the whole LP), in one piece should a window fail
+    (defaults: ``LP_WHOLE_NODES``, ``LP_WINDOW_NODES``, ``LP_OVERLAP_NODES``)."""
+    n = len(b_ref)
+    if n > (LP_WHOLE_NODES if whole_nodes is None else whole_nodes):
+        def window(lo: int, hi: int, fixed: NDArray[np.float64]) -> NDArray[np.float64] | None:
+            try:
+                return _jerk_lp(b_ref[lo:hi], ds, _geometry_window(geom, lo, hi),
+                                tilt_a[lo:hi], lim, fixed)
+            except PlanningError as e:
+                log.debug("timing: LP window [%d, %d): %s", lo, hi, e)
+                return None
+
+        b = solve_windowed(
+            n, window, window=LP_WINDOW_NODES if window_nodes is None else window_nodes,
+            overlap=LP_OVERLAP_NODES if overlap_nodes is None else overlap_nodes)
+        if b is not None:
+            return b
+        log.warning("timing: a window of the speed-profile LP had no solution; solving the "
+                    "%d nodes in one piece", n)
+    return _jerk_lp(b_ref, ds, geom, tilt_a, lim, np.zeros(0))
+
+
+def _geometry_window(geom: PathGeometry, lo: int, hi: int) -> PathGeometry:
+    """``geom`` on the nodes ``[lo, hi)``."""
+    return PathGeometry(**{f.name: getattr(geom, f.name)[lo:hi] for f in fields(geom)})
+
+
+def _jerk_lp(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
+             tilt_a: NDArray[np.float64], lim: ToppLimits, fixed: NDArray[np.float64]
+             ) -> NDArray[np.float64]:
+    """``jerk_limited_b``'s LP in one piece, its first ``len(fixed)`` values fixed to ``fixed``
+    (a window's pinned start); PlanningError if HiGHS ends without an optimum."""
     n = len(b_ref)
     r = np.sqrt(b_ref)
     i = np.arange(1, n - 1)
@@ -509,6 +557,8 @@ def jerk_limited_b(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
     w = ds / np.maximum(b_ref, 1e-2) ** 1.5
     cost = -w / w.max()
     bounds = np.column_stack([np.zeros(n), b_ref])
+    k = len(fixed)
+    bounds[:k, 0] = bounds[:k, 1] = np.clip(fixed, 0.0, b_ref[:k])
     # HiGHS's dual simplex without its presolve: the presolve found next to nothing to remove
     # from these banded rows and took 60 % of the time (substation: 0.70 -> 0.28 s CPU, the
     # same optimum); with it again should the simplex alone not end optimal
