@@ -13,9 +13,9 @@ Three tables, every ratio against a reference measured in the same run:
 2. **Substation 3-D vs 2-D**: ``missions/substation.json`` (equipment heights) against the same
    file without any height, ``z_m`` or band (the paper's 2-D case): plan + outputs wall and CPU
    time, and their ratio (target <= 1.5).
-3. **1000 POIs** (``random_site(1000, heights=True)``): plan wall time (target <= 90 s), peak
-   memory, the world map's cells (``PrismField``) against a voxel EDT over the band at the same
-   step.
+3. **1000 POIs** (``random_site(1000, heights=True)``): plan + outputs wall and CPU time
+   (target <= 90 s), CPU per stage, peak memory (the whole run's and planning's), the world
+   map's cells (``PrismField``) against a voxel EDT over the band at the same step.
 
 Usage::
 
@@ -63,6 +63,8 @@ def child(payload: dict[str, Any]) -> dict[str, Any]:
     sc = Scenario.from_dict(payload["scenario"], source=payload["label"])
     t0, c0 = time.perf_counter(), time.process_time()
     result = plan(sc)
+    plan_peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    c1 = time.process_time()
     if payload.get("outputs"):
         with tempfile.TemporaryDirectory() as tmp:
             write_outputs(result, Path(tmp) / "out")
@@ -73,7 +75,8 @@ def child(payload: dict[str, Any]) -> dict[str, Any]:
            "stage_cpu_s": dict(result.stage_cpu_s),
            "verified": bool(result.verification.ok),
            "min_clearance_m": float(result.verification.min_clearance_m),
-           "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+           "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+           "plan_peak_mib": plan_peak_mib, "outputs_cpu_s": time.process_time() - c1}
     if payload.get("cells"):
         field = PrismField.build(sc)
         lo, hi = band_m(sc)
@@ -128,14 +131,17 @@ def table_substation() -> None:
 
 
 def table_large() -> None:
-    r = run("random-1000 3-D", random_site(1000, seed=0, heights=True), cells=True)
-    print("\n3. 1000 POIs, 3-D (target <= 90 s)")
+    r = run("random-1000 3-D", random_site(1000, seed=0, heights=True), cells=True,
+            outputs=True)
+    print("\n3. 1000 POIs, 3-D, plan + outputs (target <= 90 s)")
     if "error" in r:
         print(f"error: {r['error']}")
         return
-    print(f"wall {r['wall_s']:.1f} s, cpu {r['cpu_s']:.1f} s, peak {r['peak_mib']:.0f} MiB, "
-          f"verified {r['verified']}, length {r['length_m']:.0f} m")
-    print("cpu s per stage: " + ", ".join(f"{k} {v:.1f}" for k, v in r["stage_cpu_s"].items()))
+    print(f"wall {r['wall_s']:.1f} s, cpu {r['cpu_s']:.1f} s, peak {r['peak_mib']:.0f} MiB "
+          f"(planning {r['plan_peak_mib']:.0f} MiB), verified {r['verified']}, length "
+          f"{r['length_m']:.0f} m")
+    print("cpu s per stage: " + ", ".join(f"{k} {v:.1f}" for k, v in r["stage_cpu_s"].items())
+          + f", outputs {r['outputs_cpu_s']:.1f}")
     print(f"world map: {r['field_cells']:,} cells in {r['n_classes']} height classes; a voxel "
           f"EDT over the band at the same step: {r['voxel_cells']:,} cells "
           f"({r['voxel_cells'] / r['field_cells']:.0f} x)")

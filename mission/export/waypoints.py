@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mission.core.closest import closest_samples
 from mission.core.errors import PlanningError, ScenarioError
 from mission.core.geometry import Obstacle, segment_samples, signed_distance
 from mission.core.prisms import prism_distance
@@ -167,7 +168,9 @@ class _Legs:
                 | ~np.isfinite(bx).all(axis=1))  # a non-finite box is near everything
         if not near.any():
             return self.reach_m  # nothing within reach: at least that clear
-        obs = tuple(o for o, k in zip(self.obstacles, near, strict=True) if k)
+        # the few near ones by index (a generator over every obstacle cost 12 s of 56 s on
+        # 1000 POIs, 57 000 legs)
+        obs = tuple(self.obstacles[k] for k in np.flatnonzero(near).tolist())
         return float(min(leg_clearance_m(obs, a, b, self.spacing_m), self.reach_m))
 
 
@@ -377,15 +380,13 @@ def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, needs: tuple[float
 def _poi_closest(scenario: Scenario, pts: NDArray) -> dict[str, int]:
     """POI id -> index of the dense sample closest to it; PlanningError if outside its disc."""
     out: dict[str, int] = {}
-    for p in scenario.pois:
-        if pts.shape[1] == 3:
-            d = _norms(pts - _poi_at(scenario, p.id, 3))
-        else:
-            d = np.hypot(pts[:, 0] - p.xy_m[0], pts[:, 1] - p.xy_m[1])
-        k = int(np.argmin(d))
-        if d[k] > p.radius_m:
+    # (a k-d tree: the full scan per POI took 5.6 s of the export on 1000 POIs)
+    at = np.array([_poi_at(scenario, p.id, pts.shape[1]) for p in scenario.pois])
+    idx, dist = closest_samples(pts, at)
+    for p, k, d_k in zip(scenario.pois, idx.tolist(), dist.tolist(), strict=True):
+        if d_k > p.radius_m:
             raise PlanningError(f"{scenario.source or scenario.name}: pois[{p.id}] at "
-                                f"{_fmt(p.xy_m)}: the path passes {d[k]:.2f} m away, outside "
+                                f"{_fmt(p.xy_m)}: the path passes {d_k:.2f} m away, outside "
                                 f"its radius_m = {p.radius_m:g}")
         out[p.id] = k
     return out

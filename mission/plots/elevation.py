@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from mission.core.closest import closest_samples
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
@@ -52,7 +53,7 @@ class ElevationData:
         seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
         s = np.concatenate([[0.0], np.cumsum(seg)])
         poi = scenario.poi_xyz_m
-        poi_s = np.array([s[int(np.argmin(np.linalg.norm(p - q, axis=1)))] for q in poi])
+        poi_s = s[closest_samples(p, poi)[0]]   # (a scan per POI: 8.6 s on 1000 POIs)
         keep = np.unique(np.linspace(0, len(p) - 1, min(len(p), MAX_SAMPLES)).astype(int))
         p, s = p[keep], s[keep]
         top = np.full(len(p), np.nan)

@@ -300,6 +300,10 @@ def plot_path(scenario: Scenario, xy_m: np.ndarray, path: str | Path, *,
                          min_clearance_at_m=min_clearance_at_m), path)
 
 
+MAX_SPEED_SEGMENTS = 20_000
+"""Most segments ``path_speed.png`` draws (the timed track thinned evenly)."""
+
+
 def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray
                       ) -> Figure:
     """``path_speed.png``: the timed horizontal track ``pos_enu_m (N, >=2)`` [m] coloured by
@@ -307,6 +311,10 @@ def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.n
     fig, ax = _base(scenario, "path coloured by speed")
     p = np.asarray(pos_enu_m, dtype=float)[:, :2]
     v = np.asarray(speed_m_s, dtype=float)
+    # at most MAX_SPEED_SEGMENTS segments (evenly thinned): matplotlib builds a Path object per
+    # segment (3.6 s for the 190 000 of 1000 POIs)
+    keep = np.unique(np.linspace(0, len(p) - 1, min(len(p), MAX_SPEED_SEGMENTS + 1)).astype(int))
+    p, v = p[keep], v[keep]
     seg = np.stack([p[:-1], p[1:]], axis=1)
     vmax = max(float(scenario.vehicle.max_speed_m_s), float(np.max(v)) if v.size else 0.0)
     lc = LineCollection(seg, cmap="viridis", linewidths=2.0, zorder=4)
