@@ -149,17 +149,27 @@ def leg_clearance_m(obstacles: tuple[Obstacle, ...], a_m: ArrayLike, b_m: ArrayL
 
 
 class _Legs:
-    """Leg clearance with obstacles pre-filtered by bounding box (fast on large sites)."""
+    """Leg clearance with obstacles pre-filtered by bounding box (fast on large sites), each
+    leg computed once: the search asks again for the same legs at each of its clearances and
+    in each refinement pass (1000 POIs: 57 000 asks)."""
 
     def __init__(self, obstacles: tuple[Obstacle, ...], reach_m: float, spacing_m: float):
         self.obstacles = obstacles
         self.boxes = np.array([o.bbox_m() for o in obstacles], dtype=float).reshape(-1, 4)
         self.reach_m = reach_m
         self.spacing_m = spacing_m
+        self._known: dict[bytes, float] = {}
 
     def clearance(self, a: NDArray, b: NDArray) -> float:
         if not self.obstacles:
             return float("inf")
+        key = np.concatenate([a, b]).astype(float).tobytes()
+        c = self._known.get(key)
+        if c is None:
+            c = self._known[key] = self._clearance(a, b)
+        return c
+
+    def _clearance(self, a: NDArray, b: NDArray) -> float:
         lo = np.minimum(a, b) - self.reach_m
         hi = np.maximum(a, b) + self.reach_m
         bx = self.boxes
