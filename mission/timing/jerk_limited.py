@@ -37,15 +37,8 @@ from mission.timing.limits import (
     tracking_allowance_m_s2,
 )
 from mission.timing.profile1d import Profile1D, WarpedProfile, ruckig_segment
-from mission.timing.topp import (
-    ChainProfile,
-    GridSamples,
-    SmoothedProfile,
-    SplineProfile,
-    ToppLimits,
-    stop_points,
-    topp_profile,
-)
+from mission.timing.timelaw import ChainProfile, SmoothedProfile, SplineProfile
+from mission.timing.topp import GridSamples, ToppLimits, stop_points, topp_profile
 from mission.timing.trajectory import Trajectory, build_table
 from mission.timing.yaw import poi_yaw, travel_yaw
 

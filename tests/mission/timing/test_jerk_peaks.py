@@ -15,7 +15,7 @@ from mission.smooth.path import ArcLengthPath
 from mission.timing.config import TimingConfig
 from mission.timing.jerk_limited import time_flight
 from mission.timing.profile1d import WarpedProfile, ruckig_segment
-from mission.timing.topp import SmoothedProfile
+from mission.timing.timelaw import SmoothedProfile
 from mission.timing.trajectory import Trajectory
 
 

@@ -16,7 +16,7 @@ from mission.timing.config import TimingConfig
 from mission.timing.jerk_limited import time_flight
 from mission.timing.profile1d import Profile1D
 from mission.timing.timecheck import check_trajectory_csv
-from mission.timing.topp import ChainProfile
+from mission.timing.timelaw import ChainProfile
 from mission.timing.trajectory import Trajectory
 
 TOPP = TimingConfig(method="topp")
