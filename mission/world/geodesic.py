@@ -453,35 +453,12 @@ class _Search:
 
     def _join_points(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
         """Edges from each point to the free lattice nodes it sees (exact check, safety)."""
-        ny, nx = self.lat_shape
-        h = self.step_m
-        base = len(self.node_xy)
-        rows, cols, ws = [], [], []
-        for k, p in enumerate(self.pts):
-            reach = max(0.0, self.thr - self.pt_clear[k]) + 2.5 * h
-            for _ in range(4):
-                u = (p[0] - self.lat_origin[0]) / h
-                v = (p[1] - self.lat_origin[1]) / h
-                r = reach / h
-                i0, i1 = max(0, int(u - r)), min(nx - 1, int(u + r) + 1)
-                j0, j1 = max(0, int(v - r)), min(ny - 1, int(v + r) + 1)
-                ids = self.node_id[j0:j1 + 1, i0:i1 + 1].ravel()
-                ids = ids[ids >= 0]
-                q = self.node_xy[ids]
-                dd = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
-                ids, q, dd = ids[dd <= reach], q[dd <= reach], dd[dd <= reach]
-                if len(ids):
-                    ok = self._segments_clear(p, q, self.safety)
-                    if ok.any():
-                        rows.append(np.full(int(ok.sum()), base + k))
-                        cols.append(ids[ok])
-                        ws.append(dd[ok])
-                        break
-                reach *= 2
-        if not rows:
-            empty = np.zeros(0, dtype=np.int64)
-            return empty, empty, np.zeros(0)
-        return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
+        def judge(k: int, p: NDArray[np.float64], ids: NDArray[np.int64], q: NDArray[np.float64],
+                  dd: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+            return self._segments_clear(p, q, self.safety), dd
+
+        return lattice_joins(self.pts, self.pt_clear, self.thr, self.step_m, self.lat_origin,
+                             self.lat_shape, [self.node_id], self.node_xy, judge)
 
     def _segments_clear(self, p: NDArray[np.float64], q: NDArray[np.float64], req_m: float
                         ) -> NDArray[np.bool_]:
@@ -580,3 +557,46 @@ def pull_string(k_last: int, sees: Callable[[int, int], bool]) -> list[int]:
         keep.append(good)
         a = good
     return keep
+
+
+def lattice_joins(pts: NDArray[np.float64], clear_m: NDArray[np.float64], thr_m: float,
+                  step_m: float, origin_m: NDArray[np.float64], shape: tuple[int, int],
+                  id_grids: list[NDArray[np.int64]], node_pos: NDArray[np.float64],
+                  judge: Callable[..., tuple[NDArray[np.bool_], NDArray[np.float64]]]
+                  ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """Edges (rows, cols, weights) from each point ``pts[k]`` (node id ``len(node_pos) + k``)
+    to the lattice nodes within reach in the plane: ``thr_m`` less the point's clearance
+    ``clear_m[k]`` plus 2.5 steps, doubled up to three times until ``judge(k, p, ids, q, dd)``
+    (the candidates' ids, positions and planar distances) accepts one; it returns the accepted
+    mask and the edges' weights. ``id_grids``: the (ny, nx) node-id grids (one per level; -1:
+    no node) of the lattice of ``shape`` with cell [0, 0] at ``origin_m``."""
+    ny, nx = shape
+    h = step_m
+    base = len(node_pos)
+    rows, cols, ws = [], [], []
+    for k, p in enumerate(pts):
+        reach = max(0.0, thr_m - clear_m[k]) + 2.5 * h
+        for _ in range(4):
+            u = (p[0] - origin_m[0]) / h
+            v = (p[1] - origin_m[1]) / h
+            r = reach / h
+            i0, i1 = max(0, int(u - r)), min(nx - 1, int(u + r) + 1)
+            j0, j1 = max(0, int(v - r)), min(ny - 1, int(v + r) + 1)
+            ids = np.concatenate([g[j0:j1 + 1, i0:i1 + 1].ravel() for g in id_grids])
+            ids = ids[ids >= 0]
+            q = node_pos[ids]
+            dd = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
+            near = dd <= reach
+            ids, q, dd = ids[near], q[near], dd[near]
+            if len(ids):
+                ok, w = judge(k, p, ids, q, dd)
+                if ok.any():
+                    rows.append(np.full(int(ok.sum()), base + k))
+                    cols.append(ids[ok])
+                    ws.append(w[ok])
+                    break
+            reach *= 2
+    if not rows:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, np.zeros(0)
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)

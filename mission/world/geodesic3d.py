@@ -55,6 +55,7 @@ from mission.world.geodesic import (
     _lattice_step,
     _map_step,
     _Search,
+    lattice_joins,
     pull_string,
     shortest_paths,
 )
@@ -429,48 +430,27 @@ class _Search3d:
 
     def _join_points(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
         """Edges from each point to the lattice nodes it sees in 3-D (exact, safety)."""
-        ny, nx = self.lat_shape
-        h = self.step_m
-        base = len(self.node_xyz)
         clear = self.pt_clear
-        rows, cols, ws = [], [], []
-        for k, p in enumerate(self.pts):
-            reach = max(0.0, self.thr - clear[k]) + 2.5 * h
-            for _ in range(4):
-                u = (p[0] - self.lat_origin[0]) / h
-                v = (p[1] - self.lat_origin[1]) / h
-                r = reach / h
-                i0, i1 = max(0, int(u - r)), min(nx - 1, int(u + r) + 1)
-                j0, j1 = max(0, int(v - r)), min(ny - 1, int(v + r) + 1)
-                ids = np.concatenate([lv[j0:j1 + 1, i0:i1 + 1].ravel() for lv in self.node_id])
-                ids = ids[ids >= 0]
-                q = self.node_xyz[ids]
-                dd = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
-                ids, q = ids[dd <= reach], q[dd <= reach]
-                if len(ids):
-                    # the balls around both ends that keep the safety distance cover the
-                    # segment: clear without a look; the others are judged exactly
-                    length = np.linalg.norm(q - p, axis=1)
-                    ok = length <= (max(0.0, clear[k] - self.safety)
-                                    + np.maximum(0.0, self.node_clear[ids] - self.safety))
-                    # a join need not graze the limit: judged to _JOIN_TOL_M first, exactly
-                    # only if that leaves none
-                    for tol in (_JOIN_TOL_M, _TOL_M):
-                        look = np.flatnonzero(~ok)
-                        if len(look) == 0 or (ok.any() and tol < _JOIN_TOL_M):
-                            break
-                        ok[look] = self.judge.clear(np.broadcast_to(p, (len(look), 3)), q[look],
-                                                    self.safety, tol, exact=True)
-                    if ok.any():
-                        rows.append(np.full(int(ok.sum()), base + k))
-                        cols.append(ids[ok])
-                        ws.append(np.linalg.norm(q[ok] - p, axis=1))
-                        break
-                reach *= 2
-        if not rows:
-            empty = np.zeros(0, dtype=np.int64)
-            return empty, empty, np.zeros(0)
-        return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
+
+        def judge(k: int, p: NDArray[np.float64], ids: NDArray[np.int64], q: NDArray[np.float64],
+                  dd: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+            # the balls around both ends that keep the safety distance cover the segment: clear
+            # without a look; the others are judged exactly
+            length = np.linalg.norm(q - p, axis=1)
+            ok = length <= (max(0.0, clear[k] - self.safety)
+                            + np.maximum(0.0, self.node_clear[ids] - self.safety))
+            # a join need not graze the limit: judged to _JOIN_TOL_M first, exactly only if
+            # that leaves none
+            for tol in (_JOIN_TOL_M, _TOL_M):
+                look = np.flatnonzero(~ok)
+                if len(look) == 0 or (ok.any() and tol < _JOIN_TOL_M):
+                    break
+                ok[look] = self.judge.clear(np.broadcast_to(p, (len(look), 3)), q[look],
+                                            self.safety, tol, exact=True)
+            return ok, length
+
+        return lattice_joins(self.pts, clear, self.thr, self.step_m, self.lat_origin,
+                             self.lat_shape, list(self.node_id), self.node_xyz, judge)
 
     def _line_of_sight(self, lattice_m: NDArray[np.float64],
                        skip: NDArray[np.bool_] | None = None) -> NDArray[np.bool_]:
