@@ -39,3 +39,20 @@ def wait_for(pred, timeout_s: float, step_s: float = 0.05, what: str = "conditio
             return v
         time.sleep(step_s)
     raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+
+
+def upload_items(conn, items) -> int:
+    """Upload ``items`` (MISSION_ITEM_INT messages) to system 1 over the pymavlink ``conn``
+    as a ground station does (MISSION_COUNT, then each item requested); the MISSION_ACK type.
+    Bounded: 10 s."""
+    conn.mav.mission_count_send(1, 1, len(items), 0)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        m = conn.recv_match(type=["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"],
+                            blocking=True, timeout=0.5)
+        if m is None:
+            continue
+        if m.get_type() == "MISSION_ACK":
+            return m.type
+        conn.mav.send(items[m.seq])
+    raise AssertionError("mission upload did not finish")

@@ -12,7 +12,7 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as m2  # noqa: E402
-from simlink_fixtures import serve, wait_for  # noqa: E402
+from simlink_fixtures import serve, upload_items, wait_for  # noqa: E402
 
 KEY = bytes(range(32))
 
@@ -71,19 +71,6 @@ def _rel_alt_m(conn):
     return None if m is None else m.relative_alt / 1000.0
 
 
-def _upload(conn, items):
-    conn.mav.mission_count_send(1, 1, len(items), 0)
-    deadline = time.monotonic() + 10
-    while time.monotonic() < deadline:
-        m = conn.recv_match(type=["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"],
-                            blocking=True, timeout=0.5)
-        if m is None:
-            continue
-        if m.get_type() == "MISSION_ACK":
-            return m.type
-        conn.mav.send(items[m.seq])
-    raise AssertionError("mission upload did not finish")
-
 
 def test_pymavlink_modes_arming_takeoff_rtl():
     srv, sc = serve("small.json", speed=4.0)
@@ -131,7 +118,7 @@ def test_pymavlink_mission_start_flies_uploaded_mission():
                  m2.MAVLink_mission_item_int_message(1, 1, 3, 6, 21, 0, 1, 0, 0, 0, math.nan,
                                                      int((lat + 6e-5) * 1e7), int(lon * 1e7),
                                                      0.0, 0)]
-        assert _upload(conn, items) == m2.MAV_MISSION_ACCEPTED
+        assert upload_items(conn, items) == m2.MAV_MISSION_ACCEPTED
         conn.set_mode_auto()  # MISSION_START (300): switches to MISSION and arms
         assert _ack(conn, 300).result == 0
         reached = set()

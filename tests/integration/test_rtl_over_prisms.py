@@ -14,7 +14,7 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as m2  # noqa: E402
-from simlink_fixtures import wait_for  # noqa: E402
+from simlink_fixtures import upload_items, wait_for  # noqa: E402
 
 from mission.core.frames import ned_to_enu  # noqa: E402
 from mission.core.prisms import prism_clearance  # noqa: E402
@@ -48,19 +48,6 @@ def _connect(port: int):
     raise AssertionError("no heartbeat")
 
 
-def _upload(conn, items) -> int:
-    conn.mav.mission_count_send(1, 1, len(items), 0)
-    deadline = time.monotonic() + 10
-    while time.monotonic() < deadline:
-        m = conn.recv_match(type=["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"],
-                            blocking=True, timeout=0.5)
-        if m is None:
-            continue
-        if m.get_type() == "MISSION_ACK":
-            return m.type
-        conn.mav.send(items[m.seq])
-    raise AssertionError("mission upload did not finish")
-
 
 def _items(sc: Scenario) -> list:
     out = []
@@ -89,7 +76,7 @@ def test_return_at_rtl_return_alt_over_low_obstacles_lands_home():
         conn.mav.param_set_send(1, 1, b"RTL_RETURN_ALT", 8.0, m2.MAV_PARAM_TYPE_REAL32)
         pv = conn.recv_match(type="PARAM_VALUE", blocking=True, timeout=3.0)
         assert pv is not None and math.isclose(pv.param_value, 8.0)
-        assert _upload(conn, _items(sc)) == m2.MAV_MISSION_ACCEPTED
+        assert upload_items(conn, _items(sc)) == m2.MAV_MISSION_ACCEPTED
         conn.set_mode_auto()  # MISSION_START: arms and flies the route
         reached: set[int] = set()
 
