@@ -24,7 +24,7 @@ Two passes:
    ``(t, n)`` circle by its inscribed octagon (all conservative). The acceleration and tilt
    rows hold per cell on forward differences, the jerk rows per node on central ones.
    Maximising ``sum w_i b_i`` with ``w_i = ds / b_ref^1.5`` (the gradient of the traversal time
-   ``sum ds / sqrt(b)``) under them is one sparse LP (HiGHS via ``scipy.optimize.linprog``);
+   ``sum ds / sqrt(b)``) under them is one sparse LP (HiGHS, ``mission.timing.highs``);
    there is no repair loop.
 
 The time law follows from ``b``: a uniform cubic B-spline with the LP values as coefficients
@@ -47,10 +47,10 @@ from dataclasses import dataclass, fields
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
-from scipy.optimize import linprog
 
 from mission.core.errors import PlanningError
 from mission.smooth.path import ArcLengthPath, PathError
+from mission.timing.highs import solve_lp
 from mission.timing.lpwindows import solve_windowed
 from mission.timing.timelaw import SplineProfile, time_law
 
@@ -193,6 +193,13 @@ def _chord(limit: NDArray[np.float64], x_ref: NDArray[np.float64]
     return limit, slope
 
 
+def _implied(c1: NDArray[np.float64], h1: NDArray[np.float64], c2: NDArray[np.float64],
+             h2: NDArray[np.float64], top: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Per row (N,): is ``y + c1 b <= h1`` implied by ``y + c2 b <= h2`` for every ``b`` in
+    ``[0, top]``? (``h2 - c2 b <= h1 - c1 b`` at both ends, linear between.)"""
+    return (h2 <= h1) & (h2 - c2 * top <= h1 - c1 * top)
+
+
 LP_WHOLE_NODES = 50_000
 """Largest grid whose jerk LP is solved in one piece (2.5 km at 5 cm; every bundled scenario's
 pieces are shorter); a longer one is solved in windows (``mission.timing.lpwindows``)."""
@@ -255,9 +262,12 @@ def _jerk_lp(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
     rows, cols, vals, rhs = [], [], [], []
     nrow = 0
 
-    def add(coef: list[tuple[NDArray[np.int64], NDArray[np.float64]]],
-            bound: NDArray[np.float64]) -> None:
+    def add(coef: list[tuple[NDArray[np.int64], NDArray[np.float64] | float]],
+            bound: NDArray[np.float64], keep: NDArray[np.bool_] | None = None) -> None:
         nonlocal nrow
+        if keep is not None:   # only the rows ``keep`` (the others implied by the box)
+            coef = [(c[keep], v[keep] if isinstance(v, np.ndarray) else v) for c, v in coef]
+            bound = bound[keep]
         m = len(bound)
         ridx = nrow + np.arange(m)
         for c, v in coef:
@@ -276,16 +286,24 @@ def _jerk_lp(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
     cy = 1.0 / (2.0 * ds)
     rs = np.maximum(r, 1e-6)
     for e in (m, m + 1):
+        # per sign of y, the acceleration row |y| <= a_lim - a_slope kappa b and the tilt row:
+        # speeding up, y + k sqrt(b) <= t_lim - t_slope x with sqrt(b) below its tangent at
+        # b_ref, r/2 + b/(2r) (concave: exact at b_ref, tighter than r below it); braking,
+        # -y - k sqrt(b) <= t_lim - t_slope x, the drag's help counted with sqrt(b) >= b / r
+        # (b <= b_ref = r^2). Each is sign*y + c b_e <= h; of the two of a sign, one that the
+        # other implies for every b_e in [0, b_ref] is left out (the same feasible set; the
+        # substation: every acceleration row of speeding up, 40 % of braking's, 17 % of the
+        # LP's rows)
+        a_c = a_slope[e] * kappa[e]
+        tilt = {1.0: (t_slope[e] * kappa[e] + lim.drag / (2.0 * rs[e]),
+                      t_lim[e] - lim.drag * rs[e] / 2.0),
+                -1.0: (t_slope[e] * kappa[e] - lim.drag / rs[e], t_lim[e])}
         for sign in (1.0, -1.0):
-            # |y| <= a_lim - a_slope kappa b  ->  sign*y + a_slope kappa b <= a_lim
-            add([(m + 1, sign * cy), (m, -sign * cy), (e, a_slope[e] * kappa[e])], a_lim[e])
-        # tilt, speeding up: y + k sqrt(b) <= t_lim - t_slope x, with sqrt(b) below its
-        # tangent at b_ref, r/2 + b/(2r) (concave: exact at b_ref, tighter than r below it)
-        add([(m + 1, cy), (m, -cy), (e, t_slope[e] * kappa[e] + lim.drag / (2.0 * rs[e]))],
-            t_lim[e] - lim.drag * rs[e] / 2.0)
-        # braking: -y - k sqrt(b) <= t_lim - t_slope x, the drag's help counted with
-        # sqrt(b) >= b / r (b <= b_ref = r^2)
-        add([(m + 1, -cy), (m, cy), (e, t_slope[e] * kappa[e] - lim.drag / rs[e])], t_lim[e])
+            t_c, t_h = tilt[sign]
+            acc_implied = _implied(a_c, a_lim[e], t_c, t_h, b_ref[e])
+            tilt_implied = _implied(t_c, t_h, a_c, a_lim[e], b_ref[e]) & ~acc_implied
+            add([(m + 1, sign * cy), (m, -sign * cy), (e, a_c)], a_lim[e], ~acc_implied)
+            add([(m + 1, sign * cy), (m, -sign * cy), (e, t_c)], t_h, ~tilt_implied)
     # jerk in the Frenet frame (t, n, w) of the path: with q''' = alpha t + beta n + gamma w
     # (alpha = -kappa^2 on an arc-length path),
     #   j = sqrt(b) [t (b''/2 + alpha b) + n (beta b + 3 kappa b'/2) + w gamma b]:
@@ -322,24 +340,21 @@ def _jerk_lp(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
                          (idx - 1, ri * (st * ct * cs - sn * cn * cp * kap)),
                          (idx, ri * (st * ct * (alpha - 2.0 * cs) + sn * cn * beta))],
                         rhs_j[idx - 1] - cn * slack)
-    a_ub = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+    a_ub = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                          shape=(nrow, n))
     b_ub = np.concatenate(rhs)
     w = ds / np.maximum(b_ref, 1e-2) ** 1.5
     cost = -w / w.max()
-    bounds = np.column_stack([np.zeros(n), b_ref])
+    lower = np.zeros(n)
+    upper = b_ref.copy()
     k = len(fixed)
-    bounds[:k, 0] = bounds[:k, 1] = np.clip(fixed, 0.0, b_ref[:k])
-    # HiGHS's dual simplex without its presolve: the presolve found next to nothing to remove
-    # from these banded rows and took 60 % of the time (substation: 0.70 -> 0.28 s CPU, the
-    # same optimum); with it again should the simplex alone not end optimal
-    res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs-ds",
-                  options={"presolve": False})
-    if res.status != 0:
-        res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
-    if res.status != 0:
+    lower[:k] = upper[:k] = np.clip(fixed, 0.0, b_ref[:k])
+    # HiGHS's dual simplex without its presolve or scaling, its defaults should that not end
+    # optimal (mission.timing.highs)
+    res = solve_lp(cost, a_ub.indptr, a_ub.indices, a_ub.data, b_ub, lower, upper)
+    if res.x is None:
         raise PlanningError(f"timing: the speed-profile LP failed ({res.message})")
-    return np.clip(res.x[:n], 0.0, b_ref)
+    return np.clip(res.x, 0.0, b_ref)
 
 
 @dataclass(frozen=True)

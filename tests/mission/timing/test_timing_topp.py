@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from timing_cases import figure_eight, scenario
 
 from mission.smooth.bspline import BSpline
@@ -210,3 +212,45 @@ def test_near_cusp_too_sharp_for_its_jerk_is_a_stop(seed, spike_s_m):
     ends = np.cumsum([p.duration_s for p in flight.legs[1].profile.parts])
     s_end = flight.legs[1].profile.evaluate(ends[:-1] - 1e-9)[0]
     assert np.any(np.abs(s_end - spike_s_m) < 0.01)   # a piece ends at the spike
+
+
+@pytest.mark.parametrize("tilt_deg", [20.0, 45.0])
+def test_rows_the_box_implies_leave_the_lp_optimum_unchanged(monkeypatch, tilt_deg):
+    # the LP leaves out an acceleration or tilt row that the other of its sign implies for
+    # every b in [0, b_ref]: the same feasible set, so the same optimum as with every row (at
+    # 20 deg the tilt rows imply the acceleration ones, at 45 deg the other way round)
+    import mission.timing.topp as topp
+
+    sc = scenario(max_tilt_deg=tilt_deg)
+    path = random_spline(4)
+    pruned = time_flight(sc, path, config=TOPP)
+    dropped = []
+    real = topp._implied
+
+    def spy(*args):
+        out = real(*args)
+        dropped.append(int(out.sum()))
+        return out
+    monkeypatch.setattr(topp, "_implied", spy)
+    time_flight(sc, path, config=TOPP)
+    assert sum(dropped) > 0   # rows were left out
+    monkeypatch.setattr(topp, "_implied", lambda c1, *a: np.zeros(len(c1), dtype=bool))
+    every = time_flight(sc, path, config=TOPP)
+    assert pruned.summary.duration_s == pytest.approx(every.summary.duration_s, rel=1e-9)
+    t = np.linspace(0.0, pruned.trajectory.duration_s, 2000)
+    np.testing.assert_allclose(pruned.trajectory.sample_many(t).vel_enu_m_s,
+                               every.trajectory.sample_many(t).vel_enu_m_s, atol=1e-7)
+
+
+@settings(max_examples=200, deadline=None)
+@given(c1=st.floats(-5, 5), h1=st.floats(-5, 5), c2=st.floats(-5, 5), h2=st.floats(-5, 5),
+       top=st.floats(0, 30))
+def test_an_implied_row_holds_wherever_the_other_does(c1, h1, c2, h2, top):
+    import mission.timing.topp as topp
+
+    one = np.array
+    if not topp._implied(one([c1]), one([h1]), one([c2]), one([h2]), one([top]))[0]:
+        return
+    b = np.linspace(0.0, top, 101)
+    # every y the second row allows (y <= h2 - c2 b) the first allows too
+    assert np.all(h2 - c2 * b <= h1 - c1 * b + 1e-9)
