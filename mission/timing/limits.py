@@ -35,6 +35,7 @@ norm repair (the exact ``|a_h + k v_h|`` along the profile).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -159,48 +160,155 @@ def _forward_backward(cap2: NDArray[np.float64], ds: NDArray[np.float64], a: flo
     """Greatest ``v^2`` (N,) under ``cap2`` (N,) with the tangential acceleration
     ``sqrt(a^2 - (kappa v^2)^2)`` per step (``kappa_step`` (N - 1,) 1/m; None: ``a``), and
     within the tilt circle ``tilt`` or (a path whose height changes) the tilt cone ``geo``
-    (see ``lower_bound_s``)."""
-    v2 = cap2.tolist()
-    k = (np.zeros(len(ds)) if kappa_step is None else kappa_step).tolist()
-    dsl = ds.tolist()
-    a2 = a * a
-    t_a, drag = tilt
-    t2 = t_a * t_a if math.isfinite(t_a) else math.inf
-    for i in range(len(dsl)):
-        lat = k[i] * v2[i]
-        room = math.sqrt(max(a2 - lat * lat, 0.0))
-        if t2 < math.inf:
-            room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) - drag * math.sqrt(v2[i]))
-        if geo is not None:   # the cone at the step's start (its lower speed)
-            room = min(room, geo.interval(i, v2[i], math.sqrt(v2[i]))[1])
-        v2[i + 1] = min(v2[i + 1], v2[i] + 2.0 * dsl[i] * max(room, 0.0))
-    for i in range(len(dsl) - 1, -1, -1):
-        lat = k[i] * v2[i + 1]
-        room = math.sqrt(max(a2 - lat * lat, 0.0))
-        if t2 < math.inf:
-            room = min(room, math.sqrt(max(t2 - lat * lat, 0.0)) + drag * v_max)
-        if geo is not None:   # braking: at the step's end (its lower speed), the drag also
-            #                   at v_max (the higher speed is not known yet)
-            room = min(room, -min(geo.interval(i + 1, v2[i + 1], math.sqrt(v2[i + 1]))[0],
-                                  geo.interval(i + 1, v2[i + 1], v_max)[0]))
-        v2[i] = min(v2[i], v2[i + 1] + 2.0 * dsl[i] * max(room, 0.0))
-    return np.array(v2)
+    (see ``lower_bound_s``). Speeding up forwards, then braking backwards (a forward sweep of
+    the reversed arrays), each by ``_sweep``."""
+    steps = _Steps(ds, a, np.zeros(len(ds)) if kappa_step is None else kappa_step, tilt,
+                   v_max, geo)
+    fwd = _sweep(cap2, steps.speeding_up, steps.speeding_up_all(cap2[:-1]))
+    rev = fwd[::-1].copy()
+    back = _sweep(rev, steps.braking_reversed, steps.braking_all(fwd[1:])[::-1].copy())
+    return back[::-1].copy()
+
+
+def _sweep(cap2: NDArray[np.float64], reach: Callable[[int, float], float],
+           reach_from_cap: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``v[0] = cap2[0]``, ``v[i + 1] = min(cap2[i + 1], reach(i, v[i]))`` (N,), with
+    ``reach_from_cap`` (N - 1,) = ``reach(i, cap2[i])`` at every step, computed at once: from a
+    node at its cap the next is known without the loop (``min(cap2[i + 1],
+    reach_from_cap[i])``, the same numbers), so the loop runs only over the stretches below
+    the cap (the substation: 20-30 % of the nodes)."""
+    n = len(cap2)
+    cap = cap2.tolist()
+    v = list(cap)
+    short = np.flatnonzero(reach_from_cap < cap2[1:]).tolist()   # from the cap, below the next
+    rfc = reach_from_cap.tolist()
+    i = 0   # v[i] == cap[i] here
+    for j in short:
+        if j < i:
+            continue
+        # nodes i + 1 .. j stay at their caps; from j (at its cap) the next falls below it
+        i = j + 1
+        x = rfc[j]
+        v[i] = x
+        while i < n - 1:
+            x = min(cap[i + 1], reach(i, x))
+            i += 1
+            v[i] = x
+            if x == cap[i]:   # back at the cap
+                break
+        if i >= n - 1:
+            break
+    return np.array(v)
+
+
+class _Steps:
+    """The steps of ``_forward_backward``: the speed a step reaches from ``b = v^2`` at its
+    start, one step at a time (for the sequential sweep; floats) or for every step at once
+    (arrays; the same operations in the same order, so the same numbers)."""
+
+    def __init__(self, ds: NDArray[np.float64], a: float, kappa: NDArray[np.float64],
+                 tilt: tuple[float, float], v_max: float, geo: _TiltGeometry | None) -> None:
+        """``ds`` (N - 1,) m the steps, ``kappa`` (N - 1,) 1/m each step's (optimistic)
+        curvature; ``a``, ``tilt``, ``v_max``, ``geo`` as ``_forward_backward``'s."""
+        self.ds, self.a, self.kappa, self.tilt, self.v_max, self.geo = (ds, a, kappa, tilt,
+                                                                        v_max, geo)
+        self._dsl: list[float] = ds.tolist()
+        self._kl: list[float] = kappa.tolist()
+        self._nodes = None if geo is None else geo.as_lists()
+
+    def speeding_up(self, i: int, b: float) -> float:
+        """``b`` after step ``i`` (from node ``i`` to ``i + 1``) speeding up from ``b``."""
+        lat = self._kl[i] * b
+        room = math.sqrt(max(self.a * self.a - lat * lat, 0.0))
+        t_a, drag = self.tilt
+        if math.isfinite(t_a):
+            room = min(room, math.sqrt(max(t_a * t_a - lat * lat, 0.0)) - drag * math.sqrt(b))
+        if self.geo is not None:   # the cone at the step's start (its lower speed)
+            room = min(room, _cone(self._nodes, self.geo, i, b, math.sqrt(b))[1])
+        return b + 2.0 * self._dsl[i] * max(room, 0.0)
+
+    def speeding_up_all(self, b: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``speeding_up(i, b[i])`` for every step (``b`` (N - 1,))."""
+        lat = self.kappa * b
+        room = np.sqrt(np.maximum(self.a * self.a - lat * lat, 0.0))
+        t_a, drag = self.tilt
+        if math.isfinite(t_a):
+            room = np.minimum(room, np.sqrt(np.maximum(t_a * t_a - lat * lat, 0.0))
+                              - drag * np.sqrt(b))
+        if self.geo is not None:
+            room = np.minimum(room, self.geo.intervals(b, np.sqrt(b), at=slice(0, -1))[1])
+        return b + 2.0 * self.ds * np.maximum(room, 0.0)
+
+    def braking(self, i: int, b: float) -> float:
+        """``b`` before step ``i`` (node ``i + 1`` back to ``i``) braking to ``b`` at its end."""
+        lat = self._kl[i] * b
+        room = math.sqrt(max(self.a * self.a - lat * lat, 0.0))
+        t_a, drag = self.tilt
+        if math.isfinite(t_a):
+            room = min(room, math.sqrt(max(t_a * t_a - lat * lat, 0.0)) + drag * self.v_max)
+        if self.geo is not None:   # braking: at the step's end (its lower speed), the drag also
+            #                        at v_max (the higher speed is not known yet)
+            nodes = self._nodes
+            room = min(room, -min(_cone(nodes, self.geo, i + 1, b, math.sqrt(b))[0],
+                                  _cone(nodes, self.geo, i + 1, b, self.v_max)[0]))
+        return b + 2.0 * self._dsl[i] * max(room, 0.0)
+
+    def braking_reversed(self, j: int, b: float) -> float:
+        """``braking`` numbered from the end (step ``N - 2 - j``)."""
+        return self.braking(len(self.ds) - 1 - j, b)
+
+    def braking_all(self, b: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``braking(i, b[i])`` for every step (``b`` (N - 1,): the speeds at the steps' ends)."""
+        lat = self.kappa * b
+        room = np.sqrt(np.maximum(self.a * self.a - lat * lat, 0.0))
+        t_a, drag = self.tilt
+        if math.isfinite(t_a):
+            room = np.minimum(room, np.sqrt(np.maximum(t_a * t_a - lat * lat, 0.0))
+                              + drag * self.v_max)
+        if self.geo is not None:
+            at = slice(1, None)
+            low = np.minimum(self.geo.intervals(b, np.sqrt(b), at=at)[0],
+                             self.geo.intervals(b, np.full(len(b), self.v_max), at=at)[0])
+            room = np.minimum(room, -low)
+        return b + 2.0 * self.ds * np.maximum(room, 0.0)
+
+
+def _cone(nodes: tuple[list[float], ...], geo: _TiltGeometry, i: int, b: float, v: float
+          ) -> tuple[float, float]:
+    """``geo.interval(i, b, v)`` on ``geo.as_lists()`` (the sweep's inner loop)."""
+    hh, ht, tt, zpp, zp = nodes
+    k, tan, z1 = geo.drag, geo.tan, zp[i]
+    c = tan * (G_M_S2 + zpp[i] * b + k * max(z1, 0.0) * v) - geo.allowance
+    d = tan * z1
+    pp = hh[i] * b * b + 2.0 * k * v * b * ht[i] + k * k * v * v * tt[i]
+    pw = ht[i] * b + k * v * tt[i]
+    qa, qb, qc = tt[i] - d * d, pw - c * d, pp - c * c
+    if qa <= 1e-9:
+        return -math.inf, math.inf
+    disc = qb * qb - qa * qc
+    if disc < 0.0:
+        return math.inf, -math.inf
+    r = math.sqrt(disc)
+    lo, hi = (-qb - r) / qa, (-qb + r) / qa
+    if c + d * 0.5 * (lo + hi) < 0.0:   # the mirrored cone (thrust pointing down)
+        return math.inf, -math.inf
+    return lo, hi
 
 
 @dataclass(frozen=True)
 class _TiltGeometry:
-    """The tilt cone along a path whose height changes, per grid point (lists, for the
-    sequential pass): with ``a = q'' b + q' u`` (``u = dv/dt``) and ``v = q' v``, the tilt
+    """The tilt cone along a path whose height changes, per grid point (N,): with
+    ``a = q'' b + q' u`` (``u = dv/dt``) and ``v = q' v``, the tilt
     ``|F_h| <= tan(theta) (g + F_z) - D``, ``F_h = a_h + k v_h``, ``F_z = a_z + k max(v_z, 0)``
     (the drag's vertical part only where it helps: a relaxation for the bound), is
     ``|p + u w| <= c + d u`` with ``p = q''_h b + k v t_h``, ``w = t_h``,
     ``c = tan (g + z'' b + k max(z', 0) v) - D``, ``d = tan z'``."""
 
-    hh: list[float]     # |q''_h|^2
-    ht: list[float]     # q''_h . t_h
-    tt: list[float]     # |t_h|^2
-    zpp: list[float]    # z''
-    zp: list[float]     # z'
+    hh: NDArray[np.float64]     # |q''_h|^2
+    ht: NDArray[np.float64]     # q''_h . t_h
+    tt: NDArray[np.float64]     # |t_h|^2
+    zpp: NDArray[np.float64]    # z''
+    zp: NDArray[np.float64]     # z'
     tan: float
     allowance: float
     drag: float
@@ -209,39 +317,31 @@ class _TiltGeometry:
     def of(cls, d1: NDArray[np.float64], d2: NDArray[np.float64], tan: float, allowance: float,
            drag: float) -> _TiltGeometry:
         """From the arc-length derivatives ``d1``, ``d2`` (N, 3) at the grid points."""
-        return cls(hh=np.einsum("ij,ij->i", d2[:, :2], d2[:, :2]).tolist(),
-                   ht=np.einsum("ij,ij->i", d2[:, :2], d1[:, :2]).tolist(),
-                   tt=np.einsum("ij,ij->i", d1[:, :2], d1[:, :2]).tolist(),
-                   zpp=d2[:, 2].tolist(), zp=d1[:, 2].tolist(), tan=tan,
+        return cls(hh=np.einsum("ij,ij->i", d2[:, :2], d2[:, :2]),
+                   ht=np.einsum("ij,ij->i", d2[:, :2], d1[:, :2]),
+                   tt=np.einsum("ij,ij->i", d1[:, :2], d1[:, :2]),
+                   zpp=d2[:, 2].copy(), zp=d1[:, 2].copy(), tan=tan,
                    allowance=allowance, drag=drag)
+
+    def as_lists(self) -> tuple[list[float], ...]:
+        """``(hh, ht, tt, zpp, zp)`` as lists of floats (the sequential sweep's)."""
+        return (self.hh.tolist(), self.ht.tolist(), self.tt.tolist(), self.zpp.tolist(),
+                self.zp.tolist())
 
     def interval(self, i: int, b: float, v: float) -> tuple[float, float]:
         """The tangential accelerations ``(u_lo, u_hi)`` m/s^2 within the cone at grid point
         ``i`` at ``b = v^2`` (lateral) and drag speed ``v``; ``(inf, -inf)`` if none; the
         whole line where the cone is too steep to bound ``u`` (``|z'| >= cos(theta)``)."""
-        k, tan, zp = self.drag, self.tan, self.zp[i]
-        c = tan * (G_M_S2 + self.zpp[i] * b + k * max(zp, 0.0) * v) - self.allowance
-        d = tan * zp
-        pp = self.hh[i] * b * b + 2.0 * k * v * b * self.ht[i] + k * k * v * v * self.tt[i]
-        pw = self.ht[i] * b + k * v * self.tt[i]
-        qa, qb, qc = self.tt[i] - d * d, pw - c * d, pp - c * c
-        if qa <= 1e-9:
-            return -math.inf, math.inf
-        disc = qb * qb - qa * qc
-        if disc < 0.0:
-            return math.inf, -math.inf
-        r = math.sqrt(disc)
-        lo, hi = (-qb - r) / qa, (-qb + r) / qa
-        if c + d * 0.5 * (lo + hi) < 0.0:   # the mirrored cone (thrust pointing down)
-            return math.inf, -math.inf
-        return lo, hi
+        nodes = tuple([float(x[i])] for x in (self.hh, self.ht, self.tt, self.zpp, self.zp))
+        return _cone(nodes, self, 0, float(b), float(v))
 
-    def intervals(self, b: NDArray[np.float64], v: NDArray[np.float64]
+    def intervals(self, b: NDArray[np.float64], v: NDArray[np.float64],
+                  at: slice | NDArray[np.int64] | None = None
                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``interval`` at every grid point at once: ``(u_lo, u_hi)`` (N,) for ``b``, ``v``
-        (N,)."""
-        hh, ht, tt, zpp, zp = (np.asarray(x) for x in (self.hh, self.ht, self.tt, self.zpp,
-                                                       self.zp))
+        """``interval`` at the grid points ``at`` (default: all) at once: ``(u_lo, u_hi)`` for
+        ``b``, ``v`` (one value a point)."""
+        sel = slice(None) if at is None else at
+        hh, ht, tt, zpp, zp = self.hh[sel], self.ht[sel], self.tt[sel], self.zpp[sel], self.zp[sel]
         k, tan = self.drag, self.tan
         c = tan * (G_M_S2 + zpp * b + k * np.maximum(zp, 0.0) * v) - self.allowance
         d = tan * zp
@@ -260,17 +360,21 @@ class _TiltGeometry:
 
     def lateral_cap_b(self, cap2: NDArray[np.float64]) -> NDArray[np.float64]:
         """Greatest ``b <= cap2`` (N,) at which some ``u`` is within the cone (drag at ``b``'s
-        speed; bisection on ``b``, 40 halvings, all points at once)."""
+        speed; bisection on ``b``, 40 halvings, at the points where ``cap2`` is outside)."""
         top = np.where(np.isfinite(cap2), np.maximum(cap2, 0.0), 1e6)
         u0, u1 = self.intervals(top, np.sqrt(top))
-        lo, hi = np.zeros(len(top)), top.copy()
-        bad = u0 > u1
+        bad = np.flatnonzero(u0 > u1)
+        out = cap2.copy()
+        if not len(bad):
+            return out
+        lo, hi = np.zeros(len(bad)), top[bad]
         for _ in range(40):
             mid = 0.5 * (lo + hi)
-            m0, m1 = self.intervals(mid, np.sqrt(mid))
+            m0, m1 = self.intervals(mid, np.sqrt(mid), at=bad)
             ok = m0 <= m1
             lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
-        return np.where(bad, lo, cap2)
+        out[bad] = lo
+        return out
 
 
 def level_tilt(path: ArcLengthPath, lim: VehicleLimits, cfg: TimingConfig
