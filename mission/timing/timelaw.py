@@ -51,6 +51,13 @@ class SplineProfile:
         b2 = (c0 * w + c1 * (3 * x - 2) + c2 * (1 - 3 * x) + c3 * x) / (ds * ds)
         return b, b1, b2
 
+    def _node_accel(self, k: NDArray[np.int64]) -> NDArray[np.float64]:
+        """The acceleration ``b'/2`` (M,) at the nodes ``k`` (M,), 0 at rest (the spline's
+        derivative there, point by point: only the stop cells' nodes, not the grid's)."""
+        a = 0.5 * self.spline(self.s[k], 1)
+        a[self.v[k] <= 0.0] = 0.0
+        return a
+
     def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
         """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration."""
         t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
@@ -69,10 +76,8 @@ class SplineProfile:
         stop = (self.v[k] <= 0.0) | (self.v[k + 1] <= 0.0)
         if np.any(stop):   # from / to rest: the quintic of the end states (a = 0 at rest)
             m, km, xm, hm = stop, k[stop], x[stop], h[stop]
-            a_node = 0.5 * self.spline(self.s, 1)
-            a_node[self.v <= 0.0] = 0.0
-            q = _quintic(xm, hm, self.s[km], self.v[km], a_node[km], self.s[km + 1],
-                         self.v[km + 1], a_node[km + 1])
+            q = _quintic(xm, hm, self.s[km], self.v[km], self._node_accel(km),
+                         self.s[km + 1], self.v[km + 1], self._node_accel(km + 1))
             s[m], sd[m], sdd[m], sddd[m] = q
         return s, sd, sdd, sddd
 
