@@ -35,7 +35,6 @@ norm repair (the exact ``|a_h + k v_h|`` along the profile).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,6 +44,7 @@ from mission.scenario.model import VehicleLimits
 from mission.smooth.path import ArcLengthPath
 from mission.timing.config import TimingConfig
 from mission.timing.profile1d import Profile1D
+from mission.timing.sweep import capped_sweep
 from mission.timing.tilt_allowance import tilt_overshoot_m_s2
 
 G_M_S2 = 9.80665                # standard gravity (the tilt budget's)
@@ -161,44 +161,13 @@ def _forward_backward(cap2: NDArray[np.float64], ds: NDArray[np.float64], a: flo
     ``sqrt(a^2 - (kappa v^2)^2)`` per step (``kappa_step`` (N - 1,) 1/m; None: ``a``), and
     within the tilt circle ``tilt`` or (a path whose height changes) the tilt cone ``geo``
     (see ``lower_bound_s``). Speeding up forwards, then braking backwards (a forward sweep of
-    the reversed arrays), each by ``_sweep``."""
+    the reversed arrays), each by ``mission.timing.sweep.capped_sweep``."""
     steps = _Steps(ds, a, np.zeros(len(ds)) if kappa_step is None else kappa_step, tilt,
                    v_max, geo)
-    fwd = _sweep(cap2, steps.speeding_up, steps.speeding_up_all(cap2[:-1]))
+    fwd = capped_sweep(cap2, steps.speeding_up, steps.speeding_up_all(cap2[:-1]))
     rev = fwd[::-1].copy()
-    back = _sweep(rev, steps.braking_reversed, steps.braking_all(fwd[1:])[::-1].copy())
+    back = capped_sweep(rev, steps.braking_reversed, steps.braking_all(fwd[1:])[::-1].copy())
     return back[::-1].copy()
-
-
-def _sweep(cap2: NDArray[np.float64], reach: Callable[[int, float], float],
-           reach_from_cap: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``v[0] = cap2[0]``, ``v[i + 1] = min(cap2[i + 1], reach(i, v[i]))`` (N,), with
-    ``reach_from_cap`` (N - 1,) = ``reach(i, cap2[i])`` at every step, computed at once: from a
-    node at its cap the next is known without the loop (``min(cap2[i + 1],
-    reach_from_cap[i])``, the same numbers), so the loop runs only over the stretches below
-    the cap (the substation: 20-30 % of the nodes)."""
-    n = len(cap2)
-    cap = cap2.tolist()
-    v = list(cap)
-    short = np.flatnonzero(reach_from_cap < cap2[1:]).tolist()   # from the cap, below the next
-    rfc = reach_from_cap.tolist()
-    i = 0   # v[i] == cap[i] here
-    for j in short:
-        if j < i:
-            continue
-        # nodes i + 1 .. j stay at their caps; from j (at its cap) the next falls below it
-        i = j + 1
-        x = rfc[j]
-        v[i] = x
-        while i < n - 1:
-            x = min(cap[i + 1], reach(i, x))
-            i += 1
-            v[i] = x
-            if x == cap[i]:   # back at the cap
-                break
-        if i >= n - 1:
-            break
-    return np.array(v)
 
 
 class _Steps:

@@ -158,13 +158,13 @@ class SmoothedProfile:
         """The tap sum at times ``t`` (M,): one evaluation of the part per tap."""
         x = np.linspace(-3.0, 3.0, self.n_taps)
         out = [np.zeros(len(t)) for _ in range(4)]
-        lead = self._lead_s()
-        for xk, wk in zip(x, self._weights(), strict=True):
-            tk = t - lead + (xk + 3.0) * self.sigma_s
-            inside = (tk > 0.0) & (tk < self.part.duration_s)
-            vals = self.part.evaluate(tk)
+        # every tap's times in one evaluation of the part (point by point: the same numbers)
+        tk = t[None, :] - self._lead_s() + (x[:, None] + 3.0) * self.sigma_s
+        inside = (tk > 0.0) & (tk < self.part.duration_s)
+        vals = [v.reshape(tk.shape) for v in self.part.evaluate(tk.ravel())]
+        for k, wk in enumerate(self._weights()):
             for i, (o, v) in enumerate(zip(out, vals, strict=True)):
-                o += wk * (v if i == 0 else np.where(inside, v, 0.0))
+                o += wk * (v[k] if i == 0 else np.where(inside[k], v[k], 0.0))
         return tuple(out)
 
     def _ramped(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
@@ -183,8 +183,11 @@ class SmoothedProfile:
         sig3 = np.where(u >= 1.0, 0.0, sig3)
         x = np.linspace(-3.0, 3.0, self.n_taps)
         out = [np.zeros(len(t)) for _ in range(4)]
-        for xk, wk in zip(x, self._weights(), strict=True):
-            s, v, a, j = self.part.evaluate(np.clip(t + sig0 * xk, 0.0, dur))
+        # every tap's times in one evaluation of the part (point by point: the same numbers)
+        tk = np.clip(t[None, :] + sig0[None, :] * x[:, None], 0.0, dur)
+        vals = [v.reshape(tk.shape) for v in self.part.evaluate(tk.ravel())]
+        for k, (xk, wk) in enumerate(zip(x, self._weights(), strict=True)):
+            s, v, a, j = (q[k] for q in vals)
             g1, g2, g3 = 1.0 + sig1 * xk, sig2 * xk, sig3 * xk
             out[0] += wk * s
             out[1] += wk * v * g1

@@ -52,6 +52,7 @@ from mission.core.errors import PlanningError
 from mission.smooth.path import ArcLengthPath, PathError
 from mission.timing.highs import solve_lp
 from mission.timing.lpwindows import solve_windowed
+from mission.timing.sweep import capped_sweep
 from mission.timing.timelaw import SplineProfile, time_law
 
 log = logging.getLogger(__name__)
@@ -163,24 +164,43 @@ def reachable_b(cap2: NDArray[np.float64], ds: float, kappa: NDArray[np.float64]
                 tilt_a: NDArray[np.float64], lim: ToppLimits) -> NDArray[np.float64]:
     """Greatest ``b = v^2`` (N,) under ``cap2`` (N,) with the tangential acceleration the
     friction circle and the tilt circle (budget ``tilt_a`` (N,) m/s^2) leave at each grid point
-    (forward-backward pass)."""
-    b = cap2.copy()
+    (forward-backward pass; each a ``mission.timing.sweep.capped_sweep``, its loop only where
+    ``b`` is below its cap)."""
     a2, k = (lim.accel_share * lim.a_max) ** 2, lim.drag
-    t2 = ((lim.accel_share * tilt_a) ** 2).tolist()
-    kap = kappa.tolist()
-    bl = b.tolist()
-    n = len(bl)
-    for i in range(n - 1):   # speeding up: the drag adds to the tilt
-        lat = kap[i] * bl[i]
+    t2 = (lim.accel_share * tilt_a) ** 2
+
+    def rooms(b: NDArray[np.float64], kap: NDArray[np.float64], t2_: NDArray[np.float64],
+              sign: float) -> NDArray[np.float64]:
+        lat = kap * b
+        return np.minimum(np.sqrt(np.maximum(a2 - lat * lat, 0.0)),
+                          np.sqrt(np.maximum(t2_ - lat * lat, 0.0)) + sign * k * np.sqrt(b))
+
+    # speeding up: the drag adds to the tilt (at the step's start)
+    kap_l, t2_l = kappa.tolist(), t2.tolist()
+
+    def up(i: int, b: float) -> float:
+        lat = kap_l[i] * b
         room = min(math.sqrt(max(a2 - lat * lat, 0.0)),
-                   math.sqrt(max(t2[i] - lat * lat, 0.0)) - k * math.sqrt(bl[i]))
-        bl[i + 1] = min(bl[i + 1], bl[i] + 2.0 * ds * max(room, 0.0))
-    for i in range(n - 1, 0, -1):   # braking: the drag helps (at the step's lower speed)
-        lat = kap[i] * bl[i]
+                   math.sqrt(max(t2_l[i] - lat * lat, 0.0)) - k * math.sqrt(b))
+        return b + 2.0 * ds * max(room, 0.0)
+
+    b0 = cap2[:-1]
+    fwd = capped_sweep(cap2, up, b0 + 2.0 * ds * np.maximum(
+        rooms(b0, kappa[:-1], t2[:-1], -1.0), 0.0))
+    # braking: the drag helps (at the step's lower speed, its end); on the reversed arrays
+    kap_r, t2_r = kappa[::-1].copy(), t2[::-1].copy()
+    kap_rl, t2_rl = kap_r.tolist(), t2_r.tolist()
+
+    def down(j: int, b: float) -> float:
+        lat = kap_rl[j] * b
         room = min(math.sqrt(max(a2 - lat * lat, 0.0)),
-                   math.sqrt(max(t2[i] - lat * lat, 0.0)) + k * math.sqrt(bl[i]))
-        bl[i - 1] = min(bl[i - 1], bl[i] + 2.0 * ds * room)
-    return np.array(bl)
+                   math.sqrt(max(t2_rl[j] - lat * lat, 0.0)) + k * math.sqrt(b))
+        return b + 2.0 * ds * room
+
+    rev = fwd[::-1].copy()
+    b1 = rev[:-1]
+    back = capped_sweep(rev, down, b1 + 2.0 * ds * rooms(b1, kap_r[:-1], t2_r[:-1], 1.0))
+    return back[::-1].copy()
 
 
 def _chord(limit: NDArray[np.float64], x_ref: NDArray[np.float64]

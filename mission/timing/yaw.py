@@ -125,8 +125,10 @@ def _wrap(x: float) -> float:
 
 def _rate_limit(x: NDArray[np.float64], step: float) -> NDArray[np.float64]:
     """Follow ``x`` changing by at most ``step`` per sample (forward in index)."""
-    out = np.empty_like(x)
-    out[0] = x[0]
-    for i in range(1, len(x)):
-        out[i] = out[i - 1] + min(max(x[i] - out[i - 1], -step), step)
-    return out
+    xs = x.tolist()
+    out = [xs[0]]
+    o = xs[0]
+    for xi in xs[1:]:   # floats, not numpy scalars (ten times faster, the same numbers)
+        o = o + min(max(xi - o, -step), step)
+        out.append(o)
+    return np.array(out)

@@ -1,5 +1,5 @@
-"""The lower bound's sweeps (``limits._sweep``, ``limits._Steps``): the sequential recurrence's
-numbers, bit for bit, with the loop only below the cap."""
+"""The lower bound's steps (``limits._Steps``): every step at once gives each step's own
+numbers, and the forward-backward pass is the two sequential passes, bit for bit."""
 
 from __future__ import annotations
 
@@ -8,33 +8,9 @@ import math
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from timing_cases import plain_sweep
 
-from mission.timing.limits import _forward_backward, _Steps, _sweep, _TiltGeometry
-
-
-def plain_sweep(cap2: np.ndarray, reach) -> np.ndarray:
-    """``v[0] = cap2[0]``, ``v[i + 1] = min(cap2[i + 1], reach(i, v[i]))``, one step at a time."""
-    v = cap2.tolist()
-    for i in range(len(v) - 1):
-        v[i + 1] = min(v[i + 1], reach(i, v[i]))
-    return np.array(v)
-
-
-@settings(max_examples=80, deadline=None)
-@given(seed=st.integers(0, 10_000), n=st.integers(2, 60), flat=st.floats(0.0, 1.0))
-def test_sweep_is_the_sequential_recurrence(seed, n, flat):
-    # caps with runs where the reach from the cap meets the next cap exactly, falls short, or
-    # overshoots: every branch of the skip
-    rng = np.random.default_rng(seed)
-    cap2 = np.round(rng.random(n) * 4.0, 1)
-    cap2[rng.random(n) < flat] = 2.0
-    gain = np.round(rng.random(n - 1) * 1.5, 1)
-
-    def reach(i, b):
-        return b + gain[i]
-
-    got = _sweep(cap2, reach, cap2[:-1] + gain)
-    np.testing.assert_array_equal(got, plain_sweep(cap2, reach))
+from mission.timing.limits import _forward_backward, _Steps, _TiltGeometry
 
 
 def _random_steps(rng: np.random.Generator, n: int, climbs: bool) -> tuple[_Steps, np.ndarray]:

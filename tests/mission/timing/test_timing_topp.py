@@ -254,3 +254,39 @@ def test_an_implied_row_holds_wherever_the_other_does(c1, h1, c2, h2, top):
     b = np.linspace(0.0, top, 101)
     # every y the second row allows (y <= h2 - c2 b) the first allows too
     assert np.all(h2 - c2 * b <= h1 - c1 * b + 1e-9)
+
+
+def plain_reachable_b(cap2, ds, kappa, tilt_a, lim):
+    """TOPP's reachability pass one grid point at a time (the recurrence ``reachable_b`` is)."""
+    import math
+
+    b = cap2.tolist()
+    a2, k = (lim.accel_share * lim.a_max) ** 2, lim.drag
+    t2 = ((lim.accel_share * tilt_a) ** 2).tolist()
+    for i in range(len(b) - 1):
+        lat = kappa[i] * b[i]
+        room = min(math.sqrt(max(a2 - lat * lat, 0.0)),
+                   math.sqrt(max(t2[i] - lat * lat, 0.0)) - k * math.sqrt(b[i]))
+        b[i + 1] = min(b[i + 1], b[i] + 2.0 * ds * max(room, 0.0))
+    for i in range(len(b) - 1, 0, -1):
+        lat = kappa[i] * b[i]
+        room = min(math.sqrt(max(a2 - lat * lat, 0.0)),
+                   math.sqrt(max(t2[i] - lat * lat, 0.0)) + k * math.sqrt(b[i]))
+        b[i - 1] = min(b[i - 1], b[i] + 2.0 * ds * room)
+    return np.array(b)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), drag=st.floats(0.0, 0.4), n=st.integers(2, 300))
+def test_reachability_is_the_plain_forward_backward_pass(seed, drag, n):
+    import mission.timing.topp as topp
+
+    rng = np.random.default_rng(seed)
+    lim = topp.ToppLimits(v_max=5.0, a_max=3.0, j_max=10.0, tilt_a=3.2, drag=drag)
+    cap2 = np.minimum(rng.random(n) * 40.0, 25.0)
+    cap2[rng.random(n) < 0.5] = 25.0
+    cap2[[0, -1]] = 0.0
+    kappa = np.abs(rng.normal(scale=0.2, size=n)) * (rng.random(n) < 0.5)
+    tilt_a = 3.2 - rng.random(n) * 0.5
+    got = topp.reachable_b(cap2, 0.05, kappa, tilt_a, lim)
+    np.testing.assert_array_equal(got, plain_reachable_b(cap2, 0.05, kappa, tilt_a, lim))

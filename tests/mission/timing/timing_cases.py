@@ -1,4 +1,5 @@
-"""Shared cases for the timing tests: a small open scenario and an analytic figure-eight curve."""
+"""Shared cases for the timing tests: a small open scenario, an analytic figure-eight curve and
+the plain sequential sweep the capped one is held to."""
 
 from __future__ import annotations
 
@@ -25,3 +26,11 @@ def figure_eight(size_m: float):
         d = [np.sin, np.cos, lambda x: -np.sin(x), lambda x: -np.cos(x)][k]
         return size_m * np.column_stack([w1**k * d(w1 * u), 0.5 * w2**k * d(w2 * u)])
     return f
+
+
+def plain_sweep(cap2: np.ndarray, reach) -> np.ndarray:
+    """``v[0] = cap2[0]``, ``v[i + 1] = min(cap2[i + 1], reach(i, v[i]))``, one step at a time."""
+    v = cap2.tolist()
+    for i in range(len(v) - 1):
+        v[i + 1] = min(v[i + 1], reach(i, v[i]))
+    return np.array(v)
