@@ -109,10 +109,12 @@ def flown_acceleration(model: TrackingModel, jerk_m_s3: NDArray[np.float64], dt_
     dt_c = k_c * dt_s
     p = v = tilt = rate = ang_acc = integ = torque_cmd = 0.0
     hold = (0.0, 0.0, 0.0, 0.0)
-    acc_out, vel_out = np.zeros(len(jr)), np.zeros(len(jr))
+    acc_out, vel_out = [0.0] * len(jr), [0.0] * len(jr)
+    # (floats, not numpy scalars: the same numbers, several times faster)
+    prl, vrl, arl, jrl = pr.tolist(), vr.tolist(), ar.tolist(), jr.tolist()
     for k in range(len(jr)):
         if k % k_sp == 0:
-            hold = (pr[k], vr[k], ar[k], jr[k])
+            hold = (prl[k], vrl[k], arl[k], jrl[k])
         if k % k_c == 0:
             v_sp = hold[1] + m.pos_p_1_s * (hold[0] - p)
             a_sp = hold[2] + m.vel_p_1_s * (v_sp - v) + integ
@@ -128,4 +130,4 @@ def flown_acceleration(model: TrackingModel, jerk_m_s3: NDArray[np.float64], dt_
         v += dt_s * acc
         p += dt_s * v
         acc_out[k], vel_out[k] = acc, v
-    return acc_out, vel_out
+    return np.array(acc_out), np.array(vel_out)
