@@ -126,7 +126,7 @@ def _run(model: _Model, *, fast: bool) -> LpResult:
 def _solve_linprog(cost: NDArray[np.float64], indptr: NDArray[np.int64],
                    indices: NDArray[np.int64], data: NDArray[np.float64],
                    row_upper: NDArray[np.float64], col_lower: NDArray[np.float64],
-                   col_upper: NDArray[np.float64]) -> LpResult:   # pragma: no cover
+                   col_upper: NDArray[np.float64]) -> LpResult:
     """``solve_lp`` by ``scipy.optimize.linprog`` (scipy without the HiGHS binding)."""
     import scipy.sparse as sp
     from scipy.optimize import linprog

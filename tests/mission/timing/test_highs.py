@@ -55,3 +55,25 @@ def test_an_infeasible_lp_reports_no_optimum():
     assert not got.ok
     assert got.x is None
     assert "nfeasible" in got.message
+
+
+def test_the_linprog_fallback_and_highs_defaults_give_the_same_optimum():
+    # the paths taken without scipy's HiGHS binding (linprog) and after a failed fast solve
+    # (HiGHS's defaults) solve the same LP
+    from mission.timing import highs
+
+    rng = np.random.default_rng(11)
+    m, n = 30, 12
+    a = rng.normal(size=(m, n))
+    h = a @ rng.random(n) + rng.random(m)
+    cost = rng.normal(size=n)
+    mat = _csc(a)
+    args = (cost, mat.indptr, mat.indices, mat.data, h, np.zeros(n), np.ones(n))
+    fast = solve_lp(*args)
+    slow = highs._solve_linprog(*args)
+    model = highs._Model(cost, np.zeros(n), np.ones(n), h, mat.indptr.astype(np.int32),
+                         mat.indices.astype(np.int32), mat.data)
+    default = highs._run(model, fast=False)
+    assert fast.ok and slow.ok and default.ok
+    assert cost @ slow.x == pytest.approx(cost @ fast.x, abs=1e-9)
+    assert cost @ default.x == pytest.approx(cost @ fast.x, abs=1e-9)
