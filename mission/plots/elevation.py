@@ -101,7 +101,9 @@ def elevation_figure(data: ElevationData, scenario: Scenario):  # -> Figure
     ax.set_title(f"{scenario.name}: elevation profile")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
-    fig.tight_layout()
+    # fixed margins (what tight_layout chose for these labels, with room for 3-digit heights):
+    # tight_layout measured every text first, a second draw of the figure
+    fig.subplots_adjust(left=0.075, right=0.983, bottom=0.161, top=0.9)
     return fig
 
 

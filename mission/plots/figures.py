@@ -17,7 +17,6 @@ All axes are local ENU metres with equal aspect.
 
 from __future__ import annotations
 
-import io
 import logging
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,6 +33,7 @@ from matplotlib.patches import Patch
 from matplotlib.patches import Polygon as PolygonPatch
 
 from mission.core.geometry import Circle
+from mission.plots.png import encode_png
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
@@ -161,10 +161,11 @@ def _finish(fig: Figure, ax, handles: list[object]) -> Figure:
 
 
 def png_bytes(fig: Figure) -> bytes:
-    """``fig`` as PNG file contents (the figures' resolution, fast zlib level)."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=fig.get_dpi(), pil_kwargs={"compress_level": 3})
-    return buf.getvalue()
+    """``fig`` as PNG file contents at its own resolution (what ``savefig(format="png")`` draws,
+    encoded by :func:`mission.plots.png.encode_png`: unfiltered rows, fast zlib level)."""
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    canvas.draw()
+    return encode_png(np.asarray(canvas.buffer_rgba()), fig.get_dpi())
 
 
 def save_png(fig: Figure, path: str | Path) -> None:

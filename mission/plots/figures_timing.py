@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from mission.plots.figures import plot_path_speed
+from mission.plots.figures import plot_path_speed, png_bytes
 from mission.plots.profiledata import ProfileData, profile_panels
 from mission.scenario.model import Scenario
 from mission.timing.trajectory import Trajectory
@@ -76,7 +76,7 @@ def _save_atomic(fig: Figure, path: Path) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        fig.savefig(tmp, format="png", pil_kwargs={"compress_level": 3})
+        Path(tmp).write_bytes(png_bytes(fig))
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
