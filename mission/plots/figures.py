@@ -13,6 +13,11 @@ Each ``*_figure`` function returns a matplotlib ``Figure`` (for a notebook, or t
 nothing here touches pyplot's global state, so figures are safe to draw from tests, threads and
 the figure worker process (``mission.plots.figurejobs``). Planning never imports this module.
 All axes are local ENU metres with equal aspect.
+
+What the site figures share (the frame: ticks, tick labels, axis labels, grid; the POI dots and
+labels, start and end) is drawn from layers rendered once per site and process
+(:mod:`mission.plots.sitelayers`): the same pixels, without laying out and rendering that text
+again in every figure (:data:`LAYERS`).
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from matplotlib.patches import Polygon as PolygonPatch
 
 from mission.core.geometry import Circle
 from mission.plots.png import encode_png
+from mission.plots.sitelayers import Layer
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
@@ -46,6 +52,12 @@ _LABEL_MAX_POIS = 40  # label POI ids only when they stay readable
 _DPI = 110
 _MAX_AXES_H_IN = 7.5
 _MIN_AXES_H_IN = 2.5
+_MARKS_ZORDER = 5.5  # the POI dots (5), their labels (6), start and end (7) as one layer
+
+LAYERS = True
+"""Draw the parts the site figures share (the frame: ticks, labels, grid; the POI and start / end
+marks) from :mod:`mission.plots.sitelayers`' cached layers; False draws every artist in every
+figure (the reference the tests compare the layered figures with)."""
 
 
 class GridMap(Protocol):
@@ -57,12 +69,15 @@ class GridMap(Protocol):
     sdf_m: np.ndarray
 
 
-def _new_axes(scenario: Scenario, title: str) -> tuple[Figure, object]:
+def _new_axes(scenario: Scenario, title: str, *, layered: bool = False
+              ) -> tuple[Figure, object]:
     """A figure sized to the site's aspect, with axes in metres and equal aspect.
 
     The layout is fixed in inches (no ``tight_layout`` / ``bbox_inches="tight"``, which cost a
     second full draw): the plot area keeps the site's aspect, with room on the right for a
-    legend or a colour bar.
+    legend or a colour bar. ``layered``: the frame (ticks, tick labels, axis labels, grid) is
+    drawn as a cached :class:`~mission.plots.sitelayers.Layer` under the axes, whose own
+    background and axis artists are hidden.
     """
     b = scenario.bounds
     aspect = b.height_m / b.width_m
@@ -80,12 +95,33 @@ def _new_axes(scenario: Scenario, title: str) -> tuple[Figure, object]:
     ax.set_xlim(b.x_min_m, b.x_max_m)
     ax.set_ylim(b.y_min_m, b.y_max_m)
     ax.set_aspect("equal")
+    ax.set_title(f"{scenario.name}: {title}")
+    if layered:
+        ax.set_xlabel("x east [m]")
+        ax.set_ylabel("y north [m]")
+        ax.patch.set_visible(False)
+        ax.xaxis.set_visible(False)
+        ax.yaxis.set_visible(False)
+        Layer(("frame",), _frame_layer, opaque=True, zorder=-1.0).add_to_figure(ax)
+    else:
+        _draw_frame(ax)
+    return fig, ax
+
+
+def _draw_frame(ax) -> None:
+    """Axis labels, and the grid under the data."""
     ax.set_xlabel("x east [m]")
     ax.set_ylabel("y north [m]")
-    ax.set_title(f"{scenario.name}: {title}")
     ax.grid(True, color="0.85", linewidth=0.5)
     ax.set_axisbelow(True)
-    return fig, ax
+
+
+def _frame_layer(ax) -> None:
+    """The frame's layer: without the spines, which the figure's own axes draw over the data
+    (the cost map's image covers the inner half of their width)."""
+    _draw_frame(ax)
+    for spine in ax.spines.values():
+        spine.set_visible(False)
 
 
 def _colorbar_axes(fig: Figure, ax) -> object:
@@ -106,12 +142,23 @@ def _draw_obstacles(ax, scenario: Scenario, *, alpha: float = 0.85) -> None:
                                           linewidth=0.5, alpha=alpha, zorder=2))
 
 
+def _draw_rings(ax, scenario: Scenario) -> None:
+    """The POIs' coverage circles, dashed."""
+    rings = [CirclePatch(tuple(p), r)
+             for p, r in zip(scenario.poi_xy_m, scenario.poi_radii_m, strict=True)]
+    ax.add_collection(PatchCollection(rings, facecolor="none", edgecolor=_POI_COLOR,
+                                      linestyle="--", linewidth=0.7, alpha=0.8, zorder=3))
+
+
 def _draw_pois(ax, scenario: Scenario, *, circles: bool = True) -> None:
-    xy = scenario.poi_xy_m
     if circles:
-        rings = [CirclePatch(tuple(p), r) for p, r in zip(xy, scenario.poi_radii_m, strict=True)]
-        ax.add_collection(PatchCollection(rings, facecolor="none", edgecolor=_POI_COLOR,
-                                          linestyle="--", linewidth=0.7, alpha=0.8, zorder=3))
+        _draw_rings(ax, scenario)
+    _draw_poi_marks(ax, scenario)
+
+
+def _draw_poi_marks(ax, scenario: Scenario) -> None:
+    """The POI dots and (on a site of at most :data:`_LABEL_MAX_POIS`) their id labels."""
+    xy = scenario.poi_xy_m
     size = 18 if len(xy) <= 100 else 8
     ax.scatter(xy[:, 0], xy[:, 1], s=size, color=_POI_COLOR, zorder=5)
     if len(xy) <= _LABEL_MAX_POIS:
@@ -174,11 +221,52 @@ def save_png(fig: Figure, path: str | Path) -> None:
     log.debug("wrote %s", path)
 
 
+def _marks_key(scenario: Scenario, *, pois: bool) -> tuple:
+    """Everything :func:`_draw_poi_marks` (``pois``) and :func:`_draw_start_end` read from
+    ``scenario``: the content key of their layer."""
+    b = scenario.bounds
+    key: tuple = ("start_end", tuple(map(float, scenario.start_m)),
+                  tuple(map(float, scenario.end_m)), bool(scenario.closed),
+                  (b.x_min_m, b.x_max_m, b.y_min_m, b.y_max_m))
+    if pois:
+        key += ("pois", tuple(scenario.poi_ids), scenario.poi_xy_m.astype(float).tobytes())
+    return key
+
+
+def _draw_marks(ax, scenario: Scenario, *, layered: bool) -> None:
+    """POI dots and labels, start and end: live, or as one cached layer."""
+    if not layered:
+        _draw_poi_marks(ax, scenario)
+        _draw_start_end(ax, scenario)
+        return
+
+    def build(layer_ax) -> None:
+        _draw_poi_marks(layer_ax, scenario)
+        _draw_start_end(layer_ax, scenario)
+
+    ax.add_artist(Layer(_marks_key(scenario, pois=True), build, opaque=False,
+                        zorder=_MARKS_ZORDER))
+
+
+def _draw_start_end_marks(ax, scenario: Scenario, *, layered: bool) -> None:
+    """Start and end: live, or as a cached layer."""
+    if not layered:
+        _draw_start_end(ax, scenario)
+        return
+    ax.add_artist(Layer(_marks_key(scenario, pois=False),
+                        lambda layer_ax: _draw_start_end(layer_ax, scenario), opaque=False,
+                        zorder=7))
+
+
 def _base(scenario: Scenario, title: str, *, circles: bool = True):
-    fig, ax = _new_axes(scenario, title)
+    """The site map's figure and axes: obstacles, POIs (with their coverage ``circles``), start
+    and end; the shared parts from cached layers when :data:`LAYERS` is set."""
+    layered = LAYERS
+    fig, ax = _new_axes(scenario, title, layered=layered)
     _draw_obstacles(ax, scenario)
-    _draw_pois(ax, scenario, circles=circles)
-    _draw_start_end(ax, scenario)
+    if circles:
+        _draw_rings(ax, scenario)
+    _draw_marks(ax, scenario, layered=layered)
     return fig, ax
 
 
@@ -198,7 +286,8 @@ def costmap_figure(scenario: Scenario, world: GridMap) -> Figure:
     The colour scale is clipped to [-5 m, 20 m] so that the band near obstacles, where the
     optimiser works, stays readable; the zero level and the safety distance are contoured.
     """
-    fig, ax = _new_axes(scenario, "cost map (signed distance to obstacles)")
+    layered = LAYERS
+    fig, ax = _new_axes(scenario, "cost map (signed distance to obstacles)", layered=layered)
     sdf = np.asarray(world.sdf_m, dtype=float)
     ny, nx = sdf.shape
     step = float(world.step_m)
@@ -228,9 +317,9 @@ def costmap_figure(scenario: Scenario, world: GridMap) -> Figure:
         ax.contour(xs, ys, sdf, levels=levels, colors="black",
                    linewidths=[1.0, 0.8][:len(levels)], linestyles=["-", ":"][:len(levels)],
                    zorder=3)
-    _draw_start_end(ax, scenario)
     xy = scenario.poi_xy_m
     ax.scatter(xy[:, 0], xy[:, 1], s=10, color="black", marker="x", linewidths=0.8, zorder=5)
+    _draw_start_end_marks(ax, scenario, layered=layered)
     handles.append(Line2D([], [], marker="x", color="black", linestyle="none", label="POI"))
     ax.legend(handles=handles, loc="upper left", fontsize=8, framealpha=0.9)
     return fig
