@@ -72,6 +72,16 @@ class ElevationData:
                    float(scenario.vehicle.safety_distance_m))
 
 
+def _step_corners(y: NDArray[np.float64]) -> NDArray[np.intp]:
+    """The samples of ``y`` (N,) a ``step="mid"`` plot needs: the two on either side of every
+    change of value, and the ends. The steps between them are the same (a run of equal values is
+    one flat segment), with a few vertices instead of one per path sample (20 000)."""
+    if len(y) < 3:
+        return np.arange(len(y))
+    change = np.flatnonzero(y[1:] != y[:-1])
+    return np.unique(np.r_[0, change, change + 1, len(y) - 1])
+
+
 def elevation_figure(data: ElevationData, scenario: Scenario):  # -> Figure
     """``elevation.png``: height along the path with the obstacle tops and the POIs."""
     from matplotlib.figure import Figure  # here: planning imports this module, never matplotlib
@@ -82,11 +92,13 @@ def elevation_figure(data: ElevationData, scenario: Scenario):  # -> Figure
     lo, hi = data.band_m
     ax.axhspan(lo, hi, color="0.93", zorder=0, label="altitude band")
     ground = np.where(np.isfinite(top), top, 0.0)
-    ax.fill_between(s, 0.0, ground, step="mid", color="#8c6d4f", alpha=0.85, zorder=1,
-                    label="obstacle top under the path")
-    ax.fill_between(s, ground, np.where(np.isfinite(top), top + data.safety_m, 0.0), step="mid",
-                    color="#8c6d4f", alpha=0.25, zorder=1,
-                    label=f"+ safety distance ({data.safety_m:g} m)")
+    cover = np.where(np.isfinite(top), top + data.safety_m, 0.0)
+    k = _step_corners(ground)
+    under = np.isfinite(top[k])  # no zero-height sliver along the ground where nothing is under
+    ax.fill_between(s[k], 0.0, ground[k], where=under, step="mid", color="#8c6d4f", alpha=0.85,
+                    zorder=1, label="obstacle top under the path")
+    ax.fill_between(s[k], ground[k], cover[k], where=under, step="mid", color="#8c6d4f",
+                    alpha=0.25, zorder=1, label=f"+ safety distance ({data.safety_m:g} m)")
     ax.plot(s, z, color="#1f4e9c", linewidth=1.6, zorder=3, label="path height")
     ax.scatter(data.poi_s_m, data.poi_z_m, marker="*", s=60, color="#d62728", zorder=4,
                label="POI height")

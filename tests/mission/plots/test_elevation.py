@@ -38,3 +38,23 @@ def test_the_figure_draws_and_only_3d_plans_have_it():
     png = png_bytes(elevation_figure(ElevationData.of(sc, _straight(6.0)), sc))
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     assert figure_files(sc) == (*FIGURE_FILES, ELEVATION_FILE)
+
+
+def test_the_obstacle_steps_keep_their_shape_on_the_corner_samples():
+    """A step="mid" plot shows each sample's value up to half way to its neighbours: on the
+    corner samples alone every point of the path shows the value it shows on all of them."""
+    from mission.plots.elevation import _step_corners
+
+    rng = np.random.default_rng(7)
+    s = np.cumsum(rng.uniform(0.01, 0.2, 3000))
+    y = np.repeat(rng.choice([0.0, 4.0, 6.5], 40), rng.integers(1, 150, 40))[:3000]
+    s = s[:len(y)]
+    k = _step_corners(y)
+    assert len(k) < len(y) / 5
+    q = np.linspace(s[0], s[-1], 20_001)
+
+    def mid_step(xs, ys):   # the value at the nearest sample
+        i = np.clip(np.searchsorted(xs, q), 1, len(xs) - 1)
+        return np.where(q - xs[i - 1] <= xs[i] - q, ys[i - 1], ys[i])
+
+    np.testing.assert_array_equal(mid_step(s[k], y[k]), mid_step(s, y))
