@@ -30,6 +30,7 @@ from typing import Protocol
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.cm import ScalarMappable
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -297,10 +298,13 @@ def costmap_figure(scenario: Scenario, world: GridMap) -> Figure:
     vmax = float(np.clip(finite.max() if finite.size else 20.0, 1.0, 20.0))
     vmin = float(np.clip(finite.min() if finite.size else -1.0, -5.0, -0.5))
     shown = np.clip(np.where(np.isfinite(sdf), sdf, vmax), vmin, vmax)
-    img = ax.imshow(shown, origin="lower", extent=extent, cmap="RdYlBu",
-                    norm=TwoSlopeNorm(vmin=vmin, vcenter=0.0, vmax=vmax), interpolation="nearest",
-                    zorder=1)
-    cbar = fig.colorbar(img, cax=_colorbar_axes(fig, ax))
+    # coloured here, at the grid's resolution, and drawn as RGBA bytes: nearest-neighbour
+    # resampling of bytes shows the same pixels as resampling the floats and colouring the
+    # result (what imshow does with a norm), without that float work on every output pixel
+    scale = ScalarMappable(norm=TwoSlopeNorm(vmin=vmin, vcenter=0.0, vmax=vmax), cmap="RdYlBu")
+    ax.imshow(scale.to_rgba(shown, bytes=True), origin="lower", extent=extent,
+              interpolation="nearest", zorder=1)
+    cbar = fig.colorbar(scale, cax=_colorbar_axes(fig, ax))
     cbar.set_ticks(_colorbar_ticks(vmin, vmax))
     cbar.ax.yaxis.set_major_formatter("{x:g}")
     cbar.set_label("signed distance [m] (clipped, < 0 inside)")
