@@ -37,7 +37,16 @@ def profile_data_figure(d: ProfileData, scenario: Scenario) -> Figure:
     panels = profile_panels(d, scenario.vehicle)
     fig = Figure(figsize=(10, 10), dpi=100)
     FigureCanvasAgg(fig)
-    axes = fig.subplots(len(panels), 1, sharex=True)
+    # one time axis for every panel, set on each (what sharex=True showed: the same limits,
+    # tick labels on the bottom panel only) without matplotlib measuring every sibling's tick
+    # labels for every panel
+    axes = fig.subplots(len(panels), 1)
+    span = float(t[-1] - t[0]) if len(t) > 1 else 1.0
+    t_lim = (float(t[0]) - 0.05 * span, float(t[-1]) + 0.05 * span) if len(t) else (0.0, 1.0)
+    for ax in axes:
+        ax.set_xlim(*t_lim)
+    for ax in axes[:-1]:
+        ax.tick_params(labelbottom=False)
     for ax, p in zip(axes, panels, strict=True):
         ax.plot(t, p.y, color=p.color, linewidth=1.0)
         up = "limit" if p.lower is None else "climb limit"
