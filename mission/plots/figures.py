@@ -29,9 +29,9 @@ from typing import Protocol
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.cm import ScalarMappable
-from matplotlib.colors import TwoSlopeNorm
+from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.colors import Normalize, TwoSlopeNorm
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle as CirclePatch
@@ -398,6 +398,19 @@ MAX_SPEED_SEGMENTS = 20_000
 """Most segments ``path_speed.png`` draws (the timed track thinned evenly)."""
 
 
+def _colour_runs(p: np.ndarray, seg_v: np.ndarray, scale: ScalarMappable
+                 ) -> tuple[list[np.ndarray], np.ndarray]:
+    """The track ``p (N, 2)`` with one value per segment ``seg_v (N-1,)`` as polylines, one per
+    run of consecutive segments that ``scale`` gives the same colour, and each run's value:
+    the same colours on about a third as many paths (matplotlib draws each one on its own)."""
+    if len(seg_v) == 0:
+        return [], np.zeros(0)
+    rgba = scale.to_rgba(seg_v, bytes=True)
+    starts = np.flatnonzero(np.r_[True, np.any(rgba[1:] != rgba[:-1], axis=1)])
+    ends = np.r_[starts[1:], len(seg_v)]
+    return [p[a:b + 1] for a, b in zip(starts, ends, strict=True)], seg_v[starts]
+
+
 def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray
                       ) -> Figure:
     """``path_speed.png``: the timed horizontal track ``pos_enu_m (N, >=2)`` [m] coloured by
@@ -409,10 +422,11 @@ def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.n
     # segment (3.6 s for the 190 000 of 1000 POIs)
     keep = np.unique(np.linspace(0, len(p) - 1, min(len(p), MAX_SPEED_SEGMENTS + 1)).astype(int))
     p, v = p[keep], v[keep]
-    seg = np.stack([p[:-1], p[1:]], axis=1)
     vmax = max(float(scenario.vehicle.max_speed_m_s), float(np.max(v)) if v.size else 0.0)
-    lc = LineCollection(seg, cmap="viridis", linewidths=2.0, zorder=4)
-    lc.set_array(0.5 * (v[:-1] + v[1:]))
+    lines, line_v = _colour_runs(p, 0.5 * (v[:-1] + v[1:]),
+                                 ScalarMappable(norm=Normalize(0.0, vmax), cmap="viridis"))
+    lc = LineCollection(lines, cmap="viridis", linewidths=2.0, zorder=4)
+    lc.set_array(line_v)
     lc.set_clim(0.0, vmax)
     ax.add_collection(lc)
     cbar = fig.colorbar(lc, cax=_colorbar_axes(fig, ax))
