@@ -110,7 +110,9 @@ def elevation_figure(data: ElevationData, scenario: Scenario):  # -> Figure
         z_top = max(z_top, float(np.nanmax(top)) + data.safety_m)
     ax.set_ylim(0.0, min(hi, z_top) * 1.15 + 0.5)
     ax.set_xlim(0.0, float(s[-1]) if len(s) else 1.0)
-    ax.set_title(f"{scenario.name}: elevation profile")
+    # y given: the title sits where matplotlib would put it (no ticks on top), without it
+    # measuring the y tick labels once more to find out
+    ax.set_title(f"{scenario.name}: elevation profile", y=1.0)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
     # fixed margins (what tight_layout chose for these labels, with room for 3-digit heights):
