@@ -140,7 +140,8 @@ def _draw_obstacles(ax, scenario: Scenario, *, alpha: float = 0.85) -> None:
             patches.append(PolygonPatch(np.asarray(obs.vertices_m), closed=True))
     if patches:
         ax.add_collection(PatchCollection(patches, facecolor=_OBSTACLE_COLOR, edgecolor="#7f0000",
-                                          linewidth=0.5, alpha=alpha, zorder=2))
+                                          linewidth=0.5, alpha=alpha, zorder=2),
+                          autolim=False)  # the limits are the site's
 
 
 def _draw_rings(ax, scenario: Scenario) -> None:
@@ -148,7 +149,8 @@ def _draw_rings(ax, scenario: Scenario) -> None:
     rings = [CirclePatch(tuple(p), r)
              for p, r in zip(scenario.poi_xy_m, scenario.poi_radii_m, strict=True)]
     ax.add_collection(PatchCollection(rings, facecolor="none", edgecolor=_POI_COLOR,
-                                      linestyle="--", linewidth=0.7, alpha=0.8, zorder=3))
+                                      linestyle="--", linewidth=0.7, alpha=0.8, zorder=3),
+                      autolim=False)
 
 
 def _draw_pois(ax, scenario: Scenario, *, circles: bool = True) -> None:
@@ -400,15 +402,25 @@ MAX_SPEED_SEGMENTS = 20_000
 
 def _colour_runs(p: np.ndarray, seg_v: np.ndarray, scale: ScalarMappable
                  ) -> tuple[list[np.ndarray], np.ndarray]:
-    """The track ``p (N, 2)`` with one value per segment ``seg_v (N-1,)`` as polylines, one per
-    run of consecutive segments that ``scale`` gives the same colour, and each run's value:
-    the same colours on about a third as many paths (matplotlib draws each one on its own)."""
+    """The track ``p (N, 2)`` with one value per segment ``seg_v (N-1,)`` as one polyline per
+    colour that ``scale`` gives the segments: each run of consecutive segments of that colour
+    is a piece of it, the pieces separated by a NaN vertex (a break in the line); and each
+    polyline's value. The same colours on at most 256 paths instead of one per segment
+    (matplotlib builds and draws every path on its own: 5046 on the substation)."""
     if len(seg_v) == 0:
         return [], np.zeros(0)
     rgba = scale.to_rgba(seg_v, bytes=True)
     starts = np.flatnonzero(np.r_[True, np.any(rgba[1:] != rgba[:-1], axis=1)])
     ends = np.r_[starts[1:], len(seg_v)]
-    return [p[a:b + 1] for a, b in zip(starts, ends, strict=True)], seg_v[starts]
+    colour = rgba[starts].view(np.uint32).ravel()
+    gap = np.full((1, 2), np.nan)
+    lines, values = [], []
+    for c in np.unique(colour):
+        runs = np.flatnonzero(colour == c)
+        pieces = [q for r in runs for q in (p[starts[r]:ends[r] + 1], gap)]
+        lines.append(np.vstack(pieces[:-1]))
+        values.append(seg_v[starts[runs[0]]])
+    return lines, np.asarray(values)
 
 
 def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray
@@ -428,7 +440,7 @@ def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.n
     lc = LineCollection(lines, cmap="viridis", linewidths=2.0, zorder=4)
     lc.set_array(line_v)
     lc.set_clim(0.0, vmax)
-    ax.add_collection(lc)
+    ax.add_collection(lc, autolim=False)  # the limits are the site's
     cbar = fig.colorbar(lc, cax=_colorbar_axes(fig, ax))
     cbar.set_label("speed [m/s]")
     ax.legend(handles=_legend_handles(scenario), loc="upper left", fontsize=8, framealpha=0.9)

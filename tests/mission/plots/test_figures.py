@@ -115,19 +115,24 @@ def test_planning_does_not_import_matplotlib() -> None:
     assert out.stdout.strip() == "False"
 
 
-def test_speed_track_runs_keep_every_segment_and_its_colour() -> None:
+def test_speed_track_lines_keep_every_segment_in_its_colour() -> None:
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
     rng = np.random.default_rng(5)
     p = np.cumsum(rng.normal(size=(2001, 2)), axis=0)
-    seg_v = np.clip(np.cumsum(rng.normal(0.0, 0.005, 2000)) + 2.0, 0.0, 5.0)
+    seg_v = np.clip(np.cumsum(rng.normal(0.0, 0.01, 2000)) + 2.0, 0.0, 5.0)
     scale = ScalarMappable(norm=Normalize(0.0, 5.0), cmap="viridis")
     lines, line_v = figures._colour_runs(p, seg_v, scale)
-    assert len(lines) < len(seg_v) / 2 and len(lines) == len(line_v)
-    # the polylines, joined at their shared ends, are the track
-    np.testing.assert_array_equal(np.vstack([lines[0]] + [ln[1:] for ln in lines[1:]]), p)
-    # each segment is drawn in its own colour
-    run_of_seg = np.repeat(np.arange(len(lines)), [len(ln) - 1 for ln in lines])
-    np.testing.assert_array_equal(scale.to_rgba(line_v[run_of_seg], bytes=True),
-                                  scale.to_rgba(seg_v, bytes=True))
+    assert len(lines) == len(line_v) <= 256
+    colours = scale.to_rgba(line_v, bytes=True)
+    assert len({tuple(c) for c in colours}) == len(lines)   # one line per colour
+    # every segment of the track is a segment of the line of its colour, and nothing else is
+    drawn = set()
+    for line, c in zip(lines, colours, strict=True):
+        for a, b in zip(line[:-1], line[1:], strict=True):
+            if np.isfinite(a).all() and np.isfinite(b).all():
+                drawn.add((tuple(a), tuple(b), tuple(c)))
+    want = {(tuple(a), tuple(b), tuple(c)) for a, b, c
+            in zip(p[:-1], p[1:], scale.to_rgba(seg_v, bytes=True), strict=True)}
+    assert drawn == want
