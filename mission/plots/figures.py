@@ -40,7 +40,7 @@ from matplotlib.patches import Polygon as PolygonPatch
 
 from mission.core.geometry import Circle
 from mission.plots.png import encode_png
-from mission.plots.sitelayers import Layer
+from mission.plots.sitelayers import Layer, LayeredFigure
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
@@ -76,9 +76,9 @@ def _new_axes(scenario: Scenario, title: str, *, layered: bool = False
 
     The layout is fixed in inches (no ``tight_layout`` / ``bbox_inches="tight"``, which cost a
     second full draw): the plot area keeps the site's aspect, with room on the right for a
-    legend or a colour bar. ``layered``: the frame (ticks, tick labels, axis labels, grid) is
-    drawn as a cached :class:`~mission.plots.sitelayers.Layer` under the axes, whose own
-    background and axis artists are hidden.
+    legend or a colour bar. ``layered``: a :class:`~mission.plots.sitelayers.LayeredFigure`
+    whose cached frame layer (background, ticks, tick labels, axis labels, grid) stands in for
+    the axes' own when it is drawn to a PNG.
     """
     b = scenario.bounds
     aspect = b.height_m / b.width_m
@@ -90,22 +90,17 @@ def _new_axes(scenario: Scenario, title: str, *, layered: bool = False
         ax_h, ax_w = _MIN_AXES_H_IN, min(_MIN_AXES_H_IN / aspect, 10.0)
     left, right, bottom, top = 0.75, 1.95, 0.55, 0.4
     fig_w, fig_h = left + ax_w + right, bottom + ax_h + top
-    fig = Figure(figsize=(fig_w, fig_h), dpi=_DPI)
+    fig = (LayeredFigure if layered else Figure)(figsize=(fig_w, fig_h), dpi=_DPI)
     FigureCanvasAgg(fig)
     ax = fig.add_axes((left / fig_w, bottom / fig_h, ax_w / fig_w, ax_h / fig_h))
     ax.set_xlim(b.x_min_m, b.x_max_m)
     ax.set_ylim(b.y_min_m, b.y_max_m)
     ax.set_aspect("equal")
     ax.set_title(f"{scenario.name}: {title}")
+    _draw_frame(ax)
     if layered:
-        ax.set_xlabel("x east [m]")
-        ax.set_ylabel("y north [m]")
-        ax.patch.set_visible(False)
-        ax.xaxis.set_visible(False)
-        ax.yaxis.set_visible(False)
-        Layer(("frame",), _frame_layer, opaque=True, zorder=-1.0).add_to_figure(ax)
-    else:
-        _draw_frame(ax)
+        fig.add_layer(Layer(("frame",), _frame_layer, opaque=True, zorder=-1.0), ax,
+                      [ax.patch, ax.xaxis, ax.yaxis], under_axes=True)
     return fig, ax
 
 
@@ -159,30 +154,37 @@ def _draw_pois(ax, scenario: Scenario, *, circles: bool = True) -> None:
     _draw_poi_marks(ax, scenario)
 
 
-def _draw_poi_marks(ax, scenario: Scenario) -> None:
-    """The POI dots and (on a site of at most :data:`_LABEL_MAX_POIS`) their id labels."""
+def _draw_poi_marks(ax, scenario: Scenario) -> list[object]:
+    """The POI dots and (on a site of at most :data:`_LABEL_MAX_POIS`) their id labels; returns
+    the artists."""
     xy = scenario.poi_xy_m
     size = 18 if len(xy) <= 100 else 8
-    ax.scatter(xy[:, 0], xy[:, 1], s=size, color=_POI_COLOR, zorder=5)
+    out = [ax.scatter(xy[:, 0], xy[:, 1], s=size, color=_POI_COLOR, zorder=5)]
     if len(xy) <= _LABEL_MAX_POIS:
-        for pid, (x, y) in zip(scenario.poi_ids, xy, strict=True):
-            ax.annotate(pid, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7,
-                        color="#0b2f66", zorder=6)
+        out += [ax.annotate(pid, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7,
+                            color="#0b2f66", zorder=6)
+                for pid, (x, y) in zip(scenario.poi_ids, xy, strict=True)]
+    return out
 
 
-def _draw_start_end(ax, scenario: Scenario) -> None:
+def _draw_start_end(ax, scenario: Scenario) -> list[object]:
+    """Start (and end, when the tour is open) with their labels; returns the artists."""
+    out: list[object] = []
     points = [("start = end" if scenario.closed else "start", scenario.start_m, "^", 110)]
     if not scenario.closed:
         points.append(("end", scenario.end_m, "s", 90))
     b = scenario.bounds
     for label, (x, y), marker, size in points:
-        ax.scatter([x], [y], marker=marker, s=size, color="black", edgecolor="white", zorder=7)
+        out.append(ax.scatter([x], [y], marker=marker, s=size, color="black", edgecolor="white",
+                              zorder=7))
         # keep the label inside the axes: put it on the side facing the site's centre
         right = x > b.x_min_m + 0.85 * b.width_m
         low = y < b.y_min_m + 0.08 * b.height_m
-        ax.annotate(label, (x, y), textcoords="offset points",
-                    xytext=(-7 if right else 7, 5 if low else -12),
-                    ha="right" if right else "left", fontsize=8, fontweight="bold", zorder=7)
+        out.append(ax.annotate(label, (x, y), textcoords="offset points",
+                               xytext=(-7 if right else 7, 5 if low else -12),
+                               ha="right" if right else "left", fontsize=8, fontweight="bold",
+                               zorder=7))
+    return out
 
 
 def _legend_handles(scenario: Scenario, extra: Sequence[object] = (), *, circles: bool = True
@@ -237,28 +239,27 @@ def _marks_key(scenario: Scenario, *, pois: bool) -> tuple:
 
 
 def _draw_marks(ax, scenario: Scenario, *, layered: bool) -> None:
-    """POI dots and labels, start and end: live, or as one cached layer."""
+    """POI dots and labels, start and end; ``layered``: with one cached layer standing in for
+    them (``ax`` is in a LayeredFigure)."""
+    artists = _draw_poi_marks(ax, scenario) + _draw_start_end(ax, scenario)
     if not layered:
-        _draw_poi_marks(ax, scenario)
-        _draw_start_end(ax, scenario)
         return
 
     def build(layer_ax) -> None:
         _draw_poi_marks(layer_ax, scenario)
         _draw_start_end(layer_ax, scenario)
 
-    ax.add_artist(Layer(_marks_key(scenario, pois=True), build, opaque=False,
-                        zorder=_MARKS_ZORDER))
+    ax.figure.add_layer(Layer(_marks_key(scenario, pois=True), build, opaque=False,
+                              zorder=_MARKS_ZORDER), ax, artists)
 
 
 def _draw_start_end_marks(ax, scenario: Scenario, *, layered: bool) -> None:
-    """Start and end: live, or as a cached layer."""
-    if not layered:
-        _draw_start_end(ax, scenario)
-        return
-    ax.add_artist(Layer(_marks_key(scenario, pois=False),
-                        lambda layer_ax: _draw_start_end(layer_ax, scenario), opaque=False,
-                        zorder=7))
+    """Start and end; ``layered``: with a cached layer standing in for them."""
+    artists = _draw_start_end(ax, scenario)
+    if layered:
+        ax.figure.add_layer(Layer(_marks_key(scenario, pois=False),
+                                  lambda layer_ax: _draw_start_end(layer_ax, scenario),
+                                  opaque=False, zorder=7), ax, artists)
 
 
 def _base(scenario: Scenario, title: str, *, circles: bool = True):

@@ -15,7 +15,13 @@ The cache is per process and bounded (:data:`MAX_LAYERS`, least recently used fi
 key is the caller's content key plus the figure's size in pixels, resolution, axes position and
 limits, so figures of different sites (or of one site at another resolution) never share a
 layer. The pixels are the ones the group would have drawn itself, blended at the layer's place in
-the draw order (its ``zorder``); drawn into a vector file the layer is an image.
+the draw order (its ``zorder``).
+
+A layer stands in for artists the figure really has: a :class:`LayeredFigure` holds the group's
+own artists as any figure would (what a reader of the figure, ``get_tightbbox`` or a vector file
+sees) and swaps the layers in for them only while it is drawn by Agg at the size it was laid
+out for (any resolution); any other drawing (``bbox_inches="tight"``, which moves the axes; a
+vector backend) draws the artists themselves.
 """
 
 from __future__ import annotations
@@ -26,12 +32,12 @@ from collections.abc import Callable, Hashable
 
 import numpy as np
 from matplotlib.artist import Artist
-from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
 from matplotlib.figure import Figure
 from matplotlib.transforms import Bbox
 from numpy.typing import NDArray
 
-MAX_LAYERS = 32
+MAX_LAYERS = 16
 """Most rendered layers a process keeps."""
 
 _cache: OrderedDict[Hashable, tuple[NDArray[np.uint8], int, int]] = OrderedDict()
@@ -72,6 +78,7 @@ class Layer(Artist):
         self._opaque = opaque
         self.set_zorder(zorder)
         self.set_in_layout(False)
+        self.set_visible(False)   # until a LayeredFigure swaps it in for a draw
 
     def _geometry(self, renderer) -> tuple:
         fig = self.figure.figure if self.figure is not None else None
@@ -150,3 +157,45 @@ class Layer(Artist):
 
     def get_window_extent(self, renderer=None) -> Bbox:
         return self.figure.figure.bbox if self.figure is not None else Bbox.null()
+
+
+class LayeredFigure(Figure):
+    """A figure some of whose artists a :class:`Layer` stands in for when Agg draws it at the
+    size it was laid out for (see the module's docstring); otherwise a plain ``Figure``."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._layers: list[tuple[Layer, list[Artist]]] = []
+        self._laid_out_in = tuple(float(v) for v in self.get_size_inches())
+
+    def add_layer(self, layer: Layer, ax, replaces: list[Artist], *, under_axes: bool = False
+                  ) -> Layer:
+        """Let ``layer`` (mirroring ``ax``) stand in for the artists ``replaces``; in ``ax``
+        (drawn in its order) or, ``under_axes``, in the figure before every axes."""
+        if under_axes:
+            layer.add_to_figure(ax)
+        else:
+            ax.add_artist(layer)
+        self._layers.append((layer, list(replaces)))
+        return layer
+
+    def _layered_draw(self, renderer) -> bool:
+        return (isinstance(renderer, RendererAgg) and bool(self._layers)
+                and tuple(float(v) for v in self.get_size_inches()) == self._laid_out_in)
+
+    def draw(self, renderer) -> None:
+        if not self._layered_draw(renderer):
+            super().draw(renderer)
+            return
+        shown = [(a, a.get_visible()) for _, group in self._layers for a in group]
+        try:
+            for layer, group in self._layers:
+                layer.set_visible(True)
+                for a in group:
+                    a.set_visible(False)
+            super().draw(renderer)
+        finally:
+            for layer, _ in self._layers:
+                layer.set_visible(False)
+            for a, visible in shown:
+                a.set_visible(visible)

@@ -118,3 +118,28 @@ def test_the_cache_is_bounded(two_sites, monkeypatch) -> None:
     for make in _figures(two_sites[0]).values():
         _draw(make, layered=True, monkeypatch=monkeypatch)
     assert len(sitelayers.cached_keys()) == 2
+
+
+def test_a_tight_or_vector_drawing_draws_the_artists_themselves(two_sites, monkeypatch) -> None:
+    """bbox_inches="tight" moves the axes, a vector file has no pixels: the figure's own
+    artists are drawn, and the layers are only ever an Agg draw at the laid-out size."""
+    small = two_sites[0]
+
+    def tight(layered: bool) -> np.ndarray:
+        monkeypatch.setattr(figures, "LAYERS", layered)
+        buf = io.BytesIO()
+        figures.map_figure(small).savefig(buf, format="png", bbox_inches="tight")
+        return _pixels(buf.getvalue())
+
+    a, b = tight(True), tight(False)
+    assert a.shape == b.shape and np.array_equal(a, b)
+    monkeypatch.setattr(figures, "LAYERS", True)
+    fig = figures.map_figure(small)
+    svg = io.StringIO()
+    fig.savefig(svg, format="svg")
+    assert "<image" not in svg.getvalue()  # no layer in it
+    # what the figure holds is what it shows: its axes, labels and POI labels are its own
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "x east [m]" and ax.xaxis.get_visible()
+    assert sorted(t.get_text() for t in ax.texts if t.get_text() in small.poi_ids) == \
+        sorted(small.poi_ids)
