@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 from typing import Protocol
 
@@ -242,15 +243,18 @@ def _draw_marks(ax, scenario: Scenario, *, layered: bool) -> None:
     """POI dots and labels, start and end; ``layered``: with one cached layer standing in for
     them (``ax`` is in a LayeredFigure)."""
     artists = _draw_poi_marks(ax, scenario) + _draw_start_end(ax, scenario)
-    if not layered:
-        return
+    if layered:
+        ax.figure.add_layer(Layer(_marks_key(scenario, pois=True), partial(_marks_layer, scenario),
+                                  opaque=False, zorder=_MARKS_ZORDER), ax, artists)
 
-    def build(layer_ax) -> None:
-        _draw_poi_marks(layer_ax, scenario)
-        _draw_start_end(layer_ax, scenario)
 
-    ax.figure.add_layer(Layer(_marks_key(scenario, pois=True), build, opaque=False,
-                              zorder=_MARKS_ZORDER), ax, artists)
+def _marks_layer(scenario: Scenario, ax) -> None:
+    _draw_poi_marks(ax, scenario)
+    _draw_start_end(ax, scenario)
+
+
+def _start_end_layer(scenario: Scenario, ax) -> None:
+    _draw_start_end(ax, scenario)
 
 
 def _draw_start_end_marks(ax, scenario: Scenario, *, layered: bool) -> None:
@@ -258,8 +262,8 @@ def _draw_start_end_marks(ax, scenario: Scenario, *, layered: bool) -> None:
     artists = _draw_start_end(ax, scenario)
     if layered:
         ax.figure.add_layer(Layer(_marks_key(scenario, pois=False),
-                                  lambda layer_ax: _draw_start_end(layer_ax, scenario),
-                                  opaque=False, zorder=7), ax, artists)
+                                  partial(_start_end_layer, scenario), opaque=False, zorder=7),
+                            ax, artists)
 
 
 def _base(scenario: Scenario, title: str, *, circles: bool = True):

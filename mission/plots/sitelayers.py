@@ -13,9 +13,9 @@ the substation).
 
 The cache is per process and bounded (:data:`MAX_LAYERS`, least recently used first out); its
 key is the caller's content key plus the figure's size in pixels, resolution, axes position and
-limits, so figures of different sites (or of one site at another resolution) never share a
-layer. The pixels are the ones the group would have drawn itself, blended at the layer's place in
-the draw order (its ``zorder``).
+limits and matplotlib's settings (``rcParams``), so figures of different sites (or of one site
+at another resolution, or in another style) never share a layer. The pixels are the ones the
+group would have drawn itself, blended at the layer's place in the draw order (its ``zorder``).
 
 A layer stands in for artists the figure really has: a :class:`LayeredFigure` holds the group's
 own artists as any figure would (what a reader of the figure, ``get_tightbbox`` or a vector file
@@ -30,6 +30,7 @@ import threading
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
 
+import matplotlib as mpl
 import numpy as np
 from matplotlib.artist import Artist
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
@@ -54,6 +55,12 @@ def cached_keys() -> list[Hashable]:
     """The keys of the layers rendered so far, oldest first (for tests and diagnostics)."""
     with _lock:
         return list(_cache)
+
+
+def _style() -> int:
+    """A fingerprint of matplotlib's settings (fonts, line widths, colours: what a layer is
+    rendered with), so that a layer rendered under other settings is not reused."""
+    return hash(repr(sorted(mpl.rcParams.items())))
 
 
 class Layer(Artist):
@@ -132,7 +139,7 @@ class Layer(Artist):
 
     def _image(self, renderer) -> tuple[NDArray[np.uint8], int, int]:
         geometry = self._geometry(renderer)
-        key = (self._key, self._opaque, geometry)
+        key = (self._key, self._opaque, geometry, _style())
         with _lock:
             hit = _cache.get(key)
             if hit is not None:

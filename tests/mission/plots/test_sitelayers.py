@@ -143,3 +143,23 @@ def test_a_tight_or_vector_drawing_draws_the_artists_themselves(two_sites, monke
     assert ax.get_xlabel() == "x east [m]" and ax.xaxis.get_visible()
     assert sorted(t.get_text() for t in ax.texts if t.get_text() in small.poi_ids) == \
         sorted(small.poi_ids)
+
+
+def test_a_layer_is_not_reused_under_other_matplotlib_settings(two_sites, monkeypatch) -> None:
+    import matplotlib as mpl
+
+    small = two_sites[0]
+    sitelayers.clear_cache()
+    _draw(lambda: figures.map_figure(small), layered=True, monkeypatch=monkeypatch)
+    with mpl.rc_context({"font.size": 14}):
+        big = _draw(lambda: figures.map_figure(small), layered=True, monkeypatch=monkeypatch)
+        scratch = _draw(lambda: figures.map_figure(small), layered=False, monkeypatch=monkeypatch)
+    _assert_same_picture(big, scratch, "map at font size 14")
+
+
+def test_a_layered_figure_pickles(two_sites) -> None:
+    import pickle
+
+    fig = figures.map_figure(two_sites[0])
+    again = pickle.loads(pickle.dumps(fig))
+    assert _pixels(png_bytes(again)).shape == _pixels(png_bytes(fig)).shape
