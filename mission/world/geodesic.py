@@ -54,6 +54,7 @@ _OFFSETS = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2),
             (3, 1), (3, 2), (1, 3), (2, 3), (3, -1), (3, -2), (1, -3), (2, -3))
 _CHUNK_SOURCES = 32
 _PAIR_CHUNK = 250_000  # segment x edge pairs per vectorised exact check
+_CORNER_TOL_M = 1e-9  # MapSamples: above the few ulps a bilinear value can fall below its corners
 
 
 @dataclass(frozen=True, eq=False)
@@ -423,6 +424,7 @@ class _Search:
                                              NDArray[np.float64]]:
         ny, nx = self.lat_shape
         jj, ii = np.nonzero(self.lat_free)
+        sampler = MapSamples(self.world)
         rows, cols, ws = [], [], []
         for dx, dy in _OFFSETS:
             j2, i2 = jj + dy, ii + dx
@@ -437,10 +439,8 @@ class _Search:
                 t = np.arange(1, m) / m
                 a = self._lat_xy(ja[low], ia[low])
                 bxy = self._lat_xy(jb[low], ib[low])
-                s = a[:, None, :] + t[None, :, None] * (bxy - a)[:, None, :]
-                d = self.world.distance_m(s.reshape(-1, 2)).reshape(len(a), -1)
                 keep = np.ones(len(ja), dtype=bool)
-                keep[np.flatnonzero(low)] = d.min(axis=1) >= self.thr
+                keep[np.flatnonzero(low)] = sampler.clear(a, bxy, t, self.thr)
                 ja, ia, jb, ib = ja[keep], ia[keep], jb[keep], ib[keep]
             rows.append(self.node_id[ja, ia])
             cols.append(self.node_id[jb, ib])
@@ -528,6 +528,55 @@ class _Search:
             return self.exact.clear(poly[a], poly[k], min(clr[a], clr[k]) - 1e-9)
 
         return pull_string(len(poly) - 1, sees)
+
+
+class MapSamples:
+    """Whether segments sampled on a map's bilinear lookup (``WorldMap.distance_m``) read at least
+    a threshold at every sample, with the same answer as that lookup and most samples spared the
+    interpolation: a sample inside the grid whose cell's four corners all read at least the
+    threshold plus ``_CORNER_TOL_M`` reads at least the threshold (the bilinear value is a convex
+    combination of the corners, up to a few ulps); only the others are interpolated."""
+
+    def __init__(self, world: WorldMap):
+        self.world = world
+        sdf = world.sdf_m
+        low = np.minimum(np.minimum(sdf[:-1, :-1], sdf[:-1, 1:]),
+                         np.minimum(sdf[1:, :-1], sdf[1:, 1:]))
+        if not np.isfinite(sdf).all():
+            # inf times a zero weight is NaN: interpolate every cell with a non-finite corner
+            high = np.maximum(np.maximum(sdf[:-1, :-1], sdf[:-1, 1:]),
+                              np.maximum(sdf[1:, :-1], sdf[1:, 1:]))
+            low[~np.isfinite(high)] = -np.inf
+        ny, nx = world.shape
+        # indexed like GridCells.k (j * nx + i, i <= nx - 2, j <= ny - 2)
+        self.cell_low = np.full(ny * nx, -np.inf)
+        self.cell_low.reshape(ny, nx)[:-1, :-1] = low
+
+    def clear(self, a_m: NDArray[np.float64], b_m: NDArray[np.float64], t: NDArray[np.float64],
+              thr_m: float) -> NDArray[np.bool_]:
+        """(E,) for the segments a_m[e] -> b_m[e] (E, 2) ENU m sampled at the fractions t (m,):
+        ``distance_m(a + t (b - a)).min() >= thr_m`` per segment, exactly (the same samples)."""
+        w = self.world
+        ny, nx = w.shape
+        # the samples, coordinate by coordinate (the same numbers as a + t (b - a) in (E, m, 2))
+        sx = a_m[:, 0, None] + t[None, :] * (b_m[:, 0] - a_m[:, 0])[:, None]
+        sy = a_m[:, 1, None] + t[None, :] * (b_m[:, 1] - a_m[:, 1])[:, None]
+        u = (sx - w.x0_m) / w.step_m
+        v = (sy - w.y0_m) / w.step_m
+        on_grid = (u.size == 0 or (u.min() >= 0.0 and u.max() <= nx - 1.0
+                                  and v.min() >= 0.0 and v.max() <= ny - 1.0))
+        with np.errstate(invalid="ignore"):  # NaN (never on the grid) casts to garbage
+            k = np.minimum(v.astype(np.int64), ny - 2)
+            k *= nx
+            k += np.minimum(u.astype(np.int64), nx - 2)
+        sure = self.cell_low.take(k, mode="clip") >= thr_m + _CORNER_TOL_M
+        if not on_grid:  # off the grid the lookup reads less (GridCells.off): interpolate there
+            sure &= (u >= 0.0) & (u <= nx - 1.0) & (v >= 0.0) & (v <= ny - 1.0)
+        ok = np.ones(sx.shape, dtype=bool)
+        look = np.nonzero(~sure)
+        if len(look[0]):
+            ok[look] = w.distance_m(np.column_stack([sx[look], sy[look]])) >= thr_m
+        return ok.all(axis=1)
 
 
 def pull_string(k_last: int, sees: Callable[[int, int], bool]) -> list[int]:

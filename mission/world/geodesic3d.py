@@ -49,6 +49,7 @@ from mission.world.geodesic import (
     _OFFSETS,
     _TARGET_NODES,
     MARGIN_M,
+    MapSamples,
     PathSet,
     _conservative_map,
     _Exact,
@@ -396,6 +397,7 @@ class _Search3d:
         for k, z in enumerate(self.levels_m):
             free, g, ids = self.lat_free[k], self.lat_g[k], self.node_id[k]
             jj, ii = np.nonzero(free)
+            sampler = MapSamples(self.level_maps[k])
             for dx, dy in _OFFSETS:
                 j2, i2 = jj + dy, ii + dx
                 ok = (j2 >= 0) & (j2 < ny) & (i2 >= 0) & (i2 < nx)
@@ -409,10 +411,8 @@ class _Search3d:
                     t = np.arange(1, m) / m
                     a = self._xy(ja[low], ia[low])
                     bxy = self._xy(jb[low], ib[low])
-                    s = a[:, None, :] + t[None, :, None] * (bxy - a)[:, None, :]
-                    d = self.level_maps[k].distance_m(s.reshape(-1, 2)).reshape(len(a), -1)
                     keep = np.ones(len(ja), dtype=bool)
-                    keep[np.flatnonzero(low)] = d.min(axis=1) >= self.thr
+                    keep[np.flatnonzero(low)] = sampler.clear(a, bxy, t, self.thr)
                     ja, ia, jb, ib = ja[keep], ia[keep], jb[keep], ib[keep]
                 rows.append(ids[ja, ia])
                 cols.append(ids[jb, ib])

@@ -29,13 +29,22 @@ step; ``grid_spec`` tells the size without allocating). Grids above ``_TILE**2``
 transform tile by tile with a ``_HALO`` of context, bounding the scratch memory; the field is then
 exact up to the halo's distance from an edge and clamped beyond. With no obstacles the map is a
 small constant field and costs nothing.
+
+Repeated builds. A plan maps the same obstacles on the same grid more than once (the prism
+field's footprints are the 2-D map; every height class shares the grid with the footprints), so
+``build`` keeps its last maps (``_MEMO_CELLS`` cells in all) and each obstacle's raster window per
+grid (``_RASTER_CELLS``): a repeated build returns the kept map, and an obstacle already rasterised
+on a grid is ORed in from its window. Both give the very numbers a fresh build gives
+(``forget_built_maps`` empties them).
 """
 
 from __future__ import annotations
 
 import logging
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -53,6 +62,8 @@ _TILE = 1536  # grids above TILE**2 cells get their distance transform tile by t
 _SCRATCH_VALUES = 4_000_000  # temporaries per chunk of the polygon test (~32 MB)
 _EIGHT = np.ones((3, 3), dtype=bool)
 _HALO = 192  # cells of context around each tile: exact up to this distance, clamped beyond
+_MEMO_CELLS = 3_000_000  # the maps kept for a repeated build (~27 MB)
+_RASTER_CELLS = 8_000_000  # the obstacles' raster windows kept (bool, ~8 MB)
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,13 +114,22 @@ class WorldMap:
             occ = np.zeros((ny, nx), dtype=bool)
             sdf = np.full((ny, nx), far)
             return cls._frozen(step, x0, y0, occ, sdf, far, cover)
+        grid = (step, nx, ny, x0, y0, far, cover)
+        # a map with an obstacle that cannot be located is not kept (its warning each time)
+        key = (grid, mapped) if all(box_is_finite(o.bbox_m()) for o in mapped) else None
+        known = None if key is None else _MEMO.get(key)
+        if known is not None:
+            return known
         occ = np.zeros((ny, nx), dtype=bool)
         for obs in mapped:
-            _rasterise(occ, obs, x0, y0, step, cover)
+            _RASTERS.mark(occ, obs, grid)
         sdf = _signed_edt(occ, step, far)
         log.debug("world map: %d x %d cells at %.3g m, %d occupied", nx, ny, step,
                   int(occ.sum()))
-        return cls._frozen(step, x0, y0, occ, sdf, far, cover)
+        out = cls._frozen(step, x0, y0, occ, sdf, far, cover)
+        if key is not None:
+            _MEMO.put(key, out, occ.size)
+        return out
 
     @classmethod
     def _frozen(cls, step: float, x0: float, y0: float, occ: NDArray[np.bool_],
@@ -236,24 +256,106 @@ def _shape(width_m: float, height_m: float, step_m: float) -> tuple[int, int]:
             max(2, int(math.ceil(height_m / step_m - 1e-9)) + 1))
 
 
+class _Memo:
+    """The maps built last (``WorldMap.build``'s results by grid and obstacles), up to
+    ``_MEMO_CELLS`` cells in all, the oldest dropped first: a plan builds the same map more than
+    once (the prism field's footprints are the 2-D map; the 3-D metric's field is built by the
+    search and by its caller). Maps are frozen, so sharing one is safe."""
+
+    def __init__(self, max_cells: int):
+        self.max_cells = max_cells
+        self.maps: OrderedDict[Any, tuple[WorldMap, int]] = OrderedDict()
+        self.cells = 0
+
+    def get(self, key: Any) -> WorldMap | None:
+        hit = self.maps.get(key)
+        if hit is None:
+            return None
+        self.maps.move_to_end(key)
+        return hit[0]
+
+    def put(self, key: Any, world: WorldMap, cells: int) -> None:
+        if cells > self.max_cells:
+            return
+        self.maps[key] = (world, cells)
+        self.cells += cells
+        while self.cells > self.max_cells:
+            _, (_, gone) = self.maps.popitem(last=False)
+            self.cells -= gone
+
+
+class _Rasters:
+    """Each obstacle's cells on a grid (its bounding-box window of ``_raster``), kept up to
+    ``_RASTER_CELLS`` window cells in all, the oldest dropped first: the prism field maps every
+    height class and then every footprint on the same grid, so each obstacle is rasterised once
+    per grid, not once per map. Marking ORs the window in, as rasterising did."""
+
+    def __init__(self, max_cells: int):
+        self.max_cells = max_cells
+        self.windows: OrderedDict[Any, tuple[tuple[int, int, int, int], NDArray[np.bool_]]] = \
+            OrderedDict()
+        self.cells = 0
+
+    def mark(self, occ: NDArray[np.bool_], obs: Obstacle, grid: tuple[Any, ...]) -> None:
+        step, _, _, x0, y0, _, cover = grid
+        if not box_is_finite(obs.bbox_m()):
+            _rasterise(occ, obs, x0, y0, step, cover)  # every cell, with its warning
+            return
+        key = (grid, obs)
+        hit = self.windows.get(key)
+        if hit is None:
+            hit = _raster(obs, occ.shape, x0, y0, step, cover)
+            self.windows[key] = hit
+            self.cells += hit[1].size
+            while self.cells > self.max_cells and len(self.windows) > 1:
+                _, (_, gone) = self.windows.popitem(last=False)
+                self.cells -= gone.size
+        (j0, j1, i0, i1), inside = hit
+        if inside.size:
+            occ[j0:j1 + 1, i0:i1 + 1] |= inside
+
+
+_MEMO = _Memo(_MEMO_CELLS)
+_RASTERS = _Rasters(_RASTER_CELLS)
+
+
+def forget_built_maps() -> None:
+    """Empty ``WorldMap.build``'s memo of maps and obstacle rasters (a benchmark that times the
+    builds; the results are the same either way)."""
+    _MEMO.maps.clear()
+    _MEMO.cells = 0
+    _RASTERS.windows.clear()
+    _RASTERS.cells = 0
+
+
 def _rasterise(occ: NDArray[np.bool_], obs: Obstacle, x0: float, y0: float, step: float,
                cover: bool) -> None:
     """Mark the cells of ``obs`` in ``occ`` (in place), testing only the obstacle's bounding box."""
-    ny, nx = occ.shape
-    reach = step * 0.5 if cover else 0.0
     if not box_is_finite(obs.bbox_m()):
         # an obstacle that cannot be located is everywhere (its distance is NaN: a failure)
         log.warning("world map: obstacle %r has a non-finite bounding box; every cell is "
                     "marked occupied", obs.id)
         occ[:] = True
         return
+    (j0, j1, i0, i1), inside = _raster(obs, occ.shape, x0, y0, step, cover)
+    if inside.size:
+        occ[j0:j1 + 1, i0:i1 + 1] |= inside
+
+
+def _raster(obs: Obstacle, shape: tuple[int, int], x0: float, y0: float, step: float,
+            cover: bool) -> tuple[tuple[int, int, int, int], NDArray[np.bool_]]:
+    """The cells of ``obs`` (finite bounding box) on a grid of ``shape``: the window
+    ``(j0, j1, i0, i1)`` (inclusive) of its bounding box and the window's occupied cells (empty
+    when the box misses the grid)."""
+    ny, nx = shape
+    reach = step * 0.5 if cover else 0.0
     bx0, by0, bx1, by1 = obs.bbox_m()
     i0 = max(0, int(math.floor((bx0 - reach - x0) / step)))
     i1 = min(nx - 1, int(math.ceil((bx1 + reach - x0) / step)))
     j0 = max(0, int(math.floor((by0 - reach - y0) / step)))
     j1 = min(ny - 1, int(math.ceil((by1 + reach - y0) / step)))
     if i1 < i0 or j1 < j0:
-        return
+        return (0, -1, 0, -1), np.zeros((0, 0), dtype=bool)
     xs = x0 + step * np.arange(i0, i1 + 1)
     ys = y0 + step * np.arange(j0, j1 + 1)
     gx, gy = np.meshgrid(xs, ys)
@@ -270,7 +372,9 @@ def _rasterise(occ: NDArray[np.bool_], obs: Obstacle, x0: float, y0: float, step
     else:
         # Euclidean reach sqrt(2)/2 covers the cell square (slightly generous at its corners)
         inside = ~(_chunked_distance(obs, pts) > reach * math.sqrt(2.0))
-    occ[j0:j1 + 1, i0:i1 + 1] |= inside.reshape(gy.shape)
+    inside = inside.reshape(gy.shape)
+    inside.setflags(write=False)
+    return (j0, j1, i0, i1), inside
 
 
 def _chunked_distance(obs: Obstacle, pts: NDArray[np.float64]) -> NDArray[np.float64]:

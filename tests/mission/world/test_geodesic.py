@@ -15,7 +15,8 @@ from mission.core.errors import ScenarioError
 from mission.core.geometry import clearance, segment_samples
 from mission.scenario.model import Scenario
 from mission.scenario.sitegen import random_site
-from mission.world.geodesic import MARGIN_M, check_reachable, shortest_paths
+from mission.world.geodesic import MARGIN_M, MapSamples, check_reachable, shortest_paths
+from mission.world.worldmap import WorldMap
 
 MISSIONS = Path(__file__).parents[3] / "missions"
 
@@ -337,3 +338,32 @@ def test_a_point_inside_an_obstacle_is_a_planning_error() -> None:
                    [{"id": "A", "x_m": 50, "y_m": 30}])
     with pytest.raises(PlanningError, match=r"point 1 \(30\.0, 20\.0\)"):
         shortest_paths(sc, [[5.0, 5.0], [30.0, 20.0]])
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 100_000), st.sampled_from([0.0, 0.3, 1.0]), st.booleans())
+def test_map_samples_answer_as_the_bilinear_lookup(seed: int, thr: float, odd: bool) -> None:
+    # random fields (some cells inf or NaN with ``odd``), segments on and partly off the grid,
+    # thresholds at corner values (the bound's edge): the same per-segment answer as sampling
+    # WorldMap.distance_m
+    rng = np.random.default_rng(seed)
+    ny, nx = rng.integers(2, 12, size=2)
+    sdf = np.round(rng.normal(1.0, 1.0, size=(ny, nx)), 1)
+    if odd:
+        sdf.ravel()[rng.integers(0, sdf.size, size=3)] = rng.choice([np.inf, np.nan, -np.inf])
+    world = WorldMap._frozen(0.5, -1.0, 2.0, sdf <= 0, sdf, 100.0, True)
+    lo = np.array([world.x0_m - 0.7, world.y0_m - 0.7])
+    hi = np.array([world.x0_m + 0.5 * (nx - 1) + 0.7, world.y0_m + 0.5 * (ny - 1) + 0.7])
+    a = rng.uniform(lo, hi, size=(40, 2))
+    b = rng.uniform(lo, hi, size=(40, 2))
+    if seed % 2:  # inside the grid only (the lattice's case)
+        a = np.clip(a, lo + 0.7, hi - 0.7)
+        b = np.clip(b, lo + 0.7, hi - 0.7)
+    a[:5] = np.column_stack([world.x0_m + 0.5 * rng.integers(0, nx, 5),
+                             world.y0_m + 0.5 * rng.integers(0, ny, 5)])  # on cell centres
+    t = np.arange(1, 7) / 7
+    with np.errstate(invalid="ignore"):  # inf times a zero weight: NaN, as in the lookup
+        want = np.array([world.distance_m(p + t[:, None] * (q - p)).min() >= thr
+                         for p, q in zip(a, b, strict=True)])
+        got = MapSamples(world).clear(a, b, t, thr)
+    assert np.array_equal(got, want)

@@ -14,7 +14,7 @@ from hypothesis.extra.numpy import arrays
 from mission.core.errors import ScenarioError
 from mission.core.geometry import signed_distance
 from mission.scenario.model import Scenario
-from mission.world.worldmap import WorldMap, _signed_edt, grid_spec
+from mission.world.worldmap import WorldMap, _signed_edt, forget_built_maps, grid_spec
 
 
 def _scenario(obstacles: list[dict], *, width: float = 40.0, height: float = 30.0,
@@ -237,3 +237,51 @@ def test_non_finite_points_give_nan_not_a_wild_index(world: WorldMap) -> None:
     d, g = world.distance_and_gradient(pts)
     assert np.isnan(d[:2]).all() and np.isnan(g[:2]).all()
     assert np.isfinite(d[2]) and np.isfinite(g[2]).all()
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.integers(0, 10_000), st.booleans())
+def test_kept_maps_and_rasters_give_a_fresh_builds_numbers(seed: int, cover: bool) -> None:
+    # the prism field's pattern: each height class, then every footprint, on one grid; then the
+    # same builds again (kept maps); every map equals the one built with nothing kept
+    rng = np.random.default_rng(seed)
+    obstacles = []
+    for k in range(6):
+        x, y = rng.uniform(4, 36), rng.uniform(4, 26)
+        if k % 2:
+            obstacles.append({"id": f"C{k}", "type": "circle", "x_m": x, "y_m": y,
+                              "radius_m": float(rng.uniform(0.5, 3))})
+        else:
+            w, h = rng.uniform(0.3, 6, size=2)
+            obstacles.append({"id": f"B{k}", "type": "polygon",
+                              "vertices_m": [[x, y], [x + w, y], [x + w, y + h], [x, y + h]]})
+    sc = _scenario(obstacles)
+    groups = [sc.obstacles[:2], sc.obstacles[2:5], sc.obstacles[5:], None]
+    step = float(rng.choice([0.25, 0.3, 0.5]))
+    forget_built_maps()
+    kept = [WorldMap.build(sc, step_m=step, cover=cover, obstacles=g) for g in groups]
+    again = [WorldMap.build(sc, step_m=step, cover=cover, obstacles=g) for g in groups]
+    for a, b in zip(kept, again, strict=True):
+        assert a is b
+    for g, a in zip(groups, kept, strict=True):
+        forget_built_maps()
+        fresh = WorldMap.build(sc, step_m=step, cover=cover, obstacles=g)
+        assert fresh is not a
+        assert np.array_equal(fresh.occupied, a.occupied)
+        assert np.array_equal(fresh.sdf_m, a.sdf_m)
+    # another grid (step or cover) is another map
+    other = WorldMap.build(sc, step_m=step, cover=not cover)
+    assert other is not kept[-1] and other.cover is not cover
+
+
+def test_a_map_with_an_unlocatable_obstacle_is_not_kept(caplog: pytest.LogCaptureFixture
+                                                        ) -> None:
+    from mission.core.geometry import Circle
+
+    sc = _scenario(_OBSTACLES)
+    bad = (Circle("X", (float("nan"), 3.0), 1.0),)
+    with caplog.at_level(logging.WARNING, logger="mission.world.worldmap"):
+        a = WorldMap.build(sc, obstacles=bad)
+        b = WorldMap.build(sc, obstacles=bad)
+    assert a is not b and a.occupied.all()
+    assert sum("non-finite bounding box" in r.getMessage() for r in caplog.records) == 2
