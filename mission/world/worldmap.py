@@ -425,7 +425,7 @@ def _signed_edt(occ: NDArray[np.bool_], step: float, far: float, *, tile: int | 
 
 def _signed_edt_cells(occ: NDArray[np.bool_]) -> NDArray[np.float64]:
     """Signed, half-cell-corrected distance in cells; ``occ`` has both occupied and free cells."""
-    sdf = distance_transform_edt(~occ)  # free cell -> nearest occupied centre, cells
+    sdf = _edt(~occ)  # free cell -> nearest occupied centre, cells
     sdf -= 0.5
     # occupied cell -> nearest free centre, one connected obstacle at a time on its box plus a
     # ring of free cells. Exact: a free cell outside the box is never nearer than its clamp onto
@@ -441,3 +441,20 @@ def _signed_edt_cells(occ: NDArray[np.bool_]) -> NDArray[np.float64]:
         view = sdf[j0:j1, i0:i1]
         view[mine] = 0.5 - inside[mine]
     return sdf
+
+
+def _edt(mask: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """``distance_transform_edt(mask)``, number for number, a little cheaper: the feature
+    transform, then the squared distances in integers (exact, as scipy's in float64 are) and one
+    square root."""
+    ft = distance_transform_edt(mask, return_distances=False, return_indices=True)
+    ny, nx = mask.shape
+    if max(ny, nx) > 30_000:  # 2 * 30000^2 < 2^31: int32 squares would overflow past that
+        ft = ft.astype(np.int64)
+    dj, di = ft[0], ft[1]
+    dj -= np.arange(ny, dtype=dj.dtype)[:, None]
+    di -= np.arange(nx, dtype=di.dtype)[None, :]
+    np.multiply(dj, dj, out=dj)
+    np.multiply(di, di, out=di)
+    dj += di
+    return np.sqrt(dj, dtype=np.float64)

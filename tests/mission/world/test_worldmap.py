@@ -14,7 +14,7 @@ from hypothesis.extra.numpy import arrays
 from mission.core.errors import ScenarioError
 from mission.core.geometry import signed_distance
 from mission.scenario.model import Scenario
-from mission.world.worldmap import WorldMap, _signed_edt, forget_built_maps, grid_spec
+from mission.world.worldmap import WorldMap, _edt, _signed_edt, forget_built_maps, grid_spec
 
 
 def _scenario(obstacles: list[dict], *, width: float = 40.0, height: float = 30.0,
@@ -285,3 +285,11 @@ def test_a_map_with_an_unlocatable_obstacle_is_not_kept(caplog: pytest.LogCaptur
         b = WorldMap.build(sc, obstacles=bad)
     assert a is not b and a.occupied.all()
     assert sum("non-finite bounding box" in r.getMessage() for r in caplog.records) == 2
+
+
+@settings(max_examples=20, deadline=None)
+@given(arrays(np.bool_, st.tuples(st.integers(1, 40), st.integers(1, 40))))
+def test_edt_is_scipys_number_for_number(mask: np.ndarray) -> None:
+    from scipy.ndimage import distance_transform_edt
+
+    assert np.array_equal(_edt(mask), distance_transform_edt(mask))
