@@ -383,9 +383,10 @@ class _Search:
         runs = max(1, n - 1)
         dist = np.full((n, n), np.inf)
         pred = np.empty((runs, n_nodes), dtype=np.int32)
+        both_ways = undirected_rows(graph)
         for k in range(0, runs, _CHUNK_SOURCES):
             stop = min(runs, k + _CHUNK_SOURCES)
-            d, p = dijkstra(graph, directed=False, indices=src[k:stop], return_predecessors=True)
+            d, p = dijkstra(both_ways, indices=src[k:stop], return_predecessors=True)
             dist[k:stop] = d[:, src]
             pred[k:stop] = p
         if n == 1:
@@ -577,6 +578,29 @@ class MapSamples:
         if len(look[0]):
             ok[look] = w.distance_m(np.column_stack([sx[look], sy[look]])) >= thr_m
         return ok.all(axis=1)
+
+
+def undirected_rows(graph: sp.csr_matrix) -> sp.csr_matrix:
+    """The undirected ``graph`` as a directed CSR graph whose row ``u`` lists ``graph``'s row
+    ``u`` and then its transpose's, in their order: the very sequence ``dijkstra(graph,
+    directed=False)`` scans at ``u``, so ``dijkstra(undirected_rows(graph))`` takes the same
+    heap operations (the same distances and predecessors, ties included) without transposing the
+    graph on every call."""
+    g = sp.csr_matrix(graph, dtype=np.float64)
+    gt = g.T.tocsr()  # as scipy's undirected search takes it
+    n = g.shape[0]
+    na, nb = np.diff(g.indptr), np.diff(gt.indptr)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(na + nb, out=indptr[1:])
+    rows_a = np.repeat(np.arange(n), na)
+    rows_b = np.repeat(np.arange(n), nb)
+    pos_a = indptr[rows_a] + np.arange(g.nnz) - g.indptr[rows_a]
+    pos_b = indptr[rows_b] + na[rows_b] + np.arange(gt.nnz) - gt.indptr[rows_b]
+    indices = np.empty(g.nnz + gt.nnz, dtype=np.int32)
+    data = np.empty(g.nnz + gt.nnz)
+    indices[pos_a], indices[pos_b] = g.indices, gt.indices
+    data[pos_a], data[pos_b] = g.data, gt.data
+    return sp.csr_matrix((data, indices, indptr.astype(np.int32)), shape=g.shape)
 
 
 def pull_string(k_last: int, sees: Callable[[int, int], bool]) -> list[int]:

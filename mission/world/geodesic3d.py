@@ -59,6 +59,7 @@ from mission.world.geodesic import (
     lattice_joins,
     pull_string,
     shortest_paths,
+    undirected_rows,
 )
 from mission.world.heights import BAND_MARGIN_M, band_m, blocking_obstacles, obstacle_tops_m
 from mission.world.prismfield import PrismField, height_classes
@@ -361,10 +362,11 @@ class _Search3d:
         # tour's legs join near points; far pairs keep the planar route)
         limit = np.inf if flat_m is None else search_radius_m(pts)
         todo = np.arange(runs)
+        both_ways = undirected_rows(graph)
         for _ in range(2):
             for k in range(0, len(todo), 32):
                 rows_k = todo[k:k + 32]
-                d, p = dijkstra(graph, directed=False, indices=self.src[rows_k],
+                d, p = dijkstra(both_ways, indices=self.src[rows_k],
                                 return_predecessors=True, limit=limit)
                 dist[rows_k] = d[:, self.src]
                 self.pred[rows_k] = p

@@ -15,7 +15,13 @@ from mission.core.errors import ScenarioError
 from mission.core.geometry import clearance, segment_samples
 from mission.scenario.model import Scenario
 from mission.scenario.sitegen import random_site
-from mission.world.geodesic import MARGIN_M, MapSamples, check_reachable, shortest_paths
+from mission.world.geodesic import (
+    MARGIN_M,
+    MapSamples,
+    check_reachable,
+    shortest_paths,
+    undirected_rows,
+)
 from mission.world.worldmap import WorldMap
 
 MISSIONS = Path(__file__).parents[3] / "missions"
@@ -367,3 +373,26 @@ def test_map_samples_answer_as_the_bilinear_lookup(seed: int, thr: float, odd: b
                          for p, q in zip(a, b, strict=True)])
         got = MapSamples(world).clear(a, b, t, thr)
     assert np.array_equal(got, want)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 100_000))
+def test_undirected_rows_search_as_the_undirected_dijkstra(seed: int) -> None:
+    # integer weights on a random graph: many equal-length paths, so predecessors show any
+    # difference in the order the search scans the edges
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import dijkstra
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 60))
+    m = int(rng.integers(1, 4 * n))
+    rows, cols = rng.integers(0, n, m), rng.integers(0, n, m)
+    keep = rows != cols
+    g = sp.coo_matrix((rng.integers(1, 4, m)[keep].astype(float), (rows[keep], cols[keep])),
+                      shape=(n, n)).tocsr()
+    src = rng.choice(n, size=min(n, 5), replace=False)
+    limit = float(rng.choice([np.inf, 3.0]))
+    d0, p0 = dijkstra(g, directed=False, indices=src, return_predecessors=True, limit=limit)
+    d1, p1 = dijkstra(undirected_rows(g), indices=src, return_predecessors=True, limit=limit)
+    assert np.array_equal(d0, d1)
+    assert np.array_equal(p0, p1)
