@@ -49,6 +49,7 @@ from mission.world.geodesic import (
     _OFFSETS,
     _TARGET_NODES,
     MARGIN_M,
+    MapSamples,
     PathSet,
     _conservative_map,
     _Exact,
@@ -58,6 +59,7 @@ from mission.world.geodesic import (
     lattice_joins,
     pull_string,
     shortest_paths,
+    undirected_rows,
 )
 from mission.world.heights import BAND_MARGIN_M, band_m, blocking_obstacles, obstacle_tops_m
 from mission.world.prismfield import PrismField, height_classes
@@ -360,10 +362,11 @@ class _Search3d:
         # tour's legs join near points; far pairs keep the planar route)
         limit = np.inf if flat_m is None else search_radius_m(pts)
         todo = np.arange(runs)
+        both_ways = undirected_rows(graph)
         for _ in range(2):
             for k in range(0, len(todo), 32):
                 rows_k = todo[k:k + 32]
-                d, p = dijkstra(graph, directed=False, indices=self.src[rows_k],
+                d, p = dijkstra(both_ways, indices=self.src[rows_k],
                                 return_predecessors=True, limit=limit)
                 dist[rows_k] = d[:, self.src]
                 self.pred[rows_k] = p
@@ -396,6 +399,7 @@ class _Search3d:
         for k, z in enumerate(self.levels_m):
             free, g, ids = self.lat_free[k], self.lat_g[k], self.node_id[k]
             jj, ii = np.nonzero(free)
+            sampler = MapSamples(self.level_maps[k])
             for dx, dy in _OFFSETS:
                 j2, i2 = jj + dy, ii + dx
                 ok = (j2 >= 0) & (j2 < ny) & (i2 >= 0) & (i2 < nx)
@@ -409,10 +413,8 @@ class _Search3d:
                     t = np.arange(1, m) / m
                     a = self._xy(ja[low], ia[low])
                     bxy = self._xy(jb[low], ib[low])
-                    s = a[:, None, :] + t[None, :, None] * (bxy - a)[:, None, :]
-                    d = self.level_maps[k].distance_m(s.reshape(-1, 2)).reshape(len(a), -1)
                     keep = np.ones(len(ja), dtype=bool)
-                    keep[np.flatnonzero(low)] = d.min(axis=1) >= self.thr
+                    keep[np.flatnonzero(low)] = sampler.clear(a, bxy, t, self.thr)
                     ja, ia, jb, ib = ja[keep], ia[keep], jb[keep], ib[keep]
                 rows.append(ids[ja, ia])
                 cols.append(ids[jb, ib])
