@@ -191,6 +191,7 @@ class PathProblem:
         self._smooth_coo = [_free_coo(op) for _, op in self._smooth]
         self._cache_x: NDArray | None = None
         self._cache: dict[str, NDArray] = {}
+        self._pattern: JacobianPattern | None = None
 
     # --- packing ---------------------------------------------------------------------------
     def pack(self, control_points: NDArray[np.float64], time_scale_s: float) -> NDArray:
@@ -261,75 +262,167 @@ class PathProblem:
         return np.concatenate(list(self.blocks(x).values()))
 
     def jacobian(self, x: NDArray[np.float64]) -> sp.csr_array:
-        """The analytic sparse Jacobian (R, dim (M - 2) + 1) of :meth:`residuals`."""
-        e = self._eval(x)
-        t_s = float(e["t"])
-        n = self.n_free
-        dim = self.dim
+        """The analytic sparse Jacobian (R, dim (M - 2) + 1) of :meth:`residuals`.
+
+        Every entry is a fixed basis value times a per-row factor of the current curve (or, in
+        the ``tau`` column, a value of its own): the pattern (``JacobianPattern``) is built once,
+        each call computes the factors, gathers them into the CSR order and drops the zeros (the
+        rows of inactive hinges), the same matrix as assembling triplets, bit for bit.
+        """
+        pattern = self._pattern
+        if pattern is None:
+            pattern = self._pattern = self._jacobian_pattern()
+        return pattern.matrix(self._jacobian_factors(self._eval(x)))
+
+    def _jacobian_pattern(self) -> JacobianPattern:
+        """The Jacobian's entries in the block order of :meth:`_jacobian_factors`."""
+        n, dim = self.n_free, self.dim
         tau = dim * n
-        tg = self.targets
         rows: list[NDArray] = []
         cols: list[NDArray] = []
-        vals: list[NDArray] = []
-        offset = 0
+        coef: list[NDArray] = []
+        source: list[NDArray] = []
+        offset = n_src = 0
 
-        def put(r_idx: NDArray, c_idx: NDArray, v: NDArray) -> None:
-            keep = v != 0.0
-            rows.append(r_idx[keep] + offset)
-            cols.append(c_idx[keep])
-            vals.append(v[keep])
-
-        def pair(coo: tuple[NDArray, NDArray, NDArray, int], s: list[NDArray],
-                 stacked: bool) -> int:
-            """Per-axis derivatives of one block (``s[axis]`` scales the basis rows);
-            ``stacked``: x rows, then y rows (then z rows): dim K rows."""
+        def basis(coo: tuple[NDArray, NDArray, NDArray, int], stacked: bool) -> int:
+            """A block's basis entries, one factor per row and axis; its row count."""
+            nonlocal n_src
             r_i, c_i, b_v, k = coo
             for a in range(dim):
-                put(r_i + (a * k if stacked else 0), c_i + a * n, b_v * s[a][r_i])
+                rows.append(offset + r_i + (a * k if stacked else 0))
+                cols.append(c_i + a * n)
+                coef.append(b_v)
+                source.append(n_src + a * k + r_i)
+            n_src += dim * k
             return dim * k if stacked else k
 
+        def tau_column(k: int) -> None:
+            """``tau`` entries on the first ``k`` rows from ``offset``, a value each."""
+            nonlocal n_src
+            rows.append(offset + np.arange(k))
+            cols.append(np.full(k, tau))
+            coef.append(np.ones(k))
+            source.append(n_src + np.arange(k))
+            n_src += k
+
+        for coo in self._smooth_coo:
+            k = basis(coo, True)
+            tau_column(k)
+            offset += k
+        offset += basis(self._coo["obs"], False)
+        offset += basis(self._coo["obs"], True)  # the bounds hinge
+        offset += basis(self._coo["vel"], False)
+        basis(self._coo["end"], True)
+        tau_column(2 * dim)
+        offset += 2 * dim
+        offset += basis(self._coo["poi"], False)
+        tau_column(1)
+        offset += 1
+        return JacobianPattern.build(np.concatenate(rows), np.concatenate(cols),
+                                     np.concatenate(coef), np.concatenate(source),
+                                     (offset, dim * n + 1))
+
+    def _jacobian_factors(self, e: dict[str, NDArray]) -> NDArray[np.float64]:
+        """The per-row factors and ``tau`` values in the order of ``_jacobian_layout``."""
+        t_s = float(e["t"])
+        dim = self.dim
+        tg = self.targets
+        parts: list[NDArray] = []
         # smoothness: (U D_r P) / T^r, d/dtau = -r * residual
         for (r, _), coo, val in zip(self._smooth, self._smooth_coo, e["smooth"], strict=True):
             k = coo[3]
             scale = np.full(k, t_s ** -r)
-            scales = [scale] * dim
+            parts += [scale] * dim
             if dim == 3 and r == 1:
-                scales = [scale, scale, scale * self.vertical_scale]
-            pair(coo, scales, True)
-            put(np.arange(dim * k), np.full(dim * k, tau), -r * val.ravel(order="F") / t_s ** r)
-            offset += dim * k
+                parts[-1] = scale * self.vertical_scale
+            parts.append(-r * val.ravel(order="F") / t_s ** r)
         # obstacles: d/dP of max(0, target - d(q)) = -grad d . B where active
         active = (tg.obstacle_target_m - e["d"]) > 0
         w_o = self.weights.obstacle * tg.obstacle_weight * active
-        offset += pair(self._coo["obs"], [-w_o * e["grad"][:, a] for a in range(dim)], False)
+        parts += [-w_o * e["grad"][:, a] for a in range(dim)]
         # bounds hinge, x rows then y rows (then z rows: the altitude band)
         q = e["q"]
         w_b = self.weights.obstacle * tg.bounds_weight
         sign = (-(q < self._lo).astype(float) + (q > self._hi).astype(float)) * w_b
-        offset += pair(self._coo["obs"], [sign[:, a] for a in range(dim)], True)
+        parts += [sign[:, a] for a in range(dim)]
         # parameter speed: d/dP of -|B1 P| / L = -(v / |v|) . B1 / L where active
         vel = e["vel"]
         speed = np.maximum(row_norm(vel), 1e-12)
         w_v = (-self.weights.param_speed * ((self._speed_target - speed) > 0)
                / (speed * self.length_ref_m))
-        offset += pair(self._coo["vel"], [w_v * vel[:, a] for a in range(dim)], False)
+        parts += [w_v * vel[:, a] for a in range(dim)]
         # zero end velocities
         c_b = self.weights.boundary / (t_s * self.v_max)
-        ones = np.full(2, c_b)
-        pair(self._coo["end"], [ones] * dim, True)
-        put(np.arange(2 * dim), np.full(2 * dim, tau), -c_b * e["v_end"].ravel(order="F"))
-        offset += 2 * dim
+        parts += [np.full(2, c_b)] * dim
+        parts.append(-c_b * e["v_end"].ravel(order="F"))
         # POIs: d/dP of |q - c| = (q - c) / |q - c| . B where active
         dq = e["dq"]
         dist = np.maximum(row_norm(dq), 1e-9)
         w_p = self.weights.poi * tg.poi_weight * ((dist - tg.poi_target_m) > 0) / dist
-        offset += pair(self._coo["poi"], [w_p * dq[:, a] for a in range(dim)], False)
+        parts += [w_p * dq[:, a] for a in range(dim)]
         # time: w_t exp(tau)
-        put(np.zeros(1, dtype=np.int64), np.full(1, tau),
-            np.array([self.weights.time * t_s / self.t_ref_s]))
-        offset += 1
-        return sp.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                            shape=(offset, dim * n + 1))
+        parts.append(np.array([self.weights.time * t_s / self.t_ref_s]))
+        return np.concatenate(parts)
+
+
+@dataclass(frozen=True, eq=False)
+class JacobianPattern:
+    """Every possibly non-zero entry of the Jacobian, in CSR order (rows, then columns).
+
+    Entry ``j`` is ``coef[j] * factors[source[j]]``: a basis value times its row's factor for the
+    axis of its column, or ``1.0`` times a ``tau`` value of its own (a product with 1.0 is exact).
+    Each factor belongs to one row (``factor_row``), so a row whose factors are all zero (an
+    inactive hinge: most obstacle, bounds and parameter-speed rows) is skipped unread.
+
+    Attributes
+    ----------
+    coef : (E,) the basis values (1.0 in the ``tau`` column).
+    source : (E,) index of each entry's factor.
+    indices : (E,) int32 column of each entry.
+    indptr : (R + 1,) where each row's entries start.
+    factor_row : (F,) the row of each factor.
+    shape : (R, n_unknowns).
+    """
+
+    coef: NDArray[np.float64]
+    source: NDArray[np.int64]
+    indices: NDArray[np.int32]
+    indptr: NDArray[np.int64]
+    factor_row: NDArray[np.int64]
+    shape: tuple[int, int]
+
+    @classmethod
+    def build(cls, rows: NDArray[np.int64], cols: NDArray[np.int64], coef: NDArray[np.float64],
+              source: NDArray[np.int64], shape: tuple[int, int]) -> JacobianPattern:
+        """The pattern of entries given in any order, (E,) each (no two at one place)."""
+        order = np.lexsort((cols, rows))
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=shape[0]))])
+        factor_row = np.zeros(int(source.max(initial=-1)) + 1, dtype=np.int64)
+        factor_row[source] = rows
+        return cls(np.ascontiguousarray(coef[order], dtype=float), source[order],
+                   cols[order].astype(np.int32), indptr.astype(np.int64), factor_row, shape)
+
+    def matrix(self, factors: NDArray[np.float64]) -> sp.csr_array:
+        """The CSR matrix at the factors (F,), without its zero entries (inactive rows)."""
+        n_rows = self.shape[0]
+        live = np.zeros(n_rows, dtype=bool)
+        live[self.factor_row[factors != 0.0]] = True
+        live_rows = np.flatnonzero(live)
+        start = self.indptr[live_rows]
+        count = self.indptr[live_rows + 1] - start
+        first = np.cumsum(count) - count  # where each live row's entries start in ``idx``
+        idx = np.arange(int(count.sum()), dtype=np.int64) + np.repeat(start - first, count)
+        values = self.coef[idx] * factors[self.source[idx]]
+        keep = values != 0.0
+        kept = np.concatenate([[0], np.cumsum(keep, dtype=np.int64)])
+        per_row = np.zeros(n_rows + 1, dtype=np.int64)
+        per_row[live_rows + 1] = kept[first + count] - kept[first]
+        indptr = np.cumsum(per_row)
+        dtype = np.int32 if indptr[-1] < np.iinfo(np.int32).max else np.int64
+        out = sp.csr_array((values[keep], self.indices[idx[keep]].astype(dtype, copy=False),
+                            indptr.astype(dtype)), shape=self.shape)
+        out.has_sorted_indices = True
+        return out
 
 
 def speed_target(spline: BSpline, u: NDArray[np.float64]) -> NDArray[np.float64]:

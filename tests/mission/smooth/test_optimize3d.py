@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from sites3d import low_box
 
 from mission.ordering import order_pois
@@ -86,6 +87,28 @@ def test_3d_jacobian_matches_finite_differences_with_every_block_active():
     close = np.isclose(jac, num, atol=1e-5 * scale, rtol=1e-4)
     assert close.mean() > 0.999
     assert np.allclose(jac[:, -1], num[:, -1], atol=1e-5 * scale)
+    # the pattern's CSR is canonical (rows' columns sorted, no stored zeros): the matrix a dense
+    # Jacobian converts to, entry for entry, as the triplet assembly it replaced gave
+    sparse = problem.jacobian(x)
+    canon = sp.csr_array(jac)
+    assert sparse.has_sorted_indices and np.all(sparse.data != 0)
+    assert np.array_equal(sparse.indptr, canon.indptr)
+    assert np.array_equal(sparse.indices, canon.indices)
+    assert np.array_equal(sparse.data, canon.data)
+    # a second point with other active rows reuses the pattern
+    x2 = x + 0.1 * rng.standard_normal(len(x))
+    assert np.array_equal(problem.jacobian(x2).toarray(),
+                          _dense_from_pattern(problem, x2))
+
+
+def _dense_from_pattern(problem, x):
+    """Every pattern entry coef * factor, dense (no row skipped): what matrix() must equal."""
+    pattern = problem._pattern
+    factors = problem._jacobian_factors(problem._eval(x))
+    dense = np.zeros(pattern.shape)
+    rows = np.repeat(np.arange(pattern.shape[0]), np.diff(pattern.indptr))
+    dense[rows, pattern.indices] = pattern.coef * factors[pattern.source]
+    return dense
 
 
 def test_a_3d_scenario_with_the_2d_map_is_a_clear_error():
