@@ -45,16 +45,21 @@ class GridCells:
         self.k = j * nx + i
         self.fx = uc - i
         self.fy = vc - j
+        self.gx = 1 - self.fx  # the other corners' weights (kept: every lookup uses them)
+        self.gy = 1 - self.fy
         self.ox = (u - uc) * h  # offset off the grid, m
         self.oy = (v - vc) * h
         self.off = np.hypot(self.ox, self.oy)
+        self.any_off = bool(np.any(self.off > 0))
 
     def subset(self, idx: NDArray[np.int64]) -> GridCells:
         """The same lookups at the points ``idx`` only."""
         out = object.__new__(GridCells)
         out.h, out.nx, out.bad = self.h, self.nx, self.bad[idx]
         out.k, out.fx, out.fy = self.k[idx], self.fx[idx], self.fy[idx]
+        out.gx, out.gy = self.gx[idx], self.gy[idx]
         out.ox, out.oy, out.off = self.ox[idx], self.oy[idx], self.off[idx]
+        out.any_off = bool(np.any(out.off > 0))
         return out
 
     def corners(self, flat: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
@@ -70,20 +75,32 @@ class GridCells:
               ) -> NDArray[np.float64]:
         """The interpolated values (N,), or (N, C) with ``columns`` (corners (N, C))."""
         a, b, c, e = corners
-        fx, fy, off = self.fx, self.fy, self.off
+        fx, fy, gx, gy, off = self.fx, self.fy, self.gx, self.gy, self.off
         if columns:
-            fx, fy, off = fx[:, None], fy[:, None], off[:, None]
-        d = (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + e * fx) * fy
-        return d - off
+            fx, fy, gx, gy, off = fx[:, None], fy[:, None], gx[:, None], gy[:, None], off[:, None]
+        # (a (1 - fx) + b fx) (1 - fy) + (c (1 - fx) + e fx) fy - off, in place (the same
+        # operations in the same order: the same numbers)
+        d = a * gx
+        d += b * fx
+        d *= gy
+        top = c * gx
+        top += e * fx
+        top *= fy
+        d += top
+        if self.any_off:
+            d -= off
+        return d
 
     def gradient(self, corners: tuple[NDArray[np.float64], ...]) -> NDArray[np.float64]:
         """(N, 2) the bilinear interpolant's gradient (off the grid: back onto it)."""
         a, b, c, e = corners
         fx, fy, h, ox, oy, off = self.fx, self.fy, self.h, self.ox, self.oy, self.off
-        gx = ((b - a) * (1 - fy) + (e - c) * fy) / h
-        gy = ((c - a) * (1 - fx) + (e - b) * fx) / h
-        outside = off > 0
-        safe = np.where(outside, off, 1.0)
-        gx = np.where(ox != 0, -ox / safe, gx)
-        gy = np.where(oy != 0, -oy / safe, gy)
-        return np.column_stack([gx, gy])
+        out = np.empty((len(a), 2))
+        np.divide((b - a) * self.gy + (e - c) * fy, h, out=out[:, 0])
+        np.divide((c - a) * self.gx + (e - b) * fx, h, out=out[:, 1])
+        if self.any_off:  # else every offset is 0: nothing to replace
+            outside = off > 0
+            safe = np.where(outside, off, 1.0)
+            out[:, 0] = np.where(ox != 0, -ox / safe, out[:, 0])
+            out[:, 1] = np.where(oy != 0, -oy / safe, out[:, 1])
+        return out

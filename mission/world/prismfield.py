@@ -163,10 +163,17 @@ class PrismField:
             # far from every footprint: the footprint distance (>= cap_m), no class lookups
             lb = cells.corners(self.footprints.sdf_m.ravel())
             best = cells.value(lb)
+            far = best >= self.cap_m
+            near = np.flatnonzero(~far)
             grad = np.zeros((len(p), 3)) if gradient else None
-            if grad is not None:
-                grad[:, :2] = cells.gradient(lb)
-            near = np.flatnonzero(~(best >= self.cap_m))
+            if grad is not None:  # the footprint's gradient where it is the answer
+                if len(near) == len(p):
+                    pass
+                elif len(near):
+                    idx = np.flatnonzero(far)
+                    grad[idx, :2] = cells.subset(idx).gradient(tuple(c[idx] for c in lb))
+                else:
+                    grad[:, :2] = cells.gradient(lb)
             if len(near):
                 d, g = self._classes(cells.subset(near), p[near, 2], gradient)
                 best[near] = d
@@ -190,15 +197,37 @@ class PrismField:
         corners = cells.corners(self._stack)
         d2 = cells.value(corners, columns=True)  # (N, C)
         dz = z_m[:, None] - self._tops  # -inf for the unbounded class
-        d = np.where((dz > 0) & (d2 >= 0), np.hypot(d2, dz),
-                     np.where((d2 < 0) & (dz > d2), dz, d2))
+        d = np.where((d2 < 0) & (dz > d2), dz, d2)
+        corner = (dz > 0) & (d2 >= 0)
+        d[corner] = np.hypot(d2[corner], dz[corner])
         win = np.argmin(d, axis=1)
         row = np.arange(len(d))
         best = d[row, win]
         if not gradient:
             return best, None
-        mine = tuple(c[row, win] for c in corners)
-        return best, prism_distance(d2[row, win], cells.gradient(mine), z_m, self._tops[win])[1]
+        flat = row * d.shape[1] + win
+        mine = tuple(c.take(flat) for c in corners)
+        return best, prism_gradient(d2.take(flat), cells.gradient(mine), z_m, self._tops[win])
+
+
+def prism_gradient(d2_m: NDArray[np.float64], grad2: NDArray[np.float64], z_m: NDArray[np.float64],
+                   top_m: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The gradient (N, 3) of :func:`prism_distance` (the same numbers), with one top per point
+    ``top_m`` (N,), without the distance: the prism field's lookup needs only this."""
+    dz = z_m - top_m
+    above = dz > 0
+    corner = above & (d2_m >= 0)
+    top_face = (d2_m < 0) & (dz > d2_m)
+    g = np.zeros((len(d2_m), 3))
+    g[:, :2] = grad2
+    if corner.any():
+        r = np.hypot(d2_m[corner], dz[corner])
+        safe = np.maximum(r, 1e-12)
+        g[corner, :2] = grad2[corner] * (d2_m[corner] / safe)[:, None]
+        g[corner, 2] = dz[corner] / safe
+    if top_face.any():
+        g[top_face] = (0.0, 0.0, 1.0)
+    return g
 
 
 def prism_distance(d2_m: NDArray[np.float64], grad2: NDArray[np.float64], z_m: NDArray[np.float64],
