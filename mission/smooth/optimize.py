@@ -100,6 +100,10 @@ class SmoothPath:
     poi_u: NDArray[np.float64]
     stats: SolveStats
     repairs: tuple[str, ...] = field(default=())
+    #: the verified samples (s_m, xy_m) at ``VERIFY_SPACING_M``: :meth:`sample` at that spacing
+    #: returns copies instead of sampling the curve again
+    verified_samples: tuple[NDArray[np.float64], NDArray[np.float64]] | None = field(
+        default=None, repr=False)
 
     @property
     def length_m(self) -> float:
@@ -120,6 +124,9 @@ class SmoothPath:
         xy_m : (N, 2) ENU positions, m (exactly on the curve; first = start, last = end);
             (N, 3) for a 3-D path.
         """
+        if self.verified_samples is not None and spacing_m == VERIFY_SPACING_M:
+            s, xy = self.verified_samples
+            return s.copy(), xy.copy()
         s, xy, _ = sample_curve(self.spline, spacing_m)
         return s, xy
 
@@ -258,7 +265,7 @@ def _solve_and_repair(scenario: Scenario, world: DistanceField, spline: BSpline,
             spline = spline.with_control_points(ctrl)
             if not state.reassign_pois(spline):
                 break
-        _, xy, u = sample_curve(spline, VERIFY_SPACING_M)
+        s_m, xy, u = sample_curve(spline, VERIFY_SPACING_M)
         ver = verify_path(scenario, xy)
         log.debug("attempt %d: %d control points, cost %.4g, %d failures", attempt,
                   spline.n_control, cost, len(ver.failures))
@@ -270,7 +277,8 @@ def _solve_and_repair(scenario: Scenario, world: DistanceField, spline: BSpline,
             log.info("smooth path: %.1f m, min clearance %.2f m, %d control points, %d solves, "
                      "%d repairs, %.2f s", ver.path_length_m, ver.min_clearance_m,
                      spline.n_control, n_solves, attempt, stats.time_s)
-            return SmoothPath(spline, t_s, ver, state.poi_u.copy(), stats, tuple(repairs))
+            return SmoothPath(spline, t_s, ver, state.poi_u.copy(), stats, tuple(repairs),
+                              (s_m, xy))
         if attempt == cfg.repair_tries:
             break
         repairs += [f"try {attempt + 1}: {msg}" for msg in ver.failures]

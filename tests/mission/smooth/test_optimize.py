@@ -316,3 +316,18 @@ def test_the_smooth_path_is_a_path_like_its_spline():
     arc = ArcLengthPath.from_curve(result, 0.0, 1.0)
     assert arc.length_m == pytest.approx(result.length_m, rel=2e-3)
     assert np.allclose(arc(np.array([0.0, arc.length_m]))[:, :2], [sc.start_m, sc.end_m])
+
+
+def test_sample_at_the_verified_spacing_is_the_verified_samples_as_copies():
+    from mission.smooth.optimize import VERIFY_SPACING_M
+
+    sc = Scenario.from_file(MISSIONS / "small.json")
+    result = optimize_path(sc, WorldMap.build(sc), order_pois(sc))
+    s_m, xy = result.sample(VERIFY_SPACING_M)
+    s_new, xy_new, _ = sample_curve(result.spline, VERIFY_SPACING_M)
+    assert np.array_equal(s_m, s_new) and np.array_equal(xy, xy_new)
+    assert verify_path(sc, xy) == result.verification  # the samples it verified
+    xy[:] = 0.0  # a caller's edit does not reach the next caller
+    assert np.array_equal(result.sample(VERIFY_SPACING_M)[1], xy_new)
+    s_coarse, _ = result.sample(0.5)
+    assert len(s_coarse) < len(s_m)
