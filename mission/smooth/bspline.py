@@ -109,7 +109,7 @@ class BSpline:
         if order > self.degree:
             return np.zeros((len(uu), self.control_points.shape[1]))
         if order == 0:
-            return np.asarray(self.basis_matrix(uu, 0) @ self.control_points)
+            return _evaluate(self.control_points, *basis_values(uu, self.knots, self.degree))
         return np.asarray(self._derivative_curve(int(order))(uu))
 
     def _derivative_curve(self, order: int) -> _ScipyBSpline:
@@ -142,7 +142,7 @@ class BSpline:
         if order > p:
             return sp.csr_array((len(uu), m))
         t_r = self.knots[order:len(self.knots) - order] if order else self.knots
-        basis = _ScipyBSpline.design_matrix(uu, t_r, p - order)
+        basis = design_matrix(uu, t_r, p - order)
         return sp.csr_array(basis @ self.difference_matrix(order))
 
     def difference_matrix(self, order: int) -> sp.csr_array:
@@ -206,6 +206,67 @@ class BSpline:
         """Arc length (metres) by the polyline through ``n_samples`` points."""
         xy = self(np.linspace(0.0, 1.0, max(2, n_samples)))
         return float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
+
+
+def basis_values(u: NDArray[np.float64], knots: NDArray[np.float64], degree: int
+                 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The ``degree + 1`` B-spline basis functions that can be non-zero at each ``u`` (N,).
+
+    ``u`` must lie in ``[knots[degree], knots[-degree - 1]]`` (the clamped ends: [0, 1]). Returns
+    ``values`` (N, degree + 1) and ``first`` (N,): ``values[i, j]`` is basis function
+    ``first[i] + j`` at ``u[i]``. De Boor's recursion (the triangular scheme of FITPACK's
+    ``fpbspl``) with the operations in the order scipy's ``BSpline.design_matrix`` performs
+    them, so the numbers are its numbers bit for bit (test_bspline checks it), without its
+    per-call overheads (a sparse matrix built and validated, Python ``min``/``max`` over ``u``).
+    """
+    t = knots
+    k = int(degree)
+    n = len(t) - k - 1
+    x = np.asarray(u, dtype=float)
+    # the interval t[ell] <= x < t[ell + 1]; the right end belongs to the last interval
+    ell = np.clip(np.searchsorted(t, x, side="right") - 1, k, n - 1)
+    h = np.zeros((len(x), k + 1))
+    h[:, 0] = 1.0
+    for j in range(1, k + 1):
+        hh = h[:, :j].copy()
+        h[:, 0] = 0.0
+        for m in range(1, j + 1):
+            xb = t[ell + m]
+            xa = t[ell + m - j]
+            span = xb - xa  # > 0 on a non-empty interval; a zero span's term is zero
+            safe = np.where(span != 0.0, span, 1.0)
+            w = np.where(span != 0.0, hh[:, m - 1] / safe, 0.0)
+            h[:, m - 1] += w * (xb - x)
+            h[:, m] = w * (x - xa)
+    return h, ell - k
+
+
+def design_matrix(u: NDArray[np.float64], knots: NDArray[np.float64], degree: int
+                  ) -> sp.csr_array:
+    """Sparse (N, len(knots) - degree - 1) basis matrix at ``u`` (N,): scipy's
+    ``BSpline.design_matrix(u, knots, degree)``, the same CSR arrays (``degree + 1`` stored
+    entries per row, zeros included), from :func:`basis_values`."""
+    values, first = basis_values(u, knots, degree)
+    k1 = int(degree) + 1
+    n = len(values)
+    dtype = np.int32 if n * k1 < np.iinfo(np.int32).max else np.int64
+    indices = (first.astype(dtype)[:, None] + np.arange(k1, dtype=dtype)).ravel()
+    indptr = np.arange(0, (n + 1) * k1, k1, dtype=dtype)
+    return sp.csr_array((values.ravel(), indices, indptr),
+                        shape=(n, len(knots) - int(degree) - 1))
+
+
+def _evaluate(ctrl: NDArray[np.float64], values: NDArray[np.float64], first: NDArray[np.int64]
+              ) -> NDArray[np.float64]:
+    """``sum_j values[:, j] ctrl[first + j]`` (N, D), summed as the sparse product
+    ``basis_matrix(u, 0) @ ctrl`` sums it (the basis times the identity difference matrix keeps
+    a row's non-zero entries, last first): the same numbers."""
+    out = np.zeros((len(values), ctrl.shape[1]))
+    for j in range(values.shape[1] - 1, -1, -1):
+        v = values[:, j]
+        term = v[:, None] * ctrl[first + j]
+        out = np.where((v != 0.0)[:, None], out + term, out)
+    return out
 
 
 def _check_order(order: object) -> None:

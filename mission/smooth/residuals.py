@@ -40,11 +40,10 @@ from typing import Protocol
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
-from scipy.interpolate import BSpline as _ScipyBSpline
 from scipy.linalg import cholesky_banded
 
 from mission.scenario.model import PlannerConfig, Scenario
-from mission.smooth.bspline import BSpline
+from mission.smooth.bspline import BSpline, design_matrix
 from mission.world.heights import band_m, is_3d, poi_xyz_m
 
 log = logging.getLogger(__name__)
@@ -395,7 +394,9 @@ class JacobianPattern:
     def build(cls, rows: NDArray[np.int64], cols: NDArray[np.int64], coef: NDArray[np.float64],
               source: NDArray[np.int64], shape: tuple[int, int]) -> JacobianPattern:
         """The pattern of entries given in any order, (E,) each (no two at one place)."""
-        order = np.lexsort((cols, rows))
+        # one key per entry (no two share a place): a plain argsort is the CSR order, several
+        # times faster than lexsort on the two keys
+        order = np.argsort(rows * np.int64(shape[1]) + cols)
         indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=shape[0]))])
         factor_row = np.zeros(int(source.max(initial=-1)) + 1, dtype=np.int64)
         factor_row[source] = rows
@@ -465,7 +466,7 @@ def _smoothness_operator(spline: BSpline, order: int) -> sp.csr_array:
     k = p - order
     t_r = spline.knots[order:len(spline.knots) - order]
     u, w = _gauss_samples(spline.breakpoints, max(1, k + 1))
-    basis = sp.csr_array(_ScipyBSpline.design_matrix(u, t_r, k))
+    basis = design_matrix(u, t_r, k)
     gram = sp.csr_array(basis.T @ _scale_rows(basis, w))  # banded: never densified (n^2)
     n = gram.shape[0]
     band = np.zeros((k + 1, n))

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.interpolate import BSpline as ScipyBSpline
 
 from mission.core.errors import MissionError
-from mission.smooth.bspline import BSpline, SplineError, clamped_uniform_knots
+from mission.smooth.bspline import BSpline, SplineError, clamped_uniform_knots, design_matrix
 
 degrees = st.integers(min_value=3, max_value=6)
 
@@ -89,6 +89,31 @@ def test_evaluation_equals_the_basis_matrix_product(spline, inserted, order):
     moved = spline.with_control_points(spline.control_points + 1.0)
     assert np.allclose(moved(u, order) - first, 1.0 if order == 0 else 0.0,
                        atol=1e-9 * scale)
+
+
+@settings(max_examples=40, deadline=None)
+@given(splines(), st.lists(st.floats(0.01, 0.99), max_size=3),
+       st.lists(st.floats(0.0, 1.0), min_size=1, max_size=40), st.integers(0, 6))
+def test_design_matrix_is_scipys_bit_for_bit(spline, inserted, us, order):
+    """The numpy port of scipy's ``BSpline.design_matrix``: the same CSR arrays (values, zeros
+    included, column indices, row pointers), at any derivative order's knots, on uniform and
+    refined knots, at the ends, at the knots and anywhere between; and order-0 evaluation is the
+    sparse product ``basis_matrix(u, 0) @ control_points`` exactly (its summation order)."""
+    for u_new in inserted:
+        if not np.any(np.abs(spline.knots - u_new) < 1e-6):
+            spline = spline.insert_knot(u_new)
+    u = np.concatenate([[0.0, 1.0], np.array(us), spline.knots])
+    order = min(order, spline.degree)
+    t_r = spline.knots[order:len(spline.knots) - order] if order else spline.knots
+    mine = design_matrix(u, t_r, spline.degree - order)
+    ref = ScipyBSpline.design_matrix(u, t_r, spline.degree - order)
+    assert mine.shape == ref.shape
+    assert mine.data.tobytes() == ref.data.tobytes()
+    np.testing.assert_array_equal(mine.indices, ref.indices)
+    np.testing.assert_array_equal(mine.indptr, ref.indptr)
+    scipy_basis = ScipyBSpline.design_matrix(u, spline.knots, spline.degree)
+    product = np.asarray((scipy_basis @ spline.difference_matrix(0)) @ spline.control_points)
+    assert spline(u).tobytes() == product.tobytes()
 
 
 @settings(max_examples=30, deadline=None)
