@@ -188,6 +188,12 @@ class PathProblem:
         self._coo = {name: _free_coo(mat) for name, mat in (
             ("obs", self._b_obs), ("poi", self._b_poi), ("end", self._b_end), ("vel", self._b_vel))}
         self._smooth_coo = [_free_coo(op) for _, op in self._smooth]
+        # every linear map of the control points as one matrix: one sparse product per
+        # evaluation instead of seven (row for row the same sums, in the same order)
+        parts = [self._b_obs, *(op for _, op in self._smooth), self._b_vel, self._b_end,
+                 self._b_poi]
+        self._stacked = sp.csr_array(sp.vstack(parts, format="csr"))
+        self._stack_rows = np.cumsum([0] + [int(a.shape[0]) for a in parts])
         self._cache_x: NDArray | None = None
         self._cache: dict[str, NDArray] = {}
         self._pattern: JacobianPattern | None = None
@@ -214,12 +220,18 @@ class PathProblem:
         if self._cache_x is not None and np.array_equal(x, self._cache_x):
             return self._cache
         ctrl, t_s = self.unpack(x)
-        q = self._b_obs @ ctrl
+        every = self._stacked @ ctrl
+        cut = self._stack_rows
+        ns = len(self._smooth)
+        q = every[cut[0]:cut[1]]
         d, grad = self.world.distance_and_gradient(q)
+        smooth = [self._axis_smooth(every[cut[1 + i]:cut[2 + i]], r)
+                  for i, (r, _) in enumerate(self._smooth)]
         self._cache = {"ctrl": ctrl, "t": np.array(t_s), "q": q, "d": d, "grad": grad,
-                       "smooth": [self._axis_smooth(op @ ctrl, r) for r, op in self._smooth],
-                       "vel": self._b_vel @ ctrl / self.length_ref_m,
-                       "v_end": self._b_end @ ctrl, "dq": self._b_poi @ ctrl - self._poi_xy}
+                       "smooth": smooth,
+                       "vel": every[cut[1 + ns]:cut[2 + ns]] / self.length_ref_m,
+                       "v_end": every[cut[2 + ns]:cut[3 + ns]],
+                       "dq": every[cut[3 + ns]:cut[4 + ns]] - self._poi_xy}
         self._cache_x = np.array(x, copy=True)
         return self._cache
 
@@ -277,10 +289,8 @@ class PathProblem:
         """The Jacobian's entries in the block order of :meth:`_jacobian_factors`."""
         n, dim = self.n_free, self.dim
         tau = dim * n
-        rows: list[NDArray] = []
-        cols: list[NDArray] = []
-        coef: list[NDArray] = []
-        source: list[NDArray] = []
+        groups: list[list[tuple[NDArray, NDArray, NDArray, NDArray]]] = []
+        cur: list[tuple[NDArray, NDArray, NDArray, NDArray]] = []
         offset = n_src = 0
 
         def basis(coo: tuple[NDArray, NDArray, NDArray, int], stacked: bool) -> int:
@@ -288,38 +298,43 @@ class PathProblem:
             nonlocal n_src
             r_i, c_i, b_v, k = coo
             for a in range(dim):
-                rows.append(offset + r_i + (a * k if stacked else 0))
-                cols.append(c_i + a * n)
-                coef.append(b_v)
-                source.append(n_src + a * k + r_i)
+                cur.append((offset + r_i + (a * k if stacked else 0), c_i + a * n, b_v,
+                            n_src + a * k + r_i))
             n_src += dim * k
             return dim * k if stacked else k
 
         def tau_column(k: int) -> None:
             """``tau`` entries on the first ``k`` rows from ``offset``, a value each."""
             nonlocal n_src
-            rows.append(offset + np.arange(k))
-            cols.append(np.full(k, tau))
-            coef.append(np.ones(k))
-            source.append(n_src + np.arange(k))
+            cur.append((offset + np.arange(k), np.full(k, tau), np.ones(k),
+                        n_src + np.arange(k)))
             n_src += k
+
+        def close() -> None:
+            """The rows so far are one group (rows of later groups come after them)."""
+            nonlocal cur
+            groups.append(cur)
+            cur = []
 
         for coo in self._smooth_coo:
             k = basis(coo, True)
             tau_column(k)
             offset += k
+            close()
         offset += basis(self._coo["obs"], False)
+        close()
         offset += basis(self._coo["obs"], True)  # the bounds hinge
+        close()
         offset += basis(self._coo["vel"], False)
+        close()
         basis(self._coo["end"], True)
         tau_column(2 * dim)
         offset += 2 * dim
         offset += basis(self._coo["poi"], False)
         tau_column(1)
         offset += 1
-        return JacobianPattern.build(np.concatenate(rows), np.concatenate(cols),
-                                     np.concatenate(coef), np.concatenate(source),
-                                     (offset, dim * n + 1))
+        close()
+        return JacobianPattern.build(groups, n_src, (offset, dim * n + 1))
 
     def _jacobian_factors(self, e: dict[str, NDArray]) -> NDArray[np.float64]:
         """The per-row factors and ``tau`` values in the order of ``_jacobian_layout``."""
@@ -376,7 +391,7 @@ class JacobianPattern:
     Attributes
     ----------
     coef : (E,) the basis values (1.0 in the ``tau`` column).
-    source : (E,) index of each entry's factor.
+    source : (E,) index of each entry's factor (int32 below 2**31 factors).
     indices : (E,) int32 column of each entry.
     indptr : (R + 1,) where each row's entries start.
     factor_row : (F,) the row of each factor.
@@ -384,24 +399,40 @@ class JacobianPattern:
     """
 
     coef: NDArray[np.float64]
-    source: NDArray[np.int64]
+    source: NDArray[np.integer]
     indices: NDArray[np.int32]
     indptr: NDArray[np.int64]
     factor_row: NDArray[np.int64]
     shape: tuple[int, int]
 
     @classmethod
-    def build(cls, rows: NDArray[np.int64], cols: NDArray[np.int64], coef: NDArray[np.float64],
-              source: NDArray[np.int64], shape: tuple[int, int]) -> JacobianPattern:
-        """The pattern of entries given in any order, (E,) each (no two at one place)."""
-        # one key per entry (no two share a place): a plain argsort is the CSR order, several
-        # times faster than lexsort on the two keys
-        order = np.argsort(rows * np.int64(shape[1]) + cols)
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=shape[0]))])
-        factor_row = np.zeros(int(source.max(initial=-1)) + 1, dtype=np.int64)
-        factor_row[source] = rows
-        return cls(np.ascontiguousarray(coef[order], dtype=float), source[order],
-                   cols[order].astype(np.int32), indptr.astype(np.int64), factor_row, shape)
+    def build(cls, groups: list[list[tuple[NDArray, NDArray, NDArray, NDArray]]], n_factors: int,
+              shape: tuple[int, int]) -> JacobianPattern:
+        """The pattern of entries ``(rows, cols, coef, source)`` given in groups of rows (each
+        group's rows after the previous group's; in any order inside a group; no two entries at
+        one place). Sorting group by group bounds the scratch memory by the largest group."""
+        src_dtype = np.int32 if n_factors < np.iinfo(np.int32).max else np.int64
+        factor_row = np.zeros(n_factors, dtype=np.int64)
+        counts = np.zeros(shape[0], dtype=np.int64)
+        coef: list[NDArray] = []
+        source: list[NDArray] = []
+        indices: list[NDArray] = []
+        n_cols = np.int64(shape[1])
+        for group in groups:
+            rows = np.concatenate([g[0] for g in group]).astype(np.int64)
+            cols = np.concatenate([g[1] for g in group]).astype(np.int64)
+            src = np.concatenate([g[3] for g in group])
+            # one key per entry (no two share a place): a plain argsort is the CSR order,
+            # several times faster than lexsort on the two keys
+            order = np.argsort(rows * n_cols + cols)
+            coef.append(np.concatenate([g[2] for g in group]).astype(float)[order])
+            source.append(src[order].astype(src_dtype))
+            indices.append(cols[order].astype(np.int32))
+            factor_row[src] = rows
+            counts += np.bincount(rows, minlength=shape[0])
+        indptr = np.concatenate([[0], np.cumsum(counts)])
+        return cls(np.concatenate(coef), np.concatenate(source), np.concatenate(indices),
+                   indptr, factor_row, shape)
 
     def matrix(self, factors: NDArray[np.float64]) -> sp.csr_array:
         """The CSR matrix at the factors (F,), without its zero entries (inactive rows)."""
