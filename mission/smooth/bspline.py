@@ -234,10 +234,13 @@ def basis_values(u: NDArray[np.float64], knots: NDArray[np.float64], degree: int
             xb = t[ell + m]
             xa = t[ell + m - j]
             span = xb - xa  # > 0 on a non-empty interval; a zero span's term is zero
-            safe = np.where(span != 0.0, span, 1.0)
-            w = np.where(span != 0.0, hh[:, m - 1] / safe, 0.0)
+            zero = span == 0.0
+            if zero.any():
+                w = np.where(zero, 0.0, hh[:, m - 1] / np.where(zero, 1.0, span))
+            else:
+                w = hh[:, m - 1] / span
             h[:, m - 1] += w * (xb - x)
-            h[:, m] = w * (x - xa)
+            np.multiply(w, x - xa, out=h[:, m])
     return h, ell - k
 
 
@@ -264,8 +267,8 @@ def _evaluate(ctrl: NDArray[np.float64], values: NDArray[np.float64], first: NDA
     out = np.zeros((len(values), ctrl.shape[1]))
     for j in range(values.shape[1] - 1, -1, -1):
         v = values[:, j]
-        term = v[:, None] * ctrl[first + j]
-        out = np.where((v != 0.0)[:, None], out + term, out)
+        term = v[:, None] * ctrl.take(first + j, axis=0)
+        np.add(out, term, out=out, where=(v != 0.0)[:, None])
     return out
 
 
