@@ -78,8 +78,14 @@ class Polygon:
         p = pts_m[:, None, :]  # (N, 1, 2)
         ap = p - a[None]  # (N, K, 2)
         t = np.clip(np.einsum("nki,ki->nk", ap, ab) / ab2, 0.0, 1.0)
-        closest = a[None] + t[..., None] * ab[None]
-        dist = np.min(np.linalg.norm(p - closest, axis=2), axis=1)
+        # |p - (a + t ab)| per axis: the numbers np.linalg.norm gives (sqrt of dx^2 + dy^2),
+        # without its (N, K, 2) temporaries
+        dx = pts_m[:, 0:1] - (a[:, 0] + t * ab[:, 0])
+        dy = pts_m[:, 1:2] - (a[:, 1] + t * ab[:, 1])
+        dx *= dx
+        dy *= dy
+        dx += dy
+        dist = np.sqrt(dx.min(axis=1))
         # even-odd crossing test
         ya, yb = a[:, 1][None], b[:, 1][None]
         py = pts_m[:, 1:2]
