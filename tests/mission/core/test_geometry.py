@@ -77,3 +77,26 @@ def test_a_non_finite_vertex_gives_nan_and_clearance_keeps_it():
     assert np.isnan(bad.signed_distance(pts)).all()
     c = clearance((SQUARE, bad), pts)
     assert np.isnan(c.distance_m).all() and (c.obstacle_index == 1).all()
+
+
+@given(st.integers(0, 2**31), st.integers(3, 12), st.booleans())
+def test_polygon_distance_is_the_norm_of_the_nearest_edge_point_bit_for_bit(seed, k, repeat):
+    """The per-axis distance is what np.linalg.norm over the (N, K, 2) offsets gives, exactly
+    (an unsigned reference written the obvious way), also with a zero-length edge."""
+    rng = np.random.default_rng(seed)
+    ang = np.sort(rng.uniform(0.0, 2 * np.pi, k))
+    r = rng.uniform(1.0, 10.0, k)
+    v = np.column_stack([r * np.cos(ang), r * np.sin(ang)])
+    if repeat:
+        v = np.vstack([v, v[-1:]])
+    pts = rng.uniform(-15.0, 15.0, (200, 2))
+    a, b = v, np.roll(v, -1, axis=0)
+    ab = b - a
+    ab2 = np.einsum("ij,ij->i", ab, ab)
+    ab2 = np.where(ab2 > 0.0, ab2, np.inf)
+    ap = pts[:, None, :] - a[None]
+    t = np.clip(np.einsum("nki,ki->nk", ap, ab) / ab2, 0.0, 1.0)
+    closest = a[None] + t[..., None] * ab[None]
+    want = np.min(np.linalg.norm(pts[:, None, :] - closest, axis=2), axis=1)
+    got = np.abs(Polygon("p", tuple(map(tuple, v))).signed_distance(pts))
+    assert got.tobytes() == want.tobytes()
