@@ -40,11 +40,10 @@ from typing import Protocol
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
-from scipy.interpolate import BSpline as _ScipyBSpline
 from scipy.linalg import cholesky_banded
 
 from mission.scenario.model import PlannerConfig, Scenario
-from mission.smooth.bspline import BSpline
+from mission.smooth.bspline import BSpline, design_matrix
 from mission.world.heights import band_m, is_3d, poi_xyz_m
 
 log = logging.getLogger(__name__)
@@ -189,8 +188,15 @@ class PathProblem:
         self._coo = {name: _free_coo(mat) for name, mat in (
             ("obs", self._b_obs), ("poi", self._b_poi), ("end", self._b_end), ("vel", self._b_vel))}
         self._smooth_coo = [_free_coo(op) for _, op in self._smooth]
+        # every linear map of the control points as one matrix: one sparse product per
+        # evaluation instead of seven (row for row the same sums, in the same order)
+        parts = [self._b_obs, *(op for _, op in self._smooth), self._b_vel, self._b_end,
+                 self._b_poi]
+        self._stacked = sp.csr_array(sp.vstack(parts, format="csr"))
+        self._stack_rows = np.cumsum([0] + [int(a.shape[0]) for a in parts])
         self._cache_x: NDArray | None = None
         self._cache: dict[str, NDArray] = {}
+        self._pattern: JacobianPattern | None = None
 
     # --- packing ---------------------------------------------------------------------------
     def pack(self, control_points: NDArray[np.float64], time_scale_s: float) -> NDArray:
@@ -214,12 +220,18 @@ class PathProblem:
         if self._cache_x is not None and np.array_equal(x, self._cache_x):
             return self._cache
         ctrl, t_s = self.unpack(x)
-        q = self._b_obs @ ctrl
+        every = self._stacked @ ctrl
+        cut = self._stack_rows
+        ns = len(self._smooth)
+        q = every[cut[0]:cut[1]]
         d, grad = self.world.distance_and_gradient(q)
+        smooth = [self._axis_smooth(every[cut[1 + i]:cut[2 + i]], r)
+                  for i, (r, _) in enumerate(self._smooth)]
         self._cache = {"ctrl": ctrl, "t": np.array(t_s), "q": q, "d": d, "grad": grad,
-                       "smooth": [self._axis_smooth(op @ ctrl, r) for r, op in self._smooth],
-                       "vel": self._b_vel @ ctrl / self.length_ref_m,
-                       "v_end": self._b_end @ ctrl, "dq": self._b_poi @ ctrl - self._poi_xy}
+                       "smooth": smooth,
+                       "vel": every[cut[1 + ns]:cut[2 + ns]] / self.length_ref_m,
+                       "v_end": every[cut[2 + ns]:cut[3 + ns]],
+                       "dq": every[cut[3 + ns]:cut[4 + ns]] - self._poi_xy}
         self._cache_x = np.array(x, copy=True)
         return self._cache
 
@@ -261,75 +273,188 @@ class PathProblem:
         return np.concatenate(list(self.blocks(x).values()))
 
     def jacobian(self, x: NDArray[np.float64]) -> sp.csr_array:
-        """The analytic sparse Jacobian (R, dim (M - 2) + 1) of :meth:`residuals`."""
-        e = self._eval(x)
-        t_s = float(e["t"])
-        n = self.n_free
-        dim = self.dim
+        """The analytic sparse Jacobian (R, dim (M - 2) + 1) of :meth:`residuals`.
+
+        Every entry is a fixed basis value times a per-row factor of the current curve (or, in
+        the ``tau`` column, a value of its own): the pattern (``JacobianPattern``) is built once,
+        each call computes the factors, gathers them into the CSR order and drops the zeros (the
+        rows of inactive hinges), the same matrix as assembling triplets, bit for bit.
+        """
+        pattern = self._pattern
+        if pattern is None:
+            pattern = self._pattern = self._jacobian_pattern()
+        return pattern.matrix(self._jacobian_factors(self._eval(x)))
+
+    def _jacobian_pattern(self) -> JacobianPattern:
+        """The Jacobian's entries in the block order of :meth:`_jacobian_factors`."""
+        n, dim = self.n_free, self.dim
         tau = dim * n
-        tg = self.targets
-        rows: list[NDArray] = []
-        cols: list[NDArray] = []
-        vals: list[NDArray] = []
-        offset = 0
+        groups: list[list[tuple[NDArray, NDArray, NDArray, NDArray]]] = []
+        cur: list[tuple[NDArray, NDArray, NDArray, NDArray]] = []
+        offset = n_src = 0
 
-        def put(r_idx: NDArray, c_idx: NDArray, v: NDArray) -> None:
-            keep = v != 0.0
-            rows.append(r_idx[keep] + offset)
-            cols.append(c_idx[keep])
-            vals.append(v[keep])
-
-        def pair(coo: tuple[NDArray, NDArray, NDArray, int], s: list[NDArray],
-                 stacked: bool) -> int:
-            """Per-axis derivatives of one block (``s[axis]`` scales the basis rows);
-            ``stacked``: x rows, then y rows (then z rows): dim K rows."""
+        def basis(coo: tuple[NDArray, NDArray, NDArray, int], stacked: bool) -> int:
+            """A block's basis entries, one factor per row and axis; its row count."""
+            nonlocal n_src
             r_i, c_i, b_v, k = coo
             for a in range(dim):
-                put(r_i + (a * k if stacked else 0), c_i + a * n, b_v * s[a][r_i])
+                cur.append((offset + r_i + (a * k if stacked else 0), c_i + a * n, b_v,
+                            n_src + a * k + r_i))
+            n_src += dim * k
             return dim * k if stacked else k
 
+        def tau_column(k: int) -> None:
+            """``tau`` entries on the first ``k`` rows from ``offset``, a value each."""
+            nonlocal n_src
+            cur.append((offset + np.arange(k), np.full(k, tau), np.ones(k),
+                        n_src + np.arange(k)))
+            n_src += k
+
+        def close() -> None:
+            """The rows so far are one group (rows of later groups come after them)."""
+            nonlocal cur
+            groups.append(cur)
+            cur = []
+
+        for coo in self._smooth_coo:
+            k = basis(coo, True)
+            tau_column(k)
+            offset += k
+            close()
+        offset += basis(self._coo["obs"], False)
+        close()
+        offset += basis(self._coo["obs"], True)  # the bounds hinge
+        close()
+        offset += basis(self._coo["vel"], False)
+        close()
+        basis(self._coo["end"], True)
+        tau_column(2 * dim)
+        offset += 2 * dim
+        offset += basis(self._coo["poi"], False)
+        tau_column(1)
+        offset += 1
+        close()
+        return JacobianPattern.build(groups, n_src, (offset, dim * n + 1))
+
+    def _jacobian_factors(self, e: dict[str, NDArray]) -> NDArray[np.float64]:
+        """The per-row factors and ``tau`` values in the order of ``_jacobian_layout``."""
+        t_s = float(e["t"])
+        dim = self.dim
+        tg = self.targets
+        parts: list[NDArray] = []
         # smoothness: (U D_r P) / T^r, d/dtau = -r * residual
         for (r, _), coo, val in zip(self._smooth, self._smooth_coo, e["smooth"], strict=True):
             k = coo[3]
             scale = np.full(k, t_s ** -r)
-            scales = [scale] * dim
+            parts += [scale] * dim
             if dim == 3 and r == 1:
-                scales = [scale, scale, scale * self.vertical_scale]
-            pair(coo, scales, True)
-            put(np.arange(dim * k), np.full(dim * k, tau), -r * val.ravel(order="F") / t_s ** r)
-            offset += dim * k
+                parts[-1] = scale * self.vertical_scale
+            parts.append(-r * val.ravel(order="F") / t_s ** r)
         # obstacles: d/dP of max(0, target - d(q)) = -grad d . B where active
         active = (tg.obstacle_target_m - e["d"]) > 0
         w_o = self.weights.obstacle * tg.obstacle_weight * active
-        offset += pair(self._coo["obs"], [-w_o * e["grad"][:, a] for a in range(dim)], False)
+        parts += [-w_o * e["grad"][:, a] for a in range(dim)]
         # bounds hinge, x rows then y rows (then z rows: the altitude band)
         q = e["q"]
         w_b = self.weights.obstacle * tg.bounds_weight
         sign = (-(q < self._lo).astype(float) + (q > self._hi).astype(float)) * w_b
-        offset += pair(self._coo["obs"], [sign[:, a] for a in range(dim)], True)
+        parts += [sign[:, a] for a in range(dim)]
         # parameter speed: d/dP of -|B1 P| / L = -(v / |v|) . B1 / L where active
         vel = e["vel"]
         speed = np.maximum(row_norm(vel), 1e-12)
         w_v = (-self.weights.param_speed * ((self._speed_target - speed) > 0)
                / (speed * self.length_ref_m))
-        offset += pair(self._coo["vel"], [w_v * vel[:, a] for a in range(dim)], False)
+        parts += [w_v * vel[:, a] for a in range(dim)]
         # zero end velocities
         c_b = self.weights.boundary / (t_s * self.v_max)
-        ones = np.full(2, c_b)
-        pair(self._coo["end"], [ones] * dim, True)
-        put(np.arange(2 * dim), np.full(2 * dim, tau), -c_b * e["v_end"].ravel(order="F"))
-        offset += 2 * dim
+        parts += [np.full(2, c_b)] * dim
+        parts.append(-c_b * e["v_end"].ravel(order="F"))
         # POIs: d/dP of |q - c| = (q - c) / |q - c| . B where active
         dq = e["dq"]
         dist = np.maximum(row_norm(dq), 1e-9)
         w_p = self.weights.poi * tg.poi_weight * ((dist - tg.poi_target_m) > 0) / dist
-        offset += pair(self._coo["poi"], [w_p * dq[:, a] for a in range(dim)], False)
+        parts += [w_p * dq[:, a] for a in range(dim)]
         # time: w_t exp(tau)
-        put(np.zeros(1, dtype=np.int64), np.full(1, tau),
-            np.array([self.weights.time * t_s / self.t_ref_s]))
-        offset += 1
-        return sp.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                            shape=(offset, dim * n + 1))
+        parts.append(np.array([self.weights.time * t_s / self.t_ref_s]))
+        return np.concatenate(parts)
+
+
+@dataclass(frozen=True, eq=False)
+class JacobianPattern:
+    """Every possibly non-zero entry of the Jacobian, in CSR order (rows, then columns).
+
+    Entry ``j`` is ``coef[j] * factors[source[j]]``: a basis value times its row's factor for the
+    axis of its column, or ``1.0`` times a ``tau`` value of its own (a product with 1.0 is exact).
+    Each factor belongs to one row (``factor_row``), so a row whose factors are all zero (an
+    inactive hinge: most obstacle, bounds and parameter-speed rows) is skipped unread.
+
+    Attributes
+    ----------
+    coef : (E,) the basis values (1.0 in the ``tau`` column).
+    source : (E,) index of each entry's factor (int32 below 2**31 factors).
+    indices : (E,) int32 column of each entry.
+    indptr : (R + 1,) where each row's entries start.
+    factor_row : (F,) the row of each factor.
+    shape : (R, n_unknowns).
+    """
+
+    coef: NDArray[np.float64]
+    source: NDArray[np.integer]
+    indices: NDArray[np.int32]
+    indptr: NDArray[np.int64]
+    factor_row: NDArray[np.int64]
+    shape: tuple[int, int]
+
+    @classmethod
+    def build(cls, groups: list[list[tuple[NDArray, NDArray, NDArray, NDArray]]], n_factors: int,
+              shape: tuple[int, int]) -> JacobianPattern:
+        """The pattern of entries ``(rows, cols, coef, source)`` given in groups of rows (each
+        group's rows after the previous group's; in any order inside a group; no two entries at
+        one place). Sorting group by group bounds the scratch memory by the largest group."""
+        src_dtype = np.int32 if n_factors < np.iinfo(np.int32).max else np.int64
+        factor_row = np.zeros(n_factors, dtype=np.int64)
+        counts = np.zeros(shape[0], dtype=np.int64)
+        coef: list[NDArray] = []
+        source: list[NDArray] = []
+        indices: list[NDArray] = []
+        n_cols = np.int64(shape[1])
+        for group in groups:
+            rows = np.concatenate([g[0] for g in group]).astype(np.int64)
+            cols = np.concatenate([g[1] for g in group]).astype(np.int64)
+            src = np.concatenate([g[3] for g in group])
+            # one key per entry (no two share a place): a plain argsort is the CSR order,
+            # several times faster than lexsort on the two keys
+            order = np.argsort(rows * n_cols + cols)
+            coef.append(np.concatenate([g[2] for g in group]).astype(float)[order])
+            source.append(src[order].astype(src_dtype))
+            indices.append(cols[order].astype(np.int32))
+            factor_row[src] = rows
+            counts += np.bincount(rows, minlength=shape[0])
+        indptr = np.concatenate([[0], np.cumsum(counts)])
+        return cls(np.concatenate(coef), np.concatenate(source), np.concatenate(indices),
+                   indptr, factor_row, shape)
+
+    def matrix(self, factors: NDArray[np.float64]) -> sp.csr_array:
+        """The CSR matrix at the factors (F,), without its zero entries (inactive rows)."""
+        n_rows = self.shape[0]
+        live = np.zeros(n_rows, dtype=bool)
+        live[self.factor_row[factors != 0.0]] = True
+        live_rows = np.flatnonzero(live)
+        start = self.indptr[live_rows]
+        count = self.indptr[live_rows + 1] - start
+        first = np.cumsum(count) - count  # where each live row's entries start in ``idx``
+        idx = np.arange(int(count.sum()), dtype=np.int64) + np.repeat(start - first, count)
+        values = self.coef[idx] * factors[self.source[idx]]
+        keep = values != 0.0
+        kept = np.concatenate([[0], np.cumsum(keep, dtype=np.int64)])
+        per_row = np.zeros(n_rows + 1, dtype=np.int64)
+        per_row[live_rows + 1] = kept[first + count] - kept[first]
+        indptr = np.cumsum(per_row)
+        dtype = np.int32 if indptr[-1] < np.iinfo(np.int32).max else np.int64
+        out = sp.csr_array((values[keep], self.indices[idx[keep]].astype(dtype, copy=False),
+                            indptr.astype(dtype)), shape=self.shape)
+        out.has_sorted_indices = True
+        return out
 
 
 def speed_target(spline: BSpline, u: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -372,7 +497,7 @@ def _smoothness_operator(spline: BSpline, order: int) -> sp.csr_array:
     k = p - order
     t_r = spline.knots[order:len(spline.knots) - order]
     u, w = _gauss_samples(spline.breakpoints, max(1, k + 1))
-    basis = sp.csr_array(_ScipyBSpline.design_matrix(u, t_r, k))
+    basis = design_matrix(u, t_r, k)
     gram = sp.csr_array(basis.T @ _scale_rows(basis, w))  # banded: never densified (n^2)
     n = gram.shape[0]
     band = np.zeros((k + 1, n))
