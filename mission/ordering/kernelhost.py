@@ -37,11 +37,13 @@ _SOLVE_TIMEOUT_S = 600.0
 
 def worth_a_host(n_nodes: int, solver: str) -> bool:
     """Whether a solve of ``n_nodes`` nodes by ``solver`` would run compiled kernels here (the
-    memetic solver above its enumeration size, numba installed) and a second core can load them."""
+    memetic solver, i.e. above ``THREEOPT_MAX_NODES``: smaller instances are enumerated or solved
+    in plain numpy, ``mission.ordering.threeopt``; numba installed) and a second core can load
+    them."""
     from mission.ordering._jit import HAVE_NUMBA
-    from mission.ordering.memetic import EXACT_MAX_NODES
+    from mission.ordering.threeopt import THREEOPT_MAX_NODES
 
-    return (solver == "memetic" and n_nodes > EXACT_MAX_NODES and HAVE_NUMBA
+    return (solver == "memetic" and n_nodes > THREEOPT_MAX_NODES and HAVE_NUMBA
             and (os.cpu_count() or 1) >= 2)
 
 

@@ -8,6 +8,11 @@ replace the worst member when it is shorter and not a copy of a member's length.
 so far is also refined by ILS in between, so the search never stalls on a converged population.
 Up to ``EXACT_MAX_NODES`` nodes the optimum is found by enumeration instead.
 
+``solve_closed`` is the ordering's entry point and picks by size: enumeration up to
+``EXACT_MAX_NODES`` = 8 nodes, iterated 3-opt in plain numpy (``mission.ordering.threeopt``: no
+numba, ~0.03 s for 22 nodes) up to ``THREEOPT_MAX_NODES``, the memetic solver
+(:func:`solve_memetic`, numba kernels) above.
+
 The work is a fixed number of kicks per node (``MemeticConfig``), not a time budget, so the
 result is a pure function of the distances and the seed. ``time_limit_s`` is a safety stop
 (when it triggers, the result still is a valid tour but depends on the machine's speed).
@@ -27,7 +32,8 @@ from mission.core.errors import PlanningError
 from mission.ordering._jit import python_twins, rand_below, rng_state, use_compiled, warn_if_slow
 from mission.ordering.crossover import dpx, nearest_neighbour_tour
 from mission.ordering.local_search import iterated_local_search, neighbour_lists, optimise
-from mission.ordering.tour import ProgressLog, check_matrix
+from mission.ordering.threeopt import THREEOPT_MAX_NODES, solve_threeopt
+from mission.ordering.tour import ProgressLog, check_matrix, tour_length
 
 log = logging.getLogger(__name__)
 
@@ -56,7 +62,29 @@ class MemeticConfig:
 def solve_closed(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int = -1,
                  config: MemeticConfig | None = None,
                  progress: Progress | None = None) -> np.ndarray:
-    """A short closed tour over all nodes of ``dist``.
+    """A short closed tour over all nodes of ``dist``: the ordering's solver for any size.
+
+    Up to ``EXACT_MAX_NODES`` nodes the optimum (enumeration), up to ``THREEOPT_MAX_NODES``
+    ``mission.ordering.threeopt.solve_threeopt`` (plain numpy; ``config`` is not used), above
+    that :func:`solve_memetic`. Parameters and result are :func:`solve_memetic`'s.
+    """
+    n = int(dist.shape[0])
+    if n <= EXACT_MAX_NODES or n > THREEOPT_MAX_NODES:
+        return solve_memetic(dist, seed=seed, fix_a=fix_a, fix_b=fix_b, config=config,
+                             progress=progress)
+    dist = check_matrix(dist)
+    tour = _normalise(solve_threeopt(dist, seed=seed, fix_a=fix_a, fix_b=fix_b), fix_a, fix_b)
+    if progress is not None:
+        progress(1.0, best_length_m=tour_length(dist, tour))
+    return tour
+
+
+def solve_memetic(dist: np.ndarray, *, seed: int = 0, fix_a: int = -1, fix_b: int = -1,
+                  config: MemeticConfig | None = None,
+                  progress: Progress | None = None) -> np.ndarray:
+    """A short closed tour over all nodes of ``dist`` by the memetic algorithm (enumeration up
+    to ``EXACT_MAX_NODES`` nodes), at any size (``solve_closed`` uses it above
+    ``THREEOPT_MAX_NODES``; benches and tests call it below).
 
     Parameters
     ----------

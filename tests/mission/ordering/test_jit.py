@@ -19,7 +19,7 @@ needs_numba = pytest.mark.skipif(not _jit.HAVE_NUMBA, reason="numba not installe
 
 def _solve(monkeypatch, compiled: bool, dist: np.ndarray, **kw) -> list[int]:
     monkeypatch.setattr(memetic, "use_compiled", lambda n, calls, ahead: compiled)
-    return memetic.solve_closed(dist, **kw).tolist()
+    return memetic.solve_memetic(dist, **kw).tolist()
 
 
 @needs_numba

@@ -85,12 +85,12 @@ def test_pure_python_fallback_gives_the_same_tour() -> None:
     import sys
 
     code = ("import numpy as np\n"
-            "from mission.ordering import solve_closed, MemeticConfig\n"
+            "from mission.ordering.memetic import solve_memetic, MemeticConfig\n"
             "from mission.ordering.tour import euclidean_matrix\n"
             "d = euclidean_matrix(np.random.default_rng(0).uniform(0, 100, (25, 2)))\n"
             "c = MemeticConfig(population=2, generations=1, init_kicks_per_node=1,\n"
             "                  child_kicks_per_node=1, best_kicks_per_node=1)\n"
-            "print(solve_closed(d, seed=1, fix_a=24, fix_b=0, config=c).tolist())\n")
+            "print(solve_memetic(d, seed=1, fix_a=24, fix_b=0, config=c).tolist())\n")
     outs = []
     for disable in ("0", "1"):
         env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
