@@ -17,13 +17,19 @@ through the fixed edge ``fix_a``–``fix_b``, an open path's end -> start), dete
   the result when it is not longer; ``kicks_per_node`` kicks from the greedy tour.
 - **Fixed edge**: the tour is held as ``fix_b ... fix_a`` and no move cuts the closing edge.
 
-Why and up to what size (``python bench/order.py --small`` prints it, in one run): on this
-2-core machine it solves 22 nodes (the substation) in ~0.03 s of CPU, where the compiled memetic
-needs numba's import and cached kernels first (~0.45 s of a core, or a second process: ~1 s) and
-the kernels' Python twins ~0.7 s. Its tours were never longer than the memetic's on seeded
-uniform, clustered and obstacle-geodesic instances up to the threshold (and optimal where
-Held-Karp could tell, up to 16 nodes; ``tests/mission/ordering/test_threeopt.py``). One step
-costs O(n^3) elements and the kicks grow with n, so the time grows ~n^4: ...
+Why, and up to what size (``python bench/order.py --small`` measures it, all in one run; numbers
+of 2026-12-20 on the shared 2-core VM at load ~7): the 3-opt solve of 22 nodes (the substation)
+takes 0.027 s of CPU, the compiled memetic 0.035 s *after* numba's import and the cached kernels
+(0.96 s of CPU in a fresh process, the kernel host's cost), its Python twins 1.28 s. The 3-opt
+step costs O(n^3) elements and the kicks grow with n, so its time grows ~n^4: 9 nodes 0.004 s,
+16: 0.017, 26: 0.040, 30: 0.076 (the compiled memetic solve alone: 0.061), 40: 0.24 s. Its tours
+were never longer than the memetic's (rtol 1e-12) on 600 seeded instances per size (uniform,
+clustered and grid-geodesic, open and closed) at 26, 28, 30, 32 and 34 nodes; the first longer
+one showed at 36 (1 in 300). :data:`THREEOPT_MAX_NODES` = 30: up to there faster than the
+compiled solve itself or within 1.3x of it, 13x and more below numba's load, and six sizes
+below the first miss.
+Up to 14 nodes its tours are the optimum (Held-Karp) on every tested instance
+(``tests/mission/ordering/test_threeopt.py``).
 
 References: Lin, "Computer solutions of the traveling salesman problem" (1965) for 3-opt; Martin,
 Otto & Felten, "Large-step Markov chains for the TSP" (1991) and Johnson & McGeoch (1997) for
@@ -38,8 +44,9 @@ import numpy as np
 
 from mission.ordering._jit import _rand_below_py, rng_state
 
-THREEOPT_MAX_NODES = 40
-"""Largest instance solved here (``memetic.solve_closed``); bigger ones go to the memetic."""
+THREEOPT_MAX_NODES = 30
+"""Largest instance ``memetic.solve_closed`` solves here (measured: see the module docstring);
+bigger ones go to the memetic solver."""
 
 KICKS_PER_NODE = 8
 """Kicks of the iterated local search per node (the budget: a count, not a time)."""

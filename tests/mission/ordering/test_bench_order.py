@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 from pathlib import Path
 
 BENCH = Path(__file__).resolve().parents[3] / "bench" / "order.py"
@@ -26,3 +27,13 @@ def test_bench_table_and_json(capsys) -> None:
     rows = json.loads(capsys.readouterr().out)
     assert rows[0]["instance"] == "eil51" and rows[0]["optimum"] == 426
     assert 0 <= rows[0]["memetic_gap_pct"] <= 0.5 < rows[0]["paper-ga_gap_pct"]
+
+
+def test_bench_small_table(capsys) -> None:
+    bench = _bench()
+    assert bench.main(["--small", "--sizes", "9", "31", "--seeds", "1", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["n"] for r in rows] == [9, 31] and rows[0]["instances"] == 3
+    assert rows[0]["longer"] == 0 and rows[0]["twins_cpu_s"] > 0
+    load = rows[0]["numba_load_cpu_s"]
+    assert load > 0 or math.isnan(load)   # NaN: the kernels are not cached

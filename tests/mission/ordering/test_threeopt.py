@@ -73,7 +73,7 @@ def test_finds_the_optimum_of_seeded_instances(n: int) -> None:
         assert got == pytest.approx(held_karp(dist, **ends), rel=1e-12), (kind, seed, fixed)
 
 
-QUALITY_SIZES = (9, 11, 14, 17, 20, 22, 25, 28, 31, 34, 37, THREEOPT_MAX_NODES)
+QUALITY_SIZES = (9, 11, 14, 17, 20, 22, 24, 26, 28, THREEOPT_MAX_NODES)
 
 
 @pytest.mark.parametrize("n", QUALITY_SIZES)
