@@ -108,8 +108,8 @@ class BSpline:
         _check_order(order)
         if order > self.degree:
             return np.zeros((len(uu), self.control_points.shape[1]))
-        if order == 0:
-            return _evaluate(self.control_points, *basis_values(uu, self.knots, self.degree))
+        # every order by scipy's compiled de Boor recursion on the kept (derivative) spline:
+        # five times faster than the basis values for order 0 too, equal to rounding (~1e-14 m)
         return np.asarray(self._derivative_curve(int(order))(uu))
 
     def _derivative_curve(self, order: int) -> _ScipyBSpline:
@@ -257,19 +257,6 @@ def design_matrix(u: NDArray[np.float64], knots: NDArray[np.float64], degree: in
     indptr = np.arange(0, (n + 1) * k1, k1, dtype=dtype)
     return sp.csr_array((values.ravel(), indices, indptr),
                         shape=(n, len(knots) - int(degree) - 1))
-
-
-def _evaluate(ctrl: NDArray[np.float64], values: NDArray[np.float64], first: NDArray[np.int64]
-              ) -> NDArray[np.float64]:
-    """``sum_j values[:, j] ctrl[first + j]`` (N, D), summed as the sparse product
-    ``basis_matrix(u, 0) @ ctrl`` sums it (the basis times the identity difference matrix keeps
-    a row's non-zero entries, last first): the same numbers."""
-    out = np.zeros((len(values), ctrl.shape[1]))
-    for j in range(values.shape[1] - 1, -1, -1):
-        v = values[:, j]
-        term = v[:, None] * ctrl.take(first + j, axis=0)
-        np.add(out, term, out=out, where=(v != 0.0)[:, None])
-    return out
 
 
 def _check_order(order: object) -> None:

@@ -97,8 +97,8 @@ def test_evaluation_equals_the_basis_matrix_product(spline, inserted, order):
 def test_design_matrix_is_scipys_bit_for_bit(spline, inserted, us, order):
     """The numpy port of scipy's ``BSpline.design_matrix``: the same CSR arrays (values, zeros
     included, column indices, row pointers), at any derivative order's knots, on uniform and
-    refined knots, at the ends, at the knots and anywhere between; and order-0 evaluation is the
-    sparse product ``basis_matrix(u, 0) @ control_points`` exactly (its summation order)."""
+    refined knots, at the ends, at the knots and anywhere between; and order-0 evaluation (scipy's
+    de Boor recursion) is the sparse product ``basis_matrix(u, 0) @ control_points`` to rounding."""
     for u_new in inserted:
         if not np.any(np.abs(spline.knots - u_new) < 1e-6):
             spline = spline.insert_knot(u_new)
@@ -113,7 +113,8 @@ def test_design_matrix_is_scipys_bit_for_bit(spline, inserted, us, order):
     np.testing.assert_array_equal(mine.indptr, ref.indptr)
     scipy_basis = ScipyBSpline.design_matrix(u, spline.knots, spline.degree)
     product = np.asarray((scipy_basis @ spline.difference_matrix(0)) @ spline.control_points)
-    assert spline(u).tobytes() == product.tobytes()
+    scale = max(1.0, float(np.abs(spline.control_points).max()))
+    np.testing.assert_allclose(spline(u), product, rtol=0.0, atol=1e-12 * scale)
 
 
 @settings(max_examples=30, deadline=None)
