@@ -1,5 +1,5 @@
 """The ``mission`` command, run as ``python -m`` on this package."""
 
-from mission.cli.main import main
+from mission.cli.main import entry
 
-raise SystemExit(main())
+entry()

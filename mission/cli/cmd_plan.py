@@ -75,9 +75,12 @@ def run(args: argparse.Namespace) -> int:
     # the figures are drawn in a second process while the stages run (mission.plots.figurejobs);
     # another loads the ordering kernels meanwhile and solves there (mission.ordering.kernelhost)
     with contextlib.ExitStack() as stack:
+        # the worker first: forked after it, the host holds copies of the worker's queues
+        # (harmless: the worker watches its parent, not its pipes), the worker none of the
+        # host's pipe, whose end of file is how the host sees this process end
+        worker = None if args.no_figures else stack.enter_context(FigureWorker(args.rate_hz))
         host = (stack.enter_context(KernelHost(solves=1))
                 if worth_a_host(len(scenario.pois) + 2, scenario.planner.solver) else None)
-        worker = None if args.no_figures else stack.enter_context(FigureWorker(args.rate_hz))
         try:
             result = plan(scenario, yaw=args.yaw, progress=live, stages=worker,
                           ordering_solve=None if host is None else host.solve_closed)

@@ -90,5 +90,26 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """``main()`` as the program: exit with its code without the interpreter's teardown.
+
+    When ``main`` returns, every output is written and closed and the helper processes are
+    reaped; what is left is freeing numpy's and scipy's modules one by one (~0.1 s of a core,
+    measured on a plan: bench/plan_command.py), which nobody needs. Standard streams are
+    flushed first (a closed pipe on stdout then exits 120, as Python does).
+    """
+    rc = main()
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        rc = rc or 120
+    import contextlib
+    import os
+
+    with contextlib.suppress(OSError, ValueError):
+        sys.stderr.flush()
+    os._exit(rc)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import multiprocessing
 import os
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mission.core.childsignals import sigint_ignored
+from mission.core.childstart import end_helper, helper_context
 from mission.ordering._jit import note_uncached
 
 if TYPE_CHECKING:
@@ -63,30 +63,48 @@ def _probe_calls() -> list[tuple[Any, tuple[Any, ...]]]:
             (dpx, (dist, nbr, tour, tour, 0))]
 
 
-def _serve(conn: Connection) -> None:
+def _serve(conn: Connection, parent_end: Connection | None = None) -> None:
     """The host process: load the kernels, say whether they are all loaded, then solve what it
-    is sent until ``None`` or the parent's end of the pipe closes."""
+    is sent until ``None`` or the parent's end of the pipe closes; then end at once (numba's
+    teardown is nobody's wait: :func:`mission.core.childstart.end_helper`). ``parent_end``: the
+    parent's end of the pipe, which a forked host holds too and closes (else the parent's exit
+    would not be an end of file here)."""
+    if parent_end is not None:
+        parent_end.close()
+    _answer(conn)
+    with contextlib.suppress(OSError):
+        conn.close()
+    end_helper(0)
+
+
+def _answer(conn: Connection) -> None:
     try:
         from mission.ordering._jit import load_cached
         from mission.ordering.memetic import solve_closed
 
         ready = all(load_cached(k, *a) is True for k, a in _probe_calls())
     except Exception as e:  # noqa: BLE001 - reported; the parent solves itself
-        conn.send(("error", f"{type(e).__name__}: {e}"))
+        with contextlib.suppress(OSError):
+            conn.send(("error", f"{type(e).__name__}: {e}"))
         return
-    conn.send(("ready", ready))
+    try:
+        conn.send(("ready", ready))
+    except OSError:   # the parent is gone
+        return
     if not ready:
         return
     while True:
         try:
             job = conn.recv()
-        except EOFError:
+        except (EOFError, OSError):
             return
         if job is None:
             return
         dist, kwargs = job
         try:
             conn.send(("tour", solve_closed(dist, **kwargs)))
+        except OSError:
+            return
         except Exception as e:  # noqa: BLE001 - reported; the parent solves itself
             conn.send(("error", f"{type(e).__name__}: {e}"))
 
@@ -105,11 +123,13 @@ class KernelHost:
         self._conn: Connection | None = None
         self._ready: bool | None = None
         self.solved_in_host = 0
-        ctx = multiprocessing.get_context("spawn")
+        self._told_to_quit = False
+        ctx = helper_context()
         try:
             here, there = ctx.Pipe()
-            proc = ctx.Process(target=_serve, args=(there,), name="ordering-kernels",
-                               daemon=True)
+            forked = ctx.get_start_method() == "fork"
+            proc = ctx.Process(target=_serve, args=(there, here if forked else None),
+                               name="ordering-kernels", daemon=True)
             with sigint_ignored():
                 proc.start()
             there.close()   # the host's end: its exit is then an end of file here
@@ -159,21 +179,22 @@ class KernelHost:
             if self._left <= 0:
                 with contextlib.suppress(OSError, ValueError):
                     conn.send(None)   # done: it exits meanwhile, close() only reaps it
+                self._told_to_quit = True
         if kind != "tour":
             log.info("ordering kernel host failed (%s): solving here", value)
             return None
         return np.asarray(value, dtype=np.int64)
 
     def close(self) -> None:
-        """End the host (it also ends by itself when this process's end of the pipe closes)."""
+        """End the host: reap it when it was told to quit after its last solve (it ends at
+        once), else (still loading, or never used) terminate it without waiting (it also ends
+        by itself when this process's end of the pipe closes)."""
         if self._conn is not None:
-            if self._left is None or self._left > 0:
-                with contextlib.suppress(OSError, ValueError):
-                    self._conn.send(None)
             self._conn.close()
             self._conn = None
         if self._proc is not None:
-            self._proc.join(2.0)
+            if self._told_to_quit:
+                self._proc.join(2.0)
             if self._proc.is_alive():
                 self._proc.terminate()
                 self._proc.join(2.0)

@@ -9,6 +9,12 @@ finished (the site map at the start, the cost map after ``world_map``, the order
 back PNG bytes. The output stage writes those bytes into its staging directory, so the worker
 never touches the output and the directory swap stays atomic.
 
+The two figures of the timing are the last the command waits for, so the worker builds what of
+them the timing does not change (figure, axes, the site map, legend: :class:`PrepareJob`) while
+the stages run, and only adds the timed data at the end. The timing stage is the last to hand it
+jobs: the worker is told to quit with them and ends on its own (``os._exit``, no teardown) once
+its last PNG is written into the pipe; the command reads them and reaps it without waiting.
+
 Without a worker (library use, ``figures=True`` alone), or for any figure a worker did not
 return (it failed to start, died, or raised), the same job is drawn inline from the
 :class:`~mission.pipeline.run.PlanResult`: the figures are the same either way, and a figure that
@@ -19,7 +25,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import multiprocessing
 import os
 import queue
 import threading
@@ -31,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mission.core.childsignals import sigint_ignored
+from mission.core.childstart import end_helper, helper_context
 from mission.plots.elevation import ElevationData
 from mission.plots.profiledata import ProfileData
 
@@ -66,6 +72,17 @@ class FigureJob:
     func: str
     args: tuple[Any, ...]
     kwargs: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class PrepareJob:
+    """The data-free part of ``file``, built ahead in the worker: ``func`` (a ``*_base``
+    function of :data:`_MODULES`) applied to ``args``; the figure's :class:`FigureJob` then
+    passes it to its ``*_figure`` function as ``base``."""
+
+    file: str
+    func: str
+    args: tuple[Any, ...]
 
 
 @dataclass(frozen=True)
@@ -116,6 +133,15 @@ def stage_jobs(stage: str, parts: Mapping[str, Any], rate_hz: float) -> list[Fig
     return []
 
 
+def prepare_jobs(scenario: Any) -> list[PrepareJob]:
+    """What the worker builds ahead: the timing figures' parts that need only ``scenario``."""
+    return [PrepareJob("path_speed.png", "path_speed_base", (scenario,)),
+            PrepareJob("profile.png", "profile_base", (scenario,))]
+
+
+#: the last stage that hands the worker jobs (it is told to quit with them)
+LAST_STAGE = "timing"
+
 #: the stage after which each figure can be drawn
 _STAGE_OF = {"map.png": "start", "costmap.png": "world_map", "order.png": "ordering",
              "path.png": "verification", "path_speed.png": "timing", "profile.png": "timing",
@@ -135,37 +161,51 @@ def result_jobs(result: Any, rate_hz: float,
     return [j for st in stages for j in stage_jobs(st, parts, rate_hz) if j.file in files]
 
 
-def draw(job: FigureJob) -> bytes:
-    """Draw ``job`` here and return the PNG bytes."""
+def _function(name: str) -> Any:
     import importlib
 
+    for module in _MODULES:
+        fn = getattr(importlib.import_module(module), name, None)
+        if fn is not None:
+            return fn
+    raise LookupError(f"no figure function {name!r} in {', '.join(_MODULES)}")
+
+
+def draw(job: FigureJob, base: Any = None) -> bytes:
+    """Draw ``job`` here and return the PNG bytes (from ``base``, its :class:`PrepareJob`'s
+    result, when given)."""
     from mission.plots.figures import png_bytes
 
-    for name in _MODULES:
-        fn = getattr(importlib.import_module(name), job.func, None)
-        if fn is not None:
-            return png_bytes(fn(*job.args, **job.kwargs))
-    raise LookupError(f"no figure function {job.func!r} in {', '.join(_MODULES)}")
+    kwargs = dict(job.kwargs) if base is None else {**job.kwargs, "base": base}
+    return png_bytes(_function(job.func)(*job.args, **kwargs))
 
 
-def _serve(jobs: Queue[FigureJob | None], done: Queue[tuple[str, bytes | None, str | None]],
-           parent_pid: int) -> None:
+def _serve(jobs: Queue[FigureJob | PrepareJob | None],
+           done: Queue[tuple[str, bytes | None, str | None]], parent_pid: int) -> None:
     """The worker process: draw jobs until the ``None`` sentinel or the parent is gone."""
     threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
                      name="parent-watch").start()
     import mission.plots.figures  # noqa: F401  (matplotlib's import, while the first stages run)
     import mission.plots.figures_timing  # noqa: F401
 
+    prepared: dict[str, Any] = {}
     while True:
         try:
             job = jobs.get(timeout=_PARENT_POLL_S)
         except queue.Empty:
             continue
         if job is None:
-            done.cancel_join_thread()  # what the parent no longer reads must not hold the exit
+            # every PNG into the pipe (the parent reads them), then gone: no teardown
+            done.close()
+            done.join_thread()
+            end_helper(0)
             return
+        if isinstance(job, PrepareJob):
+            with contextlib.suppress(Exception):  # the figure is then drawn from scratch
+                prepared[job.file] = _function(job.func)(*job.args)
+            continue
         try:
-            done.put((job.file, draw(job), None))
+            done.put((job.file, draw(job, prepared.pop(job.file, None)), None))
         except Exception as e:  # noqa: BLE001 - reported; the parent redraws inline and raises
             done.put((job.file, None, f"{type(e).__name__}: {e}"))
 
@@ -191,7 +231,9 @@ class FigureWorker:
         self.rate_hz = float(rate_hz)
         self._sent: list[str] = []
         self._proc: BaseProcess | None = None
-        ctx = multiprocessing.get_context("spawn")
+        self._told_to_quit = False
+        self._collected: set[str] = set()
+        ctx = helper_context()
         try:
             self._jobs = ctx.Queue()
             self._done = ctx.Queue()
@@ -205,11 +247,17 @@ class FigureWorker:
 
     def __call__(self, stage: str, parts: Mapping[str, Any]) -> None:
         """The pipeline's stage sink: hand the worker what ``stage`` made drawable."""
-        if self._proc is None:
+        if self._proc is None or self._told_to_quit:
             return
         for job in stage_jobs(stage, parts, self.rate_hz):
             self._jobs.put(job)
             self._sent.append(job.file)
+        if stage == "start":
+            for prep in prepare_jobs(parts["scenario"]):
+                self._jobs.put(prep)
+        if stage == LAST_STAGE:
+            self._jobs.put(None)   # nothing more: it ends once these are drawn
+            self._told_to_quit = True
 
     def collect(self, result: Any, timeout_s: float = _COLLECT_TIMEOUT_S) -> dict[str, bytes]:
         """PNG bytes of every figure of ``result``: the worker's, the rest drawn inline."""
@@ -224,6 +272,7 @@ class FigureWorker:
                     break
                 continue
             pending.discard(file)
+            self._collected.add(file)
             if err is None:
                 got[file] = data
             else:
@@ -237,11 +286,17 @@ class FigureWorker:
         return {f: got[f] for f in every}
 
     def close(self) -> None:
+        """End the worker: reap it if it quit after its last figure (or was told to), else
+        (an error before the timing, or a figure it is still drawing that nobody will read)
+        terminate it at once."""
         if self._proc is None:
             return
-        with contextlib.suppress(OSError, ValueError):
-            self._jobs.put(None)
-        self._proc.join(2.0)
+        if not self._told_to_quit:
+            with contextlib.suppress(OSError, ValueError):
+                self._jobs.put(None)
+            self._told_to_quit = True
+        if self._pending_none():
+            self._proc.join(2.0)   # it is writing its last PNG or already gone
         if self._proc.is_alive():
             self._proc.terminate()
             self._proc.join(2.0)
@@ -249,6 +304,10 @@ class FigureWorker:
             q.close()
             q.cancel_join_thread()
         self._proc = None
+
+    def _pending_none(self) -> bool:
+        """Whether every figure sent was collected (the worker then only has to exit)."""
+        return not (set(self._sent) - self._collected)
 
     def __enter__(self) -> FigureWorker:
         return self

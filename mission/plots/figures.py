@@ -304,11 +304,22 @@ MAX_SPEED_SEGMENTS = 20_000
 """Most segments ``path_speed.png`` draws (the timed track thinned evenly)."""
 
 
-def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray
-                      ) -> Figure:
-    """``path_speed.png``: the timed horizontal track ``pos_enu_m (N, >=2)`` [m] coloured by
-    ``speed_m_s (N,)`` (the norm of the timed velocity)."""
+def path_speed_base(scenario: Scenario) -> tuple[Figure, object, object]:
+    """The part of ``path_speed.png`` the timing does not change: the site map, its legend and
+    the colour bar's axes, as ``(fig, ax, cax)`` for :func:`path_speed_figure`'s ``base`` (the
+    figure worker builds it while the timing stage runs)."""
     fig, ax = _base(scenario, "path coloured by speed")
+    cax = _colorbar_axes(fig, ax)
+    ax.legend(handles=_legend_handles(scenario), loc="upper left", fontsize=8, framealpha=0.9)
+    return fig, ax, cax
+
+
+def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray, *,
+                      base: tuple[Figure, object, object] | None = None) -> Figure:
+    """``path_speed.png``: the timed horizontal track ``pos_enu_m (N, >=2)`` [m] coloured by
+    ``speed_m_s (N,)`` (the norm of the timed velocity). ``base``: an unused
+    :func:`path_speed_base` of ``scenario`` (the same figure, built ahead)."""
+    fig, ax, cax = path_speed_base(scenario) if base is None else base
     p = np.asarray(pos_enu_m, dtype=float)[:, :2]
     v = np.asarray(speed_m_s, dtype=float)
     # at most MAX_SPEED_SEGMENTS segments (evenly thinned): matplotlib builds a Path object per
@@ -321,9 +332,8 @@ def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.n
     lc.set_array(0.5 * (v[:-1] + v[1:]))
     lc.set_clim(0.0, vmax)
     ax.add_collection(lc)
-    cbar = fig.colorbar(lc, cax=_colorbar_axes(fig, ax))
+    cbar = fig.colorbar(lc, cax=cax)
     cbar.set_label("speed [m/s]")
-    ax.legend(handles=_legend_handles(scenario), loc="upper left", fontsize=8, framealpha=0.9)
     return fig
 
 

@@ -17,7 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from mission.plots.figures import plot_path_speed
-from mission.plots.profiledata import ProfileData, profile_panels
+from mission.plots.profiledata import N_PANELS, ProfileData, profile_panels
 from mission.scenario.model import Scenario
 from mission.timing.trajectory import Trajectory
 
@@ -30,14 +30,28 @@ def profile_figure(traj: Trajectory, scenario: Scenario) -> Figure:
     return profile_data_figure(ProfileData.of(traj), scenario)
 
 
-def profile_data_figure(d: ProfileData, scenario: Scenario) -> Figure:
-    """:func:`profile_figure` from data already sampled (:meth:`ProfileData.of`), the panels of
-    :func:`~mission.plots.profiledata.profile_panels`."""
-    t = d.t_s
-    panels = profile_panels(d, scenario.vehicle)
+def profile_base(scenario: Scenario) -> tuple[Figure, np.ndarray]:
+    """The part of ``profile.png`` the timing does not change: the figure, its panels' axes
+    (one per :func:`~mission.plots.profiledata.profile_panels` row, sharing the time axis) and
+    their layout, as ``(fig, axes)`` for :func:`profile_data_figure`'s ``base`` (the figure
+    worker builds it while the timing stage runs)."""
     fig = Figure(figsize=(10, 10), dpi=100)
     FigureCanvasAgg(fig)
-    axes = fig.subplots(len(panels), 1, sharex=True)
+    axes = fig.subplots(N_PANELS, 1, sharex=True)
+    # fixed margins (what tight_layout chose for these labels): tight_layout measured every
+    # tick label first, a third of the figure's drawing time
+    fig.subplots_adjust(left=0.075, right=0.985, bottom=0.05, top=0.955, hspace=0.12)
+    return fig, axes
+
+
+def profile_data_figure(d: ProfileData, scenario: Scenario, *,
+                        base: tuple[Figure, np.ndarray] | None = None) -> Figure:
+    """:func:`profile_figure` from data already sampled (:meth:`ProfileData.of`), the panels of
+    :func:`~mission.plots.profiledata.profile_panels`. ``base``: an unused :func:`profile_base`
+    (the same figure, built ahead)."""
+    t = d.t_s
+    panels = profile_panels(d, scenario.vehicle)
+    fig, axes = profile_base(scenario) if base is None else base
     for ax, p in zip(axes, panels, strict=True):
         ax.plot(t, p.y, color=p.color, linewidth=1.0)
         up = "limit" if p.lower is None else "climb limit"
@@ -59,9 +73,6 @@ def profile_data_figure(d: ProfileData, scenario: Scenario) -> Figure:
     axes[-1].set_xlabel("time [s]")
     names = " | ".join(d.phase_names)
     fig.suptitle(f"{scenario.name}: {d.duration_s:.1f} s ({names})", fontsize=11)
-    # fixed margins (what tight_layout chose for these labels): tight_layout measured every
-    # tick label first, a third of the figure's drawing time
-    fig.subplots_adjust(left=0.075, right=0.985, bottom=0.05, top=0.955, hspace=0.12)
     return fig
 
 

@@ -78,6 +78,10 @@ class Panel:
         return ok
 
 
+N_PANELS = 5
+"""Rows of ``profile.png`` (:func:`profile_panels`)."""
+
+
 def profile_panels(d: ProfileData, limits: VehicleLimits) -> tuple[Panel, ...]:
     """The panels of ``profile.png``, top to bottom: |v|, v_z (climb and descent rates), |a|,
     |j|, |yaw rate| (deg/s, as a person reads it)."""

@@ -74,3 +74,26 @@ def test_an_unknown_command_names_the_choices(capsys):
 ])
 def test_chosen_command(argv, want):
     assert chosen_command(argv) == want
+
+
+def test_the_program_exits_with_main_s_code_and_every_byte_written(tmp_path):
+    """``python -m mission.cli`` ends without the interpreter's teardown (``entry``): the exit
+    code is main's, stdout arrives whole through a pipe, every output is on disk, and an error
+    is still one line and exit 2."""
+    import json
+
+    root = ROOT
+    out = tmp_path / "o"
+    res = subprocess.run([sys.executable, "-m", "mission.cli", "plan",
+                          str(root / "missions" / "small.json"), "--out", str(out), "--json"],
+                         capture_output=True, text=True, timeout=300, cwd=root)
+    assert res.returncode == 0, res.stderr
+    report = json.loads(res.stdout)
+    assert sorted(report["files"]) == sorted(p.name for p in out.iterdir())
+    assert json.loads((out / "report.json").read_text()) == report
+    res = subprocess.run([sys.executable, "-m", "mission.cli", "plan",
+                          str(tmp_path / "missing.json"), "--out", str(tmp_path / "p")],
+                         capture_output=True, text=True, timeout=120, cwd=root)
+    assert res.returncode == 2
+    assert len(res.stderr.splitlines()) == 1 and res.stderr.startswith("mission: error:")
+    assert not (tmp_path / "p").exists()

@@ -40,6 +40,20 @@ def test_without_compiled_kernels_the_solve_runs_here_with_the_same_tour(monkeyp
     assert not list(tmp_path.rglob("*.nbi"))  # the host compiled nothing
 
 
+def test_a_host_without_kernels_ends_by_itself(monkeypatch, tmp_path):
+    """A host that found no compiled kernels says so and ends on its own: close() reaps it."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty"))
+    monkeypatch.setattr(_jit, "_known_uncached", False)
+    monkeypatch.setattr("mission.ordering.memetic.use_compiled", lambda n, calls, ahead: False)
+    host = KernelHost(solves=1)
+    proc = host._proc
+    host.solve_closed(_dist(12, 2), seed=1)
+    proc.join(60.0)
+    assert proc.exitcode == 0
+    host.close()
+    assert host._proc is None
+
+
 def test_a_host_that_died_leaves_the_solve_here(monkeypatch):
     monkeypatch.setattr(_jit, "_known_uncached", False)
     monkeypatch.setattr("mission.ordering.memetic.use_compiled", lambda n, calls, ahead: False)

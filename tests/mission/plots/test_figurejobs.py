@@ -46,6 +46,30 @@ def test_the_worker_draws_every_figure_as_inline_drawing_does(small) -> None:
         assert np.array_equal(a, b), name
 
 
+def test_the_worker_quits_by_itself_after_the_timing_figures(small) -> None:
+    """Told to quit with the last stage's jobs, the worker ends once its PNGs are read: close()
+    only reaps it (no zombie, nothing terminated)."""
+    with FigureWorker(50.0) as worker:
+        result = plan(small, stages=worker)
+        proc = worker._proc
+        worker.collect(result)
+        proc.join(20.0)
+        assert proc.exitcode == 0   # ended on its own: not killed, not still running
+    assert worker._proc is None
+
+
+def test_a_plan_that_fails_ends_the_worker_at_once(small) -> None:
+    """No timing stage, no collect (the plan failed): close() ends the worker without waiting
+    for figures nobody will read."""
+    worker = FigureWorker(50.0)
+    proc = worker._proc
+    worker("start", {"scenario": small})
+    t0 = time.monotonic()
+    worker.close()
+    assert time.monotonic() - t0 < 5.0
+    assert not proc.is_alive() and proc.exitcode is not None
+
+
 def test_a_dead_worker_costs_no_figure(small) -> None:
     with FigureWorker(50.0) as worker:
         worker._proc.kill()

@@ -58,3 +58,21 @@ def test_profile_panels_show_v_z_of_a_3d_path_between_its_limits():
     assert labels[1] == "v_z [m/s]"
     limit_lines = sorted(ln.get_ydata()[0] for ln in fig.axes[1].lines[1:3])
     assert limit_lines == [-sc.vehicle.max_descent_rate_m_s, sc.vehicle.max_climb_rate_m_s]
+
+
+def test_the_timing_figures_built_ahead_are_the_same_pngs(tmp_path):
+    """What the figure worker builds before the timing ends (``*_base``) and completes after it
+    gives the bytes of the figure drawn in one go."""
+    from mission.plots.figures import path_speed_base, path_speed_figure, png_bytes
+    from mission.plots.figures_timing import profile_base
+
+    sc = low_box(4.0)
+    traj = plan(sc).trajectory
+    d = ProfileData.of(traj)
+    smp = traj.sample_many(np.arange(0.0, traj.duration_s, 0.02))
+    speed = np.linalg.norm(smp.vel_enu_m_s, axis=1)
+    ahead = png_bytes(profile_data_figure(d, sc, base=profile_base(sc)))
+    assert ahead == png_bytes(profile_data_figure(d, sc))
+    ahead = png_bytes(path_speed_figure(sc, smp.pos_enu_m, speed, base=path_speed_base(sc)))
+    assert ahead == png_bytes(path_speed_figure(sc, smp.pos_enu_m, speed))
+    assert ahead.startswith(b"\x89PNG")
