@@ -31,7 +31,9 @@ Prints the median and the minimum wall time [s], the median CPU time of the proc
 children [s] (the figure worker included; a busy machine inflates it less than the wall time),
 the ratio of the medians to the reference, then the median CPU seconds per stage
 (``report.json``'s ``stage_cpu_s``; "rest" = process CPU minus the stages: interpreter start,
-imports, the figure worker), and the load average before and after. Usage::
+imports, the figure worker; "wall - stages" = the wall time minus the main process's stage CPU:
+start-up, imports, waiting for the helpers and exit, what is not a planning stage), and the
+load average before and after. Usage::
 
     .venv/bin/python bench/plan_command.py [--repeat 5] [--scenarios substation small] [--order]
     .venv/bin/python bench/plan_command.py --repeat 3 --scenarios substation --ref main
@@ -222,7 +224,7 @@ def stage_table(rows: dict[str, Times]) -> str:
                 stages += [k for k in st if k not in stages]
     if not stages:
         return ""
-    head = ["case", "variant", *stages, "rest", "total"]
+    head = ["case", "variant", *stages, "rest", "total", "wall - stages"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for case, times in rows.items():
         for name, ts in times.items():
@@ -231,8 +233,9 @@ def stage_table(rows: dict[str, Times]) -> str:
             med = {k: statistics.median(st.get(k, 0.0) for _, _, st in ts) for k in stages}
             total = statistics.median(c for _, c, _ in ts)
             rest = statistics.median(c - sum(st.values()) for _, c, st in ts)
+            off = statistics.median(w - sum(st.values()) for w, _, st in ts)
             lines.append(f"| {case} | {name} | " + " | ".join(f"{med[k]:.2f}" for k in stages)
-                         + f" | {rest:.2f} | {total:.2f} |")
+                         + f" | {rest:.2f} | {total:.2f} | {off:.2f} |")
     return "\n".join(lines)
 
 
@@ -253,7 +256,8 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(table(rows, a.ref))
     print()
-    print("CPU seconds per stage (medians; rest = process and children minus the stages):")
+    print("CPU seconds per stage (medians; rest = process and children minus the stages; "
+          "wall - stages = wall time minus the stages' CPU):")
     print()
     print(stage_table(rows))
     return 0

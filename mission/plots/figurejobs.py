@@ -26,7 +26,9 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import pickle
 import queue
+import sys
 import threading
 import time
 from collections.abc import Mapping
@@ -126,10 +128,11 @@ def stage_jobs(stage: str, parts: Mapping[str, Any], rate_hz: float) -> list[Fig
         traj = parts["trajectory"]
         smp = traj.sample_many(np.arange(0.0, float(traj.duration_s), 1.0 / rate_hz))
         speed = np.linalg.norm(np.asarray(smp.vel_enu_m_s), axis=1)
-        return [FigureJob("path_speed.png", "path_speed_figure",
-                          (sc, np.asarray(smp.pos_enu_m), speed), {}),
-                FigureJob("profile.png", "profile_data_figure",
-                          (ProfileData.of(traj), sc), {})]
+        # the profile first: the worker hands it to its twin, then draws the track itself
+        return [FigureJob("profile.png", "profile_data_figure",
+                          (ProfileData.of(traj), sc), {}),
+                FigureJob("path_speed.png", "path_speed_figure",
+                          (sc, np.asarray(smp.pos_enu_m), speed), {})]
     return []
 
 
@@ -182,12 +185,14 @@ def draw(job: FigureJob, base: Any = None) -> bytes:
 
 def _serve(jobs: Queue[FigureJob | PrepareJob | None],
            done: Queue[tuple[str, bytes | None, str | None]], parent_pid: int) -> None:
-    """The worker process: draw jobs until the ``None`` sentinel or the parent is gone."""
-    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
-                     name="parent-watch").start()
+    """The worker process: draw jobs until the ``None`` sentinel or the parent is gone (the
+    :data:`TWIN_FILES` by its twin, in parallel)."""
     import mission.plots.figures  # noqa: F401  (matplotlib's import, while the first stages run)
     import mission.plots.figures_timing  # noqa: F401
 
+    twin = _Twin.start(done)   # before this process runs a second thread: a clean fork
+    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
+                     name="parent-watch").start()
     prepared: dict[str, Any] = {}
     while True:
         try:
@@ -195,19 +200,93 @@ def _serve(jobs: Queue[FigureJob | PrepareJob | None],
         except queue.Empty:
             continue
         if job is None:
+            if twin is not None:
+                twin.finish()
             # every PNG into the pipe (the parent reads them), then gone: no teardown
             done.close()
             done.join_thread()
             end_helper(0)
             return
-        if isinstance(job, PrepareJob):
-            with contextlib.suppress(Exception):  # the figure is then drawn from scratch
-                prepared[job.file] = _function(job.func)(*job.args)
+        if twin is not None and job.file in TWIN_FILES and twin.give(job):
             continue
+        _work(job, prepared, done)
+
+
+def _work(job: FigureJob | PrepareJob, prepared: dict[str, Any],
+          done: Queue[tuple[str, bytes | None, str | None]]) -> None:
+    """Build a :class:`PrepareJob`'s part, or draw a :class:`FigureJob` into ``done``."""
+    if isinstance(job, PrepareJob):
+        with contextlib.suppress(Exception):  # the figure is then drawn from scratch
+            prepared[job.file] = _function(job.func)(*job.args)
+        return
+    try:
+        done.put((job.file, draw(job, prepared.pop(job.file, None)), None))
+    except Exception as e:  # noqa: BLE001 - reported; the parent redraws inline and raises
+        done.put((job.file, None, f"{type(e).__name__}: {e}"))
+
+
+#: the figures the worker's twin draws: the profile, while the worker draws the track coloured
+#: by speed (the two the command waits for at the end, ~0.2 s each)
+TWIN_FILES = frozenset({"profile.png"})
+
+
+class _Twin:
+    """A fork of the worker (matplotlib already imported) that draws :data:`TWIN_FILES` into
+    the same result queue, so the two timing figures are drawn at once on two cores while the
+    command writes its other outputs. Jobs reach it pickled through a pipe; it ends at the
+    pipe's end of file (the worker finished, or died), or with its parent."""
+
+    def __init__(self, pid: int, pipe: Any) -> None:
+        self.pid = pid
+        self.pipe = pipe
+
+    @classmethod
+    def start(cls, done: Queue[tuple[str, bytes | None, str | None]]) -> _Twin | None:
+        if not (sys.platform.startswith("linux") and hasattr(os, "fork")):
+            return None
         try:
-            done.put((job.file, draw(job, prepared.pop(job.file, None)), None))
-        except Exception as e:  # noqa: BLE001 - reported; the parent redraws inline and raises
-            done.put((job.file, None, f"{type(e).__name__}: {e}"))
+            r, w = os.pipe()
+            pid = os.fork()
+        except OSError:
+            return None   # the worker draws them itself
+        if pid == 0:   # the twin
+            os.close(w)
+            _twin_serve(r, done, os.getppid())
+        os.close(r)
+        return cls(pid, os.fdopen(w, "wb"))
+
+    def give(self, job: FigureJob | PrepareJob) -> bool:
+        """Hand ``job`` over; False if the twin is gone (the worker then draws it)."""
+        try:
+            pickle.dump(job, self.pipe, protocol=pickle.HIGHEST_PROTOCOL)
+            self.pipe.flush()
+        except (OSError, ValueError, pickle.PicklingError):
+            return False
+        return True
+
+    def finish(self) -> None:
+        """No more jobs: wait for the twin to draw what it has and end."""
+        with contextlib.suppress(OSError, ValueError):
+            self.pipe.close()
+        with contextlib.suppress(ChildProcessError):
+            os.waitpid(self.pid, 0)
+
+
+def _twin_serve(fd: int, done: Queue[tuple[str, bytes | None, str | None]],
+                worker_pid: int) -> None:
+    threading.Thread(target=_exit_with_parent, args=(worker_pid,), daemon=True,
+                     name="parent-watch").start()
+    prepared: dict[str, Any] = {}
+    with contextlib.suppress(Exception), os.fdopen(fd, "rb") as pipe:
+        while True:
+            try:
+                job = pickle.load(pipe)
+            except EOFError:
+                break
+            _work(job, prepared, done)
+    done.close()
+    done.join_thread()
+    end_helper(0)
 
 
 def _exit_with_parent(parent_pid: int) -> None:

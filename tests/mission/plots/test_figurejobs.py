@@ -37,7 +37,7 @@ def test_the_worker_draws_every_figure_as_inline_drawing_does(small) -> None:
     with FigureWorker(50.0) as worker:
         result = plan(small, stages=worker)
         got = worker.collect(result)
-        assert worker._sent == list(FIGURE_FILES)  # every figure went to the worker
+        assert sorted(worker._sent) == sorted(FIGURE_FILES)  # every one to the worker
     assert list(got) == list(FIGURE_FILES)
     inline = {j.file: draw(j) for j in result_jobs(result, 50.0)}
     for name in FIGURE_FILES:
@@ -127,3 +127,38 @@ def _alive(pid: int) -> bool:
         return ") Z " not in Path(f"/proc/{pid}/stat").read_text()
     except OSError:
         return False
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            out.append(int(stat.parent.name))
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the twin is forked on Linux")
+def test_the_worker_s_twin_ends_with_the_worker() -> None:
+    """The twin (a fork of the worker drawing the profile) never outlives the worker."""
+    worker = FigureWorker(50.0)
+    proc = worker._proc
+    deadline = time.monotonic() + 60.0
+    twins: list[int] = []
+    while not twins and time.monotonic() < deadline:
+        time.sleep(0.1)
+        twins = _children(proc.pid)
+    assert twins, "the worker started no twin"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.join(10.0)
+    deadline = time.monotonic() + 20.0
+    while any(_alive(t) for t in twins) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = [t for t in twins if _alive(t)]
+    for t in left:
+        os.kill(t, signal.SIGKILL)   # not left behind by a failing run
+    worker.close()
+    assert not left, f"twin {left} outlived the worker"
