@@ -28,6 +28,7 @@ import logging
 import os
 import pickle
 import queue
+import signal
 import sys
 import threading
 import time
@@ -191,6 +192,8 @@ def _serve(jobs: Queue[FigureJob | PrepareJob | None],
     import mission.plots.figures_timing  # noqa: F401
 
     twin = _Twin.start(done)   # before this process runs a second thread: a clean fork
+    if twin is not None:   # terminated (the plan failed): the twin goes too, at once
+        signal.signal(signal.SIGTERM, twin.kill_and_exit)
     threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
                      name="parent-watch").start()
     prepared: dict[str, Any] = {}
@@ -244,6 +247,7 @@ class _Twin:
     def start(cls, done: Queue[tuple[str, bytes | None, str | None]]) -> _Twin | None:
         if not (sys.platform.startswith("linux") and hasattr(os, "fork")):
             return None
+        worker_pid = os.getpid()
         try:
             r, w = os.pipe()
             pid = os.fork()
@@ -251,7 +255,7 @@ class _Twin:
             return None   # the worker draws them itself
         if pid == 0:   # the twin
             os.close(w)
-            _twin_serve(r, done, os.getppid())
+            _twin_serve(r, done, worker_pid)
         os.close(r)
         return cls(pid, os.fdopen(w, "wb"))
 
@@ -263,6 +267,13 @@ class _Twin:
         except (OSError, ValueError, pickle.PicklingError):
             return False
         return True
+
+    def kill_and_exit(self, *_: object) -> None:
+        """SIGTERM's handler in the worker: end the twin, then the worker."""
+        with contextlib.suppress(OSError):
+            os.kill(self.pid, signal.SIGKILL)
+            os.waitpid(self.pid, 0)
+        os._exit(1)
 
     def finish(self) -> None:
         """No more jobs: wait for the twin to draw what it has and end."""
@@ -374,7 +385,7 @@ class FigureWorker:
             with contextlib.suppress(OSError, ValueError):
                 self._jobs.put(None)
             self._told_to_quit = True
-        if self._pending_none():
+        if self._all_collected():
             self._proc.join(2.0)   # it is writing its last PNG or already gone
         if self._proc.is_alive():
             self._proc.terminate()
@@ -384,7 +395,7 @@ class FigureWorker:
             q.cancel_join_thread()
         self._proc = None
 
-    def _pending_none(self) -> bool:
+    def _all_collected(self) -> bool:
         """Whether every figure sent was collected (the worker then only has to exit)."""
         return not (set(self._sent) - self._collected)
 

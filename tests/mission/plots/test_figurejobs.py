@@ -162,3 +162,22 @@ def test_the_worker_s_twin_ends_with_the_worker() -> None:
         os.kill(t, signal.SIGKILL)   # not left behind by a failing run
     worker.close()
     assert not left, f"twin {left} outlived the worker"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the twin is forked on Linux")
+def test_a_terminated_worker_takes_its_twin_along(small) -> None:
+    """close() on a failed plan terminates the worker: its twin ends with it at once."""
+    worker = FigureWorker(50.0)
+    proc = worker._proc
+    deadline = time.monotonic() + 60.0
+    twins: list[int] = []
+    while not twins and time.monotonic() < deadline:
+        time.sleep(0.1)
+        twins = _children(proc.pid)
+    worker("start", {"scenario": small})
+    worker.close()   # no timing stage: terminated
+    time.sleep(0.5)
+    left = [t for t in twins if _alive(t)]
+    for t in left:
+        os.kill(t, signal.SIGKILL)
+    assert twins and not left
