@@ -9,11 +9,11 @@ finished (the site map at the start, the cost map after ``world_map``, the order
 back PNG bytes. The output stage writes those bytes into its staging directory, so the worker
 never touches the output and the directory swap stays atomic.
 
-The two figures of the timing are the last the command waits for, so the worker builds what of
-them the timing does not change (figure, axes, the site map, legend: :class:`PrepareJob`) while
-the stages run, and only adds the timed data at the end. The timing stage is the last to hand it
-jobs: the worker is told to quit with them and ends on its own (``os._exit``, no teardown) once
-its last PNG is written into the pipe; the command reads them and reaps it without waiting.
+The two figures of the timing are the last the command waits for: a twin of the worker (a fork
+once matplotlib is imported) draws the profile while the worker draws the track coloured by speed.
+The timing stage is the last to hand it jobs: the worker is told to quit with them and ends on its
+own (``os._exit``, no teardown) once its last PNG is written into the pipe; the command reads them
+and reaps it without waiting.
 
 Without a worker (library use, ``figures=True`` alone), or for any figure a worker did not
 return (it failed to start, died, or raised), the same job is drawn inline from the
@@ -78,17 +78,6 @@ class FigureJob:
 
 
 @dataclass(frozen=True)
-class PrepareJob:
-    """The data-free part of ``file``, built ahead in the worker: ``func`` (a ``*_base``
-    function of :data:`_MODULES`) applied to ``args``; the figure's :class:`FigureJob` then
-    passes it to its ``*_figure`` function as ``base``."""
-
-    file: str
-    func: str
-    args: tuple[Any, ...]
-
-
-@dataclass(frozen=True)
 class SdfGrid:
     """The part of a world map the cost-map figure reads (``mission.plots.figures.GridMap``): plain
     data, so it pickles (the world map itself need not)."""
@@ -137,12 +126,6 @@ def stage_jobs(stage: str, parts: Mapping[str, Any], rate_hz: float) -> list[Fig
     return []
 
 
-def prepare_jobs(scenario: Any) -> list[PrepareJob]:
-    """What the worker builds ahead: the timing figures' parts that need only ``scenario``."""
-    return [PrepareJob("path_speed.png", "path_speed_base", (scenario,)),
-            PrepareJob("profile.png", "profile_base", (scenario,))]
-
-
 #: the last stage that hands the worker jobs (it is told to quit with them)
 LAST_STAGE = "timing"
 
@@ -175,16 +158,14 @@ def _function(name: str) -> Any:
     raise LookupError(f"no figure function {name!r} in {', '.join(_MODULES)}")
 
 
-def draw(job: FigureJob, base: Any = None) -> bytes:
-    """Draw ``job`` here and return the PNG bytes (from ``base``, its :class:`PrepareJob`'s
-    result, when given)."""
+def draw(job: FigureJob) -> bytes:
+    """Draw ``job`` here and return the PNG bytes."""
     from mission.plots.figures import png_bytes
 
-    kwargs = dict(job.kwargs) if base is None else {**job.kwargs, "base": base}
-    return png_bytes(_function(job.func)(*job.args, **kwargs))
+    return png_bytes(_function(job.func)(*job.args, **job.kwargs))
 
 
-def _serve(jobs: Queue[FigureJob | PrepareJob | None],
+def _serve(jobs: Queue[FigureJob | None],
            done: Queue[tuple[str, bytes | None, str | None]], parent_pid: int) -> None:
     """The worker process: draw jobs until the ``None`` sentinel or the parent is gone (the
     :data:`TWIN_FILES` by its twin, in parallel)."""
@@ -196,7 +177,6 @@ def _serve(jobs: Queue[FigureJob | PrepareJob | None],
         signal.signal(signal.SIGTERM, twin.kill_and_exit)
     threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
                      name="parent-watch").start()
-    prepared: dict[str, Any] = {}
     while True:
         try:
             job = jobs.get(timeout=_PARENT_POLL_S)
@@ -212,18 +192,13 @@ def _serve(jobs: Queue[FigureJob | PrepareJob | None],
             return
         if twin is not None and job.file in TWIN_FILES and twin.give(job):
             continue
-        _work(job, prepared, done)
+        _work(job, done)
 
 
-def _work(job: FigureJob | PrepareJob, prepared: dict[str, Any],
-          done: Queue[tuple[str, bytes | None, str | None]]) -> None:
-    """Build a :class:`PrepareJob`'s part, or draw a :class:`FigureJob` into ``done``."""
-    if isinstance(job, PrepareJob):
-        with contextlib.suppress(Exception):  # the figure is then drawn from scratch
-            prepared[job.file] = _function(job.func)(*job.args)
-        return
+def _work(job: FigureJob, done: Queue[tuple[str, bytes | None, str | None]]) -> None:
+    """Draw ``job`` into ``done`` (its PNG, or the error)."""
     try:
-        done.put((job.file, draw(job, prepared.pop(job.file, None)), None))
+        done.put((job.file, draw(job), None))
     except Exception as e:  # noqa: BLE001 - reported; the parent redraws inline and raises
         done.put((job.file, None, f"{type(e).__name__}: {e}"))
 
@@ -259,7 +234,7 @@ class _Twin:
         os.close(r)
         return cls(pid, os.fdopen(w, "wb"))
 
-    def give(self, job: FigureJob | PrepareJob) -> bool:
+    def give(self, job: FigureJob) -> bool:
         """Hand ``job`` over; False if the twin is gone (the worker then draws it)."""
         try:
             pickle.dump(job, self.pipe, protocol=pickle.HIGHEST_PROTOCOL)
@@ -287,14 +262,13 @@ def _twin_serve(fd: int, done: Queue[tuple[str, bytes | None, str | None]],
                 worker_pid: int) -> None:
     threading.Thread(target=_exit_with_parent, args=(worker_pid,), daemon=True,
                      name="parent-watch").start()
-    prepared: dict[str, Any] = {}
     with contextlib.suppress(Exception), os.fdopen(fd, "rb") as pipe:
         while True:
             try:
                 job = pickle.load(pipe)
             except EOFError:
                 break
-            _work(job, prepared, done)
+            _work(job, done)
     done.close()
     done.join_thread()
     end_helper(0)
@@ -342,9 +316,6 @@ class FigureWorker:
         for job in stage_jobs(stage, parts, self.rate_hz):
             self._jobs.put(job)
             self._sent.append(job.file)
-        if stage == "start":
-            for prep in prepare_jobs(parts["scenario"]):
-                self._jobs.put(prep)
         if stage == LAST_STAGE:
             self._jobs.put(None)   # nothing more: it ends once these are drawn
             self._told_to_quit = True

@@ -13,20 +13,26 @@ Each ``*_figure`` function returns a matplotlib ``Figure`` (for a notebook, or t
 nothing here touches pyplot's global state, so figures are safe to draw from tests, threads and
 the figure worker process (``mission.plots.figurejobs``). Planning never imports this module.
 All axes are local ENU metres with equal aspect.
+
+What the site figures share (the frame: ticks, tick labels, axis labels, grid; the POI dots and
+labels, start and end) is drawn from layers rendered once per site and process
+(:mod:`mission.plots.sitelayers`): the same pixels, without laying out and rendering that text
+again in every figure (:data:`LAYERS`).
 """
 
 from __future__ import annotations
 
-import io
 import logging
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.cm import ScalarMappable
 from matplotlib.collections import LineCollection, PatchCollection
-from matplotlib.colors import TwoSlopeNorm
+from matplotlib.colors import Normalize, TwoSlopeNorm
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle as CirclePatch
@@ -34,6 +40,8 @@ from matplotlib.patches import Patch
 from matplotlib.patches import Polygon as PolygonPatch
 
 from mission.core.geometry import Circle
+from mission.plots.png import encode_png
+from mission.plots.sitelayers import Layer, LayeredFigure
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
@@ -46,6 +54,12 @@ _LABEL_MAX_POIS = 40  # label POI ids only when they stay readable
 _DPI = 110
 _MAX_AXES_H_IN = 7.5
 _MIN_AXES_H_IN = 2.5
+_MARKS_ZORDER = 5.5  # the POI dots (5), their labels (6), start and end (7) as one layer
+
+LAYERS = True
+"""Draw the parts the site figures share (the frame: ticks, labels, grid; the POI and start / end
+marks) from :mod:`mission.plots.sitelayers`' cached layers; False draws every artist in every
+figure (the reference the tests compare the layered figures with)."""
 
 
 class GridMap(Protocol):
@@ -57,12 +71,15 @@ class GridMap(Protocol):
     sdf_m: np.ndarray
 
 
-def _new_axes(scenario: Scenario, title: str) -> tuple[Figure, object]:
+def _new_axes(scenario: Scenario, title: str, *, layered: bool = False
+              ) -> tuple[Figure, object]:
     """A figure sized to the site's aspect, with axes in metres and equal aspect.
 
     The layout is fixed in inches (no ``tight_layout`` / ``bbox_inches="tight"``, which cost a
     second full draw): the plot area keeps the site's aspect, with room on the right for a
-    legend or a colour bar.
+    legend or a colour bar. ``layered``: a :class:`~mission.plots.sitelayers.LayeredFigure`
+    whose cached frame layer (background, ticks, tick labels, axis labels, grid) stands in for
+    the axes' own when it is drawn to a PNG.
     """
     b = scenario.bounds
     aspect = b.height_m / b.width_m
@@ -74,18 +91,34 @@ def _new_axes(scenario: Scenario, title: str) -> tuple[Figure, object]:
         ax_h, ax_w = _MIN_AXES_H_IN, min(_MIN_AXES_H_IN / aspect, 10.0)
     left, right, bottom, top = 0.75, 1.95, 0.55, 0.4
     fig_w, fig_h = left + ax_w + right, bottom + ax_h + top
-    fig = Figure(figsize=(fig_w, fig_h), dpi=_DPI)
+    fig = (LayeredFigure if layered else Figure)(figsize=(fig_w, fig_h), dpi=_DPI)
     FigureCanvasAgg(fig)
     ax = fig.add_axes((left / fig_w, bottom / fig_h, ax_w / fig_w, ax_h / fig_h))
     ax.set_xlim(b.x_min_m, b.x_max_m)
     ax.set_ylim(b.y_min_m, b.y_max_m)
     ax.set_aspect("equal")
+    ax.set_title(f"{scenario.name}: {title}")
+    _draw_frame(ax)
+    if layered:
+        fig.add_layer(Layer(("frame",), _frame_layer, opaque=True, zorder=-1.0), ax,
+                      [ax.patch, ax.xaxis, ax.yaxis], under_axes=True)
+    return fig, ax
+
+
+def _draw_frame(ax) -> None:
+    """Axis labels, and the grid under the data."""
     ax.set_xlabel("x east [m]")
     ax.set_ylabel("y north [m]")
-    ax.set_title(f"{scenario.name}: {title}")
     ax.grid(True, color="0.85", linewidth=0.5)
     ax.set_axisbelow(True)
-    return fig, ax
+
+
+def _frame_layer(ax) -> None:
+    """The frame's layer: without the spines, which the figure's own axes draw over the data
+    (the cost map's image covers the inner half of their width)."""
+    _draw_frame(ax)
+    for spine in ax.spines.values():
+        spine.set_visible(False)
 
 
 def _colorbar_axes(fig: Figure, ax) -> object:
@@ -103,36 +136,56 @@ def _draw_obstacles(ax, scenario: Scenario, *, alpha: float = 0.85) -> None:
             patches.append(PolygonPatch(np.asarray(obs.vertices_m), closed=True))
     if patches:
         ax.add_collection(PatchCollection(patches, facecolor=_OBSTACLE_COLOR, edgecolor="#7f0000",
-                                          linewidth=0.5, alpha=alpha, zorder=2))
+                                          linewidth=0.5, alpha=alpha, zorder=2),
+                          autolim=False)  # the limits are the site's
+
+
+def _draw_rings(ax, scenario: Scenario) -> None:
+    """The POIs' coverage circles, dashed."""
+    rings = [CirclePatch(tuple(p), r)
+             for p, r in zip(scenario.poi_xy_m, scenario.poi_radii_m, strict=True)]
+    ax.add_collection(PatchCollection(rings, facecolor="none", edgecolor=_POI_COLOR,
+                                      linestyle="--", linewidth=0.7, alpha=0.8, zorder=3),
+                      autolim=False)
 
 
 def _draw_pois(ax, scenario: Scenario, *, circles: bool = True) -> None:
-    xy = scenario.poi_xy_m
     if circles:
-        rings = [CirclePatch(tuple(p), r) for p, r in zip(xy, scenario.poi_radii_m, strict=True)]
-        ax.add_collection(PatchCollection(rings, facecolor="none", edgecolor=_POI_COLOR,
-                                          linestyle="--", linewidth=0.7, alpha=0.8, zorder=3))
+        _draw_rings(ax, scenario)
+    _draw_poi_marks(ax, scenario)
+
+
+def _draw_poi_marks(ax, scenario: Scenario) -> list[object]:
+    """The POI dots and (on a site of at most :data:`_LABEL_MAX_POIS`) their id labels; returns
+    the artists."""
+    xy = scenario.poi_xy_m
     size = 18 if len(xy) <= 100 else 8
-    ax.scatter(xy[:, 0], xy[:, 1], s=size, color=_POI_COLOR, zorder=5)
+    out = [ax.scatter(xy[:, 0], xy[:, 1], s=size, color=_POI_COLOR, zorder=5)]
     if len(xy) <= _LABEL_MAX_POIS:
-        for pid, (x, y) in zip(scenario.poi_ids, xy, strict=True):
-            ax.annotate(pid, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7,
-                        color="#0b2f66", zorder=6)
+        out += [ax.annotate(pid, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7,
+                            color="#0b2f66", zorder=6)
+                for pid, (x, y) in zip(scenario.poi_ids, xy, strict=True)]
+    return out
 
 
-def _draw_start_end(ax, scenario: Scenario) -> None:
+def _draw_start_end(ax, scenario: Scenario) -> list[object]:
+    """Start (and end, when the tour is open) with their labels; returns the artists."""
+    out: list[object] = []
     points = [("start = end" if scenario.closed else "start", scenario.start_m, "^", 110)]
     if not scenario.closed:
         points.append(("end", scenario.end_m, "s", 90))
     b = scenario.bounds
     for label, (x, y), marker, size in points:
-        ax.scatter([x], [y], marker=marker, s=size, color="black", edgecolor="white", zorder=7)
+        out.append(ax.scatter([x], [y], marker=marker, s=size, color="black", edgecolor="white",
+                              zorder=7))
         # keep the label inside the axes: put it on the side facing the site's centre
         right = x > b.x_min_m + 0.85 * b.width_m
         low = y < b.y_min_m + 0.08 * b.height_m
-        ax.annotate(label, (x, y), textcoords="offset points",
-                    xytext=(-7 if right else 7, 5 if low else -12),
-                    ha="right" if right else "left", fontsize=8, fontweight="bold", zorder=7)
+        out.append(ax.annotate(label, (x, y), textcoords="offset points",
+                               xytext=(-7 if right else 7, 5 if low else -12),
+                               ha="right" if right else "left", fontsize=8, fontweight="bold",
+                               zorder=7))
+    return out
 
 
 def _legend_handles(scenario: Scenario, extra: Sequence[object] = (), *, circles: bool = True
@@ -161,10 +214,11 @@ def _finish(fig: Figure, ax, handles: list[object]) -> Figure:
 
 
 def png_bytes(fig: Figure) -> bytes:
-    """``fig`` as PNG file contents (the figures' resolution, fast zlib level)."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=fig.get_dpi(), pil_kwargs={"compress_level": 3})
-    return buf.getvalue()
+    """``fig`` as PNG file contents at its own resolution (what ``savefig(format="png")`` draws,
+    encoded by :func:`mission.plots.png.encode_png`: unfiltered rows, fast zlib level)."""
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    canvas.draw()
+    return encode_png(np.asarray(canvas.buffer_rgba()), fig.get_dpi())
 
 
 def save_png(fig: Figure, path: str | Path) -> None:
@@ -173,11 +227,54 @@ def save_png(fig: Figure, path: str | Path) -> None:
     log.debug("wrote %s", path)
 
 
-def _base(scenario: Scenario, title: str, *, circles: bool = True):
-    fig, ax = _new_axes(scenario, title)
-    _draw_obstacles(ax, scenario)
-    _draw_pois(ax, scenario, circles=circles)
+def _marks_key(scenario: Scenario, *, pois: bool) -> tuple:
+    """Everything :func:`_draw_poi_marks` (``pois``) and :func:`_draw_start_end` read from
+    ``scenario``: the content key of their layer."""
+    b = scenario.bounds
+    key: tuple = ("start_end", tuple(map(float, scenario.start_m)),
+                  tuple(map(float, scenario.end_m)), bool(scenario.closed),
+                  (b.x_min_m, b.x_max_m, b.y_min_m, b.y_max_m))
+    if pois:
+        key += ("pois", tuple(scenario.poi_ids), scenario.poi_xy_m.astype(float).tobytes())
+    return key
+
+
+def _draw_marks(ax, scenario: Scenario, *, layered: bool) -> None:
+    """POI dots and labels, start and end; ``layered``: with one cached layer standing in for
+    them (``ax`` is in a LayeredFigure)."""
+    artists = _draw_poi_marks(ax, scenario) + _draw_start_end(ax, scenario)
+    if layered:
+        ax.figure.add_layer(Layer(_marks_key(scenario, pois=True), partial(_marks_layer, scenario),
+                                  opaque=False, zorder=_MARKS_ZORDER), ax, artists)
+
+
+def _marks_layer(scenario: Scenario, ax) -> None:
+    _draw_poi_marks(ax, scenario)
     _draw_start_end(ax, scenario)
+
+
+def _start_end_layer(scenario: Scenario, ax) -> None:
+    _draw_start_end(ax, scenario)
+
+
+def _draw_start_end_marks(ax, scenario: Scenario, *, layered: bool) -> None:
+    """Start and end; ``layered``: with a cached layer standing in for them."""
+    artists = _draw_start_end(ax, scenario)
+    if layered:
+        ax.figure.add_layer(Layer(_marks_key(scenario, pois=False),
+                                  partial(_start_end_layer, scenario), opaque=False, zorder=7),
+                            ax, artists)
+
+
+def _base(scenario: Scenario, title: str, *, circles: bool = True):
+    """The site map's figure and axes: obstacles, POIs (with their coverage ``circles``), start
+    and end; the shared parts from cached layers when :data:`LAYERS` is set."""
+    layered = LAYERS
+    fig, ax = _new_axes(scenario, title, layered=layered)
+    _draw_obstacles(ax, scenario)
+    if circles:
+        _draw_rings(ax, scenario)
+    _draw_marks(ax, scenario, layered=layered)
     return fig, ax
 
 
@@ -197,7 +294,8 @@ def costmap_figure(scenario: Scenario, world: GridMap) -> Figure:
     The colour scale is clipped to [-5 m, 20 m] so that the band near obstacles, where the
     optimiser works, stays readable; the zero level and the safety distance are contoured.
     """
-    fig, ax = _new_axes(scenario, "cost map (signed distance to obstacles)")
+    layered = LAYERS
+    fig, ax = _new_axes(scenario, "cost map (signed distance to obstacles)", layered=layered)
     sdf = np.asarray(world.sdf_m, dtype=float)
     ny, nx = sdf.shape
     step = float(world.step_m)
@@ -207,10 +305,13 @@ def costmap_figure(scenario: Scenario, world: GridMap) -> Figure:
     vmax = float(np.clip(finite.max() if finite.size else 20.0, 1.0, 20.0))
     vmin = float(np.clip(finite.min() if finite.size else -1.0, -5.0, -0.5))
     shown = np.clip(np.where(np.isfinite(sdf), sdf, vmax), vmin, vmax)
-    img = ax.imshow(shown, origin="lower", extent=extent, cmap="RdYlBu",
-                    norm=TwoSlopeNorm(vmin=vmin, vcenter=0.0, vmax=vmax), interpolation="nearest",
-                    zorder=1)
-    cbar = fig.colorbar(img, cax=_colorbar_axes(fig, ax))
+    # coloured here, at the grid's resolution, and drawn as RGBA bytes: nearest-neighbour
+    # resampling of bytes shows the same pixels as resampling the floats and colouring the
+    # result (what imshow does with a norm), without that float work on every output pixel
+    scale = ScalarMappable(norm=TwoSlopeNorm(vmin=vmin, vcenter=0.0, vmax=vmax), cmap="RdYlBu")
+    ax.imshow(scale.to_rgba(shown, bytes=True), origin="lower", extent=extent,
+              interpolation="nearest", zorder=1)
+    cbar = fig.colorbar(scale, cax=_colorbar_axes(fig, ax))
     cbar.set_ticks(_colorbar_ticks(vmin, vmax))
     cbar.ax.yaxis.set_major_formatter("{x:g}")
     cbar.set_label("signed distance [m] (clipped, < 0 inside)")
@@ -227,9 +328,9 @@ def costmap_figure(scenario: Scenario, world: GridMap) -> Figure:
         ax.contour(xs, ys, sdf, levels=levels, colors="black",
                    linewidths=[1.0, 0.8][:len(levels)], linestyles=["-", ":"][:len(levels)],
                    zorder=3)
-    _draw_start_end(ax, scenario)
     xy = scenario.poi_xy_m
     ax.scatter(xy[:, 0], xy[:, 1], s=10, color="black", marker="x", linewidths=0.8, zorder=5)
+    _draw_start_end_marks(ax, scenario, layered=layered)
     handles.append(Line2D([], [], marker="x", color="black", linestyle="none", label="POI"))
     ax.legend(handles=handles, loc="upper left", fontsize=8, framealpha=0.9)
     return fig
@@ -304,36 +405,50 @@ MAX_SPEED_SEGMENTS = 20_000
 """Most segments ``path_speed.png`` draws (the timed track thinned evenly)."""
 
 
-def path_speed_base(scenario: Scenario) -> tuple[Figure, object, object]:
-    """The part of ``path_speed.png`` the timing does not change: the site map, its legend and
-    the colour bar's axes, as ``(fig, ax, cax)`` for :func:`path_speed_figure`'s ``base`` (the
-    figure worker builds it while the timing stage runs)."""
-    fig, ax = _base(scenario, "path coloured by speed")
-    cax = _colorbar_axes(fig, ax)
-    ax.legend(handles=_legend_handles(scenario), loc="upper left", fontsize=8, framealpha=0.9)
-    return fig, ax, cax
+def _colour_runs(p: np.ndarray, seg_v: np.ndarray, scale: ScalarMappable
+                 ) -> tuple[list[np.ndarray], np.ndarray]:
+    """The track ``p (N, 2)`` with one value per segment ``seg_v (N-1,)`` as one polyline per
+    colour that ``scale`` gives the segments: each run of consecutive segments of that colour
+    is a piece of it, the pieces separated by a NaN vertex (a break in the line); and each
+    polyline's value. The same colours on at most 256 paths instead of one per segment
+    (matplotlib builds and draws every path on its own: 5046 on the substation)."""
+    if len(seg_v) == 0:
+        return [], np.zeros(0)
+    rgba = scale.to_rgba(seg_v, bytes=True)
+    starts = np.flatnonzero(np.r_[True, np.any(rgba[1:] != rgba[:-1], axis=1)])
+    ends = np.r_[starts[1:], len(seg_v)]
+    colour = rgba[starts].view(np.uint32).ravel()
+    gap = np.full((1, 2), np.nan)
+    lines, values = [], []
+    for c in np.unique(colour):
+        runs = np.flatnonzero(colour == c)
+        pieces = [q for r in runs for q in (p[starts[r]:ends[r] + 1], gap)]
+        lines.append(np.vstack(pieces[:-1]))
+        values.append(seg_v[starts[runs[0]]])
+    return lines, np.asarray(values)
 
 
-def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray, *,
-                      base: tuple[Figure, object, object] | None = None) -> Figure:
+def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray
+                      ) -> Figure:
     """``path_speed.png``: the timed horizontal track ``pos_enu_m (N, >=2)`` [m] coloured by
-    ``speed_m_s (N,)`` (the norm of the timed velocity). ``base``: an unused
-    :func:`path_speed_base` of ``scenario`` (the same figure, built ahead)."""
-    fig, ax, cax = path_speed_base(scenario) if base is None else base
+    ``speed_m_s (N,)`` (the norm of the timed velocity)."""
+    fig, ax = _base(scenario, "path coloured by speed")
     p = np.asarray(pos_enu_m, dtype=float)[:, :2]
     v = np.asarray(speed_m_s, dtype=float)
     # at most MAX_SPEED_SEGMENTS segments (evenly thinned): matplotlib builds a Path object per
     # segment (3.6 s for the 190 000 of 1000 POIs)
     keep = np.unique(np.linspace(0, len(p) - 1, min(len(p), MAX_SPEED_SEGMENTS + 1)).astype(int))
     p, v = p[keep], v[keep]
-    seg = np.stack([p[:-1], p[1:]], axis=1)
     vmax = max(float(scenario.vehicle.max_speed_m_s), float(np.max(v)) if v.size else 0.0)
-    lc = LineCollection(seg, cmap="viridis", linewidths=2.0, zorder=4)
-    lc.set_array(0.5 * (v[:-1] + v[1:]))
+    lines, line_v = _colour_runs(p, 0.5 * (v[:-1] + v[1:]),
+                                 ScalarMappable(norm=Normalize(0.0, vmax), cmap="viridis"))
+    lc = LineCollection(lines, cmap="viridis", linewidths=2.0, zorder=4)
+    lc.set_array(line_v)
     lc.set_clim(0.0, vmax)
-    ax.add_collection(lc)
-    cbar = fig.colorbar(lc, cax=cax)
+    ax.add_collection(lc, autolim=False)  # the limits are the site's
+    cbar = fig.colorbar(lc, cax=_colorbar_axes(fig, ax))
     cbar.set_label("speed [m/s]")
+    ax.legend(handles=_legend_handles(scenario), loc="upper left", fontsize=8, framealpha=0.9)
     return fig
 
 

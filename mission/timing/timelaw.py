@@ -51,6 +51,13 @@ class SplineProfile:
         b2 = (c0 * w + c1 * (3 * x - 2) + c2 * (1 - 3 * x) + c3 * x) / (ds * ds)
         return b, b1, b2
 
+    def _node_accel(self, k: NDArray[np.int64]) -> NDArray[np.float64]:
+        """The acceleration ``b'/2`` (M,) at the nodes ``k`` (M,), 0 at rest (the spline's
+        derivative there, point by point: only the stop cells' nodes, not the grid's)."""
+        a = 0.5 * self.spline(self.s[k], 1)
+        a[self.v[k] <= 0.0] = 0.0
+        return a
+
     def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
         """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration."""
         t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
@@ -69,10 +76,8 @@ class SplineProfile:
         stop = (self.v[k] <= 0.0) | (self.v[k + 1] <= 0.0)
         if np.any(stop):   # from / to rest: the quintic of the end states (a = 0 at rest)
             m, km, xm, hm = stop, k[stop], x[stop], h[stop]
-            a_node = 0.5 * self.spline(self.s, 1)
-            a_node[self.v <= 0.0] = 0.0
-            q = _quintic(xm, hm, self.s[km], self.v[km], a_node[km], self.s[km + 1],
-                         self.v[km + 1], a_node[km + 1])
+            q = _quintic(xm, hm, self.s[km], self.v[km], self._node_accel(km),
+                         self.s[km + 1], self.v[km + 1], self._node_accel(km + 1))
             s[m], sd[m], sdd[m], sddd[m] = q
         return s, sd, sdd, sddd
 
@@ -153,13 +158,13 @@ class SmoothedProfile:
         """The tap sum at times ``t`` (M,): one evaluation of the part per tap."""
         x = np.linspace(-3.0, 3.0, self.n_taps)
         out = [np.zeros(len(t)) for _ in range(4)]
-        lead = self._lead_s()
-        for xk, wk in zip(x, self._weights(), strict=True):
-            tk = t - lead + (xk + 3.0) * self.sigma_s
-            inside = (tk > 0.0) & (tk < self.part.duration_s)
-            vals = self.part.evaluate(tk)
+        # every tap's times in one evaluation of the part (point by point: the same numbers)
+        tk = t[None, :] - self._lead_s() + (x[:, None] + 3.0) * self.sigma_s
+        inside = (tk > 0.0) & (tk < self.part.duration_s)
+        vals = [v.reshape(tk.shape) for v in self.part.evaluate(tk.ravel())]
+        for k, wk in enumerate(self._weights()):
             for i, (o, v) in enumerate(zip(out, vals, strict=True)):
-                o += wk * (v if i == 0 else np.where(inside, v, 0.0))
+                o += wk * (v[k] if i == 0 else np.where(inside[k], v[k], 0.0))
         return tuple(out)
 
     def _ramped(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
@@ -178,8 +183,11 @@ class SmoothedProfile:
         sig3 = np.where(u >= 1.0, 0.0, sig3)
         x = np.linspace(-3.0, 3.0, self.n_taps)
         out = [np.zeros(len(t)) for _ in range(4)]
-        for xk, wk in zip(x, self._weights(), strict=True):
-            s, v, a, j = self.part.evaluate(np.clip(t + sig0 * xk, 0.0, dur))
+        # every tap's times in one evaluation of the part (point by point: the same numbers)
+        tk = np.clip(t[None, :] + sig0[None, :] * x[:, None], 0.0, dur)
+        vals = [v.reshape(tk.shape) for v in self.part.evaluate(tk.ravel())]
+        for k, (xk, wk) in enumerate(zip(x, self._weights(), strict=True)):
+            s, v, a, j = (q[k] for q in vals)
             g1, g2, g3 = 1.0 + sig1 * xk, sig2 * xk, sig3 * xk
             out[0] += wk * s
             out[1] += wk * v * g1

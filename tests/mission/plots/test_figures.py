@@ -113,3 +113,26 @@ def test_planning_does_not_import_matplotlib() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=ROOT)
     assert out.stdout.strip() == "False"
+
+
+def test_speed_track_lines_keep_every_segment_in_its_colour() -> None:
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    rng = np.random.default_rng(5)
+    p = np.cumsum(rng.normal(size=(2001, 2)), axis=0)
+    seg_v = np.clip(np.cumsum(rng.normal(0.0, 0.01, 2000)) + 2.0, 0.0, 5.0)
+    scale = ScalarMappable(norm=Normalize(0.0, 5.0), cmap="viridis")
+    lines, line_v = figures._colour_runs(p, seg_v, scale)
+    assert len(lines) == len(line_v) <= 256
+    colours = scale.to_rgba(line_v, bytes=True)
+    assert len({tuple(c) for c in colours}) == len(lines)   # one line per colour
+    # every segment of the track is a segment of the line of its colour, and nothing else is
+    drawn = set()
+    for line, c in zip(lines, colours, strict=True):
+        for a, b in zip(line[:-1], line[1:], strict=True):
+            if np.isfinite(a).all() and np.isfinite(b).all():
+                drawn.add((tuple(a), tuple(b), tuple(c)))
+    want = {(tuple(a), tuple(b), tuple(c)) for a, b, c
+            in zip(p[:-1], p[1:], scale.to_rgba(seg_v, bytes=True), strict=True)}
+    assert drawn == want
