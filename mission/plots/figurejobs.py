@@ -9,6 +9,12 @@ finished (the site map at the start, the cost map after ``world_map``, the order
 back PNG bytes. The output stage writes those bytes into its staging directory, so the worker
 never touches the output and the directory swap stays atomic.
 
+The two figures of the timing are the last the command waits for: a twin of the worker (a fork
+once matplotlib is imported) draws the profile while the worker draws the track coloured by speed.
+The timing stage is the last to hand it jobs: the worker is told to quit with them and ends on its
+own (``os._exit``, no teardown) once its last PNG is written into the pipe; the command reads them
+and reaps it without waiting.
+
 Without a worker (library use, ``figures=True`` alone), or for any figure a worker did not
 return (it failed to start, died, or raised), the same job is drawn inline from the
 :class:`~mission.pipeline.run.PlanResult`: the figures are the same either way, and a figure that
@@ -19,9 +25,11 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import multiprocessing
 import os
+import pickle
 import queue
+import signal
+import sys
 import threading
 import time
 from collections.abc import Mapping
@@ -31,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mission.core.childsignals import sigint_ignored
+from mission.core.childstart import end_helper, helper_context
 from mission.plots.elevation import ElevationData
 from mission.plots.profiledata import ProfileData
 
@@ -109,12 +118,16 @@ def stage_jobs(stage: str, parts: Mapping[str, Any], rate_hz: float) -> list[Fig
         traj = parts["trajectory"]
         smp = traj.sample_many(np.arange(0.0, float(traj.duration_s), 1.0 / rate_hz))
         speed = np.linalg.norm(np.asarray(smp.vel_enu_m_s), axis=1)
-        return [FigureJob("path_speed.png", "path_speed_figure",
-                          (sc, np.asarray(smp.pos_enu_m), speed), {}),
-                FigureJob("profile.png", "profile_data_figure",
-                          (ProfileData.of(traj), sc), {})]
+        # the profile first: the worker hands it to its twin, then draws the track itself
+        return [FigureJob("profile.png", "profile_data_figure",
+                          (ProfileData.of(traj), sc), {}),
+                FigureJob("path_speed.png", "path_speed_figure",
+                          (sc, np.asarray(smp.pos_enu_m), speed), {})]
     return []
 
+
+#: the last stage that hands the worker jobs (it is told to quit with them)
+LAST_STAGE = "timing"
 
 #: the stage after which each figure can be drawn
 _STAGE_OF = {"map.png": "start", "costmap.png": "world_map", "order.png": "ordering",
@@ -135,39 +148,130 @@ def result_jobs(result: Any, rate_hz: float,
     return [j for st in stages for j in stage_jobs(st, parts, rate_hz) if j.file in files]
 
 
-def draw(job: FigureJob) -> bytes:
-    """Draw ``job`` here and return the PNG bytes."""
+def _function(name: str) -> Any:
     import importlib
 
+    for module in _MODULES:
+        fn = getattr(importlib.import_module(module), name, None)
+        if fn is not None:
+            return fn
+    raise LookupError(f"no figure function {name!r} in {', '.join(_MODULES)}")
+
+
+def draw(job: FigureJob) -> bytes:
+    """Draw ``job`` here and return the PNG bytes."""
     from mission.plots.figures import png_bytes
 
-    for name in _MODULES:
-        fn = getattr(importlib.import_module(name), job.func, None)
-        if fn is not None:
-            return png_bytes(fn(*job.args, **job.kwargs))
-    raise LookupError(f"no figure function {job.func!r} in {', '.join(_MODULES)}")
+    return png_bytes(_function(job.func)(*job.args, **job.kwargs))
 
 
-def _serve(jobs: Queue[FigureJob | None], done: Queue[tuple[str, bytes | None, str | None]],
-           parent_pid: int) -> None:
-    """The worker process: draw jobs until the ``None`` sentinel or the parent is gone."""
-    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
-                     name="parent-watch").start()
+def _serve(jobs: Queue[FigureJob | None],
+           done: Queue[tuple[str, bytes | None, str | None]], parent_pid: int) -> None:
+    """The worker process: draw jobs until the ``None`` sentinel or the parent is gone (the
+    :data:`TWIN_FILES` by its twin, in parallel)."""
     import mission.plots.figures  # noqa: F401  (matplotlib's import, while the first stages run)
     import mission.plots.figures_timing  # noqa: F401
 
+    twin = _Twin.start(done)   # before this process runs a second thread: a clean fork
+    if twin is not None:   # terminated (the plan failed): the twin goes too, at once
+        signal.signal(signal.SIGTERM, twin.kill_and_exit)
+    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
+                     name="parent-watch").start()
     while True:
         try:
             job = jobs.get(timeout=_PARENT_POLL_S)
         except queue.Empty:
             continue
         if job is None:
-            done.cancel_join_thread()  # what the parent no longer reads must not hold the exit
+            if twin is not None:
+                twin.finish()
+            # every PNG into the pipe (the parent reads them), then gone: no teardown
+            done.close()
+            done.join_thread()
+            end_helper(0)
             return
+        if twin is not None and job.file in TWIN_FILES and twin.give(job):
+            continue
+        _work(job, done)
+
+
+def _work(job: FigureJob, done: Queue[tuple[str, bytes | None, str | None]]) -> None:
+    """Draw ``job`` into ``done`` (its PNG, or the error)."""
+    try:
+        done.put((job.file, draw(job), None))
+    except Exception as e:  # noqa: BLE001 - reported; the parent redraws inline and raises
+        done.put((job.file, None, f"{type(e).__name__}: {e}"))
+
+
+#: the figures the worker's twin draws: the profile, while the worker draws the track coloured
+#: by speed (the two the command waits for at the end, ~0.2 s each)
+TWIN_FILES = frozenset({"profile.png"})
+
+
+class _Twin:
+    """A fork of the worker (matplotlib already imported) that draws :data:`TWIN_FILES` into
+    the same result queue, so the two timing figures are drawn at once on two cores while the
+    command writes its other outputs. Jobs reach it pickled through a pipe; it ends at the
+    pipe's end of file (the worker finished, or died), or with its parent."""
+
+    def __init__(self, pid: int, pipe: Any) -> None:
+        self.pid = pid
+        self.pipe = pipe
+
+    @classmethod
+    def start(cls, done: Queue[tuple[str, bytes | None, str | None]]) -> _Twin | None:
+        if not (sys.platform.startswith("linux") and hasattr(os, "fork")):
+            return None
+        worker_pid = os.getpid()
         try:
-            done.put((job.file, draw(job), None))
-        except Exception as e:  # noqa: BLE001 - reported; the parent redraws inline and raises
-            done.put((job.file, None, f"{type(e).__name__}: {e}"))
+            r, w = os.pipe()
+            pid = os.fork()
+        except OSError:
+            return None   # the worker draws them itself
+        if pid == 0:   # the twin
+            os.close(w)
+            _twin_serve(r, done, worker_pid)
+        os.close(r)
+        return cls(pid, os.fdopen(w, "wb"))
+
+    def give(self, job: FigureJob) -> bool:
+        """Hand ``job`` over; False if the twin is gone (the worker then draws it)."""
+        try:
+            pickle.dump(job, self.pipe, protocol=pickle.HIGHEST_PROTOCOL)
+            self.pipe.flush()
+        except (OSError, ValueError, pickle.PicklingError):
+            return False
+        return True
+
+    def kill_and_exit(self, *_: object) -> None:
+        """SIGTERM's handler in the worker: end the twin, then the worker."""
+        with contextlib.suppress(OSError):
+            os.kill(self.pid, signal.SIGKILL)
+            os.waitpid(self.pid, 0)
+        os._exit(1)
+
+    def finish(self) -> None:
+        """No more jobs: wait for the twin to draw what it has and end."""
+        with contextlib.suppress(OSError, ValueError):
+            self.pipe.close()
+        with contextlib.suppress(ChildProcessError):
+            os.waitpid(self.pid, 0)
+
+
+def _twin_serve(fd: int, done: Queue[tuple[str, bytes | None, str | None]],
+                worker_pid: int) -> None:
+    threading.Thread(target=_exit_with_parent, args=(worker_pid,), daemon=True,
+                     name="parent-watch").start()
+    with contextlib.suppress(Exception), os.fdopen(fd, "rb") as pipe:
+        while True:
+            try:
+                job = pickle.load(pipe)
+            except EOFError:
+                break
+            _work(job, done)
+    done.close()
+    done.join_thread()
+    end_helper(0)
 
 
 def _exit_with_parent(parent_pid: int) -> None:
@@ -191,7 +295,9 @@ class FigureWorker:
         self.rate_hz = float(rate_hz)
         self._sent: list[str] = []
         self._proc: BaseProcess | None = None
-        ctx = multiprocessing.get_context("spawn")
+        self._told_to_quit = False
+        self._collected: set[str] = set()
+        ctx = helper_context()
         try:
             self._jobs = ctx.Queue()
             self._done = ctx.Queue()
@@ -205,11 +311,14 @@ class FigureWorker:
 
     def __call__(self, stage: str, parts: Mapping[str, Any]) -> None:
         """The pipeline's stage sink: hand the worker what ``stage`` made drawable."""
-        if self._proc is None:
+        if self._proc is None or self._told_to_quit:
             return
         for job in stage_jobs(stage, parts, self.rate_hz):
             self._jobs.put(job)
             self._sent.append(job.file)
+        if stage == LAST_STAGE:
+            self._jobs.put(None)   # nothing more: it ends once these are drawn
+            self._told_to_quit = True
 
     def collect(self, result: Any, timeout_s: float = _COLLECT_TIMEOUT_S) -> dict[str, bytes]:
         """PNG bytes of every figure of ``result``: the worker's, the rest drawn inline."""
@@ -224,6 +333,7 @@ class FigureWorker:
                     break
                 continue
             pending.discard(file)
+            self._collected.add(file)
             if err is None:
                 got[file] = data
             else:
@@ -237,11 +347,17 @@ class FigureWorker:
         return {f: got[f] for f in every}
 
     def close(self) -> None:
+        """End the worker: reap it if it quit after its last figure (or was told to), else
+        (an error before the timing, or a figure it is still drawing that nobody will read)
+        terminate it at once."""
         if self._proc is None:
             return
-        with contextlib.suppress(OSError, ValueError):
-            self._jobs.put(None)
-        self._proc.join(2.0)
+        if not self._told_to_quit:
+            with contextlib.suppress(OSError, ValueError):
+                self._jobs.put(None)
+            self._told_to_quit = True
+        if self._all_collected():
+            self._proc.join(2.0)   # it is writing its last PNG or already gone
         if self._proc.is_alive():
             self._proc.terminate()
             self._proc.join(2.0)
@@ -249,6 +365,10 @@ class FigureWorker:
             q.close()
             q.cancel_join_thread()
         self._proc = None
+
+    def _all_collected(self) -> bool:
+        """Whether every figure sent was collected (the worker then only has to exit)."""
+        return not (set(self._sent) - self._collected)
 
     def __enter__(self) -> FigureWorker:
         return self

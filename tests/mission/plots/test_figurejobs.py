@@ -37,13 +37,37 @@ def test_the_worker_draws_every_figure_as_inline_drawing_does(small) -> None:
     with FigureWorker(50.0) as worker:
         result = plan(small, stages=worker)
         got = worker.collect(result)
-        assert worker._sent == list(FIGURE_FILES)  # every figure went to the worker
+        assert sorted(worker._sent) == sorted(FIGURE_FILES)  # every one to the worker
     assert list(got) == list(FIGURE_FILES)
     inline = {j.file: draw(j) for j in result_jobs(result, 50.0)}
     for name in FIGURE_FILES:
         a, b = _pixels(got[name]), _pixels(inline[name])
         assert a.shape == b.shape and a.shape[0] > 200, name
         assert np.array_equal(a, b), name
+
+
+def test_the_worker_quits_by_itself_after_the_timing_figures(small) -> None:
+    """Told to quit with the last stage's jobs, the worker ends once its PNGs are read: close()
+    only reaps it (no zombie, nothing terminated)."""
+    with FigureWorker(50.0) as worker:
+        result = plan(small, stages=worker)
+        proc = worker._proc
+        worker.collect(result)
+        proc.join(20.0)
+        assert proc.exitcode == 0   # ended on its own: not killed, not still running
+    assert worker._proc is None
+
+
+def test_a_plan_that_fails_ends_the_worker_at_once(small) -> None:
+    """No timing stage, no collect (the plan failed): close() ends the worker without waiting
+    for figures nobody will read."""
+    worker = FigureWorker(50.0)
+    proc = worker._proc
+    worker("start", {"scenario": small})
+    t0 = time.monotonic()
+    worker.close()
+    assert time.monotonic() - t0 < 5.0
+    assert not proc.is_alive() and proc.exitcode is not None
 
 
 def test_a_dead_worker_costs_no_figure(small) -> None:
@@ -103,3 +127,57 @@ def _alive(pid: int) -> bool:
         return ") Z " not in Path(f"/proc/{pid}/stat").read_text()
     except OSError:
         return False
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            out.append(int(stat.parent.name))
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the twin is forked on Linux")
+def test_the_worker_s_twin_ends_with_the_worker() -> None:
+    """The twin (a fork of the worker drawing the profile) never outlives the worker."""
+    worker = FigureWorker(50.0)
+    proc = worker._proc
+    deadline = time.monotonic() + 60.0
+    twins: list[int] = []
+    while not twins and time.monotonic() < deadline:
+        time.sleep(0.1)
+        twins = _children(proc.pid)
+    assert twins, "the worker started no twin"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.join(10.0)
+    deadline = time.monotonic() + 20.0
+    while any(_alive(t) for t in twins) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = [t for t in twins if _alive(t)]
+    for t in left:
+        os.kill(t, signal.SIGKILL)   # not left behind by a failing run
+    worker.close()
+    assert not left, f"twin {left} outlived the worker"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the twin is forked on Linux")
+def test_a_terminated_worker_takes_its_twin_along(small) -> None:
+    """close() on a failed plan terminates the worker: its twin ends with it at once."""
+    worker = FigureWorker(50.0)
+    proc = worker._proc
+    deadline = time.monotonic() + 60.0
+    twins: list[int] = []
+    while not twins and time.monotonic() < deadline:
+        time.sleep(0.1)
+        twins = _children(proc.pid)
+    worker("start", {"scenario": small})
+    worker.close()   # no timing stage: terminated
+    time.sleep(0.5)
+    left = [t for t in twins if _alive(t)]
+    for t in left:
+        os.kill(t, signal.SIGKILL)
+    assert twins and not left

@@ -58,3 +58,4 @@ def test_profile_panels_show_v_z_of_a_3d_path_between_its_limits():
     assert labels[1] == "v_z [m/s]"
     limit_lines = sorted(ln.get_ydata()[0] for ln in fig.axes[1].lines[1:3])
     assert limit_lines == [-sc.vehicle.max_descent_rate_m_s, sc.vehicle.max_climb_rate_m_s]
+
