@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         # host's pipe, whose end of file is how the host sees this process end
         worker = None if args.no_figures else stack.enter_context(FigureWorker(args.rate_hz))
         host = (stack.enter_context(KernelHost(solves=1))
-                if worth_a_host(len(scenario.pois) + 2, scenario.planner.solver) else None)
+                if worth_a_host(scenario.n_route_nodes, scenario.planner.solver) else None)
         try:
             result = plan(scenario, yaw=args.yaw, progress=live, stages=worker,
                           ordering_solve=None if host is None else host.solve_closed)

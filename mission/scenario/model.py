@@ -179,6 +179,11 @@ class Scenario:
         return np.column_stack([self.poi_xy_m, self.poi_z_m])
 
     @property
+    def n_route_nodes(self) -> int:
+        """The nodes the ordering solves: start, the POIs, and end unless the route is closed."""
+        return len(self.pois) + (1 if self.closed else 2)
+
+    @property
     def is_3d(self) -> bool:
         """True if any obstacle has a ``height_m`` or any POI a ``z_m``: the site is 3-D. Else it
         is the paper's 2-D case (every POI at ``altitude_m``, every obstacle unbounded)."""

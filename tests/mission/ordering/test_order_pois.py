@@ -114,3 +114,13 @@ def test_large_obstacle_free_site_orders_without_a_grid(monkeypatch) -> None:
         "pois": pois, "obstacles": [], "planner": {"grid_step_m": 0.25}}, source="big.json")
     r = order_pois(sc)
     assert r.metric == "euclidean" and len(r.order_ids) == 300
+
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_route_node_count_is_the_route_points(closed: bool) -> None:
+    """``Scenario.n_route_nodes`` (what the command sizes the kernel host by, before any
+    import of the ordering) is the number of nodes the ordering solves, open or closed."""
+    from mission.ordering.order import route_points_m
+
+    sc = _site(29, 4, closed)
+    assert sc.n_route_nodes == len(route_points_m(sc)) == (30 if closed else 31)
