@@ -198,15 +198,23 @@ class _Steps:
 
     def speeding_up_all(self, b: NDArray[np.float64]) -> NDArray[np.float64]:
         """``speeding_up(i, b[i])`` for every step (``b`` (N - 1,))."""
+        room = self._planar_room_all(b, -np.sqrt(b))
+        if self.geo is not None:
+            room = np.minimum(room, self.geo.intervals(b, np.sqrt(b), at=slice(0, -1))[1])
+        return b + 2.0 * self.ds * np.maximum(room, 0.0)
+
+    def _planar_room_all(self, b: NDArray[np.float64], drag_speed: float | NDArray[np.float64]
+                         ) -> NDArray[np.float64]:
+        """The tangential acceleration left at every step (``b`` (N - 1,)) by the friction
+        circle and the tilt budget, the drag allowance taken at ``drag_speed`` (signed: minus
+        the step's speed when speeding up, ``v_max`` when braking)."""
         lat = self.kappa * b
         room = np.sqrt(np.maximum(self.a * self.a - lat * lat, 0.0))
         t_a, drag = self.tilt
         if math.isfinite(t_a):
             room = np.minimum(room, np.sqrt(np.maximum(t_a * t_a - lat * lat, 0.0))
-                              - drag * np.sqrt(b))
-        if self.geo is not None:
-            room = np.minimum(room, self.geo.intervals(b, np.sqrt(b), at=slice(0, -1))[1])
-        return b + 2.0 * self.ds * np.maximum(room, 0.0)
+                              + drag * drag_speed)
+        return room
 
     def braking(self, i: int, b: float) -> float:
         """``b`` before step ``i`` (node ``i + 1`` back to ``i``) braking to ``b`` at its end."""
@@ -228,12 +236,7 @@ class _Steps:
 
     def braking_all(self, b: NDArray[np.float64]) -> NDArray[np.float64]:
         """``braking(i, b[i])`` for every step (``b`` (N - 1,): the speeds at the steps' ends)."""
-        lat = self.kappa * b
-        room = np.sqrt(np.maximum(self.a * self.a - lat * lat, 0.0))
-        t_a, drag = self.tilt
-        if math.isfinite(t_a):
-            room = np.minimum(room, np.sqrt(np.maximum(t_a * t_a - lat * lat, 0.0))
-                              + drag * self.v_max)
+        room = self._planar_room_all(b, self.v_max)
         if self.geo is not None:
             at = slice(1, None)
             low = np.minimum(self.geo.intervals(b, np.sqrt(b), at=at)[0],

@@ -141,16 +141,22 @@ def _children(pid: int) -> list[int]:
     return out
 
 
+def _twins_of(pid: int, timeout_s: float = 60.0) -> list[int]:
+    """The worker ``pid``'s children once it has forked its twin (empty after ``timeout_s``)."""
+    deadline = time.monotonic() + timeout_s
+    twins: list[int] = []
+    while not twins and time.monotonic() < deadline:
+        time.sleep(0.1)
+        twins = _children(pid)
+    return twins
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the twin is forked on Linux")
 def test_the_worker_s_twin_ends_with_the_worker() -> None:
     """The twin (a fork of the worker drawing the profile) never outlives the worker."""
     worker = FigureWorker(50.0)
     proc = worker._proc
-    deadline = time.monotonic() + 60.0
-    twins: list[int] = []
-    while not twins and time.monotonic() < deadline:
-        time.sleep(0.1)
-        twins = _children(proc.pid)
+    twins = _twins_of(proc.pid)
     assert twins, "the worker started no twin"
     os.kill(proc.pid, signal.SIGKILL)
     proc.join(10.0)
@@ -169,11 +175,7 @@ def test_a_terminated_worker_takes_its_twin_along(small) -> None:
     """close() on a failed plan terminates the worker: its twin ends with it at once."""
     worker = FigureWorker(50.0)
     proc = worker._proc
-    deadline = time.monotonic() + 60.0
-    twins: list[int] = []
-    while not twins and time.monotonic() < deadline:
-        time.sleep(0.1)
-        twins = _children(proc.pid)
+    twins = _twins_of(proc.pid)
     worker("start", {"scenario": small})
     worker.close()   # no timing stage: terminated
     time.sleep(0.5)
