@@ -49,19 +49,16 @@ from mission.world.geodesic import (
     _OFFSETS,
     _TARGET_NODES,
     MARGIN_M,
-    MapSamples,
     PathSet,
     _conservative_map,
     _Exact,
     _lattice_step,
     _map_step,
     _Search,
-    lattice_joins,
-    pull_string,
     shortest_paths,
-    undirected_rows,
 )
 from mission.world.heights import BAND_MARGIN_M, band_m, blocking_obstacles, obstacle_tops_m
+from mission.world.lattice import MapSamples, lattice_joins, pull_string, undirected_rows
 from mission.world.prismfield import PrismField, height_classes
 from mission.world.worldmap import WorldMap
 

@@ -15,13 +15,8 @@ from mission.core.errors import ScenarioError
 from mission.core.geometry import clearance, segment_samples
 from mission.scenario.model import Scenario
 from mission.scenario.sitegen import random_site
-from mission.world.geodesic import (
-    MARGIN_M,
-    MapSamples,
-    check_reachable,
-    shortest_paths,
-    undirected_rows,
-)
+from mission.world.geodesic import MARGIN_M, check_reachable, shortest_paths
+from mission.world.lattice import MapSamples, undirected_rows
 from mission.world.worldmap import WorldMap
 
 MISSIONS = Path(__file__).parents[3] / "missions"
