@@ -122,7 +122,7 @@ class WorldMap:
             return known
         occ = np.zeros((ny, nx), dtype=bool)
         for obs in mapped:
-            _RASTERS.mark(occ, obs, grid)
+            _mark(occ, obs, grid)
         sdf = _signed_edt(occ, step, far)
         log.debug("world map: %d x %d cells at %.3g m, %d occupied", nx, ny, step,
                   int(occ.sum()))
@@ -256,76 +256,68 @@ def _shape(width_m: float, height_m: float, step_m: float) -> tuple[int, int]:
             max(2, int(math.ceil(height_m / step_m - 1e-9)) + 1))
 
 
-class _Memo:
-    """The maps built last (``WorldMap.build``'s results by grid and obstacles), up to
-    ``_MEMO_CELLS`` cells in all, the oldest dropped first: a plan builds the same map more than
-    once (the prism field's footprints are the 2-D map; the 3-D metric's field is built by the
-    search and by its caller). Maps are frozen, so sharing one is safe."""
+class _Kept:
+    """Values kept by key up to ``max_cells`` grid cells in all, the least recently used dropped
+    first (a value larger than the whole budget is not kept)."""
 
     def __init__(self, max_cells: int):
         self.max_cells = max_cells
-        self.maps: OrderedDict[Any, tuple[WorldMap, int]] = OrderedDict()
+        self.items: OrderedDict[Any, tuple[Any, int]] = OrderedDict()
         self.cells = 0
 
-    def get(self, key: Any) -> WorldMap | None:
-        hit = self.maps.get(key)
+    def get(self, key: Any) -> Any:
+        hit = self.items.get(key)
         if hit is None:
             return None
-        self.maps.move_to_end(key)
+        self.items.move_to_end(key)
         return hit[0]
 
-    def put(self, key: Any, world: WorldMap, cells: int) -> None:
-        if cells > self.max_cells:
+    def put(self, key: Any, value: Any, cells: int) -> None:
+        if cells > self.max_cells or key in self.items:
             return
-        self.maps[key] = (world, cells)
+        self.items[key] = (value, cells)
         self.cells += cells
         while self.cells > self.max_cells:
-            _, (_, gone) = self.maps.popitem(last=False)
+            _, (_, gone) = self.items.popitem(last=False)
             self.cells -= gone
 
-
-class _Rasters:
-    """Each obstacle's cells on a grid (its bounding-box window of ``_raster``), kept up to
-    ``_RASTER_CELLS`` window cells in all, the oldest dropped first: the prism field maps every
-    height class and then every footprint on the same grid, so each obstacle is rasterised once
-    per grid, not once per map. Marking ORs the window in, as rasterising did."""
-
-    def __init__(self, max_cells: int):
-        self.max_cells = max_cells
-        self.windows: OrderedDict[Any, tuple[tuple[int, int, int, int], NDArray[np.bool_]]] = \
-            OrderedDict()
+    def clear(self) -> None:
+        self.items.clear()
         self.cells = 0
 
-    def mark(self, occ: NDArray[np.bool_], obs: Obstacle, grid: tuple[Any, ...]) -> None:
-        step, _, _, x0, y0, _, cover = grid
-        if not box_is_finite(obs.bbox_m()):
-            _rasterise(occ, obs, x0, y0, step, cover)  # every cell, with its warning
-            return
-        key = (grid, obs)
-        hit = self.windows.get(key)
-        if hit is None:
-            hit = _raster(obs, occ.shape, x0, y0, step, cover)
-            self.windows[key] = hit
-            self.cells += hit[1].size
-            while self.cells > self.max_cells and len(self.windows) > 1:
-                _, (_, gone) = self.windows.popitem(last=False)
-                self.cells -= gone.size
-        (j0, j1, i0, i1), inside = hit
-        if inside.size:
-            occ[j0:j1 + 1, i0:i1 + 1] |= inside
+
+#: the maps built last (``WorldMap.build``'s results by grid and obstacles): a plan builds the
+#: same map more than once (the prism field's footprints are the 2-D map; the 3-D metric's field
+#: is built by the search and by its caller). Maps are frozen, so sharing one is safe.
+_MEMO = _Kept(_MEMO_CELLS)
+#: each obstacle's cells on a grid (its bounding-box window of ``_raster``): the prism field maps
+#: every height class and then every footprint on the same grid, so each obstacle is rasterised
+#: once per grid, not once per map
+_RASTERS = _Kept(_RASTER_CELLS)
 
 
-_MEMO = _Memo(_MEMO_CELLS)
-_RASTERS = _Rasters(_RASTER_CELLS)
+def _mark(occ: NDArray[np.bool_], obs: Obstacle, grid: tuple[Any, ...]) -> None:
+    """Mark ``obs``'s cells in ``occ`` as ``_rasterise`` does, from its kept window if the obstacle
+    was rasterised on this ``grid`` before (ORed in, as rasterising does)."""
+    step, _, _, x0, y0, _, cover = grid
+    if not box_is_finite(obs.bbox_m()):
+        _rasterise(occ, obs, x0, y0, step, cover)  # every cell, with its warning
+        return
+    key = (grid, obs)
+    hit = _RASTERS.get(key)
+    if hit is None:
+        hit = _raster(obs, occ.shape, x0, y0, step, cover)
+        _RASTERS.put(key, hit, hit[1].size)
+    (j0, j1, i0, i1), inside = hit
+    if inside.size:
+        occ[j0:j1 + 1, i0:i1 + 1] |= inside
 
 
 def forget_built_maps() -> None:
     """Empty ``WorldMap.build``'s memo of maps and obstacle rasters (a benchmark that times the
     builds; the results are the same either way)."""
-    _MEMO.maps.clear()
-    _MEMO.cells = 0
-    _RASTERS.windows.clear()
-    _RASTERS.cells = 0
+    _MEMO.clear()
+    _RASTERS.clear()
 
 
 def _rasterise(occ: NDArray[np.bool_], obs: Obstacle, x0: float, y0: float, step: float,
