@@ -21,6 +21,7 @@ infinite cylinder, ``d >= d_xy``: a judge may prune by footprint bounding boxes 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -33,9 +34,22 @@ def extrude(d_xy_m: NDArray[np.float64], z_m: NDArray[np.float64], top_m: float
             ) -> NDArray[np.float64]:
     """Signed distance (N,) to a prism from the footprint distance ``d_xy_m`` (N,), the heights
     ``z_m`` (N,) above the ground and the prism's top ``top_m`` (+inf: unbounded; then the result
-    is ``d_xy_m`` itself)."""
+    is ``d_xy_m`` itself).
+
+    One height for all (``z_m`` a scalar, e.g. a level of the prism field) is one or two passes
+    with the very numbers of the general form: at or below the top (``d_z <= 0``) the sum is
+    ``max(d_xy, d_z) + 0`` (the hypot term is ``max(d_xy, 0)``, which the inside term cancels
+    or is), above it ``hypot(max(d_xy, 0), d_z)`` (the inside term is 0).
+    """
     if top_m == np.inf:
         return d_xy_m
+    if np.ndim(z_m) == 0 and math.isfinite(float(z_m) - top_m):
+        dz = float(z_m) - top_m
+        if dz <= 0.0:
+            out = np.maximum(d_xy_m, dz)
+            out += 0.0  # -0.0 -> 0.0, as the general form's sum gives
+            return out
+        return np.hypot(np.maximum(d_xy_m, 0.0), dz)
     d_z = z_m - top_m
     inside = np.minimum(np.maximum(d_xy_m, d_z), 0.0)
     return inside + np.hypot(np.maximum(d_xy_m, 0.0), np.maximum(d_z, 0.0))

@@ -115,10 +115,9 @@ class PrismField:
         for world, top in zip(self.maps, self.tops_m, strict=True):
             if z - top >= cap_m:
                 continue
-            if math.isinf(top):
-                sdf = np.minimum(sdf, world.sdf_m)
-            else:
-                sdf = np.minimum(sdf, extrude(world.sdf_m, z, top))
+            # one height for the whole map: extrude's one- or two-pass form
+            np.minimum(sdf, world.sdf_m if math.isinf(top) else extrude(world.sdf_m, z, top),
+                       out=sdf)
         if not np.isfinite(sdf).all():
             sdf = np.where(np.isfinite(sdf), sdf, self.maps[0].far_m)
         occ = sdf <= 0.0

@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mission.core.geometry import Circle, Polygon, clearance
-from mission.core.prisms import prism_clearance, prism_distance, prism_signed_distance
+from mission.core.prisms import extrude, prism_clearance, prism_distance, prism_signed_distance
 
 BOX = Polygon("B", ((0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (0.0, 2.0)), height_m=4.0)
 CYL = Circle("C", (10.0, 0.0), 1.5, height_m=3.0)
@@ -89,3 +89,24 @@ def test_nan_is_a_failure_never_far():
 def test_points_must_be_3d():
     with pytest.raises(ValueError, match=r"shape \(2, 2\): need \(N, 3\)"):
         prism_clearance((BOX,), [[0.0, 0.0], [1.0, 1.0]])
+
+
+def _extrude_general(d_xy: np.ndarray, z: np.ndarray, top: float) -> np.ndarray:
+    """The extrusion formula term by term (the module docstring's), with one height per point."""
+    d_z = z - top
+    return np.minimum(np.maximum(d_xy, d_z), 0.0) + np.hypot(np.maximum(d_xy, 0.0),
+                                                             np.maximum(d_z, 0.0))
+
+
+@pytest.mark.parametrize("z", [0.0, -0.0, 2.5, 4.0, 4.5, 12.0, -3.0, np.nan, np.inf])
+@pytest.mark.parametrize("top", [0.0, 4.0, 4.5, 7.25])
+def test_one_height_for_all_gives_the_general_form_bit_for_bit(z: float, top: float) -> None:
+    # a scalar height takes a one- or two-pass form: the same bits as the general one (signed
+    # zeros, NaN, infinities included), whether the height is a float, a numpy scalar or 0-d
+    rng = np.random.default_rng(7)
+    d_xy = np.concatenate([rng.normal(0.0, 3.0, 2000), np.round(rng.normal(0.0, 3.0, 200), 1),
+                           [0.0, -0.0, np.nan, np.inf, -np.inf, 5e-324, -5e-324, top - z]])
+    with np.errstate(invalid="ignore"):
+        want = _extrude_general(d_xy, np.full(len(d_xy), z), top)
+        for height in (z, np.float64(z), np.array(z)):
+            assert extrude(d_xy, height, top).tobytes() == want.tobytes()
