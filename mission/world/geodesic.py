@@ -38,7 +38,13 @@ from mission.core.errors import PlanningError, ScenarioError
 from mission.core.geometry import Circle, Obstacle, Polygon, clearance
 from mission.scenario.model import Scenario
 from mission.world.heights import blocking_obstacles, is_3d
-from mission.world.lattice import MapSamples, lattice_joins, pull_string, undirected_rows
+from mission.world.lattice import (
+    MapSamples,
+    lattice_edges,
+    lattice_joins,
+    pull_string,
+    undirected_rows,
+)
 from mission.world.worldmap import WorldMap
 
 log = logging.getLogger(__name__)
@@ -48,10 +54,6 @@ _TARGET_NODES = 25_000  # first lattice: fast (one Dijkstra ~5-10 ms)
 _MAX_NODES = 400_000  # fallback lattice for narrow passages ...
 _WORK_BUDGET = 12_000_000  # ... and at most this many (points x nodes)
 _MAX_REACH_CELLS = 2_000_000  # reachability map
-# (dx, dy) of the undirected edges: 32-connected (king, knight and (3, 1), (3, 2) moves); reads a
-# straight run at most 1/cos(18.4 deg / 2) - 1 = 1.3 % long (16-connected: 2.7 %, 8-: 8.2 %)
-_OFFSETS = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2),
-            (3, 1), (3, 2), (1, 3), (2, 3), (3, -1), (3, -2), (1, -3), (2, -3))
 _CHUNK_SOURCES = 32
 _PAIR_CHUNK = 250_000  # segment x edge pairs per vectorised exact check
 
@@ -422,34 +424,8 @@ class _Search:
 
     def _edges(self, sample: float) -> tuple[NDArray[np.int64], NDArray[np.int64],
                                              NDArray[np.float64]]:
-        ny, nx = self.lat_shape
-        jj, ii = np.nonzero(self.lat_free)
-        sampler = MapSamples(self.world)
-        rows, cols, ws = [], [], []
-        for dx, dy in _OFFSETS:
-            j2, i2 = jj + dy, ii + dx
-            ok = (j2 >= 0) & (j2 < ny) & (i2 >= 0) & (i2 < nx)
-            ja, ia, jb, ib = jj[ok], ii[ok], j2[ok], i2[ok]
-            both = self.lat_free[jb, ib]
-            ja, ia, jb, ib = ja[both], ia[both], jb[both], ib[both]
-            length = self.step_m * math.hypot(dx, dy)
-            low = np.minimum(self.lat_g[ja, ia], self.lat_g[jb, ib]) < self.thr + length / 2
-            if low.any():
-                m = max(2, int(math.ceil(length / sample)))
-                t = np.arange(1, m) / m
-                a = self._lat_xy(ja[low], ia[low])
-                bxy = self._lat_xy(jb[low], ib[low])
-                keep = np.ones(len(ja), dtype=bool)
-                keep[np.flatnonzero(low)] = sampler.clear(a, bxy, t, self.thr)
-                ja, ia, jb, ib = ja[keep], ia[keep], jb[keep], ib[keep]
-            rows.append(self.node_id[ja, ia])
-            cols.append(self.node_id[jb, ib])
-            ws.append(np.full(len(ja), length))
-        return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
-
-    def _lat_xy(self, j: NDArray[np.int64], i: NDArray[np.int64]) -> NDArray[np.float64]:
-        return np.column_stack([self.lat_origin[0] + self.step_m * i,
-                                self.lat_origin[1] + self.step_m * j])
+        return lattice_edges(self.lat_free, self.lat_g, self.node_id, self.lat_origin,
+                             self.step_m, MapSamples(self.world), self.thr, sample)
 
     def _join_points(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
         """Edges from each point to the free lattice nodes it sees (exact check, safety)."""

@@ -46,7 +46,6 @@ from mission.core.geometry import Obstacle
 from mission.core.prisms import prism_distance
 from mission.scenario.model import Scenario
 from mission.world.geodesic import (
-    _OFFSETS,
     _TARGET_NODES,
     MARGIN_M,
     PathSet,
@@ -58,7 +57,14 @@ from mission.world.geodesic import (
     shortest_paths,
 )
 from mission.world.heights import BAND_MARGIN_M, band_m, blocking_obstacles, obstacle_tops_m
-from mission.world.lattice import MapSamples, lattice_joins, pull_string, undirected_rows
+from mission.world.lattice import (
+    OFFSETS,
+    MapSamples,
+    lattice_edges,
+    lattice_joins,
+    pull_string,
+    undirected_rows,
+)
 from mission.world.prismfield import PrismField, height_classes
 from mission.world.worldmap import WorldMap
 
@@ -295,7 +301,7 @@ class _Search3d:
         self.target = self.safety + margin_m
         self.thr = self.target + 0.25 * field.step_m + 0.5 * sample
         z_top = band_m(scenario)[1] - BAND_MARGIN_M
-        reach = step_m * max(math.hypot(dx, dy) for dx, dy in _OFFSETS)
+        reach = step_m * max(math.hypot(dx, dy) for dx, dy in OFFSETS)
         # the lattice over the bounds (as in 2-D), one layer per level
         b = scenario.bounds
         h = step_m
@@ -390,42 +396,19 @@ class _Search3d:
         """Level edges (32-connected, samples on the 3-D field at the level's height) and
         vertical edges between neighbouring levels (clear when both ends are: the distance to
         a prism never falls as z rises)."""
-        ny, nx = self.lat_shape
         rows, cols, ws = [], [], []
-        h = self.step_m
         for k, z in enumerate(self.levels_m):
-            free, g, ids = self.lat_free[k], self.lat_g[k], self.node_id[k]
-            jj, ii = np.nonzero(free)
-            sampler = MapSamples(self.level_maps[k])
-            for dx, dy in _OFFSETS:
-                j2, i2 = jj + dy, ii + dx
-                ok = (j2 >= 0) & (j2 < ny) & (i2 >= 0) & (i2 < nx)
-                ja, ia, jb, ib = jj[ok], ii[ok], j2[ok], i2[ok]
-                both = free[jb, ib]
-                ja, ia, jb, ib = ja[both], ia[both], jb[both], ib[both]
-                length = h * math.hypot(dx, dy)
-                low = np.minimum(g[ja, ia], g[jb, ib]) < self.thr + length / 2
-                if low.any():
-                    m = max(2, int(math.ceil(length / sample)))
-                    t = np.arange(1, m) / m
-                    a = self._xy(ja[low], ia[low])
-                    bxy = self._xy(jb[low], ib[low])
-                    keep = np.ones(len(ja), dtype=bool)
-                    keep[np.flatnonzero(low)] = sampler.clear(a, bxy, t, self.thr)
-                    ja, ia, jb, ib = ja[keep], ia[keep], jb[keep], ib[keep]
-                rows.append(ids[ja, ia])
-                cols.append(ids[jb, ib])
-                ws.append(np.full(len(ja), length))
+            free, ids = self.lat_free[k], self.node_id[k]
+            for part, got in zip((rows, cols, ws), lattice_edges(
+                    free, self.lat_g[k], ids, self.lat_origin, self.step_m,
+                    MapSamples(self.level_maps[k]), self.thr, sample), strict=True):
+                part.append(got)
             if k > 0:
                 both = free & self.lat_free[k - 1]
                 rows.append(ids[both])
                 cols.append(self.node_id[k - 1][both])
                 ws.append(np.full(int(both.sum()), z - self.levels_m[k - 1]))
         return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
-
-    def _xy(self, j: NDArray[np.int64], i: NDArray[np.int64]) -> NDArray[np.float64]:
-        return np.column_stack([self.lat_origin[0] + self.step_m * i,
-                                self.lat_origin[1] + self.step_m * j])
 
     def _join_points(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
         """Edges from each point to the lattice nodes it sees in 3-D (exact, safety)."""

@@ -1,0 +1,105 @@
+"""The lattice pieces both geodesic searches share: a layer's edges and their map samples, against
+the per-edge definitions (sample by sample on ``WorldMap.distance_m``, offset by offset)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mission.world.lattice import OFFSETS, MapSamples, lattice_edges
+from mission.world.worldmap import WorldMap
+
+
+def _field(rng: np.random.Generator, ny: int, nx: int, step: float) -> WorldMap:
+    """A smooth-ish random field: mostly well above the thresholds below, with a few pits (so
+    most boxes of cells are sure and some segments are not clear)."""
+    yy, xx = np.mgrid[0:ny, 0:nx] * step
+    sdf = np.full((ny, nx), 6.0)
+    for _ in range(int(rng.integers(1, 5))):
+        cx, cy = rng.uniform(0, nx * step), rng.uniform(0, ny * step)
+        sdf = np.minimum(sdf, np.hypot(xx - cx, yy - cy) - rng.uniform(0.2, 1.5))
+    sdf = np.round(sdf, 2)  # values on a grid: thresholds at corner values happen
+    return WorldMap._frozen(step, -3.0, 1.5, sdf <= 0, sdf, 100.0, True)
+
+
+def _sampled(world: WorldMap, a: np.ndarray, b: np.ndarray, parts: np.ndarray,
+             thr: float) -> np.ndarray:
+    """The definition: every sample a + t (b - a), t = k / parts, reads at least thr."""
+    out = []
+    for p, q, m in zip(a, b, parts, strict=True):
+        t = np.arange(1, m) / m
+        s = p[None, :] + t[:, None] * (q - p)[None, :]
+        out.append(bool((world.distance_m(s) >= thr).all()) if len(t) else True)
+    return np.array(out, dtype=bool)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 100_000), st.sampled_from([0.0, 0.7, 1.0, 2.5]))
+def test_clear_and_clear_split_answer_as_sampling_the_lookup(seed: int, thr: float) -> None:
+    # segments inside the grid (most boxes sure: no sample looked at), across its edge and off
+    # it, some ending on cell centres; per-segment sample counts 0..12
+    rng = np.random.default_rng(seed)
+    ny, nx = (int(v) for v in rng.integers(6, 40, size=2))
+    step = float(rng.choice([0.25, 0.5]))
+    world = _field(rng, ny, nx, step)
+    lo = np.array([world.x0_m - 1.0, world.y0_m - 1.0])
+    hi = np.array([world.x0_m + step * (nx - 1) + 1.0, world.y0_m + step * (ny - 1) + 1.0])
+    a = rng.uniform(lo, hi, size=(60, 2))
+    b = a + rng.normal(0.0, 4 * step, size=(60, 2))
+    a[:10] = np.column_stack([world.x0_m + step * rng.integers(0, nx, 10),
+                              world.y0_m + step * rng.integers(0, ny, 10)])
+    parts = rng.integers(0, 13, size=60)
+    samples = MapSamples(world)
+    assert np.array_equal(samples.clear_split(a, b, parts, thr),
+                          _sampled(world, a, b, parts, thr))
+    t = np.arange(1, 7) / 7
+    assert np.array_equal(samples.clear(a, b, t, thr),
+                          _sampled(world, a, b, np.full(60, 7), thr))
+
+
+def _edges_one_by_one(free: np.ndarray, g: np.ndarray, ids: np.ndarray, origin: tuple,
+                      step: float, world: WorldMap, thr: float, spacing: float) -> tuple:
+    """A layer's edges by their definition, move by move and node by node (row-major)."""
+    ny, nx = free.shape
+    rows, cols, ws = [], [], []
+    for dx, dy in OFFSETS:
+        length = step * math.hypot(dx, dy)
+        m = max(2, int(math.ceil(length / spacing)))
+        for j, i in zip(*np.nonzero(free), strict=True):
+            jb, ib = j + dy, i + dx
+            if not (0 <= jb < ny and 0 <= ib < nx and free[jb, ib]):
+                continue
+            if min(g[j, i], g[jb, ib]) < thr + length / 2:
+                a = np.array([[origin[0] + step * i, origin[1] + step * j]])
+                b = np.array([[origin[0] + step * ib, origin[1] + step * jb]])
+                if not _sampled(world, a, b, np.array([m]), thr)[0]:
+                    continue
+            rows.append(ids[j, i])
+            cols.append(ids[jb, ib])
+            ws.append(length)
+    return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64), np.array(ws)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 100_000))
+def test_lattice_edges_are_the_per_move_per_node_definition(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    world = _field(rng, int(rng.integers(20, 45)), int(rng.integers(20, 45)), 0.25)
+    step = float(rng.choice([0.5, 0.66, 0.9]))
+    (x0, y0, x1, y1) = world.extent_m
+    ny, nx = int((y1 - y0 - 0.5) / step), int((x1 - x0 - 0.5) / step)
+    origin = (x0 + 0.25, y0 + 0.25)
+    gx, gy = np.meshgrid(origin[0] + step * np.arange(nx), origin[1] + step * np.arange(ny))
+    g = world.distance_m(np.column_stack([gx.ravel(), gy.ravel()])).reshape(ny, nx)
+    thr = float(rng.choice([0.5, 1.0]))
+    free = g >= thr
+    ids = np.full((ny, nx), -1, dtype=np.int64)
+    ids[free] = np.arange(int(free.sum()))
+    got = lattice_edges(free, g, ids, origin, step, MapSamples(world), thr, 0.125)
+    want = _edges_one_by_one(free, g, ids, origin, step, world, thr, 0.125)
+    for x, y in zip(got, want, strict=True):
+        assert x.dtype == y.dtype
+        assert np.array_equal(x, y)
