@@ -109,15 +109,30 @@ class PrismField:
 
         ``cap_m``: the map reads ``min(distance, cap_m)``; classes whose top is more than
         ``cap_m`` below ``z_m`` are skipped (they are at least that far).
+
+        The classes the height is above (their distance a hypot, the costly part) come last,
+        nearest top first, each only where it can lower the minimum so far: its distance is at
+        least ``max(d2, z - top)`` (a faithfully rounded hypot is at least its larger leg), so
+        elsewhere the minimum keeps its value. The same numbers as taking every class
+        everywhere (the minimum's order does not matter).
         """
         z = float(z_m)
         sdf = np.full(self.maps[0].shape, cap_m)
+        above = []
         for world, top in zip(self.maps, self.tops_m, strict=True):
             if z - top >= cap_m:
                 continue
-            # one height for the whole map: extrude's one- or two-pass form
-            np.minimum(sdf, world.sdf_m if math.isinf(top) else extrude(world.sdf_m, z, top),
-                       out=sdf)
+            if math.isinf(top):
+                np.minimum(sdf, world.sdf_m, out=sdf)
+            elif z - top > 0.0:
+                above.append((z - top, world, top))
+            else:  # at or below the top: one pass (extrude's form for one height)
+                np.minimum(sdf, extrude(world.sdf_m, z, top), out=sdf)
+        flat = sdf.ravel()
+        for dz, world, top in sorted(above, key=lambda c: c[0]):
+            d2 = world.sdf_m.ravel()
+            may = np.flatnonzero(~(np.maximum(d2, dz) >= flat))  # NaN: may
+            flat[may] = np.minimum(flat[may], extrude(d2[may], z, top))
         if not np.isfinite(sdf).all():
             sdf = np.where(np.isfinite(sdf), sdf, self.maps[0].far_m)
         occ = sdf <= 0.0

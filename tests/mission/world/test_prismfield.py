@@ -116,6 +116,30 @@ def test_level_map_is_the_field_at_that_height(site):
         np.testing.assert_allclose(capped.distance_m(xy)[near], level.distance_m(xy)[near])
 
 
+@pytest.mark.parametrize("cap", [math.inf, 2.0, 9.0])
+def test_level_map_is_the_cell_by_cell_minimum_of_every_class_bit_for_bit(site, cap):
+    # the level map takes the classes it is above only where they can lower the minimum: the
+    # same bits as the plain minimum of every class's extrusion (the general form, one height
+    # per cell), capped, at heights on, between and above the tops
+    _, field = site
+    shape = field.maps[0].shape
+    for z in (2.0, 4.0, 4.5, 8.0, 12.5, 13.0, 30.0):
+        want = np.full(shape, cap)
+        for world, top in zip(field.maps, field.tops_m, strict=True):
+            if z - top >= cap:
+                continue
+            d = world.sdf_m
+            if not math.isinf(top):
+                d_z = np.full(shape, z) - top
+                d = np.minimum(np.maximum(d, d_z), 0.0) + np.hypot(np.maximum(d, 0.0),
+                                                                   np.maximum(d_z, 0.0))
+            want = np.minimum(want, d)
+        want = np.where(np.isfinite(want), want, field.maps[0].far_m)
+        got = field.level_map(z, cap_m=cap)
+        assert got.sdf_m.tobytes() == want.tobytes()
+        assert np.array_equal(got.occupied, want <= 0.0)
+
+
 def test_beyond_the_cap_the_field_reads_the_footprint_distance(site):
     sc, exact_field = site
     field = PrismField.build(sc, cap_m=3.0)
