@@ -219,14 +219,16 @@ def undirected_rows(graph: sp.csr_matrix) -> sp.csr_matrix:
     na, nb = np.diff(g.indptr), np.diff(gt.indptr)
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(na + nb, out=indptr[1:])
-    rows_a = np.repeat(np.arange(n), na)
-    rows_b = np.repeat(np.arange(n), nb)
-    pos_a = indptr[rows_a] + np.arange(g.nnz) - g.indptr[rows_a]
-    pos_b = indptr[rows_b] + na[rows_b] + np.arange(gt.nnz) - gt.indptr[rows_b]
+    # which slots of the result are the graph's (a row's first na) and which its transpose's:
+    # each part fills its slots in order, row after row
+    counts = np.empty(2 * n, dtype=np.int64)
+    counts[0::2], counts[1::2] = na, nb
+    mine = np.repeat(np.tile(np.array([True, False]), n), counts)
+    theirs = ~mine
     indices = np.empty(g.nnz + gt.nnz, dtype=np.int32)
     data = np.empty(g.nnz + gt.nnz)
-    indices[pos_a], indices[pos_b] = g.indices, gt.indices
-    data[pos_a], data[pos_b] = g.data, gt.data
+    indices[mine], indices[theirs] = g.indices, gt.indices
+    data[mine], data[theirs] = g.data, gt.data
     return sp.csr_matrix((data, indices, indptr.astype(np.int32)), shape=g.shape)
 
 

@@ -6,10 +6,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mission.world.lattice import OFFSETS, MapSamples, lattice_edges
+from mission.world.lattice import OFFSETS, MapSamples, lattice_edges, undirected_rows
 from mission.world.worldmap import WorldMap
 
 
@@ -103,3 +104,23 @@ def test_lattice_edges_are_the_per_move_per_node_definition(seed: int) -> None:
     for x, y in zip(got, want, strict=True):
         assert x.dtype == y.dtype
         assert np.array_equal(x, y)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 100_000))
+def test_undirected_rows_lists_a_row_then_its_transposes(seed: int) -> None:
+    # row u: the graph's row u, then the transpose's row u, each in its own order (empty rows,
+    # explicit zeros and rows of one part only included)
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 50))
+    m = int(rng.integers(0, 4 * n))
+    g = sp.coo_matrix((rng.integers(0, 4, m).astype(float),
+                       (rng.integers(0, n, m), rng.integers(0, n, m))), shape=(n, n)).tocsr()
+    gt = g.T.tocsr()
+    got = undirected_rows(g)
+    assert got.indices.dtype == np.int32 and got.indptr.dtype == np.int32
+    for u in range(n):
+        row = slice(got.indptr[u], got.indptr[u + 1])
+        a, b = slice(g.indptr[u], g.indptr[u + 1]), slice(gt.indptr[u], gt.indptr[u + 1])
+        assert np.array_equal(got.indices[row], np.concatenate([g.indices[a], gt.indices[b]]))
+        assert np.array_equal(got.data[row], np.concatenate([g.data[a], gt.data[b]]))
