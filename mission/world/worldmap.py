@@ -422,10 +422,16 @@ def _signed_edt_cells(occ: NDArray[np.bool_]) -> NDArray[np.float64]:
     # occupied cell -> nearest free centre, one connected obstacle at a time on its box plus a
     # ring of free cells. Exact: a free cell outside the box is never nearer than its clamp onto
     # the ring, and the first cell off an obstacle on the way to another one is free.
-    labels, _ = label(occ, structure=_EIGHT)
-    for k, sl in enumerate(find_objects(labels), start=1):
-        j0, j1 = max(0, sl[0].start - 1), min(occ.shape[0], sl[0].stop + 1)
-        i0, i1 = max(0, sl[1].start - 1), min(occ.shape[1], sl[1].stop + 1)
+    # labelled on the occupied cells' bounding box: the same obstacles, numbered alike (the
+    # same raster order), for the cost of the box rather than the grid
+    rows, cols = np.flatnonzero(occ.any(axis=1)), np.flatnonzero(occ.any(axis=0))
+    bj, bi = int(rows[0]), int(cols[0])
+    labels = np.zeros(occ.shape, dtype=np.int32)
+    labels[bj:rows[-1] + 1, bi:cols[-1] + 1], _ = label(occ[bj:rows[-1] + 1, bi:cols[-1] + 1],
+                                                        structure=_EIGHT)
+    for k, sl in enumerate(find_objects(labels[bj:rows[-1] + 1, bi:cols[-1] + 1]), start=1):
+        j0, j1 = max(0, bj + sl[0].start - 1), min(occ.shape[0], bj + sl[0].stop + 1)
+        i0, i1 = max(0, bi + sl[1].start - 1), min(occ.shape[1], bi + sl[1].stop + 1)
         mine = labels[j0:j1, i0:i1] == k
         if mine.all():  # fills the grid to its edges: no ring, measure on the whole grid
             j0, j1, i0, i1, mine = 0, occ.shape[0], 0, occ.shape[1], labels == k
