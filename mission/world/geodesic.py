@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import label
 from scipy.sparse.csgraph import dijkstra
@@ -40,8 +39,9 @@ from mission.scenario.model import Scenario
 from mission.world.heights import blocking_obstacles, is_3d
 from mission.world.lattice import (
     MapSamples,
-    lattice_edges,
+    lattice_graph,
     lattice_joins,
+    layer_moves,
     pull_string,
     undirected_rows,
 )
@@ -370,12 +370,11 @@ class _Search:
         self.thr = self.target + 0.25 * world.step_m + 0.5 * sample
         self._lattice(scenario, sample)
         self.pt_clear = clearance(scenario.obstacles, pts).distance_m
-        rows, cols, w = self._edges(sample)
+        kept = self._edges(sample)
         prow, pcol, pw = self._join_points()
         n_nodes = len(self.node_xy) + len(pts)
-        graph = sp.coo_matrix((np.concatenate([w, pw]),
-                               (np.concatenate([rows, prow]), np.concatenate([cols, pcol]))),
-                              shape=(n_nodes, n_nodes)).tocsr()
+        graph = lattice_graph([(self.lat_free, self.node_id, kept)], step_m, [],
+                              (prow, pcol, pw), n_nodes)
         self.node_xy = np.vstack([self.node_xy, pts])
         src = len(self.node_xy) - len(pts) + np.arange(len(pts))
         n = len(pts)
@@ -401,7 +400,7 @@ class _Search:
         self.dist_m = np.where(self.los, euclid, dist)
         np.fill_diagonal(self.dist_m, 0.0)
         log.debug("geodesic: %d lattice nodes at %.2f m, %d edges, %d points",
-                  len(self.node_xy) - n, step_m, len(w), n)
+                  len(self.node_xy) - n, step_m, graph.nnz - len(pw), n)
 
     # --- graph -------------------------------------------------------------------------------
     def _lattice(self, scenario: Scenario, sample: float) -> None:
@@ -422,10 +421,10 @@ class _Search:
         self.node_id[free] = np.arange(int(free.sum()))
         self.node_xy = np.column_stack([gx[free], gy[free]])
 
-    def _edges(self, sample: float) -> tuple[NDArray[np.int64], NDArray[np.int64],
-                                             NDArray[np.float64]]:
-        return lattice_edges(self.lat_free, self.lat_g, self.node_id, self.lat_origin,
-                             self.step_m, MapSamples(self.world), self.thr, sample)
+    def _edges(self, sample: float) -> NDArray[np.bool_]:
+        """The kept lattice moves (``lattice.layer_moves``)."""
+        return layer_moves(self.lat_free, self.lat_g, self.lat_origin, self.step_m,
+                           MapSamples(self.world), self.thr, sample)
 
     def _join_points(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
         """Edges from each point to the free lattice nodes it sees (exact check, safety)."""

@@ -36,7 +36,6 @@ import logging
 import math
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
@@ -60,8 +59,9 @@ from mission.world.heights import BAND_MARGIN_M, band_m, blocking_obstacles, obs
 from mission.world.lattice import (
     OFFSETS,
     MapSamples,
-    lattice_edges,
+    lattice_graph,
     lattice_joins,
+    layer_moves,
     pull_string,
     undirected_rows,
 )
@@ -349,12 +349,12 @@ class _Search3d:
         self.node_clear = np.concatenate([g.ravel()[f.ravel()] for g, f in
                                           zip(self.lat_g, self.lat_free, strict=True)])
         self.node_clear -= field.step_m
-        rows, cols, w8 = self._edges(sample)
+        kept = self._edges(sample)
         prow, pcol, pw = self._join_points()
         n_nodes = len(node_xyz) + len(pts)
-        graph = sp.coo_matrix((np.concatenate([w8, pw]),
-                               (np.concatenate([rows, prow]), np.concatenate([cols, pcol]))),
-                              shape=(n_nodes, n_nodes)).tocsr()
+        rises = [z - self.levels_m[k - 1] for k, z in enumerate(self.levels_m) if k > 0]
+        graph = lattice_graph(list(zip(self.lat_free, self.node_id, kept, strict=True)), step_m,
+                              rises, (prow, pcol, pw), n_nodes)
         self.node_xyz = np.vstack([node_xyz, pts])
         self.src = len(node_xyz) + np.arange(len(pts))
         n = len(pts)
@@ -389,26 +389,16 @@ class _Search3d:
         self.dist_m = np.where(self.los, euclid, dist)
         np.fill_diagonal(self.dist_m, 0.0)
         log.debug("geodesic 3-D: %d nodes on %d level(s) at %.2f m, %d edges, %d points",
-                  len(node_xyz), len(self.levels_m), step_m, len(w8), n)
+                  len(node_xyz), len(self.levels_m), step_m, graph.nnz - len(pw), n)
 
-    def _edges(self, sample: float) -> tuple[NDArray[np.int64], NDArray[np.int64],
-                                             NDArray[np.float64]]:
-        """Level edges (32-connected, samples on the 3-D field at the level's height) and
-        vertical edges between neighbouring levels (clear when both ends are: the distance to
-        a prism never falls as z rises)."""
-        rows, cols, ws = [], [], []
-        for k, z in enumerate(self.levels_m):
-            free, ids = self.lat_free[k], self.node_id[k]
-            for part, got in zip((rows, cols, ws), lattice_edges(
-                    free, self.lat_g[k], ids, self.lat_origin, self.step_m,
-                    MapSamples(self.level_maps[k]), self.thr, sample), strict=True):
-                part.append(got)
-            if k > 0:
-                both = free & self.lat_free[k - 1]
-                rows.append(ids[both])
-                cols.append(self.node_id[k - 1][both])
-                ws.append(np.full(int(both.sum()), z - self.levels_m[k - 1]))
-        return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
+    def _edges(self, sample: float) -> list[NDArray[np.bool_]]:
+        """Per level, the kept level moves (``lattice.layer_moves``: samples on the 3-D field at
+        the level's height); the vertical edges between neighbouring levels are every cell free
+        on both (clear when both ends are: the distance to a prism never falls as z rises)."""
+        return [layer_moves(free, g, self.lat_origin, self.step_m, MapSamples(level), self.thr,
+                            sample)
+                for free, g, level in zip(self.lat_free, self.lat_g, self.level_maps,
+                                          strict=True)]
 
     def _join_points(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
         """Edges from each point to the lattice nodes it sees in 3-D (exact, safety)."""

@@ -1,6 +1,7 @@
 """The lattice-graph pieces both geodesic searches share (``mission.world.geodesic`` in the
-plane, ``mission.world.geodesic3d`` over height levels): a layer's edges (:func:`lattice_edges`)
-sampled on a map (:class:`MapSamples`), the undirected graph as scipy's Dijkstra scans it
+plane, ``mission.world.geodesic3d`` over height levels): a layer's edges (:func:`layer_moves`,
+:func:`lattice_edges`) sampled on a map (:class:`MapSamples`), the graph as CSR built in order
+(:func:`lattice_graph`), the undirected graph as scipy's Dijkstra scans it
 (:func:`undirected_rows`), the points' joins to the lattice (:func:`lattice_joins`) and string
 pulling (:func:`pull_string`)."""
 
@@ -156,55 +157,163 @@ def _samples(a_m: NDArray[np.float64], b_m: NDArray[np.float64], t: NDArray[np.f
     return sx, sy
 
 
-def lattice_edges(free: NDArray[np.bool_], g_m: NDArray[np.float64], ids: NDArray[np.int64],
-                  origin_m: tuple[float, float], step_m: float, samples: MapSamples,
-                  thr_m: float, spacing_m: float
-                  ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
-    """The level edges (rows, cols, weights) of one lattice layer: for each move of
-    ``OFFSETS`` in turn, from every free node (row-major) to the free node that far on, kept
-    unless the edge is low (an end's map value ``g_m`` below ``thr_m`` plus half its length) and
-    a sample every ``spacing_m`` or less along it (``samples.clear_split``) reads below ``thr_m``.
+def layer_moves(free: NDArray[np.bool_], g_m: NDArray[np.float64], origin_m: tuple[float, float],
+                step_m: float, samples: MapSamples, thr_m: float, spacing_m: float
+                ) -> NDArray[np.bool_]:
+    """(len(OFFSETS), ny, nx) the level edges of one lattice layer: entry [o, j, i] is True when
+    the edge from free node [j, i] along ``OFFSETS[o]`` to the free node that far on is kept, i.e.
+    unless it is low (an end's map value ``g_m`` below ``thr_m`` plus half its length) and a
+    sample every ``spacing_m`` or less along it (``samples.clear_split``) reads below ``thr_m``.
 
-    ``free``, ``g_m``, ``ids`` (ny, nx): the free nodes, the map at the nodes, the node ids; node
-    [j, i] sits at ``origin_m + step_m * (i, j)``."""
+    ``free``, ``g_m`` (ny, nx): the free nodes and the map at the nodes; node [j, i] sits at
+    ``origin_m + step_m * (i, j)``."""
     ny, nx = free.shape
     ox, oy = origin_m
-    kept, low_a, low_b, low_m, low_at = [], [], [], [], []
-    for dx, dy in OFFSETS:
-        ja, ia = max(0, -dy), max(0, -dx)
-        jn, i_n = ny - abs(dy), nx - abs(dx)  # the nodes an edge can start from (a window)
-        if jn <= 0 or i_n <= 0:
-            kept.append(None)
+    kept = np.zeros((len(OFFSETS), ny, nx), dtype=bool)
+    low_a, low_b, low_m, low_at = [], [], [], []
+    for o, (dx, dy) in enumerate(OFFSETS):
+        sa, sb = _windows(ny, nx, dx, dy)
+        if sa is None:
             continue
-        sa = (slice(ja, ja + jn), slice(ia, ia + i_n))
-        sb = (slice(ja + dy, ja + dy + jn), slice(ia + dx, ia + dx + i_n))
-        both = free[sa] & free[sb]
+        both = kept[o][sa]
+        np.logical_and(free[sa], free[sb], out=both)
         length = step_m * math.hypot(dx, dy)
         jl, il = np.nonzero(both & (np.minimum(g_m[sa], g_m[sb]) < thr_m + length / 2))
         if len(jl):
-            j, i = jl + ja, il + ia
+            j, i = jl + sa[0].start, il + sa[1].start
             low_a.append(np.column_stack([ox + step_m * i, oy + step_m * j]))
             low_b.append(np.column_stack([ox + step_m * (i + dx), oy + step_m * (j + dy)]))
             low_m.append(np.full(len(jl), max(2, int(math.ceil(length / spacing_m)))))
-            low_at.append((len(kept), jl, il))
-        kept.append((both, sa, sb, length))
+            low_at.append((o, j, i))
     if low_a:
         ok = samples.clear_split(np.vstack(low_a), np.vstack(low_b), np.concatenate(low_m),
                                  thr_m)
         start = 0
-        for k, jl, il in low_at:
-            bad = ~ok[start:start + len(jl)]
-            start += len(jl)
-            kept[k][0][jl[bad], il[bad]] = False
+        for o, j, i in low_at:
+            bad = ~ok[start:start + len(j)]
+            start += len(j)
+            kept[o, j[bad], i[bad]] = False
+    return kept
+
+
+def lattice_edges(free: NDArray[np.bool_], g_m: NDArray[np.float64], ids: NDArray[np.int64],
+                  origin_m: tuple[float, float], step_m: float, samples: MapSamples,
+                  thr_m: float, spacing_m: float
+                  ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """The level edges (rows, cols, weights) of one lattice layer (``layer_moves``), move by
+    move of ``OFFSETS``, each move's from its start nodes in row-major order; ``ids`` (ny, nx)
+    the node ids."""
+    ny, nx = free.shape
+    kept = layer_moves(free, g_m, origin_m, step_m, samples, thr_m, spacing_m)
     rows, cols, ws = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)], [np.zeros(0)]
-    for part in kept:
-        if part is None:
+    for o, (dx, dy) in enumerate(OFFSETS):
+        sa, sb = _windows(ny, nx, dx, dy)
+        if sa is None:
             continue
-        both, sa, sb, length = part
+        both = kept[o][sa]
         rows.append(ids[sa][both])
         cols.append(ids[sb][both])
-        ws.append(np.full(len(rows[-1]), length))
+        ws.append(np.full(len(rows[-1]), step_m * math.hypot(dx, dy)))
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
+
+
+def _windows(ny: int, nx: int, dx: int, dy: int) -> tuple[tuple[slice, slice] | None, ...]:
+    """The windows of the start and end nodes of a move (dx, dy) on an (ny, nx) layer, or
+    (None, None) when the layer is too small for it."""
+    ja, ia = max(0, -dy), max(0, -dx)
+    jn, i_n = ny - abs(dy), nx - abs(dx)
+    if jn <= 0 or i_n <= 0:
+        return None, None
+    return ((slice(ja, ja + jn), slice(ia, ia + i_n)),
+            (slice(ja + dy, ja + dy + jn), slice(ia + dx, ia + dx + i_n)))
+
+
+# the moves in the order of their end node's id from a given start node (row-major ids)
+_BY_ID = tuple(sorted(range(len(OFFSETS)), key=lambda o: (OFFSETS[o][1], OFFSETS[o][0])))
+
+
+def lattice_graph(layers: list[tuple[NDArray[np.bool_], NDArray[np.int64], NDArray[np.bool_]]],
+                  step_m: float, rises_m: list[float], joins: tuple[NDArray[np.int64], ...],
+                  n_nodes: int) -> sp.csr_matrix:
+    """The lattice's graph, CSR, the very arrays of ``coo_matrix((w, (rows, cols))).tocsr()``
+    over its edges (each row's columns ascending), built in order instead of sorted.
+
+    ``layers``: per level, bottom up, ``(free, ids, moves)``: the free nodes and node ids (ny,
+    nx; ids row-major, level after level) and ``layer_moves``'s kept moves. Edges: each level's
+    moves (weight ``step_m`` times the move's length), a vertical edge from every node of level
+    k > 0 down to the same cell of level k - 1 where both are free (weight ``rises_m[k - 1]``),
+    and ``joins`` (rows, cols, weights): from the points (the rows after the lattice's) to
+    lattice nodes. A node's row is then its edge down (the lowest id), then its moves in the
+    order of their end's id (``_BY_ID``); a point's row its joins by column.
+    """
+    jr, jc, jw = (np.asarray(x) for x in joins)
+    order = np.lexsort((jc, jr))
+    jr, jc, jw = jr[order], jc[order], jw[order]
+    n_lat = sum(int(free.sum()) for free, _, _ in layers)
+    twice = len(jr) > 1 and bool(np.any((jr[1:] == jr[:-1]) & (jc[1:] == jc[:-1])))
+    if twice or n_nodes >= 2**31 - 1 or (len(jr) and (jr.min() < n_lat or jr.max() >= n_nodes)):
+        return _graph_of(layers, step_m, rises_m, (jr, jc, jw), n_nodes)
+    counts, indices, data = [], [], []
+    moves = list(_BY_ID)
+    lengths = [step_m * math.hypot(*OFFSETS[o]) for o in moves]
+    for k, (free, ids, kept) in enumerate(layers):
+        ny, nx = free.shape
+        at = np.flatnonzero(free.ravel())  # the level's nodes, in id order
+        ends = np.full((len(moves), ny, nx), -1, dtype=np.int32)
+        for s, o in enumerate(moves):
+            sa, sb = _windows(ny, nx, *OFFSETS[o])
+            if sa is not None:
+                ends[s][sa] = ids[sb]
+        # (slots, nodes): a node's slots in its row's order, its edge down first
+        present = kept[moves].reshape(len(moves), -1).take(at, axis=1)
+        cols = ends.reshape(len(moves), -1).take(at, axis=1)
+        weights = np.array(lengths)
+        if k > 0:
+            below_free, below_ids = layers[k - 1][0], layers[k - 1][1]
+            present = np.vstack([below_free.ravel()[at], present])
+            cols = np.vstack([below_ids.ravel()[at].astype(np.int32), cols])
+            weights = np.concatenate([[rises_m[k - 1]], weights])
+        mask = np.ascontiguousarray(present.T)  # (nodes, slots)
+        counts.append(mask.sum(axis=1))
+        indices.append(np.ascontiguousarray(cols.T)[mask])
+        data.append(np.broadcast_to(weights, mask.shape)[mask])
+    counts.append(np.bincount(jr - n_lat, minlength=n_nodes - n_lat) if len(jr)
+                  else np.zeros(n_nodes - n_lat, dtype=np.int64))
+    indices.append(jc.astype(np.int32))
+    data.append(jw.astype(np.float64))
+    indptr = np.zeros(n_nodes + 1, dtype=np.int64)
+    np.cumsum(np.concatenate(counts), out=indptr[1:])
+    if indptr[-1] >= 2**31 - 1:
+        return _graph_of(layers, step_m, rises_m, (jr, jc, jw), n_nodes)
+    return sp.csr_matrix((np.concatenate(data), np.concatenate(indices).astype(np.int32),
+                          indptr.astype(np.int32)), shape=(n_nodes, n_nodes))
+
+
+def _graph_of(layers: list[tuple[NDArray[np.bool_], NDArray[np.int64], NDArray[np.bool_]]],
+              step_m: float, rises_m: list[float], joins: tuple[NDArray[np.int64], ...],
+              n_nodes: int) -> sp.csr_matrix:
+    """``lattice_graph`` by its definition: the edges' coo matrix, converted."""
+    rows, cols, ws = [], [], []
+    for k, (free, ids, kept) in enumerate(layers):
+        ny, nx = free.shape
+        for o, (dx, dy) in enumerate(OFFSETS):
+            sa, sb = _windows(ny, nx, dx, dy)
+            if sa is None:
+                continue
+            both = kept[o][sa]
+            rows.append(ids[sa][both])
+            cols.append(ids[sb][both])
+            ws.append(np.full(len(rows[-1]), step_m * math.hypot(dx, dy)))
+        if k > 0:
+            both = free & layers[k - 1][0]
+            rows.append(ids[both])
+            cols.append(layers[k - 1][1][both])
+            ws.append(np.full(int(both.sum()), rises_m[k - 1]))
+    rows.append(np.asarray(joins[0]))
+    cols.append(np.asarray(joins[1]))
+    ws.append(np.asarray(joins[2], dtype=float))
+    return sp.coo_matrix((np.concatenate(ws), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(n_nodes, n_nodes)).tocsr()
 
 
 def undirected_rows(graph: sp.csr_matrix) -> sp.csr_matrix:

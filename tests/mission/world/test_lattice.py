@@ -10,7 +10,14 @@ import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mission.world.lattice import OFFSETS, MapSamples, lattice_edges, undirected_rows
+from mission.world.lattice import (
+    OFFSETS,
+    MapSamples,
+    lattice_edges,
+    lattice_graph,
+    layer_moves,
+    undirected_rows,
+)
 from mission.world.worldmap import WorldMap
 
 
@@ -124,3 +131,82 @@ def test_undirected_rows_lists_a_row_then_its_transposes(seed: int) -> None:
         a, b = slice(g.indptr[u], g.indptr[u + 1]), slice(gt.indptr[u], gt.indptr[u + 1])
         assert np.array_equal(got.indices[row], np.concatenate([g.indices[a], gt.indices[b]]))
         assert np.array_equal(got.data[row], np.concatenate([g.data[a], gt.data[b]]))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 100_000), st.integers(1, 4), st.booleans())
+def test_lattice_graph_is_the_coo_conversion_of_its_edges(seed: int, n_levels: int,
+                                                          twice: bool) -> None:
+    # layers of random free cells and kept moves, vertical edges between levels, points joined
+    # to nodes (some at zero length, some joined twice with ``twice``: the general conversion
+    # then sums them): the very CSR arrays of coo_matrix(edges).tocsr()
+    rng = np.random.default_rng(seed)
+    ny, nx = (int(v) for v in rng.integers(1, 9, size=2))
+    step = 0.7
+    layers, rows, cols, ws, count = [], [], [], [], 0
+    for k in range(n_levels):
+        free = rng.random((ny, nx)) < 0.7
+        ids = np.full((ny, nx), -1, dtype=np.int64)
+        ids[free] = count + np.arange(int(free.sum()))
+        count += int(free.sum())
+        coin = rng.random((len(OFFSETS), ny, nx)) < 0.6
+        kept = np.zeros(coin.shape, dtype=bool)  # as layer_moves: between free nodes only
+        for o, (dx, dy) in enumerate(OFFSETS):
+            for j, i in zip(*np.nonzero(free), strict=True):
+                jb, ib = j + dy, i + dx
+                if 0 <= jb < ny and 0 <= ib < nx and free[jb, ib] and coin[o, j, i]:
+                    kept[o, j, i] = True
+                    rows.append(ids[j, i])
+                    cols.append(ids[jb, ib])
+                    ws.append(step * math.hypot(dx, dy))
+        if k > 0:
+            below = layers[-1]
+            both = free & below[0]
+            rows += ids[both].tolist()
+            cols += below[1][both].tolist()
+            ws += [0.5 * k] * int(both.sum())
+        layers.append((free, ids, kept))
+    n_pts = int(rng.integers(1, 4))
+    jr, jc, jw = [], [], []
+    for p in range(n_pts):
+        for q in (rng.choice(count, size=min(count, 3), replace=False) if count else []):
+            jr.append(count + p)
+            jc.append(int(q))
+            jw.append(float(rng.choice([0.0, 1.25, 2.5])))
+    if twice and jr:
+        jr.append(jr[0])
+        jc.append(jc[0])
+        jw.append(1.0)
+    n = count + n_pts
+    want = sp.coo_matrix((np.array(ws + jw), (np.array(rows + jr, dtype=np.int64),
+                                              np.array(cols + jc, dtype=np.int64))),
+                         shape=(n, n)).tocsr()
+    got = lattice_graph(layers, step, [0.5 * k for k in range(1, n_levels)],
+                        (np.array(jr, dtype=np.int64), np.array(jc, dtype=np.int64),
+                         np.array(jw)), n)
+    for a, b in ((got.indptr, want.indptr), (got.indices, want.indices), (got.data, want.data)):
+        assert a.dtype == b.dtype
+        assert np.array_equal(a, b)
+
+
+def test_layer_moves_are_the_edges_lattice_edges_lists():
+    rng = np.random.default_rng(3)
+    world = _field(rng, 30, 34, 0.25)
+    step = 0.66
+    ny, nx = 10, 11
+    origin = (world.x0_m + 0.3, world.y0_m + 0.3)
+    gx, gy = np.meshgrid(origin[0] + step * np.arange(nx), origin[1] + step * np.arange(ny))
+    g = world.distance_m(np.column_stack([gx.ravel(), gy.ravel()])).reshape(ny, nx)
+    free = g >= 0.8
+    ids = np.full((ny, nx), -1, dtype=np.int64)
+    ids[free] = np.arange(int(free.sum()))
+    kept = layer_moves(free, g, origin, step, MapSamples(world), 0.8, 0.125)
+    rows, cols, _ = lattice_edges(free, g, ids, origin, step, MapSamples(world), 0.8, 0.125)
+    assert kept.sum() == len(rows) and not kept[:, ~free].any()
+    some_cut = False
+    for o, (dx, dy) in enumerate(OFFSETS):
+        j, i = np.nonzero(kept[o])
+        assert np.all(free[j + dy, i + dx])
+        could = free & np.roll(np.roll(free, -dy, axis=0), -dx, axis=1)
+        some_cut |= bool((could & ~kept[o])[3:-3, 3:-3].any())
+    assert some_cut  # the samples cut some edges between free nodes
