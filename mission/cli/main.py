@@ -3,8 +3,8 @@
 Each subcommand lives in its own ``mission/cli/cmd_<name>.py`` with ``register(subparsers)``,
 which adds its parser and sets ``func`` (``func(args) -> int``). Add new ones to ``_COMMANDS``.
 How a command ends (one line on error, exit codes, logging) is ``mission.core.clirun``;
-everything but ``sys`` is imported inside ``main``'s ``try`` so Ctrl-C while importing is a
-clean exit 130 too.
+everything but ``os`` and ``sys`` (loaded with the interpreter) is imported inside ``main``'s
+``try`` so Ctrl-C while importing is a clean exit 130 too.
 
 Imports are lazy: a command's module imports what the command needs (``plan`` needs numpy,
 scipy and the planner; ``fly`` the MAVLink client), so ``build_parser(argv)`` imports only the
@@ -15,6 +15,7 @@ argparse's error names the choices.
 
 from __future__ import annotations
 
+import os
 import sys
 
 _COMMANDS = {"order": "cmd_order", "plan": "cmd_plan", "fly": "cmd_fly",
@@ -75,8 +76,6 @@ def build_parser(argv: list[str] | None = None):  # -> argparse.ArgumentParser (
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        import os
-
         # Before numpy loads: BLAS threads only contend on a small machine (the planner's
         # vectors are mid-sized; a threaded norm measured 4.4 ms against 12 us single-threaded).
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -97,14 +96,24 @@ def entry() -> None:
     reaped; what is left is freeing numpy's and scipy's modules one by one (~0.1 s of a core,
     measured on a plan: bench/plan_command.py), which nobody needs. Standard streams are
     flushed first (a closed pipe on stdout then exits 120, as Python does).
+
+    Before anything imports scipy, the program skips scipy's import-time docstring notes
+    (``mission.core.scipydocs``: ~0.2 s of a core on ``mission plan``); ``main()`` called as a
+    library function leaves scipy alone.
     """
+    try:
+        from mission.core.scipydocs import skip_scipy_doc_notes
+
+        skip_scipy_doc_notes()
+    except KeyboardInterrupt:
+        print("mission: interrupted", file=sys.stderr)
+        os._exit(130)
     rc = main()
     try:
         sys.stdout.flush()
     except (OSError, ValueError):
         rc = rc or 120
     import contextlib
-    import os
 
     with contextlib.suppress(OSError, ValueError):
         sys.stderr.flush()
