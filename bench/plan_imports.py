@@ -48,6 +48,7 @@ entry()
 
 _IMPORT = r'''
 import importlib, json, os, sys, time
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as mission.cli.main.main, before numpy
 names = json.load(open(sys.argv[1]))
 def load():
     for name in names:
