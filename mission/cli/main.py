@@ -98,7 +98,7 @@ def entry() -> None:
     flushed first (a closed pipe on stdout then exits 120, as Python does).
 
     Before anything imports scipy, the program skips scipy's import-time docstring notes
-    (``mission.core.scipydocs``: ~0.2 s of a core on ``mission plan``); ``main()`` called as a
+    (``mission.core.scipydocs``: 0.12-0.2 s of CPU on ``mission plan``); ``main()`` called as a
     library function leaves scipy alone.
     """
     try:

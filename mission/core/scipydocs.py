@@ -1,4 +1,4 @@
-"""The ``mission`` command's process skips scipy's import-time docstring notes (~0.2 s of a core).
+"""The ``mission`` command's process skips scipy's import-time docstring notes (0.12-0.2 s CPU).
 
 scipy 1.17 decorates several hundred functions at import with decorators that only add a note
 to ``__doc__``: ``scipy._lib._array_api.xp_capabilities`` (the "Array API Standard Support"
@@ -6,9 +6,10 @@ table), ``scipy._lib._util._apply_over_batch`` (the batching note of ``scipy.lin
 ``_util._transition_to_rng`` and ``scipy._lib.deprecation._deprecate_positional_args`` (the
 deprecation admonitions). Each parses the function's whole docstring with
 ``scipy._lib._docscrape.FunctionDoc``, appends its note and renders the docstring again: the
-imports of one ``mission plan`` run parse ~400 docstrings, ~0.25 s of its ~0.65 s of start-up and
-import CPU (``python -X importtime``, cProfile; measured on the 2-core machine of
-bench/plan_command.py, scipy 1.17.1). Nobody reads those docstrings in the command's process.
+imports of one ``mission plan`` run parse ~400 docstrings. Skipping that cuts the start-up and
+import CPU of the command's main process by 0.12-0.2 s, 15-22 % (0.81 -> 0.66 s, 0.88 -> 0.69 s
+in two runs of ``bench/plan_imports.py`` on the shared 2-core machine, scipy 1.17.1, 2026-12-21).
+Nobody reads those docstrings in the command's process.
 
 :func:`skip_scipy_doc_notes` (called by ``mission.cli.main.entry``, the console script, never
 on ``import mission``) adds an import hook: when scipy imports one of the three modules, and
@@ -21,6 +22,10 @@ checked files: ``_array_api`` line 845, ``_util`` 375 and 1222, ``deprecation`` 
 ``_transition_to_rng`` rewrite only happens for a parameter named ``rng``, which
 ``_DocAsIs`` never lists). Any other scipy, a changed file, a module imported before the hook,
 or any surprise in the hook itself: the hook does nothing and scipy imports as it always does.
+
+Another scipy version: read every use of ``FunctionDoc`` in its three files again, and only if
+they are still docstring-only add the version with the files' ``sha256sum`` to :data:`CHECKED`,
+then run tests/mission/core/test_scipydocs.py.
 """
 
 from __future__ import annotations
