@@ -11,6 +11,9 @@ never touches the output and the directory swap stays atomic.
 
 The two figures of the timing are the last the command waits for: a twin of the worker (a fork
 once matplotlib is imported) draws the profile while the worker draws the track coloured by speed.
+While the timing stage runs (the worker has drawn the path and has nothing to do), the twin builds
+the part of the profile no data decides (its panels, grids and tick marks: :data:`PREPARERS`), so
+only the data is left to draw at the end; the PNG is the same byte for byte.
 The timing stage is the last to hand it jobs: the worker is told to quit with them and ends on its
 own (``os._exit``, no teardown) once its last PNG is written into the pipe; the command reads them
 and reaps it without waiting.
@@ -177,11 +180,17 @@ def _serve(jobs: Queue[FigureJob | None],
         signal.signal(signal.SIGTERM, twin.kill_and_exit)
     threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
                      name="parent-watch").start()
+    drawn: set[str] = set()
     while True:
         try:
-            job = jobs.get(timeout=_PARENT_POLL_S)
+            job = jobs.get_nowait()
         except queue.Empty:
-            continue
+            if twin is not None and PREPARE_AFTER in drawn:
+                twin.prepare()   # idle until the timing stage ends: so is the twin
+            try:
+                job = jobs.get(timeout=_PARENT_POLL_S)
+            except queue.Empty:
+                continue
         if job is None:
             if twin is not None:
                 twin.finish()
@@ -193,11 +202,16 @@ def _serve(jobs: Queue[FigureJob | None],
         if twin is not None and job.file in TWIN_FILES and twin.give(job):
             continue
         _work(job, done)
+        drawn.add(job.file)
 
 
-def _work(job: FigureJob, done: Queue[tuple[str, bytes | None, str | None]]) -> None:
-    """Draw ``job`` into ``done`` (its PNG, or the error)."""
+def _work(job: FigureJob, done: Queue[tuple[str, bytes | None, str | None]],
+          skeleton: Any = None) -> None:
+    """Draw ``job`` into ``done`` (its PNG, or the error); into ``skeleton`` if one was built
+    ahead for it (:data:`PREPARERS`)."""
     try:
+        if skeleton is not None:
+            job = FigureJob(job.file, job.func, job.args, {**job.kwargs, "skeleton": skeleton})
         done.put((job.file, draw(job), None))
     except Exception as e:  # noqa: BLE001 - reported; the parent redraws inline and raises
         done.put((job.file, None, f"{type(e).__name__}: {e}"))
@@ -206,6 +220,18 @@ def _work(job: FigureJob, done: Queue[tuple[str, bytes | None, str | None]]) -> 
 #: the figures the worker's twin draws: the profile, while the worker draws the track coloured
 #: by speed (the two the command waits for at the end, ~0.2 s each)
 TWIN_FILES = frozenset({"profile.png"})
+
+#: what the twin builds ahead of a figure's data, while it waits for the timing stage: figure
+#: file -> the function (of :data:`_MODULES`) that returns the empty figure its job draws into
+#: (``skeleton=``), ~1/3 of its drawing time off the end of the command
+PREPARERS = {"profile.png": "profile_skeleton"}
+
+#: the figure after which the worker tells the twin to build its skeletons, once its own queue
+#: is empty (the last stage before the timing has been drawn: the two processes are idle)
+PREPARE_AFTER = "path.png"
+
+_PREPARE = "prepare"
+"""The message that tells the twin to build :data:`PREPARERS`' skeletons."""
 
 
 class _Twin:
@@ -217,6 +243,7 @@ class _Twin:
     def __init__(self, pid: int, pipe: Any) -> None:
         self.pid = pid
         self.pipe = pipe
+        self.prepared = False
 
     @classmethod
     def start(cls, done: Queue[tuple[str, bytes | None, str | None]]) -> _Twin | None:
@@ -234,14 +261,22 @@ class _Twin:
         os.close(r)
         return cls(pid, os.fdopen(w, "wb"))
 
-    def give(self, job: FigureJob) -> bool:
-        """Hand ``job`` over; False if the twin is gone (the worker then draws it)."""
+    def give(self, job: FigureJob | str) -> bool:
+        """Hand ``job`` (or :data:`_PREPARE`) over; False if the twin is gone (the worker then
+        draws it)."""
         try:
             pickle.dump(job, self.pipe, protocol=pickle.HIGHEST_PROTOCOL)
             self.pipe.flush()
         except (OSError, ValueError, pickle.PicklingError):
             return False
         return True
+
+    def prepare(self) -> None:
+        """Tell the twin to build its figures' skeletons (:data:`PREPARERS`), once."""
+        if self.prepared:
+            return
+        self.prepared = True
+        self.give(_PREPARE)
 
     def kill_and_exit(self, *_: object) -> None:
         """SIGTERM's handler in the worker: end the twin, then the worker."""
@@ -262,16 +297,32 @@ def _twin_serve(fd: int, done: Queue[tuple[str, bytes | None, str | None]],
                 worker_pid: int) -> None:
     threading.Thread(target=_exit_with_parent, args=(worker_pid,), daemon=True,
                      name="parent-watch").start()
+    skeletons: dict[str, Any] = {}
     with contextlib.suppress(Exception), os.fdopen(fd, "rb") as pipe:
         while True:
             try:
                 job = pickle.load(pipe)
             except EOFError:
                 break
-            _work(job, done)
+            if isinstance(job, str):   # _PREPARE
+                skeletons.update(_skeletons())
+                continue
+            _work(job, done, skeletons.pop(job.file, None))
     done.close()
     done.join_thread()
     end_helper(0)
+
+
+def _skeletons() -> dict[str, Any]:
+    """Each of :data:`PREPARERS`' empty figures that could be built (one that fails is drawn
+    whole, as without it)."""
+    out: dict[str, Any] = {}
+    for file, func in PREPARERS.items():
+        try:
+            out[file] = _function(func)()
+        except Exception as e:  # noqa: BLE001 - only a head start lost
+            log.debug("figure worker: no skeleton for %s (%s)", file, e)
+    return out
 
 
 def _exit_with_parent(parent_pid: int) -> None:

@@ -10,9 +10,12 @@ import contextlib
 import logging
 import os
 import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -30,23 +33,63 @@ def profile_figure(traj: Trajectory, scenario: Scenario) -> Figure:
     return profile_data_figure(ProfileData.of(traj), scenario)
 
 
-def profile_data_figure(d: ProfileData, scenario: Scenario) -> Figure:
-    """:func:`profile_figure` from data already sampled (:meth:`ProfileData.of`), the panels of
-    :func:`~mission.plots.profiledata.profile_panels`."""
-    t = d.t_s
-    panels = profile_panels(d, scenario.vehicle)
+#: the panels of ``profile.png`` (``profile_panels``), top to bottom
+PROFILE_PANELS = 5
+#: the tick marks a panel's time axis and value axis need for a flight of minutes (more are
+#: made when drawing if a figure needs them)
+_PROFILE_TICKS = (8, 7)
+
+
+@dataclass
+class ProfileSkeleton:
+    """The part of ``profile.png`` that no trajectory data decides: the figure, its panels, their
+    grid and tick marks (a third of the figure's drawing time, matplotlib's tick objects mostly),
+    built while the timing stage runs (:func:`profile_skeleton`) and filled once, by
+    :func:`profile_data_figure` (the PNG is the same byte for byte)."""
+
+    fig: Figure
+    axes: Sequence[Axes]
+    used: bool = False
+
+
+def profile_skeleton() -> ProfileSkeleton:
+    """An empty ``profile.png``: the figure, :data:`PROFILE_PANELS` panels sharing one time axis
+    (tick labels on the bottom panel only), grids, and tick marks made ahead."""
     fig = Figure(figsize=(10, 10), dpi=100)
     FigureCanvasAgg(fig)
     # one time axis for every panel, set on each (what sharex=True showed: the same limits,
     # tick labels on the bottom panel only) without matplotlib measuring every sibling's tick
     # labels for every panel
-    axes = fig.subplots(len(panels), 1)
+    axes = fig.subplots(PROFILE_PANELS, 1)
+    for ax in axes[:-1]:
+        ax.tick_params(labelbottom=False)
+    nx, ny = _PROFILE_TICKS
+    for ax in axes:
+        ax.xaxis.get_major_ticks(nx)
+        ax.yaxis.get_major_ticks(ny)
+        ax.grid(True, alpha=0.3)
+    return ProfileSkeleton(fig, tuple(axes))
+
+
+def profile_data_figure(d: ProfileData, scenario: Scenario,
+                        skeleton: ProfileSkeleton | None = None) -> Figure:
+    """:func:`profile_figure` from data already sampled (:meth:`ProfileData.of`), the panels of
+    :func:`~mission.plots.profiledata.profile_panels`, drawn into ``skeleton`` if one was built
+    ahead (:func:`profile_skeleton`; once: a skeleton holds one figure)."""
+    t = d.t_s
+    panels = profile_panels(d, scenario.vehicle)
+    if len(panels) != PROFILE_PANELS:
+        raise ValueError(f"profile.png has {PROFILE_PANELS} panels, not {len(panels)}")
+    if skeleton is None:
+        skeleton = profile_skeleton()
+    if skeleton.used:
+        raise ValueError("this profile skeleton already holds a figure")
+    skeleton.used = True
+    fig, axes = skeleton.fig, skeleton.axes
     span = float(t[-1] - t[0]) if len(t) > 1 else 1.0
     t_lim = (float(t[0]) - 0.05 * span, float(t[-1]) + 0.05 * span) if len(t) else (0.0, 1.0)
     for ax in axes:
         ax.set_xlim(*t_lim)
-    for ax in axes[:-1]:
-        ax.tick_params(labelbottom=False)
     for ax, p in zip(axes, panels, strict=True):
         ax.plot(t, p.y, color=p.color, linewidth=1.0)
         up = "limit" if p.lower is None else "climb limit"
@@ -60,7 +103,6 @@ def profile_data_figure(d: ProfileData, scenario: Scenario) -> Figure:
             ax.axhline(0.0, color="gray", linewidth=0.6)
             ax.set_ylim(1.15 * min(p.lower, float(np.min(p.y)) if len(p.y) else 0.0), top)
         ax.set_ylabel(p.label)
-        ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
     for ax in axes:
         for end in d.phase_end_s[:-1]:

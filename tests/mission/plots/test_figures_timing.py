@@ -5,10 +5,17 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pytest
 from sites3d import low_box
 
 from mission.pipeline.run import plan
-from mission.plots.figures_timing import plot_profile, plot_trajectory_speed, profile_data_figure
+from mission.plots.figures import png_bytes
+from mission.plots.figures_timing import (
+    plot_profile,
+    plot_trajectory_speed,
+    profile_data_figure,
+    profile_skeleton,
+)
 from mission.plots.profiledata import ProfileData, profile_panels, profile_series
 from mission.scenario.model import Scenario
 from mission.timing.jerk_limited import time_flight
@@ -59,3 +66,24 @@ def test_profile_panels_show_v_z_of_a_3d_path_between_its_limits():
     limit_lines = sorted(ln.get_ydata()[0] for ln in fig.axes[1].lines[1:3])
     assert limit_lines == [-sc.vehicle.max_descent_rate_m_s, sc.vehicle.max_climb_rate_m_s]
 
+
+
+def _line_site(length_m: float) -> Scenario:
+    return Scenario.from_dict({
+        "name": "f", "origin": {"lat_deg": 47.0, "lon_deg": 8.0},
+        "bounds": {"x_min_m": -10, "x_max_m": length_m + 10, "y_min_m": -10, "y_max_m": 40},
+        "altitude_m": 5.0, "start": {"x_m": 0, "y_m": 0},
+        "pois": [{"id": "A", "x_m": length_m, "y_m": 20}]}, "f.json")
+
+
+@pytest.mark.parametrize("length_m", [12.0, 900.0])  # fewer and more tick marks than made ahead
+def test_a_profile_drawn_into_a_skeleton_is_the_same_png(length_m):
+    """The figure worker's twin builds the profile's panels before the timing ends; what it then
+    draws is the figure drawn at once, byte for byte, on a flight of seconds and of minutes."""
+    sc = _line_site(length_m)
+    path = np.array([[0.0, 0.0], [length_m, 0.0], [length_m, 20.0]])
+    d = ProfileData.of(time_flight(sc, path).trajectory)
+    skeleton = profile_skeleton()
+    assert png_bytes(profile_data_figure(d, sc, skeleton)) == png_bytes(profile_data_figure(d, sc))
+    with pytest.raises(ValueError, match="already holds"):
+        profile_data_figure(d, sc, skeleton)   # one figure per skeleton
