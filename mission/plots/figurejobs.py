@@ -11,9 +11,10 @@ never touches the output and the directory swap stays atomic.
 
 The two figures of the timing are the last the command waits for: a twin of the worker (a fork
 once matplotlib is imported) draws the profile while the worker draws the track coloured by speed.
-While the timing stage runs (the worker has drawn the path and has nothing to do), the twin builds
-the part of the profile no data decides (its panels, grids and tick marks: :data:`PREPARERS`), so
-only the data is left to draw at the end; the PNG is the same byte for byte.
+While the timing stage runs (the worker has drawn the path and has nothing to do), the two build
+the part of their figures no data decides (the profile's panels, grids and tick marks; the speed
+map's site and colour-bar axes: :data:`PREPARERS`), so only the data is left to draw at the end;
+the PNGs are the same byte for byte.
 The timing stage is the last to hand it jobs: the worker is told to quit with them and ends on its
 own (``os._exit``, no teardown) once its last PNG is written into the pipe; the command reads them
 and reaps it without waiting.
@@ -168,7 +169,7 @@ def draw(job: FigureJob) -> bytes:
     return png_bytes(_function(job.func)(*job.args, **job.kwargs))
 
 
-def _serve(jobs: Queue[FigureJob | None],
+def _serve(jobs: Queue[FigureJob | Prepare | None],
            done: Queue[tuple[str, bytes | None, str | None]], parent_pid: int) -> None:
     """The worker process: draw jobs until the ``None`` sentinel or the parent is gone (the
     :data:`TWIN_FILES` by its twin, in parallel)."""
@@ -180,17 +181,12 @@ def _serve(jobs: Queue[FigureJob | None],
         signal.signal(signal.SIGTERM, twin.kill_and_exit)
     threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
                      name="parent-watch").start()
-    drawn: set[str] = set()
+    skeletons: dict[str, Any] = {}
     while True:
         try:
-            job = jobs.get_nowait()
+            job = jobs.get(timeout=_PARENT_POLL_S)
         except queue.Empty:
-            if twin is not None and PREPARE_AFTER in drawn:
-                twin.prepare()   # idle until the timing stage ends: so is the twin
-            try:
-                job = jobs.get(timeout=_PARENT_POLL_S)
-            except queue.Empty:
-                continue
+            continue
         if job is None:
             if twin is not None:
                 twin.finish()
@@ -199,10 +195,15 @@ def _serve(jobs: Queue[FigureJob | None],
             done.join_thread()
             end_helper(0)
             return
+        if isinstance(job, Prepare):
+            # the twin's first (it draws in parallel), then this process's own
+            mine = set(PREPARERS) if twin is None or not twin.give(job) else \
+                set(PREPARERS) - TWIN_FILES
+            skeletons.update(_skeletons(job.scenario, mine))
+            continue
         if twin is not None and job.file in TWIN_FILES and twin.give(job):
             continue
-        _work(job, done)
-        drawn.add(job.file)
+        _work(job, done, skeletons.pop(job.file, None))
 
 
 def _work(job: FigureJob, done: Queue[tuple[str, bytes | None, str | None]],
@@ -221,17 +222,22 @@ def _work(job: FigureJob, done: Queue[tuple[str, bytes | None, str | None]],
 #: by speed (the two the command waits for at the end, ~0.2 s each)
 TWIN_FILES = frozenset({"profile.png"})
 
-#: what the twin builds ahead of a figure's data, while it waits for the timing stage: figure
-#: file -> the function (of :data:`_MODULES`) that returns the empty figure its job draws into
-#: (``skeleton=``), ~1/3 of its drawing time off the end of the command
-PREPARERS = {"profile.png": "profile_skeleton"}
+#: what is built ahead of a figure's data while the timing stage runs (the worker has drawn the
+#: path and waits, and so does its twin): figure file -> the function (of :data:`_MODULES`, called
+#: with the scenario) that returns the empty figure its job then draws into (``skeleton=``);
+#: each by the process that draws the figure. ~1/3 of their drawing time off the command's end.
+PREPARERS = {"profile.png": "profile_skeleton", "path_speed.png": "path_speed_skeleton"}
 
-#: the figure after which the worker tells the twin to build its skeletons, once its own queue
-#: is empty (the last stage before the timing has been drawn: the two processes are idle)
-PREPARE_AFTER = "path.png"
+#: the stage after whose figures the skeletons are built (the last before the timing)
+PREPARE_AFTER = "verification"
 
-_PREPARE = "prepare"
-"""The message that tells the twin to build :data:`PREPARERS`' skeletons."""
+
+@dataclass(frozen=True)
+class Prepare:
+    """The message that tells the worker (and through it the twin) to build
+    :data:`PREPARERS`' skeletons of ``scenario``'s figures."""
+
+    scenario: Any
 
 
 class _Twin:
@@ -243,7 +249,6 @@ class _Twin:
     def __init__(self, pid: int, pipe: Any) -> None:
         self.pid = pid
         self.pipe = pipe
-        self.prepared = False
 
     @classmethod
     def start(cls, done: Queue[tuple[str, bytes | None, str | None]]) -> _Twin | None:
@@ -261,22 +266,15 @@ class _Twin:
         os.close(r)
         return cls(pid, os.fdopen(w, "wb"))
 
-    def give(self, job: FigureJob | str) -> bool:
-        """Hand ``job`` (or :data:`_PREPARE`) over; False if the twin is gone (the worker then
-        draws it)."""
+    def give(self, job: FigureJob | Prepare) -> bool:
+        """Hand ``job`` over; False if the twin is gone (the worker then draws it, or builds
+        its skeletons)."""
         try:
             pickle.dump(job, self.pipe, protocol=pickle.HIGHEST_PROTOCOL)
             self.pipe.flush()
         except (OSError, ValueError, pickle.PicklingError):
             return False
         return True
-
-    def prepare(self) -> None:
-        """Tell the twin to build its figures' skeletons (:data:`PREPARERS`), once."""
-        if self.prepared:
-            return
-        self.prepared = True
-        self.give(_PREPARE)
 
     def kill_and_exit(self, *_: object) -> None:
         """SIGTERM's handler in the worker: end the twin, then the worker."""
@@ -304,8 +302,8 @@ def _twin_serve(fd: int, done: Queue[tuple[str, bytes | None, str | None]],
                 job = pickle.load(pipe)
             except EOFError:
                 break
-            if isinstance(job, str):   # _PREPARE
-                skeletons.update(_skeletons())
+            if isinstance(job, Prepare):
+                skeletons.update(_skeletons(job.scenario, TWIN_FILES))
                 continue
             _work(job, done, skeletons.pop(job.file, None))
     done.close()
@@ -313,13 +311,15 @@ def _twin_serve(fd: int, done: Queue[tuple[str, bytes | None, str | None]],
     end_helper(0)
 
 
-def _skeletons() -> dict[str, Any]:
-    """Each of :data:`PREPARERS`' empty figures that could be built (one that fails is drawn
-    whole, as without it)."""
+def _skeletons(scenario: Any, files: frozenset[str] | set[str]) -> dict[str, Any]:
+    """The empty figures of :data:`PREPARERS` among ``files`` for ``scenario`` (one that fails
+    to build is drawn whole, as without it)."""
     out: dict[str, Any] = {}
     for file, func in PREPARERS.items():
+        if file not in files:
+            continue
         try:
-            out[file] = _function(func)()
+            out[file] = _function(func)(scenario)
         except Exception as e:  # noqa: BLE001 - only a head start lost
             log.debug("figure worker: no skeleton for %s (%s)", file, e)
     return out
@@ -367,6 +367,8 @@ class FigureWorker:
         for job in stage_jobs(stage, parts, self.rate_hz):
             self._jobs.put(job)
             self._sent.append(job.file)
+        if stage == PREPARE_AFTER:   # the path drawn, the worker waits for the timing
+            self._jobs.put(Prepare(parts["scenario"]))
         if stage == LAST_STAGE:
             self._jobs.put(None)   # nothing more: it ends once these are drawn
             self._told_to_quit = True

@@ -24,11 +24,13 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
 from matplotlib.collections import LineCollection, PatchCollection
@@ -428,11 +430,36 @@ def _colour_runs(p: np.ndarray, seg_v: np.ndarray, scale: ScalarMappable
     return lines, np.asarray(values)
 
 
-def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray
-                      ) -> Figure:
-    """``path_speed.png``: the timed horizontal track ``pos_enu_m (N, >=2)`` [m] coloured by
-    ``speed_m_s (N,)`` (the norm of the timed velocity)."""
+@dataclass
+class SpeedSkeleton:
+    """The part of ``path_speed.png`` that the timed track does not decide: the site map (its
+    cached layers) and the colour bar's axes, built while the timing stage runs
+    (:func:`path_speed_skeleton`) and filled once by :func:`path_speed_figure` (the PNG is the
+    same byte for byte)."""
+
+    fig: Figure
+    ax: Axes
+    cax: Axes
+    used: bool = False
+
+
+def path_speed_skeleton(scenario: Scenario) -> SpeedSkeleton:
+    """An empty ``path_speed.png`` of ``scenario``: the site map and the colour bar's axes."""
     fig, ax = _base(scenario, "path coloured by speed")
+    return SpeedSkeleton(fig, ax, _colorbar_axes(fig, ax))
+
+
+def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray,
+                      skeleton: SpeedSkeleton | None = None) -> Figure:
+    """``path_speed.png``: the timed horizontal track ``pos_enu_m (N, >=2)`` [m] coloured by
+    ``speed_m_s (N,)`` (the norm of the timed velocity); drawn into ``skeleton`` if one was
+    built ahead (:func:`path_speed_skeleton` of the same scenario; once)."""
+    if skeleton is None:
+        skeleton = path_speed_skeleton(scenario)
+    if skeleton.used:
+        raise ValueError("this path_speed skeleton already holds a figure")
+    skeleton.used = True
+    fig, ax = skeleton.fig, skeleton.ax
     p = np.asarray(pos_enu_m, dtype=float)[:, :2]
     v = np.asarray(speed_m_s, dtype=float)
     # at most MAX_SPEED_SEGMENTS segments (evenly thinned): matplotlib builds a Path object per
@@ -446,7 +473,7 @@ def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.n
     lc.set_array(line_v)
     lc.set_clim(0.0, vmax)
     ax.add_collection(lc, autolim=False)  # the limits are the site's
-    cbar = fig.colorbar(lc, cax=_colorbar_axes(fig, ax))
+    cbar = fig.colorbar(lc, cax=skeleton.cax)
     cbar.set_label("speed [m/s]")
     ax.legend(handles=_legend_handles(scenario), loc="upper left", fontsize=8, framealpha=0.9)
     return fig

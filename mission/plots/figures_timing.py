@@ -52,9 +52,10 @@ class ProfileSkeleton:
     used: bool = False
 
 
-def profile_skeleton() -> ProfileSkeleton:
+def profile_skeleton(scenario: Scenario | None = None) -> ProfileSkeleton:
     """An empty ``profile.png``: the figure, :data:`PROFILE_PANELS` panels sharing one time axis
-    (tick labels on the bottom panel only), grids, and tick marks made ahead."""
+    (tick labels on the bottom panel only), grids, and tick marks made ahead. The same for every
+    ``scenario`` (taken as every figure's skeleton builder is: ``figurejobs.PREPARERS``)."""
     fig = Figure(figsize=(10, 10), dpi=100)
     FigureCanvasAgg(fig)
     # one time axis for every panel, set on each (what sharex=True showed: the same limits,

@@ -185,15 +185,14 @@ def test_a_terminated_worker_takes_its_twin_along(small) -> None:
     assert twins and not left
 
 
-def test_the_twin_s_skeletons_are_the_figures_its_jobs_draw(small) -> None:
-    """What the twin builds while the timing runs (PREPARERS) is what the twin's job draws into:
-    the same PNG as the job drawn inline."""
+def test_the_skeletons_are_the_figures_their_jobs_draw(small) -> None:
+    """What the worker and its twin build while the timing runs (PREPARERS) is what their jobs
+    then draw into: the same PNG as the job drawn inline."""
     from mission.plots import figurejobs as fj
 
-    assert set(fj.PREPARERS) <= fj.TWIN_FILES
     result = plan(small)
-    skeletons = fj._skeletons()
-    assert set(skeletons) == set(fj.PREPARERS)
+    skeletons = fj._skeletons(small, set(fj.PREPARERS))
+    assert set(skeletons) == set(fj.PREPARERS) == {"profile.png", "path_speed.png"}
     for job in result_jobs(result, 50.0, tuple(fj.PREPARERS)):
         filled = fj.FigureJob(job.file, job.func, job.args,
                               {**job.kwargs, "skeleton": skeletons[job.file]})
