@@ -31,6 +31,7 @@ from mission.pipeline.report import build_report, report_json
 from mission.pipeline.result import PlanResult, ProgressFn, StageEvent, StageSink
 from mission.plots.figurejobs import FIGURE_FILES, FigureWorker, draw, result_jobs
 from mission.scenario.model import Scenario
+from mission.timing.trajectory import csv_text
 
 log = logging.getLogger(__name__)
 
@@ -50,6 +51,9 @@ MAX_CSV_ROWS = 2_000_000
 """Most rows of ``trajectory.csv`` (about 250 MB)."""
 
 YAW_MODES = ("travel", "poi")
+
+PATH_CSV_COLUMNS = ("s_m", "x_m", "y_m", "z_m")
+"""The header of ``path.csv``."""
 
 STAGES = ("reachability", "world_map", "ordering", "smooth_path", "verification", "timing",
           "plan_export")
@@ -260,7 +264,4 @@ def _check_flight_length(scenario: Scenario, path_length_m: float) -> None:
 
 def path_csv(result: PlanResult) -> str:
     """The verified samples as CSV text: ``s_m,x_m,y_m,z_m`` (ENU, z = altitude_m), 0.1 mm."""
-    data = np.column_stack([result.path_s_m, result.path_enu_m])
-    lines = ["s_m,x_m,y_m,z_m"]
-    lines += [f"{s:.4f},{x:.4f},{y:.4f},{z:.4f}" for s, x, y, z in data]
-    return "\n".join(lines) + "\n"
+    return csv_text(PATH_CSV_COLUMNS, np.column_stack([result.path_s_m, result.path_enu_m]), 4)

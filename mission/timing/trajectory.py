@@ -17,6 +17,7 @@ from __future__ import annotations
 import bisect
 import logging
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -172,9 +173,7 @@ class Trajectory:
         smp = self.sample_many(t)
         table = np.column_stack([t, smp.pos_enu_m, smp.vel_enu_m_s, smp.acc_enu_m_s2,
                                  smp.yaw_enu_rad, smp.yaw_rate_enu_rad_s])
-        lines = [",".join(CSV_COLUMNS)]
-        lines += [",".join(f"{x:.6f}" for x in row) for row in table]
-        write_text_atomic(path, "\n".join(lines) + "\n")
+        write_text_atomic(path, csv_text(CSV_COLUMNS, table, 6))
         log.debug("wrote %s: %d rows at %g Hz", path, len(table), rate_hz)
 
     @classmethod
@@ -232,6 +231,25 @@ class Trajectory:
         a = np.array(rows)
         return cls(a[:, 0] - a[0, 0], a[:, 1:4], a[:, 4:7], a[:, 7:10], np.unwrap(a[:, 10]),
                    a[:, 11])
+
+
+CSV_CHUNK_ROWS = 20_000
+"""Rows ``csv_text`` formats at a time (bounds its temporaries: 2 M rows would otherwise hold
+24 M Python floats at once)."""
+
+
+def csv_text(header: Sequence[str], table: NDArray[np.float64], decimals: int) -> str:
+    """CSV text of ``table`` (N, M): the ``header`` line (M names), then one line per row, each
+    value with ``decimals`` places: the bytes of ``f"{x:.{decimals}f}"`` per value joined by
+    commas, with a final newline. A chunk of rows at a time through one ``%`` format (the
+    same float formatting as ``format``, without a Python call per value: a third of the
+    time of a ``str.join`` per row)."""
+    row = ",".join([f"%.{int(decimals)}f"] * table.shape[1]) + "\n"
+    chunks = [",".join(header) + "\n"]
+    for start in range(0, len(table), CSV_CHUNK_ROWS):
+        part = table[start:start + CSV_CHUNK_ROWS]
+        chunks.append(row * len(part) % tuple(part.ravel().tolist()))
+    return "".join(chunks)
 
 
 def _poly(c: NDArray[np.float64], x: NDArray[np.float64], factors: tuple[int, ...],

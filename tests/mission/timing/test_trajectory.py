@@ -8,7 +8,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mission.core.errors import MissionError
-from mission.timing.trajectory import CSV_COLUMNS, Trajectory, TrajectoryError, build_table
+from mission.timing import trajectory as trajectory_mod
+from mission.timing.trajectory import (
+    CSV_COLUMNS,
+    Trajectory,
+    TrajectoryError,
+    build_table,
+    csv_text,
+)
 
 
 def quintic_table(coef: np.ndarray, t: np.ndarray) -> Trajectory:
@@ -70,6 +77,22 @@ def test_csv_last_row_is_the_end(tmp_path):
     tr.to_csv(tmp_path / "t.csv", rate_hz=10)
     back = Trajectory.from_csv(tmp_path / "t.csv")
     assert back.t_s[-1] == pytest.approx(1.013, abs=1e-6)
+
+
+@pytest.mark.parametrize("decimals", [4, 6])
+def test_csv_text_is_format_per_value_byte_for_byte(monkeypatch, decimals):
+    # the values formatting meets at its edges: signed zeros, tiny values rounding to -0, ties
+    # at the last place (decided by the binary value, not by the decimal one), large values
+    rng = np.random.default_rng(7)
+    edge = [0.0, -0.0, 1e-9, -1e-9, 0.5e-6, -0.5e-6, 2.5e-6, 1.00005, -1.00005, 0.125,
+            123456.7890125, -98765.4321, 1e300, -3.4e-320, 5e-5, -5e-5]
+    table = np.concatenate([rng.normal(size=(57, 4)) * [1e4, 10.0, 1.0, 1e-5],
+                            np.reshape(edge, (-1, 4))])
+    monkeypatch.setattr(trajectory_mod, "CSV_CHUNK_ROWS", 8)   # rows across chunk borders
+    expect = "a,b,c,d\n" + "".join(",".join(f"{x:.{decimals}f}" for x in row) + "\n"
+                                    for row in table)
+    assert csv_text(("a", "b", "c", "d"), table, decimals) == expect
+    assert csv_text(("a", "b", "c", "d"), table[:0], decimals) == "a,b,c,d\n"
 
 
 @pytest.mark.parametrize("rate", [0, -1, float("nan"), "50"])
