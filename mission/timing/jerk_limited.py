@@ -328,7 +328,7 @@ def _assemble(scenario: Scenario, legs: list[LegTiming], yaw: str, cfg: TimingCo
         if k > 0:
             t = t[1:]
         t = t - offset
-        s, sd, sdd, _ = leg.profile.evaluate(t)
+        s, sd, sdd = leg.profile.evaluate(t, 3)   # (no jerk: the table holds none)
         q, q1, q2 = leg.path.derivatives(s, 2)
         pos.append(q)
         vel.append(q1 * sd[:, None])
@@ -370,7 +370,7 @@ def _summarise(traj: Trajectory, legs: list[LegTiming], elapsed_s: float, rate_h
         tt = (np.arange(np.floor(off * rate_hz), np.ceil(end * rate_hz)) + 0.5) / rate_hz
         tt = tt[(tt > off) & (tt < end)]
         if len(tt):
-            s, _, _, _ = leg.profile.evaluate(tt - off)
+            (s,) = leg.profile.evaluate(tt - off, 1)   # the position alone
             got = traj.sample_many(tt).pos_enu_m
             dev = max(dev, float(np.max(np.linalg.norm(got - leg.path(s), axis=1))))
         off += leg.profile.duration_s

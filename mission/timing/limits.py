@@ -395,17 +395,22 @@ def norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: f
         ratios["tilt"] = np.where(room > 0.0, f_h / np.maximum(room, 1e-12), np.inf)
         ratios["climb rate"] = q1[:, 2] * sd / vz[0]
         ratios["descent rate"] = -q1[:, 2] * sd / vz[1]
-    worst = max(ratios, key=lambda k: float(np.max(ratios[k])))
+    peak = {k: float(np.max(r)) for k, r in ratios.items()}
+    worst = max(ratios, key=lambda k: peak[k])
+    what = f"{worst} {peak[worst]:.3f} x its limit"
     bad = np.zeros(len(sv), dtype=bool)
     for r in ratios.values():
         bad |= r > 1 + 1e-6
-    # Speed factor that would fix each: a ~ v^2, j ~ v^3, yaw rate ~ v (at fixed dv/dt).
+    if not bad.any():   # (the usual case: nothing to fix)
+        return sv[bad], sd[bad], what
+    # Speed factor that would fix each: a ~ v^2, j ~ v^3, yaw rate ~ v (at fixed dv/dt), at
+    # the samples over a limit only
     pw = {"|a|": 0.5, "|j|": 1.0 / 3.0, "yaw rate": 1.0, "tilt": 0.5, "climb rate": 1.0,
           "descent rate": 1.0}
-    fix = np.minimum.reduce([np.ones(len(sv))] + [np.maximum(r, 1e-12) ** -pw[k]
-                                                  for k, r in ratios.items()])
-    what = f"{worst} {float(np.max(ratios[worst])):.3f} x its limit"
-    return sv[bad], sd[bad] * fix[bad], what
+    n_bad = int(np.count_nonzero(bad))
+    fix = np.minimum.reduce([np.ones(n_bad)] + [np.maximum(r[bad], 1e-12) ** -pw[k]
+                                                for k, r in ratios.items()])
+    return sv[bad], sd[bad] * fix, what
 
 
 def heading_curvature(d1: NDArray[np.float64], d2: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -36,8 +36,9 @@ class Profile1D:
     j: NDArray[np.float64]
     duration_s: float
 
-    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
-        """``(s, sd, sdd, sddd)`` each (N,) at times ``t_s`` (N,), clipped to [0, duration_s]."""
+    def evaluate(self, t_s: ArrayLike, n: int = 4) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (N,) at times ``t_s`` (N,), clipped to [0, duration_s];
+        the first ``n`` of them."""
         t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
         k = np.clip(np.searchsorted(self.t0_s, t, side="right") - 1, 0, len(self.t0_s) - 1)
         dt = t - self.t0_s[k]
@@ -45,7 +46,7 @@ class Profile1D:
         s = p + v * dt + a * dt**2 / 2 + j * dt**3 / 6
         sd = v + a * dt + j * dt**2 / 2
         sdd = a + j * dt
-        return s, sd, sdd, j.copy()
+        return (s, sd, sdd, j.copy())[:n]
 
     @staticmethod
     def concatenate(parts: list[Profile1D]) -> Profile1D:
@@ -78,8 +79,9 @@ class WarpedProfile:
     def duration_s(self) -> float:
         return self.part.duration_s / (1.0 - 0.5 * self.delta)
 
-    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
-        """``(s, sd, sdd, sddd)`` each (N,) at times ``t_s`` (N,), clipped to the duration."""
+    def evaluate(self, t_s: ArrayLike, n: int = 4) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (N,) at times ``t_s`` (N,), clipped to the duration;
+        the first ``n`` of them."""
         big_t = self.duration_s
         t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, big_t)
         c = self.delta / big_t
@@ -87,7 +89,7 @@ class WarpedProfile:
         d1, d2 = 1.0 - c * t, -c
         s, sd, sdd, sddd = self.part.evaluate(phi)
         return (s, sd * d1, sdd * d1 * d1 + sd * d2,
-                sddd * d1**3 + 3.0 * sdd * d1 * d2)
+                sddd * d1**3 + 3.0 * sdd * d1 * d2)[:n]
 
 
 def ruckig_segment(p0: float, v0: float, p1: float, v1: float, *, max_velocity: float,

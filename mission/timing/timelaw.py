@@ -9,6 +9,7 @@ chains profiles end to end. All share ``Profile1D``'s ``evaluate`` / ``duration_
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -51,15 +52,28 @@ class SplineProfile:
         b2 = (c0 * w + c1 * (3 * x - 2) + c2 * (1 - 3 * x) + c3 * x) / (ds * ds)
         return b, b1, b2
 
-    def _node_accel(self, k: NDArray[np.int64]) -> NDArray[np.float64]:
-        """The acceleration ``b'/2`` (M,) at the nodes ``k`` (M,), 0 at rest (the spline's
-        derivative there, point by point: only the stop cells' nodes, not the grid's)."""
-        a = 0.5 * self.spline(self.s[k], 1)
-        a[self.v[k] <= 0.0] = 0.0
+    @cached_property
+    def _stop_accel(self) -> NDArray[np.float64]:
+        """The acceleration ``b'/2`` (N,) at every node of a stop cell (the spline's derivative
+        there, point by point), 0 at rest; NaN elsewhere (not used): computed once, read by
+        each ``evaluate`` (it was one spline evaluation per sample of a stop cell)."""
+        stop = self.v <= 0.0
+        cell = stop[:-1] | stop[1:]
+        nodes = np.zeros(len(self.s), dtype=bool)
+        nodes[:-1] |= cell
+        nodes[1:] |= cell
+        a = np.full(len(self.s), np.nan)
+        a[nodes] = 0.5 * self.spline(self.s[nodes], 1)
+        a[stop] = 0.0
         return a
 
-    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
-        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration."""
+    def _node_accel(self, k: NDArray[np.int64]) -> NDArray[np.float64]:
+        """The acceleration ``b'/2`` (M,) at the nodes ``k`` (M,) of stop cells, 0 at rest."""
+        return self._stop_accel[k]
+
+    def evaluate(self, t_s: ArrayLike, n: int = 4) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration;
+        ``n = 1``: ``(s,)`` alone (the position needs no derivative of ``b``)."""
         t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
         k = np.clip(np.searchsorted(self.t_s, t, side="right") - 1, 0, len(self.t_s) - 2)
         h = self.t_s[k + 1] - self.t_s[k]
@@ -69,17 +83,27 @@ class SplineProfile:
         h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
         s = self.s[k] * h00 + v0 * h10 + self.s[k + 1] * h01 + v1 * h11
         s = np.clip(s, self.s[k], self.s[k + 1])
+        stop = (self.v[k] <= 0.0) | (self.v[k + 1] <= 0.0)
+        if n == 1:
+            if np.any(stop):
+                s[stop] = self._stop_quintic(stop, k, x, h)[0]
+            return (s,)
         b0, b1, b2 = self.b_derivatives(s)
         sd = np.sqrt(np.maximum(b0, 0.0))
         sdd = 0.5 * b1
         sddd = 0.5 * sd * b2
-        stop = (self.v[k] <= 0.0) | (self.v[k + 1] <= 0.0)
         if np.any(stop):   # from / to rest: the quintic of the end states (a = 0 at rest)
-            m, km, xm, hm = stop, k[stop], x[stop], h[stop]
-            q = _quintic(xm, hm, self.s[km], self.v[km], self._node_accel(km),
-                         self.s[km + 1], self.v[km + 1], self._node_accel(km + 1))
-            s[m], sd[m], sdd[m], sddd[m] = q
-        return s, sd, sdd, sddd
+            s[stop], sd[stop], sdd[stop], sddd[stop] = self._stop_quintic(stop, k, x, h)
+        return (s, sd, sdd, sddd)[:n]
+
+    def _stop_quintic(self, stop: NDArray[np.bool_], k: NDArray[np.int64],
+                      x: NDArray[np.float64], h: NDArray[np.float64]
+                      ) -> tuple[NDArray[np.float64], ...]:
+        """``_quintic`` of the stop cells' end states at the samples ``stop`` (M,) of
+        ``evaluate`` (cells ``k``, fractions ``x``, cell durations ``h``)."""
+        km, xm, hm = k[stop], x[stop], h[stop]
+        return _quintic(xm, hm, self.s[km], self.v[km], self._node_accel(km),
+                        self.s[km + 1], self.v[km + 1], self._node_accel(km + 1))
 
 
 @dataclass(frozen=True)
@@ -121,25 +145,26 @@ class SmoothedProfile:
         """How far the first tap of a time at the full width lies before it (s)."""
         return 3.0 * self.sigma_s if self.ramp_s > 0.0 else 6.0 * self.sigma_s
 
-    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
-        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration.
+    def evaluate(self, t_s: ArrayLike, n: int = 4) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,), clipped to the duration;
+        the first ``n`` of them only (each a tap sum of its own: the others are not summed).
         Times whose interior is uniformly spaced at a whole fraction of the tap spacing (the
         5 ms check, the 100 Hz table) take one evaluation of the part per time instead of one
         per tap (``_on_lattice``: the taps then fall on the same lattice); the same numbers."""
         t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
         if self.ramp_s <= 0.0:
-            return self._uniform(t)
+            return self._uniform(t, n)
         inner = (t >= self.ramp_s) & (t <= self.duration_s - self.ramp_s)
         if np.all(inner):
-            return self._uniform(t)
-        out = tuple(np.zeros(len(t)) for _ in range(4))
+            return self._uniform(t, n)
+        out = tuple(np.zeros(len(t)) for _ in range(n))
         for m, f in ((inner, self._uniform), (~inner, self._ramped)):
             if np.any(m):
-                for o, r in zip(out, f(t[m]), strict=True):
+                for o, r in zip(out, f(t[m], n), strict=True):
                     o[m] = r
         return out
 
-    def _uniform(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    def _uniform(self, t: NDArray[np.float64], n: int) -> tuple[NDArray[np.float64], ...]:
         """The tap sum at the full width, on the lattice where ``t`` allows it."""
         if len(t) >= 2 * self.n_taps + 2:
             inner = t[1:-1]
@@ -148,26 +173,26 @@ class SmoothedProfile:
             r = 6.0 * self.sigma_s / (self.n_taps - 1) / h if h > 0.0 else 0.0
             if (round(r) >= 1 and abs(r - round(r)) < 1e-6
                     and float(np.max(np.abs(d - h))) < 1e-9):
-                mid = self._on_lattice(inner, h, round(r))
-                ends = self._direct(t[[0, -1]])
+                mid = self._on_lattice(inner, h, round(r), n)
+                ends = self._direct(t[[0, -1]], n)
                 return tuple(np.concatenate([e[:1], m, e[1:]])
                              for m, e in zip(mid, ends, strict=True))
-        return self._direct(t)
+        return self._direct(t, n)
 
-    def _direct(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    def _direct(self, t: NDArray[np.float64], n: int) -> tuple[NDArray[np.float64], ...]:
         """The tap sum at times ``t`` (M,): one evaluation of the part per tap."""
         x = np.linspace(-3.0, 3.0, self.n_taps)
-        out = [np.zeros(len(t)) for _ in range(4)]
+        out = [np.zeros(len(t)) for _ in range(n)]
         # every tap's times in one evaluation of the part (point by point: the same numbers)
         tk = t[None, :] - self._lead_s() + (x[:, None] + 3.0) * self.sigma_s
         inside = (tk > 0.0) & (tk < self.part.duration_s)
-        vals = [v.reshape(tk.shape) for v in self.part.evaluate(tk.ravel())]
+        vals = [v.reshape(tk.shape) for v in self.part.evaluate(tk.ravel(), n)]
         for k, wk in enumerate(self._weights()):
             for i, (o, v) in enumerate(zip(out, vals, strict=True)):
                 o += wk * (v[k] if i == 0 else np.where(inside[k], v[k], 0.0))
         return tuple(out)
 
-    def _ramped(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    def _ramped(self, t: NDArray[np.float64], n: int) -> tuple[NDArray[np.float64], ...]:
         """The tap sum within ``ramp_s`` of an end, the width ``sigma(t)`` fading there:
         with ``g1 = 1 + sigma' x``, ``g2 = sigma'' x``, ``g3 = sigma''' x`` at tap ``x``,
         ``sd = sum w v g1``, ``sdd = sum w (a g1^2 + v g2)``,
@@ -182,29 +207,36 @@ class SmoothedProfile:
         sig3 = sign * self.sigma_s * 60.0 * (1.0 - 6.0 * u + 6.0 * u * u) / ramp**3
         sig3 = np.where(u >= 1.0, 0.0, sig3)
         x = np.linspace(-3.0, 3.0, self.n_taps)
-        out = [np.zeros(len(t)) for _ in range(4)]
+        out = [np.zeros(len(t)) for _ in range(n)]
         # every tap's times in one evaluation of the part (point by point: the same numbers)
         tk = np.clip(t[None, :] + sig0[None, :] * x[:, None], 0.0, dur)
+        if n == 1:
+            s_k = self.part.evaluate(tk.ravel(), 1)[0].reshape(tk.shape)
+            for k, wk in enumerate(self._weights()):
+                out[0] += wk * s_k[k]
+            return tuple(out)
         vals = [v.reshape(tk.shape) for v in self.part.evaluate(tk.ravel())]
         for k, (xk, wk) in enumerate(zip(x, self._weights(), strict=True)):
             s, v, a, j = (q[k] for q in vals)
             g1, g2, g3 = 1.0 + sig1 * xk, sig2 * xk, sig3 * xk
             out[0] += wk * s
             out[1] += wk * v * g1
-            out[2] += wk * (a * g1 * g1 + v * g2)
-            out[3] += wk * (j * g1**3 + 3.0 * a * g1 * g2 + v * g3)
+            if n > 2:
+                out[2] += wk * (a * g1 * g1 + v * g2)
+            if n > 3:
+                out[3] += wk * (j * g1**3 + 3.0 * a * g1 * g2 + v * g3)
         return tuple(out)
 
-    def _on_lattice(self, t: NDArray[np.float64], h: float, r: int
+    def _on_lattice(self, t: NDArray[np.float64], h: float, r: int, n: int
                     ) -> tuple[NDArray[np.float64], ...]:
         """The tap sum at uniform times ``t`` (M,) ``h`` s apart, the taps ``r h`` apart: tap
         ``k`` of time ``m`` is the part at lattice point ``m + k r``."""
         m = len(t)
         tau = t[0] - self._lead_s() + h * np.arange(m + (self.n_taps - 1) * r)
         inside = (tau > 0.0) & (tau < self.part.duration_s)
-        vals = self.part.evaluate(tau)
+        vals = self.part.evaluate(tau, n)
         vals = (vals[0], *(np.where(inside, v, 0.0) for v in vals[1:]))
-        out = [np.zeros(m) for _ in range(4)]
+        out = [np.zeros(m) for _ in range(n)]
         for k, wk in enumerate(self._weights()):
             for o, v in zip(out, vals, strict=True):
                 o += wk * v[k * r:k * r + m]
@@ -222,17 +254,17 @@ class ChainProfile:
     def duration_s(self) -> float:
         return float(sum(p.duration_s for p in self.parts))
 
-    def evaluate(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], ...]:
-        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,)."""
+    def evaluate(self, t_s: ArrayLike, n: int = 4) -> tuple[NDArray[np.float64], ...]:
+        """``(s, sd, sdd, sddd)`` each (M,) at times ``t_s`` (M,); the first ``n`` only."""
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         ends = np.cumsum([p.duration_s for p in self.parts])
         k = np.minimum(np.searchsorted(ends, t, side="right"), len(self.parts) - 1)
-        out = [np.zeros(len(t)) for _ in range(4)]
+        out = [np.zeros(len(t)) for _ in range(n)]
         for i, part in enumerate(self.parts):
             m = k == i
             if np.any(m):
                 start = ends[i] - part.duration_s
-                for o, r in zip(out, part.evaluate(t[m] - start), strict=True):
+                for o, r in zip(out, part.evaluate(t[m] - start, n), strict=True):
                     o[m] = r
         return tuple(out)
 

@@ -135,7 +135,7 @@ def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_
     k_node = np.linalg.norm(samples.node[2], axis=1)
     k_cell = np.linalg.norm(samples.cell[2], axis=1).reshape(samples.pts.shape)
     tight = np.flatnonzero(np.maximum(np.maximum(k_node[:-1], k_node[1:]),
-                                      k_cell.max(axis=1)) > 2.0)
+                                      _row_max(k_cell)) > 2.0)
     if len(tight):
         x = np.linspace(0.0, 1.0, max(2, int(np.ceil(grid_m / 1e-3))) + 1)
         fine = s[tight, None] + (s[tight + 1] - s[tight])[:, None] * x[None, :]
@@ -440,19 +440,28 @@ def path_geometry(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
     cell = [t.reshape(pts.shape) for t in _frenet_terms(*samples.cell[1:])]
     inside = (pts > end_m) & (pts < path.length_m - end_m)
     tight = np.flatnonzero(np.maximum(np.maximum(node[0][:-1], node[0][1:]),
-                                      np.where(inside, cell[0], 0.0).max(axis=1)) > sharp_1_m)
+                                      _row_max(np.where(inside, cell[0], 0.0))) > sharp_1_m)
     # (lo, hi) per cell of each quantity over its ends and its inner samples
     lo_hi = []
-    # a node within end_m of an end keeps its own value but does not pass it on
+    # a node within end_m of an end keeps its own value but does not pass it on, nor does a
+    # cell sample there: the cells with such a node or sample (near the path's ends) are
+    # reduced over the others; every other cell over all of them, by running np.minimum /
+    # np.maximum over the columns (rows of 2 and 5 values: a tenth of the time of a reduction
+    # along each row, the same numbers)
     inner = (s > end_m) & (s < path.length_m - end_m)
     e_in = np.column_stack([inner[:-1], inner[1:]])
+    ends_cut = np.flatnonzero(~(e_in.all(axis=1) & inside.all(axis=1)))
     for k in range(len(node)):
-        ends = np.column_stack([node[k][:-1], node[k][1:]])
         c = cell[k]
-        lo = np.minimum(np.where(e_in, ends, np.inf).min(axis=1),
-                        np.where(inside, c, np.inf).min(axis=1))
-        hi = np.maximum(np.where(e_in, ends, -np.inf).max(axis=1),
-                        np.where(inside, c, -np.inf).max(axis=1))
+        lo = np.minimum(np.minimum(node[k][:-1], node[k][1:]), _row_min(c))
+        hi = np.maximum(np.maximum(node[k][:-1], node[k][1:]), _row_max(c))
+        if len(ends_cut):
+            ends = np.column_stack([node[k][:-1], node[k][1:]])[ends_cut]
+            e_k, c_k, in_k = e_in[ends_cut], c[ends_cut], inside[ends_cut]
+            lo[ends_cut] = np.minimum(np.where(e_k, ends, np.inf).min(axis=1),
+                                      np.where(in_k, c_k, np.inf).min(axis=1))
+            hi[ends_cut] = np.maximum(np.where(e_k, ends, -np.inf).max(axis=1),
+                                      np.where(in_k, c_k, -np.inf).max(axis=1))
         lo_hi.append([lo, hi])
     if len(tight):
         xf = np.linspace(0.0, 1.0, max(2, int(np.ceil((s[1] - s[0]) / 1e-3))) + 1)
@@ -487,6 +496,23 @@ def path_geometry(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
                         slope_up=np.maximum(slope_hi, 0.0), slope_down=np.maximum(-slope_lo, 0.0),
                         kz=np.maximum(np.abs(zpp_lo), np.abs(zpp_hi)),
                         sag=np.maximum(-zpp_lo, 0.0))
+
+
+def _row_min(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The least value of each row of ``a`` (N, M): ``a.min(axis=1)`` by a running
+    ``np.minimum`` over the M columns (NaN wins either way)."""
+    out = a[:, 0].copy()
+    for j in range(1, a.shape[1]):
+        np.minimum(out, a[:, j], out=out)
+    return out
+
+
+def _row_max(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The greatest value of each row of ``a`` (N, M): ``a.max(axis=1)`` as ``_row_min``."""
+    out = a[:, 0].copy()
+    for j in range(1, a.shape[1]):
+        np.maximum(out, a[:, j], out=out)
+    return out
 
 
 def _tilt_lateral_b(kappa: NDArray[np.float64], tilt_a: NDArray[np.float64],

@@ -17,6 +17,7 @@ rate within the limit. With no POIs this is the travel yaw followed within the y
 from __future__ import annotations
 
 import logging
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -124,11 +125,31 @@ def _wrap(x: float) -> float:
 
 
 def _rate_limit(x: NDArray[np.float64], step: float) -> NDArray[np.float64]:
-    """Follow ``x`` changing by at most ``step`` per sample (forward in index)."""
+    """Follow ``x`` (N >= 1,) changing by at most ``step`` per sample (forward in index):
+    ``out[0] = x[0]``, ``out[i] = out[i - 1] + min(max(x[i] - out[i - 1], -step), step)``.
+
+    Where ``out[i - 1]`` is ``x[i - 1]`` (the target followed exactly: 99 % of the substation's
+    samples) the next value is known before the loop, for every sample at once; the loop runs
+    only where ``out`` lags (the same operations in the same order: the same numbers, as
+    ``mission.timing.sweep.capped_sweep`` does for the speed caps)."""
+    n = len(x)
     xs = x.tolist()
-    out = [xs[0]]
-    o = xs[0]
-    for xi in xs[1:]:   # floats, not numpy scalars (ten times faster, the same numbers)
-        o = o + min(max(xi - o, -step), step)
-        out.append(o)
+    out = list(xs)
+    from_x = x[:-1] + np.minimum(np.maximum(x[1:] - x[:-1], -step), step)
+    lost = np.flatnonzero(from_x != x[1:]).tolist()   # from x[j] the step misses x[j + 1]
+    from_xl = from_x.tolist()
+    i = 0   # out[i] is xs[i] here
+    for j in lost:
+        if j < i:
+            continue
+        i = j + 1
+        o = out[i] = from_xl[j]
+        while i < n - 1:   # floats, not numpy scalars (ten times faster, the same numbers)
+            o = o + min(max(xs[i + 1] - o, -step), step)
+            i += 1
+            out[i] = o
+            if o == xs[i] and (o != 0.0 or math.copysign(1.0, o) == math.copysign(1.0, xs[i])):
+                break   # back on the target (a zero of the same sign)
+        if i >= n - 1:
+            break
     return np.array(out)

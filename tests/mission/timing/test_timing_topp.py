@@ -19,6 +19,7 @@ from mission.timing.jerk_limited import time_flight
 from mission.timing.profile1d import Profile1D
 from mission.timing.timecheck import check_trajectory_csv
 from mission.timing.timelaw import ChainProfile
+from mission.timing.topp import _row_max, _row_min
 from mission.timing.trajectory import Trajectory
 
 TOPP = TimingConfig(method="topp")
@@ -290,3 +291,17 @@ def test_reachability_is_the_plain_forward_backward_pass(seed, drag, n):
     tilt_a = 3.2 - rng.random(n) * 0.5
     got = topp.reachable_b(cap2, 0.05, kappa, tilt_a, lim)
     np.testing.assert_array_equal(got, plain_reachable_b(cap2, 0.05, kappa, tilt_a, lim))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 100_000), st.integers(1, 7))
+def test_row_extremes_are_the_row_reductions(seed, m):
+    # path_geometry's running min / max over the columns: the values of min / max along each
+    # row, NaN and infinities included
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(200, m))
+    a[rng.random(a.shape) < 0.03] = np.nan
+    a[rng.random(a.shape) < 0.03] = np.inf
+    a[rng.random(a.shape) < 0.03] = -np.inf
+    np.testing.assert_array_equal(_row_min(a), a.min(axis=1))
+    np.testing.assert_array_equal(_row_max(a), a.max(axis=1))

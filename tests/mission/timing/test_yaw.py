@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mission.timing.yaw import poi_yaw, travel_yaw
+from mission.timing.yaw import _rate_limit, poi_yaw, travel_yaw
 
 
 def test_travel_yaw_on_a_circle():
@@ -65,3 +65,25 @@ def test_poi_yaw_without_pois_smooths_the_base_heading():
     assert yaw[0] == pytest.approx(0.0) and yaw[-1] == pytest.approx(np.pi / 2)
     assert np.max(np.abs(rate)) <= 1.0 + 1e-9
     assert np.all(np.diff(yaw) >= -1e-12)  # monotone turn, no overshoot
+
+
+def _rate_limit_loop(x: np.ndarray, step: float) -> np.ndarray:
+    """The rate limiter as the plain recurrence, one sample at a time."""
+    out = [float(x[0])]
+    for xi in x[1:].tolist():
+        out.append(out[-1] + min(max(xi - out[-1], -step), step))
+    return np.array(out)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 100_000), st.floats(1e-3, 0.5), st.sampled_from([1, 2, 7, 500, 3000]))
+def test_rate_limit_is_the_recurrence_bit_for_bit(seed, step, n):
+    # smooth stretches it follows exactly, jumps it lags behind, sign changes and zeros
+    rng = np.random.default_rng(seed)
+    x = np.cumsum(rng.normal(size=n) * step * rng.choice([0.3, 3.0], size=n, p=[0.9, 0.1]))
+    x[rng.random(n) < 0.02] = 0.0
+    x[rng.random(n) < 0.01] *= -1.0
+    got, want = _rate_limit(x, step), _rate_limit_loop(x, step)
+    assert got.tobytes() == want.tobytes()
+    back = x[::-1]   # poi_yaw also runs it backwards, on the reversed view
+    assert _rate_limit(back, step).tobytes() == _rate_limit_loop(back, step).tobytes()
