@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from mission.core.closest import closest_samples
 from mission.core.errors import PlanningError, ScenarioError
 from mission.core.geometry import Obstacle, segment_samples, signed_distance
-from mission.core.prisms import prism_distance
+from mission.core.prisms import extrude, prism_distance
 from mission.scenario.model import Scenario
 
 log = logging.getLogger(__name__)
@@ -138,14 +138,24 @@ def leg_clearance_m(obstacles: tuple[Obstacle, ...], a_m: ArrayLike, b_m: ArrayL
         return float("inf")
     a = np.asarray(a_m, dtype=float)
     b = np.asarray(b_m, dtype=float)
+    # the least over the obstacles of each one's least distance along the leg: the minimum of
+    # mission.core.prisms.prism_distance (geometry.signed_distance on a 2-D leg) over the
+    # samples, without its per-point nearest-obstacle bookkeeping; NaN from any obstacle wins
     if a.shape[-1] == 3 and b.shape[-1] == 3:  # a 3-D leg: against the prisms
         n = max(2, int(np.ceil(np.linalg.norm(b - a) / spacing_m)) + 1)
         pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
-        c = float(np.min(prism_distance(obstacles, pts)))
+        xy, z = pts[:, :2], pts[:, 2]
+        least = (extrude(o.signed_distance(xy), z, o.top_m) for o in obstacles)
     else:
         pts = segment_samples(a_m, b_m, spacing_m)
-        c = float(np.min(signed_distance(obstacles, pts)))
-    return -math.inf if math.isnan(c) else c  # an undefined distance is never "clear"
+        least = (o.signed_distance(pts) for o in obstacles)
+    c = math.inf
+    for d in least:
+        m = float(d.min())
+        if math.isnan(m):
+            return -math.inf  # an undefined distance is never "clear"
+        c = min(c, m)
+    return c
 
 
 class _Legs:
@@ -156,6 +166,7 @@ class _Legs:
     def __init__(self, obstacles: tuple[Obstacle, ...], reach_m: float, spacing_m: float):
         self.obstacles = obstacles
         self.boxes = np.array([o.bbox_m() for o in obstacles], dtype=float).reshape(-1, 4)
+        self._unboxed = ~np.isfinite(self.boxes).all(axis=1)   # near everything
         self.reach_m = reach_m
         self.spacing_m = spacing_m
         self._known: dict[bytes, float] = {}
@@ -175,7 +186,7 @@ class _Legs:
         bx = self.boxes
         near = (((bx[:, 0] <= hi[0]) & (bx[:, 2] >= lo[0])
                  & (bx[:, 1] <= hi[1]) & (bx[:, 3] >= lo[1]))
-                | ~np.isfinite(bx).all(axis=1))  # a non-finite box is near everything
+                | self._unboxed)  # a non-finite box is near everything
         if not near.any():
             return self.reach_m  # nothing within reach: at least that clear
         # the few near ones by index (a generator over every obstacle cost 12 s of 56 s on

@@ -10,16 +10,18 @@ from hypothesis import strategies as st
 from qgc_paths import bundled, dense_path
 
 from mission.core.errors import PlanningError, ScenarioError
+from mission.core.geometry import Circle, Polygon
 from mission.core.geometry import segment_samples, signed_distance
 from mission.core.prisms import prism_distance
 from mission.export.waypoints import (
     MAX_ACCEPTANCE_M,
     MIN_ACCEPTANCE_M,
     POI_MIN_ACCEPTANCE_M,
+    leg_clearance_m,
     thin_path,
 )
 from mission.scenario.model import Scenario
-from mission.scenario.sitegen import random_site
+from mission.scenario.sitegen import random_site, random_site_3d
 from mission.smooth.verify import verify_path
 
 
@@ -132,3 +134,26 @@ def test_bad_path_shape_is_a_scenario_error():
         thin_path(sc, np.zeros((5, 3)))
     with pytest.raises(ScenarioError, match="path_xy_m"):
         thin_path(sc, np.array([[0.0, 0.0], [np.nan, 1.0]]))
+
+
+@given(seed=st.integers(0, 10_000), dim=st.sampled_from([2, 3]))
+def test_leg_clearance_is_the_least_core_distance(seed, dim):
+    # the same number as the minimum of the exact geometry's per-point nearest distance
+    # (geometry.signed_distance on a 2-D leg, prisms.prism_distance on a 3-D one)
+    sc = Scenario.from_dict(random_site_3d(seed) if dim == 3 else random_site(4, seed=seed))
+    rng = np.random.default_rng(seed)
+    b = sc.bounds
+    lo, hi = [b.x_min_m, b.y_min_m, 0.0][:dim], [b.x_max_m, b.y_max_m, 12.0][:dim]
+    for _ in range(5):
+        a_m, b_m = rng.uniform(lo, hi), rng.uniform(lo, hi)
+        pts = (a_m + np.linspace(0, 1, max(2, int(np.ceil(np.linalg.norm(b_m - a_m) / 0.05))
+                                           + 1))[:, None] * (b_m - a_m)) if dim == 3 else (
+            segment_samples(a_m, b_m, 0.05))
+        core = prism_distance if dim == 3 else signed_distance
+        want = float(core(sc.obstacles, pts).min())
+        assert leg_clearance_m(sc.obstacles, a_m, b_m) == want
+    # an undefined distance is never clear, whichever obstacle gives it
+    bad = (Circle("ok", (0.0, 0.0), 1.0), Polygon("nan", ((0.0, 0.0), (1.0, np.nan), (2.0, 0.0))))
+    ends = (np.zeros(dim), np.full(dim, 3.0))
+    assert leg_clearance_m(bad, *ends) == -np.inf
+    assert leg_clearance_m(bad[::-1], *ends) == -np.inf
