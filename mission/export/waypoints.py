@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -136,24 +137,36 @@ def leg_clearance_m(obstacles: tuple[Obstacle, ...], a_m: ArrayLike, b_m: ArrayL
     sampled at most ``spacing_m`` apart (+inf without obstacles)."""
     if not obstacles:
         return float("inf")
-    a = np.asarray(a_m, dtype=float)
-    b = np.asarray(b_m, dtype=float)
-    # the least over the obstacles of each one's least distance along the leg: the minimum of
-    # mission.core.prisms.prism_distance (geometry.signed_distance on a 2-D leg) over the
-    # samples, without its per-point nearest-obstacle bookkeeping; NaN from any obstacle wins
-    if a.shape[-1] == 3 and b.shape[-1] == 3:  # a 3-D leg: against the prisms
+    pts = _leg_samples(np.asarray(a_m, dtype=float), np.asarray(b_m, dtype=float), spacing_m)
+    return _least(float(_distance(o, pts).min()) for o in obstacles)
+
+
+def _leg_samples(a: NDArray, b: NDArray, spacing_m: float) -> NDArray[np.float64]:
+    """The samples of the leg a -> b, at most ``spacing_m`` apart: (M, 3) when both ends are
+    3-D (checked against the prisms), else (M, 2) (``geometry.segment_samples``)."""
+    if a.shape[-1] == 3 and b.shape[-1] == 3:
         n = max(2, int(np.ceil(np.linalg.norm(b - a) / spacing_m)) + 1)
-        pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
-        xy, z = pts[:, :2], pts[:, 2]
-        least = (extrude(o.signed_distance(xy), z, o.top_m) for o in obstacles)
-    else:
-        pts = segment_samples(a_m, b_m, spacing_m)
-        least = (o.signed_distance(pts) for o in obstacles)
+        return a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    return segment_samples(a, b, spacing_m)
+
+
+def _distance(obstacle: Obstacle, pts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Signed distance (M,) of ``_leg_samples`` to one obstacle: its prism for (M, 3) samples
+    (``prisms.extrude``), its footprint for (M, 2)."""
+    if pts.shape[1] == 3:
+        return extrude(obstacle.signed_distance(pts[:, :2]), pts[:, 2], obstacle.top_m)
+    return obstacle.signed_distance(pts)
+
+
+def _least(minima: Iterable[float]) -> float:
+    """The least of the obstacles' least distances along a leg (the minimum of
+    ``prisms.prism_distance`` / ``geometry.signed_distance`` over its samples, without their
+    per-point nearest-obstacle bookkeeping); -inf if any is NaN (an undefined distance is
+    never "clear")."""
     c = math.inf
-    for d in least:
-        m = float(d.min())
+    for m in minima:
         if math.isnan(m):
-            return -math.inf  # an undefined distance is never "clear"
+            return -math.inf
         c = min(c, m)
     return c
 
@@ -161,7 +174,8 @@ def leg_clearance_m(obstacles: tuple[Obstacle, ...], a_m: ArrayLike, b_m: ArrayL
 class _Legs:
     """Leg clearance with obstacles pre-filtered by bounding box (fast on large sites), each
     leg computed once: the search asks again for the same legs at each of its clearances and
-    in each refinement pass (1000 POIs: 57 000 asks)."""
+    in each refinement pass (1000 POIs: 57 000 asks). ``prefetch`` measures several legs at
+    once (one distance call per obstacle instead of one per leg and obstacle)."""
 
     def __init__(self, obstacles: tuple[Obstacle, ...], reach_m: float, spacing_m: float):
         self.obstacles = obstacles
@@ -180,18 +194,59 @@ class _Legs:
             c = self._known[key] = self._clearance(a, b)
         return c
 
-    def _clearance(self, a: NDArray, b: NDArray) -> float:
+    def prefetch(self, legs: Iterable[tuple[NDArray, NDArray]]) -> None:
+        """Measure the legs ``(a, b)`` not yet known, together: each obstacle once over the
+        samples of every leg it is near, each leg's clearance then the least over its own
+        near obstacles (the distances are point by point: the numbers ``clearance`` gives)."""
+        if not self.obstacles:
+            return
+        todo: dict[bytes, tuple[NDArray, NDArray]] = {}
+        for a, b in legs:
+            key = np.concatenate([a, b]).astype(float).tobytes()
+            if key not in self._known:
+                todo.setdefault(key, (a, b))
+        if len(todo) < 2:
+            return   # one leg: ``clearance`` measures it when asked
+        keys, samples, near_of = [], [], []
+        for key, (a, b) in todo.items():
+            near = self._near(a, b)
+            if not near:
+                self._known[key] = self.reach_m
+                continue
+            keys.append(key)
+            samples.append(_leg_samples(a, b, self.spacing_m))
+            near_of.append(near)
+        by_obstacle: dict[int, list[int]] = {}
+        for n, near in enumerate(near_of):
+            for k in near:
+                by_obstacle.setdefault(k, []).append(n)
+        minima: dict[tuple[int, int], float] = {}
+        for k, legs_k in by_obstacle.items():
+            d = _distance(self.obstacles[k], np.concatenate([samples[n] for n in legs_k]))
+            starts = np.cumsum([0] + [len(samples[n]) for n in legs_k[:-1]])
+            for n, m in zip(legs_k, np.minimum.reduceat(d, starts).tolist(), strict=True):
+                minima[(n, k)] = m
+        for n, key in enumerate(keys):
+            c = _least(minima[(n, k)] for k in near_of[n])   # in obstacle order, as clearance
+            self._known[key] = float(min(c, self.reach_m))
+
+    def _near(self, a: NDArray, b: NDArray) -> list[int]:
+        """Indices of the obstacles whose box comes within ``reach_m`` of the leg's box."""
         lo = np.minimum(a, b) - self.reach_m
         hi = np.maximum(a, b) + self.reach_m
         bx = self.boxes
         near = (((bx[:, 0] <= hi[0]) & (bx[:, 2] >= lo[0])
                  & (bx[:, 1] <= hi[1]) & (bx[:, 3] >= lo[1]))
                 | self._unboxed)  # a non-finite box is near everything
-        if not near.any():
+        return np.flatnonzero(near).tolist()
+
+    def _clearance(self, a: NDArray, b: NDArray) -> float:
+        near = self._near(a, b)
+        if not near:
             return self.reach_m  # nothing within reach: at least that clear
         # the few near ones by index (a generator over every obstacle cost 12 s of 56 s on
         # 1000 POIs, 57 000 legs)
-        obs = tuple(self.obstacles[k] for k in np.flatnonzero(near).tolist())
+        obs = tuple(self.obstacles[k] for k in near)
         return float(min(leg_clearance_m(obs, a, b, self.spacing_m), self.reach_m))
 
 
@@ -312,9 +367,7 @@ def _assign(scenario: Scenario, pts: NDArray, idx: NDArray, poi_at: dict[str, in
     for pid, k in poi_at.items():
         by_index.setdefault(k, []).append(pid)
     radius = {p.id: p.radius_m for p in scenario.pois}
-    waypoints = []
-    corner = np.inf
-    unsafe = []
+    radii, poi_ids = [], []
     for n, k in enumerate(idx):
         near = [leg_c[n - 1]] if n > 0 else []
         if n < len(leg_c):
@@ -328,8 +381,17 @@ def _assign(scenario: Scenario, pts: NDArray, idx: NDArray, poi_at: dict[str, in
         # PX4 takes the photo where it accepts the waypoint: at a POI's waypoint (flown slowly,
         # see mission.export.qgcplan) the radius may go below MIN_ACCEPTANCE_M to keep it in the
         # disc
-        r = float(np.clip(r, POI_MIN_ACCEPTANCE_M if ids else MIN_ACCEPTANCE_M,
-                          MAX_ACCEPTANCE_M))
+        radii.append(float(np.clip(r, POI_MIN_ACCEPTANCE_M if ids else MIN_ACCEPTANCE_M,
+                                   MAX_ACCEPTANCE_M)))
+        poi_ids.append(ids)
+    # every corner's first cut at once (most need no second)
+    legs.prefetch((_cut_start(pts[idx[n - 1]], pts[idx[n]], radii[n]), pts[idx[n + 1]])
+                  for n in range(1, len(idx) - 1))
+    waypoints = []
+    corner = np.inf
+    unsafe = []
+    for n, k in enumerate(idx):
+        r, ids = radii[n], poi_ids[n]
         if 0 < n < len(idx) - 1:
             r, cut = _corner_cut(pts[idx[n - 1]], pts[k], pts[idx[n + 1]], r, legs, hard,
                                  min(r, MIN_ACCEPTANCE_M))
@@ -347,14 +409,19 @@ def _corner_cut(prev: NDArray, wp: NDArray, nxt: NDArray, r: float, legs: _Legs,
     """Shrink the acceptance radius ``r`` (halving, down to ``r_min``) until the corner
     cut - the straight line from the point ``r`` before ``wp`` on the incoming leg to ``nxt`` -
     is clear by ``need``; return (r, the cut's sampled clearance)."""
-    leg = wp - prev
-    length = float(_norms(leg[None])[0])
     while True:
-        q = wp - leg / length * min(r, length) if length > 0 else wp
-        cut = legs.clearance(q, nxt)
+        cut = legs.clearance(_cut_start(prev, wp, r), nxt)
         if cut >= need or r <= r_min:
             return r, cut
         r = max(r_min, r / 2)
+
+
+def _cut_start(prev: NDArray, wp: NDArray, r: float) -> NDArray:
+    """Where PX4 leaves the leg prev -> wp for the next one: ``r`` before ``wp`` on it (``wp``
+    itself on a zero-length leg)."""
+    leg = wp - prev
+    length = float(_norms(leg[None])[0])
+    return wp - leg / length * min(r, length) if length > 0 else wp
 
 
 def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, needs: tuple[float, ...]) -> int:
@@ -364,6 +431,8 @@ def _farthest(pts: NDArray, i: int, target: int, legs: _Legs, needs: tuple[float
     would make PX4 accept its end at once and fly an unchecked chord."""
     hard = needs[-1]
     best = None
+    if target > i + 1:   # the first two legs every search measures, together
+        legs.prefetch([(pts[i], pts[i + 1]), (pts[i], pts[target])])
     for need in needs:
         if legs.clearance(pts[i], pts[i + 1]) < need:
             continue

@@ -17,6 +17,7 @@ from mission.export.waypoints import (
     MAX_ACCEPTANCE_M,
     MIN_ACCEPTANCE_M,
     POI_MIN_ACCEPTANCE_M,
+    _Legs,
     leg_clearance_m,
     thin_path,
 )
@@ -157,3 +158,23 @@ def test_leg_clearance_is_the_least_core_distance(seed, dim):
     ends = (np.zeros(dim), np.full(dim, 3.0))
     assert leg_clearance_m(bad, *ends) == -np.inf
     assert leg_clearance_m(bad[::-1], *ends) == -np.inf
+
+
+@given(seed=st.integers(0, 10_000), dim=st.sampled_from([2, 3]))
+def test_prefetched_legs_are_measured_as_one_at_a_time(seed, dim):
+    sc = Scenario.from_dict(random_site_3d(seed) if dim == 3 else random_site(4, seed=seed))
+    rng = np.random.default_rng(seed)
+    b = sc.bounds
+    lo, hi = [b.x_min_m, b.y_min_m, 0.0][:dim], [b.x_max_m, b.y_max_m, 12.0][:dim]
+    legs = [(rng.uniform(lo, hi), rng.uniform(lo, hi)) for _ in range(12)]
+    legs += [(a, a + rng.normal(size=dim)) for a, _ in legs[:4]]   # short ones
+    far = np.array([b.x_max_m + 50.0, b.y_max_m + 50.0, 5.0][:dim])
+    legs += [(far, far + 1.0), legs[0]]   # one near nothing, one twice
+    for obstacles in (sc.obstacles, (*sc.obstacles,
+                                     Polygon("nan", ((0.0, 0.0), (1.0, np.nan), (2.0, 0.0))))):
+        together = _Legs(obstacles, 5.2, 0.05)
+        together.prefetch(legs)
+        alone = _Legs(obstacles, 5.2, 0.05)
+        for a, b_ in legs:
+            assert together.clearance(a, b_) == alone.clearance(a, b_)
+        assert len(together._known) == len(alone._known)   # nothing measured again
