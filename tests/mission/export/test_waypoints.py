@@ -10,8 +10,7 @@ from hypothesis import strategies as st
 from qgc_paths import bundled, dense_path
 
 from mission.core.errors import PlanningError, ScenarioError
-from mission.core.geometry import Circle, Polygon
-from mission.core.geometry import segment_samples, signed_distance
+from mission.core.geometry import Circle, Polygon, segment_samples, signed_distance
 from mission.core.prisms import prism_distance
 from mission.export.waypoints import (
     MAX_ACCEPTANCE_M,
