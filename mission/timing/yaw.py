@@ -136,7 +136,9 @@ def _rate_limit(x: NDArray[np.float64], step: float) -> NDArray[np.float64]:
     xs = x.tolist()
     out = list(xs)
     from_x = x[:-1] + np.minimum(np.maximum(x[1:] - x[:-1], -step), step)
-    lost = np.flatnonzero(from_x != x[1:]).tolist()   # from x[j] the step misses x[j + 1]
+    # from x[j] the step misses x[j + 1]: compared bit for bit (a zero of the other sign
+    # is not the target: the recurrence would go on from it)
+    lost = np.flatnonzero(from_x.view(np.int64) != x[1:].view(np.int64)).tolist()
     from_xl = from_x.tolist()
     i = 0   # out[i] is xs[i] here
     for j in lost:

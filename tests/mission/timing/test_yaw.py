@@ -81,9 +81,15 @@ def test_rate_limit_is_the_recurrence_bit_for_bit(seed, step, n):
     # smooth stretches it follows exactly, jumps it lags behind, sign changes and zeros
     rng = np.random.default_rng(seed)
     x = np.cumsum(rng.normal(size=n) * step * rng.choice([0.3, 3.0], size=n, p=[0.9, 0.1]))
-    x[rng.random(n) < 0.02] = 0.0
-    x[rng.random(n) < 0.01] *= -1.0
+    x[rng.random(n) < 0.05] = 0.0
+    x[rng.random(n) < 0.05] *= -1.0   # (zeros of both signs)
     got, want = _rate_limit(x, step), _rate_limit_loop(x, step)
     assert got.tobytes() == want.tobytes()
     back = x[::-1]   # poi_yaw also runs it backwards, on the reversed view
     assert _rate_limit(back, step).tobytes() == _rate_limit_loop(back, step).tobytes()
+
+
+def test_rate_limit_keeps_the_sign_of_a_zero_it_reaches():
+    # 0.0 + (-0.0 - 0.0) is +0.0: equal to the target -0.0, but not it
+    x = np.array([0.0, -0.0, -0.0, 0.25, -0.0, 0.0])
+    assert _rate_limit(x, 0.1).tobytes() == _rate_limit_loop(x, 0.1).tobytes()
