@@ -34,8 +34,10 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from functools import cached_property
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import scipy.sparse as sp
@@ -194,9 +196,25 @@ class PathProblem:
                  self._b_poi]
         self._stacked = sp.csr_array(sp.vstack(parts, format="csr"))
         self._stack_rows = np.cumsum([0] + [int(a.shape[0]) for a in parts])
-        self._cache_x: NDArray | None = None
-        self._cache: dict[str, NDArray] = {}
+        # the residual vector's blocks, in order: name -> its slice
+        n_obs = len(targets.obstacle_u)
+        sizes = [(f"smooth_{'vaj'[r - 1]}", self.dim * int(op.shape[0])) for r, op in self._smooth]
+        sizes += [("obstacle", n_obs), ("bounds", self.dim * n_obs), ("param_speed", n_obs),
+                  ("boundary", 2 * self.dim), ("poi", len(targets.poi_u)), ("time", 1)]
+        ends = np.cumsum([0] + [n for _, n in sizes]).tolist()
+        self._slices = {name: slice(a, b) for (name, _), a, b in
+                        zip(sizes, ends[:-1], ends[1:], strict=True)}
+        self._n_residuals = int(ends[-1])
+        # the constant factors the hinge terms start with (the same products, made once)
+        self._c_obs = weights.obstacle * targets.obstacle_weight
+        self._c_poi = weights.poi * targets.poi_weight
+        self._w_bounds = weights.obstacle * targets.bounds_weight
+        self._lo_col = self._lo[:, None]
+        self._hi_col = self._hi[:, None]
+        self._split = isinstance(world, SplitDistanceField)
+        self._curve: _Curve | None = None
         self._pattern: JacobianPattern | None = None
+        self._n_factors = 0
 
     # --- packing ---------------------------------------------------------------------------
     def pack(self, control_points: NDArray[np.float64], time_scale_s: float) -> NDArray:
@@ -211,29 +229,35 @@ class PathProblem:
         ctrl = np.empty((self.m, self.dim))
         ctrl[0] = self.p_first
         ctrl[-1] = self.p_last
-        for k in range(self.dim):
-            ctrl[1:-1, k] = x[k * n:(k + 1) * n]
+        ctrl[1:-1] = x[:self.dim * n].reshape(self.dim, n).T
         return ctrl, self.t_ref_s * math.exp(float(np.clip(x[-1], -30.0, 30.0)))
 
-    def _eval(self, x: NDArray[np.float64]) -> dict[str, NDArray]:
-        """Curve quantities at x, cached (least_squares asks for f and J at the same x)."""
-        if self._cache_x is not None and np.array_equal(x, self._cache_x):
-            return self._cache
+    def _eval(self, x: NDArray[np.float64]) -> _Curve:
+        """Curve quantities at x, kept for the last x (least_squares asks for f and J at the
+        same x)."""
+        curve = self._curve
+        if curve is not None and np.array_equal(x, curve.x):
+            return curve
         ctrl, t_s = self.unpack(x)
         every = self._stacked @ ctrl
         cut = self._stack_rows
         ns = len(self._smooth)
         q = every[cut[0]:cut[1]]
-        d, grad = self.world.distance_and_gradient(q)
+        if self._split:  # the gradient only when the Jacobian asks for it (an accepted step)
+            look = self.world.lookup(q)
+            d, gradient = look.distance_m, look.gradient
+        else:
+            d, grad = self.world.distance_and_gradient(q)
+
+            def gradient() -> NDArray[np.float64]:
+                return grad
         smooth = [self._axis_smooth(every[cut[1 + i]:cut[2 + i]], r)
                   for i, (r, _) in enumerate(self._smooth)]
-        self._cache = {"ctrl": ctrl, "t": np.array(t_s), "q": q, "d": d, "grad": grad,
-                       "smooth": smooth,
-                       "vel": every[cut[1 + ns]:cut[2 + ns]] / self.length_ref_m,
-                       "v_end": every[cut[2 + ns]:cut[3 + ns]],
-                       "dq": every[cut[3 + ns]:cut[4 + ns]] - self._poi_xy}
-        self._cache_x = np.array(x, copy=True)
-        return self._cache
+        curve = self._curve = _Curve(
+            x=np.array(x, copy=True), ctrl=ctrl, t_s=t_s, q=q, d=d, gradient=gradient,
+            smooth=smooth, vel=every[cut[1 + ns]:cut[2 + ns]] / self.length_ref_m,
+            v_end=every[cut[2 + ns]:cut[3 + ns]], dq=every[cut[3 + ns]:cut[4 + ns]] - self._poi_xy)
+        return curve
 
     def _axis_smooth(self, val: NDArray[np.float64], r: int) -> NDArray[np.float64]:
         """Smoothness values (K, dim); in 3-D the vertical velocity is normalised by its own
@@ -246,31 +270,49 @@ class PathProblem:
     # --- residuals ---------------------------------------------------------------------------
     def blocks(self, x: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
         """Each residual block by name: smooth_v/a/j, obstacle, bounds, boundary, poi, time."""
-        e = self._eval(x)
-        t_s = float(e["t"])
-        out: dict[str, NDArray] = {}
-        for (r, _), val in zip(self._smooth, e["smooth"], strict=True):
-            out[f"smooth_{'vaj'[r - 1]}"] = val.ravel(order="F") / t_s ** r
-        tg = self.targets
-        q = e["q"]
-        out["obstacle"] = self.weights.obstacle * tg.obstacle_weight * np.maximum(
-            0.0, tg.obstacle_target_m - e["d"])
-        w_b = self.weights.obstacle * tg.bounds_weight
-        out["bounds"] = (w_b * (np.maximum(0.0, self._lo - q) + np.maximum(0.0, q - self._hi))
-                         ).ravel(order="F")
-        speed = row_norm(e["vel"])
-        out["param_speed"] = self.weights.param_speed * np.maximum(0.0,
-                                                                   self._speed_target - speed)
-        out["boundary"] = self.weights.boundary * e["v_end"].ravel(order="F") / (t_s * self.v_max)
-        dq = e["dq"]
-        dist = row_norm(dq)
-        out["poi"] = self.weights.poi * tg.poi_weight * np.maximum(0.0, dist - tg.poi_target_m)
-        out["time"] = np.array([self.weights.time * t_s / self.t_ref_s])
-        return out
+        f = self.residuals(x)
+        return {name: f[cut] for name, cut in self._slices.items()}
 
     def residuals(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The stacked residual vector (R,)."""
-        return np.concatenate(list(self.blocks(x).values()))
+        """The stacked residual vector (R,), blocks in the order of :meth:`blocks`.
+
+        Each block is written into its slice of one new vector (no per-block arrays and no
+        concatenation); the hinges' arguments are kept on the curve for the Jacobian.
+        """
+        c = self._eval(x)
+        f = np.empty(self._n_residuals)
+        cut = self._slices
+        dim = self.dim
+        t_s = c.t_s
+        for (r, _), val in zip(self._smooth, c.smooth, strict=True):
+            np.divide(val.T, t_s ** r, out=f[cut[f"smooth_{'vaj'[r - 1]}"]].reshape(dim, -1))
+        tg = self.targets
+        c.obstacle_gap_m = gap = tg.obstacle_target_m - c.d
+        out = f[cut["obstacle"]]
+        np.maximum(0.0, gap, out=out)
+        out *= self._c_obs
+        q_t = c.q.T  # (dim, K): the bounds block is axis by axis
+        low = self._lo_col - q_t
+        np.maximum(0.0, low, out=low)
+        high = q_t - self._hi_col
+        np.maximum(0.0, high, out=high)
+        low += high
+        np.multiply(low, self._w_bounds, out=f[cut["bounds"]].reshape(dim, -1))
+        c.speed = row_norm(c.vel)
+        out = f[cut["param_speed"]]
+        np.subtract(self._speed_target, c.speed, out=out)
+        np.maximum(0.0, out, out=out)
+        out *= self.weights.param_speed
+        out = f[cut["boundary"]].reshape(dim, 2)
+        np.multiply(c.v_end.T, self.weights.boundary, out=out)
+        out /= t_s * self.v_max
+        c.poi_dist_m = row_norm(c.dq)
+        out = f[cut["poi"]]
+        np.subtract(c.poi_dist_m, tg.poi_target_m, out=out)
+        np.maximum(0.0, out, out=out)
+        out *= self._c_poi
+        f[-1] = self.weights.time * t_s / self.t_ref_s
+        return f
 
     def jacobian(self, x: NDArray[np.float64]) -> sp.csr_array:
         """The analytic sparse Jacobian (R, dim (M - 2) + 1) of :meth:`residuals`.
@@ -321,6 +363,7 @@ class PathProblem:
             tau_column(k)
             offset += k
             close()
+        smooth_rows = offset  # never an inactive hinge: every row is read
         offset += basis(self._coo["obs"], False)
         close()
         offset += basis(self._coo["obs"], True)  # the bounds hinge
@@ -334,49 +377,100 @@ class PathProblem:
         tau_column(1)
         offset += 1
         close()
-        return JacobianPattern.build(groups, n_src, (offset, dim * n + 1))
+        self._n_factors = n_src
+        return JacobianPattern.build(groups, n_src, (offset, dim * n + 1),
+                                     dense_rows=smooth_rows)
 
-    def _jacobian_factors(self, e: dict[str, NDArray]) -> NDArray[np.float64]:
-        """The per-row factors and ``tau`` values in the order of ``_jacobian_layout``."""
-        t_s = float(e["t"])
+    def _jacobian_factors(self, c: _Curve) -> NDArray[np.float64]:
+        """The per-row factors and ``tau`` values (F,) in the order of ``_jacobian_pattern``,
+        each block written into its slice of one vector."""
+        if c.obstacle_gap_m is None:  # the hinges' arguments come with the residuals
+            self.residuals(c.x)
+        if self._pattern is None:
+            self._pattern = self._jacobian_pattern()
+        t_s = c.t_s
         dim = self.dim
         tg = self.targets
-        parts: list[NDArray] = []
+        factors = np.empty(self._n_factors)
+        at = 0
+
+        def take(n: int) -> NDArray[np.float64]:
+            """The next ``n`` factors as (dim, n / dim), axis by axis."""
+            nonlocal at
+            view = factors[at:at + n].reshape(dim, -1)
+            at += n
+            return view
+
         # smoothness: (U D_r P) / T^r, d/dtau = -r * residual
-        for (r, _), coo, val in zip(self._smooth, self._smooth_coo, e["smooth"], strict=True):
-            k = coo[3]
-            scale = np.full(k, t_s ** -r)
-            parts += [scale] * dim
+        for (r, _), coo, val in zip(self._smooth, self._smooth_coo, c.smooth, strict=True):
+            scale = take(dim * coo[3])
+            scale[:] = t_s ** -r
             if dim == 3 and r == 1:
-                parts[-1] = scale * self.vertical_scale
-            parts.append(-r * val.ravel(order="F") / t_s ** r)
+                scale[2] = (t_s ** -r) * self.vertical_scale
+            out = take(dim * coo[3])
+            np.multiply(val.T, -r, out=out)
+            out /= t_s ** r
         # obstacles: d/dP of max(0, target - d(q)) = -grad d . B where active
-        active = (tg.obstacle_target_m - e["d"]) > 0
-        w_o = self.weights.obstacle * tg.obstacle_weight * active
-        parts += [-w_o * e["grad"][:, a] for a in range(dim)]
+        w_o = self._c_obs * (c.obstacle_gap_m > 0)
+        np.multiply(-w_o, c.gradient().T, out=take(dim * len(w_o)))
         # bounds hinge, x rows then y rows (then z rows: the altitude band)
-        q = e["q"]
-        w_b = self.weights.obstacle * tg.bounds_weight
-        sign = (-(q < self._lo).astype(float) + (q > self._hi).astype(float)) * w_b
-        parts += [sign[:, a] for a in range(dim)]
+        q_t = c.q.T
+        sign = -(q_t < self._lo_col).astype(float)
+        sign += q_t > self._hi_col
+        np.multiply(sign, self._w_bounds, out=take(sign.size))
         # parameter speed: d/dP of -|B1 P| / L = -(v / |v|) . B1 / L where active
-        vel = e["vel"]
-        speed = np.maximum(row_norm(vel), 1e-12)
+        speed = np.maximum(c.speed, 1e-12)
         w_v = (-self.weights.param_speed * ((self._speed_target - speed) > 0)
                / (speed * self.length_ref_m))
-        parts += [w_v * vel[:, a] for a in range(dim)]
+        np.multiply(w_v, c.vel.T, out=take(dim * len(w_v)))
         # zero end velocities
         c_b = self.weights.boundary / (t_s * self.v_max)
-        parts += [np.full(2, c_b)] * dim
-        parts.append(-c_b * e["v_end"].ravel(order="F"))
+        take(2 * dim)[:] = c_b
+        np.multiply(c.v_end.T, -c_b, out=take(2 * dim))
         # POIs: d/dP of |q - c| = (q - c) / |q - c| . B where active
-        dq = e["dq"]
-        dist = np.maximum(row_norm(dq), 1e-9)
-        w_p = self.weights.poi * tg.poi_weight * ((dist - tg.poi_target_m) > 0) / dist
-        parts += [w_p * dq[:, a] for a in range(dim)]
+        dist = np.maximum(c.poi_dist_m, 1e-9)
+        w_p = self._c_poi * ((dist - tg.poi_target_m) > 0) / dist
+        np.multiply(w_p, c.dq.T, out=take(dim * len(w_p)))
         # time: w_t exp(tau)
-        parts.append(np.array([self.weights.time * t_s / self.t_ref_s]))
-        return np.concatenate(parts)
+        factors[at] = self.weights.time * t_s / self.t_ref_s
+        return factors
+
+
+@runtime_checkable
+class SplitDistanceField(Protocol):
+    """A distance field that answers the distance first and the gradient when asked
+    (``mission.world.prismfield.PrismField.lookup``): the optimiser skips the gradient at the
+    steps the solver rejects."""
+
+    def lookup(self, pts: NDArray[np.float64]) -> FieldAnswer: ...
+
+
+class FieldAnswer(Protocol):
+    """A field's answer at points (N, dim): ``distance_m`` (N,), ``gradient()`` (N, dim)."""
+
+    distance_m: NDArray[np.float64]
+
+    def gradient(self) -> NDArray[np.float64]: ...
+
+
+@dataclass(eq=False)
+class _Curve:
+    """The curve quantities at one unknown vector ``x`` that the residuals and the Jacobian
+    share (``obstacle_gap_m``, ``speed`` and ``poi_dist_m`` set by the residuals)."""
+
+    x: NDArray[np.float64]
+    ctrl: NDArray[np.float64]
+    t_s: float
+    q: NDArray[np.float64]
+    d: NDArray[np.float64]
+    gradient: Callable[[], NDArray[np.float64]]
+    smooth: list[NDArray[np.float64]]
+    vel: NDArray[np.float64]
+    v_end: NDArray[np.float64]
+    dq: NDArray[np.float64]
+    obstacle_gap_m: NDArray[np.float64] | None = None
+    speed: NDArray[np.float64] | None = None
+    poi_dist_m: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -386,7 +480,9 @@ class JacobianPattern:
     Entry ``j`` is ``coef[j] * factors[source[j]]``: a basis value times its row's factor for the
     axis of its column, or ``1.0`` times a ``tau`` value of its own (a product with 1.0 is exact).
     Each factor belongs to one row (``factor_row``), so a row whose factors are all zero (an
-    inactive hinge: most obstacle, bounds and parameter-speed rows) is skipped unread.
+    inactive hinge: most obstacle, bounds and parameter-speed rows) is skipped unread. The first
+    ``dense_rows`` rows (the smoothness terms: never all zero) are read without that test; their
+    factors are the first ``dense_factors``.
 
     Attributes
     ----------
@@ -394,8 +490,10 @@ class JacobianPattern:
     source : (E,) index of each entry's factor (int32 below 2**31 factors).
     indices : (E,) int32 column of each entry.
     indptr : (R + 1,) where each row's entries start.
-    factor_row : (F,) the row of each factor.
+    factor_row : (F,) the row of each factor (R for a factor without entries: the basis of a
+        sample at a fixed end control point).
     shape : (R, n_unknowns).
+    dense_rows, dense_factors : see above (0: every row is tested).
     """
 
     coef: NDArray[np.float64]
@@ -404,15 +502,21 @@ class JacobianPattern:
     indptr: NDArray[np.int64]
     factor_row: NDArray[np.int64]
     shape: tuple[int, int]
+    dense_rows: int = 0
+    dense_factors: int = 0
 
     @classmethod
     def build(cls, groups: list[list[tuple[NDArray, NDArray, NDArray, NDArray]]], n_factors: int,
-              shape: tuple[int, int]) -> JacobianPattern:
+              shape: tuple[int, int], *, dense_rows: int = 0) -> JacobianPattern:
         """The pattern of entries ``(rows, cols, coef, source)`` given in groups of rows (each
         group's rows after the previous group's; in any order inside a group; no two entries at
-        one place). Sorting group by group bounds the scratch memory by the largest group."""
+        one place). Sorting group by group bounds the scratch memory by the largest group.
+
+        ``dense_rows``: the first rows, read without testing their factors; their factors must
+        be the first ones (a ValueError otherwise).
+        """
         src_dtype = np.int32 if n_factors < np.iinfo(np.int32).max else np.int64
-        factor_row = np.zeros(n_factors, dtype=np.int64)
+        factor_row = np.full(n_factors, shape[0], dtype=np.int64)  # R: a factor without entries
         counts = np.zeros(shape[0], dtype=np.int64)
         coef: list[NDArray] = []
         source: list[NDArray] = []
@@ -422,37 +526,67 @@ class JacobianPattern:
             rows = np.concatenate([g[0] for g in group]).astype(np.int64)
             cols = np.concatenate([g[1] for g in group]).astype(np.int64)
             src = np.concatenate([g[3] for g in group])
-            # one key per entry (no two share a place): a plain argsort is the CSR order,
-            # several times faster than lexsort on the two keys
-            order = np.argsort(rows * n_cols + cols)
+            # one key per entry (no two share a place): the sorted order is unique, and a
+            # stable sort finds it in the few sorted runs the blocks come in (the axes, the
+            # tau column) twice as fast as the default one
+            order = np.argsort(rows * n_cols + cols, kind="stable")
             coef.append(np.concatenate([g[2] for g in group]).astype(float)[order])
             source.append(src[order].astype(src_dtype))
             indices.append(cols[order].astype(np.int32))
             factor_row[src] = rows
             counts += np.bincount(rows, minlength=shape[0])
         indptr = np.concatenate([[0], np.cumsum(counts)])
+        dense = np.flatnonzero(factor_row < dense_rows)
+        dense_factors = int(dense[-1]) + 1 if len(dense) else 0
+        if np.any((factor_row[:dense_factors] >= dense_rows)
+                  & (factor_row[:dense_factors] < shape[0])):
+            raise ValueError(f"dense_rows = {dense_rows}: their factors are not the first ones")
         return cls(np.concatenate(coef), np.concatenate(source), np.concatenate(indices),
-                   indptr, factor_row, shape)
+                   indptr, factor_row, shape, int(dense_rows), dense_factors)
+
+    @cached_property
+    def _dense(self) -> tuple[NDArray[np.intp], NDArray[np.int32], NDArray[np.int32]]:
+        """The dense rows' entries: their factor indices (as ``intp``: ``take`` needs no
+        conversion), columns and row starts (int32)."""
+        e = int(self.indptr[self.dense_rows])
+        return (self.source[:e].astype(np.intp), self.indices[:e].astype(np.int32),
+                self.indptr[:self.dense_rows + 1].astype(np.int32))
 
     def matrix(self, factors: NDArray[np.float64]) -> sp.csr_array:
         """The CSR matrix at the factors (F,), without its zero entries (inactive rows)."""
         n_rows = self.shape[0]
-        live = np.zeros(n_rows, dtype=bool)
-        live[self.factor_row[factors != 0.0]] = True
-        live_rows = np.flatnonzero(live)
+        n_dense = self.dense_rows
+        src_dense, cols_dense, indptr_dense = self._dense
+        e_dense = len(src_dense)
+        f_dense = self.dense_factors
+        live = np.zeros(n_rows + 1, dtype=bool)  # the last: the factors without entries
+        live[self.factor_row[f_dense:][factors[f_dense:] != 0.0]] = True
+        live_rows = np.flatnonzero(live[:n_rows])  # every one >= n_dense
         start = self.indptr[live_rows]
         count = self.indptr[live_rows + 1] - start
         first = np.cumsum(count) - count  # where each live row's entries start in ``idx``
         idx = np.arange(int(count.sum()), dtype=np.int64) + np.repeat(start - first, count)
-        values = self.coef[idx] * factors[self.source[idx]]
-        keep = values != 0.0
-        kept = np.concatenate([[0], np.cumsum(keep, dtype=np.int64)])
-        per_row = np.zeros(n_rows + 1, dtype=np.int64)
-        per_row[live_rows + 1] = kept[first + count] - kept[first]
-        indptr = np.cumsum(per_row)
-        dtype = np.int32 if indptr[-1] < np.iinfo(np.int32).max else np.int64
-        out = sp.csr_array((values[keep], self.indices[idx[keep]].astype(dtype, copy=False),
-                            indptr.astype(dtype)), shape=self.shape)
+        values = np.empty(e_dense + len(idx))
+        np.multiply(self.coef[:e_dense], factors.take(src_dense), out=values[:e_dense])
+        np.multiply(self.coef.take(idx), factors.take(self.source.take(idx)),
+                    out=values[e_dense:])
+        cols = np.concatenate([cols_dense, self.indices.take(idx)])
+        zeros = np.flatnonzero(values == 0.0)  # a few: a tau value of 0, an inactive axis
+        head = indptr_dense
+        if len(zeros):  # each row loses the zeros inside it
+            head = head - np.searchsorted(zeros, head).astype(np.int32)
+            lo = e_dense + first
+            count = count - (np.searchsorted(zeros, lo + count) - np.searchsorted(zeros, lo))
+            values = np.delete(values, zeros)
+            cols = np.delete(cols, zeros)
+        # the rows after the dense ones: the row starts step up after each live row only
+        steps = np.empty(len(count) + 1, dtype=np.int64)
+        steps[0] = head[-1]
+        np.cumsum(count, out=steps[1:])
+        steps[1:] += head[-1]
+        runs = np.diff(np.concatenate([[n_dense + 1], live_rows + 1, [n_rows + 1]]))
+        indptr = np.concatenate([head, np.repeat(steps.astype(np.int32), runs)])
+        out = sp.csr_array((values, cols, indptr), shape=self.shape)
         out.has_sorted_indices = True
         return out
 

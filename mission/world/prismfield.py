@@ -101,7 +101,7 @@ class PrismField:
 
     def distance_m(self, pts_m: ArrayLike) -> NDArray[np.float64]:
         """Signed distance (N,) at points (N, 3) ENU, m (z above the ground)."""
-        return self._lookup(pts_m, gradient=False)[0]
+        return FieldLookup(self, pts_m).distance_m
 
     def level_map(self, z_m: float, *, cap_m: float = math.inf) -> WorldMap:
         """The field at the height ``z_m`` as one 2-D map (the classes' grids combined cell by
@@ -138,9 +138,15 @@ class PrismField:
         The gradient is that of the nearest class's closed form (the 2-D part from the bilinear
         interpolant of its map).
         """
-        d, g = self._lookup(pts_m, gradient=True)
-        assert g is not None
-        return d, g
+        look = FieldLookup(self, pts_m)
+        return look.distance_m, look.gradient()
+
+    def lookup(self, pts_m: ArrayLike) -> FieldLookup:
+        """The lookup at points (N, 3) ENU, m: its distance now, its gradient when asked
+        (:meth:`FieldLookup.gradient`), the numbers of :meth:`distance_and_gradient`. For a
+        caller that may not need the gradient: the optimiser asks for it only at the steps the
+        solver accepts."""
+        return FieldLookup(self, pts_m)
 
     @cached_property
     def _stack(self) -> NDArray[np.float64]:
@@ -153,61 +159,97 @@ class PrismField:
         """(n_classes,) the class tops, m."""
         return np.asarray(self.tops_m, dtype=float)
 
-    def _lookup(self, pts_m: ArrayLike, *, gradient: bool
-                ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+
+class FieldLookup:
+    """One lookup of a :class:`PrismField` at points (N, 3) ENU, m.
+
+    ``distance_m`` (N,) is computed at once; :meth:`gradient` (N, 3) when first asked, from the
+    cells and class values the distance was read from (the numbers of
+    ``PrismField.distance_and_gradient``). Far from every footprint (at least ``cap_m``) the
+    field reads the footprint map and skips the classes; a point with a NaN/inf coordinate reads
+    NaN.
+    """
+
+    def __init__(self, field: PrismField, pts_m: ArrayLike) -> None:
         p = np.asarray(pts_m, dtype=float).reshape(-1, 3)
-        cells = GridCells(self.maps[0], p[:, :2])
-        if self.footprints is None:
-            best, grad = self._classes(cells, p[:, 2], gradient)
+        cells = GridCells(field.maps[0], p[:, :2])
+        self._cells = cells
+        self._near: NDArray[np.int64] | None = None  # None: every point reads the classes
+        self._classes: _ClassValues | None = None
+        if field.footprints is None:
+            self._classes = _ClassValues(field, cells, p[:, 2])
+            best = self._classes.distance_m
         else:
-            # far from every footprint: the footprint distance (>= cap_m), no class lookups
-            lb = cells.corners(self.footprints.sdf_m.ravel())
-            best = cells.value(lb)
-            far = best >= self.cap_m
-            near = np.flatnonzero(~far)
-            grad = np.zeros((len(p), 3)) if gradient else None
-            if grad is not None:  # the footprint's gradient where it is the answer
-                if len(near) == len(p):
-                    pass
-                elif len(near):
-                    idx = np.flatnonzero(far)
-                    grad[idx, :2] = cells.subset(idx).gradient(tuple(c[idx] for c in lb))
-                else:
-                    grad[:, :2] = cells.gradient(lb)
+            self._feet = cells.corners(field.footprints.sdf_m.ravel())
+            best = cells.value(self._feet)
+            self._far = far = best >= field.cap_m
+            self._near = near = np.flatnonzero(~far)
             if len(near):
-                d, g = self._classes(cells.subset(near), p[near, 2], gradient)
-                best[near] = d
-                if grad is not None and g is not None:
-                    grad[near] = g
-        nan = ~np.isfinite(p).all(axis=1)
-        if nan.any():
+                self._classes = _ClassValues(field, cells.subset(near), p[near, 2])
+                best[near] = self._classes.distance_m
+        fin = np.isfinite(p)
+        nan = ~(fin[:, 0] & fin[:, 1] & fin[:, 2])
+        self._nan = nan if nan.any() else None
+        if self._nan is not None:
             best[nan] = np.nan
-            if grad is not None:
-                grad[nan] = np.nan
-        return best, grad
+        self.distance_m: NDArray[np.float64] = best
+        self._gradient: NDArray[np.float64] | None = None
 
-    def _classes(self, cells: GridCells, z_m: NDArray[np.float64], gradient: bool
-                 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-        """The nearest class's closed form at the points of ``cells`` (heights ``z_m`` (N,)):
-        distance (N,), gradient (N, 3) of the nearest class (the first of equals).
+    def gradient(self) -> NDArray[np.float64]:
+        """(N, 3) the gradient of ``distance_m`` (computed once; do not modify it)."""
+        if self._gradient is None:
+            self._gradient = self._compute_gradient()
+        return self._gradient
 
-        Every class's 2-D value comes from one gather of the stacked maps at the shared cell
-        indices; the gradient only for the class that wins at each point.
-        """
-        corners = cells.corners(self._stack)
+    def _compute_gradient(self) -> NDArray[np.float64]:
+        near, cells, classes = self._near, self._cells, self._classes
+        if near is None:
+            assert classes is not None
+            grad = classes.gradient()
+        else:
+            grad = np.zeros((len(self.distance_m), 3))
+            if len(near) < len(grad):  # the footprint's gradient where it is the answer
+                feet = self._feet
+                if len(near):
+                    idx = np.flatnonzero(self._far)
+                    grad[idx, :2] = cells.subset(idx).gradient(tuple(c[idx] for c in feet))
+                else:
+                    grad[:, :2] = cells.gradient(feet)
+            if classes is not None:
+                grad[near] = classes.gradient()
+        if self._nan is not None:
+            grad[self._nan] = np.nan
+        return grad
+
+
+class _ClassValues:
+    """The nearest class's closed form at the points of ``cells`` (heights ``z_m`` (N,)):
+    ``distance_m`` (N,) now, :meth:`gradient` (N, 3) of the nearest class (the first of equals)
+    on demand.
+
+    Every class's 2-D value comes from one gather of the stacked maps at the shared cell
+    indices; the gradient only for the class that wins at each point.
+    """
+
+    def __init__(self, field: PrismField, cells: GridCells, z_m: NDArray[np.float64]) -> None:
+        corners = cells.corners(field._stack)
         d2 = cells.value(corners, columns=True)  # (N, C)
-        dz = z_m[:, None] - self._tops  # -inf for the unbounded class
-        d = np.where((d2 < 0) & (dz > d2), dz, d2)
-        corner = (dz > 0) & (d2 >= 0)
-        d[corner] = np.hypot(d2[corner], dz[corner])
+        tops = field._tops
+        dz = z_m[:, None] - tops  # -inf for the unbounded class
+        # inside a footprint the nearer face: max(d2, dz); beside and above: the top edge
+        d = np.where(d2 < 0, np.maximum(d2, dz), d2)
+        np.hypot(d2, dz, out=d, where=(dz > 0) & (d2 >= 0))
         win = np.argmin(d, axis=1)
-        row = np.arange(len(d))
-        best = d[row, win]
-        if not gradient:
-            return best, None
-        flat = row * d.shape[1] + win
-        mine = tuple(c.take(flat) for c in corners)
-        return best, prism_gradient(d2.take(flat), cells.gradient(mine), z_m, self._tops[win])
+        self._flat = flat = np.arange(len(d)) * d.shape[1] + win
+        self.distance_m: NDArray[np.float64] = d.take(flat)
+        self._cells, self._corners, self._d2, self._z_m = cells, corners, d2, z_m
+        self._top_m = tops[win]
+
+    def gradient(self) -> NDArray[np.float64]:
+        flat = self._flat
+        mine = tuple(c.take(flat) for c in self._corners)
+        return prism_gradient(self._d2.take(flat), self._cells.gradient(mine), self._z_m,
+                              self._top_m)
 
 
 def prism_gradient(d2_m: NDArray[np.float64], grad2: NDArray[np.float64], z_m: NDArray[np.float64],

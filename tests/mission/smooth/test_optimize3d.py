@@ -3,6 +3,8 @@ verified against the exact prisms, POI spheres and the altitude band."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -99,6 +101,18 @@ def test_3d_jacobian_matches_finite_differences_with_every_block_active():
     x2 = x + 0.1 * rng.standard_normal(len(x))
     assert np.array_equal(problem.jacobian(x2).toarray(),
                           _dense_from_pattern(problem, x2))
+    # the smoothness rows are read without testing their factors: the same CSR arrays as
+    # testing every row (zeros dropped alike: a tau value of 0 at the resting ends)
+    pattern = problem._pattern
+    assert pattern.dense_rows > 0
+    tested = dataclasses.replace(pattern, dense_rows=0, dense_factors=0)
+    for point in (x, x2, problem.pack(spline.control_points, 14.0)):
+        factors = problem._jacobian_factors(problem._eval(point))
+        a, b = pattern.matrix(factors), tested.matrix(factors)
+        for name in ("data", "indices", "indptr"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    # the residual vector is its blocks, in order
+    assert np.array_equal(problem.residuals(x2), np.concatenate(list(problem.blocks(x2).values())))
 
 
 def _dense_from_pattern(problem, x):

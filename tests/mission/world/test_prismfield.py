@@ -129,6 +129,19 @@ def test_beyond_the_cap_the_field_reads_the_footprint_distance(site):
     np.testing.assert_allclose(g[near], ge[near])
     assert np.all(d[~near] >= 2.5 - 1e-9) and np.all(d <= e + 1e-9)  # a lower bound, >= cap
     np.testing.assert_allclose(field.distance_m(pts), d)
+    # bit for bit: the footprint map (and its planar gradient) where it reads >= cap_m, the
+    # classes elsewhere; the split lookup answers the same
+    fp, g_fp = field.footprints.distance_and_gradient(pts[:, :2])
+    far = fp >= 3.0
+    assert 0 < far.sum() < len(pts)
+    np.testing.assert_array_equal(d[far], fp[far])
+    np.testing.assert_array_equal(g[far, :2], g_fp[far])
+    assert np.all(g[far, 2] == 0.0)
+    np.testing.assert_array_equal(d[~far], e[~far])
+    np.testing.assert_array_equal(g[~far], ge[~far])
+    look = field.lookup(pts)
+    np.testing.assert_array_equal(look.distance_m, d)
+    np.testing.assert_array_equal(look.gradient(), g)
 
 
 def test_one_shared_lookup_equals_each_class_map_read_on_its_own(site):
@@ -154,4 +167,8 @@ def test_one_shared_lookup_equals_each_class_map_read_on_its_own(site):
     np.testing.assert_array_equal(d, best)
     np.testing.assert_array_equal(g, grad)
     np.testing.assert_array_equal(field.distance_m(pts), best)
+    # the split lookup (distance now, gradient when asked) answers the same numbers
+    look = field.lookup(pts)
+    np.testing.assert_array_equal(look.distance_m, best)
+    np.testing.assert_array_equal(look.gradient(), grad)
     assert len(field.maps) >= 3  # the site has two finite tops and an unbounded wall
