@@ -523,16 +523,16 @@ class JacobianPattern:
         indices: list[NDArray] = []
         n_cols = np.int64(shape[1])
         for group in groups:
-            rows = np.concatenate([g[0] for g in group]).astype(np.int64)
-            cols = np.concatenate([g[1] for g in group]).astype(np.int64)
+            rows = np.concatenate([g[0] for g in group]).astype(np.int64, copy=False)
+            cols = np.concatenate([g[1] for g in group]).astype(np.int64, copy=False)
             src = np.concatenate([g[3] for g in group])
             # one key per entry (no two share a place): the sorted order is unique, and a
             # stable sort finds it in the few sorted runs the blocks come in (the axes, the
             # tau column) twice as fast as the default one
             order = np.argsort(rows * n_cols + cols, kind="stable")
-            coef.append(np.concatenate([g[2] for g in group]).astype(float)[order])
-            source.append(src[order].astype(src_dtype))
-            indices.append(cols[order].astype(np.int32))
+            coef.append(np.concatenate([g[2] for g in group]).astype(float, copy=False)[order])
+            source.append(src.astype(src_dtype, copy=False)[order])
+            indices.append(cols.astype(np.int32)[order])
             factor_row[src] = rows
             counts += np.bincount(rows, minlength=shape[0])
         indptr = np.concatenate([[0], np.cumsum(counts)])

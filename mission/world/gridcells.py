@@ -23,6 +23,11 @@ class Grid(Protocol):
     def y0_m(self) -> float: ...
 
 
+_ON_GRID = np.zeros(0)
+_ON_GRID.setflags(write=False)
+"""``GridCells.ox/oy/off`` when no point is off the grid (``any_off`` False: never read)."""
+
+
 class GridCells:
     """Bilinear interpolation at points (N, 2) on the grid of ``world``: the cell indices and
     weights once, for any map on that grid (``WorldMap``'s own lookup and every height class of a
@@ -38,8 +43,9 @@ class GridCells:
         self.bad = bad = ~(np.isfinite(u) & np.isfinite(v))
         if bad.any():
             u, v = np.where(bad, 0.0, u), np.where(bad, 0.0, v)
-        uc = np.clip(u, 0.0, nx - 1.0)
-        vc = np.clip(v, 0.0, ny - 1.0)
+        # clipped onto the grid (np.clip's values, without its wrapper's overhead)
+        uc = np.minimum(np.maximum(0.0, u), nx - 1.0)
+        vc = np.minimum(np.maximum(0.0, v), ny - 1.0)
         i = np.minimum(uc.astype(np.int64), nx - 2)
         j = np.minimum(vc.astype(np.int64), ny - 2)
         self.k = j * nx + i
@@ -47,10 +53,13 @@ class GridCells:
         self.fy = vc - j
         self.gx = 1 - self.fx  # the other corners' weights (kept: every lookup uses them)
         self.gy = 1 - self.fy
-        self.ox = (u - uc) * h  # offset off the grid, m
-        self.oy = (v - vc) * h
-        self.off = np.hypot(self.ox, self.oy)
-        self.any_off = bool(np.any(self.off > 0))
+        # offsets off the grid, m: only when some point is off it (every use asks any_off)
+        self.any_off = not (np.array_equal(u, uc) and np.array_equal(v, vc))
+        self.ox = self.oy = self.off = _ON_GRID
+        if self.any_off:
+            self.ox = (u - uc) * h
+            self.oy = (v - vc) * h
+            self.off = np.hypot(self.ox, self.oy)
 
     def subset(self, idx: NDArray[np.int64]) -> GridCells:
         """The same lookups at the points ``idx`` only."""
@@ -58,8 +67,11 @@ class GridCells:
         out.h, out.nx, out.bad = self.h, self.nx, self.bad[idx]
         out.k, out.fx, out.fy = self.k[idx], self.fx[idx], self.fy[idx]
         out.gx, out.gy = self.gx[idx], self.gy[idx]
-        out.ox, out.oy, out.off = self.ox[idx], self.oy[idx], self.off[idx]
-        out.any_off = bool(np.any(out.off > 0))
+        out.ox = out.oy = out.off = _ON_GRID
+        out.any_off = False
+        if self.any_off:
+            out.ox, out.oy, out.off = self.ox[idx], self.oy[idx], self.off[idx]
+            out.any_off = bool(np.any(out.off > 0))
         return out
 
     def corners(self, flat: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
@@ -76,8 +88,10 @@ class GridCells:
         """The interpolated values (N,), or (N, C) with ``columns`` (corners (N, C))."""
         a, b, c, e = corners
         fx, fy, gx, gy, off = self.fx, self.fy, self.gx, self.gy, self.off
-        if columns:
-            fx, fy, gx, gy, off = fx[:, None], fy[:, None], gx[:, None], gy[:, None], off[:, None]
+        if columns:  # each point's weights repeated across its columns: contiguous operands
+            n, m = a.shape
+            fx, fy, gx, gy = (np.repeat(w, m).reshape(n, m) for w in (fx, fy, gx, gy))
+            off = off[:, None]
         # (a (1 - fx) + b fx) (1 - fy) + (c (1 - fx) + e fx) fy - off, in place (the same
         # operations in the same order: the same numbers)
         d = a * gx

@@ -187,8 +187,11 @@ class FieldLookup:
             if len(near):
                 self._classes = _ClassValues(field, cells.subset(near), p[near, 2])
                 best[near] = self._classes.distance_m
-        fin = np.isfinite(p)
-        nan = ~(fin[:, 0] & fin[:, 1] & fin[:, 2])
+        if cells.bad.any():
+            fin = np.isfinite(p)
+            nan = ~(fin[:, 0] & fin[:, 1] & fin[:, 2])
+        else:  # finite cell coordinates: x and y are finite
+            nan = ~np.isfinite(p[:, 2])
         self._nan = nan if nan.any() else None
         if self._nan is not None:
             best[nan] = np.nan
@@ -235,7 +238,9 @@ class _ClassValues:
         corners = cells.corners(field._stack)
         d2 = cells.value(corners, columns=True)  # (N, C)
         tops = field._tops
-        dz = z_m[:, None] - tops  # -inf for the unbounded class
+        n, m = d2.shape
+        dz = np.repeat(z_m, m).reshape(n, m)
+        dz -= tops  # -inf for the unbounded class
         # inside a footprint the nearer face: max(d2, dz); beside and above: the top edge
         d = np.where(d2 < 0, np.maximum(d2, dz), d2)
         np.hypot(d2, dz, out=d, where=(dz > 0) & (d2 >= 0))
