@@ -36,7 +36,7 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -606,11 +606,13 @@ def speed_target(spline: BSpline, u: NDArray[np.float64]) -> NDArray[np.float64]
 
 def _free_coo(mat: sp.csr_array) -> tuple[NDArray, NDArray, NDArray, int]:
     """(rows, cols - 1, values, n_rows) of ``mat`` restricted to the free columns 1..M-2."""
-    coo = sp.coo_array(mat)
-    m = mat.shape[1]
-    keep = (coo.col > 0) & (coo.col < m - 1)
-    return (coo.row[keep].astype(np.int64), coo.col[keep].astype(np.int64) - 1,
-            coo.data[keep].astype(float), int(mat.shape[0]))
+    n_rows, m = mat.shape
+    # the COO triplets in storage order (what ``coo_array(mat)`` holds, without building it)
+    row = np.repeat(np.arange(n_rows, dtype=np.int64), np.diff(mat.indptr))
+    col = mat.indices
+    keep = (col > 0) & (col < m - 1)
+    return (row[keep], col[keep].astype(np.int64) - 1, mat.data[keep].astype(float),
+            int(n_rows))
 
 
 def _scale_rows(mat: sp.csr_array, scale: NDArray[np.float64]) -> sp.csr_array:
@@ -654,9 +656,19 @@ def _smoothness_operator(spline: BSpline, order: int) -> sp.csr_array:
 def _gauss_samples(breaks: NDArray[np.float64], n: int
                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Gauss-Legendre nodes (K n,) and weights on every interval between ``breaks``."""
-    xg, wg = np.polynomial.legendre.leggauss(n)
+    xg, wg = _legendre_rule(n)
     a, b = breaks[:-1], breaks[1:]
     half = (b - a) / 2
     u = ((a + b) / 2)[:, None] + half[:, None] * xg[None, :]
     w = half[:, None] * wg[None, :]
     return np.clip(u.ravel(), 0.0, 1.0), w.ravel()
+
+
+@lru_cache(maxsize=16)
+def _legendre_rule(n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``numpy.polynomial.legendre.leggauss(n)`` (nodes, weights on [-1, 1]), read-only: made
+    once per ``n`` (an eigenvalue problem per call; every problem asks for the same few)."""
+    xg, wg = np.polynomial.legendre.leggauss(n)
+    xg.setflags(write=False)
+    wg.setflags(write=False)
+    return xg, wg
