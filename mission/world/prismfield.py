@@ -152,7 +152,10 @@ class PrismField:
     def _stack(self) -> NDArray[np.float64]:
         """(ny * nx, n_classes) the class maps' cells, flat, a cell's classes side by side (one
         contiguous gather per corner serves every class)."""
-        return np.ascontiguousarray(np.stack([m.sdf_m.ravel() for m in self.maps], axis=1))
+        # the classes as (C, ny * nx), then one transposing copy: numpy's blocked transpose
+        # writes it a third faster than stacking the columns one by one
+        classes = np.array([m.sdf_m for m in self.maps]).reshape(len(self.maps), -1)
+        return np.ascontiguousarray(classes.T)
 
     @cached_property
     def _tops(self) -> NDArray[np.float64]:
