@@ -28,8 +28,20 @@ def _dist(n: int, seed: int) -> np.ndarray:
     return euclidean_matrix(np.random.default_rng(seed).uniform(0, 100, (n, 2)))
 
 
+def _empty_cache_host(monkeypatch, tmp_path) -> None:
+    """Hosts started from here on find an empty numba cache. They are spawned: numba reads
+    NUMBA_CACHE_DIR once, at its import, so a host forked from this process (single-threaded
+    when this test runs without the others) would keep this process's cache directory and its
+    kernels."""
+    import multiprocessing
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty"))
+    monkeypatch.setattr("mission.ordering.kernelhost.helper_context",
+                        lambda: multiprocessing.get_context("spawn"))
+
+
 def test_without_compiled_kernels_the_solve_runs_here_with_the_same_tour(monkeypatch, tmp_path):
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty"))  # the host's cache: empty
+    _empty_cache_host(monkeypatch, tmp_path)  # the host's cache: empty
     monkeypatch.setattr(_jit, "_known_uncached", False)  # restored after the test
     monkeypatch.setattr("mission.ordering.memetic.use_compiled", lambda n, calls, ahead: False)
     dist = _dist(N, 4)
@@ -47,7 +59,7 @@ def test_without_compiled_kernels_the_solve_runs_here_with_the_same_tour(monkeyp
 
 def test_a_host_without_kernels_ends_by_itself(monkeypatch, tmp_path):
     """A host that found no compiled kernels says so and ends on its own: close() reaps it."""
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty"))
+    _empty_cache_host(monkeypatch, tmp_path)
     monkeypatch.setattr(_jit, "_known_uncached", False)
     monkeypatch.setattr("mission.ordering.memetic.use_compiled", lambda n, calls, ahead: False)
     host = KernelHost(solves=1)
