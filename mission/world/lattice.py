@@ -203,9 +203,18 @@ def lattice_edges(free: NDArray[np.bool_], g_m: NDArray[np.float64], ids: NDArra
     """The level edges (rows, cols, weights) of one lattice layer (``layer_moves``), move by
     move of ``OFFSETS``, each move's from its start nodes in row-major order; ``ids`` (ny, nx)
     the node ids."""
-    ny, nx = free.shape
     kept = layer_moves(free, g_m, origin_m, step_m, samples, thr_m, spacing_m)
     rows, cols, ws = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)], [np.zeros(0)]
+    _append_level_edges(ids, kept, step_m, rows, cols, ws)
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
+
+
+def _append_level_edges(ids: NDArray[np.int64], kept: NDArray[np.bool_], step_m: float,
+                        rows: list[NDArray[np.int64]], cols: list[NDArray[np.int64]],
+                        ws: list[NDArray[np.float64]]) -> None:
+    """Append one layer's kept moves (``layer_moves``) to ``rows``, ``cols``, ``ws``: move by
+    move of ``OFFSETS``, each move's from its start nodes in row-major order."""
+    ny, nx = ids.shape
     for o, (dx, dy) in enumerate(OFFSETS):
         sa, sb = _windows(ny, nx, dx, dy)
         if sa is None:
@@ -214,7 +223,6 @@ def lattice_edges(free: NDArray[np.bool_], g_m: NDArray[np.float64], ids: NDArra
         rows.append(ids[sa][both])
         cols.append(ids[sb][both])
         ws.append(np.full(len(rows[-1]), step_m * math.hypot(dx, dy)))
-    return np.concatenate(rows), np.concatenate(cols), np.concatenate(ws)
 
 
 def _windows(ny: int, nx: int, dx: int, dy: int) -> tuple[tuple[slice, slice] | None, ...]:
@@ -295,15 +303,7 @@ def _graph_of(layers: list[tuple[NDArray[np.bool_], NDArray[np.int64], NDArray[n
     """``lattice_graph`` by its definition: the edges' coo matrix, converted."""
     rows, cols, ws = [], [], []
     for k, (free, ids, kept) in enumerate(layers):
-        ny, nx = free.shape
-        for o, (dx, dy) in enumerate(OFFSETS):
-            sa, sb = _windows(ny, nx, dx, dy)
-            if sa is None:
-                continue
-            both = kept[o][sa]
-            rows.append(ids[sa][both])
-            cols.append(ids[sb][both])
-            ws.append(np.full(len(rows[-1]), step_m * math.hypot(dx, dy)))
+        _append_level_edges(ids, kept, step_m, rows, cols, ws)
         if k > 0:
             both = free & layers[k - 1][0]
             rows.append(ids[both])
