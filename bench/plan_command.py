@@ -32,8 +32,9 @@ children [s] (the figure worker included; a busy machine inflates it less than t
 the ratio of the medians to the reference, then the median CPU seconds per stage
 (``report.json``'s ``stage_cpu_s``; "rest" = process CPU minus the stages: interpreter start,
 imports, the figure worker; "wall - stages" = the wall time minus the main process's stage CPU:
-start-up, imports, waiting for the helpers and exit, what is not a planning stage), and the
-load average before and after. Usage::
+start-up, imports, waiting for the helpers and exit, what is not a planning stage), the load
+average and a speed probe (a fixed Python loop's CPU time: the machine's speed varies) before
+and after. Usage::
 
     .venv/bin/python bench/plan_command.py [--repeat 5] [--scenarios substation small] [--order]
     .venv/bin/python bench/plan_command.py --repeat 3 --scenarios substation --ref main
@@ -239,6 +240,21 @@ def stage_table(rows: dict[str, Times]) -> str:
     return "\n".join(lines)
 
 
+SPEED_LOOP = 5_000_000
+"""Additions of the machine-speed probe (:func:`speed_probe_s`)."""
+
+
+def speed_probe_s() -> float:
+    """CPU seconds of a fixed pure-Python loop (``SPEED_LOOP`` additions): how fast the machine
+    runs right now. This VM's speed varies up to 3x from minute to minute; printed before and
+    after the runs, it says at which speed a table was measured (the ratios to the reference
+    are what compares across tables)."""
+    code = compile(f"x = 0\nfor i in range({SPEED_LOOP}):\n    x += i\n", "probe", "exec")
+    t = time.process_time()
+    exec(code, {})  # at module level (global names), as the numbers in docs/plan.md were taken
+    return time.process_time() - t
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=5)
@@ -247,12 +263,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ref", metavar="REV", help="also the git revision REV, as the reference")
     a = ap.parse_args(argv)
     load0 = os.getloadavg()[0]
+    probe0 = speed_probe_s()
     rows = {f"plan {name}": measure(ROOT / "missions" / f"{name}.json", a.repeat, a.ref)
             for name in a.scenarios}
     if a.order:
         rows["order 51 nodes"] = measure_order(a.repeat, a.ref)
     print(f"`mission` wall and CPU time, {os.cpu_count()} cores, load average {load0:.1f} "
-          f"before, {os.getloadavg()[0]:.1f} after")
+          f"before, {os.getloadavg()[0]:.1f} after; speed probe ({SPEED_LOOP:,} Python "
+          f"additions) {probe0:.2f} s CPU before, {speed_probe_s():.2f} s after")
     print()
     print(table(rows, a.ref))
     print()
