@@ -20,12 +20,21 @@ SKIP_HINT = (f"PX4 tier: set {ENV_DIR} to a PX4 SITL folder with run-sih "
 # Faster than real time in tests; PX4 scales its own link-loss timeouts by the same factor.
 SPEED_FACTOR = float(os.environ.get("PX4_SIM_SPEED_FACTOR", "5"))
 
+# PX4's own words when a sensor's data stopped (e.g. "BARO #0 failed:  TIMEOUT!"): PX4 fails a
+# sensor after 300 ms of simulated time without data, i.e. 60 ms of a stalled host at speed
+# factor 5, which a shared 2-core VM does now and then (seen once in CI rehearsals: armed, the
+# baro timed out, PX4 landed before the first item). That failure is the host's, not the code's:
+# a test whose failure message carries it runs once more, on a fresh PX4 (pytest-rerunfailures'
+# only_rerun); any other failure fails at once.
+PX4_STARVED = r"#\d+ failed: +TIMEOUT"
+
 
 def pytest_collection_modifyitems(config, items):
     here = os.path.dirname(__file__)
     for item in items:
         if str(item.fspath).startswith(here):
             item.add_marker(pytest.mark.px4)
+            item.add_marker(pytest.mark.flaky(reruns=1, only_rerun=[PX4_STARVED]))
             if not os.environ.get(ENV_DIR):
                 item.add_marker(pytest.mark.skip(reason=SKIP_HINT))
 

@@ -30,3 +30,22 @@ def test_px4_starts_heartbeats_and_cleans_up(px4_factory):
     tmp = Path(tempfile.gettempdir())
     assert not (tmp / f"px4_lock-{sitl.instance}").exists()
     assert not (tmp / f"px4-sock-{sitl.instance}").exists()
+
+
+def test_only_px4_s_own_sensor_timeouts_rerun_a_test(request):
+    """A PX4 test runs once more only when its failure carries PX4's sensor-timeout words (the
+    host stalled the simulation: conftest.PX4_STARVED), never for another failure."""
+    import re
+
+    from conftest import PX4_STARVED
+
+    marker = request.node.get_closest_marker("flaky")
+    assert marker is not None and marker.kwargs == {"reruns": 1, "only_rerun": [PX4_STARVED]}
+    seen_in_ci = ("AssertionError: ('disarmed after 0 of 39 mission items', ['Armed by external "
+                  "command\\t', 'BARO #0 failed:  TIMEOUT!\\t', 'Executing Mission'])")
+    assert re.search(PX4_STARVED, seen_in_ci)
+    assert re.search(PX4_STARVED, "GPS #1 failed: TIMEOUT!")
+    for other in ("disarmed after 3 of 39 mission items", "Preflight Fail: ekf2 missing data",
+                  "Takeoff failed", "Arming denied: Resolve system health failures first",
+                  "mission upload failed: TIMEOUT after 5 retries"):
+        assert not re.search(PX4_STARVED, other), other
