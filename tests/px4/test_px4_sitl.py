@@ -37,15 +37,14 @@ def test_only_px4_s_own_sensor_timeouts_rerun_a_test(request):
     host stalled the simulation: conftest.PX4_STARVED), never for another failure."""
     import re
 
-    from conftest import PX4_STARVED
-
-    marker = request.node.get_closest_marker("flaky")
-    assert marker is not None and marker.kwargs == {"reruns": 1, "only_rerun": [PX4_STARVED]}
+    marker = request.node.get_closest_marker("flaky")   # what pytest-rerunfailures reads
+    assert marker is not None and marker.kwargs["reruns"] == 1
+    (starved,) = marker.kwargs["only_rerun"]
     seen_in_ci = ("AssertionError: ('disarmed after 0 of 39 mission items', ['Armed by external "
                   "command\\t', 'BARO #0 failed:  TIMEOUT!\\t', 'Executing Mission'])")
-    assert re.search(PX4_STARVED, seen_in_ci)
-    assert re.search(PX4_STARVED, "GPS #1 failed: TIMEOUT!")
+    assert re.search(starved, seen_in_ci)
+    assert re.search(starved, "GPS #1 failed: TIMEOUT!")
     for other in ("disarmed after 3 of 39 mission items", "Preflight Fail: ekf2 missing data",
                   "Takeoff failed", "Arming denied: Resolve system health failures first",
                   "mission upload failed: TIMEOUT after 5 retries"):
-        assert not re.search(PX4_STARVED, other), other
+        assert not re.search(starved, other), other
