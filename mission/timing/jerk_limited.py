@@ -36,9 +36,10 @@ from mission.timing.limits import (
     tilt_budget,
     tracking_allowance_m_s2,
 )
+from mission.timing.pathgeometry import GridSamples
 from mission.timing.profile1d import Profile1D, WarpedProfile, ruckig_segment
 from mission.timing.timelaw import ChainProfile, SmoothedProfile, SplineProfile
-from mission.timing.topp import GridSamples, ToppLimits, stop_points, topp_profile
+from mission.timing.topp import ToppLimits, stop_points, topp_profile
 from mission.timing.trajectory import Trajectory, build_table
 from mission.timing.yaw import poi_yaw, travel_yaw
 

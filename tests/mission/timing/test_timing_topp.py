@@ -16,10 +16,10 @@ from mission.smooth.bspline import BSpline
 from mission.smooth.path import ArcLengthPath
 from mission.timing.config import TimingConfig
 from mission.timing.jerk_limited import time_flight
+from mission.timing.pathgeometry import row_max, row_min
 from mission.timing.profile1d import Profile1D
 from mission.timing.timecheck import check_trajectory_csv
 from mission.timing.timelaw import ChainProfile
-from mission.timing.topp import _row_max, _row_min
 from mission.timing.trajectory import Trajectory
 
 TOPP = TimingConfig(method="topp")
@@ -303,5 +303,5 @@ def test_row_extremes_are_the_row_reductions(seed, m):
     a[rng.random(a.shape) < 0.03] = np.nan
     a[rng.random(a.shape) < 0.03] = np.inf
     a[rng.random(a.shape) < 0.03] = -np.inf
-    np.testing.assert_array_equal(_row_min(a), a.min(axis=1))
-    np.testing.assert_array_equal(_row_max(a), a.max(axis=1))
+    np.testing.assert_array_equal(row_min(a), a.min(axis=1))
+    np.testing.assert_array_equal(row_max(a), a.max(axis=1))
