@@ -68,33 +68,60 @@ class Polygon:
         return float("inf") if self.height_m is None else float(self.height_m)
 
     def signed_distance(self, pts_m: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Signed distance (N,) from points (N, 2): distance to the boundary, negative inside."""
-        v = np.asarray(self.vertices_m, dtype=float)
-        a = v
-        b = np.roll(v, -1, axis=0)
-        ab = b - a  # (K, 2)
-        ab2 = np.einsum("ij,ij->i", ab, ab)
-        ab2 = np.where(ab2 > 0.0, ab2, np.inf)  # a zero-length edge is its point (t = 0)
-        p = pts_m[:, None, :]  # (N, 1, 2)
-        ap = p - a[None]  # (N, K, 2)
-        t = np.clip(np.einsum("nki,ki->nk", ap, ab) / ab2, 0.0, 1.0)
+        """Signed distance (N,) from points (N, 2): distance to the boundary, negative inside.
+
+        The nearest point of each edge ``a + t (b - a)``, ``t`` clipped to [0, 1], and an
+        even-odd crossing test. The edges' arrays are built once per polygon (``_edges``: the
+        polygon is immutable); a call is then some thirty array operations on (K, N) operands
+        (the export's thinning measures short legs, hundreds of calls a plan)."""
+        e = self._edges()
+        # edges along the rows, points along the columns: (K, N) operands, each row a
+        # contiguous run of points (the (N, K) layout's inner loops ran over the K edges only)
+        px = pts_m[:, 0][None, :]
+        py = pts_m[:, 1][None, :]
+        ax, ay, abx, aby = e.a_x, e.a_y, e.ab_x, e.ab_y
+        # t = (p - a) . ab / |ab|^2 (the numbers of an einsum over the (N, K, 2) offsets, but
+        # for the sign of a zero), clipped to [0, 1] (np.clip's values but for the sign of a
+        # zero), which the squares below do not see
+        t = px - ax
+        t *= abx
+        ty = py - ay
+        ty *= aby
+        t += ty
+        t /= e.ab2
+        np.maximum(t, 0.0, out=t)
+        np.minimum(t, 1.0, out=t)
         # |p - (a + t ab)| per axis: the numbers np.linalg.norm gives (sqrt of dx^2 + dy^2),
         # without its (N, K, 2) temporaries
-        dx = pts_m[:, 0:1] - (a[:, 0] + t * ab[:, 0])
-        dy = pts_m[:, 1:2] - (a[:, 1] + t * ab[:, 1])
+        dx = abx * t
+        dx += ax
+        np.subtract(px, dx, out=dx)
+        dy = t
+        dy *= aby
+        dy += ay
+        np.subtract(py, dy, out=dy)
         dx *= dx
         dy *= dy
         dx += dy
-        dist = np.sqrt(dx.min(axis=1))
+        dist = np.sqrt(np.minimum.reduce(dx, axis=0))
         # even-odd crossing test
-        ya, yb = a[:, 1][None], b[:, 1][None]
-        py = pts_m[:, 1:2]
-        px = pts_m[:, 0:1]
-        crosses = (ya > py) != (yb > py)
+        crosses = (ay > py) != (e.b_y > py)
         with np.errstate(divide="ignore", invalid="ignore"):
-            x_int = a[:, 0][None] + (py - ya) * (b[:, 0] - a[:, 0])[None] / (yb - ya)
-        inside = np.sum(crosses & (px < x_int), axis=1) % 2 == 1
-        return np.where(inside, -dist, dist)
+            x_int = py - ay
+            x_int *= abx
+            x_int /= aby
+            x_int += ax
+        crosses &= px < x_int
+        inside = np.logical_xor.reduce(crosses, axis=0)
+        return np.negative(dist, out=dist, where=inside)
+
+    def _edges(self) -> _Edges:
+        """The edge arrays of ``signed_distance``, built at the first call and kept."""
+        e = self.__dict__.get("_edge_arrays")
+        if e is None:
+            e = _Edges.of(self.vertices_m)
+            object.__setattr__(self, "_edge_arrays", e)
+        return e
 
     def bbox_m(self) -> tuple[float, float, float, float]:
         """(x_min, y_min, x_max, y_max); NaN if a vertex is."""
@@ -107,6 +134,34 @@ class Polygon:
         v = np.asarray(self.vertices_m)
         x, y = v[:, 0], v[:, 1]
         return float(abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) / 2)
+
+
+@dataclass(frozen=True, eq=False)
+class _Edges:
+    """A polygon's edges ``a -> b`` (K of them, the last back to the first) as
+    ``Polygon.signed_distance`` reads them, each a (K, 1) column to broadcast against a (1, N)
+    row of points: ``a_x``, ``a_y``, ``b_y``, ``ab = b - a`` (``ab_x``, ``ab_y``) and ``ab2 =
+    |ab|^2``, +inf for a zero-length edge (its nearest point is then ``a``: t = 0)."""
+
+    ab2: NDArray[np.float64]
+    a_x: NDArray[np.float64]
+    a_y: NDArray[np.float64]
+    b_y: NDArray[np.float64]
+    ab_x: NDArray[np.float64]
+    ab_y: NDArray[np.float64]
+
+    @classmethod
+    def of(cls, vertices_m: tuple[tuple[float, float], ...]) -> _Edges:
+        a = np.asarray(vertices_m, dtype=float)
+        b = np.roll(a, -1, axis=0)
+        ab = b - a
+        ab2 = np.einsum("ij,ij->i", ab, ab)
+        ab2 = np.where(ab2 > 0.0, ab2, np.inf)
+        cols = [np.ascontiguousarray(c)[:, None] for c in (ab2, a[:, 0], a[:, 1], b[:, 1],
+                                                           ab[:, 0], ab[:, 1])]
+        for c in cols:
+            c.setflags(write=False)
+        return cls(*cols)
 
 
 Obstacle = Circle | Polygon

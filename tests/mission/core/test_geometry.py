@@ -100,3 +100,62 @@ def test_polygon_distance_is_the_norm_of_the_nearest_edge_point_bit_for_bit(seed
     want = np.min(np.linalg.norm(pts[:, None, :] - closest, axis=2), axis=1)
     got = np.abs(Polygon("p", tuple(map(tuple, v))).signed_distance(pts))
     assert got.tobytes() == want.tobytes()
+
+
+def _signed_distance_reference(vertices, pts):
+    """``Polygon.signed_distance`` as it was written before its edges were kept (session 8):
+    the arrays rebuilt at every call, ``np.clip``, the crossings counted by ``np.sum``."""
+    v = np.asarray(vertices, dtype=float)
+    a, b = v, np.roll(v, -1, axis=0)
+    ab = b - a
+    ab2 = np.einsum("ij,ij->i", ab, ab)
+    ab2 = np.where(ab2 > 0.0, ab2, np.inf)
+    ap = pts[:, None, :] - a[None]
+    t = np.clip(np.einsum("nki,ki->nk", ap, ab) / ab2, 0.0, 1.0)
+    dx = pts[:, 0:1] - (a[:, 0] + t * ab[:, 0])
+    dy = pts[:, 1:2] - (a[:, 1] + t * ab[:, 1])
+    dist = np.sqrt((dx * dx + dy * dy).min(axis=1))
+    ya, yb = a[:, 1][None], b[:, 1][None]
+    py, px = pts[:, 1:2], pts[:, 0:1]
+    crosses = (ya > py) != (yb > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_int = a[:, 0][None] + (py - ya) * (b[:, 0] - a[:, 0])[None] / (yb - ya)
+    inside = np.sum(crosses & (px < x_int), axis=1) % 2 == 1
+    return np.where(inside, -dist, dist)
+
+
+@given(st.integers(0, 2**31), st.integers(3, 12), st.sampled_from(["plain", "repeat", "grid",
+                                                                    "nan", "inf"]))
+def test_polygon_distance_equals_the_per_call_reference_bit_for_bit(seed, k, kind):
+    """The kept edge arrays give the numbers of the arrays rebuilt at each call, byte for byte
+    (NaN bits included): random star polygons, also with a repeated vertex, on an integer grid
+    (horizontal and vertical edges, points on vertices and edges, zeros of both signs), with a
+    NaN vertex, and at points with infinite or NaN coordinates; the same polygon asked twice."""
+    rng = np.random.default_rng(seed)
+    ang = np.sort(rng.uniform(0.0, 2 * np.pi, k))
+    r = rng.uniform(1.0, 10.0, k)
+    v = np.column_stack([r * np.cos(ang), r * np.sin(ang)])
+    pts = rng.uniform(-15.0, 15.0, (150, 2))
+    if kind == "repeat":
+        v = np.vstack([v, v[-1:]])
+    if kind == "grid":
+        v = np.round(v)
+        pts = np.vstack([np.round(pts), v, 0.5 * (v + np.roll(v, -1, axis=0)),
+                         [[0.0, -0.0], [-0.0, 0.0], [-0.0, -0.0]]])
+    if kind == "nan":
+        v[rng.integers(k)] = (np.nan, 1.0)
+    if kind == "inf":
+        pts[:3] = [[np.inf, 0.0], [0.0, -np.inf], [np.nan, 1.0]]
+    poly = Polygon("p", tuple(map(tuple, v.tolist())))
+    want = _signed_distance_reference(poly.vertices_m, pts)
+    for _ in range(2):
+        with np.errstate(all="raise" if kind != "inf" else "ignore"):
+            got = poly.signed_distance(pts)
+        assert got.tobytes() == want.tobytes()
+
+
+def test_polygon_distance_of_no_points_and_of_one():
+    assert SQUARE.signed_distance(np.zeros((0, 2))).shape == (0,)
+    one = np.array([[0.5, 0.5]])
+    assert SQUARE.signed_distance(one).tobytes() == _signed_distance_reference(
+        SQUARE.vertices_m, one).tobytes()
