@@ -169,51 +169,73 @@ class ArcLengthPath:
         s = np.clip(np.atleast_1d(np.asarray(s_m, dtype=float)), 0.0, self.length_m)
         if self._vertices_m is not None:
             return self._polyline(s, order)
-        return self.derivatives(s, order)[order]
+        return self.derivatives(s, order, min_order=order)[0]
 
-    def derivatives(self, s_m: ArrayLike, max_order: int = 3) -> list[NDArray[np.float64]]:
-        """``[q, q', ..., q^(max_order)]`` at ``s_m`` (N,), each (N, 3) ENU, in one pass."""
+    def derivatives(self, s_m: ArrayLike, max_order: int = 3, min_order: int = 0
+                    ) -> list[NDArray[np.float64]]:
+        """``[q^(min_order), ..., q^(max_order)]`` at ``s_m`` (N,), each (N, 3) ENU, in one pass
+        (``min_order`` 1: without the position, which a caller of the derivatives alone need not
+        have evaluated)."""
         s = np.clip(np.atleast_1d(np.asarray(s_m, dtype=float)), 0.0, self.length_m)
         if self._vertices_m is not None:
-            return [self._polyline(s, k) for k in range(max_order + 1)]
-        return self.derivatives_at_u(self.u_of_s(s), max_order)
+            return [self._polyline(s, k) for k in range(min_order, max_order + 1)]
+        u, f1 = self._invert(s)
+        return self._at_u(u, max_order, min_order, f1)
 
-    def derivatives_at_u(self, u: ArrayLike, max_order: int = 3) -> list[NDArray[np.float64]]:
-        """``[q, q', ..., q^(max_order)]`` (derivatives with respect to arc length) at the curve
-        parameters ``u`` (N,) (``from_curve`` only; ``derivatives(s)`` is this at
+    def derivatives_at_u(self, u: ArrayLike, max_order: int = 3, min_order: int = 0
+                         ) -> list[NDArray[np.float64]]:
+        """``[q^(min_order), ..., q^(max_order)]`` (derivatives with respect to arc length) at
+        the curve parameters ``u`` (N,) (``from_curve`` only; ``derivatives(s)`` is this at
         ``u_of_s(s)``): for samples that need not sit at given arc lengths, without the
         inversion of ``s(u)``."""
-        f = self._curve
-        if f is None:
+        if self._curve is None:
             raise PathError("derivatives_at_u: a polyline path has no curve parameter")
-        u = np.atleast_1d(np.asarray(u, dtype=float))
-        d = [_pad3(f(u, k), self._z_m if k == 0 else 0.0) for k in range(max(1, max_order) + 1)]
-        out = [d[0]]
+        return self._at_u(np.atleast_1d(np.asarray(u, dtype=float)), max_order, min_order, None)
+
+    def _at_u(self, u: NDArray[np.float64], max_order: int, min_order: int,
+              f1: NDArray[np.float64] | None) -> list[NDArray[np.float64]]:
+        """``derivatives_at_u``, given the curve's first derivative ``f1`` (N, 3) at ``u`` if
+        already evaluated (``_invert``'s, the very numbers: the curve is evaluated point by
+        point); each derivative of the curve evaluated only if the result needs it."""
+        f = self._curve
+        assert f is not None
+        if not 0 <= min_order <= max_order <= 3:
+            raise PathError(f"derivatives: orders {min_order}..{max_order}: must be within 0..3")
+        out: list[NDArray[np.float64] | None] = [
+            _pad3(f(u, 0), self._z_m) if min_order == 0 else None]
         if max_order == 0:
-            return out
-        f1 = d[1]
+            return out[min_order:]   # type: ignore[return-value]
+        if f1 is None:
+            f1 = _pad3(f(u, 1), 0.0)
         g = _norm(f1)
         u1 = 1.0 / g
         out.append(f1 * u1[:, None])
         if max_order == 1:
-            return out
-        f2 = d[2]
+            return out[min_order:]   # type: ignore[return-value]
+        f2 = _pad3(f(u, 2), 0.0)
         g_u = np.einsum("ij,ij->i", f1, f2) / g
         u2 = -g_u / g**3
         out.append(f2 * (u1**2)[:, None] + f1 * u2[:, None])
         if max_order == 2:
-            return out
-        f3 = d[3]
+            return out[min_order:]   # type: ignore[return-value]
+        f3 = _pad3(f(u, 3), 0.0)
         g_uu = (np.einsum("ij,ij->i", f2, f2) + np.einsum("ij,ij->i", f1, f3) - g_u**2) / g
         u3 = -g_uu / g**4 + 3.0 * g_u**2 / g**5
         out.append(f3 * (u1**3)[:, None] + f2 * (3.0 * u1 * u2)[:, None] + f1 * u3[:, None])
-        return out
+        return out[min_order:]   # type: ignore[return-value]
 
     def u_of_s(self, s_m: ArrayLike) -> NDArray[np.float64]:
         """The curve parameter (N,) at arc lengths ``s_m`` (N,) metres (``from_curve`` only)."""
+        s = np.clip(np.atleast_1d(np.asarray(s_m, dtype=float)), 0.0, self.length_m)
+        return self._invert(s)[0]
+
+    def _invert(self, s: NDArray[np.float64]
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+        """``u_of_s`` at ``s`` (N,) (in [0, ``length_m``]) and the curve's first derivative
+        (N, 3) there, from the Newton step that found each ``u`` (None if a point took every
+        iteration: its ``u`` was not evaluated)."""
         if self._u_tab is None or self._s_tab is None or self._duds_tab is None:
             raise PathError("u_of_s: a polyline path has no curve parameter")
-        s = np.clip(np.atleast_1d(np.asarray(s_m, dtype=float)), 0.0, self.length_m)
         st, ut, mt = self._s_tab, self._u_tab, self._duds_tab
         k = np.clip(np.searchsorted(st, s, side="right") - 1, 0, len(st) - 2)
         h = st[k + 1] - st[k]
@@ -232,13 +254,16 @@ class ArcLengthPath:
         assert f is not None
         lo, hi = ut[k].copy(), ut[k + 1].copy()
         todo = np.arange(len(s))
+        f1 = np.empty((len(s), 3))   # f'(u) at each point's last Newton point
+        found = np.zeros(len(s), dtype=bool)
         for _ in range(_NEWTON_MAX_ITER):
             kk, uu = k[todo], u[todo]
             span = uu - ut[kk]
             nodes = ut[kk][:, None] + span[:, None] * _GL_X[None, :]
             # one curve evaluation for the quadrature nodes and the Newton points (pointwise,
             # so the same numbers as two calls)
-            both = _norm(_pad3(f(np.concatenate([nodes.ravel(), uu]), 1), 0.0))
+            d1 = _pad3(f(np.concatenate([nodes.ravel(), uu]), 1), 0.0)
+            both = _norm(d1)
             sp = both[:nodes.size].reshape(nodes.shape)
             speed = both[nodes.size:]
             err = st[kk] + span * (sp @ _GL_W) - s[todo]
@@ -251,10 +276,12 @@ class ArcLengthPath:
             inside = np.isfinite(step) & (step > lo[todo]) & (step < hi[todo])
             nxt = np.where(inside, step, 0.5 * (lo[todo] + hi[todo]))
             u[todo] = np.where(done, uu, nxt)
+            f1[todo[done]] = d1[nodes.size:][done]
+            found[todo[done]] = True
             todo = todo[~done]
             if len(todo) == 0:
                 break
-        return np.clip(u, ut[k], ut[k + 1])
+        return np.clip(u, ut[k], ut[k + 1]), (f1 if found.all() else None)
 
     def curvature(self, s_m: ArrayLike) -> NDArray[np.float64]:
         """Curvature ``|q''(s)|`` (N,) in 1/m (zero on a polyline's segments)."""

@@ -237,7 +237,7 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
         sg = np.linspace(s0, s1, max(3, int(np.ceil((s1 - s0) / grid_m)) + 1))
         cap = np.full(len(sg), v_max)
         if yaw_capped:
-            _, d1, d2 = path.derivatives(sg, 2)
+            d1, d2 = path.derivatives(sg, 2, min_order=1)
             # (at the nodes: tl.rate_share of the limit leaves room for the time law between)
             with np.errstate(divide="ignore"):
                 cap = np.minimum(cap, tl.rate_share * cfg.margin * lim.max_yaw_rate_rad_s
@@ -250,7 +250,7 @@ def _time_curve_topp(name: str, path: ArcLengthPath, s: NDArray[np.float64],
     lb = lower_bound_s(path, lim.max_speed_m_s, lim.max_accel_m_s2, grid_m=cfg.grid_m,
                        tilt=level_tilt(path, lim, cfg), tilt_3d=cone_tilt(lim, cfg),
                        vz=(lim.max_climb_rate_m_s, lim.max_descent_rate_m_s),
-                       grid_derivatives=(samples.node[1], samples.node[2]))
+                       grid_derivatives=(samples.node[0], samples.node[1]))
     return LegTiming(name, path, prof, lb, len(parts))  # type: ignore[arg-type]
 
 

@@ -56,7 +56,7 @@ def speed_cap(path: ArcLengthPath, s_m: NDArray[np.float64], v_max: float,
     """The speed cap (N,) m/s at arc lengths ``s_m`` (N,): speed limit, lateral acceleration,
     the curvature jerk terms, (travel yaw) the yaw rate ``kappa_xy v`` and the climb and
     descent rates ``v dz/ds``."""
-    _, d1, d2, d3 = path.derivatives(s_m, 3)
+    d1, d2, d3 = path.derivatives(s_m, 3, min_order=1)
     kappa = np.linalg.norm(d2, axis=1)
     c3 = np.linalg.norm(d3, axis=1)
     a_max, j_max = cfg.margin * lim.max_accel_m_s2, cfg.margin * lim.max_jerk_m_s3
@@ -126,7 +126,7 @@ def lower_bound_s(path: ArcLengthPath, v_max: float, a_max: float, *, grid_m: fl
     if grid_derivatives is not None and len(grid_derivatives[0]) == n:
         d1, d2 = grid_derivatives
     else:
-        _, d1, d2 = path.derivatives(s, 2)
+        d1, d2 = path.derivatives(s, 2, min_order=1)
     kappa = np.linalg.norm(d2, axis=1)
     # (a level path: the slope and the vertical curvature vanish everywhere)
     climbs = tilt_3d is not None and bool(np.any(np.abs(d1[:, 2]) > 1e-9)
@@ -381,7 +381,7 @@ def norm_violations(path: ArcLengthPath, prof: Profile1D, a_max: float, j_max: f
     # evaluation a sample)
     t = np.append(np.arange(0.0, prof.duration_s, dt_s), prof.duration_s)
     sv, sd, sdd, sddd = prof.evaluate(t)
-    _, q1, q2, q3 = path.derivatives(sv, 3)
+    q1, q2, q3 = path.derivatives(sv, 3, min_order=1)
     acc = q2 * (sd**2)[:, None] + q1 * sdd[:, None]
     jerk = q3 * (sd**3)[:, None] + q2 * (3 * sd * sdd)[:, None] + q1 * sddd[:, None]
     ratios = {"|a|": np.linalg.norm(acc, axis=1) / a_max,

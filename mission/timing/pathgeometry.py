@@ -17,10 +17,11 @@ from mission.smooth.path import ArcLengthPath, PathError
 
 @dataclass(frozen=True)
 class GridSamples:
-    """The path (q and its first three arc-length derivatives, each (N, 3)) at the nodes of the
-    uniform grid ``s`` (N,) m and (``cell``, each ((N - 1) (sub - 1), 3)) at ``sub - 1`` inner
-    points a cell, ``pts`` ((N - 1, sub - 1) m): evaluated once, read by ``stop_points``,
-    ``path_geometry`` and the lower bound (the path's evaluation was half the timing stage)."""
+    """The path's first three arc-length derivatives (``node[k - 1]`` of order k, each (N, 3);
+    not its position, which no reader needs) at the nodes of the uniform grid ``s`` (N,) m and
+    (``cell``, each ((N - 1) (sub - 1), 3)) at ``sub - 1`` inner points a cell, ``pts``
+    ((N - 1, sub - 1) m): evaluated once, read by ``stop_points``, ``path_geometry`` and the
+    lower bound (the path's evaluation was half the timing stage)."""
 
     s: NDArray[np.float64]
     sub: int
@@ -39,11 +40,11 @@ class GridSamples:
         try:
             u = path.u_of_s(s)
         except PathError:   # a polyline: no curve parameter
-            both = path.derivatives(np.concatenate([s, pts.ravel()]), 3)
+            both = path.derivatives(np.concatenate([s, pts.ravel()]), 3, min_order=1)
             return cls(s=s, sub=sub, node=[d[:len(s)] for d in both], pts=pts,
                        cell=[d[len(s):] for d in both])
         u_in = u[:-1, None] + np.diff(u)[:, None] * x[None, :]
-        both = path.derivatives_at_u(np.concatenate([u, u_in.ravel()]), 3)
+        both = path.derivatives_at_u(np.concatenate([u, u_in.ravel()]), 3, min_order=1)
         return cls(s=s, sub=sub, node=[d[:len(s)] for d in both], pts=pts,
                    cell=[d[len(s):] for d in both])
 
@@ -110,9 +111,9 @@ def path_geometry(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
     derivatives are ill-conditioned)."""
     if samples is None or not samples.matches(s, sub):
         samples = GridSamples.of(path, s, sub)
-    node = _frenet_terms(*samples.node[1:])
+    node = _frenet_terms(*samples.node)
     pts = samples.pts
-    cell = [t.reshape(pts.shape) for t in _frenet_terms(*samples.cell[1:])]
+    cell = [t.reshape(pts.shape) for t in _frenet_terms(*samples.cell)]
     inside = (pts > end_m) & (pts < path.length_m - end_m)
     tight = np.flatnonzero(np.maximum(np.maximum(node[0][:-1], node[0][1:]),
                                       row_max(np.where(inside, cell[0], 0.0))) > sharp_1_m)
@@ -141,7 +142,7 @@ def path_geometry(path: ArcLengthPath, s: NDArray[np.float64], sub: int = 6,
     if len(tight):
         xf = np.linspace(0.0, 1.0, max(2, int(np.ceil((s[1] - s[0]) / 1e-3))) + 1)
         pf = s[tight, None] + (s[tight + 1] - s[tight])[:, None] * xf[None, :]
-        _, f1, f2, f3 = path.derivatives(pf.ravel(), 3)
+        f1, f2, f3 = path.derivatives(pf.ravel(), 3, min_order=1)
         fine = [t.reshape(pf.shape) for t in _frenet_terms(f1, f2, f3)]
         ok = (pf > end_m) & (pf < path.length_m - end_m)
         for k in range(len(node)):

@@ -96,8 +96,8 @@ def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_
     sub = 6
     if samples is None or not samples.matches(s, sub):
         samples = GridSamples.of(path, s, sub)
-    k_node = np.linalg.norm(samples.node[2], axis=1)
-    k_cell = np.linalg.norm(samples.cell[2], axis=1).reshape(samples.pts.shape)
+    k_node = np.linalg.norm(samples.node[1], axis=1)
+    k_cell = np.linalg.norm(samples.cell[1], axis=1).reshape(samples.pts.shape)
     tight = np.flatnonzero(np.maximum(np.maximum(k_node[:-1], k_node[1:]),
                                       row_max(k_cell)) > 2.0)
     if len(tight):
@@ -107,7 +107,7 @@ def stop_points(path: ArcLengthPath, lim: ToppLimits, grid_m: float, stop_speed_
         peak = fine[np.arange(len(tight)), np.argmax(kf, axis=1)]
         y = np.linspace(-1e-3, 1e-3, 201)
         finer = np.clip(peak[:, None] + y[None, :], 0.0, path.length_m)
-        _, _, f2, f3 = path.derivatives(finer.ravel(), 3)
+        f2, f3 = path.derivatives(finer.ravel(), 3, min_order=2)
         kk = np.linalg.norm(f2, axis=1).reshape(finer.shape)
         c3 = np.linalg.norm(f3, axis=1).reshape(finer.shape)
         # too sharp to pass at stop_speed_m_s: the lateral acceleration, or the curvature's own

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import mission.smooth.path as path_mod
 from mission.core.errors import MissionError
 from mission.smooth.bspline import BSpline
 from mission.smooth.path import ArcLengthPath, PathError
@@ -132,3 +133,71 @@ def test_arc_length_is_exact_near_a_slow_start():
     s = np.array([1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 0.1, 0.5])
     np.testing.assert_allclose(path(s)[:, 0] - path(np.array([0.0]))[0, 0], s, rtol=1e-5,
                                atol=2e-9)
+
+
+def _reference_derivatives(p: ArcLengthPath, u, max_order: int):
+    """The arc-length derivatives at ``u`` as they were computed before session 8: every order
+    of the curve evaluated anew (the first one too), the chain rule on them."""
+    f = p._curve
+    d = [f(u, k) for k in range(max(1, max_order) + 1)]
+    d = [np.column_stack([x, np.full(len(x), p._z_m if k == 0 else 0.0)]) if x.shape[1] == 2
+         else x for k, x in enumerate(d)]
+    f1 = d[1]
+    g = np.sqrt(np.einsum("ij,ij->i", f1, f1))
+    u1 = 1.0 / g
+    out = [d[0], f1 * u1[:, None]]
+    if max_order >= 2:
+        f2 = d[2]
+        g_u = np.einsum("ij,ij->i", f1, f2) / g
+        u2 = -g_u / g**3
+        out.append(f2 * (u1**2)[:, None] + f1 * u2[:, None])
+    if max_order >= 3:
+        f3 = d[3]
+        g_uu = (np.einsum("ij,ij->i", f2, f2) + np.einsum("ij,ij->i", f1, f3) - g_u**2) / g
+        u3 = -g_uu / g**4 + 3.0 * g_u**2 / g**5
+        out.append(f3 * (u1**3)[:, None] + f2 * (3.0 * u1 * u2)[:, None] + f1 * u3[:, None])
+    return out[:max_order + 1]
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 400), st.booleans())
+def test_derivatives_of_any_orders_are_the_full_evaluations_bit_for_bit(seed, n, few_steps):
+    """``derivatives(s, max_order, min_order)`` (the curve's first derivative taken from the
+    Newton step that found ``u``, the position left out below ``min_order``), ``__call__`` and
+    ``derivatives_at_u`` give the numbers of every order evaluated anew at ``u_of_s(s)``, byte
+    for byte; also when the inversion ends before every point has converged (``few_steps``:
+    one Newton step, the derivative then evaluated again) and at the path's ends."""
+    rng = np.random.default_rng(seed)
+    cp = np.cumsum(rng.normal(size=(int(rng.integers(6, 30)), 2)) * 3 + [2, 0], axis=0)
+    p = ArcLengthPath.from_curve(BSpline(cp, int(rng.integers(3, 6))), z_m=4.0)
+    s = np.concatenate([[0.0, p.length_m, -1.0, p.length_m + 1.0],
+                        rng.uniform(0.0, p.length_m, n)])
+    saved = path_mod._NEWTON_MAX_ITER
+    try:
+        if few_steps:
+            path_mod._NEWTON_MAX_ITER = 1
+        u = p.u_of_s(s)
+        want = _reference_derivatives(p, u, 3)
+        for lo in range(4):
+            for hi in range(lo, 4):
+                got = p.derivatives(s, hi, min_order=lo)
+                assert len(got) == hi - lo + 1
+                for k, g in zip(range(lo, hi + 1), got, strict=True):
+                    assert g.tobytes() == want[k].tobytes(), (lo, hi, k)
+                at_u = p.derivatives_at_u(u, hi, min_order=lo)
+                for k, g in zip(range(lo, hi + 1), at_u, strict=True):
+                    assert g.tobytes() == want[k].tobytes(), (lo, hi, k)
+            assert p(s, lo).tobytes() == want[lo].tobytes()
+    finally:
+        path_mod._NEWTON_MAX_ITER = saved
+
+
+def test_derivatives_orders_outside_0_to_3_are_refused():
+    p = ArcLengthPath.from_curve(BSpline(np.array([[0.0, 0], [1, 0], [2, 1], [3, 1]]), 3))
+    for lo, hi in ((2, 1), (-1, 2), (0, 4)):
+        with pytest.raises(PathError, match="orders"):
+            p.derivatives(np.array([0.5]), hi, min_order=lo)
+    line = ArcLengthPath.from_polyline(np.array([[0.0, 0.0], [3.0, 4.0]]))
+    d1, d2 = line.derivatives(np.array([1.0, 2.0]), 2, min_order=1)
+    np.testing.assert_array_equal(d1, [[0.6, 0.8, 0.0]] * 2)
+    np.testing.assert_array_equal(d2, np.zeros((2, 3)))
