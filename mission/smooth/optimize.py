@@ -50,6 +50,7 @@ from mission.smooth.residuals import (
     path_dim,
     row_norm,
 )
+from mission.smooth.scaledjacobian import scaled_jacobian_products
 from mission.smooth.verify import Issue, Verification, verify_path
 from mission.world.heights import poi_xyz_m
 
@@ -231,7 +232,9 @@ def optimize_path(scenario: Scenario, world: DistanceField, order_result: HasLeg
     t_s = length0 / scenario.vehicle.max_speed_m_s
     log.info("smooth path: optimising %d control points along %.0f m", spline.n_control, length0)
     try:
-        with single_threaded_blas():
+        # (the solver's products with the scaled Jacobian by scipy's kernels without its
+        # wrapper layers: the same numbers, mission.smooth.scaledjacobian)
+        with single_threaded_blas(), scaled_jacobian_products():
             return _solve_and_repair(scenario, world, spline, state, weights, length0, t_s, t0,
                                      progress)
     except np.linalg.LinAlgError as e:
