@@ -372,7 +372,7 @@ def _summarise(traj: Trajectory, legs: list[LegTiming], elapsed_s: float, rate_h
         tt = tt[(tt > off) & (tt < end)]
         if len(tt):
             (s,) = leg.profile.evaluate(tt - off, 1)   # the position alone
-            got = traj.sample_many(tt).pos_enu_m
+            got = traj.positions(tt)
             dev = max(dev, float(np.max(np.linalg.norm(got - leg.path(s), axis=1))))
         off += leg.profile.duration_s
     path_leg = next(leg for leg in legs if leg.name == "path")

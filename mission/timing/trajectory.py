@@ -142,11 +142,7 @@ class Trajectory:
 
     def sample_many(self, t_s: ArrayLike) -> TrajectorySamples:
         """Setpoints at times ``t_s (N,)`` (each clipped to [0, duration_s])."""
-        t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), self.t_s[0], self.t_s[-1])
-        k = np.clip(np.searchsorted(self.t_s, t, side="right") - 1, 0, len(self.t_s) - 2)
-        h = (self.t_s[k + 1] - self.t_s[k])
-        x = ((t - self.t_s[k]) / h)[:, None]
-        c = self._coef[k]  # (N, 6, 3)
+        t, k, h, x, c = self._cells(t_s)
         hh = h[:, None]
         pos = _poly(c, x, (1, 1, 1, 1, 1, 1), 0)
         vel = _poly(c, x, (1, 2, 3, 4, 5), 1) / hh
@@ -159,6 +155,24 @@ class Trajectory:
         rate = ((6 * xs**2 - 6 * xs) * y0 + (3 * xs**2 - 4 * xs + 1) * r0
                 + (-6 * xs**2 + 6 * xs) * y1 + (3 * xs**2 - 2 * xs) * r1) / h
         return TrajectorySamples(t, pos, vel, acc, np.asarray(wrap_pi(yaw)), rate)
+
+    def positions(self, t_s: ArrayLike) -> NDArray[np.float64]:
+        """``sample_many(t_s).pos_enu_m`` (N, 3) alone (the same numbers, without the other
+        setpoints)."""
+        _, _, _, x, c = self._cells(t_s)
+        return _poly(c, x, (1, 1, 1, 1, 1, 1), 0)
+
+    def _cells(self, t_s: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.int64],
+                                              NDArray[np.float64], NDArray[np.float64],
+                                              NDArray[np.float64]]:
+        """The times ``t`` (N,) clipped to the table, their cells ``k`` (N,), the cells'
+        durations ``h`` (N,), the fractions ``x`` (N, 1) and the quintics' coefficients
+        (N, 6, 3)."""
+        t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), self.t_s[0], self.t_s[-1])
+        k = np.clip(np.searchsorted(self.t_s, t, side="right") - 1, 0, len(self.t_s) - 2)
+        h = (self.t_s[k + 1] - self.t_s[k])
+        x = ((t - self.t_s[k]) / h)[:, None]
+        return t, k, h, x, self._coef[k]
 
     # --- files -------------------------------------------------------------------------------
     def to_csv(self, path: str | Path, rate_hz: float = 50.0) -> None:

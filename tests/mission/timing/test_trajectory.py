@@ -50,6 +50,20 @@ def test_quintic_hermite_reproduces_quintics(seed):
         assert one.yaw_rate_enu_rad_s == pytest.approx(many.yaw_rate_enu_rad_s[k])
 
 
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 100_000))
+def test_positions_are_sample_manys_positions_bit_for_bit(seed):
+    """``positions(t)`` is ``sample_many(t).pos_enu_m`` byte for byte: times inside, on the
+    nodes, at and beyond both ends, and none."""
+    rng = np.random.default_rng(seed)
+    coef = rng.normal(size=(6, 3)) * [[1], [1], [0.5], [0.1], [0.02], [0.004]]
+    t_nodes = np.unique(np.sort(np.concatenate([[0.0, 4.0], rng.uniform(0, 4, 20)])))
+    tr = quintic_table(coef, t_nodes)
+    t = np.concatenate([rng.uniform(-1, 5, 60), t_nodes, [0.0, 4.0]])
+    assert tr.positions(t).tobytes() == tr.sample_many(t).pos_enu_m.tobytes()
+    assert tr.positions(np.zeros(0)).shape == (0, 3)
+
 def test_sample_clips_to_the_time_range():
     tr = quintic_table(np.eye(6, 3), np.linspace(0, 2, 11))
     assert tr.duration_s == pytest.approx(2.0)
