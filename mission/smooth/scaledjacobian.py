@@ -56,6 +56,19 @@ class ScaledJacobian(LinearOperator):
         self._jac = jac
         self._d = d
 
+    def matvec(self, x: Any) -> Any:
+        """``J_h x``; a vector (n,) float64 straight to the kernel (what LinearOperator.matvec
+        returns for it, without its shape bookkeeping: LSMR's products), else through it."""
+        if type(x) is np.ndarray and x.shape == (self.shape[1],) and x.dtype == np.float64:
+            return self._matvec(x)
+        return super().matvec(x)
+
+    def rmatvec(self, x: Any) -> Any:
+        """``J_h^T x``; a vector (m,) float64 straight to the kernel, else as ``matvec``."""
+        if type(x) is np.ndarray and x.shape == (self.shape[0],) and x.dtype == np.float64:
+            return self._rmatvec(x)
+        return super().rmatvec(x)
+
     def _matvec(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         return self._product(np.ravel(x) * self._d)
 

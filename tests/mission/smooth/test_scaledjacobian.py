@@ -50,8 +50,10 @@ def test_every_product_is_scipys_byte_for_byte(seed, m, n, density, as_matrix):
     x, u = rng.normal(size=n), rng.normal(size=m)
     pairs = [(ref.matvec(x), ours.matvec(x)), (ref.rmatvec(u), ours.rmatvec(u)),
              (ref.matvec(x[:, None]), ours.matvec(x[:, None])),
-             (ref.dot(x), ours.dot(x))]   # (scipy's rmatvec of a column broadcasts d wrongly;
-    #                                      the solver passes vectors)
+             (ref.dot(x), ours.dot(x)), (ref.matvec(x.astype(np.float32)),
+                                         ours.matvec(x.astype(np.float32))),
+             (ref.rmatvec(list(u)), ours.rmatvec(list(u)))]
+    # (not rmatvec of a column: scipy's broadcasts d wrongly there; the solver passes vectors)
     for k in (1, 2, 3):
         s = rng.normal(size=(n, k))
         pairs += [(ref.matmat(s), ours.matmat(s)), (ref.dot(s), ours.dot(s))]
