@@ -136,6 +136,14 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     """
     if yaw not in YAW_MODES:
         raise ScenarioError.at("", "yaw", yaw, f"must be one of {', '.join(YAW_MODES)}")
+
+    def done(stage: str, **parts: Any) -> None:
+        if stages is not None:
+            stages(stage, {"scenario": scenario, **parts})
+
+    # before the stages' imports (~0.5 s of scipy, ruckig, pymavlink): a figure worker draws the
+    # site map meanwhile
+    done("start")
     # the stages load numba, scipy and ruckig (seconds): when a plan runs, not with the CLI
     from mission.export.planbuild import build_plan
     from mission.ordering import order_pois
@@ -150,11 +158,6 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     log.info("planning %s: %d POIs, %d obstacles", scenario.name, len(scenario.pois),
              len(scenario.obstacles))
 
-    def done(stage: str, **parts: Any) -> None:
-        if stages is not None:
-            stages(stage, {"scenario": scenario, **parts})
-
-    done("start")
     with run.stage("reachability"):
         check_reachable(scenario)
     with run.stage("world_map"):
