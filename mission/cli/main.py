@@ -97,14 +97,18 @@ def entry() -> None:
     measured on a plan: bench/plan_command.py), which nobody needs. Standard streams are
     flushed first (a closed pipe on stdout then exits 120, as Python does).
 
-    Before anything imports scipy, the program skips scipy's import-time docstring notes
-    (``mission.core.scipydocs``: 0.12-0.2 s of CPU on ``mission plan``); ``main()`` called as a
-    library function leaves scipy alone.
+    Before anything imports scipy or matplotlib, the program skips their import-time docstring
+    work: scipy's notes (``mission.core.scipydocs``: 0.12-0.2 s of CPU on ``mission plan``) and
+    matplotlib's property lists (``mission.core.mpldocs``: ~0.1 s of the figure worker's, which
+    is forked from this process and inherits the hooks); ``main()`` called as a library
+    function leaves both alone.
     """
     try:
+        from mission.core.mpldocs import skip_matplotlib_kwdoc
         from mission.core.scipydocs import skip_scipy_doc_notes
 
         skip_scipy_doc_notes()
+        skip_matplotlib_kwdoc()
     except KeyboardInterrupt:
         print("mission: interrupted", file=sys.stderr)
         os._exit(130)

@@ -31,10 +31,11 @@ then run tests/mission/core/test_scipydocs.py.
 from __future__ import annotations
 
 import sys
-from collections.abc import Mapping, Sequence
-from importlib.machinery import ModuleSpec, SourceFileLoader
+from collections.abc import Mapping
 from types import ModuleType
 from typing import Any
+
+from mission.core.checkedpatch import CheckedPatch, install
 
 CHECKED: Mapping[str, Mapping[str, str]] = {
     "1.17.1": {
@@ -72,69 +73,22 @@ class _DocAsIs:
         return "\n" + self._text
 
 
-class _SkipDocNotes:
-    """A ``sys.meta_path`` finder: finds the checked modules as the rest of ``sys.meta_path``
-    would, and rebinds their ``FunctionDoc`` after they ran."""
+class _SkipDocNotes(CheckedPatch):
+    """The hook (:class:`~mission.core.checkedpatch.CheckedPatch`): rebinds a checked module's
+    ``FunctionDoc`` after it ran."""
 
-    def __init__(self, checked: Mapping[str, Mapping[str, str]]) -> None:
-        self._checked = checked
-        self._pending = {name for files in checked.values() for name in files}
-        self.patched: list[str] = []
-        """The modules whose ``FunctionDoc`` was rebound (tests read it)."""
+    VERSION_AT = ("scipy", "__version__")
 
-    def find_spec(self, name: str, path: Sequence[str] | None,
-                  target: ModuleType | None = None) -> ModuleSpec | None:
-        if name not in self._pending:
-            return None
-        self._pending.discard(name)  # once: a failed or refused module is not tried again
-        try:
-            return self._hooked_spec(name, path, target)
-        except Exception:  # a surprise in the hook: scipy imports as usual
-            return None
-
-    def _hooked_spec(self, name: str, path: Sequence[str] | None,
-                     target: ModuleType | None) -> ModuleSpec | None:
-        version = getattr(sys.modules.get("scipy"), "__version__", None)
-        want = self._checked.get(version, {}).get(name) if isinstance(version, str) else None
-        if want is None:
-            return None
-        spec = None
-        for finder in sys.meta_path:
-            if finder is self or not hasattr(finder, "find_spec"):
-                continue
-            spec = finder.find_spec(name, path, target)
-            if spec is not None:
-                break
-        loader = None if spec is None else spec.loader
-        if type(loader) is not SourceFileLoader or spec.origin is None:
-            return None
-        import hashlib
-
-        with open(spec.origin, "rb") as f:
-            if hashlib.sha256(f.read()).hexdigest() != want:
-                return None
-        run = loader.exec_module
-
-        def exec_then_rebind(module: ModuleType) -> None:
-            run(module)  # scipy's own errors go up unchanged
-            try:
-                scraper = getattr(sys.modules.get(_DOCSCRAPE), "FunctionDoc", None)
-                if scraper is not None and module.__dict__.get("FunctionDoc") is scraper:
-                    module.FunctionDoc = _DocAsIs
-                    self.patched.append(name)
-            except Exception:
-                pass
-
-        loader.exec_module = exec_then_rebind  # type: ignore[method-assign]  # this spec's own
-        return spec
+    def _rebind(self, name: str, module: ModuleType) -> bool:
+        scraper = getattr(sys.modules.get(_DOCSCRAPE), "FunctionDoc", None)
+        if scraper is None or module.__dict__.get("FunctionDoc") is not scraper:
+            return False
+        module.FunctionDoc = _DocAsIs
+        return True
 
 
 def skip_scipy_doc_notes(checked: Mapping[str, Mapping[str, str]] = CHECKED
                          ) -> _SkipDocNotes | None:
     """Install the hook (first on ``sys.meta_path``) before scipy is imported; returns it, or
     None if scipy's decorating modules are already imported (too late: nothing done)."""
-    if any(name in sys.modules for files in checked.values() for name in files):
-        return None
-    hook = _SkipDocNotes(checked)
-    sys.meta_path.insert(0, hook)
-    return hook
+    return install(_SkipDocNotes(checked))
