@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 import scipy
+from planoutputs import differing_files
 
 from mission.core.scipydocs import CHECKED, _DocAsIs
 
@@ -164,20 +165,6 @@ def test_a_plan_through_the_program_writes_the_same_files(tmp_path):
                    capture_output=True, text=True, timeout=600, check=True)
     patched = json.loads(entry.stdout)
     assert sorted(patched) == (TARGETS if CHECKED_HERE else [])
-    files = sorted(p.name for p in (tmp_path / "main").iterdir())
-    assert files == sorted(p.name for p in (tmp_path / "entry").iterdir())
-    for name in files:
-        a, b = (tmp_path / "main" / name).read_bytes(), (tmp_path / "entry" / name).read_bytes()
-        if name == "report.json":  # the stage timings differ run to run
-            a, b = (_untimed(json.loads(x)) for x in (a, b))
-        assert a == b, name
+    assert any((tmp_path / "main").iterdir())
+    assert differing_files(tmp_path / "main", tmp_path / "entry") == []
 
-
-_CLOCKS = ("stage_times_s", "stage_cpu_s", "total_time_s", "time_s", "compute_time_s")
-"""The report's wall and CPU clock readings (every other value is the plan's)."""
-
-
-def _untimed(report: object) -> object:
-    if isinstance(report, dict):
-        return {k: _untimed(v) for k, v in report.items() if k not in _CLOCKS}
-    return report
