@@ -1,12 +1,21 @@
-"""Start-up and import CPU of the ``mission plan`` command's main process.
+"""Import CPU of the ``mission plan`` command's main process and of its figure worker.
 
-The modules are the ones the main process of ``mission plan SCENARIO --out DIR`` holds when it
-exits (read once per tree from an untimed run, which also fills the bytecode cache). Each timed
-run is a fresh interpreter that imports them in that order and prints its CPU time
-(``time.process_time()``: interpreter start included), alternating between the variants:
+Two tables:
+
+- **main process**: the modules the main process of ``mission plan SCENARIO --out DIR`` holds
+  when it exits; a timed run imports them in that order and prints its CPU time
+  (``time.process_time()``: interpreter start included);
+- **figure worker**: what the worker imports (``mission.plots.figurejobs._MODULES``:
+  matplotlib) after the modules the main process held when it forked the worker, which a timed
+  run imports first, untimed (the fork's inheritance); it prints the CPU of the worker's imports
+  alone.
+
+The module lists are read once per tree from untimed runs (which also fill the bytecode cache).
+Each timed run is a fresh interpreter, alternating between the variants:
 
 - ``program``: through ``mission.cli.main.entry`` as the console script runs (its ``main``
-  swapped for the imports), so with what ``entry`` sets up first (``mission.core.scipydocs``);
+  swapped for the imports), so with what ``entry`` sets up first (``mission.core.scipydocs``,
+  ``mission.core.mpldocs``: the worker is forked from the program and inherits them);
 - ``library``: the same imports in a plain interpreter (``import mission``, tests, notebooks),
   the reference measured in the same run;
 
@@ -34,30 +43,51 @@ from plan_command import ROOT, Tree, trees  # noqa: E402
 
 _CAPTURE = r'''
 import json, os, sys
+def ours():
+    return [m for m in sys.modules if m.startswith("mission")]
 exit_now = os._exit
 def leave(code):
-    with open(OUT, "w") as f:
-        json.dump([m for m in sys.modules if m.startswith("mission")], f)
+    if WHAT == "main":
+        with open(OUT, "w") as f:
+            json.dump(ours(), f)
     exit_now(code)
-OUT = sys.argv.pop(1)
+WHAT, OUT = sys.argv.pop(1), sys.argv.pop(1)
 os._exit = leave
+import mission.cli.main as m
+real = m.main
+def main():
+    if WHAT == "worker":   # what the main process holds when it forks the worker
+        import mission.plots.figurejobs as jobs
+        serve = jobs._serve
+        def serve_after_saying(*args):
+            with open(OUT, "w") as f:
+                json.dump(ours(), f)
+            return serve(*args)
+        jobs._serve = serve_after_saying
+    return real()
+m.main = main
 sys.argv = ["mission", *sys.argv[1:]]
-from mission.cli.main import entry
-entry()
+m.entry()
 '''
 
 _IMPORT = r'''
 import importlib, json, os, sys, time
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as mission.cli.main.main, before numpy
-names = json.load(open(sys.argv[1]))
+names, variant, what = json.load(open(sys.argv[1])), sys.argv[2], sys.argv[3]
+start = [0.0]
 def load():
     for name in names:
         importlib.import_module(name)
+    if what == "worker":   # the fork's inheritance above; the worker's own imports timed
+        from mission.plots.figurejobs import _MODULES
+        start[0] = time.process_time()
+        for name in _MODULES:
+            importlib.import_module(name)
     return 0
-if sys.argv[2] == "program":
+if variant == "program":
     exit_now = os._exit
     def leave(code):
-        print(time.process_time())
+        print(time.process_time() - start[0])
         sys.stdout.flush()
         exit_now(code)
     os._exit = leave
@@ -65,33 +95,41 @@ if sys.argv[2] == "program":
     m.main = load
     m.entry()
 load()
-print(time.process_time())
+print(time.process_time() - start[0])
 '''
 
+WHATS = {"main": "start-up + import CPU of `mission plan {}`'s main process",
+         "worker": "import CPU of `mission plan {}`'s figure worker (matplotlib, after the fork)"}
 
-def _modules(tree: Tree, scenario: Path, tmp: Path, index: int) -> Path:
-    path, out = tmp / f"modules-{index}.json", tmp / f"out-{index}"
-    subprocess.run([sys.executable, "-c", _CAPTURE, str(path), "plan", str(scenario), "--out",
-                    str(out), "--quiet", "--no-figures"], cwd=tree.root, env=tree.env,
+
+def _modules(tree: Tree, scenario: Path, tmp: Path, index: int, what: str) -> Path:
+    path, out = tmp / f"modules-{what}-{index}.json", tmp / f"out-{what}-{index}"
+    figures = ["--no-figures"] if what == "main" else []
+    subprocess.run([sys.executable, "-c", _CAPTURE, what, str(path), "plan", str(scenario),
+                    "--out", str(out), "--quiet", *figures], cwd=tree.root, env=tree.env,
                    check=True, stdout=subprocess.DEVNULL, timeout=600)
     return path
 
 
-def _cpu_s(tree: Tree, modules: Path, variant: str) -> float:
-    out = subprocess.run([sys.executable, "-c", _IMPORT, str(modules), variant], cwd=tree.root,
-                         env=tree.env, check=True, capture_output=True, text=True, timeout=300)
+def _cpu_s(tree: Tree, modules: Path, variant: str, what: str) -> float:
+    out = subprocess.run([sys.executable, "-c", _IMPORT, str(modules), variant, what],
+                         cwd=tree.root, env=tree.env, check=True, capture_output=True, text=True,
+                         timeout=300)
     return float(out.stdout.split()[-1])
 
 
-def measure(scenario: Path, repeat: int, ref: str | None) -> dict[str, list[float]]:
+def measure(scenario: Path, repeat: int, ref: str | None) -> dict[str, dict[str, list[float]]]:
+    """CPU seconds per table (:data:`WHATS`) and variant, the runs of both tables interleaved."""
     with trees(ref) as found, tempfile.TemporaryDirectory() as tmp:
-        lists = [_modules(tree, scenario, Path(tmp), i) for i, tree in enumerate(found)]
-        runs = [(tree, modules, variant) for tree, modules in zip(found, lists, strict=True)
+        runs = [(what, tree, _modules(tree, scenario, Path(tmp), i, what), variant)
+                for what in WHATS for i, tree in enumerate(found)
                 for variant in (("program", "library") if tree.label == "" else ("program",))]
-        times: dict[str, list[float]] = {tree.name(v): [] for tree, _, v in runs}
+        times: dict[str, dict[str, list[float]]] = {what: {} for what in WHATS}
+        for what, tree, _, variant in runs:
+            times[what][tree.name(variant)] = []
         for _ in range(repeat):
-            for tree, modules, variant in runs:
-                times[tree.name(variant)].append(_cpu_s(tree, modules, variant))
+            for what, tree, modules, variant in runs:
+                times[what][tree.name(variant)].append(_cpu_s(tree, modules, variant, what))
         return times
 
 
@@ -111,10 +149,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ref", help="git revision measured beside this tree (e.g. main)")
     args = p.parse_args(argv)
     times = measure(args.scenario.resolve(), args.repeat, args.ref)
-    print(f"start-up + import CPU of `mission plan {args.scenario.name}`'s main process "
-          f"({args.repeat} runs each, interleaved; ratio to "
-          f"{'the program of ' + args.ref if args.ref else 'library'})")
-    print(table(times, args.ref))
+    for what, runs in times.items():
+        print(f"{WHATS[what].format(args.scenario.name)} ({args.repeat} runs each, interleaved; "
+              f"ratio to {'the program of ' + args.ref if args.ref else 'library'})")
+        print(table(runs, args.ref))
     return 0
 
 
