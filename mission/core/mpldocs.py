@@ -68,10 +68,8 @@ from mission.core.checkedpatch import CheckedPatch, install
 
 CHECKED: Mapping[str, Mapping[str, str]] = {
     "3.11.2": {
-        "matplotlib._docstring":
-            "bbdc89a2b262748f24d56f12d3548832a36687954e31573e02ac844bae8411d9",
-        "matplotlib.artist":
-            "c55a81d86db60ab7b22fcd6e70401aa84558de5d1ba6e40a16c60f6f1f03be7a",
+        "matplotlib._docstring": "bbdc89a2b262748f24d56f12d3548832a36687954e31573e02ac844bae8411d9",
+        "matplotlib.artist": "c55a81d86db60ab7b22fcd6e70401aa84558de5d1ba6e40a16c60f6f1f03be7a",
     },
 }
 """matplotlib version -> module -> SHA-256 of its source file, as read and tested

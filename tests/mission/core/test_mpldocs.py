@@ -135,20 +135,21 @@ def test_a_changed_file_or_another_version_is_left_alone(plain, tmp_path):
         assert got["objects"] == plain["objects"] and got["rc"] == plain["rc"]
 
 
+def _printed(code: str) -> list[str]:
+    """The words ``code`` prints, run in a fresh interpreter."""
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120, check=True).stdout.split()
+
+
 def test_too_late_once_matplotlib_imported_and_never_on_import_or_main():
-    code = ("import matplotlib; from mission.core.mpldocs import skip_matplotlib_kwdoc;"
-            "print(skip_matplotlib_kwdoc())")
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                         text=True, timeout=120, check=True).stdout
-    assert out.split() == ["None"]
-    code = ("import sys, mission, mission.pipeline.run, mission.plots.figures;"
-            "from mission.cli.main import main; rc = main(['--version']);"
-            "import matplotlib.artist as a;"
-            "print(any(type(f).__name__ == '_SkipKwdoc' for f in sys.meta_path),"
-            " a.kwdoc.__module__)")
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                         text=True, timeout=120, check=True).stdout
-    assert out.split()[-2:] == ["False", "matplotlib.artist"]
+    assert _printed("import matplotlib; from mission.core.mpldocs import skip_matplotlib_kwdoc;"
+                    "print(skip_matplotlib_kwdoc())") == ["None"]
+    words = _printed("import sys, mission, mission.pipeline.run, mission.plots.figures;"
+                     "from mission.cli.main import main; rc = main(['--version']);"
+                     "import matplotlib.artist as a;"
+                     "print(any(type(f).__name__ == '_SkipKwdoc' for f in sys.meta_path),"
+                     " a.kwdoc.__module__)")
+    assert words[-2:] == ["False", "matplotlib.artist"]
 
 
 # the program as the console script runs it, its figure processes reporting what they imported:
