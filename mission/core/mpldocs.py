@@ -6,10 +6,12 @@ through one function, ``matplotlib.artist.kwdoc``: every ``Artist`` subclass's g
 the docstrings that ``matplotlib._docstring.interpd`` fills (``Axes.plot``, ``Line2D.__init__``,
 the patches...) is filled with it. ``kwdoc`` builds the list with ``ArtistInspector``: every
 setter's docstring cleaned (``inspect.cleandoc``) and searched with regular expressions, ~120
-times in an import of ``mission.plots.figures``: ~40 % of that import's CPU (0.46 -> 0.37 s).
-The figure worker of ``mission plan`` (``mission.plots.figurejobs``: forked from the command,
-and its twin forked from it once matplotlib is imported) pays that import; nobody reads those
-docstrings there.
+times in an import of ``mission.plots.figures``. The figure worker of ``mission plan``
+(``mission.plots.figurejobs``: forked from the command, and its twin forked from it once
+matplotlib is imported) pays that import, and nobody reads those docstrings there: skipping
+them cuts the worker's imports from 0.60 to 0.43 s of CPU (medians of 9 interleaved runs of
+``bench/plan_imports.py --ref main``, minima 0.39 -> 0.29 s; busy shared 2-core machine,
+matplotlib 3.11.2, 2026-12-21).
 
 :func:`skip_matplotlib_kwdoc` (called by ``mission.cli.main.entry``, the console script, never
 on ``import mission``) adds an import hook (:class:`~mission.core.checkedpatch.CheckedPatch`):

@@ -12,7 +12,8 @@ in two runs of ``bench/plan_imports.py`` on the shared 2-core machine, scipy 1.1
 Nobody reads those docstrings in the command's process.
 
 :func:`skip_scipy_doc_notes` (called by ``mission.cli.main.entry``, the console script, never
-on ``import mission``) adds an import hook: when scipy imports one of the three modules, and
+on ``import mission``) adds an import hook (:class:`~mission.core.checkedpatch.CheckedPatch`,
+shared with ``mission.core.mpldocs``): when scipy imports one of the three modules, and
 it is a file of a scipy version this was checked against (:data:`CHECKED`: the version and
 every module's SHA-256), the module's name ``FunctionDoc`` (the real class, checked by
 identity) is rebound to :class:`_DocAsIs` after the module ran. The decorators then leave each
