@@ -4,7 +4,7 @@ The ``mission`` command skips work that libraries do at import for their docstri
 (``mission.core.scipydocs``, ``mission.core.mpldocs``). Each such patch rebinds a name in a
 library module after the module ran, and its proof that this changes docstrings only is a
 reading of those files: it holds for those files and no others. :class:`CheckedPatch` is the
-``sys.meta_path`` finder they share: for a module it was checked against (:attr:`CHECKED`:
+``sys.meta_path`` finder they share: for a module it was checked against (its ``checked``:
 the library's version and every file's SHA-256) it finds the module's spec as the rest of
 ``sys.meta_path`` would, checks the version and the file's hash, and once the module ran, calls
 the subclass's :meth:`CheckedPatch._rebind`. Another version, another file, a loader that is not
