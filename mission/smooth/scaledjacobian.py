@@ -18,21 +18,26 @@ floating-point operations in the same order, so the same numbers, byte for byte
 
 :func:`scaled_jacobian_products` puts it in place of scipy's ``right_multiplied_operator`` in
 ``scipy.optimize._lsq.trf`` for the duration of a ``with`` block (the smooth stage's solves),
-and only for a scipy whose code this was read against (:data:`CHECKED_SCIPY`: the layers above
-are private and may change) and a float64 CSR Jacobian with float64 scales; anything else gets
-scipy's own operator, and another scipy makes the block do nothing. Another scipy version:
+and only for a scipy whose files this was read against (:data:`CHECKED_SCIPY`: the version and
+each file's SHA-256; the layers above are private and may change) and a float64 CSR Jacobian
+with float64 scales; anything else gets scipy's own operator, and another scipy makes the block
+do nothing. Another scipy version:
 read ``right_multiplied_operator`` (``_lsq/common.py``), ``MatrixLinearOperator`` and
 ``_AdjointMatrixOperator`` (``sparse/linalg/_interface.py``) and the compressed matrices'
-``_matmul_dispatch``, ``_matmul_vector`` and ``_matmul_multivector`` again; add it only if they
-still end in those kernels with those operands, then run the tests.
+``_matmul_dispatch``, ``_matmul_vector`` and ``_matmul_multivector`` again; add it (with the
+files' ``sha256sum``) only if they still end in those kernels with those operands, then run the
+tests.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import importlib
 import logging
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from functools import cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -43,8 +48,24 @@ from scipy.sparse.linalg import LinearOperator
 
 log = logging.getLogger(__name__)
 
-CHECKED_SCIPY = ("1.17.1",)
-"""scipy versions whose operator layers were read (module docstring) and tested."""
+CHECKED_SCIPY: Mapping[str, Mapping[str, str]] = {
+    "1.17.1": {
+        "scipy.optimize._lsq.common":
+            "87f56c7cf40cddfcbe316618d966cf0ef7f366cb013ac665df199a116c5fb0c7",
+        "scipy.optimize._lsq.trf":
+            "0c7c29d5d3fd6915720e9547f051d47e14ca5a821e7872686aa8cf1d1c4e4893",
+        "scipy.sparse.linalg._interface":
+            "ee8d1636808bed7e822b2d83c64bd890e5f55ff253026bda4ed3ca7e9fa04300",
+        "scipy.sparse._compressed":
+            "d8d847ceb10469b91dc2f64e2be7ec3af04e1a099db9fbb91fb32526f860dc0f",
+        "scipy.sparse._base":
+            "e6d70fd65f0378f198cdf0c83986aa3b477f87da47137037ef6056d42481fd1b",
+        "scipy.sparse._csr":
+            "8fe545fea4279ddceffdef173b43966baa1f633997666eb71deaab9b6046aa13",
+    },
+}
+"""scipy version -> module -> SHA-256 of its source file: the files whose operator layers were
+read (module docstring) and tested; any other scipy keeps its own operator."""
 
 
 class ScaledJacobian(LinearOperator):
@@ -133,7 +154,8 @@ def scaled_jacobian_products() -> Iterator[None]:
 def _trf() -> Any:
     """scipy's ``_lsq.trf`` module if this scipy is a checked one with the pieces read (its
     ``right_multiplied_operator`` scipy's own, the kernels there); else None."""
-    if scipy.__version__ not in CHECKED_SCIPY:
+    files = CHECKED_SCIPY.get(scipy.__version__)
+    if files is None:
         log.debug("scaled Jacobian: scipy %s not checked; its own operator", scipy.__version__)
         return None
     try:
@@ -144,7 +166,12 @@ def _trf() -> Any:
                 or not all(hasattr(kernels, k) for k in ("csr_matvec", "csc_matvec",
                                                          "csr_matvecs"))):
             return None
-    except (ImportError, AttributeError):   # pragma: no cover - a scipy laid out otherwise
+        for name, digest in files.items():
+            source = importlib.import_module(name).__file__
+            if source is None or hashlib.sha256(Path(source).read_bytes()).hexdigest() != digest:
+                log.debug("scaled Jacobian: %s is not the file checked; scipy's operator", name)
+                return None
+    except (ImportError, AttributeError, OSError):   # pragma: no cover - laid out otherwise
         return None
     return trf
 

@@ -136,8 +136,11 @@ def test_anything_but_a_float64_csr_gets_scipys_operator():
         scaled_operator(jac, d[:5])
 
 
-def test_an_unchecked_scipy_leaves_the_solver_alone(monkeypatch):
-    monkeypatch.setattr(scaledjacobian, "CHECKED_SCIPY", ())
+@pytest.mark.parametrize("checked", ["other version", "other file"])
+def test_an_unchecked_scipy_leaves_the_solver_alone(monkeypatch, checked):
+    files = {name: "0" * 64 for name in next(iter(CHECKED_SCIPY.values()))}
+    monkeypatch.setattr(scaledjacobian, "CHECKED_SCIPY", {} if checked == "other version"
+                        else {scipy.__version__: files})
     scaledjacobian._trf.cache_clear()
     try:
         original = trf.right_multiplied_operator
