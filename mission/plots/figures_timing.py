@@ -18,10 +18,12 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from mission.plots.figures import plot_path_speed, png_bytes
-from mission.plots.profiledata import ProfileData, profile_panels
-from mission.scenario.model import Scenario
+from mission.plots.frozenregions import FrozenRegions, Group
+from mission.plots.profiledata import Panel, ProfileData, profile_panels
+from mission.scenario.model import Scenario, VehicleLimits
 from mission.timing.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -38,6 +40,22 @@ PROFILE_PANELS = 5
 #: the tick marks a panel's time axis and value axis need for a flight of minutes (more are
 #: made when drawing if a figure needs them)
 _PROFILE_TICKS = (8, 7)
+#: a panel's value axis: from 0 (a norm) or 1.15 x the lower limit, to 1.15 x the upper limit or
+#: the data's extreme beyond it
+_HEADROOM = 1.15
+
+
+class _ProfileFigure(Figure):
+    """``profile.png``'s figure: drawn by Agg with its :class:`FrozenRegions` (if a skeleton
+    froze some) pasted in, otherwise as any figure."""
+
+    frozen: FrozenRegions | None = None
+
+    def draw(self, renderer) -> None:
+        if self.frozen is not None and self.frozen.applies(renderer):
+            self.frozen.draw(lambda r: Figure.draw(self, r), renderer)
+        else:
+            super().draw(renderer)
 
 
 @dataclass
@@ -45,18 +63,27 @@ class ProfileSkeleton:
     """The part of ``profile.png`` that no trajectory data decides: the figure, its panels, their
     grid and tick marks (a third of the figure's drawing time, matplotlib's tick objects mostly),
     built while the timing stage runs (:func:`profile_skeleton`) and filled once, by
-    :func:`profile_data_figure` (the PNG is the same byte for byte)."""
+    :func:`profile_data_figure` (the PNG is the same byte for byte).
+
+    Built for a vehicle (``limits``), it holds each panel's limit lines, legend, label and value
+    range as they are for data within the limits (``ranges``), an empty line for the data
+    (``lines``), and the value axes' tick labels and labels frozen (``frozen``:
+    :class:`~mission.plots.frozenregions.FrozenRegions`, rendered ahead)."""
 
     fig: Figure
     axes: Sequence[Axes]
     used: bool = False
+    limits: VehicleLimits | None = None
+    lines: tuple[Line2D, ...] = ()
+    ranges: tuple[tuple[float, float], ...] = ()
 
 
 def profile_skeleton(scenario: Scenario | None = None) -> ProfileSkeleton:
     """An empty ``profile.png``: the figure, :data:`PROFILE_PANELS` panels sharing one time axis
-    (tick labels on the bottom panel only), grids, and tick marks made ahead. The same for every
-    ``scenario`` (taken as every figure's skeleton builder is: ``figurejobs.PREPARERS``)."""
-    fig = Figure(figsize=(10, 10), dpi=100)
+    (tick labels on the bottom panel only), grids, and tick marks made ahead; with ``scenario``
+    (``figurejobs.PREPARERS`` passes it), also what its vehicle's limits decide: the limit
+    lines, legends, labels and value ranges, the value axes rendered ahead."""
+    fig = _ProfileFigure(figsize=(10, 10), dpi=100)
     FigureCanvasAgg(fig)
     # one time axis for every panel, set on each (what sharex=True showed: the same limits,
     # tick labels on the bottom panel only) without matplotlib measuring every sibling's tick
@@ -69,7 +96,84 @@ def profile_skeleton(scenario: Scenario | None = None) -> ProfileSkeleton:
         ax.xaxis.get_major_ticks(nx)
         ax.yaxis.get_major_ticks(ny)
         ax.grid(True, alpha=0.3)
-    return ProfileSkeleton(fig, tuple(axes))
+    skeleton = ProfileSkeleton(fig, tuple(axes))
+    if scenario is not None:
+        _frame(skeleton, scenario.vehicle)
+    return skeleton
+
+
+def _y_range(p: Panel) -> tuple[float, float]:
+    """A panel's value axis: what the data and the limits decide."""
+    top = _HEADROOM * max(p.upper, float(np.max(p.y)) if len(p.y) else 0.0)
+    if p.lower is None:
+        return 0.0, top
+    return _HEADROOM * min(p.lower, float(np.min(p.y)) if len(p.y) else 0.0), top
+
+
+def _draw_limits(ax: Axes, p: Panel) -> None:
+    """The panel's limit lines (a zero line between two limits), label and legend."""
+    up = "limit" if p.lower is None else "climb limit"
+    ax.axhline(p.upper, color="red", linestyle="--", linewidth=1.0, label=f"{up} {p.upper:g}")
+    if p.lower is not None:
+        ax.axhline(p.lower, color="red", linestyle="--", linewidth=1.0,
+                   label=f"descent limit {-p.lower:g}")
+        ax.axhline(0.0, color="gray", linewidth=0.6)
+    ax.set_ylim(*_y_range(p))
+    ax.set_ylabel(p.label)
+    ax.legend(loc="upper right", fontsize=8)
+
+
+def _layout(fig: Figure, axes: Sequence[Axes]) -> None:
+    axes[-1].set_xlabel("time [s]")
+    # fixed margins (what tight_layout chose for these labels): tight_layout measured every
+    # tick label first, a third of the figure's drawing time
+    fig.subplots_adjust(left=0.075, right=0.985, bottom=0.05, top=0.955, hspace=0.12)
+
+
+_NO_DATA = ProfileData(*(np.zeros(0),) * 6, (), (), 0.0)
+
+
+def _panel_key(p: Panel) -> tuple:
+    return p.key, p.label, p.upper, p.lower, p.color
+
+
+def _frame(skeleton: ProfileSkeleton, limits: VehicleLimits) -> None:
+    """Fill ``skeleton`` with what ``limits`` decide and freeze the value axes' labels."""
+    fig, axes = skeleton.fig, skeleton.axes
+    panels = profile_panels(_NO_DATA, limits)
+    lines = []
+    for ax, p in zip(axes, panels, strict=True):
+        # the data's line first (drawn under the limits, as when plotted with its data)
+        lines.append(ax.plot([], [], color=p.color, linewidth=1.0)[0])
+        _draw_limits(ax, p)
+    _layout(fig, axes)
+    skeleton.limits = limits
+    skeleton.lines = tuple(lines)
+    skeleton.ranges = tuple(ax.get_ylim() for ax in axes)
+    frozen = FrozenRegions(fig, [_value_axis_group(ax) for ax in axes])
+    if frozen.freeze():
+        fig.frozen = frozen
+
+
+def _value_axis_group(ax: Axes) -> Group:
+    """A panel's value-axis tick labels and label, in the margin left of it."""
+    axis = ax.yaxis
+
+    def draw(renderer) -> None:
+        # the axis without its grid lines and tick marks (drawn with the figure): its labels
+        lines = [(ln, ln.get_visible()) for t in axis.get_major_ticks()
+                 for ln in (t.gridline, t.tick1line, t.tick2line)]
+        for ln, _ in lines:
+            ln.set_visible(False)
+        try:
+            axis.draw(renderer)
+        finally:
+            for ln, visible in lines:
+                ln.set_visible(visible)
+
+    return Group(lambda: (*(t.label1 for t in axis.get_major_ticks()), axis.label,
+                          axis.offsetText),
+                 axis.get_tightbbox, draw)
 
 
 def profile_data_figure(d: ProfileData, scenario: Scenario,
@@ -86,34 +190,35 @@ def profile_data_figure(d: ProfileData, scenario: Scenario,
     if skeleton.used:
         raise ValueError("this profile skeleton already holds a figure")
     skeleton.used = True
+    if skeleton.limits is not None and (
+            [_panel_key(p) for p in profile_panels(_NO_DATA, skeleton.limits)]
+            != [_panel_key(p) for p in panels]):
+        return profile_data_figure(d, scenario)   # built for other limits: drawn whole
     fig, axes = skeleton.fig, skeleton.axes
     span = float(t[-1] - t[0]) if len(t) > 1 else 1.0
     t_lim = (float(t[0]) - 0.05 * span, float(t[-1]) + 0.05 * span) if len(t) else (0.0, 1.0)
     for ax in axes:
         ax.set_xlim(*t_lim)
-    for ax, p in zip(axes, panels, strict=True):
-        ax.plot(t, p.y, color=p.color, linewidth=1.0)
-        up = "limit" if p.lower is None else "climb limit"
-        ax.axhline(p.upper, color="red", linestyle="--", linewidth=1.0, label=f"{up} {p.upper:g}")
-        top = 1.15 * max(p.upper, float(np.max(p.y)) if len(p.y) else 0.0)
-        if p.lower is None:
-            ax.set_ylim(0.0, top)
-        else:
-            ax.axhline(p.lower, color="red", linestyle="--", linewidth=1.0,
-                       label=f"descent limit {-p.lower:g}")
-            ax.axhline(0.0, color="gray", linewidth=0.6)
-            ax.set_ylim(1.15 * min(p.lower, float(np.min(p.y)) if len(p.y) else 0.0), top)
-        ax.set_ylabel(p.label)
-        ax.legend(loc="upper right", fontsize=8)
+    if skeleton.limits is None:
+        for ax, p in zip(axes, panels, strict=True):
+            ax.plot(t, p.y, color=p.color, linewidth=1.0)
+            _draw_limits(ax, p)
+    else:
+        frozen = getattr(fig, "frozen", None)
+        for k, (ax, p, line) in enumerate(zip(axes, panels, skeleton.lines, strict=True)):
+            line.set_data(t, p.y)
+            y_range = _y_range(p)
+            if y_range != skeleton.ranges[k]:   # the data beyond a limit: its own value axis
+                ax.set_ylim(*y_range)
+                if frozen is not None:
+                    frozen.release(k)
     for ax in axes:
         for end in d.phase_end_s[:-1]:
             ax.axvline(end, color="gray", linewidth=0.8, alpha=0.6)
-    axes[-1].set_xlabel("time [s]")
     names = " | ".join(d.phase_names)
     fig.suptitle(f"{scenario.name}: {d.duration_s:.1f} s ({names})", fontsize=11)
-    # fixed margins (what tight_layout chose for these labels): tight_layout measured every
-    # tick label first, a third of the figure's drawing time
-    fig.subplots_adjust(left=0.075, right=0.985, bottom=0.05, top=0.955, hspace=0.12)
+    if skeleton.limits is None:
+        _layout(fig, axes)
     return fig
 
 

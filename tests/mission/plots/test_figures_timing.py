@@ -87,3 +87,56 @@ def test_a_profile_drawn_into_a_skeleton_is_the_same_png(length_m):
     assert png_bytes(profile_data_figure(d, sc, skeleton)) == png_bytes(profile_data_figure(d, sc))
     with pytest.raises(ValueError, match="already holds"):
         profile_data_figure(d, sc, skeleton)   # one figure per skeleton
+
+
+def _profile_pngs(d: ProfileData, sc: Scenario, *, extra=None) -> tuple[bytes, bytes, object]:
+    """``profile.png`` of ``d`` drawn whole and drawn into a skeleton built for ``sc`` (its
+    vehicle's limit lines, legends and value axes rendered ahead); ``extra(fig)`` adds to both."""
+    plain = profile_data_figure(d, sc)
+    skeleton = profile_skeleton(sc)
+    filled = profile_data_figure(d, sc, skeleton)
+    for fig in (plain, filled):
+        if extra is not None:
+            extra(fig)
+    return png_bytes(plain), png_bytes(filled), getattr(filled, "frozen", None)
+
+
+@pytest.mark.parametrize("length_m", [12.0, 900.0])
+def test_a_profile_with_its_value_axes_rendered_ahead_is_the_same_png(length_m):
+    """The twin's skeleton holds the limit lines, legends and value axes a vehicle decides, the
+    tick labels and labels as pixels rendered ahead: filled, the figure drawn at once."""
+    sc = _line_site(length_m)
+    path = np.array([[0.0, 0.0], [length_m, 0.0], [length_m, 20.0]])
+    d = ProfileData.of(time_flight(sc, path).trajectory)
+    plain, filled, frozen = _profile_pngs(d, sc)
+    assert filled == plain
+    assert frozen is not None and frozen.pasted and frozen.frozen() == [0, 1, 2, 3, 4]
+
+
+def test_a_profile_beyond_a_limit_gets_that_panel_s_own_value_axis():
+    """Data over a limit sets its panel's range: the range made ahead would be wrong there, so
+    that panel's axis is drawn from its data; the others stay frozen; the same PNG."""
+    sc = _line_site(60.0)
+    d = ProfileData.of(time_flight(sc, np.array([[0.0, 0.0], [60.0, 0.0]])).trajectory)
+    over = replace(d, jerk_m_s3=d.jerk_m_s3 * 3.0,
+                   vz_m_s=d.vz_m_s - 2.0 * sc.vehicle.max_descent_rate_m_s)
+    plain, filled, frozen = _profile_pngs(over, sc)
+    assert filled == plain
+    assert frozen.pasted and frozen.frozen() == [0, 2, 4]   # v_z and |j| drawn from the data
+
+
+def test_an_artist_reaching_a_frozen_margin_has_the_figure_drawn_whole():
+    sc = _line_site(60.0)
+    d = ProfileData.of(time_flight(sc, np.array([[0.0, 0.0], [60.0, 0.0]])).trajectory)
+    plain, filled, frozen = _profile_pngs(d, sc, extra=lambda fig: fig.text(0.01, 0.5, "note"))
+    assert filled == plain
+    assert not frozen.pasted
+
+
+def test_a_skeleton_of_other_limits_is_not_filled_with_wrong_limits():
+    sc = _line_site(60.0)
+    d = ProfileData.of(time_flight(sc, np.array([[0.0, 0.0], [60.0, 0.0]])).trajectory)
+    other = replace(sc, vehicle=replace(sc.vehicle, max_speed_m_s=3.0))
+    skeleton = profile_skeleton(other)
+    assert png_bytes(profile_data_figure(d, sc, skeleton)) == png_bytes(profile_data_figure(d, sc))
+    assert skeleton.used
