@@ -11,10 +11,11 @@ never touches the output and the directory swap stays atomic.
 
 The two figures of the timing are the last the command waits for: a twin of the worker (a fork
 once matplotlib is imported) draws the profile while the worker draws the track coloured by speed.
-While the timing stage runs (the worker has drawn the path and has nothing to do), the two build
-the part of their figures no data decides (the profile's panels, grids and tick marks; the speed
-map's site and colour-bar axes: :data:`PREPARERS`), so only the data is left to draw at the end;
-the PNGs are the same byte for byte.
+While the smooth path is optimised (the worker has drawn the order and waits), the two build the
+part of their figures no data decides (the profile's panels, grids, tick marks, limit lines and
+legends, its value axes rendered ahead; the speed map's site and colour-bar axes:
+:data:`PREPARERS`), so only the data is left to draw at the end; the PNGs are the same byte for
+byte.
 The timing stage is the last to hand it jobs: the worker is told to quit with them and ends on its
 own (``os._exit``, no teardown) once its last PNG is written into the pipe; the command reads them
 and reaps it without waiting.
@@ -228,8 +229,13 @@ TWIN_FILES = frozenset({"profile.png"})
 #: each by the process that draws the figure. ~1/3 of their drawing time off the command's end.
 PREPARERS = {"profile.png": "profile_skeleton", "path_speed.png": "path_speed_skeleton"}
 
-#: the stage after whose figures the skeletons are built (the last before the timing)
-PREPARE_AFTER = "verification"
+#: the stage after whose figures the skeletons are built: the ordering, so that the twin builds
+#: the profile's (~0.2 s: its value axes rendered ahead) while the smooth path is optimised and
+#: the worker waits (it draws the path after the verification), done before the timing ends
+#: even on a slow moment of the machine (after the verification, the twin began only once the
+#: worker had drawn the path and the elevation, and the skeleton was sometimes not done when
+#: the timing was)
+PREPARE_AFTER = "ordering"
 
 
 @dataclass(frozen=True)
@@ -367,7 +373,7 @@ class FigureWorker:
         for job in stage_jobs(stage, parts, self.rate_hz):
             self._jobs.put(job)
             self._sent.append(job.file)
-        if stage == PREPARE_AFTER:   # the path drawn, the worker waits for the timing
+        if stage == PREPARE_AFTER:   # its figures first, then the skeletons (idle time)
             self._jobs.put(Prepare(parts["scenario"]))
         if stage == LAST_STAGE:
             self._jobs.put(None)   # nothing more: it ends once these are drawn
