@@ -76,6 +76,8 @@ class ProfileSkeleton:
     limits: VehicleLimits | None = None
     lines: tuple[Line2D, ...] = ()
     ranges: tuple[tuple[float, float], ...] = ()
+    label_x: tuple[float, ...] = ()
+    phase_lines: tuple[tuple[Line2D, ...], ...] = ()
 
 
 def profile_skeleton(scenario: Scenario | None = None) -> ProfileSkeleton:
@@ -130,6 +132,13 @@ def _layout(fig: Figure, axes: Sequence[Axes]) -> None:
     fig.subplots_adjust(left=0.075, right=0.985, bottom=0.05, top=0.955, hspace=0.12)
 
 
+def _phase_line(ax: Axes, end_s: float) -> Line2D:
+    return ax.axvline(end_s, color="gray", linewidth=0.8, alpha=0.6)
+
+
+#: phase boundaries' lines a skeleton makes ahead in each panel
+_PHASE_LINES = 2
+
 _NO_DATA = ProfileData(*(np.zeros(0),) * 6, (), (), 0.0)
 
 
@@ -146,13 +155,29 @@ def _frame(skeleton: ProfileSkeleton, limits: VehicleLimits) -> None:
         # the data's line first (drawn under the limits, as when plotted with its data)
         lines.append(ax.plot([], [], color=p.color, linewidth=1.0)[0])
         _draw_limits(ax, p)
+    # the phase boundaries' lines (a flight has takeoff, path and landing: two), placed at the end
+    skeleton.phase_lines = tuple(
+        tuple(_phase_line(ax, 0.0) for _ in range(_PHASE_LINES)) for ax in axes)
+    for ln in (ln for lines in skeleton.phase_lines for ln in lines):
+        ln.set_visible(False)
     _layout(fig, axes)
     skeleton.limits = limits
     skeleton.lines = tuple(lines)
     skeleton.ranges = tuple(ax.get_ylim() for ax in axes)
+    for ax in axes[:-1]:
+        # no time label above the bottom panel: nothing to place from the tick labels' extents
+        ax.xaxis.set_label_coords(*ax.xaxis.label.get_position(),
+                                  transform=ax.xaxis.label.get_transform())
     frozen = FrozenRegions(fig, [_value_axis_group(ax) for ax in axes])
     if frozen.freeze():
         fig.frozen = frozen
+        # where the value axes' labels went (placed from their tick labels' extents), and the
+        # legends' text measured on the canvas's renderer (matplotlib caches it per renderer)
+        skeleton.label_x = tuple(ax.yaxis.label.get_position()[0] for ax in axes)
+        renderer = fig.canvas.get_renderer()
+        for ax in axes:
+            ax.get_legend().draw(renderer)
+        renderer.clear()
 
 
 def _value_axis_group(ax: Axes) -> Group:
@@ -212,9 +237,20 @@ def profile_data_figure(d: ProfileData, scenario: Scenario,
                 ax.set_ylim(*y_range)
                 if frozen is not None:
                     frozen.release(k)
-    for ax in axes:
-        for end in d.phase_end_s[:-1]:
-            ax.axvline(end, color="gray", linewidth=0.8, alpha=0.6)
+            elif frozen is not None:
+                # the label where its (frozen) tick labels put it, not measured again
+                label = ax.yaxis.label
+                ax.yaxis.set_label_coords(skeleton.label_x[k], label.get_position()[1],
+                                          transform=label.get_transform())
+    ends = d.phase_end_s[:-1]
+    for ax, made in zip(axes, skeleton.phase_lines or ((),) * len(axes), strict=True):
+        for ln, end in zip(made, ends, strict=False):   # made ahead: moved into place
+            ln.set_xdata([end, end])
+            ln.set_visible(True)
+        for end in ends[len(made):]:
+            _phase_line(ax, end)
+        for ln in made[len(ends):]:
+            ln.remove()
     names = " | ".join(d.phase_names)
     fig.suptitle(f"{scenario.name}: {d.duration_s:.1f} s ({names})", fontsize=11)
     if skeleton.limits is None:

@@ -65,6 +65,10 @@ def test_profile_panels_show_v_z_of_a_3d_path_between_its_limits():
     assert labels[1] == "v_z [m/s]"
     limit_lines = sorted(ln.get_ydata()[0] for ln in fig.axes[1].lines[1:3])
     assert limit_lines == [-sc.vehicle.max_descent_rate_m_s, sc.vehicle.max_climb_rate_m_s]
+    # drawn into the twin's skeleton (limits and value axes made ahead): the same PNG
+    skeleton = profile_skeleton(sc)
+    assert png_bytes(profile_data_figure(d, sc, skeleton)) == png_bytes(fig)
+    assert skeleton.fig.frozen.pasted
 
 
 
@@ -140,3 +144,15 @@ def test_a_skeleton_of_other_limits_is_not_filled_with_wrong_limits():
     skeleton = profile_skeleton(other)
     assert png_bytes(profile_data_figure(d, sc, skeleton)) == png_bytes(profile_data_figure(d, sc))
     assert skeleton.used
+
+
+@pytest.mark.parametrize("ends", [(), (4.0,), (2.0, 5.0, 7.0, 9.0)])
+def test_phase_lines_made_ahead_are_moved_added_or_dropped(ends):
+    """The skeleton makes two phase boundaries' lines per panel ahead (takeoff | path |
+    landing); a flight with fewer or more phases is drawn as at once all the same."""
+    sc = _line_site(60.0)
+    d = ProfileData.of(time_flight(sc, np.array([[0.0, 0.0], [60.0, 0.0]])).trajectory)
+    names = tuple(f"p{k}" for k in range(len(ends)))
+    d = replace(d, phase_end_s=(*ends, d.duration_s), phase_names=(*names, "last"))
+    plain, filled, frozen = _profile_pngs(d, sc)
+    assert filled == plain and frozen.pasted
