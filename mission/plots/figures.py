@@ -42,6 +42,7 @@ from matplotlib.patches import Patch
 from matplotlib.patches import Polygon as PolygonPatch
 
 from mission.core.geometry import Circle
+from mission.plots.frozenregions import FrozenFigure, FrozenRegions, Group
 from mission.plots.png import encode_png
 from mission.plots.sitelayers import Layer, LayeredFigure
 from mission.scenario.model import Scenario
@@ -435,18 +436,55 @@ class SpeedSkeleton:
     """The part of ``path_speed.png`` that the timed track does not decide: the site map (its
     cached layers) and the colour bar's axes, built while the timing stage runs
     (:func:`path_speed_skeleton`) and filled once by :func:`path_speed_figure` (the PNG is the
-    same byte for byte)."""
+    same byte for byte).
+
+    Made ahead (``vmax_m_s`` set), it also holds the legend and the colour bar of a scale from 0
+    to the speed limit (the scale of a track within it), the colour bar rendered ahead
+    (``fig.frozen``: :class:`~mission.plots.frozenregions.FrozenRegions`)."""
 
     fig: Figure
     ax: Axes
     cax: Axes
     used: bool = False
+    vmax_m_s: float | None = None
 
 
-def path_speed_skeleton(scenario: Scenario) -> SpeedSkeleton:
-    """An empty ``path_speed.png`` of ``scenario``: the site map and the colour bar's axes."""
+def path_speed_skeleton(scenario: Scenario, *, ahead: bool = True) -> SpeedSkeleton:
+    """An empty ``path_speed.png`` of ``scenario``: the site map and the colour bar's axes;
+    ``ahead``: also the legend and the colour bar for a track within the speed limit."""
     fig, ax = _base(scenario, "path coloured by speed")
-    return SpeedSkeleton(fig, ax, _colorbar_axes(fig, ax))
+    skeleton = SpeedSkeleton(fig, ax, _colorbar_axes(fig, ax))
+    if ahead:
+        vmax = _speed_scale_top(scenario, np.zeros(0))
+        _speed_colorbar(fig, skeleton.cax, ScalarMappable(norm=Normalize(0.0, vmax),
+                                                          cmap="viridis"))
+        _speed_legend(ax, scenario)
+        skeleton.vmax_m_s = vmax
+        if isinstance(fig, FrozenFigure):
+            cax = skeleton.cax
+            frozen = FrozenRegions(fig, [Group(lambda: (cax,), cax.get_tightbbox, cax.draw,
+                                               own_axes=(cax,))])
+            if frozen.freeze():
+                fig.frozen = frozen
+                # the legend's text measured on the canvas's renderer (cached per renderer)
+                renderer = fig.canvas.get_renderer()
+                ax.get_legend().draw(renderer)
+                renderer.clear()
+    return skeleton
+
+
+def _speed_scale_top(scenario: Scenario, v: np.ndarray) -> float:
+    """The colour scale's top: the speed limit, or the track's top speed beyond it."""
+    return max(float(scenario.vehicle.max_speed_m_s), float(np.max(v)) if v.size else 0.0)
+
+
+def _speed_colorbar(fig: Figure, cax: Axes, scale: ScalarMappable) -> None:
+    cbar = fig.colorbar(scale, cax=cax)
+    cbar.set_label("speed [m/s]")
+
+
+def _speed_legend(ax: Axes, scenario: Scenario) -> None:
+    ax.legend(handles=_legend_handles(scenario), loc="upper left", fontsize=8, framealpha=0.9)
 
 
 def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.ndarray,
@@ -455,7 +493,7 @@ def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.n
     ``speed_m_s (N,)`` (the norm of the timed velocity); drawn into ``skeleton`` if one was
     built ahead (:func:`path_speed_skeleton` of the same scenario; once)."""
     if skeleton is None:
-        skeleton = path_speed_skeleton(scenario)
+        skeleton = path_speed_skeleton(scenario, ahead=False)
     if skeleton.used:
         raise ValueError("this path_speed skeleton already holds a figure")
     skeleton.used = True
@@ -466,16 +504,19 @@ def path_speed_figure(scenario: Scenario, pos_enu_m: np.ndarray, speed_m_s: np.n
     # segment (3.6 s for the 190 000 of 1000 POIs)
     keep = np.unique(np.linspace(0, len(p) - 1, min(len(p), MAX_SPEED_SEGMENTS + 1)).astype(int))
     p, v = p[keep], v[keep]
-    vmax = max(float(scenario.vehicle.max_speed_m_s), float(np.max(v)) if v.size else 0.0)
+    vmax = _speed_scale_top(scenario, v)
+    if skeleton.vmax_m_s is not None and vmax != skeleton.vmax_m_s:
+        # faster than the limit the colour bar was made for: drawn whole, on its own scale
+        return path_speed_figure(scenario, pos_enu_m, speed_m_s)
     lines, line_v = _colour_runs(p, 0.5 * (v[:-1] + v[1:]),
                                  ScalarMappable(norm=Normalize(0.0, vmax), cmap="viridis"))
     lc = LineCollection(lines, cmap="viridis", linewidths=2.0, zorder=4)
     lc.set_array(line_v)
     lc.set_clim(0.0, vmax)
     ax.add_collection(lc, autolim=False)  # the limits are the site's
-    cbar = fig.colorbar(lc, cax=skeleton.cax)
-    cbar.set_label("speed [m/s]")
-    ax.legend(handles=_legend_handles(scenario), loc="upper left", fontsize=8, framealpha=0.9)
+    if skeleton.vmax_m_s is None:
+        _speed_colorbar(fig, skeleton.cax, lc)
+        _speed_legend(ax, scenario)
     return fig
 
 

@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from mission.plots.figures import plot_path_speed, png_bytes
-from mission.plots.frozenregions import FrozenRegions, Group
+from mission.plots.frozenregions import FrozenFigure, FrozenRegions, Group
 from mission.plots.profiledata import Panel, ProfileData, profile_panels
 from mission.scenario.model import Scenario, VehicleLimits
 from mission.timing.trajectory import Trajectory
@@ -43,19 +43,6 @@ _PROFILE_TICKS = (8, 7)
 #: a panel's value axis: from 0 (a norm) or 1.15 x the lower limit, to 1.15 x the upper limit or
 #: the data's extreme beyond it
 _HEADROOM = 1.15
-
-
-class _ProfileFigure(Figure):
-    """``profile.png``'s figure: drawn by Agg with its :class:`FrozenRegions` (if a skeleton
-    froze some) pasted in, otherwise as any figure."""
-
-    frozen: FrozenRegions | None = None
-
-    def draw(self, renderer) -> None:
-        if self.frozen is not None and self.frozen.applies(renderer):
-            self.frozen.draw(lambda r: Figure.draw(self, r), renderer)
-        else:
-            super().draw(renderer)
 
 
 @dataclass
@@ -85,7 +72,7 @@ def profile_skeleton(scenario: Scenario | None = None) -> ProfileSkeleton:
     (tick labels on the bottom panel only), grids, and tick marks made ahead; with ``scenario``
     (``figurejobs.PREPARERS`` passes it), also what its vehicle's limits decide: the limit
     lines, legends, labels and value ranges, the value axes rendered ahead."""
-    fig = _ProfileFigure(figsize=(10, 10), dpi=100)
+    fig = FrozenFigure(figsize=(10, 10), dpi=100)
     FigureCanvasAgg(fig)
     # one time axis for every panel, set on each (what sharex=True showed: the same limits,
     # tick labels on the bottom panel only) without matplotlib measuring every sibling's tick

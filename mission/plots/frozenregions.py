@@ -193,3 +193,20 @@ class FrozenRegions:
                for a in axes_boxes):
             return None
         return box
+
+
+class FrozenFigure(Figure):
+    """A figure drawn by Agg with its :attr:`frozen` regions (if a skeleton froze some) pasted
+    in, otherwise as any figure; subclasses draw through :meth:`draw_artists`."""
+
+    frozen: FrozenRegions | None = None
+
+    def draw(self, renderer) -> None:
+        if self.frozen is not None and self.frozen.applies(renderer):
+            self.frozen.draw(self.draw_artists, renderer)
+        else:
+            self.draw_artists(renderer)
+
+    def draw_artists(self, renderer) -> None:
+        """The figure's own draw (what :meth:`draw` pastes the frozen regions into)."""
+        super().draw(renderer)

@@ -38,6 +38,8 @@ from matplotlib.figure import Figure
 from matplotlib.transforms import Bbox
 from numpy.typing import NDArray
 
+from mission.plots.frozenregions import FrozenFigure
+
 MAX_LAYERS = 16
 """Most rendered layers a process keeps."""
 
@@ -166,9 +168,10 @@ class Layer(Artist):
         return self.figure.figure.bbox if self.figure is not None else Bbox.null()
 
 
-class LayeredFigure(Figure):
+class LayeredFigure(FrozenFigure):
     """A figure some of whose artists a :class:`Layer` stands in for when Agg draws it at the
-    size it was laid out for (see the module's docstring); otherwise a plain ``Figure``."""
+    size it was laid out for (see the module's docstring); otherwise a plain ``Figure`` (with
+    any regions a skeleton froze: :class:`~mission.plots.frozenregions.FrozenFigure`)."""
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -190,9 +193,9 @@ class LayeredFigure(Figure):
         return (isinstance(renderer, RendererAgg) and bool(self._layers)
                 and tuple(float(v) for v in self.get_size_inches()) == self._laid_out_in)
 
-    def draw(self, renderer) -> None:
+    def draw_artists(self, renderer) -> None:
         if not self._layered_draw(renderer):
-            super().draw(renderer)
+            super().draw_artists(renderer)
             return
         shown = [(a, a.get_visible()) for _, group in self._layers for a in group]
         try:
@@ -200,7 +203,7 @@ class LayeredFigure(Figure):
                 layer.set_visible(True)
                 for a in group:
                     a.set_visible(False)
-            super().draw(renderer)
+            super().draw_artists(renderer)
         finally:
             for layer, _ in self._layers:
                 layer.set_visible(False)

@@ -136,3 +136,55 @@ def test_speed_track_lines_keep_every_segment_in_its_colour() -> None:
     want = {(tuple(a), tuple(b), tuple(c)) for a, b, c
             in zip(p[:-1], p[1:], scale.to_rgba(seg_v, bytes=True), strict=True)}
     assert drawn == want
+
+
+def _speed_pngs(sc: Scenario, p: np.ndarray, v: np.ndarray, *, extra=None):
+    """``path_speed.png`` drawn whole and drawn into a skeleton made ahead (legend and colour
+    bar made, the colour bar rendered ahead); ``extra(fig)`` adds to both."""
+    whole = figures.path_speed_figure(sc, p, v)
+    skeleton = figures.path_speed_skeleton(sc)
+    filled = figures.path_speed_figure(sc, p, v, skeleton)
+    for fig in (whole, filled):
+        if extra is not None:
+            extra(fig)
+    return figures.png_bytes(whole), figures.png_bytes(filled), skeleton
+
+
+def _track(sc: Scenario, top_m_s: float) -> tuple[np.ndarray, np.ndarray]:
+    route = np.vstack([sc.start_m, sc.poi_xy_m, sc.end_m])
+    s = np.linspace(0.0, 1.0, 400)
+    knots = np.linspace(0.0, 1.0, len(route))
+    p = np.column_stack([np.interp(s, knots, route[:, 0]), np.interp(s, knots, route[:, 1])])
+    return p, top_m_s * np.sin(np.pi * s) ** 2
+
+
+@pytest.mark.parametrize("seed", [None, 3, 11])
+def test_a_speed_map_with_its_colour_bar_rendered_ahead_is_the_same_png(small, seed) -> None:
+    """The worker's skeleton holds the legend and the colour bar of a scale up to the speed
+    limit, the colour bar as pixels rendered ahead: filled with a track within the limit, the
+    figure drawn at once, byte for byte (the bundled site and random ones)."""
+    sc = small if seed is None else Scenario.from_dict(random_site(8, seed=seed), "r.json")
+    p, v = _track(sc, 0.97 * sc.vehicle.max_speed_m_s)
+    whole, filled, skeleton = _speed_pngs(sc, p, v)
+    assert filled == whole
+    assert skeleton.fig.frozen.pasted and skeleton.vmax_m_s == sc.vehicle.max_speed_m_s
+
+
+def test_a_track_faster_than_the_limit_gets_its_own_colour_scale(small) -> None:
+    """The colour bar made ahead (0 to the limit) would be wrong: the figure is drawn whole."""
+    p, v = _track(small, 1.3 * small.vehicle.max_speed_m_s)
+    whole, filled, skeleton = _speed_pngs(small, p, v)
+    assert filled == whole and skeleton.used
+    assert not skeleton.fig.frozen.pasted   # the skeleton's figure was never drawn
+
+
+def test_an_artist_reaching_the_frozen_colour_bar_has_the_figure_drawn_whole(small) -> None:
+    p, v = _track(small, 0.9 * small.vehicle.max_speed_m_s)
+
+    def note(fig):   # over the colour bar's tick labels
+        cax = fig.axes[1]
+        fig.text(cax.get_position().x1, 0.5, "note", fontsize=9)
+
+    whole, filled, skeleton = _speed_pngs(small, p, v, extra=note)
+    assert filled == whole
+    assert not skeleton.fig.frozen.pasted
