@@ -37,7 +37,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -93,42 +93,40 @@ class SdfGrid:
     sdf_m: np.ndarray
 
 
-def stage_jobs(stage: str, parts: Mapping[str, Any], rate_hz: float) -> list[FigureJob]:
+def stage_jobs(stage: str, parts: Mapping[str, Any], rate_hz: float) -> Iterator[FigureJob]:
     """The figures that can be drawn once ``stage`` has produced ``parts`` (the names the
     pipeline passes: ``scenario`` always; ``world``, ``order``, ``xy_m`` + ``verification``,
-    ``trajectory`` after their stages)."""
+    ``trajectory`` after their stages), each job made as it is asked for: the worker has the
+    timing's profile (its twin's, the longest drawing at the command's end) before the track's
+    samples for the speed map are taken."""
     sc = parts["scenario"]
     if stage == "start":
-        return [FigureJob("map.png", "map_figure", (sc,), {})]
-    if stage == "world_map":
+        yield FigureJob("map.png", "map_figure", (sc,), {})
+    elif stage == "world_map":
         w = parts["world"]
         grid = SdfGrid(float(w.step_m), float(w.x0_m), float(w.y0_m), np.asarray(w.sdf_m))
-        return [FigureJob("costmap.png", "costmap_figure", (sc, grid), {})]
-    if stage == "ordering":
+        yield FigureJob("costmap.png", "costmap_figure", (sc, grid), {})
+    elif stage == "ordering":
         o = parts["order"]
-        return [FigureJob("order.png", "order_figure", (sc, np.asarray(o.poi_index_order)),
-                          {"tour_length_m": float(o.tour_length_m)})]
-    if stage == "verification":
+        yield FigureJob("order.png", "order_figure", (sc, np.asarray(o.poi_index_order)),
+                        {"tour_length_m": float(o.tour_length_m)})
+    elif stage == "verification":
         ver = parts["verification"]
         at = ver.min_clearance_at_m if np.isfinite(ver.min_clearance_m) else None
-        jobs = [FigureJob("path.png", "path_figure", (sc, np.asarray(parts["xy_m"])),
-                          {"path_length_m": float(ver.path_length_m),
-                           "min_clearance_at_m": at})]
+        yield FigureJob("path.png", "path_figure", (sc, np.asarray(parts["xy_m"])),
+                        {"path_length_m": float(ver.path_length_m), "min_clearance_at_m": at})
         if parts.get("z_m") is not None:
             enu = np.column_stack([parts["xy_m"], parts["z_m"]])
-            jobs.append(FigureJob(ELEVATION_FILE, "elevation_figure",
-                                  (ElevationData.of(sc, enu), sc), {}))
-        return jobs
-    if stage == "timing":
+            yield FigureJob(ELEVATION_FILE, "elevation_figure",
+                            (ElevationData.of(sc, enu), sc), {})
+    elif stage == "timing":
         traj = parts["trajectory"]
+        # the profile first: the worker hands it to its twin, then draws the track itself
+        yield FigureJob("profile.png", "profile_data_figure", (ProfileData.of(traj), sc), {})
         smp = traj.sample_many(np.arange(0.0, float(traj.duration_s), 1.0 / rate_hz))
         speed = np.linalg.norm(np.asarray(smp.vel_enu_m_s), axis=1)
-        # the profile first: the worker hands it to its twin, then draws the track itself
-        return [FigureJob("profile.png", "profile_data_figure",
-                          (ProfileData.of(traj), sc), {}),
-                FigureJob("path_speed.png", "path_speed_figure",
-                          (sc, np.asarray(smp.pos_enu_m), speed), {})]
-    return []
+        yield FigureJob("path_speed.png", "path_speed_figure",
+                        (sc, np.asarray(smp.pos_enu_m), speed), {})
 
 
 #: the last stage that hands the worker jobs (it is told to quit with them)
