@@ -24,6 +24,19 @@ def _chunk(kind: bytes, data: bytes) -> bytes:
             + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
 
 
+def _rgb(px: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """The (H, W, 3) colour bytes of an (H, W, 4) buffer: the alpha bytes dropped by PIL's
+    conversion (a C loop over the pixels; numpy's copy of the strided ``px[..., :3]`` took
+    ~12 ms of a 1000 x 1000 figure's ~30 ms encoding)."""
+    from PIL import Image  # matplotlib's own dependency, imported with it
+
+    h, w = px.shape[:2]
+    if h == 0 or w == 0:
+        return px[..., :3]
+    img = Image.frombuffer("RGBA", (w, h), np.ascontiguousarray(px), "raw", "RGBA", 0, 1)
+    return np.frombuffer(img.convert("RGB").tobytes(), dtype=np.uint8).reshape(h, w, 3)
+
+
 def encode_png(rgba: NDArray[np.uint8], dpi: float | None = None, *, level: int = 3) -> bytes:
     """PNG bytes of ``rgba`` (H, W, 4) uint8, row 0 at the top (a canvas's ``buffer_rgba``).
 
@@ -38,12 +51,12 @@ def encode_png(rgba: NDArray[np.uint8], dpi: float | None = None, *, level: int 
     channels = 3 if opaque else 4
     rows = np.empty((h, 1 + w * channels), dtype=np.uint8)
     rows[:, 0] = 0  # filter type 0 (none) on every row
-    rows[:, 1:] = (px[..., :3] if opaque else px).reshape(h, w * channels)
+    rows[:, 1:] = (_rgb(px) if opaque else px).reshape(h, w * channels)
     head = struct.pack(">IIBBBBB", w, h, 8, 2 if opaque else 6, 0, 0, 0)
     out = [_SIGNATURE, _chunk(b"IHDR", head)]
     if dpi is not None and dpi > 0:
         ppm = round(dpi / _INCH_M)
         out.append(_chunk(b"pHYs", struct.pack(">IIB", ppm, ppm, 1)))
-    out.append(_chunk(b"IDAT", zlib.compress(rows.tobytes(), level)))
+    out.append(_chunk(b"IDAT", zlib.compress(rows, level)))
     out.append(_chunk(b"IEND", b""))
     return b"".join(out)
