@@ -421,14 +421,20 @@ def _colour_runs(p: np.ndarray, seg_v: np.ndarray, scale: ScalarMappable
     starts = np.flatnonzero(np.r_[True, np.any(rgba[1:] != rgba[:-1], axis=1)])
     ends = np.r_[starts[1:], len(seg_v)]
     colour = rgba[starts].view(np.uint32).ravel()
-    gap = np.full((1, 2), np.nan)
-    lines, values = [], []
-    for c in np.unique(colour):
-        runs = np.flatnonzero(colour == c)
-        pieces = [q for r in runs for q in (p[starts[r]:ends[r] + 1], gap)]
-        lines.append(np.vstack(pieces[:-1]))
-        values.append(seg_v[starts[runs[0]]])
-    return lines, np.asarray(values)
+    # the runs grouped by colour (in the colours' order, each colour's runs in track order),
+    # laid out one after another, each run's points then a NaN vertex: a colour's line is its
+    # runs' slice without the last NaN (one gather for every line, not a stack per colour)
+    order = np.argsort(colour, kind="stable")
+    first, count = starts[order], ends[order] + 1 - starts[order]   # a run's points
+    slot0 = np.r_[0, np.cumsum(count + 1)[:-1]]
+    src = np.arange(int(slot0[-1] + count[-1] + 1)) - np.repeat(slot0 - first, count + 1)
+    pts = p[np.minimum(src, len(p) - 1)]
+    pts[slot0 + count] = np.nan
+    c = colour[order]
+    head = np.flatnonzero(np.r_[True, c[1:] != c[:-1]])   # each colour's first run
+    last = np.r_[head[1:], len(order)] - 1
+    lines = [pts[slot0[a]:slot0[b] + count[b]] for a, b in zip(head, last, strict=True)]
+    return lines, seg_v[first[head]]
 
 
 @dataclass

@@ -127,6 +127,13 @@ def test_speed_track_lines_keep_every_segment_in_its_colour() -> None:
     assert len(lines) == len(line_v) <= 256
     colours = scale.to_rgba(line_v, bytes=True)
     assert len({tuple(c) for c in colours}) == len(lines)   # one line per colour
+    # in the colours' order (the draw order: where two runs meet, the later one is on top)
+    keys = np.ascontiguousarray(colours).view(np.uint32).ravel().astype(np.int64)
+    assert np.all(np.diff(keys) > 0)
+    # a colour's runs in track order, a NaN vertex between two of them and none at the ends
+    for line in lines:
+        gaps = np.flatnonzero(np.isnan(line[:, 0]))
+        assert np.isfinite(line[[0, -1]]).all() and np.all(np.diff(gaps) > 1)
     # every segment of the track is a segment of the line of its colour, and nothing else is
     drawn = set()
     for line, c in zip(lines, colours, strict=True):
