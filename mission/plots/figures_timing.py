@@ -63,7 +63,6 @@ class ProfileSkeleton:
     limits: VehicleLimits | None = None
     lines: tuple[Line2D, ...] = ()
     ranges: tuple[tuple[float, float], ...] = ()
-    label_x: tuple[float, ...] = ()
     phase_lines: tuple[tuple[Line2D, ...], ...] = ()
 
 
@@ -158,9 +157,7 @@ def _frame(skeleton: ProfileSkeleton, limits: VehicleLimits) -> None:
     frozen = FrozenRegions(fig, [_value_axis_group(ax) for ax in axes])
     if frozen.freeze():
         fig.frozen = frozen
-        # where the value axes' labels went (placed from their tick labels' extents), and the
-        # legends' text measured on the canvas's renderer (matplotlib caches it per renderer)
-        skeleton.label_x = tuple(ax.yaxis.label.get_position()[0] for ax in axes)
+        # the legends' text measured on the canvas's renderer (matplotlib caches it per renderer)
         renderer = fig.canvas.get_renderer()
         for ax in axes:
             ax.get_legend().draw(renderer)
@@ -224,11 +221,6 @@ def profile_data_figure(d: ProfileData, scenario: Scenario,
                 ax.set_ylim(*y_range)
                 if frozen is not None:
                     frozen.release(k)
-            elif frozen is not None:
-                # the label where its (frozen) tick labels put it, not measured again
-                label = ax.yaxis.label
-                ax.yaxis.set_label_coords(skeleton.label_x[k], label.get_position()[1],
-                                          transform=label.get_transform())
     ends = d.phase_end_s[:-1]
     for ax, made in zip(axes, skeleton.phase_lines or ((),) * len(axes), strict=True):
         for ln, end in zip(made, ends, strict=False):   # made ahead: moved into place

@@ -195,3 +195,19 @@ def test_an_artist_reaching_the_frozen_colour_bar_has_the_figure_drawn_whole(sma
     whole, filled, skeleton = _speed_pngs(small, p, v, extra=note)
     assert filled == whole
     assert not skeleton.fig.frozen.pasted
+
+
+def test_a_filled_speed_skeleton_saved_at_another_resolution_is_the_whole_figure(small) -> None:
+    import io
+
+    p, v = _track(small, 0.9 * small.vehicle.max_speed_m_s)
+    skeleton = figures.path_speed_skeleton(small)
+    figs = [figures.path_speed_figure(small, p, v),
+            figures.path_speed_figure(small, p, v, skeleton)]
+    out = []
+    for fig in figs:
+        figures.png_bytes(fig)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=55)
+        out.append(buf.getvalue())
+    assert skeleton.fig.frozen.pasted and out[0] == out[1]

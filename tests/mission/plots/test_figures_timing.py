@@ -156,3 +156,26 @@ def test_phase_lines_made_ahead_are_moved_added_or_dropped(ends):
     d = replace(d, phase_end_s=(*ends, d.duration_s), phase_names=(*names, "last"))
     plain, filled, frozen = _profile_pngs(d, sc)
     assert filled == plain and frozen.pasted
+
+
+@pytest.mark.parametrize("fmt", ["png", "svg"])
+def test_a_filled_skeleton_saved_otherwise_is_the_whole_figure(fmt):
+    """Drawn at another resolution or by another backend the frozen pixels do not apply: every
+    artist is drawn, as in the figure made at once (after a first PNG of each)."""
+    import io
+
+    sc = _line_site(60.0)
+    d = ProfileData.of(time_flight(sc, np.array([[0.0, 0.0], [60.0, 0.0]])).trajectory)
+    figs = [profile_data_figure(d, sc), profile_data_figure(d, sc, profile_skeleton(sc))]
+    out = []
+    for fig in figs:
+        png_bytes(fig)
+        buf = io.BytesIO()
+        fig.savefig(buf, format=fmt, dpi=50, metadata={"Date": None} if fmt == "svg" else None)
+        out.append(buf.getvalue())
+    if fmt == "svg":   # the same up to the ids SVG makes of Python object ids
+        import re
+
+        out = [re.sub(rb"\b[pm][0-9a-f]{10}\b", b"", x) for x in out]
+    assert figs[1].frozen.pasted
+    assert out[0] == out[1]
