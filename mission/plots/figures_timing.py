@@ -19,6 +19,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.transforms import Bbox
 
 from mission.plots.figures import plot_path_speed, png_bytes
 from mission.plots.frozenregions import FrozenFigure, FrozenRegions, Group
@@ -180,9 +181,18 @@ def _value_axis_group(ax: Axes) -> Group:
             for ln, visible in lines:
                 ln.set_visible(visible)
 
+    def extent(renderer) -> Bbox | None:
+        # the labels drawn (of the ticks in view) and the axis label, as laid out by that draw
+        lo, hi = sorted(axis.get_view_interval())
+        tol = 1e-9 * (hi - lo)
+        texts = [t.label1 for t in axis.get_major_ticks() if lo - tol <= t.get_loc() <= hi + tol]
+        texts += [axis.label, axis.offsetText]
+        boxes = [a.get_window_extent(renderer) for a in texts if a.get_visible() and a.get_text()]
+        return Bbox.union(boxes) if boxes else None
+
     return Group(lambda: (*(t.label1 for t in axis.get_major_ticks()), axis.label,
                           axis.offsetText),
-                 axis.get_tightbbox, draw)
+                 extent, draw)
 
 
 def profile_data_figure(d: ProfileData, scenario: Scenario,
