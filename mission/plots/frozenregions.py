@@ -96,9 +96,8 @@ class FrozenRegions:
                 drawn[self._rows(b, h), b[0]:b[2]] = False
         if drawn.any():
             return 0   # a group drew outside its box: nothing frozen
-        for k, b in enumerate(boxes):
-            if b is not None and self._overlaps(b, boxes[:k] + boxes[k + 1:]):
-                boxes[k] = None
+        boxes = [b if b is not None and not self._overlaps(b, boxes[:k] + boxes[k + 1:])
+                 else None for k, b in enumerate(boxes)]
         self._boxes = boxes
         self._blocks = [renderer.copy_from_bbox(Bbox.from_extents(*b)) if b is not None
                         else None for b in boxes]
