@@ -2,7 +2,8 @@
 
 A figure built before its data arrives (the skeletons of ``mission.plots.figurejobs.PREPARERS``)
 has artists that no data changes and that sit where nothing else draws: ``profile.png``'s value
-axes (tick labels and labels, in the margin left of each panel). Their text is the dearest part
+axes (tick labels and labels, in the margin left of each panel), ``path_speed.png``'s colour bar
+(an axes of its own, right of the map). Their text is the dearest part
 of drawing the figure (glyph layout and rendering), and it would be drawn again at the end.
 :class:`FrozenRegions` renders each :class:`Group` of them once, ahead
 (:meth:`FrozenRegions.freeze`): over the figure's background alone, into a pixel box (the group's
