@@ -100,13 +100,15 @@ class PlanExport:
 
 
 def build_plan(scenario: Scenario, path_xy_m: ArrayLike | None = None, trajectory: Any = None,
-               *, options: PlanOptions | None = None) -> QgcPlan:
+               *, options: PlanOptions | None = None, route: WaypointRoute | None = None
+               ) -> QgcPlan:
     """The ``.plan`` for ``scenario`` from the verified dense path (see :func:`export_plan`)."""
-    return export_plan(scenario, path_xy_m, trajectory, options=options).plan
+    return export_plan(scenario, path_xy_m, trajectory, options=options, route=route).plan
 
 
 def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any = None, *,
-                options: PlanOptions | None = None) -> PlanExport:
+                options: PlanOptions | None = None, route: WaypointRoute | None = None
+                ) -> PlanExport:
     """Thin the verified path into waypoints and build the ``.plan``.
 
     Parameters
@@ -118,6 +120,9 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
     trajectory : the timed ``mission.timing.trajectory.Trajectory`` (its top speed is the cruise
         speed), or None.
     options : :class:`PlanOptions`.
+    route : the waypoints, if they were thinned ahead: what
+        ``thin_path(scenario, path_xy_m, approach_m=options.approach_m)`` returns (the pipeline
+        thins in a forked child while the timing stage runs); None: thinned here.
 
     Items: NAV_TAKEOFF (frame 3, ``altitude_m``), DO_CHANGE_SPEED, then per waypoint
     [DO_CHANGE_SPEED (the speed of the leg into it, where it changes: POI, tight or cruise),
@@ -133,7 +138,8 @@ def export_plan(scenario: Scenario, path_xy_m: ArrayLike | None, trajectory: Any
     src = scenario.source or scenario.name
     if path_xy_m is None:
         raise ScenarioError.at(src, "path_xy_m", None, "the verified dense path is required")
-    route = thin_path(scenario, path_xy_m, approach_m=opts.approach_m)
+    if route is None:
+        route = thin_path(scenario, path_xy_m, approach_m=opts.approach_m)
     cruise = _cruise_speed(scenario, trajectory, opts)
     alt = float(scenario.altitude_m)
     origin = scenario.origin

@@ -26,6 +26,7 @@ import numpy as np
 
 from mission.core.atomic import staged_dir
 from mission.core.errors import PlanningError, ScenarioError
+from mission.core.forkcall import ForkCall
 from mission.export.siteparams import PARAMS_FILE, site_params
 from mission.pipeline.report import build_report, report_json
 from mission.pipeline.result import PlanResult, ProgressFn, StageEvent, StageSink
@@ -146,6 +147,7 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     done("start")
     # the stages load numba, scipy and ruckig (seconds): when a plan runs, not with the CLI
     from mission.export.planbuild import build_plan
+    from mission.export.waypoints import thin_path
     from mission.ordering import order_pois
     from mission.smooth.optimize import optimize_path
     from mission.smooth.verify import verify_path
@@ -184,14 +186,16 @@ def plan(scenario: Scenario, *, yaw: str = "travel", progress: ProgressFn | None
     done("verification", xy_m=xy_m, z_m=z_m, verification=ver)
 
     _check_flight_length(scenario, float(ver.path_length_m))
-    with run.stage("timing"):
-        # the spline itself (not the samples) is timed: its arc length is the same verified
-        # curve, with continuous derivatives for the jerk-limited profile
-        flight = time_flight(scenario, smooth, yaw=yaw)
-    done("timing", trajectory=flight.trajectory)
-    with run.stage("plan_export"):
-        # the verified dense path, thinned into straight-leg waypoints by mission.export.qgcplan
-        qgc_plan = build_plan(scenario, pts_m, flight.trajectory)
+    # the .plan's waypoints need only the verified path: thinned (mission.export.waypoints) in a
+    # forked child while the timing stage runs here (mission.core.forkcall; inline when it cannot)
+    with ForkCall(thin_path, scenario, pts_m) as waypoints:
+        with run.stage("timing"):
+            # the spline itself (not the samples) is timed: its arc length is the same verified
+            # curve, with continuous derivatives for the jerk-limited profile
+            flight = time_flight(scenario, smooth, yaw=yaw)
+        done("timing", trajectory=flight.trajectory)
+        with run.stage("plan_export"):
+            qgc_plan = build_plan(scenario, pts_m, flight.trajectory, route=waypoints.result())
 
     return PlanResult(scenario=scenario, world=world, order=order, smooth=smooth, path_s_m=s_m,
                       path_xy_m=xy_m, path_z_m=z_m, verification=ver,

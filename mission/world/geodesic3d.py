@@ -41,6 +41,7 @@ from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
 from mission.core.errors import PlanningError, ScenarioError
+from mission.core.forkcall import ForkCall
 from mission.core.geometry import Obstacle
 from mission.core.prisms import prism_distance
 from mission.scenario.model import Scenario
@@ -104,18 +105,23 @@ def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: floa
         dist = np.hypot(flat.dist_m, dz)
         both = _Routes(pts, flat._search, None, np.ones(dist.shape, dtype=bool))
         return PathSet(pts, dist, safety, flat.clearance_m, flat.lattice_step_m, both)
-    # the planar route: the first search of the 2-D metric (the walls site's, number for number)
+    # the planar route: the first search of the 2-D metric (the walls site's, number for number),
+    # in a forked child (mission.core.forkcall) while this process builds the layered lattice and
+    # runs its first pass, which read nothing of the planar route; its map is built here first
+    # (the child's part is the longer one: substation 0.23 s against 0.15 s)
     step2 = _lattice_step(scenario, _TARGET_NODES)
-    planar = _Planar(scenario, _conservative_map(scenario, _map_step(scenario, step2 / 4)),
-                     pts[:, :2], step2, margin_m)
+    world2 = _conservative_map(scenario, _map_step(scenario, step2 / 4))
+    with ForkCall(planar_route, scenario, world2, pts[:, :2], step2, margin_m) as planar_call:
+        # the layered lattice, for the overflights (the planar route has the 2-D lattice's
+        # accuracy): the 2-D lattice's node count over all its levels together
+        tops = tuple(top for top, _ in height_classes(obstacle_tops_m(scenario)))
+        n_levels = len(levels_m(scenario.altitude_m, tops, safety + margin_m,
+                                band_m(scenario)[1] - BAND_MARGIN_M))
+        step = _lattice_step(scenario, int(_TARGET_NODES / n_levels))
+        search = _Search3d.begin(scenario, pts, step, margin_m)
+        planar = planar_call.result()
     flat_m = np.hypot(planar.dist_m, dz)
-    # the layered lattice, for the overflights (the planar route has the 2-D lattice's
-    # accuracy): the 2-D lattice's node count over all its levels together
-    tops = tuple(top for top, _ in height_classes(obstacle_tops_m(scenario)))
-    n_levels = len(levels_m(scenario.altitude_m, tops, safety + margin_m,
-                            band_m(scenario)[1] - BAND_MARGIN_M))
-    step = _lattice_step(scenario, int(_TARGET_NODES / n_levels))
-    search = _Search3d(scenario, pts, step, margin_m, flat_m, planar.los)
+    search.finish(flat_m, planar.los)
     if np.isinf(np.minimum(search.dist_m, flat_m)).any() and margin_m > 0:
         log.info("geodesic 3-D: some points are not joined with a %.2f m margin; retrying "
                  "without", margin_m)
@@ -130,9 +136,24 @@ def shortest_paths_3d(scenario: Scenario, points_m: ArrayLike, *, margin_m: floa
     return PathSet(pts, dist, safety, safety + min(search.margin_m, planar.margin_m), step, both)
 
 
+def planar_route(scenario: Scenario, world: WorldMap, pts_m: NDArray[np.float64],
+                 step_m: float, margin_m: float) -> _Planar:
+    """The planar route's search between the points ``pts_m`` (n, 2) ENU m on a lattice of
+    ``step_m`` over ``world`` (the conservative map); it keeps only what ``path`` reads
+    (``_Planar.keep_routes``: 2.4 MB pickled for the substation, where the map alone was 1.75 MB),
+    so it crosses from a forked child cheaply."""
+    return _Planar(scenario, world, pts_m, step_m, margin_m).keep_routes()
+
+
 class _Planar(_Search):
     """The 2-D search of the planar route, line of sight looked for between near points only
     (``search_radius_m``; a far pair keeps its lattice distance, a tour joins near points)."""
+
+    def keep_routes(self) -> _Planar:
+        """Drop what only the search's construction read (the map, the lattice's grids):
+        ``dist_m``, ``los`` and ``path`` stay as they were."""
+        del self.world, self.lat_g, self.lat_free, self.node_id
+        return self
 
     def _line_of_sight(self, lattice_m: NDArray[np.float64]) -> NDArray[np.bool_]:
         pts = self.pts
@@ -282,11 +303,32 @@ def _members_distance(members: tuple[tuple[Obstacle, ...], NDArray[np.float64]],
 
 
 class _Search3d:
-    """The 2.5-D lattice, one multi-source Dijkstra, and 3-D string pulling."""
+    """The 2.5-D lattice, one multi-source Dijkstra, and 3-D string pulling.
+
+    ``_Search3d(scenario, pts, step_m, margin_m, flat_m, skip_los)`` is the whole search; or in
+    two steps, :meth:`begin` (the lattice and the Dijkstra pass to the near points, which read
+    nothing of the planar route) and :meth:`finish` with the planar route's ``flat_m`` and
+    ``skip_los`` (the points it left unjoined searched again, then line of sight): the same
+    numbers, the planar route computed meanwhile.
+    """
 
     def __init__(self, scenario: Scenario, pts: NDArray[np.float64], step_m: float,
                  margin_m: float, flat_m: NDArray[np.float64] | None = None,
                  skip_los: NDArray[np.bool_] | None = None):
+        self._begin(scenario, pts, step_m, margin_m, near_only=flat_m is not None)
+        self.finish(flat_m, skip_los)
+
+    @classmethod
+    def begin(cls, scenario: Scenario, pts: NDArray[np.float64], step_m: float,
+              margin_m: float) -> _Search3d:
+        """The lattice and its first Dijkstra pass, as for a search with a planar route (to the
+        near points only); :meth:`finish` it with that route."""
+        search = cls.__new__(cls)
+        search._begin(scenario, pts, step_m, margin_m, near_only=True)
+        return search
+
+    def _begin(self, scenario: Scenario, pts: NDArray[np.float64], step_m: float,
+               margin_m: float, *, near_only: bool) -> None:
         self.pts = pts
         self.step_m = step_m
         self.margin_m = margin_m
@@ -363,33 +405,48 @@ class _Search3d:
         self.pred = np.empty((runs, n_nodes), dtype=np.int32)
         # with a planar route for every pair, the lattice need only reach the near points (a
         # tour's legs join near points; far pairs keep the planar route)
-        limit = np.inf if flat_m is None else search_radius_m(pts)
-        todo = np.arange(runs)
-        both_ways = undirected_rows(graph)
-        for _ in range(2):
-            for k in range(0, len(todo), 32):
-                rows_k = todo[k:k + 32]
-                d, p = dijkstra(both_ways, indices=self.src[rows_k],
-                                return_predecessors=True, limit=limit)
-                dist[rows_k] = d[:, self.src]
-                self.pred[rows_k] = p
-            if n == 1:
-                dist[0, 0] = 0.0
-            dist = np.minimum(dist, dist.T)
-            if flat_m is None or not math.isfinite(limit):
-                break
+        limit = search_radius_m(pts) if near_only else np.inf
+        self._graph = undirected_rows(graph)
+        self._limit = limit
+        self._dist = self._dijkstra(np.arange(runs), dist, limit)
+        self._counts = (len(node_xyz), graph.nnz - len(pw))
+
+    def _dijkstra(self, todo: NDArray[np.int64], dist: NDArray[np.float64], limit: float
+                  ) -> NDArray[np.float64]:
+        """``dist`` (n, n) with the rows ``todo`` (and their predecessors) searched again up to
+        ``limit`` m, made symmetric."""
+        for k in range(0, len(todo), 32):
+            rows_k = todo[k:k + 32]
+            d, p = dijkstra(self._graph, indices=self.src[rows_k],
+                            return_predecessors=True, limit=limit)
+            dist[rows_k] = d[:, self.src]
+            self.pred[rows_k] = p
+        if len(self.pts) == 1:
+            dist[0, 0] = 0.0
+        return np.minimum(dist, dist.T)
+
+    def finish(self, flat_m: NDArray[np.float64] | None = None,
+               skip_los: NDArray[np.bool_] | None = None) -> _Search3d:
+        """The search's ``dist_m`` and ``los`` once the planar route is known (``flat_m``: its
+        lengths (n, n) m; ``skip_los``: its line of sight (n, n); both None for a search without
+        one, ``_Search3d(...)`` with no ``flat_m``)."""
+        pts, dist, limit = self.pts, self._dist, self._limit
+        runs = len(self.pred)
+        if flat_m is not None and math.isfinite(limit):
             # a point joined to others by no planar route (ringed by low obstacles): all of it
             lost = np.isinf(np.minimum(dist, flat_m))[:runs].any(axis=1)
-            if not lost.any():
-                break
-            todo, limit = np.flatnonzero(lost), np.inf
+            if lost.any():
+                dist = self._dijkstra(np.flatnonzero(lost), dist, np.inf)
+        del self._graph, self._dist, self._limit
         self.los = self._line_of_sight(dist, skip_los)
         diff = pts[:, None, :] - pts[None, :, :]
         euclid = np.sqrt((diff ** 2).sum(axis=-1))
         self.dist_m = np.where(self.los, euclid, dist)
         np.fill_diagonal(self.dist_m, 0.0)
+        (n_nodes, n_edges), self._counts = self._counts, (0, 0)
         log.debug("geodesic 3-D: %d nodes on %d level(s) at %.2f m, %d edges, %d points",
-                  len(node_xyz), len(self.levels_m), step_m, graph.nnz - len(pw), n)
+                  n_nodes, len(self.levels_m), self.step_m, n_edges, len(pts))
+        return self
 
     def _edges(self, sample: float) -> list[NDArray[np.bool_]]:
         """Per level, the kept level moves (``lattice.layer_moves``: samples on the 3-D field at
