@@ -526,14 +526,20 @@ class _Search3d:
         pi, pj = self.pts[i], self.pts[j]
         if self.los[i, j] and self.judge.clear(pi, pj, self.safety)[0]:
             return np.array([pi, pj])
-        nodes = [int(self.src[j])]
-        pred = self.pred[i]
-        while nodes[-1] != self.src[i]:
+        # i's tree, or j's when i's near-only search stopped short of j and j's was searched
+        # again without a limit (``finish``: dist_m[i, j] is then j's)
+        root, leaf = i, j
+        if self.pred[i][self.src[j]] < 0 and j < len(self.pred):
+            root, leaf = j, i
+        nodes = [int(self.src[leaf])]
+        pred = self.pred[root]
+        while nodes[-1] != self.src[root]:
             nxt = int(pred[nodes[-1]])
             if nxt < 0:
                 raise PlanningError(f"no path from point {i} {_xyz(pi)} to point {j} {_xyz(pj)}")
             nodes.append(nxt)
-        nodes.reverse()
+        if root == i:
+            nodes.reverse()
         poly = self.node_xyz[nodes]
         ends = self.pt_clear[[i, j]]
         keep = self._pull(poly, np.minimum(self.target, ends))

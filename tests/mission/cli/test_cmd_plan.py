@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -429,3 +432,59 @@ def test_the_command_plans_as_the_library_pins_it(planned) -> None:
     assert report["order"] == want["order_ids"]
     assert report["duration_s"] == pytest.approx(want["duration_s"], rel=1e-9, abs=0.0)
     assert report["path_length_m"] == pytest.approx(want["path_length_m"], rel=1e-9, abs=0.0)
+
+
+def _plan_process(out: Path, *, with_a_thread: bool) -> subprocess.CompletedProcess:
+    """``mission -v plan substation.json --out OUT`` in a fresh process; ``with_a_thread``: one
+    more thread running in it, so every ForkCall is inline (and the figure worker spawned)."""
+    pre = ("import threading; threading.Thread(target=threading.Event().wait, daemon=True, "
+           "name='other').start(); ") if with_a_thread else ""
+    code = (pre + "import sys; from mission.cli.main import main; sys.exit(main(['-v', 'plan', "
+            f"{str(ROOT / 'missions' / 'substation.json')!r}, '--out', {str(out)!r}]))")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=600, cwd=ROOT, env=env)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return res
+
+
+def _log_lines(stderr: str, out: Path) -> list[str]:
+    """The -v lines but forkcall's own, seconds and the output path masked."""
+    return [re.sub(r"\d+\.\d+ s\b", "X s", line.replace(str(out), "OUT"))
+            for line in stderr.splitlines()
+            if not line.startswith("DEBUG mission.core.forkcall") and ".staging" not in line]
+
+
+def _untimed(report: object) -> object:
+    """``report`` without the keys that hold a time taken (``*time*``, ``*cpu*``)."""
+    if isinstance(report, dict):
+        return {k: _untimed(v) for k, v in report.items()
+                if not any(w in k for w in ("time", "cpu"))}
+    if isinstance(report, list):
+        return [_untimed(v) for v in report]
+    return report
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux only")
+def test_mission_plan_forks_its_independent_work_and_writes_the_inline_outputs(tmp_path) -> None:
+    """The command's process computes the planar route and the .plan's waypoints in forked
+    children (mission.core.forkcall): every output byte and every -v line (but forkcall's own
+    and the times) are those of the same command with every call inline."""
+    forked, inline = tmp_path / "forked", tmp_path / "inline"
+    res_f = _plan_process(forked, with_a_thread=False)
+    res_i = _plan_process(inline, with_a_thread=True)
+    for name in ("planar_route", "thin_path"):
+        assert f"DEBUG mission.core.forkcall: forkcall {name}: computed in child" in res_f.stderr
+        assert (f"DEBUG mission.core.forkcall: forkcall {name}: inline: thread 'other' is "
+                "running") in res_i.stderr
+    files = sorted(p.name for p in forked.iterdir())
+    assert files == sorted(p.name for p in inline.iterdir())
+    assert "mission.plan" in files and "profile.png" in files
+    for name in files:
+        if name == "report.json":
+            assert _untimed(json.loads((forked / name).read_text())) == \
+                _untimed(json.loads((inline / name).read_text()))
+        else:
+            assert (forked / name).read_bytes() == (inline / name).read_bytes(), name
+    assert _log_lines(res_f.stderr, forked) == _log_lines(res_i.stderr, inline)

@@ -6,11 +6,13 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from forked_stages import MISSIONS, forked_stage
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -200,3 +202,15 @@ def test_every_plan_reported_good_clears_and_covers(n: int, seed: int, closed: b
         return  # a refusal is honest; only a plan reported good must be good
     assert result.verification.ok
     recheck(sc, result.path_xy_m)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux only")
+def test_a_plan_whose_stages_fork_is_the_inline_plan() -> None:
+    """plan() computes the planar route (ordering) and the .plan's waypoints (during the timing)
+    in forked children (mission.core.forkcall): the order, the verified path, the trajectory
+    and the .plan are the inline ones, bit for bit (in a fresh process: this one may run threads,
+    where it is inline by design)."""
+    got = forked_stage("plan", str(MISSIONS / "substation.json"))
+    assert got["hows"] == ["child", "child"]
+    assert got["inline_hows"] == ["inline: inline for the comparison"] * 2
+    assert got["forked"] == got["inline"]

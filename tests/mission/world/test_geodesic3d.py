@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import copy
+import sys
 
 import numpy as np
 import pytest
+from forked_stages import MISSIONS, forked_stage, ringed
 from sites3d import LOW_BOX_SITE, low_box
 
 from mission.core.prisms import prism_distance
@@ -197,3 +199,32 @@ def test_members_check_skips_only_prisms_beyond_reach():
     np.testing.assert_array_equal(got[within], full[within])
     assert np.all(got[~within] > reach[~within])
     assert np.all(got >= full)
+
+
+def test_every_pair_of_a_site_with_a_ringed_poi_has_a_clear_path():
+    """A POI ringed by low walls, far from a tight cluster: the layered lattice's near-only pass
+    stops short, the rows the planar route leaves unjoined are searched again; a pair whose
+    distance came from the other point's second search walks that point's tree (it used to
+    raise "no path from point 0 ... to point 2")."""
+    sc = ringed()
+    paths = shortest_paths_3d(sc, route_points_m(sc))
+    assert np.isfinite(paths.dist_m).all()
+    n = len(paths.points_m)
+    for i, j in [(0, 1), (0, 2), (1, 2), (1, n - 1), (2, n - 2), (0, n - 1)]:
+        leg = paths.path(i, j)
+        assert np.allclose(leg[0], paths.points_m[i]) and np.allclose(leg[-1], paths.points_m[j])
+        assert _leg_clearance(sc, leg) >= sc.vehicle.safety_distance_m - 1e-6
+        assert paths.length_m(i, j) <= paths.dist_m[i, j] + 1e-6
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux only")
+@pytest.mark.parametrize("site", ["substation", "ringed"])
+def test_the_planar_route_from_a_forked_child_gives_the_inline_numbers(site):
+    """shortest_paths_3d computes the planar route in a forked child (mission.core.forkcall)
+    while it builds the layered lattice: every distance and every pair's path are the inline
+    ones, bit for bit (run in a fresh process: this one may run threads, and then it is
+    inline by design)."""
+    arg = "ringed" if site == "ringed" else str(MISSIONS / f"{site}.json")
+    got = forked_stage("geodesic", arg)
+    assert got["hows"] == ["child"]
+    assert got["forked"] == got["inline"]
