@@ -28,6 +28,11 @@ lesser of that and the layered lattice's, pair by pair, and ``path`` returns the
 not down to cruise and back; and the metric is never longer than the same site with every
 obstacle unbounded, whose metric is exactly the planar one (``_walls_only``: a site where nothing
 can be overflown runs only the planar search).
+
+The two searches are independent until the layered lattice's first Dijkstra pass is done (it
+reads the planar route only to search again the points that route leaves unjoined, and to skip
+line-of-sight checks): on Linux the planar route is computed in a forked child meanwhile
+(``mission.core.forkcall``; inline where a child cannot be used), the same numbers either way.
 """
 
 from __future__ import annotations
