@@ -145,8 +145,8 @@ def planar_route(scenario: Scenario, world: WorldMap, pts_m: NDArray[np.float64]
                  step_m: float, margin_m: float) -> _Planar:
     """The planar route's search between the points ``pts_m`` (n, 2) ENU m on a lattice of
     ``step_m`` over ``world`` (the conservative map); it keeps only what ``path`` reads
-    (``_Planar.keep_routes``: 2.4 MB pickled for the substation, where the map alone was 1.75 MB),
-    so it crosses from a forked child cheaply."""
+    (``_Planar.keep_routes``: 2.1 MB pickled for the substation, 1.5 ms to dump and load; with
+    the map it was 4.3 MB), so it crosses from a forked child cheaply."""
     return _Planar(scenario, world, pts_m, step_m, margin_m).keep_routes()
 
 
