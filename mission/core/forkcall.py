@@ -121,8 +121,8 @@ class ForkCall(Generic[T]):
 
     Attributes
     ----------
-    how : "child" once the child's value was used; "inline: <why>" when the call ran (or will
-        run, at :meth:`result`) in this process.
+    how : "child" while a child computes the value and once its value was used; "inline:
+        <why>" when the call ran (or will run, at :meth:`result`) in this process.
     """
 
     def __init__(self, fn: Callable[..., T], *args: Any,
