@@ -66,6 +66,8 @@ def figure_files(scenario: Any) -> tuple[str, ...]:
     """The PNGs of a plan of ``scenario``: :data:`FIGURE_FILES`, plus the elevation profile for
     a 3-D scenario."""
     return (*FIGURE_FILES, ELEVATION_FILE) if scenario.is_3d else FIGURE_FILES
+#: the worker's (and its twin's) niceness: a core shared with the command yields to it
+WORKER_NICE = 10
 _PARENT_POLL_S = 1.0       # the worker exits when its parent is gone (no orphan)
 _COLLECT_TIMEOUT_S = 120.0
 
@@ -173,6 +175,10 @@ def _serve(jobs: Queue[FigureJob | Prepare | None],
            done: Queue[tuple[str, bytes | None, str | None]], parent_pid: int) -> None:
     """The worker process: draw jobs until the ``None`` sentinel or the parent is gone (the
     :data:`TWIN_FILES` by its twin, in parallel)."""
+    # below the command's own processes (its critical path, mission.core.forkcall's children) on
+    # a shared core: the figures wait for the timing stage anyway
+    with contextlib.suppress(OSError, AttributeError):
+        os.nice(WORKER_NICE)
     import mission.plots.figures  # noqa: F401  (matplotlib's import, while the first stages run)
     import mission.plots.figures_timing  # noqa: F401
 
