@@ -12,10 +12,10 @@ import os
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import pytest
+from processes import left_after
 
 from mission.core import forkcall
 from mission.core.forkcall import ForkCall
@@ -126,20 +126,7 @@ def test_a_queue_feeder_thread_allows_a_fork_any_other_thread_does_not(two_cores
 def test_the_child_ends_with_its_parent(two_cores) -> None:
     got, _ = _case("orphan")
     pid = got["child"]
-    deadline = time.monotonic() + 20.0
-    while _alive(pid) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    alive = _alive(pid)
-    if alive:
-        os.kill(pid, 9)   # not left behind by a failing run
-    assert not alive, f"forked child {pid} outlived its parent"
-
-
-def _alive(pid: int) -> bool:
-    try:
-        return ") Z " not in Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
+    assert not left_after([pid]), f"forked child {pid} outlived its parent"
 
 
 def test_a_running_thread_means_inline_with_the_same_value() -> None:

@@ -79,6 +79,17 @@ def test_a_non_finite_vertex_gives_nan_and_clearance_keeps_it():
     assert np.isnan(c.distance_m).all() and (c.obstacle_index == 1).all()
 
 
+def _nearest_on_edges(v, pts):
+    """The edges ``a -> b`` of vertices ``v`` (K, 2), ``ab = b - a``, and per point and edge the
+    parameter ``t`` (N, K) of the edge's nearest point (a zero-length edge: ``t = 0``)."""
+    a, b = v, np.roll(v, -1, axis=0)
+    ab = b - a
+    ab2 = np.einsum("ij,ij->i", ab, ab)
+    ab2 = np.where(ab2 > 0.0, ab2, np.inf)
+    ap = pts[:, None, :] - a[None]
+    return a, b, ab, np.clip(np.einsum("nki,ki->nk", ap, ab) / ab2, 0.0, 1.0)
+
+
 @given(st.integers(0, 2**31), st.integers(3, 12), st.booleans())
 def test_polygon_distance_is_the_norm_of_the_nearest_edge_point_bit_for_bit(seed, k, repeat):
     """The per-axis distance is what np.linalg.norm over the (N, K, 2) offsets gives, exactly
@@ -90,12 +101,7 @@ def test_polygon_distance_is_the_norm_of_the_nearest_edge_point_bit_for_bit(seed
     if repeat:
         v = np.vstack([v, v[-1:]])
     pts = rng.uniform(-15.0, 15.0, (200, 2))
-    a, b = v, np.roll(v, -1, axis=0)
-    ab = b - a
-    ab2 = np.einsum("ij,ij->i", ab, ab)
-    ab2 = np.where(ab2 > 0.0, ab2, np.inf)
-    ap = pts[:, None, :] - a[None]
-    t = np.clip(np.einsum("nki,ki->nk", ap, ab) / ab2, 0.0, 1.0)
+    a, _, ab, t = _nearest_on_edges(v, pts)
     closest = a[None] + t[..., None] * ab[None]
     want = np.min(np.linalg.norm(pts[:, None, :] - closest, axis=2), axis=1)
     got = np.abs(Polygon("p", tuple(map(tuple, v))).signed_distance(pts))
@@ -105,13 +111,7 @@ def test_polygon_distance_is_the_norm_of_the_nearest_edge_point_bit_for_bit(seed
 def _signed_distance_reference(vertices, pts):
     """``Polygon.signed_distance`` as it was written before its edges were kept (session 8):
     the arrays rebuilt at every call, ``np.clip``, the crossings counted by ``np.sum``."""
-    v = np.asarray(vertices, dtype=float)
-    a, b = v, np.roll(v, -1, axis=0)
-    ab = b - a
-    ab2 = np.einsum("ij,ij->i", ab, ab)
-    ab2 = np.where(ab2 > 0.0, ab2, np.inf)
-    ap = pts[:, None, :] - a[None]
-    t = np.clip(np.einsum("nki,ki->nk", ap, ab) / ab2, 0.0, 1.0)
+    a, b, ab, t = _nearest_on_edges(np.asarray(vertices, dtype=float), pts)
     dx = pts[:, 0:1] - (a[:, 0] + t * ab[:, 0])
     dy = pts[:, 1:2] - (a[:, 1] + t * ab[:, 1])
     dist = np.sqrt((dx * dx + dy * dy).min(axis=1))

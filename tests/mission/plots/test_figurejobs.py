@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from processes import left_after
 
 from mission.pipeline.run import plan
 from mission.plots.figurejobs import FIGURE_FILES, FigureWorker, draw, result_jobs
@@ -112,21 +113,7 @@ def test_the_worker_ends_when_its_parent_is_killed(tmp_path, when) -> None:
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=60, cwd=ROOT)
     pid = int(res.stdout.split()[0])
-    deadline = time.monotonic() + 20.0
-    while _alive(pid) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    alive = _alive(pid)
-    if alive:
-        os.kill(pid, signal.SIGKILL)  # not left behind by a failing run
-    assert not alive, f"figure worker {pid} outlived its parent"
-
-
-def _alive(pid: int) -> bool:
-    """Running (not gone, not a zombie waiting to be reaped)."""
-    try:
-        return ") Z " not in Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
+    assert not left_after([pid]), f"figure worker {pid} outlived its parent"
 
 
 def _children(pid: int) -> list[int]:
@@ -160,12 +147,7 @@ def test_the_worker_s_twin_ends_with_the_worker() -> None:
     assert twins, "the worker started no twin"
     os.kill(proc.pid, signal.SIGKILL)
     proc.join(10.0)
-    deadline = time.monotonic() + 20.0
-    while any(_alive(t) for t in twins) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    left = [t for t in twins if _alive(t)]
-    for t in left:
-        os.kill(t, signal.SIGKILL)   # not left behind by a failing run
+    left = left_after(twins)
     worker.close()
     assert not left, f"twin {left} outlived the worker"
 
@@ -179,9 +161,7 @@ def test_a_terminated_worker_takes_its_twin_along(small) -> None:
     worker("start", {"scenario": small})
     worker.close()   # no timing stage: terminated
     time.sleep(0.5)
-    left = [t for t in twins if _alive(t)]
-    for t in left:
-        os.kill(t, signal.SIGKILL)
+    left = left_after(twins, timeout_s=0.0)
     assert twins and not left
 
 
