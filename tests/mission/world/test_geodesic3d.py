@@ -14,7 +14,8 @@ from mission.core.prisms import prism_distance
 from mission.ordering.order import route_points_m
 from mission.scenario.model import Scenario
 from mission.world.geodesic import check_reachable
-from mission.world.geodesic3d import SegmentJudge, shortest_paths_3d
+from mission.world.geodesic3d import shortest_paths_3d
+from mission.world.segmentjudge import SegmentJudge
 
 
 def _site(height_m: float | None) -> Scenario:
@@ -183,7 +184,7 @@ def test_members_check_skips_only_prisms_beyond_reach():
     """The exact members check measures only the obstacles whose bounding box is within reach
     of a point: below the reach the distance is the one to every member, above it both are."""
     from mission.scenario.sitegen import random_site
-    from mission.world.geodesic3d import _members_distance
+    from mission.world.segmentjudge import _members_distance
     sc = Scenario.from_dict(random_site(60, seed=3, heights=True), source="t")
     obs = tuple(sc.obstacles)
     box = np.array([o.bbox_m() for o in obs], dtype=float)
