@@ -18,13 +18,14 @@ rebinding in ``_rebind``; :func:`install` puts it first on ``sys.meta_path``.
 from __future__ import annotations
 
 import sys
+from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from importlib.machinery import ModuleSpec, SourceFileLoader
 from types import ModuleType
 from typing import TypeVar
 
 
-class CheckedPatch:
+class CheckedPatch(ABC):
     """A ``sys.meta_path`` finder: finds the checked modules as the rest of ``sys.meta_path``
     would, and after one ran from its checked file, lets :meth:`_rebind` patch it.
 
@@ -44,10 +45,10 @@ class CheckedPatch:
         self.patched: list[str] = []
         """The modules :meth:`_rebind` patched (tests read it)."""
 
+    @abstractmethod
     def _rebind(self, name: str, module: ModuleType) -> bool:
         """Patch ``module`` (named ``name``), which just ran from its checked file; return
         whether it was patched. Raising leaves the module as it is (and unlisted)."""
-        raise NotImplementedError
 
     def find_spec(self, name: str, path: Sequence[str] | None,
                   target: ModuleType | None = None) -> ModuleSpec | None:
