@@ -126,6 +126,7 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Trajector
     rep["min_clearance"] = flown_clearance(scenario, pos[fl])
     rep["coverage"] = _coverage(scenario, pos[fl & (t <= horizon + 1e-6)])
     rep["landing"] = _landing(scenario, record, pos)
+    rep["home"] = _home(scenario, record)
     facts = sim_facts or {}
     energy = record.link.telemetry.arrays()["energy"]
     rep["energy_used_j"] = facts.get("energy_used_j",
@@ -308,7 +309,40 @@ def _landing(scenario: Scenario, record: FlightRecord, pos_enu_m: np.ndarray
                 out["touchdown_at_t_s"] = _r(tel[k[0], 0] - t0, 2)
     out.update({"at_m": [_r(x, 2) for x in last],
                 "distance_to_end_m": _r(np.hypot(*(last[:2] - end)), 3)})
+    home = _home_enu(record)
+    if home is not None:  # where Return lands: the vehicle's own idea of the start
+        out["distance_to_home_m"] = _r(np.hypot(*(last[:2] - home[:2])), 3)
     return out
+
+
+def _home_enu(record: FlightRecord) -> np.ndarray | None:
+    """The vehicle's latest home in the scenario frame (ENU, m), or None."""
+    home = record.link.state.home
+    if home is None:
+        return None
+    return ned_to_enu(np.asarray(home.local_ned_m, dtype=float) - record.offset_ned_m)
+
+
+def _home(scenario: Scenario, record: FlightRecord) -> dict[str, Any] | None:
+    """The vehicle's home: how far from the scenario start it put it (its position estimate at
+    boot; Return lands there), and how its altitude moved during the flight (PX4 corrects home's
+    altitude in the air against GNSS; items "above home" and the fence ceiling move with it):
+    the number of changes, the largest step, and the range about the altitude at the start."""
+    home = _home_enu(record)
+    if home is None:
+        return None
+    st = record.link.state
+    t0 = record.t_stream_start_s if record.t_stream_start_s is not None else -math.inf
+    before = [a for t, a in st.home_alt_changes if t <= t0]
+    alts = np.array(before[-1:] + [a for t, a in st.home_alt_changes if t > t0], dtype=float)
+    steps = np.abs(np.diff(alts))
+    start = np.asarray(scenario.start_m, dtype=float)[:2]
+    return {"from_start_m": _r(np.hypot(*(home[:2] - start)), 3),
+            "alt_amsl_m": _r(st.home.alt_amsl_m, 3),
+            "alt_changes_in_flight": len(steps),
+            "largest_alt_step_m": _r(steps.max(), 3) if len(steps) else 0.0,
+            "alt_range_m": ([_r(alts.min() - alts[0], 3), _r(alts.max() - alts[0], 3)]
+                            if len(alts) else [0.0, 0.0])}
 
 
 def _track(scenario: Scenario, pos_enu_m: np.ndarray) -> np.ndarray:

@@ -42,7 +42,13 @@ from mission.fly.offboard import (
     Progress,
 )
 from mission.fly.vehicle import MODE_HOLD, MODE_LAND, MODE_MISSION, VehicleLink
-from mission.mavlink.vocabulary import FlightMode, MavCmd, MavMissionType, MissionState
+from mission.mavlink.vocabulary import (
+    FlightMode,
+    MavCmd,
+    MavFrame,
+    MavMissionType,
+    MissionState,
+)
 from mission.scenario.model import Scenario
 
 if TYPE_CHECKING:
@@ -66,13 +72,20 @@ MISSION_CHECK_WINDOW_S = 5.0
 ARMED_REPORT_S = 3.0
 """How long (flight clock) after an accepted arm command the HEARTBEAT may take to say so."""
 MISSED_NEAR_M, MISSED_AWAY_M = 3.0, 3.0
-"""A waypoint is missed when the vehicle came within MISSED_NEAR_M of it, then got
-MISSED_AWAY_M farther away while it is still the current item (PX4 flies on, the mission
-does not advance: measured on the substation, through an obstacle)."""
+"""A waypoint is missed when the vehicle came within MISSED_NEAR_M of it, then got farther away
+than PX4 needs to stop from the speed it passed at (:func:`stopping_distance_m`) plus
+MISSED_MARGIN_M, and at least MISSED_AWAY_M, while it is still the current item (PX4 flies on,
+the mission does not advance: measured on the substation, through an obstacle)."""
+MISSED_MARGIN_M = 1.0
+PX4_ACC_HOR_M_S2, PX4_JERK_AUTO_M_S3 = 3.0, 4.0
+"""PX4's MPC_ACC_HOR and MPC_JERK_AUTO defaults: its braking in Mission mode when the vehicle
+reads no other value (:meth:`MissionFlight._braking`)."""
 STALL_MIN_S = 60.0
 """A mission whose current item does not change for max(this, half the planned flight time)
 (flight clock) has stalled: Hold and report it."""
 _OK_WHILE_FLYING = (MODE_MISSION, MODE_LAND, "TAKEOFF")
+_ABOVE_HOME = (MavFrame.GLOBAL_RELATIVE_ALT, MavFrame.GLOBAL_RELATIVE_ALT_INT)
+_BRAKING_PARAMS = ("MPC_ACC_HOR", "MPC_JERK_AUTO")
 
 
 @dataclass(frozen=True)
@@ -156,6 +169,9 @@ class MissionFlight(OffboardFlight):
         if not self._wait(lambda: self.link.state.mode == MODE_MISSION, 3.0):
             return Outcome.ABORTED, f"vehicle not in Mission mode (mode {self.link.state.mode})"
         self._set_phase("mission")
+        for name in _BRAKING_PARAMS:  # read back while the mission runs (:meth:`_braking`)
+            self.link.conn.mav.param_request_read_send(
+                self.link.target_system, self.link.target_component, name.encode(), -1)
         return self._watch_mission(len(items))
 
     def _wait_mission_accepted(self, n_items: int) -> bool:
@@ -230,7 +246,8 @@ class MissionFlight(OffboardFlight):
         budget_s = 3.0 * max(float(self.traj.duration_s), plan_flight_time_s(self.items)) + 60.0
         landing_sent = False
         stall_s = max(STALL_MIN_S, 0.5 * float(self.traj.duration_s))
-        cur_seq, cur_since, closest = st.mission_current, t0, math.inf
+        cur_seq, cur_since = st.mission_current, t0
+        closest = _Pass()
         t = t0
         while True:
             self._report(t, t - t0)
@@ -264,18 +281,24 @@ class MissionFlight(OffboardFlight):
                                              "fighting it")
             seq = _current_item(st.mission_current, st.mission_reached)
             if seq != cur_seq:
-                cur_seq, cur_since, closest = seq, t, math.inf
+                cur_seq, cur_since, closest = seq, t, _Pass()
             elif st.armed and not done and cur_seq is not None and t - cur_since > stall_s:
                 self._t_end = t
                 return Outcome.ABORTED, self._stalled(cur_seq, t - cur_since)
             d = self._distance_to_waypoint(cur_seq)
             if d is not None and st.armed and not done:
-                closest = min(closest, d)
-                if closest < MISSED_NEAR_M and d > closest + MISSED_AWAY_M:
+                if d < closest.distance_m:
+                    closest = _Pass(d, st.speed_m_s or 0.0, self._height_over(cur_seq))
+                away = max(MISSED_AWAY_M, stopping_distance_m(closest.speed_m_s,
+                                                              *self._braking())
+                           + MISSED_MARGIN_M)
+                if closest.distance_m < MISSED_NEAR_M and d > closest.distance_m + away:
                     self._t_end = t
                     return Outcome.ABORTED, self._stalled(
-                        cur_seq, t - cur_since, f"came within {closest:.2f} m, now {d:.2f} m "
-                        "away and still its current item")
+                        cur_seq, t - cur_since, f"came within {closest.distance_m:.2f} m"
+                        f"{closest.height_note()} at {closest.speed_m_s:.1f} m/s, now {d:.2f} m "
+                        f"away (PX4 stops within {away - MISSED_MARGIN_M:.1f} m) and still "
+                        "its current item")
             if t - t0 > budget_s:
                 self._t_end = t
                 return Outcome.ABORTED, f"mission not finished after {budget_s:.0f} s"
@@ -297,6 +320,23 @@ class MissionFlight(OffboardFlight):
         here = ned_to_enu(np.asarray(pos, dtype=float) - self.offset_ned_m)[:2]
         return float(np.hypot(*(here - self._wp_enu[seq])))
 
+    def _height_over(self, seq: int) -> float | None:
+        """How far [m] the vehicle is above item ``seq``'s height (frame 3: above the vehicle's
+        current home, which PX4 moves in flight), or None when unknown."""
+        st = self.link.state
+        it = self.items[seq]
+        if st.pos_ned_m is None or st.home is None or it.frame not in _ABOVE_HOME:
+            return None
+        return float(st.home.local_ned_m[2] - st.pos_ned_m[2] - it.z)
+
+    def _braking(self) -> tuple[float, float]:
+        """The vehicle's MPC_ACC_HOR and MPC_JERK_AUTO when it has reported them (PARAM_VALUE,
+        asked for at the start of the mission), else PX4's defaults."""
+        pv = self.link.param_values
+        acc = pv.get("MPC_ACC_HOR", PX4_ACC_HOR_M_S2)
+        jerk = pv.get("MPC_JERK_AUTO", PX4_JERK_AUTO_M_S3)
+        return (acc if acc > 0 else PX4_ACC_HOR_M_S2, jerk if jerk > 0 else PX4_JERK_AUTO_M_S3)
+
     def _stalled(self, seq: int, for_s: float, how: str = "") -> str:
         """Hold the vehicle that stopped advancing; the reason names the item."""
         it = self.items[seq] if 0 <= seq < len(self.items) else None
@@ -315,6 +355,31 @@ class MissionFlight(OffboardFlight):
     def tracking_error_m(self, tau: float) -> float | None:
         """Not time-synchronised in Mission mode (PX4 times the path): no tracking abort."""
         return None
+
+
+@dataclass(frozen=True)
+class _Pass:
+    """The vehicle's closest approach [m] to the current waypoint so far, its speed [m/s]
+    there, and how far above the waypoint's height it was (None: unknown)."""
+
+    distance_m: float = math.inf
+    speed_m_s: float = 0.0
+    height_over_m: float | None = None
+
+    def height_note(self) -> str:
+        h = self.height_over_m
+        if h is None:
+            return ""
+        return f" horizontally, {abs(h):.2f} m {'above' if h >= 0 else 'below'} its height,"
+
+
+def stopping_distance_m(speed_m_s: float, acc_m_s2: float, jerk_m_s3: float) -> float:
+    """How far [m] a jerk-limited stop from ``speed_m_s`` runs (deceleration ramped up at
+    ``jerk_m_s3`` to ``acc_m_s2``): v^2 / 2a + v a / 2j, as PX4 brakes when a waypoint it was
+    flying through is not accepted (from 3.47 m/s with its defaults 3.3 m; measured on SITL:
+    stopped 2.6-2.9 m past the closest point)."""
+    v = max(0.0, float(speed_m_s))
+    return v * v / (2.0 * acc_m_s2) + v * acc_m_s2 / (2.0 * jerk_m_s3)
 
 
 def _current_item(current: int | None, reached: list[int]) -> int | None:

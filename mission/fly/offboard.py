@@ -122,6 +122,7 @@ class OffboardFlight:
         self.link.wait_ready(self.clock, self.cfg.connect_timeout_s)
         if self.cfg.trim_streams:
             self.link.trim_streams(self.clock.now_s())
+        self.link.stream_home(self.clock.now_s())
         self._preflight()
         if self.vehicle_params:
             self._set_phase("params")

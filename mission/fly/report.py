@@ -19,7 +19,7 @@ from typing import Any
 from mission.core.errors import MissionError
 
 #: Fields written only when they have a value (absent from ``flight.json`` otherwise).
-_OPTIONAL = frozenset({"arm_attempts", "mission", "vehicle_after", "wall_time_s"})
+_OPTIONAL = frozenset({"arm_attempts", "home", "mission", "vehicle_after", "wall_time_s"})
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -51,6 +51,8 @@ class FlightReport:
     min_clearance: Mapping[str, Any]  # distance_m, obstacle, at_m, collision, airframe_radius_m
     coverage: Mapping[str, Any]  # covered, total, all_covered, pois {id: closest_m, covered...}
     landing: Mapping[str, Any]  # landed_state, armed, at_m, distance_to_end_m ...
+    # the vehicle's home: from_start_m, alt_changes_in_flight, largest_alt_step_m, alt_range_m
+    home: Mapping[str, Any] | None = None
     energy_used_j: float | None
     photos: int | None
     mission: Mapping[str, Any] | None = None  # Mission mode: items, items_done, photos

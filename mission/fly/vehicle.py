@@ -47,6 +47,8 @@ log = logging.getLogger(__name__)
 
 MODE_OFFBOARD, MODE_HOLD, MODE_LAND, MODE_MISSION = (
     FlightMode.OFFBOARD.name, FlightMode.HOLD.name, FlightMode.LAND.name, FlightMode.MISSION.name)
+HOME_INTERVAL_S = 0.5
+"""HOME_POSITION's interval during a flight [s] (:meth:`VehicleLink.stream_home`)."""
 # What the flight client does not read, so asks the vehicle not to stream on its link.
 _UNREAD_STREAMS = tuple(MAVLINK_MSG_ID[name] for name in (
     "HIGHRES_IMU", "ATTITUDE_QUATERNION", "ODOMETRY", "GLOBAL_POSITION_INT", "DISTANCE_SENSOR",
@@ -78,6 +80,10 @@ class ReportedState:
     pos_t_s: float | None = None  # flight-clock time of that estimate (vehicle time mapped)
     speed_m_s: float | None = None  # |velocity| of that estimate
     home: Home | None = None
+    #: (flight-clock s, AMSL altitude m) of every HOME_POSITION whose altitude differs from the
+    #: one before: PX4's commander moves home's altitude in flight (its in-air home correction
+    #: against GNSS, the first 120 s after takeoff), and items "above home" move with it
+    home_alt_changes: list[tuple[float, float]] = field(default_factory=list)
     battery_remaining_pct: float | None = None
     battery_time_remaining_s: float | None = None
     energy_consumed_j: float | None = None
@@ -193,6 +199,13 @@ class VehicleLink:
         # ATTITUDE (tilt in the report) at 50 Hz
         self.command(MavCmd.SET_MESSAGE_INTERVAL, (MAVLINK_MSG_ID["ATTITUDE"], 20000), now_s)
 
+    def stream_home(self, now_s: float, interval_s: float = HOME_INTERVAL_S) -> None:
+        """Ask for HOME_POSITION every ``interval_s`` (MAV_CMD_SET_MESSAGE_INTERVAL): PX4
+        streams it at 0.5 Hz, too slow to see its in-air home-altitude steps (1-2 m on SITL)
+        when a waypoint above home is refused on height."""
+        self.command(MavCmd.SET_MESSAGE_INTERVAL,
+                     (MAVLINK_MSG_ID["HOME_POSITION"], round(interval_s * 1e6)), now_s)
+
     def request_message(self, msg_id: int, now_s: float) -> None:
         self.command(MavCmd.REQUEST_MESSAGE, (msg_id,), now_s)
 
@@ -262,7 +275,10 @@ class VehicleLink:
                 st.landed_changes.append((now_s, int(msg.landed_state)))
             st.landed_state = int(msg.landed_state)
         elif mtype == "HOME_POSITION":
-            st.home = Home(msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0,
+            alt = msg.altitude / 1000.0
+            if st.home is None or alt != st.home.alt_amsl_m:
+                st.home_alt_changes.append((now_s, alt))
+            st.home = Home(msg.latitude / 1e7, msg.longitude / 1e7, alt,
                            (float(msg.x), float(msg.y), float(msg.z)))
         elif mtype == "SYS_STATUS":
             if msg.battery_remaining >= 0:

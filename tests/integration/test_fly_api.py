@@ -18,7 +18,7 @@ FLIGHT_JSON_KEYS = [
     "scenario", "mode", "outcome", "reason", "planned_duration_s", "flown_duration_s",
     "final_mode", "phases", "telemetry_samples", "takeoff_wait_s", "tracked_from_t_s",
     "touchdown_from_t_s", "arm_attempts", "tracking", "max_speed_m_s", "max_accel_m_s2",
-    "max_tilt_deg", "min_clearance", "coverage", "landing", "energy_used_j", "photos",
+    "max_tilt_deg", "min_clearance", "coverage", "landing", "home", "energy_used_j", "photos",
     "setpoints", "mission_items_reached", "status_texts", "link", "vehicle_after",
     "wall_time_s"]
 SECTION_KEYS = {
@@ -27,7 +27,10 @@ SECTION_KEYS = {
     "min_clearance": ["distance_m", "obstacle", "at_m", "collision", "airframe_radius_m"],
     "coverage": ["covered", "total", "all_covered", "pois"],
     "landing": ["landed_state", "armed", "landed_at_t_s", "on_ground_at_m",
-                "on_ground_distance_to_end_m", "touchdown_at_t_s", "at_m", "distance_to_end_m"],
+                "on_ground_distance_to_end_m", "touchdown_at_t_s", "at_m", "distance_to_end_m",
+                "distance_to_home_m"],
+    "home": ["from_start_m", "alt_amsl_m", "alt_changes_in_flight", "largest_alt_step_m",
+             "alt_range_m"],
     "setpoints": ["count", "skipped", "achieved_rate_hz", "interval_mean_s", "jitter_std_s",
                   "lag_max_s"],
     "link": ["messages_in", "messages_out"],

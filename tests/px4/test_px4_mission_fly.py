@@ -64,9 +64,16 @@ def _fly_to_the_end(path, px4_factory, tmp_path, capsys):
     # client has seen the disarm and stopped listening)
     after = rep["vehicle_after"]
     assert after["armed"] is False and after["landed"], after
-    # PX4 lands by itself here (NAV_LAND, or RTL on a closed tour): at the end, with PX4's own
-    # precision (measured 0.20 m on the substation, 0.88 m after small's RTL), not our 0.5 m
-    assert rep["landing"]["distance_to_end_m"] <= 2.0, rep["landing"]
+    # PX4 lands by itself here (NAV_LAND, or RTL on a closed tour), with PX4's own precision
+    # (measured 0.20 m on the substation), not our 0.5 m. Return lands at home, which is
+    # PX4's own estimate of the start (0.4-2.0 m off it on SITL, GNSS noise at boot): small's
+    # landing is judged against home, the substation's NAV_LAND against the plan's end
+    land, home = rep["landing"], rep["home"]
+    if plan["mission"]["items"][-1]["command"] == 20:  # NAV_RETURN_TO_LAUNCH
+        assert land["distance_to_home_m"] <= 2.0, (land, home)
+        assert land["distance_to_end_m"] <= 2.0 + home["from_start_m"], (land, home)
+    else:
+        assert land["distance_to_end_m"] <= 2.0, (land, home)
     assert rep["final_mode"] != "UNKNOWN"
     assert rep["coverage"]["all_covered"], rep["coverage"]
     assert not rep["min_clearance"]["collision"]

@@ -167,3 +167,30 @@ def test_the_flight_figures_are_matplotlib_figures():
     empty = FlightRecord(Outcome.ABORTED, "link lost", traj.duration_s, None, None,
                          SetpointTiming(), VehicleLink(_Conn()), np.zeros(3), [], "HOLD")
     assert states_figure(traj, empty) is None
+
+
+def test_home_its_offset_from_the_start_and_its_altitude_steps_in_flight():
+    # PX4 moves home's altitude in the air (its GNSS home correction; 1-2 m steps on SITL):
+    # the report counts the steps after the stream starts, the largest, and the range about
+    # the altitude home had when the flight began; the landing is measured against home too
+    from mission.fly.vehicle import Home
+
+    start = np.asarray(SMALL.start_m, dtype=float)
+    end = start + np.array([3.0, 4.0])  # lands 5 m from small's end (= its start)
+    traj = _line([*start, 5.0], [*end, 0.0])
+    rec = _record(traj, t0=5.0)
+    st_ = rec.link.state
+    st_.home_alt_changes[:] = [(1.0, 12.0), (3.0, 12.4), (6.0, 13.5), (9.0, 11.9), (12.0, 12.3)]
+    # home 1 m east of the start in the scenario frame (vehicle NED: north 0, east 1)
+    st_.home = Home(0.0, 0.0, 12.3, (start[1], start[0] + 1.0, -0.3))
+    rep = build_report(rec, SMALL, traj)
+    home = rep["home"]
+    assert home["from_start_m"] == pytest.approx(1.0, abs=1e-6)
+    assert home["alt_changes_in_flight"] == 3  # 12.4 (at the start) -> 13.5 -> 11.9 -> 12.3
+    assert home["largest_alt_step_m"] == pytest.approx(1.6)
+    assert home["alt_range_m"] == pytest.approx([-0.5, 1.1])
+    # landed 5 m from the scenario's end, hypot(2, 4) from home
+    assert rep["landing"]["distance_to_end_m"] == pytest.approx(5.0, abs=0.05)
+    assert rep["landing"]["distance_to_home_m"] == pytest.approx(np.hypot(2.0, 4.0), abs=0.05)
+    typed = FlightReport.from_dict(json.loads(json.dumps(rep)))
+    assert typed.to_dict()["home"] == rep["home"]

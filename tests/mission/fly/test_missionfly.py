@@ -5,9 +5,15 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
-from mission.fly.missionfly import MISSION_START_WINDOW_S, MissionFlight, _current_item
+from mission.fly.missionfly import (
+    MISSION_START_WINDOW_S,
+    MissionFlight,
+    _current_item,
+    stopping_distance_m,
+)
 
 
 @pytest.mark.parametrize("current, reached, expected", [
@@ -133,3 +139,120 @@ def test_a_vehicle_that_reports_no_mission_state_is_not_waited_for():
     fl, _ = _timed_flight(world, [True])
     assert fl._wait_mission_accepted(12) is True
     assert fl.clock.t < 0.1
+
+
+# ------------------------------------------------------------------ a waypoint passed, not taken
+_WP_X_M, _PASS_Y_M, _PASS_SPEED_M_S = 20.0, 0.3, 3.5
+
+
+def _pass_flight(track):
+    """A MissionFlight shell watching items 0 (waypoint at the origin), 1 (waypoint 5 m above
+    home at (_WP_X_M, 0) ENU) and 2 (NAV_LAND) on a simulated clock; ``track(t)`` gives the
+    vehicle's ENU (x, y), speed and whether PX4 has now taken item 1. It lands at once after."""
+    from mission.fly.vehicle import Home, ReportedState
+    from mission.mavlink.missionitem import MissionItem
+    from mission.mavlink.vocabulary import MavCmd, MavFrame
+
+    clock = _Clock()
+    st = ReportedState(armed=True, landed_state=2, mode="MISSION", mission_current=1,
+                       home=Home(0.0, 0.0, 10.0, (0.0, 0.0, 0.0)))
+    fl = MissionFlight.__new__(MissionFlight)
+    fl.clock, fl.offset_ned_m = clock, np.zeros(3)
+    fl.items = [MissionItem(k, MavFrame.GLOBAL_RELATIVE_ALT, cmd, z=5.0)
+                for k, cmd in enumerate((MavCmd.NAV_WAYPOINT, MavCmd.NAV_WAYPOINT,
+                                         MavCmd.NAV_LAND))]
+    fl._wp_enu = {0: np.zeros(2), 1: np.array([_WP_X_M, 0.0])}
+    fl.traj = SimpleNamespace(duration_s=30.0)
+    fl.cfg = SimpleNamespace(link_timeout_s=3.0, command_timeout_s=1.0)
+    taken_at = []
+
+    def pump(t):
+        (x, y), speed, taken = track(t)
+        st.pos_ned_m, st.speed_m_s = (y, x, -6.2), speed  # 1.2 m above the item: refused
+        if taken and not taken_at:
+            taken_at.append(t)
+            st.mission_reached.append(1)
+        if taken_at and t > taken_at[0] + 1.0:
+            st.mission_reached.append(2)
+            st.armed, st.landed_state = False, 1
+
+    def sleep_until(t):
+        clock.t = t
+
+    fl.clock.sleep_until = sleep_until
+    fl.link = SimpleNamespace(state=st, alive=lambda t, timeout: True, pump=pump,
+                              param_values={})
+    held = []
+    fl._report = lambda *a, **k: None
+    fl._set_phase = lambda phase: held.append(phase)
+    fl._command_wait = lambda cmd, params: True
+    fl._wait = lambda pred, timeout_s: True
+    pump(0.0)
+    return fl, held
+
+
+def _braked(t, t_pass, v, acc=3.0, jerk=4.0):
+    """Distance past the closest point and speed of a jerk-limited stop from ``v`` begun at
+    ``t_pass`` (deceleration ramped at ``jerk`` up to ``acc``), by 1 ms steps."""
+    s, a, tau = 0.0, 0.0, t_pass
+    while tau < t and v > 0.0:
+        a = min(acc, a + jerk * 1e-3)
+        v = max(0.0, v - a * 1e-3)
+        s += v * 1e-3
+        tau += 1e-3
+    return s, v
+
+
+def test_a_refused_waypoint_px4_brakes_past_and_comes_back_to_is_not_a_miss():
+    # PX4 SITL (CI, substation item 45): home's altitude stepped 1 m just before the pass, so
+    # PX4 refused the waypoint on height, braked from 3.47 m/s to a stop ~3 m past it (its own
+    # stopping distance), drifted 0.5 m on while it yawed round (3.33 m away: the old fixed
+    # 3 m rule held it there) and would have come back; the flight is good
+    t_pass = _WP_X_M / _PASS_SPEED_M_S
+    s_stop, _ = _braked(1e9, t_pass, _PASS_SPEED_M_S)
+    t_stop = t_pass + 2.0
+
+    def track(t):
+        if t <= t_pass:
+            return (_PASS_SPEED_M_S * t, _PASS_Y_M), _PASS_SPEED_M_S, False
+        s, v = _braked(t, t_pass, _PASS_SPEED_M_S)
+        if v > 0.0 or t < t_stop:
+            return (_WP_X_M + s, _PASS_Y_M), v, False
+        far = s_stop + min(0.5, 0.5 * (t - t_stop))  # yawing round, drifting on at 0.5 m/s
+        if t < t_stop + 2.0:
+            return (_WP_X_M + far, _PASS_Y_M), 0.5, False
+        back = min(far, 1.0 * (t - t_stop - 2.0))  # back at 1 m/s: taken on arrival
+        return (_WP_X_M + far - back, _PASS_Y_M), 1.0, back >= far
+
+    fl, held = _pass_flight(track)
+    assert np.hypot(s_stop + 0.5, _PASS_Y_M) > _PASS_Y_M + 3.0  # the old rule's hold
+    outcome, reason = fl._watch_mission(3)
+    assert outcome.value == "completed", reason
+    assert "hold" not in held
+
+
+def test_a_waypoint_px4_flies_on_past_is_held_once_beyond_its_stopping_distance():
+    # PX4 flies on at speed with the waypoint still current (measured earlier on the substation,
+    # through an obstacle): held as soon as it is farther than PX4 could need to stop + 1 m
+    stop = stopping_distance_m(_PASS_SPEED_M_S, 3.0, 4.0)
+
+    def track(t):
+        return (_PASS_SPEED_M_S * t, _PASS_Y_M), _PASS_SPEED_M_S, False
+
+    fl, held = _pass_flight(track)
+    outcome, reason = fl._watch_mission(3)
+    assert outcome.value == "aborted" and held[-1] == "hold"
+    past = _PASS_SPEED_M_S * fl._t_end - _WP_X_M
+    assert stop + 1.0 < past < stop + 1.0 + _PASS_SPEED_M_S * 0.1  # caught within 2 ticks
+    assert "item 1 (NAV_WAYPOINT" in reason and "at 3.5 m/s" in reason, reason
+    assert "1.20 m above its height" in reason, reason  # the height PX4 judged it on
+
+
+def test_stopping_distance_is_px4s_jerk_limited_braking():
+    # the closed form bounds a 1 ms integration of the same stop from above (a miss is called
+    # only past it), tightly at the speeds that matter; and the measured case
+    for v, slack in ((1.0, 0.2), (3.47, 0.05), (4.95, 0.05)):
+        s, _ = _braked(1e9, 0.0, v)
+        assert s <= stopping_distance_m(v, 3.0, 4.0) <= s * (1.0 + slack) + 0.05
+    assert stopping_distance_m(3.47, 3.0, 4.0) == pytest.approx(3.3, abs=0.05)
+    assert stopping_distance_m(0.0, 3.0, 4.0) == 0.0
