@@ -39,6 +39,7 @@ from mission.smooth.verify import densify
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from mission.fly.vehicle import Home
     from mission.timing.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -309,40 +310,55 @@ def _landing(scenario: Scenario, record: FlightRecord, pos_enu_m: np.ndarray
                 out["touchdown_at_t_s"] = _r(tel[k[0], 0] - t0, 2)
     out.update({"at_m": [_r(x, 2) for x in last],
                 "distance_to_end_m": _r(np.hypot(*(last[:2] - end)), 3)})
-    home = _home_enu(record)
+    home = _start_home(record)
     if home is not None:  # where Return lands: the vehicle's own idea of the start
-        out["distance_to_home_m"] = _r(np.hypot(*(last[:2] - home[:2])), 3)
+        out["distance_to_home_m"] = _r(np.hypot(*(last[:2] - _enu(record, home)[:2])), 3)
     return out
 
 
-def _home_enu(record: FlightRecord) -> np.ndarray | None:
-    """The vehicle's latest home in the scenario frame (ENU, m), or None."""
-    home = record.link.state.home
-    if home is None:
-        return None
+def _start_home(record: FlightRecord) -> Home | None:
+    """The vehicle's home when the flight began (None: never reported)."""
+    changes = record.link.state.home_changes
+    t0 = record.t_stream_start_s if record.t_stream_start_s is not None else math.inf
+    before = [h for t, h in changes if t <= t0]
+    return before[-1] if before else (changes[0][1] if changes else record.link.state.home)
+
+
+def _enu(record: FlightRecord, home: Home) -> np.ndarray:
+    """``home`` in the scenario frame (ENU, m)."""
     return ned_to_enu(np.asarray(home.local_ned_m, dtype=float) - record.offset_ned_m)
 
 
 def _home(scenario: Scenario, record: FlightRecord) -> dict[str, Any] | None:
-    """The vehicle's home: how far from the scenario start it put it (its position estimate at
-    boot; Return lands there), and how its altitude moved during the flight (PX4 corrects home's
-    altitude in the air against GNSS; items "above home" and the fence ceiling move with it):
-    the number of changes, the largest step, and the range about the altitude at the start."""
-    home = _home_enu(record)
+    """The vehicle's home when the flight began: how far from the scenario start the vehicle
+    put it (its position estimate at arming; Return lands there), and how it moved home's
+    altitude in the air (PX4's in-air correction against GNSS; items "above home" and the fence
+    ceiling move with it): the number of changes, the largest step, and the range about the
+    altitude at the start, until the vehicle landed or set a new home elsewhere (PX4 does where
+    it lands)."""
+    home = _start_home(record)
     if home is None:
         return None
     st = record.link.state
     t0 = record.t_stream_start_s if record.t_stream_start_s is not None else -math.inf
-    before = [a for t, a in st.home_alt_changes if t <= t0]
-    alts = np.array(before[-1:] + [a for t, a in st.home_alt_changes if t > t0], dtype=float)
-    steps = np.abs(np.diff(alts))
+    landed = [tl for tl, ls in st.landed_changes if ls == MavLandedState.ON_GROUND and tl > t0]
+    t_end = landed[0] if landed else math.inf
+    alts = [home.alt_amsl_m]
+    for t, h in st.home_changes:
+        if t <= t0 or t > t_end:
+            continue
+        if (h.lat_deg, h.lon_deg) != (home.lat_deg, home.lon_deg):
+            break  # a new home, not a correction
+        if h.alt_amsl_m != alts[-1]:
+            alts.append(h.alt_amsl_m)
+    a = np.asarray(alts, dtype=float)
+    steps = np.abs(np.diff(a))
     start = np.asarray(scenario.start_m, dtype=float)[:2]
-    return {"from_start_m": _r(np.hypot(*(home[:2] - start)), 3),
-            "alt_amsl_m": _r(st.home.alt_amsl_m, 3),
+    return {"from_start_m": _r(np.hypot(*(_enu(record, home)[:2] - start)), 3),
+            "alt_amsl_m": _r(home.alt_amsl_m, 3),
             "alt_changes_in_flight": len(steps),
             "largest_alt_step_m": _r(steps.max(), 3) if len(steps) else 0.0,
-            "alt_range_m": ([_r(alts.min() - alts[0], 3), _r(alts.max() - alts[0], 3)]
-                            if len(alts) else [0.0, 0.0])}
+            "alt_range_m": [_r(a.min() - a[0], 3), _r(a.max() - a[0], 3)]}
 
 
 def _track(scenario: Scenario, pos_enu_m: np.ndarray) -> np.ndarray:

@@ -80,10 +80,11 @@ class ReportedState:
     pos_t_s: float | None = None  # flight-clock time of that estimate (vehicle time mapped)
     speed_m_s: float | None = None  # |velocity| of that estimate
     home: Home | None = None
-    #: (flight-clock s, AMSL altitude m) of every HOME_POSITION whose altitude differs from the
-    #: one before: PX4's commander moves home's altitude in flight (its in-air home correction
-    #: against GNSS, the first 120 s after takeoff), and items "above home" move with it
-    home_alt_changes: list[tuple[float, float]] = field(default_factory=list)
+    #: (flight-clock s, home) of every HOME_POSITION that differs from the one before: PX4's
+    #: commander moves home's altitude in flight (its in-air home correction against GNSS, the
+    #: first 120 s after takeoff; items "above home" move with it) and sets a new home where
+    #: the vehicle lands
+    home_changes: list[tuple[float, Home]] = field(default_factory=list)
     battery_remaining_pct: float | None = None
     battery_time_remaining_s: float | None = None
     energy_consumed_j: float | None = None
@@ -275,11 +276,11 @@ class VehicleLink:
                 st.landed_changes.append((now_s, int(msg.landed_state)))
             st.landed_state = int(msg.landed_state)
         elif mtype == "HOME_POSITION":
-            alt = msg.altitude / 1000.0
-            if st.home is None or alt != st.home.alt_amsl_m:
-                st.home_alt_changes.append((now_s, alt))
-            st.home = Home(msg.latitude / 1e7, msg.longitude / 1e7, alt,
-                           (float(msg.x), float(msg.y), float(msg.z)))
+            home = Home(msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0,
+                        (float(msg.x), float(msg.y), float(msg.z)))
+            if home != st.home:
+                st.home_changes.append((now_s, home))
+            st.home = home
         elif mtype == "SYS_STATUS":
             if msg.battery_remaining >= 0:
                 st.battery_remaining_pct = float(msg.battery_remaining)

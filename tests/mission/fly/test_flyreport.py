@@ -180,16 +180,22 @@ def test_home_its_offset_from_the_start_and_its_altitude_steps_in_flight():
     traj = _line([*start, 5.0], [*end, 0.0])
     rec = _record(traj, t0=5.0)
     st_ = rec.link.state
-    st_.home_alt_changes[:] = [(1.0, 12.0), (3.0, 12.4), (6.0, 13.5), (9.0, 11.9), (12.0, 12.3)]
-    # home 1 m east of the start in the scenario frame (vehicle NED: north 0, east 1)
-    st_.home = Home(0.0, 0.0, 12.3, (start[1], start[0] + 1.0, -0.3))
+
+    def home(alt, lat=0.0, ne=(start[1], start[0] + 1.0)):  # 1 m east of the start
+        return Home(lat, 0.0, alt, (*ne, 12.0 - alt))
+
+    # set at boot, corrected in flight (t0 = 5 s), then a new home where it landed (PX4 does)
+    st_.home_changes[:] = [(1.0, home(12.0)), (3.0, home(12.4)), (6.0, home(13.5)),
+                           (9.0, home(11.9)), (12.0, home(12.3)),
+                           (16.0, home(12.1, lat=1e-5, ne=(end[1], end[0])))]
+    st_.home = st_.home_changes[-1][1]
     rep = build_report(rec, SMALL, traj)
     home = rep["home"]
     assert home["from_start_m"] == pytest.approx(1.0, abs=1e-6)
     assert home["alt_changes_in_flight"] == 3  # 12.4 (at the start) -> 13.5 -> 11.9 -> 12.3
     assert home["largest_alt_step_m"] == pytest.approx(1.6)
     assert home["alt_range_m"] == pytest.approx([-0.5, 1.1])
-    # landed 5 m from the scenario's end, hypot(2, 4) from home
+    # landed 5 m from the scenario's end, hypot(2, 4) from the home it flew from
     assert rep["landing"]["distance_to_end_m"] == pytest.approx(5.0, abs=0.05)
     assert rep["landing"]["distance_to_home_m"] == pytest.approx(np.hypot(2.0, 4.0), abs=0.05)
     typed = FlightReport.from_dict(json.loads(json.dumps(rep)))
