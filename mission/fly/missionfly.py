@@ -31,6 +31,7 @@ import numpy as np
 from mission.core.errors import LinkError
 from mission.core.frames import ned_to_enu
 from mission.fly.camerafeed import PhotoLog
+from mission.fly.landingwatch import LANDING_PARAMS, LandingStep, LandingWatch
 from mission.fly.mission_client import MAV_MISSION_NO_SPACE, MissionClient, MissionNackError
 from mission.fly.missioncheck import MissionItemError, command_name
 from mission.fly.offboard import (
@@ -169,7 +170,8 @@ class MissionFlight(OffboardFlight):
         if not self._wait(lambda: self.link.state.mode == MODE_MISSION, 3.0):
             return Outcome.ABORTED, f"vehicle not in Mission mode (mode {self.link.state.mode})"
         self._set_phase("mission")
-        for name in _BRAKING_PARAMS:  # read back while the mission runs (:meth:`_braking`)
+        # read back while the mission runs (:meth:`_braking`, :meth:`_landing_watch`)
+        for name in (*_BRAKING_PARAMS, *LANDING_PARAMS):
             self.link.conn.mav.param_request_read_send(
                 self.link.target_system, self.link.target_component, name.encode(), -1)
         return self._watch_mission(len(items))
@@ -248,6 +250,7 @@ class MissionFlight(OffboardFlight):
         stall_s = max(STALL_MIN_S, 0.5 * float(self.traj.duration_s))
         cur_seq, cur_since = st.mission_current, t0
         closest = _Pass()
+        landing: LandingWatch | None = None
         t = t0
         while True:
             self._report(t, t - t0)
@@ -282,6 +285,12 @@ class MissionFlight(OffboardFlight):
             seq = _current_item(st.mission_current, st.mission_reached)
             if seq != cur_seq:
                 cur_seq, cur_since, closest = seq, t, _Pass()
+            landing = self._landing_watch(landing, cur_seq, t)
+            if landing is not None:  # PX4 keeps NAV_LAND current until it has landed
+                why = self._watch_landing(landing, t)
+                if why:
+                    self._t_end = t
+                    return Outcome.ABORTED, why
             elif st.armed and not done and cur_seq is not None and t - cur_since > stall_s:
                 self._t_end = t
                 return Outcome.ABORTED, self._stalled(cur_seq, t - cur_since)
@@ -319,6 +328,43 @@ class MissionFlight(OffboardFlight):
                                            dtype=float)[:2]
         here = ned_to_enu(np.asarray(pos, dtype=float) - self.offset_ned_m)[:2]
         return float(np.hypot(*(here - self._wp_enu[seq])))
+
+    def _landing_watch(self, watch: LandingWatch | None, seq: int | None,
+                       t: float) -> LandingWatch | None:
+        """The landing being watched at ``t``: the vehicle armed with NAV_LAND its current item
+        or in Land mode (begun now if it was not already), else None."""
+        st = self.link.state
+        is_land = seq is not None and 0 <= seq < len(self.items) \
+            and self.items[seq].command == MavCmd.NAV_LAND
+        if not st.armed or not (is_land or st.mode == MODE_LAND):
+            return None
+        if watch is None:
+            pv = self.link.param_values
+            watch = LandingWatch(t, max(0.0, self._height_above_home() or 0.0),
+                                 pv.get("MPC_LAND_SPEED", 0.0), pv.get("MPC_LAND_CRWL", 0.0))
+            log.info("landing from %.1f m above home: overdue after %.0f s", watch.height_m,
+                     watch.due_s() - t)
+        return watch
+
+    def _watch_landing(self, watch: LandingWatch, t: float) -> str:
+        """Re-command an overdue landing once (NAV_LAND); "" or, when it is overdue again,
+        the reason to stop watching (the vehicle is left landing, never held)."""
+        step = watch.step(t)
+        if step is LandingStep.RESEND:
+            self._command_wait(MavCmd.NAV_LAND, ())
+            watch.resent(t, self._height_above_home())
+        elif step is LandingStep.GIVE_UP:
+            self._set_phase("landing not detected")
+            st = self.link.state
+            return watch.reason(t, self._height_above_home(), st.landed_state, st.mode)
+        return ""
+
+    def _height_above_home(self) -> float | None:
+        """The vehicle's height [m] above its current home (PX4's estimates), None: unknown."""
+        st = self.link.state
+        if st.pos_ned_m is None or st.home is None:
+            return None
+        return float(st.home.local_ned_m[2] - st.pos_ned_m[2])
 
     def _height_over(self, seq: int) -> float | None:
         """How far [m] the vehicle is above item ``seq``'s height (frame 3: above the vehicle's

@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from mission.fly.landingwatch import landing_time_s
 from mission.fly.missionfly import (
     MISSION_START_WINDOW_S,
     MissionFlight,
@@ -256,3 +257,88 @@ def test_stopping_distance_is_px4s_jerk_limited_braking():
         assert s <= stopping_distance_m(v, 3.0, 4.0) <= s * (1.0 + slack) + 0.05
     assert stopping_distance_m(3.47, 3.0, 4.0) == pytest.approx(3.3, abs=0.05)
     assert stopping_distance_m(0.0, 3.0, 4.0) == 0.0
+
+
+# ------------------------------------------------------------------ a landing PX4 does not detect
+_LAND_FROM_M = 5.0
+
+
+def _landing_flight(landed, params=None):
+    """A MissionFlight shell on a simulated clock whose vehicle is at its final NAV_LAND (item
+    1) from t = 0, _LAND_FROM_M above home, descending at 0.7 m/s to the ground and staying
+    there armed until ``landed(t, sent)`` (``sent``: the (t, command) pairs sent so far) says
+    PX4 has detected the landing; then it disarms. A NAV_LAND sent puts it in Land mode."""
+    from mission.fly.vehicle import Home, ReportedState
+    from mission.mavlink.missionitem import MissionItem
+    from mission.mavlink.vocabulary import MavCmd, MavFrame
+
+    clock = _Clock()
+    st = ReportedState(armed=True, landed_state=4, mode="MISSION", mission_current=1,
+                       home=Home(0.0, 0.0, 10.0, (0.0, 0.0, 0.0)), mission_reached=[0])
+    fl = MissionFlight.__new__(MissionFlight)
+    fl.clock, fl.offset_ned_m = clock, np.zeros(3)
+    fl.items = [MissionItem(0, MavFrame.GLOBAL_RELATIVE_ALT, MavCmd.NAV_WAYPOINT, z=5.0),
+                MissionItem(1, MavFrame.GLOBAL_RELATIVE_ALT, MavCmd.NAV_LAND, z=0.0)]
+    fl._wp_enu = {0: np.zeros(2)}
+    fl.traj = SimpleNamespace(duration_s=30.0)
+    fl.cfg = SimpleNamespace(link_timeout_s=3.0, command_timeout_s=1.0)
+    sent, phases = [], []
+
+    def pump(t):
+        st.pos_ned_m, st.speed_m_s = (0.0, 0.0, -max(0.0, _LAND_FROM_M - 0.7 * t)), 0.0
+        if st.armed and landed(t, sent):
+            st.mission_reached.append(1)
+            st.armed, st.landed_state = False, 1
+
+    def command_wait(cmd, params):
+        sent.append((clock.t, cmd))
+        if cmd == MavCmd.NAV_LAND:
+            st.mode = "LAND"
+        return True
+
+    def sleep_until(t):
+        clock.t = t
+
+    fl.clock.sleep_until = sleep_until
+    fl.link = SimpleNamespace(state=st, alive=lambda t, timeout: True, pump=pump,
+                              param_values=dict(params or {}))
+    fl._report = lambda *a, **k: None
+    fl._set_phase = phases.append
+    fl._command_wait = command_wait
+    fl._wait = lambda pred, timeout_s: True
+    pump(0.0)
+    return fl, sent, phases
+
+
+def test_a_landing_px4_never_detects_is_recommanded_once_then_reported_and_not_held():
+    # PX4 SITL (CI, the substation's final NAV_LAND): on the ground with its height estimate
+    # 1.5-2 m up, no "Landing detected" for 60 s; the old stall rule then switched it to Hold,
+    # which climbs back to hover. Now: NAV_LAND re-sent once when overdue, then reported
+    fl, sent, phases = _landing_flight(lambda t, sent: False)
+    outcome, reason = fl._watch_mission(2)
+    due = 2.0 * landing_time_s(_LAND_FROM_M)
+    assert outcome.value == "aborted" and "landing not detected" in reason, reason
+    assert [c for _, c in sent] == [21]  # NAV_LAND once; no DO_SET_MODE (Hold)
+    assert due < sent[0][0] <= due + 0.1
+    assert "hold" not in phases and phases[-1] == "landing not detected"
+    # the second allowance is for a landing from the ground (the estimate says 0 m by then)
+    assert fl._t_end == pytest.approx(sent[0][0] + 2.0 * landing_time_s(0.0), abs=0.1)
+    assert "began 5.0 m above home" in reason and "re-sent at +28 s" in reason, reason
+    assert "armed in LAND" in reason and "landed_state 4" in reason, reason
+
+
+def test_a_landing_px4_detects_after_the_recommand_completes_the_flight():
+    fl, sent, phases = _landing_flight(lambda t, sent: bool(sent) and t > sent[0][0] + 3.0)
+    outcome, reason = fl._watch_mission(2)
+    assert outcome.value == "completed", reason
+    assert [c for _, c in sent] == [21]
+
+
+def test_a_slow_landing_inside_its_allowance_is_left_alone():
+    # 25 s from 5 m: slower than PX4's 14 s, within 2 x; and 35 s with the vehicle's own
+    # MPC_LAND_SPEED of 0.35 m/s (reported by PARAM_VALUE; 20 s expected, 28 s by default)
+    for after_s, params in ((25.0, None), (35.0, {"MPC_LAND_SPEED": 0.35})):
+        fl, sent, phases = _landing_flight(lambda t, sent, a=after_s: t >= a, params)
+        outcome, reason = fl._watch_mission(2)
+        assert outcome.value == "completed", reason
+        assert sent == [] and "hold" not in phases
