@@ -51,9 +51,14 @@ HOME_INTERVAL_S = 0.5
 """HOME_POSITION's interval during a flight [s] (:meth:`VehicleLink.stream_home`)."""
 # What the flight client does not read, so asks the vehicle not to stream on its link.
 _UNREAD_STREAMS = tuple(MAVLINK_MSG_ID[name] for name in (
-    "HIGHRES_IMU", "ATTITUDE_QUATERNION", "ODOMETRY", "GLOBAL_POSITION_INT", "DISTANCE_SENSOR",
-    "SERVO_OUTPUT_RAW", "ALTITUDE", "VFR_HUD", "ATTITUDE_TARGET", "POSITION_TARGET_GLOBAL_INT",
+    "HIGHRES_IMU", "ATTITUDE_QUATERNION", "ODOMETRY", "GLOBAL_POSITION_INT",
+    "SERVO_OUTPUT_RAW", "VFR_HUD", "ATTITUDE_TARGET", "POSITION_TARGET_GLOBAL_INT",
     "GPS_RAW_INT", "POSITION_TARGET_LOCAL_NED", "TIMESYNC"))
+DIAGNOSTIC_INTERVAL_S = 0.5
+"""Unread but kept for the session log at this interval: DISTANCE_SENSOR (the range finder's
+reading) and ALTITUDE (``bottom_clearance``: PX4's distance to the ground), what PX4's land
+detector decides on (a landing it did not detect on SITL was undiagnosable without them)."""
+_DIAGNOSTIC_STREAMS = tuple(MAVLINK_MSG_ID[name] for name in ("DISTANCE_SENSOR", "ALTITUDE"))
 
 
 @dataclass(frozen=True)
@@ -193,10 +198,14 @@ class VehicleLink:
         """Ask the vehicle to stop streaming, on this link, what the flight client does not
         read (MAV_CMD_SET_MESSAGE_INTERVAL, interval -1). PX4's onboard link sends ~480
         messages per vehicle second; at 5 x real time parsing them all starves the setpoint
-        loop. ATTITUDE drops from 100 to 50 Hz. Lasts until the vehicle reboots; only that
-        link is affected."""
+        loop. ATTITUDE drops from 100 to 50 Hz, DISTANCE_SENSOR and ALTITUDE from 10 to 2 Hz
+        (:data:`DIAGNOSTIC_INTERVAL_S`). Lasts until the vehicle reboots; only that link is
+        affected."""
         for msg_id in _UNREAD_STREAMS:
             self.command(MavCmd.SET_MESSAGE_INTERVAL, (msg_id, -1), now_s)
+        for msg_id in _DIAGNOSTIC_STREAMS:  # 10 Hz on PX4's onboard link: 2 Hz is enough
+            self.command(MavCmd.SET_MESSAGE_INTERVAL,
+                         (msg_id, round(DIAGNOSTIC_INTERVAL_S * 1e6)), now_s)
         # ATTITUDE (tilt in the report) at 50 Hz
         self.command(MavCmd.SET_MESSAGE_INTERVAL, (MAVLINK_MSG_ID["ATTITUDE"], 20000), now_s)
 
