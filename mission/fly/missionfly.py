@@ -47,6 +47,7 @@ from mission.mavlink.vocabulary import (
     FlightMode,
     MavCmd,
     MavFrame,
+    MavLandedState,
     MavMissionType,
     MissionState,
 )
@@ -331,12 +332,14 @@ class MissionFlight(OffboardFlight):
 
     def _landing_watch(self, watch: LandingWatch | None, seq: int | None,
                        t: float) -> LandingWatch | None:
-        """The landing being watched at ``t``: the vehicle armed with NAV_LAND its current item
-        or in Land mode (begun now if it was not already), else None."""
+        """The landing being watched at ``t``: the vehicle armed with NAV_LAND its current item,
+        in Land mode, or reporting MAV_LANDED_STATE_LANDING (PX4: its land setpoint, also in
+        RTL's final descent), begun now if it was not already; else None."""
         st = self.link.state
         is_land = seq is not None and 0 <= seq < len(self.items) \
             and self.items[seq].command == MavCmd.NAV_LAND
-        if not st.armed or not (is_land or st.mode == MODE_LAND):
+        if not st.armed or not (is_land or st.mode == MODE_LAND
+                                or st.landed_state == MavLandedState.LANDING):
             return None
         if watch is None:
             pv = self.link.param_values

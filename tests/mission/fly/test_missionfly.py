@@ -263,7 +263,7 @@ def test_stopping_distance_is_px4s_jerk_limited_braking():
 _LAND_FROM_M = 5.0
 
 
-def _landing_flight(landed, params=None):
+def _landing_flight(landed, params=None, final="NAV_LAND"):
     """A MissionFlight shell on a simulated clock whose vehicle is at its final NAV_LAND (item
     1) from t = 0, _LAND_FROM_M above home, descending at 0.7 m/s to the ground and staying
     there armed until ``landed(t, sent)`` (``sent``: the (t, command) pairs sent so far) says
@@ -273,12 +273,15 @@ def _landing_flight(landed, params=None):
     from mission.mavlink.vocabulary import MavCmd, MavFrame
 
     clock = _Clock()
-    st = ReportedState(armed=True, landed_state=4, mode="MISSION", mission_current=1,
-                       home=Home(0.0, 0.0, 10.0, (0.0, 0.0, 0.0)), mission_reached=[0])
+    rtl = final == "RTL"  # PX4 counts a final RETURN_TO_LAUNCH reached as RTL begins
+    st = ReportedState(armed=True, landed_state=4, mode="RTL" if rtl else "MISSION",
+                       mission_current=1, home=Home(0.0, 0.0, 10.0, (0.0, 0.0, 0.0)),
+                       mission_reached=[0, 1] if rtl else [0])
     fl = MissionFlight.__new__(MissionFlight)
     fl.clock, fl.offset_ned_m = clock, np.zeros(3)
+    last = MavCmd.NAV_RETURN_TO_LAUNCH if rtl else MavCmd.NAV_LAND
     fl.items = [MissionItem(0, MavFrame.GLOBAL_RELATIVE_ALT, MavCmd.NAV_WAYPOINT, z=5.0),
-                MissionItem(1, MavFrame.GLOBAL_RELATIVE_ALT, MavCmd.NAV_LAND, z=0.0)]
+                MissionItem(1, MavFrame.GLOBAL_RELATIVE_ALT, last, z=0.0)]
     fl._wp_enu = {0: np.zeros(2)}
     fl.traj = SimpleNamespace(duration_s=30.0)
     fl.cfg = SimpleNamespace(link_timeout_s=3.0, command_timeout_s=1.0)
@@ -342,3 +345,13 @@ def test_a_slow_landing_inside_its_allowance_is_left_alone():
         outcome, reason = fl._watch_mission(2)
         assert outcome.value == "completed", reason
         assert sent == [] and "hold" not in phases
+
+
+def test_rtls_final_landing_px4_never_detects_is_recommanded_once_then_reported():
+    # small.json ends with RETURN_TO_LAUNCH: PX4 lands in RTL mode (landed_state LANDING); the
+    # same landing watch, where only the mission's time budget (3 x its time + 60 s) was
+    fl, sent, phases = _landing_flight(lambda t, sent: False, final="RTL")
+    outcome, reason = fl._watch_mission(2)
+    assert outcome.value == "aborted" and "landing not detected" in reason, reason
+    assert [c for _, c in sent] == [21] and "hold" not in phases
+    assert fl._t_end < 2.0 * landing_time_s(_LAND_FROM_M) + 2.0 * landing_time_s(0.0) + 0.2
