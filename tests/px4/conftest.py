@@ -28,6 +28,23 @@ SPEED_FACTOR = float(os.environ.get("PX4_SIM_SPEED_FACTOR", "5"))
 # only_rerun); any other failure fails at once.
 PX4_STARVED = r"#\d+ failed: +TIMEOUT"
 
+# The PX4 tier's vehicle has no range finder: SIH_DISTSNSR_OVR beyond +-10000 stops SIH
+# publishing its own (PX4 02e73e3b simulator_sih/sih.cpp:230). SIH's is unphysical at touchdown:
+# its ground pushes back only once thrust is below weight (sih.cpp:518), so the vehicle sinks
+# 0-0.6 m below the ground plane, and the range finder then reads that negative distance
+# (sih.cpp:678), which EKF2 rejects as out of range (ekf2 sensor_range_finder.cpp:117). EKF2 had
+# made the range finder its height reference below 3.5 m (conditional range aid,
+# range_height_control.cpp:202) and keeps its terrain estimate "valid" (terrain_control.cpp:131):
+# the height estimate then drifts on GNSS and baro biases, and the land detector, which needs
+# dist_bottom < 1 m whenever that is valid (MulticopterLandDetector.cpp:250, :315), waits. CI:
+# the substation's NAV_LAND, estimate 1.8 m up, no "Landing detected" in 50 s. Measured on this
+# SITL (x5): with it, the vehicle sank 0.001-0.27 m in each of 25 landings, "Landing detected"
+# 1.5-7.3 s after touchdown, the estimate rising up to 0.47 m with dist_bottom still valid;
+# without it, 1.0-2.6 s in 20 landings. A real range finder does not read a negative distance;
+# a landing PX4 does not detect on a real vehicle is the flight client's to handle
+# (mission/fly/landingwatch.py, tested without PX4).
+SITL_PARAMS: dict[str, float] = {"SIH_DISTSNSR_OVR": -10001.0}
+
 
 def pytest_collection_modifyitems(config, items):
     here = os.path.dirname(__file__)
@@ -47,7 +64,8 @@ def px4_factory():
     def start(home_lat_deg: float, home_lon_deg: float, home_alt_m: float, *,
               params: dict | None = None, speed_factor: float | None = SPEED_FACTOR,
               paper_airframe: bool = True) -> Px4Sitl:
-        p = dict(PAPER_QUAD_PARAMS) if paper_airframe else {}
+        p = dict(SITL_PARAMS)
+        p.update(PAPER_QUAD_PARAMS if paper_airframe else {})
         p.update(params or {})
         sitl = Px4Sitl.from_env(home_lat_deg=home_lat_deg, home_lon_deg=home_lon_deg,
                                 home_alt_m=home_alt_m, params=p, speed_factor=speed_factor)

@@ -48,3 +48,26 @@ def test_only_px4_s_own_sensor_timeouts_rerun_a_test(request):
                   "Takeoff failed", "Arming denied: Resolve system health failures first",
                   "mission upload failed: TIMEOUT after 5 retries"):
         assert not re.search(starved, other), other
+
+
+def test_the_tiers_px4_has_no_range_finder(px4_factory):
+    """conftest.SITL_PARAMS: SIH publishes no range finder, so PX4 reports no DISTANCE_SENSOR
+    and no distance to the ground (ALTITUDE bottom_clearance NaN); with SIH's own, a landing
+    could go undetected (CI, the substation's NAV_LAND). The default SIH streams it at 10 Hz."""
+    import math
+
+    sitl = px4_factory(22.543145152, 114.057948608, 12.0)
+    conn = open_link(sitl.api_url)
+    try:
+        wait_heartbeat(conn, timeout_s=20.0, url=sitl.api_url)
+        seen: dict[str, list] = {"DISTANCE_SENSOR": [], "ALTITUDE": []}
+        deadline = time.monotonic() + 3.0  # 15 s of PX4 time at speed 5
+        while time.monotonic() < deadline:
+            m = conn.recv_match(type=list(seen), blocking=True, timeout=0.5)
+            if m is not None:
+                seen[m.get_type()].append(m)
+        assert seen["ALTITUDE"], "PX4 streams ALTITUDE on its API link"
+        assert seen["DISTANCE_SENSOR"] == []
+        assert all(math.isnan(m.bottom_clearance) for m in seen["ALTITUDE"])
+    finally:
+        conn.close()
