@@ -25,8 +25,10 @@ SPEED_FACTOR = float(os.environ.get("PX4_SIM_SPEED_FACTOR", "5"))
 # factor 5, which a shared 2-core VM does now and then (seen once in CI rehearsals: armed, the
 # baro timed out, PX4 landed before the first item). That failure is the host's, not the code's:
 # a test whose failure message carries it runs once more, on a fresh PX4 (pytest-rerunfailures'
-# only_rerun); any other failure fails at once.
-PX4_STARVED = r"#\d+ failed: +TIMEOUT"
+# only_rerun); any other failure fails at once. PX4 words it two ways: "failed:" (its data
+# validator, the baro above) and "fail:" (the sensor voter, "Accel #0 fail:  TIMEOUT!": a
+# substation flight on a loaded machine on 2026-12-21 then flew past a waypoint inside its radius).
+PX4_STARVED = r"#\d+ fail(?:ed)?: +TIMEOUT"
 
 
 def pytest_collection_modifyitems(config, items):

@@ -44,6 +44,7 @@ def test_only_px4_s_own_sensor_timeouts_rerun_a_test(request):
                   "command\\t', 'BARO #0 failed:  TIMEOUT!\\t', 'Executing Mission'])")
     assert re.search(starved, seen_in_ci)
     assert re.search(starved, "GPS #1 failed: TIMEOUT!")
+    assert re.search(starved, "ERROR [sensors] Accel #0 fail:  TIMEOUT!\\t")  # the voter's words
     for other in ("disarmed after 3 of 39 mission items", "Preflight Fail: ekf2 missing data",
                   "Takeoff failed", "Arming denied: Resolve system health failures first",
                   "mission upload failed: TIMEOUT after 5 retries"):
