@@ -30,6 +30,34 @@ def test_substation_flown_in_mission_mode_keeps_its_clearance(px4_factory, tmp_p
     _fly_to_the_end(SUBSTATION, px4_factory, tmp_path, capsys)
 
 
+def test_a_landing_px4_does_not_detect_is_recommanded_once_then_reported_not_held(
+        px4_factory, tmp_path):
+    # small.json's final RTL with PX4's land detector unable to confirm (LNDMC_Z_VEL_MAX 1 mm/s:
+    # "vertical movement" always), as the CI substation NAV_LAND on the ground: NAV_LAND sent
+    # once when overdue, then reported; never DO_SET_MODE (Hold); PX4 left landing, armed
+    from pymavlink import mavutil
+
+    sc = Scenario.from_file(SMALL)
+    lat, lon, alt = (float(v) for v in sc.origin.to_geodetic([*sc.start_m, 0.0]))
+    sitl = px4_factory(lat, lon, alt, params={"LNDMC_Z_VEL_MAX": 0.001})
+    out = tmp_path / "out"
+    rc = main(["fly", str(SMALL), "--mode", "mission", "--connect", sitl.api_url,
+               "--speed", str(SPEED_FACTOR), "--out", str(out), "--quiet"])
+    rep = json.loads((out / "flight" / "flight.json").read_text())
+    assert rc != 0 and rep["outcome"] == "aborted", rep["reason"]
+    assert rep["reason"].startswith("landing not detected"), rep["reason"]
+    assert "NAV_LAND re-sent" in rep["reason"] and "landed_state 4" in rep["reason"]
+    assert rep["mission"]["items_done"] == rep["mission"]["items"]  # all flown, then stuck
+    assert rep["phases"][-1]["phase"] == "landing not detected"
+    assert rep["vehicle_after"]["final_mode"] == "LAND" and rep["vehicle_after"]["armed"]
+    tlog = mavutil.mavlink_connection(str(out / "flight" / "session.tlog"))
+    ours = []
+    while (m := tlog.recv_match(type="COMMAND_LONG")) is not None:
+        if m.get_srcSystem() != sitl.instance + 1:  # PX4's own COMMAND_LONGs (camera) aside
+            ours.append(int(m.command))
+    assert ours.count(21) == 1 and 176 not in ours, ours  # NAV_LAND once, no DO_SET_MODE
+
+
 def _fly_to_the_end(path, px4_factory, tmp_path, capsys):
     sc = Scenario.from_file(path)
     lat, lon, alt = (float(v) for v in sc.origin.to_geodetic([*sc.start_m, 0.0]))
