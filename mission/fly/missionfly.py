@@ -8,7 +8,9 @@ estimate not stable" for about 15 s after boot, up to :data:`ARM_WINDOW_S`) and 
 (MAV_CMD_MISSION_START), and the flight is watched: heartbeat (link loss), mode (leaving Mission
 mode while airborne = the pilot or a failsafe: stop, report; RTL after the mission's own final
 RETURN_TO_LAUNCH is the plan), MISSION_ITEM_REACHED progress, until the vehicle has landed and
-disarmed. A mission that ends hovering is landed with NAV_LAND. Ctrl-C switches to Hold.
+disarmed. A mission that ends hovering is landed with NAV_LAND; a landing PX4 does not confirm
+in time is re-commanded once, then reported, never held (:mod:`mission.fly.landingwatch`).
+Ctrl-C switches to Hold.
 
 Progress: PX4 runs an item's DO commands in the same step as the waypoint before them and
 reports only the latest reached seq per update (small.json: 9 distinct MISSION_ITEM_REACHED
