@@ -6,9 +6,9 @@ gives the height; its multicopter land detector then needs three hysteresis stag
 contact, maybe landed, landed) of 1/3 s each, 1 s each while a distance sensor is fitted but
 not valid, and commander disarms COM_DISARM_LAND (2 s) after "Landing detected". So a landing
 from ``h`` m takes about ``(h - ALT3) / LAND_SPEED + ALT3 / LAND_CRWL + 3 s + 2 s``: 14 s from
-5 m with PX4's defaults (12 s to "Landing detected"); measured on PX4 SITL (SIH, x5), 20
-landings from 5 m above the ground: 10.6-15.8 s to "Landing detected" (median 12.2 s), the
-disarm 2 s later.
+5 m with PX4's defaults (12 s to "Landing detected"); measured on PX4 SITL (SIH, x5), 59
+landings from 5 m above the ground: 10.0-16.9 s to "Landing detected" (median 12.0 s), the
+disarm 2 s later (a 60th was never detected: SIH's range finder, tests/px4/conftest.py).
 
 A landing that takes more than :data:`OVERDUE_FACTOR` times that is overdue. The vehicle is then
 re-commanded to land once (MAV_CMD_NAV_LAND, what QGroundControl's Land action sends: PX4 lands

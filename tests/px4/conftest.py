@@ -40,9 +40,11 @@ PX4_STARVED = r"#\d+ fail(?:ed)?: +TIMEOUT"
 # the height estimate then drifts on GNSS and baro biases, and the land detector, which needs
 # dist_bottom < 1 m whenever that is valid (MulticopterLandDetector.cpp:250, :315), waits. CI:
 # the substation's NAV_LAND, estimate 1.8 m up, no "Landing detected" in 50 s. Measured on this
-# SITL (x5): with it, the vehicle sank 0.001-0.27 m in each of 25 landings, "Landing detected"
-# 1.5-7.3 s after touchdown, the estimate rising up to 0.47 m with dist_bottom still valid;
-# without it, 1.0-2.6 s in 20 landings. A real range finder does not read a negative distance;
+# SITL (x5, ULog ground truth): with it, the vehicle sank below the plane in all of 65
+# landings, "Landing detected" came 1.3-7.3 s after touchdown in 64 (the estimate rising up to
+# 0.85 m with dist_bottom still valid) and never in one (the estimate 1.7 m up, dist_bottom
+# "valid" at 1.1-2.0 m: the CI case); without it, 1.0-2.6 s in 20, 0 stuck (the tier's flights
+# too). A real range finder does not read a negative distance;
 # a landing PX4 does not detect on a real vehicle is the flight client's to handle
 # (mission/fly/landingwatch.py, tested without PX4).
 SITL_PARAMS: dict[str, float] = {"SIH_DISTSNSR_OVR": -10001.0}

@@ -17,10 +17,10 @@ def test_landing_time_is_the_descent_at_px4s_speeds_plus_detection_and_disarm():
 
 
 def test_the_allowance_covers_every_landing_measured_on_px4_sitl():
-    # 20 landings from 5 m above the ground (PX4 SITL, SIH, x5): "Landing detected" 10.6-15.8 s
+    # 59 landings from 5 m above the ground (PX4 SITL, SIH, x5): "Landing detected" 10.0-16.9 s
     # after the land command, disarmed 2 s later; the CI stall is far outside it
     w = LandingWatch(0.0, 5.0)
-    assert w.allowance_s(5.0) > 15.8 + 2.0
+    assert w.allowance_s(5.0) > 16.9 + 2.0
     assert w.allowance_s(5.0) < 60.0  # the generic stall rule's time
 
 
