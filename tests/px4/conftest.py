@@ -43,8 +43,8 @@ PX4_STARVED = r"#\d+ fail(?:ed)?: +TIMEOUT"
 # SITL (x5, ULog ground truth): with it, the vehicle sank below the plane in all of 65
 # landings, "Landing detected" came 1.3-7.3 s after touchdown in 64 (the estimate rising up to
 # 0.85 m with dist_bottom still valid) and never in one (the estimate 1.7 m up, dist_bottom
-# "valid" at 1.1-2.0 m: the CI case); without it, 1.0-2.6 s in 20, 0 stuck (the tier's flights
-# too). A real range finder does not read a negative distance;
+# "valid" at 1.1-2.0 m: the CI case); without it, 1.0-3.5 s in 60, 0 stuck (and the tier's
+# flights). A real range finder does not read a negative distance;
 # a landing PX4 does not detect on a real vehicle is the flight client's to handle
 # (mission/fly/landingwatch.py, tested without PX4).
 SITL_PARAMS: dict[str, float] = {"SIH_DISTSNSR_OVR": -10001.0}
