@@ -100,14 +100,17 @@ def entry() -> None:
     Before anything imports scipy or matplotlib, the program skips their import-time docstring
     work: scipy's notes (``mission.core.scipydocs``: 0.12-0.2 s of CPU on ``mission plan``) and
     matplotlib's property lists (``mission.core.mpldocs``: ~0.1 s of the figure worker's, which
-    is forked from this process and inherits the hooks); ``main()`` called as a library
-    function leaves both alone.
+    is forked from this process and inherits the hooks), and lets scipy's array-API layer take
+    numpy's lazily loaded submodules when used (``mission.core.scipyclone``: 0.05-0.08 s);
+    ``main()`` called as a library function leaves them all alone.
     """
     try:
         from mission.core.mpldocs import skip_matplotlib_kwdoc
+        from mission.core.scipyclone import clone_numpy_lazily
         from mission.core.scipydocs import skip_scipy_doc_notes
 
         skip_scipy_doc_notes()
+        clone_numpy_lazily()
         skip_matplotlib_kwdoc()
     except KeyboardInterrupt:
         print("mission: interrupted", file=sys.stderr)
