@@ -61,8 +61,15 @@ def cached_keys() -> list[Hashable]:
 
 def _style() -> int:
     """A fingerprint of matplotlib's settings (fonts, line widths, colours: what a layer is
-    rendered with), so that a layer rendered under other settings is not reused."""
-    return hash(repr(sorted(mpl.rcParams.items())))
+    rendered with), so that a layer rendered under other settings is not reused.
+
+    Every setting but ``backend``, read as stored (``rcParams._get``): reading ``backend`` the
+    ordinary way resolves an unset backend, which imports ``matplotlib.pyplot`` (~25 ms of the
+    figure worker's first layer, a module nothing here uses), and a layer is rendered on its
+    own Agg canvas whatever the backend is.
+    """
+    params = mpl.rcParams
+    return hash(repr(sorted((k, params._get(k)) for k in params if k != "backend")))
 
 
 class Layer(Artist):

@@ -163,3 +163,34 @@ def test_a_layered_figure_pickles(two_sites) -> None:
     fig = figures.map_figure(two_sites[0])
     again = pickle.loads(pickle.dumps(fig))
     assert _pixels(png_bytes(again)).shape == _pixels(png_bytes(fig)).shape
+
+
+def test_a_layered_figure_leaves_the_backend_unresolved_and_pyplot_unimported() -> None:
+    # a fresh interpreter: an unset backend is resolved (importing pyplot) when it is read
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, json, matplotlib as mpl\n"
+        "from matplotlib import rcsetup\n"
+        "from mission.plots import figures, sitelayers\n"
+        "from mission.plots.figures import png_bytes\n"
+        "from mission.scenario.model import Scenario\n"
+        "sc = Scenario.from_file(sys.argv[1])\n"
+        "unset = mpl.rcParams._get('backend') is rcsetup._auto_backend_sentinel\n"
+        "png_bytes(figures.map_figure(sc))\n"
+        "before = sitelayers._style()\n"
+        "with mpl.rc_context({'lines.linewidth': 3.5}):\n"
+        "    other = sitelayers._style()\n"
+        "print(json.dumps([unset, 'matplotlib.pyplot' in sys.modules,\n"
+        "                  mpl.rcParams._get('backend') is rcsetup._auto_backend_sentinel,\n"
+        "                  len(sitelayers.cached_keys()), other != before,\n"
+        "                  sitelayers._style() == before]))\n")
+    out = subprocess.run([sys.executable, "-c", code, str(ROOT / "missions" / "small.json")],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300, check=True)
+    unset, pyplot, still_unset, layers, differs, same = json.loads(out.stdout)
+    if not unset:
+        pytest.skip("this matplotlib has a default backend set: nothing to resolve")
+    assert layers > 0  # the map was drawn with layers, whose keys read the settings
+    assert not pyplot and still_unset
+    assert differs and same  # a rendering setting still changes the fingerprint
