@@ -42,6 +42,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.ma  # noqa: F401  (before the worker is forked: see below)
 
 from mission.core.childsignals import sigint_ignored
 from mission.core.childstart import end_helper, helper_context
@@ -53,6 +54,11 @@ if TYPE_CHECKING:
     from multiprocessing.queues import Queue
 
 log = logging.getLogger(__name__)
+
+# numpy.ma is loaded here, in the command's process before it forks the worker, because both
+# processes load it: matplotlib imports it in the worker, and numpy's own np.unique, np.median
+# and np.percentile (numpy 2.4 asks np.ma.is_masked) in the planner's stages. Once, inherited by
+# the fork, instead of twice (~0.02 s of the worker's CPU).
 
 #: every PNG of a plan, in the order they are drawn
 FIGURE_FILES = ("map.png", "costmap.png", "order.png", "path.png", "path_speed.png",

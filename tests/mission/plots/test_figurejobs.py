@@ -178,3 +178,13 @@ def test_the_skeletons_are_the_figures_their_jobs_draw(small) -> None:
                               {**job.kwargs, "skeleton": skeletons[job.file]})
         assert draw(filled) == draw(job), job.file
         assert skeletons[job.file].used
+
+
+def test_the_module_loads_numpy_ma_for_the_worker_it_forks():
+    # both processes need numpy.ma (matplotlib in the worker, np.unique in the planner): it is
+    # loaded before the fork, once
+    code = ("import sys; import mission.plots.figurejobs;"
+            "print('numpy.ma' in sys.modules, 'matplotlib' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120, check=True).stdout
+    assert out.split() == ["True", "False"]
