@@ -23,6 +23,8 @@ _COMMANDS = {"order": "cmd_order", "plan": "cmd_plan", "fly": "cmd_fly",
 """Command name -> its module in ``mission.cli`` (in the order ``--help`` lists them)."""
 _LIVE = ("fly", "upload")
 """Commands that drive a vehicle: their warnings are printed as they happen."""
+_NO_GC = ("plan",)
+"""Commands the program runs without the cyclic garbage collector (``entry``)."""
 
 
 def chosen_command(argv: list[str]) -> str | None:
@@ -103,6 +105,15 @@ def entry() -> None:
     is forked from this process and inherits the hooks), and lets scipy's array-API layer take
     numpy's lazily loaded submodules when used (``mission.core.scipyclone``: 0.05-0.08 s);
     ``main()`` called as a library function leaves them all alone.
+
+    ``mission plan`` runs without Python's cyclic garbage collector (:data:`_NO_GC`; its forked
+    helpers inherit that): a plan is seconds of work whose memory is freed at the exit, and the
+    collector's passes took 0.06-0.07 s of the main process's CPU, 0.06 s of the figure
+    worker's and 0.01 s of its twin's on the substation (0.76 s and 0.15 s on large.json;
+    timed with ``gc.callbacks``, 2026-12-21); the peak memory stays the same (252 / 110 MB main
+    / helpers on the substation, 857 / 152 MB on large.json, with and without). What a plan
+    computes does not depend on when cyclic garbage is freed. The long-running commands
+    (``fly``, ``upload``) keep it.
     """
     try:
         from mission.core.mpldocs import skip_matplotlib_kwdoc
@@ -112,6 +123,10 @@ def entry() -> None:
         skip_scipy_doc_notes()
         clone_numpy_lazily()
         skip_matplotlib_kwdoc()
+        if chosen_command(sys.argv[1:]) in _NO_GC:
+            import gc
+
+            gc.disable()
     except KeyboardInterrupt:
         print("mission: interrupted", file=sys.stderr)
         os._exit(130)

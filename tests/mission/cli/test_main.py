@@ -97,3 +97,30 @@ def test_the_program_exits_with_main_s_code_and_every_byte_written(tmp_path):
     assert res.returncode == 2
     assert len(res.stderr.splitlines()) == 1 and res.stderr.startswith("mission: error:")
     assert not (tmp_path / "p").exists()
+
+
+_GC_STATE = r'''
+import gc, json, sys
+import mission.cli.main as m
+real = m.main
+def main():
+    enabled = gc.isenabled()
+    rc = real()
+    print(json.dumps(enabled))
+    return rc
+m.main = main
+sys.argv = ["mission", *sys.argv[1:]]
+m.entry()
+'''
+
+
+def test_the_program_plans_without_the_cyclic_collector_and_keeps_it_elsewhere(tmp_path):
+    plan = subprocess.run([sys.executable, "-c", _GC_STATE, "plan",
+                           str(ROOT / "missions" / "small.json"), "--quiet", "--no-figures",
+                           "--out", str(tmp_path / "o")],
+                          capture_output=True, text=True, timeout=300, cwd=ROOT, check=True)
+    assert plan.stdout.split()[-1] == "false"
+    assert (tmp_path / "o" / "report.json").exists()
+    other = subprocess.run([sys.executable, "-c", _GC_STATE, "--version"],
+                           capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert other.stdout.split()[-1] == "true"
