@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 import scipy
-from planoutputs import differing_files
+from hookcases import assert_too_late_and_never_on_import_or_main, plan_through_the_program
 
 from mission.core.scipydocs import CHECKED, _DocAsIs
 
@@ -128,43 +128,10 @@ def test_the_hook_leaves_other_scipy_files_alone(hook):
 
 
 def test_too_late_once_scipy_imported_and_never_on_import_or_main():
-    code = ("import sys, scipy.ndimage; from mission.core.scipydocs import skip_scipy_doc_notes;"
-            "print(skip_scipy_doc_notes())")
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                         text=True, timeout=120, check=True).stdout
-    assert out.split() == ["None"]
-    code = ("import sys, mission, mission.pipeline.run; from mission.cli.main import main;"
-            "rc = main(['--version']);"
-            "print(any(type(f).__name__ == '_SkipDocNotes' for f in sys.meta_path))")
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                         text=True, timeout=120, check=True).stdout
-    assert out.split()[-1] == "False"
-
-
-_ENTRY = r'''
-import json, sys
-import mission.cli.main as m
-real = m.main
-def main():
-    rc = real()
-    hooks = [f for f in sys.meta_path if type(f).__name__ == "_SkipDocNotes"]
-    print(json.dumps(hooks[0].patched if hooks else None))
-    return rc
-m.main = main
-sys.argv = ["mission", *sys.argv[1:]]
-m.entry()
-'''
-_MAIN = "import sys; from mission.cli.main import main; sys.exit(main(sys.argv[1:]))"
+    assert_too_late_and_never_on_import_or_main("mission.core.scipydocs", "skip_scipy_doc_notes",
+                                                "_SkipDocNotes")
 
 
 def test_a_plan_through_the_program_writes_the_same_files(tmp_path):
-    args = ["plan", str(ROOT / "missions" / "small.json"), "--quiet", "--no-figures", "--out"]
-    entry = subprocess.run([sys.executable, "-c", _ENTRY, *args, str(tmp_path / "entry")],
-                           cwd=ROOT, capture_output=True, text=True, timeout=600, check=True)
-    subprocess.run([sys.executable, "-c", _MAIN, *args, str(tmp_path / "main")], cwd=ROOT,
-                   capture_output=True, text=True, timeout=600, check=True)
-    patched = json.loads(entry.stdout)
-    assert sorted(patched) == (TARGETS if CHECKED_HERE else [])
-    assert any((tmp_path / "main").iterdir())
-    assert differing_files(tmp_path / "main", tmp_path / "entry") == []
-
+    got = plan_through_the_program(tmp_path, "_SkipDocNotes", "patched")
+    assert sorted(got) == (TARGETS if CHECKED_HERE else [])
