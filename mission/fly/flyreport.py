@@ -312,19 +312,23 @@ def _landing(scenario: Scenario, record: FlightRecord, pos_enu_m: np.ndarray
                 "distance_to_end_m": _r(np.hypot(*(last[:2] - end)), 3)})
     home = _start_home(record)
     if home is not None:  # where Return lands: the vehicle's own idea of the start
-        out["distance_to_home_m"] = _r(np.hypot(*(last[:2] - _enu(record, home)[:2])), 3)
+        out["distance_to_home_m"] = _r(np.hypot(*(last[:2] - _home_enu(record, home)[:2])), 3)
     return out
 
 
+def _began_s(record: FlightRecord) -> float:
+    """Flight-clock time the flight's stream began (-inf: it never did)."""
+    return record.t_stream_start_s if record.t_stream_start_s is not None else -math.inf
+
+
 def _start_home(record: FlightRecord) -> Home | None:
-    """The vehicle's home when the flight began (None: never reported)."""
+    """The vehicle's home when the flight began, else the first it reported (None: never)."""
     changes = record.link.state.home_changes
-    t0 = record.t_stream_start_s if record.t_stream_start_s is not None else math.inf
-    before = [h for t, h in changes if t <= t0]
+    before = [h for t, h in changes if t <= _began_s(record)]
     return before[-1] if before else (changes[0][1] if changes else record.link.state.home)
 
 
-def _enu(record: FlightRecord, home: Home) -> np.ndarray:
+def _home_enu(record: FlightRecord, home: Home) -> np.ndarray:
     """``home`` in the scenario frame (ENU, m)."""
     return ned_to_enu(np.asarray(home.local_ned_m, dtype=float) - record.offset_ned_m)
 
@@ -340,7 +344,7 @@ def _home(scenario: Scenario, record: FlightRecord) -> dict[str, Any] | None:
     if home is None:
         return None
     st = record.link.state
-    t0 = record.t_stream_start_s if record.t_stream_start_s is not None else -math.inf
+    t0 = _began_s(record)
     landed = [tl for tl, ls in st.landed_changes if ls == MavLandedState.ON_GROUND and tl > t0]
     t_end = landed[0] if landed else math.inf
     alts = [home.alt_amsl_m]
@@ -354,7 +358,7 @@ def _home(scenario: Scenario, record: FlightRecord) -> dict[str, Any] | None:
     a = np.asarray(alts, dtype=float)
     steps = np.abs(np.diff(a))
     start = np.asarray(scenario.start_m, dtype=float)[:2]
-    return {"from_start_m": _r(np.hypot(*(_enu(record, home)[:2] - start)), 3),
+    return {"from_start_m": _r(np.hypot(*(_home_enu(record, home)[:2] - start)), 3),
             "alt_amsl_m": _r(home.alt_amsl_m, 3),
             "alt_changes_in_flight": len(steps),
             "largest_alt_step_m": _r(steps.max(), 3) if len(steps) else 0.0,

@@ -374,11 +374,11 @@ class MissionFlight(OffboardFlight):
     def _height_over(self, seq: int) -> float | None:
         """How far [m] the vehicle is above item ``seq``'s height (frame 3: above the vehicle's
         current home, which PX4 moves in flight), or None when unknown."""
-        st = self.link.state
         it = self.items[seq]
-        if st.pos_ned_m is None or st.home is None or it.frame not in _ABOVE_HOME:
+        above = self._height_above_home()
+        if above is None or it.frame not in _ABOVE_HOME:
             return None
-        return float(st.home.local_ned_m[2] - st.pos_ned_m[2] - it.z)
+        return above - it.z
 
     def _braking(self) -> tuple[float, float]:
         """The vehicle's MPC_ACC_HOR and MPC_JERK_AUTO when it has reported them (PARAM_VALUE,

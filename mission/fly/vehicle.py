@@ -202,19 +202,23 @@ class VehicleLink:
         (:data:`DIAGNOSTIC_INTERVAL_S`). Lasts until the vehicle reboots; only that link is
         affected."""
         for msg_id in _UNREAD_STREAMS:
-            self.command(MavCmd.SET_MESSAGE_INTERVAL, (msg_id, -1), now_s)
+            self.set_message_interval(msg_id, None, now_s)
         for msg_id in _DIAGNOSTIC_STREAMS:  # 10 Hz on PX4's onboard link: 2 Hz is enough
-            self.command(MavCmd.SET_MESSAGE_INTERVAL,
-                         (msg_id, round(DIAGNOSTIC_INTERVAL_S * 1e6)), now_s)
+            self.set_message_interval(msg_id, DIAGNOSTIC_INTERVAL_S, now_s)
         # ATTITUDE (tilt in the report) at 50 Hz
-        self.command(MavCmd.SET_MESSAGE_INTERVAL, (MAVLINK_MSG_ID["ATTITUDE"], 20000), now_s)
+        self.set_message_interval(MAVLINK_MSG_ID["ATTITUDE"], 0.02, now_s)
 
     def stream_home(self, now_s: float, interval_s: float = HOME_INTERVAL_S) -> None:
-        """Ask for HOME_POSITION every ``interval_s`` (MAV_CMD_SET_MESSAGE_INTERVAL): PX4
-        streams it at 0.5 Hz, too slow to see its in-air home-altitude steps (1-2 m on SITL)
-        when a waypoint above home is refused on height."""
-        self.command(MavCmd.SET_MESSAGE_INTERVAL,
-                     (MAVLINK_MSG_ID["HOME_POSITION"], round(interval_s * 1e6)), now_s)
+        """Ask for HOME_POSITION every ``interval_s``: PX4 streams it at 0.5 Hz, too slow to
+        see its in-air home-altitude steps (1-2 m on SITL) when a waypoint above home is
+        refused on height."""
+        self.set_message_interval(MAVLINK_MSG_ID["HOME_POSITION"], interval_s, now_s)
+
+    def set_message_interval(self, msg_id: int, interval_s: float | None, now_s: float) -> None:
+        """MAV_CMD_SET_MESSAGE_INTERVAL: message ``msg_id`` every ``interval_s`` [s] on this
+        link, or not at all (None)."""
+        interval_us = -1 if interval_s is None else round(interval_s * 1e6)
+        self.command(MavCmd.SET_MESSAGE_INTERVAL, (msg_id, interval_us), now_s)
 
     def request_message(self, msg_id: int, now_s: float) -> None:
         self.command(MavCmd.REQUEST_MESSAGE, (msg_id,), now_s)
