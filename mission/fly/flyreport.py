@@ -51,12 +51,16 @@ STATES_RATE_HZ = 20.0  # the planned curves of states.png are sampled at this ra
 def flown_track(record: FlightRecord) -> dict[str, np.ndarray]:
     """Telemetry in the scenario frame: ``t_s (N,)`` plan time (0 = first trajectory
     setpoint), ``pos_enu_m, vel_enu_m_s (N, 3)``; attitude ``att_t_s (M,)``, ``euler_rad (M, 3)``
-    (roll, pitch, yaw ENU)."""
+    (roll, pitch, yaw ENU). A Mission-mode flight's heights are above the home PX4 flew each
+    item from (:func:`_home_shift_ned_m`)."""
     arr = record.link.telemetry.arrays()
     t0 = record.t_stream_start_s or 0.0
     pos, att = arr["pos"], arr["att"]
+    ned = pos[:, 1:4] - record.offset_ned_m
+    if isinstance(record, MissionRecord):  # PX4 flies the items' heights above today's home
+        ned[:, 2] -= _home_shift_ned_m(record, pos[:, 0])
     out = {"t_s": pos[:, 0] - t0,
-           "pos_enu_m": ned_to_enu(pos[:, 1:4] - record.offset_ned_m).reshape(-1, 3),
+           "pos_enu_m": ned_to_enu(ned).reshape(-1, 3),
            "vel_enu_m_s": ned_to_enu(pos[:, 4:7]).reshape(-1, 3),
            "att_t_s": att[:, 0] - t0,
            "euler_rad": np.column_stack([att[:, 1], att[:, 2],
@@ -326,6 +330,24 @@ def _start_home(record: FlightRecord) -> Home | None:
     changes = record.link.state.home_changes
     before = [h for t, h in changes if t <= _began_s(record)]
     return before[-1] if before else (changes[0][1] if changes else record.link.state.home)
+
+
+def _home_shift_ned_m(record: FlightRecord, t_s: np.ndarray) -> np.ndarray:
+    """How far [m, NED down] the vehicle's home had moved since the flight began at each
+    flight-clock time ``t_s``: PX4 corrects home's altitude in the air (against GNSS; 1-2 m
+    steps on SITL) and flies a Mission item's height above the home of the moment, so its
+    height above the scenario's ground is its height above that home. Moves to a new home
+    (PX4 sets one where it lands) do not count."""
+    start = _start_home(record)
+    shift = np.zeros(len(t_s))
+    if start is None:
+        return shift
+    moves = [(t, h.local_ned_m[2] - start.local_ned_m[2])
+             for t, h in record.link.state.home_changes
+             if (h.lat_deg, h.lon_deg) == (start.lat_deg, start.lon_deg)]
+    for t, dz in moves:  # in time order: each holds from its arrival on
+        shift[np.asarray(t_s) >= t] = dz if t > _began_s(record) else 0.0
+    return shift
 
 
 def _home_enu(record: FlightRecord, home: Home) -> np.ndarray:

@@ -14,7 +14,13 @@ from hypothesis import strategies as st
 
 from mission.core.errors import MissionError
 from mission.core.frames import enu_to_ned
-from mission.fly.flyreport import build_report, states_figure, trajectory_figure, write_flight
+from mission.fly.flyreport import (
+    build_report,
+    flown_track,
+    states_figure,
+    trajectory_figure,
+    write_flight,
+)
 from mission.fly.offboard import FlightRecord, Outcome, SetpointTiming
 from mission.fly.report import FlightReport
 from mission.fly.vehicle import VehicleLink
@@ -200,3 +206,31 @@ def test_home_its_offset_from_the_start_and_its_altitude_steps_in_flight():
     assert rep["landing"]["distance_to_home_m"] == pytest.approx(np.hypot(2.0, 4.0), abs=0.05)
     typed = FlightReport.from_dict(json.loads(json.dumps(rep)))
     assert typed.to_dict()["home"] == rep["home"]
+
+
+def test_a_mission_flights_heights_are_above_the_home_px4_flew_them_from():
+    # Mission mode: PX4 flies an item's height above its home of the moment, and moves home's
+    # altitude in the air (SITL: 1-2 m steps). Home 1 m higher from t = 8 s (NED z -1 m) and
+    # the vehicle 1 m higher with it: the track is the plan's heights; an OFFBOARD flight
+    # (local setpoints, home not involved) keeps its raw heights
+    from dataclasses import fields
+
+    from mission.fly.missionfly import MissionRecord
+    from mission.fly.vehicle import Home
+
+    start = np.asarray(SMALL.start_m, dtype=float)
+    traj = _line([*start, 5.0], [*(start + [10.0, 0.0]), 5.0])
+    rec = _record(traj, t0=5.0)
+    tel = rec.link.telemetry.pos
+    tel[:] = [(t, n, e, d - (1.0 if t >= 8.0 else 0.0), *v) for t, n, e, d, *v in tel]
+    st_ = rec.link.state
+    boot = Home(0.0, 0.0, 12.0, (start[1], start[0], 0.0))
+    st_.home_changes[:] = [(1.0, boot), (8.0, Home(0.0, 0.0, 13.0, (start[1], start[0], -1.0))),
+                           (30.0, Home(1e-5, 0.0, 12.5, (0.0, 0.0, -0.5)))]  # landed: new home
+    st_.home = st_.home_changes[-1][1]
+    mission = MissionRecord(**{f.name: getattr(rec, f.name) for f in fields(rec)}, mission={})
+    z = flown_track(mission)["pos_enu_m"][:, 2]
+    assert np.allclose(z, 5.0, atol=1e-9)
+    raw = flown_track(rec)["pos_enu_m"][:, 2]
+    t = np.asarray([row[0] for row in tel])
+    assert np.allclose(raw[t >= 8.0], 6.0) and np.allclose(raw[t < 8.0], 5.0)
