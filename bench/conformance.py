@@ -31,7 +31,12 @@ sys.path.insert(0, str(ROOT / "tests" / "conformance"))
 import conformance_rows as cr  # noqa: E402
 import conformance_targets as ct  # noqa: E402
 
-from mission.fly.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl, Px4SitlError  # noqa: E402
+from mission.fly.px4_sitl import (  # noqa: E402
+    PAPER_QUAD_PARAMS,
+    SIH_NO_RANGE_FINDER,
+    Px4Sitl,
+    Px4SitlError,
+)
 
 log = logging.getLogger("bench.conformance")
 PX4_VERSION = "PX4 SITL (SIH) v1.18-dev, upstream 02e73e3b6f48 (2026-03-02)"
@@ -73,8 +78,9 @@ NOTES = (
     "- PX4 takes 4–5 s of its time from boot to armable here (first ARM: TEMPORARILY_REJECTED, "
     "\"heading estimate not stable\"); it spools up 1 s (COM_SPOOLUP_TIME) and ramps the "
     "takeoff (MPC_TKO_RAMP_T 3 s) before lifting off 2–4 s after the takeoff command; its land "
-    "detector confirms a landing 1.4–7 s after touchdown; these vary from run to run, so those "
-    "rows compare against PX4's measured range.",
+    "detector confirms a landing 0.9–4.4 s after touchdown (SIH without its range finder, as in "
+    "the PX4 tier: `mission.fly.px4_sitl.SIH_NO_RANGE_FINDER`; 1.4–7 s with it); these vary "
+    "from run to run, so those rows compare against PX4's measured range.",
 )
 
 
@@ -211,7 +217,8 @@ def main(argv: list[str] | None = None) -> int:
 
     def start(lat: float, lon: float, alt: float, speed_factor: float) -> Px4Sitl:
         return Px4Sitl(Path(a.px4_dir), home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
-                       params=dict(PAPER_QUAD_PARAMS), speed_factor=speed_factor).start()
+                       params={**PAPER_QUAD_PARAMS, **SIH_NO_RANGE_FINDER},
+                       speed_factor=speed_factor).start()
 
     t0 = time.monotonic()
     sim = ct.observe_simlink(a.speed)

@@ -43,7 +43,7 @@ sys.path.insert(0, str(ROOT))
 
 from mission.fly.flyreport import build_report  # noqa: E402
 from mission.fly.offboard import FlyConfig, OffboardFlight  # noqa: E402
-from mission.fly.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl  # noqa: E402
+from mission.fly.px4_sitl import PAPER_QUAD_PARAMS, SIH_NO_RANGE_FINDER, Px4Sitl  # noqa: E402
 from mission.fly.session import (  # noqa: E402
     PX4_TILT_ALLOWANCE_DEG,
     PX4_TRACKING_ALLOWANCE_M,
@@ -86,7 +86,7 @@ def fly_px4(sc: Scenario, traj: Any, *, speed: float, drag_ff: bool, params_file
             swing_s2: tuple[float, float] = (0.0, 0.0), fixed_yaw: bool = False
             ) -> dict[str, Any]:
     """A fresh PX4 SITL at the start; fly as ``mission fly --connect`` does."""
-    params = dict(PAPER_QUAD_PARAMS)
+    params = {**PAPER_QUAD_PARAMS, **SIH_NO_RANGE_FINDER}
     params.update(boot_params)
     with Px4Sitl.from_env(home_lat_deg=_home(sc)[0], home_lon_deg=_home(sc)[1],
                           home_alt_m=_home(sc)[2], params=params, speed_factor=speed) as sitl:

@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from mission.cli.main import main as mission_main  # noqa: E402
-from mission.fly.px4_sitl import PAPER_QUAD_PARAMS, Px4Sitl  # noqa: E402
+from mission.fly.px4_sitl import PAPER_QUAD_PARAMS, SIH_NO_RANGE_FINDER, Px4Sitl  # noqa: E402
 from mission.scenario.model import Scenario  # noqa: E402
 
 
@@ -49,7 +49,8 @@ def fly(scenario: Path, out: Path, *, px4: bool, speed: float, params: str | Non
         sc = Scenario.from_file(scenario)
         lat, lon, alt = (float(v) for v in sc.origin.to_geodetic([*sc.start_m, 0.0]))
         sitl = Px4Sitl.from_env(home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
-                                params={**PAPER_QUAD_PARAMS, "TRIG_MODE": 1, **(boot or {})},
+                                params={**PAPER_QUAD_PARAMS, **SIH_NO_RANGE_FINDER,
+                                        "TRIG_MODE": 1, **(boot or {})},
                                 speed_factor=speed)
         with sitl:
             rc = mission_main([*args, "--connect", sitl.api_url, "--speed", f"{speed:g}"])

@@ -46,6 +46,25 @@ PAPER_QUAD_PARAMS: dict[str, float] = {
     "SIH_KDV": 0.08,
 }
 
+# SIH without its range finder: SIH_DISTSNSR_OVR beyond +-10000 stops SIH
+# publishing its own (PX4 02e73e3b simulator_sih/sih.cpp:230). SIH's is unphysical at touchdown:
+# its ground pushes back only once thrust is below weight (sih.cpp:518), so the vehicle sinks
+# 0-0.6 m below the ground plane, and the range finder then reads that negative distance
+# (sih.cpp:678), which EKF2 rejects as out of range (ekf2 sensor_range_finder.cpp:117). EKF2 had
+# made the range finder its height reference below 3.5 m (conditional range aid,
+# range_height_control.cpp:202) and keeps its terrain estimate "valid" (terrain_control.cpp:131):
+# the height estimate then drifts on GNSS and baro biases, and the land detector, which needs
+# dist_bottom < 1 m whenever that is valid (MulticopterLandDetector.cpp:250, :315), waits. CI:
+# the substation's NAV_LAND, estimate 1.8 m up, no "Landing detected" in 50 s. Measured on this
+# SITL (x5, ULog ground truth): with it, the vehicle sank below the plane in all of 65
+# landings, "Landing detected" came 1.3-7.3 s after touchdown in 64 (the estimate rising up to
+# 0.85 m with dist_bottom still valid) and never in one (the estimate 1.7 m up, dist_bottom
+# "valid" at 1.1-2.0 m: the CI case); without it, 1.0-3.5 s in 60, 0 stuck (and the PX4 tier's
+# flights). A real range finder does not read a negative distance;
+# a landing PX4 does not detect on a real vehicle is the flight client's to handle
+# (mission/fly/landingwatch.py, tested without PX4).
+SIH_NO_RANGE_FINDER: dict[str, float] = {"SIH_DISTSNSR_OVR": -10001.0}
+
 
 class Px4SitlError(MissionError, RuntimeError):
     """PX4 SITL could not be started (missing launcher, no free instance, no startup)."""

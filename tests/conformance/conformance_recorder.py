@@ -63,6 +63,8 @@ class Recorder(Session):
         self.current: list[tuple[float, int, int | None]] = []
         self.reached: list[tuple[float, int]] = []
         self.home_amsl_m: float | None = None
+        self.home_z_m = 0.0   # HOME_POSITION.z: home's down in the local frame
+        self.home_vt_s = -1.0   # when the last HOME_POSITION came
         self.global_pos: Any = None
         self.last: dict[str, Any] = {}
         self.timed_texts: list[tuple[float, str]] = []
@@ -108,6 +110,8 @@ class Recorder(Session):
             self.reached.append((self.vt_s, int(m.seq)))
         elif kind == "HOME_POSITION":
             self.home_amsl_m = m.altitude / 1000.0
+            self.home_z_m = float(m.z)
+            self.home_vt_s = self.vt_s
         elif kind == "GLOBAL_POSITION_INT":
             self.global_pos = m
         return m

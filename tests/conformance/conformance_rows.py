@@ -39,12 +39,14 @@ INFO_ONLY = (
 
 #: durations that vary from run to run on PX4 itself: "the same" means inside PX4's range
 #: measured over four runs on 2026-12-17 (speed factor 5), min-max widened by about a third each
-#: way after a fifth run's land detector took 1.4 s against 2.2-7.1 s before
+#: way after a fifth run's land detector took 1.4 s against 2.2-7.1 s before; the flight's three
+#: re-measured in 20 runs on 2026-12-21 with SIH's range finder off, as the PX4 tier runs it
+#: (mission.fly.px4_sitl.SIH_NO_RANGE_FINDER; "with it": the ranges before)
 PX4_RANGES: dict[str, tuple[float, float]] = {
     "arming.time_to_armable_s": (2.0, 9.0),           # measured 3.8-5.1 s
-    "flight.liftoff_after_takeoff_s": (1.5, 5.5),     # 2.23-3.86 s
-    "flight.climb_0p3_to_4p5_s": (2.5, 7.5),          # 3.38-5.9 s
-    "flight.land_detect_s": (1.0, 9.0),               # 1.4-7.1 s (1.4 in a CI rehearsal)
+    "flight.liftoff_after_takeoff_s": (1.5, 5.5),     # 3.6-4.53 s (2.23-3.86 with it)
+    "flight.climb_0p3_to_4p5_s": (2.5, 7.5),          # 2.9-4.87 s (3.38-6.86 with it)
+    "flight.land_detect_s": (0.5, 9.0),               # 0.86-4.42 s (1.4-7.1 with it)
     "flight.auto_disarm_after_landed_s": (1.2, 3.5),  # 1.9-2.57 s (COM_DISARM_LAND 2 s)
     "flight.offboard_loss_failsafe_s": (4.5, 6.5),    # 5.04-5.82 s (COM_OF_LOSS_T 5 s at x5)
     "qgc_mission.duration_s": (45.0, 90.0),           # 54.9-73.8 s
@@ -98,7 +100,7 @@ KNOWN_DIFFERENCES: dict[str, str] = {
     "flight.offboard_loss": "PX4 SITL: COM_OF_LOSS_T = speed factor x 1 s (its rcS), then "
                             "without manual control NAV_RCL_ACT (Return); simlink serve does "
                             "both",
-    "flight.land_detect_s": "PX4's land detector confirms the landing 1.4-7.1 s after the "
+    "flight.land_detect_s": "PX4's land detector confirms the landing 0.9-4.4 s after the "
                             "descent ends; simlink's after 2 s of ground contact",
     "flight.landed_states_rtl": "simlink does not report MAV_LANDED_STATE_LANDING",
     "arming.": "PX4 refuses to arm until its estimator settles (\"heading estimate not "

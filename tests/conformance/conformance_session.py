@@ -15,6 +15,7 @@ bounded in wall time as well.
 
 from __future__ import annotations
 
+import bisect
 import math
 import sys
 from pathlib import Path
@@ -145,6 +146,25 @@ def ground_session(r: Recorder) -> dict[str, Any]:
     return out
 
 
+def touchdown_s(trace: list[tuple[float, float, float, float]], t_ground: float,
+                window_s: float = 0.3, sink_mps: float = 0.2) -> float | None:
+    """The end of the descent before ``t_ground``: the last trace time (vt_s, x, y, z NED) whose
+    sink over the ``window_s`` before it was faster than ``sink_mps``. Over a window, not from
+    one sample to the next: PX4 sends LOCAL_POSITION_NED every 0.03 s, and without a range
+    finder its estimate's centimetre noise alone reads as 0.3 m/s from sample to sample (a CI
+    landing measured 0.02 s from "touchdown" to ON_GROUND that way). The estimate's own drift
+    on the ground (~0.1 m/s) stays below ``sink_mps``."""
+    times = [p[0] for p in trace]
+    t_touch = None
+    for tb, _, _, zb in trace:
+        if tb > t_ground:
+            break
+        j = bisect.bisect_right(times, tb - window_s) - 1
+        if j >= 0 and (zb - trace[j][3]) / (tb - trace[j][0]) > sink_mps:
+            t_touch = tb
+    return t_touch
+
+
 def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any]:
     """Arm, take off to 5 m, offboard loss, DO_CHANGE_SPEED, DO_REPOSITION, a mission, RTL."""
     out: dict[str, Any] = {}
@@ -166,17 +186,29 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
     out["mission_upload_ack"] = r.upload_items(items)
     dl = r.download_items()
     out["mission_download_frames"] = None if dl is None else [f for f, _ in dl]
-    # -- arm + takeoff to 5 m; heights from where it stood at arm (PX4's local z drifts a
-    # few decimetres on the ground), distances from there too
+    # -- arm + takeoff to 5 m; heights from where the estimate stood at the takeoff command
+    # (without a range finder PX4's local z drifts decimetres on the ground, 0.3 m in the
+    # 2-3 s from arming to takeoff in some runs, which then read as a liftoff before the
+    # spool-up), distances from where it stood at arm
     t_arm = r.vt_s
-    z0 = r.alt_m
     home_xy = (r.pos[1], r.pos[2])
+    out["arm_ack"] = r.arm().result
+    # 5 m above where the vehicle's estimate stands, not 5 m above the home read before arming:
+    # without a range finder PX4's estimate drifts on the ground (0.8 m above that home at one
+    # arming, so "home + 5 m" climbed 4.3 m and never reached the 4.5 m this row times). The
+    # home of the arming (HOME_POSITION asked for now) gives the altitude and local down that
+    # place the estimate, as QGroundControl's takeoff altitude is above the home it shows.
+    t_ask = r.vt_s
+    r.command(C.REQUEST_MESSAGE, float(mav.MAVLINK_MSG_ID_HOME_POSITION), vehicle_s=0.0)
+    r.until(lambda: r.home_vt_s >= t_ask, 2.0)
+    z0 = r.alt_m
 
     def height() -> float:
         return r.alt_m - z0
-    out["arm_ack"] = r.arm().result
+    takeoff_amsl = (r.home_amsl_m + r.home_z_m + z0 + 5.0
+                    if r.home_amsl_m is not None else home_amsl + 5.0)
     out["takeoff_ack"] = r.command(C.NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan,
-                                   home_amsl + 5.0, vehicle_s=0.0).result
+                                   takeoff_amsl, vehicle_s=0.0).result
     t_to = r.vt_s
     lifted = r.until(lambda: height() > 0.3, 10.0)
     out["liftoff_after_takeoff_s"] = round(r.vt_s - t_to, 2) if lifted else None
@@ -259,12 +291,7 @@ def flight_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str, Any
                      and "disarm" in txt.lower()), None)
     if t_disarm is None:
         t_disarm = next((t for t, _, armed in r.modes if t >= t_rtl and not armed), None)
-    # touchdown: the end of the descent, the last trace point before ON_GROUND still sinking
-    # faster than 0.2 m/s (independent of the drift of PX4's local z on the ground)
-    t_touch = None
-    for (ta, _, _, za), (tb, _, _, zb) in zip(tr, tr[1:], strict=False):
-        if t_ground is not None and tb <= t_ground and tb > ta and (zb - za) / (tb - ta) > 0.2:
-            t_touch = tb
+    t_touch = None if t_ground is None else touchdown_s(tr, t_ground)
     out["land_detect_s"] = (None if t_ground is None or t_touch is None
                             else round(t_ground - t_touch, 2))
     out["auto_disarm_after_landed_s"] = (None if t_ground is None or t_disarm is None

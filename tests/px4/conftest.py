@@ -12,7 +12,7 @@ import os
 
 import pytest
 
-from mission.fly.px4_sitl import ENV_DIR, PAPER_QUAD_PARAMS, Px4Sitl
+from mission.fly.px4_sitl import ENV_DIR, PAPER_QUAD_PARAMS, SIH_NO_RANGE_FINDER, Px4Sitl
 
 SKIP_HINT = (f"PX4 tier: set {ENV_DIR} to a PX4 SITL folder with run-sih "
              "(e.g. PX4_SITL_DIR=../shared/px4-sitl) to run it")
@@ -30,24 +30,9 @@ SPEED_FACTOR = float(os.environ.get("PX4_SIM_SPEED_FACTOR", "5"))
 # substation flight on a loaded machine on 2026-12-21 then flew past a waypoint inside its radius).
 PX4_STARVED = r"#\d+ fail(?:ed)?: +TIMEOUT"
 
-# The PX4 tier's vehicle has no range finder: SIH_DISTSNSR_OVR beyond +-10000 stops SIH
-# publishing its own (PX4 02e73e3b simulator_sih/sih.cpp:230). SIH's is unphysical at touchdown:
-# its ground pushes back only once thrust is below weight (sih.cpp:518), so the vehicle sinks
-# 0-0.6 m below the ground plane, and the range finder then reads that negative distance
-# (sih.cpp:678), which EKF2 rejects as out of range (ekf2 sensor_range_finder.cpp:117). EKF2 had
-# made the range finder its height reference below 3.5 m (conditional range aid,
-# range_height_control.cpp:202) and keeps its terrain estimate "valid" (terrain_control.cpp:131):
-# the height estimate then drifts on GNSS and baro biases, and the land detector, which needs
-# dist_bottom < 1 m whenever that is valid (MulticopterLandDetector.cpp:250, :315), waits. CI:
-# the substation's NAV_LAND, estimate 1.8 m up, no "Landing detected" in 50 s. Measured on this
-# SITL (x5, ULog ground truth): with it, the vehicle sank below the plane in all of 65
-# landings, "Landing detected" came 1.3-7.3 s after touchdown in 64 (the estimate rising up to
-# 0.85 m with dist_bottom still valid) and never in one (the estimate 1.7 m up, dist_bottom
-# "valid" at 1.1-2.0 m: the CI case); without it, 1.0-3.5 s in 60, 0 stuck (and the tier's
-# flights). A real range finder does not read a negative distance;
-# a landing PX4 does not detect on a real vehicle is the flight client's to handle
-# (mission/fly/landingwatch.py, tested without PX4).
-SITL_PARAMS: dict[str, float] = {"SIH_DISTSNSR_OVR": -10001.0}
+# The PX4 tier's vehicle has no range finder (mission.fly.px4_sitl.SIH_NO_RANGE_FINDER says
+# why); the conformance pins (bench/conformance.py --pin) and the PX4 benches use the same.
+SITL_PARAMS: dict[str, float] = dict(SIH_NO_RANGE_FINDER)
 
 
 def pytest_collection_modifyitems(config, items):
