@@ -9,7 +9,10 @@ MAVLink numbers are never typed by hand: :class:`MavCmd`, :class:`MavFrame`, :cl
 definitions of mavlink.io/en/messages/common.html), with the enum's prefix dropped from each name
 (``MavCmd.NAV_WAYPOINT`` is ``MAV_CMD_NAV_WAYPOINT`` = 16, ``MavComponent.AUTOPILOT1`` is
 ``MAV_COMP_ID_AUTOPILOT1`` = 1). Being ``IntEnum`` s they go on the wire as they are and compare
-equal to the integers pymavlink decodes.
+equal to the integers pymavlink decodes. The numbers are read from
+:mod:`mission.mavlink.commonenums`, a table :mod:`mission.mavlink.enumgen` writes from pymavlink
+(and the tests check against the installed one), so that planning does not import pymavlink's
+dialect.
 
 PX4 packs its mode into HEARTBEAT.custom_mode as the union ``{uint16 reserved; uint8 main_mode;
 uint8 sub_mode}``, i.e. ``custom_mode = (main << 16) | (sub << 24)`` (PX4
@@ -24,52 +27,45 @@ from __future__ import annotations
 
 import enum
 
-from pymavlink.dialects.v20 import common as _mavlink
-
 from mission.core.errors import MissionError
+from mission.mavlink.commonenums import ENUMS, MESSAGE_IDS
 
 
-def _from_pymavlink(enum_name: str, prefix: str,
-                    newer: dict[str, int] | None = None) -> type[enum.IntEnum]:
-    """An IntEnum of pymavlink's ``enums[enum_name]`` (``*_ENUM_END`` left out), names without
-    ``prefix``; ``newer`` adds the members a later common.xml has and the installed pymavlink
-    lacks (each only if pymavlink has neither its name nor its value)."""
-    members = {}
-    for value, entry in sorted(_mavlink.enums[enum_name].items()):
-        if entry.name.endswith("_ENUM_END") or not entry.name.startswith(prefix):
-            continue
-        members[entry.name[len(prefix):]] = value
+def _from_pymavlink(enum_name: str, newer: dict[str, int] | None = None) -> type[enum.IntEnum]:
+    """An IntEnum of pymavlink's ``enums[enum_name]`` (``*_ENUM_END`` left out, names without
+    the prefix ``mission.mavlink.enumgen.ENUMS`` gives); ``newer`` adds the members a later
+    common.xml has and the installed pymavlink lacks (each only if pymavlink has neither its
+    name nor its value)."""
+    members = dict(ENUMS[enum_name])
     for name, value in (newer or {}).items():
         if name not in members and value not in members.values():
             members[name] = value
     cls = enum.IntEnum(enum_name.title().replace("_", ""), members)  # type: ignore[misc]
     cls.__module__ = __name__
-    cls.__doc__ = f"MAVLink ``{enum_name}`` (pymavlink's generated enum, ``{prefix}`` dropped)."
+    cls.__doc__ = f"MAVLink ``{enum_name}`` (pymavlink's generated enum, its prefix dropped)."
     return cls
 
 
-MavCmd = _from_pymavlink("MAV_CMD", "MAV_CMD_")
-MavFrame = _from_pymavlink("MAV_FRAME", "MAV_FRAME_")
-MavResult = _from_pymavlink("MAV_RESULT", "MAV_RESULT_", newer={
+MavCmd = _from_pymavlink("MAV_CMD")
+MavFrame = _from_pymavlink("MAV_FRAME")
+MavResult = _from_pymavlink("MAV_RESULT", newer={
     # common.xml (mavlink.io MAV_RESULT) has them, pymavlink 2.4.50's generated dialect not yet;
     # PX4 answers COMMAND_UNSUPPORTED_MAV_FRAME to a COMMAND_INT in a frame it does not take.
     "CANCELLED": 6, "COMMAND_UNSUPPORTED_MAV_FRAME": 9})
-MavMissionResult = _from_pymavlink("MAV_MISSION_RESULT", "MAV_MISSION_")
-MavMissionType = _from_pymavlink("MAV_MISSION_TYPE", "MAV_MISSION_TYPE_")
-MavComponent = _from_pymavlink("MAV_COMPONENT", "MAV_COMP_ID_")
-MavType = _from_pymavlink("MAV_TYPE", "MAV_TYPE_")
-MavAutopilot = _from_pymavlink("MAV_AUTOPILOT", "MAV_AUTOPILOT_")
-MavModeFlag = _from_pymavlink("MAV_MODE_FLAG", "MAV_MODE_FLAG_")
-MavLandedState = _from_pymavlink("MAV_LANDED_STATE", "MAV_LANDED_STATE_")
-MavSeverity = _from_pymavlink("MAV_SEVERITY", "MAV_SEVERITY_")
-MavParamType = _from_pymavlink("MAV_PARAM_TYPE", "MAV_PARAM_TYPE_")
-MavState = _from_pymavlink("MAV_STATE", "MAV_STATE_")
-MissionState = _from_pymavlink("MISSION_STATE", "MISSION_STATE_")
-PositionTargetTypemask = _from_pymavlink("POSITION_TARGET_TYPEMASK", "POSITION_TARGET_TYPEMASK_")
+MavMissionResult = _from_pymavlink("MAV_MISSION_RESULT")
+MavMissionType = _from_pymavlink("MAV_MISSION_TYPE")
+MavComponent = _from_pymavlink("MAV_COMPONENT")
+MavType = _from_pymavlink("MAV_TYPE")
+MavAutopilot = _from_pymavlink("MAV_AUTOPILOT")
+MavModeFlag = _from_pymavlink("MAV_MODE_FLAG")
+MavLandedState = _from_pymavlink("MAV_LANDED_STATE")
+MavSeverity = _from_pymavlink("MAV_SEVERITY")
+MavParamType = _from_pymavlink("MAV_PARAM_TYPE")
+MavState = _from_pymavlink("MAV_STATE")
+MissionState = _from_pymavlink("MISSION_STATE")
+PositionTargetTypemask = _from_pymavlink("POSITION_TARGET_TYPEMASK")
 
-MAVLINK_MSG_ID = {name: msg_id for msg_id, name in
-                  ((getattr(_mavlink, n), n[len("MAVLINK_MSG_ID_"):]) for n in dir(_mavlink)
-                   if n.startswith("MAVLINK_MSG_ID_"))}
+MAVLINK_MSG_ID = dict(MESSAGE_IDS)
 """Message id by message name (``MAVLINK_MSG_ID["HOME_POSITION"] == 242``), from pymavlink."""
 
 

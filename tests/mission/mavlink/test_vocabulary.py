@@ -83,3 +83,38 @@ def test_mode_names_cover_modes_simlink_does_not_fly() -> None:
     assert px4_mode_name(encode_custom_mode(4, 7)) == "MODE(4,7)"
     with pytest.raises(ModeError, match="main=4 sub=8"):
         FlightMode.from_main_sub(4, 8)  # named, but not a mode simlink implements
+
+
+def test_the_table_holds_the_installed_pymavlinks_numbers():
+    """commonenums (what the vocabulary is built from) against pymavlink itself: the same names
+    and values; a newer pymavlink may add members, never change one. Generated from this very
+    version, the file is what the generator writes (else: python -m mission.mavlink.enumgen)."""
+    from mission.mavlink import commonenums, enumgen
+
+    version, enums, ids = enumgen.from_pymavlink()
+    for enum_name, members in commonenums.ENUMS.items():
+        assert members.items() <= enums[enum_name].items(), enum_name
+    assert commonenums.MESSAGE_IDS.items() <= ids.items()
+    assert {n for n, _ in enumgen.ENUMS} == set(commonenums.ENUMS)
+    if version == commonenums.PYMAVLINK:
+        assert enumgen.TABLE.read_text() == enumgen.module_text()
+
+
+def test_planning_does_not_import_pymavlink(tmp_path):
+    """The plan command's whole run, .plan and .params written, without pymavlink's dialect
+    (~30 ms at every start); the numbers it writes are the table's."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[3]
+    out_dir = str(tmp_path / "o")
+    probe = ("import sys; from mission.cli.main import main; "
+             f"rc = main(['plan', 'missions/small.json', '--no-figures', '--out', {out_dir!r}]); "
+             "print(rc, sorted(m for m in sys.modules if m.startswith('pymavlink')))")
+    out = subprocess.run([sys.executable, "-c", probe], cwd=root, check=True, capture_output=True,
+                         text=True, timeout=300).stdout.strip().splitlines()[-1]
+    assert out == "0 []"
+    items = json.loads((tmp_path / "o" / "mission.plan").read_text())["mission"]["items"]
+    assert {it["command"] for it in items} >= {m2.MAV_CMD_NAV_TAKEOFF, m2.MAV_CMD_NAV_WAYPOINT}
