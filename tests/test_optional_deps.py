@@ -24,7 +24,7 @@ def test_mavsdk_tests_skip_when_mavsdk_is_absent(tmp_path):
         "raise ModuleNotFoundError(\"No module named 'mavsdk' (simulated)\", name='mavsdk')\n")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), str(ROOT)]))
     run = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rs",
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rs", "-o", "addopts=",
          "tests/mission/export/test_qgcplan.py", "-k", "mavsdk",
          "tests/integration/test_docs_example.py", "tests/integration/test_mavsdk_faults.py"],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
