@@ -8,10 +8,15 @@ this module passes the CSC matrix to the HiGHS binding that scipy ships
 
 Options: no presolve (it found next to nothing to remove from the banded rows and took 60 % of
 the time) and no scaling (the coefficients are within a few decades of each other; scaling
-took the run from 0.13 to 0.22 s CPU at the same 1 145 iterations, the same optimum to 5e-14).
-Should the dual simplex so configured end without an optimum, HiGHS solves again with its
-defaults (presolve and scaling on). Where scipy has no such binding (older scipy), ``linprog``
-solves it as before.
+took the run from 0.13 to 0.22 s CPU at the same 1 145 iterations, the same optimum to 5e-14),
+and a dual feasibility tolerance of 1e-9 rather than HiGHS's 1e-7 (the jerk LP's costs span
+five decades: at 1e-7 the dual simplex stopped 9e-8 of the objective short of large.json's
+optimum, at a vertex its pivoting path decides, b up to 0.055 m^2/s^2 from the optimum it
+reaches at 1e-8, 1e-9 and 1e-10 alike; the substation's and small.json's optima are the same
+at either). Should the dual simplex so configured end without an optimum, HiGHS solves again
+with its defaults (presolve and scaling on). ``mission.timing.lprows`` solves the jerk LP over
+the rows that bind and calls this for the whole LP only where that fails. Where scipy has no
+such binding (older scipy), ``linprog`` solves it as before.
 """
 
 from __future__ import annotations
@@ -101,18 +106,30 @@ class _Model:
             return highs.passModel(lp)   # type: ignore[attr-defined]
 
 
+FAST_OPTIONS: dict[str, object] = {"presolve": "off", "simplex_strategy": 1,   # dual simplex
+                                   "simplex_scale_strategy": 0,                 # no scaling
+                                   "dual_feasibility_tolerance": 1e-9}
+"""The options of the first solve (module doc)."""
+
+
+def quiet_highs(options: dict[str, object]) -> tuple[object | None, str]:
+    """A ``_Highs`` that logs nothing, with ``options`` set; ``(None, why)`` should HiGHS
+    refuse one."""
+    assert _core is not None
+    highs = _core._Highs()
+    for key, value in {"output_flag": False, "log_to_console": False, **options}.items():
+        if highs.setOptionValue(key, value) == _core.HighsStatus.kError:
+            return None, f"HiGHS refused the option {key} = {value!r}"
+    return highs, ""
+
+
 def _run(model: _Model, *, fast: bool) -> LpResult:
     """Solve ``model``: ``fast`` the dual simplex without presolve or scaling, else HiGHS's
     defaults (its presolve, scaling and choice of solver)."""
     assert _core is not None
-    highs = _core._Highs()
-    settings: dict[str, object] = {"output_flag": False, "log_to_console": False}
-    if fast:
-        settings.update(presolve="off", simplex_strategy=1,   # the dual simplex
-                        simplex_scale_strategy=0)             # no scaling
-    for key, value in settings.items():
-        if highs.setOptionValue(key, value) == _core.HighsStatus.kError:
-            return LpResult(None, False, f"HiGHS refused the option {key} = {value!r}")
+    highs, why = quiet_highs(FAST_OPTIONS if fast else {})
+    if highs is None:
+        return LpResult(None, False, why)
     if model.pass_to(highs) == _core.HighsStatus.kError:
         return LpResult(None, False, "HiGHS refused the model")
     if highs.run() == _core.HighsStatus.kError:

@@ -24,8 +24,9 @@ Two passes:
    ``(t, n)`` circle by its inscribed octagon (all conservative). The acceleration and tilt
    rows hold per cell on forward differences, the jerk rows per node on central ones.
    Maximising ``sum w_i b_i`` with ``w_i = ds / b_ref^1.5`` (the gradient of the traversal time
-   ``sum ds / sqrt(b)``) under them is one sparse LP (HiGHS, ``mission.timing.highs``);
-   there is no repair loop.
+   ``sum ds / sqrt(b)``) under them is one sparse LP (HiGHS, ``mission.timing.highs``, over
+   the rows that bind, found by row generation: ``mission.timing.lprows``); there is no repair
+   loop.
 
 The time law follows from ``b``: a uniform cubic B-spline with the LP values as coefficients
 (``SplineProfile``), optionally convolved in time with a Gaussian (``SmoothedProfile``). The
@@ -50,7 +51,7 @@ from numpy.typing import NDArray
 
 from mission.core.errors import PlanningError
 from mission.smooth.path import ArcLengthPath
-from mission.timing.highs import solve_lp
+from mission.timing.lprows import solve_lp_rows
 from mission.timing.lpwindows import solve_windowed
 from mission.timing.pathgeometry import GridSamples, PathGeometry, path_geometry, row_max
 from mission.timing.sweep import capped_sweep
@@ -242,11 +243,12 @@ def _jerk_lp(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
     a_lim, a_slope = _chord(np.full(n, lim.accel_share * lim.a_max), kappa * b_ref)
     t_lim, t_slope = _chord(lim.accel_share * tilt_a, kappa * b_ref)
     j_lim = lim.jerk_share * lim.j_max
-    rows, cols, vals, rhs = [], [], [], []
+    rows, cols, vals, rhs, keys = [], [], [], [], []
     nrow = 0
 
     def add(coef: list[tuple[NDArray[np.int64], NDArray[np.float64] | float]],
             bound: NDArray[np.float64], keep: NDArray[np.bool_] | None = None) -> None:
+        """Rows ``sum_k v_k b[c_k] <= bound`` (one per node of ``coef[0][0]``, ascending)."""
         nonlocal nrow
         if keep is not None:   # only the rows ``keep`` (the others implied by the box)
             coef = [(c[keep], v[keep] if isinstance(v, np.ndarray) else v) for c, v in coef]
@@ -258,6 +260,8 @@ def _jerk_lp(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
             cols.append(c)
             vals.append(np.broadcast_to(v, (m,)))
         rhs.append(bound)
+        # the row generation's key: this kind of row (one call) at its node, the kinds apart
+        keys.append(len(keys) * 2 * n + coef[0][0])
         nrow += m
 
     # the acceleration and tilt rows per cell c = (m, m + 1), with its forward difference
@@ -323,7 +327,7 @@ def _jerk_lp(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
                          (idx - 1, ri * (st * ct * cs - sn * cn * cp * kap)),
                          (idx, ri * (st * ct * (alpha - 2.0 * cs) + sn * cn * beta))],
                         rhs_j[idx - 1] - cn * slack)
-    a_ub = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+    a_ub = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                          shape=(nrow, n))
     b_ub = np.concatenate(rhs)
     w = ds / np.maximum(b_ref, 1e-2) ** 1.5
@@ -332,9 +336,9 @@ def _jerk_lp(b_ref: NDArray[np.float64], ds: float, geom: PathGeometry,
     upper = b_ref.copy()
     k = len(fixed)
     lower[:k] = upper[:k] = np.clip(fixed, 0.0, b_ref[:k])
-    # HiGHS's dual simplex without its presolve or scaling, its defaults should that not end
-    # optimal (mission.timing.highs)
-    res = solve_lp(cost, a_ub.indptr, a_ub.indices, a_ub.data, b_ub, lower, upper)
+    # HiGHS's dual simplex over the rows that bind, found by row generation
+    # (mission.timing.lprows); over every row should that not end optimal
+    res = solve_lp_rows(cost, a_ub, b_ub, lower, upper, np.concatenate(keys))
     if res.x is None:
         raise PlanningError(f"timing: the speed-profile LP failed ({res.message})")
     return np.clip(res.x, 0.0, b_ref)
