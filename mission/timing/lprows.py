@@ -20,9 +20,9 @@ rows, so optimal for the full LP (to the tolerances: every row within ``ROW_TOL 
 the dual simplex's options those of ``mission.timing.highs``, whose dual feasibility tolerance
 of 1e-9 makes the optimum reached that of the LP rather than of the pivoting path). Measured
 (in process, CPU medians; ``_jerk_lp`` with its assembly, the full LP -> this): small.json
-20 -> 9 ms, the substation 126 -> 52 ms (4 rounds, 4 278 of 99 910 rows in the model),
-large.json 1.72 -> 0.76 s (4 rounds, 51 801 of 513 886 rows); the same optimum as the full LP
-to 5e-14 in ``b``.
+20 -> 9 ms, the substation 126 -> 52 ms (4 rounds, 4 275 of 99 910 rows in the model),
+large.json 1.72 -> 0.76 s (4 rounds, 51 847 of 513 886 rows); the same optimum as the full LP
+to 5e-14 in ``b`` (large.json 5e-12).
 
 Should a round end without an optimum, HiGHS refuse something, or ``MAX_ROUNDS`` pass, the full
 LP is solved as before (``mission.timing.highs.solve_lp``, with its own fallback to HiGHS's
@@ -51,7 +51,7 @@ ROW_TOL = 1e-9
 FIRST_REACH = 5
 """``row_key`` distance of the rows added with a violated one in the first round (doubling)."""
 MAX_ROUNDS = 30
-"""Rounds before the full LP is solved instead (the substation takes 4, large.json 5)."""
+"""Rounds before the full LP is solved instead (the substation and large.json take 4)."""
 
 
 def solve_lp_rows(cost: NDArray[np.float64], matrix: sp.csr_matrix,
