@@ -30,6 +30,19 @@ SPEED_FACTOR = float(os.environ.get("PX4_SIM_SPEED_FACTOR", "5"))
 # substation flight on a loaded machine on 2026-12-21 then flew past a waypoint inside its radius).
 PX4_STARVED = r"#\d+ fail(?:ed)?: +TIMEOUT"
 
+# A waypoint PX4 SITL refuses on height after home's altitude stepped: PX4 02e73e3b corrects
+# home's altitude in the air against raw GNSS (commander HomePosition::update), and SIH's GNSS
+# altitude is white noise (sigma 0.5 m), so on SITL home steps 1-2 m some 40-115 times a flight
+# (flight.json's "home"; PX4 after 02e73e3b corrects only with EKF2_HGT_REF GNSS, and neither
+# EKF2_HGT_REF nor EKF2_GPS_CTRL 5 stops it on this build: 102 steps in a substation flight
+# with the latter, 2026-12-21). Mission mode's items are heights above home, so PX4 now and
+# then passes a waypoint within its radius, refuses it on height and drifts on (CI rehearsal
+# 2026-12-21: wp 45 of the substation, 0.38 m off horizontally, then 0.6-0.9 m/s away for 5 s),
+# and `mission fly` holds it once it is past PX4's stopping distance (mission.fly.missionfly's
+# missed-waypoint rule, tested without PX4). Such a flight, whose failure names a waypoint
+# passed and still current, runs once more on a fresh PX4, like a starved host's.
+PX4_HOME_STEP_MISS = r"stalled at item \d+ \(NAV_WAYPOINT[^)]*\): came within"
+
 # The PX4 tier's vehicle has no range finder (mission.fly.px4_sitl.SIH_NO_RANGE_FINDER says
 # why); the conformance pins (bench/conformance.py --pin) and the PX4 benches use the same.
 SITL_PARAMS: dict[str, float] = dict(SIH_NO_RANGE_FINDER)
@@ -40,7 +53,8 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if str(item.fspath).startswith(here):
             item.add_marker(pytest.mark.px4)
-            item.add_marker(pytest.mark.flaky(reruns=1, only_rerun=[PX4_STARVED]))
+            item.add_marker(pytest.mark.flaky(reruns=1,
+                                              only_rerun=[PX4_STARVED, PX4_HOME_STEP_MISS]))
             if not os.environ.get(ENV_DIR):
                 item.add_marker(pytest.mark.skip(reason=SKIP_HINT))
 

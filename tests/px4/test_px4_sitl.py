@@ -34,12 +34,22 @@ def test_px4_starts_heartbeats_and_cleans_up(px4_factory):
 
 def test_only_px4_s_own_sensor_timeouts_rerun_a_test(request):
     """A PX4 test runs once more only when its failure carries PX4's sensor-timeout words (the
-    host stalled the simulation: conftest.PX4_STARVED), never for another failure."""
+    host stalled the simulation: conftest.PX4_STARVED) or names a waypoint PX4 passed and
+    refused (SITL's home altitude steps: conftest.PX4_HOME_STEP_MISS), never for another
+    failure."""
     import re
 
     marker = request.node.get_closest_marker("flaky")   # what pytest-rerunfailures reads
     assert marker is not None and marker.kwargs["reruns"] == 1
-    (starved,) = marker.kwargs["only_rerun"]
+    starved, home_step = marker.kwargs["only_rerun"]
+    # conftest.PX4_HOME_STEP_MISS: a waypoint passed within its radius, refused on height
+    refused = ("mission stalled at item 45 (NAV_WAYPOINT, acceptance radius 1 m): came within "
+               "0.38 m horizontally, 0.04 m below its height, at 3.4 m/s, now 4.62 m away")
+    assert re.search(home_step, refused) and not re.search(starved, refused)
+    for other in ("mission stalled at item 166 (NAV_LAND): no progress for 60 s",
+                  "mission stalled at item 12 (NAV_WAYPOINT, acceptance radius 1 m): no "
+                  "progress for 60 s", "landing not detected"):
+        assert not re.search(home_step, other), other
     seen_in_ci = ("AssertionError: ('disarmed after 0 of 39 mission items', ['Armed by external "
                   "command\\t', 'BARO #0 failed:  TIMEOUT!\\t', 'Executing Mission'])")
     assert re.search(starved, seen_in_ci)
