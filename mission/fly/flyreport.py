@@ -339,14 +339,14 @@ def _home_shift_ned_m(record: FlightRecord, t_s: np.ndarray) -> np.ndarray:
     height above the scenario's ground is its height above that home. Moves to a new home
     (PX4 sets one where it lands) do not count."""
     start = _start_home(record)
+    t_s = np.asarray(t_s)
     shift = np.zeros(len(t_s))
     if start is None:
         return shift
-    moves = [(t, h.local_ned_m[2] - start.local_ned_m[2])
-             for t, h in record.link.state.home_changes
-             if (h.lat_deg, h.lon_deg) == (start.lat_deg, start.lon_deg)]
-    for t, dz in moves:  # in time order: each holds from its arrival on
-        shift[np.asarray(t_s) >= t] = dz if t > _began_s(record) else 0.0
+    began = _began_s(record)
+    for t, h in record.link.state.home_changes:  # in time order: each holds from its arrival
+        if (h.lat_deg, h.lon_deg) == (start.lat_deg, start.lon_deg):
+            shift[t_s >= t] = h.local_ned_m[2] - start.local_ned_m[2] if t > began else 0.0
     return shift
 
 

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 #: (pymavlink enum, prefix dropped from its members' names) for every enum the vocabulary has
-ENUMS: tuple[tuple[str, str], ...] = (
+PREFIXES: tuple[tuple[str, str], ...] = (
     ("MAV_CMD", "MAV_CMD_"), ("MAV_FRAME", "MAV_FRAME_"), ("MAV_RESULT", "MAV_RESULT_"),
     ("MAV_MISSION_RESULT", "MAV_MISSION_"), ("MAV_MISSION_TYPE", "MAV_MISSION_TYPE_"),
     ("MAV_COMPONENT", "MAV_COMP_ID_"), ("MAV_TYPE", "MAV_TYPE_"),
@@ -39,7 +39,7 @@ def from_pymavlink() -> tuple[str, dict[str, dict[str, int]], dict[str, int]]:
     from pymavlink.dialects.v20 import common as mavlink
 
     enums = {}
-    for enum_name, prefix in ENUMS:
+    for enum_name, prefix in PREFIXES:
         enums[enum_name] = {
             entry.name[len(prefix):]: value
             for value, entry in sorted(mavlink.enums[enum_name].items())

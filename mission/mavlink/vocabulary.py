@@ -33,7 +33,7 @@ from mission.mavlink.commonenums import ENUMS, MESSAGE_IDS
 
 def _from_pymavlink(enum_name: str, newer: dict[str, int] | None = None) -> type[enum.IntEnum]:
     """An IntEnum of pymavlink's ``enums[enum_name]`` (``*_ENUM_END`` left out, names without
-    the prefix ``mission.mavlink.enumgen.ENUMS`` gives); ``newer`` adds the members a later
+    the prefix ``mission.mavlink.enumgen.PREFIXES`` gives); ``newer`` adds the members a later
     common.xml has and the installed pymavlink lacks (each only if pymavlink has neither its
     name nor its value)."""
     members = dict(ENUMS[enum_name])

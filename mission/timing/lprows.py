@@ -37,14 +37,9 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from mission.timing.highs import FAST_OPTIONS, LpResult, quiet_highs, solve_lp
+from mission.timing.highs import FAST_OPTIONS, LpResult, _core, _Model, quiet_highs, solve_lp
 
 log = logging.getLogger(__name__)
-
-try:   # the binding scipy builds HiGHS into (private; absent before scipy 1.15)
-    import scipy.optimize._highspy._core as _core
-except ImportError:   # pragma: no cover - older scipy
-    _core = None
 
 ROW_TOL = 1e-9
 """A row outside the model joins it when ``A x - h > ROW_TOL (1 + |h|)``."""
@@ -84,14 +79,12 @@ def _generate(cost: NDArray[np.float64], matrix: sp.csr_matrix, row_upper: NDArr
     highs, why = quiet_highs(FAST_OPTIONS)
     if highs is None:
         return LpResult(None, False, why)
-    empty = np.zeros(0)
-    if highs.passModel(   # type: ignore[attr-defined]
-            n, 0, 0, int(_core.MatrixFormat.kColwise), int(_core.ObjSense.kMinimize), 0.0,
-            np.ascontiguousarray(cost, dtype=np.float64),
-            np.ascontiguousarray(col_lower, dtype=np.float64),
-            np.ascontiguousarray(col_upper, dtype=np.float64), empty, empty,
-            np.zeros(n + 1, dtype=np.int32), np.zeros(0, dtype=np.int32), empty,
-            np.zeros(n, dtype=np.int32)) == _core.HighsStatus.kError:
+    # the columns and their bounds, no rows yet (solve_lp's model, passed the same way)
+    no_rows = _Model(np.ascontiguousarray(cost, dtype=np.float64),
+                     np.ascontiguousarray(col_lower, dtype=np.float64),
+                     np.ascontiguousarray(col_upper, dtype=np.float64), np.zeros(0),
+                     np.zeros(n + 1, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0))
+    if no_rows.pass_to(highs) == _core.HighsStatus.kError:
         return LpResult(None, False, "HiGHS refused the model")
     indptr = matrix.indptr.astype(np.int32)
     indices = matrix.indices.astype(np.int32)
@@ -116,10 +109,14 @@ def _generate(cost: NDArray[np.float64], matrix: sp.csr_matrix, row_upper: NDArr
         ends = indptr[new + 1]
         counts = ends - starts
         take = np.repeat(ends - np.cumsum(counts), counts) + np.arange(int(counts.sum()))
-        if highs.addRows(   # type: ignore[attr-defined]
+        try:
+            added = highs.addRows(   # type: ignore[attr-defined]
                 len(new), np.full(len(new), -_core.kHighsInf), h[new], len(take),
                 np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int32),
-                indices[take], data[take]) == _core.HighsStatus.kError:
+                indices[take], data[take])
+        except TypeError:   # pragma: no cover - a binding without this overload
+            return LpResult(None, False, "HiGHS's binding takes no rows as arrays")
+        if added == _core.HighsStatus.kError:
             return LpResult(None, False, "HiGHS refused the rows added")
     return LpResult(None, False, f"rows still violated after {max_rounds} rounds")
 

@@ -95,7 +95,7 @@ def test_the_table_holds_the_installed_pymavlinks_numbers():
     for enum_name, members in commonenums.ENUMS.items():
         assert members.items() <= enums[enum_name].items(), enum_name
     assert commonenums.MESSAGE_IDS.items() <= ids.items()
-    assert {n for n, _ in enumgen.ENUMS} == set(commonenums.ENUMS)
+    assert {n for n, _ in enumgen.PREFIXES} == set(commonenums.ENUMS)
     if version == commonenums.PYMAVLINK:
         assert enumgen.TABLE.read_text() == enumgen.module_text()
 
