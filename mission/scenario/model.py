@@ -20,7 +20,8 @@ from mission.core.geodesy import GeoOrigin
 from mission.core.geometry import Circle, Obstacle, Polygon, clearance
 from mission.core.jsonfile import load_file
 from mission.core.prisms import prism_clearance
-from mission.scenario.polygon_check import polygon_problem
+from mission.scenario.polygon_check import MAX_COORD_M as MAX_LOCAL_M
+from mission.scenario.polygon_check import TOO_FAR, polygon_problem
 from mission.scenario.ranges import (
     AIRFRAME_RADIUS_M,
     DEFAULT_MAX_ALTITUDE_M,
@@ -360,9 +361,17 @@ class _Parser:
             lat = self.number(d["lat_deg"], f"{path}.lat_deg", ge=-90.0, le=90.0)
             lon = self.number(d["lon_deg"], f"{path}.lon_deg", ge=-180.0, le=180.0)
             enu = origin.to_enu(lat, lon)
+            # the whole ENU vector: the far side of the Earth lies near the origin horizontally
+            # (the antipode of the origin at (0, 0), 12,700 km down)
+            if not float(np.linalg.norm(enu)) <= MAX_LOCAL_M:
+                raise self.fail(path, value, TOO_FAR)
             return (float(enu[0]), float(enu[1]))
         d = self.obj(value, path, ("x_m", "y_m"), extra)
-        return (self.number(d["x_m"], f"{path}.x_m"), self.number(d["y_m"], f"{path}.y_m"))
+        xy = (self.number(d["x_m"], f"{path}.x_m"), self.number(d["y_m"], f"{path}.y_m"))
+        for k, x in zip(("x_m", "y_m"), xy, strict=True):
+            if abs(x) > MAX_LOCAL_M:
+                raise self.fail(f"{path}.{k}", d[k], TOO_FAR)
+        return xy
 
     def pois(self, value: Any, origin: GeoOrigin, coverage: float, band: tuple[float, float]
              ) -> tuple[Poi, ...]:

@@ -38,6 +38,9 @@ _MIN_AREA_M2 = 1e-9
 #: vertices farther than this from the origin (m, per axis) are refused: 10,000 km, beyond any
 #: local ENU site, and far below where the orientation products overflow
 MAX_COORD_M = 1e7
+#: what a point farther than :data:`MAX_COORD_M` is told
+TOO_FAR = (f"must be within {MAX_COORD_M:.0e} m of the origin (a local ENU frame; farther "
+           "cannot be measured)")
 
 
 @dataclass(frozen=True)
@@ -71,8 +74,7 @@ def polygon_problem(vertices_m: ArrayLike) -> PolygonProblem | None:
         return PolygonProblem(int(bad[0]), "must be finite")
     far = np.flatnonzero((np.abs(v) > MAX_COORD_M).any(axis=1))
     if len(far):
-        return PolygonProblem(int(far[0]), f"must be within {MAX_COORD_M:.0e} m of the origin "
-                                           "(a local ENU frame; farther cannot be measured)")
+        return PolygonProblem(int(far[0]), TOO_FAR)
     with np.errstate(all="ignore"):
         return _shape_problem(v)
 

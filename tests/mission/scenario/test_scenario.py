@@ -102,6 +102,13 @@ def _err(mutate, source="site.json") -> str:
     (lambda d: d["pois"][1].update(lat_deg=95), "pois[1].lat_deg = 95: must be <= 90"),
     (lambda d: d["planner"].update(seed=1.5), "planner.seed = 1.5: must be an integer"),
     (lambda d: d.update(altitude_m=True), "altitude_m = True: must be a number"),
+    # a circle's centre is bounded as a polygon's vertices are (1e308 overflowed the raster)
+    (lambda d: d["obstacles"][0].update(x_m=1e308),
+     "obstacles[0].x_m = 1e+308: must be within 1e+07 m of the origin"),
+    (lambda d: d["obstacles"][0].update(y_m=-2e7), "obstacles[0].y_m = -20000000: must be within"),
+    # near the origin's antipode: (-4.3 km, 35 km) east and north, but 12,700 km down
+    (lambda d: d["pois"][1].update(lat_deg=-22.5, lon_deg=-65.9),
+     "pois[1] = {'lat_deg': -22.5, 'lon_deg': -65.9}: must be within 1e+07 m of the origin"),
 ])
 def test_bad_input_names_field_and_value(mutate, expected):
     assert expected in _err(mutate)
