@@ -102,8 +102,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="upload these autopilot parameters (QGroundControl .params file, e.g. "
                         "vehicles/px4-sih-paper-quad.params) before arming")
     p.add_argument("--no-params", action="store_true",
-                   help="--mode mission: do not set the plan's mission.params (the fence "
-                        "ceiling GF_MAX_VER_DIST and RTL_RETURN_ALT) before arming")
+                   help="do not set the plan's mission.params (the fence ceiling "
+                        "GF_MAX_VER_DIST and RTL_RETURN_ALT) before arming; without it they "
+                        "are set in either mode, before --vehicle-params (which may override "
+                        "them), and the plan's geofence and rally points go up all the same")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=run)
 
@@ -226,6 +228,12 @@ def summary(rep: dict[str, Any], flight_dir: Path) -> str:
                 str(len(rep.get("mission_items_reached", []))))
         lines.append(f"  mission items reached {done}, photos {rep.get('photos')}"
                      + (f" ({m['photos']['source']})" if m else ""))
+    vs = rep.get("vehicle_setup") or {}
+    if vs:
+        params = ", ".join(f"{k} {v:g}" for k, v in vs.get("params", {}).items()) or "none"
+        up = ", ".join(f"{n} {t}" for t, n in vs.get("uploaded", {}).items())
+        lines.append(f"  set before arming: parameters {params}"
+                     + (f"; uploaded {up} items (verified)" if up else ""))
     sp = rep.get("setpoints") or {}
     if sp.get("achieved_rate_hz"):
         lines.append(f"  setpoints {sp['achieved_rate_hz']:.1f} Hz, jitter "

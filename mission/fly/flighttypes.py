@@ -13,7 +13,7 @@ import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -141,6 +141,8 @@ class FlightRecord:
     takeoff_wait_s: float = 0.0  # held at the takeoff point until airborne (not in the plan)
     arm_attempts: list[tuple[float, int | None, str]] = field(default_factory=list)
     touchdown_from_t_s: float | None = None  # plan time from which it touched down slowly
+    # what was set and uploaded before arming (mission.fly.sitesetup.SiteSetup.to_dict)
+    vehicle_setup: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -98,6 +98,8 @@ def build_report(record: FlightRecord, scenario: Scenario, trajectory: Trajector
     if record.arm_attempts:
         rep["arm_attempts"] = [{"t_s": _r(ta, 2), "result": res, "text": txt}
                                for ta, res, txt in record.arm_attempts]
+    if record.vehicle_setup:  # what went up before arming (mission.fly.sitesetup)
+        rep["vehicle_setup"] = record.vehicle_setup
     tracking: dict[str, Any] = {"rmse_m": None, "max_m": None}
     if mode == "mission" and during.any():  # PX4 times the path itself: distance to it
         ref = np.asarray(trajectory.sample_many(np.arange(0.0, dur, 0.02)).pos_enu_m)

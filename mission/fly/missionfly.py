@@ -25,17 +25,15 @@ import logging
 import math
 import socket
 from collections.abc import Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mission.core.errors import LinkError
 from mission.core.frames import ned_to_enu
 from mission.fly.camerafeed import PhotoLog
 from mission.fly.landingwatch import LANDING_PARAMS, LandingStep, LandingWatch
-from mission.fly.mission_client import MAV_MISSION_NO_SPACE, MissionClient, MissionNackError
-from mission.fly.missioncheck import MissionItemError, command_name
+from mission.fly.missioncheck import command_name
 from mission.fly.offboard import (
     FlightError,
     FlightRecord,
@@ -44,13 +42,13 @@ from mission.fly.offboard import (
     Outcome,
     Progress,
 )
+from mission.fly.sitesetup import ALL_TYPES, SiteSetup
 from mission.fly.vehicle import MODE_HOLD, MODE_LAND, MODE_MISSION, VehicleLink
 from mission.mavlink.vocabulary import (
     FlightMode,
     MavCmd,
     MavFrame,
     MavLandedState,
-    MavMissionType,
     MissionState,
 )
 from mission.scenario.model import Scenario
@@ -114,8 +112,8 @@ class MissionFlight(OffboardFlight):
                                 "which this build does not have")
         self.plan_doc = plan_result.qgc_plan
         self.items = self.plan_doc.mission_items()
+        self.setup = SiteSetup(self.plan_doc, ALL_TYPES)
         self.photos = PhotoLog()
-        self.fence_note = ""
         self._wp_enu: dict[int, np.ndarray] = {}
 
     def run(self) -> MissionRecord:
@@ -136,33 +134,14 @@ class MissionFlight(OffboardFlight):
                 "reached_seqs": reached,
                 "waypoints": len(wps), "waypoints_done": sum(k < done for k in wps),
                 "photo_items": sum(it.command == MavCmd.IMAGE_START_CAPTURE for it in self.items),
-                "fence": self.fence_note,
-                "params": {p.name: p.value for p in self.vehicle_params},
                 "photos": self.photos.summary(self.scenario)}
 
     def _fly(self) -> tuple[Outcome, str]:
-
         items = self.items
-        plans = self.plan_doc.items_by_type()
         self.photos.target_system = self.link.target_system
-        self._set_phase("upload")
-        background = getattr(self.clock, "running", None) or contextlib.nullcontext
-        client = MissionClient(self.link.conn, target_system=self.link.target_system)
-        try:
-            with background():  # a lockstep simulator runs on its own while the uploader waits
-                try:
-                    client.upload_and_verify(plans)
-                except MissionNackError as e:
-                    if (e.mission_type, e.result) != (MavMissionType.FENCE, MAV_MISSION_NO_SPACE):
-                        raise
-                    plans[1] = self._small_fence(len(plans[1]))
-                    client.upload_and_verify(plans)
-        except (LinkError, MissionItemError) as e:
-            return Outcome.ABORTED, f"mission upload failed: {e}"
-        self.fence_note = self.fence_note or f"{len(plans[1])} fence items (the plan's fence)"
-        log.info("uploaded %d mission, %d fence, %d rally items (verified by download)",
-                 len(items), len(plans[1]), len(plans[2]))
-        self.link.pump(self.clock.now_s())
+        why = self._upload_plan()  # the mission, geofence and rally items (SiteSetup)
+        if why is not None:
+            return why
         self._wait_mission_accepted(len(items))
         self._set_phase("arm")
         refusal = self._arm()
@@ -208,17 +187,6 @@ class MissionFlight(OffboardFlight):
                 return False
             log.info("MISSION_START refused (%s); retrying", self.link.state.last_text)
             self._wait(lambda: False, 0.5)
-
-    def _small_fence(self, n_plan: int) -> list[MissionItem]:
-        """The plan's inclusion shapes only (the bounds), for a vehicle without room for the
-        obstacles' exclusion shapes (PX4 SITL holds 64 fence items; the substation has 85)."""
-        doc = self.plan_doc
-        small = replace(doc, polygons=tuple(p for p in doc.polygons if p.inclusion),
-                        circles=tuple(c for c in doc.circles if c.inclusion)).fence_items()
-        self.fence_note = (f"{len(small)} fence items: the inclusion fence only; the vehicle "
-                           f"had no space (MAV_MISSION_NO_SPACE) for the plan's {n_plan}")
-        log.warning("fence: %s", self.fence_note)
-        return small
 
     def _arm(self) -> str:
         """Arm, retried every second while refused, for :data:`ARM_WINDOW_S`; "" when armed,

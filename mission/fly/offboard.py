@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mission.core.errors import LinkError
 from mission.core.frames import enu_to_ned, yaw_enu_to_ned, yaw_rate_enu_to_ned
 from mission.fly.flighttypes import (
     FlightError,
@@ -38,6 +39,8 @@ from mission.fly.flighttypes import (
     texts_joined,
     touchdown_start_s,
 )
+from mission.fly.missioncheck import MissionItemError
+from mission.fly.sitesetup import SiteSetup
 from mission.fly.swingcomp import swing_shift
 from mission.fly.vehicle import (
     MODE_HOLD,
@@ -52,6 +55,7 @@ from mission.mavlink.vocabulary import (
     MavCmd,
     MavFrame,
     MavLandedState,
+    MavMissionType,
     MavResult,
     MavType,
     PositionTargetTypemask,
@@ -110,7 +114,7 @@ class OffboardFlight:
         self._touchdown_plan: float | None = None
         self.arm_attempts: list[tuple[float, int | None, str]] = []
         self.stream_cut_at_s: float | None = None  # tests: stop streaming at this plan time
-        self.vehicle_params: list[Param] = []  # set before arming
+        self.setup = SiteSetup(None)  # parameters and plan items set before arming
         self._last_progress_s = -1e9
         self._phase = "connect"
 
@@ -124,9 +128,9 @@ class OffboardFlight:
             self.link.trim_streams(self.clock.now_s())
         self.link.stream_home(self.clock.now_s())
         self._preflight()
-        if self.vehicle_params:
+        if self.setup.params:
             self._set_phase("params")
-            upload_params(self.link, self.clock, self.vehicle_params, self.cfg.command_timeout_s)
+            upload_params(self.link, self.clock, self.setup.params, self.cfg.command_timeout_s)
         try:
             outcome, reason = self._fly()
         except KeyboardInterrupt:
@@ -134,7 +138,31 @@ class OffboardFlight:
         return FlightRecord(outcome, reason, float(self.traj.duration_s), self._t0, self._t_end,
                             self.timing, self.link, self.offset_ned_m, self.phases,
                             self.link.state.mode, self._t_path_plan, self._t_takeoff,
-                            self._takeoff_wait, list(self.arm_attempts), self._touchdown_plan)
+                            self._takeoff_wait, list(self.arm_attempts), self._touchdown_plan,
+                            self.setup.to_dict())
+
+    @property
+    def vehicle_params(self) -> list[Param]:
+        """``--vehicle-params``: set before arming, after the site's (:attr:`setup`)."""
+        return list(self.setup.vehicle_params)
+
+    @vehicle_params.setter
+    def vehicle_params(self, params: list[Param]) -> None:
+        self.setup.vehicle_params = list(params)
+
+    def _upload_plan(self) -> tuple[Outcome, str] | None:
+        """Upload the plan's items of :attr:`setup` (OFFBOARD: its geofence and rally points)
+        before arming; the abort when the vehicle does not take them, else None."""
+        if not self.setup.items():
+            return None
+        self._set_phase("upload")
+        try:
+            self.setup.upload(self.link, self.clock)
+        except (LinkError, MissionItemError) as e:
+            what = "mission" if MavMissionType.MISSION in self.setup.types else "fence and rally"
+            return Outcome.ABORTED, f"{what} upload failed: {e}"
+        self.link.pump(self.clock.now_s())
+        return None
 
     # ------------------------------------------------------------------ checks
     def _preflight(self) -> None:
@@ -186,6 +214,9 @@ class OffboardFlight:
 
     # ------------------------------------------------------------------ flight
     def _fly(self) -> tuple[Outcome, str]:
+        why = self._upload_plan()
+        if why is not None:
+            return why
         dt = 1.0 / self.cfg.rate_hz
         first = self.traj.sample(0.0)
         self._set_phase("prestream")

@@ -19,7 +19,8 @@ from typing import Any
 from mission.core.errors import MissionError
 
 #: Fields written only when they have a value (absent from ``flight.json`` otherwise).
-_OPTIONAL = frozenset({"arm_attempts", "home", "mission", "vehicle_after", "wall_time_s"})
+_OPTIONAL = frozenset({"arm_attempts", "home", "mission", "vehicle_after", "vehicle_setup",
+                       "wall_time_s"})
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -44,6 +45,10 @@ class FlightReport:
     tracked_from_t_s: float | None  # tracking is measured from here on
     touchdown_from_t_s: float | None  # the final slow descent began here (None: not reached)
     arm_attempts: Sequence[Mapping[str, Any]] | None = None  # [{"t_s", "result", "text"}]
+    # set and uploaded before arming, either mode: params {name: value}, params_from
+    # {name: "mission.params" | "--vehicle-params"}, uploaded {"mission"|"fence"|"rally": n},
+    # fence (a note), verified
+    vehicle_setup: Mapping[str, Any] | None = None
     tracking: Mapping[str, Any]  # rmse_m, max_m (None without samples), max_at_t_s, lag_s ...
     max_speed_m_s: float | None
     max_accel_m_s2: float | None

@@ -32,6 +32,7 @@ from mission.fly.flyreport import write_flight
 from mission.fly.missionfly import MissionFlight
 from mission.fly.offboard import FlightRecord, FlyConfig, OffboardFlight, Outcome, VehicleClock
 from mission.fly.report import FlightReport
+from mission.fly.sitesetup import ALL_TYPES, SAFETY_TYPES, SiteSetup
 from mission.fly.vehicle import TlogWriter, VehicleLink, open_connection
 from mission.fly.vehicleparams import ParamRefusedError, read_params
 from mission.mavlink.link import parse_url
@@ -79,9 +80,10 @@ def fly(scenario: Scenario | str | Path, out: str | Path, *, connect: str | None
     tracking_allowance_m, tilt_allowance_deg, vehicle_params : as the ``mission fly`` options of
         the same names (the allowances: ``"auto"`` plans for PX4 with ``connect``, as given for
         simlink; :func:`planned_scenario`).
-    site_params : in Mission mode, set the plan's ``mission.params`` (the fence ceiling
-        GF_MAX_VER_DIST and RTL_RETURN_ALT, :mod:`mission.export.siteparams`) before arming
-        (``mission fly --no-params``: False).
+    site_params : set the plan's ``mission.params`` (the fence ceiling GF_MAX_VER_DIST and
+        RTL_RETURN_ALT, :mod:`mission.export.siteparams`) before arming, in either mode
+        (``mission fly --no-params``: False); the plan's geofence and rally points go up in
+        either mode too (:mod:`mission.fly.sitesetup`).
     progress : planning progress (``StageEvent``s); on_flight : flight progress updates.
 
     Raises
@@ -159,9 +161,10 @@ def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: Fl
              on_flight: FlightProgress | None = None) -> tuple[FlightRecord, FlightReport]:
     """Fly the planned ``result`` (of ``scenario``, which the flight is judged against) and
     write ``out/flight/``; return the client's record and the report. On any error nothing
-    half-written stays in a ``flight/`` this call created. In Mission mode the plan's site
-    parameters (``site_params``: the fence ceiling and RTL_RETURN_ALT, as in
-    ``mission.params``) are set before ``vehicle_params`` (which may override them)."""
+    half-written stays in a ``flight/`` this call created. Before arming, in either mode, the
+    plan's site parameters (``site_params``: the fence ceiling and RTL_RETURN_ALT, as in
+    ``mission.params``) are set before ``vehicle_params`` (which may override them), and the
+    plan's geofence and rally items are uploaded and verified (:mod:`mission.fly.sitesetup`)."""
     out = Path(out)
     traj = result.trajectory
     sim = _sim_vehicle(scenario, speed) if connect is None else None
@@ -181,10 +184,13 @@ def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: Fl
             flight = MissionFlight(link, scenario, traj, result, clock, config, progress)
         else:
             flight = OffboardFlight(link, scenario, traj, clock, config, progress)
-        # uploaded before arming, in either mode; Mission mode first sets the plan's fence
-        # ceiling and return height (mission.params)
-        flight.vehicle_params = (_site_params(result) if mode == "mission" and site_params
-                                 else []) + list(vehicle_params)
+        # before arming, in either mode: the plan's fence ceiling and return height
+        # (mission.params, unless --no-params), then --vehicle-params; its geofence and rally
+        # points (and in Mission mode its mission)
+        flight.setup = SiteSetup(getattr(result, "qgc_plan", None),
+                                 ALL_TYPES if mode == "mission" else SAFETY_TYPES,
+                                 _site_params(result) if site_params else [],
+                                 list(vehicle_params))
         record = flight.run()
         if sim is None:
             facts = observe_vehicle(link, clock, record, config)
