@@ -33,7 +33,7 @@ def test_substation_in_mission_mode(tmp_path, capsys):
     assert rep["vehicle_after"]["armed"] is False and rep["vehicle_after"]["crash"] is None
     assert "mission items reached" in text
     # the plan's fence ceiling and return height went up before arming (simlink echoed them)
-    assert rep["mission"]["params"] == {"GF_MAX_VER_DIST": 30.0, "RTL_RETURN_ALT": 16.0}
+    assert rep["vehicle_setup"]["params"] == {"GF_MAX_VER_DIST": 30.0, "RTL_RETURN_ALT": 16.0}
 
 
 def test_ctrl_c_in_mission_mode_leaves_hold(tmp_path, monkeypatch):

@@ -127,5 +127,5 @@ def test_fly_mission_no_params_leaves_the_vehicle_parameters_alone(tmp_path):
                    "--out", str(out), "--no-params", "--quiet"])
     rep = json.loads((out / "flight" / "flight.json").read_text())
     assert rc == 0 and rep["outcome"] == "completed", rep["reason"]
-    assert rep["mission"]["params"] == {}
+    assert rep["vehicle_setup"]["params"] == {}
     assert (out / PARAMS_FILE).is_file()  # the plan's file is written all the same

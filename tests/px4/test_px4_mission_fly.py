@@ -80,8 +80,9 @@ def _fly_to_the_end(path, px4_factory, tmp_path, capsys):
     assert max(rep["mission_items_reached"]) == m["items"] - 1
     # the plan's mission.params went up first (PX4 echoed each value) and did not stop it
     want = read_params(out / "mission.params")
-    assert m["params"] == {p.name: p.value for p in want}
-    assert m["params"]["GF_MAX_VER_DIST"] == sc.max_altitude_m
+    setup = rep["vehicle_setup"]
+    assert setup["params"] == {p.name: p.value for p in want}
+    assert setup["params"]["GF_MAX_VER_DIST"] == sc.max_altitude_m
     photos = m["photos"]
     assert photos["source"] == "CAMERA_IMAGE_CAPTURED"
     assert rep["photos"] == photos["count"] == m["photo_items"] == len(sc.pois)
