@@ -12,17 +12,26 @@ disarm 2 s later (a 60th was never detected: SIH's range finder, tests/px4/conft
 
 A landing that takes more than :data:`OVERDUE_FACTOR` times that is overdue. The vehicle is then
 re-commanded to land once (MAV_CMD_NAV_LAND, what QGroundControl's Land action sends: PX4 lands
-where it is) and, still not down after the same time again, reported. It is never switched to
-Hold: Hold makes PX4 stop descending and hold the height its estimate believes, i.e. hover
-there (PX4 SITL, CI: the substation's final NAV_LAND sat on the ground with the height estimate
-1.5-2 m up and no "Landing detected" for 50 s, then the generic stall rule held it).
+where it is) and, still not down after the same time again, reported if its descent has stalled:
+its height estimate (fed by the caller, :meth:`LandingWatch.observe`) came down less than
+:data:`STALL_PROGRESS_M` over the last :data:`STALL_WINDOW_S` (each end the median of
+:data:`STALL_MEDIAN_S` of samples, so PX4's centimetre noise at 30 Hz is no progress). A landing
+that is merely slow (a low MPC_LAND_SPEED the vehicle did not report, a high start) is watched on
+while it keeps descending, up to :data:`MAX_WATCH_FACTOR` times the first allowance, so the
+watch always ends in bounded time; the report says which of the two ended it. It is never
+switched to Hold: Hold makes PX4 stop descending and hold the height its estimate believes,
+i.e. hover there (PX4 SITL, CI: the substation's final NAV_LAND sat on the ground with the
+height estimate 1.5-2 m up and no "Landing detected" for 50 s, then the generic stall rule held
+it).
 """
 
 from __future__ import annotations
 
 import enum
 import logging
-from dataclasses import dataclass
+import statistics
+from collections import deque
+from dataclasses import dataclass, field
 
 log = logging.getLogger(__name__)
 
@@ -36,6 +45,15 @@ DETECT_AND_DISARM_S = 5.0
 """PX4's land detector (three stages, at most 3 s) plus COM_DISARM_LAND (2 s)."""
 OVERDUE_FACTOR = 2.0
 """A landing is overdue after this many times its expected duration (:func:`landing_time_s`)."""
+STALL_WINDOW_S = 10.0
+"""The span [s] over which an overdue landing must show progress in height to be waited for."""
+STALL_PROGRESS_M = 0.3
+"""The least descent [m] over :data:`STALL_WINDOW_S` that counts as still landing (0.03 m/s; PX4's
+crawl is 0.3 m/s, its estimate's noise on the ground a few centimetres)."""
+STALL_MEDIAN_S = 2.0
+"""Each end of the window is the median height of this many seconds of samples."""
+MAX_WATCH_FACTOR = 4.0
+"""A landing that keeps descending is watched at most this many times its first allowance."""
 LANDING_PARAMS = ("MPC_LAND_SPEED", "MPC_LAND_CRWL")
 """The vehicle parameters the expected duration uses (PX4's defaults when not reported)."""
 
@@ -65,7 +83,9 @@ class LandingWatch:
     :meth:`step` says WAIT until the landing is overdue (:data:`OVERDUE_FACTOR` x
     :func:`landing_time_s`), RESEND once then (the caller re-commands it and calls
     :meth:`resent`, which starts a new allowance from the height then), and GIVE_UP when the
-    re-commanded landing is overdue too.
+    re-commanded landing is overdue too and its descent has stalled (:meth:`stalled`, from the
+    heights given to :meth:`observe`), or at the latest at :meth:`bound_s`. :attr:`ended` says
+    which: "stalled" or "bound".
     """
 
     began_s: float
@@ -74,6 +94,8 @@ class LandingWatch:
     crawl_m_s: float = PX4_LAND_CRAWL_M_S
     resent_s: float | None = None
     resent_height_m: float | None = None
+    ended: str = ""
+    _heights: deque[tuple[float, float]] = field(default_factory=deque, repr=False)
 
     def __post_init__(self) -> None:
         if not self.land_speed_m_s > 0:
@@ -91,11 +113,55 @@ class LandingWatch:
             return self.began_s + self.allowance_s(self.height_m)
         return self.resent_s + self.allowance_s(self.resent_height_m or 0.0)
 
+    def bound_s(self) -> float:
+        """Flight-clock time [s] after which the watch gives up even on a landing still
+        descending: :data:`MAX_WATCH_FACTOR` first allowances, and never before :meth:`due_s`."""
+        return max(self.began_s + MAX_WATCH_FACTOR * self.allowance_s(self.height_m),
+                   self.due_s())
+
+    def observe(self, t_s: float, height_m: float | None) -> None:
+        """The vehicle's height estimate [m above home] at flight-clock ``t_s`` (None: not
+        known now); kept for :data:`STALL_WINDOW_S` and a little more."""
+        if height_m is None:
+            return
+        self._heights.append((float(t_s), float(height_m)))
+        keep_from = t_s - STALL_WINDOW_S - STALL_MEDIAN_S
+        while self._heights and self._heights[0][0] < keep_from:
+            self._heights.popleft()
+
+    def descent_m(self, t_s: float) -> float | None:
+        """How much lower [m] the vehicle is at ``t_s`` than :data:`STALL_WINDOW_S` before
+        (median heights of :data:`STALL_MEDIAN_S` at each end); None without samples covering
+        the window."""
+        h = self._heights
+        start = t_s - STALL_WINDOW_S
+        if not h or h[0][0] > start - 0.5 * STALL_MEDIAN_S or h[-1][0] < t_s - STALL_MEDIAN_S:
+            return None
+        then = [z for tt, z in h if start - STALL_MEDIAN_S <= tt <= start]
+        now = [z for tt, z in h if tt >= t_s - STALL_MEDIAN_S]
+        if not then or not now:
+            return None
+        return statistics.median(then) - statistics.median(now)
+
+    def stalled(self, t_s: float) -> bool:
+        """Whether the descent has stalled at ``t_s``: less than :data:`STALL_PROGRESS_M` lower
+        than :data:`STALL_WINDOW_S` before, or no heights to show it came down."""
+        d = self.descent_m(t_s)
+        return d is None or d < STALL_PROGRESS_M
+
     def step(self, t_s: float) -> LandingStep:
         """WAIT, RESEND (once) or GIVE_UP at flight-clock time ``t_s``."""
         if t_s <= self.due_s():
             return LandingStep.WAIT
-        return LandingStep.RESEND if self.resent_s is None else LandingStep.GIVE_UP
+        if self.resent_s is None:
+            return LandingStep.RESEND
+        if self.stalled(t_s):
+            self.ended = "stalled"
+            return LandingStep.GIVE_UP
+        if t_s > self.bound_s():
+            self.ended = "bound"
+            return LandingStep.GIVE_UP
+        return LandingStep.WAIT
 
     def resent(self, t_s: float, height_m: float | None) -> None:
         """The landing was re-commanded at ``t_s``, ``height_m`` above home (None: unknown,
@@ -116,12 +182,21 @@ class LandingWatch:
             what = f"PX4 has not detected a landing (landed_state {landed_state})"
         again = ("" if self.resent_s is None else
                  f", NAV_LAND re-sent at +{self.resent_s - self.began_s:.0f} s")
+        d = self.descent_m(t_s)
+        came = ("no height to show progress" if d is None else
+                f"{d:.2f} m lower than {STALL_WINDOW_S:g} s before")
+        if self.ended == "bound":
+            case = (f"still descending ({came}) but past the watch's bound of "
+                    f"{self.bound_s() - self.began_s:.0f} s")
+        else:
+            case = f"the descent stalled ({came})"
         return (f"landing not detected: it began {self.height_m:.1f} m above home "
                 f"{t_s - self.began_s:.0f} s ago (PX4 needs about "
                 f"{landing_time_s(self.height_m, self.land_speed_m_s, self.crawl_m_s):.0f} s)"
-                f"{again}; {now} (estimate), armed in {mode}: {what}. Left landing, not "
+                f"{again}; {case}; {now} (estimate), armed in {mode}: {what}. Left landing, not "
                 "held (Hold would hover at the estimated height); check the vehicle and "
                 "disarm it from the ground station")
 
 
-__all__ = ["LANDING_PARAMS", "LandingStep", "LandingWatch", "landing_time_s"]
+__all__ = ["LANDING_PARAMS", "MAX_WATCH_FACTOR", "STALL_PROGRESS_M", "STALL_WINDOW_S",
+           "LandingStep", "LandingWatch", "landing_time_s"]

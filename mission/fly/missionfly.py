@@ -320,8 +320,10 @@ class MissionFlight(OffboardFlight):
         return watch
 
     def _watch_landing(self, watch: LandingWatch, t: float) -> str:
-        """Re-command an overdue landing once (NAV_LAND); "" or, when it is overdue again,
-        the reason to stop watching (the vehicle is left landing, never held)."""
+        """Re-command an overdue landing once (NAV_LAND); "" or, when it is overdue again and
+        its descent has stalled (or it outlasted the watch's bound), the reason to stop watching
+        (the vehicle is left landing, never held)."""
+        watch.observe(t, self._height_above_home())
         step = watch.step(t)
         if step is LandingStep.RESEND:
             self._command_wait(MavCmd.NAV_LAND, ())

@@ -2,10 +2,12 @@
 
 End to end: ``mission fly small.json --connect --vehicle-params`` (the shipped PX4 profile,
 uploaded and echoed back by PX4) completes, covers every POI as flown, keeps the
-clearance, lands at the end and PX4 reports itself landed and disarmed. Failure paths against PX4
-itself: home far from the start (refused, never armed), arming refused while PX4's estimator
-settles (retried, then the error names PX4's STATUSTEXT), Ctrl-C (Hold), the setpoint stream
-cut (PX4's offboard-loss failsafe observed and reported), PX4 gone silent (aborted, no hang).
+clearance, lands at the end and PX4 reports itself landed and disarmed; the plan's site
+parameters and geofence, set before arming, are what PX4 holds afterwards (read back).
+Failure paths against PX4 itself: home far from the start (refused, never armed), arming
+refused while PX4's estimator settles (retried, then the error names PX4's STATUSTEXT), Ctrl-C
+(Hold), the setpoint stream cut (PX4's offboard-loss failsafe observed and reported), PX4 gone
+silent (aborted, no hang).
 Asserted: physical outcomes, never timings.
 """
 
@@ -20,8 +22,12 @@ import numpy as np
 import pytest
 
 from mission.cli.main import main
+from mission.export.qgcplan import QgcPlan
+from mission.fly.mission_client import MissionClient
+from mission.fly.missioncompare import compare
 from mission.fly.offboard import FlyConfig, OffboardFlight, Outcome, PreflightError
 from mission.fly.vehicle import VehicleLink, open_connection
+from mission.fly.vehicleparams import read_params
 from mission.mavlink.flightclock import VehicleClock
 from mission.pipeline.run import plan
 from mission.scenario.model import Scenario
@@ -106,6 +112,29 @@ def test_offboard_flight_of_small_completes_as_flown(px4_factory, tmp_path):
     assert rep["tracking"]["rmse_m"] is not None and rep["max_tilt_deg"] > 1.0
     for name in ("trajectory.png", "states.png", "session.tlog"):
         assert (out / "flight" / name).stat().st_size > 1000, name
+    # the site's safety net went up before arming and PX4 holds it (a failsafe's Return climbs
+    # to RTL_RETURN_ALT inside the plan's fence, not to PX4's default 30 m): asked back here
+    setup = rep["vehicle_setup"]
+    assert phases.index("upload") < phases.index("arm")
+    want = {p.name: p.value for p in read_params(out / "mission.params")}
+    assert {k: setup["params"][k] for k in want} == want
+    doc = QgcPlan.read(out / "mission.plan")
+    assert setup["uploaded"] == {"fence": len(doc.fence_items()), "rally": 0}
+    conn = open_connection(sitl.api_url)
+    try:
+        link = VehicleLink(conn, clock=VehicleClock(SPEED_FACTOR))
+        link.wait_ready(link.clock, 10.0)
+        for name, value in want.items():
+            conn.mav.param_request_read_send(link.target_system, 1, name.encode(), -1)
+            end = link.clock.now_s() + 5.0
+            while link.clock.now_s() < end and name not in link.param_values:
+                link.pump(link.clock.now_s())
+                link.clock.sleep_until(link.clock.now_s() + 0.05)
+            assert link.param_values.get(name) == pytest.approx(value), name
+        fence = MissionClient(conn, target_system=link.target_system).download(1)
+        assert compare(doc.fence_items(), fence, 1) == []
+    finally:
+        conn.close()
 
 
 def test_home_far_from_the_start_is_refused_before_arming(px4_factory, flight, small):

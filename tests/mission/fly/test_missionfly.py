@@ -263,9 +263,9 @@ def test_stopping_distance_is_px4s_jerk_limited_braking():
 _LAND_FROM_M = 5.0
 
 
-def _landing_flight(landed, params=None, final="NAV_LAND"):
+def _landing_flight(landed, params=None, final="NAV_LAND", speed_m_s=0.7):
     """A MissionFlight shell on a simulated clock whose vehicle is at its final NAV_LAND (item
-    1) from t = 0, _LAND_FROM_M above home, descending at 0.7 m/s to the ground and staying
+    1) from t = 0, _LAND_FROM_M above home, descending at ``speed_m_s`` to the ground and staying
     there armed until ``landed(t, sent)`` (``sent``: the (t, command) pairs sent so far) says
     PX4 has detected the landing; then it disarms. A NAV_LAND sent puts it in Land mode."""
     from mission.fly.vehicle import Home, ReportedState
@@ -288,7 +288,7 @@ def _landing_flight(landed, params=None, final="NAV_LAND"):
     sent, phases = [], []
 
     def pump(t):
-        st.pos_ned_m, st.speed_m_s = (0.0, 0.0, -max(0.0, _LAND_FROM_M - 0.7 * t)), 0.0
+        st.pos_ned_m, st.speed_m_s = (0.0, 0.0, -max(0.0, _LAND_FROM_M - speed_m_s * t)), 0.0
         if st.armed and landed(t, sent):
             st.mission_reached.append(1)
             st.armed, st.landed_state = False, 1
@@ -345,6 +345,16 @@ def test_a_slow_landing_inside_its_allowance_is_left_alone():
         outcome, reason = fl._watch_mission(2)
         assert outcome.value == "completed", reason
         assert sent == [] and "hold" not in phases
+
+
+def test_a_landing_still_descending_past_both_allowances_is_watched_until_it_lands():
+    # 0.12 m/s (a slow MPC_LAND_SPEED not reported): overdue at 28 s, re-commanded 1.6 m up, due
+    # again at 46 s while it came down 0.6 m over the last 10 s (the ground at 42 s): waited for
+    fl, sent, phases = _landing_flight(lambda t, sent: t >= 48.0, speed_m_s=0.12)
+    outcome, reason = fl._watch_mission(2)
+    assert outcome.value == "completed", reason
+    assert [c for _, c in sent] == [21]  # re-commanded once, never held
+    assert "landing not detected" not in phases and "hold" not in phases
 
 
 def test_rtls_final_landing_px4_never_detects_is_recommanded_once_then_reported():

@@ -162,7 +162,7 @@ def test_a_refused_fence_aborts_before_arming(rig, small):
 def _edge_distance_m(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """Distance [m] of points ``p`` (N, 2) to the closed polygon ``poly`` (M, 2)'s edges."""
     d = np.full(len(p), np.inf)
-    for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+    for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
         ab = b - a
         t = np.clip(((p - a) @ ab) / (ab @ ab), 0.0, 1.0)
         d = np.minimum(d, np.linalg.norm(p - (a + t[:, None] * ab), axis=1))
@@ -173,7 +173,7 @@ def _inside(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """Even-odd ray casting: which points ``p`` (N, 2) lie inside ``poly`` (M, 2)."""
     x, y = p[:, 0], p[:, 1]
     out = np.zeros(len(p), dtype=bool)
-    for (x1, y1), (x2, y2) in zip(poly, np.roll(poly, -1, axis=0)):
+    for (x1, y1), (x2, y2) in zip(poly, np.roll(poly, -1, axis=0), strict=True):
         crosses = (y1 > y) != (y2 > y)
         if y1 == y2:
             continue
