@@ -25,6 +25,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from mission.core.atomic import check_replaceable
 from mission.core.errors import LinkError, MissionError, ScenarioError
 from mission.fly.flighttypes import FlightUpdate
@@ -50,6 +52,8 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 DEFAULT_URL = "udpin:127.0.0.1:14540"
 MODES = ("offboard", "mission")
+FENCE_CHECK_DT_S = 0.05
+"""The plan is checked against its own fence at this spacing [s] (0.25 m at 5 m/s)."""
 
 FlightProgress = Callable[[FlightUpdate], None]
 """Called with each progress update of a flight (:class:`~mission.fly.flighttypes.FlightUpdate`:
@@ -167,6 +171,15 @@ def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: Fl
     plan's geofence and rally items are uploaded and verified (:mod:`mission.fly.sitesetup`)."""
     out = Path(out)
     traj = result.trajectory
+    # before arming, in either mode: the plan's fence ceiling and return height
+    # (mission.params, unless --no-params), then --vehicle-params; its geofence and rally
+    # points (and in Mission mode its mission); a plan outside that fence is refused here
+    setup = SiteSetup(getattr(result, "qgc_plan", None),
+                      ALL_TYPES if mode == "mission" else SAFETY_TYPES,
+                      _site_params(result) if site_params else [], list(vehicle_params))
+    t_check = np.append(np.arange(0.0, float(traj.duration_s), FENCE_CHECK_DT_S),
+                        float(traj.duration_s))
+    setup.check_inside(scenario.origin, t_check, traj.sample_many(t_check).pos_enu_m)
     sim = _sim_vehicle(scenario, speed) if connect is None else None
     url = sim.url if sim else connect
     clock = sim.clock if sim else VehicleClock(speed or 1.0)
@@ -184,13 +197,7 @@ def fly_plan(scenario: Scenario, result: PlanResult, out: str | Path, config: Fl
             flight = MissionFlight(link, scenario, traj, result, clock, config, progress)
         else:
             flight = OffboardFlight(link, scenario, traj, clock, config, progress)
-        # before arming, in either mode: the plan's fence ceiling and return height
-        # (mission.params, unless --no-params), then --vehicle-params; its geofence and rally
-        # points (and in Mission mode its mission)
-        flight.setup = SiteSetup(getattr(result, "qgc_plan", None),
-                                 ALL_TYPES if mode == "mission" else SAFETY_TYPES,
-                                 _site_params(result) if site_params else [],
-                                 list(vehicle_params))
+        flight.setup = setup
         record = flight.run()
         if sim is None:
             facts = observe_vehicle(link, clock, record, config)

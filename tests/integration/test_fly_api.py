@@ -17,11 +17,12 @@ ROOT = Path(__file__).resolve().parents[2]
 FLIGHT_JSON_KEYS = [
     "scenario", "mode", "outcome", "reason", "planned_duration_s", "flown_duration_s",
     "final_mode", "phases", "telemetry_samples", "takeoff_wait_s", "tracked_from_t_s",
-    "touchdown_from_t_s", "arm_attempts", "tracking", "max_speed_m_s", "max_accel_m_s2",
-    "max_tilt_deg", "min_clearance", "coverage", "landing", "home", "energy_used_j", "photos",
-    "setpoints", "mission_items_reached", "status_texts", "link", "vehicle_after",
-    "wall_time_s"]
+    "touchdown_from_t_s", "arm_attempts", "vehicle_setup", "tracking", "max_speed_m_s",
+    "max_accel_m_s2", "max_tilt_deg", "min_clearance", "coverage", "landing", "home",
+    "energy_used_j", "photos", "setpoints", "mission_items_reached", "status_texts", "link",
+    "vehicle_after", "wall_time_s"]
 SECTION_KEYS = {
+    "vehicle_setup": ["params", "params_from", "uploaded", "fence", "verified"],
     "tracking": ["rmse_m", "max_m", "max_at_t_s", "max_at_m", "samples", "lag_s",
                  "rmse_at_lag_m"],
     "min_clearance": ["distance_m", "obstacle", "at_m", "collision", "airframe_radius_m"],

@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 
 from mission.export.paramsfile import REAL32, Param
+from mission.export.qgcplan import FencePolygon
 from mission.fly.mission_client import MissionClient
 from mission.fly.missioncompare import compare
-from mission.fly.offboard import FlyConfig, OffboardFlight, Outcome
+from mission.fly.offboard import FlyConfig, OffboardFlight, Outcome, PreflightError
 from mission.fly.session import _site_params
 from mission.fly.sitesetup import ALL_TYPES, FILE_SOURCE, SAFETY_TYPES, SITE_SOURCE, SiteSetup
 from mission.fly.vehicle import VehicleLink, open_connection
@@ -220,3 +221,61 @@ def test_a_bundled_plan_flies_inside_its_own_fence_from_takeoff_to_landing(name)
     assert ceiling.name == "GF_MAX_VER_DIST"
     assert pos[:, 2].max() <= ceiling.value - FENCE_MARGIN_M
     assert pos[0, 2] == pytest.approx(0.0, abs=0.05) and pos[-1, 2] == pytest.approx(0.0, abs=0.05)
+
+
+# ------------------------------------------------------------------ a plan outside its own fence
+def _path(res):
+    traj = res.trajectory
+    t = np.append(np.arange(0.0, float(traj.duration_s), 0.05), float(traj.duration_s))
+    return t, np.asarray(traj.sample_many(t).pos_enu_m, dtype=float)
+
+
+def _square(sc, x0, y0, x1, y1):
+    return tuple(tuple(float(v) for v in sc.origin.to_geodetic([x, y])[:2])
+                 for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
+
+
+def test_a_plan_inside_its_fence_passes_the_check(small):
+    sc, res, doc = small
+    SiteSetup(doc, SAFETY_TYPES, _site_params(res)).check_inside(sc.origin, *_path(res))
+    SiteSetup(None).check_inside(sc.origin, *_path(res))  # no fence: nothing to breach
+
+
+def test_a_plan_leaving_its_inclusion_fence_is_refused_naming_where(small):
+    sc, res, doc = small
+    t, pos = _path(res)
+    cut = dataclasses.replace(doc, polygons=(FencePolygon(_square(sc, 0, 0, 15, 30), True),),
+                              circles=())
+    with pytest.raises(PreflightError, match=r"is outside the inclusion fence it uploads") as e:
+        SiteSetup(cut, SAFETY_TYPES).check_inside(sc.origin, t, pos)
+    assert pos[:, 0].max() > 15.0
+    k = int(np.argmax(pos[:, 0] >= 15.0))  # the first sample past x = 15 m
+    assert f"the plan at t = {t[k]:.1f} s ({pos[k, 0]:.1f}," in str(e.value)
+
+
+def test_a_plan_through_an_exclusion_shape_or_over_the_ceiling_is_refused(small):
+    sc, res, doc = small
+    t, pos = _path(res)
+    x, y = pos[len(pos) // 2, :2]  # mid-path
+    block = dataclasses.replace(doc, polygons=(
+        *doc.polygons, FencePolygon(_square(sc, x - 0.5, y - 0.5, x + 0.5, y + 0.5), False)))
+    n = len(doc.polygons)
+    where = rf"inside the exclusion shape geoFence.polygons\[{n}\]"
+    with pytest.raises(PreflightError, match=where):
+        SiteSetup(block, SAFETY_TYPES).check_inside(sc.origin, t, pos)
+    low = [Param("GF_MAX_VER_DIST", 4.0, REAL32)]  # under the 5 m path
+    with pytest.raises(PreflightError, match="above the fence ceiling GF_MAX_VER_DIST = 4 m"):
+        SiteSetup(doc, SAFETY_TYPES, [], low).check_inside(sc.origin, t, pos)
+    SiteSetup(doc, SAFETY_TYPES).check_inside(sc.origin, t, pos)  # --no-params: no ceiling set
+
+
+def test_mission_fly_refuses_a_plan_outside_its_fence_before_connecting(small, tmp_path):
+    from mission.fly.session import fly_config, fly_plan
+
+    sc, res, doc = small
+    cut = dataclasses.replace(doc, polygons=(FencePolygon(_square(sc, 0, 0, 15, 30), True),))
+    out = tmp_path / "out"
+    with pytest.raises(PreflightError, match="outside the inclusion fence"):
+        fly_plan(sc, dataclasses.replace(res, qgc_plan=cut), out,
+                 fly_config(sc, sim=True, speed=None), connect="udpin:127.0.0.1:9")
+    assert not (out / "flight").exists()  # nothing written, nothing connected
