@@ -12,11 +12,13 @@ arming, an OFFBOARD flight gets what a Mission-mode flight gets:
 - the plan's geofence and rally items (``mission_type`` 1 and 2, and in Mission mode the
   mission too), uploaded, downloaded back and compared item by item
   (:meth:`mission.fly.mission_client.MissionClient.upload_and_verify`). A vehicle without room
-  for the obstacles' exclusion shapes (MAV_MISSION_NO_SPACE: PX4 SITL holds 64 fence items; the
-  substation's fence has 85) gets the inclusion fence only, and the note says so.
+  for the obstacles' exclusion shapes (MAV_MISSION_NO_SPACE: PX4 SITL holds 64 fence items;
+  large.json's fence has 589) gets the inclusion fence only, and the note says so.
 
-PX4 SITL (v1.18-dev, SIH) took the fence and rally points with no mission stored, and breached
-the fence in OFFBOARD: docs/fly.md has the measurements.
+A plan that leaves the fence it uploads would breach it in flight: :meth:`SiteSetup.check_inside`
+refuses it before anything is connected. PX4 SITL (v1.18-dev, SIH) took the fence and rally
+points with no mission stored, and breached the fence in OFFBOARD: docs/fly.md has the
+measurements.
 """
 
 from __future__ import annotations
@@ -109,13 +111,13 @@ class SiteSetup:
             try:
                 client.upload_and_verify(plans)
             except MissionNackError as e:
-                if (e.mission_type, e.result) != (MavMissionType.FENCE, MAV_MISSION_NO_SPACE) \
-                        or MavMissionType.FENCE not in plans:
+                if (e.mission_type, e.result) != (FENCE, MAV_MISSION_NO_SPACE) \
+                        or FENCE not in plans:
                     raise
-                plans[MavMissionType.FENCE] = self._small_fence(len(plans[MavMissionType.FENCE]))
+                plans[FENCE] = self._small_fence(len(plans[FENCE]))
                 client.upload_and_verify(plans)
         self.uploaded = {t: len(v) for t, v in plans.items()}
-        n_fence = self.uploaded.get(MavMissionType.FENCE)
+        n_fence = self.uploaded.get(FENCE)
         if n_fence is not None and not self.fence_note:
             self.fence_note = f"{n_fence} fence items (the plan's fence)"
         log.info("uploaded %s (verified by download)",
@@ -173,7 +175,8 @@ class SiteSetup:
                 self._refuse(t, pos, int(np.argmax(bad)), f"inside the exclusion shape {where}")
         if has_inclusion and not inside_any.all():
             self._refuse(t, pos, int(np.argmin(inside_any)), "outside the inclusion fence")
-        ceiling = next((p.value for p in self.params if p.name == "GF_MAX_VER_DIST"), 0.0)
+        # the value the vehicle keeps: the last one set (--vehicle-params after the site's)
+        ceiling = ([0.0] + [p.value for p in self.params if p.name == "GF_MAX_VER_DIST"])[-1]
         if ceiling > 0.0 and (high := ~(pos[:, 2] < ceiling)).any():
             self._refuse(t, pos, int(np.argmax(high)),
                          f"at or above the fence ceiling GF_MAX_VER_DIST = {ceiling:g} m")

@@ -267,6 +267,8 @@ def test_a_plan_through_an_exclusion_shape_or_over_the_ceiling_is_refused(small)
     with pytest.raises(PreflightError, match="above the fence ceiling GF_MAX_VER_DIST = 4 m"):
         SiteSetup(doc, SAFETY_TYPES, [], low).check_inside(sc.origin, t, pos)
     SiteSetup(doc, SAFETY_TYPES).check_inside(sc.origin, t, pos)  # --no-params: no ceiling set
+    with pytest.raises(PreflightError, match="GF_MAX_VER_DIST = 4 m"):  # the file's value wins
+        SiteSetup(doc, SAFETY_TYPES, _site_params(res), low).check_inside(sc.origin, t, pos)
 
 
 def test_mission_fly_refuses_a_plan_outside_its_fence_before_connecting(small, tmp_path):
