@@ -3,7 +3,8 @@
 The same pre-flight checks as the offboard streamer (:class:`mission.fly.offboard.OffboardFlight`),
 then the mission, geofence and rally items of the plan's ``.plan`` (:mod:`mission.export.qgcplan`)
 go up with the project's uploader (:class:`mission.fly.mission_client.MissionClient`: checked,
-uploaded, downloaded and compared), the vehicle is armed (retried while PX4 refuses, e.g. "heading
+uploaded, downloaded and compared; :mod:`mission.fly.sitesetup`, which OFFBOARD shares for the
+fence and rally points), the vehicle is armed (retried while PX4 refuses, e.g. "heading
 estimate not stable" for about 15 s after boot, up to :data:`ARM_WINDOW_S`) and started
 (MAV_CMD_MISSION_START), and the flight is watched: heartbeat (link loss), mode (leaving Mission
 mode while airborne = the pilot or a failsafe: stop, report; RTL after the mission's own final

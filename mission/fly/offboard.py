@@ -1,13 +1,15 @@
 """The offboard streamer: fly a timed trajectory on a PX4 vehicle over MAVLink (pymavlink).
 
-PX4's offboard procedure (docs.px4.io "Offboard Mode"; MAVLink SET_POSITION_TARGET_LOCAL_NED):
-wait for the autopilot's heartbeat and a position estimate, check the vehicle (multicopter, PX4,
-landed, home near the scenario start, battery), stream the first setpoint at >= 20 Hz for more
-than 1 s, switch to OFFBOARD (DO_SET_MODE 1/6/0), arm, stream the trajectory (position + velocity
-+ acceleration + yaw, frame LOCAL_NED) at ``rate_hz`` on monotonic deadlines, then land (NAV_LAND)
-and wait for the disarm. While flying it watches the heartbeat (link loss: stop, the vehicle's
-offboard-loss failsafe takes over), the mode (the pilot or a failsafe left OFFBOARD: stop, never
-fight it), the tracking error (beyond ``tracking_limit_m``: Hold) and Ctrl-C (Hold, then return).
+PX4's offboard procedure (docs.px4.io "Offboard Mode"; MAVLink SET_POSITION_TARGET_LOCAL_NED): wait
+for the autopilot's heartbeat and a position estimate, check the vehicle (multicopter, PX4, landed,
+home near the scenario start, battery), set the site's safety net (its parameters, then the plan's
+geofence and rally points: :mod:`mission.fly.sitesetup`), stream the first setpoint at >= 20 Hz for
+more than 1 s, switch to OFFBOARD (DO_SET_MODE 1/6/0), arm, stream the trajectory (position +
+velocity + acceleration + yaw, frame LOCAL_NED) at ``rate_hz`` on monotonic deadlines, then land
+(NAV_LAND) and wait for the disarm. While flying it watches the heartbeat (link loss: stop, the
+vehicle's offboard-loss failsafe takes over), the mode (the pilot or a failsafe left OFFBOARD: stop,
+never fight it), the tracking error (beyond ``tracking_limit_m``: Hold) and Ctrl-C (Hold, then
+return).
 
 Time comes from an injected :class:`FlightClock`: the wall clock (a real vehicle, or a simulator
 running at ``speed``) or a lockstep simulator that advances exactly to each deadline.
