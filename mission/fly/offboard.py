@@ -65,7 +65,6 @@ from mission.mavlink.vocabulary import (
 from mission.scenario.model import Scenario
 
 if TYPE_CHECKING:
-    from mission.fly.vehicleparams import Param
     from mission.timing.trajectory import Trajectory, TrajectorySample
 
 log = logging.getLogger(__name__)
@@ -142,15 +141,6 @@ class OffboardFlight:
                             self.link.state.mode, self._t_path_plan, self._t_takeoff,
                             self._takeoff_wait, list(self.arm_attempts), self._touchdown_plan,
                             self.setup.to_dict())
-
-    @property
-    def vehicle_params(self) -> list[Param]:
-        """``--vehicle-params``: set before arming, after the site's (:attr:`setup`)."""
-        return list(self.setup.vehicle_params)
-
-    @vehicle_params.setter
-    def vehicle_params(self, params: list[Param]) -> None:
-        self.setup.vehicle_params = list(params)
 
     def _upload_plan(self) -> tuple[Outcome, str] | None:
         """Upload the plan's items of :attr:`setup` (OFFBOARD: its geofence and rally points)
