@@ -20,9 +20,11 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from mission.core.errors import LinkError, MissionError
+from mission.export.planfence import FenceLimits, plan_fence_problem
 from mission.export.qgcplan import QgcPlan
 from mission.export.siteparams import PARAMS_FILE
 from mission.fly.mission_client import (
@@ -96,6 +98,12 @@ def run(args: argparse.Namespace) -> int:
         raise MissionItemError(f"{plan.source or args.plan}: {e}") from None
     params_file = _params_file(args)
     params = read_params(params_file) if params_file is not None else []
+    # what PX4's feasibility check would refuse once it holds the plan (its fence: not with
+    # --no-fence) and the parameters
+    fenced = replace(plan, polygons=(), circles=()) if args.no_fence else plan
+    problem = plan_fence_problem(fenced, FenceLimits.of(params))
+    if problem is not None:
+        raise MissionItemError(f"{plan.source or args.plan}: {problem}")
     if args.check:
         sys.stdout.write(check_report(Path(args.plan).name, plan, plans))
         if params:

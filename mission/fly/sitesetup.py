@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mission.core.geometry import Circle, Polygon
+from mission.export.planfence import FenceLimits, fence_breach
 from mission.fly.flighttypes import PreflightError
 from mission.fly.mission_client import (
     MAV_MISSION_NO_SPACE,
@@ -140,8 +140,9 @@ class SiteSetup:
     def check_inside(self, origin: GeoOrigin, t_s: ArrayLike, pos_enu_m: ArrayLike) -> None:
         """Refuse a flight that would breach the fence it uploads: every point of the timed
         path ``pos_enu_m`` ((N, 3) ENU m about ``origin``, at ``t_s`` (N,) s; its takeoff and
-        landing included) must lie inside the plan's inclusion shapes, outside its exclusion
-        shapes and, when the site's GF_MAX_VER_DIST is set, below that ceiling.
+        landing included) must be allowed by the plan's fence as PX4 decides it (inside every
+        inclusion shape, outside every exclusion shape, below the GF_MAX_VER_DIST and within
+        the GF_MAX_HOR_DIST the vehicle will keep: :mod:`mission.export.planfence`).
 
         Raises
         ------
@@ -151,42 +152,16 @@ class SiteSetup:
             return
         t = np.asarray(t_s, dtype=float).reshape(-1)
         pos = np.asarray(pos_enu_m, dtype=float).reshape(-1, 3)
-        xy = pos[:, :2]
-        doc = self.plan
-
-        def enu(lat_lon: Sequence[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
-            return tuple((float(e), float(n)) for e, n, *_z in
-                         (origin.to_enu(lat, lon) for lat, lon in lat_lon))
-
-        shapes: list[tuple[str, bool, NDArray[np.float64]]] = []
-        for k, poly in enumerate(doc.polygons):
-            d = Polygon(f"polygon {k}", enu(poly.vertices_deg)).signed_distance(xy)
-            shapes.append((f"geoFence.polygons[{k}]", poly.inclusion, d))
-        for k, c in enumerate(doc.circles):
-            d = Circle(f"circle {k}", enu([c.center_deg])[0], c.radius_m).signed_distance(xy)
-            shapes.append((f"geoFence.circles[{k}]", c.inclusion, d))
-        inside_any = np.zeros(len(xy), dtype=bool)
-        has_inclusion = False
-        for where, inclusion, d in shapes:
-            if inclusion:
-                has_inclusion = True
-                inside_any |= d < 0.0
-            elif (bad := ~(d > 0.0)).any():  # NaN: not shown outside
-                self._refuse(t, pos, int(np.argmax(bad)), f"inside the exclusion shape {where}")
-        if has_inclusion and not inside_any.all():
-            self._refuse(t, pos, int(np.argmin(inside_any)), "outside the inclusion fence")
-        # the value the vehicle keeps: the last one set (--vehicle-params after the site's)
-        ceiling = ([0.0] + [p.value for p in self.params if p.name == "GF_MAX_VER_DIST"])[-1]
-        if ceiling > 0.0 and (high := ~(pos[:, 2] < ceiling)).any():
-            self._refuse(t, pos, int(np.argmax(high)),
-                         f"at or above the fence ceiling GF_MAX_VER_DIST = {ceiling:g} m")
+        hit = fence_breach(self.plan, origin, pos, FenceLimits.of(self.params))
+        if hit is not None:
+            self._refuse(t, pos, hit.index, hit.what)
 
     @staticmethod
     def _refuse(t: NDArray[np.float64], pos: NDArray[np.float64], k: int, what: str) -> None:
         p = pos[k]
         raise PreflightError(f"the plan at t = {t[k]:.1f} s ({p[0]:.1f}, {p[1]:.1f}, "
-                             f"{p[2]:.1f}) m is {what} it uploads: the vehicle would breach "
-                             "its own fence (GF_ACTION); refusing to fly")
+                             f"{p[2]:.1f}) m is {what} (the fence it uploads): the vehicle "
+                             "would breach its own fence (GF_ACTION); refusing to fly")
 
     def to_dict(self) -> dict[str, Any]:
         """``flight.json`` ``vehicle_setup``: the parameters set (the value the vehicle keeps,

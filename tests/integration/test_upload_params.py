@@ -74,9 +74,16 @@ def test_check_lists_the_parameters_without_a_link(tmp_path, capsys):
 
 
 def test_a_mission_above_the_uploaded_ceiling_is_never_started(tmp_path, capsys):
-    """As PX4 (measured: "Geofence violation for waypoint 1"): GF_MAX_VER_DIST set by `mission
-    upload` below the plan's 5 m takeoff makes the mission infeasible; --start is denied and the
-    vehicle stays on the ground."""
+    """As PX4 (measured: "Geofence violation for waypoint 1"): GF_MAX_VER_DIST below the plan's
+    5 m takeoff makes the mission infeasible. `mission upload` refuses such a plan before it opens
+    the link (mission.export.planfence); sent anyway (the client alone), simlink takes it, denies
+    MISSION_START and the vehicle stays on the ground."""
+    from mission.core.errors import MissionError
+    from mission.export.qgcplan import QgcPlan
+    from mission.fly.mission_client import MissionClient
+    from mission.fly.vehicleparams import read_params, set_params
+    from mission.mavlink.link import open_link
+
     plan, _ = _plan_dir(tmp_path)
     low = tmp_path / "low.params"
     low.write_text("1\t1\tGF_MAX_VER_DIST\t3.5\t9\n")
@@ -85,7 +92,19 @@ def test_a_mission_above_the_uploaded_ceiling_is_never_started(tmp_path, capsys)
         url = f"udpout:127.0.0.1:{srv.ports[0]}"
         rc = cli.main(["upload", str(plan), "--connect", url, "--params", str(low), "--start"])
         err = capsys.readouterr().err
-        assert rc == 2 and "MISSION_START" in err and "DENIED" in err, err
+        assert rc == 2 and err.count("\n") == 1, err
+        assert "mission.items[0] (NAV_TAKEOFF" in err and "GF_MAX_VER_DIST = 3.5 m" in err
+        assert '"Geofence violation for waypoint 1"' in err
+        assert srv.ap.missions.count() == 0 and srv.ap.params.get("GF_MAX_VER_DIST") == 0.0
+        conn = open_link(url, heartbeat_timeout_s=10.0)
+        try:
+            set_params(conn, read_params(low), timeout_s=4.5)
+            client = MissionClient(conn)
+            client.upload_and_verify(QgcPlan.read(plan).items_by_type())
+            with pytest.raises(MissionError, match="DENIED"):
+                client.start_mission()
+        finally:
+            conn.close()
         assert srv.ap.mission_problem == "Geofence violation for waypoint 1"
         assert srv.ap.landed and srv.sim.crashed is None
         # the plan's own ceiling (50 m) leaves it feasible

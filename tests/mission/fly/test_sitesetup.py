@@ -246,7 +246,8 @@ def test_a_plan_leaving_its_inclusion_fence_is_refused_naming_where(small):
     t, pos = _path(res)
     cut = dataclasses.replace(doc, polygons=(FencePolygon(_square(sc, 0, 0, 15, 30), True),),
                               circles=())
-    with pytest.raises(PreflightError, match=r"is outside the inclusion fence it uploads") as e:
+    with pytest.raises(PreflightError, match=r"is outside the inclusion fence "
+                       r"geoFence.polygons\[0\] \(the fence it uploads\)") as e:
         SiteSetup(cut, SAFETY_TYPES).check_inside(sc.origin, t, pos)
     assert pos[:, 0].max() > 15.0
     k = int(np.argmax(pos[:, 0] >= 15.0))  # the first sample past x = 15 m
