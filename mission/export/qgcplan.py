@@ -463,7 +463,28 @@ class _Reader:
                 if not math.isnan(vals[k]) and abs(vals[k]) > _INT32_MAX:
                     raise self.fail(f"{path}.params[{k}]", params[k],
                                     "does not fit MAVLink's int32 x/y")
+        if trio:
+            self.altitude_fields(d, path, vals[6])
         return PlanItem(cmd, frame, vals, self.bool(d["autoContinue"], f"{path}.autoContinue"))
+
+
+    def altitude_fields(self, d: dict[str, Any], path: str, sent_m: float) -> None:
+        """QGroundControl's own altitude of an item (``SimpleMissionItem::load``): AltitudeMode
+        and Altitude are numbers (Altitude null: NaN), or QGC refuses the file. In the relative,
+        absolute and terrain-frame modes QGC shows Altitude while ``params[6]`` is what goes to
+        the vehicle: the two must agree."""
+        mode = self.num(d["AltitudeMode"], f"{path}.AltitudeMode")
+        shown = self.num(d["Altitude"], f"{path}.Altitude", null_ok=True)
+        if int(mode) in _ALT_SHOWN_AS_SENT and not math.isnan(shown) \
+                and not abs(shown - sent_m) <= 1e-3:
+            raise self.fail(f"{path}.Altitude", d["Altitude"],
+                            f"QGroundControl shows this altitude but params[6] = {sent_m:g} is "
+                            "what the vehicle flies: make them agree")
+
+
+#: QGC's AltitudeMode values whose Altitude is params[6] itself (1 relative to home, 2 above mean
+#: sea level, 4 terrain frame); 3 (calculated above terrain) turns it into an AMSL params[6]
+_ALT_SHOWN_AS_SENT = frozenset({1, 2, 4})
 
 
 def _array(r: _Reader, v: Any, path: str) -> list[Any]:

@@ -424,6 +424,13 @@ def _param(k: int, j: int, value):
     (lambda d: d.__setitem__("mission", []), "mission = []: must be an object"),
     (lambda d: d.__setitem__("geoFence", {"version": 2, "polygons": 5, "circles": []}),
      "geoFence.polygons = 5: must be an array"),
+    # QGroundControl's own altitude fields (SimpleMissionItem::load refuses non-numbers; it shows
+    # Altitude while params[6] is what it sends)
+    (_item_field(2, "Altitude", "5"), "mission.items[2].Altitude = '5': must be a number or null"),
+    (_item_field(2, "AltitudeMode", None),
+     "mission.items[2].AltitudeMode = None: must be a number"),
+    (_item_field(2, "Altitude", 50.0), "mission.items[2].Altitude = 50: QGroundControl shows this "
+                                       "altitude but params[6] = "),
 ])
 def test_hostile_plan_fields_are_one_line_exit_2(exports, tmp_path, capsys, mutate, needle):
     _, ex = exports["small.json"]
@@ -433,6 +440,18 @@ def test_hostile_plan_fields_are_one_line_exit_2(exports, tmp_path, capsys, muta
     assert rc == 2 and out == ""
     assert len(err.splitlines()) == 1 and err.startswith("mission: error: bad.plan: ")
     assert needle in err
+
+
+def test_qgcs_altitude_fields_agreeing_or_unset_are_read(exports, tmp_path, capsys):
+    _, ex = exports["small.json"]
+    d = ex.plan.to_dict()
+    it = d["mission"]["items"][2]
+    assert it["AltitudeMode"] == 1 and it["Altitude"] == it["params"][6]
+    it["Altitude"] = None  # QGC writes NaN as null
+    d["mission"]["items"][0]["AltitudeMode"] = 3  # calculated above terrain: params[6] is AMSL
+    d["mission"]["items"][0]["Altitude"] = 123.0
+    rc, out, err = _check(tmp_path, capsys, json.dumps(d))
+    assert rc == 0, err
 
 
 @pytest.mark.parametrize(("text", "needle"), [
