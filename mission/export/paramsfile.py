@@ -31,7 +31,19 @@ INT32 = int(MavParamType.INT32)
 _INT_TYPES = {int(t) for t in (MavParamType.UINT8, MavParamType.INT8, MavParamType.UINT16,
                                 MavParamType.INT16, MavParamType.UINT32, MavParamType.INT32,
                                 MavParamType.UINT64, MavParamType.INT64)}
+#: the integer types PARAM_SET's 4-byte value carries bytewise, with their ranges (the 64-bit
+#: types do not fit it)
+_INT_RANGES = {int(MavParamType.UINT8): (0, 2**8 - 1), int(MavParamType.INT8): (-2**7, 2**7 - 1),
+               int(MavParamType.UINT16): (0, 2**16 - 1),
+               int(MavParamType.INT16): (-2**15, 2**15 - 1),
+               int(MavParamType.UINT32): (0, 2**32 - 1),
+               int(MavParamType.INT32): (-2**31, 2**31 - 1)}
+_UNSIGNED = {int(MavParamType.UINT8), int(MavParamType.UINT16), int(MavParamType.UINT32)}
+_FLOAT32_MAX = 3.4028234663852886e38
 _NAME_RE = re.compile(r"^[A-Z0-9_]{1,16}$")
+#: a number as QGroundControl writes and reads one (no "1_000", "0x10", "inf" or "nan")
+_FLOAT_RE = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
+_INT_RE = re.compile(r"^[+-]?\d+$")
 HEADER = "# Vehicle-Id\tComponent-Id\tName\tValue\tType"
 
 
@@ -51,7 +63,8 @@ class Param:
         """The float sent in PARAM_SET (integers bytewise, as PX4 expects:
         MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE)."""
         if self.ptype in _INT_TYPES:
-            return struct.unpack("<f", struct.pack("<i", int(self.value)))[0]
+            code = "<I" if self.ptype in _UNSIGNED else "<i"
+            return struct.unpack("<f", struct.pack(code, int(self.value)))[0]
         return float(self.value)
 
     def matches(self, wire: float) -> bool:
@@ -63,7 +76,8 @@ class Param:
     def decode(self, wire: float) -> float:
         """A PARAM_VALUE's float as this parameter's value (integers bytewise)."""
         if self.ptype in _INT_TYPES:
-            return float(struct.unpack("<i", struct.pack("<f", wire))[0])
+            code = "<I" if self.ptype in _UNSIGNED else "<i"
+            return float(struct.unpack(code, struct.pack("<f", wire))[0])
         return float(wire)
 
     def value_text(self) -> str:
@@ -100,6 +114,10 @@ def read_params(path: str | Path) -> list[Param]:
         if len(f) != 5:
             raise ParamsFileError(f"{p}:{i}: expected 5 fields 'vehicle component NAME value "
                                   f"type', got {len(f)}: {line!r}")
+        for col, what in ((0, "vehicle id"), (1, "component id")):
+            if not (_INT_RE.match(f[col]) and 0 <= int(f[col]) <= 255):
+                raise ParamsFileError(f"{p}:{i}: {what} = {f[col]!r}: expected an integer in "
+                                      "[0, 255] (a MAVLink system / component id)")
         name = f[2]
         if not _NAME_RE.match(name):
             raise ParamsFileError(f"{p}:{i}: parameter name {name!r}: expected up to 16 of "
@@ -112,13 +130,20 @@ def read_params(path: str | Path) -> list[Param]:
         if ptype != REAL32 and ptype not in _INT_TYPES:
             raise ParamsFileError(f"{p}:{i}: {name} type = {ptype}: expected 1-9 "
                                   "(9 REAL32, 6 INT32)")
-        try:
-            value = float(f[3]) if ptype == REAL32 else int(f[3])
-        except ValueError:
+        if ptype != REAL32 and ptype not in _INT_RANGES:
+            raise ParamsFileError(f"{p}:{i}: {name} type = {ptype}: a 64-bit parameter does not "
+                                  "fit PARAM_SET's 4-byte value")
+        if not (_FLOAT_RE if ptype == REAL32 else _INT_RE).match(f[3]):
             raise ParamsFileError(f"{p}:{i}: {name} value = {f[3]!r}: not a number of type "
-                                  f"{ptype}") from None
-        if not math.isfinite(value):
-            raise ParamsFileError(f"{p}:{i}: {name} value = {f[3]!r}: must be finite")
+                                  f"{ptype}")
+        value = float(f[3]) if ptype == REAL32 else int(f[3])
+        if ptype == REAL32 and not abs(value) <= _FLOAT32_MAX:
+            raise ParamsFileError(f"{p}:{i}: {name} value = {f[3]!r}: beyond float32 range "
+                                  "(|value| <= 3.4e38)")
+        if ptype != REAL32 and not _INT_RANGES[ptype][0] <= value <= _INT_RANGES[ptype][1]:
+            lo, hi = _INT_RANGES[ptype]
+            raise ParamsFileError(f"{p}:{i}: {name} value = {f[3]!r}: outside type {ptype}'s "
+                                  f"range [{lo}, {hi}]")
         out.append(Param(name, float(value), ptype))
     if not out:
         raise ParamsFileError(f"{p}: no parameters in the file")
