@@ -66,12 +66,20 @@ def run(args: argparse.Namespace) -> int:
     # lazy, as in every command: the parser builds without the simulator (startup, and Ctrl-C
     # while importing is a clean exit 130: simlink.cli.main)
     from mission.scenario.model import Scenario
-    from simlink.harness.serve import NORMAL, ONBOARD, LinkSpec, ServeConfig, build_server
+    from simlink.harness.serve import (
+        NORMAL,
+        ONBOARD,
+        SPEED_RANGE,
+        LinkSpec,
+        ServeConfig,
+        build_server,
+    )
     from simlink.mavlink.codec import load_signing_key
     from simlink.mavlink.transport import Faults, parse_url
 
-    if not (args.speed > 0 and args.speed <= 1000):
-        raise ServeArgumentError(f"--speed = {args.speed:g}: must be in (0, 1000]")
+    lo, hi = SPEED_RANGE
+    if not lo <= args.speed <= hi:
+        raise ServeArgumentError(f"--speed = {args.speed:g}: must be in [{lo:g}, {hi:g}]")
     if args.duration is not None and not args.duration > 0:
         raise ServeArgumentError(f"--duration = {args.duration:g}: must be > 0")
     connect = args.connect or ([] if args.listen else ["udpout:127.0.0.1:14540"])

@@ -46,6 +46,10 @@ from simlink.vehicle.sim import Simulation
 
 log = logging.getLogger(__name__)
 
+#: accepted simulation speeds (x real time): below 0.05 a 2 ms physics step would sleep for
+#: 40 ms of wall time and more (1e-300: for ever, past any --duration), above 1000 the step
+#: cannot keep up
+SPEED_RANGE = (0.05, 1000.0)
 ONBOARD = "onboard"
 NORMAL = "normal"
 _MAX_TICKS_PER_ITERATION = 25
@@ -81,8 +85,10 @@ class ServeConfig:
             if spec.profile not in (ONBOARD, NORMAL):
                 raise ParameterError(f"LinkSpec.profile = {spec.profile!r}: must be "
                                      f"{ONBOARD!r} or {NORMAL!r}")
-        if not (isinstance(self.speed, int | float) and 0 < self.speed <= 1000):
-            raise ParameterError(f"ServeConfig.speed = {self.speed!r}: must be in (0, 1000]")
+        lo, hi = SPEED_RANGE
+        if not (isinstance(self.speed, int | float) and lo <= self.speed <= hi):
+            raise ParameterError(f"ServeConfig.speed = {self.speed!r}: must be in [{lo:g}, "
+                                 f"{hi:g}]")
         if not (isinstance(self.control_hz, int | float) and 1 <= self.control_hz <= 500):
             raise ParameterError(f"ServeConfig.control_hz = {self.control_hz!r}: must be in "
                                  "[1, 500]")

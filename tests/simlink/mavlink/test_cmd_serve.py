@@ -54,6 +54,10 @@ def test_serve_runs_for_duration_and_writes_a_replayable_log(tmp_path):
 
 @pytest.mark.parametrize("argv, needle", [
     (["--speed", "-1"], "--speed"),
+    # found by a hostile-input sweep: at 1e-300 x the first physics step slept for ever, past
+    # --duration
+    (["--speed", "1e-300"], "--speed = 1e-300: must be in [0.05, 1000]"),
+    (["--speed", "nan"], "--speed = nan: must be in [0.05, 1000]"),
     (["--connect", "tcp:127.0.0.1:5760"], "tcp:127.0.0.1:5760"),
     (["--listen", "udpin:127.0.0.1:99999"], "99999"),
     (["--drop", "1.5"], "drop"),
