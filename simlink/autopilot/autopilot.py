@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from mission.core.frames import enu_to_ned
+from mission.core.frames import enu_to_ned, ned_to_enu
 from mission.core.geodesy import GeoOrigin
 from mission.mavlink.vocabulary import (
     MavLandedState,
@@ -52,8 +52,14 @@ from simlink.autopilot.events import (
     StatusText,
 )
 from simlink.autopilot.executor import MissionExecutor
+from simlink.autopilot.failsafe import geofence_action_set
 from simlink.autopilot.feasibility import MODE_NOT_AVAILABLE, START_DENIED, mission_problem
-from simlink.autopilot.mission_store import MissionStore, MissionStoreError
+from simlink.autopilot.fence import load_fence
+from simlink.autopilot.mission_store import (
+    MAV_MISSION_TYPE_FENCE,
+    MissionStore,
+    MissionStoreError,
+)
 from simlink.autopilot.modes import (
     PHASE_AIR,
     PHASE_GROUND,
@@ -129,7 +135,8 @@ class Autopilot(Supervision):
                               self.missions, self._events.append)
         self.ctx.reported_current = (self.missions.current_seq, self.missions.mission_id)
         self._seen_mission_id = self.missions.mission_id
-        self._problem: tuple[tuple[int, float], str | None] = ((-1, 0.0), None)
+        self._seen_fence_id = -1          # the stored fence is loaded at the first tick
+        self._problem: tuple[tuple[int, float, int], str | None] = ((-1, 0.0, -1), None)
         self.offboard = ProofOfLife()
         self.mode = FlightMode.HOLD
         self.position_target: Setpoint | None = None
@@ -192,7 +199,14 @@ class Autopilot(Supervision):
 
     @property
     def prearm_ok(self) -> bool:
-        return self.sim.crashed is None
+        return self.sim.crashed is None and not self.outside_fence
+
+    @property
+    def outside_fence(self) -> bool:
+        """The vehicle is outside the uploaded fence and GF_ACTION is not 0: PX4's health check
+        fails ("Geofence: approaching or outside geofence") and it refuses to arm (measured)."""
+        return (bool(self.ctx.fence) and geofence_action_set(self.params)
+                and not self.ctx.fence.allows(ned_to_enu(self.sim.pos_ned_m)))
 
     @property
     def mission_state(self) -> MissionState:
@@ -204,9 +218,10 @@ class Autopilot(Supervision):
     def mission_problem(self) -> str | None:
         """Why the stored mission cannot be flown (:mod:`~simlink.autopilot.feasibility`), or
         None; an empty mission is "no mission" (``mission_state``), not a problem."""
-        key = (self.missions.mission_id, self.params.get("GF_MAX_VER_DIST"))
+        key = (self.missions.mission_id, self.params.get("GF_MAX_VER_DIST"), self._seen_fence_id)
         if self._problem[0] != key:
-            self._problem = (key, mission_problem(self.missions.items(), key[1]))
+            self._problem = (key, mission_problem(self.missions.items(), key[1], self.ctx.fence,
+                                                  self.origin))
         return self._problem[1]
 
     @property
@@ -321,6 +336,8 @@ class Autopilot(Supervision):
                 return self._reject("Arming denied: no valid mission")
             if self.mode is FlightMode.OFFBOARD and not self.offboard.alive(self._t_s):
                 return self._reject("Arming denied: no offboard signal")
+            if self.outside_fence:
+                return self._reject("Arming denied: Resolve system health failures first")
         if not self.sim.arm():
             return self._reject("Arming denied: vehicle refuses", MavResult.FAILED)
         if self._landed:
@@ -486,14 +503,19 @@ class Autopilot(Supervision):
         """One control tick at simulation time ``t_s``: failsafes, guidance, setpoint."""
         self._t_s = max(self._t_s, float(t_s))
         t = self._t_s
+        if self.missions.fence_id != self._seen_fence_id:
+            self._load_fence()
         if self.missions.mission_id != self._seen_mission_id:
             self._seen_mission_id = self.missions.mission_id
             self.ctx.mission_state = MissionState.NOT_STARTED
             self.ctx.completed_at = None
-            if self.mission_problem is not None:   # said once, when the new mission arrives
-                log.warning("mission rejected: %s", self.mission_problem)
-                self._events.append(StatusText(MavSeverity.CRITICAL,
-                                               f"Mission rejected: {self.mission_problem}"))
+            problem = self.mission_problem
+            if problem is not None:   # said once, when the new mission arrives
+                log.warning("mission rejected: %s", problem)
+                # PX4's geofence text comes alone (measured: "Geofence violation for waypoint 3")
+                self._events.append(StatusText(
+                    MavSeverity.CRITICAL, problem if problem.startswith("Geofence violation")
+                    else f"Mission rejected: {problem}"))
         self._detect_land(t)
         if self.sim.crashed is not None:
             self._on_crash()
@@ -514,6 +536,18 @@ class Autopilot(Supervision):
                 self._enter(guidance.next_mode, guidance.reason or "behaviour")
         self._auto_disarm(t)
         self.ctx.note_current()
+
+    def _load_fence(self) -> None:
+        """Take the stored fence items as PX4 does when a fence arrives: the shapes without home
+        (or, flying with GF_ACTION set, without the vehicle) are dropped, each with its text."""
+        self._seen_fence_id = self.missions.fence_id
+        pos = ned_to_enu(self.sim.pos_ned_m)
+        flying = self.armed and not self._landed and geofence_action_set(self.params)
+        self.ctx.fence, texts = load_fence(self.missions.items(MAV_MISSION_TYPE_FENCE),
+                                           self.origin, ned_to_enu(self.ctx.home_ned_m),
+                                           pos if flying else None)
+        for text in texts:
+            self._say(MavSeverity.CRITICAL, text)
 
     # -- setpoints ----------------------------------------------------------------------------
     def _send(self, sp: Setpoint | None) -> None:

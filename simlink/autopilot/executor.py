@@ -162,7 +162,8 @@ class MissionExecutor(Behaviour):
         store = self.ctx.missions
         self.items = store.items()
         self.mission_id = store.mission_id
-        self._problem = mission_problem(self.items, self.ctx.params.get("GF_MAX_VER_DIST"))
+        self._problem = mission_problem(self.items, self.ctx.params.get("GF_MAX_VER_DIST"),
+                                        self.ctx.fence, self.ctx.origin)
         self.seq = store.current_seq
         self._reset_item(view, carry=False)
 

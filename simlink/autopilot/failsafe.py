@@ -8,9 +8,11 @@ v1.18-dev and read from PX4's ``commander/failsafe`` (facts only, see ``docs/con
   1 Altitude and 2 Stabilized need manual control, which simlink (like PX4 SITL without a
   joystick) has not, so PX4 takes the manual-control-loss action NAV_RCL_ACT (1 Hold,
   2 Return, 3 Land, 5 Terminate, 6 Disarm; 0 and 7 leave a mode that cannot run: Return);
-- geofence: GF_MAX_HOR_DIST or more from home, or GF_MAX_VER_DIST or more above it (0: no
-  limit; PX4 ``navigator/geofence.cpp``, ``isBelowMaxAltitude``: the height above home's
-  altitude) → GF_ACTION 2 Hold, 3 Return, 4 Terminate, 5 Land (1: a warning only, 0: none).
+- geofence: outside the uploaded fence's shapes (:mod:`simlink.autopilot.fence`; PX4 says
+  "Geofence: approaching or outside geofence"), GF_MAX_HOR_DIST or more from home, or
+  GF_MAX_VER_DIST or more above it (0: no limit; PX4 ``navigator/geofence.cpp``,
+  ``isBelowMaxAltitude``: the height above home's altitude) → GF_ACTION 2 Hold, 3 Return,
+  4 Terminate, 5 Land (1: a warning only, 0: none, and PX4 then checks nothing).
 
 Actions are named as in :class:`~simlink.autopilot.events.Failsafe` ("Hold", "Return", "Land",
 "Terminate", "Disarm"); :data:`ACTION_MODE` maps the flying ones to their mode.
@@ -54,6 +56,11 @@ def geofence_breach(params: ParamStore, pos_ned_m: NDArray[np.float64],
     if max_ver > 0 and float(home_ned_m[2] - pos_ned_m[2]) >= max_ver:
         return "maximum altitude above Home"
     return None
+
+
+def geofence_action_set(params: ParamStore) -> bool:
+    """GF_ACTION is not 0: PX4's navigator checks the fence at all (0: it never does)."""
+    return int(params.get("GF_ACTION")) != 0
 
 
 def geofence_action(params: ParamStore) -> str | None:

@@ -43,6 +43,8 @@ class MissionStore:
     mission_id : int
         Increases with every change of the mission items (an upload or a clear), so the
         executor and MISSION_ACK.opaque_id can tell plans apart.
+    fence_id : int
+        The same for the fence items (the autopilot reloads its fence when it changes).
     """
 
     def __init__(self, capacity: int = 2000):
@@ -52,6 +54,7 @@ class MissionStore:
         self._items: dict[int, tuple[MissionItem, ...]] = {t: () for t in MISSION_TYPES}
         self.current_seq = 0
         self.mission_id = 0
+        self.fence_id = 0
 
     @staticmethod
     def _check_type(mission_type: int) -> int:
@@ -94,6 +97,8 @@ class MissionStore:
         if mission_type == MAV_MISSION_TYPE_MISSION:
             self.current_seq = 0
             self.mission_id += 1
+        elif mission_type == MAV_MISSION_TYPE_FENCE:
+            self.fence_id += 1
         log.info("stored %d items of mission_type %d", len(stored), mission_type)
 
     def clear(self, mission_type: int = MAV_MISSION_TYPE_MISSION) -> None:
@@ -105,6 +110,8 @@ class MissionStore:
         if MAV_MISSION_TYPE_MISSION in types:
             self.current_seq = 0
             self.mission_id += 1
+        if MAV_MISSION_TYPE_FENCE in types:
+            self.fence_id += 1
 
     def set_current(self, seq: int) -> None:
         """Make ``seq`` the current mission item.

@@ -22,6 +22,7 @@ from mission.core.geodesy import GeoOrigin
 from mission.mavlink.vocabulary import MissionState
 from simlink.autopilot.camera import DistanceTrigger
 from simlink.autopilot.events import CurrentChanged, Event, Photo
+from simlink.autopilot.fence import Fence
 from simlink.autopilot.mission_store import MissionStore
 from simlink.autopilot.motion import Brake, Descent, Leg, Limits, MotionSample, leg_between
 from simlink.autopilot.params_px4 import ParamStore
@@ -77,6 +78,8 @@ class NavContext:
     #: the navigator's cruising speed (DO_CHANGE_SPEED); None: MPC_XY_CRUISE
     cruise_xy_m_s: float | None = None
     camera: DistanceTrigger = field(default_factory=DistanceTrigger)
+    #: the uploaded geofence's shapes PX4 keeps (:mod:`simlink.autopilot.fence`)
+    fence: Fence = field(default_factory=Fence)
     _limits: Limits | None = field(default=None, repr=False)
     _limits_version: int = field(default=-1, repr=False)
 

@@ -15,14 +15,17 @@ import abc
 import logging
 from typing import TYPE_CHECKING
 
+from mission.core.frames import ned_to_enu
 from mission.mavlink.vocabulary import MavSeverity
 from simlink.autopilot.events import ArmedChanged, Event, Failsafe
 from simlink.autopilot.failsafe import (
     ACTION_MODE,
     geofence_action,
+    geofence_action_set,
     geofence_breach,
     offboard_loss_action,
 )
+from simlink.autopilot.fence import BREACH_TEXT
 from simlink.autopilot.modes import PHASE_TAKEOFF, NavContext
 from simlink.autopilot.offboard import ProofOfLife
 from simlink.autopilot.params_px4 import ParamStore
@@ -138,20 +141,29 @@ class Supervision(abc.ABC):
         else:
             self._enter(mode, "failsafe")
 
+    def _geofence_text(self) -> str | None:
+        """PX4's text for the geofence the vehicle is outside, or None: the uploaded fence's
+        shapes first (PX4's violation reasons: fence, then altitude, then distance)."""
+        if self.ctx.fence and not self.ctx.fence.allows(ned_to_enu(self.sim.pos_ned_m)):
+            return BREACH_TEXT
+        what = geofence_breach(self.params, self.sim.pos_ned_m, self.ctx.home_ned_m)
+        return None if what is None else f"Geofence: exceeding {what}"
+
     def _check_geofence(self, t: float) -> None:
-        """GF_MAX_HOR_DIST / GF_MAX_VER_DIST about home, armed and in the air: GF_ACTION once
-        per breach (back inside, or disarmed, re-arms it)."""
-        what = (geofence_breach(self.params, self.sim.pos_ned_m, self.ctx.home_ned_m)
-                if self.armed and not self._landed else None)
-        if what is None or self._fence_breached:
-            self._fence_breached = what is not None
+        """The uploaded fence, GF_MAX_HOR_DIST / GF_MAX_VER_DIST about home, armed and in the
+        air: GF_ACTION once per breach (back inside, or disarmed, re-arms it)."""
+        text = (self._geofence_text() if self.armed and not self._landed
+                and geofence_action_set(self.params) else None)
+        if text is None or self._fence_breached:
+            self._fence_breached = text is not None
             return
         self._fence_breached = True
         name = geofence_action(self.params)
-        log.warning("geofence breached at t = %.2f s: %s (%s)", t, what, name or "warning")
-        self._say(MavSeverity.CRITICAL, f"Geofence: exceeding {what}")
+        log.warning("geofence breached at t = %.2f s: %s (%s)", t, text, name or "warning")
+        self._say(MavSeverity.CRITICAL, text)
         if name is not None:
-            self._failsafe_action(f"geofence: {what}", name, t, "Failsafe activated")
+            self._failsafe_action("geofence: " + text.removeprefix("Geofence: "), name, t,
+                                  "Failsafe activated")
 
     def _auto_disarm(self, t: float) -> None:
         if not self.armed or not self._landed or self._landed_since is None:

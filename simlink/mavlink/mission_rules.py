@@ -10,7 +10,11 @@ What PX4's ``mavlink_mission.cpp`` answers, item by item, measured with pymavlin
 - a command without a position (NAV_DELAY, DO_JUMP, DO_CHANGE_SPEED, camera, gimbal and mount
   commands, ...) must be in frame 2 (MISSION): in a global frame PX4 answers
   MAV_MISSION_UNSUPPORTED, as it does for a command it does not know (CONDITION_YAW 115);
-- a fence vertex or circle (5001–5004) in frame 0 / 3 / 5 comes back in frame 5.
+- a fence vertex or circle (5001–5004) in frame 0 / 3 / 5 comes back in frame 5; a polygon
+  vertex whose vertex count (param1) is below 3 or not finite (2, 0, NaN measured) is refused
+  with MAV_MISSION_ERROR (PX4's console: "Fence: too few vertices"; no STATUSTEXT). A circle's
+  radius is not checked (-5 and NaN are accepted), nor that the count matches the items
+  (``simlink.autopilot.fence`` answers those as PX4 does once the fence is stored).
 
 :func:`upload_result` is the MISSION_ACK result PX4 would send for one item (None: accepted);
 :func:`stored_item` is the item as PX4 stores it (and a download returns it).
@@ -18,6 +22,7 @@ What PX4's ``mavlink_mission.cpp`` answers, item by item, measured with pymavlin
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 from pymavlink.dialects.v20 import common as mavlink2
@@ -45,14 +50,21 @@ MISSION_FRAME_COMMANDS = frozenset(int(c) for c in (
 _POSITION_FRAMES = {int(F.GLOBAL): int(F.GLOBAL_INT), int(F.GLOBAL_RELATIVE_ALT):
                     int(F.GLOBAL_RELATIVE_ALT_INT), int(F.GLOBAL_INT): int(F.GLOBAL_INT),
                     int(F.GLOBAL_RELATIVE_ALT_INT): int(F.GLOBAL_RELATIVE_ALT_INT)}
+_POLYGON_VERTICES = frozenset(int(c) for c in (C.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+                                                C.NAV_FENCE_POLYGON_VERTEX_EXCLUSION))
 _FENCE_FRAMES = frozenset(int(f) for f in (F.GLOBAL, F.GLOBAL_RELATIVE_ALT, F.GLOBAL_INT,
                                            F.GLOBAL_RELATIVE_ALT_INT))
 
 
 def upload_result(item: MissionItem, mission_type: int) -> int | None:
     """PX4's MISSION_ACK result for ``item`` of plan ``mission_type``; None if it is accepted."""
-    if mission_type == MavMissionType.FENCE:  # its commands are not checked here (not measured)
-        return None if item.frame in _FENCE_FRAMES else M.MAV_MISSION_UNSUPPORTED_FRAME
+    if mission_type == MavMissionType.FENCE:  # its other commands are not checked (not measured)
+        if item.frame not in _FENCE_FRAMES:
+            return M.MAV_MISSION_UNSUPPORTED_FRAME
+        if item.command in _POLYGON_VERTICES and not (math.isfinite(item.param1)
+                                                       and item.param1 >= 3):
+            return M.MAV_MISSION_ERROR
+        return None
     if item.frame == M.MAV_FRAME_MISSION:
         return None if item.command in MISSION_FRAME_COMMANDS else M.MAV_MISSION_UNSUPPORTED
     if item.frame in _POSITION_FRAMES:

@@ -193,20 +193,21 @@ class Recorder(Session):
         return None
 
     # -- mission --------------------------------------------------------------------------------
-    def upload_items(self, items: list[tuple]) -> int | None:
-        """Upload ``(frame, cmd, p1..p4, lat_e7, lon_e7, alt)`` rows; MISSION_ACK type. A
+    def upload_items(self, items: list[tuple],
+                     mission_type: int = MavMissionType.MISSION) -> int | None:
+        """Upload ``(frame, cmd, p1..p4, lat_e7, lon_e7, alt)`` rows as a plan of
+        ``mission_type`` (mission, fence, rally); MISSION_ACK type. A
         transfer that times out or ends in MAV_MISSION_ERROR (1: the vehicle's own transfer
         timeout, seen on PX4 at 5x real time on a busy machine) is tried once more, as a
         ground station would."""
-        result = self._upload_once(items)
+        result = self._upload_once(items, mission_type)
         if result in (None, MavMissionResult.ERROR):
-            result = self._upload_once(items)
+            result = self._upload_once(items, mission_type)
         return result
 
-    def _upload_once(self, items: list[tuple]) -> int | None:
+    def _upload_once(self, items: list[tuple], mission_type: int) -> int | None:
         c = self.conn
-        c.mav.mission_count_send(c.target_system, c.target_component, len(items),
-                                 MavMissionType.MISSION)
+        c.mav.mission_count_send(c.target_system, c.target_component, len(items), mission_type)
         deadline = time.monotonic() + 10.0
         while time.monotonic() < deadline:
             m = self.wait(lambda m: self._is_request(m) or m.get_type() == "MISSION_ACK",
@@ -219,7 +220,7 @@ class Recorder(Session):
                 frame, cmd, p1, p2, p3, p4, lat, lon, alt = items[m.seq]
                 c.mav.mission_item_int_send(c.target_system, c.target_component, m.seq, frame,
                                             cmd, 1 if m.seq == 0 else 0, 1, p1, p2, p3, p4,
-                                            lat, lon, alt, 0)
+                                            lat, lon, alt, mission_type)
         return None
 
     def download_items(self) -> list[tuple[int, int]] | None:

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from autopilot_harness import Flight
+from autopilot_harness import Flight, item_at
 
 from mission.mavlink.vocabulary import MavLandedState, MavResult, MavSeverity, MavState
 from simlink.autopilot import (
@@ -422,6 +422,80 @@ def test_geofence_breach_holds_short_of_the_target() -> None:
     # landed and disarmed: back to Offboard, the mode chosen before (the Hold was a failsafe's),
     # as PX4 reports it
     assert f.ap.mode is FlightMode.OFFBOARD
+
+
+def _fence_square(half_m: float, cmd: int = 5001, centre=(0.0, 0.0), start: int = 0) -> list:
+    """An inclusion (5001) or exclusion (5002) square fence polygon about ``centre`` (ENU)."""
+    cx, cy = centre
+    corners = [(cx - half_m, cy - half_m), (cx + half_m, cy - half_m),
+               (cx + half_m, cy + half_m), (cx - half_m, cy + half_m)]
+    return [item_at(start + k, cmd, (x, y, 0.0), param1=4.0, frame=0)
+            for k, (x, y) in enumerate(corners)]
+
+
+def test_leaving_the_uploaded_fence_polygon_holds_with_pxs_texts() -> None:
+    f = airborne(3.0)
+    f.ap.missions.set_items(1, _fence_square(12.0))
+    f.run(0.5)
+    _fly_east(f, 25.0)
+    assert f.ap.mode is FlightMode.HOLD                  # GF_ACTION 2 (PX4's default)
+    east = float(f.sim.pos_ned_m[1])
+    assert 12.0 < east < 16.0                            # braked from the fence
+    texts = [e.text for e in f.of(StatusText)]
+    i = texts.index("Geofence: approaching or outside geofence")
+    assert texts[i + 1] == "Failsafe activated"
+    assert f.of(Failsafe)[-1].action == "Hold"
+    # landed outside it, arming is refused (PX4's health check), and the pre-arm bit is clear
+    assert f.ap.land().accepted
+    f.run_until(lambda: not f.ap.armed, 40)
+    assert f.ap.set_mode(FlightMode.HOLD).accepted
+    out = f.ap.arm()
+    assert out.result == MavResult.TEMPORARILY_REJECTED
+    assert out.text == "Arming denied: Resolve system health failures first"
+    assert not f.ap.prearm_ok
+    f.ap.missions.clear(1)                               # no fence: armable there again
+    f.run(0.1)
+    assert f.ap.prearm_ok and f.ap.arm().accepted
+
+
+def test_entering_an_exclusion_polygon_holds_and_gf_action_0_ignores_the_fence() -> None:
+    fence = _fence_square(60.0) + _fence_square(4.0, 5002, centre=(14.0, 0.0), start=4)
+    f = airborne(3.0)
+    f.ap.missions.set_items(1, fence)
+    f.run(0.5)
+    _fly_east(f, 25.0)
+    assert f.ap.mode is FlightMode.HOLD
+    assert 10.0 < float(f.sim.pos_ned_m[1]) < 14.0
+    g = airborne(3.0, {"GF_ACTION": 0})
+    g.ap.missions.set_items(1, fence)
+    g.run(0.5)
+    t0 = g.t_s
+
+    def feed(t: float) -> None:
+        east = min(25.0, 3.0 * (t - t0))
+        g.ap.offboard_setpoint(setpoint_from_type_mask(2552, 1, pos_m=(0.0, east, -3.0)), t)
+
+    feed(t0)
+    assert g.ap.set_mode(FlightMode.OFFBOARD).accepted
+    g.run(12.0, feed)
+    assert g.ap.mode is FlightMode.OFFBOARD and float(g.sim.pos_ned_m[1]) > 20.0
+    assert "Geofence: approaching or outside geofence" not in [e.text for e in g.of(StatusText)]
+
+
+def test_a_fence_without_home_is_dropped_and_a_mission_outside_the_fence_refused() -> None:
+    f = Flight()
+    f.ap.missions.set_items(1, _fence_square(10.0, centre=(100.0, 0.0)))
+    f.run(0.2)
+    assert "Geofence invalid, doesn't contain Home position" in [e.text for e in f.of(StatusText)]
+    assert not f.ap.ctx.fence and f.ap.prearm_ok
+    f.ap.missions.set_items(1, _fence_square(20.0))
+    f.ap.missions.set_items(0, [item_at(0, 22, (0, 0, 5)), item_at(1, 16, (10, 0, 5)),
+                                item_at(2, 16, (40, 0, 5)), item_at(3, 21, (0, 0, 0))])
+    f.run(0.2)
+    assert "Geofence violation for waypoint 3" in [e.text for e in f.of(StatusText)]
+    out = f.ap.start_mission()
+    assert out.result == MavResult.DENIED
+    assert out.text == "Mission start denied! No valid mission"
 
 
 @pytest.mark.parametrize("action,mode", [(3, FlightMode.RTL), (5, FlightMode.LAND)])
