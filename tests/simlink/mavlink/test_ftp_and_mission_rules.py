@@ -37,8 +37,10 @@ def test_ftp_never_answers_a_reply_or_a_short_payload():
     assert ftp.reply_payload(b"\x01\x02") is None
 
 
-def _item(frame: int, command: int, z: float = 5.0) -> MissionItem:
-    return MissionItem(1, frame, command, 0.0, 0.0, 0.0, math.nan, 473977000, 85456000, z)
+def _item(frame: int, command: int, z: float = 5.0, param1: float | None = None) -> MissionItem:
+    if param1 is None:     # a fence polygon vertex needs its vertex count
+        param1 = 4.0 if command in (5001, 5002) else 0.0
+    return MissionItem(1, frame, command, param1, 0.0, 0.0, math.nan, 473977000, 85456000, z)
 
 
 @pytest.mark.parametrize("frame, command, mtype, result", [
@@ -52,6 +54,16 @@ def _item(frame: int, command: int, z: float = 5.0) -> MissionItem:
 ])
 def test_upload_rules_as_px4(frame, command, mtype, result):
     assert upload_result(_item(frame, command), mtype) == result
+
+
+@pytest.mark.parametrize("command, count, result", [
+    (5001, 3.0, None), (5002, 12.0, None), (5001, 2.0, 1), (5002, 0.0, 1),
+    (5001, math.nan, 1), (5001, math.inf, 1),
+    (5003, -5.0, None), (5004, math.nan, None),       # a circle's radius is not checked
+])
+def test_fence_vertex_counts_below_three_are_refused_as_px4(command, count, result):
+    """PX4 (measured): MAV_MISSION_ERROR for a polygon of 2 or 0 vertices, or a NaN count."""
+    assert upload_result(_item(0, command, param1=count), 1) == result
 
 
 @pytest.mark.parametrize("frame, command, mtype, stored", [
