@@ -35,6 +35,10 @@ INFO_ONLY = (
     # the Land command it re-applies the geofence Hold in some runs (still outside the fence;
     # modes [Land, Hold], measured 2026-12-20), in others it lands ([Land, Offboard (disarmed)])
     "geofence.landed_after", "geofence.modes_land",
+    # where the uploaded fence's breach was said and where the vehicle stopped (m past the
+    # edge): PX4 said it 0.8-1.0 m past, overshot to 3.6-5.6 m and came back to 1.6 m (its
+    # Hold repositions inside its braking point); simlink says it at the edge and brakes there
+    "fence.text_past_edge_m", "fence.max_past_edge_m", "fence.stopped_past_edge_m",
 )
 
 #: durations that vary from run to run on PX4 itself: "the same" means inside PX4's range

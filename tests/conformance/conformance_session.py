@@ -478,3 +478,107 @@ def ceiling_session(r: Recorder, ceiling_m: float = 6.0) -> dict[str, Any]:
     r.command(C.NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
     out["landed_after"] = r.until(lambda: r.armed is False, 40.0)
     return out
+
+
+#: the fence session's commands: inclusion polygon vertex, its square's half side (m)
+FENCE_POLYGON_INCLUSION = int(C.NAV_FENCE_POLYGON_VERTEX_INCLUSION)
+FENCE_HALF_M = 12.0
+
+
+def _fence_square(lat_deg: float, lon_deg: float, north_m: float, east_m: float,
+                  half_m: float) -> list[tuple]:
+    """Upload rows of an inclusion square ``half_m`` about the point ``north_m``, ``east_m``
+    from (``lat_deg``, ``lon_deg``)."""
+    corners = [(north_m - half_m, east_m - half_m), (north_m - half_m, east_m + half_m),
+               (north_m + half_m, east_m + half_m), (north_m + half_m, east_m - half_m)]
+    return [(MavFrame.GLOBAL_INT, FENCE_POLYGON_INCLUSION, 4.0, 0, 0, 0,
+             *offset_e7(lat_deg, lon_deg, n, e), 0.0) for n, e in corners]
+
+
+def fence_session(r: Recorder) -> dict[str, Any]:
+    """The uploaded fence (MISSION_TYPE_FENCE): run on the ground, disarmed, after
+    :func:`geofence_session` (GF_MAX_HOR_DIST back to 0). Arm and disarm where it stands (home
+    is set there), then upload: a square 120 m east (without home), a 2-vertex polygon, a square
+    ``FENCE_HALF_M`` about home; a mission with a waypoint 30 m east (outside), MISSION_START;
+    take off, fly OFFBOARD east at 3 m/s out of the square: the breach action, the texts, where
+    the text came and where it stops past the edge; land out there and try to arm."""
+    out: dict[str, Any] = {}
+    echo = r.set_param("GF_MAX_HOR_DIST", 0.0, mav.MAV_PARAM_TYPE_REAL32)
+    out["param_set_echo"] = None if echo is None else round(float(echo.param_value), 3)
+    r.command(C.DO_SET_MODE, *FlightMode.HOLD.do_set_mode_params(), vehicle_s=0.0)
+    r.hold(1.0)
+    r.until(lambda: bool(r.prearm_ok), 15.0)
+    out["home_arm_ack"] = r.arm().result          # home := here (both set home on arming)
+    r.hold(0.5)
+    r.disarm()
+    r.hold(1.5)
+    g = r.global_pos
+    lat, lon = g.lat * 1e-7, g.lon * 1e-7
+    x0, y0, z0 = r.pos[1], r.pos[2], r.pos[3]
+
+    def fence_texts(n: int) -> list[str]:
+        return [t.strip() for t in r.texts[n:] if "eofence" in t or "Failsafe" in t]
+
+    def upload(rows: list[tuple], mission_type: int = 1) -> tuple[int | None, list[str]]:
+        n = len(r.texts)
+        ack = r.upload_items(rows, mission_type)
+        r.hold(2.0)
+        return ack, fence_texts(n)
+
+    out["far_ack"], out["far_texts"] = upload(_fence_square(lat, lon, 0.0, 120.0, 20.0))
+    out["two_vertices_ack"], _ = upload([(*row[:2], 2.0, *row[3:]) for row in
+                                         _fence_square(lat, lon, 0.0, 0.0, FENCE_HALF_M)[:2]])
+    out["upload_ack"], out["upload_texts"] = upload(
+        _fence_square(lat, lon, 0.0, 0.0, FENCE_HALF_M))
+
+    def wp(east_m: float, cmd: int = C.NAV_WAYPOINT, alt_m: float = 5.0) -> tuple:
+        return (MavFrame.GLOBAL_RELATIVE_ALT_INT, cmd, 0, 0.5, 0, math.nan,
+                *offset_e7(lat, lon, 0.0, east_m), alt_m)
+    out["mission_outside_ack"], out["mission_outside_texts"] = upload(
+        [wp(0.0, C.NAV_TAKEOFF), wp(6.0), wp(30.0), wp(0.0, C.NAV_LAND, 0.0)], 0)
+    out["mission_outside_start"] = r.command(C.MISSION_START, 0.0, 0.0).result
+    r.hold(1.0)
+
+    out["arm_ack"] = r.arm().result
+    r.command(C.NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
+    r.until(lambda: z0 - r.pos[3] > 2.0, 20.0)
+    r.hold(2.0)
+    t0, n_texts = r.vt_s, len(r.texts)
+    entered = False
+    while r.vt_s - t0 < 30.0:
+        r.conn.mav.set_position_target_local_ned_send(
+            int(r.vt_ms), r.conn.target_system, r.conn.target_component, MavFrame.LOCAL_NED,
+            POSITION_ONLY, x0, y0 + min(30.0, 3.0 * (r.vt_s - t0)), z0 - 3.0,
+            0, 0, 0, 0, 0, 0, 0, 0)
+        if not entered and r.vt_s - t0 > 1.0:
+            out["offboard_ack"] = r.command(
+                C.DO_SET_MODE, *FlightMode.OFFBOARD.do_set_mode_params(), vehicle_s=0.0).result
+            entered = True
+        r.until(lambda: False, 0.1)
+        if entered and r.vt_s - t0 > 3.0 and r.mode != "Offboard":
+            break
+    out["breach_mode"] = r.mode
+    r.hold(4.0)
+    out["breach_texts"] = fence_texts(n_texts)[:4]
+    flown = [p for p in r.trace if p[0] >= t0]
+    text_t = next((t for t, s in r.timed_texts if t >= t0 and "eofence" in s), None)
+    at_text = next((p for p in flown if text_t is not None and p[0] >= text_t), None)
+    out["text_past_edge_m"] = None if at_text is None else round(at_text[2] - y0 - FENCE_HALF_M,
+                                                                  2)
+    out["max_past_edge_m"] = round(max(p[2] for p in flown) - y0 - FENCE_HALF_M, 2)
+    past = r.pos[2] - y0 - FENCE_HALF_M
+    out["stopped_past_edge_m"] = round(past, 2)
+    out["stopped_outside_within_5m"] = 0.0 < past < 5.0   # PX4: 1.6 m past (3.6 at most)
+    r.command(C.NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
+    out["landed_after"] = r.until(lambda: r.armed is False, 40.0)
+    r.hold(1.5)
+    r.command(C.DO_SET_MODE, *FlightMode.HOLD.do_set_mode_params(), vehicle_s=0.0)
+    r.hold(1.5)
+    out["prearm_bit_outside"] = r.prearm_ok
+    out["arm_outside_ack"] = r.arm().result
+    if r.armed:
+        r.disarm()
+    c = r.conn
+    c.mav.mission_clear_all_send(c.target_system, c.target_component, 1)   # the fence
+    r.hold(1.0)
+    return out

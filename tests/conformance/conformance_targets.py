@@ -20,6 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "integration"))
 from conformance_recorder import Recorder  # noqa: E402
 from conformance_session import (  # noqa: E402
     armable_session,
+    fence_session,
     flight_session,
     geofence_session,
     ground_session,
@@ -90,6 +91,7 @@ def observe(api_url: str, gcs_url: str | None, speed: float, *,
         out["flight"] = flight_session(r, HOME[0], HOME[1])
         out["qgc_mission"] = qgc_mission_session(r, HOME[0], HOME[1])
         out["geofence"] = geofence_session(r, r.home_xy)
+        out["fence"] = fence_session(r)
     finally:
         r.conn.close()
     if links and gcs_url is not None:
