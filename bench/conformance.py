@@ -73,6 +73,15 @@ NOTES = (
     "- After the last mission waypoint PX4 switches to Hold (\"Mission finished, loitering\"); "
     "MISSION_CURRENT.mission_state goes 3 (active) → 5 (complete). After an RTL landing and "
     "disarm PX4 reports Hold. A geofence breach (GF_MAX_HOR_DIST, GF_ACTION 2) holds.",
+    "- The uploaded fence (PX4's `navigator/geofence.cpp`): a shape without home is dropped "
+    "when the fence arrives (MISSION_ACK 0, \"Geofence invalid, doesn't contain Home "
+    "position\"); a polygon of 2 vertices is refused (MISSION_ACK 1, MAV_MISSION_ERROR, no "
+    "text); a mission with a waypoint outside is ACKed, then \"Geofence violation for "
+    "waypoint 3\" and MISSION_START is denied (2). Leaving the fence in Offboard: \"Geofence: "
+    "approaching or outside geofence\", \"Failsafe activated\", Hold (GF_ACTION 2; said "
+    "0.8-1.0 m past the edge at 3 m/s, overshooting to 3.6-5.6 m and holding 1.6 m past); "
+    "landed outside, ARM is refused (1, \"Arming denied: Resolve system health failures "
+    "first\") and the pre-arm bit is clear.",
     "- MAVLink FTP: PX4 ACKs ListDirectory and ResetSessions and NAKs an unknown opcode with "
     "error 7 (UnknownCommand) at once.",
     "- PX4 takes 4–5 s of its time from boot to armable here (first ARM: TEMPORARILY_REJECTED, "
@@ -138,6 +147,12 @@ def report(rows: list[cr.Row], meta: dict[str, Any]) -> str:
         "5. *geofence*: GF_MAX_HOR_DIST 15 m (GF_ACTION default), take off, OFFBOARD setpoints "
         "moving east at 3 m/s to 30 m: the mode after the breach, where it stopped, then land "
         "(the modes until landed and disarmed).",
+        "6. *fence*: the uploaded fence (MISSION_TYPE_FENCE). GF_MAX_HOR_DIST back to 0, ARM "
+        "and disarm where it stands (home there), then upload a square 120 m east (without "
+        "home), a 2-vertex polygon, an inclusion square 12 m about home; a mission with a "
+        "waypoint 30 m east and MISSION_START; take off, OFFBOARD east at 3 m/s out of the "
+        "square: the mode, the texts, where the text came and where it stopped past the edge; "
+        "land out there, then ARM (and the pre-arm bit).",
         "",
         "Times are the vehicle's (`time_boot_ms`), so both run at any speed factor. "
         "Tolerances: durations max(0.5 s, 20 %), altitudes/distances 1.0 m, rates "

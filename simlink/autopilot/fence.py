@@ -166,6 +166,7 @@ def load_fence(items: Sequence[MissionItem], origin: GeoOrigin, home_enu_m: Arra
             log.warning("fence: %s discarded: the vehicle is outside", shape.what)
             continue
         kept.append(shape)
-    log.info("fence: %d shapes kept of %d items", len(kept), len(items))
+    if items:
+        log.info("fence: %d shapes kept of %d items", len(kept), len(items))
     return Fence(tuple(kept)), texts
 
