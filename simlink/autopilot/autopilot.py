@@ -503,19 +503,25 @@ class Autopilot(Supervision):
         """One control tick at simulation time ``t_s``: failsafes, guidance, setpoint."""
         self._t_s = max(self._t_s, float(t_s))
         t = self._t_s
+        # the mission's feasibility is checked when it arrives and again when a new fence does
+        # (PX4, measured: a fence upload without the stored mission's takeoff point says
+        # "Geofence violation for waypoint 1")
+        check = False
         if self.missions.fence_id != self._seen_fence_id:
             self._load_fence()
+            check = self.missions.count() > 0
         if self.missions.mission_id != self._seen_mission_id:
             self._seen_mission_id = self.missions.mission_id
             self.ctx.mission_state = MissionState.NOT_STARTED
             self.ctx.completed_at = None
-            problem = self.mission_problem
-            if problem is not None:   # said once, when the new mission arrives
-                log.warning("mission rejected: %s", problem)
-                # PX4's geofence text comes alone (measured: "Geofence violation for waypoint 3")
-                self._events.append(StatusText(
-                    MavSeverity.CRITICAL, problem if problem.startswith("Geofence violation")
-                    else f"Mission rejected: {problem}"))
+            check = True
+        problem = self.mission_problem if check else None
+        if problem is not None:   # said once, when the new mission (or fence) arrives
+            log.warning("mission rejected: %s", problem)
+            # PX4's geofence text comes alone (measured: "Geofence violation for waypoint 3")
+            self._events.append(StatusText(
+                MavSeverity.CRITICAL, problem if problem.startswith("Geofence violation")
+                else f"Mission rejected: {problem}"))
         self._detect_land(t)
         if self.sim.crashed is not None:
             self._on_crash()

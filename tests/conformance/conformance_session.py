@@ -512,7 +512,14 @@ def fence_session(r: Recorder) -> dict[str, Any]:
     r.hold(0.5)
     r.disarm()
     r.hold(1.5)
-    g = r.global_pos
+    # where it stands: a fresh GLOBAL_POSITION_INT (the flight session switched its stream off)
+    before = r.last.get("GLOBAL_POSITION_INT")
+    for _ in range(3):
+        r.command(C.REQUEST_MESSAGE, float(MAVLINK_MSG_ID["GLOBAL_POSITION_INT"]), vehicle_s=0.5)
+        if r.until(lambda: r.last.get("GLOBAL_POSITION_INT") is not before, 1.0):
+            break
+    g = r.last["GLOBAL_POSITION_INT"]
+    out["position_fresh"] = g is not before
     lat, lon = g.lat * 1e-7, g.lon * 1e-7
     x0, y0, z0 = r.pos[1], r.pos[2], r.pos[3]
 

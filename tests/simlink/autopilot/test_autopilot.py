@@ -496,6 +496,16 @@ def test_a_fence_without_home_is_dropped_and_a_mission_outside_the_fence_refused
     out = f.ap.start_mission()
     assert out.result == MavResult.DENIED
     assert out.text == "Mission start denied! No valid mission"
+    # a new fence re-checks the stored mission (PX4, measured): inside a 50 m square it is valid
+    # again, and a square too small for its first waypoint says so
+    f.ap.missions.set_items(1, _fence_square(50.0))
+    f.run(0.2)
+    assert f.ap.mission_valid
+    n = len(f.of(StatusText))
+    f.ap.missions.set_items(1, _fence_square(5.0))
+    f.run(0.2)
+    assert [e.text for e in f.of(StatusText)[n:]] == ["Geofence violation for waypoint 2"]
+    assert not f.ap.mission_valid
 
 
 @pytest.mark.parametrize("action,mode", [(3, FlightMode.RTL), (5, FlightMode.LAND)])
