@@ -79,7 +79,8 @@ NOTES = (
     "text); a mission with a waypoint outside is ACKed, then \"Geofence violation for "
     "waypoint 3\" and MISSION_START is denied (2). Leaving the fence in Offboard: \"Geofence: "
     "approaching or outside geofence\", \"Failsafe activated\", Hold (GF_ACTION 2; said "
-    "0.8-1.0 m past the edge at 3 m/s, overshooting to 3.6-5.6 m and holding 1.6 m past); "
+    "0.1-1.0 m past the edge at 3 m/s, overshooting to 3.3-5.6 m and holding 0.4-1.6 m past, "
+    "5 runs); a new fence re-checks the stored mission (\"Geofence violation for waypoint 1\"); "
     "landed outside, ARM is refused (1, \"Arming denied: Resolve system health failures "
     "first\") and the pre-arm bit is clear.",
     "- MAVLink FTP: PX4 ACKs ListDirectory and ResetSessions and NAKs an unknown opcode with "

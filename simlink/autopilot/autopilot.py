@@ -254,7 +254,9 @@ class Autopilot(Supervision):
                            self._landed, bool(sim.armed) and not self.spooling_up)
 
     def _say(self, severity: MavSeverity, text: str) -> None:
-        self._events.append(StatusText(severity, text[:50]))
+        """Queue a STATUSTEXT; a text over 50 characters goes out whole, in chunks, as PX4
+        sends "Geofence invalid, doesn't contain current vehicle position" (58)."""
+        self._events.append(StatusText(severity, text))
 
     def _reject(self, text: str, result: MavResult = MavResult.TEMPORARILY_REJECTED
                 ) -> CommandOutcome:

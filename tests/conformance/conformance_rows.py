@@ -36,8 +36,9 @@ INFO_ONLY = (
     # modes [Land, Hold], measured 2026-12-20), in others it lands ([Land, Offboard (disarmed)])
     "geofence.landed_after", "geofence.modes_land",
     # where the uploaded fence's breach was said and where the vehicle stopped (m past the
-    # edge): PX4 said it 0.8-1.0 m past, overshot to 3.6-5.6 m and came back to 1.6 m (its
-    # Hold repositions inside its braking point); simlink says it at the edge and brakes there
+    # edge): PX4 said it 0.1-1.0 m past, overshot to 3.3-5.6 m and came back to 0.4-1.6 m (its
+    # Hold repositions inside its braking point; 5 runs, 2026-12-21); simlink says it at the
+    # edge and holds where it brakes to a stop (2.7-3.7 m past)
     "fence.text_past_edge_m", "fence.max_past_edge_m", "fence.stopped_past_edge_m",
 )
 

@@ -482,6 +482,28 @@ def test_entering_an_exclusion_polygon_holds_and_gf_action_0_ignores_the_fence()
     assert "Geofence: approaching or outside geofence" not in [e.text for e in g.of(StatusText)]
 
 
+def test_a_fence_uploaded_in_flight_without_the_vehicle_is_dropped() -> None:
+    """PX4 (measured): 15 m east, a square 10 m about home uploaded in flight: ACKed, "Geofence
+    invalid, doesn't contain current vehicle position", and flying on out of it breaches
+    nothing."""
+    f = airborne(3.0)
+    t0 = f.t_s
+
+    def feed(t: float) -> None:
+        east = min(15.0, 3.0 * (t - t0))
+        f.ap.offboard_setpoint(setpoint_from_type_mask(2552, 1, pos_m=(0.0, east, -3.0)), t)
+
+    feed(t0)
+    assert f.ap.set_mode(FlightMode.OFFBOARD).accepted
+    f.run(8.0, feed)
+    f.ap.missions.set_items(1, _fence_square(10.0))
+    f.run(0.5, feed)
+    texts = [e.text for e in f.of(StatusText)]
+    assert "Geofence invalid, doesn't contain current vehicle position" in texts
+    assert not f.ap.ctx.fence and f.ap.mode is FlightMode.OFFBOARD
+    assert not any(isinstance(e, Failsafe) for e in f.events)
+
+
 def test_a_fence_without_home_is_dropped_and_a_mission_outside_the_fence_refused() -> None:
     f = Flight()
     f.ap.missions.set_items(1, _fence_square(10.0, centre=(100.0, 0.0)))
