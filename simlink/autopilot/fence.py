@@ -89,17 +89,42 @@ class FenceShape:
 
 @dataclass(frozen=True)
 class Fence:
-    """The shapes PX4 keeps of an uploaded fence (empty: no fence, every position allowed)."""
+    """The shapes PX4 keeps of an uploaded fence (empty: no fence, every position allowed).
+
+    The autopilot asks every control tick: a point outside a shape's bounding box is not inside
+    the shape, so only the shapes whose box holds the point are tested exactly (a site's fence
+    has one exclusion shape per obstacle: 313 on the bundled large.json)."""
 
     shapes: tuple[FenceShape, ...] = ()
 
+    def __post_init__(self) -> None:
+        boxes = np.array([s.shape.bbox_m() for s in self.shapes], dtype=float).reshape(-1, 4)
+        object.__setattr__(self, "_boxes", boxes)
+        object.__setattr__(self, "_inclusion", np.array([s.inclusion for s in self.shapes],
+                                                        dtype=bool))
+
+    def _candidates(self, pos_enu_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Indices of the shapes whose box strictly holds the point, and of the inclusion
+        shapes whose box does not (those are breached for sure)."""
+        x, y = np.asarray(pos_enu_m, dtype=float)[:2]
+        b = self._boxes
+        inside = (b[:, 0] < x) & (x < b[:, 2]) & (b[:, 1] < y) & (y < b[:, 3])
+        return np.flatnonzero(inside), np.flatnonzero(~inside & self._inclusion)
+
     def allows(self, pos_enu_m: ArrayLike) -> bool:
         """Every shape allows ``pos_enu_m`` (ENU, m)."""
-        return all(s.allows(pos_enu_m) for s in self.shapes)
+        return self.breached_by(pos_enu_m) is None
 
     def breached_by(self, pos_enu_m: ArrayLike) -> FenceShape | None:
-        """The first shape that does not allow ``pos_enu_m``, or None."""
-        return next((s for s in self.shapes if not s.allows(pos_enu_m)), None)
+        """The first shape (in seq order) that does not allow ``pos_enu_m``, or None."""
+        candidates, outside_inclusion = self._candidates(pos_enu_m)
+        first = int(outside_inclusion[0]) if outside_inclusion.size else len(self.shapes)
+        for k in candidates:
+            if k > first:
+                break
+            if not self.shapes[k].allows(pos_enu_m):
+                return self.shapes[k]
+        return self.shapes[first] if first < len(self.shapes) else None
 
     def __len__(self) -> int:
         return len(self.shapes)

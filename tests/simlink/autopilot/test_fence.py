@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mission.core.geodesy import GeoOrigin
 from mission.mavlink.missionitem import MissionItem
@@ -176,3 +178,24 @@ def test_mission_waypoints_outside_the_fence_are_a_geofence_violation():
     outside = inside[:2] + [item(2, MavCmd.NAV_WAYPOINT, 40), inside[3]]
     assert mission_problem(outside, 0.0, fence, ORIGIN) == "Geofence violation for waypoint 3"
     assert mission_problem(outside) is None                          # no fence given
+
+
+@settings(max_examples=40)
+@given(st.lists(st.tuples(st.sampled_from([POLYGON_INCLUSION, POLYGON_EXCLUSION,
+                                           CIRCLE_INCLUSION, CIRCLE_EXCLUSION]),
+                          st.floats(-50, 50), st.floats(-50, 50), st.floats(1, 30)),
+                min_size=1, max_size=6),
+       st.lists(st.tuples(st.floats(-90, 90), st.floats(-90, 90)), min_size=1, max_size=20))
+def test_the_bounding_box_shortcut_answers_as_every_shape_tested(shapes, points):
+    items: list[MissionItem] = []
+    for cmd, e, n, size in shapes:
+        if cmd in (CIRCLE_INCLUSION, CIRCLE_EXCLUSION):
+            items += circle(cmd, (e, n), size, seq=len(items))
+        else:
+            items += polygon(cmd, [(e - size, n), (e, n - size), (e + size, n + size)],
+                             start=len(items))
+    fence = Fence(tuple(s for s in read_shapes(items, ORIGIN) if s is not None))
+    for p in points:
+        brute = next((s for s in fence.shapes if not s.allows(p)), None)
+        assert fence.breached_by(p) is brute
+        assert fence.allows(p) == (brute is None)
