@@ -199,3 +199,20 @@ def test_the_bounding_box_shortcut_answers_as_every_shape_tested(shapes, points)
         brute = next((s for s in fence.shapes if not s.allows(p)), None)
         assert fence.breached_by(p) is brute
         assert fence.allows(p) == (brute is None)
+
+
+@settings(max_examples=40)
+@given(st.lists(st.tuples(st.sampled_from([5000, POLYGON_INCLUSION, POLYGON_EXCLUSION,
+                                           CIRCLE_INCLUSION, CIRCLE_EXCLUSION, 16]),
+                          st.floats(allow_nan=True, allow_infinity=True),
+                          st.integers(-2**31, 2**31 - 1), st.integers(-2**31, 2**31 - 1)),
+                max_size=12))
+def test_any_fence_items_load_without_raising(rows):
+    """Whatever the items (NaN or huge counts and radii, latitudes past the pole), the fence
+    loads, drops what contains no home, and answers for any point."""
+    items = [MissionItem(k, G, cmd, p1, x=x, y=y, mission_type=1)
+             for k, (cmd, p1, x, y) in enumerate(rows)]
+    fence, texts = load_fence(items, ORIGIN, HOME)
+    assert all(t == NO_HOME_TEXT for t in texts)
+    assert fence.allows(HOME)               # every kept shape holds home
+    fence.allows([1e6, -1e6, 0.0])
