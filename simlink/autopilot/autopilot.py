@@ -23,9 +23,10 @@ class :class:`~simlink.autopilot.supervision.Supervision`:
 - offboard loss: no setpoint for COM_OF_LOSS_T (armed) → the action of
   :func:`~simlink.autopilot.failsafe.offboard_loss_action` (by default Return), at once
   (COM_FAIL_ACT_T's delay is for a pilot who could take over). Measured on PX4 SITL v1.18-dev.
-- geofence: armed and in the air, outside GF_MAX_HOR_DIST / GF_MAX_VER_DIST →
-  GF_ACTION (:mod:`~simlink.autopilot.failsafe`), once per breach. Crash → disarm, MAV_STATE
-  EMERGENCY.
+- geofence: armed and in the air, outside the uploaded fence's shapes
+  (:mod:`~simlink.autopilot.fence`, loaded when a fence arrives) or GF_MAX_HOR_DIST /
+  GF_MAX_VER_DIST → GF_ACTION (:mod:`~simlink.autopilot.failsafe`), once per breach; on the
+  ground outside the fence, arming is refused. Crash → disarm, MAV_STATE EMERGENCY.
 """
 
 from __future__ import annotations
