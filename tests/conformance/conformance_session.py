@@ -380,6 +380,31 @@ def qgc_mission_session(r: Recorder, lat_deg: float, lon_deg: float) -> dict[str
     return out
 
 
+def offboard_east_until_left(r: Any, out: dict[str, Any], x0: float, y0: float,
+                             z0: float) -> tuple[float, int]:
+    """OFFBOARD from (``x0``, ``y0``) local NED, 3 m above ``z0``, to 30 m east at 3 m/s, until a
+    failsafe takes the vehicle out of Offboard (at most 30 s): ``out["offboard_ack"]`` and
+    ``out["breach_mode"]``, then 4 s of holding. Returns the start's vehicle time and text
+    count."""
+    t0, n_texts = r.vt_s, len(r.texts)
+    entered = False
+    while r.vt_s - t0 < 30.0:
+        r.conn.mav.set_position_target_local_ned_send(
+            int(r.vt_ms), r.conn.target_system, r.conn.target_component, MavFrame.LOCAL_NED,
+            POSITION_ONLY, x0, y0 + min(30.0, 3.0 * (r.vt_s - t0)), z0 - 3.0,
+            0, 0, 0, 0, 0, 0, 0, 0)
+        if not entered and r.vt_s - t0 > 1.0:
+            out["offboard_ack"] = r.command(
+                C.DO_SET_MODE, *FlightMode.OFFBOARD.do_set_mode_params(), vehicle_s=0.0).result
+            entered = True
+        r.until(lambda: False, 0.1)
+        if entered and r.vt_s - t0 > 3.0 and r.mode != "Offboard":
+            break
+    out["breach_mode"] = r.mode
+    r.hold(4.0)
+    return t0, n_texts
+
+
 def geofence_session(r: Recorder, home_xy: tuple[float, float]) -> dict[str, Any]:
     """GF_MAX_HOR_DIST 15 m, take off, fly OFFBOARD east at 3 m/s to 30 m from home: the
     breach action (the mode it leaves Offboard for), where it stops (distance from home
@@ -397,24 +422,7 @@ def geofence_session(r: Recorder, home_xy: tuple[float, float]) -> dict[str, Any
 
     def from_home() -> float:
         return math.hypot(r.pos[1] - home_xy[0], r.pos[2] - home_xy[1])
-    mask = POSITION_ONLY
-    t0, n_texts = r.vt_s, len(r.texts)
-    entered = False
-    while r.vt_s - t0 < 30.0:
-        r.conn.mav.set_position_target_local_ned_send(
-            int(r.vt_ms), r.conn.target_system, r.conn.target_component, MavFrame.LOCAL_NED,
-                mask,
-            home_xy[0], home_xy[1] + min(30.0, 3.0 * (r.vt_s - t0)), z0 - 3.0,
-            0, 0, 0, 0, 0, 0, 0, 0)
-        if not entered and r.vt_s - t0 > 1.0:
-            out["offboard_ack"] = r.command(
-                C.DO_SET_MODE, *FlightMode.OFFBOARD.do_set_mode_params(), vehicle_s=0.0).result
-            entered = True
-        r.until(lambda: False, 0.1)
-        if entered and r.vt_s - t0 > 3.0 and r.mode != "Offboard":
-            break
-    out["breach_mode"] = r.mode
-    r.hold(4.0)
+    t0, n_texts = offboard_east_until_left(r, out, home_xy[0], home_xy[1], z0)
     d = from_home()
     out["stopped_dist_from_home_m"] = round(d, 1)
     out["stopped_short_of_30m"] = d <= 26.0   # PX4: 22-28 m (braking past the 15 m fence)
@@ -550,22 +558,7 @@ def fence_session(r: Recorder) -> dict[str, Any]:
     r.command(C.NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, vehicle_s=0.0)
     r.until(lambda: z0 - r.pos[3] > 2.0, 20.0)
     r.hold(2.0)
-    t0, n_texts = r.vt_s, len(r.texts)
-    entered = False
-    while r.vt_s - t0 < 30.0:
-        r.conn.mav.set_position_target_local_ned_send(
-            int(r.vt_ms), r.conn.target_system, r.conn.target_component, MavFrame.LOCAL_NED,
-            POSITION_ONLY, x0, y0 + min(30.0, 3.0 * (r.vt_s - t0)), z0 - 3.0,
-            0, 0, 0, 0, 0, 0, 0, 0)
-        if not entered and r.vt_s - t0 > 1.0:
-            out["offboard_ack"] = r.command(
-                C.DO_SET_MODE, *FlightMode.OFFBOARD.do_set_mode_params(), vehicle_s=0.0).result
-            entered = True
-        r.until(lambda: False, 0.1)
-        if entered and r.vt_s - t0 > 3.0 and r.mode != "Offboard":
-            break
-    out["breach_mode"] = r.mode
-    r.hold(4.0)
+    t0, n_texts = offboard_east_until_left(r, out, x0, y0, z0)
     out["breach_texts"] = fence_texts(n_texts)[:4]
     flown = [p for p in r.trace if p[0] >= t0]
     text_t = next((t for t, s in r.timed_texts if t >= t0 and "eofence" in s), None)
