@@ -90,7 +90,11 @@ def schema() -> dict:
                           "tracking allowance (docs/tilt.md)",
                           default=vd.max_tilt_deg, exclusiveMinimum=0, exclusiveMaximum=90),
         "drag_per_mass_1_s": n("horizontal linear drag / mass the tilt budget allows for, 1/s",
-                               default=vd.drag_per_mass_1_s, minimum=0)}
+                               default=vd.drag_per_mass_1_s, minimum=0),
+        "mav_sys_id": {"type": "integer", "default": vd.mav_sys_id,
+                       "description": "the vehicle's MAVLink system id (PX4's MAV_SYS_ID): "
+                                      "mission.params' Vehicle-Id column, which QGroundControl "
+                                      "loads into that vehicle only"}}
     planner = {}
     for f in fields(PlannerConfig):
         d = getattr(PlannerConfig(), f.name)

@@ -83,13 +83,15 @@ class SiteParams:
                        "vertical tracking error there breaches the fence (GF_ACTION)")
         return out
 
-    def file_text(self, scenario_name: str = "") -> str:
-        """``mission.params``: QGroundControl's parameter file (vehicle 1, autopilot)."""
+    def file_text(self, scenario_name: str = "", vehicle_id: int = 1) -> str:
+        """``mission.params``: QGroundControl's parameter file for system ``vehicle_id``'s
+        autopilot (the scenario's ``vehicle.mav_sys_id``)."""
         r = self.ret
         cleared = len(r.overflown) - len(r.blocked)
         lines = [f"smoothcover: vehicle parameters of the plan {scenario_name}".rstrip(),
                  "Load in QGroundControl (Vehicle Setup > Parameters > Tools > Load from file; "
-                 "the Vehicle-Id column must be the vehicle's MAV_SYS_ID) or set by",
+                 f"the Vehicle-Id column, {vehicle_id}, must be the vehicle's MAV_SYS_ID: "
+                 "vehicle.mav_sys_id) or set by",
                  "'mission upload DIR/mission.plan' (PARAM_SET, read back by PARAM_VALUE).",
                  f"GF_MAX_VER_DIST {self.ceiling_m:g} m: the fence ceiling, max_altitude_m above "
                  "home (the start, on the ground); PX4 applies GF_ACTION on a breach.",
@@ -101,7 +103,7 @@ class SiteParams:
         lines += [f"WARNING: {n}" for n in self.notes()]
         from mission.export.paramsfile import params_text
 
-        return params_text(self.params(), lines)
+        return params_text(self.params(), lines, vehicle_id=vehicle_id)
 
     def to_dict(self) -> dict[str, object]:
         return {"file": PARAMS_FILE, "GF_MAX_VER_DIST": self.ceiling_m,

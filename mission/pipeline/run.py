@@ -234,7 +234,9 @@ def write_outputs(result: PlanResult, out_dir: str | Path, *, rate_hz: float = D
         result.trajectory.to_csv(stage / "trajectory.csv", rate_hz)
         (stage / "mission.plan").write_text(result.qgc_plan.to_json(), encoding="utf-8")
         site = site_params(result.scenario, result.path_enu_m)
-        (stage / PARAMS_FILE).write_text(site.file_text(result.scenario.name), encoding="utf-8")
+        sc = result.scenario
+        (stage / PARAMS_FILE).write_text(site.file_text(sc.name, sc.vehicle.mav_sys_id),
+                                         encoding="utf-8")
         written += ["trajectory.csv", "mission.plan", PARAMS_FILE]
         if figures:
             pngs = (figure_worker.collect(result) if figure_worker is not None else

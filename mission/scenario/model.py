@@ -92,6 +92,9 @@ class VehicleLimits:
     #: horizontal linear drag over mass (1/s) the tilt budget allows for: simlink's airframe,
     #: 0.08 N s/m on 0.5 kg (``simlink/airframe/params.py``); 0 for the paper's drag-free model.
     drag_per_mass_1_s: float = 0.16
+    #: the vehicle's MAVLink system id (PX4's MAV_SYS_ID): ``mission.params``' Vehicle-Id column,
+    #: which QGroundControl loads into that vehicle only
+    mav_sys_id: int = 1
 
     def tilt_accel_m_s2(self, gravity_m_s2: float = 9.80665) -> float:
         """The horizontal specific force (m/s^2) the tilt budget allows: ``g tan(max_tilt)``."""
@@ -468,10 +471,10 @@ class _Parser:
     def vehicle(self, value: Any) -> VehicleLimits:
         names = ("max_speed_m_s", "max_accel_m_s2", "max_jerk_m_s3", "max_yaw_rate_deg_s",
                  "safety_distance_m", "max_climb_rate_m_s", "max_descent_rate_m_s",
-                 "max_tilt_deg", "drag_per_mass_1_s")
+                 "max_tilt_deg", "drag_per_mass_1_s", "mav_sys_id")
         d = self.obj(value, "vehicle", (), names)
         defaults = VehicleLimits()
-        kw: dict[str, float] = {}
+        kw: dict[str, Any] = {}
         for k in names:
             path = f"vehicle.{k}"
             if k == "max_yaw_rate_deg_s":
@@ -484,6 +487,8 @@ class _Parser:
                                     f"must be >= {_num(AIRFRAME_RADIUS_M)}, the airframe's radius "
                                     "(clearance is measured from the vehicle's centre)")
                 kw[k] = self.ranged(x, path)
+            elif k == "mav_sys_id":
+                kw[k] = int(self.ranged(d.get(k, defaults.mav_sys_id), path, integer=True))
             else:
                 kw[k] = self.ranged(d.get(k, getattr(defaults, k)), path)
         return VehicleLimits(**kw)

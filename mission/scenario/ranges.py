@@ -41,6 +41,7 @@ RANGES: dict[str, tuple[float, float, bool]] = {
     "vehicle.max_descent_rate_m_s": (0.1, 20.0, True),
     "vehicle.max_tilt_deg": (1.0, 89.0, True),
     "vehicle.drag_per_mass_1_s": (0.0, 10.0, True),
+    "vehicle.mav_sys_id": (1, 250, True),   # PX4's MAV_SYS_ID range
     "planner.grid_step_m": (0.01, 10.0, True),
     "planner.max_grid_cells": (10_000, 50_000_000, True),
     "planner.energy_factor": (0.0, 1e6, True),

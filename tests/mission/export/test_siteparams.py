@@ -52,3 +52,25 @@ def test_a_path_at_the_ceiling_is_said_to_be_refused_by_px4():
     flat[:, 2] = 20.0  # the band's top of the low-box site
     notes = " ".join(site_params(low_box(4.0), flat).notes())
     assert "refuses to start a mission" in notes and "max_altitude_m" in notes
+
+
+def test_the_plans_params_file_is_for_the_scenarios_vehicle(tmp_path, missions_dir):
+    """QGroundControl loads a .params file into the vehicle its Vehicle-Id column names only:
+    `mission plan` writes the scenario's vehicle.mav_sys_id (default 1, PX4's default)."""
+    import json
+
+    from mission.cli.main import main
+
+    doc = json.loads((missions_dir / "small.json").read_text())
+    for sys_id, vehicle in ((1, {}), (3, {"mav_sys_id": 3})):
+        doc["vehicle"] = {**doc.get("vehicle", {}), **vehicle}
+        scen = tmp_path / f"s{sys_id}.json"
+        scen.write_text(json.dumps(doc))
+        out = tmp_path / f"out{sys_id}"
+        assert main(["plan", str(scen), "--out", str(out), "--quiet", "--no-figures"]) == 0
+        text = (out / "mission.params").read_text()
+        rows = [ln.split("\t") for ln in text.splitlines() if not ln.startswith("#")]
+        assert rows and all(r[0] == str(sys_id) and r[1] == "1" for r in rows)
+        assert f"the Vehicle-Id column, {sys_id}, must be the vehicle's MAV_SYS_ID" in text
+        assert {p.name for p in read_params(out / "mission.params")} == {"GF_MAX_VER_DIST",
+                                                                         "RTL_RETURN_ALT"}

@@ -102,6 +102,8 @@ def _err(mutate, source="site.json") -> str:
     (lambda d: d["pois"][1].update(lat_deg=95), "pois[1].lat_deg = 95: must be <= 90"),
     (lambda d: d["planner"].update(seed=1.5), "planner.seed = 1.5: must be an integer"),
     (lambda d: d.update(altitude_m=True), "altitude_m = True: must be a number"),
+    (lambda d: d["vehicle"].update(mav_sys_id=251), "vehicle.mav_sys_id = 251: must be"),
+    (lambda d: d["vehicle"].update(mav_sys_id=1.5), "vehicle.mav_sys_id = 1.5: must be an integer"),
     # a circle's centre is bounded as a polygon's vertices are (1e308 overflowed the raster)
     (lambda d: d["obstacles"][0].update(x_m=1e308),
      "obstacles[0].x_m = 1e+308: must be within 1e+07 m of the origin"),
