@@ -34,6 +34,7 @@ from numpy.typing import ArrayLike
 from mission.core.geodesy import GeoOrigin
 from mission.core.geometry import Circle, Polygon
 from mission.export.qgcplan import QgcPlan
+from mission.mavlink.missionitem import command_name
 from mission.mavlink.vocabulary import MavCmd, MavFrame
 
 #: the mission items PX4's feasibility check holds to the fence (its ``item_contains_position``:
@@ -113,12 +114,8 @@ def plan_fence_problem(plan: QgcPlan, limits: FenceLimits = FenceLimits()) -> st
     if not all(math.isfinite(v) for v in (lat0, lon0)):
         return None
     origin = GeoOrigin(lat0, lon0, alt0 if math.isfinite(alt0) else 0.0)
-    home = fence_breach(plan, origin, [(0.0, 0.0, 0.0)])  # the shapes only: no limits
-    if home is not None:
-        return (f"the planned home (plannedHomePosition) is {home.what}: PX4 drops that shape "
-                "(\"Geofence invalid, doesn't contain Home position\") and the vehicle flies "
-                "without it; move the fence or the home")
-    rows: list[tuple[int, tuple[float, float, float]]] = []
+    # home first: at (0, 0, 0) no limit can refuse it, only a shape
+    rows: list[tuple[int, tuple[float, float, float]]] = [(-1, (0.0, 0.0, 0.0))]
     for seq, it in enumerate(plan.items):
         if it.command not in FENCED_COMMANDS or it.frame not in _RELATIVE | _AMSL | _TERRAIN:
             continue
@@ -133,14 +130,16 @@ def plan_fence_problem(plan: QgcPlan, limits: FenceLimits = FenceLimits()) -> st
         else:
             h = -math.inf  # over terrain: the shapes only
         rows.append((seq, (float(e), float(n), h if math.isfinite(h) else -math.inf)))
-    if not rows:
-        return None
     hit = fence_breach(plan, origin, [p for _s, p in rows], limits)
     if hit is None:
         return None
     seq = rows[hit.index][0]
+    if seq < 0:
+        return (f"the planned home (plannedHomePosition) is {hit.what}: PX4 drops that shape "
+                "(\"Geofence invalid, doesn't contain Home position\") and the vehicle flies "
+                "without it; move the fence or the home")
     it = plan.items[seq]
-    return (f"{plan.field_path(0, seq)} ({_command_name(it.command)} at "
+    return (f"{plan.field_path(0, seq)} ({command_name(it.command)} at "
             f"{it.params[4]:.7f}, {it.params[5]:.7f}, {it.params[6]:g} m) is {hit.what}: PX4 takes "
             f"the mission but will not fly it (\"Geofence violation for waypoint {seq + 1}\")")
 
@@ -161,13 +160,6 @@ def _shapes(plan: QgcPlan, origin: GeoOrigin) -> list[tuple[str, bool, Polygon |
         where = f"geoFence.circles[{k}]"
         out.append((where, c.inclusion, Circle(where, enu(*c.center_deg), abs(c.radius_m))))
     return out
-
-
-def _command_name(command: int) -> str:
-    try:
-        return MavCmd(command).name
-    except ValueError:
-        return f"command {command}"
 
 
 __all__ = ["FENCED_COMMANDS", "FenceBreach", "FenceLimits", "fence_breach", "plan_fence_problem"]

@@ -32,7 +32,7 @@ from mission.fly.missioncompare import (
     GLOBAL_FRAMES,
     TYPE_NAMES,
 )
-from mission.mavlink.missionitem import MissionItem
+from mission.mavlink.missionitem import MissionItem, command_name
 from mission.mavlink.vocabulary import MavCmd, MavFrame, MavMissionType
 
 MAX_ITEMS = 65535  # MISSION_COUNT.count is a uint16
@@ -49,13 +49,6 @@ Where = Callable[[int, int], str]
 
 class MissionItemError(MissionError, ValueError):
     """A mission item cannot or must not be uploaded; the message names the item and field."""
-
-
-def command_name(command: int) -> str:
-    """``NAV_WAYPOINT`` for 16 (MAV_CMD name without its prefix), else ``command N``."""
-    if isinstance(command, int) and int(command) in _COMMANDS:
-        return MavCmd(int(command)).name
-    return f"command {command}"
 
 
 def _default_where(mission_type: int, seq: int) -> str:

@@ -10,6 +10,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from mission.mavlink.vocabulary import MavCmd
+
+_COMMANDS = frozenset(int(c) for c in MavCmd)
+
 
 @dataclass(frozen=True)
 class MissionItem:
@@ -39,3 +43,10 @@ class MissionItem:
             if not math.isclose(a, b, rel_tol=1e-6, abs_tol=tol):
                 return False
         return True
+
+
+def command_name(command: int) -> str:
+    """``NAV_WAYPOINT`` for 16 (MAV_CMD name without its prefix), else ``command N``."""
+    if isinstance(command, int) and int(command) in _COMMANDS:
+        return MavCmd(int(command)).name
+    return f"command {command}"
